@@ -1,0 +1,38 @@
+"""setfusion: bounded-error (set-membership) fusion for robot localization.
+
+Set types (:class:`Ellipsoid`, :class:`Strip`, :class:`Interval`, :class:`AngleInterval`),
+fusion (closed form, the paper's Deller form, S-procedure SDP, exact 2-D), the world model the
+C-estimator needs (``setfusion.world``) and the C-estimator itself (``setfusion.estimator``).
+"""
+
+from .errors import (
+    ConfigError,
+    InfeasibleError,
+    SetFusionError,
+    ShapeError,
+    SolverError,
+    ValidationError,
+)
+from .fusion import Certificate, FusionResult, FusionStatus, parallel_cut
+from .sets import AngleInterval, Ellipsoid, Interval, Strip, wrap_angle
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AngleInterval",
+    "Certificate",
+    "ConfigError",
+    "Ellipsoid",
+    "FusionResult",
+    "FusionStatus",
+    "InfeasibleError",
+    "Interval",
+    "SetFusionError",
+    "ShapeError",
+    "SolverError",
+    "Strip",
+    "ValidationError",
+    "parallel_cut",
+    "wrap_angle",
+    "__version__",
+]

@@ -1,0 +1,123 @@
+"""Result objects of fusion: status, the fused set, timing and (where one exists) a certificate.
+
+Shape follows qpsolvers: a problem is solved into a result that certifies itself.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+from .._typing import FloatArray
+from ..errors import InfeasibleError
+from ..sets import Ellipsoid
+
+
+class FusionStatus(enum.Enum):
+    """Outcome of fusing a set with constraints.
+
+    Attributes
+    ----------
+    REDUCED
+        The fused set is strictly smaller than the prior.
+    UNCHANGED
+        No constraint reduces the prior (each strip contains it, or cuts too shallowly for
+        the minimum-volume ellipsoid to change); the result is the prior itself.
+    TANGENT
+        The intersection is a single point (measure zero); :attr:`FusionResult.point` holds it.
+    EMPTY
+        The intersection is empty: the data are inconsistent with the prior.
+    """
+
+    REDUCED = "reduced"
+    UNCHANGED = "unchanged"
+    TANGENT = "tangent"
+    EMPTY = "empty"
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Evidence that a fused ellipsoid is (close to) the true minimum-volume outer bound.
+
+    Attributes
+    ----------
+    max_violation : float
+        ``max over the true region of q(x) − 1`` where ``q`` is the result's quadratic form:
+        ≤ 0 means the result contains the region exactly; ``ε > 0`` means ``√(1+ε)`` times the
+        result contains it.
+    volume_lower, volume_upper : float
+        A bracket on the optimal (minimum) volume: ``volume_lower ≤ optimum ≤ volume_upper``.
+    iterations : int
+        Cutting-plane iterations (0 for non-iterative methods).
+    n_points : int
+        Size of the point set of the last subproblem.
+    solver_status : str
+        Status string of the last conic solve.
+    """
+
+    max_violation: float
+    volume_lower: float
+    volume_upper: float
+    iterations: int = 0
+    n_points: int = 0
+    solver_status: str = ""
+
+    @property
+    def relative_gap(self) -> float:
+        """``(upper − lower)/upper``."""
+        return (self.volume_upper - self.volume_lower) / self.volume_upper
+
+
+@dataclass(frozen=True)
+class FusionResult:
+    """The result of fusing an ellipsoid with strips.
+
+    Attributes
+    ----------
+    status : FusionStatus
+        See :class:`FusionStatus`.
+    ellipsoid : Ellipsoid or None
+        The fused outer bound; ``None`` when ``status`` is ``EMPTY`` or ``TANGENT``.
+    method : str
+        ``"closed_form"``, ``"deller"``, ``"sequential"``, ``"sdp"`` or ``"exact"``.
+    solve_time : float
+        Wall time in seconds.
+    certificate : Certificate or None
+        Present for methods that produce one (``"exact"``, ``"sdp"``).
+    point : ndarray or None
+        The single point of a ``TANGENT`` intersection.
+    constraint_status : tuple of FusionStatus
+        Per strip, in input order, what that strip did (for sequential methods: against the
+        ellipsoid current at its turn; for joint methods: against the prior).
+    message : str
+        Human-readable detail (e.g. which strip made the set empty).
+    """
+
+    status: FusionStatus
+    ellipsoid: Ellipsoid | None
+    method: str
+    solve_time: float = 0.0
+    certificate: Certificate | None = None
+    point: FloatArray | None = None
+    constraint_status: tuple[FusionStatus, ...] = field(default_factory=tuple)
+    message: str = ""
+
+    @property
+    def is_empty(self) -> bool:
+        """Whether the intersection is empty."""
+        return self.status is FusionStatus.EMPTY
+
+    @property
+    def volume(self) -> float | None:
+        """Volume (area in 2-D) of the fused ellipsoid, ``0.0`` if tangent, ``None`` if empty."""
+        if self.ellipsoid is not None:
+            return self.ellipsoid.volume()
+        return 0.0 if self.status is FusionStatus.TANGENT else None
+
+    def require_ellipsoid(self) -> Ellipsoid:
+        """The fused ellipsoid, or :class:`~setfusion.errors.InfeasibleError` if there is none."""
+        if self.ellipsoid is None:
+            raise InfeasibleError(
+                f"fusion result has no ellipsoid: status {self.status.value} ({self.message})"
+            )
+        return self.ellipsoid

@@ -1,0 +1,440 @@
+"""Set types of bounded-error estimation: ellipsoids, strips, intervals and angle intervals.
+
+Conventions (used everywhere in the toolkit)
+--------------------------------------------
+* An ellipsoid is ``E(c, P) = {x : (x - c)ᵀ P⁻¹ (x - c) ≤ 1}`` with ``P`` symmetric positive
+  definite, the *shape* matrix. The paper's matrix Ẽ in relation (4) is ``P⁻¹`` (with κ = 1);
+  it is an information-like matrix, not a covariance.
+* A strip (slab) is ``{x : lo ≤ aᵀx ≤ hi}``; ``lo = -inf`` or ``hi = +inf`` gives a half-space.
+  The paper's ``|Aᵀx − b| ≤ 1`` (relation (2)) is the same set with ``a = A``, ``lo = b − 1``,
+  ``hi = b + 1``; see :meth:`Strip.from_paper`.
+* An interval is ``[lo, hi]`` on the real line; an angle interval ``[θ − w, θ + w]`` lives on
+  the circle (relations (3), (5)).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from ._typing import ArrayLike, BoolArray, FloatArray, Matrix, Vector
+from .errors import ShapeError, ValidationError
+from .tolerances import ANGLE_TOL, CONTAINS_TOL
+from .validation import (
+    check_finite_scalar,
+    check_same_dim,
+    check_shape,
+    check_spd,
+)
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(theta: ArrayLike) -> FloatArray:
+    """Wrap angles to ``[-π, π)``."""
+    t = np.asarray(theta, dtype=np.float64)
+    return np.mod(t + math.pi, TWO_PI) - math.pi
+
+
+def _unit_ball_volume(n: int) -> float:
+    return math.pi ** (n / 2.0) / math.gamma(n / 2.0 + 1.0)
+
+
+def _as_points(points: ArrayLike, n: int, name: str = "points") -> tuple[FloatArray, bool]:
+    """Return points as an (m, n) array and whether the input was a single point."""
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim == 1:
+        if arr.shape[0] != n:
+            raise ShapeError(f"{name}: expected shape ({n},) or (m, {n}), found {arr.shape}")
+        return arr[None, :], True
+    if arr.ndim != 2 or arr.shape[1] != n:
+        raise ShapeError(f"{name}: expected shape ({n},) or (m, {n}), found {arr.shape}")
+    return arr, False
+
+
+@dataclass(frozen=True, eq=False)
+class Ellipsoid:
+    """The ellipsoid ``E(c, P) = {x : (x − c)ᵀ P⁻¹ (x − c) ≤ 1}``.
+
+    Parameters
+    ----------
+    center : array_like, shape (n,)
+        Centre ``c`` (the consensus x̂ of the paper).
+    shape : array_like, shape (n, n)
+        Symmetric positive-definite shape matrix ``P`` (the paper's Ẽ⁻¹ with κ = 1).
+
+    Notes
+    -----
+    Validation (finite, matching sizes, symmetric within
+    :data:`~setfusion.tolerances.SYMMETRY_RTOL`, positive definite within
+    :data:`~setfusion.tolerances.PD_RTOL`) happens here, once; the shape is stored symmetrized.
+    Paper: relation (4), ω̃ : (x − x̃)ᵀ Ẽ (x − x̃) ≤ κ.
+    """
+
+    center: Vector
+    shape: Matrix
+    _chol: FloatArray = field(init=False, repr=False)
+
+    def __init__(self, center: ArrayLike, shape: ArrayLike) -> None:
+        c = check_shape(center, (None,), "center")
+        if c.shape[0] == 0:
+            raise ShapeError("center: expected shape (n,) with n >= 1, found (0,)")
+        P = check_spd(shape, "shape", n=c.shape[0])
+        c = c.copy()
+        c.setflags(write=False)
+        P.setflags(write=False)
+        object.__setattr__(self, "center", c)
+        object.__setattr__(self, "shape", P)
+        object.__setattr__(self, "_chol", np.linalg.cholesky(P))
+
+    # ----------------------------------------------------------------- constructors
+    @classmethod
+    def ball(cls, center: ArrayLike, radius: float) -> Ellipsoid:
+        """The Euclidean ball of the given radius."""
+        c = check_shape(center, (None,), "center")
+        r = check_finite_scalar(radius, "radius")
+        if r <= 0:
+            raise ValidationError(f"radius: expected a number > 0, found {r}")
+        return cls(c, (r * r) * np.eye(c.shape[0]))
+
+    @classmethod
+    def from_axes(cls, center: ArrayLike, semi_axes: ArrayLike, angle: float = 0.0) -> Ellipsoid:
+        """A planar ellipse from its semi-axes ``(a, b)`` and the angle of the first axis."""
+        ax = check_shape(semi_axes, (2,), "semi_axes")
+        if (ax <= 0).any():
+            raise ValidationError(f"semi_axes: expected two numbers > 0, found {ax.tolist()}")
+        t = check_finite_scalar(angle, "angle")
+        R = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+        return cls(center, R @ np.diag(ax**2) @ R.T)
+
+    # ----------------------------------------------------------------- basic facts
+    @property
+    def n(self) -> int:
+        """Dimension of the space."""
+        return int(self.center.shape[0])
+
+    @cached_property
+    def information(self) -> Matrix:
+        """``P⁻¹`` (the paper's Ẽ)."""
+        Linv = np.linalg.inv(self._chol)
+        return Linv.T @ Linv
+
+    def volume(self) -> float:
+        """Volume ``V_n · √det P`` (area when n = 2)."""
+        return _unit_ball_volume(self.n) * float(np.prod(np.diag(self._chol)))
+
+    def area(self) -> float:
+        """Area of a planar ellipse (π √det P)."""
+        if self.n != 2:
+            raise ShapeError(f"area: expected a 2-D ellipsoid, found dimension {self.n}")
+        return self.volume()
+
+    def semi_axes(self) -> tuple[FloatArray, FloatArray]:
+        """Semi-axis lengths (ascending) and the matching unit axes (columns)."""
+        w, V = np.linalg.eigh(self.shape)
+        return np.sqrt(np.maximum(w, 0.0)), V
+
+    def halfwidth(self, direction: ArrayLike) -> float | FloatArray:
+        """Half-width ``√(aᵀPa)`` along direction(s) ``a`` (not normalized)."""
+        d, single = _as_points(direction, self.n, "direction")
+        hw = np.sqrt(np.einsum("ij,jk,ik->i", d, self.shape, d))
+        return float(hw[0]) if single else hw
+
+    # ----------------------------------------------------------------- queries
+    def quad_form(self, points: ArrayLike) -> float | FloatArray:
+        """``(x − c)ᵀ P⁻¹ (x − c)`` for one point (n,) or many (m, n)."""
+        X, single = _as_points(points, self.n)
+        Z = np.linalg.solve(self._chol, (X - self.center).T)  # L⁻¹ (x − c)
+        q = np.einsum("ij,ij->j", Z, Z)
+        return float(q[0]) if single else q
+
+    def contains(self, points: ArrayLike, tol: float = CONTAINS_TOL) -> bool | BoolArray:
+        """Membership ``(x − c)ᵀP⁻¹(x − c) ≤ 1 + tol`` (vectorized)."""
+        q = self.quad_form(points)
+        return bool(q <= 1.0 + tol) if np.ndim(q) == 0 else np.asarray(q) <= 1.0 + tol
+
+    def support(self, direction: ArrayLike) -> float | FloatArray:
+        """Support function ``h(d) = dᵀc + √(dᵀPd)`` for one (n,) or many (m, n) directions."""
+        d, single = _as_points(direction, self.n, "direction")
+        h = d @ self.center + np.sqrt(np.einsum("ij,jk,ik->i", d, self.shape, d))
+        return float(h[0]) if single else h
+
+    def boundary_points(self, num: int = 64) -> FloatArray:
+        """``num`` points on the boundary of a planar ellipse, shape (num, 2)."""
+        if self.n != 2:
+            raise ShapeError(f"boundary_points: expected a 2-D ellipsoid, found dimension {self.n}")
+        if int(num) < 3:
+            raise ValidationError(f"num: expected an integer >= 3, found {num}")
+        t = np.linspace(0.0, TWO_PI, int(num), endpoint=False)
+        U = np.stack([np.cos(t), np.sin(t)])
+        return (self.center[:, None] + self._chol @ U).T
+
+    def sample(self, rng: np.random.Generator, num: int, *, boundary: bool = False) -> FloatArray:
+        """Uniform samples inside (or on the boundary of) the ellipsoid, shape (num, n)."""
+        g = rng.standard_normal((int(num), self.n))
+        g /= np.linalg.norm(g, axis=1, keepdims=True)
+        if not boundary:
+            g *= rng.random((int(num), 1)) ** (1.0 / self.n)
+        return self.center + g @ self._chol.T
+
+    # ----------------------------------------------------------------- maps
+    def affine_map(self, A: ArrayLike, b: ArrayLike | None = None) -> Ellipsoid:
+        """Image ``{Ax + b : x ∈ E}`` = ``E(Ac + b, A P Aᵀ)``; ``A`` (m, n) with full row rank."""
+        M = check_shape(A, (None, self.n), "A")
+        off = np.zeros(M.shape[0]) if b is None else check_shape(b, (M.shape[0],), "b")
+        return Ellipsoid(M @ self.center + off, M @ self.shape @ M.T)
+
+    def translate(self, offset: ArrayLike) -> Ellipsoid:
+        """The ellipsoid moved by ``offset``."""
+        d = check_shape(offset, (self.n,), "offset")
+        return Ellipsoid(self.center + d, self.shape)
+
+    def scaled(self, factor: float) -> Ellipsoid:
+        """Same centre, every semi-axis multiplied by ``factor`` (> 0)."""
+        f = check_finite_scalar(factor, "factor")
+        if f <= 0:
+            raise ValidationError(f"factor: expected a number > 0, found {f}")
+        return Ellipsoid(self.center, (f * f) * self.shape)
+
+    def __repr__(self) -> str:
+        return f"Ellipsoid(center={self.center.tolist()}, shape={self.shape.tolist()})"
+
+
+@dataclass(frozen=True, eq=False)
+class Strip:
+    """The strip (slab) ``{x : lo ≤ aᵀx ≤ hi}``; a half-space when ``lo`` or ``hi`` is infinite.
+
+    Parameters
+    ----------
+    normal : array_like, shape (n,)
+        Normal ``a`` (any nonzero length; it is not normalized).
+    lo, hi : float
+        Bounds on ``aᵀx``, ``lo < hi``; ``lo = -inf`` or ``hi = +inf`` (not both).
+
+    Notes
+    -----
+    Paper: relation (2), ``C′ᵢ : |Aᵀx − b| ≤ 1`` (see :meth:`from_paper`). A strip of zero width
+    is rejected: a bounded-error constraint always has a positive error bound.
+    """
+
+    normal: Vector
+    lo: float
+    hi: float
+
+    def __init__(self, normal: ArrayLike, lo: float, hi: float) -> None:
+        a = check_shape(normal, (None,), "normal")
+        if a.shape[0] == 0:
+            raise ShapeError("normal: expected shape (n,) with n >= 1, found (0,)")
+        norm = float(np.linalg.norm(a))
+        if norm == 0.0:
+            raise ValidationError(f"normal: expected a nonzero vector, found {a.tolist()}")
+        lo_f = check_finite_scalar(lo, "lo", allow_inf=True)
+        hi_f = check_finite_scalar(hi, "hi", allow_inf=True)
+        if lo_f == math.inf:
+            raise ValidationError("lo: expected a number < +inf, found inf")
+        if hi_f == -math.inf:
+            raise ValidationError("hi: expected a number > -inf, found -inf")
+        if math.isinf(lo_f) and math.isinf(hi_f):
+            raise ValidationError("lo, hi: expected at least one finite bound, found both infinite")
+        if not lo_f < hi_f:
+            raise ValidationError(
+                f"lo, hi: expected lo < hi (a strip of positive width), found lo={lo_f}, hi={hi_f}"
+            )
+        a = a.copy()
+        a.setflags(write=False)
+        object.__setattr__(self, "normal", a)
+        object.__setattr__(self, "lo", lo_f)
+        object.__setattr__(self, "hi", hi_f)
+
+    @classmethod
+    def from_paper(cls, A: ArrayLike, b: float) -> Strip:
+        """The paper's strip ``|Aᵀx − b| ≤ 1`` (relation (2))."""
+        bb = check_finite_scalar(b, "b")
+        return cls(A, bb - 1.0, bb + 1.0)
+
+    @classmethod
+    def centered(cls, normal: ArrayLike, offset: float, halfwidth: float) -> Strip:
+        """``{x : |aᵀx − offset| ≤ halfwidth}`` with ``halfwidth > 0``."""
+        o = check_finite_scalar(offset, "offset")
+        w = check_finite_scalar(halfwidth, "halfwidth")
+        if w <= 0:
+            raise ValidationError(f"halfwidth: expected a number > 0, found {w}")
+        return cls(normal, o - w, o + w)
+
+    @classmethod
+    def half_space(cls, normal: ArrayLike, hi: float) -> Strip:
+        """The half-space ``{x : aᵀx ≤ hi}``."""
+        return cls(normal, -math.inf, hi)
+
+    @property
+    def n(self) -> int:
+        """Dimension of the space."""
+        return int(self.normal.shape[0])
+
+    @property
+    def is_half_space(self) -> bool:
+        """Whether one side is unbounded."""
+        return math.isinf(self.lo) or math.isinf(self.hi)
+
+    def width(self) -> float:
+        """Euclidean width ``(hi − lo)/‖a‖`` (inf for a half-space)."""
+        return (self.hi - self.lo) / float(np.linalg.norm(self.normal))
+
+    def normalized(self) -> Strip:
+        """The same set with a unit normal."""
+        s = float(np.linalg.norm(self.normal))
+        return Strip(self.normal / s, self.lo / s, self.hi / s)
+
+    def values(self, points: ArrayLike) -> float | FloatArray:
+        """``aᵀx`` for one or many points."""
+        X, single = _as_points(points, self.n)
+        v = X @ self.normal
+        return float(v[0]) if single else v
+
+    def contains(self, points: ArrayLike, tol: float = CONTAINS_TOL) -> bool | BoolArray:
+        """Membership ``lo − tol·s ≤ aᵀx ≤ hi + tol·s`` with ``s = ‖a‖`` (vectorized)."""
+        v = self.values(points)
+        s = tol * float(np.linalg.norm(self.normal))
+        inside = (np.asarray(v) >= self.lo - s) & (np.asarray(v) <= self.hi + s)
+        return bool(inside) if np.ndim(inside) == 0 else inside
+
+    def __repr__(self) -> str:
+        return f"Strip(normal={self.normal.tolist()}, lo={self.lo}, hi={self.hi})"
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A closed interval ``[lo, hi]`` of the real line, ``lo ≤ hi``, both finite."""
+
+    lo: float
+    hi: float
+
+    def __post_init__(self) -> None:
+        lo = check_finite_scalar(self.lo, "lo")
+        hi = check_finite_scalar(self.hi, "hi")
+        if lo > hi:
+            raise ValidationError(f"lo, hi: expected lo <= hi, found lo={lo}, hi={hi}")
+        object.__setattr__(self, "lo", lo)
+        object.__setattr__(self, "hi", hi)
+
+    @classmethod
+    def centered(cls, center: float, halfwidth: float) -> Interval:
+        """``[center − halfwidth, center + halfwidth]``, ``halfwidth ≥ 0``."""
+        w = check_finite_scalar(halfwidth, "halfwidth")
+        if w < 0:
+            raise ValidationError(f"halfwidth: expected a number >= 0, found {w}")
+        c = check_finite_scalar(center, "center")
+        return cls(c - w, c + w)
+
+    @property
+    def center(self) -> float:
+        """Midpoint."""
+        return 0.5 * (self.lo + self.hi)
+
+    @property
+    def halfwidth(self) -> float:
+        """Half the length."""
+        return 0.5 * (self.hi - self.lo)
+
+    def width(self) -> float:
+        """Length ``hi − lo``."""
+        return self.hi - self.lo
+
+    def contains(self, x: ArrayLike, tol: float = CONTAINS_TOL) -> bool | BoolArray:
+        """Membership (vectorized)."""
+        v = np.asarray(x, dtype=np.float64)
+        inside = (v >= self.lo - tol) & (v <= self.hi + tol)
+        return bool(inside) if inside.ndim == 0 else inside
+
+    def intersect(self, other: Interval) -> Interval | None:
+        """The intersection, or ``None`` when empty."""
+        lo, hi = max(self.lo, other.lo), min(self.hi, other.hi)
+        return Interval(lo, hi) if lo <= hi else None
+
+
+@dataclass(frozen=True)
+class AngleInterval:
+    """An arc ``[θ − w, θ + w]`` of the circle (radians), ``0 ≤ w``; ``w ≥ π`` is the circle.
+
+    Notes
+    -----
+    Paper: relations (3) and (5), γᵢ = {θᵢ − σθᵢ, θᵢ + σθᵢ}, ε̃ = {θ̃ − σθ̃, θ̃ + σθ̃}. The centre
+    is stored wrapped to ``[-π, π)``. Intersection is done on the circle (relation (7)).
+    """
+
+    center: float
+    halfwidth: float
+
+    def __post_init__(self) -> None:
+        c = check_finite_scalar(self.center, "center")
+        w = check_finite_scalar(self.halfwidth, "halfwidth")
+        if w < 0:
+            raise ValidationError(f"halfwidth: expected a number >= 0, found {w}")
+        object.__setattr__(self, "center", float(wrap_angle(c)))
+        object.__setattr__(self, "halfwidth", min(w, math.pi))
+
+    @classmethod
+    def from_bounds(cls, lo: float, hi: float) -> AngleInterval:
+        """The arc from ``lo`` counter-clockwise to ``hi`` (``hi ≥ lo`` on the real line)."""
+        lo_f, hi_f = check_finite_scalar(lo, "lo"), check_finite_scalar(hi, "hi")
+        if hi_f < lo_f:
+            raise ValidationError(f"lo, hi: expected lo <= hi, found lo={lo_f}, hi={hi_f}")
+        return cls(0.5 * (lo_f + hi_f), 0.5 * (hi_f - lo_f))
+
+    @property
+    def is_full(self) -> bool:
+        """Whether the arc is the whole circle."""
+        return self.halfwidth >= math.pi
+
+    @property
+    def lo(self) -> float:
+        """Start of the arc (``center − halfwidth``, not wrapped)."""
+        return self.center - self.halfwidth
+
+    @property
+    def hi(self) -> float:
+        """End of the arc (``center + halfwidth``, not wrapped)."""
+        return self.center + self.halfwidth
+
+    def width(self) -> float:
+        """Arc length ``2w``."""
+        return 2.0 * self.halfwidth
+
+    def contains(self, theta: ArrayLike, tol: float = ANGLE_TOL) -> bool | BoolArray:
+        """Membership on the circle (vectorized)."""
+        d = np.abs(wrap_angle(np.asarray(theta, dtype=np.float64) - self.center))
+        inside = d <= self.halfwidth + tol
+        return bool(inside) if np.ndim(inside) == 0 else inside
+
+    def intersect(self, other: AngleInterval, tol: float = ANGLE_TOL) -> AngleInterval | None:
+        """Intersection on the circle, or ``None`` when empty.
+
+        When the two arcs meet in two pieces (possible only if their widths add to more than
+        2π), the smallest arc containing both pieces is returned: an outer bound, as
+        set-membership fusion requires.
+        """
+        if other.is_full:
+            return self
+        if self.is_full:
+            return other
+        w1, w2 = self.halfwidth, other.halfwidth
+        d = float(wrap_angle(other.center - self.center))  # other's centre on self's branch
+        pieces: list[tuple[float, float]] = []
+        for shift in (-TWO_PI, 0.0, TWO_PI):
+            lo = max(-w1, d + shift - w2)
+            hi = min(w1, d + shift + w2)
+            if lo <= hi + tol:
+                pieces.append((lo, max(lo, hi)))
+        if not pieces:
+            return None
+        lo = min(p[0] for p in pieces)
+        hi = max(p[1] for p in pieces)
+        return AngleInterval(self.center + 0.5 * (lo + hi), 0.5 * (hi - lo))
+
+
+def check_compatible(ellipsoid: Ellipsoid, strip: Strip, name: str = "strip") -> None:
+    """Raise a :class:`ShapeError` if the strip and the ellipsoid differ in dimension."""
+    check_same_dim(ellipsoid.n, strip.n, name)
