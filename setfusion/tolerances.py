@@ -37,3 +37,93 @@ candidate's quadratic form is ≤ 1 + EXACT_CERT_TOL."""
 THIN_STRIP_SWITCH: float = 1e-2
 """When ``1 − σ`` of a parallel cut falls below this, the update is computed in information
 form (``P⁺⁻¹ = (P⁻¹ + σ/(1−σ)·aaᵀ/τ²)/δ``), which stays accurate for very thin strips."""
+
+# --------------------------------------------------------------------------- world (H3)
+RAY_PARAM_TOL: float = 1e-12
+"""Slack on the segment parameter of a ray hit: a ray hits segment ``p0 + t (p1 − p0)`` when
+``−RAY_PARAM_TOL ≤ t ≤ 1 + RAY_PARAM_TOL`` (so a beam through a shared vertex is never lost
+between the two edges that meet there)."""
+
+RAY_MIN_RANGE: float = 1e-12
+"""Hits closer than this to the beam origin (inches) are ignored: the origin lying on an edge
+is not a return."""
+
+RAY_ANGLE_PAD: float = 1e-9
+"""Angular padding (radians) when selecting the candidate beams of an edge by its angular
+interval seen from the origin; the exact intersection test then decides. Only makes the
+candidate set larger, never changes a range."""
+
+BEAM_UNIFORM_TOL: float = 1e-12
+"""Beam angles ``a_i`` count as uniformly spaced (fast angular-binning path of the ray caster)
+when ``|a_i − a_0 − i·δ| ≤ BEAM_UNIFORM_TOL · max(1, |a_0|)`` for every beam (radians)."""
+
+COLLINEAR_TOL: float = 1e-12
+"""A polygon vertex is dropped as collinear when the cross product of its two edges is at
+most ``COLLINEAR_TOL · |e₁|·|e₂|`` (and the edges point the same way)."""
+
+CONTACT_TOL: float = 1e-12
+"""Bisection stops when the bracket on the first-contact fraction of a swept disk is shorter
+than this (fraction of the motion, dimensionless)."""
+
+SHAPE_PAD_RTOL: float = 1e-13
+"""Isotropic padding of every fused shape matrix: ``P⁺ ← P⁺ + SHAPE_PAD_RTOL·tr(P⁺)·I``.
+
+Two reasons, both about storing ``P⁺`` in float64. (1) Soundness: the computed ``P⁺`` differs
+from the exact one by ``≲ 100·eps·‖P⁺‖`` (measured against 60-digit arithmetic), which along a
+thin axis is a large *relative* error; adding ``β·I`` with ``β ≥`` that error makes the stored
+ellipsoid contain the exact one. (2) Representability: ``λ_min/λ_max ≥ ~SHAPE_PAD_RTOL/n``
+stays above :data:`PD_RTOL`, so a cut by a very thin strip (normalized width 1e-8, whose exact
+axis ratio is ~1e-8) still gives a valid :class:`~setfusion.sets.Ellipsoid`; its thin semi-axis
+is then ``≈ √(SHAPE_PAD_RTOL·tr P⁺)`` instead of the exact one (a sound outer bound). The
+volume cost on ordinary cuts is a relative ``≈ SHAPE_PAD_RTOL·κ(P⁺)/2``.
+"""
+
+MINKOWSKI_ROOT_RTOL: float = 1e-14
+"""Relative tolerance (on p) of the root of the minimum-volume Minkowski-sum equation
+``Σᵢ 1/(p + λᵢ) = n/(p(p + 1))``."""
+
+MINKOWSKI_FIXED_POINT_TOL: float = 1e-12
+"""Stop the fixed-point iteration of the minimum-volume Minkowski sum of several ellipsoids
+when the weights βᵢ change by less than this (max abs change, the βᵢ sum to 1)."""
+
+MINKOWSKI_MAX_ITER: int = 500
+"""Iteration cap of that fixed-point iteration (every iterate is a sound outer bound)."""
+
+# --------------------------------------------------------------------------- SDP / exact (H2)
+SOLVER_GAP_TOL: float = 1e-9
+"""Absolute and relative duality-gap tolerance requested from Clarabel (``tol_gap_abs`` and
+``tol_gap_rel``) for the fusion SDP, the feasibility SOCP and the point-set MVEE."""
+
+EMPTY_RADIUS_TOL: float = 1e-9
+"""Joint emptiness of several strips in the prior: the region is declared empty when its
+Chebyshev radius, in the prior's normalized units (the prior is the unit ball), is below
+``−EMPTY_RADIUS_TOL`` (the SOCP solution is accurate to about the solver tolerance)."""
+
+UNCHANGED_VOLUME_RTOL: float = 1e-7
+"""A joint method (SDP, exact) reports ``UNCHANGED`` and returns the prior itself when its
+ellipsoid's volume is not below the prior's by at least this relative margin."""
+
+EXACT_SEGMENT_TOL: float = 1e-12
+"""Exact 2-D fusion: a piece of a strip line inside the region (normalized units) counts as
+a boundary segment when its parameter interval is longer than this; shorter but non-negative
+intervals mean the region degenerates to a point (``TANGENT``)."""
+
+EXACT_NEWTON_TOL: float = 1e-14
+"""Exact 2-D fusion: Newton polishing of the critical angles of the quadratic form on a circle
+arc stops when the step is below this (radians)."""
+
+EXACT_ARC_STEP: float = 0.2
+"""Exact 2-D fusion: initial sampling step (radians) on each boundary arc of the region (the
+cutting planes then add the worst points; only the start depends on it)."""
+
+# --------------------------------------------------------------------------- estimator (H4)
+MOTION_SET_PAD: float = 1e-9
+"""Padding (relative to ``max(1, |coordinates|)``, in inches) added around the vertices of a
+motion's displacement set before its enclosing ellipse is computed, so that a degenerate set
+(a point or a segment, when some error bounds are zero) still gives a proper ellipse; it can only
+make the maintained set larger."""
+
+MVEE_KHACHIYAN_TOL: float = 1e-4
+"""Stopping step of Khachiyan's algorithm for the enclosing ellipse of a displacement polygon.
+Only the tightness depends on it: the ellipse is rescaled afterwards so that every vertex is
+inside exactly."""

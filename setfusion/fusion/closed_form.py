@@ -1,9 +1,15 @@
-"""Closed-form minimum-volume ellipsoid of an ellipsoid ∩ strip (the parallel cut).
+"""Closed-form minimum-volume ellipsoid of an ellipsoid ∩ strip (the parallel cut), one or many.
 
 The exact minimum-volume ellipsoid containing ``E(c, P) ∩ {lo ≤ aᵀx ≤ hi}`` in dimension
 n ≥ 2 is the "parallel cut" of the ellipsoid method (Bland, Goldfarb & Todd 1981; Todd 1982).
 It is the paper's relation (6) with M = 1, solved by the Appendix, relations (8)-(12), once the
 Appendix is corrected and clipped (see ``setfusion.fusion.deller`` for the paper's own form).
+
+This module holds the public, validated entry points: :func:`parallel_cut` (one strip),
+:func:`sequential_cuts` (several strips, one after the other, each re-clipped against the
+current ellipsoid), and the batched :func:`parallel_cut_batch` / :func:`sequential_cuts_batch`
+over many ellipsoids at once. The arithmetic lives in :mod:`setfusion.fusion.batch` (a compiled
+2-D kernel and a vectorized n-D one), shared by all four so that they agree row by row.
 
 References
 ----------
@@ -16,21 +22,132 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from .._typing import FloatArray
+from .._typing import ArrayLike, FloatArray
+from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip, check_compatible
-from ..tolerances import CUT_TOL, THIN_STRIP_SWITCH
+from ..tolerances import CUT_TOL, PD_RTOL, SHAPE_PAD_RTOL, SYMMETRY_RTOL, THIN_STRIP_SWITCH
+from ..validation import as_float_array
+from . import batch as _k
+from .batch import STATUS_EMPTY, STATUS_REDUCED, STATUS_TANGENT, STATUS_UNCHANGED
 from .result import FusionResult, FusionStatus
 
+__all__ = [
+    "STATUS_EMPTY",
+    "STATUS_REDUCED",
+    "STATUS_TANGENT",
+    "STATUS_UNCHANGED",
+    "BatchCutResult",
+    "parallel_cut",
+    "parallel_cut_batch",
+    "sequential_cuts",
+    "sequential_cuts_batch",
+    "status_from_code",
+]
 
+_STATUS_BY_CODE: tuple[FusionStatus, ...] = (
+    FusionStatus.REDUCED,
+    FusionStatus.UNCHANGED,
+    FusionStatus.TANGENT,
+    FusionStatus.EMPTY,
+)
+
+# Below this many rows the batched functions run single-threaded (thread start-up would
+# dominate); a performance heuristic, not a numerical parameter.
+_PARALLEL_MIN_ROWS = 2048
+
+
+def status_from_code(code: int) -> FusionStatus:
+    """Map a batch status code (0 REDUCED, 1 UNCHANGED, 2 TANGENT, 3 EMPTY) to FusionStatus."""
+    c = int(code)
+    if not 0 <= c < len(_STATUS_BY_CODE):
+        raise ValidationError(f"code: expected one of 0, 1, 2, 3, found {code!r}")
+    return _STATUS_BY_CODE[c]
+
+
+@dataclass(frozen=True, eq=False)
+class BatchCutResult:
+    """Result of a batched cut over B ellipsoids.
+
+    Attributes
+    ----------
+    status : ndarray, shape (B,), int8
+        Per row: :data:`STATUS_REDUCED` (0), :data:`STATUS_UNCHANGED` (1),
+        :data:`STATUS_TANGENT` (2) or :data:`STATUS_EMPTY` (3).
+    centers : ndarray, shape (B, n)
+        Fused centres; for TANGENT and EMPTY rows the prior's (the status tells).
+    shapes : ndarray, shape (B, n, n)
+        Fused shape matrices (symmetric); for TANGENT and EMPTY rows the prior's.
+    """
+
+    status: np.ndarray
+    centers: FloatArray
+    shapes: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.status.shape[0])
+
+    def fusion_status(self, i: int) -> FusionStatus:
+        """Return the :class:`FusionStatus` of row ``i``."""
+        return status_from_code(int(self.status[i]))
+
+    def ellipsoid(self, i: int) -> Ellipsoid | None:
+        """Row ``i`` as an :class:`Ellipsoid` (``None`` for TANGENT and EMPTY rows)."""
+        if int(self.status[i]) >= STATUS_TANGENT:
+            return None
+        return Ellipsoid(self.centers[i], self.shapes[i])
+
+    def counts(self) -> dict[FusionStatus, int]:
+        """How many rows have each status."""
+        bins = np.bincount(self.status.astype(np.int64), minlength=len(_STATUS_BY_CODE))
+        return {s: int(bins[k]) for k, s in enumerate(_STATUS_BY_CODE)}
+
+
+# --------------------------------------------------------------------------------- helpers
+def _trusted_ellipsoid2(
+    x0: float, x1: float, q00: float, q01: float, q11: float, l00: float, l10: float, l11: float
+) -> Ellipsoid:
+    """Build a 2-D :class:`Ellipsoid` from a kernel result, without re-validating it.
+
+    The kernel's shape is symmetric and positive definite by construction (a positive
+    combination of ``vvᵀ``, ``uuᵀ`` and the padding ``β·I``, with eigenvalue ratio
+    ≥ ~SHAPE_PAD_RTOL/2 > PD_RTOL), and ``[[l00, 0], [l10, l11]]`` is its Cholesky factor, so
+    re-running :func:`~setfusion.validation.check_spd` (an eigen-decomposition, ~25 µs) would
+    only cost time. This is the lean internal path of :func:`parallel_cut`.
+    """
+    buf = np.array(((x0, x1), (q00, q01), (q01, q11), (l00, 0.0), (l10, l11)))
+    buf.setflags(write=False)
+    E = object.__new__(Ellipsoid)
+    object.__setattr__(E, "center", buf[0])
+    object.__setattr__(E, "shape", buf[1:3])
+    object.__setattr__(E, "_chol", buf[3:5])
+    return E
+
+
+def _float_tols(cut_tol: float, thin_switch: float, pad_rtol: float) -> tuple[float, float, float]:
+    ct, ts, pr = float(cut_tol), float(thin_switch), float(pad_rtol)
+    for name, v in (("cut_tol", ct), ("thin_switch", ts), ("pad_rtol", pr)):
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValidationError(f"{name}: expected a finite number >= 0, found {v}")
+    return ct, ts, pr
+
+
+def _empty_message(alpha_lo: float, alpha_hi: float) -> str:
+    return f"strip misses the ellipsoid (alpha- = {alpha_lo:.6g}, alpha+ = {alpha_hi:.6g})"
+
+
+# ------------------------------------------------------------------------------- one strip
 def parallel_cut(
     ellipsoid: Ellipsoid,
     strip: Strip,
     *,
     cut_tol: float = CUT_TOL,
     thin_switch: float = THIN_STRIP_SWITCH,
+    pad_rtol: float = SHAPE_PAD_RTOL,
 ) -> FusionResult:
     """Minimum-volume ellipsoid containing ``ellipsoid ∩ strip`` (closed form, exact).
 
@@ -43,8 +160,10 @@ def parallel_cut(
     cut_tol : float
         Slack on the normalized offsets, see :data:`~setfusion.tolerances.CUT_TOL`.
     thin_switch : float
-        Switch to the information form when ``1 − σ`` is below it,
-        see :data:`~setfusion.tolerances.THIN_STRIP_SWITCH`.
+        Use the thin-strip (rank-split) arrangement of ``P⁺`` when ``1 − σ`` is below it,
+        see :data:`~setfusion.tolerances.THIN_STRIP_SWITCH` and :mod:`setfusion.fusion.batch`.
+    pad_rtol : float
+        Padding of the fused shape, see :data:`~setfusion.tolerances.SHAPE_PAD_RTOL`.
 
     Returns
     -------
@@ -57,66 +176,385 @@ def parallel_cut(
     With τ = √(aᵀPa), u = Pa/τ, α∓ = (lo|hi − aᵀc)/τ clipped to [−1, 1]:
     m = (α₋+α₊)/2, p = α₋α₊, η = 1 + n·p (η ≤ 0: unchanged),
     h = (1+p)/2 + n·m², √D = √(h² − (n+1)·η·m²), σ = η/(h+√D),
-    δ = 1 − σ·m² + (√D − h + η)/(n − 1), c⁺ = c + σ·m·u, P⁺ = δ·(P − σ·u·uᵀ).
-    This equals the paper's Appendix (8)-(12) with the corrected K and with clipping.
-    For n = 1 the result is the interval intersection.
+    δ = 1 − σ·m² + (√D − h + η)/(n − 1), c⁺ = c + σ·m·u, P⁺ = δ·(P − σ·u·uᵀ),
+    then ``P⁺ += SHAPE_PAD_RTOL·tr(P⁺)·I``.
+    This equals the paper's Appendix (8)-(12) with the corrected K and with clipping
+    (section 4.2, relation (6) with M = 1). For n = 1 the result is the interval intersection.
+    The 2-D case runs a compiled scalar kernel (:func:`setfusion.fusion.batch.cut2`, the
+    same code as :func:`parallel_cut_batch`); other dimensions use the vectorized n-D kernel.
     """
-    check_compatible(ellipsoid, strip)
     t0 = time.perf_counter()
-    n = ellipsoid.n
-    c, P, a = ellipsoid.center, ellipsoid.shape, strip.normal
-    Pa = P @ a
-    tau = math.sqrt(float(a @ Pa))  # τ = √(aᵀPa)
-    ac = float(a @ c)
-    alpha_lo = (strip.lo - ac) / tau  # α₋ = (lo − aᵀc)/τ
-    alpha_hi = (strip.hi - ac) / tau  # α₊ = (hi − aᵀc)/τ
-
-    def done(status: FusionStatus, E: Ellipsoid | None, point: FloatArray | None = None,
-             message: str = "") -> FusionResult:
-        return FusionResult(status=status, ellipsoid=E, method="closed_form",
-                            solve_time=time.perf_counter() - t0, point=point,
-                            constraint_status=(status,), message=message)
-
-    # empty: the strip misses the ellipsoid
-    if alpha_lo > 1.0 + cut_tol or alpha_hi < -1.0 - cut_tol:
-        return done(FusionStatus.EMPTY, None,
-                    message=f"strip misses the ellipsoid (alpha- = {alpha_lo:.6g}, "
-                            f"alpha+ = {alpha_hi:.6g})")
-    u = Pa / tau  # u = Pa/τ
-    # tangent: the strip touches the ellipsoid in one point
-    if alpha_lo >= 1.0 - cut_tol:
-        return done(FusionStatus.TANGENT, None, point=c + u, message="tangent at alpha = +1")
-    if alpha_hi <= -1.0 + cut_tol:
-        return done(FusionStatus.TANGENT, None, point=c - u, message="tangent at alpha = -1")
-    # clip the edges that miss the ellipsoid (essential, see the notes)
-    alpha_lo = max(alpha_lo, -1.0)
-    alpha_hi = min(alpha_hi, 1.0)
-    if n == 1:
-        if alpha_lo <= -1.0 and alpha_hi >= 1.0:
-            return done(FusionStatus.UNCHANGED, ellipsoid)
-        lo, hi = ac + tau * alpha_lo, ac + tau * alpha_hi  # in units of aᵀx
-        a0 = float(a[0])
-        x_lo, x_hi = sorted((lo / a0, hi / a0))
-        half = 0.5 * (x_hi - x_lo)
-        return done(FusionStatus.REDUCED,
-                    Ellipsoid([0.5 * (x_lo + x_hi)], [[half * half]]))
-    m = 0.5 * (alpha_lo + alpha_hi)  # m = (α₋ + α₊)/2
-    p = alpha_lo * alpha_hi  # p = α₋α₊
-    eta = 1.0 + n * p  # η = 1 + n·p
-    if eta <= 0.0:
-        return done(FusionStatus.UNCHANGED, ellipsoid,
-                    message="strip does not reduce the minimum-volume ellipsoid")
-    w = 0.5 * (alpha_hi - alpha_lo)  # normalized half-width
-    h = 0.5 * (1.0 + p) + n * m * m  # h = (1 + p)/2 + n·m²
-    sqrt_d = math.sqrt(max(h * h - (n + 1) * eta * m * m, 0.0))  # √D = √(h² − (n+1)ηm²)
-    sigma = eta / (h + sqrt_d)  # σ = η/(h + √D)
-    delta = 1.0 - sigma * m * m + (sqrt_d - h + eta) / (n - 1)  # δ
-    c_new = c + sigma * m * u  # c⁺ = c + σ·m·u
-    one_minus_sigma = (n - 1) * eta * w * w / ((h + sqrt_d) * (sqrt_d - h + eta))
-    if one_minus_sigma < thin_switch:
-        # information form: P⁺⁻¹ = (P⁻¹ + σ/(1 − σ)·aaᵀ/τ²)/δ
-        info = ellipsoid.information + (sigma / one_minus_sigma) * np.outer(a, a) / (tau * tau)
-        P_new = delta * np.linalg.inv(info)
+    if ellipsoid.center.shape[0] != strip.normal.shape[0]:
+        check_compatible(ellipsoid, strip)
+    if ellipsoid.center.shape[0] == 2:
+        (c0, c1) = ellipsoid.center.tolist()
+        (p00, p01), (_, p11) = ellipsoid.shape.tolist()
+        (a0, a1) = strip.normal.tolist()
+        r = _k.cut2(c0, c1, p00, p01, p11, a0, a1, strip.lo, strip.hi,
+                    float(cut_tol), float(thin_switch), float(pad_rtol))
+        code = r[0]
+        if code == STATUS_REDUCED:
+            E = _trusted_ellipsoid2(r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
+            return FusionResult(FusionStatus.REDUCED, E, "closed_form",
+                                time.perf_counter() - t0, None, (FusionStatus.REDUCED,), "")
+        if code == STATUS_UNCHANGED:
+            return FusionResult(FusionStatus.UNCHANGED, ellipsoid, "closed_form",
+                                time.perf_counter() - t0, None, (FusionStatus.UNCHANGED,),
+                                "strip does not reduce the minimum-volume ellipsoid")
+        if code == STATUS_TANGENT:
+            return FusionResult(FusionStatus.TANGENT, None, "closed_form",
+                                time.perf_counter() - t0, np.array((r[1], r[2])),
+                                (FusionStatus.TANGENT,),
+                                f"tangent at alpha = {'+1' if r[9] > 0 else '-1'}")
+        return FusionResult(FusionStatus.EMPTY, None, "closed_form", time.perf_counter() - t0,
+                            None, (FusionStatus.EMPTY,), _empty_message(r[9], r[10]))
+    ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
+    st, cs, ps, pts, al, ah = _k.cut_nd(ellipsoid.center[None], ellipsoid.shape[None],
+                                        strip.normal[None], np.array([strip.lo]),
+                                        np.array([strip.hi]), ct, ts, pr)
+    status = _STATUS_BY_CODE[int(st[0])]
+    E: Ellipsoid | None = None
+    point = None
+    message = ""
+    if status is FusionStatus.REDUCED:
+        E = Ellipsoid(cs[0], ps[0])
+    elif status is FusionStatus.UNCHANGED:
+        E = ellipsoid
+        message = "strip does not reduce the minimum-volume ellipsoid"
+    elif status is FusionStatus.TANGENT:
+        point = pts[0]
+        message = f"tangent at alpha = {'+1' if al[0] > 0 else '-1'}"
     else:
-        P_new = delta * (P - sigma * np.outer(u, u))  # P⁺ = δ·(P − σuuᵀ)
-    return done(FusionStatus.REDUCED, Ellipsoid(c_new, 0.5 * (P_new + P_new.T)))
+        message = _empty_message(float(al[0]), float(ah[0]))
+    return FusionResult(status=status, ellipsoid=E, method="closed_form",
+                        solve_time=time.perf_counter() - t0, point=point,
+                        constraint_status=(status,), message=message)
+
+
+# --------------------------------------------------------------------------- several strips
+def sequential_cuts(
+    ellipsoid: Ellipsoid,
+    strips: Sequence[Strip],
+    *,
+    cut_tol: float = CUT_TOL,
+    thin_switch: float = THIN_STRIP_SWITCH,
+    pad_rtol: float = SHAPE_PAD_RTOL,
+) -> FusionResult:
+    """Parallel cuts applied strip after strip, each re-clipped against the current ellipsoid.
+
+    Parameters
+    ----------
+    ellipsoid : Ellipsoid
+        Prior set, dimension n ≥ 1.
+    strips : sequence of Strip
+        Constraints, applied in order.
+    cut_tol, thin_switch, pad_rtol : float
+        As in :func:`parallel_cut`.
+
+    Returns
+    -------
+    FusionResult
+        Method ``"sequential"``. ``constraint_status[i]`` is what strip ``i`` did to the set
+        current at its turn: REDUCED / UNCHANGED / TANGENT / EMPTY. Once a strip empties the
+        set, every later strip is EMPTY too (the current set is empty). When a strip leaves a
+        single tangent point, every later strip is checked against that point (UNCHANGED if
+        it contains it, within ``cut_tol`` in units of the last ellipsoid's half-width along
+        its normal, else EMPTY); the result is then TANGENT with the point, or EMPTY.
+        ``message`` names the strip (0-based) that emptied the set or left the point.
+
+    Notes
+    -----
+    Each step is :func:`parallel_cut` (section 4.2, relation (6) with M = 1, the Appendix
+    corrected), so the result contains ``E ∩ strips`` but depends on the order and is in
+    general larger than the joint minimum-volume ellipsoid (notes ``fusion-math.md`` §3).
+    Sequential cuts can miss an emptiness that no single strip shows against the current
+    ellipsoid; an EMPTY status, however, always means the intersection is empty.
+    """
+    t0 = time.perf_counter()
+    strips = tuple(strips)
+    n = ellipsoid.n
+    for i, s in enumerate(strips):
+        if not isinstance(s, Strip):
+            raise ValidationError(f"strips[{i}]: expected a Strip, found {type(s).__name__}")
+        check_compatible(ellipsoid, s, f"strips[{i}]")
+    ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
+    statuses: list[FusionStatus] = []
+    state = STATUS_UNCHANGED  # worst outcome so far
+    message = ""
+    point: FloatArray | None = None
+    tangent_strip = -1
+    c = ellipsoid.center.copy()
+    P = ellipsoid.shape.copy()
+    chol2: tuple[float, float, float] | None = None
+    n_reduced = 0
+    for i, s in enumerate(strips):
+        if state == STATUS_EMPTY:
+            statuses.append(FusionStatus.EMPTY)
+            continue
+        if state == STATUS_TANGENT and point is not None:
+            tau = math.sqrt(float(s.normal @ P @ s.normal))
+            v = float(s.normal @ point)
+            if (s.lo - v) / tau > ct or (v - s.hi) / tau > ct:
+                statuses.append(FusionStatus.EMPTY)
+                state = STATUS_EMPTY
+                message = f"strip {i} excludes the single point left by strip {tangent_strip}"
+            else:
+                statuses.append(FusionStatus.UNCHANGED)
+            continue
+        if n == 2:
+            r = _k.cut2(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
+                        float(P[1, 1]), float(s.normal[0]), float(s.normal[1]), s.lo, s.hi,
+                        ct, ts, pr)
+            code, al, ah = r[0], r[9], r[10]
+            if code == STATUS_REDUCED:
+                c = np.array((r[1], r[2]))
+                P = np.array(((r[3], r[4]), (r[4], r[5])))
+                chol2 = (r[6], r[7], r[8])
+            elif code == STATUS_TANGENT:
+                point = np.array((r[1], r[2]))
+        else:
+            st, cs, ps, pts, als, ahs = _k.cut_nd(c[None], P[None], s.normal[None],
+                                                  np.array([s.lo]), np.array([s.hi]), ct, ts, pr)
+            code, al, ah = int(st[0]), float(als[0]), float(ahs[0])
+            if code == STATUS_REDUCED:
+                c, P = cs[0], ps[0]
+            elif code == STATUS_TANGENT:
+                point = pts[0]
+        statuses.append(_STATUS_BY_CODE[code])
+        if code == STATUS_REDUCED:
+            n_reduced += 1
+            state = STATUS_REDUCED
+        elif code == STATUS_TANGENT:
+            state = STATUS_TANGENT
+            tangent_strip = i
+            message = f"strip {i} leaves a single (tangent) point"
+        elif code == STATUS_EMPTY:
+            state = STATUS_EMPTY
+            message = f"strip {i} makes the set empty: {_empty_message(al, ah)}"
+    E: Ellipsoid | None = None
+    if state == STATUS_REDUCED:
+        message = f"{n_reduced} of {len(strips)} strips reduced the set"
+        if n == 2 and chol2 is not None:
+            E = _trusted_ellipsoid2(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
+                                    float(P[1, 1]), *chol2)
+        else:
+            E = Ellipsoid(c, P)
+    elif state == STATUS_UNCHANGED:
+        E = ellipsoid
+        message = "no strip reduces the minimum-volume ellipsoid"
+    status = _STATUS_BY_CODE[state]
+    return FusionResult(
+        status=status,
+        ellipsoid=E,
+        method="sequential",
+        solve_time=time.perf_counter() - t0,
+        point=point if status is FusionStatus.TANGENT else None,
+        constraint_status=tuple(statuses),
+        message=message,
+    )
+
+
+# ----------------------------------------------------------------------------------- batches
+def _batch_array(value: ArrayLike, shape: tuple[int | None, ...], name: str) -> FloatArray:
+    arr = as_float_array(value, name)
+    ok = arr.ndim == len(shape) and all(s is None or s == d for s, d in zip(shape, arr.shape,
+                                                                            strict=False))
+    if not ok:
+        expected = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
+        raise ShapeError(f"{name}: expected shape {expected}, found {arr.shape}")
+    return np.ascontiguousarray(arr)
+
+
+def _raise_prior_error(row: int, code: int, centers: FloatArray, shapes: FloatArray) -> None:
+    if code == _k.CODE_NONFINITE:
+        raise ValidationError(
+            f"centers[{row}]: expected finite values, found {centers[row].tolist()}")
+    if code == _k.CODE_NONFINITE_SHAPE:
+        raise ValidationError(
+            f"shapes[{row}]: expected finite values, found {shapes[row].tolist()}")
+    if code == _k.CODE_ASYMMETRIC:
+        raise ValidationError(
+            f"shapes[{row}]: expected a symmetric matrix (relative asymmetry <= "
+            f"{SYMMETRY_RTOL:g}), found {shapes[row].tolist()}")
+    eig = np.linalg.eigvalsh(0.5 * (shapes[row] + shapes[row].T))
+    raise ValidationError(
+        f"shapes[{row}]: expected a positive-definite matrix (eigenvalue ratio > {PD_RTOL:g}), "
+        f"found eigenvalues {np.array2string(eig, precision=4)}")
+
+
+def _raise_strip_error(idx: str, code: int, normal: FloatArray, lo: float, hi: float) -> None:
+    if code == _k.CODE_NONFINITE:
+        raise ValidationError(f"normals{idx}: expected finite values, found {normal.tolist()}")
+    if code == _k.CODE_ZERO_NORMAL:
+        raise ValidationError(f"normals{idx}: expected a nonzero vector, found {normal.tolist()}")
+    if code == _k.CODE_LO_NAN_OR_PINF:
+        raise ValidationError(f"lo{idx}: expected a number < +inf (not NaN), found {lo}")
+    if code == _k.CODE_HI_NAN_OR_MINF:
+        raise ValidationError(f"hi{idx}: expected a number > -inf (not NaN), found {hi}")
+    if code == _k.CODE_BOTH_INF:
+        raise ValidationError(
+            f"lo{idx}, hi{idx}: expected at least one finite bound, found lo={lo}, hi={hi}")
+    raise ValidationError(
+        f"lo{idx}, hi{idx}: expected lo < hi (a strip of positive width), found lo={lo}, hi={hi}")
+
+
+def _check_priors(centers: FloatArray, shapes: FloatArray) -> None:
+    if centers.shape[1] == 2:
+        row, code = _k.check_priors2(centers, shapes, SYMMETRY_RTOL, PD_RTOL)
+    else:
+        row, code = _k.check_priors_nd(centers, shapes, SYMMETRY_RTOL, PD_RTOL)
+    if row >= 0:
+        _raise_prior_error(int(row), int(code), centers, shapes)
+
+
+def parallel_cut_batch(
+    centers: ArrayLike,
+    shapes: ArrayLike,
+    normals: ArrayLike,
+    lo: ArrayLike,
+    hi: ArrayLike,
+    *,
+    cut_tol: float = CUT_TOL,
+    thin_switch: float = THIN_STRIP_SWITCH,
+    pad_rtol: float = SHAPE_PAD_RTOL,
+    parallel: bool = True,
+) -> BatchCutResult:
+    """:func:`parallel_cut` of B ellipsoids, each with its own strip, in one call.
+
+    Parameters
+    ----------
+    centers : array_like, shape (B, n)
+        Prior centres.
+    shapes : array_like, shape (B, n, n)
+        Prior shape matrices (symmetric positive definite).
+    normals : array_like, shape (B, n)
+        Strip normals (nonzero).
+    lo, hi : array_like, shape (B,)
+        Strip bounds, ``lo < hi``; ``±inf`` for half-spaces.
+    cut_tol, thin_switch, pad_rtol : float
+        As in :func:`parallel_cut`.
+    parallel : bool
+        Use numba threads (2-D, B ≥ 2048); the thread count is numba's
+        (``numba.set_num_threads``).
+
+    Returns
+    -------
+    BatchCutResult
+        Status codes, centres and shapes; row ``i`` equals ``parallel_cut`` of row ``i``.
+
+    Raises
+    ------
+    ShapeError
+        Arrays of inconsistent shapes.
+    ValidationError
+        A non-finite, non-symmetric or non-positive-definite prior, a zero or non-finite
+        normal, or bad bounds; the message names the array and the row.
+
+    Notes
+    -----
+    Section 4.2, relation (6) with M = 1 (the Appendix corrected and clipped). n = 2 runs a
+    numba kernel (:func:`setfusion.fusion.batch.batch2_parallel`); other n a numpy-vectorized
+    one. Validation (every row) is a compiled pass over the inputs.
+    """
+    C = _batch_array(centers, (None, None), "centers")
+    B, n = C.shape
+    if n == 0:
+        raise ShapeError("centers: expected shape (B, n) with n >= 1, found (B, 0)")
+    P = _batch_array(shapes, (B, n, n), "shapes")
+    A = _batch_array(normals, (B, n), "normals")
+    L = _batch_array(lo, (B,), "lo")
+    H = _batch_array(hi, (B,), "hi")
+    ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
+    _check_priors(C, P)
+    row, _, code = _k.check_strips(A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)))
+    if row >= 0:
+        _raise_strip_error(f"[{row}]", int(code), A[row], float(L[row]), float(H[row]))
+    if n == 2:
+        status = np.empty(B, dtype=np.int8)
+        out_c = np.empty((B, 2))
+        out_p = np.empty((B, 2, 2))
+        kernel = _k.batch2_parallel if parallel and B >= _PARALLEL_MIN_ROWS else _k.batch2_serial
+        kernel(C, P, A, L, H, ct, ts, pr, status, out_c, out_p)
+    else:
+        status, out_c, out_p, _, _, _ = _k.cut_nd(C, P, A, L, H, ct, ts, pr)
+    return BatchCutResult(status=status, centers=out_c, shapes=out_p)
+
+
+def sequential_cuts_batch(
+    centers: ArrayLike,
+    shapes: ArrayLike,
+    normals: ArrayLike,
+    lo: ArrayLike,
+    hi: ArrayLike,
+    active: ArrayLike | None = None,
+    *,
+    cut_tol: float = CUT_TOL,
+    thin_switch: float = THIN_STRIP_SWITCH,
+    pad_rtol: float = SHAPE_PAD_RTOL,
+    parallel: bool = True,
+) -> BatchCutResult:
+    """:func:`sequential_cuts` of B planar ellipsoids, each with up to M strips, in one call.
+
+    Parameters
+    ----------
+    centers : array_like, shape (B, 2)
+        Prior centres.
+    shapes : array_like, shape (B, 2, 2)
+        Prior shape matrices.
+    normals : array_like, shape (B, M, 2)
+        Strip normals.
+    lo, hi : array_like, shape (B, M)
+        Strip bounds.
+    active : array_like of bool, shape (B, M), optional
+        Which strips each row applies (in order of ``j``); default all. Inactive entries are
+        neither validated nor read (they may hold NaN).
+    cut_tol, thin_switch, pad_rtol : float
+        As in :func:`parallel_cut`.
+    parallel : bool
+        Use numba threads (B ≥ 2048).
+
+    Returns
+    -------
+    BatchCutResult
+        Per row the worst outcome: EMPTY if a strip emptied it (or excluded the tangent point),
+        else TANGENT if a strip left a single point, else REDUCED if any strip reduced it,
+        else UNCHANGED. EMPTY and TANGENT rows carry the prior's centre and shape.
+
+    Raises
+    ------
+    ShapeError, ValidationError
+        As :func:`parallel_cut_batch`; strip errors name ``normals[i, j]`` etc.
+
+    Notes
+    -----
+    Row ``i`` equals ``sequential_cuts`` of its active strips (section 4.2; notes §3). Used by
+    the SUF planner and the estimator's prediction path.
+    """
+    C = _batch_array(centers, (None, 2), "centers")
+    B = C.shape[0]
+    A = _batch_array(normals, (B, None, 2), "normals")
+    M = A.shape[1]
+    P = _batch_array(shapes, (B, 2, 2), "shapes")
+    L = _batch_array(lo, (B, M), "lo")
+    H = _batch_array(hi, (B, M), "hi")
+    if active is None:
+        act = _k.all_active((B, M))
+    else:
+        act_in = np.asarray(active)
+        if act_in.shape != (B, M):
+            raise ShapeError(f"active: expected shape ({B}, {M}), found {act_in.shape}")
+        if act_in.dtype != np.bool_:
+            raise ValidationError(f"active: expected a boolean array, found dtype {act_in.dtype}")
+        act = np.ascontiguousarray(act_in)
+    ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
+    _check_priors(C, P)
+    row, col, code = _k.check_strips(A, L, H, act)
+    if row >= 0:
+        _raise_strip_error(f"[{row}, {col}]", int(code), A[row, col], float(L[row, col]),
+                           float(H[row, col]))
+    status = np.empty(B, dtype=np.int8)
+    out_c = np.empty((B, 2))
+    out_p = np.empty((B, 2, 2))
+    kernel = _k.seq2_parallel if parallel and B >= _PARALLEL_MIN_ROWS else _k.seq2_serial
+    kernel(C, P, A, L, H, act, ct, ts, pr, status, out_c, out_p)
+    return BatchCutResult(status=status, centers=out_c, shapes=out_p)

@@ -1,0 +1,176 @@
+"""Figures of experiment runs (takes results as input; no algorithm imports this module).
+
+* :func:`plot_run_map` — the map, the path and its waypoints, the true trajectory, the
+  estimated location sets at the waypoints and the collision point;
+* :func:`plot_drift` — drift at every visited waypoint, leg by leg;
+* :func:`plot_drift_components` — the x and y components of the drift;
+* :func:`plot_sweep` — per-leg drift statistics of a sweep.
+
+Notes
+-----
+Paper: section 5 (Figure 3: the workspace and the two paths; Table 1: the drift).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from .tracker import TrackerResult
+
+
+def _polygon_xy(poly: Any) -> tuple[np.ndarray, np.ndarray]:
+    x, y = poly.exterior.xy
+    return np.asarray(x), np.asarray(y)
+
+
+def draw_world(ax: Axes, world: Any) -> None:
+    """Boundary, obstacles and named areas of a map (shapely polygons)."""
+    bx, by = _polygon_xy(world.boundary)
+    ax.plot(bx, by, color="black", lw=1.2)
+    for name, area in sorted(getattr(world, "areas", {}).items()):
+        ax_, ay_ = _polygon_xy(area)
+        ax.fill(ax_, ay_, alpha=0.06, color="tab:blue" if name == "B" else "tab:orange")
+        c = area.representative_point()
+        ax.text(c.x, c.y, f"area {name}", fontsize=8, alpha=0.6, ha="center")
+    for obstacle in world.obstacles:
+        ox, oy = _polygon_xy(obstacle)
+        ax.fill(ox, oy, color="0.35")
+    for key, pose in sorted(getattr(world, "configurations", {}).items()):
+        ax.plot(pose[0], pose[1], "k^", ms=6)
+        ax.annotate(key, (pose[0], pose[1]), textcoords="offset points", xytext=(4, 4))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (in)")
+    ax.set_ylabel("y (in)")
+
+
+def plot_run_map(
+    world: Any, result: TrackerResult, *, ax: Axes | None = None, title: str = "",
+    max_sets: int = 60,
+) -> Figure:
+    """The map with the path, the true trajectory and the estimated sets."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(9, 6.5))
+    else:
+        fig = ax.figure
+    draw_world(ax, world)
+    w = result.waypoints
+    ax.plot(w[:, 0], w[:, 1], "o--", color="tab:green", lw=1, ms=4, label="path / waypoints")
+    for i, p in enumerate(w):
+        ax.annotate(str(i + 1), (p[0], p[1]), fontsize=7, color="tab:green",
+                    textcoords="offset points", xytext=(-8, -10))
+    traj = result.trajectory
+    if traj.size:
+        ax.plot(traj[:, 0], traj[:, 1], color="tab:red", lw=0.8, alpha=0.8,
+                label="true trajectory")
+    for r in result.records[-max_sets:]:
+        loc = r.estimated.location
+        if loc is None:
+            continue
+        b = loc.boundary_points(48)
+        ax.fill(b[:, 0], b[:, 1], color="tab:purple", alpha=0.15, lw=0)
+        ax.plot(np.r_[b[:, 0], b[0, 0]], np.r_[b[:, 1], b[0, 1]], color="tab:purple", lw=0.5)
+    if result.collision is not None:
+        p = result.collision.position
+        ax.plot(p[0], p[1], "rX", ms=12, label=f"collision (leg {result.collision.leg})")
+    ax.set_title(title or f"{result.localizer}: {result.status}")
+    ax.legend(loc="upper right", fontsize=7)
+    return fig
+
+
+def _leg_axis(result: TrackerResult) -> tuple[np.ndarray, list[int]]:
+    visits = np.arange(len(result.records))
+    starts = [i for i, r in enumerate(result.records) if i == 0 or r.leg != result.records[i - 1].leg]
+    return visits, starts
+
+
+def plot_drift(result: TrackerResult, *, ax: Axes | None = None, title: str = "") -> Figure:
+    """Drift (in) at every visited waypoint, legs separated by vertical lines."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(9, 3.5))
+    else:
+        fig = ax.figure
+    visits, starts = _leg_axis(result)
+    ax.plot(visits, result.drifts(), "o-", ms=3, lw=1, color="tab:red")
+    for s in starts:
+        ax.axvline(s - 0.5, color="0.8", lw=0.8)
+    ax.set_xlabel("waypoint visit (legs separated by lines)")
+    ax.set_ylabel("drift (in)")
+    ax.set_title(title or "drift per leg")
+    return fig
+
+
+def plot_drift_components(
+    result: TrackerResult, *, ax: Axes | None = None, title: str = ""
+) -> Figure:
+    """|x| and |y| components of the drift at every visited waypoint."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(9, 3.5))
+    else:
+        fig = ax.figure
+    visits, starts = _leg_axis(result)
+    dx = np.array([abs(r.drift_x) for r in result.records])
+    dy = np.array([abs(r.drift_y) for r in result.records])
+    ax.plot(visits, dx, "o-", ms=3, lw=1, label="|x| component")
+    ax.plot(visits, dy, "s-", ms=3, lw=1, label="|y| component")
+    for s in starts:
+        ax.axvline(s - 0.5, color="0.8", lw=0.8)
+    ax.set_xlabel("waypoint visit (legs separated by lines)")
+    ax.set_ylabel("drift component (in)")
+    ax.set_title(title or "x and y components of the drift")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_sweep(
+    per_leg: Mapping[str, Sequence[Sequence[float]]], *, ax: Axes | None = None,
+    title: str = "",
+) -> Figure:
+    """Mean (and range) of the per-leg maximum drift over seeds, one line per test."""
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(8, 4))
+    else:
+        fig = ax.figure
+    for name, legs in per_leg.items():
+        means = [float(np.mean(v)) if len(v) else np.nan for v in legs]
+        lo = [float(np.min(v)) if len(v) else np.nan for v in legs]
+        hi = [float(np.max(v)) if len(v) else np.nan for v in legs]
+        x = np.arange(1, len(legs) + 1)
+        ax.plot(x, means, "o-", ms=3, label=name)
+        ax.fill_between(x, lo, hi, alpha=0.15)
+    ax.set_xlabel("leg")
+    ax.set_ylabel("max drift in the leg (in)")
+    ax.set_title(title or "drift per leg over seeds")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def save_run_figures(
+    out_dir: Path, world: Any, result: TrackerResult, *, title: str = "", fmt: str = "png"
+) -> dict[str, Path]:
+    """Write the three figures of a run; returns their paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "map": out_dir / f"map.{fmt}",
+        "drift": out_dir / f"drift.{fmt}",
+        "drift_components": out_dir / f"drift_components.{fmt}",
+    }
+    makers = {
+        "map": lambda: plot_run_map(world, result, title=title),
+        "drift": lambda: plot_drift(result, title=f"{title}: drift" if title else ""),
+        "drift_components": lambda: plot_drift_components(
+            result, title=f"{title}: drift components" if title else ""
+        ),
+    }
+    for key, make in makers.items():
+        fig = make()
+        fig.tight_layout()
+        fig.savefig(paths[key], dpi=110)
+        plt.close(fig)
+    return paths

@@ -1,0 +1,296 @@
+"""The simulated robot: a Nomad-200 disk with imperfect odometry and a laser range sensor.
+
+The robot keeps its *true* configuration X and its *odometer reading* X̌ (what the wheel
+encoders integrate, errors all zero). A :class:`~setfusion.world.odometry.MotionCommand`
+(turn in place, then drive straight) is executed with one realization of the true odometry
+errors: a systematic part (wheel-scale, heading-drift and turn-scale biases) plus bounded
+uniform noise, drawn from a seeded generator. Every drive is checked against the map with the
+swept disk of the robot; the robot stops at the first contact and the collision is recorded.
+
+Notes
+-----
+Paper: section 5 (a Nomad-200, synchro drive, a laser range sensor as the only localization
+device) and section 3 (the odometer reading X̌ used between estimations).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from setfusion._typing import FloatArray, Pose
+from setfusion.validation import check_positive, check_shape
+from setfusion.world.collision import swept_disk_collision
+from setfusion.world.odometry import (
+    MotionCommand,
+    MotionErrors,
+    OdometryErrorBounds,
+    apply_motion,
+    odometer_pose,
+)
+
+from .config import TrueErrorModel
+
+ARC_SAGITTA_TOL: float = 0.02
+"""Largest gap (in) between the true driven arc and the chords used to check it for collision.
+
+A drive of arc length s with curvature κ (the heading drift rate) is checked as n chords
+with sagitta (s/n)²·|κ|/8 ≤ this tolerance.
+"""
+
+ERROR_FIELDS: tuple[str, ...] = (
+    "distance_scale",
+    "distance_noise",
+    "drift_per_inch",
+    "turn_scale",
+    "turn_noise",
+    "heading_noise",
+)
+"""The fields of :class:`~setfusion.world.odometry.MotionErrors`, in order."""
+
+
+@dataclass(frozen=True)
+class OdometryErrorModel:
+    """The true odometry errors: systematic biases plus bounded uniform noise.
+
+    Attributes
+    ----------
+    bias : ndarray, shape (6,)
+        Systematic part of each error, in the order of :data:`ERROR_FIELDS` (only
+        distance_scale, drift_per_inch and turn_scale are nonzero in configs).
+    noise : ndarray, shape (6,)
+        Half-widths b ≥ 0 of the uniform noise U(−b, b) of each error.
+
+    Notes
+    -----
+    One draw per motion: eᵢ = biasᵢ + uᵢ, uᵢ ~ U(−noiseᵢ, noiseᵢ). The worst case
+    |biasᵢ| + noiseᵢ is what must stay within the declared bound for the C-estimator's
+    guarantee (see :meth:`worst_case` and :meth:`within`).
+    """
+
+    bias: FloatArray
+    noise: FloatArray
+
+    def __post_init__(self) -> None:
+        b = check_shape(self.bias, (len(ERROR_FIELDS),), "bias").copy()
+        n = check_shape(self.noise, (len(ERROR_FIELDS),), "noise").copy()
+        if (n < 0).any():
+            raise ValueError(f"noise: expected half-widths >= 0, found {n.tolist()}")
+        b.setflags(write=False)
+        n.setflags(write=False)
+        object.__setattr__(self, "bias", b)
+        object.__setattr__(self, "noise", n)
+
+    @classmethod
+    def zero(cls) -> OdometryErrorModel:
+        """Perfect odometry."""
+        return cls(np.zeros(len(ERROR_FIELDS)), np.zeros(len(ERROR_FIELDS)))
+
+    @classmethod
+    def from_config(cls, model: TrueErrorModel) -> OdometryErrorModel:
+        """From the config's ``odometry.true`` section."""
+        bias = [getattr(model.systematic, f, 0.0) for f in ERROR_FIELDS]
+        noise = [getattr(model.random, f) for f in ERROR_FIELDS]
+        return cls(np.asarray(bias, dtype=float), np.asarray(noise, dtype=float))
+
+    def worst_case(self) -> FloatArray:
+        """``|bias| + noise`` per error field, shape (6,)."""
+        return np.abs(self.bias) + self.noise
+
+    def within(self, bounds: OdometryErrorBounds) -> bool:
+        """Whether every possible draw lies within the declared ``bounds``."""
+        declared = np.array([getattr(bounds, f) for f in ERROR_FIELDS], dtype=float)
+        return bool(np.all(self.worst_case() <= declared * (1.0 + 1e-12) + 1e-15))
+
+    def draw(self, rng: np.random.Generator) -> MotionErrors:
+        """One realization of the errors of a motion."""
+        u = rng.uniform(-1.0, 1.0, size=len(ERROR_FIELDS))
+        e = self.bias + self.noise * u  # eᵢ = biasᵢ + U(−bᵢ, bᵢ)
+        return MotionErrors(**{f: float(v) for f, v in zip(ERROR_FIELDS, e, strict=True)})
+
+
+@dataclass(frozen=True)
+class CollisionEvent:
+    """A contact between the robot disk and an obstacle (or the boundary).
+
+    Attributes
+    ----------
+    position : ndarray, shape (2,)
+        Centre of the robot at the first contact.
+    contact_point : ndarray or None, shape (2,)
+        The contact point reported by the collision checker.
+    fraction : float
+        Fraction of the commanded drive completed at contact, in [0, 1].
+    """
+
+    position: FloatArray
+    contact_point: FloatArray | None
+    fraction: float
+
+
+@dataclass(frozen=True)
+class MotionOutcome:
+    """What happened when one command was executed.
+
+    Attributes
+    ----------
+    command : MotionCommand
+        The command.
+    errors : MotionErrors
+        The realized true errors.
+    start, end : ndarray, shape (3,)
+        True configuration before and after (at the contact if it collided).
+    odometer : ndarray, shape (3,)
+        The odometer reading X̌ after the motion.
+    collision : CollisionEvent or None
+        The first contact, if any.
+    """
+
+    command: MotionCommand
+    errors: MotionErrors
+    start: Pose
+    end: Pose
+    odometer: Pose
+    collision: CollisionEvent | None = None
+
+    @property
+    def collided(self) -> bool:
+        """Whether the robot hit something."""
+        return self.collision is not None
+
+
+def _errors_with(errors: MotionErrors, **changes: float) -> MotionErrors:
+    values = {f: float(getattr(errors, f)) for f in ERROR_FIELDS}
+    values.update(changes)
+    return MotionErrors(**values)
+
+
+@dataclass
+class SimulatedRobot:
+    """A Nomad-200 in a simulated world (true pose, odometer, collisions, laser scans).
+
+    Parameters
+    ----------
+    world : setfusion.world.maps.WorldMap
+        The map.
+    sensor : setfusion.world.laser.LaserSensor
+        The laser range sensor.
+    pose : array_like, shape (3,)
+        Initial true configuration (x, y, θ); the odometer starts there too.
+    errors : OdometryErrorModel
+        The true odometry error model.
+    radius : float
+        Disk radius (in), 9 in for the Nomad-200.
+    seed : int
+        Seed of the robot's generators (motion errors and sensor noise are drawn from two
+        independent streams spawned from it, so enabling scans never changes the motion noise).
+
+    Notes
+    -----
+    Synchro drive: the disk turns in place, so a turn sweeps no new area and only the drive
+    is checked for collision. The drive is an arc (constant heading drift rate); it is checked
+    as chords whose distance to the arc is at most :data:`ARC_SAGITTA_TOL`.
+    """
+
+    world: object
+    sensor: object
+    pose: Pose
+    errors: OdometryErrorModel = field(default_factory=OdometryErrorModel.zero)
+    radius: float = 9.0
+    seed: int = 0
+    odometer: Pose = field(init=False)
+    collision: CollisionEvent | None = field(init=False, default=None)
+    _motion_rng: np.random.Generator = field(init=False, repr=False)
+    _sensor_rng: np.random.Generator = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.pose = check_shape(self.pose, (3,), "pose").copy()
+        self.radius = check_positive(self.radius, "radius")
+        self.odometer = self.pose.copy()
+        motion_ss, sensor_ss = np.random.SeedSequence(int(self.seed)).spawn(2)
+        self._motion_rng = np.random.default_rng(motion_ss)
+        self._sensor_rng = np.random.default_rng(sensor_ss)
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the robot has collided (it then refuses to move)."""
+        return self.collision is not None
+
+    def move(self, command: MotionCommand) -> MotionOutcome:
+        """Execute ``command`` with a fresh draw of the true errors.
+
+        Returns
+        -------
+        MotionOutcome
+            The realized errors, the true end pose, the odometer reading and the collision
+            (the robot stops at the first contact and :attr:`stopped` becomes true).
+        """
+        if self.stopped:
+            raise RuntimeError("move: the robot has collided and cannot move")
+        errors = self.errors.draw(self._motion_rng)
+        return self.execute(command, errors)
+
+    def execute(self, command: MotionCommand, errors: MotionErrors) -> MotionOutcome:
+        """Execute ``command`` with the given error realization (see :meth:`move`)."""
+        start = self.pose.copy()
+        end = np.asarray(apply_motion(start, command, errors), dtype=float)
+        # turn in place: X after the turn, without any drive (distance errors zeroed)
+        turned = np.asarray(
+            apply_motion(
+                start,
+                MotionCommand(turn=command.turn, distance=0.0),
+                _errors_with(errors, distance_noise=0.0, distance_scale=0.0, heading_noise=0.0),
+            ),
+            dtype=float,
+        )
+        samples = self._arc_samples(turned, command.distance, errors)
+        collision = None
+        final = end
+        n_pieces = samples.shape[0] - 1
+        for k in range(n_pieces):
+            p0, p1 = samples[k], samples[k + 1]
+            if np.allclose(p0[:2], p1[:2], rtol=0.0, atol=1e-12):
+                continue
+            hit = swept_disk_collision(self.world, p0[:2], p1[:2], self.radius)
+            if hit.collided:
+                f = float(hit.fraction)
+                position = p0[:2] + f * (p1[:2] - p0[:2])
+                heading = p0[2] + f * (p1[2] - p0[2])
+                point = None if hit.point is None else np.asarray(hit.point, dtype=float)
+                collision = CollisionEvent(position, point, (k + f) / n_pieces)
+                final = np.array([position[0], position[1], heading])
+                break
+        driven = command.distance if collision is None else command.distance * collision.fraction
+        self.odometer = np.asarray(
+            odometer_pose(self.odometer, MotionCommand(turn=command.turn, distance=driven)),
+            dtype=float,
+        )
+        self.pose = final
+        self.collision = collision
+        return MotionOutcome(command, errors, start, final.copy(), self.odometer.copy(), collision)
+
+    def _arc_samples(self, turned: Pose, distance: float, errors: MotionErrors) -> FloatArray:
+        """Poses along the true drive (after the turn), endpoints included, shape (n+1, 3)."""
+        s = abs(distance * (1.0 + errors.distance_scale) + errors.distance_noise)  # arc length
+        kappa = abs(errors.drift_per_inch)  # curvature = heading drift rate
+        # sagitta of a chord of length s/n on a circle of curvature κ: (s/n)²κ/8 ≤ tol
+        n = max(1, math.ceil(s * math.sqrt(kappa / (8.0 * ARC_SAGITTA_TOL)))) if s > 0 else 1
+        out = np.empty((n + 1, 3))
+        out[0] = turned
+        for i in range(1, n + 1):
+            f = i / n
+            partial = _errors_with(
+                errors,
+                distance_noise=errors.distance_noise * f,
+                turn_scale=0.0,
+                turn_noise=0.0,
+                heading_noise=0.0,
+            )
+            out[i] = apply_motion(turned, MotionCommand(turn=0.0, distance=distance * f), partial)
+        return out
+
+    def scan(self):  # noqa: ANN201 - returns setfusion.world.laser.Scan
+        """A laser scan from the true configuration (bounded noise from the sensor stream)."""
+        return self.sensor.measure(self.world, self.pose, self._sensor_rng)

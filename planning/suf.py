@@ -1,0 +1,809 @@
+"""The Sensory Uncertainty Field (Takeda & Latombe [7]) over (x, y, θ), and the SUF planner.
+
+The field
+---------
+Takeda & Latombe's SUF assigns to every configuration the uncertainty that the localization
+would have if the robot sensed there ("the SUF is computed over the robot parameter space, to
+predict the uncertainty in all possible configurations that would be computed by matching the
+data given by the robot sensors against the model of the environment", paper section 2). They
+measure it by the *expected* (statistical) localization error. Our estimator is set-membership
+(bounded errors), so we use the *worst case*: the size of the predicted fused location set.
+
+At each grid configuration X = (x, y, θ) the field calls the C-estimator's own prediction,
+:func:`setfusion.estimator.prediction.predict_uncertainty` (ideal scan from the sensor model →
+the estimator's line bounds → strips and orientation intervals → sequential cuts of a nominal
+prior disk of radius R₀ centred on X; :class:`PriorModel`), and keeps three components: the
+fused ellipse's area, its largest semi-axis a_max, and the orientation half-width σθ.
+
+The scalar the planner uses (:class:`FieldMeasure`, default ``"max_semi_axis"``):
+
+    f(X) = a_max(X) + w_θ · σθ(X)          (w_θ = 0 by default; inches per radian)
+
+Why the largest semi-axis and not the area: the area of a long thin ellipse is small, yet that
+is exactly the failure of the paper's area A (two parallel edges constrain y to a thin strip and
+leave x at the prior's size R₀: small area, large x error). The largest semi-axis is the
+worst-case position error in inches, comparable with the drift Δε of section 3 and with the
+clearance; it is high in area A (≈ R₀) and low where differently oriented edges are seen
+(area B). With the paper's full-circle laser σθ is small everywhere an edge is seen, so the
+default leaves it out; ``theta_weight`` adds it (a lever arm, in/rad) when wanted.
+
+Cells whose robot disk (radius r, default the map's ``robot_radius``) is not free are NaN.
+
+The planner
+-----------
+:func:`plan_path`: graph search on the (x, y) grid of the min-over-θ field
+(:mod:`planning.graph`), CasADi refinement (:mod:`planning.refine`), waypoints by the rule
+Δε > W of section 3 (:mod:`planning.waypoints`). :func:`plan_paper_paths` does it for λ = 0
+(path a, the shortest) and λ > 0 (path b, the SUF path) on the paper's map.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import time
+from collections.abc import Mapping
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+import setfusion
+from setfusion._typing import ArrayLike, BoolArray, FloatArray, IntArray
+from setfusion.errors import ValidationError
+from setfusion.validation import check_finite_scalar, check_positive
+
+from .cache import FieldCache, cache_key
+from .graph import (
+    CollisionChecker,
+    GraphPath,
+    GridField2D,
+    GridGraph,
+    WorldCollisionChecker,
+    build_grid_graph,
+    path_objective,
+    shortest_path,
+)
+from .refine import RefineConfig, RefinementResult, refine_path
+from .waypoints import WaypointConfig, WaypointPlan, place_waypoints
+
+if TYPE_CHECKING:
+    from setfusion.estimator.prediction import PriorModel
+    from setfusion.world.odometry import OdometryErrorBounds
+
+    from setfusion.world.laser import LaserSensor
+    from setfusion.world.maps import WorldMap
+
+FIELD_CACHE_VERSION: str = "suf-field-1"
+"""Part of every cache key: bump it when the field's computation changes."""
+
+DEFAULT_MEMORY_BUDGET: int = 2 * 1024**3
+"""Default memory budget (bytes) of a field computation: 2 GiB."""
+
+_RESULT_BYTES_PER_CONFIG = 4 * 8 + 4 + 1  # values, area, a_max, σθ (f8); n_constraints (i4); status (i1)
+_WORK_BYTES_PER_POSE_SEGMENT = 10 * 8  # prediction work arrays per (pose, segment): normals, lo, hi, θ bounds, …
+
+MEASURES: tuple[str, ...] = ("max_semi_axis", "area", "equivalent_radius")
+"""Base measures: a_max (in), area (in²), √(area/π) (in)."""
+
+
+# --------------------------------------------------------------------------- grid
+@dataclass(frozen=True)
+class GridSpec:
+    """Resolution and extent of the field's grid.
+
+    Attributes
+    ----------
+    dx, dy : float
+        Cell size (in).
+    dtheta_deg : float
+        Heading step (degrees); must divide 360.
+    bounds : tuple (xmin, xmax, ymin, ymax), optional
+        Extent (in); default the map boundary's bounding box.
+
+    Notes
+    -----
+    Cells are centred: ``xs = xmin + (i + ½)·dx`` for ``i < ⌊(xmax − xmin)/dx⌋`` (a remainder is
+    split evenly on both sides); ``thetas = k·dθ``, k < 360/dθ. At 1 in × 1 in × 5° the paper's
+    180 × 120 in map gives 180 × 120 × 72 = 1 555 200 configurations.
+    """
+
+    dx: float = 1.0
+    dy: float = 1.0
+    dtheta_deg: float = 5.0
+    bounds: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        check_positive(self.dx, "dx")
+        check_positive(self.dy, "dy")
+        check_positive(self.dtheta_deg, "dtheta_deg")
+        n = round(360.0 / self.dtheta_deg)
+        if n < 1 or abs(n * self.dtheta_deg - 360.0) > 1e-9:
+            raise ValidationError(
+                f"dtheta_deg: expected a step that divides 360, found {self.dtheta_deg}")
+        if self.bounds is not None:
+            b = tuple(float(v) for v in self.bounds)
+            if len(b) != 4 or not all(math.isfinite(v) for v in b) or b[1] <= b[0] or b[3] <= b[2]:
+                raise ValidationError(
+                    f"bounds: expected (xmin, xmax, ymin, ymax) with xmin < xmax, ymin < ymax, "
+                    f"found {self.bounds}")
+            object.__setattr__(self, "bounds", b)
+
+    def extent(self, world: WorldMap) -> tuple[float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax)``: :attr:`bounds` or the map's bounding box."""
+        if self.bounds is not None:
+            return self.bounds
+        x0, y0, x1, y1 = world.boundary.bounds
+        return (float(x0), float(x1), float(y0), float(y1))
+
+    def axes(self, world: WorldMap) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Cell-centre axes ``xs (nx,)``, ``ys (ny,)`` and headings ``thetas (nθ,)``."""
+        x0, x1, y0, y1 = self.extent(world)
+        return (_centres(x0, x1, self.dx, "dx"), _centres(y0, y1, self.dy, "dy"),
+                np.arange(round(360.0 / self.dtheta_deg)) * math.radians(self.dtheta_deg))
+
+    def shape(self, world: WorldMap) -> tuple[int, int, int]:
+        """``(nx, ny, nθ)``."""
+        xs, ys, ts = self.axes(world)
+        return (xs.shape[0], ys.shape[0], ts.shape[0])
+
+
+def _centres(lo: float, hi: float, step: float, name: str) -> FloatArray:
+    n = int(math.floor((hi - lo) / step + 1e-9))
+    if n < 2:
+        raise ValidationError(f"{name}: expected at least 2 cells in [{lo}, {hi}], found {n} "
+                              f"with {name} = {step}")
+    offset = 0.5 * ((hi - lo) - n * step)
+    return lo + offset + (np.arange(n) + 0.5) * step
+
+
+# --------------------------------------------------------------------------- measure
+@dataclass(frozen=True)
+class FieldMeasure:
+    """The scalar field value ``f = base + theta_weight · σθ``.
+
+    Attributes
+    ----------
+    base : str
+        ``"max_semi_axis"`` (default: a_max, in), ``"area"`` (in²) or ``"equivalent_radius"``
+        (√(area/π), in).
+    theta_weight : float
+        w_θ ≥ 0 (in/rad for the inch-valued bases).
+    """
+
+    base: str = "max_semi_axis"
+    theta_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.base not in MEASURES:
+            raise ValidationError(f"base: expected one of {MEASURES}, found {self.base!r}")
+        check_positive(self.theta_weight, "theta_weight", strict=False)
+
+    @property
+    def name(self) -> str:
+        """E.g. ``"max_semi_axis"`` or ``"max_semi_axis + 2*theta_halfwidth"``."""
+        if self.theta_weight == 0.0:
+            return self.base
+        return f"{self.base} + {self.theta_weight:g}*theta_halfwidth"
+
+    def combine(self, area: FloatArray, max_semi_axis: FloatArray,
+                theta_halfwidth: FloatArray) -> FloatArray:
+        """``f`` from the components."""
+        if self.base == "max_semi_axis":
+            b = max_semi_axis
+        elif self.base == "area":
+            b = area
+        else:
+            b = np.sqrt(area / math.pi)  # radius of the disk of equal area
+        return b + self.theta_weight * theta_halfwidth
+
+
+# --------------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class SufField:
+    """The SUF over the grid.
+
+    Attributes
+    ----------
+    values : ndarray, shape (nx, ny, nθ)
+        f at each configuration; NaN where the robot disk is not free.
+    xs, ys, thetas : ndarray
+        Grid axes (in, in, rad).
+    free : ndarray of bool, shape (nx, ny)
+        Cells whose robot disk is free.
+    clearance : ndarray, shape (nx, ny)
+        Clearance of each cell centre (in).
+    measure : str
+        The measure's name (:attr:`FieldMeasure.name`).
+    area, max_semi_axis, theta_halfwidth : ndarray, shape (nx, ny, nθ)
+        Components of the predicted fused set (NaN where not free).
+    n_constraints : ndarray of int32, shape (nx, ny, nθ)
+        Number of predicted constraints (−1 where not free).
+    status : ndarray of int8, shape (nx, ny, nθ)
+        The prediction's status code (−1 where not free).
+    robot_radius : float
+        Radius used for the free mask.
+    timings : mapping of str to float
+        Seconds: ``free_mask``, ``predict``, ``total`` (and ``load`` when cached).
+    cache_key : str
+        SHA-256 key of the inputs.
+    from_cache : bool
+        Whether the arrays were loaded from the cache.
+    """
+
+    values: FloatArray
+    xs: FloatArray
+    ys: FloatArray
+    thetas: FloatArray
+    free: BoolArray
+    clearance: FloatArray
+    measure: str
+    area: FloatArray
+    max_semi_axis: FloatArray
+    theta_halfwidth: FloatArray
+    n_constraints: IntArray
+    status: np.ndarray
+    robot_radius: float
+    timings: Mapping[str, float]
+    cache_key: str
+    from_cache: bool
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """``(nx, ny, nθ)``."""
+        return tuple(self.values.shape)  # type: ignore[return-value]
+
+    @property
+    def n_configurations(self) -> int:
+        """Number of grid configurations (free or not)."""
+        return int(self.values.size)
+
+    def min_over_theta(self) -> FloatArray:
+        """``min_θ f(x, y, θ)``, shape (nx, ny), NaN where not free (θ is free: the robot turns
+        in place).
+        """
+        out = np.full(self.free.shape, np.nan)
+        out[self.free] = np.min(self.values[self.free], axis=-1)
+        return out
+
+    def argmin_theta(self) -> IntArray:
+        """Index of the minimizing heading per cell (0 where not free)."""
+        out = np.zeros(self.free.shape, dtype=np.int64)
+        out[self.free] = np.argmin(self.values[self.free], axis=-1)
+        return out
+
+    def component_at_min(self, name: str) -> FloatArray:
+        """Component ``name`` (``"area"``, ``"max_semi_axis"``, ``"theta_halfwidth"``) at the
+        minimizing heading, shape (nx, ny), NaN where not free.
+        """
+        comp = {"area": self.area, "max_semi_axis": self.max_semi_axis,
+                "theta_halfwidth": self.theta_halfwidth}
+        if name not in comp:
+            raise ValidationError(f"name: expected one of {sorted(comp)}, found {name!r}")
+        k = self.argmin_theta()
+        out = np.take_along_axis(comp[name], k[..., None], axis=-1)[..., 0]
+        return np.where(self.free, out, np.nan)
+
+    def field2d(self) -> GridField2D:
+        """The min-over-θ field as a :class:`~planning.graph.GridField2D` (for search,
+        refinement and waypoints).
+        """
+        return GridField2D.from_array(self.xs, self.ys, self.min_over_theta())
+
+    def theta_halfwidth2d(self) -> GridField2D:
+        """σθ at the minimizing heading, as a :class:`~planning.graph.GridField2D`."""
+        return GridField2D.from_array(self.xs, self.ys, self.component_at_min("theta_halfwidth"))
+
+    def clearance2d(self) -> GridField2D:
+        """The clearance map as a :class:`~planning.graph.GridField2D`."""
+        return GridField2D.from_array(self.xs, self.ys, self.clearance)
+
+    def index_of(self, pose: ArrayLike) -> tuple[int, int, int]:
+        """Grid index (i, j, k) of the configuration nearest to ``pose`` (x, y, θ)."""
+        p = np.asarray(pose, dtype=np.float64).ravel()
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise ValidationError(f"pose: expected a finite (x, y, θ), found {p}")
+        i = int(np.clip(np.rint((p[0] - self.xs[0]) / (self.xs[1] - self.xs[0])), 0,
+                        self.xs.shape[0] - 1))
+        j = int(np.clip(np.rint((p[1] - self.ys[0]) / (self.ys[1] - self.ys[0])), 0,
+                        self.ys.shape[0] - 1))
+        dth = self.thetas[1] - self.thetas[0] if self.thetas.shape[0] > 1 else 2 * math.pi
+        k = int(np.rint((p[2] % (2 * math.pi)) / dth)) % self.thetas.shape[0]
+        return i, j, k
+
+
+
+# --------------------------------------------------------------------------- computation
+def default_prior() -> PriorModel:
+    """The nominal prior of the field: a disk of radius 12 in and ±10° of heading.
+
+    A prior the size of the maintained uncertainty after a few feet of odometry; where the scan
+    does not constrain a direction (area A's x) the field reads R₀ = 12 in.
+    """
+    from setfusion.estimator.prediction import PriorModel
+
+    return PriorModel(location_radius=12.0, theta_halfwidth=math.radians(10.0))
+
+
+def world_geometry_key(world: WorldMap) -> dict[str, Any]:
+    """The parts of a map the field depends on (its canonical geometry, not its name)."""
+    seg = world.segments
+    return {"boundary": world.boundary, "obstacles": tuple(world.obstacles),
+            "boundary_visible": bool(world.boundary_visible),
+            "segments_p0": np.asarray(seg.p0), "segments_p1": np.asarray(seg.p1)}
+
+
+def field_memory_bytes(n_configurations: int, chunk_size: int, n_segments: int) -> int:
+    """Bytes a field computation needs: result arrays plus one chunk's prediction work arrays."""
+    return (n_configurations * _RESULT_BYTES_PER_CONFIG
+            + chunk_size * max(1, n_segments) * _WORK_BYTES_PER_POSE_SEGMENT)
+
+
+def _predict_chunk(world: WorldMap, sensor: LaserSensor, poses: FloatArray,
+                   prior: PriorModel) -> tuple[FloatArray, ...]:
+    """One chunk through the C-estimator's prediction (module-level so a process pool can
+    run it).
+    """
+    from setfusion.estimator.prediction import predict_uncertainty
+
+    pu = predict_uncertainty(world, sensor, poses, prior)
+    return (np.asarray(pu.area, dtype=np.float64), np.asarray(pu.max_semi_axis, dtype=np.float64),
+            np.asarray(pu.theta_halfwidth, dtype=np.float64),
+            np.asarray(pu.n_constraints).astype(np.int32), _status_codes(pu.status))
+
+
+def _status_codes(status: Any) -> np.ndarray:
+    """Status array as int8 codes: integers are kept, enum members become their index in
+    their enum (for :class:`~setfusion.fusion.result.FusionStatus`: 0 REDUCED, 1 UNCHANGED,
+    2 TANGENT, 3 EMPTY, the codes of ``parallel_cut_batch``).
+    """
+    arr = np.asarray(status)
+    if np.issubdtype(arr.dtype, np.integer):
+        return arr.astype(np.int8)
+    flat = arr.ravel().tolist()
+    codes = [list(type(s)).index(s) if isinstance(s, enum.Enum) else -2 for s in flat]
+    return np.asarray(codes, dtype=np.int8).reshape(arr.shape)
+
+
+def compute_suf_field(
+    world: WorldMap,
+    sensor: LaserSensor,
+    grid: GridSpec | None = None,
+    prior: PriorModel | None = None,
+    *,
+    robot_radius: float | None = None,
+    measure: FieldMeasure | None = None,
+    cache: FieldCache | None = None,
+    use_cache: bool = True,
+    chunk_size: int = 16384,
+    workers: int = 1,
+    progress: bool = True,
+    memory_budget: int = DEFAULT_MEMORY_BUDGET,
+    checker: CollisionChecker | None = None,
+) -> SufField:
+    """Compute (or load) the SUF over a grid of configurations.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map.
+    sensor : LaserSensor
+        The laser model (its declared bounds drive the predicted constraints).
+    grid : GridSpec, optional
+        Resolution and extent (default 1 in × 1 in × 5°).
+    prior : PriorModel, optional
+        Nominal prior set fused with the predicted constraints (default :func:`default_prior`).
+    robot_radius : float, optional
+        Robot disk radius (default the map's ``robot_radius``, else 9 in, the Nomad-200).
+    measure : FieldMeasure, optional
+        The scalar measure (default the largest semi-axis).
+    cache : FieldCache, optional
+        Where results are cached (default :class:`FieldCache` at the default directory).
+    use_cache : bool
+        Read and write the cache.
+    chunk_size : int
+        Configurations per prediction call.
+    workers : int
+        Processes (1: in-process; the prediction's compiled kernels use the numba threads).
+    progress : bool
+        Show a tqdm progress bar.
+    memory_budget : int
+        Bytes the computation may use; a larger grid raises before anything is allocated.
+    checker : CollisionChecker, optional
+        Collision model (default :class:`~planning.graph.WorldCollisionChecker`).
+
+    Returns
+    -------
+    SufField
+
+    Raises
+    ------
+    ValidationError
+        Bad arguments, or a grid whose arrays would exceed ``memory_budget`` (the message
+        names the grid and the bytes needed).
+
+    Notes
+    -----
+    Takeda & Latombe [7] (paper sections 1-2): the field over the discretized C-space; the
+    prediction is the C-estimator's (section 4) applied to the ideal predicted scan.
+    """
+    t_start = time.perf_counter()
+    grid = GridSpec() if grid is None else grid
+    measure = FieldMeasure() if measure is None else measure
+    radius = (robot_radius if robot_radius is not None
+              else (world.robot_radius if world.robot_radius is not None else 9.0))
+    radius = check_positive(radius, "robot_radius")
+    chunk_size = int(chunk_size)
+    if chunk_size < 1:
+        raise ValidationError(f"chunk_size: expected an integer >= 1, found {chunk_size}")
+    workers = int(workers)
+    if workers < 1:
+        raise ValidationError(f"workers: expected an integer >= 1, found {workers}")
+    memory_budget = int(memory_budget)
+    shape = grid.shape(world)
+    n_conf = shape[0] * shape[1] * shape[2]
+    need = field_memory_bytes(n_conf, min(chunk_size, n_conf), len(world.segments))
+    if need > memory_budget:
+        raise ValidationError(
+            f"grid: a field of {shape[0]} x {shape[1]} x {shape[2]} = {n_conf} configurations "
+            f"(dx={grid.dx}, dy={grid.dy}, dtheta_deg={grid.dtheta_deg}) needs about {need} "
+            f"bytes ({need / 2**30:.2f} GiB), more than the memory budget of {memory_budget} "
+            f"bytes ({memory_budget / 2**30:.2f} GiB); coarsen the grid or raise memory_budget")
+    prior = default_prior() if prior is None else prior
+    xs, ys, thetas = grid.axes(world)
+    key = cache_key(version=FIELD_CACHE_VERSION, toolkit=setfusion.__version__,
+                    world=world_geometry_key(world), sensor=sensor, prior=prior,
+                    xs=xs, ys=ys, thetas=thetas, robot_radius=radius,
+                    measure=dataclasses.asdict(measure))
+    store = FieldCache() if cache is None else cache
+    if use_cache:
+        t0 = time.perf_counter()
+        data = store.load(key)
+        if data is not None and _valid_cached(data, shape):
+            return _field_from_arrays(data, xs, ys, thetas, measure, radius, key,
+                                      {"load": time.perf_counter() - t0,
+                                       "total": time.perf_counter() - t_start})
+
+    chk = WorldCollisionChecker(world, radius) if checker is None else checker
+    t0 = time.perf_counter()
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    cells = np.column_stack([X.ravel(), Y.ravel()])
+    free = np.asarray(chk.points_free(cells), dtype=bool).reshape(shape[:2])
+    clear = np.asarray(chk.clearance(cells), dtype=np.float64).reshape(shape[:2])
+    t_free = time.perf_counter() - t0
+
+    area = np.full(shape, np.nan)
+    amax = np.full(shape, np.nan)
+    sth = np.full(shape, np.nan)
+    ncon = np.full(shape, -1, dtype=np.int32)
+    stat = np.full(shape, -1, dtype=np.int8)
+    fi, fj = np.nonzero(free)
+    nt = thetas.shape[0]
+    ii = np.repeat(fi, nt)
+    jj = np.repeat(fj, nt)
+    kk = np.tile(np.arange(nt), fi.shape[0])
+    poses = np.column_stack([xs[ii], ys[jj], thetas[kk]])  # (x, y, θ) of every free config
+    bounds = [(a, min(a + chunk_size, poses.shape[0]))
+              for a in range(0, poses.shape[0], chunk_size)]
+    t0 = time.perf_counter()
+    with tqdm(total=poses.shape[0], disable=not progress, unit="conf",
+              desc="SUF field") as bar:
+        if workers == 1:
+            results = []
+            for a, b in bounds:
+                results.append(_predict_chunk(world, sensor, poses[a:b], prior))
+                bar.update(b - a)
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futs = [pool.submit(_predict_chunk, world, sensor, poses[a:b], prior)
+                        for a, b in bounds]
+                results = []
+                for (a, b), fut in zip(bounds, futs, strict=True):
+                    results.append(fut.result())
+                    bar.update(b - a)
+    for (a, b), (ar, am, st, nc, sc) in zip(bounds, results, strict=True):
+        area[ii[a:b], jj[a:b], kk[a:b]] = ar
+        amax[ii[a:b], jj[a:b], kk[a:b]] = am
+        sth[ii[a:b], jj[a:b], kk[a:b]] = st
+        ncon[ii[a:b], jj[a:b], kk[a:b]] = nc
+        stat[ii[a:b], jj[a:b], kk[a:b]] = sc
+    t_pred = time.perf_counter() - t0
+    values = measure.combine(area, amax, sth)
+    values[~free] = np.nan
+    arrays = {"values": values, "free": free, "clearance": clear, "area": area,
+              "max_semi_axis": amax, "theta_halfwidth": sth, "n_constraints": ncon,
+              "status": stat}
+    if use_cache:
+        store.save(key, arrays)
+    return SufField(values=values, xs=xs, ys=ys, thetas=thetas, free=free, clearance=clear,
+                    measure=measure.name, area=area, max_semi_axis=amax, theta_halfwidth=sth,
+                    n_constraints=ncon, status=stat, robot_radius=radius,
+                    timings={"free_mask": t_free, "predict": t_pred,
+                             "total": time.perf_counter() - t_start},
+                    cache_key=key, from_cache=False)
+
+
+def _valid_cached(data: Mapping[str, np.ndarray], shape: tuple[int, int, int]) -> bool:
+    need3 = ("values", "area", "max_semi_axis", "theta_halfwidth", "n_constraints", "status")
+    return (all(k in data and data[k].shape == shape for k in need3)
+            and all(k in data and data[k].shape == shape[:2] for k in ("free", "clearance")))
+
+
+def _field_from_arrays(data: Mapping[str, np.ndarray], xs: FloatArray, ys: FloatArray,
+                       thetas: FloatArray, measure: FieldMeasure, radius: float, key: str,
+                       timings: dict[str, float]) -> SufField:
+    return SufField(values=data["values"], xs=xs, ys=ys, thetas=thetas,
+                    free=data["free"].astype(bool), clearance=data["clearance"],
+                    measure=measure.name, area=data["area"], max_semi_axis=data["max_semi_axis"],
+                    theta_halfwidth=data["theta_halfwidth"], n_constraints=data["n_constraints"],
+                    status=data["status"], robot_radius=radius, timings=timings, cache_key=key,
+                    from_cache=True)
+
+
+# --------------------------------------------------------------------------- planner
+def default_odometry_bounds() -> OdometryErrorBounds:
+    """Declared odometry bounds used when none are given (a Nomad-200-like base).
+
+    2 % of distance plus 0.1 in, 0.05°/in heading drift while driving, 1 % of a turn plus
+    0.25°, 0.1° of heading noise after a drive. The experiments pass their own.
+    """
+    from setfusion.world.odometry import OdometryErrorBounds
+
+    return OdometryErrorBounds(distance_scale=0.02, distance_noise=0.1,
+                               drift_per_inch=math.radians(0.05), turn_scale=0.01,
+                               turn_noise=math.radians(0.25), heading_noise=math.radians(0.1))
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Every parameter of the SUF planner (documented defaults).
+
+    Attributes
+    ----------
+    grid : GridSpec
+        Field resolution (default 1 in × 1 in × 5°, the benchmark's).
+    measure : FieldMeasure
+        The field's scalar (default the largest semi-axis of the predicted location set).
+    prior : PriorModel, optional
+        The field's nominal prior (default :func:`default_prior`).
+    robot_radius : float, optional
+        Robot radius (in); default the map's, else 9 in.
+    connectivity : {8, 16}
+        Grid neighbourhood (16: king + knight moves).
+    lam_suf : float
+        λ of the SUF path (path b), in 1/in: J = length + λ ∫ f ds. Tuned on the paper map
+        so the path leaves area A for area B (see ``plan_paper_paths``).
+    refine : bool
+        Run the CasADi refinement.
+    refine_config : RefineConfig
+        Its parameters.
+    waypoints : WaypointConfig
+        The waypoint rule's parameters.
+    odometry : OdometryErrorBounds, optional
+        Declared odometry bounds for Δε (default :func:`default_odometry_bounds`).
+    """
+
+    grid: GridSpec = field(default_factory=GridSpec)
+    measure: FieldMeasure = field(default_factory=FieldMeasure)
+    prior: Any = None
+    robot_radius: float | None = None
+    connectivity: int = 16
+    lam_suf: float = 1.0
+    refine: bool = True
+    refine_config: RefineConfig = field(default_factory=RefineConfig)
+    waypoints: WaypointConfig = field(default_factory=WaypointConfig)
+    odometry: Any = None
+
+    def __post_init__(self) -> None:
+        if self.connectivity not in (8, 16):
+            raise ValidationError(f"connectivity: expected 8 or 16, found {self.connectivity!r}")
+        lam = check_finite_scalar(self.lam_suf, "lam_suf")
+        if lam < 0:
+            raise ValidationError(f"lam_suf: expected a number >= 0, found {lam}")
+        if self.robot_radius is not None:
+            check_positive(self.robot_radius, "robot_radius")
+
+
+@dataclass(frozen=True)
+class PlannedPath:
+    """A planned C-path and its waypoints.
+
+    Attributes
+    ----------
+    lam : float
+        λ used.
+    graph : GraphPath
+        The grid path.
+    refinement : RefinementResult or None
+        The refinement's outcome (``None`` if not run).
+    path : ndarray, shape (m, 2)
+        The final path (refined if accepted, else the graph path).
+    objective, length, field_integral : float
+        ``J = length + λ ∫ f ds`` of :attr:`path` by :func:`planning.graph.path_objective`.
+    waypoints : WaypointPlan
+        Where the robot localizes (section 3).
+    timings : mapping of str to float
+        Seconds: ``search``, ``refine``, ``waypoints``, ``total``.
+    """
+
+    lam: float
+    graph: GraphPath
+    refinement: RefinementResult | None
+    path: FloatArray
+    objective: float
+    length: float
+    field_integral: float
+    waypoints: WaypointPlan
+    timings: Mapping[str, float]
+
+
+def plan_path(
+    suf: SufField,
+    graph: GridGraph,
+    start: ArrayLike,
+    goal: ArrayLike,
+    checker: CollisionChecker,
+    *,
+    lam: float,
+    config: PlannerConfig | None = None,
+) -> PlannedPath:
+    """Plan one path: graph search, refinement, waypoints.
+
+    Parameters
+    ----------
+    suf : SufField
+        The field.
+    graph : GridGraph
+        The free grid graph (:func:`~planning.graph.build_grid_graph` on the field's grid).
+    start, goal : array_like, shape (3,) or (2,)
+        Configurations (the start heading, if given, is the first waypoint's).
+    checker : CollisionChecker
+        Exact collision model.
+    lam : float
+        λ ≥ 0 (0: the shortest path).
+    config : PlannerConfig, optional
+        Parameters.
+
+    Returns
+    -------
+    PlannedPath
+
+    Raises
+    ------
+    PlanningError
+        Start/goal in collision or unreachable.
+    """
+    t0 = time.perf_counter()
+    cfg = PlannerConfig() if config is None else config
+    f2 = suf.field2d()
+    gp = shortest_path(graph, start, goal, checker, cost_field=suf.min_over_theta(), lam=lam)
+    t1 = time.perf_counter()
+    ref = None
+    path = gp.points
+    if cfg.refine:
+        ref = refine_path(gp.points, f2, suf.clearance2d(), lam, checker,
+                          config=cfg.refine_config)
+        path = ref.path
+    t2 = time.perf_counter()
+    J, L, integ = path_objective(path, f2, lam)
+    s = np.asarray(start, dtype=np.float64).ravel()
+    odo = default_odometry_bounds() if cfg.odometry is None else cfg.odometry
+    wp = place_waypoints(path, f2, odo, checker, theta_halfwidth=suf.theta_halfwidth2d(),
+                         start_heading=float(s[2]) if s.shape[0] == 3 else None,
+                         config=cfg.waypoints)
+    t3 = time.perf_counter()
+    return PlannedPath(lam=float(lam), graph=gp, refinement=ref, path=path, objective=J,
+                       length=L, field_integral=integ, waypoints=wp,
+                       timings={"search": t1 - t0, "refine": t2 - t1, "waypoints": t3 - t2,
+                                "total": t3 - t0})
+
+
+@dataclass(frozen=True)
+class PaperPaths:
+    """The paper's two C-paths from s to g (section 5, Figure 3).
+
+    Attributes
+    ----------
+    field : SufField
+        The field.
+    graph : GridGraph
+        The grid graph both searches used.
+    shortest : PlannedPath
+        Path a: λ = 0.
+    suf : PlannedPath
+        Path b: λ = ``config.lam_suf``.
+    areas_visited : mapping of str to tuple of str
+        For ``"shortest"`` and ``"suf"``: the named map areas each path enters.
+    config : PlannerConfig
+        Parameters used.
+    timings : mapping of str to float
+        Seconds: ``field``, ``graph``, ``shortest``, ``suf``, ``total``.
+    """
+
+    field: SufField
+    graph: GridGraph
+    shortest: PlannedPath
+    suf: PlannedPath
+    areas_visited: Mapping[str, tuple[str, ...]]
+    config: PlannerConfig
+    timings: Mapping[str, float]
+
+
+def areas_entered(world: WorldMap, path: ArrayLike, *, min_length: float = 1.0) -> tuple[str, ...]:
+    """Named areas of the map that a polyline runs through for at least ``min_length`` in."""
+    import shapely
+
+    line = shapely.LineString(np.asarray(path, dtype=np.float64))
+    return tuple(name for name, poly in world.areas.items()
+                 if line.intersection(poly).length >= min_length)
+
+
+def plan_paper_paths(
+    world: WorldMap,
+    sensor: LaserSensor,
+    *,
+    config: PlannerConfig | None = None,
+    start: str | ArrayLike = "s",
+    goal: str | ArrayLike = "g",
+    cache: FieldCache | None = None,
+    use_cache: bool = True,
+    progress: bool = False,
+    workers: int = 1,
+) -> PaperPaths:
+    """The shortest path (λ = 0, path a) and the SUF path (λ = ``lam_suf``, path b).
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map (e.g. ``setfusion.world.maps.load_paper_map()``).
+    sensor : LaserSensor
+        The laser (e.g. ``setfusion.world.laser.paper_sensor()``).
+    config : PlannerConfig, optional
+        Parameters.
+    start, goal : str or array_like
+        Configuration names in ``world.configurations`` or poses (default ``"s"``, ``"g"``).
+    cache : FieldCache, optional
+        Field cache (default directory: ``$SETFUSION_CACHE`` or ``~/.cache/setfusion``).
+    use_cache : bool
+        Read/write the field cache.
+    progress : bool
+        Progress bar for the field.
+    workers : int
+        Processes for the field.
+
+    Returns
+    -------
+    PaperPaths
+
+    Notes
+    -----
+    Paper section 5: path a (7 waypoints) crosses area A, path b (9 waypoints), the SUF
+    planner's, area B. What this returns is computed, not imposed: ``areas_visited`` says where
+    each path went and the waypoint counts are whatever the rule of section 3 gives.
+    """
+    t0 = time.perf_counter()
+    cfg = PlannerConfig() if config is None else config
+    s = world.configuration(start) if isinstance(start, str) else np.asarray(start, float)
+    g = world.configuration(goal) if isinstance(goal, str) else np.asarray(goal, float)
+    radius = (cfg.robot_radius if cfg.robot_radius is not None
+              else (world.robot_radius if world.robot_radius is not None else 9.0))
+    checker = WorldCollisionChecker(world, radius)
+    suf = compute_suf_field(world, sensor, cfg.grid, cfg.prior, robot_radius=radius,
+                            measure=cfg.measure, cache=cache, use_cache=use_cache,
+                            progress=progress, workers=workers, checker=checker)
+    t1 = time.perf_counter()
+    graph = build_grid_graph(suf.xs, suf.ys, checker, connectivity=cfg.connectivity,
+                             free=suf.free, clearance=suf.clearance)
+    t2 = time.perf_counter()
+    a = plan_path(suf, graph, s, g, checker, lam=0.0, config=cfg)
+    t3 = time.perf_counter()
+    b = plan_path(suf, graph, s, g, checker, lam=cfg.lam_suf, config=cfg)
+    t4 = time.perf_counter()
+    visited = {"shortest": areas_entered(world, a.path), "suf": areas_entered(world, b.path)}
+    return PaperPaths(field=suf, graph=graph, shortest=a, suf=b, areas_visited=visited,
+                      config=cfg, timings={"field": t1 - t0, "graph": t2 - t1,
+                                           "shortest": t3 - t2, "suf": t4 - t3,
+                                           "total": t4 - t0})

@@ -1,0 +1,295 @@
+"""Where the robot localizes along a path: the waypoint rule of the paper's section 3.
+
+Section 3: between two estimations the consensus is maintained by odometry, which adds an
+error Δε; an estimation at distance Δt is worth doing only if ``Δε > W^{t+Δt}``, W being the
+uncertainty of the estimate obtained there ("the distance separating two new estimations is
+chosen so that Δε > W^{t+Δt}"). The robot moves along straight lines between waypoints and
+localizes at each waypoint.
+
+The rule implemented (:func:`place_waypoints`):
+
+1. The path is sampled densely (every ``sample_step`` inches of arc, vertices included).
+2. From the current waypoint w_k, the leg to a sample q is the straight segment w_k → q; it
+   is admissible if the robot disk swept along it is free.
+3. Δε(q) is the growth of the location uncertainty over that leg (:func:`drift_growth`,
+   an analytic bound from the declared :class:`OdometryErrorBounds`), W(q) the field value at
+   q (the predicted size of the fused location set: :mod:`planning.suf`).
+4. The next waypoint is the sample of lowest W among the admissible samples with Δε > W in a
+   window of ``window`` inches of arc starting at the first sample where Δε > W holds. If no
+   admissible sample satisfies Δε > W (the straight line would collide first), the waypoint is
+   the lowest-W sample in the last ``window`` inches of the admissible stretch (reason
+   ``"leg_end"``). If the window reaches the goal, the goal is taken.
+5. Start and goal are always waypoints.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from setfusion._typing import ArrayLike, FloatArray, IntArray
+from setfusion.errors import ValidationError
+from setfusion.validation import check_finite_scalar, check_positive, check_shape
+
+from .graph import CollisionChecker
+
+if TYPE_CHECKING:
+    from setfusion.world.odometry import OdometryErrorBounds
+
+FieldLookup = Callable[[FloatArray], FloatArray]
+"""Maps points (m, 2) to field values (m,)."""
+
+REASON_START = "start"
+REASON_GOAL = "goal"
+REASON_DRIFT = "drift_exceeds_uncertainty"
+REASON_LEG_END = "leg_end"
+
+
+@dataclass(frozen=True)
+class WaypointConfig:
+    """Parameters of the waypoint rule.
+
+    Attributes
+    ----------
+    sample_step : float
+        Arc-length spacing of the candidate positions (in).
+    window : float
+        Arc length (in) after the first position where Δε > W within which the position of
+        lowest field value is chosen (and, at a blocked leg, before the blocking point).
+    leg_margin : float
+        Extra clearance (in) demanded of each straight leg beyond the robot radius; when a
+        leg cannot satisfy it the radius alone is used.
+    """
+
+    sample_step: float = 1.0
+    window: float = 24.0
+    leg_margin: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_positive(self.sample_step, "sample_step")
+        check_positive(self.window, "window", strict=False)
+        check_positive(self.leg_margin, "leg_margin", strict=False)
+
+
+def drift_growth(
+    distance: ArrayLike, bounds: OdometryErrorBounds, theta0: ArrayLike = 0.0
+) -> FloatArray:
+    """Δε: bound on the location error added by odometry over a straight move.
+
+    Parameters
+    ----------
+    distance : array_like
+        Commanded straight-line distance(s) d ≥ 0 (in).
+    bounds : OdometryErrorBounds
+        Declared error bounds (``distance_scale``, ``distance_noise``, ``drift_per_inch``).
+    theta0 : array_like
+        Heading uncertainty (half-width, rad) at the start of the move (the estimate's own
+        plus the turn's error).
+
+    Returns
+    -------
+    ndarray
+        ``Δε = √(e_∥² + e_⊥²)``, the radius of the smallest disk containing the error box.
+
+    Notes
+    -----
+    With the motion model of ``setfusion.world.odometry`` (an arc of length
+    s = d(1 + scale) + noise and curvature κ, |κ| ≤ drift_per_inch, heading error θ₀ at the
+    start): along-track error ``e_∥ = distance_scale·d + distance_noise`` (plus the arc's
+    shortening, second order); cross-track error ``e_⊥ = ∫₀^s sin(θ₀ + κt) dt
+    ≤ min(s, s·θ₀ + κ s²/2)`` (|sin x| ≤ min(1, |x|)). Paper section 3: this is Δε.
+    """
+    d = np.asarray(distance, dtype=np.float64)
+    t0 = np.asarray(theta0, dtype=np.float64)
+    s = d * (1.0 + bounds.distance_scale) + bounds.distance_noise  # longest arc
+    e_par = bounds.distance_scale * d + bounds.distance_noise  # |s − d| bound
+    e_perp = np.minimum(s, s * t0 + 0.5 * bounds.drift_per_inch * s * s)  # ∫ sin(θ₀ + κt) dt
+    return np.hypot(e_par, e_perp)
+
+
+def turn_error(turn: ArrayLike, bounds: OdometryErrorBounds) -> FloatArray:
+    """Bound on the heading error of a turn in place: ``turn_scale·|turn| + turn_noise``."""
+    return bounds.turn_scale * np.abs(np.asarray(turn, dtype=np.float64)) + bounds.turn_noise
+
+
+@dataclass(frozen=True)
+class WaypointPlan:
+    """Waypoints along a path.
+
+    Attributes
+    ----------
+    waypoints : ndarray, shape (k, 3)
+        (x, y, θ): θ is the heading of the leg arriving at the waypoint (the heading at which
+        the robot senses there); for the start, the given start heading or the first leg's.
+    indices : ndarray of int, shape (k,)
+        Indices into :attr:`samples`.
+    arclength : ndarray, shape (k,)
+        Arc length of each waypoint along the input path (in).
+    reasons : tuple of str
+        ``"start"``, ``"goal"``, ``"drift_exceeds_uncertainty"`` (Δε > W, section 3) or
+        ``"leg_end"`` (a longer straight leg would collide).
+    drift : ndarray, shape (k,)
+        Δε accumulated on arrival at each waypoint (0 at the start).
+    field : ndarray, shape (k,)
+        W, the field value at each waypoint.
+    samples : ndarray, shape (n, 2)
+        The candidate positions (dense resampling of the path).
+    """
+
+    waypoints: FloatArray
+    indices: IntArray
+    arclength: FloatArray
+    reasons: tuple[str, ...]
+    drift: FloatArray
+    field: FloatArray
+    samples: FloatArray
+
+    @property
+    def n(self) -> int:
+        """Number of waypoints, start and goal included."""
+        return int(self.waypoints.shape[0])
+
+
+def resample_path(points: FloatArray, step: float) -> tuple[FloatArray, FloatArray]:
+    """Points every ≤ ``step`` along a polyline (its vertices kept) and their arc lengths."""
+    out = [points[:1]]
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        L = float(np.hypot(*(b - a)))
+        if L == 0.0:
+            continue
+        n = max(1, math.ceil(L / step))
+        t = np.arange(1, n + 1) / n
+        out.append(a[None, :] + t[:, None] * (b - a)[None, :])
+    q = np.vstack(out)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*(np.diff(q, axis=0).T)))])
+    return q, s
+
+
+def _visible_prefix(
+    a: int, q: FloatArray, checker: CollisionChecker, chunk: int = 64
+) -> int:
+    """Largest j ≥ a such that every leg q[a] → q[a+1 .. j] is free."""
+    j = a
+    n = q.shape[0]
+    while j < n - 1:
+        hi = min(n, j + 1 + chunk)
+        ok = checker.segments_free(np.repeat(q[a:a + 1], hi - j - 1, axis=0), q[j + 1:hi])
+        ok = np.asarray(ok, dtype=bool)
+        if not ok.all():
+            return j + int(np.argmin(ok))  # last free before the first blocked
+        j = hi - 1
+    return j
+
+
+def place_waypoints(
+    path: ArrayLike,
+    field: FieldLookup,
+    bounds: OdometryErrorBounds,
+    checker: CollisionChecker,
+    *,
+    theta_halfwidth: FieldLookup | None = None,
+    start_heading: float | None = None,
+    config: WaypointConfig | None = None,
+    leg_checker: CollisionChecker | None = None,
+) -> WaypointPlan:
+    """Place the localization waypoints along a path (paper section 3, Δε > W).
+
+    Parameters
+    ----------
+    path : array_like, shape (m, 2)
+        A collision-free polyline from start to goal.
+    field : callable
+        W: points (m, 2) → predicted uncertainty (the SUF field, same units as Δε: inches).
+    bounds : OdometryErrorBounds
+        Declared odometry error bounds (drive Δε).
+    checker : CollisionChecker
+        Collision model of the robot (radius = robot radius).
+    theta_halfwidth : callable, optional
+        Predicted heading half-width after an estimation at a point (rad); 0 if omitted.
+    start_heading : float, optional
+        Heading at the start (rad); the first leg's heading if omitted.
+    config : WaypointConfig, optional
+        Rule parameters.
+    leg_checker : CollisionChecker, optional
+        Checker with radius = robot radius + ``config.leg_margin`` (used first; ``checker``
+        is the fallback). Default: ``checker``.
+
+    Returns
+    -------
+    WaypointPlan
+
+    Notes
+    -----
+    See the module docstring; paper section 3 (relation (1) and the rule Δε > W^{t+Δt}).
+    """
+    cfg = WaypointConfig() if config is None else config
+    p = check_shape(path, (None, 2), "path")
+    if p.shape[0] < 2:
+        raise ValidationError(f"path: expected at least 2 points, found {p.shape[0]}")
+    q, s = resample_path(p, cfg.sample_step)
+    n = q.shape[0]
+    W = np.asarray(field(q), dtype=np.float64).reshape(n)
+    if not np.isfinite(W).all():
+        raise ValidationError("field: expected finite values along the path, found non-finite")
+    TH = (np.zeros(n) if theta_halfwidth is None
+          else np.asarray(theta_halfwidth(q), dtype=np.float64).reshape(n))
+    legs = checker if leg_checker is None else leg_checker
+    heading_prev = (float(np.arctan2(*(q[1] - q[0])[::-1])) if start_heading is None
+                    else check_finite_scalar(start_heading, "start_heading"))
+
+    idx = [0]
+    reasons = [REASON_START]
+    drift = [0.0]
+    a = 0
+    while a < n - 1:
+        jv = _visible_prefix(a, q, legs)
+        if jv == a and legs is not checker:
+            jv = _visible_prefix(a, q, checker)
+        if jv == a:  # cannot happen on a free path sampled finely; move one sample on
+            jv = a + 1
+        j = np.arange(a + 1, jv + 1)
+        vec = q[j] - q[a]
+        dist = np.hypot(vec[:, 0], vec[:, 1])
+        turn = np.angle(np.exp(1j * (np.arctan2(vec[:, 1], vec[:, 0]) - heading_prev)))
+        th0 = TH[a] + turn_error(turn, bounds)  # heading uncertainty on leaving w_k
+        de = drift_growth(dist, bounds, th0)  # Δε over the leg w_k → q_j
+        hit = np.flatnonzero(de > W[j])  # section 3: Δε > W
+        if hit.size:
+            first = hit[0]
+            in_win = (s[j] <= s[j[first]] + cfg.window) & (de > W[j])
+            if jv == n - 1 and s[n - 1] <= s[j[first]] + cfg.window:
+                pick = j.shape[0] - 1  # the window reaches the goal: stop there
+            else:
+                cand = np.flatnonzero(in_win)
+                pick = int(cand[np.argmin(W[j[cand]])])
+            reason = REASON_DRIFT
+        elif jv == n - 1:
+            pick = j.shape[0] - 1
+            reason = REASON_GOAL
+        else:
+            cand = np.flatnonzero(s[j] >= s[jv] - cfg.window)
+            pick = int(cand[np.argmin(W[j[cand]])])
+            reason = REASON_LEG_END
+        b = int(j[pick])
+        if b == n - 1:
+            reason = REASON_GOAL
+        idx.append(b)
+        reasons.append(reason)
+        drift.append(float(de[pick]))
+        heading_prev = float(np.arctan2(vec[pick, 1], vec[pick, 0]))
+        a = b
+    ind = np.asarray(idx, dtype=np.int64)
+    wp = q[ind]
+    head = np.empty(ind.shape[0])
+    d = np.diff(wp, axis=0)
+    head[1:] = np.arctan2(d[:, 1], d[:, 0])
+    head[0] = (head[1] if start_heading is None else float(start_heading)) if head.shape[0] > 1 \
+        else 0.0
+    return WaypointPlan(
+        waypoints=np.column_stack([wp, head]), indices=ind, arclength=s[ind],
+        reasons=tuple(reasons), drift=np.asarray(drift), field=W[ind], samples=q,
+    )

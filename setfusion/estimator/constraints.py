@@ -1,0 +1,139 @@
+"""Constraints on the configuration from matched lines (the paper's 𝓗, relations (2)-(3)).
+
+A robot-frame line ``{q : n(φ)ᵀq = p}`` matched to the map segment ``m`` (outward normal angle
+αₘ, line ``n(αₘ)ᵀX = rₘ``) gives, exactly (notes §6; no linearization):
+
+* orientation: ``θ = αₘ − φ``, so ``φ* ∈ [φ₋, φ₊]`` gives ``θ ∈ γ = [αₘ − φ₊, αₘ − φ₋]``
+  (relation (3));
+* location: ``p = rₘ − n(αₘ)ᵀt``, so ``p* ∈ [p₋, p₊]`` gives the strip
+  ``C′ : rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋`` whose normal is the MAP's outward normal (relation (2),
+  written as ``lo ≤ aᵀx ≤ hi``; see :class:`setfusion.sets.Strip`).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..sets import AngleInterval, Ellipsoid, Strip
+from ..tolerances import CUT_TOL
+from .lines import LineFit
+
+__all__ = [
+    "LineConstraint",
+    "RejectedConstraint",
+    "RejectionReason",
+    "orientation_from_line",
+    "strip_from_line",
+    "strip_misses",
+]
+
+
+class RejectionReason(enum.Enum):
+    """Why a segment gave no constraint, or why its constraint was not used.
+
+    Attributes
+    ----------
+    TOO_FEW_POINTS
+        Fewer accepted points than ``min_points``.
+    LINE_TOO_SHORT
+        No pair of points far enough apart to bound the orientation.
+    LINE_INCONSISTENT
+        The points cannot lie on one line within their bounds.
+    NEAR_SENSOR
+        The line's distance bound reaches the sensor (normal sign undecidable).
+    ORIENTATION_MISSES
+        The orientation interval misses the maintained orientation arc.
+    STRIP_MISSES
+        The strip misses the maintained location ellipse.
+    JOINTLY_INCONSISTENT
+        Consistent alone, but it empties the set fused from the constraints before it
+        (dropped by the q-relaxed fusion).
+    TOO_MANY_REJECTED
+        More than ``max_rejected`` constraints were inconsistent: none was used.
+    """
+
+    TOO_FEW_POINTS = "too few points"
+    LINE_TOO_SHORT = "line too short"
+    LINE_INCONSISTENT = "points not collinear within their bounds"
+    NEAR_SENSOR = "line too close to the sensor"
+    ORIENTATION_MISSES = "orientation interval misses the maintained orientation"
+    STRIP_MISSES = "strip misses the maintained location set"
+    JOINTLY_INCONSISTENT = "empties the fused location set"
+    TOO_MANY_REJECTED = "too many inconsistent constraints"
+
+
+@dataclass(frozen=True)
+class LineConstraint:
+    """The constraint one matched line puts on the configuration.
+
+    Attributes
+    ----------
+    segment : int
+        Index of the map segment (into ``world.segments``).
+    line : LineFit
+        The fitted, bounded robot-frame line.
+    orientation : AngleInterval
+        γ: ``θ ∈ [αₘ − φ₊, αₘ − φ₋]`` (relation (3)), from the line alone.
+    strip : Strip
+        C′: ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋`` (relation (2)), with the distance bound computed
+        over the line's orientation bound narrowed by the fused orientation.
+    n_points : int
+        Points used.
+    """
+
+    segment: int
+    line: LineFit
+    orientation: AngleInterval
+    strip: Strip
+    n_points: int
+
+
+@dataclass(frozen=True)
+class RejectedConstraint:
+    """A segment that did not contribute, with the reason.
+
+    Attributes
+    ----------
+    segment : int
+        Map segment index.
+    reason : RejectionReason
+        Why.
+    message : str
+        Details (numbers).
+    constraint : LineConstraint or None
+        The constraint, if one had been formed.
+    n_points : int
+        Points assigned to the segment.
+    """
+
+    segment: int
+    reason: RejectionReason
+    message: str
+    constraint: LineConstraint | None = None
+    n_points: int = 0
+
+
+def orientation_from_line(alpha_m: float, phi_lo: float, phi_hi: float) -> AngleInterval:
+    """γ = [αₘ − φ₊, αₘ − φ₋] (relation (3); θ = αₘ − φ)."""
+    return AngleInterval.from_bounds(alpha_m - phi_hi, alpha_m - phi_lo)
+
+
+def strip_from_line(alpha_m: float, r_m: float, p_lo: float, p_hi: float) -> Strip:
+    """C′ = {t : rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋} (relation (2); p = rₘ − n(αₘ)ᵀt)."""
+    return Strip(np.array([math.cos(alpha_m), math.sin(alpha_m)]), r_m - p_hi, r_m - p_lo)
+
+
+def strip_misses(ellipse: Ellipsoid, strip: Strip, cut_tol: float = CUT_TOL) -> bool:
+    """Whether ``strip ∩ ellipse`` is empty: ``α₋ > 1 + cut_tol`` or ``α₊ < −1 − cut_tol``.
+
+    ``α∓ = (lo|hi − aᵀc)/√(aᵀPa)`` are the strip's edges in units of the ellipse's half-width
+    (notes §1, step 2).
+    """
+    a = strip.normal
+    tau = math.sqrt(float(a @ ellipse.shape @ a))  # τ = √(aᵀPa)
+    ac = float(a @ ellipse.center)
+    return (strip.lo - ac) / tau > 1.0 + cut_tol or (strip.hi - ac) / tau < -1.0 - cut_tol

@@ -1,0 +1,512 @@
+"""Lines fitted to range points, with guaranteed bounds on their parameters.
+
+A line in the robot (sensor) frame is ``{q : n(φ)ᵀq = p}`` with ``n(φ) = (cos φ, sin φ)``.
+Convention: the normal points from the line towards the sensor, so ``p ≤ 0`` (``−p`` is the
+distance from the sensor to the line). A map edge seen from free space has its outward normal
+pointing at the robot, so with this convention the robot-frame line of map edge ``m`` is
+``φ = αₘ − θ``, ``p = rₘ − n(αₘ)ᵀt`` (notes §6; the paper's section 4.1).
+
+The bounds (a guarantee, not a standard deviation)
+--------------------------------------------------
+A return reported at the nominal bearing ``βᵢ`` with range ``ρᵢ`` comes from the true point
+``qᵢ* = rᵢ·u(βᵢ + bᵢ)`` (``u(a) = (cos a, sin a)``) with ``|ρᵢ − rᵢ| ≤ ε_r`` (the sensor's declared
+``range_bound``, bias included) and ``|bᵢ| ≤ ε_β`` (``bearing_bound``). The reported point
+``qᵢ = ρᵢ·u(βᵢ)`` then satisfies
+
+    |qᵢ − qᵢ*| ≤ |ρᵢ − rᵢ| + rᵢ·|u(βᵢ) − u(βᵢ + bᵢ)| ≤ ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2) =: dᵢ,
+
+and since ``qᵢ*`` lies on the true line (φ*, p*): ``|n(φ*)ᵀqᵢ − p*| ≤ dᵢ`` for every point.
+
+* Orientation. For two points ``i, j`` with chord ``qⱼ − qᵢ = L·u(γ)``:
+  ``|n(φ*)ᵀ(qⱼ − qᵢ)| = L·|cos(φ* − γ)| ≤ dᵢ + dⱼ``, so ``φ* ∈ ψᵢⱼ ± asin((dᵢ + dⱼ)/L) (mod π)``
+  with ``ψᵢⱼ = γ + π/2`` the chord's normal. The points are ordered along the line and every point
+  of the first ``k`` is paired with every point of the last ``k`` (long chords give tight
+  intervals); pairs with ``(dᵢ + dⱼ)/L > max_pair_sine`` are not used. The intervals are taken
+  on the branch of the tightest pair and intersected. With every half-width at most
+  ``asin(max_pair_sine) ≤ π/6`` two true intervals overlap only on one branch, so the branch
+  choice is exact; the remaining π-ambiguity (the normal's sign) is resolved by requiring
+  ``p < 0`` on the whole bound (the sensor is on the normal's side), else the line is refused.
+* Distance. ``p* ∈ [maxᵢ min_{φ∈Φ} (ρᵢ cos(φ − βᵢ) − dᵢ), minᵢ max_{φ∈Φ} (ρᵢ cos(φ − βᵢ) + dᵢ)]``,
+  the extrema of the cosine over the interval being computed exactly. ``Φ`` may be narrowed
+  first by any other sound orientation information (the C-estimator intersects it with the
+  fused orientation of the robot, mapped through ``φ = αₘ − θ``).
+
+Both bounds contain the true parameters whenever the errors are within the declared bounds and
+all points belong to the line; ``tests/test_lines.py`` checks this on thousands of seeded scans
+with errors at and inside the bounds.
+
+The point estimate is the weighted total-least-squares line (weights ``1/dᵢ²``, in the style of
+Pfister, Roumeliotis & Burdick, "Weighted line fitting algorithms for mobile robot map building
+and efficient data representation", ICRA 2003), whose first-order covariance is given by
+:func:`line_covariance` (used by the EKF baseline).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .._typing import ArrayLike, FloatArray
+from ..errors import ValidationError
+from ..validation import check_finite_scalar, check_positive, check_shape
+
+__all__ = [
+    "LineBoundConfig",
+    "LineFit",
+    "LineStatus",
+    "fit_line",
+    "line_covariance",
+    "point_error_bound",
+]
+
+TWO_PI = 2.0 * math.pi
+HALF_PI = 0.5 * math.pi
+
+
+class LineStatus(enum.IntEnum):
+    """Outcome of fitting a bounded line to points.
+
+    Attributes
+    ----------
+    OK
+        Estimate and bounds are available.
+    TOO_FEW
+        Fewer points than ``min_points``.
+    TOO_SHORT
+        No pair of points is far enough apart to bound the orientation.
+    INCONSISTENT
+        The pair intervals (or the distance bounds) do not intersect: the points cannot lie on
+        one line within their error bounds (outliers or a wrong assignment).
+    NEAR_SENSOR
+        The distance bound reaches ``p ≥ 0``: the normal's sign cannot be decided.
+    """
+
+    OK = 0
+    TOO_FEW = 1
+    TOO_SHORT = 2
+    INCONSISTENT = 3
+    NEAR_SENSOR = 4
+
+
+@dataclass(frozen=True)
+class LineBoundConfig:
+    """Parameters of the line bounds (shared by the estimator and the prediction path).
+
+    Parameters
+    ----------
+    min_points : int
+        Fewest points a line needs (≥ 3).
+    pairs_per_end : int
+        ``k``: the first ``k`` points (along the line) are paired with the last ``k``; the
+        actual ``k`` is ``min(pairs_per_end, n // 4)``, at least 1.
+    max_pair_sine : float
+        A pair is used only when ``(dᵢ + dⱼ)/L ≤ max_pair_sine`` (in (0, 0.5]).
+    """
+
+    min_points: int = 6
+    pairs_per_end: int = 8
+    max_pair_sine: float = 0.5
+
+    def __post_init__(self) -> None:
+        if int(self.min_points) != self.min_points or self.min_points < 3:
+            raise ValidationError(
+                f"min_points: expected an integer >= 3, found {self.min_points!r}"
+            )
+        if int(self.pairs_per_end) != self.pairs_per_end or self.pairs_per_end < 1:
+            raise ValidationError(
+                f"pairs_per_end: expected an integer >= 1, found {self.pairs_per_end!r}"
+            )
+        s = check_finite_scalar(self.max_pair_sine, "max_pair_sine")
+        if not 0.0 < s <= 0.5:
+            raise ValidationError(f"max_pair_sine: expected a number in (0, 0.5], found {s}")
+        object.__setattr__(self, "min_points", int(self.min_points))
+        object.__setattr__(self, "pairs_per_end", int(self.pairs_per_end))
+        object.__setattr__(self, "max_pair_sine", s)
+
+
+@dataclass(frozen=True)
+class LineFit:
+    """A fitted line with guaranteed parameter bounds (robot frame).
+
+    Attributes
+    ----------
+    status : LineStatus
+        Outcome; the numbers below are meaningful only when ``OK`` (NaN otherwise, except the
+        estimate, which is kept when it exists).
+    phi, p : float
+        Weighted total-least-squares estimate φ̂ (normal angle, wrapped to [−π, π)) and p̂ ≤ 0.
+    phi_lo, phi_hi : float
+        Bound ``φ* ∈ [phi_lo, phi_hi]`` on the branch of ``phi`` (not wrapped).
+    p_lo, p_hi : float
+        Bound ``p* ∈ [p_lo, p_hi]`` (computed over ``[phi_lo, phi_hi]``, narrowed by any
+        orientation limit given to :func:`fit_line`).
+    n_points : int
+        Number of points used.
+    """
+
+    status: LineStatus
+    phi: float
+    p: float
+    phi_lo: float
+    phi_hi: float
+    p_lo: float
+    p_hi: float
+    n_points: int
+
+    @property
+    def ok(self) -> bool:
+        """Whether the bounds are available."""
+        return self.status is LineStatus.OK
+
+    def contains(self, phi: float, p: float, tol: float = 1e-9) -> bool:
+        """Whether ``(phi, p)`` lies in the bound box (``phi`` compared on the circle)."""
+        if not self.ok:
+            return False
+        d = math.remainder(phi - 0.5 * (self.phi_lo + self.phi_hi), TWO_PI)
+        return (abs(d) <= 0.5 * (self.phi_hi - self.phi_lo) + tol
+                and self.p_lo - tol <= p <= self.p_hi + tol)
+
+
+# ----------------------------------------------------------------------------- kernels
+@njit(cache=True)
+def _point_bound(rho: float, range_bound: float, chord: float) -> float:
+    """dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2); ``chord`` is 2 sin(ε_β/2)."""
+    return range_bound + (rho + range_bound) * chord  # dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2)
+
+
+@njit(cache=True)
+def _wrap(a: float) -> float:
+    """Wrap to [−π, π)."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+@njit(cache=True)
+def _tls(x: FloatArray, y: FloatArray, w: FloatArray, n: int) -> tuple[float, float]:
+    """Weighted total-least-squares line (φ̂, p̂) with p̂ ≤ 0."""
+    sw = 0.0
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        sw += w[i]
+        mx += w[i] * x[i]
+        my += w[i] * y[i]
+    mx /= sw  # x̄ = Σwᵢxᵢ / Σwᵢ
+    my /= sw
+    sxx = 0.0
+    syy = 0.0
+    sxy = 0.0
+    for i in range(n):
+        dx = x[i] - mx
+        dy = y[i] - my
+        sxx += w[i] * dx * dx
+        syy += w[i] * dy * dy
+        sxy += w[i] * dx * dy
+    phi = 0.5 * math.atan2(-2.0 * sxy, syy - sxx)  # φ̂ = ½ atan2(−2Sxy, Syy − Sxx)
+    p = math.cos(phi) * mx + math.sin(phi) * my  # p̂ = n(φ̂)ᵀq̄
+    if p > 0.0:  # normal towards the sensor: p̂ ≤ 0
+        phi += math.pi
+        p = -p
+    return _wrap(phi), p
+
+
+@njit(cache=True)
+def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_end: int,
+               max_pair_sine: float) -> tuple[float, float, float, float, int]:
+    """TLS estimate and the orientation bound of one line.
+
+    Returns ``(phi_hat, p_hat, phi_lo, phi_hi, status)``; ``phi_lo ≤ phi_hat ≤ phi_hi`` is not
+    guaranteed (the bound is about the truth), but holds in practice.
+    """
+    w = np.empty(n)
+    for i in range(n):
+        w[i] = 1.0 / (d[i] * d[i])  # weights 1/dᵢ²
+    phi_hat, p_hat = _tls(x, y, w, n)
+    # order along the line: s = tᵀq with t = (−sin φ̂, cos φ̂)
+    s = np.empty(n)
+    ts, tc = -math.sin(phi_hat), math.cos(phi_hat)
+    for i in range(n):
+        s[i] = ts * x[i] + tc * y[i]
+    order = np.argsort(s)
+    k = min(pairs_per_end, n // 4)
+    if k < 1:
+        k = 1
+    # pass 1: chord normals ψᵢⱼ (relative to φ̂, representative mod π in [−π/2, π/2]) and
+    # half-widths asin((dᵢ + dⱼ)/Lᵢⱼ) of the usable pairs
+    cen = np.empty(k * k)
+    hw = np.empty(k * k)
+    used = 0
+    best = -1
+    for a in range(k):
+        i = order[a]
+        for b in range(k):
+            j = order[n - 1 - b]
+            vx = x[j] - x[i]
+            vy = y[j] - y[i]
+            L = math.sqrt(vx * vx + vy * vy)
+            e = d[i] + d[j]
+            if L <= 0.0 or e > max_pair_sine * L:
+                continue
+            rel = _wrap(math.atan2(vy, vx) + HALF_PI - phi_hat)  # ψ = γ + π/2, minus φ̂
+            if rel > HALF_PI:
+                rel -= math.pi
+            elif rel < -HALF_PI:
+                rel += math.pi
+            cen[used] = rel
+            hw[used] = math.asin(e / L)  # asin((dᵢ + dⱼ)/Lᵢⱼ)
+            if best < 0 or hw[used] < hw[best]:
+                best = used
+            used += 1
+    # pass 2: every interval on the branch of the tightest pair, intersected
+    lo = -math.inf
+    hi = math.inf
+    for u in range(used):
+        c = cen[u] - cen[best]
+        if c > HALF_PI:  # the representative of ψᵢⱼ (mod π) nearest the reference
+            c -= math.pi
+        elif c < -HALF_PI:
+            c += math.pi
+        c += cen[best]
+        if c - hw[u] > lo:
+            lo = c - hw[u]
+        if c + hw[u] < hi:
+            hi = c + hw[u]
+    if used == 0:
+        return phi_hat, p_hat, math.nan, math.nan, 2
+    if lo > hi:
+        return phi_hat, p_hat, math.nan, math.nan, 3
+    return phi_hat, p_hat, phi_hat + lo, phi_hat + hi, 0
+
+
+@njit(cache=True)
+def _cos_range(a: float, b: float) -> tuple[float, float]:
+    """Exact (min, max) of cos over [a, b] with 0 ≤ b − a < 2π."""
+    a0 = _wrap(a)  # a0 ∈ [−π, π)
+    b0 = a0 + (b - a)
+    ca = math.cos(a)
+    cb = math.cos(b)
+    cmax = ca if ca > cb else cb
+    cmin = ca if ca < cb else cb
+    if a0 <= 0.0 <= b0 or b0 >= TWO_PI:  # contains 2kπ
+        cmax = 1.0
+    if a0 <= math.pi <= b0 or a0 <= -math.pi <= b0:  # contains π + 2kπ
+        cmin = -1.0
+    return cmin, cmax
+
+
+@njit(cache=True)
+def _p_stage(rho: FloatArray, beta: FloatArray, d: FloatArray, n: int, phi_lo: float,
+             phi_hi: float) -> tuple[float, float, int]:
+    """Distance bound over φ ∈ [phi_lo, phi_hi]; returns ``(p_lo, p_hi, status)``."""
+    p_lo = -math.inf
+    p_hi = math.inf
+    for i in range(n):
+        cmin, cmax = _cos_range(phi_lo - beta[i], phi_hi - beta[i])
+        lo_i = rho[i] * cmin - d[i]  # min_φ ρᵢcos(φ − βᵢ) − dᵢ
+        hi_i = rho[i] * cmax + d[i]  # max_φ ρᵢcos(φ − βᵢ) + dᵢ
+        if lo_i > p_lo:
+            p_lo = lo_i
+        if hi_i < p_hi:
+            p_hi = hi_i
+    if p_lo > p_hi:
+        return math.nan, math.nan, 3
+    if p_hi >= 0.0:
+        return p_lo, p_hi, 4
+    return p_lo, p_hi, 0
+
+
+@njit(cache=True)
+def _fit_line_kernel(rho: FloatArray, beta: FloatArray, range_bound: float, chord: float,
+                     pairs_per_end: int, max_pair_sine: float, lim_lo: float,
+                     lim_hi: float) -> tuple[float, float, float, float, float, float, int]:
+    """Both stages for one line; ``[lim_lo, lim_hi]`` narrows Φ (use ∓inf for none)."""
+    n = rho.shape[0]
+    x = np.empty(n)
+    y = np.empty(n)
+    d = np.empty(n)
+    for i in range(n):
+        x[i] = rho[i] * math.cos(beta[i])  # qᵢ = ρᵢ u(βᵢ)
+        y[i] = rho[i] * math.sin(beta[i])
+        d[i] = _point_bound(rho[i], range_bound, chord)
+    phi_hat, p_hat, f_lo, f_hi, st = _phi_stage(x, y, d, n, pairs_per_end, max_pair_sine)
+    if st != 0:
+        return phi_hat, p_hat, f_lo, f_hi, math.nan, math.nan, st
+    f_lo, f_hi, st = _narrow(f_lo, f_hi, lim_lo, lim_hi)
+    if st != 0:
+        return phi_hat, p_hat, math.nan, math.nan, math.nan, math.nan, st
+    p_lo, p_hi, st = _p_stage(rho, beta, d, n, f_lo, f_hi)
+    return phi_hat, p_hat, f_lo, f_hi, p_lo, p_hi, st
+
+
+@njit(cache=True)
+def _narrow(f_lo: float, f_hi: float, lim_lo: float, lim_hi: float) -> tuple[float, float, int]:
+    """Intersect [f_lo, f_hi] with the arc [lim_lo, lim_hi] (brought to the branch of f)."""
+    if not (math.isfinite(lim_lo) and math.isfinite(lim_hi)):
+        return f_lo, f_hi, 0
+    mid = 0.5 * (f_lo + f_hi)
+    shift = mid - _wrap(mid - 0.5 * (lim_lo + lim_hi)) - 0.5 * (lim_lo + lim_hi)
+    lo = max(f_lo, lim_lo + shift)
+    hi = min(f_hi, lim_hi + shift)
+    if lo > hi:
+        return math.nan, math.nan, 3
+    return lo, hi, 0
+
+
+# ----------------------------------------------------------------------------- public API
+def point_error_bound(ranges: ArrayLike, range_bound: float, bearing_bound: float) -> FloatArray:
+    """Bound ``dᵢ`` on the distance between a reported point and the true point.
+
+    Parameters
+    ----------
+    ranges : array_like
+        Measured ranges ρᵢ (in).
+    range_bound : float
+        ε_r, the declared bound on the total range error (bias included), ≥ 0.
+    bearing_bound : float
+        ε_β, the declared bound on the bearing error (rad), ≥ 0.
+
+    Returns
+    -------
+    ndarray
+        ``dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(min(ε_β, π)/2)``.
+
+    Notes
+    -----
+    Derivation in the module docstring (the paper's "model of the sensor errors", section 4.1).
+    """
+    er = check_positive(range_bound, "range_bound", strict=False)
+    eb = check_positive(bearing_bound, "bearing_bound", strict=False)
+    rho = np.asarray(ranges, dtype=np.float64)
+    chord = 2.0 * math.sin(0.5 * min(eb, math.pi))  # |u(β) − u(β + b)| ≤ 2 sin(ε_β/2)
+    return er + (rho + er) * chord  # dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2)
+
+
+def fit_line(
+    ranges: ArrayLike,
+    bearings: ArrayLike,
+    range_bound: float,
+    bearing_bound: float,
+    *,
+    config: LineBoundConfig | None = None,
+    phi_limit: tuple[float, float] | None = None,
+) -> LineFit:
+    """Fit a line to range points and bound its parameters (robot frame).
+
+    Parameters
+    ----------
+    ranges, bearings : array_like, shape (n,)
+        Reported ranges ρᵢ (in) and nominal bearings βᵢ (rad) of the points, any order.
+    range_bound, bearing_bound : float
+        The sensor's declared bounds ε_r (in) and ε_β (rad), see :func:`point_error_bound`.
+    config : LineBoundConfig, optional
+        Pair selection and ``min_points`` (default ``LineBoundConfig()``).
+    phi_limit : (float, float), optional
+        Other sound knowledge ``φ* ∈ [lo, hi]`` (an arc): the orientation bound is intersected
+        with it before the distance bound is computed.
+
+    Returns
+    -------
+    LineFit
+        Estimate and bounds; see :class:`LineStatus` for the failure modes.
+
+    Notes
+    -----
+    The paper's section 4.1 ("a form of least square fitting", the LS-lines lᵢ, and the
+    uncertainties σ_pᵢ, σ_θᵢ of relations (2)-(3)); here σ's are guaranteed bounds, derived in
+    the module docstring.
+    """
+    cfg = config if config is not None else LineBoundConfig()
+    rho = check_shape(ranges, (None,), "ranges")
+    beta = check_shape(bearings, (rho.shape[0],), "bearings")
+    er = check_positive(range_bound, "range_bound", strict=False)
+    eb = check_positive(bearing_bound, "bearing_bound", strict=False)
+    if (rho <= 0).any():
+        raise ValidationError(f"ranges: expected positive ranges, found min {rho.min()}")
+    n = rho.shape[0]
+    if er == 0.0 and eb == 0.0:
+        raise ValidationError("range_bound, bearing_bound: expected at least one > 0, found 0, 0")
+    if n < cfg.min_points:
+        return LineFit(LineStatus.TOO_FEW, math.nan, math.nan, math.nan, math.nan, math.nan,
+                       math.nan, n)
+    if phi_limit is None:
+        lim_lo, lim_hi = -math.inf, math.inf
+    else:
+        lim_lo = check_finite_scalar(phi_limit[0], "phi_limit[0]")
+        lim_hi = check_finite_scalar(phi_limit[1], "phi_limit[1]")
+        if lim_hi < lim_lo:
+            raise ValidationError(f"phi_limit: expected lo <= hi, found {phi_limit}")
+    chord = 2.0 * math.sin(0.5 * min(eb, math.pi))
+    out = _fit_line_kernel(np.ascontiguousarray(rho), np.ascontiguousarray(beta), er, chord,
+                           cfg.pairs_per_end, cfg.max_pair_sine, lim_lo, lim_hi)
+    phi_hat, p_hat, f_lo, f_hi, p_lo, p_hi, st = out
+    return LineFit(LineStatus(int(st)), float(phi_hat), float(p_hat), float(f_lo), float(f_hi),
+                   float(p_lo), float(p_hi), n)
+
+
+def line_covariance(
+    ranges: ArrayLike,
+    bearings: ArrayLike,
+    var_range: float,
+    var_bearing: float,
+    *,
+    weights: ArrayLike | None = None,
+) -> tuple[float, float, FloatArray]:
+    """First-order covariance of the (weighted) total-least-squares line ``(φ̂, p̂)``.
+
+    Parameters
+    ----------
+    ranges, bearings : array_like, shape (n,)
+        Points in polar form (ρᵢ, βᵢ).
+    var_range, var_bearing : float
+        Variances of the independent range and bearing errors of each point.
+    weights : array_like, optional
+        TLS weights (default uniform; the estimator uses ``1/dᵢ²``).
+
+    Returns
+    -------
+    phi, p : float
+        The TLS estimate (same convention as :func:`fit_line`, ``p ≤ 0``).
+    covariance : ndarray, shape (2, 2)
+        ``Σ = Σᵢ Jᵢ diag(σ_ρ², σ_β²) Jᵢᵀ`` with ``Jᵢ = ∂(φ̂, p̂)/∂(ρᵢ, βᵢ)``.
+
+    Notes
+    -----
+    Implicit differentiation of the TLS optimality condition
+    ``F(φ, q) = Σ wᵢ (nᵀvᵢ)(n′ᵀvᵢ) = 0``, ``vᵢ = qᵢ − q̄``, ``n′ = dn/dφ``:
+    ``∂φ/∂qᵢ = −wᵢ[(n′ᵀvᵢ)n + (nᵀvᵢ)n′] / Σⱼ wⱼ[(n′ᵀvⱼ)² − (nᵀvⱼ)²]`` and
+    ``∂p/∂qᵢ = wᵢnᵀ/Σw + (n′ᵀq̄)·∂φ/∂qᵢ``; then ``∂qᵢ/∂ρᵢ = u(βᵢ)``, ``∂qᵢ/∂βᵢ = ρᵢu′(βᵢ)``.
+    This is the first-order line covariance of Pfister, Roumeliotis & Burdick (ICRA 2003)
+    for independent polar point errors.
+    """
+    rho = check_shape(ranges, (None,), "ranges")
+    beta = check_shape(bearings, (rho.shape[0],), "bearings")
+    n = rho.shape[0]
+    if n < 2:
+        raise ValidationError(f"ranges: expected at least 2 points, found {n}")
+    sr2 = check_positive(var_range, "var_range", strict=False)
+    sb2 = check_positive(var_bearing, "var_bearing", strict=False)
+    w = np.ones(n) if weights is None else check_shape(weights, (n,), "weights")
+    x = rho * np.cos(beta)
+    y = rho * np.sin(beta)
+    phi, p = _tls(x, y, np.ascontiguousarray(w, dtype=np.float64), n)
+    nv = np.array([math.cos(phi), math.sin(phi)])  # n(φ)
+    nd = np.array([-math.sin(phi), math.cos(phi)])  # n′(φ)
+    q = np.stack([x, y], axis=1)
+    qbar = (w[:, None] * q).sum(axis=0) / w.sum()  # q̄
+    v = q - qbar  # vᵢ = qᵢ − q̄
+    a = v @ nd  # n′ᵀvᵢ
+    b = v @ nv  # nᵀvᵢ
+    dF = float(np.sum(w * (a * a - b * b)))  # ∂F/∂φ = Σ wᵢ[(n′ᵀvᵢ)² − (nᵀvᵢ)²]
+    if dF == 0.0:
+        raise ValidationError("ranges, bearings: the points do not define a line (isotropic)")
+    dphi_dq = -(w[:, None] * (a[:, None] * nv + b[:, None] * nd)) / dF  # ∂φ/∂qᵢ, (n, 2)
+    dp_dq = w[:, None] * nv / w.sum() + float(nd @ qbar) * dphi_dq  # ∂p/∂qᵢ
+    u = np.stack([np.cos(beta), np.sin(beta)], axis=1)  # ∂qᵢ/∂ρᵢ
+    up = rho[:, None] * np.stack([-np.sin(beta), np.cos(beta)], axis=1)  # ∂qᵢ/∂βᵢ
+    J_rho = np.stack([(dphi_dq * u).sum(1), (dp_dq * u).sum(1)], axis=1)  # (n, 2)
+    J_beta = np.stack([(dphi_dq * up).sum(1), (dp_dq * up).sum(1)], axis=1)
+    cov = sr2 * J_rho.T @ J_rho + sb2 * J_beta.T @ J_beta  # Σ = Σᵢ Jᵢ diag(σ_ρ², σ_β²) Jᵢᵀ
+    return float(phi), float(p), 0.5 * (cov + cov.T)

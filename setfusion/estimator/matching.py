@@ -1,0 +1,396 @@
+"""Matching a scan to the map: hypotheses, scan prediction, the mapping 𝓕, and gating.
+
+The paper's section 4.1, steps 1-3: distribute N configurations over the maintained uncertainty
+set ``X̃``, predict the scan at each from the map and the sensor model, keep the one whose
+prediction is nearest the measured scan; each measured point is then assigned to the map
+segment that the chosen prediction hit with the same beam (the mapping 𝓕).
+
+Hypotheses (deterministic): a unit-disk pattern (the centre and concentric rings, the outer ring
+on the unit circle, consecutive rings rotated by half a step) is mapped onto the ellipse by its
+Cholesky factor, so the outer ring lies on the ellipse's boundary; each position is combined
+with ``n_orientations`` headings spread evenly over the orientation arc, ends included.
+
+Score (robust ``|s_j − s|``): over the scoring beams (every ``score_stride``-th beam), a beam with
+a return in both scans contributes ``min(|ρ̂ⱼ − ρ|, score_clip)``, a beam with a return in only
+one of them contributes ``score_clip``, a beam with a return in neither contributes nothing; the
+score is the mean over the beams that contribute.
+
+Gating (sound, given that the true pose lies in the consensus and the errors in their bounds):
+a reported point ``qᵢ`` placed with the consensus centre ``(ĉ, θ̂)`` is ``Wᵢ = ĉ + R(θ̂)qᵢ``; its
+true world point ``Wᵢ*`` (on the edge it hit) satisfies
+
+    |Wᵢ* − Wᵢ| ≤ |t* − ĉ| + |R(θ*)qᵢ* − R(θ̂)qᵢ| ≤ a_max + ρᵢ·2 sin(w/2) + dᵢ =: gᵢ,
+
+``a_max`` the largest semi-axis of the location ellipse, ``w`` the orientation half-width and
+``dᵢ`` the point's error bound (:func:`setfusion.estimator.lines.point_error_bound`). A point is
+kept for its assigned segment only if that segment is within ``gᵢ`` of ``Wᵢ`` (else: it does not
+fit the segment, e.g. an outlier or a point beyond the segment's ends) and no other segment is
+(else: ambiguous, e.g. near a corner). A kept point therefore lies on its assigned segment, which
+is what the line bounds need.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .._typing import BoolArray, FloatArray, IntArray
+from ..errors import ValidationError
+from ..validation import check_finite_scalar
+from .state import Consensus
+
+__all__ = [
+    "MatchingConfig",
+    "MatchResult",
+    "PointCode",
+    "Predictor",
+    "gate_points",
+    "hypothesis_poses",
+    "match_scan",
+    "score_predictions",
+]
+
+Predictor = Callable[[FloatArray, FloatArray], tuple[FloatArray, IntArray]]
+"""``predict(poses (N, 3), beam_angles (B,)) -> (ranges (N, B), segment (N, B))``: the scan
+each pose would see (inf/−1 where a beam has no return)."""
+
+
+class PointCode(enum.IntEnum):
+    """Fate of each beam of the measured scan in matching and fitting.
+
+    Attributes
+    ----------
+    ACCEPTED
+        Kept for its assigned segment.
+    NO_RETURN
+        The measured beam has no return.
+    UNASSIGNED
+        The chosen prediction has no return on this beam.
+    OFF_SEGMENT
+        The assigned segment is farther than the gate: the point does not fit it.
+    AMBIGUOUS
+        Another segment is within the gate too.
+    TRIMMED
+        Removed as an outlier of its line (residual test), or its segment had too few points.
+    """
+
+    ACCEPTED = 0
+    NO_RETURN = 1
+    UNASSIGNED = 2
+    OFF_SEGMENT = 3
+    AMBIGUOUS = 4
+    TRIMMED = 5
+
+
+@dataclass(frozen=True)
+class MatchingConfig:
+    """Parameters of the hypothesis matching.
+
+    Parameters
+    ----------
+    rings : tuple of int
+        Number of hypotheses on each ring of the unit-disk pattern, inner to outer (the outer
+        ring maps to the ellipse's boundary). ``()`` leaves only the centre.
+    n_orientations : int
+        Headings per position, evenly over the orientation arc (ends included; 1: the centre).
+    score_stride : int
+        Every ``score_stride``-th beam is used to score the hypotheses.
+    score_clip : float
+        Clip (in) of a beam's absolute range difference in the score.
+    max_score : float or None
+        If the best score exceeds this, the scan is declared unmatched (None: never).
+    """
+
+    rings: tuple[int, ...] = (6, 12)
+    n_orientations: int = 3
+    score_stride: int = 4
+    score_clip: float = 10.0
+    max_score: float | None = None
+
+    def __post_init__(self) -> None:
+        rings = tuple(int(r) for r in self.rings)
+        if any(r < 1 for r in rings) or any(
+            int(r) != r for r in self.rings
+        ):
+            raise ValidationError(f"rings: expected positive integers, found {self.rings!r}")
+        object.__setattr__(self, "rings", rings)
+        for name in ("n_orientations", "score_stride"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise ValidationError(f"{name}: expected an integer >= 1, found {v!r}")
+            object.__setattr__(self, name, int(v))
+        c = check_finite_scalar(self.score_clip, "score_clip")
+        if c <= 0:
+            raise ValidationError(f"score_clip: expected a number > 0, found {c}")
+        if self.max_score is not None:
+            m = check_finite_scalar(self.max_score, "max_score")
+            if m <= 0:
+                raise ValidationError(f"max_score: expected a number > 0 or None, found {m}")
+
+    @property
+    def n_hypotheses(self) -> int:
+        """N, the number of hypotheses."""
+        return (1 + sum(self.rings)) * self.n_orientations
+
+
+@dataclass(frozen=True)
+class MatchResult:
+    """Outcome of matching a scan to the map.
+
+    Attributes
+    ----------
+    hypotheses : ndarray, shape (N, 3)
+        The configurations tried.
+    scores : ndarray, shape (N,)
+        Their robust scores (in).
+    best : int
+        Index of the chosen hypothesis.
+    assigned : ndarray of int, shape (B,)
+        The segment each measured beam is assigned to by the chosen prediction (−1: none).
+    codes : ndarray of int8, shape (B,)
+        :class:`PointCode` of each beam after gating.
+    gates : ndarray, shape (B,)
+        The gate radius ``gᵢ`` of each beam (in; NaN without a return).
+    matched : bool
+        False when the best score exceeds ``max_score``.
+    """
+
+    hypotheses: FloatArray
+    scores: FloatArray
+    best: int
+    assigned: IntArray
+    codes: np.ndarray
+    gates: FloatArray
+    matched: bool
+
+    @property
+    def pose(self) -> FloatArray:
+        """The predicted robot configuration (the chosen hypothesis)."""
+        return self.hypotheses[self.best]
+
+    @property
+    def accepted(self) -> BoolArray:
+        """Mask of the accepted beams."""
+        return self.codes == PointCode.ACCEPTED
+
+
+def hypothesis_poses(consensus: Consensus, config: MatchingConfig) -> FloatArray:
+    """The N configurations spread deterministically over the consensus, shape (N, 3).
+
+    Notes
+    -----
+    Paper section 4.1, step 1 ("distribute a set 𝓧 of configurations over the uncertainty set
+    of X̃; N is the resolution of this discretization"). Index order: orientation-major, the
+    centre position first, so hypothesis 0 is the consensus configuration itself when
+    ``n_orientations`` is odd.
+    """
+    unit = [np.zeros((1, 2))]
+    n_r = len(config.rings)
+    for j, m in enumerate(config.rings):
+        radius = (j + 1) / n_r  # ring radius in the unit disk, outer ring = 1
+        a = (np.arange(m) + 0.5 * (j % 2)) * (2.0 * math.pi / m)
+        unit.append(radius * np.stack([np.cos(a), np.sin(a)], axis=1))
+    U = np.concatenate(unit)  # (n_pos, 2)
+    L = np.linalg.cholesky(consensus.location.shape)
+    xy = consensus.location.center + U @ L.T  # c + L·u maps the unit disk onto the ellipse
+    w = consensus.orientation.halfwidth
+    k = config.n_orientations
+    if k == 1:
+        offsets = np.zeros(1)
+    else:
+        offsets = np.linspace(-w, w, k)
+        offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]  # centre first
+    th = consensus.orientation.center + offsets
+    poses = np.empty((k * xy.shape[0], 3))
+    for i, t in enumerate(th):
+        poses[i * xy.shape[0]:(i + 1) * xy.shape[0], :2] = xy
+        poses[i * xy.shape[0]:(i + 1) * xy.shape[0], 2] = t
+    return poses
+
+
+@njit(cache=True)
+def _score_kernel(pred: FloatArray, meas: FloatArray, clip: float) -> FloatArray:
+    n, b = pred.shape
+    out = np.empty(n)
+    for j in range(n):
+        acc = 0.0
+        cnt = 0
+        for i in range(b):
+            fp = math.isfinite(pred[j, i])
+            fm = math.isfinite(meas[i])
+            if fp and fm:
+                acc += min(abs(pred[j, i] - meas[i]), clip)  # min(|ρ̂ⱼ − ρ|, clip)
+                cnt += 1
+            elif fp or fm:
+                acc += clip  # a return in only one scan
+                cnt += 1
+        out[j] = acc / cnt if cnt > 0 else math.inf
+    return out
+
+
+def score_predictions(predicted: FloatArray, measured: FloatArray, clip: float) -> FloatArray:
+    """Robust distances ``|s_j − s|`` between predicted scans (N, B) and the measured one (B,).
+
+    Ranges are ``inf`` where a beam has no return; see the module docstring for the rule.
+    """
+    pred = np.ascontiguousarray(predicted, dtype=np.float64)
+    meas = np.ascontiguousarray(measured, dtype=np.float64)
+    if pred.ndim != 2 or meas.shape != (pred.shape[1],):
+        raise ValidationError(
+            f"predicted, measured: expected shapes (N, B) and (B,), found {pred.shape} and "
+            f"{meas.shape}"
+        )
+    return _score_kernel(pred, meas, float(clip))
+
+
+@njit(cache=True)
+def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
+                      by: float) -> float:
+    """Euclidean distance from a point to the segment [a, b]."""
+    ex = bx - ax
+    ey = by - ay
+    ee = ex * ex + ey * ey
+    t = ((px - ax) * ex + (py - ay) * ey) / ee if ee > 0.0 else 0.0
+    t = min(1.0, max(0.0, t))
+    dx = px - ax - t * ex
+    dy = py - ay - t * ey
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def gate_one(wx: float, wy: float, g: float, m: int, p0: FloatArray, p1: FloatArray,
+             lo: FloatArray, hi: FloatArray) -> int:
+    """Gate code of one world point assigned to segment ``m`` (see :class:`PointCode`).
+
+    0: segment ``m`` is within ``g`` and no other is; 2: ``m < 0``; 3: ``m`` is farther than
+    ``g``; 4: another segment is within ``g`` too. ``lo, hi`` (K, 2) are the segments'
+    bounding boxes (for culling).
+    """
+    if m < 0:
+        return 2
+    dm = _segment_distance(wx, wy, p0[m, 0], p0[m, 1], p1[m, 0], p1[m, 1])
+    if dm > g:
+        return 3  # does not fit its segment
+    for k in range(p0.shape[0]):
+        if k == m:
+            continue
+        if wx < lo[k, 0] - g or wx > hi[k, 0] + g or wy < lo[k, 1] - g or wy > hi[k, 1] + g:
+            continue
+        if _segment_distance(wx, wy, p0[k, 0], p0[k, 1], p1[k, 0], p1[k, 1]) <= g:
+            return 4  # ambiguous
+    return 0
+
+
+@njit(cache=True)
+def gate_kernel(wx: FloatArray, wy: FloatArray, g: FloatArray, assigned: IntArray,
+                p0: FloatArray, p1: FloatArray, lo: FloatArray, hi: FloatArray) -> np.ndarray:
+    """:func:`gate_one` for many points, codes as int8."""
+    n = wx.shape[0]
+    out = np.zeros(n, dtype=np.int8)
+    for i in range(n):
+        out[i] = gate_one(wx[i], wy[i], g[i], assigned[i], p0, p1, lo, hi)
+    return out
+
+
+def gate_points(
+    consensus: Consensus,
+    ranges: FloatArray,
+    bearings: FloatArray,
+    assigned: IntArray,
+    p0: FloatArray,
+    p1: FloatArray,
+    point_bounds: FloatArray,
+) -> tuple[np.ndarray, FloatArray]:
+    """Gate codes (``PointCode`` values) and gate radii of the points with a return.
+
+    Parameters
+    ----------
+    consensus : Consensus
+        The maintained consensus X̃ (the true pose is assumed inside).
+    ranges, bearings : ndarray, shape (n,)
+        Reported ranges (finite) and nominal robot-frame bearings.
+    assigned : ndarray of int, shape (n,)
+        Segment of each point under 𝓕 (−1: none).
+    p0, p1 : ndarray, shape (K, 2)
+        The map's segments.
+    point_bounds : ndarray, shape (n,)
+        ``dᵢ`` of each point.
+
+    Returns
+    -------
+    codes : ndarray of int8, shape (n,)
+    gates : ndarray, shape (n,)
+        ``gᵢ = a_max + ρᵢ·2 sin(w/2) + dᵢ``.
+    """
+    c = consensus.location.center
+    th = consensus.orientation.center
+    a_max = consensus.max_semi_axis
+    w = min(consensus.orientation.halfwidth, math.pi)
+    g = a_max + ranges * (2.0 * math.sin(0.5 * w)) + point_bounds  # gᵢ
+    ang = th + bearings
+    wx = c[0] + ranges * np.cos(ang)  # Wᵢ = ĉ + R(θ̂)qᵢ
+    wy = c[1] + ranges * np.sin(ang)
+    lo = np.minimum(p0, p1)
+    hi = np.maximum(p0, p1)
+    codes = gate_kernel(np.ascontiguousarray(wx), np.ascontiguousarray(wy),
+                        np.ascontiguousarray(g), np.ascontiguousarray(assigned, dtype=np.int64),
+                        np.ascontiguousarray(p0), np.ascontiguousarray(p1), lo, hi)
+    return codes, g
+
+
+def match_scan(
+    consensus: Consensus,
+    ranges: FloatArray,
+    beam_angles: FloatArray,
+    predict: Predictor,
+    p0: FloatArray,
+    p1: FloatArray,
+    point_bounds: FloatArray,
+    config: MatchingConfig,
+) -> MatchResult:
+    """Steps 1-3 of section 4.1, the mapping 𝓕 and the gate.
+
+    Parameters
+    ----------
+    consensus : Consensus
+        The maintained consensus X̃.
+    ranges : ndarray, shape (B,)
+        Measured ranges (inf where no return).
+    beam_angles : ndarray, shape (B,)
+        Nominal robot-frame bearings of the beams.
+    predict : Predictor
+        The scan predictor (the map and the sensor model).
+    p0, p1 : ndarray, shape (K, 2)
+        The map's segments (for the gate).
+    point_bounds : ndarray, shape (B,)
+        ``dᵢ`` of each beam (NaN/ignored without a return).
+    config : MatchingConfig
+        Matching parameters.
+
+    Returns
+    -------
+    MatchResult
+    """
+    hyp = hypothesis_poses(consensus, config)
+    idx = np.arange(0, beam_angles.shape[0], config.score_stride)
+    pred_r, _ = predict(hyp, beam_angles[idx])  # s_j for the scoring beams
+    scores = score_predictions(pred_r, ranges[idx], config.score_clip)
+    best = int(np.argmin(scores))  # argmin_j |s_j − s|
+    matched = config.max_score is None or bool(scores[best] <= config.max_score)
+    _, seg_best = predict(hyp[best:best + 1], beam_angles)  # 𝓕 from the chosen prediction
+    assigned = np.asarray(seg_best[0], dtype=np.int64)
+    B = ranges.shape[0]
+    codes = np.full(B, PointCode.NO_RETURN, dtype=np.int8)
+    gates = np.full(B, np.nan)
+    has = np.isfinite(ranges)
+    if has.any():
+        c_has, g_has = gate_points(consensus, ranges[has], beam_angles[has], assigned[has],
+                                   p0, p1, point_bounds[has])
+        codes[has] = c_has
+        gates[has] = g_has
+    return MatchResult(hyp, scores, best, assigned, codes, gates, matched)

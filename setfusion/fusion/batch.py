@@ -1,0 +1,432 @@
+"""Raw kernels of the closed-form parallel cut: compiled 2-D (numba) and vectorized n-D (numpy).
+
+Nothing here validates or builds set objects: these functions work on raw float64 arrays and
+are called by :mod:`setfusion.fusion.closed_form`, which validates at the public boundary.
+
+The update (notes ``fusion-math.md`` §1; Bland, Goldfarb & Todd 1981; Todd 1982), for
+``E(c, P) ∩ {lo ≤ aᵀx ≤ hi}`` in dimension ``n ≥ 2``::
+
+    τ = √(aᵀPa), u = Pa/τ, α∓ = (lo|hi − aᵀc)/τ, clipped to [−1, 1]
+    m = (α₋ + α₊)/2, p = α₋α₊, w = (α₊ − α₋)/2, η = 1 + n·p          (η ≤ 0: unchanged)
+    h = (1 + p)/2 + n·m²,  √D = √(h² − (n + 1)·η·m²),  σ = η/(h + √D)
+    δ = 1 − σ·m² + (√D − h + η)/(n − 1),  c⁺ = c + σ·m·u,  P⁺ = δ·(P − σ·u·uᵀ)
+
+evaluated in a cancellation-free arrangement: with ``h − η = n·w² − (1 − p)/2`` one has
+``D = (h − η)² + (n − 1)·η·w²`` (a sum of non-negative terms), ``√D − (h − η)`` and
+``1 − σ = (√D + (h − η))/(h + √D)`` are each computed from the form without a difference of
+nearly equal numbers (rationalized when needed). For thin strips (``1 − σ < thin_switch``)
+``P − σuuᵀ`` is split as ``(P − uuᵀ) + (1 − σ)·uuᵀ`` where ``P − uuᵀ`` is formed exactly
+singular along ``a`` (2-D: ``(det P/τ²)·vvᵀ`` with ``v = (−a₂, a₁)``; n-D: ``Π P Πᵀ`` with
+``Π = I − u aᵀ/τ``). Against 60-digit arithmetic this keeps ``‖ΔP⁺‖/‖P⁺‖ ~ 1e-14`` for any
+width, where the plain information form ``δ·(P⁻¹ + σ/(1 − σ)·aaᵀ/τ²)⁻¹`` loses accuracy like
+``eps/w²`` (2e-4 at w = 1e-6). Every fused shape is finally padded by
+``SHAPE_PAD_RTOL·tr(P⁺)·I`` (see :data:`setfusion.tolerances.SHAPE_PAD_RTOL`).
+
+Status codes (``int8``): :data:`STATUS_REDUCED` = 0, :data:`STATUS_UNCHANGED` = 1,
+:data:`STATUS_TANGENT` = 2, :data:`STATUS_EMPTY` = 3 (a larger code is a worse outcome).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .._typing import BoolArray, FloatArray
+
+STATUS_REDUCED: int = 0
+"""Batch status code: the row's ellipsoid was reduced."""
+STATUS_UNCHANGED: int = 1
+"""Batch status code: no strip reduced the row's ellipsoid."""
+STATUS_TANGENT: int = 2
+"""Batch status code: the row's intersection is a single point."""
+STATUS_EMPTY: int = 3
+"""Batch status code: the row's intersection is empty."""
+
+# validation codes returned by the checking kernels (0 = fine)
+CODE_OK = 0
+CODE_NONFINITE = 1
+CODE_ASYMMETRIC = 2
+CODE_NOT_PD = 3
+CODE_ZERO_NORMAL = 4
+CODE_LO_NAN_OR_PINF = 5
+CODE_HI_NAN_OR_MINF = 6
+CODE_BOTH_INF = 7
+CODE_LO_GE_HI = 8
+CODE_NONFINITE_SHAPE = 9
+
+
+# --------------------------------------------------------------------------------------- 2-D
+@njit(cache=True)
+def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
+    """One 2-D parallel cut on scalars.
+
+    Returns
+    -------
+    tuple
+        ``(status, x0, x1, q00, q01, q11, l00, l10, l11, alpha_lo, alpha_hi)``: for REDUCED the
+        new centre, shape and its Cholesky factor ``[[l00, 0], [l10, l11]]``; for TANGENT the
+        point in ``(x0, x1)``; otherwise the prior centre and shape. ``alpha_lo, alpha_hi`` are
+        the unclipped normalized offsets.
+    """
+    pa0 = p00 * a0 + p01 * a1  # Pa
+    pa1 = p01 * a0 + p11 * a1
+    tau = math.sqrt(a0 * pa0 + a1 * pa1)  # τ = √(aᵀPa)
+    ac = a0 * c0 + a1 * c1  # aᵀc
+    al = (lo - ac) / tau  # α₋ = (lo − aᵀc)/τ
+    ah = (hi - ac) / tau  # α₊ = (hi − aᵀc)/τ
+    if al > 1.0 + cut_tol or ah < -1.0 - cut_tol:  # the strip misses the ellipsoid
+        return STATUS_EMPTY, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
+    u0 = pa0 / tau  # u = Pa/τ
+    u1 = pa1 / tau
+    if al >= 1.0 - cut_tol:  # touches at c + u
+        return STATUS_TANGENT, c0 + u0, c1 + u1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
+    if ah <= -1.0 + cut_tol:  # touches at c − u
+        return STATUS_TANGENT, c0 - u0, c1 - u1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
+    alc = max(al, -1.0)  # clipping (essential)
+    ahc = min(ah, 1.0)
+    m = 0.5 * (alc + ahc)  # m = (α₋ + α₊)/2
+    p = alc * ahc  # p = α₋α₊
+    eta = 1.0 + 2.0 * p  # η = 1 + n·p
+    if eta <= 0.0:
+        return STATUS_UNCHANGED, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
+    w = 0.5 * (ahc - alc)  # normalized half-width
+    w2 = w * w
+    h = 0.5 * (1.0 + p) + 2.0 * m * m  # h = (1 + p)/2 + n·m²
+    hme = 2.0 * w2 - 0.5 * (1.0 - p)  # h − η = n·w² − (1 − p)/2
+    sd = math.sqrt(hme * hme + eta * w2)  # √D, D = (h − η)² + (n − 1)·η·w²
+    hsd = h + sd
+    sigma = eta / hsd  # σ = η/(h + √D)
+    if hme <= 0.0:
+        sdr = sd - hme  # √D − h + η
+        oms = eta * w2 / (sdr * hsd)  # 1 − σ = (n − 1)·η·w²/((h + √D)(√D − h + η))
+    else:
+        sdr = eta * w2 / (sd + hme)  # √D − h + η, rationalized
+        oms = (sd + hme) / hsd  # 1 − σ = (√D + h − η)/(h + √D)
+    delta = 1.0 - sigma * m * m + sdr  # δ = 1 − σm² + (√D − h + η)/(n − 1)
+    x0 = c0 + sigma * m * u0  # c⁺ = c + σ·m·u
+    x1 = c1 + sigma * m * u1
+    if oms < thin_switch:
+        det_p = p00 * p11 - p01 * p01
+        k = det_p / (tau * tau)  # P − uuᵀ = (det P/τ²)·vvᵀ, v = (−a₂, a₁)
+        q00 = delta * (k * a1 * a1 + oms * u0 * u0)  # P⁺ = δ·((P − uuᵀ) + (1 − σ)uuᵀ)
+        q01 = delta * (-k * a0 * a1 + oms * u0 * u1)
+        q11 = delta * (k * a0 * a0 + oms * u1 * u1)
+        det = delta * delta * oms * det_p  # det P⁺ = δ²(1 − σ) det P
+    else:
+        q00 = delta * (p00 - sigma * u0 * u0)  # P⁺ = δ·(P − σuuᵀ)
+        q01 = delta * (p01 - sigma * u0 * u1)
+        q11 = delta * (p11 - sigma * u1 * u1)
+        det = q00 * q11 - q01 * q01
+    tr = q00 + q11
+    beta = pad_rtol * tr  # padding β = SHAPE_PAD_RTOL·tr(P⁺)
+    det = det + beta * tr + beta * beta  # det(P⁺ + βI)
+    q00 += beta
+    q11 += beta
+    l00 = math.sqrt(q00)  # Cholesky factor of P⁺
+    l10 = q01 / l00
+    l11 = math.sqrt(det / q00)
+    return STATUS_REDUCED, x0, x1, q00, q01, q11, l00, l10, l11, al, ah
+
+
+@njit(cache=True)
+def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
+                status, out_c, out_p):
+    c0 = centers[i, 0]
+    c1 = centers[i, 1]
+    p00 = shapes[i, 0, 0]
+    p01 = 0.5 * (shapes[i, 0, 1] + shapes[i, 1, 0])
+    p11 = shapes[i, 1, 1]
+    r = cut2(c0, c1, p00, p01, p11, normals[i, 0], normals[i, 1], lo[i], hi[i],
+             cut_tol, thin_switch, pad_rtol)
+    status[i] = r[0]
+    if r[0] == STATUS_REDUCED:
+        out_c[i, 0] = r[1]
+        out_c[i, 1] = r[2]
+        out_p[i, 0, 0] = r[3]
+        out_p[i, 0, 1] = r[4]
+        out_p[i, 1, 0] = r[4]
+        out_p[i, 1, 1] = r[5]
+    else:  # the prior's centre and shape (the status tells)
+        out_c[i, 0] = c0
+        out_c[i, 1] = c1
+        out_p[i, 0, 0] = p00
+        out_p[i, 0, 1] = p01
+        out_p[i, 1, 0] = p01
+        out_p[i, 1, 1] = p11
+
+
+@njit(cache=True)
+def batch2_serial(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
+                  status, out_c, out_p):
+    """Parallel cut of every row (2-D), one thread; outputs written in place."""
+    for i in range(centers.shape[0]):
+        _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
+                    status, out_c, out_p)
+
+
+@njit(cache=True, parallel=True)
+def batch2_parallel(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
+                    status, out_c, out_p):
+    """Parallel cut of every row (2-D), numba threads; outputs written in place."""
+    for i in prange(centers.shape[0]):
+        _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
+                    status, out_c, out_p)
+
+
+@njit(cache=True)
+def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
+              status, out_c, out_p):
+    c0 = centers[i, 0]
+    c1 = centers[i, 1]
+    p00 = shapes[i, 0, 0]
+    p01 = 0.5 * (shapes[i, 0, 1] + shapes[i, 1, 0])
+    p11 = shapes[i, 1, 1]
+    x0, x1, q00, q01, q11 = c0, c1, p00, p01, p11  # the current ellipse
+    st = STATUS_UNCHANGED
+    t0 = 0.0
+    t1 = 0.0
+    for j in range(normals.shape[1]):
+        if not active[i, j]:
+            continue
+        a0 = normals[i, j, 0]
+        a1 = normals[i, j, 1]
+        if st == STATUS_TANGENT:
+            # the current set is the point t: keep it if this strip contains it
+            tau = math.sqrt(a0 * (q00 * a0 + q01 * a1) + a1 * (q01 * a0 + q11 * a1))
+            v = a0 * t0 + a1 * t1
+            if (lo[i, j] - v) / tau > cut_tol or (v - hi[i, j]) / tau > cut_tol:
+                st = STATUS_EMPTY
+                break
+            continue
+        r = cut2(x0, x1, q00, q01, q11, a0, a1, lo[i, j], hi[i, j],
+                 cut_tol, thin_switch, pad_rtol)
+        if r[0] == STATUS_EMPTY:
+            st = STATUS_EMPTY
+            break
+        if r[0] == STATUS_TANGENT:
+            st = STATUS_TANGENT
+            t0 = r[1]
+            t1 = r[2]
+        elif r[0] == STATUS_REDUCED:
+            st = STATUS_REDUCED
+            x0, x1, q00, q01, q11 = r[1], r[2], r[3], r[4], r[5]
+    status[i] = st
+    if st == STATUS_EMPTY or st == STATUS_TANGENT:
+        x0, x1, q00, q01, q11 = c0, c1, p00, p01, p11
+    out_c[i, 0] = x0
+    out_c[i, 1] = x1
+    out_p[i, 0, 0] = q00
+    out_p[i, 0, 1] = q01
+    out_p[i, 1, 0] = q01
+    out_p[i, 1, 1] = q11
+
+
+@njit(cache=True)
+def seq2_serial(centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
+                status, out_c, out_p):
+    """Sequential cuts of every row (2-D), one thread; outputs written in place."""
+    for i in range(centers.shape[0]):
+        _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
+                  status, out_c, out_p)
+
+
+@njit(cache=True, parallel=True)
+def seq2_parallel(centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
+                  status, out_c, out_p):
+    """Sequential cuts of every row (2-D), numba threads; outputs written in place."""
+    for i in prange(centers.shape[0]):
+        _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
+                  status, out_c, out_p)
+
+
+# ------------------------------------------------------------------------------ validation
+@njit(cache=True)
+def check_priors2(centers, shapes, sym_rtol, pd_rtol):
+    """First invalid row of 2-D priors: ``(row, code)``, ``(-1, 0)`` when all are valid.
+
+    Same rules as :func:`setfusion.validation.check_spd` (finite, symmetric within
+    ``sym_rtol`` relative to ``max(1, max|P|)``, ``λ_min > pd_rtol·λ_max``).
+    """
+    for i in range(centers.shape[0]):
+        c0 = centers[i, 0]
+        c1 = centers[i, 1]
+        if not (math.isfinite(c0) and math.isfinite(c1)):
+            return i, CODE_NONFINITE
+        p00 = shapes[i, 0, 0]
+        p01 = shapes[i, 0, 1]
+        p10 = shapes[i, 1, 0]
+        p11 = shapes[i, 1, 1]
+        if not (math.isfinite(p00) and math.isfinite(p01) and math.isfinite(p10)
+                and math.isfinite(p11)):
+            return i, CODE_NONFINITE_SHAPE
+        scale = max(1.0, max(max(abs(p00), abs(p01)), max(abs(p10), abs(p11))))
+        if abs(p01 - p10) / scale > sym_rtol:
+            return i, CODE_ASYMMETRIC
+        s = 0.5 * (p01 + p10)
+        half_tr = 0.5 * (p00 + p11)
+        lam_max = half_tr + math.sqrt(0.25 * (p00 - p11) ** 2 + s * s)
+        if lam_max <= 0.0:
+            return i, CODE_NOT_PD
+        lam_min = (p00 * p11 - s * s) / lam_max
+        if lam_min <= pd_rtol * lam_max:
+            return i, CODE_NOT_PD
+    return -1, CODE_OK
+
+
+@njit(cache=True)
+def check_strips(normals, lo, hi, active):
+    """First invalid active strip: ``(row, column, code)``, ``(-1, -1, 0)`` when all are valid.
+
+    ``normals`` (B, M, n), ``lo``/``hi``/``active`` (B, M). A strip must have a finite
+    nonzero normal, ``lo`` not NaN nor +inf, ``hi`` not NaN nor −inf, one bound finite and
+    ``lo < hi`` (the rules of :class:`setfusion.sets.Strip`). Inactive entries are not looked at.
+    """
+    for i in range(normals.shape[0]):
+        for j in range(normals.shape[1]):
+            if not active[i, j]:
+                continue
+            nrm = 0.0
+            for k in range(normals.shape[2]):
+                v = normals[i, j, k]
+                if not math.isfinite(v):
+                    return i, j, CODE_NONFINITE
+                nrm += v * v
+            if nrm == 0.0:
+                return i, j, CODE_ZERO_NORMAL
+            lo_ij = lo[i, j]
+            hi_ij = hi[i, j]
+            if math.isnan(lo_ij) or lo_ij == math.inf:
+                return i, j, CODE_LO_NAN_OR_PINF
+            if math.isnan(hi_ij) or hi_ij == -math.inf:
+                return i, j, CODE_HI_NAN_OR_MINF
+            if math.isinf(lo_ij) and math.isinf(hi_ij):
+                return i, j, CODE_BOTH_INF
+            if not lo_ij < hi_ij:
+                return i, j, CODE_LO_GE_HI
+    return -1, -1, CODE_OK
+
+
+# -------------------------------------------------------------------------------- n-D numpy
+def cut_nd(
+    centers: FloatArray,
+    shapes: FloatArray,
+    normals: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    cut_tol: float,
+    thin_switch: float,
+    pad_rtol: float,
+) -> tuple[np.ndarray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Vectorized parallel cut of B rows in dimension n ≥ 1 (numpy).
+
+    Returns
+    -------
+    tuple
+        ``(status (B,) int8, centers (B, n), shapes (B, n, n), points (B, n), alpha_lo (B,),
+        alpha_hi (B,))``. REDUCED rows hold the new centre/shape; other rows the prior's;
+        ``points`` holds the tangent point of TANGENT rows (the prior centre elsewhere);
+        ``alpha_lo, alpha_hi`` are the unclipped normalized offsets.
+    """
+    B, n = centers.shape
+    shapes = 0.5 * (shapes + np.swapaxes(shapes, 1, 2))
+    Pa = np.einsum("bij,bj->bi", shapes, normals)  # Pa
+    tau = np.sqrt(np.einsum("bi,bi->b", normals, Pa))  # τ = √(aᵀPa)
+    ac = np.einsum("bi,bi->b", normals, centers)  # aᵀc
+    al = (lo - ac) / tau  # α₋ = (lo − aᵀc)/τ
+    ah = (hi - ac) / tau  # α₊ = (hi − aᵀc)/τ
+    u = Pa / tau[:, None]  # u = Pa/τ
+    status = np.full(B, STATUS_REDUCED, dtype=np.int8)
+    empty = (al > 1.0 + cut_tol) | (ah < -1.0 - cut_tol)
+    tan_hi = ~empty & (al >= 1.0 - cut_tol)
+    tan_lo = ~empty & ~tan_hi & (ah <= -1.0 + cut_tol)
+    status[empty] = STATUS_EMPTY
+    status[tan_hi | tan_lo] = STATUS_TANGENT
+    points = centers.copy()
+    points[tan_hi] += u[tan_hi]  # touches at c + u
+    points[tan_lo] -= u[tan_lo]  # touches at c − u
+    alc = np.maximum(al, -1.0)  # clipping (essential)
+    ahc = np.minimum(ah, 1.0)
+    out_c = centers.copy()
+    out_p = shapes.copy()
+    live = status == STATUS_REDUCED
+    if n == 1:
+        unchanged = live & (alc <= -1.0) & (ahc >= 1.0)
+        status[unchanged] = STATUS_UNCHANGED
+        r = live & ~unchanged
+        lo_v = ac[r] + tau[r] * alc[r]  # clipped bounds, in units of aᵀx
+        hi_v = ac[r] + tau[r] * ahc[r]
+        a0 = normals[r, 0]
+        x_lo = np.minimum(lo_v / a0, hi_v / a0)
+        x_hi = np.maximum(lo_v / a0, hi_v / a0)
+        half = 0.5 * (x_hi - x_lo)
+        out_c[r, 0] = 0.5 * (x_lo + x_hi)
+        out_p[r, 0, 0] = half * half * (1.0 + pad_rtol)  # padded like every fused shape
+        return status, out_c, out_p, points, al, ah
+    m = 0.5 * (alc + ahc)  # m = (α₋ + α₊)/2
+    p = alc * ahc  # p = α₋α₊
+    eta = 1.0 + n * p  # η = 1 + n·p
+    status[live & (eta <= 0.0)] = STATUS_UNCHANGED
+    r = status == STATUS_REDUCED
+    if not r.any():
+        return status, out_c, out_p, points, al, ah
+    m, p, eta = m[r], p[r], eta[r]
+    w = 0.5 * (ahc[r] - alc[r])  # normalized half-width
+    w2 = w * w
+    h = 0.5 * (1.0 + p) + n * m * m  # h = (1 + p)/2 + n·m²
+    hme = n * w2 - 0.5 * (1.0 - p)  # h − η = n·w² − (1 − p)/2
+    sd = np.sqrt(hme * hme + (n - 1) * eta * w2)  # √D, D = (h − η)² + (n − 1)·η·w²
+    hsd = h + sd
+    sigma = eta / hsd  # σ = η/(h + √D)
+    neg = hme <= 0.0
+    sdr = np.empty_like(sd)  # √D − h + η
+    oms = np.empty_like(sd)  # 1 − σ
+    sdr[neg] = sd[neg] - hme[neg]
+    oms[neg] = (n - 1) * eta[neg] * w2[neg] / (sdr[neg] * hsd[neg])
+    pos = ~neg
+    sdr[pos] = (n - 1) * eta[pos] * w2[pos] / (sd[pos] + hme[pos])  # rationalized
+    oms[pos] = (sd[pos] + hme[pos]) / hsd[pos]
+    delta = 1.0 - sigma * m * m + sdr / (n - 1)  # δ = 1 − σm² + (√D − h + η)/(n − 1)
+    ur, Pr, ar = u[r], shapes[r], normals[r]
+    out_c[r] = centers[r] + (sigma * m)[:, None] * ur  # c⁺ = c + σ·m·u
+    uu = ur[:, :, None] * ur[:, None, :]
+    Pn = Pr - sigma[:, None, None] * uu  # P⁺/δ = P − σuuᵀ
+    thin = oms < thin_switch
+    if thin.any():
+        # P − σuuᵀ = Π P Πᵀ + (1 − σ)uuᵀ with Π = I − u aᵀ/τ (exactly singular along a)
+        Pi = np.eye(n)[None] - ur[thin][:, :, None] * (ar[thin] / tau[r][thin][:, None])[:, None, :]
+        Pn[thin] = Pi @ Pr[thin] @ np.swapaxes(Pi, 1, 2) + oms[thin][:, None, None] * uu[thin]
+    Pn *= delta[:, None, None]
+    Pn = 0.5 * (Pn + np.swapaxes(Pn, 1, 2))
+    beta = pad_rtol * np.trace(Pn, axis1=1, axis2=2)  # padding β = SHAPE_PAD_RTOL·tr(P⁺)
+    Pn += beta[:, None, None] * np.eye(n)[None]
+    out_p[r] = Pn
+    return status, out_c, out_p, points, al, ah
+
+
+def check_priors_nd(
+    centers: FloatArray, shapes: FloatArray, sym_rtol: float, pd_rtol: float
+) -> tuple[int, int]:
+    """First invalid row of n-D priors ``(row, code)`` (``(-1, 0)`` if none), numpy version."""
+    fin_c = np.isfinite(centers).all(axis=1)
+    if not fin_c.all():
+        return int(np.argmin(fin_c)), CODE_NONFINITE
+    fin_p = np.isfinite(shapes).all(axis=(1, 2))
+    if not fin_p.all():
+        return int(np.argmin(fin_p)), CODE_NONFINITE_SHAPE
+    scale = np.maximum(1.0, np.abs(shapes).max(axis=(1, 2)))
+    asym = np.abs(shapes - np.swapaxes(shapes, 1, 2)).max(axis=(1, 2)) / scale
+    bad = asym > sym_rtol
+    if bad.any():
+        return int(np.argmax(bad)), CODE_ASYMMETRIC
+    eig = np.linalg.eigvalsh(0.5 * (shapes + np.swapaxes(shapes, 1, 2)))
+    bad = (eig[:, 0] <= pd_rtol * np.maximum(eig[:, -1], 0.0)) | (eig[:, -1] <= 0.0)
+    if bad.any():
+        return int(np.argmax(bad)), CODE_NOT_PD
+    return -1, CODE_OK
+
+
+def all_active(shape: tuple[int, int]) -> BoolArray:
+    """Return an all-true activity mask of the given shape."""
+    return np.ones(shape, dtype=np.bool_)

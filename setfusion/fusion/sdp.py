@@ -1,0 +1,898 @@
+"""Joint fusion of an ellipsoid with M strips by the S-procedure SDP (relation (6), one weight per strip).
+
+The paper (section 4.2, relation (6)) fuses the prior ω̃ with M strips C′ᵢ by choosing weights αᵢ
+in ``ω̃ + Σ αᵢ C′ᵢ ≤ κ + Σ αᵢ`` that minimize the area. Written as an S-procedure
+(Boyd & Vandenberghe, *Convex Optimization*, §8.4.1), every set is a quadratic
+``qᵢ(x) = xᵀFᵢx + 2gᵢᵀx + hᵢ ≤ 0`` and the smallest ellipsoid ``{x : (x − c)ᵀX(x − c) ≤ 1}``
+certified to contain the intersection solves
+
+    maximize log det X   over X ≻ 0, b̃, tᵢ ≥ 0
+    subject to  [[X − ΣtᵢFᵢ, b̃ − Σtᵢgᵢ, 0], [(b̃ − Σtᵢgᵢ)ᵀ, −1 − Σtᵢhᵢ, b̃ᵀ], [0, b̃, −X]] ⪯ 0,
+
+with centre ``c = −X⁻¹b̃`` and shape ``X⁻¹``. It is exact for one strip and a relaxation for two or
+more (``setfusion/../notes`` §3).
+
+Everything is solved in the prior's normalized coordinates ``z = L⁻¹(x − c)`` (``P = LLᵀ``), where
+the prior is the unit ball (F₀ = I, g₀ = 0, h₀ = −1) and strip i is ``α₋ᵢ ≤ uᵢᵀz ≤ α₊ᵢ`` with a
+unit ``uᵢ``. Each strip is clipped to the ball first (α∓ clipped to [−1, 1]); this also turns a
+half-space into a finite strip (its infinite side is replaced by the ball's support value,
+which leaves the intersection unchanged). Without clipping the relaxation is loose.
+
+Speed: the cvxpy problem is built once per (n, M) with :class:`cvxpy.Parameter` objects
+(DPP), canonicalized once (:meth:`cvxpy.Problem.get_problem_data`), and each call evaluates the
+affine map parameters → conic data with one small matrix product and calls Clarabel's Python
+API directly (:class:`CompiledConicProblem`). The compiled problems are kept in a small LRU cache.
+
+Solver status policy (every solve): Clarabel's ``Solved`` (``"optimal"``) and ``AlmostSolved``
+(``"optimal_inaccurate"``) are accepted, because the returned ellipsoid is made sound a
+posteriori: the largest eigenvalue ε of the LMI evaluated at the returned point (with tᵢ clipped
+to ≥ 0) bounds the violation on the region by ``ε(2 + ‖c‖²)`` (see :func:`lmi_violation_bound`)
+and the ellipsoid is inflated by ``√(1 + that bound)``. Any other status raises
+:class:`~setfusion.errors.SolverError` carrying the status; a solver exception is re-raised as
+:class:`~setfusion.errors.SolverError` ``from`` the original.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+
+from .._typing import FloatArray, Matrix, Vector
+from ..errors import ShapeError, SolverError, ValidationError
+from ..sets import Ellipsoid, Strip
+from ..tolerances import (
+    CONTAINS_TOL,
+    CUT_TOL,
+    EMPTY_RADIUS_TOL,
+    SOLVER_FEAS_TOL,
+    SOLVER_GAP_TOL,
+    UNCHANGED_VOLUME_RTOL,
+)
+from .result import Certificate, FusionResult, FusionStatus
+
+__all__ = [
+    "CompiledConicProblem",
+    "ConicSolution",
+    "NormalizedProblem",
+    "QuadraticData",
+    "SdpFusion",
+    "as_strip_list",
+    "chebyshev_radius",
+    "compiled_sdp",
+    "lmi_violation_bound",
+    "normalize",
+    "screen",
+    "sdp_fusion",
+    "sdp_quadratic_data",
+    "SDP_BACKENDS",
+]
+
+SDP_BACKENDS: tuple[str, ...] = ("compiled", "cvxpy", "rebuild")
+"""``"compiled"``: canonicalized once, Clarabel called directly (default, fastest);
+``"cvxpy"``: the same parametrized problem re-solved through :meth:`cvxpy.Problem.solve`;
+``"rebuild"``: a new cvxpy problem with constant data built and solved on every call (the naive
+baseline of the benchmark)."""
+
+_CACHE_SIZE = 32  # compiled (n, M) problems kept (a fixed implementation constant)
+
+_CLARABEL_STATUS = {
+    "Solved": "optimal",
+    "AlmostSolved": "optimal_inaccurate",
+    "PrimalInfeasible": "infeasible",
+    "AlmostPrimalInfeasible": "infeasible_inaccurate",
+    "DualInfeasible": "unbounded",
+    "AlmostDualInfeasible": "unbounded_inaccurate",
+}
+ACCEPTED_STATUSES: frozenset[str] = frozenset({"optimal", "optimal_inaccurate"})
+"""Solver statuses whose solution is used (see the module docstring for why the inaccurate one
+is acceptable)."""
+
+
+# ----------------------------------------------------------------------------- input handling
+def as_strip_list(ellipsoid: Ellipsoid, strips: Strip | Sequence[Strip]) -> list[Strip]:
+    """Validate ``ellipsoid`` and ``strips`` (one :class:`Strip` or a sequence) and return a list.
+
+    Raises
+    ------
+    ValidationError
+        ``ellipsoid`` is not an :class:`Ellipsoid`, or an element of ``strips`` is not a
+        :class:`Strip`.
+    ShapeError
+        A strip's dimension differs from the ellipsoid's.
+    """
+    if not isinstance(ellipsoid, Ellipsoid):
+        raise ValidationError(
+            f"ellipsoid: expected an Ellipsoid, found {type(ellipsoid).__name__}"
+        )
+    if isinstance(strips, Strip):
+        items = [strips]
+    else:
+        try:
+            items = list(strips)
+        except TypeError as exc:
+            raise ValidationError(
+                f"strips: expected a Strip or a sequence of Strip, found {type(strips).__name__}"
+            ) from exc
+    for i, s in enumerate(items):
+        if not isinstance(s, Strip):
+            raise ValidationError(f"strips[{i}]: expected a Strip, found {type(s).__name__}")
+        if s.n != ellipsoid.n:
+            raise ShapeError(
+                f"strips[{i}]: expected dimension {ellipsoid.n} (the ellipsoid's), found {s.n}"
+            )
+    return items
+
+
+@dataclass(frozen=True)
+class NormalizedProblem:
+    """The prior and the strips in the prior's normalized coordinates ``z = L⁻¹(x − c)``.
+
+    Attributes
+    ----------
+    prior : Ellipsoid
+        ``E(c, P)``; in ``z`` it is the unit ball.
+    chol : ndarray, shape (n, n)
+        ``L`` with ``P = LLᵀ``.
+    normals : ndarray, shape (M, n)
+        Unit normals ``uᵢ = Lᵀaᵢ/τᵢ``, ``τᵢ = √(aᵢᵀPaᵢ)``.
+    alpha_lo, alpha_hi : ndarray, shape (M,)
+        Raw normalized edges ``α∓ᵢ = (lo|hi − aᵢᵀc)/τᵢ`` (±inf for a half-space).
+
+    Notes
+    -----
+    The normalized edges are those of the notes §1 step 1; the closed form uses the same ones.
+    """
+
+    prior: Ellipsoid
+    chol: Matrix
+    normals: FloatArray
+    alpha_lo: FloatArray
+    alpha_hi: FloatArray
+
+    @property
+    def n(self) -> int:
+        """Dimension."""
+        return self.prior.n
+
+    @property
+    def m(self) -> int:
+        """Number of strips."""
+        return int(self.normals.shape[0])
+
+    def clipped(self, index: Sequence[int] | None = None) -> tuple[FloatArray, FloatArray]:
+        """Edges clipped to the unit ball: ``max(α₋, −1)``, ``min(α₊, 1)`` (notes §1 step 3)."""
+        idx = slice(None) if index is None else np.asarray(index, dtype=np.int64)
+        return np.maximum(self.alpha_lo[idx], -1.0), np.minimum(self.alpha_hi[idx], 1.0)
+
+    def to_world(self, center_z: Vector, shape_z: Matrix) -> Ellipsoid:
+        """Map ``E(c_z, P_z)`` back: ``E(c + L c_z, L P_z Lᵀ)``."""
+        L = self.chol
+        shape = L @ shape_z @ L.T
+        return Ellipsoid(self.prior.center + L @ center_z, 0.5 * (shape + shape.T))
+
+    def point_to_world(self, z: Vector) -> Vector:
+        """``x = c + Lz``."""
+        return self.prior.center + self.chol @ z
+
+    def points_to_normalized(self, x: FloatArray) -> FloatArray:
+        """``z = L⁻¹(x − c)`` for points (m, n)."""
+        return np.linalg.solve(self.chol, (np.atleast_2d(x) - self.prior.center).T).T
+
+    @property
+    def volume_factor(self) -> float:
+        """``det L``: volumes in ``x`` are ``det L`` times volumes in ``z``."""
+        return float(np.prod(np.diag(self.chol)))
+
+
+def normalize(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> NormalizedProblem:
+    """Express the strips in the prior's normalized coordinates (see :class:`NormalizedProblem`)."""
+    n = ellipsoid.n
+    L = np.linalg.cholesky(ellipsoid.shape)
+    m = len(strips)
+    U = np.empty((m, n))
+    lo = np.empty(m)
+    hi = np.empty(m)
+    for i, s in enumerate(strips):
+        w = L.T @ s.normal  # Lᵀa
+        tau = float(np.linalg.norm(w))  # τ = √(aᵀPa)
+        ac = float(s.normal @ ellipsoid.center)
+        U[i] = w / tau  # u = Lᵀa/τ
+        lo[i] = (s.lo - ac) / tau  # α₋ = (lo − aᵀc)/τ
+        hi[i] = (s.hi - ac) / tau  # α₊ = (hi − aᵀc)/τ
+    return NormalizedProblem(ellipsoid, L, U, lo, hi)
+
+
+@dataclass(frozen=True)
+class Screening:
+    """Outcome of the per-strip screening that precedes every joint method.
+
+    Attributes
+    ----------
+    constraint_status : tuple of FusionStatus
+        Per strip against the prior: ``EMPTY`` (misses it), ``TANGENT`` (touches it in one
+        point), ``UNCHANGED`` (contains it), ``REDUCED`` (cuts it).
+    active : tuple of int
+        Indices of the strips that cut the prior.
+    final : FusionResult or None
+        Set when screening alone decides the outcome (empty, tangent, or no strip cuts).
+    """
+
+    constraint_status: tuple[FusionStatus, ...]
+    active: tuple[int, ...]
+    final: FusionResult | None
+
+
+def screen(
+    norm: NormalizedProblem, method: str, t0: float, *, cut_tol: float = CUT_TOL
+) -> Screening:
+    """Classify each strip against the prior and settle the trivial outcomes.
+
+    Parameters
+    ----------
+    norm : NormalizedProblem
+        The normalized problem.
+    method : str
+        Method name written into a final result.
+    t0 : float
+        ``time.perf_counter()`` at the start of the fusion (for ``solve_time``).
+    cut_tol : float
+        Slack on the normalized edges, see :data:`~setfusion.tolerances.CUT_TOL`.
+
+    Returns
+    -------
+    Screening
+        ``final`` is an ``EMPTY`` result if a strip misses the prior, ``TANGENT`` (or ``EMPTY``)
+        if a strip touches it in one point, ``UNCHANGED`` (the prior) if no strip cuts it.
+
+    Notes
+    -----
+    Notes §1 step 2: strip i misses the prior iff ``α₋ᵢ > 1`` or ``α₊ᵢ < −1``.
+    """
+    status: list[FusionStatus] = []
+    tangent_points: list[tuple[int, Vector]] = []
+    empty: list[int] = []
+    for i in range(norm.m):
+        a_lo, a_hi = norm.alpha_lo[i], norm.alpha_hi[i]
+        if a_lo > 1.0 + cut_tol or a_hi < -1.0 - cut_tol:
+            status.append(FusionStatus.EMPTY)
+            empty.append(i)
+        elif a_lo >= 1.0 - cut_tol:
+            status.append(FusionStatus.TANGENT)
+            tangent_points.append((i, norm.normals[i].copy()))  # z = +u
+        elif a_hi <= -1.0 + cut_tol:
+            status.append(FusionStatus.TANGENT)
+            tangent_points.append((i, -norm.normals[i]))  # z = −u
+        elif a_lo <= -1.0 and a_hi >= 1.0:
+            status.append(FusionStatus.UNCHANGED)
+        else:
+            status.append(FusionStatus.REDUCED)
+    cs = tuple(status)
+    active = tuple(i for i, s in enumerate(cs) if s is FusionStatus.REDUCED)
+
+    def final(st: FusionStatus, E: Ellipsoid | None, msg: str,
+              point: Vector | None = None) -> Screening:
+        res = FusionResult(status=st, ellipsoid=E, method=method,
+                           solve_time=time.perf_counter() - t0, point=point,
+                           constraint_status=cs, message=msg)
+        return Screening(cs, active, res)
+
+    if empty:
+        return final(FusionStatus.EMPTY, None,
+                     f"strip {empty[0]} misses the ellipsoid (alpha- = "
+                     f"{norm.alpha_lo[empty[0]]:.6g}, alpha+ = {norm.alpha_hi[empty[0]]:.6g})")
+    if tangent_points:
+        i, z = tangent_points[0]
+        v = norm.normals @ z  # uⱼᵀz for every strip
+        inside = (v >= norm.alpha_lo - cut_tol) & (v <= norm.alpha_hi + cut_tol)
+        if bool(inside.all()):
+            return final(FusionStatus.TANGENT, None, f"strip {i} touches the ellipsoid in one point",
+                         point=norm.point_to_world(z))
+        j = int(np.flatnonzero(~inside)[0])
+        return final(FusionStatus.EMPTY, None,
+                     f"strip {i} touches the ellipsoid in one point, which strip {j} excludes")
+    if not active:
+        return final(FusionStatus.UNCHANGED, norm.prior,
+                     "no strip cuts the ellipsoid" if norm.m else "no strips")
+    return Screening(cs, active, None)
+
+
+# ----------------------------------------------------------------------------- compiled conic
+@dataclass(frozen=True)
+class ConicSolution:
+    """Raw output of one :meth:`CompiledConicProblem.solve`.
+
+    Attributes
+    ----------
+    values : dict of str to ndarray
+        Values of the requested variables, by name.
+    status : str
+        cvxpy-style status (``"optimal"``, ``"optimal_inaccurate"``, ``"infeasible"``, ...).
+    raw_status : str
+        Clarabel's own status name.
+    z : ndarray
+        Clarabel's dual vector (cone order), for dual read-outs.
+    iterations : int
+        Interior-point iterations.
+    """
+
+    values: dict[str, FloatArray]
+    status: str
+    raw_status: str
+    z: FloatArray
+    iterations: int
+
+
+def _clarabel_solve(P, q, A, b, cones, settings):  # type: ignore[no-untyped-def]
+    """Call Clarabel (the single place the solver is invoked, so tests can replace it)."""
+    import clarabel
+
+    solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)
+    return solver.solve()
+
+
+class CompiledConicProblem:
+    """A DPP cvxpy problem canonicalized once and solved by calling Clarabel directly.
+
+    Parameters
+    ----------
+    problem : cvxpy.Problem
+        A DPP problem whose parameters all have values (used for the one-time check).
+    parameters : dict of str to cvxpy.Parameter
+        The parameters, by name, set on every :meth:`solve`.
+    variables : dict of str to cvxpy.Variable
+        Variables to read out of the solution, by name (they must carry no attributes such as
+        ``symmetric``, so that cvxpy keeps them as plain columns).
+    constraints_for_duals : dict of str to cvxpy.Constraint, optional
+        Constraints whose row offset in Clarabel's dual vector is recorded (see
+        :meth:`dual_offset`).
+
+    Notes
+    -----
+    The canonical data ``(q, A, b)`` of a DPP problem are affine in the parameter vector θ:
+    cvxpy stores the maps as sparse tensors (``ParamConeProg.q`` and ``.A``, with the stacked
+    ``[A | b]`` flattened column-major). Only their nonzero rows are kept, as a dense matrix, so
+    a solve costs one matrix-vector product, a CSC assembly with a fixed pattern, and the
+    Clarabel call. At construction the result is checked against cvxpy's own
+    ``apply_parameters``; a mismatch raises :class:`~setfusion.errors.SolverError`.
+    """
+
+    def __init__(
+        self,
+        problem: cp.Problem,
+        parameters: dict[str, cp.Parameter],
+        variables: dict[str, cp.Variable],
+        constraints_for_duals: dict[str, cp.Constraint] | None = None,
+    ) -> None:
+        import clarabel
+        from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
+
+        if not problem.is_dcp(dpp=True):
+            raise ValidationError("problem: expected a DPP-compliant problem, found one that is not")
+        try:
+            data, _chain, _inv = problem.get_problem_data(cp.CLARABEL)
+        except cp.error.SolverError as exc:  # pragma: no cover - canonicalization failure
+            raise SolverError(f"canonicalization failed: {exc}") from exc
+        prog = data[cp.settings.PARAM_PROB]
+        self._params = parameters
+        self._nx = int(prog.x.size)
+        self._m = int(data[cp.settings.A].shape[0])
+        self._theta_size = int(prog.total_param_size) + 1
+        self._param_cols = {}
+        for name, p in parameters.items():
+            if p.id not in prog.param_id_to_col:
+                raise ValidationError(f"parameters[{name!r}]: not a parameter of the problem")
+            self._param_cols[name] = (int(prog.param_id_to_col[p.id]), int(p.size), p.shape)
+        self._const_col = int(prog.param_id_to_col[-1])  # the constant-offset column
+        # A and b: rows r = i + j·m of the column-major flattening of [A | b] (m × (nx + 1))
+        T = sp.csr_array(prog.A)
+        rows = np.unique(T.nonzero()[0])
+        T_red = T[rows].toarray()
+        i_idx, j_idx = rows % self._m, rows // self._m
+        is_a = j_idx < self._nx
+        self._TA = T_red[is_a]
+        self._TB = T_red[~is_a]
+        self._b_rows = i_idx[~is_a]
+        self._a_indices = i_idx[is_a].astype(np.int64)
+        counts = np.bincount(j_idx[is_a], minlength=self._nx)
+        self._a_indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        Q = sp.csr_array(prog.q)
+        self._Tq = Q.toarray()[: self._nx]
+        self._P = sp.csc_array((self._nx, self._nx))
+        self._cones = dims_to_solver_cones(data[cp.settings.DIMS])
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.tol_feas = SOLVER_FEAS_TOL
+        settings.tol_gap_abs = SOLVER_GAP_TOL
+        settings.tol_gap_rel = SOLVER_GAP_TOL
+        self._settings = settings
+        self._var_slices = {}
+        for name, v in variables.items():
+            if v.id not in prog.var_id_to_col:
+                raise ValidationError(f"variables[{name!r}]: not a plain variable of the problem")
+            col = int(prog.var_id_to_col[v.id])
+            self._var_slices[name] = (col, int(v.size), v.shape)
+        self._dual_offsets = {}
+        if constraints_for_duals:
+            offsets: dict[int, int] = {}
+            acc = 0
+            for con in prog.constraints:
+                offsets[con.id] = acc
+                acc += int(con.size)
+            for name, con in constraints_for_duals.items():
+                if con.id not in offsets:
+                    raise ValidationError(
+                        f"constraints_for_duals[{name!r}]: not kept as is by canonicalization")
+                self._dual_offsets[name] = offsets[con.id]
+        # one-time self-check against cvxpy's own parameter application
+        values = {name: np.asarray(p.value, dtype=np.float64) for name, p in parameters.items()}
+        q_ref, _d, A_ref, b_ref = prog.apply_parameters()
+        q, A, b = self._data(self._theta(values))
+        if not (np.allclose(q, q_ref, atol=1e-12) and np.allclose(b, b_ref, atol=1e-12)
+                and np.allclose(A.toarray(), -A_ref.toarray(), atol=1e-12)):
+            raise SolverError("compiled conic data disagree with cvxpy's apply_parameters")
+
+    @property
+    def n_variables(self) -> int:
+        """Number of columns of the canonical problem."""
+        return self._nx
+
+    def dual_offset(self, name: str) -> int:
+        """Row offset of a recorded constraint in Clarabel's dual vector ``z``."""
+        return self._dual_offsets[name]
+
+    def _theta(self, values: dict[str, FloatArray]) -> FloatArray:
+        theta = np.zeros(self._theta_size)
+        for name, (col, size, shape) in self._param_cols.items():
+            v = np.asarray(values[name], dtype=np.float64)
+            if v.shape != shape:
+                raise ShapeError(f"{name}: expected shape {shape}, found {v.shape}")
+            theta[col:col + size] = v.ravel(order="F")  # cvxpy flattens column-major
+        theta[self._const_col] = 1.0
+        return theta
+
+    def _data(self, theta: FloatArray) -> tuple[FloatArray, sp.csc_array, FloatArray]:
+        q = self._Tq @ theta
+        a_vals = -(self._TA @ theta)  # Clarabel's A is −A of cvxpy's A x + b ∈ K
+        A = sp.csc_array((a_vals, self._a_indices, self._a_indptr), shape=(self._m, self._nx))
+        b = np.zeros(self._m)
+        b[self._b_rows] = self._TB @ theta
+        return q, A, b
+
+    def solve(self, values: dict[str, FloatArray]) -> ConicSolution:
+        """Solve with the given parameter values.
+
+        Raises
+        ------
+        SolverError
+            Clarabel raised; chained ``from`` the original exception.
+        """
+        q, A, b = self._data(self._theta(values))
+        try:
+            sol = _clarabel_solve(self._P, q, A, b, self._cones, self._settings)
+        except Exception as exc:  # any failure inside the solver is a SolverError
+            raise SolverError(f"Clarabel failed: {exc}", status="solver_error") from exc
+        raw = str(sol.status).split(".")[-1]
+        status = _CLARABEL_STATUS.get(raw, raw.lower())
+        x = np.asarray(sol.x, dtype=np.float64)
+        out = {}
+        for name, (col, size, shape) in self._var_slices.items():
+            out[name] = x[col:col + size].reshape(shape, order="F")
+        return ConicSolution(out, status, raw, np.asarray(sol.z, dtype=np.float64),
+                             int(sol.iterations))
+
+
+def svec_to_sym(n: int) -> FloatArray:
+    """Constant ``S`` (n², n(n+1)/2) with ``vec(X) = S·s`` for a symmetric X (column-major vec).
+
+    Using ``X = reshape(S s)`` with a plain vector variable ``s`` keeps X symmetric by
+    construction and keeps ``s`` a plain column of the canonical problem.
+    """
+    k = 0
+    S = np.zeros((n * n, n * (n + 1) // 2))
+    for j in range(n):
+        for i in range(j, n):
+            S[i + j * n, k] = 1.0
+            S[j + i * n, k] = 1.0
+            k += 1
+    return S
+
+
+def sym_matrix(s: cp.Expression, n: int) -> cp.Expression:
+    """The symmetric n × n expression of the vector ``s`` (see :func:`svec_to_sym`)."""
+    return cp.reshape(svec_to_sym(n) @ s, (n, n), order="F")
+
+
+def sym_from_svec(s: FloatArray, n: int) -> Matrix:
+    """Numeric inverse of :func:`sym_matrix`."""
+    return (svec_to_sym(n) @ s).reshape((n, n), order="F")
+
+
+# ----------------------------------------------------------------------------- feasibility SOCP
+@functools.lru_cache(maxsize=_CACHE_SIZE)
+def _compiled_chebyshev(n: int, m: int) -> CompiledConicProblem:
+    z = cp.Variable(n)
+    r = cp.Variable()
+    U = cp.Parameter((m, n))
+    lo = cp.Parameter(m)
+    hi = cp.Parameter(m)
+    cons = [
+        cp.SOC(1.0 - r, z),  # ‖z‖ ≤ 1 − r: the ball of radius r about z is in the unit ball
+        U @ z >= lo + r,  # uᵢᵀz − r ≥ α₋ᵢ
+        U @ z <= hi - r,  # uᵢᵀz + r ≤ α₊ᵢ
+    ]
+    U.value = np.tile(np.eye(n)[:1], (m, 1))
+    lo.value = -0.5 * np.ones(m)
+    hi.value = 0.5 * np.ones(m)
+    prob = cp.Problem(cp.Maximize(r), cons)
+    return CompiledConicProblem(prob, {"U": U, "lo": lo, "hi": hi}, {"z": z, "r": r})
+
+
+def chebyshev_radius(
+    normals: FloatArray, lo: FloatArray, hi: FloatArray
+) -> tuple[float, Vector, str]:
+    """Largest ball inside ``unit ball ∩ {lo ≤ Uz ≤ hi}`` (unit rows ``U``): radius and centre.
+
+    A negative radius means the region is empty (by that margin). ``lo``/``hi`` must be finite
+    (clip half-spaces to ±1 first).
+
+    Returns
+    -------
+    r : float
+        Chebyshev radius (negative: empty).
+    z : ndarray
+        Its centre.
+    status : str
+        Solver status.
+
+    Raises
+    ------
+    SolverError
+        Solver failure or a status not in :data:`ACCEPTED_STATUSES`.
+    """
+    m, n = normals.shape
+    prob = _compiled_chebyshev(n, m)
+    sol = prob.solve({"U": normals, "lo": lo, "hi": hi})
+    if sol.status not in ACCEPTED_STATUSES:
+        raise SolverError(f"feasibility SOCP: solver status {sol.status}", status=sol.status)
+    return float(sol.values["r"]), sol.values["z"], sol.status
+
+
+# ----------------------------------------------------------------------------- the SDP
+@dataclass(frozen=True)
+class QuadraticData:
+    """The sets of one SDP as quadratics ``qᵢ(w) = wᵀFᵢw + 2gᵢᵀw + hᵢ ≤ 0`` (i = 0: the prior).
+
+    Attributes
+    ----------
+    F0, g0, h0 : arrays
+        The prior ``(w − d)ᵀF₀(w − d) ≤ 1``: ``g₀ = −F₀d``, ``h₀ = dᵀF₀d − 1``.
+    U : ndarray, shape (M, n)
+        Unit strip normals; strip i is ``(uᵢᵀw − loᵢ)(uᵢᵀw − hiᵢ) ≤ 0``, i.e.
+        ``Fᵢ = uᵢuᵢᵀ``, ``gᵢ = −½(loᵢ + hiᵢ)uᵢ``, ``hᵢ = loᵢ·hiᵢ``.
+    lo, hi : ndarray, shape (M,)
+        Finite (clipped) strip edges.
+    """
+
+    F0: Matrix
+    g0: Vector
+    h0: float
+    U: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+
+    def parameter_values(self) -> dict[str, FloatArray]:
+        """Values of the parameters of :class:`SdpFusion`, by name."""
+        m = self.U.shape[0]
+        data: dict[str, FloatArray] = {
+            "F0": self.F0, "g0": self.g0, "h0": np.asarray(self.h0, dtype=np.float64),
+        }
+        for i in range(m):
+            data[f"F{i + 1}"] = np.outer(self.U[i], self.U[i])  # Fᵢ = uᵢuᵢᵀ
+        data["G"] = (-0.5 * (self.lo + self.hi))[None, :] * self.U.T  # gᵢ = −½(loᵢ + hiᵢ)uᵢ
+        data["h"] = self.lo * self.hi  # hᵢ = loᵢ·hiᵢ
+        return data
+
+
+def _sdp_problem(
+    n: int, m: int, data: dict[str, cp.Parameter] | dict[str, FloatArray]
+) -> tuple[cp.Problem, dict[str, cp.Variable]]:
+    """The S-procedure problem with data (Parameters or constants) named as in QuadraticData."""
+    s = cp.Variable(n * (n + 1) // 2)  # svec of X
+    bt = cp.Variable(n)  # b̃
+    t = cp.Variable(m + 1)  # t₀ (the prior) and tᵢ (the strips)
+    X = sym_matrix(s, n)
+    SF = t[0] * data["F0"]  # Σ tᵢFᵢ
+    for i in range(m):
+        SF = SF + t[i + 1] * data[f"F{i + 1}"]
+    Sg = t[0] * data["g0"] + data["G"] @ t[1:]  # Σ tᵢgᵢ
+    Sh = t[0] * data["h0"] + data["h"] @ t[1:]  # Σ tᵢhᵢ
+    col = cp.reshape(bt - Sg, (n, 1), order="F")
+    zero = np.zeros((n, n))
+    Z = cp.bmat([
+        [X - SF, col, zero],  # [X − ΣtᵢFᵢ, b̃ − Σtᵢgᵢ, 0]
+        [col.T, cp.reshape(-1.0 - Sh, (1, 1), order="F"),
+         cp.reshape(bt, (1, n), order="F")],  # [(b̃ − Σtᵢgᵢ)ᵀ, −1 − Σtᵢhᵢ, b̃ᵀ]
+        [zero, cp.reshape(bt, (n, 1), order="F"), -X],  # [0, b̃, −X]
+    ])
+    cons = [0.5 * (Z + Z.T) << 0, t >= 0]  # LMI ⪯ 0, tᵢ ≥ 0
+    prob = cp.Problem(cp.Maximize(cp.log_det(X)), cons)  # maximize log det X
+    return prob, {"s": s, "bt": bt, "t": t}
+
+
+def lmi_violation_bound(
+    X: Matrix, bt: Vector, t: FloatArray, quad: QuadraticData, radius_sq: float
+) -> float:
+    """Rigorous bound on ``max over the region of (w − c)ᵀX(w − c) − 1`` from the LMI residual.
+
+    Parameters
+    ----------
+    X, bt, t : arrays
+        The SDP's returned point (t = (t₀, t₁, …, t_M)); t is clipped to ≥ 0 here.
+    quad : QuadraticData
+        The data of the SDP.
+    radius_sq : float
+        A bound on ``‖w‖²`` over the region.
+
+    Returns
+    -------
+    float
+        ``ε·(radius_sq + 1 + ‖c‖²)`` with ``ε = max(0, λ_max(Z))`` and ``c = −X⁻¹b̃``.
+
+    Notes
+    -----
+    For ``v = (w, 1, X⁻¹b̃)``, ``vᵀZv = (w − c)ᵀX(w − c) − 1 − Σtᵢqᵢ(w) ≤ ε‖v‖²``; on the
+    region every ``qᵢ(w) ≤ 0`` and ``tᵢ ≥ 0``, hence
+    ``(w − c)ᵀX(w − c) ≤ 1 + ε(‖w‖² + 1 + ‖c‖²)``.
+    """
+    n = X.shape[0]
+    tp = np.maximum(t, 0.0)
+    U, lo, hi = quad.U, quad.lo, quad.hi
+    SF = tp[0] * quad.F0 + np.einsum("i,ij,ik->jk", tp[1:], U, U)  # ΣtᵢFᵢ
+    Sg = tp[0] * quad.g0 + U.T @ (tp[1:] * (-0.5) * (lo + hi))  # Σtᵢgᵢ
+    Sh = tp[0] * quad.h0 + float(tp[1:] @ (lo * hi))  # Σtᵢhᵢ
+    Z = np.zeros((2 * n + 1, 2 * n + 1))
+    Z[:n, :n] = X - SF
+    Z[:n, n] = bt - Sg
+    Z[n, :n] = bt - Sg
+    Z[n, n] = -1.0 - Sh
+    Z[n, n + 1:] = bt
+    Z[n + 1:, n] = bt
+    Z[n + 1:, n + 1:] = -X
+    eps = max(0.0, float(np.linalg.eigvalsh(0.5 * (Z + Z.T))[-1]))
+    c = -np.linalg.solve(X, bt)
+    return eps * (radius_sq + 1.0 + float(c @ c))
+
+
+class SdpFusion:
+    """The S-procedure SDP for dimension ``n`` and ``m`` (clipped, cutting) strips, built once.
+
+    Parameters
+    ----------
+    n : int
+        Dimension (≥ 1).
+    m : int
+        Number of strips (≥ 1).
+
+    Notes
+    -----
+    Paper: relation (6) with one weight αᵢ per strip; Boyd & Vandenberghe §8.4.1. The problem is
+    parametrized by the quadratic data of :class:`QuadraticData` (``F₀, g₀, h₀, Fᵢ = uᵢuᵢᵀ,
+    G = [g₁ … g_M], h``): each parameter multiplies a variable only linearly, so the problem is
+    DPP, and it is compiled once with :class:`CompiledConicProblem`. Use :func:`compiled_sdp`
+    to get the cached instance.
+    """
+
+    def __init__(self, n: int, m: int) -> None:
+        if int(n) < 1 or int(m) < 1:
+            raise ValidationError(f"n, m: expected integers >= 1, found n={n}, m={m}")
+        self.n, self.m = int(n), int(m)
+        init = QuadraticData(np.eye(n), np.zeros(n), -1.0, np.tile(np.eye(n)[:1], (m, 1)),
+                             -0.5 * np.ones(m), 0.5 * np.ones(m)).parameter_values()
+        self._params: dict[str, cp.Parameter] = {}
+        for name, value in init.items():
+            p = cp.Parameter(np.shape(value), name=name)
+            p.value = value
+            self._params[name] = p
+        self._problem, self._vars = _sdp_problem(n, m, self._params)
+        self._compiled = CompiledConicProblem(self._problem, self._params, self._vars)
+
+    def solve_quadratic(
+        self, quad: QuadraticData, *, backend: str = "compiled"
+    ) -> tuple[Matrix, Vector, FloatArray, str]:
+        """Solve the SDP for the given data; return ``(X, b̃, t, status)``.
+
+        Raises
+        ------
+        SolverError
+            Solver failure (``from`` the original) or a status not in
+            :data:`ACCEPTED_STATUSES`.
+        """
+        data = quad.parameter_values()
+        n = self.n
+        if backend == "compiled":
+            sol = self._compiled.solve(data)
+            status, values = sol.status, sol.values
+        elif backend in ("cvxpy", "rebuild"):
+            if backend == "cvxpy":
+                prob, variables = self._problem, self._vars
+                for name, p in self._params.items():
+                    p.value = data[name]
+            else:  # the naive baseline: a new problem with constant data
+                prob, variables = _sdp_problem(n, self.m, data)
+            try:
+                prob.solve(solver=cp.CLARABEL, tol_feas=SOLVER_FEAS_TOL,
+                           tol_gap_abs=SOLVER_GAP_TOL, tol_gap_rel=SOLVER_GAP_TOL)
+            except cp.error.SolverError as exc:
+                raise SolverError(f"SDP fusion: cvxpy/Clarabel failed: {exc}",
+                                  status="solver_error") from exc
+            status = str(prob.status)
+            if status not in ACCEPTED_STATUSES:
+                raise SolverError(f"SDP fusion: solver status {status}", status=status)
+            values = {k: np.asarray(v.value, dtype=np.float64) for k, v in variables.items()}
+        else:
+            raise ValidationError(f"backend: expected one of {SDP_BACKENDS}, found {backend!r}")
+        if status not in ACCEPTED_STATUSES:
+            raise SolverError(f"SDP fusion: solver status {status}", status=status)
+        X = sym_from_svec(values["s"], n)
+        return X, values["bt"], values["t"], status
+
+
+@functools.lru_cache(maxsize=_CACHE_SIZE)
+def compiled_sdp(n: int, m: int) -> SdpFusion:
+    """The cached :class:`SdpFusion` for dimension ``n`` and ``m`` strips (LRU)."""
+    return SdpFusion(n, m)
+
+
+def _preconditioner(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> tuple[Ellipsoid, float]:
+    """The smallest single-strip parallel cut (an outer bound of the region) and its volume."""
+    from .closed_form import parallel_cut
+
+    best, best_vol = ellipsoid, ellipsoid.volume()
+    for s in strips:
+        r = parallel_cut(ellipsoid, s)
+        if r.ellipsoid is not None and r.ellipsoid.volume() < best_vol:
+            best, best_vol = r.ellipsoid, r.ellipsoid.volume()
+    return best, best_vol
+
+
+def sdp_quadratic_data(
+    norm: NormalizedProblem, index: Sequence[int], reference: Ellipsoid
+) -> tuple[QuadraticData, Matrix, Vector]:
+    """The SDP data in the coordinates ``w = L_r⁻¹(x − c_r)`` of a reference ellipsoid.
+
+    Returns the data, ``L_r`` and ``c_r``. Strip edges are clipped to the prior first (notes §1
+    step 3), which also makes half-spaces finite.
+    """
+    prior = norm.prior
+    Lr = np.linalg.cholesky(reference.shape)
+    cr = reference.center
+    F0 = Lr.T @ prior.information @ Lr  # F₀ = L_rᵀP⁻¹L_r
+    d = np.linalg.solve(Lr, prior.center - cr)  # prior centre in w
+    g0 = -F0 @ d  # g₀ = −F₀d
+    h0 = float(d @ F0 @ d) - 1.0  # h₀ = dᵀF₀d − 1
+    lo_z, hi_z = norm.clipped(index)
+    m = len(index)
+    U = np.empty((m, prior.n))
+    lo = np.empty(m)
+    hi = np.empty(m)
+    for k, i in enumerate(index):
+        # in z = L⁻¹(x − c) strip i is lo_z ≤ uᵢᵀz ≤ hi_z, and z = L⁻¹(c_r − c + L_r w)
+        v = np.linalg.solve(norm.chol, Lr).T @ norm.normals[i]  # (L⁻¹L_r)ᵀuᵢ
+        off = float(norm.normals[i] @ np.linalg.solve(norm.chol, cr - prior.center))
+        nv = float(np.linalg.norm(v))
+        U[k] = v / nv
+        lo[k] = (lo_z[k] - off) / nv
+        hi[k] = (hi_z[k] - off) / nv
+    return QuadraticData(F0, g0, h0, U, lo, hi), Lr, cr
+
+
+def sdp_fusion(
+    ellipsoid: Ellipsoid,
+    strips: Strip | Sequence[Strip],
+    *,
+    backend: str = "compiled",
+    cut_tol: float = CUT_TOL,
+    empty_tol: float = EMPTY_RADIUS_TOL,
+    unchanged_rtol: float = UNCHANGED_VOLUME_RTOL,
+) -> FusionResult:
+    """Fuse an ellipsoid with strips jointly by the S-procedure SDP (relation (6)).
+
+    Parameters
+    ----------
+    ellipsoid : Ellipsoid
+        Prior ``E(c, P)``, any dimension n ≥ 1.
+    strips : Strip or sequence of Strip
+        Constraints (half-spaces allowed).
+    backend : str
+        One of :data:`SDP_BACKENDS` (the default is the fast compiled path).
+    cut_tol : float
+        Slack on normalized edges, :data:`~setfusion.tolerances.CUT_TOL`.
+    empty_tol : float
+        The region is empty when its Chebyshev radius (normalized units) is below
+        ``−empty_tol``, :data:`~setfusion.tolerances.EMPTY_RADIUS_TOL`.
+    unchanged_rtol : float
+        The result is the prior (``UNCHANGED``) when the SDP's volume is not below the prior's
+        by this relative margin, :data:`~setfusion.tolerances.UNCHANGED_VOLUME_RTOL`.
+
+    Returns
+    -------
+    FusionResult
+        Method ``"sdp"``. The ``certificate`` holds the solver status; ``max_violation``, a
+        rigorous bound on the violation of the solver's candidate (from the LMI residual, see
+        :func:`lmi_violation_bound`; the returned ellipsoid is the candidate inflated by
+        ``√(1 + max_violation)``, so it contains the region); ``volume_upper``, the returned
+        volume; ``volume_lower``: for one cutting strip the closed-form (exact, Todd 1982)
+        minimum volume, for several the volume of the largest ball inside the region (valid,
+        weak).
+
+    Raises
+    ------
+    SolverError
+        The conic solver failed or returned an unaccepted status.
+
+    Notes
+    -----
+    Paper §4.2 relation (6) (one weight per strip); notes §3. A strip that misses the prior
+    gives ``EMPTY`` at once; for several strips that each meet it, a small SOCP
+    (:func:`chebyshev_radius`) decides joint emptiness before the SDP is solved. The SDP is
+    posed in the coordinates of the smallest single-strip parallel cut (affine invariance: the
+    optimum does not depend on the coordinates, but the conditioning does; in the prior's own
+    coordinates thin strips in 5-D lose ~1e-6 of relative accuracy, here ~1e-10). That cut
+    contains the region, so ``‖w‖² ≤ 1`` there (used by the violation bound).
+    """
+    t0 = time.perf_counter()
+    items = as_strip_list(ellipsoid, strips)
+    norm = normalize(ellipsoid, items)
+    scr = screen(norm, "sdp", t0, cut_tol=cut_tol)
+    if scr.final is not None:
+        return scr.final
+    idx = list(scr.active)
+    lo_z, hi_z = norm.clipped(idx)
+    n, m = norm.n, len(idx)
+    # inscribed-ball radius (normalized units): a witness of non-emptiness and a volume bound
+    if m == 1 or (np.all(lo_z < 0.0) and np.all(hi_z > 0.0)):
+        radius = float(min(1.0, np.min(-lo_z), np.min(hi_z)))  # ball about z = 0
+        if m == 1:
+            radius = 0.5 * float(hi_z[0] - lo_z[0])
+    else:
+        radius, _zc, _st = chebyshev_radius(norm.normals[idx], lo_z, hi_z)
+        if radius < -empty_tol:
+            return FusionResult(
+                status=FusionStatus.EMPTY, ellipsoid=None, method="sdp",
+                solve_time=time.perf_counter() - t0, constraint_status=scr.constraint_status,
+                message=f"strips {idx} have no common point in the ellipsoid "
+                        f"(Chebyshev radius {radius:.3g})")
+    reference, ref_vol = _preconditioner(ellipsoid, [items[i] for i in idx])
+    quad, Lr, cr = sdp_quadratic_data(norm, idx, reference)
+    X, bt, t, status = compiled_sdp(n, m).solve_quadratic(quad, backend=backend)
+    try:
+        np.linalg.cholesky(X)
+    except np.linalg.LinAlgError as exc:
+        raise SolverError("SDP fusion: returned X is not positive definite",
+                          status=status) from exc
+    viol = lmi_violation_bound(X, bt, t, quad, 1.0 + CONTAINS_TOL)
+    c_w = -np.linalg.solve(X, bt)  # centre −X⁻¹b̃
+    P_w = (1.0 + viol) * np.linalg.inv(X)  # shape X⁻¹, inflated by the residual bound
+    P_x = Lr @ P_w @ Lr.T
+    fused = Ellipsoid(cr + Lr @ c_w, 0.5 * (P_x + P_x.T))
+    prior_vol = ellipsoid.volume()
+    vol = fused.volume()
+    lower = min(ref_vol, vol) if m == 1 else max(radius, 0.0) ** n * prior_vol
+    if vol >= prior_vol * (1.0 - unchanged_rtol):
+        cert = Certificate(max_violation=0.0, volume_lower=min(lower, prior_vol),
+                           volume_upper=prior_vol, solver_status=status)
+        return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid, method="sdp",
+                            solve_time=time.perf_counter() - t0, certificate=cert,
+                            constraint_status=scr.constraint_status,
+                            message="the SDP does not reduce the ellipsoid")
+    cert = Certificate(max_violation=viol, volume_lower=lower, volume_upper=vol,
+                       solver_status=status)
+    return FusionResult(status=FusionStatus.REDUCED, ellipsoid=fused, method="sdp",
+                        solve_time=time.perf_counter() - t0, certificate=cert,
+                        constraint_status=scr.constraint_status)

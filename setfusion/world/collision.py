@@ -1,0 +1,318 @@
+"""Collisions of a disk robot with the map: clearance, free masks and swept disks.
+
+A disk of radius ρ centred at ``c`` is in collision when its clearance is below ρ, where the
+clearance of a point is its distance to the nearest obstacle or to the boundary's edge
+(0 for a point inside an obstacle or outside the boundary): leaving the navigable surface is a
+collision, whether or not the laser sees the boundary. A straight motion ``c(t) = a + t (b − a)``,
+``t ∈ [0, 1]``, collides when the clearance along it drops below ρ somewhere (its swept disk,
+``LineString([a, b]).buffer(ρ)``, meets an obstacle or leaves the boundary); the first contact
+is the smallest ``t`` at which the distance to some edge reaches ρ.
+
+For each edge E the distance ``f(t) = dist(c(t), E)`` is convex in ``t``; its minimum over
+``[0, 1]`` is found in closed form (segment–segment distance) and, when it is below ρ, the
+first root of ``f(t) = ρ`` on the decreasing branch is found by bisection
+(:data:`~setfusion.tolerances.CONTACT_TOL`). Everything is compiled with numba and checked
+against shapely in the tests.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+from numba import njit, prange
+
+from .._typing import ArrayLike, BoolArray, FloatArray, Vector2
+from ..errors import ValidationError
+from ..tolerances import CONTACT_TOL
+from ..validation import check_finite_scalar, check_shape
+
+if TYPE_CHECKING:
+    from .maps import WorldMap
+
+__all__ = [
+    "CollisionResult",
+    "clearance",
+    "free_mask",
+    "in_collision",
+    "swept_disk_collision",
+    "swept_free_mask",
+]
+
+
+@dataclass(frozen=True)
+class CollisionResult:
+    """The outcome of a straight motion of a disk.
+
+    Attributes
+    ----------
+    collided : bool
+        Whether the swept disk meets an obstacle or leaves the boundary.
+    fraction : float
+        Fraction ``t ∈ [0, 1]`` of the motion at the first contact (1.0 when no collision).
+    point : ndarray, shape (2,)
+        The disk's centre at the first contact (the end point when no collision).
+    obstacle : int
+        Index of the obstacle touched first, ``-1`` for the boundary or no collision.
+    min_clearance : float
+        Smallest clearance of the centre along the whole motion.
+    """
+
+    collided: bool
+    fraction: float
+    point: Vector2
+    obstacle: int
+    min_clearance: float
+
+
+# --------------------------------------------------------------------------- kernels
+@njit(cache=True, inline="always")
+def _pt_seg_dist(px, py, ax, ay, bx, by):  # pragma: no cover
+    """Distance from P to the segment AB, and the parameter of the closest point."""
+    ex = bx - ax
+    ey = by - ay
+    ee = ex * ex + ey * ey
+    t = 0.0
+    if ee > 0.0:
+        t = ((px - ax) * ex + (py - ay) * ey) / ee
+        t = min(1.0, max(0.0, t))
+    dx = ax + t * ex - px
+    dy = ay + t * ey - py
+    return math.sqrt(dx * dx + dy * dy), t
+
+
+@njit(cache=True)
+def _inside_ring(px, py, ring_a, ring_b, lo, hi):  # pragma: no cover
+    """Even-odd rule for the point P and the ring made of edges lo..hi−1."""
+    inside = False
+    for k in range(lo, hi):
+        ay = ring_a[k, 1]
+        by = ring_b[k, 1]
+        if (ay > py) != (by > py):
+            ax = ring_a[k, 0]
+            bx = ring_b[k, 0]
+            xc = ax + (py - ay) * (bx - ax) / (by - ay)
+            if px < xc:
+                inside = not inside
+    return inside
+
+
+@njit(cache=True)
+def _point_clearance(px, py, ea, eb, ring_off):  # pragma: no cover
+    """Clearance of P: min distance to every edge; 0 inside an obstacle or outside the boundary.
+
+    Rings ``r`` are edges ``ring_off[r] .. ring_off[r+1]−1``; the last ring is the boundary.
+    """
+    nr = ring_off.shape[0] - 1
+    if not _inside_ring(px, py, ea, eb, ring_off[nr - 1], ring_off[nr]):
+        return 0.0
+    for r in range(nr - 1):
+        if _inside_ring(px, py, ea, eb, ring_off[r], ring_off[r + 1]):
+            return 0.0
+    d = math.inf
+    for k in range(ea.shape[0]):
+        dk, _ = _pt_seg_dist(px, py, ea[k, 0], ea[k, 1], eb[k, 0], eb[k, 1])
+        d = min(d, dk)
+    return d
+
+
+@njit(cache=True, parallel=True)
+def _clearance_batch(pts, ea, eb, ring_off, out):  # pragma: no cover
+    for i in prange(pts.shape[0]):
+        out[i] = _point_clearance(pts[i, 0], pts[i, 1], ea, eb, ring_off)
+
+
+@njit(cache=True, inline="always")
+def _seg_seg_min(sx, sy, vx, vy, ax, ay, bx, by):  # pragma: no cover
+    """min over t ∈ [0,1] of dist(s + t v, AB), and an argmin t."""
+    wx = bx - ax
+    wy = by - ay
+    den = vx * wy - vy * wx  # v × w
+    if den != 0.0:
+        qx = ax - sx
+        qy = ay - sy
+        t = (qx * wy - qy * wx) / den  # s + t v = a + u w
+        u = (qx * vy - qy * vx) / den
+        if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+            return 0.0, t
+    best, _ = _pt_seg_dist(sx, sy, ax, ay, bx, by)  # t = 0
+    tm = 0.0
+    d1, _ = _pt_seg_dist(sx + vx, sy + vy, ax, ay, bx, by)  # t = 1
+    if d1 < best:
+        best = d1
+        tm = 1.0
+    da, ta = _pt_seg_dist(ax, ay, sx, sy, sx + vx, sy + vy)  # edge end A to the motion
+    if da < best:
+        best = da
+        tm = ta
+    db, tb = _pt_seg_dist(bx, by, sx, sy, sx + vx, sy + vy)
+    if db < best:
+        best = db
+        tm = tb
+    return best, tm
+
+
+@njit(cache=True)
+def _first_contact(sx, sy, gx, gy, radius, ea, eb, ring_off):  # pragma: no cover
+    """(first-contact t or 2.0 if none, edge index or −1, min clearance along the motion)."""
+    vx = gx - sx
+    vy = gy - sy
+    c0 = _point_clearance(sx, sy, ea, eb, ring_off)
+    if c0 == 0.0:
+        return 0.0, -2, 0.0  # starts inside an obstacle, on an edge or outside the boundary
+    t_best = 2.0
+    k_best = -1
+    dmin = math.inf
+    for k in range(ea.shape[0]):
+        ax = ea[k, 0]
+        ay = ea[k, 1]
+        bx = eb[k, 0]
+        by = eb[k, 1]
+        fmin, tm = _seg_seg_min(sx, sy, vx, vy, ax, ay, bx, by)
+        dmin = min(dmin, fmin)
+        if fmin >= radius and fmin > 0.0:
+            continue
+        f0, _ = _pt_seg_dist(sx, sy, ax, ay, bx, by)
+        if f0 <= radius:
+            t_best = 0.0
+            k_best = k
+            continue
+        lo = 0.0  # f(lo) > ρ
+        hi = tm  # f(hi) < ρ; f is convex, decreasing on [0, tm]
+        while hi - lo > CONTACT_TOL:
+            mid = 0.5 * (lo + hi)
+            fm, _ = _pt_seg_dist(sx + mid * vx, sy + mid * vy, ax, ay, bx, by)
+            if fm <= radius:
+                hi = mid
+            else:
+                lo = mid
+        if hi < t_best:
+            t_best = hi
+            k_best = k
+    return t_best, k_best, dmin
+
+
+@njit(cache=True, parallel=True)
+def _swept_batch(starts, ends, radius, ea, eb, ring_off, out):  # pragma: no cover
+    for i in prange(starts.shape[0]):
+        t, _, _ = _first_contact(starts[i, 0], starts[i, 1], ends[i, 0], ends[i, 1], radius,
+                                 ea, eb, ring_off)
+        out[i] = t > 1.0
+
+
+# --------------------------------------------------------------------------- public API
+def _edges(world: WorldMap) -> tuple[FloatArray, FloatArray, np.ndarray, np.ndarray]:
+    a, b, owner = world.collision_edges
+    counts = [len(p.exterior.coords) - 1 for p in (*world.obstacles, world.boundary)]
+    ring_off = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return a, b, owner, ring_off
+
+
+def _check_radius(radius: float) -> float:
+    r = check_finite_scalar(radius, "radius")
+    if r < 0.0:
+        raise ValidationError(f"radius: expected a number >= 0, found {r}")
+    return r
+
+
+def _points(points: ArrayLike, name: str = "points") -> FloatArray:
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim == 1:
+        p = p[None, :]
+    return np.ascontiguousarray(check_shape(p, (None, 2), name))
+
+
+def clearance(world: WorldMap, points: ArrayLike) -> FloatArray:
+    """Distance of each point to the nearest obstacle or to the boundary's edge.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map.
+    points : array_like, shape (m, 2)
+        Points (inches).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Clearance, 0 for a point inside an obstacle or outside the boundary.
+    """
+    p = _points(points)
+    a, b, _, off = _edges(world)
+    out = np.empty(p.shape[0])
+    _clearance_batch(p, a, b, off, out)
+    return out
+
+
+def free_mask(world: WorldMap, points: ArrayLike, radius: float) -> BoolArray:
+    """Whether a disk of ``radius`` centred at each point is collision-free (clearance ≥ ρ)."""
+    r = _check_radius(radius)
+    c = clearance(world, points)
+    return (c >= r) & (c > 0.0)
+
+
+def in_collision(world: WorldMap, point: ArrayLike, radius: float) -> bool:
+    """Whether a disk of ``radius`` centred at ``point`` (2,) collides."""
+    p = check_shape(point, (2,), "point")
+    return not bool(free_mask(world, p[None, :], radius)[0])
+
+
+def swept_disk_collision(
+    world: WorldMap, start: ArrayLike, end: ArrayLike, radius: float
+) -> CollisionResult:
+    """The swept disk of the straight motion ``start → end`` against the map.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map (obstacles and boundary; leaving the boundary is a collision).
+    start, end : array_like, shape (2,)
+        Centre of the disk at the start and at the end of the motion.
+    radius : float
+        Disk radius (≥ 0).
+
+    Returns
+    -------
+    CollisionResult
+        ``collided`` when the clearance drops below ``radius`` somewhere along the motion;
+        ``fraction`` and ``point`` locate the first contact (distance to an edge = radius).
+    """
+    s = check_shape(start, (2,), "start")
+    g = check_shape(end, (2,), "end")
+    r = _check_radius(radius)
+    a, b, owner, off = _edges(world)
+    t, k, dmin = _first_contact(s[0], s[1], g[0], g[1], r, a, b, off)
+    if t > 1.0:
+        return CollisionResult(False, 1.0, g.copy(), -1, float(dmin))
+    if k == -2:  # the start itself is inside an obstacle or outside the boundary
+        pt = shapely.Point(float(s[0]), float(s[1]))
+        inside = [i for i, poly in enumerate(world.obstacles) if poly.covers(pt)]
+        return CollisionResult(True, 0.0, s.copy(), inside[0] if inside else -1, 0.0)
+    return CollisionResult(True, float(t), s + t * (g - s), int(owner[k]), float(dmin))
+
+
+def swept_free_mask(
+    world: WorldMap, starts: ArrayLike, ends: ArrayLike, radius: float
+) -> BoolArray:
+    """Batched :func:`swept_disk_collision`: True where the motion is collision-free.
+
+    Parameters
+    ----------
+    starts, ends : array_like, shape (m, 2)
+        Motions ``starts[i] → ends[i]``.
+    radius : float
+        Disk radius (≥ 0).
+    """
+    s = _points(starts, "starts")
+    g = _points(ends, "ends")
+    if g.shape != s.shape:
+        raise ValidationError(f"ends: expected shape {s.shape} like starts, found {g.shape}")
+    r = _check_radius(radius)
+    a, b, _, off = _edges(world)
+    out = np.empty(s.shape[0], dtype=np.bool_)
+    _swept_batch(s, g, r, a, b, off, out)
+    return out
+

@@ -1,0 +1,290 @@
+"""The odometry motion model: turn in place, then drive an arc; errors are bounded.
+
+A command ``(φ, d)`` turns the robot in place by φ, then drives it straight ahead by ``d ≥ 0``
+(the Nomad-200 turns in place, section 5 of the paper). The true motion differs by one
+realization of the errors (:class:`MotionErrors`), each bounded by the declared
+:class:`OdometryErrorBounds` that the estimator reads:
+
+    θ₁ = θ₀ + φ (1 + ε_φ) + η_φ                       (turn with scale and additive error)
+    s  = d (1 + ε_d) + η_d                            (arc length with wheel-scale error)
+    θ₂ = θ₁ + κ s,   κ = drift_per_inch               (heading drift while driving)
+    p₂ = p₀ + s · sinc(κ s / 2) · (cos(θ₁ + κs/2), sin(θ₁ + κs/2))   (exact arc)
+    θ₃ = θ₂ + η_θ                                     (heading error after the drive)
+
+with ``sinc(x) = sin(x)/x``. The odometer believes the error-free motion
+(:func:`odometer_pose`). :func:`displacement_bounds` states the sets these errors can reach,
+as functions of the command and the bounds, for the estimator's maintenance step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .._typing import ArrayLike, Pose
+from ..errors import ValidationError
+from ..sets import Interval, wrap_angle
+from ..validation import check_finite_scalar, check_shape
+
+__all__ = [
+    "DisplacementBounds",
+    "MotionCommand",
+    "MotionErrors",
+    "OdometryErrorBounds",
+    "apply_motion",
+    "displacement_bounds",
+    "odometer_pose",
+    "sample_errors",
+    "within_bounds",
+]
+
+_ERROR_FIELDS = (
+    "distance_scale",
+    "distance_noise",
+    "drift_per_inch",
+    "turn_scale",
+    "turn_noise",
+    "heading_noise",
+)
+
+
+@dataclass(frozen=True)
+class MotionCommand:
+    """Turn in place by ``turn`` (rad), then drive straight ``distance`` (in, ≥ 0)."""
+
+    turn: float
+    distance: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "turn", check_finite_scalar(self.turn, "turn"))
+        d = check_finite_scalar(self.distance, "distance")
+        if d < 0.0:
+            raise ValidationError(f"distance: expected a number >= 0, found {d}")
+        object.__setattr__(self, "distance", d)
+
+    @classmethod
+    def toward(cls, pose: ArrayLike, target: ArrayLike) -> MotionCommand:
+        """The command that takes the (believed) ``pose`` (3,) straight to ``target`` (2,)."""
+        q = check_shape(pose, (3,), "pose")
+        t = check_shape(target, (2,), "target")
+        dx, dy = t - q[:2]
+        d = math.hypot(dx, dy)
+        turn = float(wrap_angle(math.atan2(dy, dx) - q[2])) if d > 0.0 else 0.0
+        return cls(turn, d)
+
+
+@dataclass(frozen=True)
+class OdometryErrorBounds:
+    """Declared bounds on the odometry errors (all ≥ 0), read by the estimator.
+
+    Attributes
+    ----------
+    distance_scale : float
+        ``|ε_d| ≤`` (relative distance error, wheel scale).
+    distance_noise : float
+        ``|η_d| ≤`` (additive distance error, in).
+    drift_per_inch : float
+        ``|κ| ≤`` (heading drift rate while driving, rad/in).
+    turn_scale : float
+        ``|ε_φ| ≤`` (relative turn error).
+    turn_noise : float
+        ``|η_φ| ≤`` (additive turn error, rad).
+    heading_noise : float
+        ``|η_θ| ≤`` (additive heading error after a drive, rad).
+    """
+
+    distance_scale: float = 0.0
+    distance_noise: float = 0.0
+    drift_per_inch: float = 0.0
+    turn_scale: float = 0.0
+    turn_noise: float = 0.0
+    heading_noise: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = check_finite_scalar(getattr(self, f.name), f.name)
+            if v < 0.0:
+                raise ValidationError(f"{f.name}: expected a number >= 0, found {v}")
+            object.__setattr__(self, f.name, v)
+
+    @classmethod
+    def zero(cls) -> OdometryErrorBounds:
+        """Perfect odometry."""
+        return cls()
+
+
+@dataclass(frozen=True)
+class MotionErrors:
+    """One realization of the odometry errors (signed; same names as the bounds)."""
+
+    distance_scale: float = 0.0
+    distance_noise: float = 0.0
+    drift_per_inch: float = 0.0
+    turn_scale: float = 0.0
+    turn_noise: float = 0.0
+    heading_noise: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, check_finite_scalar(getattr(self, f.name), f.name))
+
+    @classmethod
+    def zero(cls) -> MotionErrors:
+        """No error: the true motion is the commanded one."""
+        return cls()
+
+
+def _pose(pose: ArrayLike) -> Pose:
+    return check_shape(pose, (3,), "pose")
+
+
+def _check_command(command: MotionCommand) -> MotionCommand:
+    if not isinstance(command, MotionCommand):
+        raise ValidationError(
+            f"command: expected a MotionCommand, found {type(command).__name__}"
+        )
+    return command
+
+
+def _sinc(x: float) -> float:
+    """``sin(x)/x`` with its limit 1 at 0 (Taylor below 1e-4)."""
+    if abs(x) < 1e-4:
+        return 1.0 - x * x / 6.0
+    return math.sin(x) / x
+
+
+def apply_motion(pose: ArrayLike, command: MotionCommand, errors: MotionErrors) -> Pose:
+    """The true pose after ``command`` under the error realization ``errors``.
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,)
+        Pose ``(x, y, θ)`` before the motion.
+    command : MotionCommand
+        The commanded turn and distance.
+    errors : MotionErrors
+        The realized errors.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        ``(x, y, θ)`` after the motion, θ wrapped to ``[-π, π)`` (module docstring formulas:
+        turn, then an exact arc of length ``s`` and curvature κ, then the heading error).
+    """
+    q = _pose(pose)
+    c = _check_command(command)
+    if not isinstance(errors, MotionErrors):
+        raise ValidationError(f"errors: expected MotionErrors, found {type(errors).__name__}")
+    theta1 = q[2] + c.turn * (1.0 + errors.turn_scale) + errors.turn_noise  # θ₁ = θ₀ + φ(1+ε_φ) + η_φ
+    s = c.distance * (1.0 + errors.distance_scale) + errors.distance_noise  # s = d(1+ε_d) + η_d
+    kappa = errors.drift_per_inch  # κ
+    half = 0.5 * kappa * s  # κs/2
+    chord = s * _sinc(half)  # |p₂ − p₀| = s·sinc(κs/2) (signed)
+    x = q[0] + chord * math.cos(theta1 + half)  # p₂ = p₀ + chord·(cos(θ₁+κs/2), sin(θ₁+κs/2))
+    y = q[1] + chord * math.sin(theta1 + half)
+    theta3 = theta1 + kappa * s + errors.heading_noise  # θ₃ = θ₁ + κs + η_θ
+    return np.array([x, y, float(wrap_angle(theta3))])
+
+
+def odometer_pose(pose: ArrayLike, command: MotionCommand) -> Pose:
+    """What the odometer believes: the pose after ``command`` with every error zero."""
+    return apply_motion(pose, command, MotionErrors.zero())
+
+
+def within_bounds(errors: MotionErrors, bounds: OdometryErrorBounds) -> bool:
+    """Whether every ``|error| ≤ bound``."""
+    return all(abs(getattr(errors, n)) <= getattr(bounds, n) for n in _ERROR_FIELDS)
+
+
+def sample_errors(bounds: OdometryErrorBounds, rng: np.random.Generator) -> MotionErrors:
+    """Errors drawn uniformly and independently within ``±bounds`` (field order of the class)."""
+    if not isinstance(rng, np.random.Generator):
+        raise ValidationError(f"rng: expected a numpy Generator, found {type(rng).__name__}")
+    vals = {n: float(rng.uniform(-getattr(bounds, n), getattr(bounds, n))) for n in _ERROR_FIELDS}
+    return MotionErrors(**vals)
+
+
+@dataclass(frozen=True)
+class DisplacementBounds:
+    """Sound bounds on one motion's outcome, relative to the starting pose.
+
+    All angles are changes relative to the initial heading θ₀ on the real line (not wrapped).
+
+    Attributes
+    ----------
+    path_length : Interval
+        Arc length ``s = d(1+ε_d) + η_d`` ∈ ``[d(1−Δ_d) − Δ_η, d(1+Δ_d) + Δ_η]``.
+    turn : Interval
+        Realized turn ``θ₁ − θ₀ = φ(1+ε_φ) + η_φ`` ∈ ``φ ± (|φ|Δ_φ + Δ_ηφ)``.
+    arc_heading : Interval
+        Heading change while driving, ``κ s`` ∈ ``±Δ_κ · max|s|``.
+    heading : Interval
+        Total heading change ``θ₃ − θ₀`` = turn + κs + η_θ.
+    distance : Interval
+        Length of the displacement ``|p₂ − p₀| = |s|·|sinc(κs/2)|``: at most ``max|s|``; at
+        least ``2 sin(Δ_κ s_min/2)/Δ_κ`` when ``s`` keeps its sign and
+        ``Δ_κ·max|s| ≤ π`` (else 0).
+    chord_angle : Interval or None
+        Direction of the displacement relative to θ₀, ``θ₁ − θ₀ + κs/2`` ∈
+        ``turn ± Δ_κ·max|s|/2`` when ``s > 0`` surely; ``None`` when ``s`` may be ≤ 0 (the
+        direction is then unconstrained).
+
+    Notes
+    -----
+    The displacement lies in the annular sector ``{ρ(cos ψ, sin ψ) : ρ ∈ distance, ψ − θ₀ ∈
+    chord_angle}``: a sound (outer) description, since ρ and ψ are coupled through κs.
+    """
+
+    path_length: Interval
+    turn: Interval
+    arc_heading: Interval
+    heading: Interval
+    distance: Interval
+    chord_angle: Interval | None
+
+
+def displacement_bounds(
+    command: MotionCommand, bounds: OdometryErrorBounds
+) -> DisplacementBounds:
+    """Intervals containing every outcome of ``command`` under errors within ``bounds``.
+
+    See :class:`DisplacementBounds` for each interval's formula; the estimator's maintenance
+    step (the consensus X̃ before localization) uses these.
+    """
+    c = _check_command(command)
+    if not isinstance(bounds, OdometryErrorBounds):
+        raise ValidationError(
+            f"bounds: expected OdometryErrorBounds, found {type(bounds).__name__}"
+        )
+    d, phi = c.distance, c.turn
+    s_lo = d * (1.0 - bounds.distance_scale) - bounds.distance_noise  # d(1−Δ_d) − Δ_η
+    s_hi = d * (1.0 + bounds.distance_scale) + bounds.distance_noise  # d(1+Δ_d) + Δ_η
+    s_abs_max = max(abs(s_lo), abs(s_hi))
+    turn_w = abs(phi) * bounds.turn_scale + bounds.turn_noise  # |φ|Δ_φ + Δ_ηφ
+    arc_w = bounds.drift_per_inch * s_abs_max  # |κ s| ≤ Δ_κ max|s|
+    turn = Interval(phi - turn_w, phi + turn_w)
+    arc = Interval(-arc_w, arc_w)
+    heading = Interval(turn.lo - arc_w - bounds.heading_noise, turn.hi + arc_w + bounds.heading_noise)
+    if s_lo > 0.0:
+        s_min = s_lo
+        if bounds.drift_per_inch == 0.0:
+            rho_lo = s_min
+        elif arc_w <= math.pi:
+            k = bounds.drift_per_inch
+            rho_lo = 2.0 * math.sin(0.5 * k * s_min) / k  # min over |κ| ≤ Δ_κ of chord at s_min
+        else:
+            rho_lo = 0.0
+        chord = Interval(turn.lo - 0.5 * arc_w, turn.hi + 0.5 * arc_w)
+    else:
+        rho_lo = 0.0
+        chord = None
+    return DisplacementBounds(
+        path_length=Interval(s_lo, s_hi),
+        turn=turn,
+        arc_heading=arc,
+        heading=heading,
+        distance=Interval(min(rho_lo, s_abs_max), s_abs_max),
+        chord_angle=chord,
+    )
