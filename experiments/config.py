@@ -148,11 +148,27 @@ class SystematicErrors(_Model):
         Heading drift bias while driving (rad/in, signed: positive turns left).
     turn_scale : float
         Turn-scale bias: every turn φ is executed as φ(1 + turn_scale).
+    directional_scale : float
+        A distance-scale bias that depends on the world direction ψ of the drive,
+        ``directional_scale · cos(ψ − directional_angle)``: the "carpet drift" of wheeled
+        robots (a floor whose grain or slope favours one direction), which, unlike a constant
+        wheel-scale bias, does not cancel when the robot drives back and forth.
+    directional_angle : float
+        World direction (rad) favoured by the directional bias.
+
+    Notes
+    -----
+    The distance-scale error of a drive heading ψ is
+    ``distance_scale + directional_scale · cos(ψ − directional_angle) + U(±random)``; its
+    worst case ``|distance_scale| + |directional_scale| + random`` must stay within the
+    declared ``distance_scale`` bound.
     """
 
     distance_scale: FiniteFloat = 0.0
     drift_per_inch: FiniteFloat = 0.0
     turn_scale: FiniteFloat = 0.0
+    directional_scale: FiniteFloat = 0.0
+    directional_angle: FiniteFloat = 0.0
 
 
 class RandomErrors(_Model):
@@ -195,6 +211,8 @@ class TrueErrorModel(_Model):
     def worst_case(self, name: str) -> float:
         """``|systematic| + random`` of one error field."""
         sys_part = abs(getattr(self.systematic, name)) if name in _SYSTEMATIC_FIELDS else 0.0
+        if name == "distance_scale":
+            sys_part += abs(self.systematic.directional_scale)
         return sys_part + getattr(self.random, name)
 
 
@@ -313,20 +331,31 @@ class LocalizationConfig(_Model):
     kind : {"c_estimator", "dead_reckoning", "ekf"}
         The paper's C-estimator, odometry alone, or the EKF baseline.
     fusion : {"closed_form", "sdp", "exact"}
-        Fusion method of the C-estimator (``setfusion.fuse``).
-    n_hypotheses : int
-        N, the number of configurations spread over the uncertainty set (section 4.1).
-    q : int
-        Inconsistent constraints tolerated (q-relaxed intersection).
+        Location fusion method of the C-estimator (``setfusion.fusion.api.fuse``).
+    rings : list of int
+        Hypotheses on each ring of the pattern spread over the uncertainty set, inner to
+        outer (the outer ring on the set's boundary).
+    n_orientations : int
+        Headings per hypothesis position. N = (1 + Σ rings) · n_orientations (section 4.1,
+        step 1: "N is the resolution of this discretization"; default 57).
+    q : int, optional
+        Inconsistent constraints tolerated (q-relaxed intersection); ``None``: any number
+        is dropped.
     initial : InitialConfig
         The initial consensus around the start.
     """
 
     kind: Literal["c_estimator", "dead_reckoning", "ekf"] = "c_estimator"
     fusion: Literal["closed_form", "sdp", "exact"] = "closed_form"
-    n_hypotheses: Annotated[int, Field(gt=0)] = 64
-    q: Annotated[int, Field(ge=0)] = 0
+    rings: list[Annotated[int, Field(gt=0)]] = [6, 12]
+    n_orientations: Annotated[int, Field(gt=0)] = 3
+    q: Annotated[int, Field(ge=0)] | None = None
     initial: InitialConfig = InitialConfig()
+
+    @property
+    def n_hypotheses(self) -> int:
+        """N = (1 + Σ rings) · n_orientations."""
+        return (1 + sum(self.rings)) * self.n_orientations
 
 
 class DelayConfig(_Model):
@@ -466,12 +495,28 @@ def _read_yaml(path: Path) -> Any:
     except OSError as exc:
         raise ConfigError(f"config file {path}: cannot be read ({exc.strerror})") from None
     try:
-        return yaml.safe_load(text)
+        return _string_keys(yaml.safe_load(text))
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(f"{path}:{where}: invalid YAML ({problem})") from None
+
+
+def _string_keys(value: Any) -> Any:
+    """Turn YAML 1.1 boolean keys back into text (``true:`` parses as ``True``).
+
+    The config's ``odometry.true`` section is spelled ``true:`` in YAML, which
+    ``yaml.safe_load`` reads as the boolean key ``True``; keys are names, so they are restored.
+    """
+    if isinstance(value, Mapping):
+        return {
+            (str(k).lower() if isinstance(k, bool) else k): _string_keys(v)
+            for k, v in value.items()
+        }
+    if isinstance(value, list):
+        return [_string_keys(v) for v in value]
+    return value
 
 
 def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -572,7 +617,7 @@ def load_config(
     """
     if isinstance(source, Mapping):
         label = "config"
-        data = dict(source)
+        data = _string_keys(dict(source))
         base_dir: Path | None = None
     else:
         path = _resolve_source(source)
@@ -625,5 +670,5 @@ def check_against_world(config: ExperimentConfig, world: Any) -> None:
 def config_to_yaml(config: ExperimentConfig) -> str:
     """The config as YAML text (deterministic key order, as declared)."""
     data = config.model_dump(mode="json")
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None, allow_unicode=True)
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False, allow_unicode=True)
 

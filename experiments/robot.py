@@ -21,8 +21,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from setfusion._typing import FloatArray, Pose
-from setfusion.validation import check_positive, check_shape
+from setfusion.errors import ValidationError
+from setfusion.sets import wrap_angle
+from setfusion.validation import check_finite_scalar, check_positive, check_shape
 from setfusion.world.collision import swept_disk_collision
+from setfusion.world.laser import LaserSensor, Scan
+from setfusion.world.maps import WorldMap
 from setfusion.world.odometry import (
     MotionCommand,
     MotionErrors,
@@ -58,56 +62,77 @@ class OdometryErrorModel:
     Attributes
     ----------
     bias : ndarray, shape (6,)
-        Systematic part of each error, in the order of :data:`ERROR_FIELDS` (only
-        distance_scale, drift_per_inch and turn_scale are nonzero in configs).
+        Systematic part of each error, in the order of :data:`ERROR_FIELDS`.
     noise : ndarray, shape (6,)
         Half-widths b ≥ 0 of the uniform noise U(−b, b) of each error.
+    directional_scale : float
+        Amplitude c of the direction-dependent distance-scale bias ("carpet drift").
+    directional_angle : float
+        World direction φ (rad) the directional bias favours.
 
     Notes
     -----
-    One draw per motion: eᵢ = biasᵢ + uᵢ, uᵢ ~ U(−noiseᵢ, noiseᵢ). The worst case
-    |biasᵢ| + noiseᵢ is what must stay within the declared bound for the C-estimator's
-    guarantee (see :meth:`worst_case` and :meth:`within`).
+    One draw per motion: eᵢ = biasᵢ + uᵢ, uᵢ ~ U(−noiseᵢ, noiseᵢ), and for the distance scale
+    additionally + c·cos(ψ − φ) with ψ the world heading of the drive (after the turn). The
+    worst case |biasᵢ| + noiseᵢ (+ |c| for the distance scale) is what must stay within the
+    declared bound for the C-estimator's guarantee (see :meth:`worst_case`, :meth:`within`).
     """
 
     bias: FloatArray
     noise: FloatArray
+    directional_scale: float = 0.0
+    directional_angle: float = 0.0
 
     def __post_init__(self) -> None:
         b = check_shape(self.bias, (len(ERROR_FIELDS),), "bias").copy()
         n = check_shape(self.noise, (len(ERROR_FIELDS),), "noise").copy()
         if (n < 0).any():
-            raise ValueError(f"noise: expected half-widths >= 0, found {n.tolist()}")
+            raise ValidationError(f"noise: expected half-widths >= 0, found {n.tolist()}")
         b.setflags(write=False)
         n.setflags(write=False)
         object.__setattr__(self, "bias", b)
         object.__setattr__(self, "noise", n)
+        object.__setattr__(
+            self, "directional_scale", check_finite_scalar(self.directional_scale, "c")
+        )
+        object.__setattr__(
+            self, "directional_angle", check_finite_scalar(self.directional_angle, "phi")
+        )
 
     @classmethod
     def zero(cls) -> OdometryErrorModel:
-        """Perfect odometry."""
+        """Return perfect odometry."""
         return cls(np.zeros(len(ERROR_FIELDS)), np.zeros(len(ERROR_FIELDS)))
 
     @classmethod
     def from_config(cls, model: TrueErrorModel) -> OdometryErrorModel:
-        """From the config's ``odometry.true`` section."""
+        """Build from the config's ``odometry.true`` section."""
         bias = [getattr(model.systematic, f, 0.0) for f in ERROR_FIELDS]
         noise = [getattr(model.random, f) for f in ERROR_FIELDS]
-        return cls(np.asarray(bias, dtype=float), np.asarray(noise, dtype=float))
+        return cls(
+            np.asarray(bias, dtype=float),
+            np.asarray(noise, dtype=float),
+            model.systematic.directional_scale,
+            model.systematic.directional_angle,
+        )
 
     def worst_case(self) -> FloatArray:
-        """``|bias| + noise`` per error field, shape (6,)."""
-        return np.abs(self.bias) + self.noise
+        """Return ``|bias| + noise`` per error field (+ ``|c|`` for the distance scale)."""
+        w = np.abs(self.bias) + self.noise
+        w[0] += abs(self.directional_scale)
+        return w
 
     def within(self, bounds: OdometryErrorBounds) -> bool:
         """Whether every possible draw lies within the declared ``bounds``."""
         declared = np.array([getattr(bounds, f) for f in ERROR_FIELDS], dtype=float)
         return bool(np.all(self.worst_case() <= declared * (1.0 + 1e-12) + 1e-15))
 
-    def draw(self, rng: np.random.Generator) -> MotionErrors:
-        """One realization of the errors of a motion."""
+    def draw(self, rng: np.random.Generator, heading: float = 0.0) -> MotionErrors:
+        """Draw one realization of the errors of a motion whose drive heads along ``heading``."""
         u = rng.uniform(-1.0, 1.0, size=len(ERROR_FIELDS))
         e = self.bias + self.noise * u  # eᵢ = biasᵢ + U(−bᵢ, bᵢ)
+        # carpet drift: ε_d += c·cos(ψ − φ)
+        e[0] += self.directional_scale * math.cos(heading - self.directional_angle)
         return MotionErrors(**{f: float(v) for f, v in zip(ERROR_FIELDS, e, strict=True)})
 
 
@@ -119,14 +144,14 @@ class CollisionEvent:
     ----------
     position : ndarray, shape (2,)
         Centre of the robot at the first contact.
-    contact_point : ndarray or None, shape (2,)
-        The contact point reported by the collision checker.
+    obstacle : int
+        Index of the obstacle touched (``-1`` for the boundary).
     fraction : float
-        Fraction of the commanded drive completed at contact, in [0, 1].
+        Fraction of the drive's arc completed at contact, in [0, 1].
     """
 
     position: FloatArray
-    contact_point: FloatArray | None
+    obstacle: int
     fraction: float
 
 
@@ -194,8 +219,8 @@ class SimulatedRobot:
     as chords whose distance to the arc is at most :data:`ARC_SAGITTA_TOL`.
     """
 
-    world: object
-    sensor: object
+    world: WorldMap
+    sensor: LaserSensor
     pose: Pose
     errors: OdometryErrorModel = field(default_factory=OdometryErrorModel.zero)
     radius: float = 9.0
@@ -229,7 +254,8 @@ class SimulatedRobot:
         """
         if self.stopped:
             raise RuntimeError("move: the robot has collided and cannot move")
-        errors = self.errors.draw(self._motion_rng)
+        heading = float(self.pose[2] + command.turn)  # world direction of the drive
+        errors = self.errors.draw(self._motion_rng, heading)
         return self.execute(command, errors)
 
     def execute(self, command: MotionCommand, errors: MotionErrors) -> MotionOutcome:
@@ -256,11 +282,10 @@ class SimulatedRobot:
             hit = swept_disk_collision(self.world, p0[:2], p1[:2], self.radius)
             if hit.collided:
                 f = float(hit.fraction)
-                position = p0[:2] + f * (p1[:2] - p0[:2])
-                heading = p0[2] + f * (p1[2] - p0[2])
-                point = None if hit.point is None else np.asarray(hit.point, dtype=float)
-                collision = CollisionEvent(position, point, (k + f) / n_pieces)
-                final = np.array([position[0], position[1], heading])
+                position = np.asarray(hit.point, dtype=float)
+                heading = p0[2] + f * float(wrap_angle(p1[2] - p0[2]))
+                collision = CollisionEvent(position, int(hit.obstacle), (k + f) / n_pieces)
+                final = np.array([position[0], position[1], float(wrap_angle(heading))])
                 break
         driven = command.distance if collision is None else command.distance * collision.fraction
         self.odometer = np.asarray(
@@ -291,6 +316,6 @@ class SimulatedRobot:
             out[i] = apply_motion(turned, MotionCommand(turn=0.0, distance=distance * f), partial)
         return out
 
-    def scan(self):  # noqa: ANN201 - returns setfusion.world.laser.Scan
+    def scan(self) -> Scan:
         """A laser scan from the true configuration (bounded noise from the sensor stream)."""
         return self.sensor.measure(self.world, self.pose, self._sensor_rng)

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
@@ -485,8 +485,8 @@ class SetMembershipLocalizer:
         return Correction(
             belief=_consensus_belief(result.consensus),
             status=_status_text(result),
-            n_constraints=_count(result, ("n_used", "constraints_used", "used", "constraints")),
-            n_rejected=_count(result, ("n_rejected", "constraints_rejected", "rejected")),
+            n_constraints=len(result.constraints),
+            n_rejected=int(result.n_inconsistent),
             seconds=seconds,
         )
 
@@ -494,20 +494,6 @@ class SetMembershipLocalizer:
 def _status_text(result: Any) -> str:
     status = getattr(result, "status", "")
     return str(getattr(status, "value", status))
-
-
-def _count(result: Any, names: Sequence[str]) -> int:
-    for name in names:
-        value = getattr(result, name, None)
-        if value is None:
-            continue
-        if isinstance(value, int | np.integer):
-            return int(value)
-        try:
-            return len(value)
-        except TypeError:
-            continue
-    return 0
 
 
 @dataclass
@@ -553,3 +539,66 @@ class DeadReckoningLocalizer:
     def correct(self, belief: Belief, scan: Any) -> Correction:
         """No correction."""
         return Correction(belief=belief, status="none")
+
+
+@dataclass
+class EkfTrackerLocalizer:
+    """The EKF baseline (``setfusion.estimator.ekf.EkfLocalizer``) as a tracker localizer.
+
+    The belief's state is the pair (mean, covariance); its sets are the 3σ ellipse and
+    interval (``EkfLocalizer.consensus(3)``), used to count how often the true pose is inside.
+
+    Parameters
+    ----------
+    ekf : setfusion.estimator.ekf.EkfLocalizer
+        The filter (its mean and covariance are overwritten from the belief before each
+        step, so beliefs stay immutable values).
+    position_sigma, heading_sigma : float
+        Initial standard deviations (in, rad).
+    sigma : float
+        The σ multiple of the reported sets (3).
+    """
+
+    ekf: Any
+    position_sigma: float = 1.0 / 3.0
+    heading_sigma: float = 0.02 / 3.0
+    sigma: float = 3.0
+    name: str = "ekf"
+
+    def _belief(self) -> Belief:
+        c = self.ekf.consensus(self.sigma)
+        state = (self.ekf.mean.copy(), self.ekf.covariance.copy())
+        return Belief(self.ekf.mean.copy(), c.location, c.orientation, state)
+
+    def _load(self, belief: Belief) -> None:
+        mean, cov = belief.state
+        self.ekf.mean = mean.copy()
+        self.ekf.covariance = cov.copy()
+
+    def initial(self, pose: Pose) -> Belief:
+        """Mean at ``pose``, diagonal covariance from the initial standard deviations."""
+        self.ekf.mean = np.asarray(pose, dtype=float).copy()
+        self.ekf.covariance = np.diag(
+            [self.position_sigma**2, self.position_sigma**2, self.heading_sigma**2]
+        )
+        return self._belief()
+
+    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
+        """EKF time update with the odometry command."""
+        self._load(belief)
+        self.ekf.predict(command)
+        return self._belief()
+
+    def correct(self, belief: Belief, scan: Any) -> Correction:
+        """EKF measurement update with the scan's lines."""
+        self._load(belief)
+        t0 = time.perf_counter()
+        result = self.ekf.update(scan)
+        seconds = time.perf_counter() - t0
+        return Correction(
+            belief=self._belief(),
+            status="updated" if result.used else "no constraints",
+            n_constraints=len(result.used),
+            n_rejected=len(result.rejected),
+            seconds=seconds,
+        )

@@ -75,8 +75,8 @@ class WorldCollisionChecker:
 
     Notes
     -----
-    Delegates to ``setfusion.world.collision`` (``free_mask``, ``swept_disk_collision``,
-    ``clearance``), the toolkit's one collision model.
+    Delegates to ``setfusion.world.collision`` (``free_mask``, ``swept_free_mask`` (the batched
+    ``swept_disk_collision``), ``clearance``), the toolkit's one collision model.
     """
 
     def __init__(self, world: object, radius: float) -> None:
@@ -94,15 +94,13 @@ class WorldCollisionChecker:
 
     def segments_free(self, p0: FloatArray, p1: FloatArray) -> BoolArray:
         """See :class:`CollisionChecker`."""
-        from setfusion.world.collision import swept_disk_collision
+        from setfusion.world.collision import swept_free_mask
 
         a = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
         b = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
-        return np.array(
-            [not swept_disk_collision(self.world, s, e, self.radius).collided
-             for s, e in zip(a, b, strict=True)],
-            dtype=bool,
-        )
+        if a.shape[0] == 0:
+            return np.zeros(0, dtype=bool)
+        return np.asarray(swept_free_mask(self.world, a, b, self.radius), dtype=bool)
 
     def clearance(self, points: FloatArray) -> FloatArray:
         """See :class:`CollisionChecker`."""

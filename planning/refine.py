@@ -267,7 +267,8 @@ def refine_path(
         return result(False, "refined path collides (exact swept-disk check) after "
                              f"{len(notes)} attempts ({'; '.join(notes)}); graph path kept")
     if status not in IPOPT_SUCCESS:
-        return result(False, f"IPOPT did not converge (status {status}); graph path kept")
+        extra = f" (after {'; '.join(notes)})" if notes else ""
+        return result(False, f"IPOPT did not converge (status {status}){extra}; graph path kept")
     if not (J1 <= J0) or not math.isfinite(J1):
         return result(False, f"refined objective {J1:.6g} > graph objective {J0:.6g}; "
                              f"graph path kept")

@@ -40,7 +40,6 @@ The planner
 from __future__ import annotations
 
 import dataclasses
-import enum
 import math
 import time
 from collections.abc import Mapping
@@ -72,10 +71,9 @@ from .waypoints import WaypointConfig, WaypointPlan, place_waypoints
 
 if TYPE_CHECKING:
     from setfusion.estimator.prediction import PriorModel
-    from setfusion.world.odometry import OdometryErrorBounds
-
     from setfusion.world.laser import LaserSensor
     from setfusion.world.maps import WorldMap
+    from setfusion.world.odometry import OdometryErrorBounds
 
 FIELD_CACHE_VERSION: str = "suf-field-1"
 """Part of every cache key: bump it when the field's computation changes."""
@@ -83,8 +81,12 @@ FIELD_CACHE_VERSION: str = "suf-field-1"
 DEFAULT_MEMORY_BUDGET: int = 2 * 1024**3
 """Default memory budget (bytes) of a field computation: 2 GiB."""
 
-_RESULT_BYTES_PER_CONFIG = 4 * 8 + 4 + 1  # values, area, a_max, σθ (f8); n_constraints (i4); status (i1)
-_WORK_BYTES_PER_POSE_SEGMENT = 10 * 8  # prediction work arrays per (pose, segment): normals, lo, hi, θ bounds, …
+# result arrays: values, area, a_max, a_min, σθ (f8), n_constraints (i4), status (i1); plus the
+# transient pose list (x, y, θ as f8; i, j, k as i8) of the free configurations
+_RESULT_BYTES_PER_CONFIG = 5 * 8 + 4 + 1 + 3 * 8 + 3 * 8
+_WORK_BYTES_PER_POSE = 16 * 8  # per pose of a chunk: grouping keys, inverse index, broadcast outputs
+_WORK_BYTES_PER_GROUP_SEGMENT = 12 * 8  # per cast group and segment: strips, θ bounds, codes, …
+_CAST_WORK_BYTES = 64 * 2**20  # the prediction's own (2048, B) scan buffers, with slack
 
 MEASURES: tuple[str, ...] = ("max_semi_axis", "area", "equivalent_radius")
 """Base measures: a_max (in), area (in²), √(area/π) (in)."""
@@ -218,12 +220,14 @@ class SufField:
         Clearance of each cell centre (in).
     measure : str
         The measure's name (:attr:`FieldMeasure.name`).
-    area, max_semi_axis, theta_halfwidth : ndarray, shape (nx, ny, nθ)
-        Components of the predicted fused set (NaN where not free).
+    area, max_semi_axis, min_semi_axis, theta_halfwidth : ndarray, shape (nx, ny, nθ)
+        Components of the predicted fused set: the location ellipse's area (in²) and
+        semi-axes (in), the orientation half-width (rad); NaN where not free.
     n_constraints : ndarray of int32, shape (nx, ny, nθ)
         Number of predicted constraints (−1 where not free).
     status : ndarray of int8, shape (nx, ny, nθ)
-        The prediction's status code (−1 where not free).
+        The location fusion's status code (0 reduced, 1 unchanged, 2 tangent, 3 empty;
+        −1 where not free).
     robot_radius : float
         Radius used for the free mask.
     timings : mapping of str to float
@@ -243,6 +247,7 @@ class SufField:
     measure: str
     area: FloatArray
     max_semi_axis: FloatArray
+    min_semi_axis: FloatArray
     theta_halfwidth: FloatArray
     n_constraints: IntArray
     status: np.ndarray
@@ -280,7 +285,7 @@ class SufField:
         minimizing heading, shape (nx, ny), NaN where not free.
         """
         comp = {"area": self.area, "max_semi_axis": self.max_semi_axis,
-                "theta_halfwidth": self.theta_halfwidth}
+                "min_semi_axis": self.min_semi_axis, "theta_halfwidth": self.theta_halfwidth}
         if name not in comp:
             raise ValidationError(f"name: expected one of {sorted(comp)}, found {name!r}")
         k = self.argmin_theta()
@@ -296,6 +301,10 @@ class SufField:
     def theta_halfwidth2d(self) -> GridField2D:
         """σθ at the minimizing heading, as a :class:`~planning.graph.GridField2D`."""
         return GridField2D.from_array(self.xs, self.ys, self.component_at_min("theta_halfwidth"))
+
+    def component2d(self, name: str) -> GridField2D:
+        """:meth:`component_at_min` as a :class:`~planning.graph.GridField2D`."""
+        return GridField2D.from_array(self.xs, self.ys, self.component_at_min(name))
 
     def clearance2d(self) -> GridField2D:
         """The clearance map as a :class:`~planning.graph.GridField2D`."""
@@ -317,15 +326,30 @@ class SufField:
 
 
 # --------------------------------------------------------------------------- computation
-def default_prior() -> PriorModel:
-    """The nominal prior of the field: a disk of radius 12 in and ±10° of heading.
+DEFAULT_PRIOR_RADIUS: float = 3.0
+"""R₀ (in) of the field's nominal prior disk: the size of the maintained consensus when the
+robot arrives at a waypoint (an estimate of ~1 in grown by a leg's odometric drift, ~2 in)."""
 
-    A prior the size of the maintained uncertainty after a few feet of odometry; where the scan
-    does not constrain a direction (area A's x) the field reads R₀ = 12 in.
+DEFAULT_PRIOR_THETA_HALFWIDTH: float = math.radians(1.0)
+"""Half-width (rad) of the field's nominal prior heading arc (1°)."""
+
+
+def default_prior() -> PriorModel:
+    """Return the field's nominal prior: a disk of R₀ = 3 in and a ±1° heading arc.
+
+    Notes
+    -----
+    The prediction gates out a scan point that lies within ``R + ρ·2 sin(w/2) + d`` of another
+    map segment (the estimator's matching gate), so the prior must be of the size the
+    estimator actually holds: with R ≳ 6 in or w ≳ 5° almost every point of the paper map is
+    gated out and the field is the prior everywhere. Where the scan constrains only one
+    direction (area A: y) the fused set's largest semi-axis is that of the prior cut by a
+    thin strip (≈ 1.4 R₀).
     """
     from setfusion.estimator.prediction import PriorModel
 
-    return PriorModel(location_radius=12.0, theta_halfwidth=math.radians(10.0))
+    return PriorModel(location_radius=DEFAULT_PRIOR_RADIUS,
+                      theta_halfwidth=DEFAULT_PRIOR_THETA_HALFWIDTH)
 
 
 def world_geometry_key(world: WorldMap) -> dict[str, Any]:
@@ -336,10 +360,27 @@ def world_geometry_key(world: WorldMap) -> dict[str, Any]:
             "segments_p0": np.asarray(seg.p0), "segments_p1": np.asarray(seg.p1)}
 
 
-def field_memory_bytes(n_configurations: int, chunk_size: int, n_segments: int) -> int:
-    """Bytes a field computation needs: result arrays plus one chunk's prediction work arrays."""
-    return (n_configurations * _RESULT_BYTES_PER_CONFIG
-            + chunk_size * max(1, n_segments) * _WORK_BYTES_PER_POSE_SEGMENT)
+def field_memory_bytes(n_configurations: int, chunk_size: int, n_segments: int,
+                       groups_per_chunk: int | None = None) -> int:
+    """Bytes a field computation needs: result arrays plus one chunk's prediction work arrays.
+
+    ``groups_per_chunk`` is the number of distinct casts in a chunk (the prediction shares one
+    cast among the headings of a cell that have the same beam phase); default ``chunk_size``
+    (no sharing, the worst case).
+    """
+    groups = chunk_size if groups_per_chunk is None else groups_per_chunk
+    return (n_configurations * _RESULT_BYTES_PER_CONFIG + chunk_size * _WORK_BYTES_PER_POSE
+            + groups * max(1, n_segments) * _WORK_BYTES_PER_GROUP_SEGMENT + _CAST_WORK_BYTES)
+
+
+def _beam_phases(sensor: LaserSensor, thetas: FloatArray) -> int:
+    """Distinct beam phases ``θ mod δ`` among the headings (full circle), else ``len(thetas)``."""
+    if sensor.fov < 2.0 * math.pi:
+        return int(thetas.shape[0])
+    step = sensor.beam_step
+    ph = np.mod(thetas, step) / step
+    ph = np.where(ph > 1.0 - 1e-9, 0.0, ph)
+    return int(np.unique(np.round(ph, 9)).shape[0])
 
 
 def _predict_chunk(world: WorldMap, sensor: LaserSensor, poses: FloatArray,
@@ -351,21 +392,9 @@ def _predict_chunk(world: WorldMap, sensor: LaserSensor, poses: FloatArray,
 
     pu = predict_uncertainty(world, sensor, poses, prior)
     return (np.asarray(pu.area, dtype=np.float64), np.asarray(pu.max_semi_axis, dtype=np.float64),
+            np.asarray(pu.min_semi_axis, dtype=np.float64),
             np.asarray(pu.theta_halfwidth, dtype=np.float64),
-            np.asarray(pu.n_constraints).astype(np.int32), _status_codes(pu.status))
-
-
-def _status_codes(status: Any) -> np.ndarray:
-    """Status array as int8 codes: integers are kept, enum members become their index in
-    their enum (for :class:`~setfusion.fusion.result.FusionStatus`: 0 REDUCED, 1 UNCHANGED,
-    2 TANGENT, 3 EMPTY, the codes of ``parallel_cut_batch``).
-    """
-    arr = np.asarray(status)
-    if np.issubdtype(arr.dtype, np.integer):
-        return arr.astype(np.int8)
-    flat = arr.ravel().tolist()
-    codes = [list(type(s)).index(s) if isinstance(s, enum.Enum) else -2 for s in flat]
-    return np.asarray(codes, dtype=np.int8).reshape(arr.shape)
+            np.asarray(pu.n_constraints).astype(np.int32), np.asarray(pu.status).astype(np.int8))
 
 
 def compute_suf_field(
@@ -378,7 +407,7 @@ def compute_suf_field(
     measure: FieldMeasure | None = None,
     cache: FieldCache | None = None,
     use_cache: bool = True,
-    chunk_size: int = 16384,
+    chunk_size: int = 262144,
     workers: int = 1,
     progress: bool = True,
     memory_budget: int = DEFAULT_MEMORY_BUDGET,
@@ -405,7 +434,8 @@ def compute_suf_field(
     use_cache : bool
         Read and write the cache.
     chunk_size : int
-        Configurations per prediction call.
+        Configurations per prediction call (rounded down to whole cells); large chunks let
+        the prediction's numba threads share the work.
     workers : int
         Processes (1: in-process; the prediction's compiled kernels use the numba threads).
     progress : bool
@@ -443,9 +473,12 @@ def compute_suf_field(
     if workers < 1:
         raise ValidationError(f"workers: expected an integer >= 1, found {workers}")
     memory_budget = int(memory_budget)
-    shape = grid.shape(world)
+    xs, ys, thetas = grid.axes(world)
+    shape = (xs.shape[0], ys.shape[0], thetas.shape[0])
     n_conf = shape[0] * shape[1] * shape[2]
-    need = field_memory_bytes(n_conf, min(chunk_size, n_conf), len(world.segments))
+    chunk = min(max(shape[2], (chunk_size // shape[2]) * shape[2]), n_conf)
+    groups = (chunk // shape[2]) * _beam_phases(sensor, thetas)
+    need = field_memory_bytes(n_conf, chunk, len(world.segments), groups)
     if need > memory_budget:
         raise ValidationError(
             f"grid: a field of {shape[0]} x {shape[1]} x {shape[2]} = {n_conf} configurations "
@@ -453,7 +486,6 @@ def compute_suf_field(
             f"bytes ({need / 2**30:.2f} GiB), more than the memory budget of {memory_budget} "
             f"bytes ({memory_budget / 2**30:.2f} GiB); coarsen the grid or raise memory_budget")
     prior = default_prior() if prior is None else prior
-    xs, ys, thetas = grid.axes(world)
     key = cache_key(version=FIELD_CACHE_VERSION, toolkit=setfusion.__version__,
                     world=world_geometry_key(world), sensor=sensor, prior=prior,
                     xs=xs, ys=ys, thetas=thetas, robot_radius=radius,
@@ -477,6 +509,7 @@ def compute_suf_field(
 
     area = np.full(shape, np.nan)
     amax = np.full(shape, np.nan)
+    amin = np.full(shape, np.nan)
     sth = np.full(shape, np.nan)
     ncon = np.full(shape, -1, dtype=np.int32)
     stat = np.full(shape, -1, dtype=np.int8)
@@ -486,40 +519,39 @@ def compute_suf_field(
     jj = np.repeat(fj, nt)
     kk = np.tile(np.arange(nt), fi.shape[0])
     poses = np.column_stack([xs[ii], ys[jj], thetas[kk]])  # (x, y, θ) of every free config
-    bounds = [(a, min(a + chunk_size, poses.shape[0]))
-              for a in range(0, poses.shape[0], chunk_size)]
+    # whole cells per chunk: the prediction shares one cast among a cell's headings
+    bounds = [(a, min(a + chunk, poses.shape[0])) for a in range(0, poses.shape[0], chunk)]
+    comps = (area, amax, amin, sth, ncon, stat)
+
+    def scatter(a: int, b: int, out: tuple[np.ndarray, ...]) -> None:
+        for dest, src in zip(comps, out, strict=True):
+            dest[ii[a:b], jj[a:b], kk[a:b]] = src
+
     t0 = time.perf_counter()
     with tqdm(total=poses.shape[0], disable=not progress, unit="conf",
               desc="SUF field") as bar:
         if workers == 1:
-            results = []
             for a, b in bounds:
-                results.append(_predict_chunk(world, sensor, poses[a:b], prior))
+                scatter(a, b, _predict_chunk(world, sensor, poses[a:b], prior))
                 bar.update(b - a)
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
                 futs = [pool.submit(_predict_chunk, world, sensor, poses[a:b], prior)
                         for a, b in bounds]
-                results = []
                 for (a, b), fut in zip(bounds, futs, strict=True):
-                    results.append(fut.result())
+                    scatter(a, b, fut.result())
                     bar.update(b - a)
-    for (a, b), (ar, am, st, nc, sc) in zip(bounds, results, strict=True):
-        area[ii[a:b], jj[a:b], kk[a:b]] = ar
-        amax[ii[a:b], jj[a:b], kk[a:b]] = am
-        sth[ii[a:b], jj[a:b], kk[a:b]] = st
-        ncon[ii[a:b], jj[a:b], kk[a:b]] = nc
-        stat[ii[a:b], jj[a:b], kk[a:b]] = sc
     t_pred = time.perf_counter() - t0
     values = measure.combine(area, amax, sth)
     values[~free] = np.nan
     arrays = {"values": values, "free": free, "clearance": clear, "area": area,
-              "max_semi_axis": amax, "theta_halfwidth": sth, "n_constraints": ncon,
+              "max_semi_axis": amax, "min_semi_axis": amin, "theta_halfwidth": sth, "n_constraints": ncon,
               "status": stat}
     if use_cache:
         store.save(key, arrays)
     return SufField(values=values, xs=xs, ys=ys, thetas=thetas, free=free, clearance=clear,
-                    measure=measure.name, area=area, max_semi_axis=amax, theta_halfwidth=sth,
+                    measure=measure.name, area=area, max_semi_axis=amax, min_semi_axis=amin,
+                    theta_halfwidth=sth,
                     n_constraints=ncon, status=stat, robot_radius=radius,
                     timings={"free_mask": t_free, "predict": t_pred,
                              "total": time.perf_counter() - t_start},
@@ -527,7 +559,8 @@ def compute_suf_field(
 
 
 def _valid_cached(data: Mapping[str, np.ndarray], shape: tuple[int, int, int]) -> bool:
-    need3 = ("values", "area", "max_semi_axis", "theta_halfwidth", "n_constraints", "status")
+    need3 = ("values", "area", "max_semi_axis", "min_semi_axis", "theta_halfwidth",
+             "n_constraints", "status")
     return (all(k in data and data[k].shape == shape for k in need3)
             and all(k in data and data[k].shape == shape[:2] for k in ("free", "clearance")))
 
@@ -538,7 +571,7 @@ def _field_from_arrays(data: Mapping[str, np.ndarray], xs: FloatArray, ys: Float
     return SufField(values=data["values"], xs=xs, ys=ys, thetas=thetas,
                     free=data["free"].astype(bool), clearance=data["clearance"],
                     measure=measure.name, area=data["area"], max_semi_axis=data["max_semi_axis"],
-                    theta_halfwidth=data["theta_halfwidth"], n_constraints=data["n_constraints"],
+                    min_semi_axis=data["min_semi_axis"], theta_halfwidth=data["theta_halfwidth"], n_constraints=data["n_constraints"],
                     status=data["status"], robot_radius=radius, timings=timings, cache_key=key,
                     from_cache=True)
 
@@ -573,9 +606,16 @@ class PlannerConfig:
         Robot radius (in); default the map's, else 9 in.
     connectivity : {8, 16}
         Grid neighbourhood (16: king + knight moves).
+    path_margin : float
+        Clearance (in) beyond the robot radius kept by the planned path (graph and
+        refinement). The robot moves on straight legs between waypoints; a path that touches
+        an obstacle's corner at exactly the robot radius cannot be followed by straight legs
+        between points of it, one with a margin δ can (a chord of an arc of radius r + δ stays
+        at ≥ r over a length 2√(2(r + δ)δ)). Waypoint legs are checked at the robot radius.
     lam_suf : float
-        λ of the SUF path (path b), in 1/in: J = length + λ ∫ f ds. Tuned on the paper map
-        so the path leaves area A for area B (see ``plan_paper_paths``).
+        λ of the SUF path (path b), in 1/in: J = length + λ ∫ f ds. On the paper map (default
+        field) the optimal path stays in area A for λ ≤ 0.2 and goes through area B from
+        λ = 0.5 on; the default 1.0 is well past the switch.
     refine : bool
         Run the CasADi refinement.
     refine_config : RefineConfig
@@ -591,6 +631,7 @@ class PlannerConfig:
     prior: Any = None
     robot_radius: float | None = None
     connectivity: int = 16
+    path_margin: float = 2.0
     lam_suf: float = 1.0
     refine: bool = True
     refine_config: RefineConfig = field(default_factory=RefineConfig)
@@ -605,6 +646,7 @@ class PlannerConfig:
             raise ValidationError(f"lam_suf: expected a number >= 0, found {lam}")
         if self.robot_radius is not None:
             check_positive(self.robot_radius, "robot_radius")
+        check_positive(self.path_margin, "path_margin", strict=False)
 
 
 @dataclass(frozen=True)
@@ -649,6 +691,7 @@ def plan_path(
     *,
     lam: float,
     config: PlannerConfig | None = None,
+    plan_checker: CollisionChecker | None = None,
 ) -> PlannedPath:
     """Plan one path: graph search, refinement, waypoints.
 
@@ -657,15 +700,19 @@ def plan_path(
     suf : SufField
         The field.
     graph : GridGraph
-        The free grid graph (:func:`~planning.graph.build_grid_graph` on the field's grid).
+        The free grid graph (:func:`~planning.graph.build_grid_graph` on the field's grid,
+        built with ``plan_checker``).
     start, goal : array_like, shape (3,) or (2,)
         Configurations (the start heading, if given, is the first waypoint's).
     checker : CollisionChecker
-        Exact collision model.
+        Exact collision model at the robot radius (waypoint legs).
     lam : float
         λ ≥ 0 (0: the shortest path).
     config : PlannerConfig, optional
         Parameters.
+    plan_checker : CollisionChecker, optional
+        Collision model at the robot radius plus ``config.path_margin`` (search and
+        refinement); default ``checker``.
 
     Returns
     -------
@@ -678,20 +725,21 @@ def plan_path(
     """
     t0 = time.perf_counter()
     cfg = PlannerConfig() if config is None else config
+    pc = checker if plan_checker is None else plan_checker
     f2 = suf.field2d()
-    gp = shortest_path(graph, start, goal, checker, cost_field=suf.min_over_theta(), lam=lam)
+    gp = shortest_path(graph, start, goal, pc, cost_field=suf.min_over_theta(), lam=lam)
     t1 = time.perf_counter()
     ref = None
     path = gp.points
     if cfg.refine:
-        ref = refine_path(gp.points, f2, suf.clearance2d(), lam, checker,
-                          config=cfg.refine_config)
+        ref = refine_path(gp.points, f2, suf.clearance2d(), lam, pc, config=cfg.refine_config)
         path = ref.path
     t2 = time.perf_counter()
     J, L, integ = path_objective(path, f2, lam)
     s = np.asarray(start, dtype=np.float64).ravel()
     odo = default_odometry_bounds() if cfg.odometry is None else cfg.odometry
-    wp = place_waypoints(path, f2, odo, checker, theta_halfwidth=suf.theta_halfwidth2d(),
+    wp = place_waypoints(path, suf.component2d(cfg.waypoints.uncertainty), odo, checker,
+                         theta_halfwidth=suf.component2d("theta_halfwidth"),
                          start_heading=float(s[2]) if s.shape[0] == 3 else None,
                          config=cfg.waypoints)
     t3 = time.perf_counter()
@@ -791,16 +839,18 @@ def plan_paper_paths(
     radius = (cfg.robot_radius if cfg.robot_radius is not None
               else (world.robot_radius if world.robot_radius is not None else 9.0))
     checker = WorldCollisionChecker(world, radius)
+    pc = WorldCollisionChecker(world, radius + cfg.path_margin)
     suf = compute_suf_field(world, sensor, cfg.grid, cfg.prior, robot_radius=radius,
                             measure=cfg.measure, cache=cache, use_cache=use_cache,
                             progress=progress, workers=workers, checker=checker)
     t1 = time.perf_counter()
-    graph = build_grid_graph(suf.xs, suf.ys, checker, connectivity=cfg.connectivity,
-                             free=suf.free, clearance=suf.clearance)
+    graph = build_grid_graph(suf.xs, suf.ys, pc, connectivity=cfg.connectivity,
+                             free=suf.free & (suf.clearance >= pc.radius),
+                             clearance=suf.clearance)
     t2 = time.perf_counter()
-    a = plan_path(suf, graph, s, g, checker, lam=0.0, config=cfg)
+    a = plan_path(suf, graph, s, g, checker, lam=0.0, config=cfg, plan_checker=pc)
     t3 = time.perf_counter()
-    b = plan_path(suf, graph, s, g, checker, lam=cfg.lam_suf, config=cfg)
+    b = plan_path(suf, graph, s, g, checker, lam=cfg.lam_suf, config=cfg, plan_checker=pc)
     t4 = time.perf_counter()
     visited = {"shortest": areas_entered(world, a.path), "suf": areas_entered(world, b.path)}
     return PaperPaths(field=suf, graph=graph, shortest=a, suf=b, areas_visited=visited,

@@ -12,14 +12,25 @@ The rule implemented (:func:`place_waypoints`):
 2. From the current waypoint w_k, the leg to a sample q is the straight segment w_k → q; it
    is admissible if the robot disk swept along it is free.
 3. Δε(q) is the growth of the location uncertainty over that leg (:func:`drift_growth`,
-   an analytic bound from the declared :class:`OdometryErrorBounds`), W(q) the field value at
-   q (the predicted size of the fused location set: :mod:`planning.suf`).
+   an analytic bound from the declared :class:`OdometryErrorBounds`), W(q) the predicted
+   uncertainty of an estimate at q (:mod:`planning.suf`).
 4. The next waypoint is the sample of lowest W among the admissible samples with Δε > W in a
-   window of ``window`` inches of arc starting at the first sample where Δε > W holds. If no
-   admissible sample satisfies Δε > W (the straight line would collide first), the waypoint is
-   the lowest-W sample in the last ``window`` inches of the admissible stretch (reason
+   window of ``window`` inches of arc starting at the first sample where Δε > W holds (the
+   preference for low field values). If no admissible sample satisfies Δε > W (a longer
+   straight leg would collide), the waypoint is the farthest admissible sample (reason
    ``"leg_end"``). If the window reaches the goal, the goal is taken.
 5. Start and goal are always waypoints.
+
+What "Δε > W" compares
+----------------------
+Δε and W are sets (relation (1): W is the estimate's uncertainty set; Δε the error odometry
+adds). We read ``Δε > W`` as *the odometric error set is not contained in the estimate's set*:
+an estimation then reduces the uncertainty in at least one direction. Δε is bounded by a disk
+of radius Δε (below), and a disk of radius ρ fits in an ellipse iff ρ ≤ its smallest
+semi-axis, so the test is ``Δε > a_min(W)``, the smallest semi-axis of the predicted fused
+location set — the default (``WaypointConfig`` documents the alternative, the largest
+semi-axis, under which an estimation must reduce every direction: in the paper's area A, where
+x is never observed, that never happens, and a path there gets no waypoint but s and g).
 """
 
 from __future__ import annotations
@@ -59,20 +70,25 @@ class WaypointConfig:
         Arc-length spacing of the candidate positions (in).
     window : float
         Arc length (in) after the first position where Δε > W within which the position of
-        lowest field value is chosen (and, at a blocked leg, before the blocking point).
-    leg_margin : float
-        Extra clearance (in) demanded of each straight leg beyond the robot radius; when a
-        leg cannot satisfy it the radius alone is used.
+        lowest W is chosen (default 6 in: on the paper map, with the default odometry bounds
+        of :func:`planning.suf.default_odometry_bounds`, windows of 0 / 6 / 12 / 24 in give
+        8 / 7 / 7 / 5 waypoints on path a and 10 / 9 / 7 / 7 on path b; the paper had 7 and 9).
+    uncertainty : {"min_semi_axis", "max_semi_axis"}
+        Which size of the predicted location set is W (module docstring: the set reading of
+        Δε > W uses the smallest semi-axis). Read by :func:`planning.suf.plan_path`, which
+        passes the matching lookup as ``field``.
     """
 
     sample_step: float = 1.0
-    window: float = 24.0
-    leg_margin: float = 0.0
+    window: float = 6.0
+    uncertainty: str = "min_semi_axis"
 
     def __post_init__(self) -> None:
         check_positive(self.sample_step, "sample_step")
         check_positive(self.window, "window", strict=False)
-        check_positive(self.leg_margin, "leg_margin", strict=False)
+        if self.uncertainty not in ("min_semi_axis", "max_semi_axis"):
+            raise ValidationError(f"uncertainty: expected 'min_semi_axis' or 'max_semi_axis', "
+                                  f"found {self.uncertainty!r}")
 
 
 def drift_growth(
@@ -194,7 +210,6 @@ def place_waypoints(
     theta_halfwidth: FieldLookup | None = None,
     start_heading: float | None = None,
     config: WaypointConfig | None = None,
-    leg_checker: CollisionChecker | None = None,
 ) -> WaypointPlan:
     """Place the localization waypoints along a path (paper section 3, Δε > W).
 
@@ -203,7 +218,8 @@ def place_waypoints(
     path : array_like, shape (m, 2)
         A collision-free polyline from start to goal.
     field : callable
-        W: points (m, 2) → predicted uncertainty (the SUF field, same units as Δε: inches).
+        W: points (m, 2) → predicted uncertainty of an estimate there (inches, like Δε; the
+        smallest semi-axis of the predicted location set for the set reading of Δε > W).
     bounds : OdometryErrorBounds
         Declared odometry error bounds (drive Δε).
     checker : CollisionChecker
@@ -214,9 +230,6 @@ def place_waypoints(
         Heading at the start (rad); the first leg's heading if omitted.
     config : WaypointConfig, optional
         Rule parameters.
-    leg_checker : CollisionChecker, optional
-        Checker with radius = robot radius + ``config.leg_margin`` (used first; ``checker``
-        is the fallback). Default: ``checker``.
 
     Returns
     -------
@@ -237,7 +250,6 @@ def place_waypoints(
         raise ValidationError("field: expected finite values along the path, found non-finite")
     TH = (np.zeros(n) if theta_halfwidth is None
           else np.asarray(theta_halfwidth(q), dtype=np.float64).reshape(n))
-    legs = checker if leg_checker is None else leg_checker
     heading_prev = (float(np.arctan2(*(q[1] - q[0])[::-1])) if start_heading is None
                     else check_finite_scalar(start_heading, "start_heading"))
 
@@ -246,11 +258,11 @@ def place_waypoints(
     drift = [0.0]
     a = 0
     while a < n - 1:
-        jv = _visible_prefix(a, q, legs)
-        if jv == a and legs is not checker:
-            jv = _visible_prefix(a, q, checker)
-        if jv == a:  # cannot happen on a free path sampled finely; move one sample on
-            jv = a + 1
+        jv = _visible_prefix(a, q, checker)
+        if jv == a:  # the path's own next piece is blocked: the path is not collision-free
+            raise ValidationError(
+                f"path: expected a collision-free path, found the straight move "
+                f"{q[a].tolist()} → {q[a + 1].tolist()} in collision for radius {checker.radius}")
         j = np.arange(a + 1, jv + 1)
         vec = q[j] - q[a]
         dist = np.hypot(vec[:, 0], vec[:, 1])
@@ -271,8 +283,7 @@ def place_waypoints(
             pick = j.shape[0] - 1
             reason = REASON_GOAL
         else:
-            cand = np.flatnonzero(s[j] >= s[jv] - cfg.window)
-            pick = int(cand[np.argmin(W[j[cand]])])
+            pick = j.shape[0] - 1  # the farthest sample reachable by a straight leg
             reason = REASON_LEG_END
         b = int(j[pick])
         if b == n - 1:

@@ -123,7 +123,21 @@ motion's displacement set before its enclosing ellipse is computed, so that a de
 (a point or a segment, when some error bounds are zero) still gives a proper ellipse; it can only
 make the maintained set larger."""
 
-MVEE_KHACHIYAN_TOL: float = 1e-4
-"""Stopping step of Khachiyan's algorithm for the enclosing ellipse of a displacement polygon.
-Only the tightness depends on it: the ellipse is rescaled afterwards so that every vertex is
-inside exactly."""
+MOTION_MVEE_TOL: float = 1e-4
+"""Convergence tolerance passed to ``khachiyan_mvee`` for the enclosing ellipse of a motion's
+displacement polygon (maintenance). Only the tightness depends on it: the returned ellipse
+contains every vertex exactly whatever the tolerance."""
+
+MVEE_KHACHIYAN_TOL: float = 1e-9
+"""Stopping gap of the Todd–Yildirim (Khachiyan) MVEE iteration: stop when every lifted
+``ωⱼ ≤ (n+1)(1 + tol)`` and every support point has ``ωⱼ ≥ (n+1)(1 − tol)``."""
+
+BEAM_PHASE_TOL: float = 1e-6
+"""Two headings count as having the same beam phase (so that, for a full-circle laser, their
+predicted constraints are shared; see ``setfusion.estimator.prediction``) when
+``(θ mod δ)/δ`` agree within this (``δ`` the beam spacing): at 1° spacing, 1.7e-8 rad."""
+
+EXACT_DEGENERATE_AREA: float = 1e-14
+"""Exact 2-D fusion: a region whose area, in the prior's normalized units (the prior is the
+unit disk, area π), is at most this has empty interior; its minimum-area ellipse is not
+attained, and the sequential closed-form bound is returned instead (with a message)."""

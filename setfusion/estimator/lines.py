@@ -105,11 +105,17 @@ class LineBoundConfig:
         actual ``k`` is ``min(pairs_per_end, n // 4)``, at least 1.
     max_pair_sine : float
         A pair is used only when ``(dᵢ + dⱼ)/L ≤ max_pair_sine`` (in (0, 0.5]).
+    gate_passes : int
+        Gating passes of the estimator (and of the prediction path): pass 1 gates the points
+        with the maintained consensus; pass k > 1 re-gates them with the consensus fused in
+        pass k − 1 (smaller, so fewer points are ambiguous) and fuses the new lines with the
+        maintained consensus again (see :mod:`setfusion.estimator.cestimator`).
     """
 
     min_points: int = 6
     pairs_per_end: int = 8
     max_pair_sine: float = 0.5
+    gate_passes: int = 2
 
     def __post_init__(self) -> None:
         if int(self.min_points) != self.min_points or self.min_points < 3:
@@ -120,6 +126,11 @@ class LineBoundConfig:
             raise ValidationError(
                 f"pairs_per_end: expected an integer >= 1, found {self.pairs_per_end!r}"
             )
+        if int(self.gate_passes) != self.gate_passes or self.gate_passes < 1:
+            raise ValidationError(
+                f"gate_passes: expected an integer >= 1, found {self.gate_passes!r}"
+            )
+        object.__setattr__(self, "gate_passes", int(self.gate_passes))
         s = check_finite_scalar(self.max_pair_sine, "max_pair_sine")
         if not 0.0 < s <= 0.5:
             raise ValidationError(f"max_pair_sine: expected a number in (0, 0.5], found {s}")
@@ -279,6 +290,65 @@ def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_en
     if lo > hi:
         return phi_hat, p_hat, math.nan, math.nan, 3
     return phi_hat, p_hat, phi_hat + lo, phi_hat + hi, 0
+
+
+@njit(cache=True)
+def _trimmed_phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, min_points: int,
+                       pairs_per_end: int, max_pair_sine: float, trim_threshold: float,
+                       max_trim: int) -> tuple[float, float, float, float, int, np.ndarray]:
+    """:func:`_phi_stage` after removing outliers, one at a time (heuristic; only removes).
+
+    The point with the largest normalized TLS residual ``|n(φ̂)ᵀqᵢ − p̂|/dᵢ`` is removed while
+    that residual exceeds ``trim_threshold`` or the pair intervals do not intersect, at most
+    ``max_trim`` times and never below ``min_points`` points. Removing a point never breaks the
+    bound (it holds for any subset of the line's points); it only drops outliers that would.
+    Returns ``(phi_hat, p_hat, phi_lo, phi_hi, status, keep)``.
+    """
+    n_all = x.shape[0]
+    keep = np.ones(n_all, dtype=np.bool_)
+    n = n_all
+    for it in range(max_trim + 1):
+        xs = np.empty(n)
+        ys = np.empty(n)
+        ds = np.empty(n)
+        idx = np.empty(n, dtype=np.int64)
+        j = 0
+        for i in range(n_all):
+            if keep[i]:
+                xs[j] = x[i]
+                ys[j] = y[i]
+                ds[j] = d[i]
+                idx[j] = i
+                j += 1
+        if n < min_points:
+            return math.nan, math.nan, math.nan, math.nan, 1, keep
+        w = np.empty(n)
+        for i in range(n):
+            w[i] = 1.0 / (ds[i] * ds[i])
+        phi_hat, p_hat = _tls(xs, ys, w, n)
+        c = math.cos(phi_hat)
+        sn = math.sin(phi_hat)
+        worst = 0
+        worst_r = -1.0
+        for i in range(n):
+            r = abs(c * xs[i] + sn * ys[i] - p_hat) / ds[i]  # |n(φ̂)ᵀqᵢ − p̂|/dᵢ
+            if r > worst_r:
+                worst_r = r
+                worst = i
+        can_trim = it < max_trim and n - 1 >= min_points
+        if worst_r > trim_threshold:
+            if not can_trim:
+                return phi_hat, p_hat, math.nan, math.nan, 3, keep  # too many outliers
+            keep[idx[worst]] = False
+            n -= 1
+            continue
+        out = _phi_stage(xs, ys, ds, n, pairs_per_end, max_pair_sine)
+        if out[4] == 3 and can_trim:
+            keep[idx[worst]] = False
+            n -= 1
+            continue
+        return out[0], out[1], out[2], out[3], out[4], keep
+    return math.nan, math.nan, math.nan, math.nan, 3, keep
 
 
 @njit(cache=True)

@@ -27,9 +27,9 @@ For a start pose ``(t, θ)`` with ``t ∈ ω`` (ellipse) and ``θ ∈ [θ̂ − 
   ``s₋ < 0``). Otherwise (``κ_max·s̄ ≥ π``) ``|D| ≤ |s| ≤ s̄`` (a chord is never longer than
   its arc) gives a disk.
 * ``S`` is enclosed in a polygon (its arcs replaced by circumscribed polylines, so the polygon
-  contains ``S``), the polygon in the minimum-area ellipse of its vertices (Khachiyan's
-  algorithm, then scaled so that every vertex is inside: containment is exact whatever the
-  iteration count), and for a wide heading interval (``w_D ≥ π/2``) in the disk of radius
+  contains ``S``), the polygon in the minimum-area ellipse of its vertices
+  (:func:`setfusion.fusion.mvee.khachiyan_mvee`, which contains every vertex exactly whatever
+  its convergence), and for a wide heading interval (``w_D ≥ π/2``) in the disk of radius
   ``max(|ℓ₋|, |ℓ₊|)``; the smaller of the candidates is used.
 * new location set: ``ω ⊕ E_S`` bounded by the minimum-volume outer ellipse of the Minkowski
   sum (``setfusion.fusion.minkowski.minkowski_sum``, notes §4).
@@ -46,13 +46,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from .._typing import FloatArray
 from ..errors import ValidationError
 from ..fusion.minkowski import minkowski_sum
+from ..fusion.mvee import khachiyan_mvee
 from ..sets import AngleInterval, Ellipsoid
-from ..tolerances import MOTION_SET_PAD, MVEE_KHACHIYAN_TOL
+from ..tolerances import MOTION_MVEE_TOL, MOTION_SET_PAD
 from ..world.odometry import MotionCommand, OdometryErrorBounds
 from .state import Consensus
 
@@ -178,53 +178,21 @@ def sector_polygon_points(ds: DisplacementSet, max_step: float = 0.2) -> FloatAr
     return np.concatenate(pts)
 
 
-@njit(cache=True)
-def _khachiyan(points: FloatArray, tol: float, max_iter: int) -> tuple[FloatArray, FloatArray]:
-    """Minimum-volume enclosing ellipse of points (Khachiyan), before the exact rescale."""
-    m, n = points.shape
-    Q = np.ones((n + 1, m))
-    Q[:n, :] = points.T
-    u = np.full(m, 1.0 / m)
-    for _ in range(max_iter):
-        X = (Q * u) @ Q.T  # X = Q diag(u) Qᵀ
-        Xi = np.linalg.inv(X)
-        M = np.empty(m)
-        for j in range(m):
-            acc = 0.0
-            for a in range(n + 1):
-                for b in range(n + 1):
-                    acc += Q[a, j] * Xi[a, b] * Q[b, j]
-            M[j] = acc  # Mⱼ = qⱼᵀX⁻¹qⱼ
-        j = np.argmax(M)
-        step = (M[j] - n - 1.0) / ((n + 1.0) * (M[j] - 1.0))
-        if step < tol:
-            break
-        u *= 1.0 - step
-        u[j] += step
-    c = points.T @ u  # centre c = Pu
-    S = (points.T * u) @ points - np.outer(c, c)  # P diag(u) Pᵀ − ccᵀ
-    return c, S * n  # shape n·(P diag(u) Pᵀ − ccᵀ), so (x − c)ᵀ(shape)⁻¹(x − c) ≲ 1
-
-
 def enclosing_ellipse(points: FloatArray, *, pad: float = MOTION_SET_PAD,
-                      tol: float = MVEE_KHACHIYAN_TOL) -> Ellipsoid:
+                      tol: float = MOTION_MVEE_TOL) -> Ellipsoid:
     """A near-minimum-area ellipse that provably contains the planar ``points`` (m, 2).
 
-    Every point is first replaced by its four neighbours at distance ``pad`` along the axes
-    (so degenerate sets still give a proper ellipse); Khachiyan's algorithm gives the shape,
-    then the shape is scaled by the largest quadratic form over the points, so containment is
-    exact whatever the convergence.
+    Every point is first replaced by its four neighbours at distance ``pad·max(1, |points|)``
+    along the axes (so that a degenerate set still gives a proper ellipse), then
+    :func:`setfusion.fusion.mvee.khachiyan_mvee` gives an ellipse containing every one of them
+    exactly, whatever its convergence.
     """
     pts = np.asarray(points, dtype=np.float64)
     scale = max(1.0, float(np.max(np.abs(pts))))
     p = pad * scale
     offs = np.array([[p, 0.0], [-p, 0.0], [0.0, p], [0.0, -p]])
     P_all = (pts[:, None, :] + offs[None, :, :]).reshape(-1, 2)
-    c, S = _khachiyan(np.ascontiguousarray(P_all), tol, 10_000)
-    S = 0.5 * (S + S.T)
-    diff = P_all - c
-    q = np.einsum("ij,jk,ik->i", diff, np.linalg.inv(S), diff)
-    return Ellipsoid(c, S * max(float(q.max()), 1e-300) * (1.0 + 1e-12))
+    return khachiyan_mvee(P_all, tol=tol).ellipsoid
 
 
 def displacement_ellipse(ds: DisplacementSet) -> Ellipsoid:

@@ -19,11 +19,13 @@ Gating (sound, given that the true pose lies in the consensus and the errors in 
 a reported point ``qᵢ`` placed with the consensus centre ``(ĉ, θ̂)`` is ``Wᵢ = ĉ + R(θ̂)qᵢ``; its
 true world point ``Wᵢ*`` (on the edge it hit) satisfies
 
-    |Wᵢ* − Wᵢ| ≤ |t* − ĉ| + |R(θ*)qᵢ* − R(θ̂)qᵢ| ≤ a_max + ρᵢ·2 sin(w/2) + dᵢ =: gᵢ,
+    Wᵢ* − Wᵢ = (t* − ĉ) + (R(θ*)qᵢ* − R(θ̂)qᵢ),  |R(θ*)qᵢ* − R(θ̂)qᵢ| ≤ ρᵢ·2 sin(w/2) + dᵢ =: rᵢ,
 
-``a_max`` the largest semi-axis of the location ellipse, ``w`` the orientation half-width and
-``dᵢ`` the point's error bound (:func:`setfusion.estimator.lines.point_error_bound`). A point is
-kept for its assigned segment only if that segment is within ``gᵢ`` of ``Wᵢ`` (else: it does not
+so ``Wᵢ* ∈ E(Wᵢ, P) ⊕ B(rᵢ)`` (the location ellipse moved to ``Wᵢ``, inflated by ``rᵢ``), ``w`` the
+orientation half-width and ``dᵢ`` the point's error bound
+(:func:`setfusion.estimator.lines.point_error_bound`). A segment is *out of reach* when a
+separating direction certifies that it misses that set (:func:`_reachable`; exact for a disk).
+A point is kept for its assigned segment only if that segment is within reach (else: it does not
 fit the segment, e.g. an outlier or a point beyond the segment's ends) and no other segment is
 (else: ambiguous, e.g. near a corner). A kept point therefore lies on its assigned segment, which
 is what the line bounds need.
@@ -33,6 +35,7 @@ from __future__ import annotations
 
 import enum
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -158,6 +161,9 @@ class MatchResult:
         The gate radius ``gᵢ`` of each beam (in; NaN without a return).
     matched : bool
         False when the best score exceeds ``max_score``.
+    timings : tuple of float
+        Wall times (s) of the prediction (hypotheses cast and scored) and of the assignment
+        (the chosen hypothesis cast with every beam, and the gate).
     """
 
     hypotheses: FloatArray
@@ -167,6 +173,7 @@ class MatchResult:
     codes: np.ndarray
     gates: FloatArray
     matched: bool
+    timings: tuple[float, float] = (0.0, 0.0)
 
     @property
     def pose(self) -> FloatArray:
@@ -263,37 +270,72 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
 
 
 @njit(cache=True)
-def gate_one(wx: float, wy: float, g: float, m: int, p0: FloatArray, p1: FloatArray,
-             lo: FloatArray, hi: FloatArray) -> int:
-    """Gate code of one world point assigned to segment ``m`` (see :class:`PointCode`).
+def _reachable(wx: float, wy: float, r: float, q00: float, q01: float, q11: float,
+               ax: float, ay: float, bx: float, by: float) -> bool:
+    """Whether the segment [a, b] meets ``E(W, Q⁻¹) ⊕ B(r)`` (False only when certain).
 
-    0: segment ``m`` is within ``g`` and no other is; 2: ``m < 0``; 3: ``m`` is farther than
-    ``g``; 4: another segment is within ``g`` too. ``lo, hi`` (K, 2) are the segments'
-    bounding boxes (for culling).
+    With ``x* = argmin_{x ∈ segment} (x − W)ᵀQ(x − W)`` (closed form) and ``f = x*ᵀQx*``
+    (relative to W), ``u = Qx*`` separates: the segment lies in ``uᵀx ≥ uᵀx* = f`` (optimality
+    of x*) and ``max uᵀy`` over the inflated ellipse is ``√(uᵀQ⁻¹u) + r|u| = √f + r|u|``. So the
+    segment is out of reach when ``√f(√f − 1) > r·|Qx*|`` (for a disk, exactly ``|x*| > R + r``).
+    """
+    pax = ax - wx
+    pay = ay - wy
+    ex = bx - ax
+    ey = by - ay
+    qex = q00 * ex + q01 * ey  # Qe
+    qey = q01 * ex + q11 * ey
+    eqe = ex * qex + ey * qey
+    s = -(pax * qex + pay * qey) / eqe if eqe > 0.0 else 0.0  # s* = −eᵀQa/eᵀQe
+    s = min(1.0, max(0.0, s))
+    x = pax + s * ex
+    y = pay + s * ey
+    ux = q00 * x + q01 * y  # u = Qx*
+    uy = q01 * x + q11 * y
+    f = x * ux + y * uy  # f = x*ᵀQx*
+    if f <= 1.0:
+        return True
+    sf = math.sqrt(f)
+    return not sf * (sf - 1.0) > r * math.sqrt(ux * ux + uy * uy)
+
+
+@njit(cache=True)
+def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11: float,
+             reach: float, p0: FloatArray, p1: FloatArray, lo: FloatArray,
+             hi: FloatArray) -> int:
+    """Gate code of one point assigned to segment ``m`` (see :class:`PointCode`).
+
+    The point's true world position lies in ``E(W, Q⁻¹) ⊕ B(r)`` (``Q = P⁻¹`` of the location
+    ellipse moved to the point's placement ``W``). 0: segment ``m`` may be reached and no
+    other can; 2: ``m < 0``; 3: ``m`` cannot be reached (the point does not fit it); 4:
+    another segment can be reached too (ambiguous). ``lo, hi`` (K, 2) are the segments'
+    bounding boxes, culled at ``reach`` (≥ the largest semi-axis plus ``r``).
     """
     if m < 0:
         return 2
-    dm = _segment_distance(wx, wy, p0[m, 0], p0[m, 1], p1[m, 0], p1[m, 1])
-    if dm > g:
+    if not _reachable(wx, wy, r, q00, q01, q11, p0[m, 0], p0[m, 1], p1[m, 0], p1[m, 1]):
         return 3  # does not fit its segment
     for k in range(p0.shape[0]):
         if k == m:
             continue
-        if wx < lo[k, 0] - g or wx > hi[k, 0] + g or wy < lo[k, 1] - g or wy > hi[k, 1] + g:
+        if (wx < lo[k, 0] - reach or wx > hi[k, 0] + reach or wy < lo[k, 1] - reach
+                or wy > hi[k, 1] + reach):
             continue
-        if _segment_distance(wx, wy, p0[k, 0], p0[k, 1], p1[k, 0], p1[k, 1]) <= g:
+        if _reachable(wx, wy, r, q00, q01, q11, p0[k, 0], p0[k, 1], p1[k, 0], p1[k, 1]):
             return 4  # ambiguous
     return 0
 
 
 @njit(cache=True)
-def gate_kernel(wx: FloatArray, wy: FloatArray, g: FloatArray, assigned: IntArray,
-                p0: FloatArray, p1: FloatArray, lo: FloatArray, hi: FloatArray) -> np.ndarray:
+def gate_kernel(wx: FloatArray, wy: FloatArray, r: FloatArray, assigned: IntArray,
+                q00: float, q01: float, q11: float, a_max: float, p0: FloatArray,
+                p1: FloatArray, lo: FloatArray, hi: FloatArray) -> np.ndarray:
     """:func:`gate_one` for many points, codes as int8."""
     n = wx.shape[0]
     out = np.zeros(n, dtype=np.int8)
     for i in range(n):
-        out[i] = gate_one(wx[i], wy[i], g[i], assigned[i], p0, p1, lo, hi)
+        out[i] = gate_one(wx[i], wy[i], r[i], assigned[i], q00, q01, q11, a_max + r[i], p0,
+                          p1, lo, hi)
     return out
 
 
@@ -325,21 +367,25 @@ def gate_points(
     -------
     codes : ndarray of int8, shape (n,)
     gates : ndarray, shape (n,)
-        ``gᵢ = a_max + ρᵢ·2 sin(w/2) + dᵢ``.
+        ``gᵢ = a_max + rᵢ``, ``rᵢ = dᵢ + ρᵢ·2 sin(w/2)``: no point of the uncertainty set of
+        the point is farther than this from its placement.
     """
     c = consensus.location.center
     th = consensus.orientation.center
     a_max = consensus.max_semi_axis
+    Q = consensus.location.information  # P⁻¹
     w = min(consensus.orientation.halfwidth, math.pi)
-    g = a_max + ranges * (2.0 * math.sin(0.5 * w)) + point_bounds  # gᵢ
+    r = point_bounds + ranges * (2.0 * math.sin(0.5 * w))  # rᵢ = dᵢ + ρᵢ·2 sin(w/2)
     ang = th + bearings
     wx = c[0] + ranges * np.cos(ang)  # Wᵢ = ĉ + R(θ̂)qᵢ
     wy = c[1] + ranges * np.sin(ang)
     lo = np.minimum(p0, p1)
     hi = np.maximum(p0, p1)
     codes = gate_kernel(np.ascontiguousarray(wx), np.ascontiguousarray(wy),
-                        np.ascontiguousarray(g), np.ascontiguousarray(assigned, dtype=np.int64),
-                        np.ascontiguousarray(p0), np.ascontiguousarray(p1), lo, hi)
+                        np.ascontiguousarray(r), np.ascontiguousarray(assigned, dtype=np.int64),
+                        float(Q[0, 0]), float(0.5 * (Q[0, 1] + Q[1, 0])), float(Q[1, 1]),
+                        a_max, np.ascontiguousarray(p0), np.ascontiguousarray(p1), lo, hi)
+    g = a_max + r
     return codes, g
 
 
@@ -376,12 +422,14 @@ def match_scan(
     -------
     MatchResult
     """
+    t0 = time.perf_counter()
     hyp = hypothesis_poses(consensus, config)
     idx = np.arange(0, beam_angles.shape[0], config.score_stride)
     pred_r, _ = predict(hyp, beam_angles[idx])  # s_j for the scoring beams
     scores = score_predictions(pred_r, ranges[idx], config.score_clip)
     best = int(np.argmin(scores))  # argmin_j |s_j − s|
     matched = config.max_score is None or bool(scores[best] <= config.max_score)
+    t1 = time.perf_counter()
     _, seg_best = predict(hyp[best:best + 1], beam_angles)  # 𝓕 from the chosen prediction
     assigned = np.asarray(seg_best[0], dtype=np.int64)
     B = ranges.shape[0]
@@ -393,4 +441,5 @@ def match_scan(
                                    p0, p1, point_bounds[has])
         codes[has] = c_has
         gates[has] = g_has
-    return MatchResult(hyp, scores, best, assigned, codes, gates, matched)
+    t2 = time.perf_counter()
+    return MatchResult(hyp, scores, best, assigned, codes, gates, matched, (t1 - t0, t2 - t1))

@@ -131,6 +131,33 @@ def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):
 
 
 @njit(cache=True)
+def cut2_packed(c, P, a, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
+    """:func:`cut2` on arrays ``c`` (2,), ``P`` (2, 2), ``a`` (2,), results packed in one array.
+
+    Returns
+    -------
+    tuple
+        ``(status, buf, alpha_lo, alpha_hi)`` with ``buf`` (5, 2): row 0 the new centre (REDUCED),
+        the tangent point (TANGENT) or the prior centre; rows 1-2 the shape; rows 3-4 the
+        Cholesky factor (REDUCED only). One array allocation: the lean path of a single call.
+    """
+    r = cut2(c[0], c[1], P[0, 0], 0.5 * (P[0, 1] + P[1, 0]), P[1, 1], a[0], a[1], lo, hi,
+             cut_tol, thin_switch, pad_rtol)
+    buf = np.empty((5, 2))
+    buf[0, 0] = r[1]
+    buf[0, 1] = r[2]
+    buf[1, 0] = r[3]
+    buf[1, 1] = r[4]
+    buf[2, 0] = r[4]
+    buf[2, 1] = r[5]
+    buf[3, 0] = r[6]
+    buf[3, 1] = 0.0
+    buf[4, 0] = r[7]
+    buf[4, 1] = r[8]
+    return r[0], buf, r[9], r[10]
+
+
+@njit(cache=True)
 def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
                 status, out_c, out_p):
     c0 = centers[i, 0]

@@ -56,6 +56,8 @@ _STATUS_BY_CODE: tuple[FusionStatus, ...] = (
     FusionStatus.EMPTY,
 )
 
+_REDUCED_ONLY: tuple[FusionStatus, ...] = (FusionStatus.REDUCED,)
+
 # Below this many rows the batched functions run single-threaded (thread start-up would
 # dominate); a performance heuristic, not a numerical parameter.
 _PARALLEL_MIN_ROWS = 2048
@@ -108,24 +110,32 @@ class BatchCutResult:
 
 
 # --------------------------------------------------------------------------------- helpers
-def _trusted_ellipsoid2(
-    x0: float, x1: float, q00: float, q01: float, q11: float, l00: float, l10: float, l11: float
-) -> Ellipsoid:
-    """Build a 2-D :class:`Ellipsoid` from a kernel result, without re-validating it.
+def _trusted_ellipsoid(center: FloatArray, shape: FloatArray, chol: FloatArray) -> Ellipsoid:
+    """Build an :class:`Ellipsoid` from a kernel result, without re-validating it.
 
     The kernel's shape is symmetric and positive definite by construction (a positive
     combination of ``vvᵀ``, ``uuᵀ`` and the padding ``β·I``, with eigenvalue ratio
-    ≥ ~SHAPE_PAD_RTOL/2 > PD_RTOL), and ``[[l00, 0], [l10, l11]]`` is its Cholesky factor, so
-    re-running :func:`~setfusion.validation.check_spd` (an eigen-decomposition, ~25 µs) would
-    only cost time. This is the lean internal path of :func:`parallel_cut`.
+    ≥ ~SHAPE_PAD_RTOL/2 > PD_RTOL), and ``chol`` is its Cholesky factor, so re-running
+    :func:`~setfusion.validation.check_spd` (an eigen-decomposition, ~25 µs) would only cost
+    time. This is the lean internal path of :func:`parallel_cut`; the arrays must be read-only.
+    It fills the same three fields as ``Ellipsoid.__init__`` (``center``, ``shape``,
+    ``_chol``).
     """
-    buf = np.array(((x0, x1), (q00, q01), (q01, q11), (l00, 0.0), (l10, l11)))
-    buf.setflags(write=False)
     E = object.__new__(Ellipsoid)
-    object.__setattr__(E, "center", buf[0])
-    object.__setattr__(E, "shape", buf[1:3])
-    object.__setattr__(E, "_chol", buf[3:5])
+    d = E.__dict__
+    d["center"] = center
+    d["shape"] = shape
+    d["_chol"] = chol
     return E
+
+
+def _trusted_ellipsoid2(
+    x0: float, x1: float, q00: float, q01: float, q11: float, l00: float, l10: float, l11: float
+) -> Ellipsoid:
+    """Build a 2-D :class:`Ellipsoid` from kernel scalars (see :func:`_trusted_ellipsoid`)."""
+    buf = np.array((x0, x1, q00, q01, q01, q11, l00, 0.0, l10, l11)).reshape(5, 2)
+    buf.setflags(write=False)
+    return _trusted_ellipsoid(buf[0], buf[1:3], buf[3:5])
 
 
 def _float_tols(cut_tol: float, thin_switch: float, pad_rtol: float) -> tuple[float, float, float]:
@@ -187,27 +197,30 @@ def parallel_cut(
     if ellipsoid.center.shape[0] != strip.normal.shape[0]:
         check_compatible(ellipsoid, strip)
     if ellipsoid.center.shape[0] == 2:
-        (c0, c1) = ellipsoid.center.tolist()
-        (p00, p01), (_, p11) = ellipsoid.shape.tolist()
-        (a0, a1) = strip.normal.tolist()
-        r = _k.cut2(c0, c1, p00, p01, p11, a0, a1, strip.lo, strip.hi,
-                    float(cut_tol), float(thin_switch), float(pad_rtol))
-        code = r[0]
+        code, buf, al, ah = _k.cut2_packed(ellipsoid.center, ellipsoid.shape, strip.normal,
+                                           strip.lo, strip.hi, cut_tol, thin_switch,
+                                           pad_rtol)
         if code == STATUS_REDUCED:
-            E = _trusted_ellipsoid2(r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
+            buf.setflags(write=False)
+            E = _trusted_ellipsoid(buf[0], buf[1:3], buf[3:5])
+            # positional (all eight fields, in FusionResult's order): ~0.6 µs cheaper than
+            # keywords on this hot path; tests check every field of the result
             return FusionResult(FusionStatus.REDUCED, E, "closed_form",
-                                time.perf_counter() - t0, None, (FusionStatus.REDUCED,), "")
+                                time.perf_counter() - t0, None, None, _REDUCED_ONLY, "")
         if code == STATUS_UNCHANGED:
-            return FusionResult(FusionStatus.UNCHANGED, ellipsoid, "closed_form",
-                                time.perf_counter() - t0, None, (FusionStatus.UNCHANGED,),
-                                "strip does not reduce the minimum-volume ellipsoid")
+            return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,
+                                method="closed_form", solve_time=time.perf_counter() - t0,
+                                constraint_status=(FusionStatus.UNCHANGED,),
+                                message="strip does not reduce the minimum-volume ellipsoid")
         if code == STATUS_TANGENT:
-            return FusionResult(FusionStatus.TANGENT, None, "closed_form",
-                                time.perf_counter() - t0, np.array((r[1], r[2])),
-                                (FusionStatus.TANGENT,),
-                                f"tangent at alpha = {'+1' if r[9] > 0 else '-1'}")
-        return FusionResult(FusionStatus.EMPTY, None, "closed_form", time.perf_counter() - t0,
-                            None, (FusionStatus.EMPTY,), _empty_message(r[9], r[10]))
+            return FusionResult(status=FusionStatus.TANGENT, ellipsoid=None,
+                                method="closed_form", solve_time=time.perf_counter() - t0,
+                                point=buf[0].copy(), constraint_status=(FusionStatus.TANGENT,),
+                                message=f"tangent at alpha = {'+1' if al > 0 else '-1'}")
+        return FusionResult(status=FusionStatus.EMPTY, ellipsoid=None, method="closed_form",
+                            solve_time=time.perf_counter() - t0,
+                            constraint_status=(FusionStatus.EMPTY,),
+                            message=_empty_message(al, ah))
     ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
     st, cs, ps, pts, al, ah = _k.cut_nd(ellipsoid.center[None], ellipsoid.shape[None],
                                         strip.normal[None], np.array([strip.lo]),

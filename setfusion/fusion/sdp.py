@@ -35,6 +35,7 @@ and the ellipsoid is inflated by ``√(1 + that bound)``. Any other status raise
 from __future__ import annotations
 
 import functools
+import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -65,6 +66,7 @@ __all__ = [
     "as_strip_list",
     "chebyshev_radius",
     "compiled_sdp",
+    "degenerate_region_result",
     "lmi_violation_bound",
     "normalize",
     "screen",
@@ -80,6 +82,7 @@ SDP_BACKENDS: tuple[str, ...] = ("compiled", "cvxpy", "rebuild")
 baseline of the benchmark)."""
 
 _CACHE_SIZE = 32  # compiled (n, M) problems kept (a fixed implementation constant)
+_DENSE_LIMIT = 400_000  # parameter maps with fewer entries are stored dense
 
 _CLARABEL_STATUS = {
     "Solved": "optimal",
@@ -179,6 +182,10 @@ class NormalizedProblem:
     def point_to_world(self, z: Vector) -> Vector:
         """``x = c + Lz``."""
         return self.prior.center + self.chol @ z
+
+    def points_to_world(self, Z: FloatArray) -> FloatArray:
+        """``x = c + Lz`` for points (m, n)."""
+        return self.prior.center + np.atleast_2d(Z) @ self.chol.T
 
     def points_to_normalized(self, x: FloatArray) -> FloatArray:
         """``z = L⁻¹(x − c)`` for points (m, n)."""
@@ -392,7 +399,9 @@ class CompiledConicProblem:
         # A and b: rows r = i + j·m of the column-major flattening of [A | b] (m × (nx + 1))
         T = sp.csr_array(prog.A)
         rows = np.unique(T.nonzero()[0])
-        T_red = T[rows].toarray()
+        T_red = T[rows]
+        if rows.size * self._theta_size <= _DENSE_LIMIT:  # small maps: dense products
+            T_red = T_red.toarray()
         i_idx, j_idx = rows % self._m, rows // self._m
         is_a = j_idx < self._nx
         self._TA = T_red[is_a]
@@ -401,8 +410,8 @@ class CompiledConicProblem:
         self._a_indices = i_idx[is_a].astype(np.int64)
         counts = np.bincount(j_idx[is_a], minlength=self._nx)
         self._a_indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        Q = sp.csr_array(prog.q)
-        self._Tq = Q.toarray()[: self._nx]
+        Q = sp.csr_array(prog.q)[: self._nx]
+        self._Tq = Q.toarray() if self._nx * self._theta_size <= _DENSE_LIMIT else Q
         self._P = sp.csc_array((self._nx, self._nx))
         self._cones = dims_to_solver_cones(data[cp.settings.DIMS])
         settings = clarabel.DefaultSettings()
@@ -478,7 +487,7 @@ class CompiledConicProblem:
         except Exception as exc:  # any failure inside the solver is a SolverError
             raise SolverError(f"Clarabel failed: {exc}", status="solver_error") from exc
         raw = str(sol.status).split(".")[-1]
-        status = _CLARABEL_STATUS.get(raw, raw.lower())
+        status = _CLARABEL_STATUS.get(raw) or re.sub(r"(?<!^)(?=[A-Z])", "_", raw).lower()
         x = np.asarray(sol.x, dtype=np.float64)
         out = {}
         for name, (col, size, shape) in self._var_slices.items():
@@ -792,6 +801,31 @@ def sdp_quadratic_data(
     return QuadraticData(F0, g0, h0, U, lo, hi), Lr, cr
 
 
+def degenerate_region_result(
+    ellipsoid: Ellipsoid,
+    strips: Sequence[Strip],
+    method: str,
+    t0: float,
+    constraint_status: tuple[FusionStatus, ...],
+    radius: float,
+) -> FusionResult:
+    """Result for a region with (numerically) empty interior: the sequential closed-form bound.
+
+    The minimum-volume ellipsoid of a zero-volume region is not attained (its infimum is 0),
+    and the conic solvers cannot return it; the sequential parallel cuts still give a sound
+    outer bound (or find the set empty), which is returned with a message saying so.
+    """
+    from .closed_form import sequential_cuts
+
+    seq = sequential_cuts(ellipsoid, strips)
+    return FusionResult(status=seq.status, ellipsoid=seq.ellipsoid, method=method,
+                        solve_time=time.perf_counter() - t0, point=seq.point,
+                        constraint_status=constraint_status,
+                        message=f"the region has (numerically) empty interior (inscribed radius "
+                                f"{radius:.3g} in normalized units); returned the sequential "
+                                f"closed-form bound: {seq.message}")
+
+
 def sdp_fusion(
     ellipsoid: Ellipsoid,
     strips: Strip | Sequence[Strip],
@@ -868,6 +902,9 @@ def sdp_fusion(
                 solve_time=time.perf_counter() - t0, constraint_status=scr.constraint_status,
                 message=f"strips {idx} have no common point in the ellipsoid "
                         f"(Chebyshev radius {radius:.3g})")
+        if radius <= empty_tol:
+            return degenerate_region_result(ellipsoid, items, "sdp", t0, scr.constraint_status,
+                                            radius)
     reference, ref_vol = _preconditioner(ellipsoid, [items[i] for i in idx])
     quad, Lr, cr = sdp_quadratic_data(norm, idx, reference)
     X, bt, t, status = compiled_sdp(n, m).solve_quadratic(quad, backend=backend)

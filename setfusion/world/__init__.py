@@ -1,6 +1,55 @@
-"""The simulated world: polygon maps, ray casting, the laser, collisions and odometry."""
+"""The simulated world: polygon maps, ray casting, the laser, collisions and odometry.
 
+Plots live in :mod:`setfusion.world.plotting` (not imported here, so algorithms never pull in
+matplotlib).
+"""
+
+from .collision import (
+    CollisionResult,
+    clearance,
+    free_mask,
+    in_collision,
+    swept_disk_collision,
+    swept_free_mask,
+)
+from .laser import LaserSensor, Scan, paper_sensor
 from .maps import SegmentSet, WorldMap, load_map, load_paper_map
+from .odometry import (
+    DisplacementBounds,
+    MotionCommand,
+    MotionErrors,
+    OdometryErrorBounds,
+    apply_motion,
+    displacement_bounds,
+    odometer_pose,
+    sample_errors,
+    within_bounds,
+)
 from .raycast import cast_rays, cast_scan
 
-__all__ = ["SegmentSet", "WorldMap", "cast_rays", "cast_scan", "load_map", "load_paper_map"]
+__all__ = [
+    "CollisionResult",
+    "DisplacementBounds",
+    "LaserSensor",
+    "MotionCommand",
+    "MotionErrors",
+    "OdometryErrorBounds",
+    "Scan",
+    "SegmentSet",
+    "WorldMap",
+    "apply_motion",
+    "cast_rays",
+    "cast_scan",
+    "clearance",
+    "displacement_bounds",
+    "free_mask",
+    "in_collision",
+    "load_map",
+    "load_paper_map",
+    "odometer_pose",
+    "paper_sensor",
+    "sample_errors",
+    "swept_disk_collision",
+    "swept_free_mask",
+    "within_bounds",
+]

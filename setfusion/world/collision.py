@@ -70,7 +70,7 @@ class CollisionResult:
 
 # --------------------------------------------------------------------------- kernels
 @njit(cache=True, inline="always")
-def _pt_seg_dist(px, py, ax, ay, bx, by):  # pragma: no cover
+def _pt_seg_dist(px, py, ax, ay, bx, by):
     """Distance from P to the segment AB, and the parameter of the closest point."""
     ex = bx - ax
     ey = by - ay
@@ -85,7 +85,7 @@ def _pt_seg_dist(px, py, ax, ay, bx, by):  # pragma: no cover
 
 
 @njit(cache=True)
-def _inside_ring(px, py, ring_a, ring_b, lo, hi):  # pragma: no cover
+def _inside_ring(px, py, ring_a, ring_b, lo, hi):
     """Even-odd rule for the point P and the ring made of edges lo..hi−1."""
     inside = False
     for k in range(lo, hi):
@@ -101,7 +101,7 @@ def _inside_ring(px, py, ring_a, ring_b, lo, hi):  # pragma: no cover
 
 
 @njit(cache=True)
-def _point_clearance(px, py, ea, eb, ring_off):  # pragma: no cover
+def _point_clearance(px, py, ea, eb, ring_off):
     """Clearance of P: min distance to every edge; 0 inside an obstacle or outside the boundary.
 
     Rings ``r`` are edges ``ring_off[r] .. ring_off[r+1]−1``; the last ring is the boundary.
@@ -120,14 +120,14 @@ def _point_clearance(px, py, ea, eb, ring_off):  # pragma: no cover
 
 
 @njit(cache=True, parallel=True)
-def _clearance_batch(pts, ea, eb, ring_off, out):  # pragma: no cover
+def _clearance_batch(pts, ea, eb, ring_off, out):
     for i in prange(pts.shape[0]):
         out[i] = _point_clearance(pts[i, 0], pts[i, 1], ea, eb, ring_off)
 
 
 @njit(cache=True, inline="always")
-def _seg_seg_min(sx, sy, vx, vy, ax, ay, bx, by):  # pragma: no cover
-    """min over t ∈ [0,1] of dist(s + t v, AB), and an argmin t."""
+def _seg_seg_min(sx, sy, vx, vy, ax, ay, bx, by):
+    """Min over t ∈ [0,1] of dist(s + t v, AB), and an argmin t."""
     wx = bx - ax
     wy = by - ay
     den = vx * wy - vy * wx  # v × w
@@ -156,7 +156,7 @@ def _seg_seg_min(sx, sy, vx, vy, ax, ay, bx, by):  # pragma: no cover
 
 
 @njit(cache=True)
-def _first_contact(sx, sy, gx, gy, radius, ea, eb, ring_off):  # pragma: no cover
+def _first_contact(sx, sy, gx, gy, radius, ea, eb, ring_off):
     """(first-contact t or 2.0 if none, edge index or −1, min clearance along the motion)."""
     vx = gx - sx
     vy = gy - sy
@@ -196,7 +196,7 @@ def _first_contact(sx, sy, gx, gy, radius, ea, eb, ring_off):  # pragma: no cove
 
 
 @njit(cache=True, parallel=True)
-def _swept_batch(starts, ends, radius, ea, eb, ring_off, out):  # pragma: no cover
+def _swept_batch(starts, ends, radius, ea, eb, ring_off, out):
     for i in prange(starts.shape[0]):
         t, _, _ = _first_contact(starts[i, 0], starts[i, 1], ends[i, 0], ends[i, 1], radius,
                                  ea, eb, ring_off)
@@ -263,7 +263,7 @@ def in_collision(world: WorldMap, point: ArrayLike, radius: float) -> bool:
 def swept_disk_collision(
     world: WorldMap, start: ArrayLike, end: ArrayLike, radius: float
 ) -> CollisionResult:
-    """The swept disk of the straight motion ``start → end`` against the map.
+    """Test the swept disk of the straight motion ``start → end`` against the map.
 
     Parameters
     ----------

@@ -20,9 +20,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
-from ..errors import ValidationError
+from ..errors import ShapeError, ValidationError
 from ..validation import check_finite_scalar, check_shape
-from .raycast import cast_scan
+from .raycast import beam_table, cast_scan, scan_one
 
 if TYPE_CHECKING:
     from .maps import WorldMap
@@ -30,6 +30,16 @@ if TYPE_CHECKING:
 __all__ = ["LaserSensor", "Scan", "paper_sensor"]
 
 _TWO_PI = 2.0 * math.pi
+
+
+def _pose3(pose: ArrayLike) -> FloatArray:
+    """``pose`` as a finite float array of shape (3,) (a light check on the hot path)."""
+    q = np.asarray(pose, dtype=np.float64)
+    if q.shape != (3,):
+        raise ShapeError(f"pose: expected shape (3,), found {q.shape}")
+    if not (math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(q[2])):
+        raise ValidationError(f"pose: expected finite values, found {q.tolist()}")
+    return q
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +69,19 @@ class Scan:
             arr = np.asarray(getattr(self, name)).copy()
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+
+    @classmethod
+    def _from_fresh(
+        cls, angles: FloatArray, ranges: FloatArray, valid: BoolArray, segment: IntArray
+    ) -> Scan:
+        """Wrap arrays the caller has just created (no copies; they are made read-only)."""
+        obj = object.__new__(cls)
+        for name, arr in (("angles", angles), ("ranges", ranges), ("valid", valid),
+                          ("true_segment", segment)):
+            if arr.flags.writeable:
+                arr.setflags(write=False)
+            object.__setattr__(obj, name, arr)
+        return obj
 
     @property
     def n_valid(self) -> int:
@@ -147,6 +170,10 @@ class LaserSensor:
         out.setflags(write=False)
         return out
 
+    @cached_property
+    def _beam_table(self) -> tuple[float | None, FloatArray, FloatArray, FloatArray]:
+        return beam_table(self.beam_angles)
+
     @property
     def beam_step(self) -> float:
         """Angle between consecutive beams (radians)."""
@@ -186,13 +213,13 @@ class LaserSensor:
         return cast_scan(world, q, self.beam_angles, self.max_range)
 
     def ideal_scan(self, world: WorldMap, pose: ArrayLike) -> Scan:
-        """The error-free scan from one pose ``(x, y, θ)``."""
-        q = check_shape(pose, (3,), "pose")
-        r, s = cast_scan(world, q, self.beam_angles, self.max_range)
-        return Scan(self.beam_angles, r, np.isfinite(r), s)
+        """Return the error-free scan from one pose ``(x, y, θ)``."""
+        q = _pose3(pose)
+        r, s = scan_one(world, q, self.beam_angles, self._beam_table, self.max_range)
+        return Scan._from_fresh(self.beam_angles, r, s >= 0, s)
 
     def measure(self, world: WorldMap, pose: ArrayLike, rng: np.random.Generator) -> Scan:
-        """A noisy scan from the true pose: bounded uniform errors plus the biases.
+        """Return a noisy scan from the true pose: bounded uniform errors plus the biases.
 
         Each beam i is cast along ``θ + βᵢ + u_βi + bearing_bias`` and reported at the
         nominal βᵢ; its range is ``rᵢ + u_ri + range_bias`` (clipped at 0), with
@@ -209,7 +236,7 @@ class LaserSensor:
         rng : numpy.random.Generator
             Source of the random errors (draws B bearing errors, then B range errors).
         """
-        q = check_shape(pose, (3,), "pose")
+        q = _pose3(pose)
         if not isinstance(rng, np.random.Generator):
             raise ValidationError(f"rng: expected a numpy Generator, found {type(rng).__name__}")
         b = self.n_beams
@@ -218,11 +245,11 @@ class LaserSensor:
         r, s = cast_scan(world, q, self.beam_angles + e_beta, self.max_range)
         valid = np.isfinite(r)
         ranges = np.where(valid, np.maximum(r + e_r, 0.0), math.inf)  # ρ = r + e_r ≥ 0
-        return Scan(self.beam_angles, ranges, valid, s)
+        return Scan._from_fresh(self.beam_angles, ranges, valid, s)
 
 
 def paper_sensor() -> LaserSensor:
-    """The laser of the paper's experiments (section 5), with our documented figures.
+    """Return the laser of the paper's experiments (section 5), with our documented figures.
 
     The paper names a laser range sensor on a Nomad-200 but gives none of its figures; these
     are our choices:

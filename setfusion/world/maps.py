@@ -62,7 +62,7 @@ from ..errors import ConfigError, ShapeError, ValidationError
 from ..tolerances import COLLINEAR_TOL
 from ..validation import check_finite_scalar, check_shape
 
-__all__ = ["SegmentSet", "WorldMap", "load_map", "load_paper_map", "polygon_edges"]
+__all__ = ["SegmentSet", "WorldMap", "load_map", "load_paper_map", "polygon_edges", "random_map"]
 
 _TOP_KEYS = (
     "name",
@@ -146,6 +146,13 @@ class SegmentSet:
     def __len__(self) -> int:
         return int(self.p0.shape[0])
 
+    @cached_property
+    def edge_vectors(self) -> FloatArray:
+        """``e = p1 − p0``, shape (K, 2) (read-only, contiguous)."""
+        e = np.ascontiguousarray(self.p1 - self.p0)
+        e.setflags(write=False)
+        return e
+
     @property
     def normal(self) -> FloatArray:
         """Outward unit normals ``(cos αₘ, sin αₘ)``, shape (K, 2)."""
@@ -202,7 +209,7 @@ def _normalized_polygon(poly: Polygon, label: str) -> Polygon:
 
 
 def polygon_edges(poly: Polygon) -> tuple[FloatArray, FloatArray]:
-    """The edges ``(p0, p1)`` of a polygon's exterior ring, in ring order, each (m, 2)."""
+    """Return the edges ``(p0, p1)`` of a polygon's exterior ring, in ring order, each (m, 2)."""
     ring = np.asarray(poly.exterior.coords, dtype=np.float64)[:-1]
     return ring, np.roll(ring, -1, axis=0)
 
@@ -503,7 +510,7 @@ class WorldMap:
         return c > 0.0 and c >= radius
 
     def configuration(self, key: str) -> FloatArray:
-        """A named pose ``(x, y, θ)``.
+        """Return the named pose ``(x, y, θ)``.
 
         Raises
         ------
@@ -633,7 +640,7 @@ def _load_text(text: str, source: str) -> WorldMap:
 
 
 def load_paper_map() -> WorldMap:
-    """The paper's 180 × 120 in workspace (``setfusion/world/maps/paper.yaml``).
+    """Load the paper's 180 × 120 in workspace (``setfusion/world/maps/paper.yaml``).
 
     Notes
     -----
@@ -643,3 +650,58 @@ def load_paper_map() -> WorldMap:
     """
     ref = resources.files("setfusion.world").joinpath("maps/paper.yaml")
     return _load_text(ref.read_text(encoding="utf-8"), "paper.yaml")
+
+
+def random_map(
+    rng: np.random.Generator,
+    *,
+    n_obstacles: int = 6,
+    size: tuple[float, float] = (100.0, 80.0),
+    boundary_visible: bool = True,
+    max_sides: int = 7,
+) -> WorldMap:
+    """Draw a random map of non-overlapping obstacles in a rectangle (tests, benchmarks).
+
+    Obstacles are random convex polygons (random regular polygons, randomly stretched and
+    rotated) placed by rejection so that they do not overlap and stay inside the boundary.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Source of randomness.
+    n_obstacles : int
+        Number of obstacles wanted (fewer if they do not fit after many tries).
+    size : (float, float)
+        Width and height of the rectangular boundary with its corner at the origin.
+    boundary_visible : bool
+        Whether the boundary is a wall.
+    max_sides : int
+        Largest number of polygon sides (≥ 3).
+    """
+    w, h = (check_finite_scalar(v, "size") for v in size)
+    if w <= 0 or h <= 0:
+        raise ValidationError(f"size: expected two numbers > 0, found {size}")
+    if max_sides < 3:
+        raise ValidationError(f"max_sides: expected an integer >= 3, found {max_sides}")
+    bnd = Polygon([(0, 0), (w, 0), (w, h), (0, h)])
+    obs: list[Polygon] = []
+    scale = 0.12 * min(w, h)
+    for _ in range(200 * max(1, n_obstacles)):
+        if len(obs) >= n_obstacles:
+            break
+        n = int(rng.integers(3, max_sides + 1))
+        ang = np.sort(rng.uniform(0.0, 2.0 * math.pi, n))
+        rad = scale * rng.uniform(0.5, 1.5)
+        pts = np.stack([np.cos(ang), np.sin(ang) * rng.uniform(0.4, 1.0)], axis=1) * rad
+        rot = rng.uniform(0.0, 2.0 * math.pi)
+        c, s = math.cos(rot), math.sin(rot)
+        pts = pts @ np.array([[c, s], [-s, c]]) + rng.uniform([0, 0], [w, h])
+        poly = shapely.convex_hull(shapely.MultiPoint(pts))
+        if not isinstance(poly, Polygon) or poly.area < 1e-3 * scale * scale:
+            continue
+        if not bnd.buffer(-0.02 * min(w, h)).covers(poly):
+            continue
+        if any(poly.buffer(0.01 * min(w, h)).intersects(o) for o in obs):
+            continue
+        obs.append(poly)
+    return WorldMap(bnd, obs, name="random", boundary_visible=boundary_visible)

@@ -66,7 +66,7 @@ class MotionCommand:
 
     @classmethod
     def toward(cls, pose: ArrayLike, target: ArrayLike) -> MotionCommand:
-        """The command that takes the (believed) ``pose`` (3,) straight to ``target`` (2,)."""
+        """Return the command taking the (believed) ``pose`` (3,) straight to ``target`` (2,)."""
         q = check_shape(pose, (3,), "pose")
         t = check_shape(target, (2,), "target")
         dx, dy = t - q[:2]
@@ -156,7 +156,7 @@ def _sinc(x: float) -> float:
 
 
 def apply_motion(pose: ArrayLike, command: MotionCommand, errors: MotionErrors) -> Pose:
-    """The true pose after ``command`` under the error realization ``errors``.
+    """Return the true pose after ``command`` under the error realization ``errors``.
 
     Parameters
     ----------
@@ -177,7 +177,8 @@ def apply_motion(pose: ArrayLike, command: MotionCommand, errors: MotionErrors) 
     c = _check_command(command)
     if not isinstance(errors, MotionErrors):
         raise ValidationError(f"errors: expected MotionErrors, found {type(errors).__name__}")
-    theta1 = q[2] + c.turn * (1.0 + errors.turn_scale) + errors.turn_noise  # θ₁ = θ₀ + φ(1+ε_φ) + η_φ
+    # θ₁ = θ₀ + φ(1 + ε_φ) + η_φ
+    theta1 = q[2] + c.turn * (1.0 + errors.turn_scale) + errors.turn_noise
     s = c.distance * (1.0 + errors.distance_scale) + errors.distance_noise  # s = d(1+ε_d) + η_d
     kappa = errors.drift_per_inch  # κ
     half = 0.5 * kappa * s  # κs/2
@@ -189,7 +190,7 @@ def apply_motion(pose: ArrayLike, command: MotionCommand, errors: MotionErrors) 
 
 
 def odometer_pose(pose: ArrayLike, command: MotionCommand) -> Pose:
-    """What the odometer believes: the pose after ``command`` with every error zero."""
+    """Return what the odometer believes: the pose after ``command`` with zero errors."""
     return apply_motion(pose, command, MotionErrors.zero())
 
 
@@ -266,7 +267,8 @@ def displacement_bounds(
     arc_w = bounds.drift_per_inch * s_abs_max  # |κ s| ≤ Δ_κ max|s|
     turn = Interval(phi - turn_w, phi + turn_w)
     arc = Interval(-arc_w, arc_w)
-    heading = Interval(turn.lo - arc_w - bounds.heading_noise, turn.hi + arc_w + bounds.heading_noise)
+    head_w = arc_w + bounds.heading_noise  # |κs| + |η_θ|
+    heading = Interval(turn.lo - head_w, turn.hi + head_w)
     if s_lo > 0.0:
         s_min = s_lo
         if bounds.drift_per_inch == 0.0:

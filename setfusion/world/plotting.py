@@ -127,7 +127,7 @@ def plot_scan(
         segs = np.stack([np.broadcast_to(q[:2], world_pts.shape), world_pts], axis=1)
         from matplotlib.collections import LineCollection
 
-        ax.add_collection(LineCollection(segs, colors=color, linewidths=0.3, alpha=0.25,
+        ax.add_collection(LineCollection(list(segs), colors=color, linewidths=0.3, alpha=0.25,
                                          zorder=5))
     ax.plot(world_pts[:, 0], world_pts[:, 1], ".", color=color, ms=2.5, zorder=6, **kwargs)
     return ax

@@ -19,6 +19,7 @@ instead of O(K·B).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING
 
@@ -34,7 +35,7 @@ from ..validation import check_shape
 if TYPE_CHECKING:
     from .maps import WorldMap
 
-__all__ = ["cast_rays", "cast_scan", "uniform_step"]
+__all__ = ["beam_table", "cast_rays", "cast_scan", "scan_one", "uniform_step"]
 
 _TWO_PI = 2.0 * math.pi
 _SERIAL_MAX_POSES = 4  # below this many poses the serial kernel avoids the thread launch
@@ -42,7 +43,7 @@ _SERIAL_MAX_POSES = 4  # below this many poses the serial kernel avoids the thre
 
 # --------------------------------------------------------------------------- kernels
 @njit(cache=True, inline="always")
-def _edge_interval(qx, qy, ex, ey, one_sided, max_range):  # pragma: no cover
+def _edge_interval(qx, qy, ex, ey, one_sided, max_range):
     """Angular interval [lo, lo + w] of edge q → q + e seen from the origin, or w < 0 to skip."""
     cr = ex * qy - ey * qx  # e × q: > 0 when the origin is on the edge's right (free) side
     if cr == 0.0 or (one_sided and cr < 0.0):
@@ -68,7 +69,7 @@ def _edge_interval(qx, qy, ex, ey, one_sided, max_range):  # pragma: no cover
 
 
 @njit(cache=True, inline="always")
-def _hit(qx, qy, ex, ey, dx, dy, max_range, best):  # pragma: no cover
+def _hit(qx, qy, ex, ey, dx, dy, max_range, best):
     """Range r of the ray o + r·d on the edge p0 + t·e (q = p0 − o), or inf."""
     den = dx * ey - dy * ex  # d × e
     if den == 0.0:
@@ -83,7 +84,7 @@ def _hit(qx, qy, ex, ey, dx, dy, max_range, best):  # pragma: no cover
 
 
 @njit(cache=True)
-def _scan_uniform(p0, e, ox, oy, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s):  # pragma: no cover
+def _scan_uniform(p0, e, ox, oy, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s):
     """One pose, beams at a0 + i·step (i < B), (B−1)·step < 2π; fills out_r, out_s."""
     nb = cosb.shape[0]
     for i in range(nb):
@@ -123,7 +124,7 @@ def _scan_uniform(p0, e, ox, oy, a0, cosb, sinb, step, one_sided, max_range, out
 
 
 @njit(cache=True)
-def _scan_general(p0, e, ox, oy, angles, one_sided, max_range, out_r, out_s):  # pragma: no cover
+def _scan_general(p0, e, ox, oy, angles, one_sided, max_range, out_r, out_s):
     """One pose, arbitrary beam angles (B,); fills out_r, out_s."""
     nb = angles.shape[0]
     ref = angles[0]
@@ -164,52 +165,67 @@ def _scan_general(p0, e, ox, oy, angles, one_sided, max_range, out_r, out_s):  #
 
 
 @njit(cache=True, parallel=True)
-def _batch_uniform_par(p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s):  # pragma: no cover
+def _batch_uniform_par(p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s):
     for p in prange(origins.shape[0]):
         _scan_uniform(p0, e, origins[p, 0], origins[p, 1], a0[p], cosb, sinb, step,
                       one_sided, max_range, out_r[p], out_s[p])
 
 
 @njit(cache=True)
-def _batch_uniform_ser(p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s):  # pragma: no cover
+def _batch_uniform_ser(p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s):
     for p in range(origins.shape[0]):
         _scan_uniform(p0, e, origins[p, 0], origins[p, 1], a0[p], cosb, sinb, step,
                       one_sided, max_range, out_r[p], out_s[p])
 
 
 @njit(cache=True, parallel=True)
-def _batch_general_par(p0, e, origins, angles, one_sided, max_range, out_r, out_s):  # pragma: no cover
+def _batch_general_par(p0, e, origins, angles, one_sided, max_range, out_r, out_s):
     for p in prange(origins.shape[0]):
         _scan_general(p0, e, origins[p, 0], origins[p, 1], angles[p], one_sided, max_range,
                       out_r[p], out_s[p])
 
 
 @njit(cache=True)
-def _batch_general_ser(p0, e, origins, angles, one_sided, max_range, out_r, out_s):  # pragma: no cover
+def _batch_general_ser(p0, e, origins, angles, one_sided, max_range, out_r, out_s):
     for p in range(origins.shape[0]):
         _scan_general(p0, e, origins[p, 0], origins[p, 1], angles[p], one_sided, max_range,
                       out_r[p], out_s[p])
 
 
 # --------------------------------------------------------------------------- helpers
-def uniform_step(angles: FloatArray) -> float | None:
-    """The spacing δ if ``angles[i] = angles[0] + i·δ`` (δ > 0, span < 2π), else ``None``.
+def uniform_step(angles: ArrayLike) -> float | None:
+    """Return δ if ``angles[..., i] = angles[..., 0] + i·δ`` (δ > 0, span < 2π), else None.
 
-    The fast path of the ray caster needs such beams; tolerance
-    :data:`~setfusion.tolerances.BEAM_UNIFORM_TOL`.
+    The same δ must hold for every row of a 2-D array. The fast path of the ray caster needs
+    such beams; tolerance :data:`~setfusion.tolerances.BEAM_UNIFORM_TOL`.
     """
     a = np.asarray(angles, dtype=np.float64)
     b = a.shape[-1]
+    if a.size == 0:
+        return None
     if b == 1:
         return _TWO_PI
-    step = float(a.reshape(-1, b)[0, -1] - a.reshape(-1, b)[0, 0]) / (b - 1)
+    a2 = a.reshape(-1, b)
+    step = float(a2[0, -1] - a2[0, 0]) / (b - 1)
     if not step > 0.0 or (b - 1) * step >= _TWO_PI:
         return None
-    expected = a[..., :1] + step * np.arange(b)
-    tol = BEAM_UNIFORM_TOL * max(1.0, float(np.max(np.abs(a[..., 0]))))
-    if float(np.max(np.abs(a - expected))) > tol:
+    expected = a2[:, :1] + step * np.arange(b)
+    tol = BEAM_UNIFORM_TOL * max(1.0, float(np.max(np.abs(a2[:, 0]))))
+    if float(np.max(np.abs(a2 - expected))) > tol:
         return None
     return step
+
+
+@functools.lru_cache(maxsize=64)
+def _beam_table(key: bytes) -> tuple[float | None, FloatArray, FloatArray, FloatArray]:
+    """(δ or None, β, cos(jδ), sin(jδ)) for the relative beam angles β given as raw bytes."""
+    beta = np.frombuffer(key, dtype=np.float64)
+    step = uniform_step(beta)
+    j = np.arange(beta.shape[0]) * (step if step is not None else 0.0)
+    cosb, sinb = np.cos(j), np.sin(j)
+    for arr in (cosb, sinb):
+        arr.setflags(write=False)
+    return step, beta, cosb, sinb
 
 
 def _check_max_range(max_range: float) -> float:
@@ -222,10 +238,44 @@ def _check_max_range(max_range: float) -> float:
     return r
 
 
-def _run(p0, e, origins, B, angles, step, a0, max_range, one_sided):
-    P = origins.shape[0]
-    out_r = np.empty((P, B))
-    out_s = np.empty((P, B), dtype=np.int64)
+def _outputs(P, B, out):
+    if out is None:
+        return np.empty((P, B)), np.empty((P, B), dtype=np.int64)
+    try:
+        out_r, out_s = out
+    except (TypeError, ValueError) as exc:
+        raise ValidationError("out: expected a pair (ranges, segment) of arrays") from exc
+    for name, arr, dt in (("out[0]", out_r, np.float64), ("out[1]", out_s, np.int64)):
+        if (
+            not isinstance(arr, np.ndarray) or arr.shape != (P, B) or arr.dtype != dt
+            or not arr.flags.c_contiguous or not arr.flags.writeable
+        ):
+            found = (arr.shape, arr.dtype) if isinstance(arr, np.ndarray) else type(arr)
+            raise ValidationError(
+                f"{name}: expected a writeable C-contiguous {np.dtype(dt).name} array of "
+                f"shape ({P}, {B}), found {found}"
+            )
+    return out_r, out_s
+
+
+def _run_uniform(p0, e, origins, a0, step, cosb, sinb, max_range, one_sided, out=None):
+    P, B = origins.shape[0], cosb.shape[0]
+    out_r, out_s = _outputs(P, B, out)
+    if P == 0:
+        return out_r, out_s
+    if p0.shape[0] == 0:
+        out_r.fill(math.inf)
+        out_s.fill(-1)
+        return out_r, out_s
+    serial = P <= _SERIAL_MAX_POSES or numba.get_num_threads() == 1
+    kern = _batch_uniform_ser if serial else _batch_uniform_par
+    kern(p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s)
+    return out_r, out_s
+
+
+def _run_general(p0, e, origins, angles, max_range, one_sided, out=None):
+    P, B = angles.shape
+    out_r, out_s = _outputs(P, B, out)
     if P == 0 or B == 0:
         return out_r, out_s
     if p0.shape[0] == 0:
@@ -233,13 +283,8 @@ def _run(p0, e, origins, B, angles, step, a0, max_range, one_sided):
         out_s.fill(-1)
         return out_r, out_s
     serial = P <= _SERIAL_MAX_POSES or numba.get_num_threads() == 1
-    if step is not None:
-        starts, (cosb, sinb) = a0
-        kern = _batch_uniform_ser if serial else _batch_uniform_par
-        kern(p0, e, origins, starts, cosb, sinb, step, one_sided, max_range, out_r, out_s)
-    else:
-        kern = _batch_general_ser if serial else _batch_general_par
-        kern(p0, e, origins, angles, one_sided, max_range, out_r, out_s)
+    kern = _batch_general_ser if serial else _batch_general_par
+    kern(p0, e, origins, angles, one_sided, max_range, out_r, out_s)
     return out_r, out_s
 
 
@@ -285,25 +330,30 @@ def cast_rays(
     """
     a = check_shape(p0, (None, 2), "p0")
     b = check_shape(p1, (a.shape[0], 2), "p1")
-    o = check_shape(origins, (None, 2), "origins")
-    ang = check_shape(angles, (o.shape[0], None), "angles")
+    o = np.ascontiguousarray(check_shape(origins, (None, 2), "origins"))
+    ang = np.ascontiguousarray(check_shape(angles, (o.shape[0], None), "angles"))
     r = _check_max_range(max_range)
     e = np.ascontiguousarray(b - a)
     if (np.hypot(e[:, 0], e[:, 1]) == 0).any():
         raise ValidationError("p0, p1: expected segments of positive length, found a zero one")
-    step = uniform_step(ang) if ang.size else None
-    a0 = None
+    a = np.ascontiguousarray(a)
+    step = uniform_step(ang)
     if step is not None:
         j = np.arange(ang.shape[1]) * step
-        a0 = (np.ascontiguousarray(ang[:, 0]), (np.cos(j), np.sin(j)))
-    return _run(np.ascontiguousarray(a), e, np.ascontiguousarray(o), ang.shape[1],
-                np.ascontiguousarray(ang), step, a0, r, bool(one_sided))
+        starts = np.ascontiguousarray(ang[:, 0])
+        return _run_uniform(a, e, o, starts, step, np.cos(j), np.sin(j), r, bool(one_sided))
+    return _run_general(a, e, o, ang, r, bool(one_sided))
 
 
 def cast_scan(
-    world: WorldMap, poses: ArrayLike, beam_angles: ArrayLike, max_range: float
+    world: WorldMap,
+    poses: ArrayLike,
+    beam_angles: ArrayLike,
+    max_range: float,
+    *,
+    out: tuple[FloatArray, IntArray] | None = None,
 ) -> tuple[FloatArray, IntArray]:
-    """Scans of the map's visible segments from poses ``(x, y, θ)``.
+    """Scan the map's visible segments from poses ``(x, y, θ)``.
 
     Parameters
     ----------
@@ -315,6 +365,9 @@ def cast_scan(
         Beam angles relative to the heading θ.
     max_range : float
         Maximum range (> 0).
+    out : (ndarray, ndarray), optional
+        Preallocated ``(ranges (P, B) float64, segment (P, B) int64)`` to fill (batches only;
+        reusing buffers spares the page faults of fresh large allocations).
 
     Returns
     -------
@@ -324,23 +377,69 @@ def cast_scan(
         Index into ``world.segments``, ``-1`` where no return.
     """
     q = np.asarray(poses, dtype=np.float64)
-    single = q.ndim == 1
-    q = check_shape(q[None, :] if single else q, (None, 3), "poses")
-    beta = check_shape(beam_angles, (None,), "beam_angles")
-    if beta.shape[0] == 0:
-        raise ShapeError("beam_angles: expected shape (B,) with B >= 1, found (0,)")
+    beta = np.ascontiguousarray(beam_angles, dtype=np.float64)
+    if beta.ndim != 1 or beta.shape[0] == 0:
+        raise ShapeError(f"beam_angles: expected shape (B,) with B >= 1, found {beta.shape}")
     r = _check_max_range(max_range)
+    if q.shape == (3,) and out is None:
+        if not (math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(q[2])):
+            raise ValidationError(f"poses: expected finite values, found {q.tolist()}")
+        return scan_one(world, q, beta, _beam_table(beta.tobytes()), r)
+    if q.ndim != 2 or q.shape[1] != 3:
+        raise ShapeError(f"poses: expected shape (3,) or (P, 3), found {np.shape(poses)}")
+    if not np.isfinite(q).all():
+        raise ValidationError(f"poses: expected finite values, found {q[~np.isfinite(q)]}")
     seg = world.segments
-    e = seg.p1 - seg.p0
+    e = seg.edge_vectors
     origins = np.ascontiguousarray(q[:, :2])
-    step = uniform_step(beta)
+    step, _, cosb, sinb = _beam_table(beta.tobytes())
     if step is not None:
-        j = np.arange(beta.shape[0]) * step
-        a0 = (np.ascontiguousarray(q[:, 2] + beta[0]), (np.cos(j), np.sin(j)))
-        out = _run(seg.p0, e, origins, beta.shape[0], None, step, a0, r, True)
+        a0 = q[:, 2] + beta[0]
+        return _run_uniform(seg.p0, e, origins, a0, step, cosb, sinb, r, True, out)
+    if not np.isfinite(beta).all():
+        raise ValidationError("beam_angles: expected finite values, found NaN or inf")
+    ang = np.ascontiguousarray(q[:, 2:3] + beta[None, :])
+    return _run_general(seg.p0, e, origins, ang, r, True, out)
+
+
+def beam_table(beam_angles: ArrayLike) -> tuple[float | None, FloatArray, FloatArray, FloatArray]:
+    """Precompute what the caster needs about relative beam angles β (B,).
+
+    Returns ``(δ or None, β, cos(jδ), sin(jδ))``; δ is the uniform spacing (see
+    :func:`uniform_step`). Pass it to :func:`scan_one` to skip the look-up on a hot path.
+    """
+    beta = np.ascontiguousarray(beam_angles, dtype=np.float64)
+    if beta.ndim != 1 or beta.shape[0] == 0:
+        raise ShapeError(f"beam_angles: expected shape (B,) with B >= 1, found {beta.shape}")
+    return _beam_table(beta.tobytes())
+
+
+def scan_one(
+    world: WorldMap,
+    pose: FloatArray,
+    beta: FloatArray,
+    table: tuple[float | None, FloatArray, FloatArray, FloatArray],
+    max_range: float,
+) -> tuple[FloatArray, IntArray]:
+    """One scan from a validated finite pose (3,): the lean path of :func:`cast_scan`.
+
+    ``table`` is :func:`beam_table` of ``beta``; ``max_range`` must be > 0. No validation.
+    """
+    seg = world.segments
+    nb = beta.shape[0]
+    out_r = np.empty(nb)
+    out_s = np.empty(nb, dtype=np.int64)
+    if len(seg) == 0:
+        out_r.fill(math.inf)
+        out_s.fill(-1)
+        return out_r, out_s
+    step, _, cosb, sinb = table
+    x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+    if step is not None:
+        _scan_uniform(seg.p0, seg.edge_vectors, x, y, th + float(beta[0]), cosb, sinb, step,
+                      True, max_range, out_r, out_s)
     else:
-        ang = np.ascontiguousarray(q[:, 2:3] + beta[None, :])
-        out = _run(seg.p0, e, origins, beta.shape[0], ang, None, None, r, True)
-    if single:
-        return out[0][0], out[1][0]
-    return out
+        if not np.isfinite(beta).all():
+            raise ValidationError("beam_angles: expected finite values, found NaN or inf")
+        _scan_general(seg.p0, seg.edge_vectors, x, y, th + beta, True, max_range, out_r, out_s)
+    return out_r, out_s

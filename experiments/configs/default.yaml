@@ -1,0 +1,61 @@
+# Base configuration of the paper's experiments (section 5); test1..test4 extend it.
+# Units: inches and radians. Every key is documented in experiments/config.py.
+name: default
+description: Nomad-200 on the paper's 180 x 120 in workspace, C-estimator on the SUF path.
+map: paper
+robot:
+  model: nomad-200
+  radius: 9.0
+sensor: {}            # laser: setfusion.world.laser.paper_sensor() (360 beams, 60 in, +-0.5 in)
+odometry:
+  # What the estimator's maintenance assumes (OdometryErrorBounds).
+  declared:
+    distance_scale: 0.015     # |relative distance error| <= 1.5 %
+    distance_noise: 0.1       # |additive distance error| <= 0.1 in
+    drift_per_inch: 0.00015   # |heading drift while driving| <= 0.0086 deg/in
+    turn_scale: 0.006         # |relative turn error| <= 0.6 %
+    turn_noise: 0.003         # |additive turn error| <= 0.17 deg
+    heading_noise: 0.002      # |heading error after a drive| <= 0.11 deg
+  # What the simulated robot actually does: biases + bounded uniform noise, within the
+  # declared bounds (|systematic| + random <= declared, checked at load time).
+  true:
+    systematic:
+      distance_scale: 0.0
+      directional_scale: 0.011   # carpet drift: +1.1 % when driving along +x, -1.1 % along -x
+      directional_angle: 0.0
+      drift_per_inch: 0.0001     # the robot veers left by 0.0057 deg per inch driven
+      turn_scale: 0.004          # turns are 0.4 % too large
+    random:
+      distance_scale: 0.004
+      distance_noise: 0.1
+      drift_per_inch: 0.00005
+      turn_scale: 0.002
+      turn_noise: 0.003
+      heading_noise: 0.002
+    exceed_declared: false
+path:
+  kind: suf
+  start: s
+  goal: g
+  planner:
+    resolution_xy: 4.0
+    resolution_theta_deg: 15.0
+    refine: true
+    cache: true
+localization:
+  kind: c_estimator
+  fusion: closed_form
+  rings: [6, 12]
+  n_orientations: 3
+  q: null
+  initial:
+    position_radius: 1.0
+    heading_halfwidth: 0.02
+legs: 8
+seed: 0
+delay:
+  distance: 0.0
+output:
+  table: true
+  figures: true
+  figure_format: png

@@ -1,0 +1,9 @@
+# The paper's test 1 (section 5, Table 1): path b (SUF, area B) with the C-estimator.
+extends: default
+name: test1
+description: "Test 1 of the paper: path b (SUF, area B) with the C-estimator."
+paper_test: 1
+path:
+  kind: suf
+localization:
+  kind: c_estimator

@@ -1,0 +1,69 @@
+"""The Sensory Uncertainty Field planner (Takeda & Latombe [7], as the paper uses it).
+
+* :mod:`planning.suf` — the field over (x, y, θ) (the C-estimator's own prediction on a grid),
+  :class:`PlannerConfig`, :func:`plan_path`, :func:`plan_paper_paths`;
+* :mod:`planning.graph` — the free grid graph and its shortest paths (length + λ ∫ f ds);
+* :mod:`planning.refine` — CasADi/IPOPT refinement, checked against the graph path;
+* :mod:`planning.waypoints` — where to localize: the rule Δε > W of the paper's section 3;
+* :mod:`planning.cache` — the on-disk ``.npz`` cache of fields;
+* :mod:`planning.plotting` — heat maps and paths (the only module that imports matplotlib).
+"""
+
+from .cache import FieldCache, cache_key, default_cache_dir
+from .errors import PlanningError
+from .graph import (
+    GraphPath,
+    GridField2D,
+    GridGraph,
+    WorldCollisionChecker,
+    build_grid_graph,
+    path_objective,
+    shortest_path,
+)
+from .refine import RefineConfig, RefinementResult, refine_path
+from .suf import (
+    FieldMeasure,
+    GridSpec,
+    PaperPaths,
+    PlannedPath,
+    PlannerConfig,
+    SufField,
+    compute_suf_field,
+    default_odometry_bounds,
+    default_prior,
+    plan_paper_paths,
+    plan_path,
+)
+from .waypoints import WaypointConfig, WaypointPlan, drift_growth, place_waypoints
+
+__all__ = [
+    "FieldCache",
+    "FieldMeasure",
+    "GraphPath",
+    "GridField2D",
+    "GridGraph",
+    "GridSpec",
+    "PaperPaths",
+    "PlannedPath",
+    "PlannerConfig",
+    "PlanningError",
+    "RefineConfig",
+    "RefinementResult",
+    "SufField",
+    "WaypointConfig",
+    "WaypointPlan",
+    "WorldCollisionChecker",
+    "build_grid_graph",
+    "cache_key",
+    "compute_suf_field",
+    "default_cache_dir",
+    "default_odometry_bounds",
+    "default_prior",
+    "drift_growth",
+    "path_objective",
+    "place_waypoints",
+    "plan_paper_paths",
+    "plan_path",
+    "refine_path",
+    "shortest_path",
+]

@@ -1,0 +1,138 @@
+"""Plots of the planner's results: the field as heat maps, the paths and their waypoints.
+
+Every function takes results (:class:`~planning.suf.SufField`, :class:`~planning.suf.PaperPaths`
+…) and draws them on a matplotlib ``Axes`` (created when ``ax`` is None), returning it. The map
+is drawn by :func:`setfusion.world.plotting.plot_map`. No algorithm imports this module.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Circle
+
+from setfusion.world.plotting import plot_map
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from setfusion.world.maps import WorldMap
+
+    from .suf import PaperPaths, PlannedPath, SufField
+
+__all__ = ["plot_field", "plot_paper_paths", "plot_planned_path", "plot_field_and_paths"]
+
+
+def _axes(ax: Axes | None) -> Axes:
+    if ax is None:
+        _, ax = plt.subplots(figsize=(9, 6.4))
+    return ax
+
+
+def plot_field(
+    suf: SufField,
+    ax: Axes | None = None,
+    *,
+    theta: float | None = None,
+    world: WorldMap | None = None,
+    cmap: str = "viridis",
+    vmax: float | None = None,
+    colorbar: bool = True,
+) -> Axes:
+    """Heat map of the field: the slice at heading ``theta`` or, if None, the min over θ.
+
+    Parameters
+    ----------
+    suf : SufField
+        The field.
+    ax : Axes, optional
+        Where to draw.
+    theta : float, optional
+        Heading (rad) of the slice (nearest grid heading); None: ``min_θ f``.
+    world : WorldMap, optional
+        Draw the map on top.
+    cmap : str
+        Colormap.
+    vmax : float, optional
+        Colour scale maximum.
+    colorbar : bool
+        Add a colour bar.
+    """
+    ax = _axes(ax)
+    if theta is None:
+        img = suf.min_over_theta()
+        title = f"SUF {suf.measure}: min over θ"
+    else:
+        k = suf.index_of((suf.xs[0], suf.ys[0], theta))[2]
+        img = np.where(suf.free, suf.values[:, :, k], np.nan)
+        title = f"SUF {suf.measure}: θ = {math.degrees(suf.thetas[k]):.0f}°"
+    dx, dy = suf.xs[1] - suf.xs[0], suf.ys[1] - suf.ys[0]
+    extent = (suf.xs[0] - dx / 2, suf.xs[-1] + dx / 2, suf.ys[0] - dy / 2, suf.ys[-1] + dy / 2)
+    im = ax.imshow(img.T, origin="lower", extent=extent, cmap=cmap, vmax=vmax,
+                   interpolation="nearest", zorder=1)
+    if colorbar:
+        ax.figure.colorbar(im, ax=ax, shrink=0.8, label=f"{suf.measure} (in)")
+    if world is not None:
+        plot_map(world, ax, show_areas=False)
+    ax.set_title(title)
+    ax.set_aspect("equal")
+    return ax
+
+
+def plot_planned_path(
+    ax: Axes, planned: PlannedPath, *, label: str, color: str, radius: float | None = None,
+    show_graph: bool = True, **kwargs: Any,
+) -> Axes:
+    """Draw a planned path (final, and the graph path dashed), its waypoints numbered."""
+    if show_graph and planned.refinement is not None and planned.refinement.accepted:
+        g = planned.graph.points
+        ax.plot(g[:, 0], g[:, 1], "--", color=color, lw=0.8, alpha=0.6, zorder=5)
+    p = planned.path
+    ax.plot(p[:, 0], p[:, 1], "-", color=color, lw=1.6, zorder=6,
+            label=f"{label}: {planned.length:.0f} in, {planned.waypoints.n} waypoints", **kwargs)
+    w = planned.waypoints.waypoints
+    ax.plot(w[:, 0], w[:, 1], "s", color=color, ms=5, mec="k", mew=0.6, zorder=7)
+    for i, (x, y, _) in enumerate(w):
+        ax.annotate(str(i), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7,
+                    color=color, zorder=8)
+    if radius is not None:
+        for x, y, _ in w:
+            ax.add_patch(Circle((x, y), radius, fill=False, ec=color, lw=0.5, alpha=0.5,
+                                zorder=6))
+    return ax
+
+
+def plot_paper_paths(
+    world: WorldMap, paths: PaperPaths, ax: Axes | None = None, *, field: bool = True,
+    radius: bool = False,
+) -> Axes:
+    """Both paper paths and their waypoints on the map (over the min-over-θ field)."""
+    ax = _axes(ax)
+    if field:
+        plot_field(paths.field, ax, colorbar=True)
+    plot_map(world, ax, show_areas=not field)
+    r = paths.field.robot_radius if radius else None
+    plot_planned_path(ax, paths.shortest, label="a (λ = 0)", color="tab:red", radius=r)
+    plot_planned_path(ax, paths.suf, label=f"b (λ = {paths.suf.lam:g})", color="w"
+                      if field else "tab:blue", radius=r)
+    ax.legend(loc="lower center", fontsize=8, framealpha=0.8)
+    ax.set_title("Paths a (shortest) and b (SUF) with their waypoints")
+    return ax
+
+
+def plot_field_and_paths(
+    world: WorldMap, paths: PaperPaths, *, theta: float = 0.0,
+    extra: Mapping[str, Any] | None = None,
+) -> Figure:
+    """A three-panel figure: the θ slice, the min over θ, and both paths."""
+    fig, axs = plt.subplots(1, 3, figsize=(20, 5.2))
+    plot_field(paths.field, axs[0], theta=theta, world=world)
+    plot_field(paths.field, axs[1], world=world)
+    plot_paper_paths(world, paths, axs[2])
+    fig.tight_layout()
+    return fig

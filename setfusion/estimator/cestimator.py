@@ -1,0 +1,585 @@
+"""The C-estimator: from a laser scan and the maintained consensus to a new consensus.
+
+One estimation cycle (the paper's sections 3, 4.1 and 4.2):
+
+1. **prediction** — N hypotheses spread over the maintained consensus X̃ and their predicted
+   scans (:mod:`setfusion.estimator.matching`, steps 1-2 of section 4.1);
+2. **assignment** — the hypothesis whose prediction is nearest the scan (step 3), the mapping 𝓕
+   of each beam to the segment it hit in that prediction, and the sound gate (a point is kept
+   only if its segment is the only one within its uncertainty radius);
+3. **fitting** — per segment with at least ``min_points`` points, the TLS line with guaranteed
+   bounds on (φ, p) (:mod:`setfusion.estimator.lines`; outliers trimmed first);
+4. **fusion** — each line gives an orientation interval γ and a strip C′
+   (:mod:`setfusion.estimator.constraints`); the intervals are intersected with X̃'s arc on the
+   circle (relation (7), :func:`setfusion.fusion.orientation.fuse_orientation`), the strips
+   (their distance bounds computed over the fused orientation) are fused with X̃'s ellipse
+   (:func:`setfusion.fusion.api.fuse`, method ``closed_form`` (default), ``sdp`` or ``exact``).
+
+Inconsistency is data. A constraint whose interval misses X̃'s arc, or whose strip misses X̃'s
+ellipse, is rejected with its reason; so is one that empties the set fused from the constraints
+before it (segment order, closed-form sequential test: an EMPTY there is certain). The
+lines whose strips were rejected are removed from the orientation fusion too, and the fusion is
+redone until nothing more is rejected. q-relaxation (``max_rejected = q``): up to q inconsistent
+constraints are tolerated (dropped, the rest fused); with more, the scan is declared
+inconsistent and nothing is fused. ``max_rejected=None`` tolerates any number. When nothing is
+fused the new consensus is X̃ itself and the status says why.
+
+Estimation delay τ (section 3): the scan is taken at time t, the estimate ``X̂ᵗ`` is available at
+``t + τ``, and the robot has moved meanwhile. Pass the odometry command(s) executed during τ as
+``delay``: the result's :attr:`EstimationResult.propagated` is then ``X̃^{t+τ} = X̂ᵗ ⊕ ΔX̃``
+computed by :func:`setfusion.estimator.maintenance.maintain` with the configured odometry
+bounds, i.e. the motion during τ is maintained *after* the estimate.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._typing import FloatArray
+from ..errors import ConfigError, ValidationError
+from ..fusion.api import fuse
+from ..fusion.closed_form import parallel_cut
+from ..fusion.orientation import OrientationFusionResult, fuse_orientation
+from ..fusion.result import FusionResult, FusionStatus
+from ..sets import AngleInterval, Strip
+from ..validation import check_finite_scalar
+from ..world.laser import LaserSensor, Scan
+from ..world.maps import WorldMap
+from ..world.odometry import MotionCommand, OdometryErrorBounds
+from ..world.raycast import cast_scan
+from .constraints import (
+    LineConstraint,
+    RejectedConstraint,
+    RejectionReason,
+    orientation_from_line,
+    strip_from_line,
+    strip_misses,
+)
+from .lines import LineBoundConfig, LineFit, LineStatus, _narrow, _p_stage, _trimmed_phi_stage
+from .maintenance import maintain_many
+from .matching import MatchingConfig, MatchResult, PointCode, gate_points, match_scan
+from .state import Consensus
+
+__all__ = [
+    "CEstimator",
+    "CEstimatorConfig",
+    "EstimationResult",
+    "EstimationStatus",
+    "StageTimings",
+]
+
+_METHODS = ("closed_form", "sdp", "exact", "sequential", "deller")
+_LINE_REASON = {
+    LineStatus.TOO_FEW: RejectionReason.TOO_FEW_POINTS,
+    LineStatus.TOO_SHORT: RejectionReason.LINE_TOO_SHORT,
+    LineStatus.INCONSISTENT: RejectionReason.LINE_INCONSISTENT,
+    LineStatus.NEAR_SENSOR: RejectionReason.NEAR_SENSOR,
+}
+_INCONSISTENT = (RejectionReason.ORIENTATION_MISSES, RejectionReason.STRIP_MISSES,
+                 RejectionReason.JOINTLY_INCONSISTENT)
+
+
+class EstimationStatus(enum.Enum):
+    """Outcome of one estimation cycle.
+
+    Attributes
+    ----------
+    UPDATED
+        Every constraint formed was consistent and fused.
+    PARTIAL
+        Some constraints were rejected as inconsistent (at most ``max_rejected``); the others
+        were fused.
+    NO_CONSTRAINTS
+        No segment gave a usable line: the consensus is the maintained one.
+    INCONSISTENT
+        Every constraint was inconsistent, or more than ``max_rejected`` were, or the joint
+        fusion was empty: nothing fused, the consensus is the maintained one.
+    NO_MATCH
+        No hypothesis predicts the scan within ``max_score``: the consensus is the maintained one.
+    """
+
+    UPDATED = "updated"
+    PARTIAL = "partial"
+    NO_CONSTRAINTS = "no constraints"
+    INCONSISTENT = "inconsistent"
+    NO_MATCH = "no match"
+
+    @property
+    def fused(self) -> bool:
+        """Whether constraints were fused into the consensus."""
+        return self in (EstimationStatus.UPDATED, EstimationStatus.PARTIAL)
+
+
+@dataclass(frozen=True)
+class CEstimatorConfig:
+    """Configuration of the C-estimator.
+
+    Parameters
+    ----------
+    lines : LineBoundConfig
+        Line bounds (``min_points`` etc.; shared with the prediction path).
+    matching : MatchingConfig
+        Hypotheses and score.
+    method : str
+        Location fusion: ``"closed_form"`` (sequential parallel cuts, default), ``"sdp"``,
+        ``"exact"`` (or ``"sequential"``, ``"deller"``), see :func:`setfusion.fusion.api.fuse`.
+    max_rejected : int or None
+        q of the q-relaxed fusion (None: any number of inconsistent constraints is dropped).
+    trim_threshold : float
+        Outlier trimming of a line: a point whose TLS residual exceeds this many ``dᵢ`` is
+        removed (repeatedly).
+    max_trim_fraction : float
+        At most this fraction of a line's points may be trimmed; a line needing more is
+        rejected as inconsistent.
+    odometry : OdometryErrorBounds or None
+        Needed only for the estimation delay (``estimate(..., delay=...)``).
+    """
+
+    lines: LineBoundConfig = field(default_factory=LineBoundConfig)
+    matching: MatchingConfig = field(default_factory=MatchingConfig)
+    method: str = "closed_form"
+    max_rejected: int | None = None
+    trim_threshold: float = 2.0
+    max_trim_fraction: float = 0.25
+    odometry: OdometryErrorBounds | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.lines, LineBoundConfig):
+            raise ConfigError(f"lines: expected a LineBoundConfig, found {self.lines!r}")
+        if not isinstance(self.matching, MatchingConfig):
+            raise ConfigError(f"matching: expected a MatchingConfig, found {self.matching!r}")
+        if self.method not in _METHODS:
+            raise ConfigError(f"method: expected one of {_METHODS}, found {self.method!r}")
+        if self.max_rejected is not None and (
+            int(self.max_rejected) != self.max_rejected or self.max_rejected < 0
+        ):
+            raise ConfigError(
+                f"max_rejected: expected an integer >= 0 or None, found {self.max_rejected!r}"
+            )
+        t = check_finite_scalar(self.trim_threshold, "trim_threshold")
+        if t < 1.0:
+            raise ConfigError(f"trim_threshold: expected a number >= 1, found {t}")
+        f = check_finite_scalar(self.max_trim_fraction, "max_trim_fraction")
+        if not 0.0 <= f < 1.0:
+            raise ConfigError(f"max_trim_fraction: expected a number in [0, 1), found {f}")
+        if self.odometry is not None and not isinstance(self.odometry, OdometryErrorBounds):
+            raise ConfigError(f"odometry: expected OdometryErrorBounds, found {self.odometry!r}")
+
+
+@dataclass(frozen=True)
+class StageTimings:
+    """Wall time (s) of each stage of a cycle."""
+
+    prediction: float
+    assignment: float
+    fitting: float
+    fusion: float
+    total: float
+
+
+@dataclass(frozen=True)
+class EstimationResult:
+    """Outcome of one estimation cycle.
+
+    Attributes
+    ----------
+    status : EstimationStatus
+        What happened.
+    consensus : Consensus
+        The new consensus X̂ (the maintained one when nothing was fused).
+    prior : Consensus
+        The maintained consensus X̃ the cycle started from.
+    constraints : tuple of LineConstraint
+        Constraints used, in segment order.
+    rejected : tuple of RejectedConstraint
+        Segments that gave nothing or whose constraint was not used, with reasons.
+    hypothesis : ndarray, shape (3,)
+        The chosen hypothesis (the predicted configuration of step 3).
+    hypothesis_score : float
+        Its robust score (in).
+    match : MatchResult
+        Hypotheses, scores, 𝓕 and the per-beam :class:`PointCode`.
+    location_fusion : FusionResult or None
+        The final location fusion (None when nothing was fused).
+    orientation_fusion : OrientationFusionResult or None
+        The final orientation fusion (None when nothing was fused).
+    timings : StageTimings
+        Per-stage wall times.
+    message : str
+        Human-readable summary.
+    propagated : Consensus or None
+        ``X̃^{t+τ}``: the consensus maintained through the delay motion, if one was given.
+    """
+
+    status: EstimationStatus
+    consensus: Consensus
+    prior: Consensus
+    constraints: tuple[LineConstraint, ...]
+    rejected: tuple[RejectedConstraint, ...]
+    hypothesis: FloatArray
+    hypothesis_score: float
+    match: MatchResult
+    location_fusion: FusionResult | None
+    orientation_fusion: OrientationFusionResult | None
+    timings: StageTimings
+    message: str = ""
+    propagated: Consensus | None = None
+
+    @property
+    def n_inconsistent(self) -> int:
+        """Number of constraints rejected as inconsistent."""
+        return sum(r.reason in _INCONSISTENT for r in self.rejected)
+
+    @property
+    def current(self) -> Consensus:
+        """``propagated`` if a delay was applied, else ``consensus``."""
+        return self.propagated if self.propagated is not None else self.consensus
+
+
+@dataclass
+class _Line:
+    """Working record of one segment's line during fusion (internal)."""
+
+    segment: int
+    rho: FloatArray
+    beta: FloatArray
+    d: FloatArray
+    fit: LineFit
+    gamma: AngleInterval
+    strip: Strip | None = None
+    p_bounds: tuple[float, float] = (math.nan, math.nan)
+    phi_bounds: tuple[float, float] = (math.nan, math.nan)
+
+
+class CEstimator:
+    """The C-estimator of the paper (sections 3-4) on a known map with a bounded-error laser.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map 𝓜 (its visible segments).
+    sensor : LaserSensor
+        The laser and its declared error bounds.
+    config : CEstimatorConfig, optional
+        Parameters (defaults: N = 57 hypotheses, ``min_points = 6``, closed-form fusion).
+
+    Examples
+    --------
+    >>> est = CEstimator(world, sensor)                                   # doctest: +SKIP
+    >>> result = est.estimate(maintained, scan)                           # doctest: +SKIP
+    >>> result.consensus.contains(true_pose)                              # doctest: +SKIP
+    True
+    """
+
+    def __init__(self, world: WorldMap, sensor: LaserSensor,
+                 config: CEstimatorConfig | None = None) -> None:
+        if not isinstance(world, WorldMap):
+            raise ValidationError(f"world: expected a WorldMap, found {type(world).__name__}")
+        if not isinstance(sensor, LaserSensor):
+            raise ValidationError(f"sensor: expected a LaserSensor, found {type(sensor).__name__}")
+        self.world = world
+        self.sensor = sensor
+        self.config = config if config is not None else CEstimatorConfig()
+        seg = world.segments
+        self._p0 = np.ascontiguousarray(seg.p0)
+        self._p1 = np.ascontiguousarray(seg.p1)
+        self._alpha = np.asarray(seg.normal_angle)
+        self._r = np.asarray(seg.distance)
+        self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
+        self._chord = 2.0 * math.sin(0.5 * min(sensor.bearing_bound, math.pi))
+
+    # ----------------------------------------------------------------- helpers
+    def predict(self, poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Predicted ideal scans ``(ranges, segment)`` at ``poses`` for ``beam_angles``."""
+        return cast_scan(self.world, poses, beam_angles, self.sensor.max_range)
+
+    def point_bounds(self, ranges: FloatArray) -> FloatArray:
+        """``dᵢ`` of each beam (NaN where no return)."""
+        er = self.sensor.range_bound
+        with np.errstate(invalid="ignore"):
+            d = er + (ranges + er) * self._chord  # dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2)
+        return np.where(np.isfinite(ranges), d, np.nan)
+
+    def _check_scan(self, scan: Scan) -> FloatArray:
+        if not isinstance(scan, Scan):
+            raise ValidationError(f"scan: expected a Scan, found {type(scan).__name__}")
+        if scan.ranges.shape != self._beam_angles.shape:
+            raise ValidationError(
+                f"scan: expected {self._beam_angles.shape[0]} beams, found {scan.ranges.shape}"
+            )
+        if not np.allclose(scan.angles, self._beam_angles, rtol=0.0, atol=1e-12):
+            raise ValidationError("scan: its beam angles differ from the sensor's beam_angles")
+        return np.where(scan.valid, scan.ranges, math.inf)
+
+    # ----------------------------------------------------------------- the cycle
+    def estimate(
+        self,
+        consensus: Consensus,
+        scan: Scan,
+        *,
+        delay: MotionCommand | Sequence[MotionCommand] | None = None,
+    ) -> EstimationResult:
+        """One estimation cycle: the new consensus X̂ from the maintained X̃ and a scan.
+
+        Parameters
+        ----------
+        consensus : Consensus
+            The maintained consensus X̃ at the time of the scan (assumed to contain the pose).
+        scan : Scan
+            The measured scan (``scan.true_segment`` is never read).
+        delay : MotionCommand or sequence of them, optional
+            Motion executed during the estimation delay τ; maintained after the estimate into
+            :attr:`EstimationResult.propagated` (needs ``config.odometry``).
+
+        Returns
+        -------
+        EstimationResult
+            New consensus, constraints used and rejected, chosen hypothesis, timings, status.
+
+        Notes
+        -----
+        Sections 4.1 (steps 1-3, the LS-lines, relations (2)-(3)) and 4.2 (relations (6)-(7));
+        the guarantee: if X̃ contains the true pose, the scan's errors are within the declared
+        bounds and the map is right, the new consensus contains the true pose.
+        """
+        if not isinstance(consensus, Consensus):
+            raise ValidationError(
+                f"consensus: expected a Consensus, found {type(consensus).__name__}"
+            )
+        cfg = self.config
+        t_start = time.perf_counter()
+        ranges = self._check_scan(scan)
+        d_all = self.point_bounds(ranges)
+        match = match_scan(consensus, ranges, self._beam_angles, self.predict, self._p0,
+                           self._p1, d_all, cfg.matching)
+        t_pred, t_assign = match.timings
+        t_assign_total = [t_assign]
+        hyp = match.pose.copy()
+        score = float(match.scores[match.best])
+        codes = match.codes.copy()
+
+        def finish(status: EstimationStatus, new: Consensus, used: tuple[LineConstraint, ...],
+                   rejected: list[RejectedConstraint], loc: FusionResult | None,
+                   ori: OrientationFusionResult | None, t_fit: float, t_fuse: float,
+                   message: str) -> EstimationResult:
+            total = time.perf_counter() - t_start
+            propagated = None
+            if delay is not None:
+                if cfg.odometry is None:
+                    raise ConfigError("odometry: the configuration has no odometry bounds, "
+                                      "needed to maintain the estimate through the delay")
+                cmds = [delay] if isinstance(delay, MotionCommand) else list(delay)
+                propagated = maintain_many(new, cmds, cfg.odometry)
+            match_out = MatchResult(match.hypotheses, match.scores, match.best, match.assigned,
+                                    codes, match.gates, match.matched, match.timings)
+            return EstimationResult(
+                status=status, consensus=new, prior=consensus, constraints=used,
+                rejected=tuple(sorted(rejected, key=lambda r: r.segment)), hypothesis=hyp,
+                hypothesis_score=score, match=match_out, location_fusion=loc,
+                orientation_fusion=ori,
+                timings=StageTimings(t_pred, t_assign_total[0], t_fit, t_fuse, total),
+                message=message,
+                propagated=propagated)
+
+        if not match.matched:
+            return finish(EstimationStatus.NO_MATCH, consensus, (), [], None, None, 0.0, 0.0,
+                          f"best hypothesis score {score:.3g} > max_score "
+                          f"{cfg.matching.max_score}")
+
+        # ------------------------------------------------------------- passes
+        t_fit = 0.0
+        t_fuse = 0.0
+        t0 = time.perf_counter()
+        lines, rejected = self._fit_lines(ranges, d_all, match.assigned, codes)
+        t_fit += time.perf_counter() - t0
+        if not lines:
+            return finish(EstimationStatus.NO_CONSTRAINTS, consensus, (), rejected, None,
+                          None, t_fit, 0.0, "no segment gave a usable line")
+        t0 = time.perf_counter()
+        out = self._fuse(consensus, lines, rejected)
+        t_fuse += time.perf_counter() - t0
+        passes = 1
+        has = np.isfinite(ranges) & (match.assigned >= 0)
+        for _ in range(cfg.lines.gate_passes - 1):
+            if not out[0].fused:
+                break
+            # re-gate with the consensus of the previous pass, fuse again from X̃
+            t0 = time.perf_counter()
+            codes2 = np.where(np.isfinite(ranges), PointCode.UNASSIGNED,
+                              PointCode.NO_RETURN).astype(np.int8)
+            c_has, _ = gate_points(out[1], ranges[has], self._beam_angles[has],
+                                   match.assigned[has], self._p0, self._p1, d_all[has])
+            codes2[has] = c_has
+            t_assign_total[0] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            lines2, rejected2 = self._fit_lines(ranges, d_all, match.assigned, codes2)
+            t_fit += time.perf_counter() - t0
+            if not lines2:
+                break
+            t0 = time.perf_counter()
+            out2 = self._fuse(consensus, lines2, rejected2)
+            t_fuse += time.perf_counter() - t0
+            if not out2[0].fused:
+                break  # keep the previous pass
+            out, codes, rejected = out2, codes2, rejected2
+            passes += 1
+        status, new, used, loc, ori, message = out
+        return finish(status, new, used, rejected, loc, ori, t_fit, t_fuse,
+                      f"{message} (gating passes: {passes})")
+
+    def _fit_lines(self, ranges: FloatArray, d_all: FloatArray, seg_of: np.ndarray,
+                   codes: np.ndarray) -> tuple[list[_Line], list[RejectedConstraint]]:
+        """Bounded orientation of each segment's line (points in beam order); updates codes."""
+        cfg = self.config
+        lc = cfg.lines
+        acc = codes == PointCode.ACCEPTED
+        lines: list[_Line] = []
+        rejected: list[RejectedConstraint] = []
+        segs = np.unique(seg_of[acc])
+        for k in segs.tolist():
+            idx = np.flatnonzero(acc & (seg_of == k))
+            n = idx.shape[0]
+            if n < lc.min_points:
+                codes[idx] = PointCode.TRIMMED
+                rejected.append(RejectedConstraint(k, RejectionReason.TOO_FEW_POINTS,
+                                                   f"{n} points < min_points {lc.min_points}",
+                                                   None, n))
+                continue
+            rho = ranges[idx]
+            beta = self._beam_angles[idx]
+            d = d_all[idx]
+            x = rho * np.cos(beta)  # qᵢ = ρᵢ u(βᵢ)
+            y = rho * np.sin(beta)
+            max_trim = int(math.floor(cfg.max_trim_fraction * n))
+            phi, p, f_lo, f_hi, st, keep = _trimmed_phi_stage(
+                x, y, d, lc.min_points, lc.pairs_per_end, lc.max_pair_sine, cfg.trim_threshold,
+                max_trim)
+            codes[idx[~keep]] = PointCode.TRIMMED
+            status = LineStatus(int(st))
+            n_kept = int(keep.sum())
+            fit = LineFit(status, float(phi), float(p), float(f_lo), float(f_hi), math.nan,
+                          math.nan, n_kept)
+            if status is not LineStatus.OK:
+                codes[idx] = PointCode.TRIMMED
+                rejected.append(RejectedConstraint(k, _LINE_REASON[status],
+                                                   f"line status {status.name}", None, n))
+                continue
+            gamma = orientation_from_line(float(self._alpha[k]), fit.phi_lo, fit.phi_hi)
+            lines.append(_Line(k, np.ascontiguousarray(rho[keep]),
+                               np.ascontiguousarray(beta[keep]), np.ascontiguousarray(d[keep]),
+                               fit, gamma))
+        return lines, rejected
+
+    def _strip(self, ln: _Line, theta: AngleInterval) -> tuple[int, FloatArray]:
+        """Distance bound of a line over its Φ narrowed by αₘ − Θ̂; returns (status, bounds)."""
+        a = float(self._alpha[ln.segment])
+        f_lo, f_hi, st = _narrow(ln.fit.phi_lo, ln.fit.phi_hi, a - theta.center - theta.halfwidth,
+                                 a - theta.center + theta.halfwidth)  # Φ′ = Φ ∩ (αₘ − Θ̂)
+        if st != 0:
+            return int(st), np.array([math.nan, math.nan, math.nan, math.nan])
+        p_lo, p_hi, st = _p_stage(ln.rho, ln.beta, ln.d, ln.rho.shape[0], f_lo, f_hi)
+        return int(st), np.array([f_lo, f_hi, p_lo, p_hi])
+
+    def _fuse(self, consensus: Consensus, lines: list[_Line],
+              rejected: list[RejectedConstraint]
+              ) -> tuple[EstimationStatus, Consensus, tuple[LineConstraint, ...],
+                         FusionResult | None, OrientationFusionResult | None, str]:
+        cfg = self.config
+        prior_E = consensus.location
+        prior_T = consensus.orientation
+        live = list(lines)
+        n_inconsistent = 0
+
+        def reject(ln: _Line, reason: RejectionReason, msg: str) -> None:
+            nonlocal n_inconsistent
+            live.remove(ln)
+            if reason in _INCONSISTENT:
+                n_inconsistent += 1
+            rejected.append(RejectedConstraint(ln.segment, reason, msg,
+                                               self._constraint(ln), ln.fit.n_points))
+
+        # individual orientation consistency against X̃'s arc
+        for ln in list(live):
+            if prior_T.intersect(ln.gamma) is None:
+                reject(ln, RejectionReason.ORIENTATION_MISSES,
+                       f"γ = {ln.gamma} misses {prior_T}")
+        ori: OrientationFusionResult | None = None
+        while live:
+            ori = fuse_orientation(prior_T, [ln.gamma for ln in live])
+            for ln in [live[j] for j in ori.rejected]:
+                reject(ln, RejectionReason.ORIENTATION_MISSES,
+                       "misses the orientation fused from the constraints before it")
+            if not live:
+                break
+            theta = ori.interval
+            changed = False
+            for ln in list(live):
+                st, b = self._strip(ln, theta)
+                if st != 0:
+                    reason = (RejectionReason.NEAR_SENSOR if st == LineStatus.NEAR_SENSOR
+                              else RejectionReason.LINE_INCONSISTENT)
+                    reject(ln, reason, f"distance bound: status {LineStatus(st).name}")
+                    changed = True
+                    continue
+                ln.phi_bounds = (float(b[0]), float(b[1]))
+                ln.p_bounds = (float(b[2]), float(b[3]))
+                k = ln.segment
+                ln.strip = strip_from_line(float(self._alpha[k]), float(self._r[k]),
+                                           ln.p_bounds[0], ln.p_bounds[1])
+            # strips against X̃'s ellipse, then jointly (sequential closed form, segment order)
+            for ln in list(live):
+                if ln.strip is not None and strip_misses(prior_E, ln.strip):
+                    reject(ln, RejectionReason.STRIP_MISSES, f"{ln.strip} misses the prior")
+                    changed = True
+            current = prior_E
+            for ln in list(live):
+                if ln.strip is None:
+                    continue
+                r = parallel_cut(current, ln.strip)
+                if r.status in (FusionStatus.EMPTY, FusionStatus.TANGENT):
+                    reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
+                           f"{ln.strip} empties the set fused before it ({r.message})")
+                    changed = True
+                elif r.ellipsoid is not None:
+                    current = r.ellipsoid
+            if not changed:
+                break
+        q = cfg.max_rejected
+        if not live:
+            return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
+                    f"all {len(lines)} constraints rejected")
+        if q is not None and n_inconsistent > q:
+            for ln in list(live):
+                reject(ln, RejectionReason.TOO_MANY_REJECTED,
+                       f"{n_inconsistent} inconsistent constraints > max_rejected {q}")
+            return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
+                    f"{n_inconsistent} inconsistent constraints > max_rejected {q}")
+        if ori is None:  # pragma: no cover - live lines imply a fusion
+            raise RuntimeError("internal error: live constraints without an orientation fusion")
+        strips = [ln.strip for ln in live if ln.strip is not None]
+        loc = fuse(prior_E, strips, method=cfg.method)
+        if loc.ellipsoid is None:
+            for ln in list(live):
+                reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
+                       f"joint {cfg.method} fusion {loc.status.value}: {loc.message}")
+            return (EstimationStatus.INCONSISTENT, consensus, (), loc, ori,
+                    f"joint {cfg.method} fusion is {loc.status.value}")
+        used = tuple(self._constraint(ln) for ln in live)
+        status = EstimationStatus.PARTIAL if n_inconsistent else EstimationStatus.UPDATED
+        new = Consensus(loc.ellipsoid, ori.interval)
+        return (status, new, used, loc, ori,
+                f"{len(used)} constraints fused, {n_inconsistent} inconsistent rejected")
+
+    def _constraint(self, ln: _Line) -> LineConstraint | None:
+        if ln.strip is None:
+            return None
+        f = ln.fit
+        fit = LineFit(f.status, f.phi, f.p, ln.phi_bounds[0], ln.phi_bounds[1], ln.p_bounds[0],
+                      ln.p_bounds[1], f.n_points)
+        return LineConstraint(ln.segment, fit, ln.gamma, ln.strip, f.n_points)

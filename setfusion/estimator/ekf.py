@@ -1,0 +1,270 @@
+"""Extended Kalman filter baseline on the same lines (the probabilistic approach the paper contrasts).
+
+Same sensor model, read as Gaussian: every bounded error is replaced by a zero-mean Gaussian of
+the variance of the uniform distribution on its bound interval (``±b → b²/3``). So
+
+* each range error has variance ``range_bound²/3``, each bearing error ``bearing_bound²/3``,
+  independent (the bias inside the declared bound is treated as random: the EKF cannot know it);
+* the line ``(φ̂, p̂)`` of a segment is the same weighted TLS fit as the C-estimator's
+  (:mod:`setfusion.estimator.lines`, same matching and trimming), with its first-order covariance
+  (:func:`setfusion.estimator.lines.line_covariance`, Pfister et al. 2003);
+* the odometry errors ``(ε_d, η_d, κ, ε_φ, η_φ, η_θ)`` are independent with variances
+  ``bound²/3``, propagated through the motion model's Jacobian.
+
+Measurement model of a line matched to map segment ``m`` (notes §6):
+``h(x, y, θ) = (αₘ − θ, rₘ − cos αₘ·x − sin αₘ·y)``, ``H = [[0, 0, −1], [−cos αₘ, −sin αₘ, 0]]``.
+Lines whose normalized innovation ``νᵀS⁻¹ν`` exceeds ``chi2_gate`` are rejected. The filter's
+uncertainty is reported as the 3σ ellipse ``{(t − t̂)ᵀΣ_xy⁻¹(t − t̂) ≤ 9}`` and ``θ̂ ± 3σ_θ``
+(:meth:`EkfLocalizer.consensus`), which is what the matching uses as its search set.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._typing import ArrayLike, FloatArray, Matrix, Pose
+from ..errors import ConfigError, ValidationError
+from ..sets import AngleInterval, Ellipsoid, wrap_angle
+from ..validation import check_finite_scalar, check_shape, check_spd
+from ..world.laser import LaserSensor, Scan
+from ..world.maps import WorldMap
+from ..world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
+from ..world.raycast import cast_scan
+from .lines import LineBoundConfig, LineStatus, _trimmed_phi_stage, line_covariance
+from .matching import MatchingConfig, MatchResult, PointCode, match_scan
+from .state import Consensus
+
+__all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "motion_jacobians"]
+
+
+@dataclass(frozen=True)
+class EkfConfig:
+    """Parameters of the EKF baseline.
+
+    Parameters
+    ----------
+    lines, matching : LineBoundConfig, MatchingConfig
+        As the C-estimator's (same matching, same ``min_points``).
+    sigma_gate : float
+        The matching searches the ``sigma_gate``-σ set (default 3).
+    chi2_gate : float
+        Innovation gate on ``νᵀS⁻¹ν`` (2 degrees of freedom; default 13.8, the 0.999 quantile).
+    trim_threshold, max_trim_fraction : float
+        Outlier trimming of the lines, as the C-estimator's.
+    """
+
+    lines: LineBoundConfig = field(default_factory=LineBoundConfig)
+    matching: MatchingConfig = field(default_factory=MatchingConfig)
+    sigma_gate: float = 3.0
+    chi2_gate: float = 13.8
+    trim_threshold: float = 2.0
+    max_trim_fraction: float = 0.25
+
+    def __post_init__(self) -> None:
+        for name in ("sigma_gate", "chi2_gate", "trim_threshold"):
+            v = check_finite_scalar(getattr(self, name), name)
+            if v <= 0:
+                raise ConfigError(f"{name}: expected a number > 0, found {v}")
+        f = check_finite_scalar(self.max_trim_fraction, "max_trim_fraction")
+        if not 0.0 <= f < 1.0:
+            raise ConfigError(f"max_trim_fraction: expected a number in [0, 1), found {f}")
+
+
+@dataclass(frozen=True)
+class EkfUpdateResult:
+    """Outcome of one EKF measurement update.
+
+    Attributes
+    ----------
+    mean : ndarray, shape (3,)
+        Posterior mean ``(x, y, θ)``.
+    covariance : ndarray, shape (3, 3)
+        Posterior covariance.
+    used : tuple of int
+        Segments whose line was fused.
+    rejected : tuple of (int, str)
+        Segments rejected, with the reason (``"gate"`` with its NIS, or a line status).
+    match : MatchResult
+        The matching (hypotheses over the 3σ set).
+    timings : dict
+        ``prediction``, ``assignment``, ``fitting``, ``fusion``, ``total`` (s).
+    """
+
+    mean: Pose
+    covariance: Matrix
+    used: tuple[int, ...]
+    rejected: tuple[tuple[int, str], ...]
+    match: MatchResult
+    timings: dict[str, float]
+
+
+def motion_jacobians(pose: ArrayLike, command: MotionCommand) -> tuple[Matrix, FloatArray]:
+    """Jacobians of the motion model at zero error: ``F = ∂x′/∂x`` (3×3), ``G = ∂x′/∂e`` (3×6).
+
+    Error order ``e = (ε_d, η_d, κ, ε_φ, η_φ, η_θ)`` (the fields of ``OdometryErrorBounds``).
+    With ``θ₁ = θ + u``, ``s = d``: ``x′ = x + s cos θ₁``, ``y′ = y + s sin θ₁``, and the chord
+    direction ``θ₁ + κs/2`` gives ``∂(x′, y′)/∂κ = (s²/2)(−sin θ₁, cos θ₁)``.
+    """
+    q = check_shape(pose, (3,), "pose")
+    u, s = command.turn, command.distance
+    th1 = q[2] + u  # θ₁ = θ + u
+    c, sn = math.cos(th1), math.sin(th1)
+    F = np.array([[1.0, 0.0, -s * sn], [0.0, 1.0, s * c], [0.0, 0.0, 1.0]])
+    G = np.array([
+        [s * c, c, -0.5 * s * s * sn, -s * sn * u, -s * sn, 0.0],  # ∂x′/∂e
+        [s * sn, sn, 0.5 * s * s * c, s * c * u, s * c, 0.0],  # ∂y′/∂e
+        [0.0, 0.0, s, u, 1.0, 1.0],  # ∂θ′/∂e
+    ])
+    return F, G
+
+
+class EkfLocalizer:
+    """EKF localizer with the C-estimator's matching and lines.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map.
+    sensor : LaserSensor
+        The laser (its declared bounds give the variances).
+    odometry : OdometryErrorBounds
+        Declared odometry bounds (give the process noise).
+    mean : array_like, shape (3,)
+        Initial mean.
+    covariance : array_like, shape (3, 3)
+        Initial covariance.
+    config : EkfConfig, optional
+        Parameters.
+    """
+
+    def __init__(self, world: WorldMap, sensor: LaserSensor, odometry: OdometryErrorBounds,
+                 mean: ArrayLike, covariance: ArrayLike, config: EkfConfig | None = None) -> None:
+        if not isinstance(world, WorldMap):
+            raise ValidationError(f"world: expected a WorldMap, found {type(world).__name__}")
+        if not isinstance(sensor, LaserSensor):
+            raise ValidationError(f"sensor: expected a LaserSensor, found {type(sensor).__name__}")
+        if not isinstance(odometry, OdometryErrorBounds):
+            raise ValidationError(
+                f"odometry: expected OdometryErrorBounds, found {type(odometry).__name__}")
+        self.world = world
+        self.sensor = sensor
+        self.odometry = odometry
+        self.config = config if config is not None else EkfConfig()
+        m = check_shape(mean, (3,), "mean").copy()
+        m[2] = float(wrap_angle(m[2]))
+        self.mean: Pose = m
+        self.covariance: Matrix = check_spd(covariance, "covariance", n=3)
+        seg = world.segments
+        self._p0 = np.ascontiguousarray(seg.p0)
+        self._p1 = np.ascontiguousarray(seg.p1)
+        self._alpha = np.asarray(seg.normal_angle)
+        self._r = np.asarray(seg.distance)
+        self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
+        self._chord = 2.0 * math.sin(0.5 * min(sensor.bearing_bound, math.pi))
+        self._var_e = np.array([getattr(odometry, n) ** 2 / 3.0 for n in (
+            "distance_scale", "distance_noise", "drift_per_inch", "turn_scale", "turn_noise",
+            "heading_noise")])  # uniform ±b → b²/3
+        self._var_range = sensor.range_bound ** 2 / 3.0
+        self._var_bearing = sensor.bearing_bound ** 2 / 3.0
+
+    # ----------------------------------------------------------------- views
+    def consensus(self, sigma: float = 3.0) -> Consensus:
+        """The ``sigma``-σ sets: ellipse ``(t − t̂)ᵀΣ_xy⁻¹(t − t̂) ≤ σ²`` and ``θ̂ ± σσ_θ``."""
+        s = check_finite_scalar(sigma, "sigma")
+        if s <= 0:
+            raise ValidationError(f"sigma: expected a number > 0, found {s}")
+        P = self.covariance
+        return Consensus(Ellipsoid(self.mean[:2], (s * s) * P[:2, :2]),
+                         AngleInterval(float(self.mean[2]), s * math.sqrt(P[2, 2])))
+
+    # ----------------------------------------------------------------- steps
+    def predict(self, command: MotionCommand) -> tuple[Pose, Matrix]:
+        """Time update: ``x̂ ← odometer(x̂, u)``, ``Σ ← FΣFᵀ + G diag(b²/3) Gᵀ``."""
+        if not isinstance(command, MotionCommand):
+            raise ValidationError(
+                f"command: expected a MotionCommand, found {type(command).__name__}")
+        F, G = motion_jacobians(self.mean, command)
+        Q = (G * self._var_e) @ G.T  # G diag(b²/3) Gᵀ
+        P = F @ self.covariance @ F.T + Q  # Σ′ = FΣFᵀ + Q
+        self.mean = odometer_pose(self.mean, command)
+        self.covariance = 0.5 * (P + P.T)
+        return self.mean.copy(), self.covariance.copy()
+
+    def update(self, scan: Scan) -> EkfUpdateResult:
+        """Measurement update with the lines of ``scan`` (matching as the C-estimator's)."""
+        if not isinstance(scan, Scan):
+            raise ValidationError(f"scan: expected a Scan, found {type(scan).__name__}")
+        if scan.ranges.shape != self._beam_angles.shape:
+            raise ValidationError(
+                f"scan: expected {self._beam_angles.shape[0]} beams, found {scan.ranges.shape}")
+        cfg = self.config
+        lc = cfg.lines
+        t_start = time.perf_counter()
+        ranges = np.where(scan.valid, scan.ranges, math.inf)
+        er = self.sensor.range_bound
+        with np.errstate(invalid="ignore"):
+            d_all = np.where(np.isfinite(ranges), er + (ranges + er) * self._chord, np.nan)
+        search = self.consensus(cfg.sigma_gate)
+
+        def predict(poses: FloatArray, beams: FloatArray) -> tuple[FloatArray, FloatArray]:
+            return cast_scan(self.world, poses, beams, self.sensor.max_range)
+
+        match = match_scan(search, ranges, self._beam_angles, predict, self._p0, self._p1,
+                           d_all, cfg.matching)
+        t_fit0 = time.perf_counter()
+        acc = match.codes == PointCode.ACCEPTED
+        measurements: list[tuple[int, FloatArray, Matrix]] = []
+        rejected: list[tuple[int, str]] = []
+        for k in np.unique(match.assigned[acc]).tolist():
+            idx = np.flatnonzero(acc & (match.assigned == k))
+            n = idx.shape[0]
+            if n < lc.min_points:
+                rejected.append((k, LineStatus.TOO_FEW.name))
+                continue
+            rho, beta, d = ranges[idx], self._beam_angles[idx], d_all[idx]
+            x, y = rho * np.cos(beta), rho * np.sin(beta)
+            *_, st, keep = _trimmed_phi_stage(x, y, d, lc.min_points, lc.pairs_per_end,
+                                              lc.max_pair_sine, cfg.trim_threshold,
+                                              int(math.floor(cfg.max_trim_fraction * n)))
+            if LineStatus(int(st)) is not LineStatus.OK:
+                rejected.append((k, LineStatus(int(st)).name))
+                continue
+            phi, p, R = line_covariance(rho[keep], beta[keep], self._var_range,
+                                        self._var_bearing, weights=1.0 / d[keep] ** 2)
+            measurements.append((k, np.array([phi, p]), R))
+        t_fuse0 = time.perf_counter()
+        used: list[int] = []
+        x_hat = self.mean.copy()
+        P = self.covariance.copy()
+        for k, z, R in measurements:
+            a, r = float(self._alpha[k]), float(self._r[k])
+            ca, sa = math.cos(a), math.sin(a)
+            h = np.array([a - x_hat[2], r - ca * x_hat[0] - sa * x_hat[1]])  # h(x)
+            H = np.array([[0.0, 0.0, -1.0], [-ca, -sa, 0.0]])
+            nu = z - h
+            nu[0] = float(wrap_angle(nu[0]))  # innovation on the circle
+            S = H @ P @ H.T + R
+            nis = float(nu @ np.linalg.solve(S, nu))
+            if nis > cfg.chi2_gate:
+                rejected.append((k, f"gate (NIS {nis:.3g})"))
+                continue
+            Kg = np.linalg.solve(S, H @ P).T  # K = PHᵀS⁻¹
+            x_hat = x_hat + Kg @ nu
+            x_hat[2] = float(wrap_angle(x_hat[2]))
+            IKH = np.eye(3) - Kg @ H
+            P = IKH @ P @ IKH.T + Kg @ R @ Kg.T  # Joseph form
+            P = 0.5 * (P + P.T)
+            used.append(k)
+        self.mean = x_hat
+        self.covariance = P
+        t_end = time.perf_counter()
+        t_pred, t_assign = match.timings
+        return EkfUpdateResult(
+            mean=x_hat.copy(), covariance=P.copy(), used=tuple(used),
+            rejected=tuple(sorted(rejected)), match=match,
+            timings={"prediction": t_pred, "assignment": t_assign, "fitting": t_fuse0 - t_fit0,
+                     "fusion": t_end - t_fuse0, "total": t_end - t_start})

@@ -1,0 +1,653 @@
+"""THE shared prediction path: the constraints and the uncertainty a scan would give at a pose.
+
+The C-estimator's hypothesis matching and the SUF planner both predict scans with
+:func:`setfusion.world.cast_scan`; this module turns an ideal (noise-free) predicted scan into
+exactly the constraints the estimator would compute from it (:func:`predict_constraints`) and
+fuses them with a prior (:func:`predict_uncertainty`), for many poses at once.
+
+What "exactly" means: for a pose ``X`` and a prior ``PriorModel(R, w)`` (a disk of radius ``R``
+around ``X[:2]`` and the arc ``θ ± w``), the result equals what
+:meth:`setfusion.estimator.cestimator.CEstimator.estimate` returns for the consensus
+``Consensus.around(X, R, w)`` and the ideal scan from ``X`` (tested): the same gate (points
+that another segment may have produced are dropped, see :mod:`setfusion.estimator.matching`), the same line-bound
+function applied to the ideal points with the sensor's declared bounds, the same orientation
+fusion (prior arc ∩ every line's interval), the same distance bounds (over each line's
+orientation bound narrowed by the fused orientation) and the same sequential closed-form
+location fusion in segment order (:func:`setfusion.fusion.closed_form.sequential_cuts_batch`).
+On ideal data the estimator's residual trimming, hypothesis choice and consistency checks do
+nothing, so they are not repeated here.
+
+θ-invariance (full-circle field of view). With ``fov = 2π`` and beams ``βᵢ = −π + iδ``
+(``δ = 2π/B``), poses ``(x, y, θ)`` and ``(x, y, θ + kδ)`` cast the same world-frame rays, so
+they see the same world points with the beam indices shifted by ``k``. Every quantity above is
+invariant under that rotation: the strips are in world coordinates and their bounds use
+``ρᵢ cos(φ − βᵢ)`` (invariant when φ and βᵢ shift together), the gate uses distances only, and
+the orientation intervals move with θ (their half-widths, relative to θ, do not change).
+Therefore the fused location set and the orientation half-width depend on θ only through its
+*beam phase* ``(θ − θ₀) mod δ``. :func:`predict_uncertainty` accepts poses in any order, groups
+them by ``(x, y, beam phase)`` (phases equal within :data:`BEAM_PHASE_TOL` of δ), casts once per
+group and broadcasts; with a partial field of view every pose is its own group.
+:func:`predict_uncertainty_grid` is the grid form (``xs × ys × thetas``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
+from ..errors import ValidationError
+from ..fusion.batch import STATUS_EMPTY, STATUS_REDUCED, STATUS_TANGENT, STATUS_UNCHANGED, cut2
+from ..fusion.closed_form import sequential_cuts_batch
+from ..tolerances import BEAM_PHASE_TOL, CUT_TOL, SHAPE_PAD_RTOL, THIN_STRIP_SWITCH
+from ..validation import check_positive, check_shape
+from ..world.laser import LaserSensor
+from ..world.maps import WorldMap
+from ..world.raycast import cast_scan
+from .lines import LineBoundConfig, _narrow, _p_stage, _phi_stage, _point_bound, _wrap
+from .matching import gate_one
+
+__all__ = [
+    "LINE_ACTIVE",
+    "LINE_NOT_SEEN",
+    "LINE_ORIENTATION_REJECTED",
+    "PredictedConstraints",
+    "PredictedUncertainty",
+    "PriorModel",
+    "predict_constraints",
+    "predict_uncertainty",
+    "predict_uncertainty_grid",
+]
+
+LINE_ACTIVE: int = 0
+"""Per-segment code: the segment gives a constraint. Codes 1-4 are the
+:class:`setfusion.estimator.lines.LineStatus` failures (too few points, too short,
+inconsistent, near the sensor)."""
+LINE_NOT_SEEN: int = 5
+"""Per-segment code: no accepted point on the segment."""
+LINE_ORIENTATION_REJECTED: int = 6
+"""Per-segment code: the line's orientation interval missed the fused orientation."""
+
+_CHUNK = 2048  # poses cast at once (bounds the memory of the (chunk, B) scans)
+
+
+@dataclass(frozen=True)
+class PriorModel:
+    """The prior the planner assumes at a pose: a disk and an arc centred on it.
+
+    Parameters
+    ----------
+    location_radius : float
+        Radius ``R`` (in, > 0) of the location disk around the pose.
+    theta_halfwidth : float
+        Half-width ``w`` (rad, ≥ 0) of the orientation arc around the pose's heading.
+    """
+
+    location_radius: float
+    theta_halfwidth: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "location_radius",
+                           check_positive(self.location_radius, "location_radius"))
+        w = check_positive(self.theta_halfwidth, "theta_halfwidth", strict=False)
+        object.__setattr__(self, "theta_halfwidth", min(w, math.pi))
+
+
+@dataclass(frozen=True)
+class PredictedConstraints:
+    """Constraints predicted at P poses, one column per map segment (K = len(segments)).
+
+    Attributes
+    ----------
+    normals : ndarray, shape (P, K, 2)
+        Strip normals: the segments' outward unit normals ``n(αₘ)``.
+    lo, hi : ndarray, shape (P, K)
+        Strip bounds ``lo ≤ n(αₘ)ᵀt ≤ hi`` (NaN where inactive).
+    theta_lo, theta_hi : ndarray, shape (P, K)
+        The line's own orientation interval γ on the real line around the pose's θ
+        (``theta_lo ≤ θ ≤ theta_hi``; NaN where no line).
+    active : ndarray of bool, shape (P, K)
+        Whether the segment gives a constraint.
+    segment : ndarray of int, shape (P, K)
+        Segment index of each column (``arange(K)`` broadcast).
+    code : ndarray of int8, shape (P, K)
+        :data:`LINE_ACTIVE`, a :class:`~setfusion.estimator.lines.LineStatus` failure code,
+        :data:`LINE_NOT_SEEN` or :data:`LINE_ORIENTATION_REJECTED`.
+    n_points : ndarray of int, shape (P, K)
+        Accepted points per segment.
+    fused_theta_lo, fused_theta_hi : ndarray, shape (P,)
+        The fused orientation (prior arc ∩ the lines' intervals), on the real line around θ.
+    """
+
+    normals: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+    theta_lo: FloatArray
+    theta_hi: FloatArray
+    active: BoolArray
+    segment: IntArray
+    code: np.ndarray
+    n_points: IntArray
+    fused_theta_lo: FloatArray
+    fused_theta_hi: FloatArray
+
+
+@dataclass(frozen=True)
+class PredictedUncertainty:
+    """Predicted posterior uncertainty at P poses.
+
+    Attributes
+    ----------
+    area : ndarray, shape (P,)
+        Area of the fused location ellipse (in²); the prior's area when nothing reduces it.
+    max_semi_axis, min_semi_axis : ndarray, shape (P,)
+        Its largest and smallest semi-axes (in).
+    theta_halfwidth : ndarray, shape (P,)
+        Half-width of the fused orientation arc (rad).
+    n_constraints : ndarray of int, shape (P,)
+        Number of strips used.
+    status : ndarray of int8, shape (P,)
+        Location fusion status (``setfusion.fusion.closed_form`` batch codes: 0 reduced,
+        1 unchanged, 2 tangent, 3 empty).
+    """
+
+    area: FloatArray
+    max_semi_axis: FloatArray
+    min_semi_axis: FloatArray
+    theta_halfwidth: FloatArray
+    n_constraints: IntArray
+    status: np.ndarray
+
+
+# ----------------------------------------------------------------------------- kernel
+@njit(cache=True)
+def _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, cx, cy, th_c,
+               q00, q01, q11, a_max, gate_chord, keep, counts):  # pragma: no cover - compiled
+    """Accepted beams of row g for a consensus (centre (cx, cy), heading th_c, Q = P⁻¹)."""
+    B = beta.shape[0]
+    counts[:] = 0
+    for b in range(B):
+        keep[b] = False
+        m = segs[g, b]
+        rho = ranges[g, b]
+        if m < 0 or not math.isfinite(rho):
+            continue
+        if use_gate:
+            a = th_c + beta[b]
+            wx = cx + rho * math.cos(a)  # Wᵢ = ĉ + R(θ̂)qᵢ
+            wy = cy + rho * math.sin(a)
+            ri = d[b] + rho * gate_chord  # rᵢ = dᵢ + ρᵢ·2 sin(w/2)
+            if gate_one(wx, wy, ri, m, q00, q01, q11, a_max + ri, p0, p1, bb_lo,
+                        bb_hi) != 0:
+                continue
+        keep[b] = True
+        counts[m] += 1
+
+
+@njit(cache=True)
+def _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_points,
+                pairs_per_end, max_pair_sine, prior_w, out_lo, out_hi, out_tlo, out_thi,
+                out_code, out_n):  # pragma: no cover - compiled
+    """Lines, orientation fusion and strips of row g from its accepted beams.
+
+    Returns the fused orientation ``(flo, fhi)`` relative to θ.
+    """
+    B = beta.shape[0]
+    K = alpha.shape[0]
+    start = np.zeros(K + 1, dtype=np.int64)
+    for k in range(K):
+        start[k + 1] = start[k] + counts[k]
+    fill = start[:K].copy()
+    order = np.empty(start[K], dtype=np.int64)
+    for b in range(B):
+        if keep[b]:
+            m = segs[g, b]
+            order[fill[m]] = b  # per segment, in beam order
+            fill[m] += 1
+    f_lo = np.full(K, np.nan)
+    f_hi = np.full(K, np.nan)
+    flo = -prior_w  # fused orientation, relative to θ
+    fhi = prior_w
+    for k in range(K):
+        n = counts[k]
+        out_n[g, k] = n
+        out_lo[g, k] = np.nan
+        out_hi[g, k] = np.nan
+        out_tlo[g, k] = np.nan
+        out_thi[g, k] = np.nan
+        if n == 0:
+            out_code[g, k] = 5
+            continue
+        if n < min_points:
+            out_code[g, k] = 1
+            continue
+        x = np.empty(n)
+        y = np.empty(n)
+        dd = np.empty(n)
+        for i in range(n):
+            b = order[start[k] + i]
+            x[i] = ranges[g, b] * math.cos(beta[b])  # qᵢ = ρᵢ u(βᵢ), robot frame
+            y[i] = ranges[g, b] * math.sin(beta[b])
+            dd[i] = d[b]
+        _, _, lo_k, hi_k, st = _phi_stage(x, y, dd, n, pairs_per_end, max_pair_sine)
+        out_code[g, k] = st
+        if st != 0:
+            continue
+        f_lo[k] = lo_k
+        f_hi[k] = hi_k
+        # γ = [αₘ − φ₊, αₘ − φ₋], relative to θ
+        c = _wrap(alpha[k] - 0.5 * (lo_k + hi_k) - th)
+        h = 0.5 * (hi_k - lo_k)
+        out_tlo[g, k] = th + c - h
+        out_thi[g, k] = th + c + h
+        if c - h > fhi or c + h < flo:
+            out_code[g, k] = 6  # misses the orientation fused before it
+            continue
+        flo = max(flo, c - h)
+        fhi = min(fhi, c + h)
+    for k in range(K):
+        if out_code[g, k] != 0:
+            continue
+        n = counts[k]
+        rr = np.empty(n)
+        bt = np.empty(n)
+        dd = np.empty(n)
+        for i in range(n):
+            b = order[start[k] + i]
+            rr[i] = ranges[g, b]
+            bt[i] = beta[b]
+            dd[i] = d[b]
+        # Φ′ = Φ ∩ (αₘ − Θ̂), Θ̂ = θ + [flo, fhi]
+        p_lo = np.nan
+        p_hi = np.nan
+        lo_k, hi_k, st = _narrow(f_lo[k], f_hi[k], alpha[k] - th - fhi, alpha[k] - th - flo)
+        if st == 0:
+            p_lo, p_hi, st = _p_stage(rr, bt, dd, n, lo_k, hi_k)
+        out_code[g, k] = st
+        if st != 0:
+            continue
+        out_lo[g, k] = r_m[k] - p_hi  # strip: rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋
+        out_hi[g, k] = r_m[k] - p_lo
+    return flo, fhi
+
+
+@njit(cache=True)
+def _fuse_row(g, cx, cy, radius, alpha, out_lo, out_hi, out_code):  # pragma: no cover
+    """Sequential closed-form cuts of the prior disk with row g's strips (segment order)."""
+    x0 = cx
+    x1 = cy
+    q00 = radius * radius
+    q01 = 0.0
+    q11 = radius * radius
+    st = STATUS_UNCHANGED
+    for k in range(alpha.shape[0]):
+        if out_code[g, k] != 0:
+            continue
+        r = cut2(x0, x1, q00, q01, q11, math.cos(alpha[k]), math.sin(alpha[k]),
+                 out_lo[g, k], out_hi[g, k], CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL)
+        if r[0] == STATUS_EMPTY or r[0] == STATUS_TANGENT:
+            return r[0], x0, x1, q00, q01, q11
+        if r[0] == STATUS_REDUCED:
+            st = STATUS_REDUCED
+            x0, x1, q00, q01, q11 = r[1], r[2], r[3], r[4], r[5]
+    return st, x0, x1, q00, q01, q11
+
+
+@njit(cache=True)
+def _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
+           range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate, gate_r,
+           gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
+           out_flo, out_fhi):  # pragma: no cover - compiled
+    """Constraints of one pose (row g) from its ideal scan, as the estimator computes them."""
+    B = beta.shape[0]
+    K = p0.shape[0]
+    ox = origins[g, 0]
+    oy = origins[g, 1]
+    th = thetas[g]
+    d = np.zeros(B)
+    for b in range(B):
+        if segs[g, b] >= 0 and math.isfinite(ranges[g, b]):
+            d[b] = _point_bound(ranges[g, b], range_bound, chord)  # dᵢ
+    keep = np.zeros(B, dtype=np.bool_)
+    counts = np.zeros(K, dtype=np.int64)
+    q = 1.0 / (gate_r * gate_r) if use_gate else 0.0  # pass 1: Q = P⁻¹ = I/R²
+    _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, ox, oy, th, q, 0.0, q,
+               gate_r, 2.0 * math.sin(0.5 * gate_w), keep, counts)
+    flo, fhi = _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_points,
+                           pairs_per_end, max_pair_sine, prior_w, out_lo, out_hi, out_tlo,
+                           out_thi, out_code, out_n)
+    if use_gate and n_passes > 1:
+        t_lo = np.empty((1, K))
+        t_hi = np.empty((1, K))
+        t_tlo = np.empty((1, K))
+        t_thi = np.empty((1, K))
+        t_code = np.empty((1, K), dtype=np.int8)
+        t_n = np.empty((1, K), dtype=np.int64)
+        for _ in range(n_passes - 1):
+            n_act = 0
+            for k in range(K):
+                if out_code[g, k] == 0:
+                    n_act += 1
+            if n_act == 0:
+                break
+            st, c0, c1, p00, p01, p11 = _fuse_row(g, ox, oy, gate_r, alpha, out_lo, out_hi,
+                                                  out_code)
+            if st == STATUS_EMPTY or st == STATUS_TANGENT:
+                break
+            det = p00 * p11 - p01 * p01
+            tr2 = 0.5 * (p00 + p11)
+            a_max = math.sqrt(tr2 + math.sqrt(max(0.25 * (p00 - p11) ** 2 + p01 * p01, 0.0)))
+            # gate of the next pass: the consensus of this one (ellipse, arc θ + [flo, fhi])
+            _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, True, c0, c1,
+                       th + 0.5 * (flo + fhi), p11 / det, -p01 / det, p00 / det, a_max,
+                       2.0 * math.sin(0.5 * min(0.5 * (fhi - flo), math.pi)), keep, counts)
+            f2lo, f2hi = _lines_pass(0, th, beta, ranges[g:g + 1], segs[g:g + 1], d, keep,
+                                     counts, alpha, r_m, min_points, pairs_per_end,
+                                     max_pair_sine, prior_w, t_lo, t_hi, t_tlo, t_thi, t_code,
+                                     t_n)
+            n2 = 0
+            for k in range(K):
+                if t_code[0, k] == 0:
+                    n2 += 1
+            if n2 == 0:
+                break  # the pass gave nothing: keep the previous one
+            for k in range(K):
+                out_lo[g, k] = t_lo[0, k]
+                out_hi[g, k] = t_hi[0, k]
+                out_tlo[g, k] = t_tlo[0, k]
+                out_thi[g, k] = t_thi[0, k]
+                out_code[g, k] = t_code[0, k]
+                out_n[g, k] = t_n[0, k]
+            flo = f2lo
+            fhi = f2hi
+    out_flo[g] = th + flo
+    out_fhi[g] = th + fhi
+
+
+@njit(cache=True, parallel=True)
+def _predict_parallel(origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
+                      range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate,
+                      gate_r, gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi,
+                      out_code, out_n, out_flo, out_fhi):  # pragma: no cover - compiled
+    for g in prange(origins.shape[0]):
+        _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
+               range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate, gate_r,
+               gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
+               out_flo, out_fhi)
+
+
+@njit(cache=True)
+def _predict_serial(origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
+                    range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate,
+                    gate_r, gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi,
+                    out_code, out_n, out_flo, out_fhi):  # pragma: no cover - compiled
+    for g in range(origins.shape[0]):
+        _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
+               range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate, gate_r,
+               gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
+               out_flo, out_fhi)
+
+
+# ----------------------------------------------------------------------------- helpers
+def _check_inputs(world: WorldMap, sensor: LaserSensor) -> None:
+    if not isinstance(world, WorldMap):
+        raise ValidationError(f"world: expected a WorldMap, found {type(world).__name__}")
+    if not isinstance(sensor, LaserSensor):
+        raise ValidationError(f"sensor: expected a LaserSensor, found {type(sensor).__name__}")
+
+
+def _compute(world: WorldMap, sensor: LaserSensor, poses: FloatArray, config: LineBoundConfig,
+             prior: PriorModel | None) -> PredictedConstraints:
+    """Cast and compute the constraints of each row of ``poses`` (no grouping)."""
+    seg = world.segments
+    K = len(seg)
+    P = poses.shape[0]
+    out_lo = np.empty((P, K))
+    out_hi = np.empty((P, K))
+    out_tlo = np.empty((P, K))
+    out_thi = np.empty((P, K))
+    out_code = np.empty((P, K), dtype=np.int8)
+    out_n = np.empty((P, K), dtype=np.int64)
+    out_flo = np.empty(P)
+    out_fhi = np.empty(P)
+    beta = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
+    chord = 2.0 * math.sin(0.5 * min(sensor.bearing_bound, math.pi))  # 2 sin(ε_β/2)
+    if prior is None:
+        use_gate, gate_r, gate_w, prior_w = False, 1.0, 0.0, math.pi
+    else:
+        use_gate = True
+        gate_r = prior.location_radius
+        gate_w = prior.theta_halfwidth
+        prior_w = prior.theta_halfwidth
+    p0 = np.ascontiguousarray(seg.p0)
+    p1 = np.ascontiguousarray(seg.p1)
+    bb_lo = np.minimum(p0, p1)
+    bb_hi = np.maximum(p0, p1)
+    alpha = np.ascontiguousarray(seg.normal_angle)
+    r_m = np.ascontiguousarray(seg.distance)
+    import numba  # local: only to choose the serial kernel for one thread
+
+    kern = _predict_serial if numba.get_num_threads() == 1 or P <= 4 else _predict_parallel
+    for s in range(0, P, _CHUNK):
+        e = min(P, s + _CHUNK)
+        q = np.ascontiguousarray(poses[s:e])
+        if K == 0:
+            continue
+        ranges, segs = cast_scan(world, q, beta, sensor.max_range)
+        sl = slice(s, e)
+        kern(np.ascontiguousarray(q[:, :2]), np.ascontiguousarray(q[:, 2]), beta,
+             np.ascontiguousarray(ranges), np.ascontiguousarray(segs), p0, p1, bb_lo, bb_hi,
+             alpha, r_m, sensor.range_bound, chord, config.min_points, config.pairs_per_end,
+             config.max_pair_sine, use_gate, gate_r, gate_w, prior_w, config.gate_passes, out_lo[sl],
+             out_hi[sl], out_tlo[sl], out_thi[sl], out_code[sl], out_n[sl], out_flo[sl],
+             out_fhi[sl])
+    if K == 0:
+        out_code.fill(LINE_NOT_SEEN)
+        out_n.fill(0)
+        w = math.pi if prior is None else prior.theta_halfwidth
+        out_flo[:] = poses[:, 2] - w
+        out_fhi[:] = poses[:, 2] + w
+    normals = np.broadcast_to(seg.normal[None, :, :], (P, K, 2))
+    return PredictedConstraints(
+        normals=normals, lo=out_lo, hi=out_hi, theta_lo=out_tlo, theta_hi=out_thi,
+        active=out_code == LINE_ACTIVE,
+        segment=np.broadcast_to(np.arange(K, dtype=np.int64)[None, :], (P, K)),
+        code=out_code, n_points=out_n, fused_theta_lo=out_flo, fused_theta_hi=out_fhi,
+    )
+
+
+def _as_poses(poses: ArrayLike) -> FloatArray:
+    q = np.asarray(poses, dtype=np.float64)
+    if q.ndim == 1:
+        q = q[None, :]
+    return check_shape(q, (None, 3), "poses")
+
+
+def _groups(sensor: LaserSensor, poses: FloatArray) -> tuple[IntArray, IntArray]:
+    """Representative row of each group and the group of every pose.
+
+    Full circle: group by exact ``(x, y)`` and the beam phase of θ (within BEAM_PHASE_TOL·δ);
+    partial field of view: one group per distinct pose.
+    """
+    P = poses.shape[0]
+    if sensor.fov >= 2.0 * math.pi:
+        step = sensor.beam_step
+        ph = np.mod(poses[:, 2], step) / step  # beam phase in [0, 1)
+        ph_key = np.round(ph / BEAM_PHASE_TOL).astype(np.int64)
+        ph_key[ph_key >= round(1.0 / BEAM_PHASE_TOL)] = 0  # a phase of 1 is a phase of 0
+        keys = np.empty((P, 3))
+        keys[:, :2] = poses[:, :2]
+        keys[:, 2] = ph_key
+    else:
+        keys = poses
+    _, rep, inv = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    return rep.astype(np.int64), inv.reshape(-1).astype(np.int64)
+
+
+def predict_constraints(
+    world: WorldMap,
+    sensor: LaserSensor,
+    poses: ArrayLike,
+    *,
+    min_points: int | None = None,
+    config: LineBoundConfig | None = None,
+    prior: PriorModel | None = None,
+) -> PredictedConstraints:
+    """The constraints the estimator would derive from the ideal scan at each pose.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map (its segments are the constraint columns).
+    sensor : LaserSensor
+        The sensor (beams, range, declared bounds).
+    poses : array_like, shape (P, 3)
+        Poses ``(x, y, θ)`` in free space, any order.
+    min_points : int, optional
+        Overrides ``config.min_points``.
+    config : LineBoundConfig, optional
+        Line-bound parameters (default: the estimator's default).
+    prior : PriorModel, optional
+        The prior the estimator would hold: it sets the gate and the prior orientation arc.
+        ``None``: no gate (every ideal point keeps its true segment) and no prior arc.
+
+    Returns
+    -------
+    PredictedConstraints
+        Computed per pose (no grouping; see :func:`predict_uncertainty` for the fast path).
+
+    Notes
+    -----
+    Paper section 4.1 (steps 2 and the LS-lines), applied to predicted data as the SUF planner
+    needs it. Equality with the estimator: see the module docstring.
+    """
+    _check_inputs(world, sensor)
+    q = _as_poses(poses)
+    cfg = config if config is not None else LineBoundConfig()
+    if min_points is not None:
+        cfg = LineBoundConfig(min_points, cfg.pairs_per_end, cfg.max_pair_sine, cfg.gate_passes)
+    return _compute(world, sensor, q, cfg, prior)
+
+
+def _fuse(pc: PredictedConstraints, centers: FloatArray, prior: PriorModel) -> PredictedUncertainty:
+    P, K = pc.lo.shape
+    R = prior.location_radius
+    shapes = np.broadcast_to((R * R) * np.eye(2), (P, 2, 2)).copy()
+    if K == 0:
+        res_status = np.full(P, 1, dtype=np.int8)
+        res_shapes = shapes
+        n_c = np.zeros(P, dtype=np.int64)
+    else:
+        lo = np.where(pc.active, pc.lo, -1.0)
+        hi = np.where(pc.active, pc.hi, 1.0)
+        res = sequential_cuts_batch(np.ascontiguousarray(centers), shapes,
+                                    np.ascontiguousarray(pc.normals), lo, hi,
+                                    np.ascontiguousarray(pc.active))
+        res_status = np.asarray(res.status, dtype=np.int8)
+        res_shapes = np.asarray(res.shapes)
+        n_c = pc.active.sum(axis=1).astype(np.int64)
+    a = res_shapes[:, 0, 0]
+    b = res_shapes[:, 0, 1]
+    c = res_shapes[:, 1, 1]
+    tr2 = 0.5 * (a + c)
+    disc = np.sqrt(np.maximum(0.25 * (a - c) ** 2 + b * b, 0.0))
+    lam_max = tr2 + disc  # eigenvalues of the 2 x 2 shape
+    lam_min = np.maximum(tr2 - disc, 0.0)
+    area = math.pi * np.sqrt(np.maximum(a * c - b * b, 0.0))  # π √det P
+    bad = res_status >= 2  # tangent or empty: no ellipse
+    area = np.where(bad, 0.0, area)
+    return PredictedUncertainty(
+        area=area,
+        max_semi_axis=np.where(bad, 0.0, np.sqrt(lam_max)),
+        min_semi_axis=np.where(bad, 0.0, np.sqrt(lam_min)),
+        theta_halfwidth=0.5 * (pc.fused_theta_hi - pc.fused_theta_lo),
+        n_constraints=n_c,
+        status=res_status,
+    )
+
+
+def predict_uncertainty(
+    world: WorldMap,
+    sensor: LaserSensor,
+    poses: ArrayLike,
+    prior: PriorModel,
+    *,
+    config: LineBoundConfig | None = None,
+) -> PredictedUncertainty:
+    """Predicted fused uncertainty at each pose (the SUF planner's figure of merit).
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map.
+    sensor : LaserSensor
+        The sensor.
+    poses : array_like, shape (P, 3)
+        Poses in free space, any order (duplicates and shared ``(x, y)`` are exploited).
+    prior : PriorModel
+        Disk and arc centred on each pose.
+    config : LineBoundConfig, optional
+        Line-bound parameters (default: the estimator's default).
+
+    Returns
+    -------
+    PredictedUncertainty
+        Per pose, in the input order.
+
+    Notes
+    -----
+    The fast path: poses are grouped by ``(x, y, beam phase)`` for a full-circle sensor (see
+    the module docstring), each group is cast and fused once, and the results broadcast.
+    """
+    _check_inputs(world, sensor)
+    if not isinstance(prior, PriorModel):
+        raise ValidationError(f"prior: expected a PriorModel, found {type(prior).__name__}")
+    q = _as_poses(poses)
+    cfg = config if config is not None else LineBoundConfig()
+    rep, inv = _groups(sensor, q)
+    reps = q[rep]
+    pc = _compute(world, sensor, reps, cfg, prior)
+    pu = _fuse(pc, reps[:, :2], prior)
+    return PredictedUncertainty(
+        area=pu.area[inv],
+        max_semi_axis=pu.max_semi_axis[inv],
+        min_semi_axis=pu.min_semi_axis[inv],
+        theta_halfwidth=pu.theta_halfwidth[inv],
+        n_constraints=pu.n_constraints[inv],
+        status=pu.status[inv],
+    )
+
+
+def predict_uncertainty_grid(
+    world: WorldMap,
+    sensor: LaserSensor,
+    xs: ArrayLike,
+    ys: ArrayLike,
+    thetas: ArrayLike,
+    prior: PriorModel,
+    *,
+    config: LineBoundConfig | None = None,
+) -> PredictedUncertainty:
+    """:func:`predict_uncertainty` on the grid ``xs × ys × thetas``; arrays of shape (nx, ny, nθ).
+
+    Cells are ordered ``[i, j, k] = (xs[i], ys[j], thetas[k])``. Positions are not checked for
+    being in free space; the planner masks occupied cells itself.
+    """
+    x = check_shape(xs, (None,), "xs")
+    y = check_shape(ys, (None,), "ys")
+    t = check_shape(thetas, (None,), "thetas")
+    X, Y, T = np.meshgrid(x, y, t, indexing="ij")
+    poses = np.stack([X.ravel(), Y.ravel(), T.ravel()], axis=1)
+    pu = predict_uncertainty(world, sensor, poses, prior, config=config)
+    shape = (x.shape[0], y.shape[0], t.shape[0])
+    return PredictedUncertainty(
+        area=pu.area.reshape(shape),
+        max_semi_axis=pu.max_semi_axis.reshape(shape),
+        min_semi_axis=pu.min_semi_axis.reshape(shape),
+        theta_halfwidth=pu.theta_halfwidth.reshape(shape),
+        n_constraints=pu.n_constraints.reshape(shape),
+        status=pu.status.reshape(shape),
+    )

@@ -1,0 +1,128 @@
+"""The single entry point of location fusion: ``fuse(ellipsoid, strips, method=...)``."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from .._typing import FloatArray
+from ..errors import ValidationError
+from ..sets import Ellipsoid, Strip
+from ..tolerances import CUT_TOL
+from .closed_form import parallel_cut, sequential_cuts
+from .deller import deller_update
+from .exact import exact_fusion
+from .result import FusionResult, FusionStatus
+from .sdp import as_strip_list, sdp_fusion
+
+__all__ = ["METHODS", "fuse"]
+
+METHODS: tuple[str, ...] = ("closed_form", "sequential", "deller", "sdp", "exact")
+"""Accepted values of ``method``:
+
+* ``"closed_form"`` — one strip: the exact parallel cut; several: :func:`sequential_cuts`;
+* ``"sequential"`` — :func:`sequential_cuts` (parallel cuts in order, each re-clipped);
+* ``"deller"`` — the paper's Appendix form, corrected and clipped, applied strip after strip;
+* ``"sdp"`` — the joint S-procedure SDP of relation (6) (a relaxation for M ≥ 2);
+* ``"exact"`` — the true minimum-area ellipse with a certificate (2-D only).
+"""
+
+
+def _sequential_deller(ellipsoid: Ellipsoid, strips: Sequence[Strip], **options: Any) -> FusionResult:
+    """:func:`deller_update` strip after strip (each re-clipped against the current ellipse)."""
+    t0 = time.perf_counter()
+    current = ellipsoid
+    statuses: list[FusionStatus] = []
+    reduced = False
+    for i, s in enumerate(strips):
+        r = deller_update(current, s, **options)
+        statuses.append(r.status)
+        if r.status is FusionStatus.EMPTY:
+            statuses += [FusionStatus.EMPTY] * (len(strips) - i - 1)
+            return FusionResult(FusionStatus.EMPTY, None, "deller", time.perf_counter() - t0,
+                                constraint_status=tuple(statuses),
+                                message=f"strip {i} makes the set empty: {r.message}")
+        if r.status is FusionStatus.TANGENT:
+            p: FloatArray = r.point if r.point is not None else current.center
+            others = [j for j in range(len(strips)) if j != i]
+            bad = [j for j in others if not strips[j].contains(p, tol=CUT_TOL)]
+            statuses += [FusionStatus.EMPTY if j in bad else FusionStatus.UNCHANGED
+                         for j in range(i + 1, len(strips))]
+            if bad:
+                return FusionResult(FusionStatus.EMPTY, None, "deller", time.perf_counter() - t0,
+                                    constraint_status=tuple(statuses),
+                                    message=f"strip {bad[0]} excludes the single point left by "
+                                            f"strip {i}")
+            return FusionResult(FusionStatus.TANGENT, None, "deller", time.perf_counter() - t0,
+                                point=p, constraint_status=tuple(statuses),
+                                message=f"strip {i} leaves a single (tangent) point")
+        if r.status is FusionStatus.REDUCED and r.ellipsoid is not None:
+            current = r.ellipsoid
+            reduced = True
+    status = FusionStatus.REDUCED if reduced else FusionStatus.UNCHANGED
+    return FusionResult(status, current, "deller", time.perf_counter() - t0,
+                        constraint_status=tuple(statuses))
+
+
+def fuse(
+    ellipsoid: Ellipsoid,
+    strips: Strip | Sequence[Strip],
+    method: str = "closed_form",
+    **options: Any,
+) -> FusionResult:
+    """Fuse an ellipsoid (the consensus ω̃) with strip constraints (the C′ᵢ).
+
+    Parameters
+    ----------
+    ellipsoid : Ellipsoid
+        Prior location set.
+    strips : Strip or sequence of Strip
+        Constraints; a single :class:`Strip` is accepted. An empty sequence returns the prior
+        (``UNCHANGED``).
+    method : str
+        One of :data:`METHODS`.
+    **options
+        Passed to the underlying function (e.g. ``tol`` for ``"exact"``, ``backend`` for
+        ``"sdp"``, ``clip`` for ``"deller"``).
+
+    Returns
+    -------
+    FusionResult
+        ``.status``, ``.ellipsoid`` (None when empty or tangent), ``.solve_time``, and
+        ``.certificate`` for ``"sdp"`` and ``"exact"``.
+
+    Raises
+    ------
+    ValidationError
+        Unknown ``method``, ``"exact"`` with a non-planar ellipsoid, or bad arguments.
+
+    Notes
+    -----
+    Paper §4.2: relation (6) (``"sdp"``, ``"exact"``), its M = 1 solution in the Appendix
+    (``"closed_form"``, ``"deller"``), and sequential application for M > 1.
+    """
+    if not isinstance(method, str) or method not in METHODS:
+        raise ValidationError(f"method: expected one of {', '.join(map(repr, METHODS))}, "
+                              f"found {method!r}")
+    items = as_strip_list(ellipsoid, strips)
+    if method == "exact" and ellipsoid.n != 2:
+        raise ValidationError(
+            f"method: 'exact' needs a 2-D ellipsoid, found dimension {ellipsoid.n} "
+            "(use 'sdp' or 'closed_form')")
+    if not items:
+        return FusionResult(FusionStatus.UNCHANGED, ellipsoid, method, 0.0,
+                            message="no strips")
+    if method == "closed_form":
+        if len(items) == 1:
+            return parallel_cut(ellipsoid, items[0], **options)
+        return sequential_cuts(ellipsoid, items, **options)
+    if method == "sequential":
+        return sequential_cuts(ellipsoid, items, **options)
+    if method == "deller":
+        if len(items) == 1:
+            return deller_update(ellipsoid, items[0], **options)
+        return _sequential_deller(ellipsoid, items, **options)
+    if method == "sdp":
+        return sdp_fusion(ellipsoid, items, **options)
+    return exact_fusion(ellipsoid, items, **options)

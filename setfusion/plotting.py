@@ -1,0 +1,181 @@
+"""Plots of fusion results (the only module of ``setfusion`` that imports matplotlib).
+
+Functions take results as input and return a :class:`matplotlib.figure.Figure`; they use the
+object-oriented API (no pyplot state), so they work headless.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from .fusion.reference import ReferenceProblem
+from .fusion.result import FusionResult
+from .sets import Ellipsoid
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+
+    from .comparison import ComparisonTable
+
+__all__ = [
+    "plot_case_geometry",
+    "plot_ellipse",
+    "plot_ratio_distributions",
+    "sample_region",
+    "save_comparison_figures",
+]
+
+_COLORS = {"closed_form": "tab:blue", "sequential": "tab:cyan", "deller": "tab:purple",
+           "sdp": "tab:orange", "exact": "tab:green"}
+
+
+def _new_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
+    if ax is not None:
+        fig = ax.get_figure()
+        if not isinstance(fig, Figure):  # a SubFigure
+            fig = fig.figure  # type: ignore[union-attr]
+        return fig, ax
+    fig = Figure(figsize=figsize, constrained_layout=True)
+    return fig, fig.add_subplot(1, 1, 1)
+
+
+def plot_ellipse(ax: Axes, ellipse: Ellipsoid, **kwargs: object) -> None:
+    """Draw the boundary of a planar ellipse on ``ax`` (kwargs go to ``ax.plot``)."""
+    pts = ellipse.boundary_points(256)
+    pts = np.vstack([pts, pts[:1]])
+    ax.plot(pts[:, 0], pts[:, 1], **kwargs)
+
+
+def sample_region(case: ReferenceProblem, num: int, seed: int = 0) -> np.ndarray:
+    """Points of ``prior ∩ strips`` by rejection from uniform samples of the prior, (k, 2)."""
+    rng = np.random.default_rng(seed)
+    X = case.ellipsoid.sample(rng, int(num))
+    keep = np.ones(X.shape[0], dtype=bool)
+    for s in case.strips:
+        keep &= np.asarray(s.contains(X, tol=0.0))
+    return X[keep]
+
+
+def plot_case_geometry(
+    case: ReferenceProblem,
+    results: Mapping[str, FusionResult],
+    *,
+    n_samples: int = 20000,
+    seed: int = 0,
+    ax: Axes | None = None,
+) -> Figure:
+    """Prior, strips, sampled true region and every method's ellipse for one case.
+
+    Parameters
+    ----------
+    case : ReferenceProblem
+        The problem (2-D).
+    results : mapping of str to FusionResult
+        Method name → its result on ``case``.
+    n_samples : int
+        Prior samples for the rejection sampling of the region.
+    seed : int
+        Seed of the sampling.
+    ax : Axes, optional
+        Where to draw; a new figure otherwise.
+    """
+    fig, ax = _new_axes(ax, (6.0, 6.0))
+    E = case.ellipsoid
+    plot_ellipse(ax, E, color="0.3", lw=1.2, label="prior")
+    pts = sample_region(case, n_samples, seed)
+    if pts.shape[0]:
+        ax.scatter(pts[:, 0], pts[:, 1], s=1.0, color="0.6", alpha=0.5, label="true region",
+                   rasterized=True)
+    c = E.center
+    R = 1.3 * float(np.sqrt(np.max(np.linalg.eigvalsh(E.shape))))
+    t = np.linspace(-2 * R, 2 * R, 2)
+    label: str | None = "strip edges"
+    for s in case.strips:
+        a = s.normal / np.linalg.norm(s.normal)
+        d = np.array([-a[1], a[0]])
+        for bound in (s.lo, s.hi):
+            if not math.isfinite(bound):
+                continue
+            b = bound / np.linalg.norm(s.normal)
+            p0 = a * b + d * float(d @ c)  # the point of the line closest to the prior centre
+            line = p0[None, :] + t[:, None] * d[None, :]
+            ax.plot(line[:, 0], line[:, 1], color="0.5", lw=0.8, ls="--", label=label)
+            label = None
+    for name, res in results.items():
+        if res.ellipsoid is not None:
+            area = res.ellipsoid.area()
+            plot_ellipse(ax, res.ellipsoid, color=_COLORS.get(name, None), lw=1.6,
+                         label=f"{name} (area {area:.4g})")
+    ax.set_xlim(c[0] - R, c[0] + R)
+    ax.set_ylim(c[1] - R, c[1] + R)
+    ax.set_aspect("equal")
+    ax.set_title(f"{case.name} (M = {case.n_strips})")
+    ax.legend(loc="upper right", fontsize=7)
+    return fig
+
+
+def plot_ratio_distributions(table: ComparisonTable, *, ax: Axes | None = None) -> Figure:
+    """Distribution of area / exact area per method and M (box plots with the points)."""
+    fig, ax = _new_axes(ax, (7.0, 4.0))
+    methods = [m for m in table.methods if m != table.baseline]
+    Ms = sorted({r.n_strips for r in table.rows})
+    width = 0.8 / max(1, len(methods))
+    rng = np.random.default_rng(0)
+    for j, m in enumerate(methods):
+        data, pos = [], []
+        for i, M in enumerate(Ms):
+            vals = [r.ratio for r in table.rows
+                    if r.method == m and r.n_strips == M and math.isfinite(r.ratio)]
+            if vals:
+                data.append(vals)
+                pos.append(i + (j - (len(methods) - 1) / 2) * width)
+        if not data:
+            continue
+        color = _COLORS.get(m, None)
+        bp = ax.boxplot(data, positions=pos, widths=0.8 * width, showfliers=False,
+                        patch_artist=True)
+        for patch in bp["boxes"]:
+            patch.set_facecolor("none")
+            patch.set_edgecolor(color)
+        for p, vals in zip(pos, data, strict=True):
+            jitter = rng.uniform(-0.25, 0.25, len(vals)) * width
+            ax.scatter(p + jitter, vals, s=6, color=color, alpha=0.7)
+        ax.plot([], [], color=color, label=m)
+    ax.axhline(1.0, color="0.4", lw=0.8, ls=":")
+    ax.set_xticks(range(len(Ms)), [f"M = {M}" for M in Ms])
+    ax.set_ylabel(f"area / {table.baseline} area")
+    ax.set_title("Fused-ellipse area relative to the exact minimum-area ellipse")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def save_comparison_figures(
+    table: ComparisonTable, cases: Sequence[ReferenceProblem], out_dir: Path
+) -> list[Path]:
+    """Write ``ratios.png`` and ``geometry.png`` (the case where a method is worst vs exact).
+
+    Returns the written paths.
+    """
+    out_dir = Path(out_dir)
+    paths = []
+    fig = plot_ratio_distributions(table)
+    p = out_dir / "ratios.png"
+    fig.savefig(p, dpi=130)
+    paths.append(p)
+    finite = [r for r in table.rows if r.method != table.baseline and math.isfinite(r.ratio)]
+    if finite and cases:
+        worst = max(finite, key=lambda r: r.ratio)
+        case = next(c for c in cases if c.name == worst.case)
+        res = {m: table.results[(case.name, m)] for m in table.methods
+               if (case.name, m) in table.results}
+        fig = plot_case_geometry(case, res)
+        p = out_dir / "geometry.png"
+        fig.savefig(p, dpi=130)
+        paths.append(p)
+    return paths

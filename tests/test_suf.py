@@ -1,0 +1,191 @@
+"""The SUF field and the paper's two paths (planning.suf, planning.cache).
+
+Oracles: H4's predict_uncertainty called on single poses (the field must be the estimator's
+own prediction, number for number); the geometry of strips (parallel horizontal strips never
+cut x, so the fused set keeps the prior's x extent); shapely for collisions; a recomputation
+that would raise if the cache were not used.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tracemalloc
+
+import numpy as np
+import pytest
+import shapely
+
+import planning.suf as suf_module
+from planning.cache import FieldCache, cache_key
+from planning.suf import (
+    GridSpec,
+    PlannerConfig,
+    compute_suf_field,
+    default_prior,
+    plan_paper_paths,
+)
+from setfusion.errors import ValidationError
+from setfusion.estimator.prediction import PriorModel, predict_constraints, predict_uncertainty
+from setfusion.world.laser import paper_sensor
+from setfusion.world.maps import load_paper_map
+
+COARSE = GridSpec(dx=4.0, dy=4.0, dtheta_deg=30.0)
+
+
+@pytest.fixture(scope="module")
+def world():
+    return load_paper_map()
+
+
+@pytest.fixture(scope="module")
+def sensor():
+    return paper_sensor()
+
+
+@pytest.fixture(scope="module")
+def field(world, sensor, tmp_path_factory):
+    cache = FieldCache(tmp_path_factory.mktemp("suf-cache"))
+    return compute_suf_field(world, sensor, COARSE, cache=cache, progress=False)
+
+
+def test_field_equals_the_estimators_prediction_at_grid_configurations(world, sensor, field):
+    rng = np.random.default_rng(11)
+    fi, fj = np.nonzero(field.free)
+    pick = rng.choice(fi.shape[0], size=25, replace=False)
+    prior = default_prior()
+    for n in pick:
+        i, j = fi[n], fj[n]
+        k = int(rng.integers(field.thetas.shape[0]))
+        pose = np.array([[field.xs[i], field.ys[j], field.thetas[k]]])
+        pu = predict_uncertainty(world, sensor, pose, prior)  # one pose, on its own
+        assert abs(field.max_semi_axis[i, j, k] - pu.max_semi_axis[0]) <= 1e-12
+        assert abs(field.min_semi_axis[i, j, k] - pu.min_semi_axis[0]) <= 1e-12
+        assert abs(field.area[i, j, k] - pu.area[0]) <= 1e-12 * max(1.0, pu.area[0])
+        assert abs(field.theta_halfwidth[i, j, k] - pu.theta_halfwidth[0]) <= 1e-12
+        assert field.n_constraints[i, j, k] == pu.n_constraints[0]
+        assert field.status[i, j, k] == pu.status[0]
+        assert field.values[i, j, k] == field.max_semi_axis[i, j, k]  # default measure
+
+
+def test_free_mask_and_nan_outside(world, field):
+    X, Y = np.meshgrid(field.xs, field.ys, indexing="ij")
+    pts = shapely.points(X.ravel(), Y.ravel())
+    walls = shapely.union_all([*world.obstacles, world.boundary.exterior])
+    inside = shapely.contains(world.boundary, pts) & ~shapely.intersects(world.obstacle_union,
+                                                                         pts)
+    oracle = (inside & (shapely.distance(pts, walls) >= field.robot_radius)).reshape(X.shape)
+    assert np.array_equal(field.free, oracle)
+    assert np.isnan(field.values[~field.free]).all()
+    assert np.isfinite(field.values[field.free]).all()
+
+
+def test_field_is_high_with_parallel_edges_only_and_low_with_varied_ones(world, sensor, field):
+    R0 = default_prior().location_radius
+    fi, fj = np.nonzero(field.free)
+    poses = np.column_stack([field.xs[fi], field.ys[fj], np.zeros(fi.shape[0])])
+    pc = predict_constraints(world, sensor, poses, prior=default_prior())
+    normals = world.segments.normal_angle
+    parallel, varied = [], []
+    for n in range(fi.shape[0]):
+        act = pc.active[n]
+        if not act.any():
+            continue
+        dirs = np.unique(np.round(np.mod(normals[act], math.pi), 6))  # strip directions
+        a_max = field.max_semi_axis[fi[n], fj[n], 0]
+        if dirs.shape[0] == 1 and np.isclose(dirs[0], math.pi / 2):  # only horizontal edges
+            parallel.append(a_max)
+        elif dirs.shape[0] >= 3:
+            varied.append(a_max)
+    parallel, varied = np.array(parallel), np.array(varied)
+    assert parallel.size > 20 and varied.size > 20
+    # horizontal strips never cut x: the fused ellipse keeps at least the prior's x extent
+    assert parallel.min() >= R0 - 1e-9
+    # three or more directions cut every direction (a few loose cases near the map's left
+    # edge, where the constraining edges are far and their strips wide, stay above R0)
+    assert np.mean(varied < R0) > 0.9
+    assert np.median(varied) < 0.5 * parallel.min()
+    # and the areas of the paper: the corridor of path a vs area B
+    f2 = field.min_over_theta()
+    X, Y = np.meshgrid(field.xs, field.ys, indexing="ij")
+    in_a = field.free & shapely.contains_xy(world.areas["A"], X, Y)
+    in_b = field.free & shapely.contains_xy(world.areas["B"], X, Y)
+    assert np.median(f2[in_a]) > 2.0 * np.median(f2[in_b])
+
+
+def test_grid_larger_than_the_memory_budget_raises_before_allocating(world, sensor, tmp_path):
+    huge = GridSpec(dx=0.01, dy=0.01, dtheta_deg=1.0)  # 18000 x 12000 x 360 configurations
+    tracemalloc.start()
+    try:
+        with pytest.raises(ValidationError, match=r"18000 x 12000 x 360.*bytes") as e:
+            compute_suf_field(world, sensor, huge, cache=FieldCache(tmp_path), progress=False)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert "memory budget" in str(e.value)
+    assert peak < 50 * 2**20  # nothing of the grid's size was allocated
+    with pytest.raises(ValidationError, match="memory budget"):
+        compute_suf_field(world, sensor, COARSE, cache=FieldCache(tmp_path), progress=False,
+                          memory_budget=1000)
+
+
+def test_cache_round_trip_and_key_changes(world, sensor, tmp_path, monkeypatch):
+    cache = FieldCache(tmp_path)
+    first = compute_suf_field(world, sensor, COARSE, cache=cache, progress=False)
+    assert not first.from_cache and cache.path(first.cache_key).is_file()
+
+    def boom(*args, **kwargs):
+        raise AssertionError("recomputed instead of loading the cache")
+
+    monkeypatch.setattr(suf_module, "_predict_chunk", boom)
+    again = compute_suf_field(world, sensor, COARSE, cache=cache, progress=False)
+    assert again.from_cache and again.cache_key == first.cache_key
+    for name in ("values", "area", "max_semi_axis", "min_semi_axis", "theta_halfwidth",
+                 "n_constraints", "status", "free", "clearance"):
+        assert np.array_equal(getattr(again, name), getattr(first, name), equal_nan=True)
+    monkeypatch.undo()
+    other = dataclasses.replace(sensor, range_error=sensor.range_error * 1.5)
+    changed = compute_suf_field(world, sensor=other, grid=COARSE, cache=cache, progress=False)
+    assert changed.cache_key != first.cache_key and not changed.from_cache
+    prior2 = PriorModel(2.5, math.radians(1.0))
+    assert compute_suf_field(world, sensor, COARSE, prior2, cache=cache, progress=False,
+                             use_cache=False).cache_key != first.cache_key
+    # the key is exact: one ulp of a grid step changes it
+    assert cache_key(a=1.0) != cache_key(a=float(np.nextafter(1.0, 2.0)))
+    assert cache_key(a=1.0, b=(2, "x")) == cache_key(b=(2, "x"), a=1.0)
+
+
+def test_bad_grid_specs():
+    with pytest.raises(ValidationError, match="dtheta_deg"):
+        GridSpec(dtheta_deg=7.0)
+    with pytest.raises(ValidationError, match="dx"):
+        GridSpec(dx=0.0)
+    with pytest.raises(ValidationError, match="bounds"):
+        GridSpec(bounds=(10.0, 0.0, 0.0, 5.0))
+
+
+@pytest.fixture(scope="module")
+def paper_paths(world, sensor, tmp_path_factory):
+    cfg = PlannerConfig(grid=GridSpec(dx=2.0, dy=2.0, dtheta_deg=30.0))
+    return plan_paper_paths(world, sensor, config=cfg,
+                            cache=FieldCache(tmp_path_factory.mktemp("paper")))
+
+
+def test_paper_paths_go_through_areas_a_and_b(world, paper_paths):
+    a, b = paper_paths.shortest, paper_paths.suf
+    la = shapely.LineString(a.path)
+    lb = shapely.LineString(b.path)
+    assert la.intersection(world.areas["B"]).length == 0.0  # path a stays in area A
+    assert lb.intersection(world.areas["B"]).length > 100.0  # path b goes through area B
+    assert paper_paths.areas_visited["shortest"] == ("A",)
+    assert a.graph.length <= b.graph.length and a.length <= b.length
+    assert b.field_integral < a.field_integral
+    walls = shapely.union_all([*world.obstacles, world.boundary.exterior])
+    for p in (a, b):
+        for pts in (p.path, p.waypoints.waypoints[:, :2]):  # the path and the legs
+            line = shapely.LineString(pts)
+            assert world.boundary.contains(line)
+            assert line.distance(walls) >= paper_paths.field.robot_radius - 1e-9
+        assert np.allclose(p.waypoints.waypoints[0, :2], world.configuration("s")[:2])
+        assert np.allclose(p.waypoints.waypoints[-1, :2], world.configuration("g")[:2])
+        assert p.waypoints.n >= 3
