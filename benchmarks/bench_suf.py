@@ -40,7 +40,8 @@ def main() -> None:
     full_time = math.nan
     full_free = 0
     print("\nfield computation (use_cache=False), best of 3:")
-    print(f"{'grid':>20} {'configs':>10} {'free':>10} {'1 thread':>10} {f'{n_threads} threads':>11}")
+    head = f"{n_threads} threads"
+    print(f"{'grid':>20} {'configs':>10} {'free':>10} {'1 thread':>10} {head:>11}")
     for g in grids:
         row = []
         for threads in (1, n_threads):

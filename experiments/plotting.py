@@ -174,3 +174,41 @@ def save_run_figures(
         fig.savefig(paths[key], dpi=110)
         plt.close(fig)
     return paths
+
+
+def save_paper_figure(path: Path, results: Mapping[str, TrackerResult]) -> Path:
+    """Largest drift per leg of each of the paper's tests, one figure (collisions marked)."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for name, result in results.items():
+        per_leg: dict[int, float] = {}
+        for r in result.records:
+            per_leg[r.leg] = max(per_leg.get(r.leg, 0.0), r.drift)
+        legs = sorted(per_leg)
+        (line,) = ax.plot(legs, [per_leg[k] for k in legs], "o-", ms=4, label=name)
+        if result.collision is not None:
+            ax.plot(result.collision.leg, per_leg.get(result.collision.leg, 0.0), "X",
+                    color=line.get_color(), ms=11)
+    ax.set_xlabel("leg")
+    ax.set_ylabel("largest drift in the leg (in)")
+    ax.set_title("The paper's four tests: drift per leg (X: collision)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def save_sweep_figure(path: Path, digests: Sequence[Any]) -> Path:
+    """Per-leg maximum drift over seeds, per config, from sweep digests."""
+    per: dict[str, list[list[float]]] = {}
+    for d in digests:
+        legs = per.setdefault(d.name, [])
+        for k, v in enumerate(d.leg_max_drift):
+            while len(legs) <= k:
+                legs.append([])
+            legs[k].append(v)
+    fig = plot_sweep(per)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -31,8 +31,9 @@ _KEY_LENGTH = 64  # hex digits of a SHA-256
 
 
 def default_cache_dir() -> Path:
-    """The cache directory: ``$SETFUSION_CACHE``, else ``$XDG_CACHE_HOME/setfusion``, else
-    ``~/.cache/setfusion``.
+    """Return the cache directory.
+
+    ``$SETFUSION_CACHE``, else ``$XDG_CACHE_HOME/setfusion``, else ``~/.cache/setfusion``.
     """
     env = os.environ.get(CACHE_ENV_VAR)
     if env:
@@ -43,7 +44,7 @@ def default_cache_dir() -> Path:
 
 
 def _canonical(obj: Any) -> Any:
-    """A JSON-serializable, lossless, order-independent image of ``obj``."""
+    """Return a JSON-serializable, lossless, order-independent image of ``obj``."""
     if obj is None or isinstance(obj, bool | str):
         return obj
     if isinstance(obj, enum.Enum):
@@ -114,13 +115,13 @@ class FieldCache:
         object.__setattr__(self, "directory", d)
 
     def path(self, key: str) -> Path:
-        """The file that holds ``key``."""
+        """Return the file that holds ``key``."""
         if len(key) != _KEY_LENGTH or any(c not in "0123456789abcdef" for c in key):
             raise ValidationError(f"key: expected 64 lowercase hex digits, found {key!r}")
         return self.directory / f"{key}.npz"
 
     def load(self, key: str) -> dict[str, np.ndarray] | None:
-        """The arrays stored under ``key``, or ``None`` if absent or unreadable."""
+        """Return the arrays stored under ``key``, or ``None`` if absent or unreadable."""
         p = self.path(key)
         if not p.is_file():
             return None
@@ -137,7 +138,7 @@ class FieldCache:
         fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=f".{key[:16]}.", suffix=".npz")
         try:
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+                np.savez(fh, allow_pickle=False, **{k: np.asarray(v) for k, v in arrays.items()})
             os.replace(tmp, p)
         except BaseException:
             if os.path.exists(tmp):

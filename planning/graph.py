@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import scipy.sparse as sp
@@ -37,6 +37,9 @@ from setfusion.errors import ShapeError, ValidationError
 from setfusion.validation import check_finite_scalar, check_shape
 
 from .errors import PlanningError
+
+if TYPE_CHECKING:
+    from setfusion.world.maps import WorldMap
 
 CONNECTIVITY_OFFSETS: dict[int, tuple[tuple[int, int], ...]] = {
     8: ((1, 0), (0, 1), (1, 1), (1, -1)),
@@ -79,7 +82,7 @@ class WorldCollisionChecker:
     ``swept_disk_collision``), ``clearance``), the toolkit's one collision model.
     """
 
-    def __init__(self, world: object, radius: float) -> None:
+    def __init__(self, world: WorldMap, radius: float) -> None:
         from setfusion.validation import check_positive
 
         self.world = world
@@ -90,7 +93,7 @@ class WorldCollisionChecker:
         from setfusion.world.collision import free_mask
 
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        return np.asarray(free_mask(self.world, pts, self.radius), dtype=bool)
+        return np.asarray(free_mask(self.world, pts, self.radius), dtype=np.bool_)
 
     def segments_free(self, p0: FloatArray, p1: FloatArray) -> BoolArray:
         """See :class:`CollisionChecker`."""
@@ -99,8 +102,8 @@ class WorldCollisionChecker:
         a = np.asarray(p0, dtype=np.float64).reshape(-1, 2)
         b = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
         if a.shape[0] == 0:
-            return np.zeros(0, dtype=bool)
-        return np.asarray(swept_free_mask(self.world, a, b, self.radius), dtype=bool)
+            return np.zeros(0, dtype=np.bool_)
+        return np.asarray(swept_free_mask(self.world, a, b, self.radius), dtype=np.bool_)
 
     def clearance(self, points: FloatArray) -> FloatArray:
         """See :class:`CollisionChecker`."""
@@ -182,7 +185,7 @@ class GridGraph:
         return self.edge_length * (1.0 + lam * 0.5 * (f[self.edge_u] + f[self.edge_v]))
 
     def node_values(self, cost_field: FloatArray) -> FloatArray:
-        """The field at each node; validates shape and finiteness ≥ 0 on free cells."""
+        """Return the field at each node (validated: shape, finite and ≥ 0 on free cells)."""
         f2 = np.asarray(cost_field, dtype=np.float64)
         if f2.shape != self.free.shape:
             raise ShapeError(f"cost_field: expected shape {self.free.shape}, found {f2.shape}")

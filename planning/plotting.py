@@ -129,7 +129,7 @@ def plot_field_and_paths(
     world: WorldMap, paths: PaperPaths, *, theta: float = 0.0,
     extra: Mapping[str, Any] | None = None,
 ) -> Figure:
-    """A three-panel figure: the θ slice, the min over θ, and both paths."""
+    """Draw a three-panel figure: the θ slice, the min over θ, and both paths."""
     fig, axs = plt.subplots(1, 3, figsize=(20, 5.2))
     plot_field(paths.field, axs[0], theta=theta, world=world)
     plot_field(paths.field, axs[1], world=world)

@@ -94,7 +94,8 @@ class RefineConfig:
             raise ValidationError(
                 f"clearance_samples: expected an integer >= 1, found {self.clearance_samples}")
         if int(self.max_retries) < 0:
-            raise ValidationError(f"max_retries: expected an integer >= 0, found {self.max_retries}")
+            raise ValidationError(
+                f"max_retries: expected an integer >= 0, found {self.max_retries}")
         if int(self.max_iter) < 1:
             raise ValidationError(f"max_iter: expected an integer >= 1, found {self.max_iter}")
         check_positive(self.tol, "tol")
@@ -227,7 +228,7 @@ def refine_path(
             "ipopt.max_iter": int(cfg.max_iter), "ipopt.tol": float(cfg.tol),
             "ipopt.acceptable_tol": float(cfg.acceptable_tol), "ipopt.acceptable_iter": 10}
     try:
-        solver = ca.nlpsol("s", "ipopt", nlp, opts)
+        solver = ca.nlpsol("s", "ipopt", nlp, opts)  # type: ignore[arg-type]
     except RuntimeError as exc:
         raise SolverError(f"refine_path: building the NLP failed: {exc}",
                           status="exception") from exc

@@ -29,6 +29,19 @@ default leaves it out; ``theta_weight`` adds it (a lever arm, in/rad) when wante
 
 Cells whose robot disk (radius r, default the map's ``robot_radius``) is not free are NaN.
 
+The waypoint rule (:mod:`planning.waypoints`) reads another component, the smallest
+semi-axis a_min (the set reading of section 3's Δε > W), and σθ (the heading uncertainty at
+the start of a leg).
+
+Computation: the free configurations are sent in chunks of whole cells to the batched
+prediction, whose compiled kernels (ray casting, line bounds) run on the numba threads, one
+cast per (x, y, beam phase): with the paper's full-circle, 1°-spaced laser and a heading step
+that is a multiple of 1°, all headings of a cell share one cast, and the result is exactly the
+one of each pose on its own (the estimator's θ-invariance, tested). A tqdm bar shows progress;
+results are cached on disk (:mod:`planning.cache`), keyed by the map's geometry, the sensor,
+the prior, the grid, the radius and the measure; the memory the arrays need is checked against
+a budget before anything is allocated.
+
 The planner
 -----------
 :func:`plan_path`: graph search on the (x, y) grid of the min-over-θ field
@@ -41,9 +54,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from collections.abc import Mapping
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -84,7 +97,7 @@ DEFAULT_MEMORY_BUDGET: int = 2 * 1024**3
 # result arrays: values, area, a_max, a_min, σθ (f8), n_constraints (i4), status (i1); plus the
 # transient pose list (x, y, θ as f8; i, j, k as i8) of the free configurations
 _RESULT_BYTES_PER_CONFIG = 5 * 8 + 4 + 1 + 3 * 8 + 3 * 8
-_WORK_BYTES_PER_POSE = 16 * 8  # per pose of a chunk: grouping keys, inverse index, broadcast outputs
+_WORK_BYTES_PER_POSE = 16 * 8  # per pose of a chunk: grouping keys, inverse, broadcast outputs
 _WORK_BYTES_PER_GROUP_SEGMENT = 12 * 8  # per cast group and segment: strips, θ bounds, codes, …
 _CAST_WORK_BYTES = 64 * 2**20  # the prediction's own (2048, B) scan buffers, with slack
 
@@ -144,8 +157,9 @@ class GridSpec:
     def axes(self, world: WorldMap) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Cell-centre axes ``xs (nx,)``, ``ys (ny,)`` and headings ``thetas (nθ,)``."""
         x0, x1, y0, y1 = self.extent(world)
-        return (_centres(x0, x1, self.dx, "dx"), _centres(y0, y1, self.dy, "dy"),
-                np.arange(round(360.0 / self.dtheta_deg)) * math.radians(self.dtheta_deg))
+        nt = round(360.0 / self.dtheta_deg)
+        thetas = np.arange(nt, dtype=np.float64) * math.radians(self.dtheta_deg)  # θ_k = k·dθ
+        return (_centres(x0, x1, self.dx, "dx"), _centres(y0, y1, self.dy, "dy"), thetas)
 
     def shape(self, world: WorldMap) -> tuple[int, int, int]:
         """``(nx, ny, nθ)``."""
@@ -159,7 +173,7 @@ def _centres(lo: float, hi: float, step: float, name: str) -> FloatArray:
         raise ValidationError(f"{name}: expected at least 2 cells in [{lo}, {hi}], found {n} "
                               f"with {name} = {step}")
     offset = 0.5 * ((hi - lo) - n * step)
-    return lo + offset + (np.arange(n) + 0.5) * step
+    return np.asarray(lo + offset + (np.arange(n) + 0.5) * step, dtype=np.float64)
 
 
 # --------------------------------------------------------------------------- measure
@@ -233,7 +247,8 @@ class SufField:
     timings : mapping of str to float
         Seconds: ``free_mask``, ``predict``, ``total`` (and ``load`` when cached).
     cache_key : str
-        SHA-256 key of the inputs.
+        SHA-256 key of the inputs (map geometry, sensor, prior, grid, radius, measure, and a
+        fingerprint of the prediction code, :func:`code_fingerprint`).
     from_cache : bool
         Whether the arrays were loaded from the cache.
     """
@@ -249,7 +264,7 @@ class SufField:
     max_semi_axis: FloatArray
     min_semi_axis: FloatArray
     theta_halfwidth: FloatArray
-    n_constraints: IntArray
+    n_constraints: np.ndarray
     status: np.ndarray
     robot_radius: float
     timings: Mapping[str, float]
@@ -258,8 +273,9 @@ class SufField:
 
     @property
     def shape(self) -> tuple[int, int, int]:
-        """``(nx, ny, nθ)``."""
-        return tuple(self.values.shape)  # type: ignore[return-value]
+        """Return ``(nx, ny, nθ)``."""
+        nx, ny, nt = self.values.shape
+        return (int(nx), int(ny), int(nt))
 
     @property
     def n_configurations(self) -> int:
@@ -267,8 +283,9 @@ class SufField:
         return int(self.values.size)
 
     def min_over_theta(self) -> FloatArray:
-        """``min_θ f(x, y, θ)``, shape (nx, ny), NaN where not free (θ is free: the robot turns
-        in place).
+        """Return ``min_θ f(x, y, θ)``, shape (nx, ny), NaN where not free.
+
+        θ is free: the synchro-drive robot turns in place.
         """
         out = np.full(self.free.shape, np.nan)
         out[self.free] = np.min(self.values[self.free], axis=-1)
@@ -281,8 +298,9 @@ class SufField:
         return out
 
     def component_at_min(self, name: str) -> FloatArray:
-        """Component ``name`` (``"area"``, ``"max_semi_axis"``, ``"theta_halfwidth"``) at the
-        minimizing heading, shape (nx, ny), NaN where not free.
+        """Return a component at the minimizing heading, shape (nx, ny), NaN where not free.
+
+        ``name``: ``"area"``, ``"max_semi_axis"``, ``"min_semi_axis"`` or ``"theta_halfwidth"``.
         """
         comp = {"area": self.area, "max_semi_axis": self.max_semi_axis,
                 "min_semi_axis": self.min_semi_axis, "theta_halfwidth": self.theta_halfwidth}
@@ -293,8 +311,9 @@ class SufField:
         return np.where(self.free, out, np.nan)
 
     def field2d(self) -> GridField2D:
-        """The min-over-θ field as a :class:`~planning.graph.GridField2D` (for search,
-        refinement and waypoints).
+        """Return the min-over-θ field as a :class:`~planning.graph.GridField2D`.
+
+        Used by the search, the refinement and the waypoints.
         """
         return GridField2D.from_array(self.xs, self.ys, self.min_over_theta())
 
@@ -307,7 +326,7 @@ class SufField:
         return GridField2D.from_array(self.xs, self.ys, self.component_at_min(name))
 
     def clearance2d(self) -> GridField2D:
-        """The clearance map as a :class:`~planning.graph.GridField2D`."""
+        """Return the clearance map as a :class:`~planning.graph.GridField2D`."""
         return GridField2D.from_array(self.xs, self.ys, self.clearance)
 
     def index_of(self, pose: ArrayLike) -> tuple[int, int, int]:
@@ -352,8 +371,39 @@ def default_prior() -> PriorModel:
                       theta_halfwidth=DEFAULT_PRIOR_THETA_HALFWIDTH)
 
 
+PREDICTION_MODULES: tuple[str, ...] = (
+    "setfusion.estimator.prediction",
+    "setfusion.estimator.lines",
+    "setfusion.estimator.matching",
+    "setfusion.fusion.closed_form",
+    "setfusion.fusion.batch",
+    "setfusion.world.raycast",
+    "setfusion.world.laser",
+    "setfusion.world.collision",
+    "setfusion.world.maps",
+    "planning.suf",
+)
+"""Modules whose source is fingerprinted into the cache key: a change to the prediction path
+(or to this module) gives new keys, so a cached field is never stale."""
+
+
+def code_fingerprint(modules: tuple[str, ...] = PREDICTION_MODULES) -> str:
+    """Return the SHA-256 of the source files of ``modules`` (those that can be found)."""
+    import hashlib
+    import importlib.util
+
+    h = hashlib.sha256()
+    for name in modules:
+        spec = importlib.util.find_spec(name)
+        h.update(name.encode())
+        if spec is not None and spec.origin and os.path.isfile(spec.origin):
+            with open(spec.origin, "rb") as fh:
+                h.update(fh.read())
+    return h.hexdigest()
+
+
 def world_geometry_key(world: WorldMap) -> dict[str, Any]:
-    """The parts of a map the field depends on (its canonical geometry, not its name)."""
+    """Return the parts of a map the field depends on (its geometry, not its name)."""
     seg = world.segments
     return {"boundary": world.boundary, "obstacles": tuple(world.obstacles),
             "boundary_visible": bool(world.boundary_visible),
@@ -385,9 +435,7 @@ def _beam_phases(sensor: LaserSensor, thetas: FloatArray) -> int:
 
 def _predict_chunk(world: WorldMap, sensor: LaserSensor, poses: FloatArray,
                    prior: PriorModel) -> tuple[FloatArray, ...]:
-    """One chunk through the C-estimator's prediction (module-level so a process pool can
-    run it).
-    """
+    """Run one chunk through the C-estimator's prediction (its kernels use numba threads)."""
     from setfusion.estimator.prediction import predict_uncertainty
 
     pu = predict_uncertainty(world, sensor, poses, prior)
@@ -408,7 +456,6 @@ def compute_suf_field(
     cache: FieldCache | None = None,
     use_cache: bool = True,
     chunk_size: int = 262144,
-    workers: int = 1,
     progress: bool = True,
     memory_budget: int = DEFAULT_MEMORY_BUDGET,
     checker: CollisionChecker | None = None,
@@ -436,8 +483,6 @@ def compute_suf_field(
     chunk_size : int
         Configurations per prediction call (rounded down to whole cells); large chunks let
         the prediction's numba threads share the work.
-    workers : int
-        Processes (1: in-process; the prediction's compiled kernels use the numba threads).
     progress : bool
         Show a tqdm progress bar.
     memory_budget : int
@@ -469,9 +514,6 @@ def compute_suf_field(
     chunk_size = int(chunk_size)
     if chunk_size < 1:
         raise ValidationError(f"chunk_size: expected an integer >= 1, found {chunk_size}")
-    workers = int(workers)
-    if workers < 1:
-        raise ValidationError(f"workers: expected an integer >= 1, found {workers}")
     memory_budget = int(memory_budget)
     xs, ys, thetas = grid.axes(world)
     shape = (xs.shape[0], ys.shape[0], thetas.shape[0])
@@ -487,6 +529,7 @@ def compute_suf_field(
             f"bytes ({memory_budget / 2**30:.2f} GiB); coarsen the grid or raise memory_budget")
     prior = default_prior() if prior is None else prior
     key = cache_key(version=FIELD_CACHE_VERSION, toolkit=setfusion.__version__,
+                    code=code_fingerprint(),
                     world=world_geometry_key(world), sensor=sensor, prior=prior,
                     xs=xs, ys=ys, thetas=thetas, robot_radius=radius,
                     measure=dataclasses.asdict(measure))
@@ -521,7 +564,7 @@ def compute_suf_field(
     poses = np.column_stack([xs[ii], ys[jj], thetas[kk]])  # (x, y, θ) of every free config
     # whole cells per chunk: the prediction shares one cast among a cell's headings
     bounds = [(a, min(a + chunk, poses.shape[0])) for a in range(0, poses.shape[0], chunk)]
-    comps = (area, amax, amin, sth, ncon, stat)
+    comps: tuple[np.ndarray, ...] = (area, amax, amin, sth, ncon, stat)
 
     def scatter(a: int, b: int, out: tuple[np.ndarray, ...]) -> None:
         for dest, src in zip(comps, out, strict=True):
@@ -530,29 +573,20 @@ def compute_suf_field(
     t0 = time.perf_counter()
     with tqdm(total=poses.shape[0], disable=not progress, unit="conf",
               desc="SUF field") as bar:
-        if workers == 1:
-            for a, b in bounds:
-                scatter(a, b, _predict_chunk(world, sensor, poses[a:b], prior))
-                bar.update(b - a)
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futs = [pool.submit(_predict_chunk, world, sensor, poses[a:b], prior)
-                        for a, b in bounds]
-                for (a, b), fut in zip(bounds, futs, strict=True):
-                    scatter(a, b, fut.result())
-                    bar.update(b - a)
+        for a, b in bounds:
+            scatter(a, b, _predict_chunk(world, sensor, poses[a:b], prior))
+            bar.update(b - a)
     t_pred = time.perf_counter() - t0
     values = measure.combine(area, amax, sth)
     values[~free] = np.nan
     arrays = {"values": values, "free": free, "clearance": clear, "area": area,
-              "max_semi_axis": amax, "min_semi_axis": amin, "theta_halfwidth": sth, "n_constraints": ncon,
-              "status": stat}
+              "max_semi_axis": amax, "min_semi_axis": amin, "theta_halfwidth": sth,
+              "n_constraints": ncon, "status": stat}
     if use_cache:
         store.save(key, arrays)
     return SufField(values=values, xs=xs, ys=ys, thetas=thetas, free=free, clearance=clear,
                     measure=measure.name, area=area, max_semi_axis=amax, min_semi_axis=amin,
-                    theta_halfwidth=sth,
-                    n_constraints=ncon, status=stat, robot_radius=radius,
+                    theta_halfwidth=sth, n_constraints=ncon, status=stat, robot_radius=radius,
                     timings={"free_mask": t_free, "predict": t_pred,
                              "total": time.perf_counter() - t_start},
                     cache_key=key, from_cache=False)
@@ -571,14 +605,14 @@ def _field_from_arrays(data: Mapping[str, np.ndarray], xs: FloatArray, ys: Float
     return SufField(values=data["values"], xs=xs, ys=ys, thetas=thetas,
                     free=data["free"].astype(bool), clearance=data["clearance"],
                     measure=measure.name, area=data["area"], max_semi_axis=data["max_semi_axis"],
-                    min_semi_axis=data["min_semi_axis"], theta_halfwidth=data["theta_halfwidth"], n_constraints=data["n_constraints"],
-                    status=data["status"], robot_radius=radius, timings=timings, cache_key=key,
-                    from_cache=True)
+                    min_semi_axis=data["min_semi_axis"], theta_halfwidth=data["theta_halfwidth"],
+                    n_constraints=data["n_constraints"], status=data["status"],
+                    robot_radius=radius, timings=timings, cache_key=key, from_cache=True)
 
 
 # --------------------------------------------------------------------------- planner
 def default_odometry_bounds() -> OdometryErrorBounds:
-    """Declared odometry bounds used when none are given (a Nomad-200-like base).
+    """Return the declared odometry bounds used when none are given (Nomad-200-like).
 
     2 % of distance plus 0.1 in, 0.05°/in heading drift while driving, 1 % of a turn plus
     0.25°, 0.1° of heading noise after a drive. The experiments pass their own.
@@ -799,9 +833,8 @@ def plan_paper_paths(
     cache: FieldCache | None = None,
     use_cache: bool = True,
     progress: bool = False,
-    workers: int = 1,
 ) -> PaperPaths:
-    """The shortest path (λ = 0, path a) and the SUF path (λ = ``lam_suf``, path b).
+    """Plan the shortest path (λ = 0, path a) and the SUF path (λ = ``lam_suf``, path b).
 
     Parameters
     ----------
@@ -819,8 +852,6 @@ def plan_paper_paths(
         Read/write the field cache.
     progress : bool
         Progress bar for the field.
-    workers : int
-        Processes for the field.
 
     Returns
     -------
@@ -842,7 +873,7 @@ def plan_paper_paths(
     pc = WorldCollisionChecker(world, radius + cfg.path_margin)
     suf = compute_suf_field(world, sensor, cfg.grid, cfg.prior, robot_radius=radius,
                             measure=cfg.measure, cache=cache, use_cache=use_cache,
-                            progress=progress, workers=workers, checker=checker)
+                            progress=progress, checker=checker)
     t1 = time.perf_counter()
     graph = build_grid_graph(suf.xs, suf.ys, pc, connectivity=cfg.connectivity,
                              free=suf.free & (suf.clearance >= pc.radius),

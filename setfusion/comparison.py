@@ -135,7 +135,7 @@ class ComparisonTable:
         return buf.getvalue()
 
     def summary_markdown(self) -> str:
-        """The summary as a Markdown table."""
+        """Return the summary as a Markdown table."""
         head = ("| method | M | cases | mean ratio | median ratio | max ratio | mean ms | "
                 "median ms | max cert gap |")
         lines = [head, "|" + "---|" * 9]
@@ -329,8 +329,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     md = [f"# Fusion accuracy comparison (seed {args.seed}, {args.cases} cases per M)", "",
-          "Ratio = area / area of the exact minimum-area ellipse (certified; 'max cert gap' "
-          "is the exact method's relative bracket on the optimum).", "",
+          "Ratio = area / area of the exact minimum-area ellipse. 'max cert gap' = the widest "
+          "relative bracket (upper − lower)/upper of a method's certificate on the optimal "
+          "area: for exact, its certified distance to the optimum; for sdp with M = 1 the "
+          "closed form is the lower end, for M ≥ 2 only an inscribed disk (uninformative). "
+          "Times are wall milliseconds per call (after a warm-up that compiles the conic "
+          "problems).", "",
           "## Random cases", "", table.summary_markdown(), ""]
     if ref_table is not None:
         md += ["## Reference problems", "", ref_table.rows_markdown(), ""]

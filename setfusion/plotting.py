@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -45,18 +45,24 @@ def _new_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Ax
     return fig, fig.add_subplot(1, 1, 1)
 
 
-def plot_ellipse(ax: Axes, ellipse: Ellipsoid, **kwargs: object) -> None:
+def plot_ellipse(ax: Axes, ellipse: Ellipsoid, **kwargs: Any) -> None:
     """Draw the boundary of a planar ellipse on ``ax`` (kwargs go to ``ax.plot``)."""
     pts = ellipse.boundary_points(256)
     pts = np.vstack([pts, pts[:1]])
     ax.plot(pts[:, 0], pts[:, 1], **kwargs)
 
 
-def sample_region(case: ReferenceProblem, num: int, seed: int = 0) -> np.ndarray:
-    """Points of ``prior ∩ strips`` by rejection from uniform samples of the prior, (k, 2)."""
+def sample_region(
+    case: ReferenceProblem, num: int, seed: int = 0, *, within: Ellipsoid | None = None
+) -> np.ndarray:
+    """Uniform points of ``prior ∩ strips``, shape (k, 2), by rejection.
+
+    ``num`` uniform samples of ``within`` (an ellipse known to contain the region, e.g. a sound
+    fusion result; default the prior) are kept when they lie in the prior and every strip.
+    """
     rng = np.random.default_rng(seed)
-    X = case.ellipsoid.sample(rng, int(num))
-    keep = np.ones(X.shape[0], dtype=bool)
+    X = (within if within is not None else case.ellipsoid).sample(rng, int(num))
+    keep = np.asarray(case.ellipsoid.contains(X, tol=0.0))
     for s in case.strips:
         keep &= np.asarray(s.contains(X, tol=0.0))
     return X[keep]
@@ -79,7 +85,8 @@ def plot_case_geometry(
     results : mapping of str to FusionResult
         Method name → its result on ``case``.
     n_samples : int
-        Prior samples for the rejection sampling of the region.
+        Samples for the rejection sampling of the region (drawn in the smallest result
+        ellipse, which contains the region for every sound method).
     seed : int
         Seed of the sampling.
     ax : Axes, optional
@@ -88,7 +95,9 @@ def plot_case_geometry(
     fig, ax = _new_axes(ax, (6.0, 6.0))
     E = case.ellipsoid
     plot_ellipse(ax, E, color="0.3", lw=1.2, label="prior")
-    pts = sample_region(case, n_samples, seed)
+    bounds = [r.ellipsoid for r in results.values() if r.ellipsoid is not None]
+    smallest = min(bounds, key=lambda e: e.volume()) if bounds else None
+    pts = sample_region(case, n_samples, seed, within=smallest)
     if pts.shape[0]:
         ax.scatter(pts[:, 0], pts[:, 1], s=1.0, color="0.6", alpha=0.5, label="true region",
                    rasterized=True)

@@ -1,4 +1,4 @@
-"""Closed-form parallel cut, sequential cuts and their batched versions, against independent oracles.
+"""Closed-form parallel cut, sequential cuts and their batches, against independent oracles.
 
 Oracles: published reference values (notes ``fusion-math.md`` §1, Todd 1982), the classic
 deep-cut formula, the support function (emptiness), samples of the true intersection
@@ -14,7 +14,7 @@ from decimal import Decimal, localcontext
 import numpy as np
 import pytest
 import scipy.optimize
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from setfusion import Ellipsoid, Interval, ShapeError, Strip, ValidationError
@@ -72,38 +72,41 @@ def intersection_points(rng: np.random.Generator, E: Ellipsoid, strips: list[Str
     return P[keep]
 
 
-def family_volume(E: Ellipsoid, a: np.ndarray, lo: float, hi: float, lam: float) -> float:
-    """Volume of the S-procedure member {(x−c)ᵀP⁻¹(x−c) − 1 + λ(aᵀx−lo')(aᵀx−hi')/τ² ≤ 0}.
+def family_volume(E: Ellipsoid, a: np.ndarray, lo: float, hi: float,
+                  lam: np.ndarray) -> np.ndarray:
+    """Volumes of the S-procedure members {(x−c)ᵀP⁻¹(x−c) − 1 + λ(aᵀx−lo')(aᵀx−hi')/τ² ≤ 0}.
 
-    ``lo', hi'`` is the strip clipped to E. Every member with λ ≥ 0 contains E ∩ strip.
+    ``lo', hi'`` is the strip clipped to E; ``lam`` (G,) values of λ ≥ 0. Every member contains
+    E ∩ strip (both quadratics are ≤ 0 there) and is an ellipsoid (its Hessian is ≻ 0).
     """
     n = E.n
+    lam = np.atleast_1d(np.asarray(lam, dtype=float))
     tau = E.halfwidth(a)
     ac = float(a @ E.center)
     l_, u_ = max(lo - ac, -tau), min(hi - ac, tau)  # clipped, in y = x − c coordinates
     k = lam / (tau * tau)
-    F = E.information + k * np.outer(a, a)  # quadratic part
-    g = -k * 0.5 * (l_ + u_) * a  # linear part (q = yᵀFy + 2gᵀy + h)
+    F = E.information[None] + k[:, None, None] * np.outer(a, a)[None]  # quadratic part
+    g = -(k * 0.5 * (l_ + u_))[:, None] * a[None]  # linear part (q = yᵀFy + 2gᵀy + h)
     h = -1.0 + k * l_ * u_
-    r = float(g @ np.linalg.solve(F, g)) - h  # q = (y − y₀)ᵀF(y − y₀) − r
+    r = np.einsum("gi,gi->g", g, np.linalg.solve(F, g[:, :, None])[:, :, 0]) - h
     unit = math.pi ** (n / 2) / math.gamma(n / 2 + 1)
-    return unit * r ** (n / 2) / math.sqrt(np.linalg.det(F))
+    return unit * r ** (n / 2) / np.sqrt(np.linalg.det(F))  # q = (y − y₀)ᵀF(y − y₀) − r
 
 
 def family_minimum(E: Ellipsoid, a: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
     """(minimum over a λ grid, refined minimum) of :func:`family_volume`."""
     grid = np.concatenate([[0.0], np.logspace(-6, 6, 1201)])
-    vals = np.array([family_volume(E, a, lo, hi, lam) for lam in grid])
+    vals = family_volume(E, a, lo, hi, grid)
     k = int(np.argmin(vals))
     v_grid = float(vals[k])
     if k == 0:
-        lo_t, hi_t = -16.0, math.log(grid[1])
+        lo_t, hi_t = -30.0, math.log(grid[1])
     else:
         lo_t = math.log(grid[max(k - 1, 1)])
         hi_t = math.log(grid[min(k + 1, len(grid) - 1)])
     res = scipy.optimize.minimize_scalar(
-        lambda t: family_volume(E, a, lo, hi, math.exp(t)), bounds=(lo_t, hi_t),
-        method="bounded", options={"xatol": 1e-12})
+        lambda t: float(family_volume(E, a, lo, hi, np.array([math.exp(t)]))[0]),
+        bounds=(lo_t, hi_t), method="bounded", options={"xatol": 1e-12})
     return v_grid, min(v_grid, float(res.fun))
 
 
@@ -295,10 +298,12 @@ def test_tangent_point_and_just_inside() -> None:
     width=st.floats(0.05, 2.5),
 )
 def test_minimal_over_s_procedure_family(n: int, seed: int, alpha_lo: float, width: float) -> None:
+    alpha_hi = min(alpha_lo + width, 1.5)
+    assume(alpha_hi > -0.95)  # keep a region with interior (tangent/empty are tested elsewhere)
     rng = np.random.default_rng(seed)
     E = random_ellipsoid(rng, n, cond=10.0)
     a = rng.standard_normal(n)
-    S = strip_at(E, a, alpha_lo, min(alpha_lo + width, 1.5))
+    S = strip_at(E, a, alpha_lo, alpha_hi)
     r = parallel_cut(E, S, pad_rtol=0.0)  # the exact closed form, without the padding
     v_grid, v_ref = family_minimum(E, a, S.lo, S.hi)
     v = r.volume

@@ -73,6 +73,10 @@ def test_swept_disk_collision_matches_shapely_distance_test() -> None:
             if t > 0:
                 # contact: clearance of the centre at t equals the radius ...
                 assert _shapely_clearance(w, res.point) == pytest.approx(radius, abs=1e-9)
+                # ... at the reported contact point, which lies on an obstacle or the edge
+                assert np.hypot(*(res.contact - res.point)) == pytest.approx(radius, abs=1e-9)
+                walls = w.obstacle_union.boundary.union(w.boundary.exterior)
+                assert walls.distance(Point(*res.contact)) < 1e-9
                 # ... the motion up to t is free, and a bit further it is not
                 before = a + max(t - 1e-7, 0.0) * (b - a)
                 assert _shapely_motion_distance(w, a, before) >= radius - 1e-9
@@ -106,6 +110,7 @@ def test_leaving_the_boundary_is_a_collision_even_when_invisible() -> None:
     assert res.collided and res.obstacle == -1
     # contact when the disk's edge reaches x = 0: centre at x = 9
     np.testing.assert_allclose(res.point, [9.0, s[1]], atol=1e-9)
+    np.testing.assert_allclose(res.contact, [0.0, s[1]], atol=1e-9)
     assert res.fraction == pytest.approx((17.0 - 9.0) / 30.0, abs=1e-9)
 
 

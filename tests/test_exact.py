@@ -92,10 +92,10 @@ def test_exact_bracketed_by_dense_polygons() -> None:
         r = exact_fusion(case.ellipsoid, case.strips)
         inner = _region_polygon(case.ellipsoid, case.strips, 2000, outer=False)
         outer = _region_polygon(case.ellipsoid, case.strips, 2000, outer=True)
-        v_in = khachiyan_mvee(np.asarray(inner.exterior.coords)[:-1]).ellipsoid.volume()
-        v_out = khachiyan_mvee(np.asarray(outer.exterior.coords)[:-1]).volume_lower
-        assert r.certificate.volume_upper >= v_in * (1 - 1e-8), case.name
-        assert r.certificate.volume_lower <= v_out * (1 + 1e-8), case.name
+        v_in = mvee(np.asarray(inner.exterior.coords)[:-1]).volume_lower  # ≤ MVEE(inner)
+        v_out = mvee(np.asarray(outer.exterior.coords)[:-1]).ellipsoid.volume()  # ≈ MVEE(outer)
+        assert r.certificate.volume_upper >= v_in * (1 - 1e-9), case.name
+        assert r.certificate.volume_lower <= v_out * (1 + 1e-7), case.name
         assert v_out / v_in - 1 < 1e-5  # the bracket is tight, so the checks above have teeth
 
 
@@ -177,7 +177,8 @@ def test_critical_angles_are_stationary() -> None:
               - c * np.sin(polished) + d * np.cos(polished))
         # every true critical point is found: compare with a sign-change scan of f′
         grid = np.linspace(-np.pi, np.pi, 100001)
-        g = -2 * a * np.sin(2 * grid) + 2 * b * np.cos(2 * grid) - c * np.sin(grid) + d * np.cos(grid)
+        g = (-2 * a * np.sin(2 * grid) + 2 * b * np.cos(2 * grid)
+             - c * np.sin(grid) + d * np.cos(grid))
         roots = grid[:-1][np.sign(g[:-1]) != np.sign(g[1:])]
         for r in roots:
             dist = np.abs(np.angle(np.exp(1j * (polished - r))))

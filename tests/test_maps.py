@@ -222,3 +222,26 @@ def test_paper_map_loads() -> None:
     assert w.boundary.bounds == (0.0, 0.0, 180.0, 120.0)
     assert len(w.segments) == sum(len(p.exterior.coords) - 1 for p in w.obstacles)
     _segments_on_lines(w)
+
+
+def test_plotting_draws_every_obstacle_area_robot_and_scan_point() -> None:
+    import matplotlib.pyplot as plt
+
+    from setfusion.world import paper_sensor
+    from setfusion.world.plotting import plot_map, plot_paths, plot_scan
+
+    w = load_paper_map()
+    fig, ax = plt.subplots()
+    plot_map(w, ax)
+    # one patch per area, per obstacle and per configuration's robot disk
+    assert len(ax.patches) == len(w.areas) + len(w.obstacles) + len(w.configurations)
+    q = w.configurations["s"]
+    scan = paper_sensor().ideal_scan(w, q)
+    n_lines = len(ax.lines)
+    plot_scan(ax, q, scan)
+    pts = ax.lines[n_lines].get_xydata()
+    assert len(pts) == scan.n_valid
+    # the drawn points are the scan's world-frame hit points: on the bars' horizontal edges
+    assert set(np.round(pts[:, 1], 9)) <= {6.0, 40.0}
+    plot_paths(ax, {"a": np.array([q[:2], w.configurations["g"][:2]])})
+    plt.close(fig)

@@ -189,3 +189,21 @@ def test_paper_paths_go_through_areas_a_and_b(world, paper_paths):
         assert np.allclose(p.waypoints.waypoints[0, :2], world.configuration("s")[:2])
         assert np.allclose(p.waypoints.waypoints[-1, :2], world.configuration("g")[:2])
         assert p.waypoints.n >= 3
+
+
+def test_plots_draw_the_computed_field_and_paths(world, paper_paths, tmp_path):
+    import matplotlib.pyplot as plt
+
+    from planning.plotting import plot_field, plot_field_and_paths
+
+    fig, ax = plt.subplots()
+    plot_field(paper_paths.field, ax, world=world)
+    shown = ax.get_images()[0].get_array()
+    assert np.array_equal(np.ma.filled(shown, np.nan), paper_paths.field.min_over_theta().T,
+                          equal_nan=True)
+    fig2 = plot_field_and_paths(world, paper_paths)
+    fig2.savefig(tmp_path / "paths.png")
+    lines = [ln for ln in fig2.axes[2].get_lines() if ln.get_label().startswith(("a (", "b ("))]
+    assert len(lines) == 2
+    assert np.allclose(lines[0].get_xydata(), paper_paths.shortest.path)
+    plt.close("all")

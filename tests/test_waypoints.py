@@ -134,8 +134,10 @@ def test_legs_are_collision_free_and_corners_end_legs():
                      name="L")
     chk = WorldCollisionChecker(world, 9.0)
     path = np.array([[10.0, 20.0], [95.0, 25.0], [100.0, 110.0]])  # around the inner corner
-    plan = place_waypoints(path, lambda q: np.full(len(q), 0.8), BOUNDS, chk, start_heading=0.0)
-    assert REASON_LEG_END in plan.reasons or REASON_DRIFT in plan.reasons
+    # W so large that Δε > W never holds: interior waypoints can only come from blocked legs
+    plan = place_waypoints(path, lambda q: np.full(len(q), 50.0), BOUNDS, chk, start_heading=0.0)
+    assert not shapely.LineString([path[0], path[-1]]).within(world.boundary.buffer(-9.0))
+    assert plan.n >= 3 and all(r == REASON_LEG_END for r in plan.reasons[1:-1])
     walls = world.boundary.exterior
     for a, b in zip(plan.waypoints[:-1, :2], plan.waypoints[1:, :2], strict=True):
         leg = shapely.LineString([a, b])

@@ -137,6 +137,10 @@ class CEstimatorConfig:
     max_trim_fraction : float
         At most this fraction of a line's points may be trimmed; a line needing more is
         rejected as inconsistent.
+    max_unexplained : float or None
+        If more than this fraction of the returns fit no map segment for any pose of X̃
+        (:attr:`PointCode.UNEXPLAINED`; a correct scan has none apart from outliers), the scan
+        is declared inconsistent with X̃ and nothing is fused (None: no such test).
     odometry : OdometryErrorBounds or None
         Needed only for the estimation delay (``estimate(..., delay=...)``).
     """
@@ -145,8 +149,9 @@ class CEstimatorConfig:
     matching: MatchingConfig = field(default_factory=MatchingConfig)
     method: str = "closed_form"
     max_rejected: int | None = None
-    trim_threshold: float = 2.0
+    trim_threshold: float = 1.5
     max_trim_fraction: float = 0.25
+    max_unexplained: float | None = 0.25
     odometry: OdometryErrorBounds | None = None
 
     def __post_init__(self) -> None:
@@ -168,6 +173,11 @@ class CEstimatorConfig:
         f = check_finite_scalar(self.max_trim_fraction, "max_trim_fraction")
         if not 0.0 <= f < 1.0:
             raise ConfigError(f"max_trim_fraction: expected a number in [0, 1), found {f}")
+        if self.max_unexplained is not None:
+            u = check_finite_scalar(self.max_unexplained, "max_unexplained")
+            if not 0.0 <= u < 1.0:
+                raise ConfigError(f"max_unexplained: expected a number in [0, 1) or None, "
+                                  f"found {u}")
         if self.odometry is not None and not isinstance(self.odometry, OdometryErrorBounds):
             raise ConfigError(f"odometry: expected OdometryErrorBounds, found {self.odometry!r}")
 
@@ -392,6 +402,13 @@ class CEstimator:
                           f"best hypothesis score {score:.3g} > max_score "
                           f"{cfg.matching.max_score}")
 
+        n_ret = int(np.isfinite(ranges).sum())
+        n_unexp = int((codes == PointCode.UNEXPLAINED).sum())
+        if (cfg.max_unexplained is not None and n_ret > 0
+                and n_unexp > cfg.max_unexplained * n_ret):
+            return finish(EstimationStatus.INCONSISTENT, consensus, (), [], None, None, 0.0,
+                          0.0, f"{n_unexp} of {n_ret} returns fit no map segment for any pose "
+                               f"of the consensus (> {cfg.max_unexplained:.0%})")
         # ------------------------------------------------------------- passes
         t_fit = 0.0
         t_fuse = 0.0
@@ -458,7 +475,8 @@ class CEstimator:
             y = rho * np.sin(beta)
             max_trim = int(math.floor(cfg.max_trim_fraction * n))
             phi, p, f_lo, f_hi, st, keep = _trimmed_phi_stage(
-                x, y, d, lc.min_points, lc.pairs_per_end, lc.max_pair_sine, cfg.trim_threshold,
+                x, y, d, lc.min_points, lc.pairs_per_end, lc.max_pair_sine, lc.robust_points,
+                cfg.trim_threshold,
                 max_trim)
             codes[idx[~keep]] = PointCode.TRIMMED
             status = LineStatus(int(st))
@@ -483,7 +501,8 @@ class CEstimator:
                                  a - theta.center + theta.halfwidth)  # Φ′ = Φ ∩ (αₘ − Θ̂)
         if st != 0:
             return int(st), np.array([math.nan, math.nan, math.nan, math.nan])
-        p_lo, p_hi, st = _p_stage(ln.rho, ln.beta, ln.d, ln.rho.shape[0], f_lo, f_hi)
+        p_lo, p_hi, st = _p_stage(ln.rho, ln.beta, ln.d, ln.rho.shape[0], f_lo, f_hi,
+                                  self.config.lines.robust_points)
         return int(st), np.array([f_lo, f_hi, p_lo, p_hi])
 
     def _fuse(self, consensus: Consensus, lines: list[_Line],

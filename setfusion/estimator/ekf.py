@@ -61,7 +61,7 @@ class EkfConfig:
     matching: MatchingConfig = field(default_factory=MatchingConfig)
     sigma_gate: float = 3.0
     chi2_gate: float = 13.8
-    trim_threshold: float = 2.0
+    trim_threshold: float = 1.5
     max_trim_fraction: float = 0.25
 
     def __post_init__(self) -> None:
@@ -228,7 +228,8 @@ class EkfLocalizer:
             rho, beta, d = ranges[idx], self._beam_angles[idx], d_all[idx]
             x, y = rho * np.cos(beta), rho * np.sin(beta)
             *_, st, keep = _trimmed_phi_stage(x, y, d, lc.min_points, lc.pairs_per_end,
-                                              lc.max_pair_sine, cfg.trim_threshold,
+                                              lc.max_pair_sine, lc.robust_points,
+                                              cfg.trim_threshold,
                                               int(math.floor(cfg.max_trim_fraction * n)))
             if LineStatus(int(st)) is not LineStatus.OK:
                 rejected.append((k, LineStatus(int(st)).name))

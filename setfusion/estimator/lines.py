@@ -22,7 +22,8 @@ and since ``qᵢ*`` lies on the true line (φ*, p*): ``|n(φ*)ᵀqᵢ − p*| �
   with ``ψᵢⱼ = γ + π/2`` the chord's normal. The points are ordered along the line and every point
   of the first ``k`` is paired with every point of the last ``k`` (long chords give tight
   intervals); pairs with ``(dᵢ + dⱼ)/L > max_pair_sine`` are not used. The intervals are taken
-  on the branch of the tightest pair and intersected. With every half-width at most
+  on the branch of the tightest pair and intersected (robustly: see
+  ``LineBoundConfig.robust_points``). With every half-width at most
   ``asin(max_pair_sine) ≤ π/6`` two true intervals overlap only on one branch, so the branch
   choice is exact; the remaining π-ambiguity (the normal's sign) is resolved by requiring
   ``p < 0`` on the whole bound (the sensor is on the normal's side), else the line is refused.
@@ -102,9 +103,14 @@ class LineBoundConfig:
         Fewest points a line needs (≥ 3).
     pairs_per_end : int
         ``k``: the first ``k`` points (along the line) are paired with the last ``k``; the
-        actual ``k`` is ``min(pairs_per_end, n // 4)``, at least 1.
+        actual ``k`` is ``min(pairs_per_end, n // 3)``, at least 1.
     max_pair_sine : float
         A pair is used only when ``(dᵢ + dⱼ)/L ≤ max_pair_sine`` (in (0, 0.5]).
+    robust_points : int
+        The bounds stay valid when up to ``t = robust_points`` of a line's points are outliers:
+        the distance bound uses the ``(t + 1)``-th most constraining point on each side, the
+        orientation bound ignores the ``t·k`` most constraining pair ends on each side (a point
+        is in at most ``k`` pairs); must be smaller than ``min_points``.
     gate_passes : int
         Gating passes of the estimator (and of the prediction path): pass 1 gates the points
         with the maintained consensus; pass k > 1 re-gates them with the consensus fused in
@@ -115,6 +121,7 @@ class LineBoundConfig:
     min_points: int = 6
     pairs_per_end: int = 8
     max_pair_sine: float = 0.5
+    robust_points: int = 1
     gate_passes: int = 2
 
     def __post_init__(self) -> None:
@@ -131,6 +138,14 @@ class LineBoundConfig:
                 f"gate_passes: expected an integer >= 1, found {self.gate_passes!r}"
             )
         object.__setattr__(self, "gate_passes", int(self.gate_passes))
+        if int(self.robust_points) != self.robust_points or not (
+            0 <= self.robust_points < self.min_points
+        ):
+            raise ValidationError(
+                f"robust_points: expected an integer in [0, min_points), found "
+                f"{self.robust_points!r}"
+            )
+        object.__setattr__(self, "robust_points", int(self.robust_points))
         s = check_finite_scalar(self.max_pair_sine, "max_pair_sine")
         if not 0.0 < s <= 0.5:
             raise ValidationError(f"max_pair_sine: expected a number in (0, 0.5], found {s}")
@@ -226,11 +241,13 @@ def _tls(x: FloatArray, y: FloatArray, w: FloatArray, n: int) -> tuple[float, fl
 
 @njit(cache=True)
 def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_end: int,
-               max_pair_sine: float) -> tuple[float, float, float, float, int]:
+               max_pair_sine: float, robust: int) -> tuple[float, float, float, float, int]:
     """TLS estimate and the orientation bound of one line.
 
     Returns ``(phi_hat, p_hat, phi_lo, phi_hi, status)``; ``phi_lo ≤ phi_hat ≤ phi_hi`` is not
-    guaranteed (the bound is about the truth), but holds in practice.
+    guaranteed (the bound is about the truth), but holds in practice. With ``robust = t`` the
+    ``t·k`` most constraining pair ends are ignored on each side (an outlier is in at most
+    ``k`` pairs), so the bound holds when at most ``t`` points are outliers.
     """
     w = np.empty(n)
     for i in range(n):
@@ -242,7 +259,7 @@ def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_en
     for i in range(n):
         s[i] = ts * x[i] + tc * y[i]
     order = np.argsort(s)
-    k = min(pairs_per_end, n // 4)
+    k = min(pairs_per_end, n // 3)
     if k < 1:
         k = 1
     # pass 1: chord normals ψᵢⱼ (relative to φ̂, representative mod π in [−π/2, π/2]) and
@@ -272,8 +289,11 @@ def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_en
                 best = used
             used += 1
     # pass 2: every interval on the branch of the tightest pair, intersected
-    lo = -math.inf
-    hi = math.inf
+    T = robust * k  # pairs an outlier can spoil
+    if used <= T:
+        return phi_hat, p_hat, math.nan, math.nan, 2
+    los = np.empty(used)
+    his = np.empty(used)
     for u in range(used):
         c = cen[u] - cen[best]
         if c > HALF_PI:  # the representative of ψᵢⱼ (mod π) nearest the reference
@@ -281,12 +301,14 @@ def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_en
         elif c < -HALF_PI:
             c += math.pi
         c += cen[best]
-        if c - hw[u] > lo:
-            lo = c - hw[u]
-        if c + hw[u] < hi:
-            hi = c + hw[u]
-    if used == 0:
-        return phi_hat, p_hat, math.nan, math.nan, 2
+        los[u] = c - hw[u]
+        his[u] = c + hw[u]
+    if T == 0:
+        lo = los.max()
+        hi = his.min()
+    else:
+        lo = np.sort(los)[used - 1 - T]  # (T+1)-th largest lower end
+        hi = np.sort(his)[T]  # (T+1)-th smallest upper end
     if lo > hi:
         return phi_hat, p_hat, math.nan, math.nan, 3
     return phi_hat, p_hat, phi_hat + lo, phi_hat + hi, 0
@@ -294,8 +316,8 @@ def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_en
 
 @njit(cache=True)
 def _trimmed_phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, min_points: int,
-                       pairs_per_end: int, max_pair_sine: float, trim_threshold: float,
-                       max_trim: int) -> tuple[float, float, float, float, int, np.ndarray]:
+                       pairs_per_end: int, max_pair_sine: float, robust: int,
+                       trim_threshold: float, max_trim: int) -> tuple[float, float, float, float, int, np.ndarray]:
     """:func:`_phi_stage` after removing outliers, one at a time (heuristic; only removes).
 
     The point with the largest normalized TLS residual ``|n(φ̂)ᵀqᵢ − p̂|/dᵢ`` is removed while
@@ -342,7 +364,7 @@ def _trimmed_phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, min_points: 
             keep[idx[worst]] = False
             n -= 1
             continue
-        out = _phi_stage(xs, ys, ds, n, pairs_per_end, max_pair_sine)
+        out = _phi_stage(xs, ys, ds, n, pairs_per_end, max_pair_sine, robust)
         if out[4] == 3 and can_trim:
             keep[idx[worst]] = False
             n -= 1
@@ -369,18 +391,26 @@ def _cos_range(a: float, b: float) -> tuple[float, float]:
 
 @njit(cache=True)
 def _p_stage(rho: FloatArray, beta: FloatArray, d: FloatArray, n: int, phi_lo: float,
-             phi_hi: float) -> tuple[float, float, int]:
-    """Distance bound over φ ∈ [phi_lo, phi_hi]; returns ``(p_lo, p_hi, status)``."""
-    p_lo = -math.inf
-    p_hi = math.inf
+             phi_hi: float, robust: int) -> tuple[float, float, int]:
+    """Distance bound over φ ∈ [phi_lo, phi_hi]; returns ``(p_lo, p_hi, status)``.
+
+    ``p ≥ (robust+1)-th largest of minᵩ(ρᵢcos(φ − βᵢ) − dᵢ)`` and ``p ≤ (robust+1)-th
+    smallest of maxᵩ(ρᵢcos(φ − βᵢ) + dᵢ)``: valid when at most ``robust`` points are outliers.
+    """
+    lo_i = np.empty(n)
+    hi_i = np.empty(n)
     for i in range(n):
         cmin, cmax = _cos_range(phi_lo - beta[i], phi_hi - beta[i])
-        lo_i = rho[i] * cmin - d[i]  # min_φ ρᵢcos(φ − βᵢ) − dᵢ
-        hi_i = rho[i] * cmax + d[i]  # max_φ ρᵢcos(φ − βᵢ) + dᵢ
-        if lo_i > p_lo:
-            p_lo = lo_i
-        if hi_i < p_hi:
-            p_hi = hi_i
+        lo_i[i] = rho[i] * cmin - d[i]  # min_φ ρᵢcos(φ − βᵢ) − dᵢ
+        hi_i[i] = rho[i] * cmax + d[i]  # max_φ ρᵢcos(φ − βᵢ) + dᵢ
+    if robust <= 0:
+        p_lo = lo_i.max()
+        p_hi = hi_i.min()
+    elif robust >= n:
+        return math.nan, math.nan, 3
+    else:
+        p_lo = np.sort(lo_i)[n - 1 - robust]
+        p_hi = np.sort(hi_i)[robust]
     if p_lo > p_hi:
         return math.nan, math.nan, 3
     if p_hi >= 0.0:
@@ -390,7 +420,7 @@ def _p_stage(rho: FloatArray, beta: FloatArray, d: FloatArray, n: int, phi_lo: f
 
 @njit(cache=True)
 def _fit_line_kernel(rho: FloatArray, beta: FloatArray, range_bound: float, chord: float,
-                     pairs_per_end: int, max_pair_sine: float, lim_lo: float,
+                     pairs_per_end: int, max_pair_sine: float, robust: int, lim_lo: float,
                      lim_hi: float) -> tuple[float, float, float, float, float, float, int]:
     """Both stages for one line; ``[lim_lo, lim_hi]`` narrows Φ (use ∓inf for none)."""
     n = rho.shape[0]
@@ -401,13 +431,14 @@ def _fit_line_kernel(rho: FloatArray, beta: FloatArray, range_bound: float, chor
         x[i] = rho[i] * math.cos(beta[i])  # qᵢ = ρᵢ u(βᵢ)
         y[i] = rho[i] * math.sin(beta[i])
         d[i] = _point_bound(rho[i], range_bound, chord)
-    phi_hat, p_hat, f_lo, f_hi, st = _phi_stage(x, y, d, n, pairs_per_end, max_pair_sine)
+    phi_hat, p_hat, f_lo, f_hi, st = _phi_stage(x, y, d, n, pairs_per_end, max_pair_sine,
+                                                robust)
     if st != 0:
         return phi_hat, p_hat, f_lo, f_hi, math.nan, math.nan, st
     f_lo, f_hi, st = _narrow(f_lo, f_hi, lim_lo, lim_hi)
     if st != 0:
         return phi_hat, p_hat, math.nan, math.nan, math.nan, math.nan, st
-    p_lo, p_hi, st = _p_stage(rho, beta, d, n, f_lo, f_hi)
+    p_lo, p_hi, st = _p_stage(rho, beta, d, n, f_lo, f_hi, robust)
     return phi_hat, p_hat, f_lo, f_hi, p_lo, p_hi, st
 
 
@@ -510,7 +541,8 @@ def fit_line(
             raise ValidationError(f"phi_limit: expected lo <= hi, found {phi_limit}")
     chord = 2.0 * math.sin(0.5 * min(eb, math.pi))
     out = _fit_line_kernel(np.ascontiguousarray(rho), np.ascontiguousarray(beta), er, chord,
-                           cfg.pairs_per_end, cfg.max_pair_sine, lim_lo, lim_hi)
+                           cfg.pairs_per_end, cfg.max_pair_sine, cfg.robust_points, lim_lo,
+                           lim_hi)
     phi_hat, p_hat, f_lo, f_hi, p_lo, p_hi, st = out
     return LineFit(LineStatus(int(st)), float(phi_hat), float(p_hat), float(f_lo), float(f_hi),
                    float(p_lo), float(p_hi), n)

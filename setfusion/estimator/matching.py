@@ -80,6 +80,9 @@ class PointCode(enum.IntEnum):
         Another segment is within the gate too.
     TRIMMED
         Removed as an outlier of its line (residual test), or its segment had too few points.
+    UNEXPLAINED
+        No segment at all is within reach: for no pose of the consensus can the point come
+        from the map (an outlier, a scan from elsewhere, or a wrong map).
     """
 
     ACCEPTED = 0
@@ -88,6 +91,7 @@ class PointCode(enum.IntEnum):
     OFF_SEGMENT = 3
     AMBIGUOUS = 4
     TRIMMED = 5
+    UNEXPLAINED = 6
 
 
 @dataclass(frozen=True)
@@ -307,14 +311,22 @@ def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11
 
     The point's true world position lies in ``E(W, Q⁻¹) ⊕ B(r)`` (``Q = P⁻¹`` of the location
     ellipse moved to the point's placement ``W``). 0: segment ``m`` may be reached and no
-    other can; 2: ``m < 0``; 3: ``m`` cannot be reached (the point does not fit it); 4:
-    another segment can be reached too (ambiguous). ``lo, hi`` (K, 2) are the segments'
+    other can; 2: ``m < 0`` (some segment is reachable); 3: ``m`` cannot be reached (the point
+    does not fit it, some other segment is reachable); 4: another segment can be reached too
+    (ambiguous); 6: no segment can be reached. ``lo, hi`` (K, 2) are the segments'
     bounding boxes, culled at ``reach`` (≥ the largest semi-axis plus ``r``).
     """
-    if m < 0:
-        return 2
-    if not _reachable(wx, wy, r, q00, q01, q11, p0[m, 0], p0[m, 1], p1[m, 0], p1[m, 1]):
-        return 3  # does not fit its segment
+    if m < 0 or not _reachable(wx, wy, r, q00, q01, q11, p0[m, 0], p0[m, 1], p1[m, 0],
+                               p1[m, 1]):
+        for k in range(p0.shape[0]):
+            if k == m:
+                continue
+            if (wx < lo[k, 0] - reach or wx > hi[k, 0] + reach or wy < lo[k, 1] - reach
+                    or wy > hi[k, 1] + reach):
+                continue
+            if _reachable(wx, wy, r, q00, q01, q11, p0[k, 0], p0[k, 1], p1[k, 0], p1[k, 1]):
+                return 2 if m < 0 else 3  # unassigned / does not fit its segment
+        return 6  # no segment is within reach
     for k in range(p0.shape[0]):
         if k == m:
             continue

@@ -32,6 +32,7 @@ group and broadcasts; with a partial field of view every pose is its own group.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -189,7 +190,7 @@ def _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, cx, cy,
 
 @njit(cache=True)
 def _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_points,
-                pairs_per_end, max_pair_sine, prior_w, out_lo, out_hi, out_tlo, out_thi,
+                pairs_per_end, max_pair_sine, robust, prior_w, out_lo, out_hi, out_tlo, out_thi,
                 out_code, out_n):  # pragma: no cover - compiled
     """Lines, orientation fusion and strips of row g from its accepted beams.
 
@@ -232,7 +233,7 @@ def _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_poin
             x[i] = ranges[g, b] * math.cos(beta[b])  # qᵢ = ρᵢ u(βᵢ), robot frame
             y[i] = ranges[g, b] * math.sin(beta[b])
             dd[i] = d[b]
-        _, _, lo_k, hi_k, st = _phi_stage(x, y, dd, n, pairs_per_end, max_pair_sine)
+        _, _, lo_k, hi_k, st = _phi_stage(x, y, dd, n, pairs_per_end, max_pair_sine, robust)
         out_code[g, k] = st
         if st != 0:
             continue
@@ -265,7 +266,7 @@ def _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_poin
         p_hi = np.nan
         lo_k, hi_k, st = _narrow(f_lo[k], f_hi[k], alpha[k] - th - fhi, alpha[k] - th - flo)
         if st == 0:
-            p_lo, p_hi, st = _p_stage(rr, bt, dd, n, lo_k, hi_k)
+            p_lo, p_hi, st = _p_stage(rr, bt, dd, n, lo_k, hi_k, robust)
         out_code[g, k] = st
         if st != 0:
             continue
@@ -298,7 +299,7 @@ def _fuse_row(g, cx, cy, radius, alpha, out_lo, out_hi, out_code):  # pragma: no
 
 @njit(cache=True)
 def _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-           range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate, gate_r,
+           range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate, gate_r,
            gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
            out_flo, out_fhi):  # pragma: no cover - compiled
     """Constraints of one pose (row g) from its ideal scan, as the estimator computes them."""
@@ -317,7 +318,7 @@ def _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, 
     _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, ox, oy, th, q, 0.0, q,
                gate_r, 2.0 * math.sin(0.5 * gate_w), keep, counts)
     flo, fhi = _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_points,
-                           pairs_per_end, max_pair_sine, prior_w, out_lo, out_hi, out_tlo,
+                           pairs_per_end, max_pair_sine, robust, prior_w, out_lo, out_hi, out_tlo,
                            out_thi, out_code, out_n)
     if use_gate and n_passes > 1:
         t_lo = np.empty((1, K))
@@ -346,7 +347,7 @@ def _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, 
                        2.0 * math.sin(0.5 * min(0.5 * (fhi - flo), math.pi)), keep, counts)
             f2lo, f2hi = _lines_pass(0, th, beta, ranges[g:g + 1], segs[g:g + 1], d, keep,
                                      counts, alpha, r_m, min_points, pairs_per_end,
-                                     max_pair_sine, prior_w, t_lo, t_hi, t_tlo, t_thi, t_code,
+                                     max_pair_sine, robust, prior_w, t_lo, t_hi, t_tlo, t_thi, t_code,
                                      t_n)
             n2 = 0
             for k in range(K):
@@ -369,24 +370,24 @@ def _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, 
 
 @njit(cache=True, parallel=True)
 def _predict_parallel(origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-                      range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate,
+                      range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate,
                       gate_r, gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi,
                       out_code, out_n, out_flo, out_fhi):  # pragma: no cover - compiled
     for g in prange(origins.shape[0]):
         _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-               range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate, gate_r,
+               range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate, gate_r,
                gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
                out_flo, out_fhi)
 
 
 @njit(cache=True)
 def _predict_serial(origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-                    range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate,
+                    range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate,
                     gate_r, gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi,
                     out_code, out_n, out_flo, out_fhi):  # pragma: no cover - compiled
     for g in range(origins.shape[0]):
         _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-               range_bound, chord, min_points, pairs_per_end, max_pair_sine, use_gate, gate_r,
+               range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate, gate_r,
                gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
                out_flo, out_fhi)
 
@@ -441,8 +442,8 @@ def _compute(world: WorldMap, sensor: LaserSensor, poses: FloatArray, config: Li
         kern(np.ascontiguousarray(q[:, :2]), np.ascontiguousarray(q[:, 2]), beta,
              np.ascontiguousarray(ranges), np.ascontiguousarray(segs), p0, p1, bb_lo, bb_hi,
              alpha, r_m, sensor.range_bound, chord, config.min_points, config.pairs_per_end,
-             config.max_pair_sine, use_gate, gate_r, gate_w, prior_w, config.gate_passes, out_lo[sl],
-             out_hi[sl], out_tlo[sl], out_thi[sl], out_code[sl], out_n[sl], out_flo[sl],
+             config.max_pair_sine, config.robust_points, use_gate, gate_r, gate_w, prior_w,
+             config.gate_passes, out_lo[sl], out_hi[sl], out_tlo[sl], out_thi[sl], out_code[sl], out_n[sl], out_flo[sl],
              out_fhi[sl])
     if K == 0:
         out_code.fill(LINE_NOT_SEEN)
@@ -528,7 +529,7 @@ def predict_constraints(
     q = _as_poses(poses)
     cfg = config if config is not None else LineBoundConfig()
     if min_points is not None:
-        cfg = LineBoundConfig(min_points, cfg.pairs_per_end, cfg.max_pair_sine, cfg.gate_passes)
+        cfg = dataclasses.replace(cfg, min_points=int(min_points))
     return _compute(world, sensor, q, cfg, prior)
 
 

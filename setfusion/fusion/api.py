@@ -29,7 +29,9 @@ METHODS: tuple[str, ...] = ("closed_form", "sequential", "deller", "sdp", "exact
 """
 
 
-def _sequential_deller(ellipsoid: Ellipsoid, strips: Sequence[Strip], **options: Any) -> FusionResult:
+def _sequential_deller(
+    ellipsoid: Ellipsoid, strips: Sequence[Strip], **options: Any
+) -> FusionResult:
     """:func:`deller_update` strip after strip (each re-clipped against the current ellipse)."""
     t0 = time.perf_counter()
     current = ellipsoid

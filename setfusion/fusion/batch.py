@@ -58,7 +58,7 @@ CODE_NONFINITE_SHAPE = 9
 
 
 # --------------------------------------------------------------------------------------- 2-D
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
     """One 2-D parallel cut on scalars.
 
@@ -157,7 +157,7 @@ def cut2_packed(c, P, a, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
     return r[0], buf, r[9], r[10]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
                 status, out_c, out_p):
     c0 = centers[i, 0]
@@ -202,7 +202,7 @@ def batch2_parallel(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_
                     status, out_c, out_p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
               status, out_c, out_p):
     c0 = centers[i, 0]

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._typing import FloatArray
+from .._typing import BoolArray, FloatArray
 from ..errors import SolverError, ValidationError
 from ..sets import Ellipsoid, Strip
 from ..tolerances import (
@@ -96,7 +96,7 @@ class RegionBoundary:
     point: FloatArray | None = None
 
     def sample(self, step: float = EXACT_ARC_STEP) -> FloatArray:
-        """The vertices plus interior points of each arc every ``step`` radians (at least 2)."""
+        """Return the vertices plus interior points of each arc every ``step`` radians (≥ 2)."""
         pts = [self.vertices]
         for a0, a1 in self.arcs:
             k = max(2, math.ceil((a1 - a0) / step))
@@ -118,7 +118,9 @@ class RegionBoundary:
         return P[order]
 
 
-def half_planes(normals: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+def half_planes(
+    normals: FloatArray, lo: FloatArray, hi: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Half-planes ``nₖᵀz ≤ βₖ`` of clipped strips ``lo ≤ uᵀz ≤ hi`` (edges with ``|β| < 1`` only).
 
     An edge clipped to ±1 is tangent to (or outside) the disk and does not cut it.
@@ -167,7 +169,7 @@ def region_boundary(
         return RegionBoundary(np.array([[0.0, TWO_PI]]), np.zeros((0, 2, 2)), np.zeros((0, 2)),
                               "region")
 
-    def inside(Z: FloatArray) -> FloatArray:
+    def inside(Z: FloatArray) -> BoolArray:
         return np.all(Z @ normals.T <= beta + _INSIDE_SLACK, axis=1)
 
     # arcs
@@ -338,7 +340,7 @@ def exact_fusion(
     unchanged_rtol: float = UNCHANGED_VOLUME_RTOL,
     degenerate_area: float = EXACT_DEGENERATE_AREA,
 ) -> FusionResult:
-    """The minimum-area ellipse containing ``ellipse ∩ strips`` (2-D), to a certificate.
+    """Compute the minimum-area ellipse containing ``ellipse ∩ strips`` (2-D), certified.
 
     Parameters
     ----------

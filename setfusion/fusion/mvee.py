@@ -197,7 +197,7 @@ def mvee(points: ArrayLike) -> MveeResult:
 
 
 def khachiyan_mvee(
-    points: ArrayLike, *, tol: float = MVEE_KHACHIYAN_TOL, max_iter: int = 100_000
+    points: ArrayLike, *, tol: float = MVEE_KHACHIYAN_TOL, max_iter: int = 20_000
 ) -> MveeResult:
     """Minimum-volume enclosing ellipsoid by Todd–Yildirim's method (Wolfe–Atwood away steps).
 
@@ -209,7 +209,8 @@ def khachiyan_mvee(
         Stop when ``max ωⱼ ≤ (n+1)(1+tol)`` and ``ωⱼ ≥ (n+1)(1−tol)`` on the support,
         :data:`~setfusion.tolerances.MVEE_KHACHIYAN_TOL`.
     max_iter : int
-        Iteration cap.
+        Iteration cap (the method converges linearly, slowly when many points are nearly
+        active, e.g. a dense sampling of a smooth curve; the result and its bound stay valid).
 
     Returns
     -------
@@ -241,7 +242,7 @@ def khachiyan_mvee(
     eps_plus = math.inf
     status = "max_iterations"
     it = 0
-    for it in range(1, int(max_iter) + 1):
+    for it in range(1, int(max_iter) + 1):  # noqa: B007 (it is reported)
         Lam = (Q * u[:, None]).T @ Q  # Λ(u) = Σuⱼq̄ⱼq̄ⱼᵀ
         omega = np.einsum("ij,ij->i", Q, np.linalg.solve(Lam, Q.T).T)  # ωⱼ = q̄ⱼᵀΛ⁻¹q̄ⱼ
         j_plus = int(np.argmax(omega))

@@ -59,8 +59,10 @@ class ReferenceProblem:
         return len(self.strips)
 
 
-def affine_image(problem: ReferenceProblem, T: FloatArray, t: FloatArray, name: str) -> ReferenceProblem:
-    """The problem mapped by ``x ↦ Tx + t`` (areas scale by ``|det T|``).
+def affine_image(
+    problem: ReferenceProblem, T: FloatArray, t: FloatArray, name: str
+) -> ReferenceProblem:
+    """Map a problem by ``x ↦ Tx + t`` (areas scale by ``|det T|``).
 
     The minimum-area enclosing ellipse is affine-equivariant (Löwner–John), so the answer maps
     along: ``E(c, P) ↦ E(Tc + t, TPTᵀ)``; a strip ``lo ≤ aᵀx ≤ hi`` becomes
@@ -88,7 +90,7 @@ def _unit_disk() -> Ellipsoid:
 
 
 def reference_problems() -> tuple[ReferenceProblem, ...]:
-    """The reference problems (2-D).
+    """Return the reference problems (2-D).
 
     Returns
     -------
@@ -157,7 +159,7 @@ def reference_problems() -> tuple[ReferenceProblem, ...]:
     ]
     T = np.array([[3.0, 1.0], [0.5, 2.0]])
     probs.append(affine_image(probs[-1], T, np.array([10.0, -4.0]), "affine_rectangle"))
-    probs.append(affine_image(probs[0], np.array([[2.0, 0.0], [1.0, 0.5]]),
+    probs.append(affine_image(probs[0], np.array([[2.0, 0.0], [1.0, 0.75]]),
                               np.array([-3.0, 7.0]), "affine_halfplane"))
     return tuple(probs)
 
@@ -194,7 +196,7 @@ def random_cases(
         prior's half-width τ = √(aᵀPa)) and contains x₀; a half-space has its edge at
         ``aᵀx₀ + τ·U(0, 0.6)``.
     """
-    Ms = [int(n_strips)] if np.isscalar(n_strips) else [int(m) for m in n_strips]  # type: ignore[arg-type]
+    Ms = [int(n_strips)] if isinstance(n_strips, int | np.integer) else [int(m) for m in n_strips]
     if int(n_cases) < 0 or any(m < 0 for m in Ms):
         raise ValidationError(
             f"n_cases, n_strips: expected nonnegative integers, found {n_cases}, {Ms}")

@@ -1,4 +1,4 @@
-"""Joint fusion of an ellipsoid with M strips by the S-procedure SDP (relation (6), one weight per strip).
+"""Joint fusion of an ellipsoid with M strips: the S-procedure SDP (relation (6)).
 
 The paper (section 4.2, relation (6)) fuses the prior ω̃ with M strips C′ᵢ by choosing weights αᵢ
 in ``ω̃ + Σ αᵢ C′ᵢ ≤ κ + Σ αᵢ`` that minimize the area. Written as an S-procedure
@@ -10,13 +10,17 @@ certified to contain the intersection solves
     subject to  [[X − ΣtᵢFᵢ, b̃ − Σtᵢgᵢ, 0], [(b̃ − Σtᵢgᵢ)ᵀ, −1 − Σtᵢhᵢ, b̃ᵀ], [0, b̃, −X]] ⪯ 0,
 
 with centre ``c = −X⁻¹b̃`` and shape ``X⁻¹``. It is exact for one strip and a relaxation for two or
-more (``setfusion/../notes`` §3).
+more (notes ``fusion-math.md`` §3: 1.0 to 1.83 times the true minimum area on their random
+cases; the accuracy comparison, ``setfusion.comparison``, measures it on ours).
 
-Everything is solved in the prior's normalized coordinates ``z = L⁻¹(x − c)`` (``P = LLᵀ``), where
-the prior is the unit ball (F₀ = I, g₀ = 0, h₀ = −1) and strip i is ``α₋ᵢ ≤ uᵢᵀz ≤ α₊ᵢ`` with a
-unit ``uᵢ``. Each strip is clipped to the ball first (α∓ clipped to [−1, 1]); this also turns a
-half-space into a finite strip (its infinite side is replaced by the ball's support value,
-which leaves the intersection unchanged). Without clipping the relaxation is loose.
+Strips are first screened and clipped in the prior's normalized coordinates
+``z = L⁻¹(x − c)`` (``P = LLᵀ``; the prior is the unit ball, strip i is ``α₋ᵢ ≤ uᵢᵀz ≤ α₊ᵢ``):
+a strip that misses the prior means EMPTY, one that touches it TANGENT, one that contains it is
+dropped, and the edges of the others are clipped to [−1, 1] (notes §1 step 3; without it the
+relaxation is loose). Clipping also makes a half-space a finite strip (its infinite side moves
+to the prior's support value, which leaves the intersection unchanged). The SDP itself is then
+posed in the coordinates ``w`` of the smallest single-strip parallel cut, a well-conditioned
+frame for the optimum (the S-procedure optimum is affine-invariant, its conditioning is not).
 
 Speed: the cvxpy problem is built once per (n, M) with :class:`cvxpy.Parameter` objects
 (DPP), canonicalized once (:meth:`cvxpy.Problem.get_problem_data`), and each call evaluates the
@@ -26,8 +30,8 @@ API directly (:class:`CompiledConicProblem`). The compiled problems are kept in 
 Solver status policy (every solve): Clarabel's ``Solved`` (``"optimal"``) and ``AlmostSolved``
 (``"optimal_inaccurate"``) are accepted, because the returned ellipsoid is made sound a
 posteriori: the largest eigenvalue ε of the LMI evaluated at the returned point (with tᵢ clipped
-to ≥ 0) bounds the violation on the region by ``ε(2 + ‖c‖²)`` (see :func:`lmi_violation_bound`)
-and the ellipsoid is inflated by ``√(1 + that bound)``. Any other status raises
+to ≥ 0) bounds the violation on the region by ``ε(max ‖w‖² + 1 + ‖c‖²)`` (see
+:func:`lmi_violation_bound`) and the ellipsoid is inflated by ``√(1 + that bound)``. Any other status raises
 :class:`~setfusion.errors.SolverError` carrying the status; a solver exception is re-raised as
 :class:`~setfusion.errors.SolverError` ``from`` the original.
 """
@@ -189,7 +193,8 @@ class NormalizedProblem:
 
     def points_to_normalized(self, x: FloatArray) -> FloatArray:
         """``z = L⁻¹(x − c)`` for points (m, n)."""
-        return np.linalg.solve(self.chol, (np.atleast_2d(x) - self.prior.center).T).T
+        z = np.linalg.solve(self.chol, (np.atleast_2d(x) - self.prior.center).T).T
+        return np.asarray(z, dtype=np.float64)
 
     @property
     def volume_factor(self) -> float:
@@ -200,7 +205,7 @@ class NormalizedProblem:
 def normalize(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> NormalizedProblem:
     """Express the strips in the prior's normalized coordinates (see :class:`NormalizedProblem`)."""
     n = ellipsoid.n
-    L = np.linalg.cholesky(ellipsoid.shape)
+    L = np.asarray(np.linalg.cholesky(ellipsoid.shape), dtype=np.float64)
     m = len(strips)
     U = np.empty((m, n))
     lo = np.empty(m)
@@ -298,7 +303,8 @@ def screen(
         v = norm.normals @ z  # uⱼᵀz for every strip
         inside = (v >= norm.alpha_lo - cut_tol) & (v <= norm.alpha_hi + cut_tol)
         if bool(inside.all()):
-            return final(FusionStatus.TANGENT, None, f"strip {i} touches the ellipsoid in one point",
+            return final(FusionStatus.TANGENT, None,
+                         f"strip {i} touches the ellipsoid in one point",
                          point=norm.point_to_world(z))
         j = int(np.flatnonzero(~inside)[0])
         return final(FusionStatus.EMPTY, None,
@@ -335,7 +341,7 @@ class ConicSolution:
     iterations: int
 
 
-def _clarabel_solve(P, q, A, b, cones, settings):  # type: ignore[no-untyped-def]
+def _clarabel_solve(P, q, A, b, cones, settings):  # untyped: Clarabel objects
     """Call Clarabel (the single place the solver is invoked, so tests can replace it)."""
     import clarabel
 
@@ -379,8 +385,9 @@ class CompiledConicProblem:
         import clarabel
         from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
 
-        if not problem.is_dcp(dpp=True):
-            raise ValidationError("problem: expected a DPP-compliant problem, found one that is not")
+        if not problem.is_dcp(dpp=True):  # type: ignore[call-arg]
+            raise ValidationError(
+                "problem: expected a DPP-compliant problem, found one that is not")
         try:
             data, _chain, _inv = problem.get_problem_data(cp.CLARABEL)
         except cp.error.SolverError as exc:  # pragma: no cover - canonicalization failure
@@ -513,7 +520,7 @@ def svec_to_sym(n: int) -> FloatArray:
 
 
 def sym_matrix(s: cp.Expression, n: int) -> cp.Expression:
-    """The symmetric n × n expression of the vector ``s`` (see :func:`svec_to_sym`)."""
+    """Return the symmetric n × n expression of the vector ``s`` (see :func:`svec_to_sym`)."""
     return cp.reshape(svec_to_sym(n) @ s, (n, n), order="F")
 
 
@@ -611,7 +618,7 @@ class QuadraticData:
 def _sdp_problem(
     n: int, m: int, data: dict[str, cp.Parameter] | dict[str, FloatArray]
 ) -> tuple[cp.Problem, dict[str, cp.Variable]]:
-    """The S-procedure problem with data (Parameters or constants) named as in QuadraticData."""
+    """Build the S-procedure problem; data (Parameters or constants) named as in QuadraticData."""
     s = cp.Variable(n * (n + 1) // 2)  # svec of X
     bt = cp.Variable(n)  # b̃
     t = cp.Variable(m + 1)  # t₀ (the prior) and tᵢ (the strips)
@@ -754,12 +761,12 @@ class SdpFusion:
 
 @functools.lru_cache(maxsize=_CACHE_SIZE)
 def compiled_sdp(n: int, m: int) -> SdpFusion:
-    """The cached :class:`SdpFusion` for dimension ``n`` and ``m`` strips (LRU)."""
+    """Return the cached :class:`SdpFusion` for dimension ``n`` and ``m`` strips (LRU)."""
     return SdpFusion(n, m)
 
 
 def _preconditioner(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> tuple[Ellipsoid, float]:
-    """The smallest single-strip parallel cut (an outer bound of the region) and its volume."""
+    """Return the smallest single-strip parallel cut (an outer bound of the region), its volume."""
     from .closed_form import parallel_cut
 
     best, best_vol = ellipsoid, ellipsoid.volume()
@@ -773,13 +780,13 @@ def _preconditioner(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> tuple[Elli
 def sdp_quadratic_data(
     norm: NormalizedProblem, index: Sequence[int], reference: Ellipsoid
 ) -> tuple[QuadraticData, Matrix, Vector]:
-    """The SDP data in the coordinates ``w = L_r⁻¹(x − c_r)`` of a reference ellipsoid.
+    """Return the SDP data in the coordinates ``w = L_r⁻¹(x − c_r)`` of a reference ellipsoid.
 
     Returns the data, ``L_r`` and ``c_r``. Strip edges are clipped to the prior first (notes §1
     step 3), which also makes half-spaces finite.
     """
     prior = norm.prior
-    Lr = np.linalg.cholesky(reference.shape)
+    Lr = np.asarray(np.linalg.cholesky(reference.shape), dtype=np.float64)
     cr = reference.center
     F0 = Lr.T @ prior.information @ Lr  # F₀ = L_rᵀP⁻¹L_r
     d = np.linalg.solve(Lr, prior.center - cr)  # prior centre in w
@@ -809,7 +816,7 @@ def degenerate_region_result(
     constraint_status: tuple[FusionStatus, ...],
     radius: float,
 ) -> FusionResult:
-    """Result for a region with (numerically) empty interior: the sequential closed-form bound.
+    """Return the sequential closed-form bound for a region with (numerically) empty interior.
 
     The minimum-volume ellipsoid of a zero-volume region is not attained (its infimum is 0),
     and the conic solvers cannot return it; the sequential parallel cuts still give a sound

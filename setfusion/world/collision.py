@@ -59,6 +59,10 @@ class CollisionResult:
         Index of the obstacle touched first, ``-1`` for the boundary or no collision.
     min_clearance : float
         Smallest clearance of the centre along the whole motion.
+    contact : ndarray, shape (2,), or None
+        The point of the obstacle (or of the boundary's edge) the disk touches first; ``None``
+        when there is no collision or when the start is already inside an obstacle or outside
+        the boundary.
     """
 
     collided: bool
@@ -66,6 +70,7 @@ class CollisionResult:
     point: Vector2
     obstacle: int
     min_clearance: float
+    contact: Vector2 | None = None
 
 
 # --------------------------------------------------------------------------- kernels
@@ -291,7 +296,10 @@ def swept_disk_collision(
         pt = shapely.Point(float(s[0]), float(s[1]))
         inside = [i for i, poly in enumerate(world.obstacles) if poly.covers(pt)]
         return CollisionResult(True, 0.0, s.copy(), inside[0] if inside else -1, 0.0)
-    return CollisionResult(True, float(t), s + t * (g - s), int(owner[k]), float(dmin))
+    centre = s + t * (g - s)
+    e = b[k] - a[k]
+    u = min(1.0, max(0.0, float((centre - a[k]) @ e) / float(e @ e)))  # closest point on edge k
+    return CollisionResult(True, float(t), centre, int(owner[k]), float(dmin), a[k] + u * e)
 
 
 def swept_free_mask(

@@ -142,5 +142,5 @@ def plot_paths(
         style = "-o" if waypoints else "-"
         ax.plot(p[:, 0], p[:, 1], style, ms=4, lw=1.5, label=f"path {name}",
                 color=f"C{i + 1}", zorder=6, **kwargs)
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     return ax

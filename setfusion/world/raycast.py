@@ -324,9 +324,11 @@ def cast_rays(
 
     Notes
     -----
-    Compiled with numba (``parallel=True`` over poses, ``cache=True``); see the module
-    docstring for the angular-sweep algorithm. Paper section 4.1, step 2 (predicting a sensed
-    vector from the map).
+    A segment whose supporting line passes through the origin is skipped (a beam can only
+    graze it, and the segments sharing its end points report that vertex). Compiled with
+    numba (``parallel=True`` over poses, ``cache=True``); see the module docstring for the
+    angular-sweep algorithm. Paper section 4.1, step 2 (predicting a sensed vector from the
+    map).
     """
     a = check_shape(p0, (None, 2), "p0")
     b = check_shape(p1, (a.shape[0], 2), "p1")

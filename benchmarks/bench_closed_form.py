@@ -1,0 +1,185 @@
+"""Benchmark of the closed-form parallel cut: single calls and batches, against plain numpy.
+
+Run: ``python benchmarks/bench_closed_form.py`` (about 20-40 s). Prints
+
+* single 2-D call: the public validated ``parallel_cut`` (builds a FusionResult and an
+  Ellipsoid), the raw compiled kernel on scalars, and a plain-numpy single-call baseline;
+* batched 2-D updates per second over 100k ellipses: the raw numba kernel and the public
+  ``parallel_cut_batch`` (which validates every row) with 1 and 2 numba threads, and a
+  plain-numpy vectorized baseline; ``sequential_cuts_batch`` with 4 strips per row;
+* the ratios. Targets (issue 2): single call ≤ 4 µs, batched ≥ 25 M updates/s on one core.
+
+Every figure is the best of several repeats (the machine may be shared); medians are printed
+alongside.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+import timeit
+from collections.abc import Callable
+
+import numba
+import numpy as np
+
+from setfusion import Ellipsoid, Strip
+from setfusion.fusion import batch as kernels
+from setfusion.fusion.closed_form import parallel_cut, parallel_cut_batch, sequential_cuts_batch
+from setfusion.tolerances import CUT_TOL, SHAPE_PAD_RTOL, THIN_STRIP_SWITCH
+
+B = 100_000
+
+
+def best_and_median(fn: Callable[[], object], number: int, repeat: int) -> tuple[float, float]:
+    times = [t / number for t in timeit.repeat(fn, number=number, repeat=repeat)]
+    return min(times), statistics.median(times)
+
+
+def numpy_single(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: float
+                 ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Plain numpy single call (notes §1 formulas, no validation, no set objects)."""
+    n = c.shape[0]
+    Pa = P @ a
+    tau = math.sqrt(float(a @ Pa))
+    ac = float(a @ c)
+    al, ah = (lo - ac) / tau, (hi - ac) / tau
+    if al > 1 or ah < -1:
+        return None
+    al, ah = max(al, -1.0), min(ah, 1.0)
+    u = Pa / tau
+    m, p = 0.5 * (al + ah), al * ah
+    eta = 1 + n * p
+    if eta <= 0:
+        return c, P
+    h = 0.5 * (1 + p) + n * m * m
+    sd = math.sqrt(max(h * h - (n + 1) * eta * m * m, 0.0))
+    sigma = eta / (h + sd)
+    delta = 1 - sigma * m * m + (sd - h + eta) / (n - 1)
+    return c + sigma * m * u, delta * (P - sigma * np.outer(u, u))
+
+
+def numpy_batch(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Plain numpy vectorized 2-D parallel cut over B rows (notes §1 formulas, with masks)."""
+    n = 2
+    Pa = np.einsum("bij,bj->bi", P, A)
+    tau = np.sqrt(np.einsum("bi,bi->b", A, Pa))
+    ac = np.einsum("bi,bi->b", A, C)
+    al = (lo - ac) / tau
+    ah = (hi - ac) / tau
+    status = np.zeros(B, dtype=np.int8)
+    status[(al > 1) | (ah < -1)] = 3
+    al = np.clip(al, -1.0, 1.0)
+    ah = np.clip(ah, -1.0, 1.0)
+    u = Pa / tau[:, None]
+    m, p = 0.5 * (al + ah), al * ah
+    eta = 1 + n * p
+    status[(status == 0) & (eta <= 0)] = 1
+    h = 0.5 * (1 + p) + n * m * m
+    sd = np.sqrt(np.maximum(h * h - (n + 1) * eta * m * m, 0.0))
+    sigma = np.where(status == 0, eta / (h + sd), 0.0)
+    delta = np.where(status == 0, 1 - sigma * m * m + (sd - h + eta) / (n - 1), 1.0)
+    Cn = C + (sigma * m)[:, None] * u
+    Pn = delta[:, None, None] * (P - sigma[:, None, None] * u[:, :, None] * u[:, None, :])
+    return status, Cn, Pn
+
+
+def main() -> None:
+    t_start = time.perf_counter()
+    rng = np.random.default_rng(0)
+    # ------------------------------------------------------------------ data (100k 2-D rows)
+    Q = rng.standard_normal((B, 2, 2))
+    P = Q @ np.swapaxes(Q, 1, 2) + 0.1 * np.eye(2)
+    C = rng.uniform(-50, 50, (B, 2))
+    A = rng.standard_normal((B, 2))
+    tau = np.sqrt(np.einsum("bi,bij,bj->b", A, P, A))
+    ac = np.einsum("bi,bi->b", A, C)
+    al = rng.uniform(-1.2, 0.8, B)
+    lo = ac + tau * al
+    hi = ac + tau * (al + rng.uniform(0.1, 1.2, B))
+
+    # ------------------------------------------------------------------------- warm-up
+    E = Ellipsoid(C[0], P[0])
+    S = Strip(A[0], lo[0], hi[0])
+    parallel_cut(E, S)
+    parallel_cut_batch(C[:10], P[:10], A[:10], lo[:10], hi[:10])
+    parallel_cut_batch(C, P, A, lo, hi)
+    status = np.empty(B, dtype=np.int8)
+    out_c = np.empty((B, 2))
+    out_p = np.empty((B, 2, 2))
+    kernels.batch2_serial(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL,
+                          status, out_c, out_p)
+    kernels.batch2_parallel(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL,
+                            status, out_c, out_p)
+    print(f"numba {numba.__version__}, threading layer {numba.threading_layer()}, "
+          f"max threads {numba.config.NUMBA_NUM_THREADS}")
+    print(f"status mix over {B} rows: {np.bincount(status, minlength=4).tolist()} "
+          "(reduced, unchanged, tangent, empty)\n")
+
+    # ------------------------------------------------------------------------ single call
+    c0, c1 = E.center.tolist()
+    (p00, p01), (_, p11) = E.shape.tolist()
+    a0, a1 = S.normal.tolist()
+    pub = best_and_median(lambda: parallel_cut(E, S), 20000, 7)
+    raw = best_and_median(lambda: kernels.cut2(c0, c1, p00, p01, p11, a0, a1, S.lo, S.hi,
+                                               CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL),
+                          20000, 7)
+    npy = best_and_median(lambda: numpy_single(E.center, E.shape, S.normal, S.lo, S.hi),
+                          20000, 7)
+    print("single 2-D call                       best        median")
+    print(f"  public parallel_cut (validated)  {pub[0] * 1e6:7.3f} µs  {pub[1] * 1e6:7.3f} µs"
+          "   target <= 4 µs")
+    print(f"  raw compiled kernel (cut2)       {raw[0] * 1e6:7.3f} µs  {raw[1] * 1e6:7.3f} µs")
+    print(f"  plain numpy single call          {npy[0] * 1e6:7.3f} µs  {npy[1] * 1e6:7.3f} µs")
+    print(f"  ratio numpy / public = {npy[0] / pub[0]:.1f}x, numpy / raw = {npy[0] / raw[0]:.1f}x\n")
+
+    # ---------------------------------------------------------------------------- batches
+    def run_kernel(parallel: bool) -> None:
+        k = kernels.batch2_parallel if parallel else kernels.batch2_serial
+        k(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL, status, out_c, out_p)
+
+    rows = []
+    numba.set_num_threads(1)
+    rows.append(("raw kernel, serial, 1 thread", best_and_median(lambda: run_kernel(False), 5, 7)))
+    rows.append(("raw kernel, prange, 1 thread", best_and_median(lambda: run_kernel(True), 5, 7)))
+    rows.append(("public parallel_cut_batch, 1 thread",
+                 best_and_median(lambda: parallel_cut_batch(C, P, A, lo, hi), 5, 7)))
+    numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    rows.append((f"raw kernel, prange, {numba.get_num_threads()} threads",
+                 best_and_median(lambda: run_kernel(True), 5, 7)))
+    rows.append((f"public parallel_cut_batch, {numba.get_num_threads()} threads",
+                 best_and_median(lambda: parallel_cut_batch(C, P, A, lo, hi), 5, 7)))
+    base = best_and_median(lambda: numpy_batch(C, P, A, lo, hi), 3, 5)
+    rows.append(("plain numpy vectorized", base))
+    print(f"batched 2-D parallel cut over {B} ellipses     best M/s  median M/s   ns/update")
+    for name, (best, med) in rows:
+        print(f"  {name:<40s} {B / best / 1e6:8.1f}  {B / med / 1e6:9.1f}   {best / B * 1e9:8.1f}")
+    one = rows[2][1][0]
+    print(f"  target >= 25 M/s on one core (raw serial {B / rows[0][1][0] / 1e6:.1f} M/s, "
+          f"public {B / one / 1e6:.1f} M/s)")
+    print(f"  ratio public 1-thread vs numpy = {base[0] / one:.1f}x; "
+          f"2 threads vs 1 (public) = {one / rows[4][1][0]:.2f}x\n")
+
+    # sequential cuts, 4 strips per row
+    M = 4
+    An = rng.standard_normal((B, M, 2))
+    tau4 = np.sqrt(np.einsum("bmi,bij,bmj->bm", An, P, An))
+    ac4 = np.einsum("bmi,bi->bm", An, C)
+    al4 = rng.uniform(-1.0, 0.6, (B, M))
+    lo4 = ac4 + tau4 * al4
+    hi4 = ac4 + tau4 * (al4 + rng.uniform(0.3, 1.5, (B, M)))
+    act = rng.random((B, M)) < 0.8
+    sequential_cuts_batch(C, P, An, lo4, hi4, act)
+    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(threads)
+        best, med = best_and_median(lambda: sequential_cuts_batch(C, P, An, lo4, hi4, act), 3, 5)
+        n_cuts = int(act.sum())
+        print(f"sequential_cuts_batch, {M} strips/row (~{n_cuts} cuts), {threads} thread(s): "
+              f"{best * 1e3:.2f} ms, {n_cuts / best / 1e6:.1f} M cuts/s")
+    print(f"\ntotal benchmark time {time.perf_counter() - t_start:.1f} s")
+
+
+if __name__ == "__main__":
+    main()

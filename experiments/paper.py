@@ -1,0 +1,379 @@
+"""The paper's four tests (section 5, Table 1) and the comparisons the paper could not make.
+
+* :func:`run_paper` — tests 1-4 (path b / path a × C-estimator / dead reckoning), each in its
+  own directory, and a combined ``report.md`` with the four drift tables beside the paper's,
+  the character of the results (:func:`paper_character`) and a figure of the drift per leg;
+* :func:`run_comparison` — (1) exact vs SDP vs closed-form fusion over whole runs (set
+  areas, containment of the true pose, estimation time); (2) set-membership (C-estimator)
+  vs the EKF baseline under bounded non-Gaussian odometry noise (uniform; biased), with the
+  estimation error and how often the true pose is inside the set or the EKF's 3σ ellipse.
+
+Notes
+-----
+Paper, section 5: "only the combination [of the C-estimator and the SUF path] is actually
+able to move the robot back and forth s and g within a bounded drift (test 1)".
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import PAPER_TESTS, ExperimentConfig, load_config
+from .report import paper_table1, table_markdown, write_json
+from .runner import PathCache, RunOutcome, prepare, run_experiment, simulate
+from .sweep import digest, drift_slope
+from .tracker import TrackerResult
+
+TREND_SLOPE_LIMIT = 0.1
+"""Largest per-leg slope (in/leg) of the per-leg maximum drift still called "no upward trend"."""
+
+
+@dataclass(frozen=True)
+class Character:
+    """The qualitative claims of the paper, checked on a set of results.
+
+    Attributes
+    ----------
+    checks : dict of str to bool
+        Named claims and whether they hold.
+    facts : dict of str to object
+        The numbers they were decided on.
+    """
+
+    checks: dict[str, bool]
+    facts: dict[str, Any]
+
+    @property
+    def all_hold(self) -> bool:
+        """Whether every claim holds."""
+        return all(self.checks.values())
+
+
+def _collision_leg(result: TrackerResult) -> float:
+    return float(result.collision.leg) if result.collision is not None else math.inf
+
+
+def _xy_ratio(result: TrackerResult) -> float:
+    dx = sum(abs(r.drift_x) for r in result.records)
+    dy = sum(abs(r.drift_y) for r in result.records)
+    return dx / dy if dy > 0 else math.inf
+
+
+def paper_character(results: Mapping[str, TrackerResult]) -> Character:
+    """Check the paper's claims on the results of tests 1-4 (keys ``test1`` ... ``test4``).
+
+    Claims: test 1 never collides and its per-leg maximum drift has no upward trend (slope
+    ≤ :data:`TREND_SLOPE_LIMIT` in/leg); tests 2-4 collide; test 4 collides first (on a leg no
+    later than tests 2 and 3); in test 3 the x component of the drift dominates
+    (mean |Δx| > mean |Δy|).
+    """
+    d = {name: digest(r, name, 0) for name, r in results.items()}
+    slope1 = drift_slope(d["test1"].leg_max_drift) if "test1" in d else math.nan
+    checks: dict[str, bool] = {}
+    facts: dict[str, Any] = {}
+    if "test1" in results:
+        checks["test1 never collides"] = not results["test1"].collided
+        checks["test1 drift has no upward trend"] = bool(
+            math.isfinite(slope1) and slope1 <= TREND_SLOPE_LIMIT
+        )
+        facts["test1 drift slope (in/leg)"] = slope1
+        facts["test1 max drift (in)"] = results["test1"].max_drift
+    for name in ("test2", "test3", "test4"):
+        if name in results:
+            checks[f"{name} collides"] = results[name].collided
+            facts[f"{name} collision leg"] = (
+                results[name].collision.leg if results[name].collision is not None else None
+            )
+    if all(n in results for n in ("test2", "test3", "test4")):
+        l4 = _collision_leg(results["test4"])
+        checks["test4 collides first"] = bool(
+            l4 < math.inf
+            and l4 <= _collision_leg(results["test3"])
+            and l4 <= _collision_leg(results["test2"])
+        )
+    if "test3" in results:
+        ratio = _xy_ratio(results["test3"])
+        checks["test3 drift mostly along x"] = ratio > 1.0
+        facts["test3 x/y drift ratio"] = ratio
+    return Character(checks, facts)
+
+
+@dataclass(frozen=True)
+class PaperRun:
+    """The outcome of :func:`run_paper`.
+
+    Attributes
+    ----------
+    outcomes : dict of str to RunOutcome
+        Per test.
+    character : Character
+        The paper's claims checked on these runs.
+    report : Path
+        The combined Markdown report.
+    """
+
+    outcomes: dict[str, RunOutcome]
+    character: Character
+    report: Path
+
+
+def paper_configs(
+    legs: int | None = None, seed: int | None = None, tests: Sequence[str] = PAPER_TESTS
+) -> list[ExperimentConfig]:
+    """The shipped configs of the paper's tests, with optional leg/seed overrides."""
+    over: dict[str, Any] = {}
+    if legs is not None:
+        over["legs"] = legs
+    if seed is not None:
+        over["seed"] = seed
+    return [load_config(t, over) for t in tests]
+
+
+def run_paper(
+    out_dir: str | Path,
+    *,
+    legs: int | None = None,
+    seed: int | None = None,
+    figures: bool = True,
+    progress: Callable[[str, int, int], None] | None = None,
+    argv: list[str] | None = None,
+) -> PaperRun:
+    """Run the paper's four tests and write each one's outputs and a combined report.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Directory; each test writes in ``out_dir/testN``.
+    legs, seed : int, optional
+        Overrides of the shipped configs.
+    figures : bool
+        Write the figures.
+    progress : callable, optional
+        ``progress(test, leg, waypoint)`` after every waypoint.
+    argv : list of str, optional
+        The command line, recorded in ``run.json``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cache: PathCache = {}
+    outcomes: dict[str, RunOutcome] = {}
+    for cfg in paper_configs(legs, seed):
+        cb = None
+        if progress is not None:
+            name = cfg.name
+
+            def cb(leg: int, wp: int, _name: str = name) -> None:
+                progress(_name, leg, wp)
+
+        outcomes[cfg.name] = run_experiment(
+            cfg, out / cfg.name, path_cache=cache, progress=cb, figures=figures, argv=argv
+        )
+    results = {k: o.result for k, o in outcomes.items() if o.result is not None}
+    character = paper_character(results)
+    report = out / "report.md"
+    report.write_text(paper_report_markdown(outcomes, character), encoding="utf-8")
+    write_json(
+        out / "character.json", {"checks": character.checks, "facts": character.facts}
+    )
+    if figures:
+        from .plotting import save_paper_figure
+
+        save_paper_figure(out / "drift_per_leg.png", results)
+    return PaperRun(outcomes, character, report)
+
+
+def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Character) -> str:
+    """The combined report: a summary, the claims, and the four tables beside the paper's."""
+    paper = paper_table1()
+    lines = [
+        "# The paper's experiments (section 5, Table 1), reproduced",
+        "",
+        "| test | path | localization | status | legs completed | collision (leg, waypoint) "
+        "| max drift (in) | x/y drift ratio | true pose in set |",
+        "|---|---|---|---|---:|---|---:|---:|---:|",
+    ]
+    for name, o in outcomes.items():
+        cfg = o.setup.config if o.setup is not None else None
+        r = o.result
+        if r is None or cfg is None:
+            lines.append(f"| {name} | | | {o.status} | | | | | |")
+            continue
+        coll = f"{r.collision.leg}, {r.collision.waypoint}" if r.collision is not None else "–"
+        inside, total = r.containment()
+        contain = f"{inside}/{total}" if total else "–"
+        lines.append(
+            f"| {name} | {o.setup.path_info.get('kind', '')} | {cfg.localization.kind} "
+            f"| {r.status} | {r.legs_completed} | {coll} | {r.max_drift:.1f} "
+            f"| {_xy_ratio(r):.2f} | {contain} |"
+        )
+    lines += ["", "## The paper's claims", ""]
+    for claim, ok in character.checks.items():
+        lines.append(f"- [{'x' if ok else ' '}] {claim}")
+    for fact, value in character.facts.items():
+        shown = f"{value:.3g}" if isinstance(value, float) else str(value)
+        lines.append(f"  - {fact}: {shown}")
+    lines += ["", "## Drift tables (this run, and in parentheses the paper's Table 1)", ""]
+    for name, o in outcomes.items():
+        if o.result is None or o.setup is None:
+            continue
+        test = o.setup.config.paper_test
+        lines.append(
+            table_markdown(o.result, title=f"{name} ({o.setup.config.description})",
+                           paper=paper.get(test) if test else None)
+        )
+    return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------- comparisons
+def _area(belief: Any) -> float:
+    return float(belief.location.area()) if belief.location is not None else math.nan
+
+
+def run_summary(result: TrackerResult) -> dict[str, Any]:
+    """Whole-run accuracy figures: error, set area, containment, estimation time."""
+    err = np.array([np.hypot(*(r.true_pose[:2] - r.estimated.pose[:2])) for r in result.records])
+    areas = np.array([_area(r.estimated) for r in result.records])
+    inside, total = result.containment()
+    times = np.array([r.estimate_seconds for r in result.records])
+    return {
+        "status": result.status,
+        "legs_completed": result.legs_completed,
+        "max_drift": result.max_drift,
+        "mean_position_error": float(err.mean()) if err.size else math.nan,
+        "max_position_error": float(err.max()) if err.size else math.nan,
+        "mean_set_area": float(np.nanmean(areas)) if np.isfinite(areas).any() else math.nan,
+        "containment": inside / total if total else None,
+        "inside": inside,
+        "with_set": total,
+        "mean_estimate_ms": float(times.mean() * 1e3) if times.size else math.nan,
+    }
+
+
+NOISE_MODELS: dict[str, dict[str, Any]] = {
+    "uniform": {
+        "odometry": {
+            "true": {
+                "systematic": {
+                    "distance_scale": 0.0,
+                    "directional_scale": 0.0,
+                    "drift_per_inch": 0.0,
+                    "turn_scale": 0.0,
+                }
+            }
+        }
+    },
+    "biased": {},
+}
+"""Odometry noise scenarios of the EKF comparison: zero-mean uniform (the shipped random part
+only) and biased (the shipped config: biases plus the uniform part), both within the declared
+bounds."""
+
+
+def run_comparison(
+    out_dir: str | Path,
+    *,
+    legs: int = 2,
+    seeds: Sequence[int] = (0, 1),
+    methods: Sequence[str] = ("closed_form", "sdp", "exact"),
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Fusion methods over whole runs, and set-membership vs EKF under bounded noise.
+
+    Both comparisons run the test 1 setting (path b) so that the estimator has full
+    constraints at most waypoints.
+
+    Returns
+    -------
+    dict
+        ``{"fusion": {method: {seed: summary}}, "ekf": {noise: {localizer: {seed: summary}}}}``;
+        also written to ``comparison.json`` and ``comparison.md`` in ``out_dir``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cache: PathCache = {}
+    fusion: dict[str, dict[int, Any]] = {}
+    for method in methods:
+        fusion[method] = {}
+        cfg = load_config("test1", {"legs": legs, "localization": {"fusion": method},
+                                    "name": f"fusion-{method}"})
+        setup = prepare(cfg, path_cache=cache)
+        for seed in seeds:
+            if progress is not None:
+                progress(f"fusion {method} seed {seed}")
+            fusion[method][int(seed)] = run_summary(simulate(setup, seed=seed))
+    ekf: dict[str, dict[str, dict[int, Any]]] = {}
+    for noise, over in NOISE_MODELS.items():
+        ekf[noise] = {}
+        for kind in ("c_estimator", "ekf"):
+            ekf[noise][kind] = {}
+            cfg = load_config(
+                "test1",
+                {**over, "legs": legs, "localization": {"kind": kind},
+                 "name": f"{noise}-{kind}"},
+            )
+            setup = prepare(cfg, path_cache=cache)
+            for seed in seeds:
+                if progress is not None:
+                    progress(f"{noise} noise, {kind}, seed {seed}")
+                ekf[noise][kind][int(seed)] = run_summary(simulate(setup, seed=seed))
+    data = {"legs": legs, "seeds": list(seeds), "fusion": fusion, "ekf": ekf}
+    write_json(out / "comparison.json", data)
+    (out / "comparison.md").write_text(comparison_markdown(data), encoding="utf-8")
+    return data
+
+
+def _mean(rows: Mapping[int, Mapping[str, Any]], key: str) -> float:
+    vals = [float(r[key]) for r in rows.values() if r.get(key) is not None]
+    vals = [v for v in vals if math.isfinite(v)]
+    return float(np.mean(vals)) if vals else math.nan
+
+
+def _containment(rows: Mapping[int, Mapping[str, Any]]) -> str:
+    inside = sum(int(r["inside"]) for r in rows.values())
+    total = sum(int(r["with_set"]) for r in rows.values())
+    return f"{inside}/{total} ({inside / total:.0%})" if total else "–"
+
+
+def comparison_markdown(data: Mapping[str, Any]) -> str:
+    """Markdown tables of :func:`run_comparison`'s results."""
+    lines = [
+        "# Comparisons the paper could not make",
+        "",
+        f"Test 1 setting (path b), {data['legs']} legs, seeds {data['seeds']}.",
+        "",
+        "## Fusion method over whole runs",
+        "",
+        "| method | mean set area (in²) | true pose in set | mean error (in) | max drift (in) "
+        "| estimation (ms/cycle) |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for method, rows in data["fusion"].items():
+        lines.append(
+            f"| {method} | {_mean(rows, 'mean_set_area'):.2f} | {_containment(rows)} "
+            f"| {_mean(rows, 'mean_position_error'):.2f} | {_mean(rows, 'max_drift'):.2f} "
+            f"| {_mean(rows, 'mean_estimate_ms'):.1f} |"
+        )
+    lines += [
+        "",
+        "## Set-membership (C-estimator) vs EKF under bounded non-Gaussian odometry noise",
+        "",
+        "The EKF's set is its 3σ ellipse × 3σ heading interval.",
+        "",
+        "| noise | localizer | mean error (in) | max error (in) | mean set area (in²) "
+        "| true pose in set | max drift (in) |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for noise, by_kind in data["ekf"].items():
+        for kind, rows in by_kind.items():
+            lines.append(
+                f"| {noise} | {kind} | {_mean(rows, 'mean_position_error'):.2f} "
+                f"| {_mean(rows, 'max_position_error'):.2f} | {_mean(rows, 'mean_set_area'):.2f} "
+                f"| {_containment(rows)} | {_mean(rows, 'max_drift'):.2f} |"
+            )
+    return "\n".join(lines) + "\n"
