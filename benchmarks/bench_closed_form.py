@@ -133,7 +133,8 @@ def main() -> None:
           "   target <= 4 µs")
     print(f"  raw compiled kernel (cut2)       {raw[0] * 1e6:7.3f} µs  {raw[1] * 1e6:7.3f} µs")
     print(f"  plain numpy single call          {npy[0] * 1e6:7.3f} µs  {npy[1] * 1e6:7.3f} µs")
-    print(f"  ratio numpy / public = {npy[0] / pub[0]:.1f}x, numpy / raw = {npy[0] / raw[0]:.1f}x\n")
+    print(f"  ratio numpy / public = {npy[0] / pub[0]:.1f}x, "
+          f"numpy / raw = {npy[0] / raw[0]:.1f}x\n")
 
     # ---------------------------------------------------------------------------- batches
     def run_kernel(parallel: bool) -> None:

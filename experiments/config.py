@@ -254,8 +254,11 @@ class PlannerConfig(_Model):
         Grid step in x and y (in).
     resolution_theta_deg : float
         Grid step in θ (degrees).
-    weight : float
-        λ of the SUF objective, length + λ · Σ field (used by ``kind: suf``).
+    weight : float, optional
+        λ of the SUF objective, length + λ ∫ field ds (``kind: suf``); default the planner's.
+    path_margin : float, optional
+        Clearance (in) beyond the robot radius kept by the planned path; default the
+        planner's.
     refine : bool
         Run the CasADi refinement of the graph path.
     cache : bool
@@ -265,6 +268,7 @@ class PlannerConfig(_Model):
     resolution_xy: PosFloat = 4.0
     resolution_theta_deg: PosFloat = 15.0
     weight: NonNegFloat | None = None
+    path_margin: NonNegFloat | None = None
     refine: bool = True
     cache: bool = True
 

@@ -132,6 +132,8 @@ def _planner_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> An
     }
     if p.weight is not None:
         kwargs["lam_suf"] = p.weight
+    if p.path_margin is not None:
+        kwargs["path_margin"] = p.path_margin
     return PlannerConfig(**kwargs)
 
 

@@ -34,6 +34,7 @@ bounds, i.e. the motion during τ is maintained *after* the estimate.
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -505,95 +506,128 @@ class CEstimator:
                                   self.config.lines.robust_points)
         return int(st), np.array([f_lo, f_hi, p_lo, p_hi])
 
+    def _evaluate(self, consensus: Consensus, subset: Sequence[_Line]
+                  ) -> tuple[bool, OrientationFusionResult | None, list[Strip], str]:
+        """Orientation fusion, strips and the sequential closed-form test of a subset.
+
+        Returns ``(consistent, orientation result, strips, message)``; ``consistent`` is False
+        when an interval is rejected by the orientation fusion, a distance bound fails over the
+        fused orientation, or the sequential cuts empty the set (an EMPTY there is certain).
+        Fills each line's strip and bounds.
+        """
+        ori = fuse_orientation(consensus.orientation, [ln.gamma for ln in subset])
+        if ori.rejected:
+            return False, ori, [], f"orientation intervals {list(ori.rejected)} miss"
+        strips: list[Strip] = []
+        for ln in subset:
+            st, b = self._strip(ln, ori.interval)
+            if st != 0:
+                return False, ori, [], f"segment {ln.segment}: distance bound {LineStatus(st).name}"
+            ln.phi_bounds = (float(b[0]), float(b[1]))
+            ln.p_bounds = (float(b[2]), float(b[3]))
+            k = ln.segment
+            ln.strip = strip_from_line(float(self._alpha[k]), float(self._r[k]),
+                                       ln.p_bounds[0], ln.p_bounds[1])
+            strips.append(ln.strip)
+        current = consensus.location
+        for ln, strip in zip(subset, strips, strict=True):
+            r = parallel_cut(current, strip)  # sequential closed form, segment order
+            if r.status in (FusionStatus.EMPTY, FusionStatus.TANGENT):
+                return False, ori, strips, f"segment {ln.segment} empties the set ({r.message})"
+            if r.ellipsoid is not None:
+                current = r.ellipsoid
+        return True, ori, strips, ""
+
     def _fuse(self, consensus: Consensus, lines: list[_Line],
               rejected: list[RejectedConstraint]
               ) -> tuple[EstimationStatus, Consensus, tuple[LineConstraint, ...],
                          FusionResult | None, OrientationFusionResult | None, str]:
+        """Consistency tests, the q-relaxed choice of constraints, and the final fusion.
+
+        1. Each constraint alone: its interval must meet X̃'s arc and its strip (distance bound
+           over X̃'s arc ∩ γ) must meet X̃'s ellipse, else it is rejected (certainly wrong if X̃
+           contains the pose).
+        2. The rest, jointly (:meth:`_evaluate`). If inconsistent, the smallest m ≥ 1 for which
+           some subsets without m constraints are consistent is found; the constraints common
+           to *all* those subsets are fused (they contain the truth whenever at most m
+           constraints are wrong, whichever they are) and the others are rejected. The total
+           number of rejected inconsistent constraints may not exceed ``max_rejected``.
+        """
         cfg = self.config
-        prior_E = consensus.location
-        prior_T = consensus.orientation
-        live = list(lines)
-        n_inconsistent = 0
+        q = cfg.max_rejected
+        n_inc = 0
+        live: list[_Line] = []
 
         def reject(ln: _Line, reason: RejectionReason, msg: str) -> None:
-            nonlocal n_inconsistent
-            live.remove(ln)
+            nonlocal n_inc
             if reason in _INCONSISTENT:
-                n_inconsistent += 1
-            rejected.append(RejectedConstraint(ln.segment, reason, msg,
-                                               self._constraint(ln), ln.fit.n_points))
+                n_inc += 1
+            rejected.append(RejectedConstraint(ln.segment, reason, msg, self._constraint(ln),
+                                               ln.fit.n_points))
 
-        # individual orientation consistency against X̃'s arc
-        for ln in list(live):
-            if prior_T.intersect(ln.gamma) is None:
+        for ln in lines:  # 1. alone
+            if consensus.orientation.intersect(ln.gamma) is None:
                 reject(ln, RejectionReason.ORIENTATION_MISSES,
-                       f"γ = {ln.gamma} misses {prior_T}")
-        ori: OrientationFusionResult | None = None
-        while live:
-            ori = fuse_orientation(prior_T, [ln.gamma for ln in live])
-            for ln in [live[j] for j in ori.rejected]:
-                reject(ln, RejectionReason.ORIENTATION_MISSES,
-                       "misses the orientation fused from the constraints before it")
-            if not live:
-                break
-            theta = ori.interval
-            changed = False
-            for ln in list(live):
-                st, b = self._strip(ln, theta)
-                if st != 0:
-                    reason = (RejectionReason.NEAR_SENSOR if st == LineStatus.NEAR_SENSOR
-                              else RejectionReason.LINE_INCONSISTENT)
-                    reject(ln, reason, f"distance bound: status {LineStatus(st).name}")
-                    changed = True
-                    continue
-                ln.phi_bounds = (float(b[0]), float(b[1]))
-                ln.p_bounds = (float(b[2]), float(b[3]))
-                k = ln.segment
-                ln.strip = strip_from_line(float(self._alpha[k]), float(self._r[k]),
-                                           ln.p_bounds[0], ln.p_bounds[1])
-            # strips against X̃'s ellipse, then jointly (sequential closed form, segment order)
-            for ln in list(live):
-                if ln.strip is not None and strip_misses(prior_E, ln.strip):
-                    reject(ln, RejectionReason.STRIP_MISSES, f"{ln.strip} misses the prior")
-                    changed = True
-            current = prior_E
-            for ln in list(live):
-                if ln.strip is None:
-                    continue
-                r = parallel_cut(current, ln.strip)
-                if r.status in (FusionStatus.EMPTY, FusionStatus.TANGENT):
-                    reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
-                           f"{ln.strip} empties the set fused before it ({r.message})")
-                    changed = True
-                elif r.ellipsoid is not None:
-                    current = r.ellipsoid
-            if not changed:
-                break
-        q = cfg.max_rejected
+                       f"γ = {ln.gamma} misses {consensus.orientation}")
+                continue
+            ok, _, strips, msg = self._evaluate(consensus, [ln])
+            if ok:
+                live.append(ln)
+            elif strips and strip_misses(consensus.location, strips[0]):
+                reject(ln, RejectionReason.STRIP_MISSES, f"{strips[0]} misses the prior set")
+            elif strips:
+                reject(ln, RejectionReason.STRIP_MISSES, f"{strips[0]} only touches: {msg}")
+            else:
+                reason = (RejectionReason.NEAR_SENSOR if "NEAR_SENSOR" in msg
+                          else RejectionReason.LINE_INCONSISTENT)
+                reject(ln, reason, msg)
         if not live:
             return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
                     f"all {len(lines)} constraints rejected")
-        if q is not None and n_inconsistent > q:
-            for ln in list(live):
-                reject(ln, RejectionReason.TOO_MANY_REJECTED,
-                       f"{n_inconsistent} inconsistent constraints > max_rejected {q}")
+        M = len(live)
+        chosen: list[_Line] | None = None
+        note = ""
+        for m in range(M):  # 2. jointly, q-relaxed
+            if q is not None and n_inc + m > q:
+                break
+            good = [S for S in itertools.combinations(range(M), M - m)
+                    if self._evaluate(consensus, [live[i] for i in S])[0]]
+            if good:
+                common = sorted(set.intersection(*(set(S) for S in good)))
+                chosen = [live[i] for i in common]
+                if m:
+                    note = (f"{len(good)} consistent subsets without {m} constraint(s); "
+                            f"fused the {len(common)} common to all")
+                break
+        if not chosen:
+            for ln in live:
+                reason = (RejectionReason.TOO_MANY_REJECTED if q is not None
+                          else RejectionReason.JOINTLY_INCONSISTENT)
+                reject(ln, reason, "no consistent subset within max_rejected")
             return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
-                    f"{n_inconsistent} inconsistent constraints > max_rejected {q}")
-        if ori is None:  # pragma: no cover - live lines imply a fusion
-            raise RuntimeError("internal error: live constraints without an orientation fusion")
-        strips = [ln.strip for ln in live if ln.strip is not None]
-        loc = fuse(prior_E, strips, method=cfg.method)
+                    f"no consistent subset of the {M} constraints (max_rejected {q})")
+        ok, ori, strips, msg = self._evaluate(consensus, chosen)
+        if not ok or ori is None:  # pragma: no cover - common constraints of consistent subsets
+            for ln in live:
+                reject(ln, RejectionReason.JOINTLY_INCONSISTENT, msg)
+            return (EstimationStatus.INCONSISTENT, consensus, (), None, None, msg)
+        for ln in live:
+            if ln not in chosen:
+                reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
+                       f"not in every maximal consistent subset ({note})")
+        loc = fuse(consensus.location, strips, method=cfg.method)
         if loc.ellipsoid is None:
-            for ln in list(live):
+            for ln in chosen:
                 reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
                        f"joint {cfg.method} fusion {loc.status.value}: {loc.message}")
             return (EstimationStatus.INCONSISTENT, consensus, (), loc, ori,
                     f"joint {cfg.method} fusion is {loc.status.value}")
-        used = tuple(self._constraint(ln) for ln in live)
-        status = EstimationStatus.PARTIAL if n_inconsistent else EstimationStatus.UPDATED
+        used = tuple(c for c in (self._constraint(ln) for ln in chosen) if c is not None)
+        status = EstimationStatus.PARTIAL if n_inc else EstimationStatus.UPDATED
         new = Consensus(loc.ellipsoid, ori.interval)
         return (status, new, used, loc, ori,
-                f"{len(used)} constraints fused, {n_inconsistent} inconsistent rejected")
+                f"{len(used)} constraints fused, {n_inc} inconsistent rejected"
+                + (f"; {note}" if note else ""))
 
     def _constraint(self, ln: _Line) -> LineConstraint | None:
         if ln.strip is None:

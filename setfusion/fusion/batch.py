@@ -292,11 +292,14 @@ def check_priors2(centers, shapes, sym_rtol, pd_rtol):
         if abs(p01 - p10) / scale > sym_rtol:
             return i, CODE_ASYMMETRIC
         s = 0.5 * (p01 + p10)
-        half_tr = 0.5 * (p00 + p11)
-        lam_max = half_tr + math.sqrt(0.25 * (p00 - p11) ** 2 + s * s)
+        tr = p00 + p11
+        det = p00 * p11 - s * s
+        if tr > 0.0 and det > pd_rtol * tr * tr:  # fast sufficient test (λ_max ≤ tr)
+            continue
+        lam_max = 0.5 * tr + math.sqrt(0.25 * (p00 - p11) ** 2 + s * s)
         if lam_max <= 0.0:
             return i, CODE_NOT_PD
-        lam_min = (p00 * p11 - s * s) / lam_max
+        lam_min = det / lam_max
         if lam_min <= pd_rtol * lam_max:
             return i, CODE_NOT_PD
     return -1, CODE_OK

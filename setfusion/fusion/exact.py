@@ -238,8 +238,9 @@ def region_boundary(
         a = arcs_arr[~full].ravel()
         verts.append(np.column_stack([np.cos(a), np.sin(a)]))
     V = np.concatenate(verts, axis=0)
-    if V.shape[0]:
-        V = np.unique(np.round(V, 13), axis=0)
+    if V.shape[0]:  # drop duplicates (shared endpoints), keeping the unrounded coordinates
+        _keys, first = np.unique(np.round(V, 12), axis=0, return_index=True)
+        V = V[np.sort(first)]
     return RegionBoundary(arcs_arr, segs_arr, V, "region")
 
 

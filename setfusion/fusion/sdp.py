@@ -31,9 +31,9 @@ Solver status policy (every solve): Clarabel's ``Solved`` (``"optimal"``) and ``
 (``"optimal_inaccurate"``) are accepted, because the returned ellipsoid is made sound a
 posteriori: the largest eigenvalue ε of the LMI evaluated at the returned point (with tᵢ clipped
 to ≥ 0) bounds the violation on the region by ``ε(max ‖w‖² + 1 + ‖c‖²)`` (see
-:func:`lmi_violation_bound`) and the ellipsoid is inflated by ``√(1 + that bound)``. Any other status raises
-:class:`~setfusion.errors.SolverError` carrying the status; a solver exception is re-raised as
-:class:`~setfusion.errors.SolverError` ``from`` the original.
+:func:`lmi_violation_bound`) and the ellipsoid is inflated by ``√(1 + that bound)``. Any
+other status raises :class:`~setfusion.errors.SolverError` carrying the status; a solver
+exception is re-raised as :class:`~setfusion.errors.SolverError` ``from`` the original.
 """
 
 from __future__ import annotations
