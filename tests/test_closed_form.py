@@ -479,8 +479,25 @@ def test_batch_validation_messages() -> None:
         parallel_cut_batch(C, np.zeros((8, 3, 3)), A, L, H)
     with pytest.raises(ShapeError, match=r"lo: expected shape \(8\), found \(7,\)"):
         parallel_cut_batch(C, P, A, L[:7], H)
-    with pytest.raises(ValidationError, match=r"cut_tol: expected a finite number >= 0"):
+    with pytest.raises(ValidationError, match=r"cut_tol: expected a number >= 0, found -1.0"):
         parallel_cut_batch(C, P, A, L, H, cut_tol=-1.0)
+    with pytest.raises(ValidationError, match=r"pad_rtol: expected a finite number, found nan"):
+        parallel_cut(Es[0], Ss[0], pad_rtol=math.nan)
+    with pytest.raises(ValidationError, match=r"thin_switch: expected a real number"):
+        parallel_cut(Es[0], Ss[0], thin_switch="x")  # type: ignore[arg-type]
+    empty = parallel_cut_batch(C[:0], P[:0], A[:0], L[:0], H[:0])
+    assert len(empty) == 0 and empty.counts()[R] == 0
+    # many rows: the parallel counting pass, then the locating pass
+    Cb, Pb, Ab, Lb, Hb = (np.repeat(x, 500, axis=0) for x in (C, P, A, L, H))
+    Pb[2500, 0, 0] = -1.0
+    with pytest.raises(ValidationError, match=r"shapes\[2500\]: expected a positive-definite"):
+        parallel_cut_batch(Cb, Pb, Ab, Lb, Hb)
+    Pb[2500, 0, 0] = P[5, 0, 0]
+    Hb[3999] = -math.inf
+    with pytest.raises(ValidationError, match=r"hi\[3999\]: expected a number > -inf"):
+        parallel_cut_batch(Cb, Pb, Ab, Lb, Hb)
+    Hb[3999] = H[7]
+    assert len(parallel_cut_batch(Cb, Pb, Ab, Lb, Hb)) == 4000
     # n-D validation path
     E3, S3 = batch_cases(rng, 4, 3)
     C3, P3, A3, L3, H3 = stack(E3, S3)

@@ -62,7 +62,15 @@ from .constraints import (
     strip_from_line,
     strip_misses,
 )
-from .lines import LineBoundConfig, LineFit, LineStatus, _narrow, _p_stage, _trimmed_phi_stage
+from .lines import (
+    LineBoundConfig,
+    LineFit,
+    LineStatus,
+    _narrow,
+    _p_stage,
+    _trimmed_phi_stage,
+    point_error_bound,
+)
 from .maintenance import maintain_many
 from .matching import MatchingConfig, MatchResult, PointCode, gate_points, match_scan
 from .state import Consensus
@@ -312,10 +320,11 @@ class CEstimator:
 
     def point_bounds(self, ranges: FloatArray) -> FloatArray:
         """``dᵢ`` of each beam (NaN where no return)."""
-        er = self.sensor.range_bound
-        with np.errstate(invalid="ignore"):
-            d = er + (ranges + er) * self._chord  # dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2)
-        return np.where(np.isfinite(ranges), d, np.nan)
+        fin = np.isfinite(ranges)
+        d = np.full(ranges.shape, np.nan)
+        d[fin] = point_error_bound(ranges[fin], self.sensor.range_bound,
+                                   self.sensor.bearing_bound)
+        return d
 
     def _check_scan(self, scan: Scan) -> FloatArray:
         if not isinstance(scan, Scan):

@@ -34,7 +34,13 @@ from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
 from ..world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
 from ..world.raycast import cast_scan
-from .lines import LineBoundConfig, LineStatus, _trimmed_phi_stage, line_covariance
+from .lines import (
+    LineBoundConfig,
+    LineStatus,
+    _trimmed_phi_stage,
+    line_covariance,
+    point_error_bound,
+)
 from .matching import MatchingConfig, MatchResult, PointCode, match_scan
 from .state import Consensus
 
@@ -205,9 +211,10 @@ class EkfLocalizer:
         lc = cfg.lines
         t_start = time.perf_counter()
         ranges = np.where(scan.valid, scan.ranges, math.inf)
-        er = self.sensor.range_bound
-        with np.errstate(invalid="ignore"):
-            d_all = np.where(np.isfinite(ranges), er + (ranges + er) * self._chord, np.nan)
+        fin = np.isfinite(ranges)
+        d_all = np.full(ranges.shape, np.nan)
+        d_all[fin] = point_error_bound(ranges[fin], self.sensor.range_bound,
+                                       self.sensor.bearing_bound)
         search = self.consensus(cfg.sigma_gate)
 
         def predict(poses: FloatArray, beams: FloatArray) -> tuple[FloatArray, FloatArray]:

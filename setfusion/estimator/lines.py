@@ -11,9 +11,12 @@ The bounds (a guarantee, not a standard deviation)
 A return reported at the nominal bearing ``βᵢ`` with range ``ρᵢ`` comes from the true point
 ``qᵢ* = rᵢ·u(βᵢ + bᵢ)`` (``u(a) = (cos a, sin a)``) with ``|ρᵢ − rᵢ| ≤ ε_r`` (the sensor's declared
 ``range_bound``, bias included) and ``|bᵢ| ≤ ε_β`` (``bearing_bound``). The reported point
-``qᵢ = ρᵢ·u(βᵢ)`` then satisfies
+``qᵢ = ρᵢ·u(βᵢ)`` then satisfies (law of cosines)
 
-    |qᵢ − qᵢ*| ≤ |ρᵢ − rᵢ| + rᵢ·|u(βᵢ) − u(βᵢ + bᵢ)| ≤ ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2) =: dᵢ,
+    |qᵢ − qᵢ*|² = (ρᵢ − rᵢ)² + 4ρᵢrᵢ sin²(bᵢ/2) ≤ ε_r² + ρᵢ(ρᵢ + ε_r)·h² =: dᵢ²,  h = 2 sin(ε_β/2),
+
+(the right side is increasing in ``|bᵢ|`` and convex in ``rᵢ``, so its maximum over the error box
+is at ``|bᵢ| = ε_β``, ``rᵢ = ρᵢ + ε_r``; it is attained, so the bound is tight),
 
 and since ``qᵢ*`` lies on the true line (φ*, p*): ``|n(φ*)ᵀqᵢ − p*| ≤ dᵢ`` for every point.
 
@@ -200,8 +203,8 @@ class LineFit:
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
 def _point_bound(rho: float, range_bound: float, chord: float) -> float:
-    """dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2); ``chord`` is 2 sin(ε_β/2)."""
-    return range_bound + (rho + range_bound) * chord  # dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2)
+    """dᵢ = √(ε_r² + ρᵢ(ρᵢ + ε_r)h²); ``chord`` is h = 2 sin(ε_β/2)."""
+    return math.sqrt(range_bound * range_bound + rho * (rho + range_bound) * chord * chord)
 
 
 @njit(cache=True)
@@ -472,7 +475,8 @@ def point_error_bound(ranges: ArrayLike, range_bound: float, bearing_bound: floa
     Returns
     -------
     ndarray
-        ``dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(min(ε_β, π)/2)``.
+        ``dᵢ = √(ε_r² + ρᵢ(ρᵢ + ε_r)·h²)``, ``h = 2 sin(min(ε_β, π)/2)``: the largest distance
+        between the reported and the true point (attained).
 
     Notes
     -----
@@ -481,8 +485,8 @@ def point_error_bound(ranges: ArrayLike, range_bound: float, bearing_bound: floa
     er = check_positive(range_bound, "range_bound", strict=False)
     eb = check_positive(bearing_bound, "bearing_bound", strict=False)
     rho = np.asarray(ranges, dtype=np.float64)
-    chord = 2.0 * math.sin(0.5 * min(eb, math.pi))  # |u(β) − u(β + b)| ≤ 2 sin(ε_β/2)
-    return er + (rho + er) * chord  # dᵢ = ε_r + (ρᵢ + ε_r)·2 sin(ε_β/2)
+    h = 2.0 * math.sin(0.5 * min(eb, math.pi))  # h = 2 sin(ε_β/2)
+    return np.sqrt(er * er + rho * (rho + er) * (h * h))  # dᵢ = √(ε_r² + ρᵢ(ρᵢ + ε_r)h²)
 
 
 def fit_line(

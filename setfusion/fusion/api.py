@@ -1,4 +1,8 @@
-"""The single entry point of location fusion: ``fuse(ellipsoid, strips, method=...)``."""
+"""The single entry point of location fusion: ``fuse(ellipsoid, strips, method=...)``.
+
+The conic methods (``sdp``, ``exact``) are imported on first use, so importing this module
+(and the C-estimator, which calls :func:`fuse`) does not import cvxpy.
+"""
 
 from __future__ import annotations
 
@@ -7,16 +11,14 @@ from collections.abc import Sequence
 from typing import Any
 
 from .._typing import FloatArray
-from ..errors import ValidationError
+from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip
 from ..tolerances import CUT_TOL
 from .closed_form import parallel_cut, sequential_cuts
 from .deller import deller_update
-from .exact import exact_fusion
 from .result import FusionResult, FusionStatus
-from .sdp import as_strip_list, sdp_fusion
 
-__all__ = ["METHODS", "fuse"]
+__all__ = ["METHODS", "as_strip_list", "fuse"]
 
 METHODS: tuple[str, ...] = ("closed_form", "sequential", "deller", "sdp", "exact")
 """Accepted values of ``method``:
@@ -27,6 +29,40 @@ METHODS: tuple[str, ...] = ("closed_form", "sequential", "deller", "sdp", "exact
 * ``"sdp"`` — the joint S-procedure SDP of relation (6) (a relaxation for M ≥ 2);
 * ``"exact"`` — the true minimum-area ellipse with a certificate (2-D only).
 """
+
+
+def as_strip_list(ellipsoid: Ellipsoid, strips: Strip | Sequence[Strip]) -> list[Strip]:
+    """Validate ``ellipsoid`` and ``strips`` (one :class:`Strip` or a sequence) and return a list.
+
+    Raises
+    ------
+    ValidationError
+        ``ellipsoid`` is not an :class:`Ellipsoid`, or an element of ``strips`` is not a
+        :class:`Strip`.
+    ShapeError
+        A strip's dimension differs from the ellipsoid's.
+    """
+    if not isinstance(ellipsoid, Ellipsoid):
+        raise ValidationError(
+            f"ellipsoid: expected an Ellipsoid, found {type(ellipsoid).__name__}"
+        )
+    if isinstance(strips, Strip):
+        items = [strips]
+    else:
+        try:
+            items = list(strips)
+        except TypeError as exc:
+            raise ValidationError(
+                f"strips: expected a Strip or a sequence of Strip, found {type(strips).__name__}"
+            ) from exc
+    for i, s in enumerate(items):
+        if not isinstance(s, Strip):
+            raise ValidationError(f"strips[{i}]: expected a Strip, found {type(s).__name__}")
+        if s.n != ellipsoid.n:
+            raise ShapeError(
+                f"strips[{i}]: expected dimension {ellipsoid.n} (the ellipsoid's), found {s.n}"
+            )
+    return items
 
 
 def _sequential_deller(
@@ -126,5 +162,9 @@ def fuse(
             return deller_update(ellipsoid, items[0], **options)
         return _sequential_deller(ellipsoid, items, **options)
     if method == "sdp":
+        from .sdp import sdp_fusion  # imported on use: cvxpy takes ~1 s to import
+
         return sdp_fusion(ellipsoid, items, **options)
+    from .exact import exact_fusion
+
     return exact_fusion(ellipsoid, items, **options)

@@ -269,6 +269,54 @@ def seq2_parallel(centers, shapes, normals, lo, hi, active, cut_tol, thin_switch
 
 
 # ------------------------------------------------------------------------------ validation
+@njit(cache=True, inline="always")
+def _prior_code2(i, centers, shapes, sym_rtol, pd_rtol):
+    if not (math.isfinite(centers[i, 0]) and math.isfinite(centers[i, 1])):
+        return CODE_NONFINITE
+    p00 = shapes[i, 0, 0]
+    p01 = shapes[i, 0, 1]
+    p10 = shapes[i, 1, 0]
+    p11 = shapes[i, 1, 1]
+    if not (math.isfinite(p00) and math.isfinite(p01) and math.isfinite(p10)
+            and math.isfinite(p11)):
+        return CODE_NONFINITE_SHAPE
+    scale = max(1.0, max(max(abs(p00), abs(p01)), max(abs(p10), abs(p11))))
+    if abs(p01 - p10) / scale > sym_rtol:
+        return CODE_ASYMMETRIC
+    s = 0.5 * (p01 + p10)
+    tr = p00 + p11
+    det = p00 * p11 - s * s
+    if tr > 0.0 and det > pd_rtol * tr * tr:  # fast sufficient test (λ_max ≤ tr)
+        return CODE_OK
+    lam_max = 0.5 * tr + math.sqrt(0.25 * (p00 - p11) ** 2 + s * s)
+    if lam_max <= 0.0 or det / lam_max <= pd_rtol * lam_max:  # λ_min = det/λ_max
+        return CODE_NOT_PD
+    return CODE_OK
+
+
+@njit(cache=True, inline="always")
+def _strip_code(i, j, normals, lo, hi):
+    nrm = 0.0
+    for k in range(normals.shape[2]):
+        v = normals[i, j, k]
+        if not math.isfinite(v):
+            return CODE_NONFINITE
+        nrm += v * v
+    if nrm == 0.0:
+        return CODE_ZERO_NORMAL
+    lo_ij = lo[i, j]
+    hi_ij = hi[i, j]
+    if math.isnan(lo_ij) or lo_ij == math.inf:
+        return CODE_LO_NAN_OR_PINF
+    if math.isnan(hi_ij) or hi_ij == -math.inf:
+        return CODE_HI_NAN_OR_MINF
+    if math.isinf(lo_ij) and math.isinf(hi_ij):
+        return CODE_BOTH_INF
+    if not lo_ij < hi_ij:
+        return CODE_LO_GE_HI
+    return CODE_OK
+
+
 @njit(cache=True)
 def check_priors2(centers, shapes, sym_rtol, pd_rtol):
     """First invalid row of 2-D priors: ``(row, code)``, ``(-1, 0)`` when all are valid.
@@ -277,31 +325,9 @@ def check_priors2(centers, shapes, sym_rtol, pd_rtol):
     ``sym_rtol`` relative to ``max(1, max|P|)``, ``λ_min > pd_rtol·λ_max``).
     """
     for i in range(centers.shape[0]):
-        c0 = centers[i, 0]
-        c1 = centers[i, 1]
-        if not (math.isfinite(c0) and math.isfinite(c1)):
-            return i, CODE_NONFINITE
-        p00 = shapes[i, 0, 0]
-        p01 = shapes[i, 0, 1]
-        p10 = shapes[i, 1, 0]
-        p11 = shapes[i, 1, 1]
-        if not (math.isfinite(p00) and math.isfinite(p01) and math.isfinite(p10)
-                and math.isfinite(p11)):
-            return i, CODE_NONFINITE_SHAPE
-        scale = max(1.0, max(max(abs(p00), abs(p01)), max(abs(p10), abs(p11))))
-        if abs(p01 - p10) / scale > sym_rtol:
-            return i, CODE_ASYMMETRIC
-        s = 0.5 * (p01 + p10)
-        tr = p00 + p11
-        det = p00 * p11 - s * s
-        if tr > 0.0 and det > pd_rtol * tr * tr:  # fast sufficient test (λ_max ≤ tr)
-            continue
-        lam_max = 0.5 * tr + math.sqrt(0.25 * (p00 - p11) ** 2 + s * s)
-        if lam_max <= 0.0:
-            return i, CODE_NOT_PD
-        lam_min = det / lam_max
-        if lam_min <= pd_rtol * lam_max:
-            return i, CODE_NOT_PD
+        code = _prior_code2(i, centers, shapes, sym_rtol, pd_rtol)
+        if code != CODE_OK:
+            return i, code
     return -1, CODE_OK
 
 
@@ -315,27 +341,32 @@ def check_strips(normals, lo, hi, active):
     """
     for i in range(normals.shape[0]):
         for j in range(normals.shape[1]):
-            if not active[i, j]:
-                continue
-            nrm = 0.0
-            for k in range(normals.shape[2]):
-                v = normals[i, j, k]
-                if not math.isfinite(v):
-                    return i, j, CODE_NONFINITE
-                nrm += v * v
-            if nrm == 0.0:
-                return i, j, CODE_ZERO_NORMAL
-            lo_ij = lo[i, j]
-            hi_ij = hi[i, j]
-            if math.isnan(lo_ij) or lo_ij == math.inf:
-                return i, j, CODE_LO_NAN_OR_PINF
-            if math.isnan(hi_ij) or hi_ij == -math.inf:
-                return i, j, CODE_HI_NAN_OR_MINF
-            if math.isinf(lo_ij) and math.isinf(hi_ij):
-                return i, j, CODE_BOTH_INF
-            if not lo_ij < hi_ij:
-                return i, j, CODE_LO_GE_HI
+            if active[i, j]:
+                code = _strip_code(i, j, normals, lo, hi)
+                if code != CODE_OK:
+                    return i, j, code
     return -1, -1, CODE_OK
+
+
+@njit(cache=True, parallel=True)
+def count_invalid_rows2(centers, shapes, normals, lo, hi, active, sym_rtol, pd_rtol):
+    """Count the rows with an invalid 2-D prior or active strip (numba threads).
+
+    The fast, parallel half of the validation; :func:`check_priors2` and :func:`check_strips`
+    then locate the first bad row for the error message when this is not zero.
+    """
+    n_bad = 0
+    for i in prange(centers.shape[0]):
+        bad = 0
+        if _prior_code2(i, centers, shapes, sym_rtol, pd_rtol) != CODE_OK:
+            bad = 1
+        else:
+            for j in range(normals.shape[1]):
+                if active[i, j] and _strip_code(i, j, normals, lo, hi) != CODE_OK:
+                    bad = 1
+                    break
+        n_bad += bad
+    return n_bad
 
 
 # -------------------------------------------------------------------------------- n-D numpy

@@ -31,7 +31,7 @@ from .._typing import ArrayLike, FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip, check_compatible
 from ..tolerances import CUT_TOL, PD_RTOL, SHAPE_PAD_RTOL, SYMMETRY_RTOL, THIN_STRIP_SWITCH
-from ..validation import as_float_array
+from ..validation import as_float_array, check_positive
 from . import batch as _k
 from .batch import STATUS_EMPTY, STATUS_REDUCED, STATUS_TANGENT, STATUS_UNCHANGED
 from .result import FusionResult, FusionStatus
@@ -138,12 +138,16 @@ def _trusted_ellipsoid2(
     return _trusted_ellipsoid(buf[0], buf[1:3], buf[3:5])
 
 
+def _frozen_result(status: np.ndarray, centers: FloatArray, shapes: FloatArray) -> BatchCutResult:
+    for arr in (status, centers, shapes):
+        arr.setflags(write=False)
+    return BatchCutResult(status=status, centers=centers, shapes=shapes)
+
+
 def _float_tols(cut_tol: float, thin_switch: float, pad_rtol: float) -> tuple[float, float, float]:
-    ct, ts, pr = float(cut_tol), float(thin_switch), float(pad_rtol)
-    for name, v in (("cut_tol", ct), ("thin_switch", ts), ("pad_rtol", pr)):
-        if not (math.isfinite(v) and v >= 0.0):
-            raise ValidationError(f"{name}: expected a finite number >= 0, found {v}")
-    return ct, ts, pr
+    return (check_positive(cut_tol, "cut_tol", strict=False),
+            check_positive(thin_switch, "thin_switch", strict=False),
+            check_positive(pad_rtol, "pad_rtol", strict=False))
 
 
 def _empty_message(alpha_lo: float, alpha_hi: float) -> str:
@@ -197,15 +201,18 @@ def parallel_cut(
     if ellipsoid.center.shape[0] != strip.normal.shape[0]:
         check_compatible(ellipsoid, strip)
     if ellipsoid.center.shape[0] == 2:
+        if cut_tol is not CUT_TOL or thin_switch is not THIN_STRIP_SWITCH or \
+                pad_rtol is not SHAPE_PAD_RTOL:  # validate only what the caller overrides
+            cut_tol, thin_switch, pad_rtol = _float_tols(cut_tol, thin_switch, pad_rtol)
         code, buf, al, ah = _k.cut2_packed(ellipsoid.center, ellipsoid.shape, strip.normal,
                                            strip.lo, strip.hi, cut_tol, thin_switch,
                                            pad_rtol)
         if code == STATUS_REDUCED:
             buf.setflags(write=False)
-            E = _trusted_ellipsoid(buf[0], buf[1:3], buf[3:5])
+            fused = _trusted_ellipsoid(buf[0], buf[1:3], buf[3:5])
             # positional (all eight fields, in FusionResult's order): ~0.6 µs cheaper than
             # keywords on this hot path; tests check every field of the result
-            return FusionResult(FusionStatus.REDUCED, E, "closed_form",
+            return FusionResult(FusionStatus.REDUCED, fused, "closed_form",
                                 time.perf_counter() - t0, None, None, _REDUCED_ONLY, "")
         if code == STATUS_UNCHANGED:
             return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,
@@ -411,13 +418,29 @@ def _raise_strip_error(idx: str, code: int, normal: FloatArray, lo: float, hi: f
         f"lo{idx}, hi{idx}: expected lo < hi (a strip of positive width), found lo={lo}, hi={hi}")
 
 
-def _check_priors(centers: FloatArray, shapes: FloatArray) -> None:
-    if centers.shape[1] == 2:
+def _validate_rows(centers: FloatArray, shapes: FloatArray, normals: FloatArray,
+                   lo: FloatArray, hi: FloatArray, active: np.ndarray, parallel: bool,
+                   single_strip: bool) -> None:
+    """Validate every prior and active strip; raise naming the first bad row.
+
+    ``normals`` (B, M, n), ``lo``/``hi``/``active`` (B, M). In 2-D with many rows a parallel
+    counting pass runs first, and the serial locating pass only when something is wrong.
+    """
+    B, n = centers.shape
+    if n == 2 and parallel and B >= _PARALLEL_MIN_ROWS and _k.count_invalid_rows2(
+            centers, shapes, normals, lo, hi, active, SYMMETRY_RTOL, PD_RTOL) == 0:
+        return
+    if n == 2:
         row, code = _k.check_priors2(centers, shapes, SYMMETRY_RTOL, PD_RTOL)
     else:
         row, code = _k.check_priors_nd(centers, shapes, SYMMETRY_RTOL, PD_RTOL)
     if row >= 0:
         _raise_prior_error(int(row), int(code), centers, shapes)
+    row, col, code = _k.check_strips(normals, lo, hi, active)
+    if row >= 0:
+        idx = f"[{row}]" if single_strip else f"[{row}, {col}]"
+        _raise_strip_error(idx, int(code), normals[row, col], float(lo[row, col]),
+                           float(hi[row, col]))
 
 
 def parallel_cut_batch(
@@ -478,10 +501,8 @@ def parallel_cut_batch(
     L = _batch_array(lo, (B,), "lo")
     H = _batch_array(hi, (B,), "hi")
     ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
-    _check_priors(C, P)
-    row, _, code = _k.check_strips(A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)))
-    if row >= 0:
-        _raise_strip_error(f"[{row}]", int(code), A[row], float(L[row]), float(H[row]))
+    _validate_rows(C, P, A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)),
+                   parallel, single_strip=True)
     if n == 2:
         status = np.empty(B, dtype=np.int8)
         out_c = np.empty((B, 2))
@@ -490,7 +511,7 @@ def parallel_cut_batch(
         kernel(C, P, A, L, H, ct, ts, pr, status, out_c, out_p)
     else:
         status, out_c, out_p, _, _, _ = _k.cut_nd(C, P, A, L, H, ct, ts, pr)
-    return BatchCutResult(status=status, centers=out_c, shapes=out_p)
+    return _frozen_result(status, out_c, out_p)
 
 
 def sequential_cuts_batch(
@@ -560,14 +581,10 @@ def sequential_cuts_batch(
             raise ValidationError(f"active: expected a boolean array, found dtype {act_in.dtype}")
         act = np.ascontiguousarray(act_in)
     ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
-    _check_priors(C, P)
-    row, col, code = _k.check_strips(A, L, H, act)
-    if row >= 0:
-        _raise_strip_error(f"[{row}, {col}]", int(code), A[row, col], float(L[row, col]),
-                           float(H[row, col]))
+    _validate_rows(C, P, A, L, H, act, parallel, single_strip=False)
     status = np.empty(B, dtype=np.int8)
     out_c = np.empty((B, 2))
     out_p = np.empty((B, 2, 2))
     kernel = _k.seq2_parallel if parallel and B >= _PARALLEL_MIN_ROWS else _k.seq2_serial
     kernel(C, P, A, L, H, act, ct, ts, pr, status, out_c, out_p)
-    return BatchCutResult(status=status, centers=out_c, shapes=out_p)
+    return _frozen_result(status, out_c, out_p)

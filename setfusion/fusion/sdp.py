@@ -59,6 +59,7 @@ from ..tolerances import (
     SOLVER_GAP_TOL,
     UNCHANGED_VOLUME_RTOL,
 )
+from .api import as_strip_list
 from .result import Certificate, FusionResult, FusionStatus
 
 __all__ = [
@@ -99,41 +100,6 @@ _CLARABEL_STATUS = {
 ACCEPTED_STATUSES: frozenset[str] = frozenset({"optimal", "optimal_inaccurate"})
 """Solver statuses whose solution is used (see the module docstring for why the inaccurate one
 is acceptable)."""
-
-
-# ----------------------------------------------------------------------------- input handling
-def as_strip_list(ellipsoid: Ellipsoid, strips: Strip | Sequence[Strip]) -> list[Strip]:
-    """Validate ``ellipsoid`` and ``strips`` (one :class:`Strip` or a sequence) and return a list.
-
-    Raises
-    ------
-    ValidationError
-        ``ellipsoid`` is not an :class:`Ellipsoid`, or an element of ``strips`` is not a
-        :class:`Strip`.
-    ShapeError
-        A strip's dimension differs from the ellipsoid's.
-    """
-    if not isinstance(ellipsoid, Ellipsoid):
-        raise ValidationError(
-            f"ellipsoid: expected an Ellipsoid, found {type(ellipsoid).__name__}"
-        )
-    if isinstance(strips, Strip):
-        items = [strips]
-    else:
-        try:
-            items = list(strips)
-        except TypeError as exc:
-            raise ValidationError(
-                f"strips: expected a Strip or a sequence of Strip, found {type(strips).__name__}"
-            ) from exc
-    for i, s in enumerate(items):
-        if not isinstance(s, Strip):
-            raise ValidationError(f"strips[{i}]: expected a Strip, found {type(s).__name__}")
-        if s.n != ellipsoid.n:
-            raise ShapeError(
-                f"strips[{i}]: expected dimension {ellipsoid.n} (the ellipsoid's), found {s.n}"
-            )
-    return items
 
 
 @dataclass(frozen=True)
