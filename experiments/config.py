@@ -148,27 +148,32 @@ class SystematicErrors(_Model):
         Heading drift bias while driving (rad/in, signed: positive turns left).
     turn_scale : float
         Turn-scale bias: every turn φ is executed as φ(1 + turn_scale).
-    directional_scale : float
-        A distance-scale bias that depends on the world direction ψ of the drive,
-        ``directional_scale · cos(ψ − directional_angle)``: the "carpet drift" of wheeled
-        robots (a floor whose grain or slope favours one direction), which, unlike a constant
-        wheel-scale bias, does not cancel when the robot drives back and forth.
-    directional_angle : float
-        World direction (rad) favoured by the directional bias.
+    slope_scale : float
+        A floor that slopes down toward the world direction φ (``slope_direction``): a
+        drive heading ψ covers ``d(1 + slope_scale·cos(ψ − φ))`` (farther downhill, shorter
+        uphill). Unlike a constant wheel-scale bias, this does not cancel when the robot
+        drives back and forth.
+    slope_veer : float
+        ... and veers toward the downhill side at ``slope_veer·sin(φ − ψ)`` rad/in (≥ 0 turns
+        toward φ), so back-and-forth drives across the slope are pushed the same way.
+    slope_direction : float
+        φ, the downhill world direction (rad).
 
     Notes
     -----
-    The distance-scale error of a drive heading ψ is
-    ``distance_scale + directional_scale · cos(ψ − directional_angle) + U(±random)``; its
-    worst case ``|distance_scale| + |directional_scale| + random`` must stay within the
-    declared ``distance_scale`` bound.
+    For a drive heading ψ the systematic parts are
+    ``ε_d = distance_scale + slope_scale·cos(ψ − φ)`` and
+    ``κ = drift_per_inch + slope_veer·sin(φ − ψ)``; the worst cases
+    ``|distance_scale| + |slope_scale| + random`` and ``|drift_per_inch| + |slope_veer| +
+    random`` must stay within the declared ``distance_scale`` and ``drift_per_inch`` bounds.
     """
 
     distance_scale: FiniteFloat = 0.0
     drift_per_inch: FiniteFloat = 0.0
     turn_scale: FiniteFloat = 0.0
-    directional_scale: FiniteFloat = 0.0
-    directional_angle: FiniteFloat = 0.0
+    slope_scale: FiniteFloat = 0.0
+    slope_veer: FiniteFloat = 0.0
+    slope_direction: FiniteFloat = 0.0
 
 
 class RandomErrors(_Model):
@@ -212,7 +217,9 @@ class TrueErrorModel(_Model):
         """``|systematic| + random`` of one error field."""
         sys_part = abs(getattr(self.systematic, name)) if name in _SYSTEMATIC_FIELDS else 0.0
         if name == "distance_scale":
-            sys_part += abs(self.systematic.directional_scale)
+            sys_part += abs(self.systematic.slope_scale)
+        if name == "drift_per_inch":
+            sys_part += abs(self.systematic.slope_veer)
         return sys_part + getattr(self.random, name)
 
 

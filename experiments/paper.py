@@ -261,7 +261,8 @@ NOISE_MODELS: dict[str, dict[str, Any]] = {
             "true": {
                 "systematic": {
                     "distance_scale": 0.0,
-                    "directional_scale": 0.0,
+                    "slope_scale": 0.0,
+                    "slope_veer": 0.0,
                     "drift_per_inch": 0.0,
                     "turn_scale": 0.0,
                 }

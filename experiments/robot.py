@@ -65,23 +65,27 @@ class OdometryErrorModel:
         Systematic part of each error, in the order of :data:`ERROR_FIELDS`.
     noise : ndarray, shape (6,)
         Half-widths b ≥ 0 of the uniform noise U(−b, b) of each error.
-    directional_scale : float
-        Amplitude c of the direction-dependent distance-scale bias ("carpet drift").
-    directional_angle : float
-        World direction φ (rad) the directional bias favours.
+    slope_scale : float
+        c: distance-scale gain of a drive straight downhill (floor slope).
+    slope_veer : float
+        k: veer rate (rad/in) toward downhill of a drive across the slope.
+    slope_direction : float
+        φ: the downhill world direction (rad).
 
     Notes
     -----
-    One draw per motion: eᵢ = biasᵢ + uᵢ, uᵢ ~ U(−noiseᵢ, noiseᵢ), and for the distance scale
-    additionally + c·cos(ψ − φ) with ψ the world heading of the drive (after the turn). The
-    worst case |biasᵢ| + noiseᵢ (+ |c| for the distance scale) is what must stay within the
-    declared bound for the C-estimator's guarantee (see :meth:`worst_case`, :meth:`within`).
+    One draw per motion: eᵢ = biasᵢ + uᵢ, uᵢ ~ U(−noiseᵢ, noiseᵢ), plus, for a drive heading ψ
+    (after the turn), ε_d += c·cos(ψ − φ) and κ += k·sin(φ − ψ). The worst case
+    |biasᵢ| + noiseᵢ (+ |c| for the distance scale, + |k| for the drift) is what must stay
+    within the declared bound for the C-estimator's guarantee (:meth:`worst_case`,
+    :meth:`within`).
     """
 
     bias: FloatArray
     noise: FloatArray
-    directional_scale: float = 0.0
-    directional_angle: float = 0.0
+    slope_scale: float = 0.0
+    slope_veer: float = 0.0
+    slope_direction: float = 0.0
 
     def __post_init__(self) -> None:
         b = check_shape(self.bias, (len(ERROR_FIELDS),), "bias").copy()
@@ -92,12 +96,8 @@ class OdometryErrorModel:
         n.setflags(write=False)
         object.__setattr__(self, "bias", b)
         object.__setattr__(self, "noise", n)
-        object.__setattr__(
-            self, "directional_scale", check_finite_scalar(self.directional_scale, "c")
-        )
-        object.__setattr__(
-            self, "directional_angle", check_finite_scalar(self.directional_angle, "phi")
-        )
+        for name in ("slope_scale", "slope_veer", "slope_direction"):
+            object.__setattr__(self, name, check_finite_scalar(getattr(self, name), name))
 
     @classmethod
     def zero(cls) -> OdometryErrorModel:
@@ -112,14 +112,16 @@ class OdometryErrorModel:
         return cls(
             np.asarray(bias, dtype=float),
             np.asarray(noise, dtype=float),
-            model.systematic.directional_scale,
-            model.systematic.directional_angle,
+            model.systematic.slope_scale,
+            model.systematic.slope_veer,
+            model.systematic.slope_direction,
         )
 
     def worst_case(self) -> FloatArray:
-        """Return ``|bias| + noise`` per error field (+ ``|c|`` for the distance scale)."""
+        """Return ``|bias| + noise`` per error field, slope terms included."""
         w = np.abs(self.bias) + self.noise
-        w[0] += abs(self.directional_scale)
+        w[ERROR_FIELDS.index("distance_scale")] += abs(self.slope_scale)
+        w[ERROR_FIELDS.index("drift_per_inch")] += abs(self.slope_veer)
         return w
 
     def within(self, bounds: OdometryErrorBounds) -> bool:
@@ -131,8 +133,13 @@ class OdometryErrorModel:
         """Draw one realization of the errors of a motion whose drive heads along ``heading``."""
         u = rng.uniform(-1.0, 1.0, size=len(ERROR_FIELDS))
         e = self.bias + self.noise * u  # eᵢ = biasᵢ + U(−bᵢ, bᵢ)
-        # carpet drift: ε_d += c·cos(ψ − φ)
-        e[0] += self.directional_scale * math.cos(heading - self.directional_angle)
+        # floor slope: ε_d += c·cos(ψ − φ), κ += k·sin(φ − ψ)
+        e[ERROR_FIELDS.index("distance_scale")] += self.slope_scale * math.cos(
+            heading - self.slope_direction
+        )
+        e[ERROR_FIELDS.index("drift_per_inch")] += self.slope_veer * math.sin(
+            self.slope_direction - heading
+        )
         return MotionErrors(**{f: float(v) for f, v in zip(ERROR_FIELDS, e, strict=True)})
 
 

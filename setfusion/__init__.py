@@ -13,13 +13,40 @@ from .errors import (
     SolverError,
     ValidationError,
 )
-from .fusion import Certificate, FusionResult, FusionStatus, parallel_cut
+from .fusion import (
+    METHODS,
+    BatchCutResult,
+    Certificate,
+    FusionResult,
+    FusionStatus,
+    OrientationFusionResult,
+    deller_update,
+    fuse,
+    fuse_orientation,
+    minkowski_sum,
+    minkowski_sum_many,
+    parallel_cut,
+    parallel_cut_batch,
+    sequential_cuts,
+    sequential_cuts_batch,
+)
 from .sets import AngleInterval, Ellipsoid, Interval, Strip, wrap_angle
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "METHODS",
     "AngleInterval",
+    "BatchCutResult",
+    "OrientationFusionResult",
+    "deller_update",
+    "fuse",
+    "fuse_orientation",
+    "minkowski_sum",
+    "minkowski_sum_many",
+    "parallel_cut_batch",
+    "sequential_cuts",
+    "sequential_cuts_batch",
     "Certificate",
     "ConfigError",
     "Ellipsoid",

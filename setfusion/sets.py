@@ -92,6 +92,19 @@ class Ellipsoid:
 
     # ----------------------------------------------------------------- constructors
     @classmethod
+    def _from_trusted(cls, center: FloatArray, shape: FloatArray, chol: FloatArray) -> Ellipsoid:
+        """Build from arrays already known valid (read-only, SPD, ``chol`` its Cholesky factor).
+
+        Internal fast path for kernels whose output is SPD by construction; skips the
+        eigen-decomposition of :func:`~setfusion.validation.check_spd`.
+        """
+        E = object.__new__(cls)
+        object.__setattr__(E, "center", center)
+        object.__setattr__(E, "shape", shape)
+        object.__setattr__(E, "_chol", chol)
+        return E
+
+    @classmethod
     def ball(cls, center: ArrayLike, radius: float) -> Ellipsoid:
         """The Euclidean ball of the given radius."""
         c = check_shape(center, (None,), "center")

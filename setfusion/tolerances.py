@@ -35,8 +35,10 @@ EXACT_CERT_TOL: float = 1e-7
 candidate's quadratic form is ≤ 1 + EXACT_CERT_TOL."""
 
 THIN_STRIP_SWITCH: float = 1e-2
-"""When ``1 − σ`` of a parallel cut falls below this, the update is computed in information
-form (``P⁺⁻¹ = (P⁻¹ + σ/(1−σ)·aaᵀ/τ²)/δ``), which stays accurate for very thin strips."""
+"""When ``1 − σ`` of a parallel cut falls below this, the update is computed in rank-split form
+(``P − uuᵀ`` built exactly singular along ``a``, plus ``(1 − σ)uuᵀ``), which stays accurate to
+~1e-14 for very thin strips (the information form loses ~eps/w², checked against 60-digit
+arithmetic in the tests)."""
 
 # --------------------------------------------------------------------------- world (H3)
 RAY_PARAM_TOL: float = 1e-12

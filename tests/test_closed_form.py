@@ -18,6 +18,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from setfusion import Ellipsoid, Interval, ShapeError, Strip, ValidationError
+from setfusion.fusion import batch as kernels
 from setfusion.fusion.closed_form import (
     STATUS_EMPTY,
     STATUS_REDUCED,
@@ -30,7 +31,7 @@ from setfusion.fusion.closed_form import (
     status_from_code,
 )
 from setfusion.fusion.result import FusionStatus
-from setfusion.tolerances import SHAPE_PAD_RTOL
+from setfusion.tolerances import CUT_TOL, SHAPE_PAD_RTOL, THIN_STRIP_SWITCH
 from setfusion.validation import check_spd
 
 R, U, T, X = FusionStatus.REDUCED, FusionStatus.UNCHANGED, FusionStatus.TANGENT, FusionStatus.EMPTY
@@ -426,6 +427,23 @@ def test_parallel_cut_batch_agrees_row_by_row(n: int) -> None:
     assert sum(counts.values()) == 240 and counts[X] >= 30 and counts[T] >= 30
 
 
+def test_numba_2d_kernel_matches_numpy_nd_kernel() -> None:
+    # two separately written implementations of the same update: the compiled 2-D kernel and
+    # the vectorized n-D numpy kernel run on the same 2-D rows
+    rng = np.random.default_rng(61)
+    Es, Ss = batch_cases(rng, 800, 2)
+    C, P, A, L, H = stack(Es, Ss)
+    res = parallel_cut_batch(C, P, A, L, H)
+    st, cs, ps, _, _, _ = kernels.cut_nd(C, P, A, L, H, CUT_TOL, THIN_STRIP_SWITCH,
+                                         SHAPE_PAD_RTOL)
+    np.testing.assert_array_equal(res.status, st)
+    red = st == STATUS_REDUCED
+    assert red.sum() > 300
+    for i in np.flatnonzero(red):
+        assert rel(res.shapes[i], ps[i]) < 1e-12
+        assert np.linalg.norm(res.centers[i] - cs[i]) <= 1e-12 * max(1.0, np.linalg.norm(cs[i]))
+
+
 def test_batch_parallel_kernel_equals_serial() -> None:
     rng = np.random.default_rng(77)
     Es, Ss = batch_cases(rng, 4096, 2)
@@ -561,6 +579,14 @@ def test_sequential_empty_and_tangent_reporting() -> None:
     assert "strip 2" in r.message and "strip 0" in r.message
     r = sequential_cuts(E, [])
     assert r.status is U and r.ellipsoid is E and r.constraint_status == ()
+    # the same in 3-D (numpy path)
+    E3 = Ellipsoid.ball([0.0, 0.0, 0.0], 1.0)
+    top = Strip([0.0, 0.0, 1.0], 1.0, 2.0)
+    r = sequential_cuts(E3, [top, Strip([1.0, 0.0, 0.0], -0.1, 0.1)])
+    assert r.status is T and r.constraint_status == (T, U) and r.point is not None
+    np.testing.assert_allclose(r.point, [0.0, 0.0, 1.0], atol=1e-12)
+    r = sequential_cuts(E3, [top, Strip([1.0, 0.0, 0.0], 0.1, 0.2)])
+    assert r.status is X and r.constraint_status == (T, X)
     with pytest.raises(ShapeError, match=r"strips\[1\]: expected dimension 2, found 3"):
         sequential_cuts(E, [s0, Strip([1.0, 0.0, 0.0], 0.0, 1.0)])
     with pytest.raises(ValidationError, match=r"strips\[0\]: expected a Strip"):

@@ -84,9 +84,14 @@ def test_displacement_ellipse_contains_the_exact_set_and_is_tight() -> None:
             q = apply_motion(np.array([0.0, 0.0, th]), cmd, _random_errors(rng, b))
             assert ds.contains(q[:2]) and E.contains(q[:2])
             disp.append(q[:2])
-        # tightness oracle (shapely): the ellipse is at most ~2.2x the area of the sampled hull
-        hull = shapely.MultiPoint(np.array(disp)).convex_hull
-        assert E.area() <= 2.2 * max(hull.area, 1e-12) + 1e-6
+        # tightness oracle (shapely): the convex hull of the exact annular sector (dense arcs);
+        # the minimum-area ellipse of a rectangle is π/2 times its area, allow 1.8
+        a = ds.direction_center + np.linspace(-1, 1, 200) * ds.direction_halfwidth
+        arcs = np.concatenate([ds.length_lo * np.stack([np.cos(a), np.sin(a)], 1),
+                               ds.length_hi * np.stack([np.cos(a), np.sin(a)], 1)])
+        hull = shapely.MultiPoint(arcs).convex_hull
+        assert hull.buffer(1e-3 * ds.length_hi).contains(shapely.MultiPoint(np.array(disp)))
+        assert E.area() <= 1.8 * hull.area
 
 
 def test_heading_interval_agrees_with_the_world_models_bounds() -> None:

@@ -21,8 +21,9 @@ odometry:
   true:
     systematic:
       distance_scale: 0.0
-      directional_scale: 0.011   # carpet drift: +1.1 % when driving along +x, -1.1 % along -x
-      directional_angle: 0.0
+      slope_scale: 0.011         # floor slope: +1.1 % driving downhill, -1.1 % uphill
+      slope_veer: 0.0            # veer toward downhill when driving across the slope (rad/in)
+      slope_direction: 0.0       # downhill direction (rad): +x
       drift_per_inch: 0.0001     # the robot veers left by 0.0057 deg per inch driven
       turn_scale: 0.004          # turns are 0.4 % too large
     random:

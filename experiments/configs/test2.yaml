@@ -5,5 +5,7 @@ description: "Test 2 of the paper: path b (SUF, area B) with dead reckoning only
 paper_test: 2
 path:
   kind: suf
+  planner:
+    path_margin: 8.0   # the SUF path keeps 8 in beyond the robot's radius from obstacles
 localization:
   kind: dead_reckoning

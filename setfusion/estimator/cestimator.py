@@ -452,10 +452,10 @@ class CEstimator:
             t0 = time.perf_counter()
             out2 = self._fuse(consensus, lines2, rejected2)
             t_fuse += time.perf_counter() - t0
-            if not out2[0].fused:
-                break  # keep the previous pass
-            out, codes, rejected = out2, codes2, rejected2
             passes += 1
+            out, codes, rejected = out2, codes2, rejected2
+            if not out2[0].fused:
+                break  # an inconsistency found by a later pass is not ignored
         status, new, used, loc, ori, message = out
         return finish(status, new, used, rejected, loc, ori, t_fit, t_fuse,
                       f"{message} (gating passes: {passes})")

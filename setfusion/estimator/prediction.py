@@ -41,14 +41,13 @@ from numba import njit, prange
 
 from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from ..errors import ValidationError
-from ..fusion.batch import STATUS_EMPTY, STATUS_REDUCED, STATUS_TANGENT, STATUS_UNCHANGED, cut2
 from ..fusion.closed_form import sequential_cuts_batch
-from ..tolerances import BEAM_PHASE_TOL, CUT_TOL, SHAPE_PAD_RTOL, THIN_STRIP_SWITCH
+from ..tolerances import BEAM_PHASE_TOL
 from ..validation import check_positive, check_shape
 from ..world.laser import LaserSensor
 from ..world.maps import WorldMap
 from ..world.raycast import cast_scan
-from .lines import LineBoundConfig, _narrow, _p_stage, _phi_stage, _point_bound, _wrap
+from .lines import LineBoundConfig, _narrow, _p_stage, _phi_stage, _wrap, point_error_bound
 from .matching import gate_one
 
 __all__ = [
@@ -276,120 +275,48 @@ def _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_poin
 
 
 @njit(cache=True)
-def _fuse_row(g, cx, cy, radius, alpha, out_lo, out_hi, out_code):  # pragma: no cover
-    """Sequential closed-form cuts of the prior disk with row g's strips (segment order)."""
-    x0 = cx
-    x1 = cy
-    q00 = radius * radius
-    q01 = 0.0
-    q11 = radius * radius
-    st = STATUS_UNCHANGED
-    for k in range(alpha.shape[0]):
-        if out_code[g, k] != 0:
-            continue
-        r = cut2(x0, x1, q00, q01, q11, math.cos(alpha[k]), math.sin(alpha[k]),
-                 out_lo[g, k], out_hi[g, k], CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL)
-        if r[0] == STATUS_EMPTY or r[0] == STATUS_TANGENT:
-            return r[0], x0, x1, q00, q01, q11
-        if r[0] == STATUS_REDUCED:
-            st = STATUS_REDUCED
-            x0, x1, q00, q01, q11 = r[1], r[2], r[3], r[4], r[5]
-    return st, x0, x1, q00, q01, q11
-
-
-@njit(cache=True)
-def _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-           range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate, gate_r,
-           gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
-           out_flo, out_fhi):  # pragma: no cover - compiled
-    """Constraints of one pose (row g) from its ideal scan, as the estimator computes them."""
+def _pass_row(g, thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m, min_points,
+              pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth, gq, ga, gchord,
+              prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n, out_flo,
+              out_fhi):  # pragma: no cover - compiled
+    """One gating pass of row g: gate with the row's consensus, then lines and strips."""
     B = beta.shape[0]
-    K = p0.shape[0]
-    ox = origins[g, 0]
-    oy = origins[g, 1]
-    th = thetas[g]
-    d = np.zeros(B)
-    for b in range(B):
-        if segs[g, b] >= 0 and math.isfinite(ranges[g, b]):
-            d[b] = _point_bound(ranges[g, b], range_bound, chord)  # dᵢ
+    K = alpha.shape[0]
     keep = np.zeros(B, dtype=np.bool_)
     counts = np.zeros(K, dtype=np.int64)
-    q = 1.0 / (gate_r * gate_r) if use_gate else 0.0  # pass 1: Q = P⁻¹ = I/R²
-    _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, ox, oy, th, q, 0.0, q,
-               gate_r, 2.0 * math.sin(0.5 * gate_w), keep, counts)
+    d = d2[g]
+    _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, gcx[g], gcy[g],
+               gth[g], gq[g, 0], gq[g, 1], gq[g, 2], ga[g], gchord[g], keep, counts)
+    th = thetas[g]
     flo, fhi = _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_points,
-                           pairs_per_end, max_pair_sine, robust, prior_w, out_lo, out_hi, out_tlo,
-                           out_thi, out_code, out_n)
-    if use_gate and n_passes > 1:
-        t_lo = np.empty((1, K))
-        t_hi = np.empty((1, K))
-        t_tlo = np.empty((1, K))
-        t_thi = np.empty((1, K))
-        t_code = np.empty((1, K), dtype=np.int8)
-        t_n = np.empty((1, K), dtype=np.int64)
-        for _ in range(n_passes - 1):
-            n_act = 0
-            for k in range(K):
-                if out_code[g, k] == 0:
-                    n_act += 1
-            if n_act == 0:
-                break
-            st, c0, c1, p00, p01, p11 = _fuse_row(g, ox, oy, gate_r, alpha, out_lo, out_hi,
-                                                  out_code)
-            if st == STATUS_EMPTY or st == STATUS_TANGENT:
-                break
-            det = p00 * p11 - p01 * p01
-            tr2 = 0.5 * (p00 + p11)
-            a_max = math.sqrt(tr2 + math.sqrt(max(0.25 * (p00 - p11) ** 2 + p01 * p01, 0.0)))
-            # gate of the next pass: the consensus of this one (ellipse, arc θ + [flo, fhi])
-            _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, True, c0, c1,
-                       th + 0.5 * (flo + fhi), p11 / det, -p01 / det, p00 / det, a_max,
-                       2.0 * math.sin(0.5 * min(0.5 * (fhi - flo), math.pi)), keep, counts)
-            f2lo, f2hi = _lines_pass(0, th, beta, ranges[g:g + 1], segs[g:g + 1], d, keep,
-                                     counts, alpha, r_m, min_points, pairs_per_end,
-                                     max_pair_sine, robust, prior_w, t_lo, t_hi, t_tlo, t_thi, t_code,
-                                     t_n)
-            n2 = 0
-            for k in range(K):
-                if t_code[0, k] == 0:
-                    n2 += 1
-            if n2 == 0:
-                break  # the pass gave nothing: keep the previous one
-            for k in range(K):
-                out_lo[g, k] = t_lo[0, k]
-                out_hi[g, k] = t_hi[0, k]
-                out_tlo[g, k] = t_tlo[0, k]
-                out_thi[g, k] = t_thi[0, k]
-                out_code[g, k] = t_code[0, k]
-                out_n[g, k] = t_n[0, k]
-            flo = f2lo
-            fhi = f2hi
+                           pairs_per_end, max_pair_sine, robust, prior_w, out_lo, out_hi,
+                           out_tlo, out_thi, out_code, out_n)
     out_flo[g] = th + flo
     out_fhi[g] = th + fhi
 
 
 @njit(cache=True, parallel=True)
-def _predict_parallel(origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-                      range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate,
-                      gate_r, gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi,
-                      out_code, out_n, out_flo, out_fhi):  # pragma: no cover - compiled
-    for g in prange(origins.shape[0]):
-        _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-               range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate, gate_r,
-               gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
-               out_flo, out_fhi)
+def _pass_parallel(rows, thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m,
+                   min_points, pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth,
+                   gq, ga, gchord, prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
+                   out_flo, out_fhi):  # pragma: no cover - compiled
+    for i in prange(rows.shape[0]):
+        _pass_row(rows[i], thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m,
+                  min_points, pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth,
+                  gq, ga, gchord, prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
+                  out_flo, out_fhi)
 
 
 @njit(cache=True)
-def _predict_serial(origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-                    range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate,
-                    gate_r, gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi,
-                    out_code, out_n, out_flo, out_fhi):  # pragma: no cover - compiled
-    for g in range(origins.shape[0]):
-        _group(g, origins, thetas, beta, ranges, segs, p0, p1, bb_lo, bb_hi, alpha, r_m,
-               range_bound, chord, min_points, pairs_per_end, max_pair_sine, robust, use_gate, gate_r,
-               gate_w, prior_w, n_passes, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
-               out_flo, out_fhi)
+def _pass_serial(rows, thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m,
+                 min_points, pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth,
+                 gq, ga, gchord, prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
+                 out_flo, out_fhi):  # pragma: no cover - compiled
+    for i in range(rows.shape[0]):
+        _pass_row(rows[i], thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m,
+                  min_points, pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth,
+                  gq, ga, gchord, prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
+                  out_flo, out_fhi)
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -406,58 +333,100 @@ def _compute(world: WorldMap, sensor: LaserSensor, poses: FloatArray, config: Li
     seg = world.segments
     K = len(seg)
     P = poses.shape[0]
-    out_lo = np.empty((P, K))
-    out_hi = np.empty((P, K))
-    out_tlo = np.empty((P, K))
-    out_thi = np.empty((P, K))
-    out_code = np.empty((P, K), dtype=np.int8)
-    out_n = np.empty((P, K), dtype=np.int64)
-    out_flo = np.empty(P)
-    out_fhi = np.empty(P)
+    outs = _alloc(P, K)
     beta = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
-    chord = 2.0 * math.sin(0.5 * min(sensor.bearing_bound, math.pi))  # 2 sin(ε_β/2)
-    if prior is None:
-        use_gate, gate_r, gate_w, prior_w = False, 1.0, 0.0, math.pi
-    else:
-        use_gate = True
-        gate_r = prior.location_radius
-        gate_w = prior.theta_halfwidth
-        prior_w = prior.theta_halfwidth
     p0 = np.ascontiguousarray(seg.p0)
     p1 = np.ascontiguousarray(seg.p1)
-    bb_lo = np.minimum(p0, p1)
-    bb_hi = np.maximum(p0, p1)
-    alpha = np.ascontiguousarray(seg.normal_angle)
-    r_m = np.ascontiguousarray(seg.distance)
-    import numba  # local: only to choose the serial kernel for one thread
-
-    kern = _predict_serial if numba.get_num_threads() == 1 or P <= 4 else _predict_parallel
-    for s in range(0, P, _CHUNK):
+    geo = (p0, p1, np.minimum(p0, p1), np.maximum(p0, p1),
+           np.ascontiguousarray(seg.normal_angle), np.ascontiguousarray(seg.distance))
+    prior_w = math.pi if prior is None else prior.theta_halfwidth
+    if K == 0:
+        outs[4].fill(LINE_NOT_SEEN)
+        outs[5].fill(0)
+        outs[6][:] = poses[:, 2] - prior_w
+        outs[7][:] = poses[:, 2] + prior_w
+    for s in range(0, P if K else 0, _CHUNK):
         e = min(P, s + _CHUNK)
         q = np.ascontiguousarray(poses[s:e])
-        if K == 0:
-            continue
         ranges, segs = cast_scan(world, q, beta, sensor.max_range)
-        sl = slice(s, e)
-        kern(np.ascontiguousarray(q[:, :2]), np.ascontiguousarray(q[:, 2]), beta,
-             np.ascontiguousarray(ranges), np.ascontiguousarray(segs), p0, p1, bb_lo, bb_hi,
-             alpha, r_m, sensor.range_bound, chord, config.min_points, config.pairs_per_end,
-             config.max_pair_sine, config.robust_points, use_gate, gate_r, gate_w, prior_w,
-             config.gate_passes, out_lo[sl], out_hi[sl], out_tlo[sl], out_thi[sl], out_code[sl], out_n[sl], out_flo[sl],
-             out_fhi[sl])
-    if K == 0:
-        out_code.fill(LINE_NOT_SEEN)
-        out_n.fill(0)
-        w = math.pi if prior is None else prior.theta_halfwidth
-        out_flo[:] = poses[:, 2] - w
-        out_fhi[:] = poses[:, 2] + w
+        _chunk(q, np.ascontiguousarray(ranges), np.ascontiguousarray(segs), beta, geo, sensor,
+               config, prior, prior_w, [o[s:e] for o in outs])
+    lo, hi, tlo, thi, code, n_pts, flo, fhi = outs
     normals = np.broadcast_to(seg.normal[None, :, :], (P, K, 2))
     return PredictedConstraints(
-        normals=normals, lo=out_lo, hi=out_hi, theta_lo=out_tlo, theta_hi=out_thi,
-        active=out_code == LINE_ACTIVE,
+        normals=normals, lo=lo, hi=hi, theta_lo=tlo, theta_hi=thi,
+        active=code == LINE_ACTIVE,
         segment=np.broadcast_to(np.arange(K, dtype=np.int64)[None, :], (P, K)),
-        code=out_code, n_points=out_n, fused_theta_lo=out_flo, fused_theta_hi=out_fhi,
+        code=code, n_points=n_pts, fused_theta_lo=flo, fused_theta_hi=fhi,
     )
+
+
+def _alloc(P: int, K: int) -> list[np.ndarray]:
+    """Output arrays: lo, hi, theta_lo, theta_hi (P, K), code, n_points (P, K), flo, fhi (P,)."""
+    return [np.empty((P, K)), np.empty((P, K)), np.empty((P, K)), np.empty((P, K)),
+            np.empty((P, K), dtype=np.int8), np.empty((P, K), dtype=np.int64), np.empty(P),
+            np.empty(P)]
+
+
+def _chunk(q: FloatArray, ranges: FloatArray, segs: IntArray, beta: FloatArray,
+           geo: tuple[FloatArray, ...], sensor: LaserSensor, config: LineBoundConfig,
+           prior: PriorModel | None, prior_w: float, outs: list[np.ndarray]) -> None:
+    """All gating passes of one chunk of poses (outputs written into ``outs``)."""
+    import numba  # local: only to choose the serial kernel for one thread
+
+    n = q.shape[0]
+    fin = np.isfinite(ranges) & (segs >= 0)
+    d2 = np.zeros(ranges.shape)
+    d2[fin] = point_error_bound(ranges[fin], sensor.range_bound, sensor.bearing_bound)  # dᵢ
+    p0, p1, bb_lo, bb_hi, alpha, r_m = geo
+    cfg = (config.min_points, config.pairs_per_end, config.max_pair_sine, config.robust_points)
+    kern = _pass_serial if numba.get_num_threads() == 1 or n <= 4 else _pass_parallel
+    thetas = np.ascontiguousarray(q[:, 2])
+
+    def run(rows: IntArray, use_gate: bool, gcx: FloatArray, gcy: FloatArray, gth: FloatArray,
+            gq: FloatArray, ga: FloatArray, gchord: FloatArray, dst: list[np.ndarray]) -> None:
+        kern(rows, thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m, *cfg,
+             use_gate, gcx, gcy, gth, gq, ga, gchord, prior_w, *dst)
+
+    rows = np.arange(n, dtype=np.int64)
+    if prior is None:
+        z = np.zeros(n)
+        run(rows, False, z, z, z, np.zeros((n, 3)), z, z, outs)
+        return
+    R, w = prior.location_radius, prior.theta_halfwidth
+    gq = np.zeros((n, 3))
+    gq[:, 0] = gq[:, 2] = 1.0 / (R * R)  # pass 1: Q = P⁻¹ = I/R²
+    run(rows, True, np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), thetas, gq,
+        np.full(n, R), np.full(n, 2.0 * math.sin(0.5 * w)), outs)
+    lo, hi, _, _, code, _, flo, fhi = outs
+    shapes = np.broadcast_to((R * R) * np.eye(2), (n, 2, 2))
+    for _ in range(config.gate_passes - 1):
+        act = code == LINE_ACTIVE
+        has = act.any(axis=1)
+        if not has.any():
+            break
+        # the consensus of the previous pass (as the estimator fuses it: closed form, in order)
+        res = sequential_cuts_batch(np.ascontiguousarray(q[:, :2]), shapes, np.broadcast_to(
+            np.stack([np.cos(alpha), np.sin(alpha)], 1)[None], (n, alpha.shape[0], 2)),
+            np.where(act, lo, 0.0), np.where(act, hi, 1.0), act)
+        ok = has & (res.status <= 1)  # reduced or unchanged
+        rows2 = np.flatnonzero(ok).astype(np.int64)
+        if rows2.size == 0:
+            break
+        S = res.shapes
+        det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] ** 2
+        gq2 = np.stack([S[:, 1, 1] / det, -S[:, 0, 1] / det, S[:, 0, 0] / det], 1)  # P⁻¹
+        tr2 = 0.5 * (S[:, 0, 0] + S[:, 1, 1])
+        a_max = np.sqrt(tr2 + np.sqrt(0.25 * (S[:, 0, 0] - S[:, 1, 1]) ** 2 + S[:, 0, 1] ** 2))
+        hw = np.minimum(0.5 * (fhi - flo), math.pi)
+        tmp = _alloc(n, alpha.shape[0])
+        tmp[4][:] = LINE_NOT_SEEN
+        run(rows2, True, np.ascontiguousarray(res.centers[:, 0]),
+            np.ascontiguousarray(res.centers[:, 1]), 0.5 * (flo + fhi), gq2, a_max,
+            2.0 * np.sin(0.5 * hw), tmp)
+        take = ok & (tmp[4] == LINE_ACTIVE).any(axis=1)  # a pass giving nothing is not used
+        for o, t in zip(outs, tmp, strict=True):
+            o[take] = t[take]
 
 
 def _as_poses(poses: ArrayLike) -> FloatArray:

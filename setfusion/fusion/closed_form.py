@@ -113,20 +113,15 @@ class BatchCutResult:
 def _trusted_ellipsoid(center: FloatArray, shape: FloatArray, chol: FloatArray) -> Ellipsoid:
     """Build an :class:`Ellipsoid` from a kernel result, without re-validating it.
 
-    The kernel's shape is symmetric and positive definite by construction (a positive
-    combination of ``vvᵀ``, ``uuᵀ`` and the padding ``β·I``, with eigenvalue ratio
+    The kernel's shape is symmetric and positive definite by construction (the exact ``P⁺``
+    is, and the padding ``β·I`` exceeds its rounding error; the eigenvalue ratio is
     ≥ ~SHAPE_PAD_RTOL/2 > PD_RTOL), and ``chol`` is its Cholesky factor, so re-running
     :func:`~setfusion.validation.check_spd` (an eigen-decomposition, ~25 µs) would only cost
     time. This is the lean internal path of :func:`parallel_cut`; the arrays must be read-only.
     It fills the same three fields as ``Ellipsoid.__init__`` (``center``, ``shape``,
     ``_chol``).
     """
-    E = object.__new__(Ellipsoid)
-    d = E.__dict__
-    d["center"] = center
-    d["shape"] = shape
-    d["_chol"] = chol
-    return E
+    return Ellipsoid._from_trusted(center, shape, chol)
 
 
 def _trusted_ellipsoid2(

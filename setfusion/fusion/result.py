@@ -115,7 +115,7 @@ class FusionResult:
         return 0.0 if self.status is FusionStatus.TANGENT else None
 
     def require_ellipsoid(self) -> Ellipsoid:
-        """The fused ellipsoid, or :class:`~setfusion.errors.InfeasibleError` if there is none."""
+        """Return the fused ellipsoid; raise :class:`~setfusion.errors.InfeasibleError` if none."""
         if self.ellipsoid is None:
             raise InfeasibleError(
                 f"fusion result has no ellipsoid: status {self.status.value} ({self.message})"
