@@ -71,8 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     compare = sub.add_parser("compare", help="fusion methods; set-membership vs EKF")
     compare.add_argument("--out", type=Path, default=Path("runs/compare"), help="output dir")
-    compare.add_argument("--legs", type=int, default=2, help="legs per run")
-    compare.add_argument("--seeds", type=int, default=2, help="number of seeds")
+    compare.add_argument("--legs", type=int, default=4, help="legs per run")
+    compare.add_argument("--seeds", type=int, default=4, help="number of seeds")
     compare.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -205,7 +205,7 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     if not args.no_progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=(3 + 4) * args.seeds, desc="compare", unit="run", file=sys.stderr)
+        bar = tqdm(total=(3 + 6) * args.seeds, desc="compare", unit="run", file=sys.stderr)
 
         def progress(label: str) -> None:
             bar.update(1)

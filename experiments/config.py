@@ -352,6 +352,10 @@ class LocalizationConfig(_Model):
     q : int, optional
         Inconsistent constraints tolerated (q-relaxed intersection); ``None``: any number
         is dropped.
+    maintenance : {"volume", "trace"}
+        Criterion of the outer ellipse of the Minkowski sum in the maintenance of the
+        consensus (``setfusion.estimator.maintenance.maintain``): minimum volume, or
+        minimum trace (which keeps a long thin set from growing along its long axis).
     initial : InitialConfig
         The initial consensus around the start.
     """
@@ -361,6 +365,7 @@ class LocalizationConfig(_Model):
     rings: list[Annotated[int, Field(gt=0)]] = [6, 12]
     n_orientations: Annotated[int, Field(gt=0)] = 3
     q: Annotated[int, Field(ge=0)] | None = None
+    maintenance: Literal["volume", "trace"] = "volume"
     initial: InitialConfig = InitialConfig()
 
     @property

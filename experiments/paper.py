@@ -270,17 +270,20 @@ NOISE_MODELS: dict[str, dict[str, Any]] = {
         }
     },
     "biased": {},
+    "biased+sensor": {"sensor": {"range_error": 0.1, "range_bias": 0.4}},
 }
-"""Odometry noise scenarios of the EKF comparison: zero-mean uniform (the shipped random part
-only) and biased (the shipped config: biases plus the uniform part), both within the declared
-bounds."""
+"""Noise scenarios of the EKF comparison, all within the declared bounds: ``uniform``
+(zero-mean uniform odometry noise, the shipped random part only), ``biased`` (the shipped
+odometry: floor-slope and drift biases plus the uniform part), ``biased+sensor`` (also a
+laser range bias of 0.4 in with ±0.1 in of uniform noise: the same declared bound of 0.5 in,
+but every beam reads long)."""
 
 
 def run_comparison(
     out_dir: str | Path,
     *,
-    legs: int = 2,
-    seeds: Sequence[int] = (0, 1),
+    legs: int = 4,
+    seeds: Sequence[int] = (0, 1, 2, 3),
     methods: Sequence[str] = ("closed_form", "sdp", "exact"),
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:

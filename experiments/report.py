@@ -287,46 +287,36 @@ def paper_table1() -> dict[int, PaperTable]:
     return tables
 
 
-def _side_by_side(ours: list[list[str]], paper: PaperTable | None) -> list[list[str]]:
-    n_legs = max(len(ours[0]) if ours else 0, len(paper.cells[0]) if paper else 0)
-    m = max(len(ours), len(paper.cells) if paper else 0)
-    out = []
-    for w in range(m):
-        row = []
-        for leg in range(n_legs):
-            mine = ours[w][leg] if w < len(ours) and leg < len(ours[w]) else ""
-            theirs = (
-                paper.cells[w][leg]
-                if paper is not None and w < len(paper.cells) and leg < len(paper.cells[w])
-                else ""
-            )
-            if paper is None or (mine == "" and theirs == ""):
-                row.append(mine)
-            else:
-                row.append(f"{mine or '·'} ({theirs or '·'})")
-        out.append(row)
-    return out
+def _grid_markdown(cells: list[list[str]], n_legs: int) -> list[str]:
+    lines = ["| waypoint | " + " | ".join(f"leg {i + 1}" for i in range(n_legs)) + " |"]
+    lines.append("|---:|" + "---:|" * n_legs)
+    for w, row in enumerate(cells):
+        padded = list(row) + [""] * (n_legs - len(row))
+        lines.append(f"| {w + 1} | " + " | ".join(padded) + " |")
+    return lines
 
 
 def table_markdown(
     result: TrackerResult, *, title: str = "", paper: PaperTable | None = None
 ) -> str:
-    """Markdown drift table; with ``paper``, each cell reads ``ours (paper)``."""
-    cells = _side_by_side(drift_table(result), paper)
-    n_legs = len(cells[0]) if cells else 0
-    lines = []
-    if title:
-        lines += [f"### {title}", ""]
+    """Markdown drift table of a run and, with ``paper``, the paper's table beside it.
+
+    Drift in inches (rounded), ``C`` a collision, ``x`` not reached, empty where the
+    waypoint is not visited on that leg (section 5, Table 1's layout).
+    """
+    ours = drift_table(result)
+    n_legs = max(result.legs, len(paper.cells[0]) if paper is not None else 0)
+    lines = [f"### {title}", ""] if title else []
+    lines += [f"This run ({result.waypoints.shape[0]} waypoints):", ""]
+    lines += _grid_markdown(ours, n_legs)
     if paper is not None:
         lines += [
-            f"Cells: this run (the paper's Table 1, test {paper.test}, path {paper.path}). "
-            "Drift in inches; C = collision; x = not reached; · = not visited.",
+            "",
+            f"The paper's Table 1, test {paper.test} (path {paper.path}, "
+            f"{len(paper.cells)} waypoints):",
             "",
         ]
-    lines.append("| waypoint | " + " | ".join(f"leg {i + 1}" for i in range(n_legs)) + " |")
-    lines.append("|---:|" + "---:|" * n_legs)
-    for w, row in enumerate(cells):
-        lines.append(f"| {w + 1} | " + " | ".join(row) + " |")
+        lines += _grid_markdown(paper.cells, n_legs)
     return "\n".join(lines) + "\n"
 
 

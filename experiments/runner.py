@@ -295,7 +295,7 @@ def make_localizer(setup: Setup) -> Localizer:
             matching=matching, method=loc.fusion, max_rejected=loc.q, odometry=setup.bounds
         ),
     )
-    return SetMembershipLocalizer(est, setup.bounds, r0, w0)
+    return SetMembershipLocalizer(est, setup.bounds, r0, w0, loc.maintenance)
 
 
 def simulate(

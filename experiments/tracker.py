@@ -463,6 +463,7 @@ class SetMembershipLocalizer:
     bounds: OdometryErrorBounds
     position_radius: float = 1.0
     heading_halfwidth: float = 0.02
+    criterion: str = "volume"
     name: str = "c_estimator"
 
     def initial(self, pose: Pose) -> Belief:
@@ -475,7 +476,9 @@ class SetMembershipLocalizer:
         """X̃ = maintain(X̂, command)."""
         from setfusion.estimator.maintenance import maintain
 
-        return _consensus_belief(maintain(belief.state, command, self.bounds))
+        return _consensus_belief(
+            maintain(belief.state, command, self.bounds, criterion=self.criterion)
+        )
 
     def correct(self, belief: Belief, scan: Any) -> Correction:
         """X̂ = C-estimator(X̃, scan)."""

@@ -330,3 +330,27 @@ def test_result_object_and_validation(world: WorldMap, sensor: LaserSensor) -> N
         CEstimatorConfig(method="kalman")
     with pytest.raises(ConfigError, match="max_rejected"):
         CEstimatorConfig(max_rejected=-1)
+
+
+def test_plots_draw_the_result(world: WorldMap, sensor: LaserSensor) -> None:
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from setfusion.estimator.plotting import plot_estimation, plot_orientation
+
+    rng = np.random.default_rng(13)
+    X = np.array([90.0, 71.0, 0.4])
+    prior = Consensus(Ellipsoid.ball(X[:2] + 0.5, 3.0), AngleInterval(0.41, 0.03))
+    scan = sensor.measure(world, X, rng)
+    res = CEstimator(world, sensor).estimate(prior, scan)
+    fig, (a1, a2) = plt.subplots(1, 2)
+    plot_estimation(world, res, scan, a1, true_pose=X, window=25.0)
+    plot_orientation(res, a2)
+    dashed = [ln for ln in a1.get_lines() if ln.get_linestyle() == "--"]
+    assert len(dashed) >= 2 * len(res.constraints)  # two edges per strip (+ the prior)
+    assert len(a2.get_lines()) == len(res.constraints) + 2
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    assert buf.tell() > 1000
+    plt.close(fig)

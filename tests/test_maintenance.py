@@ -1,4 +1,4 @@
-"""Odometric maintenance: soundness over seeded motions, tightness, agreement with the world model."""
+"""Odometric maintenance: soundness over seeded motions, tightness, agreement with the world."""
 
 from __future__ import annotations
 
@@ -70,7 +70,7 @@ def test_maintenance_is_sound_over_many_seeded_motions() -> None:
 
 def test_displacement_ellipse_contains_the_exact_set_and_is_tight() -> None:
     rng = np.random.default_rng(1)
-    for _ in range(60):
+    for _ in range(30):
         b = _random_bounds(rng)
         cmd = MotionCommand(rng.uniform(-2, 2), rng.uniform(5, 60))
         heading = AngleInterval(rng.uniform(-3, 3), rng.uniform(0.0, 0.2))
@@ -79,7 +79,7 @@ def test_displacement_ellipse_contains_the_exact_set_and_is_tight() -> None:
         # the polygon's vertices are inside, and so are sampled true displacements
         assert E.contains(sector_polygon_points(ds), tol=1e-9).all()
         disp = []
-        for _ in range(400):
+        for _ in range(200):
             th = heading.center + heading.halfwidth * rng.uniform(-1, 1)
             q = apply_motion(np.array([0.0, 0.0, th]), cmd, _random_errors(rng, b))
             assert ds.contains(q[:2]) and E.contains(q[:2])

@@ -20,17 +20,17 @@ odometry:
   # declared bounds (|systematic| + random <= declared, checked at load time).
   true:
     systematic:
-      distance_scale: 0.0
-      slope_scale: 0.011         # floor slope: +1.1 % driving downhill, -1.1 % uphill
+      distance_scale: 0.0        # no constant wheel-scale bias (it would cancel back and forth)
+      slope_scale: 0.011         # floor slope: drives go 1.1 % farther downhill, 1.1 % less uphill
       slope_veer: 0.0            # veer toward downhill when driving across the slope (rad/in)
-      slope_direction: 0.0       # downhill direction (rad): +x
-      drift_per_inch: 0.0001     # the robot veers left by 0.0057 deg per inch driven
-      turn_scale: 0.004          # turns are 0.4 % too large
-    random:
+      slope_direction: 0.35      # downhill direction (rad): toward +x, slightly +y (20 deg)
+      drift_per_inch: 0.00005    # the robot veers left by 0.0029 deg per inch driven
+      turn_scale: 0.0
+    random:                      # half-widths of uniform noise, one draw per motion
       distance_scale: 0.004
       distance_noise: 0.1
       drift_per_inch: 0.00005
-      turn_scale: 0.002
+      turn_scale: 0.004
       turn_noise: 0.003
       heading_noise: 0.002
     exceed_declared: false

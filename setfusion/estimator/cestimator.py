@@ -6,23 +6,39 @@ One estimation cycle (the paper's sections 3, 4.1 and 4.2):
    scans (:mod:`setfusion.estimator.matching`, steps 1-2 of section 4.1);
 2. **assignment** — the hypothesis whose prediction is nearest the scan (step 3), the mapping 𝓕
    of each beam to the segment it hit in that prediction, and the sound gate (a point is kept
-   only if its segment is the only one within its uncertainty radius);
+   only if its segment is the only one that can be reached from X̃, see
+   :mod:`setfusion.estimator.matching`). If more than ``max_unexplained`` of the returns can
+   come from no segment at all for any pose of X̃, the scan is inconsistent with X̃ (e.g. taken
+   elsewhere) and nothing is fused;
 3. **fitting** — per segment with at least ``min_points`` points, the TLS line with guaranteed
-   bounds on (φ, p) (:mod:`setfusion.estimator.lines`; outliers trimmed first);
+   bounds on (φ, p) (:mod:`setfusion.estimator.lines`; outliers trimmed first, bounds robust to
+   ``robust_points`` remaining outliers per line);
 4. **fusion** — each line gives an orientation interval γ and a strip C′
    (:mod:`setfusion.estimator.constraints`); the intervals are intersected with X̃'s arc on the
-   circle (relation (7), :func:`setfusion.fusion.orientation.fuse_orientation`), the strips
-   (their distance bounds computed over the fused orientation) are fused with X̃'s ellipse
-   (:func:`setfusion.fusion.api.fuse`, method ``closed_form`` (default), ``sdp`` or ``exact``).
+   circle (relation (7)), the strips (their distance bounds computed over the fused orientation)
+   are fused with X̃'s ellipse (:func:`setfusion.fusion.api.fuse`, method ``closed_form``
+   (default: sequential parallel cuts in segment order), ``sdp`` or ``exact``).
 
-Inconsistency is data. A constraint whose interval misses X̃'s arc, or whose strip misses X̃'s
-ellipse, is rejected with its reason; so is one that empties the set fused from the constraints
-before it (segment order, closed-form sequential test: an EMPTY there is certain). The
-lines whose strips were rejected are removed from the orientation fusion too, and the fusion is
-redone until nothing more is rejected. q-relaxation (``max_rejected = q``): up to q inconsistent
-constraints are tolerated (dropped, the rest fused); with more, the scan is declared
-inconsistent and nothing is fused. ``max_rejected=None`` tolerates any number. When nothing is
-fused the new consensus is X̃ itself and the status says why.
+Gating passes (``LineBoundConfig.gate_passes``, default 2): steps 2-4 are repeated with the gate
+computed from the consensus of the previous pass (smaller, so fewer points near corners are
+ambiguous), fusing the new lines with X̃ again. A pass that yields no line leaves the previous
+result; a pass that finds the constraints inconsistent makes the cycle INCONSISTENT (evidence of
+a problem is never discarded).
+
+Inconsistency is data, never an exception and never an empty set. A constraint whose interval
+misses X̃'s arc, or whose strip misses X̃'s ellipse, is rejected with its reason (it cannot hold
+if X̃ contains the pose). The remaining constraints are tested jointly (closed-form sequential
+cuts; an EMPTY there is certain). If they are jointly inconsistent, the q-relaxed choice is made:
+the smallest m such that some subsets without m of them are consistent; the constraints common
+to *all* such subsets are fused, the others rejected (the result then contains the pose whenever
+at most m constraints are wrong, whichever they are). ``max_rejected = q`` caps the total number
+of inconsistent constraints (alone or jointly); with more the scan is declared inconsistent and
+nothing is fused (``None``: no cap; the subset search is exponential in m, so only sensible for
+the few lines of one scan). When nothing is fused the new consensus is X̃ itself and the status
+says why.
+
+What cannot be detected: a wrong map segment (or a matching error) whose constraint is
+consistent with X̃ and with the other constraints is indistinguishable from a correct one.
 
 Estimation delay τ (section 3): the scan is taken at time t, the estimate ``X̂ᵗ`` is available at
 ``t + τ``, and the robot has moved meanwhile. Pass the odometry command(s) executed during τ as
@@ -42,25 +58,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._typing import FloatArray
+from .._typing import FloatArray, IntArray
 from ..errors import ConfigError, ValidationError
 from ..fusion.api import fuse
-from ..fusion.closed_form import parallel_cut
+from ..fusion.closed_form import sequential_cuts
 from ..fusion.orientation import OrientationFusionResult, fuse_orientation
 from ..fusion.result import FusionResult, FusionStatus
 from ..sets import AngleInterval, Strip
+from ..tolerances import ANGLE_TOL, CUT_TOL
 from ..validation import check_finite_scalar
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
 from ..world.odometry import MotionCommand, OdometryErrorBounds
-from ..world.raycast import cast_scan
 from .constraints import (
     LineConstraint,
     RejectedConstraint,
     RejectionReason,
     orientation_from_line,
-    strip_from_line,
-    strip_misses,
 )
 from .lines import (
     LineBoundConfig,
@@ -72,7 +86,14 @@ from .lines import (
     point_error_bound,
 )
 from .maintenance import maintain_many
-from .matching import MatchingConfig, MatchResult, PointCode, gate_points, match_scan
+from .matching import (
+    MatchingConfig,
+    MatchResult,
+    PointCode,
+    gate_points,
+    match_scan,
+    serial_predictor,
+)
 from .state import Consensus
 
 __all__ = [
@@ -139,7 +160,8 @@ class CEstimatorConfig:
         Location fusion: ``"closed_form"`` (sequential parallel cuts, default), ``"sdp"``,
         ``"exact"`` (or ``"sequential"``, ``"deller"``), see :func:`setfusion.fusion.api.fuse`.
     max_rejected : int or None
-        q of the q-relaxed fusion (None: any number of inconsistent constraints is dropped).
+        q of the q-relaxed fusion: at most this many inconsistent constraints are dropped
+        (None: no cap), see the module docstring.
     trim_threshold : float
         Outlier trimming of a line: a point whose TLS residual exceeds this many ``dᵢ`` is
         removed (repeatedly).
@@ -311,12 +333,12 @@ class CEstimator:
         self._alpha = np.asarray(seg.normal_angle)
         self._r = np.asarray(seg.distance)
         self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
-        self._chord = 2.0 * math.sin(0.5 * min(sensor.bearing_bound, math.pi))
+        self._predict = serial_predictor(world, sensor.max_range)
 
     # ----------------------------------------------------------------- helpers
-    def predict(self, poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def predict(self, poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, IntArray]:
         """Predicted ideal scans ``(ranges, segment)`` at ``poses`` for ``beam_angles``."""
-        return cast_scan(self.world, poses, beam_angles, self.sensor.max_range)
+        return self._predict(poses, beam_angles)
 
     def point_bounds(self, ranges: FloatArray) -> FloatArray:
         """``dᵢ`` of each beam (NaN where no return)."""
@@ -504,48 +526,96 @@ class CEstimator:
                                fit, gamma))
         return lines, rejected
 
-    def _strip(self, ln: _Line, theta: AngleInterval) -> tuple[int, FloatArray]:
-        """Distance bound of a line over its Φ narrowed by αₘ − Θ̂; returns (status, bounds)."""
-        a = float(self._alpha[ln.segment])
-        f_lo, f_hi, st = _narrow(ln.fit.phi_lo, ln.fit.phi_hi, a - theta.center - theta.halfwidth,
-                                 a - theta.center + theta.halfwidth)  # Φ′ = Φ ∩ (αₘ − Θ̂)
+    @staticmethod
+    def _orientation(consensus: Consensus, subset: Sequence[_Line]
+                     ) -> tuple[float, float, float] | None:
+        """X̃'s arc ∩ every γ, in order, as ``(c₀, lo, hi)`` (the arc is ``c₀ + [lo, hi]``).
+
+        None when an interval misses the intersection of the previous ones (relation (7) on
+        the circle, evaluated relative to ``c₀``, the prior's centre).
+        """
+        T = consensus.orientation
+        if T.is_full:
+            if not subset:
+                return T.center, -math.pi, math.pi
+            c0, lo, hi = subset[0].gamma.center, -math.inf, math.inf
+        else:
+            c0, lo, hi = T.center, -T.halfwidth, T.halfwidth
+        for ln in subset:
+            rel = math.remainder(ln.gamma.center - c0, 2.0 * math.pi)
+            g_lo = rel - ln.gamma.halfwidth
+            g_hi = rel + ln.gamma.halfwidth
+            if g_lo > hi + ANGLE_TOL or g_hi < lo - ANGLE_TOL:
+                return None
+            lo = max(lo, g_lo)
+            hi = max(lo, min(hi, g_hi))
+        return c0, lo, hi
+
+    def _strip(self, ln: _Line, c0: float, lo: float, hi: float) -> tuple[int, float, float]:
+        """Distance bound over Φ ∩ (αₘ − Θ̂), Θ̂ = c₀ + [lo, hi]; sets the line's bounds.
+
+        Returns ``(status, strip lo, strip hi)`` with the strip ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋``.
+        """
+        k = ln.segment
+        a = float(self._alpha[k])
+        f_lo, f_hi, st = _narrow(ln.fit.phi_lo, ln.fit.phi_hi, a - c0 - hi, a - c0 - lo)
         if st != 0:
-            return int(st), np.array([math.nan, math.nan, math.nan, math.nan])
+            return int(st), math.nan, math.nan
         p_lo, p_hi, st = _p_stage(ln.rho, ln.beta, ln.d, ln.rho.shape[0], f_lo, f_hi,
                                   self.config.lines.robust_points)
-        return int(st), np.array([f_lo, f_hi, p_lo, p_hi])
+        if st != 0:
+            return int(st), math.nan, math.nan
+        ln.phi_bounds = (float(f_lo), float(f_hi))
+        ln.p_bounds = (float(p_lo), float(p_hi))
+        r = float(self._r[k])
+        return 0, r - float(p_hi), r - float(p_lo)
 
     def _evaluate(self, consensus: Consensus, subset: Sequence[_Line]
-                  ) -> tuple[bool, OrientationFusionResult | None, list[Strip], str]:
+                  ) -> tuple[bool, tuple[float, float, float] | None, FusionResult | None, str]:
         """Orientation fusion, strips and the sequential closed-form test of a subset.
 
-        Returns ``(consistent, orientation result, strips, message)``; ``consistent`` is False
-        when an interval is rejected by the orientation fusion, a distance bound fails over the
-        fused orientation, or the sequential cuts empty the set (an EMPTY there is certain).
-        Fills each line's strip and bounds.
+        Returns ``(consistent, (c₀, lo, hi), sequential cuts result, message)``; inconsistent
+        when an interval misses, a distance bound fails over the fused orientation, or the
+        sequential cuts (segment order) empty the set (an EMPTY there is certain). Sets each
+        line's strip.
         """
-        ori = fuse_orientation(consensus.orientation, [ln.gamma for ln in subset])
-        if ori.rejected:
-            return False, ori, [], f"orientation intervals {list(ori.rejected)} miss"
-        strips: list[Strip] = []
+        ori = self._orientation(consensus, subset)
+        if ori is None:
+            return False, None, None, "the orientation intervals do not intersect"
+        c0, lo, hi = ori
         for ln in subset:
-            st, b = self._strip(ln, ori.interval)
+            st, s_lo, s_hi = self._strip(ln, c0, lo, hi)
             if st != 0:
-                return False, ori, [], f"segment {ln.segment}: distance bound {LineStatus(st).name}"
-            ln.phi_bounds = (float(b[0]), float(b[1]))
-            ln.p_bounds = (float(b[2]), float(b[3]))
-            k = ln.segment
-            ln.strip = strip_from_line(float(self._alpha[k]), float(self._r[k]),
-                                       ln.p_bounds[0], ln.p_bounds[1])
-            strips.append(ln.strip)
-        current = consensus.location
-        for ln, strip in zip(subset, strips, strict=True):
-            r = parallel_cut(current, strip)  # sequential closed form, segment order
-            if r.status in (FusionStatus.EMPTY, FusionStatus.TANGENT):
-                return False, ori, strips, f"segment {ln.segment} empties the set ({r.message})"
-            if r.ellipsoid is not None:
-                current = r.ellipsoid
-        return True, ori, strips, ""
+                return False, ori, None, (f"segment {ln.segment}: distance bound "
+                                          f"{LineStatus(st).name}")
+            a = float(self._alpha[ln.segment])
+            ln.strip = Strip(np.array([math.cos(a), math.sin(a)]), s_lo, s_hi)
+        seq = sequential_cuts(consensus.location, [ln.strip for ln in subset
+                                                    if ln.strip is not None])
+        if seq.status in (FusionStatus.EMPTY, FusionStatus.TANGENT):
+            return False, ori, seq, seq.message
+        return True, ori, seq, ""
+
+    def _alone(self, consensus: Consensus, ln: _Line) -> tuple[RejectionReason | None, str]:
+        """Consistency of one constraint with X̃ (arithmetic, no set objects)."""
+        ori = self._orientation(consensus, [ln])
+        if ori is None:
+            return RejectionReason.ORIENTATION_MISSES, f"γ = {ln.gamma} misses the prior arc"
+        st, s_lo, s_hi = self._strip(ln, *ori)
+        if st != 0:
+            reason = (RejectionReason.NEAR_SENSOR if st == LineStatus.NEAR_SENSOR
+                      else RejectionReason.LINE_INCONSISTENT)
+            return reason, f"distance bound {LineStatus(st).name}"
+        a = float(self._alpha[ln.segment])
+        n = np.array([math.cos(a), math.sin(a)])
+        E = consensus.location
+        tau = math.sqrt(float(n @ E.shape @ n))  # τ = √(aᵀPa)
+        ac = float(n @ E.center)
+        if (s_lo - ac) / tau > 1.0 + CUT_TOL or (s_hi - ac) / tau < -1.0 - CUT_TOL:
+            return RejectionReason.STRIP_MISSES, (f"strip [{s_lo:.4g}, {s_hi:.4g}] misses the "
+                                                  f"prior ellipse ([{ac - tau:.4g}, "
+                                                  f"{ac + tau:.4g}] along n(αₘ))")
+        return None, ""
 
     def _fuse(self, consensus: Consensus, lines: list[_Line],
               rejected: list[RejectedConstraint]
@@ -575,20 +645,10 @@ class CEstimator:
                                                ln.fit.n_points))
 
         for ln in lines:  # 1. alone
-            if consensus.orientation.intersect(ln.gamma) is None:
-                reject(ln, RejectionReason.ORIENTATION_MISSES,
-                       f"γ = {ln.gamma} misses {consensus.orientation}")
-                continue
-            ok, _, strips, msg = self._evaluate(consensus, [ln])
-            if ok:
+            reason, msg = self._alone(consensus, ln)
+            if reason is None:
                 live.append(ln)
-            elif strips and strip_misses(consensus.location, strips[0]):
-                reject(ln, RejectionReason.STRIP_MISSES, f"{strips[0]} misses the prior set")
-            elif strips:
-                reject(ln, RejectionReason.STRIP_MISSES, f"{strips[0]} only touches: {msg}")
             else:
-                reason = (RejectionReason.NEAR_SENSOR if "NEAR_SENSOR" in msg
-                          else RejectionReason.LINE_INCONSISTENT)
                 reject(ln, reason, msg)
         if not live:
             return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
@@ -615,8 +675,8 @@ class CEstimator:
                 reject(ln, reason, "no consistent subset within max_rejected")
             return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
                     f"no consistent subset of the {M} constraints (max_rejected {q})")
-        ok, ori, strips, msg = self._evaluate(consensus, chosen)
-        if not ok or ori is None:  # pragma: no cover - common constraints of consistent subsets
+        ok, ori, seq, msg = self._evaluate(consensus, chosen)
+        if not ok or ori is None or seq is None:  # pragma: no cover - common to consistent sets
             for ln in live:
                 reject(ln, RejectionReason.JOINTLY_INCONSISTENT, msg)
             return (EstimationStatus.INCONSISTENT, consensus, (), None, None, msg)
@@ -624,17 +684,24 @@ class CEstimator:
             if ln not in chosen:
                 reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
                        f"not in every maximal consistent subset ({note})")
-        loc = fuse(consensus.location, strips, method=cfg.method)
+        strips = [ln.strip for ln in chosen if ln.strip is not None]
+        if cfg.method in ("closed_form", "sequential"):
+            loc = seq  # fuse(..., "closed_form") with several strips is these sequential cuts
+        else:
+            loc = fuse(consensus.location, strips, method=cfg.method)
         if loc.ellipsoid is None:
             for ln in chosen:
                 reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
                        f"joint {cfg.method} fusion {loc.status.value}: {loc.message}")
-            return (EstimationStatus.INCONSISTENT, consensus, (), loc, ori,
+            return (EstimationStatus.INCONSISTENT, consensus, (), loc, None,
                     f"joint {cfg.method} fusion is {loc.status.value}")
+        c0, lo, hi = ori
+        theta = AngleInterval(c0 + 0.5 * (lo + hi), 0.5 * (hi - lo))  # relation (7)
+        ori_res = fuse_orientation(consensus.orientation, [ln.gamma for ln in chosen])
         used = tuple(c for c in (self._constraint(ln) for ln in chosen) if c is not None)
         status = EstimationStatus.PARTIAL if n_inc else EstimationStatus.UPDATED
-        new = Consensus(loc.ellipsoid, ori.interval)
-        return (status, new, used, loc, ori,
+        new = Consensus(loc.ellipsoid, theta)
+        return (status, new, used, loc, ori_res,
                 f"{len(used)} constraints fused, {n_inc} inconsistent rejected"
                 + (f"; {note}" if note else ""))
 

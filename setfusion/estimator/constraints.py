@@ -50,8 +50,8 @@ class RejectionReason(enum.Enum):
     STRIP_MISSES
         The strip misses the maintained location ellipse.
     JOINTLY_INCONSISTENT
-        Consistent alone, but it empties the set fused from the constraints before it
-        (dropped by the q-relaxed fusion).
+        Consistent alone, but not in every maximal consistent subset of the constraints
+        (dropped by the q-relaxed fusion), or the final fusion is empty.
     TOO_MANY_REJECTED
         More than ``max_rejected`` constraints were inconsistent: none was used.
     """
@@ -75,7 +75,9 @@ class LineConstraint:
     segment : int
         Index of the map segment (into ``world.segments``).
     line : LineFit
-        The fitted, bounded robot-frame line.
+        The fitted, bounded robot-frame line; its ``phi_lo, phi_hi`` are the orientation bound
+        narrowed by the fused orientation (the interval the distance bound ``p_lo, p_hi`` is
+        computed over); the line's own orientation bound is ``orientation`` (γ).
     orientation : AngleInterval
         γ: ``θ ∈ [αₘ − φ₊, αₘ − φ₋]`` (relation (3)), from the line alone.
     strip : Strip

@@ -1,4 +1,4 @@
-"""Extended Kalman filter baseline on the same lines (the probabilistic approach the paper contrasts).
+"""Extended Kalman filter baseline on the same lines (the probabilistic approach of the paper).
 
 Same sensor model, read as Gaussian: every bounded error is replaced by a zero-mean Gaussian of
 the variance of the uniform distribution on its bound interval (``±b → b²/3``). So
@@ -33,7 +33,6 @@ from ..validation import check_finite_scalar, check_shape, check_spd
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
 from ..world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
-from ..world.raycast import cast_scan
 from .lines import (
     LineBoundConfig,
     LineStatus,
@@ -41,7 +40,7 @@ from .lines import (
     line_covariance,
     point_error_bound,
 )
-from .matching import MatchingConfig, MatchResult, PointCode, match_scan
+from .matching import MatchingConfig, MatchResult, PointCode, match_scan, serial_predictor
 from .state import Consensus
 
 __all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "motion_jacobians"]
@@ -170,7 +169,7 @@ class EkfLocalizer:
         self._alpha = np.asarray(seg.normal_angle)
         self._r = np.asarray(seg.distance)
         self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
-        self._chord = 2.0 * math.sin(0.5 * min(sensor.bearing_bound, math.pi))
+        self._predict = serial_predictor(world, sensor.max_range)
         self._var_e = np.array([getattr(odometry, n) ** 2 / 3.0 for n in (
             "distance_scale", "distance_noise", "drift_per_inch", "turn_scale", "turn_noise",
             "heading_noise")])  # uniform ±b → b²/3
@@ -217,10 +216,7 @@ class EkfLocalizer:
                                        self.sensor.bearing_bound)
         search = self.consensus(cfg.sigma_gate)
 
-        def predict(poses: FloatArray, beams: FloatArray) -> tuple[FloatArray, FloatArray]:
-            return cast_scan(self.world, poses, beams, self.sensor.max_range)
-
-        match = match_scan(search, ranges, self._beam_angles, predict, self._p0, self._p1,
+        match = match_scan(search, ranges, self._beam_angles, self._predict, self._p0, self._p1,
                            d_all, cfg.matching)
         t_fit0 = time.perf_counter()
         acc = match.codes == PointCode.ACCEPTED

@@ -320,7 +320,8 @@ def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_en
 @njit(cache=True)
 def _trimmed_phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, min_points: int,
                        pairs_per_end: int, max_pair_sine: float, robust: int,
-                       trim_threshold: float, max_trim: int) -> tuple[float, float, float, float, int, np.ndarray]:
+                       trim_threshold: float, max_trim: int
+                       ) -> tuple[float, float, float, float, int, np.ndarray]:
     """:func:`_phi_stage` after removing outliers, one at a time (heuristic; only removes).
 
     The point with the largest normalized TLS residual ``|n(φ̂)ᵀqᵢ − p̂|/dᵢ`` is removed while

@@ -49,7 +49,7 @@ import numpy as np
 
 from .._typing import FloatArray
 from ..errors import ValidationError
-from ..fusion.minkowski import minkowski_sum
+from ..fusion.minkowski import Criterion, minkowski_sum
 from ..fusion.mvee import khachiyan_mvee
 from ..sets import AngleInterval, Ellipsoid
 from ..tolerances import MOTION_MVEE_TOL, MOTION_SET_PAD
@@ -213,7 +213,7 @@ def maintain(
     command: MotionCommand,
     bounds: OdometryErrorBounds,
     *,
-    criterion: str = "volume",
+    criterion: Criterion = "volume",
 ) -> Consensus:
     """Maintained consensus ``X̃`` after one odometry command (sound outer bound).
 
@@ -256,7 +256,7 @@ def maintain_many(
     commands: Sequence[MotionCommand],
     bounds: OdometryErrorBounds,
     *,
-    criterion: str = "volume",
+    criterion: Criterion = "volume",
 ) -> Consensus:
     """Apply :func:`maintain` for each command in turn."""
     out = consensus

@@ -39,12 +39,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numba import njit
 
 from .._typing import BoolArray, FloatArray, IntArray
 from ..errors import ValidationError
 from ..validation import check_finite_scalar
+from ..world.maps import WorldMap
+from ..world.raycast import cast_scan
 from .state import Consensus
 
 __all__ = [
@@ -56,6 +59,7 @@ __all__ = [
     "hypothesis_poses",
     "match_scan",
     "score_predictions",
+    "serial_predictor",
 ]
 
 Predictor = Callable[[FloatArray, FloatArray], tuple[FloatArray, IntArray]]
@@ -188,6 +192,26 @@ class MatchResult:
     def accepted(self) -> BoolArray:
         """Mask of the accepted beams."""
         return self.codes == PointCode.ACCEPTED
+
+
+def serial_predictor(world: WorldMap, max_range: float) -> Predictor:
+    """A :data:`Predictor` on ``world`` that casts on the calling thread only.
+
+    One cycle casts a few dozen poses: a parallel region costs more than it saves (and on a
+    busy machine a parallel launch can wait milliseconds for a core), so the ray caster is
+    called with the calling thread's numba thread count set to 1 (restored afterwards;
+    ``numba.set_num_threads`` is thread-local).
+    """
+
+    def predict(poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, IntArray]:
+        n_prev = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return cast_scan(world, poses, beam_angles, max_range)
+        finally:
+            numba.set_num_threads(n_prev)
+
+    return predict
 
 
 def hypothesis_poses(consensus: Consensus, config: MatchingConfig) -> FloatArray:

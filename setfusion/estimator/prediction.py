@@ -7,15 +7,21 @@ fuses them with a prior (:func:`predict_uncertainty`), for many poses at once.
 
 What "exactly" means: for a pose ``X`` and a prior ``PriorModel(R, w)`` (a disk of radius ``R``
 around ``X[:2]`` and the arc ``θ ± w``), the result equals what
-:meth:`setfusion.estimator.cestimator.CEstimator.estimate` returns for the consensus
-``Consensus.around(X, R, w)`` and the ideal scan from ``X`` (tested): the same gate (points
-that another segment may have produced are dropped, see :mod:`setfusion.estimator.matching`), the same line-bound
-function applied to the ideal points with the sensor's declared bounds, the same orientation
-fusion (prior arc ∩ every line's interval), the same distance bounds (over each line's
-orientation bound narrowed by the fused orientation) and the same sequential closed-form
-location fusion in segment order (:func:`setfusion.fusion.closed_form.sequential_cuts_batch`).
-On ideal data the estimator's residual trimming, hypothesis choice and consistency checks do
-nothing, so they are not repeated here.
+:meth:`setfusion.estimator.cestimator.CEstimator.estimate` (closed-form fusion) returns for the
+consensus ``Consensus.around(X, R, w)`` and the ideal scan from ``X`` (tested to 1e-9):
+
+* the same gate (points that another segment may have produced are dropped, see
+  :mod:`setfusion.estimator.matching`) and the same gating passes (pass k > 1 gates with the
+  closed-form consensus of pass k − 1; a pass that yields no constraint leaves the previous one);
+* the same line-bound function applied to the ideal points with the sensor's declared bounds;
+* the same orientation fusion (prior arc ∩ every line's interval, in segment order) and the same
+  distance bounds (over each line's orientation bound narrowed by the fused orientation);
+* the same sequential closed-form location fusion in segment order
+  (:func:`setfusion.fusion.closed_form.sequential_cuts_batch`).
+
+On ideal data the estimator's residual trimming, hypothesis choice (the consensus centre predicts
+the scan exactly) and consistency tests do nothing, so they are not repeated here. With
+``method="sdp"`` or ``"exact"`` the estimator's sets are smaller than predicted here.
 
 θ-invariance (full-circle field of view). With ``fov = 2π`` and beams ``βᵢ = −π + iδ``
 (``δ = 2π/B``), poses ``(x, y, θ)`` and ``(x, y, θ + kδ)`` cast the same world-frame rays, so

@@ -1,0 +1,78 @@
+"""Sweeps: aggregates against independent computations, a tiny Dask LocalCluster sweep."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from experiments.config import load_config
+from experiments.runner import prepare
+from experiments.sweep import RunDigest, aggregate, drift_slope, run_seed, run_sweep
+
+AREA_B = [[30.0, 62.0], [60.0, 72.0], [92.0, 72.0], [124.0, 72.0], [150.0, 62.0]]
+
+
+def _digest(name, seed, legs_drift, collided=False, dx=1.0, dy=1.0, inside=3, with_set=4):
+    return RunDigest(name, seed, "collided" if collided else "completed", collided,
+                     len(legs_drift) if collided else None,
+                     len(legs_drift) - (1 if collided else 0), max(legs_drift),
+                     list(legs_drift), dx, dy, inside, with_set, 0.0)
+
+
+def test_drift_slope_matches_polyfit():
+    rng = np.random.default_rng(1)
+    for n in range(2, 12):
+        v = rng.normal(size=n)
+        assert drift_slope(v) == pytest.approx(np.polyfit(np.arange(1, n + 1), v, 1)[0])
+    assert math.isnan(drift_slope([3.0]))
+
+
+def test_aggregate_counts_and_ratios():
+    digests = [
+        _digest("a", 0, [1, 2, 3], collided=True, dx=3.0, dy=1.0),
+        _digest("a", 1, [1, 1, 1, 1], dx=1.0, dy=1.0, inside=4, with_set=4),
+        _digest("a", 2, [2, 4], collided=True, dx=2.0, dy=2.0),
+        _digest("b", 0, [5, 5], inside=0, with_set=0),
+    ]
+    agg = aggregate(digests)
+    a, b = agg["a"], agg["b"]
+    assert a.n_runs == 3 and a.fraction_collided == pytest.approx(2 / 3)
+    assert a.legs_completed == {1: 1, 2: 1, 4: 1}
+    assert a.collision_leg == {2: 1, 3: 1} and a.mean_collision_leg == pytest.approx(2.5)
+    assert a.xy_ratio == pytest.approx((3 + 1 + 2) / (1 + 1 + 2))
+    assert a.containment == pytest.approx((3 + 4 + 3) / 12)
+    slopes = [np.polyfit(np.arange(1, len(d.leg_max_drift) + 1), d.leg_max_drift, 1)[0]
+              for d in digests[:3]]
+    assert a.drift_slope_median == pytest.approx(np.median(slopes))
+    assert a.max_drift == 4
+    # pooled slope over the legs every run reached (2): mean per leg (4/3, 7/3)
+    assert a.pooled_drift_slope == pytest.approx(1.0)
+    assert a.mean_leg_max_drift == pytest.approx([4 / 3, 7 / 3, 2, 1])
+    assert b.containment is None and b.fraction_collided == 0.0
+
+
+def test_tiny_sweep_on_a_local_cluster_matches_serial_runs():
+    cfg_c = load_config("test1", {"name": "area-b-c", "legs": 2,
+                                  "path": {"kind": "waypoints", "waypoints": AREA_B}})
+    cfg_d = load_config("test2", {"name": "area-b-dr", "legs": 2,
+                                  "path": {"kind": "waypoints", "waypoints": AREA_B}})
+    seeds = [0, 1, 2]
+    done = []
+    digests, aggs = run_sweep([cfg_c, cfg_d], seeds, n_workers=2, processes=False,
+                              progress=lambda k, n: done.append((k, n)))
+    assert [(d.name, d.seed) for d in digests] == [(c, s) for c in ("area-b-c", "area-b-dr")
+                                                  for s in seeds]
+    assert done[-1] == (6, 6)
+    # oracle: the same runs, serially, in this process
+    serial = [run_seed(prepare(c), s) for c in (cfg_c, cfg_d) for s in seeds]
+
+    def untimed(ds):
+        return [replace(d, estimate_seconds=0.0) for d in ds]
+
+    assert untimed(digests) == untimed(serial)
+    assert aggs == aggregate(serial)
+    assert aggs["area-b-c"].containment == 1.0
+    assert aggs["area-b-dr"].n_runs == 3
