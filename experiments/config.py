@@ -490,7 +490,9 @@ def _format_validation_error(exc: pydantic.ValidationError, source: str) -> str:
 
 def _validate(data: Any, source: str) -> ExperimentConfig:
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{source}: expected a mapping at the top level, found {type(data).__name__}")
+        raise ConfigError(
+            f"{source}: expected a mapping at the top level, found {type(data).__name__}"
+        )
     try:
         return ExperimentConfig.model_validate(dict(data))
     except pydantic.ValidationError as exc:
@@ -558,7 +560,9 @@ def _load_raw(path: Path, depth: int = 0) -> dict[str, Any]:
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{path}: expected a mapping at the top level, found {type(data).__name__}")
+        raise ConfigError(
+            f"{path}: expected a mapping at the top level, found {type(data).__name__}"
+        )
     data = dict(data)
     parent = data.pop("extends", None)
     if parent is None:

@@ -86,7 +86,8 @@ def plot_run_map(
 
 def _leg_axis(result: TrackerResult) -> tuple[np.ndarray, list[int]]:
     visits = np.arange(len(result.records))
-    starts = [i for i, r in enumerate(result.records) if i == 0 or r.leg != result.records[i - 1].leg]
+    recs = result.records
+    starts = [i for i, r in enumerate(recs) if i == 0 or r.leg != recs[i - 1].leg]
     return visits, starts
 
 

@@ -1,5 +1,6 @@
-"""From a config to a finished run: build the world, the sensor, the path and the localizer,
-run the tracker, write the outputs.
+"""From a config to a finished run: setup, tracking, outputs.
+
+Build the world, the sensor, the path and the localizer, run the tracker, write the outputs.
 
 * :func:`prepare` — everything a run needs that does not depend on the seed (the map, the
   sensor, the declared bounds, the waypoints from the planner or the config);

@@ -231,11 +231,18 @@ def _client(scheduler: str | None, n_workers: int, processes: bool) -> tuple[Any
 
     if scheduler:
         return Client(scheduler), None
+    kwargs: dict[str, Any] = {}
+    if processes:
+        # one compute thread per worker process: numba's parallel kernels would otherwise
+        # start a thread per core in every worker and oversubscribe the machine
+        kwargs["env"] = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+                         "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     cluster = LocalCluster(
         n_workers=n_workers,
         threads_per_worker=1,
         processes=processes,
-        dashboard_address=None,
+        dashboard_address=":0",
+        **kwargs,
     )
     return Client(cluster), cluster
 

@@ -36,13 +36,13 @@ NB1 = [
         "           for p in problems}"
     ),
     new_code_cell(
+        "def cell(area, status, width):\n"
+        "    return f'{area:{width}.6f}' if area is not None else f'{status.value:>{width}s}'\n\n"
         "print(f\"{'problem':34s} {'expected':>10s} \" + ' '.join(f'{m:>12s}' for m in METHODS))\n"
         "for p in problems:\n"
-        "    row = []\n"
-        "    for m in METHODS:\n"
-        "        r = results[p.name][m]\n"
-        "        row.append(f'{r.volume:12.6f}' if r.volume is not None else f'{r.status.value:>12s}')\n"
-        "    exp = f'{p.expected_area:10.6f}' if p.expected_area is not None else f'{p.expected_status.value:>10s}'\n"
+        "    row = [cell(results[p.name][m].volume, results[p.name][m].status, 12)\n"
+        "           for m in METHODS]\n"
+        "    exp = cell(p.expected_area, p.expected_status, 10)\n"
         "    print(f'{p.name:34s} {exp} ' + ' '.join(row))"
     ),
     new_markdown_cell(
@@ -120,9 +120,16 @@ NB2 = [
         "    assert res.consensus.contains(cases[name][0])\n"
         "loc_a = out['area A'][2].consensus.location\n"
         "loc_b = out['area B'][2].consensus.location\n"
-        "print('half-widths along x, y in area A:', loc_a.halfwidth([1, 0]), loc_a.halfwidth([0, 1]))\n"
-        "print('half-widths along x, y in area B:', loc_b.halfwidth([1, 0]), loc_b.halfwidth([0, 1]))\n"
+        "for name, loc in (('A', loc_a), ('B', loc_b)):\n"
+        "    print(f'half-widths along x, y in area {name}:', loc.halfwidth([1, 0]),\n"
+        "          loc.halfwidth([0, 1]))\n"
         "assert loc_a.halfwidth([1, 0]) > 3 * loc_a.halfwidth([0, 1])"
+    ),
+    new_markdown_cell(
+        "In area A the fused set is thin in y but long in x, longer even than the prior's "
+        "radius: the minimum-area ellipse containing a thin horizontal slice of a disk is "
+        "√2 times the slice's half-length along x. Fused waypoint after waypoint, this makes "
+        "the x extent of the consensus grow geometrically along path a (test 3)."
     ),
     new_code_cell(
         "fig, axes = plt.subplots(1, 2, figsize=(14, 5))\n"

@@ -34,8 +34,8 @@ def _config(tmp_path: Path, body: str) -> Path:
          "odometry.true.distance_scale: extra inputs are not permitted"),
         ("extends: test1\nlegs: many\n", "legs: input should be a valid integer"),
         ("extends: test1\nmap: missing_map.yaml\n", "map: map file not found"),
-        (f"extends: test1\npath:\n  kind: waypoints\n  waypoints: [[20, 23], [90, 43], "
-         f"[160, 23]]\n", "path.waypoints[1]: waypoint (90, 43) is inside"),
+        ("extends: test1\npath:\n  kind: waypoints\n  waypoints: [[20, 23], [90, 43], "
+         "[160, 23]]\n", "path.waypoints[1]: waypoint (90, 43) is inside"),
     ],
     ids=["unknown-key", "wrong-type", "missing-map", "waypoint-in-obstacle"],
 )

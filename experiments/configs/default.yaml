@@ -21,10 +21,10 @@ odometry:
   true:
     systematic:
       distance_scale: 0.0        # no constant wheel-scale bias (it would cancel back and forth)
-      slope_scale: 0.011         # floor slope: drives go 1.1 % farther downhill, 1.1 % less uphill
+      slope_scale: 0.008         # floor slope: drives go 0.8 % farther downhill, 0.8 % less uphill
       slope_veer: 0.0            # veer toward downhill when driving across the slope (rad/in)
       slope_direction: 0.35      # downhill direction (rad): toward +x, slightly +y (20 deg)
-      drift_per_inch: 0.00005    # the robot veers left by 0.0029 deg per inch driven
+      drift_per_inch: 0.0001     # the robot veers left by 0.0057 deg per inch driven
       turn_scale: 0.0
     random:                      # half-widths of uniform noise, one draw per motion
       distance_scale: 0.004
