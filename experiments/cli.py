@@ -20,6 +20,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from setfusion.errors import ConfigError, SetFusionError
 
@@ -31,7 +32,7 @@ EXIT_CONFIG = 2
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors (status 2), like a bad config."""
 
-    def error(self, message: str) -> None:  # noqa: D102 - argparse API
+    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse API
         self.exit(EXIT_CONFIG, f"{self.prog}: error: {message}\n")
 
 
@@ -113,10 +114,11 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         if bar is not None:
             bar.close()
     r = outcome.result
-    print(
-        f"{cfg.name}: {outcome.status}; legs completed {r.legs_completed}/{r.legs}; "
-        f"max drift {r.max_drift:.1f} in; outputs in {out}"
-    )
+    if r is not None:
+        print(
+            f"{cfg.name}: {outcome.status}; legs completed {r.legs_completed}/{r.legs}; "
+            f"max drift {r.max_drift:.1f} in; outputs in {out}"
+        )
     return EXIT_OK if outcome.status != "failed" else EXIT_FAILED
 
 

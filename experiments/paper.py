@@ -86,10 +86,9 @@ def paper_character(results: Mapping[str, TrackerResult]) -> Character:
         facts["test1 max drift (in)"] = results["test1"].max_drift
     for name in ("test2", "test3", "test4"):
         if name in results:
-            checks[f"{name} collides"] = results[name].collided
-            facts[f"{name} collision leg"] = (
-                results[name].collision.leg if results[name].collision is not None else None
-            )
+            coll = results[name].collision
+            checks[f"{name} collides"] = coll is not None
+            facts[f"{name} collision leg"] = coll.leg if coll is not None else None
     if all(n in results for n in ("test2", "test3", "test4")):
         l4 = _collision_leg(results["test4"])
         checks["test4 collides first"] = bool(
@@ -199,16 +198,16 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
         "|---|---|---|---|---:|---|---:|---:|---:|",
     ]
     for name, o in outcomes.items():
-        cfg = o.setup.config if o.setup is not None else None
+        setup = o.setup
         r = o.result
-        if r is None or cfg is None:
+        if r is None or setup is None:
             lines.append(f"| {name} | | | {o.status} | | | | | |")
             continue
         coll = f"{r.collision.leg}, {r.collision.waypoint}" if r.collision is not None else "–"
         inside, total = r.containment()
         contain = f"{inside}/{total}" if total else "–"
         lines.append(
-            f"| {name} | {o.setup.path_info.get('kind', '')} | {cfg.localization.kind} "
+            f"| {name} | {setup.path_info.get('kind', '')} | {setup.config.localization.kind} "
             f"| {r.status} | {r.legs_completed} | {coll} | {r.max_drift:.1f} "
             f"| {_xy_ratio(r):.2f} | {contain} |"
         )

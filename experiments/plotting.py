@@ -58,7 +58,7 @@ def plot_run_map(
     if ax is None:
         fig, ax = plt.subplots(figsize=(9, 6.5))
     else:
-        fig = ax.figure
+        fig = ax.get_figure()  # type: ignore[assignment]
     draw_world(ax, world)
     w = result.waypoints
     ax.plot(w[:, 0], w[:, 1], "o--", color="tab:green", lw=1, ms=4, label="path / waypoints")
@@ -96,7 +96,7 @@ def plot_drift(result: TrackerResult, *, ax: Axes | None = None, title: str = ""
     if ax is None:
         fig, ax = plt.subplots(figsize=(9, 3.5))
     else:
-        fig = ax.figure
+        fig = ax.get_figure()  # type: ignore[assignment]
     visits, starts = _leg_axis(result)
     ax.plot(visits, result.drifts(), "o-", ms=3, lw=1, color="tab:red")
     for s in starts:
@@ -114,7 +114,7 @@ def plot_drift_components(
     if ax is None:
         fig, ax = plt.subplots(figsize=(9, 3.5))
     else:
-        fig = ax.figure
+        fig = ax.get_figure()  # type: ignore[assignment]
     visits, starts = _leg_axis(result)
     dx = np.array([abs(r.drift_x) for r in result.records])
     dy = np.array([abs(r.drift_y) for r in result.records])
@@ -137,7 +137,7 @@ def plot_sweep(
     if ax is None:
         fig, ax = plt.subplots(figsize=(8, 4))
     else:
-        fig = ax.figure
+        fig = ax.get_figure()  # type: ignore[assignment]
     for name, legs in per_leg.items():
         means = [float(np.mean(v)) if len(v) else np.nan for v in legs]
         lo = [float(np.min(v)) if len(v) else np.nan for v in legs]

@@ -210,6 +210,10 @@ def timings_dict(result: TrackerResult) -> dict[str, Any]:
         "estimate_seconds_total": float(sum(est)),
         "estimate_seconds_mean": float(np.mean(est)) if est else 0.0,
         "estimate_seconds_max": float(max(est)) if est else 0.0,
+        "per_waypoint": [
+            {"leg": r.leg, "waypoint": r.waypoint, "estimate_seconds": r.estimate_seconds}
+            for r in result.records
+        ],
     }
 
 

@@ -463,7 +463,7 @@ class SetMembershipLocalizer:
     bounds: OdometryErrorBounds
     position_radius: float = 1.0
     heading_halfwidth: float = 0.02
-    criterion: str = "volume"
+    criterion: Literal["volume", "trace"] = "volume"
     name: str = "c_estimator"
 
     def initial(self, pose: Pose) -> Belief:

@@ -46,6 +46,10 @@ def test_bad_configs_give_one_line_and_exit_2(tmp_path, body, needle):
     assert "Traceback" not in proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and needle in lines[0], proc.stderr
+    if "waypoint" in needle:  # found after the run started: run.json says where and why
+        run = json.loads((tmp_path / "out" / "run.json").read_text())
+        assert run["status"] == "failed" and run["where"]["stage"] == "prepare"
+        assert needle in run["reason"]
 
 
 def test_bad_arguments_exit_2(tmp_path):
