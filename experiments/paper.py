@@ -217,7 +217,7 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
     for fact, value in character.facts.items():
         shown = f"{value:.3g}" if isinstance(value, float) else str(value)
         lines.append(f"  - {fact}: {shown}")
-    lines += ["", "## Drift tables (this run, and in parentheses the paper's Table 1)", ""]
+    lines += ["", "## Drift tables: this run, and the paper's Table 1", ""]
     for name, o in outcomes.items():
         if o.result is None or o.setup is None:
             continue

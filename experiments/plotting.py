@@ -52,9 +52,13 @@ def draw_world(ax: Axes, world: Any) -> None:
 
 def plot_run_map(
     world: Any, result: TrackerResult, *, ax: Axes | None = None, title: str = "",
-    max_sets: int = 60,
+    max_sets: int = 60, max_set_fraction: float = 0.25,
 ) -> Figure:
-    """The map with the path, the true trajectory and the estimated sets."""
+    """The map with the path, the true trajectory and the estimated sets.
+
+    The last ``max_sets`` estimated location sets are drawn, except those whose largest
+    semi-axis exceeds ``max_set_fraction`` of the map's size (they would cover it).
+    """
     if ax is None:
         fig, ax = plt.subplots(figsize=(9, 6.5))
     else:
@@ -69,9 +73,15 @@ def plot_run_map(
     if traj.size:
         ax.plot(traj[:, 0], traj[:, 1], color="tab:red", lw=0.8, alpha=0.8,
                 label="true trajectory")
+    x0, y0, x1, y1 = world.boundary.bounds
+    largest = max_set_fraction * max(x1 - x0, y1 - y0)
+    skipped = 0
     for r in result.records[-max_sets:]:
         loc = r.estimated.location
         if loc is None:
+            continue
+        if float(loc.semi_axes()[0][-1]) > largest:
+            skipped += 1  # a set larger than a fraction of the map would hide it
             continue
         b = loc.boundary_points(48)
         ax.fill(b[:, 0], b[:, 1], color="tab:purple", alpha=0.15, lw=0)
@@ -79,6 +89,12 @@ def plot_run_map(
     if result.collision is not None:
         p = result.collision.position
         ax.plot(p[0], p[1], "rX", ms=12, label=f"collision (leg {result.collision.leg})")
+    if skipped:
+        ax.plot([], [], color="tab:purple", lw=0.5,
+                label=f"estimated sets ({skipped} larger than {largest:.0f} in not drawn)")
+    pad = 0.08 * max(x1 - x0, y1 - y0)
+    ax.set_xlim(x0 - pad, x1 + pad)  # the map, not the (possibly huge) sets, sets the view
+    ax.set_ylim(y0 - pad, y1 + pad)
     ax.set_title(title or f"{result.localizer}: {result.status}")
     ax.legend(loc="upper right", fontsize=7)
     return fig

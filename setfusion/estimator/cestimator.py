@@ -182,7 +182,7 @@ class CEstimatorConfig:
     max_rejected: int | None = None
     trim_threshold: float = 1.5
     max_trim_fraction: float = 0.25
-    max_unexplained: float | None = 0.25
+    max_unexplained: float | None = 0.3
     odometry: OdometryErrorBounds | None = None
 
     def __post_init__(self) -> None:

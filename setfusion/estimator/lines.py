@@ -23,26 +23,29 @@ and since ``qᵢ*`` lies on the true line (φ*, p*): ``|n(φ*)ᵀqᵢ − p*| �
 * Orientation. For two points ``i, j`` with chord ``qⱼ − qᵢ = L·u(γ)``:
   ``|n(φ*)ᵀ(qⱼ − qᵢ)| = L·|cos(φ* − γ)| ≤ dᵢ + dⱼ``, so ``φ* ∈ ψᵢⱼ ± asin((dᵢ + dⱼ)/L) (mod π)``
   with ``ψᵢⱼ = γ + π/2`` the chord's normal. The points are ordered along the line and every point
-  of the first ``k`` is paired with every point of the last ``k`` (long chords give tight
-  intervals); pairs with ``(dᵢ + dⱼ)/L > max_pair_sine`` are not used. The intervals are taken
-  on the branch of the tightest pair and intersected (robustly: see
+  of the first ``k = min(pairs_per_end, n // 3)`` is paired with every point of the last ``k``
+  (long chords give tight intervals); pairs with ``(dᵢ + dⱼ)/L > max_pair_sine`` are not used.
+  The intervals are taken on the branch of the tightest pair and intersected (robustly: see
   ``LineBoundConfig.robust_points``). With every half-width at most
   ``asin(max_pair_sine) ≤ π/6`` two true intervals overlap only on one branch, so the branch
   choice is exact; the remaining π-ambiguity (the normal's sign) is resolved by requiring
   ``p < 0`` on the whole bound (the sensor is on the normal's side), else the line is refused.
 * Distance. ``p* ∈ [maxᵢ min_{φ∈Φ} (ρᵢ cos(φ − βᵢ) − dᵢ), minᵢ max_{φ∈Φ} (ρᵢ cos(φ − βᵢ) + dᵢ)]``,
-  the extrema of the cosine over the interval being computed exactly. ``Φ`` may be narrowed
+  the extrema of the cosine over the interval being computed exactly (robustly: the
+  ``(t + 1)``-th largest lower and smallest upper end, ``t = robust_points``). ``Φ`` may be narrowed
   first by any other sound orientation information (the C-estimator intersects it with the
   fused orientation of the robot, mapped through ``φ = αₘ − θ``).
 
 Both bounds contain the true parameters whenever the errors are within the declared bounds and
-all points belong to the line; ``tests/test_lines.py`` checks this on thousands of seeded scans
-with errors at and inside the bounds.
+at most ``robust_points`` of the points do not belong to the line; ``tests/test_lines.py`` checks
+this on thousands of seeded scans with errors at and inside the bounds, and with an outlier.
 
 The point estimate is the weighted total-least-squares line (weights ``1/dᵢ²``, in the style of
 Pfister, Roumeliotis & Burdick, "Weighted line fitting algorithms for mobile robot map building
 and efficient data representation", ICRA 2003), whose first-order covariance is given by
-:func:`line_covariance` (used by the EKF baseline).
+:func:`line_covariance` (used by the EKF baseline). Under random (uniform) errors it lies in
+the bound box (tested); under adversarial errors at the bounds (e.g. every range biased by
+``+ε_r``) it can fall just outside, the box being then the better information.
 """
 
 from __future__ import annotations

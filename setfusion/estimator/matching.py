@@ -25,6 +25,8 @@ so ``Wᵢ* ∈ E(Wᵢ, P) ⊕ B(rᵢ)`` (the location ellipse moved to ``Wᵢ``,
 orientation half-width and ``dᵢ`` the point's error bound
 (:func:`setfusion.estimator.lines.point_error_bound`). A segment is *out of reach* when a
 separating direction certifies that it misses that set (:func:`_reachable`; exact for a disk).
+Only segments that some pose of the consensus faces (is on the free side of) count
+(:func:`facing_segments`): the laser cannot see the back of an edge.
 A point is kept for its assigned segment only if that segment is within reach (else: it does not
 fit the segment, e.g. an outlier or a point beyond the segment's ends) and no other segment is
 (else: ambiguous, e.g. near a corner). A kept point therefore lies on its assigned segment, which
@@ -328,22 +330,47 @@ def _reachable(wx: float, wy: float, r: float, q00: float, q01: float, q11: floa
 
 
 @njit(cache=True)
+def facing_segments(cx: float, cy: float, p00: float, p01: float, p11: float, p0: FloatArray,
+                    p1: FloatArray) -> np.ndarray:
+    """Segments whose front (free) side some point of the ellipse ``E(c, P)`` is on.
+
+    A return on segment k needs the sensor on its outward side, ``n_kᵀt > r_k``; if the whole
+    location ellipse is behind it (``n_kᵀc + √(n_kᵀPn_k) ≤ r_k``) no pose of the consensus can
+    see it. Outward normals follow :class:`setfusion.world.SegmentSet` (free space on the right
+    of ``p0 → p1``: ``n = (e_y, −e_x)/|e|``).
+    """
+    K = p0.shape[0]
+    out = np.zeros(K, dtype=np.bool_)
+    for k in range(K):
+        ex = p1[k, 0] - p0[k, 0]
+        ey = p1[k, 1] - p0[k, 1]
+        L = math.sqrt(ex * ex + ey * ey)
+        nx = ey / L  # outward normal
+        ny = -ex / L
+        r = nx * p0[k, 0] + ny * p0[k, 1]  # r_k = n_kᵀp0
+        h = math.sqrt(max(nx * (p00 * nx + p01 * ny) + ny * (p01 * nx + p11 * ny), 0.0))
+        out[k] = nx * cx + ny * cy + h > r  # max over E of n_kᵀt > r_k
+    return out
+
+
+@njit(cache=True)
 def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11: float,
-             reach: float, p0: FloatArray, p1: FloatArray, lo: FloatArray,
+             reach: float, facing: np.ndarray, p0: FloatArray, p1: FloatArray, lo: FloatArray,
              hi: FloatArray) -> int:
     """Gate code of one point assigned to segment ``m`` (see :class:`PointCode`).
 
     The point's true world position lies in ``E(W, Q⁻¹) ⊕ B(r)`` (``Q = P⁻¹`` of the location
-    ellipse moved to the point's placement ``W``). 0: segment ``m`` may be reached and no
-    other can; 2: ``m < 0`` (some segment is reachable); 3: ``m`` cannot be reached (the point
-    does not fit it, some other segment is reachable); 4: another segment can be reached too
-    (ambiguous); 6: no segment can be reached. ``lo, hi`` (K, 2) are the segments'
-    bounding boxes, culled at ``reach`` (≥ the largest semi-axis plus ``r``).
+    ellipse moved to the point's placement ``W``), on a segment the consensus can face
+    (``facing``, :func:`facing_segments`). 0: segment ``m`` may be reached and no other can;
+    2: ``m < 0`` (some segment is reachable); 3: ``m`` cannot be reached (the point does not
+    fit it, some other segment is reachable); 4: another segment can be reached too
+    (ambiguous); 6: no segment can be reached. ``lo, hi`` (K, 2) are the segments' bounding
+    boxes, culled at ``reach`` (≥ the largest semi-axis plus ``r``).
     """
-    if m < 0 or not _reachable(wx, wy, r, q00, q01, q11, p0[m, 0], p0[m, 1], p1[m, 0],
-                               p1[m, 1]):
+    if m < 0 or not facing[m] or not _reachable(wx, wy, r, q00, q01, q11, p0[m, 0], p0[m, 1],
+                                                p1[m, 0], p1[m, 1]):
         for k in range(p0.shape[0]):
-            if k == m:
+            if k == m or not facing[k]:
                 continue
             if (wx < lo[k, 0] - reach or wx > hi[k, 0] + reach or wy < lo[k, 1] - reach
                     or wy > hi[k, 1] + reach):
@@ -352,7 +379,7 @@ def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11
                 return 2 if m < 0 else 3  # unassigned / does not fit its segment
         return 6  # no segment is within reach
     for k in range(p0.shape[0]):
-        if k == m:
+        if k == m or not facing[k]:
             continue
         if (wx < lo[k, 0] - reach or wx > hi[k, 0] + reach or wy < lo[k, 1] - reach
                 or wy > hi[k, 1] + reach):
@@ -364,14 +391,14 @@ def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11
 
 @njit(cache=True)
 def gate_kernel(wx: FloatArray, wy: FloatArray, r: FloatArray, assigned: IntArray,
-                q00: float, q01: float, q11: float, a_max: float, p0: FloatArray,
-                p1: FloatArray, lo: FloatArray, hi: FloatArray) -> np.ndarray:
+                q00: float, q01: float, q11: float, a_max: float, facing: np.ndarray,
+                p0: FloatArray, p1: FloatArray, lo: FloatArray, hi: FloatArray) -> np.ndarray:
     """:func:`gate_one` for many points, codes as int8."""
     n = wx.shape[0]
     out = np.zeros(n, dtype=np.int8)
     for i in range(n):
-        out[i] = gate_one(wx[i], wy[i], r[i], assigned[i], q00, q01, q11, a_max + r[i], p0,
-                          p1, lo, hi)
+        out[i] = gate_one(wx[i], wy[i], r[i], assigned[i], q00, q01, q11, a_max + r[i],
+                          facing, p0, p1, lo, hi)
     return out
 
 
@@ -417,10 +444,14 @@ def gate_points(
     wy = c[1] + ranges * np.sin(ang)
     lo = np.minimum(p0, p1)
     hi = np.maximum(p0, p1)
+    P = consensus.location.shape
+    p0c, p1c = np.ascontiguousarray(p0), np.ascontiguousarray(p1)
+    facing = facing_segments(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
+                             float(P[1, 1]), p0c, p1c)
     codes = gate_kernel(np.ascontiguousarray(wx), np.ascontiguousarray(wy),
                         np.ascontiguousarray(r), np.ascontiguousarray(assigned, dtype=np.int64),
                         float(Q[0, 0]), float(0.5 * (Q[0, 1] + Q[1, 0])), float(Q[1, 1]),
-                        a_max, np.ascontiguousarray(p0), np.ascontiguousarray(p1), lo, hi)
+                        a_max, facing, p0c, p1c, lo, hi)
     g = a_max + r
     return codes, g
 

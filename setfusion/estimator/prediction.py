@@ -54,7 +54,7 @@ from ..world.laser import LaserSensor
 from ..world.maps import WorldMap
 from ..world.raycast import cast_scan
 from .lines import LineBoundConfig, _narrow, _p_stage, _phi_stage, _wrap, point_error_bound
-from .matching import gate_one
+from .matching import facing_segments, gate_one
 
 __all__ = [
     "LINE_ACTIVE",
@@ -175,6 +175,10 @@ def _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, cx, cy,
     """Accepted beams of row g for a consensus (centre (cx, cy), heading th_c, Q = P⁻¹)."""
     B = beta.shape[0]
     counts[:] = 0
+    facing = np.ones(p0.shape[0], dtype=np.bool_)
+    if use_gate:
+        det = q00 * q11 - q01 * q01  # P = Q⁻¹
+        facing = facing_segments(cx, cy, q11 / det, -q01 / det, q00 / det, p0, p1)
     for b in range(B):
         keep[b] = False
         m = segs[g, b]
@@ -186,7 +190,7 @@ def _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, cx, cy,
             wx = cx + rho * math.cos(a)  # Wᵢ = ĉ + R(θ̂)qᵢ
             wy = cy + rho * math.sin(a)
             ri = d[b] + rho * gate_chord  # rᵢ = dᵢ + ρᵢ·2 sin(w/2)
-            if gate_one(wx, wy, ri, m, q00, q01, q11, a_max + ri, p0, p1, bb_lo,
+            if gate_one(wx, wy, ri, m, q00, q01, q11, a_max + ri, facing, p0, p1, bb_lo,
                         bb_hi) != 0:
                 continue
         keep[b] = True
