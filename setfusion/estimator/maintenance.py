@@ -60,8 +60,10 @@ __all__ = [
     "DisplacementSet",
     "displacement_ellipse",
     "displacement_set",
+    "enclosing_ellipse",
     "maintain",
     "maintain_many",
+    "sector_polygon_points",
 ]
 
 
