@@ -33,6 +33,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from setfusion.errors import ConfigError
+from setfusion.world.odometry import ERROR_FIELDS
 
 NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 PosFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -95,14 +96,6 @@ class SensorConfig(_Model):
 
 
 # ----------------------------------------------------------------------------- odometry
-_ODOMETRY_FIELDS = (
-    "distance_scale",
-    "distance_noise",
-    "drift_per_inch",
-    "turn_scale",
-    "turn_noise",
-    "heading_noise",
-)
 _SYSTEMATIC_FIELDS = ("distance_scale", "drift_per_inch", "turn_scale")
 
 
@@ -239,7 +232,7 @@ class OdometryConfig(_Model):
     def _true_within_declared(self) -> OdometryConfig:
         if self.true.exceed_declared:
             return self
-        for name in _ODOMETRY_FIELDS:
+        for name in ERROR_FIELDS:
             worst = self.true.worst_case(name)
             bound = getattr(self.declared, name)
             # |systematic| + random ≤ declared, with a relative slack for decimal round-off

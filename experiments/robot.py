@@ -28,6 +28,7 @@ from setfusion.world.collision import swept_disk_collision
 from setfusion.world.laser import LaserSensor, Scan
 from setfusion.world.maps import WorldMap
 from setfusion.world.odometry import (
+    ERROR_FIELDS,
     MotionCommand,
     MotionErrors,
     OdometryErrorBounds,
@@ -43,17 +44,6 @@ ARC_SAGITTA_TOL: float = 0.02
 A drive of arc length s with curvature κ (the heading drift rate) is checked as n chords
 with sagitta (s/n)²·|κ|/8 ≤ this tolerance.
 """
-
-ERROR_FIELDS: tuple[str, ...] = (
-    "distance_scale",
-    "distance_noise",
-    "drift_per_inch",
-    "turn_scale",
-    "turn_noise",
-    "heading_noise",
-)
-"""The fields of :class:`~setfusion.world.odometry.MotionErrors`, in order."""
-
 
 @dataclass(frozen=True)
 class OdometryErrorModel:

@@ -40,6 +40,16 @@ THIN_STRIP_SWITCH: float = 1e-2
 ~1e-14 for very thin strips (the information form loses ~eps/w², checked against 60-digit
 arithmetic in the tests)."""
 
+PARALLEL_STRIP_TOL: float = 1e-9
+"""Two strips are merged (intersected) before fusion when the unit normals' angle has
+``|sin| ≤ PARALLEL_STRIP_TOL`` (parallel or antiparallel), see
+:mod:`setfusion.fusion.merge`. Soundness does not depend on it: unless the normals are exactly
+equal or opposite vectors, the merged interval is widened by the extent of ``(a_r − λa_k)ᵀx``
+over the prior ellipse (≈ ``PARALLEL_STRIP_TOL`` × its half-width, at most), so the merged strip
+contains the exact intersection within the ellipse. Map edges with the same normal angle have
+normals equal up to rounding (~1e-16; e.g. the +y and −y walls of the paper map's corridor,
+``(cos(±π/2), ±1)``); 1e-9 merges those and nothing that differs by a real angle."""
+
 # --------------------------------------------------------------------------- world (H3)
 RAY_PARAM_TOL: float = 1e-12
 """Slack on the segment parameter of a ray hit: a ray hits segment ``p0 + t (p1 − p0)`` when

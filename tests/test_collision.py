@@ -124,10 +124,10 @@ def test_start_inside_an_obstacle_collides_at_once() -> None:
 
 def test_zero_length_motion_is_a_disk_test() -> None:
     w = load_paper_map()
-    p = np.array([90.0, 23.0])  # clearance 17 in the corridor
-    assert not swept_disk_collision(w, p, p, 16.9).collided
-    assert swept_disk_collision(w, p, p, 17.1).collided
-    assert clearance(w, p)[0] == pytest.approx(17.0)
+    p = np.array([90.0, 23.0])  # clearance 13 in the corridor (bars at y = 10 and y = 36)
+    assert not swept_disk_collision(w, p, p, 12.9).collided
+    assert swept_disk_collision(w, p, p, 13.1).collided
+    assert clearance(w, p)[0] == pytest.approx(13.0)
 
 
 def test_bad_input() -> None:

@@ -16,6 +16,8 @@ from experiments.runner import prepare, run_experiment, simulate
 from experiments.sweep import digest, drift_slope
 
 SEEDS = (0, 1)
+MANY_SEEDS = tuple(range(16))  # "test 4 fails first" is a claim over seeds, not of one run
+FAILING_LEGS = 12  # every seed of tests 2-4 collides well before (sweeps: by leg 9)
 
 
 @pytest.fixture(scope="module")
@@ -26,6 +28,13 @@ def path_cache():
 def _runs(name, legs, path_cache, seeds=SEEDS):
     setup = prepare(load_config(name, {"legs": legs}), path_cache=path_cache)
     return setup, [simulate(setup, seed=s) for s in seeds]
+
+
+@pytest.fixture(scope="module")
+def failing_runs(path_cache):
+    """Tests 2-4 over MANY_SEEDS, FAILING_LEGS legs each (a run stops at its collision)."""
+    return {name: _runs(name, FAILING_LEGS, path_cache, MANY_SEEDS)
+            for name in ("test2", "test3", "test4")}
 
 
 def test_test1_completes_with_bounded_drift_and_sound_sets(path_cache):
@@ -41,25 +50,43 @@ def test_test1_completes_with_bounded_drift_and_sound_sets(path_cache):
 
 
 @pytest.mark.parametrize("name", ["test2", "test3", "test4"])
-def test_tests_2_to_4_drift_and_collide(name, path_cache):
-    _, runs = _runs(name, 12, path_cache)
-    for r in runs:
+def test_tests_2_to_4_drift_and_collide(name, failing_runs):
+    _, runs = failing_runs[name]
+    for r in runs[: len(SEEDS)]:
         assert r.status == "collided", name
-        assert 2 <= r.collision.leg <= 12
+        assert 2 <= r.collision.leg <= FAILING_LEGS
         per_leg = digest(r, name, 0).leg_max_drift
         assert max(per_leg[-2:]) > per_leg[0] + 3.0  # the drift grew by inches
         assert r.max_drift > 5.0
+    assert all(r.status == "collided" for r in runs), name  # every seed fails
 
 
-def test_test3_drift_is_mostly_along_x_and_its_sets_stay_sound(path_cache):
-    setup, runs = _runs("test3", 12, path_cache)
+def test_test4_collides_first_over_seeds(failing_runs):
+    """Paper, Table 1: test 4 (path a, dead reckoning) collides first (leg 4; tests 2, 3: 7-8, 6).
+
+    Over seeds: the mean collision leg of test 4 is the earliest, and in most seeds test 4
+    collides no later than both tests 2 and 3.
+    """
+    legs = {name: np.array([r.collision.leg for r in runs[1]], dtype=float)
+            for name, runs in failing_runs.items()}
+    assert legs["test4"].mean() < legs["test2"].mean()
+    assert legs["test4"].mean() < legs["test3"].mean()
+    first = legs["test4"] <= np.minimum(legs["test2"], legs["test3"])
+    assert first.mean() > 0.5, first
+
+
+def test_test3_drift_is_mostly_along_x_and_its_sets_stay_sound(failing_runs):
+    setup, runs = failing_runs["test3"]
     assert setup.path_info["areas_visited"] == ["A"]  # the shortest path stays in area A
-    for r in runs:
+    sum_dx = sum_dy = 0.0
+    for seed, r in zip(MANY_SEEDS, runs, strict=True):
         dx = sum(abs(x.drift_x) for x in r.records)
         dy = sum(abs(x.drift_y) for x in r.records)
-        assert dx > 1.5 * dy
+        assert dx > dy, seed  # in every seed
+        sum_dx, sum_dy = sum_dx + dx, sum_dy + dy
         inside, total = r.containment()
-        assert inside == total == len(r.records)
+        assert inside == total == len(r.records)  # guarantee: noise within declared bounds
+    assert sum_dx > 2.0 * sum_dy  # pooled over the seeds (sweeps: about 3)
 
 
 def test_same_seed_gives_identical_summary_json(tmp_path, path_cache):
@@ -87,5 +114,6 @@ def test_paper_command_writes_the_four_tests_and_the_report(tmp_path):
     assert char.checks["test1 never collides"]
     assert char.checks["test1 drift has no upward trend"]
     assert char.checks["test3 drift mostly along x"]
-    assert sum(r.collided for k, r in results.items() if k != "test1") >= 2
+    for name in ("test2", "test3", "test4"):  # seed 0; "test 4 first" is checked over seeds
+        assert char.checks[f"{name} collides"], name
     np.testing.assert_equal(sorted(char.checks), sorted(run.character.checks))

@@ -242,6 +242,6 @@ def test_plotting_draws_every_obstacle_area_robot_and_scan_point() -> None:
     pts = ax.lines[n_lines].get_xydata()
     assert len(pts) == scan.n_valid
     # the drawn points are the scan's world-frame hit points: on the bars' horizontal edges
-    assert set(np.round(pts[:, 1], 9)) <= {6.0, 40.0}
+    assert set(np.round(pts[:, 1], 9)) <= {10.0, 36.0}
     plot_paths(ax, {"a": np.array([q[:2], w.configurations["g"][:2]])})
     plt.close(fig)

@@ -163,6 +163,27 @@ def test_single_pose_serial_and_batched_parallel_kernels_agree() -> None:
         np.testing.assert_array_equal(s1, sb[p])
 
 
+def test_parallel_flag_forces_kernel_with_identical_results() -> None:
+    """parallel=False (serial kernel), True (parallel kernel) and None (automatic) agree exactly,
+    for uniform beams (cast_scan's fast path) and general angles (cast_rays)."""
+    w = load_paper_map()
+    rng = np.random.default_rng(23)
+    poses = np.c_[_free_points(w, rng, 30), rng.uniform(-math.pi, math.pi, 30)]
+    beta = -math.pi + 2 * math.pi * np.arange(360) / 360
+    scans = {flag: cast_scan(w, poses, beta, 60.0, parallel=flag) for flag in (None, False, True)}
+    angles = poses[:, 2:3] + np.sort(rng.uniform(-math.pi, math.pi, (1, 50)), axis=1)
+    seg = w.segments
+    rays = {flag: cast_rays(seg.p0, seg.p1, poses[:, :2], angles, 60.0, parallel=flag)
+            for flag in (None, False, True)}
+    for res in (scans, rays):
+        for flag in (False, True):
+            np.testing.assert_array_equal(res[flag][0], res[None][0])
+            np.testing.assert_array_equal(res[flag][1], res[None][1])
+    assert np.isfinite(scans[None][0]).mean() > 0.2  # the scans do hit the map (41 % here)
+    with pytest.raises(ValidationError, match="parallel: expected True, False or None"):
+        cast_scan(w, poses, beta, 60.0, parallel="yes")  # type: ignore[arg-type]
+
+
 def test_preallocated_outputs_are_filled_in_place() -> None:
     w = load_paper_map()
     rng = np.random.default_rng(4)

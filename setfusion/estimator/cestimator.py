@@ -17,7 +17,12 @@ One estimation cycle (the paper's sections 3, 4.1 and 4.2):
    (:mod:`setfusion.estimator.constraints`); the intervals are intersected with X̃'s arc on the
    circle (relation (7)), the strips (their distance bounds computed over the fused orientation)
    are fused with X̃'s ellipse (:func:`setfusion.fusion.api.fuse`, method ``closed_form``
-   (default: sequential parallel cuts in segment order), ``sdp`` or ``exact``).
+   (default: sequential parallel cuts in segment order), ``sdp`` or ``exact``). Strips with
+   parallel normals (two walls of a corridor) are intersected first
+   (:func:`setfusion.fusion.merge.merge_parallel_strips`, exact; the merged strip takes the
+   place of its first member); a constraint of a merged group gets the group's fusion status,
+   and two disjoint parallel strips are an inconsistency like any other (the message names
+   both segments).
 
 Gating passes (``LineBoundConfig.gate_passes``, default 2): steps 2-4 are repeated with the gate
 computed from the consensus of the previous pass (smaller, so fewer points near corners are
@@ -62,6 +67,7 @@ from .._typing import FloatArray, IntArray
 from ..errors import ConfigError, ValidationError
 from ..fusion.api import fuse
 from ..fusion.closed_form import sequential_cuts
+from ..fusion.merge import merge_parallel_strips
 from ..fusion.orientation import OrientationFusionResult, fuse_orientation
 from ..fusion.result import FusionResult, FusionStatus
 from ..sets import AngleInterval, Strip
@@ -590,8 +596,16 @@ class CEstimator:
                                           f"{LineStatus(st).name}")
             a = float(self._alpha[ln.segment])
             ln.strip = Strip(np.array([math.cos(a), math.sin(a)]), s_lo, s_hi)
-        seq = sequential_cuts(consensus.location, [ln.strip for ln in subset
-                                                    if ln.strip is not None])
+        strips = [ln.strip for ln in subset if ln.strip is not None]
+        # parallel strips (e.g. the two walls of a corridor) are intersected first: exact, and
+        # one parallel cut of the intersection instead of two lossy sequential ones
+        merged = merge_parallel_strips(strips, ellipsoid=consensus.location)
+        if merged.empty and merged.disjoint is not None:
+            i, j = merged.disjoint
+            seq = merged.empty_result("sequential")
+            return False, ori, seq, (f"segments {subset[i].segment} and {subset[j].segment}: "
+                                     "their parallel strips are disjoint")
+        seq = merged.expand(sequential_cuts(consensus.location, list(merged.strips)))
         if seq.status in (FusionStatus.EMPTY, FusionStatus.TANGENT):
             return False, ori, seq, seq.message
         return True, ori, seq, ""
@@ -656,11 +670,17 @@ class CEstimator:
         M = len(live)
         chosen: list[_Line] | None = None
         note = ""
+        why = ""
         for m in range(M):  # 2. jointly, q-relaxed
             if q is not None and n_inc + m > q:
                 break
-            good = [S for S in itertools.combinations(range(M), M - m)
-                    if self._evaluate(consensus, [live[i] for i in S])[0]]
+            good = []
+            for S in itertools.combinations(range(M), M - m):
+                ok_s, _, _, msg_s = self._evaluate(consensus, [live[i] for i in S])
+                if ok_s:
+                    good.append(S)
+                elif m == 0:
+                    why = msg_s  # why all of them together are inconsistent
             if good:
                 common = sorted(set.intersection(*(set(S) for S in good)))
                 chosen = [live[i] for i in common]
@@ -672,7 +692,8 @@ class CEstimator:
             for ln in live:
                 reason = (RejectionReason.TOO_MANY_REJECTED if q is not None
                           else RejectionReason.JOINTLY_INCONSISTENT)
-                reject(ln, reason, "no consistent subset within max_rejected")
+                reject(ln, reason, "no consistent subset within max_rejected"
+                       + (f" (all together: {why})" if why else ""))
             return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
                     f"no consistent subset of the {M} constraints (max_rejected {q})")
         ok, ori, seq, msg = self._evaluate(consensus, chosen)
@@ -683,7 +704,7 @@ class CEstimator:
         for ln in live:
             if ln not in chosen:
                 reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
-                       f"not in every maximal consistent subset ({note})")
+                       f"not in every maximal consistent subset ({note}; all together: {why})")
         strips = [ln.strip for ln in chosen if ln.strip is not None]
         if cfg.method in ("closed_form", "sequential"):
             loc = seq  # fuse(..., "closed_form") with several strips is these sequential cuts

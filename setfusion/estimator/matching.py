@@ -41,7 +41,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numba import njit
 
@@ -200,18 +199,13 @@ def serial_predictor(world: WorldMap, max_range: float) -> Predictor:
     """A :data:`Predictor` on ``world`` that casts on the calling thread only.
 
     One cycle casts a few dozen poses: a parallel region costs more than it saves (and on a
-    busy machine a parallel launch can wait milliseconds for a core), so the ray caster is
-    called with the calling thread's numba thread count set to 1 (restored afterwards;
-    ``numba.set_num_threads`` is thread-local).
+    busy machine a parallel launch can wait milliseconds for a core), so the ray caster's
+    serial kernel is requested (``cast_scan(..., parallel=False)``); no global numba setting
+    is changed.
     """
 
     def predict(poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, IntArray]:
-        n_prev = numba.get_num_threads()
-        numba.set_num_threads(1)
-        try:
-            return cast_scan(world, poses, beam_angles, max_range)
-        finally:
-            numba.set_num_threads(n_prev)
+        return cast_scan(world, poses, beam_angles, max_range, parallel=False)
 
     return predict
 

@@ -16,8 +16,10 @@ consensus ``Consensus.around(X, R, w)`` and the ideal scan from ``X`` (tested to
 * the same line-bound function applied to the ideal points with the sensor's declared bounds;
 * the same orientation fusion (prior arc ∩ every line's interval, in segment order) and the same
   distance bounds (over each line's orientation bound narrowed by the fused orientation);
-* the same sequential closed-form location fusion in segment order
-  (:func:`setfusion.fusion.closed_form.sequential_cuts_batch`).
+* the same location fusion: parallel strips intersected first
+  (:func:`setfusion.fusion.merge.merge_parallel_strips_batch`, the estimator's
+  :func:`~setfusion.fusion.merge.merge_parallel_strips` batched), then sequential closed-form
+  cuts in segment order (:func:`setfusion.fusion.closed_form.sequential_cuts_batch`).
 
 On ideal data the estimator's residual trimming, hypothesis choice (the consensus centre predicts
 the scan exactly) and consistency tests do nothing, so they are not repeated here. With
@@ -47,7 +49,8 @@ from numba import njit, prange
 
 from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from ..errors import ValidationError
-from ..fusion.closed_form import sequential_cuts_batch
+from ..fusion.closed_form import STATUS_EMPTY, BatchCutResult, sequential_cuts_batch
+from ..fusion.merge import merge_parallel_strips_batch
 from ..tolerances import BEAM_PHASE_TOL
 from ..validation import check_positive, check_shape
 from ..world.laser import LaserSensor
@@ -415,11 +418,13 @@ def _chunk(q: FloatArray, ranges: FloatArray, segs: IntArray, beta: FloatArray,
         has = act.any(axis=1)
         if not has.any():
             break
-        # the consensus of the previous pass (as the estimator fuses it: closed form, in order)
-        res = sequential_cuts_batch(np.ascontiguousarray(q[:, :2]), shapes, np.broadcast_to(
-            np.stack([np.cos(alpha), np.sin(alpha)], 1)[None], (n, alpha.shape[0], 2)),
-            np.where(act, lo, 0.0), np.where(act, hi, 1.0), act)
-        ok = has & (res.status <= 1)  # reduced or unchanged
+        # the consensus of the previous pass (as the estimator fuses it: parallel strips merged,
+        # then closed form, in order)
+        normals = np.broadcast_to(np.stack([np.cos(alpha), np.sin(alpha)], 1)[None],
+                                  (n, alpha.shape[0], 2))
+        res, empty = _sequential_merged(np.ascontiguousarray(q[:, :2]), shapes, normals, lo,
+                                        hi, act)
+        ok = has & ~empty & (res.status <= 1)  # reduced or unchanged
         rows2 = np.flatnonzero(ok).astype(np.int64)
         if rows2.size == 0:
             break
@@ -437,6 +442,23 @@ def _chunk(q: FloatArray, ranges: FloatArray, segs: IntArray, beta: FloatArray,
         take = ok & (tmp[4] == LINE_ACTIVE).any(axis=1)  # a pass giving nothing is not used
         for o, t in zip(outs, tmp, strict=True):
             o[take] = t[take]
+
+
+def _sequential_merged(centers: FloatArray, shapes: FloatArray, normals: FloatArray,
+                       lo: FloatArray, hi: FloatArray, active: BoolArray
+                       ) -> tuple[BatchCutResult, BoolArray]:
+    """The estimator's location fusion, batched: parallel strips merged, then sequential cuts.
+
+    Returns the cuts and the rows where two parallel strips are disjoint (their cut result is
+    the prior's, status UNCHANGED: the caller marks them EMPTY).
+    """
+    A = np.ascontiguousarray(normals)
+    act = np.ascontiguousarray(active)
+    mg = merge_parallel_strips_batch(centers, shapes, A, np.where(act, lo, 0.0),
+                                     np.where(act, hi, 1.0), act)
+    res = sequential_cuts_batch(centers, shapes, A, np.where(mg.active, mg.lo, 0.0),
+                                np.where(mg.active, mg.hi, 1.0), mg.active)
+    return res, mg.empty
 
 
 def _as_poses(poses: ArrayLike) -> FloatArray:
@@ -521,12 +543,9 @@ def _fuse(pc: PredictedConstraints, centers: FloatArray, prior: PriorModel) -> P
         res_shapes = shapes
         n_c = np.zeros(P, dtype=np.int64)
     else:
-        lo = np.where(pc.active, pc.lo, -1.0)
-        hi = np.where(pc.active, pc.hi, 1.0)
-        res = sequential_cuts_batch(np.ascontiguousarray(centers), shapes,
-                                    np.ascontiguousarray(pc.normals), lo, hi,
-                                    np.ascontiguousarray(pc.active))
-        res_status = np.asarray(res.status, dtype=np.int8)
+        res, empty = _sequential_merged(np.ascontiguousarray(centers), shapes, pc.normals,
+                                        pc.lo, pc.hi, pc.active)
+        res_status = np.where(empty, STATUS_EMPTY, res.status).astype(np.int8)
         res_shapes = np.asarray(res.shapes)
         n_c = pc.active.sum(axis=1).astype(np.int64)
     a = res_shapes[:, 0, 0]

@@ -23,6 +23,12 @@ from .closed_form import (
     status_from_code,
 )
 from .deller import deller_update
+from .merge import (
+    MergedStripArrays,
+    MergedStrips,
+    merge_parallel_strips,
+    merge_parallel_strips_batch,
+)
 from .minkowski import minkowski_parameter, minkowski_sum, minkowski_sum_many, minkowski_weights
 from .orientation import OrientationFusionResult, fuse_orientation
 from .result import Certificate, FusionResult, FusionStatus
@@ -57,6 +63,8 @@ __all__ = [
     "Certificate",
     "FusionResult",
     "FusionStatus",
+    "MergedStripArrays",
+    "MergedStrips",
     "MveeResult",
     "OrientationFusionResult",
     "ReferenceProblem",
@@ -66,6 +74,8 @@ __all__ = [
     "fuse",
     "fuse_orientation",
     "khachiyan_mvee",
+    "merge_parallel_strips",
+    "merge_parallel_strips_batch",
     "minkowski_parameter",
     "minkowski_sum",
     "minkowski_sum_many",

@@ -16,6 +16,7 @@ from ..sets import Ellipsoid, Strip
 from ..tolerances import CUT_TOL
 from .closed_form import parallel_cut, sequential_cuts
 from .deller import deller_update
+from .merge import merge_parallel_strips
 from .result import FusionResult, FusionStatus
 
 __all__ = ["METHODS", "as_strip_list", "fuse"]
@@ -107,6 +108,8 @@ def fuse(
     ellipsoid: Ellipsoid,
     strips: Strip | Sequence[Strip],
     method: str = "closed_form",
+    *,
+    merge_parallel: bool = True,
     **options: Any,
 ) -> FusionResult:
     """Fuse an ellipsoid (the consensus ω̃) with strip constraints (the C′ᵢ).
@@ -120,6 +123,13 @@ def fuse(
         (``UNCHANGED``).
     method : str
         One of :data:`METHODS`.
+    merge_parallel : bool
+        Intersect parallel (or antiparallel) strips first
+        (:func:`setfusion.fusion.merge.merge_parallel_strips` with this ellipsoid), default
+        True: exact, and for the sequential methods much tighter (two parallel strips fused one
+        after the other cost the ellipse ~√2 twice along the strips, their intersection once).
+        ``constraint_status`` is still one entry per input strip (each strip gets its merged
+        group's status); disjoint parallel strips give ``EMPTY`` naming both.
     **options
         Passed to the underlying function (e.g. ``tol`` for ``"exact"``, ``backend`` for
         ``"sdp"``, ``clip`` for ``"deller"``).
@@ -151,6 +161,19 @@ def fuse(
     if not items:
         return FusionResult(FusionStatus.UNCHANGED, ellipsoid, method, 0.0,
                             message="no strips")
+    if merge_parallel and len(items) > 1:
+        t0 = time.perf_counter()
+        merged = merge_parallel_strips(items, ellipsoid=ellipsoid)
+        if merged.empty:
+            return merged.empty_result(method, time.perf_counter() - t0)
+        if merged.merged:
+            return merged.expand(_dispatch(ellipsoid, list(merged.strips), method, options))
+    return _dispatch(ellipsoid, items, method, options)
+
+
+def _dispatch(ellipsoid: Ellipsoid, items: list[Strip], method: str,
+              options: dict[str, Any]) -> FusionResult:
+    """Call the method's function on validated, non-empty ``items``."""
     if method == "closed_form":
         if len(items) == 1:
             return parallel_cut(ellipsoid, items[0], **options)

@@ -29,6 +29,7 @@ from ..sets import Interval, wrap_angle
 from ..validation import check_finite_scalar, check_shape
 
 __all__ = [
+    "ERROR_FIELDS",
     "DisplacementBounds",
     "MotionCommand",
     "MotionErrors",
@@ -39,16 +40,6 @@ __all__ = [
     "sample_errors",
     "within_bounds",
 ]
-
-_ERROR_FIELDS = (
-    "distance_scale",
-    "distance_noise",
-    "drift_per_inch",
-    "turn_scale",
-    "turn_noise",
-    "heading_noise",
-)
-
 
 @dataclass(frozen=True)
 class MotionCommand:
@@ -136,6 +127,10 @@ class MotionErrors:
         return cls()
 
 
+ERROR_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(MotionErrors))
+"""The field names of :class:`MotionErrors` (= those of :class:`OdometryErrorBounds`), in order."""
+
+
 def _pose(pose: ArrayLike) -> Pose:
     return check_shape(pose, (3,), "pose")
 
@@ -196,14 +191,14 @@ def odometer_pose(pose: ArrayLike, command: MotionCommand) -> Pose:
 
 def within_bounds(errors: MotionErrors, bounds: OdometryErrorBounds) -> bool:
     """Whether every ``|error| ≤ bound``."""
-    return all(abs(getattr(errors, n)) <= getattr(bounds, n) for n in _ERROR_FIELDS)
+    return all(abs(getattr(errors, n)) <= getattr(bounds, n) for n in ERROR_FIELDS)
 
 
 def sample_errors(bounds: OdometryErrorBounds, rng: np.random.Generator) -> MotionErrors:
     """Errors drawn uniformly and independently within ``±bounds`` (field order of the class)."""
     if not isinstance(rng, np.random.Generator):
         raise ValidationError(f"rng: expected a numpy Generator, found {type(rng).__name__}")
-    vals = {n: float(rng.uniform(-getattr(bounds, n), getattr(bounds, n))) for n in _ERROR_FIELDS}
+    vals = {n: float(rng.uniform(-getattr(bounds, n), getattr(bounds, n))) for n in ERROR_FIELDS}
     return MotionErrors(**vals)
 
 

@@ -228,6 +228,12 @@ def _beam_table(key: bytes) -> tuple[float | None, FloatArray, FloatArray, Float
     return step, beta, cosb, sinb
 
 
+def _check_parallel(parallel: bool | None) -> bool | None:
+    if parallel is None or isinstance(parallel, (bool, np.bool_)):
+        return None if parallel is None else bool(parallel)
+    raise ValidationError(f"parallel: expected True, False or None, found {parallel!r}")
+
+
 def _check_max_range(max_range: float) -> float:
     try:
         r = float(max_range)
@@ -258,7 +264,15 @@ def _outputs(P, B, out):
     return out_r, out_s
 
 
-def _run_uniform(p0, e, origins, a0, step, cosb, sinb, max_range, one_sided, out=None):
+def _serial(P: int, parallel: bool | None) -> bool:
+    """Whether to run the serial kernel: forced by ``parallel``, else automatic."""
+    if parallel is None:
+        return P <= _SERIAL_MAX_POSES or numba.get_num_threads() == 1
+    return not parallel
+
+
+def _run_uniform(p0, e, origins, a0, step, cosb, sinb, max_range, one_sided, out=None,
+                 parallel=None):
     P, B = origins.shape[0], cosb.shape[0]
     out_r, out_s = _outputs(P, B, out)
     if P == 0:
@@ -267,13 +281,12 @@ def _run_uniform(p0, e, origins, a0, step, cosb, sinb, max_range, one_sided, out
         out_r.fill(math.inf)
         out_s.fill(-1)
         return out_r, out_s
-    serial = P <= _SERIAL_MAX_POSES or numba.get_num_threads() == 1
-    kern = _batch_uniform_ser if serial else _batch_uniform_par
+    kern = _batch_uniform_ser if _serial(P, parallel) else _batch_uniform_par
     kern(p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s)
     return out_r, out_s
 
 
-def _run_general(p0, e, origins, angles, max_range, one_sided, out=None):
+def _run_general(p0, e, origins, angles, max_range, one_sided, out=None, parallel=None):
     P, B = angles.shape
     out_r, out_s = _outputs(P, B, out)
     if P == 0 or B == 0:
@@ -282,8 +295,7 @@ def _run_general(p0, e, origins, angles, max_range, one_sided, out=None):
         out_r.fill(math.inf)
         out_s.fill(-1)
         return out_r, out_s
-    serial = P <= _SERIAL_MAX_POSES or numba.get_num_threads() == 1
-    kern = _batch_general_ser if serial else _batch_general_par
+    kern = _batch_general_ser if _serial(P, parallel) else _batch_general_par
     kern(p0, e, origins, angles, one_sided, max_range, out_r, out_s)
     return out_r, out_s
 
@@ -296,6 +308,7 @@ def cast_rays(
     max_range: float,
     *,
     one_sided: bool = False,
+    parallel: bool | None = None,
 ) -> tuple[FloatArray, IntArray]:
     """Range to the first segment hit by each beam.
 
@@ -313,6 +326,11 @@ def cast_rays(
         Segments are oriented with free space on their right (as :class:`SegmentSet`) and
         the origins are in free space: edges facing away from an origin are skipped (they
         can never be the first hit). Default ``False``: every segment counts from both sides.
+    parallel : bool or None
+        ``None`` (default): the automatic choice (the serial kernel for few poses or one numba
+        thread, else the parallel one); ``False``: force the serial kernel (on the calling
+        thread only, e.g. for the estimator's small hypothesis batches); ``True``: force the
+        parallel kernel. The results are identical either way.
 
     Returns
     -------
@@ -335,6 +353,7 @@ def cast_rays(
     o = np.ascontiguousarray(check_shape(origins, (None, 2), "origins"))
     ang = np.ascontiguousarray(check_shape(angles, (o.shape[0], None), "angles"))
     r = _check_max_range(max_range)
+    par = _check_parallel(parallel)
     e = np.ascontiguousarray(b - a)
     if (np.hypot(e[:, 0], e[:, 1]) == 0).any():
         raise ValidationError("p0, p1: expected segments of positive length, found a zero one")
@@ -343,8 +362,9 @@ def cast_rays(
     if step is not None:
         j = np.arange(ang.shape[1]) * step
         starts = np.ascontiguousarray(ang[:, 0])
-        return _run_uniform(a, e, o, starts, step, np.cos(j), np.sin(j), r, bool(one_sided))
-    return _run_general(a, e, o, ang, r, bool(one_sided))
+        return _run_uniform(a, e, o, starts, step, np.cos(j), np.sin(j), r, bool(one_sided),
+                            parallel=par)
+    return _run_general(a, e, o, ang, r, bool(one_sided), parallel=par)
 
 
 def cast_scan(
@@ -354,6 +374,7 @@ def cast_scan(
     max_range: float,
     *,
     out: tuple[FloatArray, IntArray] | None = None,
+    parallel: bool | None = None,
 ) -> tuple[FloatArray, IntArray]:
     """Scan the map's visible segments from poses ``(x, y, θ)``.
 
@@ -370,6 +391,9 @@ def cast_scan(
     out : (ndarray, ndarray), optional
         Preallocated ``(ranges (P, B) float64, segment (P, B) int64)`` to fill (batches only;
         reusing buffers spares the page faults of fresh large allocations).
+    parallel : bool or None
+        Kernel choice, as in :func:`cast_rays` (``None``: automatic; ``False``: serial;
+        ``True``: parallel). A single pose ``(3,)`` is always cast on the calling thread.
 
     Returns
     -------
@@ -383,6 +407,7 @@ def cast_scan(
     if beta.ndim != 1 or beta.shape[0] == 0:
         raise ShapeError(f"beam_angles: expected shape (B,) with B >= 1, found {beta.shape}")
     r = _check_max_range(max_range)
+    par = _check_parallel(parallel)
     if q.shape == (3,) and out is None:
         if not (math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(q[2])):
             raise ValidationError(f"poses: expected finite values, found {q.tolist()}")
@@ -397,11 +422,12 @@ def cast_scan(
     step, _, cosb, sinb = _beam_table(beta.tobytes())
     if step is not None:
         a0 = q[:, 2] + beta[0]
-        return _run_uniform(seg.p0, e, origins, a0, step, cosb, sinb, r, True, out)
+        return _run_uniform(seg.p0, e, origins, a0, step, cosb, sinb, r, True, out,
+                            parallel=par)
     if not np.isfinite(beta).all():
         raise ValidationError("beam_angles: expected finite values, found NaN or inf")
     ang = np.ascontiguousarray(q[:, 2:3] + beta[None, :])
-    return _run_general(seg.p0, e, origins, ang, r, True, out)
+    return _run_general(seg.p0, e, origins, ang, r, True, out, parallel=par)
 
 
 def beam_table(beam_angles: ArrayLike) -> tuple[float | None, FloatArray, FloatArray, FloatArray]:
