@@ -33,6 +33,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from setfusion.errors import ConfigError
+from setfusion.tolerances import DECLARED_BOUND_ATOL, DECLARED_BOUND_RTOL
 from setfusion.world.odometry import ERROR_FIELDS
 
 NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
@@ -236,7 +237,7 @@ class OdometryConfig(_Model):
             worst = self.true.worst_case(name)
             bound = getattr(self.declared, name)
             # |systematic| + random ≤ declared, with a relative slack for decimal round-off
-            if worst > bound * (1.0 + 1e-12) + 1e-15:
+            if worst > bound * (1.0 + DECLARED_BOUND_RTOL) + DECLARED_BOUND_ATOL:
                 raise ValueError(
                     f"true.{name}: expected |systematic| + random <= declared.{name} = {bound:g}, "
                     f"found {worst:g} (set true.exceed_declared: true for a robustness test)"

@@ -21,8 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from setfusion._typing import FloatArray, Pose
-from setfusion.errors import ValidationError
+from setfusion.errors import SetFusionError, ValidationError
 from setfusion.sets import wrap_angle
+from setfusion.tolerances import DECLARED_BOUND_ATOL, DECLARED_BOUND_RTOL
 from setfusion.validation import check_finite_scalar, check_positive, check_shape
 from setfusion.world.collision import swept_disk_collision
 from setfusion.world.laser import LaserSensor, Scan
@@ -37,6 +38,11 @@ from setfusion.world.odometry import (
 )
 
 from .config import TrueErrorModel
+
+
+class SimulationError(SetFusionError, RuntimeError):
+    """The simulation was asked for something it cannot do (e.g. to move a collided robot)."""
+
 
 ARC_SAGITTA_TOL: float = 0.02
 """Largest gap (in) between the true driven arc and the chords used to check it for collision.
@@ -117,7 +123,8 @@ class OdometryErrorModel:
     def within(self, bounds: OdometryErrorBounds) -> bool:
         """Whether every possible draw lies within the declared ``bounds``."""
         declared = np.array([getattr(bounds, f) for f in ERROR_FIELDS], dtype=float)
-        return bool(np.all(self.worst_case() <= declared * (1.0 + 1e-12) + 1e-15))
+        worst = self.worst_case()  # ≤ declared, with the configs' round-off slack
+        return bool(np.all(worst <= declared * (1.0 + DECLARED_BOUND_RTOL) + DECLARED_BOUND_ATOL))
 
     def draw(self, rng: np.random.Generator, heading: float = 0.0) -> MotionErrors:
         """Draw one realization of the errors of a motion whose drive heads along ``heading``."""
@@ -250,7 +257,10 @@ class SimulatedRobot:
             (the robot stops at the first contact and :attr:`stopped` becomes true).
         """
         if self.stopped:
-            raise RuntimeError("move: the robot has collided and cannot move")
+            raise SimulationError(
+                f"move: expected a robot that has not collided, found one stopped by a "
+                f"collision at {np.round(self.pose, 6).tolist()}"
+            )
         heading = float(self.pose[2] + command.turn)  # world direction of the drive
         errors = self.errors.draw(self._motion_rng, heading)
         return self.execute(command, errors)

@@ -31,7 +31,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from setfusion._typing import FloatArray, Pose
-from setfusion.errors import SetFusionError
+from setfusion.errors import SetFusionError, ValidationError
 from setfusion.sets import AngleInterval, Ellipsoid, wrap_angle
 from setfusion.validation import check_shape
 from setfusion.world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
@@ -306,8 +306,9 @@ class PathTracker:
     def __post_init__(self) -> None:
         self.waypoints = check_shape(self.waypoints, (None, 2), "waypoints")
         if self.waypoints.shape[0] < 2:
-            raise ValueError(
-                f"waypoints: expected at least 2 waypoints, found {self.waypoints.shape[0]}"
+            raise ValidationError(
+                f"waypoints: expected at least 2 waypoints (rows of x, y), found "
+                f"{self.waypoints.shape[0]}"
             )
 
     # ------------------------------------------------------------------ one waypoint

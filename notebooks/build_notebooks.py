@@ -128,8 +128,10 @@ NB2 = [
     new_markdown_cell(
         "In area A the fused set is thin in y but long in x, longer even than the prior's "
         "radius: the minimum-area ellipse containing a thin horizontal slice of a disk is "
-        "√2 times the slice's half-length along x. Fused waypoint after waypoint, this makes "
-        "the x extent of the consensus grow geometrically along path a (test 3)."
+        "√2 times the slice's half-length along x (the two bars' strips are parallel: they "
+        "are intersected first and cut the set once). No scan along path a constrains x, so "
+        "waypoint after waypoint the x extent of the consensus follows the odometry errors "
+        "and grows (test 3)."
     ),
     new_code_cell(
         "fig, axes = plt.subplots(1, 2, figsize=(14, 5))\n"

@@ -138,7 +138,8 @@ class FieldCache:
         fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=f".{key[:16]}.", suffix=".npz")
         try:
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, allow_pickle=False, **{k: np.asarray(v) for k, v in arrays.items()})
+                # numeric arrays are stored raw (never pickled); the reader refuses pickles
+                np.savez(fh, **{k: np.asarray(v) for k, v in arrays.items()})
             os.replace(tmp, p)
         except BaseException:
             if os.path.exists(tmp):

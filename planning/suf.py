@@ -372,15 +372,43 @@ def default_prior() -> PriorModel:
 
 
 PREDICTION_MODULES: tuple[str, ...] = (
-    "setfusion.estimator.prediction",
+    # the prediction itself and every ``setfusion`` module it imports, transitively (package
+    # ``__init__`` files included, since importing a submodule runs them); kept complete by
+    # ``tests/test_suf.py::test_prediction_modules_cover_the_import_closure``
+    "setfusion",
+    "setfusion._typing",
+    "setfusion.errors",
+    "setfusion.sets",
+    "setfusion.tolerances",
+    "setfusion.validation",
+    "setfusion.estimator",
+    "setfusion.estimator.cestimator",
+    "setfusion.estimator.constraints",
+    "setfusion.estimator.ekf",
     "setfusion.estimator.lines",
+    "setfusion.estimator.maintenance",
     "setfusion.estimator.matching",
-    "setfusion.fusion.closed_form",
+    "setfusion.estimator.prediction",
+    "setfusion.estimator.state",
+    "setfusion.fusion",
+    "setfusion.fusion.api",
     "setfusion.fusion.batch",
-    "setfusion.world.raycast",
-    "setfusion.world.laser",
+    "setfusion.fusion.closed_form",
+    "setfusion.fusion.deller",
+    "setfusion.fusion.exact",
+    "setfusion.fusion.merge",
+    "setfusion.fusion.minkowski",
+    "setfusion.fusion.mvee",
+    "setfusion.fusion.orientation",
+    "setfusion.fusion.result",
+    "setfusion.fusion.sdp",
+    "setfusion.world",
     "setfusion.world.collision",
+    "setfusion.world.laser",
     "setfusion.world.maps",
+    "setfusion.world.odometry",
+    "setfusion.world.raycast",
+    # the field's own computation
     "planning.suf",
 )
 """Modules whose source is fingerprinted into the cache key: a change to the prediction path

@@ -153,3 +153,54 @@ EXACT_DEGENERATE_AREA: float = 1e-14
 """Exact 2-D fusion: a region whose area, in the prior's normalized units (the prior is the
 unit disk, area π), is at most this has empty interior; its minimum-area ellipse is not
 attained, and the sequential closed-form bound is returned instead (with a message)."""
+
+# --------------------------------------------------------------------------- review (H10)
+ZERO_GUARD: float = 1e-300
+"""Magnitude at or below which a float is treated as exactly zero, only to guard a division
+or to detect an all-zero coefficient vector (exact 2-D fusion: the arc-length total of a
+boundary, the Newton denominator ``f″``, the critical-angle polynomial). Far below any value
+the computations produce, and above the smallest subnormal (~5e-324)."""
+
+EXACT_INSIDE_SLACK: float = 1e-12
+"""Exact 2-D fusion: membership slack, in the prior's normalized units, of breakpoint
+midpoints and segment ends in the half-planes ``nⱼᵀz ≤ βⱼ`` of the region (a point on a
+boundary line counts as inside)."""
+
+EXACT_PARALLEL_TOL: float = 1e-15
+"""Exact 2-D fusion: two boundary lines (unit normals ``nⱼ``, ``nₖ``) count as parallel when
+``|nⱼᵀn⊥ₖ| ≤ EXACT_PARALLEL_TOL``; line j then does not clip line k's segment, it either keeps
+or removes it whole."""
+
+FULL_CIRCLE_TOL: float = 1e-15
+"""Exact 2-D fusion: a boundary arc ``[a₀, a₁]`` of the unit circle is the whole circle (no
+strip cuts the prior) when ``a₁ − a₀ ≥ 2π − FULL_CIRCLE_TOL`` (radians)."""
+
+EXACT_POLY_COEF_RTOL: float = 1e-14
+"""Exact 2-D fusion: leading and trailing coefficients of the critical-angle polynomial below
+``EXACT_POLY_COEF_RTOL × max|coefficient|`` are dropped before ``np.roots`` (a vanishing
+leading coefficient would give spurious roots at infinity; the Newton polish then refines
+the angles on the full expression)."""
+
+EXACT_DUPLICATE_POINT_TOL: float = 1e-12
+"""Exact 2-D fusion: a worst point of the separation step closer than this (Euclidean, the
+prior's normalized units) to a point already in the MVEE's point set is not added again (the
+cutting-plane loop then stops at the solver's accuracy)."""
+
+SDP_SELF_CHECK_ATOL: float = 1e-12
+"""Absolute tolerance of the one-time self-check of a compiled conic problem: its data
+``(q, A, b)`` must agree elementwise with cvxpy's own ``apply_parameters`` within this."""
+
+DECLARED_BOUND_RTOL: float = 1e-12
+"""Relative slack of "true odometry errors within the declared bounds":
+``worst ≤ declared·(1 + DECLARED_BOUND_RTOL) + DECLARED_BOUND_ATOL``, so a true model written
+with the same decimals as the declared bound is not rejected for round-off (configs and the
+simulated robot use the same test)."""
+
+DECLARED_BOUND_ATOL: float = 1e-15
+"""Absolute slack of the same test (for a declared bound of zero); see
+:data:`DECLARED_BOUND_RTOL`."""
+
+SINC_TAYLOR_CUTOFF: float = 1e-4
+"""``sin(x)/x`` is evaluated as its Taylor polynomial ``1 − x²/6`` for ``|x|`` below this
+(radians): the truncation error ``x⁴/120 < 1e-18`` is below double precision, and the direct
+quotient would lose digits near 0."""

@@ -68,8 +68,11 @@ def _prior(rng: np.random.Generator, X: np.ndarray, amax: float = 6.0,
 
 
 def _check_guarantee(est: CEstimator, sensor: LaserSensor, world: WorldMap, poses: np.ndarray,
-                     rng: np.random.Generator) -> int:
-    """Truth inside every time; a fused set is never larger and almost always smaller."""
+                     rng: np.random.Generator) -> tuple[int, int]:
+    """Truth inside every time; a fused set is never larger and almost always smaller.
+
+    Returns the number of fused cycles and of those whose location set strictly shrank.
+    """
     fused = 0
     smaller = 0
     for X in poses:
@@ -85,15 +88,16 @@ def _check_guarantee(est: CEstimator, sensor: LaserSensor, world: WorldMap, pose
         else:
             assert res.consensus is prior
     assert smaller >= 0.97 * fused
-    return fused
+    return fused, smaller
 
 
 def test_guarantee_area_b_default_config(world: WorldMap, sensor: LaserSensor) -> None:
     # 1000 seeded poses and priors in area B, the default estimator (N = 57, 360 beams)
     rng = np.random.default_rng(2024)
     poses = _poses_in(world, "B", 1000, rng)
-    fused = _check_guarantee(CEstimator(world, sensor), sensor, world, poses, rng)
-    assert fused >= 700
+    fused, smaller = _check_guarantee(CEstimator(world, sensor), sensor, world, poses, rng)
+    # measured 1000 fused, 998 strictly smaller (seed 2024); margin for platform round-off
+    assert fused >= 990 and smaller >= 985
 
 
 def test_guarantee_with_biased_sensor_and_small_n(world: WorldMap) -> None:
@@ -104,8 +108,9 @@ def test_guarantee_with_biased_sensor_and_small_n(world: WorldMap) -> None:
                                                         rings=(6,), n_orientations=3))
     rng = np.random.default_rng(7)
     poses = _poses_in(world, "B", 300, rng)
-    fused = _check_guarantee(CEstimator(world, sensor, cfg), sensor, world, poses, rng)
-    assert fused >= 200
+    fused, smaller = _check_guarantee(CEstimator(world, sensor, cfg), sensor, world, poses, rng)
+    # measured 299 fused, 299 strictly smaller (seed 7)
+    assert fused >= 290 and smaller >= 285
 
 
 def test_area_a_constrains_y_but_not_x(world: WorldMap, sensor: LaserSensor) -> None:
@@ -159,6 +164,7 @@ def test_wrong_map_segment_is_rejected_not_fused(world: WorldMap, sensor: LaserS
     est = CEstimator(wrong, sensor)
     rng = np.random.default_rng(5)
     n_reported = 0
+    n_pent_rejected = 0
     n = 0
     while n < 60:
         xy = rng.uniform([85, 62], [135, 88])
@@ -170,12 +176,23 @@ def test_wrong_map_segment_is_rejected_not_fused(world: WorldMap, sensor: LaserS
         scan = sensor.measure(world, X, rng)
         res = est.estimate(prior, scan)
         assert res.consensus.contains(X)
+        # the contract (cestimator.EstimationResult): a pentagon segment either gives nothing,
+        # or is listed in ``rejected`` with a reason, or its constraint is used, and then it
+        # must still hold the true pose (soundness); the wrong lines are never fused
+        for c in res.constraints:
+            if c.segment in pent_segments:
+                assert c.strip.contains(X[:2]) and c.orientation.contains(X[2]), c.segment
+        for r in res.rejected:
+            if r.segment in pent_segments:
+                assert isinstance(r.reason, RejectionReason) and r.reason.value and r.message
+                n_pent_rejected += 1
         seen = np.isin(scan.true_segment, list(pent_segments))
         codes = res.match.codes[seen]
         # returns of the pentagon that fit no segment are reported as such
         if np.any((codes == PointCode.UNEXPLAINED) | (codes == PointCode.OFF_SEGMENT)):
             n_reported += 1
     assert n_reported >= 30
+    assert n_pent_rejected >= 40  # measured 53 (seed 5): the shifted lines are caught
 
 
 def test_gross_outliers_in_ten_percent_of_beams(world: WorldMap, sensor: LaserSensor) -> None:

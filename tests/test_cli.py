@@ -91,3 +91,94 @@ def test_shipped_config_name_resolves_outside_the_repository(tmp_path):
                 tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["name"] == "test4"
+
+
+SWEEP_CONFIG = f"""
+    extends: test1
+    name: sweep-b
+    legs: 1
+    path:
+      kind: waypoints
+      waypoints: {AREA_B}
+"""
+
+
+def _serial_sweep_oracle(cfg_path: Path, seeds: list[int]):
+    """The same runs serially in this process, and their aggregates."""
+    from experiments.config import load_config
+    from experiments.runner import prepare
+    from experiments.sweep import aggregate, aggregates_dict, run_seed
+
+    setup = prepare(load_config(str(cfg_path)))
+    digests = [run_seed(setup, s) for s in seeds]
+    return digests, json.loads(json.dumps(aggregates_dict(aggregate(digests)), default=str))
+
+
+def _check_sweep_outputs(out: Path, cfg_path: Path, seeds: list[int]) -> None:
+    for name in ("sweep.json", "sweep.md", "sweep.png"):
+        assert (out / name).is_file(), name
+    data = json.loads((out / "sweep.json").read_text())
+    assert data["seeds"] == seeds and data["command"][:2] == ["python -m experiments", "sweep"]
+    assert [(r["name"], r["seed"]) for r in data["runs"]] == [("sweep-b", s) for s in seeds]
+    digests, aggregates = _serial_sweep_oracle(cfg_path, seeds)
+    for run, d in zip(data["runs"], digests, strict=True):
+        assert run["status"] == d.status == "completed" and run["legs_completed"] == 1
+        assert run["max_drift"] == pytest.approx(d.max_drift, rel=1e-8)
+        assert (run["inside"], run["with_set"]) == (d.inside, d.with_set)
+    agg = data["aggregates"]["sweep-b"]
+    want = aggregates["sweep-b"]
+    assert agg["n_runs"] == 2 and agg["legs_completed"] == {"1": 2}
+    assert agg["fraction_collided"] == 0.0 and agg["containment"] == 1.0
+    for key in ("max_drift", "xy_ratio", "containment"):
+        assert agg[key] == pytest.approx(want[key], rel=1e-8), key
+    assert "| sweep-b | 2 |" in (out / "sweep.md").read_text()
+
+
+def test_sweep_subprocess_two_seeds_on_a_local_cluster(tmp_path):
+    cfg = _config(tmp_path, SWEEP_CONFIG)
+    proc = _cli(["sweep", str(cfg), "--seeds", "2", "--workers", "1", "--out", "sw",
+                 "--no-progress"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "outputs in sw" in proc.stdout
+    _check_sweep_outputs(tmp_path / "sw", cfg, [0, 1])
+
+
+def test_sweep_subprocess_uses_a_given_scheduler(tmp_path):
+    from distributed import Client, LocalCluster
+
+    cfg = _config(tmp_path, SWEEP_CONFIG)
+    # a threads-only cluster in this process, reachable over TCP by the CLI's subprocess
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
+        proc = _cli(["sweep", str(cfg), "--seeds", "2", "--first-seed", "3", "--scheduler",
+                     cluster.scheduler_address, "--out", "sw", "--no-progress"], tmp_path)
+        # the runs were executed by this cluster's worker (its task log names run_seed)
+        ran = client.run_on_scheduler(
+            lambda dask_scheduler: [str(t) for t in dask_scheduler.transition_log])
+    assert proc.returncode == 0, proc.stderr
+    assert any("run_seed" in r for r in ran)
+    _check_sweep_outputs(tmp_path / "sw", cfg, [3, 4])
+
+
+def test_compare_smallest_settings(tmp_path):
+    proc = _cli(["compare", "--legs", "1", "--seeds", "1", "--out", "cmp", "--no-progress"],
+                tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "cmp" / "comparison.json").read_text())
+    assert data["legs"] == 1 and data["seeds"] == [0]
+    assert set(data["fusion"]) == {"closed_form", "sdp", "exact"}
+    assert set(data["ekf"]) == {"uniform", "biased", "biased+sensor"}
+    for method, rows in data["fusion"].items():
+        row = rows["0"]
+        assert row["status"] == "completed" and row["with_set"] > 0, method
+        assert row["inside"] == row["with_set"] and row["containment"] == 1.0, method
+    for noise, kinds in data["ekf"].items():
+        assert set(kinds) == {"c_estimator", "ekf"}
+        c, e = kinds["c_estimator"]["0"], kinds["ekf"]["0"]
+        # the set-membership guarantee: the true pose is in the set at every waypoint
+        assert c["with_set"] > 0 and c["inside"] == c["with_set"] and c["containment"] == 1.0
+        # the EKF's 3σ set containment is reported (a fraction, consistent with its counts)
+        assert e["with_set"] > 0 and 0 <= e["inside"] <= e["with_set"], noise
+        assert e["containment"] == pytest.approx(e["inside"] / e["with_set"]), noise
+    md = (tmp_path / "cmp" / "comparison.md").read_text()
+    assert "3σ" in md and md.count("| ekf |") == 3

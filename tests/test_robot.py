@@ -9,8 +9,8 @@ import pytest
 import shapely
 
 from experiments.config import TrueErrorModel
-from experiments.robot import ERROR_FIELDS, OdometryErrorModel, SimulatedRobot
-from setfusion.errors import ValidationError
+from experiments.robot import ERROR_FIELDS, OdometryErrorModel, SimulatedRobot, SimulationError
+from setfusion.errors import SetFusionError, ValidationError
 from setfusion.world.laser import paper_sensor
 from setfusion.world.maps import WorldMap, load_paper_map
 from setfusion.world.odometry import (
@@ -121,8 +121,9 @@ def test_collision_stops_the_robot_at_first_contact():
     assert out.collision.fraction == pytest.approx(91.0 / 200.0, abs=1e-6)
     # the odometer registered the distance actually driven
     assert out.odometer[0] == pytest.approx(191.0, abs=1e-6)
-    with pytest.raises(RuntimeError, match="collided"):
+    with pytest.raises(SimulationError, match="expected a robot that has not collided"):
         robot.move(MotionCommand(turn=0.0, distance=1.0))
+    assert issubclass(SimulationError, SetFusionError) and issubclass(SimulationError, RuntimeError)
 
 
 def test_an_arc_that_clips_an_obstacle_only_off_its_chord_is_detected():

@@ -155,6 +155,116 @@ def test_cache_round_trip_and_key_changes(world, sensor, tmp_path, monkeypatch):
     assert cache_key(a=1.0, b=(2, "x")) == cache_key(b=(2, "x"), a=1.0)
 
 
+def test_cached_file_holds_exactly_the_field_arrays(field, tmp_path):
+    """The .npz holds the nine field arrays and nothing else (no stray ``allow_pickle``)."""
+    import zipfile
+
+    cache = FieldCache(tmp_path)
+    arrays = {"values": field.values, "free": field.free, "clearance": field.clearance,
+              "area": field.area, "max_semi_axis": field.max_semi_axis,
+              "min_semi_axis": field.min_semi_axis, "theta_halfwidth": field.theta_halfwidth,
+              "n_constraints": field.n_constraints, "status": field.status}
+    path = cache.save("0" * 64, arrays)
+    with np.load(path, allow_pickle=False) as data:
+        assert sorted(data.files) == sorted(arrays)
+        for name, value in arrays.items():
+            assert data[name].dtype == np.asarray(value).dtype
+            assert np.array_equal(data[name], value, equal_nan=True)
+    with zipfile.ZipFile(path) as zf:  # an independent look at the archive's members
+        assert sorted(zf.namelist()) == sorted(f"{k}.npy" for k in arrays)
+    assert cache.load("0" * 64).keys() == arrays.keys()
+
+
+def test_default_cache_dir_is_read_at_call_time(hermetic_field_cache, tmp_path, monkeypatch):
+    """The suite's cache is the per-session directory; the variable is read on every call."""
+    from pathlib import Path
+
+    from planning.cache import CACHE_ENV_VAR, default_cache_dir
+
+    assert default_cache_dir() == hermetic_field_cache
+    assert Path.home() / ".cache" / "setfusion" not in (default_cache_dir(), FieldCache().directory)
+    monkeypatch.setenv(CACHE_ENV_VAR, str(tmp_path / "elsewhere"))
+    assert default_cache_dir() == tmp_path / "elsewhere" == FieldCache().directory
+    monkeypatch.delenv(CACHE_ENV_VAR)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert default_cache_dir() == tmp_path / "xdg" / "setfusion"
+
+
+def _setfusion_import_closure(start: str) -> set[str]:
+    """``setfusion`` modules reachable from ``start`` through ``import`` statements (any depth,
+    function-level imports included), with the package ``__init__`` files they run."""
+    import ast
+    from pathlib import Path
+
+    import setfusion
+
+    root = Path(setfusion.__file__).resolve().parent.parent
+
+    def source(name: str) -> Path | None:
+        p = root.joinpath(*name.split("."))
+        if p.with_suffix(".py").is_file():
+            return p.with_suffix(".py")
+        return p / "__init__.py" if (p / "__init__.py").is_file() else None
+
+    def with_parents(name: str) -> set[str]:
+        parts = name.split(".")
+        return {".".join(parts[:i]) for i in range(1, len(parts) + 1)
+                if source(".".join(parts[:i])) is not None}
+
+    def imports(name: str) -> set[str]:
+        path = source(name)
+        assert path is not None, name
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        found: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                found.update(a.name for a in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    mod = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    mod = node.module or ""
+                found.add(mod)
+                found.update(f"{mod}.{a.name}" for a in node.names)  # ``from pkg import module``
+        out: set[str] = set()
+        for m in found:
+            if m.split(".")[0] == "setfusion":
+                out |= with_parents(m)
+        return out
+
+    seen: set[str] = set()
+    todo = sorted(with_parents(start))
+    while todo:
+        m = todo.pop()
+        if m not in seen:
+            seen.add(m)
+            todo.extend(sorted(imports(m) - seen))
+    return seen
+
+
+def test_prediction_modules_cover_the_import_closure():
+    """Every setfusion module the prediction imports is fingerprinted into the cache key."""
+    import subprocess
+    import sys
+
+    closure = _setfusion_import_closure("setfusion.estimator.prediction")
+    assert {"setfusion.fusion.merge", "setfusion.tolerances", "setfusion.world.raycast"} <= closure
+    missing = closure - set(suf_module.PREDICTION_MODULES)
+    assert not missing, f"add to planning.suf.PREDICTION_MODULES: {sorted(missing)}"
+    # a second oracle: the modules a fresh interpreter actually loads
+    code = ("import sys; import setfusion.estimator.prediction; "
+            "print(' '.join(m for m in sys.modules if m.split('.')[0] == 'setfusion'))")
+    loaded = set(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                                text=True).stdout.split())
+    assert "setfusion.estimator.prediction" in loaded
+    assert not loaded - set(suf_module.PREDICTION_MODULES), sorted(loaded - closure)
+    # every listed module exists (a typo would silently drop a file from the fingerprint)
+    import importlib.util
+
+    assert all(importlib.util.find_spec(m) is not None for m in suf_module.PREDICTION_MODULES)
+
+
 def test_bad_grid_specs():
     with pytest.raises(ValidationError, match="dtheta_deg"):
         GridSpec(dtheta_deg=7.0)

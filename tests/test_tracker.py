@@ -20,7 +20,7 @@ from experiments.tracker import (
     command_toward,
     leg_order,
 )
-from setfusion.errors import SolverError
+from setfusion.errors import SolverError, ValidationError
 from setfusion.world.laser import paper_sensor
 from setfusion.world.maps import load_paper_map
 from setfusion.world.odometry import MotionErrors, OdometryErrorBounds, apply_motion
@@ -53,6 +53,15 @@ def test_command_toward_reaches_the_target_without_errors():
         end = apply_motion(pose, cmd, MotionErrors.zero())
         np.testing.assert_allclose(end[:2], target, atol=1e-9)
         assert -math.pi <= cmd.turn < math.pi and cmd.distance >= 0
+
+
+def test_fewer_than_two_waypoints_is_a_validation_error():
+    world = load_paper_map()
+    wp = np.array(AREA_B[:1])
+    robot = SimulatedRobot(world, paper_sensor(), np.array([*wp[0], 0.0]),
+                           OdometryErrorModel.zero(), seed=0)
+    with pytest.raises(ValidationError, match="waypoints: expected at least 2 .* found 1"):
+        PathTracker(robot, DeadReckoningLocalizer(OdometryErrorBounds.zero()), wp)
 
 
 def test_perfect_odometry_dead_reckoning_has_zero_drift():

@@ -18,6 +18,15 @@ odometry:
     heading_noise: 0.002      # |heading error after a drive| <= 0.11 deg
   # What the simulated robot actually does: biases + bounded uniform noise, within the
   # declared bounds (|systematic| + random <= declared, checked at load time).
+  # Why these values: on the paper map (setfusion/world/maps/paper.yaml: 4 in of lateral
+  # clearance mid-corridor, 8 in of x clearance at s and g) they reproduce Table 1's
+  # character over seeds. The veer (drift_per_inch 0.0001 + 0.00005 random = the declared
+  # 0.00015) turns into a y drift mid-corridor under dead reckoning, so test 4 fails first;
+  # the floor slope (0.8 %, not a constant wheel scale, which would cancel back and forth)
+  # accumulates x drift, which area A cannot observe (test 3) and which dead reckoning on
+  # path b (test 2) carries into the upper bar's corner. Measured (sweep, seeds 0-99, 20
+  # legs): mean collision leg test 2 5.7, test 3 5.8, test 4 4.9 (test 4 no later than both
+  # in 80 % of the seeds); test 1: no collision in 30 seeds x 30 legs, drift <= 1.1 in.
   true:
     systematic:
       distance_scale: 0.0        # no constant wheel-scale bias (it would cancel back and forth)

@@ -59,6 +59,7 @@ from numba import njit
 
 from .._typing import ArrayLike, FloatArray
 from ..errors import ValidationError
+from ..tolerances import CONTAINS_TOL
 from ..validation import check_finite_scalar, check_positive, check_shape
 
 __all__ = [
@@ -194,7 +195,7 @@ class LineFit:
         """Whether the bounds are available."""
         return self.status is LineStatus.OK
 
-    def contains(self, phi: float, p: float, tol: float = 1e-9) -> bool:
+    def contains(self, phi: float, p: float, tol: float = CONTAINS_TOL) -> bool:
         """Whether ``(phi, p)`` lies in the bound box (``phi`` compared on the circle)."""
         if not self.ok:
             return False

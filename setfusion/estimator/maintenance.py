@@ -52,7 +52,7 @@ from ..errors import ValidationError
 from ..fusion.minkowski import Criterion, minkowski_sum
 from ..fusion.mvee import khachiyan_mvee
 from ..sets import AngleInterval, Ellipsoid
-from ..tolerances import MOTION_MVEE_TOL, MOTION_SET_PAD
+from ..tolerances import CONTAINS_TOL, MOTION_MVEE_TOL, MOTION_SET_PAD
 from ..world.odometry import MotionCommand, OdometryErrorBounds
 from .state import Consensus
 
@@ -91,7 +91,7 @@ class DisplacementSet:
     length_hi: float
     disk_radius: float | None
 
-    def contains(self, displacement: FloatArray, tol: float = 1e-9) -> bool:
+    def contains(self, displacement: FloatArray, tol: float = CONTAINS_TOL) -> bool:
         """Whether a displacement vector lies in the (exact, polar) set ``S``."""
         v = np.asarray(displacement, dtype=np.float64)
         r = float(np.hypot(v[0], v[1]))

@@ -43,9 +43,15 @@ from ..tolerances import (
     EXACT_ARC_STEP,
     EXACT_CERT_TOL,
     EXACT_DEGENERATE_AREA,
+    EXACT_DUPLICATE_POINT_TOL,
+    EXACT_INSIDE_SLACK,
     EXACT_NEWTON_TOL,
+    EXACT_PARALLEL_TOL,
+    EXACT_POLY_COEF_RTOL,
     EXACT_SEGMENT_TOL,
+    FULL_CIRCLE_TOL,
     UNCHANGED_VOLUME_RTOL,
+    ZERO_GUARD,
 )
 from .mvee import mvee
 from .result import Certificate, FusionResult, FusionStatus
@@ -68,7 +74,6 @@ __all__ = [
 TWO_PI = 2.0 * math.pi
 _GRID_PER_ARC = 16  # guard grid of the separation (see the module docstring)
 _NEWTON_STEPS = 8
-_INSIDE_SLACK = 1e-12  # membership slack of breakpoint midpoints and segment ends (normalized)
 
 
 @dataclass(frozen=True)
@@ -109,7 +114,7 @@ class RegionBoundary:
         total = float(sum(a1 - a0 for a0, a1 in self.arcs))
         pts = [self.vertices]
         for a0, a1 in self.arcs:
-            k = max(2, int(num * (a1 - a0) / max(total, 1e-300)))
+            k = max(2, int(num * (a1 - a0) / max(total, ZERO_GUARD)))
             phi = np.linspace(a0, a1, k)
             pts.append(np.column_stack([np.cos(phi), np.sin(phi)]))
         P = np.concatenate(pts, axis=0)
@@ -170,7 +175,7 @@ def region_boundary(
                               "region")
 
     def inside(Z: FloatArray) -> BoolArray:
-        return np.all(Z @ normals.T <= beta + _INSIDE_SLACK, axis=1)
+        return np.all(Z @ normals.T <= beta + EXACT_INSIDE_SLACK, axis=1)
 
     # arcs
     phi_k = np.arctan2(normals[:, 1], normals[:, 0])  # φₖ
@@ -213,8 +218,8 @@ def region_boundary(
                 continue
             cj = float(normals[j] @ perp)  # nⱼᵀn⊥ₖ
             rj = float(beta[j] - bk * (normals[j] @ nk))  # βⱼ − βₖnⱼᵀnₖ
-            if abs(cj) <= 1e-15:
-                if rj < -_INSIDE_SLACK:
+            if abs(cj) <= EXACT_PARALLEL_TOL:
+                if rj < -EXACT_INSIDE_SLACK:
                     feasible = False
                     break
             elif cj > 0.0:
@@ -234,7 +239,7 @@ def region_boundary(
         return RegionBoundary(arcs_arr, segs_arr, np.zeros((0, 2)), "empty")
     verts = [segs_arr.reshape(-1, 2)]
     if arcs_arr.shape[0]:
-        full = arcs_arr[:, 1] - arcs_arr[:, 0] >= TWO_PI - 1e-15
+        full = arcs_arr[:, 1] - arcs_arr[:, 0] >= TWO_PI - FULL_CIRCLE_TOL
         a = arcs_arr[~full].ravel()
         verts.append(np.column_stack([np.cos(a), np.sin(a)]))
     V = np.concatenate(verts, axis=0)
@@ -263,16 +268,16 @@ def _critical_angles(A: float, B: float, C: float, D: float) -> FloatArray:
     critical points are the arguments of its roots on the unit circle.
     """
     coeffs = np.array([B + 1j * A, 0.5 * (D + 1j * C), 0.0, 0.5 * (D - 1j * C), B - 1j * A])
-    if np.all(np.abs(coeffs) <= 1e-300):
+    if np.all(np.abs(coeffs) <= ZERO_GUARD):
         return np.zeros(0)
-    nz = np.flatnonzero(np.abs(coeffs) > 1e-14 * np.abs(coeffs).max())
+    nz = np.flatnonzero(np.abs(coeffs) > EXACT_POLY_COEF_RTOL * np.abs(coeffs).max())
     roots = np.roots(coeffs[nz[0]: nz[-1] + 1]) if nz[-1] > nz[0] else np.zeros(0)
     raw = np.angle(roots) if roots.size else np.zeros(0)
     phi = raw.copy()
     for _ in range(_NEWTON_STEPS):
         d1 = -2 * A * np.sin(2 * phi) + 2 * B * np.cos(2 * phi) - C * np.sin(phi) + D * np.cos(phi)
         d2 = -4 * A * np.cos(2 * phi) - 4 * B * np.sin(2 * phi) - C * np.cos(phi) - D * np.sin(phi)
-        safe = np.abs(d2) > 1e-300
+        safe = np.abs(d2) > ZERO_GUARD
         step = np.where(safe, d1 / np.where(safe, d2, 1.0), 0.0)
         phi = phi - step  # Newton on f′
         if np.all(np.abs(step) <= EXACT_NEWTON_TOL):
@@ -425,7 +430,7 @@ def exact_fusion(
                           message="the region is a single point")
         return result(FusionStatus.EMPTY, None,
                       message=f"strips {idx} have no common point in the ellipsoid")
-    if bnd.arcs.shape[0] == 1 and bnd.arcs[0, 1] - bnd.arcs[0, 0] >= TWO_PI - 1e-15:
+    if bnd.arcs.shape[0] == 1 and bnd.arcs[0, 1] - bnd.arcs[0, 0] >= TWO_PI - FULL_CIRCLE_TOL:
         return result(FusionStatus.UNCHANGED, ellipsoid, message="no strip cuts the ellipse")
     pts = bnd.sample()
     poly = bnd.polygon()
@@ -442,7 +447,7 @@ def exact_fusion(
     while fmax > 1.0 + tol and it < int(max_iter):
         new = worst[vals > 1.0 + tol]
         dist = np.min(np.linalg.norm(new[:, None, :] - pts[None, :, :], axis=2), axis=1)
-        new = new[dist > 1e-12]
+        new = new[dist > EXACT_DUPLICATE_POINT_TOL]
         if new.shape[0] == 0:
             break  # the worst points are already in the set: solver accuracy limit
         pts = np.concatenate([pts, new], axis=0)

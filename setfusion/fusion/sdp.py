@@ -55,6 +55,7 @@ from ..tolerances import (
     CONTAINS_TOL,
     CUT_TOL,
     EMPTY_RADIUS_TOL,
+    SDP_SELF_CHECK_ATOL,
     SOLVER_FEAS_TOL,
     SOLVER_GAP_TOL,
     UNCHANGED_VOLUME_RTOL,
@@ -415,8 +416,9 @@ class CompiledConicProblem:
         values = {name: np.asarray(p.value, dtype=np.float64) for name, p in parameters.items()}
         q_ref, _d, A_ref, b_ref = prog.apply_parameters()
         q, A, b = self._data(self._theta(values))
-        if not (np.allclose(q, q_ref, atol=1e-12) and np.allclose(b, b_ref, atol=1e-12)
-                and np.allclose(A.toarray(), -A_ref.toarray(), atol=1e-12)):
+        atol = SDP_SELF_CHECK_ATOL
+        if not (np.allclose(q, q_ref, atol=atol) and np.allclose(b, b_ref, atol=atol)
+                and np.allclose(A.toarray(), -A_ref.toarray(), atol=atol)):
             raise SolverError("compiled conic data disagree with cvxpy's apply_parameters")
 
     @property

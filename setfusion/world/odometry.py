@@ -26,6 +26,7 @@ import numpy as np
 from .._typing import ArrayLike, Pose
 from ..errors import ValidationError
 from ..sets import Interval, wrap_angle
+from ..tolerances import SINC_TAYLOR_CUTOFF
 from ..validation import check_finite_scalar, check_shape
 
 __all__ = [
@@ -144,8 +145,8 @@ def _check_command(command: MotionCommand) -> MotionCommand:
 
 
 def _sinc(x: float) -> float:
-    """``sin(x)/x`` with its limit 1 at 0 (Taylor below 1e-4)."""
-    if abs(x) < 1e-4:
+    """``sin(x)/x`` with its limit 1 at 0 (Taylor below :data:`SINC_TAYLOR_CUTOFF`)."""
+    if abs(x) < SINC_TAYLOR_CUTOFF:
         return 1.0 - x * x / 6.0
     return math.sin(x) / x
 
