@@ -134,12 +134,19 @@ class FieldCache:
     def save(self, key: str, arrays: Mapping[str, np.ndarray]) -> Path:
         """Store ``arrays`` under ``key`` atomically and return the file's path."""
         p = self.path(key)
+        payload: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
+        for name, value in payload.items():
+            if value.dtype.hasobject:
+                raise ValidationError(
+                    f"arrays[{name!r}]: expected a numeric array (stored without pickle), "
+                    f"found dtype {value.dtype}"
+                )
         self.directory.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=f".{key[:16]}.", suffix=".npz")
         try:
             with os.fdopen(fd, "wb") as fh:
                 # numeric arrays are stored raw (never pickled); the reader refuses pickles
-                np.savez(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+                np.savez(fh, **payload)
             os.replace(tmp, p)
         except BaseException:
             if os.path.exists(tmp):

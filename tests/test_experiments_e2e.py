@@ -49,6 +49,29 @@ def test_test1_completes_with_bounded_drift_and_sound_sets(path_cache):
         assert inside == total == len(r.records)  # guarantee: noise within declared bounds
 
 
+LONG_LEGS = 32  # four times the paper's 8 legs
+
+
+def test_test1_stays_bounded_over_many_more_legs_than_the_paper(path_cache):
+    """Paper, section 5: only test 1 keeps the drift bounded; checked over 4x the paper's legs.
+
+    The paper ran 8 legs (Table 1, drift 0-6 in with no growing trend). Over LONG_LEGS legs the
+    run completes, the per-leg maximum drift shows no upward trend (a least-squares slope of at
+    most 0.02 in/leg, i.e. under 1 in over the whole run), the drift of the last 8 legs is no
+    larger than 1.5x that of the first 8 plus 0.5 in, and the true pose is inside the consensus
+    at every waypoint.
+    """
+    setup, runs = _runs("test1", LONG_LEGS, path_cache, seeds=(3,))
+    (r,) = runs
+    assert r.status == "completed" and r.legs_completed == LONG_LEGS
+    per_leg = np.asarray(digest(r, "test1", 0).leg_max_drift, dtype=float)
+    assert per_leg.shape == (LONG_LEGS,)
+    assert drift_slope(per_leg) <= 0.02
+    assert per_leg[-8:].max() <= 1.5 * per_leg[:8].max() + 0.5
+    inside, total = r.containment()
+    assert inside == total == len(r.records)
+
+
 @pytest.mark.parametrize("name", ["test2", "test3", "test4"])
 def test_tests_2_to_4_drift_and_collide(name, failing_runs):
     _, runs = failing_runs[name]

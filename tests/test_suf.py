@@ -173,6 +173,9 @@ def test_cached_file_holds_exactly_the_field_arrays(field, tmp_path):
     with zipfile.ZipFile(path) as zf:  # an independent look at the archive's members
         assert sorted(zf.namelist()) == sorted(f"{k}.npy" for k in arrays)
     assert cache.load("0" * 64).keys() == arrays.keys()
+    with pytest.raises(ValidationError, match="expected a numeric array"):
+        cache.save("1" * 64, {"values": np.array([None, 1.0], dtype=object)})
+    assert not cache.path("1" * 64).exists()
 
 
 def test_default_cache_dir_is_read_at_call_time(hermetic_field_cache, tmp_path, monkeypatch):
