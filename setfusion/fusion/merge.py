@@ -61,6 +61,11 @@ __all__ = [
 _ROUND_PAD = 4.0 * np.finfo(np.float64).eps  # relative rounding pad of a converted bound
 
 
+_FAST_PATH_MARGIN = 1e-9
+"""Margin on cos² in the no-parallel-pair fast path: pairs within it of the tolerance take the
+full (exact) merge, so rounding in ``U @ Uᵀ`` can never skip a merge the kernel would make."""
+
+
 # ----------------------------------------------------------------------------- kernel
 @njit(cache=True)
 def _merge_row(A, lo, hi, active, c, P, use_ellipse, tol, out_lo, out_hi, out_active,
@@ -334,6 +339,13 @@ def merge_parallel_strips(
             raise ShapeError(f"ellipsoid: expected dimension {n} (the strips'), "
                              f"found {ellipsoid.n}")
     A = np.ascontiguousarray(np.stack([s.normal for s in items]))
+    # fast path: no two normals parallel within the tolerance, nothing to merge
+    # (|sin θᵢⱼ|² = 1 − cos²θᵢⱼ > tol² for every pair i ≠ j)
+    U = A / np.linalg.norm(A, axis=1, keepdims=True)
+    cos2 = np.square(U @ U.T)
+    np.fill_diagonal(cos2, 0.0)
+    if float(cos2.max(initial=0.0)) < 1.0 - tol * tol - _FAST_PATH_MARGIN:
+        return MergedStrips(tuple(items), tuple((i,) for i in range(M)), M)
     lo = np.array([s.lo for s in items])
     hi = np.array([s.hi for s in items])
     c = ellipsoid.center if ellipsoid is not None else np.zeros(n)
