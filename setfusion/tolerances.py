@@ -204,3 +204,14 @@ SINC_TAYLOR_CUTOFF: float = 1e-4
 """``sin(x)/x`` is evaluated as its Taylor polynomial ``1 − x²/6`` for ``|x|`` below this
 (radians): the truncation error ``x⁴/120 < 1e-18`` is below double precision, and the direct
 quotient would lose digits near 0."""
+
+SUPPORT_ATOL: float = 1e-9
+"""Absolute slack (in) added to the exact support ``max nᵀx`` over ``E ∩ C`` (location ellipse ∩
+workspace half-planes, :func:`setfusion.estimator.matching.clipped_support`): the chord end
+points are computed in floating point, so the returned value is rounded up by this much to stay
+an upper bound (a facing test is then conservative)."""
+
+WORKSPACE_INSIDE_TOL: float = 1e-9
+"""Slack (in) of the inclusion test of the ellipse's own argmax in the workspace half-planes
+``aᵢᵀx ≤ bᵢ + WORKSPACE_INSIDE_TOL`` and of the chord clipping (a point that far outside a
+half-plane counts as inside, which can only enlarge the support)."""

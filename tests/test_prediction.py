@@ -11,6 +11,7 @@ import shapely
 from setfusion.errors import ValidationError
 from setfusion.estimator import (
     CEstimator,
+    CEstimatorConfig,
     Consensus,
     PriorModel,
     predict_constraints,
@@ -37,7 +38,10 @@ def _free_poses(world: WorldMap, n: int, rng: np.random.Generator) -> np.ndarray
 
 def test_prediction_equals_the_estimator_on_noise_free_scans(world: WorldMap) -> None:
     sensor = paper_sensor()
-    est = CEstimator(world, sensor)
+    # the gate that prediction mirrors: without the workspace prior and the beam-direction
+    # test (both sound refinements of the estimator's gate that prediction does not model)
+    est = CEstimator(world, sensor, CEstimatorConfig(clip_to_workspace=False,
+                                                     directed_gate=False))
     rng = np.random.default_rng(0)
     poses = _free_poses(world, 60, rng)
     n_fused = 0

@@ -25,8 +25,11 @@ odometry:
   # the floor slope (0.8 %, not a constant wheel scale, which would cancel back and forth)
   # accumulates x drift, which area A cannot observe (test 3) and which dead reckoning on
   # path b (test 2) carries into the upper bar's corner. Measured (sweep, seeds 0-99, 20
-  # legs): mean collision leg test 2 5.7, test 3 5.8, test 4 4.9 (test 4 no later than both
-  # in 80 % of the seeds); test 1: no collision in 30 seeds x 30 legs, drift <= 1.1 in.
+  # legs, C-estimator with the workspace prior and the directed gate, which keep y and theta
+  # locked at every waypoint of path a): mean collision leg test 2 5.7, test 3 8.3 (always
+  # by leaving the surface at g, x = 171), test 4 4.9 (test 4 no later than both in 84 % of
+  # the seeds); test 1: no collision in 10 seeds x 30 legs, drift <= 1.0 in. (Before the
+  # workspace prior, test 3 lost its lock from leg 2 on and hit a bar by y drift: 5.8.)
   true:
     systematic:
       distance_scale: 0.0        # no constant wheel-scale bias (it would cancel back and forth)

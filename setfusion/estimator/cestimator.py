@@ -7,7 +7,9 @@ One estimation cycle (the paper's sections 3, 4.1 and 4.2):
 2. **assignment** — the hypothesis whose prediction is nearest the scan (step 3), the mapping 𝓕
    of each beam to the segment it hit in that prediction, and the sound gate (a point is kept
    only if its segment is the only one that can be reached from X̃, see
-   :mod:`setfusion.estimator.matching`). If more than ``max_unexplained`` of the returns can
+   :mod:`setfusion.estimator.matching`; with ``clip_to_workspace`` only poses of X̃ inside the
+   eroded surface count as facing a segment, with ``directed_gate`` a beam's candidates are the
+   segments whose front it can hit). If more than ``max_unexplained`` of the returns can
    come from no segment at all for any pose of X̃, the scan is inconsistent with X̃ (e.g. taken
    elsewhere) and nothing is fused;
 3. **fitting** — per segment with at least ``min_points`` points, the TLS line with guaranteed
@@ -81,6 +83,7 @@ from .constraints import (
     RejectedConstraint,
     RejectionReason,
     orientation_from_line,
+    workspace_strips,
 )
 from .lines import (
     LineBoundConfig,
@@ -180,6 +183,27 @@ class CEstimatorConfig:
         is declared inconsistent with X̃ and nothing is fused (None: no such test).
     odometry : OdometryErrorBounds or None
         Needed only for the estimation delay (``estimate(..., delay=...)``).
+    clip_to_workspace : bool
+        Use the prior knowledge that the robot's centre lies in the navigable surface eroded
+        by ``robot_radius`` (a robot whose disk left the surface has collided), as the convex
+        half-planes ``C`` of :func:`setfusion.estimator.constraints.workspace_strips`: a fused
+        X̂ is cut by ``C``'s slabs centred on its centre (:meth:`CEstimator.clip`; sound,
+        keeps the centre, a shallow cut changes nothing; it bounds the extent along a
+        direction the scans never constrain) and the gate's facing
+        test uses the exact support of ``X̃ ∩ C`` (:func:`~.matching.facing_segments_clipped`),
+        so a location set that extends beyond the surface along an unobservable direction
+        does not make the back of an edge "visible". Default True.
+    robot_radius : float or None
+        Radius (in) by which the surface is eroded for ``clip_to_workspace``; None: the map's
+        ``robot_radius`` (0 if the map has none).
+    directed_gate : bool
+        In the gate, a point's candidate segments are also restricted to those whose front
+        its beam can hit (the true beam direction lies in ``θ̂ + βᵢ ± (w + ε_β)`` and a ray
+        hits the front of segment k only if ``n_kᵀu < 0``; :func:`~.matching.front_hittable`).
+        Sound; it removes the ambiguity of points near an edge whose end faces some pose of
+        X̃ faces but no beam of this direction can hit. Default True. (With
+        ``clip_to_workspace=False`` and ``directed_gate=False`` the gate is the one mirrored
+        by :mod:`setfusion.estimator.prediction`.)
     """
 
     lines: LineBoundConfig = field(default_factory=LineBoundConfig)
@@ -190,6 +214,9 @@ class CEstimatorConfig:
     max_trim_fraction: float = 0.25
     max_unexplained: float | None = 0.3
     odometry: OdometryErrorBounds | None = None
+    clip_to_workspace: bool = True
+    robot_radius: float | None = None
+    directed_gate: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.lines, LineBoundConfig):
@@ -217,6 +244,16 @@ class CEstimatorConfig:
                                   f"found {u}")
         if self.odometry is not None and not isinstance(self.odometry, OdometryErrorBounds):
             raise ConfigError(f"odometry: expected OdometryErrorBounds, found {self.odometry!r}")
+        if not isinstance(self.clip_to_workspace, bool):
+            raise ConfigError(f"clip_to_workspace: expected true or false, found "
+                              f"{self.clip_to_workspace!r}")
+        if not isinstance(self.directed_gate, bool):
+            raise ConfigError(f"directed_gate: expected true or false, found "
+                              f"{self.directed_gate!r}")
+        if self.robot_radius is not None:
+            rr = check_finite_scalar(self.robot_radius, "robot_radius")
+            if rr < 0.0:
+                raise ConfigError(f"robot_radius: expected a number >= 0 or None, found {rr}")
 
 
 @dataclass(frozen=True)
@@ -340,6 +377,57 @@ class CEstimator:
         self._r = np.asarray(seg.distance)
         self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
         self._predict = serial_predictor(world, sensor.max_range)
+        self._workspace: tuple[Strip, ...] = ()
+        self._workspace_ab: tuple[FloatArray, FloatArray] | None = None
+        self._workspace_slabs: tuple[tuple[FloatArray, float, float], ...] = ()
+        if self.config.clip_to_workspace:
+            rr = self.config.robot_radius
+            if rr is None:
+                rr = world.robot_radius if world.robot_radius is not None else 0.0
+            self._workspace = workspace_strips(world, float(rr))
+            self._workspace_ab = (
+                np.ascontiguousarray([h.normal for h in self._workspace], dtype=np.float64),
+                np.ascontiguousarray([h.hi for h in self._workspace], dtype=np.float64),
+            )
+            # the antiparallel half-planes of C merged into slabs lo ≤ aᵀt ≤ hi, once
+            merged = merge_parallel_strips(list(self._workspace))
+            self._workspace_slabs = tuple(
+                (h.normal, h.lo, h.hi) for h in merged.strips
+                if math.isfinite(h.lo) and math.isfinite(h.hi)) if not merged.empty else ()
+
+    @property
+    def workspace(self) -> tuple[Strip, ...]:
+        """The workspace half-planes ``C`` (empty without ``clip_to_workspace``)."""
+        return self._workspace
+
+    def clip(self, consensus: Consensus) -> Consensus:
+        """X̃ cut, symmetrically about its centre, by the workspace's slabs (X̃ if no change).
+
+        The antiparallel half-planes of ``C`` are merged into slabs ``lo ≤ aᵀt ≤ hi``; each is
+        widened to the slab centred on X̃'s centre, ``|aᵀ(t − c)| ≤ w``,
+        ``w = max(hi − aᵀc, aᵀc − lo)``, which contains the first, hence ``X̃ ∩ C``: sound
+        (the true centre lies in ``C``, see :class:`CEstimatorConfig`). Symmetric cuts keep
+        the centre, the configuration the robot navigates from (a cut by ``C`` itself would
+        move it to the middle of the surface along an unobserved direction); they bound the
+        location set's extent along the slabs' normals by about the surface's size, which
+        keeps the shape matrix well conditioned when a direction is never observed (area A:
+        x). Half-planes without an antiparallel partner are not used here. If the cut leaves
+        nothing or a point, X̃ is returned unchanged (the scan decides).
+        """
+        if not self._workspace_slabs:
+            return consensus
+        E = consensus.location
+        slabs = []
+        for a, lo, hi in self._workspace_slabs:
+            ac = float(a @ E.center)  # aᵀc
+            w = max(hi - ac, ac - lo)  # half-width of the centred slab ⊇ [lo, hi]
+            slabs.append(Strip(a, ac - w, ac + w))  # |aᵀ(t − c)| ≤ w
+        if not slabs:
+            return consensus
+        res = sequential_cuts(E, slabs)
+        if res.ellipsoid is None or res.status is not FusionStatus.REDUCED:
+            return consensus
+        return Consensus(res.ellipsoid, consensus.orientation)
 
     # ----------------------------------------------------------------- helpers
     def predict(self, poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, IntArray]:
@@ -404,8 +492,10 @@ class CEstimator:
         t_start = time.perf_counter()
         ranges = self._check_scan(scan)
         d_all = self.point_bounds(ranges)
+        ws = self._workspace_ab
+        eb = self.sensor.bearing_bound if cfg.directed_gate else None
         match = match_scan(consensus, ranges, self._beam_angles, self.predict, self._p0,
-                           self._p1, d_all, cfg.matching)
+                           self._p1, d_all, cfg.matching, ws, eb)
         t_pred, t_assign = match.timings
         t_assign_total = [t_assign]
         hyp = match.pose.copy()
@@ -416,6 +506,8 @@ class CEstimator:
                    rejected: list[RejectedConstraint], loc: FusionResult | None,
                    ori: OrientationFusionResult | None, t_fit: float, t_fuse: float,
                    message: str) -> EstimationResult:
+            if status.fused:
+                new = self.clip(new)  # X̂ cut by the workspace's slabs, centred (sound)
             total = time.perf_counter() - t_start
             propagated = None
             if delay is not None:
@@ -469,7 +561,8 @@ class CEstimator:
             codes2 = np.where(np.isfinite(ranges), PointCode.UNASSIGNED,
                               PointCode.NO_RETURN).astype(np.int8)
             c_has, _ = gate_points(out[1], ranges[has], self._beam_angles[has],
-                                   match.assigned[has], self._p0, self._p1, d_all[has])
+                                   match.assigned[has], self._p0, self._p1, d_all[has], ws,
+                                   eb)
             codes2[has] = c_has
             t_assign_total[0] += time.perf_counter() - t0
             t0 = time.perf_counter()

@@ -17,9 +17,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
+from ..errors import ValidationError
 from ..sets import AngleInterval, Ellipsoid, Strip
 from ..tolerances import CUT_TOL
+from ..validation import check_finite_scalar
+from ..world.maps import WorldMap
 from .lines import LineFit
 
 __all__ = [
@@ -29,6 +33,7 @@ __all__ = [
     "orientation_from_line",
     "strip_from_line",
     "strip_misses",
+    "workspace_strips",
 ]
 
 
@@ -139,3 +144,56 @@ def strip_misses(ellipse: Ellipsoid, strip: Strip, cut_tol: float = CUT_TOL) -> 
     tau = math.sqrt(float(a @ ellipse.shape @ a))  # τ = √(aᵀPa)
     ac = float(a @ ellipse.center)
     return (strip.lo - ac) / tau > 1.0 + cut_tol or (strip.hi - ac) / tau < -1.0 - cut_tol
+
+
+def workspace_strips(world: WorldMap, radius: float) -> tuple[Strip, ...]:
+    """Half-planes ``{t : nⱼᵀt ≤ nⱼᵀvⱼ}`` bounding where the robot's centre can be (a prior).
+
+    A robot whose disk (radius ``radius``) left the navigable surface has collided (the
+    simulation stops there), so the centre of a robot still moving lies in ``world.boundary``
+    eroded by ``radius``, and hence in its convex hull ``C``. ``C`` is computed as the convex
+    hull of the boundary eroded with mitred joins (``buffer(−radius, join_style="mitre")``; for
+    a convex boundary exactly the eroded polygon); each edge ``vⱼ → vⱼ₊₁`` of the CCW hull
+    gives the outward unit normal ``nⱼ = (e_y, −e_x)/|e|`` and the half-plane
+    ``Strip.half_space(nⱼ, nⱼᵀvⱼ)``. ``C`` is the intersection of the returned half-planes.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map (its ``boundary``).
+    radius : float
+        Robot radius (in, ≥ 0); 0 gives the hull of the boundary itself.
+
+    Returns
+    -------
+    tuple of Strip
+        One half-space per hull edge, counter-clockwise.
+
+    Raises
+    ------
+    ValidationError
+        If ``radius`` is negative or erodes the surface to nothing.
+
+    Notes
+    -----
+    Not in the paper: a sound prior used by the C-estimator's gate (section 4.1, step 3) and,
+    optionally, fused with X̃ (section 4.2); a point outside ``C`` is not a pose the robot can
+    have without having collided.
+    """
+    r = check_finite_scalar(radius, "radius")
+    if r < 0.0:
+        raise ValidationError(f"radius: expected a number >= 0, found {r}")
+    region = world.boundary.buffer(-r, join_style="mitre") if r > 0.0 else world.boundary
+    if region.is_empty or region.area <= 0.0:
+        raise ValidationError(
+            f"radius: expected a radius that leaves part of the surface free, found {r} "
+            "(the eroded surface is empty)"
+        )
+    hull = shapely.geometry.polygon.orient(region.convex_hull, sign=1.0)  # CCW
+    v = np.asarray(hull.exterior.coords)[:-1]
+    out = []
+    for j in range(v.shape[0]):
+        e = v[(j + 1) % v.shape[0]] - v[j]
+        n = np.array([e[1], -e[0]]) / math.hypot(e[0], e[1])  # outward normal of a CCW edge
+        out.append(Strip.half_space(n, float(n @ v[j])))  # nⱼᵀt ≤ nⱼᵀvⱼ
+    return tuple(out)

@@ -26,7 +26,15 @@ orientation half-width and ``dᵢ`` the point's error bound
 (:func:`setfusion.estimator.lines.point_error_bound`). A segment is *out of reach* when a
 separating direction certifies that it misses that set (:func:`_reachable`; exact for a disk).
 Only segments that some pose of the consensus faces (is on the free side of) count
-(:func:`facing_segments`): the laser cannot see the back of an edge.
+(:func:`facing_segments`): the laser cannot see the back of an edge. With the workspace prior
+(half-planes ``C`` that the robot's centre cannot leave without a collision,
+:func:`setfusion.estimator.constraints.workspace_strips`) the poses are those of ``E ∩ C``
+(:func:`facing_segments_clipped`, exact support of ``E ∩ C``): a location set that extends far
+beyond the surface along an unobserved direction does not make the back of an edge visible.
+Per point (``bearing_bound`` given), a candidate segment must also be one whose front the beam
+can hit: the true beam direction ``θ* + βᵢ*`` lies in ``θ̂ + βᵢ ± (w + ε_β)``, and a ray from the
+front side reaches segment k only travelling against its normal (``n_kᵀu < 0``,
+:func:`front_hittable`); a beam going up cannot hit an end face whose front looks up.
 A point is kept for its assigned segment only if that segment is within reach (else: it does not
 fit the segment, e.g. an outlier or a point beyond the segment's ends) and no other segment is
 (else: ambiguous, e.g. near a corner). A kept point therefore lies on its assigned segment, which
@@ -46,6 +54,7 @@ from numba import njit
 
 from .._typing import BoolArray, FloatArray, IntArray
 from ..errors import ValidationError
+from ..tolerances import ANGLE_TOL, SUPPORT_ATOL, WORKSPACE_INSIDE_TOL
 from ..validation import check_finite_scalar
 from ..world.maps import WorldMap
 from ..world.raycast import cast_scan
@@ -56,6 +65,9 @@ __all__ = [
     "MatchResult",
     "PointCode",
     "Predictor",
+    "clipped_support",
+    "facing_segments_clipped",
+    "front_hittable",
     "gate_points",
     "hypothesis_poses",
     "match_scan",
@@ -348,6 +360,104 @@ def facing_segments(cx: float, cy: float, p00: float, p01: float, p11: float, p0
 
 
 @njit(cache=True)
+def clipped_support(cx: float, cy: float, p00: float, p01: float, p11: float, nx: float,
+                    ny: float, A: FloatArray, b: FloatArray) -> float:
+    """``max nᵀx`` over ``E(c, P) ∩ {x : Ax ≤ b}`` (exact; rounded up by ``SUPPORT_ATOL``).
+
+    The maximum over the convex set ``E ∩ C`` of a linear function is attained at E's own
+    argmax ``x* = c + Pn/√(nᵀPn)`` if ``x* ∈ C``; otherwise on the boundary of C inside E (a
+    maximizer on ∂E in the interior of C would be a local, hence the global, maximizer over E),
+    i.e. at an end point of a chord ``{aᵢᵀx = bᵢ} ∩ E ∩ C`` (linear on a segment). Each chord
+    is ``x₀ + t·d`` (``x₀ = bᵢaᵢ/|aᵢ|²``, ``d ⊥ aᵢ``) with t between the roots of
+    ``(x₀ + td − c)ᵀP⁻¹(x₀ + td − c) = 1``, clipped by the other half-planes. If ``E ∩ C`` is
+    empty (no chord, ``x* ∉ C``), E's support ``nᵀc + √(nᵀPn)`` is returned (conservative).
+    ``A`` (m, 2), ``b`` (m,); ``m = 0`` gives E's support.
+    """
+    h = math.sqrt(max(nx * (p00 * nx + p01 * ny) + ny * (p01 * nx + p11 * ny), 0.0))
+    full = nx * cx + ny * cy + h  # max over E of nᵀx = nᵀc + √(nᵀPn)
+    m = A.shape[0]
+    if m == 0 or h == 0.0:
+        return full
+    xs = cx + (p00 * nx + p01 * ny) / h  # x* = c + Pn/√(nᵀPn)
+    ys = cy + (p01 * nx + p11 * ny) / h
+    inside = True
+    for i in range(m):
+        if A[i, 0] * xs + A[i, 1] * ys > b[i] + WORKSPACE_INSIDE_TOL:
+            inside = False
+            break
+    if inside:
+        return full
+    det = p00 * p11 - p01 * p01
+    if det <= 0.0:
+        return full
+    q00 = p11 / det  # Q = P⁻¹
+    q01 = -p01 / det
+    q11 = p00 / det
+    best = -math.inf
+    for i in range(m):
+        ax = A[i, 0]
+        ay = A[i, 1]
+        aa = ax * ax + ay * ay
+        if aa == 0.0:
+            continue
+        x0 = b[i] * ax / aa - cx  # x₀ − c, x₀ on the line aᵢᵀx = bᵢ
+        y0 = b[i] * ay / aa - cy
+        dx = -ay  # d ⊥ aᵢ
+        dy = ax
+        qa = dx * (q00 * dx + q01 * dy) + dy * (q01 * dx + q11 * dy)  # dᵀQd
+        qb = dx * (q00 * x0 + q01 * y0) + dy * (q01 * x0 + q11 * y0)  # dᵀQ(x₀ − c)
+        qc = x0 * (q00 * x0 + q01 * y0) + y0 * (q01 * x0 + q11 * y0) - 1.0
+        disc = qb * qb - qa * qc  # roots t = (−qb ± √disc)/qa
+        if qa <= 0.0 or disc < 0.0:
+            continue
+        sd = math.sqrt(disc)
+        t_lo = (-qb - sd) / qa
+        t_hi = (-qb + sd) / qa
+        for j in range(m):  # clip by the other half-planes: aⱼᵀ(x₀ + td) ≤ bⱼ
+            if j == i:
+                continue
+            g = A[j, 0] * dx + A[j, 1] * dy
+            f = b[j] + WORKSPACE_INSIDE_TOL - (A[j, 0] * (x0 + cx) + A[j, 1] * (y0 + cy))
+            if g > 0.0:
+                t_hi = min(t_hi, f / g)
+            elif g < 0.0:
+                t_lo = max(t_lo, f / g)
+            elif f < 0.0:
+                t_hi = -math.inf
+        if t_lo > t_hi:
+            continue
+        base = nx * (x0 + cx) + ny * (y0 + cy)
+        nd = nx * dx + ny * dy
+        best = max(best, base + nd * t_lo, base + nd * t_hi)  # nᵀ(x₀ + td) at the chord's ends
+    if best == -math.inf:
+        return full  # E ∩ C empty (or numerically so): E's support, conservative
+    return min(full, best + SUPPORT_ATOL)
+
+
+@njit(cache=True)
+def facing_segments_clipped(cx: float, cy: float, p00: float, p01: float, p11: float,
+                            p0: FloatArray, p1: FloatArray, A: FloatArray,
+                            b: FloatArray) -> np.ndarray:
+    """:func:`facing_segments` over ``E(c, P) ∩ {Ax ≤ b}`` (exact support, :func:`clipped_support`).
+
+    Segment k can be seen only from its outward side ``n_kᵀt > r_k``; no pose of the consensus
+    whose location is in the workspace prior ``C = {Ax ≤ b}`` faces it if
+    ``max_{E ∩ C} n_kᵀt ≤ r_k``.
+    """
+    K = p0.shape[0]
+    out = np.zeros(K, dtype=np.bool_)
+    for k in range(K):
+        ex = p1[k, 0] - p0[k, 0]
+        ey = p1[k, 1] - p0[k, 1]
+        L = math.sqrt(ex * ex + ey * ey)
+        nx = ey / L  # outward normal
+        ny = -ex / L
+        r = nx * p0[k, 0] + ny * p0[k, 1]  # r_k = n_kᵀp0
+        out[k] = clipped_support(cx, cy, p00, p01, p11, nx, ny, A, b) > r
+    return out
+
+
+@njit(cache=True)
 def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11: float,
              reach: float, facing: np.ndarray, p0: FloatArray, p1: FloatArray, lo: FloatArray,
              hi: FloatArray) -> int:
@@ -396,6 +506,44 @@ def gate_kernel(wx: FloatArray, wy: FloatArray, r: FloatArray, assigned: IntArra
     return out
 
 
+@njit(cache=True)
+def front_hittable(phi: float, h: float, alpha: FloatArray, facing: np.ndarray) -> np.ndarray:
+    """Segments whose front a beam with direction in ``[φ − h, φ + h]`` can hit (and ``facing``).
+
+    A ray from the sensor ``t*`` (on the front side, ``n_kᵀt* > r_k``) with direction
+    ``u = (cos φ*, sin φ*)`` reaches the segment's line at ``n_kᵀ(t* + ρu) = r_k``, so
+    ``n_kᵀu < 0``: ``cos(φ* − α_k) < 0``. Over the interval that needs
+    ``|φ − α_k|_{mod 2π} + h > π/2`` (min of the cosine), tested with ``ANGLE_TOL`` slack.
+    """
+    K = alpha.shape[0]
+    out = np.zeros(K, dtype=np.bool_)
+    for k in range(K):
+        if not facing[k]:
+            continue
+        dlt = abs(math.atan2(math.sin(phi - alpha[k]), math.cos(phi - alpha[k])))  # |φ − α_k|
+        out[k] = dlt + h > 0.5 * math.pi - ANGLE_TOL
+    return out
+
+
+@njit(cache=True)
+def gate_kernel_directed(wx: FloatArray, wy: FloatArray, r: FloatArray, assigned: IntArray,
+                         q00: float, q01: float, q11: float, a_max: float, facing: np.ndarray,
+                         p0: FloatArray, p1: FloatArray, lo: FloatArray, hi: FloatArray,
+                         phi: FloatArray, h: float, alpha: FloatArray) -> np.ndarray:
+    """:func:`gate_kernel`, each point's candidates restricted to the hittable segments.
+
+    A segment is a candidate only if it is facing and its front can be hit by the point's
+    beam, direction ``φᵢ ± h`` (:func:`front_hittable`).
+    """
+    n = wx.shape[0]
+    out = np.zeros(n, dtype=np.int8)
+    for i in range(n):
+        f_i = front_hittable(phi[i], h, alpha, facing)
+        out[i] = gate_one(wx[i], wy[i], r[i], assigned[i], q00, q01, q11, a_max + r[i],
+                          f_i, p0, p1, lo, hi)
+    return out
+
+
 def gate_points(
     consensus: Consensus,
     ranges: FloatArray,
@@ -404,6 +552,8 @@ def gate_points(
     p0: FloatArray,
     p1: FloatArray,
     point_bounds: FloatArray,
+    workspace: tuple[FloatArray, FloatArray] | None = None,
+    bearing_bound: float | None = None,
 ) -> tuple[np.ndarray, FloatArray]:
     """Gate codes (``PointCode`` values) and gate radii of the points with a return.
 
@@ -419,6 +569,14 @@ def gate_points(
         The map's segments.
     point_bounds : ndarray, shape (n,)
         ``dᵢ`` of each point.
+    workspace : (A, b) or None
+        Half-planes ``Ax ≤ b`` (A (m, 2), b (m,)) the robot's centre is known to satisfy
+        (:func:`setfusion.estimator.constraints.workspace_strips`); the facing test then uses
+        ``E ∩ C`` (:func:`facing_segments_clipped`). None: the ellipse alone.
+    bearing_bound : float or None
+        ε_β of the sensor. If given, a point's candidate segments are also restricted to
+        those whose front its beam can hit: the true beam direction ``θ* + βᵢ*`` lies in
+        ``θ̂ + βᵢ ± (w + ε_β)`` (:func:`front_hittable`). None: no such restriction.
 
     Returns
     -------
@@ -440,12 +598,32 @@ def gate_points(
     hi = np.maximum(p0, p1)
     P = consensus.location.shape
     p0c, p1c = np.ascontiguousarray(p0), np.ascontiguousarray(p1)
-    facing = facing_segments(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
-                             float(P[1, 1]), p0c, p1c)
-    codes = gate_kernel(np.ascontiguousarray(wx), np.ascontiguousarray(wy),
-                        np.ascontiguousarray(r), np.ascontiguousarray(assigned, dtype=np.int64),
-                        float(Q[0, 0]), float(0.5 * (Q[0, 1] + Q[1, 0])), float(Q[1, 1]),
-                        a_max, facing, p0c, p1c, lo, hi)
+    if workspace is None:
+        facing = facing_segments(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
+                                 float(P[1, 1]), p0c, p1c)
+    else:
+        A = np.ascontiguousarray(workspace[0], dtype=np.float64).reshape(-1, 2)
+        bb = np.ascontiguousarray(workspace[1], dtype=np.float64).reshape(-1)
+        facing = facing_segments_clipped(float(c[0]), float(c[1]), float(P[0, 0]),
+                                         float(0.5 * (P[0, 1] + P[1, 0])), float(P[1, 1]),
+                                         p0c, p1c, A, bb)
+    if bearing_bound is None:
+        codes = gate_kernel(np.ascontiguousarray(wx), np.ascontiguousarray(wy),
+                            np.ascontiguousarray(r),
+                            np.ascontiguousarray(assigned, dtype=np.int64),
+                            float(Q[0, 0]), float(0.5 * (Q[0, 1] + Q[1, 0])), float(Q[1, 1]),
+                            a_max, facing, p0c, p1c, lo, hi)
+    else:
+        e0 = p1c - p0c
+        alpha = np.arctan2(-e0[:, 0], e0[:, 1])  # αₖ of the outward normal (e_y, −e_x)
+        h = min(w + float(bearing_bound), math.pi)  # |θ* + βᵢ* − (θ̂ + βᵢ)| ≤ w + ε_β
+        codes = gate_kernel_directed(np.ascontiguousarray(wx), np.ascontiguousarray(wy),
+                                     np.ascontiguousarray(r),
+                                     np.ascontiguousarray(assigned, dtype=np.int64),
+                                     float(Q[0, 0]), float(0.5 * (Q[0, 1] + Q[1, 0])),
+                                     float(Q[1, 1]), a_max, facing, p0c, p1c, lo, hi,
+                                     np.ascontiguousarray(ang, dtype=np.float64), h,
+                                     np.ascontiguousarray(alpha))
     g = a_max + r
     return codes, g
 
@@ -459,6 +637,8 @@ def match_scan(
     p1: FloatArray,
     point_bounds: FloatArray,
     config: MatchingConfig,
+    workspace: tuple[FloatArray, FloatArray] | None = None,
+    bearing_bound: float | None = None,
 ) -> MatchResult:
     """Steps 1-3 of section 4.1, the mapping 𝓕 and the gate.
 
@@ -478,6 +658,10 @@ def match_scan(
         ``dᵢ`` of each beam (NaN/ignored without a return).
     config : MatchingConfig
         Matching parameters.
+    workspace : (A, b) or None
+        The workspace prior for the gate (see :func:`gate_points`).
+    bearing_bound : float or None
+        ε_β for the gate's beam-direction test (see :func:`gate_points`).
 
     Returns
     -------
@@ -499,7 +683,8 @@ def match_scan(
     has = np.isfinite(ranges)
     if has.any():
         c_has, g_has = gate_points(consensus, ranges[has], beam_angles[has], assigned[has],
-                                   p0, p1, point_bounds[has])
+                                   p0, p1, point_bounds[has], workspace,
+                                   bearing_bound)
         codes[has] = c_has
         gates[has] = g_has
     t2 = time.perf_counter()
