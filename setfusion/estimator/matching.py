@@ -336,6 +336,21 @@ def _reachable(wx: float, wy: float, r: float, q00: float, q01: float, q11: floa
 
 
 @njit(cache=True)
+def _segment_line(k: int, p0: FloatArray, p1: FloatArray) -> tuple[float, float, float]:
+    """Outward unit normal ``n_k`` and offset ``r_k = n_kᵀp0`` of segment ``k``'s line.
+
+    Free space is on the right of ``p0 → p1`` (:class:`setfusion.world.SegmentSet`):
+    ``n = (e_y, −e_x)/|e|``.
+    """
+    ex = p1[k, 0] - p0[k, 0]
+    ey = p1[k, 1] - p0[k, 1]
+    L = math.sqrt(ex * ex + ey * ey)
+    nx = ey / L  # outward normal
+    ny = -ex / L
+    return nx, ny, nx * p0[k, 0] + ny * p0[k, 1]  # r_k = n_kᵀp0
+
+
+@njit(cache=True)
 def facing_segments(cx: float, cy: float, p00: float, p01: float, p11: float, p0: FloatArray,
                     p1: FloatArray) -> np.ndarray:
     """Segments whose front (free) side some point of the ellipse ``E(c, P)`` is on.
@@ -348,12 +363,7 @@ def facing_segments(cx: float, cy: float, p00: float, p01: float, p11: float, p0
     K = p0.shape[0]
     out = np.zeros(K, dtype=np.bool_)
     for k in range(K):
-        ex = p1[k, 0] - p0[k, 0]
-        ey = p1[k, 1] - p0[k, 1]
-        L = math.sqrt(ex * ex + ey * ey)
-        nx = ey / L  # outward normal
-        ny = -ex / L
-        r = nx * p0[k, 0] + ny * p0[k, 1]  # r_k = n_kᵀp0
+        nx, ny, r = _segment_line(k, p0, p1)
         h = math.sqrt(max(nx * (p00 * nx + p01 * ny) + ny * (p01 * nx + p11 * ny), 0.0))
         out[k] = nx * cx + ny * cy + h > r  # max over E of n_kᵀt > r_k
     return out
@@ -447,12 +457,7 @@ def facing_segments_clipped(cx: float, cy: float, p00: float, p01: float, p11: f
     K = p0.shape[0]
     out = np.zeros(K, dtype=np.bool_)
     for k in range(K):
-        ex = p1[k, 0] - p0[k, 0]
-        ey = p1[k, 1] - p0[k, 1]
-        L = math.sqrt(ex * ex + ey * ey)
-        nx = ey / L  # outward normal
-        ny = -ex / L
-        r = nx * p0[k, 0] + ny * p0[k, 1]  # r_k = n_kᵀp0
+        nx, ny, r = _segment_line(k, p0, p1)
         out[k] = clipped_support(cx, cy, p00, p01, p11, nx, ny, A, b) > r
     return out
 
