@@ -11,6 +11,7 @@ import shapely
 from setfusion.errors import ValidationError
 from setfusion.estimator import Consensus, MatchingConfig, PointCode
 from setfusion.estimator.lines import point_error_bound
+from setfusion.estimator.records import segment_table
 from setfusion.estimator.matching import (
     _reachable,
     gate_points,
@@ -91,7 +92,7 @@ def test_best_hypothesis_is_the_one_whose_prediction_is_the_scan(room: WorldMap)
             r[j_star] = measured[idx]
         return r, np.zeros(r.shape, dtype=np.int64)
 
-    m = match_scan(cons, measured, beams, fake, room.segments.p0, room.segments.p1,
+    m = match_scan(cons, measured, beams, fake, segment_table(room),
                    point_error_bound(measured, 0.5, 0.005), cfg)
     assert m.best == j_star
     assert m.scores[j_star] == 0.0
@@ -132,7 +133,7 @@ def test_gate_flags_corners_outliers_and_unexplained(room: WorldMap) -> None:
     bearings = np.arctan2(v[:, 1], v[:, 0])
     _, hit = cast_scan(room, np.array([20.0, 20.0, 0.0]), bearings, 200.0)
     assigned = hit.copy()
-    codes, gates = gate_points(cons, ranges, bearings, assigned, seg.p0, seg.p1,
+    codes, gates = gate_points(cons, ranges, bearings, assigned, segment_table(room),
                                point_error_bound(ranges, 0.5, 0.005))
     assert codes[0] == PointCode.ACCEPTED
     assert codes[1] == PointCode.AMBIGUOUS

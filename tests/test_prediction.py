@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import shapely
 
-from setfusion.errors import ValidationError
+from setfusion.errors import ConfigError, ValidationError
 from setfusion.estimator import (
     CEstimator,
     CEstimatorConfig,
@@ -19,7 +19,14 @@ from setfusion.estimator import (
     predict_uncertainty_grid,
 )
 from setfusion.estimator.prediction import LINE_ACTIVE, LINE_NOT_SEEN
-from setfusion.world import LaserSensor, WorldMap, free_mask, load_paper_map, paper_sensor
+from setfusion.world import (
+    LaserSensor,
+    WorldMap,
+    free_mask,
+    load_paper_map,
+    paper_sensor,
+)
+from setfusion.world.maps import random_map
 
 
 @pytest.fixture(scope="module")
@@ -36,14 +43,10 @@ def _free_poses(world: WorldMap, n: int, rng: np.random.Generator) -> np.ndarray
     return np.column_stack([xy, rng.uniform(-math.pi, math.pi, n)])
 
 
-def test_prediction_equals_the_estimator_on_noise_free_scans(world: WorldMap) -> None:
-    sensor = paper_sensor()
-    # the gate that prediction mirrors: without the workspace prior and the beam-direction
-    # test (both sound refinements of the estimator's gate that prediction does not model)
-    est = CEstimator(world, sensor, CEstimatorConfig(clip_to_workspace=False,
-                                                     directed_gate=False))
-    rng = np.random.default_rng(0)
-    poses = _free_poses(world, 60, rng)
+def _assert_prediction_equals_estimate(world: WorldMap, sensor: LaserSensor,
+                                       poses: np.ndarray, rng: np.random.Generator) -> int:
+    """Default estimator vs default prediction on ideal scans; returns the number fused."""
+    est = CEstimator(world, sensor)  # the defaults: workspace prior and directed gate on
     n_fused = 0
     for X in poses:
         prior = PriorModel(rng.uniform(1.0, 6.0), rng.uniform(0.005, 0.08))
@@ -60,15 +63,54 @@ def test_prediction_equals_the_estimator_on_noise_free_scans(world: WorldMap) ->
                 pc.theta_lo[0, c.segment] + 2 * math.pi * round(
                     (c.orientation.lo - pc.theta_lo[0, c.segment]) / (2 * math.pi)), abs=1e-9)
         assert pu.n_constraints[0] == len(res.constraints)
-        if res.status.fused:
-            n_fused += 1
-            assert res.consensus.area() == pytest.approx(pu.area[0], rel=1e-9)
-            assert res.consensus.orientation.halfwidth == pytest.approx(pu.theta_halfwidth[0],
-                                                                        abs=1e-12)
-            assert res.consensus.max_semi_axis == pytest.approx(pu.max_semi_axis[0], rel=1e-9)
-        else:
-            assert pu.area[0] == pytest.approx(math.pi * prior.location_radius**2, rel=1e-12)
-    assert n_fused >= 40
+        assert res.consensus.area() == pytest.approx(pu.area[0], rel=1e-9)
+        assert res.consensus.max_semi_axis == pytest.approx(pu.max_semi_axis[0], rel=1e-9)
+        assert res.consensus.orientation.halfwidth == pytest.approx(pu.theta_halfwidth[0],
+                                                                    abs=1e-12)
+        n_fused += bool(res.status.fused)
+    return n_fused
+
+
+def test_default_prediction_equals_default_estimator_on_the_paper_map(world: WorldMap) -> None:
+    # one configuration describes both: CEstimatorConfig() on each side, nothing switched off
+    rng = np.random.default_rng(0)
+    poses = _free_poses(world, 60, rng)
+    assert _assert_prediction_equals_estimate(world, paper_sensor(), poses, rng) >= 40
+
+
+@pytest.mark.parametrize("fov_deg", [180.0, 270.0])
+def test_default_prediction_equals_default_estimator_partial_fov(world: WorldMap,
+                                                                  fov_deg: float) -> None:
+    sensor = LaserSensor(n_beams=int(fov_deg) + 1, fov=math.radians(fov_deg), max_range=80.0,
+                         range_error=0.5, bearing_error=math.radians(0.25))
+    rng = np.random.default_rng(int(fov_deg))
+    poses = _free_poses(world, 20, rng)
+    assert _assert_prediction_equals_estimate(world, sensor, poses, rng) >= 10
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_default_prediction_equals_default_estimator_on_random_maps(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    w = random_map(rng, n_obstacles=5)
+    out: list[list[float]] = []
+    while len(out) < 15:
+        xy = rng.uniform([5.0, 5.0], [95.0, 75.0], (60, 2))
+        out.extend(xy[free_mask(w, xy, 4.0)].tolist())
+    poses = np.column_stack([np.array(out[:15]), rng.uniform(-math.pi, math.pi, 15)])
+    assert _assert_prediction_equals_estimate(w, paper_sensor(), poses, rng) >= 5
+
+
+def test_prediction_takes_the_estimators_config(world: WorldMap) -> None:
+    sensor = paper_sensor()
+    X = np.array([[60.0, 23.0, 0.1]])
+    prior = PriorModel(4.0, 0.03)
+    plain = CEstimatorConfig(clip_to_workspace=False, directed_gate=False)
+    est = CEstimator(world, sensor, plain)
+    res = est.estimate(Consensus.around(X[0], 4.0, 0.03), sensor.ideal_scan(world, X[0]))
+    pu = predict_uncertainty(world, sensor, X, prior, config=plain)
+    assert res.consensus.area() == pytest.approx(pu.area[0], rel=1e-9)
+    with pytest.raises(ConfigError, match="config"):
+        predict_uncertainty(world, sensor, X, prior, config=plain.lines)  # type: ignore[arg-type]
 
 
 def test_theta_invariance_for_a_full_circle_laser(world: WorldMap) -> None:

@@ -70,7 +70,7 @@ from ..errors import ConfigError, ValidationError
 from ..fusion.api import fuse
 from ..fusion.closed_form import sequential_cuts
 from ..fusion.merge import merge_parallel_strips
-from ..fusion.orientation import OrientationFusionResult, fuse_orientation
+from ..fusion.orientation import OrientationFusionResult, fuse_orientation, intersect_arc
 from ..fusion.result import FusionResult, FusionStatus
 from ..sets import AngleInterval, Strip
 from ..tolerances import ANGLE_TOL, CUT_TOL
@@ -85,15 +85,15 @@ from .constraints import (
     orientation_from_line,
     workspace_strips,
 )
-from .lines import (
-    LineBoundConfig,
-    LineFit,
-    LineStatus,
-    _narrow,
-    _p_stage,
-    _trimmed_phi_stage,
-    point_error_bound,
+from .core import (
+    centred_slabs,
+    fit_segment_lines,
+    line_arc,
+    line_params,
+    line_strip,
+    workspace_record,
 )
+from .lines import LineBoundConfig, LineFit, LineStatus, point_error_bound
 from .maintenance import maintain_many
 from .matching import (
     MatchingConfig,
@@ -103,6 +103,7 @@ from .matching import (
     match_scan,
     serial_predictor,
 )
+from .records import segment_table
 from .state import Consensus
 
 __all__ = [
@@ -370,30 +371,21 @@ class CEstimator:
         self.world = world
         self.sensor = sensor
         self.config = config if config is not None else CEstimatorConfig()
-        seg = world.segments
-        self._p0 = np.ascontiguousarray(seg.p0)
-        self._p1 = np.ascontiguousarray(seg.p1)
-        self._alpha = np.asarray(seg.normal_angle)
-        self._r = np.asarray(seg.distance)
+        cfg = self.config
+        self._seg = segment_table(world)
+        self._alpha = self._seg.alpha
+        self._r = self._seg.r
+        self._lp = line_params(cfg)
         self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
         self._predict = serial_predictor(world, sensor.max_range)
+        # the workspace prior, as the shared core builds it for the prediction too
+        self._ws = workspace_record(world, cfg.clip_to_workspace, cfg.robot_radius)
         self._workspace: tuple[Strip, ...] = ()
-        self._workspace_ab: tuple[FloatArray, FloatArray] | None = None
-        self._workspace_slabs: tuple[tuple[FloatArray, float, float], ...] = ()
-        if self.config.clip_to_workspace:
-            rr = self.config.robot_radius
+        if cfg.clip_to_workspace:
+            rr = cfg.robot_radius
             if rr is None:
                 rr = world.robot_radius if world.robot_radius is not None else 0.0
             self._workspace = workspace_strips(world, float(rr))
-            self._workspace_ab = (
-                np.ascontiguousarray([h.normal for h in self._workspace], dtype=np.float64),
-                np.ascontiguousarray([h.hi for h in self._workspace], dtype=np.float64),
-            )
-            # the antiparallel half-planes of C merged into slabs lo ≤ aᵀt ≤ hi, once
-            merged = merge_parallel_strips(list(self._workspace))
-            self._workspace_slabs = tuple(
-                (h.normal, h.lo, h.hi) for h in merged.strips
-                if math.isfinite(h.lo) and math.isfinite(h.hi)) if not merged.empty else ()
 
     @property
     def workspace(self) -> tuple[Strip, ...]:
@@ -414,16 +406,12 @@ class CEstimator:
         x). Half-planes without an antiparallel partner are not used here. If the cut leaves
         nothing or a point, X̃ is returned unchanged (the scan decides).
         """
-        if not self._workspace_slabs:
+        if self._ws.slab_a.shape[0] == 0:
             return consensus
         E = consensus.location
-        slabs = []
-        for a, lo, hi in self._workspace_slabs:
-            ac = float(a @ E.center)  # aᵀc
-            w = max(hi - ac, ac - lo)  # half-width of the centred slab ⊇ [lo, hi]
-            slabs.append(Strip(a, ac - w, ac + w))  # |aᵀ(t − c)| ≤ w
-        if not slabs:
-            return consensus
+        A, s_lo, s_hi = centred_slabs(E.center[None], self._ws)  # |aᵀ(t − c)| ≤ w
+        slabs = [Strip(A[0, j], float(s_lo[0, j]), float(s_hi[0, j]))
+                 for j in range(A.shape[1])]
         res = sequential_cuts(E, slabs)
         if res.ellipsoid is None or res.status is not FusionStatus.REDUCED:
             return consensus
@@ -492,10 +480,10 @@ class CEstimator:
         t_start = time.perf_counter()
         ranges = self._check_scan(scan)
         d_all = self.point_bounds(ranges)
-        ws = self._workspace_ab
+        ws = self._ws if cfg.clip_to_workspace else None
         eb = self.sensor.bearing_bound if cfg.directed_gate else None
-        match = match_scan(consensus, ranges, self._beam_angles, self.predict, self._p0,
-                           self._p1, d_all, cfg.matching, ws, eb)
+        match = match_scan(consensus, ranges, self._beam_angles, self.predict, self._seg,
+                           d_all, cfg.matching, ws, eb)
         t_pred, t_assign = match.timings
         t_assign_total = [t_assign]
         hyp = match.pose.copy()
@@ -561,8 +549,7 @@ class CEstimator:
             codes2 = np.where(np.isfinite(ranges), PointCode.UNASSIGNED,
                               PointCode.NO_RETURN).astype(np.int8)
             c_has, _ = gate_points(out[1], ranges[has], self._beam_angles[has],
-                                   match.assigned[has], self._p0, self._p1, d_all[has], ws,
-                                   eb)
+                                   match.assigned[has], self._seg, d_all[has], ws, eb)
             codes2[has] = c_has
             t_assign_total[0] += time.perf_counter() - t0
             t0 = time.perf_counter()
@@ -584,49 +571,37 @@ class CEstimator:
     def _fit_lines(self, ranges: FloatArray, d_all: FloatArray, seg_of: np.ndarray,
                    codes: np.ndarray) -> tuple[list[_Line], list[RejectedConstraint]]:
         """Bounded orientation of each segment's line (points in beam order); updates codes."""
-        cfg = self.config
-        lc = cfg.lines
         acc = codes == PointCode.ACCEPTED
         lines: list[_Line] = []
         rejected: list[RejectedConstraint] = []
-        segs = np.unique(seg_of[acc])
-        for k in segs.tolist():
+        K = self._alpha.shape[0]
+        seg_of = np.ascontiguousarray(seg_of, dtype=np.int64)
+        status, phi_hat, p_hat, phi_lo, phi_hi, counts, keep = fit_segment_lines(
+            np.ascontiguousarray(ranges), self._beam_angles, np.ascontiguousarray(d_all),
+            np.where(acc, seg_of, 0), acc, K, self._lp)  # the shared core's line bounds
+        for k in np.flatnonzero(counts > 0).tolist():
             idx = np.flatnonzero(acc & (seg_of == k))
             n = idx.shape[0]
-            if n < lc.min_points:
+            st = LineStatus(int(status[k]))
+            if st is not LineStatus.OK:
                 codes[idx] = PointCode.TRIMMED
-                rejected.append(RejectedConstraint(k, RejectionReason.TOO_FEW_POINTS,
-                                                   f"{n} points < min_points {lc.min_points}",
-                                                   None, n))
+                msg = (f"{n} points < min_points {self._lp.min_points}"
+                       if st is LineStatus.TOO_FEW else f"line status {st.name}")
+                rejected.append(RejectedConstraint(k, _LINE_REASON[st], msg, None, n))
                 continue
-            rho = ranges[idx]
-            beta = self._beam_angles[idx]
-            d = d_all[idx]
-            x = rho * np.cos(beta)  # qᵢ = ρᵢ u(βᵢ)
-            y = rho * np.sin(beta)
-            max_trim = int(math.floor(cfg.max_trim_fraction * n))
-            phi, p, f_lo, f_hi, st, keep = _trimmed_phi_stage(
-                x, y, d, lc.min_points, lc.pairs_per_end, lc.max_pair_sine, lc.robust_points,
-                cfg.trim_threshold,
-                max_trim)
-            codes[idx[~keep]] = PointCode.TRIMMED
-            status = LineStatus(int(st))
-            n_kept = int(keep.sum())
-            fit = LineFit(status, float(phi), float(p), float(f_lo), float(f_hi), math.nan,
-                          math.nan, n_kept)
-            if status is not LineStatus.OK:
-                codes[idx] = PointCode.TRIMMED
-                rejected.append(RejectedConstraint(k, _LINE_REASON[status],
-                                                   f"line status {status.name}", None, n))
-                continue
+            kp = keep[idx]
+            codes[idx[~kp]] = PointCode.TRIMMED
+            sel = idx[kp]
+            rho = ranges[sel]
+            beta = self._beam_angles[sel]
+            fit = LineFit(st, float(phi_hat[k]), float(p_hat[k]), float(phi_lo[k]),
+                          float(phi_hi[k]), math.nan, math.nan, int(sel.shape[0]))
             gamma = orientation_from_line(float(self._alpha[k]), fit.phi_lo, fit.phi_hi)
-            lines.append(_Line(k, np.ascontiguousarray(rho[keep]),
-                               np.ascontiguousarray(beta[keep]), np.ascontiguousarray(d[keep]),
-                               fit, gamma))
+            lines.append(_Line(k, np.ascontiguousarray(rho), np.ascontiguousarray(beta),
+                               np.ascontiguousarray(d_all[sel]), fit, gamma))
         return lines, rejected
 
-    @staticmethod
-    def _orientation(consensus: Consensus, subset: Sequence[_Line]
+    def _orientation(self, consensus: Consensus, subset: Sequence[_Line]
                      ) -> tuple[float, float, float] | None:
         """X̃'s arc ∩ every γ, in order, as ``(c₀, lo, hi)`` (the arc is ``c₀ + [lo, hi]``).
 
@@ -637,17 +612,17 @@ class CEstimator:
         if T.is_full:
             if not subset:
                 return T.center, -math.pi, math.pi
-            c0, lo, hi = subset[0].gamma.center, -math.inf, math.inf
+            f = subset[0].fit
+            c0 = float(self._alpha[subset[0].segment]) - 0.5 * (f.phi_lo + f.phi_hi)
+            lo, hi = -math.inf, math.inf
         else:
             c0, lo, hi = T.center, -T.halfwidth, T.halfwidth
         for ln in subset:
-            rel = math.remainder(ln.gamma.center - c0, 2.0 * math.pi)
-            g_lo = rel - ln.gamma.halfwidth
-            g_hi = rel + ln.gamma.halfwidth
-            if g_lo > hi + ANGLE_TOL or g_hi < lo - ANGLE_TOL:
+            rel, half = line_arc(float(self._alpha[ln.segment]), ln.fit.phi_lo, ln.fit.phi_hi,
+                                 c0)
+            lo, hi, ok = intersect_arc(lo, hi, rel, half, ANGLE_TOL)  # relation (7)
+            if not ok:
                 return None
-            lo = max(lo, g_lo)
-            hi = max(lo, min(hi, g_hi))
         return c0, lo, hi
 
     def _strip(self, ln: _Line, c0: float, lo: float, hi: float) -> tuple[int, float, float]:
@@ -656,18 +631,14 @@ class CEstimator:
         Returns ``(status, strip lo, strip hi)`` with the strip ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋``.
         """
         k = ln.segment
-        a = float(self._alpha[k])
-        f_lo, f_hi, st = _narrow(ln.fit.phi_lo, ln.fit.phi_hi, a - c0 - hi, a - c0 - lo)
-        if st != 0:
-            return int(st), math.nan, math.nan
-        p_lo, p_hi, st = _p_stage(ln.rho, ln.beta, ln.d, ln.rho.shape[0], f_lo, f_hi,
-                                  self.config.lines.robust_points)
+        f_lo, f_hi, p_lo, p_hi, s_lo, s_hi, st = line_strip(
+            ln.rho, ln.beta, ln.d, ln.rho.shape[0], ln.fit.phi_lo, ln.fit.phi_hi,
+            float(self._alpha[k]), float(self._r[k]), c0, lo, hi, self._lp.robust)
         if st != 0:
             return int(st), math.nan, math.nan
         ln.phi_bounds = (float(f_lo), float(f_hi))
         ln.p_bounds = (float(p_lo), float(p_hi))
-        r = float(self._r[k])
-        return 0, r - float(p_hi), r - float(p_lo)
+        return 0, float(s_lo), float(s_hi)
 
     def _evaluate(self, consensus: Consensus, subset: Sequence[_Line]
                   ) -> tuple[bool, tuple[float, float, float] | None, FusionResult | None, str]:

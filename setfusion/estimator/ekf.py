@@ -36,11 +36,12 @@ from ..world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
 from .lines import (
     LineBoundConfig,
     LineStatus,
-    _trimmed_phi_stage,
     line_covariance,
     point_error_bound,
+    trimmed_phi_stage,
 )
 from .matching import MatchingConfig, MatchResult, PointCode, match_scan, serial_predictor
+from .records import segment_table
 from .state import Consensus
 
 __all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "motion_jacobians"]
@@ -164,8 +165,7 @@ class EkfLocalizer:
         self.mean: Pose = m
         self.covariance: Matrix = check_spd(covariance, "covariance", n=3)
         seg = world.segments
-        self._p0 = np.ascontiguousarray(seg.p0)
-        self._p1 = np.ascontiguousarray(seg.p1)
+        self._seg = segment_table(world)
         self._alpha = np.asarray(seg.normal_angle)
         self._r = np.asarray(seg.distance)
         self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
@@ -216,7 +216,7 @@ class EkfLocalizer:
                                        self.sensor.bearing_bound)
         search = self.consensus(cfg.sigma_gate)
 
-        match = match_scan(search, ranges, self._beam_angles, self._predict, self._p0, self._p1,
+        match = match_scan(search, ranges, self._beam_angles, self._predict, self._seg,
                            d_all, cfg.matching)
         t_fit0 = time.perf_counter()
         acc = match.codes == PointCode.ACCEPTED
@@ -230,7 +230,7 @@ class EkfLocalizer:
                 continue
             rho, beta, d = ranges[idx], self._beam_angles[idx], d_all[idx]
             x, y = rho * np.cos(beta), rho * np.sin(beta)
-            *_, st, keep = _trimmed_phi_stage(x, y, d, lc.min_points, lc.pairs_per_end,
+            *_, st, keep = trimmed_phi_stage(x, y, d, lc.min_points, lc.pairs_per_end,
                                               lc.max_pair_sine, lc.robust_points,
                                               cfg.trim_threshold,
                                               int(math.floor(cfg.max_trim_fraction * n)))

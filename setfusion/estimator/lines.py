@@ -212,7 +212,7 @@ def _point_bound(rho: float, range_bound: float, chord: float) -> float:
 
 
 @njit(cache=True)
-def _wrap(a: float) -> float:
+def wrap_scalar(a: float) -> float:
     """Wrap to [−π, π)."""
     return (a + math.pi) % TWO_PI - math.pi
 
@@ -243,11 +243,11 @@ def _tls(x: FloatArray, y: FloatArray, w: FloatArray, n: int) -> tuple[float, fl
     if p > 0.0:  # normal towards the sensor: p̂ ≤ 0
         phi += math.pi
         p = -p
-    return _wrap(phi), p
+    return wrap_scalar(phi), p
 
 
 @njit(cache=True)
-def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_end: int,
+def phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_end: int,
                max_pair_sine: float, robust: int) -> tuple[float, float, float, float, int]:
     """TLS estimate and the orientation bound of one line.
 
@@ -285,7 +285,7 @@ def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_en
             e = d[i] + d[j]
             if L <= 0.0 or e > max_pair_sine * L:
                 continue
-            rel = _wrap(math.atan2(vy, vx) + HALF_PI - phi_hat)  # ψ = γ + π/2, minus φ̂
+            rel = wrap_scalar(math.atan2(vy, vx) + HALF_PI - phi_hat)  # ψ = γ + π/2, minus φ̂
             if rel > HALF_PI:
                 rel -= math.pi
             elif rel < -HALF_PI:
@@ -322,11 +322,11 @@ def _phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_en
 
 
 @njit(cache=True)
-def _trimmed_phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, min_points: int,
+def trimmed_phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, min_points: int,
                        pairs_per_end: int, max_pair_sine: float, robust: int,
                        trim_threshold: float, max_trim: int
                        ) -> tuple[float, float, float, float, int, np.ndarray]:
-    """:func:`_phi_stage` after removing outliers, one at a time (heuristic; only removes).
+    """:func:`phi_stage` after removing outliers, one at a time (heuristic; only removes).
 
     The point with the largest normalized TLS residual ``|n(φ̂)ᵀqᵢ − p̂|/dᵢ`` is removed while
     that residual exceeds ``trim_threshold`` or the pair intervals do not intersect, at most
@@ -372,7 +372,7 @@ def _trimmed_phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, min_points: 
             keep[idx[worst]] = False
             n -= 1
             continue
-        out = _phi_stage(xs, ys, ds, n, pairs_per_end, max_pair_sine, robust)
+        out = phi_stage(xs, ys, ds, n, pairs_per_end, max_pair_sine, robust)
         if out[4] == 3 and can_trim:
             keep[idx[worst]] = False
             n -= 1
@@ -384,7 +384,7 @@ def _trimmed_phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, min_points: 
 @njit(cache=True)
 def _cos_range(a: float, b: float) -> tuple[float, float]:
     """Exact (min, max) of cos over [a, b] with 0 ≤ b − a < 2π."""
-    a0 = _wrap(a)  # a0 ∈ [−π, π)
+    a0 = wrap_scalar(a)  # a0 ∈ [−π, π)
     b0 = a0 + (b - a)
     ca = math.cos(a)
     cb = math.cos(b)
@@ -398,7 +398,7 @@ def _cos_range(a: float, b: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def _p_stage(rho: FloatArray, beta: FloatArray, d: FloatArray, n: int, phi_lo: float,
+def p_stage(rho: FloatArray, beta: FloatArray, d: FloatArray, n: int, phi_lo: float,
              phi_hi: float, robust: int) -> tuple[float, float, int]:
     """Distance bound over φ ∈ [phi_lo, phi_hi]; returns ``(p_lo, p_hi, status)``.
 
@@ -439,24 +439,24 @@ def _fit_line_kernel(rho: FloatArray, beta: FloatArray, range_bound: float, chor
         x[i] = rho[i] * math.cos(beta[i])  # qᵢ = ρᵢ u(βᵢ)
         y[i] = rho[i] * math.sin(beta[i])
         d[i] = _point_bound(rho[i], range_bound, chord)
-    phi_hat, p_hat, f_lo, f_hi, st = _phi_stage(x, y, d, n, pairs_per_end, max_pair_sine,
+    phi_hat, p_hat, f_lo, f_hi, st = phi_stage(x, y, d, n, pairs_per_end, max_pair_sine,
                                                 robust)
     if st != 0:
         return phi_hat, p_hat, f_lo, f_hi, math.nan, math.nan, st
-    f_lo, f_hi, st = _narrow(f_lo, f_hi, lim_lo, lim_hi)
+    f_lo, f_hi, st = narrow_arc(f_lo, f_hi, lim_lo, lim_hi)
     if st != 0:
         return phi_hat, p_hat, math.nan, math.nan, math.nan, math.nan, st
-    p_lo, p_hi, st = _p_stage(rho, beta, d, n, f_lo, f_hi, robust)
+    p_lo, p_hi, st = p_stage(rho, beta, d, n, f_lo, f_hi, robust)
     return phi_hat, p_hat, f_lo, f_hi, p_lo, p_hi, st
 
 
 @njit(cache=True)
-def _narrow(f_lo: float, f_hi: float, lim_lo: float, lim_hi: float) -> tuple[float, float, int]:
+def narrow_arc(f_lo: float, f_hi: float, lim_lo: float, lim_hi: float) -> tuple[float, float, int]:
     """Intersect [f_lo, f_hi] with the arc [lim_lo, lim_hi] (brought to the branch of f)."""
     if not (math.isfinite(lim_lo) and math.isfinite(lim_hi)):
         return f_lo, f_hi, 0
     mid = 0.5 * (f_lo + f_hi)
-    shift = mid - _wrap(mid - 0.5 * (lim_lo + lim_hi)) - 0.5 * (lim_lo + lim_hi)
+    shift = mid - wrap_scalar(mid - 0.5 * (lim_lo + lim_hi)) - 0.5 * (lim_lo + lim_hi)
     lo = max(f_lo, lim_lo + shift)
     hi = min(f_hi, lim_hi + shift)
     if lo > hi:

@@ -58,6 +58,13 @@ from ..tolerances import ANGLE_TOL, SUPPORT_ATOL, WORKSPACE_INSIDE_TOL
 from ..validation import check_finite_scalar
 from ..world.maps import WorldMap
 from ..world.raycast import cast_scan
+from .records import (
+    GateState,
+    SegmentTable,
+    WorkspacePrior,
+    gate_state,
+    workspace_prior,
+)
 from .state import Consensus
 
 __all__ = [
@@ -68,6 +75,7 @@ __all__ = [
     "clipped_support",
     "facing_segments_clipped",
     "front_hittable",
+    "gate_beams",
     "gate_points",
     "hypothesis_poses",
     "match_scan",
@@ -499,19 +507,6 @@ def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11
 
 
 @njit(cache=True)
-def gate_kernel(wx: FloatArray, wy: FloatArray, r: FloatArray, assigned: IntArray,
-                q00: float, q01: float, q11: float, a_max: float, facing: np.ndarray,
-                p0: FloatArray, p1: FloatArray, lo: FloatArray, hi: FloatArray) -> np.ndarray:
-    """:func:`gate_one` for many points, codes as int8."""
-    n = wx.shape[0]
-    out = np.zeros(n, dtype=np.int8)
-    for i in range(n):
-        out[i] = gate_one(wx[i], wy[i], r[i], assigned[i], q00, q01, q11, a_max + r[i],
-                          facing, p0, p1, lo, hi)
-    return out
-
-
-@njit(cache=True)
 def front_hittable(phi: float, h: float, alpha: FloatArray, facing: np.ndarray) -> np.ndarray:
     """Segments whose front a beam with direction in ``[φ − h, φ + h]`` can hit (and ``facing``).
 
@@ -531,21 +526,44 @@ def front_hittable(phi: float, h: float, alpha: FloatArray, facing: np.ndarray) 
 
 
 @njit(cache=True)
-def gate_kernel_directed(wx: FloatArray, wy: FloatArray, r: FloatArray, assigned: IntArray,
-                         q00: float, q01: float, q11: float, a_max: float, facing: np.ndarray,
-                         p0: FloatArray, p1: FloatArray, lo: FloatArray, hi: FloatArray,
-                         phi: FloatArray, h: float, alpha: FloatArray) -> np.ndarray:
-    """:func:`gate_kernel`, each point's candidates restricted to the hittable segments.
+def gate_beams(ranges: FloatArray, bearings: FloatArray, point_bounds: FloatArray,
+               assigned: IntArray, gs: GateState, seg: SegmentTable,
+               ws: WorkspacePrior) -> np.ndarray:
+    """Gate codes (``PointCode`` values, int8) of the beams of one scan for one consensus.
 
-    A segment is a candidate only if it is facing and its front can be hit by the point's
-    beam, direction ``φᵢ ± h`` (:func:`front_hittable`).
+    The one gate of the estimation cycle (the C-estimator's and the SUF prediction's). The
+    consensus ``gs`` faces segment k if some location of ``E`` (of ``E ∩ C`` when ``gs.clip``)
+    is on its front side (:func:`facing_segments`, :func:`facing_segments_clipped`); with a
+    beam-direction half-width ``gs.direction_halfwidth ≥ 0`` a point's candidates are further
+    restricted to the segments whose front its beam can hit (:func:`front_hittable`). Each
+    point is then gated by :func:`gate_one` at its placement ``Wᵢ = ĉ + R(θ̂)qᵢ`` with radius
+    ``rᵢ = dᵢ + ρᵢ·2 sin(w/2)``. Beams without a finite range get ``NO_RETURN``.
+
+    Notes
+    -----
+    Paper section 4.1, step 3; the soundness argument is in ``docs/theory.md``, "The gate".
     """
-    n = wx.shape[0]
-    out = np.zeros(n, dtype=np.int8)
-    for i in range(n):
-        f_i = front_hittable(phi[i], h, alpha, facing)
-        out[i] = gate_one(wx[i], wy[i], r[i], assigned[i], q00, q01, q11, a_max + r[i],
-                          f_i, p0, p1, lo, hi)
+    B = ranges.shape[0]
+    out = np.empty(B, dtype=np.int8)
+    if gs.clip and ws.A.shape[0] > 0:
+        facing = facing_segments_clipped(gs.cx, gs.cy, gs.p00, gs.p01, gs.p11, seg.p0, seg.p1,
+                                         ws.A, ws.b)
+    else:
+        facing = facing_segments(gs.cx, gs.cy, gs.p00, gs.p01, gs.p11, seg.p0, seg.p1)
+    for i in range(B):
+        rho = ranges[i]
+        if not math.isfinite(rho):
+            out[i] = 1  # PointCode.NO_RETURN
+            continue
+        ang = gs.theta + bearings[i]
+        wx = gs.cx + rho * math.cos(ang)  # Wᵢ = ĉ + R(θ̂)qᵢ
+        wy = gs.cy + rho * math.sin(ang)
+        ri = point_bounds[i] + rho * gs.chord  # rᵢ = dᵢ + ρᵢ·2 sin(w/2)
+        f_i = facing
+        if gs.direction_halfwidth >= 0.0:
+            f_i = front_hittable(ang, gs.direction_halfwidth, seg.alpha, facing)
+        out[i] = gate_one(wx, wy, ri, assigned[i], gs.q00, gs.q01, gs.q11, gs.a_max + ri, f_i,
+                          seg.p0, seg.p1, seg.bb_lo, seg.bb_hi)
     return out
 
 
@@ -554,28 +572,27 @@ def gate_points(
     ranges: FloatArray,
     bearings: FloatArray,
     assigned: IntArray,
-    p0: FloatArray,
-    p1: FloatArray,
+    segments: SegmentTable,
     point_bounds: FloatArray,
-    workspace: tuple[FloatArray, FloatArray] | None = None,
+    workspace: WorkspacePrior | None = None,
     bearing_bound: float | None = None,
 ) -> tuple[np.ndarray, FloatArray]:
-    """Gate codes (``PointCode`` values) and gate radii of the points with a return.
+    """Gate codes (``PointCode`` values) and gate radii of the beams of a scan.
 
     Parameters
     ----------
     consensus : Consensus
         The maintained consensus X̃ (the true pose is assumed inside).
     ranges, bearings : ndarray, shape (n,)
-        Reported ranges (finite) and nominal robot-frame bearings.
+        Reported ranges (non-finite: no return) and nominal robot-frame bearings.
     assigned : ndarray of int, shape (n,)
         Segment of each point under 𝓕 (−1: none).
-    p0, p1 : ndarray, shape (K, 2)
-        The map's segments.
+    segments : SegmentTable
+        The map's segments (:func:`setfusion.estimator.records.segment_table`).
     point_bounds : ndarray, shape (n,)
         ``dᵢ`` of each point.
-    workspace : (A, b) or None
-        Half-planes ``Ax ≤ b`` (A (m, 2), b (m,)) the robot's centre is known to satisfy
+    workspace : WorkspacePrior or None
+        Half-planes ``Ax ≤ b`` the robot's centre is known to satisfy
         (:func:`setfusion.estimator.constraints.workspace_strips`); the facing test then uses
         ``E ∩ C`` (:func:`facing_segments_clipped`). None: the ellipse alone.
     bearing_bound : float or None
@@ -590,46 +607,15 @@ def gate_points(
         ``gᵢ = a_max + rᵢ``, ``rᵢ = dᵢ + ρᵢ·2 sin(w/2)``: no point of the uncertainty set of
         the point is farther than this from its placement.
     """
-    c = consensus.location.center
-    th = consensus.orientation.center
-    a_max = consensus.max_semi_axis
-    Q = consensus.location.information  # P⁻¹
-    w = min(consensus.orientation.halfwidth, math.pi)
-    r = point_bounds + ranges * (2.0 * math.sin(0.5 * w))  # rᵢ = dᵢ + ρᵢ·2 sin(w/2)
-    ang = th + bearings
-    wx = c[0] + ranges * np.cos(ang)  # Wᵢ = ĉ + R(θ̂)qᵢ
-    wy = c[1] + ranges * np.sin(ang)
-    lo = np.minimum(p0, p1)
-    hi = np.maximum(p0, p1)
-    P = consensus.location.shape
-    p0c, p1c = np.ascontiguousarray(p0), np.ascontiguousarray(p1)
-    if workspace is None:
-        facing = facing_segments(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
-                                 float(P[1, 1]), p0c, p1c)
-    else:
-        A = np.ascontiguousarray(workspace[0], dtype=np.float64).reshape(-1, 2)
-        bb = np.ascontiguousarray(workspace[1], dtype=np.float64).reshape(-1)
-        facing = facing_segments_clipped(float(c[0]), float(c[1]), float(P[0, 0]),
-                                         float(0.5 * (P[0, 1] + P[1, 0])), float(P[1, 1]),
-                                         p0c, p1c, A, bb)
-    if bearing_bound is None:
-        codes = gate_kernel(np.ascontiguousarray(wx), np.ascontiguousarray(wy),
-                            np.ascontiguousarray(r),
-                            np.ascontiguousarray(assigned, dtype=np.int64),
-                            float(Q[0, 0]), float(0.5 * (Q[0, 1] + Q[1, 0])), float(Q[1, 1]),
-                            a_max, facing, p0c, p1c, lo, hi)
-    else:
-        e0 = p1c - p0c
-        alpha = np.arctan2(-e0[:, 0], e0[:, 1])  # αₖ of the outward normal (e_y, −e_x)
-        h = min(w + float(bearing_bound), math.pi)  # |θ* + βᵢ* − (θ̂ + βᵢ)| ≤ w + ε_β
-        codes = gate_kernel_directed(np.ascontiguousarray(wx), np.ascontiguousarray(wy),
-                                     np.ascontiguousarray(r),
-                                     np.ascontiguousarray(assigned, dtype=np.int64),
-                                     float(Q[0, 0]), float(0.5 * (Q[0, 1] + Q[1, 0])),
-                                     float(Q[1, 1]), a_max, facing, p0c, p1c, lo, hi,
-                                     np.ascontiguousarray(ang, dtype=np.float64), h,
-                                     np.ascontiguousarray(alpha))
-    g = a_max + r
+    E = consensus.location
+    gs = gate_state(E.center, E.shape, consensus.orientation.center,
+                    consensus.orientation.halfwidth, bearing_bound, workspace is not None)
+    ws = workspace if workspace is not None else workspace_prior(None, None)
+    rho = np.ascontiguousarray(ranges, dtype=np.float64)
+    codes = gate_beams(rho, np.ascontiguousarray(bearings, dtype=np.float64),
+                       np.ascontiguousarray(point_bounds, dtype=np.float64),
+                       np.ascontiguousarray(assigned, dtype=np.int64), gs, segments, ws)
+    g = gs.a_max + point_bounds + rho * gs.chord
     return codes, g
 
 
@@ -638,11 +624,10 @@ def match_scan(
     ranges: FloatArray,
     beam_angles: FloatArray,
     predict: Predictor,
-    p0: FloatArray,
-    p1: FloatArray,
+    segments: SegmentTable,
     point_bounds: FloatArray,
     config: MatchingConfig,
-    workspace: tuple[FloatArray, FloatArray] | None = None,
+    workspace: WorkspacePrior | None = None,
     bearing_bound: float | None = None,
 ) -> MatchResult:
     """Steps 1-3 of section 4.1, the mapping 𝓕 and the gate.
@@ -657,13 +642,13 @@ def match_scan(
         Nominal robot-frame bearings of the beams.
     predict : Predictor
         The scan predictor (the map and the sensor model).
-    p0, p1 : ndarray, shape (K, 2)
+    segments : SegmentTable
         The map's segments (for the gate).
     point_bounds : ndarray, shape (B,)
         ``dᵢ`` of each beam (NaN/ignored without a return).
     config : MatchingConfig
         Matching parameters.
-    workspace : (A, b) or None
+    workspace : WorkspacePrior or None
         The workspace prior for the gate (see :func:`gate_points`).
     bearing_bound : float or None
         ε_β for the gate's beam-direction test (see :func:`gate_points`).
@@ -688,8 +673,7 @@ def match_scan(
     has = np.isfinite(ranges)
     if has.any():
         c_has, g_has = gate_points(consensus, ranges[has], beam_angles[has], assigned[has],
-                                   p0, p1, point_bounds[has], workspace,
-                                   bearing_bound)
+                                   segments, point_bounds[has], workspace, bearing_bound)
         codes[has] = c_has
         gates[has] = g_has
     t2 = time.perf_counter()

@@ -40,24 +40,41 @@ group and broadcasts; with a partial field of view every pose is its own group.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
 
 from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
-from ..errors import ValidationError
-from ..fusion.closed_form import STATUS_EMPTY, BatchCutResult, sequential_cuts_batch
+from ..errors import ConfigError, ValidationError
+from ..fusion.closed_form import (
+    STATUS_EMPTY,
+    STATUS_REDUCED,
+    STATUS_UNCHANGED,
+    BatchCutResult,
+    sequential_cuts_batch,
+)
 from ..fusion.merge import merge_parallel_strips_batch
 from ..tolerances import BEAM_PHASE_TOL
 from ..validation import check_positive, check_shape
 from ..world.laser import LaserSensor
 from ..world.maps import WorldMap
 from ..world.raycast import cast_scan
-from .lines import LineBoundConfig, _narrow, _p_stage, _phi_stage, _wrap, point_error_bound
-from .matching import facing_segments, gate_one
+from .cestimator import CEstimatorConfig
+from .core import (
+    LINE_ACTIVE,
+    LINE_NOT_SEEN,
+    LINE_ORIENTATION_REJECTED,
+    GateBatch,
+    PassOutputs,
+    alloc_outputs,
+    centred_slabs,
+    line_params,
+    pass_rows,
+    workspace_record,
+)
+from .lines import point_error_bound
+from .records import segment_table
 
 __all__ = [
     "LINE_ACTIVE",
@@ -70,15 +87,6 @@ __all__ = [
     "predict_uncertainty",
     "predict_uncertainty_grid",
 ]
-
-LINE_ACTIVE: int = 0
-"""Per-segment code: the segment gives a constraint. Codes 1-4 are the
-:class:`setfusion.estimator.lines.LineStatus` failures (too few points, too short,
-inconsistent, near the sensor)."""
-LINE_NOT_SEEN: int = 5
-"""Per-segment code: no accepted point on the segment."""
-LINE_ORIENTATION_REJECTED: int = 6
-"""Per-segment code: the line's orientation interval missed the fused orientation."""
 
 _CHUNK = 2048  # poses cast at once (bounds the memory of the (chunk, B) scans)
 
@@ -171,167 +179,6 @@ class PredictedUncertainty:
     status: np.ndarray
 
 
-# ----------------------------------------------------------------------------- kernel
-@njit(cache=True)
-def _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, cx, cy, th_c,
-               q00, q01, q11, a_max, gate_chord, keep, counts):  # pragma: no cover - compiled
-    """Accepted beams of row g for a consensus (centre (cx, cy), heading th_c, Q = P⁻¹)."""
-    B = beta.shape[0]
-    counts[:] = 0
-    facing = np.ones(p0.shape[0], dtype=np.bool_)
-    if use_gate:
-        det = q00 * q11 - q01 * q01  # P = Q⁻¹
-        facing = facing_segments(cx, cy, q11 / det, -q01 / det, q00 / det, p0, p1)
-    for b in range(B):
-        keep[b] = False
-        m = segs[g, b]
-        rho = ranges[g, b]
-        if m < 0 or not math.isfinite(rho):
-            continue
-        if use_gate:
-            a = th_c + beta[b]
-            wx = cx + rho * math.cos(a)  # Wᵢ = ĉ + R(θ̂)qᵢ
-            wy = cy + rho * math.sin(a)
-            ri = d[b] + rho * gate_chord  # rᵢ = dᵢ + ρᵢ·2 sin(w/2)
-            if gate_one(wx, wy, ri, m, q00, q01, q11, a_max + ri, facing, p0, p1, bb_lo,
-                        bb_hi) != 0:
-                continue
-        keep[b] = True
-        counts[m] += 1
-
-
-@njit(cache=True)
-def _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_points,
-                pairs_per_end, max_pair_sine, robust, prior_w, out_lo, out_hi, out_tlo, out_thi,
-                out_code, out_n):  # pragma: no cover - compiled
-    """Lines, orientation fusion and strips of row g from its accepted beams.
-
-    Returns the fused orientation ``(flo, fhi)`` relative to θ.
-    """
-    B = beta.shape[0]
-    K = alpha.shape[0]
-    start = np.zeros(K + 1, dtype=np.int64)
-    for k in range(K):
-        start[k + 1] = start[k] + counts[k]
-    fill = start[:K].copy()
-    order = np.empty(start[K], dtype=np.int64)
-    for b in range(B):
-        if keep[b]:
-            m = segs[g, b]
-            order[fill[m]] = b  # per segment, in beam order
-            fill[m] += 1
-    f_lo = np.full(K, np.nan)
-    f_hi = np.full(K, np.nan)
-    flo = -prior_w  # fused orientation, relative to θ
-    fhi = prior_w
-    for k in range(K):
-        n = counts[k]
-        out_n[g, k] = n
-        out_lo[g, k] = np.nan
-        out_hi[g, k] = np.nan
-        out_tlo[g, k] = np.nan
-        out_thi[g, k] = np.nan
-        if n == 0:
-            out_code[g, k] = 5
-            continue
-        if n < min_points:
-            out_code[g, k] = 1
-            continue
-        x = np.empty(n)
-        y = np.empty(n)
-        dd = np.empty(n)
-        for i in range(n):
-            b = order[start[k] + i]
-            x[i] = ranges[g, b] * math.cos(beta[b])  # qᵢ = ρᵢ u(βᵢ), robot frame
-            y[i] = ranges[g, b] * math.sin(beta[b])
-            dd[i] = d[b]
-        _, _, lo_k, hi_k, st = _phi_stage(x, y, dd, n, pairs_per_end, max_pair_sine, robust)
-        out_code[g, k] = st
-        if st != 0:
-            continue
-        f_lo[k] = lo_k
-        f_hi[k] = hi_k
-        # γ = [αₘ − φ₊, αₘ − φ₋], relative to θ
-        c = _wrap(alpha[k] - 0.5 * (lo_k + hi_k) - th)
-        h = 0.5 * (hi_k - lo_k)
-        out_tlo[g, k] = th + c - h
-        out_thi[g, k] = th + c + h
-        if c - h > fhi or c + h < flo:
-            out_code[g, k] = 6  # misses the orientation fused before it
-            continue
-        flo = max(flo, c - h)
-        fhi = min(fhi, c + h)
-    for k in range(K):
-        if out_code[g, k] != 0:
-            continue
-        n = counts[k]
-        rr = np.empty(n)
-        bt = np.empty(n)
-        dd = np.empty(n)
-        for i in range(n):
-            b = order[start[k] + i]
-            rr[i] = ranges[g, b]
-            bt[i] = beta[b]
-            dd[i] = d[b]
-        # Φ′ = Φ ∩ (αₘ − Θ̂), Θ̂ = θ + [flo, fhi]
-        p_lo = np.nan
-        p_hi = np.nan
-        lo_k, hi_k, st = _narrow(f_lo[k], f_hi[k], alpha[k] - th - fhi, alpha[k] - th - flo)
-        if st == 0:
-            p_lo, p_hi, st = _p_stage(rr, bt, dd, n, lo_k, hi_k, robust)
-        out_code[g, k] = st
-        if st != 0:
-            continue
-        out_lo[g, k] = r_m[k] - p_hi  # strip: rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋
-        out_hi[g, k] = r_m[k] - p_lo
-    return flo, fhi
-
-
-@njit(cache=True)
-def _pass_row(g, thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m, min_points,
-              pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth, gq, ga, gchord,
-              prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n, out_flo,
-              out_fhi):  # pragma: no cover - compiled
-    """One gating pass of row g: gate with the row's consensus, then lines and strips."""
-    B = beta.shape[0]
-    K = alpha.shape[0]
-    keep = np.zeros(B, dtype=np.bool_)
-    counts = np.zeros(K, dtype=np.int64)
-    d = d2[g]
-    _gate_pass(g, beta, ranges, segs, d, p0, p1, bb_lo, bb_hi, use_gate, gcx[g], gcy[g],
-               gth[g], gq[g, 0], gq[g, 1], gq[g, 2], ga[g], gchord[g], keep, counts)
-    th = thetas[g]
-    flo, fhi = _lines_pass(g, th, beta, ranges, segs, d, keep, counts, alpha, r_m, min_points,
-                           pairs_per_end, max_pair_sine, robust, prior_w, out_lo, out_hi,
-                           out_tlo, out_thi, out_code, out_n)
-    out_flo[g] = th + flo
-    out_fhi[g] = th + fhi
-
-
-@njit(cache=True, parallel=True)
-def _pass_parallel(rows, thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m,
-                   min_points, pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth,
-                   gq, ga, gchord, prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
-                   out_flo, out_fhi):  # pragma: no cover - compiled
-    for i in prange(rows.shape[0]):
-        _pass_row(rows[i], thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m,
-                  min_points, pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth,
-                  gq, ga, gchord, prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
-                  out_flo, out_fhi)
-
-
-@njit(cache=True)
-def _pass_serial(rows, thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m,
-                 min_points, pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth,
-                 gq, ga, gchord, prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
-                 out_flo, out_fhi):  # pragma: no cover - compiled
-    for i in range(rows.shape[0]):
-        _pass_row(rows[i], thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m,
-                  min_points, pairs_per_end, max_pair_sine, robust, use_gate, gcx, gcy, gth,
-                  gq, ga, gchord, prior_w, out_lo, out_hi, out_tlo, out_thi, out_code, out_n,
-                  out_flo, out_fhi)
-
-
 # ----------------------------------------------------------------------------- helpers
 def _check_inputs(world: WorldMap, sensor: LaserSensor) -> None:
     if not isinstance(world, WorldMap):
@@ -340,108 +187,119 @@ def _check_inputs(world: WorldMap, sensor: LaserSensor) -> None:
         raise ValidationError(f"sensor: expected a LaserSensor, found {type(sensor).__name__}")
 
 
-def _compute(world: WorldMap, sensor: LaserSensor, poses: FloatArray, config: LineBoundConfig,
-             prior: PriorModel | None) -> PredictedConstraints:
+def _check_config(config: CEstimatorConfig | None) -> CEstimatorConfig:
+    if config is None:
+        return CEstimatorConfig()
+    if not isinstance(config, CEstimatorConfig):
+        raise ConfigError(f"config: expected a CEstimatorConfig, found {type(config).__name__}")
+    return config
+
+
+class _Setup:
+    """What the passes read, built once per call: segments, workspace, line parameters."""
+
+    def __init__(self, world: WorldMap, sensor: LaserSensor, config: CEstimatorConfig) -> None:
+        self.seg = segment_table(world)
+        self.ws = workspace_record(world, config.clip_to_workspace, config.robot_radius)
+        self.lp = line_params(config)
+        self.config = config
+        self.sensor = sensor
+        self.world = world
+        self.beta = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
+
+
+def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None) -> PredictedConstraints:
     """Cast and compute the constraints of each row of ``poses`` (no grouping)."""
-    seg = world.segments
+    seg = setup.world.segments
     K = len(seg)
     P = poses.shape[0]
-    outs = _alloc(P, K)
-    beta = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
-    p0 = np.ascontiguousarray(seg.p0)
-    p1 = np.ascontiguousarray(seg.p1)
-    geo = (p0, p1, np.minimum(p0, p1), np.maximum(p0, p1),
-           np.ascontiguousarray(seg.normal_angle), np.ascontiguousarray(seg.distance))
+    out = alloc_outputs(P, K)
     prior_w = math.pi if prior is None else prior.theta_halfwidth
     if K == 0:
-        outs[4].fill(LINE_NOT_SEEN)
-        outs[5].fill(0)
-        outs[6][:] = poses[:, 2] - prior_w
-        outs[7][:] = poses[:, 2] + prior_w
+        out.fused_lo[:] = poses[:, 2] - prior_w
+        out.fused_hi[:] = poses[:, 2] + prior_w
     for s in range(0, P if K else 0, _CHUNK):
         e = min(P, s + _CHUNK)
         q = np.ascontiguousarray(poses[s:e])
-        ranges, segs = cast_scan(world, q, beta, sensor.max_range)
-        _chunk(q, np.ascontiguousarray(ranges), np.ascontiguousarray(segs), beta, geo, sensor,
-               config, prior, prior_w, [o[s:e] for o in outs])
-    lo, hi, tlo, thi, code, n_pts, flo, fhi = outs
+        ranges, segs = cast_scan(setup.world, q, setup.beta, setup.sensor.max_range)
+        res = _chunk(setup, q, np.ascontiguousarray(ranges), np.ascontiguousarray(segs), prior)
+        for o, r in zip(out, res, strict=True):
+            o[s:e] = r
     normals = np.broadcast_to(seg.normal[None, :, :], (P, K, 2))
     return PredictedConstraints(
-        normals=normals, lo=lo, hi=hi, theta_lo=tlo, theta_hi=thi,
-        active=code == LINE_ACTIVE,
+        normals=normals, lo=out.lo, hi=out.hi, theta_lo=out.theta_lo, theta_hi=out.theta_hi,
+        active=out.code == LINE_ACTIVE,
         segment=np.broadcast_to(np.arange(K, dtype=np.int64)[None, :], (P, K)),
-        code=code, n_points=n_pts, fused_theta_lo=flo, fused_theta_hi=fhi,
+        code=out.code.astype(np.int8), n_points=out.n_points, fused_theta_lo=out.fused_lo,
+        fused_theta_hi=out.fused_hi,
     )
 
 
-def _alloc(P: int, K: int) -> list[np.ndarray]:
-    """Output arrays: lo, hi, theta_lo, theta_hi (P, K), code, n_points (P, K), flo, fhi (P,)."""
-    return [np.empty((P, K)), np.empty((P, K)), np.empty((P, K)), np.empty((P, K)),
-            np.empty((P, K), dtype=np.int8), np.empty((P, K), dtype=np.int64), np.empty(P),
-            np.empty(P)]
-
-
-def _chunk(q: FloatArray, ranges: FloatArray, segs: IntArray, beta: FloatArray,
-           geo: tuple[FloatArray, ...], sensor: LaserSensor, config: LineBoundConfig,
-           prior: PriorModel | None, prior_w: float, outs: list[np.ndarray]) -> None:
-    """All gating passes of one chunk of poses (outputs written into ``outs``)."""
+def _chunk(setup: _Setup, q: FloatArray, ranges: FloatArray, segs: IntArray,
+           prior: PriorModel | None) -> PassOutputs:
+    """All gating passes of one chunk of poses, as the estimator runs them (see the module)."""
     import numba  # local: only to choose the serial kernel for one thread
 
+    cfg = setup.config
+    sensor = setup.sensor
     n = q.shape[0]
+    K = setup.seg.alpha.shape[0]
     fin = np.isfinite(ranges) & (segs >= 0)
     d2 = np.zeros(ranges.shape)
     d2[fin] = point_error_bound(ranges[fin], sensor.range_bound, sensor.bearing_bound)  # dᵢ
-    p0, p1, bb_lo, bb_hi, alpha, r_m = geo
-    cfg = (config.min_points, config.pairs_per_end, config.max_pair_sine, config.robust_points)
-    kern = _pass_serial if numba.get_num_threads() == 1 or n <= 4 else _pass_parallel
+    ranges = np.where(segs >= 0, ranges, math.inf)
+    parallel = not (numba.get_num_threads() == 1 or n <= 4)
     thetas = np.ascontiguousarray(q[:, 2])
-
-    def run(rows: IntArray, use_gate: bool, gcx: FloatArray, gcy: FloatArray, gth: FloatArray,
-            gq: FloatArray, ga: FloatArray, gchord: FloatArray, dst: list[np.ndarray]) -> None:
-        kern(rows, thetas, beta, ranges, segs, d2, p0, p1, bb_lo, bb_hi, alpha, r_m, *cfg,
-             use_gate, gcx, gcy, gth, gq, ga, gchord, prior_w, *dst)
-
+    eb = float(sensor.bearing_bound)
     rows = np.arange(n, dtype=np.int64)
+    out = alloc_outputs(n, K)
     if prior is None:
         z = np.zeros(n)
-        run(rows, False, z, z, z, np.zeros((n, 3)), z, z, outs)
-        return
+        gb = GateBatch(z, z, thetas, np.tile([1.0, 0.0, 1.0], (n, 1)), z, thetas, np.full(n, math.pi), eb,
+                       False, False, False)
+        pass_rows(rows, setup.beta, ranges, segs, d2, setup.seg, setup.ws, setup.lp, gb, -1.0,
+                  out, parallel)
+        return out
     R, w = prior.location_radius, prior.theta_halfwidth
-    gq = np.zeros((n, 3))
-    gq[:, 0] = gq[:, 2] = 1.0 / (R * R)  # pass 1: Q = P⁻¹ = I/R²
-    run(rows, True, np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), thetas, gq,
-        np.full(n, R), np.full(n, 2.0 * math.sin(0.5 * w)), outs)
-    lo, hi, _, _, code, _, flo, fhi = outs
+    shape = np.zeros((n, 3))
+    shape[:, 0] = shape[:, 2] = R * R  # pass 1: X̃ = disk of radius R, P = R²I
+    prior_w = np.full(n, w)
+    gb = GateBatch(np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), thetas, shape,
+                   prior_w, thetas, prior_w, eb, cfg.directed_gate, cfg.clip_to_workspace, True)
+    mu = -1.0 if cfg.max_unexplained is None else float(cfg.max_unexplained)
+    pass_rows(rows, setup.beta, ranges, segs, d2, setup.seg, setup.ws, setup.lp, gb, mu, out,
+              parallel)
     shapes = np.broadcast_to((R * R) * np.eye(2), (n, 2, 2))
-    for _ in range(config.gate_passes - 1):
-        act = code == LINE_ACTIVE
+    alpha = setup.seg.alpha
+    normals = np.broadcast_to(np.stack([np.cos(alpha), np.sin(alpha)], 1)[None], (n, K, 2))
+    for _ in range(cfg.lines.gate_passes - 1):
+        act = out.code == LINE_ACTIVE
         has = act.any(axis=1)
         if not has.any():
             break
         # the consensus of the previous pass (as the estimator fuses it: parallel strips merged,
         # then closed form, in order)
-        normals = np.broadcast_to(np.stack([np.cos(alpha), np.sin(alpha)], 1)[None],
-                                  (n, alpha.shape[0], 2))
-        res, empty = _sequential_merged(np.ascontiguousarray(q[:, :2]), shapes, normals, lo,
-                                        hi, act)
+        res, empty = _sequential_merged(np.ascontiguousarray(q[:, :2]), shapes, normals, out.lo,
+                                        out.hi, act)
         ok = has & ~empty & (res.status <= 1)  # reduced or unchanged
         rows2 = np.flatnonzero(ok).astype(np.int64)
         if rows2.size == 0:
             break
         S = res.shapes
-        det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] ** 2
-        gq2 = np.stack([S[:, 1, 1] / det, -S[:, 0, 1] / det, S[:, 0, 0] / det], 1)  # P⁻¹
-        tr2 = 0.5 * (S[:, 0, 0] + S[:, 1, 1])
-        a_max = np.sqrt(tr2 + np.sqrt(0.25 * (S[:, 0, 0] - S[:, 1, 1]) ** 2 + S[:, 0, 1] ** 2))
-        hw = np.minimum(0.5 * (fhi - flo), math.pi)
-        tmp = _alloc(n, alpha.shape[0])
-        tmp[4][:] = LINE_NOT_SEEN
-        run(rows2, True, np.ascontiguousarray(res.centers[:, 0]),
-            np.ascontiguousarray(res.centers[:, 1]), 0.5 * (flo + fhi), gq2, a_max,
-            2.0 * np.sin(0.5 * hw), tmp)
-        take = ok & (tmp[4] == LINE_ACTIVE).any(axis=1)  # a pass giving nothing is not used
-        for o, t in zip(outs, tmp, strict=True):
+        gb2 = GateBatch(np.ascontiguousarray(res.centers[:, 0]),
+                        np.ascontiguousarray(res.centers[:, 1]),
+                        0.5 * (out.fused_lo + out.fused_hi),
+                        np.ascontiguousarray(np.stack([S[:, 0, 0], 0.5 * (S[:, 0, 1] + S[:, 1, 0]),
+                                                       S[:, 1, 1]], 1)),
+                        np.minimum(0.5 * (out.fused_hi - out.fused_lo), math.pi), thetas,
+                        prior_w, eb, cfg.directed_gate, cfg.clip_to_workspace, True)
+        tmp = alloc_outputs(n, K)
+        pass_rows(rows2, setup.beta, ranges, segs, d2, setup.seg, setup.ws, setup.lp, gb2, -1.0,
+                  tmp, parallel)
+        take = ok & (tmp.code == LINE_ACTIVE).any(axis=1)  # a pass giving nothing is not used
+        for o, t in zip(out, tmp, strict=True):
             o[take] = t[take]
+    return out
 
 
 def _sequential_merged(centers: FloatArray, shapes: FloatArray, normals: FloatArray,
@@ -494,8 +352,7 @@ def predict_constraints(
     sensor: LaserSensor,
     poses: ArrayLike,
     *,
-    min_points: int | None = None,
-    config: LineBoundConfig | None = None,
+    config: CEstimatorConfig | None = None,
     prior: PriorModel | None = None,
 ) -> PredictedConstraints:
     """The constraints the estimator would derive from the ideal scan at each pose.
@@ -508,10 +365,8 @@ def predict_constraints(
         The sensor (beams, range, declared bounds).
     poses : array_like, shape (P, 3)
         Poses ``(x, y, θ)`` in free space, any order.
-    min_points : int, optional
-        Overrides ``config.min_points``.
-    config : LineBoundConfig, optional
-        Line-bound parameters (default: the estimator's default).
+    config : CEstimatorConfig, optional
+        The estimator's configuration (default: the estimator's default).
     prior : PriorModel, optional
         The prior the estimator would hold: it sets the gate and the prior orientation arc.
         ``None``: no gate (every ideal point keeps its true segment) and no prior arc.
@@ -528,13 +383,11 @@ def predict_constraints(
     """
     _check_inputs(world, sensor)
     q = _as_poses(poses)
-    cfg = config if config is not None else LineBoundConfig()
-    if min_points is not None:
-        cfg = dataclasses.replace(cfg, min_points=int(min_points))
-    return _compute(world, sensor, q, cfg, prior)
+    return _compute(_Setup(world, sensor, _check_config(config)), q, prior)
 
 
-def _fuse(pc: PredictedConstraints, centers: FloatArray, prior: PriorModel) -> PredictedUncertainty:
+def _fuse(pc: PredictedConstraints, centers: FloatArray, prior: PriorModel,
+          setup: _Setup) -> PredictedUncertainty:
     P, K = pc.lo.shape
     R = prior.location_radius
     shapes = np.broadcast_to((R * R) * np.eye(2), (P, 2, 2)).copy()
@@ -548,6 +401,16 @@ def _fuse(pc: PredictedConstraints, centers: FloatArray, prior: PriorModel) -> P
         res_status = np.where(empty, STATUS_EMPTY, res.status).astype(np.int8)
         res_shapes = np.asarray(res.shapes)
         n_c = pc.active.sum(axis=1).astype(np.int64)
+        if setup.ws.slab_a.shape[0] and setup.config.clip_to_workspace:
+            # a fused set is cut by the workspace's centred slabs, kept only if that reduces it
+            # (the estimator's CEstimator.clip, on the same slabs)
+            fused = (n_c > 0) & (res_status <= STATUS_UNCHANGED)
+            A, s_lo, s_hi = centred_slabs(res.centers, setup.ws)
+            act = np.ones(s_lo.shape, dtype=np.bool_)
+            cut = sequential_cuts_batch(np.ascontiguousarray(res.centers),
+                                        np.ascontiguousarray(res_shapes), A, s_lo, s_hi, act)
+            take = fused & (cut.status == STATUS_REDUCED)
+            res_shapes = np.where(take[:, None, None], cut.shapes, res_shapes)
     a = res_shapes[:, 0, 0]
     b = res_shapes[:, 0, 1]
     c = res_shapes[:, 1, 1]
@@ -574,7 +437,7 @@ def predict_uncertainty(
     poses: ArrayLike,
     prior: PriorModel,
     *,
-    config: LineBoundConfig | None = None,
+    config: CEstimatorConfig | None = None,
 ) -> PredictedUncertainty:
     """Predicted fused uncertainty at each pose (the SUF planner's figure of merit).
 
@@ -588,8 +451,10 @@ def predict_uncertainty(
         Poses in free space, any order (duplicates and shared ``(x, y)`` are exploited).
     prior : PriorModel
         Disk and arc centred on each pose.
-    config : LineBoundConfig, optional
-        Line-bound parameters (default: the estimator's default).
+    config : CEstimatorConfig, optional
+        The estimator's configuration (default: the estimator's default); the prediction is
+        what :meth:`~setfusion.estimator.cestimator.CEstimator.estimate` with this configuration
+        returns on the ideal scan.
 
     Returns
     -------
@@ -605,11 +470,11 @@ def predict_uncertainty(
     if not isinstance(prior, PriorModel):
         raise ValidationError(f"prior: expected a PriorModel, found {type(prior).__name__}")
     q = _as_poses(poses)
-    cfg = config if config is not None else LineBoundConfig()
+    setup = _Setup(world, sensor, _check_config(config))
     rep, inv = _groups(sensor, q)
     reps = q[rep]
-    pc = _compute(world, sensor, reps, cfg, prior)
-    pu = _fuse(pc, reps[:, :2], prior)
+    pc = _compute(setup, reps, prior)
+    pu = _fuse(pc, reps[:, :2], prior, setup)
     return PredictedUncertainty(
         area=pu.area[inv],
         max_semi_axis=pu.max_semi_axis[inv],
@@ -628,7 +493,7 @@ def predict_uncertainty_grid(
     thetas: ArrayLike,
     prior: PriorModel,
     *,
-    config: LineBoundConfig | None = None,
+    config: CEstimatorConfig | None = None,
 ) -> PredictedUncertainty:
     """:func:`predict_uncertainty` on the grid ``xs × ys × thetas``; arrays of shape (nx, ny, nθ).
 

@@ -3,7 +3,13 @@
 The prior orientation interval ε̃ = [θ̃ − σθ̃, θ̃ + σθ̃] (relation (5)) is intersected with each
 constraint γᵢ = [θᵢ − σθᵢ, θᵢ + σθᵢ] (relation (3)); the new consensus θ̂ is the centre of the
 result (relation (7)). Angles live on the circle, so the intersection is done on the circle by
-:meth:`setfusion.sets.AngleInterval.intersect` (never on raw numbers; notes ``fusion-math.md`` §5).
+:meth:`setfusion.sets.AngleInterval.intersect` (never on raw numbers).
+
+:func:`arc_offset` and :func:`intersect_arc` are the same relation as compiled scalar functions,
+on arcs written relative to a reference angle ``c₀`` (the estimation cycle of
+:mod:`setfusion.estimator.core` and the C-estimator's subset tests both use them, so the
+orientation an estimator reports and the one the planner predicts are computed by one function;
+see ``docs/theory.md``, "Orientation fusion").
 
 Policy for inconsistent data. The paper fuses γᵢ "only if γᵢ ∩ ε̃ is not empty". Constraints are
 applied one after the other; a constraint whose intersection with the *current* interval is
@@ -23,16 +29,53 @@ constraint consistent with the prior can cause a later right one to be rejected.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+from numba import njit
 
 from ..errors import ValidationError
 from ..sets import AngleInterval
 from ..tolerances import ANGLE_TOL
 from .result import FusionStatus
 
-__all__ = ["OrientationFusionResult", "fuse_orientation"]
+__all__ = ["OrientationFusionResult", "arc_offset", "fuse_orientation", "intersect_arc"]
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def arc_offset(center: float, c0: float) -> float:
+    """``center − c₀`` brought to ``[−π, π]``: an arc's centre relative to the reference ``c₀``."""
+    d = center - c0
+    return d - TWO_PI * round(d / TWO_PI)  # the representative nearest 0 (mod 2π)
+
+
+@njit(cache=True)
+def intersect_arc(lo: float, hi: float, rel: float, half: float,
+                  tol: float) -> tuple[float, float, bool]:
+    """Relation (7) on arcs relative to ``c₀``: ``[lo, hi] ∩ [rel − half, rel + half]``.
+
+    ``[lo, hi]`` is the current arc (``c₀ + [lo, hi]``, ``−π ≤ lo ≤ hi ≤ π``, or ``∓inf`` for
+    the whole circle) and ``rel = arc_offset(θᵢ, c₀)``, ``half = σθᵢ`` the constraint's. Returns
+    ``(lo', hi', ok)``: ``ok`` is False when the arcs miss each other by more than ``tol``; a
+    meeting within ``tol`` gives the single angle ``lo' = hi'``.
+
+    Notes
+    -----
+    Paper section 4.2, relation (7): ``ε̂ = [max(θᵢ − σθᵢ, θ̃ − σθ̃), min(θᵢ + σθᵢ, θ̃ + σθ̃)]``,
+    evaluated on one branch of the circle (exact when the two arcs' widths add to less than
+    2π, see ``docs/theory.md``, "Orientation fusion").
+    """
+    g_lo = rel - half
+    g_hi = rel + half
+    if g_lo > hi + tol or g_hi < lo - tol:
+        return lo, hi, False
+    new_lo = max(lo, g_lo)  # max(θᵢ − σθᵢ, θ̃ − σθ̃)
+    new_hi = max(new_lo, min(hi, g_hi))  # min(θᵢ + σθᵢ, θ̃ + σθ̃), never below new_lo
+    return new_lo, new_hi, True
 
 
 @dataclass(frozen=True)

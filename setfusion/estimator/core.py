@@ -1,0 +1,400 @@
+"""The estimation cycle's shared core: one implementation for the estimator and the SUF field.
+
+The C-estimator (:class:`setfusion.estimator.cestimator.CEstimator`) and the planner's
+prediction of it (:mod:`setfusion.estimator.prediction`) run the same compiled functions:
+
+* the gate — :func:`setfusion.estimator.matching.gate_beams` (workspace prior and directed gate
+  included), read from a :class:`~setfusion.estimator.records.GateState`;
+* the line bounds — :func:`fit_segment_lines` (per segment: trimming, TLS, the orientation bound
+  Φ), then :func:`line_strip` (Φ narrowed by the fused orientation, the distance bound and the
+  strip ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋``);
+* orientation fusion — :func:`line_arc` (a line's interval γ relative to a reference angle) and
+  :func:`setfusion.fusion.orientation.intersect_arc` (relation (7));
+* the workspace clip of a fused set — :func:`centred_slabs`.
+
+:func:`pass_rows` is one gating pass for many rows (gate → lines → orientation → strips), the
+kernel of the batched prediction; the C-estimator calls the same pieces for its one scan, and its
+q-relaxed subset search (:mod:`setfusion.estimator.subsets`) calls :func:`line_arc`,
+:func:`intersect_arc` and :func:`line_strip` on each subset it tests. On data where every
+constraint is consistent (e.g. ideal scans) the two therefore compute the same numbers; the test
+``test_prediction.py::test_default_prediction_equals_default_estimator`` checks it.
+
+Kernel inputs are the records of :mod:`setfusion.estimator.records`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+
+from .._typing import FloatArray
+from ..fusion.merge import merge_parallel_strips
+from ..fusion.orientation import arc_offset, intersect_arc
+from ..tolerances import ANGLE_TOL
+from ..world.maps import WorldMap
+from .constraints import workspace_strips
+from .lines import narrow_arc, p_stage, trimmed_phi_stage
+from .matching import gate_beams
+from .records import GateState, LineParams, SegmentTable, WorkspacePrior, workspace_prior
+
+__all__ = [
+    "LINE_ACTIVE",
+    "LINE_NOT_SEEN",
+    "LINE_ORIENTATION_REJECTED",
+    "GateBatch",
+    "PassOutputs",
+    "alloc_outputs",
+    "centred_slabs",
+    "fit_segment_lines",
+    "line_arc",
+    "line_params",
+    "line_strip",
+    "pass_rows",
+    "workspace_record",
+]
+
+LINE_ACTIVE: int = 0
+"""Per-segment code: the segment gives a constraint. Codes 1-4 are the
+:class:`setfusion.estimator.lines.LineStatus` failures (too few points, too short,
+inconsistent, near the sensor)."""
+LINE_NOT_SEEN: int = 5
+"""Per-segment code: no accepted point on the segment."""
+LINE_ORIENTATION_REJECTED: int = 6
+"""Per-segment code: the line's orientation interval missed the fused orientation."""
+
+_UNEXPLAINED = 6  # PointCode.UNEXPLAINED
+_ACCEPTED = 0  # PointCode.ACCEPTED
+
+
+class GateBatch(NamedTuple):
+    """Per-row consensus of a batched pass (the fields of :class:`GateState`, as arrays).
+
+    ``cx, cy, theta, shape, gate_w`` describe the consensus the gate uses (``shape`` holds
+    ``(p00, p01, p11)`` per row, ``gate_w`` its arc's half-width); ``prior_c, prior_w`` the
+    maintained arc the lines' intervals are intersected with (relation (7); ``prior_w ≥ π``:
+    the whole circle).
+    """
+
+    cx: FloatArray
+    cy: FloatArray
+    theta: FloatArray
+    shape: FloatArray
+    gate_w: FloatArray
+    prior_c: FloatArray
+    prior_w: FloatArray
+    bearing_bound: float
+    directed: bool
+    clip: bool
+    use_gate: bool
+
+
+class PassOutputs(NamedTuple):
+    """Outputs of a batched pass: (P, K) strips, intervals, codes, counts; (P,) fused arcs."""
+
+    lo: FloatArray
+    hi: FloatArray
+    theta_lo: FloatArray
+    theta_hi: FloatArray
+    code: np.ndarray
+    n_points: np.ndarray
+    fused_lo: FloatArray
+    fused_hi: FloatArray
+
+
+# ----------------------------------------------------------------------------- line bounds
+@njit(cache=True)
+def fit_segment_lines(ranges: FloatArray, bearings: FloatArray, d: FloatArray,
+                      assigned: np.ndarray, accepted: np.ndarray, K: int, lp: LineParams
+                      ) -> tuple[np.ndarray, FloatArray, FloatArray, FloatArray, FloatArray,
+                                 np.ndarray, np.ndarray]:
+    """Bounded orientation of each segment's line from the accepted beams of one scan.
+
+    Per segment k with accepted points (in beam order): fewer than ``min_points`` gives
+    status 1 (too few); otherwise outliers are trimmed (``trimmed_phi_stage``, at most
+    ``⌊max_trim_fraction·n⌋``) and the TLS orientation bound Φ = ``[phi_lo, phi_hi]`` computed.
+
+    Returns ``(status, phi_hat, p_hat, phi_lo, phi_hi, n)`` (each (K,)) and ``keep`` (B,):
+    the TLS estimate (φ̂, p̂) and bound of each line; status 0 ok, 1-4 a
+    :class:`~setfusion.estimator.lines.LineStatus` failure, 5 no accepted point; ``n`` the
+    accepted points per segment; ``keep`` whether an accepted beam survived trimming in an ok
+    line.
+
+    Notes
+    -----
+    Paper section 4.1 (the LS-lines, relations (2)-(3)); ``docs/theory.md``, "Line bounds".
+    """
+    B = ranges.shape[0]
+    counts = np.zeros(K, dtype=np.int64)
+    for b in range(B):
+        if accepted[b]:
+            counts[assigned[b]] += 1
+    start = np.zeros(K + 1, dtype=np.int64)
+    for k in range(K):
+        start[k + 1] = start[k] + counts[k]
+    fill = start[:K].copy()
+    order = np.empty(start[K], dtype=np.int64)
+    for b in range(B):
+        if accepted[b]:
+            m = assigned[b]
+            order[fill[m]] = b  # per segment, in beam order
+            fill[m] += 1
+    status = np.full(K, 5, dtype=np.int64)
+    phi_hat = np.full(K, np.nan)
+    p_hat = np.full(K, np.nan)
+    phi_lo = np.full(K, np.nan)
+    phi_hi = np.full(K, np.nan)
+    keep = np.zeros(B, dtype=np.bool_)
+    for k in range(K):
+        n = counts[k]
+        if n == 0:
+            continue
+        if n < lp.min_points:
+            status[k] = 1
+            continue
+        x = np.empty(n)
+        y = np.empty(n)
+        dd = np.empty(n)
+        for i in range(n):
+            b = order[start[k] + i]
+            x[i] = ranges[b] * math.cos(bearings[b])  # qᵢ = ρᵢ u(βᵢ), robot frame
+            y[i] = ranges[b] * math.sin(bearings[b])
+            dd[i] = d[b]
+        max_trim = int(math.floor(lp.max_trim_fraction * n))
+        ph, pp, f_lo, f_hi, st, kp = trimmed_phi_stage(x, y, dd, lp.min_points, lp.pairs_per_end,
+                                                     lp.max_pair_sine, lp.robust,
+                                                     lp.trim_threshold, max_trim)
+        status[k] = st
+        if st != 0:
+            continue
+        phi_hat[k] = ph
+        p_hat[k] = pp
+        phi_lo[k] = f_lo
+        phi_hi[k] = f_hi
+        for i in range(n):
+            if kp[i]:
+                keep[order[start[k] + i]] = True
+    return status, phi_hat, p_hat, phi_lo, phi_hi, counts, keep
+
+
+@njit(cache=True)
+def line_arc(alpha_k: float, phi_lo: float, phi_hi: float, c0: float) -> tuple[float, float]:
+    """The line's orientation interval γ relative to ``c₀``: ``(centre − c₀, half-width)``.
+
+    ``γ = [αₘ − φ₊, αₘ − φ₋]`` (relation (3)): centre ``αₘ − (φ₋ + φ₊)/2`` brought next to
+    ``c₀`` (:func:`setfusion.fusion.orientation.arc_offset`), half-width ``(φ₊ − φ₋)/2``.
+    """
+    return arc_offset(alpha_k - 0.5 * (phi_lo + phi_hi), c0), 0.5 * (phi_hi - phi_lo)
+
+
+@njit(cache=True)
+def line_strip(rho: FloatArray, beta: FloatArray, d: FloatArray, n: int, phi_lo: float,
+               phi_hi: float, alpha_k: float, r_k: float, c0: float, lo: float, hi: float,
+               robust: int) -> tuple[float, float, float, float, float, float, int]:
+    """Strip of one line over the fused orientation ``Θ̂ = c₀ + [lo, hi]``.
+
+    ``Φ′ = Φ ∩ (αₘ − Θ̂)``, the distance bound ``[p₋, p₊]`` over Φ′ and the strip
+    ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋``. Returns ``(φ′₋, φ′₊, p₋, p₊, strip lo, strip hi,
+    status)`` (status 0 ok, else a :class:`~setfusion.estimator.lines.LineStatus` failure).
+
+    Notes
+    -----
+    Paper section 4.2, relation (4); ``docs/theory.md``, "Line bounds".
+    """
+    f_lo, f_hi, st = narrow_arc(phi_lo, phi_hi, alpha_k - c0 - hi, alpha_k - c0 - lo)
+    if st != 0:
+        return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, st
+    p_lo, p_hi, st = p_stage(rho, beta, d, n, f_lo, f_hi, robust)
+    if st != 0:
+        return f_lo, f_hi, math.nan, math.nan, math.nan, math.nan, st
+    return f_lo, f_hi, p_lo, p_hi, r_k - p_hi, r_k - p_lo, 0  # rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋
+
+
+# ----------------------------------------------------------------------------- one pass
+@njit(cache=True)
+def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2: FloatArray,
+              seg: SegmentTable, ws: WorkspacePrior, lp: LineParams, gb: GateBatch,
+              max_unexplained: float, out: PassOutputs) -> None:  # pragma: no cover - compiled
+    """Gate, lines, orientation fusion and strips of row g (one gating pass)."""
+    B = beta.shape[0]
+    K = seg.alpha.shape[0]
+    p00 = gb.shape[g, 0]
+    p01 = gb.shape[g, 1]
+    p11 = gb.shape[g, 2]
+    det = p00 * p11 - p01 * p01
+    tr2 = 0.5 * (p00 + p11)
+    a_max = math.sqrt(tr2 + math.sqrt(0.25 * (p00 - p11) ** 2 + p01 * p01))  # √λ_max(P)
+    w = gb.prior_w[g]
+    w_gate = min(gb.gate_w[g], math.pi)
+    h = min(w_gate + gb.bearing_bound, math.pi) if gb.directed else -1.0
+    gs = GateState(gb.cx[g], gb.cy[g], gb.theta[g], p00, p01, p11, p11 / det, -p01 / det,
+                   p00 / det, a_max, 2.0 * math.sin(0.5 * w_gate), h, gb.clip)
+    rho = ranges[g]
+    d = d2[g]
+    if gb.use_gate:
+        codes = gate_beams(rho, beta, d, segs[g], gs, seg, ws)
+    else:  # no gate: every return keeps the segment it was assigned to
+        codes = np.where(segs[g] >= 0, _ACCEPTED, 2).astype(np.int8)
+        for b in range(B):
+            if not math.isfinite(rho[b]):
+                codes[b] = 1
+    accepted = np.zeros(B, dtype=np.bool_)
+    n_ret = 0
+    n_unexp = 0
+    for b in range(B):
+        if math.isfinite(rho[b]):
+            n_ret += 1
+            if codes[b] == _UNEXPLAINED:
+                n_unexp += 1
+        accepted[b] = codes[b] == _ACCEPTED
+    if max_unexplained >= 0.0 and n_ret > 0 and n_unexp > max_unexplained * n_ret:
+        accepted[:] = False  # the scan fits no pose of the consensus: nothing is fused
+    status, _, _, phi_lo, phi_hi, counts, keep = fit_segment_lines(rho, beta, d, segs[g],
+                                                                   accepted, K, lp)
+    # orientation fusion (relation (7)), in segment order, relative to c₀
+    if w >= math.pi:
+        c0 = gb.prior_c[g]
+        lo = -math.inf
+        hi = math.inf
+        for k in range(K):
+            if status[k] == 0:
+                c0 = seg.alpha[k] - 0.5 * (phi_lo[k] + phi_hi[k])  # the first line's centre
+                break
+    else:
+        c0 = gb.prior_c[g]
+        lo = -w
+        hi = w
+    for k in range(K):
+        out.n_points[g, k] = counts[k]
+        out.lo[g, k] = np.nan
+        out.hi[g, k] = np.nan
+        out.theta_lo[g, k] = np.nan
+        out.theta_hi[g, k] = np.nan
+        out.code[g, k] = status[k]
+        if status[k] != 0:
+            continue
+        rel, half = line_arc(seg.alpha[k], phi_lo[k], phi_hi[k], c0)
+        out.theta_lo[g, k] = c0 + rel - half
+        out.theta_hi[g, k] = c0 + rel + half
+        lo2, hi2, ok = intersect_arc(lo, hi, rel, half, ANGLE_TOL)
+        if not ok:
+            out.code[g, k] = LINE_ORIENTATION_REJECTED  # misses the orientation fused before it
+            continue
+        lo = lo2
+        hi = hi2
+    if not math.isfinite(lo):  # full prior arc and no line
+        lo = -math.pi
+        hi = math.pi
+    for k in range(K):
+        if out.code[g, k] != 0:
+            continue
+        n = 0
+        for b in range(B):
+            if keep[b] and segs[g, b] == k:
+                n += 1
+        rr = np.empty(n)
+        bt = np.empty(n)
+        dd = np.empty(n)
+        j = 0
+        for b in range(B):
+            if keep[b] and segs[g, b] == k:
+                rr[j] = rho[b]
+                bt[j] = beta[b]
+                dd[j] = d[b]
+                j += 1
+        _, _, _, _, s_lo, s_hi, st = line_strip(rr, bt, dd, n, phi_lo[k], phi_hi[k],
+                                                seg.alpha[k], seg.r[k], c0, lo, hi, lp.robust)
+        out.code[g, k] = st
+        if st != 0:
+            continue
+        out.lo[g, k] = s_lo
+        out.hi[g, k] = s_hi
+    out.fused_lo[g] = c0 + lo
+    out.fused_hi[g] = c0 + hi
+
+
+@njit(cache=True, parallel=True)
+def _pass_parallel(rows, beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained,
+                   out):  # pragma: no cover - compiled
+    for i in prange(rows.shape[0]):
+        _pass_row(rows[i], beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained, out)
+
+
+@njit(cache=True)
+def _pass_serial(rows, beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained,
+                 out):  # pragma: no cover - compiled
+    for i in range(rows.shape[0]):
+        _pass_row(rows[i], beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained, out)
+
+
+def pass_rows(rows: np.ndarray, beta: FloatArray, ranges: FloatArray, segs: np.ndarray,
+              d2: FloatArray, seg: SegmentTable, ws: WorkspacePrior, lp: LineParams,
+              gb: GateBatch, max_unexplained: float, out: PassOutputs,
+              parallel: bool) -> None:
+    """One gating pass for the given rows of ``(P, B)`` scans; writes ``out`` at those rows.
+
+    ``max_unexplained < 0`` disables the scan-consistency test (use it for passes after the
+    first: the estimator tests only the gate of the maintained consensus).
+    """
+    kern = _pass_parallel if parallel else _pass_serial
+    kern(np.ascontiguousarray(rows, dtype=np.int64), beta, ranges, segs, d2, seg, ws, lp, gb,
+         float(max_unexplained), out)
+
+
+def line_params(config: object) -> LineParams:
+    """The :class:`LineParams` of a ``CEstimatorConfig`` (its ``lines`` and trimming fields)."""
+    lc = config.lines  # type: ignore[attr-defined]
+    return LineParams(int(lc.min_points), int(lc.pairs_per_end), float(lc.max_pair_sine),
+                      int(lc.robust_points), float(config.trim_threshold),  # type: ignore[attr-defined]
+                      float(config.max_trim_fraction))  # type: ignore[attr-defined]
+
+
+def alloc_outputs(P: int, K: int) -> PassOutputs:
+    """Empty :class:`PassOutputs` for P rows and K segments (codes: not seen)."""
+    return PassOutputs(np.full((P, K), np.nan), np.full((P, K), np.nan),
+                       np.full((P, K), np.nan), np.full((P, K), np.nan),
+                       np.full((P, K), LINE_NOT_SEEN, dtype=np.int64),
+                       np.zeros((P, K), dtype=np.int64), np.full(P, np.nan), np.full(P, np.nan))
+
+
+# ----------------------------------------------------------------------------- workspace clip
+def workspace_record(world: WorldMap, clip: bool, robot_radius: float | None) -> WorkspacePrior:
+    """The workspace prior of ``world`` as the estimator and the prediction use it.
+
+    ``clip`` False gives the empty prior. The half-planes ``C`` are
+    :func:`setfusion.estimator.constraints.workspace_strips` of the surface eroded by
+    ``robot_radius`` (None: the map's, 0 if it has none); their antiparallel pairs are merged
+    into slabs once (:func:`setfusion.fusion.merge.merge_parallel_strips`, exact).
+    """
+    if not clip:
+        return workspace_prior(None, None)
+    rr = robot_radius
+    if rr is None:
+        rr = world.robot_radius if world.robot_radius is not None else 0.0
+    half = workspace_strips(world, float(rr))
+    A = np.array([h.normal for h in half], dtype=np.float64)
+    b = np.array([h.hi for h in half], dtype=np.float64)
+    merged = merge_parallel_strips(list(half))
+    slabs = tuple((h.normal, h.lo, h.hi) for h in merged.strips
+                  if math.isfinite(h.lo) and math.isfinite(h.hi)) if not merged.empty else ()
+    return workspace_prior(A, b, slabs)
+
+
+def centred_slabs(centers: FloatArray, ws: WorkspacePrior
+                  ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The workspace slabs widened to be centred on each centre: ``|aᵀ(t − c)| ≤ w``.
+
+    ``w = max(hi − aᵀc, aᵀc − lo)``, so each centred slab contains its slab, hence ``C``.
+    ``centers`` (P, 2); returns ``(normals (P, s, 2), lo (P, s), hi (P, s))``.
+
+    Notes
+    -----
+    ``docs/theory.md``, "The workspace prior": the cut is sound and keeps the centre.
+    """
+    c = np.asarray(centers, dtype=np.float64).reshape(-1, 2)
+    ac = c @ ws.slab_a.T  # aᵀc, (P, s)
+    w = np.maximum(ws.slab_hi[None, :] - ac, ac - ws.slab_lo[None, :])
+    normals = np.broadcast_to(ws.slab_a[None], (c.shape[0],) + ws.slab_a.shape)
+    return np.ascontiguousarray(normals), ac - w, ac + w  # |aᵀ(t − c)| ≤ w

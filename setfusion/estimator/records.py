@@ -1,0 +1,169 @@
+"""Small structured records that carry the estimation cycle's inputs into its compiled kernels.
+
+The cycle's kernels (:mod:`setfusion.estimator.core`, the gate of
+:mod:`setfusion.estimator.matching`) take a handful of named tuples instead of dozens of
+positional arrays: numba compiles a ``NamedTuple`` of arrays and scalars as a typed record, so
+a record built once per map (:class:`SegmentTable`, :class:`WorkspacePrior`), once per
+configuration (:class:`LineParams`) or once per consensus (:class:`GateState`) travels through
+every kernel unchanged. The same records serve the C-estimator's online cycle and the batched
+prediction of the SUF field, which is what makes the two one computation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .._typing import FloatArray
+from ..world.maps import WorldMap
+
+__all__ = [
+    "GateState",
+    "LineParams",
+    "SegmentTable",
+    "WorkspacePrior",
+    "gate_state",
+    "segment_table",
+    "workspace_prior",
+]
+
+
+class SegmentTable(NamedTuple):
+    """The map's segments as the kernels read them (K rows).
+
+    Attributes
+    ----------
+    p0, p1 : ndarray, shape (K, 2)
+        End points (free space on the right of ``p0 → p1``).
+    bb_lo, bb_hi : ndarray, shape (K, 2)
+        Bounding boxes (for culling in the gate).
+    alpha : ndarray, shape (K,)
+        αₘ, the outward normal's angle.
+    r : ndarray, shape (K,)
+        rₘ, the line's signed distance (``n(αₘ)ᵀX = rₘ`` on the segment).
+    """
+
+    p0: FloatArray
+    p1: FloatArray
+    bb_lo: FloatArray
+    bb_hi: FloatArray
+    alpha: FloatArray
+    r: FloatArray
+
+
+class WorkspacePrior(NamedTuple):
+    """The workspace prior ``C = {Ax ≤ b}`` and its centred-slab form (empty arrays: no prior).
+
+    Attributes
+    ----------
+    A : ndarray, shape (m, 2)
+        Outward normals of the half-planes of ``C``.
+    b : ndarray, shape (m,)
+        Their offsets.
+    slab_a : ndarray, shape (s, 2)
+        Normals of the antiparallel pairs of ``C`` merged into slabs ``lo ≤ aᵀx ≤ hi``.
+    slab_lo, slab_hi : ndarray, shape (s,)
+        The slabs' bounds.
+    """
+
+    A: FloatArray
+    b: FloatArray
+    slab_a: FloatArray
+    slab_lo: FloatArray
+    slab_hi: FloatArray
+
+
+class LineParams(NamedTuple):
+    """Line-fitting parameters (from ``LineBoundConfig`` and ``CEstimatorConfig``)."""
+
+    min_points: int
+    pairs_per_end: int
+    max_pair_sine: float
+    robust: int
+    trim_threshold: float
+    max_trim_fraction: float
+
+
+class GateState(NamedTuple):
+    """The consensus as the gate reads it: ``E(c, P)`` and the arc ``θ ± w``.
+
+    Attributes
+    ----------
+    cx, cy : float
+        Centre ``c`` of the location ellipse.
+    theta : float
+        Centre of the orientation arc.
+    p00, p01, p11 : float
+        Shape ``P`` (symmetrized).
+    q00, q01, q11 : float
+        ``Q = P⁻¹``.
+    a_max : float
+        Largest semi-axis of ``E``.
+    chord : float
+        ``2 sin(w/2)`` (``w`` capped at π).
+    direction_halfwidth : float
+        ``min(w + ε_β, π)`` for the directed gate; negative: no beam-direction test.
+    clip : bool
+        Whether the facing test uses ``E ∩ C`` (the workspace prior).
+    """
+
+    cx: float
+    cy: float
+    theta: float
+    p00: float
+    p01: float
+    p11: float
+    q00: float
+    q01: float
+    q11: float
+    a_max: float
+    chord: float
+    direction_halfwidth: float
+    clip: bool
+
+
+def segment_table(world: WorldMap) -> SegmentTable:
+    """The :class:`SegmentTable` of ``world``."""
+    seg = world.segments
+    p0 = np.ascontiguousarray(seg.p0, dtype=np.float64)
+    p1 = np.ascontiguousarray(seg.p1, dtype=np.float64)
+    return SegmentTable(p0, p1, np.minimum(p0, p1), np.maximum(p0, p1),
+                        np.ascontiguousarray(seg.normal_angle, dtype=np.float64),
+                        np.ascontiguousarray(seg.distance, dtype=np.float64))
+
+
+def workspace_prior(A: FloatArray | None, b: FloatArray | None,
+                    slabs: tuple[tuple[FloatArray, float, float], ...] = ()) -> WorkspacePrior:
+    """A :class:`WorkspacePrior` from half-planes ``Ax ≤ b`` and slabs (None: no prior)."""
+    if A is None or b is None:
+        A2 = np.zeros((0, 2))
+        b2 = np.zeros(0)
+    else:
+        A2 = np.ascontiguousarray(A, dtype=np.float64).reshape(-1, 2)
+        b2 = np.ascontiguousarray(b, dtype=np.float64).reshape(-1)
+    sa = np.ascontiguousarray([s[0] for s in slabs], dtype=np.float64).reshape(-1, 2)
+    slo = np.ascontiguousarray([s[1] for s in slabs], dtype=np.float64).reshape(-1)
+    shi = np.ascontiguousarray([s[2] for s in slabs], dtype=np.float64).reshape(-1)
+    return WorkspacePrior(A2, b2, sa, slo, shi)
+
+
+def gate_state(center: FloatArray, shape: FloatArray, theta: float, halfwidth: float,
+               bearing_bound: float | None, clip: bool) -> GateState:
+    """The :class:`GateState` of a consensus ``E(center, shape) × [θ ± w]``.
+
+    ``bearing_bound`` is ε_β for the directed gate (None: no beam-direction test); ``clip``
+    selects the facing test over ``E ∩ C``.
+    """
+    p00 = float(shape[0, 0])
+    p01 = float(0.5 * (shape[0, 1] + shape[1, 0]))
+    p11 = float(shape[1, 1])
+    det = p00 * p11 - p01 * p01
+    w = min(float(halfwidth), math.pi)
+    tr2 = 0.5 * (p00 + p11)
+    a_max = math.sqrt(tr2 + math.sqrt(0.25 * (p00 - p11) ** 2 + p01 * p01))  # √λ_max(P)
+    h = -1.0 if bearing_bound is None else min(w + float(bearing_bound), math.pi)
+    return GateState(float(center[0]), float(center[1]), float(theta), p00, p01, p11,
+                     p11 / det, -p01 / det, p00 / det, a_max, 2.0 * math.sin(0.5 * w), h,
+                     bool(clip))
