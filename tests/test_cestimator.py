@@ -371,3 +371,37 @@ def test_plots_draw_the_result(world: WorldMap, sensor: LaserSensor) -> None:
     fig.savefig(buf, format="png")
     assert buf.tell() > 1000
     plt.close(fig)
+
+
+@pytest.mark.parametrize("method", ["sdp", "exact"])
+def test_solver_fault_falls_back_to_a_certified_method(world: WorldMap, sensor: LaserSensor,
+                                                       method: str,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    import setfusion.estimator.cestimator as ce
+    from setfusion.errors import SolverError
+
+    real_fuse = ce.fuse
+    calls: list[str] = []
+
+    def failing_fuse(ellipsoid: Ellipsoid, strips: list, *, method: str) -> object:
+        calls.append(method)
+        if method in ("sdp", "exact"):
+            raise SolverError(f"injected {method} failure")
+        return real_fuse(ellipsoid, strips, method=method)
+
+    monkeypatch.setattr(ce, "fuse", failing_fuse)
+    est = CEstimator(world, sensor, CEstimatorConfig(method=method))
+    ref = CEstimator(world, sensor)  # closed form: what the fallback must give
+    rng = np.random.default_rng(7)
+    X = _poses_in(world, "B", 1, rng)[0]
+    prior = _prior(rng, X)
+    scan = sensor.measure(world, X, rng)
+    res = est.estimate(prior, scan)
+    assert res.status.fused and res.consensus.contains(X)  # never aborted, still sound
+    fb = res.solver_fallback
+    assert fb is not None and fb.requested == method and fb.used == "closed_form"
+    assert f"injected {method} failure" in fb.reason
+    assert calls[0] == method and ("exact" in calls) == (method in ("sdp", "exact"))
+    assert res.consensus.area() == pytest.approx(ref.estimate(prior, scan).consensus.area(),
+                                                 rel=1e-12)
+    assert ref.estimate(prior, scan).solver_fallback is None

@@ -16,6 +16,7 @@ from .cestimator import (
     CEstimatorConfig,
     EstimationResult,
     EstimationStatus,
+    SolverFallback,
     StageTimings,
 )
 from .constraints import LineConstraint, RejectedConstraint, RejectionReason
@@ -54,6 +55,7 @@ __all__ = [
     "PriorModel",
     "RejectedConstraint",
     "RejectionReason",
+    "SolverFallback",
     "StageTimings",
     "fit_line",
     "line_covariance",

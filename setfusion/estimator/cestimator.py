@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._typing import FloatArray, IntArray
-from ..errors import ConfigError, ValidationError
+from ..errors import ConfigError, SolverError, ValidationError
 from ..fusion.api import fuse
 from ..fusion.closed_form import sequential_cuts
 from ..fusion.merge import merge_parallel_strips
@@ -111,6 +111,7 @@ __all__ = [
     "CEstimatorConfig",
     "EstimationResult",
     "EstimationStatus",
+    "SolverFallback",
     "StageTimings",
 ]
 
@@ -258,6 +259,25 @@ class CEstimatorConfig:
 
 
 @dataclass(frozen=True)
+class SolverFallback:
+    """A solver fault absorbed by the cycle: the method asked for, the one used, and why.
+
+    Attributes
+    ----------
+    requested : str
+        The configured method (``"sdp"`` or ``"exact"``).
+    used : str
+        The certified method that produced the fused set (``"exact"`` or ``"closed_form"``).
+    reason : str
+        The ``SolverError`` message(s) of the methods that failed.
+    """
+
+    requested: str
+    used: str
+    reason: str
+
+
+@dataclass(frozen=True)
 class StageTimings:
     """Wall time (s) of each stage of a cycle."""
 
@@ -300,6 +320,9 @@ class EstimationResult:
         Human-readable summary.
     propagated : Consensus or None
         ``X̃^{t+τ}``: the consensus maintained through the delay motion, if one was given.
+    solver_fallback : SolverFallback or None
+        Set when the configured fusion method raised a ``SolverError`` in this cycle and a
+        certified method was used instead (the first such event of the cycle).
     """
 
     status: EstimationStatus
@@ -315,6 +338,7 @@ class EstimationResult:
     timings: StageTimings
     message: str = ""
     propagated: Consensus | None = None
+    solver_fallback: SolverFallback | None = None
 
     @property
     def n_inconsistent(self) -> int:
@@ -489,6 +513,7 @@ class CEstimator:
         hyp = match.pose.copy()
         score = float(match.scores[match.best])
         codes = match.codes.copy()
+        fallbacks: list[SolverFallback] = []
 
         def finish(status: EstimationStatus, new: Consensus, used: tuple[LineConstraint, ...],
                    rejected: list[RejectedConstraint], loc: FusionResult | None,
@@ -513,7 +538,8 @@ class CEstimator:
                 orientation_fusion=ori,
                 timings=StageTimings(t_pred, t_assign_total[0], t_fit, t_fuse, total),
                 message=message,
-                propagated=propagated)
+                propagated=propagated,
+                solver_fallback=fallbacks[0] if fallbacks else None)
 
         if not match.matched:
             return finish(EstimationStatus.NO_MATCH, consensus, (), [], None, None, 0.0, 0.0,
@@ -537,7 +563,7 @@ class CEstimator:
             return finish(EstimationStatus.NO_CONSTRAINTS, consensus, (), rejected, None,
                           None, t_fit, 0.0, "no segment gave a usable line")
         t0 = time.perf_counter()
-        out = self._fuse(consensus, lines, rejected)
+        out = self._fuse(consensus, lines, rejected, fallbacks)
         t_fuse += time.perf_counter() - t0
         passes = 1
         has = np.isfinite(ranges) & (match.assigned >= 0)
@@ -558,7 +584,7 @@ class CEstimator:
             if not lines2:
                 break
             t0 = time.perf_counter()
-            out2 = self._fuse(consensus, lines2, rejected2)
+            out2 = self._fuse(consensus, lines2, rejected2, fallbacks)
             t_fuse += time.perf_counter() - t0
             passes += 1
             out, codes, rejected = out2, codes2, rejected2
@@ -695,8 +721,33 @@ class CEstimator:
                                                   f"{ac + tau:.4g}] along n(αₘ))")
         return None, ""
 
+    def _fuse_with_fallback(self, consensus: Consensus, strips: list[Strip],
+                            seq: FusionResult, fallbacks: list[SolverFallback]) -> FusionResult:
+        """``fuse`` with the configured method; on a ``SolverError`` a certified fallback.
+
+        The fallback chain is ``sdp → exact → closed form`` and ``exact → closed form`` (the
+        sequential closed-form cuts ``seq`` already computed: an outer bound of the
+        intersection, sound whatever the solver did). Each fallback is recorded in
+        ``fallbacks`` (reported as :attr:`EstimationResult.solver_fallback`); a run is never
+        aborted by a solver fault.
+        """
+        method = self.config.method
+        chain = [method] + (["exact"] if method == "sdp" else [])
+        reason = ""
+        for m in chain:
+            try:
+                res = fuse(consensus.location, strips, method=m)
+            except SolverError as err:
+                reason = (reason + "; " if reason else "") + f"{m}: {err}"
+                continue
+            if m != method:
+                fallbacks.append(SolverFallback(method, m, reason))
+            return res
+        fallbacks.append(SolverFallback(method, "closed_form", reason))
+        return seq
+
     def _fuse(self, consensus: Consensus, lines: list[_Line],
-              rejected: list[RejectedConstraint]
+              rejected: list[RejectedConstraint], fallbacks: list[SolverFallback]
               ) -> tuple[EstimationStatus, Consensus, tuple[LineConstraint, ...],
                          FusionResult | None, OrientationFusionResult | None, str]:
         """Consistency tests, the q-relaxed choice of constraints, and the final fusion.
@@ -773,7 +824,7 @@ class CEstimator:
         if cfg.method in ("closed_form", "sequential"):
             loc = seq  # fuse(..., "closed_form") with several strips is these sequential cuts
         else:
-            loc = fuse(consensus.location, strips, method=cfg.method)
+            loc = self._fuse_with_fallback(consensus, strips, seq, fallbacks)
         if loc.ellipsoid is None:
             for ln in chosen:
                 reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
