@@ -31,8 +31,7 @@ from setfusion.estimator import (
     predict_uncertainty,
     predict_uncertainty_grid,
 )
-from setfusion.estimator.lines import LineBoundConfig
-from setfusion.estimator.prediction import _compute
+from setfusion.estimator.prediction import predict_constraints
 from setfusion.sets import AngleInterval, Ellipsoid
 from setfusion.world import OdometryErrorBounds, free_mask, load_paper_map, paper_sensor
 
@@ -116,7 +115,7 @@ def bench_prediction(world, sensor):
     sub = np.array([[x, y, t] for x in xs[::20] for y in ys[::20] for t in thetas[::6]])
     t0 = time.perf_counter()
     for q in sub:
-        _compute(world, sensor, q[None], LineBoundConfig(), prior)
+        predict_constraints(world, sensor, q[None], prior=prior)  # per pose, no grouping
     dt_b = (time.perf_counter() - t0) / len(sub)
     t0 = time.perf_counter()
     predict_uncertainty(world, sensor, sub, prior)

@@ -11,7 +11,6 @@ import shapely
 from setfusion.errors import ValidationError
 from setfusion.estimator import Consensus, MatchingConfig, PointCode
 from setfusion.estimator.lines import point_error_bound
-from setfusion.estimator.records import segment_table
 from setfusion.estimator.matching import (
     _reachable,
     gate_points,
@@ -19,6 +18,7 @@ from setfusion.estimator.matching import (
     match_scan,
     score_predictions,
 )
+from setfusion.estimator.records import segment_table
 from setfusion.sets import AngleInterval, Ellipsoid
 from setfusion.world import WorldMap, cast_scan
 from setfusion.world.laser import LaserSensor
@@ -124,7 +124,6 @@ def test_reachability_exact_for_disks_and_sound_for_ellipses() -> None:
 
 
 def test_gate_flags_corners_outliers_and_unexplained(room: WorldMap) -> None:
-    seg = room.segments
     cons = Consensus(Ellipsoid.ball([20.0, 20.0], 2.0), AngleInterval(0.0, 0.02))
     # a point on the box's left face far from corners, one near its corner, one in free space
     targets = np.array([[40.0, 37.5], [40.0, 30.6], [30.0, 30.0]])

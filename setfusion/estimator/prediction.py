@@ -5,24 +5,31 @@ The C-estimator's hypothesis matching and the SUF planner both predict scans wit
 exactly the constraints the estimator would compute from it (:func:`predict_constraints`) and
 fuses them with a prior (:func:`predict_uncertainty`), for many poses at once.
 
-What "exactly" means: for a pose ``X`` and a prior ``PriorModel(R, w)`` (a disk of radius ``R``
-around ``X[:2]`` and the arc ``θ ± w``), the result equals what
-:meth:`setfusion.estimator.cestimator.CEstimator.estimate` (closed-form fusion) returns for the
-consensus ``Consensus.around(X, R, w)`` and the ideal scan from ``X`` (tested to 1e-9):
+What "exactly" means: for a pose ``X``, a prior ``PriorModel(R, w)`` (a disk of radius ``R``
+around ``X[:2]`` and the arc ``θ ± w``) and a :class:`~setfusion.estimator.cestimator.CEstimatorConfig`
+(the default unless given), the result equals what
+:meth:`setfusion.estimator.cestimator.CEstimator.estimate` with that configuration and
+closed-form fusion returns for ``Consensus.around(X, R, w)`` and the ideal scan from ``X``
+(tested to 1e-9 with the defaults). Both run the shared core (:mod:`setfusion.estimator.core`):
 
-* the same gate (points that another segment may have produced are dropped, see
-  :mod:`setfusion.estimator.matching`) and the same gating passes (pass k > 1 gates with the
-  closed-form consensus of pass k − 1; a pass that yields no constraint leaves the previous one);
-* the same line-bound function applied to the ideal points with the sensor's declared bounds;
-* the same orientation fusion (prior arc ∩ every line's interval, in segment order) and the same
-  distance bounds (over each line's orientation bound narrowed by the fused orientation);
+* the same gate (:func:`~setfusion.estimator.matching.gate_beams`: the workspace prior's exact
+  support in the facing test and the directed gate when configured) and the same gating passes
+  (pass k > 1 gates with the closed-form consensus of pass k − 1; a pass that yields no
+  constraint leaves the previous one);
+* the same scan-consistency test (``max_unexplained``) on the first pass;
+* the same line bounds (trimming included) applied to the ideal points with the sensor's
+  declared bounds;
+* the same orientation fusion (relation (7), :func:`setfusion.fusion.orientation.intersect_arc`,
+  in segment order) and the same distance bounds (each line's orientation bound narrowed by the
+  fused orientation);
 * the same location fusion: parallel strips intersected first
   (:func:`setfusion.fusion.merge.merge_parallel_strips_batch`, the estimator's
   :func:`~setfusion.fusion.merge.merge_parallel_strips` batched), then sequential closed-form
-  cuts in segment order (:func:`setfusion.fusion.closed_form.sequential_cuts_batch`).
+  cuts in segment order (:func:`setfusion.fusion.closed_form.sequential_cuts_batch`), then the
+  workspace's centred slabs (:func:`~setfusion.estimator.core.centred_slabs`).
 
-On ideal data the estimator's residual trimming, hypothesis choice (the consensus centre predicts
-the scan exactly) and consistency tests do nothing, so they are not repeated here. With
+On ideal data the estimator's hypothesis choice (the consensus centre predicts the scan
+exactly) and its q-relaxed consistency tests do nothing, so they are not repeated here. With
 ``method="sdp"`` or ``"exact"`` the estimator's sets are smaller than predicted here.
 
 θ-invariance (full-circle field of view). With ``fov = 2π`` and beams ``βᵢ = −π + iδ``
@@ -255,8 +262,9 @@ def _chunk(setup: _Setup, q: FloatArray, ranges: FloatArray, segs: IntArray,
     out = alloc_outputs(n, K)
     if prior is None:
         z = np.zeros(n)
-        gb = GateBatch(z, z, thetas, np.tile([1.0, 0.0, 1.0], (n, 1)), z, thetas, np.full(n, math.pi), eb,
-                       False, False, False)
+        unit = np.tile([1.0, 0.0, 1.0], (n, 1))  # any valid shape: the gate is off
+        gb = GateBatch(z, z, thetas, unit, z, thetas, np.full(n, math.pi), eb, False, False,
+                       False)
         pass_rows(rows, setup.beta, ranges, segs, d2, setup.seg, setup.ws, setup.lp, gb, -1.0,
                   out, parallel)
         return out
