@@ -21,7 +21,8 @@ import numba
 import numpy as np
 
 from planning.cache import FieldCache
-from planning.suf import GridSpec, PlannerConfig, compute_suf_field, default_prior, plan_paper_paths
+from planning.field import GridSpec, compute_suf_field, default_prior
+from planning.suf import PlannerConfig, plan_paper_paths
 from setfusion.estimator.prediction import predict_uncertainty
 from setfusion.world.laser import paper_sensor
 from setfusion.world.maps import load_paper_map

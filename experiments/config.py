@@ -246,7 +246,7 @@ class OdometryConfig(_Model):
 
 
 # ----------------------------------------------------------------------------- path
-class PlannerConfig(_Model):
+class PlannerSettings(_Model):
     """Parameters passed to the planner (``planning.plan_paper_paths``).
 
     Attributes
@@ -286,7 +286,7 @@ class PathConfig(_Model):
         Named configurations of the map (the paper's s and g).
     waypoints : list of (x, y), optional
         Required when ``kind == "waypoints"`` (at least two), forbidden otherwise; inches.
-    planner : PlannerConfig
+    planner : PlannerSettings
         Planner parameters for ``shortest`` and ``suf``.
     """
 
@@ -294,7 +294,7 @@ class PathConfig(_Model):
     start: str = "s"
     goal: str = "g"
     waypoints: list[tuple[FiniteFloat, FiniteFloat]] | None = None
-    planner: PlannerConfig = PlannerConfig()
+    planner: PlannerSettings = PlannerSettings()
 
     @model_validator(mode="after")
     def _waypoints_match_kind(self) -> PathConfig:

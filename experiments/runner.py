@@ -121,7 +121,8 @@ def declared_bounds(config: ExperimentConfig) -> OdometryErrorBounds:
 
 
 def _planner_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> Any:
-    from planning.suf import GridSpec, PlannerConfig
+    from planning.field import GridSpec
+    from planning.suf import PlannerConfig
 
     p = config.path.planner
     kwargs: dict[str, Any] = {

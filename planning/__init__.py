@@ -1,7 +1,9 @@
 """The Sensory Uncertainty Field planner (Takeda & Latombe [7], as the paper uses it).
 
-* :mod:`planning.suf` — the field over (x, y, θ) (the C-estimator's own prediction on a grid),
-  :class:`PlannerConfig`, :func:`plan_path`, :func:`plan_paper_paths`;
+* :mod:`planning.field` — the field over (x, y, θ) (the C-estimator's own prediction on a grid):
+  :class:`GridSpec`, :class:`SufField`, :func:`compute_suf_field`, its cache key;
+* :mod:`planning.suf` — the planner on the field: :class:`PlannerConfig`, :func:`plan_path`,
+  :func:`plan_paper_paths`;
 * :mod:`planning.graph` — the free grid graph and its shortest paths (length + λ ∫ f ds);
 * :mod:`planning.refine` — CasADi/IPOPT refinement, checked against the graph path;
 * :mod:`planning.waypoints` — where to localize: the rule Δε > W of the paper's section 3;
@@ -11,6 +13,7 @@
 
 from .cache import FieldCache, cache_key, default_cache_dir
 from .errors import PlanningError
+from .field import FieldMeasure, GridSpec, SufField, compute_suf_field, default_prior
 from .graph import (
     GraphPath,
     GridField2D,
@@ -22,15 +25,10 @@ from .graph import (
 )
 from .refine import RefineConfig, RefinementResult, refine_path
 from .suf import (
-    FieldMeasure,
-    GridSpec,
     PaperPaths,
     PlannedPath,
     PlannerConfig,
-    SufField,
-    compute_suf_field,
     default_odometry_bounds,
-    default_prior,
     plan_paper_paths,
     plan_path,
 )

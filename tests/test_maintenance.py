@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import shapely
+from odometry_oracle import displacement_bounds
 
 from setfusion.errors import ValidationError
 from setfusion.estimator import Consensus, maintain, maintain_many
@@ -21,7 +22,6 @@ from setfusion.world.odometry import (
     MotionErrors,
     OdometryErrorBounds,
     apply_motion,
-    displacement_bounds,
     odometer_pose,
 )
 
@@ -95,7 +95,7 @@ def test_displacement_ellipse_contains_the_exact_set_and_is_tight() -> None:
 
 
 def test_heading_interval_agrees_with_the_world_models_bounds() -> None:
-    # independent derivation: setfusion.world.odometry.displacement_bounds (H3)
+    # independent derivation: the test oracle odometry_oracle.displacement_bounds
     rng = np.random.default_rng(2)
     for _ in range(50):
         b = _random_bounds(rng)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from odometry_oracle import displacement_bounds
 
 from setfusion.errors import ValidationError
 from setfusion.sets import wrap_angle
@@ -17,7 +18,6 @@ from setfusion.world import (
     MotionErrors,
     OdometryErrorBounds,
     apply_motion,
-    displacement_bounds,
     odometer_pose,
     sample_errors,
     within_bounds,

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import shapely
+from odometry_oracle import displacement_bounds
 
 from experiments.config import TrueErrorModel
 from experiments.robot import ERROR_FIELDS, OdometryErrorModel, SimulatedRobot, SimulationError
@@ -16,7 +17,6 @@ from setfusion.world.maps import WorldMap, load_paper_map
 from setfusion.world.odometry import (
     MotionCommand,
     OdometryErrorBounds,
-    displacement_bounds,
     within_bounds,
 )
 

@@ -16,15 +16,10 @@ import numpy as np
 import pytest
 import shapely
 
-import planning.suf as suf_module
+import planning.field as field_module
 from planning.cache import FieldCache, cache_key
-from planning.suf import (
-    GridSpec,
-    PlannerConfig,
-    compute_suf_field,
-    default_prior,
-    plan_paper_paths,
-)
+from planning.field import GridSpec, compute_suf_field, default_prior
+from planning.suf import PlannerConfig, plan_paper_paths
 from setfusion.errors import ValidationError
 from setfusion.estimator.prediction import PriorModel, predict_constraints, predict_uncertainty
 from setfusion.world.laser import paper_sensor
@@ -66,6 +61,32 @@ def test_field_equals_the_estimators_prediction_at_grid_configurations(world, se
         assert field.n_constraints[i, j, k] == pu.n_constraints[0]
         assert field.status[i, j, k] == pu.status[0]
         assert field.values[i, j, k] == field.max_semi_axis[i, j, k]  # default measure
+
+
+def test_field_equals_a_loop_of_the_running_estimator(world, sensor, field):
+    # the field is what CEstimator.estimate (default config) reports for the planner's prior
+    # around each cell and the ideal scan there: one estimator, not a model of it
+    from setfusion.estimator import CEstimator, Consensus
+
+    est = CEstimator(world, sensor)
+    prior = default_prior()
+    rng = np.random.default_rng(12)
+    fi, fj = np.nonzero(field.free)
+    n_fused = 0
+    for n in rng.choice(fi.shape[0], size=40, replace=False):
+        i, j = fi[n], fj[n]
+        k = int(rng.integers(field.thetas.shape[0]))
+        X = np.array([field.xs[i], field.ys[j], field.thetas[k]])
+        res = est.estimate(Consensus.around(X, prior.location_radius, prior.theta_halfwidth),
+                           sensor.ideal_scan(world, X))
+        assert field.area[i, j, k] == pytest.approx(res.consensus.area(), rel=1e-9)
+        assert field.max_semi_axis[i, j, k] == pytest.approx(res.consensus.max_semi_axis,
+                                                             rel=1e-9)
+        assert field.theta_halfwidth[i, j, k] == pytest.approx(
+            res.consensus.orientation.halfwidth, abs=1e-12)
+        assert field.n_constraints[i, j, k] == len(res.constraints)
+        n_fused += bool(res.status.fused)
+    assert n_fused >= 30
 
 
 def test_free_mask_and_nan_outside(world, field):
@@ -137,7 +158,7 @@ def test_cache_round_trip_and_key_changes(world, sensor, tmp_path, monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("recomputed instead of loading the cache")
 
-    monkeypatch.setattr(suf_module, "_predict_chunk", boom)
+    monkeypatch.setattr(field_module, "_predict_chunk", boom)
     again = compute_suf_field(world, sensor, COARSE, cache=cache, progress=False)
     assert again.from_cache and again.cache_key == first.cache_key
     for name in ("values", "area", "max_semi_axis", "min_semi_axis", "theta_halfwidth",
@@ -253,19 +274,19 @@ def test_prediction_modules_cover_the_import_closure():
 
     closure = _setfusion_import_closure("setfusion.estimator.prediction")
     assert {"setfusion.fusion.merge", "setfusion.tolerances", "setfusion.world.raycast"} <= closure
-    missing = closure - set(suf_module.PREDICTION_MODULES)
-    assert not missing, f"add to planning.suf.PREDICTION_MODULES: {sorted(missing)}"
+    missing = closure - set(field_module.PREDICTION_MODULES)
+    assert not missing, f"add to planning.field.PREDICTION_MODULES: {sorted(missing)}"
     # a second oracle: the modules a fresh interpreter actually loads
     code = ("import sys; import setfusion.estimator.prediction; "
             "print(' '.join(m for m in sys.modules if m.split('.')[0] == 'setfusion'))")
     loaded = set(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                                 text=True).stdout.split())
     assert "setfusion.estimator.prediction" in loaded
-    assert not loaded - set(suf_module.PREDICTION_MODULES), sorted(loaded - closure)
+    assert not loaded - set(field_module.PREDICTION_MODULES), sorted(loaded - closure)
     # every listed module exists (a typo would silently drop a file from the fingerprint)
     import importlib.util
 
-    assert all(importlib.util.find_spec(m) is not None for m in suf_module.PREDICTION_MODULES)
+    assert all(importlib.util.find_spec(m) is not None for m in field_module.PREDICTION_MODULES)
 
 
 def test_bad_grid_specs():

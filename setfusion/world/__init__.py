@@ -15,12 +15,10 @@ from .collision import (
 from .laser import LaserSensor, Scan, paper_sensor
 from .maps import SegmentSet, WorldMap, load_map, load_paper_map
 from .odometry import (
-    DisplacementBounds,
     MotionCommand,
     MotionErrors,
     OdometryErrorBounds,
     apply_motion,
-    displacement_bounds,
     odometer_pose,
     sample_errors,
     within_bounds,
@@ -29,7 +27,6 @@ from .raycast import cast_rays, cast_scan
 
 __all__ = [
     "CollisionResult",
-    "DisplacementBounds",
     "LaserSensor",
     "MotionCommand",
     "MotionErrors",
@@ -41,7 +38,6 @@ __all__ = [
     "cast_rays",
     "cast_scan",
     "clearance",
-    "displacement_bounds",
     "free_mask",
     "in_collision",
     "load_map",

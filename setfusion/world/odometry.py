@@ -12,8 +12,8 @@ realization of the errors (:class:`MotionErrors`), each bounded by the declared
     θ₃ = θ₂ + η_θ                                     (heading error after the drive)
 
 with ``sinc(x) = sin(x)/x``. The odometer believes the error-free motion
-(:func:`odometer_pose`). :func:`displacement_bounds` states the sets these errors can reach,
-as functions of the command and the bounds, for the estimator's maintenance step.
+(:func:`odometer_pose`). The sets these errors can reach are built by the estimator's
+maintenance (:func:`setfusion.estimator.maintenance.displacement_set`).
 """
 
 from __future__ import annotations
@@ -25,18 +25,17 @@ import numpy as np
 
 from .._typing import ArrayLike, Pose
 from ..errors import ValidationError
-from ..sets import Interval, wrap_angle
+from ..sets import wrap_angle
 from ..tolerances import SINC_TAYLOR_CUTOFF
 from ..validation import check_finite_scalar, check_shape
 
 __all__ = [
     "ERROR_FIELDS",
-    "DisplacementBounds",
     "MotionCommand",
     "MotionErrors",
     "OdometryErrorBounds",
+    "OdometryErrors",
     "apply_motion",
-    "displacement_bounds",
     "odometer_pose",
     "sample_errors",
     "within_bounds",
@@ -68,48 +67,28 @@ class MotionCommand:
 
 
 @dataclass(frozen=True)
-class OdometryErrorBounds:
-    """Declared bounds on the odometry errors (all ≥ 0), read by the estimator.
+class OdometryErrors:
+    """The odometry error schema: one value per error of the motion model (the one schema).
+
+    The declared bounds (:class:`OdometryErrorBounds`), one realization (:class:`MotionErrors`),
+    the simulated robot's error model and the EKF's noise are all read field by field in the
+    order of :data:`ERROR_FIELDS`, the fields of this class.
 
     Attributes
     ----------
     distance_scale : float
-        ``|ε_d| ≤`` (relative distance error, wheel scale).
+        ε_d, the relative distance error (wheel scale).
     distance_noise : float
-        ``|η_d| ≤`` (additive distance error, in).
+        η_d, the additive distance error (in).
     drift_per_inch : float
-        ``|κ| ≤`` (heading drift rate while driving, rad/in).
+        κ, the heading drift rate while driving (rad/in).
     turn_scale : float
-        ``|ε_φ| ≤`` (relative turn error).
+        ε_φ, the relative turn error.
     turn_noise : float
-        ``|η_φ| ≤`` (additive turn error, rad).
+        η_φ, the additive turn error (rad).
     heading_noise : float
-        ``|η_θ| ≤`` (additive heading error after a drive, rad).
+        η_θ, the additive heading error after a drive (rad).
     """
-
-    distance_scale: float = 0.0
-    distance_noise: float = 0.0
-    drift_per_inch: float = 0.0
-    turn_scale: float = 0.0
-    turn_noise: float = 0.0
-    heading_noise: float = 0.0
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = check_finite_scalar(getattr(self, f.name), f.name)
-            if v < 0.0:
-                raise ValidationError(f"{f.name}: expected a number >= 0, found {v}")
-            object.__setattr__(self, f.name, v)
-
-    @classmethod
-    def zero(cls) -> OdometryErrorBounds:
-        """Perfect odometry."""
-        return cls()
-
-
-@dataclass(frozen=True)
-class MotionErrors:
-    """One realization of the odometry errors (signed; same names as the bounds)."""
 
     distance_scale: float = 0.0
     distance_noise: float = 0.0
@@ -122,14 +101,40 @@ class MotionErrors:
         for f in fields(self):
             object.__setattr__(self, f.name, check_finite_scalar(getattr(self, f.name), f.name))
 
+
+@dataclass(frozen=True)
+class OdometryErrorBounds(OdometryErrors):
+    """Declared bounds on the odometry errors (all ≥ 0), read by the estimator.
+
+    Each field of :class:`OdometryErrors` is the bound on the absolute value of that error
+    (``|ε_d| ≤ distance_scale``, …).
+    """
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v < 0.0:
+                raise ValidationError(f"{f.name}: expected a number >= 0, found {v}")
+
+    @classmethod
+    def zero(cls) -> OdometryErrorBounds:
+        """Perfect odometry."""
+        return cls()
+
+
+@dataclass(frozen=True)
+class MotionErrors(OdometryErrors):
+    """One realization of the odometry errors (signed; the fields of :class:`OdometryErrors`)."""
+
     @classmethod
     def zero(cls) -> MotionErrors:
         """No error: the true motion is the commanded one."""
         return cls()
 
 
-ERROR_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(MotionErrors))
-"""The field names of :class:`MotionErrors` (= those of :class:`OdometryErrorBounds`), in order."""
+ERROR_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(OdometryErrors))
+"""The field names of the schema :class:`OdometryErrors` (shared by the bounds and the errors)."""
 
 
 def _pose(pose: ArrayLike) -> Pose:
@@ -201,88 +206,3 @@ def sample_errors(bounds: OdometryErrorBounds, rng: np.random.Generator) -> Moti
         raise ValidationError(f"rng: expected a numpy Generator, found {type(rng).__name__}")
     vals = {n: float(rng.uniform(-getattr(bounds, n), getattr(bounds, n))) for n in ERROR_FIELDS}
     return MotionErrors(**vals)
-
-
-@dataclass(frozen=True)
-class DisplacementBounds:
-    """Sound bounds on one motion's outcome, relative to the starting pose.
-
-    All angles are changes relative to the initial heading θ₀ on the real line (not wrapped).
-
-    Attributes
-    ----------
-    path_length : Interval
-        Arc length ``s = d(1+ε_d) + η_d`` ∈ ``[d(1−Δ_d) − Δ_η, d(1+Δ_d) + Δ_η]``.
-    turn : Interval
-        Realized turn ``θ₁ − θ₀ = φ(1+ε_φ) + η_φ`` ∈ ``φ ± (|φ|Δ_φ + Δ_ηφ)``.
-    arc_heading : Interval
-        Heading change while driving, ``κ s`` ∈ ``±Δ_κ · max|s|``.
-    heading : Interval
-        Total heading change ``θ₃ − θ₀`` = turn + κs + η_θ.
-    distance : Interval
-        Length of the displacement ``|p₂ − p₀| = |s|·|sinc(κs/2)|``: at most ``max|s|``; at
-        least ``2 sin(Δ_κ s_min/2)/Δ_κ`` when ``s`` keeps its sign and
-        ``Δ_κ·max|s| ≤ π`` (else 0).
-    chord_angle : Interval or None
-        Direction of the displacement relative to θ₀, ``θ₁ − θ₀ + κs/2`` ∈
-        ``turn ± Δ_κ·max|s|/2`` when ``s > 0`` surely; ``None`` when ``s`` may be ≤ 0 (the
-        direction is then unconstrained).
-
-    Notes
-    -----
-    The displacement lies in the annular sector ``{ρ(cos ψ, sin ψ) : ρ ∈ distance, ψ − θ₀ ∈
-    chord_angle}``: a sound (outer) description, since ρ and ψ are coupled through κs.
-    """
-
-    path_length: Interval
-    turn: Interval
-    arc_heading: Interval
-    heading: Interval
-    distance: Interval
-    chord_angle: Interval | None
-
-
-def displacement_bounds(
-    command: MotionCommand, bounds: OdometryErrorBounds
-) -> DisplacementBounds:
-    """Intervals containing every outcome of ``command`` under errors within ``bounds``.
-
-    See :class:`DisplacementBounds` for each interval's formula; the estimator's maintenance
-    step (the consensus X̃ before localization) uses these.
-    """
-    c = _check_command(command)
-    if not isinstance(bounds, OdometryErrorBounds):
-        raise ValidationError(
-            f"bounds: expected OdometryErrorBounds, found {type(bounds).__name__}"
-        )
-    d, phi = c.distance, c.turn
-    s_lo = d * (1.0 - bounds.distance_scale) - bounds.distance_noise  # d(1−Δ_d) − Δ_η
-    s_hi = d * (1.0 + bounds.distance_scale) + bounds.distance_noise  # d(1+Δ_d) + Δ_η
-    s_abs_max = max(abs(s_lo), abs(s_hi))
-    turn_w = abs(phi) * bounds.turn_scale + bounds.turn_noise  # |φ|Δ_φ + Δ_ηφ
-    arc_w = bounds.drift_per_inch * s_abs_max  # |κ s| ≤ Δ_κ max|s|
-    turn = Interval(phi - turn_w, phi + turn_w)
-    arc = Interval(-arc_w, arc_w)
-    head_w = arc_w + bounds.heading_noise  # |κs| + |η_θ|
-    heading = Interval(turn.lo - head_w, turn.hi + head_w)
-    if s_lo > 0.0:
-        s_min = s_lo
-        if bounds.drift_per_inch == 0.0:
-            rho_lo = s_min
-        elif arc_w <= math.pi:
-            k = bounds.drift_per_inch
-            rho_lo = 2.0 * math.sin(0.5 * k * s_min) / k  # min over |κ| ≤ Δ_κ of chord at s_min
-        else:
-            rho_lo = 0.0
-        chord = Interval(turn.lo - 0.5 * arc_w, turn.hi + 0.5 * arc_w)
-    else:
-        rho_lo = 0.0
-        chord = None
-    return DisplacementBounds(
-        path_length=Interval(s_lo, s_hi),
-        turn=turn,
-        arc_heading=arc,
-        heading=heading,
-        distance=Interval(min(rho_lo, s_abs_max), s_abs_max),
-        chord_angle=chord,
-    )
