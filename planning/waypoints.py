@@ -35,6 +35,7 @@ x is never observed, that never happens, and a path there gets no waypoint but s
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -44,7 +45,10 @@ import numpy as np
 
 from setfusion._typing import ArrayLike, FloatArray, IntArray
 from setfusion.errors import ValidationError
+from setfusion.estimator.maintenance import displacement_set
+from setfusion.sets import AngleInterval
 from setfusion.validation import check_finite_scalar, check_positive, check_shape
+from setfusion.world.odometry import MotionCommand
 
 from .graph import CollisionChecker
 
@@ -109,22 +113,39 @@ def drift_growth(
     Returns
     -------
     ndarray
-        ``Δε = √(e_∥² + e_⊥²)``, the radius of the smallest disk containing the error box.
+        ``Δε``: the largest distance between the commanded displacement ``(d, 0)`` (in the
+        frame of the nominal heading) and any displacement of maintenance's own displacement
+        set for that move.
 
     Notes
     -----
-    With the motion model of ``setfusion.world.odometry`` (an arc of length
-    s = d(1 + scale) + noise and curvature κ, |κ| ≤ drift_per_inch, heading error θ₀ at the
-    start): along-track error ``e_∥ = distance_scale·d + distance_noise`` (plus the arc's
-    shortening, second order); cross-track error ``e_⊥ = ∫₀^s sin(θ₀ + κt) dt
-    ≤ min(s, s·θ₀ + κ s²/2)`` (|sin x| ≤ min(1, |x|)). Paper section 3: this is Δε.
+    Built on :func:`setfusion.estimator.maintenance.displacement_set` (the set the estimator's
+    maintenance grows the consensus by; ``docs/theory.md``, "Maintenance"), for the command
+    ``(turn 0, drive d)`` from the heading arc ``0 ± θ₀`` with the turn's own errors already
+    in θ₀. The chord lies in the sector ``{ℓ u(φ) : ℓ ∈ [ℓ₋, ℓ₊], |φ| ≤ w_D}`` (or the disk
+    ``|D| ≤ s̄``); ``|ℓu(φ) − (d, 0)|² = ℓ² − 2ℓd cos φ + d²`` is convex in ℓ, so its maximum
+    is at ``ℓ = ℓ±`` with ``φ = w_D`` for ``ℓ ≥ 0`` and ``φ = 0`` for ``ℓ < 0``. Paper section 3:
+    this is Δε.
     """
-    d = np.asarray(distance, dtype=np.float64)
-    t0 = np.asarray(theta0, dtype=np.float64)
-    s = d * (1.0 + bounds.distance_scale) + bounds.distance_noise  # longest arc
-    e_par = bounds.distance_scale * d + bounds.distance_noise  # |s − d| bound
-    e_perp = np.minimum(s, s * t0 + 0.5 * bounds.drift_per_inch * s * s)  # ∫ sin(θ₀ + κt) dt
-    return np.hypot(e_par, e_perp)
+    d_arr = np.asarray(distance, dtype=np.float64)
+    t_arr = np.asarray(theta0, dtype=np.float64)
+    d_b, t_b = np.broadcast_arrays(d_arr, t_arr)
+    straight = dataclasses.replace(bounds, turn_scale=0.0, turn_noise=0.0)  # turn errors in θ₀
+    out = np.empty(d_b.shape)
+    for idx in np.ndindex(d_b.shape):
+        d = float(d_b[idx])
+        ds = displacement_set(AngleInterval(0.0, float(t_b[idx])), MotionCommand(0.0, d),
+                              straight)
+        if ds.disk_radius is not None:
+            out[idx] = d + ds.disk_radius  # |D − (d, 0)| ≤ |D| + d
+            continue
+        w = min(ds.direction_halfwidth, math.pi)
+        best = 0.0
+        for ell in (ds.length_lo, ds.length_hi):
+            c = math.cos(w) if ell >= 0.0 else 1.0
+            best = max(best, ell * ell - 2.0 * ell * d * c + d * d)  # ℓ² − 2ℓd cos φ + d²
+        out[idx] = math.sqrt(best)
+    return out if out.ndim else out[()]
 
 
 def turn_error(turn: ArrayLike, bounds: OdometryErrorBounds) -> FloatArray:

@@ -1,8 +1,10 @@
 """setfusion: bounded-error (set-membership) fusion for robot localization.
 
 Set types (:class:`Ellipsoid`, :class:`Strip`, :class:`Interval`, :class:`AngleInterval`),
-fusion (closed form, the paper's Deller form, S-procedure SDP, exact 2-D), the world model the
-C-estimator needs (``setfusion.world``) and the C-estimator itself (``setfusion.estimator``).
+fusion (closed form, the paper's Deller form, S-procedure SDP, exact 2-D) and their results are
+exported here. The world model the C-estimator needs is the subpackage ``setfusion.world`` and
+the C-estimator itself ``setfusion.estimator``; import them as such (``from setfusion.estimator
+import CEstimator``). The theory is in ``docs/theory.md``.
 """
 
 from .errors import (
@@ -34,32 +36,39 @@ from .sets import AngleInterval, Ellipsoid, Interval, Strip, wrap_angle
 
 __version__ = "0.1.0"
 
+# Ordered by topic: sets, fusion, results, errors. The world model and the C-estimator are
+# subpackages, imported on their own: ``setfusion.world`` (maps, laser, ray casting, odometry)
+# and ``setfusion.estimator`` (CEstimator, prediction, maintenance, EKF baseline).
 __all__ = [
-    "METHODS",
+    # sets (relations (2)-(5))
     "AngleInterval",
-    "BatchCutResult",
-    "OrientationFusionResult",
+    "Ellipsoid",
+    "Interval",
+    "Strip",
+    "wrap_angle",
+    # fusion (relations (6)-(7) and the appendix)
+    "METHODS",
     "deller_update",
     "fuse",
     "fuse_orientation",
     "minkowski_sum",
     "minkowski_sum_many",
+    "parallel_cut",
     "parallel_cut_batch",
     "sequential_cuts",
     "sequential_cuts_batch",
+    # results
+    "BatchCutResult",
     "Certificate",
-    "ConfigError",
-    "Ellipsoid",
     "FusionResult",
     "FusionStatus",
+    "OrientationFusionResult",
+    # errors
+    "ConfigError",
     "InfeasibleError",
-    "Interval",
     "SetFusionError",
     "ShapeError",
     "SolverError",
-    "Strip",
     "ValidationError",
-    "parallel_cut",
-    "wrap_angle",
     "__version__",
 ]
