@@ -85,6 +85,7 @@ def bench_ekf(world, sensor, cases):
             times.append(r.timings["total"])
     print(f"EKF update (same scans): median {1e3 * np.median(times):.3f} ms, "
           f"mean {1e3 * np.mean(times):.3f} ms")
+    return 1e3 * float(np.median(times))
 
 
 def bench_prediction(world, sensor):
@@ -129,8 +130,10 @@ def main() -> None:
     world, sensor = load_paper_map(), paper_sensor()
     rng = np.random.default_rng(0)
     cases = _cases(world, sensor, 400, rng)
-    bench_cycle(world, sensor, cases)
-    bench_ekf(world, sensor, cases)
+    t_cycle = bench_cycle(world, sensor, cases)
+    t_ekf = bench_ekf(world, sensor, cases)
+    print(f"C-estimator cycle / EKF update (medians, same scans, same run): "
+          f"x{t_cycle / t_ekf:.2f}   (target <= 1.0)")
     bench_prediction(world, sensor)
 
 

@@ -376,6 +376,7 @@ PREDICTION_MODULES: tuple[str, ...] = (
     "setfusion.estimator.matching",
     "setfusion.estimator.prediction",
     "setfusion.estimator.state",
+    "setfusion.estimator.subsets",
     "setfusion.fusion",
     "setfusion.fusion.api",
     "setfusion.fusion.batch",

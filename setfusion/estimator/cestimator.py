@@ -36,9 +36,10 @@ Inconsistency is data, never an exception and never an empty set. A constraint w
 misses X̃'s arc, or whose strip misses X̃'s ellipse, is rejected with its reason (it cannot hold
 if X̃ contains the pose). The remaining constraints are tested jointly (closed-form sequential
 cuts; an EMPTY there is certain). If they are jointly inconsistent, the q-relaxed choice is made:
-the smallest m such that some subsets without m of them are consistent; the constraints common
-to *all* such subsets are fused, the others rejected (the result then contains the pose whenever
-at most m constraints are wrong, whichever they are). ``max_rejected = q`` caps the total number
+the smallest m such that some subsets without m of them are consistent
+(:mod:`setfusion.estimator.subsets`); the constraints common to *all* such subsets are fused,
+the others rejected (the result then contains the pose whenever at most m constraints are
+wrong, whichever they are). ``max_rejected = q`` caps the total number
 of inconsistent constraints (alone or jointly); with more the scan is declared inconsistent and
 nothing is fused (``None``: no cap; the subset search is exponential in m, so only sensible for
 the few lines of one scan). When nothing is fused the new consensus is X̃ itself and the status
@@ -57,7 +58,6 @@ bounds, i.e. the motion during τ is maintained *after* the estimate.
 from __future__ import annotations
 
 import enum
-import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -105,6 +105,7 @@ from .matching import (
 )
 from .records import segment_table
 from .state import Consensus
+from .subsets import q_relaxed_choice
 
 __all__ = [
     "CEstimator",
@@ -783,26 +784,15 @@ class CEstimator:
             return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
                     f"all {len(lines)} constraints rejected")
         M = len(live)
-        chosen: list[_Line] | None = None
+        choice = q_relaxed_choice(
+            M, lambda S: self._evaluate(consensus, [live[i] for i in S])[::3],
+            None if q is None else q - n_inc)  # 2. jointly, q-relaxed
+        why = choice.why
         note = ""
-        why = ""
-        for m in range(M):  # 2. jointly, q-relaxed
-            if q is not None and n_inc + m > q:
-                break
-            good = []
-            for S in itertools.combinations(range(M), M - m):
-                ok_s, _, _, msg_s = self._evaluate(consensus, [live[i] for i in S])
-                if ok_s:
-                    good.append(S)
-                elif m == 0:
-                    why = msg_s  # why all of them together are inconsistent
-            if good:
-                common = sorted(set.intersection(*(set(S) for S in good)))
-                chosen = [live[i] for i in common]
-                if m:
-                    note = (f"{len(good)} consistent subsets without {m} constraint(s); "
-                            f"fused the {len(common)} common to all")
-                break
+        chosen = [live[i] for i in choice.common] if choice.common else None
+        if chosen and choice.dropped:
+            note = (f"{choice.n_subsets} consistent subsets without {choice.dropped} "
+                    f"constraint(s); fused the {len(chosen)} common to all")
         if not chosen:
             for ln in live:
                 reason = (RejectionReason.TOO_MANY_REJECTED if q is not None

@@ -471,6 +471,22 @@ def facing_segments_clipped(cx: float, cy: float, p00: float, p01: float, p11: f
 
 
 @njit(cache=True)
+def _other_reachable(wx: float, wy: float, r: float, m: int, q00: float, q01: float,
+                     q11: float, reach: float, facing: np.ndarray, p0: FloatArray,
+                     p1: FloatArray, lo: FloatArray, hi: FloatArray) -> bool:
+    """Whether a facing segment other than ``m`` may be reached (bounding boxes culled)."""
+    for k in range(p0.shape[0]):
+        if k == m or not facing[k]:
+            continue
+        if (wx < lo[k, 0] - reach or wx > hi[k, 0] + reach or wy < lo[k, 1] - reach
+                or wy > hi[k, 1] + reach):
+            continue
+        if _reachable(wx, wy, r, q00, q01, q11, p0[k, 0], p0[k, 1], p1[k, 0], p1[k, 1]):
+            return True
+    return False
+
+
+@njit(cache=True)
 def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11: float,
              reach: float, facing: np.ndarray, p0: FloatArray, p1: FloatArray, lo: FloatArray,
              hi: FloatArray) -> int:
@@ -484,26 +500,13 @@ def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11
     (ambiguous); 6: no segment can be reached. ``lo, hi`` (K, 2) are the segments' bounding
     boxes, culled at ``reach`` (≥ the largest semi-axis plus ``r``).
     """
+    other = _other_reachable(wx, wy, r, m, q00, q01, q11, reach, facing, p0, p1, lo, hi)
     if m < 0 or not facing[m] or not _reachable(wx, wy, r, q00, q01, q11, p0[m, 0], p0[m, 1],
                                                 p1[m, 0], p1[m, 1]):
-        for k in range(p0.shape[0]):
-            if k == m or not facing[k]:
-                continue
-            if (wx < lo[k, 0] - reach or wx > hi[k, 0] + reach or wy < lo[k, 1] - reach
-                    or wy > hi[k, 1] + reach):
-                continue
-            if _reachable(wx, wy, r, q00, q01, q11, p0[k, 0], p0[k, 1], p1[k, 0], p1[k, 1]):
-                return 2 if m < 0 else 3  # unassigned / does not fit its segment
+        if other:
+            return 2 if m < 0 else 3  # unassigned / does not fit its segment
         return 6  # no segment is within reach
-    for k in range(p0.shape[0]):
-        if k == m or not facing[k]:
-            continue
-        if (wx < lo[k, 0] - reach or wx > hi[k, 0] + reach or wy < lo[k, 1] - reach
-                or wy > hi[k, 1] + reach):
-            continue
-        if _reachable(wx, wy, r, q00, q01, q11, p0[k, 0], p0[k, 1], p1[k, 0], p1[k, 1]):
-            return 4  # ambiguous
-    return 0
+    return 4 if other else 0  # ambiguous / accepted
 
 
 @njit(cache=True)

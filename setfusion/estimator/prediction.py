@@ -6,8 +6,9 @@ exactly the constraints the estimator would compute from it (:func:`predict_cons
 fuses them with a prior (:func:`predict_uncertainty`), for many poses at once.
 
 What "exactly" means: for a pose ``X``, a prior ``PriorModel(R, w)`` (a disk of radius ``R``
-around ``X[:2]`` and the arc ``θ ± w``) and a :class:`~setfusion.estimator.cestimator.CEstimatorConfig`
-(the default unless given), the result equals what
+around ``X[:2]`` and the arc ``θ ± w``) and a
+:class:`~setfusion.estimator.cestimator.CEstimatorConfig` (the default unless given), the result
+equals what
 :meth:`setfusion.estimator.cestimator.CEstimator.estimate` with that configuration and
 closed-form fusion returns for ``Consensus.around(X, R, w)`` and the ideal scan from ``X``
 (tested to 1e-9 with the defaults). Both run the shared core (:mod:`setfusion.estimator.core`):
