@@ -1,6 +1,6 @@
 """The SUF field and the paper's two paths (planning.suf, planning.cache).
 
-Oracles: H4's predict_uncertainty called on single poses (the field must be the estimator's
+Oracles: predict_uncertainty called on single poses (the field must be the estimator's
 own prediction, number for number); the geometry of strips (parallel horizontal strips never
 cut x, so the fused set keeps the prior's x extent); shapely for collisions; a recomputation
 that would raise if the cache were not used.

@@ -1,7 +1,7 @@
 """Constraints on the configuration from matched lines (the paper's 𝓗, relations (2)-(3)).
 
 A robot-frame line ``{q : n(φ)ᵀq = p}`` matched to the map segment ``m`` (outward normal angle
-αₘ, line ``n(αₘ)ᵀX = rₘ``) gives, exactly (notes §6; no linearization):
+αₘ, line ``n(αₘ)ᵀX = rₘ``) gives, exactly (``docs/theory.md``, "Line bounds"; no linearization):
 
 * orientation: ``θ = αₘ − φ``, so ``φ* ∈ [φ₋, φ₊]`` gives ``θ ∈ γ = [αₘ − φ₊, αₘ − φ₋]``
   (relation (3));
@@ -138,7 +138,7 @@ def strip_misses(ellipse: Ellipsoid, strip: Strip, cut_tol: float = CUT_TOL) -> 
     """Whether ``strip ∩ ellipse`` is empty: ``α₋ > 1 + cut_tol`` or ``α₊ < −1 − cut_tol``.
 
     ``α∓ = (lo|hi − aᵀc)/√(aᵀPa)`` are the strip's edges in units of the ellipse's half-width
-    (notes §1, step 2).
+    (``docs/theory.md``, "Line bounds").
     """
     a = strip.normal
     tau = math.sqrt(float(a @ ellipse.shape @ a))  # τ = √(aᵀPa)

@@ -11,7 +11,7 @@ the variance of the uniform distribution on its bound interval (``±b → b²/3`
 * the odometry errors ``(ε_d, η_d, κ, ε_φ, η_φ, η_θ)`` are independent with variances
   ``bound²/3``, propagated through the motion model's Jacobian.
 
-Measurement model of a line matched to map segment ``m`` (notes §6):
+Measurement model of a line matched to map segment ``m`` (``docs/theory.md``, "Line bounds"):
 ``h(x, y, θ) = (αₘ − θ, rₘ − cos αₘ·x − sin αₘ·y)``, ``H = [[0, 0, −1], [−cos αₘ, −sin αₘ, 0]]``.
 Lines whose normalized innovation ``νᵀS⁻¹ν`` exceeds ``chi2_gate`` are rejected. The filter's
 uncertainty is reported as the 3σ ellipse ``{(t − t̂)ᵀΣ_xy⁻¹(t − t̂) ≤ 9}`` and ``θ̂ ± 3σ_θ``

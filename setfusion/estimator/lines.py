@@ -4,7 +4,7 @@ A line in the robot (sensor) frame is ``{q : n(φ)ᵀq = p}`` with ``n(φ) = (co
 Convention: the normal points from the line towards the sensor, so ``p ≤ 0`` (``−p`` is the
 distance from the sensor to the line). A map edge seen from free space has its outward normal
 pointing at the robot, so with this convention the robot-frame line of map edge ``m`` is
-``φ = αₘ − θ``, ``p = rₘ − n(αₘ)ᵀt`` (notes §6; the paper's section 4.1).
+``φ = αₘ − θ``, ``p = rₘ − n(αₘ)ᵀt`` (the paper's section 4.1; ``docs/theory.md``, "Line bounds").
 
 The bounds (a guarantee, not a standard deviation)
 --------------------------------------------------

@@ -32,7 +32,7 @@ For a start pose ``(t, θ)`` with ``t ∈ ω`` (ellipse) and ``θ ∈ [θ̂ − 
   its convergence), and for a wide heading interval (``w_D ≥ π/2``) in the disk of radius
   ``max(|ℓ₋|, |ℓ₊|)``; the smaller of the candidates is used.
 * new location set: ``ω ⊕ E_S`` bounded by the minimum-volume outer ellipse of the Minkowski
-  sum (``setfusion.fusion.minkowski.minkowski_sum``, notes §4).
+  sum (``setfusion.fusion.minkowski.minkowski_sum``, ``docs/theory.md``, "Maintenance").
 
 The estimation delay τ: the motion performed while an estimate is being computed is applied
 with :func:`maintain` to the estimate once it is available (see
@@ -228,7 +228,7 @@ def maintain(
     bounds : OdometryErrorBounds
         Declared bounds of the odometry errors.
     criterion : {"volume", "trace"}
-        Minkowski-sum criterion (notes §4), default minimum volume.
+        Minkowski-sum criterion (``docs/theory.md``, "Maintenance"), default minimum volume.
 
     Returns
     -------
