@@ -138,7 +138,7 @@ def strip_misses(ellipse: Ellipsoid, strip: Strip, cut_tol: float = CUT_TOL) -> 
     """Whether ``strip ∩ ellipse`` is empty: ``α₋ > 1 + cut_tol`` or ``α₊ < −1 − cut_tol``.
 
     ``α∓ = (lo|hi − aᵀc)/√(aᵀPa)`` are the strip's edges in units of the ellipse's half-width
-    (``docs/theory.md``, "Line bounds").
+    (``docs/theory.md``, "The parallel cut with clipping").
     """
     a = strip.normal
     tau = math.sqrt(float(a @ ellipse.shape @ a))  # τ = √(aᵀPa)
