@@ -25,7 +25,7 @@ Kernel inputs are the records of :mod:`setfusion.estimator.records`.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -39,6 +39,9 @@ from .constraints import workspace_strips
 from .lines import narrow_arc, p_stage, trimmed_phi_stage
 from .matching import gate_beams
 from .records import GateState, LineParams, SegmentTable, WorkspacePrior, workspace_prior
+
+if TYPE_CHECKING:  # the configuration's module imports this one
+    from .cestimator import CEstimatorConfig
 
 __all__ = [
     "LINE_ACTIVE",
@@ -343,12 +346,12 @@ def pass_rows(rows: np.ndarray, beta: FloatArray, ranges: FloatArray, segs: np.n
          float(max_unexplained), out)
 
 
-def line_params(config: object) -> LineParams:
+def line_params(config: CEstimatorConfig) -> LineParams:
     """The :class:`LineParams` of a ``CEstimatorConfig`` (its ``lines`` and trimming fields)."""
-    lc = config.lines  # type: ignore[attr-defined]
+    lc = config.lines
     return LineParams(int(lc.min_points), int(lc.pairs_per_end), float(lc.max_pair_sine),
-                      int(lc.robust_points), float(config.trim_threshold),  # type: ignore[attr-defined]
-                      float(config.max_trim_fraction))  # type: ignore[attr-defined]
+                      int(lc.robust_points), float(config.trim_threshold),
+                      float(config.max_trim_fraction))
 
 
 def alloc_outputs(P: int, K: int) -> PassOutputs:
