@@ -22,6 +22,7 @@ the estimation delay τ and the maintenance of the consensus between estimations
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Mapping
 from importlib import resources
@@ -30,15 +31,31 @@ from typing import Annotated, Any, Literal
 
 import pydantic
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, field_validator, model_validator
 
 from setfusion.errors import ConfigError
+from setfusion.yamlio import load_yaml
 from setfusion.tolerances import DECLARED_BOUND_ATOL, DECLARED_BOUND_RTOL
 from setfusion.world.odometry import ERROR_FIELDS
 
-NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-PosFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+# strict: a bool or a string is not a number (``legs: true`` is refused, not taken as 1)
+NonNegFloat = Annotated[float, Field(strict=True, ge=0.0, allow_inf_nan=False)]
+PosFloat = Annotated[float, Field(strict=True, gt=0.0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+PosInt = Annotated[int, Field(strict=True, gt=0)]
+NonNegInt = Annotated[int, Field(strict=True, ge=0)]
+
+MAX_BEAMS: int = 100_000
+"""Most laser beams per scan a config may ask for (resource bound)."""
+
+MAX_LEGS: int = 100_000
+"""Most legs a run may ask for (resource bound)."""
+
+MAX_HYPOTHESES: int = 100_000
+"""Most C-estimator hypotheses, (1 + Σ rings) · n_orientations (resource bound)."""
+
+MAX_GRID_CELLS: int = 50_000_000
+"""Most cells (x · y · θ) of the planner's field grid on the config's map (resource bound)."""
 
 SHIPPED_CONFIGS = ("default", "test1", "test2", "test3", "test4")
 """Names of the configs shipped as package data in ``experiments/configs``."""
@@ -83,7 +100,7 @@ class SensorConfig(_Model):
         declared bound (see ``LaserSensor.range_bound``).
     """
 
-    n_beams: Annotated[int, Field(gt=0)] | None = None
+    n_beams: Annotated[int, Field(strict=True, gt=0, le=MAX_BEAMS)] | None = None
     fov: PosFloat | None = None
     max_range: PosFloat | None = None
     range_error: NonNegFloat | None = None
@@ -205,7 +222,7 @@ class TrueErrorModel(_Model):
 
     systematic: SystematicErrors = SystematicErrors()
     random: RandomErrors = RandomErrors()
-    exceed_declared: bool = False
+    exceed_declared: StrictBool = False
 
     def worst_case(self, name: str) -> float:
         """``|systematic| + random`` of one error field."""
@@ -270,8 +287,17 @@ class PlannerConfig(_Model):
     resolution_theta_deg: PosFloat = 15.0
     weight: NonNegFloat | None = None
     path_margin: NonNegFloat | None = None
-    refine: bool = True
-    cache: bool = True
+    refine: StrictBool = True
+    cache: StrictBool = True
+
+    @field_validator("resolution_theta_deg")
+    @classmethod
+    def _divides_360(cls, value: float) -> float:
+        n = round(360.0 / value)
+        # n · dθ = 360 (the θ grid closes on itself)
+        if n < 1 or abs(n * value - 360.0) > 1e-9:
+            raise ValueError(f"expected a step in degrees that divides 360, found {value:g}")
+        return value
 
 
 class PathConfig(_Model):
@@ -282,8 +308,9 @@ class PathConfig(_Model):
     kind : {"shortest", "suf", "waypoints"}
         ``shortest``: the plain shortest path (the paper's path a); ``suf``: the SUF planner's
         minimum-uncertainty path (path b); ``waypoints``: the explicit list below.
-    start, goal : str
-        Named configurations of the map (the paper's s and g).
+    start, goal : str or (x, y, heading_deg)
+        A named configuration of the map (the paper's s and g) or a pose: inches and the
+        heading in degrees.
     waypoints : list of (x, y), optional
         Required when ``kind == "waypoints"`` (at least two), forbidden otherwise; inches.
     planner : PlannerConfig
@@ -291,8 +318,8 @@ class PathConfig(_Model):
     """
 
     kind: Literal["shortest", "suf", "waypoints"] = "suf"
-    start: str = "s"
-    goal: str = "g"
+    start: str | tuple[FiniteFloat, FiniteFloat, FiniteFloat] = "s"
+    goal: str | tuple[FiniteFloat, FiniteFloat, FiniteFloat] = "g"
     waypoints: list[tuple[FiniteFloat, FiniteFloat]] | None = None
     planner: PlannerConfig = PlannerConfig()
 
@@ -356,9 +383,9 @@ class LocalizationConfig(_Model):
 
     kind: Literal["c_estimator", "dead_reckoning", "ekf"] = "c_estimator"
     fusion: Literal["closed_form", "sdp", "exact"] = "closed_form"
-    rings: list[Annotated[int, Field(gt=0)]] = [6, 12]
-    n_orientations: Annotated[int, Field(gt=0)] = 3
-    q: Annotated[int, Field(ge=0)] | None = None
+    rings: list[PosInt] = [6, 12]
+    n_orientations: PosInt = 3
+    q: NonNegInt | None = None
     maintenance: Literal["volume", "trace"] = "volume"
     initial: InitialConfig = InitialConfig()
 
@@ -384,7 +411,7 @@ class DelayConfig(_Model):
     """
 
     distance: NonNegFloat = 0.0
-    fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+    fraction: Annotated[float, Field(strict=True, ge=0.0, lt=1.0)] = 0.0
 
     @model_validator(mode="after")
     def _one_kind(self) -> DelayConfig:
@@ -414,8 +441,8 @@ class OutputConfig(_Model):
         File format of the figures.
     """
 
-    table: bool = True
-    figures: bool = True
+    table: StrictBool = True
+    figures: StrictBool = True
     figure_format: Literal["png", "svg", "pdf"] = "png"
 
 
@@ -442,15 +469,15 @@ class ExperimentConfig(_Model):
 
     name: str = "experiment"
     description: str = ""
-    paper_test: Annotated[int, Field(ge=1, le=4)] | None = None
+    paper_test: Annotated[int, Field(strict=True, ge=1, le=4)] | None = None
     map: str = "paper"
     robot: RobotConfig = RobotConfig()
     sensor: SensorConfig = SensorConfig()
     odometry: OdometryConfig = OdometryConfig()
     path: PathConfig = PathConfig()
     localization: LocalizationConfig = LocalizationConfig()
-    legs: Annotated[int, Field(gt=0)] = 8
-    seed: Annotated[int, Field(ge=0)] = 0
+    legs: Annotated[int, Field(strict=True, gt=0, le=MAX_LEGS)] = 8
+    seed: NonNegInt = 0
     delay: DelayConfig = DelayConfig()
     output: OutputConfig = OutputConfig()
 
@@ -500,19 +527,9 @@ def shipped_config_path(name: str) -> Path:
 
 
 def _read_yaml(path: Path) -> Any:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"config file not found: {path}") from None
-    except OSError as exc:
-        raise ConfigError(f"config file {path}: cannot be read ({exc.strerror})") from None
-    try:
-        return _string_keys(yaml.safe_load(text))
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{path}:{where}: invalid YAML ({problem})") from None
+    if not path.exists():
+        raise ConfigError(f"config file not found: {path}")
+    return _string_keys(load_yaml(path))
 
 
 def _string_keys(value: Any) -> Any:
@@ -558,6 +575,12 @@ def _load_raw(path: Path, depth: int = 0) -> dict[str, Any]:
             f"{path}: expected a mapping at the top level, found {type(data).__name__}"
         )
     data = dict(data)
+    # a relative map path is relative to the file that wrote it (not to a child config)
+    map_name = data.get("map")
+    if isinstance(map_name, str) and map_name not in shipped_map_names():
+        map_path = Path(map_name).expanduser()
+        if not map_path.is_absolute():
+            data["map"] = str((path.parent / map_path).resolve())
     parent = data.pop("extends", None)
     if parent is None:
         return data
@@ -644,8 +667,37 @@ def load_config(
     return _validate(data, label)
 
 
+def pose_of(config: ExperimentConfig, key: str, world: Any) -> Any:
+    """The pose ``(x, y, θ)`` (inches, radians) of ``path.start`` or ``path.goal``.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        A validated config.
+    key : {"start", "goal"}
+        Which end.
+    world : setfusion.world.maps.WorldMap
+        Its map (for a named configuration).
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        A named configuration of the map, or the config's ``[x, y, heading_deg]`` with the
+        heading converted to radians.
+    """
+    import math
+
+    import numpy as np
+
+    value = getattr(config.path, key)
+    if isinstance(value, str):
+        return np.asarray(world.configurations[value], dtype=float).copy()
+    x, y, heading_deg = value
+    return np.array([x, y, math.radians(heading_deg)])
+
+
 def check_against_world(config: ExperimentConfig, world: Any) -> None:
-    """Checks that need the map: named start/goal exist, explicit waypoints are collision-free.
+    """Checks that need the map: radius, start/goal, waypoints, grid size, hypotheses.
 
     Parameters
     ----------
@@ -657,27 +709,70 @@ def check_against_world(config: ExperimentConfig, world: Any) -> None:
     Raises
     ------
     ConfigError
-        ``path.start``/``path.goal`` not a configuration of the map, or
-        ``path.waypoints[i]`` inside an obstacle (or outside the boundary) for the robot disk.
+        ``robot.radius`` too large for the map or different from the map's
+        ``robot_radius``; ``path.start``/``path.goal`` not a configuration of the map or
+        inside an obstacle; ``path.waypoints[i]`` inside an obstacle (or outside the
+        boundary) for the robot disk; a planner grid of more than :data:`MAX_GRID_CELLS`
+        cells; more than :data:`MAX_HYPOTHESES` C-estimator hypotheses.
     """
     from setfusion.world.collision import in_collision
 
+    radius = config.robot.radius
+    x0, y0, x1, y1 = world.boundary.bounds
+    fits = 0.5 * min(x1 - x0, y1 - y0)
+    if radius >= fits:
+        raise ConfigError(
+            f"{config.name}: robot.radius: expected a radius that fits in map {world.name!r} "
+            f"(less than {fits:g} in, half the boundary's smaller side), found {radius:g}"
+        )
+    if world.robot_radius is not None and abs(world.robot_radius - radius) > 1e-9 * radius:
+        raise ConfigError(
+            f"{config.name}: robot.radius: expected the radius of map {world.name!r} "
+            f"(robot_radius: {world.robot_radius:g}, for which its configurations are checked), "
+            f"found {radius:g}; set robot.radius to {world.robot_radius:g} or change the map"
+        )
+    n_hyp = config.localization.n_hypotheses
+    if n_hyp > MAX_HYPOTHESES:
+        raise ConfigError(
+            f"{config.name}: localization.rings: expected (1 + sum(rings)) * n_orientations "
+            f"<= {MAX_HYPOTHESES} hypotheses, found {n_hyp}"
+        )
+    p = config.path.planner
+    if config.path.kind != "waypoints":
+        cells = (
+            math.ceil((x1 - x0) / p.resolution_xy)
+            * math.ceil((y1 - y0) / p.resolution_xy)
+            * round(360.0 / p.resolution_theta_deg)
+        )
+        if cells > MAX_GRID_CELLS:
+            raise ConfigError(
+                f"{config.name}: path.planner.resolution_xy: expected a field grid of at most "
+                f"{MAX_GRID_CELLS} cells on map {world.name!r}, found {cells} (x * y * theta "
+                f"at {p.resolution_xy:g} in and {p.resolution_theta_deg:g} deg)"
+            )
     names = sorted(world.configurations)
     for key in ("start", "goal"):
         value = getattr(config.path, key)
-        if config.path.kind != "waypoints" and value not in world.configurations:
+        if isinstance(value, str):
+            if config.path.kind != "waypoints" and value not in world.configurations:
+                raise ConfigError(
+                    f"{config.name}: path.{key}: expected a named configuration of map "
+                    f"{world.name!r} (one of {names}) or [x, y, heading_deg], found {value!r}"
+                )
+        elif in_collision(world, value[:2], radius):
             raise ConfigError(
-                f"{config.name}: path.{key}: expected a named configuration of map "
-                f"{world.name!r} (one of {names}), found {value!r}"
+                f"{config.name}: path.{key}: pose ({value[0]:g}, {value[1]:g}) is inside an "
+                f"obstacle or outside the boundary of map {world.name!r} for a robot of radius "
+                f"{radius:g} in"
             )
     if config.path.waypoints is None:
         return
     for i, (x, y) in enumerate(config.path.waypoints):
-        if in_collision(world, (x, y), config.robot.radius):
+        if in_collision(world, (x, y), radius):
             raise ConfigError(
                 f"{config.name}: path.waypoints[{i}]: waypoint ({x:g}, {y:g}) is inside an "
                 f"obstacle or outside the boundary of map {world.name!r} for a robot of radius "
-                f"{config.robot.radius:g} in"
+                f"{radius:g} in"
             )
 
 

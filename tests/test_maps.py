@@ -126,7 +126,7 @@ def test_touching_obstacles_are_accepted() -> None:
         (lambda d: d["obstacles"][2]["regular"].update(radius=-1),
          r"obstacles\[2\]\.regular\.radius: expected a number > 0"),
         (lambda d: d["obstacles"][2]["regular"].update(sides=2),
-         r"obstacles\[2\]\.regular\.sides: expected an integer >= 3"),
+         r"obstacles\[2\]\.regular\.sides: expected an integer in \[3, 1024\]"),
         (lambda d: d.update(robot_radius=-2.0), r"robot_radius: expected a number > 0"),
         (lambda d: d["configurations"].update(s=[5, float("nan"), 0]),
          r"configurations\.s\[1\]: expected a finite number"),

@@ -53,7 +53,6 @@ from typing import Any
 
 import numpy as np
 import shapely
-import yaml
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
@@ -61,6 +60,7 @@ from .._typing import FloatArray, IntArray
 from ..errors import ConfigError, ShapeError, ValidationError
 from ..tolerances import COLLINEAR_TOL
 from ..validation import check_finite_scalar, check_shape
+from ..yamlio import load_yaml, parse_yaml
 
 __all__ = ["SegmentSet", "WorldMap", "load_map", "load_paper_map", "polygon_edges", "random_map"]
 
@@ -76,6 +76,8 @@ _TOP_KEYS = (
 _OBSTACLE_KEYS = ("name", "polygon", "rectangle", "regular")
 _SHAPE_KEYS = ("polygon", "rectangle", "regular")
 _REGULAR_KEYS = ("center", "radius", "sides", "rotation_deg")
+MAX_REGULAR_SIDES: int = 1024
+"""Most sides of a ``regular`` polygon (a disk is well drawn with far fewer)."""
 
 
 # --------------------------------------------------------------------------- segments
@@ -589,8 +591,10 @@ def _parse_regular(value: Any, path: str) -> Polygon:
     if radius <= 0:
         raise ConfigError(f"{path}.radius: expected a number > 0, found {radius}")
     sides = value["sides"]
-    if isinstance(sides, bool) or not isinstance(sides, int) or sides < 3:
-        raise ConfigError(f"{path}.sides: expected an integer >= 3, found {sides!r}")
+    if isinstance(sides, bool) or not isinstance(sides, int) or not 3 <= sides <= MAX_REGULAR_SIDES:
+        raise ConfigError(
+            f"{path}.sides: expected an integer in [3, {MAX_REGULAR_SIDES}], found {sides!r}"
+        )
     rot = math.radians(_number(value.get("rotation_deg", 0.0), f"{path}.rotation_deg"))
     k = np.arange(sides)
     ang = rot + 2.0 * math.pi * k / sides  # vertex k at rotation + 2πk/n
@@ -616,27 +620,22 @@ def _parse_region(value: Any, path: str) -> Polygon:
 
 # --------------------------------------------------------------------------- loaders
 def load_map(path: str | Path) -> WorldMap:
-    """Load a map from a YAML file (``yaml.safe_load``; schema in the module docstring).
+    """Load a map from a YAML file (schema in the module docstring).
+
+    The file is read as untrusted input by :func:`setfusion.yamlio.load_yaml` (size and depth
+    bounded, duplicate keys and aliases refused).
 
     Raises
     ------
     ConfigError
-        Unreadable file, YAML syntax error, or a schema/validation error (with the key path).
+        Unreadable, oversized or non-UTF-8 file, YAML syntax error, duplicate key, alias, or a
+        schema/validation error (with the key path).
     """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read the map file ({exc})") from exc
-    return _load_text(text, str(p))
+    return WorldMap.from_dict(load_yaml(path), source=str(Path(path)))
 
 
 def _load_text(text: str, source: str) -> WorldMap:
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{source}: invalid YAML ({exc})") from exc
-    return WorldMap.from_dict(data, source=source)
+    return WorldMap.from_dict(parse_yaml(text, source), source=source)
 
 
 def load_paper_map() -> WorldMap:
