@@ -5,6 +5,12 @@ on (the map's geometry, the sensor's parameters, the prior, the grid, the measur
 version); floats are encoded by ``float.hex`` so two inputs share a key only if they are equal
 bit for bit. Files are written atomically (temporary file, then ``os.replace``) and read with
 ``np.load(..., allow_pickle=False)``.
+
+A cache file is untrusted: each stores a SHA-256 digest of its arrays (names, dtypes, shapes
+and bytes) that :meth:`FieldCache.load` checks, together with the dtypes (numeric or boolean
+only) and, when the caller gives them, the expected shapes. A file that cannot be read or
+fails any check (truncated, bit-flipped, foreign, string-typed) is a cache miss with a
+:class:`CacheWarning`; the caller recomputes and :meth:`FieldCache.save` replaces it atomically.
 """
 
 from __future__ import annotations
@@ -16,6 +22,8 @@ import json
 import math
 import os
 import tempfile
+import warnings
+import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -28,6 +36,34 @@ CACHE_ENV_VAR: str = "SETFUSION_CACHE"
 """Environment variable naming the cache directory (overrides the default)."""
 
 _KEY_LENGTH = 64  # hex digits of a SHA-256
+_DIGEST_NAME = "__sha256__"  # the entry of a cache file that holds its arrays' digest
+_NUMERIC_KINDS = "biuf"  # bool, signed / unsigned integer, float: the only dtypes stored
+
+
+class CacheWarning(UserWarning):
+    """A cache file was unreadable or inconsistent and is treated as a miss."""
+
+
+def arrays_digest(arrays: Mapping[str, np.ndarray]) -> str:
+    """SHA-256 (hex) of named arrays: each name, dtype, shape and raw bytes, in name order.
+
+    Parameters
+    ----------
+    arrays : mapping of str to ndarray
+        The arrays.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        arr = np.ascontiguousarray(arrays[name])
+        header = json.dumps([name, arr.dtype.str, list(arr.shape)])
+        h.update(len(header).to_bytes(8, "little") + header.encode("utf-8"))
+        h.update(arr.tobytes())
+    return h.hexdigest()
 
 
 def default_cache_dir() -> Path:
@@ -120,34 +156,77 @@ class FieldCache:
             raise ValidationError(f"key: expected 64 lowercase hex digits, found {key!r}")
         return self.directory / f"{key}.npz"
 
-    def load(self, key: str) -> dict[str, np.ndarray] | None:
-        """Return the arrays stored under ``key``, or ``None`` if absent or unreadable."""
+    def load(
+        self,
+        key: str,
+        shapes: Mapping[str, tuple[int, ...]] | None = None,
+    ) -> dict[str, np.ndarray] | None:
+        """Return the arrays stored under ``key``, or ``None`` for a miss.
+
+        Parameters
+        ----------
+        key : str
+            The cache key.
+        shapes : mapping of str to tuple of int, optional
+            Arrays that must be present, with their shapes.
+
+        Returns
+        -------
+        dict of str to ndarray or None
+            ``None`` if the file is absent, or (with a :class:`CacheWarning`) unreadable,
+            without a digest or with a wrong one, with a non-numeric dtype or an unexpected
+            shape.
+        """
         p = self.path(key)
         if not p.is_file():
             return None
         try:
             with np.load(p, allow_pickle=False) as data:
-                return {name: data[name] for name in data.files}
-        except (OSError, ValueError, EOFError):
-            return None  # a truncated or foreign file is a cache miss; it will be overwritten
+                arrays = {name: data[name] for name in data.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+            return self._miss(p, f"unreadable ({type(exc).__name__}: {exc})")
+        stored = arrays.pop(_DIGEST_NAME, None)
+        if stored is None or stored.shape != () or stored.dtype.kind != "U":
+            return self._miss(p, "no digest")
+        for name, arr in arrays.items():
+            if arr.dtype.kind not in _NUMERIC_KINDS:
+                return self._miss(p, f"array {name!r} has non-numeric dtype {arr.dtype}")
+        if str(stored) != arrays_digest(arrays):
+            return self._miss(p, "digest mismatch (the file was altered or damaged)")
+        for name, shape in (shapes or {}).items():
+            if name not in arrays or arrays[name].shape != tuple(shape):
+                found = arrays[name].shape if name in arrays else "absent"
+                return self._miss(p, f"array {name!r}: expected shape {tuple(shape)}, "
+                                     f"found {found}")
+        return arrays
+
+    @staticmethod
+    def _miss(path: Path, why: str) -> None:
+        warnings.warn(
+            f"field cache {path}: {why}; treated as a miss, recomputing and replacing it",
+            CacheWarning,
+            stacklevel=3,
+        )
+        return None
 
     def save(self, key: str, arrays: Mapping[str, np.ndarray]) -> Path:
         """Store ``arrays`` under ``key`` atomically and return the file's path."""
         p = self.path(key)
         payload: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
         for name, value in payload.items():
-            if value.dtype.hasobject:
+            if value.dtype.kind not in _NUMERIC_KINDS or name == _DIGEST_NAME:
                 raise ValidationError(
-                    f"arrays[{name!r}]: expected a numeric array (stored without pickle), "
-                    f"found dtype {value.dtype}"
+                    f"arrays[{name!r}]: expected a numeric or boolean array (stored without "
+                    f"pickle, name other than {_DIGEST_NAME!r}), found dtype {value.dtype}"
                 )
+        payload[_DIGEST_NAME] = np.array(arrays_digest(payload))
         self.directory.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=f".{key[:16]}.", suffix=".npz")
         try:
             with os.fdopen(fd, "wb") as fh:
                 # numeric arrays are stored raw (never pickled); the reader refuses pickles
                 np.savez(fh, **payload)
-            os.replace(tmp, p)
+            os.replace(tmp, p)  # atomic: a reader sees the old file or the new one
         except BaseException:
             if os.path.exists(tmp):
                 os.unlink(tmp)

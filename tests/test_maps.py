@@ -189,11 +189,11 @@ def test_configuration_too_close_for_the_robot_radius() -> None:
 
 
 def test_file_errors_name_the_file(tmp_path) -> None:
-    with pytest.raises(ConfigError, match="cannot read the map file"):
+    with pytest.raises(ConfigError, match=r"missing\.yaml: file not found"):
         load_map(tmp_path / "missing.yaml")
     f = tmp_path / "broken.yaml"
     f.write_text("name: [unclosed\n")
-    with pytest.raises(ConfigError, match=r"broken\.yaml: invalid YAML"):
+    with pytest.raises(ConfigError, match=r"broken\.yaml: line 2, column 1: invalid YAML"):
         load_map(f)
     g = tmp_path / "typo.yaml"
     d = _base()

@@ -156,7 +156,7 @@ def test_cache_round_trip_and_key_changes(world, sensor, tmp_path, monkeypatch):
 
 
 def test_cached_file_holds_exactly_the_field_arrays(field, tmp_path):
-    """The .npz holds the nine field arrays and nothing else (no stray ``allow_pickle``)."""
+    """The .npz holds the nine field arrays and their digest, nothing else (no pickle)."""
     import zipfile
 
     cache = FieldCache(tmp_path)
@@ -166,14 +166,15 @@ def test_cached_file_holds_exactly_the_field_arrays(field, tmp_path):
               "n_constraints": field.n_constraints, "status": field.status}
     path = cache.save("0" * 64, arrays)
     with np.load(path, allow_pickle=False) as data:
-        assert sorted(data.files) == sorted(arrays)
+        assert sorted(data.files) == sorted([*arrays, "__sha256__"])
+        assert data["__sha256__"].dtype.kind == "U"
         for name, value in arrays.items():
             assert data[name].dtype == np.asarray(value).dtype
             assert np.array_equal(data[name], value, equal_nan=True)
     with zipfile.ZipFile(path) as zf:  # an independent look at the archive's members
-        assert sorted(zf.namelist()) == sorted(f"{k}.npy" for k in arrays)
+        assert sorted(zf.namelist()) == sorted(f"{k}.npy" for k in [*arrays, "__sha256__"])
     assert cache.load("0" * 64).keys() == arrays.keys()
-    with pytest.raises(ValidationError, match="expected a numeric array"):
+    with pytest.raises(ValidationError, match="expected a numeric or boolean array"):
         cache.save("1" * 64, {"values": np.array([None, 1.0], dtype=object)})
     assert not cache.path("1" * 64).exists()
 

@@ -65,8 +65,40 @@ class Scan:
     true_segment: IntArray
 
     def __post_init__(self) -> None:
-        for name in ("angles", "ranges", "valid", "true_segment"):
-            arr = np.asarray(getattr(self, name)).copy()
+        raw = {name: np.asarray(getattr(self, name)) for name in
+               ("angles", "ranges", "valid", "true_segment")}
+        kinds = {"angles": "iuf", "ranges": "iuf", "valid": "b", "true_segment": "iu"}
+        expected = {"angles": "real numbers", "ranges": "real numbers", "valid": "booleans",
+                    "true_segment": "integers"}
+        for name, arr in raw.items():
+            if arr.dtype.kind not in kinds[name]:
+                raise ValidationError(
+                    f"{name}: expected an array of {expected[name]}, found dtype {arr.dtype}"
+                )
+        angles = check_shape(raw["angles"], (None,), "angles")
+        b = angles.shape[0]
+        ranges = check_shape(raw["ranges"], (b,), "ranges", allow_inf=True)
+        for name in ("valid", "true_segment"):
+            if raw[name].shape != (b,):
+                raise ShapeError(
+                    f"{name}: expected shape ({b},) (one entry per beam), found {raw[name].shape}"
+                )
+        valid = raw["valid"].copy()
+        segment = raw["true_segment"].astype(np.int64)
+        # a returned beam has a finite range ρ ≥ 0; a beam without return has ρ = inf
+        bad = valid & ~(np.isfinite(ranges) & (ranges >= 0.0))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValidationError(
+                f"ranges[{i}]: expected a finite range >= 0 for a valid beam, found {ranges[i]}"
+            )
+        if (segment < -1).any():
+            i = int(np.flatnonzero(segment < -1)[0])
+            raise ValidationError(
+                f"true_segment[{i}]: expected a segment index >= -1, found {segment[i]}"
+            )
+        for name, arr in (("angles", angles.copy()), ("ranges", ranges.copy()),
+                          ("valid", valid), ("true_segment", segment)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
