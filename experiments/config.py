@@ -263,6 +263,72 @@ class OdometryConfig(_Model):
 
 
 # ----------------------------------------------------------------------------- path
+class FieldSettings(_Model):
+    """The SUF field: its prior and its scalar measure.
+
+    Attributes
+    ----------
+    prior_radius : float
+        R₀ (in): radius of the disk of the field's nominal prior (default 3 in, the planner's
+        ``DEFAULT_PRIOR_RADIUS``; of the size the estimator holds after a fix).
+    prior_arc_deg : float
+        Half-width (degrees) of the prior's heading arc (default 1°).
+    measure : {"max_semi_axis", "area", "equivalent_radius"}
+        The scalar of the predicted set (default its largest semi-axis, in).
+    theta_weight : float
+        w_θ ≥ 0: the field is ``measure + w_θ · σθ`` (default 0).
+    """
+
+    prior_radius: PosFloat = 3.0
+    prior_arc_deg: Annotated[float, Field(strict=True, gt=0.0, lt=180.0)] = 1.0
+    measure: Literal["max_semi_axis", "area", "equivalent_radius"] = "max_semi_axis"
+    theta_weight: NonNegFloat = 0.0
+
+
+class WaypointSettings(_Model):
+    """The waypoint rule (section 3): where the robot stops to localize.
+
+    Attributes
+    ----------
+    window : float
+        Arc length (in) after the first position where Δε > W in which the position of lowest
+        W is chosen (default 6 in).
+    criterion : {"min_semi_axis", "max_semi_axis"}
+        Which size of the predicted location set is W (default the smallest semi-axis).
+    sample_step : float
+        Arc-length spacing (in) of the candidate positions (default 1 in).
+    """
+
+    window: NonNegFloat = 6.0
+    criterion: Literal["min_semi_axis", "max_semi_axis"] = "min_semi_axis"
+    sample_step: PosFloat = 1.0
+
+
+class RefineSettings(_Model):
+    """The CasADi/IPOPT refinement of the graph path.
+
+    Attributes
+    ----------
+    max_iter : int
+        IPOPT iterations (default 500).
+    tol, acceptable_tol : float
+        IPOPT tolerances (defaults 1e-7, 1e-5).
+    max_retries : int
+        Retries with more clearance samples when a refined path collides (default 3).
+    max_segment_factor : float
+        Longest refined segment as a multiple of the grid step (≥ 1, default 1.5).
+    clearance_samples : int
+        Clearance constraints per segment (default 3).
+    """
+
+    max_iter: Annotated[int, Field(strict=True, gt=0, le=100_000)] = 500
+    tol: PosFloat = 1e-7
+    acceptable_tol: PosFloat = 1e-5
+    max_retries: Annotated[int, Field(strict=True, ge=0, le=100)] = 3
+    max_segment_factor: Annotated[float, Field(strict=True, ge=1.0, allow_inf_nan=False)] = 1.5
+    clearance_samples: Annotated[int, Field(strict=True, gt=0, le=100)] = 3
+
+
 class PlannerConfig(_Model):
     """Parameters passed to the planner (``planning.plan_paper_paths``).
 
@@ -281,6 +347,14 @@ class PlannerConfig(_Model):
         Run the CasADi refinement of the graph path.
     cache : bool
         Cache the field on disk.
+    connectivity : {8, 16}
+        Grid neighbourhood of the graph search (16: king + knight moves; default 16).
+    field : FieldSettings
+        Prior and measure of the SUF field.
+    waypoints : WaypointSettings
+        The waypoint rule.
+    refinement : RefineSettings
+        The refinement's solver settings.
     """
 
     resolution_xy: PosFloat = 4.0
@@ -289,6 +363,28 @@ class PlannerConfig(_Model):
     path_margin: NonNegFloat | None = None
     refine: StrictBool = True
     cache: StrictBool = True
+    connectivity: Literal[8, 16] = 16
+    field: FieldSettings = FieldSettings()
+    waypoints: WaypointSettings = WaypointSettings()
+    refinement: RefineSettings = RefineSettings()
+
+    def planning_overrides(self) -> dict[str, Any]:
+        """Keyword arguments of ``planning.suf.PlannerConfig`` for the nested settings."""
+        from planning.refine import RefineConfig
+        from planning.suf import FieldMeasure
+        from planning.waypoints import WaypointConfig
+        from setfusion.estimator.prediction import PriorModel
+
+        f, w = self.field, self.waypoints
+        return {
+            "connectivity": self.connectivity,
+            "prior": PriorModel(location_radius=f.prior_radius,
+                                theta_halfwidth=math.radians(f.prior_arc_deg)),
+            "measure": FieldMeasure(base=f.measure, theta_weight=f.theta_weight),
+            "waypoints": WaypointConfig(sample_step=w.sample_step, window=w.window,
+                                        uncertainty=w.criterion),
+            "refine_config": RefineConfig(**self.refinement.model_dump()),
+        }
 
     @field_validator("resolution_theta_deg")
     @classmethod
@@ -355,6 +451,30 @@ class InitialConfig(_Model):
     heading_halfwidth: PosFloat = 0.02
 
 
+class GateSettings(_Model):
+    """The C-estimator's gate: which scan points may constrain the set.
+
+    Attributes
+    ----------
+    directed : bool
+        Match a beam only to a segment whose front face it can see (default on).
+    trim_threshold : float
+        A point whose TLS residual exceeds this many of its bounds dᵢ is trimmed from its
+        line, repeatedly (default 1.5).
+    max_trim_fraction : float
+        Largest fraction of a line's points that may be trimmed; a line needing more is
+        rejected as inconsistent (default 0.25).
+    max_unexplained : float or None
+        If more than this fraction of the returns fit no map segment for any pose of X̃, the
+        scan is inconsistent and nothing is fused (default 0.3; ``null``: no such test).
+    """
+
+    directed: StrictBool = True
+    trim_threshold: PosFloat = 1.5
+    max_trim_fraction: Annotated[float, Field(strict=True, ge=0.0, le=1.0)] = 0.25
+    max_unexplained: Annotated[float, Field(strict=True, ge=0.0, le=1.0)] | None = 0.3
+
+
 class LocalizationConfig(_Model):
     """How the robot localizes at each waypoint.
 
@@ -373,6 +493,11 @@ class LocalizationConfig(_Model):
     q : int, optional
         Inconsistent constraints tolerated (q-relaxed intersection); ``None``: any number
         is dropped.
+    gate : GateSettings
+        The matching gate and the trimming of inconsistent constraints.
+    workspace_prior : bool
+        Intersect the consensus with the workspace's slabs (bounds directions the scan does
+        not observe; default on).
     maintenance : {"volume", "trace"}
         Criterion of the outer ellipse of the Minkowski sum in the maintenance of the
         consensus (``setfusion.estimator.maintenance.maintain``): minimum volume, or
@@ -387,6 +512,8 @@ class LocalizationConfig(_Model):
     n_orientations: PosInt = 3
     q: NonNegInt | None = None
     maintenance: Literal["volume", "trace"] = "volume"
+    gate: GateSettings = GateSettings()
+    workspace_prior: StrictBool = True
     initial: InitialConfig = InitialConfig()
 
     @property

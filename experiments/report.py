@@ -195,6 +195,7 @@ def summary_dict(result: TrackerResult, *, name: str = "", paper_test: int | Non
         "max_drift": result.max_drift,
         "mean_drift": float(drifts.mean()) if drifts.size else 0.0,
         "containment": {"inside": inside, "total": total},
+        "solver_fallbacks": result.solver_fallbacks,
         "collision": collision,
         "waypoints": result.waypoints,
         "legs_detail": legs,
@@ -337,8 +338,10 @@ def table_csv(result: TrackerResult, *, test: int | str = "", path: str = "") ->
 
 # ----------------------------------------------------------------------------- writing
 def write_json(path: Path, value: Any) -> None:
-    """Write deterministic JSON."""
-    path.write_text(dumps(value), encoding="utf-8")
+    """Write deterministic JSON, replacing ``path`` atomically."""
+    from .persist import atomic_write_text
+
+    atomic_write_text(path, dumps(value))
 
 
 def write_run_outputs(

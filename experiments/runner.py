@@ -17,6 +17,7 @@ Paper: section 5 (the experiments) and section 3 (the path tracker).
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import math
 import sys
 import time
@@ -39,9 +40,11 @@ from .config import (
     SensorConfig,
     check_against_world,
     config_to_yaml,
+    pose_of,
     shipped_map_names,
 )
-from .report import package_versions, write_json, write_run_outputs
+from .persist import append_jsonl, atomic_write_text, read_jsonl
+from .report import clean_json, package_versions, record_dict, write_json, write_run_outputs
 from .robot import OdometryErrorModel, SimulatedRobot
 from .tracker import (
     DeadReckoningLocalizer,
@@ -50,6 +53,7 @@ from .tracker import (
     PathTracker,
     SetMembershipLocalizer,
     TrackerResult,
+    WaypointRecord,
 )
 
 
@@ -99,10 +103,8 @@ def load_world(config: ExperimentConfig) -> WorldMap:
         return load_map(Path(str(ref)))
     try:
         return load_map(config.map)
-    except FileNotFoundError:
-        raise ConfigError(f"{config.name}: map: map file not found: {config.map}") from None
-    except SetFusionError as exc:
-        raise ConfigError(f"{config.name}: map: {config.map}: {exc}") from None
+    except SetFusionError as exc:  # the map loader's message already names the file
+        raise ConfigError(f"{config.name}: map: {exc}") from None
 
 
 def build_sensor(config: ExperimentConfig) -> LaserSensor:
@@ -120,8 +122,10 @@ def declared_bounds(config: ExperimentConfig) -> OdometryErrorBounds:
     return OdometryErrorBounds(**config.odometry.declared.model_dump())
 
 
-def _planner_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> Any:
-    from planning.suf import GridSpec, PlannerConfig
+def planner_config(config: ExperimentConfig) -> Any:
+    """The ``planning.suf.PlannerConfig`` of the config's ``path.planner`` section."""
+    from planning.suf import GridSpec
+    from planning.suf import PlannerConfig as SufPlannerConfig
 
     p = config.path.planner
     kwargs: dict[str, Any] = {
@@ -129,17 +133,21 @@ def _planner_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> An
                          dtheta_deg=p.resolution_theta_deg),
         "refine": p.refine,
         "robot_radius": config.robot.radius,
-        "odometry": bounds,
+        "odometry": declared_bounds(config),
     }
     if p.weight is not None:
         kwargs["lam_suf"] = p.weight
     if p.path_margin is not None:
         kwargs["path_margin"] = p.path_margin
-    return PlannerConfig(**kwargs)
+    kwargs.update(p.planning_overrides())
+    try:
+        return SufPlannerConfig(**kwargs)
+    except SetFusionError as exc:
+        raise ConfigError(f"{config.name}: path.planner: {exc}") from None
 
 
 def plan_key(config: ExperimentConfig) -> str:
-    """What the planned paths depend on (map, sensor, robot, declared bounds, planner)."""
+    """What the field and graph depend on (map, sensor, robot, declared bounds, planner, ends)."""
     parts = {
         "map": config.map,
         "sensor": config.sensor.model_dump(),
@@ -152,49 +160,102 @@ def plan_key(config: ExperimentConfig) -> str:
     return repr(sorted(parts.items()))
 
 
-def plan_paths(
-    config: ExperimentConfig, world: WorldMap, sensor: LaserSensor, *, progress: bool = False
-) -> dict[str, Any]:
-    """Plan the paper's two paths with ``planning.plan_paper_paths``.
+def _planning_error(config: ExperimentConfig, exc: Exception, margin: float) -> ConfigError:
+    """A planner failure as the user's keys: the robot radius and the margin, separately."""
+    reason = getattr(exc, "reason", "")
+    r = config.robot.radius
+    disk = (f"a robot of radius {r:g} in (robot.radius) keeping a margin of {margin:g} in "
+            f"(path.planner.path_margin)")
+    if reason == "unreachable":
+        return ConfigError(
+            f"{config.name}: path.goal: expected a goal reachable from path.start, found none "
+            f"for {disk} on the planner's grid (path.planner.resolution_xy "
+            f"{config.path.planner.resolution_xy:g} in); lower the margin or refine the grid"
+        )
+    which = "start" if reason.startswith("start") else "goal"
+    if reason.endswith("in_collision"):
+        return ConfigError(
+            f"{config.name}: path.{which}: expected a free configuration for {disk}, found one "
+            f"in collision"
+        )
+    return ConfigError(f"{config.name}: path.{which}: {exc}")
+
+
+def plan_config_path(
+    config: ExperimentConfig,
+    world: WorldMap,
+    sensor: LaserSensor,
+    *,
+    cache: dict[str, Any] | None = None,
+    progress: bool = False,
+) -> tuple[FloatArray, dict[str, Any], Any]:
+    """Plan the config's path (``shortest``: λ = 0; ``suf``: λ = the SUF weight).
+
+    The field and its graph are computed once per :func:`plan_key` (``cache``) and shared by
+    both kinds; each path is planned with the general ``planning.suf.plan_path`` between the
+    config's start and goal (named or ``[x, y, heading_deg]``).
 
     Returns
     -------
-    dict
-        ``{"shortest": (waypoints (m,2), info), "suf": (waypoints, info)}``.
-    """
-    from planning.suf import plan_paper_paths
+    waypoints : ndarray, shape (m, 2)
+        The planned waypoints.
+    info : dict
+        Kind, waypoint count and reasons, length, λ, areas visited, timings.
+    planned : planning.suf.PlannedPath
+        The planner's full record (graph path, refinement, waypoints).
 
-    bounds = declared_bounds(config)
+    Raises
+    ------
+    ConfigError
+        Start or goal in collision or unreachable, naming the robot radius and the margin.
+    """
+    from planning.errors import PlanningError
+    from planning.graph import WorldCollisionChecker, build_grid_graph
+    from planning.suf import areas_entered, compute_suf_field, plan_path
+
+    cfg = planner_config(config)
+    store = cache if cache is not None else {}
+    key = plan_key(config)
+    radius = config.robot.radius
+    checker = WorldCollisionChecker(world, radius)
+    pc = WorldCollisionChecker(world, radius + cfg.path_margin)
     t0 = time.perf_counter()
-    paths = plan_paper_paths(
-        world,
-        sensor,
-        config=_planner_config(config, bounds),
-        start=config.path.start,
-        goal=config.path.goal,
-        use_cache=config.path.planner.cache,
-        progress=progress,
-    )
-    seconds = time.perf_counter() - t0
-    out = {}
-    for kind in ("shortest", "suf"):
-        planned = getattr(paths, kind)
+    if key not in store:
+        suf = compute_suf_field(world, sensor, cfg.grid, cfg.prior, robot_radius=radius,
+                                measure=cfg.measure, use_cache=config.path.planner.cache,
+                                progress=progress, checker=checker)
+        graph = build_grid_graph(suf.xs, suf.ys, pc, connectivity=cfg.connectivity,
+                                 free=suf.free & (suf.clearance >= pc.radius),
+                                 clearance=suf.clearance)
+        store[key] = {"field": suf, "graph": graph, "field_seconds": time.perf_counter() - t0}
+    entry = store[key]
+    kind = config.path.kind
+    if kind not in entry:
+        lam = 0.0 if kind == "shortest" else cfg.lam_suf
+        s, g = pose_of(config, "start", world), pose_of(config, "goal", world)
+        try:
+            planned = plan_path(entry["field"], entry["graph"], s, g, checker, lam=lam,
+                                config=cfg, plan_checker=pc)
+        except PlanningError as exc:
+            raise _planning_error(config, exc, cfg.path_margin) from exc
         wp = np.asarray(planned.waypoints.waypoints, dtype=float)[:, :2].copy()
         info = {
             "kind": kind,
             "n_waypoints": int(wp.shape[0]),
             "length": float(planned.length),
             "lambda": float(planned.lam),
-            "areas_visited": list(paths.areas_visited.get(kind, ())),
+            "areas_visited": list(areas_entered(world, planned.path)),
             "reasons": list(planned.waypoints.reasons),
-            "planner_seconds": seconds,
+            "field_seconds": entry["field_seconds"],
+            "planner_seconds": float(planned.timings["total"]),
         }
-        out[kind] = (wp, info)
-    return out
+        entry[kind] = (wp, info, planned)
+    wp, info, planned = entry[kind]
+    return wp.copy(), dict(info), planned
 
 
 PathCache = dict[str, dict[str, Any]]
-"""Planned paths keyed by :func:`plan_key` (pass one to :func:`prepare` to plan only once)."""
+"""Fields, graphs and planned paths keyed by :func:`plan_key` (plan once, share)."""
 
 
 def prepare(
@@ -220,7 +281,8 @@ def prepare(
     Raises
     ------
     ConfigError
-        Missing map, bad sensor values, unknown start/goal, a waypoint in collision.
+        Missing map, bad sensor values, unknown start/goal, a waypoint in collision, a goal
+        the planner cannot reach.
     """
     world = load_world(config)
     check_against_world(config, world)
@@ -235,20 +297,15 @@ def prepare(
         wp = np.asarray(config.path.waypoints, dtype=float)
         info["n_waypoints"] = int(wp.shape[0])
     else:
-        key = plan_key(config)
-        cache = path_cache if path_cache is not None else {}
-        if key not in cache:
-            cache[key] = plan_paths(config, world, sensor, progress=progress)
-        wp, info = cache[key][config.path.kind]
-        wp = wp.copy()
-        info = dict(info)
-    if config.path.kind == "waypoints" or waypoints is not None:
+        wp, info, _ = plan_config_path(config, world, sensor, cache=path_cache,
+                                       progress=progress)
+    start = config.path.start
+    if config.path.kind != "waypoints" and (not isinstance(start, str)
+                                            or start in world.configurations):
+        start_pose = pose_of(config, "start", world)
+    else:
         heading = math.atan2(wp[1, 1] - wp[0, 1], wp[1, 0] - wp[0, 0])
         start_pose = np.array([wp[0, 0], wp[0, 1], heading])
-        if config.path.kind != "waypoints" and config.path.start in world.configurations:
-            start_pose = np.asarray(world.configurations[config.path.start], dtype=float).copy()
-    else:
-        start_pose = np.asarray(world.configurations[config.path.start], dtype=float).copy()
     resolved = config.model_copy(
         update={
             "sensor": SensorConfig(
@@ -293,7 +350,16 @@ def make_localizer(setup: Setup) -> Localizer:
         setup.world,
         setup.sensor,
         CEstimatorConfig(
-            matching=matching, method=loc.fusion, max_rejected=loc.q, odometry=setup.bounds
+            matching=matching,
+            method=loc.fusion,
+            max_rejected=loc.q,
+            odometry=setup.bounds,
+            trim_threshold=loc.gate.trim_threshold,
+            max_trim_fraction=loc.gate.max_trim_fraction,
+            max_unexplained=loc.gate.max_unexplained,
+            directed_gate=loc.gate.directed,
+            clip_to_workspace=loc.workspace_prior,
+            robot_radius=setup.config.robot.radius,  # one radius: the config's
         ),
     )
     return SetMembershipLocalizer(est, setup.bounds, r0, w0, loc.maintenance)
@@ -305,8 +371,12 @@ def simulate(
     seed: int | None = None,
     legs: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    on_leg: Callable[[int, list[WaypointRecord]], None] | None = None,
 ) -> TrackerResult:
-    """One seeded run of the tracker on ``setup`` (seed and legs default to the config's)."""
+    """One seeded run of the tracker on ``setup`` (seed and legs default to the config's).
+
+    ``on_leg(leg, records)`` is called after every leg (incremental outputs).
+    """
     cfg = setup.config
     robot = SimulatedRobot(
         world=setup.world,
@@ -319,7 +389,8 @@ def simulate(
     delay = None
     if cfg.delay.distance > 0.0 or cfg.delay.fraction > 0.0:
         delay = cfg.delay.distance_on
-    tracker = PathTracker(robot, make_localizer(setup), setup.waypoints, delay, progress)
+    tracker = PathTracker(robot, make_localizer(setup), setup.waypoints, delay, progress,
+                          on_leg)
     return tracker.run(cfg.legs if legs is None else legs)
 
 
@@ -366,6 +437,27 @@ def path_label(config: ExperimentConfig) -> str:
     return {"shortest": "a", "suf": "b"}.get(config.path.kind, "waypoints")
 
 
+LEGS_FILE = "legs.jsonl"
+"""Per-leg records of a run, one JSON line per finished leg (written as the run goes)."""
+
+
+def _leg_line(leg: int, records: list[WaypointRecord]) -> dict[str, Any]:
+    return {"leg": leg, "records": clean_json([record_dict(r) for r in records])}
+
+
+def _finished(out: Path, config_text: str) -> dict[str, Any] | None:
+    """The ``run.json`` of a finished run of the same resolved config in ``out``, if any."""
+    run_file, cfg_file = out / "run.json", out / "config.resolved.yaml"
+    if not (run_file.is_file() and cfg_file.is_file()):
+        return None
+    try:
+        run = json.loads(run_file.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    same = cfg_file.read_text(encoding="utf-8") == config_text
+    return run if same and run.get("status") in ("completed", "collided") else None
+
+
 def run_experiment(
     config: ExperimentConfig,
     out_dir: str | Path,
@@ -375,20 +467,33 @@ def run_experiment(
     progress: Callable[[int, int], None] | None = None,
     figures: bool | None = None,
     argv: list[str] | None = None,
+    resume: bool = False,
 ) -> RunOutcome:
-    """Run one experiment and write its outputs in ``out_dir``.
+    """Run one experiment and write its outputs in ``out_dir``, as it goes.
 
-    Writes ``config.resolved.yaml``, ``run.json`` (always), and for a run that reached the
-    tracker ``summary.json``, ``timings.json``, ``table.md``, ``table.csv`` and the figures.
+    Writes ``config.resolved.yaml`` and ``run.json`` first (status ``running``), one line of
+    ``legs.jsonl`` per finished leg (``run.json`` is then replaced atomically with the legs
+    done), and at the end ``summary.json``, ``timings.json``, ``table.md``, ``table.csv``,
+    the figures and the final ``run.json``. A run killed at any point keeps its config, its
+    finished legs and a ``run.json`` saying how far it got.
+
+    Parameters
+    ----------
+    resume : bool
+        Continue the run in ``out_dir``: a finished run of the same resolved config is not
+        repeated (its outcome is returned with ``result=None``); an unfinished one is run again
+        from its seed and its recorded legs are checked to be reproduced exactly (the tracker
+        is deterministic for a seed; its state is not checkpointed between legs).
 
     Raises
     ------
     ConfigError
-        A config problem found while preparing (``run.json`` is written first).
+        A config problem found while preparing (``run.json`` is written first), or on
+        ``resume`` a recorded leg that the rerun does not reproduce.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    files: dict[str, Path] = {}
+    files: dict[str, Path] = {"run": out / "run.json"}
     started = _now()
     t0 = time.perf_counter()
     run: dict[str, Any] = {
@@ -398,16 +503,42 @@ def run_experiment(
         "command": argv if argv is not None else list(sys.argv),
         "start_time": started,
         "versions": package_versions(),
+        "status": "running",
+        "legs_done": 0,
     }
     result: TrackerResult | None = None
     stage = "prepare"
     try:
         if setup is None:
             setup = prepare(config, path_cache=path_cache)
-        files["config"] = out / "config.resolved.yaml"
-        files["config"].write_text(config_to_yaml(setup.config), encoding="utf-8")
+        config_text = config_to_yaml(setup.config)
+        if resume:
+            done = _finished(out, config_text)
+            if done is not None:
+                return RunOutcome(str(done["status"]), out, None, setup, {
+                    "run": files["run"], "config": out / "config.resolved.yaml"})
+        legs_file = out / LEGS_FILE
+        recorded = read_jsonl(legs_file) if resume else []
+        legs_file.unlink(missing_ok=True)
+        files["config"] = atomic_write_text(out / "config.resolved.yaml", config_text)
+        run["path"] = setup.path_info
+        write_json(files["run"], run)
+        files["legs"] = legs_file
+
+        def on_leg(leg: int, records: list[WaypointRecord]) -> None:
+            line = _leg_line(leg, records)
+            if leg <= len(recorded) and recorded[leg - 1] != json.loads(json.dumps(line)):
+                raise ConfigError(
+                    f"{config.name}: --resume: leg {leg} recorded in {legs_file} differs from "
+                    f"the rerun (the config, the code or the environment changed); run "
+                    f"without --resume"
+                )
+            append_jsonl(legs_file, line)
+            run["legs_done"] = leg
+            write_json(files["run"], run)
+
         stage = "track"
-        result = simulate(setup, progress=progress)
+        result = simulate(setup, progress=progress, on_leg=on_leg)
         stage = "report"
         files.update(
             write_run_outputs(
@@ -433,6 +564,7 @@ def run_experiment(
             reason=result.reason,
             where=result.where,
             legs_completed=result.legs_completed,
+            solver_fallbacks=result.solver_fallbacks,
             path=setup.path_info,
         )
     except Exception as exc:
@@ -444,11 +576,9 @@ def run_experiment(
         if setup is not None:
             run["path"] = setup.path_info
         run.update(end_time=_now(), wall_seconds=time.perf_counter() - t0)
-        files["run"] = out / "run.json"
         write_json(files["run"], run)
         raise
     run.update(end_time=_now(), wall_seconds=time.perf_counter() - t0)
-    files["run"] = out / "run.json"
     write_json(files["run"], run)
     return RunOutcome(run["status"], out, result, setup, files)
 

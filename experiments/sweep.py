@@ -19,15 +19,19 @@ checked over many seeds.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .config import ExperimentConfig
+from .persist import append_jsonl, read_jsonl
+from .report import clean_json
 from .runner import PathCache, Setup, prepare, simulate
 from .tracker import TrackerResult
 
@@ -62,6 +66,10 @@ class RunDigest:
         Waypoints with an estimated set.
     estimate_seconds : float
         Total estimation wall time.
+    reason : str
+        Why the run stopped early (the tracker's reason, or the error of a failed run).
+    solver_fallbacks : int
+        Waypoints whose correction fell back to a certified method after a solver failure.
     """
 
     name: str
@@ -77,6 +85,8 @@ class RunDigest:
     inside: int
     with_set: int
     estimate_seconds: float
+    reason: str = ""
+    solver_fallbacks: int = 0
 
     @property
     def drift_slope(self) -> float:
@@ -122,13 +132,37 @@ def digest(result: TrackerResult, name: str, seed: int) -> RunDigest:
         inside=inside,
         with_set=total,
         estimate_seconds=float(sum(r.estimate_seconds for r in result.records)),
+        reason=result.reason,
+        solver_fallbacks=result.solver_fallbacks,
     )
 
 
+def failed_digest(name: str, seed: int, reason: str) -> RunDigest:
+    """The digest of a run that raised before producing a result."""
+    return RunDigest(name=name, seed=int(seed), status="failed", collided=False,
+                     collision_leg=None, legs_completed=0, max_drift=0.0, leg_max_drift=[],
+                     mean_abs_dx=0.0, mean_abs_dy=0.0, inside=0, with_set=0,
+                     estimate_seconds=0.0, reason=reason)
+
+
 def run_seed(setup: Setup, seed: int, legs: int | None = None) -> RunDigest:
-    """One seeded run of a prepared setup, digested (the task a worker executes)."""
-    result = simulate(setup, seed=seed, legs=legs)
+    """One seeded run of a prepared setup, digested (the task a worker executes).
+
+    An exception of the run becomes a ``failed`` digest with its reason: one bad seed does not
+    end the sweep.
+    """
+    try:
+        result = simulate(setup, seed=seed, legs=legs)
+    except Exception as exc:  # noqa: BLE001 - recorded in the digest, shown in the table
+        return failed_digest(setup.config.name, seed, f"{type(exc).__name__}: {exc}")
     return digest(result, setup.config.name, seed)
+
+
+def read_journal(path: str | Path) -> list[RunDigest]:
+    """The digests recorded in a sweep's JSON-lines journal (a torn last line is dropped)."""
+    fields = {f.name for f in dataclasses.fields(RunDigest)}
+    return [RunDigest(**{k: v for k, v in rec.items() if k in fields})
+            for rec in read_jsonl(path)]
 
 
 @dataclass(frozen=True)
@@ -163,6 +197,11 @@ class SweepAggregate:
         Runs that failed.
     mean_leg_max_drift : list of float
         Mean over runs of the per-leg maximum drift, per leg (over runs that reached it).
+    solver_fallbacks : int
+        Corrections, over all runs, that fell back to a certified method after a solver
+        failure.
+    failures : list of (int, str)
+        Seed and reason of every failed run.
     """
 
     name: str
@@ -180,6 +219,8 @@ class SweepAggregate:
     containment: float | None
     failed: int
     mean_leg_max_drift: list[float] = field(default_factory=list)
+    solver_fallbacks: int = 0
+    failures: list[tuple[int, str]] = field(default_factory=list)
 
 
 def aggregate(digests: Iterable[RunDigest]) -> dict[str, SweepAggregate]:
@@ -222,6 +263,8 @@ def aggregate(digests: Iterable[RunDigest]) -> dict[str, SweepAggregate]:
             containment=(sum(d.inside for d in runs) / with_set) if with_set else None,
             failed=sum(d.status == "failed" for d in runs),
             mean_leg_max_drift=mean_leg,
+            solver_fallbacks=sum(d.solver_fallbacks for d in runs),
+            failures=[(d.seed, d.reason) for d in runs if d.status == "failed"],
         )
     return out
 
@@ -257,6 +300,8 @@ def run_sweep(
     processes: bool = True,
     progress: Callable[[int, int], None] | None = None,
     path_cache: PathCache | None = None,
+    journal: str | Path | None = None,
+    resume: bool = False,
 ) -> tuple[list[RunDigest], dict[str, SweepAggregate]]:
     """Run every config for every seed on Dask and aggregate.
 
@@ -278,6 +323,12 @@ def run_sweep(
         ``progress(done, total)`` after each finished run.
     path_cache : dict, optional
         Planned paths shared with the caller.
+    journal : path-like, optional
+        A JSON-lines file that receives each digest as soon as its run finishes (a killed
+        sweep keeps every finished run).
+    resume : bool
+        Keep the runs already in ``journal`` (same config name and seed) and run only the
+        others; without it the journal is started afresh.
 
     Returns
     -------
@@ -293,25 +344,38 @@ def run_sweep(
         raise ConfigError(f"configs: expected distinct names, found {names}")
     cache = path_cache if path_cache is not None else {}
     setups = [prepare(c, path_cache=cache) for c in configs]
-    client, cluster = _client(scheduler, n_workers, processes)
-    try:
-        from distributed import as_completed
+    wanted = {(n, int(sd)) for n in names for sd in seeds}
+    digests: list[RunDigest] = []
+    if journal is not None:
+        if resume:
+            digests = [d for d in read_journal(journal) if (d.name, d.seed) in wanted]
+        else:
+            Path(journal).unlink(missing_ok=True)
+    done = {(d.name, d.seed) for d in digests}
+    todo = [(setup, int(sd)) for setup in setups for sd in seeds
+            if (setup.config.name, int(sd)) not in done]
+    total = len(wanted)
+    if todo:
+        client, cluster = _client(scheduler, n_workers, processes)
+        try:
+            from distributed import as_completed
 
-        futures = []
-        for setup in setups:
-            shipped = client.scatter(setup, broadcast=True)
-            for seed in seeds:
-                futures.append(client.submit(run_seed, shipped, int(seed), legs, pure=False))
-        digests: list[RunDigest] = []
-        total = len(futures)
-        for fut in as_completed(futures):
-            digests.append(fut.result())
-            if progress is not None:
-                progress(len(digests), total)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+            futures = []
+            shipped = {id(st): client.scatter(st, broadcast=True) for st, _ in todo}
+            for setup, seed in todo:
+                futures.append(client.submit(run_seed, shipped[id(setup)], seed, legs,
+                                             pure=False))
+            for fut in as_completed(futures):
+                d = fut.result()
+                if journal is not None:
+                    append_jsonl(journal, clean_json({**asdict(d)}))
+                digests.append(d)
+                if progress is not None:
+                    progress(len(digests), total)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
     order = {n: i for i, n in enumerate(names)}
     digests.sort(key=lambda d: (order[d.name], d.seed))
     return digests, aggregate(digests)
@@ -328,7 +392,7 @@ def digests_dict(digests: Sequence[RunDigest]) -> list[dict[str, Any]]:
 
 
 def aggregates_markdown(aggregates: Mapping[str, SweepAggregate]) -> str:
-    """A Markdown table of the aggregates, one row per config."""
+    """A Markdown table of the aggregates, one row per config, then every failed run's reason."""
 
     def fmt(x: float | None, nd: int = 2) -> str:
         if x is None or (isinstance(x, float) and not math.isfinite(x)):
@@ -337,8 +401,9 @@ def aggregates_markdown(aggregates: Mapping[str, SweepAggregate]) -> str:
 
     lines = [
         "| config | runs | collided | mean collision leg | legs completed | drift slope "
-        "(in/leg, median) | max drift (in) | x/y drift ratio | true pose in set |",
-        "|---|---:|---:|---:|---|---:|---:|---:|---:|",
+        "(in/leg, median) | max drift (in) | x/y drift ratio | true pose in set | failed "
+        "| solver fallbacks |",
+        "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|",
     ]
     for name, a in aggregates.items():
         hist = ", ".join(f"{k}: {v}" for k, v in a.legs_completed.items())
@@ -347,6 +412,11 @@ def aggregates_markdown(aggregates: Mapping[str, SweepAggregate]) -> str:
             f"| {hist} | {fmt(a.drift_slope_median)} | {fmt(a.max_drift, 1)} "
             f"| {fmt(a.xy_ratio)} | "
             + ("–" if a.containment is None else f"{a.containment:.1%}")
-            + " |"
+            + f" | {a.failed} | {a.solver_fallbacks} |"
         )
+    failures = [(name, seed, why) for name, a in aggregates.items() for seed, why in a.failures]
+    if failures:
+        lines += ["", "Failed runs:", ""]
+        lines += [f"- {name}, seed {seed}: {why or 'no reason recorded'}"
+                  for name, seed, why in failures]
     return "\n".join(lines) + "\n"

@@ -31,7 +31,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from setfusion._typing import FloatArray, Pose
-from setfusion.errors import SetFusionError, ValidationError
+from setfusion.errors import SetFusionError, SolverError, ValidationError
 from setfusion.sets import AngleInterval, Ellipsoid, wrap_angle
 from setfusion.validation import check_shape
 from setfusion.world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
@@ -86,6 +86,9 @@ class Correction:
         Constraints rejected as inconsistent.
     seconds : float
         Wall time of the correction.
+    solver_fallback : bool
+        A solver failed and a certified fallback gave the belief (closed form inside the
+        estimator, or the maintained set X̃ kept unchanged).
     """
 
     belief: Belief
@@ -93,6 +96,7 @@ class Correction:
     n_constraints: int = 0
     n_rejected: int = 0
     seconds: float = 0.0
+    solver_fallback: bool = False
 
 
 class Localizer(Protocol):
@@ -144,6 +148,8 @@ class WaypointRecord:
         Constraints used and rejected by the estimator.
     estimate_seconds : float
         Wall time of the correction (kept out of deterministic outputs).
+    solver_fallback : bool
+        The correction fell back to a certified method after a solver failure.
     """
 
     leg: int
@@ -161,6 +167,7 @@ class WaypointRecord:
     n_constraints: int
     n_rejected: int
     estimate_seconds: float
+    solver_fallback: bool = False
 
 
 @dataclass(frozen=True)
@@ -242,6 +249,11 @@ class TrackerResult:
         """Drift of every record, in visiting order."""
         return np.array([r.drift for r in self.records])
 
+    @property
+    def solver_fallbacks(self) -> int:
+        """Waypoints whose correction fell back to a certified method after a solver failure."""
+        return sum(r.solver_fallback for r in self.records)
+
     def containment(self) -> tuple[int, int]:
         """``(inside, total)`` over records that have an estimated set."""
         flags = [r.inside_estimated for r in self.records if r.inside_estimated is not None]
@@ -289,6 +301,9 @@ class PathTracker:
         ``delay(segment_length) -> τ`` in inches (the estimation delay); ``None`` for τ = 0.
     progress : callable, optional
         Called with ``(leg, waypoint)`` after every waypoint (progress bars).
+    on_leg : callable, optional
+        Called with ``(leg, records)`` after every finished leg with the records of that leg
+        (the first call also carries the start's record): incremental outputs.
 
     Notes
     -----
@@ -301,6 +316,7 @@ class PathTracker:
     waypoints: FloatArray
     delay: Callable[[float], float] | None = None
     progress: Callable[[int, int], None] | None = None
+    on_leg: Callable[[int, list[WaypointRecord]], None] | None = None
     _trajectory: list[FloatArray] = field(init=False, default_factory=list)
 
     def __post_init__(self) -> None:
@@ -334,6 +350,7 @@ class PathTracker:
             n_constraints=correction.n_constraints,
             n_rejected=correction.n_rejected,
             estimate_seconds=correction.seconds,
+            solver_fallback=correction.solver_fallback,
         )
         return record, correction.belief
 
@@ -384,6 +401,7 @@ class PathTracker:
         collision: CollisionRecord | None = None
         legs_completed = 0
         leg, index = 1, 0
+        reported = 0  # records already passed to on_leg
         try:
             predicted = self.localizer.initial(self.robot.pose.copy())
             record, estimated = self._localize(1, 0, predicted)
@@ -402,6 +420,9 @@ class PathTracker:
                     records.append(record)
                     if self.progress is not None:
                         self.progress(leg, index + 1)
+                if self.on_leg is not None:
+                    self.on_leg(leg, records[reported:])
+                    reported = len(records)
                 if collision is not None:
                     break
                 legs_completed = leg
@@ -484,14 +505,22 @@ class SetMembershipLocalizer:
     def correct(self, belief: Belief, scan: Any) -> Correction:
         """X̂ = C-estimator(X̃, scan)."""
         t0 = time.perf_counter()
-        result = self.estimator.estimate(belief.state, scan)
+        try:
+            result = self.estimator.estimate(belief.state, scan)
+        except SolverError:
+            # certified fallback: keep the maintained set X̃ (sound by maintenance) unchanged
+            return Correction(belief=belief, status="solver_fallback",
+                              seconds=time.perf_counter() - t0, solver_fallback=True)
         seconds = time.perf_counter() - t0
+        # the estimator's own record of a closed-form fallback (read here and nowhere else)
+        fallback = bool(getattr(result, "solver_fallback", None))
         return Correction(
             belief=_consensus_belief(result.consensus),
             status=_status_text(result),
             n_constraints=len(result.constraints),
             n_rejected=int(result.n_inconsistent),
             seconds=seconds,
+            solver_fallback=fallback,
         )
 
 
