@@ -1,24 +1,37 @@
-"""Command line: ``python -m experiments {run,paper,sweep,compare} ...``.
+"""Command line: ``python -m experiments COMMAND ...``.
 
-* ``run CONFIG [--out DIR] [--seed N] [--legs N] [--no-figures]`` — one experiment;
+* ``run CONFIG [--out DIR] [--seed N] [--legs N] [--no-figures] [--resume]`` — one experiment,
+  written as it goes (``legs.jsonl``); ``--resume`` continues a killed run in ``DIR``;
 * ``paper [--out DIR] [--legs N] [--seed N] [--no-figures]`` — the paper's four tests and a
   combined report with the four tables beside the paper's Table 1;
 * ``sweep CONFIG [CONFIG ...] --seeds N [--scheduler ADDRESS] [--workers K] [--out DIR]
-  [--legs N]`` — many seeds on Dask (a ``LocalCluster`` when no address is given) and their
-  aggregates; ``paper`` as a CONFIG stands for the four tests;
-* ``compare [--out DIR] [--legs N] [--seeds N]`` — fusion methods over whole runs, and
-  set-membership vs the EKF.
+  [--legs N] [--resume]`` — many seeds on Dask (a ``LocalCluster`` when no address is given)
+  and their aggregates; every finished seed is appended to ``DIR/runs.jsonl`` and
+  ``--resume`` runs only the missing ones; ``paper`` as a CONFIG stands for the four tests;
+* ``compare [CONFIG] [--out DIR] [--legs N] [--seeds N]`` — fusion methods over whole runs,
+  and set-membership vs the EKF, on CONFIG (default ``test1``);
+* ``plan CONFIG --out DIR [--no-figures]`` — plan without running: ``plan.json`` (path,
+  waypoints and their reasons, refinement record) and ``plan.png`` (the field's heat map
+  with the path and the waypoints);
+* ``schema`` — the JSON schema of a config, with every field's description.
 
-``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A bad config
-prints one line on stderr and exits with status 2 (no traceback); a run that fails exits 1.
+``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A user-caused
+failure (bad config or map, bad option, an ``--out`` that is a file or cannot be written, a
+goal the planner cannot reach) prints one line on stderr and exits with status 2 (no
+traceback); a run that fails exits 1 and prints why.
+
+Adding a subcommand: write ``_args_NAME(parser)`` and ``_cmd_NAME(args, argv) -> int`` and
+add one :class:`Command` line to :data:`COMMANDS`.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn
 
@@ -36,59 +49,55 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_CONFIG, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Return the argument parser of ``python -m experiments``."""
-    parser = _Parser(
-        prog="python -m experiments",
-        description="Bounded-error localization experiments (the paper's section 5).",
-    )
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    run = sub.add_parser("run", help="run one experiment config")
-    run.add_argument("config", help="shipped config name (test1..test4, default) or YAML path")
-    run.add_argument("--out", type=Path, default=None, help="output directory (runs/NAME)")
-    run.add_argument("--seed", type=int, default=None, help="override the config's seed")
-    run.add_argument("--legs", type=int, default=None, help="override the config's legs")
-    run.add_argument("--no-figures", action="store_true", help="do not write figures")
-    run.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-    paper = sub.add_parser("paper", help="the paper's four tests and Table 1")
-    paper.add_argument("--out", type=Path, default=Path("runs/paper"), help="output directory")
-    paper.add_argument("--legs", type=int, default=None, help="legs per test (default 8)")
-    paper.add_argument("--seed", type=int, default=None, help="seed of every test")
-    paper.add_argument("--no-figures", action="store_true", help="do not write figures")
-    paper.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-    sweep = sub.add_parser("sweep", help="many seeds on Dask, aggregated")
-    sweep.add_argument("configs", nargs="+", help="config names or paths ('paper': tests 1-4)")
-    sweep.add_argument("--seeds", type=int, required=True, help="number of seeds (0..N-1)")
-    sweep.add_argument("--first-seed", type=int, default=0, help="first seed")
-    sweep.add_argument("--scheduler", default=None, help="Dask scheduler address")
-    sweep.add_argument("--workers", type=int, default=2, help="LocalCluster workers")
-    sweep.add_argument("--threads", action="store_true", help="LocalCluster with threads")
-    sweep.add_argument("--legs", type=int, default=None, help="override the configs' legs")
-    sweep.add_argument("--out", type=Path, default=Path("runs/sweep"), help="output directory")
-    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-    compare = sub.add_parser("compare", help="fusion methods; set-membership vs EKF")
-    compare.add_argument("--out", type=Path, default=Path("runs/compare"), help="output dir")
-    compare.add_argument("--legs", type=int, default=4, help="legs per run")
-    compare.add_argument("--seeds", type=int, default=4, help="number of seeds")
-    compare.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return parser
-
-
+# ----------------------------------------------------------------------------- helpers
 def _positive(value: int | None, name: str) -> None:
     if value is not None and value < 1:
         raise ConfigError(f"{name}: expected an integer >= 1, found {value}")
 
 
-def _waypoint_bar(enabled: bool, total: int, desc: str):  # noqa: ANN202 - tqdm or None
+def output_dir(path: Path, flag: str = "--out") -> Path:
+    """Create (if needed) and check an output directory, naming the option on failure.
+
+    Raises
+    ------
+    ConfigError
+        ``path`` is an existing file, cannot be created, or is not writable.
+    """
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{flag}: expected a directory, found an existing file: {path}")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(
+            f"{flag}: cannot create directory {path} ({exc.strerror or exc})"
+        ) from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ConfigError(f"{flag}: expected a writable directory, found {path} read-only")
+    return path
+
+
+def _bar(enabled: bool, desc: str, unit: str, total: int | None = None):  # noqa: ANN202
     if not enabled:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="wp", leave=False, file=sys.stderr)
+    return tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
+
+
+def _common_run_args(p: argparse.ArgumentParser, out_default: Path | None) -> None:
+    p.add_argument("--out", type=Path, default=out_default, help="output directory")
+    p.add_argument("--legs", type=int, default=None, help="override the config's legs")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+# ----------------------------------------------------------------------------- run
+def _args_run(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", help="shipped config name (test1..test4, default) or YAML path")
+    _common_run_args(p, None)
+    p.add_argument("--seed", type=int, default=None, help="override the config's seed")
+    p.add_argument("--no-figures", action="store_true", help="do not write figures")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in --out (a finished run is not repeated)")
 
 
 def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
@@ -97,8 +106,8 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
 
     _positive(args.legs, "--legs")
     cfg = load_config(args.config, config_overrides(args.seed, args.legs))
-    out = args.out if args.out is not None else Path("runs") / cfg.name
-    bar = _waypoint_bar(not args.no_progress, 0, cfg.name)
+    out = output_dir(args.out if args.out is not None else Path("runs") / cfg.name)
+    bar = _bar(not args.no_progress, cfg.name, "wp")
     progress = None
     if bar is not None:
 
@@ -107,26 +116,40 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
             bar.set_postfix(leg=leg, waypoint=wp)
 
     try:
-        outcome = run_experiment(
-            cfg, out, progress=progress, figures=False if args.no_figures else None, argv=argv
-        )
+        outcome = run_experiment(cfg, out, progress=progress,
+                                 figures=False if args.no_figures else None, argv=argv,
+                                 resume=args.resume)
     finally:
         if bar is not None:
             bar.close()
     r = outcome.result
-    if r is not None:
-        print(
-            f"{cfg.name}: {outcome.status}; legs completed {r.legs_completed}/{r.legs}; "
-            f"max drift {r.max_drift:.1f} in; outputs in {out}"
-        )
+    if r is None:  # --resume of a finished run
+        print(f"{cfg.name}: {outcome.status} (already finished, not repeated); outputs in {out}")
+        return EXIT_OK
+    line = (f"{cfg.name}: {outcome.status}; legs completed {r.legs_completed}/{r.legs}; "
+            f"max drift {r.max_drift:.1f} in")
+    if r.solver_fallbacks:
+        line += f"; solver fallbacks {r.solver_fallbacks}"
+    if outcome.status != "completed" and r.reason:
+        where = ", ".join(f"{k} {v}" for k, v in r.where.items())
+        line += f"; {r.reason}" + (f" (at {where})" if where else "")
+    print(f"{line}; outputs in {out}")
     return EXIT_OK if outcome.status != "failed" else EXIT_FAILED
+
+
+# ----------------------------------------------------------------------------- paper
+def _args_paper(p: argparse.ArgumentParser) -> None:
+    _common_run_args(p, Path("runs/paper"))
+    p.add_argument("--seed", type=int, default=None, help="seed of every test")
+    p.add_argument("--no-figures", action="store_true", help="do not write figures")
 
 
 def _cmd_paper(args: argparse.Namespace, argv: list[str]) -> int:
     from .paper import run_paper
 
     _positive(args.legs, "--legs")
-    bar = _waypoint_bar(not args.no_progress, 0, "paper")
+    out = output_dir(args.out)
+    bar = _bar(not args.no_progress, "paper", "wp")
     progress = None
     if bar is not None:
 
@@ -135,10 +158,8 @@ def _cmd_paper(args: argparse.Namespace, argv: list[str]) -> int:
             bar.set_postfix(test=test, leg=leg, waypoint=wp)
 
     try:
-        run = run_paper(
-            args.out, legs=args.legs, seed=args.seed, figures=not args.no_figures,
-            progress=progress, argv=argv,
-        )
+        run = run_paper(out, legs=args.legs, seed=args.seed, figures=not args.no_figures,
+                        progress=progress, argv=argv)
     finally:
         if bar is not None:
             bar.close()
@@ -146,82 +167,174 @@ def _cmd_paper(args: argparse.Namespace, argv: list[str]) -> int:
         r = o.result
         coll = f" (collision on leg {r.collision.leg})" if r is not None and r.collision else ""
         drift = f", max drift {r.max_drift:.1f} in" if r is not None else ""
-        print(f"{name}: {o.status}{coll}{drift}")
+        why = f": {r.reason}" if r is not None and o.status == "failed" else ""
+        print(f"{name}: {o.status}{coll}{drift}{why}")
     held = sum(run.character.checks.values())
     print(f"paper's claims holding: {held}/{len(run.character.checks)}; report: {run.report}")
     return EXIT_OK if all(o.status != "failed" for o in run.outcomes.values()) else EXIT_FAILED
 
 
+# ----------------------------------------------------------------------------- sweep
+def _args_sweep(p: argparse.ArgumentParser) -> None:
+    p.add_argument("configs", nargs="+", help="config names or paths ('paper': tests 1-4)")
+    _common_run_args(p, Path("runs/sweep"))
+    p.add_argument("--seeds", type=int, required=True, help="number of seeds")
+    p.add_argument("--first-seed", type=int, default=0, help="first seed")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    p.add_argument("--workers", type=int, default=2, help="LocalCluster workers")
+    p.add_argument("--threads", action="store_true", help="LocalCluster with threads")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the seeds already in --out/runs.jsonl, run the others")
+
+
 def _cmd_sweep(args: argparse.Namespace, argv: list[str]) -> int:
     from .config import PAPER_TESTS, load_config
+    from .plotting import save_sweep_figure
     from .report import write_json
     from .sweep import aggregates_dict, aggregates_markdown, digests_dict, run_sweep
 
     _positive(args.seeds, "--seeds")
     _positive(args.legs, "--legs")
     _positive(args.workers, "--workers")
+    if args.first_seed < 0:
+        raise ConfigError(f"--first-seed: expected an integer >= 0, found {args.first_seed}")
+    out = output_dir(args.out)
     names: list[str] = []
     for c in args.configs:
         names.extend(PAPER_TESTS if c == "paper" else [c])
     configs = [load_config(n) for n in names]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    bar = None
+    bar = _bar(not args.no_progress, "sweep", "run", len(configs) * len(seeds))
     progress = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(configs) * len(seeds), desc="sweep", unit="run", file=sys.stderr)
+    if bar is not None:
 
         def progress(done: int, total: int) -> None:
-            bar.update(1)
+            bar.n = done
+            bar.refresh()
 
     try:
         digests, aggs = run_sweep(
             configs, seeds, legs=args.legs, scheduler=args.scheduler, n_workers=args.workers,
-            processes=not args.threads, progress=progress,
+            processes=not args.threads, progress=progress, journal=out / "runs.jsonl",
+            resume=args.resume,
         )
     finally:
         if bar is not None:
             bar.close()
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     write_json(out / "sweep.json", {"seeds": seeds, "aggregates": aggregates_dict(aggs),
                                     "runs": digests_dict(digests), "command": argv})
     table = aggregates_markdown(aggs)
-    (out / "sweep.md").write_text("# Sweep\n\n" + table, encoding="utf-8")
-    from .plotting import save_sweep_figure
+    from .persist import atomic_write_text
 
+    atomic_write_text(out / "sweep.md", "# Sweep\n\n" + table)
     save_sweep_figure(out / "sweep.png", digests)
     print(table, end="")
     print(f"outputs in {out}")
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------- compare
+def _args_compare(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", nargs="?", default="test1",
+                   help="config to compare on (default test1)")
+    p.add_argument("--out", type=Path, default=Path("runs/compare"), help="output dir")
+    p.add_argument("--legs", type=int, default=4, help="legs per run")
+    p.add_argument("--seeds", type=int, default=4, help="number of seeds")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
+    from .config import load_config
     from .paper import comparison_markdown, run_comparison
 
     _positive(args.legs, "--legs")
     _positive(args.seeds, "--seeds")
-    bar = None
+    load_config(args.config)  # a bad config is reported before anything runs
+    out = output_dir(args.out)
+    bar = _bar(not args.no_progress, "compare", "run", (3 + 6) * args.seeds)
     progress = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=(3 + 6) * args.seeds, desc="compare", unit="run", file=sys.stderr)
+    if bar is not None:
 
         def progress(label: str) -> None:
             bar.update(1)
             bar.set_postfix_str(label)
 
     try:
-        data = run_comparison(args.out, legs=args.legs, seeds=range(args.seeds),
-                              progress=progress)
+        data = run_comparison(out, legs=args.legs, seeds=range(args.seeds),
+                              progress=progress, config=args.config)
     finally:
         if bar is not None:
             bar.close()
     print(comparison_markdown(data), end="")
-    print(f"outputs in {args.out}")
+    print(f"outputs in {out}")
     return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- plan
+def _args_plan(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", help="shipped config name or YAML path (path.kind shortest/suf)")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--no-figures", action="store_true", help="do not write plan.png")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _cmd_plan(args: argparse.Namespace, argv: list[str]) -> int:
+    from .config import load_config
+    from .runner import plan_only
+
+    cfg = load_config(args.config)
+    out = output_dir(args.out)
+    files = plan_only(cfg, out, figure=not args.no_figures, progress=not args.no_progress)
+    plan = json.loads(files["plan"].read_text(encoding="utf-8"))
+    print(f"{cfg.name}: {plan['kind']} path of {plan['length']:.1f} in with "
+          f"{plan['n_waypoints']} waypoints; outputs in {out}")
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- schema
+def _args_schema(p: argparse.ArgumentParser) -> None:
+    del p  # no options
+
+
+def _cmd_schema(args: argparse.Namespace, argv: list[str]) -> int:
+    from .config import config_schema
+
+    print(json.dumps(config_schema(), indent=2, ensure_ascii=False))
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- registry
+@dataclass(frozen=True)
+class Command:
+    """A subcommand: its name, one-line help, argument setup and handler."""
+
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace, list[str]], int]
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command("run", "run one experiment config", _args_run, _cmd_run),
+    Command("paper", "the paper's four tests and Table 1", _args_paper, _cmd_paper),
+    Command("sweep", "many seeds on Dask, aggregated", _args_sweep, _cmd_sweep),
+    Command("compare", "fusion methods; set-membership vs EKF", _args_compare, _cmd_compare),
+    Command("plan", "plan a config's path without running it", _args_plan, _cmd_plan),
+    Command("schema", "print the JSON schema of a config", _args_schema, _cmd_schema),
+)
+"""Every subcommand of ``python -m experiments``, in help order."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``python -m experiments``."""
+    parser = _Parser(
+        prog="python -m experiments",
+        description="Bounded-error localization experiments (the paper's section 5).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for cmd in COMMANDS:
+        cmd.add_arguments(sub.add_parser(cmd.name, help=cmd.help))
+    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -229,16 +342,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     args_list = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(args_list)
-    commands = {"run": _cmd_run, "paper": _cmd_paper, "sweep": _cmd_sweep,
-                "compare": _cmd_compare}
+    handlers = {cmd.name: cmd.run for cmd in COMMANDS}
     try:
-        return commands[args.command](args, ["python -m experiments", *args_list])
+        return handlers[args.command](args, ["python -m experiments", *args_list])
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
     except SetFusionError as exc:
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as exc:  # writing outputs: a full disk, a path that vanished, permissions
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_CONFIG
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

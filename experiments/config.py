@@ -237,6 +237,13 @@ class TrueErrorModel(_Model):
 class OdometryConfig(_Model):
     """Declared bounds and true error model of the odometry.
 
+    Attributes
+    ----------
+    declared : DeclaredBounds
+        The error bounds the estimator's maintenance assumes.
+    true : TrueErrorModel
+        The errors the simulated robot actually suffers.
+
     Notes
     -----
     Unless ``true.exceed_declared``, each true error must satisfy
@@ -901,6 +908,105 @@ def check_against_world(config: ExperimentConfig, world: Any) -> None:
                 f"obstacle or outside the boundary of map {world.name!r} for a robot of radius "
                 f"{radius:g} in"
             )
+
+
+def raw_config(source: str | Path) -> dict[str, Any]:
+    """The merged mapping of a config file (``extends`` applied), before validation.
+
+    Parameters
+    ----------
+    source : str or Path
+        A shipped config name or a path.
+
+    Returns
+    -------
+    dict
+        The data :func:`load_config` validates (a relative map path made absolute).
+    """
+    return _load_raw(_resolve_source(source))
+
+
+def _attribute_docs(doc: str) -> dict[str, str]:
+    """The ``Attributes`` section of a numpydoc docstring: field name -> description."""
+    out: dict[str, str] = {}
+    lines = doc.splitlines()
+    try:
+        start = next(i for i, ln in enumerate(lines) if ln.strip() == "Attributes")
+    except StopIteration:
+        return out
+    names: list[str] = []
+    text: list[str] = []
+
+    def flush() -> None:
+        for n in names:
+            out[n] = " ".join(text).strip()
+
+    for ln in lines[start + 2:]:
+        if not ln.strip():
+            continue
+        if ln.strip() in ("Notes", "Raises", "Examples", "See Also") or set(ln.strip()) == {"-"}:
+            break
+        indent = len(ln) - len(ln.lstrip())
+        if indent <= 4:  # "name : type" or "a, b, c" (the class body is indented by 4)
+            flush()
+            head = ln.strip().split(" : ")[0]
+            names = [n.strip() for n in head.split(",") if n.strip()]
+            text = []
+        else:
+            text.append(ln.strip())
+    flush()
+    return out
+
+
+def config_schema() -> dict[str, Any]:
+    """The JSON schema of :class:`ExperimentConfig`, every field with its description.
+
+    Descriptions come from the models' numpydoc ``Attributes`` sections (one source of truth
+    for the documentation and the schema). ``extends`` (a config name or a path) is added at
+    the top level.
+
+    Returns
+    -------
+    dict
+        A JSON schema (draft 2020-12).
+    """
+    models: dict[str, type[BaseModel]] = {}
+
+    def collect(model: type[BaseModel]) -> None:
+        models[model.__name__] = model
+        for f in model.model_fields.values():
+            for arg in _walk_types(f.annotation):
+                if isinstance(arg, type) and issubclass(arg, BaseModel):
+                    collect(arg)
+
+    collect(ExperimentConfig)
+    schema = ExperimentConfig.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    for name, model in models.items():
+        node = schema if model is ExperimentConfig else schema.get("$defs", {}).get(name)
+        if node is None:
+            continue
+        docs = _attribute_docs(model.__doc__ or "")
+        if model.__doc__:
+            node["description"] = model.__doc__.strip().splitlines()[0]
+        for key, prop in node.get("properties", {}).items():
+            if key in docs:
+                prop["description"] = docs[key]
+    schema["properties"]["extends"] = {
+        "type": "string",
+        "description": "A shipped config name or a path (relative to this file) to start from; "
+                       "this file's keys are deep-merged over it.",
+    }
+    return schema
+
+
+def _walk_types(annotation: Any) -> list[Any]:
+    from typing import get_args
+
+    out = [annotation]
+    for arg in get_args(annotation):
+        out.extend(_walk_types(arg))
+    return out
 
 
 def config_to_yaml(config: ExperimentConfig) -> str:

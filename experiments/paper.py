@@ -285,11 +285,12 @@ def run_comparison(
     seeds: Sequence[int] = (0, 1, 2, 3),
     methods: Sequence[str] = ("closed_form", "sdp", "exact"),
     progress: Callable[[str], None] | None = None,
+    config: str | Path = "test1",
 ) -> dict[str, Any]:
     """Fusion methods over whole runs, and set-membership vs EKF under bounded noise.
 
-    Both comparisons run the test 1 setting (path b) so that the estimator has full
-    constraints at most waypoints.
+    Both comparisons run ``config`` (a shipped name or a path; default the test 1 setting,
+    path b, where the estimator has full constraints at most waypoints).
 
     Returns
     -------
@@ -303,7 +304,7 @@ def run_comparison(
     fusion: dict[str, dict[int, Any]] = {}
     for method in methods:
         fusion[method] = {}
-        cfg = load_config("test1", {"legs": legs, "localization": {"fusion": method},
+        cfg = load_config(config, {"legs": legs, "localization": {"fusion": method},
                                     "name": f"fusion-{method}"})
         setup = prepare(cfg, path_cache=cache)
         for seed in seeds:
@@ -316,7 +317,7 @@ def run_comparison(
         for kind in ("c_estimator", "ekf"):
             ekf[noise][kind] = {}
             cfg = load_config(
-                "test1",
+                config,
                 {**over, "legs": legs, "localization": {"kind": kind},
                  "name": f"{noise}-{kind}"},
             )

@@ -229,3 +229,35 @@ def save_sweep_figure(path: Path, digests: Sequence[Any]) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def save_plan_figure(path: Path, world: Any, field: Any, planned: Any, *, title: str = "") -> Path:
+    """Heat map of the field (min over θ) with the planned path and its numbered waypoints.
+
+    Parameters
+    ----------
+    path : Path
+        The image file (its suffix picks the format).
+    world : setfusion.world.maps.WorldMap
+        The map.
+    field : planning.suf.SufField
+        The field the path was planned on.
+    planned : planning.suf.PlannedPath
+        The planned path.
+    title : str
+        Figure title.
+    """
+    from planning.plotting import plot_field, plot_planned_path
+    from setfusion.world.plotting import plot_map
+
+    fig, ax = plt.subplots(figsize=(10, 6.4))
+    plot_field(field, ax, colorbar=True)
+    plot_map(world, ax, show_areas=False)
+    plot_planned_path(ax, planned, label=f"λ = {planned.lam:g}", color="w",
+                      radius=field.robot_radius)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.15, 1.0), fontsize=8, framealpha=0.9)
+    ax.set_title(title or "Planned path and waypoints over the SUF field (min over θ)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

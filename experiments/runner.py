@@ -583,6 +583,68 @@ def run_experiment(
     return RunOutcome(run["status"], out, result, setup, files)
 
 
+def plan_record(planned: Any, info: Mapping[str, Any]) -> dict[str, Any]:
+    """The planned path as JSON-ready data: path, waypoints and reasons, refinement record."""
+    ref = planned.refinement
+    wp = planned.waypoints
+    return {
+        **dict(info),
+        "objective": float(planned.objective),
+        "field_integral": float(planned.field_integral),
+        "path": np.asarray(planned.path)[:, :2],
+        "graph_path": np.asarray(planned.graph.points)[:, :2],
+        "waypoints": [
+            {"index": i, "x": float(w[0]), "y": float(w[1]), "heading": float(w[2]),
+             "arclength": float(wp.arclength[i]), "reason": wp.reasons[i]}
+            for i, w in enumerate(np.asarray(wp.waypoints))
+        ],
+        "refinement": None if ref is None else {
+            "accepted": bool(ref.accepted),
+            "reason": ref.reason,
+            "solver_status": ref.solver_status,
+            "iterations": int(ref.iterations),
+            "objective_before": float(ref.objective_before),
+            "objective_after": float(ref.objective_after),
+            "length_before": float(ref.length_before),
+            "length_after": float(ref.length_after),
+            "seconds": float(ref.time),
+        },
+        "timings": dict(planned.timings),
+    }
+
+
+def plan_only(config: ExperimentConfig, out_dir: str | Path, *, figure: bool = True,
+              progress: bool = False) -> dict[str, Path]:
+    """Plan the config's path without running it; write ``plan.json`` and ``plan.png``.
+
+    Raises
+    ------
+    ConfigError
+        ``path.kind: waypoints`` (nothing to plan) or any problem of :func:`prepare`.
+    """
+    if config.path.kind == "waypoints":
+        raise ConfigError(
+            f"{config.name}: path.kind: expected 'shortest' or 'suf' to plan, found 'waypoints'"
+        )
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    world = load_world(config)
+    check_against_world(config, world)
+    sensor = build_sensor(config)
+    cache: PathCache = {}
+    _, info, planned = plan_config_path(config, world, sensor, cache=cache, progress=progress)
+    files = {"config": atomic_write_text(out / "config.resolved.yaml", config_to_yaml(config))}
+    files["plan"] = out / "plan.json"
+    write_json(files["plan"], plan_record(planned, info))
+    if figure:
+        from .plotting import save_plan_figure
+
+        field = cache[plan_key(config)]["field"]
+        files["figure"] = save_plan_figure(out / "plan.png", world, field, planned,
+                                           title=f"{config.name}: planned path")
+    return files
+
+
 def config_overrides(
     seed: int | None = None, legs: int | None = None, extra: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
