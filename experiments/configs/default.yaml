@@ -1,66 +1,84 @@
-# Base configuration of the paper's experiments (section 5); test1..test4 extend it.
-# Units: inches and radians. Every key is documented in experiments/config.py.
+# Neutral base configuration: a starting point for your own map, robot and sensor.
+# Nothing here is tuned to the paper's workspace (its calibration is in paper_base.yaml).
+# Units: inches, radians unless a key says _deg. Every key, with its description and default,
+# is printed by `python -m experiments schema`; keys left out take those defaults.
 name: default
-description: Nomad-200 on the paper's 180 x 120 in workspace, C-estimator on the SUF path.
-map: paper
+description: A disk robot with a full-circle laser and moderate odometry errors, C-estimator on the SUF path.
+map: paper                 # a shipped map name or a path to your map YAML (relative to this file)
 robot:
-  model: nomad-200
-  radius: 9.0
-sensor: {}            # laser: setfusion.world.laser.paper_sensor() (360 beams, 60 in, +-0.5 in)
+  model: nomad-200         # a disk that turns in place
+  radius: 9.0              # must equal the map's robot_radius when the map gives one
+sensor:                    # a generic 2-D lidar
+  n_beams: 360             # 1 deg spacing
+  fov: 6.283185307179586   # full circle (rad); e.g. 4.71238898 for 270 deg
+  max_range: 200.0         # about 5 m
+  range_error: 0.5         # +-0.5 in uniform
+  bearing_error: 0.004363323129985824   # +-0.25 deg uniform
+  range_bias: 0.0
+  bearing_bias: 0.0
 odometry:
-  # What the estimator's maintenance assumes (OdometryErrorBounds).
-  declared:
-    distance_scale: 0.015     # |relative distance error| <= 1.5 %
-    distance_noise: 0.1       # |additive distance error| <= 0.1 in
-    drift_per_inch: 0.00015   # |heading drift while driving| <= 0.0086 deg/in
-    turn_scale: 0.006         # |relative turn error| <= 0.6 %
-    turn_noise: 0.003         # |additive turn error| <= 0.17 deg
-    heading_noise: 0.002      # |heading error after a drive| <= 0.11 deg
-  # What the simulated robot actually does: biases + bounded uniform noise, within the
-  # declared bounds (|systematic| + random <= declared, checked at load time).
-  # Why these values: on the paper map (setfusion/world/maps/paper.yaml: 4 in of lateral
-  # clearance mid-corridor, 8 in of x clearance at s and g) they reproduce Table 1's
-  # character over seeds. The veer (drift_per_inch 0.0001 + 0.00005 random = the declared
-  # 0.00015) turns into a y drift mid-corridor under dead reckoning, so test 4 fails first;
-  # the floor slope (0.8 %, not a constant wheel scale, which would cancel back and forth)
-  # accumulates x drift, which area A cannot observe (test 3) and which dead reckoning on
-  # path b (test 2) carries into the upper bar's corner. Measured (sweep, seeds 0-99, 20
-  # legs, C-estimator with the workspace prior and the directed gate, which keep y and theta
-  # locked at every waypoint of path a): mean collision leg test 2 5.7, test 3 8.3 (always
-  # by leaving the surface at g, x = 171), test 4 4.9 (test 4 no later than both in 84 % of
-  # the seeds); test 1: no collision in 10 seeds x 30 legs, drift <= 1.0 in. (Before the
-  # workspace prior, test 3 lost its lock from leg 2 on and hit a bar by y drift: 5.8.)
-  true:
+  declared:                # the bounds the estimator assumes
+    distance_scale: 0.02   # |relative distance error| <= 2 %
+    distance_noise: 0.1    # in
+    drift_per_inch: 0.0005 # rad/in
+    turn_scale: 0.01
+    turn_noise: 0.005      # rad
+    heading_noise: 0.003   # rad
+  true:                    # what the simulated robot does: no bias, noise at half the bounds
     systematic:
-      distance_scale: 0.0        # no constant wheel-scale bias (it would cancel back and forth)
-      slope_scale: 0.008         # floor slope: drives go 0.8 % farther downhill, 0.8 % less uphill
-      slope_veer: 0.0            # veer toward downhill when driving across the slope (rad/in)
-      slope_direction: 0.35      # downhill direction (rad): toward +x, slightly +y (20 deg)
-      drift_per_inch: 0.0001     # the robot veers left by 0.0057 deg per inch driven
+      distance_scale: 0.0
+      drift_per_inch: 0.0
       turn_scale: 0.0
-    random:                      # half-widths of uniform noise, one draw per motion
-      distance_scale: 0.004
-      distance_noise: 0.1
-      drift_per_inch: 0.00005
-      turn_scale: 0.004
-      turn_noise: 0.003
-      heading_noise: 0.002
+      slope_scale: 0.0
+      slope_veer: 0.0
+      slope_direction: 0.0
+    random:
+      distance_scale: 0.01
+      distance_noise: 0.05
+      drift_per_inch: 0.00025
+      turn_scale: 0.005
+      turn_noise: 0.0025
+      heading_noise: 0.0015
     exceed_declared: false
 path:
-  kind: suf
-  start: s
+  kind: suf                # shortest | suf | waypoints
+  start: s                 # a named configuration of the map, or [x, y, heading_deg]
   goal: g
   planner:
     resolution_xy: 4.0
-    resolution_theta_deg: 15.0
+    resolution_theta_deg: 15.0   # must divide 360
     refine: true
     cache: true
+    connectivity: 16
+    field:
+      prior_radius: 3.0    # R0 (in) of the field's prior disk
+      prior_arc_deg: 1.0
+      measure: max_semi_axis
+      theta_weight: 0.0
+    waypoints:
+      window: 6.0
+      criterion: min_semi_axis
+      sample_step: 1.0
+    refinement:
+      max_iter: 500
+      tol: 1.0e-7
+      acceptable_tol: 1.0e-5
+      max_retries: 3
+      max_segment_factor: 1.5
+      clearance_samples: 3
 localization:
-  kind: c_estimator
-  fusion: closed_form
+  kind: c_estimator        # c_estimator | dead_reckoning | ekf
+  fusion: closed_form      # closed_form | sdp | exact
   rings: [6, 12]
   n_orientations: 3
   q: null
+  maintenance: volume
+  gate:
+    directed: true
+    trim_threshold: 1.5
+    max_trim_fraction: 0.25
+    max_unexplained: 0.3
+  workspace_prior: true
   initial:
     position_radius: 1.0
     heading_halfwidth: 0.02
@@ -68,6 +86,7 @@ legs: 8
 seed: 0
 delay:
   distance: 0.0
+  fraction: 0.0
 output:
   table: true
   figures: true

@@ -1,5 +1,5 @@
 # The paper's test 1 (section 5, Table 1): path b (SUF, area B) with the C-estimator.
-extends: default
+extends: paper_base
 name: test1
 description: "Test 1 of the paper: path b (SUF, area B) with the C-estimator."
 paper_test: 1

@@ -1,5 +1,5 @@
 # The paper's test 2 (section 5, Table 1): path b (SUF, area B) with dead reckoning only.
-extends: default
+extends: paper_base
 name: test2
 description: "Test 2 of the paper: path b (SUF, area B) with dead reckoning only."
 paper_test: 2

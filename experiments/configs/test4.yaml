@@ -1,5 +1,5 @@
 # The paper's test 4 (section 5, Table 1): path a (shortest, area A) with dead reckoning only.
-extends: default
+extends: paper_base
 name: test4
 description: "Test 4 of the paper: path a (shortest, area A) with dead reckoning only."
 paper_test: 4
