@@ -1,0 +1,126 @@
+"""Nothing lost: a run or a sweep killed mid-way keeps what it did, and ``--resume`` finishes it.
+
+The process is killed with SIGKILL (no handler runs, no cleanup) once its incremental output
+shows progress; the resumed command is run in-process.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from experiments.cli import EXIT_FAILED, EXIT_OK, main
+from experiments.persist import read_jsonl
+
+AREA_B = "[[30, 62], [60, 72], [92, 72], [124, 72], [150, 62]]"
+
+
+def _config(tmp_path: Path, legs: int) -> Path:
+    p = tmp_path / "cfg.yaml"
+    p.write_text(textwrap.dedent(f"""
+        extends: test1
+        name: killed
+        legs: {legs}
+        path:
+          kind: waypoints
+          waypoints: {AREA_B}
+        output: {{figures: false}}
+    """), encoding="utf-8")
+    return p
+
+
+def _start_and_kill(args: list[str], cwd: Path, journal: Path, lines: int) -> None:
+    """Start ``python -m experiments ARGS``; SIGKILL it once ``journal`` has ``lines`` lines."""
+    proc = subprocess.Popen([sys.executable, "-m", "experiments", *args], cwd=cwd,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            env={**os.environ, "MPLBACKEND": "Agg"})
+    deadline = time.monotonic() + 240
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if journal.is_file() and journal.read_text().count("\n") >= lines:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, f"finished before it could be killed: {proc.stderr.read()}"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stderr.close()
+
+
+def test_killed_run_keeps_its_legs_and_resumes(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    legs = 10
+    cfg = _config(tmp_path, legs)
+    out = tmp_path / "run"
+    _start_and_kill(["run", str(cfg), "--out", str(out), "--no-progress"], tmp_path,
+                    out / "legs.jsonl", 2)
+    kept = read_jsonl(out / "legs.jsonl")
+    run = json.loads((out / "run.json").read_text())
+    assert 2 <= len(kept) < legs and [k["leg"] for k in kept] == list(range(1, len(kept) + 1))
+    # run.json is replaced right after each leg's line: the kill may fall in between
+    assert run["status"] == "running" and run["legs_done"] in (len(kept) - 1, len(kept))
+    assert (out / "config.resolved.yaml").is_file() and not (out / "summary.json").exists()
+
+    assert main(["run", str(cfg), "--out", str(out), "--resume", "--no-progress"]) == EXIT_OK
+    assert "killed: completed" in capsys.readouterr().out
+    done = read_jsonl(out / "legs.jsonl")
+    assert len(done) == legs and done[: len(kept)] == kept  # the kept legs, reproduced
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["legs_completed"] == legs and summary["status"] == "completed"
+
+    assert main(["run", str(cfg), "--out", str(out), "--resume", "--no-progress"]) == EXIT_OK
+    assert "already finished, not repeated" in capsys.readouterr().out
+
+
+def test_resume_refuses_a_record_it_does_not_reproduce(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = _config(tmp_path, 2)
+    out = tmp_path / "run"
+    assert main(["run", str(cfg), "--out", str(out), "--legs", "1", "--no-progress"]) == EXIT_OK
+    first = read_jsonl(out / "legs.jsonl")[0]
+    first["records"][0]["drift"] += 1.0  # an altered record
+    (out / "legs.jsonl").write_text(json.dumps(first) + "\n")
+    (out / "run.json").write_text(json.dumps({"status": "running"}))
+    capsys.readouterr()
+    code = main(["run", str(cfg), "--out", str(out), "--legs", "1", "--resume", "--no-progress"])
+    assert code == EXIT_FAILED
+    assert "--resume: leg 1 recorded in" in capsys.readouterr().out
+
+
+def test_killed_sweep_keeps_its_seeds_and_resumes(tmp_path: Path) -> None:
+    cfg = _config(tmp_path, 2)
+    out = tmp_path / "sweep"
+    seeds = 5
+    args = ["sweep", str(cfg), "--seeds", str(seeds), "--threads", "--workers", "1",
+            "--out", str(out), "--no-progress"]
+    _start_and_kill(args, tmp_path, out / "runs.jsonl", 2)
+    kept = read_jsonl(out / "runs.jsonl")
+    assert 2 <= len(kept) < seeds and not (out / "sweep.json").exists()
+
+    assert main([*args, "--resume"]) == EXIT_OK
+    journal = read_jsonl(out / "runs.jsonl")
+    assert journal[: len(kept)] == kept  # kept verbatim, never rerun
+    assert sorted(r["seed"] for r in journal) == list(range(seeds))  # each seed exactly once
+    data = json.loads((out / "sweep.json").read_text())
+    assert [r["seed"] for r in data["runs"]] == list(range(seeds))
+
+    from experiments.config import load_config
+    from experiments.runner import prepare
+    from experiments.sweep import run_seed
+
+    setup = prepare(load_config(cfg))
+    for rec in kept:  # what the killed process recorded is what a serial run gives
+        d = run_seed(setup, rec["seed"])
+        assert rec["max_drift"] == pytest.approx(d.max_drift, rel=1e-6)
+        assert rec["legs_completed"] == d.legs_completed
