@@ -34,9 +34,9 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, field_validator, model_validator
 
 from setfusion.errors import ConfigError
-from setfusion.yamlio import load_yaml
 from setfusion.tolerances import DECLARED_BOUND_ATOL, DECLARED_BOUND_RTOL
 from setfusion.world.odometry import ERROR_FIELDS
+from setfusion.yamlio import load_yaml
 
 # strict: a bool or a string is not a number (``legs: true`` is refused, not taken as 1)
 NonNegFloat = Annotated[float, Field(strict=True, ge=0.0, allow_inf_nan=False)]

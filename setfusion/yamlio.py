@@ -14,7 +14,8 @@ add the limits a file from someone else needs:
 
 Notes
 -----
-See ``docs/`` (configuration files) for the formats read through this module.
+The formats read through this module: maps (:mod:`setfusion.world.maps`, module docstring) and
+experiment configs (``python -m experiments schema`` prints their schema).
 """
 
 from __future__ import annotations

@@ -119,8 +119,13 @@ def test_knobs_reach_the_planner_and_the_estimator() -> None:
 
 def test_yaml_defaults_are_the_codes_defaults() -> None:
     """The documented defaults of the config equal those of the classes they configure."""
-    from experiments.config import FieldSettings, GateSettings, PlannerConfig, RefineSettings
-    from experiments.config import WaypointSettings
+    from experiments.config import (
+        FieldSettings,
+        GateSettings,
+        PlannerConfig,
+        RefineSettings,
+        WaypointSettings,
+    )
     from planning.refine import RefineConfig
     from planning.suf import DEFAULT_PRIOR_RADIUS, DEFAULT_PRIOR_THETA_HALFWIDTH, FieldMeasure
     from planning.suf import PlannerConfig as SufPlannerConfig

@@ -270,7 +270,8 @@ def test_valid_scan_is_read_only_copy() -> None:
          r"valid: expected shape \(4,\) \(one entry per beam\), found \(2,\)"),
         ({"valid": np.array([1, 1, 0, 1])}, ValidationError, "valid: expected an array of "
                                                              "booleans"),
-        ({"ranges": np.array([1.0, 2.0, np.inf])}, ShapeError, r"ranges: expected shape \(4,\), found \(3,\)"),
+        ({"ranges": np.array([1.0, 2.0, np.inf])}, ShapeError,
+         r"ranges: expected shape \(4,\), found \(3,\)"),
         ({"ranges": np.array([1.0, np.nan, np.inf, 3.0])}, ValidationError, "ranges"),
         ({"ranges": np.array([1.0, -2.0, np.inf, 3.0])}, ValidationError,
          r"ranges\[1\]: expected a finite range >= 0 for a valid beam, found -2.0"),
