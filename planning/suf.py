@@ -408,6 +408,7 @@ PREDICTION_MODULES: tuple[str, ...] = (
     "setfusion.world.maps",
     "setfusion.world.odometry",
     "setfusion.world.raycast",
+    "setfusion.yamlio",
     # the field's own computation
     "planning.suf",
 )
