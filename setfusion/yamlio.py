@@ -9,6 +9,7 @@ add the limits a file from someone else needs:
   gigabytes (the "billion laughs" alias bomb); the toolkit's files never need them;
 * the file size is bounded (:data:`MAX_YAML_BYTES`) and so is the nesting depth
   (:data:`MAX_YAML_DEPTH`);
+* ``1e6`` is a number, as in YAML 1.2 (PyYAML's YAML 1.1 rules make it a string);
 * a file that is not UTF-8 text, a syntax error or any of the above is one
   :class:`~setfusion.errors.ConfigError` whose one-line message names the file and the line.
 
@@ -21,6 +22,7 @@ experiment configs (``python -m experiments schema`` prints their schema).
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -101,6 +103,16 @@ class _StrictLoader(yaml.SafeLoader):
                     )
                 seen[key] = key_node.start_mark
         return super().construct_mapping(node, deep=deep)
+
+
+# YAML 1.2 reads 1e6 as a number; PyYAML's YAML 1.1 rules read it as the string "1e6", which a
+# user who writes ``radius: 1e6`` does not mean. (add_implicit_resolver copies the resolver
+# table into the subclass, so yaml.SafeLoader itself is unchanged.)
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
 
 
 def parse_yaml(text: str, source: str = "<string>", *, max_depth: int = MAX_YAML_DEPTH) -> Any:

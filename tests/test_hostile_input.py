@@ -77,6 +77,12 @@ def test_non_utf8_is_one_line(tmp_path: Path) -> None:
     _one_line(exc)
 
 
+def test_exponent_numbers_are_numbers() -> None:
+    assert parse_yaml("a: 1e6\nb: -2E-3\nc: 1e\nd: '1e6'\n") == \
+        {"a": 1e6, "b": -2e-3, "c": "1e", "d": "1e6"}
+    assert yaml.safe_load("a: 1e6") == {"a": "1e6"}  # the stock loader is unchanged
+
+
 def test_plain_documents_parse_as_safe_load_does() -> None:
     text = PAPER_MAP.read_text(encoding="utf-8")
     assert parse_yaml(text) == yaml.safe_load(text)
@@ -119,6 +125,8 @@ def _config_file(tmp_path: Path, body: str) -> Path:
         ("legs: true\n", r"legs: input should be a valid integer \(found True\)"),
         ("legs: '3'\n", r"legs: input should be a valid integer \(found '3'\)"),
         ("legs: 1000000000\n", r"legs: input should be less than or equal to 100000"),
+        ("sensor: {n_beams: 1e9}\n", r"sensor\.n_beams: input should be a valid integer "
+                                     r"\(found 1000000000\.0\)"),
         ("sensor: {n_beams: 1000000000}\n",
          r"sensor\.n_beams: input should be less than or equal to 100000"),
         ("robot: {radius: yes}\n", r"robot\.radius: input should be a valid number"),
@@ -141,7 +149,7 @@ def test_resource_knobs_that_need_the_map_name_the_key(tmp_path: Path) -> None:
     from experiments.runner import prepare
 
     cases = [
-        ("robot: {radius: 1000000.0}\n", r"robot\.radius: expected a radius that fits in map "
+        ("robot: {radius: 1e6}\n", r"robot\.radius: expected a radius that fits in map "
                                          r"'paper' \(less than 60 in"),
         ("robot: {radius: 10.0}\n", r"robot\.radius: expected the radius of map 'paper' "
                                     r"\(robot_radius: 9"),
