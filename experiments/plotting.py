@@ -253,7 +253,7 @@ def save_plan_figure(path: Path, world: Any, field: Any, planned: Any, *, title:
     fig, ax = plt.subplots(figsize=(10, 6.4))
     plot_field(field, ax, colorbar=True)
     plot_map(world, ax, show_areas=False)
-    plot_planned_path(ax, planned, label=f"λ = {planned.lam:g}", color="w",
+    plot_planned_path(ax, planned, label=f"λ = {planned.lam:g}", color="tab:red",
                       radius=field.robot_radius)
     ax.legend(loc="upper left", bbox_to_anchor=(1.15, 1.0), fontsize=8, framealpha=0.9)
     ax.set_title(title or "Planned path and waypoints over the SUF field (min over θ)")
