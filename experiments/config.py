@@ -22,6 +22,7 @@ the estimation delay τ and the maintenance of the consensus between estimations
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Mapping
 from importlib import resources
@@ -30,17 +31,33 @@ from typing import Annotated, Any, Literal
 
 import pydantic
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, field_validator, model_validator
 
 from setfusion.errors import ConfigError
 from setfusion.tolerances import DECLARED_BOUND_ATOL, DECLARED_BOUND_RTOL
 from setfusion.world.odometry import ERROR_FIELDS
+from setfusion.yamlio import load_yaml
 
-NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-PosFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+# strict: a bool or a string is not a number (``legs: true`` is refused, not taken as 1)
+NonNegFloat = Annotated[float, Field(strict=True, ge=0.0, allow_inf_nan=False)]
+PosFloat = Annotated[float, Field(strict=True, gt=0.0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+PosInt = Annotated[int, Field(strict=True, gt=0)]
+NonNegInt = Annotated[int, Field(strict=True, ge=0)]
 
-SHIPPED_CONFIGS = ("default", "test1", "test2", "test3", "test4")
+MAX_BEAMS: int = 100_000
+"""Most laser beams per scan a config may ask for (resource bound)."""
+
+MAX_LEGS: int = 100_000
+"""Most legs a run may ask for (resource bound)."""
+
+MAX_HYPOTHESES: int = 100_000
+"""Most C-estimator hypotheses, (1 + Σ rings) · n_orientations (resource bound)."""
+
+MAX_GRID_CELLS: int = 50_000_000
+"""Most cells (x · y · θ) of the planner's field grid on the config's map (resource bound)."""
+
+SHIPPED_CONFIGS = ("default", "paper_base", "test1", "test2", "test3", "test4")
 """Names of the configs shipped as package data in ``experiments/configs``."""
 
 PAPER_TESTS = ("test1", "test2", "test3", "test4")
@@ -83,7 +100,7 @@ class SensorConfig(_Model):
         declared bound (see ``LaserSensor.range_bound``).
     """
 
-    n_beams: Annotated[int, Field(gt=0)] | None = None
+    n_beams: Annotated[int, Field(strict=True, gt=0, le=MAX_BEAMS)] | None = None
     fov: PosFloat | None = None
     max_range: PosFloat | None = None
     range_error: NonNegFloat | None = None
@@ -205,7 +222,7 @@ class TrueErrorModel(_Model):
 
     systematic: SystematicErrors = SystematicErrors()
     random: RandomErrors = RandomErrors()
-    exceed_declared: bool = False
+    exceed_declared: StrictBool = False
 
     def worst_case(self, name: str) -> float:
         """``|systematic| + random`` of one error field."""
@@ -219,6 +236,13 @@ class TrueErrorModel(_Model):
 
 class OdometryConfig(_Model):
     """Declared bounds and true error model of the odometry.
+
+    Attributes
+    ----------
+    declared : DeclaredBounds
+        The error bounds the estimator's maintenance assumes.
+    true : TrueErrorModel
+        The errors the simulated robot actually suffers.
 
     Notes
     -----
@@ -246,6 +270,72 @@ class OdometryConfig(_Model):
 
 
 # ----------------------------------------------------------------------------- path
+class FieldSettings(_Model):
+    """The SUF field: its prior and its scalar measure.
+
+    Attributes
+    ----------
+    prior_radius : float
+        R₀ (in): radius of the disk of the field's nominal prior (default 3 in, the planner's
+        ``DEFAULT_PRIOR_RADIUS``; of the size the estimator holds after a fix).
+    prior_arc_deg : float
+        Half-width (degrees) of the prior's heading arc (default 1°).
+    measure : {"max_semi_axis", "area", "equivalent_radius"}
+        The scalar of the predicted set (default its largest semi-axis, in).
+    theta_weight : float
+        w_θ ≥ 0: the field is ``measure + w_θ · σθ`` (default 0).
+    """
+
+    prior_radius: PosFloat = 3.0
+    prior_arc_deg: Annotated[float, Field(strict=True, gt=0.0, lt=180.0)] = 1.0
+    measure: Literal["max_semi_axis", "area", "equivalent_radius"] = "max_semi_axis"
+    theta_weight: NonNegFloat = 0.0
+
+
+class WaypointSettings(_Model):
+    """The waypoint rule (section 3): where the robot stops to localize.
+
+    Attributes
+    ----------
+    window : float
+        Arc length (in) after the first position where Δε > W in which the position of lowest
+        W is chosen (default 6 in).
+    criterion : {"min_semi_axis", "max_semi_axis"}
+        Which size of the predicted location set is W (default the smallest semi-axis).
+    sample_step : float
+        Arc-length spacing (in) of the candidate positions (default 1 in).
+    """
+
+    window: NonNegFloat = 6.0
+    criterion: Literal["min_semi_axis", "max_semi_axis"] = "min_semi_axis"
+    sample_step: PosFloat = 1.0
+
+
+class RefineSettings(_Model):
+    """The CasADi/IPOPT refinement of the graph path.
+
+    Attributes
+    ----------
+    max_iter : int
+        IPOPT iterations (default 500).
+    tol, acceptable_tol : float
+        IPOPT tolerances (defaults 1e-7, 1e-5).
+    max_retries : int
+        Retries with more clearance samples when a refined path collides (default 3).
+    max_segment_factor : float
+        Longest refined segment as a multiple of the grid step (≥ 1, default 1.5).
+    clearance_samples : int
+        Clearance constraints per segment (default 3).
+    """
+
+    max_iter: Annotated[int, Field(strict=True, gt=0, le=100_000)] = 500
+    tol: PosFloat = 1e-7
+    acceptable_tol: PosFloat = 1e-5
+    max_retries: Annotated[int, Field(strict=True, ge=0, le=100)] = 3
+    max_segment_factor: Annotated[float, Field(strict=True, ge=1.0, allow_inf_nan=False)] = 1.5
+    clearance_samples: Annotated[int, Field(strict=True, gt=0, le=100)] = 3
+
+
 class PlannerSettings(_Model):
     """Parameters passed to the planner (``planning.plan_paper_paths``).
 
@@ -264,14 +354,53 @@ class PlannerSettings(_Model):
         Run the CasADi refinement of the graph path.
     cache : bool
         Cache the field on disk.
+    connectivity : {8, 16}
+        Grid neighbourhood of the graph search (16: king + knight moves; default 16).
+    field : FieldSettings
+        Prior and measure of the SUF field.
+    waypoints : WaypointSettings
+        The waypoint rule.
+    refinement : RefineSettings
+        The refinement's solver settings.
     """
 
     resolution_xy: PosFloat = 4.0
     resolution_theta_deg: PosFloat = 15.0
     weight: NonNegFloat | None = None
     path_margin: NonNegFloat | None = None
-    refine: bool = True
-    cache: bool = True
+    refine: StrictBool = True
+    cache: StrictBool = True
+    connectivity: Literal[8, 16] = 16
+    field: FieldSettings = FieldSettings()
+    waypoints: WaypointSettings = WaypointSettings()
+    refinement: RefineSettings = RefineSettings()
+
+    def planning_overrides(self) -> dict[str, Any]:
+        """Keyword arguments of ``planning.suf.PlannerConfig`` for the nested settings."""
+        from planning.refine import RefineConfig
+        from planning.suf import FieldMeasure
+        from planning.waypoints import WaypointConfig
+        from setfusion.estimator.prediction import PriorModel
+
+        f, w = self.field, self.waypoints
+        return {
+            "connectivity": self.connectivity,
+            "prior": PriorModel(location_radius=f.prior_radius,
+                                theta_halfwidth=math.radians(f.prior_arc_deg)),
+            "measure": FieldMeasure(base=f.measure, theta_weight=f.theta_weight),
+            "waypoints": WaypointConfig(sample_step=w.sample_step, window=w.window,
+                                        uncertainty=w.criterion),
+            "refine_config": RefineConfig(**self.refinement.model_dump()),
+        }
+
+    @field_validator("resolution_theta_deg")
+    @classmethod
+    def _divides_360(cls, value: float) -> float:
+        n = round(360.0 / value)
+        # n · dθ = 360 (the θ grid closes on itself)
+        if n < 1 or abs(n * value - 360.0) > 1e-9:
+            raise ValueError(f"expected a step in degrees that divides 360, found {value:g}")
+        return value
 
 
 class PathConfig(_Model):
@@ -282,8 +411,9 @@ class PathConfig(_Model):
     kind : {"shortest", "suf", "waypoints"}
         ``shortest``: the plain shortest path (the paper's path a); ``suf``: the SUF planner's
         minimum-uncertainty path (path b); ``waypoints``: the explicit list below.
-    start, goal : str
-        Named configurations of the map (the paper's s and g).
+    start, goal : str or (x, y, heading_deg)
+        A named configuration of the map (the paper's s and g) or a pose: inches and the
+        heading in degrees.
     waypoints : list of (x, y), optional
         Required when ``kind == "waypoints"`` (at least two), forbidden otherwise; inches.
     planner : PlannerSettings
@@ -291,8 +421,8 @@ class PathConfig(_Model):
     """
 
     kind: Literal["shortest", "suf", "waypoints"] = "suf"
-    start: str = "s"
-    goal: str = "g"
+    start: str | tuple[FiniteFloat, FiniteFloat, FiniteFloat] = "s"
+    goal: str | tuple[FiniteFloat, FiniteFloat, FiniteFloat] = "g"
     waypoints: list[tuple[FiniteFloat, FiniteFloat]] | None = None
     planner: PlannerSettings = PlannerSettings()
 
@@ -328,6 +458,30 @@ class InitialConfig(_Model):
     heading_halfwidth: PosFloat = 0.02
 
 
+class GateSettings(_Model):
+    """The C-estimator's gate: which scan points may constrain the set.
+
+    Attributes
+    ----------
+    directed : bool
+        Match a beam only to a segment whose front face it can see (default on).
+    trim_threshold : float
+        A point whose TLS residual exceeds this many of its bounds dᵢ is trimmed from its
+        line, repeatedly (default 1.5).
+    max_trim_fraction : float
+        Largest fraction of a line's points that may be trimmed; a line needing more is
+        rejected as inconsistent (default 0.25).
+    max_unexplained : float or None
+        If more than this fraction of the returns fit no map segment for any pose of X̃, the
+        scan is inconsistent and nothing is fused (default 0.3; ``null``: no such test).
+    """
+
+    directed: StrictBool = True
+    trim_threshold: PosFloat = 1.5
+    max_trim_fraction: Annotated[float, Field(strict=True, ge=0.0, le=1.0)] = 0.25
+    max_unexplained: Annotated[float, Field(strict=True, ge=0.0, le=1.0)] | None = 0.3
+
+
 class LocalizationConfig(_Model):
     """How the robot localizes at each waypoint.
 
@@ -346,6 +500,11 @@ class LocalizationConfig(_Model):
     q : int, optional
         Inconsistent constraints tolerated (q-relaxed intersection); ``None``: any number
         is dropped.
+    gate : GateSettings
+        The matching gate and the trimming of inconsistent constraints.
+    workspace_prior : bool
+        Intersect the consensus with the workspace's slabs (bounds directions the scan does
+        not observe; default on).
     maintenance : {"volume", "trace"}
         Criterion of the outer ellipse of the Minkowski sum in the maintenance of the
         consensus (``setfusion.estimator.maintenance.maintain``): minimum volume, or
@@ -356,10 +515,12 @@ class LocalizationConfig(_Model):
 
     kind: Literal["c_estimator", "dead_reckoning", "ekf"] = "c_estimator"
     fusion: Literal["closed_form", "sdp", "exact"] = "closed_form"
-    rings: list[Annotated[int, Field(gt=0)]] = [6, 12]
-    n_orientations: Annotated[int, Field(gt=0)] = 3
-    q: Annotated[int, Field(ge=0)] | None = None
+    rings: list[PosInt] = [6, 12]
+    n_orientations: PosInt = 3
+    q: NonNegInt | None = None
     maintenance: Literal["volume", "trace"] = "volume"
+    gate: GateSettings = GateSettings()
+    workspace_prior: StrictBool = True
     initial: InitialConfig = InitialConfig()
 
     @property
@@ -384,7 +545,7 @@ class DelayConfig(_Model):
     """
 
     distance: NonNegFloat = 0.0
-    fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+    fraction: Annotated[float, Field(strict=True, ge=0.0, lt=1.0)] = 0.0
 
     @model_validator(mode="after")
     def _one_kind(self) -> DelayConfig:
@@ -414,8 +575,8 @@ class OutputConfig(_Model):
         File format of the figures.
     """
 
-    table: bool = True
-    figures: bool = True
+    table: StrictBool = True
+    figures: StrictBool = True
     figure_format: Literal["png", "svg", "pdf"] = "png"
 
 
@@ -442,15 +603,15 @@ class ExperimentConfig(_Model):
 
     name: str = "experiment"
     description: str = ""
-    paper_test: Annotated[int, Field(ge=1, le=4)] | None = None
+    paper_test: Annotated[int, Field(strict=True, ge=1, le=4)] | None = None
     map: str = "paper"
     robot: RobotConfig = RobotConfig()
     sensor: SensorConfig = SensorConfig()
     odometry: OdometryConfig = OdometryConfig()
     path: PathConfig = PathConfig()
     localization: LocalizationConfig = LocalizationConfig()
-    legs: Annotated[int, Field(gt=0)] = 8
-    seed: Annotated[int, Field(ge=0)] = 0
+    legs: Annotated[int, Field(strict=True, gt=0, le=MAX_LEGS)] = 8
+    seed: NonNegInt = 0
     delay: DelayConfig = DelayConfig()
     output: OutputConfig = OutputConfig()
 
@@ -500,19 +661,9 @@ def shipped_config_path(name: str) -> Path:
 
 
 def _read_yaml(path: Path) -> Any:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"config file not found: {path}") from None
-    except OSError as exc:
-        raise ConfigError(f"config file {path}: cannot be read ({exc.strerror})") from None
-    try:
-        return _string_keys(yaml.safe_load(text))
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{path}:{where}: invalid YAML ({problem})") from None
+    if not path.exists():
+        raise ConfigError(f"config file not found: {path}")
+    return _string_keys(load_yaml(path))
 
 
 def _string_keys(value: Any) -> Any:
@@ -558,6 +709,12 @@ def _load_raw(path: Path, depth: int = 0) -> dict[str, Any]:
             f"{path}: expected a mapping at the top level, found {type(data).__name__}"
         )
     data = dict(data)
+    # a relative map path is relative to the file that wrote it (not to a child config)
+    map_name = data.get("map")
+    if isinstance(map_name, str) and map_name not in shipped_map_names():
+        map_path = Path(map_name).expanduser()
+        if not map_path.is_absolute():
+            data["map"] = str((path.parent / map_path).resolve())
     parent = data.pop("extends", None)
     if parent is None:
         return data
@@ -644,8 +801,37 @@ def load_config(
     return _validate(data, label)
 
 
+def pose_of(config: ExperimentConfig, key: str, world: Any) -> Any:
+    """The pose ``(x, y, θ)`` (inches, radians) of ``path.start`` or ``path.goal``.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        A validated config.
+    key : {"start", "goal"}
+        Which end.
+    world : setfusion.world.maps.WorldMap
+        Its map (for a named configuration).
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        A named configuration of the map, or the config's ``[x, y, heading_deg]`` with the
+        heading converted to radians.
+    """
+    import math
+
+    import numpy as np
+
+    value = getattr(config.path, key)
+    if isinstance(value, str):
+        return np.asarray(world.configurations[value], dtype=float).copy()
+    x, y, heading_deg = value
+    return np.array([x, y, math.radians(heading_deg)])
+
+
 def check_against_world(config: ExperimentConfig, world: Any) -> None:
-    """Checks that need the map: named start/goal exist, explicit waypoints are collision-free.
+    """Checks that need the map: radius, start/goal, waypoints, grid size, hypotheses.
 
     Parameters
     ----------
@@ -657,28 +843,170 @@ def check_against_world(config: ExperimentConfig, world: Any) -> None:
     Raises
     ------
     ConfigError
-        ``path.start``/``path.goal`` not a configuration of the map, or
-        ``path.waypoints[i]`` inside an obstacle (or outside the boundary) for the robot disk.
+        ``robot.radius`` too large for the map or different from the map's
+        ``robot_radius``; ``path.start``/``path.goal`` not a configuration of the map or
+        inside an obstacle; ``path.waypoints[i]`` inside an obstacle (or outside the
+        boundary) for the robot disk; a planner grid of more than :data:`MAX_GRID_CELLS`
+        cells; more than :data:`MAX_HYPOTHESES` C-estimator hypotheses.
     """
     from setfusion.world.collision import in_collision
 
+    radius = config.robot.radius
+    x0, y0, x1, y1 = world.boundary.bounds
+    fits = 0.5 * min(x1 - x0, y1 - y0)
+    if radius >= fits:
+        raise ConfigError(
+            f"{config.name}: robot.radius: expected a radius that fits in map {world.name!r} "
+            f"(less than {fits:g} in, half the boundary's smaller side), found {radius:g}"
+        )
+    if world.robot_radius is not None and abs(world.robot_radius - radius) > 1e-9 * radius:
+        raise ConfigError(
+            f"{config.name}: robot.radius: expected the radius of map {world.name!r} "
+            f"(robot_radius: {world.robot_radius:g}, for which its configurations are checked), "
+            f"found {radius:g}; set robot.radius to {world.robot_radius:g} or change the map"
+        )
+    n_hyp = config.localization.n_hypotheses
+    if n_hyp > MAX_HYPOTHESES:
+        raise ConfigError(
+            f"{config.name}: localization.rings: expected (1 + sum(rings)) * n_orientations "
+            f"<= {MAX_HYPOTHESES} hypotheses, found {n_hyp}"
+        )
+    p = config.path.planner
+    if config.path.kind != "waypoints":
+        cells = (
+            math.ceil((x1 - x0) / p.resolution_xy)
+            * math.ceil((y1 - y0) / p.resolution_xy)
+            * round(360.0 / p.resolution_theta_deg)
+        )
+        if cells > MAX_GRID_CELLS:
+            raise ConfigError(
+                f"{config.name}: path.planner.resolution_xy: expected a field grid of at most "
+                f"{MAX_GRID_CELLS} cells on map {world.name!r}, found {cells} (x * y * theta "
+                f"at {p.resolution_xy:g} in and {p.resolution_theta_deg:g} deg)"
+            )
     names = sorted(world.configurations)
     for key in ("start", "goal"):
         value = getattr(config.path, key)
-        if config.path.kind != "waypoints" and value not in world.configurations:
+        if isinstance(value, str):
+            if config.path.kind != "waypoints" and value not in world.configurations:
+                raise ConfigError(
+                    f"{config.name}: path.{key}: expected a named configuration of map "
+                    f"{world.name!r} (one of {names}) or [x, y, heading_deg], found {value!r}"
+                )
+        elif in_collision(world, value[:2], radius):
             raise ConfigError(
-                f"{config.name}: path.{key}: expected a named configuration of map "
-                f"{world.name!r} (one of {names}), found {value!r}"
+                f"{config.name}: path.{key}: pose ({value[0]:g}, {value[1]:g}) is inside an "
+                f"obstacle or outside the boundary of map {world.name!r} for a robot of radius "
+                f"{radius:g} in"
             )
     if config.path.waypoints is None:
         return
     for i, (x, y) in enumerate(config.path.waypoints):
-        if in_collision(world, (x, y), config.robot.radius):
+        if in_collision(world, (x, y), radius):
             raise ConfigError(
                 f"{config.name}: path.waypoints[{i}]: waypoint ({x:g}, {y:g}) is inside an "
                 f"obstacle or outside the boundary of map {world.name!r} for a robot of radius "
-                f"{config.robot.radius:g} in"
+                f"{radius:g} in"
             )
+
+
+def raw_config(source: str | Path) -> dict[str, Any]:
+    """The merged mapping of a config file (``extends`` applied), before validation.
+
+    Parameters
+    ----------
+    source : str or Path
+        A shipped config name or a path.
+
+    Returns
+    -------
+    dict
+        The data :func:`load_config` validates (a relative map path made absolute).
+    """
+    return _load_raw(_resolve_source(source))
+
+
+def _attribute_docs(doc: str) -> dict[str, str]:
+    """The ``Attributes`` section of a numpydoc docstring: field name -> description."""
+    out: dict[str, str] = {}
+    lines = doc.splitlines()
+    try:
+        start = next(i for i, ln in enumerate(lines) if ln.strip() == "Attributes")
+    except StopIteration:
+        return out
+    names: list[str] = []
+    text: list[str] = []
+
+    def flush() -> None:
+        for n in names:
+            out[n] = " ".join(text).strip()
+
+    for ln in lines[start + 2:]:
+        if not ln.strip():
+            continue
+        if ln.strip() in ("Notes", "Raises", "Examples", "See Also") or set(ln.strip()) == {"-"}:
+            break
+        indent = len(ln) - len(ln.lstrip())
+        if indent <= 4:  # "name : type" or "a, b, c" (the class body is indented by 4)
+            flush()
+            head = ln.strip().split(" : ")[0]
+            names = [n.strip() for n in head.split(",") if n.strip()]
+            text = []
+        else:
+            text.append(ln.strip())
+    flush()
+    return out
+
+
+def config_schema() -> dict[str, Any]:
+    """The JSON schema of :class:`ExperimentConfig`, every field with its description.
+
+    Descriptions come from the models' numpydoc ``Attributes`` sections (one source of truth
+    for the documentation and the schema). ``extends`` (a config name or a path) is added at
+    the top level.
+
+    Returns
+    -------
+    dict
+        A JSON schema (draft 2020-12).
+    """
+    models: dict[str, type[BaseModel]] = {}
+
+    def collect(model: type[BaseModel]) -> None:
+        models[model.__name__] = model
+        for f in model.model_fields.values():
+            for arg in _walk_types(f.annotation):
+                if isinstance(arg, type) and issubclass(arg, BaseModel):
+                    collect(arg)
+
+    collect(ExperimentConfig)
+    schema = ExperimentConfig.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    for name, model in models.items():
+        node = schema if model is ExperimentConfig else schema.get("$defs", {}).get(name)
+        if node is None:
+            continue
+        docs = _attribute_docs(model.__doc__ or "")
+        if model.__doc__:
+            node["description"] = model.__doc__.strip().splitlines()[0]
+        for key, prop in node.get("properties", {}).items():
+            if key in docs:
+                prop["description"] = docs[key]
+    schema["properties"]["extends"] = {
+        "type": "string",
+        "description": "A shipped config name or a path (relative to this file) to start from; "
+                       "this file's keys are deep-merged over it.",
+    }
+    return schema
+
+
+def _walk_types(annotation: Any) -> list[Any]:
+    from typing import get_args
+
+    out = [annotation]
+    for arg in get_args(annotation):
+        out.extend(_walk_types(arg))
+    return out
 
 
 def config_to_yaml(config: ExperimentConfig) -> str:

@@ -395,6 +395,7 @@ PREDICTION_MODULES: tuple[str, ...] = (
     "setfusion.world.maps",
     "setfusion.world.odometry",
     "setfusion.world.raycast",
+    "setfusion.yamlio",
     # the field's own computation
     "planning.field",
 )

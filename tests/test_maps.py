@@ -126,7 +126,7 @@ def test_touching_obstacles_are_accepted() -> None:
         (lambda d: d["obstacles"][2]["regular"].update(radius=-1),
          r"obstacles\[2\]\.regular\.radius: expected a number > 0"),
         (lambda d: d["obstacles"][2]["regular"].update(sides=2),
-         r"obstacles\[2\]\.regular\.sides: expected an integer >= 3"),
+         r"obstacles\[2\]\.regular\.sides: expected an integer in \[3, 1024\]"),
         (lambda d: d.update(robot_radius=-2.0), r"robot_radius: expected a number > 0"),
         (lambda d: d["configurations"].update(s=[5, float("nan"), 0]),
          r"configurations\.s\[1\]: expected a finite number"),
@@ -189,11 +189,11 @@ def test_configuration_too_close_for_the_robot_radius() -> None:
 
 
 def test_file_errors_name_the_file(tmp_path) -> None:
-    with pytest.raises(ConfigError, match="cannot read the map file"):
+    with pytest.raises(ConfigError, match=r"missing\.yaml: file not found"):
         load_map(tmp_path / "missing.yaml")
     f = tmp_path / "broken.yaml"
     f.write_text("name: [unclosed\n")
-    with pytest.raises(ConfigError, match=r"broken\.yaml: invalid YAML"):
+    with pytest.raises(ConfigError, match=r"broken\.yaml: line 2, column 1: invalid YAML"):
         load_map(f)
     g = tmp_path / "typo.yaml"
     d = _base()
