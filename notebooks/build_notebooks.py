@@ -1,204 +1,970 @@
-"""Write the three notebooks of notebooks/ with nbformat (no outputs are stored).
+"""Write the tutorial notebooks of notebooks/ from the cells below (the single source of them).
 
-Run ``python notebooks/build_notebooks.py`` after changing a cell below; the test suite
-executes the notebooks with nbmake (``pytest --nbmake notebooks/``).
+``python notebooks/build_notebooks.py`` writes the notebooks without outputs;
+``python notebooks/build_notebooks.py --execute`` also executes each one in place with nbclient
+and stores its outputs (what a reader sees on any notebook viewer). Run the latter after
+changing a cell or the toolkit, and commit the notebooks. ``--only 03`` restricts either to
+the notebooks whose name starts with the given prefix(es). The test suite re-executes every
+notebook with nbmake (``pytest --nbmake notebooks/``).
 """
 
 from __future__ import annotations
 
+import argparse
+import os
+import sys
+import time
 from pathlib import Path
+from textwrap import dedent
 
 import nbformat
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
 
-NB1 = [
-    new_markdown_cell(
-        "# Fusion geometry: exact vs closed form\n\n"
-        "The toolkit's fusion methods on its reference problems "
-        "(`setfusion.fusion.reference`): each problem is a prior ellipse and strips whose "
-        "minimum-area bounding ellipse is known in closed form (a published value or a hand "
-        "derivation, see each problem's `source`). The closed form (a parallel cut per strip, "
-        "sequentially) is exact for one strip; with several strips only the joint methods "
-        "(`sdp`, `exact`) find the minimum-area ellipse of the whole intersection. Paper: "
-        "section 4.2, relation (6), and the Appendix."
-    ),
-    new_code_cell(
-        "import math\n"
-        "import matplotlib.pyplot as plt\n"
-        "from setfusion.fusion.api import fuse\n"
-        "from setfusion.fusion.reference import reference_problems\n"
-        "from setfusion.plotting import plot_case_geometry\n\n"
-        "METHODS = ('closed_form', 'sdp', 'exact')\n"
-        "problems = reference_problems()\n"
-        "results = {p.name: {m: fuse(p.ellipsoid, list(p.strips), method=m) for m in METHODS}\n"
-        "           for p in problems}"
-    ),
-    new_code_cell(
-        "def cell(area, status, width):\n"
-        "    return f'{area:{width}.6f}' if area is not None else f'{status.value:>{width}s}'\n\n"
-        "print(f\"{'problem':34s} {'expected':>10s} \" + ' '.join(f'{m:>12s}' for m in METHODS))\n"
-        "for p in problems:\n"
-        "    row = [cell(results[p.name][m].volume, results[p.name][m].status, 12)\n"
-        "           for m in METHODS]\n"
-        "    exp = cell(p.expected_area, p.expected_status, 10)\n"
-        "    print(f'{p.name:34s} {exp} ' + ' '.join(row))"
-    ),
-    new_markdown_cell(
-        "Every method meets the reference where it must: one strip (all three agree with the "
-        "closed form, which is the exact minimum-volume ellipse). The rectangle problems show "
-        "the cost of sequential cuts: the true answer is the Löwner–John ellipse of the "
-        "rectangle (area 2πw₁w₂); the sequential closed form is larger."
-    ),
-    new_code_cell(
-        "for p in problems:\n"
-        "    exp = p.expected_area\n"
-        "    for m in ('sdp', 'exact'):\n"
-        "        r = results[p.name][m]\n"
-        "        if exp is not None and r.volume is not None:\n"
-        "            assert abs(r.volume - exp) <= 1e-3 * exp, (p.name, m, r.volume, exp)\n"
-        "        if exp is None:\n"
-        "            assert r.status == p.expected_status, (p.name, m, r.status)\n"
-        "rect = results['rectangle_in_disk_0.6x0.3']\n"
-        "print('sequential / exact area ratio on the rectangle:',\n"
-        "      round(rect['closed_form'].volume / rect['exact'].volume, 4))"
-    ),
-    new_code_cell(
-        "fig, axes = plt.subplots(1, 3, figsize=(15, 5))\n"
-        "for ax, name in zip(axes, ['disk_halfplane_y<=0.25', 'rectangle_in_disk_0.6x0.3',\n"
-        "                           'affine_rectangle']):\n"
-        "    case = next(p for p in problems if p.name == name)\n"
-        "    plot_case_geometry(case, results[name], ax=ax, n_samples=4000)\n"
-        "    ax.set_title(name)\n"
-        "plt.tight_layout()"
-    ),
+
+def md(text: str) -> nbformat.NotebookNode:
+    """A Markdown cell (text dedented)."""
+    return new_markdown_cell(dedent(text).strip("\n"))
+
+
+def code(text: str) -> nbformat.NotebookNode:
+    """A code cell (text dedented)."""
+    return new_code_cell(dedent(text).strip("\n"))
+
+
+# ============================================================================ 01 fusion
+NB01 = [
+    md("""
+    # 1. Set-membership fusion: closed form, Deller, SDP and exact
+
+    The C-estimator's location step (paper, section 4.2) has to bound the intersection of an
+    ellipse **E** (what the robot knows) and **M strips** (what one scan says: each fitted wall
+    puts the robot between two parallel lines, relation (2)) by one new ellipse. The best such
+    ellipse has the minimum area — relation (6). This notebook compares four ways of computing
+    it, all behind one call, `setfusion.fuse(ellipse, strips, method=...)`:
+
+    | method | what it is | exact when |
+    |---|---|---|
+    | `closed_form` | the minimum-area ellipse of E ∩ one strip (parallel cut); for M ≥ 2 strips one after the other | M = 1 |
+    | `deller` | the paper's Appendix (the Fogel–Huang / Deller form, relations (8)–(12)), strip after strip; as printed the Appendix is garbled (the constant K of (11)–(12), the emptiness test, the clipping), this is the corrected form | M = 1 |
+    | `sdp` | the S-procedure SDP of relation (6) on cvxpy + Clarabel, all strips at once | M = 1 (a *relaxation* for M ≥ 2) |
+    | `exact` | the true minimum-area (Löwner–John) ellipse of E ∩ strips, by cutting planes, with a certificate | always (2-D) |
+
+    Every method is *sound*: its ellipse contains E ∩ strips. They differ in how much larger
+    than necessary it is, and in time. The code is in `setfusion/fusion/` (one module per
+    method) and `setfusion/comparison.py` (the table below; `python -m setfusion.comparison`
+    writes it with more cases).
+    """),
+    code("""
+    import math
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from IPython.display import Markdown, display
+
+    import setfusion as sf
+    from setfusion.comparison import compare_methods, random_cases
+    from setfusion.fusion.reference import reference_problems
+    from setfusion.plotting import plot_case_geometry, plot_ratio_distributions
+    from setfusion.comparison_plots import plot_solve_times, plot_worst_case, worst_row
+    from setfusion.plot_layout import outside_legend
+
+    METHODS = ('closed_form', 'deller', 'sdp', 'exact')
+    """),
+    md("""
+    ## Reference problems: where the answer is known
+
+    `setfusion.fusion.reference.reference_problems()` are problems whose minimum-area ellipse
+    is known independently (a published value or a hand derivation; each problem's `source`
+    says which): a disk cut by a half-plane, a rectangle inside a disk (whose Löwner–John
+    ellipse has area 2πw₁w₂), strips that miss the ellipse (an **empty** intersection is a
+    status, never an exception)… The table shows each method's status, area and ratio to the
+    exact area; `expected area` is the independent value.
+    """),
+    code("""
+    refs = reference_problems()
+    ref_table = compare_methods(refs, METHODS)
+    display(Markdown(ref_table.rows_markdown()))
+    """),
+    code("""
+    # the joint methods meet the independent reference values (an oracle the code did not produce)
+    for p in refs:
+        for m in ('sdp', 'exact'):
+            r = ref_table.results[(p.name, m)]
+            if p.expected_area is not None and r.volume is not None:
+                assert abs(r.volume - p.expected_area) <= 1e-3 * p.expected_area, (p.name, m)
+            elif p.expected_area is None:
+                assert r.status == p.expected_status, (p.name, m, r.status)
+    rect = 'rectangle_in_disk_0.6x0.3'
+    print('rectangle in a disk: sequential closed form / exact area =',
+          round(ref_table.results[(rect, 'closed_form')].volume
+                / ref_table.results[(rect, 'exact')].volume, 3))
+    """),
+    md("""
+    **What to look at.** Each panel: the prior (grey), the strip edges (dashed), the true region
+    E ∩ strips (sampled grey points) and each method's ellipse; ellipses that coincide hide
+    each other (the corrected Deller form gives exactly the parallel cut, so purple covers
+    blue; exact covers SDP where they agree). With one strip (left) all methods coincide: the
+    parallel cut *is* the minimum-area ellipse. With two strips forming a
+    rectangle (middle, right) the sequential methods cut once, then again, and end up larger
+    than the exact ellipse, which touches the rectangle's corners.
+    """),
+    code("""
+    names = ['disk_halfplane_y<=0.25', 'rectangle_in_disk_0.6x0.3', 'affine_rectangle']
+    fig, axes = plt.subplots(1, 3, figsize=(15, 6.2), layout='constrained')
+    for ax, name in zip(axes, names):
+        case = next(p for p in refs if p.name == name)
+        res = {m: ref_table.results[(name, m)] for m in METHODS}
+        plot_case_geometry(case, res, ax=ax, n_samples=6000)
+        ax.set_title(f'{name} (M = {case.n_strips})', fontsize=10)
+        outside_legend(ax, loc='below', ncols=2)
+    """),
+    md("""
+    ## Random problems: how far from the minimum, and at what cost
+
+    Seeded random problems (`random_cases(seed, n, M)`: a random ellipse and M strips with a
+    nonempty common region). To keep this notebook under a minute we use **10 cases per M**,
+    M = 1…4; `python -m setfusion.comparison --cases 50` runs more. Ratios are area / exact
+    area (1 is optimal); times are wall milliseconds per call after a warm-up that compiles
+    the conic problems once.
+    """),
+    code("""
+    cases = random_cases(0, 10, [1, 2, 3, 4])
+    table = compare_methods(cases, METHODS)
+    display(Markdown(table.summary_markdown()))
+    """),
+    md("""
+    **What to look at.** Left: each method's area ratio against exact, per M (boxes and every
+    case as a dot). At M = 1 every method sits on 1 (all exact for one strip); `deller`
+    repeats `closed_form` at every M (the same ellipse by another formula, several times
+    slower). From M = 2 on the SDP's dots spread upward: the S-procedure is only a *relaxation* of
+    relation (6), and can be far from the minimum. Right: solve times on a log scale — the
+    closed form is microseconds, the conic methods milliseconds.
+    """),
+    code("""
+    fig, axes = plt.subplots(1, 2, figsize=(15, 4.6), layout='constrained')
+    plot_ratio_distributions(table, ax=axes[0])
+    outside_legend(axes[0], loc='below', ncols=4)
+    plot_solve_times(table, ax=axes[1]);
+    """),
+    md("""
+    ## Where the SDP relaxation is loose, and where sequential cuts lose
+
+    The two cases below are picked by the data: the random case where `sdp` is furthest from
+    exact, and the one where the sequential `closed_form` is. **What to look at.** Left: the
+    SDP ellipse (orange) is sound — it contains the region — but much larger than the exact one
+    (green): for M ≥ 2 the multipliers of the S-procedure cannot describe the intersection's
+    shape. Right: cutting by one strip and then the next bounds each intermediate set; the
+    first cut already commits to a shape that the second cannot undo.
+    """),
+    code("""
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.8), layout='constrained')
+    plot_worst_case(table, cases, 'sdp', ax=axes[0])
+    plot_worst_case(table, cases, 'closed_form', ax=axes[1])
+    for m in ('sdp', 'closed_form', 'deller'):
+        w = worst_row(table, m)
+        print(f'worst {m:12s}: {w.case} (M = {w.n_strips}) area ratio {w.ratio:.3f}')
+    """),
+    md("""
+    ## What it means for the estimator
+
+    The C-estimator fuses a handful of strips per scan, every cycle, so it uses `closed_form`
+    by default (microseconds) and can be switched to `sdp` or `exact`
+    (`CEstimatorConfig(method=...)`). Notebook 4 runs whole experiments; the command
+    `python -m experiments compare` compares the three over whole runs. Two things no
+    sequential method can do, and the joint ones can: see that strips which each meet the
+    ellipse miss each other inside it (a joint emptiness), and find the ellipse of the
+    corners of a rectangle.
+    """),
 ]
 
-NB2 = [
-    new_markdown_cell(
-        "# One C-estimator cycle on one scan\n\n"
-        "Paper, sections 3 and 4: from the maintained consensus X̃ and one laser scan, the "
-        "C-estimator (1) spreads N configurations over X̃, predicts their scans and keeps the "
-        "closest, (2) assigns the scan points to map segments, fits a line per segment with "
-        "guaranteed error bounds, and (3) fuses the strips and orientation intervals into the "
-        "new consensus X̂. Here on the paper map, once in area B (differently oriented edges) "
-        "and once in area A (only edges parallel to x)."
-    ),
-    new_code_cell(
-        "import numpy as np\n"
-        "import matplotlib.pyplot as plt\n"
-        "from setfusion.estimator import CEstimator, Consensus\n"
-        "from setfusion.estimator.plotting import plot_estimation\n"
-        "from setfusion.world import load_paper_map, paper_sensor\n\n"
-        "world, sensor = load_paper_map(), paper_sensor()\n"
-        "estimator = CEstimator(world, sensor)\n"
-        "rng = np.random.default_rng(7)"
-    ),
-    new_code_cell(
-        "def cycle(true_pose, offset, radius=3.0, halfwidth=0.03):\n"
-        "    true_pose = np.asarray(true_pose, float)\n"
-        "    prior = Consensus.around(true_pose + np.asarray(offset), radius, halfwidth)\n"
-        "    assert prior.contains(true_pose)\n"
-        "    scan = sensor.measure(world, true_pose, rng)\n"
-        "    return prior, scan, estimator.estimate(prior, scan)\n\n"
-        "cases = {'area B': (np.array([90.0, 70.0, 0.2]), (1.2, -0.8, 0.01)),\n"
-        "         'area A': (np.array([90.0, 23.0, 0.0]), (1.2, -0.8, 0.01))}\n"
-        "out = {k: cycle(*v) for k, v in cases.items()}\n"
-        "for name, (prior, scan, res) in out.items():\n"
-        "    true_pose = cases[name][0]\n"
-        "    axes, _ = res.consensus.location.semi_axes()\n"
-        "    print(f'{name}: {res.status.value}, {len(res.constraints)} constraints, '\n"
-        "          f'{len(res.rejected)} segments rejected; area {prior.area():.1f} -> '\n"
-        "          f'{res.consensus.area():.2f} in^2; semi-axes {np.round(axes, 2)}; '\n"
-        "          f'true pose inside: {res.consensus.contains(true_pose)}; '\n"
-        "          f'{res.timings.total * 1e3:.1f} ms')"
-    ),
-    new_code_cell(
-        "# the guarantee, and area A's missing x constraint (section 5, test 3)\n"
-        "for name, (prior, scan, res) in out.items():\n"
-        "    assert res.consensus.contains(cases[name][0])\n"
-        "loc_a = out['area A'][2].consensus.location\n"
-        "loc_b = out['area B'][2].consensus.location\n"
-        "for name, loc in (('A', loc_a), ('B', loc_b)):\n"
-        "    print(f'half-widths along x, y in area {name}:', loc.halfwidth([1, 0]),\n"
-        "          loc.halfwidth([0, 1]))\n"
-        "assert loc_a.halfwidth([1, 0]) > 3 * loc_a.halfwidth([0, 1])"
-    ),
-    new_markdown_cell(
-        "In area A the fused set is thin in y but long in x, longer even than the prior's "
-        "radius: the minimum-area ellipse containing a thin horizontal slice of a disk is "
-        "√2 times the slice's half-length along x (the two bars' strips are parallel: they "
-        "are intersected first and cut the set once). No scan along path a constrains x, so "
-        "waypoint after waypoint the x extent of the consensus follows the odometry errors "
-        "and grows (test 3)."
-    ),
-    new_code_cell(
-        "fig, axes = plt.subplots(1, 2, figsize=(14, 5))\n"
-        "for ax, (name, (prior, scan, res)) in zip(axes, out.items()):\n"
-        "    plot_estimation(world, res, scan, ax, true_pose=cases[name][0], window=45.0)\n"
-        "    ax.set_title(f'{name}: {res.status.value}')\n"
-        "plt.tight_layout()"
-    ),
+# ============================================================================ 02 cycle
+NB02 = [
+    md("""
+    # 2. One C-estimator cycle, stage by stage
+
+    The C-estimator (paper, sections 3 and 4) turns the maintained consensus **X̃** (an ellipse
+    of positions × an arc of headings that contains the robot's configuration, kept by
+    odometry) and one laser scan into a smaller consensus **X̂** that still contains it. One
+    cycle has four stages (`setfusion/estimator/cestimator.py`):
+
+    1. **prediction** — N configurations (hypotheses) are spread over X̃ and their scans are
+       predicted from the map; the one whose prediction is nearest the measured scan is kept
+       (section 4.1, steps 1–3);
+    2. **assignment** — each measured point is assigned to the map segment it hit in that
+       prediction (the mapping 𝓕); a sound gate keeps a point only if no other segment could
+       have produced it from anywhere in X̃;
+    3. **fitting** — per segment, a total-least-squares line with *guaranteed* bounds on its
+       parameters (φ, p), from the sensor's error bounds (section 4.2);
+    4. **fusion** — each line gives an orientation interval (relation (3)) and a strip of
+       positions (relation (2)); the intervals are intersected on the circle (relation (7)),
+       the strips fused with X̃'s ellipse (relation (6), notebook 1).
+
+    We run it on the paper's map (`setfusion/world/maps/paper.yaml`, 180 × 120 in) with the
+    paper's laser (`paper_sensor()`: 360 beams, 60 in range, ±0.5 in, ±0.25°), first in area B,
+    where edges of many directions are seen.
+    """),
+    code("""
+    import numpy as np
+    import matplotlib.pyplot as plt
+
+    from setfusion.estimator import CEstimator, Consensus, EstimationStatus
+    from setfusion.estimator.cycle_plots import (plot_assignment, plot_cycle_stages,
+                                                 plot_line_bounds, plot_strips)
+    from setfusion.plot_layout import outside_legend
+    from setfusion.world import Scan, load_paper_map, paper_sensor
+
+    world, sensor = load_paper_map(), paper_sensor()
+    estimator = CEstimator(world, sensor)
+    rng = np.random.default_rng(7)
+
+    def cycle(true_pose, offset, radius=3.0, halfwidth=0.03, scan=None):
+        \"\"\"One cycle from a 3-in, ±1.7° consensus whose centre is `offset` from the truth.\"\"\"
+        true_pose = np.asarray(true_pose, float)
+        prior = Consensus.around(true_pose + np.asarray(offset), radius, halfwidth)
+        assert prior.contains(true_pose)          # the cycle's precondition
+        scan = sensor.measure(world, true_pose, rng) if scan is None else scan
+        return prior, scan, estimator.estimate(prior, scan)
+
+    def describe(name, res, true_pose):
+        axes, _ = res.consensus.location.semi_axes()
+        print(f'{name}: {res.status.value}; {len(res.constraints)} lines fused, '
+              f'{len(res.rejected)} segments unused; area {res.prior.area():.1f} -> '
+              f'{res.consensus.area():.2f} in²; semi-axes {np.round(axes, 2)} in; '
+              f'true pose inside X̂: {res.consensus.contains(true_pose)}')
+
+    true_b = np.array([90.0, 70.0, 0.2])
+    prior_b, scan_b, res_b = cycle(true_b, (1.2, -0.8, 0.01))
+    describe('area B', res_b, true_b)
+    for r in res_b.rejected:
+        print(f'  segment {r.segment} not used: {r.reason.value}')
+    """),
+    md("""
+    ## The six stages
+
+    **What to look at.**
+    1. The hypotheses fill X̃ (dashed circle), coloured by how far their predicted scan is from
+       the measured one; the chosen one (red square) is near the true pose (star), not at it —
+       the hypothesis only serves to assign points, precision comes from the lines.
+    2. The predicted scan of the chosen hypothesis (blue) and the measured scan (red), both
+       placed at that hypothesis: they overlap almost everywhere.
+    3. The assignment: each accepted point has its segment's colour (segment numbers on the
+       map); points the gate did not keep are marked by why (ambiguous near a corner, trimmed as
+       an outlier, beyond the gate).
+    4. Each line's strip (a band in its segment's colour, width in the legend) and the fused
+       ellipse X̂ (green) — the intersection of the bands inside X̃, bounded by an ellipse.
+    5. The orientation intervals of the lines (orange) and of X̃ (blue), and their
+       intersection (green), relative to X̃'s heading.
+    6. X̂ close up, with the true pose inside it.
+    """),
+    code("""
+    predicted_b = sensor.ideal_scan(world, res_b.hypothesis)   # stage 2's prediction
+    fig = plot_cycle_stages(world, res_b, scan_b, predicted_b, true_pose=true_b,
+                            scan_window=None)
+    """),
+    md("""
+    ## The lines and their guaranteed bounds
+
+    One panel per fitted line, in the robot's frame, straightened: the horizontal axis runs
+    along the fitted line, the vertical axis is the distance from it (note the scales: inches
+    across, a fraction of an inch up). The band is every line (φ, p) allowed by the line's
+    guaranteed bounds (with φ narrowed by the fused orientation, as the strip of relation (2)
+    is computed), so the *true* wall lies inside the band. The points scatter by up to the
+    sensor's ±0.5 in, more than the band is wide: the bounds come from the geometry of many
+    points (section 4.2), not from any single one. Short lines (few points, a short span) get
+    wide bands, hence wide strips in stage 4.
+    """),
+    code("""
+    fig = plot_line_bounds(res_b, scan_b)
+    """),
+    md("""
+    ## Area A against area B: why area A cannot constrain x
+
+    Now the same cycle in the corridor of area A (y = 23, path a of the paper): the only edges
+    within range are the two bars' long edges, both **parallel to x**. Their strips are
+    horizontal bands: they pin y (and θ) to a fraction of an inch, and say nothing about x.
+    The minimum-area ellipse of a thin horizontal slice of the disk X̃ is long in x — about
+    √2 times the slice's half-length, *longer* than X̃'s radius. (The estimator then cuts it
+    by the workspace's slabs, sound prior knowledge that only matters when the x extent
+    reaches the surface's size.) In area B the strips cross at many angles and pin both.
+
+    **What to look at.** Top: the points and their segments (area B: edges of several
+    directions on three obstacles; area A: the two bars' long edges only). Bottom: strips and fused sets on the same scale.
+    """),
+    code("""
+    true_a = np.array([90.0, 23.0, 0.0])
+    prior_a, scan_a, res_a = cycle(true_a, (1.2, -0.8, 0.01))
+    describe('area A', res_a, true_a)
+    cases = {'area B': (res_b, scan_b, true_b), 'area A': (res_a, scan_a, true_a)}
+    for name, (res, scan, t) in cases.items():
+        loc = res.consensus.location
+        print(f'{name}: half-width along x {loc.halfwidth([1, 0]):.2f} in, '
+              f'along y {loc.halfwidth([0, 1]):.2f} in')
+    assert res_a.consensus.location.halfwidth([1, 0]) > 3 * res_a.consensus.location.halfwidth([0, 1])
+    assert all(res.consensus.contains(t) for res, _, t in cases.values())
+
+    fig, axes = plt.subplots(2, 2, figsize=(13, 11.5), layout='constrained')
+    for j, (name, (res, scan, t)) in enumerate(cases.items()):
+        plot_assignment(world, res, scan, axes[0, j], window=None)
+        axes[0, j].set_title(f'{name}: points and segments')
+        outside_legend(axes[0, j], loc='below', ncols=2)
+        plot_strips(res, axes[1, j], true_pose=t, half=5.5)
+        axes[1, j].set_title(f'{name}: strips and fused set ({res.consensus.area():.2f} in²)')
+        outside_legend(axes[1, j], loc='below', ncols=2)
+    """),
+    md("""
+    Over a run this matters (paper, section 5, test 3): no scan along path a constrains x, so
+    waypoint after waypoint the x extent of the consensus follows the odometry errors; the
+    robot's x drift grows until it leaves the surface at s or g. Notebook 3 shows the planner
+    predicting exactly this (the Sensory Uncertainty Field is high in area A), notebook 4 the
+    experiment.
+
+    ## Rejecting a bad scan
+
+    The guarantee holds if X̃ contains the configuration and the errors are within their
+    bounds. When the evidence contradicts X̃ the estimator says so instead of fusing: here the
+    scan is taken 15 in away from where X̃ says the robot is (a kidnapped robot, or a wrong
+    odometry reading). Its points cannot come from the map for any pose of X̃ (they are
+    *unexplained*), and the cycle returns the status `inconsistent` and leaves X̃ unchanged
+    — it never returns an empty or a wrong set. A second case adds an unmapped obstacle (a
+    person standing 20 in in front of the robot): the lines still fit the walls, the person's
+    points are gated out and the cycle still fuses.
+    """),
+    code("""
+    # (1) the scan is taken 15 in from X̃: nothing may be fused
+    elsewhere = true_b + np.array([15.0, 0.0, 0.0])
+    scan_far = sensor.measure(world, elsewhere, rng)
+    prior_k = Consensus.around(true_b + np.array([1.2, -0.8, 0.01]), 3.0, 0.03)
+    res_k = estimator.estimate(prior_k, scan_far)
+    print('scan from 15 in away:', res_k.status.value, '| X̃ unchanged:',
+          np.allclose(res_k.consensus.location.shape, prior_k.location.shape))
+    assert not res_k.status.fused
+
+    # (2) an unmapped obstacle: a 'person' in front of the robot shortens a few beams
+    ranges = scan_b.ranges.copy()
+    beams = np.abs(scan_b.angles) < np.radians(6)              # 13 beams straight ahead
+    ranges[beams] = np.minimum(ranges[beams], 20.0 + rng.uniform(-0.5, 0.5, beams.sum()))
+    scan_p = Scan(scan_b.angles, ranges, np.isfinite(ranges), scan_b.true_segment)
+    res_p = estimator.estimate(prior_b, scan_p)
+    describe('with a person in front', res_p, true_b)
+    assert res_p.consensus.contains(true_b)
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.2), layout='constrained')
+    plot_assignment(world, res_k, scan_far, axes[0], window=None)
+    axes[0].set_title(f'scan from 15 in away: {res_k.status.value}')
+    plot_assignment(world, res_p, scan_p, axes[1], window=None)
+    axes[1].set_title(f'an unmapped person in front: {res_p.status.value}')
+    for ax in axes:
+        outside_legend(ax, loc='below', ncols=2)
+    """),
+    md("""
+    **What to look at.** Left: the scan placed at X̃'s centre does not fit the map — most
+    points are black crosses (unexplained), and nothing is fused. Right: the person's points
+    (ahead of the robot, 20 in away, where the map predicts no return) are left unassigned
+    (dark diamonds) and the walls' lines are fused as before.
+    """),
 ]
 
-NB3 = [
-    new_markdown_cell(
-        "# The paper's experiments (section 5, Table 1), short legs\n\n"
-        "The four tests: path b (the SUF planner's, through area B) or path a (the shortest, "
-        "through area A), with the C-estimator or with dead reckoning only. The robot goes "
-        "back and forth between s and g; Table 1 records the drift at every waypoint. "
-        "`python -m experiments paper` runs the same with 8 legs; "
-        "`python -m experiments sweep paper --seeds 50` runs many seeds."
-    ),
-    new_code_cell(
-        "import tempfile\n"
-        "from pathlib import Path\n"
-        "import matplotlib.pyplot as plt\n"
-        "from IPython.display import Markdown, display\n"
-        "from experiments.paper import run_paper\n"
-        "from experiments.plotting import plot_run_map, plot_drift_components\n\n"
-        "out = Path(tempfile.mkdtemp(prefix='paper-'))\n"
-        "run = run_paper(out, legs=6, figures=False)\n"
-        "display(Markdown(run.report.read_text()))"
-    ),
-    new_code_cell(
-        "for claim, ok in run.character.checks.items():\n"
-        "    print(('holds   ' if ok else 'fails   ') + claim)\n"
-        "assert run.character.checks['test1 never collides']\n"
-        "assert run.character.checks['test3 drift mostly along x']"
-    ),
-    new_code_cell(
-        "fig, axes = plt.subplots(2, 2, figsize=(14, 10))\n"
-        "for ax, (name, o) in zip(axes.ravel(), run.outcomes.items()):\n"
-        "    plot_run_map(o.setup.world, o.result, ax=ax, title=f'{name}: {o.result.status}')\n"
-        "plt.tight_layout()"
-    ),
-    new_code_cell(
-        "fig, axes = plt.subplots(1, 2, figsize=(14, 3.5))\n"
-        "for ax, name in zip(axes, ('test3', 'test4')):\n"
-        "    plot_drift_components(run.outcomes[name].result, ax=ax, title=name)\n"
-        "plt.tight_layout()"
-    ),
+# ============================================================================ 03 SUF
+NB03 = [
+    md("""
+    # 3. The Sensory Uncertainty Field and the paths it plans
+
+    Takeda & Latombe's Sensory Uncertainty Field (SUF; the paper's section 2 and [7]) gives
+    every configuration (x, y, θ) the uncertainty that localization *would* have if the robot
+    sensed there. The planner then looks for a path that is short **and** goes where sensing
+    is informative: it minimises J = length + λ ∫ f ds (`planning/suf.py`, `planning/graph.py`).
+
+    Our estimator is set-membership, so the field is the **worst case**: at each grid
+    configuration, the C-estimator's own prediction (`setfusion.estimator.predict_uncertainty`:
+    the ideal scan → the estimator's line bounds → strips → fused with a nominal prior disk of
+    radius R₀ = 3 in) gives the predicted fused set; the field value is its largest semi-axis
+    (in inches) by default. The waypoints — where the robot stops to localize — follow the
+    rule of section 3: an estimation is worth doing once the drift Δε added by odometry
+    exceeds the uncertainty W of the estimate there, Δε > W (`planning/waypoints.py`).
+
+    **Resolution.** The experiments' planner runs at 4 in × 4 in × 15° (the configs'
+    `path.planner`), which this notebook uses (≈ 30 000 configurations, computed once and
+    cached on disk); `python benchmarks/bench_suf.py` runs the 1 in × 1 in × 5° grid.
+    The variants in the middle section use a coarser 6 in × 30° grid to stay fast.
+    """),
+    code("""
+    import math
+    import numpy as np
+    import matplotlib.pyplot as plt
+    from IPython.display import Markdown, display
+
+    import dataclasses
+
+    from experiments import load_config
+    from experiments.runner import declared_bounds
+    from planning import (FieldMeasure, GridSpec, PlannerConfig, compute_suf_field,
+                          plan_paper_paths)
+    from planning.plotting import plot_field, plot_paper_paths
+    from planning.field_plots import plot_field_grid, plot_waypoint_rule
+    from setfusion.estimator import PriorModel
+    from setfusion.plot_layout import outside_legend
+    from setfusion.world import load_paper_map, paper_sensor
+
+    world, sensor = load_paper_map(), paper_sensor()
+
+    def planner_of(test):
+        # the planner settings of an experiment config (resolution, margin, declared odometry)
+        cfg = load_config(test)
+        p = cfg.path.planner
+        kw = {} if p.path_margin is None else {'path_margin': p.path_margin}
+        return PlannerConfig(grid=GridSpec(dx=p.resolution_xy, dy=p.resolution_xy,
+                                           dtheta_deg=p.resolution_theta_deg),
+                             odometry=declared_bounds(cfg), **kw)
+
+    # path a as test 3 plans it (2 in margin), path b as test 1 (8 in margin); one field
+    planned_a = plan_paper_paths(world, sensor, config=planner_of('test3'), progress=True)
+    planned_b = plan_paper_paths(world, sensor, config=planner_of('test1'))
+    paths = dataclasses.replace(planned_b, shortest=planned_a.shortest,
+                                areas_visited={'shortest': planned_a.areas_visited['shortest'],
+                                               'suf': planned_b.areas_visited['suf']})
+    odometry = planned_b.config.odometry
+    suf = paths.field
+    print(f'field: {suf.shape} grid, {suf.n_configurations} configurations, '
+          f'{int(suf.free.sum())} free cells, measure {suf.measure}, '
+          f'{suf.timings["total"]:.1f} s (from cache: {suf.from_cache})')
+    """),
+    md("""
+    ## The field, per heading and its minimum over θ
+
+    **What to look at.** Each panel is the field over the free cells (white: the robot's disk
+    would touch an obstacle or leave the surface), in inches of worst-case position error.
+    In the corridor of area A (y ≈ 10–36) the field is high whatever the heading: only
+    x-parallel edges are in range, x stays at the prior's size (≈ 1.4 R₀, see notebook 2).
+    In area B it is low: edges of many directions cross. The heading matters near obstacles,
+    where it decides which beams see which faces (the laser covers the full circle, so the
+    dependence is weak). The synchro-drive robot turns in place, so the planner uses the
+    minimum over θ (bottom right).
+    """),
+    code("""
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8.4), layout='constrained')
+    vmax = float(np.nanmax(suf.values))
+    for ax, deg in zip(axes.ravel()[:3], (0, 45, 90)):
+        plot_field(suf, ax, theta=math.radians(deg), world=world, vmax=vmax)
+    plot_field(suf, axes[1, 1], world=world, vmax=vmax)
+    """),
+    code("""
+    fmin = suf.min_over_theta()
+    in_a = suf.free & (suf.ys[None, :] < 36)
+    in_b = suf.free & (suf.ys[None, :] > 50)
+    print(f'min over θ: mean {np.nanmean(fmin[in_a]):.2f} in in area A (y < 36), '
+          f'{np.nanmean(fmin[in_b]):.2f} in in area B (y > 50)')
+    """),
+    md("""
+    ## How the prior radius and the measure change it
+
+    The field depends on two modelling choices (`PriorModel`, `FieldMeasure`):
+
+    * **the prior radius R₀** — the size of the set the prediction assumes the robot holds.
+      Where only one direction is constrained (area A) the field is ≈ 1.4 R₀, so it scales
+      with R₀; where the scan pins the pose (area B) it barely changes. A large R₀ also makes
+      the gate reject more points near corners (a point is kept only if no other segment is
+      reachable from the whole prior), so parts of area B get worse.
+    * **the measure** — `max_semi_axis` (the worst-case error, in inches) against `area`
+      (in²). The area of a long thin ellipse is small: under the area measure area A looks
+      *good*, which is exactly the paper's trap — small area, large x error. This is why the
+      default is the largest semi-axis.
+
+    **What to look at.** Top row: R₀ = 2 and 5 in (same colour scale): area A brightens with
+    R₀. Bottom row: the two measures at R₀ = 3 in (each its own units): under `area` the
+    corridor is as dark as area B.
+    """),
+    code("""
+    coarse = GridSpec(dx=6.0, dy=6.0, dtheta_deg=30.0)
+    variants = {
+        'R₀ = 2 in, max semi-axis (in)': dict(prior=PriorModel(2.0, math.radians(1.0))),
+        'R₀ = 5 in, max semi-axis (in)': dict(prior=PriorModel(5.0, math.radians(1.0))),
+        'R₀ = 3 in, max semi-axis (in)': dict(prior=PriorModel(3.0, math.radians(1.0))),
+        'R₀ = 3 in, area (in²)': dict(prior=PriorModel(3.0, math.radians(1.0)),
+                                       measure=FieldMeasure(base='area')),
+    }
+    fields = {name: compute_suf_field(world, sensor, coarse, progress=False, **kw)
+              for name, kw in variants.items()}
+    fig = plot_field_grid(fields, world)
+    for name, f in fields.items():
+        m = f.min_over_theta()
+        a = f.free & (f.ys[None, :] < 36)
+        b = f.free & (f.ys[None, :] > 50)
+        print(f'{name:32s} mean min-over-θ field: area A {np.nanmean(m[a]):7.2f}, '
+              f'area B {np.nanmean(m[b]):7.2f}')
+    """),
+    md("""
+    ## Paths a and b and their waypoints
+
+    `plan_paper_paths` plans twice on the same field: λ = 0 (**path a**, the shortest, along
+    the corridor of area A) and λ > 0 (**path b**, the SUF path, which climbs into area B
+    where sensing is informative). Neither is imposed: the areas each path enters are
+    computed. Waypoints are numbered; the circles are the robot's disk at each.
+    """),
+    code("""
+    fig, ax = plt.subplots(figsize=(12, 7), layout='constrained')
+    plot_paper_paths(world, paths, ax)
+    outside_legend(ax, loc='below', ncols=2)
+    for key, p in (('shortest', paths.shortest), ('suf', paths.suf)):
+        print(f'{key:8s} λ = {p.lam:g}: length {p.length:.0f} in, {p.waypoints.n} waypoints, '
+              f'areas entered {paths.areas_visited[key]}')
+    """),
+    md("""
+    ## Why each waypoint is where it is: the rule Δε > W
+
+    From a waypoint, odometry adds an error Δε that grows with the distance driven (distance
+    scale, heading drift, the turn at the waypoint: `drift_growth`, from the declared odometry
+    bounds of the experiments' config). An estimation at a point q gives a set of size W(q)
+    (read from the field: its smallest semi-axis — an estimate reduces the uncertainty in at
+    least one direction iff the drift disk does not fit in it). The next waypoint is placed
+    once Δε exceeds W, at the lowest W within a short window after that; where a longer
+    straight leg would collide, the waypoint is where the leg must end.
+
+    **What to look at.** The black curve is W along the path, each coloured curve Δε from one
+    waypoint on; the grey lines are the waypoints, labelled with their reason. On path a the
+    corridor's W is small across y but the legs are long straight runs, so most waypoints are
+    where Δε crosses W; on path b the turns around area B's obstacles force leg ends. The
+    table lists the same numbers as the planner recorded them.
+    """),
+    code("""
+    fig, axes = plt.subplots(2, 1, figsize=(13, 7.6), layout='constrained')
+    plot_waypoint_rule(paths.shortest, suf, odometry, axes[0], title='path a (λ = 0)')
+    plot_waypoint_rule(paths.suf, suf, odometry, axes[1],
+                       title=f'path b (λ = {paths.suf.lam:g})')
+    rows = ['| path | k | x, y (in) | arc length (in) | reason | Δε on arrival (in) | W (in) |',
+            '|---|---:|---|---:|---|---:|---:|']
+    for name, p in (('a', paths.shortest), ('b', paths.suf)):
+        w = p.waypoints
+        for k in range(w.n):
+            rows.append(f'| {name} | {k} | {w.waypoints[k, 0]:.0f}, {w.waypoints[k, 1]:.0f} '
+                        f'| {w.arclength[k]:.0f} | {w.reasons[k]} | {w.drift[k]:.2f} '
+                        f'| {w.field[k]:.2f} |')
+    display(Markdown('\\n'.join(rows)))
+    """),
+    md("""
+    The paper's planner found 7 waypoints on path a and 9 on path b; the counts here depend on
+    the field's resolution and on the declared odometry bounds (README, "Findings"). Notebook 4
+    drives the robot along both paths.
+    """),
 ]
 
+# ============================================================================ 04 paper
+NB04 = [
+    md("""
+    # 4. The paper's experiments (section 5, Table 1)
 
-def _write(name: str, cells: list) -> Path:
+    Four tests: the robot goes back and forth between s and g, localizing at the waypoints of
+
+    | test | path | localization |
+    |---|---|---|
+    | 1 | b (SUF, area B) | C-estimator |
+    | 2 | b | dead reckoning only |
+    | 3 | a (shortest, area A) | C-estimator |
+    | 4 | a | dead reckoning only |
+
+    The paper's result (Table 1): only test 1 keeps a bounded drift; 2, 3 and 4 collide, 4
+    first; in test 3 the drift is along x, which area A cannot observe. Each test is a YAML
+    config (`experiments/configs/test1.yaml` …, extending `default.yaml`);
+    `python -m experiments paper --out runs/paper` runs all four and writes this report.
+
+    **Run length.** The shipped configs run 8 legs (the paper's Table 1); this notebook runs
+    exactly that (about a minute; the path planning reuses the field cached by notebook 3).
+    """),
+    code("""
+    import tempfile
+    from pathlib import Path
+
+    import numpy as np
+    import matplotlib.pyplot as plt
+    from IPython.display import Image, Markdown, display
+
+    from experiments import load_config
+    from experiments.paper import paper_character, run_paper
+    from experiments.plotting import plot_drift, plot_run_map
+    from setfusion.plot_layout import outside_legend
+    from setfusion.world import clearance, load_paper_map
+
+    out = Path(tempfile.mkdtemp(prefix='paper-'))
+    run = run_paper(out, figures=True)
+    display(Markdown(run.report.read_text()))
+    """),
+    md("""
+    ## The claims
+
+    The report's checklist, decided by `experiments.paper.paper_character` on the runs above
+    (the numbers it used are the indented facts in the report).
+    """),
+    code("""
+    for claim, ok in run.character.checks.items():
+        print(('holds   ' if ok else 'FAILS   ') + claim)
+    """),
+    md("""
+    ## The runs on the map
+
+    **What to look at.** Green: the path and its waypoints; red: the robot's true trajectory
+    over all legs; purple: the estimated location sets at the waypoints (the C-estimator's sets
+    in tests 1 and 3; the dead-reckoning sets grow without bound and are mostly too large to
+    draw); a red cross marks the collision. Test 3 keeps y locked (its sets are thin
+    horizontal ellipses) but loses x; test 4 drifts in y inside the narrow corridor.
+    """),
+    code("""
+    fig, axes = plt.subplots(2, 2, figsize=(14, 11), layout='constrained')
+    for ax, (name, o) in zip(axes.ravel(), run.outcomes.items()):
+        plot_run_map(o.setup.world, o.result, ax=ax, title=f'{name}: {o.result.status}')
+        outside_legend(ax, loc='below', ncols=2)
+    """),
+    md("""
+    ## Drift per leg
+
+    The drift is the distance between the robot's true position and the waypoint it believes
+    it reached. **What to look at.** Test 1 stays flat (about an inch); tests 2 and 4 grow
+    until they collide; test 3 grows slowly, almost purely along x (its x/y ratio is in the
+    report's summary). First the toolkit's own figure of the run (largest drift in each leg,
+    X at a collision), then every waypoint visit of each test.
+    """),
+    code("""
+    display(Image(filename=str(out / 'drift_per_leg.png')))
+    fig, axes = plt.subplots(2, 2, figsize=(14, 6.5), layout='constrained')
+    for ax, (name, o) in zip(axes.ravel(), run.outcomes.items()):
+        plot_drift(o.result, ax=ax, title=f'{name}: drift at every waypoint visit')
+    """),
+    md("""
+    ## The calibration behind these results — read this before citing them
+
+    The paper gives neither its workspace's dimensions (its Figure 3 is not in the text) nor
+    its robot's odometry errors. Both are **our choices, calibrated so that the paper's claims
+    hold**: the map and the odometry were tuned together over many seeds until the four tests
+    had Table 1's character. The knobs, read from the shipped files:
+
+    * **the corridor of area A** (`setfusion/world/maps/paper.yaml`): its width leaves the
+      9-in robot a few inches of lateral clearance, so that dead reckoning's heading drift
+      (a y drift mid-corridor) hits a bar within a few legs — test 4 collides first;
+    * **s and g near the surface's edges**: an x drift of a few inches at s or g leaves the
+      surface — which is how test 3 fails;
+    * **the simulated robot's systematic odometry errors** (`experiments/configs/default.yaml`,
+      `odometry.true.systematic`): a floor slope (drives go farther downhill), which
+      accumulates x drift back and forth (a constant wheel-scale error would cancel), and a
+      veer to the left, which turns into a y drift;
+    * **the declared bounds** the estimator's maintenance assumes (`odometry.declared`): the
+      true errors (systematic + random) are within them, so the C-estimator's guarantee holds.
+
+    The cell below prints these numbers from the files, and the clearances from the map.
+    """),
+    code("""
+    cfg = load_config('test1')
+    world = load_paper_map()
+    true_sys = cfg.odometry.true.systematic.model_dump()
+    true_rnd = cfg.odometry.true.random.model_dump()
+    declared = cfg.odometry.declared.model_dump()
+    rows = ['| odometry error | systematic (true) | random half-width (true) | declared bound |',
+            '|---|---:|---:|---:|']
+    for k in declared:
+        rows.append(f'| {k} | {true_sys.get(k, 0.0):g} | {true_rnd.get(k, 0.0):g} | {declared[k]:g} |')
+    for k in sorted(set(true_sys) - set(declared)):
+        rows.append(f'| {k} | {true_sys[k]:g} | | |')
+    display(Markdown('\\n'.join(rows)))
+
+    r = world.robot_radius
+    s, g = world.configuration('s'), world.configuration('g')
+    mid = np.array([[90.0, s[1]]])
+    x0, y0, x1, y1 = world.boundary.bounds
+    print(f'robot radius {r:g} in; surface {x1 - x0:g} x {y1 - y0:g} in')
+    print(f'corridor centre line y = {s[1]:g}: clearance of the robot disk mid-corridor '
+          f'{float(clearance(world, mid)[0]) - r:.1f} in each side')
+    print(f's and g: {s[0] - x0:g} in and {x1 - g[0]:g} in from the surface\\'s edges, so an '
+          f'x drift of {s[0] - x0 - r:g} in leaves the surface')
+    print('legs per test:', cfg.legs, '| seed:', cfg.seed)
+    """),
+    md("""
+    The comments in `default.yaml` record the sweep this calibration was checked on
+    (`python -m experiments sweep paper --seeds 50` repeats it): over 100 seeds and 20 legs
+    the mean collision leg is about 5.7 (test 2), 8.3 (test 3) and 4.9 (test 4), and test 4
+    collides no later than both others in most, not all, seeds. So these are the paper's
+    *qualitative* results reproduced on a workspace built to produce them, not an independent
+    confirmation of them.
+
+    ## Why a short run differs from the full report
+
+    A run with fewer legs is not a sample of the same result: the claims are about *when* the
+    robot collides, and a short run can end before a test that would collide has done so. The
+    cell below reruns the four tests with 4 legs and decides the same claims: a test whose
+    collision leg in the full run is later than 4 does not collide in the short run, so its
+    claim "collides" fails — it is a statement about the run's length, not a change in the
+    behaviour (the drift up to leg 4 is the same, same seed).
+    """),
+    code("""
+    short = run_paper(Path(tempfile.mkdtemp(prefix='paper-short-')), legs=4, figures=False)
+    full_legs = {n: (o.result.collision.leg if o.result.collision else None)
+                 for n, o in run.outcomes.items()}
+    short_legs = {n: (o.result.collision.leg if o.result.collision else None)
+                  for n, o in short.outcomes.items()}
+    rows = ['| claim | full run (8 legs) | short run (4 legs) |', '|---|---|---|']
+    for claim in run.character.checks:
+        rows.append(f'| {claim} | {run.character.checks[claim]} | '
+                    f'{short.character.checks.get(claim)} |')
+    rows += ['', '| test | collision leg, full run | collision leg, short run |',
+             '|---|---|---|']
+    for n in full_legs:
+        rows.append(f'| {n} | {full_legs[n] or "none"} | {short_legs[n] or "none"} |')
+    display(Markdown('\\n'.join(rows)))
+    for n, o in short.outcomes.items():   # the short run is the full run cut short
+        d_short = o.result.drifts()
+        d_full = run.outcomes[n].result.drifts()[: len(d_short)]
+        assert np.allclose(d_short, d_full), n
+    """),
+    md("""
+    The robustness of these results (many seeds, other maps, other odometry) is what the sweep
+    command measures (`python -m experiments sweep test3 --seeds 50`); the comparisons the paper
+    could not make — exact vs SDP vs closed-form fusion over whole runs, and set-membership vs
+    the EKF — are in `python -m experiments compare` and notebook 7.
+    """),
+]
+
+# ============================================================================ 07 vs EKF
+NB07 = [
+    md("""
+    # 7. Set-membership against probabilistic estimation
+
+    The C-estimator returns a **set** guaranteed to contain the robot's configuration — *if*
+    the errors are within their declared bounds. The EKF (`setfusion.estimator.EkfLocalizer`,
+    on the same matching and the same lines) returns a mean and a covariance, optimal if the
+    errors are Gaussian, zero-mean and of the assumed variance. Neither assumption holds
+    everywhere. This notebook asks both the same question under three error models of the
+    laser and compares:
+
+    * **containment** — how often the true configuration is inside the estimator's set (the
+      C-estimator's X̂; the EKF's 3σ ellipse × 3σ heading interval);
+    * **error** — the distance between the set's centre (the EKF's mean) and the truth.
+
+    | errors | range error of each beam | declared bound (±0.5 in) |
+    |---|---|---|
+    | **Gaussian** | N(0, σ²), σ = 0.5/√3 in: the variance the EKF assumes | violated by ≈ 8 % of the beams |
+    | **bounded** | uniform in ±0.5 in (`paper_sensor()`) | holds |
+    | **biased** | +0.4 in on every beam, plus uniform ±0.1 in | holds (every beam reads long) |
+
+    The experiment is single-cycle (fast, and isolates the estimators from the planner): 150
+    random configurations in the free space of the paper's map, each with a prior of radius
+    3 in and ±1.7° whose centre is a random point of it — for the EKF the same prior as a
+    Gaussian whose 3σ set is that disk. `python -m experiments compare` runs the whole-run
+    version (odometry noise, many waypoints).
+
+    The localizers are entries of one dictionary, `LOCALIZERS`, each a function
+    `(prior, scan) -> (centre, set)`; another estimator (e.g. a particle filter) is compared
+    by adding one entry in the cell marked below.
+    """),
+    code("""
+    import math
+    import numpy as np
+    import matplotlib.pyplot as plt
+    from IPython.display import Markdown, display
+
+    from experiments import load_config
+    from setfusion.estimator import CEstimator, Consensus, EkfLocalizer
+    from setfusion.plot_layout import outside_legend
+    from setfusion.world import (LaserSensor, OdometryErrorBounds, Scan, clearance,
+                                 load_paper_map, paper_sensor)
+
+    world, sensor = load_paper_map(), paper_sensor()     # `sensor`: the declared model
+    odometry = OdometryErrorBounds(**load_config('test1').odometry.declared.model_dump())
+    c_estimator = CEstimator(world, sensor)
+
+    def c_estimator_cycle(prior, scan):
+        res = c_estimator.estimate(prior, scan)
+        return res.consensus.pose, res.consensus
+
+    def ekf_cycle(prior, scan):
+        R, w = prior.location.halfwidth([1, 0]), prior.orientation.halfwidth
+        cov = np.diag([(R / 3) ** 2, (R / 3) ** 2, (w / 3) ** 2])   # 3σ set = the prior
+        ekf = EkfLocalizer(world, sensor, odometry, prior.pose, cov)
+        ekf.update(scan)
+        return ekf.mean.copy(), ekf.consensus(3.0)
+
+    LOCALIZERS = {'C-estimator': c_estimator_cycle, 'EKF': ekf_cycle}
+    """),
+    code("""
+    # ---- add another localizer here, e.g.  LOCALIZERS['MCL'] = mcl_cycle  (same signature)
+    """),
+    code("""
+    rng = np.random.default_rng(2024)
+    bias_sensor = LaserSensor(n_beams=sensor.n_beams, fov=sensor.fov, max_range=sensor.max_range,
+                              range_error=0.1, range_bias=0.4, bearing_error=sensor.bearing_error)
+    assert bias_sensor.range_bound <= sensor.range_bound      # within the declared bound
+
+    def gaussian_scan(pose):
+        ideal = sensor.ideal_scan(world, pose)
+        sigma = sensor.range_bound / math.sqrt(3.0)            # the EKF's assumed variance
+        ranges = np.where(ideal.valid, ideal.ranges + rng.normal(0.0, sigma, ideal.ranges.shape),
+                          np.inf)
+        return Scan(ideal.angles, np.maximum(ranges, 0.0), ideal.valid, ideal.true_segment)
+
+    NOISE = {
+        'Gaussian': gaussian_scan,
+        'bounded': lambda pose: sensor.measure(world, pose, rng),
+        'biased': lambda pose: bias_sensor.measure(world, pose, rng),
+    }
+
+    def random_free_poses(n, margin=1.0):
+        x0, y0, x1, y1 = world.boundary.bounds
+        out = []
+        while len(out) < n:
+            p = rng.uniform([x0, y0], [x1, y1], size=(4 * n, 2))
+            ok = clearance(world, p) > world.robot_radius + margin
+            out.extend(p[ok][: n - len(out)])
+        th = rng.uniform(-math.pi, math.pi, n)
+        return np.column_stack([np.array(out), th])
+
+    N_TRIALS = 150
+    poses = random_free_poses(N_TRIALS)
+    offsets = []
+    for _ in range(N_TRIALS):          # the prior's centre: a uniform point of the prior
+        r, a = 3.0 * math.sqrt(rng.uniform()), rng.uniform(-math.pi, math.pi)
+        offsets.append([r * math.cos(a), r * math.sin(a), rng.uniform(-0.03, 0.03)])
+    offsets = np.array(offsets)
+
+    records = []
+    for noise, make_scan in NOISE.items():
+        for pose, off in zip(poses, offsets):
+            scan = make_scan(pose)
+            prior = Consensus.around(pose + off, 3.0, 0.03)
+            for name, localize in LOCALIZERS.items():
+                centre, est_set = localize(prior, scan)
+                records.append(dict(noise=noise, localizer=name,
+                                    error=float(np.hypot(*(centre[:2] - pose[:2]))),
+                                    inside=bool(est_set.contains(pose)),
+                                    area=float(est_set.area())))
+    print(len(records), 'cycles')
+    """),
+    md("""
+    ## Containment and error
+
+    The table gives, per error model and localizer, how often the truth is inside the set,
+    the mean and the 95th percentile of the error, and the mean set area (the price of
+    containment: a set that always contains the truth by being huge is useless).
+    """),
+    code("""
+    def stats(noise, name):
+        rs = [r for r in records if r['noise'] == noise and r['localizer'] == name]
+        e = np.array([r['error'] for r in rs])
+        return dict(inside=np.mean([r['inside'] for r in rs]), mean=e.mean(),
+                    p95=np.percentile(e, 95), area=np.mean([r['area'] for r in rs]), n=len(rs))
+
+    rows = ['| errors | localizer | truth inside the set | mean error (in) | 95 % error (in) '
+            '| mean set area (in²) |', '|---|---|---:|---:|---:|---:|']
+    for noise in NOISE:
+        for name in LOCALIZERS:
+            s = stats(noise, name)
+            rows.append(f"| {noise} | {name} | {s['inside']:.0%} of {s['n']} | {s['mean']:.3f} "
+                        f"| {s['p95']:.3f} | {s['area']:.3f} |")
+    display(Markdown('\\n'.join(rows)))
+    """),
+    md("""
+    **What to look at.** Left: containment per error model. Under bounded errors — the
+    C-estimator's assumption — its set contains the truth in every trial (the guarantee);
+    under biased errors too, since the bias is within the declared bound. The EKF's 3σ set is
+    calibrated for zero-mean errors: the bias shifts its mean by a few tenths of an inch,
+    more than its tight ellipse allows, and containment drops. Under Gaussian errors the
+    roles change: some beams exceed the declared bound, so the C-estimator's guarantee no
+    longer applies (its line bounds may be violated), while the EKF is in its element.
+    Right: the error distributions (boxes, log scale): comparable sizes — the C-estimator's
+    centre is not an optimal point estimate, but its set is what it guarantees.
+    """),
+    code("""
+    fig, axes = plt.subplots(1, 2, figsize=(14, 4.6), layout='constrained')
+    names, noises = list(LOCALIZERS), list(NOISE)
+    width = 0.8 / len(names)
+    colors = plt.get_cmap('tab10')
+    for j, name in enumerate(names):
+        x = np.arange(len(noises)) + (j - (len(names) - 1) / 2) * width
+        axes[0].bar(x, [100 * stats(nz, name)['inside'] for nz in noises], width,
+                    color=colors(j), label=name)
+        data = [[r['error'] for r in records if r['noise'] == nz and r['localizer'] == name]
+                for nz in noises]
+        bp = axes[1].boxplot(data, positions=x, widths=0.8 * width, showfliers=True,
+                             patch_artist=True, flierprops=dict(ms=3))
+        for patch in bp['boxes']:
+            patch.set_facecolor(colors(j))
+            patch.set_alpha(0.5)
+        axes[1].plot([], [], 's', color=colors(j), label=name)
+    for ax in axes:
+        ax.set_xticks(range(len(noises)), noises)
+    axes[0].axhline(100, color='0.4', lw=0.8, ls=':')
+    axes[0].set_ylabel('truth inside the set (%)')
+    axes[0].set_ylim(0, 105)
+    axes[0].set_title('containment')
+    axes[1].set_yscale('log')
+    axes[1].set_ylabel('position error (in)')
+    axes[1].set_title('error of the centre / mean')
+    outside_legend(axes[1])
+    """),
+    code("""
+    # the guarantee, where its conditions hold (errors within the declared bounds)
+    for noise in ('bounded', 'biased'):
+        assert stats(noise, 'C-estimator')['inside'] == 1.0, noise
+    """),
+    md("""
+    **Reading it.** The choice is between two kinds of promise. The EKF's 3σ set is a
+    statement about averages that holds when its noise model does; a bias within the sensor's
+    specification is enough to break it. The C-estimator's set is a statement about every
+    single case that holds when the error *bounds* do, whatever the distribution inside them
+    — and says nothing once they are exceeded. Set-membership is the right tool when a bound
+    can be certified (a sensor's data sheet, a calibration) and a miss is costly (a collision);
+    the EKF when the noise is well modelled and small errors on average are what counts.
+    """),
+]
+
+NOTEBOOKS = {
+    "01_fusion_geometry.ipynb": NB01,
+    "02_c_estimator_cycle.ipynb": NB02,
+    "03_sensory_uncertainty_field.ipynb": NB03,
+    "04_paper_experiments.ipynb": NB04,
+    "07_set_membership_vs_ekf.ipynb": NB07,
+}
+
+
+def build(name: str, cells: list) -> nbformat.NotebookNode:
+    """The notebook object of ``cells`` (no outputs)."""
     nb = new_notebook(cells=cells)
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
                                  "language": "python"}
     nb.metadata["language_info"] = {"name": "python"}
-    path = HERE / name
-    nbformat.write(nb, path)
-    return path
+    return nb
 
 
-def main() -> None:
-    """Write the notebooks."""
-    for name, cells in (("01_fusion_geometry.ipynb", NB1), ("02_c_estimator_cycle.ipynb", NB2),
-                        ("03_paper_experiments.ipynb", NB3)):
-        print(_write(name, cells))
+def execute(nb: nbformat.NotebookNode, timeout: int = 600) -> float:
+    """Execute ``nb`` in place with nbclient (cwd: notebooks/); returns the wall time (s)."""
+    from nbclient import NotebookClient
+
+    t0 = time.perf_counter()
+    NotebookClient(nb, timeout=timeout, kernel_name="python3",
+                   resources={"metadata": {"path": str(HERE)}}).execute()
+    return time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write (and with ``--execute``, execute) the notebooks."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--execute", action="store_true",
+                   help="execute each notebook in place and store its outputs")
+    p.add_argument("--only", nargs="+", default=None, metavar="PREFIX",
+                   help="only the notebooks whose file name starts with one of these")
+    args = p.parse_args(argv)
+    os.environ.setdefault("MPLBACKEND", "module://matplotlib_inline.backend_inline")
+    # kernels import the toolkit from this checkout, not an installed copy
+    os.environ["PYTHONPATH"] = os.pathsep.join(
+        [str(ROOT)] + [q for q in os.environ.get("PYTHONPATH", "").split(os.pathsep) if q])
+    for name, cells in NOTEBOOKS.items():
+        if args.only and not any(name.startswith(x) for x in args.only):
+            continue
+        nb = build(name, cells)
+        if args.execute:
+            print(f"executing {name} ...", flush=True)
+            print(f"  {execute(nb):.1f} s", flush=True)
+        path = HERE / name
+        nbformat.write(nb, path)
+        print(path)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
