@@ -447,7 +447,7 @@ NB03 = [
     vmax = float(np.nanmax(suf.values))
     for ax, deg in zip(axes.ravel()[:3], (0, 45, 90)):
         plot_field(suf, ax, theta=math.radians(deg), world=world, vmax=vmax)
-    plot_field(suf, axes[1, 1], world=world, vmax=vmax)
+    plot_field(suf, axes[1, 1], world=world, vmax=vmax);
     """),
     code("""
     fmin = suf.min_over_theta()
@@ -466,14 +466,17 @@ NB03 = [
       with R₀; where the scan pins the pose (area B) it barely changes. A large R₀ also makes
       the gate reject more points near corners (a point is kept only if no other segment is
       reachable from the whole prior), so parts of area B get worse.
-    * **the measure** — `max_semi_axis` (the worst-case error, in inches) against `area`
-      (in²). The area of a long thin ellipse is small: under the area measure area A looks
-      *good*, which is exactly the paper's trap — small area, large x error. This is why the
-      default is the largest semi-axis.
+    * **the measure** — `max_semi_axis` (the worst-case position error, in inches) against
+      `area` (in²). The area of a long thin ellipse can be small while its length is large —
+      small area, large x error, the paper's area A — and an area cannot be compared with a
+      drift or a clearance in inches. That is why the default is the largest semi-axis. On
+      this map both measures rank the corridor worse than area B (the ratios are printed
+      below), so the choice changes the field's units and scale more than its ranking here.
 
-    **What to look at.** Top row: R₀ = 2 and 5 in (same colour scale): area A brightens with
-    R₀. Bottom row: the two measures at R₀ = 3 in (each its own units): under `area` the
-    corridor is as dark as area B.
+    **What to look at.** Top row: R₀ = 2 and 5 in (same colour scale): the corridor
+    brightens with R₀, area B barely changes. Bottom row: the two measures at R₀ = 3 in (each
+    its own scale; the colour bar of the area panel is in in²). The cell prints the mean of
+    the min-over-θ field in each area and their ratio.
     """),
     code("""
     coarse = GridSpec(dx=6.0, dy=6.0, dtheta_deg=30.0)
@@ -491,8 +494,9 @@ NB03 = [
         m = f.min_over_theta()
         a = f.free & (f.ys[None, :] < 36)
         b = f.free & (f.ys[None, :] > 50)
-        print(f'{name:32s} mean min-over-θ field: area A {np.nanmean(m[a]):7.2f}, '
-              f'area B {np.nanmean(m[b]):7.2f}')
+        fa, fb = np.nanmean(m[a]), np.nanmean(m[b])
+        print(f'{name:32s} mean min-over-θ field: area A {fa:7.2f}, area B {fb:7.2f}, '
+              f'ratio A/B {fa / fb:.1f}')
     """),
     md("""
     ## Paths a and b and their waypoints
@@ -500,12 +504,13 @@ NB03 = [
     `plan_paper_paths` plans twice on the same field: λ = 0 (**path a**, the shortest, along
     the corridor of area A) and λ > 0 (**path b**, the SUF path, which climbs into area B
     where sensing is informative). Neither is imposed: the areas each path enters are
-    computed. Waypoints are numbered; the circles are the robot's disk at each.
+    computed. Waypoints are numbered (path b in white, over the field); the circles at s and
+    g are the robot's disk.
     """),
     code("""
     fig, ax = plt.subplots(figsize=(12, 7), layout='constrained')
     plot_paper_paths(world, paths, ax)
-    outside_legend(ax, loc='below', ncols=2)
+    outside_legend(ax, loc='below', ncols=2, frameon=True, facecolor='0.55')
     for key, p in (('shortest', paths.shortest), ('suf', paths.suf)):
         print(f'{key:8s} λ = {p.lam:g}: length {p.length:.0f} in, {p.waypoints.n} waypoints, '
               f'areas entered {paths.areas_visited[key]}')
@@ -518,14 +523,18 @@ NB03 = [
     bounds of the experiments' config). An estimation at a point q gives a set of size W(q)
     (read from the field: its smallest semi-axis — an estimate reduces the uncertainty in at
     least one direction iff the drift disk does not fit in it). The next waypoint is placed
-    once Δε exceeds W, at the lowest W within a short window after that; where a longer
-    straight leg would collide, the waypoint is where the leg must end.
+    once Δε exceeds W, at the lowest W within a short window after that (6 in,
+    `WaypointConfig.window`); where a longer straight leg would collide, the waypoint is where
+    the leg must end (reason "leg end").
 
     **What to look at.** The black curve is W along the path, each coloured curve Δε from one
-    waypoint on; the grey lines are the waypoints, labelled with their reason. On path a the
-    corridor's W is small across y but the legs are long straight runs, so most waypoints are
-    where Δε crosses W; on path b the turns around area B's obstacles force leg ends. The
-    table lists the same numbers as the planner recorded them.
+    waypoint on; the grey lines are the waypoints, labelled with their reason. On path a, W
+    in the corridor is flat (the smallest semi-axis is y's, well constrained by the bars), so
+    the waypoints come at regular intervals, each a few inches after its Δε curve crosses W.
+    On path b, W varies with the obstacles in view; each waypoint again follows a crossing,
+    at the lowest W in its window. Each Δε curve starts above zero: a move of any length carries
+    the additive distance error (0.1 in declared), and the turn at the waypoint adds heading
+    error. The table lists the numbers the planner recorded.
     """),
     code("""
     fig, axes = plt.subplots(2, 1, figsize=(13, 7.6), layout='constrained')
@@ -577,17 +586,38 @@ NB04 = [
 
     import numpy as np
     import matplotlib.pyplot as plt
-    from IPython.display import Image, Markdown, display
+    from IPython.display import HTML, Image, Markdown, display
 
     from experiments import load_config
-    from experiments.paper import paper_character, run_paper
+    from experiments.paper import run_paper
+    from experiments.report import paper_table1
+    from experiments.table_views import side_by_side_html
     from experiments.plotting import plot_drift, plot_run_map
     from setfusion.plot_layout import outside_legend
     from setfusion.world import clearance, load_paper_map
 
     out = Path(tempfile.mkdtemp(prefix='paper-'))
     run = run_paper(out, figures=True)
-    display(Markdown(run.report.read_text()))
+    report = run.report.read_text()
+    # the report's summary and claims; its drift tables are shown side by side below
+    display(Markdown(report.split('## Drift tables')[0]))
+    """),
+    md("""
+    ## Table 1: this run beside the paper's
+
+    Drift in whole inches at every waypoint (rows) and leg (columns; odd legs s → g, even
+    legs g → s, an end waypoint recorded once), **C** where the robot collided, x where it
+    did not get to. The paper's table is the transcription shipped in
+    `experiments/configs/paper_table1.yaml`. Compare the *character* — which tests stay
+    bounded, which collide and when — not the inches: the laser, the odometry and the
+    workspace are our models (see the calibration below); test 1's drift here stays under
+    an inch where the paper's reached a few inches, and our planner places a different
+    number of waypoints (notebook 3).
+    """),
+    code("""
+    tests = {n: o.setup.config.paper_test for n, o in run.outcomes.items()}
+    display(HTML(side_by_side_html({n: o.result for n, o in run.outcomes.items()},
+                                   paper_table1(), tests)))
     """),
     md("""
     ## The claims
@@ -604,8 +634,8 @@ NB04 = [
 
     **What to look at.** Green: the path and its waypoints; red: the robot's true trajectory
     over all legs; purple: the estimated location sets at the waypoints (the C-estimator's sets
-    in tests 1 and 3; the dead-reckoning sets grow without bound and are mostly too large to
-    draw); a red cross marks the collision. Test 3 keeps y locked (its sets are thin
+    in tests 1 and 3; the dead-reckoning sets of tests 2 and 4 grow leg after leg, and those
+    larger than a quarter of the map are not drawn); a red cross marks the collision. Test 3 keeps y locked (its sets are thin
     horizontal ellipses) but loses x; test 4 drifts in y inside the narrow corridor.
     """),
     code("""

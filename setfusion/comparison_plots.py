@@ -83,6 +83,14 @@ def plot_worst_case(table: ComparisonTable, cases: Sequence[ReferenceProblem], m
     res = {m: table.results[(case.name, m)] for m in table.methods
            if (case.name, m) in table.results}
     plot_case_geometry(case, res, ax=ax, n_samples=n_samples)
+    # zoom on the results (the prior can be much larger than the region)
+    ells = [r.ellipsoid for r in res.values() if r.ellipsoid is not None]
+    if ells:
+        lo = np.min([e.center - [e.halfwidth([1, 0]), e.halfwidth([0, 1])] for e in ells], 0)
+        hi = np.max([e.center + [e.halfwidth([1, 0]), e.halfwidth([0, 1])] for e in ells], 0)
+        c, half = 0.5 * (lo + hi), 0.65 * float(np.max(hi - lo))
+        ax.set_xlim(c[0] - half, c[0] + half)
+        ax.set_ylim(c[1] - half, c[1] + half)
     ax.set_title(f"worst case of {method}: {case.name}\n(M = {case.n_strips}, "
                  f"area {row.ratio:.2f}× the {table.baseline} one)", fontsize=10)
     outside_legend(ax, loc="below", ncols=2)

@@ -24,11 +24,11 @@ def outside_legend(ax: Axes, *, fontsize: float = 8.0, loc: str = "right", **kwa
     handles, labels = ax.get_legend_handles_labels()
     if not handles:
         return
+    kw: dict[str, Any] = {"fontsize": fontsize, "frameon": False, **kwargs}
     if loc == "below":
-        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.14),
-                  fontsize=fontsize, frameon=False, **kwargs)
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.14), **kw)
     elif loc == "right":
         ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0),
-                  fontsize=fontsize, frameon=False, borderaxespad=0.0, **kwargs)
+                  borderaxespad=0.0, **kw)
     else:
         raise ValidationError(f"loc: expected 'right' or 'below', found {loc!r}")

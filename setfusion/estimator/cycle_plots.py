@@ -48,8 +48,8 @@ __all__ = [
 ]
 
 # no greys, olive or brown: those mark the points the gate did not keep
-_SEGMENT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:pink",
-                   "tab:cyan", "gold", "navy", "magenta")
+_SEGMENT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:cyan",
+                   "gold", "navy", "limegreen", "magenta")
 
 _CODE_STYLE = {
     PointCode.OFF_SEGMENT: ("+", "tab:olive", "off segment (beyond the gate)"),

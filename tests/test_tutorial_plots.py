@@ -1,0 +1,49 @@
+"""The layout helpers and plotting modules the tutorial notebooks use."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import pytest  # noqa: E402
+
+from setfusion.comparison import compare_methods  # noqa: E402
+from setfusion.comparison_plots import plot_solve_times, worst_row  # noqa: E402
+from setfusion.errors import ValidationError  # noqa: E402
+from setfusion.fusion.reference import random_cases  # noqa: E402
+from setfusion.plot_layout import outside_legend  # noqa: E402
+
+
+@pytest.mark.parametrize("loc", ["right", "below"])
+def test_outside_legend_does_not_overlap_the_axes(loc):
+    fig, ax = plt.subplots(figsize=(4, 3))
+    ax.plot([0, 1], [0, 1], label="a line")
+    ax.legend(loc="upper right")  # inside, as another plotting function might draw it
+    outside_legend(ax, loc=loc)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    leg = ax.get_legend().get_window_extent(renderer)
+    box = ax.get_window_extent(renderer)
+    assert not leg.overlaps(box)
+    plt.close(fig)
+
+
+def test_outside_legend_rejects_an_unknown_place():
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1], label="a line")
+    with pytest.raises(ValidationError, match="loc: expected 'right' or 'below', found 'left'"):
+        outside_legend(ax, loc="left")
+    plt.close(fig)
+
+
+def test_worst_row_and_solve_times_on_a_small_comparison():
+    cases = random_cases(3, 2, [1, 2])
+    table = compare_methods(cases, ("closed_form", "exact"))
+    row = worst_row(table, "closed_form")
+    ratios = [r.ratio for r in table.rows if r.method == "closed_form"]
+    assert row.ratio == max(ratios) and row.ratio >= 1.0 - 1e-9  # exact is the minimum
+    with pytest.raises(ValidationError, match="'sdp'"):
+        worst_row(table, "sdp")
+    ax = plot_solve_times(table)
+    assert len(ax.get_lines()) == 4  # one median marker per (method, M)
+    plt.close(ax.figure)
