@@ -1,6 +1,8 @@
-"""HTML views of the Table-1-style drift tables: a run's table beside the paper's.
+"""Views of the Table-1-style drift tables: a run's table beside the paper's.
 
-For notebooks and reports that render HTML; the Markdown and CSV forms are in
+:func:`side_by_side_markdown` puts both in one Markdown grid (every cell "this run / paper",
+readable on any viewer); :func:`side_by_side_html` draws the two tables next to each other
+(for viewers that keep inline styles). The separate Markdown and CSV forms are in
 :mod:`experiments.report`. Takes results as input and computes nothing a run needs.
 
 Notes
@@ -16,7 +18,7 @@ from collections.abc import Mapping
 from .report import COLLISION_MARK, NOT_REACHED_MARK, PaperTable, drift_table
 from .tracker import TrackerResult
 
-__all__ = ["drift_grid_html", "side_by_side_html"]
+__all__ = ["drift_grid_html", "side_by_side_html", "side_by_side_markdown"]
 
 _CELL_STYLE = {
     COLLISION_MARK: "background:#f4b6b6;font-weight:bold",
@@ -68,3 +70,30 @@ def side_by_side_html(
         blocks.append('<div style="display:flex;flex-wrap:wrap;align-items:flex-start">'
                       + "".join(parts) + "</div>")
     return "\n".join(blocks)
+
+
+def side_by_side_markdown(result: TrackerResult, paper: PaperTable | None, *,
+                          title: str = "") -> str:
+    """One Markdown grid: each cell is ``this run / paper`` (waypoint rows, leg columns).
+
+    Rows run to the longer of the two tables (the planners' waypoint counts differ); a
+    missing entry is shown as ``·``.
+    """
+    ours = drift_table(result)
+    ref = paper.cells if paper is not None else []
+    n_legs = max(result.legs, len(ref[0]) if ref else 0)
+    n_rows = max(len(ours), len(ref))
+
+    def cell(table: list[list[str]], w: int, leg: int) -> str:
+        if w >= len(table) or leg >= len(table[w]):
+            return "·"
+        return table[w][leg] or "·"
+
+    lines = [f"**{title}**", ""] if title else []
+    lines.append("| waypoint | " + " | ".join(f"leg {i + 1}" for i in range(n_legs)) + " |")
+    lines.append("|---:|" + "---:|" * n_legs)
+    for w in range(n_rows):
+        cells = [f"{cell(ours, w, k)} / {cell(ref, w, k)}" if paper is not None
+                 else cell(ours, w, k) for k in range(n_legs)]
+        lines.append(f"| {w + 1} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

@@ -586,12 +586,12 @@ NB04 = [
 
     import numpy as np
     import matplotlib.pyplot as plt
-    from IPython.display import HTML, Image, Markdown, display
+    from IPython.display import Image, Markdown, display
 
     from experiments import load_config
     from experiments.paper import run_paper
     from experiments.report import paper_table1
-    from experiments.table_views import side_by_side_html
+    from experiments.table_views import side_by_side_markdown
     from experiments.plotting import plot_drift, plot_run_map
     from setfusion.plot_layout import outside_legend
     from setfusion.world import clearance, load_paper_map
@@ -605,9 +605,10 @@ NB04 = [
     md("""
     ## Table 1: this run beside the paper's
 
-    Drift in whole inches at every waypoint (rows) and leg (columns; odd legs s → g, even
-    legs g → s, an end waypoint recorded once), **C** where the robot collided, x where it
-    did not get to. The paper's table is the transcription shipped in
+    Each cell is **this run / the paper**: drift in whole inches at every waypoint (rows)
+    and leg (columns; odd legs s → g, even legs g → s, an end waypoint recorded once), C where
+    the robot collided, x where it did not get to, · where there is no entry (the two
+    planners place different numbers of waypoints, so rows are matched by number only). The paper's table is the transcription shipped in
     `experiments/configs/paper_table1.yaml`. Compare the *character* — which tests stay
     bounded, which collide and when — not the inches: the laser, the odometry and the
     workspace are our models (see the calibration below); test 1's drift here stays under
@@ -615,9 +616,12 @@ NB04 = [
     number of waypoints (notebook 3).
     """),
     code("""
-    tests = {n: o.setup.config.paper_test for n, o in run.outcomes.items()}
-    display(HTML(side_by_side_html({n: o.result for n, o in run.outcomes.items()},
-                                   paper_table1(), tests)))
+    paper = paper_table1()
+    for name, o in run.outcomes.items():
+        test = o.setup.config.paper_test
+        display(Markdown(side_by_side_markdown(
+            o.result, paper.get(test),
+            title=f'{name} ({o.setup.config.description}) — this run / the paper')))
     """),
     md("""
     ## The claims

@@ -47,3 +47,27 @@ def test_worst_row_and_solve_times_on_a_small_comparison():
     ax = plot_solve_times(table)
     assert len(ax.get_lines()) == 4  # one median marker per (method, M)
     plt.close(ax.figure)
+
+
+def test_side_by_side_markdown_pairs_each_cell_with_the_papers():
+    import numpy as np
+
+    from experiments.report import PaperTable, drift_table
+    from experiments.table_views import side_by_side_markdown
+
+    class FakeResult:  # the fields drift_table reads, for a completed two-leg run
+        legs = 2
+        status = "completed"
+        collision = None
+        where: dict = {}
+        waypoints = np.zeros((2, 2))
+        records = [type("R", (), {"leg": 1, "waypoint": 1, "drift": 0.2})(),
+                   type("R", (), {"leg": 1, "waypoint": 2, "drift": 1.6})(),
+                   type("R", (), {"leg": 2, "waypoint": 1, "drift": 2.4})()]
+
+    ours = drift_table(FakeResult())
+    assert ours == [["0", "2"], ["2", ""]]
+    paper = PaperTable(1, "b", [["0", "4"], ["2", "3"], ["1", ""]])
+    md = side_by_side_markdown(FakeResult(), paper, title="t")
+    rows = [ln for ln in md.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert rows == ["| 1 | 0 / 0 | 2 / 4 |", "| 2 | 2 / 2 | · / 3 |", "| 3 | · / 1 | · / · |"]
