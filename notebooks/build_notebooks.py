@@ -578,7 +578,8 @@ NB04 = [
     `python -m experiments paper --out runs/paper` runs all four and writes this report.
 
     **Run length.** The shipped configs run 8 legs (the paper's Table 1); this notebook runs
-    exactly that (about a minute; the path planning reuses the field cached by notebook 3).
+    exactly that, and a 4-leg run at the end (together about a minute and a half on 2 cores;
+    the path planning reuses the field cached by notebook 3).
     """),
     code("""
     import tempfile

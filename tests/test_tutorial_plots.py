@@ -71,3 +71,24 @@ def test_side_by_side_markdown_pairs_each_cell_with_the_papers():
     md = side_by_side_markdown(FakeResult(), paper, title="t")
     rows = [ln for ln in md.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
     assert rows == ["| 1 | 0 / 0 | 2 / 4 |", "| 2 | 2 / 2 | · / 3 |", "| 3 | · / 1 | · / · |"]
+
+
+def test_stored_notebooks_are_the_builders_cells():
+    """notebooks/build_notebooks.py is the single source of the cells of the stored notebooks."""
+    import importlib.util
+    from pathlib import Path
+
+    import nbformat
+
+    here = Path(__file__).resolve().parents[1] / "notebooks"
+    spec = importlib.util.spec_from_file_location("build_notebooks", here / "build_notebooks.py")
+    builder = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(builder)
+    stored = sorted(p.name for p in here.glob("*.ipynb"))
+    assert stored == sorted(builder.NOTEBOOKS)
+    for name, cells in builder.NOTEBOOKS.items():
+        nb = nbformat.read(here / name, as_version=4)
+        assert [(c.cell_type, c.source) for c in nb.cells] == \
+            [(c.cell_type, c.source) for c in cells], name
+        executed = [c for c in nb.cells if c.cell_type == "code"]
+        assert all(c.get("execution_count") for c in executed), f"{name}: outputs not stored"
