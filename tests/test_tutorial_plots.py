@@ -1,0 +1,94 @@
+"""The layout helpers and plotting modules the tutorial notebooks use."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import pytest  # noqa: E402
+
+from setfusion.comparison import compare_methods  # noqa: E402
+from setfusion.comparison_plots import plot_solve_times, worst_row  # noqa: E402
+from setfusion.errors import ValidationError  # noqa: E402
+from setfusion.fusion.reference import random_cases  # noqa: E402
+from setfusion.plot_layout import outside_legend  # noqa: E402
+
+
+@pytest.mark.parametrize("loc", ["right", "below"])
+def test_outside_legend_does_not_overlap_the_axes(loc):
+    fig, ax = plt.subplots(figsize=(4, 3))
+    ax.plot([0, 1], [0, 1], label="a line")
+    ax.legend(loc="upper right")  # inside, as another plotting function might draw it
+    outside_legend(ax, loc=loc)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    leg = ax.get_legend().get_window_extent(renderer)
+    box = ax.get_window_extent(renderer)
+    assert not leg.overlaps(box)
+    plt.close(fig)
+
+
+def test_outside_legend_rejects_an_unknown_place():
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1], label="a line")
+    with pytest.raises(ValidationError, match="loc: expected 'right' or 'below', found 'left'"):
+        outside_legend(ax, loc="left")
+    plt.close(fig)
+
+
+def test_worst_row_and_solve_times_on_a_small_comparison():
+    cases = random_cases(3, 2, [1, 2])
+    table = compare_methods(cases, ("closed_form", "exact"))
+    row = worst_row(table, "closed_form")
+    ratios = [r.ratio for r in table.rows if r.method == "closed_form"]
+    assert row.ratio == max(ratios) and row.ratio >= 1.0 - 1e-9  # exact is the minimum
+    with pytest.raises(ValidationError, match="'sdp'"):
+        worst_row(table, "sdp")
+    ax = plot_solve_times(table)
+    assert len(ax.get_lines()) == 4  # one median marker per (method, M)
+    plt.close(ax.figure)
+
+
+def test_side_by_side_markdown_pairs_each_cell_with_the_papers():
+    import numpy as np
+
+    from experiments.report import PaperTable, drift_table
+    from experiments.table_views import side_by_side_markdown
+
+    class FakeResult:  # the fields drift_table reads, for a completed two-leg run
+        legs = 2
+        status = "completed"
+        collision = None
+        where: dict = {}
+        waypoints = np.zeros((2, 2))
+        records = [type("R", (), {"leg": 1, "waypoint": 1, "drift": 0.2})(),
+                   type("R", (), {"leg": 1, "waypoint": 2, "drift": 1.6})(),
+                   type("R", (), {"leg": 2, "waypoint": 1, "drift": 2.4})()]
+
+    ours = drift_table(FakeResult())
+    assert ours == [["0", "2"], ["2", ""]]
+    paper = PaperTable(1, "b", [["0", "4"], ["2", "3"], ["1", ""]])
+    md = side_by_side_markdown(FakeResult(), paper, title="t")
+    rows = [ln for ln in md.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert rows == ["| 1 | 0 / 0 | 2 / 4 |", "| 2 | 2 / 2 | · / 3 |", "| 3 | · / 1 | · / · |"]
+
+
+def test_stored_notebooks_are_the_builders_cells():
+    """notebooks/build_notebooks.py is the single source of the cells of the stored notebooks."""
+    import importlib.util
+    from pathlib import Path
+
+    import nbformat
+
+    here = Path(__file__).resolve().parents[1] / "notebooks"
+    spec = importlib.util.spec_from_file_location("build_notebooks", here / "build_notebooks.py")
+    builder = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(builder)
+    stored = sorted(p.name for p in here.glob("*.ipynb"))
+    assert stored == sorted(builder.NOTEBOOKS)
+    for name, cells in builder.NOTEBOOKS.items():
+        nb = nbformat.read(here / name, as_version=4)
+        assert [(c.cell_type, c.source) for c in nb.cells] == \
+            [(c.cell_type, c.source) for c in cells], name
+        executed = [c for c in nb.cells if c.cell_type == "code"]
+        assert all(c.get("execution_count") for c in executed), f"{name}: outputs not stored"
