@@ -22,6 +22,8 @@ key path (e.g. ``obstacles[2].polgon: unknown key``)::
     obstacles:                        # optional list; each item has a unique `name` and
       - name: bar                     #   exactly one of `polygon`, `rectangle`, `regular`
         rectangle: [x0, y0, x1, y1]
+      - name: desk                    # rotated rectangle: width w along the direction a deg,
+        rectangle: {center: [x, y], size: [w, h], rotation_deg: a}   # height h across it
       - name: wedge
         polygon: [[x, y], [x, y], [x, y]]
       - name: pentagon                # regular polygon: vertex k at angle
@@ -76,6 +78,7 @@ _TOP_KEYS = (
 _OBSTACLE_KEYS = ("name", "polygon", "rectangle", "regular")
 _SHAPE_KEYS = ("polygon", "rectangle", "regular")
 _REGULAR_KEYS = ("center", "radius", "sides", "rotation_deg")
+_ROTATED_RECT_KEYS = ("center", "size", "rotation_deg")
 
 
 # --------------------------------------------------------------------------- segments
@@ -570,11 +573,32 @@ def _parse_vertices(value: Any, path: str) -> Polygon:
 
 
 def _parse_rectangle(value: Any, path: str) -> Polygon:
+    if isinstance(value, Mapping):
+        return _parse_rotated_rectangle(value, path)
     x0, y0, x1, y1 = _numbers(value, 4, path)
     if not (x1 > x0 and y1 > y0):
         raise ConfigError(f"{path}: expected [x0, y0, x1, y1] with x1 > x0 and y1 > y0, found "
                           f"{value!r}")
     return Polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+
+
+def _parse_rotated_rectangle(value: Mapping[str, Any], path: str) -> Polygon:
+    """``{center: [x, y], size: [w, h], rotation_deg: a}``: a w × h rectangle turned by a."""
+    _check_keys(value, _ROTATED_RECT_KEYS, path)
+    for key in ("center", "size"):
+        if key not in value:
+            raise ConfigError(f"{path}.{key}: missing required key")
+    cx, cy = _numbers(value["center"], 2, f"{path}.center")
+    w, h = _numbers(value["size"], 2, f"{path}.size")
+    if not (w > 0 and h > 0):
+        raise ConfigError(f"{path}.size: expected [w, h] with w > 0 and h > 0, found "
+                          f"{value['size']!r}")
+    rot = math.radians(_number(value.get("rotation_deg", 0.0), f"{path}.rotation_deg"))
+    u = np.array([math.cos(rot), math.sin(rot)])  # the width's direction
+    v = np.array([-math.sin(rot), math.cos(rot)])  # the height's direction
+    corners = [(-1, -1), (1, -1), (1, 1), (-1, 1)]
+    # vertex = c ± (w/2)·u ± (h/2)·v, counter-clockwise
+    return Polygon([np.array([cx, cy]) + a * 0.5 * w * u + b * 0.5 * h * v for a, b in corners])
 
 
 def _parse_regular(value: Any, path: str) -> Polygon:
@@ -618,6 +642,9 @@ def _parse_region(value: Any, path: str) -> Polygon:
 def load_map(path: str | Path) -> WorldMap:
     """Load a map from a YAML file (``yaml.safe_load``; schema in the module docstring).
 
+    A ROS ``map_server`` YAML (one with ``image`` and ``resolution``) is imported by
+    :func:`setfusion.world.rosmap.load_ros_map`.
+
     Raises
     ------
     ConfigError
@@ -628,6 +655,10 @@ def load_map(path: str | Path) -> WorldMap:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read the map file ({exc})") from exc
+    from .rosmap import is_ros_map, load_ros_map  # here: rosmap imports this module
+
+    if is_ros_map(text):  # a ROS map_server YAML (image + resolution), see rosmap
+        return load_ros_map(p)
     return _load_text(text, str(p))
 
 
