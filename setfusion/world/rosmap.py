@@ -242,7 +242,8 @@ def _free_polygons(free: BoolArray) -> list[Polygon]:
     filled = gen.filled(0.5, 1.5)  # OuterOffset: (points, offsets) per outer ring
     points, offsets = filled[0], filled[1]
     polys = []
-    for pts, offs in zip(points, offsets, strict=True):
+    for pts_any, offs_any in zip(points, offsets, strict=True):
+        pts, offs = np.asarray(pts_any), np.asarray(offs_any)
         rings = [pts[offs[i] : offs[i + 1]] for i in range(len(offs) - 1)]
         poly = Polygon(rings[0], rings[1:])
         if not poly.is_valid:
