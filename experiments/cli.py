@@ -7,7 +7,9 @@
   [--legs N]`` — many seeds on Dask (a ``LocalCluster`` when no address is given) and their
   aggregates; ``paper`` as a CONFIG stands for the four tests;
 * ``compare [--out DIR] [--legs N] [--seeds N]`` — fusion methods over whole runs, and
-  set-membership vs the EKF.
+  set-membership vs the EKF;
+* ``cache [--clear]`` — where the field and numba caches live and their sizes; ``--clear``
+  deletes them.
 
 ``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A bad config
 prints one line on stderr and exits with status 2 (no traceback); a run that fails exits 1.
@@ -27,6 +29,7 @@ from setfusion.errors import ConfigError, SetFusionError
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_CONFIG = 2
+COLD_COMPILE_SECONDS = 60  # measured: benchmarks/bench_experiments.py, cold minus warm, 2 cores
 
 
 class _Parser(argparse.ArgumentParser):
@@ -75,6 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--legs", type=int, default=4, help="legs per run")
     compare.add_argument("--seeds", type=int, default=4, help="number of seeds")
     compare.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    cache = sub.add_parser("cache", help="where the field and numba caches are, their sizes")
+    cache.add_argument("--clear", action="store_true", help="delete both caches' files")
     return parser
 
 
@@ -224,13 +230,31 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
+def _cmd_cache(args: argparse.Namespace, argv: list[str]) -> int:
+    from setfusion.caches import cache_usage, clear_caches
+
+    usage = clear_caches() if args.clear else cache_usage()
+    for line in usage.lines():
+        print(("cleared " if args.clear else "") + line)
+    return EXIT_OK
+
+
+def _compile_notice(command: str) -> None:
+    from setfusion.caches import kernels_cached
+
+    if command != "cache" and not kernels_cached():
+        print(f"compiling kernels (first run only, ~{COLD_COMPILE_SECONDS} s) ...",
+              file=sys.stderr, flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     os.environ.setdefault("MPLBACKEND", "Agg")
     args_list = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(args_list)
     commands = {"run": _cmd_run, "paper": _cmd_paper, "sweep": _cmd_sweep,
-                "compare": _cmd_compare}
+                "compare": _cmd_compare, "cache": _cmd_cache}
+    _compile_notice(args.command)
     try:
         return commands[args.command](args, ["python -m experiments", *args_list])
     except ConfigError as exc:

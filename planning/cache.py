@@ -22,25 +22,22 @@ from typing import Any
 
 import numpy as np
 
+from setfusion.caches import CACHE_ENV_VAR as CACHE_ROOT_ENV_VAR
+from setfusion.caches import cache_root
 from setfusion.errors import ValidationError
 
-CACHE_ENV_VAR: str = "SETFUSION_CACHE"
+CACHE_ENV_VAR: str = CACHE_ROOT_ENV_VAR
 """Environment variable naming the cache directory (overrides the default)."""
 
 _KEY_LENGTH = 64  # hex digits of a SHA-256
 
 
 def default_cache_dir() -> Path:
-    """Return the cache directory.
+    """Return the cache directory (:func:`setfusion.caches.cache_root`).
 
     ``$SETFUSION_CACHE``, else ``$XDG_CACHE_HOME/setfusion``, else ``~/.cache/setfusion``.
     """
-    env = os.environ.get(CACHE_ENV_VAR)
-    if env:
-        return Path(env).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
-    return base / "setfusion"
+    return cache_root()
 
 
 def _canonical(obj: Any) -> Any:

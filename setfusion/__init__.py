@@ -5,6 +5,7 @@ fusion (closed form, the paper's Deller form, S-procedure SDP, exact 2-D), the w
 C-estimator needs (``setfusion.world``) and the C-estimator itself (``setfusion.estimator``).
 """
 
+from . import _numba  # noqa: F401 - first: numba's cache directory, before numba is imported
 from .errors import (
     ConfigError,
     InfeasibleError,
