@@ -1,7 +1,8 @@
 """Figures of experiment runs (takes results as input; no algorithm imports this module).
 
 * :func:`plot_run_map` — the map, the path and its waypoints, the true trajectory, the
-  estimated location sets at the waypoints and the collision point;
+  estimated location sets at the waypoints (markers for sets too small to see) and the
+  robot's disk at a collision; the legend outside the map;
 * :func:`plot_drift` — drift at every visited waypoint, leg by leg;
 * :func:`plot_drift_components` — the x and y components of the drift;
 * :func:`plot_sweep` — per-leg drift statistics of a sweep.
@@ -50,53 +51,106 @@ def draw_world(ax: Axes, world: Any) -> None:
     ax.set_ylabel("y (in)")
 
 
+SMALL_SET_FRACTION = 0.006
+"""A set whose largest semi-axis is under this fraction of the map's size (about 1 in on the
+paper's 180 in map) is drawn as a marker: as an ellipse it would be an invisible dot."""
+
+
+def legend_outside(ax: Axes, **kwargs: Any) -> None:
+    """Put the legend to the right of the axes, so it never covers the map."""
+    handles, _ = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  fontsize=kwargs.pop("fontsize", 7), **kwargs)
+
+
+def draw_sets(
+    ax: Axes, sets: Sequence[Any], *, largest: float, smallest: float,
+    color: str = "tab:purple", label: str = "estimated location set",
+) -> tuple[int, int]:
+    """Draw location ellipsoids; tiny ones as markers, huge ones not at all.
+
+    Returns ``(n_small, n_skipped)``; every kind drawn gets one legend entry.
+    """
+    small, skipped, drawn = [], 0, 0
+    for loc in sets:
+        if loc is None:
+            continue
+        a_max = float(loc.semi_axes()[0][-1])
+        if a_max > largest:
+            skipped += 1  # a set larger than a fraction of the map would hide it
+            continue
+        if a_max < smallest:
+            small.append(np.asarray(loc.center, dtype=float)[:2])
+            continue
+        b = loc.boundary_points(48)
+        ax.fill(b[:, 0], b[:, 1], color=color, alpha=0.15, lw=0, zorder=5)
+        ax.plot(np.r_[b[:, 0], b[0, 0]], np.r_[b[:, 1], b[0, 1]], color=color, lw=0.6,
+                zorder=5, label=label if drawn == 0 else None)
+        drawn += 1
+    if small:
+        c = np.array(small)
+        ax.plot(c[:, 0], c[:, 1], "D", mfc="none", mec=color, ms=7, mew=1.2, zorder=7,
+                label=f"{label} smaller than {smallest:.2g} in (marker)")
+    if skipped:
+        ax.plot([], [], color=color, lw=0.5, ls=":",
+                label=f"{skipped} sets larger than {largest:.0f} in (not drawn)")
+    return len(small), skipped
+
+
+def draw_collision(ax: Axes, pose: Any, radius: float | None, leg: int) -> None:
+    """The robot's disk where it hit an obstacle (and its centre)."""
+    from matplotlib.patches import Circle
+
+    p = np.asarray(pose, dtype=float)
+    if radius:
+        ax.add_patch(Circle((p[0], p[1]), radius, facecolor="red", alpha=0.25,
+                            edgecolor="red", lw=1.5, zorder=8,
+                            label=f"robot at the collision (leg {leg})"))
+        ax.plot(p[0], p[1], "x", color="red", ms=6, zorder=9)
+    else:
+        ax.plot(p[0], p[1], "rX", ms=12, zorder=9, label=f"collision (leg {leg})")
+
+
 def plot_run_map(
     world: Any, result: TrackerResult, *, ax: Axes | None = None, title: str = "",
-    max_sets: int = 60, max_set_fraction: float = 0.25,
+    max_sets: int = 60, max_set_fraction: float = 0.25, robot_radius: float | None = None,
 ) -> Figure:
     """The map with the path, the true trajectory and the estimated sets.
 
     The last ``max_sets`` estimated location sets are drawn, except those whose largest
-    semi-axis exceeds ``max_set_fraction`` of the map's size (they would cover it).
+    semi-axis exceeds ``max_set_fraction`` of the map's size (they would cover it); sets under
+    :data:`SMALL_SET_FRACTION` of the map's size are drawn as markers. A collision shows the
+    robot's disk (``robot_radius``, default the map's). The legend sits outside the map.
     """
     if ax is None:
-        fig, ax = plt.subplots(figsize=(9, 6.5))
+        fig, ax = plt.subplots(figsize=(11, 6.5))
     else:
         fig = ax.get_figure()  # type: ignore[assignment]
     draw_world(ax, world)
     w = result.waypoints
-    ax.plot(w[:, 0], w[:, 1], "o--", color="tab:green", lw=1, ms=4, label="path / waypoints")
+    ax.plot(w[:, 0], w[:, 1], "o--", color="tab:green", lw=1, ms=4, label="path / waypoints",
+            zorder=6)
     for i, p in enumerate(w):
         ax.annotate(str(i + 1), (p[0], p[1]), fontsize=7, color="tab:green",
                     textcoords="offset points", xytext=(-8, -10))
     traj = result.trajectory
     if traj.size:
         ax.plot(traj[:, 0], traj[:, 1], color="tab:red", lw=0.8, alpha=0.8,
-                label="true trajectory")
+                label="true trajectory", zorder=6)
     x0, y0, x1, y1 = world.boundary.bounds
-    largest = max_set_fraction * max(x1 - x0, y1 - y0)
-    skipped = 0
-    for r in result.records[-max_sets:]:
-        loc = r.estimated.location
-        if loc is None:
-            continue
-        if float(loc.semi_axes()[0][-1]) > largest:
-            skipped += 1  # a set larger than a fraction of the map would hide it
-            continue
-        b = loc.boundary_points(48)
-        ax.fill(b[:, 0], b[:, 1], color="tab:purple", alpha=0.15, lw=0)
-        ax.plot(np.r_[b[:, 0], b[0, 0]], np.r_[b[:, 1], b[0, 1]], color="tab:purple", lw=0.5)
+    size = max(x1 - x0, y1 - y0)
+    draw_sets(ax, [r.estimated.location for r in result.records[-max_sets:]],
+              largest=max_set_fraction * size, smallest=SMALL_SET_FRACTION * size)
     if result.collision is not None:
-        p = result.collision.position
-        ax.plot(p[0], p[1], "rX", ms=12, label=f"collision (leg {result.collision.leg})")
-    if skipped:
-        ax.plot([], [], color="tab:purple", lw=0.5,
-                label=f"estimated sets ({skipped} larger than {largest:.0f} in not drawn)")
-    pad = 0.08 * max(x1 - x0, y1 - y0)
+        radius = robot_radius if robot_radius is not None else getattr(world, "robot_radius",
+                                                                       None)
+        draw_collision(ax, result.collision.true_pose, radius, result.collision.leg)
+    pad = 0.08 * size
     ax.set_xlim(x0 - pad, x1 + pad)  # the map, not the (possibly huge) sets, sets the view
     ax.set_ylim(y0 - pad, y1 + pad)
     ax.set_title(title or f"{result.localizer}: {result.status}")
-    ax.legend(loc="upper right", fontsize=7)
+    legend_outside(ax)
     return fig
 
 
@@ -169,7 +223,8 @@ def plot_sweep(
 
 
 def save_run_figures(
-    out_dir: Path, world: Any, result: TrackerResult, *, title: str = "", fmt: str = "png"
+    out_dir: Path, world: Any, result: TrackerResult, *, title: str = "", fmt: str = "png",
+    robot_radius: float | None = None,
 ) -> dict[str, Path]:
     """Write the three figures of a run; returns their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -179,7 +234,7 @@ def save_run_figures(
         "drift_components": out_dir / f"drift_components.{fmt}",
     }
     makers = {
-        "map": lambda: plot_run_map(world, result, title=title),
+        "map": lambda: plot_run_map(world, result, title=title, robot_radius=robot_radius),
         "drift": lambda: plot_drift(result, title=f"{title}: drift" if title else ""),
         "drift_components": lambda: plot_drift_components(
             result, title=f"{title}: drift components" if title else ""
@@ -188,7 +243,7 @@ def save_run_figures(
     for key, make in makers.items():
         fig = make()
         fig.tight_layout()
-        fig.savefig(paths[key], dpi=110)
+        fig.savefig(paths[key], dpi=110, bbox_inches="tight")
         plt.close(fig)
     return paths
 

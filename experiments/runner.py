@@ -425,7 +425,8 @@ def run_experiment(
 
             files.update(
                 save_run_figures(
-                    out, setup.world, result, title=config.name, fmt=config.output.figure_format
+                    out, setup.world, result, title=config.name, fmt=config.output.figure_format,
+                    robot_radius=config.robot.radius,
                 )
             )
         run.update(

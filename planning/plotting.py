@@ -120,7 +120,7 @@ def plot_paper_paths(
     plot_planned_path(ax, paths.shortest, label="a (λ = 0)", color="tab:red", radius=r)
     plot_planned_path(ax, paths.suf, label=f"b (λ = {paths.suf.lam:g})", color="w"
                       if field else "tab:blue", radius=r)
-    ax.legend(loc="lower center", fontsize=8, framealpha=0.8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)  # below the map
     ax.set_title("Paths a (shortest) and b (SUF) with their waypoints")
     return ax
 
