@@ -1,6 +1,7 @@
-"""Command line: ``python -m experiments {run,paper,sweep,compare} ...``.
+"""Command line: ``python -m experiments {run,paper,sweep,compare,cache} ...``.
 
-* ``run CONFIG [--out DIR] [--seed N] [--legs N] [--no-figures]`` — one experiment;
+* ``run CONFIG [--out DIR] [--seed N] [--legs N] [--no-figures] [--animate]`` — one
+  experiment (``--animate``: a GIF of the run, ``animation.gif``);
 * ``paper [--out DIR] [--legs N] [--seed N] [--no-figures]`` — the paper's four tests and a
   combined report with the four tables beside the paper's Table 1;
 * ``sweep CONFIG [CONFIG ...] --seeds N [--scheduler ADDRESS] [--workers K] [--out DIR]
@@ -54,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--legs", type=int, default=None, help="override the config's legs")
     run.add_argument("--no-figures", action="store_true", help="do not write figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--animate", action="store_true", help="also write animation.gif")
 
     paper = sub.add_parser("paper", help="the paper's four tests and Table 1")
     paper.add_argument("--out", type=Path, default=Path("runs/paper"), help="output directory")
@@ -120,6 +122,12 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         if bar is not None:
             bar.close()
     r = outcome.result
+    if args.animate and r is not None and outcome.setup is not None and r.records:
+        from .animation import animate_run
+
+        gif = animate_run(out / "animation.gif", outcome.setup.world, r, cfg.robot.radius,
+                          title=cfg.name)
+        print(f"animation: {gif}")
     if r is not None:
         print(
             f"{cfg.name}: {outcome.status}; legs completed {r.legs_completed}/{r.legs}; "
