@@ -17,6 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import matplotlib.colors
 import matplotlib.pyplot as plt
 import numpy as np
 import shapely
@@ -121,8 +122,9 @@ def animate_run(
         q = traj[k]
         collided = i >= n_visits
         colour = "red" if collided else "tab:red"
-        ax.add_patch(Circle((q[0], q[1]), robot_radius, facecolor=colour,
-                            alpha=0.35 if collided else 0.12, edgecolor=colour, lw=1.2,
+        face = matplotlib.colors.to_rgba(colour, 0.35 if collided else 0.12)
+        ax.add_patch(Circle((q[0], q[1]), robot_radius, facecolor=face, edgecolor=colour,
+                            lw=2.0 if collided else 1.2,
                             zorder=6, label="robot at the collision" if collided
                             else "robot (true pose)"))
         ax.plot([q[0], q[0] + robot_radius * np.cos(q[2])],

@@ -104,7 +104,7 @@ def draw_collision(ax: Axes, pose: Any, radius: float | None, leg: int) -> None:
 
     p = np.asarray(pose, dtype=float)
     if radius:
-        ax.add_patch(Circle((p[0], p[1]), radius, facecolor="red", alpha=0.25,
+        ax.add_patch(Circle((p[0], p[1]), radius, facecolor=(1.0, 0.0, 0.0, 0.25),
                             edgecolor="red", lw=1.5, zorder=8,
                             label=f"robot at the collision (leg {leg})"))
         ax.plot(p[0], p[1], "x", color="red", ms=6, zorder=9)
