@@ -289,6 +289,10 @@ class PathTracker:
         ``delay(segment_length) -> τ`` in inches (the estimation delay); ``None`` for τ = 0.
     progress : callable, optional
         Called with ``(leg, waypoint)`` after every waypoint (progress bars).
+    sensing_headings : array_like, shape (m,), optional
+        A heading per waypoint (rad): on arrival the robot turns in place to it (commanded from
+        its estimate) before it scans — the planner's rule for a partial field-of-view laser
+        (:func:`planning.graph.sensing_headings`). ``None``: it scans at its arrival heading.
 
     Notes
     -----
@@ -301,6 +305,7 @@ class PathTracker:
     waypoints: FloatArray
     delay: Callable[[float], float] | None = None
     progress: Callable[[int, int], None] | None = None
+    sensing_headings: FloatArray | None = None
     _trajectory: list[FloatArray] = field(init=False, default_factory=list)
 
     def __post_init__(self) -> None:
@@ -310,6 +315,9 @@ class PathTracker:
                 f"waypoints: expected at least 2 waypoints (rows of x, y), found "
                 f"{self.waypoints.shape[0]}"
             )
+        if self.sensing_headings is not None:
+            self.sensing_headings = check_shape(
+                self.sensing_headings, (self.waypoints.shape[0],), "sensing_headings")
 
     # ------------------------------------------------------------------ one waypoint
     def _localize(self, leg: int, index: int, predicted: Belief) -> tuple[WaypointRecord, Belief]:
@@ -357,6 +365,16 @@ class PathTracker:
             return None
         return self.localizer.predict(estimated, command)
 
+    def _face(self, belief: Belief, index: int) -> Belief | None:
+        """Turn in place to the waypoint's sensing heading (if any); ``None`` on collision."""
+        if self.sensing_headings is None:
+            return belief
+        turn = float(wrap_angle(self.sensing_headings[index] - belief.pose[2]))  # θ* − θ̂
+        command = MotionCommand(turn=turn, distance=0.0)
+        if not self._execute(command):
+            return None
+        return self.localizer.predict(belief, command)
+
     def _execute(self, command: MotionCommand) -> bool:
         """Execute one command on the robot; ``False`` if it collided."""
         outcome = self.robot.move(command)
@@ -386,11 +404,15 @@ class PathTracker:
         leg, index = 1, 0
         try:
             predicted = self.localizer.initial(self.robot.pose.copy())
+            faced = self._face(predicted, 0)  # a disk turning in place cannot collide
+            predicted = predicted if faced is None else faced
             record, estimated = self._localize(1, 0, predicted)
             records.append(record)
             for leg in range(1, legs + 1):
                 for index in leg_order(m, leg)[1:]:
                     arrived = self._drive(predicted, estimated, self.waypoints[index])
+                    if arrived is not None:
+                        arrived = self._face(arrived, index)
                     if arrived is None:
                         pose = self.robot.pose.copy()
                         collision = CollisionRecord(leg, index + 1, pose[:2].copy(), pose)

@@ -18,6 +18,7 @@ from .graph import (
     WorldCollisionChecker,
     build_grid_graph,
     path_objective,
+    sensing_headings,
     shortest_path,
 )
 from .refine import RefineConfig, RefinementResult, refine_path
@@ -62,6 +63,7 @@ __all__ = [
     "drift_growth",
     "path_objective",
     "place_waypoints",
+    "sensing_headings",
     "plan_paper_paths",
     "plan_path",
     "refine_path",

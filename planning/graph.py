@@ -11,6 +11,14 @@ place, so a heading can be chosen freely at every point, and the planner uses th
 the field over θ at each (x, y) (with the paper's full-circle laser the field is, up to the
 beam discretization, invariant in θ anyway; see :mod:`planning.suf`).
 
+With a partial field-of-view laser (e.g. 180° or 270°) the field depends on θ, and the minimum
+over θ is the uncertainty *only if the robot senses at the minimizing heading*. That is the
+rule the planner assumes and the tracker carries out: on arrival at a waypoint the robot turns
+in place to θ*(x, y) = argmin_θ f(x, y, θ) (:func:`sensing_headings`, passed to
+:class:`experiments.tracker.PathTracker` as ``sensing_headings``), scans there, then turns
+toward the next waypoint. A disk turning in place sweeps nothing, so the rule costs no
+clearance, and the graph stays 2-D (no θ layer: the same search time as a full-circle laser).
+
 Cost of a path (Takeda & Latombe's SUF planner as the paper uses it, section 1: "a C-path is
 defined across the fields that minimizes the sum of the uncertainty values along it"):
 
@@ -566,3 +574,35 @@ def path_objective(
         fq = field(q)
         total += float(L / n * (0.5 * fq[0] + fq[1:-1].sum() + 0.5 * fq[-1]))  # ∫ f ds
     return length + lam * total, length, total
+
+
+class HeadingField(Protocol):
+    """A field over (x, y, θ) that knows its minimizing heading per cell (a ``SufField``)."""
+
+    thetas: FloatArray
+
+    def argmin_theta(self) -> IntArray:
+        """(nx, ny): index of the minimizing heading per cell."""
+        ...
+
+    def index_of(self, pose: ArrayLike) -> tuple[int, int, int]:
+        """Grid index (i, j, k) nearest to a pose."""
+        ...
+
+
+def sensing_headings(field: HeadingField, points: ArrayLike) -> FloatArray:
+    """θ*(x, y) = argmin_θ f(x, y, θ) at the grid cell nearest to each point, shape (m,).
+
+    The heading the robot turns to before it scans at a waypoint (module docstring): with it,
+    the field value the waypoint rule and the path cost use (the minimum over θ) is the value
+    at the heading the robot actually senses at.
+    """
+    p = check_shape(points, (None, None), "points")
+    if p.shape[1] not in (2, 3):
+        raise ShapeError(f"points: expected (m, 2) or (m, 3), found {p.shape}")
+    k = field.argmin_theta()
+    out = np.empty(p.shape[0])
+    for n, q in enumerate(p):
+        i, j, _ = field.index_of((float(q[0]), float(q[1]), 0.0))
+        out[n] = float(field.thetas[k[i, j]])  # θ* of the nearest cell
+    return out
