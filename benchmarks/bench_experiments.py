@@ -5,9 +5,10 @@ Usage::
     python benchmarks/bench_experiments.py [--seeds 50] [--legs 8] [--workers 2]
 
 1. ``python -m experiments paper`` in a fresh subprocess (interpreter start, imports, numba
-   cache loads, planning both paths, the four tests, reports and figures), target ≤ 60 s. Run
-   twice: with an empty planner field cache (``SETFUSION_CACHE`` pointed at a new directory:
-   the field is computed) and with the cache filled.
+   kernels, planning both paths, the four tests, reports and figures), three times:
+   *cold* (empty ``NUMBA_CACHE_DIR`` and ``SETFUSION_CACHE``: every kernel is compiled and the
+   field computed), *kernels cold* (a new ``NUMBA_CACHE_DIR``, the field cached: the compile
+   cost alone) and *warm* (both caches filled). Target: cold ≤ 2 × warm (and ≤ 60 s).
 2. A sweep of ``--seeds`` seeds of the four tests on a ``LocalCluster`` of ``--workers``
    worker processes, against the same runs done serially in one process (the baseline measured
    in the same run), and the ratio.
@@ -24,8 +25,9 @@ import time
 from pathlib import Path
 
 
-def paper_cold(out: Path, cache_dir: Path, legs: int) -> float:
-    env = {**os.environ, "SETFUSION_CACHE": str(cache_dir), "MPLBACKEND": "Agg"}
+def paper_run(out: Path, cache_dir: Path, numba_dir: Path, legs: int) -> float:
+    env = {**os.environ, "SETFUSION_CACHE": str(cache_dir), "NUMBA_CACHE_DIR": str(numba_dir),
+           "MPLBACKEND": "Agg"}
     t0 = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "experiments", "paper", "--out", str(out), "--legs", str(legs),
@@ -63,11 +65,16 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmpd = Path(tmp)
-        cold = paper_cold(tmpd / "p1", tmpd / "cache", args.legs)
-        warm = paper_cold(tmpd / "p2", tmpd / "cache", args.legs)
-    print(f"python -m experiments paper --legs {args.legs}: {cold:.1f} s with an empty field "
-          f"cache, {warm:.1f} s with the field cached (target <= 60 s: "
-          f"{'met' if cold <= 60 else 'missed'})")
+        cache, numba = tmpd / "cache", tmpd / "numba"
+        cold = paper_run(tmpd / "p1", cache, numba, args.legs)  # both caches empty
+        kernels = paper_run(tmpd / "p2", cache, tmpd / "numba2", args.legs)  # field cached
+        warm = paper_run(tmpd / "p3", cache, numba, args.legs)  # both caches filled
+    ratio = cold / warm
+    print(f"python -m experiments paper --legs {args.legs}: cold {cold:.1f} s (empty numba and "
+          f"field caches), kernels cold {kernels:.1f} s (field cached: compile cost "
+          f"{kernels - warm:.1f} s), warm {warm:.1f} s; cold/warm {ratio:.2f}x "
+          f"(target <= 2x: {'met' if ratio <= 2.0 else 'missed'}; "
+          f"cold <= 60 s: {'met' if cold <= 60 else 'missed'})")
     serial, parallel, n = sweep_times(args.seeds, args.legs, args.workers)
     print(f"sweep of {n} runs ({args.seeds} seeds x 4 tests, {args.legs} legs): "
           f"{parallel:.1f} s on a LocalCluster of {args.workers} workers vs {serial:.1f} s "
