@@ -30,7 +30,7 @@ from setfusion.errors import ConfigError, SetFusionError
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_CONFIG = 2
-COLD_COMPILE_SECONDS = 60  # measured: benchmarks/bench_experiments.py, cold minus warm, 2 cores
+COLD_COMPILE_SECONDS = 150  # measured: bench_experiments.py's compile cost, shared 2-core machine
 
 
 class _Parser(argparse.ArgumentParser):
@@ -247,12 +247,30 @@ def _cmd_cache(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
-def _compile_notice(command: str) -> None:
-    from setfusion.caches import kernels_cached
+_NOTICE_REGISTERED = False  # one listener per process, however often main() runs
 
-    if command != "cache" and not kernels_cached():
-        print(f"compiling kernels (first run only, ~{COLD_COMPILE_SECONDS} s) ...",
-              file=sys.stderr, flush=True)
+
+def _compile_notice(command: str) -> None:
+    """Say so (once, on stderr) when numba starts compiling a kernel: the first run's cost."""
+    global _NOTICE_REGISTERED
+    if command == "cache" or _NOTICE_REGISTERED:
+        return
+    _NOTICE_REGISTERED = True
+    import numba.core.event as numba_event
+
+    class _FirstCompile(numba_event.Listener):
+        said = False
+
+        def on_start(self, event: numba_event.Event) -> None:
+            if not self.said:
+                self.said = True
+                print(f"compiling kernels (first run only, ~{COLD_COMPILE_SECONDS} s) ...",
+                      file=sys.stderr, flush=True)
+
+        def on_end(self, event: numba_event.Event) -> None:
+            pass
+
+    numba_event.register("numba:compile", _FirstCompile())
 
 
 def main(argv: Sequence[str] | None = None) -> int:
