@@ -1,4 +1,4 @@
-"""Partial field-of-view lasers (180°, 270°): the sensor, the planner's heading rule, the tracker."""
+"""Partial field-of-view lasers (180°, 270°): sensor, planner heading rule, tracker."""
 
 from __future__ import annotations
 
