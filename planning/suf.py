@@ -376,7 +376,9 @@ PREDICTION_MODULES: tuple[str, ...] = (
     # ``__init__`` files included, since importing a submodule runs them); kept complete by
     # ``tests/test_suf.py::test_prediction_modules_cover_the_import_closure``
     "setfusion",
+    "setfusion._numba",
     "setfusion._typing",
+    "setfusion.caches",
     "setfusion.errors",
     "setfusion.sets",
     "setfusion.tolerances",
@@ -408,6 +410,7 @@ PREDICTION_MODULES: tuple[str, ...] = (
     "setfusion.world.maps",
     "setfusion.world.odometry",
     "setfusion.world.raycast",
+    "setfusion.world.rosmap",
     # the field's own computation
     "planning.suf",
 )
