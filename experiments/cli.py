@@ -1,7 +1,8 @@
 """Command line: ``python -m experiments COMMAND ...``.
 
-* ``run CONFIG [--out DIR] [--seed N] [--legs N] [--no-figures] [--resume]`` — one experiment,
-  written as it goes (``legs.jsonl``); ``--resume`` continues a killed run in ``DIR``;
+* ``run CONFIG [--out DIR] [--seed N] [--legs N] [--no-figures] [--resume] [--animate]`` — one
+  experiment, written as it goes (``legs.jsonl``); ``--resume`` continues a killed run in
+  ``DIR``; ``--animate`` also writes a GIF of the run (``animation.gif``);
 * ``paper [--out DIR] [--legs N] [--seed N] [--no-figures]`` — the paper's four tests and a
   combined report with the four tables beside the paper's Table 1;
 * ``sweep CONFIG [CONFIG ...] --seeds N [--scheduler ADDRESS] [--workers K] [--out DIR]
@@ -13,7 +14,9 @@
 * ``plan CONFIG --out DIR [--no-figures]`` — plan without running: ``plan.json`` (path,
   waypoints and their reasons, refinement record) and ``plan.png`` (the field's heat map
   with the path and the waypoints);
-* ``schema`` — the JSON schema of a config, with every field's description.
+* ``schema`` — the JSON schema of a config, with every field's description;
+* ``cache [--clear]`` — where the field and numba caches live and their sizes; ``--clear``
+  deletes them.
 
 ``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A user-caused
 failure (bad config or map, bad option, an ``--out`` that is a file or cannot be written, a
@@ -40,6 +43,7 @@ from setfusion.errors import ConfigError, SetFusionError
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_CONFIG = 2
+COLD_COMPILE_SECONDS = 150  # measured: bench_experiments.py's compile cost, shared 2-core machine
 
 
 class _Parser(argparse.ArgumentParser):
@@ -98,6 +102,7 @@ def _args_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-figures", action="store_true", help="do not write figures")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in --out (a finished run is not repeated)")
+    p.add_argument("--animate", action="store_true", help="also write animation.gif")
 
 
 def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
@@ -123,6 +128,12 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         if bar is not None:
             bar.close()
     r = outcome.result
+    if args.animate and r is not None and outcome.setup is not None and r.records:
+        from .animation import animate_run
+
+        gif = animate_run(out / "animation.gif", outcome.setup.world, r, cfg.robot.radius,
+                          title=cfg.name)
+        print(f"animation: {gif}")
     if r is None:  # --resume of a finished run
         print(f"{cfg.name}: {outcome.status} (already finished, not repeated); outputs in {out}")
         return EXIT_OK
@@ -303,6 +314,50 @@ def _cmd_schema(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------- cache
+def _args_cache(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--clear", action="store_true", help="delete both caches' files")
+
+
+def _cmd_cache(args: argparse.Namespace, argv: list[str]) -> int:
+    from setfusion.caches import cache_usage, clear_caches
+
+    usage = clear_caches() if args.clear else cache_usage()
+    for line in usage.lines():
+        print(("cleared " if args.clear else "") + line)
+    return EXIT_OK
+
+
+_NOTICE_REGISTERED = False  # one listener per process, however often main() runs
+
+
+def _compile_notice(command: str) -> None:
+    """Say so (once, on stderr) when numba starts compiling a kernel: the first run's cost.
+
+    Only on a terminal: a script or a test reading stderr gets exactly the one-line errors the
+    CLI promises.
+    """
+    global _NOTICE_REGISTERED
+    if command == "cache" or _NOTICE_REGISTERED or not sys.stderr.isatty():
+        return
+    _NOTICE_REGISTERED = True
+    import numba.core.event as numba_event
+
+    class _FirstCompile(numba_event.Listener):
+        said = False
+
+        def on_start(self, event: numba_event.Event) -> None:
+            if not self.said:
+                self.said = True
+                print(f"compiling kernels (first run only, ~{COLD_COMPILE_SECONDS} s) ...",
+                      file=sys.stderr, flush=True)
+
+        def on_end(self, event: numba_event.Event) -> None:
+            pass
+
+    numba_event.register("numba:compile", _FirstCompile())
+
+
 # ----------------------------------------------------------------------------- registry
 @dataclass(frozen=True)
 class Command:
@@ -321,6 +376,8 @@ COMMANDS: tuple[Command, ...] = (
     Command("compare", "fusion methods; set-membership vs EKF", _args_compare, _cmd_compare),
     Command("plan", "plan a config's path without running it", _args_plan, _cmd_plan),
     Command("schema", "print the JSON schema of a config", _args_schema, _cmd_schema),
+    Command("cache", "where the field and numba caches are, their sizes", _args_cache,
+            _cmd_cache),
 )
 """Every subcommand of ``python -m experiments``, in help order."""
 
@@ -343,6 +400,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(args_list)
     handlers = {cmd.name: cmd.run for cmd in COMMANDS}
+    _compile_notice(args.command)
     try:
         return handlers[args.command](args, ["python -m experiments", *args_list])
     except ConfigError as exc:

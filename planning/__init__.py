@@ -21,6 +21,7 @@ from .graph import (
     WorldCollisionChecker,
     build_grid_graph,
     path_objective,
+    sensing_headings,
     shortest_path,
 )
 from .refine import RefineConfig, RefinementResult, refine_path
@@ -60,6 +61,7 @@ __all__ = [
     "drift_growth",
     "path_objective",
     "place_waypoints",
+    "sensing_headings",
     "plan_paper_paths",
     "plan_path",
     "refine_path",

@@ -7,6 +7,7 @@ the C-estimator itself ``setfusion.estimator``; import them as such (``from setf
 import CEstimator``). The theory is in ``docs/theory.md``.
 """
 
+from . import _numba  # noqa: F401 - first: numba's cache directory, before numba is imported
 from .errors import (
     ConfigError,
     InfeasibleError,
