@@ -39,6 +39,12 @@ def wrap_angle(theta: ArrayLike) -> FloatArray:
     return np.mod(t + math.pi, TWO_PI) - math.pi
 
 
+def _norm(a: FloatArray) -> float:
+    """Euclidean norm without overflow or underflow of the squares (scaled by ``max|aᵢ|``)."""
+    m = float(np.max(np.abs(a)))
+    return 0.0 if m == 0.0 else m * float(np.linalg.norm(a / m))
+
+
 def _unit_ball_volume(n: int) -> float:
     return math.pi ** (n / 2.0) / math.gamma(n / 2.0 + 1.0)
 
@@ -241,8 +247,7 @@ class Strip:
         a = check_shape(normal, (None,), "normal")
         if a.shape[0] == 0:
             raise ShapeError("normal: expected shape (n,) with n >= 1, found (0,)")
-        norm = float(np.linalg.norm(a))
-        if norm == 0.0:
+        if not np.any(a != 0.0):
             raise ValidationError(f"normal: expected a nonzero vector, found {a.tolist()}")
         lo_f = check_finite_scalar(lo, "lo", allow_inf=True)
         hi_f = check_finite_scalar(hi, "hi", allow_inf=True)
@@ -294,11 +299,11 @@ class Strip:
 
     def width(self) -> float:
         """Euclidean width ``(hi − lo)/‖a‖`` (inf for a half-space)."""
-        return (self.hi - self.lo) / float(np.linalg.norm(self.normal))
+        return (self.hi - self.lo) / _norm(self.normal)
 
     def normalized(self) -> Strip:
         """The same set with a unit normal."""
-        s = float(np.linalg.norm(self.normal))
+        s = _norm(self.normal)
         return Strip(self.normal / s, self.lo / s, self.hi / s)
 
     def values(self, points: ArrayLike) -> float | FloatArray:
@@ -310,7 +315,7 @@ class Strip:
     def contains(self, points: ArrayLike, tol: float = CONTAINS_TOL) -> bool | BoolArray:
         """Membership ``lo − tol·s ≤ aᵀx ≤ hi + tol·s`` with ``s = ‖a‖`` (vectorized)."""
         v = self.values(points)
-        s = tol * float(np.linalg.norm(self.normal))
+        s = tol * _norm(self.normal)
         inside = (np.asarray(v) >= self.lo - s) & (np.asarray(v) <= self.hi + s)
         return bool(inside) if np.ndim(inside) == 0 else inside
 

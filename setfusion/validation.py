@@ -23,9 +23,24 @@ def _fmt_shape(shape: Sequence[int | None]) -> str:
 
 
 def as_float_array(value: ArrayLike, name: str) -> FloatArray:
-    """Convert ``value`` to a float64 array, naming ``name`` on failure."""
+    """Convert ``value`` to a float64 array, naming ``name`` on failure.
+
+    Real integer and float arrays are accepted; complex, boolean, string, date and other
+    non-numeric input is refused (never cast: numpy would drop an imaginary part silently).
+    Object arrays are accepted only if every element converts to a real float.
+    """
+    raw = value if isinstance(value, np.ndarray) else None
+    if raw is None:
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError) as exc:
+            raise ValidationError(
+                f"{name}: expected a real numeric array, found {value!r}") from exc
+    if raw.dtype.kind not in "fiuO":
+        raise ValidationError(
+            f"{name}: expected a real numeric array, found dtype {raw.dtype} in {value!r}")
     try:
-        arr = np.asarray(value, dtype=np.float64)
+        arr = np.asarray(raw, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ValidationError(f"{name}: expected a real numeric array, found {value!r}") from exc
     return arr
@@ -68,7 +83,12 @@ def check_shape(
 
 
 def check_finite_scalar(value: float, name: str, *, allow_inf: bool = False) -> float:
-    """Return ``value`` as a float; reject NaN (and inf unless ``allow_inf``)."""
+    """Return ``value`` as a float; reject NaN (and inf unless ``allow_inf``).
+
+    Complex, boolean and string values are refused (``True`` is not the number 1 here).
+    """
+    if isinstance(value, (bool, np.bool_, complex, np.complexfloating, str, bytes)):
+        raise ValidationError(f"{name}: expected a real number, found {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError) as exc:

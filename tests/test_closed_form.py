@@ -139,6 +139,17 @@ def decimal_cut(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: floa
     return np.array([float(x) for x in cn]), np.array([[float(x) for x in row] for row in Pn])
 
 
+def center_pad_bound(c: np.ndarray, P_prior: np.ndarray, P: np.ndarray) -> float:
+    """Relative size of the 2-D kernel's centre padding, ``2·9u(‖c⁺‖ + ‖u‖)/thinnest axis``.
+
+    The stored centre is off by at most ``u‖c⁺‖ + 8u|σm|‖u‖`` (docs/rounding.md), so the shape
+    is scaled by ``(1 + s)²`` with ``s`` that over the thinnest semi-axis; ``‖u‖ ≤ √λ_max(P)``.
+    """
+    thin = math.sqrt(float(np.linalg.eigvalsh(P)[0]))
+    fat = math.sqrt(float(np.linalg.eigvalsh(P_prior)[-1]))
+    return 18.0 * 2.0**-53 * (float(np.linalg.norm(c)) + fat) / thin
+
+
 def rel(A: np.ndarray, B: np.ndarray) -> float:
     return float(np.linalg.norm(A - B) / max(np.linalg.norm(B), 1e-300))
 
@@ -358,7 +369,8 @@ def test_thin_strip_accuracy_against_60_digit_arithmetic(n: int, width: float) -
         r = parallel_cut(E, S)
         c_ref, P_ref = decimal_cut(E.center, E.shape, a, S.lo, S.hi)
         F = r.require_ellipsoid()
-        assert rel(F.shape, P_ref) < 1e-12
+        center_pad = center_pad_bound(c_ref, E.shape, P_ref) if n == 2 else 0.0
+        assert rel(F.shape, P_ref) < 1e-12 + center_pad
         assert np.linalg.norm(F.center - c_ref) < 1e-12 * max(1.0, np.linalg.norm(c_ref))
 
 
@@ -440,7 +452,8 @@ def test_numba_2d_kernel_matches_numpy_nd_kernel() -> None:
     red = st == STATUS_REDUCED
     assert red.sum() > 300
     for i in np.flatnonzero(red):
-        assert rel(res.shapes[i], ps[i]) < 1e-12
+        # the 2-D kernel also pads by its centre's rounding (the n-D one does not)
+        assert rel(res.shapes[i], ps[i]) < 1e-12 + center_pad_bound(cs[i], P[i], ps[i])
         assert np.linalg.norm(res.centers[i] - cs[i]) <= 1e-12 * max(1.0, np.linalg.norm(cs[i]))
 
 

@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit, prange
 
 from .._typing import BoolArray, FloatArray
+from .eft import UNIT_ROUNDOFF, dot2, two_prod, two_sum
 
 STATUS_REDUCED: int = 0
 """Batch status code: the row's ellipsoid was reduced."""
@@ -58,34 +59,67 @@ CODE_NONFINITE_SHAPE = 9
 
 
 # --------------------------------------------------------------------------------------- 2-D
-@njit(cache=True, inline="always")
-def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
-    """One 2-D parallel cut on scalars.
+_U = UNIT_ROUNDOFF
+_K_ALPHA = 8.0  # rounding-error constants of the 2-D kernel, derived in docs/rounding.md
+_K_SHAPE = 52.0
+_K_CENTER = 8.0
+_K_RADIUS = 16.0
+_SAFE_EXP = 400  # |exponent| range of max(P) and max|a| computed without rescaling
+_SAFE_C = 2.0**400  # centres and finite bounds below this need no rescaling
 
-    Returns
-    -------
-    tuple
-        ``(status, x0, x1, q00, q01, q11, l00, l10, l11, alpha_lo, alpha_hi)``: for REDUCED the
-        new centre, shape and its Cholesky factor ``[[l00, 0], [l10, l11]]``; for TANGENT the
-        point in ``(x0, x1)``; otherwise the prior centre and shape. ``alpha_lo, alpha_hi`` are
-        the unclipped normalized offsets.
-    """
-    pa0 = p00 * a0 + p01 * a1  # Pa
-    pa1 = p01 * a0 + p11 * a1
-    tau = math.sqrt(a0 * pa0 + a1 * pa1)  # τ = √(aᵀPa)
-    ac = a0 * c0 + a1 * c1  # aᵀc
-    al = (lo - ac) / tau  # α₋ = (lo − aᵀc)/τ
-    ah = (hi - ac) / tau  # α₊ = (hi − aᵀc)/τ
-    if al > 1.0 + cut_tol or ah < -1.0 - cut_tol:  # the strip misses the ellipsoid
+
+@njit(cache=True, inline="always")
+def _alpha_bound(d, tau, lo_abs, ac_abs, rt):
+    """Rigorous bound on the error of ``α = fl(d/τ)`` (see docs/rounding.md, step 1)."""
+    return _K_ALPHA * (abs(d) / tau * (_U + rt) + _U * _U * (lo_abs + ac_abs) / tau)
+
+
+@njit(cache=True, inline="always")
+def _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
+    """The 2-D parallel cut for inputs of safe magnitude (no rescaling); see :func:`cut2`."""
+    pa0, e0 = dot2(p00, a0, p01, a1)  # Pa, as a double-double
+    pa1, e1 = dot2(p01, a0, p11, a1)
+    t2, et = dot2(a0, pa0, a1, pa1)
+    tau2 = t2 + (et + (a0 * e0 + a1 * e1))  # τ² = aᵀPa
+    tau = math.sqrt(tau2)  # τ = √(aᵀPa)
+    pa0 += e0
+    pa1 += e1
+    # relative error of τ² (u for its rounding; 8u² times the worst cancellation |a|²·tr P/τ²)
+    rt = 2.0 * _U + 8.0 * _U * _U * (a0 * a0 + a1 * a1) * (p00 + p11) / tau2
+    s, es = dot2(a0, c0, a1, c1)  # aᵀc, as a double-double
+    ac_abs = abs(a0 * c0) + abs(a1 * c1)
+    if lo == -math.inf:
+        al = -math.inf
+        bl = -math.inf
+    else:
+        d, ed = two_sum(lo, -s)
+        d = d + (ed - es)  # lo − aᵀc
+        al = d / tau  # α₋ = (lo − aᵀc)/τ
+        bl = al - _alpha_bound(d, tau, abs(lo), ac_abs, rt)  # certain lower bound of α₋
+    if hi == math.inf:
+        ah = math.inf
+        bh = math.inf
+    else:
+        d, ed = two_sum(hi, -s)
+        d = d + (ed - es)  # hi − aᵀc
+        ah = d / tau  # α₊ = (hi − aᵀc)/τ
+        bh = ah + _alpha_bound(d, tau, abs(hi), ac_abs, rt)  # certain upper bound of α₊
+    if bl > 1.0 or bh < -1.0:  # the strip certainly misses the ellipsoid
         return STATUS_EMPTY, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
     u0 = pa0 / tau  # u = Pa/τ
     u1 = pa1 / tau
-    if al >= 1.0 - cut_tol:  # touches at c + u
-        return STATUS_TANGENT, c0 + u0, c1 + u1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
-    if ah <= -1.0 + cut_tol:  # touches at c − u
-        return STATUS_TANGENT, c0 - u0, c1 - u1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
-    alc = max(al, -1.0)  # clipping (essential)
-    ahc = min(ah, 1.0)
+    if bl >= 1.0 - cut_tol or bh <= -1.0 + cut_tol:  # a cap of depth ≤ cut_tol: a point ± radius
+        sg = 1.0 if bl >= 1.0 - cut_tol else -1.0
+        depth = 1.0 - bl if sg > 0.0 else 1.0 + bh  # 1 − α of the cap, ≥ 0
+        x0 = c0 + sg * u0  # the touching point c ± u
+        x1 = c1 + sg * u1
+        lam = 0.5 * (p00 + p11) + math.sqrt(0.25 * (p00 - p11) ** 2 + p01 * p01)  # λ_max(P)
+        rad = math.sqrt(lam * 2.0 * depth)  # cap ⊆ ball(c ± u, √λ_max·√(2(1 − α)))
+        rad = rad * (1.0 + _K_RADIUS * _U) + _K_RADIUS * _U * (
+            abs(x0) + abs(x1) + abs(u0) + abs(u1))
+        return STATUS_TANGENT, x0, x1, p00, p01, p11, rad, 0.0, 0.0, al, ah
+    alc = max(bl, -1.0)  # clipping (essential)
+    ahc = min(bh, 1.0)
     m = 0.5 * (alc + ahc)  # m = (α₋ + α₊)/2
     p = alc * ahc  # p = α₋α₊
     eta = 1.0 + 2.0 * p  # η = 1 + n·p
@@ -97,37 +131,93 @@ def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):
     hme = 2.0 * w2 - 0.5 * (1.0 - p)  # h − η = n·w² − (1 − p)/2
     sd = math.sqrt(hme * hme + eta * w2)  # √D, D = (h − η)² + (n − 1)·η·w²
     hsd = h + sd
-    sigma = eta / hsd  # σ = η/(h + √D)
     if hme <= 0.0:
-        sdr = sd - hme  # √D − h + η
-        oms = eta * w2 / (sdr * hsd)  # 1 − σ = (n − 1)·η·w²/((h + √D)(√D − h + η))
+        oms = eta * w2 / ((sd - hme) * hsd)  # 1 − σ = (n − 1)·η·w²/((h + √D)(√D − h + η))
     else:
-        sdr = eta * w2 / (sd + hme)  # √D − h + η, rationalized
         oms = (sd + hme) / hsd  # 1 − σ = (√D + h − η)/(h + √D)
-    delta = 1.0 - sigma * m * m + sdr  # δ = 1 − σm² + (√D − h + η)/(n − 1)
-    x0 = c0 + sigma * m * u0  # c⁺ = c + σ·m·u
-    x1 = c1 + sigma * m * u1
-    if oms < thin_switch:
-        det_p = p00 * p11 - p01 * p01
-        k = det_p / (tau * tau)  # P − uuᵀ = (det P/τ²)·vvᵀ, v = (−a₂, a₁)
-        q00 = delta * (k * a1 * a1 + oms * u0 * u0)  # P⁺ = δ·((P − uuᵀ) + (1 − σ)uuᵀ)
-        q01 = delta * (-k * a0 * a1 + oms * u0 * u1)
-        q11 = delta * (k * a0 * a0 + oms * u1 * u1)
-        det = delta * delta * oms * det_p  # det P⁺ = δ²(1 − σ) det P
-    else:
-        q00 = delta * (p00 - sigma * u0 * u0)  # P⁺ = δ·(P − σuuᵀ)
-        q01 = delta * (p01 - sigma * u0 * u1)
-        q11 = delta * (p11 - sigma * u1 * u1)
-        det = q00 * q11 - q01 * q01
+    if not oms > 0.0:  # (underflow) the prior is a sound answer
+        return STATUS_UNCHANGED, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
+    # The S-procedure ellipse of σ = 1 − ω (ω = oms, any value in (0, 1]) contains the region
+    # exactly: in z = L⁻¹(x − c), (1 − σ)|z⊥|² + (t − σm)² ≤ K, t = eᵀz, with
+    # K = ω(1 − m)(1 + m) + ω²m² + σw² (a sum of non-negative terms; docs/rounding.md step 2).
+    sig = 1.0 - oms  # σ
+    k = oms * (0.25 * ((1.0 - ahc) + (1.0 - alc)) * ((1.0 + alc) + (1.0 + ahc))) \
+        + oms * oms * m * m + sig * w2  # K
+    x0 = c0 + sig * m * u0  # c⁺ = c + σ·m·u
+    x1 = c1 + sig * m * u1
+    dq, edq = two_prod(p00, p11)
+    dr, edr = two_prod(p01, p01)
+    det_p = (dq - dr) + (edq - edr)  # det P, as if in double-double
+    g = (k / oms) * (det_p / tau2)  # P⁺ = (K/ω)·(det P/τ²)·vvᵀ + K·uuᵀ, v = (−a₂, a₁)
+    q00 = g * a1 * a1 + k * u0 * u0
+    q01 = -g * a0 * a1 + k * u0 * u1
+    q11 = g * a0 * a0 + k * u1 * u1
     tr = q00 + q11
-    beta = pad_rtol * tr  # padding β = SHAPE_PAD_RTOL·tr(P⁺)
-    det = det + beta * tr + beta * beta  # det(P⁺ + βI)
-    q00 += beta
-    q11 += beta
+    det = k * k * det_p / oms  # det P⁺ = K²·det P/ω
+    beta = (_K_SHAPE * _U + pad_rtol) * tr  # rounding bound of P⁺ (+ representability floor)
+    lam_lo = max(beta, det / tr * (1.0 - 128.0 * _U))  # lower bound of λ_min(P⁺ + βI)
+    # ‖x̃ − x‖ ≤ u‖x̃‖ (the final rounding) + 8u·|σm|·‖u‖ (the rounding of σ·m·u)
+    dc = _U * (1.0 + 8.0 * _U) * math.sqrt(x0 * x0 + x1 * x1) \
+        + _K_CENTER * _U * abs(sig * m) * math.sqrt(u0 * u0 + u1 * u1)
+    sh = dc / math.sqrt(lam_lo)  # centre error in units of the thinnest semi-axis
+    f = (1.0 + sh) * (1.0 + sh) * (1.0 + 4.0 * _U)  # E(x̃, f·(P⁺ + βI)) ⊇ E(x, P⁺)
+    det = f * f * (det + beta * tr + beta * beta)  # det of the stored shape
+    q00 = f * (q00 + beta)
+    q01 = f * q01
+    q11 = f * (q11 + beta)
     l00 = math.sqrt(q00)  # Cholesky factor of P⁺
     l10 = q01 / l00
     l11 = math.sqrt(det / q00)
+    if not (math.isfinite(l11) and math.isfinite(l10) and l11 > 0.0 and math.isfinite(x0)
+            and math.isfinite(x1)):  # over/underflow: the prior is a sound answer
+        return STATUS_UNCHANGED, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
     return STATUS_REDUCED, x0, x1, q00, q01, q11, l00, l10, l11, al, ah
+
+
+@njit(cache=True, inline="always")
+def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417, ARG001
+    """One 2-D parallel cut on scalars, rounded outward.
+
+    Returns
+    -------
+    tuple
+        ``(status, x0, x1, q00, q01, q11, l00, l10, l11, alpha_lo, alpha_hi)``: for REDUCED the
+        new centre, shape and its Cholesky factor ``[[l00, 0], [l10, l11]]``; for TANGENT the
+        point in ``(x0, x1)`` and in ``l00`` a radius of a ball around it that contains the
+        intersection; otherwise the prior centre and shape. ``alpha_lo, alpha_hi`` are the
+        unclipped normalized offsets.
+
+    Notes
+    -----
+    The result contains the exact intersection of the given (symmetrized) double inputs:
+    ``α∓`` are computed as if in double-double and widened by a rigorous bound of their error,
+    EMPTY is returned only when the widened strip misses the ellipsoid, and the shape is the
+    S-procedure ellipse of the computed σ padded by a bound on its rounding error and on the
+    centre's (``docs/rounding.md``). Inputs of extreme magnitude are rescaled by powers of two
+    (exact). ``thin_switch`` is unused in 2-D (the rank-split form is always used).
+    """
+    pm = max(p00, p11)
+    am = max(abs(a0), abs(a1))
+    mc = max(max(abs(c0), abs(c1)), max(abs(lo) if lo > -math.inf else 0.0,
+                                        abs(hi) if hi < math.inf else 0.0))
+    ep = math.frexp(pm)[1]
+    ea = math.frexp(am)[1]
+    if -_SAFE_EXP < ep < _SAFE_EXP and -_SAFE_EXP < ea < _SAFE_EXP and mc < _SAFE_C:
+        return _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol)
+    # x' = x/2^e with P' = P/2^(2e), a' = a/2^f, bounds /2^(e+f): all exact (powers of two)
+    e = ep // 2
+    r = _cut2_core(math.ldexp(c0, -e), math.ldexp(c1, -e), math.ldexp(p00, -2 * e),
+                   math.ldexp(p01, -2 * e), math.ldexp(p11, -2 * e), math.ldexp(a0, -ea),
+                   math.ldexp(a1, -ea), math.ldexp(lo, -e - ea), math.ldexp(hi, -e - ea),
+                   cut_tol, pad_rtol)
+    if r[0] == STATUS_REDUCED:
+        return (r[0], math.ldexp(r[1], e), math.ldexp(r[2], e), math.ldexp(r[3], 2 * e),
+                math.ldexp(r[4], 2 * e), math.ldexp(r[5], 2 * e), math.ldexp(r[6], e),
+                math.ldexp(r[7], e), math.ldexp(r[8], e), r[9], r[10])
+    if r[0] == STATUS_TANGENT:
+        return (r[0], math.ldexp(r[1], e), math.ldexp(r[2], e), p00, p01, p11,
+                math.ldexp(r[6], e), 0.0, 0.0, r[9], r[10])
+    return r[0], c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, r[9], r[10]
 
 
 @njit(cache=True)
@@ -203,6 +293,29 @@ def batch2_parallel(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_
 
 
 @njit(cache=True, inline="always")
+def tangent_ball_misses(t0, t1, rad, a0, a1, lo, hi):
+    """Whether the strip ``lo ≤ aᵀx ≤ hi`` certainly misses the ball ``|x − t| ≤ rad``.
+
+    The ball holds a near-tangent intersection; the test is rounded so that ``True`` is certain:
+    ``aᵀt`` is formed as a double-double and ``rad·‖a‖`` is rounded up (docs/rounding.md).
+    """
+    s, es = dot2(a0, t0, a1, t1)  # aᵀt
+    reach = rad * math.sqrt(a0 * a0 + a1 * a1) * (1.0 + 8.0 * _U) \
+        + 8.0 * _U * _U * (abs(a0 * t0) + abs(a1 * t1))
+    if lo > -math.inf:
+        d, ed = two_sum(lo, -s)
+        d = d + (ed - es)  # lo − aᵀt
+        if d * (1.0 - 4.0 * _U) > reach:
+            return True
+    if hi < math.inf:
+        d, ed = two_sum(s, -hi)
+        d = d + es + ed  # aᵀt − hi
+        if d * (1.0 - 4.0 * _U) > reach:
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
 def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
               status, out_c, out_p):
     c0 = centers[i, 0]
@@ -214,16 +327,15 @@ def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch,
     st = STATUS_UNCHANGED
     t0 = 0.0
     t1 = 0.0
+    rad = 0.0
     for j in range(normals.shape[1]):
         if not active[i, j]:
             continue
         a0 = normals[i, j, 0]
         a1 = normals[i, j, 1]
         if st == STATUS_TANGENT:
-            # the current set is the point t: keep it if this strip contains it
-            tau = math.sqrt(a0 * (q00 * a0 + q01 * a1) + a1 * (q01 * a0 + q11 * a1))
-            v = a0 * t0 + a1 * t1
-            if (lo[i, j] - v) / tau > cut_tol or (v - hi[i, j]) / tau > cut_tol:
+            # the current set lies in the ball(t, rad): empty only if the strip misses the ball
+            if tangent_ball_misses(t0, t1, rad, a0, a1, lo[i, j], hi[i, j]):
                 st = STATUS_EMPTY
                 break
             continue
@@ -236,6 +348,7 @@ def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch,
             st = STATUS_TANGENT
             t0 = r[1]
             t1 = r[2]
+            rad = r[6]
         elif r[0] == STATUS_REDUCED:
             st = STATUS_REDUCED
             x0, x1, q00, q01, q11 = r[1], r[2], r[3], r[4], r[5]
@@ -301,7 +414,7 @@ def _strip_code(i, j, normals, lo, hi):
         v = normals[i, j, k]
         if not math.isfinite(v):
             return CODE_NONFINITE
-        nrm += v * v
+        nrm = max(nrm, abs(v))
     if nrm == 0.0:
         return CODE_ZERO_NORMAL
     lo_ij = lo[i, j]

@@ -218,7 +218,8 @@ def parallel_cut(
             return FusionResult(status=FusionStatus.TANGENT, ellipsoid=None,
                                 method="closed_form", solve_time=time.perf_counter() - t0,
                                 point=buf[0].copy(), constraint_status=(FusionStatus.TANGENT,),
-                                message=f"tangent at alpha = {'+1' if al > 0 else '-1'}")
+                                message=f"tangent at alpha = {'+1' if al > 0 else '-1'}",
+                                radius=float(buf[3, 0]))
         return FusionResult(status=FusionStatus.EMPTY, ellipsoid=None, method="closed_form",
                             solve_time=time.perf_counter() - t0,
                             constraint_status=(FusionStatus.EMPTY,),
@@ -298,6 +299,7 @@ def sequential_cuts(
     message = ""
     point: FloatArray | None = None
     tangent_strip = -1
+    radius = 0.0
     c = ellipsoid.center.copy()
     P = ellipsoid.shape.copy()
     chol2: tuple[float, float, float] | None = None
@@ -307,12 +309,18 @@ def sequential_cuts(
             statuses.append(FusionStatus.EMPTY)
             continue
         if state == STATUS_TANGENT and point is not None:
-            tau = math.sqrt(float(s.normal @ P @ s.normal))
-            v = float(s.normal @ point)
-            if (s.lo - v) / tau > ct or (v - s.hi) / tau > ct:
+            if n == 2:
+                misses = _k.tangent_ball_misses(float(point[0]), float(point[1]), radius,
+                                                float(s.normal[0]), float(s.normal[1]),
+                                                s.lo, s.hi)
+            else:
+                tau = math.sqrt(float(s.normal @ P @ s.normal))
+                v = float(s.normal @ point)
+                misses = (s.lo - v) / tau > ct or (v - s.hi) / tau > ct
+            if misses:
                 statuses.append(FusionStatus.EMPTY)
                 state = STATUS_EMPTY
-                message = f"strip {i} excludes the single point left by strip {tangent_strip}"
+                message = f"strip {i} excludes the region left by strip {tangent_strip}"
             else:
                 statuses.append(FusionStatus.UNCHANGED)
             continue
@@ -327,6 +335,7 @@ def sequential_cuts(
                 chol2 = (r[6], r[7], r[8])
             elif code == STATUS_TANGENT:
                 point = np.array((r[1], r[2]))
+                radius = float(r[6])
         else:
             st, cs, ps, pts, als, ahs = _k.cut_nd(c[None], P[None], s.normal[None],
                                                   np.array([s.lo]), np.array([s.hi]), ct, ts, pr)
@@ -366,6 +375,7 @@ def sequential_cuts(
         point=point if status is FusionStatus.TANGENT else None,
         constraint_status=tuple(statuses),
         message=message,
+        radius=radius if status is FusionStatus.TANGENT else None,
     )
 
 

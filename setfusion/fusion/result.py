@@ -24,7 +24,10 @@ class FusionStatus(enum.Enum):
         No constraint reduces the prior (each strip contains it, or cuts too shallowly for
         the minimum-volume ellipsoid to change); the result is the prior itself.
     TANGENT
-        The intersection is a single point (measure zero); :attr:`FusionResult.point` holds it.
+        The intersection is a single point or lies in a ball too small to carry an ellipsoid
+        (measure zero to the working precision): :attr:`FusionResult.point` holds the point and
+        :attr:`FusionResult.radius` the radius of a ball around it that contains the
+        intersection (``0.0`` when it is exactly a point).
     EMPTY
         The intersection is empty: the data are inconsistent with the prior.
     """
@@ -91,6 +94,8 @@ class FusionResult:
         ellipsoid current at its turn; for joint methods: against the prior).
     message : str
         Human-readable detail (e.g. which strip made the set empty).
+    radius : float or None
+        For ``TANGENT``: the intersection lies in the ball of this radius around ``point``.
     """
 
     status: FusionStatus
@@ -101,6 +106,7 @@ class FusionResult:
     point: FloatArray | None = None
     constraint_status: tuple[FusionStatus, ...] = field(default_factory=tuple)
     message: str = ""
+    radius: float | None = None
 
     @property
     def is_empty(self) -> bool:
