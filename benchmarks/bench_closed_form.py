@@ -7,7 +7,13 @@ Run: ``python benchmarks/bench_closed_form.py`` (about 20-40 s). Prints
 * batched 2-D updates per second over 100k ellipses: the raw numba kernel and the public
   ``parallel_cut_batch`` (which validates every row) with 1 and 2 numba threads, and a
   plain-numpy vectorized baseline; ``sequential_cuts_batch`` with 4 strips per row;
-* the ratios. Targets (issue 2): single call ≤ 4 µs, batched ≥ 25 M updates/s on one core.
+* the ratios. Targets: single call ≤ 4 µs, batched ≥ 25 M updates/s on one core;
+* the cost of outward rounding: the 2-D kernel of revision ``--before`` (default ``b42cc32``,
+  before outward rounding; loaded from git into a temporary module) against the current one,
+  single call and batch, in the same run (goal ≤ 10 % slower);
+* the distance to the memory-bandwidth limit: the public ``parallel_cut_batch`` on one thread
+  against a plain ``numpy`` copy of its input and output bytes (target ≤ 2×), and the public
+  single ``parallel_cut`` against the plain-numpy single call (target ≥ 5×).
 
 Every figure is the best of several repeats (the machine may be shared); medians are printed
 alongside.
@@ -15,11 +21,17 @@ alongside.
 
 from __future__ import annotations
 
+import argparse
+import importlib.util
 import math
 import statistics
+import subprocess
+import tempfile
 import time
 import timeit
 from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
 
 import numba
 import numpy as np
@@ -30,6 +42,20 @@ from setfusion.fusion.closed_form import parallel_cut, parallel_cut_batch, seque
 from setfusion.tolerances import CUT_TOL, SHAPE_PAD_RTOL, THIN_STRIP_SWITCH
 
 B = 100_000
+REPO = Path(__file__).resolve().parents[1]
+
+
+def kernels_at(rev: str) -> ModuleType:
+    """The ``setfusion.fusion.batch`` module as of git revision ``rev`` (a temporary copy)."""
+    text = subprocess.run(["git", "-C", str(REPO), "show", f"{rev}:setfusion/fusion/batch.py"],
+                          check=True, capture_output=True, text=True).stdout
+    path = Path(tempfile.mkdtemp()) / "batch_before.py"
+    path.write_text(text.replace("cache=True", "cache=False"))
+    spec = importlib.util.spec_from_file_location("setfusion.fusion.batch_before", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def best_and_median(fn: Callable[[], object], number: int, repeat: int) -> tuple[float, float]:
@@ -87,7 +113,12 @@ def numpy_batch(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarray, hi:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--before", default="b42cc32",
+                    help="git revision whose 2-D kernel is the 'before' of outward rounding")
+    args = ap.parse_args()
     t_start = time.perf_counter()
+    before = kernels_at(args.before)
     rng = np.random.default_rng(0)
     # ------------------------------------------------------------------ data (100k 2-D rows)
     Q = rng.standard_normal((B, 2, 2))
@@ -162,6 +193,55 @@ def main() -> None:
           f"public {B / one / 1e6:.1f} M/s)")
     print(f"  ratio public 1-thread vs numpy = {base[0] / one:.1f}x; "
           f"2 threads vs 1 (public) = {one / rows[4][1][0]:.2f}x\n")
+
+    # ------------------------------------------------- cost of outward rounding (same run)
+    numba.set_num_threads(1)
+    before.batch2_serial(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL,
+                         status, out_c, out_p)
+    before.cut2(c0, c1, p00, p01, p11, a0, a1, S.lo, S.hi, CUT_TOL, THIN_STRIP_SWITCH,
+                SHAPE_PAD_RTOL)
+    old_b = best_and_median(lambda: before.batch2_serial(
+        C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL, status, out_c, out_p), 5, 9)
+    new_b = best_and_median(lambda: run_kernel(False), 5, 9)
+    old_s = best_and_median(lambda: before.cut2(c0, c1, p00, p01, p11, a0, a1, S.lo, S.hi,
+                                                CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL),
+                            20000, 9)
+    new_s = best_and_median(lambda: kernels.cut2(c0, c1, p00, p01, p11, a0, a1, S.lo, S.hi,
+                                                 CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL),
+                            20000, 9)
+    print(f"cost of outward rounding (kernel of {args.before} vs now, 1 thread)   best      median")
+    print(f"  batch, before   {B / old_b[0] / 1e6:8.1f} M/s  {B / old_b[1] / 1e6:8.1f} M/s")
+    print(f"  batch, after    {B / new_b[0] / 1e6:8.1f} M/s  {B / new_b[1] / 1e6:8.1f} M/s   "
+          f"slower by {100 * (new_b[0] / old_b[0] - 1):+.1f} % (goal <= +10 %)")
+    print(f"  single, before  {old_s[0] * 1e9:8.1f} ns    {old_s[1] * 1e9:8.1f} ns")
+    print(f"  single, after   {new_s[0] * 1e9:8.1f} ns    {new_s[1] * 1e9:8.1f} ns     "
+          f"slower by {100 * (new_s[0] / old_s[0] - 1):+.1f} %")
+    print(f"  public single parallel_cut now: {pub[0] * 1e6:.3f} µs "
+          "(its Python part is unchanged by the rounding)\n")
+
+    # --------------------------------------------- distance to the memory-bandwidth limit
+    src = [C, P, A, lo, hi]
+    dst = [np.empty_like(C), np.empty_like(P), np.empty(B, dtype=np.int8)]
+    n_in = sum(x.nbytes for x in src)
+    n_out = sum(x.nbytes for x in dst)
+    buf_in = np.empty(n_in, dtype=np.uint8)
+    buf_out = np.empty(n_out, dtype=np.uint8)
+    flat_in = np.concatenate([x.view(np.uint8).ravel() for x in src])
+    flat_out = np.zeros(n_out, dtype=np.uint8)
+
+    def copy_bytes() -> None:
+        np.copyto(buf_in, flat_in)  # read the input bytes once and write them
+        np.copyto(buf_out, flat_out)  # and write the output bytes once
+
+    cp_t = best_and_median(copy_bytes, 10, 9)
+    pub1 = best_and_median(lambda: parallel_cut_batch(C, P, A, lo, hi), 5, 9)
+    print(f"memory-bandwidth distance, 1 thread, {B} rows ({(n_in + n_out) / 1e6:.1f} MB in+out)")
+    print(f"  numpy copy of input and output bytes  {cp_t[0] * 1e3:7.2f} ms (median "
+          f"{cp_t[1] * 1e3:.2f})")
+    print(f"  public parallel_cut_batch              {pub1[0] * 1e3:7.2f} ms (median "
+          f"{pub1[1] * 1e3:.2f})   ratio {pub1[0] / cp_t[0]:.2f}x (target <= 2x)")
+    print(f"  public single parallel_cut vs plain numpy single call: "
+          f"{npy[0] / pub[0]:.1f}x faster (target >= 5x)\n")
 
     # sequential cuts, 4 strips per row
     M = 4

@@ -64,14 +64,14 @@ _K_ALPHA = 8.0  # rounding-error constants of the 2-D kernel, derived in docs/ro
 _K_SHAPE = 52.0
 _K_CENTER = 8.0
 _K_RADIUS = 16.0
-_SAFE_EXP = 400  # |exponent| range of max(P) and max|a| computed without rescaling
-_SAFE_C = 2.0**400  # centres and finite bounds below this need no rescaling
+_SAFE_LO = 2.0**-400  # max(P), max|a|, |c| and finite bounds inside (_SAFE_LO, _SAFE_HI)
+_SAFE_HI = 2.0**400  # are computed without rescaling
 
 
 @njit(cache=True, inline="always")
-def _alpha_bound(d, tau, lo_abs, ac_abs, rt):
-    """Rigorous bound on the error of ``α = fl(d/τ)`` (see docs/rounding.md, step 1)."""
-    return _K_ALPHA * (abs(d) / tau * (_U + rt) + _U * _U * (lo_abs + ac_abs) / tau)
+def _alpha_bound(d, itau, lo_abs, ac_abs, rt):
+    """Rigorous bound on the error of ``α = fl(d·fl(1/τ))`` (see docs/rounding.md, step 1)."""
+    return _K_ALPHA * itau * (abs(d) * (_U + rt) + _U * _U * (lo_abs + ac_abs))
 
 
 @njit(cache=True, inline="always")
@@ -82,6 +82,7 @@ def _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     t2, et = dot2(a0, pa0, a1, pa1)
     tau2 = t2 + (et + (a0 * e0 + a1 * e1))  # τ² = aᵀPa
     tau = math.sqrt(tau2)  # τ = √(aᵀPa)
+    itau = 1.0 / tau
     pa0 += e0
     pa1 += e1
     # relative error of τ² (u for its rounding; 8u² times the worst cancellation |a|²·tr P/τ²)
@@ -94,20 +95,20 @@ def _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     else:
         d, ed = two_sum(lo, -s)
         d = d + (ed - es)  # lo − aᵀc
-        al = d / tau  # α₋ = (lo − aᵀc)/τ
-        bl = al - _alpha_bound(d, tau, abs(lo), ac_abs, rt)  # certain lower bound of α₋
+        al = d * itau  # α₋ = (lo − aᵀc)/τ
+        bl = al - _alpha_bound(d, itau, abs(lo), ac_abs, rt)  # certain lower bound of α₋
     if hi == math.inf:
         ah = math.inf
         bh = math.inf
     else:
         d, ed = two_sum(hi, -s)
         d = d + (ed - es)  # hi − aᵀc
-        ah = d / tau  # α₊ = (hi − aᵀc)/τ
-        bh = ah + _alpha_bound(d, tau, abs(hi), ac_abs, rt)  # certain upper bound of α₊
+        ah = d * itau  # α₊ = (hi − aᵀc)/τ
+        bh = ah + _alpha_bound(d, itau, abs(hi), ac_abs, rt)  # certain upper bound of α₊
     if bl > 1.0 or bh < -1.0:  # the strip certainly misses the ellipsoid
         return STATUS_EMPTY, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
-    u0 = pa0 / tau  # u = Pa/τ
-    u1 = pa1 / tau
+    u0 = pa0 * itau  # u = Pa/τ
+    u1 = pa1 * itau
     if bl >= 1.0 - cut_tol or bh <= -1.0 + cut_tol:  # a cap of depth ≤ cut_tol: a point ± radius
         sg = 1.0 if bl >= 1.0 - cut_tol else -1.0
         depth = 1.0 - bl if sg > 0.0 else 1.0 + bh  # 1 − α of the cap, ≥ 0
@@ -157,8 +158,8 @@ def _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     beta = (_K_SHAPE * _U + pad_rtol) * tr  # rounding bound of P⁺ (+ representability floor)
     lam_lo = max(beta, det / tr * (1.0 - 128.0 * _U))  # lower bound of λ_min(P⁺ + βI)
     # ‖x̃ − x‖ ≤ u‖x̃‖ (the final rounding) + 8u·|σm|·‖u‖ (the rounding of σ·m·u)
-    dc = _U * (1.0 + 8.0 * _U) * math.sqrt(x0 * x0 + x1 * x1) \
-        + _K_CENTER * _U * abs(sig * m) * math.sqrt(u0 * u0 + u1 * u1)
+    dc = _U * (1.0 + 8.0 * _U) * (abs(x0) + abs(x1)) \
+        + _K_CENTER * _U * abs(sig * m) * (abs(u0) + abs(u1))  # (1-norms bound the 2-norms)
     sh = dc / math.sqrt(lam_lo)  # centre error in units of the thinnest semi-axis
     f = (1.0 + sh) * (1.0 + sh) * (1.0 + 4.0 * _U)  # E(x̃, f·(P⁺ + βI)) ⊇ E(x, P⁺)
     det = f * f * (det + beta * tr + beta * beta)  # det of the stored shape
@@ -198,14 +199,13 @@ def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):
     """
     pm = max(p00, p11)
     am = max(abs(a0), abs(a1))
-    mc = max(max(abs(c0), abs(c1)), max(abs(lo) if lo > -math.inf else 0.0,
-                                        abs(hi) if hi < math.inf else 0.0))
-    ep = math.frexp(pm)[1]
-    ea = math.frexp(am)[1]
-    if -_SAFE_EXP < ep < _SAFE_EXP and -_SAFE_EXP < ea < _SAFE_EXP and mc < _SAFE_C:
+    if _SAFE_LO < pm < _SAFE_HI and _SAFE_LO < am < _SAFE_HI and abs(c0) < _SAFE_HI and \
+            abs(c1) < _SAFE_HI and (lo == -math.inf or abs(lo) < _SAFE_HI) and \
+            (hi == math.inf or abs(hi) < _SAFE_HI):
         return _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol)
     # x' = x/2^e with P' = P/2^(2e), a' = a/2^f, bounds /2^(e+f): all exact (powers of two)
-    e = ep // 2
+    ea = math.frexp(am)[1]
+    e = math.frexp(pm)[1] // 2
     r = _cut2_core(math.ldexp(c0, -e), math.ldexp(c1, -e), math.ldexp(p00, -2 * e),
                    math.ldexp(p01, -2 * e), math.ldexp(p11, -2 * e), math.ldexp(a0, -ea),
                    math.ldexp(a1, -ea), math.ldexp(lo, -e - ea), math.ldexp(hi, -e - ea),

@@ -39,6 +39,7 @@ exception is re-raised as :class:`~setfusion.errors.SolverError` ``from`` the or
 from __future__ import annotations
 
 import functools
+import math
 import re
 import time
 from collections.abc import Sequence
@@ -255,10 +256,10 @@ def screen(
     active = tuple(i for i, s in enumerate(cs) if s is FusionStatus.REDUCED)
 
     def final(st: FusionStatus, E: Ellipsoid | None, msg: str,
-              point: Vector | None = None) -> Screening:
+              point: Vector | None = None, radius: float | None = None) -> Screening:
         res = FusionResult(status=st, ellipsoid=E, method=method,
                            solve_time=time.perf_counter() - t0, point=point,
-                           constraint_status=cs, message=msg)
+                           constraint_status=cs, message=msg, radius=radius)
         return Screening(cs, active, res)
 
     if empty:
@@ -267,12 +268,19 @@ def screen(
                      f"{norm.alpha_lo[empty[0]]:.6g}, alpha+ = {norm.alpha_hi[empty[0]]:.6g})")
     if tangent_points:
         i, z = tangent_points[0]
-        v = norm.normals @ z  # uⱼᵀz for every strip
-        inside = (v >= norm.alpha_lo - cut_tol) & (v <= norm.alpha_hi + cut_tol)
+        # the region lies in the cap {|z| ≤ 1, ±uᵢᵀz ≥ 1 − d}, d = the cap's depth, which is in
+        # the ball of radius √(2d) around z: a near-tangent region is a tiny ball, never EMPTY
+        depth = max(0.0, 1.0 - norm.alpha_lo[i]) if bool(z @ norm.normals[i] > 0) \
+            else max(0.0, 1.0 + norm.alpha_hi[i])
+        r_z = math.sqrt(2.0 * depth)
+        v = norm.normals @ z  # uⱼᵀz for every strip (unit uⱼ)
+        reach = r_z + cut_tol
+        inside = (v >= norm.alpha_lo - reach) & (v <= norm.alpha_hi + reach)
         if bool(inside.all()):
+            radius = r_z * float(np.linalg.norm(norm.chol, 2)) * (1.0 + 1e-12)
             return final(FusionStatus.TANGENT, None,
                          f"strip {i} touches the ellipsoid in one point",
-                         point=norm.point_to_world(z))
+                         point=norm.point_to_world(z), radius=radius)
         j = int(np.flatnonzero(~inside)[0])
         return final(FusionStatus.EMPTY, None,
                      f"strip {i} touches the ellipsoid in one point, which strip {j} excludes")
