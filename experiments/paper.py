@@ -231,7 +231,7 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
 
 # ----------------------------------------------------------------------------- comparisons
 def _area(belief: Any) -> float:
-    return float(belief.location.area()) if belief.location is not None else math.nan
+    return float(belief.location.area) if belief.location is not None else math.nan
 
 
 def run_summary(result: TrackerResult) -> dict[str, Any]:

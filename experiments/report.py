@@ -113,7 +113,7 @@ def _ellipse_dict(location: Any) -> dict[str, Any] | None:
         "shape": location.shape,
         "semi_axes": axes,
         "major_axis_angle": math.atan2(major[1], major[0]) % math.pi,
-        "area": location.area(),
+        "area": location.area,
     }
 
 

@@ -109,8 +109,8 @@ NB2 = [
         "    true_pose = cases[name][0]\n"
         "    axes, _ = res.consensus.location.semi_axes()\n"
         "    print(f'{name}: {res.status.value}, {len(res.constraints)} constraints, '\n"
-        "          f'{len(res.rejected)} segments rejected; area {prior.area():.1f} -> '\n"
-        "          f'{res.consensus.area():.2f} in^2; semi-axes {np.round(axes, 2)}; '\n"
+        "          f'{len(res.rejected)} segments rejected; area {prior.area:.1f} -> '\n"
+        "          f'{res.consensus.area:.2f} in^2; semi-axes {np.round(axes, 2)}; '\n"
         "          f'true pose inside: {res.consensus.contains(true_pose)}; '\n"
         "          f'{res.timings.total * 1e3:.1f} ms')"
     ),

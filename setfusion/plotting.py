@@ -96,7 +96,7 @@ def plot_case_geometry(
     E = case.ellipsoid
     plot_ellipse(ax, E, color="0.3", lw=1.2, label="prior")
     bounds = [r.ellipsoid for r in results.values() if r.ellipsoid is not None]
-    smallest = min(bounds, key=lambda e: e.volume()) if bounds else None
+    smallest = min(bounds, key=lambda e: e.volume) if bounds else None
     pts = sample_region(case, n_samples, seed, within=smallest)
     if pts.shape[0]:
         ax.scatter(pts[:, 0], pts[:, 1], s=1.0, color="0.6", alpha=0.5, label="true region",
@@ -118,7 +118,7 @@ def plot_case_geometry(
             label = None
     for name, res in results.items():
         if res.ellipsoid is not None:
-            area = res.ellipsoid.area()
+            area = res.ellipsoid.area
             plot_ellipse(ax, res.ellipsoid, color=_COLORS.get(name, None), lw=1.6,
                          label=f"{name} (area {area:.4g})")
     ax.set_xlim(c[0] - R, c[0] + R)

@@ -2,6 +2,9 @@
 
 Conventions (used everywhere in the toolkit)
 --------------------------------------------
+* Scalar measures of a set are properties: ``volume``, ``area``, ``width``, ``halfwidth`` of an
+  interval; what needs an argument is a method (``Ellipsoid.halfwidth(direction)``,
+  ``support(direction)``).
 * An ellipsoid is ``E(c, P) = {x : (x - c)ᵀ P⁻¹ (x - c) ≤ 1}`` with ``P`` symmetric positive
   definite, the *shape* matrix. The paper's matrix Ẽ in relation (4) is ``P⁻¹`` (with κ = 1);
   it is an information-like matrix, not a covariance.
@@ -141,15 +144,17 @@ class Ellipsoid:
         Linv = np.linalg.inv(self._chol)
         return Linv.T @ Linv
 
+    @property
     def volume(self) -> float:
         """Volume ``V_n · √det P`` (area when n = 2)."""
         return _unit_ball_volume(self.n) * float(np.prod(np.diag(self._chol)))
 
+    @property
     def area(self) -> float:
         """Area of a planar ellipse (π √det P)."""
         if self.n != 2:
             raise ShapeError(f"area: expected a 2-D ellipsoid, found dimension {self.n}")
-        return self.volume()
+        return self.volume
 
     def semi_axes(self) -> tuple[FloatArray, FloatArray]:
         """Semi-axis lengths (ascending) and the matching unit axes (columns)."""
@@ -297,6 +302,7 @@ class Strip:
         """Whether one side is unbounded."""
         return math.isinf(self.lo) or math.isinf(self.hi)
 
+    @property
     def width(self) -> float:
         """Euclidean width ``(hi − lo)/‖a‖`` (inf for a half-space)."""
         return (self.hi - self.lo) / _norm(self.normal)
@@ -357,6 +363,7 @@ class Interval:
         """Half the length."""
         return 0.5 * (self.hi - self.lo)
 
+    @property
     def width(self) -> float:
         """Length ``hi − lo``."""
         return self.hi - self.lo
@@ -417,6 +424,7 @@ class AngleInterval:
         """End of the arc (``center + halfwidth``, not wrapped)."""
         return self.center + self.halfwidth
 
+    @property
     def width(self) -> float:
         """Arc length ``2w``."""
         return 2.0 * self.halfwidth

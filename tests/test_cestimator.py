@@ -81,7 +81,7 @@ def _check_guarantee(est: CEstimator, sensor: LaserSensor, world: WorldMap, pose
         assert res.consensus.contains(X), (X, res.status, res.message)
         if res.status.fused:
             fused += 1
-            a, a0 = res.consensus.area(), prior.area()
+            a, a0 = res.consensus.area, prior.area
             w, w0 = res.consensus.orientation.halfwidth, prior.orientation.halfwidth
             assert a <= a0 * (1 + 1e-12) and w <= w0 + 1e-15
             smaller += a < a0 * (1 - 1e-9)
@@ -281,7 +281,7 @@ def test_methods_agree_for_one_constraint_and_exact_is_smallest(world: WorldMap,
     for method in ("closed_form", "sdp", "exact"):
         res = CEstimator(bar, sensor, CEstimatorConfig(method=method)).estimate(prior, scan)
         assert len(res.constraints) == 1 and res.consensus.contains(X)
-        areas[method] = res.consensus.area()
+        areas[method] = res.consensus.area
     assert areas["sdp"] == pytest.approx(areas["closed_form"], rel=1e-5)
     assert areas["exact"] == pytest.approx(areas["closed_form"], rel=1e-5)
     # several constraints (area B): exact ≤ closed form and exact ≤ sdp
@@ -297,7 +297,7 @@ def test_methods_agree_for_one_constraint_and_exact_is_smallest(world: WorldMap,
         n_multi += 1
         for r in res.values():
             assert r.consensus.contains(X)
-        a = {m: r.consensus.area() for m, r in res.items()}
+        a = {m: r.consensus.area for m, r in res.items()}
         assert a["exact"] <= a["closed_form"] * (1 + 1e-6)
         assert a["exact"] <= a["sdp"] * (1 + 1e-6)
         if n_multi >= 8:

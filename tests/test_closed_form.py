@@ -170,10 +170,10 @@ def test_symmetric_strip_half_width_half_ratio() -> None:
     E = Ellipsoid.from_axes([1.0, 2.0], [3.0, 1.0], angle=0.4)
     a = np.array([0.3, -1.1])
     r = parallel_cut(E, strip_at(E, a, -0.5, 0.5))
-    assert r.volume / E.area() == pytest.approx(0.8660254, abs=5e-8)
+    assert r.volume / E.area == pytest.approx(0.8660254, abs=5e-8)
     for w in (0.1, 0.3, 0.6, 0.7):
         r = parallel_cut(E, strip_at(E, a, -w, w))
-        assert r.volume / E.area() == pytest.approx(2 * w * math.sqrt(1 - w * w), rel=1e-10)
+        assert r.volume / E.area == pytest.approx(2 * w * math.sqrt(1 - w * w), rel=1e-10)
 
 
 @pytest.mark.parametrize("n", [2, 3, 4, 5])
@@ -185,7 +185,7 @@ def test_no_reduction_past_one_over_sqrt_n(n: int) -> None:
     wide = parallel_cut(E, strip_at(E, a, -w0 * (1 + 1e-9), w0 * (1 + 1e-9)))
     assert wide.status is U and wide.ellipsoid is E
     narrow = parallel_cut(E, strip_at(E, a, -w0 * 0.999, w0 * 0.999))
-    assert narrow.status is R and narrow.volume < E.volume()
+    assert narrow.status is R and narrow.volume < E.volume
     # symmetric strip formulas: σ = (1 − n w²)/(1 − w²), δ = n(1 − w²)/(n − 1)
     w = 0.3
     r = parallel_cut(E, strip_at(E, a, -w, w), pad_rtol=0.0)
@@ -273,9 +273,9 @@ def test_soundness_and_status(n: int, seed: int, alpha_lo: float, width: float, 
     pts = intersection_points(rng, E, [S])
     F = r.require_ellipsoid()
     assert F.contains(pts).all()
-    assert F.volume() <= E.volume() * (1 + 1e-12)
+    assert F.volume <= E.volume * (1 + 1e-12)
     if r.status is R:
-        assert F.volume() < E.volume()
+        assert F.volume < E.volume
 
 
 def test_tangent_point_and_just_inside() -> None:
@@ -326,7 +326,7 @@ def test_minimal_over_s_procedure_family(n: int, seed: int, alpha_lo: float, wid
     padded = parallel_cut(E, S).require_ellipsoid()
     Pp = padded.shape
     pad_cost = 0.5 * SHAPE_PAD_RTOL * np.trace(Pp) * np.trace(np.linalg.inv(Pp))
-    assert v <= padded.volume() <= v * (1 + 2 * pad_cost + 1e-12)
+    assert v <= padded.volume <= v * (1 + 2 * pad_cost + 1e-12)
 
 
 # ----------------------------------------------------------------------------- thin strips

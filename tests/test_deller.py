@@ -7,12 +7,13 @@ import math
 import numpy as np
 import pytest
 import scipy.optimize
+from deller_misprint import deller_misprinted
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from setfusion import Ellipsoid, ShapeError, Strip, ValidationError
 from setfusion.fusion.closed_form import parallel_cut
-from setfusion.fusion.deller import _deller_alpha, _deller_misprinted, _normalize, deller_update
+from setfusion.fusion.deller import deller_alpha, deller_update, normalize_strip
 from setfusion.fusion.result import FusionStatus
 
 R, U, T, X = FusionStatus.REDUCED, FusionStatus.UNCHANGED, FusionStatus.TANGENT, FusionStatus.EMPTY
@@ -104,14 +105,14 @@ def test_paper_relation_10_is_the_two_dimensional_quadratic() -> None:
         b = float(rng.uniform(-1.0, 1.0)) * (1 + math.sqrt(G))
         roots = np.roots([G * G, (3 + b * b - G) * G, 2 * (1 - b * b) - G])
         positive = [float(r.real) for r in roots if abs(r.imag) < 1e-12 and r.real > 0]
-        alpha = _deller_alpha(G, b, 2)
+        alpha = deller_alpha(G, b, 2)
         if positive:
             assert alpha == pytest.approx(max(positive), rel=1e-10)
         else:
             assert alpha == 0.0
     # no positive root exactly when n(1 − b²) ≥ G (no reduction)
-    assert _deller_alpha(1.5, 0.2, 2) == 0.0  # 2(1 − 0.04) = 1.92 ≥ 1.5
-    assert _deller_alpha(2.5, 0.2, 2) > 0.0
+    assert deller_alpha(1.5, 0.2, 2) == 0.0  # 2(1 − 0.04) = 1.92 ≥ 1.5
+    assert deller_alpha(2.5, 0.2, 2) > 0.0
 
 
 def test_clip_false_gives_the_larger_unclipped_ellipse() -> None:
@@ -128,7 +129,7 @@ def test_clip_false_gives_the_larger_unclipped_ellipse() -> None:
             raw = deller_update(E, S, clip=False)
             assert clipped.status is R
             raw_statuses.append(raw.status)
-            v_raw = raw.require_ellipsoid().volume()  # the prior itself when UNCHANGED
+            v_raw = raw.require_ellipsoid().volume  # the prior itself when UNCHANGED
             v_clip = clipped.volume
             assert v_clip is not None
             # the un-clipped answer is the minimum of the un-clipped family (brute force)
@@ -156,7 +157,7 @@ def test_printed_K_does_not_contain_the_intersection() -> None:
     for a, (al, ah) in [([0.0, 1.0], (-0.2, 0.6)), ([1.0, 0.5], (-0.9, 0.1)),
                         ([0.3, -1.0], (0.1, 0.8))]:
         S = strip_at(E, np.array(a), al, ah)
-        c_bad, P_bad = _deller_misprinted(E, S)
+        c_bad, P_bad = deller_misprinted(E, S)
         bad = Ellipsoid(c_bad, P_bad)
         good = deller_update(E, S).require_ellipsoid()
         pts = np.vstack([E.sample(rng, 20000), E.sample(rng, 4000, boundary=True)])
@@ -164,12 +165,12 @@ def test_printed_K_does_not_contain_the_intersection() -> None:
         assert good.contains(pts).all()
         outside = ~bad.contains(pts)
         assert outside.sum() > 0.01 * len(pts)
-        assert bad.area() < good.area()
+        assert bad.area < good.area
         # same centre: the misprint is in K only
         np.testing.assert_allclose(c_bad, good.center, atol=1e-12)
     # with zero innovation (strip centred on the prior) x̂ = 0 and the misprint is harmless
     S = strip_at(E, np.array([0.0, 1.0]), -0.3, 0.3)
-    c_bad, P_bad = _deller_misprinted(E, S)
+    c_bad, P_bad = deller_misprinted(E, S)
     assert rel(P_bad, deller_update(E, S, pad_rtol=0.0).require_ellipsoid().shape) < 1e-12
 
 
@@ -184,7 +185,7 @@ def test_unchanged_exactly_when_no_positive_root(n: int, seed: int, alpha_lo: fl
     E = random_ellipsoid(rng, n)
     a = rng.standard_normal(n)
     S = strip_at(E, a, alpha_lo, alpha_hi)
-    _, b, G = _normalize(E, S, True)
+    _, b, G = normalize_strip(E, S, True)
     # independent statement of the rule: in normalized units G = 1/w², b = m/w, so
     # n(1 − b²) ≥ G  <=>  1 + n·α₋α₊ ≤ 0 (the closed form's η ≤ 0)
     eta = 1 + n * alpha_lo * alpha_hi

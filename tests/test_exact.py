@@ -10,7 +10,7 @@ import pytest
 from shapely.geometry import Polygon
 
 from setfusion import Ellipsoid, FusionStatus, SolverError, Strip, parallel_cut
-from setfusion.fusion import sdp as sdp_mod
+from setfusion.fusion import conic as conic_mod
 from setfusion.fusion.closed_form import sequential_cuts
 from setfusion.fusion.exact import (
     _critical_angles,
@@ -93,7 +93,7 @@ def test_exact_bracketed_by_dense_polygons() -> None:
         inner = _region_polygon(case.ellipsoid, case.strips, 2000, outer=False)
         outer = _region_polygon(case.ellipsoid, case.strips, 2000, outer=True)
         v_in = mvee(np.asarray(inner.exterior.coords)[:-1]).volume_lower  # ≤ MVEE(inner)
-        v_out = mvee(np.asarray(outer.exterior.coords)[:-1]).ellipsoid.volume()  # ≈ MVEE(outer)
+        v_out = mvee(np.asarray(outer.exterior.coords)[:-1]).ellipsoid.volume  # ≈ MVEE(outer)
         assert r.certificate.volume_upper >= v_in * (1 - 1e-9), case.name
         assert r.certificate.volume_lower <= v_out * (1 + 1e-7), case.name
         assert v_out / v_in - 1 < 1e-5  # the bracket is tight, so the checks above have teeth
@@ -214,7 +214,7 @@ def test_exact_mvee_solver_failure_is_solver_error(monkeypatch: pytest.MonkeyPat
     def boom(*args: object, **kwargs: object) -> None:
         raise cp.error.SolverError("simulated failure")
 
-    monkeypatch.setattr(sdp_mod, "_clarabel_solve", boom)
+    monkeypatch.setattr(conic_mod, "_clarabel_solve", boom)
     with pytest.raises(SolverError) as info:
         exact_fusion(Ellipsoid([0.0, 0.0], np.eye(2)), [Strip([0.0, 1.0], -0.3, 0.3)])
     assert isinstance(info.value.__cause__, cp.error.SolverError)
@@ -227,24 +227,24 @@ def test_mvee_logdet_and_khachiyan_agree() -> None:
         P = rng.standard_normal((K, n)) @ rng.standard_normal((n, n)) + 2.0
         a = mvee(P)
         b = khachiyan_mvee(P)
-        assert a.ellipsoid.volume() == pytest.approx(b.ellipsoid.volume(), rel=1e-6)
+        assert a.ellipsoid.volume == pytest.approx(b.ellipsoid.volume, rel=1e-6)
         assert np.all(b.ellipsoid.quad_form(P) <= 1 + 1e-9)  # khachiyan's result contains all
         assert np.all(a.ellipsoid.quad_form(P) <= 1 + 1e-7)  # logdet: to solver tolerance
         for r in (a, b):
-            assert r.volume_lower <= min(a.ellipsoid.volume(), b.ellipsoid.volume()) * (1 + 1e-9)
-            assert r.volume_lower >= r.ellipsoid.volume() * (1 - 1e-6)
+            assert r.volume_lower <= min(a.ellipsoid.volume, b.ellipsoid.volume) * (1 + 1e-9)
+            assert r.volume_lower >= r.ellipsoid.volume * (1 - 1e-6)
 
 
 def test_mvee_of_square_is_circumscribed_circle() -> None:
     sq = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
     for r in (mvee(sq), khachiyan_mvee(sq)):
-        assert r.ellipsoid.volume() == pytest.approx(2 * math.pi, rel=1e-7)  # radius √2
+        assert r.ellipsoid.volume == pytest.approx(2 * math.pi, rel=1e-7)  # radius √2
 
 
 def test_dual_bound_is_weak_duality() -> None:
     rng = np.random.default_rng(2)
     P = rng.standard_normal((30, 2))
-    opt = khachiyan_mvee(P, tol=1e-11).ellipsoid.volume()
+    opt = khachiyan_mvee(P, tol=1e-11).ellipsoid.volume
     for _ in range(50):
         u = rng.random(30) ** 3
         assert dual_volume_bound(P, u) <= opt * (1 + 1e-9)

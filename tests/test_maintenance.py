@@ -91,7 +91,7 @@ def test_displacement_ellipse_contains_the_exact_set_and_is_tight() -> None:
                                ds.length_hi * np.stack([np.cos(a), np.sin(a)], 1)])
         hull = shapely.MultiPoint(arcs).convex_hull
         assert hull.buffer(1e-3 * ds.length_hi).contains(shapely.MultiPoint(np.array(disp)))
-        assert E.area() <= 1.8 * hull.area
+        assert E.area <= 1.8 * hull.area
 
 
 def test_heading_interval_agrees_with_the_world_models_bounds() -> None:
@@ -144,7 +144,7 @@ def test_maintain_many_is_sequential_and_grows_the_set() -> None:
     a = maintain_many(prior, cmds, b)
     c = maintain(maintain(prior, cmds[0], b), cmds[1], b)
     np.testing.assert_allclose(a.location.shape, c.location.shape)
-    assert a.area() > prior.area() and a.orientation.halfwidth > prior.orientation.halfwidth
+    assert a.area > prior.area and a.orientation.halfwidth > prior.orientation.halfwidth
 
 
 def test_validation() -> None:

@@ -144,7 +144,7 @@ def test_soundness_and_area_against_sequential(seed: int) -> None:
     assert merged.ellipsoid.contains(pts[inside]).all()
     if plain.ellipsoid is not None:
         assert plain.ellipsoid.contains(pts[inside]).all()
-        assert merged.ellipsoid.area() <= plain.ellipsoid.area() * (1 + 1e-9)
+        assert merged.ellipsoid.area <= plain.ellipsoid.area * (1 + 1e-9)
 
 
 def test_batch_merge_equals_strip_merge() -> None:

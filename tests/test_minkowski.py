@@ -53,7 +53,7 @@ def test_both_criteria_contain_the_sum(n: int, seed: int) -> None:
     assert contains_sum(Fv, [E1, E2], rng)
     assert contains_sum(Ft, [E1, E2], rng)
     # minimum volume ≤ minimum trace in volume, and the reverse in trace
-    assert Fv.volume() <= Ft.volume() * (1 + 1e-12)
+    assert Fv.volume <= Ft.volume * (1 + 1e-12)
     assert np.trace(Ft.shape) <= np.trace(Fv.shape) * (1 + 1e-12)
 
 
@@ -64,7 +64,7 @@ def test_volume_and_trace_minimal_over_a_p_grid(n: int, seed: int) -> None:
     E1, E2 = random_ellipsoid(rng, n), random_ellipsoid(rng, n)
     grid = np.logspace(-4, 4, 4001)
     v_grid = family_volume(E1, E2, grid)
-    v = minkowski_sum(E1, E2, criterion="volume").volume()
+    v = minkowski_sum(E1, E2, criterion="volume").volume
     assert v <= v_grid.min() * (1 + 1e-12)
     k = int(np.argmin(v_grid))
     assert v >= v_grid[k] * (1 - 1e-4)  # the grid is fine enough to get within 1e-4
@@ -103,8 +103,8 @@ def test_min_trace_can_be_much_larger_in_area() -> None:
     ratios = []
     for _ in range(300):
         E1, E2 = random_ellipsoid(rng, 2), random_ellipsoid(rng, 2)
-        ratios.append(minkowski_sum(E1, E2, criterion="trace").area()
-                      / minkowski_sum(E1, E2).area())
+        ratios.append(minkowski_sum(E1, E2, criterion="trace").area
+                      / minkowski_sum(E1, E2).area)
     assert min(ratios) >= 1 - 1e-12
     assert max(ratios) > 1.05
 
@@ -117,7 +117,7 @@ def test_many_summands() -> None:
         Ft = minkowski_sum_many(Es, "trace")
         assert contains_sum(Fv, Es, rng) and contains_sum(Ft, Es, rng)
         np.testing.assert_allclose(Fv.center, np.sum([E.center for E in Es], axis=0))
-        assert Fv.volume() <= Ft.volume() * (1 + 1e-12)
+        assert Fv.volume <= Ft.volume * (1 + 1e-12)
         # no member Σ Qᵢ/βᵢ of the family (random β on the simplex) has a smaller volume
         shapes = [E.shape for E in Es]
         betas = rng.dirichlet(np.ones(4), 3000)
@@ -127,7 +127,7 @@ def test_many_summands() -> None:
         fold = Es[0]
         for E in Es[1:]:
             fold = minkowski_sum(fold, E)
-        assert Fv.volume() <= fold.volume() * (1 + 1e-12)
+        assert Fv.volume <= fold.volume * (1 + 1e-12)
         # the minimum-trace weights are the closed form βᵢ ∝ √tr Qᵢ, equal to pairwise folding
         fold_t = Es[0]
         for E in Es[1:]:

@@ -62,7 +62,7 @@ def test_prediction_equals_the_estimator_on_noise_free_scans(world: WorldMap) ->
         assert pu.n_constraints[0] == len(res.constraints)
         if res.status.fused:
             n_fused += 1
-            assert res.consensus.area() == pytest.approx(pu.area[0], rel=1e-9)
+            assert res.consensus.area == pytest.approx(pu.area[0], rel=1e-9)
             assert res.consensus.orientation.halfwidth == pytest.approx(pu.theta_halfwidth[0],
                                                                         abs=1e-12)
             assert res.consensus.max_semi_axis == pytest.approx(pu.max_semi_axis[0], rel=1e-9)

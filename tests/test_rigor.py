@@ -17,6 +17,7 @@ from decimal import Decimal
 
 import numpy as np
 import pytest
+from exact_region import ball_max_dist, max_form, region_boundary_points
 
 from setfusion import Ellipsoid, FusionStatus, Strip
 from setfusion.errors import ValidationError
@@ -29,8 +30,6 @@ from setfusion.fusion import (
     sequential_cuts,
     sequential_cuts_batch,
 )
-
-from exact_region import ball_max_dist, max_form, region_boundary_points
 
 ORACLE_SLACK = 1e-25
 """The oracle's own accuracy: 60 digits lose at most ~cond·offset² ≈ 1e20 of them on a point of
@@ -223,7 +222,7 @@ def test_extreme_normal_magnitudes(normal: list[float]) -> None:
     res = parallel_cut_batch(E.center[None], E.shape[None], a[None], np.array([S.lo]),
                              np.array([S.hi]))
     assert int(res.status[0]) == 0 and np.isfinite(res.shapes).all()
-    assert S.width() > 0.0 and np.isfinite(S.width())
+    assert S.width > 0.0 and np.isfinite(S.width)
 
 
 def test_complex_and_non_numeric_input_refused() -> None:

@@ -87,9 +87,9 @@ def test_true_displacement_lies_in_the_declared_displacement_bounds():
         assert db.distance.lo - 1e-9 <= float(np.hypot(*d)) <= db.distance.hi + 1e-9
         direction = math.atan2(d[1], d[0]) - out.start[2]
         dev = math.remainder(direction - db.chord_angle.center, 2 * math.pi)
-        assert abs(dev) <= 0.5 * db.chord_angle.width() + 1e-9
+        assert abs(dev) <= 0.5 * db.chord_angle.width + 1e-9
         turn = math.remainder(out.end[2] - out.start[2] - db.heading.center, 2 * math.pi)
-        assert abs(turn) <= 0.5 * db.heading.width() + 1e-9
+        assert abs(turn) <= 0.5 * db.heading.width + 1e-9
 
 
 def test_slope_bias_depends_on_the_drive_direction():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from setfusion import Ellipsoid, FusionStatus, SolverError, Strip, parallel_cut
-from setfusion.fusion import sdp as sdp_mod
+from setfusion.fusion import conic as conic_mod
 from setfusion.fusion.reference import random_cases, reference_problems
 from setfusion.fusion.sdp import (
     chebyshev_radius,
@@ -150,7 +150,7 @@ def test_sdp_joint_empty_and_half_spaces() -> None:
     hs = [Strip.half_space([1.0, 0.0], 1.5), Strip.half_space([0.0, -1.0], 2.2)]
     r = sdp_fusion(E, hs)
     assert r.status is FusionStatus.REDUCED
-    assert r.volume < E.volume()
+    assert r.volume < E.volume
 
 
 def _boom(*args: object, **kwargs: object) -> None:
@@ -160,7 +160,7 @@ def _boom(*args: object, **kwargs: object) -> None:
 def test_solver_exception_is_reraised_as_solver_error(monkeypatch: pytest.MonkeyPatch) -> None:
     E = Ellipsoid([0.0, 0.0], np.eye(2))
     s = Strip([0.0, 1.0], -0.2, 0.4)
-    monkeypatch.setattr(sdp_mod, "_clarabel_solve", _boom)
+    monkeypatch.setattr(conic_mod, "_clarabel_solve", _boom)
     with pytest.raises(SolverError) as info:
         sdp_fusion(E, s)
     assert isinstance(info.value.__cause__, cp.error.SolverError)
@@ -177,7 +177,7 @@ def test_cvxpy_backend_exception_is_reraised(monkeypatch: pytest.MonkeyPatch) ->
 
 
 def test_non_optimal_status_raises(monkeypatch: pytest.MonkeyPatch) -> None:
-    real = sdp_mod._clarabel_solve
+    real = conic_mod._clarabel_solve
 
     def capped(*args: object, **kwargs: object) -> SimpleNamespace:
         sol = real(*args, **kwargs)
@@ -186,7 +186,7 @@ def test_non_optimal_status_raises(monkeypatch: pytest.MonkeyPatch) -> None:
 
     E = Ellipsoid([0.0, 0.0], np.eye(2))
     s = Strip([0.0, 1.0], -0.2, 0.4)
-    monkeypatch.setattr(sdp_mod, "_clarabel_solve", capped)
+    monkeypatch.setattr(conic_mod, "_clarabel_solve", capped)
     with pytest.raises(SolverError, match="max_iterations") as info:
         sdp_fusion(E, s)
     assert info.value.status == "max_iterations"

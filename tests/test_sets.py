@@ -48,18 +48,18 @@ def test_volume_is_unit_ball_volume_times_sqrt_det(n: int) -> None:
     E = random_ellipsoid(rng, n)
     unit = {1: 2.0, 2: math.pi, 3: 4.0 * math.pi / 3.0, 4: math.pi**2 / 2.0,
             5: 8.0 * math.pi**2 / 15.0}[n]
-    assert E.volume() == pytest.approx(unit * math.sqrt(np.linalg.det(E.shape)), rel=1e-12)
+    assert E.volume == pytest.approx(unit * math.sqrt(np.linalg.det(E.shape)), rel=1e-12)
 
 
 def test_area_matches_dense_polygon() -> None:
     E = Ellipsoid.from_axes([1.0, -2.0], [3.0, 0.5], angle=0.7)
     poly = shapely.geometry.Polygon(E.boundary_points(4096))
     # an inscribed 4096-gon misses a relative (2π/N)²/6 ≈ 4e-7 of the area
-    assert poly.area == pytest.approx(E.area(), rel=1e-6)
-    assert poly.area < E.area()
-    assert E.area() == pytest.approx(math.pi * 3.0 * 0.5, rel=1e-12)
+    assert poly.area == pytest.approx(E.area, rel=1e-6)
+    assert poly.area < E.area
+    assert E.area == pytest.approx(math.pi * 3.0 * 0.5, rel=1e-12)
     with pytest.raises(ShapeError, match="area: expected a 2-D ellipsoid, found dimension 3"):
-        Ellipsoid.ball([0.0, 0.0, 0.0], 1.0).area()
+        Ellipsoid.ball([0.0, 0.0, 0.0], 1.0).area
 
 
 @settings(derandomize=True, deadline=None, max_examples=20)
@@ -131,15 +131,15 @@ def test_translate_scaled_semi_axes_from_axes() -> None:
     T = E.translate([1.0, 2.0])
     assert T.contains([1.0 + 1.99 * math.cos(math.pi / 6), 2.0 + 1.99 * math.sin(math.pi / 6)])
     S = E.scaled(3.0)
-    assert S.area() == pytest.approx(9.0 * E.area(), rel=1e-12)
+    assert S.area == pytest.approx(9.0 * E.area, rel=1e-12)
     np.testing.assert_allclose(E.information @ E.shape, np.eye(2), atol=1e-12)
-    assert E.volume() == pytest.approx(math.pi * float(np.prod(ax)), rel=1e-12)
+    assert E.volume == pytest.approx(math.pi * float(np.prod(ax)), rel=1e-12)
 
 
 # ----------------------------------------------------------------------------------- strip
 def test_strip_membership_width_and_forms() -> None:
     S = Strip([3.0, 4.0], -5.0, 10.0)
-    assert S.width() == pytest.approx(3.0)
+    assert S.width == pytest.approx(3.0)
     X = np.array([[0.0, 0.0], [0.0, 2.5], [0.0, 2.6], [-1.0, -0.5], [-1.0, -0.6]])
     assert S.contains(X).tolist() == [True, True, False, True, False]
     N = S.normalized()
@@ -150,7 +150,7 @@ def test_strip_membership_width_and_forms() -> None:
     P = Strip.from_paper([1.0, 2.0], 3.0)  # |Aᵀx − b| ≤ 1
     assert (P.lo, P.hi) == (2.0, 4.0)
     H = Strip.half_space([0.0, 1.0], 0.25)
-    assert H.is_half_space and H.width() == math.inf
+    assert H.is_half_space and H.width == math.inf
     assert H.contains([100.0, -1e9]) and not H.contains([0.0, 0.3])
     C = Strip.centered([1.0, 0.0], 2.0, 0.5)
     assert (C.lo, C.hi) == (1.5, 2.5)
@@ -163,7 +163,7 @@ def test_interval_intersection_and_membership() -> None:
     assert a.intersect(b) == Interval(1.5, 2.0)
     assert a.intersect(Interval(2.5, 3.0)) is None
     assert Interval.centered(1.0, 0.5) == Interval(0.5, 1.5)
-    assert a.center == 1.0 and a.halfwidth == 1.0 and a.width() == 2.0
+    assert a.center == 1.0 and a.halfwidth == 1.0 and a.width == 2.0
     assert a.contains(np.array([-0.1, 0.0, 2.0, 2.1])).tolist() == [False, True, True, False]
 
 
@@ -178,4 +178,4 @@ def test_angle_interval_wraps_and_contains_on_circle() -> None:
     f = AngleInterval.from_bounds(3.0, 3.5)
     assert f.halfwidth == pytest.approx(0.25) and f.contains(3.4) and not f.contains(2.9)
     assert float(wrap_angle(math.pi)) == pytest.approx(-math.pi)
-    assert g.width() == pytest.approx(0.2)
+    assert g.width == pytest.approx(0.2)

@@ -48,7 +48,7 @@ def _clip(poly: Polygon, strips: list[Strip], R: float) -> Polygon:
 def _oracle(E: Ellipsoid, strips: list[Strip]) -> bool | None:
     """True: nonempty (with interior), False: empty, None: too close to call."""
     R = 10.0 * (float(np.abs(E.center).max()) + 10.0)
-    scale = E.area()
+    scale = E.area
     inner = _clip(_ellipse_polygon(E, outer=False), strips, R)
     outer = _clip(_ellipse_polygon(E, outer=True), strips, R)
     if inner.area > 1e-6 * scale:

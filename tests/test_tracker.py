@@ -94,7 +94,7 @@ def test_true_pose_inside_every_set_when_noise_is_within_bounds():
             assert r.estimated.location.contains(r.true_pose[:2])
             assert r.estimated.orientation.contains(r.true_pose[2])
         # the estimator actually localizes in area B: sets stay small
-        assert max(r.estimated.location.area() for r in result.records) < 20.0
+        assert max(r.estimated.location.area for r in result.records) < 20.0
 
 
 def test_drift_is_the_distance_to_the_waypoint():

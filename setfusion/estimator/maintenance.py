@@ -207,7 +207,7 @@ def displacement_ellipse(ds: DisplacementSet) -> Ellipsoid:
         candidates.append(enclosing_ellipse(sector_polygon_points(ds)))
     if ds.direction_halfwidth >= 0.25 * math.pi:
         candidates.append(Ellipsoid.ball(np.zeros(2), max(r_disk, MOTION_SET_PAD)))
-    return min(candidates, key=lambda e: e.area())
+    return min(candidates, key=lambda e: e.area)
 
 
 def maintain(

@@ -85,12 +85,13 @@ class Consensus:
             self.orientation.contains(q2[:, 2], angle_tol))
         return bool(inside[0]) if single else inside
 
+    @property
     def area(self) -> float:
         """Area of the location ellipse (in²)."""
-        return self.location.area()
+        return self.location.area
 
     def __repr__(self) -> str:
         c = self.pose
         return (f"Consensus(x={c[0]:.4g}, y={c[1]:.4g}, theta={c[2]:.4g}, "
-                f"area={self.area():.4g}, theta_halfwidth={self.orientation.halfwidth:.4g}, "
+                f"area={self.area:.4g}, theta_halfwidth={self.orientation.halfwidth:.4g}, "
                 f"max_semi_axis={self.max_semi_axis:.4g})")

@@ -36,7 +36,7 @@ from .result import FusionResult, FusionStatus
 __all__ = ["deller_update"]
 
 
-class _Normalized(NamedTuple):
+class NormalizedStrip(NamedTuple):
     """The strip normalized to ``|b − Aᵀ(x − c)| ≤ 1`` around the prior centre ``c``."""
 
     A: FloatArray  # normal scaled by 1/r (r = half-width of the (clipped) strip in aᵀx units)
@@ -44,7 +44,7 @@ class _Normalized(NamedTuple):
     G: float  # AᵀPA
 
 
-def _normalize(ellipsoid: Ellipsoid, strip: Strip, clip: bool) -> _Normalized:
+def normalize_strip(ellipsoid: Ellipsoid, strip: Strip, clip: bool) -> NormalizedStrip:
     """Translate to the prior centre and normalize the (clipped) strip to ``|b − Aᵀx| ≤ 1``."""
     P, c, a = ellipsoid.shape, ellipsoid.center, strip.normal
     tau = math.sqrt(float(a @ P @ a))  # τ = √(aᵀPa): half-width of E along a
@@ -57,10 +57,10 @@ def _normalize(ellipsoid: Ellipsoid, strip: Strip, clip: bool) -> _Normalized:
     A = a / r  # A: |Aᵀx − mid/r| ≤ 1
     b = (mid - ac) / r  # innovation b = y − Aᵀx̃ (the paper's b after translation)
     G = float(A @ P @ A)  # G = AᵀẼ⁻¹A
-    return _Normalized(A, b, G)
+    return NormalizedStrip(A, b, G)
 
 
-def _deller_alpha(G: float, b: float, n: int) -> float:
+def deller_alpha(G: float, b: float, n: int) -> float:
     """Return the positive root α of ``(n − 1)G²α² + (2n − 1 − G + b²)Gα + n(1 − b²) − G = 0``.
 
     Returns 0 when ``n(1 − b²) − G ≥ 0`` (no positive root: the strip does not reduce).
@@ -152,8 +152,8 @@ def deller_update(
     if alpha_hi <= -1.0 + cut_tol:
         return done(FusionStatus.TANGENT, None, point=c - P @ a / tau,
                     message="tangent at alpha = -1")
-    A, b, G = _normalize(ellipsoid, strip, clip)
-    alpha = _deller_alpha(G, b, n)  # relation (10), n-D
+    A, b, G = normalize_strip(ellipsoid, strip, clip)
+    alpha = deller_alpha(G, b, n)  # relation (10), n-D
     if alpha <= 0.0:
         return done(FusionStatus.UNCHANGED, ellipsoid,
                     message="no positive root of (10): the strip does not reduce the ellipsoid")
@@ -166,26 +166,3 @@ def deller_update(
     P_new = 0.5 * (P_new + P_new.T)
     P_new = P_new + pad_rtol * float(np.trace(P_new)) * np.eye(n)  # SHAPE_PAD_RTOL padding
     return done(FusionStatus.REDUCED, Ellipsoid(c + x_hat, P_new))
-
-
-def _deller_misprinted(ellipsoid: Ellipsoid, strip: Strip) -> tuple[FloatArray, FloatArray]:
-    """Evaluate the Appendix exactly as printed (the paper's misprint), to show it is wrong.
-
-    Relations (11)-(12) as printed: ``Ê = K·B⁻¹`` with ``K = 1/(1 + α(1 − b²)) + x̂ᵀB⁻¹x̂``
-    (fraction bar over the first term only), α and B as in :func:`deller_update` (clipped).
-    The correct constant is ``1 + α(1 − b²) + x̂ᵀB⁻¹x̂ = 1 + α − αb²/(1 + αG)`` used as
-    ``Ê = B⁻¹/K``. Returns ``(centre, shape)`` of the printed ellipse ``(x − x̂)ᵀÊ(x − x̂) ≤ 1``;
-    it is smaller than the truth whenever ``b ≠ 0`` and then does NOT contain the intersection.
-    Used only by ``tests/test_deller.py``; never by the toolkit.
-    """
-    n = ellipsoid.n
-    P, c = ellipsoid.shape, ellipsoid.center
-    A, b, G = _normalize(ellipsoid, strip, True)
-    alpha = _deller_alpha(G, b, n)
-    PA = P @ A
-    B = P - alpha / (1.0 + alpha * G) * np.outer(PA, PA)  # (12)
-    x_hat = alpha * b * (B @ A)  # (11)
-    K_printed = 1.0 / (1.0 + alpha * (1.0 - b * b)) + float(x_hat @ np.linalg.solve(B, x_hat))
-    E_hat = K_printed * np.linalg.inv(B)  # Ê = K·B⁻¹ as printed
-    shape = np.linalg.inv(E_hat)
-    return c + x_hat, 0.5 * (shape + shape.T)

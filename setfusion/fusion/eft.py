@@ -24,11 +24,11 @@ UNIT_ROUNDOFF: float = 2.0**-53
 
 
 @intrinsic
-def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # noqa: ARG001
+def fma(typingctx, a, b, c):  # noqa: ARG001
     """``a·b + c`` with a single rounding (LLVM's ``llvm.fma.f64``; numba only)."""
     sig = types.float64(types.float64, types.float64, types.float64)
 
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]  # noqa: ARG001
+    def codegen(context, builder, signature, args):  # noqa: ARG001
         d = ir.DoubleType()
         fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
         return builder.call(fn, args)
@@ -37,7 +37,7 @@ def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # noqa: ARG001
 
 
 @njit(cache=True, inline="always")
-def two_sum(a, b):  # type: ignore[no-untyped-def]
+def two_sum(a, b):
     """Knuth's TwoSum: ``(s, e)`` with ``s = fl(a + b)``, ``s + e = a + b`` exactly."""
     s = a + b
     bb = s - a
@@ -46,14 +46,14 @@ def two_sum(a, b):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always")
-def two_prod(a, b):  # type: ignore[no-untyped-def]
+def two_prod(a, b):
     """``(p, e)`` with ``p = fl(a·b)``, ``p + e = a·b`` exactly (one FMA)."""
     p = a * b
     return p, fma(a, b, -p)
 
 
 @njit(cache=True, inline="always")
-def dot2(x0, y0, x1, y1):  # type: ignore[no-untyped-def]
+def dot2(x0, y0, x1, y1):
     """``x0·y0 + x1·y1`` as an unevaluated pair ``(s, e)`` (Ogita-Rump-Oishi ``Dot2``, n = 2).
 
     ``|s + e − (x0·y0 + x1·y1)| ≤ 2u²·(|x0·y0| + |x1·y1|)``; ``s + e`` rounded once has relative

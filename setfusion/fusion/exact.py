@@ -53,15 +53,10 @@ from ..tolerances import (
     UNCHANGED_VOLUME_RTOL,
     ZERO_GUARD,
 )
+from .api import as_strip_list
+from .joint import chebyshev_radius, degenerate_region_result, normalize, screen
 from .mvee import mvee
 from .result import Certificate, FusionResult, FusionStatus
-from .sdp import (
-    as_strip_list,
-    chebyshev_radius,
-    degenerate_region_result,
-    normalize,
-    screen,
-)
 
 __all__ = [
     "RegionBoundary",
@@ -459,14 +454,14 @@ def exact_fusion(
     scale = math.sqrt(1.0 + max(0.0, viol))  # √(1 + max(0, max_violation))
     Ez = res.ellipsoid
     fused = norm.to_world(Ez.center, (scale * scale) * Ez.shape)
-    vol_up = fused.volume()
+    vol_up = fused.volume
     vol_lo = min(res.volume_lower * norm.volume_factor, vol_up)
     cert = Certificate(max_violation=viol, volume_lower=vol_lo, volume_upper=vol_up,
                        iterations=it, n_points=int(pts.shape[0]), solver_status=res.status)
     msg = "" if converged else (
         f"not converged to tol {tol:g} in {it} iterations (max violation {viol:.3g}); "
         "the returned ellipse is inflated to contain the region")
-    if vol_up >= ellipsoid.volume() * (1.0 - unchanged_rtol):
+    if vol_up >= ellipsoid.volume * (1.0 - unchanged_rtol):
         return result(FusionStatus.UNCHANGED, ellipsoid, cert=cert,
                       message="the minimum-area ellipse is the prior itself")
     return result(FusionStatus.REDUCED, fused, cert=cert, message=msg)

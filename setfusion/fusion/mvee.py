@@ -31,7 +31,7 @@ from ..errors import SolverError, ValidationError
 from ..sets import Ellipsoid
 from ..tolerances import MVEE_KHACHIYAN_TOL
 from ..validation import check_shape
-from .sdp import ACCEPTED_STATUSES, CompiledConicProblem, sym_from_svec, sym_matrix
+from .conic import ACCEPTED_STATUSES, CompiledConicProblem, sym_from_svec, sym_matrix
 
 __all__ = ["MveeResult", "dual_volume_bound", "khachiyan_mvee", "mvee"]
 

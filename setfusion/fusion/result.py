@@ -117,7 +117,7 @@ class FusionResult:
     def volume(self) -> float | None:
         """Volume (area in 2-D) of the fused ellipsoid, ``0.0`` if tangent, ``None`` if empty."""
         if self.ellipsoid is not None:
-            return self.ellipsoid.volume()
+            return self.ellipsoid.volume
         return 0.0 if self.status is FusionStatus.TANGENT else None
 
     def require_ellipsoid(self) -> Ellipsoid:

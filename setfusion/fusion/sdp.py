@@ -39,29 +39,39 @@ exception is re-raised as :class:`~setfusion.errors.SolverError` ``from`` the or
 from __future__ import annotations
 
 import functools
-import math
-import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-import scipy.sparse as sp
 
 from .._typing import FloatArray, Matrix, Vector
-from ..errors import ShapeError, SolverError, ValidationError
+from ..errors import SolverError, ValidationError
 from ..sets import Ellipsoid, Strip
 from ..tolerances import (
     CONTAINS_TOL,
     CUT_TOL,
     EMPTY_RADIUS_TOL,
-    SDP_SELF_CHECK_ATOL,
     SOLVER_FEAS_TOL,
     SOLVER_GAP_TOL,
     UNCHANGED_VOLUME_RTOL,
 )
 from .api import as_strip_list
+from .conic import (
+    ACCEPTED_STATUSES,
+    CompiledConicProblem,
+    ConicSolution,
+    sym_from_svec,
+    sym_matrix,
+)
+from .joint import (
+    NormalizedProblem,
+    chebyshev_radius,
+    degenerate_region_result,
+    normalize,
+    screen,
+)
 from .result import Certificate, FusionResult, FusionStatus
 
 __all__ = [
@@ -89,473 +99,7 @@ SDP_BACKENDS: tuple[str, ...] = ("compiled", "cvxpy", "rebuild")
 baseline of the benchmark)."""
 
 _CACHE_SIZE = 32  # compiled (n, M) problems kept (a fixed implementation constant)
-_DENSE_LIMIT = 400_000  # parameter maps with fewer entries are stored dense
 
-_CLARABEL_STATUS = {
-    "Solved": "optimal",
-    "AlmostSolved": "optimal_inaccurate",
-    "PrimalInfeasible": "infeasible",
-    "AlmostPrimalInfeasible": "infeasible_inaccurate",
-    "DualInfeasible": "unbounded",
-    "AlmostDualInfeasible": "unbounded_inaccurate",
-}
-ACCEPTED_STATUSES: frozenset[str] = frozenset({"optimal", "optimal_inaccurate"})
-"""Solver statuses whose solution is used (see the module docstring for why the inaccurate one
-is acceptable)."""
-
-
-@dataclass(frozen=True)
-class NormalizedProblem:
-    """The prior and the strips in the prior's normalized coordinates ``z = L⁻¹(x − c)``.
-
-    Attributes
-    ----------
-    prior : Ellipsoid
-        ``E(c, P)``; in ``z`` it is the unit ball.
-    chol : ndarray, shape (n, n)
-        ``L`` with ``P = LLᵀ``.
-    normals : ndarray, shape (M, n)
-        Unit normals ``uᵢ = Lᵀaᵢ/τᵢ``, ``τᵢ = √(aᵢᵀPaᵢ)``.
-    alpha_lo, alpha_hi : ndarray, shape (M,)
-        Raw normalized edges ``α∓ᵢ = (lo|hi − aᵢᵀc)/τᵢ`` (±inf for a half-space).
-
-    Notes
-    -----
-    The normalized edges are those of the notes §1 step 1; the closed form uses the same ones.
-    """
-
-    prior: Ellipsoid
-    chol: Matrix
-    normals: FloatArray
-    alpha_lo: FloatArray
-    alpha_hi: FloatArray
-
-    @property
-    def n(self) -> int:
-        """Dimension."""
-        return self.prior.n
-
-    @property
-    def m(self) -> int:
-        """Number of strips."""
-        return int(self.normals.shape[0])
-
-    def clipped(self, index: Sequence[int] | None = None) -> tuple[FloatArray, FloatArray]:
-        """Edges clipped to the unit ball: ``max(α₋, −1)``, ``min(α₊, 1)`` (notes §1 step 3)."""
-        idx = slice(None) if index is None else np.asarray(index, dtype=np.int64)
-        return np.maximum(self.alpha_lo[idx], -1.0), np.minimum(self.alpha_hi[idx], 1.0)
-
-    def to_world(self, center_z: Vector, shape_z: Matrix) -> Ellipsoid:
-        """Map ``E(c_z, P_z)`` back: ``E(c + L c_z, L P_z Lᵀ)``."""
-        L = self.chol
-        shape = L @ shape_z @ L.T
-        return Ellipsoid(self.prior.center + L @ center_z, 0.5 * (shape + shape.T))
-
-    def point_to_world(self, z: Vector) -> Vector:
-        """``x = c + Lz``."""
-        return self.prior.center + self.chol @ z
-
-    def points_to_world(self, Z: FloatArray) -> FloatArray:
-        """``x = c + Lz`` for points (m, n)."""
-        return self.prior.center + np.atleast_2d(Z) @ self.chol.T
-
-    def points_to_normalized(self, x: FloatArray) -> FloatArray:
-        """``z = L⁻¹(x − c)`` for points (m, n)."""
-        z = np.linalg.solve(self.chol, (np.atleast_2d(x) - self.prior.center).T).T
-        return np.asarray(z, dtype=np.float64)
-
-    @property
-    def volume_factor(self) -> float:
-        """``det L``: volumes in ``x`` are ``det L`` times volumes in ``z``."""
-        return float(np.prod(np.diag(self.chol)))
-
-
-def normalize(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> NormalizedProblem:
-    """Express the strips in the prior's normalized coordinates (see :class:`NormalizedProblem`)."""
-    n = ellipsoid.n
-    L = np.asarray(np.linalg.cholesky(ellipsoid.shape), dtype=np.float64)
-    m = len(strips)
-    U = np.empty((m, n))
-    lo = np.empty(m)
-    hi = np.empty(m)
-    for i, s in enumerate(strips):
-        w = L.T @ s.normal  # Lᵀa
-        tau = float(np.linalg.norm(w))  # τ = √(aᵀPa)
-        ac = float(s.normal @ ellipsoid.center)
-        U[i] = w / tau  # u = Lᵀa/τ
-        lo[i] = (s.lo - ac) / tau  # α₋ = (lo − aᵀc)/τ
-        hi[i] = (s.hi - ac) / tau  # α₊ = (hi − aᵀc)/τ
-    return NormalizedProblem(ellipsoid, L, U, lo, hi)
-
-
-@dataclass(frozen=True)
-class Screening:
-    """Outcome of the per-strip screening that precedes every joint method.
-
-    Attributes
-    ----------
-    constraint_status : tuple of FusionStatus
-        Per strip against the prior: ``EMPTY`` (misses it), ``TANGENT`` (touches it in one
-        point), ``UNCHANGED`` (contains it), ``REDUCED`` (cuts it).
-    active : tuple of int
-        Indices of the strips that cut the prior.
-    final : FusionResult or None
-        Set when screening alone decides the outcome (empty, tangent, or no strip cuts).
-    """
-
-    constraint_status: tuple[FusionStatus, ...]
-    active: tuple[int, ...]
-    final: FusionResult | None
-
-
-def screen(
-    norm: NormalizedProblem, method: str, t0: float, *, cut_tol: float = CUT_TOL
-) -> Screening:
-    """Classify each strip against the prior and settle the trivial outcomes.
-
-    Parameters
-    ----------
-    norm : NormalizedProblem
-        The normalized problem.
-    method : str
-        Method name written into a final result.
-    t0 : float
-        ``time.perf_counter()`` at the start of the fusion (for ``solve_time``).
-    cut_tol : float
-        Slack on the normalized edges, see :data:`~setfusion.tolerances.CUT_TOL`.
-
-    Returns
-    -------
-    Screening
-        ``final`` is an ``EMPTY`` result if a strip misses the prior, ``TANGENT`` (or ``EMPTY``)
-        if a strip touches it in one point, ``UNCHANGED`` (the prior) if no strip cuts it.
-
-    Notes
-    -----
-    Notes §1 step 2: strip i misses the prior iff ``α₋ᵢ > 1`` or ``α₊ᵢ < −1``.
-    """
-    status: list[FusionStatus] = []
-    tangent_points: list[tuple[int, Vector]] = []
-    empty: list[int] = []
-    for i in range(norm.m):
-        a_lo, a_hi = norm.alpha_lo[i], norm.alpha_hi[i]
-        if a_lo > 1.0 + cut_tol or a_hi < -1.0 - cut_tol:
-            status.append(FusionStatus.EMPTY)
-            empty.append(i)
-        elif a_lo >= 1.0 - cut_tol:
-            status.append(FusionStatus.TANGENT)
-            tangent_points.append((i, norm.normals[i].copy()))  # z = +u
-        elif a_hi <= -1.0 + cut_tol:
-            status.append(FusionStatus.TANGENT)
-            tangent_points.append((i, -norm.normals[i]))  # z = −u
-        elif a_lo <= -1.0 and a_hi >= 1.0:
-            status.append(FusionStatus.UNCHANGED)
-        else:
-            status.append(FusionStatus.REDUCED)
-    cs = tuple(status)
-    active = tuple(i for i, s in enumerate(cs) if s is FusionStatus.REDUCED)
-
-    def final(st: FusionStatus, E: Ellipsoid | None, msg: str,
-              point: Vector | None = None, radius: float | None = None) -> Screening:
-        res = FusionResult(status=st, ellipsoid=E, method=method,
-                           solve_time=time.perf_counter() - t0, point=point,
-                           constraint_status=cs, message=msg, radius=radius)
-        return Screening(cs, active, res)
-
-    if empty:
-        return final(FusionStatus.EMPTY, None,
-                     f"strip {empty[0]} misses the ellipsoid (alpha- = "
-                     f"{norm.alpha_lo[empty[0]]:.6g}, alpha+ = {norm.alpha_hi[empty[0]]:.6g})")
-    if tangent_points:
-        i, z = tangent_points[0]
-        # the region lies in the cap {|z| ≤ 1, ±uᵢᵀz ≥ 1 − d}, d = the cap's depth, which is in
-        # the ball of radius √(2d) around z: a near-tangent region is a tiny ball, never EMPTY
-        depth = max(0.0, 1.0 - norm.alpha_lo[i]) if bool(z @ norm.normals[i] > 0) \
-            else max(0.0, 1.0 + norm.alpha_hi[i])
-        r_z = math.sqrt(2.0 * depth)
-        v = norm.normals @ z  # uⱼᵀz for every strip (unit uⱼ)
-        reach = r_z + cut_tol
-        inside = (v >= norm.alpha_lo - reach) & (v <= norm.alpha_hi + reach)
-        if bool(inside.all()):
-            radius = r_z * float(np.linalg.norm(norm.chol, 2)) * (1.0 + 1e-12)
-            return final(FusionStatus.TANGENT, None,
-                         f"strip {i} touches the ellipsoid in one point",
-                         point=norm.point_to_world(z), radius=radius)
-        j = int(np.flatnonzero(~inside)[0])
-        return final(FusionStatus.EMPTY, None,
-                     f"strip {i} touches the ellipsoid in one point, which strip {j} excludes")
-    if not active:
-        return final(FusionStatus.UNCHANGED, norm.prior,
-                     "no strip cuts the ellipsoid" if norm.m else "no strips")
-    return Screening(cs, active, None)
-
-
-# ----------------------------------------------------------------------------- compiled conic
-@dataclass(frozen=True)
-class ConicSolution:
-    """Raw output of one :meth:`CompiledConicProblem.solve`.
-
-    Attributes
-    ----------
-    values : dict of str to ndarray
-        Values of the requested variables, by name.
-    status : str
-        cvxpy-style status (``"optimal"``, ``"optimal_inaccurate"``, ``"infeasible"``, ...).
-    raw_status : str
-        Clarabel's own status name.
-    z : ndarray
-        Clarabel's dual vector (cone order), for dual read-outs.
-    iterations : int
-        Interior-point iterations.
-    """
-
-    values: dict[str, FloatArray]
-    status: str
-    raw_status: str
-    z: FloatArray
-    iterations: int
-
-
-def _clarabel_solve(P, q, A, b, cones, settings):  # untyped: Clarabel objects
-    """Call Clarabel (the single place the solver is invoked, so tests can replace it)."""
-    import clarabel
-
-    solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)
-    return solver.solve()
-
-
-class CompiledConicProblem:
-    """A DPP cvxpy problem canonicalized once and solved by calling Clarabel directly.
-
-    Parameters
-    ----------
-    problem : cvxpy.Problem
-        A DPP problem whose parameters all have values (used for the one-time check).
-    parameters : dict of str to cvxpy.Parameter
-        The parameters, by name, set on every :meth:`solve`.
-    variables : dict of str to cvxpy.Variable
-        Variables to read out of the solution, by name (they must carry no attributes such as
-        ``symmetric``, so that cvxpy keeps them as plain columns).
-    constraints_for_duals : dict of str to cvxpy.Constraint, optional
-        Constraints whose row offset in Clarabel's dual vector is recorded (see
-        :meth:`dual_offset`).
-
-    Notes
-    -----
-    The canonical data ``(q, A, b)`` of a DPP problem are affine in the parameter vector θ:
-    cvxpy stores the maps as sparse tensors (``ParamConeProg.q`` and ``.A``, with the stacked
-    ``[A | b]`` flattened column-major). Only their nonzero rows are kept, as a dense matrix, so
-    a solve costs one matrix-vector product, a CSC assembly with a fixed pattern, and the
-    Clarabel call. At construction the result is checked against cvxpy's own
-    ``apply_parameters``; a mismatch raises :class:`~setfusion.errors.SolverError`.
-    """
-
-    def __init__(
-        self,
-        problem: cp.Problem,
-        parameters: dict[str, cp.Parameter],
-        variables: dict[str, cp.Variable],
-        constraints_for_duals: dict[str, cp.Constraint] | None = None,
-    ) -> None:
-        import clarabel
-        from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
-
-        if not problem.is_dcp(dpp=True):  # type: ignore[call-arg]
-            raise ValidationError(
-                "problem: expected a DPP-compliant problem, found one that is not")
-        try:
-            data, _chain, _inv = problem.get_problem_data(cp.CLARABEL)
-        except cp.error.SolverError as exc:  # pragma: no cover - canonicalization failure
-            raise SolverError(f"canonicalization failed: {exc}") from exc
-        prog = data[cp.settings.PARAM_PROB]
-        self._params = parameters
-        self._nx = int(prog.x.size)
-        self._m = int(data[cp.settings.A].shape[0])
-        self._theta_size = int(prog.total_param_size) + 1
-        self._param_cols = {}
-        for name, p in parameters.items():
-            if p.id not in prog.param_id_to_col:
-                raise ValidationError(f"parameters[{name!r}]: not a parameter of the problem")
-            self._param_cols[name] = (int(prog.param_id_to_col[p.id]), int(p.size), p.shape)
-        self._const_col = int(prog.param_id_to_col[-1])  # the constant-offset column
-        # A and b: rows r = i + j·m of the column-major flattening of [A | b] (m × (nx + 1))
-        T = sp.csr_array(prog.A)
-        rows = np.unique(T.nonzero()[0])
-        T_red = T[rows]
-        if rows.size * self._theta_size <= _DENSE_LIMIT:  # small maps: dense products
-            T_red = T_red.toarray()
-        i_idx, j_idx = rows % self._m, rows // self._m
-        is_a = j_idx < self._nx
-        self._TA = T_red[is_a]
-        self._TB = T_red[~is_a]
-        self._b_rows = i_idx[~is_a]
-        self._a_indices = i_idx[is_a].astype(np.int64)
-        counts = np.bincount(j_idx[is_a], minlength=self._nx)
-        self._a_indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        Q = sp.csr_array(prog.q)[: self._nx]
-        self._Tq = Q.toarray() if self._nx * self._theta_size <= _DENSE_LIMIT else Q
-        self._P = sp.csc_array((self._nx, self._nx))
-        self._cones = dims_to_solver_cones(data[cp.settings.DIMS])
-        settings = clarabel.DefaultSettings()
-        settings.verbose = False
-        settings.tol_feas = SOLVER_FEAS_TOL
-        settings.tol_gap_abs = SOLVER_GAP_TOL
-        settings.tol_gap_rel = SOLVER_GAP_TOL
-        self._settings = settings
-        self._var_slices = {}
-        for name, v in variables.items():
-            if v.id not in prog.var_id_to_col:
-                raise ValidationError(f"variables[{name!r}]: not a plain variable of the problem")
-            col = int(prog.var_id_to_col[v.id])
-            self._var_slices[name] = (col, int(v.size), v.shape)
-        self._dual_offsets = {}
-        if constraints_for_duals:
-            offsets: dict[int, int] = {}
-            acc = 0
-            for con in prog.constraints:
-                offsets[con.id] = acc
-                acc += int(con.size)
-            for name, con in constraints_for_duals.items():
-                if con.id not in offsets:
-                    raise ValidationError(
-                        f"constraints_for_duals[{name!r}]: not kept as is by canonicalization")
-                self._dual_offsets[name] = offsets[con.id]
-        # one-time self-check against cvxpy's own parameter application
-        values = {name: np.asarray(p.value, dtype=np.float64) for name, p in parameters.items()}
-        q_ref, _d, A_ref, b_ref = prog.apply_parameters()
-        q, A, b = self._data(self._theta(values))
-        atol = SDP_SELF_CHECK_ATOL
-        if not (np.allclose(q, q_ref, atol=atol) and np.allclose(b, b_ref, atol=atol)
-                and np.allclose(A.toarray(), -A_ref.toarray(), atol=atol)):
-            raise SolverError("compiled conic data disagree with cvxpy's apply_parameters")
-
-    @property
-    def n_variables(self) -> int:
-        """Number of columns of the canonical problem."""
-        return self._nx
-
-    def dual_offset(self, name: str) -> int:
-        """Row offset of a recorded constraint in Clarabel's dual vector ``z``."""
-        return self._dual_offsets[name]
-
-    def _theta(self, values: dict[str, FloatArray]) -> FloatArray:
-        theta = np.zeros(self._theta_size)
-        for name, (col, size, shape) in self._param_cols.items():
-            v = np.asarray(values[name], dtype=np.float64)
-            if v.shape != shape:
-                raise ShapeError(f"{name}: expected shape {shape}, found {v.shape}")
-            theta[col:col + size] = v.ravel(order="F")  # cvxpy flattens column-major
-        theta[self._const_col] = 1.0
-        return theta
-
-    def _data(self, theta: FloatArray) -> tuple[FloatArray, sp.csc_array, FloatArray]:
-        q = self._Tq @ theta
-        a_vals = -(self._TA @ theta)  # Clarabel's A is −A of cvxpy's A x + b ∈ K
-        A = sp.csc_array((a_vals, self._a_indices, self._a_indptr), shape=(self._m, self._nx))
-        b = np.zeros(self._m)
-        b[self._b_rows] = self._TB @ theta
-        return q, A, b
-
-    def solve(self, values: dict[str, FloatArray]) -> ConicSolution:
-        """Solve with the given parameter values.
-
-        Raises
-        ------
-        SolverError
-            Clarabel raised; chained ``from`` the original exception.
-        """
-        q, A, b = self._data(self._theta(values))
-        try:
-            sol = _clarabel_solve(self._P, q, A, b, self._cones, self._settings)
-        except Exception as exc:  # any failure inside the solver is a SolverError
-            raise SolverError(f"Clarabel failed: {exc}", status="solver_error") from exc
-        raw = str(sol.status).split(".")[-1]
-        status = _CLARABEL_STATUS.get(raw) or re.sub(r"(?<!^)(?=[A-Z])", "_", raw).lower()
-        x = np.asarray(sol.x, dtype=np.float64)
-        out = {}
-        for name, (col, size, shape) in self._var_slices.items():
-            out[name] = x[col:col + size].reshape(shape, order="F")
-        return ConicSolution(out, status, raw, np.asarray(sol.z, dtype=np.float64),
-                             int(sol.iterations))
-
-
-def svec_to_sym(n: int) -> FloatArray:
-    """Constant ``S`` (n², n(n+1)/2) with ``vec(X) = S·s`` for a symmetric X (column-major vec).
-
-    Using ``X = reshape(S s)`` with a plain vector variable ``s`` keeps X symmetric by
-    construction and keeps ``s`` a plain column of the canonical problem.
-    """
-    k = 0
-    S = np.zeros((n * n, n * (n + 1) // 2))
-    for j in range(n):
-        for i in range(j, n):
-            S[i + j * n, k] = 1.0
-            S[j + i * n, k] = 1.0
-            k += 1
-    return S
-
-
-def sym_matrix(s: cp.Expression, n: int) -> cp.Expression:
-    """Return the symmetric n × n expression of the vector ``s`` (see :func:`svec_to_sym`)."""
-    return cp.reshape(svec_to_sym(n) @ s, (n, n), order="F")
-
-
-def sym_from_svec(s: FloatArray, n: int) -> Matrix:
-    """Numeric inverse of :func:`sym_matrix`."""
-    return (svec_to_sym(n) @ s).reshape((n, n), order="F")
-
-
-# ----------------------------------------------------------------------------- feasibility SOCP
-@functools.lru_cache(maxsize=_CACHE_SIZE)
-def _compiled_chebyshev(n: int, m: int) -> CompiledConicProblem:
-    z = cp.Variable(n)
-    r = cp.Variable()
-    U = cp.Parameter((m, n))
-    lo = cp.Parameter(m)
-    hi = cp.Parameter(m)
-    cons = [
-        cp.SOC(1.0 - r, z),  # ‖z‖ ≤ 1 − r: the ball of radius r about z is in the unit ball
-        U @ z >= lo + r,  # uᵢᵀz − r ≥ α₋ᵢ
-        U @ z <= hi - r,  # uᵢᵀz + r ≤ α₊ᵢ
-    ]
-    U.value = np.tile(np.eye(n)[:1], (m, 1))
-    lo.value = -0.5 * np.ones(m)
-    hi.value = 0.5 * np.ones(m)
-    prob = cp.Problem(cp.Maximize(r), cons)
-    return CompiledConicProblem(prob, {"U": U, "lo": lo, "hi": hi}, {"z": z, "r": r})
-
-
-def chebyshev_radius(
-    normals: FloatArray, lo: FloatArray, hi: FloatArray
-) -> tuple[float, Vector, str]:
-    """Largest ball inside ``unit ball ∩ {lo ≤ Uz ≤ hi}`` (unit rows ``U``): radius and centre.
-
-    A negative radius means the region is empty (by that margin). ``lo``/``hi`` must be finite
-    (clip half-spaces to ±1 first).
-
-    Returns
-    -------
-    r : float
-        Chebyshev radius (negative: empty).
-    z : ndarray
-        Its centre.
-    status : str
-        Solver status.
-
-    Raises
-    ------
-    SolverError
-        Solver failure or a status not in :data:`ACCEPTED_STATUSES`.
-    """
-    m, n = normals.shape
-    prob = _compiled_chebyshev(n, m)
-    sol = prob.solve({"U": normals, "lo": lo, "hi": hi})
-    if sol.status not in ACCEPTED_STATUSES:
-        raise SolverError(f"feasibility SOCP: solver status {sol.status}", status=sol.status)
-    return float(sol.values["r"]), sol.values["z"], sol.status
-
-
-# ----------------------------------------------------------------------------- the SDP
 @dataclass(frozen=True)
 class QuadraticData:
     """The sets of one SDP as quadratics ``qᵢ(w) = wᵀFᵢw + 2gᵢᵀw + hᵢ ≤ 0`` (i = 0: the prior).
@@ -745,11 +289,11 @@ def _preconditioner(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> tuple[Elli
     """Return the smallest single-strip parallel cut (an outer bound of the region), its volume."""
     from .closed_form import parallel_cut
 
-    best, best_vol = ellipsoid, ellipsoid.volume()
+    best, best_vol = ellipsoid, ellipsoid.volume
     for s in strips:
         r = parallel_cut(ellipsoid, s)
-        if r.ellipsoid is not None and r.ellipsoid.volume() < best_vol:
-            best, best_vol = r.ellipsoid, r.ellipsoid.volume()
+        if r.ellipsoid is not None and r.ellipsoid.volume < best_vol:
+            best, best_vol = r.ellipsoid, r.ellipsoid.volume
     return best, best_vol
 
 
@@ -782,31 +326,6 @@ def sdp_quadratic_data(
         lo[k] = (lo_z[k] - off) / nv
         hi[k] = (hi_z[k] - off) / nv
     return QuadraticData(F0, g0, h0, U, lo, hi), Lr, cr
-
-
-def degenerate_region_result(
-    ellipsoid: Ellipsoid,
-    strips: Sequence[Strip],
-    method: str,
-    t0: float,
-    constraint_status: tuple[FusionStatus, ...],
-    radius: float,
-) -> FusionResult:
-    """Return the sequential closed-form bound for a region with (numerically) empty interior.
-
-    The minimum-volume ellipsoid of a zero-volume region is not attained (its infimum is 0),
-    and the conic solvers cannot return it; the sequential parallel cuts still give a sound
-    outer bound (or find the set empty), which is returned with a message saying so.
-    """
-    from .closed_form import sequential_cuts
-
-    seq = sequential_cuts(ellipsoid, strips)
-    return FusionResult(status=seq.status, ellipsoid=seq.ellipsoid, method=method,
-                        solve_time=time.perf_counter() - t0, point=seq.point,
-                        constraint_status=constraint_status,
-                        message=f"the region has (numerically) empty interior (inscribed radius "
-                                f"{radius:.3g} in normalized units); returned the sequential "
-                                f"closed-form bound: {seq.message}")
 
 
 def sdp_fusion(
@@ -901,8 +420,8 @@ def sdp_fusion(
     P_w = (1.0 + viol) * np.linalg.inv(X)  # shape X⁻¹, inflated by the residual bound
     P_x = Lr @ P_w @ Lr.T
     fused = Ellipsoid(cr + Lr @ c_w, 0.5 * (P_x + P_x.T))
-    prior_vol = ellipsoid.volume()
-    vol = fused.volume()
+    prior_vol = ellipsoid.volume
+    vol = fused.volume
     lower = min(ref_vol, vol) if m == 1 else max(radius, 0.0) ** n * prior_vol
     if vol >= prior_vol * (1.0 - unchanged_rtol):
         cert = Certificate(max_violation=0.0, volume_lower=min(lower, prior_vol),

@@ -1,0 +1,305 @@
+"""Normalization and screening shared by the joint fusion methods (SDP and exact 2-D).
+
+Both methods work in the prior's normalized coordinates ``z = L⁻¹(x − c)`` (``P = LLᵀ``; the prior
+is the unit ball, strip i is ``α₋ᵢ ≤ uᵢᵀz ≤ α₊ᵢ``): :func:`normalize` expresses the strips there,
+:func:`screen` settles the outcomes that need no optimization (a strip that misses the prior, one
+that touches it, none that cuts), :func:`chebyshev_radius` decides joint emptiness, and
+:func:`degenerate_region_result` handles a region with empty interior.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from .._typing import FloatArray, Matrix, Vector
+from ..errors import SolverError
+from ..sets import Ellipsoid, Strip
+from ..tolerances import (
+    CUT_TOL,
+)
+from .conic import (
+    ACCEPTED_STATUSES,
+    CompiledConicProblem,
+)
+from .result import FusionResult, FusionStatus
+
+__all__ = [
+    "NormalizedProblem",
+    "Screening",
+    "chebyshev_radius",
+    "degenerate_region_result",
+    "normalize",
+    "screen",
+]
+
+_CACHE_SIZE = 32  # compiled (n, M) problems kept (a fixed implementation constant)
+
+@dataclass(frozen=True)
+class NormalizedProblem:
+    """The prior and the strips in the prior's normalized coordinates ``z = L⁻¹(x − c)``.
+
+    Attributes
+    ----------
+    prior : Ellipsoid
+        ``E(c, P)``; in ``z`` it is the unit ball.
+    chol : ndarray, shape (n, n)
+        ``L`` with ``P = LLᵀ``.
+    normals : ndarray, shape (M, n)
+        Unit normals ``uᵢ = Lᵀaᵢ/τᵢ``, ``τᵢ = √(aᵢᵀPaᵢ)``.
+    alpha_lo, alpha_hi : ndarray, shape (M,)
+        Raw normalized edges ``α∓ᵢ = (lo|hi − aᵢᵀc)/τᵢ`` (±inf for a half-space).
+
+    Notes
+    -----
+    The normalized edges are those of the notes §1 step 1; the closed form uses the same ones.
+    """
+
+    prior: Ellipsoid
+    chol: Matrix
+    normals: FloatArray
+    alpha_lo: FloatArray
+    alpha_hi: FloatArray
+
+    @property
+    def n(self) -> int:
+        """Dimension."""
+        return self.prior.n
+
+    @property
+    def m(self) -> int:
+        """Number of strips."""
+        return int(self.normals.shape[0])
+
+    def clipped(self, index: Sequence[int] | None = None) -> tuple[FloatArray, FloatArray]:
+        """Edges clipped to the unit ball: ``max(α₋, −1)``, ``min(α₊, 1)`` (notes §1 step 3)."""
+        idx = slice(None) if index is None else np.asarray(index, dtype=np.int64)
+        return np.maximum(self.alpha_lo[idx], -1.0), np.minimum(self.alpha_hi[idx], 1.0)
+
+    def to_world(self, center_z: Vector, shape_z: Matrix) -> Ellipsoid:
+        """Map ``E(c_z, P_z)`` back: ``E(c + L c_z, L P_z Lᵀ)``."""
+        L = self.chol
+        shape = L @ shape_z @ L.T
+        return Ellipsoid(self.prior.center + L @ center_z, 0.5 * (shape + shape.T))
+
+    def point_to_world(self, z: Vector) -> Vector:
+        """``x = c + Lz``."""
+        return self.prior.center + self.chol @ z
+
+    def points_to_world(self, Z: FloatArray) -> FloatArray:
+        """``x = c + Lz`` for points (m, n)."""
+        return self.prior.center + np.atleast_2d(Z) @ self.chol.T
+
+    def points_to_normalized(self, x: FloatArray) -> FloatArray:
+        """``z = L⁻¹(x − c)`` for points (m, n)."""
+        z = np.linalg.solve(self.chol, (np.atleast_2d(x) - self.prior.center).T).T
+        return np.asarray(z, dtype=np.float64)
+
+    @property
+    def volume_factor(self) -> float:
+        """``det L``: volumes in ``x`` are ``det L`` times volumes in ``z``."""
+        return float(np.prod(np.diag(self.chol)))
+
+
+def normalize(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> NormalizedProblem:
+    """Express the strips in the prior's normalized coordinates (see :class:`NormalizedProblem`)."""
+    n = ellipsoid.n
+    L = np.asarray(np.linalg.cholesky(ellipsoid.shape), dtype=np.float64)
+    m = len(strips)
+    U = np.empty((m, n))
+    lo = np.empty(m)
+    hi = np.empty(m)
+    for i, s in enumerate(strips):
+        w = L.T @ s.normal  # Lᵀa
+        tau = float(np.linalg.norm(w))  # τ = √(aᵀPa)
+        ac = float(s.normal @ ellipsoid.center)
+        U[i] = w / tau  # u = Lᵀa/τ
+        lo[i] = (s.lo - ac) / tau  # α₋ = (lo − aᵀc)/τ
+        hi[i] = (s.hi - ac) / tau  # α₊ = (hi − aᵀc)/τ
+    return NormalizedProblem(ellipsoid, L, U, lo, hi)
+
+
+@dataclass(frozen=True)
+class Screening:
+    """Outcome of the per-strip screening that precedes every joint method.
+
+    Attributes
+    ----------
+    constraint_status : tuple of FusionStatus
+        Per strip against the prior: ``EMPTY`` (misses it), ``TANGENT`` (touches it in one
+        point), ``UNCHANGED`` (contains it), ``REDUCED`` (cuts it).
+    active : tuple of int
+        Indices of the strips that cut the prior.
+    final : FusionResult or None
+        Set when screening alone decides the outcome (empty, tangent, or no strip cuts).
+    """
+
+    constraint_status: tuple[FusionStatus, ...]
+    active: tuple[int, ...]
+    final: FusionResult | None
+
+
+def screen(
+    norm: NormalizedProblem, method: str, t0: float, *, cut_tol: float = CUT_TOL
+) -> Screening:
+    """Classify each strip against the prior and settle the trivial outcomes.
+
+    Parameters
+    ----------
+    norm : NormalizedProblem
+        The normalized problem.
+    method : str
+        Method name written into a final result.
+    t0 : float
+        ``time.perf_counter()`` at the start of the fusion (for ``solve_time``).
+    cut_tol : float
+        Slack on the normalized edges, see :data:`~setfusion.tolerances.CUT_TOL`.
+
+    Returns
+    -------
+    Screening
+        ``final`` is an ``EMPTY`` result if a strip misses the prior, ``TANGENT`` (or ``EMPTY``)
+        if a strip touches it in one point, ``UNCHANGED`` (the prior) if no strip cuts it.
+
+    Notes
+    -----
+    Notes §1 step 2: strip i misses the prior iff ``α₋ᵢ > 1`` or ``α₊ᵢ < −1``.
+    """
+    status: list[FusionStatus] = []
+    tangent_points: list[tuple[int, Vector]] = []
+    empty: list[int] = []
+    for i in range(norm.m):
+        a_lo, a_hi = norm.alpha_lo[i], norm.alpha_hi[i]
+        if a_lo > 1.0 + cut_tol or a_hi < -1.0 - cut_tol:
+            status.append(FusionStatus.EMPTY)
+            empty.append(i)
+        elif a_lo >= 1.0 - cut_tol:
+            status.append(FusionStatus.TANGENT)
+            tangent_points.append((i, norm.normals[i].copy()))  # z = +u
+        elif a_hi <= -1.0 + cut_tol:
+            status.append(FusionStatus.TANGENT)
+            tangent_points.append((i, -norm.normals[i]))  # z = −u
+        elif a_lo <= -1.0 and a_hi >= 1.0:
+            status.append(FusionStatus.UNCHANGED)
+        else:
+            status.append(FusionStatus.REDUCED)
+    cs = tuple(status)
+    active = tuple(i for i, s in enumerate(cs) if s is FusionStatus.REDUCED)
+
+    def final(st: FusionStatus, E: Ellipsoid | None, msg: str,
+              point: Vector | None = None, radius: float | None = None) -> Screening:
+        res = FusionResult(status=st, ellipsoid=E, method=method,
+                           solve_time=time.perf_counter() - t0, point=point,
+                           constraint_status=cs, message=msg, radius=radius)
+        return Screening(cs, active, res)
+
+    if empty:
+        return final(FusionStatus.EMPTY, None,
+                     f"strip {empty[0]} misses the ellipsoid (alpha- = "
+                     f"{norm.alpha_lo[empty[0]]:.6g}, alpha+ = {norm.alpha_hi[empty[0]]:.6g})")
+    if tangent_points:
+        i, z = tangent_points[0]
+        # the region lies in the cap {|z| ≤ 1, ±uᵢᵀz ≥ 1 − d}, d = the cap's depth, which is in
+        # the ball of radius √(2d) around z: a near-tangent region is a tiny ball, never EMPTY
+        depth = max(0.0, 1.0 - norm.alpha_lo[i]) if bool(z @ norm.normals[i] > 0) \
+            else max(0.0, 1.0 + norm.alpha_hi[i])
+        r_z = math.sqrt(2.0 * depth)
+        v = norm.normals @ z  # uⱼᵀz for every strip (unit uⱼ)
+        reach = r_z + cut_tol
+        inside = (v >= norm.alpha_lo - reach) & (v <= norm.alpha_hi + reach)
+        if bool(inside.all()):
+            radius = r_z * float(np.linalg.norm(norm.chol, 2)) * (1.0 + 1e-12)
+            return final(FusionStatus.TANGENT, None,
+                         f"strip {i} touches the ellipsoid in one point",
+                         point=norm.point_to_world(z), radius=radius)
+        j = int(np.flatnonzero(~inside)[0])
+        return final(FusionStatus.EMPTY, None,
+                     f"strip {i} touches the ellipsoid in one point, which strip {j} excludes")
+    if not active:
+        return final(FusionStatus.UNCHANGED, norm.prior,
+                     "no strip cuts the ellipsoid" if norm.m else "no strips")
+    return Screening(cs, active, None)
+
+
+# ----------------------------------------------------------------------------- compiled conic
+@functools.lru_cache(maxsize=_CACHE_SIZE)
+def _compiled_chebyshev(n: int, m: int) -> CompiledConicProblem:
+    z = cp.Variable(n)
+    r = cp.Variable()
+    U = cp.Parameter((m, n))
+    lo = cp.Parameter(m)
+    hi = cp.Parameter(m)
+    cons = [
+        cp.SOC(1.0 - r, z),  # ‖z‖ ≤ 1 − r: the ball of radius r about z is in the unit ball
+        U @ z >= lo + r,  # uᵢᵀz − r ≥ α₋ᵢ
+        U @ z <= hi - r,  # uᵢᵀz + r ≤ α₊ᵢ
+    ]
+    U.value = np.tile(np.eye(n)[:1], (m, 1))
+    lo.value = -0.5 * np.ones(m)
+    hi.value = 0.5 * np.ones(m)
+    prob = cp.Problem(cp.Maximize(r), cons)
+    return CompiledConicProblem(prob, {"U": U, "lo": lo, "hi": hi}, {"z": z, "r": r})
+
+
+def chebyshev_radius(
+    normals: FloatArray, lo: FloatArray, hi: FloatArray
+) -> tuple[float, Vector, str]:
+    """Largest ball inside ``unit ball ∩ {lo ≤ Uz ≤ hi}`` (unit rows ``U``): radius and centre.
+
+    A negative radius means the region is empty (by that margin). ``lo``/``hi`` must be finite
+    (clip half-spaces to ±1 first).
+
+    Returns
+    -------
+    r : float
+        Chebyshev radius (negative: empty).
+    z : ndarray
+        Its centre.
+    status : str
+        Solver status.
+
+    Raises
+    ------
+    SolverError
+        Solver failure or a status not in :data:`ACCEPTED_STATUSES`.
+    """
+    m, n = normals.shape
+    prob = _compiled_chebyshev(n, m)
+    sol = prob.solve({"U": normals, "lo": lo, "hi": hi})
+    if sol.status not in ACCEPTED_STATUSES:
+        raise SolverError(f"feasibility SOCP: solver status {sol.status}", status=sol.status)
+    return float(sol.values["r"]), sol.values["z"], sol.status
+
+
+# ----------------------------------------------------------------------------- the SDP
+def degenerate_region_result(
+    ellipsoid: Ellipsoid,
+    strips: Sequence[Strip],
+    method: str,
+    t0: float,
+    constraint_status: tuple[FusionStatus, ...],
+    radius: float,
+) -> FusionResult:
+    """Return the sequential closed-form bound for a region with (numerically) empty interior.
+
+    The minimum-volume ellipsoid of a zero-volume region is not attained (its infimum is 0),
+    and the conic solvers cannot return it; the sequential parallel cuts still give a sound
+    outer bound (or find the set empty), which is returned with a message saying so.
+    """
+    from .closed_form import sequential_cuts
+
+    seq = sequential_cuts(ellipsoid, strips)
+    return FusionResult(status=seq.status, ellipsoid=seq.ellipsoid, method=method,
+                        solve_time=time.perf_counter() - t0, point=seq.point,
+                        constraint_status=constraint_status,
+                        message=f"the region has (numerically) empty interior (inscribed radius "
+                                f"{radius:.3g} in normalized units); returned the sequential "
+                                f"closed-form bound: {seq.message}")
+
+
