@@ -88,7 +88,12 @@ def test_agrees_with_parallel_cut(n: int, seed: int, alpha_lo: float, width: flo
     assert d.status is c.status
     if d.status is R:
         Fd, Fc = d.require_ellipsoid(), c.require_ellipsoid()
-        assert rel(Fd.shape, Fc.shape) < 1e-10
+        # the 2-D closed form is also padded by its centre's rounding, 2·9u(‖c⁺‖ + ‖u‖)/thinnest
+        # semi-axis (docs/rounding.md); the Deller form is not
+        thin = math.sqrt(float(np.linalg.eigvalsh(Fd.shape)[0]))
+        fat = math.sqrt(float(np.linalg.eigvalsh(E.shape)[-1]))
+        pad = 18.0 * 2.0**-53 * (float(np.linalg.norm(Fd.center)) + fat) / thin if n == 2 else 0.0
+        assert rel(Fd.shape, Fc.shape) < 1e-10 + pad
         assert np.linalg.norm(Fd.center - Fc.center) <= 1e-10 * max(1.0, np.linalg.norm(Fc.center))
     elif d.status is U:
         assert d.ellipsoid is E
