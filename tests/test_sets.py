@@ -59,7 +59,7 @@ def test_area_matches_dense_polygon() -> None:
     assert poly.area < E.area
     assert E.area == pytest.approx(math.pi * 3.0 * 0.5, rel=1e-12)
     with pytest.raises(ShapeError, match="area: expected a 2-D ellipsoid, found dimension 3"):
-        Ellipsoid.ball([0.0, 0.0, 0.0], 1.0).area
+        _ = Ellipsoid.ball([0.0, 0.0, 0.0], 1.0).area
 
 
 @settings(derandomize=True, deadline=None, max_examples=20)
