@@ -230,8 +230,8 @@ NB02 = [
     def describe(name, res, true_pose):
         axes, _ = res.consensus.location.semi_axes()
         print(f'{name}: {res.status.value}; {len(res.constraints)} lines fused, '
-              f'{len(res.rejected)} segments unused; area {res.prior.area():.1f} -> '
-              f'{res.consensus.area():.2f} in²; semi-axes {np.round(axes, 2)} in; '
+              f'{len(res.rejected)} segments unused; area {res.prior.area:.1f} -> '
+              f'{res.consensus.area:.2f} in²; semi-axes {np.round(axes, 2)} in; '
               f'true pose inside X̂: {res.consensus.contains(true_pose)}')
 
     true_b = np.array([90.0, 70.0, 0.2])
@@ -310,7 +310,7 @@ NB02 = [
         axes[0, j].set_title(f'{name}: points and segments')
         outside_legend(axes[0, j], loc='below', ncols=2)
         plot_strips(res, axes[1, j], true_pose=t, half=5.5)
-        axes[1, j].set_title(f'{name}: strips and fused set ({res.consensus.area():.2f} in²)')
+        axes[1, j].set_title(f'{name}: strips and fused set ({res.consensus.area:.2f} in²)')
         outside_legend(axes[1, j], loc='below', ncols=2)
     """),
     md("""
@@ -867,7 +867,7 @@ NB07 = [
                 records.append(dict(noise=noise, localizer=name,
                                     error=float(np.hypot(*(centre[:2] - pose[:2]))),
                                     inside=bool(est_set.contains(pose)),
-                                    area=float(est_set.area())))
+                                    area=float(est_set.area)))
     print(len(records), 'cycles')
     """),
     md("""

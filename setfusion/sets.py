@@ -2,6 +2,9 @@
 
 Conventions (used everywhere in the toolkit)
 --------------------------------------------
+* Scalar measures of a set are properties: ``volume``, ``area``, ``width``, ``halfwidth`` of an
+  interval; what needs an argument is a method (``Ellipsoid.halfwidth(direction)``,
+  ``support(direction)``).
 * An ellipsoid is ``E(c, P) = {x : (x - c)ᵀ P⁻¹ (x - c) ≤ 1}`` with ``P`` symmetric positive
   definite, the *shape* matrix. The paper's matrix Ẽ in relation (4) is ``P⁻¹`` (with κ = 1);
   it is an information-like matrix, not a covariance.
@@ -37,6 +40,12 @@ def wrap_angle(theta: ArrayLike) -> FloatArray:
     """Wrap angles to ``[-π, π)``."""
     t = np.asarray(theta, dtype=np.float64)
     return np.mod(t + math.pi, TWO_PI) - math.pi
+
+
+def _norm(a: FloatArray) -> float:
+    """Euclidean norm without overflow or underflow of the squares (scaled by ``max|aᵢ|``)."""
+    m = float(np.max(np.abs(a)))
+    return 0.0 if m == 0.0 else m * float(np.linalg.norm(a / m))
 
 
 def _unit_ball_volume(n: int) -> float:
@@ -135,15 +144,17 @@ class Ellipsoid:
         Linv = np.linalg.inv(self._chol)
         return Linv.T @ Linv
 
+    @property
     def volume(self) -> float:
         """Volume ``V_n · √det P`` (area when n = 2)."""
         return _unit_ball_volume(self.n) * float(np.prod(np.diag(self._chol)))
 
+    @property
     def area(self) -> float:
         """Area of a planar ellipse (π √det P)."""
         if self.n != 2:
             raise ShapeError(f"area: expected a 2-D ellipsoid, found dimension {self.n}")
-        return self.volume()
+        return self.volume
 
     def semi_axes(self) -> tuple[FloatArray, FloatArray]:
         """Semi-axis lengths (ascending) and the matching unit axes (columns)."""
@@ -241,8 +252,7 @@ class Strip:
         a = check_shape(normal, (None,), "normal")
         if a.shape[0] == 0:
             raise ShapeError("normal: expected shape (n,) with n >= 1, found (0,)")
-        norm = float(np.linalg.norm(a))
-        if norm == 0.0:
+        if not np.any(a != 0.0):
             raise ValidationError(f"normal: expected a nonzero vector, found {a.tolist()}")
         lo_f = check_finite_scalar(lo, "lo", allow_inf=True)
         hi_f = check_finite_scalar(hi, "hi", allow_inf=True)
@@ -292,13 +302,14 @@ class Strip:
         """Whether one side is unbounded."""
         return math.isinf(self.lo) or math.isinf(self.hi)
 
+    @property
     def width(self) -> float:
         """Euclidean width ``(hi − lo)/‖a‖`` (inf for a half-space)."""
-        return (self.hi - self.lo) / float(np.linalg.norm(self.normal))
+        return (self.hi - self.lo) / _norm(self.normal)
 
     def normalized(self) -> Strip:
         """The same set with a unit normal."""
-        s = float(np.linalg.norm(self.normal))
+        s = _norm(self.normal)
         return Strip(self.normal / s, self.lo / s, self.hi / s)
 
     def values(self, points: ArrayLike) -> float | FloatArray:
@@ -310,7 +321,7 @@ class Strip:
     def contains(self, points: ArrayLike, tol: float = CONTAINS_TOL) -> bool | BoolArray:
         """Membership ``lo − tol·s ≤ aᵀx ≤ hi + tol·s`` with ``s = ‖a‖`` (vectorized)."""
         v = self.values(points)
-        s = tol * float(np.linalg.norm(self.normal))
+        s = tol * _norm(self.normal)
         inside = (np.asarray(v) >= self.lo - s) & (np.asarray(v) <= self.hi + s)
         return bool(inside) if np.ndim(inside) == 0 else inside
 
@@ -352,6 +363,7 @@ class Interval:
         """Half the length."""
         return 0.5 * (self.hi - self.lo)
 
+    @property
     def width(self) -> float:
         """Length ``hi − lo``."""
         return self.hi - self.lo
@@ -412,6 +424,7 @@ class AngleInterval:
         """End of the arc (``center + halfwidth``, not wrapped)."""
         return self.center + self.halfwidth
 
+    @property
     def width(self) -> float:
         """Arc length ``2w``."""
         return 2.0 * self.halfwidth

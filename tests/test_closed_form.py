@@ -139,6 +139,17 @@ def decimal_cut(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: floa
     return np.array([float(x) for x in cn]), np.array([[float(x) for x in row] for row in Pn])
 
 
+def center_pad_bound(c: np.ndarray, P_prior: np.ndarray, P: np.ndarray) -> float:
+    """Relative size of the 2-D kernel's centre padding, ``2·9u(‖c⁺‖ + ‖u‖)/thinnest axis``.
+
+    The stored centre is off by at most ``u‖c⁺‖ + 8u|σm|‖u‖`` (docs/rounding.md), so the shape
+    is scaled by ``(1 + s)²`` with ``s`` that over the thinnest semi-axis; ``‖u‖ ≤ √λ_max(P)``.
+    """
+    thin = math.sqrt(float(np.linalg.eigvalsh(P)[0]))
+    fat = math.sqrt(float(np.linalg.eigvalsh(P_prior)[-1]))
+    return 18.0 * 2.0**-53 * (float(np.linalg.norm(c)) + fat) / thin
+
+
 def rel(A: np.ndarray, B: np.ndarray) -> float:
     return float(np.linalg.norm(A - B) / max(np.linalg.norm(B), 1e-300))
 
@@ -159,10 +170,10 @@ def test_symmetric_strip_half_width_half_ratio() -> None:
     E = Ellipsoid.from_axes([1.0, 2.0], [3.0, 1.0], angle=0.4)
     a = np.array([0.3, -1.1])
     r = parallel_cut(E, strip_at(E, a, -0.5, 0.5))
-    assert r.volume / E.area() == pytest.approx(0.8660254, abs=5e-8)
+    assert r.volume / E.area == pytest.approx(0.8660254, abs=5e-8)
     for w in (0.1, 0.3, 0.6, 0.7):
         r = parallel_cut(E, strip_at(E, a, -w, w))
-        assert r.volume / E.area() == pytest.approx(2 * w * math.sqrt(1 - w * w), rel=1e-10)
+        assert r.volume / E.area == pytest.approx(2 * w * math.sqrt(1 - w * w), rel=1e-10)
 
 
 @pytest.mark.parametrize("n", [2, 3, 4, 5])
@@ -174,7 +185,7 @@ def test_no_reduction_past_one_over_sqrt_n(n: int) -> None:
     wide = parallel_cut(E, strip_at(E, a, -w0 * (1 + 1e-9), w0 * (1 + 1e-9)))
     assert wide.status is U and wide.ellipsoid is E
     narrow = parallel_cut(E, strip_at(E, a, -w0 * 0.999, w0 * 0.999))
-    assert narrow.status is R and narrow.volume < E.volume()
+    assert narrow.status is R and narrow.volume < E.volume
     # symmetric strip formulas: σ = (1 − n w²)/(1 − w²), δ = n(1 − w²)/(n − 1)
     w = 0.3
     r = parallel_cut(E, strip_at(E, a, -w, w), pad_rtol=0.0)
@@ -262,9 +273,9 @@ def test_soundness_and_status(n: int, seed: int, alpha_lo: float, width: float, 
     pts = intersection_points(rng, E, [S])
     F = r.require_ellipsoid()
     assert F.contains(pts).all()
-    assert F.volume() <= E.volume() * (1 + 1e-12)
+    assert F.volume <= E.volume * (1 + 1e-12)
     if r.status is R:
-        assert F.volume() < E.volume()
+        assert F.volume < E.volume
 
 
 def test_tangent_point_and_just_inside() -> None:
@@ -315,7 +326,7 @@ def test_minimal_over_s_procedure_family(n: int, seed: int, alpha_lo: float, wid
     padded = parallel_cut(E, S).require_ellipsoid()
     Pp = padded.shape
     pad_cost = 0.5 * SHAPE_PAD_RTOL * np.trace(Pp) * np.trace(np.linalg.inv(Pp))
-    assert v <= padded.volume() <= v * (1 + 2 * pad_cost + 1e-12)
+    assert v <= padded.volume <= v * (1 + 2 * pad_cost + 1e-12)
 
 
 # ----------------------------------------------------------------------------- thin strips
@@ -358,7 +369,8 @@ def test_thin_strip_accuracy_against_60_digit_arithmetic(n: int, width: float) -
         r = parallel_cut(E, S)
         c_ref, P_ref = decimal_cut(E.center, E.shape, a, S.lo, S.hi)
         F = r.require_ellipsoid()
-        assert rel(F.shape, P_ref) < 1e-12
+        center_pad = center_pad_bound(c_ref, E.shape, P_ref) if n == 2 else 0.0
+        assert rel(F.shape, P_ref) < 1e-12 + center_pad
         assert np.linalg.norm(F.center - c_ref) < 1e-12 * max(1.0, np.linalg.norm(c_ref))
 
 
@@ -440,7 +452,8 @@ def test_numba_2d_kernel_matches_numpy_nd_kernel() -> None:
     red = st == STATUS_REDUCED
     assert red.sum() > 300
     for i in np.flatnonzero(red):
-        assert rel(res.shapes[i], ps[i]) < 1e-12
+        # the 2-D kernel also pads by its centre's rounding (the n-D one does not)
+        assert rel(res.shapes[i], ps[i]) < 1e-12 + center_pad_bound(cs[i], P[i], ps[i])
         assert np.linalg.norm(res.centers[i] - cs[i]) <= 1e-12 * max(1.0, np.linalg.norm(cs[i]))
 
 

@@ -63,7 +63,7 @@ def _assert_prediction_equals_estimate(world: WorldMap, sensor: LaserSensor,
                 pc.theta_lo[0, c.segment] + 2 * math.pi * round(
                     (c.orientation.lo - pc.theta_lo[0, c.segment]) / (2 * math.pi)), abs=1e-9)
         assert pu.n_constraints[0] == len(res.constraints)
-        assert res.consensus.area() == pytest.approx(pu.area[0], rel=1e-9)
+        assert res.consensus.area == pytest.approx(pu.area[0], rel=1e-9)
         assert res.consensus.max_semi_axis == pytest.approx(pu.max_semi_axis[0], rel=1e-9)
         assert res.consensus.orientation.halfwidth == pytest.approx(pu.theta_halfwidth[0],
                                                                     abs=1e-12)
@@ -108,7 +108,7 @@ def test_prediction_takes_the_estimators_config(world: WorldMap) -> None:
     est = CEstimator(world, sensor, plain)
     res = est.estimate(Consensus.around(X[0], 4.0, 0.03), sensor.ideal_scan(world, X[0]))
     pu = predict_uncertainty(world, sensor, X, prior, config=plain)
-    assert res.consensus.area() == pytest.approx(pu.area[0], rel=1e-9)
+    assert res.consensus.area == pytest.approx(pu.area[0], rel=1e-9)
     with pytest.raises(ConfigError, match="config"):
         predict_uncertainty(world, sensor, X, prior, config=plain.lines)  # type: ignore[arg-type]
 

@@ -79,7 +79,7 @@ def test_field_equals_a_loop_of_the_running_estimator(world, sensor, field):
         X = np.array([field.xs[i], field.ys[j], field.thetas[k]])
         res = est.estimate(Consensus.around(X, prior.location_radius, prior.theta_halfwidth),
                            sensor.ideal_scan(world, X))
-        assert field.area[i, j, k] == pytest.approx(res.consensus.area(), rel=1e-9)
+        assert field.area[i, j, k] == pytest.approx(res.consensus.area, rel=1e-9)
         assert field.max_semi_axis[i, j, k] == pytest.approx(res.consensus.max_semi_axis,
                                                              rel=1e-9)
         assert field.theta_halfwidth[i, j, k] == pytest.approx(
