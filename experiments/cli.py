@@ -7,7 +7,9 @@
   [--legs N]`` — many seeds on Dask (a ``LocalCluster`` when no address is given) and their
   aggregates; ``paper`` as a CONFIG stands for the four tests;
 * ``compare [--out DIR] [--legs N] [--seeds N]`` — fusion methods over whole runs, and
-  set-membership vs the EKF.
+  set-membership vs the EKF;
+* ``robustness [--seeds N] [--legs N] [--out DIR] [--scheduler ADDRESS] [--workers K]`` — the
+  four tests over a grid of the calibrated knobs, and where the paper's conclusion holds.
 
 ``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A bad config
 prints one line on stderr and exits with status 2 (no traceback); a run that fails exits 1.
@@ -75,6 +77,14 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--legs", type=int, default=4, help="legs per run")
     compare.add_argument("--seeds", type=int, default=4, help="number of seeds")
     compare.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    robust = sub.add_parser("robustness", help="the four tests over a grid of calibrated knobs")
+    robust.add_argument("--seeds", type=int, default=3, help="seeds per cell (0..N-1)")
+    robust.add_argument("--legs", type=int, default=None, help="legs per test (default 8)")
+    robust.add_argument("--out", type=Path, default=Path("runs/robustness"), help="output dir")
+    robust.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    robust.add_argument("--workers", type=int, default=2, help="LocalCluster workers")
+    robust.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
@@ -224,13 +234,43 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
+def _cmd_robustness(args: argparse.Namespace, argv: list[str]) -> int:
+    from .robustness import CONCLUSION, run_robustness
+
+    for name in ("seeds", "legs", "workers"):
+        _positive(getattr(args, name), f"--{name}")
+    bar = None
+    progress = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(desc="robustness", unit="run", file=sys.stderr)
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(1)
+
+    try:
+        data = run_robustness(args.out, seeds=range(args.seeds), legs=args.legs,
+                              scheduler=args.scheduler, n_workers=args.workers,
+                              progress=progress, argv=argv)
+    finally:
+        if bar is not None:
+            bar.close()
+    for c in data["cells"]:
+        label = f"{c['varied']} = {c['knobs'][c['varied']]:g}" if c["varied"] else "calibrated"
+        print(f"{label}: conclusion holds in {c['claims'][CONCLUSION]:.0%} of seeds")
+    print(f"outputs in {args.out}")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     os.environ.setdefault("MPLBACKEND", "Agg")
     args_list = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(args_list)
     commands = {"run": _cmd_run, "paper": _cmd_paper, "sweep": _cmd_sweep,
-                "compare": _cmd_compare}
+                "compare": _cmd_compare, "robustness": _cmd_robustness}
     try:
         return commands[args.command](args, ["python -m experiments", *args_list])
     except ConfigError as exc:

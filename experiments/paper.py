@@ -27,7 +27,7 @@ import numpy as np
 from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .report import paper_table1, table_markdown, write_json
 from .runner import PathCache, RunOutcome, prepare, run_experiment, simulate
-from .sweep import digest, drift_slope
+from .sweep import RunDigest, digest
 from .tracker import TrackerResult
 
 TREND_SLOPE_LIMIT = 0.1
@@ -55,10 +55,6 @@ class Character:
         return all(self.checks.values())
 
 
-def _collision_leg(result: TrackerResult) -> float:
-    return float(result.collision.leg) if result.collision is not None else math.inf
-
-
 def _xy_ratio(result: TrackerResult) -> float:
     dx = sum(abs(r.drift_x) for r in result.records)
     dy = sum(abs(r.drift_y) for r in result.records)
@@ -68,36 +64,52 @@ def _xy_ratio(result: TrackerResult) -> float:
 def paper_character(results: Mapping[str, TrackerResult]) -> Character:
     """Check the paper's claims on the results of tests 1-4 (keys ``test1`` ... ``test4``).
 
+    The claims are decided on the runs' digests (:func:`digest_character`), so that a sweep
+    or the robustness study checks exactly the same claims.
+    """
+    return digest_character({name: digest(r, name, 0) for name, r in results.items()})
+
+
+def _digest_collision_leg(d: RunDigest) -> float:
+    return float(d.collision_leg) if d.collision_leg is not None else math.inf
+
+
+def _digest_xy_ratio(d: RunDigest) -> float:
+    # mean |Δx| / mean |Δy| over the same waypoints = Σ|Δx| / Σ|Δy|
+    return d.mean_abs_dx / d.mean_abs_dy if d.mean_abs_dy > 0 else math.inf
+
+
+def digest_character(d: Mapping[str, RunDigest]) -> Character:
+    """Check the paper's claims on one seed's digests of tests 1-4 (keys ``test1`` ...).
+
     Claims: test 1 never collides and its per-leg maximum drift has no upward trend (slope
     ≤ :data:`TREND_SLOPE_LIMIT` in/leg); tests 2-4 collide; test 4 collides first (on a leg no
     later than tests 2 and 3); in test 3 the x component of the drift dominates
     (mean |Δx| > mean |Δy|).
     """
-    d = {name: digest(r, name, 0) for name, r in results.items()}
-    slope1 = drift_slope(d["test1"].leg_max_drift) if "test1" in d else math.nan
     checks: dict[str, bool] = {}
     facts: dict[str, Any] = {}
-    if "test1" in results:
-        checks["test1 never collides"] = not results["test1"].collided
+    if "test1" in d:
+        slope1 = d["test1"].drift_slope
+        checks["test1 never collides"] = not d["test1"].collided
         checks["test1 drift has no upward trend"] = bool(
             math.isfinite(slope1) and slope1 <= TREND_SLOPE_LIMIT
         )
         facts["test1 drift slope (in/leg)"] = slope1
-        facts["test1 max drift (in)"] = results["test1"].max_drift
+        facts["test1 max drift (in)"] = d["test1"].max_drift
     for name in ("test2", "test3", "test4"):
-        if name in results:
-            coll = results[name].collision
-            checks[f"{name} collides"] = coll is not None
-            facts[f"{name} collision leg"] = coll.leg if coll is not None else None
-    if all(n in results for n in ("test2", "test3", "test4")):
-        l4 = _collision_leg(results["test4"])
+        if name in d:
+            checks[f"{name} collides"] = d[name].collided
+            facts[f"{name} collision leg"] = d[name].collision_leg
+    if all(n in d for n in ("test2", "test3", "test4")):
+        l4 = _digest_collision_leg(d["test4"])
         checks["test4 collides first"] = bool(
             l4 < math.inf
-            and l4 <= _collision_leg(results["test3"])
-            and l4 <= _collision_leg(results["test2"])
+            and l4 <= _digest_collision_leg(d["test3"])
+            and l4 <= _digest_collision_leg(d["test2"])
         )
-    if "test3" in results:
-        ratio = _xy_ratio(results["test3"])
+    if "test3" in d:
+        ratio = _digest_xy_ratio(d["test3"])
         checks["test3 drift mostly along x"] = ratio > 1.0
         facts["test3 x/y drift ratio"] = ratio
     return Character(checks, facts)

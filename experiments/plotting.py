@@ -4,7 +4,8 @@
   estimated location sets at the waypoints and the collision point;
 * :func:`plot_drift` — drift at every visited waypoint, leg by leg;
 * :func:`plot_drift_components` — the x and y components of the drift;
-* :func:`plot_sweep` — per-leg drift statistics of a sweep.
+* :func:`plot_sweep` — per-leg drift statistics of a sweep;
+* :func:`plot_robustness` — heat maps of where each of the paper's claims holds.
 
 Notes
 -----
@@ -227,5 +228,52 @@ def save_sweep_figure(path: Path, digests: Sequence[Any]) -> Path:
     fig = plot_sweep(per)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_robustness(data: Mapping[str, Any]) -> Figure:
+    """Heat maps of a robustness study: per knob, the fraction of seeds where each claim holds.
+
+    Parameters
+    ----------
+    data : mapping
+        The content of ``robustness.json`` (``experiments.robustness.run_robustness``): one
+        panel per varied knob, claims as rows, the knob's values as columns (the calibrated
+        value's column label is starred).
+    """
+    cells = data["cells"]
+    claims = list(cells[0]["claims"])
+    names = [n for n in data["knobs"] if any(c["varied"] == n for c in cells)]
+    if not names:
+        names = list(data["knobs"])[:1]
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names) + 3.5, 0.45 * len(claims)
+                                                      + 2.0), squeeze=False)
+    image = None
+    for j, (ax, name) in enumerate(zip(axes[0], names, strict=True)):
+        row = sorted((c for c in cells if c["varied"] in (name, None)),
+                     key=lambda c: c["knobs"][name])
+        grid = np.array([[c["claims"][k] for c in row] for k in claims])
+        image = ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto")
+        calibrated = data["knobs"][name]["calibrated"]
+        ax.set_xticks(range(len(row)))
+        ax.set_xticklabels([f"{c['knobs'][name]:g}" + ("*" if c["knobs"][name] == calibrated
+                                                       else "") for c in row])
+        unit = data["knobs"][name]["unit"]
+        ax.set_xlabel(f"{name}" + (f" ({unit})" if unit else ""))
+        ax.set_yticks(range(len(claims)))
+        ax.set_yticklabels(claims if j == 0 else [""] * len(claims), fontsize=8)
+        for (i, k), v in np.ndenumerate(grid):
+            ax.text(k, i, f"{v:.2f}", ha="center", va="center", fontsize=7)
+    if image is not None:
+        fig.colorbar(image, ax=axes[0].tolist(), label="fraction of seeds where the claim holds")
+    fig.suptitle(f"Claims over {len(data['seeds'])} seeds per cell (* calibrated value)")
+    return fig
+
+
+def save_robustness_figure(path: Path, data: Mapping[str, Any]) -> Path:
+    """Write :func:`plot_robustness` to ``path``."""
+    fig = plot_robustness(data)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path

@@ -1,0 +1,427 @@
+"""Where the paper's conclusions hold: the four tests over a grid of the calibrated knobs.
+
+The shipped configuration is calibrated (see :data:`CALIBRATION` and ``report.md``): the paper
+map's corridor, the laser's range, the laser's error bound and the floor slope of the
+simulated odometry were chosen so that the runs have Table 1's character. A check of the
+claims at that one point restates the calibration. This module measures how far from it the
+claims keep holding.
+
+* :data:`KNOBS` — the varied knobs, their calibrated value and the grid around it;
+* :func:`paper_map_data` / :func:`paper_map_variant` — the paper map with the corridor's
+  lateral clearance changed (the bars' facing edges moved; everything else as shipped);
+* :func:`grid_cells` — one knob varied at a time around the calibrated point (the cells of a
+  full product would be ``∏ len(values)``; this grid has ``1 + Σ (len(values) − 1)``);
+* :func:`run_robustness` — every cell × the four tests × the seeds on Dask (through
+  :func:`experiments.sweep.run_sweep`), the per-cell fraction of seeds where each claim holds
+  (:func:`experiments.paper.digest_character`, the same check as ``python -m experiments
+  paper``), written to ``robustness.json``, ``robustness.md`` and heat maps.
+
+``robustness.json`` holds no wall times and no paths: the same seeds give the same bytes. The
+wall time is in ``run.json``.
+
+Notes
+-----
+Paper, section 5: "only the combination [of the C-estimator and the SUF path] is actually able
+to move the robot back and forth s and g within a bounded drift (test 1)". The combined claim
+:data:`CONCLUSION` is that sentence: test 1 never collides and its drift has no upward trend,
+while tests 2, 3 and 4 all collide. The study and its reading are in ``docs/robustness.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from setfusion.errors import ConfigError
+from setfusion.world.maps import WorldMap
+
+from .config import PAPER_TESTS, ExperimentConfig, load_config
+from .paper import digest_character
+from .report import package_versions, write_json
+from .sweep import RunDigest, run_sweep
+
+CORRIDOR_CENTRE_Y = 23.0
+"""y of the paper map's corridor centre line (s, g and path a)."""
+
+PAPER_CLEARANCE = 4.0
+"""Lateral clearance (in) of the 9 in robot on the corridor's centre line in the shipped map."""
+
+CONCLUSION = "conclusion: only C-estimator on SUF path keeps drift bounded"
+"""Name of the combined claim (see the module's Notes)."""
+
+CONCLUSION_PARTS = (
+    "test1 never collides",
+    "test1 drift has no upward trend",
+    "test2 collides",
+    "test3 collides",
+    "test4 collides",
+)
+"""The claims whose conjunction is :data:`CONCLUSION`."""
+
+HOLDS_FRACTION = 0.9
+"""A claim "holds" in a cell when it holds in at least this fraction of the seeds."""
+
+
+@dataclass(frozen=True)
+class Knob:
+    """One calibrated quantity of the study.
+
+    Attributes
+    ----------
+    name : str
+        Key in the cells.
+    calibrated : float
+        The shipped value.
+    values : tuple of float
+        The grid (includes ``calibrated``).
+    unit : str
+        Unit shown in tables.
+    controls : str
+        What it changes in a run.
+    """
+
+    name: str
+    calibrated: float
+    values: tuple[float, ...]
+    unit: str
+    controls: str
+
+
+KNOBS: dict[str, Knob] = {
+    k.name: k
+    for k in (
+        Knob("floor_slope", 0.008, (0.0, 0.004, 0.008, 0.011), "",
+             "odometry.true.systematic.slope_scale: drives go this fraction farther downhill "
+             "(0.35 rad); 0.011 is the largest within the declared 1.5 % with the 0.4 % "
+             "random part"),
+        Knob("corridor_clearance", PAPER_CLEARANCE, (2.5, 4.0, 6.0, 8.0), "in",
+             "the paper map's bars moved so that the robot has this lateral clearance on the "
+             "corridor's centre line (paper_map_variant)"),
+        Knob("laser_range", 60.0, (45.0, 60.0, 75.0, 90.0), "in",
+             "sensor.max_range: area B's obstacles are 73 in from path a"),
+        Knob("range_error", 0.5, (0.25, 0.5, 1.0, 1.5), "in",
+             "sensor.range_error: the bound of the uniform range error (true and declared)"),
+    )
+}
+"""The knobs of the study, their calibrated value and the grid around it."""
+
+
+# ----------------------------------------------------------------------------- the map
+def _paper_yaml() -> dict[str, Any]:
+    ref = resources.files("setfusion.world").joinpath("maps/paper.yaml")
+    data = yaml.safe_load(ref.read_text(encoding="utf-8"))
+    if not isinstance(data, dict):
+        raise ConfigError(f"paper.yaml: expected a mapping, found {type(data).__name__}")
+    return data
+
+
+def paper_map_data(clearance: float = PAPER_CLEARANCE, radius: float = 9.0) -> dict[str, Any]:
+    """The paper map's YAML data with the corridor's lateral clearance set to ``clearance``.
+
+    The bottom bar's top edge moves to ``y = 23 − radius − clearance`` (its bottom and its x
+    extents stay, so its end faces stay undercut); the upper bar and the vertices of areas A
+    and B that it shares move by ``δ = clearance − 4`` along y (its end-face angles stay).
+    ``clearance = 4`` returns the shipped map's geometry exactly.
+
+    Raises
+    ------
+    ConfigError
+        ``clearance`` not in (0, 12.5] (the bottom bar must keep a positive height).
+    """
+    c = float(clearance)
+    y_bottom = CORRIDOR_CENTRE_Y - radius - c  # top edge of the bottom bar
+    if not (math.isfinite(c) and 0.0 < c and y_bottom > 1.5):
+        raise ConfigError(
+            f"corridor_clearance: expected a number in (0, {CORRIDOR_CENTRE_Y - radius - 1.5}], "
+            f"found {clearance}"
+        )
+    data = _paper_yaml()
+    delta = c - PAPER_CLEARANCE
+    upper = None
+    for ob in data["obstacles"]:
+        if ob["name"] == "bottom_bar":
+            ob["polygon"] = [[x, y if y <= 1.0 else y_bottom] for x, y in ob["polygon"]]
+        elif ob["name"] == "upper_bar":
+            upper = {(float(x), float(y)) for x, y in ob["polygon"]}
+            ob["polygon"] = [[x, y + delta] for x, y in ob["polygon"]]
+    if upper is None:
+        raise ConfigError("paper.yaml: obstacles: expected an obstacle named upper_bar")
+    for key, poly in data.get("areas", {}).items():
+        data["areas"][key] = [
+            [x, y + delta] if (float(x), float(y)) in upper else [x, y] for x, y in poly
+        ]
+    if delta != 0.0:
+        data["name"] = f"paper-clearance-{c:g}"
+    return data
+
+
+def paper_map_variant(clearance: float = PAPER_CLEARANCE) -> WorldMap:
+    """The paper :class:`WorldMap` with the corridor clearance ``clearance`` (in)."""
+    return WorldMap.from_dict(paper_map_data(clearance), source=f"paper map, clearance {clearance}")
+
+
+# ----------------------------------------------------------------------------- the grid
+def grid_cells(values: Mapping[str, Sequence[float]] | None = None) -> list[dict[str, float]]:
+    """Cells that vary one knob at a time around the calibrated point.
+
+    Parameters
+    ----------
+    values : mapping, optional
+        Knob name → its values (default: every knob of :data:`KNOBS` with its grid). Knobs not
+        named stay at their calibrated value.
+
+    Returns
+    -------
+    list of dict
+        The calibrated cell first, then each knob's other values in order.
+    """
+    grid = {k.name: k.values for k in KNOBS.values()} if values is None else dict(values)
+    for name in grid:
+        if name not in KNOBS:
+            raise ConfigError(
+                f"knob: expected one of {', '.join(KNOBS)}, found {name!r}")
+    base = {k.name: k.calibrated for k in KNOBS.values()}
+    cells = [dict(base)]
+    for name, vals in grid.items():
+        for v in vals:
+            if float(v) != base[name]:
+                cells.append({**base, name: float(v)})
+    return cells
+
+
+def _map_path(out: Path, clearance: float) -> Path:
+    folder = out / "maps"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"paper_clearance_{clearance:g}.yaml"
+    path.write_text(yaml.safe_dump(paper_map_data(clearance), sort_keys=False), encoding="utf-8")
+    return path
+
+
+def cell_configs(
+    cell: Mapping[str, float], index: int, map_path: Path, legs: int | None = None,
+    tests: Sequence[str] = PAPER_TESTS,
+) -> list[ExperimentConfig]:
+    """The four tests' configs of one cell (names ``cNN-testK``)."""
+    over: dict[str, Any] = {
+        "map": str(map_path),
+        "odometry": {"true": {"systematic": {"slope_scale": cell["floor_slope"]}}},
+        "sensor": {"max_range": cell["laser_range"], "range_error": cell["range_error"]},
+    }
+    if legs is not None:
+        over["legs"] = legs
+    return [load_config(t, {**over, "name": f"c{index:02d}-{t}"}) for t in tests]
+
+
+# ----------------------------------------------------------------------------- claims
+def cell_summary(digests: Sequence[RunDigest]) -> dict[str, Any]:
+    """Per-cell fractions of seeds where each claim holds, and the figures behind them.
+
+    Parameters
+    ----------
+    digests : sequence of RunDigest
+        One cell's runs; names end in ``-test1`` ... ``-test4``.
+    """
+    by_seed: dict[int, dict[str, RunDigest]] = {}
+    for d in digests:
+        by_seed.setdefault(d.seed, {})[d.name.rsplit("-", 1)[1]] = d
+    seeds = sorted(by_seed)
+    counts: dict[str, int] = {}
+    for s in seeds:
+        checks = digest_character(by_seed[s]).checks
+        checks[CONCLUSION] = all(checks.get(c, False) for c in CONCLUSION_PARTS)
+        for k, ok in checks.items():
+            counts[k] = counts.get(k, 0) + int(ok)
+    n = len(seeds)
+    tests: dict[str, Any] = {}
+    for t in PAPER_TESTS:
+        runs = [by_seed[s][t] for s in seeds if t in by_seed[s]]
+        if not runs:
+            continue
+        legs = [r.collision_leg for r in runs if r.collision_leg is not None]
+        dx = sum(r.mean_abs_dx for r in runs)
+        dy = sum(r.mean_abs_dy for r in runs)
+        tests[t] = {
+            "fraction_collided": sum(r.collided for r in runs) / len(runs),
+            "mean_collision_leg": float(np.mean(legs)) if legs else None,
+            "median_max_drift": float(np.median([r.max_drift for r in runs])),
+            "max_max_drift": float(max(r.max_drift for r in runs)),
+            "median_drift_slope": float(np.nanmedian([r.drift_slope for r in runs]))
+            if any(math.isfinite(r.drift_slope) for r in runs) else None,
+            "xy_ratio": dx / dy if dy > 0 else None,
+            "containment": (sum(r.inside for r in runs) / sum(r.with_set for r in runs))
+            if sum(r.with_set for r in runs) else None,
+        }
+    return {"n_seeds": n, "claims": {k: counts[k] / n for k in counts}, "tests": tests}
+
+
+# ----------------------------------------------------------------------------- the study
+def run_robustness(
+    out_dir: str | Path,
+    *,
+    seeds: Sequence[int] = range(4),
+    legs: int | None = None,
+    values: Mapping[str, Sequence[float]] | None = None,
+    scheduler: str | None = None,
+    n_workers: int = 2,
+    processes: bool = True,
+    figures: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+    argv: list[str] | None = None,
+) -> dict[str, Any]:
+    """Run the four tests in every cell of :func:`grid_cells` for every seed, and summarize.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Output directory: ``robustness.json``, ``robustness.md``, ``robustness.png``,
+        ``run.json`` (command, seeds, versions, wall time) and ``maps/`` (the map variants).
+    seeds : sequence of int
+        Seeds of every cell.
+    legs : int, optional
+        Override of the tests' leg count (the shipped 8).
+    values : mapping, optional
+        The grid (see :func:`grid_cells`).
+    scheduler, n_workers, processes, progress
+        As :func:`experiments.sweep.run_sweep`.
+    figures : bool
+        Write the heat maps.
+    argv : list of str, optional
+        The command line, recorded in ``run.json``.
+
+    Returns
+    -------
+    dict
+        The content of ``robustness.json``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ConfigError("seeds: expected at least one seed, found none")
+    t0 = time.perf_counter()
+    cells = grid_cells(values)
+    maps = {c: _map_path(out, c) for c in sorted({cell["corridor_clearance"] for cell in cells})}
+    configs: list[ExperimentConfig] = []
+    for i, cell in enumerate(cells):
+        configs += cell_configs(cell, i, maps[cell["corridor_clearance"]], legs)
+    digests, _ = run_sweep(configs, seeds, scheduler=scheduler, n_workers=n_workers,
+                           processes=processes, progress=progress)
+    by_cell: dict[int, list[RunDigest]] = {}
+    for d in digests:
+        by_cell.setdefault(int(d.name[1:3]), []).append(d)
+    base = cells[0]
+    rows = []
+    for i, cell in enumerate(cells):
+        varied = [k for k in cell if cell[k] != base[k]]
+        rows.append({"index": i, "knobs": cell, "varied": varied[0] if varied else None,
+                     **cell_summary(by_cell[i])})
+    data = {
+        "seeds": seeds,
+        "legs": legs if legs is not None else configs[0].legs,
+        "design": "one knob at a time around the calibrated point",
+        "holds_fraction": HOLDS_FRACTION,
+        "knobs": {k.name: {"calibrated": k.calibrated, "values": list(k.values), "unit": k.unit,
+                           "controls": k.controls} for k in KNOBS.values()},
+        "cells": rows,
+    }
+    write_json(out / "robustness.json", data)
+    (out / "robustness.md").write_text(robustness_markdown(data), encoding="utf-8")
+    if figures:
+        from .plotting import save_robustness_figure
+
+        save_robustness_figure(out / "robustness.png", data)
+    write_json(out / "run.json", {"command": argv, "seeds": seeds, "n_cells": len(cells),
+                                  "n_runs": len(digests),
+                                  "wall_seconds": time.perf_counter() - t0,
+                                  "versions": package_versions()})
+    return data
+
+
+# ----------------------------------------------------------------------------- summary
+WHY = {
+    "test1 never collides": "the C-estimator on path b no longer keeps the robot off the "
+                            "obstacles (test 1 collided)",
+    "test1 drift has no upward trend": "test 1's per-leg drift grows",
+    "test2 collides": "dead reckoning on path b does not drift into an obstacle within the legs",
+    "test3 collides": "the C-estimator on path a keeps its drift bounded too (x is observed, or "
+                      "the x drift is too slow to leave the surface within the legs)",
+    "test4 collides": "dead reckoning on path a does not drift into a bar within the legs",
+}
+"""Why the conclusion breaks when one of its parts fails."""
+
+
+def _fmt(x: Any, nd: int = 1) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    return f"{x:.{nd}f}"
+
+
+def knob_label(name: str, value: float) -> str:
+    """``name = value unit`` (the calibrated value marked)."""
+    k = KNOBS[name]
+    mark = " (calibrated)" if value == k.calibrated else ""
+    return f"{name} = {value:g}{(' ' + k.unit) if k.unit else ''}{mark}"
+
+
+def robustness_markdown(data: Mapping[str, Any]) -> str:
+    """The study's summary: claims per cell, where the conclusion holds, where and why it breaks."""
+    cells = data["cells"]
+    claims = list(cells[0]["claims"])
+    frac = data["holds_fraction"]
+    lines = [
+        "# Robustness of the paper's conclusions to the calibrated knobs",
+        "",
+        f"{data['design'].capitalize()}; {len(data['seeds'])} seeds per cell "
+        f"({data['seeds'][0]}..{data['seeds'][-1]}), {data['legs']} legs per test. Each entry is "
+        f"the fraction of seeds where the claim holds; a claim *holds* in a cell at ≥ "
+        f"{frac:.0%}. The calibrated cell is the shipped configuration, where the claims were "
+        "made to hold: it is a check of the calibration, the other cells are the evidence.",
+        "",
+        "| cell | " + " | ".join(claims) + " | test 1 max drift (in) "
+        "| collision leg 2 / 3 / 4 |",
+        "|---|" + "---:|" * (len(claims) + 2),
+    ]
+    for c in cells:
+        label = knob_label(c["varied"], c["knobs"][c["varied"]]) if c["varied"] else "calibrated"
+        t = c["tests"]
+        legs = " / ".join(_fmt(t.get(n, {}).get("mean_collision_leg")) for n in
+                          ("test2", "test3", "test4"))
+        lines.append(
+            f"| {label} | " + " | ".join(f"{c['claims'][k]:.2f}" for k in claims)
+            + f" | {_fmt(t.get('test1', {}).get('max_max_drift'))} | {legs} |"
+        )
+    lines += ["", "## Where the conclusion holds, and where it breaks", ""]
+    base = cells[0]
+    lines.append(
+        f"- Calibrated point: the conclusion holds in {base['claims'][CONCLUSION]:.0%} of seeds."
+    )
+    for name in KNOBS:
+        row = [c for c in cells if c["varied"] in (name, None)]
+        row.sort(key=lambda c: c["knobs"][name])
+        if len(row) < 2:
+            continue
+        held = [c["knobs"][name] for c in row if c["claims"][CONCLUSION] >= frac]
+        broke = [c for c in row if c["claims"][CONCLUSION] < frac]
+        unit = KNOBS[name].unit
+        grid = ", ".join(f"{c['knobs'][name]:g}" for c in row)
+        where = ", ".join(f"{v:g}" for v in held) if held else "none of them"
+        text = f"- **{name}** ({grid} {unit}): holds at {where}"
+        if broke:
+            reasons = []
+            for c in broke:
+                failing = [p for p in CONCLUSION_PARTS if c["claims"].get(p, 0.0) < frac]
+                why = "; ".join(f"{p} in {c['claims'].get(p, 0.0):.0%} of seeds: {WHY[p]}"
+                                for p in failing)
+                why = why or "its parts hold separately but not together on the same seeds"
+                reasons.append(f"at {c['knobs'][name]:g} {unit} it breaks ({why})")
+            text += "; " + "; ".join(reasons)
+        lines.append(text + ".")
+    return "\n".join(lines) + "\n"
