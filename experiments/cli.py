@@ -217,7 +217,7 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     if not args.no_progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=(3 + 6) * args.seeds, desc="compare", unit="run", file=sys.stderr)
+        bar = tqdm(total=(3 + 3 * 6) * args.seeds, desc="compare", unit="run", file=sys.stderr)
 
         def progress(label: str) -> None:
             bar.update(1)

@@ -243,6 +243,9 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
 
 # ----------------------------------------------------------------------------- comparisons
 def _area(belief: Any) -> float:
+    area = getattr(belief, "set_area", None)  # a particle hull's own area
+    if area is not None:
+        return float(area)
     return float(belief.location.area()) if belief.location is not None else math.nan
 
 
@@ -283,11 +286,16 @@ NOISE_MODELS: dict[str, dict[str, Any]] = {
     "biased": {},
     "biased+sensor": {"sensor": {"range_error": 0.1, "range_bias": 0.4}},
 }
-"""Noise scenarios of the EKF comparison, all within the declared bounds: ``uniform``
+"""Noise scenarios of the baseline comparison, all within the declared bounds: ``uniform``
 (zero-mean uniform odometry noise, the shipped random part only), ``biased`` (the shipped
 odometry: floor-slope and drift biases plus the uniform part), ``biased+sensor`` (also a
 laser range bias of 0.4 in with ±0.1 in of uniform noise: the same declared bound of 0.5 in,
-but every beam reads long)."""
+but every beam reads long — the adversarial case for a filter that reads the bound as
+zero-mean noise)."""
+
+COMPARED = ("c_estimator", "c_estimator/plain", "ekf/plain", "ekf/prior", "mcl",
+            "dead_reckoning")
+"""Localizers of the baseline comparison (see :data:`experiments.baselines.BASELINES`)."""
 
 
 def run_comparison(
@@ -296,19 +304,24 @@ def run_comparison(
     legs: int = 4,
     seeds: Sequence[int] = (0, 1, 2, 3),
     methods: Sequence[str] = ("closed_form", "sdp", "exact"),
+    localizers: Sequence[str] = COMPARED,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Fusion methods over whole runs, and set-membership vs EKF under bounded noise.
+    """Fusion methods over whole runs, and set-membership vs the baselines under bounded noise.
 
     Both comparisons run the test 1 setting (path b) so that the estimator has full
-    constraints at most waypoints.
+    constraints at most waypoints. Every localizer of a noise scenario runs on the same seeds,
+    hence the same true odometry errors and laser noise draws while their paths coincide.
 
     Returns
     -------
     dict
-        ``{"fusion": {method: {seed: summary}}, "ekf": {noise: {localizer: {seed: summary}}}}``;
-        also written to ``comparison.json`` and ``comparison.md`` in ``out_dir``.
+        ``{"fusion": {method: {seed: summary}}, "baselines": {noise: {localizer: {seed:
+        summary}}}, "prior_knowledge": {localizer: text}}``; also written to
+        ``comparison.json`` and ``comparison.md`` in ``out_dir``.
     """
+    from .baselines import BASELINES, build_localizer
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cache: PathCache = {}
@@ -322,22 +335,21 @@ def run_comparison(
             if progress is not None:
                 progress(f"fusion {method} seed {seed}")
             fusion[method][int(seed)] = run_summary(simulate(setup, seed=seed))
-    ekf: dict[str, dict[str, dict[int, Any]]] = {}
+    base: dict[str, dict[str, dict[int, Any]]] = {}
     for noise, over in NOISE_MODELS.items():
-        ekf[noise] = {}
-        for kind in ("c_estimator", "ekf"):
-            ekf[noise][kind] = {}
-            cfg = load_config(
-                "test1",
-                {**over, "legs": legs, "localization": {"kind": kind},
-                 "name": f"{noise}-{kind}"},
-            )
-            setup = prepare(cfg, path_cache=cache)
+        base[noise] = {}
+        cfg = load_config("test1", {**over, "legs": legs, "name": f"{noise}"})
+        setup = prepare(cfg, path_cache=cache)
+        for kind in localizers:
+            base[noise][kind] = {}
             for seed in seeds:
                 if progress is not None:
                     progress(f"{noise} noise, {kind}, seed {seed}")
-                ekf[noise][kind][int(seed)] = run_summary(simulate(setup, seed=seed))
-    data = {"legs": legs, "seeds": list(seeds), "fusion": fusion, "ekf": ekf}
+                loc = build_localizer(setup, kind, seed=int(seed))
+                base[noise][kind][int(seed)] = run_summary(
+                    simulate(setup, seed=seed, localizer=loc))
+    data = {"legs": legs, "seeds": list(seeds), "fusion": fusion, "baselines": base,
+            "prior_knowledge": {k: BASELINES[k] for k in localizers}}
     write_json(out / "comparison.json", data)
     (out / "comparison.md").write_text(comparison_markdown(data), encoding="utf-8")
     return data
@@ -376,19 +388,40 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
         )
     lines += [
         "",
-        "## Set-membership (C-estimator) vs EKF under bounded non-Gaussian odometry noise",
+        "## Set-membership (C-estimator) vs the EKF and a particle filter under bounded noise",
         "",
-        "The EKF's set is its 3σ ellipse × 3σ heading interval.",
+        "Prior knowledge of each localizer:",
+        "",
+    ]
+    for kind, text in data["prior_knowledge"].items():
+        lines.append(f"- `{kind}`: {text}")
+    lines += [
+        "",
+        "Estimator set: the C-estimator's consensus X̂; the EKF's 3σ ellipse × 3σ heading "
+        "interval; the particle filter's hull of the particles × the arc of their headings "
+        "(no guarantee: a miss is counted). Dead reckoning corrects nothing: its maintained "
+        "odometric set is sound by construction and is shown in its own column.",
         "",
         "| noise | localizer | mean error (in) | max error (in) | mean set area (in²) "
-        "| true pose in set | max drift (in) |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| estimator set holds true pose | odometric set holds true pose | max drift (in) "
+        "| cycle (ms) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for noise, by_kind in data["ekf"].items():
+    for noise, by_kind in data["baselines"].items():
         for kind, rows in by_kind.items():
+            dead = kind == "dead_reckoning"
+            est_col = "–" if dead else _containment(rows)
+            odo_col = _containment(rows) if dead else "–"
+            cycle = "–" if dead else f"{_mean(rows, 'mean_estimate_ms'):.1f}"
             lines.append(
                 f"| {noise} | {kind} | {_mean(rows, 'mean_position_error'):.2f} "
                 f"| {_mean(rows, 'max_position_error'):.2f} | {_mean(rows, 'mean_set_area'):.2f} "
-                f"| {_containment(rows)} | {_mean(rows, 'max_drift'):.2f} |"
+                f"| {est_col} | {odo_col} | {_mean(rows, 'max_drift'):.2f} | {cycle} |"
             )
+    misses = {f"{noise} / {kind}": sum(int(r["with_set"]) - int(r["inside"])
+                                       for r in rows.values())
+              for noise, by_kind in data["baselines"].items()
+              for kind, rows in by_kind.items() if kind != "dead_reckoning"}
+    lines += ["", "Waypoints where the estimator's set missed the true pose: "
+              + ", ".join(f"{k}: {v}" for k, v in misses.items()) + "."]
     return "\n".join(lines) + "\n"

@@ -211,7 +211,7 @@ def cell_configs(
 ) -> list[ExperimentConfig]:
     """The four tests' configs of one cell (names ``cNN-testK``)."""
     over: dict[str, Any] = {
-        "map": str(map_path),
+        "map": str(Path(map_path).resolve()),
         "odometry": {"true": {"systematic": {"slope_scale": cell["floor_slope"]}}},
         "sensor": {"max_range": cell["laser_range"], "range_error": cell["range_error"]},
     }

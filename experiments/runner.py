@@ -305,8 +305,13 @@ def simulate(
     seed: int | None = None,
     legs: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    localizer: Localizer | None = None,
 ) -> TrackerResult:
-    """One seeded run of the tracker on ``setup`` (seed and legs default to the config's)."""
+    """One seeded run of the tracker on ``setup`` (seed and legs default to the config's).
+
+    ``localizer`` replaces the config's (:func:`make_localizer`), e.g. a baseline built with
+    options the config does not expose.
+    """
     cfg = setup.config
     robot = SimulatedRobot(
         world=setup.world,
@@ -319,7 +324,8 @@ def simulate(
     delay = None
     if cfg.delay.distance > 0.0 or cfg.delay.fraction > 0.0:
         delay = cfg.delay.distance_on
-    tracker = PathTracker(robot, make_localizer(setup), setup.waypoints, delay, progress)
+    loc = make_localizer(setup) if localizer is None else localizer
+    tracker = PathTracker(robot, loc, setup.waypoints, delay, progress)
     return tracker.run(cfg.legs if legs is None else legs)
 
 

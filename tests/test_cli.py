@@ -167,18 +167,25 @@ def test_compare_smallest_settings(tmp_path):
     data = json.loads((tmp_path / "cmp" / "comparison.json").read_text())
     assert data["legs"] == 1 and data["seeds"] == [0]
     assert set(data["fusion"]) == {"closed_form", "sdp", "exact"}
-    assert set(data["ekf"]) == {"uniform", "biased", "biased+sensor"}
+    assert set(data["baselines"]) == {"uniform", "biased", "biased+sensor"}
     for method, rows in data["fusion"].items():
         row = rows["0"]
         assert row["status"] == "completed" and row["with_set"] > 0, method
         assert row["inside"] == row["with_set"] and row["containment"] == 1.0, method
-    for noise, kinds in data["ekf"].items():
-        assert set(kinds) == {"c_estimator", "ekf"}
-        c, e = kinds["c_estimator"]["0"], kinds["ekf"]["0"]
+    for noise, kinds in data["baselines"].items():
+        assert set(kinds) == set(data["prior_knowledge"]) == {
+            "c_estimator", "c_estimator/plain", "ekf/plain", "ekf/prior", "mcl", "dead_reckoning"}
+        c = kinds["c_estimator"]["0"]
         # the set-membership guarantee: the true pose is in the set at every waypoint
         assert c["with_set"] > 0 and c["inside"] == c["with_set"] and c["containment"] == 1.0
-        # the EKF's 3σ set containment is reported (a fraction, consistent with its counts)
-        assert e["with_set"] > 0 and 0 <= e["inside"] <= e["with_set"], noise
-        assert e["containment"] == pytest.approx(e["inside"] / e["with_set"]), noise
+        # the baselines' set containment is reported (a fraction, consistent with its counts)
+        for kind in ("ekf/plain", "ekf/prior", "mcl"):
+            e = kinds[kind]["0"]
+            assert e["with_set"] > 0 and 0 <= e["inside"] <= e["with_set"], (noise, kind)
+            assert e["containment"] == pytest.approx(e["inside"] / e["with_set"]), noise
     md = (tmp_path / "cmp" / "comparison.md").read_text()
-    assert "3σ" in md and md.count("| ekf |") == 3
+    assert "3σ" in md and md.count("| ekf/prior |") == 3 and md.count("| mcl |") == 3
+    # dead reckoning's odometric set is in its own column, not the estimator's
+    dead = [line for line in md.splitlines() if "| dead_reckoning |" in line]
+    assert len(dead) == 3 and all(line.split("|")[6].strip() == "–" for line in dead)
+    assert "workspace prior" in md

@@ -33,6 +33,7 @@ from ..validation import check_finite_scalar, check_shape, check_spd
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
 from ..world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
+from .constraints import workspace_strips
 from .lines import (
     LineBoundConfig,
     LineStatus,
@@ -43,7 +44,8 @@ from .lines import (
 from .matching import MatchingConfig, MatchResult, PointCode, match_scan, serial_predictor
 from .state import Consensus
 
-__all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "motion_jacobians"]
+__all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "motion_jacobians",
+           "project_to_halfplanes"]
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,18 @@ class EkfConfig:
         Innovation gate on ``νᵀS⁻¹ν`` (2 degrees of freedom; default 13.8, the 0.999 quantile).
     trim_threshold, max_trim_fraction : float
         Outlier trimming of the lines, as the C-estimator's.
+    workspace_prior : bool
+        Give the EKF the C-estimator's workspace prior (default False): the robot's centre lies
+        in the half-planes ``C`` of :func:`setfusion.estimator.constraints.workspace_strips`.
+        The matching's facing test then uses the 3σ ellipse ∩ ``C`` (as the C-estimator's
+        gate uses X̃ ∩ ``C``), and a mean that leaves ``C`` is projected back onto it
+        (:func:`project_to_halfplanes`, the estimate-projection form of a constrained Kalman
+        filter; the covariance is kept).
+    directed_gate : bool
+        The C-estimator's directed gate (default False): a beam's candidate segments are those
+        whose front it can hit.
+    robot_radius : float or None
+        Erosion radius of the workspace prior; None: the map's ``robot_radius`` (0 if none).
     """
 
     lines: LineBoundConfig = field(default_factory=LineBoundConfig)
@@ -68,6 +82,9 @@ class EkfConfig:
     chi2_gate: float = 13.8
     trim_threshold: float = 1.5
     max_trim_fraction: float = 0.25
+    workspace_prior: bool = False
+    directed_gate: bool = False
+    robot_radius: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("sigma_gate", "chi2_gate", "trim_threshold"):
@@ -77,6 +94,9 @@ class EkfConfig:
         f = check_finite_scalar(self.max_trim_fraction, "max_trim_fraction")
         if not 0.0 <= f < 1.0:
             raise ConfigError(f"max_trim_fraction: expected a number in [0, 1), found {f}")
+        for name in ("workspace_prior", "directed_gate"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name}: expected true or false, found {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -127,6 +147,46 @@ def motion_jacobians(pose: ArrayLike, command: MotionCommand) -> tuple[Matrix, F
     return F, G
 
 
+def _workspace_halfplanes(world: WorldMap,
+                          config: EkfConfig) -> tuple[FloatArray, FloatArray] | None:
+    """``(A, b)`` of the workspace prior ``C = {t : At ≤ b}``, or None without it."""
+    if not config.workspace_prior:
+        return None
+    rr = config.robot_radius
+    if rr is None:
+        rr = world.robot_radius if world.robot_radius is not None else 0.0
+    hs = workspace_strips(world, float(rr))
+    return (np.ascontiguousarray([h.normal for h in hs], dtype=np.float64),
+            np.ascontiguousarray([h.hi for h in hs], dtype=np.float64))
+
+
+PROJECTION_SWEEPS = 8
+"""Sweeps of successive projections onto the violated half-planes (exact after one sweep for a
+rectangle's half-planes; a bound on the work otherwise)."""
+
+
+def project_to_halfplanes(t: ArrayLike, A: FloatArray, b: FloatArray) -> FloatArray:
+    """A point of ``{t : At ≤ b}`` near ``t``: successive projections onto violated half-planes.
+
+    Notes
+    -----
+    Each step ``t ← t − (aᵀt − b) a / |a|²`` for a violated ``aᵀt > b``. For the workspace of
+    a rectangular surface (two pairs of parallel half-planes) one sweep gives the Euclidean
+    projection; ``t`` is returned unchanged when it already lies in the set.
+    """
+    q = np.asarray(t, dtype=float).copy()
+    for _ in range(PROJECTION_SWEEPS):
+        moved = False
+        for a, hi in zip(A, b, strict=True):
+            v = float(a @ q) - float(hi)
+            if v > 0.0:
+                q -= (v / float(a @ a)) * a  # t ← t − (aᵀt − b)a/|a|²
+                moved = True
+        if not moved:
+            break
+    return q
+
+
 class EkfLocalizer:
     """EKF localizer with the C-estimator's matching and lines.
 
@@ -175,6 +235,7 @@ class EkfLocalizer:
             "heading_noise")])  # uniform ±b → b²/3
         self._var_range = sensor.range_bound ** 2 / 3.0
         self._var_bearing = sensor.bearing_bound ** 2 / 3.0
+        self._workspace = _workspace_halfplanes(world, self.config)
 
     # ----------------------------------------------------------------- views
     def consensus(self, sigma: float = 3.0) -> Consensus:
@@ -216,8 +277,9 @@ class EkfLocalizer:
                                        self.sensor.bearing_bound)
         search = self.consensus(cfg.sigma_gate)
 
+        eb = self.sensor.bearing_bound if cfg.directed_gate else None
         match = match_scan(search, ranges, self._beam_angles, self._predict, self._p0, self._p1,
-                           d_all, cfg.matching)
+                           d_all, cfg.matching, self._workspace, eb)
         t_fit0 = time.perf_counter()
         acc = match.codes == PointCode.ACCEPTED
         measurements: list[tuple[int, FloatArray, Matrix]] = []
@@ -263,6 +325,8 @@ class EkfLocalizer:
             P = IKH @ P @ IKH.T + Kg @ R @ Kg.T  # Joseph form
             P = 0.5 * (P + P.T)
             used.append(k)
+        if self._workspace is not None:
+            x_hat[:2] = project_to_halfplanes(x_hat[:2], *self._workspace)
         self.mean = x_hat
         self.covariance = P
         t_end = time.perf_counter()
