@@ -277,7 +277,9 @@ class MclLocalizer:
         w = self.config.widening * (s.range_bound + np.where(np.isfinite(rho), rho, s.max_range)
                                     * s.bearing_bound)  # w = widening·(ε_ρ + ρ·ε_β)
         both_finite = np.isfinite(rho)[None, :] & np.isfinite(expected)
-        diff = np.abs(np.where(both_finite, expected, 0.0) - np.where(both_finite, rho[None, :], 0.0))
+        zero = np.zeros_like(expected)
+        diff = np.abs(np.where(both_finite, expected, zero)
+                      - np.where(both_finite, rho[None, :], zero))  # |r̂ − ρ| where both exist
         inside = both_finite & (diff <= w[None, :])
         # no return read: inside if the particle's ray has none or ends near the maximum range
         no_read = ~np.isfinite(rho)[None, :]
