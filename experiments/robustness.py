@@ -29,6 +29,7 @@ while tests 2, 3 and 4 all collide. The study and its reading are in ``docs/robu
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -45,7 +46,7 @@ from setfusion.world.maps import WorldMap
 
 from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .paper import digest_character
-from .report import package_versions, write_json
+from .report import dumps, package_versions, write_json
 from .sweep import RunDigest, run_sweep
 
 CORRIDOR_CENTRE_Y = 23.0
@@ -333,6 +334,7 @@ def run_robustness(
         "cells": rows,
     }
     write_json(out / "robustness.json", data)
+    data = json.loads(dumps(data))  # the tables and figures are made of the JSON's numbers
     (out / "robustness.md").write_text(robustness_markdown(data), encoding="utf-8")
     if figures:
         from .plotting import save_robustness_figure
