@@ -154,6 +154,7 @@ def run_paper(
     figures: bool = True,
     progress: Callable[[str, int, int], None] | None = None,
     argv: list[str] | None = None,
+    calibration_seeds: int = 10,
 ) -> PaperRun:
     """Run the paper's four tests and write each one's outputs and a combined report.
 
@@ -169,6 +170,9 @@ def run_paper(
         ``progress(test, leg, waypoint)`` after every waypoint.
     argv : list of str, optional
         The command line, recorded in ``run.json``.
+    calibration_seeds : int
+        Seeds ``0..n-1`` on which the report's calibration section measures the outcome of
+        each calibrated choice (the four tests again, without outputs; 0: no section).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -187,8 +191,13 @@ def run_paper(
         )
     results = {k: o.result for k, o in outcomes.items() if o.result is not None}
     character = paper_character(results)
+    calibration = None
+    if calibration_seeds > 0:
+        calibration = calibration_summary(range(calibration_seeds), legs=legs, path_cache=cache)
+        write_json(out / "calibration.json", calibration)
     report = out / "report.md"
-    report.write_text(paper_report_markdown(outcomes, character), encoding="utf-8")
+    report.write_text(paper_report_markdown(outcomes, character, calibration),
+                      encoding="utf-8")
     write_json(
         out / "character.json", {"checks": character.checks, "facts": character.facts}
     )
@@ -199,8 +208,33 @@ def run_paper(
     return PaperRun(outcomes, character, report)
 
 
-def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Character) -> str:
-    """The combined report: a summary, the claims, and the four tables beside the paper's."""
+def calibration_summary(seeds: Sequence[int], *, legs: int | None = None,
+                        path_cache: PathCache | None = None) -> dict[str, Any]:
+    """The shipped tests 1-4 over ``seeds``: :func:`experiments.robustness.cell_summary`.
+
+    Also records the seeds and the number of waypoints of each path (``waypoints``).
+    """
+    from .robustness import cell_summary
+
+    cache = path_cache if path_cache is not None else {}
+    digests: list[RunDigest] = []
+    waypoints: dict[str, int] = {}
+    for cfg in paper_configs(legs):
+        setup = prepare(cfg, path_cache=cache)
+        waypoints[f"path {'b' if cfg.path.kind == 'suf' else 'a'}"] = int(len(setup.waypoints))
+        for seed in seeds:
+            digests.append(digest(simulate(setup, seed=int(seed)), f"cal-{cfg.name}", seed))
+    return {**cell_summary(digests), "seeds": [int(s) for s in seeds],
+            "waypoints": dict(sorted(waypoints.items()))}
+
+
+def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Character,
+                          calibration: Mapping[str, Any] | None = None) -> str:
+    """The combined report: a summary, the calibration, the claims, and the four tables.
+
+    ``calibration`` (:func:`calibration_summary`) gives the calibration section; the claims
+    are labelled as a check of the calibrated configuration either way.
+    """
     paper = paper_table1()
     lines = [
         "# The paper's experiments (section 5, Table 1), reproduced",
@@ -223,7 +257,18 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
             f"| {r.status} | {r.legs_completed} | {coll} | {r.max_drift:.1f} "
             f"| {_xy_ratio(r):.2f} | {contain} |"
         )
-    lines += ["", "## The paper's claims", ""]
+    if calibration is not None:
+        from .robustness import calibration_markdown
+
+        lines += ["", calibration_markdown(calibration, calibration["seeds"]).rstrip()]
+    lines += [
+        "",
+        "## The paper's claims, checked on this run (a check of the calibrated configuration)",
+        "",
+        "These checks restate the calibration above: the configuration was chosen so that they "
+        "hold. They are not independent evidence; the robustness study is.",
+        "",
+    ]
     for claim, ok in character.checks.items():
         lines.append(f"- [{'x' if ok else ' '}] {claim}")
     for fact, value in character.facts.items():

@@ -427,3 +427,144 @@ def robustness_markdown(data: Mapping[str, Any]) -> str:
             text += "; " + "; ".join(reasons)
         lines.append(text + ".")
     return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------- calibration
+@dataclass(frozen=True)
+class Calibrated:
+    """One calibrated choice of the shipped configuration.
+
+    Attributes
+    ----------
+    knob : str
+        What was chosen.
+    value : str
+        Its shipped value.
+    controls : str
+        What it changes.
+    why : str
+        Why this value (what it was chosen to produce).
+    outcome : callable
+        ``outcome(summary) -> str``: the measured outcome it controls, from a
+        :func:`cell_summary` of the calibrated configuration over seeds.
+    study : str
+        The knob of the robustness study that varies it (``""``: not varied).
+    """
+
+    knob: str
+    value: str
+    controls: str
+    why: str
+    outcome: Callable[[Mapping[str, Any]], str]
+    study: str = ""
+
+
+def _t(summary: Mapping[str, Any], test: str, key: str) -> Any:
+    return summary["tests"].get(test, {}).get(key)
+
+
+def _pct(x: Any) -> str:
+    return "–" if x is None else f"{x:.0%}"
+
+
+def _claim(summary: Mapping[str, Any], name: str) -> str:
+    return _pct(summary["claims"].get(name))
+
+
+CALIBRATION: tuple[Calibrated, ...] = (
+    Calibrated(
+        "corridor width (paper map)", "4 in of lateral clearance on the centre line",
+        "how much y drift hits a bar in area A",
+        "so that dead reckoning's heading drift hits a bar mid-corridor within a few legs "
+        "(test 4 collides first)",
+        lambda s: (f"test 4 collides in {_pct(_t(s, 'test4', 'fraction_collided'))} of seeds, "
+                   f"mean leg {_fmt(_t(s, 'test4', 'mean_collision_leg'))}; test 4 first in "
+                   f"{_claim(s, 'test4 collides first')}"),
+        "corridor_clearance"),
+    Calibrated(
+        "s and g placement (paper map)", "17 in from the left/right edges",
+        "how much x drift at s or g leaves the surface (8 in)",
+        "so that test 3's unobservable x drift ends the run by leaving the surface",
+        lambda s: (f"test 3 collides in {_pct(_t(s, 'test3', 'fraction_collided'))} of seeds, "
+                   f"mean leg {_fmt(_t(s, 'test3', 'mean_collision_leg'))}")),
+    Calibrated(
+        "bar end-face angles (paper map)", "22.6° (upper bar), 24.2° (undercut bottom bar)",
+        "whether path a ever sees a face that bounds x",
+        "so that no scan from path a constrains x, even 8 in off s or g",
+        lambda s: (f"test 3 x/y drift ratio {_fmt(_t(s, 'test3', 'xy_ratio'))}; x dominates "
+                   f"in {_claim(s, 'test3 drift mostly along x')} of seeds")),
+    Calibrated(
+        "laser range", "60 in",
+        "what is in range: area B's obstacles are 73 in from path a",
+        "short enough that path a sees only the corridor's x-parallel edges",
+        lambda s: (f"test 3 collides in {_pct(_t(s, 'test3', 'fraction_collided'))}, x/y "
+                   f"ratio {_fmt(_t(s, 'test3', 'xy_ratio'))}"),
+        "laser_range"),
+    Calibrated(
+        "floor slope and veer (simulated odometry)",
+        "slope 0.8 % toward 0.35 rad; veer 0.0001 rad/in (+0.00005 random)",
+        "the systematic odometry error: x drift that does not cancel back and forth (slope), "
+        "y drift mid-corridor (veer)",
+        "they reproduce Table 1's character over seeds (the shipped YAML says so)",
+        lambda s: (f"mean collision leg test 2 {_fmt(_t(s, 'test2', 'mean_collision_leg'))}, "
+                   f"test 3 {_fmt(_t(s, 'test3', 'mean_collision_leg'))}, test 4 "
+                   f"{_fmt(_t(s, 'test4', 'mean_collision_leg'))}"),
+        "floor_slope"),
+    Calibrated(
+        "path_margin of tests 1-2", "8 in beyond the robot's radius",
+        "how far the SUF path b keeps from obstacles",
+        "so that test 1's small drift never reaches an obstacle",
+        lambda s: (f"test 1 never collides in {_claim(s, 'test1 never collides')} of seeds; "
+                   f"its max drift ≤ {_fmt(_t(s, 'test1', 'max_max_drift'))} in")),
+    Calibrated(
+        "waypoint window", "6 in (planning.waypoints.WaypointConfig)",
+        "how many waypoints the Δε > W rule places",
+        "the value that gives the paper's 7 and 9 waypoints (with the planner's default bounds)",
+        lambda s: ", ".join(f"{k}: {v} waypoints" for k, v in s.get("waypoints", {}).items())
+        or "–"),
+    Calibrated(
+        "laser range error bound", "±0.5 in (uniform)",
+        "the strips' widths (the C-estimator's line bounds) and the laser noise",
+        "a plausible figure for the sensor; the paper gives none",
+        lambda s: (f"test 1 max drift ≤ {_fmt(_t(s, 'test1', 'max_max_drift'))} in; sets "
+                   f"hold the true pose at {_pct(_t(s, 'test1', 'containment'))} of test 1's "
+                   "waypoints"),
+        "range_error"),
+)
+"""The calibrated choices of the shipped configuration, and the outcome each controls."""
+
+
+def calibration_markdown(summary: Mapping[str, Any], seeds: Sequence[int]) -> str:
+    """The calibration section of ``report.md``: each choice and its measured outcome.
+
+    Parameters
+    ----------
+    summary : mapping
+        :func:`cell_summary` of the shipped configuration's four tests over ``seeds`` (with
+        an optional ``waypoints`` entry: path kind → number of waypoints).
+    seeds : sequence of int
+        The seeds it was measured on.
+    """
+    seeds = list(seeds)
+    span = f"seeds {seeds[0]}..{seeds[-1]}" if seeds else "no seeds"
+    lines = [
+        "## Calibration: what was chosen so that the claims hold",
+        "",
+        "The paper gives neither its workspace's layout nor its sensor's or odometry's figures. "
+        "The values below are ours, chosen so that the runs have Table 1's character. The claim "
+        "checklist of this report is therefore **a check of the calibrated configuration, not "
+        "independent evidence** for the paper's conclusions; how far from these values the "
+        "conclusions keep holding is measured by `python -m experiments robustness` "
+        "(`docs/robustness.md`).",
+        "",
+        f"Measured outcome: the four tests at the calibrated values over {len(seeds)} seeds "
+        f"({span}).",
+        "",
+        "| calibrated knob | value | what it controls | why this value | measured outcome "
+        "| varied by the robustness study |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in CALIBRATION:
+        lines.append(f"| {c.knob} | {c.value} | {c.controls} | {c.why} | {c.outcome(summary)} "
+                     f"| {('`' + c.study + '`') if c.study else 'no'} |")
+    return "\n".join(lines) + "\n"

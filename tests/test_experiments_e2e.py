@@ -7,6 +7,8 @@ mostly along x, the direction area A's parallel edges cannot constrain.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -125,13 +127,18 @@ def test_same_seed_gives_identical_summary_json(tmp_path, path_cache):
 
 
 def test_paper_command_writes_the_four_tests_and_the_report(tmp_path):
-    run = run_paper(tmp_path, legs=8, figures=False)
+    run = run_paper(tmp_path, legs=8, figures=False, calibration_seeds=2)
     assert set(run.outcomes) == {"test1", "test2", "test3", "test4"}
     for name in run.outcomes:
         for f in ("summary.json", "run.json", "table.md", "table.csv"):
             assert (tmp_path / name / f).is_file()
     text = run.report.read_text()
     assert text.count("The paper's Table 1, test") == 4
+    # the calibration is disclosed, measured over seeds, and the claims are labelled as its check
+    assert "## Calibration" in text and "not independent evidence" in text
+    assert "a check of the calibrated configuration" in text
+    cal = json.loads((tmp_path / "calibration.json").read_text())
+    assert cal["seeds"] == [0, 1] and set(cal["tests"]) == {"test1", "test2", "test3", "test4"}
     results = {k: o.result for k, o in run.outcomes.items()}
     char = paper_character(results)
     assert char.checks["test1 never collides"]
