@@ -412,10 +412,10 @@ def robustness_markdown(data: Mapping[str, Any]) -> str:
             continue
         held = [c["knobs"][name] for c in row if c["claims"][CONCLUSION] >= frac]
         broke = [c for c in row if c["claims"][CONCLUSION] < frac]
-        unit = KNOBS[name].unit
+        unit = f" {KNOBS[name].unit}" if KNOBS[name].unit else ""
         grid = ", ".join(f"{c['knobs'][name]:g}" for c in row)
         where = ", ".join(f"{v:g}" for v in held) if held else "none of them"
-        text = f"- **{name}** ({grid} {unit}): holds at {where}"
+        text = f"- **{name}** ({grid}{unit}): holds at {where}"
         if broke:
             reasons = []
             for c in broke:
@@ -423,7 +423,7 @@ def robustness_markdown(data: Mapping[str, Any]) -> str:
                 why = "; ".join(f"{p} in {c['claims'].get(p, 0.0):.0%} of seeds: {WHY[p]}"
                                 for p in failing)
                 why = why or "its parts hold separately but not together on the same seeds"
-                reasons.append(f"at {c['knobs'][name]:g} {unit} it breaks ({why})")
+                reasons.append(f"at {c['knobs'][name]:g}{unit} it breaks ({why})")
             text += "; " + "; ".join(reasons)
         lines.append(text + ".")
     return "\n".join(lines) + "\n"
