@@ -15,6 +15,8 @@
   waypoints and their reasons, refinement record) and ``plan.png`` (the field's heat map
   with the path and the waypoints);
 * ``schema`` — the JSON schema of a config, with every field's description;
+* ``robustness [--seeds N] [--legs N] [--out DIR] [--scheduler ADDRESS] [--workers K]`` — the
+  four tests over a grid of the calibrated knobs, and where the paper's conclusion holds;
 * ``cache [--clear]`` — where the field and numba caches live and their sizes; ``--clear``
   deletes them.
 
@@ -262,7 +264,7 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     _positive(args.seeds, "--seeds")
     load_config(args.config)  # a bad config is reported before anything runs
     out = output_dir(args.out)
-    bar = _bar(not args.no_progress, "compare", "run", (3 + 6) * args.seeds)
+    bar = _bar(not args.no_progress, "compare", "run", (3 + 3 * 6) * args.seeds)
     progress = None
     if bar is not None:
 
@@ -358,6 +360,45 @@ def _compile_notice(command: str) -> None:
     numba_event.register("numba:compile", _FirstCompile())
 
 
+# ----------------------------------------------------------------------------- robustness
+def _args_robustness(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seeds", type=int, default=3, help="seeds per cell (0..N-1)")
+    p.add_argument("--legs", type=int, default=None, help="legs per test (default 8)")
+    p.add_argument("--out", type=Path, default=Path("runs/robustness"), help="output dir")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    p.add_argument("--workers", type=int, default=2, help="LocalCluster workers")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _cmd_robustness(args: argparse.Namespace, argv: list[str]) -> int:
+    from .robustness import CONCLUSION, run_robustness
+
+    for name in ("seeds", "legs", "workers"):
+        _positive(getattr(args, name), f"--{name}")
+    out = output_dir(args.out)
+    bar = _bar(not args.no_progress, "robustness", "run")
+    progress = None
+    if bar is not None:
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(1)
+
+    try:
+        data = run_robustness(out, seeds=range(args.seeds), legs=args.legs,
+                              scheduler=args.scheduler, n_workers=args.workers,
+                              progress=progress, argv=argv)
+    finally:
+        if bar is not None:
+            bar.close()
+    for c in data["cells"]:
+        label = f"{c['varied']} = {c['knobs'][c['varied']]:g}" if c["varied"] else "calibrated"
+        print(f"{label}: conclusion holds in {c['claims'][CONCLUSION]:.0%} of seeds")
+    print(f"outputs in {out}")
+    return EXIT_OK
+
+
+
 # ----------------------------------------------------------------------------- registry
 @dataclass(frozen=True)
 class Command:
@@ -376,6 +417,8 @@ COMMANDS: tuple[Command, ...] = (
     Command("compare", "fusion methods; set-membership vs EKF", _args_compare, _cmd_compare),
     Command("plan", "plan a config's path without running it", _args_plan, _cmd_plan),
     Command("schema", "print the JSON schema of a config", _args_schema, _cmd_schema),
+    Command("robustness", "the four tests over a grid of calibrated knobs", _args_robustness,
+            _cmd_robustness),
     Command("cache", "where the field and numba caches are, their sizes", _args_cache,
             _cmd_cache),
 )

@@ -27,7 +27,7 @@ import numpy as np
 from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .report import paper_table1, table_markdown, write_json
 from .runner import PathCache, RunOutcome, prepare, run_experiment, simulate
-from .sweep import digest, drift_slope
+from .sweep import RunDigest, digest
 from .tracker import TrackerResult
 
 TREND_SLOPE_LIMIT = 0.1
@@ -55,10 +55,6 @@ class Character:
         return all(self.checks.values())
 
 
-def _collision_leg(result: TrackerResult) -> float:
-    return float(result.collision.leg) if result.collision is not None else math.inf
-
-
 def _xy_ratio(result: TrackerResult) -> float:
     dx = sum(abs(r.drift_x) for r in result.records)
     dy = sum(abs(r.drift_y) for r in result.records)
@@ -68,36 +64,52 @@ def _xy_ratio(result: TrackerResult) -> float:
 def paper_character(results: Mapping[str, TrackerResult]) -> Character:
     """Check the paper's claims on the results of tests 1-4 (keys ``test1`` ... ``test4``).
 
+    The claims are decided on the runs' digests (:func:`digest_character`), so that a sweep
+    or the robustness study checks exactly the same claims.
+    """
+    return digest_character({name: digest(r, name, 0) for name, r in results.items()})
+
+
+def _digest_collision_leg(d: RunDigest) -> float:
+    return float(d.collision_leg) if d.collision_leg is not None else math.inf
+
+
+def _digest_xy_ratio(d: RunDigest) -> float:
+    # mean |Δx| / mean |Δy| over the same waypoints = Σ|Δx| / Σ|Δy|
+    return d.mean_abs_dx / d.mean_abs_dy if d.mean_abs_dy > 0 else math.inf
+
+
+def digest_character(d: Mapping[str, RunDigest]) -> Character:
+    """Check the paper's claims on one seed's digests of tests 1-4 (keys ``test1`` ...).
+
     Claims: test 1 never collides and its per-leg maximum drift has no upward trend (slope
     ≤ :data:`TREND_SLOPE_LIMIT` in/leg); tests 2-4 collide; test 4 collides first (on a leg no
     later than tests 2 and 3); in test 3 the x component of the drift dominates
     (mean |Δx| > mean |Δy|).
     """
-    d = {name: digest(r, name, 0) for name, r in results.items()}
-    slope1 = drift_slope(d["test1"].leg_max_drift) if "test1" in d else math.nan
     checks: dict[str, bool] = {}
     facts: dict[str, Any] = {}
-    if "test1" in results:
-        checks["test1 never collides"] = not results["test1"].collided
+    if "test1" in d:
+        slope1 = d["test1"].drift_slope
+        checks["test1 never collides"] = not d["test1"].collided
         checks["test1 drift has no upward trend"] = bool(
             math.isfinite(slope1) and slope1 <= TREND_SLOPE_LIMIT
         )
         facts["test1 drift slope (in/leg)"] = slope1
-        facts["test1 max drift (in)"] = results["test1"].max_drift
+        facts["test1 max drift (in)"] = d["test1"].max_drift
     for name in ("test2", "test3", "test4"):
-        if name in results:
-            coll = results[name].collision
-            checks[f"{name} collides"] = coll is not None
-            facts[f"{name} collision leg"] = coll.leg if coll is not None else None
-    if all(n in results for n in ("test2", "test3", "test4")):
-        l4 = _collision_leg(results["test4"])
+        if name in d:
+            checks[f"{name} collides"] = d[name].collided
+            facts[f"{name} collision leg"] = d[name].collision_leg
+    if all(n in d for n in ("test2", "test3", "test4")):
+        l4 = _digest_collision_leg(d["test4"])
         checks["test4 collides first"] = bool(
             l4 < math.inf
-            and l4 <= _collision_leg(results["test3"])
-            and l4 <= _collision_leg(results["test2"])
+            and l4 <= _digest_collision_leg(d["test3"])
+            and l4 <= _digest_collision_leg(d["test2"])
         )
-    if "test3" in results:
-        ratio = _xy_ratio(results["test3"])
+    if "test3" in d:
+        ratio = _digest_xy_ratio(d["test3"])
         checks["test3 drift mostly along x"] = ratio > 1.0
         facts["test3 x/y drift ratio"] = ratio
     return Character(checks, facts)
@@ -142,6 +154,7 @@ def run_paper(
     figures: bool = True,
     progress: Callable[[str, int, int], None] | None = None,
     argv: list[str] | None = None,
+    calibration_seeds: int = 10,
 ) -> PaperRun:
     """Run the paper's four tests and write each one's outputs and a combined report.
 
@@ -157,6 +170,9 @@ def run_paper(
         ``progress(test, leg, waypoint)`` after every waypoint.
     argv : list of str, optional
         The command line, recorded in ``run.json``.
+    calibration_seeds : int
+        Seeds ``0..n-1`` on which the report's calibration section measures the outcome of
+        each calibrated choice (the four tests again, without outputs; 0: no section).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -175,8 +191,13 @@ def run_paper(
         )
     results = {k: o.result for k, o in outcomes.items() if o.result is not None}
     character = paper_character(results)
+    calibration = None
+    if calibration_seeds > 0:
+        calibration = calibration_summary(range(calibration_seeds), legs=legs, path_cache=cache)
+        write_json(out / "calibration.json", calibration)
     report = out / "report.md"
-    report.write_text(paper_report_markdown(outcomes, character), encoding="utf-8")
+    report.write_text(paper_report_markdown(outcomes, character, calibration),
+                      encoding="utf-8")
     write_json(
         out / "character.json", {"checks": character.checks, "facts": character.facts}
     )
@@ -187,8 +208,33 @@ def run_paper(
     return PaperRun(outcomes, character, report)
 
 
-def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Character) -> str:
-    """The combined report: a summary, the claims, and the four tables beside the paper's."""
+def calibration_summary(seeds: Sequence[int], *, legs: int | None = None,
+                        path_cache: PathCache | None = None) -> dict[str, Any]:
+    """The shipped tests 1-4 over ``seeds``: :func:`experiments.robustness.cell_summary`.
+
+    Also records the seeds and the number of waypoints of each path (``waypoints``).
+    """
+    from .robustness import cell_summary
+
+    cache = path_cache if path_cache is not None else {}
+    digests: list[RunDigest] = []
+    waypoints: dict[str, int] = {}
+    for cfg in paper_configs(legs):
+        setup = prepare(cfg, path_cache=cache)
+        waypoints[f"path {'b' if cfg.path.kind == 'suf' else 'a'}"] = int(len(setup.waypoints))
+        for seed in seeds:
+            digests.append(digest(simulate(setup, seed=int(seed)), f"cal-{cfg.name}", seed))
+    return {**cell_summary(digests), "seeds": [int(s) for s in seeds],
+            "waypoints": dict(sorted(waypoints.items()))}
+
+
+def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Character,
+                          calibration: Mapping[str, Any] | None = None) -> str:
+    """The combined report: a summary, the calibration, the claims, and the four tables.
+
+    ``calibration`` (:func:`calibration_summary`) gives the calibration section; the claims
+    are labelled as a check of the calibrated configuration either way.
+    """
     paper = paper_table1()
     lines = [
         "# The paper's experiments (section 5, Table 1), reproduced",
@@ -211,7 +257,18 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
             f"| {r.status} | {r.legs_completed} | {coll} | {r.max_drift:.1f} "
             f"| {_xy_ratio(r):.2f} | {contain} |"
         )
-    lines += ["", "## The paper's claims", ""]
+    if calibration is not None:
+        from .robustness import calibration_markdown
+
+        lines += ["", calibration_markdown(calibration, calibration["seeds"]).rstrip()]
+    lines += [
+        "",
+        "## The paper's claims, checked on this run (a check of the calibrated configuration)",
+        "",
+        "These checks restate the calibration above: the configuration was chosen so that they "
+        "hold. They are not independent evidence; the robustness study is.",
+        "",
+    ]
     for claim, ok in character.checks.items():
         lines.append(f"- [{'x' if ok else ' '}] {claim}")
     for fact, value in character.facts.items():
@@ -231,6 +288,9 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
 
 # ----------------------------------------------------------------------------- comparisons
 def _area(belief: Any) -> float:
+    area = getattr(belief, "set_area", None)  # a particle hull's own area
+    if area is not None:
+        return float(area)
     return float(belief.location.area) if belief.location is not None else math.nan
 
 
@@ -271,11 +331,16 @@ NOISE_MODELS: dict[str, dict[str, Any]] = {
     "biased": {},
     "biased+sensor": {"sensor": {"range_error": 0.1, "range_bias": 0.4}},
 }
-"""Noise scenarios of the EKF comparison, all within the declared bounds: ``uniform``
+"""Noise scenarios of the baseline comparison, all within the declared bounds: ``uniform``
 (zero-mean uniform odometry noise, the shipped random part only), ``biased`` (the shipped
 odometry: floor-slope and drift biases plus the uniform part), ``biased+sensor`` (also a
 laser range bias of 0.4 in with ±0.1 in of uniform noise: the same declared bound of 0.5 in,
-but every beam reads long)."""
+but every beam reads long — the adversarial case for a filter that reads the bound as
+zero-mean noise)."""
+
+COMPARED = ("c_estimator", "c_estimator/plain", "ekf/plain", "ekf/prior", "mcl",
+            "dead_reckoning")
+"""Localizers of the baseline comparison (see :data:`experiments.baselines.BASELINES`)."""
 
 
 def run_comparison(
@@ -284,20 +349,26 @@ def run_comparison(
     legs: int = 4,
     seeds: Sequence[int] = (0, 1, 2, 3),
     methods: Sequence[str] = ("closed_form", "sdp", "exact"),
+    localizers: Sequence[str] = COMPARED,
     progress: Callable[[str], None] | None = None,
     config: str | Path = "test1",
 ) -> dict[str, Any]:
-    """Fusion methods over whole runs, and set-membership vs EKF under bounded noise.
+    """Fusion methods over whole runs, and set-membership vs the baselines under bounded noise.
 
     Both comparisons run ``config`` (a shipped name or a path; default the test 1 setting,
-    path b, where the estimator has full constraints at most waypoints).
+    path b, where the estimator has full constraints at most waypoints). Every localizer of a
+    noise scenario runs on the same seeds, hence the same true odometry errors and laser noise
+    draws while their paths coincide.
 
     Returns
     -------
     dict
-        ``{"fusion": {method: {seed: summary}}, "ekf": {noise: {localizer: {seed: summary}}}}``;
-        also written to ``comparison.json`` and ``comparison.md`` in ``out_dir``.
+        ``{"fusion": {method: {seed: summary}}, "baselines": {noise: {localizer: {seed:
+        summary}}}, "prior_knowledge": {localizer: text}}``; also written to
+        ``comparison.json`` and ``comparison.md`` in ``out_dir``.
     """
+    from .baselines import BASELINES, build_localizer
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cache: PathCache = {}
@@ -311,22 +382,21 @@ def run_comparison(
             if progress is not None:
                 progress(f"fusion {method} seed {seed}")
             fusion[method][int(seed)] = run_summary(simulate(setup, seed=seed))
-    ekf: dict[str, dict[str, dict[int, Any]]] = {}
+    base: dict[str, dict[str, dict[int, Any]]] = {}
     for noise, over in NOISE_MODELS.items():
-        ekf[noise] = {}
-        for kind in ("c_estimator", "ekf"):
-            ekf[noise][kind] = {}
-            cfg = load_config(
-                config,
-                {**over, "legs": legs, "localization": {"kind": kind},
-                 "name": f"{noise}-{kind}"},
-            )
-            setup = prepare(cfg, path_cache=cache)
+        base[noise] = {}
+        cfg = load_config(config, {**over, "legs": legs, "name": f"{noise}"})
+        setup = prepare(cfg, path_cache=cache)
+        for kind in localizers:
+            base[noise][kind] = {}
             for seed in seeds:
                 if progress is not None:
                     progress(f"{noise} noise, {kind}, seed {seed}")
-                ekf[noise][kind][int(seed)] = run_summary(simulate(setup, seed=seed))
-    data = {"legs": legs, "seeds": list(seeds), "fusion": fusion, "ekf": ekf}
+                loc = build_localizer(setup, kind, seed=int(seed))
+                base[noise][kind][int(seed)] = run_summary(
+                    simulate(setup, seed=seed, localizer=loc))
+    data = {"legs": legs, "seeds": list(seeds), "fusion": fusion, "baselines": base,
+            "prior_knowledge": {k: BASELINES[k] for k in localizers}}
     write_json(out / "comparison.json", data)
     (out / "comparison.md").write_text(comparison_markdown(data), encoding="utf-8")
     return data
@@ -365,19 +435,40 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
         )
     lines += [
         "",
-        "## Set-membership (C-estimator) vs EKF under bounded non-Gaussian odometry noise",
+        "## Set-membership (C-estimator) vs the EKF and a particle filter under bounded noise",
         "",
-        "The EKF's set is its 3σ ellipse × 3σ heading interval.",
+        "Prior knowledge of each localizer:",
+        "",
+    ]
+    for kind, text in data["prior_knowledge"].items():
+        lines.append(f"- `{kind}`: {text}")
+    lines += [
+        "",
+        "Estimator set: the C-estimator's consensus X̂; the EKF's 3σ ellipse × 3σ heading "
+        "interval; the particle filter's hull of the particles × the arc of their headings "
+        "(no guarantee: a miss is counted). Dead reckoning corrects nothing: its maintained "
+        "odometric set is sound by construction and is shown in its own column.",
         "",
         "| noise | localizer | mean error (in) | max error (in) | mean set area (in²) "
-        "| true pose in set | max drift (in) |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| estimator set holds true pose | odometric set holds true pose | max drift (in) "
+        "| cycle (ms) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for noise, by_kind in data["ekf"].items():
+    for noise, by_kind in data["baselines"].items():
         for kind, rows in by_kind.items():
+            dead = kind == "dead_reckoning"
+            est_col = "–" if dead else _containment(rows)
+            odo_col = _containment(rows) if dead else "–"
+            cycle = "–" if dead else f"{_mean(rows, 'mean_estimate_ms'):.1f}"
             lines.append(
                 f"| {noise} | {kind} | {_mean(rows, 'mean_position_error'):.2f} "
                 f"| {_mean(rows, 'max_position_error'):.2f} | {_mean(rows, 'mean_set_area'):.2f} "
-                f"| {_containment(rows)} | {_mean(rows, 'max_drift'):.2f} |"
+                f"| {est_col} | {odo_col} | {_mean(rows, 'max_drift'):.2f} | {cycle} |"
             )
+    misses = {f"{noise} / {kind}": sum(int(r["with_set"]) - int(r["inside"])
+                                       for r in rows.values())
+              for noise, by_kind in data["baselines"].items()
+              for kind, rows in by_kind.items() if kind != "dead_reckoning"}
+    lines += ["", "Waypoints where the estimator's set missed the true pose: "
+              + ", ".join(f"{k}: {v}" for k, v in misses.items()) + "."]
     return "\n".join(lines) + "\n"

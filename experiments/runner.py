@@ -372,10 +372,13 @@ def simulate(
     legs: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     on_leg: Callable[[int, list[WaypointRecord]], None] | None = None,
+    localizer: Localizer | None = None,
 ) -> TrackerResult:
     """One seeded run of the tracker on ``setup`` (seed and legs default to the config's).
 
-    ``on_leg(leg, records)`` is called after every leg (incremental outputs).
+    ``on_leg(leg, records)`` is called after every leg (incremental outputs). ``localizer``
+    replaces the config's (:func:`make_localizer`), e.g. a baseline built with options the
+    config does not expose.
     """
     cfg = setup.config
     robot = SimulatedRobot(
@@ -389,8 +392,8 @@ def simulate(
     delay = None
     if cfg.delay.distance > 0.0 or cfg.delay.fraction > 0.0:
         delay = cfg.delay.distance_on
-    tracker = PathTracker(robot, make_localizer(setup), setup.waypoints, delay, progress,
-                          on_leg)
+    loc = make_localizer(setup) if localizer is None else localizer
+    tracker = PathTracker(robot, loc, setup.waypoints, delay, progress, on_leg)
     return tracker.run(cfg.legs if legs is None else legs)
 
 

@@ -598,7 +598,7 @@ NB04 = [
     from setfusion.world import clearance, load_paper_map
 
     out = Path(tempfile.mkdtemp(prefix='paper-'))
-    run = run_paper(out, figures=True)
+    run = run_paper(out, figures=True, calibration_seeds=3)
     report = run.report.read_text()
     # the report's summary and claims; its drift tables are shown side by side below
     display(Markdown(report.split('## Drift tables')[0]))
@@ -729,7 +729,8 @@ NB04 = [
     behaviour (the drift up to leg 4 is the same, same seed).
     """),
     code("""
-    short = run_paper(Path(tempfile.mkdtemp(prefix='paper-short-')), legs=4, figures=False)
+    short = run_paper(Path(tempfile.mkdtemp(prefix='paper-short-')), legs=4, figures=False,
+                  calibration_seeds=0)
     full_legs = {n: (o.result.collision.leg if o.result.collision else None)
                  for n, o in run.outcomes.items()}
     short_legs = {n: (o.result.collision.leg if o.result.collision else None)

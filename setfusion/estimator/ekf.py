@@ -33,6 +33,7 @@ from ..validation import check_finite_scalar, check_shape, check_spd
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
 from ..world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
+from .core import workspace_record
 from .lines import (
     LineBoundConfig,
     LineStatus,
@@ -41,10 +42,11 @@ from .lines import (
     trimmed_phi_stage,
 )
 from .matching import MatchingConfig, MatchResult, PointCode, match_scan, serial_predictor
-from .records import segment_table
+from .records import WorkspacePrior, segment_table
 from .state import Consensus
 
-__all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "motion_jacobians"]
+__all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "motion_jacobians",
+           "project_to_halfplanes"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,18 @@ class EkfConfig:
         Innovation gate on ``νᵀS⁻¹ν`` (2 degrees of freedom; default 13.8, the 0.999 quantile).
     trim_threshold, max_trim_fraction : float
         Outlier trimming of the lines, as the C-estimator's.
+    workspace_prior : bool
+        Give the EKF the C-estimator's workspace prior (default False): the robot's centre lies
+        in the half-planes ``C`` of :func:`setfusion.estimator.constraints.workspace_strips`.
+        The matching's facing test then uses the 3σ ellipse ∩ ``C`` (as the C-estimator's
+        gate uses X̃ ∩ ``C``), and a mean that leaves ``C`` is projected back onto it
+        (:func:`project_to_halfplanes`, the estimate-projection form of a constrained Kalman
+        filter; the covariance is kept).
+    directed_gate : bool
+        The C-estimator's directed gate (default False): a beam's candidate segments are those
+        whose front it can hit.
+    robot_radius : float or None
+        Erosion radius of the workspace prior; None: the map's ``robot_radius`` (0 if none).
     """
 
     lines: LineBoundConfig = field(default_factory=LineBoundConfig)
@@ -69,6 +83,9 @@ class EkfConfig:
     chi2_gate: float = 13.8
     trim_threshold: float = 1.5
     max_trim_fraction: float = 0.25
+    workspace_prior: bool = False
+    directed_gate: bool = False
+    robot_radius: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("sigma_gate", "chi2_gate", "trim_threshold"):
@@ -78,6 +95,9 @@ class EkfConfig:
         f = check_finite_scalar(self.max_trim_fraction, "max_trim_fraction")
         if not 0.0 <= f < 1.0:
             raise ConfigError(f"max_trim_fraction: expected a number in [0, 1), found {f}")
+        for name in ("workspace_prior", "directed_gate"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name}: expected true or false, found {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -128,6 +148,33 @@ def motion_jacobians(pose: ArrayLike, command: MotionCommand) -> tuple[Matrix, F
     return F, G
 
 
+PROJECTION_SWEEPS = 8
+"""Sweeps of successive projections onto the violated half-planes (exact after one sweep for a
+rectangle's half-planes; a bound on the work otherwise)."""
+
+
+def project_to_halfplanes(t: ArrayLike, A: FloatArray, b: FloatArray) -> FloatArray:
+    """A point of ``{t : At ≤ b}`` near ``t``: successive projections onto violated half-planes.
+
+    Notes
+    -----
+    Each step ``t ← t − (aᵀt − b) a / |a|²`` for a violated ``aᵀt > b``. For the workspace of
+    a rectangular surface (two pairs of parallel half-planes) one sweep gives the Euclidean
+    projection; ``t`` is returned unchanged when it already lies in the set.
+    """
+    q = np.asarray(t, dtype=float).copy()
+    for _ in range(PROJECTION_SWEEPS):
+        moved = False
+        for a, hi in zip(A, b, strict=True):
+            v = float(a @ q) - float(hi)
+            if v > 0.0:
+                q -= (v / float(a @ a)) * a  # t ← t − (aᵀt − b)a/|a|²
+                moved = True
+        if not moved:
+            break
+    return q
+
+
 class EkfLocalizer:
     """EKF localizer with the C-estimator's matching and lines.
 
@@ -175,6 +222,12 @@ class EkfLocalizer:
             "heading_noise")])  # uniform ±b → b²/3
         self._var_range = sensor.range_bound ** 2 / 3.0
         self._var_bearing = sensor.bearing_bound ** 2 / 3.0
+        # the same workspace prior as the C-estimator's (one construction: core.workspace_record)
+        self._gate_workspace: WorkspacePrior | None = None
+        self._workspace: tuple[FloatArray, FloatArray] | None = None
+        if self.config.workspace_prior:
+            ws = workspace_record(world, True, self.config.robot_radius)
+            self._gate_workspace, self._workspace = ws, (ws.A, ws.b)
 
     # ----------------------------------------------------------------- views
     def consensus(self, sigma: float = 3.0) -> Consensus:
@@ -216,8 +269,9 @@ class EkfLocalizer:
                                        self.sensor.bearing_bound)
         search = self.consensus(cfg.sigma_gate)
 
+        eb = self.sensor.bearing_bound if cfg.directed_gate else None
         match = match_scan(search, ranges, self._beam_angles, self._predict, self._seg,
-                           d_all, cfg.matching)
+                           d_all, cfg.matching, self._gate_workspace, eb)
         t_fit0 = time.perf_counter()
         acc = match.codes == PointCode.ACCEPTED
         measurements: list[tuple[int, FloatArray, Matrix]] = []
@@ -263,6 +317,8 @@ class EkfLocalizer:
             P = IKH @ P @ IKH.T + Kg @ R @ Kg.T  # Joseph form
             P = 0.5 * (P + P.T)
             used.append(k)
+        if self._workspace is not None:
+            x_hat[:2] = project_to_halfplanes(x_hat[:2], *self._workspace)
         self.mean = x_hat
         self.covariance = P
         t_end = time.perf_counter()
