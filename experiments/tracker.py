@@ -26,6 +26,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any, Literal, Protocol
 
 import numpy as np
@@ -36,9 +37,124 @@ from setfusion.sets import AngleInterval, Ellipsoid, wrap_angle
 from setfusion.validation import check_shape
 from setfusion.world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
 
+from planning.certify import CertifyConfig, LegCertificate, certify_motion
+
 from .robot import SimulatedRobot
 
-Status = Literal["completed", "collided", "failed"]
+
+class TrackerStatus(StrEnum):
+    """How a run of the tracker ended."""
+
+    COMPLETED = "completed"
+    """Every leg finished."""
+    COLLIDED = "collided"
+    """The robot hit an obstacle or left the navigable surface."""
+    FAILED = "failed"
+    """A toolkit error stopped the run."""
+    HALTED_SAFELY = "halted_safely"
+    """The safety monitor stopped the robot: no motion toward the next waypoint certified."""
+
+
+Status = TrackerStatus
+
+HALT_REASON = "halted safely: uncertainty too large to proceed"
+"""The reason of a run the safety monitor stopped (a distinct, reported outcome)."""
+
+
+class MotionAction(StrEnum):
+    """Why a motion was certified (the safety monitor's decision before moving)."""
+
+    LEG = "leg"
+    """The motion toward the path's next waypoint."""
+    AFTER_RELOCALIZATION = "after_relocalization"
+    """The motion toward the next waypoint, certified after localizing again."""
+    INTERMEDIATE = "intermediate"
+    """A motion to an inserted intermediate waypoint on the way to the next one."""
+    REFUSED = "refused"
+    """No motion certified: the robot halted (the motion was not executed)."""
+
+
+class MonitorError(SetFusionError, ValueError):
+    """The safety monitor cannot work with this localizer (it holds no guaranteed set)."""
+
+
+@dataclass(frozen=True)
+class SafetyMonitor:
+    """Certify every motion with the set the tracker holds before commanding it.
+
+    Parameters
+    ----------
+    bounds : OdometryErrorBounds
+        The declared odometry bounds (those of the localizer's maintenance).
+    enabled : bool
+        Act on a failed certificate (localize again, insert an intermediate waypoint, halt);
+        ``False`` only records the certificates (the paper's uncertified tracker).
+    max_relocalize : int
+        Extra localizations at the same place before inserting an intermediate waypoint.
+    max_intermediate : int
+        Intermediate waypoints inserted on the way to one waypoint before halting.
+    min_leg : float
+        Shortest intermediate motion tried (in); bisection of the straight line toward the
+        waypoint stops below it.
+    certify : CertifyConfig
+        Resolution of the certificates.
+
+    Notes
+    -----
+    The guarantee (``docs/certified_motion.md``): with the odometry errors inside ``bounds``
+    and the localizer's set containing the true configuration, an executed motion never
+    brings the robot's disk into an obstacle (:func:`planning.certify.certify_motion`).
+    """
+
+    bounds: OdometryErrorBounds
+    enabled: bool = True
+    max_relocalize: int = 2
+    max_intermediate: int = 8
+    min_leg: float = 2.0
+    certify: CertifyConfig = field(default_factory=CertifyConfig)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.bounds, OdometryErrorBounds):
+            raise ValidationError(
+                f"bounds: expected OdometryErrorBounds, found {type(self.bounds).__name__}")
+        for name in ("max_relocalize", "max_intermediate"):
+            v = getattr(self, name)
+            if int(v) != v or v < 0:
+                raise ValidationError(f"{name}: expected an integer >= 0, found {v!r}")
+        if not (self.min_leg > 0.0 and math.isfinite(self.min_leg)):
+            raise ValidationError(f"min_leg: expected a number > 0, found {self.min_leg!r}")
+
+
+@dataclass(frozen=True)
+class MotionCertificate:
+    """The certificate of one motion the tracker considered.
+
+    Attributes
+    ----------
+    leg, waypoint : int
+        Leg (1-based) and the waypoint (1-based) the robot was heading for.
+    action : MotionAction
+        What the motion was (or ``REFUSED``: the robot halted instead).
+    certified : bool
+        The leg certificate's verdict.
+    min_clearance : float
+        Its guaranteed clearance (in).
+    executed : bool
+        Whether the motion was commanded.
+    """
+
+    leg: int
+    waypoint: int
+    action: MotionAction
+    certified: bool
+    min_clearance: float
+    executed: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready data."""
+        return {"waypoint": self.waypoint, "action": self.action.value,
+                "certified": self.certified, "min_clearance": self.min_clearance,
+                "executed": self.executed}
 
 
 # ----------------------------------------------------------------------------- localizers
@@ -191,9 +307,10 @@ class TrackerResult:
 
     Attributes
     ----------
-    status : {"completed", "collided", "failed"}
+    status : TrackerStatus
         ``completed``: every leg finished; ``collided``: the robot hit something;
-        ``failed``: an error stopped the run (see ``reason`` and ``where``).
+        ``failed``: an error stopped the run; ``halted_safely``: the safety monitor stopped
+        the robot because no motion certified (see ``reason`` and ``where``).
     reason : str
         Why the run stopped early (empty when completed).
     where : dict
@@ -214,6 +331,8 @@ class TrackerResult:
         The localizer's name.
     seconds : float
         Wall time of the whole run.
+    certificates : tuple of MotionCertificate
+        Every motion's certificate, in order (empty without a :class:`SafetyMonitor`).
     """
 
     status: Status
@@ -227,11 +346,32 @@ class TrackerResult:
     trajectory: FloatArray
     localizer: str
     seconds: float = 0.0
+    certificates: tuple[MotionCertificate, ...] = ()
 
     @property
     def collided(self) -> bool:
         """Whether the robot collided."""
         return self.collision is not None
+
+    @property
+    def halted_safely(self) -> bool:
+        """Whether the safety monitor stopped the robot before an uncertified motion."""
+        return self.status is TrackerStatus.HALTED_SAFELY
+
+    def leg_certificate(self, leg: int) -> dict[str, Any] | None:
+        """The certificate of one leg: all its executed motions certified, the least clearance.
+
+        ``None`` when the run carried no monitor or the leg was not started.
+        """
+        motions = [c for c in self.certificates if c.leg == leg]
+        if not motions:
+            return None
+        done = [c for c in motions if c.executed]
+        return {
+            "certified": bool(done) and all(c.certified for c in done),
+            "min_clearance": min((c.min_clearance for c in done), default=float("nan")),
+            "motions": [c.to_dict() for c in motions],
+        }
 
     @property
     def max_drift(self) -> float:
@@ -289,11 +429,18 @@ class PathTracker:
         ``delay(segment_length) -> τ`` in inches (the estimation delay); ``None`` for τ = 0.
     progress : callable, optional
         Called with ``(leg, waypoint)`` after every waypoint (progress bars).
+    monitor : SafetyMonitor, optional
+        Certify every motion with the set the localizer holds (and, when enabled, never
+        command one that does not certify).
 
     Notes
     -----
     Paper, section 3 (Figure 1): the consensus X̂ is computed at the waypoint, maintained by
-    odometry into X̃ while the robot moves, and corrected again at the next waypoint.
+    odometry into X̃ while the robot moves, and corrected again at the next waypoint. The
+    safety monitor is ``docs/certified_motion.md``'s: before each motion the set held is
+    swept along it (:func:`planning.certify.certify_motion`); if it does not certify, the
+    robot localizes again, else moves to an intermediate waypoint whose motion certifies
+    (bisection toward the waypoint), else halts safely.
     """
 
     robot: SimulatedRobot
@@ -301,7 +448,9 @@ class PathTracker:
     waypoints: FloatArray
     delay: Callable[[float], float] | None = None
     progress: Callable[[int, int], None] | None = None
+    monitor: SafetyMonitor | None = None
     _trajectory: list[FloatArray] = field(init=False, default_factory=list)
+    _certs: list[MotionCertificate] = field(init=False, default_factory=list)
 
     def __post_init__(self) -> None:
         self.waypoints = check_shape(self.waypoints, (None, 2), "waypoints")
@@ -337,25 +486,123 @@ class PathTracker:
         )
         return record, correction.belief
 
-    def _drive(self, predicted: Belief, estimated: Belief, target: FloatArray) -> Belief | None:
-        """Drive to ``target``; returns the maintained belief on arrival, ``None`` on collision.
+    def _certificate(self, belief: Belief, command: MotionCommand) -> LegCertificate | None:
+        """The certificate of ``command`` from the set of ``belief`` (``None`` without one)."""
+        if self.monitor is None:
+            return None
+        from setfusion.estimator.state import Consensus
+
+        if not isinstance(belief.state, Consensus):
+            if self.monitor.enabled:
+                raise MonitorError(
+                    f"monitor: expected a localizer holding a guaranteed set (a Consensus), "
+                    f"found {self.localizer.name!r} holding {type(belief.state).__name__}")
+            return None
+        return certify_motion(self.robot.world, belief.state, command, self.monitor.bounds,
+                              self.robot.radius, config=self.monitor.certify)
+
+    def _note(self, leg: int, index: int, action: MotionAction,
+              cert: LegCertificate | None, executed: bool) -> None:
+        if cert is not None:
+            self._certs.append(MotionCertificate(leg, index + 1, action, bool(cert.certified),
+                                                 float(cert.min_clearance), executed))
+
+    def _blocked(self, cert: LegCertificate | None) -> bool:
+        """Whether the monitor forbids the motion of ``cert``."""
+        return (self.monitor is not None and self.monitor.enabled and cert is not None
+                and not cert.certified)
+
+    def _drive(self, predicted: Belief, estimated: Belief, target: FloatArray, *,
+               leg: int = 0, index: int = 0,
+               action: MotionAction = MotionAction.LEG) -> tuple[Belief | None, bool]:
+        """Drive to ``target``; returns (the maintained belief on arrival or ``None``, halted).
 
         With τ = 0 the robot heads for the target from X̂ᵗ. With τ > 0 it first drives τ on
         the command computed from X̃ᵗ (the estimate is not ready), then continues from
-        X̃^{t+τ} = X̂ᵗ + ΔX̌^{t,t+τ} (section 3).
+        X̃^{t+τ} = X̂ᵗ + ΔX̌^{t,t+τ} (section 3). With a safety monitor each of these commands
+        is certified first with the set held when it is issued; an uncertified one is not
+        executed and the drive reports ``halted``.
         """
         tau = 0.0
         if self.delay is not None:
             tau = self.delay(command_toward(predicted.pose, target).distance)
         if tau > 0.0:
             first = MotionCommand(turn=command_toward(predicted.pose, target).turn, distance=tau)
+            cert = self._certificate(predicted, first)
+            if self._blocked(cert):
+                self._note(leg, index, MotionAction.REFUSED, cert, False)
+                return None, True
+            self._note(leg, index, action, cert, True)
             if not self._execute(first):
-                return None
+                return None, False
             estimated = self.localizer.predict(estimated, first)  # X̃^{t+τ} = X̂ᵗ + ΔX̌
         command = command_toward(estimated.pose, target)
+        cert = self._certificate(estimated, command)
+        if self._blocked(cert):
+            self._note(leg, index, MotionAction.REFUSED, cert, False)
+            return None, True
+        self._note(leg, index, action, cert, True)
         if not self._execute(command):
-            return None
-        return self.localizer.predict(estimated, command)
+            return None, False
+        return self.localizer.predict(estimated, command), False
+
+    def _certified_now(self, belief: Belief, target: FloatArray) -> bool:
+        cert = self._certificate(belief, command_toward(belief.pose, target))
+        return cert is not None and cert.certified
+
+    def _intermediate(self, belief: Belief, target: FloatArray) -> FloatArray | None:
+        """The farthest point ``x̂ + f (w − x̂)``, f = 1/2, 1/4, …, whose motion certifies."""
+        assert self.monitor is not None
+        start = belief.pose[:2]
+        length = float(np.hypot(*(target - start)))
+        f = 0.5
+        while f * length >= self.monitor.min_leg:
+            sub = start + f * (target - start)
+            if self._certified_now(belief, sub):
+                return sub
+            f *= 0.5
+        return None
+
+    def _goto(self, leg: int, index: int, predicted: Belief,
+              estimated: Belief) -> tuple[Belief | None, Belief, bool]:
+        """Reach waypoint ``index`` under the monitor: (arrived belief or None, estimate, halted).
+
+        If the motion toward the waypoint does not certify from the set held, the robot
+        localizes again (up to ``max_relocalize`` times), then moves to an intermediate
+        waypoint that certifies and localizes there (up to ``max_intermediate`` times); when
+        neither certifies it halts safely, without moving.
+        """
+        target = self.waypoints[index]
+        mon = self.monitor
+        action = MotionAction.LEG
+        if mon is not None and mon.enabled and self.delay is None:
+            hops = 0
+            while not self._certified_now(estimated, target):
+                for _ in range(mon.max_relocalize):
+                    estimated = self.localizer.correct(estimated, self.robot.scan()).belief
+                    predicted = estimated
+                    if self._certified_now(estimated, target):
+                        action = MotionAction.AFTER_RELOCALIZATION
+                        break
+                else:
+                    sub = self._intermediate(estimated, target) if hops < mon.max_intermediate \
+                        else None
+                    if sub is None:
+                        cert = self._certificate(estimated, command_toward(estimated.pose, target))
+                        self._note(leg, index, MotionAction.REFUSED, cert, False)
+                        return None, estimated, True
+                    hops += 1
+                    arrived, halted = self._drive(estimated, estimated, sub, leg=leg,
+                                                  index=index, action=MotionAction.INTERMEDIATE)
+                    if arrived is None:
+                        return None, estimated, halted
+                    estimated = self.localizer.correct(arrived, self.robot.scan()).belief
+                    predicted = estimated
+                    continue
+                break
+        arrived, halted = self._drive(predicted, estimated, target, leg=leg, index=index,
+                                      action=action)
+        return arrived, estimated, halted
 
     def _execute(self, command: MotionCommand) -> bool:
         """Execute one command on the robot; ``False`` if it collided."""
@@ -365,7 +612,7 @@ class PathTracker:
 
     # ------------------------------------------------------------------ the run
     def run(self, legs: int) -> TrackerResult:
-        """Follow the path back and forth for ``legs`` legs (or until a collision).
+        """Follow the path back and forth for ``legs`` legs (or until a collision or a halt).
 
         Returns
         -------
@@ -378,7 +625,8 @@ class PathTracker:
         m = self.waypoints.shape[0]
         records: list[WaypointRecord] = []
         self._trajectory = [self.robot.pose.copy()]
-        status: Status = "completed"
+        self._certs = []
+        status: Status = TrackerStatus.COMPLETED
         reason = ""
         where: dict[str, int] = {}
         collision: CollisionRecord | None = None
@@ -390,11 +638,15 @@ class PathTracker:
             records.append(record)
             for leg in range(1, legs + 1):
                 for index in leg_order(m, leg)[1:]:
-                    arrived = self._drive(predicted, estimated, self.waypoints[index])
+                    arrived, estimated, halted = self._goto(leg, index, predicted, estimated)
+                    if halted:
+                        status, reason = TrackerStatus.HALTED_SAFELY, HALT_REASON
+                        where = {"leg": leg, "waypoint": index + 1}
+                        break
                     if arrived is None:
                         pose = self.robot.pose.copy()
                         collision = CollisionRecord(leg, index + 1, pose[:2].copy(), pose)
-                        status, reason = "collided", "the robot hit an obstacle"
+                        status, reason = TrackerStatus.COLLIDED, "the robot hit an obstacle"
                         where = {"leg": leg, "waypoint": index + 1}
                         break
                     predicted = arrived
@@ -402,11 +654,11 @@ class PathTracker:
                     records.append(record)
                     if self.progress is not None:
                         self.progress(leg, index + 1)
-                if collision is not None:
+                if collision is not None or status is TrackerStatus.HALTED_SAFELY:
                     break
                 legs_completed = leg
         except SetFusionError as exc:
-            status = "failed"
+            status = TrackerStatus.FAILED
             reason = f"{type(exc).__name__}: {exc}"
             where = {"leg": leg, "waypoint": index + 1}
         return TrackerResult(
@@ -421,6 +673,7 @@ class PathTracker:
             trajectory=np.array(self._trajectory),
             localizer=self.localizer.name,
             seconds=time.perf_counter() - t0,
+            certificates=tuple(self._certs),
         )
 
 

@@ -215,3 +215,9 @@ WORKSPACE_INSIDE_TOL: float = 1e-9
 """Slack (in) of the inclusion test of the ellipse's own argmax in the workspace half-planes
 ``aᵢᵀx ≤ bᵢ + WORKSPACE_INSIDE_TOL`` and of the chord clipping (a point that far outside a
 half-plane counts as inside, which can only enlarge the support)."""
+
+# --------------------------------------------------------------------------- leg certificates
+CERTIFY_CLEARANCE_TOL: float = 1e-9
+"""Subtracted (inches) from every clearance a leg certificate reports: covers the round-off of
+the polygons circumscribing the swept sets and of shapely's distance (≈ 1e-13 in on maps of a
+few hundred inches), so a reported clearance ≥ 0 is a guarantee, not a rounding accident."""

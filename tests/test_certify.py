@@ -1,0 +1,243 @@
+"""Leg certificates: soundness against dense sampling of the start set and of the errors.
+
+The oracle is independent of the certificate: positions along the true arc are integrated in
+closed form here (not through ``apply_motion``'s sinc form, which is cross-checked at the arc's
+end), and their clearance is the numba point clearance of ``setfusion.world.collision``
+(distance to the map's edges), not shapely's polygon distance the certificate uses.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planning.certify import (
+    CertifyConfig,
+    certify_leg,
+    certify_motion,
+    ellipse_polygon,
+    swept_polygon,
+)
+from setfusion.errors import ValidationError
+from setfusion.estimator.state import Consensus
+from setfusion.sets import AngleInterval, Ellipsoid
+from setfusion.world.collision import clearance
+from setfusion.world.maps import load_paper_map
+from setfusion.world.odometry import (
+    ERROR_FIELDS,
+    MotionCommand,
+    MotionErrors,
+    OdometryErrorBounds,
+    apply_motion,
+)
+
+RADIUS = 9.0
+BOUNDS = OdometryErrorBounds(distance_scale=0.015, distance_noise=0.1, drift_per_inch=0.00015,
+                             turn_scale=0.006, turn_noise=0.003, heading_noise=0.002)
+WIDE = OdometryErrorBounds(distance_scale=0.05, distance_noise=0.5, drift_per_inch=0.003,
+                           turn_scale=0.03, turn_noise=0.03, heading_noise=0.01)
+WORLD = load_paper_map()
+
+
+def _error_samples(bounds: OdometryErrorBounds, rng: np.random.Generator,
+                   n_uniform: int) -> np.ndarray:
+    """Every vertex of the error box, plus uniform draws inside it; shape (k, 6)."""
+    b = np.array([getattr(bounds, f) for f in ERROR_FIELDS])
+    verts = np.array(list(itertools.product((-1.0, 1.0), repeat=len(ERROR_FIELDS)))) * b
+    inner = rng.uniform(-1.0, 1.0, (n_uniform, len(ERROR_FIELDS))) * b
+    return np.vstack([verts, inner, np.zeros((1, len(ERROR_FIELDS)))])
+
+
+def _start_samples(c: Consensus, rng: np.random.Generator, n: int) -> np.ndarray:
+    """Poses: boundary and interior of ω × both ends and the inside of ε; shape (k, 3)."""
+    pts = np.vstack([c.location.boundary_points(n), c.location.sample(rng, n // 2),
+                     c.location.center[None, :]])
+    th = np.array([c.orientation.lo, c.orientation.hi, c.orientation.center])
+    return np.array([[p[0], p[1], t] for p in pts for t in th])
+
+
+def _arc_positions(starts: np.ndarray, cmd: MotionCommand, errors: np.ndarray,
+                   fractions: np.ndarray) -> np.ndarray:
+    """Centres at arc length f·s for every start × error × fraction (closed-form integral)."""
+    i = {f: k for k, f in enumerate(ERROR_FIELDS)}
+    th1 = (starts[:, None, 2] + cmd.turn * (1.0 + errors[None, :, i["turn_scale"]])
+           + errors[None, :, i["turn_noise"]])  # θ₁ = θ₀ + u(1+ε_u) + η_u
+    s = cmd.distance * (1.0 + errors[:, i["distance_scale"]]) + errors[:, i["distance_noise"]]
+    k = errors[:, i["drift_per_inch"]]
+    sig = s[None, :, None] * fractions[None, None, :]  # σ = f·s
+    th1 = th1[:, :, None]
+    kk = np.broadcast_to(k[None, :, None], sig.shape)
+    small = np.abs(kk * sig) < 1e-9
+    kd = np.where(small, 1.0, kk)
+    # ∫₀^σ (cos, sin)(θ₁ + κt) dt = ((sin(θ₁+κσ) − sin θ₁)/κ, (cos θ₁ − cos(θ₁+κσ))/κ)
+    dx = np.where(small, sig * np.cos(th1 + 0.5 * kk * sig),
+                  (np.sin(th1 + kk * sig) - np.sin(th1)) / kd)
+    dy = np.where(small, sig * np.sin(th1 + 0.5 * kk * sig),
+                  (np.cos(th1) - np.cos(th1 + kk * sig)) / kd)
+    x = starts[:, None, None, 0] + dx
+    y = starts[:, None, None, 1] + dy
+    return np.stack([x, y], axis=-1).reshape(-1, 2)
+
+
+def _random_start(rng: np.random.Generator, size: float) -> Consensus:
+    while True:
+        c = rng.uniform([10.0, 10.0], [170.0, 110.0])
+        if clearance(WORLD, c)[0] >= RADIUS + 0.5:
+            break
+    E = Ellipsoid.from_axes(c, rng.uniform(0.05, size, 2), rng.uniform(0.0, math.pi))
+    return Consensus(E, AngleInterval(rng.uniform(-math.pi, math.pi), rng.uniform(0.0, 0.08)))
+
+
+def _in_union(pieces, pts: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Whether each point lies in some convex piece (half-plane tests on its hull's edges)."""
+    inside = np.zeros(pts.shape[0], dtype=bool)
+    for ring in pieces:
+        v = np.asarray(shapely.convex_hull(shapely.multipoints(ring)).exterior.coords)
+        if shapely.Polygon(v).exterior.is_ccw is False:
+            v = v[::-1]
+        e = np.diff(v, axis=0)
+        n = np.stack([e[:, 1], -e[:, 0]], axis=1)  # outward normals of a CCW ring
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        h = np.einsum("ij,ij->i", n, v[:-1])
+        inside |= np.all(pts @ n.T <= h + tol, axis=1)
+    return inside
+
+
+def _check_sound(cert, starts, errors, cmd, fractions):
+    pts = _arc_positions(starts, cmd, errors, fractions)
+    sampled = clearance(WORLD, pts) - RADIUS
+    # every sampled centre lies in the union of the sub-step polygons ...
+    assert bool(np.all(_in_union(cert.pieces, pts)))
+    # ... and no sampled robot disk comes closer than the certificate says
+    assert float(sampled.min()) >= cert.min_clearance - 1e-9
+    return float(sampled.min())
+
+
+def test_arc_oracle_matches_apply_motion_at_the_end() -> None:
+    rng = np.random.default_rng(1)
+    cmd = MotionCommand(0.7, 40.0)
+    errs = _error_samples(WIDE, rng, 10)
+    start = np.array([[50.0, 60.0, 0.3]])
+    ends = _arc_positions(start, cmd, errs, np.array([1.0]))
+    ref = np.array([apply_motion(start[0], cmd, MotionErrors(*e))[:2] for e in errs])
+    np.testing.assert_allclose(ends, ref, atol=1e-9)
+
+
+@pytest.mark.parametrize("bounds", [BOUNDS, WIDE], ids=["paper", "wide"])
+def test_certificate_is_sound_over_random_legs(bounds: OdometryErrorBounds) -> None:
+    """60 legs × 39 starts × 73 errors × 7 fractions: ≈ 10⁶ sampled robot disks."""
+    rng = np.random.default_rng(7)
+    fractions = np.linspace(0.0, 1.0, 7)
+    n_cert = 0
+    for _ in range(60):
+        c = _random_start(rng, 3.0)
+        target = c.location.center + rng.uniform(-60, 60, 2)
+        cert = certify_leg(WORLD, c, target, bounds, RADIUS)
+        starts = _start_samples(c, rng, 8)
+        errors = _error_samples(bounds, rng, 8)
+        _check_sound(cert, starts, errors, cert.command, fractions)
+        n_cert += cert.certified
+    assert 5 <= n_cert <= 55  # both outcomes are exercised
+
+
+def test_certificate_is_sound_and_tight_on_near_tangent_legs() -> None:
+    """Legs along a wall at the lateral offset where the certificate crosses 0."""
+    rng = np.random.default_rng(3)
+    fractions = np.linspace(0.0, 1.0, 21)
+    gaps = []
+    # the corridor between the bottom bar (top edge y = 10) and the middle bar (y = 36)
+    for _ in range(16):
+        x0 = rng.uniform(30.0, 60.0)
+        length = rng.uniform(20.0, 70.0)
+        r = rng.uniform(0.1, 1.0)
+        th = AngleInterval(0.0, rng.uniform(0.0, 0.02))
+
+        def cert_at(y: float):
+            c = Consensus(Ellipsoid.ball([x0, y], r), th)
+            return c, certify_leg(WORLD, c, np.array([x0 + length, y]), BOUNDS, RADIUS)
+
+        lo, hi = 10.0 + RADIUS, 23.0  # cert < 0 at lo, > 0 at the corridor's centre
+        for _ in range(18):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if cert_at(mid)[1].certified else (mid, hi)
+        c, cert = cert_at(hi)
+        assert cert.certified and cert.min_clearance < 0.01
+        sampled = _check_sound(cert, _start_samples(c, rng, 24), _error_samples(BOUNDS, rng, 4),
+                               cert.command, fractions)
+        assert sampled >= 0.0  # a certified leg: no sampled disk touches the bar
+        gaps.append(sampled - cert.min_clearance)
+    # not vacuous: the worst sampled disk comes within a fraction of an inch of the bound
+    assert max(gaps) < 0.5
+
+
+def test_uncertified_leg_through_an_obstacle() -> None:
+    c = Consensus.around([20.0, 23.0, math.pi / 2], 0.5, 0.01)
+    cert = certify_leg(WORLD, c, np.array([20.0, 80.0]), BOUNDS, RADIUS)  # left of the bars
+    cert2 = certify_leg(WORLD, Consensus.around([60.0, 23.0, 0.0], 0.5, 0.01),
+                        np.array([60.0, 80.0]), BOUNDS, RADIUS)  # through the middle bar
+    assert cert.certified
+    assert swept_polygon(cert).covers(shapely.Point(20.0, 80.0))  # the commanded end is swept
+    assert not cert2.certified and cert2.min_clearance == pytest.approx(-RADIUS, abs=1e-6)
+
+
+def test_start_set_size_matters() -> None:
+    """The same leg certifies from a small set and not from a large one."""
+    target = np.array([100.0, 23.0])
+    small = certify_leg(WORLD, Consensus.around([40.0, 23.0, 0.0], 0.5, 0.005), target,
+                        BOUNDS, RADIUS)
+    large = certify_leg(WORLD, Consensus.around([40.0, 23.0, 0.0], 4.5, 0.005), target,
+                        BOUNDS, RADIUS)
+    assert small.certified and not large.certified
+    assert small.min_clearance > large.min_clearance + 3.9
+
+
+def test_end_set_is_the_maintenance() -> None:
+    from setfusion.estimator.maintenance import maintain
+
+    c = Consensus.around([40.0, 23.0, 0.0], 0.5, 0.005)
+    cert = certify_leg(WORLD, c, np.array([100.0, 23.0]), BOUNDS, RADIUS, end_set=True)
+    ref = maintain(c, cert.command, BOUNDS)
+    assert cert.end is not None
+    np.testing.assert_allclose(cert.end.location.shape, ref.location.shape)
+    assert certify_leg(WORLD, c, np.array([100.0, 23.0]), BOUNDS, RADIUS).end is None
+
+
+def test_ellipse_polygon_contains_the_ellipse() -> None:
+    E = Ellipsoid.from_axes([3.0, -2.0], [5.0, 0.3], 0.4)
+    poly = shapely.Polygon(ellipse_polygon(E, 8))
+    pts = shapely.points(E.boundary_points(2000))
+    assert bool(np.all(shapely.distance(poly, pts) <= 1e-12))
+    assert float(poly.area) < 1.1 * E.area()  # and is close to it
+
+
+@settings(max_examples=40)
+@given(turn=st.floats(-math.pi, math.pi), distance=st.floats(0.0, 50.0),
+       ax=st.floats(0.05, 4.0), ay=st.floats(0.05, 4.0), w=st.floats(0.0, 0.3),
+       x=st.floats(20.0, 160.0), y=st.floats(15.0, 30.0))
+def test_certificate_is_sound_property(turn, distance, ax, ay, w, x, y) -> None:
+    c = Consensus(Ellipsoid.from_axes([x, y], [ax, ay], 0.3), AngleInterval(0.2, w))
+    cert = certify_motion(WORLD, c, MotionCommand(turn, distance), WIDE, RADIUS,
+                          config=CertifyConfig(step=3.0))
+    rng = np.random.default_rng(0)
+    _check_sound(cert, _start_samples(c, rng, 8), _error_samples(WIDE, rng, 4), cert.command,
+                 np.linspace(0.0, 1.0, 9))
+
+
+def test_bad_input_names_the_argument() -> None:
+    c = Consensus.around([40.0, 23.0, 0.0], 0.5, 0.005)
+    with pytest.raises(ValidationError, match="start"):
+        certify_leg(WORLD, "x", np.array([1.0, 2.0]), BOUNDS, RADIUS)  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="radius"):
+        certify_leg(WORLD, c, np.array([1.0, 2.0]), BOUNDS, -1.0)
+    with pytest.raises(ValidationError, match="target"):
+        certify_leg(WORLD, c, np.array([1.0, np.nan]), BOUNDS, RADIUS)
+    with pytest.raises(ValidationError, match="step"):
+        CertifyConfig(step=0.0)
+    with pytest.raises(ValidationError, match="polygon_sides"):
+        CertifyConfig(polygon_sides=3)
