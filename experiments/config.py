@@ -40,7 +40,7 @@ NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 PosFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 
-SHIPPED_CONFIGS = ("default", "test1", "test2", "test3", "test4")
+SHIPPED_CONFIGS = ("default", "test1", "test2", "test3", "test4", "test5")
 """Names of the configs shipped as package data in ``experiments/configs``."""
 
 PAPER_TESTS = ("test1", "test2", "test3", "test4")
@@ -201,11 +201,16 @@ class TrueErrorModel(_Model):
         Allow ``|systematic| + random`` to exceed the declared bounds (robustness tests:
         the C-estimator's containment guarantee then no longer holds). Off by default, so a
         config whose true errors break the declared bounds is refused.
+    mode : {"random", "adversarial"}
+        ``random``: the noise is drawn uniformly; ``adversarial``: at each motion the vertex
+        of the error box (systematic part ± random half-widths) that brings the robot closest
+        to an obstacle at the end of the motion (``experiments.robot.adversarial_errors``).
     """
 
     systematic: SystematicErrors = SystematicErrors()
     random: RandomErrors = RandomErrors()
     exceed_declared: bool = False
+    mode: Literal["random", "adversarial"] = "random"
 
     def worst_case(self, name: str) -> float:
         """``|systematic| + random`` of one error field."""
@@ -401,6 +406,32 @@ class DelayConfig(_Model):
         return min(tau, segment_length)
 
 
+class MonitorConfig(_Model):
+    """The tracker's safety monitor (``experiments.tracker.SafetyMonitor``).
+
+    Attributes
+    ----------
+    enabled : bool
+        Certify every motion with the set the localizer holds and never command one that does
+        not certify (localize again, insert an intermediate waypoint, or halt safely). Off: the
+        paper's tracker; the certificates are still recorded when the localizer holds a set.
+    max_relocalize : int
+        Extra localizations at one place before inserting an intermediate waypoint.
+    max_intermediate : int
+        Intermediate waypoints inserted on the way to one waypoint before halting.
+    min_leg : float
+        Shortest intermediate motion tried (in).
+    step : float
+        Arc length (in) of one sub-step of a leg certificate (``planning.certify``).
+    """
+
+    enabled: bool = False
+    max_relocalize: Annotated[int, Field(ge=0)] = 2
+    max_intermediate: Annotated[int, Field(ge=0)] = 8
+    min_leg: PosFloat = 2.0
+    step: PosFloat = 6.0
+
+
 class OutputConfig(_Model):
     """What a run writes besides ``run.json`` and ``summary.json``.
 
@@ -432,7 +463,7 @@ class ExperimentConfig(_Model):
         The paper's test (1-4) whose Table 1 numbers are shown beside this run's.
     map : str
         A shipped map name (``"paper"``) or a path to a map YAML file.
-    robot, sensor, odometry, path, localization, delay, output
+    robot, sensor, odometry, path, localization, delay, monitor, output
         See the respective models.
     legs : int
         Traversals of the path (leg 1 s → g, leg 2 g → s, ...).
@@ -452,6 +483,7 @@ class ExperimentConfig(_Model):
     legs: Annotated[int, Field(gt=0)] = 8
     seed: Annotated[int, Field(ge=0)] = 0
     delay: DelayConfig = DelayConfig()
+    monitor: MonitorConfig = MonitorConfig()
     output: OutputConfig = OutputConfig()
 
     def with_updates(self, **updates: Any) -> ExperimentConfig:

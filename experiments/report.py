@@ -168,6 +168,7 @@ def summary_dict(result: TrackerResult, *, name: str = "", paper_test: int | Non
                 "direction": "s->g" if leg % 2 == 1 else "g->s",
                 "completed": leg <= result.legs_completed,
                 "waypoints": recs,
+                "certificate": result.leg_certificate(leg),
             }
         )
     inside, total = result.containment()
@@ -190,6 +191,7 @@ def summary_dict(result: TrackerResult, *, name: str = "", paper_test: int | Non
         "reason": result.reason,
         "where": result.where,
         "collided": result.collided,
+        "halted_safely": result.halted_safely,
         "legs": result.legs,
         "legs_completed": result.legs_completed,
         "max_drift": result.max_drift,

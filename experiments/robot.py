@@ -15,6 +15,7 @@ device) and section 3 (the odometer reading X̌ used between estimations).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -25,7 +26,7 @@ from setfusion.errors import SetFusionError, ValidationError
 from setfusion.sets import wrap_angle
 from setfusion.tolerances import DECLARED_BOUND_ATOL, DECLARED_BOUND_RTOL
 from setfusion.validation import check_finite_scalar, check_positive, check_shape
-from setfusion.world.collision import swept_disk_collision
+from setfusion.world.collision import clearance, swept_disk_collision
 from setfusion.world.laser import LaserSensor, Scan
 from setfusion.world.maps import WorldMap
 from setfusion.world.odometry import (
@@ -67,6 +68,9 @@ class OdometryErrorModel:
         k: veer rate (rad/in) toward downhill of a drive across the slope.
     slope_direction : float
         φ: the downhill world direction (rad).
+    mode : {"random", "adversarial"}
+        How the noise is chosen at each motion: drawn uniformly, or by
+        :func:`adversarial_errors` (the worst vertex of the error box).
 
     Notes
     -----
@@ -82,6 +86,7 @@ class OdometryErrorModel:
     slope_scale: float = 0.0
     slope_veer: float = 0.0
     slope_direction: float = 0.0
+    mode: str = "random"
 
     def __post_init__(self) -> None:
         b = check_shape(self.bias, (len(ERROR_FIELDS),), "bias").copy()
@@ -94,6 +99,9 @@ class OdometryErrorModel:
         object.__setattr__(self, "noise", n)
         for name in ("slope_scale", "slope_veer", "slope_direction"):
             object.__setattr__(self, name, check_finite_scalar(getattr(self, name), name))
+        if self.mode not in ("random", "adversarial"):
+            raise ValidationError(
+                f"mode: expected 'random' or 'adversarial', found {self.mode!r}")
 
     @classmethod
     def zero(cls) -> OdometryErrorModel:
@@ -111,6 +119,7 @@ class OdometryErrorModel:
             model.systematic.slope_scale,
             model.systematic.slope_veer,
             model.systematic.slope_direction,
+            model.mode,
         )
 
     def worst_case(self) -> FloatArray:
@@ -126,10 +135,12 @@ class OdometryErrorModel:
         worst = self.worst_case()  # ≤ declared, with the configs' round-off slack
         return bool(np.all(worst <= declared * (1.0 + DECLARED_BOUND_RTOL) + DECLARED_BOUND_ATOL))
 
-    def draw(self, rng: np.random.Generator, heading: float = 0.0) -> MotionErrors:
-        """Draw one realization of the errors of a motion whose drive heads along ``heading``."""
-        u = rng.uniform(-1.0, 1.0, size=len(ERROR_FIELDS))
-        e = self.bias + self.noise * u  # eᵢ = biasᵢ + U(−bᵢ, bᵢ)
+    def systematic_at(self, heading: float) -> FloatArray:
+        """The systematic part of each error for a drive heading along ``heading`` (6,)."""
+        return self._add_slope(self.bias.copy(), heading)
+
+    def _add_slope(self, e: FloatArray, heading: float) -> FloatArray:
+        """Add the floor slope's terms to the errors ``e`` (in place) and return them."""
         # floor slope: ε_d += c·cos(ψ − φ), κ += k·sin(φ − ψ)
         e[ERROR_FIELDS.index("distance_scale")] += self.slope_scale * math.cos(
             heading - self.slope_direction
@@ -137,7 +148,15 @@ class OdometryErrorModel:
         e[ERROR_FIELDS.index("drift_per_inch")] += self.slope_veer * math.sin(
             self.slope_direction - heading
         )
-        return MotionErrors(**{f: float(v) for f, v in zip(ERROR_FIELDS, e, strict=True)})
+        return e
+
+    def draw(self, rng: np.random.Generator, heading: float = 0.0) -> MotionErrors:
+        """Draw one realization of the errors of a motion whose drive heads along ``heading``."""
+        u = rng.uniform(-1.0, 1.0, size=len(ERROR_FIELDS))
+        e = self.bias + self.noise * u  # eᵢ = biasᵢ + U(−bᵢ, bᵢ)
+        return MotionErrors(**{f: float(v) for f, v in zip(ERROR_FIELDS,
+                                                            self._add_slope(e, heading),
+                                                            strict=True)})
 
 
 @dataclass(frozen=True)
@@ -188,6 +207,46 @@ class MotionOutcome:
     def collided(self) -> bool:
         """Whether the robot hit something."""
         return self.collision is not None
+
+
+def adversarial_errors(model: OdometryErrorModel, world: WorldMap, pose: Pose,
+                       command: MotionCommand) -> MotionErrors:
+    """The error realization, among the vertices of the error box, that harms the robot most.
+
+    Parameters
+    ----------
+    model : OdometryErrorModel
+        The true error model: the box is its systematic part at the drive's heading ± its
+        random half-widths (every vertex is a draw the model can make, so within the declared
+        bounds whenever the model is).
+    world : WorldMap
+        The map.
+    pose : ndarray, shape (3,)
+        The true configuration before the motion.
+    command : MotionCommand
+        The command about to be executed.
+
+    Returns
+    -------
+    MotionErrors
+        The vertex whose end position has the least clearance (nearest obstacle or boundary
+        edge); among equal clearances, the one farthest from the odometer's end (most drift).
+
+    Notes
+    -----
+    An adversary that knows the map and the true pose but respects the declared bounds: the
+    guarantee of ``docs/certified_motion.md`` must hold against it, not only on average.
+    """
+    heading = float(pose[2] + command.turn)
+    centre = model.systematic_at(heading)
+    corners = np.array(list(itertools.product((-1.0, 1.0), repeat=len(ERROR_FIELDS))))
+    boxes = centre[None, :] + corners * model.noise[None, :]  # systematic ± random
+    ends = np.array([apply_motion(pose, command, MotionErrors(*row))[:2] for row in boxes])
+    believed = odometer_pose(pose, command)[:2]
+    drift = np.hypot(*(ends - believed[None, :]).T)
+    clear = clearance(world, ends)
+    best = int(np.lexsort((-drift, clear))[0])  # least clearance, then most drift
+    return MotionErrors(*(float(v) for v in boxes[best]))
 
 
 def _errors_with(errors: MotionErrors, **changes: float) -> MotionErrors:
@@ -262,7 +321,9 @@ class SimulatedRobot:
                 f"collision at {np.round(self.pose, 6).tolist()}"
             )
         heading = float(self.pose[2] + command.turn)  # world direction of the drive
-        errors = self.errors.draw(self._motion_rng, heading)
+        errors = self.errors.draw(self._motion_rng, heading)  # drawn in both modes: same stream
+        if self.errors.mode == "adversarial":
+            errors = adversarial_errors(self.errors, self.world, self.pose, command)
         return self.execute(command, errors)
 
     def execute(self, command: MotionCommand, errors: MotionErrors) -> MotionOutcome:

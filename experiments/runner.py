@@ -48,6 +48,7 @@ from .tracker import (
     EkfTrackerLocalizer,
     Localizer,
     PathTracker,
+    SafetyMonitor,
     SetMembershipLocalizer,
     TrackerResult,
 )
@@ -319,8 +320,21 @@ def simulate(
     delay = None
     if cfg.delay.distance > 0.0 or cfg.delay.fraction > 0.0:
         delay = cfg.delay.distance_on
-    tracker = PathTracker(robot, make_localizer(setup), setup.waypoints, delay, progress)
+    tracker = PathTracker(robot, make_localizer(setup), setup.waypoints, delay, progress,
+                          make_monitor(setup))
     return tracker.run(cfg.legs if legs is None else legs)
+
+
+def make_monitor(setup: Setup) -> SafetyMonitor | None:
+    """The config's safety monitor (recording only when off; ``None`` off with the EKF)."""
+    from planning.certify import CertifyConfig
+
+    mon = setup.config.monitor
+    if not mon.enabled and setup.config.localization.kind == "ekf":
+        return None
+    return SafetyMonitor(setup.bounds, enabled=mon.enabled, max_relocalize=mon.max_relocalize,
+                         max_intermediate=mon.max_intermediate, min_leg=mon.min_leg,
+                         certify=CertifyConfig(step=mon.step))
 
 
 # ----------------------------------------------------------------------------- a whole run

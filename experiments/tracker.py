@@ -31,13 +31,12 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 
+from planning.certify import CertifyConfig, LegCertificate, certify_motion
 from setfusion._typing import FloatArray, Pose
 from setfusion.errors import SetFusionError, ValidationError
 from setfusion.sets import AngleInterval, Ellipsoid, wrap_angle
 from setfusion.validation import check_shape
 from setfusion.world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
-
-from planning.certify import CertifyConfig, LegCertificate, certify_motion
 
 from .robot import SimulatedRobot
 

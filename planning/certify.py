@@ -293,9 +293,10 @@ def certify_motion(
     -----
     Sound outer bound: every position of the robot's centre during the motion, for any start
     in ``start`` and any errors within ``bounds``, lies in some sub-step polygon ``K_k``; the
-    polygon's distance to the forbidden region is therefore at most the true one (the derivation is in the module docstring and in
-    ``docs/certified_motion.md``). The maintenance is the paper's section 3
-    ``X̃^{t+τ} = X̂^t + ΔX̃^{t,t+τ}``, its displacement bound applied to each piece of the arc.
+    polygon's distance to the forbidden region is therefore at most the true one (the
+    derivation is in the module docstring and in ``docs/certified_motion.md``). The
+    maintenance is the paper's section 3 ``X̃^{t+τ} = X̂^t + ΔX̃^{t,t+τ}``, its displacement
+    bound applied to each piece of the arc.
     """
     t0 = time.perf_counter()
     rho = _check_inputs(world, start, bounds, radius)

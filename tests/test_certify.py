@@ -158,7 +158,8 @@ def test_certificate_is_sound_and_tight_on_near_tangent_legs() -> None:
         r = rng.uniform(0.1, 1.0)
         th = AngleInterval(0.0, rng.uniform(0.0, 0.02))
 
-        def cert_at(y: float):
+        def cert_at(y: float, x0: float = x0, length: float = length, r: float = r,
+                    th: AngleInterval = th):
             c = Consensus(Ellipsoid.ball([x0, y], r), th)
             return c, certify_leg(WORLD, c, np.array([x0 + length, y]), BOUNDS, RADIUS)
 
