@@ -673,7 +673,9 @@ class PlannerConfig:
         refinement). The robot moves on straight legs between waypoints; a path that touches
         an obstacle's corner at exactly the robot radius cannot be followed by straight legs
         between points of it, one with a margin δ can (a chord of an arc of radius r + δ stays
-        at ≥ r over a length 2√(2(r + δ)δ)). Waypoint legs are checked at the robot radius.
+        at ≥ r over a length 2√(2(r + δ)δ)). Waypoint legs keep the same margin (checked with
+        ``plan_checker``), so the "farthest admissible point" rule cannot make legs that
+        graze obstacles at the bare robot radius.
     lam_suf : float
         λ of the SUF path (path b), in 1/in: J = length + λ ∫ f ds. On the paper map (default
         field) the optimal path stays in area A for λ ≤ 0.2 and goes through area B from
@@ -767,14 +769,14 @@ def plan_path(
     start, goal : array_like, shape (3,) or (2,)
         Configurations (the start heading, if given, is the first waypoint's).
     checker : CollisionChecker
-        Exact collision model at the robot radius (waypoint legs).
+        Exact collision model at the robot radius (the default of ``plan_checker``).
     lam : float
         λ ≥ 0 (0: the shortest path).
     config : PlannerConfig, optional
         Parameters.
     plan_checker : CollisionChecker, optional
-        Collision model at the robot radius plus ``config.path_margin`` (search and
-        refinement); default ``checker``.
+        Collision model at the robot radius plus ``config.path_margin`` (search, refinement
+        and the waypoint legs); default ``checker``.
 
     Returns
     -------
@@ -800,7 +802,7 @@ def plan_path(
     J, L, integ = path_objective(path, f2, lam)
     s = np.asarray(start, dtype=np.float64).ravel()
     odo = default_odometry_bounds() if cfg.odometry is None else cfg.odometry
-    wp = place_waypoints(path, suf.component2d(cfg.waypoints.uncertainty), odo, checker,
+    wp = place_waypoints(path, suf.component2d(cfg.waypoints.uncertainty), odo, pc,
                          theta_halfwidth=suf.component2d("theta_halfwidth"),
                          start_heading=float(s[2]) if s.shape[0] == 3 else None,
                          config=cfg.waypoints)
