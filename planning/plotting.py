@@ -25,7 +25,8 @@ if TYPE_CHECKING:
 
     from .suf import PaperPaths, PlannedPath, SufField
 
-__all__ = ["plot_field", "plot_paper_paths", "plot_planned_path", "plot_field_and_paths"]
+__all__ = ["plot_field", "plot_paper_paths", "plot_planned_path", "plot_field_and_paths",
+           "plot_leg_certificate"]
 
 
 def _axes(ax: Axes | None) -> Axes:
@@ -136,3 +137,64 @@ def plot_field_and_paths(
     plot_paper_paths(world, paths, axs[2])
     fig.tight_layout()
     return fig
+
+
+def plot_leg_certificate(
+    world: WorldMap,
+    certificate: Any,
+    ax: Axes | None = None,
+    *,
+    title: str | None = None,
+) -> Axes:
+    """A leg certificate on the map: swept set, the robot disk dilation, the clearance.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map.
+    certificate : planning.certify.LegCertificate
+        The certificate to draw: its sub-step polygons (their union contains every position
+        of the robot's centre during the leg), that union dilated by the robot's radius (every
+        possible robot disk), and a segment from the critical polygon to the nearest point of
+        the forbidden region, labelled with the guaranteed clearance.
+    ax : Axes, optional
+        Where to draw.
+    title : str, optional
+        Title (default: certified or not, and the clearance).
+
+    Notes
+    -----
+    ``docs/certified_motion.md`` derives the bound.
+    """
+    import shapely
+    from shapely.ops import nearest_points
+
+    from .certify import ForbiddenRegion, swept_polygon
+
+    ax = _axes(ax)
+    plot_map(world, ax)
+    swept = swept_polygon(certificate)
+    dilated = swept.buffer(certificate.robot_radius)
+    for geom, kw in ((dilated, {"facecolor": "tab:orange", "alpha": 0.25,
+                                "label": "swept set ⊕ robot disk"}),
+                     (swept, {"facecolor": "tab:blue", "alpha": 0.6,
+                              "label": "swept set of centres"})):
+        parts = getattr(geom, "geoms", [geom])
+        for k, g in enumerate(parts):
+            x, y = g.exterior.xy
+            ax.fill(x, y, edgecolor="none", **(kw if k == 0 else {**kw, "label": None}))
+    crit = shapely.Polygon(certificate.pieces[certificate.critical_step])
+    a, b = nearest_points(crit, ForbiddenRegion.of(world).geometry)
+    ax.plot([a.x, b.x], [a.y, b.y], "k-", lw=1.2, label="distance to the nearest obstacle")
+    ax.annotate(f"clearance {certificate.min_clearance:.2f} in", (b.x, b.y), fontsize=8)
+    start = certificate.start.location.center
+    end = start + certificate.command.distance * np.array(
+        [math.cos(certificate.start.orientation.center + certificate.command.turn),
+         math.sin(certificate.start.orientation.center + certificate.command.turn)])
+    ax.plot([start[0], end[0]], [start[1], end[1]], "k--", lw=0.8, label="commanded leg")
+    verdict = "certified" if certificate.certified else "not certified"
+    ax.set_title(title or f"leg {verdict}: guaranteed clearance "
+                 f"{certificate.min_clearance:.2f} in")
+    ax.legend(loc="upper right", fontsize=7)
+    ax.set_aspect("equal")
+    return ax

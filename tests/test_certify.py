@@ -242,3 +242,17 @@ def test_bad_input_names_the_argument() -> None:
         CertifyConfig(step=0.0)
     with pytest.raises(ValidationError, match="polygon_sides"):
         CertifyConfig(polygon_sides=3)
+
+
+def test_plot_leg_certificate_draws_the_swept_set_and_the_clearance() -> None:
+    import matplotlib.pyplot as plt
+
+    from planning.plotting import plot_leg_certificate
+
+    c = Consensus(Ellipsoid.from_axes([30.0, 24.0], [3.0, 0.8], 0.0), AngleInterval(0.0, 0.015))
+    cert = certify_leg(WORLD, c, np.array([95.0, 24.0]), BOUNDS, RADIUS)
+    ax = plot_leg_certificate(WORLD, cert)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "swept set of centres" in labels and "swept set ⊕ robot disk" in labels
+    assert f"{cert.min_clearance:.2f}" in ax.get_title()
+    plt.close(ax.figure)
