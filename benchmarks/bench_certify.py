@@ -2,8 +2,8 @@
 
 Run: ``python benchmarks/bench_certify.py``. Prints
 
-* the planning time of both paper paths with the field cached (the baseline: graph search,
-  refinement and waypoints, no certification);
+* the planning time of both paper paths with the field cached (the experiments' grid, 4 in ×
+  4 in × 15°; the baseline: graph search and waypoints, no refinement, no certification);
 * the time to certify one leg (µs, median over every leg of both paths, from a 1 in disk and a
   0.02 rad interval around each waypoint, the tracker's initial set) with the default sweep
   step and with a fine one;
@@ -20,7 +20,7 @@ import numpy as np
 
 from planning.cache import FieldCache
 from planning.certify import CertifyConfig, certify_leg
-from planning.suf import PlannerConfig, default_odometry_bounds, plan_paper_paths
+from planning.suf import GridSpec, PlannerConfig, default_odometry_bounds, plan_paper_paths
 from setfusion.estimator.state import Consensus
 from setfusion.world.laser import paper_sensor
 from setfusion.world.maps import load_paper_map
@@ -29,7 +29,7 @@ from setfusion.world.maps import load_paper_map
 def main() -> None:
     world, sensor = load_paper_map(), paper_sensor()
     cache = FieldCache(tempfile.mkdtemp(prefix="bench-certify-"))
-    cfg = PlannerConfig(refine=False)
+    cfg = PlannerConfig(grid=GridSpec(dx=4.0, dy=4.0, dtheta_deg=15.0), refine=False)  # configs'
     plan_paper_paths(world, sensor, config=cfg, cache=cache)  # fills the cache
     t0 = time.perf_counter()
     paths = plan_paper_paths(world, sensor, config=cfg, cache=cache)

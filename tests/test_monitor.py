@@ -144,3 +144,20 @@ def test_mode_is_validated_and_read_from_the_config() -> None:
     cfg = _config(AREA_B, odometry={"true": {"mode": "adversarial"}})
     assert OdometryErrorModel.from_config(cfg.odometry.true).mode == "adversarial"
     assert make_localizer(prepare(cfg)).name == "c_estimator"
+
+
+def test_certified_sweep_writes_rows_and_the_table(tmp_path) -> None:
+    import json
+
+    from experiments.certified import main
+
+    cfg = tmp_path / "t5w.yaml"
+    cfg.write_text("extends: test5\nname: t5w\npath:\n  kind: waypoints\n  waypoints: "
+                   + json.dumps(AREA_B) + "\n")
+    assert main(["--configs", str(cfg), "--seeds", "2", "--legs", "1",
+                 "--out", str(tmp_path / "out")]) == 0
+    rows = json.loads((tmp_path / "out" / "certified_sweep.json").read_text())
+    assert len(rows) == 4 and {r["mode"] for r in rows} == {"random", "adversarial"}
+    assert all(not r["collided"] and r["uncertified_executed"] == 0 for r in rows)
+    table = (tmp_path / "out" / "summary.md").read_text()
+    assert "| random | 2 | 0 |" in table and "| adversarial | 2 | 0 |" in table
