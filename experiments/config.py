@@ -57,7 +57,7 @@ MAX_HYPOTHESES: int = 100_000
 MAX_GRID_CELLS: int = 50_000_000
 """Most cells (x · y · θ) of the planner's field grid on the config's map (resource bound)."""
 
-SHIPPED_CONFIGS = ("default", "paper_base", "test1", "test2", "test3", "test4")
+SHIPPED_CONFIGS = ("default", "paper_base", "test1", "test2", "test3", "test4", "test5")
 """Names of the configs shipped as package data in ``experiments/configs``."""
 
 PAPER_TESTS = ("test1", "test2", "test3", "test4")
@@ -218,11 +218,16 @@ class TrueErrorModel(_Model):
         Allow ``|systematic| + random`` to exceed the declared bounds (robustness tests:
         the C-estimator's containment guarantee then no longer holds). Off by default, so a
         config whose true errors break the declared bounds is refused.
+    mode : {"random", "adversarial"}
+        ``random``: the noise is drawn uniformly; ``adversarial``: at each motion the vertex
+        of the error box (systematic part ± random half-widths) that brings the robot closest
+        to an obstacle at the end of the motion (``experiments.robot.adversarial_errors``).
     """
 
     systematic: SystematicErrors = SystematicErrors()
     random: RandomErrors = RandomErrors()
     exceed_declared: StrictBool = False
+    mode: Literal["random", "adversarial"] = "random"
 
     def worst_case(self, name: str) -> float:
         """``|systematic| + random`` of one error field."""
@@ -562,6 +567,32 @@ class DelayConfig(_Model):
         return min(tau, segment_length)
 
 
+class MonitorConfig(_Model):
+    """The tracker's safety monitor (``experiments.tracker.SafetyMonitor``).
+
+    Attributes
+    ----------
+    enabled : bool
+        Certify every motion with the set the localizer holds and never command one that does
+        not certify (localize again, insert an intermediate waypoint, or halt safely). Off: the
+        paper's tracker; the certificates are still recorded when the localizer holds a set.
+    max_relocalize : int
+        Extra localizations at one place before inserting an intermediate waypoint.
+    max_intermediate : int
+        Intermediate waypoints inserted on the way to one waypoint before halting.
+    min_leg : float
+        Shortest intermediate motion tried (in).
+    step : float
+        Arc length (in) of one sub-step of a leg certificate (``planning.certify``).
+    """
+
+    enabled: bool = False
+    max_relocalize: Annotated[int, Field(ge=0)] = 2
+    max_intermediate: Annotated[int, Field(ge=0)] = 8
+    min_leg: PosFloat = 2.0
+    step: PosFloat = 6.0
+
+
 class OutputConfig(_Model):
     """What a run writes besides ``run.json`` and ``summary.json``.
 
@@ -593,7 +624,7 @@ class ExperimentConfig(_Model):
         The paper's test (1-4) whose Table 1 numbers are shown beside this run's.
     map : str
         A shipped map name (``"paper"``) or a path to a map YAML file.
-    robot, sensor, odometry, path, localization, delay, output
+    robot, sensor, odometry, path, localization, delay, monitor, output
         See the respective models.
     legs : int
         Traversals of the path (leg 1 s → g, leg 2 g → s, ...).
@@ -613,6 +644,7 @@ class ExperimentConfig(_Model):
     legs: Annotated[int, Field(strict=True, gt=0, le=MAX_LEGS)] = 8
     seed: NonNegInt = 0
     delay: DelayConfig = DelayConfig()
+    monitor: MonitorConfig = MonitorConfig()
     output: OutputConfig = OutputConfig()
 
     def with_updates(self, **updates: Any) -> ExperimentConfig:

@@ -126,8 +126,8 @@ def test_yaml_defaults_are_the_codes_defaults() -> None:
         RefineSettings,
         WaypointSettings,
     )
-    from planning.refine import RefineConfig
     from planning.field import DEFAULT_PRIOR_RADIUS, DEFAULT_PRIOR_THETA_HALFWIDTH, FieldMeasure
+    from planning.refine import RefineConfig
     from planning.suf import PlannerConfig as SufPlannerConfig
     from planning.waypoints import WaypointConfig
     from setfusion.estimator.cestimator import CEstimatorConfig
