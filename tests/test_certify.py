@@ -214,7 +214,7 @@ def test_ellipse_polygon_contains_the_ellipse() -> None:
     poly = shapely.Polygon(ellipse_polygon(E, 8))
     pts = shapely.points(E.boundary_points(2000))
     assert bool(np.all(shapely.distance(poly, pts) <= 1e-12))
-    assert float(poly.area) < 1.1 * E.area()  # and is close to it
+    assert float(poly.area) < 1.1 * E.area  # and is close to it
 
 
 @settings(max_examples=40)
