@@ -33,7 +33,13 @@ from .suf import (
     plan_paper_paths,
     plan_path,
 )
-from .waypoints import WaypointConfig, WaypointPlan, drift_growth, place_waypoints
+from .waypoints import (
+    WaypointConfig,
+    WaypointPlan,
+    WaypointReason,
+    drift_growth,
+    place_waypoints,
+)
 
 __all__ = [
     "FieldCache",
@@ -51,6 +57,7 @@ __all__ = [
     "SufField",
     "WaypointConfig",
     "WaypointPlan",
+    "WaypointReason",
     "WorldCollisionChecker",
     "build_grid_graph",
     "cache_key",

@@ -36,6 +36,7 @@ x is never observed, that never happens, and a path there gets no waypoint but s
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -58,10 +59,34 @@ if TYPE_CHECKING:
 FieldLookup = Callable[[FloatArray], FloatArray]
 """Maps points (m, 2) to field values (m,)."""
 
-REASON_START = "start"
-REASON_GOAL = "goal"
-REASON_DRIFT = "drift_exceeds_uncertainty"
-REASON_LEG_END = "leg_end"
+
+
+class WaypointReason(enum.StrEnum):
+    """Why a waypoint is placed (a ``str`` enum: its value is what the run files record).
+
+    Attributes
+    ----------
+    START
+        The path's start.
+    GOAL
+        The path's goal.
+    DRIFT
+        Δε > W: the odometric drift since the last waypoint would exceed the field's
+        uncertainty (section 3).
+    LEG_END
+        A longer straight leg would collide.
+    """
+
+    START = "start"
+    GOAL = "goal"
+    DRIFT = "drift_exceeds_uncertainty"
+    LEG_END = "leg_end"
+
+
+REASON_START = WaypointReason.START
+REASON_GOAL = WaypointReason.GOAL
+REASON_DRIFT = WaypointReason.DRIFT
+REASON_LEG_END = WaypointReason.LEG_END
 
 
 @dataclass(frozen=True)
@@ -166,9 +191,8 @@ class WaypointPlan:
         Indices into :attr:`samples`.
     arclength : ndarray, shape (k,)
         Arc length of each waypoint along the input path (in).
-    reasons : tuple of str
-        ``"start"``, ``"goal"``, ``"drift_exceeds_uncertainty"`` (Δε > W, section 3) or
-        ``"leg_end"`` (a longer straight leg would collide).
+    reasons : tuple of WaypointReason
+        Why each waypoint is placed (:class:`WaypointReason`).
     drift : ndarray, shape (k,)
         Δε accumulated on arrival at each waypoint (0 at the start).
     field : ndarray, shape (k,)
@@ -180,7 +204,7 @@ class WaypointPlan:
     waypoints: FloatArray
     indices: IntArray
     arclength: FloatArray
-    reasons: tuple[str, ...]
+    reasons: tuple[WaypointReason, ...]
     drift: FloatArray
     field: FloatArray
     samples: FloatArray

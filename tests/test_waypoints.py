@@ -9,6 +9,7 @@ sample.
 from __future__ import annotations
 
 import itertools
+import json
 import math
 
 import numpy as np
@@ -26,6 +27,7 @@ from planning.waypoints import (
     REASON_LEG_END,
     REASON_START,
     WaypointConfig,
+    WaypointReason,
     drift_growth,
     place_waypoints,
     turn_error,
@@ -83,6 +85,10 @@ def test_spacing_on_a_straight_corridor_matches_the_analytic_root():
     legs = np.diff(plan.arclength)
     assert plan.reasons[0] == REASON_START and plan.reasons[-1] == REASON_GOAL
     assert all(r == REASON_DRIFT for r in plan.reasons[1:-1])
+    assert all(type(r) is WaypointReason for r in plan.reasons)  # an enum, no bare strings
+    # what the run files record: the enum's value, unchanged from the string vocabulary
+    assert json.loads(json.dumps(list(plan.reasons))) == (
+        ["start"] + ["drift_exceeds_uncertainty"] * (plan.n - 2) + ["goal"])
     assert len(legs) >= 3
     assert np.all(legs[:-1] > root) and np.all(legs[:-1] <= root + cfg.sample_step + 1e-9)
     assert np.all(plan.drift[1:-1] > W)

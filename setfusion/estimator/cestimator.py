@@ -72,7 +72,7 @@ from ..fusion.closed_form import sequential_cuts
 from ..fusion.merge import merge_parallel_strips
 from ..fusion.orientation import OrientationFusionResult, fuse_orientation, intersect_arc
 from ..fusion.result import FusionResult, FusionStatus
-from ..sets import AngleInterval, Strip
+from ..sets import AngleInterval, Ellipsoid, Strip
 from ..tolerances import ANGLE_TOL, CUT_TOL
 from ..validation import check_finite_scalar
 from ..world.laser import LaserSensor, Scan
@@ -86,7 +86,7 @@ from .constraints import (
     workspace_strips,
 )
 from .core import (
-    centred_slabs,
+    clip_to_slabs,
     fit_segment_lines,
     line_arc,
     line_params,
@@ -434,13 +434,10 @@ class CEstimator:
         if self._ws.slab_a.shape[0] == 0:
             return consensus
         E = consensus.location
-        A, s_lo, s_hi = centred_slabs(E.center[None], self._ws)  # |aᵀ(t − c)| ≤ w
-        slabs = [Strip(A[0, j], float(s_lo[0, j]), float(s_hi[0, j]))
-                 for j in range(A.shape[1])]
-        res = sequential_cuts(E, slabs)
-        if res.ellipsoid is None or res.status is not FusionStatus.REDUCED:
+        take, shapes = clip_to_slabs(E.center[None], E.shape[None], self._ws)  # shared core
+        if not take[0]:
             return consensus
-        return Consensus(res.ellipsoid, consensus.orientation)
+        return Consensus(Ellipsoid(E.center, shapes[0]), consensus.orientation)
 
     # ----------------------------------------------------------------- helpers
     def predict(self, poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, IntArray]:
@@ -606,8 +603,11 @@ class CEstimator:
         status, phi_hat, p_hat, phi_lo, phi_hi, counts, keep = fit_segment_lines(
             np.ascontiguousarray(ranges), self._beam_angles, np.ascontiguousarray(d_all),
             np.where(acc, seg_of, 0), acc, K, self._lp)  # the shared core's line bounds
+        acc_idx = np.flatnonzero(acc)
+        by_seg = acc_idx[np.argsort(seg_of[acc_idx], kind="stable")]  # beam order per segment
+        ends = np.concatenate(([0], np.cumsum(counts)))
         for k in np.flatnonzero(counts > 0).tolist():
-            idx = np.flatnonzero(acc & (seg_of == k))
+            idx = by_seg[ends[k]:ends[k + 1]]
             n = idx.shape[0]
             st = LineStatus(int(status[k]))
             if st is not LineStatus.OK:
@@ -784,9 +784,15 @@ class CEstimator:
             return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
                     f"all {len(lines)} constraints rejected")
         M = len(live)
-        choice = q_relaxed_choice(
-            M, lambda S: self._evaluate(consensus, [live[i] for i in S])[::3],
-            None if q is None else q - n_inc)  # 2. jointly, q-relaxed
+        last: list[tuple[tuple[int, ...], tuple]] = []
+
+        def consistent(S: tuple[int, ...]) -> tuple[bool, str]:
+            ev = self._evaluate(consensus, [live[i] for i in S])
+            last[:] = [(S, ev)]  # the lines' strips are those of the last subset evaluated
+            return ev[0], ev[3]
+
+        choice = q_relaxed_choice(M, consistent,
+                                  None if q is None else q - n_inc)  # 2. jointly, q-relaxed
         why = choice.why
         note = ""
         chosen = [live[i] for i in choice.common] if choice.common else None
@@ -801,7 +807,10 @@ class CEstimator:
                        + (f" (all together: {why})" if why else ""))
             return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
                     f"no consistent subset of the {M} constraints (max_rejected {q})")
-        ok, ori, seq, msg = self._evaluate(consensus, chosen)
+        if last and last[0][0] == choice.common:  # no need to test the chosen subset again
+            ok, ori, seq, msg = last[0][1]
+        else:
+            ok, ori, seq, msg = self._evaluate(consensus, chosen)
         if not ok or ori is None or seq is None:  # pragma: no cover - common to consistent sets
             for ln in live:
                 reject(ln, RejectionReason.JOINTLY_INCONSISTENT, msg)

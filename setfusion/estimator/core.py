@@ -31,7 +31,8 @@ import numpy as np
 from numba import njit, prange
 
 from .._typing import FloatArray
-from ..fusion.merge import merge_parallel_strips
+from ..fusion.closed_form import STATUS_REDUCED, BatchCutResult, sequential_cuts_batch
+from ..fusion.merge import merge_parallel_strips, merge_parallel_strips_batch
 from ..fusion.orientation import arc_offset, intersect_arc
 from ..tolerances import ANGLE_TOL
 from ..world.maps import WorldMap
@@ -51,7 +52,9 @@ __all__ = [
     "PassOutputs",
     "alloc_outputs",
     "centred_slabs",
+    "clip_to_slabs",
     "fit_segment_lines",
+    "fuse_strips",
     "line_arc",
     "line_params",
     "line_strip",
@@ -401,3 +404,56 @@ def centred_slabs(centers: FloatArray, ws: WorkspacePrior
     w = np.maximum(ws.slab_hi[None, :] - ac, ac - ws.slab_lo[None, :])
     normals = np.broadcast_to(ws.slab_a[None], (c.shape[0],) + ws.slab_a.shape)
     return np.ascontiguousarray(normals), ac - w, ac + w  # |aᵀ(t − c)| ≤ w
+
+
+def clip_to_slabs(centers: FloatArray, shapes: FloatArray, ws: WorkspacePrior
+                  ) -> tuple[np.ndarray, FloatArray]:
+    """Fused sets cut by the workspace's centred slabs (:func:`centred_slabs`), in one call.
+
+    ``centers`` (P, 2), ``shapes`` (P, 2, 2). Returns ``(reduced, shapes)``: per row whether
+    the sequential cuts by the centred slabs reduced the set (only then is the cut shape
+    used; a cut that leaves nothing or a point is not applied: the scan decides) and the
+    resulting shapes (the input's where not reduced). The centres are kept (the slabs are
+    centred on them). This is the C-estimator's :meth:`~.cestimator.CEstimator.clip` (one row)
+    and the prediction's clip of every fused cell.
+
+    Notes
+    -----
+    ``docs/theory.md``, "The workspace prior".
+    """
+    c = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
+    S = np.ascontiguousarray(shapes, dtype=np.float64).reshape(-1, 2, 2)
+    if ws.slab_a.shape[0] == 0:
+        return np.zeros(c.shape[0], dtype=np.bool_), S
+    A, s_lo, s_hi = centred_slabs(c, ws)  # |aᵀ(t − c)| ≤ w
+    act = np.ones(s_lo.shape, dtype=np.bool_)
+    cut = sequential_cuts_batch(c, S, A, np.ascontiguousarray(s_lo),
+                                np.ascontiguousarray(s_hi), act, parallel=c.shape[0] > 1)
+    take = cut.status == STATUS_REDUCED
+    return take, np.where(take[:, None, None], cut.shapes, S)
+
+
+def fuse_strips(centers: FloatArray, shapes: FloatArray, normals: FloatArray, lo: FloatArray,
+                hi: FloatArray, active: np.ndarray) -> tuple[BatchCutResult, np.ndarray]:
+    """The cycle's location fusion for P rows: parallel strips merged, then sequential cuts.
+
+    Per row, the active strips (in segment order) are intersected in parallel groups first
+    (:func:`setfusion.fusion.merge.merge_parallel_strips_batch`, exact) and the merged strips
+    cut sequentially (:func:`setfusion.fusion.closed_form.sequential_cuts_batch`). Returns the
+    cuts and the rows where two parallel strips are disjoint (their cut result is the prior's,
+    status UNCHANGED: the caller treats them as EMPTY). One row is the C-estimator's
+    consistency test and closed-form fusion; many rows are the batched prediction's.
+
+    Notes
+    -----
+    Paper section 4.2, relation (6) with M = 1 applied strip after strip;
+    ``docs/theory.md``, "One estimation cycle, one implementation".
+    """
+    A = np.ascontiguousarray(normals)
+    act = np.ascontiguousarray(active)
+    par = act.shape[0] > 1
+    mg = merge_parallel_strips_batch(centers, shapes, A, np.where(act, lo, 0.0),
+                                     np.where(act, hi, 1.0), act)
+    res = sequential_cuts_batch(centers, shapes, A, np.where(mg.active, mg.lo, 0.0),
+                                np.where(mg.active, mg.hi, 1.0), mg.active, parallel=par)
+    return res, mg.empty

@@ -57,12 +57,8 @@ from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from ..errors import ConfigError, ValidationError
 from ..fusion.closed_form import (
     STATUS_EMPTY,
-    STATUS_REDUCED,
     STATUS_UNCHANGED,
-    BatchCutResult,
-    sequential_cuts_batch,
 )
-from ..fusion.merge import merge_parallel_strips_batch
 from ..tolerances import BEAM_PHASE_TOL
 from ..validation import check_positive, check_shape
 from ..world.laser import LaserSensor
@@ -76,7 +72,8 @@ from .core import (
     GateBatch,
     PassOutputs,
     alloc_outputs,
-    centred_slabs,
+    clip_to_slabs,
+    fuse_strips,
     line_params,
     pass_rows,
     workspace_record,
@@ -288,7 +285,7 @@ def _chunk(setup: _Setup, q: FloatArray, ranges: FloatArray, segs: IntArray,
             break
         # the consensus of the previous pass (as the estimator fuses it: parallel strips merged,
         # then closed form, in order)
-        res, empty = _sequential_merged(np.ascontiguousarray(q[:, :2]), shapes, normals, out.lo,
+        res, empty = fuse_strips(np.ascontiguousarray(q[:, :2]), shapes, normals, out.lo,
                                         out.hi, act)
         ok = has & ~empty & (res.status <= 1)  # reduced or unchanged
         rows2 = np.flatnonzero(ok).astype(np.int64)
@@ -309,23 +306,6 @@ def _chunk(setup: _Setup, q: FloatArray, ranges: FloatArray, segs: IntArray,
         for o, t in zip(out, tmp, strict=True):
             o[take] = t[take]
     return out
-
-
-def _sequential_merged(centers: FloatArray, shapes: FloatArray, normals: FloatArray,
-                       lo: FloatArray, hi: FloatArray, active: BoolArray
-                       ) -> tuple[BatchCutResult, BoolArray]:
-    """The estimator's location fusion, batched: parallel strips merged, then sequential cuts.
-
-    Returns the cuts and the rows where two parallel strips are disjoint (their cut result is
-    the prior's, status UNCHANGED: the caller marks them EMPTY).
-    """
-    A = np.ascontiguousarray(normals)
-    act = np.ascontiguousarray(active)
-    mg = merge_parallel_strips_batch(centers, shapes, A, np.where(act, lo, 0.0),
-                                     np.where(act, hi, 1.0), act)
-    res = sequential_cuts_batch(centers, shapes, A, np.where(mg.active, mg.lo, 0.0),
-                                np.where(mg.active, mg.hi, 1.0), mg.active)
-    return res, mg.empty
 
 
 def _as_poses(poses: ArrayLike) -> FloatArray:
@@ -405,21 +385,17 @@ def _fuse(pc: PredictedConstraints, centers: FloatArray, prior: PriorModel,
         res_shapes = shapes
         n_c = np.zeros(P, dtype=np.int64)
     else:
-        res, empty = _sequential_merged(np.ascontiguousarray(centers), shapes, pc.normals,
+        res, empty = fuse_strips(np.ascontiguousarray(centers), shapes, pc.normals,
                                         pc.lo, pc.hi, pc.active)
         res_status = np.where(empty, STATUS_EMPTY, res.status).astype(np.int8)
         res_shapes = np.asarray(res.shapes)
         n_c = pc.active.sum(axis=1).astype(np.int64)
         if setup.ws.slab_a.shape[0] and setup.config.clip_to_workspace:
             # a fused set is cut by the workspace's centred slabs, kept only if that reduces it
-            # (the estimator's CEstimator.clip, on the same slabs)
+            # (the estimator's CEstimator.clip: the same function)
             fused = (n_c > 0) & (res_status <= STATUS_UNCHANGED)
-            A, s_lo, s_hi = centred_slabs(res.centers, setup.ws)
-            act = np.ones(s_lo.shape, dtype=np.bool_)
-            cut = sequential_cuts_batch(np.ascontiguousarray(res.centers),
-                                        np.ascontiguousarray(res_shapes), A, s_lo, s_hi, act)
-            take = fused & (cut.status == STATUS_REDUCED)
-            res_shapes = np.where(take[:, None, None], cut.shapes, res_shapes)
+            take, cut_shapes = clip_to_slabs(res.centers, res_shapes, setup.ws)
+            res_shapes = np.where((fused & take)[:, None, None], cut_shapes, res_shapes)
     a = res_shapes[:, 0, 0]
     b = res_shapes[:, 0, 1]
     c = res_shapes[:, 1, 1]
