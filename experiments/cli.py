@@ -35,10 +35,11 @@ import argparse
 import json
 import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NoReturn
+from typing import NoReturn, TextIO
 
 from setfusion.errors import ConfigError, SetFusionError
 
@@ -90,6 +91,32 @@ def _bar(enabled: bool, desc: str, unit: str, total: int | None = None):  # noqa
     return tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
 
 
+class StageDisplay:
+    """Names each stage of a run on a stream, with how long the previous one took.
+
+    ``display(stage, detail)`` prints ``[stage] detail`` (the runner's ``on_stage``); the
+    compile notice (:func:`_compile_notice`) is the first run's extra stage. Disabled
+    (``--no-progress``) it prints nothing, so a failing command's stderr stays one line.
+    """
+
+    def __init__(self, stream: TextIO | None, enabled: bool = True) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.current: str | None = None
+        self._t0 = time.perf_counter()
+
+    def __call__(self, stage: str, detail: str = "") -> None:
+        """Enter ``stage``; say how long the previous stage took."""
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if self.current is not None:
+            print(f"[{self.current}] done in {now - self._t0:.1f} s", file=self.stream,
+                  flush=True)
+        self.current, self._t0 = stage, now
+        print(f"[{stage}] {detail}".rstrip(), file=self.stream, flush=True)
+
+
 def _common_run_args(p: argparse.ArgumentParser, out_default: Path | None) -> None:
     p.add_argument("--out", type=Path, default=out_default, help="output directory")
     p.add_argument("--legs", type=int, default=None, help="override the config's legs")
@@ -114,21 +141,32 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     _positive(args.legs, "--legs")
     cfg = load_config(args.config, config_overrides(args.seed, args.legs))
     out = output_dir(args.out if args.out is not None else Path("runs") / cfg.name)
-    bar = _bar(not args.no_progress, cfg.name, "wp")
-    progress = None
-    if bar is not None:
+    show = not args.no_progress
+    stages = StageDisplay(sys.stderr, show)
+    bars: list = []
 
-        def progress(leg: int, wp: int) -> None:
-            bar.update(1)
-            bar.set_postfix(leg=leg, waypoint=wp)
+    def on_stage(stage: str, detail: str) -> None:
+        for b in bars:  # the tracking bar ends with its stage
+            b.close()
+        bars.clear()
+        stages(stage, detail)
+        if stage == "tracking" and show:
+            bars.append(_bar(True, "tracking", "wp"))
+
+    def progress(leg: int, wp: int) -> None:
+        if bars:
+            bars[0].update(1)
+            bars[0].set_postfix(leg=leg, waypoint=wp)
 
     try:
         outcome = run_experiment(cfg, out, progress=progress,
                                  figures=False if args.no_figures else None, argv=argv,
-                                 resume=args.resume)
+                                 resume=args.resume, on_stage=on_stage, field_progress=show)
     finally:
-        if bar is not None:
-            bar.close()
+        for b in bars:
+            b.close()
+        if stages.current is not None:
+            stages("finished")
     r = outcome.result
     if args.animate and r is not None and outcome.setup is not None and r.records:
         from .animation import animate_run
@@ -297,7 +335,11 @@ def _cmd_plan(args: argparse.Namespace, argv: list[str]) -> int:
 
     cfg = load_config(args.config)
     out = output_dir(args.out)
-    files = plan_only(cfg, out, figure=not args.no_figures, progress=not args.no_progress)
+    stages = StageDisplay(sys.stderr, not args.no_progress)
+    files = plan_only(cfg, out, figure=not args.no_figures, progress=not args.no_progress,
+                      on_stage=stages)
+    if stages.current is not None:
+        stages("finished")
     plan = json.loads(files["plan"].read_text(encoding="utf-8"))
     print(f"{cfg.name}: {plan['kind']} path of {plan['length']:.1f} in with "
           f"{plan['n_waypoints']} waypoints; outputs in {out}")
@@ -351,8 +393,8 @@ def _compile_notice(command: str) -> None:
         def on_start(self, event: numba_event.Event) -> None:
             if not self.said:
                 self.said = True
-                print(f"compiling kernels (first run only, ~{COLD_COMPILE_SECONDS} s) ...",
-                      file=sys.stderr, flush=True)
+                print(f"[compiling kernels] first run only, about {COLD_COMPILE_SECONDS} s; "
+                      f"later runs load them from the cache", file=sys.stderr, flush=True)
 
         def on_end(self, event: numba_event.Event) -> None:
             pass

@@ -94,23 +94,47 @@ class SensorConfig(_Model):
 
     Attributes
     ----------
-    n_beams, fov, max_range, range_error, bearing_error, range_bias, bearing_bias
+    n_beams, max_range, range_error, bearing_error, range_bias, bearing_bias
         The fields of :class:`setfusion.world.laser.LaserSensor` (inches, radians). Bounds are
         half-widths of the uniform random error; biases are systematic and count inside the
         declared bound (see ``LaserSensor.range_bound``).
+    fov_deg : float
+        Field of view in degrees, in (0, 360] (e.g. 180 or 270 for a partial laser; 360 a full
+        circle). Give this or ``fov``, not both.
+    fov : float
+        The same in radians, in (0, 2π].
+
+    Notes
+    -----
+    With a field of view under 360° the field depends on the heading: the planned path's
+    robot turns in place at each waypoint to the heading that minimizes the field there before
+    it scans (``planning.graph.sensing_headings``).
     """
 
     n_beams: Annotated[int, Field(strict=True, gt=0, le=MAX_BEAMS)] | None = None
-    fov: PosFloat | None = None
+    fov_deg: Annotated[float, Field(strict=True, gt=0.0, le=360.0)] | None = None
+    fov: Annotated[float, Field(strict=True, gt=0.0, le=2.0 * math.pi)] | None = None
     max_range: PosFloat | None = None
     range_error: NonNegFloat | None = None
     bearing_error: NonNegFloat | None = None
     range_bias: FiniteFloat | None = None
     bearing_bias: FiniteFloat | None = None
 
+    @model_validator(mode="after")
+    def _one_fov(self) -> SensorConfig:
+        if self.fov is not None and self.fov_deg is not None:
+            raise ValueError(
+                f"fov_deg: expected one of fov_deg (degrees) and fov (radians), found both "
+                f"(fov_deg={self.fov_deg:g}, fov={self.fov:g}); remove one"
+            )
+        return self
+
     def overrides(self) -> dict[str, Any]:
-        """The fields given explicitly (not ``None``)."""
-        return {k: v for k, v in self.model_dump().items() if v is not None}
+        """The ``LaserSensor`` fields given explicitly (``fov_deg`` as ``fov`` in radians)."""
+        out = {k: v for k, v in self.model_dump().items() if v is not None}
+        if "fov_deg" in out:
+            out["fov"] = math.radians(out.pop("fov_deg"))  # degrees → radians
+        return out
 
 
 # ----------------------------------------------------------------------------- odometry
@@ -714,6 +738,20 @@ def _string_keys(value: Any) -> Any:
     return value
 
 
+_FOV_KEYS = ("fov", "fov_deg")
+
+
+def _merge_config(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """Deep merge of configs; a field of view given over the base replaces the base's in
+    either unit (``fov_deg`` over an inherited ``fov``, or the reverse, is not "both")."""
+    sensor = over.get("sensor")
+    base_sensor = base.get("sensor")
+    if (isinstance(sensor, Mapping) and isinstance(base_sensor, Mapping)
+            and any(k in sensor for k in _FOV_KEYS)):
+        base = {**base, "sensor": {k: v for k, v in base_sensor.items() if k not in _FOV_KEYS}}
+    return _deep_merge(base, over)
+
+
 def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     out = dict(base)
     for key, value in over.items():
@@ -761,7 +799,7 @@ def _load_raw(path: Path, depth: int = 0) -> dict[str, Any]:
     )
     if not parent_path.is_file():
         raise ConfigError(f"{path}: extends: config file not found: {parent_path}")
-    return _deep_merge(_load_raw(parent_path, depth + 1), data)
+    return _merge_config(_load_raw(parent_path, depth + 1), data)
 
 
 def _resolve_map(data: dict[str, Any], base_dir: Path | None, source: str) -> dict[str, Any]:
@@ -828,7 +866,7 @@ def load_config(
         data = _load_raw(path)
         base_dir = path.parent
     if overrides:
-        data = _deep_merge(data, overrides)
+        data = _merge_config(data, overrides)
     data = _resolve_map(data, base_dir, label)
     return _validate(data, label)
 

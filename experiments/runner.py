@@ -80,6 +80,10 @@ class Setup:
         The robot's initial true configuration.
     path_info : dict
         Where the waypoints came from (kind, planner timings, areas visited).
+    sensing_headings : ndarray, shape (m,), optional
+        With a partial field-of-view laser, the heading (rad) the robot turns to at each
+        waypoint before it scans: θ* = argmin_θ f at the waypoint (``None``: it scans at its
+        arrival heading; a full-circle laser, or explicit waypoints with no field).
     """
 
     config: ExperimentConfig
@@ -90,6 +94,29 @@ class Setup:
     waypoints: FloatArray
     start_pose: Pose
     path_info: dict[str, Any] = field(default_factory=dict)
+    sensing_headings: FloatArray | None = None
+
+
+FULL_CIRCLE_FOV_RTOL: float = 1e-12
+"""Relative tolerance under which a field of view counts as the full circle 2π."""
+
+
+def partial_fov(sensor: LaserSensor) -> bool:
+    """Whether the laser sees less than the full circle (the field then depends on θ)."""
+    return sensor.fov < 2.0 * math.pi * (1.0 - FULL_CIRCLE_FOV_RTOL)
+
+
+StageCallback = Callable[[str, str], None]
+"""``on_stage(stage, detail)``: a run entering a stage (:data:`STAGES`), for progress displays."""
+
+STAGES = ("computing the field", "planning", "tracking", "writing outputs")
+"""The stages a run reports through ``on_stage``, in order (numba's compilation, which happens
+on a first run inside any of them, is reported by the CLI itself)."""
+
+
+def _stage(on_stage: StageCallback | None, stage: str, detail: str = "") -> None:
+    if on_stage is not None:
+        on_stage(stage, detail)
 
 
 # ----------------------------------------------------------------------------- building
@@ -189,19 +216,22 @@ def plan_config_path(
     *,
     cache: dict[str, Any] | None = None,
     progress: bool = False,
+    on_stage: StageCallback | None = None,
 ) -> tuple[FloatArray, dict[str, Any], Any]:
     """Plan the config's path (``shortest``: λ = 0; ``suf``: λ = the SUF weight).
 
     The field and its graph are computed once per :func:`plan_key` (``cache``) and shared by
     both kinds; each path is planned with the general ``planning.suf.plan_path`` between the
-    config's start and goal (named or ``[x, y, heading_deg]``).
+    config's start and goal (named or ``[x, y, heading_deg]``). ``on_stage`` is told when
+    the field is computed (with its size) and when the path is planned.
 
     Returns
     -------
     waypoints : ndarray, shape (m, 2)
         The planned waypoints.
     info : dict
-        Kind, waypoint count and reasons, length, λ, areas visited, timings.
+        Kind, waypoint count and reasons, length, λ, areas visited, timings; with a partial
+        field-of-view laser also ``sensing_headings`` (rad, one per waypoint: θ* there).
     planned : planning.suf.PlannedPath
         The planner's full record (graph path, refinement, waypoints).
 
@@ -222,6 +252,12 @@ def plan_config_path(
     pc = WorldCollisionChecker(world, radius + cfg.path_margin)
     t0 = time.perf_counter()
     if key not in store:
+        g = cfg.grid
+        x0, y0, x1, y1 = world.boundary.bounds
+        cells = (math.ceil((x1 - x0) / g.dx) * math.ceil((y1 - y0) / g.dy)
+                 * round(360.0 / g.dtheta_deg))  # x · y · θ grid cells (before the free mask)
+        _stage(on_stage, "computing the field",
+               f"about {cells} cells (x * y * theta); read from the field cache if computed before")
         suf = compute_suf_field(world, sensor, cfg.grid, cfg.prior, robot_radius=radius,
                                 measure=cfg.measure, use_cache=config.path.planner.cache,
                                 progress=progress, checker=checker)
@@ -232,11 +268,12 @@ def plan_config_path(
     entry = store[key]
     kind = config.path.kind
     if kind not in entry:
+        _stage(on_stage, "planning", f"{kind} path")
         lam = 0.0 if kind == "shortest" else cfg.lam_suf
         s, g = pose_of(config, "start", world), pose_of(config, "goal", world)
         try:
             planned = plan_path(entry["field"], entry["graph"], s, g, checker, lam=lam,
-                                config=cfg, plan_checker=pc)
+                                config=cfg, plan_checker=pc, sense_at_min=partial_fov(sensor))
         except PlanningError as exc:
             raise _planning_error(config, exc, cfg.path_margin) from exc
         wp = np.asarray(planned.waypoints.waypoints, dtype=float)[:, :2].copy()
@@ -250,6 +287,11 @@ def plan_config_path(
             "field_seconds": entry["field_seconds"],
             "planner_seconds": float(planned.timings["total"]),
         }
+        if partial_fov(sensor):
+            from planning.graph import sensing_headings
+
+            # θ* = argmin_θ f(x, y, θ) at each waypoint: the heading the planner assumed
+            info["sensing_headings"] = [float(h) for h in sensing_headings(entry["field"], wp)]
         entry[kind] = (wp, info, planned)
     wp, info, planned = entry[kind]
     return wp.copy(), dict(info), planned
@@ -259,12 +301,15 @@ PathCache = dict[str, dict[str, Any]]
 """Fields, graphs and planned paths keyed by :func:`plan_key` (plan once, share)."""
 
 
+
 def prepare(
     config: ExperimentConfig,
     *,
     path_cache: PathCache | None = None,
     waypoints: FloatArray | None = None,
+    sensing_headings: FloatArray | None = None,
     progress: bool = False,
+    on_stage: StageCallback | None = None,
 ) -> Setup:
     """Build everything seed-independent: map, sensor, bounds, error model and waypoints.
 
@@ -276,8 +321,12 @@ def prepare(
         Planned paths shared between configs (filled on the first call).
     waypoints : ndarray, optional
         Use these waypoints instead of planning (e.g. a sweep's workers).
+    sensing_headings : ndarray, optional
+        With ``waypoints``: their sensing headings (see :class:`Setup`).
     progress : bool
         Progress bar while the planner computes its field.
+    on_stage : callable, optional
+        Told when the field is computed and the path planned (:data:`STAGES`).
 
     Raises
     ------
@@ -291,6 +340,7 @@ def prepare(
     bounds = declared_bounds(config)
     errors = OdometryErrorModel.from_config(config.odometry.true)
     info: dict[str, Any] = {"kind": config.path.kind}
+    heads = None if sensing_headings is None else np.asarray(sensing_headings, dtype=float)
     if waypoints is not None:
         wp = np.asarray(waypoints, dtype=float)
         info["n_waypoints"] = int(wp.shape[0])
@@ -298,8 +348,11 @@ def prepare(
         wp = np.asarray(config.path.waypoints, dtype=float)
         info["n_waypoints"] = int(wp.shape[0])
     else:
-        wp, info, _ = plan_config_path(config, world, sensor, cache=path_cache,
-                                       progress=progress)
+        store = path_cache if path_cache is not None else {}
+        wp, info, _ = plan_config_path(config, world, sensor, cache=store, progress=progress,
+                                       on_stage=on_stage)
+        if "sensing_headings" in info:
+            heads = np.asarray(info["sensing_headings"], dtype=float)
     start = config.path.start
     if config.path.kind != "waypoints" and (not isinstance(start, str)
                                             or start in world.configurations):
@@ -307,11 +360,13 @@ def prepare(
     else:
         heading = math.atan2(wp[1, 1] - wp[0, 1], wp[1, 0] - wp[0, 0])
         start_pose = np.array([wp[0, 0], wp[0, 1], heading])
+    in_degrees = config.sensor.fov_deg is not None  # resolved in the unit the user wrote
     resolved = config.model_copy(
         update={
             "sensor": SensorConfig(
                 n_beams=sensor.n_beams,
-                fov=sensor.fov,
+                fov_deg=config.sensor.fov_deg if in_degrees else None,
+                fov=None if in_degrees else sensor.fov,
                 max_range=sensor.max_range,
                 range_error=sensor.range_error,
                 bearing_error=sensor.bearing_error,
@@ -320,7 +375,7 @@ def prepare(
             )
         }
     )
-    return Setup(resolved, world, sensor, bounds, errors, wp, start_pose, info)
+    return Setup(resolved, world, sensor, bounds, errors, wp, start_pose, info, heads)
 
 
 def make_localizer(setup: Setup) -> Localizer:
@@ -395,7 +450,7 @@ def simulate(
         delay = cfg.delay.distance_on
     loc = make_localizer(setup) if localizer is None else localizer
     tracker = PathTracker(robot, loc, setup.waypoints, delay, progress, on_leg=on_leg,
-                          monitor=make_monitor(setup))
+                          sensing_headings=setup.sensing_headings, monitor=make_monitor(setup))
     return tracker.run(cfg.legs if legs is None else legs)
 
 
@@ -485,6 +540,8 @@ def run_experiment(
     figures: bool | None = None,
     argv: list[str] | None = None,
     resume: bool = False,
+    on_stage: StageCallback | None = None,
+    field_progress: bool = False,
 ) -> RunOutcome:
     """Run one experiment and write its outputs in ``out_dir``, as it goes.
 
@@ -501,6 +558,10 @@ def run_experiment(
         repeated (its outcome is returned with ``result=None``); an unfinished one is run again
         from its seed and its recorded legs are checked to be reproduced exactly (the tracker
         is deterministic for a seed; its state is not checkpointed between legs).
+    on_stage : callable, optional
+        Told as the run enters each of :data:`STAGES` (progress displays).
+    field_progress : bool
+        A progress bar (cells/s) while the planner computes its field.
 
     Raises
     ------
@@ -527,7 +588,8 @@ def run_experiment(
     stage = "prepare"
     try:
         if setup is None:
-            setup = prepare(config, path_cache=path_cache)
+            setup = prepare(config, path_cache=path_cache, progress=field_progress,
+                            on_stage=on_stage)
         config_text = config_to_yaml(setup.config)
         if resume:
             done = _finished(out, config_text)
@@ -555,8 +617,11 @@ def run_experiment(
             write_json(files["run"], run)
 
         stage = "track"
+        _stage(on_stage, "tracking",
+               f"{config.legs} legs over {setup.waypoints.shape[0]} waypoints")
         result = simulate(setup, progress=progress, on_leg=on_leg)
         stage = "report"
+        _stage(on_stage, "writing outputs", str(out))
         files.update(
             write_run_outputs(
                 out,
@@ -632,7 +697,7 @@ def plan_record(planned: Any, info: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def plan_only(config: ExperimentConfig, out_dir: str | Path, *, figure: bool = True,
-              progress: bool = False) -> dict[str, Path]:
+              progress: bool = False, on_stage: StageCallback | None = None) -> dict[str, Path]:
     """Plan the config's path without running it; write ``plan.json`` and ``plan.png``.
 
     Raises
@@ -650,7 +715,8 @@ def plan_only(config: ExperimentConfig, out_dir: str | Path, *, figure: bool = T
     check_against_world(config, world)
     sensor = build_sensor(config)
     cache: PathCache = {}
-    _, info, planned = plan_config_path(config, world, sensor, cache=cache, progress=progress)
+    _, info, planned = plan_config_path(config, world, sensor, cache=cache, progress=progress,
+                                        on_stage=on_stage)
     files = {"config": atomic_write_text(out / "config.resolved.yaml", config_to_yaml(config))}
     files["plan"] = out / "plan.json"
     write_json(files["plan"], plan_record(planned, info))

@@ -36,6 +36,7 @@ from .graph import (
     WorldCollisionChecker,
     build_grid_graph,
     path_objective,
+    sensing_headings,
     shortest_path,
 )
 from .refine import RefineConfig, RefinementResult, refine_path
@@ -164,6 +165,7 @@ def plan_path(
     lam: float,
     config: PlannerConfig | None = None,
     plan_checker: CollisionChecker | None = None,
+    sense_at_min: bool = False,
 ) -> PlannedPath:
     """Plan one path: graph search, refinement, waypoints.
 
@@ -185,6 +187,10 @@ def plan_path(
     plan_checker : CollisionChecker, optional
         Collision model at the robot radius plus ``config.path_margin`` (search, refinement
         and the waypoint legs); default ``checker``.
+    sense_at_min : bool
+        The robot turns at each waypoint to θ* = argmin_θ f before it scans (a partial
+        field-of-view laser, :func:`planning.graph.sensing_headings`): the waypoint rule then
+        counts the turn from θ* toward the next waypoint.
 
     Returns
     -------
@@ -213,6 +219,8 @@ def plan_path(
     wp = place_waypoints(path, suf.component2d(cfg.waypoints.uncertainty), odo, pc,
                          theta_halfwidth=suf.component2d("theta_halfwidth"),
                          start_heading=float(s[2]) if s.shape[0] == 3 else None,
+                         sensing_heading=(lambda q: sensing_headings(suf, q)) if sense_at_min
+                         else None,
                          config=cfg.waypoints)
     t3 = time.perf_counter()
     return PlannedPath(lam=float(lam), graph=gp, refinement=ref, path=path, objective=J,

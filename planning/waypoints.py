@@ -230,6 +230,7 @@ def place_waypoints(
     *,
     theta_halfwidth: FieldLookup | None = None,
     start_heading: float | None = None,
+    sensing_heading: FieldLookup | None = None,
     config: WaypointConfig | None = None,
 ) -> WaypointPlan:
     """Place the localization waypoints along a path (paper section 3, Δε > W).
@@ -249,6 +250,11 @@ def place_waypoints(
         Predicted heading half-width after an estimation at a point (rad); 0 if omitted.
     start_heading : float, optional
         Heading at the start (rad); the first leg's heading if omitted.
+    sensing_heading : callable, optional
+        Points (m, 2) → the heading (rad) the robot turns to before it scans there (a partial
+        field-of-view laser, ``planning.graph.sensing_headings``). The turn out of a waypoint
+        then starts from that heading, not from the arrival heading (its turn error enters
+        Δε). Omitted: the robot scans at its arrival heading.
     config : WaypointConfig, optional
         Rule parameters.
 
@@ -273,6 +279,14 @@ def place_waypoints(
           else np.asarray(theta_halfwidth(q), dtype=np.float64).reshape(n))
     heading_prev = (float(np.arctan2(*(q[1] - q[0])[::-1])) if start_heading is None
                     else check_finite_scalar(start_heading, "start_heading"))
+
+    def sensed(k: int, arrival: float) -> float:
+        """The heading the robot leaves sample ``k`` from: θ*(q_k) if it turns to sense."""
+        if sensing_heading is None:
+            return arrival
+        return float(np.asarray(sensing_heading(q[k:k + 1]), dtype=np.float64).reshape(1)[0])
+
+    heading_prev = sensed(0, heading_prev)
 
     idx = [0]
     reasons = [REASON_START]
@@ -312,7 +326,7 @@ def place_waypoints(
         idx.append(b)
         reasons.append(reason)
         drift.append(float(de[pick]))
-        heading_prev = float(np.arctan2(vec[pick, 1], vec[pick, 0]))
+        heading_prev = sensed(b, float(np.arctan2(vec[pick, 1], vec[pick, 0])))
         a = b
     ind = np.asarray(idx, dtype=np.int64)
     wp = q[ind]

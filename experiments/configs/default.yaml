@@ -10,7 +10,7 @@ robot:
   radius: 9.0              # must equal the map's robot_radius when the map gives one
 sensor:                    # a generic 2-D lidar
   n_beams: 360             # 1 deg spacing
-  fov: 6.283185307179586   # full circle (rad); e.g. 4.71238898 for 270 deg
+  fov_deg: 360             # field of view (deg): 360 full circle, e.g. 270 or 180 (or fov: in rad)
   max_range: 200.0         # about 5 m
   range_error: 0.5         # +-0.5 in uniform
   bearing_error: 0.004363323129985824   # +-0.25 deg uniform
