@@ -742,8 +742,10 @@ _FOV_KEYS = ("fov", "fov_deg")
 
 
 def _merge_config(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    """Deep merge of configs; a field of view given over the base replaces the base's in
-    either unit (``fov_deg`` over an inherited ``fov``, or the reverse, is not "both")."""
+    """Deep merge of configs, a field of view replacing the base's in either unit.
+
+    ``fov_deg`` over an inherited ``fov`` (or the reverse) is the child's choice, not "both".
+    """
     sensor = over.get("sensor")
     base_sensor = base.get("sensor")
     if (isinstance(sensor, Mapping) and isinstance(base_sensor, Mapping)
