@@ -712,6 +712,36 @@ NB04 = [
     print('legs per test:', cfg.legs, '| seed:', cfg.seed)
     """),
     md("""
+    ## The robustness study: how far from the calibration the conclusion holds
+
+    A check of the claims at the calibrated point restates the calibration. The robustness
+    study (`python -m experiments robustness`, `experiments/robustness.py`, reading in
+    `docs/robustness.md`) varies one calibrated knob at a time — the corridor's clearance, the
+    laser's range and error bound, the floor slope — and runs the four tests over several seeds
+    in every cell. It takes far too long for a notebook, so this cell **reads the shipped
+    result** (`docs/results/robustness/robustness.json`) and shows it with the study's own
+    summary and figure. **What to look at.** Each entry is the fraction of seeds where a claim
+    holds; the combined conclusion ("only the C-estimator on the SUF path keeps the drift
+    bounded") holds at the calibrated point and, per knob, only in part of the range — where it
+    breaks, the summary says which claim failed and why.
+    """),
+    code("""
+    import json
+
+    import experiments
+    from experiments.plotting import plot_robustness
+    from experiments.robustness import CONCLUSION, robustness_markdown
+
+    shipped = (Path(experiments.__file__).resolve().parents[1]
+               / 'docs' / 'results' / 'robustness' / 'robustness.json')
+    study = json.loads(shipped.read_text())
+    print(f"shipped study: {len(study['cells'])} cells, {len(study['seeds'])} seeds per cell, "
+          f"{study['legs']} legs; conclusion at the calibrated point: "
+          f"{study['cells'][0]['claims'][CONCLUSION]:.0%} of seeds")
+    display(Markdown(robustness_markdown(study).split('\\n', 1)[1]))
+    fig = plot_robustness(study)
+    """),
+    md("""
     The comments in `default.yaml` record the sweep this calibration was checked on
     (`python -m experiments sweep paper --seeds 50` repeats it): over 100 seeds and 20 legs
     the mean collision leg is about 5.7 (test 2), 8.3 (test 3) and 4.9 (test 4), and test 4
@@ -754,6 +784,284 @@ NB04 = [
     command measures (`python -m experiments sweep test3 --seeds 50`); the comparisons the paper
     could not make — exact vs SDP vs closed-form fusion over whole runs, and set-membership vs
     the EKF — are in `python -m experiments compare` and notebook 7.
+    """),
+]
+
+# ============================================================================ 05 certified
+NB05 = [
+    md("""
+    # 5. Certified motion: a leg proved collision-free before it is driven
+
+    The C-estimator guarantees that the robot's configuration is in its set X̂ (notebook 2)
+    *if* the errors respect their declared bounds. Beyond the paper, the toolkit carries that
+    guarantee through a motion (`planning.certify`, derivation in `docs/certified_motion.md`):
+    the set is maintained along the leg as the paper's section 3 maintains it between
+    waypoints, X̃ = X̂ ⊕ ΔX̃, but piece by piece of the arc, so that the union of the pieces'
+    polygons contains **every position the robot's centre can take during the leg**. Dilated by
+    the robot's disk and compared with the obstacles and the surface's edge, it gives a
+    guaranteed clearance; the leg is *certified* when it is ≥ 0.
+
+    The tracker's `SafetyMonitor` (config key `monitor`) uses it before every motion: if the
+    leg does not certify it localizes again, inserts an intermediate waypoint, and otherwise
+    **halts safely** — a reported outcome distinct from a collision. The guarantee is
+    conditional (start set contains the truth, odometry errors within the declared bounds),
+    so it is tested against an **adversary** (`odometry.true.mode: adversarial`) that picks, at
+    every motion, the vertex of the error box that brings the robot closest to an obstacle.
+
+    **Run length.** Runs here are short (2–8 legs, 3 seeds) to keep the notebook near a minute;
+    `python -m experiments.certified --seeds 50` is the full sweep of `docs/certified_motion.md`.
+    """),
+    code("""
+    import tempfile
+    from pathlib import Path
+
+    import numpy as np
+    import matplotlib.pyplot as plt
+    from IPython.display import Markdown, display
+
+    from experiments import load_config
+    from experiments.certified import summary_table, sweep
+    from experiments.plotting import plot_run_map
+    from experiments.runner import prepare, simulate
+    from planning.certify import certify_leg
+    from planning.plotting import plot_leg_certificate
+    from setfusion.estimator import Consensus
+    from setfusion.plot_layout import outside_legend
+
+    quiet = {'output': {'figures': False}}
+    path_b = prepare(load_config('test5', quiet))     # path b, the monitor on
+    path_a = prepare(load_config('test3', quiet))     # path a, the paper's tracker
+    world, bounds, radius = path_b.world, path_b.bounds, path_b.config.robot.radius
+    """),
+    md("""
+    ## A certified leg, and one that is not
+
+    Left: the first leg of path b from the robot's initial set (a 1-in disk, ±1.1°). Right: the
+    first leg of path a in the corridor of area A, from a set of radius 4 in (the size the
+    consensus reaches in x there, notebook 2). **What to look at.** Blue: the swept set of
+    centres (the union of the pieces' polygons); orange: the same dilated by the robot's radius
+    — every disk the robot can occupy during the leg; the black segment joins the critical
+    piece to the nearest obstacle point, labelled with the guaranteed clearance (negative: the
+    orange region reaches an obstacle, the leg is not certified). The dashed line is the
+    commanded leg from the set's centre.
+    """),
+    code("""
+    start_b = Consensus.around(path_b.start_pose, 1.0, 0.02)
+    cert_b = certify_leg(world, start_b, path_b.waypoints[1], bounds, radius)
+    start_a = Consensus.around(path_a.start_pose, 4.0, 0.02)
+    cert_a = certify_leg(world, start_a, path_a.waypoints[1], bounds, radius)
+    for name, c in (('path b, 1-in set', cert_b), ('path a, 4-in set', cert_a)):
+        print(f'{name}: certified {c.certified}, guaranteed clearance {c.min_clearance:.2f} in, '
+              f'{len(c.pieces)} pieces, {1000 * c.seconds:.0f} ms')
+    assert cert_b.certified and not cert_a.certified
+
+    fig, axes = plt.subplots(1, 2, figsize=(15, 6), layout='constrained')
+    plot_leg_certificate(world, cert_b, axes[0])
+    plot_leg_certificate(world, cert_a, axes[1])
+    for ax in axes:
+        outside_legend(ax, loc='below', ncols=2)
+    """),
+    md("""
+    ## A safe halt
+
+    Path a with the monitor on (test 3 + `monitor: {enabled: true}`), one leg. Along the
+    corridor no scan constrains x (notebook 2), so X̂'s x extent grows; near g, 4 in from the
+    surface's edge, the leg no longer certifies — the monitor localizes again (x stays
+    unobserved), tries intermediate waypoints down to `min_leg`, then stops. **What to look
+    at.** The run ends *before* the robot reaches g, with status `halted_safely` and its
+    reason; the right panel certifies the leg to g from the last set the robot held: its x
+    extent is so long that the swept set leaves the surface (negative clearance).
+    """),
+    code("""
+    monitored_a = prepare(load_config('test3', {**quiet, 'monitor': {'enabled': True}}))
+    halt = simulate(monitored_a, seed=0, legs=1)
+    print('status:', halt.status.value, '|', halt.reason, '| at', halt.where)
+    actions = {}
+    for c in halt.certificates:
+        actions[c.action.value] = actions.get(c.action.value, 0) + 1
+    print('motions considered:', actions, '| executed uncertified:',
+          sum(c.executed and not c.certified for c in halt.certificates))
+    assert halt.halted_safely and not halt.collided
+
+    last = halt.records[-1]
+    target = monitored_a.waypoints[halt.where['waypoint'] - 1]
+    refused = certify_leg(world, last.estimated.state, target, bounds, radius,
+                          pose=last.estimated.pose)
+    fig, axes = plt.subplots(1, 2, figsize=(15, 5.5), layout='constrained')
+    plot_run_map(world, halt, ax=axes[0], title=f'path a, monitor on: {halt.status.value}')
+    outside_legend(axes[0], loc='below', ncols=2)
+    plot_leg_certificate(world, refused, axes[1],
+                         title=f'the leg to g from the last set held: clearance '
+                               f'{refused.min_clearance:.2f} in')
+    axes[1].set_xlim(-5, 225)                    # room for the clearance label at the edge
+    outside_legend(axes[1], loc='below', ncols=2)
+    """),
+    md("""
+    ## The adversary against the uncertified tracker
+
+    Path a, 3 seeds, 8 legs, random and adversarial odometry errors, the paper's tracker
+    (test 3) against the same with the monitor. Path b with the monitor (test 5) under the
+    adversary completes its legs with every motion certified. The table is
+    `experiments.certified.summary_table` over the rows of `experiments.certified.sweep`
+    (the command's own functions). **What to look at.** The uncertified tracker executes
+    motions that do not certify, and the adversary turns them into collisions; with the monitor
+    there is no collision and no uncertified motion — on path a it halts, on path b it finishes.
+    """),
+    code("""
+    tmp = Path(tempfile.mkdtemp(prefix='certified-'))
+    (tmp / 'test3_monitor.yaml').write_text(
+        'extends: test3\\nname: test3+monitor\\nmonitor: {enabled: true}\\n')
+    rows = sweep(['test3', str(tmp / 'test3_monitor.yaml')], ['random', 'adversarial'],
+                 range(3), 8, tmp / 'a')
+    rows += sweep(['test5'], ['adversarial'], range(2), 2, tmp / 'b')
+    for r in rows:
+        r['config'] = Path(r['config']).stem            # 'test3_monitor', not the file's path
+    display(Markdown(summary_table(rows)))
+    for r in rows:
+        if r['config'] != 'test3':                      # the monitored runs
+            assert not r['collided'] and r['uncertified_executed'] == 0, r
+    """),
+    md("""
+    **Reading it.** The certificate is a proof under stated conditions, not a statistic: it
+    holds for every error within the declared bounds, hence also for the adversary's choice.
+    What it cannot do is make a path followable: on path a the sets are too large for the
+    corridor, and the honest answer is to stop. A planner that moves or adds waypoints until
+    every leg certifies under the *predicted* sets is the next step (not built yet).
+    """),
+]
+
+# ============================================================================ 06 your lab
+NB06 = [
+    md("""
+    # 6. Your own lab: import a map, set the sensor, plan, run, read the outputs
+
+    Everything in notebooks 2–5 runs on any map. This notebook builds a small lab from scratch
+    the way a ROS user has it: an occupancy grid saved by `map_server` (a PGM image and a YAML
+    file), imported by `setfusion.world.rosmap.load_ros_map` (free cells traced into polygons,
+    metres to inches, unknown cells treated as obstacles). It then writes an experiment config
+    (a laser with a **270°** field of view, start and goal as coordinates `[x, y, heading_deg]`),
+    plans with the function behind `python -m experiments plan`, runs a short experiment with
+    the function behind `python -m experiments run`, and reads the files the run wrote.
+
+    **Run length.** The planner grid is coarse (6 in × 6 in × 30°) and the run has 2 legs, to
+    keep the notebook short; a real study uses the defaults (4 in × 15°) and more legs.
+    """),
+    code("""
+    import json
+    import tempfile
+    from pathlib import Path
+
+    import numpy as np
+    import matplotlib.pyplot as plt
+    from IPython.display import Image, Markdown, display
+    from PIL import Image as PILImage
+
+    from experiments import load_config
+    from experiments.runner import plan_only, run_experiment
+    from setfusion.world.plotting import plot_map
+    from setfusion.world.rosmap import load_ros_map
+
+    lab = Path(tempfile.mkdtemp(prefix='lab-'))
+    """),
+    md("""
+    ## A ROS map, written and imported
+
+    A 4 m × 3 m room at 5 cm per cell (80 × 60 pixels): walls one cell thick, a desk, a
+    shelf and a pillar, and an unknown (grey) corner that counts as an obstacle. In the PGM,
+    white (254) is free, black (0) occupied, grey (205) unknown, as `map_server` saves it.
+    """),
+    code("""
+    res = 0.05                                   # metres per cell
+    img = np.full((60, 80), 254, np.uint8)       # row 0 is the top of the image
+    img[[0, -1], :] = 0
+    img[:, [0, -1]] = 0                          # the walls
+    def box(x0, y0, x1, y1, value=0):            # metres, map frame (origin bottom-left)
+        r0, r1 = 60 - int(round(y1 / res)), 60 - int(round(y0 / res))
+        img[r0:r1, int(round(x0 / res)):int(round(x1 / res))] = value
+    box(1.0, 1.9, 2.2, 2.3)                      # a desk
+    box(3.0, 0.6, 3.3, 1.6)                      # a shelf
+    box(1.6, 0.7, 1.9, 1.0)                      # a pillar
+    box(3.5, 2.4, 4.0, 3.0, value=205)           # an unknown corner
+    PILImage.fromarray(img).save(lab / 'lab.pgm')
+    (lab / 'lab.yaml').write_text(
+        'image: lab.pgm\\nresolution: 0.05\\norigin: [0.0, 0.0, 0.0]\\nnegate: 0\\n'
+        'occupied_thresh: 0.65\\nfree_thresh: 0.196\\n')
+    world = load_ros_map(lab / 'lab.yaml', robot_radius=9.0)
+    x0, y0, x1, y1 = world.boundary.bounds
+    print(f'{world.name}: {x1 - x0:.0f} x {y1 - y0:.0f} in, {len(world.obstacles)} obstacles, '
+          f'{len(world.segments)} visible edges')
+
+    fig, axes = plt.subplots(1, 2, figsize=(14, 4.8), layout='constrained')
+    axes[0].imshow(img, cmap='gray', vmin=0, vmax=255)
+    axes[0].set_title('lab.pgm (pixels)')
+    plot_map(world, axes[1])
+    axes[1].set_title('imported map (inches)')
+    """),
+    md("""
+    ## The experiment config
+
+    A config file may start from a shipped one (`extends: default`, the neutral base) and set
+    only what differs; every key is listed with its default by `python -m experiments schema`.
+    Here: the map file, a 270° laser with 270 beams (1° apart, blind behind the robot), the
+    start and goal as `[x, y, heading_deg]` in inches, the SUF path, 2 legs. A wrong key or
+    value is refused with its key path.
+    """),
+    code("""
+    (lab / 'lab_run.yaml').write_text('''
+    extends: default
+    name: lab
+    map: lab.yaml
+    sensor: {n_beams: 270, fov: 4.71238898038469, max_range: 120.0}
+    path:
+      kind: suf
+      start: [20, 20, 0]
+      goal: [140, 60, 90]
+      planner: {resolution_xy: 6.0, resolution_theta_deg: 30.0}
+    legs: 2
+    seed: 0
+    ''')
+    cfg = load_config(lab / 'lab_run.yaml')
+    print(cfg.name, '| map:', Path(cfg.map).name, '| sensor fov',
+          round(np.degrees(cfg.sensor.fov)), 'deg |', cfg.path.start, '->', cfg.path.goal)
+    """),
+    md("""
+    ## Plan
+
+    `plan_only` is what `python -m experiments plan lab_run.yaml --out plan/` runs: it computes
+    the Sensory Uncertainty Field on the lab (notebook 3), plans the SUF path and its
+    waypoints, and writes `plan.json` and `plan.png`. **What to look at.** The path and its
+    numbered waypoints over the field (min over θ): the waypoints sit where the 270° scan sees
+    edges of several directions.
+    """),
+    code("""
+    files = plan_only(cfg, lab / 'plan')
+    plan = json.loads(files['plan'].read_text())
+    print(f"{plan['kind']} path: {plan['length']:.0f} in, {plan['n_waypoints']} waypoints:")
+    for w in plan['waypoints']:
+        print(f"  {w['index']}: ({w['x']:.0f}, {w['y']:.0f}) {w['reason']}")
+    display(Image(filename=str(files['figure'])))
+    """),
+    md("""
+    ## Run, and read the outputs
+
+    `run_experiment` is `python -m experiments run lab_run.yaml --out run/`. It writes, as it
+    goes, the resolved config and `run.json` (status, seed, versions), one line of
+    `legs.jsonl` per leg, and at the end `summary.json`, the drift table and the figures.
+    """),
+    code("""
+    outcome = run_experiment(cfg, lab / 'run')
+    print('status:', outcome.status)
+    print('files:', sorted(p.name for p in (lab / 'run').iterdir()))
+    summary = json.loads((lab / 'run' / 'summary.json').read_text())
+    keep = ('status', 'legs_completed', 'collided', 'halted_safely', 'max_drift')
+    display(Markdown('| key | value |\\n|---|---|\\n' + '\\n'.join(
+        f'| {k} | {summary[k]} |' for k in keep if k in summary)))
+    display(Markdown((lab / 'run' / 'table.md').read_text()))
+    """),
+    code("""
+    for png in sorted((lab / 'run').glob('*.png')):
+        print(png.name)
+        display(Image(filename=str(png), width=760))
     """),
 ]
 
@@ -818,8 +1126,27 @@ NB07 = [
 
     LOCALIZERS = {'C-estimator': c_estimator_cycle, 'EKF': ekf_cycle}
     """),
+    md("""
+    **A particle filter.** Monte Carlo localization (`setfusion.estimator.mcl.MclLocalizer`,
+    the baseline of `experiments.baselines`): 500 particles uniform in the same prior, one
+    weighting by a floored box likelihood of every 10th beam (the box: the declared range and
+    bearing bounds, widened ×2), resampling. Its *set* is the particles' convex hull × their
+    heading arc — an empirical set, with no guarantee; its centre is the weighted mean.
+    """),
     code("""
-    # ---- add another localizer here, e.g.  LOCALIZERS['MCL'] = mcl_cycle  (same signature)
+    from setfusion.estimator.mcl import MclConfig, MclLocalizer, ParticleSet
+
+    mcl = MclLocalizer(world, sensor, odometry, MclConfig(seed=0))
+
+    def mcl_cycle(prior, scan):
+        mcl.initialize(prior.pose, 3.0, 0.03)      # uniform in the prior's disk × interval
+        mcl.update(scan)
+        return mcl.particles.mean, mcl.particles
+
+    LOCALIZERS['MCL'] = mcl_cycle
+
+    def set_area(s):
+        return s.hull_area() if isinstance(s, ParticleSet) else s.area
     """),
     code("""
     rng = np.random.default_rng(2024)
@@ -868,7 +1195,7 @@ NB07 = [
                 records.append(dict(noise=noise, localizer=name,
                                     error=float(np.hypot(*(centre[:2] - pose[:2]))),
                                     inside=bool(est_set.contains(pose)),
-                                    area=float(est_set.area)))
+                                    area=float(set_area(est_set))))
     print(len(records), 'cycles')
     """),
     md("""
@@ -954,6 +1281,8 @@ NOTEBOOKS = {
     "02_c_estimator_cycle.ipynb": NB02,
     "03_sensory_uncertainty_field.ipynb": NB03,
     "04_paper_experiments.ipynb": NB04,
+    "05_certified_motion.ipynb": NB05,
+    "06_your_own_lab.ipynb": NB06,
     "07_set_membership_vs_ekf.ipynb": NB07,
 }
 
