@@ -720,10 +720,13 @@ NB04 = [
     laser's range and error bound, the floor slope — and runs the four tests over several seeds
     in every cell. It takes far too long for a notebook, so this cell **reads the shipped
     result** (`docs/results/robustness/robustness.json`) and shows it with the study's own
-    summary and figure. **What to look at.** Each entry is the fraction of seeds where a claim
-    holds; the combined conclusion ("only the C-estimator on the SUF path keeps the drift
-    bounded") holds at the calibrated point and, per knob, only in part of the range — where it
-    breaks, the summary says which claim failed and why.
+    summary and figure (the seed count is printed: with few seeds per cell a fraction moves in
+    large steps). **What to look at.** Each entry is the fraction of seeds where a claim holds
+    (green: all seeds); the last row is the combined conclusion ("only the C-estimator on the
+    SUF path keeps the drift bounded"). Read first its value at the calibrated point (starred
+    column) — the shipped runs above are one seed of it — then how it changes along each knob;
+    where it breaks, the summary names the claim that failed and why. A conclusion that holds
+    only near the calibration, or only on some seeds, is what the study is there to show.
     """),
     code("""
     import json
@@ -969,6 +972,12 @@ NB06 = [
     A 4 m × 3 m room at 5 cm per cell (80 × 60 pixels): walls one cell thick, a desk, a
     shelf and a pillar, and an unknown (grey) corner that counts as an obstacle. In the PGM,
     white (254) is free, black (0) occupied, grey (205) unknown, as `map_server` saves it.
+
+    **What to look at.** The unknown corner touches the walls, so it becomes part of the
+    boundary (3 obstacles, not 4). The imported edges are within about one cell (2 in) of the
+    pixels' edges: the traced rings are simplified with a half-cell tolerance (`simplify`, in
+    cells), which is why the rectangles are very slightly tilted; `simplify=0` keeps the
+    pixel staircase instead.
     """),
     code("""
     res = 0.05                                   # metres per cell
@@ -1015,7 +1024,7 @@ NB06 = [
     path:
       kind: suf
       start: [20, 20, 0]
-      goal: [140, 60, 90]
+      goal: [143, 76, 90]
       planner: {resolution_xy: 6.0, resolution_theta_deg: 30.0}
     legs: 2
     seed: 0
@@ -1055,7 +1064,8 @@ NB06 = [
     summary = json.loads((lab / 'run' / 'summary.json').read_text())
     keep = ('status', 'legs_completed', 'collided', 'halted_safely', 'max_drift')
     display(Markdown('| key | value |\\n|---|---|\\n' + '\\n'.join(
-        f'| {k} | {summary[k]} |' for k in keep if k in summary)))
+        f'| {k} | {round(summary[k], 3) if isinstance(summary[k], float) else summary[k]} |'
+        for k in keep if k in summary)))
     display(Markdown((lab / 'run' / 'table.md').read_text()))
     """),
     code("""
@@ -1229,8 +1239,14 @@ NB07 = [
     more than its tight ellipse allows, and containment drops. Under Gaussian errors the
     roles change: some beams exceed the declared bound, so the C-estimator's guarantee no
     longer applies (its line bounds may be violated), while the EKF is in its element.
+    The particle filter (MCL) sits in between: its likelihood tolerates beams outside their
+    box (the floor) and its box is widened, so the bias does not break it, but its hull of
+    500 samples is an empirical set — it misses the truth in a share of the cycles under
+    every model, including bounded errors, where the C-estimator's set never does.
     Right: the error distributions (boxes, log scale): comparable sizes — the C-estimator's
-    centre is not an optimal point estimate, but its set is what it guarantees.
+    centre is not an optimal point estimate, but its set is what it guarantees. (One seed,
+    150 configurations per model; the shipped whole-run comparison, `python -m experiments
+    compare`, is in `docs/results/compare/`.)
     """),
     code("""
     fig, axes = plt.subplots(1, 2, figsize=(14, 4.6), layout='constrained')
@@ -1270,7 +1286,8 @@ NB07 = [
     statement about averages that holds when its noise model does; a bias within the sensor's
     specification is enough to break it. The C-estimator's set is a statement about every
     single case that holds when the error *bounds* do, whatever the distribution inside them
-    — and says nothing once they are exceeded. Set-membership is the right tool when a bound
+    — and says nothing once they are exceeded. The particle filter's hull is a statement about
+    its samples: usually right, robust to a moderate bias, guaranteed never. Set-membership is the right tool when a bound
     can be certified (a sensor's data sheet, a calibration) and a miss is costly (a collision);
     the EKF when the noise is well modelled and small errors on average are what counts.
     """),
