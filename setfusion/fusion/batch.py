@@ -68,13 +68,13 @@ _SAFE_LO = 2.0**-400  # max(P), max|a|, |c| and finite bounds inside (_SAFE_LO, 
 _SAFE_HI = 2.0**400  # are computed without rescaling
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _alpha_bound(d, itau, lo_abs, ac_abs, rt):
     """Rigorous bound on the error of ``α = fl(d·fl(1/τ))`` (see docs/rounding.md, step 1)."""
     return _K_ALPHA * itau * (abs(d) * (_U + rt) + _U * _U * (lo_abs + ac_abs))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     """The 2-D parallel cut for inputs of safe magnitude (no rescaling); see :func:`cut2`."""
     pa0, e0 = dot2(p00, a0, p01, a1)  # Pa, as a double-double
@@ -166,24 +166,23 @@ def _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     q00 = f * (q00 + beta)
     q01 = f * q01
     q11 = f * (q11 + beta)
-    l00 = math.sqrt(q00)  # Cholesky factor of P⁺
-    l10 = q01 / l00
-    l11 = math.sqrt(det / q00)
-    if not (math.isfinite(l11) and math.isfinite(l10) and l11 > 0.0 and math.isfinite(x0)
-            and math.isfinite(x1)):  # over/underflow: the prior is a sound answer
+    schur = det / q00  # q11 − q01²/q00 (the square of the Cholesky factor's l11)
+    if not (schur > 0.0 and math.isfinite(schur) and math.isfinite(q00) and math.isfinite(q11)
+            and math.isfinite(x0) and math.isfinite(x1)):  # over/underflow: the prior is sound
         return STATUS_UNCHANGED, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
-    return STATUS_REDUCED, x0, x1, q00, q01, q11, l00, l10, l11, al, ah
+    return STATUS_REDUCED, x0, x1, q00, q01, q11, schur, 0.0, 0.0, al, ah
 
 
-@njit(cache=True, inline="always")
-def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417, ARG001
-    """One 2-D parallel cut on scalars, rounded outward.
+@njit(cache=True, inline="always", error_model="numpy")
+def cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417, ARG001
+    """One 2-D parallel cut on scalars, rounded outward (the batch kernels' form, no factor).
 
     Returns
     -------
     tuple
-        ``(status, x0, x1, q00, q01, q11, l00, l10, l11, alpha_lo, alpha_hi)``: for REDUCED the
-        new centre, shape and its Cholesky factor ``[[l00, 0], [l10, l11]]``; for TANGENT the
+        ``(status, x0, x1, q00, q01, q11, s, 0, 0, alpha_lo, alpha_hi)``: for REDUCED the new
+        centre, shape and ``s = q11 − q01²/q00 > 0`` (computed from the cancellation-free
+        determinant; :func:`cut2` turns it into the Cholesky factor); for TANGENT the
         point in ``(x0, x1)`` and in ``l00`` a radius of a ball around it that contains the
         intersection; otherwise the prior centre and shape. ``alpha_lo, alpha_hi`` are the
         unclipped normalized offsets.
@@ -212,15 +211,33 @@ def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):
                    cut_tol, pad_rtol)
     if r[0] == STATUS_REDUCED:
         return (r[0], math.ldexp(r[1], e), math.ldexp(r[2], e), math.ldexp(r[3], 2 * e),
-                math.ldexp(r[4], 2 * e), math.ldexp(r[5], 2 * e), math.ldexp(r[6], e),
-                math.ldexp(r[7], e), math.ldexp(r[8], e), r[9], r[10])
+                math.ldexp(r[4], 2 * e), math.ldexp(r[5], 2 * e), math.ldexp(r[6], 2 * e),
+                0.0, 0.0, r[9], r[10])
     if r[0] == STATUS_TANGENT:
         return (r[0], math.ldexp(r[1], e), math.ldexp(r[2], e), p00, p01, p11,
                 math.ldexp(r[6], e), 0.0, 0.0, r[9], r[10])
     return r[0], c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, r[9], r[10]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
+def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
+    """One 2-D parallel cut on scalars, rounded outward, with the new shape's Cholesky factor.
+
+    Returns
+    -------
+    tuple
+        ``(status, x0, x1, q00, q01, q11, l00, l10, l11, alpha_lo, alpha_hi)``: as
+        :func:`cut2_shape`, with the Cholesky factor ``[[l00, 0], [l10, l11]]`` of a REDUCED
+        shape in place of ``s``.
+    """
+    r = cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol)
+    if r[0] != STATUS_REDUCED:
+        return r
+    l00 = math.sqrt(r[3])  # Cholesky factor of P⁺
+    return (r[0], r[1], r[2], r[3], r[4], r[5], l00, r[4] / l00, math.sqrt(r[6]), r[9], r[10])
+
+
+@njit(cache=True, error_model="numpy")
 def cut2_packed(c, P, a, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
     """:func:`cut2` on arrays ``c`` (2,), ``P`` (2, 2), ``a`` (2,), results packed in one array.
 
@@ -247,7 +264,7 @@ def cut2_packed(c, P, a, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
     return r[0], buf, r[9], r[10]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
                 status, out_c, out_p):
     c0 = centers[i, 0]
@@ -255,7 +272,7 @@ def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_r
     p00 = shapes[i, 0, 0]
     p01 = 0.5 * (shapes[i, 0, 1] + shapes[i, 1, 0])
     p11 = shapes[i, 1, 1]
-    r = cut2(c0, c1, p00, p01, p11, normals[i, 0], normals[i, 1], lo[i], hi[i],
+    r = cut2_shape(c0, c1, p00, p01, p11, normals[i, 0], normals[i, 1], lo[i], hi[i],
              cut_tol, thin_switch, pad_rtol)
     status[i] = r[0]
     if r[0] == STATUS_REDUCED:
@@ -274,7 +291,7 @@ def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_r
         out_p[i, 1, 1] = p11
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def batch2_serial(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
                   status, out_c, out_p):
     """Parallel cut of every row (2-D), one thread; outputs written in place."""
@@ -283,7 +300,7 @@ def batch2_serial(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rt
                     status, out_c, out_p)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def batch2_parallel(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
                     status, out_c, out_p):
     """Parallel cut of every row (2-D), numba threads; outputs written in place."""
@@ -292,7 +309,7 @@ def batch2_parallel(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_
                     status, out_c, out_p)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def tangent_ball_misses(t0, t1, rad, a0, a1, lo, hi):
     """Whether the strip ``lo ≤ aᵀx ≤ hi`` certainly misses the ball ``|x − t| ≤ rad``.
 
@@ -315,7 +332,7 @@ def tangent_ball_misses(t0, t1, rad, a0, a1, lo, hi):
     return False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
               status, out_c, out_p):
     c0 = centers[i, 0]
@@ -339,7 +356,7 @@ def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch,
                 st = STATUS_EMPTY
                 break
             continue
-        r = cut2(x0, x1, q00, q01, q11, a0, a1, lo[i, j], hi[i, j],
+        r = cut2_shape(x0, x1, q00, q01, q11, a0, a1, lo[i, j], hi[i, j],
                  cut_tol, thin_switch, pad_rtol)
         if r[0] == STATUS_EMPTY:
             st = STATUS_EMPTY
@@ -363,7 +380,7 @@ def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch,
     out_p[i, 1, 1] = q11
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seq2_serial(centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
                 status, out_c, out_p):
     """Sequential cuts of every row (2-D), one thread; outputs written in place."""
@@ -372,7 +389,7 @@ def seq2_serial(centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, 
                   status, out_c, out_p)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def seq2_parallel(centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
                   status, out_c, out_p):
     """Sequential cuts of every row (2-D), numba threads; outputs written in place."""
