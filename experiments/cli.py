@@ -15,8 +15,9 @@
   waypoints and their reasons, refinement record) and ``plan.png`` (the field's heat map
   with the path and the waypoints);
 * ``schema`` — the JSON schema of a config, with every field's description;
-* ``robustness [--seeds N] [--legs N] [--out DIR] [--scheduler ADDRESS] [--workers K]`` — the
-  four tests over a grid of the calibrated knobs, and where the paper's conclusion holds;
+* ``robustness [--seeds N] [--legs N] [--out DIR] [--scheduler ADDRESS] [--workers K]
+  [--resume]`` — the four tests over a grid of the calibrated knobs, and where the paper's
+  conclusion holds;
 * ``cache [--clear]`` — where the field and numba caches live and their sizes; ``--clear``
   deletes them.
 
@@ -258,13 +259,14 @@ def _args_compare(p: argparse.ArgumentParser) -> None:
 
 def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     from .config import load_config
-    from .paper import comparison_markdown, run_comparison
+    from .paper import COMPARED, NOISE_MODELS, comparison_markdown, run_comparison
 
     _positive(args.legs, "--legs")
     _positive(args.seeds, "--seeds")
     load_config(args.config)  # a bad config is reported before anything runs
     out = output_dir(args.out)
-    bar = _bar(not args.no_progress, "compare", "run", (3 + 3 * 6) * args.seeds)
+    bar = _bar(not args.no_progress, "compare", "run",
+               (3 + len(NOISE_MODELS) * len(COMPARED)) * args.seeds)
     progress = None
     if bar is not None:
 
@@ -367,6 +369,8 @@ def _args_robustness(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("runs/robustness"), help="output dir")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address")
     p.add_argument("--workers", type=int, default=2, help="LocalCluster workers")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the runs journalled in OUT/runs.jsonl and run only the others")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -387,7 +391,7 @@ def _cmd_robustness(args: argparse.Namespace, argv: list[str]) -> int:
     try:
         data = run_robustness(out, seeds=range(args.seeds), legs=args.legs,
                               scheduler=args.scheduler, n_workers=args.workers,
-                              progress=progress, argv=argv)
+                              progress=progress, argv=argv, resume=args.resume)
     finally:
         if bar is not None:
             bar.close()

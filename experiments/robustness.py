@@ -46,6 +46,7 @@ from setfusion.world.maps import WorldMap
 
 from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .paper import digest_character
+from .persist import append_jsonl, read_jsonl
 from .report import dumps, package_versions, write_json
 from .sweep import RunDigest, run_sweep
 
@@ -264,6 +265,84 @@ def cell_summary(digests: Sequence[RunDigest]) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- the study
+RUNS_JOURNAL = "runs.jsonl"
+"""Per-run journal of a study (one :class:`~experiments.sweep.RunDigest` a line)."""
+
+SEEDS_JOURNAL = "seeds.jsonl"
+"""Per-seed journal of a study: each finished seed with its runs' wall time."""
+
+
+def journal_wall_seconds(out_dir: str | Path, seeds: Sequence[int]) -> float | None:
+    """Total wall time journalled for ``seeds`` in ``seeds.jsonl`` (over resumed sessions).
+
+    ``None`` when a seed has no journalled wall time.
+    """
+    walls = {int(r["seed"]): float(r["wall_seconds"])
+             for r in read_jsonl(Path(out_dir) / SEEDS_JOURNAL)}
+    if any(int(s) not in walls for s in seeds):
+        return None
+    return sum(walls[int(s)] for s in seeds)
+
+
+def _drop_torn_tail(path: Path) -> None:
+    """Cut a journal after its last complete line (a kill's torn write), so appends stay lines."""
+    if not path.is_file():
+        return
+    data = path.read_bytes()
+    end = data.rfind(b"\n") + 1
+    if end != len(data):
+        with open(path, "r+b") as fh:
+            fh.truncate(end)
+
+
+def _run_seed_major(
+    out: Path, configs: Sequence[ExperimentConfig], seeds: Sequence[int], *,
+    scheduler: str | None, n_workers: int, processes: bool,
+    progress: Callable[[int, int], None] | None, resume: bool,
+) -> list[RunDigest]:
+    """Every config for every seed, one seed at a time, journalled (see :func:`run_robustness`)."""
+    journal, seed_journal = out / RUNS_JOURNAL, out / SEEDS_JOURNAL
+    if not resume:
+        journal.unlink(missing_ok=True)
+        seed_journal.unlink(missing_ok=True)
+    for path in (journal, seed_journal):
+        _drop_torn_tail(path)
+    finished = {int(r["seed"]) for r in read_jsonl(seed_journal)}
+    total, done = len(configs) * len(seeds), 0
+    cluster = None
+    if scheduler is None and any(s not in finished for s in seeds):
+        from distributed import LocalCluster
+
+        # one cluster for all the seeds; one compute thread per worker (as run_sweep's own)
+        env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+               "MKL_NUM_THREADS": "1"} if processes else {}
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes,
+                               dashboard_address=":0", **({"env": env} if env else {}))
+        scheduler = cluster.scheduler_address
+
+    def tick(k: int, _n: int) -> None:
+        if progress is not None:
+            progress(done + k, total)
+
+    digests: list[RunDigest] = []
+    cache: dict[Any, Any] = {}
+    try:
+        for seed in seeds:
+            t0 = time.perf_counter()
+            ds, _ = run_sweep(configs, [seed], scheduler=scheduler, n_workers=n_workers,
+                              processes=processes, progress=tick, path_cache=cache,
+                              journal=journal, resume=True)
+            if seed not in finished:
+                append_jsonl(seed_journal, {"seed": seed, "n_runs": len(ds),
+                                            "wall_seconds": time.perf_counter() - t0})
+            digests += ds
+            done += len(ds)
+    finally:
+        if cluster is not None:
+            cluster.close()
+    return digests
+
+
 def run_robustness(
     out_dir: str | Path,
     *,
@@ -276,6 +355,7 @@ def run_robustness(
     figures: bool = True,
     progress: Callable[[int, int], None] | None = None,
     argv: list[str] | None = None,
+    resume: bool = False,
 ) -> dict[str, Any]:
     """Run the four tests in every cell of :func:`grid_cells` for every seed, and summarize.
 
@@ -296,11 +376,22 @@ def run_robustness(
         Write the heat maps.
     argv : list of str, optional
         The command line, recorded in ``run.json``.
+    resume : bool
+        Keep the runs already journalled in ``runs.jsonl`` (same cell, test and seed) and run
+        only the others; without it the journal is started afresh.
 
     Returns
     -------
     dict
         The content of ``robustness.json``.
+
+    Notes
+    -----
+    Nothing is lost: the runs go seed by seed (every cell and test of seed 0, then of seed 1,
+    ...), each digest is appended to ``runs.jsonl`` as soon as its run finishes and each
+    finished seed to ``seeds.jsonl`` with its wall time, so a killed study keeps every
+    finished run, and ``--resume`` with the number of completed seeds summarizes them without
+    running anything.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -313,8 +404,8 @@ def run_robustness(
     configs: list[ExperimentConfig] = []
     for i, cell in enumerate(cells):
         configs += cell_configs(cell, i, maps[cell["corridor_clearance"]], legs)
-    digests, _ = run_sweep(configs, seeds, scheduler=scheduler, n_workers=n_workers,
-                           processes=processes, progress=progress)
+    digests = _run_seed_major(out, configs, seeds, scheduler=scheduler, n_workers=n_workers,
+                              processes=processes, progress=progress, resume=resume)
     by_cell: dict[int, list[RunDigest]] = {}
     for d in digests:
         by_cell.setdefault(int(d.name[1:3]), []).append(d)
@@ -343,6 +434,7 @@ def run_robustness(
     write_json(out / "run.json", {"command": argv, "seeds": seeds, "n_cells": len(cells),
                                   "n_runs": len(digests),
                                   "wall_seconds": time.perf_counter() - t0,
+                                  "journal_wall_seconds": journal_wall_seconds(out, seeds),
                                   "versions": package_versions()})
     return data
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -20,6 +21,8 @@ from experiments.robustness import (
     CONCLUSION,
     CONCLUSION_PARTS,
     KNOBS,
+    RUNS_JOURNAL,
+    SEEDS_JOURNAL,
     grid_cells,
     paper_map_variant,
     robustness_markdown,
@@ -101,6 +104,36 @@ def test_same_seeds_same_bytes(study):
     assert (a / "robustness.md").read_bytes() == (b / "robustness.md").read_bytes()
     assert (a / "robustness.png").stat().st_size > 0
     assert json.loads((a / "run.json").read_text())["wall_seconds"] > 0
+
+
+def test_a_killed_study_keeps_its_runs_and_resumes_to_the_same_bytes(study, tmp_path):
+    (a, data), _ = study
+    lines = (a / RUNS_JOURNAL).read_text().splitlines()
+    # every run journalled, seed by seed: all of seed 0 before any of seed 1
+    assert len(lines) == len(data["cells"]) * len(PAPER_TESTS) * len(SEEDS)
+    seeds = [json.loads(x)["seed"] for x in lines]
+    assert seeds == sorted(seeds)
+    walls = [json.loads(x) for x in (a / SEEDS_JOURNAL).read_text().splitlines()]
+    assert [w["seed"] for w in walls] == list(SEEDS)
+    assert json.loads((a / "run.json").read_text())["journal_wall_seconds"] == pytest.approx(
+        sum(w["wall_seconds"] for w in walls))
+    # a kill during seed 1: three of its runs finished, a fourth torn mid-line, no summary
+    killed = tmp_path / "killed"
+    shutil.copytree(a, killed)
+    n0 = seeds.count(SEEDS[0])
+    (killed / RUNS_JOURNAL).write_text("\n".join(lines[: n0 + 3]) + "\n" + lines[n0 + 3][:40])
+    (killed / SEEDS_JOURNAL).write_text(json.dumps(walls[0]) + "\n")
+    for name in ("robustness.json", "robustness.md", "run.json"):
+        (killed / name).unlink()
+    resumed = run_robustness(killed, seeds=SEEDS, legs=LEGS, values=SMALL_GRID,
+                             processes=False, n_workers=1, figures=False, resume=True)
+    assert resumed == data
+    assert (killed / "robustness.json").read_bytes() == (a / "robustness.json").read_bytes()
+    assert len((killed / RUNS_JOURNAL).read_text().splitlines()) == len(lines)
+    # the seeds already complete summarize without running anything
+    done = run_robustness(killed, seeds=SEEDS[:1], legs=LEGS, values=SMALL_GRID,
+                          processes=False, figures=False, resume=True)
+    assert all(c["n_seeds"] == 1 for c in done["cells"])
 
 
 def test_default_cell_agrees_with_a_direct_run_of_the_four_tests(study):
