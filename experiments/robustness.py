@@ -48,7 +48,7 @@ from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .paper import digest_character
 from .persist import append_jsonl, read_jsonl
 from .report import dumps, package_versions, write_json
-from .sweep import RunDigest, run_sweep
+from .sweep import RunDigest, read_journal, run_sweep
 
 CORRIDOR_CENTRE_Y = 23.0
 """y of the paper map's corridor centre line (s, g and path a)."""
@@ -340,7 +340,14 @@ def _run_seed_major(
     finally:
         if cluster is not None:
             cluster.close()
-    return digests
+    # the summary is made of the journal's records, so a resumed study and an uninterrupted
+    # one summarize the same (JSON-rounded) numbers: the same seeds give the same bytes
+    order = {c.name: i for i, c in enumerate(configs)}
+    wanted = {(c.name, int(s)) for c in configs for s in seeds}
+    kept = {(d.name, d.seed): d for d in read_journal(journal) if (d.name, d.seed) in wanted}
+    if len(kept) != len(digests):
+        raise ConfigError(f"{journal}: expected {len(digests)} journalled runs, found {len(kept)}")
+    return sorted(kept.values(), key=lambda d: (order[d.name], d.seed))
 
 
 def run_robustness(
