@@ -330,16 +330,13 @@ NOISE_MODELS: dict[str, dict[str, Any]] = {
     },
     "biased": {},
     "biased+sensor": {"sensor": {"range_error": 0.1, "range_bias": 0.4}},
-    "adversarial": {"odometry": {"true": {"mode": "adversarial"}}},
 }
 """Noise scenarios of the baseline comparison, all within the declared bounds: ``uniform``
 (zero-mean uniform odometry noise, the shipped random part only), ``biased`` (the shipped
 odometry: floor-slope and drift biases plus the uniform part), ``biased+sensor`` (also a
 laser range bias of 0.4 in with ±0.1 in of uniform noise: the same declared bound of 0.5 in,
 but every beam reads long — the adversarial case for a filter that reads the bound as
-zero-mean noise), ``adversarial`` (at each motion the odometry error is the vertex of the
-declared bounds that brings the robot closest to an obstacle: the worst case the bounds
-allow)."""
+zero-mean noise)."""
 
 COMPARED = ("c_estimator", "c_estimator/plain", "ekf/plain", "ekf/prior", "mcl",
             "dead_reckoning")
