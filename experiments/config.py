@@ -367,6 +367,9 @@ class PlannerSettings(_Model):
         The waypoint rule.
     refinement : RefineSettings
         The refinement's solver settings.
+    certified : bool
+        Certified planner (``planning.certified``): every leg certified under the predicted
+        sets, waypoints inserted or moved until it is; its certificates in ``path``.
     """
 
     resolution_xy: PosFloat = 4.0
@@ -379,6 +382,7 @@ class PlannerSettings(_Model):
     field: FieldSettings = FieldSettings()
     waypoints: WaypointSettings = WaypointSettings()
     refinement: RefineSettings = RefineSettings()
+    certified: StrictBool = False
 
     def planning_overrides(self) -> dict[str, Any]:
         """Keyword arguments of ``planning.suf.PlannerConfig`` for the nested settings."""

@@ -182,6 +182,35 @@ def _planning_error(config: ExperimentConfig, exc: Exception, margin: float) -> 
     return ConfigError(f"{config.name}: path.{which}: {exc}")
 
 
+def _refinement_info(planned: Any) -> dict[str, Any]:
+    """``path.refinement``: status, accepted, graph and refined objectives, reason."""
+    ref = planned.refinement
+    if ref is None:
+        return {}
+    return {"refinement": {"status": ref.solver_status, "accepted": bool(ref.accepted),
+                           "graph_objective": float(ref.objective_before),
+                           "refined_objective": float(ref.objective_after),
+                           "reason": ref.reason}}
+
+
+def _certify_planned(config: ExperimentConfig, world: WorldMap, sensor: LaserSensor,
+                     entry: dict[str, Any], planned: Any, s: Any, g: Any, checker: Any,
+                     cfg: Any) -> Any:
+    """The certified planner on an already planned path (``path.planner.certified``)."""
+    from planning.certified import CertifiedPlannerConfig, plan_certified, predicted_sets
+    from planning.certify import CertifyConfig
+
+    bounds = declared_bounds(config)
+    init = config.localization.initial
+    pred = predicted_sets(world, sensor, cfg.prior, estimator=cestimator_config(config, bounds))
+    ccfg = CertifiedPlannerConfig(initial_radius=init.position_radius,
+                                  initial_halfwidth=init.heading_halfwidth,
+                                  certify=CertifyConfig(step=config.monitor.step))
+    cp, _ = plan_certified(world, entry["field"], entry["graph"], s, g, checker, pred, bounds,
+                           lam=planned.lam, config=cfg, certified=ccfg, planned=planned)
+    return cp
+
+
 def plan_config_path(
     config: ExperimentConfig,
     world: WorldMap,
@@ -240,6 +269,11 @@ def plan_config_path(
         except PlanningError as exc:
             raise _planning_error(config, exc, cfg.path_margin) from exc
         wp = np.asarray(planned.waypoints.waypoints, dtype=float)[:, :2].copy()
+        extra = _refinement_info(planned)
+        if config.path.planner.certified:  # legs certified under the predicted sets
+            cp = _certify_planned(config, world, sensor, entry, planned, s, g, checker, cfg)
+            wp = np.asarray(cp.waypoints, dtype=float)[:, :2].copy()
+            extra["certification"] = cp.to_dict()
         info = {
             "kind": kind,
             "n_waypoints": int(wp.shape[0]),
@@ -249,6 +283,7 @@ def plan_config_path(
             "reasons": list(planned.waypoints.reasons),
             "field_seconds": entry["field_seconds"],
             "planner_seconds": float(planned.timings["total"]),
+            **extra,
         }
         entry[kind] = (wp, info, planned)
     wp, info, planned = entry[kind]
@@ -323,6 +358,26 @@ def prepare(
     return Setup(resolved, world, sensor, bounds, errors, wp, start_pose, info)
 
 
+def cestimator_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> Any:
+    """The ``CEstimatorConfig`` of the config's localization (the localizer's and the planner's)."""
+    from setfusion.estimator.cestimator import CEstimatorConfig
+    from setfusion.estimator.matching import MatchingConfig
+
+    loc = config.localization
+    return CEstimatorConfig(
+        matching=MatchingConfig(rings=tuple(loc.rings), n_orientations=loc.n_orientations),
+        method=loc.fusion,
+        max_rejected=loc.q,
+        odometry=bounds,
+        trim_threshold=loc.gate.trim_threshold,
+        max_trim_fraction=loc.gate.max_trim_fraction,
+        max_unexplained=loc.gate.max_unexplained,
+        directed_gate=loc.gate.directed,
+        clip_to_workspace=loc.workspace_prior,
+        robot_radius=config.robot.radius,  # one radius: the config's
+    )
+
+
 def make_localizer(setup: Setup) -> Localizer:
     """The config's localizer on the setup's world and sensor."""
     loc = setup.config.localization
@@ -345,23 +400,12 @@ def make_localizer(setup: Setup) -> Localizer:
             EkfConfig(matching=matching),
         )
         return EkfTrackerLocalizer(ekf, r0 / 3.0, w0 / 3.0)
-    from setfusion.estimator.cestimator import CEstimator, CEstimatorConfig
+    from setfusion.estimator.cestimator import CEstimator
 
     est = CEstimator(
         setup.world,
         setup.sensor,
-        CEstimatorConfig(
-            matching=matching,
-            method=loc.fusion,
-            max_rejected=loc.q,
-            odometry=setup.bounds,
-            trim_threshold=loc.gate.trim_threshold,
-            max_trim_fraction=loc.gate.max_trim_fraction,
-            max_unexplained=loc.gate.max_unexplained,
-            directed_gate=loc.gate.directed,
-            clip_to_workspace=loc.workspace_prior,
-            robot_radius=setup.config.robot.radius,  # one radius: the config's
-        ),
+        cestimator_config(setup.config, setup.bounds),
     )
     return SetMembershipLocalizer(est, setup.bounds, r0, w0, loc.maintenance)
 

@@ -5,6 +5,8 @@
 * :mod:`planning.suf` — the planner on the field: :class:`PlannerConfig`, :func:`plan_path`,
   :func:`plan_paper_paths`;
 * :mod:`planning.graph` — the free grid graph and its shortest paths (length + λ ∫ f ds);
+* :mod:`planning.certified` — the certified planner: every leg certified under the predicted
+  sets (:func:`plan_certified`);
 * :mod:`planning.refine` — CasADi/IPOPT refinement, checked against the graph path;
 * :mod:`planning.waypoints` — where to localize: the rule Δε > W of the paper's section 3;
 * :mod:`planning.cache` — the on-disk ``.npz`` cache of fields;
@@ -12,6 +14,7 @@
 """
 
 from .cache import FieldCache, cache_key, default_cache_dir
+from .certified import CertifiedPath, CertifiedPlannerConfig, plan_certified, predicted_sets
 from .errors import PlanningError
 from .field import FieldMeasure, GridSpec, SufField, compute_suf_field, default_prior
 from .graph import (
@@ -36,6 +39,8 @@ from .suf import (
 from .waypoints import WaypointConfig, WaypointPlan, drift_growth, place_waypoints
 
 __all__ = [
+    "CertifiedPath",
+    "CertifiedPlannerConfig",
     "FieldCache",
     "FieldMeasure",
     "GraphPath",
@@ -60,6 +65,8 @@ __all__ = [
     "default_prior",
     "drift_growth",
     "path_objective",
+    "plan_certified",
+    "predicted_sets",
     "place_waypoints",
     "sensing_headings",
     "plan_paper_paths",

@@ -10,6 +10,7 @@ path:
   kind: suf
   planner:
     path_margin: 8.0   # as test 1
+    certified: true    # every leg certified under the predicted sets (planning.certified)
 localization:
   kind: c_estimator
 monitor:
