@@ -105,3 +105,20 @@ def test_config_rejects_bad_values_by_name(bad):
 def test_waypoints_shape_is_checked():
     with pytest.raises(ValidationError, match="waypoints"):
         certify_waypoints(WORLD, np.zeros((1, 2)), _constant(1.0), BOUNDS, RADIUS, CHECKER)
+
+
+def test_test5_plans_a_certified_path_and_records_its_certificates_and_refinement(tmp_path,
+                                                                                monkeypatch):
+    from experiments.config import load_config
+    from experiments.runner import prepare
+
+    monkeypatch.setenv("SETFUSION_CACHE", str(tmp_path))
+    setup = prepare(load_config("test5", {"output": {"figures": False}}))
+    info = setup.path_info
+    cert = info["certification"]
+    assert cert["certified"] is True and cert["reason"] == ""
+    assert len(cert["certificates"]) == setup.waypoints.shape[0] - 1 == info["n_waypoints"] - 1
+    assert all(c["certified"] and c["min_clearance"] >= 0.0 for c in cert["certificates"])
+    ref = info["refinement"]
+    assert set(ref) == {"status", "accepted", "graph_objective", "refined_objective", "reason"}
+    assert isinstance(ref["accepted"], bool) and ref["reason"]
