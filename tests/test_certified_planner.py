@@ -1,12 +1,11 @@
 """The certified planner (planning.certified): repaired waypoints whose legs certify.
 
 Oracle: for every leg of a returned certified path, starts on the boundary, the centre and
-inside the leg's start set (both ends of its heading arc), errors at every vertex of the error
-box and inside it, positions along the whole motion (``apply_motion`` with the true arc length
-``s = d(1 + ε_d) + η_d`` cut at ``f·s``) — every robot disk keeps at least the certified
-clearance from the obstacles and the surface's edge (the numba point clearance of
-``setfusion.world.collision``, independent of the certificate's polygons). The first "every
-vertex" is every fourth vertex of the 64 (kept fast).
+inside the leg's start set (both ends of its heading arc), errors at every fourth vertex of the
+error box (16 of its 64) and inside it, positions along the whole motion (``apply_motion``
+with the true arc length ``s = d(1 + ε_d) + η_d`` cut at ``f·s``) — every robot disk keeps at
+least the certified clearance from the obstacles and the surface's edge (the numba point
+clearance of ``setfusion.world.collision``, independent of the certificate's polygons).
 """
 
 from __future__ import annotations
