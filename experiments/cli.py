@@ -222,7 +222,8 @@ def _cmd_paper(args: argparse.Namespace, argv: list[str]) -> int:
         why = f": {r.reason}" if r is not None and o.status == "failed" else ""
         print(f"{name}: {o.status}{coll}{drift}{why}")
     held = sum(run.character.checks.values())
-    print(f"paper's claims holding: {held}/{len(run.character.checks)}; report: {run.report}")
+    print(f"paper's claims holding: {held}/{len(run.character.checks)} (a check of the "
+          f"calibrated configuration, not independent evidence); report: {run.report}")
     return EXIT_OK if all(o.status != "failed" for o in run.outcomes.values()) else EXIT_FAILED
 
 
