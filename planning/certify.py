@@ -59,7 +59,7 @@ from setfusion.estimator.maintenance import displacement_set, maintain, sector_p
 from setfusion.estimator.state import Consensus
 from setfusion.sets import Ellipsoid
 from setfusion.tolerances import CERTIFY_CLEARANCE_TOL
-from setfusion.validation import check_finite_scalar, check_positive, check_shape
+from setfusion.validation import check_finite_scalar, check_instance, check_positive, check_shape
 from setfusion.world.odometry import MotionCommand, OdometryErrorBounds
 
 if TYPE_CHECKING:
@@ -245,13 +245,9 @@ def _piece_motion(command: MotionCommand, bounds: OdometryErrorBounds, a: float,
 def _check_inputs(world: Any, start: Any, bounds: Any, radius: float) -> float:
     from setfusion.world.maps import WorldMap
 
-    if not isinstance(world, WorldMap):
-        raise ValidationError(f"world: expected a WorldMap, found {type(world).__name__}")
-    if not isinstance(start, Consensus):
-        raise ValidationError(f"start: expected a Consensus, found {type(start).__name__}")
-    if not isinstance(bounds, OdometryErrorBounds):
-        raise ValidationError(
-            f"bounds: expected OdometryErrorBounds, found {type(bounds).__name__}")
+    check_instance(world, WorldMap, "world")
+    check_instance(start, Consensus, "start")
+    check_instance(bounds, OdometryErrorBounds, "bounds", article=False)
     return check_positive(radius, "radius")
 
 

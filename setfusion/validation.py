@@ -163,3 +163,14 @@ def check_same_dim(n_expected: int, n_found: int, name: str) -> None:
     """Raise a :class:`ShapeError` unless the dimensions match."""
     if n_expected != n_found:
         raise ShapeError(f"{name}: expected dimension {n_expected}, found {n_found}")
+
+
+def check_instance(value: object, cls: type, name: str, *, article: bool = True) -> None:
+    """Raise a :class:`ValidationError` unless ``value`` is a ``cls``.
+
+    The message reads ``"{name}: expected a {cls}, found {type}"`` (``article=False`` drops the
+    "a", for plural-sounding names such as ``OdometryErrorBounds``).
+    """
+    if not isinstance(value, cls):
+        what = f"a {cls.__name__}" if article else cls.__name__
+        raise ValidationError(f"{name}: expected {what}, found {type(value).__name__}")

@@ -29,7 +29,7 @@ import numpy as np
 from .._typing import ArrayLike, FloatArray, Matrix, Pose
 from ..errors import ConfigError, ValidationError
 from ..sets import AngleInterval, Ellipsoid, wrap_angle
-from ..validation import check_finite_scalar, check_shape, check_spd
+from ..validation import check_finite_scalar, check_instance, check_shape, check_spd
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
 from ..world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
@@ -196,13 +196,9 @@ class EkfLocalizer:
 
     def __init__(self, world: WorldMap, sensor: LaserSensor, odometry: OdometryErrorBounds,
                  mean: ArrayLike, covariance: ArrayLike, config: EkfConfig | None = None) -> None:
-        if not isinstance(world, WorldMap):
-            raise ValidationError(f"world: expected a WorldMap, found {type(world).__name__}")
-        if not isinstance(sensor, LaserSensor):
-            raise ValidationError(f"sensor: expected a LaserSensor, found {type(sensor).__name__}")
-        if not isinstance(odometry, OdometryErrorBounds):
-            raise ValidationError(
-                f"odometry: expected OdometryErrorBounds, found {type(odometry).__name__}")
+        check_instance(world, WorldMap, "world")
+        check_instance(sensor, LaserSensor, "sensor")
+        check_instance(odometry, OdometryErrorBounds, "odometry", article=False)
         self.world = world
         self.sensor = sensor
         self.odometry = odometry

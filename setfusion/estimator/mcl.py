@@ -45,7 +45,7 @@ import numpy as np
 from .._typing import ArrayLike, FloatArray, Pose
 from ..errors import ConfigError, ValidationError
 from ..sets import AngleInterval, Ellipsoid, wrap_angle
-from ..validation import check_finite_scalar, check_shape
+from ..validation import check_finite_scalar, check_instance, check_shape
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
 from ..world.odometry import MotionCommand, OdometryErrorBounds, apply_motion, sample_errors
@@ -213,13 +213,9 @@ class MclLocalizer:
 
     def __init__(self, world: WorldMap, sensor: LaserSensor, odometry: OdometryErrorBounds,
                  config: MclConfig | None = None) -> None:
-        if not isinstance(world, WorldMap):
-            raise ValidationError(f"world: expected a WorldMap, found {type(world).__name__}")
-        if not isinstance(sensor, LaserSensor):
-            raise ValidationError(f"sensor: expected a LaserSensor, found {type(sensor).__name__}")
-        if not isinstance(odometry, OdometryErrorBounds):
-            raise ValidationError(
-                f"odometry: expected OdometryErrorBounds, found {type(odometry).__name__}")
+        check_instance(world, WorldMap, "world")
+        check_instance(sensor, LaserSensor, "sensor")
+        check_instance(odometry, OdometryErrorBounds, "odometry", article=False)
         self.world = world
         self.sensor = sensor
         self.odometry = odometry
