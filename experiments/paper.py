@@ -330,13 +330,16 @@ NOISE_MODELS: dict[str, dict[str, Any]] = {
     },
     "biased": {},
     "biased+sensor": {"sensor": {"range_error": 0.1, "range_bias": 0.4}},
+    "adversarial": {"odometry": {"true": {"mode": "adversarial"}}},
 }
 """Noise scenarios of the baseline comparison, all within the declared bounds: ``uniform``
 (zero-mean uniform odometry noise, the shipped random part only), ``biased`` (the shipped
 odometry: floor-slope and drift biases plus the uniform part), ``biased+sensor`` (also a
 laser range bias of 0.4 in with ±0.1 in of uniform noise: the same declared bound of 0.5 in,
 but every beam reads long — the adversarial case for a filter that reads the bound as
-zero-mean noise)."""
+zero-mean noise), ``adversarial`` (each motion's odometry error is the corner of the declared
+error box that brings the robot closest to an obstacle, see
+:func:`experiments.robot.adversarial_errors`; laser noise as shipped)."""
 
 COMPARED = ("c_estimator", "c_estimator/plain", "ekf/plain", "ekf/prior", "mcl",
             "dead_reckoning")
@@ -395,7 +398,8 @@ def run_comparison(
                 loc = build_localizer(setup, kind, seed=int(seed))
                 base[noise][kind][int(seed)] = run_summary(
                     simulate(setup, seed=seed, localizer=loc))
-    data = {"legs": legs, "seeds": list(seeds), "fusion": fusion, "baselines": base,
+    data = {"config": str(config), "legs": legs, "seeds": list(seeds), "fusion": fusion,
+            "baselines": base,
             "prior_knowledge": {k: BASELINES[k] for k in localizers}}
     write_json(out / "comparison.json", data)
     (out / "comparison.md").write_text(comparison_markdown(data), encoding="utf-8")
@@ -419,7 +423,9 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
     lines = [
         "# Comparisons the paper could not make",
         "",
-        f"Test 1 setting (path b), {data['legs']} legs, seeds {data['seeds']}.",
+        f"Config `{data.get('config', 'test1')}`, {data['legs']} legs, seeds {data['seeds']}. "
+        "Every localizer of a noise scenario runs on the same seeds, so the same odometry "
+        "errors and laser draws while their paths coincide.",
         "",
         "## Fusion method over whole runs",
         "",
