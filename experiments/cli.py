@@ -9,8 +9,8 @@
   [--legs N] [--resume]`` — many seeds on Dask (a ``LocalCluster`` when no address is given)
   and their aggregates; every finished seed is appended to ``DIR/runs.jsonl`` and
   ``--resume`` runs only the missing ones; ``paper`` as a CONFIG stands for the four tests;
-* ``compare [CONFIG] [--out DIR] [--legs N] [--seeds N]`` — fusion methods over whole runs,
-  and set-membership vs the EKF, on CONFIG (default ``test1``);
+* ``compare [CONFIG] [--out DIR] [--legs N] [--seeds N] [--resume]`` — fusion methods over whole
+  runs, and set-membership vs the EKF, on CONFIG (default ``test1``), journalled run by run;
 * ``plan CONFIG --out DIR [--no-figures]`` — plan without running: ``plan.json`` (path,
   waypoints and their reasons, refinement record) and ``plan.png`` (the field's heat map
   with the path and the waypoints);
@@ -293,6 +293,8 @@ def _args_compare(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("runs/compare"), help="output dir")
     p.add_argument("--legs", type=int, default=4, help="legs per run")
     p.add_argument("--seeds", type=int, default=4, help="number of seeds")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the runs journalled in OUT/comparison.jsonl and run only the others")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -315,7 +317,7 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
 
     try:
         data = run_comparison(out, legs=args.legs, seeds=range(args.seeds),
-                              progress=progress, config=args.config)
+                              progress=progress, config=args.config, resume=args.resume)
     finally:
         if bar is not None:
             bar.close()

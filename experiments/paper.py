@@ -19,13 +19,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .config import PAPER_TESTS, ExperimentConfig, load_config
-from .report import paper_table1, table_markdown, write_json
+from .persist import atomic_write_text
+from .report import clean_json, paper_table1, table_markdown, write_json
 from .runner import PathCache, RunOutcome, prepare, run_experiment, simulate
 from .sweep import RunDigest, digest
 from .tracker import TrackerResult
@@ -355,6 +357,7 @@ def run_comparison(
     localizers: Sequence[str] = COMPARED,
     progress: Callable[[str], None] | None = None,
     config: str | Path = "test1",
+    resume: bool = False,
 ) -> dict[str, Any]:
     """Fusion methods over whole runs, and set-membership vs the baselines under bounded noise.
 
@@ -363,17 +366,56 @@ def run_comparison(
     noise scenario runs on the same seeds, hence the same true odometry errors and laser noise
     draws while their paths coincide.
 
+    Each finished run is appended to ``OUT/comparison.jsonl`` at once, after a first line that
+    records the comparison's parameters, so a killed comparison keeps every finished run; with
+    ``resume=True`` the runs already journalled are kept and only the others run (the journal
+    must record the same parameters).
+
     Returns
     -------
     dict
         ``{"fusion": {method: {seed: summary}}, "baselines": {noise: {localizer: {seed:
         summary}}}, "prior_knowledge": {localizer: text}}``; also written to
         ``comparison.json`` and ``comparison.md`` in ``out_dir``.
+
+    Raises
+    ------
+    ConfigError
+        ``resume`` with a journal of other parameters.
     """
-    from .baselines import BASELINES, build_localizer
+    from setfusion.errors import ConfigError
+
+    from .baselines import BASELINES
+    from .persist import append_jsonl, read_jsonl
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    journal = out / "comparison.jsonl"
+    header = {"part": "header", "config": str(config), "legs": int(legs),
+              "methods": list(methods), "localizers": list(localizers),
+              "noise": list(NOISE_MODELS)}
+    done: dict[tuple[str, str, str, int], Any] = {}
+    if resume and journal.is_file():
+        records = read_jsonl(journal)
+        if records and records[0] != header:
+            raise ConfigError(
+                f"--resume: expected a journal of {header}, found {records[0]} in {journal}")
+        for r in records[1:]:
+            done[(r["part"], r["group"], r["kind"], int(r["seed"]))] = r["summary"]
+    else:
+        journal.unlink(missing_ok=True)
+    if not journal.is_file() or journal.stat().st_size == 0:
+        append_jsonl(journal, header)
+
+    def run_once(part: str, group: str, kind: str, seed: int,
+                 run: Callable[[], Any]) -> Any:
+        key = (part, group, kind, int(seed))
+        if key not in done:
+            done[key] = clean_json(run_summary(run()))
+            append_jsonl(journal, {"part": part, "group": group, "kind": kind,
+                                   "seed": int(seed), "summary": done[key]})
+        return done[key]
+
     cache: PathCache = {}
     fusion: dict[str, dict[int, Any]] = {}
     for method in methods:
@@ -384,7 +426,8 @@ def run_comparison(
         for seed in seeds:
             if progress is not None:
                 progress(f"fusion {method} seed {seed}")
-            fusion[method][int(seed)] = run_summary(simulate(setup, seed=seed))
+            fusion[method][int(seed)] = run_once(
+                "fusion", method, method, seed, partial(simulate, setup, seed=seed))
     base: dict[str, dict[str, dict[int, Any]]] = {}
     for noise, over in NOISE_MODELS.items():
         base[noise] = {}
@@ -395,21 +438,38 @@ def run_comparison(
             for seed in seeds:
                 if progress is not None:
                     progress(f"{noise} noise, {kind}, seed {seed}")
-                loc = build_localizer(setup, kind, seed=int(seed))
-                base[noise][kind][int(seed)] = run_summary(
-                    simulate(setup, seed=seed, localizer=loc))
+                base[noise][kind][int(seed)] = run_once(
+                    "baselines", noise, kind, seed, partial(_baseline_run, setup, kind, seed))
     data = {"config": str(config), "legs": legs, "seeds": list(seeds), "fusion": fusion,
             "baselines": base,
             "prior_knowledge": {k: BASELINES[k] for k in localizers}}
     write_json(out / "comparison.json", data)
-    (out / "comparison.md").write_text(comparison_markdown(data), encoding="utf-8")
+    atomic_write_text(out / "comparison.md", comparison_markdown(data))
     return data
+
+
+def _baseline_run(setup: Any, kind: str, seed: int) -> TrackerResult:
+    """One run of ``setup`` with the baseline localizer ``kind``, seeded by ``seed``."""
+    from .baselines import build_localizer
+
+    return simulate(setup, seed=seed, localizer=build_localizer(setup, kind, seed=int(seed)))
 
 
 def _mean(rows: Mapping[int, Mapping[str, Any]], key: str) -> float:
     vals = [float(r[key]) for r in rows.values() if r.get(key) is not None]
     vals = [v for v in vals if math.isfinite(v)]
     return float(np.mean(vals)) if vals else math.nan
+
+
+def _median(rows: Mapping[int, Mapping[str, Any]], key: str) -> float:
+    """Median over the runs of ``key``.
+
+    A run's mean cycle time includes the numba compilation of the first run in a process, an
+    outlier that a mean over the runs would carry.
+    """
+    vals = [float(r[key]) for r in rows.values() if r.get(key) is not None]
+    vals = [v for v in vals if math.isfinite(v)]
+    return float(np.median(vals)) if vals else math.nan
 
 
 def _containment(rows: Mapping[int, Mapping[str, Any]]) -> str:
@@ -425,19 +485,21 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
         "",
         f"Config `{data.get('config', 'test1')}`, {data['legs']} legs, seeds {data['seeds']}. "
         "Every localizer of a noise scenario runs on the same seeds, so the same odometry "
-        "errors and laser draws while their paths coincide.",
+        "errors and laser draws while their paths coincide. Times are each run's mean time per "
+        "cycle, median over the runs (the first run in a process also compiles the numba "
+        "kernels).",
         "",
         "## Fusion method over whole runs",
         "",
         "| method | mean set area (in²) | true pose in set | mean error (in) | max drift (in) "
-        "| estimation (ms/cycle) |",
+        "| estimation (ms/cycle, median run) |",
         "|---|---:|---:|---:|---:|---:|",
     ]
     for method, rows in data["fusion"].items():
         lines.append(
             f"| {method} | {_mean(rows, 'mean_set_area'):.2f} | {_containment(rows)} "
             f"| {_mean(rows, 'mean_position_error'):.2f} | {_mean(rows, 'max_drift'):.2f} "
-            f"| {_mean(rows, 'mean_estimate_ms'):.1f} |"
+            f"| {_median(rows, 'mean_estimate_ms'):.1f} |"
         )
     lines += [
         "",
@@ -457,7 +519,7 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
         "",
         "| noise | localizer | mean error (in) | max error (in) | mean set area (in²) "
         "| estimator set holds true pose | odometric set holds true pose | max drift (in) "
-        "| cycle (ms) |",
+        "| cycle (ms, median run) |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for noise, by_kind in data["baselines"].items():
@@ -465,7 +527,7 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
             dead = kind == "dead_reckoning"
             est_col = "–" if dead else _containment(rows)
             odo_col = _containment(rows) if dead else "–"
-            cycle = "–" if dead else f"{_mean(rows, 'mean_estimate_ms'):.1f}"
+            cycle = "–" if dead else f"{_median(rows, 'mean_estimate_ms'):.1f}"
             lines.append(
                 f"| {noise} | {kind} | {_mean(rows, 'mean_position_error'):.2f} "
                 f"| {_mean(rows, 'max_position_error'):.2f} | {_mean(rows, 'mean_set_area'):.2f} "

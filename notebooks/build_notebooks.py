@@ -677,7 +677,7 @@ NB04 = [
       (a y drift mid-corridor) hits a bar within a few legs — test 4 collides first;
     * **s and g near the surface's edges**: an x drift of a few inches at s or g leaves the
       surface — which is how test 3 fails;
-    * **the simulated robot's systematic odometry errors** (`experiments/configs/default.yaml`,
+    * **the simulated robot's systematic odometry errors** (`experiments/configs/paper_base.yaml`,
       `odometry.true.systematic`): a floor slope (drives go farther downhill), which
       accumulates x drift back and forth (a constant wheel-scale error would cancel), and a
       veer to the left, which turns into a y drift;
@@ -720,8 +720,10 @@ NB04 = [
     laser's range and error bound, the floor slope — and runs the four tests over several seeds
     in every cell. It takes far too long for a notebook, so this cell **reads the shipped
     result** (`docs/results/robustness/robustness.json`) and shows it with the study's own
-    summary and figure (the seed count is printed: with few seeds per cell a fraction moves in
-    large steps). **What to look at.** Each entry is the fraction of seeds where a claim holds
+    summary and figure (the seed count is printed: with 20 seeds per cell a fraction moves in
+    steps of 0.05). At Table 1's 8 legs the whole conclusion holds in fewer than half of the
+    seeds even at the calibrated point, because test 3 often does not leave the surface
+    within 8 legs: read the study's table for where, and by which knob, that changes. **What to look at.** Each entry is the fraction of seeds where a claim holds
     (green: all seeds); the last row is the combined conclusion ("only the C-estimator on the
     SUF path keeps the drift bounded"). Read first its value at the calibrated point (starred
     column) — the shipped runs above are one seed of it — then how it changes along each knob;
@@ -745,8 +747,9 @@ NB04 = [
     fig = plot_robustness(study)
     """),
     md("""
-    The comments in `default.yaml` record the sweep this calibration was checked on
-    (`python -m experiments sweep paper --seeds 50` repeats it): over 100 seeds and 20 legs
+    The comments in `paper_base.yaml` (the paper configs' base) record the sweep this
+    calibration was checked on (`python -m experiments sweep paper --seeds 50` repeats it):
+    over 100 seeds and 20 legs
     the mean collision leg is about 5.7 (test 2), 8.3 (test 3) and 4.9 (test 4), and test 4
     collides no later than both others in most, not all, seeds. So these are the paper's
     *qualitative* results reproduced on a workspace built to produce them, not an independent
@@ -1246,7 +1249,7 @@ NB07 = [
     Right: the error distributions (boxes, log scale): comparable sizes — the C-estimator's
     centre is not an optimal point estimate, but its set is what it guarantees. (One seed,
     150 configurations per model; the shipped whole-run comparison, `python -m experiments
-    compare`, is in `docs/results/compare/`.)
+    compare`, is in `docs/results/compare/test1/` and `docs/results/compare/test3/`.)
     """),
     code("""
     fig, axes = plt.subplots(1, 2, figsize=(14, 4.6), layout='constrained')

@@ -141,3 +141,29 @@ def test_comparison_reports_misses_and_dead_reckoning_in_its_own_column():
     assert mcl.split("|")[6].strip() == "7/10 (70%)" and mcl.split("|")[7].strip() == "–"
     assert dead.split("|")[6].strip() == "–" and dead.split("|")[7].strip() == "10/10 (100%)"
     assert BASELINES["mcl"] in md and math.isfinite(float(mcl.split("|")[9]))
+
+
+def test_comparison_journals_each_run_and_resumes_to_the_same_bytes(tmp_path):
+    from experiments.paper import run_comparison
+    from experiments.persist import read_jsonl
+
+    kw = {"legs": 1, "seeds": (0,), "methods": ("closed_form",), "localizers": ("c_estimator",)}
+    full = tmp_path / "full"
+    run_comparison(full, **kw)
+    journal = read_jsonl(full / "comparison.jsonl")
+    # the header, then one record per run: 1 fusion method + 4 noise scenarios x 1 localizer
+    assert journal[0]["part"] == "header" and journal[0]["config"] == "test1"
+    assert [(r["part"], r["group"]) for r in journal[1:]] == [
+        ("fusion", "closed_form"), ("baselines", "uniform"), ("baselines", "biased"),
+        ("baselines", "biased+sensor"), ("baselines", "adversarial")]
+    # a comparison killed during its last run: the journal lacks that record and ends torn
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    lines = (full / "comparison.jsonl").read_text(encoding="utf-8").splitlines(keepends=True)
+    (killed / "comparison.jsonl").write_text("".join(lines[:-1]) + lines[-1][:25],
+                                             encoding="utf-8")
+    run_comparison(killed, resume=True, **kw)
+    assert (killed / "comparison.json").read_bytes() == (full / "comparison.json").read_bytes()
+    assert len(read_jsonl(killed / "comparison.jsonl")) == len(journal)
+    with pytest.raises(ConfigError, match="--resume"):
+        run_comparison(killed, resume=True, **{**kw, "legs": 2})

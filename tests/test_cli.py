@@ -167,7 +167,7 @@ def test_compare_smallest_settings(tmp_path):
     data = json.loads((tmp_path / "cmp" / "comparison.json").read_text())
     assert data["legs"] == 1 and data["seeds"] == [0]
     assert set(data["fusion"]) == {"closed_form", "sdp", "exact"}
-    assert set(data["baselines"]) == {"uniform", "biased", "biased+sensor"}
+    assert set(data["baselines"]) == {"uniform", "biased", "biased+sensor", "adversarial"}
     for method, rows in data["fusion"].items():
         row = rows["0"]
         assert row["status"] == "completed" and row["with_set"] > 0, method
