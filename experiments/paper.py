@@ -358,6 +358,7 @@ def run_comparison(
     progress: Callable[[str], None] | None = None,
     config: str | Path = "test1",
     resume: bool = False,
+    noises: Sequence[str] | None = None,
 ) -> dict[str, Any]:
     """Fusion methods over whole runs, and set-membership vs the baselines under bounded noise.
 
@@ -370,6 +371,8 @@ def run_comparison(
     records the comparison's parameters, so a killed comparison keeps every finished run; with
     ``resume=True`` the runs already journalled are kept and only the others run (the journal
     must record the same parameters).
+
+    ``noises`` selects scenarios of :data:`NOISE_MODELS` (default all).
 
     Returns
     -------
@@ -391,9 +394,12 @@ def run_comparison(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     journal = out / "comparison.jsonl"
+    scenarios = list(NOISE_MODELS) if noises is None else list(noises)
+    unknown = [n for n in scenarios if n not in NOISE_MODELS]
+    if unknown:
+        raise ConfigError(f"noises: expected names from {list(NOISE_MODELS)}, found {unknown}")
     header = {"part": "header", "config": str(config), "legs": int(legs),
-              "methods": list(methods), "localizers": list(localizers),
-              "noise": list(NOISE_MODELS)}
+              "methods": list(methods), "localizers": list(localizers), "noise": scenarios}
     done: dict[tuple[str, str, str, int], Any] = {}
     if resume and journal.is_file():
         records = read_jsonl(journal)
@@ -429,9 +435,9 @@ def run_comparison(
             fusion[method][int(seed)] = run_once(
                 "fusion", method, method, seed, partial(simulate, setup, seed=seed))
     base: dict[str, dict[str, dict[int, Any]]] = {}
-    for noise, over in NOISE_MODELS.items():
+    for noise in scenarios:
         base[noise] = {}
-        cfg = load_config(config, {**over, "legs": legs, "name": f"{noise}"})
+        cfg = load_config(config, {**NOISE_MODELS[noise], "legs": legs, "name": f"{noise}"})
         setup = prepare(cfg, path_cache=cache)
         for kind in localizers:
             base[noise][kind] = {}

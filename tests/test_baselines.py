@@ -143,27 +143,42 @@ def test_comparison_reports_misses_and_dead_reckoning_in_its_own_column():
     assert BASELINES["mcl"] in md and math.isfinite(float(mcl.split("|")[9]))
 
 
-def test_comparison_journals_each_run_and_resumes_to_the_same_bytes(tmp_path):
+def test_comparison_journals_each_run_and_resumes_without_rerunning(tmp_path):
+    import json
+
     from experiments.paper import run_comparison
     from experiments.persist import read_jsonl
 
-    kw = {"legs": 1, "seeds": (0,), "methods": ("closed_form",), "localizers": ("c_estimator",)}
+    kw = {"legs": 1, "seeds": (0,), "methods": (), "localizers": ("dead_reckoning", "c_estimator"),
+          "noises": ("uniform", "adversarial")}
     full = tmp_path / "full"
     run_comparison(full, **kw)
     journal = read_jsonl(full / "comparison.jsonl")
-    # the header, then one record per run: 1 fusion method + 4 noise scenarios x 1 localizer
+    # the header, then one record per run, in order
     assert journal[0]["part"] == "header" and journal[0]["config"] == "test1"
-    assert [(r["part"], r["group"]) for r in journal[1:]] == [
-        ("fusion", "closed_form"), ("baselines", "uniform"), ("baselines", "biased"),
-        ("baselines", "biased+sensor"), ("baselines", "adversarial")]
-    # a comparison killed during its last run: the journal lacks that record and ends torn
+    assert [(r["group"], r["kind"]) for r in journal[1:]] == [
+        ("uniform", "dead_reckoning"), ("uniform", "c_estimator"),
+        ("adversarial", "dead_reckoning"), ("adversarial", "c_estimator")]
+    # a comparison killed during its last run: that record is torn
     killed = tmp_path / "killed"
     killed.mkdir()
     lines = (full / "comparison.jsonl").read_text(encoding="utf-8").splitlines(keepends=True)
     (killed / "comparison.jsonl").write_text("".join(lines[:-1]) + lines[-1][:25],
                                              encoding="utf-8")
-    run_comparison(killed, resume=True, **kw)
-    assert (killed / "comparison.json").read_bytes() == (full / "comparison.json").read_bytes()
+    with pytest.warns(UserWarning):  # the torn line is cut, with a warning
+        run_comparison(killed, resume=True, **kw)
+    a = json.loads((full / "comparison.json").read_text(encoding="utf-8"))
+    b = json.loads((killed / "comparison.json").read_text(encoding="utf-8"))
+    # the journalled runs are kept as they were (their cycle times too: they did not run again)
+    for noise, kind in (("uniform", "dead_reckoning"), ("uniform", "c_estimator"),
+                        ("adversarial", "dead_reckoning")):
+        assert b["baselines"][noise][kind] == a["baselines"][noise][kind]
+    # the rerun one is the same seed's run: the same but for its cycle time
+    rerun_a, rerun_b = (d["baselines"]["adversarial"]["c_estimator"]["0"] for d in (a, b))
+    assert rerun_a.pop("mean_estimate_ms") > 0 and rerun_b.pop("mean_estimate_ms") > 0
+    assert rerun_a == rerun_b
     assert len(read_jsonl(killed / "comparison.jsonl")) == len(journal)
     with pytest.raises(ConfigError, match="--resume"):
         run_comparison(killed, resume=True, **{**kw, "legs": 2})
+    with pytest.raises(ConfigError, match="noises"):
+        run_comparison(killed, **{**kw, "noises": ("gaussian",)})
