@@ -111,6 +111,16 @@ EMPTY_RADIUS_TOL: float = 1e-9
 Chebyshev radius, in the prior's normalized units (the prior is the unit ball), is below
 ``−EMPTY_RADIUS_TOL`` (the SOCP solution is accurate to about the solver tolerance)."""
 
+SDP_CERT_PAD: float = 1e-12
+"""Smallest relative inflation δ of the SDP's ellipsoid (``P⁺ ← (1 + δ)P⁺``) tried before the
+exact S-procedure check of its containment; it absorbs the rounding of the map from the SDP's
+coordinates to ``x`` (see ``setfusion.fusion.sdp.certified_inflation``). Only the tightness
+depends on it: the returned ellipsoid is the one that passed the exact check."""
+
+SDP_CERT_TRIES: int = 5
+"""Attempts of that check, each with a 16 times larger δ (so at most ``16⁴·δ₀``); if none passes,
+the solve is a ``SolverError`` (and the estimator falls back to a certified method)."""
+
 UNCHANGED_VOLUME_RTOL: float = 1e-7
 """A joint method (SDP, exact) reports ``UNCHANGED`` and returns the prior itself when its
 ellipsoid's volume is not below the prior's by at least this relative margin."""

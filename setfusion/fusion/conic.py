@@ -3,13 +3,15 @@
 A cvxpy problem written with :class:`cvxpy.Parameter` objects (DPP) is canonicalized once
 (:meth:`cvxpy.Problem.get_problem_data`); :class:`CompiledConicProblem` then evaluates the affine
 map parameters → conic data with one small matrix product per call and calls Clarabel's Python
-API directly. Clarabel's statuses are mapped to cvxpy's status names (:data:`ACCEPTED_STATUSES`).
+API directly. Clarabel's statuses are mapped to :class:`SolverStatus`, whose values are cvxpy's
+status names (a ``str`` enum: it compares equal to those strings and is written as them in JSON).
 Used by :mod:`setfusion.fusion.sdp`, :mod:`setfusion.fusion.joint` (the Chebyshev radius) and
 :mod:`setfusion.fusion.mvee`.
 """
 
 from __future__ import annotations
 
+import enum
 import re
 from dataclasses import dataclass
 
@@ -27,6 +29,7 @@ from ..tolerances import (
 
 __all__ = [
     "ACCEPTED_STATUSES",
+    "SolverStatus",
     "CompiledConicProblem",
     "ConicSolution",
     "svec_to_sym",
@@ -36,17 +39,71 @@ __all__ = [
 
 _DENSE_LIMIT = 400_000  # parameter maps with fewer entries are stored dense
 
+
+class SolverStatus(enum.StrEnum):
+    """Status of a conic solve, named as cvxpy names it (a ``str``: ``== "optimal"`` holds).
+
+    Attributes
+    ----------
+    OPTIMAL
+        Clarabel ``Solved``, cvxpy ``optimal``.
+    OPTIMAL_INACCURATE
+        Clarabel ``AlmostSolved``: solved to a reduced accuracy. A caller uses such a point only
+        after an independent check of what it is used for (see :data:`ACCEPTED_STATUSES`).
+    INFEASIBLE, INFEASIBLE_INACCURATE
+        Clarabel ``PrimalInfeasible``, ``AlmostPrimalInfeasible``.
+    UNBOUNDED, UNBOUNDED_INACCURATE
+        Clarabel ``DualInfeasible``, ``AlmostDualInfeasible``.
+    MAX_ITERATIONS, MAX_TIME, NUMERICAL_ERROR, INSUFFICIENT_PROGRESS, CALLBACK_TERMINATED
+        Clarabel's other terminations, under the same names.
+    UNSOLVED
+        Clarabel ``Unsolved``, or a status that none of the above names.
+    SOLVER_ERROR
+        The solver raised an exception.
+    """
+
+    OPTIMAL = "optimal"
+    OPTIMAL_INACCURATE = "optimal_inaccurate"
+    INFEASIBLE = "infeasible"
+    INFEASIBLE_INACCURATE = "infeasible_inaccurate"
+    UNBOUNDED = "unbounded"
+    UNBOUNDED_INACCURATE = "unbounded_inaccurate"
+    MAX_ITERATIONS = "max_iterations"
+    MAX_TIME = "max_time"
+    NUMERICAL_ERROR = "numerical_error"
+    INSUFFICIENT_PROGRESS = "insufficient_progress"
+    CALLBACK_TERMINATED = "callback_terminated"
+    UNSOLVED = "unsolved"
+    SOLVER_ERROR = "solver_error"
+
+    @classmethod
+    def from_name(cls, name: str) -> SolverStatus:
+        """Map a Clarabel status name (``"AlmostSolved"``) or a cvxpy one to the enum."""
+        raw = str(name).split(".")[-1]
+        if raw in _CLARABEL_STATUS:
+            return _CLARABEL_STATUS[raw]
+        snake = re.sub(r"(?<!^)(?=[A-Z])", "_", raw).lower()
+        try:
+            return cls(snake)
+        except ValueError:
+            return cls.UNSOLVED
+
+
 _CLARABEL_STATUS = {
-    "Solved": "optimal",
-    "AlmostSolved": "optimal_inaccurate",
-    "PrimalInfeasible": "infeasible",
-    "AlmostPrimalInfeasible": "infeasible_inaccurate",
-    "DualInfeasible": "unbounded",
-    "AlmostDualInfeasible": "unbounded_inaccurate",
+    "Solved": SolverStatus.OPTIMAL,
+    "AlmostSolved": SolverStatus.OPTIMAL_INACCURATE,
+    "PrimalInfeasible": SolverStatus.INFEASIBLE,
+    "AlmostPrimalInfeasible": SolverStatus.INFEASIBLE_INACCURATE,
+    "DualInfeasible": SolverStatus.UNBOUNDED,
+    "AlmostDualInfeasible": SolverStatus.UNBOUNDED_INACCURATE,
 }
-ACCEPTED_STATUSES: frozenset[str] = frozenset({"optimal", "optimal_inaccurate"})
-"""Solver statuses whose solution is used (see the module docstring for why the inaccurate one
-is acceptable)."""
+ACCEPTED_STATUSES: frozenset[SolverStatus] = frozenset(
+    {SolverStatus.OPTIMAL, SolverStatus.OPTIMAL_INACCURATE})
+"""Statuses whose point a caller may use, and only after checking it independently: the SDP
+certifies its ellipsoid's containment in exact arithmetic (``setfusion.fusion.rigorous``), the
+exact 2-D method bounds its candidate's violation by exact separation, and a joint emptiness
+found by the feasibility SOCP is declared only once its Farkas multipliers pass the exact check.
+Any other status raises :class:`~setfusion.errors.SolverError`."""
 
 
 @dataclass(frozen=True)
@@ -57,8 +114,8 @@ class ConicSolution:
     ----------
     values : dict of str to ndarray
         Values of the requested variables, by name.
-    status : str
-        cvxpy-style status (``"optimal"``, ``"optimal_inaccurate"``, ``"infeasible"``, ...).
+    status : SolverStatus
+        The mapped status (``"optimal"``, ``"optimal_inaccurate"``, ``"infeasible"``, ...).
     raw_status : str
         Clarabel's own status name.
     z : ndarray
@@ -68,7 +125,7 @@ class ConicSolution:
     """
 
     values: dict[str, FloatArray]
-    status: str
+    status: SolverStatus
     raw_status: str
     z: FloatArray
     iterations: int
@@ -226,9 +283,10 @@ class CompiledConicProblem:
         try:
             sol = _clarabel_solve(self._P, q, A, b, self._cones, self._settings)
         except Exception as exc:  # any failure inside the solver is a SolverError
-            raise SolverError(f"Clarabel failed: {exc}", status="solver_error") from exc
+            raise SolverError(f"Clarabel failed: {exc}",
+                              status=SolverStatus.SOLVER_ERROR) from exc
         raw = str(sol.status).split(".")[-1]
-        status = _CLARABEL_STATUS.get(raw) or re.sub(r"(?<!^)(?=[A-Z])", "_", raw).lower()
+        status = SolverStatus.from_name(raw)
         x = np.asarray(sol.x, dtype=np.float64)
         out = {}
         for name, (col, size, shape) in self._var_slices.items():
@@ -262,5 +320,3 @@ def sym_from_svec(s: FloatArray, n: int) -> Matrix:
     """Numeric inverse of :func:`sym_matrix`."""
     return (svec_to_sym(n) @ s).reshape((n, n), order="F")
 
-
-# ----------------------------------------------------------------------------- feasibility SOCP

@@ -4,7 +4,8 @@ The region ``R = E(c, P) ∩ strips`` is convex; in the prior's normalized coord
 ``z = L⁻¹(x − c)`` it is the unit disk cut by half-planes ``nₖᵀz ≤ βₖ`` (each strip, clipped to
 the disk, gives up to two). Its boundary is made of arcs of the unit circle and segments of the
 strip lines, and the minimum-area ellipse of ``R`` (affine-equivariant, so it can be computed in
-``z``) is found by cutting planes (notes §3):
+``z``) is found by cutting planes (``docs/theory.md``, "The exact 2-D method and its
+certificate"):
 
 (a) the minimum-area ellipse of a finite point set ``S ⊂ R`` (:func:`~setfusion.fusion.mvee.mvee`,
     a log-det program on cvxpy + Clarabel);
@@ -54,7 +55,7 @@ from ..tolerances import (
     ZERO_GUARD,
 )
 from .api import as_strip_list
-from .joint import chebyshev_radius, degenerate_region_result, normalize, screen
+from .joint import chebyshev_radius, confirm_empty, degenerate_region_result, normalize, screen
 from .mvee import mvee
 from .result import Certificate, FusionResult, FusionStatus
 
@@ -385,9 +386,12 @@ def exact_fusion(
 
     Notes
     -----
-    Notes §3 (the true minimum-area ellipse; the paper's §4.2 "exact ellipse minimizing S() can
-    be solved by numerical methods"). Empty regions are detected exactly from the boundary
-    pieces, and confirmed by a feasibility SOCP.
+    ``docs/theory.md``, section "The exact 2-D method and its certificate" (the true
+    minimum-area ellipse; the paper's §4.2 "exact ellipse minimizing S() can be solved by
+    numerical methods"). Empty regions are found from the boundary pieces, cross-checked by a
+    feasibility SOCP, and declared ``EMPTY`` only once a Farkas certificate passes an exact
+    check (:func:`~setfusion.fusion.joint.confirm_empty`; ``docs/rounding.md``, section "The
+    joint methods: checked certificates").
     """
     t0 = time.perf_counter()
     items = as_strip_list(ellipsoid, strips)
@@ -401,6 +405,9 @@ def exact_fusion(
     norm = normalize(ellipsoid, items)
     scr = screen(norm, "exact", t0, cut_tol=cut_tol)
     if scr.final is not None:
+        if scr.final.status is FusionStatus.EMPTY:
+            return confirm_empty(ellipsoid, items, norm, "exact", t0, scr.constraint_status,
+                                 scr.final.message)
         return scr.final
     cs = scr.constraint_status
     idx = list(scr.active)
@@ -423,8 +430,8 @@ def exact_fusion(
         if bnd.kind == "point" and bnd.point is not None:
             return result(FusionStatus.TANGENT, None, point=norm.point_to_world(bnd.point),
                           message="the region is a single point")
-        return result(FusionStatus.EMPTY, None,
-                      message=f"strips {idx} have no common point in the ellipsoid")
+        return confirm_empty(ellipsoid, items, norm, "exact", t0, cs,
+                             f"strips {idx} have no common point in the ellipsoid")
     if bnd.arcs.shape[0] == 1 and bnd.arcs[0, 1] - bnd.arcs[0, 0] >= TWO_PI - FULL_CIRCLE_TOL:
         return result(FusionStatus.UNCHANGED, ellipsoid, message="no strip cuts the ellipse")
     pts = bnd.sample()

@@ -3,8 +3,9 @@
 Both methods work in the prior's normalized coordinates ``z = L⁻¹(x − c)`` (``P = LLᵀ``; the prior
 is the unit ball, strip i is ``α₋ᵢ ≤ uᵢᵀz ≤ α₊ᵢ``): :func:`normalize` expresses the strips there,
 :func:`screen` settles the outcomes that need no optimization (a strip that misses the prior, one
-that touches it, none that cuts), :func:`chebyshev_radius` decides joint emptiness, and
-:func:`degenerate_region_result` handles a region with empty interior.
+that touches it, none that cuts), :func:`chebyshev_radius` measures the region's inscribed ball,
+:func:`confirm_empty` declares emptiness only once a Farkas certificate passes an exact check,
+and :func:`degenerate_region_result` handles a region with empty interior.
 """
 
 from __future__ import annotations
@@ -27,13 +28,17 @@ from ..tolerances import (
 from .conic import (
     ACCEPTED_STATUSES,
     CompiledConicProblem,
+    ConicSolution,
+    SolverStatus,
 )
 from .result import FusionResult, FusionStatus
+from .rigorous import exact_region, farkas_certifies_empty
 
 __all__ = [
     "NormalizedProblem",
     "Screening",
     "chebyshev_radius",
+    "confirm_empty",
     "degenerate_region_result",
     "normalize",
     "screen",
@@ -55,10 +60,12 @@ class NormalizedProblem:
         Unit normals ``uᵢ = Lᵀaᵢ/τᵢ``, ``τᵢ = √(aᵢᵀPaᵢ)``.
     alpha_lo, alpha_hi : ndarray, shape (M,)
         Raw normalized edges ``α∓ᵢ = (lo|hi − aᵢᵀc)/τᵢ`` (±inf for a half-space).
+    taus : ndarray, shape (M,)
+        ``τᵢ``.
 
     Notes
     -----
-    The normalized edges are those of the notes §1 step 1; the closed form uses the same ones.
+    The closed form uses the same normalized edges (``docs/rounding.md``).
     """
 
     prior: Ellipsoid
@@ -66,6 +73,7 @@ class NormalizedProblem:
     normals: FloatArray
     alpha_lo: FloatArray
     alpha_hi: FloatArray
+    taus: FloatArray
 
     @property
     def n(self) -> int:
@@ -78,7 +86,10 @@ class NormalizedProblem:
         return int(self.normals.shape[0])
 
     def clipped(self, index: Sequence[int] | None = None) -> tuple[FloatArray, FloatArray]:
-        """Edges clipped to the unit ball: ``max(α₋, −1)``, ``min(α₊, 1)`` (notes §1 step 3)."""
+        """Edges clipped to the unit ball: ``max(α₋, −1)``, ``min(α₊, 1)``.
+
+        ``docs/theory.md``, "The parallel cut with clipping".
+        """
         idx = slice(None) if index is None else np.asarray(index, dtype=np.int64)
         return np.maximum(self.alpha_lo[idx], -1.0), np.minimum(self.alpha_hi[idx], 1.0)
 
@@ -115,6 +126,7 @@ def normalize(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> NormalizedProble
     U = np.empty((m, n))
     lo = np.empty(m)
     hi = np.empty(m)
+    taus = np.empty(m)
     for i, s in enumerate(strips):
         w = L.T @ s.normal  # Lᵀa
         tau = float(np.linalg.norm(w))  # τ = √(aᵀPa)
@@ -122,7 +134,8 @@ def normalize(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> NormalizedProble
         U[i] = w / tau  # u = Lᵀa/τ
         lo[i] = (s.lo - ac) / tau  # α₋ = (lo − aᵀc)/τ
         hi[i] = (s.hi - ac) / tau  # α₊ = (hi − aᵀc)/τ
-    return NormalizedProblem(ellipsoid, L, U, lo, hi)
+        taus[i] = tau
+    return NormalizedProblem(ellipsoid, L, U, lo, hi, taus)
 
 
 @dataclass(frozen=True)
@@ -169,7 +182,7 @@ def screen(
 
     Notes
     -----
-    Notes §1 step 2: strip i misses the prior iff ``α₋ᵢ > 1`` or ``α₊ᵢ < −1``.
+    Strip i misses the prior iff ``α₋ᵢ > 1`` or ``α₊ᵢ < −1``.
     """
     status: list[FusionStatus] = []
     tangent_points: list[tuple[int, Vector]] = []
@@ -235,25 +248,40 @@ def _compiled_chebyshev(n: int, m: int) -> CompiledConicProblem:
     U = cp.Parameter((m, n))
     lo = cp.Parameter(m)
     hi = cp.Parameter(m)
+    c_lo = U @ z >= lo + r  # uᵢᵀz − r ≥ α₋ᵢ
+    c_hi = U @ z <= hi - r  # uᵢᵀz + r ≤ α₊ᵢ
     cons = [
         cp.SOC(1.0 - r, z),  # ‖z‖ ≤ 1 − r: the ball of radius r about z is in the unit ball
-        U @ z >= lo + r,  # uᵢᵀz − r ≥ α₋ᵢ
-        U @ z <= hi - r,  # uᵢᵀz + r ≤ α₊ᵢ
+        c_lo,
+        c_hi,
     ]
     U.value = np.tile(np.eye(n)[:1], (m, 1))
     lo.value = -0.5 * np.ones(m)
     hi.value = 0.5 * np.ones(m)
     prob = cp.Problem(cp.Maximize(r), cons)
-    return CompiledConicProblem(prob, {"U": U, "lo": lo, "hi": hi}, {"z": z, "r": r})
+    return CompiledConicProblem(prob, {"U": U, "lo": lo, "hi": hi}, {"z": z, "r": r},
+                                {"lo": c_lo, "hi": c_hi})
+
+
+def _chebyshev_solve(normals: FloatArray, lo: FloatArray, hi: FloatArray
+                     ) -> tuple[ConicSolution, CompiledConicProblem]:
+    m, n = normals.shape
+    prob = _compiled_chebyshev(n, m)
+    sol = prob.solve({"U": normals, "lo": lo, "hi": hi})
+    if sol.status not in ACCEPTED_STATUSES:
+        raise SolverError(f"feasibility SOCP: solver status {sol.status}", status=sol.status)
+    return sol, prob
 
 
 def chebyshev_radius(
     normals: FloatArray, lo: FloatArray, hi: FloatArray
-) -> tuple[float, Vector, str]:
+) -> tuple[float, Vector, SolverStatus]:
     """Largest ball inside ``unit ball ∩ {lo ≤ Uz ≤ hi}`` (unit rows ``U``): radius and centre.
 
     A negative radius means the region is empty (by that margin). ``lo``/``hi`` must be finite
-    (clip half-spaces to ±1 first).
+    (clip half-spaces to ±1 first). The radius is the solver's: it decides only between
+    outcomes that are each sound (emptiness is declared by :func:`confirm_empty`, which checks
+    a certificate exactly).
 
     Returns
     -------
@@ -261,7 +289,7 @@ def chebyshev_radius(
         Chebyshev radius (negative: empty).
     z : ndarray
         Its centre.
-    status : str
+    status : SolverStatus
         Solver status.
 
     Raises
@@ -269,12 +297,100 @@ def chebyshev_radius(
     SolverError
         Solver failure or a status not in :data:`ACCEPTED_STATUSES`.
     """
-    m, n = normals.shape
-    prob = _compiled_chebyshev(n, m)
-    sol = prob.solve({"U": normals, "lo": lo, "hi": hi})
-    if sol.status not in ACCEPTED_STATUSES:
-        raise SolverError(f"feasibility SOCP: solver status {sol.status}", status=sol.status)
+    sol, _prob = _chebyshev_solve(normals, lo, hi)
     return float(sol.values["r"]), sol.values["z"], sol.status
+
+
+def _farkas_candidates(norm: NormalizedProblem) -> list[FloatArray]:
+    """Multipliers to try, per half-space ``hi₀, lo₀, hi₁, lo₁, …`` of the x-space region.
+
+    Each single edge first (a strip that misses the prior), then the duals of the feasibility
+    SOCP over all strips: its dual is ``min ‖Uᵀ(μ₊ − μ₋)‖ + μ₊ᵀα₊ − μ₋ᵀα₋`` over multipliers
+    summing (with the ball's) to one, negative exactly when ``(μ₊, μ₋)`` is a Farkas
+    certificate in ``z``; dividing by ``τᵢ`` expresses it in ``x``.
+    """
+    m = norm.m
+    out: list[FloatArray] = []
+    for k in range(2 * m):
+        e = np.zeros(2 * m)
+        e[k] = 1.0
+        out.append(e)
+    if m >= 2:
+        lo, hi = norm.clipped()
+        try:
+            sol, prob = _chebyshev_solve(norm.normals, lo, hi)
+        except SolverError:
+            return out
+        mu_lo = np.maximum(sol.z[prob.dual_offset("lo"): prob.dual_offset("lo") + m], 0.0)
+        mu_hi = np.maximum(sol.z[prob.dual_offset("hi"): prob.dual_offset("hi") + m], 0.0)
+        tau = norm.taus
+        mu = np.empty(2 * m)
+        mu[0::2] = mu_hi / tau  # aᵢᵀx ≤ hiᵢ is τᵢ·(uᵢᵀz ≤ α₊ᵢ)
+        mu[1::2] = mu_lo / tau
+        out.append(mu)
+        # the same with negligible multipliers dropped (they only add rounding)
+        out.append(np.where(mu > 1e-9 * float(mu.max(initial=0.0)), mu, 0.0))
+    return out
+
+
+def confirm_empty(
+    ellipsoid: Ellipsoid,
+    strips: Sequence[Strip],
+    norm: NormalizedProblem,
+    method: str,
+    t0: float,
+    constraint_status: tuple[FusionStatus, ...],
+    message: str,
+) -> FusionResult:
+    """Return ``EMPTY`` only if a Farkas certificate of emptiness passes an exact check.
+
+    Parameters
+    ----------
+    ellipsoid, strips : Ellipsoid, sequence of Strip
+        The given problem (its doubles are read exactly).
+    norm : NormalizedProblem
+        The same, normalized (for finding the multipliers).
+    method : str
+        Method name of the result.
+    t0 : float
+        ``time.perf_counter()`` at the start of the fusion.
+    constraint_status : tuple of FusionStatus
+        Per-strip statuses of the screening.
+    message : str
+        Why the floating-point computation found the region empty.
+
+    Returns
+    -------
+    FusionResult
+        ``EMPTY`` when one of the candidate multipliers (see :func:`_farkas_candidates`)
+        proves it by :func:`~setfusion.fusion.rigorous.farkas_certifies_empty`; otherwise the
+        sequential closed-form bound (:func:`degenerate_region_result`: in 2-D its own
+        statuses are certified, see ``docs/rounding.md``), or, in n-D when that bound is
+        ``EMPTY`` too, the prior (``UNCHANGED``): a sound answer that claims nothing.
+
+    Notes
+    -----
+    ``docs/rounding.md``, section "The joint methods: checked certificates".
+    """
+    region = exact_region(ellipsoid, strips)
+    if region is not None:
+        for mu in _farkas_candidates(norm):
+            if farkas_certifies_empty(region, mu):
+                return FusionResult(
+                    status=FusionStatus.EMPTY, ellipsoid=None, method=method,
+                    solve_time=time.perf_counter() - t0, constraint_status=constraint_status,
+                    message=f"{message} (certified: Farkas multipliers checked in exact "
+                            f"arithmetic)")
+    seq = degenerate_region_result(ellipsoid, strips, method, t0, constraint_status, 0.0)
+    note = f"emptiness not certified ({message}); "
+    if seq.status is FusionStatus.EMPTY and ellipsoid.n != 2:
+        return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid, method=method,
+                            solve_time=time.perf_counter() - t0,
+                            constraint_status=constraint_status,
+                            message=note + "returned the prior")
+    return FusionResult(status=seq.status, ellipsoid=seq.ellipsoid, method=method,
+                        solve_time=seq.solve_time, point=seq.point, radius=seq.radius,
+                        constraint_status=constraint_status, message=note + seq.message)
 
 
 # ----------------------------------------------------------------------------- the SDP
@@ -298,6 +414,7 @@ def degenerate_region_result(
     return FusionResult(status=seq.status, ellipsoid=seq.ellipsoid, method=method,
                         solve_time=time.perf_counter() - t0, point=seq.point,
                         constraint_status=constraint_status,
+                        radius=seq.radius,
                         message=f"the region has (numerically) empty interior (inscribed radius "
                                 f"{radius:.3g} in normalized units); returned the sequential "
                                 f"closed-form bound: {seq.message}")

@@ -10,15 +10,16 @@ certified to contain the intersection solves
     subject to  [[X − ΣtᵢFᵢ, b̃ − Σtᵢgᵢ, 0], [(b̃ − Σtᵢgᵢ)ᵀ, −1 − Σtᵢhᵢ, b̃ᵀ], [0, b̃, −X]] ⪯ 0,
 
 with centre ``c = −X⁻¹b̃`` and shape ``X⁻¹``. It is exact for one strip and a relaxation for two or
-more (notes ``fusion-math.md`` §3: 1.0 to 1.83 times the true minimum area on their random
-cases; the accuracy comparison, ``setfusion.comparison``, measures it on ours).
+more (``docs/theory.md``, "The S-procedure SDP"; the accuracy comparison,
+``setfusion.comparison``, measures the gap).
 
 Strips are first screened and clipped in the prior's normalized coordinates
 ``z = L⁻¹(x − c)`` (``P = LLᵀ``; the prior is the unit ball, strip i is ``α₋ᵢ ≤ uᵢᵀz ≤ α₊ᵢ``):
-a strip that misses the prior means EMPTY, one that touches it TANGENT, one that contains it is
-dropped, and the edges of the others are clipped to [−1, 1] (notes §1 step 3; without it the
-relaxation is loose). Clipping also makes a half-space a finite strip (its infinite side moves
-to the prior's support value, which leaves the intersection unchanged). The SDP itself is then
+a strip that misses the prior means EMPTY (once certified), one that touches it TANGENT, one that
+contains it is dropped, and the edges of the others are clipped to [−1, 1] (``docs/theory.md``,
+"The parallel cut with clipping"; without it the relaxation is loose). Clipping also makes a
+half-space a finite strip (its infinite side moves to the prior's support value, which leaves
+the intersection unchanged). The SDP itself is then
 posed in the coordinates ``w`` of the smallest single-strip parallel cut, a well-conditioned
 frame for the optimum (the S-procedure optimum is affine-invariant, its conditioning is not).
 
@@ -27,18 +28,24 @@ Speed: the cvxpy problem is built once per (n, M) with :class:`cvxpy.Parameter` 
 affine map parameters → conic data with one small matrix product and calls Clarabel's Python
 API directly (:class:`CompiledConicProblem`). The compiled problems are kept in a small LRU cache.
 
-Solver status policy (every solve): Clarabel's ``Solved`` (``"optimal"``) and ``AlmostSolved``
-(``"optimal_inaccurate"``) are accepted, because the returned ellipsoid is made sound a
-posteriori: the largest eigenvalue ε of the LMI evaluated at the returned point (with tᵢ clipped
-to ≥ 0) bounds the violation on the region by ``ε(max ‖w‖² + 1 + ‖c‖²)`` (see
-:func:`lmi_violation_bound`) and the ellipsoid is inflated by ``√(1 + that bound)``. Any
-other status raises :class:`~setfusion.errors.SolverError` carrying the status; a solver
-exception is re-raised as :class:`~setfusion.errors.SolverError` ``from`` the original.
+Certified statuses (every solve). The solver's point is used only after an exact check
+(:mod:`setfusion.fusion.rigorous`): the candidate ``E(c⁺, P⁺)`` is inflated to
+``E(c⁺, (1 + δ)P⁺)`` and returned only if the S-procedure inequality with the solver's
+multipliers (slightly increased) holds for that stored ellipsoid and the given doubles in exact
+rational arithmetic; δ starts from the LMI residual of the solver's point
+(:func:`lmi_violation_bound`) and is increased a few times if the check fails. Clarabel's
+``Solved`` (``"optimal"``) and ``AlmostSolved`` (``"optimal_inaccurate"``) points both go
+through this check (the certificate records which it was); a point that fails it raises
+:class:`~setfusion.errors.SolverError`, as does any other status and any solver exception
+(``from`` the original). Joint emptiness is declared only when a Farkas certificate passes an
+exact check (:func:`~setfusion.fusion.joint.confirm_empty`), never from the primal Chebyshev
+radius alone. ``docs/rounding.md``, section "The joint methods: checked certificates".
 """
 
 from __future__ import annotations
 
 import functools
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -53,6 +60,8 @@ from ..tolerances import (
     CONTAINS_TOL,
     CUT_TOL,
     EMPTY_RADIUS_TOL,
+    SDP_CERT_PAD,
+    SDP_CERT_TRIES,
     SOLVER_FEAS_TOL,
     SOLVER_GAP_TOL,
     UNCHANGED_VOLUME_RTOL,
@@ -62,17 +71,20 @@ from .conic import (
     ACCEPTED_STATUSES,
     CompiledConicProblem,
     ConicSolution,
+    SolverStatus,
     sym_from_svec,
     sym_matrix,
 )
 from .joint import (
     NormalizedProblem,
     chebyshev_radius,
+    confirm_empty,
     degenerate_region_result,
     normalize,
     screen,
 )
 from .result import Certificate, FusionResult, FusionStatus
+from .rigorous import exact_region, s_procedure_certifies
 
 __all__ = [
     "CompiledConicProblem",
@@ -81,6 +93,7 @@ __all__ = [
     "QuadraticData",
     "SdpFusion",
     "as_strip_list",
+    "certified_inflation",
     "chebyshev_radius",
     "compiled_sdp",
     "degenerate_region_result",
@@ -240,7 +253,7 @@ class SdpFusion:
 
     def solve_quadratic(
         self, quad: QuadraticData, *, backend: str = "compiled"
-    ) -> tuple[Matrix, Vector, FloatArray, str]:
+    ) -> tuple[Matrix, Vector, FloatArray, SolverStatus]:
         """Solve the SDP for the given data; return ``(X, b̃, t, status)``.
 
         Raises
@@ -266,10 +279,8 @@ class SdpFusion:
                            tol_gap_abs=SOLVER_GAP_TOL, tol_gap_rel=SOLVER_GAP_TOL)
             except cp.error.SolverError as exc:
                 raise SolverError(f"SDP fusion: cvxpy/Clarabel failed: {exc}",
-                                  status="solver_error") from exc
-            status = str(prob.status)
-            if status not in ACCEPTED_STATUSES:
-                raise SolverError(f"SDP fusion: solver status {status}", status=status)
+                                  status=SolverStatus.SOLVER_ERROR) from exc
+            status = SolverStatus.from_name(str(prob.status))
             values = {k: np.asarray(v.value, dtype=np.float64) for k, v in variables.items()}
         else:
             raise ValidationError(f"backend: expected one of {SDP_BACKENDS}, found {backend!r}")
@@ -302,8 +313,8 @@ def sdp_quadratic_data(
 ) -> tuple[QuadraticData, Matrix, Vector]:
     """Return the SDP data in the coordinates ``w = L_r⁻¹(x − c_r)`` of a reference ellipsoid.
 
-    Returns the data, ``L_r`` and ``c_r``. Strip edges are clipped to the prior first (notes §1
-    step 3), which also makes half-spaces finite.
+    Returns the data, ``L_r`` and ``c_r``. Strip edges are clipped to the prior first
+    (``docs/theory.md``, "The parallel cut with clipping"), which also makes half-spaces finite.
     """
     prior = norm.prior
     Lr = np.asarray(np.linalg.cholesky(reference.shape), dtype=np.float64)
@@ -374,9 +385,12 @@ def sdp_fusion(
 
     Notes
     -----
-    Paper §4.2 relation (6) (one weight per strip); notes §3. A strip that misses the prior
-    gives ``EMPTY`` at once; for several strips that each meet it, a small SOCP
-    (:func:`chebyshev_radius`) decides joint emptiness before the SDP is solved. The SDP is
+    Paper §4.2 relation (6) (one weight per strip); ``docs/theory.md``, "The S-procedure SDP".
+    A strip that misses the prior gives ``EMPTY`` at once; for several strips that each meet
+    it, a small SOCP (:func:`chebyshev_radius`) screens for joint emptiness before the SDP is
+    solved. Either ``EMPTY`` is returned only with a Farkas certificate checked in exact
+    arithmetic (:func:`~setfusion.fusion.joint.confirm_empty`); a non-empty result is the
+    certified inflation of the solver's point (:func:`certified_inflation`). The SDP is
     posed in the coordinates of the smallest single-strip parallel cut (affine invariance: the
     optimum does not depend on the coordinates, but the conditioning does; in the prior's own
     coordinates thin strips in 5-D lose ~1e-6 of relative accuracy, here ~1e-10). That cut
@@ -387,6 +401,9 @@ def sdp_fusion(
     norm = normalize(ellipsoid, items)
     scr = screen(norm, "sdp", t0, cut_tol=cut_tol)
     if scr.final is not None:
+        if scr.final.status is FusionStatus.EMPTY:
+            return confirm_empty(ellipsoid, items, norm, "sdp", t0, scr.constraint_status,
+                                 scr.final.message)
         return scr.final
     idx = list(scr.active)
     lo_z, hi_z = norm.clipped(idx)
@@ -396,18 +413,18 @@ def sdp_fusion(
         radius = float(min(1.0, np.min(-lo_z), np.min(hi_z)))  # ball about z = 0
         if m == 1:
             radius = 0.5 * float(hi_z[0] - lo_z[0])
+        radius_status = SolverStatus.OPTIMAL
     else:
-        radius, _zc, _st = chebyshev_radius(norm.normals[idx], lo_z, hi_z)
+        radius, _zc, radius_status = chebyshev_radius(norm.normals[idx], lo_z, hi_z)
         if radius < -empty_tol:
-            return FusionResult(
-                status=FusionStatus.EMPTY, ellipsoid=None, method="sdp",
-                solve_time=time.perf_counter() - t0, constraint_status=scr.constraint_status,
-                message=f"strips {idx} have no common point in the ellipsoid "
-                        f"(Chebyshev radius {radius:.3g})")
+            return confirm_empty(ellipsoid, items, norm, "sdp", t0, scr.constraint_status,
+                                 f"strips {idx} have no common point in the ellipsoid "
+                                 f"(Chebyshev radius {radius:.3g})")
         if radius <= empty_tol:
             return degenerate_region_result(ellipsoid, items, "sdp", t0, scr.constraint_status,
                                             radius)
-    reference, ref_vol = _preconditioner(ellipsoid, [items[i] for i in idx])
+    active = [items[i] for i in idx]
+    reference, ref_vol = _preconditioner(ellipsoid, active)
     quad, Lr, cr = sdp_quadratic_data(norm, idx, reference)
     X, bt, t, status = compiled_sdp(n, m).solve_quadratic(quad, backend=backend)
     try:
@@ -417,21 +434,102 @@ def sdp_fusion(
                           status=status) from exc
     viol = lmi_violation_bound(X, bt, t, quad, 1.0 + CONTAINS_TOL)
     c_w = -np.linalg.solve(X, bt)  # centre −X⁻¹b̃
-    P_w = (1.0 + viol) * np.linalg.inv(X)  # shape X⁻¹, inflated by the residual bound
+    P_w = np.linalg.inv(X)  # shape X⁻¹
     P_x = Lr @ P_w @ Lr.T
-    fused = Ellipsoid(cr + Lr @ c_w, 0.5 * (P_x + P_x.T))
+    candidate = Ellipsoid(cr + Lr @ c_w, 0.5 * (P_x + P_x.T))
+    fused, pad = certified_inflation(ellipsoid, active, candidate, t, quad, Lr, viol)
+    if fused is None:
+        raise SolverError(
+            f"SDP fusion: the solver's point (status {status}) could not be certified to "
+            f"contain the region in exact arithmetic (LMI residual bound {viol:.3g})",
+            status=status)
+    note = "" if status is SolverStatus.OPTIMAL else (
+        f"solver status {status}: accepted after the exact containment check")
     prior_vol = ellipsoid.volume
     vol = fused.volume
-    lower = min(ref_vol, vol) if m == 1 else max(radius, 0.0) ** n * prior_vol
+    if m == 1:
+        lower = min(ref_vol, vol)
+    elif radius_status is SolverStatus.OPTIMAL:
+        lower = max(radius, 0.0) ** n * prior_vol
+    else:
+        lower = 0.0  # an inaccurate inscribed radius is no certain bound
     if vol >= prior_vol * (1.0 - unchanged_rtol):
         cert = Certificate(max_violation=0.0, volume_lower=min(lower, prior_vol),
                            volume_upper=prior_vol, solver_status=status)
         return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid, method="sdp",
                             solve_time=time.perf_counter() - t0, certificate=cert,
                             constraint_status=scr.constraint_status,
-                            message="the SDP does not reduce the ellipsoid")
-    cert = Certificate(max_violation=viol, volume_lower=lower, volume_upper=vol,
+                            message="the SDP does not reduce the ellipsoid"
+                                    + (f"; {note}" if note else ""))
+    cert = Certificate(max_violation=pad, volume_lower=lower, volume_upper=vol,
                        solver_status=status)
     return FusionResult(status=FusionStatus.REDUCED, ellipsoid=fused, method="sdp",
                         solve_time=time.perf_counter() - t0, certificate=cert,
-                        constraint_status=scr.constraint_status)
+                        constraint_status=scr.constraint_status, message=note)
+
+
+def certified_inflation(
+    prior: Ellipsoid,
+    strips: Sequence[Strip],
+    candidate: Ellipsoid,
+    t: FloatArray,
+    quad: QuadraticData,
+    Lr: Matrix,
+    violation: float,
+    *,
+    tries: int = SDP_CERT_TRIES,
+) -> tuple[Ellipsoid | None, float]:
+    """Inflate the SDP's candidate until an exact S-procedure check proves containment.
+
+    Parameters
+    ----------
+    prior, strips : Ellipsoid, sequence of Strip
+        The given problem (the strips that cut the prior).
+    candidate : Ellipsoid
+        The solver's ellipsoid ``E(c⁺, P⁺)`` in ``x``.
+    t : ndarray, shape (M + 1,)
+        The solver's multipliers in the SDP's coordinates ``w = L_r⁻¹(x − c_r)``.
+    quad : QuadraticData
+        The SDP's data (for the strips' half-widths in ``w``).
+    Lr : ndarray
+        ``L_r`` of those coordinates.
+    violation : float
+        :func:`lmi_violation_bound` of the candidate (the first inflation tried exceeds it).
+    tries : int
+        Attempts, each with a 16 times larger inflation, :data:`SDP_CERT_TRIES`.
+
+    Returns
+    -------
+    ellipsoid : Ellipsoid or None
+        ``E(c⁺, fl((1 + δ)P⁺))``, certified to contain ``prior ∩ strips``; None if no attempt
+        passed.
+    delta : float
+        The inflation δ used.
+
+    Notes
+    -----
+    In ``w``, with multipliers ``tⱼ + η`` and the form divided by ``1 + δ``, the S-procedure
+    matrix becomes ``(M₀ − δe eᵀ − ηΣⱼMⱼ)/(1 + δ)``; the added part is negative definite when
+    ``δ > η(1 + Σᵢwᵢ²)`` (``wᵢ`` the strips' half-widths in ``w``: ``−qⱼ ≤`` 1 resp. ``wᵢ²``),
+    which absorbs the solver's residual ``M₀`` and the rounding of the map to ``x``. The
+    multipliers in ``x`` are ``τ₀ = (t₀ + η)/(1 + δ)`` and ``τᵢ = (tᵢ + η)/(κᵢ²(1 + δ))`` with
+    ``κᵢ = ‖L_rᵀaᵢ‖`` (strip i's quadratic in ``w`` is ``lᵢ(x)/κᵢ²``). The decision is the exact
+    check :func:`~setfusion.fusion.rigorous.s_procedure_certifies` of the stored ellipsoid.
+    """
+    region = exact_region(prior, strips)
+    if region is None:
+        return None, math.inf
+    tp = np.maximum(np.asarray(t, dtype=np.float64), 0.0)
+    half_sq = float(np.sum((0.5 * (quad.hi - quad.lo)) ** 2))  # Σᵢwᵢ²
+    kappa_sq = np.array([float(np.sum((Lr.T @ s.normal) ** 2)) for s in strips])  # κᵢ²
+    delta = 2.0 * max(violation, 0.0) + SDP_CERT_PAD
+    for _ in range(int(tries)):
+        eta = delta / (2.0 * (1.0 + half_sq))  # δ = 2η(1 + Σwᵢ²)
+        shape = (1.0 + delta) * candidate.shape
+        shape = 0.5 * (shape + shape.T)
+        tau0 = (tp[0] + eta) / (1.0 + delta)
+        tau = (tp[1:] + eta) / (kappa_sq * (1.0 + delta))
+        if s_procedure_certifies(region, candidate.center, shape, tau0, tau.tolist()):
+            return Ellipsoid(candidate.center, shape), delta
+        delta *= 16.0
+    return None, delta
