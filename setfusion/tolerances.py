@@ -118,8 +118,12 @@ coordinates to ``x`` (see ``setfusion.fusion.sdp.certified_inflation``). Only th
 depends on it: the returned ellipsoid is the one that passed the exact check."""
 
 SDP_CERT_TRIES: int = 5
-"""Attempts of that check, each with a 16 times larger δ (so at most ``16⁴·δ₀``); if none passes,
-the solve is a ``SolverError`` (and the estimator falls back to a certified method)."""
+"""Attempts of that check, each with a 16 times larger δ; if none passes, the solve is a
+``SolverError`` (and the estimator falls back to a certified method)."""
+
+SDP_CERT_MAX_PAD: float = 1e-6
+"""Largest inflation δ the SDP may add to certify its ellipsoid. A solver point that needs more
+(its LMI residual is that large) is a solver fault, ``SolverError``, not a loose result."""
 
 UNCHANGED_VOLUME_RTOL: float = 1e-7
 """A joint method (SDP, exact) reports ``UNCHANGED`` and returns the prior itself when its
@@ -163,6 +167,12 @@ EXACT_DEGENERATE_AREA: float = 1e-14
 """Exact 2-D fusion: a region whose area, in the prior's normalized units (the prior is the
 unit disk, area π), is at most this has empty interior; its minimum-area ellipse is not
 attained, and the sequential closed-form bound is returned instead (with a message)."""
+
+EXACT_MAX_PAD: float = 1e-3
+"""Exact 2-D fusion: largest relative inflation of the semi-axes that the outward rounding of
+its result may need (``setfusion.fusion.exact.outward_rounded``). A region so small, relative to
+the prior, that float64 cannot locate it better than this gets the sequential closed-form bound
+instead (certified in 2-D, see ``docs/rounding.md``)."""
 
 # --------------------------------------------------------------------------- review (H10)
 ZERO_GUARD: float = 1e-300

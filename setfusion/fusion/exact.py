@@ -46,6 +46,7 @@ from ..tolerances import (
     EXACT_DEGENERATE_AREA,
     EXACT_DUPLICATE_POINT_TOL,
     EXACT_INSIDE_SLACK,
+    EXACT_MAX_PAD,
     EXACT_NEWTON_TOL,
     EXACT_PARALLEL_TOL,
     EXACT_POLY_COEF_RTOL,
@@ -55,7 +56,15 @@ from ..tolerances import (
     ZERO_GUARD,
 )
 from .api import as_strip_list
-from .joint import chebyshev_radius, confirm_empty, degenerate_region_result, normalize, screen
+from .eft import UNIT_ROUNDOFF
+from .joint import (
+    NormalizedProblem,
+    chebyshev_radius,
+    confirm_empty,
+    degenerate_region_result,
+    normalize,
+    screen,
+)
 from .mvee import mvee
 from .result import Certificate, FusionResult, FusionStatus
 
@@ -63,6 +72,7 @@ __all__ = [
     "RegionBoundary",
     "exact_fusion",
     "half_planes",
+    "outward_rounded",
     "region_boundary",
     "separation",
 ]
@@ -332,6 +342,101 @@ def separation(
     return float(vals_arr.max()), np.asarray(worst_pts), vals_arr
 
 
+def outward_rounded(
+    norm: NormalizedProblem,
+    index: Sequence[int],
+    strips: Sequence[Strip],
+    normals: FloatArray,
+    beta: FloatArray,
+    candidate: Ellipsoid,
+    fmax: float,
+    *,
+    max_pad: float = EXACT_MAX_PAD,
+) -> Ellipsoid | None:
+    """The candidate, inflated to contain the exact region of the given doubles, in ``x``.
+
+    Parameters
+    ----------
+    norm : NormalizedProblem
+        The normalized problem (computed in floating point).
+    index : sequence of int
+        The strips that cut the prior.
+    strips : sequence of Strip
+        The given strips (all of them; ``index`` selects).
+    normals, beta : ndarray
+        The region's half-planes ``nₖᵀz ≤ βₖ`` in ``z`` (as computed).
+    candidate : Ellipsoid
+        The last point-set ellipse, in ``z``.
+    fmax : float
+        Its separation maximum over the computed region.
+    max_pad : float
+        Largest accepted relative inflation of the semi-axes,
+        :data:`~setfusion.tolerances.EXACT_MAX_PAD`; beyond it None is returned.
+
+    Returns
+    -------
+    Ellipsoid or None
+        ``E(c⁺, P⁺)`` in ``x``, or None when the padding would exceed ``max_pad``.
+
+    Notes
+    -----
+    ``docs/rounding.md``, section "The joint methods: checked certificates". (1) The computed
+    region differs from the exact one by the rounding of the normalization: the Cholesky factor
+    (the exact prior is ``{zᵀ(I − L⁻¹ΔPL⁻ᵀ)z ≤ 1}`` with ``|ΔP| ≤ γ₃|L||Lᵀ|``, so it lies in the
+    disk of radius ``1 + e₀``, ``e₀ = 8u(n + 1)·max Pᵢᵢ/λ_min(P)``) and of each half-plane
+    (offset error ``8u((|lo| + |hi| + |a|ᵀ|c|)/τ + |α| + 1)``, normal error
+    ``8un‖|Lᵀ||a|‖/τ`` for ``|z| ≤ 1``): the separation is repeated on the region widened by
+    these amounts, which contains the exact one. (2) The separation's own evaluation error is
+    ``≤ 16u(1/s_min + κ)`` relative (``s_min``, ``κ``: the candidate's thinnest semi-axis and
+    condition number). (3) The map ``x = c + Lz`` is padded as the closed form is: the shape by
+    ``β = 4n·u·‖|L||P_z||L|ᵀ‖``, the centre by the factor ``(1 + d/√λ_lo)²``.
+    """
+    u = UNIT_ROUNDOFF
+    n = norm.n
+    P = norm.prior.shape
+    L = norm.chol
+    c = norm.prior.center
+    lam = np.linalg.eigvalsh(P)
+    if not lam[0] > 0.0:
+        return None
+    e0 = 8.0 * u * (n + 1) * float(np.max(np.diag(P))) / float(lam[0])  # prior distortion
+    e_line = 0.0
+    for i in index:
+        tau = float(norm.taus[i])
+        a = np.asarray(strips[i].normal, dtype=np.float64)
+        a_abs = np.abs(a)
+        world_edges = sum(abs(v) for v in (strips[i].lo, strips[i].hi) if math.isfinite(v))
+        edges = [v for v in (norm.alpha_lo[i], norm.alpha_hi[i]) if math.isfinite(v)]
+        e_off = 8.0 * u * ((world_edges + float(a_abs @ np.abs(c))) / tau
+                           + max((abs(v) for v in edges), default=0.0) + 1.0)
+        e_dir = 8.0 * u * n * float(np.linalg.norm(np.abs(L.T) @ a_abs)) / tau
+        e_line = max(e_line, e_off + e_dir)
+    rho = 1.0 + e0  # widened disk radius
+    beta_w = np.minimum((beta + e_line) / rho, 1.0 - EXACT_INSIDE_SLACK)
+    bnd_w = region_boundary(normals, beta_w)
+    cz, Sz = candidate.center, candidate.shape
+    fmax_w = fmax
+    if bnd_w.kind == "region":
+        fmax_w, _w, _v = separation(bnd_w, cz / rho, Sz / (rho * rho))
+    ev = np.linalg.eigvalsh(Sz)
+    s_min = math.sqrt(float(ev[0]))
+    e_eval = 16.0 * u * (1.0 / s_min + float(ev[-1] / ev[0]))
+    f_final = max(fmax, fmax_w, 1.0) * (1.0 + e_eval)
+    Pz = f_final * Sz  # contains the exact region in z (to the bound above)
+    shape = L @ Pz @ L.T
+    shape = 0.5 * (shape + shape.T)
+    centre = c + L @ cz
+    beta_s = 4.0 * n * u * float(np.linalg.norm(np.abs(L) @ np.abs(Pz) @ np.abs(L).T, 2))
+    Q = shape + beta_s * np.eye(n)  # ⪰ the exact L P_z Lᵀ
+    d = 2.0 * u * (float(np.sum(np.abs(centre))) + float(np.sum(np.abs(L) @ np.abs(cz))))
+    lam_lo = max(beta_s, float(np.linalg.eigvalsh(Q)[0]) * (1.0 - 64.0 * u))
+    grow = (1.0 + d / math.sqrt(lam_lo)) ** 2 * (1.0 + 4.0 * u)  # (1 + s)² for the centre
+    pad = math.sqrt(f_final / max(fmax, 1.0) * grow * (1.0 + beta_s / lam_lo)) - 1.0
+    if not pad <= max_pad:
+        return None
+    return Ellipsoid(centre, grow * Q)
+
+
 def exact_fusion(
     ellipsoid: Ellipsoid,
     strips: Strip | Sequence[Strip],
@@ -428,8 +533,9 @@ def exact_fusion(
                 f"exact fusion: the boundary computation found no region but the feasibility "
                 f"SOCP finds an inscribed disk of radius {r:.3g}")
         if bnd.kind == "point" and bnd.point is not None:
-            return result(FusionStatus.TANGENT, None, point=norm.point_to_world(bnd.point),
-                          message="the region is a single point")
+            # a single point to the working precision: the closed form gives a ball (or a
+            # tiny ellipse) certified to contain the region, see docs/rounding.md
+            return degenerate_region_result(ellipsoid, items, "exact", t0, cs, 0.0)
         return confirm_empty(ellipsoid, items, norm, "exact", t0, cs,
                              f"strips {idx} have no common point in the ellipsoid")
     if bnd.arcs.shape[0] == 1 and bnd.arcs[0, 1] - bnd.arcs[0, 0] >= TWO_PI - FULL_CIRCLE_TOL:
@@ -458,9 +564,10 @@ def exact_fusion(
         fmax, worst, vals = separation(bnd, res.ellipsoid.center, res.ellipsoid.shape)
     converged = fmax <= 1.0 + tol
     viol = fmax - 1.0
-    scale = math.sqrt(1.0 + max(0.0, viol))  # √(1 + max(0, max_violation))
     Ez = res.ellipsoid
-    fused = norm.to_world(Ez.center, (scale * scale) * Ez.shape)
+    fused = outward_rounded(norm, idx, items, N, beta, Ez, fmax)
+    if fused is None:  # the region is too small for float64 to resolve its optimum
+        return degenerate_region_result(ellipsoid, items, "exact", t0, cs, math.sqrt(area_z))
     vol_up = fused.volume
     vol_lo = min(res.volume_lower * norm.volume_factor, vol_up)
     cert = Certificate(max_violation=viol, volume_lower=vol_lo, volume_upper=vol_up,

@@ -60,6 +60,7 @@ from ..tolerances import (
     CONTAINS_TOL,
     CUT_TOL,
     EMPTY_RADIUS_TOL,
+    SDP_CERT_MAX_PAD,
     SDP_CERT_PAD,
     SDP_CERT_TRIES,
     SOLVER_FEAS_TOL,
@@ -297,15 +298,26 @@ def compiled_sdp(n: int, m: int) -> SdpFusion:
 
 
 def _preconditioner(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> tuple[Ellipsoid, float]:
-    """Return the smallest single-strip parallel cut (an outer bound of the region), its volume."""
-    from .closed_form import parallel_cut
+    """Return the smallest single-strip parallel cut (an outer bound of the region), its volume.
+
+    For several strips the sequential cuts are tried too: when the region is much smaller than
+    every single cut (a thin wedge at the prior's boundary), their smaller ellipse gives the
+    SDP a far better conditioned frame. The returned volume is the single cuts' best (for one
+    strip it is the exact optimum, used as the lower bound of the certificate).
+    """
+    from .closed_form import parallel_cut, sequential_cuts
 
     best, best_vol = ellipsoid, ellipsoid.volume
     for s in strips:
         r = parallel_cut(ellipsoid, s)
         if r.ellipsoid is not None and r.ellipsoid.volume < best_vol:
             best, best_vol = r.ellipsoid, r.ellipsoid.volume
-    return best, best_vol
+    frame = best
+    if len(strips) > 1:
+        seq = sequential_cuts(ellipsoid, strips)
+        if seq.ellipsoid is not None and seq.ellipsoid.volume < best_vol:
+            frame = seq.ellipsoid
+    return frame, best_vol
 
 
 def sdp_quadratic_data(
@@ -496,13 +508,14 @@ def certified_inflation(
     violation : float
         :func:`lmi_violation_bound` of the candidate (the first inflation tried exceeds it).
     tries : int
-        Attempts, each with a 16 times larger inflation, :data:`SDP_CERT_TRIES`.
+        Attempts, each with a 16 times larger inflation, :data:`SDP_CERT_TRIES`, while the
+        inflation stays below :data:`SDP_CERT_MAX_PAD`.
 
     Returns
     -------
     ellipsoid : Ellipsoid or None
         ``E(c⁺, fl((1 + δ)P⁺))``, certified to contain ``prior ∩ strips``; None if no attempt
-        passed.
+        passed (a solver fault: the caller raises ``SolverError``).
     delta : float
         The inflation δ used.
 
@@ -524,6 +537,8 @@ def certified_inflation(
     kappa_sq = np.array([float(np.sum((Lr.T @ s.normal) ** 2)) for s in strips])  # κᵢ²
     delta = 2.0 * max(violation, 0.0) + SDP_CERT_PAD
     for _ in range(int(tries)):
+        if delta > SDP_CERT_MAX_PAD:
+            break
         eta = delta / (2.0 * (1.0 + half_sq))  # δ = 2η(1 + Σwᵢ²)
         shape = (1.0 + delta) * candidate.shape
         shape = 0.5 * (shape + shape.T)
