@@ -4,9 +4,14 @@
   then ``os.replace`` it over the target: a reader (or a run killed mid-write) sees either the
   old file or the new one, never half of one.
 * :func:`append_jsonl` — append one JSON object per line and flush it to disk, so a run killed
-  at any moment keeps every line it finished.
-* :func:`read_jsonl` — read such a file back, dropping a torn last line (the one being written
-  when the process died) and refusing corruption anywhere else.
+  at any moment keeps every line it finished. A torn last line (the one being written when a
+  process died) is first cut off, with a :class:`TornLineWarning` naming the file, so the new
+  line never glues onto it.
+* :func:`read_jsonl` — read such a file back, skipping a torn last line (with the same warning)
+  and refusing corruption anywhere else.
+
+Every journal of the toolkit (a run's legs, a sweep's runs, a study's seeds) is written and read
+by these two functions only.
 """
 
 from __future__ import annotations
@@ -14,12 +19,17 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any
 
 from setfusion.errors import ConfigError
 
-__all__ = ["append_jsonl", "atomic_write_text", "read_jsonl"]
+__all__ = ["TornLineWarning", "append_jsonl", "atomic_write_text", "read_jsonl"]
+
+
+class TornLineWarning(UserWarning):
+    """A JSON-lines file ended in an unterminated line (a write cut by a kill)."""
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
@@ -52,18 +62,44 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return p
 
 
+def _cut_torn_tail(path: Path) -> int:
+    """Truncate ``path`` after its last newline; return the number of bytes cut (0: none)."""
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        return 0
+    if size == 0:
+        return 0
+    with open(path, "r+b") as fh:
+        fh.seek(size - 1)
+        if fh.read(1) == b"\n":
+            return 0
+        fh.seek(0)
+        end = fh.read().rfind(b"\n") + 1
+        fh.truncate(end)
+        fh.flush()
+        os.fsync(fh.fileno())
+    warnings.warn(f"{path}: cut a torn last line of {size - end} bytes (a write that never "
+                  "finished) before appending", TornLineWarning, stacklevel=3)
+    return size - end
+
+
 def append_jsonl(path: str | os.PathLike[str], record: Any) -> None:
     """Append one JSON object as one line of ``path`` and flush it to disk.
 
     Parameters
     ----------
     path : path-like
-        The JSON-lines file (created if absent).
+        The JSON-lines file (created if absent). If it does not end in a newline (a process
+        was killed while writing its last line), it is first truncated back to its last
+        newline, with a :class:`TornLineWarning` naming the file.
     record : object
         JSON-ready data (the caller cleans numpy values).
     """
+    p = Path(path)
     line = json.dumps(record, ensure_ascii=False, allow_nan=True, separators=(",", ":"))
-    with open(path, "a", encoding="utf-8") as fh:
+    _cut_torn_tail(p)
+    with open(p, "a", encoding="utf-8") as fh:
         fh.write(line + "\n")
         fh.flush()
         os.fsync(fh.fileno())
@@ -80,7 +116,8 @@ def read_jsonl(path: str | os.PathLike[str]) -> list[Any]:
     Returns
     -------
     list
-        The records in order; an unterminated last line (a write cut by a kill) is dropped.
+        The records in order. An unterminated last line (a write cut by a kill) is skipped with
+        a :class:`TornLineWarning` naming the file (the next :func:`append_jsonl` cuts it off).
 
     Raises
     ------
@@ -95,7 +132,9 @@ def read_jsonl(path: str | os.PathLike[str]) -> list[Any]:
     if lines and lines[-1] == "":
         lines.pop()
     elif lines:
-        lines.pop()  # torn last line: its write never finished
+        torn = lines.pop()  # its write never finished
+        warnings.warn(f"{p}: skipped a torn last line of {len(torn)} characters (a write that "
+                      "never finished)", TornLineWarning, stacklevel=2)
     out = []
     for i, line in enumerate(lines, start=1):
         try:

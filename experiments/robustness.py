@@ -284,17 +284,6 @@ def journal_wall_seconds(out_dir: str | Path, seeds: Sequence[int]) -> float | N
     return sum(walls[int(s)] for s in seeds)
 
 
-def _drop_torn_tail(path: Path) -> None:
-    """Cut a journal after its last complete line (a kill's torn write), so appends stay lines."""
-    if not path.is_file():
-        return
-    data = path.read_bytes()
-    end = data.rfind(b"\n") + 1
-    if end != len(data):
-        with open(path, "r+b") as fh:
-            fh.truncate(end)
-
-
 def _run_seed_major(
     out: Path, configs: Sequence[ExperimentConfig], seeds: Sequence[int], *,
     scheduler: str | None, n_workers: int, processes: bool,
@@ -305,8 +294,6 @@ def _run_seed_major(
     if not resume:
         journal.unlink(missing_ok=True)
         seed_journal.unlink(missing_ok=True)
-    for path in (journal, seed_journal):
-        _drop_torn_tail(path)
     finished = {int(r["seed"]) for r in read_jsonl(seed_journal)}
     total, done = len(configs) * len(seeds), 0
     cluster = None

@@ -124,3 +124,36 @@ def test_killed_sweep_keeps_its_seeds_and_resumes(tmp_path: Path) -> None:
         d = run_seed(setup, rec["seed"])
         assert rec["max_drift"] == pytest.approx(d.max_drift, rel=1e-6)
         assert rec["legs_completed"] == d.legs_completed
+
+
+def test_append_after_a_torn_line_cuts_it_and_warns(tmp_path: Path) -> None:
+    from experiments.persist import TornLineWarning, append_jsonl
+
+    journal = tmp_path / "runs.jsonl"
+    append_jsonl(journal, {"seed": 0, "x": 1.5})
+    append_jsonl(journal, {"seed": 1, "x": 2.5})
+    whole = journal.read_bytes()
+    journal.write_bytes(whole + b'{"seed": 2, "x": 3')  # a kill mid-write of the third line
+    with pytest.warns(TornLineWarning, match=r"runs\.jsonl.*skipped a torn last line"):
+        assert [r["seed"] for r in read_jsonl(journal)] == [0, 1]
+    with pytest.warns(TornLineWarning, match=r"runs\.jsonl.*cut a torn last line of 18 bytes"):
+        append_jsonl(journal, {"seed": 2, "x": 3.5})
+    assert journal.read_bytes() == whole + b'{"seed":2,"x":3.5}\n'  # not glued onto the tear
+    assert [r["seed"] for r in read_jsonl(journal)] == [0, 1, 2]
+
+
+def test_a_complete_journal_is_appended_to_without_a_warning(tmp_path: Path) -> None:
+    import warnings
+
+    from experiments.persist import append_jsonl
+
+    journal = tmp_path / "seeds.jsonl"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        append_jsonl(journal, {"seed": 0})
+        append_jsonl(journal, {"seed": 1})
+        assert read_jsonl(journal) == [{"seed": 0}, {"seed": 1}]
+    journal.write_text('{"seed": 0}\nnot json\n{"seed": 2}\n', encoding="utf-8")
+    with pytest.raises(ValueError, match=r"seeds\.jsonl: line 2"):  # corruption inside: refused
+        read_jsonl(journal)
+
