@@ -35,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, field_validator, 
 
 from setfusion.errors import ConfigError
 from setfusion.tolerances import DECLARED_BOUND_ATOL, DECLARED_BOUND_RTOL
-from setfusion.world.odometry import ERROR_FIELDS
+from setfusion.world.odometry import ERROR_FIELDS, OdometryErrorBounds
 from setfusion.yamlio import load_yaml
 
 # strict: a bool or a string is not a number (``legs: true`` is refused, not taken as 1)
@@ -138,7 +138,35 @@ class SensorConfig(_Model):
 
 
 # ----------------------------------------------------------------------------- odometry
-_SYSTEMATIC_FIELDS = ("distance_scale", "drift_per_inch", "turn_scale")
+# The odometry sections below are static pydantic models (so that mypy and editors see their
+# fields) whose error fields are those of the one schema, setfusion.world.odometry.ERROR_FIELDS:
+# tests/test_odometry_schema.py checks names, order, defaults and bounds against it, and every
+# consumer reads a section through error_values / DeclaredBounds.to_bounds, which iterate
+# ERROR_FIELDS (so a field added to the schema and not here fails that test, not a run).
+_SYSTEMATIC_FIELDS = tuple(f for f in ERROR_FIELDS
+                           if f in ("distance_scale", "drift_per_inch", "turn_scale"))
+"""The errors with a systematic (constant, signed) part, in schema order; the additive errors
+(``*_noise``) are random only."""
+
+
+def error_values(section: BaseModel) -> tuple[float, ...]:
+    """The values of an odometry section in the order of ``ERROR_FIELDS``.
+
+    Parameters
+    ----------
+    section : DeclaredBounds, SystematicErrors or RandomErrors
+        A config section. :class:`SystematicErrors` has no additive (``*_noise``) errors,
+        which read as 0.
+
+    Returns
+    -------
+    tuple of float
+        One value per field of :data:`setfusion.world.odometry.ERROR_FIELDS`.
+    """
+    if isinstance(section, SystematicErrors):
+        return tuple(float(getattr(section, f)) if f in _SYSTEMATIC_FIELDS else 0.0
+                     for f in ERROR_FIELDS)
+    return tuple(float(getattr(section, f)) for f in ERROR_FIELDS)
 
 
 class DeclaredBounds(_Model):
@@ -170,6 +198,10 @@ class DeclaredBounds(_Model):
     turn_scale: NonNegFloat = 0.02
     turn_noise: NonNegFloat = 0.01
     heading_noise: NonNegFloat = 0.005
+
+    def to_bounds(self) -> OdometryErrorBounds:
+        """The :class:`~setfusion.world.odometry.OdometryErrorBounds` of these values."""
+        return OdometryErrorBounds(**dict(zip(ERROR_FIELDS, error_values(self), strict=True)))
 
 
 class SystematicErrors(_Model):
@@ -255,7 +287,8 @@ class TrueErrorModel(_Model):
 
     def worst_case(self, name: str) -> float:
         """``|systematic| + random`` of one error field."""
-        sys_part = abs(getattr(self.systematic, name)) if name in _SYSTEMATIC_FIELDS else 0.0
+        k = ERROR_FIELDS.index(name)
+        sys_part = abs(error_values(self.systematic)[k])
         if name == "distance_scale":
             sys_part += abs(self.systematic.slope_scale)
         if name == "drift_per_inch":

@@ -38,7 +38,7 @@ from setfusion.world.odometry import (
     odometer_pose,
 )
 
-from .config import TrueErrorModel
+from .config import TrueErrorModel, error_values
 
 
 class SimulationError(SetFusionError, RuntimeError):
@@ -111,8 +111,8 @@ class OdometryErrorModel:
     @classmethod
     def from_config(cls, model: TrueErrorModel) -> OdometryErrorModel:
         """Build from the config's ``odometry.true`` section."""
-        bias = [getattr(model.systematic, f, 0.0) for f in ERROR_FIELDS]
-        noise = [getattr(model.random, f) for f in ERROR_FIELDS]
+        bias = error_values(model.systematic)  # in the order of ERROR_FIELDS
+        noise = error_values(model.random)
         return cls(
             np.asarray(bias, dtype=float),
             np.asarray(noise, dtype=float),

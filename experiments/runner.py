@@ -147,7 +147,7 @@ def build_sensor(config: ExperimentConfig) -> LaserSensor:
 
 def declared_bounds(config: ExperimentConfig) -> OdometryErrorBounds:
     """The declared odometry bounds of the config."""
-    return OdometryErrorBounds(**config.odometry.declared.model_dump())
+    return config.odometry.declared.to_bounds()
 
 
 def planner_config(config: ExperimentConfig) -> Any:

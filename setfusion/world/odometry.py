@@ -90,9 +90,10 @@ class OdometryErrors:
         η_θ, the additive heading error after a drive (rad).
     """
 
-    # The YAML models of experiments/config.py (DeclaredBounds, RandomErrors) repeat these
-    # names as pydantic fields, to validate files and name the key path in errors; they are
-    # checked against ERROR_FIELDS (config's declared-vs-true test iterates it).
+    # The YAML models of experiments/config.py (DeclaredBounds, SystematicErrors, RandomErrors)
+    # repeat these names as static pydantic fields, to validate files and name the key path in
+    # errors; tests/test_odometry_schema.py checks them against ERROR_FIELDS, and they are read
+    # only through experiments.config.error_values, which iterates ERROR_FIELDS.
     distance_scale: float = 0.0
     distance_noise: float = 0.0
     drift_per_inch: float = 0.0
