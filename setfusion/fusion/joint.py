@@ -375,7 +375,7 @@ def confirm_empty(
     region = exact_region(ellipsoid, strips)
     if region is not None:
         for mu in _farkas_candidates(norm):
-            if farkas_certifies_empty(region, mu):
+            if farkas_certifies_empty(region, mu.tolist()):
                 return FusionResult(
                     status=FusionStatus.EMPTY, ellipsoid=None, method=method,
                     solve_time=time.perf_counter() - t0, constraint_status=constraint_status,
