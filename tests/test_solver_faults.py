@@ -107,3 +107,40 @@ def test_a_worker_exception_is_a_failed_digest(monkeypatch: pytest.MonkeyPatch) 
     monkeypatch.setattr(sweep, "simulate", boom)
     d = sweep.run_seed(setup, 7)
     assert (d.status, d.seed, d.reason) == ("failed", 7, "MemoryError: cannot allocate")
+
+
+def test_an_uncertifiable_inaccurate_sdp_falls_back_to_exact(monkeypatch: pytest.MonkeyPatch
+                                                             ) -> None:
+    """``optimal_inaccurate`` with a point that fails the exact containment check is a fault:
+    the cycle uses the exact 2-D method instead, records it, and still holds the true pose."""
+    import math
+
+    import numpy as np
+
+    from setfusion.estimator import CEstimator, CEstimatorConfig, Consensus
+    from setfusion.fusion import sdp as sdp_mod
+    from setfusion.fusion.conic import SolverStatus
+    from setfusion.sets import AngleInterval, Ellipsoid
+    from setfusion.world import load_paper_map, paper_sensor
+
+    real = sdp_mod.SdpFusion.solve_quadratic
+    calls = {"n": 0}
+
+    def inaccurate(self, quad, *, backend="compiled"):  # noqa: ANN001, ANN202 - injection
+        X, bt, t, _status = real(self, quad, backend=backend)
+        calls["n"] += 1
+        return 1.3 * X, 1.3 * bt, t, SolverStatus.OPTIMAL_INACCURATE  # an ellipse too small
+
+    monkeypatch.setattr(sdp_mod.SdpFusion, "solve_quadratic", inaccurate)
+    world, sensor = load_paper_map(), paper_sensor()
+    rng = np.random.default_rng(11)
+    X = np.array([92.0, 62.0, 0.3])  # area B: several walls in view
+    prior = Consensus(Ellipsoid(X[:2] + [0.8, -0.5], np.diag([4.0, 3.0])),
+                      AngleInterval(0.3 + 0.01, 0.04))
+    est = CEstimator(world, sensor, CEstimatorConfig(method="sdp"))
+    res = est.estimate(prior, sensor.measure(world, X, rng))
+    assert calls["n"] >= 1 and res.solver_fallback is not None
+    assert (res.solver_fallback.requested, res.solver_fallback.used) == ("sdp", "exact")
+    assert "optimal_inaccurate" in res.solver_fallback.reason
+    assert res.location_fusion.method == "exact" and res.consensus.contains(X)
+    assert res.consensus.location.volume < prior.location.volume / math.e  # a real update
