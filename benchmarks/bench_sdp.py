@@ -4,7 +4,8 @@ Run:  python benchmarks/bench_sdp.py        (about 10-20 s)
 
 For M = 1 and M = 3 strips (2-D, seeded random cases from ``setfusion.fusion.reference``),
 each measured in this run, one call at a time, the whole ``sdp_fusion`` call (screening,
-clipping, the preconditioning parallel cut, the solve, the a-posteriori LMI check):
+clipping, the preconditioning cut, the solve, the exact containment check), then the cost of
+that check (the same calls with it replaced by acceptance):
 
 * ``compiled``: the cvxpy problem built and canonicalized once per (n, M), each call evaluates
   the parameter → conic-data map and calls Clarabel directly (the default);
@@ -74,6 +75,30 @@ def main() -> None:
         print(f"{M:>2} {t_cf * 1e6:>9.1f} µs {t_comp * 1e3:>7.3f} ms {t_cvx * 1e3:>7.3f} ms "
               f"{t_reb * 1e3:>7.3f} ms {t_reb / t_comp:>16.1f}x {t_comp / t_cf:>15.0f}x")
     print("target: rebuild/compiled >= 10x")
+    certification_cost()
+
+
+def certification_cost() -> None:
+    """The compiled call with the exact containment check, against the same call without it.
+
+    The baseline replaces the exact S-procedure check by accepting the first inflation (what
+    the solver-trusting code did); the ratio is the price of the certificate.
+    """
+    from setfusion.fusion import sdp as sdp_mod
+
+    print("certified SDP: exact containment check (setfusion.fusion.rigorous) vs none")
+    print(f"{'M':>2} {'checked':>10} {'unchecked':>10} {'ratio':>7}")
+    real = sdp_mod.s_procedure_certifies
+    for M in (1, 3):
+        cases = random_cases(SEED, N_CASES, [M], halfspace_probability=0.0)
+        run(cases, "compiled")  # warm
+        t_chk = per_call(lambda cs=cases: run(cs, "compiled"), 10) / N_CASES
+        sdp_mod.s_procedure_certifies = lambda *a, **k: True  # type: ignore[assignment]
+        try:
+            t_raw = per_call(lambda cs=cases: run(cs, "compiled"), 10) / N_CASES
+        finally:
+            sdp_mod.s_procedure_certifies = real
+        print(f"{M:>2} {t_chk * 1e3:>7.3f} ms {t_raw * 1e3:>7.3f} ms {t_chk / t_raw:>6.2f}x")
 
 
 if __name__ == "__main__":
