@@ -31,7 +31,13 @@ from ..errors import SolverError, ValidationError
 from ..sets import Ellipsoid
 from ..tolerances import MVEE_KHACHIYAN_TOL
 from ..validation import check_shape
-from .conic import ACCEPTED_STATUSES, CompiledConicProblem, sym_from_svec, sym_matrix
+from .conic import (
+    ACCEPTED_STATUSES,
+    CompiledConicProblem,
+    SolverStatus,
+    sym_from_svec,
+    sym_matrix,
+)
 
 __all__ = ["MveeResult", "dual_volume_bound", "khachiyan_mvee", "mvee"]
 
@@ -52,8 +58,8 @@ class MveeResult:
         Dual weights ``u`` (``u ≥ 0``, ``Σu = 1``) of the points.
     volume_lower : float
         ``V_n·√det(n·Σ(u)) ≤`` the optimal volume (valid for any weights).
-    status : str
-        Solver status (``logdet``) or ``"optimal"`` / ``"max_iterations"`` (``khachiyan``).
+    status : SolverStatus
+        Solver status (``logdet``), or ``OPTIMAL`` / ``MAX_ITERATIONS`` (``khachiyan``).
     iterations : int
         Solver iterations.
     method : str
@@ -63,7 +69,7 @@ class MveeResult:
     ellipsoid: Ellipsoid
     weights: FloatArray
     volume_lower: float
-    status: str
+    status: SolverStatus
     iterations: int
     method: str
 
@@ -157,7 +163,9 @@ def mvee(points: ArrayLike) -> MveeResult:
     ------
     SolverError
         Solver failure (``from`` the original) or a status not in ``ACCEPTED_STATUSES``
-        (``optimal``, ``optimal_inaccurate``: the exact fusion certifies containment itself).
+        (``optimal``, ``optimal_inaccurate``: the caller checks what it uses — the exact fusion
+        bounds the candidate's violation by exact separation and pads it for rounding, and the
+        dual bound is valid for any nonnegative weights).
 
     Notes
     -----
@@ -240,7 +248,7 @@ def khachiyan_mvee(
     u = np.zeros(K)
     u[list(init)] = 1.0 / len(init)
     eps_plus = math.inf
-    status = "max_iterations"
+    status = SolverStatus.MAX_ITERATIONS
     it = 0
     for it in range(1, int(max_iter) + 1):  # noqa: B007 (it is reported)
         Lam = (Q * u[:, None]).T @ Q  # Λ(u) = Σuⱼq̄ⱼq̄ⱼᵀ
@@ -251,7 +259,7 @@ def khachiyan_mvee(
         j_minus = int(np.flatnonzero(support)[np.argmin(omega[support])])
         eps_minus = 1.0 - omega[j_minus] / d
         if eps_plus <= tol and eps_minus <= tol:
-            status = "optimal"
+            status = SolverStatus.OPTIMAL
             break
         j = j_plus if eps_plus >= eps_minus else j_minus
         wj = omega[j]
