@@ -412,8 +412,9 @@ def outward_rounded(
         e_dir = 8.0 * u * n * float(np.linalg.norm(np.abs(L.T) @ a_abs)) / tau
         e_line = max(e_line, e_off + e_dir)
     rho = 1.0 + e0  # widened disk radius
-    beta_w = np.minimum((beta + e_line) / rho, 1.0 - EXACT_INSIDE_SLACK)
-    bnd_w = region_boundary(normals, beta_w)
+    beta_w = (beta + e_line) / rho
+    keep = beta_w < 1.0  # a widened half-plane that no longer cuts the disk is dropped
+    bnd_w = region_boundary(normals[keep], beta_w[keep])
     cz, Sz = candidate.center, candidate.shape
     fmax_w = fmax
     if bnd_w.kind == "region":
