@@ -393,6 +393,7 @@ PREDICTION_MODULES: tuple[str, ...] = (
     "setfusion.fusion.mvee",
     "setfusion.fusion.orientation",
     "setfusion.fusion.result",
+    "setfusion.fusion.rigorous",
     "setfusion.fusion.sdp",
     "setfusion.world",
     "setfusion.world.collision",
