@@ -57,7 +57,8 @@ MAX_HYPOTHESES: int = 100_000
 MAX_GRID_CELLS: int = 50_000_000
 """Most cells (x · y · θ) of the planner's field grid on the config's map (resource bound)."""
 
-SHIPPED_CONFIGS = ("default", "paper_base", "test1", "test2", "test3", "test4", "test5")
+SHIPPED_CONFIGS = ("default", "paper_base", "test1", "test2", "test3", "test4", "test5",
+                   "certified_doors", "certified_pillars")
 """Names of the configs shipped as package data in ``experiments/configs``."""
 
 PAPER_TESTS = ("test1", "test2", "test3", "test4")

@@ -41,9 +41,13 @@ def draw_world(ax: Axes, world: Any) -> None:
         ax.fill(ax_, ay_, alpha=0.06, color="tab:blue" if name == "B" else "tab:orange")
         c = area.representative_point()
         ax.text(c.x, c.y, f"area {name}", fontsize=8, alpha=0.6, ha="center")
-    for obstacle in world.obstacles:
+    visible = getattr(world, "obstacle_visible", (True,) * len(world.obstacles))
+    for obstacle, seen in zip(world.obstacles, visible, strict=True):
         ox, oy = _polygon_xy(obstacle)
-        ax.fill(ox, oy, color="0.35")
+        if seen:
+            ax.fill(ox, oy, color="0.35")
+        else:  # a collision the laser cannot see: hatched, light
+            ax.fill(ox, oy, facecolor="0.85", edgecolor="0.35", hatch="///", lw=0.8)
     for key, pose in sorted(getattr(world, "configurations", {}).items()):
         ax.plot(pose[0], pose[1], "k^", ms=6)
         ax.annotate(key, (pose[0], pose[1]), textcoords="offset points", xytext=(4, 4))

@@ -1,9 +1,13 @@
 """Polygon maps of the workspace: boundary, obstacles, named configurations and areas.
 
 A map is the paper's 𝓜 (section 4.1): the set of segments mᵢ a range reading can be matched
-against. Each visible edge is exposed in :class:`SegmentSet` with the angle αₘ of its outward
-normal (pointing into free space) and its signed distance rₘ from the origin, so that the
-edge's line is ``{X : cos αₘ·X_x + sin αₘ·X_y = rₘ}``.
+against. Collision geometry and laser-visible geometry are kept apart: every obstacle (and the
+boundary) is forbidden to the robot, but only *visible* ones (``visible: true``, the default)
+give segments the laser can hit and the estimator can match. An invisible obstacle stands for
+what a planar laser does not see: a glass wall, a box below the scan plane. Each visible edge
+is exposed in :class:`SegmentSet` with the angle αₘ of its outward normal (pointing into free
+space) and its signed distance rₘ from the origin, so that the edge's line is
+``{X : cos αₘ·X_x + sin αₘ·X_y = rₘ}``.
 
 YAML schema (inches; headings in degrees)
 -----------------------------------------
@@ -28,6 +32,9 @@ key path (e.g. ``obstacles[2].polgon: unknown key``)::
         polygon: [[x, y], [x, y], [x, y]]
       - name: pentagon                # regular polygon: vertex k at angle
         regular: {center: [x, y], radius: r, sides: n, rotation_deg: a}   # a + 360·k/n deg
+      - name: glass                   # optional `visible` (default true): false = the laser
+        rectangle: [x0, y0, x1, y1]   #   neither sees it nor is blocked by it (no segments),
+        visible: false                #   but touching it is a collision like any obstacle
     configurations:                   # optional: named poses [x, y, theta_deg]
       s: [17, 23, 0]
     areas:                            # optional: named regions (plots/tests), polygon or
@@ -38,8 +45,9 @@ shapely's reason and the obstacle's key path), has positive area and lies inside
 **Overlapping obstacles are refused** (not merged) with an error naming both: a merged union
 would silently change the obstacle list that the laser's segments, the matching and the plots
 refer to. Obstacles that only touch (share an edge or a vertex) are accepted. Every
-configuration lies in free space (inside the boundary, outside every obstacle; with
-``robot_radius``, at clearance ≥ the radius). Repeated and collinear vertices are removed.
+configuration lies in free space (inside the boundary, outside every obstacle, visible or
+not; with ``robot_radius``, at clearance ≥ the radius). Repeated and collinear vertices are
+removed. ``visible`` must be ``true`` or ``false`` (not a string or a number).
 """
 
 from __future__ import annotations
@@ -75,7 +83,7 @@ _TOP_KEYS = (
     "configurations",
     "areas",
 )
-_OBSTACLE_KEYS = ("name", "polygon", "rectangle", "regular")
+_OBSTACLE_KEYS = ("name", "polygon", "rectangle", "regular", "visible")
 _SHAPE_KEYS = ("polygon", "rectangle", "regular")
 _REGULAR_KEYS = ("center", "radius", "sides", "rotation_deg")
 MAX_REGULAR_SIDES: int = 1024
@@ -98,7 +106,8 @@ class SegmentSet:
     distance : ndarray, shape (K,)
         rₘ, signed: the segment's line is ``{X : cos αₘ·X_x + sin αₘ·X_y = rₘ}``.
     owner : ndarray of int, shape (K,)
-        Index of the obstacle the edge belongs to, ``-1`` for the boundary.
+        Index of the obstacle the edge belongs to, ``-1`` for the boundary. Only visible
+        obstacles have edges here (:attr:`WorldMap.obstacle_visible`).
 
     Notes
     -----
@@ -246,12 +255,16 @@ class WorldMap:
         One unique name per obstacle (default ``obstacle0``, ...).
     robot_radius : float, optional
         If given (> 0), every configuration must be collision-free for a disk of this radius.
+    obstacle_visible : iterable of bool, optional
+        One flag per obstacle (default all ``True``): whether the laser sees it. An invisible
+        obstacle has no segments (the laser's rays pass through it, the estimator cannot match
+        it) but is a collision like any other (:attr:`collision_edges`, :attr:`free_space`).
 
     Attributes
     ----------
     segments : SegmentSet
-        Every edge the laser can see: all obstacle edges, and the boundary's edges when
-        ``boundary_visible``. Oriented with free space on the right.
+        Every edge the laser can see: the edges of the visible obstacles, and the boundary's
+        edges when ``boundary_visible``. Oriented with free space on the right.
 
     Raises
     ------
@@ -271,6 +284,7 @@ class WorldMap:
     configurations: Mapping[str, FloatArray]
     areas: Mapping[str, Polygon]
     robot_radius: float | None
+    obstacle_visible: tuple[bool, ...]
     segments: SegmentSet
 
     def __init__(
@@ -284,6 +298,7 @@ class WorldMap:
         areas: Mapping[str, Polygon] | None = None,
         obstacle_names: Iterable[str] | None = None,
         robot_radius: float | None = None,
+        obstacle_visible: Iterable[bool] | None = None,
     ) -> None:
         if not isinstance(name, str) or not name:
             raise ValidationError(f"name: expected a non-empty string, found {name!r}")
@@ -311,6 +326,14 @@ class WorldMap:
                 )
             seen[n] = i
         labels = [f"obstacles[{i}] ({n!r})" for i, n in enumerate(names)]
+        visible = [True] * len(obs_in) if obstacle_visible is None else list(obstacle_visible)
+        if len(visible) != len(obs_in):
+            raise ValidationError(
+                f"obstacle_visible: expected {len(obs_in)} flags, found {len(visible)}"
+            )
+        for v, lab in zip(visible, labels, strict=True):
+            if not isinstance(v, bool | np.bool_):
+                raise ValidationError(f"{lab}.visible: expected true or false, found {v!r}")
         obs = [_normalized_polygon(p, lab) for p, lab in zip(obs_in, labels, strict=True)]
         for p, lab in zip(obs, labels, strict=True):
             if not bnd.covers(p):
@@ -340,6 +363,7 @@ class WorldMap:
         object.__setattr__(self, "obstacle_names", tuple(names))
         object.__setattr__(self, "boundary_visible", boundary_visible)
         object.__setattr__(self, "robot_radius", robot_radius)
+        object.__setattr__(self, "obstacle_visible", tuple(bool(v) for v in visible))
 
         confs: dict[str, FloatArray] = {}
         for key, pose in _as_mapping(configurations, "configurations").items():
@@ -374,6 +398,8 @@ class WorldMap:
     def _build_segments(self) -> SegmentSet:
         p0s, p1s, owners = [], [], []
         for i, poly in enumerate(self.obstacles):
+            if not self.obstacle_visible[i]:
+                continue  # invisible to the laser: no segment (still a collision)
             a, b = polygon_edges(poly)  # CCW ring: interior on the left, free on the right
             p0s.append(a)
             p1s.append(b)
@@ -431,7 +457,7 @@ class WorldMap:
         obstacles_raw = data.get("obstacles") or []
         if not isinstance(obstacles_raw, list):
             raise ConfigError(f"obstacles: expected a list, found {type(obstacles_raw).__name__}")
-        polys, names = [], []
+        polys, names, flags = [], [], []
         for i, item in enumerate(obstacles_raw):
             path = f"obstacles[{i}]"
             if not isinstance(item, Mapping):
@@ -447,6 +473,10 @@ class WorldMap:
                 )
             polys.append(_parse_shape(shapes[0], item[shapes[0]], f"{path}.{shapes[0]}"))
             names.append(item["name"])
+            flag = item.get("visible", True)
+            if not isinstance(flag, bool):
+                raise ConfigError(f"{path}.visible: expected true or false, found {flag!r}")
+            flags.append(flag)
         confs_raw = data.get("configurations") or {}
         if not isinstance(confs_raw, Mapping):
             raise ConfigError("configurations: expected a mapping of name to [x, y, theta_deg]")
@@ -468,6 +498,7 @@ class WorldMap:
             areas=areas,
             obstacle_names=names,
             robot_radius=radius,
+            obstacle_visible=flags,
         )
 
     # ----------------------------------------------------------------- geometry helpers
@@ -483,7 +514,7 @@ class WorldMap:
 
     @cached_property
     def collision_edges(self) -> tuple[FloatArray, FloatArray, IntArray]:
-        """All edges (obstacles, then the boundary, visible or not) ``(a, b, owner)``.
+        """All edges (obstacles, then the boundary, visible to the laser or not) ``(a, b, owner)``.
 
         Owners: obstacle index, ``-1`` for the boundary. Used by the collision kernels.
         """
@@ -538,8 +569,10 @@ class WorldMap:
             ) from exc
 
     def __repr__(self) -> str:
+        hidden = sum(not v for v in self.obstacle_visible)
+        invisible = f" ({hidden} invisible to the laser)" if hidden else ""
         return (
-            f"WorldMap(name={self.name!r}, {len(self.obstacles)} obstacles, "
+            f"WorldMap(name={self.name!r}, {len(self.obstacles)} obstacles{invisible}, "
             f"{len(self.segments)} visible segments, boundary_visible={self.boundary_visible}, "
             f"configurations={sorted(self.configurations)})"
         )

@@ -70,13 +70,17 @@ def plot_map(
     ax.plot(bxy[:, 0], bxy[:, 1], color="k", lw=1.5 if world.boundary_visible else 1.0,
             ls="-" if world.boundary_visible else "--", zorder=2,
             label="boundary (wall)" if world.boundary_visible else "boundary (not a wall)")
-    for name, poly in zip(world.obstacle_names, world.obstacles, strict=True):
+    for name, poly, seen in zip(world.obstacle_names, world.obstacles, world.obstacle_visible,
+                                strict=True):
         xy = np.asarray(poly.exterior.coords)
-        ax.add_patch(MplPolygon(xy, closed=True, facecolor="0.45", edgecolor="k", lw=1.0,
-                                zorder=3))
+        # an obstacle the laser cannot see (visible: false) is hatched and light
+        ax.add_patch(MplPolygon(xy, closed=True, facecolor="0.45" if seen else "0.85",
+                                edgecolor="k", lw=1.0, hatch=None if seen else "///",
+                                ls="-" if seen else "--", zorder=3))
         if show_names:
             c = poly.representative_point()
-            ax.text(c.x, c.y, name, fontsize=7, color="w", ha="center", va="center", zorder=4)
+            ax.text(c.x, c.y, name, fontsize=7, color="w" if seen else "k", ha="center",
+                    va="center", zorder=4)
     if show_normals and len(world.segments):
         seg = world.segments
         mid = 0.5 * (seg.p0 + seg.p1)

@@ -1,0 +1,172 @@
+"""The maps of other character (doors, pillars with unseen obstacles) and invisible obstacles.
+
+Invisible obstacles (``visible: false``): the laser neither sees them nor is blocked by them
+(no segments), every collision check and the leg certificates treat them as any obstacle.
+Oracles: ranges and clearances in closed form on axis-aligned rectangles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from experiments.config import load_config, shipped_map_names
+from experiments.runner import load_world, prepare, simulate
+from experiments.tracker import TrackerStatus
+from planning.certify import certify_leg
+from planning.field import world_geometry_key
+from setfusion.errors import ConfigError, ValidationError
+from setfusion.estimator.state import Consensus
+from setfusion.sets import AngleInterval, Ellipsoid
+from setfusion.world.collision import clearance, in_collision, swept_disk_collision
+from setfusion.world.maps import WorldMap
+from setfusion.world.odometry import OdometryErrorBounds
+from setfusion.world.raycast import cast_scan
+
+NEW_MAPS = ("doors", "pillars")
+BOUNDS = OdometryErrorBounds(distance_scale=0.01, distance_noise=0.05, drift_per_inch=0.0002,
+                             turn_scale=0.005, turn_noise=0.002, heading_noise=0.001)
+
+
+def _hall(visible: bool) -> dict:
+    """A 100 x 60 hall with one 10 x 20 box at x in [60, 70], y in [20, 40]."""
+    return {"name": "hall", "boundary": {"rectangle": [0, 0, 100, 60]}, "robot_radius": 5.0,
+            "obstacles": [{"name": "box", "rectangle": [60, 20, 70, 40], "visible": visible}],
+            "configurations": {"s": [20, 30, 0]}}
+
+
+# ----------------------------------------------------------------------------- the maps
+@pytest.mark.parametrize("name", NEW_MAPS)
+def test_new_maps_are_shipped_and_valid(name: str) -> None:
+    assert name in shipped_map_names()
+    cfg = load_config(f"certified_{name}")
+    assert cfg.map == name and cfg.monitor.enabled
+    assert cfg.path.planner.certified
+    world = load_world(cfg)
+    assert world.name == name and world.robot_radius == cfg.robot.radius
+    # s and g are free for the robot's disk (clearance computed by the numba kernel,
+    # independent of the loader's shapely check)
+    for key in ("s", "g"):
+        q = world.configuration(key)
+        assert clearance(world, q[None, :2])[0] >= cfg.robot.radius
+    # every segment belongs to a visible obstacle or to the (visible) boundary
+    owners = set(world.segments.owner.tolist())
+    visible = {i for i, v in enumerate(world.obstacle_visible) if v}
+    assert owners <= visible | {-1}
+    assert len(world.segments) == sum(
+        len(p.exterior.coords) - 1 for p, v in zip(world.obstacles, world.obstacle_visible,
+                                                   strict=True) if v) + 4
+
+
+def test_doors_are_two_robot_diameters_wide() -> None:
+    world = load_world(load_config("certified_doors"))
+    gaps = []
+    for low, high in (("wall_ab_low", "wall_ab_high"), ("wall_bc_low", "wall_bc_high")):
+        a = world.obstacles[world.obstacle_index(low)]
+        b = world.obstacles[world.obstacle_index(high)]
+        gaps.append(a.distance(b))
+    assert gaps == [36.0, 36.0] == [4 * world.robot_radius] * 2
+
+
+def test_pillars_map_has_obstacles_the_laser_cannot_see() -> None:
+    world = load_world(load_config("certified_pillars"))
+    hidden = [n for n, v in zip(world.obstacle_names, world.obstacle_visible, strict=True)
+              if not v]
+    assert hidden == ["glass", "crate", "bench"]
+    glass = world.obstacles[world.obstacle_index("glass")]
+    # s and g are on either side of the glass: the straight line between them crosses it
+    s, g = world.configuration("s"), world.configuration("g")
+    assert shapely.LineString([s[:2], g[:2]]).intersects(glass)
+
+
+# ----------------------------------------------------------------------------- the flag
+def test_invisible_obstacle_is_not_seen_by_the_laser_but_is_a_collision() -> None:
+    seen, unseen = WorldMap.from_dict(_hall(True)), WorldMap.from_dict(_hall(False))
+    assert unseen.obstacle_visible == (False,) and seen.obstacle_visible == (True,)
+    assert len(seen.segments) == 8 and len(unseen.segments) == 4  # only the hall's walls
+    assert set(unseen.segments.owner.tolist()) == {-1}
+    # a beam along +x from (20, 30): the box's face at x = 60 when seen, else the wall at 100
+    pose = np.array([20.0, 30.0, 0.0])
+    beams = np.array([0.0, math.pi / 2])
+    r_seen, _ = cast_scan(seen, pose, beams, 500.0)
+    r_unseen, seg = cast_scan(unseen, pose, beams, 500.0)
+    assert r_seen[0] == pytest.approx(40.0) and r_unseen[0] == pytest.approx(80.0)
+    assert r_unseen[1] == pytest.approx(30.0) and unseen.segments.owner[seg[0]] == -1
+    # collisions: identical for both maps (closed form: distance to the box)
+    pts = np.array([[50.0, 30.0], [65.0, 30.0], [75.0, 45.0], [20.0, 30.0]])
+    expected = [10.0, 0.0, math.hypot(5.0, 5.0), 20.0]
+    for world in (seen, unseen):
+        assert clearance(world, pts) == pytest.approx(expected)
+        assert in_collision(world, [56.0, 30.0], 5.0)
+        assert not in_collision(world, [54.0, 30.0], 5.0)
+        hit = swept_disk_collision(world, [20.0, 30.0], [90.0, 30.0], 5.0)
+        assert hit.collided and hit.point[0] == pytest.approx(55.0)
+
+
+def test_leg_certificates_see_the_invisible_obstacle() -> None:
+    unseen = WorldMap.from_dict(_hall(False))
+    start = Consensus(Ellipsoid.ball([20.0, 30.0], 0.5), AngleInterval(0.0, 0.005))
+    into = certify_leg(unseen, start, [58.0, 30.0], BOUNDS, 5.0)  # ends 3 in inside the box
+    beside = certify_leg(unseen, start, [20.0, 10.0], BOUNDS, 5.0)  # away from it
+    assert not into.certified and into.min_clearance < 0.0
+    assert beside.certified
+    # the certificate is a lower bound of the true clearance: the box is 40 in away on +x
+    short = certify_leg(unseen, start, [40.0, 30.0], BOUNDS, 5.0)
+    assert short.certified and short.min_clearance <= 60.0 - 40.0 - 5.0
+
+
+def test_field_cache_key_tells_visible_from_invisible() -> None:
+    a = world_geometry_key(WorldMap.from_dict(_hall(True)))
+    b = world_geometry_key(WorldMap.from_dict(_hall(False)))
+    assert a["segments_p0"].shape != b["segments_p0"].shape
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        ({"visible": "no"}, r"obstacles\[0\]\.visible: expected true or false, found 'no'"),
+        ({"visible": 0}, r"obstacles\[0\]\.visible: expected true or false"),
+        ({"visibel": False}, r"obstacles\[0\]\.visibel: unknown key"),
+    ],
+)
+def test_visible_flag_is_validated(edit: dict, match: str) -> None:
+    data = _hall(False)
+    del data["obstacles"][0]["visible"]
+    data["obstacles"][0].update(edit)
+    with pytest.raises(ConfigError, match=match):
+        WorldMap.from_dict(data)
+
+
+def test_invisible_obstacles_keep_the_map_checks() -> None:
+    data = _hall(False)
+    data["configurations"]["g"] = [64, 30, 0]  # inside the invisible box
+    with pytest.raises(ConfigError, match="configurations.g"):
+        WorldMap.from_dict(data)
+    data = _hall(False)
+    data["obstacles"].append({"name": "other", "rectangle": [65, 30, 80, 50]})
+    with pytest.raises(ConfigError, match="overlapping"):
+        WorldMap.from_dict(data)
+    box = shapely.box(60, 20, 70, 40)
+    with pytest.raises(ValidationError, match="obstacle_visible: expected 1 flags"):
+        WorldMap(shapely.box(0, 0, 100, 60), [box], obstacle_visible=[True, False])
+
+
+# ----------------------------------------------------------------------------- short runs
+@pytest.mark.parametrize("name", NEW_MAPS)
+def test_short_certified_run_on_each_new_map_never_collides(name: str) -> None:
+    """One seed, one leg (s to g), adversarial odometry errors: it completes or halts safely,
+    and every executed motion was certified with the set the tracker held."""
+    cfg = load_config(f"certified_{name}", {"odometry": {"true": {"mode": "adversarial"}},
+                                              "output": {"figures": False}})
+    setup = prepare(cfg)
+    assert setup.path_info["certification"]["certified"] is True
+    r = simulate(setup, seed=0, legs=1)
+    assert not r.collided
+    assert r.status in (TrackerStatus.COMPLETED, TrackerStatus.HALTED_SAFELY)
+    executed = [c for c in r.certificates if c.executed]
+    assert executed and all(c.certified and c.min_clearance >= 0.0 for c in executed)
+    # the executed trajectory never came within the robot's radius of any obstacle, seen or not
+    assert (clearance(setup.world, r.trajectory[:, :2]) >= cfg.robot.radius).all()
