@@ -150,6 +150,7 @@ def sweep(configs: Sequence[str], modes: Sequence[str], seeds: Sequence[int], le
     rows: list[dict[str, Any]] = []
     cells: dict[str, dict[str, Any]] = {}
     path_cache: dict[str, Any] = {}
+    setups: list[tuple[str, str, Setup, str]] = []
     for name in configs:
         for mode in modes:
             over: dict[str, Any] = {"odometry": {"true": {"mode": mode}},
@@ -166,21 +167,28 @@ def sweep(configs: Sequence[str], modes: Sequence[str], seeds: Sequence[int], le
                         f"{digest[:12]}); use a new --out"
                     )
             setup = prepare(cfg, path_cache=path_cache)
+            setups.append((name, mode, setup, digest))
             cells[f"{name}/{mode}"] = {"map": setup.world.name, "planned": _planned(setup),
                                        "config": cfg.model_dump(mode="json")}
             write_json(out / "cells.json", cells)
-            for seed in seeds:
-                row = done.get((name, mode, int(seed), int(legs)))
-                if row is None:
-                    row = {"config": name, "map": setup.world.name, "mode": mode,
-                           **run_one(setup, int(seed), legs), "config_digest": digest}
-                    append_jsonl(journal, json.loads(dumps(row)))
-                    if progress is not None:
-                        progress(f"{name} {mode} seed {seed}: {row['status']}, "
-                                 f"{row['legs_completed']}/{row['legs']} legs, "
-                                 f"{row['wall_seconds']:.1f} s")
-                rows.append({k: v for k, v in row.items() if k not in _WALL_KEYS})
-                write_json(out / "certified_sweep.json", rows)
+    # seed by seed across the cells, so that an interrupted sweep is balanced
+    by_key: dict[tuple[str, str, int], dict[str, Any]] = {}
+    for seed in seeds:
+        for name, mode, setup, digest in setups:
+            row = done.get((name, mode, int(seed), int(legs)))
+            if row is None:
+                row = {"config": name, "map": setup.world.name, "mode": mode,
+                       **run_one(setup, int(seed), legs), "config_digest": digest}
+                append_jsonl(journal, json.loads(dumps(row)))
+                if progress is not None:
+                    progress(f"{name} {mode} seed {seed}: {row['status']}, "
+                             f"{row['legs_completed']}/{row['legs']} legs, "
+                             f"{row['wall_seconds']:.1f} s")
+            by_key[(name, mode, int(seed))] = {k: v for k, v in row.items()
+                                               if k not in _WALL_KEYS}
+            rows = [by_key[k] for k in sorted(by_key, key=lambda k: (
+                configs.index(k[0]), modes.index(k[1]), k[2]))]
+            write_json(out / "certified_sweep.json", rows)
     return rows
 
 

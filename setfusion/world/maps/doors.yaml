@@ -9,7 +9,8 @@
 # Doorways: 36 in wide (2 robot diameters: 9 in of clearance each side of the 9-in robot when
 #   it is centred), A-B at the top (y in [76, 112]), B-C at the bottom (y in [8, 44]), so the
 #   path zig-zags: it crosses room B diagonally and every doorway is entered at an angle.
-# A cabinet in room A and a table in room B stand off the walls (visible obstacles).
+# A cabinet against room A's top wall and a small table in room B's upper corner, off the
+#   diagonal between the doorways (visible obstacles).
 # The surface's edge is a wall (boundary_visible: true).
 name: doors
 boundary: {rectangle: [0, 0, 240, 120]}
@@ -27,7 +28,7 @@ obstacles:
   - name: cabinet
     rectangle: [30, 100, 54, 120]
   - name: table
-    rectangle: {center: [120, 60], size: [24, 14], rotation_deg: 30}
+    rectangle: {center: [134, 98], size: [18, 10], rotation_deg: 30}
 configurations:
   s: [28, 24, 0]
   g: [212, 96, 0]
