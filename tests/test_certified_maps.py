@@ -159,8 +159,11 @@ def test_invisible_obstacles_keep_the_map_checks() -> None:
 def test_short_certified_run_on_each_new_map_never_collides(name: str) -> None:
     """One seed, one leg (s to g), adversarial odometry errors: it completes or halts safely,
     and every executed motion was certified with the set the tracker held."""
-    cfg = load_config(f"certified_{name}", {"odometry": {"true": {"mode": "adversarial"}},
-                                              "output": {"figures": False}})
+    # a coarser planner grid than the shipped 4 in x 15 deg keeps the field (computed afresh in
+    # the test session's cache) to a few seconds; the planner must still certify every leg
+    cfg = load_config(f"certified_{name}", {
+        "odometry": {"true": {"mode": "adversarial"}}, "output": {"figures": False},
+        "path": {"planner": {"resolution_xy": 8.0, "resolution_theta_deg": 30.0}}})
     setup = prepare(cfg)
     assert setup.path_info["certification"]["certified"] is True
     r = simulate(setup, seed=0, legs=1)
