@@ -53,7 +53,8 @@ from .persist import append_jsonl, read_jsonl
 from .report import dumps, package_versions, write_json
 from .runner import Setup, prepare, simulate
 
-__all__ = ["COMPLETE_FRACTION", "cell_summary", "main", "run_one", "summary_table", "sweep"]
+__all__ = ["COMPLETE_FRACTION", "cell_summary", "cells_table", "headline", "main",
+           "results_markdown", "run_one", "summary_table", "sweep"]
 
 COMPLETE_FRACTION: float = 0.8
 """Least fraction of the runs of a certified cell that must complete all their legs."""
@@ -192,7 +193,7 @@ def sweep(configs: Sequence[str], modes: Sequence[str], seeds: Sequence[int], le
     return rows
 
 
-def _least(values: Sequence[float]) -> float | None:
+def _least(values: Sequence[float | None]) -> float | None:
     finite = [v for v in values if v is not None and math.isfinite(v)]
     return min(finite) if finite else None
 
@@ -239,18 +240,63 @@ def _fmt(x: float | None) -> str:
     return "—" if x is None else f"{x:.2f}"
 
 
-def summary_table(rows: Sequence[dict[str, Any]]) -> str:
-    """Markdown: per (config, mode) runs, collisions, safe halts, all legs completed, clearances."""
+def cells_table(cells: Sequence[dict[str, Any]]) -> str:
+    """Markdown table of :func:`cell_summary` cells (one row per config and mode)."""
     lines = ["| config | map | mode | runs | collided | halted safely | all legs completed | "
              "uncertified motions executed | least guaranteed clearance (in) | "
              "least true clearance (in) |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for c in cell_summary(rows):
+    for c in cells:
         lines.append(
             f"| {c['config']} | {c['map']} | {c['mode']} | {c['runs']} | {c['collided']} "
             f"| {c['halted_safely']} | {c['all_legs_completed']} "
             f"({c['all_legs_completed_fraction']:.0%}) | {c['uncertified_executed']} "
             f"| {_fmt(c['min_executed_clearance'])} | {_fmt(c['min_true_clearance'])} |")
     return "\n".join(lines) + "\n"
+
+
+def summary_table(rows: Sequence[dict[str, Any]]) -> str:
+    """Markdown: per (config, mode) runs, collisions, safe halts, all legs completed, clearances."""
+    return cells_table(cell_summary(rows))
+
+
+def headline(data: dict[str, Any]) -> str:
+    """One sentence of a ``certified.json``: runs, collisions, safe halts, runs completed."""
+    cells = data["cells"]
+    runs = sum(c["runs"] for c in cells)
+    done = sum(c["all_legs_completed"] for c in cells)
+    maps = sorted({c["map"] for c in cells})
+    worst = min(c["all_legs_completed_fraction"] for c in cells)
+    return (f"{runs} runs ({data['seeds']} seeds × {len(data['modes'])} error modes × "
+            f"{len(cells) // len(data['modes'])} configs, {data['legs']} legs each, maps "
+            f"{', '.join(maps)}): {sum(c['collided'] for c in cells)} collisions, "
+            f"{sum(c['halted_safely'] for c in cells)} safe halts, "
+            f"{sum(c['failed'] for c in cells)} failures; {done} runs "
+            f"({done / runs:.0%}) completed all their legs, at least {worst:.0%} in every "
+            f"cell; least guaranteed clearance of an executed motion "
+            f"{_fmt(_least([c['min_executed_clearance'] for c in cells]))} in.")
+
+
+def results_markdown(data: dict[str, Any]) -> str:
+    """``summary.md`` of a ``certified.json``: the headline, the table, the planned paths."""
+    out = [headline(data), "", cells_table(data["cells"]).rstrip("\n"), "",
+           "Planned paths (certified planner, predicted sets):", ""]
+    seen = set()
+    for c in data["cells"]:
+        p = c.get("planned")
+        if p is None or c["config"] in seen:
+            continue
+        seen.add(c["config"])
+        cert = ("certified" if p.get("certified") else f"not certified ({p.get('reason')})"
+                if "certified" in p else "no certified planner")
+        out.append(f"- {c['config']} ({c['map']}): {p['n_waypoints']} waypoints, {cert}, "
+                   f"{p.get('repairs')} repairs, least predicted clearance "
+                   f"{_fmt(p.get('min_clearance'))} in")
+    stops = [(c["config"], c["mode"], h) for c in data["cells"] for h in c["halts"]]
+    if stops:
+        out += ["", "Runs that did not complete all their legs:", ""]
+        out += [f"- {cfg} {mode} seed {h['seed']}: {h['reason']} at {h['where']}"
+                for cfg, mode, h in stops]
+    return "\n".join(out) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -285,8 +331,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                                           "modes": list(a.modes),
                                           "complete_fraction_required": COMPLETE_FRACTION,
                                           "cells": cell_summary(rows, cells)})
-    table = summary_table(rows)
-    (a.out / "summary.md").write_text(table, encoding="utf-8")
+    data = json.loads((a.out / "certified.json").read_text(encoding="utf-8"))
+    (a.out / "summary.md").write_text(results_markdown(data), encoding="utf-8")
+    table = cells_table(data["cells"])
     previous = []
     if a.resume and (a.out / "run.json").is_file():
         previous = json.loads((a.out / "run.json").read_text(encoding="utf-8")).get(

@@ -173,3 +173,62 @@ def test_short_certified_run_on_each_new_map_never_collides(name: str) -> None:
     assert executed and all(c.certified and c.min_clearance >= 0.0 for c in executed)
     # the executed trajectory never came within the robot's radius of any obstacle, seen or not
     assert (clearance(setup.world, r.trajectory[:, :2]) >= cfg.robot.radius).all()
+
+
+# ----------------------------------------------------------------------------- the sweep
+def test_certified_sweep_resumes_from_its_journal(tmp_path, capsys) -> None:
+    import json
+
+    from experiments.certified import JOURNAL, main
+
+    area_b = [[30.0, 62.0], [60.0, 72.0], [92.0, 72.0]]
+    cfg = tmp_path / "t5w.yaml"
+    cfg.write_text("extends: test5\nname: t5w\npath:\n  kind: waypoints\n  waypoints: "
+                   + json.dumps(area_b) + "\n")
+    out = tmp_path / "out"
+    args = ["--configs", str(cfg), "--modes", "adversarial", "--legs", "1", "--out", str(out),
+            "--quiet"]
+    assert main([*args, "--seeds", "1"]) == 0
+    first = (out / JOURNAL).read_text().splitlines()
+    assert len(first) == 1
+    assert main([*args, "--seeds", "2", "--resume"]) == 0
+    lines = (out / JOURNAL).read_text().splitlines()
+    assert len(lines) == 2 and lines[0] == first[0]  # seed 0 kept, only seed 1 run
+    data = json.loads((out / "certified.json").read_text())
+    (cell,) = data["cells"]
+    assert cell["runs"] == 2 and cell["seeds"] == [0, 1] and cell["collided"] == 0
+    assert cell["all_legs_completed"] + cell["halted_safely"] + cell["failed"] == 2
+    assert len(json.loads((out / "run.json").read_text())["sessions"]) == 2
+    # a journal made with another config is refused, naming it
+    cfg.write_text(cfg.read_text() + "monitor: {enabled: true, step: 3.0}\n")
+    capsys.readouterr()
+    assert main([*args, "--seeds", "2", "--resume"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert (out / JOURNAL).read_text().splitlines() == lines
+
+
+def test_shipped_sweep_results_are_the_numbers_in_the_docs() -> None:
+    """docs/results/certified: the summary is made of the journalled rows, and the docs and the
+    README show that summary (not hand-typed numbers)."""
+    import json
+    from pathlib import Path
+
+    from experiments.certified import cell_summary, headline, results_markdown
+    from experiments.report import dumps
+
+    root = Path(__file__).resolve().parents[1]
+    res = root / "docs" / "results" / "certified"
+    data = json.loads((res / "certified.json").read_text(encoding="utf-8"))
+    rows = json.loads((res / "certified_sweep.json").read_text(encoding="utf-8"))
+    cells = json.loads((res / "cells.json").read_text(encoding="utf-8"))
+    assert json.loads(dumps(cell_summary(rows, cells))) == data["cells"]
+    journal = [json.loads(line) for line in
+               (res / "runs.jsonl").read_text(encoding="utf-8").splitlines()]
+    assert len(journal) == len(rows) == sum(c["runs"] for c in data["cells"])
+    key = ("config", "mode", "seed", "status", "legs_completed", "uncertified_executed")
+    assert sorted(tuple(r[k] for k in key) for r in journal) == sorted(
+        tuple(r[k] for k in key) for r in rows)
+    assert (res / "summary.md").read_text(encoding="utf-8") == results_markdown(data)
+    assert results_markdown(data) in (root / "docs" / "certified_motion.md").read_text(
+        encoding="utf-8")
+    assert headline(data) in (root / "README.md").read_text(encoding="utf-8")
