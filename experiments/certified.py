@@ -319,6 +319,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{a.seeds} and {a.legs}", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
+    before = len(read_jsonl(a.out / JOURNAL)) if a.resume else 0
     say = None if a.quiet else (lambda line: print(line, flush=True))
     try:
         rows = sweep(a.configs, a.modes, range(a.seeds), a.legs, a.out, a.map, resume=a.resume,
@@ -338,12 +339,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if a.resume and (a.out / "run.json").is_file():
         previous = json.loads((a.out / "run.json").read_text(encoding="utf-8")).get(
             "sessions", [])
+    new_runs = len(read_jsonl(a.out / JOURNAL)) - before
     journal_wall = sum(float(r.get("wall_seconds", 0.0)) for r in read_jsonl(a.out / JOURNAL))
+    command = ["python", "-m", "experiments.certified",
+               *(sys.argv[1:] if argv is None else list(argv))]
+    sessions = [*previous, {"command": command, "wall_seconds": time.perf_counter() - t0,
+                            "new_runs": new_runs}]
     write_json(a.out / "run.json", {
-        "command": ["python", "-m", "experiments.certified",
-                    *(sys.argv[1:] if argv is None else list(argv))],
+        "command": sessions[0].get("command", command),  # the session that started the sweep
         "configs": list(a.configs), "modes": list(a.modes), "seeds": a.seeds, "legs": a.legs,
-        "sessions": [*previous, {"wall_seconds": time.perf_counter() - t0}],
+        "sessions": sessions,
         "journal_run_seconds": journal_wall,
         "versions": package_versions(),
     })

@@ -232,3 +232,8 @@ def test_shipped_sweep_results_are_the_numbers_in_the_docs() -> None:
     assert results_markdown(data) in (root / "docs" / "certified_motion.md").read_text(
         encoding="utf-8")
     assert headline(data) in (root / "README.md").read_text(encoding="utf-8")
+    # the certificates are lower bounds: the robot's true clearance at the end of every
+    # motion is at least the least guaranteed clearance of the executed motions
+    for r in rows:
+        if r["min_executed_clearance"] is not None:  # None: no motion was executed
+            assert r["min_true_clearance"] >= r["min_executed_clearance"], r
