@@ -109,7 +109,12 @@ def partial_fov(sensor: LaserSensor) -> bool:
 StageCallback = Callable[[str, str], None]
 """``on_stage(stage, detail)``: a run entering a stage (:data:`STAGES`), for progress displays."""
 
-STAGES = ("computing the field", "planning", "tracking", "writing outputs")
+PLANNING_STAGES = ("searching the graph", "refining the path", "certifying the legs")
+"""The planner's stages (:func:`planning.suf.plan_path`'s graph search and refinement, then
+the certified planner's leg certificates); a stage that is switched off is still reported,
+with the key that switches it ("off: path.planner.refine is false")."""
+
+STAGES = ("computing the field", *PLANNING_STAGES, "tracking", "writing outputs")
 """The stages a run reports through ``on_stage``, in order (numba's compilation, which happens
 on a first run inside any of them, is reported by the CLI itself)."""
 
@@ -210,20 +215,21 @@ def _planning_error(config: ExperimentConfig, exc: Exception, margin: float) -> 
 
 
 def _refinement_info(planned: Any) -> dict[str, Any]:
-    """``path.refinement``: status, accepted, graph and refined objectives, reason."""
+    """``path.refinement``: status, accepted, graph and refined objectives, reason, time."""
     ref = planned.refinement
     if ref is None:
         return {}
-    return {"refinement": {"status": ref.solver_status, "accepted": bool(ref.accepted),
-                           "graph_objective": float(ref.objective_before),
-                           "refined_objective": float(ref.objective_after),
-                           "reason": ref.reason}}
+    return {"refinement": ref.to_dict()}
 
 
 def _certify_planned(config: ExperimentConfig, world: WorldMap, sensor: LaserSensor,
                      entry: dict[str, Any], planned: Any, s: Any, g: Any, checker: Any,
-                     cfg: Any) -> Any:
-    """The certified planner on an already planned path (``path.planner.certified``)."""
+                     cfg: Any) -> tuple[Any, Any]:
+    """The certified planner on an already planned path (``path.planner.certified``).
+
+    Returns the certified path and the planner's record, whose refinement is accepted only if
+    the refined waypoints certify (:func:`planning.certified.plan_certified`).
+    """
     from planning.certified import CertifiedPlannerConfig, plan_certified, predicted_sets
     from planning.certify import CertifyConfig
 
@@ -233,9 +239,8 @@ def _certify_planned(config: ExperimentConfig, world: WorldMap, sensor: LaserSen
     ccfg = CertifiedPlannerConfig(initial_radius=init.position_radius,
                                   initial_halfwidth=init.heading_halfwidth,
                                   certify=CertifyConfig(step=config.monitor.step))
-    cp, _ = plan_certified(world, entry["field"], entry["graph"], s, g, checker, pred, bounds,
-                           lam=planned.lam, config=cfg, certified=ccfg, planned=planned)
-    return cp
+    return plan_certified(world, entry["field"], entry["graph"], s, g, checker, pred, bounds,
+                          lam=planned.lam, config=cfg, certified=ccfg, planned=planned)
 
 
 def plan_config_path(
@@ -297,20 +302,30 @@ def plan_config_path(
     entry = store[key]
     kind = config.path.kind
     if kind not in entry:
-        _stage(on_stage, "planning", f"{kind} path")
         lam = 0.0 if kind == "shortest" else cfg.lam_suf
         s, g = pose_of(config, "start", world), pose_of(config, "goal", world)
         try:
             planned = plan_path(entry["field"], entry["graph"], s, g, checker, lam=lam,
-                                config=cfg, plan_checker=pc, sense_at_min=partial_fov(sensor))
+                                config=cfg, plan_checker=pc, sense_at_min=partial_fov(sensor),
+                                on_stage=lambda st, d: _stage(
+                                    on_stage, st, f"{kind} path: " + (
+                                        "off: path.planner.refine is false" if d == "off"
+                                        else d)))
         except PlanningError as exc:
             raise _planning_error(config, exc, cfg.path_margin) from exc
         wp = np.asarray(planned.waypoints.waypoints, dtype=float)[:, :2].copy()
-        extra = _refinement_info(planned)
+        extra: dict[str, Any] = {}
         if config.path.planner.certified:  # legs certified under the predicted sets
-            cp = _certify_planned(config, world, sensor, entry, planned, s, g, checker, cfg)
+            _stage(on_stage, "certifying the legs",
+                   f"{kind} path: {planned.waypoints.waypoints.shape[0] - 1} legs under the "
+                   "predicted sets")
+            cp, planned = _certify_planned(config, world, sensor, entry, planned, s, g, checker,
+                                           cfg)
             wp = np.asarray(cp.waypoints, dtype=float)[:, :2].copy()
             extra["certification"] = cp.to_dict()
+        else:
+            _stage(on_stage, "certifying the legs", "off: path.planner.certified is false")
+        extra.update(_refinement_info(planned))
         info = {
             "kind": kind,
             "n_waypoints": int(wp.shape[0]),
@@ -735,6 +750,8 @@ def plan_record(planned: Any, info: Mapping[str, Any]) -> dict[str, Any]:
             "length_before": float(ref.length_before),
             "length_after": float(ref.length_after),
             "seconds": float(ref.time),
+            "rounds": int(ref.rounds),
+            "certified": ref.certified,
         },
         "timings": dict(planned.timings),
     }

@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -383,7 +383,9 @@ def plan_certified(
     certified_path : CertifiedPath
         The certified path of least objective, or the best uncertified one with the reason.
     planned : PlannedPath
-        The SUF planner's record.
+        The SUF planner's record; its refinement is accepted only if the refined waypoints'
+        legs certify and their objective is no larger than the certified graph waypoints'
+        (otherwise ``accepted`` is False with the reason, ``certified`` says which).
 
     Raises
     ------
@@ -404,6 +406,7 @@ def plan_certified(
     cands: list[tuple[str, FloatArray, FloatArray]] = [("refined" if pp.refinement is not None
                                                         and pp.refinement.accepted else "graph",
                                                         pp.path, pp.waypoints.waypoints)]
+    gw = None
     if pp.refinement is not None and pp.refinement.accepted:
         odo = default_odometry_bounds() if cfg.odometry is None else cfg.odometry
         gw = place_waypoints(pp.graph.points, suf.component2d(cfg.waypoints.uncertainty), odo,
@@ -417,6 +420,10 @@ def plan_certified(
         J, L, integ = path_objective(cp.waypoints[:, :2], f2, lam)
         results.append(CertifiedPath(cp.waypoints, cp.certificates, cp.certified, cp.reason,
                                      cp.repairs, J, L, integ, source, cp.seconds))
+    ref = pp.refinement
+    refined = results[0] if gw is not None else None
+    if refined is not None and not refined.certified:  # an uncertified refinement is not kept
+        results = results[1:]
     ok = [r for r in results if r.certified]
     pool = ok if ok else results
     best = min(pool, key=lambda r: (r.objective if ok else -r.min_clearance))
@@ -424,5 +431,20 @@ def plan_certified(
         best = CertifiedPath(best.waypoints, best.certificates, False,
                              "no certified path: " + best.reason, best.repairs, best.objective,
                              best.length, best.field_integral, best.source, best.seconds)
+    if ref is not None and refined is not None and gw is not None:
+        if best.source == "refined":  # the refinement counts only if its legs certify
+            pp = replace(pp, refinement=replace(ref, certified=True,
+                                                reason=ref.reason + "; waypoint legs certified"))
+        else:
+            other = results[-1]
+            why = (f"refined waypoints do not certify ({refined.reason})"
+                   if not refined.certified
+                   else f"certified refined waypoints' objective {refined.objective:.6g} > "
+                        f"certified graph waypoints' {other.objective:.6g}")
+            J, L, integ = path_objective(pp.graph.points, f2, lam)
+            pp = replace(pp, path=pp.graph.points, objective=J, length=L, field_integral=integ,
+                         waypoints=gw, refinement=replace(ref, accepted=False,
+                                                          certified=bool(refined.certified),
+                                                          reason=why + "; graph path kept"))
     return best, pp
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -166,6 +166,7 @@ def plan_path(
     config: PlannerConfig | None = None,
     plan_checker: CollisionChecker | None = None,
     sense_at_min: bool = False,
+    on_stage: Callable[[str, str], None] | None = None,
 ) -> PlannedPath:
     """Plan one path: graph search, refinement, waypoints.
 
@@ -191,6 +192,10 @@ def plan_path(
         The robot turns at each waypoint to θ* = argmin_θ f before it scans (a partial
         field-of-view laser, :func:`planning.graph.sensing_headings`): the waypoint rule then
         counts the turn from θ* toward the next waypoint.
+    on_stage : callable, optional
+        ``on_stage(stage, detail)`` as the planner enters ``"searching the graph"`` and
+        ``"refining the path"`` (detail ``"off"`` when ``config.refine`` is False), for
+        progress displays.
 
     Returns
     -------
@@ -205,12 +210,16 @@ def plan_path(
     cfg = PlannerConfig() if config is None else config
     pc = checker if plan_checker is None else plan_checker
     f2 = suf.field2d()
+    stage = on_stage if on_stage is not None else (lambda _s, _d: None)
+    stage("searching the graph", f"{graph.n_nodes} nodes, λ = {lam:g}")
     gp = shortest_path(graph, start, goal, pc, cost_field=suf.min_over_theta(), lam=lam)
     t1 = time.perf_counter()
     ref = None
     path = gp.points
+    stage("refining the path", "CasADi + IPOPT on the graph path's vertices" if cfg.refine
+          else "off")
     if cfg.refine:
-        ref = refine_path(gp.points, f2, suf.clearance2d(), lam, pc, config=cfg.refine_config)
+        ref = refine_path(gp.points, f2, lam, pc, config=cfg.refine_config)
         path = ref.path
     t2 = time.perf_counter()
     J, L, integ = path_objective(path, f2, lam)
@@ -227,6 +236,54 @@ def plan_path(
                        length=L, field_integral=integ, waypoints=wp,
                        timings={"search": t1 - t0, "refine": t2 - t1, "waypoints": t3 - t2,
                                 "total": t3 - t0})
+
+
+def sample_queries(
+    graph: GridGraph,
+    rng: np.random.Generator,
+    n: int,
+    *,
+    min_distance: float = 0.0,
+    max_tries: int = 1000,
+) -> list[tuple[FloatArray, FloatArray]]:
+    """Draw ``n`` connected start/goal pairs among the graph's nodes, ``min_distance`` apart.
+
+    For benchmarks and tests of the planner on random maps.
+
+    Parameters
+    ----------
+    graph : GridGraph
+        The free grid graph (its nodes are free at the planner's radius).
+    rng : numpy.random.Generator
+        Source of randomness (seeded by the caller).
+    n : int
+        Pairs wanted.
+    min_distance : float
+        Least Euclidean distance between start and goal (in).
+    max_tries : int
+        Draws before giving up (fewer pairs are returned then).
+
+    Returns
+    -------
+    list of (start, goal)
+        Points (2,) of connected nodes.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    m = graph.n_nodes
+    adj = coo_matrix((np.ones(graph.edge_u.shape[0]), (graph.edge_u, graph.edge_v)),
+                     shape=(m, m))
+    _, label = connected_components(adj, directed=False)
+    out: list[tuple[FloatArray, FloatArray]] = []
+    for _ in range(max_tries):
+        if len(out) >= n or m < 2:
+            break
+        i, j = (int(v) for v in rng.integers(0, m, 2))
+        a, b = graph.points[i], graph.points[j]
+        if label[i] == label[j] and float(np.linalg.norm(b - a)) >= min_distance:
+            out.append((a.copy(), b.copy()))
+    return out
 
 
 @dataclass(frozen=True)

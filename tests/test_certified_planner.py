@@ -119,5 +119,5 @@ def test_test5_plans_a_certified_path_and_records_its_certificates_and_refinemen
     assert len(cert["certificates"]) == setup.waypoints.shape[0] - 1 == info["n_waypoints"] - 1
     assert all(c["certified"] and c["min_clearance"] >= 0.0 for c in cert["certificates"])
     ref = info["refinement"]
-    assert set(ref) == {"status", "accepted", "graph_objective", "refined_objective", "reason"}
+    assert {"status", "accepted", "graph_objective", "refined_objective", "reason"} <= set(ref)
     assert isinstance(ref["accepted"], bool) and ref["reason"]
