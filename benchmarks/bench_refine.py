@@ -114,21 +114,25 @@ def summarize(rows: list[dict[str, Any]], wall: float) -> dict[str, Any]:
     pap = [r for r in rows if r["case"].startswith("paper")]
     ok = sum(r["accepted"] for r in rnd)
     solved = sum(r["status"] == "Solve_Succeeded" for r in rnd)
+    both = sum(r["status"] == "Solve_Succeeded" and r["accepted"] for r in rnd)
     t_ref = sum(r["refine_seconds"] for r in rows)
     t_search = sum(r["search_seconds"] for r in rows)
     med = statistics.median(r["refine_seconds"] for r in rows)
+    gains = [r["gain"] for r in rows if r["accepted"]]
     lines = [
-        f"random_map pairs: {ok}/{len(rnd)} accepted ({100 * ok / max(1, len(rnd)):.0f} %), "
-        f"{solved}/{len(rnd)} Solve_Succeeded",
+        f"random_map pairs: {both}/{len(rnd)} Solve_Succeeded and accepted "
+        f"({100 * both / max(1, len(rnd)):.0f} %); {ok}/{len(rnd)} accepted, {solved}/{len(rnd)} "
+        "Solve_Succeeded (the other solves: Solved_To_Acceptable_Level)",
         f"paper paths: {sum(r['accepted'] for r in pap)}/{len(pap)} accepted "
         f"({', '.join(r['case'] + ': ' + r['status'] for r in pap)})",
         f"refinement time: total {t_ref:.1f} s, median {med:.2f} s per path; graph search "
         f"total {t_search:.2f} s; ratio refinement / search {t_ref / max(t_search, 1e-12):.1f}",
         f"objective gain (1 − J refined / J graph), accepted cases: median "
-        f"{100 * statistics.median([r['gain'] for r in rows if r['accepted']] or [math.nan]):.2f} %",
+        f"{100 * statistics.median(gains or [math.nan]):.2f} %",
         f"wall time of the whole benchmark: {wall:.0f} s",
     ]
-    return {"random_accepted": ok, "random_cases": len(rnd), "random_solved": solved,
+    return {"random_accepted": ok, "random_solved_and_accepted": both,
+            "random_cases": len(rnd), "random_solved": solved,
             "paper_accepted": sum(r["accepted"] for r in pap), "paper_cases": len(pap),
             "refine_seconds": t_ref, "search_seconds": t_search, "wall_seconds": wall,
             "lines": lines}
@@ -152,8 +156,17 @@ def main(argv: list[str] | None = None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         cmd = "python benchmarks/bench_refine.py " + " ".join(sys.argv[1:] if argv is None
                                                                else argv)
+        import os
+
+        import casadi
+
+        where = (f"Times are wall-clock seconds of this one run ({os.cpu_count()} cores, "
+                 f"shared with other jobs; CasADi {casadi.__version__}); the graph-search and "
+                 "refinement times of each case come from the same call of "
+                 "`planning.suf.plan_path`.")
         (args.out / "refine.md").write_text(
-            f"# Refinement benchmark\n\nCommand: `{cmd.strip()}`\n\n{text}", encoding="utf-8")
+            f"# Refinement benchmark\n\nCommand: `{cmd.strip()}`\n\n{where}\n\n{text}",
+            encoding="utf-8")
         (args.out / "refine.json").write_text(json.dumps(
             {"command": cmd.strip(), "rows": rows, "summary": summary}, indent=1),
             encoding="utf-8")

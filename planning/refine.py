@@ -39,9 +39,11 @@ than δ in all.
 The result is accepted only if (a) IPOPT reports success, (b) the swept disk of every
 segment is free by the exact check of the collision model (an independent test of the
 argument above) and (c) its objective, evaluated by :func:`planning.graph.path_objective`
-exactly as for the graph path, is no larger. Otherwise the graph path is kept and the reason
-is reported. The certified planner (:mod:`planning.certified`) adds (d): the refined path's
-waypoint legs certify under the predicted sets (docs/certified_motion.md).
+exactly as for the graph path, is no larger. That evaluator samples f bilinearly where the NLP
+uses a B-spline; when the two disagree on a solution, shorter steps from the graph path
+towards it are tried first (``BACKTRACK_STEPS``). Otherwise the graph path is kept and the
+reason is reported. The certified planner (:mod:`planning.certified`) adds (d): the refined
+path's waypoint legs certify under the predicted sets (docs/certified_motion.md).
 """
 
 from __future__ import annotations
@@ -79,6 +81,12 @@ radius itself (IPOPT's ``constr_viol_tol`` is set far below it)."""
 TRUST_FRACTION: float = 0.5
 """Default trust radius δ as a fraction of the planner's radius R (capped at two grid steps):
 the soundness argument of the module docstring needs √2·δ < R; δ = R/2 gives √2·δ ≈ 0.71 R."""
+
+BACKTRACK_STEPS: tuple[float, ...] = (0.5, 0.25, 0.125)
+"""Fractions s of the step from the graph path to IPOPT's solution tried, in order, when the
+solution's objective by :func:`planning.graph.path_objective` (bilinear f) is larger than the
+graph path's although the NLP's (B-spline f) is smaller; the first that is collision-free
+(exact check) and no worse is taken."""
 
 CROSSING_GUARD: float = 0.99
 """A user's trust radius must satisfy √2·δ ≤ CROSSING_GUARD · R (the no-crossing argument)."""
@@ -363,6 +371,15 @@ def refine_path(
         centre = sol_pts
     cand = best
     J1, L1, _ = path_objective(cand, field, lam)
+    if rounds and not J1 <= J0:  # the B-spline's J and the evaluator's disagree: back off
+        for s in BACKTRACK_STEPS:
+            trial = init + s * (best - init)  # pᵢ = p⁰ᵢ + s (p*ᵢ − p⁰ᵢ), the same vertices
+            Jt, Lt, _ = path_objective(trial, field, lam)
+            if Jt <= J0 and bool(np.all(checker.segments_free(trial[:-1], trial[1:]))):
+                notes.append(f"evaluated J {J1:.6g} > {J0:.6g} at the solution, step {s:g} "
+                             "towards it taken")
+                cand, J1, L1 = trial, Jt, Lt
+                break
 
     def result(accepted: bool, reason: str) -> RefinementResult:
         return RefinementResult(cand if accepted else p0, cand, J0, J1, L0, L1, accepted, reason,
