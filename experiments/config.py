@@ -350,11 +350,13 @@ class RefineSettings(_Model):
     tol, acceptable_tol : float
         IPOPT tolerances (defaults 1e-7, 1e-5).
     max_retries : int
-        Retries with more clearance samples when a refined path collides (default 3).
+        Re-solves with the trust radius halved when a refined path collides (default 3).
     max_segment_factor : float
-        Longest refined segment as a multiple of the grid step (≥ 1, default 1.5).
+        Longest refined segment as a multiple of the starting one (two grid steps; ≥ 1,
+        default 1.5).
     clearance_samples : int
-        Clearance constraints per segment (default 3).
+        Interior points per segment at which the field is sampled for ∫ f ds (default 3; the
+        clearance itself is constrained exactly, ``planning.refine``).
     """
 
     max_iter: Annotated[int, Field(strict=True, gt=0, le=100_000)] = 500

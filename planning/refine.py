@@ -135,7 +135,7 @@ class RefineConfig:
     trust_radius: float | None = None
     max_rounds: int = 1
     clearance_samples: int = 3
-    max_retries: int = 2
+    max_retries: int = 3
     max_iter: int = 500
     max_cpu_time: float = 10.0
     tol: float = 1e-7
