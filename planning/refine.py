@@ -466,7 +466,7 @@ def _solve_round(pb: _Problem, centre: FloatArray,
     g.append(L)
     nlp = {"x": ca.vec(u), "f": J, "g": ca.horzcat(*g).T}
     try:
-        solver = ca.nlpsol("refine", "ipopt", nlp, pb.opts)  # type: ignore[arg-type]
+        solver = ca.nlpsol("refine", "ipopt", nlp, pb.opts)
         b = delta / h
         sol = solver(x0=np.zeros(2 * (n - 2)), lbx=-b, ubx=b,
                      lbg=np.r_[np.ones(n_clear), np.zeros(n - 1)],
