@@ -391,6 +391,13 @@ class RefineSettings(_Model):
     clearance_samples : int
         Interior points per segment at which the field is sampled for ∫ f ds (default 3; the
         clearance itself is constrained exactly, ``planning.refine``).
+    trust_radius : float or None
+        Half-width (in) of the box each vertex may move in (default ``None``: the smaller of two
+        grid steps and half the robot's radius plus margin; ``planning.refine``).
+    max_rounds : int
+        Solves, each from the previous one's path (default 1).
+    max_cpu_time : float
+        IPOPT's CPU-time limit per solve, in seconds (default 10).
     """
 
     max_iter: Annotated[int, Field(strict=True, gt=0, le=100_000)] = 500
@@ -399,6 +406,10 @@ class RefineSettings(_Model):
     max_retries: Annotated[int, Field(strict=True, ge=0, le=100)] = 3
     max_segment_factor: Annotated[float, Field(strict=True, ge=1.0, allow_inf_nan=False)] = 1.5
     clearance_samples: Annotated[int, Field(strict=True, gt=0, le=100)] = 3
+    trust_radius: PosFloat | None = None
+    max_rounds: Annotated[int, Field(strict=True, gt=0, le=100)] = 1
+    max_cpu_time: Annotated[float, Field(strict=True, gt=0.0, le=3600.0,
+                                         allow_inf_nan=False)] = 10.0
 
 
 class PlannerSettings(_Model):

@@ -66,6 +66,9 @@ path:
       max_retries: 3
       max_segment_factor: 1.5
       clearance_samples: 3
+      trust_radius: null     # null: min(2 grid steps, (radius + margin) / 2)
+      max_rounds: 1
+      max_cpu_time: 10.0     # seconds per IPOPT solve
 localization:
   kind: c_estimator        # c_estimator | dead_reckoning | ekf
   fusion: closed_form      # closed_form | sdp | exact
