@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from .._numba import kernel_array
 from .._typing import FloatArray
 from ..fusion.closed_form import STATUS_REDUCED, BatchCutResult, sequential_cuts_batch
 from ..fusion.merge import merge_parallel_strips, merge_parallel_strips_batch
@@ -242,8 +243,9 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
     if gb.use_gate:
         codes = gate_beams(rho, beta, d, segs[g], gs, seg, ws)
     else:  # no gate: every return keeps the segment it was assigned to
-        codes = np.where(segs[g] >= 0, _ACCEPTED, 2).astype(np.int8)
+        codes = np.empty(B, dtype=np.int8)
         for b in range(B):
+            codes[b] = _ACCEPTED if segs[g, b] >= 0 else 2
             if not math.isfinite(rho[b]):
                 codes[b] = 1
     accepted = np.zeros(B, dtype=np.bool_)
@@ -310,7 +312,9 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
                 bt[j] = beta[b]
                 dd[j] = d[b]
                 j += 1
-        _, _, _, _, s_lo, s_hi, st = line_strip(rr, bt, dd, n, phi_lo[k], phi_hi[k],
+        # rr.shape[0], not n: the counter starts as the literal 0, and a literal argument
+        # would compile a second line_strip
+        _, _, _, _, s_lo, s_hi, st = line_strip(rr, bt, dd, rr.shape[0], phi_lo[k], phi_hi[k],
                                                 seg.alpha[k], seg.r[k], c0, lo, hi, lp.robust)
         out.code[g, k] = st
         if st != 0:
@@ -345,7 +349,7 @@ def pass_rows(rows: np.ndarray, beta: FloatArray, ranges: FloatArray, segs: np.n
     first: the estimator tests only the gate of the maintained consensus).
     """
     kern = _pass_parallel if parallel else _pass_serial
-    kern(np.ascontiguousarray(rows, dtype=np.int64), beta, ranges, segs, d2, seg, ws, lp, gb,
+    kern(kernel_array(rows, np.int64), kernel_array(beta), ranges, segs, d2, seg, ws, lp, gb,
          float(max_unexplained), out)
 
 
@@ -421,14 +425,14 @@ def clip_to_slabs(centers: FloatArray, shapes: FloatArray, ws: WorkspacePrior
     -----
     ``docs/theory.md``, "The workspace prior".
     """
-    c = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
-    S = np.ascontiguousarray(shapes, dtype=np.float64).reshape(-1, 2, 2)
+    c = kernel_array(np.reshape(centers, (-1, 2)))
+    S = kernel_array(np.reshape(shapes, (-1, 2, 2)))
     if ws.slab_a.shape[0] == 0:
         return np.zeros(c.shape[0], dtype=np.bool_), S
     A, s_lo, s_hi = centred_slabs(c, ws)  # |aᵀ(t − c)| ≤ w
     act = np.ones(s_lo.shape, dtype=np.bool_)
-    cut = sequential_cuts_batch(c, S, A, np.ascontiguousarray(s_lo),
-                                np.ascontiguousarray(s_hi), act, parallel=c.shape[0] > 1)
+    cut = sequential_cuts_batch(c, S, kernel_array(A), kernel_array(s_lo), kernel_array(s_hi),
+                                act, parallel=c.shape[0] > 1)
     take = cut.status == STATUS_REDUCED
     return take, np.where(take[:, None, None], cut.shapes, S)
 
@@ -449,8 +453,10 @@ def fuse_strips(centers: FloatArray, shapes: FloatArray, normals: FloatArray, lo
     Paper section 4.2, relation (6) with M = 1 applied strip after strip;
     ``docs/theory.md``, "One estimation cycle, one implementation".
     """
-    A = np.ascontiguousarray(normals)
-    act = np.ascontiguousarray(active)
+    A = kernel_array(normals)  # one compiled signature: writeable C arrays throughout
+    act = kernel_array(active, np.bool_)
+    centers = kernel_array(centers)
+    shapes = kernel_array(shapes)
     par = act.shape[0] > 1
     mg = merge_parallel_strips_batch(centers, shapes, A, np.where(act, lo, 0.0),
                                      np.where(act, hi, 1.0), act)

@@ -57,6 +57,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .._numba import argsort_stable, order_statistic
 from .._typing import ArrayLike, FloatArray
 from ..errors import ValidationError
 from ..tolerances import CONTAINS_TOL
@@ -265,7 +266,7 @@ def phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_end
     ts, tc = -math.sin(phi_hat), math.cos(phi_hat)
     for i in range(n):
         s[i] = ts * x[i] + tc * y[i]
-    order = np.argsort(s)
+    order = argsort_stable(s)  # ties (equal s) keep their input order
     k = min(pairs_per_end, n // 3)
     if k < 1:
         k = 1
@@ -314,8 +315,8 @@ def phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_end
         lo = los.max()
         hi = his.min()
     else:
-        lo = np.sort(los)[used - 1 - T]  # (T+1)-th largest lower end
-        hi = np.sort(his)[T]  # (T+1)-th smallest upper end
+        lo = order_statistic(los, used, used - 1 - T)  # (T+1)-th largest lower end
+        hi = order_statistic(his, used, T)  # (T+1)-th smallest upper end
     if lo > hi:
         return phi_hat, p_hat, math.nan, math.nan, 3
     return phi_hat, p_hat, phi_hat + lo, phi_hat + hi, 0
@@ -417,8 +418,8 @@ def p_stage(rho: FloatArray, beta: FloatArray, d: FloatArray, n: int, phi_lo: fl
     elif robust >= n:
         return math.nan, math.nan, 3
     else:
-        p_lo = np.sort(lo_i)[n - 1 - robust]
-        p_hi = np.sort(hi_i)[robust]
+        p_lo = order_statistic(lo_i, n, n - 1 - robust)  # (robust+1)-th largest
+        p_hi = order_statistic(hi_i, n, robust)  # (robust+1)-th smallest
     if p_lo > p_hi:
         return math.nan, math.nan, 3
     if p_hi >= 0.0:

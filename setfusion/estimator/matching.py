@@ -52,6 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .._numba import kernel_array
 from .._typing import BoolArray, FloatArray, IntArray
 from ..errors import ValidationError
 from ..tolerances import ANGLE_TOL, SUPPORT_ATOL, WORKSPACE_INSIDE_TOL
@@ -614,10 +615,9 @@ def gate_points(
     gs = gate_state(E.center, E.shape, consensus.orientation.center,
                     consensus.orientation.halfwidth, bearing_bound, workspace is not None)
     ws = workspace if workspace is not None else workspace_prior(None, None)
-    rho = np.ascontiguousarray(ranges, dtype=np.float64)
-    codes = gate_beams(rho, np.ascontiguousarray(bearings, dtype=np.float64),
-                       np.ascontiguousarray(point_bounds, dtype=np.float64),
-                       np.ascontiguousarray(assigned, dtype=np.int64), gs, segments, ws)
+    rho = kernel_array(ranges)  # writeable C arrays: gate_beams is compiled once
+    codes = gate_beams(rho, kernel_array(bearings), kernel_array(point_bounds),
+                       kernel_array(assigned, np.int64), gs, segments, ws)
     g = gs.a_max + point_bounds + rho * gs.chord
     return codes, g
 

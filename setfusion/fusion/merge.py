@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .._numba import kernel_array
 from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip
@@ -160,11 +161,13 @@ def _merge_row(A, lo, hi, active, c, P, use_ellipse, tol, out_lo, out_hi, out_ac
 
 
 @njit(cache=True)
-def _merge_batch(A, lo, hi, active, C, P, tol, out_lo, out_hi, out_active, group, pair,
-                 empty):  # pragma: no cover - compiled
+def _merge_batch(A, lo, hi, active, C, P, use_ellipse, tol, out_lo, out_hi, out_active, group,
+                 pair, empty):  # pragma: no cover - compiled
+    # use_ellipse is an argument, not the constant True: a literal would compile a second
+    # _merge_row beside the one merge_parallel_strips calls
     for b in range(A.shape[0]):
-        empty[b] = _merge_row(A[b], lo[b], hi[b], active[b], C[b], P[b], True, tol, out_lo[b],
-                              out_hi[b], out_active[b], group[b], pair[b])
+        empty[b] = _merge_row(A[b], lo[b], hi[b], active[b], C[b], P[b], use_ellipse, tol,
+                              out_lo[b], out_hi[b], out_active[b], group[b], pair[b])
 
 
 # ----------------------------------------------------------------------------- results
@@ -355,8 +358,8 @@ def merge_parallel_strips(
     out_act = np.empty(M, dtype=np.bool_)
     group = np.empty(M, dtype=np.int64)
     pair = np.empty(2, dtype=np.int64)
-    empty = _merge_row(A, lo, hi, np.ones(M, dtype=np.bool_), np.ascontiguousarray(c),
-                       np.ascontiguousarray(P), ellipsoid is not None, tol, out_lo, out_hi,
+    empty = _merge_row(A, lo, hi, np.ones(M, dtype=np.bool_), kernel_array(c), kernel_array(P),
+                       ellipsoid is not None, tol, out_lo, out_hi,
                        out_act, group, pair)
     if empty:
         return MergedStrips((), (), M, True, (int(pair[0]), int(pair[1])))
@@ -414,14 +417,14 @@ def merge_parallel_strips_batch(
     compiled arithmetic as :func:`merge_parallel_strips` with an ellipse, row by row.
     """
     tol = _check_tol(angle_tol)
-    A = np.ascontiguousarray(normals, dtype=np.float64)
+    A = kernel_array(normals)
     if A.ndim != 3:
         raise ShapeError(f"normals: expected shape (B, M, n), found {A.shape}")
     B, M, n = A.shape
-    C = np.ascontiguousarray(centers, dtype=np.float64)
-    P = np.ascontiguousarray(shapes, dtype=np.float64)
-    L = np.ascontiguousarray(lo, dtype=np.float64)
-    H = np.ascontiguousarray(hi, dtype=np.float64)
+    C = kernel_array(centers)  # writeable C arrays: one compiled signature
+    P = kernel_array(shapes)
+    L = kernel_array(lo)
+    H = kernel_array(hi)
     act = np.ascontiguousarray(active)
     for name, arr, shp in (("centers", C, (B, n)), ("shapes", P, (B, n, n)), ("lo", L, (B, M)),
                            ("hi", H, (B, M)), ("active", act, (B, M))):
@@ -429,12 +432,13 @@ def merge_parallel_strips_batch(
             raise ShapeError(f"{name}: expected shape {shp}, found {arr.shape}")
     if act.dtype != np.bool_:
         raise ValidationError(f"active: expected a boolean array, found dtype {act.dtype}")
+    act = kernel_array(act, np.bool_)
     out_lo = np.empty((B, M))
     out_hi = np.empty((B, M))
     out_act = np.empty((B, M), dtype=np.bool_)
     group = np.empty((B, M), dtype=np.int64)
     pair = np.empty((B, 2), dtype=np.int64)
     empty = np.empty(B, dtype=np.bool_)
-    _merge_batch(A, L, H, act, C, P, tol, out_lo, out_hi, out_act, group, pair, empty)
+    _merge_batch(A, L, H, act, C, P, True, tol, out_lo, out_hi, out_act, group, pair, empty)
     out_act[empty] = False
     return MergedStripArrays(out_lo, out_hi, out_act, group, empty, pair)

@@ -27,6 +27,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from .._numba import argsort_stable, search_left
 from .._typing import ArrayLike, FloatArray, IntArray
 from ..errors import ShapeError, ValidationError
 from ..tolerances import BEAM_UNIFORM_TOL, RAY_ANGLE_PAD, RAY_MIN_RANGE, RAY_PARAM_TOL
@@ -129,14 +130,18 @@ def _scan_general(p0, e, ox, oy, angles, one_sided, max_range, out_r, out_s):
     nb = angles.shape[0]
     ref = angles[0]
     rel = np.empty(nb)
+    dxs = np.empty(nb)
+    dys = np.empty(nb)
     for i in range(nb):
         out_r[i] = math.inf
         out_s[i] = -1
         rel[i] = (angles[i] - ref) % _TWO_PI
-    order = np.argsort(rel)
-    srel = rel[order]
-    dxs = np.cos(angles)
-    dys = np.sin(angles)
+        dxs[i] = math.cos(angles[i])
+        dys[i] = math.sin(angles[i])
+    order = argsort_stable(rel)  # any sorting order: each beam's result is its own
+    srel = np.empty(nb)
+    for i in range(nb):
+        srel[i] = rel[order[i]]
     for k in range(p0.shape[0]):
         qx = p0[k, 0] - ox
         qy = p0[k, 1] - oy
@@ -154,7 +159,7 @@ def _scan_general(p0, e, ox, oy, angles, one_sided, max_range, out_r, out_s):
                 if v < _TWO_PI:
                     break
                 a, b = -1.0, v - _TWO_PI
-            m = np.searchsorted(srel, a)
+            m = search_left(srel, a)  # first beam with srel ≥ a
             while m < nb and srel[m] <= b:
                 j = order[m]
                 r = _hit(qx, qy, ex, ey, dxs[j], dys[j], max_range, out_r[j])
