@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -28,6 +31,49 @@ def configure_numba_cache() -> str:
 
 
 configure_numba_cache()
+
+
+_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (owner pid, pool): a fork makes its own
+_POOL_LOCK = threading.Lock()
+
+
+def _pool() -> ThreadPoolExecutor:
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None or _POOL[0] != os.getpid():
+            import numba  # here, not at the top: numba must be imported after the cache is set
+
+            _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=numba.config.NUMBA_NUM_THREADS,
+                                                     thread_name_prefix="setfusion-kernel"))
+        return _POOL[1]
+
+
+def run_chunks(kernel: Callable[..., None], n: int, *args: object, parallel: bool) -> None:
+    """``kernel(lo, hi, *args)`` over the rows ``[0, n)``: one call, or one chunk per thread.
+
+    The kernels' parallel path. ``kernel`` is a ``nogil`` compiled function that handles rows
+    ``lo ≤ i < hi`` independently (each writes only its own rows' outputs), so the result does
+    not depend on the split. With ``parallel`` and more than one numba thread
+    (``numba.get_num_threads()``) the rows are cut into that many equal chunks, run on Python
+    threads (the calling thread takes the first); otherwise one call on the calling thread. This
+    replaces ``parallel=True`` / ``prange`` kernels, whose parallel lowering is compiled
+    separately from (and costs more than) the serial kernel, for the same speed.
+    """
+    import numba
+
+    threads = min(numba.get_num_threads(), n) if parallel else 1
+    if threads <= 1:
+        if n > 0:
+            kernel(0, n, *args)
+        return
+    cut = [n * i // threads for i in range(threads + 1)]  # equal chunks, as prange's schedule
+    pool = _pool()
+    futures = [pool.submit(kernel, cut[i], cut[i + 1], *args) for i in range(1, threads)]
+    try:
+        kernel(cut[0], cut[1], *args)
+    finally:
+        for f in futures:
+            f.result()  # re-raises a chunk's error
 
 
 def kernel_array(a: object, dtype: type = np.float64) -> np.ndarray:

@@ -65,6 +65,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._numba import kernel_array
 from .._typing import FloatArray, IntArray
 from ..errors import ConfigError, SolverError, ValidationError
 from ..fusion.api import fuse
@@ -401,7 +402,7 @@ class CEstimator:
         self._alpha = self._seg.alpha
         self._r = self._seg.r
         self._lp = line_params(cfg)
-        self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
+        self._beam_angles = kernel_array(sensor.beam_angles)  # writeable: one kernel signature
         self._predict = serial_predictor(world, sensor.max_range)
         # the workspace prior, as the shared core builds it for the prediction too
         self._ws = workspace_record(world, cfg.clip_to_workspace, cfg.robot_radius)

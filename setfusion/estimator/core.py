@@ -28,9 +28,9 @@ import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from .._numba import kernel_array
+from .._numba import kernel_array, run_chunks
 from .._typing import FloatArray
 from ..fusion.closed_form import STATUS_REDUCED, BatchCutResult, sequential_cuts_batch
 from ..fusion.merge import merge_parallel_strips, merge_parallel_strips_batch
@@ -325,17 +325,10 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
     out.fused_hi[g] = c0 + hi
 
 
-@njit(cache=True, parallel=True)
-def _pass_parallel(rows, beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained,
-                   out):  # pragma: no cover - compiled
-    for i in prange(rows.shape[0]):
-        _pass_row(rows[i], beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained, out)
-
-
-@njit(cache=True)
-def _pass_serial(rows, beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained,
-                 out):  # pragma: no cover - compiled
-    for i in range(rows.shape[0]):
+@njit(cache=True, nogil=True)
+def _pass_chunk(i0, i1, rows, beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained,
+                out):  # pragma: no cover - compiled
+    for i in range(i0, i1):
         _pass_row(rows[i], beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained, out)
 
 
@@ -348,9 +341,9 @@ def pass_rows(rows: np.ndarray, beta: FloatArray, ranges: FloatArray, segs: np.n
     ``max_unexplained < 0`` disables the scan-consistency test (use it for passes after the
     first: the estimator tests only the gate of the maintained consensus).
     """
-    kern = _pass_parallel if parallel else _pass_serial
-    kern(kernel_array(rows, np.int64), kernel_array(beta), ranges, segs, d2, seg, ws, lp, gb,
-         float(max_unexplained), out)
+    r = kernel_array(rows, np.int64)
+    run_chunks(_pass_chunk, r.shape[0], r, kernel_array(beta), ranges, segs, d2, seg, ws, lp, gb,
+               float(max_unexplained), out, parallel=parallel)
 
 
 def line_params(config: CEstimatorConfig) -> LineParams:

@@ -315,8 +315,10 @@ def phi_stage(x: FloatArray, y: FloatArray, d: FloatArray, n: int, pairs_per_end
         lo = los.max()
         hi = his.min()
     else:
-        lo = order_statistic(los, used, used - 1 - T)  # (T+1)-th largest lower end
-        hi = order_statistic(his, used, T)  # (T+1)-th smallest upper end
+        # los.shape[0] (= used), not used: a counter that starts as the literal 0 would
+        # compile a second order_statistic
+        lo = order_statistic(los, los.shape[0], used - 1 - T)  # (T+1)-th largest lower end
+        hi = order_statistic(his, his.shape[0], T)  # (T+1)-th smallest upper end
     if lo > hi:
         return phi_hat, p_hat, math.nan, math.nan, 3
     return phi_hat, p_hat, phi_hat + lo, phi_hat + hi, 0

@@ -23,8 +23,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
-from numba import njit, prange
+from numba import njit
 
+from .._numba import run_chunks
 from .._typing import ArrayLike, BoolArray, FloatArray, Vector2
 from ..errors import ValidationError
 from ..tolerances import CONTACT_TOL
@@ -124,9 +125,9 @@ def _point_clearance(px, py, ea, eb, ring_off):
     return d
 
 
-@njit(cache=True, parallel=True)
-def _clearance_batch(pts, ea, eb, ring_off, out):
-    for i in prange(pts.shape[0]):
+@njit(cache=True, nogil=True)
+def _clearance_batch(i0, i1, pts, ea, eb, ring_off, out):
+    for i in range(i0, i1):  # rows i0..i1−1: setfusion._numba.run_chunks splits them
         out[i] = _point_clearance(pts[i, 0], pts[i, 1], ea, eb, ring_off)
 
 
@@ -200,9 +201,9 @@ def _first_contact(sx, sy, gx, gy, radius, ea, eb, ring_off):
     return t_best, k_best, dmin
 
 
-@njit(cache=True, parallel=True)
-def _swept_batch(starts, ends, radius, ea, eb, ring_off, out):
-    for i in prange(starts.shape[0]):
+@njit(cache=True, nogil=True)
+def _swept_batch(i0, i1, starts, ends, radius, ea, eb, ring_off, out):
+    for i in range(i0, i1):  # rows i0..i1−1: setfusion._numba.run_chunks splits them
         t, _, _ = _first_contact(starts[i, 0], starts[i, 1], ends[i, 0], ends[i, 1], radius,
                                  ea, eb, ring_off)
         out[i] = t > 1.0
@@ -248,7 +249,7 @@ def clearance(world: WorldMap, points: ArrayLike) -> FloatArray:
     p = _points(points)
     a, b, _, off = _edges(world)
     out = np.empty(p.shape[0])
-    _clearance_batch(p, a, b, off, out)
+    run_chunks(_clearance_batch, p.shape[0], p, a, b, off, out, parallel=True)
     return out
 
 
@@ -321,6 +322,6 @@ def swept_free_mask(
     r = _check_radius(radius)
     a, b, _, off = _edges(world)
     out = np.empty(s.shape[0], dtype=np.bool_)
-    _swept_batch(s, g, r, a, b, off, out)
+    run_chunks(_swept_batch, s.shape[0], s, g, r, a, b, off, out, parallel=True)
     return out
 

@@ -25,9 +25,9 @@ from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from .._numba import argsort_stable, search_left
+from .._numba import argsort_stable, kernel_array, run_chunks, search_left
 from .._typing import ArrayLike, FloatArray, IntArray
 from ..errors import ShapeError, ValidationError
 from ..tolerances import BEAM_UNIFORM_TOL, RAY_ANGLE_PAD, RAY_MIN_RANGE, RAY_PARAM_TOL
@@ -169,30 +169,19 @@ def _scan_general(p0, e, ox, oy, angles, one_sided, max_range, out_r, out_s):
                 m += 1
 
 
-@njit(cache=True, parallel=True)
-def _batch_uniform_par(p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s):
-    for p in prange(origins.shape[0]):
+@njit(cache=True, nogil=True)
+def _batch_uniform(i0, i1, p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r,
+                   out_s):
+    """Poses i0 ≤ p < i1 (uniform beams); :func:`setfusion._numba.run_chunks` splits them."""
+    for p in range(i0, i1):
         _scan_uniform(p0, e, origins[p, 0], origins[p, 1], a0[p], cosb, sinb, step,
                       one_sided, max_range, out_r[p], out_s[p])
 
 
-@njit(cache=True)
-def _batch_uniform_ser(p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s):
-    for p in range(origins.shape[0]):
-        _scan_uniform(p0, e, origins[p, 0], origins[p, 1], a0[p], cosb, sinb, step,
-                      one_sided, max_range, out_r[p], out_s[p])
-
-
-@njit(cache=True, parallel=True)
-def _batch_general_par(p0, e, origins, angles, one_sided, max_range, out_r, out_s):
-    for p in prange(origins.shape[0]):
-        _scan_general(p0, e, origins[p, 0], origins[p, 1], angles[p], one_sided, max_range,
-                      out_r[p], out_s[p])
-
-
-@njit(cache=True)
-def _batch_general_ser(p0, e, origins, angles, one_sided, max_range, out_r, out_s):
-    for p in range(origins.shape[0]):
+@njit(cache=True, nogil=True)
+def _batch_general(i0, i1, p0, e, origins, angles, one_sided, max_range, out_r, out_s):
+    """Poses i0 ≤ p < i1 (arbitrary beams); :func:`setfusion._numba.run_chunks` splits them."""
+    for p in range(i0, i1):
         _scan_general(p0, e, origins[p, 0], origins[p, 1], angles[p], one_sided, max_range,
                       out_r[p], out_s[p])
 
@@ -286,8 +275,8 @@ def _run_uniform(p0, e, origins, a0, step, cosb, sinb, max_range, one_sided, out
         out_r.fill(math.inf)
         out_s.fill(-1)
         return out_r, out_s
-    kern = _batch_uniform_ser if _serial(P, parallel) else _batch_uniform_par
-    kern(p0, e, origins, a0, cosb, sinb, step, one_sided, max_range, out_r, out_s)
+    run_chunks(_batch_uniform, P, p0, e, origins, kernel_array(a0), cosb, sinb, step, one_sided,
+               max_range, out_r, out_s, parallel=not _serial(P, parallel))
     return out_r, out_s
 
 
@@ -300,8 +289,8 @@ def _run_general(p0, e, origins, angles, max_range, one_sided, out=None, paralle
         out_r.fill(math.inf)
         out_s.fill(-1)
         return out_r, out_s
-    kern = _batch_general_ser if _serial(P, parallel) else _batch_general_par
-    kern(p0, e, origins, angles, one_sided, max_range, out_r, out_s)
+    run_chunks(_batch_general, P, p0, e, origins, angles, one_sided, max_range, out_r, out_s,
+               parallel=not _serial(P, parallel))
     return out_r, out_s
 
 
@@ -349,7 +338,8 @@ def cast_rays(
     -----
     A segment whose supporting line passes through the origin is skipped (a beam can only
     graze it, and the segments sharing its end points report that vertex). Compiled with
-    numba (``parallel=True`` over poses, ``cache=True``); see the module docstring for the
+    numba (``cache=True``; poses split over numba's thread count by
+    :func:`setfusion._numba.run_chunks`); see the module docstring for the
     angular-sweep algorithm. Paper section 4.1, step 2 (predicting a sensed vector from the
     map).
     """
