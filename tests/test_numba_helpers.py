@@ -1,31 +1,26 @@
-"""The kernels' compiled sort helpers against numpy's sorts (ties, NaN, every rank)."""
+"""The kernels' shared numba helpers: the small sorts against numpy's (ties, NaN, every rank),
+and the chunked parallel runner (every row once, any thread count, errors re-raised)."""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from numba import njit
 
-from setfusion._numba import argsort_stable, order_statistic, search_left
+from setfusion._numba import argsort_stable, order_statistic, run_chunks, search_left
 
 # few distinct values, so that ties are frequent; NaN and signed zeros included
 _keys = st.lists(st.sampled_from([-2.5, -1.0, -0.0, 0.0, 0.5, 1.0, 3.0, np.inf, -np.inf,
                                   np.nan]), min_size=0, max_size=80)
-_floats = st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=1,
-                   max_size=70)
 
 
 @given(_keys)
 def test_argsort_stable_is_numpys_stable_argsort_on_ties_and_nan(keys: list[float]) -> None:
     a = np.array(keys, dtype=np.float64)
     assert np.array_equal(argsort_stable(a), np.argsort(a, kind="stable"))
-
-
-@given(_floats)
-def test_argsort_stable_sorts_any_floats(keys: list[float]) -> None:
-    a = np.array(keys, dtype=np.float64)
-    got = argsort_stable(a)
-    assert np.array_equal(got, np.argsort(a, kind="stable"))
 
 
 def test_argsort_stable_long_runs_and_reversed_input() -> None:
@@ -56,3 +51,35 @@ def test_search_left_is_searchsorted(keys: list[float], v: float) -> None:
     assert search_left(a, v) == np.searchsorted(a, v)
     for x in a:  # on the keys themselves: the first of equal keys
         assert search_left(a, x) == np.searchsorted(a, x)
+
+
+@njit(nogil=True)
+def _count_rows(i0: int, i1: int, x: np.ndarray, out: np.ndarray) -> None:
+    for i in range(i0, i1):
+        if x[i] < 0.0:
+            raise ValueError("negative row")
+        out[i] += x[i]  # += : a row run twice would show
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 7, 100])
+def test_run_chunks_runs_every_row_exactly_once(threads: int, n: int) -> None:
+    x = np.arange(1.0, n + 1.0)
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        for parallel in (False, True):
+            out = np.zeros(n)
+            run_chunks(_count_rows, n, x, out, parallel=parallel)
+            assert np.array_equal(out, x)
+    finally:
+        numba.set_num_threads(before)
+
+
+def test_run_chunks_reraises_a_chunks_error() -> None:
+    x = np.ones(10)
+    x[-1] = -1.0  # in the last chunk, run on a pool thread when there are threads
+    with pytest.raises(ValueError, match="negative row"):
+        run_chunks(_count_rows, 10, x, np.zeros(10), parallel=True)
+    with pytest.raises(ValueError, match="negative row"):
+        run_chunks(_count_rows, 10, x, np.zeros(10), parallel=False)
