@@ -42,6 +42,7 @@ from setfusion.fusion.closed_form import parallel_cut, parallel_cut_batch, seque
 from setfusion.tolerances import CUT_TOL, SHAPE_PAD_RTOL, THIN_STRIP_SWITCH
 
 B = 100_000
+NO_CHECK = -1.0  # sym_rtol < 0: the raw kernel without its validation of the rows
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -65,7 +66,7 @@ def best_and_median(fn: Callable[[], object], number: int, repeat: int) -> tuple
 
 def numpy_single(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: float
                  ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Plain numpy single call (notes §1 formulas, no validation, no set objects)."""
+    """Plain numpy single call (the formulas of docs/theory.md, no validation, no set objects)."""
     n = c.shape[0]
     Pa = P @ a
     tau = math.sqrt(float(a @ Pa))
@@ -88,7 +89,7 @@ def numpy_single(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: flo
 
 def numpy_batch(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Plain numpy vectorized 2-D parallel cut over B rows (notes §1 formulas, with masks)."""
+    """Plain numpy vectorized 2-D parallel cut over B rows (docs/theory.md formulas, masks)."""
     n = 2
     Pa = np.einsum("bij,bj->bi", P, A)
     tau = np.sqrt(np.einsum("bi,bi->b", A, Pa))
@@ -141,9 +142,9 @@ def main() -> None:
     out_c = np.empty((B, 2))
     out_p = np.empty((B, 2, 2))
     kernels.batch2_serial(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL,
-                          status, out_c, out_p)
+                          NO_CHECK, 0.0, status, out_c, out_p)
     kernels.batch2_parallel(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL,
-                            status, out_c, out_p)
+                            NO_CHECK, 0.0, status, out_c, out_p)
     print(f"numba {numba.__version__}, threading layer {numba.threading_layer()}, "
           f"max threads {numba.config.NUMBA_NUM_THREADS}")
     print(f"status mix over {B} rows: {np.bincount(status, minlength=4).tolist()} "
@@ -170,7 +171,8 @@ def main() -> None:
     # ---------------------------------------------------------------------------- batches
     def run_kernel(parallel: bool) -> None:
         k = kernels.batch2_parallel if parallel else kernels.batch2_serial
-        k(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL, status, out_c, out_p)
+        k(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL, NO_CHECK, 0.0, status,
+          out_c, out_p)
 
     rows = []
     numba.set_num_threads(1)

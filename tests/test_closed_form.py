@@ -1,6 +1,6 @@
 """Closed-form parallel cut, sequential cuts and their batches, against independent oracles.
 
-Oracles: published reference values (notes ``fusion-math.md`` §1, Todd 1982), the classic
+Oracles: published reference values (Todd 1982), the classic
 deep-cut formula, the support function (emptiness), samples of the true intersection
 (soundness), a brute-force search over the S-procedure family (minimality), a 60-digit
 ``decimal`` evaluation (thin-strip accuracy) and ``parallel_cut`` itself for the batches.
@@ -113,7 +113,7 @@ def family_minimum(E: Ellipsoid, a: np.ndarray, lo: float, hi: float) -> tuple[f
 
 def decimal_cut(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: float
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """The parallel cut (notes §1, plain formulas) in 60-digit decimal arithmetic (no padding)."""
+    """The parallel cut (plain formulas) in 60-digit decimal arithmetic (no padding)."""
     n = len(c)
     with localcontext() as ctx:
         ctx.prec = 60
@@ -140,14 +140,15 @@ def decimal_cut(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: floa
 
 
 def center_pad_bound(c: np.ndarray, P_prior: np.ndarray, P: np.ndarray) -> float:
-    """Relative size of the 2-D kernel's centre padding, ``2·9u(‖c⁺‖ + ‖u‖)/thinnest axis``.
+    """Relative size of the 2-D kernel's centre padding, ``2·√2·9u(‖c⁺‖ + ‖u‖)/thinnest axis``.
 
     The stored centre is off by at most ``u‖c⁺‖ + 8u|σm|‖u‖`` (docs/rounding.md), so the shape
-    is scaled by ``(1 + s)²`` with ``s`` that over the thinnest semi-axis; ``‖u‖ ≤ √λ_max(P)``.
+    is scaled by ``(1 + s)²`` with ``s`` that over a lower bound of the thinnest semi-axis (at
+    worst ``1/√2`` of it, when the padding ``β`` sets it); ``‖u‖ ≤ √λ_max(P)``.
     """
     thin = math.sqrt(float(np.linalg.eigvalsh(P)[0]))
     fat = math.sqrt(float(np.linalg.eigvalsh(P_prior)[-1]))
-    return 18.0 * 2.0**-53 * (float(np.linalg.norm(c)) + fat) / thin
+    return 26.0 * 2.0**-53 * (float(np.linalg.norm(c)) + fat) / thin
 
 
 def rel(A: np.ndarray, B: np.ndarray) -> float:
@@ -156,7 +157,7 @@ def rel(A: np.ndarray, B: np.ndarray) -> float:
 
 # ------------------------------------------------------------------------ reference values
 def test_unit_disk_cut_at_quarter_reference_area() -> None:
-    # notes fusion-math.md §1 (Todd 1982, "On minimum volume ellipsoids containing part of a given
+    # (Todd 1982, "On minimum volume ellipsoids containing part of a given
     # ellipsoid", Math. of OR 7(2)): unit disk ∩ {y ≤ 0.25} → minimum area 0.93169499·π
     r = parallel_cut(Ellipsoid.ball([0.0, 0.0], 1.0), Strip.half_space([0.0, 1.0], 0.25))
     assert r.status is R and r.method == "closed_form"
@@ -166,7 +167,7 @@ def test_unit_disk_cut_at_quarter_reference_area() -> None:
 
 
 def test_symmetric_strip_half_width_half_ratio() -> None:
-    # notes §1: symmetric strip of normalized half-width w: area ratio 2w√(1 − w²) in 2-D
+    # symmetric strip of normalized half-width w: area ratio 2w√(1 − w²) in 2-D
     E = Ellipsoid.from_axes([1.0, 2.0], [3.0, 1.0], angle=0.4)
     a = np.array([0.3, -1.1])
     r = parallel_cut(E, strip_at(E, a, -0.5, 0.5))
@@ -518,7 +519,7 @@ def test_batch_validation_messages() -> None:
         parallel_cut(Es[0], Ss[0], thin_switch="x")  # type: ignore[arg-type]
     empty = parallel_cut_batch(C[:0], P[:0], A[:0], L[:0], H[:0])
     assert len(empty) == 0 and empty.counts()[R] == 0
-    # many rows: the parallel counting pass, then the locating pass
+    # many rows: the kernel counts bad rows in its gather pass, then the locating pass names one
     Cb, Pb, Ab, Lb, Hb = (np.repeat(x, 500, axis=0) for x in (C, P, A, L, H))
     Pb[2500, 0, 0] = -1.0
     with pytest.raises(ValidationError, match=r"shapes\[2500\]: expected a positive-definite"):

@@ -225,6 +225,40 @@ def test_extreme_normal_magnitudes(normal: list[float]) -> None:
     assert S.width > 0.0 and np.isfinite(S.width)
 
 
+def test_batch_mixed_magnitudes_equal_single_calls_bit_for_bit() -> None:
+    # the batch kernel computes ordinary rows vectorized and redoes the rows that need
+    # rescaling one by one; both must give exactly what the single call gives, in any order
+    rng = np.random.default_rng(21)
+    rows = []
+    n_extreme = 0
+    for k in range(700):  # more than one block of the batch kernel
+        c, P = hostile_prior(rng)
+        a, lo, hi = hostile_strip(rng, c, P)
+        if k % 5 == 2:  # an extreme prior (P·s², c·s, bounds·s): needs rescaling
+            s = 10.0 ** float(rng.choice([-150.0, -75.0, 75.0, 150.0]))
+            c, P, lo, hi = c * s, P * (s * s), lo * s, hi * s
+            n_extreme += 1
+        elif k % 5 == 4:  # an extreme normal (a·s, bounds·s)
+            s = 10.0 ** float(rng.choice([-200.0, 200.0]))
+            a, lo, hi = a * s, lo * s, hi * s
+            n_extreme += 1
+        rows.append((c, P, a, lo, hi))
+    C, P, A = (np.array([r[i] for r in rows]) for i in range(3))
+    L, H = (np.array([r[i] for r in rows]) for i in (3, 4))
+    res = parallel_cut_batch(C, P, A, L, H)
+    seen = set()
+    for i, (c, Pi, a, lo, hi) in enumerate(rows):
+        r = parallel_cut(Ellipsoid(c, Pi), Strip(a, lo, hi))
+        assert res.fusion_status(i) is r.status
+        seen.add(r.status)
+        if r.status is FusionStatus.REDUCED:
+            F = r.require_ellipsoid()
+            np.testing.assert_array_equal(res.centers[i], F.center)
+            np.testing.assert_array_equal(res.shapes[i], F.shape)
+    assert {FusionStatus.REDUCED, FusionStatus.TANGENT} <= seen
+    assert n_extreme == 280
+
+
 def test_complex_and_non_numeric_input_refused() -> None:
     with pytest.raises(ValidationError, match=r"center: expected a real numeric array"):
         Ellipsoid(np.array([1.0 + 2j, 0.0]), np.eye(2))

@@ -3,7 +3,8 @@
 Nothing here validates or builds set objects: these functions work on raw float64 arrays and
 are called by :mod:`setfusion.fusion.closed_form`, which validates at the public boundary.
 
-The update (notes ``fusion-math.md`` §1; Bland, Goldfarb & Todd 1981; Todd 1982), for
+The update (``docs/theory.md``, "The parallel cut with clipping"; Bland, Goldfarb & Todd
+1981; Todd 1982), for
 ``E(c, P) ∩ {lo ≤ aᵀx ≤ hi}`` in dimension ``n ≥ 2``::
 
     τ = √(aᵀPa), u = Pa/τ, α∓ = (lo|hi − aᵀc)/τ, clipped to [−1, 1]
@@ -61,11 +62,14 @@ CODE_NONFINITE_SHAPE = 9
 # --------------------------------------------------------------------------------------- 2-D
 _U = UNIT_ROUNDOFF
 _K_ALPHA = 8.0  # rounding-error constants of the 2-D kernel, derived in docs/rounding.md
-_K_SHAPE = 52.0
+_K_SHAPE = 56.0
 _K_CENTER = 8.0
 _K_RADIUS = 16.0
 _SAFE_LO = 2.0**-400  # max(P), max|a|, |c| and finite bounds inside (_SAFE_LO, _SAFE_HI)
 _SAFE_HI = 2.0**400  # are computed without rescaling
+_CHUNK = 512  # rows per gather/compute/scatter block of the batch (fits the L1/L2 caches)
+_STATUS_REDO = 4  # first-pass mark of a batch row that needs rescaling (never returned)
+_TINY = 2.0**-1000  # a REDUCED shape keeps det/q00 above this (its Cholesky factor is normal)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -75,72 +79,84 @@ def _alpha_bound(d, itau, lo_abs, ac_abs, rt):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _is_safe2(c0, c1, p00, p11, a0, a1, lo, hi):
+    """Whether the row's magnitudes need no rescaling (docs/rounding.md, step 0)."""
+    pm = max(p00, p11)
+    am = max(abs(a0), abs(a1))
+    return (_SAFE_LO < pm) & (pm < _SAFE_HI) & (_SAFE_LO < am) & (am < _SAFE_HI) & \
+        (abs(c0) < _SAFE_HI) & (abs(c1) < _SAFE_HI) & \
+        ((lo == -math.inf) | (abs(lo) < _SAFE_HI)) & ((hi == math.inf) | (abs(hi) < _SAFE_HI))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
-    """The 2-D parallel cut for inputs of safe magnitude (no rescaling); see :func:`cut2`."""
+    """The 2-D parallel cut for inputs of safe magnitude, without branches (see :func:`cut2`).
+
+    Every quantity is computed for every row and the outcome is chosen at the end (selects,
+    no jumps), so that a loop over rows runs without mispredicted branches and its rows
+    overlap in the processor; divisions and square roots are shared (``1/τ``, ``1/ω``) so that
+    the dependent chain holds four of each (docs/rounding.md, "The kernel's arithmetic").
+
+    Returns
+    -------
+    tuple
+        ``(status, x0, x1, q00, q01, q11, det, u0, u1, alpha_lo, alpha_hi, bl, bh)``: for
+        REDUCED the new centre and shape and ``det`` the shape's determinant (computed without
+        cancellation); ``u = Pa/τ`` and the certain bounds ``bl ≤ α₋``, ``bh ≥ α₊`` serve the
+        TANGENT ball. For other statuses the shape fields hold no meaning.
+    """
     pa0, e0 = dot2(p00, a0, p01, a1)  # Pa, as a double-double
     pa1, e1 = dot2(p01, a0, p11, a1)
     t2, et = dot2(a0, pa0, a1, pa1)
     tau2 = t2 + (et + (a0 * e0 + a1 * e1))  # τ² = aᵀPa
-    tau = math.sqrt(tau2)  # τ = √(aᵀPa)
-    itau = 1.0 / tau
+    itau = 1.0 / math.sqrt(tau2)  # 1/τ, τ = √(aᵀPa)
+    itau2 = itau * itau  # 1/τ² (relative error ≤ 5u + ρ)
     pa0 += e0
     pa1 += e1
     # relative error of τ² (u for its rounding; 8u² times the worst cancellation |a|²·tr P/τ²)
-    rt = 2.0 * _U + 8.0 * _U * _U * (a0 * a0 + a1 * a1) * (p00 + p11) / tau2
+    rt = 2.0 * _U + 8.0 * _U * _U * (a0 * a0 + a1 * a1) * (p00 + p11) * itau2
     s, es = dot2(a0, c0, a1, c1)  # aᵀc, as a double-double
     ac_abs = abs(a0 * c0) + abs(a1 * c1)
-    if lo == -math.inf:
-        al = -math.inf
-        bl = -math.inf
-    else:
-        d, ed = two_sum(lo, -s)
-        d = d + (ed - es)  # lo − aᵀc
-        al = d * itau  # α₋ = (lo − aᵀc)/τ
-        bl = al - _alpha_bound(d, itau, abs(lo), ac_abs, rt)  # certain lower bound of α₋
-    if hi == math.inf:
-        ah = math.inf
-        bh = math.inf
-    else:
-        d, ed = two_sum(hi, -s)
-        d = d + (ed - es)  # hi − aᵀc
-        ah = d * itau  # α₊ = (hi − aᵀc)/τ
-        bh = ah + _alpha_bound(d, itau, abs(hi), ac_abs, rt)  # certain upper bound of α₊
-    if bl > 1.0 or bh < -1.0:  # the strip certainly misses the ellipsoid
-        return STATUS_EMPTY, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
+    lo_inf = lo == -math.inf
+    hi_inf = hi == math.inf
+    lof = 0.0 if lo_inf else lo  # a finite stand-in keeps the arithmetic free of NaN
+    hif = 0.0 if hi_inf else hi
+    d, ed = two_sum(lof, -s)
+    d = d + (ed - es)  # lo − aᵀc
+    al = d * itau  # α₋ = (lo − aᵀc)/τ
+    bl = al - _alpha_bound(d, itau, abs(lof), ac_abs, rt)  # certain lower bound of α₋
+    d, ed = two_sum(hif, -s)
+    d = d + (ed - es)  # hi − aᵀc
+    ah = d * itau  # α₊ = (hi − aᵀc)/τ
+    bh = ah + _alpha_bound(d, itau, abs(hif), ac_abs, rt)  # certain upper bound of α₊
+    al = -math.inf if lo_inf else al
+    bl = -math.inf if lo_inf else bl
+    ah = math.inf if hi_inf else ah
+    bh = math.inf if hi_inf else bh
+    empty = (bl > 1.0) | (bh < -1.0)  # the strip certainly misses the ellipsoid
+    tangent = (bl >= 1.0 - cut_tol) | (bh <= -1.0 + cut_tol)  # a cap of depth ≤ cut_tol
     u0 = pa0 * itau  # u = Pa/τ
     u1 = pa1 * itau
-    if bl >= 1.0 - cut_tol or bh <= -1.0 + cut_tol:  # a cap of depth ≤ cut_tol: a point ± radius
-        sg = 1.0 if bl >= 1.0 - cut_tol else -1.0
-        depth = 1.0 - bl if sg > 0.0 else 1.0 + bh  # 1 − α of the cap, ≥ 0
-        x0 = c0 + sg * u0  # the touching point c ± u
-        x1 = c1 + sg * u1
-        lam = 0.5 * (p00 + p11) + math.sqrt(0.25 * (p00 - p11) ** 2 + p01 * p01)  # λ_max(P)
-        rad = math.sqrt(lam * 2.0 * depth)  # cap ⊆ ball(c ± u, √λ_max·√(2(1 − α)))
-        rad = rad * (1.0 + _K_RADIUS * _U) + _K_RADIUS * _U * (
-            abs(x0) + abs(x1) + abs(u0) + abs(u1))
-        return STATUS_TANGENT, x0, x1, p00, p01, p11, rad, 0.0, 0.0, al, ah
     alc = max(bl, -1.0)  # clipping (essential)
     ahc = min(bh, 1.0)
     m = 0.5 * (alc + ahc)  # m = (α₋ + α₊)/2
     p = alc * ahc  # p = α₋α₊
-    eta = 1.0 + 2.0 * p  # η = 1 + n·p
-    if eta <= 0.0:
-        return STATUS_UNCHANGED, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
+    eta = 1.0 + 2.0 * p  # η = 1 + n·p   (η ≤ 0: unchanged)
     w = 0.5 * (ahc - alc)  # normalized half-width
     w2 = w * w
     h = 0.5 * (1.0 + p) + 2.0 * m * m  # h = (1 + p)/2 + n·m²
     hme = 2.0 * w2 - 0.5 * (1.0 - p)  # h − η = n·w² − (1 − p)/2
     sd = math.sqrt(hme * hme + eta * w2)  # √D, D = (h − η)² + (n − 1)·η·w²
     hsd = h + sd
-    if hme <= 0.0:
-        oms = eta * w2 / ((sd - hme) * hsd)  # 1 − σ = (n − 1)·η·w²/((h + √D)(√D − h + η))
-    else:
-        oms = (sd + hme) / hsd  # 1 − σ = (√D + h − η)/(h + √D)
-    if not oms > 0.0:  # (underflow) the prior is a sound answer
-        return STATUS_UNCHANGED, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
+    neg = hme <= 0.0
+    # 1 − σ = (n − 1)·η·w²/((h + √D)(√D − h + η)) if h ≤ η, else (√D + h − η)/(h + √D)
+    num = eta * w2 if neg else sd + hme
+    den = (sd - hme) * hsd if neg else hsd
+    oms = num / den  # ω = 1 − σ
+    ioms = den / num  # 1/ω (independent of ω: the two divisions overlap)
     # The S-procedure ellipse of σ = 1 − ω (ω = oms, any value in (0, 1]) contains the region
     # exactly: in z = L⁻¹(x − c), (1 − σ)|z⊥|² + (t − σm)² ≤ K, t = eᵀz, with
-    # K = ω(1 − m)(1 + m) + ω²m² + σw² (a sum of non-negative terms; docs/rounding.md step 2).
+    # K = ω(1 − m)(1 + m) + ω²m² + σw² (a sum of non-negative terms; docs/rounding.md step 3).
     sig = 1.0 - oms  # σ
     k = oms * (0.25 * ((1.0 - ahc) + (1.0 - alc)) * ((1.0 + alc) + (1.0 + ahc))) \
         + oms * oms * m * m + sig * w2  # K
@@ -149,28 +165,60 @@ def _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     dq, edq = two_prod(p00, p11)
     dr, edr = two_prod(p01, p01)
     det_p = (dq - dr) + (edq - edr)  # det P, as if in double-double
-    g = (k / oms) * (det_p / tau2)  # P⁺ = (K/ω)·(det P/τ²)·vvᵀ + K·uuᵀ, v = (−a₂, a₁)
+    kw = k * ioms  # K/ω
+    g = kw * (det_p * itau2)  # P⁺ = (K/ω)·(det P/τ²)·vvᵀ + K·uuᵀ, v = (−a₂, a₁)
     q00 = g * a1 * a1 + k * u0 * u0
     q01 = -g * a0 * a1 + k * u0 * u1
     q11 = g * a0 * a0 + k * u1 * u1
     tr = q00 + q11
-    det = k * k * det_p / oms  # det P⁺ = K²·det P/ω
+    det = k * kw * det_p  # det P⁺ = K²·det P/ω
     beta = (_K_SHAPE * _U + pad_rtol) * tr  # rounding bound of P⁺ (+ representability floor)
-    lam_lo = max(beta, det / tr * (1.0 - 128.0 * _U))  # lower bound of λ_min(P⁺ + βI)
+    # λ_min(P⁺ + βI) ≥ max(β/2, det P⁺/tr P⁺·(1 − 128u)): 1/λ_lo in one division
+    ilam = tr / max(0.5 * beta * tr, det * (1.0 - 128.0 * _U))
     # ‖x̃ − x‖ ≤ u‖x̃‖ (the final rounding) + 8u·|σm|·‖u‖ (the rounding of σ·m·u)
     dc = _U * (1.0 + 8.0 * _U) * (abs(x0) + abs(x1)) \
         + _K_CENTER * _U * abs(sig * m) * (abs(u0) + abs(u1))  # (1-norms bound the 2-norms)
-    sh = dc / math.sqrt(lam_lo)  # centre error in units of the thinnest semi-axis
-    f = (1.0 + sh) * (1.0 + sh) * (1.0 + 4.0 * _U)  # E(x̃, f·(P⁺ + βI)) ⊇ E(x, P⁺)
+    sh = dc * math.sqrt(ilam)  # centre error in units of the thinnest semi-axis
+    f = (1.0 + sh) * (1.0 + sh) * (1.0 + 16.0 * _U)  # E(x̃, f·(P⁺ + βI)) ⊇ E(x, P⁺)
     det = f * f * (det + beta * tr + beta * beta)  # det of the stored shape
     q00 = f * (q00 + beta)
     q01 = f * q01
     q11 = f * (q11 + beta)
-    schur = det / q00  # q11 − q01²/q00 (the square of the Cholesky factor's l11)
-    if not (schur > 0.0 and math.isfinite(schur) and math.isfinite(q00) and math.isfinite(q11)
-            and math.isfinite(x0) and math.isfinite(x1)):  # over/underflow: the prior is sound
-        return STATUS_UNCHANGED, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, al, ah
-    return STATUS_REDUCED, x0, x1, q00, q01, q11, schur, 0.0, 0.0, al, ah
+    # over/underflow (or a vanishing ω): the prior is a sound answer
+    fine = (oms > 0.0) & (q00 > 0.0) & (det > q00 * _TINY) & (det < math.inf) & \
+        (q00 < math.inf) & (q11 < math.inf) & (abs(x0) < math.inf) & (abs(x1) < math.inf)
+    status = STATUS_REDUCED if fine else STATUS_UNCHANGED
+    status = STATUS_UNCHANGED if eta <= 0.0 else status
+    status = STATUS_TANGENT if tangent else status
+    status = STATUS_EMPTY if empty else status
+    return status, x0, x1, q00, q01, q11, det, u0, u1, al, ah, bl, bh
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _tangent_ball2(c0, c1, p00, p01, p11, u0, u1, bl, bh, cut_tol):
+    """The ball ``(t0, t1, radius)`` that holds a near-tangent cap (docs/rounding.md, step 2)."""
+    sg = 1.0 if bl >= 1.0 - cut_tol else -1.0
+    depth = 1.0 - bl if sg > 0.0 else 1.0 + bh  # 1 − α of the cap, ≥ 0
+    x0 = c0 + sg * u0  # the touching point c ± u
+    x1 = c1 + sg * u1
+    lam = 0.5 * (p00 + p11) + math.sqrt(0.25 * (p00 - p11) ** 2 + p01 * p01)  # λ_max(P)
+    rad = math.sqrt(lam * 2.0 * depth)  # cap ⊆ ball(c ± u, √λ_max·√(2(1 − α)))
+    rad = rad * (1.0 + _K_RADIUS * _U) + _K_RADIUS * _U * (
+        abs(x0) + abs(x1) + abs(u0) + abs(u1))
+    return x0, x1, rad
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
+    """:func:`_cut2_core` plus the TANGENT ball, in the tuple layout of :func:`cut2_shape`."""
+    r = _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol)
+    st = r[0]
+    if st == STATUS_REDUCED:  # s = q11 − q01²/q00 = det/q00 (cancellation-free, > 2⁻¹⁰⁰⁰)
+        return st, r[1], r[2], r[3], r[4], r[5], r[6] / r[3], 0.0, 0.0, r[9], r[10]
+    if st == STATUS_TANGENT:
+        t0, t1, rad = _tangent_ball2(c0, c1, p00, p01, p11, r[7], r[8], r[11], r[12], cut_tol)
+        return st, t0, t1, p00, p01, p11, rad, 0.0, 0.0, r[9], r[10]
+    return st, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, r[9], r[10]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -182,10 +230,11 @@ def cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_
     tuple
         ``(status, x0, x1, q00, q01, q11, s, 0, 0, alpha_lo, alpha_hi)``: for REDUCED the new
         centre, shape and ``s = q11 − q01²/q00 > 0`` (computed from the cancellation-free
-        determinant; :func:`cut2` turns it into the Cholesky factor); for TANGENT the
-        point in ``(x0, x1)`` and in ``l00`` a radius of a ball around it that contains the
-        intersection; otherwise the prior centre and shape. ``alpha_lo, alpha_hi`` are the
-        unclipped normalized offsets.
+        determinant; :func:`cut2` turns it into the Cholesky factor); for TANGENT the point in
+        ``(x0, x1)`` and in ``s``'s place a radius of a ball around it that contains the
+        intersection;
+        otherwise the prior centre and shape. ``alpha_lo, alpha_hi`` are the unclipped
+        normalized offsets.
 
     Notes
     -----
@@ -196,16 +245,12 @@ def cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_
     centre's (``docs/rounding.md``). Inputs of extreme magnitude are rescaled by powers of two
     (exact). ``thin_switch`` is unused in 2-D (the rank-split form is always used).
     """
-    pm = max(p00, p11)
-    am = max(abs(a0), abs(a1))
-    if _SAFE_LO < pm < _SAFE_HI and _SAFE_LO < am < _SAFE_HI and abs(c0) < _SAFE_HI and \
-            abs(c1) < _SAFE_HI and (lo == -math.inf or abs(lo) < _SAFE_HI) and \
-            (hi == math.inf or abs(hi) < _SAFE_HI):
-        return _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol)
+    if _is_safe2(c0, c1, p00, p11, a0, a1, lo, hi):
+        return _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol)
     # x' = x/2^e with P' = P/2^(2e), a' = a/2^f, bounds /2^(e+f): all exact (powers of two)
-    ea = math.frexp(am)[1]
-    e = math.frexp(pm)[1] // 2
-    r = _cut2_core(math.ldexp(c0, -e), math.ldexp(c1, -e), math.ldexp(p00, -2 * e),
+    ea = math.frexp(max(abs(a0), abs(a1)))[1]
+    e = math.frexp(max(p00, p11))[1] // 2
+    r = _cut2_safe(math.ldexp(c0, -e), math.ldexp(c1, -e), math.ldexp(p00, -2 * e),
                    math.ldexp(p01, -2 * e), math.ldexp(p11, -2 * e), math.ldexp(a0, -ea),
                    math.ldexp(a1, -ea), math.ldexp(lo, -e - ea), math.ldexp(hi, -e - ea),
                    cut_tol, pad_rtol)
@@ -267,13 +312,14 @@ def cut2_packed(c, P, a, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
 @njit(cache=True, inline="always", error_model="numpy")
 def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
                 status, out_c, out_p):
+    """Row ``i`` through :func:`cut2_shape` (any magnitude; the second pass of the batch)."""
     c0 = centers[i, 0]
     c1 = centers[i, 1]
     p00 = shapes[i, 0, 0]
     p01 = 0.5 * (shapes[i, 0, 1] + shapes[i, 1, 0])
     p11 = shapes[i, 1, 1]
     r = cut2_shape(c0, c1, p00, p01, p11, normals[i, 0], normals[i, 1], lo[i], hi[i],
-             cut_tol, thin_switch, pad_rtol)
+                   cut_tol, thin_switch, pad_rtol)
     status[i] = r[0]
     if r[0] == STATUS_REDUCED:
         out_c[i, 0] = r[1]
@@ -291,22 +337,124 @@ def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_r
         out_p[i, 1, 1] = p11
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _row_bad2(c0, c1, p00, p01, p10, p11, a0, a1, lo, hi, sym_rtol, pd_rtol):
+    """1 if the 2-D row breaks a rule of :func:`check_priors2` or :func:`check_strips`, else 0.
+
+    The same rules as :func:`_prior_code2` and :func:`_strip_code2`, evaluated without branches
+    (all of them; a row is bad if any holds), so that the loop over a block is vectorized.
+    """
+    fin = math.isfinite
+    bad = not (fin(c0) and fin(c1))  # CODE_NONFINITE
+    bad |= not (fin(p00) and fin(p01) and fin(p10) and fin(p11))  # CODE_NONFINITE_SHAPE
+    scale = max(1.0, max(max(abs(p00), abs(p01)), max(abs(p10), abs(p11))))
+    bad |= abs(p01 - p10) / scale > sym_rtol  # CODE_ASYMMETRIC
+    s = 0.5 * (p01 + p10)
+    tr = p00 + p11
+    det = p00 * p11 - s * s
+    lam_max = 0.5 * tr + math.sqrt(0.25 * (p00 - p11) ** 2 + s * s)
+    fast_ok = (tr > 0.0) & (det > pd_rtol * tr * tr)  # the sufficient test of _prior_code2
+    bad |= (not fast_ok) & ((lam_max <= 0.0) | (det / lam_max <= pd_rtol * lam_max))  # NOT_PD
+    bad |= not (fin(a0) and fin(a1))  # CODE_NONFINITE (normal)
+    bad |= (a0 == 0.0) & (a1 == 0.0)  # CODE_ZERO_NORMAL
+    bad |= math.isnan(lo) | (lo == math.inf)  # CODE_LO_NAN_OR_PINF
+    bad |= math.isnan(hi) | (hi == -math.inf)  # CODE_HI_NAN_OR_MINF
+    bad |= math.isinf(lo) & math.isinf(hi)  # CODE_BOTH_INF
+    bad |= not lo < hi  # CODE_LO_GE_HI
+    return 1 if bad else 0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _batch2_chunk(s0, n, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
+                  sym_rtol, pd_rtol, status, out_c, out_p):
+    """Rows ``s0 … s0 + n − 1`` of a 2-D batch: gather, branch-free compute, scatter, redo.
+
+    The rows are copied into contiguous columns (structure of arrays), so that the compute loop
+    over the branch-free :func:`_cut2_core` is vectorized by the compiler (several rows per
+    instruction; the dependent chain of divisions and square roots of one row no longer
+    bounds the throughput). Each row's result is bit for bit what :func:`cut2_shape` returns;
+    a row whose magnitudes need rescaling is redone by :func:`_batch2_row`. With
+    ``sym_rtol ≥ 0`` a vectorized loop also validates each row of the block while it is in
+    cache (:func:`_row_bad2`, the rules of :func:`check_priors2` and :func:`check_strips`) and
+    the number of invalid rows is returned (their outputs are meaningless); ``sym_rtol < 0``
+    skips it.
+    """
+    n_bad = 0
+    X = np.empty((10, n))  # c0, c1, p00, p01, p11, a0, a1, lo, hi, p10
+    Y = np.empty((6, n))  # status, x0, x1, q00, q01, q11
+    for j in range(n):  # gather
+        i = s0 + j
+        X[0, j] = centers[i, 0]
+        X[1, j] = centers[i, 1]
+        X[2, j] = shapes[i, 0, 0]
+        X[3, j] = shapes[i, 0, 1]
+        X[4, j] = shapes[i, 1, 1]
+        X[5, j] = normals[i, 0]
+        X[6, j] = normals[i, 1]
+        X[7, j] = lo[i]
+        X[8, j] = hi[i]
+        X[9, j] = shapes[i, 1, 0]
+    if sym_rtol >= 0.0:
+        for j in range(n):  # validate (vectorized)
+            n_bad += _row_bad2(X[0, j], X[1, j], X[2, j], X[3, j], X[9, j], X[4, j], X[5, j],
+                               X[6, j], X[7, j], X[8, j], sym_rtol, pd_rtol)
+    for j in range(n):  # compute (vectorized)
+        c0, c1, p00, p11 = X[0, j], X[1, j], X[2, j], X[4, j]
+        p01 = 0.5 * (X[3, j] + X[9, j])  # symmetrized
+        a0, a1, lo_j, hi_j = X[5, j], X[6, j], X[7, j], X[8, j]
+        r = _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo_j, hi_j, cut_tol, pad_rtol)
+        red = r[0] == STATUS_REDUCED
+        safe = _is_safe2(c0, c1, p00, p11, a0, a1, lo_j, hi_j)
+        Y[0, j] = r[0] if safe else _STATUS_REDO
+        Y[1, j] = r[1] if red else c0  # REDUCED: the new set; otherwise the prior's
+        Y[2, j] = r[2] if red else c1
+        Y[3, j] = r[3] if red else p00
+        Y[4, j] = r[4] if red else p01
+        Y[5, j] = r[5] if red else p11
+    for j in range(n):  # scatter
+        i = s0 + j
+        status[i] = np.int8(Y[0, j])
+        out_c[i, 0] = Y[1, j]
+        out_c[i, 1] = Y[2, j]
+        out_p[i, 0, 0] = Y[3, j]
+        out_p[i, 0, 1] = Y[4, j]
+        out_p[i, 1, 0] = Y[4, j]
+        out_p[i, 1, 1] = Y[5, j]
+    for j in range(n):  # the rare rows of extreme magnitude
+        if status[s0 + j] == _STATUS_REDO:
+            _batch2_row(s0 + j, centers, shapes, normals, lo, hi, cut_tol, thin_switch,
+                        pad_rtol, status, out_c, out_p)
+    return n_bad
+
+
 @njit(cache=True, error_model="numpy")
 def batch2_serial(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
-                  status, out_c, out_p):
-    """Parallel cut of every row (2-D), one thread; outputs written in place."""
-    for i in range(centers.shape[0]):
-        _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
-                    status, out_c, out_p)
+                  sym_rtol, pd_rtol, status, out_c, out_p):
+    """Parallel cut of every row (2-D), one thread; outputs written in place.
+
+    Returns the number of invalid rows (``sym_rtol ≥ 0``; see :func:`_batch2_chunk`), else 0.
+    """
+    B = centers.shape[0]
+    n_bad = 0
+    for s0 in range(0, B, _CHUNK):
+        n_bad += _batch2_chunk(s0, min(_CHUNK, B - s0), centers, shapes, normals, lo, hi,
+                               cut_tol, thin_switch, pad_rtol, sym_rtol, pd_rtol, status,
+                               out_c, out_p)
+    return n_bad
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def batch2_parallel(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
-                    status, out_c, out_p):
-    """Parallel cut of every row (2-D), numba threads; outputs written in place."""
-    for i in prange(centers.shape[0]):
-        _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
-                    status, out_c, out_p)
+                    sym_rtol, pd_rtol, status, out_c, out_p):
+    """Parallel cut of every row (2-D), numba threads over chunks; as :func:`batch2_serial`."""
+    B = centers.shape[0]
+    n_bad = 0
+    for k in prange((B + _CHUNK - 1) // _CHUNK):
+        s0 = k * _CHUNK
+        n_bad += _batch2_chunk(s0, min(_CHUNK, B - s0), centers, shapes, normals, lo, hi,
+                               cut_tol, thin_switch, pad_rtol, sym_rtol, pd_rtol, status,
+                               out_c, out_p)
+    return n_bad
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -425,17 +573,7 @@ def _prior_code2(i, centers, shapes, sym_rtol, pd_rtol):
 
 
 @njit(cache=True, inline="always")
-def _strip_code(i, j, normals, lo, hi):
-    nrm = 0.0
-    for k in range(normals.shape[2]):
-        v = normals[i, j, k]
-        if not math.isfinite(v):
-            return CODE_NONFINITE
-        nrm = max(nrm, abs(v))
-    if nrm == 0.0:
-        return CODE_ZERO_NORMAL
-    lo_ij = lo[i, j]
-    hi_ij = hi[i, j]
+def _bounds_code(lo_ij, hi_ij):
     if math.isnan(lo_ij) or lo_ij == math.inf:
         return CODE_LO_NAN_OR_PINF
     if math.isnan(hi_ij) or hi_ij == -math.inf:
@@ -445,6 +583,29 @@ def _strip_code(i, j, normals, lo, hi):
     if not lo_ij < hi_ij:
         return CODE_LO_GE_HI
     return CODE_OK
+
+
+@njit(cache=True, inline="always")
+def _strip_code(i, j, normals, lo, hi):
+    nrm = 0.0
+    for k in range(normals.shape[2]):
+        v = normals[i, j, k]
+        if not math.isfinite(v):
+            return CODE_NONFINITE
+        nrm = max(nrm, abs(v))
+    if nrm == 0.0:
+        return CODE_ZERO_NORMAL
+    return _bounds_code(lo[i, j], hi[i, j])
+
+
+@njit(cache=True, inline="always")
+def _strip_code2(a0, a1, lo_i, hi_i):
+    """:func:`_strip_code` of one 2-D strip given by scalars."""
+    if not (math.isfinite(a0) and math.isfinite(a1)):
+        return CODE_NONFINITE
+    if a0 == 0.0 and a1 == 0.0:
+        return CODE_ZERO_NORMAL
+    return _bounds_code(lo_i, hi_i)
 
 
 @njit(cache=True)

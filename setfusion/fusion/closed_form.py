@@ -56,8 +56,6 @@ _STATUS_BY_CODE: tuple[FusionStatus, ...] = (
     FusionStatus.EMPTY,
 )
 
-_REDUCED_ONLY: tuple[FusionStatus, ...] = (FusionStatus.REDUCED,)
-
 # Below this many rows the batched functions run single-threaded (thread start-up would
 # dominate); a performance heuristic, not a numerical parameter.
 _PARALLEL_MIN_ROWS = 2048
@@ -205,10 +203,8 @@ def parallel_cut(
         if code == STATUS_REDUCED:
             buf.setflags(write=False)
             fused = _trusted_ellipsoid(buf[0], buf[1:3], buf[3:5])
-            # positional (all eight fields, in FusionResult's order): ~0.6 µs cheaper than
-            # keywords on this hot path; tests check every field of the result
-            return FusionResult(FusionStatus.REDUCED, fused, "closed_form",
-                                time.perf_counter() - t0, None, None, _REDUCED_ONLY, "")
+            # every field set in one step (tests check every field of the result)
+            return FusionResult._reduced(fused, "closed_form", time.perf_counter() - t0)
         if code == STATUS_UNCHANGED:
             return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,
                                 method="closed_form", solve_time=time.perf_counter() - t0,
@@ -282,7 +278,7 @@ def sequential_cuts(
     -----
     Each step is :func:`parallel_cut` (section 4.2, relation (6) with M = 1, the Appendix
     corrected), so the result contains ``E ∩ strips`` but depends on the order and is in
-    general larger than the joint minimum-volume ellipsoid (notes ``fusion-math.md`` §3).
+    general larger than the joint minimum-volume ellipsoid (``docs/theory.md``).
     Sequential cuts can miss an emptiness that no single strip shows against the current
     ellipsoid; an EMPTY status, however, always means the intersection is empty.
     """
@@ -495,7 +491,8 @@ def parallel_cut_batch(
     -----
     Section 4.2, relation (6) with M = 1 (the Appendix corrected and clipped). n = 2 runs a
     numba kernel (:func:`setfusion.fusion.batch.batch2_parallel`); other n a numpy-vectorized
-    one. Validation (every row) is a compiled pass over the inputs.
+    one. Validation (every row) is compiled: in 2-D it is part of the kernel's own pass over
+    the inputs (one read of the data), and a second pass only locates a bad row for the error.
     """
     C = _batch_array(centers, (None, None), "centers")
     B, n = C.shape
@@ -506,15 +503,20 @@ def parallel_cut_batch(
     L = _batch_array(lo, (B,), "lo")
     H = _batch_array(hi, (B,), "hi")
     ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
-    _validate_rows(C, P, A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)),
-                   parallel, single_strip=True)
     if n == 2:
         status = np.empty(B, dtype=np.int8)
         out_c = np.empty((B, 2))
         out_p = np.empty((B, 2, 2))
         kernel = _k.batch2_parallel if parallel and B >= _PARALLEL_MIN_ROWS else _k.batch2_serial
-        kernel(C, P, A, L, H, ct, ts, pr, status, out_c, out_p)
+        # the kernel validates every row in its gather pass (one pass over the inputs); the
+        # locating pass below runs only when a row is bad, to name it in the error
+        if kernel(C, P, A, L, H, ct, ts, pr, SYMMETRY_RTOL, PD_RTOL, status, out_c, out_p):
+            _validate_rows(C, P, A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)),
+                           False, single_strip=True)
+            raise AssertionError("unreachable: the locating pass raises")  # pragma: no cover
     else:
+        _validate_rows(C, P, A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)),
+                       parallel, single_strip=True)
         status, out_c, out_p, _, _, _ = _k.cut_nd(C, P, A, L, H, ct, ts, pr)
     return _frozen_result(status, out_c, out_p)
 
@@ -566,8 +568,8 @@ def sequential_cuts_batch(
 
     Notes
     -----
-    Row ``i`` equals ``sequential_cuts`` of its active strips (section 4.2; notes §3). Used by
-    the SUF planner and the estimator's prediction path.
+    Row ``i`` equals ``sequential_cuts`` of its active strips (section 4.2;
+    ``docs/theory.md``). Used by the SUF planner and the estimator's prediction path.
     """
     C = _batch_array(centers, (None, 2), "centers")
     B = C.shape[0]

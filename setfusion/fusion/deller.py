@@ -2,10 +2,10 @@
 
 The paper fuses the prior ``ω̃ : (x − x̃)ᵀẼ(x − x̃) ≤ 1`` with one strip ``|Aᵀx − b| ≤ 1`` through
 the family (8) ``(x − x̃)ᵀẼ(x − x̃) + α(b − Aᵀx)² ≤ 1 + α``, α ≥ 0, and picks the α of minimum
-area by Deller's quadratic (10). As printed, the Appendix is garbled (notes ``fusion-math.md``
-§2): the constant K of (11)-(12) has its fraction bar in the wrong place, and the emptiness test
-and the clipping of the strip to the ellipsoid are missing. This module implements the corrected
-form, with the emptiness test, and with clipping unless ``clip=False``:
+area by Deller's quadratic (10). As printed, the Appendix is garbled (``docs/theory.md``,
+"The corrected appendix"): the constant K of (11)-(12) has its fraction bar in the wrong place,
+and the emptiness test and the clipping of the strip to the ellipsoid are missing. This module
+implements the corrected form, with the emptiness test, and with clipping unless ``clip=False``:
 
 * translate to the prior centre and normalize the strip to ``|b − Aᵀx| ≤ 1`` (innovation ``b``);
 * ``G = AᵀPA`` (P = Ẽ⁻¹); no reduction when ``n(1 − b²) ≥ G``; empty when ``|b| > 1 + √G``;
@@ -50,7 +50,7 @@ def normalize_strip(ellipsoid: Ellipsoid, strip: Strip, clip: bool) -> Normalize
     tau = math.sqrt(float(a @ P @ a))  # τ = √(aᵀPa): half-width of E along a
     ac = float(a @ c)
     lo, hi = strip.lo, strip.hi
-    if clip:  # clip the edges that miss the ellipsoid (notes §1 step 3)
+    if clip:  # clip the edges that miss the ellipsoid (docs/theory.md, the parallel cut)
         lo, hi = max(lo, ac - tau), min(hi, ac + tau)
     r = 0.5 * (hi - lo)  # half-width of the strip in aᵀx units
     mid = 0.5 * (hi + lo)
@@ -120,7 +120,8 @@ def deller_update(
     Paper: Appendix, relations (8)-(12), with α of (10) generalized to n dimensions, the
     corrected ``K = 1 + α − αb²/(1 + αG)`` (the printed K's fraction bar covers only its first
     term; as printed the ellipse does not contain the intersection) and ``Ê = B⁻¹/K``; plus the
-    emptiness test ``|b| > 1 + √G`` and the clipping the Appendix omits (notes §2).
+    emptiness test ``|b| > 1 + √G`` and the clipping the Appendix omits (``docs/theory.md``,
+    "The corrected appendix").
     """
     t0 = time.perf_counter()
     check_compatible(ellipsoid, strip)

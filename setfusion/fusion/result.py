@@ -108,6 +108,20 @@ class FusionResult:
     message: str = ""
     radius: float | None = None
 
+    @classmethod
+    def _reduced(cls, ellipsoid: Ellipsoid, method: str, solve_time: float) -> FusionResult:
+        """A one-strip REDUCED result, built without the dataclass ``__init__`` (hot path).
+
+        Fills every field, exactly as ``FusionResult(FusionStatus.REDUCED, ellipsoid, method,
+        solve_time, constraint_status=(FusionStatus.REDUCED,))`` would, in one dictionary
+        update instead of nine frozen-attribute assignments.
+        """
+        r = object.__new__(cls)
+        r.__dict__.update(status=FusionStatus.REDUCED, ellipsoid=ellipsoid, method=method,
+                          solve_time=solve_time, certificate=None, point=None,
+                          constraint_status=_REDUCED_ONLY, message="", radius=None)
+        return r
+
     @property
     def is_empty(self) -> bool:
         """Whether the intersection is empty."""
@@ -127,3 +141,6 @@ class FusionResult:
                 f"fusion result has no ellipsoid: status {self.status.value} ({self.message})"
             )
         return self.ellipsoid
+
+
+_REDUCED_ONLY: tuple[FusionStatus, ...] = (FusionStatus.REDUCED,)
