@@ -4,9 +4,10 @@ Run: ``python benchmarks/bench_closed_form.py`` (about 20-40 s). Prints
 
 * single 2-D call: the public validated ``parallel_cut`` (builds a FusionResult and an
   Ellipsoid), the raw compiled kernel on scalars, and a plain-numpy single-call baseline;
-* batched 2-D updates per second over 100k ellipses: the raw numba kernel and the public
-  ``parallel_cut_batch`` (which validates every row) with 1 and 2 numba threads, and a
-  plain-numpy vectorized baseline; ``sequential_cuts_batch`` with 4 strips per row;
+* batched 2-D updates per second over 100k ellipses: the raw numba kernel (its validation of
+  the rows switched off) and the public ``parallel_cut_batch`` (which validates every row,
+  inside the kernel's pass) with 1 and 2 numba threads, and a plain-numpy vectorized baseline;
+  ``sequential_cuts_batch`` with 4 strips per row;
 * the ratios. Targets: single call ≤ 4 µs, batched ≥ 25 M updates/s on one core;
 * the cost of outward rounding: the 2-D kernel of revision ``--before`` (default ``b42cc32``,
   before outward rounding; loaded from git into a temporary module) against the current one,
@@ -194,7 +195,8 @@ def main() -> None:
     print(f"  target >= 25 M/s on one core (raw serial {B / rows[0][1][0] / 1e6:.1f} M/s, "
           f"public {B / one / 1e6:.1f} M/s)")
     print(f"  ratio public 1-thread vs numpy = {base[0] / one:.1f}x; "
-          f"2 threads vs 1 (public) = {one / rows[4][1][0]:.2f}x\n")
+          f"2 threads vs 1 (public) = {one / rows[4][1][0]:.2f}x; public / raw kernel "
+          f"(1 thread: wrapper and validation) = {one / rows[0][1][0]:.2f}x\n")
 
     # ------------------------------------------------- cost of outward rounding (same run)
     numba.set_num_threads(1)

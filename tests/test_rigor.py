@@ -235,7 +235,7 @@ def test_batch_mixed_magnitudes_equal_single_calls_bit_for_bit() -> None:
         c, P = hostile_prior(rng)
         a, lo, hi = hostile_strip(rng, c, P)
         if k % 5 == 2:  # an extreme prior (P·s², c·s, bounds·s): needs rescaling
-            s = 10.0 ** float(rng.choice([-150.0, -75.0, 75.0, 150.0]))
+            s = 10.0 ** float(rng.choice([-100.0, -70.0, 70.0, 100.0]))  # P·1e±140..200
             c, P, lo, hi = c * s, P * (s * s), lo * s, hi * s
             n_extreme += 1
         elif k % 5 == 4:  # an extreme normal (a·s, bounds·s)

@@ -93,9 +93,9 @@ def _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     """The 2-D parallel cut for inputs of safe magnitude, without branches (see :func:`cut2`).
 
     Every quantity is computed for every row and the outcome is chosen at the end (selects,
-    no jumps), so that a loop over rows runs without mispredicted branches and its rows
-    overlap in the processor; divisions and square roots are shared (``1/τ``, ``1/ω``) so that
-    the dependent chain holds four of each (docs/rounding.md, "The kernel's arithmetic").
+    no jumps), so that a loop over rows is vectorized by the compiler; divisions and square
+    roots are shared (``1/τ``, ``1/ω``): four divisions and three square roots per row
+    (docs/rounding.md, "The kernel's arithmetic").
 
     Returns
     -------
@@ -349,12 +349,7 @@ def _row_bad2(c0, c1, p00, p01, p10, p11, a0, a1, lo, hi, sym_rtol, pd_rtol):
     bad |= not (fin(p00) and fin(p01) and fin(p10) and fin(p11))  # CODE_NONFINITE_SHAPE
     scale = max(1.0, max(max(abs(p00), abs(p01)), max(abs(p10), abs(p11))))
     bad |= abs(p01 - p10) / scale > sym_rtol  # CODE_ASYMMETRIC
-    s = 0.5 * (p01 + p10)
-    tr = p00 + p11
-    det = p00 * p11 - s * s
-    lam_max = 0.5 * tr + math.sqrt(0.25 * (p00 - p11) ** 2 + s * s)
-    fast_ok = (tr > 0.0) & (det > pd_rtol * tr * tr)  # the sufficient test of _prior_code2
-    bad |= (not fast_ok) & ((lam_max <= 0.0) | (det / lam_max <= pd_rtol * lam_max))  # NOT_PD
+    bad |= _not_pd2(p00, 0.5 * (p01 + p10), p11, pd_rtol)  # CODE_NOT_PD
     bad |= not (fin(a0) and fin(a1))  # CODE_NONFINITE (normal)
     bad |= (a0 == 0.0) & (a1 == 0.0)  # CODE_ZERO_NORMAL
     bad |= math.isnan(lo) | (lo == math.inf)  # CODE_LO_NAN_OR_PINF
@@ -547,6 +542,26 @@ def seq2_parallel(centers, shapes, normals, lo, hi, active, cut_tol, thin_switch
 
 
 # ------------------------------------------------------------------------------ validation
+@njit(cache=True, inline="always", error_model="numpy")
+def _not_pd2(p00, s, p11, pd_rtol):
+    """Whether ``[[p00, s], [s, p11]]`` fails ``λ_min > pd_rtol·λ_max`` (without branches).
+
+    The entries are first divided by their largest magnitude (the test is homogeneous), so that
+    priors of any magnitude, e.g. ``1e-200·I``, are judged alike (no underflow of ``det``).
+    """
+    im = 1.0 / max(max(abs(p00), abs(p11)), abs(s))
+    h00 = p00 * im
+    h11 = p11 * im
+    hs = s * im
+    tr = h00 + h11
+    det = h00 * h11 - hs * hs
+    fast_ok = (tr > 0.0) & (det > pd_rtol * tr * tr)  # fast sufficient test (λ_max ≤ tr)
+    lam_max = 0.5 * tr + math.sqrt(0.25 * (h00 - h11) ** 2 + hs * hs)
+    # λ_min = det/λ_max; a zero matrix gives NaN here: not PD
+    slow_ok = (lam_max > 0.0) & (det / lam_max > pd_rtol * lam_max)
+    return not (fast_ok | slow_ok)
+
+
 @njit(cache=True, inline="always")
 def _prior_code2(i, centers, shapes, sym_rtol, pd_rtol):
     if not (math.isfinite(centers[i, 0]) and math.isfinite(centers[i, 1])):
@@ -561,13 +576,7 @@ def _prior_code2(i, centers, shapes, sym_rtol, pd_rtol):
     scale = max(1.0, max(max(abs(p00), abs(p01)), max(abs(p10), abs(p11))))
     if abs(p01 - p10) / scale > sym_rtol:
         return CODE_ASYMMETRIC
-    s = 0.5 * (p01 + p10)
-    tr = p00 + p11
-    det = p00 * p11 - s * s
-    if tr > 0.0 and det > pd_rtol * tr * tr:  # fast sufficient test (λ_max ≤ tr)
-        return CODE_OK
-    lam_max = 0.5 * tr + math.sqrt(0.25 * (p00 - p11) ** 2 + s * s)
-    if lam_max <= 0.0 or det / lam_max <= pd_rtol * lam_max:  # λ_min = det/λ_max
+    if _not_pd2(p00, 0.5 * (p01 + p10), p11, pd_rtol):
         return CODE_NOT_PD
     return CODE_OK
 
