@@ -4,9 +4,10 @@ Run: ``python benchmarks/bench_closed_form.py`` (about 20-40 s). Prints
 
 * single 2-D call: the public validated ``parallel_cut`` (builds a FusionResult and an
   Ellipsoid), the raw compiled kernel on scalars, and a plain-numpy single-call baseline;
-* batched 2-D updates per second over 100k ellipses: the raw numba kernel and the public
-  ``parallel_cut_batch`` (which validates every row) with 1 and 2 numba threads, and a
-  plain-numpy vectorized baseline; ``sequential_cuts_batch`` with 4 strips per row;
+* batched 2-D updates per second over 100k ellipses: the raw numba kernel (its validation of
+  the rows switched off) and the public ``parallel_cut_batch`` (which validates every row,
+  inside the kernel's pass) with 1 and 2 numba threads, and a plain-numpy vectorized baseline;
+  ``sequential_cuts_batch`` with 4 strips per row;
 * the ratios. Targets: single call ≤ 4 µs, batched ≥ 25 M updates/s on one core;
 * the cost of outward rounding: the 2-D kernel of revision ``--before`` (default ``b42cc32``,
   before outward rounding; loaded from git into a temporary module) against the current one,
@@ -42,6 +43,7 @@ from setfusion.fusion.closed_form import parallel_cut, parallel_cut_batch, seque
 from setfusion.tolerances import CUT_TOL, SHAPE_PAD_RTOL, THIN_STRIP_SWITCH
 
 B = 100_000
+NO_CHECK = -1.0  # sym_rtol < 0: the raw kernel without its validation of the rows
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -65,7 +67,7 @@ def best_and_median(fn: Callable[[], object], number: int, repeat: int) -> tuple
 
 def numpy_single(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: float
                  ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Plain numpy single call (notes §1 formulas, no validation, no set objects)."""
+    """Plain numpy single call (the formulas of docs/theory.md, no validation, no set objects)."""
     n = c.shape[0]
     Pa = P @ a
     tau = math.sqrt(float(a @ Pa))
@@ -88,7 +90,7 @@ def numpy_single(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: flo
 
 def numpy_batch(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Plain numpy vectorized 2-D parallel cut over B rows (notes §1 formulas, with masks)."""
+    """Plain numpy vectorized 2-D parallel cut over B rows (docs/theory.md formulas, masks)."""
     n = 2
     Pa = np.einsum("bij,bj->bi", P, A)
     tau = np.sqrt(np.einsum("bi,bi->b", A, Pa))
@@ -141,9 +143,9 @@ def main() -> None:
     out_c = np.empty((B, 2))
     out_p = np.empty((B, 2, 2))
     kernels.batch2_serial(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL,
-                          status, out_c, out_p)
+                          NO_CHECK, 0.0, status, out_c, out_p)
     kernels.batch2_parallel(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL,
-                            status, out_c, out_p)
+                            NO_CHECK, 0.0, status, out_c, out_p)
     print(f"numba {numba.__version__}, threading layer {numba.threading_layer()}, "
           f"max threads {numba.config.NUMBA_NUM_THREADS}")
     print(f"status mix over {B} rows: {np.bincount(status, minlength=4).tolist()} "
@@ -170,7 +172,8 @@ def main() -> None:
     # ---------------------------------------------------------------------------- batches
     def run_kernel(parallel: bool) -> None:
         k = kernels.batch2_parallel if parallel else kernels.batch2_serial
-        k(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL, status, out_c, out_p)
+        k(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL, NO_CHECK, 0.0, status,
+          out_c, out_p)
 
     rows = []
     numba.set_num_threads(1)
@@ -192,7 +195,8 @@ def main() -> None:
     print(f"  target >= 25 M/s on one core (raw serial {B / rows[0][1][0] / 1e6:.1f} M/s, "
           f"public {B / one / 1e6:.1f} M/s)")
     print(f"  ratio public 1-thread vs numpy = {base[0] / one:.1f}x; "
-          f"2 threads vs 1 (public) = {one / rows[4][1][0]:.2f}x\n")
+          f"2 threads vs 1 (public) = {one / rows[4][1][0]:.2f}x; public / raw kernel "
+          f"(1 thread: wrapper and validation) = {one / rows[0][1][0]:.2f}x\n")
 
     # ------------------------------------------------- cost of outward rounding (same run)
     numba.set_num_threads(1)
