@@ -125,3 +125,14 @@ def test_bad_arguments_name_themselves() -> None:
         fuse(np.eye(2), Strip([1.0, 0.0], -0.5, 0.5))  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match="strips"):
         fuse(DISK, 5)  # type: ignore[arg-type]
+
+
+def test_the_hot_path_reduced_result_equals_the_constructed_one():
+    from setfusion.fusion.result import FusionResult, FusionStatus
+    from setfusion.sets import Ellipsoid
+
+    e = Ellipsoid(np.zeros(2), np.diag([4.0, 1.0]))
+    fast = FusionResult.one_strip_reduced(e, "closed_form", 0.25)
+    slow = FusionResult(FusionStatus.REDUCED, e, "closed_form", 0.25,
+                        constraint_status=(FusionStatus.REDUCED,))
+    assert fast == slow and vars(fast) == vars(slow)

@@ -204,7 +204,7 @@ def parallel_cut(
             buf.setflags(write=False)
             fused = _trusted_ellipsoid(buf[0], buf[1:3], buf[3:5])
             # every field set in one step (tests check every field of the result)
-            return FusionResult._reduced(fused, "closed_form", time.perf_counter() - t0)
+            return FusionResult.one_strip_reduced(fused, "closed_form", time.perf_counter() - t0)
         if code == STATUS_UNCHANGED:
             return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,
                                 method="closed_form", solve_time=time.perf_counter() - t0,

@@ -109,7 +109,8 @@ class FusionResult:
     radius: float | None = None
 
     @classmethod
-    def _reduced(cls, ellipsoid: Ellipsoid, method: str, solve_time: float) -> FusionResult:
+    def one_strip_reduced(cls, ellipsoid: Ellipsoid, method: str,
+                          solve_time: float) -> FusionResult:
         """A one-strip REDUCED result, built without the dataclass ``__init__`` (hot path).
 
         Fills every field, exactly as ``FusionResult(FusionStatus.REDUCED, ellipsoid, method,
