@@ -579,7 +579,10 @@ def path_objective(
 class HeadingField(Protocol):
     """A field over (x, y, θ) that knows its minimizing heading per cell (a ``SufField``)."""
 
-    thetas: FloatArray
+    @property
+    def thetas(self) -> FloatArray:
+        """(nθ,) headings of the field's θ layers."""
+        ...
 
     def argmin_theta(self) -> IntArray:
         """(nx, ny): index of the minimizing heading per cell."""

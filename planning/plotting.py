@@ -175,10 +175,10 @@ def plot_leg_certificate(
     plot_map(world, ax)
     swept = swept_polygon(certificate)
     dilated = swept.buffer(certificate.robot_radius)
-    for geom, kw in ((dilated, {"facecolor": "tab:orange", "alpha": 0.25,
-                                "label": "swept set ⊕ robot disk"}),
-                     (swept, {"facecolor": "tab:blue", "alpha": 0.6,
-                              "label": "swept set of centres"})):
+    layers: tuple[tuple[Any, dict[str, Any]], ...] = (
+        (dilated, {"facecolor": "tab:orange", "alpha": 0.25, "label": "swept set ⊕ robot disk"}),
+        (swept, {"facecolor": "tab:blue", "alpha": 0.6, "label": "swept set of centres"}))
+    for geom, kw in layers:
         parts = getattr(geom, "geoms", [geom])
         for k, g in enumerate(parts):
             x, y = g.exterior.xy

@@ -43,7 +43,7 @@ def _pool() -> ThreadPoolExecutor:
         if _POOL is None or _POOL[0] != os.getpid():
             import numba  # here, not at the top: numba must be imported after the cache is set
 
-            _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=numba.config.NUMBA_NUM_THREADS,
+            _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=numba.get_num_threads(),
                                                      thread_name_prefix="setfusion-kernel"))
         return _POOL[1]
 
@@ -83,7 +83,7 @@ def kernel_array(a: object, dtype: type = np.float64) -> np.ndarray:
     centre, a ``broadcast_to`` view) is a type of its own: every kernel called from Python
     takes its arrays through this, so that each is compiled for one signature only.
     """
-    arr = np.ascontiguousarray(a, dtype=dtype)
+    arr: np.ndarray = np.ascontiguousarray(a, dtype=dtype)
     return arr if arr.flags.writeable else arr.copy()
 
 
