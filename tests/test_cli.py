@@ -184,8 +184,9 @@ def test_compare_smallest_settings(tmp_path):
             assert e["with_set"] > 0 and 0 <= e["inside"] <= e["with_set"], (noise, kind)
             assert e["containment"] == pytest.approx(e["inside"] / e["with_set"]), noise
     md = (tmp_path / "cmp" / "comparison.md").read_text()
-    assert "3σ" in md and md.count("| ekf/prior |") == 3 and md.count("| mcl |") == 3
+    n_noise = len(data["baselines"])  # one row per noise scenario and localizer
+    assert "3σ" in md and md.count("| ekf/prior |") == n_noise and md.count("| mcl |") == n_noise
     # dead reckoning's odometric set is in its own column, not the estimator's
     dead = [line for line in md.splitlines() if "| dead_reckoning |" in line]
-    assert len(dead) == 3 and all(line.split("|")[6].strip() == "–" for line in dead)
+    assert len(dead) == n_noise and all(line.split("|")[6].strip() == "–" for line in dead)
     assert "workspace prior" in md
