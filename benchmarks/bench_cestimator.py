@@ -94,7 +94,9 @@ def bench_prediction(world, sensor):
     ys = np.linspace(2, 118, 80)
     thetas = -math.pi + np.arange(36) * (2 * math.pi / 36)  # multiples of the 1° beam step
     n = xs.size * ys.size * thetas.size
-    predict_uncertainty_grid(world, sensor, xs[:4], ys[:4], thetas[:2], prior)  # compile
+    # compile every kernel on the timed path first: a small grid does not reach them all, and a
+    # cold numba cache would otherwise put the compilation into the first timed figure
+    predict_uncertainty_grid(world, sensor, xs, ys, thetas, prior)
     for nt in (1, 2):
         numba.set_num_threads(nt)
         t0 = time.perf_counter()
