@@ -14,7 +14,7 @@ same 60 in maximum range and the same random free poses. Measured in this run:
 * ours: ``LaserSensor.ideal_scan`` and ``cast_scan`` one pose at a time (the estimator's
   use), and ``cast_scan`` on a batch of poses (the planner's use), on 1 and on 2 threads.
 
-Targets (issue 3): >= 20 M rays/s on one core for full scans; >= 40x ir-sim's sensor routine.
+Targets: >= 20 M rays/s on one core for full scans; >= 40x ir-sim's sensor routine.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ that check (the same calls with it replaced by acceptance):
 * ``rebuild``: a new cvxpy problem with constant data built and solved every call (naive).
 
 and the closed-form ``parallel_cut`` (M = 1) / ``sequential_cuts`` (M = 3) single call.
-Target (issue 2): compiled ≥ 10× faster than rebuild. Reference on this machine (issue 2):
+Target: compiled ≥ 10× faster than rebuild. Reference on this machine (an earlier run):
 rebuild ≈ 18 ms, compiled ≈ 2.1 ms per one-strip solve.
 """
 

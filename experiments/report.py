@@ -17,8 +17,7 @@ Notes
 -----
 Paper: section 5, Table 1 ("drift (in inches) of the robot at each waypoint"; † marks a
 collision, x a waypoint not reached). The paper's numbers are read from the shipped
-transcription ``experiments/configs/paper_table1.yaml`` (a copy of
-``/work/shared/notes/paper-table1.csv``).
+transcription ``experiments/configs/paper_table1.yaml``.
 """
 
 from __future__ import annotations

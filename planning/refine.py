@@ -300,7 +300,7 @@ def refine_path(
     -----
     Takeda & Latombe's criterion (paper section 1): minimize the sum of the field along the
     path, here its length-weighted line integral, traded against length by λ
-    (docs/certified_motion.md, "Refinement").
+    (docs/certified_motion.md, "The refinement").
     """
     t0 = time.perf_counter()
     cfg = RefineConfig() if config is None else config

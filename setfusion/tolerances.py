@@ -50,7 +50,7 @@ contains the exact intersection within the ellipse. Map edges with the same norm
 normals equal up to rounding (~1e-16; e.g. the +y and −y walls of the paper map's corridor,
 ``(cos(±π/2), ±1)``); 1e-9 merges those and nothing that differs by a real angle."""
 
-# --------------------------------------------------------------------------- world (H3)
+# --------------------------------------------------------------------------- world
 RAY_PARAM_TOL: float = 1e-12
 """Slack on the segment parameter of a ray hit: a ray hits segment ``p0 + t (p1 − p0)`` when
 ``−RAY_PARAM_TOL ≤ t ≤ 1 + RAY_PARAM_TOL`` (so a beam through a shared vertex is never lost
@@ -101,7 +101,7 @@ when the weights βᵢ change by less than this (max abs change, the βᵢ sum t
 MINKOWSKI_MAX_ITER: int = 500
 """Iteration cap of that fixed-point iteration (every iterate is a sound outer bound)."""
 
-# --------------------------------------------------------------------------- SDP / exact (H2)
+# --------------------------------------------------------------------------- SDP / exact
 SOLVER_GAP_TOL: float = 1e-9
 """Absolute and relative duality-gap tolerance requested from Clarabel (``tol_gap_abs`` and
 ``tol_gap_rel``) for the fusion SDP, the feasibility SOCP and the point-set MVEE."""
@@ -142,7 +142,7 @@ EXACT_ARC_STEP: float = 0.2
 """Exact 2-D fusion: initial sampling step (radians) on each boundary arc of the region (the
 cutting planes then add the worst points; only the start depends on it)."""
 
-# --------------------------------------------------------------------------- estimator (H4)
+# --------------------------------------------------------------------------- estimator
 MOTION_SET_PAD: float = 1e-9
 """Padding (relative to ``max(1, |coordinates|)``, in inches) added around the vertices of a
 motion's displacement set before its enclosing ellipse is computed, so that a degenerate set

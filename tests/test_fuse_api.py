@@ -48,7 +48,8 @@ def test_closed_form_with_several_strips_is_sequential_cuts() -> None:
 
 
 def test_sequential_deller_equals_sequential_parallel_cuts() -> None:
-    # the corrected, clipped Deller form equals the parallel cut strip by strip (notes §2)
+    # the corrected, clipped Deller form equals the parallel cut strip by strip
+    # (docs/theory.md, "The corrected appendix")
     for case in random_cases(33, 5, [2, 4]):
         a = fuse(case.ellipsoid, case.strips, method="deller")
         b = fuse(case.ellipsoid, case.strips, method="sequential")

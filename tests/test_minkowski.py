@@ -76,7 +76,8 @@ def test_volume_and_trace_minimal_over_a_p_grid(n: int, seed: int) -> None:
 
 
 def test_two_dimensional_cubic_and_n_dimensional_equation() -> None:
-    # notes §4: in 2-D the min-volume p is the positive root of 2p³ + s·p² − s·p − 2d = 0
+    # docs/theory.md, "Minkowski sums": in 2-D the min-volume p is the positive root of
+    # 2p³ + s·p² − s·p − 2d = 0
     rng = np.random.default_rng(4)
     for _ in range(30):
         E1, E2 = random_ellipsoid(rng, 2), random_ellipsoid(rng, 2)
@@ -98,7 +99,8 @@ def test_two_dimensional_cubic_and_n_dimensional_equation() -> None:
 
 
 def test_min_trace_can_be_much_larger_in_area() -> None:
-    # notes §4: min-trace up to ~17 % larger in area than min-volume on random 2-D cases
+    # docs/theory.md, "Minkowski sums": min-trace up to ~17 % larger in area than min-volume
+    # on random 2-D cases
     rng = np.random.default_rng(8)
     ratios = []
     for _ in range(300):

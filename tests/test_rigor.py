@@ -173,7 +173,7 @@ def test_sequential_cuts_contain_true_region(batched: bool) -> None:
     assert bad == 0
 
 
-# ----------------------------------------------------------------- the named cases
+# ----------------------------------------------------------------- the named hostile cases
 @pytest.mark.parametrize("method", ["closed_form", "sequential", "sdp", "exact"])
 def test_near_tangent_region_is_not_empty(method: str) -> None:
     # unit disk ∩ {y ≥ 1 − 5e-13} ∩ {x ≥ 5e-7} holds (6e-7, 1 − 4e-13)

@@ -41,8 +41,9 @@ def _random_cutting_strip(rng: np.random.Generator, E: Ellipsoid) -> Strip:
 
 @pytest.mark.parametrize("n", [2, 3, 4, 5])
 def test_sdp_equals_closed_form_for_one_strip(n: int) -> None:
-    # Independent oracle: the closed-form parallel cut (Todd 1982) is the exact minimum-volume
-    # ellipsoid for one strip, and the S-procedure is exact for M = 1 (notes §3).
+    # Independent oracle: the closed-form parallel cut ([Tod82]) is the exact minimum-volume
+    # ellipsoid for one strip, and the S-procedure is exact for M = 1 (docs/theory.md,
+    # "The S-procedure SDP").
     rng = np.random.default_rng(100 + n)
     checked = 0
     for _ in range(8):

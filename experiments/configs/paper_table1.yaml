@@ -1,9 +1,9 @@
 # Table 1 of the seed paper (section 5), transcribed as CSV.
-# Source: /work/shared/notes/paper-table1.csv (the project's transcription of Table 1 of
-# "000_5c9e75427dcb902e": drift in inches between the actual robot configuration and the
+# Source: the project's transcription of Table 1 of the seed paper ("Motion Planning and
+# Control Under Uncertainty While Sensing the Environment"): drift in inches between the actual robot configuration and the
 # waypoint, tests 1-4). Shipped as YAML so that it is package data (pyproject ships
 # experiments/configs/*.yaml); the `csv` field below is that file verbatim.
-source: "Table 1 of the seed paper, transcribed in /work/shared/notes/paper-table1.csv"
+source: "Table 1 of the seed paper, transcribed by the project"
 csv: |
   # Table 1 of the seed paper, transcribed: drift (inches) between the actual robot configuration and the waypoint.
   # One row per (test, waypoint); columns leg1..leg8 are the successive traversals (odd legs s->g, even legs g->s).

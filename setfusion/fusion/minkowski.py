@@ -1,7 +1,7 @@
 """Ellipsoidal outer bounds of Minkowski sums (odometric maintenance of the consensus).
 
 For every ``p > 0``, ``E(c₁, Q₁) ⊕ E(c₂, Q₂) ⊆ E(c₁ + c₂, (1 + 1/p)Q₁ + (1 + p)Q₂)``
-(notes ``fusion-math.md`` §4). Two members of this family are offered:
+(``docs/theory.md``, "Minkowski sums"). Two members of this family are offered:
 
 * minimum trace: ``p = √(tr Q₁ / tr Q₂)``;
 * minimum volume: ``p`` is the positive root of ``Σᵢ 1/(p + λᵢ) = n/(p(p + 1))``, ``λᵢ`` the
@@ -91,8 +91,8 @@ def minkowski_parameter(
     Notes
     -----
     Minimum trace: ``p = √(tr Q₁/tr Q₂)``. Minimum volume: root of
-    ``Σᵢ 1/(p + λᵢ) = n/(p(p + 1))``, λᵢ = eig(Q₂⁻¹Q₁) (notes §4; used by the odometric
-    maintenance of the consensus, paper section 3).
+    ``Σᵢ 1/(p + λᵢ) = n/(p(p + 1))``, λᵢ = eig(Q₂⁻¹Q₁) (``docs/theory.md``, "Minkowski sums";
+    used by the odometric maintenance of the consensus, paper section 3).
     """
     E1 = _check_ellipsoid(first, "first")
     E2 = _check_ellipsoid(second, "second")
@@ -122,8 +122,8 @@ def minkowski_sum(
 
     Notes
     -----
-    Notes ``fusion-math.md`` §4; the minimum-trace member was up to 17 % larger in area than the
-    minimum-volume one on random 2-D cases.
+    ``docs/theory.md``, "Minkowski sums"; the minimum-trace member was up to 17 % larger in
+    area than the minimum-volume one on random 2-D cases.
     """
     p = minkowski_parameter(first, second, criterion)
     Q = (1.0 + 1.0 / p) * first.shape + (1.0 + p) * second.shape  # (1 + 1/p)Q₁ + (1 + p)Q₂
@@ -202,7 +202,7 @@ def minkowski_sum_many(
 
     Notes
     -----
-    Notes ``fusion-math.md`` §4; Halder (CDC 2018) for the fixed point.
+    ``docs/theory.md``, "Minkowski sums" ([Hal18] in its references, for the fixed point).
     """
     items = list(ellipsoids)
     if not items:

@@ -98,9 +98,9 @@ def reference_problems() -> tuple[ReferenceProblem, ...]:
         See each problem's ``source``. The derivations:
 
         * Half-space ``y ≤ 0.25`` of the unit disk (deep cut, depth α = −0.25): the deep-cut
-          formula (notes §1, Bland–Goldfarb–Todd 1981) gives
+          formula (``docs/theory.md``, "Reference problems with known answers") gives
           ``P⁺ = n²(1−α²)/(n²−1)·(I − 2(1+nα)/((n+1)(1+α))·e₂e₂ᵀ)``, ``√det P⁺ = 0.93169499``.
-        * Symmetric strip of normalized half-width w: area ratio ``2w√(1 − w²)`` (notes §1),
+        * Symmetric strip of normalized half-width w: area ratio ``2w√(1 − w²)`` (same section),
           no reduction for ``w ≥ 1/√2``; a half-space shallower than ``1/n`` does not reduce.
         * Rectangle ``[−w₁, w₁] × [−w₂, w₂]`` inside the unit disk (``w₁² + w₂² ≤ 1``, so the
           region is the rectangle): the Löwner–John ellipse is unique, hence invariant under
@@ -111,7 +111,7 @@ def reference_problems() -> tuple[ReferenceProblem, ...]:
     """
     D = _unit_disk()
     ex2, ey2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
-    notes = "notes/fusion-math.md §1 (parallel/deep cut, Bland, Goldfarb & Todd 1981)"
+    notes = "docs/theory.md, Reference problems with known answers (parallel/deep cut)"
     probs = [
         ReferenceProblem("disk_halfplane_y<=0.25", D, (Strip.half_space(ey2, 0.25),),
                          0.93169499 * math.pi, notes + "; reference value 0.93169499·π",
