@@ -126,7 +126,13 @@ def _scan_uniform(p0, e, ox, oy, a0, cosb, sinb, step, one_sided, max_range, out
 
 @njit(cache=True)
 def _scan_general(p0, e, ox, oy, angles, one_sided, max_range, out_r, out_s):
-    """One pose, arbitrary beam angles (B,); fills out_r, out_s."""
+    """One pose, arbitrary beam angles (B,); fills out_r, out_s.
+
+    The edge loop's head repeats :func:`_scan_uniform`'s on purpose: the per-edge geometry is
+    already one function (:func:`_edge_interval`, :func:`_hit`); what differs is how the beams
+    inside the edge's angular interval are found (an index range for uniform beams, a search
+    in the sorted angles here), and keeping each loop whole lets numba compile it tight.
+    """
     nb = angles.shape[0]
     ref = angles[0]
     rel = np.empty(nb)
