@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -255,6 +257,11 @@ def _errors_with(errors: MotionErrors, **changes: float) -> MotionErrors:
     return MotionErrors(**values)
 
 
+ROBOT_STATE_KEYS: tuple[str, ...] = ("pose", "odometer", "collision", "motion_rng",
+                                     "sensor_rng")
+"""The keys of :meth:`SimulatedRobot.state`."""
+
+
 @dataclass
 class SimulatedRobot:
     """A Nomad-200 in a simulated world (true pose, odometer, collisions, laser scans).
@@ -300,6 +307,60 @@ class SimulatedRobot:
         motion_ss, sensor_ss = np.random.SeedSequence(int(self.seed)).spawn(2)
         self._motion_rng = np.random.default_rng(motion_ss)
         self._sensor_rng = np.random.default_rng(sensor_ss)
+
+    def state(self) -> dict[str, Any]:
+        """Everything that changes as the robot moves, as JSON-ready data (exact floats).
+
+        Returns
+        -------
+        dict
+            ``pose`` and ``odometer`` (lists of 3 floats), ``collision`` (``None`` or its
+            position, obstacle and fraction) and the states of the motion and sensor random
+            streams (``numpy.random.BitGenerator.state``, plain dicts of ints and strings).
+            :meth:`restore` on a robot built with the same world, sensor, errors and radius
+            continues exactly as this one would.
+        """
+        c = self.collision
+        return {
+            "pose": [float(v) for v in self.pose],
+            "odometer": [float(v) for v in self.odometer],
+            "collision": None if c is None else {
+                "position": [float(v) for v in c.position], "obstacle": int(c.obstacle),
+                "fraction": float(c.fraction)},
+            "motion_rng": self._motion_rng.bit_generator.state,
+            "sensor_rng": self._sensor_rng.bit_generator.state,
+        }
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Put the robot back in a :meth:`state` (a resumed run).
+
+        Raises
+        ------
+        ValidationError
+            A missing key, a pose of the wrong shape, or a random stream of another kind than
+            this robot's (the message names the key).
+        """
+        missing = [k for k in ROBOT_STATE_KEYS if k not in state]
+        if missing:
+            raise ValidationError(f"robot state: expected keys {list(ROBOT_STATE_KEYS)}, "
+                                  f"missing {missing}")
+        pose = check_shape(state["pose"], (3,), "robot state: pose").copy()
+        odometer = check_shape(state["odometer"], (3,), "robot state: odometer").copy()
+        for key, rng in (("motion_rng", self._motion_rng), ("sensor_rng", self._sensor_rng)):
+            kind = rng.bit_generator.state["bit_generator"]
+            found = state[key].get("bit_generator") if isinstance(state[key], Mapping) else None
+            if found != kind:
+                raise ValidationError(f"robot state: {key}: expected a {kind} state, found "
+                                      f"{found!r}")
+            try:
+                rng.bit_generator.state = dict(state[key])
+            except (TypeError, ValueError, KeyError) as exc:
+                raise ValidationError(f"robot state: {key}: {exc}") from None
+        c = state["collision"]
+        self.collision = None if c is None else CollisionEvent(
+            check_shape(c["position"], (2,), "robot state: collision.position").copy(),
+            int(c["obstacle"]), float(c["fraction"]))
+        self.pose, self.odometer = pose, odometer
 
     @property
     def stopped(self) -> bool:

@@ -22,7 +22,7 @@ import math
 import sys
 import time
 import traceback
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,6 +35,7 @@ from setfusion.world.laser import LaserSensor, paper_sensor
 from setfusion.world.maps import WorldMap, load_map, load_paper_map
 from setfusion.world.odometry import OdometryErrorBounds
 
+from .checkpoint import ResumeError, leg_line, provenance, resume_checkpoints
 from .config import (
     ExperimentConfig,
     SensorConfig,
@@ -49,6 +50,7 @@ from .robot import OdometryErrorModel, SimulatedRobot
 from .tracker import (
     DeadReckoningLocalizer,
     EkfTrackerLocalizer,
+    LegCheckpoint,
     Localizer,
     PathTracker,
     SafetyMonitor,
@@ -488,10 +490,15 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     on_leg: Callable[[int, list[WaypointRecord]], None] | None = None,
     localizer: Localizer | None = None,
+    on_checkpoint: Callable[[LegCheckpoint], None] | None = None,
+    resume_from: Sequence[LegCheckpoint] = (),
 ) -> TrackerResult:
     """One seeded run of the tracker on ``setup`` (seed and legs default to the config's).
 
-    ``on_leg(leg, records)`` is called after every leg (incremental outputs). ``localizer``
+    ``on_leg(leg, records)`` is called after every leg (incremental outputs), then
+    ``on_checkpoint(checkpoint)`` with the state a resumed run continues from. ``resume_from``
+    holds the checkpoints of legs 1..k of an earlier run of the same setup and seed: the run
+    continues with leg k + 1 from the last one (:meth:`PathTracker.run`). ``localizer``
     replaces the config's (:func:`make_localizer`), e.g. a baseline built with options the
     config does not expose.
     """
@@ -509,8 +516,9 @@ def simulate(
         delay = cfg.delay.distance_on
     loc = make_localizer(setup) if localizer is None else localizer
     tracker = PathTracker(robot, loc, setup.waypoints, delay, progress, on_leg=on_leg,
-                          sensing_headings=setup.sensing_headings, monitor=make_monitor(setup))
-    return tracker.run(cfg.legs if legs is None else legs)
+                          sensing_headings=setup.sensing_headings, monitor=make_monitor(setup),
+                          on_checkpoint=on_checkpoint)
+    return tracker.run(cfg.legs if legs is None else legs, resume=resume_from)
 
 
 def make_monitor(setup: Setup) -> SafetyMonitor | None:
@@ -569,11 +577,15 @@ def path_label(config: ExperimentConfig) -> str:
 
 
 LEGS_FILE = "legs.jsonl"
-"""Per-leg records of a run, one JSON line per finished leg (written as the run goes)."""
+"""Per-leg journal of a run, one JSON line per finished leg (written as the run goes): the
+leg's records as in ``summary.json`` and the checkpoint ``--resume`` continues from
+(:mod:`experiments.checkpoint`)."""
 
 
-def _leg_line(leg: int, records: list[WaypointRecord]) -> dict[str, Any]:
-    return {"leg": leg, "records": clean_json([record_dict(r) for r in records])}
+def run_provenance(config: ExperimentConfig, config_text: str) -> dict[str, Any]:
+    """What a run's journal lines belong to (:func:`experiments.checkpoint.provenance`)."""
+    return provenance(config_text, config.model_dump(mode="json"), config.seed,
+                      package_versions())
 
 
 def _finished(out: Path, config_text: str) -> dict[str, Any] | None:
@@ -614,9 +626,12 @@ def run_experiment(
     ----------
     resume : bool
         Continue the run in ``out_dir``: a finished run of the same resolved config is not
-        repeated (its outcome is returned with ``result=None``); an unfinished one is run again
-        from its seed and its recorded legs are checked to be reproduced exactly (the tracker
-        is deterministic for a seed; its state is not checkpointed between legs).
+        repeated (its outcome is returned with ``result=None``); an unfinished one continues
+        from the checkpoint of the last complete line of ``legs.jsonl`` (a torn last line is
+        skipped), without running the journalled legs again, and ends with exactly the legs
+        and ``summary.json`` of an uninterrupted run. A journal of another config, seed or
+        package versions, or an altered one, is refused before anything is written
+        (:class:`~experiments.checkpoint.ResumeError`).
     on_stage : callable, optional
         Told as the run enters each of :data:`STAGES` (progress displays).
     field_progress : bool
@@ -625,8 +640,9 @@ def run_experiment(
     Raises
     ------
     ConfigError
-        A config problem found while preparing (``run.json`` is written first), or on
-        ``resume`` a recorded leg that the rerun does not reproduce.
+        A config problem found while preparing (``run.json`` is written first).
+    ResumeError
+        On ``resume``, a journal that is not this run's (nothing in ``out_dir`` is changed).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -650,35 +666,37 @@ def run_experiment(
             setup = prepare(config, path_cache=path_cache, progress=field_progress,
                             on_stage=on_stage)
         config_text = config_to_yaml(setup.config)
+        prov = run_provenance(setup.config, config_text)
+        legs_file = out / LEGS_FILE
+        restored: list[LegCheckpoint] = []
         if resume:
             done = _finished(out, config_text)
             if done is not None:
                 return RunOutcome(str(done["status"]), out, None, setup, {
                     "run": files["run"], "config": out / "config.resolved.yaml"})
-        legs_file = out / LEGS_FILE
-        recorded = read_jsonl(legs_file) if resume else []
-        legs_file.unlink(missing_ok=True)
+            stage = "resume"
+            restored = resume_checkpoints(read_jsonl(legs_file), prov, legs_file, config.name)
+            run["resumed_from_leg"] = len(restored)
+        if not restored:
+            legs_file.unlink(missing_ok=True)
         files["config"] = atomic_write_text(out / "config.resolved.yaml", config_text)
         run["path"] = setup.path_info
+        run["legs_done"] = len(restored)
         write_json(files["run"], run)
         files["legs"] = legs_file
 
-        def on_leg(leg: int, records: list[WaypointRecord]) -> None:
-            line = _leg_line(leg, records)
-            if leg <= len(recorded) and recorded[leg - 1] != json.loads(json.dumps(line)):
-                raise ConfigError(
-                    f"{config.name}: --resume: leg {leg} recorded in {legs_file} differs from "
-                    f"the rerun (the config, the code or the environment changed); run "
-                    f"without --resume"
-                )
-            append_jsonl(legs_file, line)
-            run["legs_done"] = leg
+        def on_checkpoint(cp: LegCheckpoint) -> None:
+            records = clean_json([record_dict(r) for r in cp.records])
+            append_jsonl(legs_file, leg_line(records, cp, prov))
+            run["legs_done"] = cp.leg
             write_json(files["run"], run)
 
         stage = "track"
         _stage(on_stage, "tracking",
-               f"{config.legs} legs over {setup.waypoints.shape[0]} waypoints")
-        result = simulate(setup, progress=progress, on_leg=on_leg)
+               f"{config.legs} legs over {setup.waypoints.shape[0]} waypoints"
+               + (f", resumed after leg {len(restored)}" if restored else ""))
+        result = simulate(setup, progress=progress, on_checkpoint=on_checkpoint,
+                          resume_from=restored)
         stage = "report"
         _stage(on_stage, "writing outputs", str(out))
         files.update(
@@ -709,6 +727,8 @@ def run_experiment(
             solver_fallbacks=result.solver_fallbacks,
             path=setup.path_info,
         )
+    except ResumeError:
+        raise  # refused before anything was written: the journal and run.json stay as they are
     except Exception as exc:
         run.update(
             status="failed",

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any, Literal, Protocol
@@ -399,6 +399,61 @@ class TrackerResult:
         return int(sum(flags)), len(flags)
 
 
+@dataclass(frozen=True)
+class LegCheckpoint:
+    """The state of a tracking run at the end of one leg: everything needed to continue it.
+
+    A run restored from its checkpoints (:meth:`PathTracker.run` with ``resume``) continues
+    exactly as the uninterrupted run would have: the same robot (true pose, odometer, the
+    states of its two random streams), the same beliefs, and the records, certificates and
+    trajectory of the legs already done.
+
+    Attributes
+    ----------
+    leg : int
+        The leg just finished (1-based).
+    legs_completed : int
+        Legs finished without a stop (``leg``, or ``leg − 1`` when this leg ended the run).
+    status, reason : str
+        The run's status after this leg (``completed`` while it goes on) and why it stopped.
+    where : dict
+        ``{"leg", "waypoint"}`` of a stop (empty while the run goes on).
+    collision : CollisionRecord or None
+        The collision that ended the run on this leg, if any.
+    records : tuple of WaypointRecord
+        This leg's visits (the first leg's also holds the start's).
+    certificates : tuple of MotionCertificate
+        This leg's motion certificates.
+    trajectory : ndarray, shape (T, 3)
+        True configurations after this leg's motions (the first leg's starts at the start).
+    predicted, estimated : Belief
+        The maintained belief X̃ and the estimate X̂ the next leg starts from.
+    robot : dict
+        :meth:`SimulatedRobot.state` after the leg.
+    seconds : float
+        Tracker wall time up to the end of this leg (over every process that ran it).
+    """
+
+    leg: int
+    legs_completed: int
+    status: str
+    reason: str
+    where: dict[str, int]
+    collision: CollisionRecord | None
+    records: tuple[WaypointRecord, ...]
+    certificates: tuple[MotionCertificate, ...]
+    trajectory: FloatArray
+    predicted: Belief
+    estimated: Belief
+    robot: dict[str, Any]
+    seconds: float
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the run ended on this leg (a collision or a safe halt)."""
+        return self.status != TrackerStatus.COMPLETED.value
+
+
 def leg_order(n_waypoints: int, leg: int) -> list[int]:
     """0-based waypoint indices visited on ``leg`` (1-based), start included.
 
@@ -450,6 +505,9 @@ class PathTracker:
     monitor : SafetyMonitor, optional
         Certify every motion with the set the localizer holds (and, when enabled, never
         command one that does not certify).
+    on_checkpoint : callable, optional
+        Called with a :class:`LegCheckpoint` after every finished leg (after ``on_leg``): the
+        state a killed run is resumed from.
 
     Notes
     -----
@@ -469,6 +527,7 @@ class PathTracker:
     on_leg: Callable[[int, list[WaypointRecord]], None] | None = None
     sensing_headings: FloatArray | None = None
     monitor: SafetyMonitor | None = None
+    on_checkpoint: Callable[[LegCheckpoint], None] | None = None
     _trajectory: list[FloatArray] = field(init=False, default_factory=list)
     _certs: list[MotionCertificate] = field(init=False, default_factory=list)
 
@@ -645,8 +704,18 @@ class PathTracker:
         return not outcome.collided
 
     # ------------------------------------------------------------------ the run
-    def run(self, legs: int) -> TrackerResult:
+    def run(self, legs: int, resume: Sequence[LegCheckpoint] = ()) -> TrackerResult:
         """Follow the path back and forth for ``legs`` legs (or until a collision or a halt).
+
+        Parameters
+        ----------
+        legs : int
+            Legs to follow.
+        resume : sequence of LegCheckpoint
+            The checkpoints of legs 1..k of an earlier run of the same setup and seed: the
+            robot and the beliefs are restored from the last one and the run continues with
+            leg k + 1; legs 1..k are not run again (their records, certificates and trajectory
+            are the checkpoints'). A run that stopped on leg k is returned as it stopped.
 
         Returns
         -------
@@ -666,14 +735,36 @@ class PathTracker:
         collision: CollisionRecord | None = None
         legs_completed = 0
         leg, index = 1, 0
-        reported = 0  # records already passed to on_leg
+        done = 0  # legs restored from checkpoints
+        elapsed = 0.0  # their tracker wall time
+        if resume:
+            for n, cp in enumerate(resume, start=1):
+                if cp.leg != n:
+                    raise ValidationError(
+                        f"resume: expected the checkpoints of legs 1, 2, ... in order, found "
+                        f"leg {cp.leg} at position {n}")
+            last = resume[-1]
+            records = [r for cp in resume for r in cp.records]
+            self._trajectory = [p.copy() for cp in resume for p in cp.trajectory]
+            self._certs = [c for cp in resume for c in cp.certificates]
+            self.robot.restore(last.robot)
+            predicted, estimated = last.predicted, last.estimated
+            status, reason, where = TrackerStatus(last.status), last.reason, dict(last.where)
+            collision, legs_completed = last.collision, last.legs_completed
+            done, elapsed = last.leg, last.seconds
+        # records, trajectory and certificates of the legs before this one (the first leg's
+        # trajectory starts with the start pose)
+        reported = len(records)
+        marks = (len(self._trajectory) if resume else 0, len(self._certs))
         try:
-            predicted = self.localizer.initial(self.robot.pose.copy())
-            faced = self._face(predicted, 0)  # a disk turning in place cannot collide
-            predicted = predicted if faced is None else faced
-            record, estimated = self._localize(1, 0, predicted)
-            records.append(record)
-            for leg in range(1, legs + 1):
+            if not resume:
+                predicted = self.localizer.initial(self.robot.pose.copy())
+                faced = self._face(predicted, 0)  # a disk turning in place cannot collide
+                predicted = predicted if faced is None else faced
+                record, estimated = self._localize(1, 0, predicted)
+                records.append(record)
+            first = done + 1 if status is TrackerStatus.COMPLETED else legs + 1
+            for leg in range(first, legs + 1):
                 for index in leg_order(m, leg)[1:]:
                     arrived, estimated, halted = self._goto(leg, index, predicted, estimated)
                     if halted:
@@ -693,12 +784,23 @@ class PathTracker:
                     records.append(record)
                     if self.progress is not None:
                         self.progress(leg, index + 1)
+                stopped = collision is not None or status is TrackerStatus.HALTED_SAFELY
+                if not stopped:
+                    legs_completed = leg
                 if self.on_leg is not None:
                     self.on_leg(leg, records[reported:])
-                    reported = len(records)
-                if collision is not None or status is TrackerStatus.HALTED_SAFELY:
+                if self.on_checkpoint is not None:
+                    self.on_checkpoint(LegCheckpoint(
+                        leg=leg, legs_completed=legs_completed, status=status.value,
+                        reason=reason, where=dict(where), collision=collision,
+                        records=tuple(records[reported:]),
+                        certificates=tuple(self._certs[marks[1]:]),
+                        trajectory=np.array(self._trajectory[marks[0]:]).reshape(-1, 3),
+                        predicted=predicted, estimated=estimated, robot=self.robot.state(),
+                        seconds=elapsed + time.perf_counter() - t0))
+                reported, marks = len(records), (len(self._trajectory), len(self._certs))
+                if stopped:
                     break
-                legs_completed = leg
         except SetFusionError as exc:
             status = TrackerStatus.FAILED
             reason = f"{type(exc).__name__}: {exc}"
@@ -714,7 +816,7 @@ class PathTracker:
             collision=collision,
             trajectory=np.array(self._trajectory),
             localizer=self.localizer.name,
-            seconds=time.perf_counter() - t0,
+            seconds=elapsed + time.perf_counter() - t0,
             certificates=tuple(self._certs),
         )
 

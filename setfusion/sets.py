@@ -25,7 +25,7 @@ import numpy as np
 
 from ._typing import ArrayLike, BoolArray, FloatArray, Matrix, Vector
 from .errors import ShapeError, ValidationError
-from .tolerances import ANGLE_TOL, CONTAINS_TOL
+from .tolerances import ANGLE_TOL, CONTAINS_TOL, SYMMETRY_RTOL
 from .validation import (
     check_finite_scalar,
     check_same_dim,
@@ -112,6 +112,40 @@ class Ellipsoid:
         object.__setattr__(E, "shape", shape)
         object.__setattr__(E, "_chol", chol)
         return E
+
+    @classmethod
+    def from_factor(cls, center: ArrayLike, shape: ArrayLike, chol: ArrayLike) -> Ellipsoid:
+        """Rebuild an ellipsoid exactly from its centre, shape and Cholesky factor.
+
+        The inverse of reading ``center``, ``shape`` and :meth:`cholesky` (a checkpoint): the
+        three arrays are stored bit for bit, so every later computation with the ellipsoid
+        (containment, volume, fusion) repeats the original's exactly, whichever way its factor
+        was first computed.
+
+        Raises
+        ------
+        ValidationError
+            ``shape`` fails the constructor's checks, or ``chol`` is not lower triangular with
+            a positive diagonal, or ``chol cholᵀ`` differs from ``shape`` by more than
+            :data:`~setfusion.tolerances.SYMMETRY_RTOL` relative to ``max |shape|``.
+        """
+        E = cls(center, shape)
+        L = check_shape(chol, (E.n, E.n), "chol").copy()
+        if np.any(np.triu(L, 1) != 0.0) or not np.all(np.diag(L) > 0.0):
+            raise ValidationError("chol: expected a lower-triangular factor with a positive "
+                                  f"diagonal, found {L.tolist()}")
+        scale = max(1.0, float(np.max(np.abs(E.shape))))
+        gap = float(np.max(np.abs(L @ L.T - E.shape))) / scale  # ‖L Lᵀ − P‖_max / max|P|
+        if gap > SYMMETRY_RTOL:
+            raise ValidationError(f"chol: expected the Cholesky factor of shape (relative gap "
+                                  f"<= {SYMMETRY_RTOL:g}), found a gap of {gap:.3g}")
+        L.setflags(write=False)
+        object.__setattr__(E, "_chol", L)
+        return E
+
+    def cholesky(self) -> FloatArray:
+        """The lower-triangular factor ``L`` of the shape, ``P = L Lᵀ`` (read-only)."""
+        return self._chol
 
     @classmethod
     def ball(cls, center: ArrayLike, radius: float) -> Ellipsoid:
@@ -400,6 +434,25 @@ class AngleInterval:
             raise ValidationError(f"halfwidth: expected a number >= 0, found {w}")
         object.__setattr__(self, "center", float(wrap_angle(c)))
         object.__setattr__(self, "halfwidth", min(w, math.pi))
+
+    @classmethod
+    def from_wrapped(cls, center: float, halfwidth: float) -> AngleInterval:
+        """Rebuild an arc exactly from a stored ``center`` (already in ``[-π, π)``).
+
+        The constructor wraps its centre, which can move a wrapped value by an ulp; this keeps
+        it bit for bit (a checkpoint).
+
+        Raises
+        ------
+        ValidationError
+            ``center`` outside ``[-π, π)`` or a bad ``halfwidth``.
+        """
+        c = check_finite_scalar(center, "center")
+        if not -math.pi <= c < math.pi:
+            raise ValidationError(f"center: expected a wrapped angle in [-pi, pi), found {c!r}")
+        arc = cls(c, halfwidth)
+        object.__setattr__(arc, "center", c)
+        return arc
 
     @classmethod
     def from_bounds(cls, lo: float, hi: float) -> AngleInterval:
