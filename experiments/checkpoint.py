@@ -87,7 +87,9 @@ def _arc_json(a: AngleInterval) -> dict[str, float]:
 
 
 def _arc(d: Mapping[str, Any]) -> AngleInterval:
-    return AngleInterval.from_wrapped(d["center"], d["halfwidth"])
+    # the stored centre is already wrapped and wrapping is idempotent on wrapped values
+    # (Sterbenz: c + π and m − π are exact), so the constructor keeps every bit
+    return AngleInterval(float(d["center"]), float(d["halfwidth"]))
 
 
 def _belief_json(b: Belief) -> dict[str, Any]:

@@ -436,25 +436,6 @@ class AngleInterval:
         object.__setattr__(self, "halfwidth", min(w, math.pi))
 
     @classmethod
-    def from_wrapped(cls, center: float, halfwidth: float) -> AngleInterval:
-        """Rebuild an arc exactly from a stored ``center`` (already in ``[-π, π)``).
-
-        The constructor wraps its centre, which can move a wrapped value by an ulp; this keeps
-        it bit for bit (a checkpoint).
-
-        Raises
-        ------
-        ValidationError
-            ``center`` outside ``[-π, π)`` or a bad ``halfwidth``.
-        """
-        c = check_finite_scalar(center, "center")
-        if not -math.pi <= c < math.pi:
-            raise ValidationError(f"center: expected a wrapped angle in [-pi, pi), found {c!r}")
-        arc = cls(c, halfwidth)
-        object.__setattr__(arc, "center", c)
-        return arc
-
-    @classmethod
     def from_bounds(cls, lo: float, hi: float) -> AngleInterval:
         """The arc from ``lo`` counter-clockwise to ``hi`` (``hi ≥ lo`` on the real line)."""
         lo_f, hi_f = check_finite_scalar(lo, "lo"), check_finite_scalar(hi, "hi")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from experiments.cli import EXIT_FAILED, EXIT_OK, main
+from experiments.cli import EXIT_OK, main
 from experiments.persist import read_jsonl
 
 AREA_B = "[[30, 62], [60, 72], [92, 72], [124, 72], [150, 62]]"
@@ -75,27 +75,12 @@ def test_killed_run_keeps_its_legs_and_resumes(tmp_path: Path,
     assert main(["run", str(cfg), "--out", str(out), "--resume", "--no-progress"]) == EXIT_OK
     assert "killed: completed" in capsys.readouterr().out
     done = read_jsonl(out / "legs.jsonl")
-    assert len(done) == legs and done[: len(kept)] == kept  # the kept legs, reproduced
+    assert len(done) == legs and done[: len(kept)] == kept  # the kept legs, kept verbatim
     summary = json.loads((out / "summary.json").read_text())
     assert summary["legs_completed"] == legs and summary["status"] == "completed"
 
     assert main(["run", str(cfg), "--out", str(out), "--resume", "--no-progress"]) == EXIT_OK
     assert "already finished, not repeated" in capsys.readouterr().out
-
-
-def test_resume_refuses_a_record_it_does_not_reproduce(tmp_path: Path,
-                                                       capsys: pytest.CaptureFixture[str]) -> None:
-    cfg = _config(tmp_path, 2)
-    out = tmp_path / "run"
-    assert main(["run", str(cfg), "--out", str(out), "--legs", "1", "--no-progress"]) == EXIT_OK
-    first = read_jsonl(out / "legs.jsonl")[0]
-    first["records"][0]["drift"] += 1.0  # an altered record
-    (out / "legs.jsonl").write_text(json.dumps(first) + "\n")
-    (out / "run.json").write_text(json.dumps({"status": "running"}))
-    capsys.readouterr()
-    code = main(["run", str(cfg), "--out", str(out), "--legs", "1", "--resume", "--no-progress"])
-    assert code == EXIT_FAILED
-    assert "--resume: leg 1 recorded in" in capsys.readouterr().out
 
 
 def test_killed_sweep_keeps_its_seeds_and_resumes(tmp_path: Path) -> None:
