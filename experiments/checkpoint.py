@@ -18,7 +18,7 @@ A run journals one line per finished leg in ``legs.jsonl`` (:func:`leg_line`, ap
 :class:`ResumeError` naming the problem when it belongs to another config, seed or set of
 versions, or was altered, and otherwise returns the checkpoints; the tracker then continues
 from the last one and produces exactly the legs and summary of the uninterrupted run
-(``docs/experiments.md``). A torn last line (a kill mid-write) is skipped: the run resumes
+(``docs/resume.md``). A torn last line (a kill mid-write) is skipped: the run resumes
 from the last complete leg.
 """
 

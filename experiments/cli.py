@@ -1,8 +1,10 @@
 """Command line: ``python -m experiments COMMAND ...``.
 
 * ``run CONFIG [--out DIR] [--seed N] [--legs N] [--no-figures] [--resume] [--animate]`` — one
-  experiment, written as it goes (``legs.jsonl``); ``--resume`` continues a killed run in
-  ``DIR``; ``--animate`` also writes a GIF of the run (``animation.gif``);
+  experiment, written as it goes (``legs.jsonl``, one line and checkpoint per leg);
+  ``--resume`` continues a killed run in ``DIR`` from its last complete leg, exactly
+  (``docs/resume.md``), and refuses a journal of another config, seed or package versions;
+  ``--animate`` also writes a GIF of the run (``animation.gif``);
 * ``paper [--out DIR] [--legs N] [--seed N] [--no-figures]`` — the paper's four tests and a
   combined report with the four tables beside the paper's Table 1;
 * ``sweep CONFIG [CONFIG ...] --seeds N [--scheduler ADDRESS] [--workers K] [--out DIR]
@@ -133,7 +135,8 @@ def _args_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=None, help="override the config's seed")
     p.add_argument("--no-figures", action="store_true", help="do not write figures")
     p.add_argument("--resume", action="store_true",
-                   help="continue the run in --out (a finished run is not repeated)")
+                   help="continue the killed run in --out from its last journalled leg "
+                        "(a finished run is not repeated)")
     p.add_argument("--animate", action="store_true", help="also write animation.gif")
 
 
