@@ -598,7 +598,7 @@ def _finished(out: Path, config_text: str) -> dict[str, Any] | None:
     except (OSError, ValueError):
         return None
     same = cfg_file.read_text(encoding="utf-8") == config_text
-    return run if same and run.get("status") in ("completed", "collided") else None
+    return run if same and run.get("status") in ("completed", "collided", "halted_safely") else None
 
 
 def run_experiment(
