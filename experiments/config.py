@@ -42,6 +42,8 @@ from setfusion.yamlio import load_yaml
 NonNegFloat = Annotated[float, Field(strict=True, ge=0.0, allow_inf_nan=False)]
 PosFloat = Annotated[float, Field(strict=True, gt=0.0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+WaypointEntry = Annotated[tuple[FiniteFloat, ...], Field(min_length=2, max_length=3)]
+"""A waypoint of ``path.waypoints``: ``[x, y]`` or ``[x, y, heading_deg]``."""
 PosInt = Annotated[int, Field(strict=True, gt=0)]
 NonNegInt = Annotated[int, Field(strict=True, ge=0)]
 
@@ -494,8 +496,13 @@ class PathConfig(_Model):
     start, goal : str or (x, y, heading_deg)
         A named configuration of the map (the paper's s and g) or a pose: inches and the
         heading in degrees.
-    waypoints : list of (x, y), optional
-        Required when ``kind == "waypoints"`` (at least two), forbidden otherwise; inches.
+    waypoints : list of (x, y) or (x, y, heading_deg), optional
+        Required when ``kind == "waypoints"`` (at least two), forbidden otherwise; inches. A
+        third number is the sensing heading (degrees) the robot turns to at that waypoint
+        before it scans. Without it, a laser under 360 degrees senses at the heading of least
+        predicted uncertainty there (the field's own prediction, minimised over the planner's
+        heading grid, path.planner.resolution_theta_deg); a full-circle laser senses at its
+        arrival heading.
     planner : PlannerSettings
         Planner parameters for ``shortest`` and ``suf``.
     """
@@ -503,7 +510,7 @@ class PathConfig(_Model):
     kind: Literal["shortest", "suf", "waypoints"] = "suf"
     start: str | tuple[FiniteFloat, FiniteFloat, FiniteFloat] = "s"
     goal: str | tuple[FiniteFloat, FiniteFloat, FiniteFloat] = "g"
-    waypoints: list[tuple[FiniteFloat, FiniteFloat]] | None = None
+    waypoints: list[WaypointEntry] | None = None
     planner: PlannerSettings = PlannerSettings()
 
     @model_validator(mode="after")
@@ -1024,7 +1031,7 @@ def check_against_world(config: ExperimentConfig, world: Any) -> None:
             )
     if config.path.waypoints is None:
         return
-    for i, (x, y) in enumerate(config.path.waypoints):
+    for i, (x, y, *_) in enumerate(config.path.waypoints):
         if in_collision(world, (x, y), radius):
             raise ConfigError(
                 f"{config.name}: path.waypoints[{i}]: waypoint ({x:g}, {y:g}) is inside an "

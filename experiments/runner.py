@@ -83,9 +83,10 @@ class Setup:
     path_info : dict
         Where the waypoints came from (kind, planner timings, areas visited).
     sensing_headings : ndarray, shape (m,), optional
-        With a partial field-of-view laser, the heading (rad) the robot turns to at each
-        waypoint before it scans: θ* = argmin_θ f at the waypoint (``None``: it scans at its
-        arrival heading; a full-circle laser, or explicit waypoints with no field).
+        The heading (rad) the robot turns to at each waypoint before it scans: with a partial
+        field-of-view laser θ* = argmin_θ f at the waypoint, or for explicit waypoints the
+        config's heading where given (:func:`waypoint_headings`). NaN, or ``None`` for all:
+        it scans at its arrival heading.
     """
 
     config: ExperimentConfig
@@ -349,6 +350,80 @@ def plan_config_path(
     return wp.copy(), dict(info), planned
 
 
+HEADING_SOURCES = ("config", "field", "arrival")
+"""Where a user waypoint's sensing heading comes from (``path.heading_sources`` in run.json):
+the config's ``[x, y, heading_deg]``, the least predicted uncertainty over the heading grid, or
+none (a full-circle laser scans at its arrival heading)."""
+
+
+def least_uncertain_headings(config: ExperimentConfig, world: WorldMap, sensor: LaserSensor,
+                             points: FloatArray) -> FloatArray:
+    """θ*(x, y) = argmin_k f(x, y, θ_k) at each point, over the planner's heading grid.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        Its ``path.planner`` gives the heading grid θ_k = k·dθ (``resolution_theta_deg``) and
+        the field's prior and measure.
+    world, sensor : WorldMap, LaserSensor
+        The map and the laser.
+    points : ndarray, shape (m, 2)
+        Positions (in).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Headings (rad); the first of equal minima.
+
+    Notes
+    -----
+    f is the planner's field at the exact point (not its nearest grid cell): the estimator's
+    predicted fused set for the ideal scan from (x, y, θ) and the field's prior
+    (:func:`setfusion.estimator.prediction.predict_uncertainty`), reduced by the field's
+    measure, f = base + w_θ σθ (:class:`planning.field.FieldMeasure`). It is the rule the
+    planner applies at its own waypoints (:func:`planning.graph.sensing_headings`), evaluated
+    at the point itself.
+    """
+    from setfusion.estimator.prediction import predict_uncertainty
+
+    cfg = planner_config(config)
+    thetas = np.arange(round(360.0 / cfg.grid.dtheta_deg)) * math.radians(cfg.grid.dtheta_deg)
+    m, n = points.shape[0], thetas.shape[0]
+    poses = np.column_stack([np.repeat(points, n, axis=0), np.tile(thetas, m)])
+    pu = predict_uncertainty(world, sensor, poses, cfg.prior)
+    f = cfg.measure.combine(pu.area, pu.max_semi_axis, pu.theta_halfwidth).reshape(m, n)
+    return thetas[np.argmin(f, axis=1)]  # θ* = argmin_k f(x, y, θ_k)
+
+
+def waypoint_headings(config: ExperimentConfig, world: WorldMap,
+                      sensor: LaserSensor) -> tuple[FloatArray | None, list[str]]:
+    """The sensing heading of each of ``path.waypoints`` and where it comes from.
+
+    A waypoint ``[x, y, heading_deg]`` keeps its heading. A waypoint ``[x, y]`` gets the heading
+    of least predicted uncertainty (:func:`least_uncertain_headings`) with a laser under 360°,
+    and none (NaN: the arrival heading) with a full-circle laser.
+
+    Returns
+    -------
+    headings : ndarray, shape (m,), or None
+        Radians, NaN for none; ``None`` when no waypoint has one.
+    sources : list of str
+        One of :data:`HEADING_SOURCES` per waypoint.
+    """
+    wps = config.path.waypoints or []
+    given = np.array([math.radians(w[2]) if len(w) == 3 else math.nan for w in wps])
+    heads = given.copy()
+    missing = np.isnan(given)
+    if partial_fov(sensor) and missing.any():
+        pts = np.array([w[:2] for w in wps], dtype=float)[missing]
+        heads[missing] = least_uncertain_headings(config, world, sensor, pts)
+    sources = ["config" if not g else ("field" if not np.isnan(h) else "arrival")
+               for g, h in zip(missing, heads, strict=True)]
+    if np.isnan(heads).all():
+        return None, sources
+    return heads, sources
+
+
 PathCache = dict[str, dict[str, Any]]
 """Fields, graphs and planned paths keyed by :func:`plan_key` (plan once, share)."""
 
@@ -397,8 +472,12 @@ def prepare(
         wp = np.asarray(waypoints, dtype=float)
         info["n_waypoints"] = int(wp.shape[0])
     elif config.path.kind == "waypoints":
-        wp = np.asarray(config.path.waypoints, dtype=float)
+        wp = np.array([w[:2] for w in config.path.waypoints], dtype=float)
         info["n_waypoints"] = int(wp.shape[0])
+        heads, sources = waypoint_headings(config, world, sensor)
+        if heads is not None:
+            info["sensing_headings"] = [float(h) for h in heads]  # NaN: the arrival heading
+            info["heading_sources"] = sources
     else:
         store = path_cache if path_cache is not None else {}
         wp, info, _ = plan_config_path(config, world, sensor, cache=store, progress=progress,

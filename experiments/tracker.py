@@ -501,7 +501,8 @@ class PathTracker:
     sensing_headings : array_like, shape (m,), optional
         A heading per waypoint (rad): on arrival the robot turns in place to it (commanded from
         its estimate) before it scans — the planner's rule for a partial field-of-view laser
-        (:func:`planning.graph.sensing_headings`). ``None``: it scans at its arrival heading.
+        (:func:`planning.graph.sensing_headings`). ``None`` (or NaN at a waypoint): it scans
+        at its arrival heading.
     monitor : SafetyMonitor, optional
         Certify every motion with the set the localizer holds (and, when enabled, never
         command one that does not certify).
@@ -539,8 +540,11 @@ class PathTracker:
                 f"{self.waypoints.shape[0]}"
             )
         if self.sensing_headings is not None:
-            self.sensing_headings = check_shape(
-                self.sensing_headings, (self.waypoints.shape[0],), "sensing_headings")
+            raw = np.asarray(self.sensing_headings)
+            gaps = np.isnan(raw) if raw.dtype.kind == "f" else np.zeros(raw.shape, dtype=bool)
+            heads = check_shape(np.where(gaps, 0.0, raw), (self.waypoints.shape[0],),
+                                "sensing_headings")  # NaN allowed: no turn at that waypoint
+            self.sensing_headings = np.where(gaps, np.nan, heads)
 
     # ------------------------------------------------------------------ one waypoint
     def _localize(self, leg: int, index: int, predicted: Belief) -> tuple[WaypointRecord, Belief]:
@@ -689,7 +693,7 @@ class PathTracker:
 
     def _face(self, belief: Belief, index: int) -> Belief | None:
         """Turn in place to the waypoint's sensing heading (if any); ``None`` on collision."""
-        if self.sensing_headings is None:
+        if self.sensing_headings is None or math.isnan(self.sensing_headings[index]):
             return belief
         turn = float(wrap_angle(self.sensing_headings[index] - belief.pose[2]))  # θ* − θ̂
         command = MotionCommand(turn=turn, distance=0.0)
