@@ -472,7 +472,7 @@ def prepare(
         wp = np.asarray(waypoints, dtype=float)
         info["n_waypoints"] = int(wp.shape[0])
     elif config.path.kind == "waypoints":
-        wp = np.array([w[:2] for w in config.path.waypoints], dtype=float)
+        wp = np.array([w[:2] for w in config.path.waypoints or []], dtype=float)
         info["n_waypoints"] = int(wp.shape[0])
         heads, sources = waypoint_headings(config, world, sensor)
         if heads is not None:
