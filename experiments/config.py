@@ -111,7 +111,9 @@ class SensorConfig(_Model):
     -----
     With a field of view under 360° the field depends on the heading: the planned path's
     robot turns in place at each waypoint to the heading that minimizes the field there before
-    it scans (``planning.graph.sensing_headings``).
+    it scans (``planning.graph.sensing_headings``); with ``path.kind: waypoints`` to the
+    waypoint's own heading, else to the one of least predicted uncertainty there
+    (:class:`PathConfig`).
     """
 
     n_beams: Annotated[int, Field(strict=True, gt=0, le=MAX_BEAMS)] | None = None
