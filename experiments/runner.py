@@ -22,7 +22,7 @@ import math
 import sys
 import time
 import traceback
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,6 +35,7 @@ from setfusion.world.laser import LaserSensor, paper_sensor
 from setfusion.world.maps import WorldMap, load_map, load_paper_map
 from setfusion.world.odometry import OdometryErrorBounds
 
+from .checkpoint import ResumeError, leg_line, provenance, resume_checkpoints
 from .config import (
     ExperimentConfig,
     SensorConfig,
@@ -49,6 +50,7 @@ from .robot import OdometryErrorModel, SimulatedRobot
 from .tracker import (
     DeadReckoningLocalizer,
     EkfTrackerLocalizer,
+    LegCheckpoint,
     Localizer,
     PathTracker,
     SafetyMonitor,
@@ -81,9 +83,10 @@ class Setup:
     path_info : dict
         Where the waypoints came from (kind, planner timings, areas visited).
     sensing_headings : ndarray, shape (m,), optional
-        With a partial field-of-view laser, the heading (rad) the robot turns to at each
-        waypoint before it scans: θ* = argmin_θ f at the waypoint (``None``: it scans at its
-        arrival heading; a full-circle laser, or explicit waypoints with no field).
+        The heading (rad) the robot turns to at each waypoint before it scans: with a partial
+        field-of-view laser θ* = argmin_θ f at the waypoint, or for explicit waypoints the
+        config's heading where given (:func:`waypoint_headings`). NaN, or ``None`` for all:
+        it scans at its arrival heading.
     """
 
     config: ExperimentConfig
@@ -347,6 +350,80 @@ def plan_config_path(
     return wp.copy(), dict(info), planned
 
 
+HEADING_SOURCES = ("config", "field", "arrival")
+"""Where a user waypoint's sensing heading comes from (``path.heading_sources`` in run.json):
+the config's ``[x, y, heading_deg]``, the least predicted uncertainty over the heading grid, or
+none (a full-circle laser scans at its arrival heading)."""
+
+
+def least_uncertain_headings(config: ExperimentConfig, world: WorldMap, sensor: LaserSensor,
+                             points: FloatArray) -> FloatArray:
+    """θ*(x, y) = argmin_k f(x, y, θ_k) at each point, over the planner's heading grid.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        Its ``path.planner`` gives the heading grid θ_k = k·dθ (``resolution_theta_deg``) and
+        the field's prior and measure.
+    world, sensor : WorldMap, LaserSensor
+        The map and the laser.
+    points : ndarray, shape (m, 2)
+        Positions (in).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Headings (rad); the first of equal minima.
+
+    Notes
+    -----
+    f is the planner's field at the exact point (not its nearest grid cell): the estimator's
+    predicted fused set for the ideal scan from (x, y, θ) and the field's prior
+    (:func:`setfusion.estimator.prediction.predict_uncertainty`), reduced by the field's
+    measure, f = base + w_θ σθ (:class:`planning.field.FieldMeasure`). It is the rule the
+    planner applies at its own waypoints (:func:`planning.graph.sensing_headings`), evaluated
+    at the point itself.
+    """
+    from setfusion.estimator.prediction import predict_uncertainty
+
+    cfg = planner_config(config)
+    thetas = np.arange(round(360.0 / cfg.grid.dtheta_deg)) * math.radians(cfg.grid.dtheta_deg)
+    m, n = points.shape[0], thetas.shape[0]
+    poses = np.column_stack([np.repeat(points, n, axis=0), np.tile(thetas, m)])
+    pu = predict_uncertainty(world, sensor, poses, cfg.prior)
+    f = cfg.measure.combine(pu.area, pu.max_semi_axis, pu.theta_halfwidth).reshape(m, n)
+    return thetas[np.argmin(f, axis=1)]  # θ* = argmin_k f(x, y, θ_k)
+
+
+def waypoint_headings(config: ExperimentConfig, world: WorldMap,
+                      sensor: LaserSensor) -> tuple[FloatArray | None, list[str]]:
+    """The sensing heading of each of ``path.waypoints`` and where it comes from.
+
+    A waypoint ``[x, y, heading_deg]`` keeps its heading. A waypoint ``[x, y]`` gets the heading
+    of least predicted uncertainty (:func:`least_uncertain_headings`) with a laser under 360°,
+    and none (NaN: the arrival heading) with a full-circle laser.
+
+    Returns
+    -------
+    headings : ndarray, shape (m,), or None
+        Radians, NaN for none; ``None`` when no waypoint has one.
+    sources : list of str
+        One of :data:`HEADING_SOURCES` per waypoint.
+    """
+    wps = config.path.waypoints or []
+    given = np.array([math.radians(w[2]) if len(w) == 3 else math.nan for w in wps])
+    heads = given.copy()
+    missing = np.isnan(given)
+    if partial_fov(sensor) and missing.any():
+        pts = np.array([w[:2] for w in wps], dtype=float)[missing]
+        heads[missing] = least_uncertain_headings(config, world, sensor, pts)
+    sources = ["config" if not g else ("field" if not np.isnan(h) else "arrival")
+               for g, h in zip(missing, heads, strict=True)]
+    if np.isnan(heads).all():
+        return None, sources
+    return heads, sources
+
+
 PathCache = dict[str, dict[str, Any]]
 """Fields, graphs and planned paths keyed by :func:`plan_key` (plan once, share)."""
 
@@ -395,8 +472,12 @@ def prepare(
         wp = np.asarray(waypoints, dtype=float)
         info["n_waypoints"] = int(wp.shape[0])
     elif config.path.kind == "waypoints":
-        wp = np.asarray(config.path.waypoints, dtype=float)
+        wp = np.array([w[:2] for w in config.path.waypoints or []], dtype=float)
         info["n_waypoints"] = int(wp.shape[0])
+        heads, sources = waypoint_headings(config, world, sensor)
+        if heads is not None:
+            info["sensing_headings"] = [float(h) for h in heads]  # NaN: the arrival heading
+            info["heading_sources"] = sources
     else:
         store = path_cache if path_cache is not None else {}
         wp, info, _ = plan_config_path(config, world, sensor, cache=store, progress=progress,
@@ -488,10 +569,15 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     on_leg: Callable[[int, list[WaypointRecord]], None] | None = None,
     localizer: Localizer | None = None,
+    on_checkpoint: Callable[[LegCheckpoint], None] | None = None,
+    resume_from: Sequence[LegCheckpoint] = (),
 ) -> TrackerResult:
     """One seeded run of the tracker on ``setup`` (seed and legs default to the config's).
 
-    ``on_leg(leg, records)`` is called after every leg (incremental outputs). ``localizer``
+    ``on_leg(leg, records)`` is called after every leg (incremental outputs), then
+    ``on_checkpoint(checkpoint)`` with the state a resumed run continues from. ``resume_from``
+    holds the checkpoints of legs 1..k of an earlier run of the same setup and seed: the run
+    continues with leg k + 1 from the last one (:meth:`PathTracker.run`). ``localizer``
     replaces the config's (:func:`make_localizer`), e.g. a baseline built with options the
     config does not expose.
     """
@@ -509,8 +595,9 @@ def simulate(
         delay = cfg.delay.distance_on
     loc = make_localizer(setup) if localizer is None else localizer
     tracker = PathTracker(robot, loc, setup.waypoints, delay, progress, on_leg=on_leg,
-                          sensing_headings=setup.sensing_headings, monitor=make_monitor(setup))
-    return tracker.run(cfg.legs if legs is None else legs)
+                          sensing_headings=setup.sensing_headings, monitor=make_monitor(setup),
+                          on_checkpoint=on_checkpoint)
+    return tracker.run(cfg.legs if legs is None else legs, resume=resume_from)
 
 
 def make_monitor(setup: Setup) -> SafetyMonitor | None:
@@ -569,11 +656,15 @@ def path_label(config: ExperimentConfig) -> str:
 
 
 LEGS_FILE = "legs.jsonl"
-"""Per-leg records of a run, one JSON line per finished leg (written as the run goes)."""
+"""Per-leg journal of a run, one JSON line per finished leg (written as the run goes): the
+leg's records as in ``summary.json`` and the checkpoint ``--resume`` continues from
+(:mod:`experiments.checkpoint`)."""
 
 
-def _leg_line(leg: int, records: list[WaypointRecord]) -> dict[str, Any]:
-    return {"leg": leg, "records": clean_json([record_dict(r) for r in records])}
+def run_provenance(config: ExperimentConfig, config_text: str) -> dict[str, Any]:
+    """What a run's journal lines belong to (:func:`experiments.checkpoint.provenance`)."""
+    return provenance(config_text, config.model_dump(mode="json"), config.seed,
+                      package_versions())
 
 
 def _finished(out: Path, config_text: str) -> dict[str, Any] | None:
@@ -586,7 +677,7 @@ def _finished(out: Path, config_text: str) -> dict[str, Any] | None:
     except (OSError, ValueError):
         return None
     same = cfg_file.read_text(encoding="utf-8") == config_text
-    return run if same and run.get("status") in ("completed", "collided") else None
+    return run if same and run.get("status") in ("completed", "collided", "halted_safely") else None
 
 
 def run_experiment(
@@ -614,9 +705,12 @@ def run_experiment(
     ----------
     resume : bool
         Continue the run in ``out_dir``: a finished run of the same resolved config is not
-        repeated (its outcome is returned with ``result=None``); an unfinished one is run again
-        from its seed and its recorded legs are checked to be reproduced exactly (the tracker
-        is deterministic for a seed; its state is not checkpointed between legs).
+        repeated (its outcome is returned with ``result=None``); an unfinished one continues
+        from the checkpoint of the last complete line of ``legs.jsonl`` (a torn last line is
+        skipped), without running the journalled legs again, and ends with exactly the legs
+        and ``summary.json`` of an uninterrupted run. A journal of another config, seed or
+        package versions, or an altered one, is refused before anything is written
+        (:class:`~experiments.checkpoint.ResumeError`).
     on_stage : callable, optional
         Told as the run enters each of :data:`STAGES` (progress displays).
     field_progress : bool
@@ -625,8 +719,9 @@ def run_experiment(
     Raises
     ------
     ConfigError
-        A config problem found while preparing (``run.json`` is written first), or on
-        ``resume`` a recorded leg that the rerun does not reproduce.
+        A config problem found while preparing (``run.json`` is written first).
+    ResumeError
+        On ``resume``, a journal that is not this run's (nothing in ``out_dir`` is changed).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -650,35 +745,37 @@ def run_experiment(
             setup = prepare(config, path_cache=path_cache, progress=field_progress,
                             on_stage=on_stage)
         config_text = config_to_yaml(setup.config)
+        prov = run_provenance(setup.config, config_text)
+        legs_file = out / LEGS_FILE
+        restored: list[LegCheckpoint] = []
         if resume:
             done = _finished(out, config_text)
             if done is not None:
                 return RunOutcome(str(done["status"]), out, None, setup, {
                     "run": files["run"], "config": out / "config.resolved.yaml"})
-        legs_file = out / LEGS_FILE
-        recorded = read_jsonl(legs_file) if resume else []
-        legs_file.unlink(missing_ok=True)
+            stage = "resume"
+            restored = resume_checkpoints(read_jsonl(legs_file), prov, legs_file, config.name)
+            run["resumed_from_leg"] = len(restored)
+        if not restored:
+            legs_file.unlink(missing_ok=True)
         files["config"] = atomic_write_text(out / "config.resolved.yaml", config_text)
         run["path"] = setup.path_info
+        run["legs_done"] = len(restored)
         write_json(files["run"], run)
         files["legs"] = legs_file
 
-        def on_leg(leg: int, records: list[WaypointRecord]) -> None:
-            line = _leg_line(leg, records)
-            if leg <= len(recorded) and recorded[leg - 1] != json.loads(json.dumps(line)):
-                raise ConfigError(
-                    f"{config.name}: --resume: leg {leg} recorded in {legs_file} differs from "
-                    f"the rerun (the config, the code or the environment changed); run "
-                    f"without --resume"
-                )
-            append_jsonl(legs_file, line)
-            run["legs_done"] = leg
+        def on_checkpoint(cp: LegCheckpoint) -> None:
+            records = clean_json([record_dict(r) for r in cp.records])
+            append_jsonl(legs_file, leg_line(records, cp, prov))
+            run["legs_done"] = cp.leg
             write_json(files["run"], run)
 
         stage = "track"
         _stage(on_stage, "tracking",
-               f"{config.legs} legs over {setup.waypoints.shape[0]} waypoints")
-        result = simulate(setup, progress=progress, on_leg=on_leg)
+               f"{config.legs} legs over {setup.waypoints.shape[0]} waypoints"
+               + (f", resumed after leg {len(restored)}" if restored else ""))
+        result = simulate(setup, progress=progress, on_checkpoint=on_checkpoint,
+                          resume_from=restored)
         stage = "report"
         _stage(on_stage, "writing outputs", str(out))
         files.update(
@@ -709,6 +806,8 @@ def run_experiment(
             solver_fallbacks=result.solver_fallbacks,
             path=setup.path_info,
         )
+    except ResumeError:
+        raise  # refused before anything was written: the journal and run.json stay as they are
     except Exception as exc:
         run.update(
             status="failed",

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any, Literal, Protocol
@@ -399,6 +399,61 @@ class TrackerResult:
         return int(sum(flags)), len(flags)
 
 
+@dataclass(frozen=True)
+class LegCheckpoint:
+    """The state of a tracking run at the end of one leg: everything needed to continue it.
+
+    A run restored from its checkpoints (:meth:`PathTracker.run` with ``resume``) continues
+    exactly as the uninterrupted run would have: the same robot (true pose, odometer, the
+    states of its two random streams), the same beliefs, and the records, certificates and
+    trajectory of the legs already done.
+
+    Attributes
+    ----------
+    leg : int
+        The leg just finished (1-based).
+    legs_completed : int
+        Legs finished without a stop (``leg``, or ``leg − 1`` when this leg ended the run).
+    status, reason : str
+        The run's status after this leg (``completed`` while it goes on) and why it stopped.
+    where : dict
+        ``{"leg", "waypoint"}`` of a stop (empty while the run goes on).
+    collision : CollisionRecord or None
+        The collision that ended the run on this leg, if any.
+    records : tuple of WaypointRecord
+        This leg's visits (the first leg's also holds the start's).
+    certificates : tuple of MotionCertificate
+        This leg's motion certificates.
+    trajectory : ndarray, shape (T, 3)
+        True configurations after this leg's motions (the first leg's starts at the start).
+    predicted, estimated : Belief
+        The maintained belief X̃ and the estimate X̂ the next leg starts from.
+    robot : dict
+        :meth:`SimulatedRobot.state` after the leg.
+    seconds : float
+        Tracker wall time up to the end of this leg (over every process that ran it).
+    """
+
+    leg: int
+    legs_completed: int
+    status: str
+    reason: str
+    where: dict[str, int]
+    collision: CollisionRecord | None
+    records: tuple[WaypointRecord, ...]
+    certificates: tuple[MotionCertificate, ...]
+    trajectory: FloatArray
+    predicted: Belief
+    estimated: Belief
+    robot: dict[str, Any]
+    seconds: float
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the run ended on this leg (a collision or a safe halt)."""
+        return self.status != TrackerStatus.COMPLETED.value
+
+
 def leg_order(n_waypoints: int, leg: int) -> list[int]:
     """0-based waypoint indices visited on ``leg`` (1-based), start included.
 
@@ -446,10 +501,14 @@ class PathTracker:
     sensing_headings : array_like, shape (m,), optional
         A heading per waypoint (rad): on arrival the robot turns in place to it (commanded from
         its estimate) before it scans — the planner's rule for a partial field-of-view laser
-        (:func:`planning.graph.sensing_headings`). ``None``: it scans at its arrival heading.
+        (:func:`planning.graph.sensing_headings`). ``None`` (or NaN at a waypoint): it scans
+        at its arrival heading.
     monitor : SafetyMonitor, optional
         Certify every motion with the set the localizer holds (and, when enabled, never
         command one that does not certify).
+    on_checkpoint : callable, optional
+        Called with a :class:`LegCheckpoint` after every finished leg (after ``on_leg``): the
+        state a killed run is resumed from.
 
     Notes
     -----
@@ -469,6 +528,7 @@ class PathTracker:
     on_leg: Callable[[int, list[WaypointRecord]], None] | None = None
     sensing_headings: FloatArray | None = None
     monitor: SafetyMonitor | None = None
+    on_checkpoint: Callable[[LegCheckpoint], None] | None = None
     _trajectory: list[FloatArray] = field(init=False, default_factory=list)
     _certs: list[MotionCertificate] = field(init=False, default_factory=list)
 
@@ -480,8 +540,11 @@ class PathTracker:
                 f"{self.waypoints.shape[0]}"
             )
         if self.sensing_headings is not None:
-            self.sensing_headings = check_shape(
-                self.sensing_headings, (self.waypoints.shape[0],), "sensing_headings")
+            raw = np.asarray(self.sensing_headings)
+            gaps = np.isnan(raw) if raw.dtype.kind == "f" else np.zeros(raw.shape, dtype=bool)
+            heads = check_shape(np.where(gaps, 0.0, raw), (self.waypoints.shape[0],),
+                                "sensing_headings")  # NaN allowed: no turn at that waypoint
+            self.sensing_headings = np.where(gaps, np.nan, heads)
 
     # ------------------------------------------------------------------ one waypoint
     def _localize(self, leg: int, index: int, predicted: Belief) -> tuple[WaypointRecord, Belief]:
@@ -630,7 +693,7 @@ class PathTracker:
 
     def _face(self, belief: Belief, index: int) -> Belief | None:
         """Turn in place to the waypoint's sensing heading (if any); ``None`` on collision."""
-        if self.sensing_headings is None:
+        if self.sensing_headings is None or math.isnan(self.sensing_headings[index]):
             return belief
         turn = float(wrap_angle(self.sensing_headings[index] - belief.pose[2]))  # θ* − θ̂
         command = MotionCommand(turn=turn, distance=0.0)
@@ -645,8 +708,18 @@ class PathTracker:
         return not outcome.collided
 
     # ------------------------------------------------------------------ the run
-    def run(self, legs: int) -> TrackerResult:
+    def run(self, legs: int, resume: Sequence[LegCheckpoint] = ()) -> TrackerResult:
         """Follow the path back and forth for ``legs`` legs (or until a collision or a halt).
+
+        Parameters
+        ----------
+        legs : int
+            Legs to follow.
+        resume : sequence of LegCheckpoint
+            The checkpoints of legs 1..k of an earlier run of the same setup and seed: the
+            robot and the beliefs are restored from the last one and the run continues with
+            leg k + 1; legs 1..k are not run again (their records, certificates and trajectory
+            are the checkpoints'). A run that stopped on leg k is returned as it stopped.
 
         Returns
         -------
@@ -666,14 +739,36 @@ class PathTracker:
         collision: CollisionRecord | None = None
         legs_completed = 0
         leg, index = 1, 0
-        reported = 0  # records already passed to on_leg
+        done = 0  # legs restored from checkpoints
+        elapsed = 0.0  # their tracker wall time
+        if resume:
+            for n, cp in enumerate(resume, start=1):
+                if cp.leg != n:
+                    raise ValidationError(
+                        f"resume: expected the checkpoints of legs 1, 2, ... in order, found "
+                        f"leg {cp.leg} at position {n}")
+            last = resume[-1]
+            records = [r for cp in resume for r in cp.records]
+            self._trajectory = [p.copy() for cp in resume for p in cp.trajectory]
+            self._certs = [c for cp in resume for c in cp.certificates]
+            self.robot.restore(last.robot)
+            predicted, estimated = last.predicted, last.estimated
+            status, reason, where = TrackerStatus(last.status), last.reason, dict(last.where)
+            collision, legs_completed = last.collision, last.legs_completed
+            done, elapsed = last.leg, last.seconds
+        # records, trajectory and certificates of the legs before this one (the first leg's
+        # trajectory starts with the start pose)
+        reported = len(records)
+        marks = (len(self._trajectory) if resume else 0, len(self._certs))
         try:
-            predicted = self.localizer.initial(self.robot.pose.copy())
-            faced = self._face(predicted, 0)  # a disk turning in place cannot collide
-            predicted = predicted if faced is None else faced
-            record, estimated = self._localize(1, 0, predicted)
-            records.append(record)
-            for leg in range(1, legs + 1):
+            if not resume:
+                predicted = self.localizer.initial(self.robot.pose.copy())
+                faced = self._face(predicted, 0)  # a disk turning in place cannot collide
+                predicted = predicted if faced is None else faced
+                record, estimated = self._localize(1, 0, predicted)
+                records.append(record)
+            first = done + 1 if status is TrackerStatus.COMPLETED else legs + 1
+            for leg in range(first, legs + 1):
                 for index in leg_order(m, leg)[1:]:
                     arrived, estimated, halted = self._goto(leg, index, predicted, estimated)
                     if halted:
@@ -693,12 +788,23 @@ class PathTracker:
                     records.append(record)
                     if self.progress is not None:
                         self.progress(leg, index + 1)
+                stopped = collision is not None or status is TrackerStatus.HALTED_SAFELY
+                if not stopped:
+                    legs_completed = leg
                 if self.on_leg is not None:
                     self.on_leg(leg, records[reported:])
-                    reported = len(records)
-                if collision is not None or status is TrackerStatus.HALTED_SAFELY:
+                if self.on_checkpoint is not None:
+                    self.on_checkpoint(LegCheckpoint(
+                        leg=leg, legs_completed=legs_completed, status=status.value,
+                        reason=reason, where=dict(where), collision=collision,
+                        records=tuple(records[reported:]),
+                        certificates=tuple(self._certs[marks[1]:]),
+                        trajectory=np.array(self._trajectory[marks[0]:]).reshape(-1, 3),
+                        predicted=predicted, estimated=estimated, robot=self.robot.state(),
+                        seconds=elapsed + time.perf_counter() - t0))
+                reported, marks = len(records), (len(self._trajectory), len(self._certs))
+                if stopped:
                     break
-                legs_completed = leg
         except SetFusionError as exc:
             status = TrackerStatus.FAILED
             reason = f"{type(exc).__name__}: {exc}"
@@ -714,7 +820,7 @@ class PathTracker:
             collision=collision,
             trajectory=np.array(self._trajectory),
             localizer=self.localizer.name,
-            seconds=time.perf_counter() - t0,
+            seconds=elapsed + time.perf_counter() - t0,
             certificates=tuple(self._certs),
         )
 
