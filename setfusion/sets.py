@@ -273,6 +273,19 @@ class Strip:
         object.__setattr__(self, "hi", hi_f)
 
     @classmethod
+    def _from_trusted(cls, normal: FloatArray, lo: float, hi: float) -> Strip:
+        """Build from values already known valid (``normal`` read-only and nonzero, ``lo < hi``).
+
+        Internal fast path for kernel outputs that satisfy the constructor's checks by
+        construction; the caller tests what the kernel does not guarantee.
+        """
+        s = object.__new__(cls)
+        object.__setattr__(s, "normal", normal)
+        object.__setattr__(s, "lo", lo)
+        object.__setattr__(s, "hi", hi)
+        return s
+
+    @classmethod
     def from_paper(cls, A: ArrayLike, b: float) -> Strip:
         """The paper's strip ``|Aᵀx − b| ≤ 1`` (relation (2))."""
         bb = check_finite_scalar(b, "b")
@@ -402,6 +415,18 @@ class AngleInterval:
         object.__setattr__(self, "halfwidth", min(w, math.pi))
 
     @classmethod
+    def _from_trusted(cls, center: float, halfwidth: float) -> AngleInterval:
+        """Build from finite floats with ``halfwidth ≥ 0`` (internal fast path, no checks).
+
+        The centre is wrapped and the half-width capped as by the constructor (``%`` on floats
+        is ``np.mod``).
+        """
+        a = object.__new__(cls)
+        object.__setattr__(a, "center", (center + math.pi) % TWO_PI - math.pi)
+        object.__setattr__(a, "halfwidth", min(halfwidth, math.pi))
+        return a
+
+    @classmethod
     def from_bounds(cls, lo: float, hi: float) -> AngleInterval:
         """The arc from ``lo`` counter-clockwise to ``hi`` (``hi ≥ lo`` on the real line)."""
         lo_f, hi_f = check_finite_scalar(lo, "lo"), check_finite_scalar(hi, "hi")
@@ -458,7 +483,7 @@ class AngleInterval:
             return None
         lo = min(p[0] for p in pieces)
         hi = max(p[1] for p in pieces)
-        return AngleInterval(self.center + 0.5 * (lo + hi), 0.5 * (hi - lo))
+        return AngleInterval._from_trusted(self.center + 0.5 * (lo + hi), 0.5 * (hi - lo))
 
 
 def check_compatible(ellipsoid: Ellipsoid, strip: Strip, name: str = "strip") -> None:

@@ -147,7 +147,9 @@ def test_grouping_any_order_equals_per_pose_computation(world: WorldMap) -> None
     poses = poses[rng.permutation(len(poses))]
     got = predict_uncertainty(world, sensor, poses, prior)
     for i, X in enumerate(poses):  # oracle: each pose alone, through the constraints
+        X0 = X.copy()
         pc = predict_constraints(world, sensor, X[None], prior=prior)
+        np.testing.assert_array_equal(X, X0)  # the caller's pose (a view here) is not written
         one = predict_uncertainty(world, sensor, X[None], prior)
         assert got.area[i] == pytest.approx(one.area[0], rel=1e-9)
         assert got.n_constraints[i] == pc.active[0].sum()

@@ -71,7 +71,7 @@ from ..errors import ConfigError, SolverError, ValidationError
 from ..fusion.api import fuse
 from ..fusion.closed_form import sequential_cuts
 from ..fusion.merge import merge_parallel_strips
-from ..fusion.orientation import OrientationFusionResult, fuse_orientation, intersect_arc
+from ..fusion.orientation import OrientationFusionResult, intersect_arc
 from ..fusion.result import FusionResult, FusionStatus
 from ..sets import AngleInterval, Ellipsoid, Strip
 from ..tolerances import ANGLE_TOL, CUT_TOL
@@ -89,6 +89,7 @@ from .constraints import (
 from .core import (
     clip_to_slabs,
     fit_segment_lines,
+    gating_passes,
     line_arc,
     line_params,
     line_strip,
@@ -368,6 +369,82 @@ class _Line:
     phi_bounds: tuple[float, float] = (math.nan, math.nan)
 
 
+def _line_interval(alpha_m: float, phi_lo: float, phi_hi: float) -> AngleInterval:
+    """:func:`~.constraints.orientation_from_line` for a kernel's ok line (finite, ordered)."""
+    if not (math.isfinite(phi_lo) and math.isfinite(phi_hi) and phi_lo <= phi_hi):
+        return orientation_from_line(alpha_m, phi_lo, phi_hi)  # pragma: no cover - reports
+    lo, hi = alpha_m - phi_hi, alpha_m - phi_lo  # γ = [αₘ − φ₊, αₘ − φ₋] (relation (3))
+    return AngleInterval._from_trusted(0.5 * (lo + hi), 0.5 * (hi - lo))
+
+
+class _OnlinePass:
+    """The C-estimator's :class:`~setfusion.estimator.core.PassStep` for its one scan (row 0).
+
+    Pass 1 uses the gate of the matching (computed with X̃ by :func:`~.matching.match_scan`),
+    later passes re-gate with the consensus adopted by the previous pass; the fusion is the
+    estimator's own (:meth:`CEstimator._fuse`: consistency tests, the q-relaxed choice, the
+    configured method). Timings are accumulated per stage.
+    """
+
+    def __init__(self, est: CEstimator, consensus: Consensus, ranges: FloatArray,
+                 d_all: FloatArray, assigned: IntArray, codes: np.ndarray,
+                 fallbacks: list[SolverFallback]) -> None:
+        self.est = est
+        self.consensus = consensus
+        self.ranges = ranges
+        self.d_all = d_all
+        self.assigned = assigned
+        self.fallbacks = fallbacks
+        self.has = np.isfinite(ranges) & (assigned >= 0)
+        self.pending_codes = codes
+        self.pending: tuple[list[_Line], list[RejectedConstraint]] = ([], [])
+        self.codes = codes
+        self.gate = codes  # the gate codes the adopted pass's lines were fitted from
+        self.pending_gate = codes
+        self.same = False  # whether the pending pass gated exactly as the adopted one
+        self.rejected: list[RejectedConstraint] = []
+        self.out: tuple = ()
+        self.t_gate = 0.0
+        self.t_fit = 0.0
+        self.t_fuse = 0.0
+
+    def lines(self, rows: np.ndarray, k: int) -> np.ndarray:
+        est = self.est
+        self.same = False
+        if k > 0:  # re-gate with the consensus of the previous pass
+            t0 = time.perf_counter()
+            cfg = est.config
+            ws = est._ws if cfg.clip_to_workspace else None
+            eb = est.sensor.bearing_bound if cfg.directed_gate else None
+            has = self.has
+            codes = np.where(np.isfinite(self.ranges), PointCode.UNASSIGNED,
+                             PointCode.NO_RETURN).astype(np.int8)
+            codes[has], _ = gate_points(self.out[1], self.ranges[has], est._beam_angles[has],
+                                        self.assigned[has], est._seg, self.d_all[has], ws, eb)
+            self.t_gate += time.perf_counter() - t0
+            if np.array_equal(codes, self.gate):
+                # the gate of the adopted pass: its lines, hence its fusion, would be computed
+                # again exactly (same points, same X̃), so they are reused
+                self.same = True
+                return np.array([True])  # the adopted pass had lines
+            self.pending_codes = codes
+        t0 = time.perf_counter()
+        self.pending_gate = self.pending_codes.copy()
+        self.pending = est._fit_lines(self.ranges, self.d_all, self.assigned, self.pending_codes)
+        self.t_fit += time.perf_counter() - t0
+        return np.array([bool(self.pending[0])])
+
+    def fuse(self, rows: np.ndarray) -> np.ndarray:
+        if not self.same:
+            t0 = time.perf_counter()
+            lines, rejected = self.pending
+            self.out = self.est._fuse(self.consensus, lines, rejected, self.fallbacks)
+            self.codes, self.rejected = self.pending_codes, rejected
+            self.gate = self.pending_gate
+            self.t_fuse += time.perf_counter() - t0
+        return np.array([self.out[0].fused])
+
+
 class CEstimator:
     """The C-estimator of the paper (sections 3-4) on a known map with a bounded-error laser.
 
@@ -401,6 +478,9 @@ class CEstimator:
         self._seg = segment_table(world)
         self._alpha = self._seg.alpha
         self._r = self._seg.r
+        normals = np.stack([np.cos(self._alpha), np.sin(self._alpha)], axis=1)  # n(αₘ)
+        normals.setflags(write=False)
+        self._normals = normals
         self._lp = line_params(cfg)
         self._beam_angles = kernel_array(sensor.beam_angles)  # writeable: one kernel signature
         self._predict = serial_predictor(world, sensor.max_range)
@@ -460,7 +540,9 @@ class CEstimator:
             raise ValidationError(
                 f"scan: expected {self._beam_angles.shape[0]} beams, found {scan.ranges.shape}"
             )
-        if not np.allclose(scan.angles, self._beam_angles, rtol=0.0, atol=1e-12):
+        # |Δβ| ≤ 1e-12 per beam (np.allclose with rtol = 0, atol = 1e-12, without its overhead;
+        # a NaN fails the test)
+        if not float(np.max(np.abs(scan.angles - self._beam_angles))) <= 1e-12:
             raise ValidationError("scan: its beam angles differ from the sensor's beam_angles")
         return np.where(scan.valid, scan.ranges, math.inf)
 
@@ -553,44 +635,15 @@ class CEstimator:
                           0.0, f"{n_unexp} of {n_ret} returns fit no map segment for any pose "
                                f"of the consensus (> {cfg.max_unexplained:.0%})")
         # ------------------------------------------------------------- passes
-        t_fit = 0.0
-        t_fuse = 0.0
-        t0 = time.perf_counter()
-        lines, rejected = self._fit_lines(ranges, d_all, match.assigned, codes)
-        t_fit += time.perf_counter() - t0
-        if not lines:
-            return finish(EstimationStatus.NO_CONSTRAINTS, consensus, (), rejected, None,
-                          None, t_fit, 0.0, "no segment gave a usable line")
-        t0 = time.perf_counter()
-        out = self._fuse(consensus, lines, rejected, fallbacks)
-        t_fuse += time.perf_counter() - t0
-        passes = 1
-        has = np.isfinite(ranges) & (match.assigned >= 0)
-        for _ in range(cfg.lines.gate_passes - 1):
-            if not out[0].fused:
-                break
-            # re-gate with the consensus of the previous pass, fuse again from X̃
-            t0 = time.perf_counter()
-            codes2 = np.where(np.isfinite(ranges), PointCode.UNASSIGNED,
-                              PointCode.NO_RETURN).astype(np.int8)
-            c_has, _ = gate_points(out[1], ranges[has], self._beam_angles[has],
-                                   match.assigned[has], self._seg, d_all[has], ws, eb)
-            codes2[has] = c_has
-            t_assign_total[0] += time.perf_counter() - t0
-            t0 = time.perf_counter()
-            lines2, rejected2 = self._fit_lines(ranges, d_all, match.assigned, codes2)
-            t_fit += time.perf_counter() - t0
-            if not lines2:
-                break
-            t0 = time.perf_counter()
-            out2 = self._fuse(consensus, lines2, rejected2, fallbacks)
-            t_fuse += time.perf_counter() - t0
-            passes += 1
-            out, codes, rejected = out2, codes2, rejected2
-            if not out2[0].fused:
-                break  # an inconsistency found by a later pass is not ignored
-        status, new, used, loc, ori, message = out
-        return finish(status, new, used, rejected, loc, ori, t_fit, t_fuse,
+        step = _OnlinePass(self, consensus, ranges, d_all, match.assigned, codes, fallbacks)
+        passes = int(gating_passes(1, cfg.lines.gate_passes, step)[0])  # the shared loop
+        t_assign_total[0] += step.t_gate
+        if passes == 0:
+            return finish(EstimationStatus.NO_CONSTRAINTS, consensus, (), step.pending[1],
+                          None, None, step.t_fit, 0.0, "no segment gave a usable line")
+        codes = step.codes
+        status, new, used, loc, ori, message = step.out
+        return finish(status, new, used, step.rejected, loc, ori, step.t_fit, step.t_fuse,
                       f"{message} (gating passes: {passes})")
 
     def _fit_lines(self, ranges: FloatArray, d_all: FloatArray, seg_of: np.ndarray,
@@ -604,29 +657,32 @@ class CEstimator:
         status, phi_hat, p_hat, phi_lo, phi_hi, counts, keep = fit_segment_lines(
             np.ascontiguousarray(ranges), self._beam_angles, np.ascontiguousarray(d_all),
             np.where(acc, seg_of, 0), acc, K, self._lp)  # the shared core's line bounds
-        acc_idx = np.flatnonzero(acc)
-        by_seg = acc_idx[np.argsort(seg_of[acc_idx], kind="stable")]  # beam order per segment
-        ends = np.concatenate(([0], np.cumsum(counts)))
+        # trimmed or rejected points, in one assignment: accepted beams not kept
+        codes[acc & ~keep] = PointCode.TRIMMED
+        kept = np.flatnonzero(keep)  # the kept beams of the ok lines, in beam order
+        by_seg = kept[np.argsort(seg_of[kept], kind="stable")]  # beam order per segment
+        rho_all = ranges[by_seg]
+        beta_all = self._beam_angles[by_seg]
+        d_sel = d_all[by_seg]
+        n_kept = np.bincount(seg_of[kept], minlength=K)
+        ends = np.concatenate(([0], np.cumsum(n_kept))).tolist()
+        st_l, n_l = status.tolist(), counts.tolist()
+        ph_l, pp_l, lo_l, hi_l = phi_hat.tolist(), p_hat.tolist(), phi_lo.tolist(), phi_hi.tolist()
+        alpha = self._alpha.tolist()
+        ok = LineStatus.OK
         for k in np.flatnonzero(counts > 0).tolist():
-            idx = by_seg[ends[k]:ends[k + 1]]
-            n = idx.shape[0]
-            st = LineStatus(int(status[k]))
-            if st is not LineStatus.OK:
-                codes[idx] = PointCode.TRIMMED
+            st = LineStatus(st_l[k])
+            if st is not ok:
+                n = n_l[k]
                 msg = (f"{n} points < min_points {self._lp.min_points}"
                        if st is LineStatus.TOO_FEW else f"line status {st.name}")
                 rejected.append(RejectedConstraint(k, _LINE_REASON[st], msg, None, n))
                 continue
-            kp = keep[idx]
-            codes[idx[~kp]] = PointCode.TRIMMED
-            sel = idx[kp]
-            rho = ranges[sel]
-            beta = self._beam_angles[sel]
-            fit = LineFit(st, float(phi_hat[k]), float(p_hat[k]), float(phi_lo[k]),
-                          float(phi_hi[k]), math.nan, math.nan, int(sel.shape[0]))
-            gamma = orientation_from_line(float(self._alpha[k]), fit.phi_lo, fit.phi_hi)
-            lines.append(_Line(k, np.ascontiguousarray(rho), np.ascontiguousarray(beta),
-                               np.ascontiguousarray(d_all[sel]), fit, gamma))
+            e0, e1 = ends[k], ends[k + 1]
+            fit = LineFit(st, ph_l[k], pp_l[k], lo_l[k], hi_l[k], math.nan, math.nan, e1 - e0)
+            gamma = _line_interval(alpha[k], fit.phi_lo, fit.phi_hi)
+            # slices of contiguous arrays: contiguous (the kernels' layout)
+            lines.append(_Line(k, rho_all[e0:e1], beta_all[e0:e1], d_sel[e0:e1], fit, gamma))
         return lines, rejected
 
     def _orientation(self, consensus: Consensus, subset: Sequence[_Line]
@@ -652,6 +708,40 @@ class CEstimator:
             if not ok:
                 return None
         return c0, lo, hi
+
+    def _orientation_report(self, consensus: Consensus, chosen: Sequence[_Line], c0: float,
+                            theta: AngleInterval) -> OrientationFusionResult:
+        """The orientation fusion of the chosen lines as an :class:`OrientationFusionResult`.
+
+        The fused arc is ``theta``, the one :meth:`_orientation` computed (relation (7), the
+        shared :func:`~setfusion.fusion.orientation.intersect_arc`); each constraint's status is
+        what it did to the arc current at its turn (:func:`~.orientation.fuse_orientation`'s
+        policy: UNCHANGED within :data:`ANGLE_TOL`, TANGENT at a single angle, else REDUCED;
+        the chosen lines are consistent, so none is EMPTY).
+        """
+        t0 = time.perf_counter()
+        T = consensus.orientation
+        lo, hi = (-math.inf, math.inf) if T.is_full else (-T.halfwidth, T.halfwidth)
+        statuses: list[FusionStatus] = []
+        for ln in chosen:
+            rel, half = line_arc(float(self._alpha[ln.segment]), ln.fit.phi_lo, ln.fit.phi_hi,
+                                 c0)
+            lo2, hi2, _ = intersect_arc(lo, hi, rel, half, ANGLE_TOL)  # relation (7)
+            before, after = 0.5 * (hi - lo), 0.5 * (hi2 - lo2)
+            lo, hi = lo2, hi2
+            if after >= before - ANGLE_TOL:
+                statuses.append(FusionStatus.UNCHANGED)  # γ contains the current arc
+            else:
+                statuses.append(FusionStatus.TANGENT if after <= ANGLE_TOL
+                                else FusionStatus.REDUCED)
+        if theta.halfwidth <= ANGLE_TOL < T.halfwidth:
+            status, message = FusionStatus.TANGENT, "the fused interval is a single angle"
+        elif any(st is not FusionStatus.UNCHANGED for st in statuses):
+            status, message = FusionStatus.REDUCED, ""
+        else:
+            status, message = FusionStatus.UNCHANGED, "no constraint narrows the interval"
+        return OrientationFusionResult(status, theta, tuple(statuses), (),
+                                       time.perf_counter() - t0, message)
 
     def _strip(self, ln: _Line, c0: float, lo: float, hi: float) -> tuple[int, float, float]:
         """Distance bound over Φ ∩ (αₘ − Θ̂), Θ̂ = c₀ + [lo, hi]; sets the line's bounds.
@@ -686,8 +776,12 @@ class CEstimator:
             if st != 0:
                 return False, ori, None, (f"segment {ln.segment}: distance bound "
                                           f"{LineStatus(st).name}")
-            a = float(self._alpha[ln.segment])
-            ln.strip = Strip(np.array([math.cos(a), math.sin(a)]), s_lo, s_hi)
+            if math.isfinite(s_lo) and math.isfinite(s_hi) and s_lo < s_hi:
+                # a kernel strip with valid bounds: no second validation
+                ln.strip = Strip._from_trusted(self._normals[ln.segment], s_lo, s_hi)
+            else:  # pragma: no cover - the constructor reports the bad bounds
+                a = float(self._alpha[ln.segment])
+                ln.strip = Strip(np.array([math.cos(a), math.sin(a)]), s_lo, s_hi)
         strips = [ln.strip for ln in subset if ln.strip is not None]
         # parallel strips (e.g. the two walls of a corridor) are intersected first: exact, and
         # one parallel cut of the intersection instead of two lossy sequential ones
@@ -832,8 +926,8 @@ class CEstimator:
             return (EstimationStatus.INCONSISTENT, consensus, (), loc, None,
                     f"joint {cfg.method} fusion is {loc.status.value}")
         c0, lo, hi = ori
-        theta = AngleInterval(c0 + 0.5 * (lo + hi), 0.5 * (hi - lo))  # relation (7)
-        ori_res = fuse_orientation(consensus.orientation, [ln.gamma for ln in chosen])
+        theta = AngleInterval._from_trusted(c0 + 0.5 * (lo + hi), 0.5 * (hi - lo))  # rel. (7)
+        ori_res = self._orientation_report(consensus, chosen, c0, theta)
         used = tuple(c for c in (self._constraint(ln) for ln in chosen) if c is not None)
         status = EstimationStatus.PARTIAL if n_inc else EstimationStatus.UPDATED
         new = Consensus(loc.ellipsoid, theta)

@@ -12,9 +12,12 @@ prediction of it (:mod:`setfusion.estimator.prediction`) run the same compiled f
   :func:`setfusion.fusion.orientation.intersect_arc` (relation (7));
 * the workspace clip of a fused set — :func:`centred_slabs`.
 
+The gating passes themselves are one loop, :func:`gating_passes`, parameterised by a
+:class:`PassStep` (gate and fit some rows; fuse their lines): the C-estimator runs it with one row
+and its full fusion, the prediction with many rows and :func:`fuse_strips`.
 :func:`pass_rows` is one gating pass for many rows (gate → lines → orientation → strips), the
-kernel of the batched prediction; the C-estimator calls the same pieces for its one scan, and its
-q-relaxed subset search (:mod:`setfusion.estimator.subsets`) calls :func:`line_arc`,
+kernel of the batched prediction's step; the C-estimator calls the same pieces for its one scan,
+and its q-relaxed subset search (:mod:`setfusion.estimator.subsets`) calls :func:`line_arc`,
 :func:`intersect_arc` and :func:`line_strip` on each subset it tests. On data where every
 constraint is consistent (e.g. ideal scans) the two therefore compute the same numbers; the test
 ``test_prediction.py::test_default_prediction_equals_default_estimator`` checks it.
@@ -25,7 +28,7 @@ Kernel inputs are the records of :mod:`setfusion.estimator.records`.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 from numba import njit
@@ -51,11 +54,13 @@ __all__ = [
     "LINE_ORIENTATION_REJECTED",
     "GateBatch",
     "PassOutputs",
+    "PassStep",
     "alloc_outputs",
     "centred_slabs",
     "clip_to_slabs",
     "fit_segment_lines",
     "fuse_strips",
+    "gating_passes",
     "line_arc",
     "line_params",
     "line_strip",
@@ -109,6 +114,66 @@ class PassOutputs(NamedTuple):
     n_points: np.ndarray
     fused_lo: FloatArray
     fused_hi: FloatArray
+
+
+# ----------------------------------------------------------------------------- the passes
+class PassStep(Protocol):
+    """What one gating pass does to a set of rows; :func:`gating_passes` decides which rows.
+
+    A row is one pose's scan with its maintained consensus X̃. The step holds, per row, the
+    *adopted* result (the consensus of the last pass that was fused) and the *pending* lines of
+    the pass just gated.
+    """
+
+    def lines(self, rows: np.ndarray, k: int) -> np.ndarray:
+        """Gate ``rows`` and fit their lines (pending); returns per row whether one line came.
+
+        Pass ``k = 0`` gates with X̃, pass ``k > 0`` with the consensus adopted by pass
+        ``k − 1`` of the same row.
+        """
+        ...
+
+    def fuse(self, rows: np.ndarray) -> np.ndarray:
+        """Fuse the pending lines of ``rows`` with X̃ and adopt the result (lines and consensus).
+
+        Returns per row whether the result is a consensus (consistent), which lets the row
+        take part in the next pass.
+        """
+        ...
+
+
+def gating_passes(n_rows: int, n_passes: int, step: PassStep) -> np.ndarray:
+    """Run the gating passes (gate → lines → constraints → fusion → re-gate) for ``n_rows``.
+
+    The one loop of the estimation cycle, shared by the C-estimator (one row, its full fusion
+    with the consistency tests) and the batched prediction (many rows, the closed-form fusion of
+    :func:`fuse_strips`):
+
+    * pass 1 gates each row with its maintained consensus X̃, pass k > 1 with the consensus of
+      pass k − 1; every pass fuses its lines with X̃ (not with the previous pass's result);
+    * a pass that yields no line leaves the previous result and ends the row's passes;
+    * a pass whose constraints are inconsistent is adopted (evidence of a problem is never
+      discarded) and ends the row's passes.
+
+    Returns the number of passes adopted per row (0: the first pass gave no line).
+
+    Notes
+    -----
+    Paper section 4.1 (step 3, the sound gate); ``docs/theory.md``, "One estimation cycle, one
+    implementation".
+    """
+    adopted = np.zeros(n_rows, dtype=np.int64)
+    rows = np.arange(n_rows, dtype=np.int64)
+    for k in range(n_passes):
+        if rows.shape[0] == 0:
+            break
+        rows = rows[step.lines(rows, k)]  # rows without a line keep their previous result
+        if rows.shape[0] == 0:
+            break
+        ok = step.fuse(rows)
+        adopted[rows] = k + 1
+        rows = rows[ok]  # an inconsistent pass is kept and ends the passes
+    return adopted
 
 
 # ----------------------------------------------------------------------------- line bounds

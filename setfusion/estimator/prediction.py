@@ -15,8 +15,8 @@ closed-form fusion returns for ``Consensus.around(X, R, w)`` and the ideal scan 
 
 * the same gate (:func:`~setfusion.estimator.matching.gate_beams`: the workspace prior's exact
   support in the facing test and the directed gate when configured) and the same gating passes
-  (pass k > 1 gates with the closed-form consensus of pass k − 1; a pass that yields no
-  constraint leaves the previous one);
+  (one loop, :func:`~setfusion.estimator.core.gating_passes`: pass k > 1 gates with the
+  consensus of pass k − 1; a pass that yields no constraint leaves the previous one);
 * the same scan-consistency test (``max_unexplained``) on the first pass;
 * the same line bounds (trimming included) applied to the ideal points with the sensor's
   declared bounds;
@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -70,10 +71,10 @@ from .core import (
     LINE_NOT_SEEN,
     LINE_ORIENTATION_REJECTED,
     GateBatch,
-    PassOutputs,
     alloc_outputs,
     clip_to_slabs,
     fuse_strips,
+    gating_passes,
     line_params,
     pass_rows,
     workspace_record,
@@ -213,99 +214,154 @@ class _Setup:
         self.beta = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
 
 
-def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None) -> PredictedConstraints:
-    """Cast and compute the constraints of each row of ``poses`` (no grouping)."""
+class _Location(NamedTuple):
+    """The location fusion of the adopted constraints with X̃, per row (the passes' own)."""
+
+    centers: FloatArray
+    shapes: FloatArray
+    status: IntArray
+    empty: BoolArray
+
+
+def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
+             ) -> tuple[PredictedConstraints, _Location]:
+    """Cast and run the gating passes on each row of ``poses`` (no grouping).
+
+    Returns the adopted constraints and their location fusion with X̃ (meaningful only with
+    a ``prior``).
+    """
     seg = setup.world.segments
     K = len(seg)
     P = poses.shape[0]
     out = alloc_outputs(P, K)
+    R = 1.0 if prior is None else prior.location_radius  # no prior: unused
+    loc = _Location(poses[:, :2].copy(),  # a copy: written below, never the caller's poses
+                    np.broadcast_to((R * R) * np.eye(2), (P, 2, 2)).copy(),
+                    np.full(P, STATUS_UNCHANGED, dtype=np.int64), np.zeros(P, dtype=np.bool_))
     prior_w = math.pi if prior is None else prior.theta_halfwidth
     if K == 0:
         out.fused_lo[:] = poses[:, 2] - prior_w
         out.fused_hi[:] = poses[:, 2] + prior_w
+    # no prior: no gate, so a second pass would gate the same way
+    n_passes = 1 if prior is None else setup.config.lines.gate_passes
     for s in range(0, P if K else 0, _CHUNK):
         e = min(P, s + _CHUNK)
         q = np.ascontiguousarray(poses[s:e])
         ranges, segs = cast_scan(setup.world, q, setup.beta, setup.sensor.max_range)
-        res = _chunk(setup, q, np.ascontiguousarray(ranges), np.ascontiguousarray(segs), prior)
-        for o, r in zip(out, res, strict=True):
+        step = _BatchPass(setup, q, np.ascontiguousarray(ranges), np.ascontiguousarray(segs),
+                          prior)
+        gating_passes(e - s, n_passes, step)  # the loop the estimator runs, batched
+        for o, r in zip(out, step.out, strict=True):
+            o[s:e] = r
+        for o, r in zip(loc, (step.centers, step.shapes, step.status, step.empty), strict=True):
             o[s:e] = r
     normals = np.broadcast_to(seg.normal[None, :, :], (P, K, 2))
-    return PredictedConstraints(
+    pc = PredictedConstraints(
         normals=normals, lo=out.lo, hi=out.hi, theta_lo=out.theta_lo, theta_hi=out.theta_hi,
         active=out.code == LINE_ACTIVE,
         segment=np.broadcast_to(np.arange(K, dtype=np.int64)[None, :], (P, K)),
         code=out.code.astype(np.int8), n_points=out.n_points, fused_theta_lo=out.fused_lo,
         fused_theta_hi=out.fused_hi,
     )
+    return pc, loc
 
 
-def _chunk(setup: _Setup, q: FloatArray, ranges: FloatArray, segs: IntArray,
-           prior: PriorModel | None) -> PassOutputs:
-    """All gating passes of one chunk of poses, as the estimator runs them (see the module)."""
-    import numba  # local: only to choose the serial kernel for one thread
+class _BatchPass:
+    """The prediction's :class:`~setfusion.estimator.core.PassStep` for a chunk of poses.
 
-    cfg = setup.config
-    sensor = setup.sensor
-    n = q.shape[0]
-    K = setup.seg.alpha.shape[0]
-    fin = np.isfinite(ranges) & (segs >= 0)
-    d2 = np.zeros(ranges.shape)
-    d2[fin] = point_error_bound(ranges[fin], sensor.range_bound, sensor.bearing_bound)  # dᵢ
-    ranges = np.where(segs >= 0, ranges, math.inf)
-    parallel = not (numba.get_num_threads() == 1 or n <= 4)
-    thetas = np.ascontiguousarray(q[:, 2])
-    eb = float(sensor.bearing_bound)
-    rows = np.arange(n, dtype=np.int64)
-    out = alloc_outputs(n, K)
-    if prior is None:
-        z = np.zeros(n)
-        unit = np.tile([1.0, 0.0, 1.0], (n, 1))  # any valid shape: the gate is off
-        gb = GateBatch(z, z, thetas, unit, z, thetas, np.full(n, math.pi), eb, False, False,
-                       False)
-        pass_rows(rows, setup.beta, ranges, segs, d2, setup.seg, setup.ws, setup.lp, gb, -1.0,
-                  out, parallel)
-        return out
-    R, w = prior.location_radius, prior.theta_halfwidth
-    shape = np.zeros((n, 3))
-    shape[:, 0] = shape[:, 2] = R * R  # pass 1: X̃ = disk of radius R, P = R²I
-    prior_w = np.full(n, w)
-    gb = GateBatch(np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), thetas, shape,
-                   prior_w, thetas, prior_w, eb, cfg.directed_gate, cfg.clip_to_workspace, True)
-    mu = -1.0 if cfg.max_unexplained is None else float(cfg.max_unexplained)
-    pass_rows(rows, setup.beta, ranges, segs, d2, setup.seg, setup.ws, setup.lp, gb, mu, out,
-              parallel)
-    shapes = np.broadcast_to((R * R) * np.eye(2), (n, 2, 2))
-    alpha = setup.seg.alpha
-    normals = np.broadcast_to(np.stack([np.cos(alpha), np.sin(alpha)], 1)[None], (n, K, 2))
-    for _ in range(cfg.lines.gate_passes - 1):
-        act = out.code == LINE_ACTIVE
-        has = act.any(axis=1)
-        if not has.any():
-            break
-        # the consensus of the previous pass (as the estimator fuses it: parallel strips merged,
-        # then closed form, in order)
-        res, empty = fuse_strips(np.ascontiguousarray(q[:, :2]), shapes, normals, out.lo,
-                                        out.hi, act)
-        ok = has & ~empty & (res.status <= 1)  # reduced or unchanged
-        rows2 = np.flatnonzero(ok).astype(np.int64)
-        if rows2.size == 0:
-            break
-        S = res.shapes
-        gb2 = GateBatch(np.ascontiguousarray(res.centers[:, 0]),
-                        np.ascontiguousarray(res.centers[:, 1]),
-                        0.5 * (out.fused_lo + out.fused_hi),
-                        np.ascontiguousarray(np.stack([S[:, 0, 0], 0.5 * (S[:, 0, 1] + S[:, 1, 0]),
-                                                       S[:, 1, 1]], 1)),
-                        np.minimum(0.5 * (out.fused_hi - out.fused_lo), math.pi), thetas,
-                        prior_w, eb, cfg.directed_gate, cfg.clip_to_workspace, True)
-        tmp = alloc_outputs(n, K)
-        pass_rows(rows2, setup.beta, ranges, segs, d2, setup.seg, setup.ws, setup.lp, gb2, -1.0,
-                  tmp, parallel)
-        take = ok & (tmp.code == LINE_ACTIVE).any(axis=1)  # a pass giving nothing is not used
-        for o, t in zip(out, tmp, strict=True):
-            o[take] = t[take]
-    return out
+    Gate, lines, orientation fusion and strips of many rows in one kernel call
+    (:func:`~setfusion.estimator.core.pass_rows`), the closed-form fusion of
+    :func:`~setfusion.estimator.core.fuse_strips`. Where it differs from the estimator's step,
+    legitimately on ideal scans: a line whose interval misses the orientation fused before it
+    is dropped alone (code :data:`LINE_ORIENTATION_REJECTED`), with no q-relaxed search, and a
+    row whose lines all failed counts as giving no line; the estimator rejects such
+    constraints through its consistency tests. An ideal scan from a pose inside X̃ yields no
+    inconsistent constraint (``docs/theory.md``, "One estimation cycle, one implementation"),
+    so the two agree there.
+    """
+
+    def __init__(self, setup: _Setup, q: FloatArray, ranges: FloatArray, segs: IntArray,
+                 prior: PriorModel | None) -> None:
+        import numba  # local: only to choose the serial kernel for one thread
+
+        sensor = setup.sensor
+        n = q.shape[0]
+        K = setup.seg.alpha.shape[0]
+        fin = np.isfinite(ranges) & (segs >= 0)
+        d2 = np.zeros(ranges.shape)
+        d2[fin] = point_error_bound(ranges[fin], sensor.range_bound, sensor.bearing_bound)  # dᵢ
+        self.setup = setup
+        self.ranges = np.where(segs >= 0, ranges, math.inf)
+        self.segs = segs
+        self.d2 = d2
+        self.parallel = not (numba.get_num_threads() == 1 or n <= 4)
+        self.thetas = np.ascontiguousarray(q[:, 2])
+        self.eb = float(sensor.bearing_bound)
+        self.prior = prior
+        self.out = alloc_outputs(n, K)  # adopted
+        self.tmp = alloc_outputs(n, K)  # pending
+        R = 1.0 if prior is None else prior.location_radius  # no prior: unused
+        w = math.pi if prior is None else prior.theta_halfwidth
+        self.prior_w = np.full(n, w)
+        # X̃ (a disk of radius R, P = R²I) and the adopted consensus (X̃ until a pass is fused)
+        self.prior_centers = np.ascontiguousarray(q[:, :2])
+        self.prior_shapes = np.broadcast_to((R * R) * np.eye(2), (n, 2, 2))
+        self.centers = self.prior_centers.copy()
+        self.shapes = self.prior_shapes.copy()
+        self.status = np.full(n, STATUS_UNCHANGED, dtype=np.int64)
+        self.empty = np.zeros(n, dtype=np.bool_)
+        alpha = setup.seg.alpha
+        self.normals = np.broadcast_to(np.stack([np.cos(alpha), np.sin(alpha)], 1)[None],
+                                       (n, K, 2))
+
+    def _gate(self, k: int) -> GateBatch:
+        cfg = self.setup.config
+        n = self.thetas.shape[0]
+        if self.prior is None:  # no gate: every ideal point keeps its segment
+            z = np.zeros(n)
+            unit = np.tile([1.0, 0.0, 1.0], (n, 1))  # any valid shape: the gate is off
+            return GateBatch(z, z, self.thetas, unit, z, self.thetas, self.prior_w, self.eb,
+                             False, False, False)
+        if k == 0:  # pass 1 gates with X̃
+            c, S, th, w = self.centers, self.shapes, self.thetas, self.prior_w
+        else:  # pass k > 1 with the consensus adopted by pass k − 1
+            c, S = self.centers, self.shapes
+            th = 0.5 * (self.out.fused_lo + self.out.fused_hi)
+            w = np.minimum(0.5 * (self.out.fused_hi - self.out.fused_lo), math.pi)
+        shape3 = np.ascontiguousarray(np.stack([S[:, 0, 0], 0.5 * (S[:, 0, 1] + S[:, 1, 0]),
+                                                S[:, 1, 1]], 1))
+        return GateBatch(np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
+                         np.ascontiguousarray(th), shape3, np.ascontiguousarray(w), self.thetas,
+                         self.prior_w, self.eb, cfg.directed_gate, cfg.clip_to_workspace, True)
+
+    def lines(self, rows: np.ndarray, k: int) -> np.ndarray:
+        cfg = self.setup.config
+        # the scan-consistency test only on pass 1 (the gate of the maintained consensus)
+        mu = -1.0 if (k > 0 or cfg.max_unexplained is None or self.prior is None) \
+            else float(cfg.max_unexplained)
+        st = self.setup
+        pass_rows(rows, st.beta, self.ranges, self.segs, self.d2, st.seg, st.ws, st.lp,
+                  self._gate(k), mu, self.tmp, self.parallel)
+        if k == 0:  # a row without a line reports pass 1's codes and the prior arc
+            for o, t in zip(self.out, self.tmp, strict=True):
+                o[rows] = t[rows]
+        return (self.tmp.code[rows] == LINE_ACTIVE).any(axis=1)
+
+    def fuse(self, rows: np.ndarray) -> np.ndarray:
+        for o, t in zip(self.out, self.tmp, strict=True):
+            o[rows] = t[rows]  # adopt the pass's constraints
+        if self.prior is None:  # constraints only: no location to fuse them with
+            return np.ones(rows.shape[0], dtype=np.bool_)
+        o = self.out
+        # the estimator's location fusion: parallel strips merged, then closed form, in order
+        res, empty = fuse_strips(self.prior_centers[rows], self.prior_shapes[rows],
+                                 self.normals[rows],
+                                 o.lo[rows], o.hi[rows], o.code[rows] == LINE_ACTIVE)
+        self.centers[rows] = res.centers
+        self.shapes[rows] = res.shapes
+        self.status[rows] = res.status
+        self.empty[rows] = empty
+        return ~empty & (res.status <= STATUS_UNCHANGED)  # reduced or unchanged
 
 
 def _as_poses(poses: ArrayLike) -> FloatArray:
@@ -372,30 +428,20 @@ def predict_constraints(
     """
     _check_inputs(world, sensor)
     q = _as_poses(poses)
-    return _compute(_Setup(world, sensor, _check_config(config)), q, prior)
+    return _compute(_Setup(world, sensor, _check_config(config)), q, prior)[0]
 
 
-def _fuse(pc: PredictedConstraints, centers: FloatArray, prior: PriorModel,
-          setup: _Setup) -> PredictedUncertainty:
-    P, K = pc.lo.shape
-    R = prior.location_radius
-    shapes = np.broadcast_to((R * R) * np.eye(2), (P, 2, 2)).copy()
-    if K == 0:
-        res_status = np.full(P, 1, dtype=np.int8)
-        res_shapes = shapes
-        n_c = np.zeros(P, dtype=np.int64)
-    else:
-        res, empty = fuse_strips(np.ascontiguousarray(centers), shapes, pc.normals,
-                                        pc.lo, pc.hi, pc.active)
-        res_status = np.where(empty, STATUS_EMPTY, res.status).astype(np.int8)
-        res_shapes = np.asarray(res.shapes)
-        n_c = pc.active.sum(axis=1).astype(np.int64)
-        if setup.ws.slab_a.shape[0] and setup.config.clip_to_workspace:
-            # a fused set is cut by the workspace's centred slabs, kept only if that reduces it
-            # (the estimator's CEstimator.clip: the same function)
-            fused = (n_c > 0) & (res_status <= STATUS_UNCHANGED)
-            take, cut_shapes = clip_to_slabs(res.centers, res_shapes, setup.ws)
-            res_shapes = np.where((fused & take)[:, None, None], cut_shapes, res_shapes)
+def _fuse(pc: PredictedConstraints, loc: _Location, setup: _Setup) -> PredictedUncertainty:
+    """The fused set of the last adopted pass, cut by the workspace's centred slabs."""
+    res_status = np.where(loc.empty, STATUS_EMPTY, loc.status).astype(np.int8)
+    res_shapes = loc.shapes
+    n_c = pc.active.sum(axis=1).astype(np.int64)
+    if pc.lo.shape[1] and setup.ws.slab_a.shape[0] and setup.config.clip_to_workspace:
+        # a fused set is cut by the workspace's centred slabs, kept only if that reduces it
+        # (the estimator's CEstimator.clip: the same function)
+        fused = (n_c > 0) & (res_status <= STATUS_UNCHANGED)
+        take, cut_shapes = clip_to_slabs(loc.centers, res_shapes, setup.ws)
+        res_shapes = np.where((fused & take)[:, None, None], cut_shapes, res_shapes)
     a = res_shapes[:, 0, 0]
     b = res_shapes[:, 0, 1]
     c = res_shapes[:, 1, 1]
@@ -458,8 +504,8 @@ def predict_uncertainty(
     setup = _Setup(world, sensor, _check_config(config))
     rep, inv = _groups(sensor, q)
     reps = q[rep]
-    pc = _compute(setup, reps, prior)
-    pu = _fuse(pc, reps[:, :2], prior, setup)
+    pc, loc = _compute(setup, reps, prior)
+    pu = _fuse(pc, loc, setup)
     return PredictedUncertainty(
         area=pu.area[inv],
         max_semi_axis=pu.max_semi_axis[inv],
