@@ -7,7 +7,8 @@ Run: ``python benchmarks/bench_cestimator.py`` (about a minute).
   hypothesis cast with every beam, and the gates), fitting (bounded lines) and fusion
   (consistency tests, orientation and location fusion). Target ≤ 2 ms per cycle; the paper's
   C implementation needed "a few tenths of a second" on a SUN-3/80 (section 5).
-* The EKF update (same matching and lines, Gaussian update) on the same scans.
+* The EKF update (same matching and lines, Gaussian update) on the same scans, timed right after
+  the cycle on each scan (both best of 3), so that both see the same machine load.
 * ``predict_uncertainty`` throughput (configurations/s) on a planner-like grid with 1 and 2
   numba threads (the SUF planner needs ~1.5 M configurations in ≤ 10 s on 2 cores), and, as a
   baseline measured in the same run, the same poses computed one (x, y, θ) at a time without
@@ -51,41 +52,48 @@ def _cases(world, sensor, n, rng):
     return out
 
 
-def bench_cycle(world, sensor, cases):
+def _ekf(world, sensor, prior):
+    bounds = OdometryErrorBounds(distance_scale=0.02, distance_noise=0.2)
+    P = np.diag([prior.max_semi_axis**2 / 9, prior.max_semi_axis**2 / 9,
+                 prior.orientation.halfwidth**2 / 9])
+    return EkfLocalizer(world, sensor, bounds, prior.pose, P)
+
+
+def bench_cycle_vs_ekf(world, sensor, cases, repeats=3):
+    """Cycle and EKF update timed back to back on each scan (best of ``repeats`` each).
+
+    Interleaving puts both under the same machine load; the best of a few repeats removes the
+    scheduler's spikes from a shared machine. Returns the medians (ms) of both.
+    """
     est = CEstimator(world, sensor)
     for _, prior, scan in cases[:20]:  # warm-up (compilation, caches)
         est.estimate(prior, scan)
-    rows = []
+        _ekf(world, sensor, prior).update(scan)
+    rows, ekf = [], []
     t0 = time.perf_counter()
     for _, prior, scan in cases:
-        r = est.estimate(prior, scan)
-        t = r.timings
-        rows.append((t.prediction, t.assignment, t.fitting, t.fusion, t.total))
+        best = None
+        for _ in range(repeats):
+            t = est.estimate(prior, scan).timings
+            if best is None or t.total < best.total:
+                best = t
+        rows.append((best.prediction, best.assignment, best.fitting, best.fusion, best.total))
+        ekf.append(min(_ekf(world, sensor, prior).update(scan).timings["total"]
+                       for _ in range(repeats)))
     wall = (time.perf_counter() - t0) / len(cases)
     a = 1e3 * np.array(rows)
     print(f"C-estimator cycle ({len(cases)} scans, 360 beams, N = "
-          f"{est.config.matching.n_hypotheses}, closed form), ms:")
+          f"{est.config.matching.n_hypotheses}, closed form; best of {repeats} per scan), ms:")
     for name, col in zip(("prediction", "assignment", "fitting", "fusion", "total"), a.T,
                          strict=True):
         print(f"  {name:11s} mean {col.mean():6.3f}  median {np.median(col):6.3f}  "
               f"p95 {np.quantile(col, 0.95):6.3f}")
-    print(f"  wall per call {1e3 * wall:.3f} ms   (target <= 2 ms; paper: a few tenths of a s)")
-    return np.median(a[:, 4])
-
-
-def bench_ekf(world, sensor, cases):
-    bounds = OdometryErrorBounds(distance_scale=0.02, distance_noise=0.2)
-    times = []
-    for k, (_, prior, scan) in enumerate(cases):
-        P = np.diag([prior.max_semi_axis**2 / 9, prior.max_semi_axis**2 / 9,
-                     prior.orientation.halfwidth**2 / 9])
-        ekf = EkfLocalizer(world, sensor, bounds, prior.pose, P)
-        r = ekf.update(scan)
-        if k >= 20:
-            times.append(r.timings["total"])
-    print(f"EKF update (same scans): median {1e3 * np.median(times):.3f} ms, "
-          f"mean {1e3 * np.mean(times):.3f} ms")
-    return 1e3 * float(np.median(times))
+    print(f"  target <= 2 ms; paper: a few tenths of a s (wall per scan, both methods and "
+          f"repeats: {1e3 * wall:.1f} ms)")
+    e = 1e3 * np.array(ekf)
+    print(f"EKF update (same scans, interleaved): median {np.median(e):.3f} ms, "
+          f"mean {e.mean():.3f} ms")
+    return float(np.median(a[:, 4])), float(np.median(e))
 
 
 def bench_prediction(world, sensor):
@@ -132,8 +140,7 @@ def main() -> None:
     world, sensor = load_paper_map(), paper_sensor()
     rng = np.random.default_rng(0)
     cases = _cases(world, sensor, 400, rng)
-    t_cycle = bench_cycle(world, sensor, cases)
-    t_ekf = bench_ekf(world, sensor, cases)
+    t_cycle, t_ekf = bench_cycle_vs_ekf(world, sensor, cases)
     print(f"C-estimator cycle / EKF update (medians, same scans, same run): "
           f"x{t_cycle / t_ekf:.2f}   (target <= 1.0)")
     bench_prediction(world, sensor)

@@ -27,6 +27,10 @@ CUT_TOL: float = 1e-12
 ANGLE_TOL: float = 1e-12
 """Slack (radians) when intersecting angle intervals on the circle."""
 
+SHALLOW_CUT_MARGIN: float = 1e-6
+"""A slab ``|aᵀ(t − c)| ≤ w`` with ``w ≥ (1 + SHALLOW_CUT_MARGIN)·√(aᵀPa)`` contains E(c, P) by far
+more than any rounding of the cut: the cut certainly leaves E unchanged and may be skipped."""
+
 SOLVER_FEAS_TOL: float = 1e-8
 """Feasibility tolerance requested from conic solvers (Clarabel)."""
 

@@ -405,3 +405,32 @@ def test_solver_fault_falls_back_to_a_certified_method(world: WorldMap, sensor: 
     assert res.consensus.area == pytest.approx(ref.estimate(prior, scan).consensus.area,
                                                  rel=1e-12)
     assert ref.estimate(prior, scan).solver_fallback is None
+
+
+def test_clip_shortcut_equals_the_full_clip_at_the_slab_edges() -> None:
+    # adversary for the shallow-clip shortcut: ellipses whose extent along a slab's normal is
+    # just inside, at and just outside the centred slab's half-width
+    from setfusion.estimator.core import clip_to_slabs
+
+    world = load_paper_map()
+    est = CEstimator(world, paper_sensor())
+    ws = est._ws
+    assert ws.slab_a.shape[0] > 0
+    c = np.array([90.0, 60.0])
+    n_cut = 0
+    for j in range(ws.slab_a.shape[0]):
+        a = ws.slab_a[j]
+        ac = float(a @ c)
+        w = max(ws.slab_hi[j] - ac, ac - ws.slab_lo[j])
+        angle = math.atan2(a[1], a[0])
+        for rel in (1.0 - 1e-3, 1.0 - 1e-9, 1.0, 1.0 + 1e-9, 1.0 + 1e-7, 1.0 + 1e-3, 1.5, 2.0):
+            E = Ellipsoid.from_axes(c, [w * rel / np.linalg.norm(a), 2.0], angle)
+            cons = Consensus(E, AngleInterval(0.0, 0.1))
+            take, shapes = clip_to_slabs(c[None], E.shape[None], ws)  # the full clip
+            got = est.clip(cons)
+            if take[0]:
+                n_cut += 1
+                np.testing.assert_array_equal(got.location.shape, shapes[0])
+            else:
+                assert got is cons
+    assert n_cut > 0  # the slabs narrower than the ellipse are cut

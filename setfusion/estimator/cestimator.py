@@ -74,7 +74,7 @@ from ..fusion.merge import merge_parallel_strips
 from ..fusion.orientation import OrientationFusionResult, intersect_arc
 from ..fusion.result import FusionResult, FusionStatus
 from ..sets import AngleInterval, Ellipsoid, Strip
-from ..tolerances import ANGLE_TOL, CUT_TOL
+from ..tolerances import ANGLE_TOL, CUT_TOL, SHALLOW_CUT_MARGIN
 from ..validation import check_finite_scalar
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
@@ -486,6 +486,9 @@ class CEstimator:
         self._predict = serial_predictor(world, sensor.max_range)
         # the workspace prior, as the shared core builds it for the prediction too
         self._ws = workspace_record(world, cfg.clip_to_workspace, cfg.robot_radius)
+        ws = self._ws
+        self._slabs = list(zip(ws.slab_a.tolist(), ws.slab_lo.tolist(), ws.slab_hi.tolist(),
+                               strict=True))
         self._workspace: tuple[Strip, ...] = ()
         if cfg.clip_to_workspace:
             rr = cfg.robot_radius
@@ -515,10 +518,30 @@ class CEstimator:
         if self._ws.slab_a.shape[0] == 0:
             return consensus
         E = consensus.location
+        if self._clip_is_shallow(E):
+            return consensus
         take, shapes = clip_to_slabs(E.center[None], E.shape[None], self._ws)  # shared core
         if not take[0]:
             return consensus
         return Consensus(Ellipsoid(E.center, shapes[0]), consensus.orientation)
+
+    def _clip_is_shallow(self, E: Ellipsoid) -> bool:
+        """Whether every centred slab contains E with :data:`SHALLOW_CUT_MARGIN` to spare.
+
+        Then each cut of :func:`~.core.clip_to_slabs` is UNCHANGED (the slab contains the set it
+        cuts, which stays E), so the clip would return X̂ itself: a cheap exact shortcut.
+        """
+        c0, c1 = float(E.center[0]), float(E.center[1])
+        P = E.shape
+        p00, p01, p11 = float(P[0, 0]), float(P[0, 1]), float(P[1, 1])
+        m2 = (1.0 + SHALLOW_CUT_MARGIN) ** 2
+        for (a0, a1), lo, hi in self._slabs:
+            ac = a0 * c0 + a1 * c1  # aᵀc
+            w = max(hi - ac, ac - lo)  # the centred slab |aᵀ(t − c)| ≤ w
+            tau2 = a0 * a0 * p00 + 2.0 * a0 * a1 * p01 + a1 * a1 * p11  # τ² = aᵀPa
+            if not w * w >= m2 * tau2:
+                return False
+        return True
 
     # ----------------------------------------------------------------- helpers
     def predict(self, poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, IntArray]:
