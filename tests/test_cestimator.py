@@ -410,11 +410,11 @@ def test_solver_fault_falls_back_to_a_certified_method(world: WorldMap, sensor: 
 def test_clip_shortcut_equals_the_full_clip_at_the_slab_edges() -> None:
     # adversary for the shallow-clip shortcut: ellipses whose extent along a slab's normal is
     # just inside, at and just outside the centred slab's half-width
-    from setfusion.estimator.core import clip_to_slabs
+    from setfusion.estimator.core import clip_to_slabs, workspace_record
 
     world = load_paper_map()
-    est = CEstimator(world, paper_sensor())
-    ws = est._ws
+    est = CEstimator(world, paper_sensor())  # default: clip_to_workspace, the map's radius
+    ws = workspace_record(world, True, None)
     assert ws.slab_a.shape[0] > 0
     c = np.array([90.0, 60.0])
     n_cut = 0
