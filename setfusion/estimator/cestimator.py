@@ -125,6 +125,8 @@ _LINE_REASON = {
     LineStatus.INCONSISTENT: RejectionReason.LINE_INCONSISTENT,
     LineStatus.NEAR_SENSOR: RejectionReason.NEAR_SENSOR,
 }
+_ACCEPTED = int(PointCode.ACCEPTED)  # plain ints: numpy compares them without the enum's cost
+_TRIMMED = int(PointCode.TRIMMED)
 _INCONSISTENT = (RejectionReason.ORIENTATION_MISSES, RejectionReason.STRIP_MISSES,
                  RejectionReason.JOINTLY_INCONSISTENT)
 
@@ -672,7 +674,7 @@ class CEstimator:
     def _fit_lines(self, ranges: FloatArray, d_all: FloatArray, seg_of: np.ndarray,
                    codes: np.ndarray) -> tuple[list[_Line], list[RejectedConstraint]]:
         """Bounded orientation of each segment's line (points in beam order); updates codes."""
-        acc = codes == PointCode.ACCEPTED
+        acc = codes == _ACCEPTED
         lines: list[_Line] = []
         rejected: list[RejectedConstraint] = []
         K = self._alpha.shape[0]
@@ -681,7 +683,7 @@ class CEstimator:
             np.ascontiguousarray(ranges), self._beam_angles, np.ascontiguousarray(d_all),
             np.where(acc, seg_of, 0), acc, K, self._lp)  # the shared core's line bounds
         # trimmed or rejected points, in one assignment: accepted beams not kept
-        codes[acc & ~keep] = PointCode.TRIMMED
+        codes[acc & ~keep] = _TRIMMED
         kept = np.flatnonzero(keep)  # the kept beams of the ok lines, in beam order
         by_seg = kept[np.argsort(seg_of[kept], kind="stable")]  # beam order per segment
         rho_all = ranges[by_seg]
