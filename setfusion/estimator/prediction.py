@@ -352,11 +352,11 @@ class _BatchPass:
             o[rows] = t[rows]  # adopt the pass's constraints
         if self.prior is None:  # constraints only: no location to fuse them with
             return np.ones(rows.shape[0], dtype=np.bool_)
-        o = self.out
+        out = self.out
         # the estimator's location fusion: parallel strips merged, then closed form, in order
         res, empty = fuse_strips(self.prior_centers[rows], self.prior_shapes[rows],
-                                 self.normals[rows],
-                                 o.lo[rows], o.hi[rows], o.code[rows] == LINE_ACTIVE)
+                                 self.normals[rows], out.lo[rows], out.hi[rows],
+                                 out.code[rows] == LINE_ACTIVE)
         self.centers[rows] = res.centers
         self.shapes[rows] = res.shapes
         self.status[rows] = res.status
