@@ -49,7 +49,7 @@ from setfusion.errors import ConfigError, SetFusionError
 from setfusion.world.collision import clearance
 
 from .config import load_config
-from .persist import append_jsonl, read_jsonl
+from .persist import append_jsonl, atomic_write_text, read_jsonl
 from .report import dumps, package_versions, write_json
 from .runner import Setup, prepare, simulate
 
@@ -333,7 +333,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                           "complete_fraction_required": COMPLETE_FRACTION,
                                           "cells": cell_summary(rows, cells)})
     data = json.loads((a.out / "certified.json").read_text(encoding="utf-8"))
-    (a.out / "summary.md").write_text(results_markdown(data), encoding="utf-8")
+    atomic_write_text(a.out / "summary.md", results_markdown(data))
     table = cells_table(data["cells"])
     previous = []
     if a.resume and (a.out / "run.json").is_file():

@@ -198,8 +198,7 @@ def run_paper(
         calibration = calibration_summary(range(calibration_seeds), legs=legs, path_cache=cache)
         write_json(out / "calibration.json", calibration)
     report = out / "report.md"
-    report.write_text(paper_report_markdown(outcomes, character, calibration),
-                      encoding="utf-8")
+    atomic_write_text(report, paper_report_markdown(outcomes, character, calibration))
     write_json(
         out / "character.json", {"checks": character.checks, "facts": character.facts}
     )

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .persist import atomic_write_text
 from .tracker import Belief, TrackerResult, WaypointRecord, leg_order
 
 JSON_DIGITS = 10
@@ -340,8 +341,6 @@ def table_csv(result: TrackerResult, *, test: int | str = "", path: str = "") ->
 # ----------------------------------------------------------------------------- writing
 def write_json(path: Path, value: Any) -> None:
     """Write deterministic JSON, replacing ``path`` atomically."""
-    from .persist import atomic_write_text
-
     atomic_write_text(path, dumps(value))
 
 
@@ -366,11 +365,8 @@ def write_run_outputs(
     if tables:
         paper = paper_table1().get(paper_test) if paper_test is not None else None
         written["table_md"] = out_dir / "table.md"
-        written["table_md"].write_text(
-            table_markdown(result, title=name, paper=paper), encoding="utf-8"
-        )
+        atomic_write_text(written["table_md"], table_markdown(result, title=name, paper=paper))
         written["table_csv"] = out_dir / "table.csv"
-        written["table_csv"].write_text(
-            table_csv(result, test=paper_test or "", path=path_label), encoding="utf-8"
-        )
+        atomic_write_text(written["table_csv"],
+                          table_csv(result, test=paper_test or "", path=path_label))
     return written

@@ -46,7 +46,7 @@ from setfusion.world.maps import WorldMap
 
 from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .paper import digest_character
-from .persist import append_jsonl, read_jsonl
+from .persist import append_jsonl, atomic_write_text, read_jsonl
 from .report import dumps, package_versions, write_json
 from .sweep import RunDigest, read_journal, run_sweep
 
@@ -420,7 +420,7 @@ def run_robustness(
     }
     write_json(out / "robustness.json", data)
     data = json.loads(dumps(data))  # the tables and figures are made of the JSON's numbers
-    (out / "robustness.md").write_text(robustness_markdown(data), encoding="utf-8")
+    atomic_write_text(out / "robustness.md", robustness_markdown(data))
     if figures:
         from .plotting import save_robustness_figure
 
