@@ -108,9 +108,7 @@ class Ellipsoid:
         eigen-decomposition of :func:`~setfusion.validation.check_spd`.
         """
         E = object.__new__(cls)
-        object.__setattr__(E, "center", center)
-        object.__setattr__(E, "shape", shape)
-        object.__setattr__(E, "_chol", chol)
+        E.__dict__.update(center=center, shape=shape, _chol=chol)  # the three fields, one step
         return E
 
     @classmethod

@@ -460,7 +460,7 @@ def test_numba_2d_kernel_matches_numpy_nd_kernel() -> None:
 
 def test_batch_parallel_kernel_equals_serial() -> None:
     rng = np.random.default_rng(77)
-    Es, Ss = batch_cases(rng, 4096, 2)
+    Es, Ss = batch_cases(rng, 4096 + 77, 2)  # a last, partial block of the kernel
     args = stack(Es, Ss)
     a = parallel_cut_batch(*args, parallel=True)
     b = parallel_cut_batch(*args, parallel=False)

@@ -67,7 +67,8 @@ _K_CENTER = 8.0
 _K_RADIUS = 16.0
 _SAFE_LO = 2.0**-400  # max(P), max|a|, |c| and finite bounds inside (_SAFE_LO, _SAFE_HI)
 _SAFE_HI = 2.0**400  # are computed without rescaling
-_CHUNK = 512  # rows per gather/compute/scatter block of the batch (fits the L1/L2 caches)
+_CHUNK = 128  # rows per gather/compute/scatter block of the batch (its columns fit the L1 cache)
+_CHUNK_PAD = 8  # spare entries per block column: columns not 4 KiB apart (no cache-set aliasing)
 _STATUS_REDO = 4  # first-pass mark of a batch row that needs rescaling (never returned)
 _TINY = 2.0**-1000  # a REDUCED shape keeps det/q00 above this (its Cholesky factor is normal)
 
@@ -359,7 +360,7 @@ def _row_bad2(c0, c1, p00, p01, p10, p11, a0, a1, lo, hi, sym_rtol, pd_rtol):
     return 1 if bad else 0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _batch2_chunk(s0, n, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
                   sym_rtol, pd_rtol, status, out_c, out_p):
     """Rows ``s0 … s0 + n − 1`` of a 2-D batch: gather, branch-free compute, scatter, redo.
@@ -372,11 +373,12 @@ def _batch2_chunk(s0, n, centers, shapes, normals, lo, hi, cut_tol, thin_switch,
     ``sym_rtol ≥ 0`` a vectorized loop also validates each row of the block while it is in
     cache (:func:`_row_bad2`, the rules of :func:`check_priors2` and :func:`check_strips`) and
     the number of invalid rows is returned (their outputs are meaningless); ``sym_rtol < 0``
-    skips it.
+    skips it. It is compiled once, as a function of its own that both batch kernels call (not
+    inlined: the threaded kernel's compilation then stays small, and the two share one code).
     """
     n_bad = 0
-    X = np.empty((10, n))  # c0, c1, p00, p01, p11, a0, a1, lo, hi, p10
-    Y = np.empty((6, n))  # status, x0, x1, q00, q01, q11
+    X = np.empty((10, n + _CHUNK_PAD))  # c0, c1, p00, p01, p11, a0, a1, lo, hi, p10
+    Y = np.empty((6, n + _CHUNK_PAD))  # status, x0, x1, q00, q01, q11
     for j in range(n):  # gather
         i = s0 + j
         X[0, j] = centers[i, 0]

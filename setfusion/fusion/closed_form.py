@@ -191,20 +191,23 @@ def parallel_cut(
     same code as :func:`parallel_cut_batch`); other dimensions use the vectorized n-D kernel.
     """
     t0 = time.perf_counter()
-    if ellipsoid.center.shape[0] != strip.normal.shape[0]:
+    center = ellipsoid.center
+    n = center.shape[0]
+    if n != strip.normal.shape[0]:
         check_compatible(ellipsoid, strip)
-    if ellipsoid.center.shape[0] == 2:
+    if n == 2:
         if cut_tol is not CUT_TOL or thin_switch is not THIN_STRIP_SWITCH or \
                 pad_rtol is not SHAPE_PAD_RTOL:  # validate only what the caller overrides
             cut_tol, thin_switch, pad_rtol = _float_tols(cut_tol, thin_switch, pad_rtol)
-        code, buf, al, ah = _k.cut2_packed(ellipsoid.center, ellipsoid.shape, strip.normal,
-                                           strip.lo, strip.hi, cut_tol, thin_switch,
-                                           pad_rtol)
+        # the inputs are validated set objects: one compiled call does the whole cut
+        code, buf, al, ah = _k.cut2_packed(center, ellipsoid.shape, strip.normal, strip.lo,
+                                           strip.hi, cut_tol, thin_switch, pad_rtol)
         if code == STATUS_REDUCED:
-            buf.setflags(write=False)
-            fused = _trusted_ellipsoid(buf[0], buf[1:3], buf[3:5])
+            buf.setflags(write=False)  # its views below are read-only too
             # every field set in one step (tests check every field of the result)
-            return FusionResult.one_strip_reduced(fused, "closed_form", time.perf_counter() - t0)
+            return FusionResult.one_strip_reduced(
+                Ellipsoid._from_trusted(buf[0], buf[1:3], buf[3:5]), "closed_form",
+                time.perf_counter() - t0)
         if code == STATUS_UNCHANGED:
             return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,
                                 method="closed_form", solve_time=time.perf_counter() - t0,
