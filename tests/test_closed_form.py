@@ -370,7 +370,7 @@ def test_thin_strip_accuracy_against_60_digit_arithmetic(n: int, width: float) -
         r = parallel_cut(E, S)
         c_ref, P_ref = decimal_cut(E.center, E.shape, a, S.lo, S.hi)
         F = r.require_ellipsoid()
-        center_pad = center_pad_bound(c_ref, E.shape, P_ref) if n == 2 else 0.0
+        center_pad = center_pad_bound(c_ref, E.shape, P_ref)  # both kernels pad the centre
         assert rel(F.shape, P_ref) < 1e-12 + center_pad
         assert np.linalg.norm(F.center - c_ref) < 1e-12 * max(1.0, np.linalg.norm(c_ref))
 

@@ -30,6 +30,8 @@ Status codes (``int8``): :data:`STATUS_REDUCED` = 0, :data:`STATUS_UNCHANGED` = 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -670,6 +672,385 @@ def count_invalid_rows2(centers, shapes, normals, lo, hi, active, sym_rtol, pd_r
 
 
 # -------------------------------------------------------------------------------- n-D numpy
+# The n-D kernel is outward-rounded like the 2-D one; its bound is derived in docs/rounding.md,
+# "The n-D parallel cut". The constants below are the ones of that derivation.
+_ND_CENTER_MAX = 2.0**500  # |c| (after rescaling) beyond this: the prior is returned
+_ND_BOUND_CLAMP = 2.0**600  # bounds are clamped here after rescaling (changes no outcome)
+_VELTKAMP = 134217729.0  # 2²⁷ + 1, the splitting constant of Dekker's TwoProduct
+_ND_TINY = 2.0**-900  # absolute slack of the certified λ_min (underflow of the Cholesky test)
+
+
+class NDCut(NamedTuple):
+    """Result record of :func:`cut_nd_full` (B rows of dimension n)."""
+
+    status: np.ndarray
+    """(B,) int8 status codes."""
+    centers: FloatArray
+    """(B, n) fused centres (REDUCED), else the prior's."""
+    shapes: FloatArray
+    """(B, n, n) fused shapes (REDUCED), else the prior's."""
+    points: FloatArray
+    """(B, n) the point of a TANGENT row (else the prior centre)."""
+    radius: FloatArray
+    """(B,) a TANGENT row's intersection lies in the ball of this radius around ``points``."""
+    alpha_lo: FloatArray
+    """(B,) unclipped normalized offset α₋ (−inf for a half-space)."""
+    alpha_hi: FloatArray
+    """(B,) unclipped normalized offset α₊ (+inf for a half-space)."""
+    pad: FloatArray
+    """(B,) REDUCED rows: relative growth of the thinnest semi-axis by the outward rounding
+    (derived bound plus the ``pad_rtol`` floor); 0 elsewhere."""
+
+
+def _two_sum_v(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Knuth's TwoSum on arrays: ``s + e = a + b`` exactly."""
+    s = a + b
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+def _split_v(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Veltkamp's split ``x = h + l`` into two 26-bit halves (exact for ``|x| < 2⁹⁹⁶``)."""
+    t = _VELTKAMP * x
+    h = t - (t - x)
+    return h, x - h
+
+
+def _two_prod_v(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Dekker's TwoProduct on arrays: ``p + e = a·b`` exactly (no FMA in numpy)."""
+    p = a * b
+    ah, al = _split_v(a)
+    bh, bl = _split_v(b)
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+def _dot2_v(x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Ogita-Rump-Oishi ``Dot2`` over the last axis: the pair ``(s, e)``, ``s + e ≈ Σ xₖyₖ``.
+
+    ``|s + e − xᵀy| ≤ 2γ₂ₙ²·|x|ᵀ|y|`` (``γₖ = ku/(1 − ku)``), i.e. as if computed in twice the
+    working precision.
+    """
+    p, s = _two_prod_v(x[..., 0], y[..., 0])
+    for k in range(1, x.shape[-1]):
+        h, r = _two_prod_v(x[..., k], y[..., k])
+        p, q = _two_sum_v(p, h)
+        s = s + (q + r)
+    return p, s
+
+
+def _cholesky_succeeds(A: FloatArray) -> BoolArray:
+    """Whether the floating-point Cholesky factorization of each ``A[b]`` runs to completion."""
+    B, n = A.shape[:2]
+    L = np.zeros_like(A)
+    ok = np.ones(B, dtype=np.bool_)
+    for j in range(n):
+        s = A[:, j, j] - np.sum(L[:, j, :j] * L[:, j, :j], axis=1)
+        ok &= s > 0.0
+        d = np.sqrt(np.where(s > 0.0, s, 1.0))
+        L[:, j, j] = d
+        for i in range(j + 1, n):
+            L[:, i, j] = (A[:, i, j] - np.sum(L[:, i, :j] * L[:, j, :j], axis=1)) / d
+    return ok
+
+
+def certified_lambda_min(P: FloatArray) -> FloatArray:
+    """A certain lower bound ``t ≥ 0`` of ``λ_min(P[b])`` for symmetric ``P`` (B, n, n).
+
+    ``t = λ̃_min/2`` from LAPACK, certified by a Cholesky factorization of
+    ``fl(P − (t + c)I)``, ``c = 4(n + 2)u·tr P``, that runs to completion (the backward error
+    of Cholesky then proves ``P − tI ≻ 0``; docs/rounding.md, "The n-D parallel cut", step 5).
+    Rows where the test fails get 0.
+    """
+    n = P.shape[1]
+    mu = np.linalg.eigvalsh(P)[:, 0]
+    t = 0.5 * np.maximum(mu, 0.0)
+    tr = np.trace(P, axis1=1, axis2=2)
+    shift = t + 4.0 * (n + 2) * _U * tr + _ND_TINY
+    ok = _cholesky_succeeds(P - shift[:, None, None] * np.eye(n)[None])
+    return np.where(ok & (t > 0.0), t, 0.0)
+
+
+OmegaRule = Callable[[FloatArray, FloatArray, int], FloatArray]
+"""``ω = rule(m, w, n)``: the S-procedure weight ``ω = 1 − σ ∈ (0, 1]`` of each row from the
+clipped normalized strip's midpoint ``m`` and half-width ``w`` (``ω = 1``: no reduction)."""
+
+
+def _optimal_omega(m: FloatArray, w: FloatArray, n: int) -> tuple[FloatArray, FloatArray]:
+    """``(ω, 1/ω)`` of the minimum-volume parallel cut, cancellation-free (module docstring)."""
+    w2 = w * w
+    p = m * m - w2  # p = α₋α₊
+    eta = 1.0 + n * p  # η = 1 + n·p   (η ≤ 0: unchanged)
+    h = 0.5 * (1.0 + p) + n * m * m  # h = (1 + p)/2 + n·m²
+    hme = n * w2 - 0.5 * (1.0 - p)  # h − η = n·w² − (1 − p)/2
+    sd = np.sqrt(hme * hme + (n - 1) * eta * w2)  # √D, D = (h − η)² + (n − 1)·η·w²
+    hsd = h + sd
+    neg = hme <= 0.0
+    # 1 − σ = (n − 1)·η·w²/((h + √D)(√D − h + η)) if h ≤ η, else (√D + h − η)/(h + √D)
+    num = np.where(neg, (n - 1) * eta * w2, sd + hme)
+    den = np.where(neg, (sd - hme) * hsd, hsd)
+    oms = np.where(eta > 0.0, num / den, 1.0)  # ω = 1 − σ
+    ioms = np.where(eta > 0.0, den / num, 1.0)  # 1/ω
+    return oms, ioms
+
+
+def _rescale_nd(C: FloatArray, P: FloatArray, A: FloatArray, L: FloatArray, H: FloatArray
+                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+                           np.ndarray]:
+    """Step 0: ``x' = x/2ᵉ``, ``a' = a/2ᶠ`` for rows of extreme magnitude (exact powers of two)."""
+    B = C.shape[0]
+    dmax = np.max(np.diagonal(P, axis1=1, axis2=2), axis=1)
+    amax = np.max(np.abs(A), axis=1)
+    need = ~((dmax > _SAFE_LO) & (dmax < _SAFE_HI) & (amax > _SAFE_LO) & (amax < _SAFE_HI))
+    e = np.zeros(B, dtype=np.int64)
+    f = np.zeros(B, dtype=np.int64)
+    if need.any():
+        e[need] = np.frexp(dmax[need])[1] // 2
+        f[need] = np.frexp(amax[need])[1]
+    c = np.ldexp(C, -e[:, None])
+    Ps = np.ldexp(P, (-2 * e)[:, None, None])
+    a = np.ldexp(A, -f[:, None])
+    lo = np.clip(np.ldexp(L, -(e + f)), -_ND_BOUND_CLAMP, _ND_BOUND_CLAMP)
+    hi = np.clip(np.ldexp(H, -(e + f)), -_ND_BOUND_CLAMP, _ND_BOUND_CLAMP)
+    return c, Ps, a, lo, hi, e
+
+
+def _cut_1d(C: FloatArray, P: FloatArray, A: FloatArray, L: FloatArray, H: FloatArray,
+            cut_tol: float, pad_rtol: float) -> NDCut:
+    """The interval intersection (n = 1), rounded outward (docs/rounding.md, n-D step 8)."""
+    B = C.shape[0]
+    c, p, a = C[:, 0], P[:, 0, 0], A[:, 0]
+    r = np.sqrt(p) * (1.0 + 4.0 * _U)  # ≥ √p
+    e_lo = c - r
+    e_lo = e_lo - 2.0 * _U * np.abs(e_lo)  # the prior [c − √p, c + √p], rounded outward
+    e_hi = c + r
+    e_hi = e_hi + 2.0 * _U * np.abs(e_hi)
+    q1, q2 = L / a, H / a  # the strip in x
+    s_lo = np.minimum(q1, q2)
+    s_hi = np.maximum(q1, q2)
+    s_lo = s_lo - 2.0 * _U * np.abs(s_lo)
+    s_hi = s_hi + 2.0 * _U * np.abs(s_hi)
+    x_lo = np.maximum(e_lo, s_lo)
+    x_hi = np.minimum(e_hi, s_hi)
+    tau = np.abs(a) * np.sqrt(p)
+    al = (L - a * c) / tau
+    ah = (H - a * c) / tau
+    empty = x_lo > x_hi  # certain: both intervals were rounded outward
+    unchanged = ~empty & (s_lo <= e_lo) & (s_hi >= e_hi)
+    mid = 0.5 * (x_lo + x_hi)
+    half = np.maximum(x_hi - mid, mid - x_lo) * (1.0 + 4.0 * _U)
+    shape = half * half * (1.0 + 4.0 * _U + pad_rtol)
+    tangent = ~empty & ~unchanged & (
+        (al >= 1.0 - cut_tol) | (ah <= -1.0 + cut_tol) | ~(shape > 0.0) | ~np.isfinite(shape))
+    status = np.full(B, STATUS_REDUCED, dtype=np.int8)
+    status[unchanged] = STATUS_UNCHANGED
+    status[tangent] = STATUS_TANGENT
+    status[empty] = STATUS_EMPTY
+    red = status == STATUS_REDUCED
+    out_c = C.copy()
+    out_p = P.copy()
+    out_c[red, 0] = mid[red]
+    out_p[red, 0, 0] = shape[red]
+    tan = status == STATUS_TANGENT
+    points = C.copy()
+    points[tan, 0] = mid[tan]
+    radius = np.where(tan, half * (1.0 + 4.0 * _U) + 2.0 * _U * np.abs(mid), 0.0)
+    pad = np.where(red, np.sqrt(1.0 + 4.0 * _U + pad_rtol) - 1.0, 0.0)
+    return NDCut(status, out_c, out_p, points, radius, al, ah, pad)
+
+
+def cut_nd_full(
+    centers: FloatArray,
+    shapes: FloatArray,
+    normals: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    cut_tol: float,
+    pad_rtol: float,
+    *,
+    clip: bool = True,
+    omega_rule: OmegaRule | None = None,
+    outward: bool = True,
+) -> NDCut:
+    """Outward-rounded parallel cut of B rows in dimension n ≥ 1 (numpy), every output.
+
+    Parameters
+    ----------
+    centers, shapes, normals, lo, hi : ndarray
+        (B, n), (B, n, n), (B, n), (B,), (B,): validated priors and strips.
+    cut_tol : float
+        Tangency slack on the normalized offsets.
+    pad_rtol : float
+        Representability floor of the shape padding (``SHAPE_PAD_RTOL``).
+    clip : bool
+        Clip the strip to the ellipsoid (``False``: the paper's unclipped Appendix form; the
+        bounds must then be finite).
+    omega_rule : callable, optional
+        The S-procedure weight ``ω`` of each row (the Deller form passes its relation (10));
+        default: the minimum-volume parallel cut.
+    outward : bool
+        ``False`` drops the derived padding (keeping only the ``pad_rtol`` floor, the kernel's
+        earlier behaviour): for tests that show the padding is needed. Default ``True``.
+
+    Returns
+    -------
+    NDCut
+        Statuses, centres, shapes, tangent balls, offsets and the padding's size.
+
+    Notes
+    -----
+    Whatever ``ω`` is used, the ellipsoid ``E(c + σmu, (K/ω)(P − uuᵀ) + K·uuᵀ)`` contains the
+    exact intersection (an S-procedure combination); the kernel evaluates it in double-double
+    where that removes the error, and pads the stored result by a derived bound on what
+    remains (``docs/rounding.md``, "The n-D parallel cut"). EMPTY only when certain.
+    """
+    B, n = centers.shape
+    P = 0.5 * (shapes + np.swapaxes(shapes, 1, 2))
+    with np.errstate(all="ignore"):
+        if n == 1:
+            return _cut_1d(centers, P, normals, lo, hi, cut_tol, pad_rtol)
+        return _cut_nd_rows(centers, P, normals, lo, hi, cut_tol, pad_rtol, clip, omega_rule,
+                            outward)
+
+
+def _cut_nd_rows(C: FloatArray, P: FloatArray, A: FloatArray, L: FloatArray, H: FloatArray,
+                 cut_tol: float, pad_rtol: float, clip: bool,
+                 omega_rule: OmegaRule | None, outward: bool) -> NDCut:
+    """The body of :func:`cut_nd_full` for n ≥ 2 (steps of docs/rounding.md, n-D section)."""
+    B, n = C.shape
+    u_ = _U
+    eye = np.eye(n)[None]
+    # step 0: exact power-of-two rescaling of extreme rows; centres too far to be located
+    c, Ps, a, lo, hi, e = _rescale_nd(C, P, A, L, H)
+    far = ~(np.max(np.abs(c), axis=1) < _ND_CENTER_MAX)
+    c = np.where(far[:, None], 0.0, c)
+    # step 1: Pa, τ² = aᵀPa and lo|hi − aᵀc as double-doubles
+    eps2 = 2.0 * (2 * n * u_ / (1.0 - 2 * n * u_)) ** 2  # 2γ₂ₙ²: pair error of Dot2
+    gh, gl = _dot2_v(Ps, a[:, None, :])  # Pa = gh + gl
+    abs_pa = np.einsum("bij,bj->bi", np.abs(Ps), np.abs(a))  # |P||a|
+    th, tl = _dot2_v(a, gh)
+    tl = tl + np.einsum("bi,bi->b", a, gl)  # τ² = th + tl
+    tau2 = th + tl
+    m_a = np.einsum("bi,bi->b", np.abs(a), abs_pa)  # |a|ᵀ|P||a|
+    rt2 = 32.0 * n * n * u_ * u_ * m_a / tau2  # second-order relative error of τ²
+    rt = 2.0 * u_ + rt2  # relative error bound of fl(τ²)
+    itau = 1.0 / np.sqrt(tau2)  # 1/τ
+    sh, sl = _dot2_v(a, c)  # aᵀc = sh + sl
+    ac_abs = np.einsum("bi,bi->b", np.abs(a), np.abs(c))
+    edd = 2.0 * (2 * n + 2) ** 2 * u_ * u_  # pair error of lo − aᵀc, relative to |lo| + |a|ᵀ|c|
+    d, ed = _two_sum_v(lo, -sh)
+    d = d + (ed - sl)  # lo − aᵀc
+    al = d * itau  # α₋ = (lo − aᵀc)/τ
+    bl = al - _K_ALPHA * itau * (np.abs(d) * (u_ + rt) + edd * (np.abs(lo) + ac_abs))
+    d, ed = _two_sum_v(hi, -sh)
+    d = d + (ed - sl)  # hi − aᵀc
+    ah = d * itau  # α₊ = (hi − aᵀc)/τ
+    bh = ah + _K_ALPHA * itau * (np.abs(d) * (u_ + rt) + edd * (np.abs(hi) + ac_abs))
+    # step 2: certified statuses
+    empty = ~far & ((bl > 1.0) | (bh < -1.0))
+    tangent = ~far & ~empty & ((bl >= 1.0 - cut_tol) | (bh <= -1.0 + cut_tol))
+    gr = gh + gl
+    ut = gr * itau[:, None]  # u = Pa/τ
+    v = abs_pa * (itau * (1.0 + 4.0 * u_))[:, None]  # v ≥ |P||a|/τ
+    du = (6.0 * u_ + rt)[:, None] * np.abs(ut) + 2.0 * eps2 * v  # |ũ − u| ≤ du
+    tr_p = np.trace(Ps, axis1=1, axis2=2) * (1.0 + n * u_)
+    # step 3: the S-procedure ellipse of the ω used
+    if clip:
+        alc = np.maximum(bl, -1.0)
+        ahc = np.minimum(bh, 1.0)
+    else:
+        alc, ahc = bl, bh
+    m = 0.5 * (alc + ahc)  # m = (α₋ + α₊)/2
+    w = 0.5 * (ahc - alc)  # normalized half-width
+    w2 = w * w
+    if omega_rule is None:
+        oms, ioms = _optimal_omega(m, w, n)
+    else:
+        oms = omega_rule(m, w, n)
+        ioms = 1.0 / oms
+    keep = ~(oms < 1.0)  # ω = 1: the prior itself (no reduction)
+    sig = 1.0 - oms  # σ
+    ta = 0.25 * ((1.0 - ahc) + (1.0 - alc)) * ((1.0 + alc) + (1.0 + ahc))  # (1 − m)(1 + m)
+    k = oms * ta + oms * oms * m * m + sig * w2  # K = ω(1 − m²) + ω²m² + σw²
+    kap = 12.0 * u_ * (oms * np.abs(ta) + oms * oms * m * m + sig * w2) / k  # rel. error of K
+    # P − uuᵀ, the rank-one downdate exactly singular along a, in double-double
+    rh = 1.0 / th
+    pp, pe = _two_prod_v(rh, th)
+    rl = rh * (((1.0 - pp) - pe) - rh * tl)  # 1/τ² = rh + rl
+    wh, wl = _two_prod_v(gh[:, :, None], gh[:, None, :])
+    wl = wl + (gh[:, :, None] * gl[:, None, :] + gl[:, :, None] * gh[:, None, :])  # (Pa)(Pa)ᵀ
+    vh, vl = _two_prod_v(wh, rh[:, None, None])
+    vl = vl + (wh * rl[:, None, None] + wl * rh[:, None, None])  # uuᵀ = (Pa)(Pa)ᵀ/τ²
+    s0, se = _two_sum_v(Ps, -vh)
+    S = s0 + (se - vl)  # S = P − uuᵀ
+    s_abs = np.sum(np.abs(np.diagonal(S, axis1=1, axis2=2)), axis=1) * (1.0 + n * u_)
+    v2 = np.sum(v * v, axis=1) * (1.0 + (n + 2) * u_)
+    eps_v = 4.0 * eps2 + rt2 + 12.0 * u_ * u_
+    eps_s = 2.0 * u_ * s_abs + 2.0 * (eps_v + 6.0 * u_ * u_) * v2 + 6.0 * u_ * u_ * tr_p
+    kw = k * ioms  # K/ω
+    Q = kw[:, None, None] * S + k[:, None, None] * (ut[:, :, None] * ut[:, None, :])
+    n_u = np.sqrt(np.sum(ut * ut, axis=1)) * (1.0 + n * u_)
+    n_du = np.sqrt(np.sum(du * du, axis=1)) * (1.0 + n * u_)
+    t_q = kw * (s_abs + eps_s) + k * n_u * n_u  # ≥ ‖|Q̃|‖₂ and ≥ tr Q*
+    eps = (kap + 6.0 * u_) * t_q + 1.01 * (kw * eps_s + k * (2.0 * n_du * n_u + n_du * n_du))
+    beta = 2.1 * (eps + 2.1 * u_ * t_q) + pad_rtol * t_q  # ‖Q̃ − Q*‖ ≤ eps, plus the floor
+    # step 4: the centre, and the factor that absorbs its rounding
+    sm = sig * m
+    xs = c + sm[:, None] * ut  # c⁺ = c + σ·m·u
+    dvec = u_ * np.abs(xs) + (np.abs(sm) * (1.0 + 4.0 * u_))[:, None] * (5.0 * u_ * np.abs(ut) + du)
+    dc = np.sum(dvec, axis=1) * (1.0 + (n + 1) * u_)  # ≥ ‖x̃ − c⁺‖₂
+    lam_p = certified_lambda_min(Ps)
+    a2 = np.sum(a * a, axis=1) * (1.0 + (n + 1) * u_)
+    # λ_min(Q*) ≥ K/(ω/λ_min(P) + σ|a|²/τ²)
+    lam_star = k * (1.0 - kap) / (oms / lam_p + sig * (1.0 + 2.0 * u_) * a2 / (tau2 * (1.0 - rt)))
+    lam_star = np.where(np.isfinite(lam_star) & (lam_star > 0.0), lam_star, 0.0)
+    lam_lo = (lam_star + 0.5 * beta) * (1.0 - 4.0 * u_)
+    s_c = dc / np.sqrt(lam_lo) * (1.0 + 4.0 * u_)  # centre error in units of the thinnest axis
+    f = (1.0 + s_c) ** 2 * (1.0 + 8.0 * u_)
+    if not outward:  # the floor only (tests: the derived padding is needed)
+        beta = pad_rtol * t_q
+        f = np.ones(B)
+    Qo = f[:, None, None] * (Q + beta[:, None, None] * eye)
+    iu = np.triu_indices(n, 1)
+    Qo[:, iu[1], iu[0]] = Qo[:, iu[0], iu[1]]  # exactly symmetric (the bounds are symmetric)
+    # step 6: scale back (exact), and the checks that make REDUCED safe
+    out_c = np.ldexp(xs, e[:, None])
+    out_p = np.ldexp(Qo, (2 * e)[:, None, None])
+    back = np.all(np.ldexp(out_p, (-2 * e)[:, None, None]) == Qo, axis=(1, 2)) & \
+        np.all(np.ldexp(out_c, -e[:, None]) == xs, axis=1)
+    fine = (k > 0.0) & (kap < 0.5) & (oms > 0.0) & np.isfinite(beta) & (beta > 0.0) & \
+        np.all(np.isfinite(out_p), axis=(1, 2)) & np.all(np.isfinite(out_c), axis=1) & back & \
+        np.all(np.diagonal(out_p, axis1=1, axis2=2) > 0.0, axis=1)
+    status = np.full(B, STATUS_UNCHANGED, dtype=np.int8)
+    red = ~far & ~empty & ~tangent & ~keep & fine
+    status[red] = STATUS_REDUCED
+    # step 7: the ball of a near-tangent cap
+    hi_side = bl >= 1.0 - cut_tol
+    sg = np.where(hi_side, 1.0, -1.0)
+    depth = np.maximum(np.where(hi_side, 1.0 - bl, 1.0 + bh), 0.0)  # 1 − α of the cap
+    pt = c + sg[:, None] * ut  # the touching point c ± u
+    rad = np.sqrt(2.0 * depth * tr_p) * (1.0 + 8.0 * _U) + np.sum(
+        u_ * np.abs(pt) + 1.01 * du, axis=1) * (1.0 + (n + 1) * u_)
+    pt = np.ldexp(pt, e[:, None])
+    rad = np.ldexp(rad, e)
+    tan_ok = tangent & np.isfinite(rad) & np.all(np.isfinite(pt), axis=1)
+    status[tan_ok] = STATUS_TANGENT
+    status[empty] = STATUS_EMPTY
+    centers = C.copy()
+    shapes_out = P.copy()
+    centers[red] = out_c[red]
+    shapes_out[red] = out_p[red]
+    points = C.copy()
+    points[tan_ok] = pt[tan_ok]
+    radius = np.where(tan_ok, rad, 0.0)
+    pad = np.zeros(B)
+    if red.any():  # the report: growth of the thinnest semi-axis, √(λ_min(stored)/λ_min(Q̃))
+        lq = np.linalg.eigvalsh(Q[red])[:, 0]
+        pad[red] = np.where(lq > 0.0, np.sqrt(f[red] * (1.0 + beta[red] / lq)) - 1.0, np.inf)
+    al = np.where(L == -np.inf, -np.inf, al)
+    ah = np.where(H == np.inf, np.inf, ah)
+    return NDCut(status, centers, shapes_out, points, radius, al, ah, pad)
+
+
 def cut_nd(
     centers: FloatArray,
     shapes: FloatArray,
@@ -677,111 +1058,69 @@ def cut_nd(
     lo: FloatArray,
     hi: FloatArray,
     cut_tol: float,
-    thin_switch: float,
+    thin_switch: float,  # noqa: ARG001 (the double-double downdate needs no switch)
     pad_rtol: float,
 ) -> tuple[np.ndarray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Vectorized parallel cut of B rows in dimension n ≥ 1 (numpy).
+    """Vectorized parallel cut of B rows in dimension n ≥ 1 (numpy), outward-rounded.
 
     Returns
     -------
     tuple
         ``(status (B,) int8, centers (B, n), shapes (B, n, n), points (B, n), alpha_lo (B,),
-        alpha_hi (B,))``. REDUCED rows hold the new centre/shape; other rows the prior's;
-        ``points`` holds the tangent point of TANGENT rows (the prior centre elsewhere);
-        ``alpha_lo, alpha_hi`` are the unclipped normalized offsets.
+        alpha_hi (B,))``: :func:`cut_nd_full` without the tangent radii and pad sizes.
+        ``thin_switch`` is unused (the downdate ``P − uuᵀ`` is always formed in double-double).
     """
-    B, n = centers.shape
-    shapes = 0.5 * (shapes + np.swapaxes(shapes, 1, 2))
-    Pa = np.einsum("bij,bj->bi", shapes, normals)  # Pa
-    tau = np.sqrt(np.einsum("bi,bi->b", normals, Pa))  # τ = √(aᵀPa)
-    ac = np.einsum("bi,bi->b", normals, centers)  # aᵀc
-    al = (lo - ac) / tau  # α₋ = (lo − aᵀc)/τ
-    ah = (hi - ac) / tau  # α₊ = (hi − aᵀc)/τ
-    u = Pa / tau[:, None]  # u = Pa/τ
-    status = np.full(B, STATUS_REDUCED, dtype=np.int8)
-    empty = (al > 1.0 + cut_tol) | (ah < -1.0 - cut_tol)
-    tan_hi = ~empty & (al >= 1.0 - cut_tol)
-    tan_lo = ~empty & ~tan_hi & (ah <= -1.0 + cut_tol)
-    status[empty] = STATUS_EMPTY
-    status[tan_hi | tan_lo] = STATUS_TANGENT
-    points = centers.copy()
-    points[tan_hi] += u[tan_hi]  # touches at c + u
-    points[tan_lo] -= u[tan_lo]  # touches at c − u
-    alc = np.maximum(al, -1.0)  # clipping (essential)
-    ahc = np.minimum(ah, 1.0)
-    out_c = centers.copy()
-    out_p = shapes.copy()
-    live = status == STATUS_REDUCED
-    if n == 1:
-        unchanged = live & (alc <= -1.0) & (ahc >= 1.0)
-        status[unchanged] = STATUS_UNCHANGED
-        r = live & ~unchanged
-        lo_v = ac[r] + tau[r] * alc[r]  # clipped bounds, in units of aᵀx
-        hi_v = ac[r] + tau[r] * ahc[r]
-        a0 = normals[r, 0]
-        x_lo = np.minimum(lo_v / a0, hi_v / a0)
-        x_hi = np.maximum(lo_v / a0, hi_v / a0)
-        half = 0.5 * (x_hi - x_lo)
-        out_c[r, 0] = 0.5 * (x_lo + x_hi)
-        out_p[r, 0, 0] = half * half * (1.0 + pad_rtol)  # padded like every fused shape
-        return status, out_c, out_p, points, al, ah
-    m = 0.5 * (alc + ahc)  # m = (α₋ + α₊)/2
-    p = alc * ahc  # p = α₋α₊
-    eta = 1.0 + n * p  # η = 1 + n·p
-    status[live & (eta <= 0.0)] = STATUS_UNCHANGED
-    r = status == STATUS_REDUCED
-    if not r.any():
-        return status, out_c, out_p, points, al, ah
-    m, p, eta = m[r], p[r], eta[r]
-    w = 0.5 * (ahc[r] - alc[r])  # normalized half-width
-    w2 = w * w
-    h = 0.5 * (1.0 + p) + n * m * m  # h = (1 + p)/2 + n·m²
-    hme = n * w2 - 0.5 * (1.0 - p)  # h − η = n·w² − (1 − p)/2
-    sd = np.sqrt(hme * hme + (n - 1) * eta * w2)  # √D, D = (h − η)² + (n − 1)·η·w²
-    hsd = h + sd
-    sigma = eta / hsd  # σ = η/(h + √D)
-    neg = hme <= 0.0
-    sdr = np.empty_like(sd)  # √D − h + η
-    oms = np.empty_like(sd)  # 1 − σ
-    sdr[neg] = sd[neg] - hme[neg]
-    oms[neg] = (n - 1) * eta[neg] * w2[neg] / (sdr[neg] * hsd[neg])
-    pos = ~neg
-    sdr[pos] = (n - 1) * eta[pos] * w2[pos] / (sd[pos] + hme[pos])  # rationalized
-    oms[pos] = (sd[pos] + hme[pos]) / hsd[pos]
-    delta = 1.0 - sigma * m * m + sdr / (n - 1)  # δ = 1 − σm² + (√D − h + η)/(n − 1)
-    ur, Pr, ar = u[r], shapes[r], normals[r]
-    out_c[r] = centers[r] + (sigma * m)[:, None] * ur  # c⁺ = c + σ·m·u
-    uu = ur[:, :, None] * ur[:, None, :]
-    Pn = Pr - sigma[:, None, None] * uu  # P⁺/δ = P − σuuᵀ
-    thin = oms < thin_switch
-    if thin.any():
-        # P − σuuᵀ = Π P Πᵀ + (1 − σ)uuᵀ with Π = I − u aᵀ/τ (exactly singular along a)
-        Pi = np.eye(n)[None] - ur[thin][:, :, None] * (ar[thin] / tau[r][thin][:, None])[:, None, :]
-        Pn[thin] = Pi @ Pr[thin] @ np.swapaxes(Pi, 1, 2) + oms[thin][:, None, None] * uu[thin]
-    Pn *= delta[:, None, None]
-    Pn = 0.5 * (Pn + np.swapaxes(Pn, 1, 2))
-    beta = pad_rtol * np.trace(Pn, axis1=1, axis2=2)  # padding β = SHAPE_PAD_RTOL·tr(P⁺)
-    Pn += beta[:, None, None] * np.eye(n)[None]
-    out_p[r] = Pn
-    return status, out_c, out_p, points, al, ah
+    r = cut_nd_full(centers, shapes, normals, lo, hi, cut_tol, pad_rtol)
+    return r.status, r.centers, r.shapes, r.points, r.alpha_lo, r.alpha_hi
+
+
+def tangent_ball_misses_nd(t: FloatArray, rad: float, a: FloatArray, lo: float,
+                           hi: float) -> bool:
+    """Whether the strip ``lo ≤ aᵀx ≤ hi`` certainly misses the ball ``|x − t| ≤ rad`` (n-D).
+
+    ``aᵀt`` is formed as a double-double and ``rad·‖a‖`` rounded up, so ``True`` is certain
+    (as :func:`tangent_ball_misses` in 2-D).
+    """
+    n = t.shape[0]
+    with np.errstate(all="ignore"):
+        s, es = _dot2_v(a[None], t[None])
+        s0, e0 = float(s[0]), float(es[0])
+        reach = rad * float(np.sqrt(np.sum(a * a))) * (1.0 + 4.0 * (n + 2) * _U) \
+            + 2.0 * (2 * n + 2) ** 2 * _U * _U * float(np.sum(np.abs(a * t)))
+        if lo > -math.inf:
+            d = (lo - s0) - e0  # lo − aᵀt
+            if d * (1.0 - 4.0 * _U) > reach + 2.0 * _U * abs(lo):
+                return True
+        if hi < math.inf:
+            d = (s0 - hi) + e0  # aᵀt − hi
+            if d * (1.0 - 4.0 * _U) > reach + 2.0 * _U * abs(hi):
+                return True
+    return False
 
 
 def check_priors_nd(
     centers: FloatArray, shapes: FloatArray, sym_rtol: float, pd_rtol: float
 ) -> tuple[int, int]:
-    """First invalid row of n-D priors ``(row, code)`` (``(-1, 0)`` if none), numpy version."""
+    """First invalid row of n-D priors ``(row, code)`` (``(-1, 0)`` if none), numpy version.
+
+    The positive-definiteness test is run on each matrix divided by a power of two near its
+    largest entry (exact), so priors of any magnitude (``1e±300·I``) are judged alike.
+    """
     fin_c = np.isfinite(centers).all(axis=1)
     if not fin_c.all():
         return int(np.argmin(fin_c)), CODE_NONFINITE
     fin_p = np.isfinite(shapes).all(axis=(1, 2))
     if not fin_p.all():
         return int(np.argmin(fin_p)), CODE_NONFINITE_SHAPE
-    scale = np.maximum(1.0, np.abs(shapes).max(axis=(1, 2)))
+    big = np.abs(shapes).max(axis=(1, 2))
+    scale = np.maximum(1.0, big)
     asym = np.abs(shapes - np.swapaxes(shapes, 1, 2)).max(axis=(1, 2)) / scale
     bad = asym > sym_rtol
     if bad.any():
         return int(np.argmax(bad)), CODE_ASYMMETRIC
-    eig = np.linalg.eigvalsh(0.5 * (shapes + np.swapaxes(shapes, 1, 2)))
+    ex = np.frexp(np.where(big > 0.0, big, 1.0))[1]
+    unit = np.ldexp(shapes, -ex[:, None, None])  # max entry in [1/2, 1)
+    eig = np.linalg.eigvalsh(0.5 * (unit + np.swapaxes(unit, 1, 2)))
     bad = (eig[:, 0] <= pd_rtol * np.maximum(eig[:, -1], 0.0)) | (eig[:, -1] <= 0.0)
     if bad.any():
         return int(np.argmax(bad)), CODE_NOT_PD

@@ -220,27 +220,74 @@ def parallel_cut(
                             solve_time=time.perf_counter() - t0,
                             constraint_status=(FusionStatus.EMPTY,),
                             message=_empty_message(al, ah))
-    ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
-    st, cs, ps, pts, al, ah = _k.cut_nd(ellipsoid.center[None], ellipsoid.shape[None],
-                                        strip.normal[None], np.array([strip.lo]),
-                                        np.array([strip.hi]), ct, ts, pr)
-    status = _STATUS_BY_CODE[int(st[0])]
+    ct, _, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
+    return single_cut_nd(ellipsoid, strip, "closed_form", ct, pr, t0=t0)
+
+
+def single_cut_nd(
+    ellipsoid: Ellipsoid,
+    strip: Strip,
+    method: str,
+    cut_tol: float,
+    pad_rtol: float,
+    *,
+    clip: bool = True,
+    omega_rule: _k.OmegaRule | None = None,
+    t0: float | None = None,
+) -> FusionResult:
+    """One outward-rounded cut by the n-D kernel (:func:`setfusion.fusion.batch.cut_nd_full`).
+
+    Parameters
+    ----------
+    ellipsoid, strip : Ellipsoid, Strip
+        Validated prior and strip of the same dimension.
+    method : str
+        The result's ``method``.
+    cut_tol, pad_rtol : float
+        Validated tolerances (see :func:`parallel_cut`).
+    clip, omega_rule
+        As in :func:`~setfusion.fusion.batch.cut_nd_full` (the Deller form passes its own).
+    t0 : float, optional
+        Start time of the caller (``time.perf_counter()``).
+
+    Returns
+    -------
+    FusionResult
+        REDUCED (with ``rounding_pad``), UNCHANGED (the prior), TANGENT (``point`` and a
+        ``radius`` whose ball contains the intersection) or EMPTY (certain).
+
+    Notes
+    -----
+    ``docs/rounding.md``, "The n-D parallel cut": the result contains the exact intersection
+    of the given doubles.
+    """
+    start = time.perf_counter() if t0 is None else t0
+    r = _k.cut_nd_full(ellipsoid.center[None], ellipsoid.shape[None], strip.normal[None],
+                       np.array([strip.lo]), np.array([strip.hi]), cut_tol, pad_rtol,
+                       clip=clip, omega_rule=omega_rule)
+    status = _STATUS_BY_CODE[int(r.status[0])]
+    al, ah = float(r.alpha_lo[0]), float(r.alpha_hi[0])
     E: Ellipsoid | None = None
     point = None
+    radius = None
+    pad = None
     message = ""
     if status is FusionStatus.REDUCED:
-        E = Ellipsoid(cs[0], ps[0])
+        E = Ellipsoid(r.centers[0], r.shapes[0])
+        pad = float(r.pad[0])
     elif status is FusionStatus.UNCHANGED:
         E = ellipsoid
         message = "strip does not reduce the minimum-volume ellipsoid"
     elif status is FusionStatus.TANGENT:
-        point = pts[0]
-        message = f"tangent at alpha = {'+1' if al[0] > 0 else '-1'}"
+        point = r.points[0].copy()
+        radius = float(r.radius[0])
+        message = f"tangent at alpha = {'+1' if al > 0 else '-1'}"
     else:
-        message = _empty_message(float(al[0]), float(ah[0]))
-    return FusionResult(status=status, ellipsoid=E, method="closed_form",
-                        solve_time=time.perf_counter() - t0, point=point,
-                        constraint_status=(status,), message=message)
+        message = _empty_message(al, ah)
+    return FusionResult(status=status, ellipsoid=E, method=method,
+                        solve_time=time.perf_counter() - start, point=point,
+                        constraint_status=(status,), message=message, radius=radius,
+                        rounding_pad=pad)
 
 
 # --------------------------------------------------------------------------- several strips
@@ -300,6 +347,7 @@ def sequential_cuts(
     P = ellipsoid.shape.copy()
     chol2: tuple[float, float, float] | None = None
     n_reduced = 0
+    pad_nd = 0.0  # n-D: the largest rounding pad of a step
     for i, s in enumerate(strips):
         if state == STATUS_EMPTY:
             statuses.append(FusionStatus.EMPTY)
@@ -309,10 +357,8 @@ def sequential_cuts(
                 misses = _k.tangent_ball_misses(float(point[0]), float(point[1]), radius,
                                                 float(s.normal[0]), float(s.normal[1]),
                                                 s.lo, s.hi)
-            else:
-                tau = math.sqrt(float(s.normal @ P @ s.normal))
-                v = float(s.normal @ point)
-                misses = (s.lo - v) / tau > ct or (v - s.hi) / tau > ct
+            else:  # the ball (point, radius) holds the region: empty only if certain
+                misses = _k.tangent_ball_misses_nd(point, radius, s.normal, s.lo, s.hi)
             if misses:
                 statuses.append(FusionStatus.EMPTY)
                 state = STATUS_EMPTY
@@ -333,13 +379,15 @@ def sequential_cuts(
                 point = np.array((r[1], r[2]))
                 radius = float(r[6])
         else:
-            st, cs, ps, pts, als, ahs = _k.cut_nd(c[None], P[None], s.normal[None],
-                                                  np.array([s.lo]), np.array([s.hi]), ct, ts, pr)
-            code, al, ah = int(st[0]), float(als[0]), float(ahs[0])
+            rn = _k.cut_nd_full(c[None], P[None], s.normal[None], np.array([s.lo]),
+                                np.array([s.hi]), ct, pr)
+            code, al, ah = int(rn.status[0]), float(rn.alpha_lo[0]), float(rn.alpha_hi[0])
             if code == STATUS_REDUCED:
-                c, P = cs[0], ps[0]
+                c, P = rn.centers[0], rn.shapes[0]
+                pad_nd = max(pad_nd, float(rn.pad[0]))
             elif code == STATUS_TANGENT:
-                point = pts[0]
+                point = rn.points[0]
+                radius = float(rn.radius[0])
         statuses.append(_STATUS_BY_CODE[code])
         if code == STATUS_REDUCED:
             n_reduced += 1
@@ -372,6 +420,7 @@ def sequential_cuts(
         constraint_status=tuple(statuses),
         message=message,
         radius=radius if status is FusionStatus.TANGENT else None,
+        rounding_pad=pad_nd if status is FusionStatus.REDUCED and n != 2 else None,
     )
 
 

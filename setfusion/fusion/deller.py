@@ -17,12 +17,19 @@ implements the corrected form, with the emptiness test, and with clipping unless
 With clipping it agrees with :func:`setfusion.fusion.closed_form.parallel_cut` (to ~1e-15 in
 exact-arithmetic terms; the tests check 1e-10). Without clipping an edge of the strip that misses
 the ellipsoid still pulls the result, which comes out larger (still a valid outer bound).
+
+The member of the family (8) picked by α is the S-procedure ellipse of weight ``λ = αG`` on the
+strip, i.e. ``σ = αG/(1 + αG)``; it is evaluated, outward-rounded, by the same kernel as the
+n-D closed form (:func:`setfusion.fusion.batch.cut_nd_full` with this module's ``ω = 1/(1 + αG)``),
+so that the result contains the exact intersection of the given doubles in floating point
+(``docs/rounding.md``, "The n-D parallel cut", "The Deller form").
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -31,6 +38,8 @@ from .._typing import FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip, check_compatible
 from ..tolerances import CUT_TOL, SHAPE_PAD_RTOL
+from ..validation import check_positive
+from .closed_form import single_cut_nd
 from .result import FusionResult, FusionStatus
 
 __all__ = ["deller_update"]
@@ -60,21 +69,41 @@ def normalize_strip(ellipsoid: Ellipsoid, strip: Strip, clip: bool) -> Normalize
     return NormalizedStrip(A, b, G)
 
 
+def deller_lambda(m: FloatArray, w: FloatArray, n: int) -> FloatArray:
+    """Relation (10) in normalized units: the weight ``λ = αG`` from ``m = b/√G``, ``w = 1/√G``.
+
+    Multiplying (10) by ``w²`` (``G = 1/w²``, ``b = m/w``) gives
+    ``(n − 1)w²λ² + ((2n − 1)w² − 1 + m²)λ + n(w² − m²) − 1 = 0``, whose coefficients stay
+    bounded for any strip width; its positive root (0 when ``n(w² − m²) − 1 ≥ 0``, the rule
+    ``n(1 − b²) ≥ G`` of no reduction) is returned, elementwise.
+    """
+    qa = (n - 1) * w * w  # (n − 1)w²
+    qb = (2 * n - 1) * w * w - 1.0 + m * m  # (2n − 1)w² − 1 + m²
+    qc = n * (w * w - m * m) - 1.0  # n(w² − m²) − 1 = −η
+    with np.errstate(all="ignore"):
+        sq = np.sqrt(qb * qb - 4.0 * qa * qc)  # qc < 0 < qa: real roots of opposite signs
+        root = np.where(qb >= 0.0, -2.0 * qc / (qb + sq), (-qb + sq) / (2.0 * qa))
+    return np.where(qc < 0.0, root, 0.0)
+
+
+def _deller_omega(m: FloatArray, w: FloatArray, n: int) -> FloatArray:
+    """The S-procedure weight ``ω = 1/(1 + αG)`` of relation (10) (``ω = 1``: no reduction)."""
+    lam = deller_lambda(m, w, n)
+    return np.where(lam > 0.0, 1.0 / (1.0 + lam), 1.0)
+
+
 def deller_alpha(G: float, b: float, n: int) -> float:
     """Return the positive root α of ``(n − 1)G²α² + (2n − 1 − G + b²)Gα + n(1 − b²) − G = 0``.
 
     Returns 0 when ``n(1 − b²) − G ≥ 0`` (no positive root: the strip does not reduce).
-    For n = 2 this is the paper's relation (10).
+    For n = 2 this is the paper's relation (10). Evaluated as ``λ/G`` with ``λ`` of
+    :func:`deller_lambda` (the same equation in normalized units).
     """
-    qa = (n - 1) * G * G  # (n − 1)G²
-    qb = (2 * n - 1 - G + b * b) * G  # (2n − 1 − G + b²)G
-    qc = n * (1.0 - b * b) - G  # n(1 − b²) − G
-    if qc >= 0.0:
+    if n * (1.0 - b * b) - G >= 0.0:
         return 0.0
-    sq = math.sqrt(qb * qb - 4.0 * qa * qc)  # qc < 0 < qa: real roots of opposite signs
-    if qb >= 0.0:
-        return -2.0 * qc / (qb + sq)  # stable form of (−qb + √Δ)/(2qa)
-    return (-qb + sq) / (2.0 * qa)
+    w = 1.0 / math.sqrt(G)  # G = 1/w², b = m/w
+    lam = deller_lambda(np.array([b * w]), np.array([w]), n)
+    return float(lam[0]) / G
 
 
 def deller_update(
@@ -121,7 +150,10 @@ def deller_update(
     corrected ``K = 1 + α − αb²/(1 + αG)`` (the printed K's fraction bar covers only its first
     term; as printed the ellipse does not contain the intersection) and ``Ê = B⁻¹/K``; plus the
     emptiness test ``|b| > 1 + √G`` and the clipping the Appendix omits (``docs/theory.md``,
-    "The corrected appendix").
+    "The corrected appendix"). The chosen member is evaluated by the outward-rounded n-D kernel
+    as the S-procedure ellipse of weight ``αG`` (``docs/rounding.md``, "The Deller form"): the
+    result contains the exact intersection of the given doubles; ``rounding_pad`` reports the
+    padding's size.
     """
     t0 = time.perf_counter()
     check_compatible(ellipsoid, strip)
@@ -131,39 +163,11 @@ def deller_update(
     if not clip and strip.is_half_space:
         raise ValidationError(
             f"strip: expected a finite strip with clip=False, found lo={strip.lo}, hi={strip.hi}")
-    c, P, a = ellipsoid.center, ellipsoid.shape, strip.normal
-
-    def done(status: FusionStatus, E: Ellipsoid | None, point: FloatArray | None = None,
-             message: str = "") -> FusionResult:
-        return FusionResult(status=status, ellipsoid=E, method="deller",
-                            solve_time=time.perf_counter() - t0, point=point,
-                            constraint_status=(status,), message=message)
-
-    tau = math.sqrt(float(a @ P @ a))
-    ac = float(a @ c)
-    alpha_lo, alpha_hi = (strip.lo - ac) / tau, (strip.hi - ac) / tau
-    # emptiness (omitted by the Appendix): |b| > 1 + √G  <=>  α₋ > 1 or α₊ < −1
-    if alpha_lo > 1.0 + cut_tol or alpha_hi < -1.0 - cut_tol:
-        return done(FusionStatus.EMPTY, None,
-                    message=f"strip misses the ellipsoid (alpha- = {alpha_lo:.6g}, "
-                            f"alpha+ = {alpha_hi:.6g})")
-    if alpha_lo >= 1.0 - cut_tol:
-        return done(FusionStatus.TANGENT, None, point=c + P @ a / tau,
-                    message="tangent at alpha = +1")
-    if alpha_hi <= -1.0 + cut_tol:
-        return done(FusionStatus.TANGENT, None, point=c - P @ a / tau,
-                    message="tangent at alpha = -1")
-    A, b, G = normalize_strip(ellipsoid, strip, clip)
-    alpha = deller_alpha(G, b, n)  # relation (10), n-D
-    if alpha <= 0.0:
-        return done(FusionStatus.UNCHANGED, ellipsoid,
-                    message="no positive root of (10): the strip does not reduce the ellipsoid")
-    PA = P @ A
-    g = alpha / (1.0 + alpha * G)  # α/(1 + αG)
-    B = P - g * np.outer(PA, PA)  # B = Ẽ⁻¹ − α/(1 + αG)·Ẽ⁻¹AAᵀẼ⁻¹   (12)
-    x_hat = alpha * b * (B @ A)  # x̂ = αbBA   (11), in coordinates centred at x̃
-    K = 1.0 + alpha - alpha * b * b / (1.0 + alpha * G)  # K = 1 + α − αb²/(1 + αG) (corrected)
-    P_new = K * B  # Ê = B⁻¹/K  =>  shape Ê⁻¹ = K·B
-    P_new = 0.5 * (P_new + P_new.T)
-    P_new = P_new + pad_rtol * float(np.trace(P_new)) * np.eye(n)  # SHAPE_PAD_RTOL padding
-    return done(FusionStatus.REDUCED, Ellipsoid(c + x_hat, P_new))
+    result = single_cut_nd(ellipsoid, strip, "deller", check_positive(cut_tol, "cut_tol",
+                                                                      strict=False),
+                           check_positive(pad_rtol, "pad_rtol", strict=False), clip=clip,
+                           omega_rule=_deller_omega, t0=t0)
+    if result.status is FusionStatus.UNCHANGED:
+        return replace(result, message="no positive root of (10): the strip does not reduce "
+                                       "the ellipsoid")
+    return result

@@ -96,6 +96,10 @@ class FusionResult:
         Human-readable detail (e.g. which strip made the set empty).
     radius : float or None
         For ``TANGENT``: the intersection lies in the ball of this radius around ``point``.
+    rounding_pad : float or None
+        Size of the outward rounding, where the method reports it (the n-D closed form and
+        ``"deller"``): the relative growth of the result's thinnest semi-axis caused by the
+        padding that makes it contain the exact intersection (``docs/rounding.md``).
     """
 
     status: FusionStatus
@@ -107,6 +111,7 @@ class FusionResult:
     constraint_status: tuple[FusionStatus, ...] = field(default_factory=tuple)
     message: str = ""
     radius: float | None = None
+    rounding_pad: float | None = None
 
     @classmethod
     def one_strip_reduced(cls, ellipsoid: Ellipsoid, method: str,
