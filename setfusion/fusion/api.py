@@ -14,6 +14,7 @@ from .._typing import FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip
 from ..tolerances import CUT_TOL
+from .batch import tangent_ball_misses_nd
 from .closed_form import parallel_cut, sequential_cuts
 from .deller import deller_update
 from .merge import merge_parallel_strips
@@ -84,8 +85,12 @@ def _sequential_deller(
                                 message=f"strip {i} makes the set empty: {r.message}")
         if r.status is FusionStatus.TANGENT:
             p: FloatArray = r.point if r.point is not None else current.center
+            rad = r.radius if r.radius is not None else 0.0
             others = [j for j in range(len(strips)) if j != i]
-            bad = [j for j in others if not strips[j].contains(p, tol=CUT_TOL)]
+            # the ball (p, rad) holds the region: a strip empties it only if it certainly
+            # misses the ball (docs/rounding.md)
+            bad = [j for j in others if tangent_ball_misses_nd(p, rad, strips[j].normal,
+                                                               strips[j].lo, strips[j].hi)]
             statuses += [FusionStatus.EMPTY if j in bad else FusionStatus.UNCHANGED
                          for j in range(i + 1, len(strips))]
             if bad:
@@ -95,7 +100,8 @@ def _sequential_deller(
                                             f"strip {i}")
             return FusionResult(FusionStatus.TANGENT, None, "deller", time.perf_counter() - t0,
                                 point=p, constraint_status=tuple(statuses),
-                                message=f"strip {i} leaves a single (tangent) point")
+                                message=f"strip {i} leaves a single (tangent) point",
+                                radius=r.radius)
         if r.status is FusionStatus.REDUCED and r.ellipsoid is not None:
             current = r.ellipsoid
             reduced = True
