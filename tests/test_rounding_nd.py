@@ -136,7 +136,8 @@ def test_deller_contains_true_region(case: tuple) -> None:
 def test_deller_unclipped_contains_true_region(case: tuple) -> None:
     c, P, a, lo, hi, _ = case
     if math.isinf(lo) or math.isinf(hi):  # clip=False needs a finite strip
-        lo, hi = (hi - 1.5 * abs(hi) - 1.0, hi) if math.isinf(lo) else (lo, lo + 1.5 * abs(lo) + 1.0)
+        span = 1.5 * abs(hi if math.isinf(lo) else lo) + 1.0
+        lo, hi = (hi - span, hi) if math.isinf(lo) else (lo, lo + span)
     case = (c, P, a, lo, hi, case[5])
     _check_fusion("deller_unclipped",
                   deller_update(Ellipsoid(c, P), Strip(a, lo, hi), clip=False), case)

@@ -13,7 +13,6 @@ from typing import Any
 from .._typing import FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip
-from ..tolerances import CUT_TOL
 from .batch import tangent_ball_misses_nd
 from .closed_form import parallel_cut, sequential_cuts
 from .deller import deller_update

@@ -20,7 +20,6 @@ Mathematics of Operations Research 7(2), 1982.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
