@@ -116,3 +116,27 @@ def in_strip(x: Vec, a: np.ndarray, lo: float, hi: float) -> bool:
         ctx.prec = PREC
         s = sum(_dec(ai) * xi for ai, xi in zip(a, x, strict=True))
         return (math.isinf(lo) or s >= _dec(lo)) and (math.isinf(hi) or s <= _dec(hi))
+
+
+def minkowski_boundary_points(ellipsoids: Sequence[tuple[np.ndarray, np.ndarray]],
+                              rng: np.random.Generator, n_dirs: int = 24,
+                              prec: int = PREC) -> list[Vec]:
+    """Points on the true boundary of ``E₁ ⊕ … ⊕ E_K`` (support points summed, ``prec`` digits).
+
+    For a direction ``g`` the sum's support point is ``Σᵢ (cᵢ + Qᵢg/√(gᵀQᵢg))``, a point of its
+    boundary.
+    """
+    with localcontext() as ctx:
+        ctx.prec = prec
+        mats = [(_sym(Q), [_dec(v) for v in c]) for c, Q in ellipsoids]
+        n = len(mats[0][1])
+        pts: list[Vec] = []
+        for _ in range(n_dirs):
+            g = [_dec(v) for v in rng.standard_normal(n)]
+            x = [D(0)] * n
+            for Q, c in mats:
+                Qg = [sum(Q[i][j] * g[j] for j in range(n)) for i in range(n)]
+                s = sum(gi * qi for gi, qi in zip(g, Qg, strict=True)).sqrt()
+                x = [x[i] + c[i] + Qg[i] / s for i in range(n)]
+            pts.append(x)
+        return pts

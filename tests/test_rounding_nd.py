@@ -292,3 +292,51 @@ def test_near_tangent_nd_is_a_ball_not_empty() -> None:
         assert r.point is not None and r.radius is not None
         assert float(np.linalg.norm(x - r.point)) <= r.radius
         assert r.radius < 2e-6
+
+
+# ------------------------------------------- the other outer bounds: Minkowski sums, MVEE
+def _random_ellipsoid(rng: np.random.Generator, n: int, log_cond: float, off: float
+                      ) -> Ellipsoid:
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    lam = 10.0 ** (-log_cond * rng.uniform(0.0, 1.0, n))
+    lam[0] = 1.0
+    d = rng.standard_normal(n)
+    return Ellipsoid(off * math.sqrt(float(lam.min())) * d / np.linalg.norm(d),
+                     0.5 * (Q @ np.diag(lam) @ Q.T + (Q @ np.diag(lam) @ Q.T).T))
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_minkowski_sums_contain_the_true_sum(n: int) -> None:
+    # points on the TRUE boundary of E₁ ⊕ E₂ (⊕ E₃), summed support points in 60+ digits, must
+    # lie in the stored bound; centres up to 1e6 thinnest semi-axes out, conditions up to 1e6
+    from exact_region_nd import minkowski_boundary_points
+
+    from setfusion.fusion.minkowski import minkowski_sum, minkowski_sum_many
+
+    rng = np.random.default_rng(40 + n)
+    checked = 0
+    for k in range(16):
+        Es = [_random_ellipsoid(rng, n, rng.uniform(0, 6), 10.0 ** rng.uniform(0, 6))
+              for _ in range(2 + k % 2)]
+        for crit in ("volume", "trace"):
+            F = minkowski_sum(Es[0], Es[1], criterion=crit) if len(Es) == 2 else \
+                minkowski_sum_many(Es, crit)
+            pts = minkowski_boundary_points([(E.center, E.shape) for E in Es], rng, prec=90)
+            assert max_form(F.center, F.shape, pts, prec=90) - 1 <= ORACLE_SLACK
+            checked += len(pts)
+    assert checked == 16 * 2 * 24  # every case was checked
+
+
+def test_khachiyan_mvee_holds_every_point_exactly() -> None:
+    # the enclosing ellipsoid of a point cloud (offset, elongated) holds every given point for
+    # the stored doubles, evaluated exactly (60+ digits)
+    from setfusion.fusion.mvee import khachiyan_mvee
+
+    rng = np.random.default_rng(9)
+    for k in range(12):
+        n = 2 + k % 2
+        pts = rng.standard_normal((8 + k, n)) * 10.0 ** rng.uniform(-3, 1, n) + \
+            10.0 ** rng.uniform(0, 5) * rng.standard_normal(n)
+        E = khachiyan_mvee(pts, tol=1e-3).ellipsoid
+        dec = [[Decimal(float(v)) for v in p] for p in pts]
+        assert max_form(E.center, E.shape, dec, prec=90) - 1 <= ORACLE_SLACK

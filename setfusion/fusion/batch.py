@@ -20,8 +20,11 @@ nearly equal numbers (rationalized when needed). For thin strips (``1 − σ < t
 singular along ``a`` (2-D: ``(det P/τ²)·vvᵀ`` with ``v = (−a₂, a₁)``; n-D: ``Π P Πᵀ`` with
 ``Π = I − u aᵀ/τ``). Against 60-digit arithmetic this keeps ``‖ΔP⁺‖/‖P⁺‖ ~ 1e-14`` for any
 width, where the plain information form ``δ·(P⁻¹ + σ/(1 − σ)·aaᵀ/τ²)⁻¹`` loses accuracy like
-``eps/w²`` (2e-4 at w = 1e-6). Every fused shape is finally padded by
-``SHAPE_PAD_RTOL·tr(P⁺)·I`` (see :data:`setfusion.tolerances.SHAPE_PAD_RTOL`).
+``eps/w²`` (2e-4 at w = 1e-6). Every fused shape is finally padded by a derived bound on its
+rounding error plus the floor ``SHAPE_PAD_RTOL·tr(P⁺)·I`` (see
+:data:`setfusion.tolerances.SHAPE_PAD_RTOL`), and by its centre's rounding: 2-D in
+``docs/rounding.md``, "The 2-D parallel cut"; n-D (where ``P − uuᵀ`` is formed in
+double-double instead of as ``Π P Πᵀ``) in ``docs/rounding.md``, "The n-D parallel cut".
 
 Status codes (``int8``): :data:`STATUS_REDUCED` = 0, :data:`STATUS_UNCHANGED` = 1,
 :data:`STATUS_TANGENT` = 2, :data:`STATUS_EMPTY` = 3 (a larger code is a worse outcome).
@@ -758,7 +761,7 @@ def certified_lambda_min(P: FloatArray) -> FloatArray:
 
     ``t = λ̃_min/2`` from LAPACK, certified by a Cholesky factorization of
     ``fl(P − (t + c)I)``, ``c = 4(n + 2)u·tr P``, that runs to completion (the backward error
-    of Cholesky then proves ``P − tI ≻ 0``; docs/rounding.md, "The n-D parallel cut", step 5).
+    of Cholesky then proves ``P − tI ≻ 0``; docs/rounding.md, "The n-D parallel cut", step 6).
     Rows where the test fails get 0.
     """
     n = P.shape[1]

@@ -183,7 +183,10 @@ def parallel_cut(
     m = (α₋+α₊)/2, p = α₋α₊, η = 1 + n·p (η ≤ 0: unchanged),
     h = (1+p)/2 + n·m², √D = √(h² − (n+1)·η·m²), σ = η/(h+√D),
     δ = 1 − σ·m² + (√D − h + η)/(n − 1), c⁺ = c + σ·m·u, P⁺ = δ·(P − σ·u·uᵀ),
-    then ``P⁺ += SHAPE_PAD_RTOL·tr(P⁺)·I``.
+    then rounded outward: ``P⁺`` padded by a derived bound on its rounding error plus
+    ``SHAPE_PAD_RTOL·tr(P⁺)·I``, and scaled for the centre's rounding, so that the result
+    contains the exact intersection of the given doubles (``docs/rounding.md``, "The 2-D
+    parallel cut" and "The n-D parallel cut"; n-D results report ``rounding_pad``).
     This equals the paper's Appendix (8)-(12) with the corrected K and with clipping
     (section 4.2, relation (6) with M = 1). For n = 1 the result is the interval intersection.
     The 2-D case runs a compiled scalar kernel (:func:`setfusion.fusion.batch.cut2`, the

@@ -32,8 +32,10 @@ from ..errors import ValidationError
 from ..sets import Ellipsoid
 from ..tolerances import MINKOWSKI_FIXED_POINT_TOL, MINKOWSKI_MAX_ITER, MINKOWSKI_ROOT_RTOL
 from ..validation import check_same_dim
+from .batch import certified_lambda_min
 
-__all__ = ["minkowski_parameter", "minkowski_sum", "minkowski_sum_many", "minkowski_weights"]
+__all__ = ["minkowski_parameter", "minkowski_sum", "minkowski_sum_many", "minkowski_weights",
+           "outward_sum"]
 
 Criterion = Literal["volume", "trace"]
 _CRITERIA = ("volume", "trace")
@@ -126,8 +128,44 @@ def minkowski_sum(
     minimum-volume one on random 2-D cases.
     """
     p = minkowski_parameter(first, second, criterion)
-    Q = (1.0 + 1.0 / p) * first.shape + (1.0 + p) * second.shape  # (1 + 1/p)Q₁ + (1 + p)Q₂
-    return Ellipsoid(first.center + second.center, 0.5 * (Q + Q.T))
+    # (1 + 1/p)Q₁ + (1 + p)Q₂, outward-rounded
+    return outward_sum([first, second], np.array([1.0 + 1.0 / p, 1.0 + p]))
+
+
+def outward_sum(ellipsoids: Sequence[Ellipsoid], coefs: FloatArray) -> Ellipsoid:
+    """``E(Σcᵢ, Σ kᵢQᵢ)``, rounded outward so that it contains the exact family member.
+
+    ``coefs`` are ``kᵢ = 1/βᵢ`` of a member with ``Σβᵢ = 1`` (computed in floating point).
+
+    Notes
+    -----
+    The coefficients are first scaled by ``Σβᵢ·(1 + 4Ku)`` (``K`` summands, ``u = 2⁻⁵³``), so
+    that they are those of a member with ``Σβᵢ ≤ 1`` (a valid, larger bound). The computed sum
+    ``Q̃`` differs from the exact one by ``ε ≤ 1.01(K + 1)u·T`` in spectral norm
+    (``T = Σkᵢ tr Qᵢ``, the terms being positive semi-definite), and the computed centre from
+    ``Σcᵢ`` by ``d ≤ 1.01·Ku·Σᵢ‖cᵢ‖₁``. The stored shape is ``f·(Q̃ + βI)`` with
+    ``β = 2.1(ε + 2.1u·T)`` (which also absorbs the final roundings) and
+    ``f = (1 + d/√λ)²(1 + 8u)``, ``λ = β/2 + max(0, λ_P − ε)`` with ``λ_P`` a certified lower
+    bound of ``λ_min(Q̃)``: the argument of the n-D closed form (``docs/rounding.md``, "The n-D
+    parallel cut", steps 5 and 6).
+    """
+    u = 2.0**-53
+    K = len(ellipsoids)
+    n = ellipsoids[0].n
+    k = np.asarray(coefs, dtype=np.float64)
+    k = k * (float(np.sum(1.0 / k)) * (1.0 + 4.0 * (K + 2) * u))  # Σβᵢ ≤ 1 after this
+    Q = sum(ki * E.shape for ki, E in zip(k, ellipsoids, strict=True))
+    Q = 0.5 * (Q + Q.T)
+    c = np.sum([E.center for E in ellipsoids], axis=0)
+    T = float(sum(ki * np.trace(E.shape) for ki, E in zip(k, ellipsoids, strict=True))) * \
+        (1.0 + (K + n + 2) * u)
+    eps = 1.01 * (K + 1) * u * T
+    beta = 2.1 * (eps + 2.1 * u * T)
+    d = 1.01 * K * u * float(np.sum([np.abs(E.center) for E in ellipsoids])) * (1.0 + 4.0 * u)
+    lam_p = float(certified_lambda_min(Q[None])[0])
+    lam = (0.5 * beta + max(0.0, lam_p - eps)) * (1.0 - 4.0 * u)
+    f = (1.0 + d / math.sqrt(lam) * (1.0 + 4.0 * u)) ** 2 * (1.0 + 8.0 * u)
+    return Ellipsoid(c, f * (Q + beta * np.eye(n)))
 
 
 def _family(shapes: Sequence[Matrix], beta: FloatArray) -> Matrix:
@@ -216,5 +254,4 @@ def minkowski_sum_many(
     if len(items) == 2:
         return minkowski_sum(items[0], items[1], criterion=criterion)
     beta = minkowski_weights([E.shape for E in items], criterion)
-    center = np.sum([E.center for E in items], axis=0)
-    return Ellipsoid(center, _family([E.shape for E in items], beta))
+    return outward_sum(items, 1.0 / beta)  # Σ Qᵢ/βᵢ, outward-rounded

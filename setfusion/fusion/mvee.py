@@ -22,6 +22,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from fractions import Fraction
 
 import cvxpy as cp
 import numpy as np
@@ -224,7 +225,9 @@ def khachiyan_mvee(
     -------
     MveeResult
         Method ``"khachiyan"``; the ellipsoid ``E(c(u), (n + (n+1)ε₊)·Σ(u))`` contains every
-        point (ε₊ the final positive-side gap); ``volume_lower`` is the dual bound of ``u``.
+        point (ε₊ the final positive-side gap); the stored doubles are checked to hold every
+        point in exact rational arithmetic (scaled up by a few ulps when rounding would lose
+        one); ``volume_lower`` is the dual bound of ``u``.
 
     Notes
     -----
@@ -278,7 +281,45 @@ def khachiyan_mvee(
     c = u @ Pw  # c(u)
     S = (Pw * u[:, None]).T @ Pw - np.outer(c, c)  # Σ(u)
     q = np.einsum("ij,ij->i", Pw - c, np.linalg.solve(S, (Pw - c).T).T)  # (p − c)ᵀΣ⁻¹(p − c)
-    shape_w = max(float(q.max()), float(n)) * S  # contains every point
+    shape_w = max(float(q.max()), float(n)) * S  # contains every point (in exact arithmetic)
     shape = W @ shape_w @ W.T
-    E = Ellipsoid(mu + W @ c, 0.5 * (shape + shape.T))
+    E = _holding_all(P, mu + W @ c, 0.5 * (shape + shape.T))
     return MveeResult(E, u, dual_volume_bound(P, u), status, it, "khachiyan")
+
+
+def _exact_max_form(points: FloatArray, center: FloatArray, shape: FloatArray) -> Fraction:
+    """``max (p − c)ᵀS⁻¹(p − c)`` over the points, exactly (the doubles read as rationals)."""
+    n = center.shape[0]
+    S = [[Fraction(float(shape[i, j])) for j in range(n)] for i in range(n)]
+    c = [Fraction(float(v)) for v in center]
+    # LDLᵀ of S in exact rational arithmetic (S is positive definite)
+    L = [[Fraction(0)] * n for _ in range(n)]
+    D = [Fraction(0)] * n
+    for j in range(n):
+        D[j] = S[j][j] - sum(L[j][k] * L[j][k] * D[k] for k in range(j))
+        L[j][j] = Fraction(1)
+        for i in range(j + 1, n):
+            L[i][j] = (S[i][j] - sum(L[i][k] * L[j][k] * D[k] for k in range(j))) / D[j]
+    worst = Fraction(0)
+    for p in points:
+        y: list[Fraction] = []
+        for i in range(n):  # L y = p − c
+            y.append(Fraction(float(p[i])) - c[i] - sum(L[i][k] * y[k] for k in range(i)))
+        worst = max(worst, sum(y[i] * y[i] / D[i] for i in range(n)))
+    return worst
+
+
+def _holding_all(points: FloatArray, center: FloatArray, shape: FloatArray) -> Ellipsoid:
+    """``E(center, t·shape)`` with ``t ≥ 1`` so that every point is inside, checked exactly.
+
+    The shape was computed in floating point (whitening, the map back); its quadratic form at
+    the points is evaluated exactly and the shape scaled up (rounded up, re-checked) until every
+    point has form ≤ 1, so "contains every point" holds for the stored doubles.
+    """
+    for _ in range(4):
+        worst = _exact_max_form(points, center, shape)
+        if worst <= 1:
+            return Ellipsoid(center, shape)
+        shape = shape * (float(worst) * (1.0 + 2.0**-50))  # rounded up; checked again
+    raise SolverError("MVEE: the enclosing ellipsoid could not be certified to hold every point",
+                      status=SolverStatus.MAX_ITERATIONS)

@@ -125,7 +125,8 @@ class FusionResult:
         r = object.__new__(cls)
         r.__dict__.update(status=FusionStatus.REDUCED, ellipsoid=ellipsoid, method=method,
                           solve_time=solve_time, certificate=None, point=None,
-                          constraint_status=_REDUCED_ONLY, message="", radius=None)
+                          constraint_status=_REDUCED_ONLY, message="", radius=None,
+                          rounding_pad=None)
         return r
 
     @property
