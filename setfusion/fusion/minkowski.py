@@ -146,7 +146,8 @@ def outward_sum(ellipsoids: Sequence[Ellipsoid], coefs: FloatArray) -> Ellipsoid
     ``Σcᵢ`` by ``d ≤ 1.01·Ku·Σᵢ‖cᵢ‖₁``. The stored shape is ``f·(Q̃ + βI)`` with
     ``β = 2.1(ε + 2.1u·T)`` (which also absorbs the final roundings) and
     ``f = (1 + d/√λ)²(1 + 8u)``, ``λ = β/2 + max(0, λ_P − ε)`` with ``λ_P`` a certified lower
-    bound of ``λ_min(Q̃)``: the argument of the n-D closed form (``docs/rounding.md``, "The n-D
+    bound of ``λ_min(Q̃)`` (2-D: ``det/tr`` with the determinant rounded down; else by a
+    Cholesky test): the argument of the n-D closed form (``docs/rounding.md``, "The n-D
     parallel cut", steps 5 and 6).
     """
     u = 2.0**-53
@@ -162,7 +163,12 @@ def outward_sum(ellipsoids: Sequence[Ellipsoid], coefs: FloatArray) -> Ellipsoid
     eps = 1.01 * (K + 1) * u * T
     beta = 2.1 * (eps + 2.1 * u * T)
     d = 1.01 * K * u * float(np.sum([np.abs(E.center) for E in ellipsoids])) * (1.0 + 4.0 * u)
-    lam_p = float(certified_lambda_min(Q[None])[0])
+    if n == 2:  # λ_min ≥ det/tr, det rounded down (3 roundings): no factorization needed
+        q00, q01, q11 = float(Q[0, 0]), float(Q[0, 1]), float(Q[1, 1])
+        det_lo = q00 * q11 - q01 * q01 - 4.0 * u * (q00 * q11 + q01 * q01)
+        lam_p = max(0.0, det_lo / ((q00 + q11) * (1.0 + 4.0 * u)))
+    else:
+        lam_p = float(certified_lambda_min(Q[None])[0])
     lam = (0.5 * beta + max(0.0, lam_p - eps)) * (1.0 - 4.0 * u)
     f = (1.0 + d / math.sqrt(lam) * (1.0 + 4.0 * u)) ** 2 * (1.0 + 8.0 * u)
     return Ellipsoid(c, f * (Q + beta * np.eye(n)))

@@ -226,8 +226,8 @@ def khachiyan_mvee(
     MveeResult
         Method ``"khachiyan"``; the ellipsoid ``E(c(u), (n + (n+1)ε₊)·Σ(u))`` contains every
         point (ε₊ the final positive-side gap); the stored doubles are checked to hold every
-        point in exact rational arithmetic (scaled up by a few ulps when rounding would lose
-        one); ``volume_lower`` is the dual bound of ``u``.
+        point (scaled up by ``1 + 1e-9``, the points near the boundary then checked in exact
+        rational arithmetic); ``volume_lower`` is the dual bound of ``u``.
 
     Notes
     -----
@@ -305,19 +305,30 @@ def _exact_max_form(points: FloatArray, center: FloatArray, shape: FloatArray) -
         y: list[Fraction] = []
         for i in range(n):  # L y = p − c
             y.append(Fraction(float(p[i])) - c[i] - sum(L[i][k] * y[k] for k in range(i)))
-        worst = max(worst, sum(y[i] * y[i] / D[i] for i in range(n)))
+        worst = max(worst, sum((y[i] * y[i] / D[i] for i in range(n)), Fraction(0)))
     return worst
 
 
 def _holding_all(points: FloatArray, center: FloatArray, shape: FloatArray) -> Ellipsoid:
     """``E(center, t·shape)`` with ``t ≥ 1`` so that every point is inside, checked exactly.
 
-    The shape was computed in floating point (whitening, the map back); its quadratic form at
-    the points is evaluated exactly and the shape scaled up (rounded up, re-checked) until every
-    point has form ≤ 1, so "contains every point" holds for the stored doubles.
+    The shape was computed in floating point (whitening, the map back). It is first scaled by
+    the largest quadratic form of the points evaluated in floating point times ``1 + 1e-9``;
+    a point whose float form is then below ``1 − 1e-6`` is inside when the float evaluation
+    errs by less than that (``100·n·u·κ < 1e-7``, else every point is checked); the others —
+    the few on the boundary — are evaluated exactly in rational arithmetic, and the shape scaled
+    up (rounded up, re-checked) until every one has form ≤ 1.
     """
+    n = center.shape[0]
+    d = points - center
+    q = np.einsum("ij,ij->i", d, np.linalg.solve(shape, d.T).T)
+    shape = shape * (max(1.0, float(q.max())) * (1.0 + 1e-9))
+    q = q / (max(1.0, float(q.max())) * (1.0 + 1e-9))
+    lam = np.linalg.eigvalsh(shape)
+    kappa = float(lam[-1] / lam[0]) if lam[0] > 0.0 else math.inf
+    near = points if 100.0 * n * 2.0**-53 * kappa >= 1e-7 else points[q > 1.0 - 1e-6]
     for _ in range(4):
-        worst = _exact_max_form(points, center, shape)
+        worst = _exact_max_form(near, center, shape)
         if worst <= 1:
             return Ellipsoid(center, shape)
         shape = shape * (float(worst) * (1.0 + 2.0**-50))  # rounded up; checked again
