@@ -208,7 +208,7 @@ def _tangent_ball2(c0, c1, p00, p01, p11, u0, u1, bl, bh, cut_tol):
     return x0, x1, rad
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     """:func:`_cut2_core` plus the TANGENT ball, in the tuple layout of :func:`cut2_shape`."""
     r = _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol)
@@ -221,7 +221,7 @@ def _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     return st, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, r[9], r[10]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417, ARG001
     """One 2-D parallel cut on scalars, rounded outward (the batch kernels' form, no factor).
 
@@ -264,7 +264,7 @@ def cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_
     return r[0], c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, r[9], r[10]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
     """One 2-D parallel cut on scalars, rounded outward, with the new shape's Cholesky factor.
 
@@ -523,20 +523,15 @@ def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch,
     out_p[i, 1, 1] = q11
 
 
-@njit(cache=True, error_model="numpy")
-def seq2_serial(centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
-                status, out_c, out_p):
-    """Sequential cuts of every row (2-D), one thread; outputs written in place."""
-    for i in range(centers.shape[0]):
-        _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
-                  status, out_c, out_p)
+@njit(cache=True, nogil=True, error_model="numpy")
+def seq2_rows(i0, i1, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
+              status, out_c, out_p):
+    """Sequential cuts of the rows ``i0 ≤ i < i1`` (2-D); outputs written in place.
 
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def seq2_parallel(centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
-                  status, out_c, out_p):
-    """Sequential cuts of every row (2-D), numba threads; outputs written in place."""
-    for i in prange(centers.shape[0]):
+    One compiled kernel for one thread and for many: :func:`setfusion._numba.run_chunks` splits
+    the rows over threads (each row writes only its own outputs).
+    """
+    for i in range(i0, i1):
         _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
                   status, out_c, out_p)
 
@@ -648,25 +643,22 @@ def check_strips(normals, lo, hi, active):
     return -1, -1, CODE_OK
 
 
-@njit(cache=True, parallel=True)
-def count_invalid_rows2(centers, shapes, normals, lo, hi, active, sym_rtol, pd_rtol):
-    """Count the rows with an invalid 2-D prior or active strip (numba threads).
+@njit(cache=True, nogil=True)
+def flag_invalid_rows2(i0, i1, centers, shapes, normals, lo, hi, active, sym_rtol, pd_rtol, bad):
+    """``bad[i]`` for the rows ``i0 ≤ i < i1``: whether the 2-D prior or an active strip is invalid.
 
-    The fast, parallel half of the validation; :func:`check_priors2` and :func:`check_strips`
-    then locate the first bad row for the error message when this is not zero.
+    The fast half of the validation (:func:`setfusion._numba.run_chunks` splits the rows over
+    threads); :func:`check_priors2` and :func:`check_strips` then locate the first bad row for
+    the error message when a row is flagged.
     """
-    n_bad = 0
-    for i in prange(centers.shape[0]):
-        bad = 0
-        if _prior_code2(i, centers, shapes, sym_rtol, pd_rtol) != CODE_OK:
-            bad = 1
-        else:
+    for i in range(i0, i1):
+        flag = _prior_code2(i, centers, shapes, sym_rtol, pd_rtol) != CODE_OK
+        if not flag:
             for j in range(normals.shape[1]):
                 if active[i, j] and _strip_code(i, j, normals, lo, hi) != CODE_OK:
-                    bad = 1
+                    flag = True
                     break
-        n_bad += bad
-    return n_bad
+        bad[i] = flag
 
 
 # -------------------------------------------------------------------------------- n-D numpy

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._numba import kernel_array, run_chunks
 from .._typing import ArrayLike, FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip, check_compatible
@@ -383,7 +384,7 @@ def _batch_array(value: ArrayLike, shape: tuple[int | None, ...], name: str) -> 
     if not ok:
         expected = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
         raise ShapeError(f"{name}: expected shape {expected}, found {arr.shape}")
-    return np.ascontiguousarray(arr)
+    return kernel_array(arr)  # C-contiguous and writeable: one compiled signature per kernel
 
 
 def _raise_prior_error(row: int, code: int, centers: FloatArray, shapes: FloatArray) -> None:
@@ -424,13 +425,17 @@ def _validate_rows(centers: FloatArray, shapes: FloatArray, normals: FloatArray,
                    single_strip: bool) -> None:
     """Validate every prior and active strip; raise naming the first bad row.
 
-    ``normals`` (B, M, n), ``lo``/``hi``/``active`` (B, M). In 2-D with many rows a parallel
-    counting pass runs first, and the serial locating pass only when something is wrong.
+    ``normals`` (B, M, n), ``lo``/``hi``/``active`` (B, M). In 2-D a flagging pass runs first
+    (on numba's threads when ``parallel`` and there are many rows), and the serial locating
+    pass only when a row is flagged.
     """
     B, n = centers.shape
-    if n == 2 and parallel and B >= _PARALLEL_MIN_ROWS and _k.count_invalid_rows2(
-            centers, shapes, normals, lo, hi, active, SYMMETRY_RTOL, PD_RTOL) == 0:
-        return
+    if n == 2:
+        bad = np.zeros(B, dtype=np.bool_)
+        run_chunks(_k.flag_invalid_rows2, B, centers, shapes, normals, lo, hi, active,
+                   SYMMETRY_RTOL, PD_RTOL, bad, parallel=parallel and B >= _PARALLEL_MIN_ROWS)
+        if not bad.any():
+            return
     if n == 2:
         row, code = _k.check_priors2(centers, shapes, SYMMETRY_RTOL, PD_RTOL)
     else:
@@ -586,12 +591,12 @@ def sequential_cuts_batch(
             raise ShapeError(f"active: expected shape ({B}, {M}), found {act_in.shape}")
         if act_in.dtype != np.bool_:
             raise ValidationError(f"active: expected a boolean array, found dtype {act_in.dtype}")
-        act = np.ascontiguousarray(act_in)
+        act = kernel_array(act_in, np.bool_)
     ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
     _validate_rows(C, P, A, L, H, act, parallel, single_strip=False)
     status = np.empty(B, dtype=np.int8)
     out_c = np.empty((B, 2))
     out_p = np.empty((B, 2, 2))
-    kernel = _k.seq2_parallel if parallel and B >= _PARALLEL_MIN_ROWS else _k.seq2_serial
-    kernel(C, P, A, L, H, act, ct, ts, pr, status, out_c, out_p)
+    run_chunks(_k.seq2_rows, B, C, P, A, L, H, act, ct, ts, pr, status, out_c, out_p,
+               parallel=parallel and B >= _PARALLEL_MIN_ROWS)
     return _frozen_result(status, out_c, out_p)
