@@ -7,7 +7,9 @@ Run: ``python benchmarks/bench_cold_start.py`` (a few minutes). Prints
   pointed at a new temporary directory, ``$NUMBA_CACHE_DIR`` removed, so that both caches
   live in it) — the cold run, which compiles every kernel and computes the fields;
 * the same command again in the same environment — the warm run, which loads both caches;
-* the ratio cold/warm (target ≤ 2).
+* the ratio cold/warm (target ≤ 2), of the wall times and of the CPU times (user + system of
+  the child: on a shared, loaded machine the wall times of the two runs see different loads,
+  the CPU times much less so).
 
 ``--top N`` also lists the N functions with the most numba compile time in the cold run: the run
 is then made through :func:`experiments.cli.main` in a child process with a listener on numba's
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -66,18 +69,21 @@ def _profile_child(report: Path, argv: list[str]) -> int:
     return int(code or 0)
 
 
-def _run(env: dict[str, str], argv: list[str], profile: Path | None) -> float:
-    """Wall time (s) of one run of the paper command in a child process."""
+def _run(env: dict[str, str], argv: list[str], profile: Path | None) -> tuple[float, float]:
+    """Wall and CPU time (s, user + system) of one run of the paper command in a child."""
     if profile is None:
         cmd = [sys.executable, "-m", "experiments", *argv]
     else:
         cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(profile), *argv]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, cwd=_ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     if proc.returncode != 0:
         sys.exit(f"command failed ({proc.returncode}): {' '.join(cmd)}\n{proc.stderr[-3000:]}")
-    return wall
+    return wall, cpu
 
 
 def main() -> None:
@@ -107,9 +113,12 @@ def main() -> None:
         cold = _run(env, ["paper", "--out", str(tmp / "cold"), "--no-progress", *extra], profile)
         numba_files = sum(1 for p in (tmp / "cache" / "numba").rglob("*") if p.is_file())
         warm = _run(env, ["paper", "--out", str(tmp / "warm"), "--no-progress", *extra], None)
-        print(f"cold (empty caches)   {cold:7.1f} s   ({numba_files} numba cache files written)")
-        print(f"warm (caches filled)  {warm:7.1f} s")
-        print(f"cold / warm           {cold / warm:7.2f}   (target <= 2)")
+        print("                       wall      CPU (user + system)")
+        print(f"cold (empty caches)   {cold[0]:7.1f} s {cold[1]:7.1f} s   "
+              f"({numba_files} numba cache files written)")
+        print(f"warm (caches filled)  {warm[0]:7.1f} s {warm[1]:7.1f} s")
+        print(f"cold / warm           {cold[0] / warm[0]:7.2f}   {cold[1] / warm[1]:7.2f}     "
+              f"(target <= 2, wall)")
         if profile is not None:
             rep = json.loads(profile.read_text())
             total = sum(rep["self"].values())

@@ -208,10 +208,12 @@ def _tangent_ball2(c0, c1, p00, p01, p11, u0, u1, bl, bh, cut_tol):
     return x0, x1, rad
 
 
-@njit(cache=True, error_model="numpy")
-def _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
-    """:func:`_cut2_core` plus the TANGENT ball, in the tuple layout of :func:`cut2_shape`."""
-    r = _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol)
+@njit(cache=True, inline="always", error_model="numpy")
+def _cut2_result(r, c0, c1, p00, p01, p11, cut_tol):
+    """A :func:`_cut2_core` result ``r`` for the prior ``(c, P)``, as :func:`cut2_shape` lays it.
+
+    Adds ``s`` of a REDUCED shape and the ball of a TANGENT cap; other statuses keep the prior.
+    """
     st = r[0]
     if st == STATUS_REDUCED:  # s = q11 − q01²/q00 = det/q00 (cancellation-free, > 2⁻¹⁰⁰⁰)
         return st, r[1], r[2], r[3], r[4], r[5], r[6] / r[3], 0.0, 0.0, r[9], r[10]
@@ -219,6 +221,17 @@ def _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
         t0, t1, rad = _tangent_ball2(c0, c1, p00, p01, p11, r[7], r[8], r[11], r[12], cut_tol)
         return st, t0, t1, p00, p01, p11, rad, 0.0, 0.0, r[9], r[10]
     return st, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, r[9], r[10]
+
+
+@njit(cache=True, error_model="numpy")
+def _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
+    """:func:`_cut2_core` plus the TANGENT ball, in the tuple layout of :func:`cut2_shape`.
+
+    A called (not inlined) function: :func:`cut2_shape` calls it twice, and every caller of
+    ``cut2_shape`` shares this one compiled copy of the kernel.
+    """
+    return _cut2_result(_cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol),
+                        c0, c1, p00, p01, p11, cut_tol)
 
 
 @njit(cache=True, error_model="numpy")
@@ -475,65 +488,66 @@ def tangent_ball_misses(t0, t1, rad, a0, a1, lo, hi):
     return False
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
-              status, out_c, out_p):
-    c0 = centers[i, 0]
-    c1 = centers[i, 1]
-    p00 = shapes[i, 0, 0]
-    p01 = 0.5 * (shapes[i, 0, 1] + shapes[i, 1, 0])
-    p11 = shapes[i, 1, 1]
-    x0, x1, q00, q01, q11 = c0, c1, p00, p01, p11  # the current ellipse
-    st = STATUS_UNCHANGED
-    t0 = 0.0
-    t1 = 0.0
-    rad = 0.0
-    for j in range(normals.shape[1]):
-        if not active[i, j]:
-            continue
-        a0 = normals[i, j, 0]
-        a1 = normals[i, j, 1]
-        if st == STATUS_TANGENT:
-            # the current set lies in the ball(t, rad): empty only if the strip misses the ball
-            if tangent_ball_misses(t0, t1, rad, a0, a1, lo[i, j], hi[i, j]):
-                st = STATUS_EMPTY
-                break
-            continue
-        r = cut2_shape(x0, x1, q00, q01, q11, a0, a1, lo[i, j], hi[i, j],
-                 cut_tol, thin_switch, pad_rtol)
-        if r[0] == STATUS_EMPTY:
-            st = STATUS_EMPTY
-            break
-        if r[0] == STATUS_TANGENT:
-            st = STATUS_TANGENT
-            t0 = r[1]
-            t1 = r[2]
-            rad = r[6]
-        elif r[0] == STATUS_REDUCED:
-            st = STATUS_REDUCED
-            x0, x1, q00, q01, q11 = r[1], r[2], r[3], r[4], r[5]
-    status[i] = st
-    if st == STATUS_EMPTY or st == STATUS_TANGENT:
-        x0, x1, q00, q01, q11 = c0, c1, p00, p01, p11
-    out_c[i, 0] = x0
-    out_c[i, 1] = x1
-    out_p[i, 0, 0] = q00
-    out_p[i, 0, 1] = q01
-    out_p[i, 1, 0] = q01
-    out_p[i, 1, 1] = q11
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
 def seq2_rows(i0, i1, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
               status, out_c, out_p):
     """Sequential cuts of the rows ``i0 ≤ i < i1`` (2-D); outputs written in place.
 
-    One compiled kernel for one thread and for many: :func:`setfusion._numba.run_chunks` splits
-    the rows over threads (each row writes only its own outputs).
+    Each cut is :func:`cut2_shape`: the common case (magnitudes that need no rescaling) runs
+    :func:`_cut2_core` inlined here, the rare rest calls ``cut2_shape``. One compiled kernel
+    for one thread and for many: :func:`setfusion._numba.run_chunks` splits the rows over
+    threads (each row writes only its own outputs).
     """
     for i in range(i0, i1):
-        _seq2_row(i, centers, shapes, normals, lo, hi, active, cut_tol, thin_switch, pad_rtol,
-                  status, out_c, out_p)
+        c0 = centers[i, 0]
+        c1 = centers[i, 1]
+        p00 = shapes[i, 0, 0]
+        p01 = 0.5 * (shapes[i, 0, 1] + shapes[i, 1, 0])
+        p11 = shapes[i, 1, 1]
+        x0, x1, q00, q01, q11 = c0, c1, p00, p01, p11  # the current ellipse
+        st = STATUS_UNCHANGED
+        t0 = 0.0
+        t1 = 0.0
+        rad = 0.0
+        for j in range(normals.shape[1]):
+            if not active[i, j]:
+                continue
+            a0 = normals[i, j, 0]
+            a1 = normals[i, j, 1]
+            lo_ij = lo[i, j]
+            hi_ij = hi[i, j]
+            if st == STATUS_TANGENT:
+                # the current set lies in the ball(t, rad): empty only if the strip misses it
+                if tangent_ball_misses(t0, t1, rad, a0, a1, lo_ij, hi_ij):
+                    st = STATUS_EMPTY
+                    break
+                continue
+            if _is_safe2(x0, x1, q00, q11, a0, a1, lo_ij, hi_ij):  # cut2_shape's safe path
+                r = _cut2_result(_cut2_core(x0, x1, q00, q01, q11, a0, a1, lo_ij, hi_ij,
+                                            cut_tol, pad_rtol), x0, x1, q00, q01, q11, cut_tol)
+            else:
+                r = cut2_shape(x0, x1, q00, q01, q11, a0, a1, lo_ij, hi_ij, cut_tol,
+                               thin_switch, pad_rtol)
+            if r[0] == STATUS_EMPTY:
+                st = STATUS_EMPTY
+                break
+            if r[0] == STATUS_TANGENT:
+                st = STATUS_TANGENT
+                t0 = r[1]
+                t1 = r[2]
+                rad = r[6]
+            elif r[0] == STATUS_REDUCED:
+                st = STATUS_REDUCED
+                x0, x1, q00, q01, q11 = r[1], r[2], r[3], r[4], r[5]
+        status[i] = st
+        if st == STATUS_EMPTY or st == STATUS_TANGENT:
+            x0, x1, q00, q01, q11 = c0, c1, p00, p01, p11
+        out_c[i, 0] = x0
+        out_c[i, 1] = x1
+        out_p[i, 0, 0] = q00
+        out_p[i, 0, 1] = q01
+        out_p[i, 1, 0] = q01
+        out_p[i, 1, 1] = q11
 
 
 # ------------------------------------------------------------------------------ validation
