@@ -227,8 +227,9 @@ def _cut2_result(r, c0, c1, p00, p01, p11, cut_tol):
 def _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     """:func:`_cut2_core` plus the TANGENT ball, in the tuple layout of :func:`cut2_shape`.
 
-    A called (not inlined) function: :func:`cut2_shape` calls it twice, and every caller of
-    ``cut2_shape`` shares this one compiled copy of the kernel.
+    A called (not inlined) function: :func:`cut2_shape` and :func:`seq2_rows` call it, and
+    every caller of either shares this one compiled copy of the kernel (inlining it, and
+    ``cut2_shape``, into each caller multiplied their compile time).
     """
     return _cut2_result(_cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol),
                         c0, c1, p00, p01, p11, cut_tol)
@@ -493,8 +494,8 @@ def seq2_rows(i0, i1, centers, shapes, normals, lo, hi, active, cut_tol, thin_sw
               status, out_c, out_p):
     """Sequential cuts of the rows ``i0 ≤ i < i1`` (2-D); outputs written in place.
 
-    Each cut is :func:`cut2_shape`: the common case (magnitudes that need no rescaling) runs
-    :func:`_cut2_core` inlined here, the rare rest calls ``cut2_shape``. One compiled kernel
+    Each cut is :func:`cut2_shape`: the common case (magnitudes that need no rescaling) calls
+    :func:`_cut2_safe` directly, the rare rest ``cut2_shape``. One compiled kernel
     for one thread and for many: :func:`setfusion._numba.run_chunks` splits the rows over
     threads (each row writes only its own outputs).
     """
@@ -523,8 +524,7 @@ def seq2_rows(i0, i1, centers, shapes, normals, lo, hi, active, cut_tol, thin_sw
                     break
                 continue
             if _is_safe2(x0, x1, q00, q11, a0, a1, lo_ij, hi_ij):  # cut2_shape's safe path
-                r = _cut2_result(_cut2_core(x0, x1, q00, q01, q11, a0, a1, lo_ij, hi_ij,
-                                            cut_tol, pad_rtol), x0, x1, q00, q01, q11, cut_tol)
+                r = _cut2_safe(x0, x1, q00, q01, q11, a0, a1, lo_ij, hi_ij, cut_tol, pad_rtol)
             else:
                 r = cut2_shape(x0, x1, q00, q01, q11, a0, a1, lo_ij, hi_ij, cut_tol,
                                thin_switch, pad_rtol)
