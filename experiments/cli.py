@@ -47,9 +47,9 @@ from setfusion.errors import ConfigError, SetFusionError
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_CONFIG = 2
-COLD_COMPILE_SECONDS = 80
-"""First-run compile estimate (s) for the notice: 71 s of numba compile events in a cold ``paper``
-run (fresh clone, empty caches, shared 2-core machine)."""
+COLD_COMPILE_SECONDS = 70
+"""First-run compile estimate (s) for the notice: 60 s of numba compile events in a cold ``paper``
+run (empty caches, 2-core machine; ``benchmarks/bench_cold_start.py --top``), rounded up."""
 
 
 class _Parser(argparse.ArgumentParser):
