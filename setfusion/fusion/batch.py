@@ -330,6 +330,17 @@ def cut2_packed(c, P, a, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _store_row2(out_c, out_p, i, x0, x1, q00, q01, q11):
+    """Write row ``i``: centre ``(x0, x1)``, symmetric shape ``[[q00, q01], [q01, q11]]``."""
+    out_c[i, 0] = x0
+    out_c[i, 1] = x1
+    out_p[i, 0, 0] = q00
+    out_p[i, 0, 1] = q01
+    out_p[i, 1, 0] = q01
+    out_p[i, 1, 1] = q11
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
                 status, out_c, out_p):
     """Row ``i`` through :func:`cut2_shape` (any magnitude; the second pass of the batch)."""
@@ -342,19 +353,9 @@ def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_r
                    cut_tol, thin_switch, pad_rtol)
     status[i] = r[0]
     if r[0] == STATUS_REDUCED:
-        out_c[i, 0] = r[1]
-        out_c[i, 1] = r[2]
-        out_p[i, 0, 0] = r[3]
-        out_p[i, 0, 1] = r[4]
-        out_p[i, 1, 0] = r[4]
-        out_p[i, 1, 1] = r[5]
+        _store_row2(out_c, out_p, i, r[1], r[2], r[3], r[4], r[5])
     else:  # the prior's centre and shape (the status tells)
-        out_c[i, 0] = c0
-        out_c[i, 1] = c1
-        out_p[i, 0, 0] = p00
-        out_p[i, 0, 1] = p01
-        out_p[i, 1, 0] = p01
-        out_p[i, 1, 1] = p11
+        _store_row2(out_c, out_p, i, c0, c1, p00, p01, p11)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -549,12 +550,7 @@ def seq2_rows(i0, i1, centers, shapes, normals, lo, hi, active, cut_tol, thin_sw
         status[i] = st
         if st == STATUS_EMPTY or st == STATUS_TANGENT:
             x0, x1, q00, q01, q11 = c0, c1, p00, p01, p11
-        out_c[i, 0] = x0
-        out_c[i, 1] = x1
-        out_p[i, 0, 0] = q00
-        out_p[i, 0, 1] = q01
-        out_p[i, 1, 0] = q01
-        out_p[i, 1, 1] = q11
+        _store_row2(out_c, out_p, i, x0, x1, q00, q01, q11)
 
 
 # ------------------------------------------------------------------------------ validation
