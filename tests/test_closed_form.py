@@ -1,6 +1,6 @@
 """Closed-form parallel cut, sequential cuts and their batches, against independent oracles.
 
-Oracles: published reference values (Todd 1982), the classic
+Oracles: published reference values ([Tod82], docs/theory.md "References"), the classic
 deep-cut formula, the support function (emptiness), samples of the true intersection
 (soundness), a brute-force search over the S-procedure family (minimality), a 60-digit
 ``decimal`` evaluation (thin-strip accuracy) and ``parallel_cut`` itself for the batches.
@@ -157,8 +157,8 @@ def rel(A: np.ndarray, B: np.ndarray) -> float:
 
 # ------------------------------------------------------------------------ reference values
 def test_unit_disk_cut_at_quarter_reference_area() -> None:
-    # (Todd 1982, "On minimum volume ellipsoids containing part of a given
-    # ellipsoid", Math. of OR 7(2)): unit disk ∩ {y ≤ 0.25} → minimum area 0.93169499·π
+    # ([Tod82]; docs/theory.md, "Reference problems with known answers"):
+    # unit disk ∩ {y ≤ 0.25} → minimum area 0.93169499·π
     r = parallel_cut(Ellipsoid.ball([0.0, 0.0], 1.0), Strip.half_space([0.0, 1.0], 0.25))
     assert r.status is R and r.method == "closed_form"
     assert r.volume / math.pi == pytest.approx(0.93169499, abs=5e-9)

@@ -52,3 +52,13 @@ def test_every_docs_section_reference_exists() -> None:
                 missing.append(f"{path.relative_to(ROOT)}: docs/{doc}.md \"{section}\"")
     assert checked >= 20  # the pattern still finds the references the code makes
     assert not missing, "\n".join(missing)
+
+
+def test_every_literature_tag_is_in_the_reference_list() -> None:
+    theory = (ROOT / "docs" / "theory.md").read_text(encoding="utf-8")
+    listed = set(re.findall(r"^\* \[([A-Z][A-Za-z]*\d\d)\]", theory, flags=re.M))
+    listed |= set(re.findall(r"; \[([A-Z][A-Za-z]*\d\d)\]", theory))  # two works on one line
+    used = {tag for path in SOURCES if path.suffix == ".py"
+            for tag in re.findall(r"\[([A-Z][A-Za-z]*\d\d)\]", path.read_text(encoding="utf-8"))}
+    assert {"BGT81", "Tod82", "BV04"} <= used  # the pattern still finds the tags the code uses
+    assert used <= listed, f"tags without an entry in docs/theory.md, References: {used - listed}"

@@ -3,8 +3,8 @@
 Nothing here validates or builds set objects: these functions work on raw float64 arrays and
 are called by :mod:`setfusion.fusion.closed_form`, which validates at the public boundary.
 
-The update (``docs/theory.md``, "The parallel cut with clipping"; Bland, Goldfarb & Todd
-1981; Todd 1982), for
+The update (``docs/theory.md``, "The parallel cut with clipping"; [BGT81],
+[Tod82] in its "References"), for
 ``E(c, P) ∩ {lo ≤ aᵀx ≤ hi}`` in dimension ``n ≥ 2``::
 
     τ = √(aᵀPa), u = Pa/τ, α∓ = (lo|hi − aᵀc)/τ, clipped to [−1, 1]

@@ -1,7 +1,8 @@
 """Closed-form minimum-volume ellipsoid of an ellipsoid ∩ strip (the parallel cut), one or many.
 
 The exact minimum-volume ellipsoid containing ``E(c, P) ∩ {lo ≤ aᵀx ≤ hi}`` in dimension
-n ≥ 2 is the "parallel cut" of the ellipsoid method (Bland, Goldfarb & Todd 1981; Todd 1982).
+n ≥ 2 is the "parallel cut" of the ellipsoid method ([BGT81], [Tod82] in ``docs/theory.md``,
+"References").
 It is the paper's relation (6) with M = 1, solved by the Appendix, relations (8)-(12), once the
 Appendix is corrected and clipped (see ``setfusion.fusion.deller`` for the paper's own form).
 
@@ -10,12 +11,6 @@ This module holds the public, validated entry points: :func:`parallel_cut` (one 
 current ellipsoid), and the batched :func:`parallel_cut_batch` / :func:`sequential_cuts_batch`
 over many ellipsoids at once. The arithmetic lives in :mod:`setfusion.fusion.batch` (a compiled
 2-D kernel and a vectorized n-D one), shared by all four so that they agree row by row.
-
-References
-----------
-R. G. Bland, D. Goldfarb, M. J. Todd, "The ellipsoid method: a survey", Operations Research
-29(6), 1981. M. J. Todd, "On minimum volume ellipsoids containing part of a given ellipsoid",
-Mathematics of Operations Research 7(2), 1982.
 """
 
 from __future__ import annotations

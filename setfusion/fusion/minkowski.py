@@ -10,11 +10,10 @@ For every ``p > 0``, ``E(c₁, Q₁) ⊕ E(c₂, Q₂) ⊆ E(c₁ + c₂, (1 + 1
 
 For K ellipsoids the family is ``Σᵢ Qᵢ/βᵢ`` with ``βᵢ > 0``, ``Σβᵢ = 1`` (the two-ellipsoid case
 is ``β₁ = p/(1 + p)``). Minimum trace: ``βᵢ ∝ √tr Qᵢ``. Minimum volume: the stationarity
-condition ``βᵢ ∝ √tr(Q(β)⁻¹Qᵢ)`` solved by fixed-point iteration (A. Halder, "On the
-parameterized computation of minimum volume outer ellipsoid of Minkowski sum of ellipsoids",
-IEEE CDC 2018). ``log det Σᵢ Qᵢ/βᵢ`` is convex in ``tᵢ = −log βᵢ`` (the determinant is a
-polynomial with non-negative coefficients in ``1/βᵢ``), so the stationary point is the global
-minimum; every iterate is a sound outer bound.
+condition ``βᵢ ∝ √tr(Q(β)⁻¹Qᵢ)`` solved by fixed-point iteration ([Hal18] in
+``docs/theory.md``, "References"). ``log det Σᵢ Qᵢ/βᵢ`` is convex in ``tᵢ = −log βᵢ`` (the
+determinant is a polynomial with non-negative coefficients in ``1/βᵢ``), so the stationary point is
+the global minimum; every iterate is a sound outer bound.
 """
 
 from __future__ import annotations

@@ -2,19 +2,18 @@
 
 Two independent solvers:
 
-* :func:`mvee` — the log-det program of Boyd & Vandenberghe, *Convex Optimization*, §8.4.1:
+* :func:`mvee` — the log-det program of [BV04] §8.4.1 (``docs/theory.md``, "References"):
   ``maximize log det A  s.t.  ‖A pⱼ + b‖ ≤ 1`` (the ellipsoid ``{x : ‖Ax + b‖ ≤ 1}``), solved by
   cvxpy + Clarabel. The problem is compiled once per (n, capacity) with the points as a
   :class:`cvxpy.Parameter` (padded by repeating a point), so the cutting planes of the exact
   fusion do not recompile it.
 * :func:`khachiyan_mvee` — the Khachiyan / Todd–Yildirim first-order method with Wolfe–Atwood
-  away steps (Todd & Yildirim 2007, Discrete Appl. Math. 155; Kumar & Yildirim 2005, JOTA 126),
+  away steps ([TY07], [KY05]),
   used as an independent cross-check.
 
 Both report a lower bound on the optimal volume from dual weights ``u`` (any ``u ≥ 0`` with
 ``Σu = 1``): ``vol(MVEE) ≥ V_n·√det(n·Σ(u))`` with ``Σ(u) = Σuⱼpⱼpⱼᵀ − c(u)c(u)ᵀ`` and
-``c(u) = Σuⱼpⱼ`` (weak duality of the MVEE problem, Todd, *Minimum-Volume Ellipsoids*, SIAM
-2016, ch. 2), see :func:`dual_volume_bound`.
+``c(u) = Σuⱼpⱼ`` (weak duality of the MVEE problem, [Tod16] ch. 2), see :func:`dual_volume_bound`.
 """
 
 from __future__ import annotations
@@ -114,7 +113,8 @@ def dual_volume_bound(points: ArrayLike, weights: ArrayLike) -> float:
 
     Notes
     -----
-    Weak duality of the MVEE problem (Todd 2016, ch. 2): for every ``u`` in the simplex,
+    Weak duality of the MVEE problem ([Tod16] ch. 2, ``docs/theory.md``, "References"): for
+    every ``u`` in the simplex,
     ``ln det P* ≥ ln det(n·Σ(u))`` where ``P*`` is the optimal shape matrix.
     """
     P = _check_points(points)
@@ -170,7 +170,7 @@ def mvee(points: ArrayLike) -> MveeResult:
 
     Notes
     -----
-    Boyd & Vandenberghe §8.4.1: the ellipsoid ``{x : ‖Ax + b‖ ≤ 1}`` has centre ``−A⁻¹b`` and
+    [BV04] §8.4.1: the ellipsoid ``{x : ‖Ax + b‖ ≤ 1}`` has centre ``−A⁻¹b`` and
     shape ``A⁻²``. The points are whitened first (affine equivariance) for conditioning.
     """
     P = _check_points(points)

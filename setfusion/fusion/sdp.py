@@ -2,7 +2,7 @@
 
 The paper (section 4.2, relation (6)) fuses the prior ω̃ with M strips C′ᵢ by choosing weights αᵢ
 in ``ω̃ + Σ αᵢ C′ᵢ ≤ κ + Σ αᵢ`` that minimize the area. Written as an S-procedure
-(Boyd & Vandenberghe, *Convex Optimization*, §8.4.1), every set is a quadratic
+([BV04] §8.4.1 in ``docs/theory.md``, "References"), every set is a quadratic
 ``qᵢ(x) = xᵀFᵢx + 2gᵢᵀx + hᵢ ≤ 0`` and the smallest ellipsoid ``{x : (x − c)ᵀX(x − c) ≤ 1}``
 certified to contain the intersection solves
 
@@ -231,7 +231,7 @@ class SdpFusion:
 
     Notes
     -----
-    Paper: relation (6) with one weight αᵢ per strip; Boyd & Vandenberghe §8.4.1. The problem is
+    Paper: relation (6) with one weight αᵢ per strip; [BV04] §8.4.1. The problem is
     parametrized by the quadratic data of :class:`QuadraticData` (``F₀, g₀, h₀, Fᵢ = uᵢuᵢᵀ,
     G = [g₁ … g_M], h``): each parameter multiplies a variable only linearly, so the problem is
     DPP, and it is compiled once with :class:`CompiledConicProblem`. Use :func:`compiled_sdp`
@@ -386,7 +386,7 @@ def sdp_fusion(
         rigorous bound on the violation of the solver's candidate (from the LMI residual, see
         :func:`lmi_violation_bound`; the returned ellipsoid is the candidate inflated by
         ``√(1 + max_violation)``, so it contains the region); ``volume_upper``, the returned
-        volume; ``volume_lower``: for one cutting strip the closed-form (exact, Todd 1982)
+        volume; ``volume_lower``: for one cutting strip the closed-form (exact, [Tod82])
         minimum volume, for several the volume of the largest ball inside the region (valid,
         weak).
 
