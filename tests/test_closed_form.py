@@ -440,9 +440,9 @@ def test_parallel_cut_batch_agrees_row_by_row(n: int) -> None:
     assert sum(counts.values()) == 240 and counts[X] >= 30 and counts[T] >= 30
 
 
-def test_numba_2d_kernel_matches_numpy_nd_kernel() -> None:
+def test_2d_kernel_matches_nd_kernel() -> None:
     # two separately written implementations of the same update: the compiled 2-D kernel and
-    # the vectorized n-D numpy kernel run on the same 2-D rows
+    # the n-D kernel (a separate compiled loop, double-double) run on the same 2-D rows
     rng = np.random.default_rng(61)
     Es, Ss = batch_cases(rng, 800, 2)
     C, P, A, L, H = stack(Es, Ss)

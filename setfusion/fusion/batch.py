@@ -1,4 +1,4 @@
-"""Raw kernels of the closed-form parallel cut: compiled 2-D (numba) and vectorized n-D (numpy).
+"""Raw kernels of the closed-form parallel cut: compiled 2-D and n-D (numba; n = 1 numpy).
 
 Nothing here validates or builds set objects: these functions work on raw float64 arrays and
 are called by :mod:`setfusion.fusion.closed_form`, which validates at the public boundary.
@@ -24,7 +24,8 @@ width, where the plain information form ``δ·(P⁻¹ + σ/(1 − σ)·aaᵀ/τ�
 rounding error plus the floor ``SHAPE_PAD_RTOL·tr(P⁺)·I`` (see
 :data:`setfusion.tolerances.SHAPE_PAD_RTOL`), and by its centre's rounding: 2-D in
 ``docs/rounding.md``, "The 2-D parallel cut"; n-D (where ``P − uuᵀ`` is formed in
-double-double instead of as ``Π P Πᵀ``) in ``docs/rounding.md``, "The n-D parallel cut".
+double-double instead of as ``Π P Πᵀ``, by a compiled loop over the rows, compiled on its first
+call) in ``docs/rounding.md``, "The n-D parallel cut".
 
 Status codes (``int8``): :data:`STATUS_REDUCED` = 0, :data:`STATUS_UNCHANGED` = 1,
 :data:`STATUS_TANGENT` = 2, :data:`STATUS_EMPTY` = 3 (a larger code is a worse outcome).
@@ -33,12 +34,12 @@ Status codes (``int8``): :data:`STATUS_REDUCED` = 0, :data:`STATUS_UNCHANGED` = 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
+from .._numba import kernel_array
 from .._typing import BoolArray, FloatArray
 from .eft import UNIT_ROUNDOFF, dot2, two_prod, two_sum
 
@@ -678,9 +679,10 @@ def flag_invalid_rows2(i0, i1, centers, shapes, normals, lo, hi, active, sym_rto
         bad[i] = flag
 
 
-# -------------------------------------------------------------------------------- n-D numpy
+# ---------------------------------------------------------------------------------------- n-D
 # The n-D kernel is outward-rounded like the 2-D one; its bound is derived in docs/rounding.md,
-# "The n-D parallel cut". The constants below are the ones of that derivation.
+# "The n-D parallel cut". The constants below are the ones of that derivation. The numpy
+# double-double helpers serve the tangent-ball test and the numpy certified λ_min.
 _ND_CENTER_MAX = 2.0**500  # |c| (after rescaling) beyond this: the prior is returned
 _ND_BOUND_CLAMP = 2.0**600  # bounds are clamped here after rescaling (changes no outcome)
 _VELTKAMP = 134217729.0  # 2²⁷ + 1, the splitting constant of Dekker's TwoProduct
@@ -777,50 +779,6 @@ def certified_lambda_min(P: FloatArray) -> FloatArray:
     return np.where(ok & (t > 0.0), t, 0.0)
 
 
-OmegaRule = Callable[[FloatArray, FloatArray, int], FloatArray]
-"""``ω = rule(m, w, n)``: the S-procedure weight ``ω = 1 − σ ∈ (0, 1]`` of each row from the
-clipped normalized strip's midpoint ``m`` and half-width ``w`` (``ω = 1``: no reduction)."""
-
-
-def _optimal_omega(m: FloatArray, w: FloatArray, n: int) -> tuple[FloatArray, FloatArray]:
-    """``(ω, 1/ω)`` of the minimum-volume parallel cut, cancellation-free (module docstring)."""
-    w2 = w * w
-    p = m * m - w2  # p = α₋α₊
-    eta = 1.0 + n * p  # η = 1 + n·p   (η ≤ 0: unchanged)
-    h = 0.5 * (1.0 + p) + n * m * m  # h = (1 + p)/2 + n·m²
-    hme = n * w2 - 0.5 * (1.0 - p)  # h − η = n·w² − (1 − p)/2
-    sd = np.sqrt(hme * hme + (n - 1) * eta * w2)  # √D, D = (h − η)² + (n − 1)·η·w²
-    hsd = h + sd
-    neg = hme <= 0.0
-    # 1 − σ = (n − 1)·η·w²/((h + √D)(√D − h + η)) if h ≤ η, else (√D + h − η)/(h + √D)
-    num = np.where(neg, (n - 1) * eta * w2, sd + hme)
-    den = np.where(neg, (sd - hme) * hsd, hsd)
-    oms = np.where(eta > 0.0, num / den, 1.0)  # ω = 1 − σ
-    ioms = np.where(eta > 0.0, den / num, 1.0)  # 1/ω
-    return oms, ioms
-
-
-def _rescale_nd(C: FloatArray, P: FloatArray, A: FloatArray, L: FloatArray, H: FloatArray
-                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
-                           np.ndarray]:
-    """Step 0: ``x' = x/2ᵉ``, ``a' = a/2ᶠ`` for rows of extreme magnitude (exact powers of two)."""
-    B = C.shape[0]
-    dmax = np.max(np.diagonal(P, axis1=1, axis2=2), axis=1)
-    amax = np.max(np.abs(A), axis=1)
-    need = ~((dmax > _SAFE_LO) & (dmax < _SAFE_HI) & (amax > _SAFE_LO) & (amax < _SAFE_HI))
-    e = np.zeros(B, dtype=np.int64)
-    f = np.zeros(B, dtype=np.int64)
-    if need.any():
-        e[need] = np.frexp(dmax[need])[1] // 2
-        f[need] = np.frexp(amax[need])[1]
-    c = np.ldexp(C, -e[:, None])
-    Ps = np.ldexp(P, (-2 * e)[:, None, None])
-    a = np.ldexp(A, -f[:, None])
-    lo = np.clip(np.ldexp(L, -(e + f)), -_ND_BOUND_CLAMP, _ND_BOUND_CLAMP)
-    hi = np.clip(np.ldexp(H, -(e + f)), -_ND_BOUND_CLAMP, _ND_BOUND_CLAMP)
-    return c, Ps, a, lo, hi, e
-
-
 def _cut_1d(C: FloatArray, P: FloatArray, A: FloatArray, L: FloatArray, H: FloatArray,
             cut_tol: float, pad_rtol: float) -> NDCut:
     """The interval intersection (n = 1), rounded outward (docs/rounding.md, n-D step 8)."""
@@ -865,6 +823,389 @@ def _cut_1d(C: FloatArray, P: FloatArray, A: FloatArray, L: FloatArray, H: Float
     return NDCut(status, out_c, out_p, points, radius, al, ah, pad)
 
 
+# --------------------------------------------------------------- the n-D kernel, compiled
+OMEGA_MIN_VOLUME: int = 0
+"""``rule`` of :func:`cut_nd_full`: the minimum-volume parallel cut's ``ω``."""
+OMEGA_DELLER: int = 1
+"""``rule`` of :func:`cut_nd_full`: the Deller form's ``ω = 1/(1 + λ)``, ``λ`` of relation (10)."""
+_JACOBI_SWEEPS = 10  # at most this many sweeps of the λ_min estimate (quadratic convergence)
+_JACOBI_OFF = 1e-30  # converged: Σ off-diagonal² ≤ this·Σ diagonal² (the eigenvalues then err
+# by ~ off²/gap, second order: far below the rounding of the entries)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _fmax(x, y):
+    """``np.maximum`` of two floats (NaN if either is)."""
+    return x if x >= y or x != x else y
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _fmin(x, y):
+    """``np.minimum`` of two floats (NaN if either is)."""
+    return x if x <= y or x != x else y
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _min_volume_weight(m, w, n):
+    """``(ω, 1/ω)`` of the minimum-volume parallel cut, cancellation-free (module docstring)."""
+    w2 = w * w
+    p = m * m - w2  # p = α₋α₊
+    eta = 1.0 + n * p  # η = 1 + n·p   (η ≤ 0: unchanged)
+    if not eta > 0.0:
+        return 1.0, 1.0
+    h = 0.5 * (1.0 + p) + n * m * m  # h = (1 + p)/2 + n·m²
+    hme = n * w2 - 0.5 * (1.0 - p)  # h − η = n·w² − (1 − p)/2
+    sd = np.sqrt(hme * hme + (n - 1) * eta * w2)  # √D, D = (h − η)² + (n − 1)·η·w²
+    hsd = h + sd
+    # 1 − σ = (n − 1)·η·w²/((h + √D)(√D − h + η)) if h ≤ η, else (√D + h − η)/(h + √D)
+    if hme <= 0.0:
+        num = (n - 1) * eta * w2
+        den = (sd - hme) * hsd
+    else:
+        num = sd + hme
+        den = hsd
+    return num / den, den / num  # ω = 1 − σ, 1/ω
+
+
+@njit(cache=True, error_model="numpy")
+def deller_lambda(m, w, n):
+    """Relation (10) in normalized units: the weight ``λ = αG`` from ``m = b/√G``, ``w = 1/√G``.
+
+    Multiplying (10) by ``w²`` (``G = 1/w²``, ``b = m/w``) gives
+    ``(n − 1)w²λ² + ((2n − 1)w² − 1 + m²)λ + n(w² − m²) − 1 = 0``, whose coefficients stay
+    bounded for any strip width; its positive root (0 when ``n(w² − m²) − 1 ≥ 0``, the rule
+    ``n(1 − b²) ≥ G`` of no reduction) is returned (floats; ``docs/rounding.md``, "The Deller
+    form").
+    """
+    qa = (n - 1) * w * w  # (n − 1)w²
+    qb = (2 * n - 1) * w * w - 1.0 + m * m  # (2n − 1)w² − 1 + m²
+    qc = n * (w * w - m * m) - 1.0  # n(w² − m²) − 1 = −η
+    if not qc < 0.0:
+        return 0.0
+    sq = np.sqrt(qb * qb - 4.0 * qa * qc)  # qc < 0 < qa: real roots of opposite signs
+    if qb >= 0.0:
+        return -2.0 * qc / (qb + sq)
+    return (-qb + sq) / (2.0 * qa)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _deller_weight(m, w, n):
+    """``(ω, 1/ω)`` of the Deller form: ``ω = 1/(1 + λ)`` (``ω = 1``: no reduction)."""
+    lam = deller_lambda(m, w, n)
+    oms = 1.0 / (1.0 + lam) if lam > 0.0 else 1.0
+    return oms, 1.0 / oms
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobi_lambda_min(A, W):
+    """An estimate of ``λ_min`` of the symmetric ``A`` by cyclic Jacobi rotations (in ``W``).
+
+    Only an estimate: :func:`_certified_lambda_min` certifies what it uses by a Cholesky test.
+    """
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = A[i, j]
+    for _ in range(_JACOBI_SWEEPS):
+        off = 0.0
+        dia = 0.0
+        for i in range(n):
+            dia += W[i, i] * W[i, i]
+            for j in range(i + 1, n):
+                off += W[i, j] * W[i, j]
+        if not off > _JACOBI_OFF * dia:  # converged (or non-finite): stop
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = W[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (W[q, q] - W[p, p]) / (2.0 * apq)  # the rotation that zeroes W[p, q]
+                t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                cs = 1.0 / np.sqrt(t * t + 1.0)
+                sn = t * cs
+                for k in range(n):
+                    wkp, wkq = W[k, p], W[k, q]
+                    W[k, p] = cs * wkp - sn * wkq
+                    W[k, q] = sn * wkp + cs * wkq
+                for k in range(n):
+                    wpk, wqk = W[p, k], W[q, k]
+                    W[p, k] = cs * wpk - sn * wqk
+                    W[q, k] = sn * wpk + cs * wqk
+    lam = W[0, 0]
+    for i in range(1, n):
+        lam = _fmin(lam, W[i, i])
+    return lam
+
+
+@njit(cache=True, error_model="numpy")
+def _certified_lambda_min(A, W):
+    """A certain lower bound ``t ≥ 0`` of ``λ_min(A)`` (symmetric ``A``; ``W`` scratch).
+
+    ``t = λ̃_min/2`` (Jacobi's estimate), certified by a Cholesky factorization of
+    ``fl(A − (t + c)I)``, ``c = 4(n + 2)u·tr A``, that runs to completion (docs/rounding.md,
+    "The n-D parallel cut", step 6); 0 when the test fails.
+    """
+    n = A.shape[0]
+    t = 0.5 * _fmax(_jacobi_lambda_min(A, W), 0.0)
+    tr = 0.0
+    for i in range(n):
+        tr += A[i, i]
+    shift = t + 4.0 * (n + 2) * _U * tr + _ND_TINY
+    for j in range(n):  # W: the Cholesky factor of A − shift·I, column by column
+        acc = 0.0
+        for k in range(j):
+            acc += W[j, k] * W[j, k]
+        s = (A[j, j] - shift) - acc
+        if not s > 0.0:
+            return 0.0
+        d = np.sqrt(s)
+        W[j, j] = d
+        for i in range(j + 1, n):
+            acc = 0.0
+            for k in range(j):
+                acc += W[i, k] * W[j, k]
+            W[i, j] = (A[i, j] - acc) / d
+    return t if t > 0.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _cut_nd_kernel(C, P, A, L, H, cut_tol, pad_rtol, clip, rule, outward, report,  # noqa: PLR0915
+                   status, out_c, out_p, points, radius, al_out, ah_out, pad_out):
+    """Rows ``n ≥ 2`` of :func:`cut_nd_full` (steps of docs/rounding.md, "The n-D parallel cut").
+
+    Every output is written: the prior (``out_p`` symmetrized, status UNCHANGED, radius and pad
+    0) unless the row's outcome replaces it (``pad_out`` only if ``report``).
+    """
+    B, n = C.shape
+    u_ = _U
+    c = np.empty(n)
+    a = np.empty(n)
+    gh = np.empty(n)
+    gl = np.empty(n)
+    abs_pa = np.empty(n)
+    ut = np.empty(n)
+    v = np.empty(n)
+    du = np.empty(n)
+    xs = np.empty(n)
+    Ps = np.empty((n, n))
+    S = np.empty((n, n))
+    Q = np.empty((n, n))
+    Qo = np.empty((n, n))
+    W = np.empty((n, n))
+    eps2 = 2.0 * (2 * n * u_ / (1.0 - 2 * n * u_)) ** 2  # 2γ₂ₙ²: pair error of Dot2
+    edd = 2.0 * (2 * n + 2) ** 2 * u_ * u_  # pair error of lo − aᵀc, relative to |lo| + |a|ᵀ|c|
+    for b in range(B):
+        status[b] = STATUS_UNCHANGED
+        radius[b] = 0.0
+        pad_out[b] = 0.0
+        for i in range(n):
+            out_c[b, i] = C[b, i]
+            points[b, i] = C[b, i]
+            for j in range(n):
+                out_p[b, i, j] = 0.5 * (P[b, i, j] + P[b, j, i])  # the symmetrized prior
+        # step 0: exact power-of-two rescaling of extreme rows; centres too far to be located
+        dmax = out_p[b, 0, 0]
+        amax = abs(A[b, 0])
+        for i in range(1, n):
+            dmax = _fmax(dmax, out_p[b, i, i])
+            amax = _fmax(amax, abs(A[b, i]))
+        e = 0
+        f = 0
+        if not (dmax > _SAFE_LO and dmax < _SAFE_HI and amax > _SAFE_LO and amax < _SAFE_HI):
+            e = math.frexp(dmax)[1] // 2
+            f = math.frexp(amax)[1]
+        cmax = 0.0
+        for i in range(n):
+            c[i] = math.ldexp(C[b, i], -e)
+            a[i] = math.ldexp(A[b, i], -f)
+            cmax = _fmax(cmax, abs(c[i]))
+            for j in range(n):
+                Ps[i, j] = math.ldexp(out_p[b, i, j], -2 * e)
+        lo = _fmin(_fmax(math.ldexp(L[b], -(e + f)), -_ND_BOUND_CLAMP), _ND_BOUND_CLAMP)
+        hi = _fmin(_fmax(math.ldexp(H[b], -(e + f)), -_ND_BOUND_CLAMP), _ND_BOUND_CLAMP)
+        far = not cmax < _ND_CENTER_MAX
+        if far:
+            for i in range(n):
+                c[i] = 0.0
+        # step 1: Pa, τ² = aᵀPa and lo|hi − aᵀc as double-doubles
+        for i in range(n):  # Pa = gh + gl (Dot2 per row), |P||a|
+            p, s = two_prod(Ps[i, 0], a[0])
+            q_abs = abs(Ps[i, 0]) * abs(a[0])
+            for k in range(1, n):
+                hh, r = two_prod(Ps[i, k], a[k])
+                p, q = two_sum(p, hh)
+                s = s + (q + r)
+                q_abs += abs(Ps[i, k]) * abs(a[k])
+            gh[i] = p
+            gl[i] = s
+            abs_pa[i] = q_abs
+        th, tl = two_prod(a[0], gh[0])
+        for k in range(1, n):
+            hh, r = two_prod(a[k], gh[k])
+            th, q = two_sum(th, hh)
+            tl = tl + (q + r)
+        agl = 0.0
+        m_a = 0.0
+        for i in range(n):
+            agl += a[i] * gl[i]
+            m_a += abs(a[i]) * abs_pa[i]  # |a|ᵀ|P||a|
+        tl = tl + agl  # τ² = th + tl
+        tau2 = th + tl
+        rt2 = 32.0 * n * n * u_ * u_ * m_a / tau2  # second-order relative error of τ²
+        rt = 2.0 * u_ + rt2  # relative error bound of fl(τ²)
+        itau = 1.0 / np.sqrt(tau2)  # 1/τ
+        sh, sl = two_prod(a[0], c[0])  # aᵀc = sh + sl
+        ac_abs = abs(a[0]) * abs(c[0])
+        for k in range(1, n):
+            hh, r = two_prod(a[k], c[k])
+            sh, q = two_sum(sh, hh)
+            sl = sl + (q + r)
+            ac_abs += abs(a[k]) * abs(c[k])
+        d, ed = two_sum(lo, -sh)
+        d = d + (ed - sl)  # lo − aᵀc
+        al = d * itau  # α₋ = (lo − aᵀc)/τ
+        bl = al - _K_ALPHA * itau * (abs(d) * (u_ + rt) + edd * (abs(lo) + ac_abs))
+        d, ed = two_sum(hi, -sh)
+        d = d + (ed - sl)  # hi − aᵀc
+        ah = d * itau  # α₊ = (hi − aᵀc)/τ
+        bh = ah + _K_ALPHA * itau * (abs(d) * (u_ + rt) + edd * (abs(hi) + ac_abs))
+        al_out[b] = -np.inf if L[b] == -np.inf else al
+        ah_out[b] = np.inf if H[b] == np.inf else ah
+        # step 2: certified statuses
+        empty = not far and (bl > 1.0 or bh < -1.0)
+        tangent = not far and not empty and (bl >= 1.0 - cut_tol or bh <= -1.0 + cut_tol)
+        if empty:
+            status[b] = STATUS_EMPTY
+            continue
+        tr_p = 0.0
+        for i in range(n):
+            ut[i] = (gh[i] + gl[i]) * itau  # u = Pa/τ
+            v[i] = abs_pa[i] * (itau * (1.0 + 4.0 * u_))  # v ≥ |P||a|/τ
+            du[i] = (6.0 * u_ + rt) * abs(ut[i]) + 2.0 * eps2 * v[i]  # |ũ − u| ≤ du
+            tr_p += Ps[i, i]
+        tr_p = tr_p * (1.0 + n * u_)
+        if tangent:  # step 7: the ball of a near-tangent cap
+            hi_side = bl >= 1.0 - cut_tol
+            sg = 1.0 if hi_side else -1.0
+            depth = _fmax(1.0 - bl if hi_side else 1.0 + bh, 0.0)  # 1 − α of the cap
+            acc = 0.0
+            ok = True
+            for i in range(n):
+                pti = c[i] + sg * ut[i]  # the touching point c ± u
+                acc += u_ * abs(pti) + 1.01 * du[i]
+                xs[i] = math.ldexp(pti, e)
+                ok = ok and np.isfinite(xs[i])
+            rad = math.ldexp(np.sqrt(2.0 * depth * tr_p) * (1.0 + 8.0 * _U)
+                             + acc * (1.0 + (n + 1) * u_), e)
+            if ok and np.isfinite(rad):
+                status[b] = STATUS_TANGENT
+                radius[b] = rad
+                for i in range(n):
+                    points[b, i] = xs[i]
+            continue
+        if far:
+            continue
+        # step 3: the S-procedure ellipse of the ω used
+        if clip:
+            alc = _fmax(bl, -1.0)
+            ahc = _fmin(bh, 1.0)
+        else:
+            alc, ahc = bl, bh
+        m = 0.5 * (alc + ahc)  # m = (α₋ + α₊)/2
+        w = 0.5 * (ahc - alc)  # normalized half-width
+        w2 = w * w
+        if rule == OMEGA_DELLER:
+            oms, ioms = _deller_weight(m, w, n)
+        else:
+            oms, ioms = _min_volume_weight(m, w, n)
+        if not oms < 1.0:  # ω = 1: the prior itself (no reduction)
+            continue
+        sig = 1.0 - oms  # σ
+        ta = 0.25 * ((1.0 - ahc) + (1.0 - alc)) * ((1.0 + alc) + (1.0 + ahc))  # (1 − m)(1 + m)
+        k = oms * ta + oms * oms * m * m + sig * w2  # K = ω(1 − m²) + ω²m² + σw²
+        kap = 12.0 * u_ * (oms * abs(ta) + oms * oms * m * m + sig * w2) / k  # rel. error of K
+        # P − uuᵀ, the rank-one downdate exactly singular along a, in double-double
+        rh = 1.0 / th
+        pp, pe = two_prod(rh, th)
+        rl = rh * (((1.0 - pp) - pe) - rh * tl)  # 1/τ² = rh + rl
+        kw = k * ioms  # K/ω
+        s_abs = 0.0
+        v2 = 0.0
+        n_u = 0.0
+        n_du = 0.0
+        for i in range(n):
+            for j in range(n):
+                wh, wl = two_prod(gh[i], gh[j])
+                wl = wl + (gh[i] * gl[j] + gl[i] * gh[j])  # (Pa)(Pa)ᵀ
+                vh, vl = two_prod(wh, rh)
+                vl = vl + (wh * rl + wl * rh)  # uuᵀ = (Pa)(Pa)ᵀ/τ²
+                s0, se = two_sum(Ps[i, j], -vh)
+                S[i, j] = s0 + (se - vl)  # S = P − uuᵀ
+                Q[i, j] = kw * S[i, j] + k * (ut[i] * ut[j])
+            s_abs += abs(S[i, i])
+            v2 += v[i] * v[i]
+            n_u += ut[i] * ut[i]
+            n_du += du[i] * du[i]
+        s_abs = s_abs * (1.0 + n * u_)
+        v2 = v2 * (1.0 + (n + 2) * u_)
+        n_u = np.sqrt(n_u) * (1.0 + n * u_)
+        n_du = np.sqrt(n_du) * (1.0 + n * u_)
+        eps_v = 4.0 * eps2 + rt2 + 12.0 * u_ * u_
+        eps_s = 2.0 * u_ * s_abs + 2.0 * (eps_v + 6.0 * u_ * u_) * v2 + 6.0 * u_ * u_ * tr_p
+        t_q = kw * (s_abs + eps_s) + k * n_u * n_u  # ≥ ‖|Q̃|‖₂ and ≥ tr Q*
+        eps = (kap + 6.0 * u_) * t_q + 1.01 * (kw * eps_s + k * (2.0 * n_du * n_u
+                                                                 + n_du * n_du))
+        beta = 2.1 * (eps + 2.1 * u_ * t_q) + pad_rtol * t_q  # ‖Q̃ − Q*‖ ≤ eps, plus the floor
+        # step 4: the centre, and the factor that absorbs its rounding
+        sm = sig * m
+        dc = 0.0
+        a2 = 0.0
+        for i in range(n):
+            xs[i] = c[i] + sm * ut[i]  # c⁺ = c + σ·m·u
+            dc += u_ * abs(xs[i]) + (abs(sm) * (1.0 + 4.0 * u_)) * (5.0 * u_ * abs(ut[i]) + du[i])
+            a2 += a[i] * a[i]
+        dc = dc * (1.0 + (n + 1) * u_)  # ≥ ‖x̃ − c⁺‖₂
+        a2 = a2 * (1.0 + (n + 1) * u_)
+        lam_p = _certified_lambda_min(Ps, W)
+        # λ_min(Q*) ≥ K/(ω/λ_min(P) + σ|a|²/τ²)
+        lam_star = k * (1.0 - kap) / (oms / lam_p + sig * (1.0 + 2.0 * u_) * a2
+                                      / (tau2 * (1.0 - rt)))
+        if not (np.isfinite(lam_star) and lam_star > 0.0):
+            lam_star = 0.0
+        lam_lo = (lam_star + 0.5 * beta) * (1.0 - 4.0 * u_)
+        s_c = dc / np.sqrt(lam_lo) * (1.0 + 4.0 * u_)  # centre error in thinnest-axis units
+        fc = (1.0 + s_c) * (1.0 + s_c) * (1.0 + 8.0 * u_)
+        if not outward:  # the floor only (tests: the derived padding is needed)
+            beta = pad_rtol * t_q
+            fc = 1.0
+        # step 6: scale back (exact), and the checks that make REDUCED safe
+        fine = k > 0.0 and kap < 0.5 and oms > 0.0 and np.isfinite(beta) and beta > 0.0
+        for i in range(n):
+            for j in range(i, n):
+                Qo[i, j] = fc * (Q[i, j] + beta * (1.0 if i == j else 0.0))
+                Qo[j, i] = Qo[i, j]  # exactly symmetric (the bounds are symmetric)
+        for i in range(n):
+            xi = math.ldexp(xs[i], e)
+            fine = fine and np.isfinite(xi) and math.ldexp(xi, -e) == xs[i]
+            for j in range(n):
+                qij = math.ldexp(Qo[i, j], 2 * e)
+                fine = fine and np.isfinite(qij) and math.ldexp(qij, -2 * e) == Qo[i, j]
+            fine = fine and math.ldexp(Qo[i, i], 2 * e) > 0.0
+        if not fine:
+            continue
+        status[b] = STATUS_REDUCED
+        for i in range(n):
+            out_c[b, i] = math.ldexp(xs[i], e)
+            for j in range(n):
+                out_p[b, i, j] = math.ldexp(Qo[i, j], 2 * e)
+        if report:  # growth of the thinnest semi-axis, √(λ_min(stored)/λ_min(Q̃))
+            lq = _jacobi_lambda_min(Q, W)
+            pad_out[b] = np.sqrt(fc * (1.0 + beta / lq)) - 1.0 if lq > 0.0 else np.inf
+
+
 def cut_nd_full(
     centers: FloatArray,
     shapes: FloatArray,
@@ -875,10 +1216,11 @@ def cut_nd_full(
     pad_rtol: float,
     *,
     clip: bool = True,
-    omega_rule: OmegaRule | None = None,
+    rule: int = OMEGA_MIN_VOLUME,
     outward: bool = True,
+    report: bool = True,
 ) -> NDCut:
-    """Outward-rounded parallel cut of B rows in dimension n ≥ 1 (numpy), every output.
+    """Outward-rounded parallel cut of B rows in dimension n ≥ 1, every output.
 
     Parameters
     ----------
@@ -891,12 +1233,14 @@ def cut_nd_full(
     clip : bool
         Clip the strip to the ellipsoid (``False``: the paper's unclipped Appendix form; the
         bounds must then be finite).
-    omega_rule : callable, optional
-        The S-procedure weight ``ω`` of each row (the Deller form passes its relation (10));
-        default: the minimum-volume parallel cut.
+    rule : int
+        The S-procedure weight ``ω`` of each row: :data:`OMEGA_MIN_VOLUME` (the minimum-volume
+        parallel cut, default) or :data:`OMEGA_DELLER` (the Deller form's relation (10)).
     outward : bool
         ``False`` drops the derived padding (keeping only the ``pad_rtol`` floor, the kernel's
         earlier behaviour): for tests that show the padding is needed. Default ``True``.
+    report : bool
+        Compute ``NDCut.pad`` (an eigenvalue estimate per REDUCED row); ``False`` leaves it 0.
 
     Returns
     -------
@@ -909,153 +1253,27 @@ def cut_nd_full(
     exact intersection (an S-procedure combination); the kernel evaluates it in double-double
     where that removes the error, and pads the stored result by a derived bound on what
     remains (``docs/rounding.md``, "The n-D parallel cut"). EMPTY only when certain.
+    n ≥ 2 runs a compiled (numba) loop over the rows, compiled on its first call (2-D callers
+    use the 2-D kernel and never compile it); n = 1 is vectorized numpy.
     """
     B, n = centers.shape
-    P = 0.5 * (shapes + np.swapaxes(shapes, 1, 2))
-    with np.errstate(all="ignore"):
-        if n == 1:
-            return _cut_1d(centers, P, normals, lo, hi, cut_tol, pad_rtol)
-        return _cut_nd_rows(centers, P, normals, lo, hi, cut_tol, pad_rtol, clip, omega_rule,
-                            outward)
-
-
-def _cut_nd_rows(C: FloatArray, P: FloatArray, A: FloatArray, L: FloatArray, H: FloatArray,
-                 cut_tol: float, pad_rtol: float, clip: bool,
-                 omega_rule: OmegaRule | None, outward: bool) -> NDCut:
-    """The body of :func:`cut_nd_full` for n ≥ 2 (steps of docs/rounding.md, n-D section)."""
-    B, n = C.shape
-    u_ = _U
-    eye = np.eye(n)[None]
-    # step 0: exact power-of-two rescaling of extreme rows; centres too far to be located
-    c, Ps, a, lo, hi, e = _rescale_nd(C, P, A, L, H)
-    far = ~(np.max(np.abs(c), axis=1) < _ND_CENTER_MAX)
-    c = np.where(far[:, None], 0.0, c)
-    # step 1: Pa, τ² = aᵀPa and lo|hi − aᵀc as double-doubles
-    eps2 = 2.0 * (2 * n * u_ / (1.0 - 2 * n * u_)) ** 2  # 2γ₂ₙ²: pair error of Dot2
-    gh, gl = _dot2_v(Ps, a[:, None, :])  # Pa = gh + gl
-    abs_pa = np.einsum("bij,bj->bi", np.abs(Ps), np.abs(a))  # |P||a|
-    th, tl = _dot2_v(a, gh)
-    tl = tl + np.einsum("bi,bi->b", a, gl)  # τ² = th + tl
-    tau2 = th + tl
-    m_a = np.einsum("bi,bi->b", np.abs(a), abs_pa)  # |a|ᵀ|P||a|
-    rt2 = 32.0 * n * n * u_ * u_ * m_a / tau2  # second-order relative error of τ²
-    rt = 2.0 * u_ + rt2  # relative error bound of fl(τ²)
-    itau = 1.0 / np.sqrt(tau2)  # 1/τ
-    sh, sl = _dot2_v(a, c)  # aᵀc = sh + sl
-    ac_abs = np.einsum("bi,bi->b", np.abs(a), np.abs(c))
-    edd = 2.0 * (2 * n + 2) ** 2 * u_ * u_  # pair error of lo − aᵀc, relative to |lo| + |a|ᵀ|c|
-    d, ed = _two_sum_v(lo, -sh)
-    d = d + (ed - sl)  # lo − aᵀc
-    al = d * itau  # α₋ = (lo − aᵀc)/τ
-    bl = al - _K_ALPHA * itau * (np.abs(d) * (u_ + rt) + edd * (np.abs(lo) + ac_abs))
-    d, ed = _two_sum_v(hi, -sh)
-    d = d + (ed - sl)  # hi − aᵀc
-    ah = d * itau  # α₊ = (hi − aᵀc)/τ
-    bh = ah + _K_ALPHA * itau * (np.abs(d) * (u_ + rt) + edd * (np.abs(hi) + ac_abs))
-    # step 2: certified statuses
-    empty = ~far & ((bl > 1.0) | (bh < -1.0))
-    tangent = ~far & ~empty & ((bl >= 1.0 - cut_tol) | (bh <= -1.0 + cut_tol))
-    gr = gh + gl
-    ut = gr * itau[:, None]  # u = Pa/τ
-    v = abs_pa * (itau * (1.0 + 4.0 * u_))[:, None]  # v ≥ |P||a|/τ
-    du = (6.0 * u_ + rt)[:, None] * np.abs(ut) + 2.0 * eps2 * v  # |ũ − u| ≤ du
-    tr_p = np.trace(Ps, axis1=1, axis2=2) * (1.0 + n * u_)
-    # step 3: the S-procedure ellipse of the ω used
-    if clip:
-        alc = np.maximum(bl, -1.0)
-        ahc = np.minimum(bh, 1.0)
-    else:
-        alc, ahc = bl, bh
-    m = 0.5 * (alc + ahc)  # m = (α₋ + α₊)/2
-    w = 0.5 * (ahc - alc)  # normalized half-width
-    w2 = w * w
-    if omega_rule is None:
-        oms, ioms = _optimal_omega(m, w, n)
-    else:
-        oms = omega_rule(m, w, n)
-        ioms = 1.0 / oms
-    keep = ~(oms < 1.0)  # ω = 1: the prior itself (no reduction)
-    sig = 1.0 - oms  # σ
-    ta = 0.25 * ((1.0 - ahc) + (1.0 - alc)) * ((1.0 + alc) + (1.0 + ahc))  # (1 − m)(1 + m)
-    k = oms * ta + oms * oms * m * m + sig * w2  # K = ω(1 − m²) + ω²m² + σw²
-    kap = 12.0 * u_ * (oms * np.abs(ta) + oms * oms * m * m + sig * w2) / k  # rel. error of K
-    # P − uuᵀ, the rank-one downdate exactly singular along a, in double-double
-    rh = 1.0 / th
-    pp, pe = _two_prod_v(rh, th)
-    rl = rh * (((1.0 - pp) - pe) - rh * tl)  # 1/τ² = rh + rl
-    wh, wl = _two_prod_v(gh[:, :, None], gh[:, None, :])
-    wl = wl + (gh[:, :, None] * gl[:, None, :] + gl[:, :, None] * gh[:, None, :])  # (Pa)(Pa)ᵀ
-    vh, vl = _two_prod_v(wh, rh[:, None, None])
-    vl = vl + (wh * rl[:, None, None] + wl * rh[:, None, None])  # uuᵀ = (Pa)(Pa)ᵀ/τ²
-    s0, se = _two_sum_v(Ps, -vh)
-    S = s0 + (se - vl)  # S = P − uuᵀ
-    s_abs = np.sum(np.abs(np.diagonal(S, axis1=1, axis2=2)), axis=1) * (1.0 + n * u_)
-    v2 = np.sum(v * v, axis=1) * (1.0 + (n + 2) * u_)
-    eps_v = 4.0 * eps2 + rt2 + 12.0 * u_ * u_
-    eps_s = 2.0 * u_ * s_abs + 2.0 * (eps_v + 6.0 * u_ * u_) * v2 + 6.0 * u_ * u_ * tr_p
-    kw = k * ioms  # K/ω
-    Q = kw[:, None, None] * S + k[:, None, None] * (ut[:, :, None] * ut[:, None, :])
-    n_u = np.sqrt(np.sum(ut * ut, axis=1)) * (1.0 + n * u_)
-    n_du = np.sqrt(np.sum(du * du, axis=1)) * (1.0 + n * u_)
-    t_q = kw * (s_abs + eps_s) + k * n_u * n_u  # ≥ ‖|Q̃|‖₂ and ≥ tr Q*
-    eps = (kap + 6.0 * u_) * t_q + 1.01 * (kw * eps_s + k * (2.0 * n_du * n_u + n_du * n_du))
-    beta = 2.1 * (eps + 2.1 * u_ * t_q) + pad_rtol * t_q  # ‖Q̃ − Q*‖ ≤ eps, plus the floor
-    # step 4: the centre, and the factor that absorbs its rounding
-    sm = sig * m
-    xs = c + sm[:, None] * ut  # c⁺ = c + σ·m·u
-    dvec = u_ * np.abs(xs) + (np.abs(sm) * (1.0 + 4.0 * u_))[:, None] * (5.0 * u_ * np.abs(ut) + du)
-    dc = np.sum(dvec, axis=1) * (1.0 + (n + 1) * u_)  # ≥ ‖x̃ − c⁺‖₂
-    lam_p = certified_lambda_min(Ps)
-    a2 = np.sum(a * a, axis=1) * (1.0 + (n + 1) * u_)
-    # λ_min(Q*) ≥ K/(ω/λ_min(P) + σ|a|²/τ²)
-    lam_star = k * (1.0 - kap) / (oms / lam_p + sig * (1.0 + 2.0 * u_) * a2 / (tau2 * (1.0 - rt)))
-    lam_star = np.where(np.isfinite(lam_star) & (lam_star > 0.0), lam_star, 0.0)
-    lam_lo = (lam_star + 0.5 * beta) * (1.0 - 4.0 * u_)
-    s_c = dc / np.sqrt(lam_lo) * (1.0 + 4.0 * u_)  # centre error in units of the thinnest axis
-    f = (1.0 + s_c) ** 2 * (1.0 + 8.0 * u_)
-    if not outward:  # the floor only (tests: the derived padding is needed)
-        beta = pad_rtol * t_q
-        f = np.ones(B)
-    Qo = f[:, None, None] * (Q + beta[:, None, None] * eye)
-    iu = np.triu_indices(n, 1)
-    Qo[:, iu[1], iu[0]] = Qo[:, iu[0], iu[1]]  # exactly symmetric (the bounds are symmetric)
-    # step 6: scale back (exact), and the checks that make REDUCED safe
-    out_c = np.ldexp(xs, e[:, None])
-    out_p = np.ldexp(Qo, (2 * e)[:, None, None])
-    back = np.all(np.ldexp(out_p, (-2 * e)[:, None, None]) == Qo, axis=(1, 2)) & \
-        np.all(np.ldexp(out_c, -e[:, None]) == xs, axis=1)
-    fine = (k > 0.0) & (kap < 0.5) & (oms > 0.0) & np.isfinite(beta) & (beta > 0.0) & \
-        np.all(np.isfinite(out_p), axis=(1, 2)) & np.all(np.isfinite(out_c), axis=1) & back & \
-        np.all(np.diagonal(out_p, axis1=1, axis2=2) > 0.0, axis=1)
-    status = np.full(B, STATUS_UNCHANGED, dtype=np.int8)
-    red = ~far & ~empty & ~tangent & ~keep & fine
-    status[red] = STATUS_REDUCED
-    # step 7: the ball of a near-tangent cap
-    hi_side = bl >= 1.0 - cut_tol
-    sg = np.where(hi_side, 1.0, -1.0)
-    depth = np.maximum(np.where(hi_side, 1.0 - bl, 1.0 + bh), 0.0)  # 1 − α of the cap
-    pt = c + sg[:, None] * ut  # the touching point c ± u
-    rad = np.sqrt(2.0 * depth * tr_p) * (1.0 + 8.0 * _U) + np.sum(
-        u_ * np.abs(pt) + 1.01 * du, axis=1) * (1.0 + (n + 1) * u_)
-    pt = np.ldexp(pt, e[:, None])
-    rad = np.ldexp(rad, e)
-    tan_ok = tangent & np.isfinite(rad) & np.all(np.isfinite(pt), axis=1)
-    status[tan_ok] = STATUS_TANGENT
-    status[empty] = STATUS_EMPTY
-    centers = C.copy()
-    shapes_out = P.copy()
-    centers[red] = out_c[red]
-    shapes_out[red] = out_p[red]
-    points = C.copy()
-    points[tan_ok] = pt[tan_ok]
-    radius = np.where(tan_ok, rad, 0.0)
-    pad = np.zeros(B)
-    if red.any():  # the report: growth of the thinnest semi-axis, √(λ_min(stored)/λ_min(Q̃))
-        lq = np.linalg.eigvalsh(Q[red])[:, 0]
-        pad[red] = np.where(lq > 0.0, np.sqrt(f[red] * (1.0 + beta[red] / lq)) - 1.0, np.inf)
-    al = np.where(L == -np.inf, -np.inf, al)
-    ah = np.where(H == np.inf, np.inf, ah)
-    return NDCut(status, centers, shapes_out, points, radius, al, ah, pad)
+    if n == 1:
+        with np.errstate(all="ignore"):
+            return _cut_1d(centers, 0.5 * (shapes + np.swapaxes(shapes, 1, 2)), normals, lo, hi,
+                           cut_tol, pad_rtol)
+    status = np.empty(B, dtype=np.int8)
+    out_c = np.empty((B, n))
+    out_p = np.empty((B, n, n))
+    points = np.empty((B, n))
+    radius = np.empty(B)
+    al = np.empty(B)
+    ah = np.empty(B)
+    pad = np.empty(B)
+    _cut_nd_kernel(kernel_array(centers), kernel_array(shapes), kernel_array(normals),
+                   kernel_array(lo), kernel_array(hi), float(cut_tol), float(pad_rtol),
+                   bool(clip), int(rule), bool(outward), bool(report), status, out_c, out_p,
+                   points, radius, al, ah, pad)
+    return NDCut(status, out_c, out_p, points, radius, al, ah, pad)
 
 
 def cut_nd(
@@ -1077,7 +1295,7 @@ def cut_nd(
         alpha_hi (B,))``: :func:`cut_nd_full` without the tangent radii and pad sizes.
         ``thin_switch`` is unused (the downdate ``P − uuᵀ`` is always formed in double-double).
     """
-    r = cut_nd_full(centers, shapes, normals, lo, hi, cut_tol, pad_rtol)
+    r = cut_nd_full(centers, shapes, normals, lo, hi, cut_tol, pad_rtol, report=False)
     return r.status, r.centers, r.shapes, r.points, r.alpha_lo, r.alpha_hi
 
 

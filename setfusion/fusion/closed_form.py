@@ -10,7 +10,7 @@ This module holds the public, validated entry points: :func:`parallel_cut` (one 
 :func:`sequential_cuts` (several strips, one after the other, each re-clipped against the
 current ellipsoid), and the batched :func:`parallel_cut_batch` / :func:`sequential_cuts_batch`
 over many ellipsoids at once. The arithmetic lives in :mod:`setfusion.fusion.batch` (a compiled
-2-D kernel and a vectorized n-D one), shared by all four so that they agree row by row.
+2-D kernel and a compiled n-D one), shared by all four so that they agree row by row.
 """
 
 from __future__ import annotations
@@ -186,7 +186,7 @@ def parallel_cut(
     This equals the paper's Appendix (8)-(12) with the corrected K and with clipping
     (section 4.2, relation (6) with M = 1). For n = 1 the result is the interval intersection.
     The 2-D case runs a compiled scalar kernel (:func:`setfusion.fusion.batch.cut2`, the
-    same code as :func:`parallel_cut_batch`); other dimensions use the vectorized n-D kernel.
+    same code as :func:`parallel_cut_batch`); other dimensions use the compiled n-D kernel.
     """
     t0 = time.perf_counter()
     center = ellipsoid.center
@@ -233,7 +233,7 @@ def single_cut_nd(
     pad_rtol: float,
     *,
     clip: bool = True,
-    omega_rule: _k.OmegaRule | None = None,
+    rule: int = _k.OMEGA_MIN_VOLUME,
     t0: float | None = None,
 ) -> FusionResult:
     """One outward-rounded cut by the n-D kernel (:func:`setfusion.fusion.batch.cut_nd_full`).
@@ -246,8 +246,9 @@ def single_cut_nd(
         The result's ``method``.
     cut_tol, pad_rtol : float
         Validated tolerances (see :func:`parallel_cut`).
-    clip, omega_rule
-        As in :func:`~setfusion.fusion.batch.cut_nd_full` (the Deller form passes its own).
+    clip, rule
+        As in :func:`~setfusion.fusion.batch.cut_nd_full` (the Deller form passes
+        :data:`~setfusion.fusion.batch.OMEGA_DELLER`).
     t0 : float, optional
         Start time of the caller (``time.perf_counter()``).
 
@@ -265,7 +266,7 @@ def single_cut_nd(
     start = time.perf_counter() if t0 is None else t0
     r = _k.cut_nd_full(ellipsoid.center[None], ellipsoid.shape[None], strip.normal[None],
                        np.array([strip.lo]), np.array([strip.hi]), cut_tol, pad_rtol,
-                       clip=clip, omega_rule=omega_rule)
+                       clip=clip, rule=rule)
     status = _STATUS_BY_CODE[int(r.status[0])]
     al, ah = float(r.alpha_lo[0]), float(r.alpha_hi[0])
     E: Ellipsoid | None = None
@@ -544,9 +545,10 @@ def parallel_cut_batch(
     Notes
     -----
     Section 4.2, relation (6) with M = 1 (the Appendix corrected and clipped). n = 2 runs a
-    numba kernel (:func:`setfusion.fusion.batch.batch2_parallel`); other n a numpy-vectorized
-    one. Validation (every row) is compiled: in 2-D it is part of the kernel's own pass over
-    the inputs (one read of the data), and a second pass only locates a bad row for the error.
+    numba kernel (:func:`setfusion.fusion.batch.batch2_parallel`); other n the compiled n-D
+    one (:func:`setfusion.fusion.batch.cut_nd`, serial). Validation (every row) is compiled: in
+    2-D it is part of the kernel's own pass over the inputs (one read of the data), and a
+    second pass only locates a bad row for the error.
     """
     C = _batch_array(centers, (None, None), "centers")
     B, n = C.shape

@@ -20,8 +20,9 @@ the ellipsoid still pulls the result, which comes out larger (still a valid oute
 
 The member of the family (8) picked by α is the S-procedure ellipse of weight ``λ = αG`` on the
 strip, i.e. ``σ = αG/(1 + αG)``; it is evaluated, outward-rounded, by the same kernel as the
-n-D closed form (:func:`setfusion.fusion.batch.cut_nd_full` with this module's ``ω = 1/(1 + αG)``),
-so that the result contains the exact intersection of the given doubles in floating point
+n-D closed form (:func:`setfusion.fusion.batch.cut_nd_full` with ``rule=OMEGA_DELLER``, which
+takes ``ω = 1/(1 + αG)`` from :func:`~setfusion.fusion.batch.deller_lambda`), so that the
+result contains the exact intersection of the given doubles in floating point
 (``docs/rounding.md``, "The n-D parallel cut", "The Deller form").
 """
 
@@ -32,13 +33,12 @@ import time
 from dataclasses import replace
 from typing import NamedTuple
 
-import numpy as np
-
 from .._typing import FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip, check_compatible
 from ..tolerances import CUT_TOL, SHAPE_PAD_RTOL
 from ..validation import check_positive
+from .batch import OMEGA_DELLER, deller_lambda
 from .closed_form import single_cut_nd
 from .result import FusionResult, FusionStatus
 
@@ -69,29 +69,6 @@ def normalize_strip(ellipsoid: Ellipsoid, strip: Strip, clip: bool) -> Normalize
     return NormalizedStrip(A, b, G)
 
 
-def deller_lambda(m: FloatArray, w: FloatArray, n: int) -> FloatArray:
-    """Relation (10) in normalized units: the weight ``λ = αG`` from ``m = b/√G``, ``w = 1/√G``.
-
-    Multiplying (10) by ``w²`` (``G = 1/w²``, ``b = m/w``) gives
-    ``(n − 1)w²λ² + ((2n − 1)w² − 1 + m²)λ + n(w² − m²) − 1 = 0``, whose coefficients stay
-    bounded for any strip width; its positive root (0 when ``n(w² − m²) − 1 ≥ 0``, the rule
-    ``n(1 − b²) ≥ G`` of no reduction) is returned, elementwise.
-    """
-    qa = (n - 1) * w * w  # (n − 1)w²
-    qb = (2 * n - 1) * w * w - 1.0 + m * m  # (2n − 1)w² − 1 + m²
-    qc = n * (w * w - m * m) - 1.0  # n(w² − m²) − 1 = −η
-    with np.errstate(all="ignore"):
-        sq = np.sqrt(qb * qb - 4.0 * qa * qc)  # qc < 0 < qa: real roots of opposite signs
-        root = np.where(qb >= 0.0, -2.0 * qc / (qb + sq), (-qb + sq) / (2.0 * qa))
-    return np.where(qc < 0.0, root, 0.0)
-
-
-def _deller_omega(m: FloatArray, w: FloatArray, n: int) -> FloatArray:
-    """The S-procedure weight ``ω = 1/(1 + αG)`` of relation (10) (``ω = 1``: no reduction)."""
-    lam = deller_lambda(m, w, n)
-    return np.where(lam > 0.0, 1.0 / (1.0 + lam), 1.0)
-
-
 def deller_alpha(G: float, b: float, n: int) -> float:
     """Return the positive root α of ``(n − 1)G²α² + (2n − 1 − G + b²)Gα + n(1 − b²) − G = 0``.
 
@@ -102,8 +79,7 @@ def deller_alpha(G: float, b: float, n: int) -> float:
     if n * (1.0 - b * b) - G >= 0.0:
         return 0.0
     w = 1.0 / math.sqrt(G)  # G = 1/w², b = m/w
-    lam = deller_lambda(np.array([b * w]), np.array([w]), n)
-    return float(lam[0]) / G
+    return float(deller_lambda(b * w, w, n)) / G
 
 
 def deller_update(
@@ -166,7 +142,7 @@ def deller_update(
     result = single_cut_nd(ellipsoid, strip, "deller", check_positive(cut_tol, "cut_tol",
                                                                       strict=False),
                            check_positive(pad_rtol, "pad_rtol", strict=False), clip=clip,
-                           omega_rule=_deller_omega, t0=t0)
+                           rule=OMEGA_DELLER, t0=t0)
     if result.status is FusionStatus.UNCHANGED:
         return replace(result, message="no positive root of (10): the strip does not reduce "
                                        "the ellipsoid")
