@@ -1253,8 +1253,8 @@ def cut_nd_full(
     exact intersection (an S-procedure combination); the kernel evaluates it in double-double
     where that removes the error, and pads the stored result by a derived bound on what
     remains (``docs/rounding.md``, "The n-D parallel cut"). EMPTY only when certain.
-    n ≥ 2 runs a compiled (numba) loop over the rows, compiled on its first call (2-D callers
-    use the 2-D kernel and never compile it); n = 1 is vectorized numpy.
+    n ≥ 2 runs a compiled (numba) loop over the rows, compiled on its first call (the 2-D
+    closed form has its own kernel and never compiles this one); n = 1 is vectorized numpy.
     """
     B, n = centers.shape
     if n == 1:
