@@ -1087,7 +1087,7 @@ def _cut_nd_kernel(C, P, A, L, H, cut_tol, pad_rtol, clip, rule, outward, report
             du[i] = (6.0 * u_ + rt) * abs(ut[i]) + 2.0 * eps2 * v[i]  # |ũ − u| ≤ du
             tr_p += Ps[i, i]
         tr_p = tr_p * (1.0 + n * u_)
-        if tangent:  # step 7: the ball of a near-tangent cap
+        if tangent:  # step 2: the ball of a near-tangent cap
             hi_side = bl >= 1.0 - cut_tol
             sg = 1.0 if hi_side else -1.0
             depth = _fmax(1.0 - bl if hi_side else 1.0 + bh, 0.0)  # 1 − α of the cap
@@ -1108,7 +1108,7 @@ def _cut_nd_kernel(C, P, A, L, H, cut_tol, pad_rtol, clip, rule, outward, report
             continue
         if far:
             continue
-        # step 3: the S-procedure ellipse of the ω used
+        # step 3: the S-procedure ellipse of the ω used, and its K
         if clip:
             alc = _fmax(bl, -1.0)
             ahc = _fmin(bh, 1.0)
@@ -1127,7 +1127,8 @@ def _cut_nd_kernel(C, P, A, L, H, cut_tol, pad_rtol, clip, rule, outward, report
         ta = 0.25 * ((1.0 - ahc) + (1.0 - alc)) * ((1.0 + alc) + (1.0 + ahc))  # (1 − m)(1 + m)
         k = oms * ta + oms * oms * m * m + sig * w2  # K = ω(1 − m²) + ω²m² + σw²
         kap = 12.0 * u_ * (oms * abs(ta) + oms * oms * m * m + sig * w2) / k  # rel. error of K
-        # P − uuᵀ, the rank-one downdate exactly singular along a, in double-double
+        # step 4: P − uuᵀ, the rank-one downdate exactly singular along a, in double-double;
+        # step 5: the shape Q̃ and its padding β
         rh = 1.0 / th
         pp, pe = two_prod(rh, th)
         rl = rh * (((1.0 - pp) - pe) - rh * tl)  # 1/τ² = rh + rl
@@ -1159,7 +1160,7 @@ def _cut_nd_kernel(C, P, A, L, H, cut_tol, pad_rtol, clip, rule, outward, report
         eps = (kap + 6.0 * u_) * t_q + 1.01 * (kw * eps_s + k * (2.0 * n_du * n_u
                                                                  + n_du * n_du))
         beta = 2.1 * (eps + 2.1 * u_ * t_q) + pad_rtol * t_q  # ‖Q̃ − Q*‖ ≤ eps, plus the floor
-        # step 4: the centre, and the factor that absorbs its rounding
+        # step 6: the centre, and the factor that absorbs its rounding
         sm = sig * m
         dc = 0.0
         a2 = 0.0
@@ -1181,7 +1182,7 @@ def _cut_nd_kernel(C, P, A, L, H, cut_tol, pad_rtol, clip, rule, outward, report
         if not outward:  # the floor only (tests: the derived padding is needed)
             beta = pad_rtol * t_q
             fc = 1.0
-        # step 6: scale back (exact), and the checks that make REDUCED safe
+        # step 0 again: scale back (exact), and the checks that make REDUCED safe
         fine = k > 0.0 and kap < 0.5 and oms > 0.0 and np.isfinite(beta) and beta > 0.0
         for i in range(n):
             for j in range(i, n):
