@@ -13,8 +13,10 @@ Run: ``python benchmarks/bench_closed_form.py`` (about 20-40 s). Prints
   before outward rounding; loaded from git into a temporary module) against the current one,
   single call and batch, in the same run (goal ≤ 10 % slower);
 * the distance to the memory-bandwidth limit: the public ``parallel_cut_batch`` on one thread
-  against a plain ``numpy`` copy of its input and output bytes (target ≤ 2×), and the public
-  single ``parallel_cut`` against the plain-numpy single call (target ≥ 5×).
+  against a plain ``numpy`` copy of its input and output bytes (target ≤ 2×), for the 100k
+  rows (13 MB: on a machine with a large L3 cache, e.g. 32 MB, this copy runs at cache speed)
+  and for 2M rows (258 MB, from main memory); and the public single ``parallel_cut`` against
+  the plain-numpy single call (target ≥ 5×).
 
 Every figure is the best of several repeats (the machine may be shared); medians are printed
 alongside.
@@ -38,11 +40,13 @@ import numba
 import numpy as np
 
 from setfusion import Ellipsoid, Strip
+from setfusion._numba import run_chunks
 from setfusion.fusion import batch as kernels
 from setfusion.fusion.closed_form import parallel_cut, parallel_cut_batch, sequential_cuts_batch
 from setfusion.tolerances import CUT_TOL, SHAPE_PAD_RTOL, THIN_STRIP_SWITCH
 
 B = 100_000
+BIG = 2_000_000  # rows of the main-memory case of the bandwidth distance
 NO_CHECK = -1.0  # sym_rtol < 0: the raw kernel without its validation of the rows
 REPO = Path(__file__).resolve().parents[1]
 
@@ -114,6 +118,30 @@ def numpy_batch(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarray, hi:
     return status, Cn, Pn
 
 
+def bandwidth_distance(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarray,
+                       hi: np.ndarray, where: str) -> None:
+    """Print the public batch's time on one thread against a numpy copy of its bytes."""
+    n = C.shape[0]
+    src = [C, P, A, lo, hi]
+    n_in = sum(x.nbytes for x in src)
+    n_out = C.nbytes + P.nbytes + n  # centres, shapes and int8 status
+    buf_in = np.empty(n_in, dtype=np.uint8)
+    buf_out = np.empty(n_out, dtype=np.uint8)
+    flat_in = np.concatenate([x.view(np.uint8).ravel() for x in src])
+    flat_out = np.zeros(n_out, dtype=np.uint8)
+
+    def copy_bytes() -> None:
+        np.copyto(buf_in, flat_in)  # read the input bytes once and write them
+        np.copyto(buf_out, flat_out)  # and write the output bytes once
+
+    reps = max(1, 1_000_000 // n)
+    cp_t = best_and_median(copy_bytes, 2 * reps, 9)
+    pub = best_and_median(lambda: parallel_cut_batch(C, P, A, lo, hi), reps, 9)
+    print(f"  {n} rows ({(n_in + n_out) / 1e6:.0f} MB in+out, {where}): copy "
+          f"{cp_t[0] * 1e3:.2f} ms (median {cp_t[1] * 1e3:.2f}), public "
+          f"{pub[0] * 1e3:.2f} ms (median {pub[1] * 1e3:.2f}), ratio {pub[0] / cp_t[0]:.2f}x")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", default="b42cc32",
@@ -142,10 +170,10 @@ def main() -> None:
     status = np.empty(B, dtype=np.int8)
     out_c = np.empty((B, 2))
     out_p = np.empty((B, 2, 2))
-    kernels.batch2_serial(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL,
-                          NO_CHECK, 0.0, status, out_c, out_p)
-    kernels.batch2_parallel(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL,
-                            NO_CHECK, 0.0, status, out_c, out_p)
+    raw_tols = kernels.BatchTols(CUT_TOL, SHAPE_PAD_RTOL, NO_CHECK, 0.0)
+    flat = (C.reshape(-1), P.reshape(-1), A.reshape(-1), lo, hi, raw_tols, status,
+            out_c.reshape(-1), out_p.reshape(-1))
+    run_chunks(kernels.batch2_rows, B, *flat, parallel=True)
     print(f"numba {numba.__version__}, threading layer {numba.threading_layer()}, "
           f"max threads {numba.config.NUMBA_NUM_THREADS}")
     print(f"status mix over {B} rows: {np.bincount(status, minlength=4).tolist()} "
@@ -170,19 +198,17 @@ def main() -> None:
           f"numpy / raw = {npy[0] / raw[0]:.1f}x\n")
 
     # ---------------------------------------------------------------------------- batches
-    def run_kernel(parallel: bool) -> None:
-        k = kernels.batch2_parallel if parallel else kernels.batch2_serial
-        k(C, P, A, lo, hi, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL, NO_CHECK, 0.0, status,
-          out_c, out_p)
+    def run_kernel(parallel: bool) -> None:  # the raw kernel, without its row validation
+        run_chunks(kernels.batch2_rows, B, *flat, parallel=parallel)
 
     rows = []
     numba.set_num_threads(1)
     rows.append(("raw kernel, serial, 1 thread", best_and_median(lambda: run_kernel(False), 5, 7)))
-    rows.append(("raw kernel, prange, 1 thread", best_and_median(lambda: run_kernel(True), 5, 7)))
+    rows.append(("raw kernel, chunked, 1 thread", best_and_median(lambda: run_kernel(True), 5, 7)))
     rows.append(("public parallel_cut_batch, 1 thread",
                  best_and_median(lambda: parallel_cut_batch(C, P, A, lo, hi), 5, 7)))
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-    rows.append((f"raw kernel, prange, {numba.get_num_threads()} threads",
+    rows.append((f"raw kernel, chunked, {numba.get_num_threads()} threads",
                  best_and_median(lambda: run_kernel(True), 5, 7)))
     rows.append((f"public parallel_cut_batch, {numba.get_num_threads()} threads",
                  best_and_median(lambda: parallel_cut_batch(C, P, A, lo, hi), 5, 7)))
@@ -224,26 +250,12 @@ def main() -> None:
           "(its Python part is unchanged by the rounding)\n")
 
     # --------------------------------------------- distance to the memory-bandwidth limit
-    src = [C, P, A, lo, hi]
-    dst = [np.empty_like(C), np.empty_like(P), np.empty(B, dtype=np.int8)]
-    n_in = sum(x.nbytes for x in src)
-    n_out = sum(x.nbytes for x in dst)
-    buf_in = np.empty(n_in, dtype=np.uint8)
-    buf_out = np.empty(n_out, dtype=np.uint8)
-    flat_in = np.concatenate([x.view(np.uint8).ravel() for x in src])
-    flat_out = np.zeros(n_out, dtype=np.uint8)
-
-    def copy_bytes() -> None:
-        np.copyto(buf_in, flat_in)  # read the input bytes once and write them
-        np.copyto(buf_out, flat_out)  # and write the output bytes once
-
-    cp_t = best_and_median(copy_bytes, 10, 9)
-    pub1 = best_and_median(lambda: parallel_cut_batch(C, P, A, lo, hi), 5, 9)
-    print(f"memory-bandwidth distance, 1 thread, {B} rows ({(n_in + n_out) / 1e6:.1f} MB in+out)")
-    print(f"  numpy copy of input and output bytes  {cp_t[0] * 1e3:7.2f} ms (median "
-          f"{cp_t[1] * 1e3:.2f})")
-    print(f"  public parallel_cut_batch              {pub1[0] * 1e3:7.2f} ms (median "
-          f"{pub1[1] * 1e3:.2f})   ratio {pub1[0] / cp_t[0]:.2f}x (target <= 2x)")
+    print("memory-bandwidth distance, 1 thread (public parallel_cut_batch / numpy copy of its "
+          "input and output bytes; target <= 2x)")
+    bandwidth_distance(C, P, A, lo, hi, "in the L3 cache here")
+    k = BIG // B  # the same rows, repeated: a working set far beyond any L3 cache
+    bandwidth_distance(np.tile(C, (k, 1)), np.tile(P, (k, 1, 1)), np.tile(A, (k, 1)),
+                       np.tile(lo, k), np.tile(hi, k), "from main memory")
     print(f"  public single parallel_cut vs plain numpy single call: "
           f"{npy[0] / pub[0]:.1f}x faster (target >= 5x)\n")
 

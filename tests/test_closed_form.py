@@ -469,6 +469,40 @@ def test_batch_parallel_kernel_equals_serial() -> None:
     np.testing.assert_array_equal(a.shapes, b.shapes)
 
 
+def test_batch_rows_equal_single_calls_bit_for_bit_with_rescaled_rows_and_threads() -> None:
+    # rows of extreme magnitude (redone through the rescaling path after the vectorized loop)
+    # scattered through a threaded batch: every row equals parallel_cut bit for bit
+    rng = np.random.default_rng(78)
+    Es, Ss = batch_cases(rng, 3000, 2)
+    scaled = rng.choice(3000, 40, replace=False)
+    for i in scaled:
+        k = 2.0 ** int(rng.choice([-500, -450, 450, 500]))  # P·k², c·k, bounds·k: same geometry
+        E, S = Es[i], Ss[i]
+        Es[i] = Ellipsoid(E.center * k, E.shape * k * k)
+        Ss[i] = Strip(S.normal, S.lo * k, S.hi * k)
+    res = parallel_cut_batch(*stack(Es, Ss), parallel=True)
+    assert np.sum(res.status[scaled] == STATUS_REDUCED) >= 10  # the rescaled path is exercised
+    for i, (E, S) in enumerate(zip(Es, Ss, strict=True)):
+        r = parallel_cut(E, S)
+        assert res.fusion_status(i) is r.status, i
+        if r.status is R:
+            F = r.require_ellipsoid()
+            np.testing.assert_array_equal(res.centers[i], F.center)
+            np.testing.assert_array_equal(res.shapes[i], F.shape)
+
+
+def test_batch_validation_names_a_bad_row_past_the_first_thread_chunk() -> None:
+    rng = np.random.default_rng(79)
+    C, P, A, L, H = stack(*batch_cases(rng, 5000, 2))
+    P[4321] = np.array([[1.0, 2.0], [2.0, 1.0]])  # indefinite, in the second thread's rows
+    with pytest.raises(ValidationError, match=r"shapes\[4321\]: expected a positive-definite"):
+        parallel_cut_batch(C, P, A, L, H, parallel=True)
+    P[4321] = np.eye(2)
+    L[2999], H[2999] = 1.0, 1.0
+    with pytest.raises(ValidationError, match=r"lo\[2999\], hi\[2999\]: expected lo < hi"):
+        parallel_cut_batch(C, P, A, L, H, parallel=True)
+
+
 def test_status_codes() -> None:
     assert [status_from_code(k) for k in (STATUS_REDUCED, STATUS_UNCHANGED, STATUS_TANGENT,
                                           STATUS_EMPTY)] == [R, U, T, X]

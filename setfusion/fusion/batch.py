@@ -37,7 +37,7 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .._typing import BoolArray, FloatArray
 from .eft import UNIT_ROUNDOFF, dot2, two_prod, two_sum
@@ -72,9 +72,9 @@ _K_CENTER = 8.0
 _K_RADIUS = 16.0
 _SAFE_LO = 2.0**-400  # max(P), max|a|, |c| and finite bounds inside (_SAFE_LO, _SAFE_HI)
 _SAFE_HI = 2.0**400  # are computed without rescaling
-_CHUNK = 128  # rows per gather/compute/scatter block of the batch (its columns fit the L1 cache)
-_CHUNK_PAD = 8  # spare entries per block column: columns not 4 KiB apart (no cache-set aliasing)
 _STATUS_REDO = 4  # first-pass mark of a batch row that needs rescaling (never returned)
+STATUS_INVALID: int = 5
+"""Batch mark of a row that fails validation (never a result: the caller raises)."""
 _TINY = 2.0**-1000  # a REDUCED shape keeps det/q00 above this (its Cholesky factor is normal)
 
 
@@ -341,24 +341,6 @@ def _store_row2(out_c, out_p, i, x0, x1, q00, q01, q11):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _batch2_row(i, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
-                status, out_c, out_p):
-    """Row ``i`` through :func:`cut2_shape` (any magnitude; the second pass of the batch)."""
-    c0 = centers[i, 0]
-    c1 = centers[i, 1]
-    p00 = shapes[i, 0, 0]
-    p01 = 0.5 * (shapes[i, 0, 1] + shapes[i, 1, 0])
-    p11 = shapes[i, 1, 1]
-    r = cut2_shape(c0, c1, p00, p01, p11, normals[i, 0], normals[i, 1], lo[i], hi[i],
-                   cut_tol, thin_switch, pad_rtol)
-    status[i] = r[0]
-    if r[0] == STATUS_REDUCED:
-        _store_row2(out_c, out_p, i, r[1], r[2], r[3], r[4], r[5])
-    else:  # the prior's centre and shape (the status tells)
-        _store_row2(out_c, out_p, i, c0, c1, p00, p01, p11)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def _row_bad2(c0, c1, p00, p01, p10, p11, a0, a1, lo, hi, sym_rtol, pd_rtol):
     """1 if the 2-D row breaks a rule of :func:`check_priors2` or :func:`check_strips`, else 0.
 
@@ -369,7 +351,7 @@ def _row_bad2(c0, c1, p00, p01, p10, p11, a0, a1, lo, hi, sym_rtol, pd_rtol):
     bad = not (fin(c0) and fin(c1))  # CODE_NONFINITE
     bad |= not (fin(p00) and fin(p01) and fin(p10) and fin(p11))  # CODE_NONFINITE_SHAPE
     scale = max(1.0, max(max(abs(p00), abs(p01)), max(abs(p10), abs(p11))))
-    bad |= abs(p01 - p10) / scale > sym_rtol  # CODE_ASYMMETRIC
+    bad |= abs(p01 - p10) > sym_rtol * scale  # CODE_ASYMMETRIC
     bad |= _not_pd2(p00, 0.5 * (p01 + p10), p11, pd_rtol)  # CODE_NOT_PD
     bad |= not (fin(a0) and fin(a1))  # CODE_NONFINITE (normal)
     bad |= (a0 == 0.0) & (a1 == 0.0)  # CODE_ZERO_NORMAL
@@ -380,98 +362,99 @@ def _row_bad2(c0, c1, p00, p01, p10, p11, a0, a1, lo, hi, sym_rtol, pd_rtol):
     return 1 if bad else 0
 
 
-@njit(cache=True, error_model="numpy")
-def _batch2_chunk(s0, n, centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
-                  sym_rtol, pd_rtol, status, out_c, out_p):
-    """Rows ``s0 … s0 + n − 1`` of a 2-D batch: gather, branch-free compute, scatter, redo.
+class BatchTols(NamedTuple):
+    """The scalar settings of :func:`batch2_rows` (a numba-friendly record)."""
 
-    The rows are copied into contiguous columns (structure of arrays), so that the compute loop
-    over the branch-free :func:`_cut2_core` is vectorized by the compiler (several rows per
-    instruction; the dependent chain of divisions and square roots of one row no longer
-    bounds the throughput). Each row's result is bit for bit what :func:`cut2_shape` returns;
-    a row whose magnitudes need rescaling is redone by :func:`_batch2_row`. With
-    ``sym_rtol ≥ 0`` a vectorized loop also validates each row of the block while it is in
-    cache (:func:`_row_bad2`, the rules of :func:`check_priors2` and :func:`check_strips`) and
-    the number of invalid rows is returned (their outputs are meaningless); ``sym_rtol < 0``
-    skips it. It is compiled once, as a function of its own that both batch kernels call (not
-    inlined: the threaded kernel's compilation then stays small, and the two share one code).
+    cut_tol: float
+    """Slack on the normalized offsets (:data:`~setfusion.tolerances.CUT_TOL`)."""
+    pad_rtol: float
+    """Representability floor of the padding (:data:`~setfusion.tolerances.SHAPE_PAD_RTOL`)."""
+    sym_rtol: float
+    """Symmetry tolerance of the validation; ``< 0`` skips the validation."""
+    pd_rtol: float
+    """Positive-definiteness tolerance of the validation."""
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def batch2_rows(i0, i1, cf, sf, nf, lo, hi, tols, status, ocf, opf):  # noqa: D417
+    """Parallel cut of the 2-D rows ``i0 ≤ i < i1``, outputs written in place; one loop.
+
+    Parameters
+    ----------
+    cf, sf, nf : ndarray
+        The centres (B, 2), shapes (B, 2, 2) and normals (B, 2), C-contiguous and flattened
+        (``reshape(-1)``, no copy); ``ocf``, ``opf`` the outputs, flattened the same way.
+    tols : BatchTols
+        The tolerances; ``tols.sym_rtol < 0`` skips the validation.
+
+    Notes
+    -----
+    One loop reads each row where it lies, validates it (:func:`_row_bad2`, the rules of
+    :func:`check_priors2` and :func:`check_strips`), runs the branch-free :func:`_cut2_core`
+    and writes the row: the compiler vectorizes it, several rows per instruction, loading the
+    interleaved fields with shuffles (the flat arrays and unsigned indices let it see the
+    access pattern; docs/rounding.md, "The kernel's arithmetic"). A row's result is bit for bit
+    what :func:`cut2_shape` returns. A row whose magnitudes need rescaling is marked and redone
+    by :func:`_batch2_flat_row` after the loop; an invalid row gets status :data:`STATUS_INVALID`
+    (never a result: the caller locates it and raises). ``nogil``: the rows may be split over
+    threads (:func:`setfusion._numba.run_chunks`).
     """
-    n_bad = 0
-    X = np.empty((10, n + _CHUNK_PAD))  # c0, c1, p00, p01, p11, a0, a1, lo, hi, p10
-    Y = np.empty((6, n + _CHUNK_PAD))  # status, x0, x1, q00, q01, q11
-    for j in range(n):  # gather
-        i = s0 + j
-        X[0, j] = centers[i, 0]
-        X[1, j] = centers[i, 1]
-        X[2, j] = shapes[i, 0, 0]
-        X[3, j] = shapes[i, 0, 1]
-        X[4, j] = shapes[i, 1, 1]
-        X[5, j] = normals[i, 0]
-        X[6, j] = normals[i, 1]
-        X[7, j] = lo[i]
-        X[8, j] = hi[i]
-        X[9, j] = shapes[i, 1, 0]
-    if sym_rtol >= 0.0:
-        for j in range(n):  # validate (vectorized)
-            n_bad += _row_bad2(X[0, j], X[1, j], X[2, j], X[3, j], X[9, j], X[4, j], X[5, j],
-                               X[6, j], X[7, j], X[8, j], sym_rtol, pd_rtol)
-    for j in range(n):  # compute (vectorized)
-        c0, c1, p00, p11 = X[0, j], X[1, j], X[2, j], X[4, j]
-        p01 = 0.5 * (X[3, j] + X[9, j])  # symmetrized
-        a0, a1, lo_j, hi_j = X[5, j], X[6, j], X[7, j], X[8, j]
-        r = _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo_j, hi_j, cut_tol, pad_rtol)
+    cut_tol, pad_rtol, sym_rtol, pd_rtol = tols
+    one = np.uint64(1)
+    two = np.uint64(2)
+    three = np.uint64(3)
+    four = np.uint64(4)
+    check = sym_rtol >= 0.0
+    for k in range(np.uint64(i0), np.uint64(i1)):
+        i = np.uint64(k)  # unsigned: no negative-index wrap, the loop vectorizes
+        c0 = cf[two * i]
+        c1 = cf[two * i + one]
+        p00 = sf[four * i]
+        p01r = sf[four * i + one]
+        p10r = sf[four * i + two]
+        p11 = sf[four * i + three]
+        a0 = nf[two * i]
+        a1 = nf[two * i + one]
+        lo_i = lo[i]
+        hi_i = hi[i]
+        p01 = 0.5 * (p01r + p10r)  # symmetrized
+        r = _cut2_core(c0, c1, p00, p01, p11, a0, a1, lo_i, hi_i, cut_tol, pad_rtol)
         red = r[0] == STATUS_REDUCED
-        safe = _is_safe2(c0, c1, p00, p11, a0, a1, lo_j, hi_j)
-        Y[0, j] = r[0] if safe else _STATUS_REDO
-        Y[1, j] = r[1] if red else c0  # REDUCED: the new set; otherwise the prior's
-        Y[2, j] = r[2] if red else c1
-        Y[3, j] = r[3] if red else p00
-        Y[4, j] = r[4] if red else p01
-        Y[5, j] = r[5] if red else p11
-    for j in range(n):  # scatter
-        i = s0 + j
-        status[i] = np.int8(Y[0, j])
-        out_c[i, 0] = Y[1, j]
-        out_c[i, 1] = Y[2, j]
-        out_p[i, 0, 0] = Y[3, j]
-        out_p[i, 0, 1] = Y[4, j]
-        out_p[i, 1, 0] = Y[4, j]
-        out_p[i, 1, 1] = Y[5, j]
-    for j in range(n):  # the rare rows of extreme magnitude
-        if status[s0 + j] == _STATUS_REDO:
-            _batch2_row(s0 + j, centers, shapes, normals, lo, hi, cut_tol, thin_switch,
-                        pad_rtol, status, out_c, out_p)
-    return n_bad
+        safe = _is_safe2(c0, c1, p00, p11, a0, a1, lo_i, hi_i)
+        bad = check and _row_bad2(c0, c1, p00, p01r, p10r, p11, a0, a1, lo_i, hi_i,
+                                  sym_rtol, pd_rtol) != 0
+        st = r[0] if safe else _STATUS_REDO
+        status[i] = STATUS_INVALID if bad else st
+        q01 = r[4] if red else p01  # REDUCED: the new set; otherwise the prior's
+        ocf[two * i] = r[1] if red else c0
+        ocf[two * i + one] = r[2] if red else c1
+        opf[four * i] = r[3] if red else p00
+        opf[four * i + one] = q01
+        opf[four * i + two] = q01
+        opf[four * i + three] = r[5] if red else p11
+    for i in range(i0, i1):  # the rare rows of extreme magnitude
+        if status[i] == _STATUS_REDO:
+            _batch2_flat_row(i, cf, sf, nf, lo, hi, cut_tol, pad_rtol, status, ocf, opf)
 
 
-@njit(cache=True, error_model="numpy")
-def batch2_serial(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
-                  sym_rtol, pd_rtol, status, out_c, out_p):
-    """Parallel cut of every row (2-D), one thread; outputs written in place.
-
-    Returns the number of invalid rows (``sym_rtol ≥ 0``; see :func:`_batch2_chunk`), else 0.
-    """
-    B = centers.shape[0]
-    n_bad = 0
-    for s0 in range(0, B, _CHUNK):
-        n_bad += _batch2_chunk(s0, min(_CHUNK, B - s0), centers, shapes, normals, lo, hi,
-                               cut_tol, thin_switch, pad_rtol, sym_rtol, pd_rtol, status,
-                               out_c, out_p)
-    return n_bad
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def batch2_parallel(centers, shapes, normals, lo, hi, cut_tol, thin_switch, pad_rtol,
-                    sym_rtol, pd_rtol, status, out_c, out_p):
-    """Parallel cut of every row (2-D), numba threads over chunks; as :func:`batch2_serial`."""
-    B = centers.shape[0]
-    n_bad = 0
-    for k in prange((B + _CHUNK - 1) // _CHUNK):
-        s0 = k * _CHUNK
-        n_bad += _batch2_chunk(s0, min(_CHUNK, B - s0), centers, shapes, normals, lo, hi,
-                               cut_tol, thin_switch, pad_rtol, sym_rtol, pd_rtol, status,
-                               out_c, out_p)
-    return n_bad
+@njit(cache=True, inline="always", error_model="numpy")
+def _batch2_flat_row(i, cf, sf, nf, lo, hi, cut_tol, pad_rtol, status, ocf, opf):
+    """Row ``i`` of :func:`batch2_rows` through :func:`cut2_shape` (any magnitude)."""
+    c0 = cf[2 * i]
+    c1 = cf[2 * i + 1]
+    p00 = sf[4 * i]
+    p01 = 0.5 * (sf[4 * i + 1] + sf[4 * i + 2])
+    p11 = sf[4 * i + 3]
+    r = cut2_shape(c0, c1, p00, p01, p11, nf[2 * i], nf[2 * i + 1], lo[i], hi[i],
+                   cut_tol, 0.0, pad_rtol)
+    status[i] = r[0]
+    red = r[0] == STATUS_REDUCED
+    ocf[2 * i] = r[1] if red else c0
+    ocf[2 * i + 1] = r[2] if red else c1
+    opf[4 * i] = r[3] if red else p00
+    opf[4 * i + 1] = r[4] if red else p01
+    opf[4 * i + 2] = r[4] if red else p01
+    opf[4 * i + 3] = r[5] if red else p11
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -569,8 +552,8 @@ def _not_pd2(p00, s, p11, pd_rtol):
     det = h00 * h11 - hs * hs
     fast_ok = (tr > 0.0) & (det > pd_rtol * tr * tr)  # fast sufficient test (λ_max ≤ tr)
     lam_max = 0.5 * tr + math.sqrt(0.25 * (h00 - h11) ** 2 + hs * hs)
-    # λ_min = det/λ_max; a zero matrix gives NaN here: not PD
-    slow_ok = (lam_max > 0.0) & (det / lam_max > pd_rtol * lam_max)
+    # λ_min = det/λ_max > pd_rtol·λ_max, as det > pd_rtol·λ_max² (no division; |entries| ≤ 1)
+    slow_ok = (lam_max > 0.0) & (det > pd_rtol * lam_max * lam_max)
     return not (fast_ok | slow_ok)
 
 
@@ -586,7 +569,7 @@ def _prior_code2(i, centers, shapes, sym_rtol, pd_rtol):
             and math.isfinite(p11)):
         return CODE_NONFINITE_SHAPE
     scale = max(1.0, max(max(abs(p00), abs(p01)), max(abs(p10), abs(p11))))
-    if abs(p01 - p10) / scale > sym_rtol:
+    if abs(p01 - p10) > sym_rtol * scale:
         return CODE_ASYMMETRIC
     if _not_pd2(p00, 0.5 * (p01 + p10), p11, pd_rtol):
         return CODE_NOT_PD

@@ -544,7 +544,7 @@ def parallel_cut_batch(
     Notes
     -----
     Section 4.2, relation (6) with M = 1 (the Appendix corrected and clipped). n = 2 runs a
-    numba kernel (:func:`setfusion.fusion.batch.batch2_parallel`); other n a numpy-vectorized
+    numba kernel (:func:`setfusion.fusion.batch.batch2_rows`); other n a numpy-vectorized
     one. Validation (every row) is compiled: in 2-D it is part of the kernel's own pass over
     the inputs (one read of the data), and a second pass only locates a bad row for the error.
     """
@@ -561,10 +561,12 @@ def parallel_cut_batch(
         status = np.empty(B, dtype=np.int8)
         out_c = np.empty((B, 2))
         out_p = np.empty((B, 2, 2))
-        kernel = _k.batch2_parallel if parallel and B >= _PARALLEL_MIN_ROWS else _k.batch2_serial
-        # the kernel validates every row in its gather pass (one pass over the inputs); the
-        # locating pass below runs only when a row is bad, to name it in the error
-        if kernel(C, P, A, L, H, ct, ts, pr, SYMMETRY_RTOL, PD_RTOL, status, out_c, out_p):
+        # the kernel validates every row in its one pass over the inputs (a bad row is marked
+        # STATUS_INVALID); the locating pass below runs only then, to name it in the error
+        run_chunks(_k.batch2_rows, B, C.reshape(-1), P.reshape(-1), A.reshape(-1), L, H,
+                   _k.BatchTols(ct, pr, SYMMETRY_RTOL, PD_RTOL), status, out_c.reshape(-1),
+                   out_p.reshape(-1), parallel=parallel and B >= _PARALLEL_MIN_ROWS)
+        if B and status.max() == _k.STATUS_INVALID:
             _validate_rows(C, P, A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)),
                            False, single_strip=True)
             raise AssertionError("unreachable: the locating pass raises")  # pragma: no cover
