@@ -14,6 +14,7 @@ import sys
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 
@@ -99,7 +100,7 @@ _RUN = 16
 
 
 @njit(cache=True)
-def nan_last_less(a: float, b: float) -> bool:
+def nan_last_less(a: Any, b: Any) -> bool:  # numba scalars of any numeric type
     """``a < b`` in the order of ``np.sort``: NaN after every number (NaNs equal)."""
     return a < b or (b != b and a == a)
 

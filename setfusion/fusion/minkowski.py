@@ -154,7 +154,7 @@ def outward_sum(ellipsoids: Sequence[Ellipsoid], coefs: FloatArray) -> Ellipsoid
     n = ellipsoids[0].n
     k = np.asarray(coefs, dtype=np.float64)
     k = k * (float(np.sum(1.0 / k)) * (1.0 + 4.0 * (K + 2) * u))  # Σβᵢ ≤ 1 after this
-    Q = sum(ki * E.shape for ki, E in zip(k, ellipsoids, strict=True))
+    Q = np.asarray(sum(ki * E.shape for ki, E in zip(k, ellipsoids, strict=True)))
     Q = 0.5 * (Q + Q.T)
     c = np.sum([E.center for E in ellipsoids], axis=0)
     T = float(sum(ki * np.trace(E.shape) for ki, E in zip(k, ellipsoids, strict=True))) * \
@@ -174,7 +174,7 @@ def outward_sum(ellipsoids: Sequence[Ellipsoid], coefs: FloatArray) -> Ellipsoid
 
 
 def _family(shapes: Sequence[Matrix], beta: FloatArray) -> Matrix:
-    Q = sum(S / b for S, b in zip(shapes, beta, strict=True))  # Q(β) = Σ Qᵢ/βᵢ
+    Q = np.asarray(sum(S / b for S, b in zip(shapes, beta, strict=True)))  # Q(β) = Σ Qᵢ/βᵢ
     return 0.5 * (Q + Q.T)
 
 
