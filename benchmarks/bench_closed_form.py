@@ -38,6 +38,7 @@ from types import ModuleType
 
 import numba
 import numpy as np
+from plain_cut2 import plain_rows
 
 from setfusion import Ellipsoid, Strip
 from setfusion._numba import run_chunks
@@ -247,7 +248,16 @@ def main() -> None:
     print(f"  single, after   {new_s[0] * 1e9:8.1f} ns    {new_s[1] * 1e9:8.1f} ns     "
           f"slower by {100 * (new_s[0] / old_s[0] - 1):+.1f} %")
     print(f"  public single parallel_cut now: {pub[0] * 1e6:.3f} µs "
-          "(its Python part is unchanged by the rounding)\n")
+          "(its Python part is unchanged by the rounding)")
+    # the same loop with the unrounded arithmetic: what the rounding itself costs
+    plain = (flat[0], flat[1], flat[2], lo, hi, CUT_TOL, SHAPE_PAD_RTOL, status, flat[7],
+             flat[8])
+    plain_rows(0, B, *plain)
+    pl_b = best_and_median(lambda: plain_rows(0, B, *plain), 5, 9)
+    new_b = best_and_median(lambda: run_kernel(False), 5, 9)
+    print(f"  batch, same vectorized loop unrounded {B / pl_b[0] / 1e6:6.1f} M/s, rounded "
+          f"{B / new_b[0] / 1e6:6.1f} M/s: the rounding itself costs "
+          f"{100 * (new_b[0] / pl_b[0] - 1):+.0f} % (benchmarks/plain_cut2.py)\n")
 
     # --------------------------------------------- distance to the memory-bandwidth limit
     print("memory-bandwidth distance, 1 thread (public parallel_cut_batch / numpy copy of its "
