@@ -64,7 +64,12 @@ def _plain_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):  # no
 
 @njit(error_model="numpy")
 def plain_rows(i0, i1, cf, sf, nf, lo, hi, cut_tol, pad_rtol, status, ocf, opf):  # noqa: ANN001, ANN201
-    """Rows ``i0 ≤ i < i1`` as ``batch2_rows`` lays them out, with the unrounded cut."""
+    """Rows ``i0 ≤ i < i1`` as ``batch2_rows`` lays them out, with the unrounded cut.
+
+    The loads and stores repeat ``batch2_rows``'s on purpose (``duplicates`` pairs them): the
+    baseline must be the same loop with only the arithmetic swapped, and a kernel passed in as a
+    function argument would not be inlined and vectorized the same way.
+    """
     one = np.uint64(1)
     two = np.uint64(2)
     three = np.uint64(3)
