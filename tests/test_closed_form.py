@@ -503,6 +503,24 @@ def test_batch_validation_names_a_bad_row_past_the_first_thread_chunk() -> None:
         parallel_cut_batch(C, P, A, L, H, parallel=True)
 
 
+@pytest.mark.parametrize("scale", [1e-200, 1e-3, 1.0, 1e150])
+def test_batch_positive_definiteness_rule_is_the_eigenvalue_ratio(scale: float) -> None:
+    # the kernels' square-root-free test (det·(1 + r)² > r·tr², tr > 0) against the rule it
+    # stands for, λ_min > PD_RTOL·λ_max, on matrices built from their eigenvalues (ratios a
+    # factor 4 either side of the tolerance, and indefinite or negative ones)
+    from setfusion.tolerances import PD_RTOL
+
+    rng = np.random.default_rng(80)
+    for q in (PD_RTOL / 4, PD_RTOL * 4, 1e-3, 0.5, 1.0, 0.0, -1e-3, -0.5, -1.0, -4.0):
+        for _ in range(10):
+            t = rng.uniform(0.0, math.pi)
+            R = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+            M = scale * (R @ np.diag([1.0, q]) @ R.T)
+            M = 0.5 * (M + M.T)
+            row, code = kernels.check_priors2(np.zeros((1, 2)), M[None], 1e-9, PD_RTOL)
+            assert (row == -1) == (q > PD_RTOL), (q, scale, code)
+
+
 def test_status_codes() -> None:
     assert [status_from_code(k) for k in (STATUS_REDUCED, STATUS_UNCHANGED, STATUS_TANGENT,
                                           STATUS_EMPTY)] == [R, U, T, X]

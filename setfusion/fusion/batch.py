@@ -543,6 +543,10 @@ def _not_pd2(p00, s, p11, pd_rtol):
 
     The entries are first divided by their largest magnitude (the test is homogeneous), so that
     priors of any magnitude, e.g. ``1e-200·I``, are judged alike (no underflow of ``det``).
+    With ``q = λ_min/λ_max`` one has ``det/tr² = q/(1 + q)²``, increasing in ``q`` on
+    ``[0, 1]``, so for ``0 ≤ r < 1`` the rule ``q > r`` is ``tr > 0`` and
+    ``det·(1 + r)² > r·tr²`` (``q ≤ 0`` gives ``det ≤ 0``; ``q < −1`` gives ``tr < 0``): no
+    square root and no eigenvalue.
     """
     im = 1.0 / max(max(abs(p00), abs(p11)), abs(s))
     h00 = p00 * im
@@ -550,11 +554,9 @@ def _not_pd2(p00, s, p11, pd_rtol):
     hs = s * im
     tr = h00 + h11
     det = h00 * h11 - hs * hs
-    fast_ok = (tr > 0.0) & (det > pd_rtol * tr * tr)  # fast sufficient test (λ_max ≤ tr)
-    lam_max = 0.5 * tr + math.sqrt(0.25 * (h00 - h11) ** 2 + hs * hs)
-    # λ_min = det/λ_max > pd_rtol·λ_max, as det > pd_rtol·λ_max² (no division; |entries| ≤ 1)
-    slow_ok = (lam_max > 0.0) & (det > pd_rtol * lam_max * lam_max)
-    return not (fast_ok | slow_ok)
+    r1 = 1.0 + pd_rtol
+    # a zero matrix gives NaN here: not PD
+    return not ((tr > 0.0) & (det * r1 * r1 > pd_rtol * tr * tr))
 
 
 @njit(cache=True, inline="always")
