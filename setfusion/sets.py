@@ -18,6 +18,7 @@ Conventions (used everywhere in the toolkit)
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -34,6 +35,15 @@ from .validation import (
 )
 
 TWO_PI = 2.0 * math.pi
+
+# A trusted planar ellipsoid's arrays are views of one read-only (3, 2, 2) block of float64:
+# [0, 0] the centre ([0, 1] unused), [1] the shape, [2] its Cholesky factor. The names the
+# hot path (Ellipsoid.from_trusted_planar, once per 2-D cut) calls are bound here, once.
+_PLANAR_BLOCK = (3, 2, 2)
+_FLOAT64 = np.dtype(np.float64)
+_pack_planar = struct.Struct("12d").pack
+_ndarray = np.ndarray
+_new_object = object.__new__
 
 
 def wrap_angle(theta: ArrayLike) -> FloatArray:
@@ -101,14 +111,39 @@ class Ellipsoid:
 
     # ----------------------------------------------------------------- constructors
     @classmethod
-    def _from_trusted(cls, center: FloatArray, shape: FloatArray, chol: FloatArray) -> Ellipsoid:
-        """Build from arrays already known valid (read-only, SPD, ``chol`` its Cholesky factor).
+    def from_trusted(cls, center: FloatArray, shape: FloatArray, chol: FloatArray) -> Ellipsoid:
+        """Build from arrays already known valid, skipping every check of the constructor.
 
-        Internal fast path for kernels whose output is SPD by construction; skips the
-        eigen-decomposition of :func:`~setfusion.validation.check_spd`.
+        For the toolkit's own kernels only (the fusion modules), whose outputs are valid by
+        construction: ``center`` (n,) and ``shape`` (n, n) read-only float64 arrays, ``shape``
+        exactly symmetric and positive definite (within :data:`~setfusion.tolerances.PD_RTOL`)
+        and ``chol`` its lower-triangular Cholesky factor, read-only. Nothing is checked or
+        copied (the eigen-decomposition of :func:`~setfusion.validation.check_spd` is what it
+        saves): arguments that break these conditions give a wrong ellipsoid, not an error.
+        User code builds ellipsoids with the constructor or :meth:`from_factor`.
         """
         E = object.__new__(cls)
         E.__dict__.update(center=center, shape=shape, _chol=chol)  # the three fields, one step
+        return E
+
+    @classmethod
+    def from_trusted_planar(cls, c0: float, c1: float, p00: float, p01: float, p11: float,
+                            l00: float, l10: float, l11: float) -> Ellipsoid:
+        """:meth:`from_trusted` of a 2-D ellipsoid given as Python floats (a kernel's scalars).
+
+        The centre ``(c0, c1)``, the shape ``[[p00, p01], [p01, p11]]`` and its Cholesky factor
+        ``[[l00, 0], [l10, l11]]`` go into one read-only block of memory (one allocation, no
+        copy), and :attr:`coefficients` is known without reading the arrays back. Same
+        contract as :meth:`from_trusted`: for the toolkit's kernels, nothing is checked.
+        """
+        block = _ndarray(_PLANAR_BLOCK, _FLOAT64,  # over immutable bytes: read-only
+                         _pack_planar(c0, c1, 0.0, 0.0, p00, p01, p01, p11, l00, 0.0, l10, l11))
+        E = _new_object(cls)
+        fields = E.__dict__
+        fields["center"] = block[0, 0]
+        fields["shape"] = block[1]
+        fields["_chol"] = block[2]
+        fields["coefficients"] = (c0, c1, p00, p01, p11)  # what the cached property would read
         return E
 
     @classmethod
@@ -175,6 +210,18 @@ class Ellipsoid:
         """``P⁻¹`` (the paper's Ẽ)."""
         Linv = np.linalg.inv(self._chol)
         return Linv.T @ Linv
+
+    @cached_property
+    def coefficients(self) -> tuple[float, ...]:
+        """The centre and the upper triangle of the shape as Python floats, read once.
+
+        ``(c₁, …, cₙ, P₁₁, P₁₂, …, P₁ₙ, P₂₂, …, Pₙₙ)``, bit for bit the stored values (every
+        constructor stores the shape exactly symmetric, so the upper triangle is all of it);
+        in 2-D ``(c₁, c₂, P₁₁, P₁₂, P₂₂)``. Compiled kernels that take scalars read their arguments
+        here: a Python float passes into them much faster than an array.
+        """
+        upper = self.shape[np.triu_indices(self.n)]
+        return tuple(self.center.tolist()) + tuple(upper.tolist())
 
     @property
     def volume(self) -> float:
@@ -305,11 +352,15 @@ class Strip:
         object.__setattr__(self, "hi", hi_f)
 
     @classmethod
-    def _from_trusted(cls, normal: FloatArray, lo: float, hi: float) -> Strip:
-        """Build from values already known valid (``normal`` read-only and nonzero, ``lo < hi``).
+    def from_trusted(cls, normal: FloatArray, lo: float, hi: float) -> Strip:
+        """Build from values already known valid, skipping every check of the constructor.
 
-        Internal fast path for kernel outputs that satisfy the constructor's checks by
-        construction; the caller tests what the kernel does not guarantee.
+        For the toolkit's own kernels only (the estimators' constraint builders), whose
+        outputs satisfy the constructor's checks by construction: ``normal`` a read-only,
+        nonzero, finite float64 array, ``lo < hi`` floats, not both infinite (the caller tests
+        what its kernel does not guarantee). Nothing is checked or copied: arguments that
+        break these conditions give a wrong strip, not an error. User code builds strips with
+        the constructor.
         """
         s = object.__new__(cls)
         object.__setattr__(s, "normal", normal)
@@ -341,6 +392,15 @@ class Strip:
     def n(self) -> int:
         """Dimension of the space."""
         return int(self.normal.shape[0])
+
+    @cached_property
+    def coefficients(self) -> tuple[float, ...]:
+        """``(a₁, …, aₙ, lo, hi)`` as Python floats, read once.
+
+        The strip's half of the scalar arguments of a compiled kernel, as
+        :attr:`Ellipsoid.coefficients` is the ellipsoid's.
+        """
+        return (*self.normal.tolist(), float(self.lo), float(self.hi))
 
     @property
     def is_half_space(self) -> bool:
@@ -447,11 +507,14 @@ class AngleInterval:
         object.__setattr__(self, "halfwidth", min(w, math.pi))
 
     @classmethod
-    def _from_trusted(cls, center: float, halfwidth: float) -> AngleInterval:
-        """Build from finite floats with ``halfwidth ≥ 0`` (internal fast path, no checks).
+    def from_trusted(cls, center: float, halfwidth: float) -> AngleInterval:
+        """Build from finite floats with ``halfwidth ≥ 0``, skipping the constructor's checks.
 
-        The centre is wrapped and the half-width capped as by the constructor (``%`` on floats
-        is ``np.mod``).
+        For the toolkit's own computations only (the estimators and :meth:`intersect`), whose
+        values are finite with ``halfwidth ≥ 0`` by construction; a NaN, an infinity or a
+        negative half-width gives a wrong arc, not an error. The centre is wrapped and the
+        half-width capped as by the constructor (``%`` on floats is ``np.mod``). User code
+        builds arcs with the constructor or :meth:`from_bounds`.
         """
         a = object.__new__(cls)
         object.__setattr__(a, "center", (center + math.pi) % TWO_PI - math.pi)
@@ -515,7 +578,7 @@ class AngleInterval:
             return None
         lo = min(p[0] for p in pieces)
         hi = max(p[1] for p in pieces)
-        return AngleInterval._from_trusted(self.center + 0.5 * (lo + hi), 0.5 * (hi - lo))
+        return AngleInterval.from_trusted(self.center + 0.5 * (lo + hi), 0.5 * (hi - lo))
 
 
 def check_compatible(ellipsoid: Ellipsoid, strip: Strip, name: str = "strip") -> None:

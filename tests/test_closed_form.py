@@ -440,6 +440,75 @@ def test_parallel_cut_batch_agrees_row_by_row(n: int) -> None:
     assert sum(counts.values()) == 240 and counts[X] >= 30 and counts[T] >= 30
 
 
+def test_single_2d_cut_equals_the_dispatched_kernel_field_by_field() -> None:
+    # parallel_cut reads the sets' cached floats and calls the kernel's float64 entry point;
+    # the oracle reads the arrays afresh and goes through numba's ordinary type dispatch
+    rng = np.random.default_rng(71)
+    Es, Ss = batch_cases(rng, 160, 2)
+    # tiny magnitudes (the kernel's rescaled path): τ = 2e-150, α∓ = ±0.5 (reduced)
+    Es.append(Ellipsoid([1e-151, 0.0], [[4e-300, 0.0], [0.0, 1e-300]]))
+    Ss.append(Strip([1.0, 0.0], 1e-151 - 1e-150, 1e-151 + 1e-150))
+    seen = set()
+    for E, S in zip(Es, Ss, strict=True):
+        c, P, a = E.center, E.shape, S.normal
+        ref = kernels.cut2(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
+                           float(P[1, 1]), float(a[0]), float(a[1]), S.lo, S.hi,
+                           CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL)
+        r = parallel_cut(E, S)
+        seen.add(r.status)
+        assert r.status is status_from_code(ref[0])
+        assert r.method == "closed_form" and r.solve_time > 0.0 and r.certificate is None
+        assert r.constraint_status == (r.status,) and r.rounding_pad is None
+        if r.status is R:
+            F = r.require_ellipsoid()
+            np.testing.assert_array_equal(F.center, [ref[1], ref[2]])
+            np.testing.assert_array_equal(F.shape, [[ref[3], ref[4]], [ref[4], ref[5]]])
+            np.testing.assert_array_equal(F.cholesky(), [[ref[6], 0.0], [ref[7], ref[8]]])
+            for arr in (F.center, F.shape, F.cholesky()):
+                assert not arr.flags.writeable
+                with pytest.raises(ValueError):
+                    arr.setflags(write=True)
+            assert r.point is None and r.radius is None and r.message == ""
+            # the cut of the result, once from its seeded floats, once from a rebuilt copy
+            again = parallel_cut(F, S)
+            rebuilt = parallel_cut(Ellipsoid.from_factor(F.center, F.shape, F.cholesky()), S)
+            assert again.status is rebuilt.status
+            if again.status is R:
+                G, H = again.require_ellipsoid(), rebuilt.require_ellipsoid()
+                np.testing.assert_array_equal(G.shape, H.shape)
+                np.testing.assert_array_equal(G.center, H.center)
+        elif r.status is U:
+            assert r.ellipsoid is E and r.point is None
+        elif r.status is T:
+            assert r.ellipsoid is None and r.radius == ref[6]
+            np.testing.assert_array_equal(r.point, [ref[1], ref[2]])
+            assert r.message == f"tangent at alpha = {'+1' if ref[9] > 0 else '-1'}"
+        else:
+            assert r.ellipsoid is None and r.point is None
+            assert f"{ref[9]:.6g}" in r.message and f"{ref[10]:.6g}" in r.message
+    assert seen == {R, U, T, X}
+
+
+def test_coefficients_are_the_stored_floats() -> None:
+    rng = np.random.default_rng(72)
+    for n in (1, 2, 3):
+        E = random_ellipsoid(rng, n)
+        S = Strip(rng.standard_normal(n), -0.5, math.inf)
+        upper = [float(E.shape[i, j]) for i in range(n) for j in range(i, n)]
+        assert E.coefficients == (*(float(x) for x in E.center), *upper)
+        assert S.coefficients == (*(float(x) for x in S.normal), -0.5, math.inf)
+        assert all(type(x) is float for x in E.coefficients + S.coefficients)
+    F = Ellipsoid.from_trusted_planar(1.0, -2.0, 4.0, 0.5, 1.0, 2.0, 0.25, math.sqrt(0.9375))
+    assert F.coefficients == (1.0, -2.0, 4.0, 0.5, 1.0)
+    assert type(F).coefficients.func(F) == F.coefficients  # seeded = what it would read
+    np.testing.assert_array_equal(F.shape, [[4.0, 0.5], [0.5, 1.0]])
+    np.testing.assert_allclose(F.cholesky() @ F.cholesky().T, F.shape, rtol=1e-15)
+    assert F.center.shape == (2,) and F.center.flags.aligned and F.shape.flags.c_contiguous
+    G = Ellipsoid.from_trusted(F.center, F.shape, F.cholesky())  # the arrays, as they are
+    assert G.center is F.center and G.shape is F.shape and G.cholesky() is F.cholesky()
+    assert G.coefficients == F.coefficients
+
+
 def test_numba_2d_kernel_matches_numpy_nd_kernel() -> None:
     # two separately written implementations of the same update: the compiled 2-D kernel and
     # the vectorized n-D numpy kernel run on the same 2-D rows

@@ -376,7 +376,7 @@ def _line_interval(alpha_m: float, phi_lo: float, phi_hi: float) -> AngleInterva
     if not (math.isfinite(phi_lo) and math.isfinite(phi_hi) and phi_lo <= phi_hi):
         return orientation_from_line(alpha_m, phi_lo, phi_hi)  # pragma: no cover - reports
     lo, hi = alpha_m - phi_hi, alpha_m - phi_lo  # γ = [αₘ − φ₊, αₘ − φ₋] (relation (3))
-    return AngleInterval._from_trusted(0.5 * (lo + hi), 0.5 * (hi - lo))
+    return AngleInterval.from_trusted(0.5 * (lo + hi), 0.5 * (hi - lo))
 
 
 class _OnlinePass:
@@ -803,7 +803,7 @@ class CEstimator:
                                           f"{LineStatus(st).name}")
             if math.isfinite(s_lo) and math.isfinite(s_hi) and s_lo < s_hi:
                 # a kernel strip with valid bounds: no second validation
-                ln.strip = Strip._from_trusted(self._normals[ln.segment], s_lo, s_hi)
+                ln.strip = Strip.from_trusted(self._normals[ln.segment], s_lo, s_hi)
             else:  # pragma: no cover - the constructor reports the bad bounds
                 a = float(self._alpha[ln.segment])
                 ln.strip = Strip(np.array([math.cos(a), math.sin(a)]), s_lo, s_hi)
@@ -951,7 +951,7 @@ class CEstimator:
             return (EstimationStatus.INCONSISTENT, consensus, (), loc, None,
                     f"joint {cfg.method} fusion is {loc.status.value}")
         c0, lo, hi = ori
-        theta = AngleInterval._from_trusted(c0 + 0.5 * (lo + hi), 0.5 * (hi - lo))  # rel. (7)
+        theta = AngleInterval.from_trusted(c0 + 0.5 * (lo + hi), 0.5 * (hi - lo))  # rel. (7)
         ori_res = self._orientation_report(consensus, chosen, c0, theta)
         used = tuple(c for c in (self._constraint(ln) for ln in chosen) if c is not None)
         status = EstimationStatus.PARTIAL if n_inc else EstimationStatus.UPDATED

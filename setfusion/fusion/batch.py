@@ -37,7 +37,7 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
 
 from .._typing import BoolArray, FloatArray
 from .eft import UNIT_ROUNDOFF, dot2, two_prod, two_sum
@@ -302,31 +302,41 @@ def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):
     return (r[0], r[1], r[2], r[3], r[4], r[5], l00, r[4] / l00, math.sqrt(r[6]), r[9], r[10])
 
 
-@njit(cache=True, error_model="numpy")
-def cut2_packed(c, P, a, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
-    """:func:`cut2` on arrays ``c`` (2,), ``P`` (2, 2), ``a`` (2,), results packed in one array.
+Cut2Result = tuple[int, float, float, float, float, float, float, float, float, float, float]
+"""The tuple :func:`cut2` returns."""
 
-    Returns
-    -------
-    tuple
-        ``(status, buf, alpha_lo, alpha_hi)`` with ``buf`` (5, 2): row 0 the new centre (REDUCED),
-        the tangent point (TANGENT) or the prior centre; rows 1-2 the shape; rows 3-4 the
-        Cholesky factor (REDUCED only). One array allocation: the lean path of a single call.
+
+def _entry_for_floats(kernel: Callable[..., Cut2Result], n_args: int
+                      ) -> Callable[..., Cut2Result]:
+    """The compiled entry point of ``kernel`` for ``n_args`` float64 arguments.
+
+    Calling it skips numba's type dispatch (which inspects every argument on every call), so
+    every argument must be a Python float (or a subclass such as ``numpy.float64``).
+    ``compile`` loads the kernel from numba's cache when it is there and compiles it
+    otherwise, exactly as a first call with floats would. Under ``NUMBA_DISABLE_JIT`` the
+    kernel is a plain Python function and is returned as it is.
     """
-    r = cut2(c[0], c[1], P[0, 0], 0.5 * (P[0, 1] + P[1, 0]), P[1, 1], a[0], a[1], lo, hi,
-             cut_tol, thin_switch, pad_rtol)
-    buf = np.empty((5, 2))
-    buf[0, 0] = r[1]
-    buf[0, 1] = r[2]
-    buf[1, 0] = r[3]
-    buf[1, 1] = r[4]
-    buf[2, 0] = r[4]
-    buf[2, 1] = r[5]
-    buf[3, 0] = r[6]
-    buf[3, 1] = 0.0
-    buf[4, 0] = r[7]
-    buf[4, 1] = r[8]
-    return r[0], buf, r[9], r[10]
+    compile_for = getattr(kernel, "compile", None)
+    if compile_for is None:  # pragma: no cover - NUMBA_DISABLE_JIT
+        return kernel
+    entry: Callable[..., Cut2Result] = compile_for((types.float64,) * n_args)
+    return entry
+
+
+def _cut2_first_call(*args: float) -> Cut2Result:
+    """:data:`cut2_direct` before its first use: resolve the entry point, then call it."""
+    global cut2_direct
+    cut2_direct = _entry_for_floats(cut2, len(args))
+    return cut2_direct(*args)
+
+
+cut2_direct: Callable[..., Cut2Result] = _cut2_first_call
+""":func:`cut2` called without numba's type dispatch: all twelve arguments Python floats.
+
+The same compiled code and results as :func:`cut2` (its float64 entry point, resolved on first
+use); the lean path of a single :func:`setfusion.fusion.closed_form.parallel_cut`, where the
+dispatch cost as much as the cut itself.
+"""
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -18,6 +18,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from time import perf_counter
 
 import numpy as np
 
@@ -103,29 +104,6 @@ class BatchCutResult:
 
 
 # --------------------------------------------------------------------------------- helpers
-def _trusted_ellipsoid(center: FloatArray, shape: FloatArray, chol: FloatArray) -> Ellipsoid:
-    """Build an :class:`Ellipsoid` from a kernel result, without re-validating it.
-
-    The kernel's shape is symmetric and positive definite by construction (the exact ``P⁺``
-    is, and the padding ``β·I`` exceeds its rounding error; the eigenvalue ratio is
-    ≥ ~SHAPE_PAD_RTOL/2 > PD_RTOL), and ``chol`` is its Cholesky factor, so re-running
-    :func:`~setfusion.validation.check_spd` (an eigen-decomposition, ~25 µs) would only cost
-    time. This is the lean internal path of :func:`parallel_cut`; the arrays must be read-only.
-    It fills the same three fields as ``Ellipsoid.__init__`` (``center``, ``shape``,
-    ``_chol``).
-    """
-    return Ellipsoid._from_trusted(center, shape, chol)
-
-
-def _trusted_ellipsoid2(
-    x0: float, x1: float, q00: float, q01: float, q11: float, l00: float, l10: float, l11: float
-) -> Ellipsoid:
-    """Build a 2-D :class:`Ellipsoid` from kernel scalars (see :func:`_trusted_ellipsoid`)."""
-    buf = np.array((x0, x1, q00, q01, q01, q11, l00, 0.0, l10, l11)).reshape(5, 2)
-    buf.setflags(write=False)
-    return _trusted_ellipsoid(buf[0], buf[1:3], buf[3:5])
-
-
 def _frozen_result(status: np.ndarray, centers: FloatArray, shapes: FloatArray) -> BatchCutResult:
     for arr in (status, centers, shapes):
         arr.setflags(write=False)
@@ -188,37 +166,42 @@ def parallel_cut(
     The 2-D case runs a compiled scalar kernel (:func:`setfusion.fusion.batch.cut2`, the
     same code as :func:`parallel_cut_batch`); other dimensions use the vectorized n-D kernel.
     """
-    t0 = time.perf_counter()
-    center = ellipsoid.center
-    n = center.shape[0]
-    if n != strip.normal.shape[0]:
+    t0 = perf_counter()
+    n = len(ellipsoid.center)
+    if n != len(strip.normal):
         check_compatible(ellipsoid, strip)
     if n == 2:
         if cut_tol is not CUT_TOL or thin_switch is not THIN_STRIP_SWITCH or \
                 pad_rtol is not SHAPE_PAD_RTOL:  # validate only what the caller overrides
             cut_tol, thin_switch, pad_rtol = _float_tols(cut_tol, thin_switch, pad_rtol)
-        # the inputs are validated set objects: one compiled call does the whole cut
-        code, buf, al, ah = _k.cut2_packed(center, ellipsoid.shape, strip.normal, strip.lo,
-                                           strip.hi, cut_tol, thin_switch, pad_rtol)
+        # the inputs are validated set objects: their floats go straight into one compiled call
+        c0, c1, p00, p01, p11 = ellipsoid.coefficients
+        a0, a1, lo, hi = strip.coefficients
+        code, x0, x1, q00, q01, q11, l00, l10, l11, al, ah = _k.cut2_direct(
+            c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol)
         if code == STATUS_REDUCED:
-            buf.setflags(write=False)  # its views below are read-only too
-            # every field set in one step (tests check every field of the result)
+            # trusted: the kernel's shape is symmetric positive definite by construction (the
+            # exact P⁺ is, and its padding exceeds the rounding error; the eigenvalue ratio is
+            # >= ~SHAPE_PAD_RTOL/2 > PD_RTOL), the factor its Cholesky factor, so re-running
+            # check_spd (an eigen-decomposition) would only cost time; every field of the
+            # result is set in one step (tests check every field)
             return FusionResult.one_strip_reduced(
-                Ellipsoid._from_trusted(buf[0], buf[1:3], buf[3:5]), "closed_form",
-                time.perf_counter() - t0)
+                Ellipsoid.from_trusted_planar(x0, x1, q00, q01, q11, l00, l10, l11),
+                "closed_form", perf_counter() - t0)
         if code == STATUS_UNCHANGED:
             return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,
-                                method="closed_form", solve_time=time.perf_counter() - t0,
+                                method="closed_form", solve_time=perf_counter() - t0,
                                 constraint_status=(FusionStatus.UNCHANGED,),
                                 message="strip does not reduce the minimum-volume ellipsoid")
-        if code == STATUS_TANGENT:
+        if code == STATUS_TANGENT:  # (x0, x1) the point, l00 the radius of a ball around it
             return FusionResult(status=FusionStatus.TANGENT, ellipsoid=None,
-                                method="closed_form", solve_time=time.perf_counter() - t0,
-                                point=buf[0].copy(), constraint_status=(FusionStatus.TANGENT,),
+                                method="closed_form", solve_time=perf_counter() - t0,
+                                point=np.array((x0, x1)),
+                                constraint_status=(FusionStatus.TANGENT,),
                                 message=f"tangent at alpha = {'+1' if al > 0 else '-1'}",
-                                radius=float(buf[3, 0]))
+                                radius=l00)
         return FusionResult(status=FusionStatus.EMPTY, ellipsoid=None, method="closed_form",
-                            solve_time=time.perf_counter() - t0,
+                            solve_time=perf_counter() - t0,
                             constraint_status=(FusionStatus.EMPTY,),
                             message=_empty_message(al, ah))
     ct, _, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
@@ -404,8 +387,8 @@ def sequential_cuts(
     if state == STATUS_REDUCED:
         message = f"{n_reduced} of {len(strips)} strips reduced the set"
         if n == 2 and chol2 is not None:
-            E = _trusted_ellipsoid2(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
-                                    float(P[1, 1]), *chol2)
+            E = Ellipsoid.from_trusted_planar(float(c[0]), float(c[1]), float(P[0, 0]),
+                                              float(P[0, 1]), float(P[1, 1]), *chol2)
         else:
             E = Ellipsoid(c, P)
     elif state == STATUS_UNCHANGED:

@@ -119,14 +119,15 @@ class FusionResult:
         """A one-strip REDUCED result, built without the dataclass ``__init__`` (hot path).
 
         Fills every field, exactly as ``FusionResult(FusionStatus.REDUCED, ellipsoid, method,
-        solve_time, constraint_status=(FusionStatus.REDUCED,))`` would, in one dictionary
-        update instead of nine frozen-attribute assignments.
+        solve_time, constraint_status=(FusionStatus.REDUCED,))`` would: the constant fields
+        are copied from one prepared mapping, instead of ten frozen-attribute assignments.
         """
         r = object.__new__(cls)
-        r.__dict__.update(status=FusionStatus.REDUCED, ellipsoid=ellipsoid, method=method,
-                          solve_time=solve_time, certificate=None, point=None,
-                          constraint_status=_REDUCED_ONLY, message="", radius=None,
-                          rounding_pad=None)
+        fields = r.__dict__
+        fields.update(_ONE_STRIP_REDUCED)
+        fields["ellipsoid"] = ellipsoid
+        fields["method"] = method
+        fields["solve_time"] = solve_time
         return r
 
     @property
@@ -150,4 +151,9 @@ class FusionResult:
         return self.ellipsoid
 
 
-_REDUCED_ONLY: tuple[FusionStatus, ...] = (FusionStatus.REDUCED,)
+# every field of a one-strip REDUCED result but the three given (see one_strip_reduced)
+_ONE_STRIP_REDUCED: dict[str, object] = {
+    "status": FusionStatus.REDUCED, "ellipsoid": None, "method": "", "solve_time": 0.0,
+    "certificate": None, "point": None, "constraint_status": (FusionStatus.REDUCED,),
+    "message": "", "radius": None, "rounding_pad": None,
+}
