@@ -225,6 +225,44 @@ def test_extreme_normal_magnitudes(normal: list[float]) -> None:
     assert S.width > 0.0 and np.isfinite(S.width)
 
 
+@pytest.mark.parametrize("offset", [0.0, 3e200, -3e150])
+@pytest.mark.parametrize("scale", [4e300, 1e-300])
+@pytest.mark.parametrize("norm", [1e-100, 1.0, 1e100])
+def test_rescaled_cut_never_returns_an_invalid_ellipsoid(offset: float, scale: float,
+                                                         norm: float) -> None:
+    # the rescaled path scales its result back by powers of two; where that overflows (a centre
+    # far outside the set: the centre's rounding pad dwarfs the set) or leaves the normal range,
+    # the prior is returned (UNCHANGED), never an infinite or degenerate shape
+    E = Ellipsoid([0.0, offset], np.diag([scale, 0.25 * scale]))
+    s = math.sqrt(scale)
+    S = Strip([norm, 0.0], -0.5 * s * norm, 0.5 * s * norm)  # |x| ≤ half the x semi-axis
+    _check_rescaled(E, S, s, offset)
+
+
+def test_rescaled_cut_that_overflows_returns_the_prior() -> None:
+    # centre 3e200 out, semi-axes 2e150 and 1e150, a normal of 1e-200: reduced in the scaled
+    # coordinates, but scaled back the padded shape overflows
+    E = Ellipsoid([0.0, -3e200], [[4e300, 0.0], [0.0, 1e300]])
+    S = Strip([1e-200, 0.0], -1e-50, 1e-50)
+    assert parallel_cut(E, S).status is FusionStatus.UNCHANGED
+    _check_rescaled(E, S, 2e150, -3e200)
+
+
+def _check_rescaled(E: Ellipsoid, S: Strip, s: float, offset: float) -> None:
+    for r in (parallel_cut(E, S),):
+        res = parallel_cut_batch(E.center[None], E.shape[None], S.normal[None],
+                                 np.array([S.lo]), np.array([S.hi]))
+        assert res.fusion_status(0) is r.status
+        if r.status is FusionStatus.REDUCED:
+            F = r.require_ellipsoid()
+            G = Ellipsoid(F.center, F.shape)  # finite, symmetric, positive definite
+            assert G.quad_form(np.array([0.5 * s, offset + math.sqrt(0.75) * 0.5 * s])) <= 1.0
+            np.testing.assert_array_equal(res.shapes[0], F.shape)
+        else:
+            assert r.status is FusionStatus.UNCHANGED and r.ellipsoid is E
+            np.testing.assert_array_equal(res.shapes[0], E.shape)
+
+
 def test_batch_mixed_magnitudes_equal_single_calls_bit_for_bit() -> None:
     # the batch kernel computes ordinary rows vectorized and redoes the rows that need
     # rescaling one by one; both must give exactly what the single call gives, in any order

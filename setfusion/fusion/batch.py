@@ -265,7 +265,9 @@ def cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_
     EMPTY is returned only when the widened strip misses the ellipsoid, and the shape is the
     S-procedure ellipse of the computed σ padded by a bound on its rounding error and on the
     centre's (``docs/rounding.md``). Inputs of extreme magnitude are rescaled by powers of two
-    (exact). ``thin_switch`` is unused in 2-D (the rank-split form is always used).
+    (exact); a result that overflows when scaled back, or whose factor would leave the normal
+    range, is replaced by the prior (UNCHANGED, as in the unscaled kernel). ``thin_switch`` is
+    unused in 2-D (the rank-split form is always used).
     """
     if _is_safe2(c0, c1, p00, p11, a0, a1, lo, hi):
         return _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol)
@@ -277,9 +279,15 @@ def cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_
                    math.ldexp(a1, -ea), math.ldexp(lo, -e - ea), math.ldexp(hi, -e - ea),
                    cut_tol, pad_rtol)
     if r[0] == STATUS_REDUCED:
-        return (r[0], math.ldexp(r[1], e), math.ldexp(r[2], e), math.ldexp(r[3], 2 * e),
-                math.ldexp(r[4], 2 * e), math.ldexp(r[5], 2 * e), math.ldexp(r[6], 2 * e),
-                0.0, 0.0, r[9], r[10])
+        x0, x1 = math.ldexp(r[1], e), math.ldexp(r[2], e)
+        q00, q01, q11 = math.ldexp(r[3], 2 * e), math.ldexp(r[4], 2 * e), math.ldexp(r[5], 2 * e)
+        sq = math.ldexp(r[6], 2 * e)
+        if abs(x0) < math.inf and abs(x1) < math.inf and q00 < math.inf and q11 < math.inf \
+                and sq < math.inf and q00 > _TINY and sq > _TINY:
+            return r[0], x0, x1, q00, q01, q11, sq, 0.0, 0.0, r[9], r[10]
+        # scaled back, the padded set overflows, or its factor would leave the normal range
+        # (the rule of the unscaled kernel, s > 2⁻¹⁰⁰⁰): the prior is the sound answer
+        return STATUS_UNCHANGED, c0, c1, p00, p01, p11, 0.0, 0.0, 0.0, r[9], r[10]
     if r[0] == STATUS_TANGENT:
         return (r[0], math.ldexp(r[1], e), math.ldexp(r[2], e), p00, p01, p11,
                 math.ldexp(r[6], e), 0.0, 0.0, r[9], r[10])
