@@ -510,6 +510,27 @@ def gate_one(wx: float, wy: float, r: float, m: int, q00: float, q01: float, q11
     return 4 if other else 0  # ambiguous / accepted
 
 
+_COS_SLACK = 1e-15
+"""Slack of the cosine test of :func:`front_hittable` (≥ the rounding of ``cos φ·cos α_k +
+sin φ·sin α_k`` and of ``sin(h + ANGLE_TOL)``, a few units of 2⁻⁵³): a beam is only ever
+admitted more, never less, than the exact rule admits."""
+
+
+@njit(cache=True, inline="always")
+def _front_threshold(h: float) -> float:
+    """``cos(π/2 − ANGLE_TOL − h)`` plus slack; ``inf`` when every direction passes."""
+    beta = 0.5 * math.pi - ANGLE_TOL - h
+    return math.sin(h + ANGLE_TOL) + _COS_SLACK if beta > 0.0 else math.inf
+
+
+@njit(cache=True, inline="always")
+def _front_hittable_into(cphi: float, sphi: float, thr: float, ca: FloatArray, sa: FloatArray,
+                         facing: np.ndarray, out: np.ndarray) -> None:
+    """:func:`front_hittable` from ``cos φ, sin φ``, the threshold and ``cos α_k, sin α_k``."""
+    for k in range(ca.shape[0]):
+        out[k] = facing[k] and cphi * ca[k] + sphi * sa[k] < thr  # cos(φ − α_k) < cos β
+
+
 @njit(cache=True)
 def front_hittable(phi: float, h: float, alpha: FloatArray, facing: np.ndarray) -> np.ndarray:
     """Segments whose front a beam with direction in ``[φ − h, φ + h]`` can hit (and ``facing``).
@@ -517,15 +538,15 @@ def front_hittable(phi: float, h: float, alpha: FloatArray, facing: np.ndarray) 
     A ray from the sensor ``t*`` (on the front side, ``n_kᵀt* > r_k``) with direction
     ``u = (cos φ*, sin φ*)`` reaches the segment's line at ``n_kᵀ(t* + ρu) = r_k``, so
     ``n_kᵀu < 0``: ``cos(φ* − α_k) < 0``. Over the interval that needs
-    ``|φ − α_k|_{mod 2π} + h > π/2`` (min of the cosine), tested with ``ANGLE_TOL`` slack.
+    ``|φ − α_k|_{mod 2π} + h > π/2`` (min of the cosine), tested with ``ANGLE_TOL`` slack:
+    ``|φ − α_k| > β = π/2 − ANGLE_TOL − h``, which for ``β > 0`` (cosine decreasing on
+    ``[0, π]``) is ``cos(φ − α_k) < cos β = sin(h + ANGLE_TOL)``, evaluated as
+    ``cos φ·cos α_k + sin φ·sin α_k`` with :data:`_COS_SLACK` (no arc tangent per segment);
+    ``β ≤ 0`` admits every direction.
     """
-    K = alpha.shape[0]
-    out = np.zeros(K, dtype=np.bool_)
-    for k in range(K):
-        if not facing[k]:
-            continue
-        dlt = abs(math.atan2(math.sin(phi - alpha[k]), math.cos(phi - alpha[k])))  # |φ − α_k|
-        out[k] = dlt + h > 0.5 * math.pi - ANGLE_TOL
+    out = np.empty(alpha.shape[0], dtype=np.bool_)
+    _front_hittable_into(math.cos(phi), math.sin(phi), _front_threshold(h), np.cos(alpha),
+                         np.sin(alpha), facing, out)
     return out
 
 
@@ -554,18 +575,26 @@ def gate_beams(ranges: FloatArray, bearings: FloatArray, point_bounds: FloatArra
                                          ws.A, ws.b)
     else:
         facing = facing_segments(gs.cx, gs.cy, gs.p00, gs.p01, gs.p11, seg.p0, seg.p1)
+    directed = gs.direction_halfwidth >= 0.0
+    thr = _front_threshold(gs.direction_halfwidth)
+    ca = np.cos(seg.alpha)  # once per scan, not per beam and segment
+    sa = np.sin(seg.alpha)
+    f_buf = np.empty(seg.alpha.shape[0], dtype=np.bool_)
     for i in range(B):
         rho = ranges[i]
         if not math.isfinite(rho):
             out[i] = 1  # PointCode.NO_RETURN
             continue
         ang = gs.theta + bearings[i]
-        wx = gs.cx + rho * math.cos(ang)  # Wᵢ = ĉ + R(θ̂)qᵢ
-        wy = gs.cy + rho * math.sin(ang)
+        cang = math.cos(ang)
+        sang = math.sin(ang)
+        wx = gs.cx + rho * cang  # Wᵢ = ĉ + R(θ̂)qᵢ
+        wy = gs.cy + rho * sang
         ri = point_bounds[i] + rho * gs.chord  # rᵢ = dᵢ + ρᵢ·2 sin(w/2)
         f_i = facing
-        if gs.direction_halfwidth >= 0.0:
-            f_i = front_hittable(ang, gs.direction_halfwidth, seg.alpha, facing)
+        if directed:  # the front_hittable rule, into one buffer
+            _front_hittable_into(cang, sang, thr, ca, sa, facing, f_buf)
+            f_i = f_buf
         out[i] = gate_one(wx, wy, ri, assigned[i], gs.q00, gs.q01, gs.q11, gs.a_max + ri, f_i,
                           seg.p0, seg.p1, seg.bb_lo, seg.bb_hi)
     return out
