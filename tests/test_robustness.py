@@ -17,6 +17,7 @@ import shapely
 
 from experiments.config import PAPER_TESTS, load_config
 from experiments.paper import paper_character
+from experiments.persist import TornLineWarning
 from experiments.robustness import (
     CONCLUSION,
     CONCLUSION_PARTS,
@@ -125,8 +126,10 @@ def test_a_killed_study_keeps_its_runs_and_resumes_to_the_same_bytes(study, tmp_
     (killed / SEEDS_JOURNAL).write_text(json.dumps(walls[0]) + "\n")
     for name in ("robustness.json", "robustness.md", "run.json"):
         (killed / name).unlink()
-    resumed = run_robustness(killed, seeds=SEEDS, legs=LEGS, values=SMALL_GRID,
-                             processes=False, n_workers=1, figures=False, resume=True)
+    with pytest.warns(TornLineWarning, match="torn last line of 40") as torn:
+        resumed = run_robustness(killed, seeds=SEEDS, legs=LEGS, values=SMALL_GRID,
+                                 processes=False, n_workers=1, figures=False, resume=True)
+    assert all(str(killed / RUNS_JOURNAL) in str(w.message) for w in torn)  # names the file
     assert resumed == data
     assert (killed / "robustness.json").read_bytes() == (a / "robustness.json").read_bytes()
     assert len((killed / RUNS_JOURNAL).read_text().splitlines()) == len(lines)
