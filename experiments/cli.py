@@ -21,7 +21,13 @@
   [--resume]`` — the four tests over a grid of the calibrated knobs, and where the paper's
   conclusion holds;
 * ``cache [--clear]`` — where the field and numba caches live and their sizes; ``--clear``
-  deletes them.
+  deletes them;
+* ``compile [--no-progress]`` — compile every kernel a run needs now (a first run otherwise
+  compiles them as it reaches them).
+
+On a first run (empty numba cache) ``run``, ``paper`` and ``compare`` compile the kernels the run
+needs later in a background process while the run compiles the first ones
+(:mod:`setfusion.precompile`; ``SETFUSION_PRECOMPILE=0`` switches it off).
 
 ``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A user-caused
 failure (bad config or map, bad option, an ``--out`` that is a file or cannot be written, a
@@ -40,6 +46,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn, TextIO
@@ -52,6 +59,8 @@ EXIT_CONFIG = 2
 COLD_COMPILE_SECONDS = 70
 """First-run compile estimate (s) for the notice: 60 s of numba compile events in a cold ``paper``
 run (empty caches, 2-core machine; ``benchmarks/bench_cold_start.py --top``), rounded up."""
+BACKGROUND_COMPILE = ("run", "paper", "compare")
+"""The commands that start the background compile on a first run (:mod:`setfusion.precompile`)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -382,6 +391,37 @@ def _cmd_cache(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------- compile
+def _args_compile(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _cmd_compile(args: argparse.Namespace, argv: list[str]) -> int:
+    from setfusion import precompile
+    from setfusion.caches import numba_cache_dir
+
+    kernels = precompile.load_manifest().kernels
+    bar = _bar(not args.no_progress, "compiling kernels", "kernel", len(kernels))
+    t0 = time.perf_counter()
+
+    def progress(k: precompile.Kernel, seconds: float) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(k.name.rpartition(".")[2])
+
+    try:  # the background process compiles from the other end of the list
+        with precompile.background(force=True):
+            failures = precompile.compile_kernels(kernels, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    for line in failures:
+        print(f"not compiled: {line}", file=sys.stderr)
+    print(f"{len(kernels) - len(failures)}/{len(kernels)} kernels compiled or loaded in "
+          f"{time.perf_counter() - t0:.1f} s; cache: {numba_cache_dir()}")
+    return EXIT_OK if not failures else EXIT_FAILED
+
+
 _NOTICE_REGISTERED = False  # one listener per process, however often main() runs
 
 
@@ -392,7 +432,7 @@ def _compile_notice(command: str) -> None:
     CLI promises.
     """
     global _NOTICE_REGISTERED
-    if command == "cache" or _NOTICE_REGISTERED or not sys.stderr.isatty():
+    if command in ("cache", "compile") or _NOTICE_REGISTERED or not sys.stderr.isatty():
         return
     _NOTICE_REGISTERED = True
     import numba.core.event as numba_event
@@ -475,6 +515,7 @@ COMMANDS: tuple[Command, ...] = (
             _cmd_robustness),
     Command("cache", "where the field and numba caches are, their sizes", _args_cache,
             _cmd_cache),
+    Command("compile", "compile every kernel a run needs, now", _args_compile, _cmd_compile),
 )
 """Every subcommand of ``python -m experiments``, in help order."""
 
@@ -491,6 +532,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _background_compile(command: str) -> AbstractContextManager[object]:
+    """The background compile of a first run, for the commands of :data:`BACKGROUND_COMPILE`."""
+    if command not in BACKGROUND_COMPILE:
+        return nullcontext()
+    from setfusion.precompile import background
+
+    return background()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     os.environ.setdefault("MPLBACKEND", "Agg")
@@ -499,7 +549,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers = {cmd.name: cmd.run for cmd in COMMANDS}
     _compile_notice(args.command)
     try:
-        return handlers[args.command](args, ["python -m experiments", *args_list])
+        with _background_compile(args.command):
+            return handlers[args.command](args, ["python -m experiments", *args_list])
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
