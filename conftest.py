@@ -35,12 +35,12 @@ _CACHE_DIR: tempfile.TemporaryDirectory[str] | None = None
 def pytest_configure(config: pytest.Config) -> None:
     """Point ``$SETFUSION_CACHE`` at a fresh per-session directory, before any test runs.
 
-    Also switch off the background compile of a first run (``$SETFUSION_PRECOMPILE=0``): the
-    tests of :mod:`setfusion.precompile` switch it on where they test it.
-
     ``planning.cache.default_cache_dir`` reads the variable at call time, and subprocesses (the
     CLI tests) and notebook kernels (nbmake) inherit ``os.environ``, so every default-cache use
     in the session lands here. (An autouse fixture would not reach nbmake's notebook items.)
+    The background compile of a first run is switched off the same way
+    (``$SETFUSION_PRECOMPILE=0``); the tests of :mod:`setfusion.precompile` switch it on where
+    they test it.
     """
     global _CACHE_DIR
     _CACHE_DIR = tempfile.TemporaryDirectory(prefix="setfusion-cache-")

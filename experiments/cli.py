@@ -59,6 +59,10 @@ EXIT_CONFIG = 2
 COLD_COMPILE_SECONDS = 70
 """First-run compile estimate (s) for the notice: 60 s of numba compile events in a cold ``paper``
 run (empty caches, 2-core machine; ``benchmarks/bench_cold_start.py --top``), rounded up."""
+COLD_COMPILE_SECONDS_BACKGROUND = 35
+"""The same with the background compile (:mod:`setfusion.precompile`): a cold ``paper`` run then
+takes 0.45 of the extra time it takes without it (``benchmarks/bench_cold_start.py --off``:
+14.5 s against 32.9 s over the warm run), so 0.45 × 70 s, rounded up."""
 BACKGROUND_COMPILE = ("run", "paper", "compare")
 """The commands that start the background compile on a first run (:mod:`setfusion.precompile`)."""
 
@@ -423,15 +427,17 @@ def _cmd_compile(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 _NOTICE_REGISTERED = False  # one listener per process, however often main() runs
+_NOTICE_SECONDS = COLD_COMPILE_SECONDS  # the estimate of the latest main()
 
 
-def _compile_notice(command: str) -> None:
+def _compile_notice(command: str, background: bool) -> None:
     """Say so (once, on stderr) when numba starts compiling a kernel: the first run's cost.
 
-    Only on a terminal: a script or a test reading stderr gets exactly the one-line errors the
-    CLI promises.
+    ``background``: the background compile runs (a shorter estimate). Only on a terminal: a
+    script or a test reading stderr gets exactly the one-line errors the CLI promises.
     """
-    global _NOTICE_REGISTERED
+    global _NOTICE_REGISTERED, _NOTICE_SECONDS
+    _NOTICE_SECONDS = COLD_COMPILE_SECONDS_BACKGROUND if background else COLD_COMPILE_SECONDS
     if command in ("cache", "compile") or _NOTICE_REGISTERED or not sys.stderr.isatty():
         return
     _NOTICE_REGISTERED = True
@@ -443,7 +449,7 @@ def _compile_notice(command: str) -> None:
         def on_start(self, event: numba_event.Event) -> None:
             if not self.said:
                 self.said = True
-                print(f"[compiling kernels] first run only, about {COLD_COMPILE_SECONDS} s; "
+                print(f"[compiling kernels] first run only, about {_NOTICE_SECONDS} s; "
                       f"later runs load them from the cache", file=sys.stderr, flush=True)
 
         def on_end(self, event: numba_event.Event) -> None:
@@ -533,9 +539,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _background_compile(command: str) -> AbstractContextManager[object]:
-    """The background compile of a first run, for the commands of :data:`BACKGROUND_COMPILE`."""
+    """The background compile of a first run, for the commands of :data:`BACKGROUND_COMPILE`.
+
+    Entered, it gives the child process, or None when none started.
+    """
     if command not in BACKGROUND_COMPILE:
-        return nullcontext()
+        return nullcontext(None)
     from setfusion.precompile import background
 
     return background()
@@ -547,9 +556,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(args_list)
     handlers = {cmd.name: cmd.run for cmd in COMMANDS}
-    _compile_notice(args.command)
     try:
-        with _background_compile(args.command):
+        with _background_compile(args.command) as child:
+            _compile_notice(args.command, background=child is not None)
             return handlers[args.command](args, ["python -m experiments", *args_list])
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -4,13 +4,15 @@ A first run (empty numba cache) spends most of its extra time compiling kernels,
 other, in the order it reaches them, while the machine's other cores idle. The kernels a
 ``paper`` run compiles, with their exact argument types, are recorded in a manifest shipped
 with the package (``kernels.json``, written by ``python benchmarks/bench_cold_start.py
---record``). On a first run :func:`background` starts a child process that compiles them into
-numba's file cache in the order of the manifest's ``background`` schedule (the kernels the run
-needs last, first); when the run reaches a kernel the child has finished, numba loads it from
-the cache instead of compiling it. A kernel the run reaches first it compiles itself, as
-without the child: numba writes its cache files atomically, so the two processes never see a
-half-written entry, and the child is only an accelerator — its failure, or a stale manifest,
-costs time, never a result.
+--record``; ``tests/test_precompile.py`` fails when a kernel was added, renamed or given other
+parameters since). On a first run :func:`background` starts a child process that compiles them
+into numba's file cache in the order of the manifest's ``background`` schedule (the kernels the
+run needs later first, tuned on a model of the recorded run: :func:`background_order`); when
+the run reaches a kernel the child has finished, numba loads it from the cache instead of
+compiling it. A kernel the run reaches first it compiles itself, as without the child, and
+tells the child, which then passes over it. numba writes its cache files atomically, so the two
+processes never see a half-written entry, and the child is only an accelerator: its failure,
+or a stale manifest, costs time, never a result (the compiled code is the same either way).
 
 * :func:`background` — the context manager the command line wraps a run in: starts the child
   only when the numba cache holds no kernel at all (:func:`setfusion.caches.kernels_cached`)
@@ -52,11 +54,15 @@ __all__ = [
     "background_order",
     "cached_kernels",
     "compile_kernels",
+    "decode_type",
     "enabled",
+    "encode_type",
+    "kernel_arity",
     "load_manifest",
     "simulate_cold_compile",
     "start_background",
     "stop_background",
+    "toolkit_kernels",
     "write_manifest",
 ]
 
@@ -324,8 +330,9 @@ def background(manifest: str | Path | None = None, *,
     child process, or None when none was started.
     """
     proc = None
-    if enabled() and (force or not kernels_cached()):
-        proc = start_background(manifest)
+    with contextlib.suppress(OSError):  # an unreadable cache: no accelerator, the run goes on
+        if enabled() and (force or not kernels_cached()):
+            proc = start_background(manifest)
     tell = _TellChild(proc) if proc is not None else None
     try:
         yield proc
@@ -405,17 +412,7 @@ def _background_main(manifest: str, parent_pid: int) -> None:
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
     parent = _Parent()
     m = load_manifest(manifest)
-    log = os.environ.get("SETFUSION_PRECOMPILE_LOG")  # TEMP diagnostics
-    t0 = time.time()
-    def progress(k, s):
-        if log:
-            with open(log, "a") as f:
-                f.write(f"{time.time() - t0:.2f} {s:.2f} {k.name}\n")
-    if log:
-        with open(log, "a") as f:
-            f.write(f"start {t0}\n")
-    failures = compile_kernels([m.kernels[i] for i in m.background], progress=progress,
-                               skip=parent.compiling)
+    failures = compile_kernels([m.kernels[i] for i in m.background], skip=parent.compiling)
     sys.exit(1 if failures else 0)
 
 

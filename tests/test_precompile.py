@@ -91,7 +91,7 @@ def test_schedule_model():
     assert alone == pytest.approx(13.0)  # 5 s, 4 s of work, 4 s
     # the background process takes c while the run compiles a and b: the run ends after its work
     assert precompile.simulate_cold_compile(ks, [2], lead=0.0) == pytest.approx(9.0)
-    # b first: it is cached at 3 s, but the run started b at 0 s and compiled it itself
+    # b first: the run has started b, so the background process passes over it and takes c
     assert precompile.simulate_cold_compile(ks, [1, 2], lead=0.0) == pytest.approx(9.0)
     assert precompile.background_order(ks)[0] == 2
 
