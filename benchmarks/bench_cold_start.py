@@ -134,7 +134,8 @@ def main() -> None:
     ap.add_argument("--off", action="store_true",
                     help="also a cold run without the background compile")
     ap.add_argument("--record", action="store_true",
-                    help="cold run without the background compile; write setfusion/kernels.json")
+                    help="cold run without the background compile; write setfusion/kernels.json "
+                         "(record the full command: no --legs, figures on)")
     args = ap.parse_args()
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-cold-"))
