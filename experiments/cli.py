@@ -61,8 +61,9 @@ COLD_COMPILE_SECONDS = 70
 run (empty caches, 2-core machine; ``benchmarks/bench_cold_start.py --top``), rounded up."""
 COLD_COMPILE_SECONDS_BACKGROUND = 35
 """The same with the background compile (:mod:`setfusion.precompile`): a cold ``paper`` run then
-takes 0.45 of the extra time it takes without it (``benchmarks/bench_cold_start.py --off``:
-14.5 s against 32.9 s over the warm run), so 0.45 × 70 s, rounded up."""
+takes 0.44-0.49 of the extra time over the warm run it takes without it
+(``benchmarks/bench_cold_start.py --off``: 14.5 s against 32.9 s, 18.8 s against 38.4 s), so
+0.5 × 70 s."""
 BACKGROUND_COMPILE = ("run", "paper", "compare")
 """The commands that start the background compile on a first run (:mod:`setfusion.precompile`)."""
 
