@@ -289,9 +289,10 @@ def start_background(manifest: str | Path | None = None) -> subprocess.Popen[byt
     The child compiles in the manifest's ``background`` order, into the cache this process
     uses (it inherits the environment, ``$NUMBA_CACHE_DIR`` included, and imports this copy
     of the package). Its output goes nowhere; it holds the read end of a pipe whose other end
-    only this process has, and exits when that pipe closes (this process exited, however).
-    Through the pipe :func:`background` tells it each kernel this process starts compiling,
-    which it then leaves to this process.
+    only this process has, stops before its next kernel when that pipe closes, and at once
+    when this process dies (however: a thread of the child watches its parent). Through the
+    pipe :func:`background` tells it each kernel this process starts compiling, which it then
+    leaves to this process.
     """
     root = str(Path(__file__).resolve().parent.parent)
     env = {**os.environ, ENV_VAR: "0"}  # the child never starts one of its own
