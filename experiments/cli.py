@@ -21,7 +21,13 @@
   [--resume]`` — the four tests over a grid of the calibrated knobs, and where the paper's
   conclusion holds;
 * ``cache [--clear]`` — where the field and numba caches live and their sizes; ``--clear``
-  deletes them.
+  deletes them;
+* ``compile [--no-progress]`` — compile every kernel a run needs now (a first run otherwise
+  compiles them as it reaches them).
+
+On a first run (empty numba cache) ``run``, ``paper`` and ``compare`` compile the kernels the run
+needs later in a background process while the run compiles the first ones
+(:mod:`setfusion.precompile`; ``SETFUSION_PRECOMPILE=0`` switches it off).
 
 ``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A user-caused
 failure (bad config or map, bad option, an ``--out`` that is a file or cannot be written, a
@@ -40,6 +46,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn, TextIO
@@ -52,6 +59,13 @@ EXIT_CONFIG = 2
 COLD_COMPILE_SECONDS = 70
 """First-run compile estimate (s) for the notice: 60 s of numba compile events in a cold ``paper``
 run (empty caches, 2-core machine; ``benchmarks/bench_cold_start.py --top``), rounded up."""
+COLD_COMPILE_SECONDS_BACKGROUND = 35
+"""The same with the background compile (:mod:`setfusion.precompile`): a cold ``paper`` run then
+takes 0.44-0.49 of the extra time over the warm run it takes without it
+(``benchmarks/bench_cold_start.py --off``: 14.5 s against 32.9 s, 18.8 s against 38.4 s), so
+0.5 × 70 s."""
+BACKGROUND_COMPILE = ("run", "paper", "compare")
+"""The commands that start the background compile on a first run (:mod:`setfusion.precompile`)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -382,17 +396,50 @@ def _cmd_cache(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------- compile
+def _args_compile(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _cmd_compile(args: argparse.Namespace, argv: list[str]) -> int:
+    from setfusion import precompile
+    from setfusion.caches import numba_cache_dir
+
+    kernels = precompile.load_manifest().kernels
+    bar = _bar(not args.no_progress, "compiling kernels", "kernel", len(kernels))
+    t0 = time.perf_counter()
+
+    def progress(k: precompile.Kernel, seconds: float) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(k.name.rpartition(".")[2])
+
+    try:  # the background process compiles from the other end of the list
+        with precompile.background(force=True):
+            failures = precompile.compile_kernels(kernels, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    for line in failures:
+        print(f"not compiled: {line}", file=sys.stderr)
+    print(f"{len(kernels) - len(failures)}/{len(kernels)} kernels compiled or loaded in "
+          f"{time.perf_counter() - t0:.1f} s; cache: {numba_cache_dir()}")
+    return EXIT_OK if not failures else EXIT_FAILED
+
+
 _NOTICE_REGISTERED = False  # one listener per process, however often main() runs
+_NOTICE_SECONDS = COLD_COMPILE_SECONDS  # the estimate of the latest main()
 
 
-def _compile_notice(command: str) -> None:
+def _compile_notice(command: str, background: bool) -> None:
     """Say so (once, on stderr) when numba starts compiling a kernel: the first run's cost.
 
-    Only on a terminal: a script or a test reading stderr gets exactly the one-line errors the
-    CLI promises.
+    ``background``: the background compile runs (a shorter estimate). Only on a terminal: a
+    script or a test reading stderr gets exactly the one-line errors the CLI promises.
     """
-    global _NOTICE_REGISTERED
-    if command == "cache" or _NOTICE_REGISTERED or not sys.stderr.isatty():
+    global _NOTICE_REGISTERED, _NOTICE_SECONDS
+    _NOTICE_SECONDS = COLD_COMPILE_SECONDS_BACKGROUND if background else COLD_COMPILE_SECONDS
+    if command in ("cache", "compile") or _NOTICE_REGISTERED or not sys.stderr.isatty():
         return
     _NOTICE_REGISTERED = True
     import numba.core.event as numba_event
@@ -403,7 +450,7 @@ def _compile_notice(command: str) -> None:
         def on_start(self, event: numba_event.Event) -> None:
             if not self.said:
                 self.said = True
-                print(f"[compiling kernels] first run only, about {COLD_COMPILE_SECONDS} s; "
+                print(f"[compiling kernels] first run only, about {_NOTICE_SECONDS} s; "
                       f"later runs load them from the cache", file=sys.stderr, flush=True)
 
         def on_end(self, event: numba_event.Event) -> None:
@@ -475,6 +522,7 @@ COMMANDS: tuple[Command, ...] = (
             _cmd_robustness),
     Command("cache", "where the field and numba caches are, their sizes", _args_cache,
             _cmd_cache),
+    Command("compile", "compile every kernel a run needs, now", _args_compile, _cmd_compile),
 )
 """Every subcommand of ``python -m experiments``, in help order."""
 
@@ -491,15 +539,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _background_compile(command: str) -> AbstractContextManager[object]:
+    """The background compile of a first run, for the commands of :data:`BACKGROUND_COMPILE`.
+
+    Entered, it gives the child process, or None when none started.
+    """
+    if command not in BACKGROUND_COMPILE:
+        return nullcontext(None)
+    from setfusion.precompile import background
+
+    return background()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     os.environ.setdefault("MPLBACKEND", "Agg")
     args_list = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(args_list)
     handlers = {cmd.name: cmd.run for cmd in COMMANDS}
-    _compile_notice(args.command)
     try:
-        return handlers[args.command](args, ["python -m experiments", *args_list])
+        with _background_compile(args.command) as child:
+            _compile_notice(args.command, background=child is not None)
+            return handlers[args.command](args, ["python -m experiments", *args_list])
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
