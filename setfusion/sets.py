@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -36,13 +36,14 @@ from .validation import (
 
 TWO_PI = 2.0 * math.pi
 
-# A trusted planar ellipsoid's arrays are views of one read-only (3, 2, 2) block of float64:
-# [0, 0] the centre ([0, 1] unused), [1] the shape, [2] its Cholesky factor. The names the
-# hot path (Ellipsoid.from_trusted_planar, once per 2-D cut) calls are bound here, once.
-_PLANAR_BLOCK = (3, 2, 2)
-_FLOAT64 = np.dtype(np.float64)
-_pack_planar = struct.Struct("12d").pack
-_ndarray = np.ndarray
+# A trusted planar ellipsoid's centre and shape are read-only float64 arrays over immutable
+# bytes packed from the kernel's floats (the shape's buffer read as two rows of two); its
+# Cholesky factor is built likewise on first use. The names the hot path
+# (Ellipsoid.from_trusted_planar, once per 2-D cut) calls are bound here, once.
+_ROW2 = np.dtype((np.float64, (2,)))
+_pack2 = struct.Struct("2d").pack
+_pack4 = struct.Struct("4d").pack
+_frombuffer = np.frombuffer
 _new_object = object.__new__
 
 
@@ -95,7 +96,6 @@ class Ellipsoid:
 
     center: Vector
     shape: Matrix
-    _chol: FloatArray = field(init=False, repr=False)
 
     def __init__(self, center: ArrayLike, shape: ArrayLike) -> None:
         c = check_shape(center, (None,), "center")
@@ -131,19 +131,19 @@ class Ellipsoid:
                             l00: float, l10: float, l11: float) -> Ellipsoid:
         """:meth:`from_trusted` of a 2-D ellipsoid given as Python floats (a kernel's scalars).
 
-        The centre ``(c0, c1)``, the shape ``[[p00, p01], [p01, p11]]`` and its Cholesky factor
-        ``[[l00, 0], [l10, l11]]`` go into one read-only block of memory (one allocation, no
-        copy), and :attr:`coefficients` is known without reading the arrays back. Same
-        contract as :meth:`from_trusted`: for the toolkit's kernels, nothing is checked.
+        The centre ``(c0, c1)`` and the shape ``[[p00, p01], [p01, p11]]`` are read-only arrays
+        over the packed floats (no copy); the Cholesky factor
+        ``[[l00, 0], [l10, l11]]`` is kept as its floats and becomes a read-only array on first
+        use (:meth:`cholesky`), and :attr:`coefficients` is known without reading the arrays
+        back. Same contract as :meth:`from_trusted`: for the toolkit's kernels, nothing is
+        checked.
         """
-        block = _ndarray(_PLANAR_BLOCK, _FLOAT64,  # over immutable bytes: read-only
-                         _pack_planar(c0, c1, 0.0, 0.0, p00, p01, p01, p11, l00, 0.0, l10, l11))
         E = _new_object(cls)
         fields = E.__dict__
-        fields["center"] = block[0, 0]
-        fields["shape"] = block[1]
-        fields["_chol"] = block[2]
+        fields["center"] = _frombuffer(_pack2(c0, c1))  # over immutable bytes: read-only
+        fields["shape"] = _frombuffer(_pack4(p00, p01, p01, p11), _ROW2)  # (2, 2)
         fields["coefficients"] = (c0, c1, p00, p01, p11)  # what the cached property would read
+        fields["_planar_factor"] = (l00, l10, l11)
         return E
 
     @classmethod
@@ -179,6 +179,17 @@ class Ellipsoid:
     def cholesky(self) -> FloatArray:
         """The lower-triangular factor ``L`` of the shape, ``P = L Lᵀ`` (read-only)."""
         return self._chol
+
+    @cached_property
+    def _chol(self) -> FloatArray:
+        """The factor of a :meth:`from_trusted_planar` ellipsoid, built on first use.
+
+        Every other constructor stores the factor, which hides this property. The cache is
+        idempotent: two threads that build it at once build equal read-only arrays.
+        """
+        l00, l10, l11 = self.__dict__["_planar_factor"]
+        chol: FloatArray = _frombuffer(_pack4(l00, 0.0, l10, l11), _ROW2)
+        return chol
 
     @classmethod
     def ball(cls, center: ArrayLike, radius: float) -> Ellipsoid:

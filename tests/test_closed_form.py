@@ -9,6 +9,8 @@ deep-cut formula, the support function (emptiness), samples of the true intersec
 from __future__ import annotations
 
 import math
+import pickle
+import threading
 from decimal import Decimal, localcontext
 
 import numpy as np
@@ -507,6 +509,42 @@ def test_coefficients_are_the_stored_floats() -> None:
     G = Ellipsoid.from_trusted(F.center, F.shape, F.cholesky())  # the arrays, as they are
     assert G.center is F.center and G.shape is F.shape and G.cholesky() is F.cholesky()
     assert G.coefficients == F.coefficients
+
+
+def test_trusted_planar_factor_is_the_given_floats_read_only_and_built_once() -> None:
+    l11 = math.sqrt(0.9375)
+    expected = [[2.0, 0.0], [0.25, l11]]
+
+    def fresh() -> Ellipsoid:
+        return Ellipsoid.from_trusted_planar(1.0, -2.0, 4.0, 0.5, 1.0, 2.0, 0.25, l11)
+
+    F = fresh()
+    L = F.cholesky()
+    assert L.tolist() == expected and L.dtype == np.float64 and L.flags.c_contiguous
+    assert F.cholesky() is L  # cached: one array per ellipsoid
+    assert not L.flags.writeable
+    with pytest.raises(ValueError):
+        L.setflags(write=True)
+    # the factor drives the other queries exactly as a constructed ellipsoid's does
+    G = Ellipsoid.from_factor([1.0, -2.0], [[4.0, 0.5], [0.5, 1.0]], expected)
+    assert F.volume == G.volume
+    pts = np.array([[1.0, -2.0], [2.9, -2.0], [1.0, -0.9], [3.1, -2.0]])
+    np.testing.assert_array_equal(F.quad_form(pts), G.quad_form(pts))
+    # pickled before and after the factor's first use, the copy has the same factor
+    for E in (fresh(), F):
+        copy = pickle.loads(pickle.dumps(E))
+        assert copy.cholesky().tolist() == expected and copy.coefficients == E.coefficients
+        np.testing.assert_array_equal(copy.shape, E.shape)
+    # first use from several threads at once: every thread sees the same values
+    H = fresh()
+    seen: list[list[list[float]]] = []
+    threads = [threading.Thread(target=lambda: seen.append(H.cholesky().tolist()))
+               for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert seen == [expected] * 8
 
 
 def test_2d_kernel_matches_nd_kernel() -> None:

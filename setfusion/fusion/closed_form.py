@@ -52,6 +52,12 @@ _STATUS_BY_CODE: tuple[FusionStatus, ...] = (
     FusionStatus.EMPTY,
 )
 
+# The default tolerances of a single 2-D cut, as the kernel's last three arguments, and the
+# constructors of its REDUCED result, bound once (a single cut's hot path).
+_DEFAULT_TOLS = (CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL)
+_planar_ellipsoid = Ellipsoid.from_trusted_planar
+_one_strip_reduced = FusionResult.one_strip_reduced
+
 # Below this many rows the batched functions run single-threaded (thread start-up would
 # dominate); a performance heuristic, not a numerical parameter.
 _PARALLEL_MIN_ROWS = 2048
@@ -171,23 +177,22 @@ def parallel_cut(
     if n != len(strip.normal):
         check_compatible(ellipsoid, strip)
     if n == 2:
+        tols = _DEFAULT_TOLS
         if cut_tol is not CUT_TOL or thin_switch is not THIN_STRIP_SWITCH or \
                 pad_rtol is not SHAPE_PAD_RTOL:  # validate only what the caller overrides
-            cut_tol, thin_switch, pad_rtol = _float_tols(cut_tol, thin_switch, pad_rtol)
-        # the inputs are validated set objects: their floats go straight into one compiled call
-        c0, c1, p00, p01, p11 = ellipsoid.coefficients
-        a0, a1, lo, hi = strip.coefficients
+            tols = _float_tols(cut_tol, thin_switch, pad_rtol)
+        # the inputs are validated set objects: their floats (c, P upper; a, lo, hi) and the
+        # tolerances go straight into one compiled call, as one tuple
         code, x0, x1, q00, q01, q11, l00, l10, l11, al, ah = _k.cut2_direct(
-            c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol)
+            *(ellipsoid.coefficients + strip.coefficients + tols))
         if code == STATUS_REDUCED:
             # trusted: the kernel's shape is symmetric positive definite by construction (the
             # exact P⁺ is, and its padding exceeds the rounding error; the eigenvalue ratio is
             # >= ~SHAPE_PAD_RTOL/2 > PD_RTOL), the factor its Cholesky factor, so re-running
             # check_spd (an eigen-decomposition) would only cost time; every field of the
             # result is set in one step (tests check every field)
-            return FusionResult.one_strip_reduced(
-                Ellipsoid.from_trusted_planar(x0, x1, q00, q01, q11, l00, l10, l11),
-                "closed_form", perf_counter() - t0)
+            return _one_strip_reduced(_planar_ellipsoid(x0, x1, q00, q01, q11, l00, l10, l11),
+                                      "closed_form", perf_counter() - t0)
         if code == STATUS_UNCHANGED:
             return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,
                                 method="closed_form", solve_time=perf_counter() - t0,

@@ -12,6 +12,8 @@ from .._typing import FloatArray
 from ..errors import InfeasibleError
 from ..sets import Ellipsoid
 
+_new_object = object.__new__  # bound once: FusionResult.one_strip_reduced is a hot path
+
 
 class FusionStatus(enum.Enum):
     """Outcome of fusing a set with constraints.
@@ -122,7 +124,7 @@ class FusionResult:
         solve_time, constraint_status=(FusionStatus.REDUCED,))`` would: the constant fields
         are copied from one prepared mapping, instead of ten frozen-attribute assignments.
         """
-        r = object.__new__(cls)
+        r = _new_object(cls)
         fields = r.__dict__
         fields.update(_ONE_STRIP_REDUCED)
         fields["ellipsoid"] = ellipsoid
