@@ -56,14 +56,16 @@ from setfusion.errors import ConfigError, SetFusionError
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_CONFIG = 2
-COLD_COMPILE_SECONDS = 70
-"""First-run compile estimate (s) for the notice: 60 s of numba compile events in a cold ``paper``
-run (empty caches, 2-core machine; ``benchmarks/bench_cold_start.py --top``), rounded up."""
-COLD_COMPILE_SECONDS_BACKGROUND = 35
+COLD_COMPILE_SECONDS = 30
+"""First-run compile estimate (s) for the notice: 25 s of numba compile events in a cold ``paper``
+run (the manifest's ``compile_seconds``, ``setfusion/kernels.json``; empty caches, 2-core
+machine, ``benchmarks/bench_cold_start.py --record``), rounded up. A slower or loaded machine
+takes up to about twice as long."""
+COLD_COMPILE_SECONDS_BACKGROUND = 15
 """The same with the background compile (:mod:`setfusion.precompile`): a cold ``paper`` run then
-takes 0.44-0.49 of the extra time over the warm run it takes without it
-(``benchmarks/bench_cold_start.py --off``: 14.5 s against 32.9 s, 18.8 s against 38.4 s), so
-0.5 × 70 s."""
+takes 0.37-0.49 of the extra time over the warm run it takes without it
+(``benchmarks/bench_cold_start.py --off``: 10.6 s against 28.4 s on a quiet 2-core machine,
+14.5 s against 32.9 s and 18.8 s against 38.4 s on a loaded one), so 0.5 × 30 s."""
 BACKGROUND_COMPILE = ("run", "paper", "compare")
 """The commands that start the background compile on a first run (:mod:`setfusion.precompile`)."""
 
