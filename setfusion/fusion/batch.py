@@ -235,15 +235,16 @@ def _cut2_result(r, c0, c1, p00, p01, p11, cut_tol):
 def _cut2_safe(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):
     """:func:`_cut2_core` plus the TANGENT ball, in the tuple layout of :func:`cut2_shape`.
 
-    A called (not inlined) function: :func:`cut2_shape` and :func:`seq2_rows` call it, and
-    every caller of either shares this one compiled copy of the kernel (inlining it, and
-    ``cut2_shape``, into each caller multiplied their compile time).
+    A called (not inlined) function: :func:`cut2_shape` (itself inlined into its callers: a
+    small wrapper, whose call cost a tenth of the single cut's time) and :func:`seq2_rows` call
+    it, and every caller shares this one compiled copy of the kernel (inlining it into each
+    caller multiplied their compile time).
     """
     return _cut2_result(_cut2_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol),
                         c0, c1, p00, p01, p11, cut_tol)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417, ARG001
     """One 2-D parallel cut on scalars, rounded outward (the batch kernels' form, no factor).
 
