@@ -38,6 +38,7 @@ from types import ModuleType
 
 import numba
 import numpy as np
+from cut_rows import cut_rows
 from plain_cut2 import plain_rows
 
 from setfusion import Ellipsoid, Strip
@@ -151,16 +152,7 @@ def main() -> None:
     t_start = time.perf_counter()
     before = kernels_at(args.before)
     rng = np.random.default_rng(0)
-    # ------------------------------------------------------------------ data (100k 2-D rows)
-    Q = rng.standard_normal((B, 2, 2))
-    P = Q @ np.swapaxes(Q, 1, 2) + 0.1 * np.eye(2)
-    C = rng.uniform(-50, 50, (B, 2))
-    A = rng.standard_normal((B, 2))
-    tau = np.sqrt(np.einsum("bi,bij,bj->b", A, P, A))
-    ac = np.einsum("bi,bi->b", A, C)
-    al = rng.uniform(-1.2, 0.8, B)
-    lo = ac + tau * al
-    hi = ac + tau * (al + rng.uniform(0.1, 1.2, B))
+    C, P, A, lo, hi = cut_rows(rng, B)  # ------------------------- data (100k 2-D rows)
 
     # ------------------------------------------------------------------------- warm-up
     E = Ellipsoid(C[0], P[0])

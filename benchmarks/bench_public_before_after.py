@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
+BENCH = Path(__file__).resolve().parent
 
 # The child: times the public calls of whichever ``setfusion`` is first on its path.
 CHILD = r"""
@@ -40,17 +41,11 @@ numba.set_num_threads(1)
 from setfusion import Ellipsoid, Strip
 from setfusion.fusion import parallel_cut, parallel_cut_batch
 
+sys.path.insert(0, sys.argv[1])  # benchmarks/: the shared seeded rows
+from cut_rows import cut_rows
+
 B = 100_000
-rng = np.random.default_rng(0)  # the inputs of bench_closed_form.py
-Q = rng.standard_normal((B, 2, 2))
-P = Q @ np.swapaxes(Q, 1, 2) + 0.1 * np.eye(2)
-C = rng.uniform(-50, 50, (B, 2))
-A = rng.standard_normal((B, 2))
-tau = np.sqrt(np.einsum("bi,bij,bj->b", A, P, A))
-ac = np.einsum("bi,bi->b", A, C)
-al = rng.uniform(-1.2, 0.8, B)
-lo = ac + tau * al
-hi = ac + tau * (al + rng.uniform(0.1, 1.2, B))
+C, P, A, lo, hi = cut_rows(np.random.default_rng(0), B)  # the inputs of bench_closed_form.py
 E = Ellipsoid(C[0], P[0])
 S = Strip(A[0], lo[0], hi[0])
 r = parallel_cut(E, S)
@@ -78,7 +73,7 @@ def child(path: Path, cache: Path) -> dict[str, Any]:
     """Run :data:`CHILD` with ``path`` first on ``PYTHONPATH`` and its own numba cache."""
     env = dict(os.environ, PYTHONPATH=str(path), NUMBA_CACHE_DIR=str(cache),
                NUMBA_NUM_THREADS="1")
-    out = subprocess.run([sys.executable, "-c", CHILD], check=True, capture_output=True,
+    out = subprocess.run([sys.executable, "-c", CHILD, str(BENCH)], check=True, capture_output=True,
                          text=True, env=env, cwd=path).stdout
     result: dict[str, Any] = json.loads(out.strip().splitlines()[-1])
     return result
