@@ -238,7 +238,8 @@ def main() -> None:
           f"slower by {100 * (new_b[0] / old_b[0] - 1):+.1f} % (goal <= +10 %)")
     print(f"  single, before  {old_s[0] * 1e9:8.1f} ns    {old_s[1] * 1e9:8.1f} ns")
     print(f"  single, after   {new_s[0] * 1e9:8.1f} ns    {new_s[1] * 1e9:8.1f} ns     "
-          f"slower by {100 * (new_s[0] / old_s[0] - 1):+.1f} %")
+          f"slower by {100 * (new_s[0] / old_s[0] - 1):+.1f} % (goal <= +10 %; the public calls: "
+          "bench_public_before_after.py)")
     print(f"  public single parallel_cut now: {pub[0] * 1e6:.3f} µs "
           "(its Python part is unchanged by the rounding)")
     # the same loop with the unrounded arithmetic: what the rounding itself costs
