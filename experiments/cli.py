@@ -456,7 +456,7 @@ def _compile_notice(command: str, background: bool) -> None:
                       f"later runs load them from the cache", file=sys.stderr, flush=True)
 
         def on_end(self, event: numba_event.Event) -> None:
-            pass
+            """Nothing to say at the end: the notice is printed once, at the first start."""
 
     numba_event.register("numba:compile", _FirstCompile())
 

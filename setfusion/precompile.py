@@ -265,8 +265,8 @@ def cached_kernels(kernels: Sequence[Kernel]) -> int:
     for k in kernels:
         try:
             n += k.signature() in k.dispatcher().overloads
-        except ConfigError:
-            pass
+        except ConfigError:  # named by the manifest, absent from this tree: not cached
+            continue
     return n
 
 
@@ -360,7 +360,7 @@ class _TellChild:
                         pipe.flush()
 
             def on_end(self, event: ev.Event) -> None:
-                pass
+                """Nothing to tell at the end: the child skips a kernel from its start on."""
 
         self._listener = _Listener()
         ev.register("numba:compile", self._listener)
