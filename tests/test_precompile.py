@@ -173,14 +173,15 @@ def test_child_leaves_to_its_parent_what_it_compiles_and_stops_when_told(tmp_pat
 
 
 def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie, exited but not yet reaped by its init, does not)."""
+    import psutil  # a dependency of dask.distributed: portable, no /proc parsing
+
     try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (FileNotFoundError, IndexError):
+        return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
         return False
-    return state != "Z"
 
 
-@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 def test_child_exits_when_its_parent_is_killed(tmp_path, cold_numba_cache):
     code = ("import sys, time; from setfusion import precompile; "
             "p = precompile.start_background(); print(p.pid, flush=True); time.sleep(120)")
