@@ -19,7 +19,10 @@ Run: ``python benchmarks/bench_closed_form.py`` (about 20-40 s). Prints
   the plain-numpy single call (target ≥ 5×).
 
 Every figure is the best of several repeats (the machine may be shared); medians are printed
-alongside.
+alongside. The two target ratios (single call, bandwidth distance) time their two sides in
+alternation and also print the median of the per-round ratios: this machine's speed can change
+by 2x between one second and the next, and a ratio of bests taken seconds apart can land in
+different states.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from types import ModuleType
 import numba
 import numpy as np
 from cut_rows import cut_rows
+from numba import njit
 from plain_cut2 import plain_rows
 
 from setfusion import Ellipsoid, Strip
@@ -69,6 +73,38 @@ def kernels_at(rev: str) -> ModuleType:
 def best_and_median(fn: Callable[[], object], number: int, repeat: int) -> tuple[float, float]:
     times = [t / number for t in timeit.repeat(fn, number=number, repeat=repeat)]
     return min(times), statistics.median(times)
+
+
+@njit(error_model="numpy")
+def cut2_old_layout(c0, c1, p00, p01, p11, a0, a1, lo, hi,  # noqa: ANN001, ANN201
+                    cut_tol, thin_switch, pad_rtol):  # noqa: ANN001, ARG001
+    """Today's ``cut2`` behind the interface of the before revision's: 12 floats in, 11 out.
+
+    The single kernel now takes one argument fewer and returns two values fewer; the rounding's
+    cost is measured through the same interface on both sides.
+    """
+    r = kernels.cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol)
+    return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], 0.0, 0.0
+
+
+def paired(num: Callable[[], object], n_num: int, den: Callable[[], object], n_den: int,
+           rounds: int) -> tuple[tuple[float, float], tuple[float, float], float]:
+    """Time ``num`` and ``den`` in alternation; their (best, median) times and the median ratio.
+
+    Each round times ``n_num`` calls of ``num`` and then ``n_den`` calls of ``den`` (the order
+    swapped every other round), so both see the same state of a shared machine, whose speed
+    here can change by 2x from one second to the next; the median of the per-round ratios
+    ``num/den`` is the robust same-run figure, the ratio of the bests the optimistic one.
+    """
+    t_num: list[float] = []
+    t_den: list[float] = []
+    for r in range(rounds):
+        pair = [(num, n_num, t_num), (den, n_den, t_den)]
+        for fn, number, out in (pair if r % 2 == 0 else pair[::-1]):
+            out.append(timeit.timeit(fn, number=number) / number)
+    ratio = statistics.median([a / b for a, b in zip(t_num, t_den, strict=True)])
+    return ((min(t_num), statistics.median(t_num)), (min(t_den), statistics.median(t_den)),
+            ratio)
 
 
 def numpy_single(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: float
@@ -137,11 +173,12 @@ def bandwidth_distance(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarr
         np.copyto(buf_out, flat_out)  # and write the output bytes once
 
     reps = max(1, 1_000_000 // n)
-    cp_t = best_and_median(copy_bytes, 2 * reps, 9)
-    pub = best_and_median(lambda: parallel_cut_batch(C, P, A, lo, hi), reps, 9)
+    pub, cp_t, ratio = paired(lambda: parallel_cut_batch(C, P, A, lo, hi), reps, copy_bytes,
+                              2 * reps, 11)
     print(f"  {n} rows ({(n_in + n_out) / 1e6:.0f} MB in+out, {where}): copy "
           f"{cp_t[0] * 1e3:.2f} ms (median {cp_t[1] * 1e3:.2f}), public "
-          f"{pub[0] * 1e3:.2f} ms (median {pub[1] * 1e3:.2f}), ratio {pub[0] / cp_t[0]:.2f}x")
+          f"{pub[0] * 1e3:.2f} ms (median {pub[1] * 1e3:.2f}), ratio of the bests "
+          f"{pub[0] / cp_t[0]:.2f}x, median paired ratio {ratio:.2f}x")
 
 
 def main() -> None:
@@ -176,19 +213,18 @@ def main() -> None:
     c0, c1 = E.center.tolist()
     (p00, p01), (_, p11) = E.shape.tolist()
     a0, a1 = S.normal.tolist()
-    pub = best_and_median(lambda: parallel_cut(E, S), 20000, 7)
+    npy, pub, single_ratio = paired(
+        lambda: numpy_single(E.center, E.shape, S.normal, S.lo, S.hi), 4000,
+        lambda: parallel_cut(E, S), 20000, 15)
     raw = best_and_median(lambda: kernels.cut2(c0, c1, p00, p01, p11, a0, a1, S.lo, S.hi,
-                                               CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL),
-                          20000, 7)
-    npy = best_and_median(lambda: numpy_single(E.center, E.shape, S.normal, S.lo, S.hi),
-                          20000, 7)
+                                               CUT_TOL, SHAPE_PAD_RTOL), 20000, 7)
     print("single 2-D call                       best        median")
     print(f"  public parallel_cut (validated)  {pub[0] * 1e6:7.3f} µs  {pub[1] * 1e6:7.3f} µs"
           "   target <= 4 µs")
     print(f"  raw compiled kernel (cut2)       {raw[0] * 1e6:7.3f} µs  {raw[1] * 1e6:7.3f} µs")
     print(f"  plain numpy single call          {npy[0] * 1e6:7.3f} µs  {npy[1] * 1e6:7.3f} µs")
-    print(f"  ratio numpy / public = {npy[0] / pub[0]:.1f}x, "
-          f"numpy / raw = {npy[0] / raw[0]:.1f}x\n")
+    print(f"  ratio numpy / public = {npy[0] / pub[0]:.2f}x (bests; median paired ratio "
+          f"{single_ratio:.2f}x), numpy / raw = {npy[0] / raw[0]:.1f}x\n")
 
     # ---------------------------------------------------------------------------- batches
     def run_kernel(parallel: bool) -> None:  # the raw kernel, without its row validation
@@ -229,13 +265,16 @@ def main() -> None:
     old_s = best_and_median(lambda: before.cut2(c0, c1, p00, p01, p11, a0, a1, S.lo, S.hi,
                                                 CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL),
                             20000, 9)
-    new_s = best_and_median(lambda: kernels.cut2(c0, c1, p00, p01, p11, a0, a1, S.lo, S.hi,
-                                                 CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL),
+    cut2_old_layout(c0, c1, p00, p01, p11, a0, a1, S.lo, S.hi, CUT_TOL, THIN_STRIP_SWITCH,
+                    SHAPE_PAD_RTOL)
+    new_s = best_and_median(lambda: cut2_old_layout(c0, c1, p00, p01, p11, a0, a1, S.lo, S.hi,
+                                                    CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL),
                             20000, 9)
     print(f"cost of outward rounding (kernel of {args.before} vs now, 1 thread)   best      median")
     print(f"  batch, before   {B / old_b[0] / 1e6:8.1f} M/s  {B / old_b[1] / 1e6:8.1f} M/s")
     print(f"  batch, after    {B / new_b[0] / 1e6:8.1f} M/s  {B / new_b[1] / 1e6:8.1f} M/s   "
-          f"slower by {100 * (new_b[0] / old_b[0] - 1):+.1f} % (goal <= +10 %)")
+          f"slower by {100 * (new_b[0] / old_b[0] - 1):+.1f} % (goal <= +10 %; 'after' is also "
+          "compiled interleaved, so the rounding alone is the plain_cut2 line below)")
     print(f"  single, before  {old_s[0] * 1e9:8.1f} ns    {old_s[1] * 1e9:8.1f} ns")
     print(f"  single, after   {new_s[0] * 1e9:8.1f} ns    {new_s[1] * 1e9:8.1f} ns     "
           f"slower by {100 * (new_s[0] / old_s[0] - 1):+.1f} % (goal <= +10 %; the public calls: "
@@ -259,8 +298,8 @@ def main() -> None:
     k = BIG // B  # the same rows, repeated: a working set far beyond any L3 cache
     bandwidth_distance(np.tile(C, (k, 1)), np.tile(P, (k, 1, 1)), np.tile(A, (k, 1)),
                        np.tile(lo, k), np.tile(hi, k), "from main memory")
-    print(f"  public single parallel_cut vs plain numpy single call: "
-          f"{npy[0] / pub[0]:.1f}x faster (target >= 5x)\n")
+    print(f"  public single parallel_cut vs plain numpy single call: {npy[0] / pub[0]:.2f}x "
+          f"faster (bests; median paired ratio {single_ratio:.2f}x; target >= 5x)\n")
 
     # sequential cuts, 4 strips per row
     M = 4

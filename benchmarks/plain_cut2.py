@@ -14,6 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
+from setfusion._numba import interleaved_pipeline
+
 
 @njit(inline="always", error_model="numpy")
 def _plain_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):  # noqa: ANN001, ANN202
@@ -62,7 +64,7 @@ def _plain_core(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):  # no
     return status, x0, x1, q00, q01, q11
 
 
-@njit(error_model="numpy")
+@njit(error_model="numpy", pipeline_class=interleaved_pipeline())  # compiled as batch2_rows
 def plain_rows(i0, i1, cf, sf, nf, lo, hi, cut_tol, pad_rtol, status, ocf, opf):  # noqa: ANN001, ANN201
     """Rows ``i0 ≤ i < i1`` as ``batch2_rows`` lays them out, with the unrounded cut.
 

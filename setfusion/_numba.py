@@ -88,6 +88,76 @@ def kernel_array(a: object, dtype: type = np.float64) -> np.ndarray:
     return arr if arr.flags.writeable else arr.copy()
 
 
+# --------------------------------------------------------------- interleaved vector loops
+# The compiler pipeline of the one kernel whose loop is bound by the latency of its arithmetic
+# (docs/rounding.md, "The kernel's arithmetic"): see interleaved_pipeline.
+INTERLEAVE_COUNT = 2
+"""Vector iterations :func:`interleaved_pipeline` lets LLVM interleave (a speed setting only)."""
+
+INTERLEAVE_LLVM_MAJORS = range(11, 23)
+"""LLVM versions (llvmlite's ``llvm_version_info[0]``) on which the pipeline forces interleaving.
+
+``force-vector-interleave`` is an LLVM command-line option, and LLVM ends the process when it is
+given one it does not know, so it is set only on the versions checked (11 to 22; the option has
+existed since LLVM 3.3); on others the kernel compiles as any other, correct and slower."""
+
+_PIPELINE: type | None = None
+
+
+def interleaved_pipeline() -> type:
+    """Numba's nopython pipeline, with the vector loops of its function interleaved.
+
+    For ``njit(pipeline_class=...)``. LLVM's loop vectorizer runs a loop over rows several rows
+    per instruction, but for a loop body as long as :func:`setfusion.fusion.batch.batch2_rows`
+    its cost model interleaves nothing: one vector iteration's chain of dependent divisions and
+    square roots then runs mostly alone, as the processor's reorder window holds less than one
+    iteration. With :data:`INTERLEAVE_COUNT` iterations interleaved, their independent chains
+    overlap: about 1.3x the rows per second here, and bit for bit the same results (each row's
+    operations are unchanged; only their order across rows is). The option is set for the
+    lowering of this function only (which includes LLVM's optimization of it), under numba's
+    global compiler lock, so no other function is compiled meanwhile, and is reset to LLVM's
+    default (0: the cost model decides) afterwards, whatever happens; code loaded from numba's
+    cache was compiled this way. Outside :data:`INTERLEAVE_LLVM_MAJORS` it is numba's pipeline.
+    """
+    global _PIPELINE
+    if _PIPELINE is not None:
+        return _PIPELINE
+    import llvmlite.binding as llvm
+    from numba.core.compiler import CompilerBase, DefaultPassBuilder
+    from numba.core.compiler_machinery import register_pass
+    from numba.core.typed_passes import NativeLowering
+
+    forced = llvm.llvm_version_info[0] in INTERLEAVE_LLVM_MAJORS
+
+    @register_pass(mutates_CFG=True, analysis_only=False)
+    class InterleavedLowering(NativeLowering):
+        """numba's lowering, LLVM's vector loops interleaved meanwhile (see above)."""
+
+        _name = "setfusion_interleaved_lowering"
+
+        def run_pass(self, state: Any) -> bool:
+            if not forced:
+                return bool(super().run_pass(state))
+            llvm.set_option("setfusion", f"-force-vector-interleave={INTERLEAVE_COUNT}")
+            try:
+                return bool(super().run_pass(state))
+            finally:
+                llvm.set_option("setfusion", "-force-vector-interleave=0")
+
+    class InterleavedCompiler(CompilerBase):
+        """numba's nopython pipeline with :class:`InterleavedLowering` for its lowering."""
+
+        def define_pipelines(self) -> list[Any]:
+            pm = DefaultPassBuilder.define_nopython_pipeline(self.state)
+            pm.passes = [(InterleavedLowering if cls is NativeLowering else cls, desc)
+                         for cls, desc in pm.passes]
+            pm.finalize()
+            return [pm]
+
+    _PIPELINE = InterleavedCompiler
+    return _PIPELINE
+
+
 # ----------------------------------------------------------------------------- small sorts
 # Compiled helpers shared by the kernels, decorated only after the cache directory is set (the
 # cache of a ``cache=True`` function is located when it is decorated). They replace numba's

@@ -453,9 +453,17 @@ def test_single_2d_cut_equals_the_dispatched_kernel_field_by_field() -> None:
     seen = set()
     for E, S in zip(Es, Ss, strict=True):
         c, P, a = E.center, E.shape, S.normal
-        ref = kernels.cut2(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
-                           float(P[1, 1]), float(a[0]), float(a[1]), S.lo, S.hi,
-                           CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL)
+        floats = (float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]), float(P[1, 1]),
+                  float(a[0]), float(a[1]), S.lo, S.hi)
+        ref = kernels.cut2(*floats, CUT_TOL, SHAPE_PAD_RTOL)
+        # the single call's nine-value layout against the batch kernels' form (cut2_shape)
+        shp = kernels.cut2_shape(*floats, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL)
+        assert ref[:6] == shp[:6]
+        if ref[0] == kernels.STATUS_REDUCED:  # the factor of the shape, s = l11²
+            assert ref[6] == math.sqrt(shp[3]) and ref[7] == shp[4] / ref[6]
+            assert ref[8] == math.sqrt(shp[6])
+        else:  # the radius (TANGENT) or 0, then alpha_lo, alpha_hi
+            assert ref[6:] == (shp[6], shp[9], shp[10])
         r = parallel_cut(E, S)
         seen.add(r.status)
         assert r.status is status_from_code(ref[0])
@@ -484,10 +492,10 @@ def test_single_2d_cut_equals_the_dispatched_kernel_field_by_field() -> None:
         elif r.status is T:
             assert r.ellipsoid is None and r.radius == ref[6]
             np.testing.assert_array_equal(r.point, [ref[1], ref[2]])
-            assert r.message == f"tangent at alpha = {'+1' if ref[9] > 0 else '-1'}"
+            assert r.message == f"tangent at alpha = {'+1' if ref[7] > 0 else '-1'}"
         else:
             assert r.ellipsoid is None and r.point is None
-            assert f"{ref[9]:.6g}" in r.message and f"{ref[10]:.6g}" in r.message
+            assert f"{ref[7]:.6g}" in r.message and f"{ref[8]:.6g}" in r.message
     assert seen == {R, U, T, X}
 
 

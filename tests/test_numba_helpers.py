@@ -83,3 +83,38 @@ def test_run_chunks_reraises_a_chunks_error() -> None:
         run_chunks(_count_rows, 10, x, np.zeros(10), parallel=True)
     with pytest.raises(ValueError, match="negative row"):
         run_chunks(_count_rows, 10, x, np.zeros(10), parallel=False)
+
+
+# ------------------------------------------------------------------ interleaved pipeline
+def _chain_loop(x: np.ndarray, out: np.ndarray) -> None:  # a latency-bound loop body
+    for i in range(x.shape[0]):
+        v = x[i]
+        r = np.sqrt(abs(v) + 1.0)
+        r = (r + 2.0) / (r + 0.5)
+        out[i] = np.sqrt(r * v * v + 3.0) / (r + 1.0)
+
+
+def _sqrt_count(fn: object) -> int:
+    asm = next(iter(fn.inspect_asm().values()))  # type: ignore[attr-defined]
+    code = [line for line in asm.splitlines() if not line.lstrip().startswith(("#", "."))]
+    return sum("sqrt" in line for line in code)
+
+
+def test_interleaved_pipeline_same_bits_more_interleaving_and_the_option_reset() -> None:
+    from setfusion._numba import interleaved_pipeline
+
+    assert interleaved_pipeline() is interleaved_pipeline()  # one class, built once
+    x = np.random.default_rng(23).normal(scale=1e3, size=1001)
+    x[::97] = np.nan
+    x[5], x[6], x[7] = np.inf, -np.inf, -0.0
+    before = njit(error_model="numpy")(_chain_loop)  # numba's own pipeline, compiled first
+    inter = njit(error_model="numpy", pipeline_class=interleaved_pipeline())(_chain_loop)
+    after = njit(error_model="numpy")(_chain_loop)  # compiled once the option is reset
+    outs = [np.empty_like(x) for _ in range(3)]
+    for fn, out in zip((before, inter, after), outs, strict=True):
+        fn(x, out)
+    for out in outs[1:]:  # the same operations per element: bit for bit the same
+        assert np.array_equal(out.view(np.uint64), outs[0].view(np.uint64))
+    n_before, n_inter, n_after = (_sqrt_count(f) for f in (before, inter, after))
+    assert n_inter > n_before  # two vector iterations interleaved: more square roots in flight
+    assert n_after == n_before  # the LLVM option did not outlive the interleaved compile

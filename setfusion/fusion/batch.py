@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, types
 
-from .._numba import kernel_array
+from .._numba import interleaved_pipeline, kernel_array
 from .._typing import BoolArray, FloatArray
 from .eft import UNIT_ROUNDOFF, dot2, two_prod, two_sum
 
@@ -296,24 +296,31 @@ def cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_
 
 
 @njit(cache=True, error_model="numpy")
-def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol):  # noqa: D417
+def cut2(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, pad_rtol):  # noqa: D417
     """One 2-D parallel cut on scalars, rounded outward, with the new shape's Cholesky factor.
+
+    The single call's kernel: :func:`cut2_shape` (whose ``thin_switch`` is unused in 2-D) in a
+    layout of nine values, each passed back only where it means something (every value crossing
+    into Python costs as much as a few arithmetic operations).
 
     Returns
     -------
     tuple
-        ``(status, x0, x1, q00, q01, q11, l00, l10, l11, alpha_lo, alpha_hi)``: as
-        :func:`cut2_shape`, with the Cholesky factor ``[[l00, 0], [l10, l11]]`` of a REDUCED
-        shape in place of ``s``.
+        ``(status, x0, x1, q00, q01, q11, f0, f1, f2)``. REDUCED: the new centre and shape and
+        the Cholesky factor ``[[f0, 0], [f1, f2]]`` of the shape. TANGENT: the point in
+        ``(x0, x1)``, the prior's shape, ``f0`` the radius of a ball around the point that
+        contains the intersection. UNCHANGED, EMPTY: the prior's centre and shape, ``f0 = 0``.
+        For every status but REDUCED, ``(f1, f2)`` are the unclipped normalized offsets
+        ``(alpha_lo, alpha_hi)``.
     """
-    r = cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, thin_switch, pad_rtol)
+    r = cut2_shape(c0, c1, p00, p01, p11, a0, a1, lo, hi, cut_tol, 0.0, pad_rtol)
     if r[0] != STATUS_REDUCED:
-        return r
+        return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[9], r[10]
     l00 = math.sqrt(r[3])  # Cholesky factor of P⁺
-    return (r[0], r[1], r[2], r[3], r[4], r[5], l00, r[4] / l00, math.sqrt(r[6]), r[9], r[10])
+    return r[0], r[1], r[2], r[3], r[4], r[5], l00, r[4] / l00, math.sqrt(r[6])
 
 
-Cut2Result = tuple[int, float, float, float, float, float, float, float, float, float, float]
+Cut2Result = tuple[int, float, float, float, float, float, float, float, float]
 """The tuple :func:`cut2` returns."""
 
 
@@ -342,7 +349,7 @@ def _cut2_first_call(*args: float) -> Cut2Result:
 
 
 cut2_direct: Callable[..., Cut2Result] = _cut2_first_call
-""":func:`cut2` called without numba's type dispatch: all twelve arguments Python floats.
+""":func:`cut2` called without numba's type dispatch: all eleven arguments Python floats.
 
 The same compiled code and results as :func:`cut2` (its float64 entry point, resolved on first
 use); the lean path of a single :func:`setfusion.fusion.closed_form.parallel_cut`, where the
@@ -396,7 +403,7 @@ class BatchTols(NamedTuple):
     """Positive-definiteness tolerance of the validation."""
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=interleaved_pipeline())
 def batch2_rows(i0, i1, cf, sf, nf, lo, hi, tols, status, ocf, opf):  # noqa: D417
     """Parallel cut of the 2-D rows ``i0 ≤ i < i1``, outputs written in place; one loop.
 

@@ -52,9 +52,9 @@ _STATUS_BY_CODE: tuple[FusionStatus, ...] = (
     FusionStatus.EMPTY,
 )
 
-# The default tolerances of a single 2-D cut, as the kernel's last three arguments, and the
+# The default tolerances of a single 2-D cut, as the kernel's last two arguments, and the
 # constructors of its REDUCED result, bound once (a single cut's hot path).
-_DEFAULT_TOLS = (CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL)
+_DEFAULT_TOLS = (CUT_TOL, SHAPE_PAD_RTOL)
 _planar_ellipsoid = Ellipsoid.from_trusted_planar
 _one_strip_reduced = FusionResult.one_strip_reduced
 
@@ -173,42 +173,46 @@ def parallel_cut(
     same code as :func:`parallel_cut_batch`); other dimensions use the compiled n-D kernel.
     """
     t0 = perf_counter()
-    n = len(ellipsoid.center)
-    if n != len(strip.normal):
-        check_compatible(ellipsoid, strip)
-    if n == 2:
+    sc = strip.coefficients  # (a₁, …, aₙ, lo, hi): n + 2 floats, read once per strip
+    if len(sc) == 4:  # a 2-D strip
+        ec = ellipsoid.coefficients  # (c₁, …, cₙ, upper P): n + n(n+1)/2 floats, 5 iff n = 2
+        if len(ec) != 5:
+            check_compatible(ellipsoid, strip)  # raises: the dimensions differ
         tols = _DEFAULT_TOLS
         if cut_tol is not CUT_TOL or thin_switch is not THIN_STRIP_SWITCH or \
                 pad_rtol is not SHAPE_PAD_RTOL:  # validate only what the caller overrides
-            tols = _float_tols(cut_tol, thin_switch, pad_rtol)
+            ct, _, pr = _float_tols(cut_tol, thin_switch, pad_rtol)  # thin_switch: unused in 2-D
+            tols = (ct, pr)
         # the inputs are validated set objects: their floats (c, P upper; a, lo, hi) and the
-        # tolerances go straight into one compiled call, as one tuple
-        code, x0, x1, q00, q01, q11, l00, l10, l11, al, ah = _k.cut2_direct(
-            *(ellipsoid.coefficients + strip.coefficients + tols))
-        if code == STATUS_REDUCED:
+        # tolerances go straight into one compiled call
+        code, x0, x1, q00, q01, q11, f0, f1, f2 = _k.cut2_direct(*ec, *sc, *tols)
+        if code == STATUS_REDUCED:  # (f0, f1, f2) the Cholesky factor of the shape
             # trusted: the kernel's shape is symmetric positive definite by construction (the
             # exact P⁺ is, and its padding exceeds the rounding error; the eigenvalue ratio is
             # >= ~SHAPE_PAD_RTOL/2 > PD_RTOL), the factor its Cholesky factor, so re-running
             # check_spd (an eigen-decomposition) would only cost time; every field of the
             # result is set in one step (tests check every field)
-            return _one_strip_reduced(_planar_ellipsoid(x0, x1, q00, q01, q11, l00, l10, l11),
+            return _one_strip_reduced(_planar_ellipsoid(x0, x1, q00, q01, q11, f0, f1, f2),
                                       "closed_form", perf_counter() - t0)
+        # otherwise (f1, f2) = (alpha_lo, alpha_hi)
         if code == STATUS_UNCHANGED:
             return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,
                                 method="closed_form", solve_time=perf_counter() - t0,
                                 constraint_status=(FusionStatus.UNCHANGED,),
                                 message="strip does not reduce the minimum-volume ellipsoid")
-        if code == STATUS_TANGENT:  # (x0, x1) the point, l00 the radius of a ball around it
+        if code == STATUS_TANGENT:  # (x0, x1) the point, f0 the radius of a ball around it
             return FusionResult(status=FusionStatus.TANGENT, ellipsoid=None,
                                 method="closed_form", solve_time=perf_counter() - t0,
                                 point=np.array((x0, x1)),
                                 constraint_status=(FusionStatus.TANGENT,),
-                                message=f"tangent at alpha = {'+1' if al > 0 else '-1'}",
-                                radius=l00)
+                                message=f"tangent at alpha = {'+1' if f1 > 0 else '-1'}",
+                                radius=f0)
         return FusionResult(status=FusionStatus.EMPTY, ellipsoid=None, method="closed_form",
                             solve_time=perf_counter() - t0,
                             constraint_status=(FusionStatus.EMPTY,),
-                            message=_empty_message(al, ah))
+                            message=_empty_message(f1, f2))
+    if len(ellipsoid.center) != len(strip.normal):
+        check_compatible(ellipsoid, strip)  # raises: the dimensions differ
     ct, _, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
     return single_cut_nd(ellipsoid, strip, "closed_form", ct, pr, t0=t0)
 
@@ -359,8 +363,8 @@ def sequential_cuts(
         if n == 2:
             r = _k.cut2(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
                         float(P[1, 1]), float(s.normal[0]), float(s.normal[1]), s.lo, s.hi,
-                        ct, ts, pr)
-            code, al, ah = r[0], r[9], r[10]
+                        ct, pr)
+            code, al, ah = r[0], r[7], r[8]  # (alpha_lo, alpha_hi) unless REDUCED
             if code == STATUS_REDUCED:
                 c = np.array((r[1], r[2]))
                 P = np.array(((r[3], r[4]), (r[4], r[5])))
