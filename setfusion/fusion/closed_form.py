@@ -185,7 +185,7 @@ def parallel_cut(
             tols = (ct, pr)
         # the inputs are validated set objects: their floats (c, P upper; a, lo, hi) and the
         # tolerances go straight into one compiled call
-        code, x0, x1, q00, q01, q11, f0, f1, f2 = _k.cut2_direct(*ec, *sc, *tols)
+        code, x0, x1, q00, q01, q11, f0, f1, f2 = _k.cut2_direct(*(ec + sc + tols))  # one tuple
         if code == STATUS_REDUCED:  # (f0, f1, f2) the Cholesky factor of the shape
             # trusted: the kernel's shape is symmetric positive definite by construction (the
             # exact P⁺ is, and its padding exceeds the rounding error; the eigenvalue ratio is
