@@ -105,19 +105,24 @@ _PIPELINE: type | None = None
 
 
 def interleaved_pipeline() -> type:
-    """Numba's nopython pipeline, with the vector loops of its function interleaved.
+    """A numba nopython pipeline that interleaves the vector loops of its function.
 
     For ``njit(pipeline_class=...)``. LLVM's loop vectorizer runs a loop over rows several rows
     per instruction, but for a loop body as long as :func:`setfusion.fusion.batch.batch2_rows`
     its cost model interleaves nothing: one vector iteration's chain of dependent divisions and
     square roots then runs mostly alone, as the processor's reorder window holds less than one
     iteration. With :data:`INTERLEAVE_COUNT` iterations interleaved, their independent chains
-    overlap: about 1.3x the rows per second here, and bit for bit the same results (each row's
-    operations are unchanged; only their order across rows is). The option is set for the
-    lowering of this function only (which includes LLVM's optimization of it), under numba's
-    global compiler lock, so no other function is compiled meanwhile, and is reset to LLVM's
-    default (0: the cost model decides) afterwards, whatever happens; code loaded from numba's
-    cache was compiled this way. Outside :data:`INTERLEAVE_LLVM_MAJORS` it is numba's pipeline.
+    overlap: about 1.4x the rows per second here, and bit for bit the same results (no
+    fast-math: each row's operations are unchanged; only their order across rows is).
+
+    The LLVM option is set while numba lowers and optimizes the function, under numba's global
+    compiler lock (no other function is compiled by numba meanwhile; the code of callees
+    linked into the function's module is optimized with it too, which changes no result), and
+    reset afterwards, whatever happens, to 0, LLVM's "the cost model decides" (a value the
+    user set for the same option is not restored). Outside :data:`INTERLEAVE_LLVM_MAJORS` it is
+    numba's own pipeline. Code loaded from numba's cache was compiled as it was when cached: the
+    cache key is the kernel's source file, not these settings, so clear the cache
+    (:func:`setfusion.caches.numba_cache_dir`) after changing them.
     """
     global _PIPELINE
     if _PIPELINE is not None:
@@ -149,8 +154,13 @@ def interleaved_pipeline() -> type:
 
         def define_pipelines(self) -> list[Any]:
             pm = DefaultPassBuilder.define_nopython_pipeline(self.state)
-            pm.passes = [(InterleavedLowering if cls is NativeLowering else cls, desc)
-                         for cls, desc in pm.passes]
+            swapped = [(InterleavedLowering if cls is NativeLowering else cls, desc)
+                       for cls, desc in pm.passes]
+            if sum(cls is InterleavedLowering for cls, _ in swapped) != 1:  # numba changed
+                raise RuntimeError("interleaved_pipeline: expected one NativeLowering pass in "
+                                   "numba's nopython pipeline, found "
+                                   f"{sum(cls is NativeLowering for cls, _ in pm.passes)}")
+            pm.passes = swapped
             pm.finalize()
             return [pm]
 

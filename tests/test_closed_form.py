@@ -846,3 +846,23 @@ def test_sequential_batch_validation() -> None:
         sequential_cuts_batch(C, P, A, L, H, np.ones((2, 2)))
     with pytest.raises(ShapeError, match=r"centers: expected shape \(\?, 2\), found \(2, 3\)"):
         sequential_cuts_batch(np.zeros((2, 3)), P, A, L, H)
+
+
+@pytest.mark.parametrize("n_e", [1, 2, 3])
+@pytest.mark.parametrize("n_s", [1, 2, 3])
+def test_parallel_cut_checks_the_dimensions_and_the_types(n_e: int, n_s: int) -> None:
+    E = Ellipsoid(np.zeros(n_e), np.eye(n_e))
+    S = Strip(np.eye(n_s)[0], -0.5, 0.5)
+    if n_e == n_s:
+        assert parallel_cut(E, S).status is R
+    else:
+        with pytest.raises(ShapeError, match=f"strip: expected dimension {n_e}, found {n_s}"):
+            parallel_cut(E, S)
+    # a strip whose coefficients have the length of a 2-D ellipsoid's (n + 2 = 5 when n = 3)
+    # in the ellipsoid's place, and the two swapped: named type errors, never a result
+    with pytest.raises(ValidationError, match="ellipsoid: expected Ellipsoid, found Strip"):
+        parallel_cut(Strip(np.eye(n_s + 1)[0], -0.5, 0.5), S)  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="ellipsoid: expected Ellipsoid, found Strip"):
+        parallel_cut(S, E)  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="strip: expected Strip, found Ellipsoid"):
+        parallel_cut(E, E)  # type: ignore[arg-type]

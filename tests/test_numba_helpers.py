@@ -91,7 +91,9 @@ def _chain_loop(x: np.ndarray, out: np.ndarray) -> None:  # a latency-bound loop
         v = x[i]
         r = np.sqrt(abs(v) + 1.0)
         r = (r + 2.0) / (r + 0.5)
-        out[i] = np.sqrt(r * v * v + 3.0) / (r + 1.0)
+        q = np.sqrt(r * v * v + 3.0) / (r + 1.0)
+        q = np.sqrt(q * q + r) / (q + 2.0)
+        out[i] = np.sqrt(q + abs(v)) / (q * r + 1.0)
 
 
 def _sqrt_count(fn: object) -> int:
@@ -100,15 +102,20 @@ def _sqrt_count(fn: object) -> int:
     return sum("sqrt" in line for line in code)
 
 
-def test_interleaved_pipeline_same_bits_more_interleaving_and_the_option_reset() -> None:
-    from setfusion._numba import interleaved_pipeline
+def test_interleaved_pipeline_same_bits_more_interleaving_and_the_option_reset(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import llvmlite.binding as llvm
+    from numba.core.typed_passes import NativeLowering
 
-    assert interleaved_pipeline() is interleaved_pipeline()  # one class, built once
+    from setfusion._numba import INTERLEAVE_LLVM_MAJORS, interleaved_pipeline
+
+    pipeline = interleaved_pipeline()
+    assert interleaved_pipeline() is pipeline  # one class, built once
     x = np.random.default_rng(23).normal(scale=1e3, size=1001)
     x[::97] = np.nan
     x[5], x[6], x[7] = np.inf, -np.inf, -0.0
     before = njit(error_model="numpy")(_chain_loop)  # numba's own pipeline, compiled first
-    inter = njit(error_model="numpy", pipeline_class=interleaved_pipeline())(_chain_loop)
+    inter = njit(error_model="numpy", pipeline_class=pipeline)(_chain_loop)
     after = njit(error_model="numpy")(_chain_loop)  # compiled once the option is reset
     outs = [np.empty_like(x) for _ in range(3)]
     for fn, out in zip((before, inter, after), outs, strict=True):
@@ -116,5 +123,20 @@ def test_interleaved_pipeline_same_bits_more_interleaving_and_the_option_reset()
     for out in outs[1:]:  # the same operations per element: bit for bit the same
         assert np.array_equal(out.view(np.uint64), outs[0].view(np.uint64))
     n_before, n_inter, n_after = (_sqrt_count(f) for f in (before, inter, after))
-    assert n_inter > n_before  # two vector iterations interleaved: more square roots in flight
+    if llvm.llvm_version_info[0] in INTERLEAVE_LLVM_MAJORS:
+        assert n_inter > n_before  # vector iterations interleaved: more square roots in flight
+    else:  # the documented fallback: compiled as any other function
+        assert n_inter == n_before
     assert n_after == n_before  # the LLVM option did not outlive the interleaved compile
+
+    # a lowering that fails: the error reaches the caller and the option is reset all the same
+    def failing(self: object, state: object) -> bool:
+        raise RuntimeError("lowering failed on purpose")
+
+    monkeypatch.setattr(NativeLowering, "run_pass", failing)
+    with pytest.raises(Exception, match="lowering failed on purpose"):
+        njit(error_model="numpy", pipeline_class=pipeline)(_chain_loop)(x, outs[1])
+    monkeypatch.undo()
+    again = njit(error_model="numpy")(_chain_loop)
+    again(x, outs[2])
+    assert _sqrt_count(again) == n_before

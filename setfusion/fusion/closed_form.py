@@ -27,7 +27,7 @@ from .._typing import ArrayLike, FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip, check_compatible
 from ..tolerances import CUT_TOL, PD_RTOL, SHAPE_PAD_RTOL, SYMMETRY_RTOL, THIN_STRIP_SWITCH
-from ..validation import as_float_array, check_positive
+from ..validation import as_float_array, check_instance, check_positive
 from . import batch as _k
 from .batch import STATUS_EMPTY, STATUS_REDUCED, STATUS_TANGENT, STATUS_UNCHANGED
 from .result import FusionResult, FusionStatus
@@ -157,6 +157,14 @@ def parallel_cut(
         ``REDUCED`` with the new ellipsoid, ``UNCHANGED`` with the prior, ``TANGENT`` with the
         single common point, or ``EMPTY``.
 
+    Raises
+    ------
+    ValidationError
+        ``ellipsoid`` is not an :class:`Ellipsoid` or ``strip`` not a :class:`Strip`, or a
+        tolerance is negative or not finite.
+    ShapeError
+        The two differ in dimension.
+
     Notes
     -----
     With τ = √(aᵀPa), u = Pa/τ, α∓ = (lo|hi − aᵀc)/τ clipped to [−1, 1]:
@@ -173,6 +181,9 @@ def parallel_cut(
     same code as :func:`parallel_cut_batch`); other dimensions use the compiled n-D kernel.
     """
     t0 = perf_counter()
+    if type(ellipsoid) is not Ellipsoid or type(strip) is not Strip:  # a subclass, or neither
+        check_instance(ellipsoid, Ellipsoid, "ellipsoid", article=False)
+        check_instance(strip, Strip, "strip", article=False)
     sc = strip.coefficients  # (a₁, …, aₙ, lo, hi): n + 2 floats, read once per strip
     if len(sc) == 4:  # a 2-D strip
         ec = ellipsoid.coefficients  # (c₁, …, cₙ, upper P): n + n(n+1)/2 floats, 5 iff n = 2
@@ -330,7 +341,7 @@ def sequential_cuts(
         if not isinstance(s, Strip):
             raise ValidationError(f"strips[{i}]: expected a Strip, found {type(s).__name__}")
         check_compatible(ellipsoid, s, f"strips[{i}]")
-    ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
+    ct, _, pr = _float_tols(cut_tol, thin_switch, pad_rtol)  # thin_switch: validated, unused
     statuses: list[FusionStatus] = []
     state = STATUS_UNCHANGED  # worst outcome so far
     message = ""
