@@ -1,6 +1,6 @@
 """Benchmark of the closed-form parallel cut: single calls and batches, against plain numpy.
 
-Run: ``python benchmarks/bench_closed_form.py`` (about 20-40 s). Prints
+Run: ``python benchmarks/bench_closed_form.py`` (about 30-60 s). Prints
 
 * single 2-D call: the public validated ``parallel_cut`` (builds a FusionResult and an
   Ellipsoid), the raw compiled kernel on scalars, and a plain-numpy single-call baseline;
@@ -158,7 +158,17 @@ def numpy_batch(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarray, hi:
 
 def bandwidth_distance(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarray,
                        hi: np.ndarray, where: str) -> None:
-    """Print the public batch's time on one thread against a numpy copy of its bytes."""
+    """Print the public batch's time on one thread against a numpy copy of its bytes.
+
+    Three pairs, each timed in alternation (:func:`paired`):
+
+    * the public call as usually made (it allocates its outputs) against ``np.copyto`` into
+      buffers that exist already (the strict pair: only one side pays for new memory);
+    * the public call into existing buffers (``out=``) against the same ``np.copyto`` (like
+      for like: neither allocates);
+    * the public call as usually made against ``.copy()`` of the bytes (like for like: both
+      allocate, and write into new pages).
+    """
     n = C.shape[0]
     src = [C, P, A, lo, hi]
     n_in = sum(x.nbytes for x in src)
@@ -167,18 +177,29 @@ def bandwidth_distance(C: np.ndarray, P: np.ndarray, A: np.ndarray, lo: np.ndarr
     buf_out = np.empty(n_out, dtype=np.uint8)
     flat_in = np.concatenate([x.view(np.uint8).ravel() for x in src])
     flat_out = np.zeros(n_out, dtype=np.uint8)
+    out = (np.empty(n, np.int8), np.empty_like(C), np.empty_like(P))
 
-    def copy_bytes() -> None:
+    def copy_into() -> None:
         np.copyto(buf_in, flat_in)  # read the input bytes once and write them
         np.copyto(buf_out, flat_out)  # and write the output bytes once
 
+    def copy_new() -> None:
+        flat_in.copy()  # the same bytes, into new memory
+        flat_out.copy()
+
     reps = max(1, 1_000_000 // n)
-    pub, cp_t, ratio = paired(lambda: parallel_cut_batch(C, P, A, lo, hi), reps, copy_bytes,
-                              2 * reps, 11)
-    print(f"  {n} rows ({(n_in + n_out) / 1e6:.0f} MB in+out, {where}): copy "
-          f"{cp_t[0] * 1e3:.2f} ms (median {cp_t[1] * 1e3:.2f}), public "
-          f"{pub[0] * 1e3:.2f} ms (median {pub[1] * 1e3:.2f}), ratio of the bests "
-          f"{pub[0] / cp_t[0]:.2f}x, median paired ratio {ratio:.2f}x")
+    print(f"  {n} rows ({(n_in + n_out) / 1e6:.0f} MB in+out, {where}):")
+    pairs = (("public (allocates) / copy into buffers", lambda: parallel_cut_batch(C, P, A, lo, hi),
+              copy_into),
+             ("public out=buffers / copy into buffers",
+              lambda: parallel_cut_batch(C, P, A, lo, hi, out=out), copy_into),
+             ("public (allocates) / copy into new memory",
+              lambda: parallel_cut_batch(C, P, A, lo, hi), copy_new))
+    for name, pub_fn, cp_fn in pairs:
+        pub, cp_t, ratio = paired(pub_fn, reps, cp_fn, 2 * reps, 11)
+        print(f"    {name:<42s} public {pub[0] * 1e3:6.2f} ms (median {pub[1] * 1e3:6.2f}), "
+              f"copy {cp_t[0] * 1e3:6.2f} ms (median {cp_t[1] * 1e3:6.2f}): ratio of the bests "
+              f"{pub[0] / cp_t[0]:.2f}x, median paired ratio {ratio:.2f}x")
 
 
 def main() -> None:

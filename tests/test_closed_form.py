@@ -866,3 +866,57 @@ def test_parallel_cut_checks_the_dimensions_and_the_types(n_e: int, n_s: int) ->
         parallel_cut(S, E)  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match="strip: expected Strip, found Ellipsoid"):
         parallel_cut(E, E)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_parallel_cut_batch_into_out_equals_the_allocating_call(n: int) -> None:
+    rng = np.random.default_rng(90 + n)
+    Es, Ss = batch_cases(rng, 300, n)
+    args = stack(Es, Ss)
+    ref = parallel_cut_batch(*args)
+    out = (np.full(300, 9, np.int8), np.full((300, n), np.nan), np.full((300, n, n), np.nan))
+    for _ in range(2):  # the same buffers twice: nothing of the first call is left over
+        res = parallel_cut_batch(*args, out=out)
+        assert res.status is out[0] and res.centers is out[1] and res.shapes is out[2]
+        assert all(a.flags.writeable for a in out)  # the caller's arrays stay the caller's
+        for got, want in ((res.status, ref.status), (res.centers, ref.centers),
+                          (res.shapes, ref.shapes)):
+            assert np.array_equal(got, want)  # bit for bit (no NaN in a result)
+        out[1][:] = -1.0
+
+
+def test_parallel_cut_batch_out_errors_name_the_array() -> None:
+    rng = np.random.default_rng(95)
+    C, P, A, lo, hi = stack(*batch_cases(rng, 8, 2))
+    good = (np.empty(8, np.int8), np.empty((8, 2)), np.empty((8, 2, 2)))
+    bad_cases = [
+        ([good[0], good[1]], ValidationError, r"out: expected a tuple \(status, centers, "
+                                              r"shapes\), found list of length 2"),
+        ((good[0].astype(np.int64), good[1], good[2]), ValidationError,
+         r"out\[0\] \(status\): expected dtype int8, found int64"),
+        ((good[0], np.empty((8, 3)), good[2]), ShapeError,
+         r"out\[1\] \(centers\): expected shape \(8, 2\), found \(8, 3\)"),
+        ((good[0], good[1], np.empty((2, 2, 8)).transpose(2, 0, 1)), ValidationError,
+         r"out\[2\] \(shapes\): expected a C-contiguous writeable array, found "
+         r"c_contiguous=False"),
+        ((good[0], good[1], P), ValidationError,
+         r"out\[2\] \(shapes\): expected memory apart from the inputs, found it shared with "
+         r"shapes"),
+    ]
+    ro = np.empty((8, 2))
+    ro.setflags(write=False)
+    bad_cases.append(((good[0], ro, good[2]), ValidationError,
+                      r"out\[1\] \(centers\): expected a C-contiguous writeable array, found "
+                      r"c_contiguous=True, writeable=False"))
+    both = np.empty(8 * 6)
+    bad_cases.append(((good[0], both[:16].reshape(8, 2), both[:32].reshape(8, 2, 2)),
+                      ValidationError, r"out\[2\] \(shapes\): expected memory of its own, found "
+                                       r"it shared with out\[1\] \(centers\)"))
+    for out, err, match in bad_cases:
+        with pytest.raises(err, match=match):
+            parallel_cut_batch(C, P, A, lo, hi, out=out)  # type: ignore[arg-type]
+    # a bad row is named as without out (the inputs are intact for the locating pass)
+    P_bad = P.copy()
+    P_bad[3] = [[1.0, 0.0], [0.0, -1.0]]
+    with pytest.raises(ValidationError, match=r"shapes\[3\]: expected a positive-definite"):
+        parallel_cut_batch(C, P_bad, A, lo, hi, out=good)

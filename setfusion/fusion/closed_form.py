@@ -440,6 +440,38 @@ def _batch_array(value: ArrayLike, shape: tuple[int | None, ...], name: str) -> 
     return kernel_array(arr)  # C-contiguous and writeable: one compiled signature per kernel
 
 
+def _out_arrays(out: object, B: int, n: int, inputs: tuple[np.ndarray, ...]
+                ) -> tuple[np.ndarray, FloatArray, FloatArray]:
+    """Check the ``out`` argument of a batched cut; return its three arrays."""
+    if not isinstance(out, tuple | list) or len(out) != 3:
+        raise ValidationError("out: expected a tuple (status, centers, shapes), found "
+                              f"{type(out).__name__}"
+                              + (f" of length {len(out)}" if isinstance(out, tuple | list) else ""))
+    specs = (("out[0] (status)", np.int8, (B,)), ("out[1] (centers)", np.float64, (B, n)),
+             ("out[2] (shapes)", np.float64, (B, n, n)))
+    for arr, (name, dtype, shape) in zip(out, specs, strict=True):
+        if not isinstance(arr, np.ndarray):
+            raise ValidationError(f"{name}: expected a numpy array, found {type(arr).__name__}")
+        if arr.dtype != dtype:
+            raise ValidationError(f"{name}: expected dtype {np.dtype(dtype)}, found {arr.dtype}")
+        if arr.shape != shape:
+            raise ShapeError(f"{name}: expected shape {shape}, found {arr.shape}")
+        if not (arr.flags.c_contiguous and arr.flags.writeable):
+            raise ValidationError(f"{name}: expected a C-contiguous writeable array, found "
+                                  f"c_contiguous={arr.flags.c_contiguous}, "
+                                  f"writeable={arr.flags.writeable}")
+    for k, arr in enumerate(out):
+        for j in range(k):
+            if np.may_share_memory(arr, out[j]):
+                raise ValidationError(f"{specs[k][0]}: expected memory of its own, found it "
+                                      f"shared with {specs[j][0]}")
+        for name, x in zip(("centers", "shapes", "normals", "lo", "hi"), inputs, strict=True):
+            if np.may_share_memory(arr, x):  # the rows are read again to name a bad one
+                raise ValidationError(f"{specs[k][0]}: expected memory apart from the inputs, "
+                                      f"found it shared with {name}")
+    return out[0], out[1], out[2]
+
+
 def _raise_prior_error(row: int, code: int, centers: FloatArray, shapes: FloatArray) -> None:
     if code == _k.CODE_NONFINITE:
         raise ValidationError(
@@ -513,6 +545,7 @@ def parallel_cut_batch(
     thin_switch: float = THIN_STRIP_SWITCH,
     pad_rtol: float = SHAPE_PAD_RTOL,
     parallel: bool = True,
+    out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> BatchCutResult:
     """:func:`parallel_cut` of B ellipsoids, each with its own strip, in one call.
 
@@ -531,19 +564,27 @@ def parallel_cut_batch(
     parallel : bool
         Use numba threads (2-D, B ≥ 2048); the thread count is numba's
         (``numba.set_num_threads``).
+    out : tuple of ndarray, optional
+        ``(status, centers, shapes)`` to write the result into instead of new arrays (a loop of
+        batches of one size then allocates nothing): int8 of shape (B,), float64 of shapes
+        (B, n) and (B, n, n), C-contiguous, writeable, sharing no memory with each other or with
+        the inputs. The result holds these arrays, still writeable; if an error is raised,
+        their contents are unspecified.
 
     Returns
     -------
     BatchCutResult
-        Status codes, centres and shapes; row ``i`` equals ``parallel_cut`` of row ``i``.
+        Status codes, centres and shapes; row ``i`` equals ``parallel_cut`` of row ``i``. Its
+        arrays are read-only, unless they are ``out``'s.
 
     Raises
     ------
     ShapeError
-        Arrays of inconsistent shapes.
+        Arrays of inconsistent shapes, or an ``out`` array of the wrong shape.
     ValidationError
         A non-finite, non-symmetric or non-positive-definite prior, a zero or non-finite
-        normal, or bad bounds; the message names the array and the row.
+        normal, or bad bounds; the message names the array and the row. An ``out`` that is
+        not three arrays of the types above, or that overlaps an input or itself.
 
     Notes
     -----
@@ -562,10 +603,13 @@ def parallel_cut_batch(
     L = _batch_array(lo, (B,), "lo")
     H = _batch_array(hi, (B,), "hi")
     ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
+    if out is not None:
+        status, out_c, out_p = _out_arrays(out, B, n, (C, P, A, L, H))
     if n == 2:
-        status = np.empty(B, dtype=np.int8)
-        out_c = np.empty((B, 2))
-        out_p = np.empty((B, 2, 2))
+        if out is None:
+            status = np.empty(B, dtype=np.int8)
+            out_c = np.empty((B, 2))
+            out_p = np.empty((B, 2, 2))
         # the kernel validates every row in its one pass over the inputs (a bad row is marked
         # STATUS_INVALID); the locating pass below runs only then, to name it in the error
         run_chunks(_k.batch2_rows, B, C.reshape(-1), P.reshape(-1), A.reshape(-1), L, H,
@@ -578,7 +622,15 @@ def parallel_cut_batch(
     else:
         _validate_rows(C, P, A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)),
                        parallel, single_strip=True)
-        status, out_c, out_p, _, _, _ = _k.cut_nd(C, P, A, L, H, ct, ts, pr)
+        st, cs, ps, _, _, _ = _k.cut_nd(C, P, A, L, H, ct, ts, pr)
+        if out is None:
+            status, out_c, out_p = st, cs, ps
+        else:
+            np.copyto(status, st)
+            np.copyto(out_c, cs)
+            np.copyto(out_p, ps)
+    if out is not None:
+        return BatchCutResult(status=status, centers=out_c, shapes=out_p)
     return _frozen_result(status, out_c, out_p)
 
 
