@@ -660,6 +660,8 @@ class MonitorConfig(_Model):
         Certify every motion with the set the localizer holds and never command one that does
         not certify (localize again, insert an intermediate waypoint, or halt safely). Off: the
         paper's tracker; the certificates are still recorded when the localizer holds a set.
+        On needs a localizer holding a guaranteed set (``localization.kind`` ``c_estimator`` or
+        ``dead_reckoning``): with the EKF the config is refused.
     max_relocalize : int
         Extra localizations at one place before inserting an intermediate waypoint.
     max_intermediate : int
@@ -730,6 +732,17 @@ class ExperimentConfig(_Model):
     delay: DelayConfig = DelayConfig()
     monitor: MonitorConfig = MonitorConfig()
     output: OutputConfig = OutputConfig()
+
+    @model_validator(mode="after")
+    def _monitor_needs_a_set(self) -> ExperimentConfig:
+        # the monitor certifies a motion with the localizer's guaranteed set; the EKF holds a
+        # Gaussian, which certifies nothing: refused here, not at the first motion of the run
+        if self.monitor.enabled and self.localization.kind == "ekf":
+            raise ValueError(
+                "monitor.enabled: expected a localizer that holds a guaranteed set when the "
+                "monitor is on (localization.kind c_estimator or dead_reckoning), found "
+                "localization.kind 'ekf'; switch the monitor off or change the localizer")
+        return self
 
     def with_updates(self, **updates: Any) -> ExperimentConfig:
         """A validated copy with top-level fields replaced (e.g. ``seed=3, legs=30``)."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments.config import load_config
+from experiments.config import ConfigError, load_config
 from experiments.report import summary_dict
 from experiments.robot import OdometryErrorModel, SimulatedRobot, adversarial_errors
 from experiments.runner import make_localizer, prepare, simulate
@@ -101,7 +101,15 @@ def test_recording_only_monitor_does_not_change_the_run() -> None:
 
 
 def test_monitor_with_a_localizer_without_guaranteed_set_fails_clearly() -> None:
-    cfg = _config(AREA_B, localization={"kind": "ekf"}, legs=1)
+    # refused when the config is read, naming both keys
+    with pytest.raises(ConfigError, match=r"test5: monitor\.enabled: expected a localizer that "
+                                          r"holds a guaranteed set .* found localization\.kind "
+                                          r"'ekf'"):
+        _config(AREA_B, localization={"kind": "ekf"}, legs=1)
+    # a config assembled without validation (model_copy) meets the tracker's own check
+    cfg = _config(AREA_B, legs=1)
+    cfg = cfg.model_copy(update={"localization": cfg.localization.model_copy(
+        update={"kind": "ekf"})})
     r = simulate(prepare(cfg))
     assert r.status is TrackerStatus.FAILED and "guaranteed set" in r.reason
 
