@@ -21,6 +21,7 @@ import math
 import struct
 from dataclasses import dataclass
 from functools import cached_property
+from operator import attrgetter
 
 import numpy as np
 
@@ -59,6 +60,12 @@ def _norm(a: FloatArray) -> float:
     return 0.0 if m == 0.0 else m * float(np.linalg.norm(a / m))
 
 
+def _coefficients_of(center: FloatArray, shape: FloatArray) -> tuple[float, ...]:
+    """``(c₁, …, cₙ, P₁₁, P₁₂, …, Pₙₙ)``: the centre and the upper triangle, as Python floats."""
+    upper = shape[np.triu_indices(center.shape[0])]
+    return tuple(center.tolist()) + tuple(upper.tolist())
+
+
 def _unit_ball_volume(n: int) -> float:
     return math.pi ** (n / 2.0) / math.gamma(n / 2.0 + 1.0)
 
@@ -75,7 +82,6 @@ def _as_points(points: ArrayLike, n: int, name: str = "points") -> tuple[FloatAr
     return arr, False
 
 
-@dataclass(frozen=True, eq=False)
 class Ellipsoid:
     """The ellipsoid ``E(c, P) = {x : (x − c)ᵀ P⁻¹ (x − c) ≤ 1}``.
 
@@ -91,11 +97,23 @@ class Ellipsoid:
     Validation (finite, matching sizes, symmetric within
     :data:`~setfusion.tolerances.SYMMETRY_RTOL`, positive definite within
     :data:`~setfusion.tolerances.PD_RTOL`) happens here, once; the shape is stored symmetrized.
+    Immutable: :attr:`center`, :attr:`shape` and :attr:`coefficients` are read-only attributes
+    over read-only arrays and a tuple, and no other attribute can be set. They are slots read
+    through properties (as :class:`fractions.Fraction` keeps its numerator), not a frozen
+    dataclass, whose per-field ``object.__setattr__`` and instance dictionary cost a single
+    2-D cut (which builds one ellipsoid) as much as its arithmetic.
     Paper: relation (4), ω̃ : (x − x̃)ᵀ Ẽ (x − x̃) ≤ κ.
     """
 
-    center: Vector
-    shape: Matrix
+    # _factor: the Cholesky factor, or for a from_trusted_planar ellipsoid its three floats
+    # until first use; _information: P⁻¹, computed on first use
+    __slots__ = ("_center", "_shape", "_coefficients", "_factor", "_information",
+                 "__weakref__")
+    _center: Vector
+    _shape: Matrix
+    _coefficients: tuple[float, ...]
+    _factor: Matrix | tuple[float, float, float]
+    _information: Matrix
 
     def __init__(self, center: ArrayLike, shape: ArrayLike) -> None:
         c = check_shape(center, (None,), "center")
@@ -105,9 +123,23 @@ class Ellipsoid:
         c = c.copy()
         c.setflags(write=False)
         P.setflags(write=False)
-        object.__setattr__(self, "center", c)
-        object.__setattr__(self, "shape", P)
-        object.__setattr__(self, "_chol", np.linalg.cholesky(P))
+        L: Matrix = np.linalg.cholesky(P).astype(np.float64, copy=False)
+        L.setflags(write=False)
+        self._center = c
+        self._shape = P
+        self._factor = L
+        self._coefficients = _coefficients_of(c, P)
+
+    center = property(attrgetter("_center"), doc="Centre ``c``, shape (n,), read-only.")
+    shape = property(attrgetter("_shape"), doc="Shape matrix ``P``, shape (n, n), read-only.")
+    coefficients = property(attrgetter("_coefficients"), doc="""\
+The centre and the upper triangle of the shape as Python floats.
+
+``(c₁, …, cₙ, P₁₁, P₁₂, …, P₁ₙ, P₂₂, …, Pₙₙ)``, bit for bit the stored values (every
+constructor stores the shape exactly symmetric, so the upper triangle is all of it); in 2-D
+``(c₁, c₂, P₁₁, P₁₂, P₂₂)``. Compiled kernels that take scalars read their arguments here: a
+Python float passes into them much faster than an array.
+""")
 
     # ----------------------------------------------------------------- constructors
     @classmethod
@@ -122,8 +154,11 @@ class Ellipsoid:
         saves): arguments that break these conditions give a wrong ellipsoid, not an error.
         User code builds ellipsoids with the constructor or :meth:`from_factor`.
         """
-        E = object.__new__(cls)
-        E.__dict__.update(center=center, shape=shape, _chol=chol)  # the three fields, one step
+        E = _new_object(cls)
+        E._center = center
+        E._shape = shape
+        E._factor = chol
+        E._coefficients = _coefficients_of(center, shape)
         return E
 
     @classmethod
@@ -139,11 +174,10 @@ class Ellipsoid:
         checked.
         """
         E = _new_object(cls)
-        fields = E.__dict__
-        fields["center"] = _frombuffer(_pack2(c0, c1))  # over immutable bytes: read-only
-        fields["shape"] = _frombuffer(_pack4(p00, p01, p01, p11), _ROW2)  # (2, 2)
-        fields["coefficients"] = (c0, c1, p00, p01, p11)  # what the cached property would read
-        fields["_planar_factor"] = (l00, l10, l11)
+        E._center = _frombuffer(_pack2(c0, c1))  # over immutable bytes: read-only
+        E._shape = _frombuffer(_pack4(p00, p01, p01, p11), _ROW2)  # (2, 2)
+        E._coefficients = (c0, c1, p00, p01, p11)
+        E._factor = (l00, l10, l11)  # an array on first use (cholesky)
         return E
 
     @classmethod
@@ -173,23 +207,25 @@ class Ellipsoid:
             raise ValidationError(f"chol: expected the Cholesky factor of shape (relative gap "
                                   f"<= {SYMMETRY_RTOL:g}), found a gap of {gap:.3g}")
         L.setflags(write=False)
-        object.__setattr__(E, "_chol", L)
+        E._factor = L
         return E
 
-    def cholesky(self) -> FloatArray:
-        """The lower-triangular factor ``L`` of the shape, ``P = L Lᵀ`` (read-only)."""
-        return self._chol
+    def cholesky(self) -> Matrix:
+        """The lower-triangular factor ``L`` of the shape, ``P = L Lᵀ`` (read-only).
 
-    @cached_property
-    def _chol(self) -> FloatArray:
-        """The factor of a :meth:`from_trusted_planar` ellipsoid, built on first use.
-
-        Every other constructor stores the factor, which hides this property. The cache is
-        idempotent: two threads that build it at once build equal read-only arrays.
+        One array per ellipsoid. A :meth:`from_trusted_planar` ellipsoid builds it from its
+        three floats on first use; two threads that do so at once build equal arrays.
         """
-        l00, l10, l11 = self.__dict__["_planar_factor"]
-        chol: FloatArray = _frombuffer(_pack4(l00, 0.0, l10, l11), _ROW2)
-        return chol
+        L = self._factor
+        if isinstance(L, tuple):
+            l00, l10, l11 = L
+            L = _frombuffer(_pack4(l00, 0.0, l10, l11), _ROW2)
+            self._factor = L
+        return L
+
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        # a copy holds the same floats, bit for bit (from_factor checks and stores them)
+        return (Ellipsoid.from_factor, (self.center, self.shape, self.cholesky()))
 
     @classmethod
     def ball(cls, center: ArrayLike, radius: float) -> Ellipsoid:
@@ -216,28 +252,23 @@ class Ellipsoid:
         """Dimension of the space."""
         return int(self.center.shape[0])
 
-    @cached_property
+    @property
     def information(self) -> Matrix:
-        """``P⁻¹`` (the paper's Ẽ)."""
-        Linv = np.linalg.inv(self._chol)
-        return Linv.T @ Linv
-
-    @cached_property
-    def coefficients(self) -> tuple[float, ...]:
-        """The centre and the upper triangle of the shape as Python floats, read once.
-
-        ``(c₁, …, cₙ, P₁₁, P₁₂, …, P₁ₙ, P₂₂, …, Pₙₙ)``, bit for bit the stored values (every
-        constructor stores the shape exactly symmetric, so the upper triangle is all of it);
-        in 2-D ``(c₁, c₂, P₁₁, P₁₂, P₂₂)``. Compiled kernels that take scalars read their arguments
-        here: a Python float passes into them much faster than an array.
-        """
-        upper = self.shape[np.triu_indices(self.n)]
-        return tuple(self.center.tolist()) + tuple(upper.tolist())
+        """``P⁻¹`` (the paper's Ẽ), computed on first use (read-only)."""
+        try:
+            return self._information
+        except AttributeError:
+            pass
+        Linv = np.linalg.inv(self.cholesky())
+        info = Linv.T @ Linv
+        info.setflags(write=False)
+        self._information = info
+        return info
 
     @property
     def volume(self) -> float:
         """Volume ``V_n · √det P`` (area when n = 2)."""
-        return _unit_ball_volume(self.n) * float(np.prod(np.diag(self._chol)))
+        return _unit_ball_volume(self.n) * float(np.prod(np.diag(self.cholesky())))
 
     @property
     def area(self) -> float:
@@ -261,7 +292,7 @@ class Ellipsoid:
     def quad_form(self, points: ArrayLike) -> float | FloatArray:
         """``(x − c)ᵀ P⁻¹ (x − c)`` for one point (n,) or many (m, n)."""
         X, single = _as_points(points, self.n)
-        Z = np.linalg.solve(self._chol, (X - self.center).T)  # L⁻¹ (x − c)
+        Z = np.linalg.solve(self.cholesky(), (X - self.center).T)  # L⁻¹ (x − c)
         q = np.einsum("ij,ij->j", Z, Z)
         return float(q[0]) if single else q
 
@@ -284,7 +315,7 @@ class Ellipsoid:
             raise ValidationError(f"num: expected an integer >= 3, found {num}")
         t = np.linspace(0.0, TWO_PI, int(num), endpoint=False)
         U = np.stack([np.cos(t), np.sin(t)])
-        return (self.center[:, None] + self._chol @ U).T
+        return (self.center[:, None] + self.cholesky() @ U).T
 
     def sample(self, rng: np.random.Generator, num: int, *, boundary: bool = False) -> FloatArray:
         """Uniform samples inside (or on the boundary of) the ellipsoid, shape (num, n)."""
@@ -292,7 +323,7 @@ class Ellipsoid:
         g /= np.linalg.norm(g, axis=1, keepdims=True)
         if not boundary:
             g *= rng.random((int(num), 1)) ** (1.0 / self.n)
-        return self.center + g @ self._chol.T
+        return self.center + g @ self.cholesky().T
 
     # ----------------------------------------------------------------- maps
     def affine_map(self, A: ArrayLike, b: ArrayLike | None = None) -> Ellipsoid:

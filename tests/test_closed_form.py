@@ -510,7 +510,8 @@ def test_coefficients_are_the_stored_floats() -> None:
         assert all(type(x) is float for x in E.coefficients + S.coefficients)
     F = Ellipsoid.from_trusted_planar(1.0, -2.0, 4.0, 0.5, 1.0, 2.0, 0.25, math.sqrt(0.9375))
     assert F.coefficients == (1.0, -2.0, 4.0, 0.5, 1.0)
-    assert type(F).coefficients.func(F) == F.coefficients  # seeded = what it would read
+    # seeded by the kernel's floats = what reading the arrays back gives
+    assert F.coefficients == (*F.center.tolist(), F.shape[0, 0], F.shape[0, 1], F.shape[1, 1])
     np.testing.assert_array_equal(F.shape, [[4.0, 0.5], [0.5, 1.0]])
     np.testing.assert_allclose(F.cholesky() @ F.cholesky().T, F.shape, rtol=1e-15)
     assert F.center.shape == (2,) and F.center.flags.aligned and F.shape.flags.c_contiguous

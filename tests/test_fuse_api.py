@@ -136,4 +136,57 @@ def test_the_hot_path_reduced_result_equals_the_constructed_one():
     fast = FusionResult.one_strip_reduced(e, "closed_form", 0.25)
     slow = FusionResult(FusionStatus.REDUCED, e, "closed_form", 0.25,
                         constraint_status=(FusionStatus.REDUCED,))
-    assert fast == slow and vars(fast) == vars(slow)
+    assert fast == slow
+    for name in _RESULT_FIELDS:  # field by field (the ellipsoid: the same object)
+        assert getattr(fast, name) == getattr(slow, name), name
+    assert fast.ellipsoid is e
+
+
+_RESULT_FIELDS = ("status", "ellipsoid", "method", "solve_time", "certificate", "point",
+                  "constraint_status", "message", "radius", "rounding_pad")
+
+
+def test_results_and_ellipsoids_are_immutable_copyable_and_compare_by_value():
+    import copy
+    import pickle
+
+    from setfusion.fusion.result import FusionResult, FusionStatus
+    from setfusion.sets import Ellipsoid, Strip
+
+    E = Ellipsoid([1.0, 2.0], [[4.0, 1.0], [1.0, 3.0]])
+    r = parallel_cut(E, Strip([1.0, 0.5], 0.0, 2.5))
+    assert r.status is FusionStatus.REDUCED
+    F = r.ellipsoid
+    # no field can be reassigned and no attribute added, on either object
+    for obj, names in ((r, _RESULT_FIELDS + ("extra",)),
+                       (F, ("center", "shape", "coefficients", "extra"))):
+        for name in names:
+            with pytest.raises(AttributeError):
+                setattr(obj, name, None)
+    assert not F.center.flags.writeable and not F.shape.flags.writeable
+    assert not F.information.flags.writeable and not F.cholesky().flags.writeable
+    # the dataclass interface it replaces: replace(), value equality, repr, no hash
+    s = r.replace(message="changed")
+    assert s.message == "changed" and s.ellipsoid is F and s != r
+    assert s.replace(message="") == r
+    with pytest.raises(TypeError, match="found \\['nope'\\]"):
+        r.replace(nope=1)
+    assert repr(r).startswith("FusionResult(status=<FusionStatus.REDUCED")
+    with pytest.raises(TypeError):
+        hash(r)
+    t = FusionResult(FusionStatus.TANGENT, None, "closed_form", point=np.array([1.0, 2.0]))
+    assert t == t.replace() and t != t.replace(point=np.array([1.0, 2.5]))
+    assert t != t.replace(point=None)
+    # pickle and deepcopy keep every float bit for bit (the factor too, built or not)
+    planar = Ellipsoid.from_trusted_planar(1.0, -2.0, 4.0, 0.5, 1.0, 2.0, 0.25, 0.9375 ** 0.5)
+    for obj in (r, t):
+        for back in (pickle.loads(pickle.dumps(obj)), copy.deepcopy(obj)):
+            assert type(back) is FusionResult and back.status is obj.status
+            assert back.message == obj.message and back.solve_time == obj.solve_time
+            if obj.point is not None:
+                np.testing.assert_array_equal(back.point, obj.point)
+    for G in (F, planar, E):
+        back = pickle.loads(pickle.dumps(G))
+        assert type(back) is Ellipsoid and back.coefficients == G.coefficients
+        assert back.cholesky().tolist() == G.cholesky().tolist()
+        assert not back.center.flags.writeable and not back.shape.flags.writeable

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
 from typing import NamedTuple
 
 from .._typing import FloatArray
@@ -144,6 +143,6 @@ def deller_update(
                            check_positive(pad_rtol, "pad_rtol", strict=False), clip=clip,
                            rule=OMEGA_DELLER, t0=t0)
     if result.status is FusionStatus.UNCHANGED:
-        return replace(result, message="no positive root of (10): the strip does not reduce "
-                                       "the ellipsoid")
+        return result.replace(message="no positive root of (10): the strip does not reduce "
+                              "the ellipsoid")
     return result

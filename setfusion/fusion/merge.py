@@ -37,7 +37,6 @@ same arithmetic, compiled).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -234,7 +233,7 @@ class MergedStrips:
                 f"strip), found {len(result.constraint_status)}")
         status = tuple(result.constraint_status[g] for g in self.group_of)
         msg = f"{result.message} ({self.describe()})" if self.describe() else result.message
-        return dataclasses.replace(result, constraint_status=status, message=msg)
+        return result.replace(constraint_status=status, message=msg)
 
     def empty_result(self, method: str, solve_time: float = 0.0) -> FusionResult:
         """The EMPTY fusion result of disjoint parallel strips (every input strip EMPTY)."""

@@ -6,7 +6,10 @@ Shape follows qpsolvers: a problem is solved into a result that certifies itself
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from operator import attrgetter
+
+import numpy as np
 
 from .._typing import FloatArray
 from ..errors import InfeasibleError
@@ -73,11 +76,10 @@ class Certificate:
         return (self.volume_upper - self.volume_lower) / self.volume_upper
 
 
-@dataclass(frozen=True)
 class FusionResult:
     """The result of fusing an ellipsoid with strips.
 
-    Attributes
+    Parameters
     ----------
     status : FusionStatus
         See :class:`FusionStatus`.
@@ -102,35 +104,102 @@ class FusionResult:
         Size of the outward rounding, where the method reports it (the n-D closed form and
         ``"deller"``): the relative growth of the result's thinnest semi-axis caused by the
         padding that makes it contain the exact intersection (``docs/rounding.md``).
+
+    Notes
+    -----
+    Immutable: every parameter is a read-only attribute of the same name (assigning one, or
+    any other attribute, raises ``AttributeError``); :meth:`replace` makes a changed copy.
+    The fields are slots read through properties (as :class:`fractions.Fraction` keeps its
+    numerator), not a frozen dataclass: a frozen dataclass stores each field through
+    ``object.__setattr__`` and an instance dictionary, which made building the result of a
+    single 2-D cut cost as much as the cut itself.
     """
 
-    status: FusionStatus
-    ellipsoid: Ellipsoid | None
-    method: str
-    solve_time: float = 0.0
-    certificate: Certificate | None = None
-    point: FloatArray | None = None
-    constraint_status: tuple[FusionStatus, ...] = field(default_factory=tuple)
-    message: str = ""
-    radius: float | None = None
-    rounding_pad: float | None = None
+    __slots__ = ("_status", "_ellipsoid", "_method", "_solve_time", "_certificate", "_point",
+                 "_constraint_status", "_message", "_radius", "_rounding_pad", "__weakref__")
+
+    def __init__(self, status: FusionStatus, ellipsoid: Ellipsoid | None, method: str,
+                 solve_time: float = 0.0, certificate: Certificate | None = None,
+                 point: FloatArray | None = None,
+                 constraint_status: tuple[FusionStatus, ...] = (), message: str = "",
+                 radius: float | None = None, rounding_pad: float | None = None) -> None:
+        self._status = status
+        self._ellipsoid = ellipsoid
+        self._method = method
+        self._solve_time = solve_time
+        self._certificate = certificate
+        self._point = point
+        self._constraint_status = constraint_status
+        self._message = message
+        self._radius = radius
+        self._rounding_pad = rounding_pad
+
+    status = property(attrgetter("_status"), doc="See :class:`FusionStatus`.")
+    ellipsoid = property(attrgetter("_ellipsoid"),
+                         doc="The fused outer bound, or ``None`` (``EMPTY``, ``TANGENT``).")
+    method = property(attrgetter("_method"), doc="The fusion method that produced the result.")
+    solve_time = property(attrgetter("_solve_time"), doc="Wall time in seconds.")
+    certificate = property(attrgetter("_certificate"),
+                           doc="The optimality certificate, or ``None``.")
+    point = property(attrgetter("_point"), doc="The point of a ``TANGENT`` result, or ``None``.")
+    constraint_status = property(attrgetter("_constraint_status"),
+                                 doc="Per strip, in input order, what that strip did.")
+    message = property(attrgetter("_message"), doc="Human-readable detail.")
+    radius = property(attrgetter("_radius"),
+                      doc="For ``TANGENT``: radius of a ball around ``point`` holding the set.")
+    rounding_pad = property(attrgetter("_rounding_pad"),
+                            doc="Relative size of the outward rounding, where reported.")
 
     @classmethod
     def one_strip_reduced(cls, ellipsoid: Ellipsoid, method: str,
                           solve_time: float) -> FusionResult:
-        """A one-strip REDUCED result, built without the dataclass ``__init__`` (hot path).
+        """A one-strip REDUCED result, built without a call of ``__init__`` (a hot path).
 
-        Fills every field, exactly as ``FusionResult(FusionStatus.REDUCED, ellipsoid, method,
-        solve_time, constraint_status=(FusionStatus.REDUCED,))`` would: the constant fields
-        are copied from one prepared mapping, instead of ten frozen-attribute assignments.
+        Exactly ``FusionResult(FusionStatus.REDUCED, ellipsoid, method, solve_time,
+        constraint_status=(FusionStatus.REDUCED,))``.
         """
         r = _new_object(cls)
-        fields = r.__dict__
-        fields.update(_ONE_STRIP_REDUCED)
-        fields["ellipsoid"] = ellipsoid
-        fields["method"] = method
-        fields["solve_time"] = solve_time
+        r._status = _REDUCED
+        r._ellipsoid = ellipsoid
+        r._method = method
+        r._solve_time = solve_time
+        r._certificate = None
+        r._point = None
+        r._constraint_status = _REDUCED_ONE
+        r._message = ""
+        r._radius = None
+        r._rounding_pad = None
         return r
+
+    def replace(self, **changes: object) -> FusionResult:
+        """A copy with the named fields changed (as :func:`dataclasses.replace`).
+
+        Raises
+        ------
+        TypeError
+            A name is not a field (the message names it).
+        """
+        values = {name: getattr(self, name) for name in _FIELDS}
+        unknown = sorted(set(changes) - set(values))
+        if unknown:
+            raise TypeError(f"replace: expected field names among {list(_FIELDS)}, found "
+                            f"{unknown}")
+        values.update(changes)
+        return FusionResult(**values)
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{name}={getattr(self, name)!r}" for name in _FIELDS)
+        return f"FusionResult({inner})"
+
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not FusionResult:
+            return NotImplemented
+        return all(_same(getattr(self, n), getattr(other, n)) for n in _FIELDS)
+
+    __hash__ = None  # type: ignore[assignment]  # equal results compare arrays: unhashable
+
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        return (FusionResult, tuple(getattr(self, name) for name in _FIELDS))
 
     @property
     def is_empty(self) -> bool:
@@ -153,9 +222,15 @@ class FusionResult:
         return self.ellipsoid
 
 
-# every field of a one-strip REDUCED result but the three given (see one_strip_reduced)
-_ONE_STRIP_REDUCED: dict[str, object] = {
-    "status": FusionStatus.REDUCED, "ellipsoid": None, "method": "", "solve_time": 0.0,
-    "certificate": None, "point": None, "constraint_status": (FusionStatus.REDUCED,),
-    "message": "", "radius": None, "rounding_pad": None,
-}
+_FIELDS: tuple[str, ...] = ("status", "ellipsoid", "method", "solve_time", "certificate",
+                           "point", "constraint_status", "message", "radius", "rounding_pad")
+_REDUCED = FusionStatus.REDUCED
+_REDUCED_ONE = (FusionStatus.REDUCED,)
+
+
+def _same(a: object, b: object) -> bool:
+    """Field equality of two results: arrays element by element, anything else by ``==``."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)
+                and a.shape == b.shape and bool(np.array_equal(a, b)))
+    return bool(a == b)
