@@ -128,20 +128,6 @@ def test_bad_arguments_name_themselves() -> None:
         fuse(DISK, 5)  # type: ignore[arg-type]
 
 
-def test_the_hot_path_reduced_result_equals_the_constructed_one():
-    from setfusion.fusion.result import FusionResult, FusionStatus
-    from setfusion.sets import Ellipsoid
-
-    e = Ellipsoid(np.zeros(2), np.diag([4.0, 1.0]))
-    fast = FusionResult.one_strip_reduced(e, "closed_form", 0.25)
-    slow = FusionResult(FusionStatus.REDUCED, e, "closed_form", 0.25,
-                        constraint_status=(FusionStatus.REDUCED,))
-    assert fast == slow
-    for name in _RESULT_FIELDS:  # field by field (the ellipsoid: the same object)
-        assert getattr(fast, name) == getattr(slow, name), name
-    assert fast.ellipsoid is e
-
-
 _RESULT_FIELDS = ("status", "ellipsoid", "method", "solve_time", "certificate", "point",
                   "constraint_status", "message", "radius", "rounding_pad")
 

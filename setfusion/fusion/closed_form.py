@@ -56,7 +56,8 @@ _STATUS_BY_CODE: tuple[FusionStatus, ...] = (
 # constructors of its REDUCED result, bound once (a single cut's hot path).
 _DEFAULT_TOLS = (CUT_TOL, SHAPE_PAD_RTOL)
 _planar_ellipsoid = Ellipsoid.from_trusted_planar
-_one_strip_reduced = FusionResult.one_strip_reduced
+_REDUCED = FusionStatus.REDUCED
+_ONE_REDUCED = (FusionStatus.REDUCED,)  # the constraint_status of a one-strip REDUCED result
 
 # Below this many rows the batched functions run single-threaded (thread start-up would
 # dominate); a performance heuristic, not a numerical parameter.
@@ -201,10 +202,9 @@ def parallel_cut(
             # trusted: the kernel's shape is symmetric positive definite by construction (the
             # exact P⁺ is, and its padding exceeds the rounding error; the eigenvalue ratio is
             # >= ~SHAPE_PAD_RTOL/2 > PD_RTOL), the factor its Cholesky factor, so re-running
-            # check_spd (an eigen-decomposition) would only cost time; every field of the
-            # result is set in one step (tests check every field)
-            return _one_strip_reduced(_planar_ellipsoid(x0, x1, q00, q01, q11, f0, f1, f2),
-                                      "closed_form", perf_counter() - t0)
+            # check_spd (an eigen-decomposition) would only cost time
+            return FusionResult(_REDUCED, _planar_ellipsoid(x0, x1, q00, q01, q11, f0, f1, f2),
+                                "closed_form", perf_counter() - t0, None, None, _ONE_REDUCED)
         # otherwise (f1, f2) = (alpha_lo, alpha_hi)
         if code == STATUS_UNCHANGED:
             return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,

@@ -15,8 +15,6 @@ from .._typing import FloatArray
 from ..errors import InfeasibleError
 from ..sets import Ellipsoid
 
-_new_object = object.__new__  # bound once: FusionResult.one_strip_reduced is a hot path
-
 
 class FusionStatus(enum.Enum):
     """Outcome of fusing a set with constraints.
@@ -150,27 +148,6 @@ class FusionResult:
     rounding_pad = property(attrgetter("_rounding_pad"),
                             doc="Relative size of the outward rounding, where reported.")
 
-    @classmethod
-    def one_strip_reduced(cls, ellipsoid: Ellipsoid, method: str,
-                          solve_time: float) -> FusionResult:
-        """A one-strip REDUCED result, built without a call of ``__init__`` (a hot path).
-
-        Exactly ``FusionResult(FusionStatus.REDUCED, ellipsoid, method, solve_time,
-        constraint_status=(FusionStatus.REDUCED,))``.
-        """
-        r = _new_object(cls)
-        r._status = _REDUCED
-        r._ellipsoid = ellipsoid
-        r._method = method
-        r._solve_time = solve_time
-        r._certificate = None
-        r._point = None
-        r._constraint_status = _REDUCED_ONE
-        r._message = ""
-        r._radius = None
-        r._rounding_pad = None
-        return r
-
     def replace(self, **changes: object) -> FusionResult:
         """A copy with the named fields changed (as :func:`dataclasses.replace`).
 
@@ -224,8 +201,6 @@ class FusionResult:
 
 _FIELDS: tuple[str, ...] = ("status", "ellipsoid", "method", "solve_time", "certificate",
                            "point", "constraint_status", "message", "radius", "rounding_pad")
-_REDUCED = FusionStatus.REDUCED
-_REDUCED_ONE = (FusionStatus.REDUCED,)
 
 
 def _same(a: object, b: object) -> bool:
