@@ -257,13 +257,12 @@ Python float passes into them much faster than an array.
         """``P⁻¹`` (the paper's Ẽ), computed on first use (read-only)."""
         try:
             return self._information
-        except AttributeError:
-            pass
-        Linv = np.linalg.inv(self.cholesky())
-        info = Linv.T @ Linv
-        info.setflags(write=False)
-        self._information = info
-        return info
+        except AttributeError:  # the first use: compute and keep it
+            Linv = np.linalg.inv(self.cholesky())
+            info = Linv.T @ Linv
+            info.setflags(write=False)
+            self._information = info
+            return info
 
     @property
     def volume(self) -> float:
