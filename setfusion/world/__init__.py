@@ -15,22 +15,29 @@ from .collision import (
 from .laser import LaserSensor, Scan, paper_sensor
 from .maps import SegmentSet, WorldMap, load_map, load_paper_map
 from .odometry import (
+    IncrementBounds,
     MotionCommand,
     MotionErrors,
     OdometryErrorBounds,
+    OdometryIncrement,
     apply_motion,
+    compose_pose,
     odometer_pose,
+    relative_pose,
     sample_errors,
+    synthetic_odometry,
     within_bounds,
 )
 from .raycast import cast_rays, cast_scan
 
 __all__ = [
     "CollisionResult",
+    "IncrementBounds",
     "LaserSensor",
     "MotionCommand",
     "MotionErrors",
     "OdometryErrorBounds",
+    "OdometryIncrement",
     "Scan",
     "SegmentSet",
     "WorldMap",

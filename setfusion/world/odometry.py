@@ -1,9 +1,9 @@
-"""The odometry motion model: turn in place, then drive an arc; errors are bounded.
+"""Odometry: turn-then-drive commands, general robot-frame increments, bounded errors.
 
-A command ``(φ, d)`` turns the robot in place by φ, then drives it straight ahead by ``d ≥ 0``
-(the Nomad-200 turns in place, section 5 of the paper). The true motion differs by one
-realization of the errors (:class:`MotionErrors`), each bounded by the declared
-:class:`OdometryErrorBounds` that the estimator reads:
+**Turn then drive** (the paper's robot). A command ``(φ, d)`` turns the robot in place by φ, then
+drives it straight ahead by ``d ≥ 0`` (the Nomad-200 turns in place, section 5 of the paper). The
+true motion differs by one realization of the errors (:class:`MotionErrors`), each bounded by the
+declared :class:`OdometryErrorBounds` that the estimator reads:
 
     θ₁ = θ₀ + φ (1 + ε_φ) + η_φ                       (turn with scale and additive error)
     s  = d (1 + ε_d) + η_d                            (arc length with wheel-scale error)
@@ -14,6 +14,37 @@ realization of the errors (:class:`MotionErrors`), each bounded by the declared
 with ``sinc(x) = sin(x)/x``. The odometer believes the error-free motion
 (:func:`odometer_pose`). The sets these errors can reach are built by the estimator's
 maintenance (:func:`setfusion.estimator.maintenance.displacement_set`).
+
+**General increments** (a logged robot: it may move backwards, sideways, and turn while
+driving). An increment ``u = (dx, dy, dθ)`` is a motion in the frame of the robot's pose
+before it (:class:`OdometryIncrement`); from the pose ``p = (x, y, θ)`` it leads to
+
+    p ⊕ u = (x + dx cos θ − dy sin θ,  y + dx sin θ + dy cos θ,  θ + dθ)     (:func:`compose_pose`)
+
+and the increment between two poses is ``u = p₀⁻¹ ⊕ p₁`` (:func:`relative_pose`, θ wrapped to
+``[-π, π)``). A turn-then-drive command is the increment ``(d cos φ, d sin φ, φ)``
+(:meth:`MotionCommand.increment`): the odometer's belief of it, one case of the vocabulary.
+
+*Error model of an increment (the definition the maintenance relies on).* The odometer reports
+``u° = (dx°, dy°, dθ°)``, with translation length ``d = √(dx°² + dy°²)``. The true increment is
+
+    dx = dx° + e_x,     dy = dy° + e_y,     dθ = dθ° + e_θ      (robot frame of the pose before)
+
+with, per increment and independently of every other increment (the declared
+:class:`IncrementBounds`, all ≥ 0),
+
+    |e_x| ≤ dx_noise + dx_scale · d                                   (forward axis)
+    |e_y| ≤ dy_noise + dy_scale · d                                   (left axis)
+    |e_θ| ≤ dtheta_noise + dtheta_scale · |dθ°| + dtheta_per_inch · d  (heading)
+
+(:meth:`IncrementBounds.limits`). A wheel-scale error of a forward drive is ``e_x``; the lateral
+slip and the drift it causes, ``e_y`` and ``e_θ``; each grows with the distance driven.
+
+The bounds are functions of the *reported* increment only, so the estimator can evaluate them.
+Nothing else is assumed: no distribution, no correlation between increments or components.
+:func:`synthetic_odometry` turns reference poses into odometry that obeys this model: each
+reported increment is the reference increment minus errors drawn uniformly inside these bounds
+(deterministic given the seed).
 """
 
 from __future__ import annotations
@@ -23,7 +54,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .._typing import ArrayLike, Pose
+from .._typing import ArrayLike, FloatArray, Pose
 from ..errors import ValidationError
 from ..sets import wrap_angle
 from ..tolerances import SINC_TAYLOR_CUTOFF
@@ -31,15 +62,202 @@ from ..validation import check_finite_scalar, check_shape
 
 __all__ = [
     "ERROR_FIELDS",
+    "IncrementBounds",
     "MotionCommand",
     "MotionErrors",
     "OdometryErrorBounds",
     "OdometryErrors",
+    "OdometryIncrement",
     "apply_motion",
+    "compose_pose",
     "odometer_pose",
+    "relative_pose",
     "sample_errors",
+    "synthetic_odometry",
     "within_bounds",
 ]
+
+
+def compose_pose(pose: ArrayLike, local: ArrayLike) -> FloatArray:
+    """``pose ⊕ local``: the pose reached by the robot-frame motion ``local`` from ``pose``.
+
+    Parameters
+    ----------
+    pose, local : array_like, shape (..., 3)
+        ``(x, y, θ)`` and ``(dx, dy, dθ)``, broadcast against each other.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``(x + dx cos θ − dy sin θ, y + dx sin θ + dy cos θ, θ + dθ)``, θ wrapped to ``[-π, π)``
+        (module docstring).
+    """
+    p = np.asarray(pose, dtype=np.float64)
+    u = np.asarray(local, dtype=np.float64)
+    c, s = np.cos(p[..., 2]), np.sin(p[..., 2])
+    x = p[..., 0] + c * u[..., 0] - s * u[..., 1]  # x + dx cos θ − dy sin θ
+    y = p[..., 1] + s * u[..., 0] + c * u[..., 1]  # y + dx sin θ + dy cos θ
+    return np.stack([x, y, wrap_angle(p[..., 2] + u[..., 2])], axis=-1)  # θ + dθ
+
+
+def relative_pose(start: ArrayLike, end: ArrayLike) -> FloatArray:
+    """``start⁻¹ ⊕ end``: the robot-frame motion from ``start`` to ``end``, shape (..., 3).
+
+    ``dx = cos θ₀ Δx + sin θ₀ Δy``, ``dy = −sin θ₀ Δx + cos θ₀ Δy``, ``dθ = θ₁ − θ₀`` wrapped to
+    ``[-π, π)`` (a turn of more than half a circle between the poses is not recoverable); the
+    inverse of :func:`compose_pose`.
+    """
+    p0 = np.asarray(start, dtype=np.float64)
+    p1 = np.asarray(end, dtype=np.float64)
+    c, s = np.cos(p0[..., 2]), np.sin(p0[..., 2])
+    ddx, ddy = p1[..., 0] - p0[..., 0], p1[..., 1] - p0[..., 1]
+    return np.stack([c * ddx + s * ddy, -s * ddx + c * ddy,  # R(θ₀)ᵀ (Δx, Δy)
+                     wrap_angle(p1[..., 2] - p0[..., 2])], axis=-1)
+
+
+@dataclass(frozen=True)
+class OdometryIncrement:
+    """A robot-frame motion ``(dx, dy, dθ)``: inches forward and left, radians (module docstring).
+
+    Backward (``dx < 0``) and sideways motions are single increments.
+    """
+
+    dx: float
+    dy: float
+    dtheta: float
+
+    def __post_init__(self) -> None:
+        for name in ("dx", "dy", "dtheta"):
+            object.__setattr__(self, name, check_finite_scalar(getattr(self, name), name))
+
+    @classmethod
+    def between(cls, start: ArrayLike, end: ArrayLike) -> OdometryIncrement:
+        """The increment ``start⁻¹ ⊕ end`` between two poses (3,) (:func:`relative_pose`)."""
+        u = relative_pose(check_shape(start, (3,), "start"), check_shape(end, (3,), "end"))
+        return cls(float(u[0]), float(u[1]), float(u[2]))
+
+    @property
+    def distance(self) -> float:
+        """Translation length ``d = √(dx² + dy²)``."""
+        return math.hypot(self.dx, self.dy)
+
+    def as_array(self) -> FloatArray:
+        """``(dx, dy, dθ)`` as an array of shape (3,)."""
+        return np.array([self.dx, self.dy, self.dtheta])
+
+    def apply(self, pose: ArrayLike) -> Pose:
+        """The pose ``pose ⊕ self`` reached from ``pose`` (3,) (:func:`compose_pose`)."""
+        return compose_pose(check_shape(pose, (3,), "pose"), self.as_array())
+
+
+@dataclass(frozen=True)
+class IncrementBounds:
+    """Declared bounds on the errors of a reported increment (all ≥ 0; module docstring).
+
+    Attributes
+    ----------
+    dx_noise, dx_scale : float
+        ``|e_x| ≤ dx_noise + dx_scale · d`` (inches; inches per inch).
+    dy_noise, dy_scale : float
+        ``|e_y| ≤ dy_noise + dy_scale · d``.
+    dtheta_noise, dtheta_scale, dtheta_per_inch : float
+        ``|e_θ| ≤ dtheta_noise + dtheta_scale · |dθ°| + dtheta_per_inch · d`` (radians; radians
+        per radian; radians per inch).
+    """
+
+    dx_noise: float = 0.0
+    dx_scale: float = 0.0
+    dy_noise: float = 0.0
+    dy_scale: float = 0.0
+    dtheta_noise: float = 0.0
+    dtheta_scale: float = 0.0
+    dtheta_per_inch: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = check_finite_scalar(getattr(self, f.name), f.name)
+            if v < 0.0:
+                raise ValidationError(f"{f.name}: expected a number >= 0, found {v}")
+            object.__setattr__(self, f.name, v)
+
+    def limits(self, reported: OdometryIncrement) -> tuple[float, float, float]:
+        """The bounds ``(b_x, b_y, b_θ)`` on ``|e_x|, |e_y|, |e_θ|`` for a reported increment."""
+        d = reported.distance
+        return (self.dx_noise + self.dx_scale * d,  # b_x = dx_noise + dx_scale·d
+                self.dy_noise + self.dy_scale * d,  # b_y = dy_noise + dy_scale·d
+                # b_θ = dtheta_noise + dtheta_scale·|dθ°| + dtheta_per_inch·d
+                self.dtheta_noise + self.dtheta_scale * abs(reported.dtheta)
+                + self.dtheta_per_inch * d)
+
+    def contain(self, reported: OdometryIncrement, true: OdometryIncrement) -> bool:
+        """Whether ``true − reported`` lies within :meth:`limits` of ``reported``."""
+        b = self.limits(reported)
+        e = (true.dx - reported.dx, true.dy - reported.dy,
+             float(wrap_angle(true.dtheta - reported.dtheta)))
+        return all(abs(ei) <= bi for ei, bi in zip(e, b, strict=True))
+
+
+_FIXED_POINT_STEPS = 100  # the reported increment solves u° = u − f·b(u°); it converges in a few
+
+
+def _reported_increment(true: FloatArray, f: FloatArray, bounds: IncrementBounds,
+                        ) -> OdometryIncrement:
+    """The increment ``u°`` with ``u = u° + f ⊙ b(u°)`` (``|f| < 1``), or ``u`` if none is found.
+
+    ``b(u°)`` depends on ``u°`` only through ``d`` and ``|dθ°|``, so the fixed-point iteration
+    contracts when the scale bounds are small; its result is accepted only if
+    :meth:`IncrementBounds.contain` holds, otherwise the error-free ``u° = u`` (always
+    within the bounds) is returned.
+    """
+    u = OdometryIncrement(*true)
+    rep = u
+    for _ in range(_FIXED_POINT_STEPS):
+        b = np.array(bounds.limits(rep))
+        nxt = OdometryIncrement(*(true - f * b))  # u° = u − f ⊙ b(u°)
+        done = nxt == rep
+        rep = nxt
+        if done:
+            break
+    return rep if bounds.contain(rep, u) else u
+
+
+def synthetic_odometry(reference: ArrayLike, bounds: IncrementBounds, seed: int) -> FloatArray:
+    """Odometry poses made from reference poses with seeded errors inside the declared bounds.
+
+    For each pair of consecutive reference poses, the true increment is
+    ``u_k = relative_pose(p_k, p_{k+1})``; the reported one is ``u°_k`` with
+    ``u_k − u°_k = f_k ⊙ b(u°_k)``, ``f_k`` uniform in ``(−1, 1)³`` (shrunk by 10⁻⁹ so that
+    the recomposed poses stay inside despite rounding) and ``b`` = :meth:`IncrementBounds.limits`.
+    The odometry starts at the first reference pose: ``o₀ = p₀``, ``o_{k+1} = o_k ⊕ u°_k``.
+
+    Parameters
+    ----------
+    reference : array_like, shape (N, 3)
+        Reference poses, in order (inches, radians).
+    bounds : IncrementBounds
+        The declared bounds the errors stay within.
+    seed : int
+        Seed of the error draws (``numpy.random.default_rng(seed)``: N − 1 draws of 3).
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+        The odometry poses; :func:`relative_pose` of consecutive ones gives back ``u°_k`` up to
+        rounding (≈ 10⁻¹² of the coordinates).
+    """
+    p = check_shape(reference, (None, 3), "reference")
+    if not isinstance(bounds, IncrementBounds):
+        raise ValidationError(
+            f"bounds: expected IncrementBounds, found {type(bounds).__name__}")
+    rng = np.random.default_rng(seed)
+    fracs = rng.uniform(-1.0, 1.0, (max(p.shape[0] - 1, 0), 3)) * (1.0 - 1e-9)
+    true = relative_pose(p[:-1], p[1:])
+    out = np.empty_like(p)
+    if p.shape[0]:
+        out[0] = p[0]
+    for k in range(true.shape[0]):
+        out[k + 1] = _reported_increment(true[k], fracs[k], bounds).apply(out[k])
+    return out
 
 @dataclass(frozen=True)
 class MotionCommand:
@@ -64,6 +282,11 @@ class MotionCommand:
         d = math.hypot(dx, dy)
         turn = float(wrap_angle(math.atan2(dy, dx) - q[2])) if d > 0.0 else 0.0
         return cls(turn, d)
+
+    def increment(self) -> OdometryIncrement:
+        """The robot-frame increment the odometer believes: ``(d cos φ, d sin φ, φ)``."""
+        return OdometryIncrement(self.distance * math.cos(self.turn),
+                                 self.distance * math.sin(self.turn), self.turn)
 
 
 @dataclass(frozen=True)
