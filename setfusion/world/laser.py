@@ -1,13 +1,27 @@
-"""A laser range sensor with bounded errors.
+"""A laser range sensor with bounded errors, and the scans it (or a real laser) produces.
 
-The sensor casts ``n_beams`` beams over a field of view ``fov`` around the robot's heading.
-Its errors are *bounded* (the set-membership premise of the paper): each measured range is
-``r + e_r`` with ``e_r = u_r + range_bias``, ``|u_r| ≤ range_error`` uniform, and each beam is
-cast along ``β + e_β`` with ``e_β = u_β + bearing_bias``, ``|u_β| ≤ bearing_error`` uniform,
-while it is reported at its nominal bearing β. The bounds the estimator may rely on are
+**Beam layout.** The sensor casts its beams at bearings β relative to the laser's heading:
+``n_beams`` beams spread symmetrically over a field of view ``fov`` (the default layout), or
+explicit ``bearings`` (:meth:`LaserSensor.uniform` for ``angle_min + i · angle_increment``, the
+layout of ROS ``LaserScan`` and CARMEN logs). The laser sits at ``mount = (x, y, θ)`` in the
+robot frame (inches, radians; default the robot's origin and heading): from the robot pose p
+it scans from ``p ⊕ mount`` (:func:`~setfusion.world.odometry.compose_pose`).
+
+**Returns.** A beam either returns (valid, a finite range ρ ≥ 0) or does not (invalid, range
+``inf``). Real readings are classified by :meth:`Scan.from_readings`: a reading is a return iff
+it is finite, positive, ``≥ min_range`` and ``< max_range`` (at or above the maximum, NaN, inf,
+zero or below the minimum: no return). A scan needs no ground truth; simulated scans carry the
+index of the segment each beam hit (:attr:`Scan.true_segment`), for tests and diagnostics.
+
+**Errors.** The simulated errors are *bounded* (the set-membership premise of the paper): each
+measured range is ``r + e_r`` with ``e_r = u_r + range_bias``, ``|u_r| ≤ range_error`` uniform,
+and each beam is cast along ``β + e_β`` with ``e_β = u_β + bearing_bias``,
+``|u_β| ≤ bearing_error`` uniform, while it is reported at its nominal bearing β. The bounds the
+estimator may rely on are
 :attr:`LaserSensor.range_bound` ``= range_error + |range_bias|`` and
 :attr:`LaserSensor.bearing_bound` ``= bearing_error + |bearing_bias|``. A beam with no return
-within ``max_range`` is marked invalid (range ``inf``), never given a fake value.
+within ``max_range`` (or a true range below ``min_range``) is marked invalid (range ``inf``),
+never given a fake value.
 """
 
 from __future__ import annotations
@@ -15,13 +29,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from ..errors import ShapeError, ValidationError
-from ..validation import check_finite_scalar, check_shape
+from ..validation import as_float_array, check_finite_scalar, check_shape
+from .odometry import compose_pose
 from .raycast import beam_table, cast_scan, scan_one
 
 if TYPE_CHECKING:
@@ -30,6 +45,14 @@ if TYPE_CHECKING:
 __all__ = ["LaserSensor", "Scan", "paper_sensor"]
 
 _TWO_PI = 2.0 * math.pi
+_NO_MOUNT = (0.0, 0.0, 0.0)
+_UNIFORM_RTOL = 1e-9  # explicit bearings within this (relative to the step) are uniform
+
+
+def _mount3(mount: object, name: str = "mount") -> tuple[float, float, float]:
+    """``mount`` as a tuple of 3 finite floats ``(x, y, θ)``."""
+    m = check_shape(mount, (3,), name)  # type: ignore[arg-type]
+    return (float(m[0]), float(m[1]), float(m[2]))
 
 
 def _pose3(pose: ArrayLike) -> FloatArray:
@@ -49,24 +72,40 @@ class Scan:
     Attributes
     ----------
     angles : ndarray, shape (B,)
-        Nominal robot-frame bearings β of the beams.
+        Nominal bearings β of the beams in the laser's frame (radians).
     ranges : ndarray, shape (B,)
         Measured ranges (inches), ``inf`` where no return.
     valid : ndarray of bool, shape (B,)
         Whether the beam returned.
-    true_segment : ndarray of int64, shape (B,)
-        Ground truth: index into ``world.segments`` of the segment hit, ``-1`` for none. For
-        tests and diagnostics only: the estimator must not use it.
+    true_segment : ndarray of int64, shape (B,), or None
+        Ground truth of a simulated scan: index into ``world.segments`` of the segment hit,
+        ``-1`` for none; ``None`` for a real scan. For tests and diagnostics only: the
+        estimator must not use it.
+    mount : (float, float, float)
+        Pose ``(x, y, θ)`` of the laser in the robot frame (inches, radians).
+    min_range, max_range : float
+        The readings' limits (inches; ``max_range`` may be ``inf``): how the beams were
+        classified (:meth:`from_readings`), or the simulated sensor's. A simulated valid range
+        may exceed ``max_range`` by the sensor's range bound.
+
+    Notes
+    -----
+    An invalid beam's range is stored as ``inf`` whatever was given (NaN included); a valid
+    beam must have a finite range ρ ≥ 0.
     """
 
     angles: FloatArray
     ranges: FloatArray
     valid: BoolArray
-    true_segment: IntArray
+    true_segment: IntArray | None = None
+    mount: tuple[float, float, float] = _NO_MOUNT
+    min_range: float = 0.0
+    max_range: float = math.inf
 
     def __post_init__(self) -> None:
-        raw = {name: np.asarray(getattr(self, name)) for name in
-               ("angles", "ranges", "valid", "true_segment")}
+        names = ("angles", "ranges", "valid") + (() if self.true_segment is None
+                                                  else ("true_segment",))
+        raw = {name: np.asarray(getattr(self, name)) for name in names}
         kinds = {"angles": "iuf", "ranges": "iuf", "valid": "b", "true_segment": "iu"}
         expected = {"angles": "real numbers", "ranges": "real numbers", "valid": "booleans",
                     "true_segment": "integers"}
@@ -77,14 +116,15 @@ class Scan:
                 )
         angles = check_shape(raw["angles"], (None,), "angles")
         b = angles.shape[0]
-        ranges = check_shape(raw["ranges"], (b,), "ranges", allow_inf=True)
-        for name in ("valid", "true_segment"):
+        for name in names[2:]:
             if raw[name].shape != (b,):
                 raise ShapeError(
                     f"{name}: expected shape ({b},) (one entry per beam), found {raw[name].shape}"
                 )
         valid = raw["valid"].copy()
-        segment = raw["true_segment"].astype(np.int64)
+        if raw["ranges"].shape == (b,):  # NaN means no return on an invalid beam
+            raw["ranges"] = np.where(valid, raw["ranges"], math.inf)
+        ranges = check_shape(raw["ranges"], (b,), "ranges", allow_inf=True)
         # a returned beam has a finite range ρ ≥ 0; a beam without return has ρ = inf
         bad = valid & ~(np.isfinite(ranges) & (ranges >= 0.0))
         if bad.any():
@@ -92,19 +132,62 @@ class Scan:
             raise ValidationError(
                 f"ranges[{i}]: expected a finite range >= 0 for a valid beam, found {ranges[i]}"
             )
-        if (segment < -1).any():
-            i = int(np.flatnonzero(segment < -1)[0])
-            raise ValidationError(
-                f"true_segment[{i}]: expected a segment index >= -1, found {segment[i]}"
-            )
-        for name, arr in (("angles", angles.copy()), ("ranges", ranges.copy()),
-                          ("valid", valid), ("true_segment", segment)):
+        arrays = {"angles": angles.copy(), "ranges": ranges, "valid": valid}
+        if self.true_segment is not None:
+            segment = raw["true_segment"].astype(np.int64)
+            if (segment < -1).any():
+                i = int(np.flatnonzero(segment < -1)[0])
+                raise ValidationError(
+                    f"true_segment[{i}]: expected a segment index >= -1, found {segment[i]}"
+                )
+            arrays["true_segment"] = segment
+        for name, arr in arrays.items():
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        object.__setattr__(self, "mount", _mount3(self.mount))
+        lo = check_finite_scalar(self.min_range, "min_range")
+        hi = check_finite_scalar(self.max_range, "max_range", allow_inf=True)
+        if not 0.0 <= lo < hi:
+            raise ValidationError(
+                f"min_range, max_range: expected 0 <= min_range < max_range, found {lo} and {hi}")
+        object.__setattr__(self, "min_range", lo)
+        object.__setattr__(self, "max_range", hi)
+
+    @classmethod
+    def from_readings(
+        cls,
+        angles: ArrayLike,
+        readings: ArrayLike,
+        *,
+        min_range: float = 0.0,
+        max_range: float = math.inf,
+        mount: ArrayLike = _NO_MOUNT,
+    ) -> Scan:
+        """A real scan from raw readings (no ground truth).
+
+        Parameters
+        ----------
+        angles : array_like, shape (B,)
+            Bearings in the laser's frame (radians).
+        readings : array_like, shape (B,)
+            Raw ranges (inches); NaN and ±inf are allowed (no return).
+        min_range, max_range : float
+            A reading ``r`` is a return iff ``r`` is finite, ``r > 0`` and
+            ``min_range <= r < max_range``; every other beam is invalid (range ``inf``).
+        mount : array_like, shape (3,)
+            The laser's pose in the robot frame (inches, radians).
+        """
+        r = as_float_array(readings, "readings")
+        with np.errstate(invalid="ignore"):  # NaN compares false: no return
+            valid = np.isfinite(r) & (r > 0.0) & (r >= min_range) & (r < max_range)
+        return cls(angles, np.where(valid, r, math.inf), valid, None, mount,  # type: ignore[arg-type]
+                   min_range, max_range)
 
     @classmethod
     def _from_fresh(
-        cls, angles: FloatArray, ranges: FloatArray, valid: BoolArray, segment: IntArray
+        cls, angles: FloatArray, ranges: FloatArray, valid: BoolArray, segment: IntArray,
+        mount: tuple[float, float, float] = _NO_MOUNT, min_range: float = 0.0,
+        max_range: float = math.inf,
     ) -> Scan:
         """Wrap arrays the caller has just created (no copies; they are made read-only)."""
         obj = object.__new__(cls)
@@ -113,6 +196,9 @@ class Scan:
             if arr.flags.writeable:
                 arr.setflags(write=False)
             object.__setattr__(obj, name, arr)
+        object.__setattr__(obj, "mount", mount)
+        object.__setattr__(obj, "min_range", min_range)
+        object.__setattr__(obj, "max_range", max_range)
         return obj
 
     @property
@@ -121,10 +207,16 @@ class Scan:
         return int(np.count_nonzero(self.valid))
 
     def points(self) -> FloatArray:
-        """Robot-frame points ``ρ (cos β, sin β)`` of the valid beams, shape (n_valid, 2)."""
+        """Robot-frame points of the valid beams, shape (n_valid, 2).
+
+        ``m + R(m_θ) ρ (cos β, sin β)`` for the mount ``m``; ``ρ (cos β, sin β)`` without one.
+        """
         r = self.ranges[self.valid]
         b = self.angles[self.valid]
-        return np.stack([r * np.cos(b), r * np.sin(b)], axis=1)
+        if self.mount == _NO_MOUNT:
+            return np.stack([r * np.cos(b), r * np.sin(b)], axis=1)
+        mx, my, mt = self.mount
+        return np.stack([mx + r * np.cos(b + mt), my + r * np.sin(b + mt)], axis=1)
 
 
 @dataclass(frozen=True)
@@ -134,10 +226,11 @@ class LaserSensor:
     Parameters
     ----------
     n_beams : int
-        Number of beams B (≥ 1).
+        Number of beams B (≥ 1). Derived from ``bearings`` when those are given.
     fov : float
         Field of view (radians, 0 < fov ≤ 2π). A full circle has beams at
-        ``−π + 2πi/B``; a partial one spreads B beams from ``−fov/2`` to ``+fov/2``.
+        ``−π + 2πi/B``; a partial one spreads B beams from ``−fov/2`` to ``+fov/2``. Derived
+        from ``bearings`` when those are given (:attr:`beam_angles`).
     max_range : float
         Maximum range (inches, > 0).
     range_error : float
@@ -148,6 +241,14 @@ class LaserSensor:
         Systematic range error (inches), counted inside :attr:`range_bound`.
     bearing_bias : float
         Systematic bearing error (radians), counted inside :attr:`bearing_bound`.
+    bearings : tuple of float, optional
+        Explicit bearings (radians, B ≥ 2, spanning at most a circle), in the laser's frame;
+        see :meth:`uniform`. ``n_beams`` and ``fov`` are then derived: leave them at their
+        defaults or give the derived values.
+    min_range : float
+        Minimum range (inches, ≥ 0, < max_range): a true range below it gives no return.
+    mount : (float, float, float)
+        The laser's pose ``(x, y, θ)`` in the robot frame (inches, radians).
 
     Notes
     -----
@@ -162,8 +263,13 @@ class LaserSensor:
     bearing_error: float = 0.0
     range_bias: float = 0.0
     bearing_bias: float = 0.0
+    bearings: tuple[float, ...] | None = None
+    min_range: float = 0.0
+    mount: tuple[float, float, float] = _NO_MOUNT
 
     def __post_init__(self) -> None:
+        if self.bearings is not None:
+            self._derive_layout()
         nb = self.n_beams
         if isinstance(nb, bool) or not isinstance(nb, int | np.integer) or nb < 1:
             raise ValidationError(f"n_beams: expected an integer >= 1, found {nb!r}")
@@ -187,13 +293,63 @@ class LaserSensor:
             raise ValidationError(
                 f"bearing_error + |bearing_bias|: expected < π, found {self.bearing_bound}"
             )
+        lo = check_finite_scalar(self.min_range, "min_range")
+        if not 0.0 <= lo < mr:
+            raise ValidationError(
+                f"min_range: expected a number in [0, max_range = {mr}), found {lo}")
+        object.__setattr__(self, "min_range", lo)
+        object.__setattr__(self, "mount", _mount3(self.mount))
+
+    def _derive_layout(self) -> None:
+        """Set ``n_beams`` and ``fov`` from explicit ``bearings`` (refusing other values)."""
+        beta = check_shape(np.asarray(self.bearings, dtype=np.float64), (None,), "bearings")
+        b = beta.shape[0]
+        if b < 2:
+            raise ShapeError(f"bearings: expected at least 2 bearings, found {b}")
+        span = float(beta.max() - beta.min())
+        steps = np.diff(beta)
+        step = span / (b - 1)  # the mean spacing
+        uniform = float(np.max(np.abs(np.abs(steps) - step))) <= _UNIFORM_RTOL * step
+        # a uniform layout covers b steps (a circle when b·δ = 2π); any other its span
+        fov = min(b * step, _TWO_PI) if uniform and b * step >= _TWO_PI * (1 - _UNIFORM_RTOL) \
+            else span
+        if not 0.0 < span < _TWO_PI:
+            raise ValidationError(
+                f"bearings: expected distinct bearings spanning less than 2π, found a span of "
+                f"{span}")
+        for name, derived, default in (("n_beams", b, 360), ("fov", fov, _TWO_PI)):
+            given = getattr(self, name)
+            if given != default and not math.isclose(given, derived, rel_tol=1e-12):
+                raise ValidationError(
+                    f"{name}: derived from bearings ({derived}), found {given}; leave it out")
+        object.__setattr__(self, "bearings", tuple(beta.tolist()))
+        object.__setattr__(self, "n_beams", b)
+        object.__setattr__(self, "fov", fov)
+
+    @classmethod
+    def uniform(cls, angle_min: float, angle_increment: float, n_beams: int,
+                **kwargs: Any) -> LaserSensor:
+        """A sensor with bearings ``angle_min + i · angle_increment``, ``i = 0 … n_beams − 1``.
+
+        The layout of a ROS ``LaserScan`` and of a CARMEN laser line; ``kwargs`` are the other
+        parameters of :class:`LaserSensor`.
+        """
+        a0 = check_finite_scalar(angle_min, "angle_min")
+        da = check_finite_scalar(angle_increment, "angle_increment")
+        if isinstance(n_beams, bool) or not isinstance(n_beams, int | np.integer) or n_beams < 2:
+            raise ValidationError(f"n_beams: expected an integer >= 2, found {n_beams!r}")
+        if da == 0.0:
+            raise ValidationError("angle_increment: expected a non-zero number, found 0.0")
+        return cls(bearings=tuple((a0 + da * np.arange(int(n_beams))).tolist()), **kwargs)
 
     # ----------------------------------------------------------------- geometry
     @cached_property
     def beam_angles(self) -> FloatArray:
-        """Nominal beam bearings β relative to the heading, shape (B,)."""
+        """Nominal beam bearings β relative to the laser's heading, shape (B,)."""
         b = self.n_beams
-        if self.fov >= _TWO_PI:
+        if self.bearings is not None:
+            out = np.array(self.bearings, dtype=np.float64)
+        elif self.fov >= _TWO_PI:
             out = -math.pi + _TWO_PI * np.arange(b) / b  # β_i = −π + 2πi/B
         elif b == 1:
             out = np.zeros(1)
@@ -208,7 +364,9 @@ class LaserSensor:
 
     @property
     def beam_step(self) -> float:
-        """Angle between consecutive beams (radians)."""
+        """Angle between consecutive beams (radians); the mean spacing of explicit bearings."""
+        if self.bearings is not None:
+            return float(np.ptp(self.beam_angles)) / (self.n_beams - 1)
         if self.fov >= _TWO_PI:
             return _TWO_PI / self.n_beams
         return self.fov / (self.n_beams - 1) if self.n_beams > 1 else 0.0
@@ -224,6 +382,20 @@ class LaserSensor:
         return self.bearing_error + abs(self.bearing_bias)
 
     # ----------------------------------------------------------------- scans
+    def laser_poses(self, poses: FloatArray) -> FloatArray:
+        """The laser's poses ``p ⊕ mount`` for robot poses ``p`` (..., 3) (``p`` itself if none)."""
+        return poses if self.mount == _NO_MOUNT else compose_pose(poses, self.mount)
+
+    def _drop_short(self, r: FloatArray, s: IntArray) -> None:
+        """Mark the true ranges below ``min_range`` as no return, in place."""
+        if self.min_range > 0.0:
+            short = r < self.min_range
+            r[short], s[short] = math.inf, -1
+
+    def _scan(self, ranges: FloatArray, valid: BoolArray, segment: IntArray) -> Scan:
+        return Scan._from_fresh(self.beam_angles, ranges, valid, segment, self.mount,
+                                self.min_range, self.max_range)
+
     def ideal_scans(self, world: WorldMap, poses: ArrayLike) -> tuple[FloatArray, IntArray]:
         """Error-free scans from many poses.
 
@@ -232,7 +404,7 @@ class LaserSensor:
         world : WorldMap
             The map.
         poses : array_like, shape (P, 3)
-            Poses ``(x, y, θ)`` in free space.
+            Robot poses ``(x, y, θ)`` in free space (the laser scans from ``p ⊕ mount``).
 
         Returns
         -------
@@ -241,43 +413,47 @@ class LaserSensor:
         segment : ndarray of int64, shape (P, B)
             Index into ``world.segments``, ``-1`` where no return.
         """
-        q = check_shape(poses, (None, 3), "poses")
-        return cast_scan(world, q, self.beam_angles, self.max_range)
+        q = self.laser_poses(check_shape(poses, (None, 3), "poses"))
+        r, s = cast_scan(world, q, self.beam_angles, self.max_range)
+        self._drop_short(r, s)
+        return r, s
 
     def ideal_scan(self, world: WorldMap, pose: ArrayLike) -> Scan:
-        """Return the error-free scan from one pose ``(x, y, θ)``."""
-        q = _pose3(pose)
+        """Return the error-free scan from one robot pose ``(x, y, θ)``."""
+        q = self.laser_poses(_pose3(pose))
         r, s = scan_one(world, q, self.beam_angles, self._beam_table, self.max_range)
-        return Scan._from_fresh(self.beam_angles, r, s >= 0, s)
+        self._drop_short(r, s)
+        return self._scan(r, s >= 0, s)
 
     def measure(self, world: WorldMap, pose: ArrayLike, rng: np.random.Generator) -> Scan:
         """Return a noisy scan from the true pose: bounded uniform errors plus the biases.
 
-        Each beam i is cast along ``θ + βᵢ + u_βi + bearing_bias`` and reported at the
-        nominal βᵢ; its range is ``rᵢ + u_ri + range_bias`` (clipped at 0), with
+        Each beam i is cast along ``θ + βᵢ + u_βi + bearing_bias`` (θ the laser's heading) and
+        reported at the nominal βᵢ; its range is ``rᵢ + u_ri + range_bias`` (clipped at 0), with
         ``u_β ~ U(±bearing_error)``, ``u_r ~ U(±range_error)``. A beam is valid when the true
-        cast returns within ``max_range``; a measured range may then exceed ``max_range`` by at
-        most :attr:`range_bound`.
+        cast returns within ``max_range`` and not below ``min_range``; a measured range may then
+        exceed ``max_range`` by at most :attr:`range_bound`.
 
         Parameters
         ----------
         world : WorldMap
             The map.
         pose : array_like, shape (3,)
-            The true pose.
+            The true robot pose (the laser scans from ``pose ⊕ mount``).
         rng : numpy.random.Generator
             Source of the random errors (draws B bearing errors, then B range errors).
         """
-        q = _pose3(pose)
+        q = self.laser_poses(_pose3(pose))
         if not isinstance(rng, np.random.Generator):
             raise ValidationError(f"rng: expected a numpy Generator, found {type(rng).__name__}")
         b = self.n_beams
         e_beta = rng.uniform(-self.bearing_error, self.bearing_error, b) + self.bearing_bias
         e_r = rng.uniform(-self.range_error, self.range_error, b) + self.range_bias
         r, s = cast_scan(world, q, self.beam_angles + e_beta, self.max_range)
+        self._drop_short(r, s)
         valid = np.isfinite(r)
         ranges = np.where(valid, np.maximum(r + e_r, 0.0), math.inf)  # ρ = r + e_r ≥ 0
-        return Scan._from_fresh(self.beam_angles, ranges, valid, s)
+        return self._scan(ranges, valid, s)
 
 
 def paper_sensor() -> LaserSensor:
