@@ -16,8 +16,9 @@ certificate"):
     ``A cos 2φ + B sin 2φ + C cos φ + D sin φ + E`` whose critical points are the roots on the
     unit circle of a quartic in ``w = e^{iφ}``; they are computed by ``numpy.roots`` (companion
     matrix) and polished by Newton's method on ``f′``; the arc endpoints and a coarse grid on each
-    arc are added as a guard against a failed root. The maximum is therefore exact up to
-    floating point, and the certificate it gives is a true certificate within the tolerance.
+    arc are added as a guard against a failed root. ``f`` is evaluated at these points as
+    ``(z − c)ᵀQ(z − c)`` (the trigonometric form cancels terms of size ``‖Q‖(1 + |c|)²``), so the
+    maximum is exact up to a rounding error that :func:`outward_rounded` bounds.
 
 The worst boundary points are added to ``S`` and (a) is repeated until
 ``max_R f ≤ 1 + tol``. The returned ellipse is the last candidate inflated by
@@ -291,6 +292,24 @@ def _critical_angles(A: float, B: float, C: float, D: float) -> FloatArray:
     return np.concatenate([raw, phi])
 
 
+def _polished(phi: FloatArray, center: FloatArray, Q: FloatArray) -> FloatArray:
+    """Newton steps toward ``f′(φ) = 0`` with ``f′``, ``f″`` evaluated from ``z − c``.
+
+    ``f′ = 2(z − c)ᵀQz′`` and ``f″ = 2z′ᵀQz′ − 2(z − c)ᵀQz`` (``z′ = (−sin φ, cos φ)``): unlike the
+    trigonometric form, whose terms of size ``‖Q‖(1 + |c|)²`` cancel, these locate the maximum
+    of a thin candidate's ``f`` to the working precision.
+    """
+    for _ in range(_NEWTON_STEPS):
+        z = np.column_stack([np.cos(phi), np.sin(phi)])
+        zp = np.column_stack([-np.sin(phi), np.cos(phi)])
+        g = (z - center) @ Q  # Q(z − c)
+        d1 = 2.0 * np.einsum("ij,ij->i", g, zp)  # f′
+        d2 = 2.0 * np.einsum("ij,jk,ik->i", zp, Q, zp) - 2.0 * np.einsum("ij,ij->i", g, z)  # f″
+        safe = np.abs(d2) > ZERO_GUARD
+        phi = phi - np.where(safe, d1 / np.where(safe, d2, 1.0), 0.0)
+    return phi
+
+
 def separation(
     boundary: RegionBoundary, center: FloatArray, shape: FloatArray
 ) -> tuple[float, FloatArray, FloatArray]:
@@ -314,10 +333,7 @@ def separation(
     """
     Q = np.linalg.inv(shape)
     Q = 0.5 * (Q + Q.T)
-    A, B, C, D, E = _trig_coefficients(center, Q)
-
-    def f_phi(phi: FloatArray) -> FloatArray:
-        return A * np.cos(2 * phi) + B * np.sin(2 * phi) + C * np.cos(phi) + D * np.sin(phi) + E
+    A, B, C, D, _E = _trig_coefficients(center, Q)
 
     worst_pts: list[FloatArray] = []
     worst_vals: list[float] = []
@@ -334,7 +350,9 @@ def separation(
             cand = a0 + rel[rel <= a1 - a0]  # critical angles on this arc
             grid = np.linspace(a0, a1, _GRID_PER_ARC)
             phis = np.concatenate([cand, grid])
-            vals = f_phi(phis)
+            phis = np.concatenate([phis, np.clip(_polished(phis, center, Q), a0, a1)])
+            dZ = np.column_stack([np.cos(phis), np.sin(phis)]) - center
+            vals = np.einsum("ij,jk,ik->i", dZ, Q, dZ)  # f = (z − c)ᵀQ(z − c), directly
             j = int(np.argmax(vals))
             worst_pts.append(np.array([math.cos(phis[j]), math.sin(phis[j])]))
             worst_vals.append(float(vals[j]))
@@ -387,8 +405,9 @@ def outward_rounded(
     (offset error ``8u((|lo| + |hi| + |a|ᵀ|c|)/τ + |α| + 1)``, normal error
     ``8un‖|Lᵀ||a|‖/τ`` for ``|z| ≤ 1``): the separation is repeated on the region widened by
     these amounts, which contains the exact one. (2) The separation's own evaluation error is
-    ``≤ 16u(1/s_min + κ)`` relative (``s_min``, ``κ``: the candidate's thinnest semi-axis and
-    condition number). (3) The map ``x = c + Lz`` is padded as the closed form is: the shape by
+    ``≤ 16u((1 + |c|)/s_min + κ)`` relative (``s_min``, ``κ``, ``|c|``: the candidate's
+    thinnest semi-axis, condition number and centre's norm; ``f`` is evaluated as
+    ``(z − c)ᵀQ(z − c)``). (3) The map ``x = c + Lz`` is padded as the closed form is: the shape by
     ``β = 4n·u·‖|L||P_z||L|ᵀ‖``, the centre by the factor ``(1 + d/√λ_lo)²``.
     """
     u = UNIT_ROUNDOFF
@@ -421,7 +440,7 @@ def outward_rounded(
         fmax_w, _w, _v = separation(bnd_w, cz / rho, Sz / (rho * rho))
     ev = np.linalg.eigvalsh(Sz)
     s_min = math.sqrt(float(ev[0]))
-    e_eval = 16.0 * u * (1.0 / s_min + float(ev[-1] / ev[0]))
+    e_eval = 16.0 * u * ((1.0 + float(np.linalg.norm(cz))) / s_min + float(ev[-1] / ev[0]))
     f_final = max(fmax, fmax_w, 1.0) * (1.0 + e_eval)
     Pz = f_final * Sz  # contains the exact region in z (to the bound above)
     shape = L @ Pz @ L.T
