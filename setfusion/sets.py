@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from operator import attrgetter
@@ -625,3 +626,34 @@ class AngleInterval:
 def check_compatible(ellipsoid: Ellipsoid, strip: Strip, name: str = "strip") -> None:
     """Raise a :class:`ShapeError` if the strip and the ellipsoid differ in dimension."""
     check_same_dim(ellipsoid.n, strip.n, name)
+
+
+def as_strip_list(ellipsoid: Ellipsoid, strips: Strip | Sequence[Strip]) -> list[Strip]:
+    """Validate ``ellipsoid`` and ``strips`` (one :class:`Strip` or a sequence) and return a list.
+
+    Raises
+    ------
+    ValidationError
+        ``ellipsoid`` is not an :class:`Ellipsoid`, or an element of ``strips`` is not a
+        :class:`Strip`.
+    ShapeError
+        A strip's dimension differs from the ellipsoid's.
+    """
+    if not isinstance(ellipsoid, Ellipsoid):
+        raise ValidationError(
+            f"ellipsoid: expected an Ellipsoid, found {type(ellipsoid).__name__}"
+        )
+    if isinstance(strips, Strip):
+        items = [strips]
+    else:
+        try:
+            items = list(strips)
+        except TypeError as exc:
+            raise ValidationError(
+                f"strips: expected a Strip or a sequence of Strip, found {type(strips).__name__}"
+            ) from exc
+    for i, s in enumerate(items):
+        if not isinstance(s, Strip):
+            raise ValidationError(f"strips[{i}]: expected a Strip, found {type(s).__name__}")
+        check_compatible(ellipsoid, s, f"strips[{i}]")
+    return items

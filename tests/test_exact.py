@@ -117,7 +117,7 @@ def test_region_boundary_area_matches_shapely() -> None:
         N, beta = half_planes(norm.normals, lo, hi)
         bnd = region_boundary(N, beta)
         assert bnd.kind == "region"
-        P = norm.points_to_world(bnd.polygon(20000))
+        P = case.ellipsoid.center + bnd.polygon(20000) @ norm.chol.T  # x = c + Lz
         x, y = P[:, 0], P[:, 1]
         area = 0.5 * abs(float(x @ np.roll(y, -1) - y @ np.roll(x, -1)))
         ref = _region_polygon(case.ellipsoid, case.strips, 20000, outer=False).area

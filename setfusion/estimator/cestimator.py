@@ -857,7 +857,7 @@ class CEstimator:
         reason = ""
         for m in chain:
             try:
-                res = fuse(consensus.location, strips, method=m)
+                res = fuse(consensus.location, strips, method=m, on_solver_error="raise")
             except SolverError as err:
                 reason = (reason + "; " if reason else "") + f"{m}: {err}"
                 continue

@@ -11,15 +11,15 @@ from collections.abc import Sequence
 from typing import Any
 
 from .._typing import FloatArray
-from ..errors import ShapeError, ValidationError
-from ..sets import Ellipsoid, Strip
+from ..errors import SolverError, ValidationError
+from ..sets import Ellipsoid, Strip, as_strip_list
 from .batch import tangent_ball_misses_nd
 from .closed_form import parallel_cut, sequential_cuts
 from .deller import deller_update
 from .merge import merge_parallel_strips
 from .result import FusionResult, FusionStatus
 
-__all__ = ["METHODS", "as_strip_list", "fuse"]
+__all__ = ["METHODS", "fuse"]
 
 METHODS: tuple[str, ...] = ("closed_form", "sequential", "deller", "sdp", "exact")
 """Accepted values of ``method``:
@@ -30,40 +30,6 @@ METHODS: tuple[str, ...] = ("closed_form", "sequential", "deller", "sdp", "exact
 * ``"sdp"`` — the joint S-procedure SDP of relation (6) (a relaxation for M ≥ 2);
 * ``"exact"`` — the true minimum-area ellipse with a certificate (2-D only).
 """
-
-
-def as_strip_list(ellipsoid: Ellipsoid, strips: Strip | Sequence[Strip]) -> list[Strip]:
-    """Validate ``ellipsoid`` and ``strips`` (one :class:`Strip` or a sequence) and return a list.
-
-    Raises
-    ------
-    ValidationError
-        ``ellipsoid`` is not an :class:`Ellipsoid`, or an element of ``strips`` is not a
-        :class:`Strip`.
-    ShapeError
-        A strip's dimension differs from the ellipsoid's.
-    """
-    if not isinstance(ellipsoid, Ellipsoid):
-        raise ValidationError(
-            f"ellipsoid: expected an Ellipsoid, found {type(ellipsoid).__name__}"
-        )
-    if isinstance(strips, Strip):
-        items = [strips]
-    else:
-        try:
-            items = list(strips)
-        except TypeError as exc:
-            raise ValidationError(
-                f"strips: expected a Strip or a sequence of Strip, found {type(strips).__name__}"
-            ) from exc
-    for i, s in enumerate(items):
-        if not isinstance(s, Strip):
-            raise ValidationError(f"strips[{i}]: expected a Strip, found {type(s).__name__}")
-        if s.n != ellipsoid.n:
-            raise ShapeError(
-                f"strips[{i}]: expected dimension {ellipsoid.n} (the ellipsoid's), found {s.n}"
-            )
-    return items
 
 
 def _sequential_deller(
@@ -115,6 +81,7 @@ def fuse(
     method: str = "closed_form",
     *,
     merge_parallel: bool = True,
+    on_solver_error: str = "fallback",
     **options: Any,
 ) -> FusionResult:
     """Fuse an ellipsoid (the consensus ω̃) with strip constraints (the C′ᵢ).
@@ -135,6 +102,13 @@ def fuse(
         after the other cost the ellipse ~√2 twice along the strips, their intersection once).
         ``constraint_status`` is still one entry per input strip (each strip gets its merged
         group's status); disjoint parallel strips give ``EMPTY`` naming both.
+    on_solver_error : {"fallback", "raise"}
+        What a conic solver failure (a :class:`~setfusion.errors.SolverError` of ``"sdp"`` or
+        ``"exact"``) does: ``"fallback"`` (default) returns the certified sequential closed
+        form instead, its ``message`` starting with "solver failure" and its
+        ``certificate.solver_status`` the failed solver's status; ``"raise"`` re-raises the
+        error (for a caller with its own fallback chain). The closed-form methods call no
+        solver.
     **options
         Passed to the underlying function (e.g. ``tol`` for ``"exact"``, ``backend`` for
         ``"sdp"``, ``clip`` for ``"deller"``).
@@ -148,7 +122,10 @@ def fuse(
     Raises
     ------
     ValidationError
-        Unknown ``method``, ``"exact"`` with a non-planar ellipsoid, or bad arguments.
+        Unknown ``method`` or ``on_solver_error``, ``"exact"`` with a non-planar ellipsoid, or
+        bad arguments.
+    SolverError
+        Only with ``on_solver_error="raise"``.
 
     Notes
     -----
@@ -158,6 +135,9 @@ def fuse(
     if not isinstance(method, str) or method not in METHODS:
         raise ValidationError(f"method: expected one of {', '.join(map(repr, METHODS))}, "
                               f"found {method!r}")
+    if on_solver_error not in ("fallback", "raise"):
+        raise ValidationError(f"on_solver_error: expected 'fallback' or 'raise', found "
+                              f"{on_solver_error!r}")
     items = as_strip_list(ellipsoid, strips)
     if method == "exact" and ellipsoid.n != 2:
         raise ValidationError(
@@ -172,12 +152,13 @@ def fuse(
         if merged.empty:
             return merged.empty_result(method, time.perf_counter() - t0)
         if merged.merged:
-            return merged.expand(_dispatch(ellipsoid, list(merged.strips), method, options))
-    return _dispatch(ellipsoid, items, method, options)
+            return merged.expand(_dispatch(ellipsoid, list(merged.strips), method, options,
+                                           on_solver_error))
+    return _dispatch(ellipsoid, items, method, options, on_solver_error)
 
 
 def _dispatch(ellipsoid: Ellipsoid, items: list[Strip], method: str,
-              options: dict[str, Any]) -> FusionResult:
+              options: dict[str, Any], on_solver_error: str) -> FusionResult:
     """Call the method's function on validated, non-empty ``items``."""
     if method == "closed_form":
         if len(items) == 1:
@@ -189,10 +170,16 @@ def _dispatch(ellipsoid: Ellipsoid, items: list[Strip], method: str,
         if len(items) == 1:
             return deller_update(ellipsoid, items[0], **options)
         return _sequential_deller(ellipsoid, items, **options)
-    if method == "sdp":
-        from .sdp import sdp_fusion  # imported on use: cvxpy takes ~1 s to import
-
-        return sdp_fusion(ellipsoid, items, **options)
+    # imported on use: cvxpy takes ~1 s to import
     from .exact import exact_fusion
+    from .joint import sequential_fallback
+    from .sdp import sdp_fusion
 
-    return exact_fusion(ellipsoid, items, **options)
+    t0 = time.perf_counter()
+    try:
+        return (sdp_fusion if method == "sdp" else exact_fusion)(ellipsoid, items, **options)
+    except SolverError as exc:
+        if on_solver_error == "raise":
+            raise
+        return sequential_fallback(ellipsoid, items, method, t0, None, f"solver failure ({exc})",
+                                   solver_status=exc.status or "solver_error")

@@ -38,7 +38,7 @@ import numpy as np
 
 from .._typing import BoolArray, FloatArray
 from ..errors import SolverError, ValidationError
-from ..sets import Ellipsoid, Strip
+from ..sets import Ellipsoid, Strip, as_strip_list
 from ..tolerances import (
     CUT_TOL,
     EMPTY_RADIUS_TOL,
@@ -56,15 +56,14 @@ from ..tolerances import (
     UNCHANGED_VOLUME_RTOL,
     ZERO_GUARD,
 )
-from .api import as_strip_list
 from .eft import UNIT_ROUNDOFF
 from .joint import (
     NormalizedProblem,
     chebyshev_radius,
     confirm_empty,
-    degenerate_region_result,
     normalize,
     screen,
+    sequential_fallback,
 )
 from .mvee import mvee
 from .result import Certificate, FusionResult, FusionStatus
@@ -489,7 +488,7 @@ def exact_fusion(
     degenerate_area : float
         A region whose area (normalized units, the prior is the unit disk) is at most this has
         empty interior: the sequential closed-form bound is returned (see
-        :func:`~setfusion.fusion.sdp.degenerate_region_result`),
+        :func:`~setfusion.fusion.joint.sequential_fallback`),
         :data:`~setfusion.tolerances.EXACT_DEGENERATE_AREA`.
 
     Returns
@@ -507,7 +506,7 @@ def exact_fusion(
         The ellipsoid is not 2-D, or ``tol``/``max_iter`` are not positive.
     SolverError
         The MVEE solver failed, or the vertex computation and the feasibility check disagree
-        on emptiness.
+        on emptiness (``fuse`` returns the sequential closed form instead, by default).
 
     Notes
     -----
@@ -528,11 +527,8 @@ def exact_fusion(
     if int(max_iter) < 1:
         raise ValidationError(f"max_iter: expected an integer >= 1, found {max_iter}")
     norm = normalize(ellipsoid, items)
-    scr = screen(norm, "exact", t0, cut_tol=cut_tol)
+    scr = screen(norm, items, "exact", t0, cut_tol=cut_tol)
     if scr.final is not None:
-        if scr.final.status is FusionStatus.EMPTY:
-            return confirm_empty(ellipsoid, items, norm, "exact", t0, scr.constraint_status,
-                                 scr.final.message)
         return scr.final
     cs = scr.constraint_status
     idx = list(scr.active)
@@ -555,7 +551,8 @@ def exact_fusion(
         if bnd.kind == "point" and bnd.point is not None:
             # a single point to the working precision: the closed form gives a ball (or a
             # tiny ellipse) certified to contain the region, see docs/rounding.md
-            return degenerate_region_result(ellipsoid, items, "exact", t0, cs, 0.0)
+            return sequential_fallback(ellipsoid, items, "exact", t0, cs,
+                                       "the region is a single point to working precision")
         return confirm_empty(ellipsoid, items, norm, "exact", t0, cs,
                              f"strips {idx} have no common point in the ellipsoid")
     if bnd.arcs.shape[0] == 1 and bnd.arcs[0, 1] - bnd.arcs[0, 0] >= TWO_PI - FULL_CIRCLE_TOL:
@@ -565,12 +562,15 @@ def exact_fusion(
     x, y = poly[:, 0], poly[:, 1]
     area_z = 0.5 * abs(float(x @ np.roll(y, -1) - y @ np.roll(x, -1)))  # shoelace
     if area_z <= degenerate_area:
-        return degenerate_region_result(ellipsoid, items, "exact", t0, cs, math.sqrt(area_z))
+        return sequential_fallback(ellipsoid, items, "exact", t0, cs,
+                                   f"the region has (numerically) empty interior (area "
+                                   f"{area_z:.3g} in normalized units)")
     it = 1
     try:
         res = mvee(pts)  # (a) the point-set MVEE
-    except ValidationError:  # the points do not span the plane: a zero-area region
-        return degenerate_region_result(ellipsoid, items, "exact", t0, cs, 0.0)
+    except ValidationError:
+        return sequential_fallback(ellipsoid, items, "exact", t0, cs, "the region has empty "
+                                   "interior (its boundary points do not span the plane)")
     fmax, worst, vals = separation(bnd, res.ellipsoid.center, res.ellipsoid.shape)  # (b)
     while fmax > 1.0 + tol and it < int(max_iter):
         new = worst[vals > 1.0 + tol]
@@ -586,8 +586,10 @@ def exact_fusion(
     viol = fmax - 1.0
     Ez = res.ellipsoid
     fused = outward_rounded(norm, idx, items, N, beta, Ez, fmax)
-    if fused is None:  # the region is too small for float64 to resolve its optimum
-        return degenerate_region_result(ellipsoid, items, "exact", t0, cs, math.sqrt(area_z))
+    if fused is None:
+        return sequential_fallback(ellipsoid, items, "exact", t0, cs,
+                                   f"the region (area {area_z:.3g} in normalized units) is too "
+                                   f"thin for float64 to resolve its optimum")
     vol_up = fused.volume
     vol_lo = min(res.volume_lower * norm.volume_factor, vol_up)
     cert = Certificate(max_violation=viol, volume_lower=vol_lo, volume_upper=vol_up,

@@ -5,13 +5,13 @@ is the unit ball, strip i is ``α₋ᵢ ≤ uᵢᵀz ≤ α₊ᵢ``): :func:`nor
 :func:`screen` settles the outcomes that need no optimization (a strip that misses the prior, one
 that touches it, none that cuts), :func:`chebyshev_radius` measures the region's inscribed ball,
 :func:`confirm_empty` declares emptiness only once a Farkas certificate passes an exact check,
-and :func:`degenerate_region_result` handles a region with empty interior.
+and :func:`sequential_fallback` returns the certified sequential closed form where a joint
+method has nothing sound or better (a touching strip, empty interior, a solver failure).
 """
 
 from __future__ import annotations
 
 import functools
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -25,13 +25,14 @@ from ..sets import Ellipsoid, Strip
 from ..tolerances import (
     CUT_TOL,
 )
+from .closed_form import sequential_cuts
 from .conic import (
     ACCEPTED_STATUSES,
     CompiledConicProblem,
     ConicSolution,
     SolverStatus,
 )
-from .result import FusionResult, FusionStatus
+from .result import Certificate, FusionResult, FusionStatus
 from .rigorous import exact_region, farkas_certifies_empty
 
 __all__ = [
@@ -39,9 +40,9 @@ __all__ = [
     "Screening",
     "chebyshev_radius",
     "confirm_empty",
-    "degenerate_region_result",
     "normalize",
     "screen",
+    "sequential_fallback",
 ]
 
 _CACHE_SIZE = 32  # compiled (n, M) problems kept (a fixed implementation constant)
@@ -93,25 +94,6 @@ class NormalizedProblem:
         idx = slice(None) if index is None else np.asarray(index, dtype=np.int64)
         return np.maximum(self.alpha_lo[idx], -1.0), np.minimum(self.alpha_hi[idx], 1.0)
 
-    def to_world(self, center_z: Vector, shape_z: Matrix) -> Ellipsoid:
-        """Map ``E(c_z, P_z)`` back: ``E(c + L c_z, L P_z Lᵀ)``."""
-        L = self.chol
-        shape = L @ shape_z @ L.T
-        return Ellipsoid(self.prior.center + L @ center_z, 0.5 * (shape + shape.T))
-
-    def point_to_world(self, z: Vector) -> Vector:
-        """``x = c + Lz``."""
-        return self.prior.center + self.chol @ z
-
-    def points_to_world(self, Z: FloatArray) -> FloatArray:
-        """``x = c + Lz`` for points (m, n)."""
-        return self.prior.center + np.atleast_2d(Z) @ self.chol.T
-
-    def points_to_normalized(self, x: FloatArray) -> FloatArray:
-        """``z = L⁻¹(x − c)`` for points (m, n)."""
-        z = np.linalg.solve(self.chol, (np.atleast_2d(x) - self.prior.center).T).T
-        return np.asarray(z, dtype=np.float64)
-
     @property
     def volume_factor(self) -> float:
         """``det L``: volumes in ``x`` are ``det L`` times volumes in ``z``."""
@@ -159,7 +141,8 @@ class Screening:
 
 
 def screen(
-    norm: NormalizedProblem, method: str, t0: float, *, cut_tol: float = CUT_TOL
+    norm: NormalizedProblem, strips: Sequence[Strip], method: str, t0: float, *,
+    cut_tol: float = CUT_TOL,
 ) -> Screening:
     """Classify each strip against the prior and settle the trivial outcomes.
 
@@ -167,6 +150,8 @@ def screen(
     ----------
     norm : NormalizedProblem
         The normalized problem.
+    strips : sequence of Strip
+        The given strips (for the closed form of a strip that touches the prior).
     method : str
         Method name written into a final result.
     t0 : float
@@ -177,66 +162,45 @@ def screen(
     Returns
     -------
     Screening
-        ``final`` is an ``EMPTY`` result if a strip misses the prior, ``TANGENT`` (or ``EMPTY``)
-        if a strip touches it in one point, ``UNCHANGED`` (the prior) if no strip cuts it.
+        ``final`` is :func:`confirm_empty`'s result if a strip misses the prior; the
+        sequential closed form with that strip first (:func:`sequential_fallback`) if a strip
+        touches it; the prior (``UNCHANGED``) if no strip cuts it.
 
     Notes
     -----
-    Strip i misses the prior iff ``α₋ᵢ > 1`` or ``α₊ᵢ < −1``.
+    Strip i misses the prior iff ``α₋ᵢ > 1`` or ``α₊ᵢ < −1``, and touches it when an edge is
+    within ``cut_tol`` of ±1. The edges here are plain floats, so a touching strip is settled
+    by the closed form, whose edges carry an error bound and whose TANGENT ball is rounded
+    outward (``docs/rounding.md``, "The joint methods: a strip that touches the prior").
     """
     status: list[FusionStatus] = []
-    tangent_points: list[tuple[int, Vector]] = []
-    empty: list[int] = []
     for i in range(norm.m):
         a_lo, a_hi = norm.alpha_lo[i], norm.alpha_hi[i]
         if a_lo > 1.0 + cut_tol or a_hi < -1.0 - cut_tol:
             status.append(FusionStatus.EMPTY)
-            empty.append(i)
-        elif a_lo >= 1.0 - cut_tol:
+        elif a_lo >= 1.0 - cut_tol or a_hi <= -1.0 + cut_tol:
             status.append(FusionStatus.TANGENT)
-            tangent_points.append((i, norm.normals[i].copy()))  # z = +u
-        elif a_hi <= -1.0 + cut_tol:
-            status.append(FusionStatus.TANGENT)
-            tangent_points.append((i, -norm.normals[i]))  # z = −u
         elif a_lo <= -1.0 and a_hi >= 1.0:
             status.append(FusionStatus.UNCHANGED)
         else:
             status.append(FusionStatus.REDUCED)
     cs = tuple(status)
     active = tuple(i for i, s in enumerate(cs) if s is FusionStatus.REDUCED)
-
-    def final(st: FusionStatus, E: Ellipsoid | None, msg: str,
-              point: Vector | None = None, radius: float | None = None) -> Screening:
-        res = FusionResult(status=st, ellipsoid=E, method=method,
-                           solve_time=time.perf_counter() - t0, point=point,
-                           constraint_status=cs, message=msg, radius=radius)
-        return Screening(cs, active, res)
-
-    if empty:
-        return final(FusionStatus.EMPTY, None,
-                     f"strip {empty[0]} misses the ellipsoid (alpha- = "
-                     f"{norm.alpha_lo[empty[0]]:.6g}, alpha+ = {norm.alpha_hi[empty[0]]:.6g})")
-    if tangent_points:
-        i, z = tangent_points[0]
-        # the region lies in the cap {|z| ≤ 1, ±uᵢᵀz ≥ 1 − d}, d = the cap's depth, which is in
-        # the ball of radius √(2d) around z: a near-tangent region is a tiny ball, never EMPTY
-        depth = max(0.0, 1.0 - norm.alpha_lo[i]) if bool(z @ norm.normals[i] > 0) \
-            else max(0.0, 1.0 + norm.alpha_hi[i])
-        r_z = math.sqrt(2.0 * depth)
-        v = norm.normals @ z  # uⱼᵀz for every strip (unit uⱼ)
-        reach = r_z + cut_tol
-        inside = (v >= norm.alpha_lo - reach) & (v <= norm.alpha_hi + reach)
-        if bool(inside.all()):
-            radius = r_z * float(np.linalg.norm(norm.chol, 2)) * (1.0 + 1e-12)
-            return final(FusionStatus.TANGENT, None,
-                         f"strip {i} touches the ellipsoid in one point",
-                         point=norm.point_to_world(z), radius=radius)
-        j = int(np.flatnonzero(~inside)[0])
-        return final(FusionStatus.EMPTY, None,
-                     f"strip {i} touches the ellipsoid in one point, which strip {j} excludes")
+    if FusionStatus.EMPTY in cs:
+        i = cs.index(FusionStatus.EMPTY)
+        return Screening(cs, active, confirm_empty(
+            norm.prior, strips, norm, method, t0, cs,
+            f"strip {i} misses the ellipsoid (alpha- = {norm.alpha_lo[i]:.6g}, "
+            f"alpha+ = {norm.alpha_hi[i]:.6g})"))
+    if FusionStatus.TANGENT in cs:
+        i = cs.index(FusionStatus.TANGENT)
+        return Screening(cs, active, sequential_fallback(
+            norm.prior, strips, method, t0, cs, f"strip {i} touches the ellipsoid", first=i))
     if not active:
-        return final(FusionStatus.UNCHANGED, norm.prior,
-                     "no strip cuts the ellipsoid" if norm.m else "no strips")
+        return Screening(cs, active, FusionResult(
+            status=FusionStatus.UNCHANGED, ellipsoid=norm.prior, method=method,
+            solve_time=time.perf_counter() - t0, constraint_status=cs,
+            message="no strip cuts the ellipsoid" if norm.m else "no strips"))
     return Screening(cs, active, None)
 
 
@@ -364,7 +328,7 @@ def confirm_empty(
     FusionResult
         ``EMPTY`` when one of the candidate multipliers (see :func:`_farkas_candidates`)
         proves it by :func:`~setfusion.fusion.rigorous.farkas_certifies_empty`; otherwise the
-        sequential closed-form bound (:func:`degenerate_region_result`: in 2-D its own
+        sequential closed-form bound (:func:`sequential_fallback`: in 2-D its own
         statuses are certified, see ``docs/rounding.md``), or, in n-D when that bound is
         ``EMPTY`` too, the prior (``UNCHANGED``): a sound answer that claims nothing.
 
@@ -381,42 +345,72 @@ def confirm_empty(
                     solve_time=time.perf_counter() - t0, constraint_status=constraint_status,
                     message=f"{message} (certified: Farkas multipliers checked in exact "
                             f"arithmetic)")
-    seq = degenerate_region_result(ellipsoid, strips, method, t0, constraint_status, 0.0)
-    note = f"emptiness not certified ({message}); "
+    note = f"emptiness not certified ({message})"
+    seq = sequential_fallback(ellipsoid, strips, method, t0, constraint_status, note)
     if seq.status is FusionStatus.EMPTY and ellipsoid.n != 2:
         return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid, method=method,
                             solve_time=time.perf_counter() - t0,
                             constraint_status=constraint_status,
-                            message=note + "returned the prior")
-    return FusionResult(status=seq.status, ellipsoid=seq.ellipsoid, method=method,
-                        solve_time=seq.solve_time, point=seq.point, radius=seq.radius,
-                        constraint_status=constraint_status, message=note + seq.message)
+                            message=note + "; returned the prior")
+    return seq
 
 
-# ----------------------------------------------------------------------------- the SDP
-def degenerate_region_result(
+def sequential_fallback(
     ellipsoid: Ellipsoid,
     strips: Sequence[Strip],
     method: str,
     t0: float,
-    constraint_status: tuple[FusionStatus, ...],
-    radius: float,
+    constraint_status: tuple[FusionStatus, ...] | None,
+    reason: str,
+    *,
+    first: int = 0,
+    solver_status: str | None = None,
 ) -> FusionResult:
-    """Return the sequential closed-form bound for a region with (numerically) empty interior.
+    """Return the certified sequential closed form as the joint method's result, saying why.
 
-    The minimum-volume ellipsoid of a zero-volume region is not attained (its infimum is 0),
-    and the conic solvers cannot return it; the sequential parallel cuts still give a sound
-    outer bound (or find the set empty), which is returned with a message saying so.
+    Parameters
+    ----------
+    ellipsoid, strips : Ellipsoid, sequence of Strip
+        The given problem.
+    method : str
+        Method name of the result.
+    t0 : float
+        ``time.perf_counter()`` at the start of the fusion.
+    constraint_status : tuple of FusionStatus or None
+        Per-strip statuses of the screening; None: those of the sequential cuts.
+    reason : str
+        Why the joint method returns it (the message starts with it).
+    first : int
+        The strip cut first: one that touches the prior, so that the closed form's certified
+        TANGENT ball (or thin cap) of the prior and that strip is the starting set.
+    solver_status : str, optional
+        The status of a solver that failed; recorded in the result's ``certificate``.
+
+    Returns
+    -------
+    FusionResult
+        The :func:`~setfusion.fusion.closed_form.sequential_cuts` result, which contains
+        ``ellipsoid ∩ strips`` for the given doubles and is EMPTY only if certain
+        (``docs/rounding.md``, "Summary").
+
+    Notes
+    -----
+    Used where the joint method has nothing sound (or nothing better) to return: a strip that
+    touches the prior, a region with (numerically) empty interior, whose minimum-volume
+    ellipsoid is not attained (its infimum is 0), an emptiness that no certificate confirms,
+    an SDP point that is not positive definite, a solver failure (``fuse``'s
+    ``on_solver_error="fallback"``).
     """
-    from .closed_form import sequential_cuts
-
-    seq = sequential_cuts(ellipsoid, strips)
+    order = [first] + [j for j in range(len(strips)) if j != first]
+    seq = sequential_cuts(ellipsoid, [strips[j] for j in order])
+    if constraint_status is None:
+        constraint_status = tuple(seq.constraint_status[order.index(j)]
+                                  for j in range(len(strips)))
+    cert = None if solver_status is None else Certificate(
+        max_violation=0.0, volume_lower=0.0, volume_upper=seq.volume or 0.0,
+        solver_status=solver_status)
+    detail = f": {seq.message}" if first == 0 else f" (strip {first} first)"
     return FusionResult(status=seq.status, ellipsoid=seq.ellipsoid, method=method,
-                        solve_time=time.perf_counter() - t0, point=seq.point,
-                        constraint_status=constraint_status,
-                        radius=seq.radius,
-                        message=f"the region has (numerically) empty interior (inscribed radius "
-                                f"{radius:.3g} in normalized units); returned the sequential "
-                                f"closed-form bound: {seq.message}")
-
-
+                        solve_time=time.perf_counter() - t0, certificate=cert, point=seq.point,
+                        constraint_status=constraint_status, radius=seq.radius,
+                        message=f"{reason}; returned the sequential closed-form bound{detail}")

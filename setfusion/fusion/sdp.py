@@ -55,7 +55,7 @@ import numpy as np
 
 from .._typing import FloatArray, Matrix, Vector
 from ..errors import SolverError, ValidationError
-from ..sets import Ellipsoid, Strip
+from ..sets import Ellipsoid, Strip, as_strip_list
 from ..tolerances import (
     CONTAINS_TOL,
     CUT_TOL,
@@ -67,7 +67,7 @@ from ..tolerances import (
     SOLVER_GAP_TOL,
     UNCHANGED_VOLUME_RTOL,
 )
-from .api import as_strip_list
+from .closed_form import parallel_cut, sequential_cuts
 from .conic import (
     ACCEPTED_STATUSES,
     CompiledConicProblem,
@@ -80,9 +80,9 @@ from .joint import (
     NormalizedProblem,
     chebyshev_radius,
     confirm_empty,
-    degenerate_region_result,
     normalize,
     screen,
+    sequential_fallback,
 )
 from .result import Certificate, FusionResult, FusionStatus
 from .rigorous import exact_region, s_procedure_certifies
@@ -93,11 +93,9 @@ __all__ = [
     "NormalizedProblem",
     "QuadraticData",
     "SdpFusion",
-    "as_strip_list",
     "certified_inflation",
     "chebyshev_radius",
     "compiled_sdp",
-    "degenerate_region_result",
     "lmi_violation_bound",
     "normalize",
     "screen",
@@ -305,8 +303,6 @@ def _preconditioner(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> tuple[Elli
     SDP a far better conditioned frame. The returned volume is the single cuts' best (for one
     strip it is the exact optimum, used as the lower bound of the certificate).
     """
-    from .closed_form import parallel_cut, sequential_cuts
-
     best, best_vol = ellipsoid, ellipsoid.volume
     for s in strips:
         r = parallel_cut(ellipsoid, s)
@@ -393,7 +389,8 @@ def sdp_fusion(
     Raises
     ------
     SolverError
-        The conic solver failed or returned an unaccepted status.
+        The conic solver failed or returned an unaccepted status, or its point could not be
+        certified (``fuse`` returns the sequential closed form instead, by default).
 
     Notes
     -----
@@ -411,11 +408,8 @@ def sdp_fusion(
     t0 = time.perf_counter()
     items = as_strip_list(ellipsoid, strips)
     norm = normalize(ellipsoid, items)
-    scr = screen(norm, "sdp", t0, cut_tol=cut_tol)
+    scr = screen(norm, items, "sdp", t0, cut_tol=cut_tol)
     if scr.final is not None:
-        if scr.final.status is FusionStatus.EMPTY:
-            return confirm_empty(ellipsoid, items, norm, "sdp", t0, scr.constraint_status,
-                                 scr.final.message)
         return scr.final
     idx = list(scr.active)
     lo_z, hi_z = norm.clipped(idx)
@@ -433,8 +427,9 @@ def sdp_fusion(
                                  f"strips {idx} have no common point in the ellipsoid "
                                  f"(Chebyshev radius {radius:.3g})")
         if radius <= empty_tol:
-            return degenerate_region_result(ellipsoid, items, "sdp", t0, scr.constraint_status,
-                                            radius)
+            return sequential_fallback(ellipsoid, items, "sdp", t0, scr.constraint_status,
+                                       f"the region has (numerically) empty interior "
+                                       f"(inscribed radius {radius:.3g} in normalized units)")
     active = [items[i] for i in idx]
     reference, ref_vol = _preconditioner(ellipsoid, active)
     quad, Lr, cr = sdp_quadratic_data(norm, idx, reference)
@@ -448,7 +443,12 @@ def sdp_fusion(
     c_w = -np.linalg.solve(X, bt)  # centre −X⁻¹b̃
     P_w = np.linalg.inv(X)  # shape X⁻¹
     P_x = Lr @ P_w @ Lr.T
-    candidate = Ellipsoid(cr + Lr @ c_w, 0.5 * (P_x + P_x.T))
+    try:
+        candidate = Ellipsoid(cr + Lr @ c_w, 0.5 * (P_x + P_x.T))
+    except ValidationError:  # an ellipse thinner than float64 resolves (eigenvalue ratio)
+        return sequential_fallback(ellipsoid, items, "sdp", t0, scr.constraint_status,
+                                   "the SDP's ellipse is not positive definite to working "
+                                   "precision (a region too thin)")
     fused, pad = certified_inflation(ellipsoid, active, candidate, t, quad, Lr, viol)
     if fused is None:
         raise SolverError(
