@@ -244,11 +244,6 @@ class CompiledConicProblem:
                 and np.allclose(A.toarray(), -A_ref.toarray(), atol=atol)):
             raise SolverError("compiled conic data disagree with cvxpy's apply_parameters")
 
-    @property
-    def n_variables(self) -> int:
-        """Number of columns of the canonical problem."""
-        return self._nx
-
     def dual_offset(self, name: str) -> int:
         """Row offset of a recorded constraint in Clarabel's dual vector ``z``."""
         return self._dual_offsets[name]
