@@ -12,6 +12,7 @@ Nothing here uses the toolkit.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from decimal import Decimal, localcontext
@@ -140,3 +141,103 @@ def minkowski_boundary_points(ellipsoids: Sequence[tuple[np.ndarray, np.ndarray]
                 x = [x[i] + c[i] + Qg[i] / s for i in range(n)]
             pts.append(x)
         return pts
+
+
+def _solve(G: list[list[Decimal]], b: Vec) -> Vec | None:
+    """``G⁻¹b`` by Gaussian elimination with partial pivoting; None if ``G`` is singular."""
+    k = len(b)
+    A = [row[:] + [b[i]] for i, row in enumerate(G)]
+    for j in range(k):
+        p = max(range(j, k), key=lambda i: abs(A[i][j]))
+        if abs(A[p][j]) <= D(10) ** -40:
+            return None
+        A[j], A[p] = A[p], A[j]
+        for i in range(j + 1, k):
+            f = A[i][j] / A[j][j]
+            A[i] = [x - f * y for x, y in zip(A[i], A[j], strict=True)]
+    out = [D(0)] * k
+    for i in reversed(range(k)):
+        out[i] = (A[i][k] - sum(A[i][j] * out[j] for j in range(i + 1, k))) / A[i][i]
+    return out
+
+
+def region_points(c: np.ndarray, P: np.ndarray,
+                  strips: Sequence[tuple[np.ndarray, float, float]],
+                  rng: np.random.Generator, n_samples: int = 6,
+                  prec: int = PREC) -> list[Vec]:
+    """Points on the TRUE boundary of ``E(c, P) ∩ strips`` (any n, any number of strips).
+
+    In ``z = L⁻¹(x − c)`` the region is the unit ball cut by the planes ``nₖᵀz ≤ βₖ`` (unit
+    ``nₖ``, each finite strip edge that cuts the ball). Its extreme points lie where a set
+    ``S`` of at most ``n`` planes meets the sphere: the flat ``{nₛᵀz = βₛ, s ∈ S}`` has its
+    point nearest the origin at ``z₀ = N_Sᵀ(N_S N_Sᵀ)⁻¹β_S`` and meets the sphere in a sphere of
+    radius ``√(1 − |z₀|²)`` and dimension ``n − 1 − |S|`` (two points for ``|S| = n − 1``); for
+    ``|S| = n`` the vertex ``z₀`` itself counts when ``|z₀| ≤ 1``. Per flat, ``n_samples``
+    random points of that sphere (both points of a 0-sphere) and, for ``S = ∅``, the cap tips
+    ``−nₖ``, are kept when they satisfy every other plane; returned in ``x``. [] if none (the
+    region is empty).
+    """
+    n = c.shape[0]
+    with localcontext() as ctx:
+        ctx.prec = prec
+        cd = [_dec(v) for v in c]
+        L = _cholesky(_sym(P))
+        planes: list[tuple[Vec, Decimal]] = []
+        for a, lo, hi in strips:
+            ad = [_dec(v) for v in a]
+            w = [sum(L[i][j] * ad[i] for i in range(n)) for j in range(n)]  # Lᵀa
+            tau = sum(x * x for x in w).sqrt()
+            e = [x / tau for x in w]
+            ac = sum(x * y for x, y in zip(ad, cd, strict=True))
+            for sgn, bound in ((1, hi), (-1, lo)):
+                if math.isinf(bound):
+                    continue
+                beta = sgn * (_dec(bound) - ac) / tau  # (±e)ᵀz ≤ β
+                if beta < -1:
+                    return []  # the strip misses the ball
+                if beta < 1:
+                    planes.append(([sgn * x for x in e], beta))
+        tol = D(10) ** -(prec - 10)
+
+        def keep(z: Vec, skip: tuple[int, ...]) -> bool:
+            return all(sum(x * y for x, y in zip(nk, z, strict=True)) <= bk + tol
+                       for k, (nk, bk) in enumerate(planes) if k not in skip)
+
+        zs: list[Vec] = []
+        for size in range(min(n, len(planes)) + 1):
+            for S in itertools.combinations(range(len(planes)), size):
+                rows = [planes[s][0] for s in S]
+                G = [[sum(x * y for x, y in zip(r1, r2, strict=True)) for r2 in rows]
+                     for r1 in rows]
+                lam = _solve(G, [planes[s][1] for s in S]) if S else []
+                if lam is None:
+                    continue  # parallel planes
+                z0 = [sum((lam[k] * rows[k][i] for k in range(size)), D(0)) for i in range(n)]
+                rho2 = 1 - sum(x * x for x in z0)
+                if rho2 < 0:
+                    continue
+                cands: list[Vec] = []
+                if size == n:
+                    cands.append(z0)
+                else:
+                    rho = rho2.sqrt()
+                    gens = [[_dec(v) for v in rng.standard_normal(n)] for _ in range(n_samples)]
+                    if not S:
+                        cands += [[-x for x in nk] for nk, _b in planes]  # the cap tips
+                    for g in gens:
+                        mu = _solve(G, [sum(x * y for x, y in zip(r, g, strict=True))
+                                        for r in rows]) if S else []
+                        if mu is None:
+                            continue
+                        v = [g[i] - sum((mu[k] * rows[k][i] for k in range(size)), D(0))
+                             for i in range(n)]  # g projected off span(N_S)
+                        nv = sum(x * x for x in v).sqrt()
+                        if nv == 0:
+                            continue
+                        cands.append([z0[i] + rho * v[i] / nv for i in range(n)])
+                        if size == n - 1:  # a 0-sphere: both of its points
+                            cands.append([z0[i] - rho * v[i] / nv for i in range(n)])
+                            break
+                zs += [z for z in cands if keep(z, S)]
+        return [[cd[i] + sum(L[i][j] * z[j] for j in range(i + 1)) for i in range(n)]
+                for z in zs]
