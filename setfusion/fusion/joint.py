@@ -399,7 +399,8 @@ def sequential_fallback(
     touches the prior, a region with (numerically) empty interior, whose minimum-volume
     ellipsoid is not attained (its infimum is 0), an emptiness that no certificate confirms,
     an SDP point that is not positive definite, a solver failure (``fuse``'s
-    ``on_solver_error="fallback"``).
+    ``on_solver_error="fallback"``). ``docs/rounding.md``, "The joint methods: a strip that
+    touches the prior".
     """
     order = [first] + [j for j in range(len(strips)) if j != first]
     seq = sequential_cuts(ellipsoid, [strips[j] for j in order])
