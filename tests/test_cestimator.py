@@ -383,8 +383,10 @@ def test_solver_fault_falls_back_to_a_certified_method(world: WorldMap, sensor: 
     real_fuse = ce.fuse
     calls: list[str] = []
 
-    def failing_fuse(ellipsoid: Ellipsoid, strips: list, *, method: str) -> object:
+    def failing_fuse(ellipsoid: Ellipsoid, strips: list, *, method: str,
+                     on_solver_error: str) -> object:
         calls.append(method)
+        assert on_solver_error == "raise"  # the estimator runs its own fallback chain
         if method in ("sdp", "exact"):
             raise SolverError(f"injected {method} failure")
         return real_fuse(ellipsoid, strips, method=method)
