@@ -369,6 +369,7 @@ PREDICTION_MODULES: tuple[str, ...] = (
     "setfusion.validation",
     "setfusion.estimator",
     "setfusion.estimator.cestimator",
+    "setfusion.estimator.config",
     "setfusion.estimator.constraints",
     "setfusion.estimator.core",
     "setfusion.estimator.ekf",

@@ -5,6 +5,7 @@
 * :mod:`~setfusion.estimator.matching` — hypotheses, predicted scans, the mapping 𝓕, the gate;
 * :mod:`~setfusion.estimator.lines` — TLS lines with guaranteed parameter bounds;
 * :mod:`~setfusion.estimator.constraints` — strips and orientation intervals from lines;
+* :mod:`~setfusion.estimator.config` — the estimator's configuration;
 * :mod:`~setfusion.estimator.cestimator` — the estimation cycle and its result;
 * :mod:`~setfusion.estimator.prediction` — the shared prediction path (used by the SUF planner);
 * :mod:`~setfusion.estimator.ekf` — the EKF baseline on the same lines;
@@ -13,12 +14,12 @@
 
 from .cestimator import (
     CEstimator,
-    CEstimatorConfig,
     EstimationResult,
     EstimationStatus,
     SolverFallback,
     StageTimings,
 )
+from .config import CEstimatorConfig
 from .constraints import LineConstraint, RejectedConstraint, RejectionReason
 from .ekf import EkfConfig, EkfLocalizer, EkfUpdateResult
 from .lines import LineBoundConfig, LineFit, LineStatus, fit_line, line_covariance

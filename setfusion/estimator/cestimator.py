@@ -61,7 +61,7 @@ import enum
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -75,10 +75,10 @@ from ..fusion.orientation import OrientationFusionResult, intersect_arc
 from ..fusion.result import FusionResult, FusionStatus
 from ..sets import AngleInterval, Ellipsoid, Strip
 from ..tolerances import ANGLE_TOL, CUT_TOL, SHALLOW_CUT_MARGIN
-from ..validation import check_finite_scalar
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
-from ..world.odometry import MotionCommand, OdometryErrorBounds
+from ..world.odometry import MotionCommand
+from .config import CEstimatorConfig
 from .constraints import (
     LineConstraint,
     RejectedConstraint,
@@ -91,14 +91,12 @@ from .core import (
     fit_segment_lines,
     gating_passes,
     line_arc,
-    line_params,
     line_strip,
     workspace_record,
 )
-from .lines import LineBoundConfig, LineFit, LineStatus, point_error_bound
+from .lines import LineFit, LineStatus, point_error_bound
 from .maintenance import maintain_many
 from .matching import (
-    MatchingConfig,
     MatchResult,
     PointCode,
     gate_points,
@@ -118,7 +116,6 @@ __all__ = [
     "StageTimings",
 ]
 
-_METHODS = ("closed_form", "sdp", "exact", "sequential", "deller")
 _LINE_REASON = {
     LineStatus.TOO_FEW: RejectionReason.TOO_FEW_POINTS,
     LineStatus.TOO_SHORT: RejectionReason.LINE_TOO_SHORT,
@@ -160,107 +157,6 @@ class EstimationStatus(enum.Enum):
     def fused(self) -> bool:
         """Whether constraints were fused into the consensus."""
         return self in (EstimationStatus.UPDATED, EstimationStatus.PARTIAL)
-
-
-@dataclass(frozen=True)
-class CEstimatorConfig:
-    """Configuration of the C-estimator.
-
-    Parameters
-    ----------
-    lines : LineBoundConfig
-        Line bounds (``min_points`` etc.; shared with the prediction path).
-    matching : MatchingConfig
-        Hypotheses and score.
-    method : str
-        Location fusion: ``"closed_form"`` (sequential parallel cuts, default), ``"sdp"``,
-        ``"exact"`` (or ``"sequential"``, ``"deller"``), see :func:`setfusion.fusion.api.fuse`.
-    max_rejected : int or None
-        q of the q-relaxed fusion: at most this many inconsistent constraints are dropped
-        (None: no cap), see the module docstring.
-    trim_threshold : float
-        Outlier trimming of a line: a point whose TLS residual exceeds this many ``dᵢ`` is
-        removed (repeatedly).
-    max_trim_fraction : float
-        At most this fraction of a line's points may be trimmed; a line needing more is
-        rejected as inconsistent.
-    max_unexplained : float or None
-        If more than this fraction of the returns fit no map segment for any pose of X̃
-        (:attr:`PointCode.UNEXPLAINED`; a correct scan has none apart from outliers), the scan
-        is declared inconsistent with X̃ and nothing is fused (None: no such test).
-    odometry : OdometryErrorBounds or None
-        Needed only for the estimation delay (``estimate(..., delay=...)``).
-    clip_to_workspace : bool
-        Use the prior knowledge that the robot's centre lies in the navigable surface eroded
-        by ``robot_radius`` (a robot whose disk left the surface has collided), as the convex
-        half-planes ``C`` of :func:`setfusion.estimator.constraints.workspace_strips`: a fused
-        X̂ is cut by ``C``'s slabs centred on its centre (:meth:`CEstimator.clip`; sound,
-        keeps the centre, a shallow cut changes nothing; it bounds the extent along a
-        direction the scans never constrain) and the gate's facing
-        test uses the exact support of ``X̃ ∩ C`` (:func:`~.matching.facing_segments_clipped`),
-        so a location set that extends beyond the surface along an unobservable direction
-        does not make the back of an edge "visible". Default True.
-    robot_radius : float or None
-        Radius (in) by which the surface is eroded for ``clip_to_workspace``; None: the map's
-        ``robot_radius`` (0 if the map has none).
-    directed_gate : bool
-        In the gate, a point's candidate segments are also restricted to those whose front
-        its beam can hit (the true beam direction lies in ``θ̂ + βᵢ ± (w + ε_β)`` and a ray
-        hits the front of segment k only if ``n_kᵀu < 0``; :func:`~.matching.front_hittable`).
-        Sound; it removes the ambiguity of points near an edge whose end faces some pose of
-        X̃ faces but no beam of this direction can hit. Default True. (With
-        ``clip_to_workspace=False`` and ``directed_gate=False`` the gate is the one mirrored
-        by :mod:`setfusion.estimator.prediction`.)
-    """
-
-    lines: LineBoundConfig = field(default_factory=LineBoundConfig)
-    matching: MatchingConfig = field(default_factory=MatchingConfig)
-    method: str = "closed_form"
-    max_rejected: int | None = None
-    trim_threshold: float = 1.5
-    max_trim_fraction: float = 0.25
-    max_unexplained: float | None = 0.3
-    odometry: OdometryErrorBounds | None = None
-    clip_to_workspace: bool = True
-    robot_radius: float | None = None
-    directed_gate: bool = True
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.lines, LineBoundConfig):
-            raise ConfigError(f"lines: expected a LineBoundConfig, found {self.lines!r}")
-        if not isinstance(self.matching, MatchingConfig):
-            raise ConfigError(f"matching: expected a MatchingConfig, found {self.matching!r}")
-        if self.method not in _METHODS:
-            raise ConfigError(f"method: expected one of {_METHODS}, found {self.method!r}")
-        if self.max_rejected is not None and (
-            int(self.max_rejected) != self.max_rejected or self.max_rejected < 0
-        ):
-            raise ConfigError(
-                f"max_rejected: expected an integer >= 0 or None, found {self.max_rejected!r}"
-            )
-        t = check_finite_scalar(self.trim_threshold, "trim_threshold")
-        if t < 1.0:
-            raise ConfigError(f"trim_threshold: expected a number >= 1, found {t}")
-        f = check_finite_scalar(self.max_trim_fraction, "max_trim_fraction")
-        if not 0.0 <= f < 1.0:
-            raise ConfigError(f"max_trim_fraction: expected a number in [0, 1), found {f}")
-        if self.max_unexplained is not None:
-            u = check_finite_scalar(self.max_unexplained, "max_unexplained")
-            if not 0.0 <= u < 1.0:
-                raise ConfigError(f"max_unexplained: expected a number in [0, 1) or None, "
-                                  f"found {u}")
-        if self.odometry is not None and not isinstance(self.odometry, OdometryErrorBounds):
-            raise ConfigError(f"odometry: expected OdometryErrorBounds, found {self.odometry!r}")
-        if not isinstance(self.clip_to_workspace, bool):
-            raise ConfigError(f"clip_to_workspace: expected true or false, found "
-                              f"{self.clip_to_workspace!r}")
-        if not isinstance(self.directed_gate, bool):
-            raise ConfigError(f"directed_gate: expected true or false, found "
-                              f"{self.directed_gate!r}")
-        if self.robot_radius is not None:
-            rr = check_finite_scalar(self.robot_radius, "robot_radius")
-            if rr < 0.0:
-                raise ConfigError(f"robot_radius: expected a number >= 0 or None, found {rr}")
 
 
 @dataclass(frozen=True)
@@ -483,7 +379,7 @@ class CEstimator:
         normals = np.stack([np.cos(self._alpha), np.sin(self._alpha)], axis=1)  # n(αₘ)
         normals.setflags(write=False)
         self._normals = normals
-        self._lp = line_params(cfg)
+        self._lp = cfg.line_params()
         self._beam_angles = kernel_array(sensor.beam_angles)  # writeable: one kernel signature
         self._predict = serial_predictor(world, sensor.max_range)
         # the workspace prior, as the shared core builds it for the prediction too

@@ -28,7 +28,7 @@ Kernel inputs are the records of :mod:`setfusion.estimator.records`.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, NamedTuple, Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numba import njit
@@ -45,9 +45,6 @@ from .lines import narrow_arc, p_stage, trimmed_phi_stage
 from .matching import gate_beams
 from .records import GateState, LineParams, SegmentTable, WorkspacePrior, workspace_prior
 
-if TYPE_CHECKING:  # the configuration's module imports this one
-    from .cestimator import CEstimatorConfig
-
 __all__ = [
     "LINE_ACTIVE",
     "LINE_NOT_SEEN",
@@ -62,7 +59,6 @@ __all__ = [
     "fuse_strips",
     "gating_passes",
     "line_arc",
-    "line_params",
     "line_strip",
     "pass_rows",
     "workspace_record",
@@ -409,14 +405,6 @@ def pass_rows(rows: np.ndarray, beta: FloatArray, ranges: FloatArray, segs: np.n
     r = kernel_array(rows, np.int64)
     run_chunks(_pass_chunk, r.shape[0], r, kernel_array(beta), ranges, segs, d2, seg, ws, lp, gb,
                float(max_unexplained), out, parallel=parallel)
-
-
-def line_params(config: CEstimatorConfig) -> LineParams:
-    """The :class:`LineParams` of a ``CEstimatorConfig`` (its ``lines`` and trimming fields)."""
-    lc = config.lines
-    return LineParams(int(lc.min_points), int(lc.pairs_per_end), float(lc.max_pair_sine),
-                      int(lc.robust_points), float(config.trim_threshold),
-                      float(config.max_trim_fraction))
 
 
 def alloc_outputs(P: int, K: int) -> PassOutputs:

@@ -7,7 +7,7 @@ fuses them with a prior (:func:`predict_uncertainty`), for many poses at once.
 
 What "exactly" means: for a pose ``X``, a prior ``PriorModel(R, w)`` (a disk of radius ``R``
 around ``X[:2]`` and the arc ``θ ± w``) and a
-:class:`~setfusion.estimator.cestimator.CEstimatorConfig` (the default unless given), the result
+:class:`~setfusion.estimator.config.CEstimatorConfig` (the default unless given), the result
 equals what
 :meth:`setfusion.estimator.cestimator.CEstimator.estimate` with that configuration and
 closed-form fusion returns for ``Consensus.around(X, R, w)`` and the ideal scan from ``X``
@@ -65,7 +65,7 @@ from ..validation import check_positive, check_shape
 from ..world.laser import LaserSensor
 from ..world.maps import WorldMap
 from ..world.raycast import cast_scan
-from .cestimator import CEstimatorConfig
+from .config import CEstimatorConfig
 from .core import (
     LINE_ACTIVE,
     LINE_NOT_SEEN,
@@ -75,7 +75,6 @@ from .core import (
     clip_to_slabs,
     fuse_strips,
     gating_passes,
-    line_params,
     pass_rows,
     workspace_record,
 )
@@ -207,7 +206,7 @@ class _Setup:
     def __init__(self, world: WorldMap, sensor: LaserSensor, config: CEstimatorConfig) -> None:
         self.seg = segment_table(world)
         self.ws = workspace_record(world, config.clip_to_workspace, config.robot_radius)
-        self.lp = line_params(config)
+        self.lp = config.line_params()
         self.config = config
         self.sensor = sensor
         self.world = world
