@@ -301,17 +301,9 @@ class SufField:
         """
         return GridField2D.from_array(self.xs, self.ys, self.min_over_theta())
 
-    def theta_halfwidth2d(self) -> GridField2D:
-        """σθ at the minimizing heading, as a :class:`~planning.graph.GridField2D`."""
-        return GridField2D.from_array(self.xs, self.ys, self.component_at_min("theta_halfwidth"))
-
     def component2d(self, name: str) -> GridField2D:
         """:meth:`component_at_min` as a :class:`~planning.graph.GridField2D`."""
         return GridField2D.from_array(self.xs, self.ys, self.component_at_min(name))
-
-    def clearance2d(self) -> GridField2D:
-        """Return the clearance map as a :class:`~planning.graph.GridField2D`."""
-        return GridField2D.from_array(self.xs, self.ys, self.clearance)
 
     def index_of(self, pose: ArrayLike) -> tuple[int, int, int]:
         """Grid index (i, j, k) of the configuration nearest to ``pose`` (x, y, θ)."""

@@ -43,7 +43,7 @@ from ..world.maps import WorldMap
 from .constraints import workspace_strips
 from .lines import narrow_arc, p_stage, trimmed_phi_stage
 from .matching import gate_beams
-from .records import GateState, LineParams, SegmentTable, WorkspacePrior, workspace_prior
+from .records import LineParams, SegmentTable, WorkspacePrior, gate_state, workspace_prior
 
 __all__ = [
     "LINE_ACTIVE",
@@ -288,17 +288,10 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
     """Gate, lines, orientation fusion and strips of row g (one gating pass)."""
     B = beta.shape[0]
     K = seg.alpha.shape[0]
-    p00 = gb.shape[g, 0]
-    p01 = gb.shape[g, 1]
-    p11 = gb.shape[g, 2]
-    det = p00 * p11 - p01 * p01
-    tr2 = 0.5 * (p00 + p11)
-    a_max = math.sqrt(tr2 + math.sqrt(0.25 * (p00 - p11) ** 2 + p01 * p01))  # √λ_max(P)
     w = gb.prior_w[g]
-    w_gate = min(gb.gate_w[g], math.pi)
-    h = min(w_gate + gb.bearing_bound, math.pi) if gb.directed else -1.0
-    gs = GateState(gb.cx[g], gb.cy[g], gb.theta[g], p00, p01, p11, p11 / det, -p01 / det,
-                   p00 / det, a_max, 2.0 * math.sin(0.5 * w_gate), h, gb.clip)
+    gs = gate_state(gb.cx[g], gb.cy[g], gb.theta[g], gb.shape[g, 0], gb.shape[g, 1],
+                    gb.shape[g, 2], gb.gate_w[g], gb.bearing_bound if gb.directed else -1.0,
+                    gb.clip)
     rho = ranges[g]
     d = d2[g]
     if gb.use_gate:

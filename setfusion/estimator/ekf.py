@@ -32,7 +32,7 @@ from ..sets import AngleInterval, Ellipsoid, wrap_angle
 from ..validation import check_finite_scalar, check_instance, check_shape, check_spd
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
-from ..world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
+from ..world.odometry import ERROR_FIELDS, MotionCommand, OdometryErrorBounds, odometer_pose
 from .core import workspace_record
 from .lines import (
     LineBoundConfig,
@@ -131,7 +131,8 @@ class EkfUpdateResult:
 def motion_jacobians(pose: ArrayLike, command: MotionCommand) -> tuple[Matrix, FloatArray]:
     """Jacobians of the motion model at zero error: ``F = ∂x′/∂x`` (3×3), ``G = ∂x′/∂e`` (3×6).
 
-    Error order ``e = (ε_d, η_d, κ, ε_φ, η_φ, η_θ)`` (the fields of ``OdometryErrorBounds``).
+    Error order ``e = (ε_d, η_d, κ, ε_φ, η_φ, η_θ)``, that of
+    :data:`~setfusion.world.odometry.ERROR_FIELDS`.
     With ``θ₁ = θ + u``, ``s = d``: ``x′ = x + s cos θ₁``, ``y′ = y + s sin θ₁``, and the chord
     direction ``θ₁ + κs/2`` gives ``∂(x′, y′)/∂κ = (s²/2)(−sin θ₁, cos θ₁)``.
     """
@@ -213,9 +214,8 @@ class EkfLocalizer:
         self._r = np.asarray(seg.distance)
         self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
         self._predict = serial_predictor(world, sensor.max_range)
-        self._var_e = np.array([getattr(odometry, n) ** 2 / 3.0 for n in (
-            "distance_scale", "distance_noise", "drift_per_inch", "turn_scale", "turn_noise",
-            "heading_noise")])  # uniform ±b → b²/3
+        # uniform ±b → b²/3, in the error order of motion_jacobians (the schema's)
+        self._var_e = np.array([getattr(odometry, n) ** 2 / 3.0 for n in ERROR_FIELDS])
         self._var_range = sensor.range_bound ** 2 / 3.0
         self._var_bearing = sensor.bearing_bound ** 2 / 3.0
         # the same workspace prior as the C-estimator's (one construction: core.workspace_record)

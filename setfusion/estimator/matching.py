@@ -641,8 +641,12 @@ def gate_points(
         the point is farther than this from its placement.
     """
     E = consensus.location
-    gs = gate_state(E.center, E.shape, consensus.orientation.center,
-                    consensus.orientation.halfwidth, bearing_bound, workspace is not None)
+    P = E.shape
+    arc = consensus.orientation
+    gs = gate_state(float(E.center[0]), float(E.center[1]), arc.center, float(P[0, 0]),
+                    float(0.5 * (P[0, 1] + P[1, 0])), float(P[1, 1]), arc.halfwidth,
+                    -1.0 if bearing_bound is None else float(bearing_bound),
+                    workspace is not None)
     ws = workspace if workspace is not None else workspace_prior(None, None)
     rho = kernel_array(ranges)  # writeable C arrays: gate_beams is compiled once
     codes = gate_beams(rho, kernel_array(bearings), kernel_array(point_bounds),

@@ -15,6 +15,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from .._typing import FloatArray
 from ..world.maps import WorldMap
@@ -149,21 +150,20 @@ def workspace_prior(A: FloatArray | None, b: FloatArray | None,
     return WorkspacePrior(A2, b2, sa, slo, shi)
 
 
-def gate_state(center: FloatArray, shape: FloatArray, theta: float, halfwidth: float,
-               bearing_bound: float | None, clip: bool) -> GateState:
-    """The :class:`GateState` of a consensus ``E(center, shape) × [θ ± w]``.
+@njit(cache=True)
+def gate_state(cx: float, cy: float, theta: float, p00: float, p01: float, p11: float,
+               halfwidth: float, bearing_bound: float, clip: bool) -> GateState:
+    """The :class:`GateState` of a consensus ``E(c, P) × [θ ± w]`` (the one builder).
 
-    ``bearing_bound`` is ε_β for the directed gate (None: no beam-direction test); ``clip``
-    selects the facing test over ``E ∩ C``.
+    ``P = [[p00, p01], [p01, p11]]`` (symmetrized by the caller); ``bearing_bound`` is ε_β for
+    the directed gate (negative: no beam-direction test); ``clip`` selects the facing test over
+    ``E ∩ C``. The estimator's gate (:func:`~.matching.gate_points`) and the batched pass of
+    :mod:`setfusion.estimator.core` both build it here.
     """
-    p00 = float(shape[0, 0])
-    p01 = float(0.5 * (shape[0, 1] + shape[1, 0]))
-    p11 = float(shape[1, 1])
     det = p00 * p11 - p01 * p01
-    w = min(float(halfwidth), math.pi)
+    w = min(halfwidth, math.pi)
     tr2 = 0.5 * (p00 + p11)
     a_max = math.sqrt(tr2 + math.sqrt(0.25 * (p00 - p11) ** 2 + p01 * p01))  # √λ_max(P)
-    h = -1.0 if bearing_bound is None else min(w + float(bearing_bound), math.pi)
-    return GateState(float(center[0]), float(center[1]), float(theta), p00, p01, p11,
-                     p11 / det, -p01 / det, p00 / det, a_max, 2.0 * math.sin(0.5 * w), h,
-                     bool(clip))
+    h = min(w + bearing_bound, math.pi) if bearing_bound >= 0.0 else -1.0  # min(w + ε_β, π)
+    return GateState(cx, cy, theta, p00, p01, p11, p11 / det, -p01 / det, p00 / det,  # Q = P⁻¹
+                     a_max, 2.0 * math.sin(0.5 * w), h, clip)
