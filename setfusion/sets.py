@@ -24,6 +24,7 @@ from functools import cached_property
 from operator import attrgetter
 
 import numpy as np
+from numba import njit
 
 from ._typing import ArrayLike, BoolArray, FloatArray, Matrix, Vector
 from .errors import ShapeError, ValidationError
@@ -526,6 +527,52 @@ class Interval:
         return Interval(lo, hi) if lo <= hi else None
 
 
+@njit(cache=True)
+def arc_offset(center: float, c0: float) -> float:
+    """``center − c₀`` brought to ``[−π, π]``: an arc's centre relative to the reference ``c₀``."""
+    d = center - c0
+    return d - TWO_PI * round(d / TWO_PI)  # the representative nearest 0 (mod 2π)
+
+
+@njit(cache=True)
+def intersect_arc(lo: float, hi: float, rel: float, half: float,
+                  tol: float) -> tuple[float, float, bool]:
+    """Relation (7) on arcs relative to ``c₀``: ``c₀ + [lo, hi]`` ∩ ``c₀ + rel ± half``.
+
+    The one arc intersection of the toolkit (:meth:`AngleInterval.intersect`, the orientation
+    fusion of :mod:`setfusion.fusion.orientation`, the estimation cycle). ``[lo, hi]`` is the
+    current arc (``−π ≤ lo ≤ hi ≤ π``, or ``∓inf``: the whole circle), ``rel`` the constraint's
+    centre relative to ``c₀`` (:func:`arc_offset`), ``half ≥ 0`` its half-width. Returns
+    ``(lo', hi', ok)``; ``ok`` is False when the arcs miss each other by more than ``tol``, a
+    meeting within ``tol`` gives the single angle ``lo' = hi'``. When they meet in two pieces
+    (widths adding to more than 2π) the result is the smallest arc of ``[lo, hi]`` containing
+    both (an outer bound).
+
+    Notes
+    -----
+    Paper section 4.2, relation (7): ``ε̂ = [max(θᵢ − σθᵢ, θ̃ − σθ̃), min(θᵢ + σθᵢ, θ̃ + σθ̃)]``
+    on each branch ``rel + 2πk`` of the constraint (``docs/theory.md``, "Orientation fusion").
+    """
+    if half >= math.pi:  # the constraint is the whole circle
+        return lo, hi, True
+    if not hi - lo < TWO_PI:  # the current arc is the whole circle: the constraint's
+        return rel - half, rel + half, True
+    new_lo = math.inf
+    new_hi = -math.inf
+    for k in range(3):
+        shift = (0.0, -TWO_PI, TWO_PI)[k]  # the branch of rel, then its neighbours
+        g_lo = rel - half + shift
+        g_hi = rel + half + shift
+        if g_lo > hi + tol or g_hi < lo - tol:
+            continue  # this branch misses
+        b_lo = max(lo, g_lo)  # max(θᵢ − σθᵢ, θ̃ − σθ̃)
+        new_lo = min(new_lo, b_lo)
+        new_hi = max(new_hi, max(b_lo, min(hi, g_hi)))  # min(θᵢ + σθᵢ, θ̃ + σθ̃), ≥ b_lo
+    if new_lo > new_hi:
+        return lo, hi, False
+    return new_lo, new_hi, True
+
+
 @dataclass(frozen=True)
 class AngleInterval:
     """An arc ``[θ − w, θ + w]`` of the circle (radians), ``0 ≤ w``; ``w ≥ π`` is the circle.
@@ -597,7 +644,7 @@ class AngleInterval:
         return bool(inside) if np.ndim(inside) == 0 else inside
 
     def intersect(self, other: AngleInterval, tol: float = ANGLE_TOL) -> AngleInterval | None:
-        """Intersection on the circle, or ``None`` when empty.
+        """Intersection on the circle (relation (7), :func:`intersect_arc`), or ``None``.
 
         When the two arcs meet in two pieces (possible only if their widths add to more than
         2π), the smallest arc containing both pieces is returned: an outer bound, as
@@ -607,18 +654,11 @@ class AngleInterval:
             return self
         if self.is_full:
             return other
-        w1, w2 = self.halfwidth, other.halfwidth
-        d = float(wrap_angle(other.center - self.center))  # other's centre on self's branch
-        pieces: list[tuple[float, float]] = []
-        for shift in (-TWO_PI, 0.0, TWO_PI):
-            lo = max(-w1, d + shift - w2)
-            hi = min(w1, d + shift + w2)
-            if lo <= hi + tol:
-                pieces.append((lo, max(lo, hi)))
-        if not pieces:
+        w = self.halfwidth
+        lo, hi, ok = intersect_arc(-w, w, arc_offset(other.center, self.center),
+                                   other.halfwidth, tol)
+        if not ok:
             return None
-        lo = min(p[0] for p in pieces)
-        hi = max(p[1] for p in pieces)
         return AngleInterval.from_trusted(self.center + 0.5 * (lo + hi), 0.5 * (hi - lo))
 
 

@@ -1,18 +1,13 @@
-"""Constraints from lines: sign conventions against the map's outward normals, and emptiness."""
+"""Constraints from lines as the estimator builds them: signs against the map, emptiness."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-import pytest
 
-from setfusion.estimator.constraints import (
-    orientation_from_line,
-    strip_from_line,
-    strip_misses,
-)
-from setfusion.estimator.lines import fit_line
+from setfusion.estimator import CEstimator, Consensus
+from setfusion.estimator.constraints import strip_misses
 from setfusion.sets import Ellipsoid, Strip
 from setfusion.world import WorldMap, free_mask
 from setfusion.world.laser import LaserSensor
@@ -25,11 +20,13 @@ ROOM = {
 }
 
 
-def test_exact_line_of_each_visible_segment_matches_the_map() -> None:
-    # noise-free scans: the TLS line of the points of segment m is (αₘ − θ, rₘ − n(αₘ)ᵀt)
+def test_estimator_constraints_of_exact_lines_match_the_map() -> None:
+    # noise-free scans through the estimator: each constraint's line is (αₘ − θ, rₘ − n(αₘ)ᵀt),
+    # γ (relation (3)) holds θ, the strip (relation (2)) holds t with the MAP's normal
     world = WorldMap.from_dict(ROOM)
     sensor = LaserSensor(n_beams=720, max_range=200.0, range_error=0.5,
                          bearing_error=math.radians(0.25))
+    est = CEstimator(world, sensor)
     seg = world.segments
     rng = np.random.default_rng(0)
     checked = 0
@@ -40,21 +37,21 @@ def test_exact_line_of_each_visible_segment_matches_the_map() -> None:
                 break
         pose = np.array([t[0], t[1], rng.uniform(-math.pi, math.pi)])
         scan = sensor.ideal_scan(world, pose)
-        for m in np.unique(scan.true_segment[scan.valid]):
-            idx = np.flatnonzero(scan.valid & (scan.true_segment == m))
-            if idx.size < 10:
-                continue
-            f = fit_line(scan.ranges[idx], scan.angles[idx], sensor.range_bound,
-                         sensor.bearing_bound)
-            assert f.ok
+        res = est.estimate(Consensus.around(pose, 2.0, 0.05), scan)
+        assert res.status.fused, res.message
+        for c in res.constraints:
+            m = c.segment
             a, r = float(seg.normal_angle[m]), float(seg.distance[m])
-            assert math.remainder(f.phi - (a - pose[2]), 2 * math.pi) == pytest.approx(0, abs=1e-9)
-            assert f.p == pytest.approx(r - math.cos(a) * t[0] - math.sin(a) * t[1], abs=1e-9)
-            assert f.p < 0  # the robot is on the outward side
-            strip = strip_from_line(a, r, f.p_lo, f.p_hi)
-            assert strip.contains(t)
-            np.testing.assert_allclose(strip.normal, seg.normal[m])  # the MAP's normal
-            assert orientation_from_line(a, f.phi_lo, f.phi_hi).contains(pose[2])
+            p_true = r - math.cos(a) * t[0] - math.sin(a) * t[1]
+            assert abs(math.remainder(c.line.phi - (a - pose[2]), 2 * math.pi)) <= 1e-9
+            assert abs(c.line.p - p_true) <= 1e-9 and c.line.p < 0  # the robot faces the line
+            assert c.line.p_lo <= p_true <= c.line.p_hi  # the bound over Φ′ holds p*
+            assert c.strip.contains(t) and c.strip.lo == r - c.line.p_hi
+            np.testing.assert_allclose(c.strip.normal, seg.normal[m], atol=1e-15)  # the MAP's
+            assert c.orientation.contains(pose[2])
+            # Φ′ is Φ narrowed by the fused orientation: αₘ − Φ′ lies inside γ
+            for phi in (c.line.phi_lo, c.line.phi_hi):
+                assert c.orientation.contains(a - phi, tol=1e-12)
             checked += 1
     assert checked > 60
 

@@ -1,17 +1,23 @@
-"""Orientation fusion on the circle (relation (7)) and AngleInterval.intersect, by brute force."""
+"""Orientation fusion on the circle (relation (7)) and AngleInterval.intersect, by brute force;
+the C-estimator's report of its own orientation fusion against a 50-digit oracle."""
 
 from __future__ import annotations
 
 import math
 
+import mpmath
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from setfusion import AngleInterval, ValidationError
+from setfusion import AngleInterval, Ellipsoid, ValidationError
+from setfusion.estimator import CEstimator, Consensus
 from setfusion.fusion.orientation import fuse_orientation
 from setfusion.fusion.result import FusionStatus
+from setfusion.tolerances import ANGLE_TOL
+from setfusion.world import free_mask, load_paper_map, paper_sensor
 
 R, U, T, X = FusionStatus.REDUCED, FusionStatus.UNCHANGED, FusionStatus.TANGENT, FusionStatus.EMPTY
 
@@ -147,3 +153,64 @@ def test_fusion_is_sound_and_rejections_are_inconsistent(
             cs[i].halfwidth + res.interval.halfwidth - 1e-9)
     if cs and len(res.rejected) == len(cs):
         assert res.status is X and res.interval == p
+
+
+def _sequential_by_hand(prior: AngleInterval, arcs: list[AngleInterval]
+                        ) -> tuple[list[FusionStatus], mpmath.mpf, mpmath.mpf]:
+    """Relation (7) in 50 digits on the real line: each γ on the branch nearest the arc."""
+    lo = hi = None
+    if not prior.is_full:
+        c, w = mpmath.mpf(prior.center), mpmath.mpf(prior.halfwidth)
+        lo, hi = c - w, c + w
+    statuses = []
+    for g in arcs:
+        gc, gh = mpmath.mpf(g.center), mpmath.mpf(g.halfwidth)
+        if lo is None:  # the whole circle: the first γ itself
+            lo, hi = gc - gh, gc + gh
+            statuses.append(T if gh <= ANGLE_TOL else R)
+            continue
+        gc += 2 * mpmath.pi * mpmath.nint((0.5 * (lo + hi) - gc) / (2 * mpmath.pi))
+        new_lo, new_hi = max(lo, gc - gh), min(hi, gc + gh)
+        assert new_lo <= new_hi + ANGLE_TOL  # the estimator fuses consistent constraints only
+        new_hi = max(new_lo, new_hi)
+        before, after = (hi - lo) / 2, (new_hi - new_lo) / 2
+        statuses.append(U if after >= before - ANGLE_TOL else T if after <= ANGLE_TOL else R)
+        lo, hi = new_lo, new_hi
+    return statuses, lo, hi
+
+
+def test_estimator_reports_the_orientation_fusion_that_gave_its_arc() -> None:
+    # through the C-estimator: orientation_fusion is the fusion of the prior arc with the
+    # constraints' intervals (in their order) whose interval is the consensus's arc
+    mpmath.mp.dps = 50
+    world, sensor = load_paper_map(), paper_sensor()
+    est = CEstimator(world, sensor)
+    rng = np.random.default_rng(5)
+    poly = world.areas["B"]
+    seen: dict[FusionStatus, int] = {}
+    n_fused = 0
+    while n_fused < 40:
+        xy = rng.uniform(poly.bounds[:2], poly.bounds[2:])
+        if not (shapely.contains_xy(poly, *xy) and free_mask(world, xy[None], 9.0)[0]):
+            continue
+        X = np.array([*xy, rng.uniform(-math.pi, math.pi)])
+        w = math.pi if n_fused % 5 == 0 else rng.uniform(0.002, 0.08)
+        prior = Consensus(Ellipsoid.ball(xy + rng.uniform(-1, 1, 2), 3.0),
+                          AngleInterval(X[2] + 0.9 * rng.uniform(-w, w), w))
+        res = est.estimate(prior, sensor.measure(world, X, rng))
+        of = res.orientation_fusion
+        if not res.status.fused:
+            assert of is None
+            continue
+        n_fused += 1
+        assert of is not None and of.interval == res.consensus.orientation
+        statuses, lo, hi = _sequential_by_hand(prior.orientation,
+                                               [c.orientation for c in res.constraints])
+        assert list(of.constraint_status) == statuses and of.rejected == ()
+        assert circ_dist(of.theta, float((lo + hi) / 2)) <= 1e-12
+        assert abs(of.interval.halfwidth - float((hi - lo) / 2)) <= 1e-12
+        assert of.status is (R if R in statuses or T in statuses else U)
+        assert of.interval.contains(X[2])
+        for st_ in statuses:
+            seen[st_] = seen.get(st_, 0) + 1
+    assert seen.get(R, 0) >= 20 and seen.get(U, 0) >= 20  # both kinds of step are checked

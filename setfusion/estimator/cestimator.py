@@ -58,10 +58,12 @@ bounds, i.e. the motion during τ is maintained *after* the estimate.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -71,26 +73,25 @@ from ..errors import ConfigError, SolverError, ValidationError
 from ..fusion.api import fuse
 from ..fusion.closed_form import sequential_cuts
 from ..fusion.merge import merge_parallel_strips
-from ..fusion.orientation import OrientationFusionResult, intersect_arc
+from ..fusion.orientation import (
+    ARC_EMPTY,
+    OrientationFusionResult,
+    fuse_arcs,
+    orientation_result,
+)
 from ..fusion.result import FusionResult, FusionStatus
 from ..sets import AngleInterval, Ellipsoid, Strip
-from ..tolerances import ANGLE_TOL, CUT_TOL, SHALLOW_CUT_MARGIN
+from ..tolerances import ANGLE_TOL, SHALLOW_CUT_MARGIN
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
 from ..world.odometry import MotionCommand
 from .config import CEstimatorConfig
-from .constraints import (
-    LineConstraint,
-    RejectedConstraint,
-    RejectionReason,
-    orientation_from_line,
-    workspace_strips,
-)
+from .constraints import LineConstraint, RejectedConstraint, RejectionReason, strip_misses
 from .core import (
+    LineStrip,
     clip_to_slabs,
     fit_segment_lines,
     gating_passes,
-    line_arc,
     line_strip,
     workspace_record,
 )
@@ -214,7 +215,9 @@ class EstimationResult:
     location_fusion : FusionResult or None
         The final location fusion (None when nothing was fused).
     orientation_fusion : OrientationFusionResult or None
-        The final orientation fusion (None when nothing was fused).
+        The orientation fusion that gave the consensus's arc (relation (7)): its interval is
+        ``consensus.orientation``, its ``constraint_status`` what each of ``constraints`` did
+        to the arc current at its turn (None when nothing was fused).
     timings : StageTimings
         Per-stage wall times.
     message : str
@@ -252,95 +255,119 @@ class EstimationResult:
         return self.propagated if self.propagated is not None else self.consensus
 
 
-@dataclass
-class _Line:
-    """Working record of one segment's line during fusion (internal)."""
+class _Line(NamedTuple):
+    """One segment's line during fusion: its points, its fit and its interval γ (internal)."""
 
     segment: int
     rho: FloatArray
     beta: FloatArray
     d: FloatArray
     fit: LineFit
-    gamma: AngleInterval
-    strip: Strip | None = None
-    p_bounds: tuple[float, float] = (math.nan, math.nan)
-    phi_bounds: tuple[float, float] = (math.nan, math.nan)
+    arc: tuple[float, float]  # γ as (centre, half-width), the kernel's numbers (relation (3))
+    gamma: AngleInterval  # the same γ as an arc of the circle
 
 
-def _line_interval(alpha_m: float, phi_lo: float, phi_hi: float) -> AngleInterval:
-    """:func:`~.constraints.orientation_from_line` for a kernel's ok line (finite, ordered)."""
-    if not (math.isfinite(phi_lo) and math.isfinite(phi_hi) and phi_lo <= phi_hi):
-        return orientation_from_line(alpha_m, phi_lo, phi_hi)  # pragma: no cover - reports
-    lo, hi = alpha_m - phi_hi, alpha_m - phi_lo  # γ = [αₘ − φ₊, αₘ − φ₋] (relation (3))
-    return AngleInterval.from_trusted(0.5 * (lo + hi), 0.5 * (hi - lo))
+class _Gated(NamedTuple):
+    """One gating pass: its gate, the codes after fitting, and the lines fitted from it."""
+
+    gate: np.ndarray  # PointCode per beam
+    codes: np.ndarray  # the gate with the trimmed points marked
+    lines: list[_Line]
+    rejected: list[RejectedConstraint]  # segments that gave no line
+
+
+class _Evaluation(NamedTuple):
+    """Orientation fusion, strips and sequential cuts of one subset of the lines."""
+
+    consistent: bool
+    message: str  # why not, when inconsistent
+    arc: tuple[float, float, float, list[int]] | None  # fuse_arcs: (c₀, lo, hi, codes)
+    bounds: tuple[LineStrip, ...]  # per line, over the fused orientation
+    strips: tuple[Strip, ...]
+    location: FusionResult | None  # the sequential closed-form cuts
+
+
+class _Outcome(NamedTuple):
+    """What one pass's fusion decided: the cycle's result before the clip and the delay."""
+
+    status: EstimationStatus
+    consensus: Consensus
+    constraints: tuple[LineConstraint, ...]
+    rejected: list[RejectedConstraint]
+    location: FusionResult | None
+    orientation: OrientationFusionResult | None
+    message: str
+
+    @classmethod
+    def unchanged(cls, status: EstimationStatus, prior: Consensus,
+                  rejected: list[RejectedConstraint], message: str,
+                  location: FusionResult | None = None) -> _Outcome:
+        """Nothing fused: the consensus is the maintained one."""
+        return cls(status, prior, (), rejected, location, None, message)
+
+
+@dataclass
+class _Clock:
+    """Wall time (s) per stage of a cycle, accumulated over its passes."""
+
+    prediction: float
+    assignment: float
+    fitting: float = 0.0
+    fusion: float = 0.0
+
+
+class _Scan(NamedTuple):
+    """The scan as every pass reads it: ranges (inf: no return), ``dᵢ``, the mapping 𝓕."""
+
+    ranges: FloatArray
+    d: FloatArray
+    assigned: IntArray
+
+
+def _n_inconsistent(rejected: Sequence[RejectedConstraint]) -> int:
+    return sum(r.reason in _INCONSISTENT for r in rejected)
 
 
 class _OnlinePass:
     """The C-estimator's :class:`~setfusion.estimator.core.PassStep` for its one scan (row 0).
 
-    Pass 1 uses the gate of the matching (computed with X̃ by :func:`~.matching.match_scan`),
-    later passes re-gate with the consensus adopted by the previous pass; the fusion is the
-    estimator's own (:meth:`CEstimator._fuse`: consistency tests, the q-relaxed choice, the
-    configured method). Timings are accumulated per stage.
+    Pass 1 fits the lines of the matching's gate (computed with X̃ by
+    :func:`~.matching.match_scan`); a later pass re-gates with the consensus adopted by the
+    previous one, and when that gate is the adopted pass's, its lines and fusion would be
+    computed again exactly (same points, same X̃), so the adopted pass is kept. The fusion is
+    the estimator's own (:meth:`CEstimator._fuse`).
     """
 
-    def __init__(self, est: CEstimator, consensus: Consensus, ranges: FloatArray,
-                 d_all: FloatArray, assigned: IntArray, codes: np.ndarray,
-                 fallbacks: list[SolverFallback]) -> None:
-        self.est = est
-        self.consensus = consensus
-        self.ranges = ranges
-        self.d_all = d_all
-        self.assigned = assigned
-        self.fallbacks = fallbacks
-        self.has = np.isfinite(ranges) & (assigned >= 0)
-        self.pending_codes = codes
-        self.pending: tuple[list[_Line], list[RejectedConstraint]] = ([], [])
-        self.codes = codes
-        self.gate = codes  # the gate codes the adopted pass's lines were fitted from
-        self.pending_gate = codes
-        self.same = False  # whether the pending pass gated exactly as the adopted one
-        self.rejected: list[RejectedConstraint] = []
-        self.out: tuple = ()
-        self.t_gate = 0.0
-        self.t_fit = 0.0
-        self.t_fuse = 0.0
+    def __init__(self, est: CEstimator, prior: Consensus, scan: _Scan, gate: np.ndarray,
+                 clock: _Clock, fallbacks: list[SolverFallback]) -> None:
+        self.est, self.prior, self.scan, self.clock, self.fallbacks = (est, prior, scan, clock,
+                                                                       fallbacks)
+        self.first_gate = gate
+        self.pending: _Gated | None = None  # the pass just gated
+        self.adopted: tuple[_Gated, _Outcome] | None = None  # the last pass fused
+        self.repeat = False  # whether the pending pass is the adopted one again
 
     def lines(self, rows: np.ndarray, k: int) -> np.ndarray:
-        est = self.est
-        self.same = False
-        if k > 0:  # re-gate with the consensus of the previous pass
+        gate = self.first_gate
+        if k > 0 and self.adopted is not None:  # re-gate with the previous pass's consensus
             t0 = time.perf_counter()
-            cfg = est.config
-            ws = est._ws if cfg.clip_to_workspace else None
-            eb = est.sensor.bearing_bound if cfg.directed_gate else None
-            has = self.has
-            codes = np.where(np.isfinite(self.ranges), PointCode.UNASSIGNED,
-                             PointCode.NO_RETURN).astype(np.int8)
-            codes[has], _ = gate_points(self.out[1], self.ranges[has], est._beam_angles[has],
-                                        self.assigned[has], est._seg, self.d_all[has], ws, eb)
-            self.t_gate += time.perf_counter() - t0
-            if np.array_equal(codes, self.gate):
-                # the gate of the adopted pass: its lines, hence its fusion, would be computed
-                # again exactly (same points, same X̃), so they are reused
-                self.same = True
+            gate = self.est._gate(self.adopted[1].consensus, self.scan)
+            self.clock.assignment += time.perf_counter() - t0
+            self.repeat = bool(np.array_equal(gate, self.adopted[0].gate))
+            if self.repeat:
                 return np.array([True])  # the adopted pass had lines
-            self.pending_codes = codes
         t0 = time.perf_counter()
-        self.pending_gate = self.pending_codes.copy()
-        self.pending = est._fit_lines(self.ranges, self.d_all, self.assigned, self.pending_codes)
-        self.t_fit += time.perf_counter() - t0
-        return np.array([bool(self.pending[0])])
+        self.pending = self.est._lines(self.scan, gate)
+        self.clock.fitting += time.perf_counter() - t0
+        return np.array([bool(self.pending.lines)])
 
     def fuse(self, rows: np.ndarray) -> np.ndarray:
-        if not self.same:
+        if not self.repeat and self.pending is not None:
             t0 = time.perf_counter()
-            lines, rejected = self.pending
-            self.out = self.est._fuse(self.consensus, lines, rejected, self.fallbacks)
-            self.codes, self.rejected = self.pending_codes, rejected
-            self.gate = self.pending_gate
-            self.t_fuse += time.perf_counter() - t0
-        return np.array([self.out[0].fused])
+            self.adopted = (self.pending, self.est._fuse(self.prior, self.pending,
+                                                          self.fallbacks))
+            self.clock.fusion += time.perf_counter() - t0
+        return np.array([self.adopted is not None and self.adopted[1].status.fused])
 
 
 class CEstimator:
@@ -387,12 +414,11 @@ class CEstimator:
         ws = self._ws
         self._slabs = list(zip(ws.slab_a.tolist(), ws.slab_lo.tolist(), ws.slab_hi.tolist(),
                                strict=True))
-        self._workspace: tuple[Strip, ...] = ()
-        if cfg.clip_to_workspace:
-            rr = cfg.robot_radius
-            if rr is None:
-                rr = world.robot_radius if world.robot_radius is not None else 0.0
-            self._workspace = workspace_strips(world, float(rr))
+        self._workspace = tuple(Strip.half_space(a, b) for a, b in zip(ws.A, ws.b.tolist(),
+                                                                       strict=True))
+        # the gate's priors: the workspace (clip) and ε_β (directed gate), or None
+        self._gate_priors = (ws if cfg.clip_to_workspace else None,
+                             sensor.bearing_bound if cfg.directed_gate else None)
 
     @property
     def workspace(self) -> tuple[Strip, ...]:
@@ -492,6 +518,11 @@ class CEstimator:
         EstimationResult
             New consensus, constraints used and rejected, chosen hypothesis, timings, status.
 
+        Raises
+        ------
+        ConfigError
+            A ``delay`` is given and the configuration has no odometry bounds.
+
         Notes
         -----
         Sections 4.1 (steps 1-3, the LS-lines, relations (2)-(3)) and 4.2 (relations (6)-(7));
@@ -503,242 +534,191 @@ class CEstimator:
                 f"consensus: expected a Consensus, found {type(consensus).__name__}"
             )
         cfg = self.config
+        if delay is not None and cfg.odometry is None:
+            raise ConfigError("odometry: the configuration has no odometry bounds, needed to "
+                              "maintain the estimate through the delay")
         t_start = time.perf_counter()
         ranges = self._check_scan(scan)
-        d_all = self.point_bounds(ranges)
-        ws = self._ws if cfg.clip_to_workspace else None
-        eb = self.sensor.bearing_bound if cfg.directed_gate else None
-        match = match_scan(consensus, ranges, self._beam_angles, self.predict, self._seg,
-                           d_all, cfg.matching, ws, eb)
-        t_pred, t_assign = match.timings
-        t_assign_total = [t_assign]
-        hyp = match.pose.copy()
-        score = float(match.scores[match.best])
-        codes = match.codes.copy()
+        d = self.point_bounds(ranges)
+        # 1-2. hypotheses, the nearest prediction's mapping 𝓕 and the gate of X̃
+        match = match_scan(consensus, ranges, self._beam_angles, self.predict, self._seg, d,
+                           cfg.matching, *self._gate_priors)
+        clock = _Clock(*match.timings)
         fallbacks: list[SolverFallback] = []
+        # 3-5. lines with bounds, constraints, the fused consensus (over the gating passes)
+        out, codes = self._update(consensus, _Scan(ranges, d, match.assigned), match, clock,
+                                  fallbacks)
+        new = self.clip(out.consensus) if out.status.fused else out.consensus  # X̂ ∩ C, centred
+        total = time.perf_counter() - t_start
+        propagated = None
+        if delay is not None and cfg.odometry is not None:  # 6. maintenance through τ
+            cmds = [delay] if isinstance(delay, MotionCommand) else list(delay)
+            propagated = maintain_many(new, cmds, cfg.odometry)
+        return EstimationResult(
+            status=out.status, consensus=new, prior=consensus, constraints=out.constraints,
+            rejected=tuple(sorted(out.rejected, key=lambda r: r.segment)),
+            hypothesis=match.pose.copy(), hypothesis_score=float(match.scores[match.best]),
+            match=replace(match, codes=codes), location_fusion=out.location,
+            orientation_fusion=out.orientation,
+            timings=StageTimings(clock.prediction, clock.assignment, clock.fitting,
+                                 clock.fusion, total),
+            message=out.message, propagated=propagated,
+            solver_fallback=fallbacks[0] if fallbacks else None)
 
-        def finish(status: EstimationStatus, new: Consensus, used: tuple[LineConstraint, ...],
-                   rejected: list[RejectedConstraint], loc: FusionResult | None,
-                   ori: OrientationFusionResult | None, t_fit: float, t_fuse: float,
-                   message: str) -> EstimationResult:
-            if status.fused:
-                new = self.clip(new)  # X̂ cut by the workspace's slabs, centred (sound)
-            total = time.perf_counter() - t_start
-            propagated = None
-            if delay is not None:
-                if cfg.odometry is None:
-                    raise ConfigError("odometry: the configuration has no odometry bounds, "
-                                      "needed to maintain the estimate through the delay")
-                cmds = [delay] if isinstance(delay, MotionCommand) else list(delay)
-                propagated = maintain_many(new, cmds, cfg.odometry)
-            match_out = MatchResult(match.hypotheses, match.scores, match.best, match.assigned,
-                                    codes, match.gates, match.matched, match.timings)
-            return EstimationResult(
-                status=status, consensus=new, prior=consensus, constraints=used,
-                rejected=tuple(sorted(rejected, key=lambda r: r.segment)), hypothesis=hyp,
-                hypothesis_score=score, match=match_out, location_fusion=loc,
-                orientation_fusion=ori,
-                timings=StageTimings(t_pred, t_assign_total[0], t_fit, t_fuse, total),
-                message=message,
-                propagated=propagated,
-                solver_fallback=fallbacks[0] if fallbacks else None)
+    def _update(self, prior: Consensus, scan: _Scan, match: MatchResult, clock: _Clock,
+                fallbacks: list[SolverFallback]) -> tuple[_Outcome, np.ndarray]:
+        """Steps 3-5 after the matching: the scan test, then the gating passes.
 
+        Returns the outcome and the per-beam codes of the pass it comes from.
+        """
+        cfg = self.config
+        codes = match.codes.copy()
         if not match.matched:
-            return finish(EstimationStatus.NO_MATCH, consensus, (), [], None, None, 0.0, 0.0,
-                          f"best hypothesis score {score:.3g} > max_score "
-                          f"{cfg.matching.max_score}")
-
-        n_ret = int(np.isfinite(ranges).sum())
+            return _Outcome.unchanged(
+                EstimationStatus.NO_MATCH, prior, [],
+                f"best hypothesis score {float(match.scores[match.best]):.3g} > max_score "
+                f"{cfg.matching.max_score}"), codes
+        n_ret = int(np.isfinite(scan.ranges).sum())
         n_unexp = int((codes == PointCode.UNEXPLAINED).sum())
         if (cfg.max_unexplained is not None and n_ret > 0
                 and n_unexp > cfg.max_unexplained * n_ret):
-            return finish(EstimationStatus.INCONSISTENT, consensus, (), [], None, None, 0.0,
-                          0.0, f"{n_unexp} of {n_ret} returns fit no map segment for any pose "
-                               f"of the consensus (> {cfg.max_unexplained:.0%})")
-        # ------------------------------------------------------------- passes
-        step = _OnlinePass(self, consensus, ranges, d_all, match.assigned, codes, fallbacks)
+            return _Outcome.unchanged(
+                EstimationStatus.INCONSISTENT, prior, [],
+                f"{n_unexp} of {n_ret} returns fit no map segment for any pose of the "
+                f"consensus (> {cfg.max_unexplained:.0%})"), codes
+        step = _OnlinePass(self, prior, scan, codes, clock, fallbacks)
         passes = int(gating_passes(1, cfg.lines.gate_passes, step)[0])  # the shared loop
-        t_assign_total[0] += step.t_gate
-        if passes == 0:
-            return finish(EstimationStatus.NO_CONSTRAINTS, consensus, (), step.pending[1],
-                          None, None, step.t_fit, 0.0, "no segment gave a usable line")
-        codes = step.codes
-        status, new, used, loc, ori, message = step.out
-        return finish(status, new, used, step.rejected, loc, ori, step.t_fit, step.t_fuse,
-                      f"{message} (gating passes: {passes})")
+        if step.adopted is None:
+            assert step.pending is not None  # pass 1 was gated and gave no line
+            return _Outcome.unchanged(EstimationStatus.NO_CONSTRAINTS, prior,
+                                      step.pending.rejected, "no segment gave a usable line"
+                                      ), step.pending.codes
+        gated, out = step.adopted
+        return out._replace(message=f"{out.message} (gating passes: {passes})"), gated.codes
 
-    def _fit_lines(self, ranges: FloatArray, d_all: FloatArray, seg_of: np.ndarray,
-                   codes: np.ndarray) -> tuple[list[_Line], list[RejectedConstraint]]:
-        """Bounded orientation of each segment's line (points in beam order); updates codes."""
+    def _gate(self, consensus: Consensus, scan: _Scan) -> np.ndarray:
+        """The scan's gate codes for ``consensus`` (:func:`~.matching.gate_points`)."""
+        has = np.isfinite(scan.ranges) & (scan.assigned >= 0)
+        codes = np.where(np.isfinite(scan.ranges), PointCode.UNASSIGNED,
+                         PointCode.NO_RETURN).astype(np.int8)
+        codes[has], _ = gate_points(consensus, scan.ranges[has], self._beam_angles[has],
+                                    scan.assigned[has], self._seg, scan.d[has],
+                                    *self._gate_priors)
+        return codes
+
+    def _lines(self, scan: _Scan, gate: np.ndarray) -> _Gated:
+        """Step 3: the bounded line of each segment from the gated points, in beam order."""
+        codes = gate.copy()
         acc = codes == _ACCEPTED
+        assigned = np.ascontiguousarray(scan.assigned, dtype=np.int64)
+        sl = fit_segment_lines(np.ascontiguousarray(scan.ranges), self._beam_angles,
+                               np.ascontiguousarray(scan.d), np.where(acc, assigned, 0), acc,
+                               self._alpha, self._lp)  # the shared core's line bounds
+        codes[acc & ~sl.keep] = _TRIMMED  # accepted beams not kept
+        kept = np.flatnonzero(sl.keep)  # the kept beams of the ok lines, in beam order
+        by_seg = kept[np.argsort(assigned[kept], kind="stable")]  # beam order per segment
+        rho_all = scan.ranges[by_seg]
+        beta_all = self._beam_angles[by_seg]
+        d_all = scan.d[by_seg]
+        ends = np.concatenate(([0], np.cumsum(np.bincount(assigned[kept],
+                                                          minlength=self._alpha.shape[0]))))
+        ends_l, st_l, n_l = ends.tolist(), sl.status.tolist(), sl.n.tolist()
+        fits = zip(sl.phi_hat.tolist(), sl.p_hat.tolist(), sl.phi_lo.tolist(),
+                   sl.phi_hi.tolist(), sl.gamma_c.tolist(), sl.gamma_w.tolist(), strict=True)
         lines: list[_Line] = []
         rejected: list[RejectedConstraint] = []
-        K = self._alpha.shape[0]
-        seg_of = np.ascontiguousarray(seg_of, dtype=np.int64)
-        status, phi_hat, p_hat, phi_lo, phi_hi, counts, keep = fit_segment_lines(
-            np.ascontiguousarray(ranges), self._beam_angles, np.ascontiguousarray(d_all),
-            np.where(acc, seg_of, 0), acc, K, self._lp)  # the shared core's line bounds
-        # trimmed or rejected points, in one assignment: accepted beams not kept
-        codes[acc & ~keep] = _TRIMMED
-        kept = np.flatnonzero(keep)  # the kept beams of the ok lines, in beam order
-        by_seg = kept[np.argsort(seg_of[kept], kind="stable")]  # beam order per segment
-        rho_all = ranges[by_seg]
-        beta_all = self._beam_angles[by_seg]
-        d_sel = d_all[by_seg]
-        n_kept = np.bincount(seg_of[kept], minlength=K)
-        ends = np.concatenate(([0], np.cumsum(n_kept))).tolist()
-        st_l, n_l = status.tolist(), counts.tolist()
-        ph_l, pp_l, lo_l, hi_l = phi_hat.tolist(), p_hat.tolist(), phi_lo.tolist(), phi_hi.tolist()
-        alpha = self._alpha.tolist()
-        ok = LineStatus.OK
-        for k in np.flatnonzero(counts > 0).tolist():
-            st = LineStatus(st_l[k])
-            if st is not ok:
-                n = n_l[k]
-                msg = (f"{n} points < min_points {self._lp.min_points}"
-                       if st is LineStatus.TOO_FEW else f"line status {st.name}")
-                rejected.append(RejectedConstraint(k, _LINE_REASON[st], msg, None, n))
+        for k, (ph, pp, f_lo, f_hi, g_c, g_w) in enumerate(fits):
+            if n_l[k] == 0:
                 continue
-            e0, e1 = ends[k], ends[k + 1]
-            fit = LineFit(st, ph_l[k], pp_l[k], lo_l[k], hi_l[k], math.nan, math.nan, e1 - e0)
-            gamma = _line_interval(alpha[k], fit.phi_lo, fit.phi_hi)
+            st = LineStatus(st_l[k])
+            if st is not LineStatus.OK:
+                msg = (f"{n_l[k]} points < min_points {self._lp.min_points}"
+                       if st is LineStatus.TOO_FEW else f"line status {st.name}")
+                rejected.append(RejectedConstraint(k, _LINE_REASON[st], msg, None, n_l[k]))
+                continue
+            e0, e1 = ends_l[k], ends_l[k + 1]
+            fit = LineFit(st, ph, pp, f_lo, f_hi, math.nan, math.nan, e1 - e0)
             # slices of contiguous arrays: contiguous (the kernels' layout)
-            lines.append(_Line(k, rho_all[e0:e1], beta_all[e0:e1], d_sel[e0:e1], fit, gamma))
-        return lines, rejected
+            lines.append(_Line(k, rho_all[e0:e1], beta_all[e0:e1], d_all[e0:e1], fit,
+                               (g_c, g_w), AngleInterval.from_trusted(g_c, g_w)))
+        return _Gated(gate, codes, lines, rejected)
 
-    def _orientation(self, consensus: Consensus, subset: Sequence[_Line]
-                     ) -> tuple[float, float, float] | None:
-        """X̃'s arc ∩ every γ, in order, as ``(c₀, lo, hi)`` (the arc is ``c₀ + [lo, hi]``).
+    # ----------------------------------------------------------------- fusion
+    def _orientation(self, prior: Consensus, subset: Sequence[_Line]
+                     ) -> tuple[float, float, float, list[int]]:
+        """X̃'s arc ∩ every γ of ``subset`` in order (relation (7)): ``(c₀, lo, hi, codes)``."""
+        T = prior.orientation
+        codes = np.empty(len(subset), dtype=np.int64)
+        c0, lo, hi = fuse_arcs(T.center, T.halfwidth,
+                               np.array([ln.arc[0] for ln in subset], dtype=np.float64),
+                               np.array([ln.arc[1] for ln in subset], dtype=np.float64),
+                               ANGLE_TOL, codes)
+        return c0, lo, hi, codes.tolist()
 
-        None when an interval misses the intersection of the previous ones (relation (7) on
-        the circle, evaluated relative to ``c₀``, the prior's centre).
-        """
-        T = consensus.orientation
-        if T.is_full:
-            if not subset:
-                return T.center, -math.pi, math.pi
-            f = subset[0].fit
-            c0 = float(self._alpha[subset[0].segment]) - 0.5 * (f.phi_lo + f.phi_hi)
-            lo, hi = -math.inf, math.inf
-        else:
-            c0, lo, hi = T.center, -T.halfwidth, T.halfwidth
-        for ln in subset:
-            rel, half = line_arc(float(self._alpha[ln.segment]), ln.fit.phi_lo, ln.fit.phi_hi,
-                                 c0)
-            lo, hi, ok = intersect_arc(lo, hi, rel, half, ANGLE_TOL)  # relation (7)
-            if not ok:
-                return None
-        return c0, lo, hi
-
-    def _orientation_report(self, consensus: Consensus, chosen: Sequence[_Line], c0: float,
-                            theta: AngleInterval) -> OrientationFusionResult:
-        """The orientation fusion of the chosen lines as an :class:`OrientationFusionResult`.
-
-        The fused arc is ``theta``, the one :meth:`_orientation` computed (relation (7), the
-        shared :func:`~setfusion.fusion.orientation.intersect_arc`); each constraint's status is
-        what it did to the arc current at its turn (:func:`~.orientation.fuse_orientation`'s
-        policy: UNCHANGED within :data:`ANGLE_TOL`, TANGENT at a single angle, else REDUCED;
-        the chosen lines are consistent, so none is EMPTY).
-        """
-        t0 = time.perf_counter()
-        T = consensus.orientation
-        lo, hi = (-math.inf, math.inf) if T.is_full else (-T.halfwidth, T.halfwidth)
-        statuses: list[FusionStatus] = []
-        for ln in chosen:
-            rel, half = line_arc(float(self._alpha[ln.segment]), ln.fit.phi_lo, ln.fit.phi_hi,
-                                 c0)
-            lo2, hi2, _ = intersect_arc(lo, hi, rel, half, ANGLE_TOL)  # relation (7)
-            before, after = 0.5 * (hi - lo), 0.5 * (hi2 - lo2)
-            lo, hi = lo2, hi2
-            if after >= before - ANGLE_TOL:
-                statuses.append(FusionStatus.UNCHANGED)  # γ contains the current arc
-            else:
-                statuses.append(FusionStatus.TANGENT if after <= ANGLE_TOL
-                                else FusionStatus.REDUCED)
-        if theta.halfwidth <= ANGLE_TOL < T.halfwidth:
-            status, message = FusionStatus.TANGENT, "the fused interval is a single angle"
-        elif any(st is not FusionStatus.UNCHANGED for st in statuses):
-            status, message = FusionStatus.REDUCED, ""
-        else:
-            status, message = FusionStatus.UNCHANGED, "no constraint narrows the interval"
-        return OrientationFusionResult(status, theta, tuple(statuses), (),
-                                       time.perf_counter() - t0, message)
-
-    def _strip(self, ln: _Line, c0: float, lo: float, hi: float) -> tuple[int, float, float]:
-        """Distance bound over Φ ∩ (αₘ − Θ̂), Θ̂ = c₀ + [lo, hi]; sets the line's bounds.
-
-        Returns ``(status, strip lo, strip hi)`` with the strip ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋``.
-        """
+    def _bounds(self, ln: _Line, c0: float, lo: float, hi: float) -> LineStrip:
+        """The line's distance bound over the fused orientation ``c₀ + [lo, hi]``, its strip."""
         k = ln.segment
-        f_lo, f_hi, p_lo, p_hi, s_lo, s_hi, st = line_strip(
-            ln.rho, ln.beta, ln.d, ln.rho.shape[0], ln.fit.phi_lo, ln.fit.phi_hi,
-            float(self._alpha[k]), float(self._r[k]), c0, lo, hi, self._lp.robust)
-        if st != 0:
-            return int(st), math.nan, math.nan
-        ln.phi_bounds = (float(f_lo), float(f_hi))
-        ln.p_bounds = (float(p_lo), float(p_hi))
-        return 0, float(s_lo), float(s_hi)
+        return line_strip(ln.rho, ln.beta, ln.d, ln.fit.phi_lo, ln.fit.phi_hi,
+                          float(self._alpha[k]), float(self._r[k]), c0, lo, hi, self._lp.robust)
 
-    def _evaluate(self, consensus: Consensus, subset: Sequence[_Line]
-                  ) -> tuple[bool, tuple[float, float, float] | None, FusionResult | None, str]:
+    def _strip(self, ln: _Line, b: LineStrip) -> Strip:
+        """The :class:`~setfusion.sets.Strip` ``lo ≤ n(αₘ)ᵀt ≤ hi`` of a bound with status 0."""
+        if math.isfinite(b.lo) and math.isfinite(b.hi) and b.lo < b.hi:
+            return Strip.from_trusted(self._normals[ln.segment], b.lo, b.hi)  # no re-check
+        return Strip(self._normals[ln.segment], b.lo, b.hi)  # pragma: no cover - reports
+
+    def _evaluate(self, prior: Consensus, subset: Sequence[_Line]) -> _Evaluation:
         """Orientation fusion, strips and the sequential closed-form test of a subset.
 
-        Returns ``(consistent, (c₀, lo, hi), sequential cuts result, message)``; inconsistent
-        when an interval misses, a distance bound fails over the fused orientation, or the
-        sequential cuts (segment order) empty the set (an EMPTY there is certain). Sets each
-        line's strip.
+        Inconsistent when an interval misses, a distance bound fails over the fused
+        orientation, two parallel strips are disjoint, or the sequential cuts (segment order)
+        empty the set (an EMPTY there is certain).
         """
-        ori = self._orientation(consensus, subset)
-        if ori is None:
-            return False, None, None, "the orientation intervals do not intersect"
-        c0, lo, hi = ori
-        for ln in subset:
-            st, s_lo, s_hi = self._strip(ln, c0, lo, hi)
-            if st != 0:
-                return False, ori, None, (f"segment {ln.segment}: distance bound "
-                                          f"{LineStatus(st).name}")
-            if math.isfinite(s_lo) and math.isfinite(s_hi) and s_lo < s_hi:
-                # a kernel strip with valid bounds: no second validation
-                ln.strip = Strip.from_trusted(self._normals[ln.segment], s_lo, s_hi)
-            else:  # pragma: no cover - the constructor reports the bad bounds
-                a = float(self._alpha[ln.segment])
-                ln.strip = Strip(np.array([math.cos(a), math.sin(a)]), s_lo, s_hi)
-        strips = [ln.strip for ln in subset if ln.strip is not None]
+        arc = self._orientation(prior, subset)
+        if ARC_EMPTY in arc[3]:
+            return _Evaluation(False, "the orientation intervals do not intersect", None, (), (),
+                               None)
+        bounds = tuple(self._bounds(ln, *arc[:3]) for ln in subset)
+        for ln, b in zip(subset, bounds, strict=True):
+            if b.status != 0:
+                return _Evaluation(False, f"segment {ln.segment}: distance bound "
+                                          f"{LineStatus(b.status).name}", arc, (), (), None)
+        strips = tuple(self._strip(ln, b) for ln, b in zip(subset, bounds, strict=True))
         # parallel strips (e.g. the two walls of a corridor) are intersected first: exact, and
         # one parallel cut of the intersection instead of two lossy sequential ones
-        merged = merge_parallel_strips(strips, ellipsoid=consensus.location)
+        merged = merge_parallel_strips(strips, ellipsoid=prior.location)
         if merged.empty and merged.disjoint is not None:
             i, j = merged.disjoint
-            seq = merged.empty_result("sequential")
-            return False, ori, seq, (f"segments {subset[i].segment} and {subset[j].segment}: "
-                                     "their parallel strips are disjoint")
-        seq = merged.expand(sequential_cuts(consensus.location, list(merged.strips)))
-        if seq.status in (FusionStatus.EMPTY, FusionStatus.TANGENT):
-            return False, ori, seq, seq.message
-        return True, ori, seq, ""
+            return _Evaluation(False, f"segments {subset[i].segment} and {subset[j].segment}: "
+                                      "their parallel strips are disjoint", arc, bounds, strips,
+                               merged.empty_result("sequential"))
+        seq = merged.expand(sequential_cuts(prior.location, list(merged.strips)))
+        ok = seq.status not in (FusionStatus.EMPTY, FusionStatus.TANGENT)
+        return _Evaluation(ok, "" if ok else seq.message, arc, bounds, strips, seq)
 
-    def _alone(self, consensus: Consensus, ln: _Line) -> tuple[RejectionReason | None, str]:
-        """Consistency of one constraint with X̃ (arithmetic, no set objects)."""
-        ori = self._orientation(consensus, [ln])
-        if ori is None:
-            return RejectionReason.ORIENTATION_MISSES, f"γ = {ln.gamma} misses the prior arc"
-        st, s_lo, s_hi = self._strip(ln, *ori)
-        if st != 0:
-            reason = (RejectionReason.NEAR_SENSOR if st == LineStatus.NEAR_SENSOR
+    def _alone(self, prior: Consensus, ln: _Line
+               ) -> tuple[RejectionReason | None, str, LineConstraint | None]:
+        """Consistency of one constraint with X̃, and the constraint it forms with X̃ alone."""
+        c0, lo, hi, codes = self._orientation(prior, [ln])
+        if codes[0] == ARC_EMPTY:
+            return (RejectionReason.ORIENTATION_MISSES, f"γ = {ln.gamma} misses the prior arc",
+                    None)
+        b = self._bounds(ln, c0, lo, hi)
+        if b.status != 0:
+            reason = (RejectionReason.NEAR_SENSOR if b.status == LineStatus.NEAR_SENSOR
                       else RejectionReason.LINE_INCONSISTENT)
-            return reason, f"distance bound {LineStatus(st).name}"
-        a = float(self._alpha[ln.segment])
-        n = np.array([math.cos(a), math.sin(a)])
-        E = consensus.location
-        tau = math.sqrt(float(n @ E.shape @ n))  # τ = √(aᵀPa)
-        ac = float(n @ E.center)
-        if (s_lo - ac) / tau > 1.0 + CUT_TOL or (s_hi - ac) / tau < -1.0 - CUT_TOL:
-            return RejectionReason.STRIP_MISSES, (f"strip [{s_lo:.4g}, {s_hi:.4g}] misses the "
-                                                  f"prior ellipse ([{ac - tau:.4g}, "
-                                                  f"{ac + tau:.4g}] along n(αₘ))")
-        return None, ""
+            return reason, f"distance bound {LineStatus(b.status).name}", None
+        strip = self._strip(ln, b)
+        con = self._constraint(ln, b, strip)
+        E = prior.location
+        if strip_misses(E, strip):
+            n = strip.normal
+            return RejectionReason.STRIP_MISSES, (
+                f"strip [{b.lo:.4g}, {b.hi:.4g}] misses the prior ellipse "
+                f"([{-E.support(-n):.4g}, {E.support(n):.4g}] along n(αₘ))"), con
+        return None, "", con
 
-    def _fuse_with_fallback(self, consensus: Consensus, strips: list[Strip],
+    def _fuse_with_fallback(self, consensus: Consensus, strips: Sequence[Strip],
                             seq: FusionResult, fallbacks: list[SolverFallback]) -> FusionResult:
         """``fuse`` with the configured method; on a ``SolverError`` a certified fallback.
 
@@ -753,7 +733,7 @@ class CEstimator:
         reason = ""
         for m in chain:
             try:
-                res = fuse(consensus.location, strips, method=m)
+                res = fuse(consensus.location, list(strips), method=m)
             except SolverError as err:
                 reason = (reason + "; " if reason else "") + f"{m}: {err}"
                 continue
@@ -763,11 +743,9 @@ class CEstimator:
         fallbacks.append(SolverFallback(method, "closed_form", reason))
         return seq
 
-    def _fuse(self, consensus: Consensus, lines: list[_Line],
-              rejected: list[RejectedConstraint], fallbacks: list[SolverFallback]
-              ) -> tuple[EstimationStatus, Consensus, tuple[LineConstraint, ...],
-                         FusionResult | None, OrientationFusionResult | None, str]:
-        """Consistency tests, the q-relaxed choice of constraints, and the final fusion.
+    def _fuse(self, prior: Consensus, gated: _Gated,
+              fallbacks: list[SolverFallback]) -> _Outcome:
+        """Step 4-5: consistency tests, the q-relaxed choice of constraints, the final fusion.
 
         1. Each constraint alone: its interval must meet X̃'s arc and its strip (distance bound
            over X̃'s arc ∩ γ) must meet X̃'s ellipse, else it is rejected (certainly wrong if X̃
@@ -777,89 +755,71 @@ class CEstimator:
            to *all* those subsets are fused (they contain the truth whenever at most m
            constraints are wrong, whichever they are) and the others are rejected. The total
            number of rejected inconsistent constraints may not exceed ``max_rejected``.
+        3. The chosen constraints' orientation and location fusion (the configured method).
         """
         cfg = self.config
-        q = cfg.max_rejected
-        n_inc = 0
+        rejected = list(gated.rejected)
         live: list[_Line] = []
-
-        def reject(ln: _Line, reason: RejectionReason, msg: str) -> None:
-            nonlocal n_inc
-            if reason in _INCONSISTENT:
-                n_inc += 1
-            rejected.append(RejectedConstraint(ln.segment, reason, msg, self._constraint(ln),
-                                               ln.fit.n_points))
-
-        for ln in lines:  # 1. alone
-            reason, msg = self._alone(consensus, ln)
+        alone: dict[int, LineConstraint | None] = {}
+        for ln in gated.lines:  # 1. alone
+            reason, msg, alone[ln.segment] = self._alone(prior, ln)
             if reason is None:
                 live.append(ln)
             else:
-                reject(ln, reason, msg)
+                rejected.append(RejectedConstraint(ln.segment, reason, msg, alone[ln.segment],
+                                                   ln.fit.n_points))
         if not live:
-            return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
-                    f"all {len(lines)} constraints rejected")
-        M = len(live)
-        last: list[tuple[tuple[int, ...], tuple]] = []
+            return _Outcome.unchanged(EstimationStatus.INCONSISTENT, prior, rejected,
+                                      f"all {len(gated.lines)} constraints rejected")
 
-        def consistent(S: tuple[int, ...]) -> tuple[bool, str]:
-            ev = self._evaluate(consensus, [live[i] for i in S])
-            last[:] = [(S, ev)]  # the lines' strips are those of the last subset evaluated
-            return ev[0], ev[3]
+        def reject(lines: Sequence[_Line], reason: RejectionReason, msg: str) -> None:
+            rejected.extend(RejectedConstraint(ln.segment, reason, msg, alone[ln.segment],
+                                               ln.fit.n_points) for ln in lines)
 
-        choice = q_relaxed_choice(M, consistent,
-                                  None if q is None else q - n_inc)  # 2. jointly, q-relaxed
-        why = choice.why
-        note = ""
-        chosen = [live[i] for i in choice.common] if choice.common else None
-        if chosen and choice.dropped:
-            note = (f"{choice.n_subsets} consistent subsets without {choice.dropped} "
-                    f"constraint(s); fused the {len(chosen)} common to all")
-        if not chosen:
-            for ln in live:
-                reason = (RejectionReason.TOO_MANY_REJECTED if q is not None
-                          else RejectionReason.JOINTLY_INCONSISTENT)
-                reject(ln, reason, "no consistent subset within max_rejected"
-                       + (f" (all together: {why})" if why else ""))
-            return (EstimationStatus.INCONSISTENT, consensus, (), None, None,
-                    f"no consistent subset of the {M} constraints (max_rejected {q})")
-        if last and last[0][0] == choice.common:  # no need to test the chosen subset again
-            ok, ori, seq, msg = last[0][1]
+        q = cfg.max_rejected  # 2. jointly, q-relaxed; each subset evaluated once
+        evaluate = functools.cache(lambda S: self._evaluate(prior, [live[i] for i in S]))
+        choice = q_relaxed_choice(len(live), lambda S: evaluate(S)[:2],
+                                  None if q is None else q - _n_inconsistent(rejected))
+        why = f" (all together: {choice.why})" if choice.why else ""
+        if not choice.common:
+            reject(live, RejectionReason.TOO_MANY_REJECTED if q is not None
+                   else RejectionReason.JOINTLY_INCONSISTENT,
+                   "no consistent subset within max_rejected" + why)
+            return _Outcome.unchanged(EstimationStatus.INCONSISTENT, prior, rejected,
+                                      f"no consistent subset of the {len(live)} constraints "
+                                      f"(max_rejected {q})")
+        chosen = [live[i] for i in choice.common]
+        ev = evaluate(choice.common)
+        note = (f"{choice.n_subsets} consistent subsets without {choice.dropped} "
+                f"constraint(s); fused the {len(chosen)} common to all"
+                if choice.dropped else "")
+        reject([ln for ln in live if ln not in chosen], RejectionReason.JOINTLY_INCONSISTENT,
+               f"not in every maximal consistent subset ({note}; all together: {choice.why})")
+        if not ev.consistent or ev.arc is None or ev.location is None:  # pragma: no cover
+            reject(chosen, RejectionReason.JOINTLY_INCONSISTENT, ev.message)  # (a subset of
+            return _Outcome.unchanged(EstimationStatus.INCONSISTENT, prior, rejected,  # a
+                                      ev.message)  # consistent subset, so far never met)
+        if cfg.method in ("closed_form", "sequential"):  # 3. the chosen constraints
+            loc = ev.location  # fuse(..., "closed_form") of several strips: these cuts
         else:
-            ok, ori, seq, msg = self._evaluate(consensus, chosen)
-        if not ok or ori is None or seq is None:  # pragma: no cover - common to consistent sets
-            for ln in live:
-                reject(ln, RejectionReason.JOINTLY_INCONSISTENT, msg)
-            return (EstimationStatus.INCONSISTENT, consensus, (), None, None, msg)
-        for ln in live:
-            if ln not in chosen:
-                reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
-                       f"not in every maximal consistent subset ({note}; all together: {why})")
-        strips = [ln.strip for ln in chosen if ln.strip is not None]
-        if cfg.method in ("closed_form", "sequential"):
-            loc = seq  # fuse(..., "closed_form") with several strips is these sequential cuts
-        else:
-            loc = self._fuse_with_fallback(consensus, strips, seq, fallbacks)
+            loc = self._fuse_with_fallback(prior, ev.strips, ev.location, fallbacks)
         if loc.ellipsoid is None:
-            for ln in chosen:
-                reject(ln, RejectionReason.JOINTLY_INCONSISTENT,
-                       f"joint {cfg.method} fusion {loc.status.value}: {loc.message}")
-            return (EstimationStatus.INCONSISTENT, consensus, (), loc, None,
-                    f"joint {cfg.method} fusion is {loc.status.value}")
-        c0, lo, hi = ori
-        theta = AngleInterval.from_trusted(c0 + 0.5 * (lo + hi), 0.5 * (hi - lo))  # rel. (7)
-        ori_res = self._orientation_report(consensus, chosen, c0, theta)
-        used = tuple(c for c in (self._constraint(ln) for ln in chosen) if c is not None)
-        status = EstimationStatus.PARTIAL if n_inc else EstimationStatus.UPDATED
-        new = Consensus(loc.ellipsoid, theta)
-        return (status, new, used, loc, ori_res,
-                f"{len(used)} constraints fused, {n_inc} inconsistent rejected"
-                + (f"; {note}" if note else ""))
+            reject(chosen, RejectionReason.JOINTLY_INCONSISTENT,
+                   f"joint {cfg.method} fusion {loc.status.value}: {loc.message}")
+            return _Outcome.unchanged(EstimationStatus.INCONSISTENT, prior, rejected,
+                                      f"joint {cfg.method} fusion is {loc.status.value}", loc)
+        orientation = orientation_result(prior.orientation, *ev.arc)  # relation (7)
+        used = tuple(self._constraint(ln, b, s)
+                     for ln, b, s in zip(chosen, ev.bounds, ev.strips, strict=True))
+        n_inc = _n_inconsistent(rejected)
+        return _Outcome(EstimationStatus.PARTIAL if n_inc else EstimationStatus.UPDATED,
+                        Consensus(loc.ellipsoid, orientation.interval), used, rejected, loc,
+                        orientation, f"{len(used)} constraints fused, {n_inc} inconsistent "
+                        "rejected" + (f"; {note}" if note else ""))
 
-    def _constraint(self, ln: _Line) -> LineConstraint | None:
-        if ln.strip is None:
-            return None
+    @staticmethod
+    def _constraint(ln: _Line, b: LineStrip, strip: Strip) -> LineConstraint:
+        """The line's constraint: γ and the strip, with Φ′ and [p₋, p₊] as its line's bounds."""
         f = ln.fit
-        fit = LineFit(f.status, f.phi, f.p, ln.phi_bounds[0], ln.phi_bounds[1], ln.p_bounds[0],
-                      ln.p_bounds[1], f.n_points)
-        return LineConstraint(ln.segment, fit, ln.gamma, ln.strip, f.n_points)
+        fit = LineFit(f.status, f.phi, f.p, b.phi_lo, b.phi_hi, b.p_lo, b.p_hi, f.n_points)
+        return LineConstraint(ln.segment, fit, ln.gamma, strip, f.n_points)

@@ -8,6 +8,10 @@ A robot-frame line ``{q : n(φ)ᵀq = p}`` matched to the map segment ``m`` (out
 * location: ``p = rₘ − n(αₘ)ᵀt``, so ``p* ∈ [p₋, p₊]`` gives the strip
   ``C′ : rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋`` whose normal is the MAP's outward normal (relation (2),
   written as ``lo ≤ aᵀx ≤ hi``; see :class:`setfusion.sets.Strip`).
+
+The estimation cycle builds both in its shared core: γ by
+:func:`setfusion.estimator.core.line_interval`, C′ (its distance bound over the fused
+orientation) by :func:`setfusion.estimator.core.line_strip`.
 """
 
 from __future__ import annotations
@@ -30,8 +34,6 @@ __all__ = [
     "LineConstraint",
     "RejectedConstraint",
     "RejectionReason",
-    "orientation_from_line",
-    "strip_from_line",
     "strip_misses",
     "workspace_strips",
 ]
@@ -112,7 +114,8 @@ class RejectedConstraint:
     message : str
         Details (numbers).
     constraint : LineConstraint or None
-        The constraint, if one had been formed.
+        The constraint the line forms with X̃ alone (its strip over X̃'s arc ∩ γ), if its
+        orientation interval meets X̃'s arc and its distance bound could be computed.
     n_points : int
         Points assigned to the segment.
     """
@@ -124,21 +127,12 @@ class RejectedConstraint:
     n_points: int = 0
 
 
-def orientation_from_line(alpha_m: float, phi_lo: float, phi_hi: float) -> AngleInterval:
-    """γ = [αₘ − φ₊, αₘ − φ₋] (relation (3); θ = αₘ − φ)."""
-    return AngleInterval.from_bounds(alpha_m - phi_hi, alpha_m - phi_lo)
-
-
-def strip_from_line(alpha_m: float, r_m: float, p_lo: float, p_hi: float) -> Strip:
-    """C′ = {t : rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋} (relation (2); p = rₘ − n(αₘ)ᵀt)."""
-    return Strip(np.array([math.cos(alpha_m), math.sin(alpha_m)]), r_m - p_hi, r_m - p_lo)
-
-
 def strip_misses(ellipse: Ellipsoid, strip: Strip, cut_tol: float = CUT_TOL) -> bool:
     """Whether ``strip ∩ ellipse`` is empty: ``α₋ > 1 + cut_tol`` or ``α₊ < −1 − cut_tol``.
 
     ``α∓ = (lo|hi − aᵀc)/√(aᵀPa)`` are the strip's edges in units of the ellipse's half-width
-    (``docs/theory.md``, "The parallel cut with clipping").
+    (``docs/theory.md``, "The parallel cut with clipping"). The C-estimator's test of a
+    constraint alone against X̃'s ellipse.
     """
     a = strip.normal
     tau = math.sqrt(float(a @ ellipse.shape @ a))  # τ = √(aᵀPa)

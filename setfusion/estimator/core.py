@@ -6,10 +6,9 @@ prediction of it (:mod:`setfusion.estimator.prediction`) run the same compiled f
 * the gate — :func:`setfusion.estimator.matching.gate_beams` (workspace prior and directed gate
   included), read from a :class:`~setfusion.estimator.records.GateState`;
 * the line bounds — :func:`fit_segment_lines` (per segment: trimming, TLS, the orientation bound
-  Φ), then :func:`line_strip` (Φ narrowed by the fused orientation, the distance bound and the
-  strip ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋``);
-* orientation fusion — :func:`line_arc` (a line's interval γ relative to a reference angle) and
-  :func:`setfusion.fusion.orientation.intersect_arc` (relation (7));
+  Φ and the line's interval γ, :func:`line_interval`), then :func:`line_strip` (Φ narrowed by
+  the fused orientation, the distance bound and the strip ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋``);
+* orientation fusion — :func:`setfusion.fusion.orientation.fuse_arcs` (relation (7));
 * the workspace clip of a fused set — :func:`centred_slabs`.
 
 The gating passes themselves are one loop, :func:`gating_passes`, parameterised by a
@@ -17,8 +16,9 @@ The gating passes themselves are one loop, :func:`gating_passes`, parameterised 
 and its full fusion, the prediction with many rows and :func:`fuse_strips`.
 :func:`pass_rows` is one gating pass for many rows (gate → lines → orientation → strips), the
 kernel of the batched prediction's step; the C-estimator calls the same pieces for its one scan,
-and its q-relaxed subset search (:mod:`setfusion.estimator.subsets`) calls :func:`line_arc`,
-:func:`intersect_arc` and :func:`line_strip` on each subset it tests. On data where every
+and its q-relaxed subset search (:mod:`setfusion.estimator.subsets`) calls
+:func:`~setfusion.fusion.orientation.fuse_arcs` and :func:`line_strip` on each subset it tests.
+On data where every
 constraint is consistent (e.g. ideal scans) the two therefore compute the same numbers; the test
 ``test_prediction.py::test_default_prediction_equals_default_estimator`` checks it.
 
@@ -37,7 +37,8 @@ from .._numba import kernel_array, run_chunks
 from .._typing import FloatArray
 from ..fusion.closed_form import STATUS_REDUCED, BatchCutResult, sequential_cuts_batch
 from ..fusion.merge import merge_parallel_strips, merge_parallel_strips_batch
-from ..fusion.orientation import arc_offset, intersect_arc
+from ..fusion.orientation import ARC_EMPTY, fuse_arcs
+from ..sets import arc_offset
 from ..tolerances import ANGLE_TOL
 from ..world.maps import WorldMap
 from .constraints import workspace_strips
@@ -50,15 +51,17 @@ __all__ = [
     "LINE_NOT_SEEN",
     "LINE_ORIENTATION_REJECTED",
     "GateBatch",
+    "LineStrip",
     "PassOutputs",
     "PassStep",
+    "SegmentLines",
     "alloc_outputs",
     "centred_slabs",
     "clip_to_slabs",
     "fit_segment_lines",
     "fuse_strips",
     "gating_passes",
-    "line_arc",
+    "line_interval",
     "line_strip",
     "pass_rows",
     "workspace_record",
@@ -110,6 +113,44 @@ class PassOutputs(NamedTuple):
     n_points: np.ndarray
     fused_lo: FloatArray
     fused_hi: FloatArray
+
+
+class SegmentLines(NamedTuple):
+    """The bounded line of each of K segments from one scan (:func:`fit_segment_lines`).
+
+    ``status`` (K,): 0 ok, 1-4 a :class:`~setfusion.estimator.lines.LineStatus` failure, 5 no
+    accepted point; ``phi_hat, p_hat`` the TLS estimate (φ̂, p̂); ``phi_lo, phi_hi`` the
+    orientation bound Φ; ``gamma_c, gamma_w`` the interval γ as centre ± half-width
+    (:func:`line_interval`); all NaN where not ok. ``n`` (K,) the accepted points per segment,
+    ``keep`` (B,) whether an accepted beam survived trimming in an ok line.
+    """
+
+    status: np.ndarray
+    phi_hat: FloatArray
+    p_hat: FloatArray
+    phi_lo: FloatArray
+    phi_hi: FloatArray
+    gamma_c: FloatArray
+    gamma_w: FloatArray
+    n: np.ndarray
+    keep: np.ndarray
+
+
+class LineStrip(NamedTuple):
+    """A line over the fused orientation (:func:`line_strip`); NaN where not computed.
+
+    ``phi_lo, phi_hi`` Φ′ = Φ ∩ (αₘ − Θ̂), ``p_lo, p_hi`` the distance bound over Φ′, ``lo, hi``
+    the strip ``lo ≤ n(αₘ)ᵀt ≤ hi``; ``status`` 0 ok, else a
+    :class:`~setfusion.estimator.lines.LineStatus` failure.
+    """
+
+    phi_lo: float
+    phi_hi: float
+    p_lo: float
+    p_hi: float
+    lo: float
+    hi: float
+    status: int
 
 
 # ----------------------------------------------------------------------------- the passes
@@ -175,26 +216,21 @@ def gating_passes(n_rows: int, n_passes: int, step: PassStep) -> np.ndarray:
 # ----------------------------------------------------------------------------- line bounds
 @njit(cache=True)
 def fit_segment_lines(ranges: FloatArray, bearings: FloatArray, d: FloatArray,
-                      assigned: np.ndarray, accepted: np.ndarray, K: int, lp: LineParams
-                      ) -> tuple[np.ndarray, FloatArray, FloatArray, FloatArray, FloatArray,
-                                 np.ndarray, np.ndarray]:
+                      assigned: np.ndarray, accepted: np.ndarray, alpha: FloatArray,
+                      lp: LineParams) -> SegmentLines:
     """Bounded orientation of each segment's line from the accepted beams of one scan.
 
-    Per segment k with accepted points (in beam order): fewer than ``min_points`` gives
-    status 1 (too few); otherwise outliers are trimmed (``trimmed_phi_stage``, at most
-    ``⌊max_trim_fraction·n⌋``) and the TLS orientation bound Φ = ``[phi_lo, phi_hi]`` computed.
-
-    Returns ``(status, phi_hat, p_hat, phi_lo, phi_hi, n)`` (each (K,)) and ``keep`` (B,):
-    the TLS estimate (φ̂, p̂) and bound of each line; status 0 ok, 1-4 a
-    :class:`~setfusion.estimator.lines.LineStatus` failure, 5 no accepted point; ``n`` the
-    accepted points per segment; ``keep`` whether an accepted beam survived trimming in an ok
-    line.
+    Per segment k (normal angle ``alpha[k]``) with accepted points (in beam order): fewer than
+    ``min_points`` gives status 1 (too few); otherwise outliers are trimmed
+    (``trimmed_phi_stage``, at most ``⌊max_trim_fraction·n⌋``), the TLS orientation bound
+    Φ = ``[phi_lo, phi_hi]`` computed and the line's interval γ (:func:`line_interval`).
 
     Notes
     -----
     Paper section 4.1 (the LS-lines, relations (2)-(3)); ``docs/theory.md``, "Line bounds".
     """
     B = ranges.shape[0]
+    K = alpha.shape[0]
     counts = np.zeros(K, dtype=np.int64)
     for b in range(B):
         if accepted[b]:
@@ -214,6 +250,8 @@ def fit_segment_lines(ranges: FloatArray, bearings: FloatArray, d: FloatArray,
     p_hat = np.full(K, np.nan)
     phi_lo = np.full(K, np.nan)
     phi_hi = np.full(K, np.nan)
+    gamma_c = np.full(K, np.nan)
+    gamma_w = np.full(K, np.nan)
     keep = np.zeros(B, dtype=np.bool_)
     for k in range(K):
         n = counts[k]
@@ -241,43 +279,44 @@ def fit_segment_lines(ranges: FloatArray, bearings: FloatArray, d: FloatArray,
         p_hat[k] = pp
         phi_lo[k] = f_lo
         phi_hi[k] = f_hi
+        gamma_c[k], gamma_w[k] = line_interval(alpha[k], f_lo, f_hi)
         for i in range(n):
             if kp[i]:
                 keep[order[start[k] + i]] = True
-    return status, phi_hat, p_hat, phi_lo, phi_hi, counts, keep
+    return SegmentLines(status, phi_hat, p_hat, phi_lo, phi_hi, gamma_c, gamma_w, counts, keep)
 
 
 @njit(cache=True)
-def line_arc(alpha_k: float, phi_lo: float, phi_hi: float, c0: float) -> tuple[float, float]:
-    """The line's orientation interval γ relative to ``c₀``: ``(centre − c₀, half-width)``.
+def line_interval(alpha_k: float, phi_lo: float, phi_hi: float) -> tuple[float, float]:
+    """The line's orientation interval γ as ``(centre, half-width)`` (the one γ builder).
 
-    ``γ = [αₘ − φ₊, αₘ − φ₋]`` (relation (3)): centre ``αₘ − (φ₋ + φ₊)/2`` brought next to
-    ``c₀`` (:func:`setfusion.fusion.orientation.arc_offset`), half-width ``(φ₊ − φ₋)/2``.
+    ``γ = [αₘ − φ₊, αₘ − φ₋]`` (relation (3), ``θ = αₘ − φ``): centre ``αₘ − (φ₋ + φ₊)/2``
+    (not wrapped), half-width ``(φ₊ − φ₋)/2``.
     """
-    return arc_offset(alpha_k - 0.5 * (phi_lo + phi_hi), c0), 0.5 * (phi_hi - phi_lo)
+    return alpha_k - 0.5 * (phi_lo + phi_hi), 0.5 * (phi_hi - phi_lo)
 
 
 @njit(cache=True)
-def line_strip(rho: FloatArray, beta: FloatArray, d: FloatArray, n: int, phi_lo: float,
-               phi_hi: float, alpha_k: float, r_k: float, c0: float, lo: float, hi: float,
-               robust: int) -> tuple[float, float, float, float, float, float, int]:
-    """Strip of one line over the fused orientation ``Θ̂ = c₀ + [lo, hi]``.
+def line_strip(rho: FloatArray, beta: FloatArray, d: FloatArray, phi_lo: float, phi_hi: float,
+               alpha_k: float, r_k: float, c0: float, lo: float, hi: float,
+               robust: int) -> LineStrip:
+    """The strip of one line over the fused orientation ``Θ̂ = c₀ + [lo, hi]`` (the one builder).
 
-    ``Φ′ = Φ ∩ (αₘ − Θ̂)``, the distance bound ``[p₋, p₊]`` over Φ′ and the strip
-    ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋``. Returns ``(φ′₋, φ′₊, p₋, p₊, strip lo, strip hi,
-    status)`` (status 0 ok, else a :class:`~setfusion.estimator.lines.LineStatus` failure).
+    ``Φ′ = Φ ∩ (αₘ − Θ̂)``, the distance bound ``[p₋, p₊]`` over Φ′ from the line's points
+    ``(rho, beta, d)`` and the strip ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋`` (``p = rₘ − n(αₘ)ᵀt``).
 
     Notes
     -----
-    Paper section 4.2, relation (4); ``docs/theory.md``, "Line bounds".
+    Paper section 4.2, relations (2) and (4); ``docs/theory.md``, "Line bounds".
     """
+    nan = math.nan
     f_lo, f_hi, st = narrow_arc(phi_lo, phi_hi, alpha_k - c0 - hi, alpha_k - c0 - lo)
     if st != 0:
-        return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, st
-    p_lo, p_hi, st = p_stage(rho, beta, d, n, f_lo, f_hi, robust)
+        return LineStrip(nan, nan, nan, nan, nan, nan, st)
+    p_lo, p_hi, st = p_stage(rho, beta, d, rho.shape[0], f_lo, f_hi, robust)
     if st != 0:
-        return f_lo, f_hi, math.nan, math.nan, math.nan, math.nan, st
-    return f_lo, f_hi, p_lo, p_hi, r_k - p_hi, r_k - p_lo, 0  # rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋
+        return LineStrip(f_lo, f_hi, nan, nan, nan, nan, st)
+    return LineStrip(f_lo, f_hi, p_lo, p_hi, r_k - p_hi, r_k - p_lo, 0)  # rₘ − p₊, rₘ − p₋
 
 
 # ----------------------------------------------------------------------------- one pass
@@ -313,42 +352,25 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
         accepted[b] = codes[b] == _ACCEPTED
     if max_unexplained >= 0.0 and n_ret > 0 and n_unexp > max_unexplained * n_ret:
         accepted[:] = False  # the scan fits no pose of the consensus: nothing is fused
-    status, _, _, phi_lo, phi_hi, counts, keep = fit_segment_lines(rho, beta, d, segs[g],
-                                                                   accepted, K, lp)
-    # orientation fusion (relation (7)), in segment order, relative to c₀
-    if w >= math.pi:
-        c0 = gb.prior_c[g]
-        lo = -math.inf
-        hi = math.inf
-        for k in range(K):
-            if status[k] == 0:
-                c0 = seg.alpha[k] - 0.5 * (phi_lo[k] + phi_hi[k])  # the first line's centre
-                break
-    else:
-        c0 = gb.prior_c[g]
-        lo = -w
-        hi = w
+    sl = fit_segment_lines(rho, beta, d, segs[g], accepted, seg.alpha, lp)
+    # orientation fusion (relation (7)), in segment order; a line without γ (NaN) takes no part
+    arc_codes = np.zeros(K, dtype=np.int64)
+    c0, lo, hi = fuse_arcs(gb.prior_c[g], w, sl.gamma_c, sl.gamma_w, ANGLE_TOL, arc_codes)
     for k in range(K):
-        out.n_points[g, k] = counts[k]
+        out.n_points[g, k] = sl.n[k]
         out.lo[g, k] = np.nan
         out.hi[g, k] = np.nan
         out.theta_lo[g, k] = np.nan
         out.theta_hi[g, k] = np.nan
-        out.code[g, k] = status[k]
-        if status[k] != 0:
+        out.code[g, k] = sl.status[k]
+        if sl.status[k] != 0:
             continue
-        rel, half = line_arc(seg.alpha[k], phi_lo[k], phi_hi[k], c0)
-        out.theta_lo[g, k] = c0 + rel - half
-        out.theta_hi[g, k] = c0 + rel + half
-        lo2, hi2, ok = intersect_arc(lo, hi, rel, half, ANGLE_TOL)
-        if not ok:
+        rel = arc_offset(sl.gamma_c[k], c0)  # γ on the real line around c₀
+        out.theta_lo[g, k] = c0 + rel - sl.gamma_w[k]
+        out.theta_hi[g, k] = c0 + rel + sl.gamma_w[k]
+        if arc_codes[k] == ARC_EMPTY:
             out.code[g, k] = LINE_ORIENTATION_REJECTED  # misses the orientation fused before it
-            continue
-        lo = lo2
-        hi = hi2
-    if not math.isfinite(lo):  # full prior arc and no line
-        lo = -math.pi
-        hi = math.pi
+    keep = sl.keep
     for k in range(K):
         if out.code[g, k] != 0:
             continue
@@ -366,15 +388,13 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
                 bt[j] = beta[b]
                 dd[j] = d[b]
                 j += 1
-        # rr.shape[0], not n: the counter starts as the literal 0, and a literal argument
-        # would compile a second line_strip
-        _, _, _, _, s_lo, s_hi, st = line_strip(rr, bt, dd, rr.shape[0], phi_lo[k], phi_hi[k],
-                                                seg.alpha[k], seg.r[k], c0, lo, hi, lp.robust)
-        out.code[g, k] = st
-        if st != 0:
+        ls = line_strip(rr, bt, dd, sl.phi_lo[k], sl.phi_hi[k], seg.alpha[k], seg.r[k], c0, lo,
+                        hi, lp.robust)
+        out.code[g, k] = ls.status
+        if ls.status != 0:
             continue
-        out.lo[g, k] = s_lo
-        out.hi[g, k] = s_hi
+        out.lo[g, k] = ls.lo
+        out.hi[g, k] = ls.hi
     out.fused_lo[g] = c0 + lo
     out.fused_hi[g] = c0 + hi
 
