@@ -19,13 +19,14 @@ from setfusion.estimator.constraints import workspace_strips
 from setfusion.estimator.matching import (
     clipped_support,
     facing_segments,
-    facing_segments_clipped,
     front_hittable,
+    front_threshold,
 )
 from setfusion.sets import AngleInterval, Ellipsoid
 from setfusion.world import WorldMap, load_paper_map, paper_sensor
 
 N_POLY = 4000  # vertices of the inscribed polygon of an ellipse (brute-force oracle)
+NO_PRIOR = (np.zeros((0, 2)), np.zeros(0))  # no workspace half-plane: the ellipse alone
 
 
 @pytest.fixture(scope="module")
@@ -122,8 +123,8 @@ def test_clipped_facing_is_a_subset_and_kills_the_bar_end_faces(world: WorldMap)
                                 rng.uniform(0, math.pi))
         P = E.shape
         c = E.center
-        f0 = facing_segments(c[0], c[1], P[0, 0], P[0, 1], P[1, 1], p0, p1)
-        f1 = facing_segments_clipped(c[0], c[1], P[0, 0], P[0, 1], P[1, 1], p0, p1, A, b)
+        f0 = facing_segments(c[0], c[1], P[0, 0], P[0, 1], P[1, 1], p0, p1, *NO_PRIOR)
+        f1 = facing_segments(c[0], c[1], P[0, 0], P[0, 1], P[1, 1], p0, p1, A, b)
         assert not (f1 & ~f0).any()
         # oracle: a segment is facing from E ∩ C iff some sampled point of it is in front
         X = E.sample(rng, 3000)
@@ -134,14 +135,22 @@ def test_clipped_facing_is_a_subset_and_kills_the_bar_end_faces(world: WorldMap)
     for hy, killed, kept in ((0.05, [1, 3, 5, 7], []), (0.5, [1, 3], [5, 7])):
         E = Ellipsoid.from_axes([47.0, 23.0], [150.0, hy], 0.0)
         P = E.shape
-        f0 = facing_segments(47.0, 23.0, P[0, 0], P[0, 1], P[1, 1], p0, p1)
-        f1 = facing_segments_clipped(47.0, 23.0, P[0, 0], P[0, 1], P[1, 1], p0, p1, A, b)
+        f0 = facing_segments(47.0, 23.0, P[0, 0], P[0, 1], P[1, 1], p0, p1, *NO_PRIOR)
+        f1 = facing_segments(47.0, 23.0, P[0, 0], P[0, 1], P[1, 1], p0, p1, A, b)
         assert f0[[1, 3, 5, 7]].all()  # the bars' slanted / undercut end faces
         assert not f1[killed].any()
         # the upper bar's end faces are in front of the surface's corners for y > 23.08
         # (their lines cross x = 9 and x = 171 there): facing from E ∩ C once y + hy > 23.08
         assert f1[kept].all()
         assert f1[[2, 4]].all()  # the two x-parallel edges facing the corridor
+
+
+def _front_hittable(phi: float, h: float, alpha: np.ndarray, facing: np.ndarray) -> np.ndarray:
+    """The gate's rule for one beam direction ``φ ± h``, as the gate calls it."""
+    out = np.empty(alpha.shape[0], dtype=np.bool_)
+    front_hittable(math.cos(phi), math.sin(phi), front_threshold(h), np.cos(alpha),
+                   np.sin(alpha), facing, out)
+    return out
 
 
 def test_front_hittable_against_ray_geometry(world: WorldMap) -> None:
@@ -158,12 +167,12 @@ def test_front_hittable_against_ray_geometry(world: WorldMap) -> None:
         phi = math.atan2(u[1], u[0])
         in_front = float(seg.normal[k] @ (t - seg.p0[k])) > 0.0
         h = rng.uniform(0.0, 0.2)
-        got = front_hittable(phi + rng.uniform(-h, h), h, alpha, facing)
+        got = _front_hittable(phi + rng.uniform(-h, h), h, alpha, facing)
         if in_front:  # the ray from t really hits k's front: never excluded
             assert got[k]
         elif float(seg.normal[k] @ u) > math.sin(2 * h) * np.linalg.norm(u) + 1e-9:
             assert not got[k]  # from behind, and the interval (≤ 2h from φ) cannot reach
-    none = front_hittable(0.3, 0.1, alpha, np.zeros(len(seg), dtype=np.bool_))
+    none = _front_hittable(0.3, 0.1, alpha, np.zeros(len(seg), dtype=np.bool_))
     assert not none.any()
 
 

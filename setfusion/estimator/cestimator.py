@@ -104,7 +104,7 @@ from .matching import (
     match_scan,
     serial_predictor,
 )
-from .records import segment_table
+from .records import line_params, segment_table
 from .state import Consensus
 from .subsets import q_relaxed_choice
 
@@ -406,7 +406,7 @@ class CEstimator:
         normals = np.stack([np.cos(self._alpha), np.sin(self._alpha)], axis=1)  # n(αₘ)
         normals.setflags(write=False)
         self._normals = normals
-        self._lp = cfg.line_params()
+        self._lp = line_params(cfg.lines, cfg.trim_threshold, cfg.max_trim_fraction)
         self._beam_angles = kernel_array(sensor.beam_angles)  # writeable: one kernel signature
         self._predict = serial_predictor(world, sensor.max_range)
         # the workspace prior, as the shared core builds it for the prediction too

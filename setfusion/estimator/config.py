@@ -14,7 +14,6 @@ from ..validation import check_finite_scalar
 from ..world.odometry import OdometryErrorBounds
 from .lines import LineBoundConfig
 from .matching import MatchingConfig
-from .records import LineParams
 
 __all__ = ["CEstimatorConfig"]
 
@@ -57,7 +56,7 @@ class CEstimatorConfig:
         (:meth:`~.cestimator.CEstimator.clip`; sound, keeps the centre, a shallow cut changes
         nothing; it bounds the extent along a direction the scans never constrain) and the
         gate's facing test uses the exact support of ``X̃ ∩ C``
-        (:func:`~.matching.facing_segments_clipped`), so a location set that extends beyond the
+        (:func:`~.matching.facing_segments`), so a location set that extends beyond the
         surface along an unobservable direction does not make the back of an edge "visible".
         Default True.
     robot_radius : float or None
@@ -121,10 +120,3 @@ class CEstimatorConfig:
             rr = check_finite_scalar(self.robot_radius, "robot_radius")
             if rr < 0.0:
                 raise ConfigError(f"robot_radius: expected a number >= 0 or None, found {rr}")
-
-    def line_params(self) -> LineParams:
-        """The :class:`~.records.LineParams` the kernels read (``lines`` and the trimming)."""
-        lc = self.lines
-        return LineParams(int(lc.min_points), int(lc.pairs_per_end), float(lc.max_pair_sine),
-                          int(lc.robust_points), float(self.trim_threshold),
-                          float(self.max_trim_fraction))

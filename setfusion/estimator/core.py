@@ -98,7 +98,6 @@ class GateBatch(NamedTuple):
     prior_w: FloatArray
     bearing_bound: float
     directed: bool
-    clip: bool
     use_gate: bool
 
 
@@ -329,8 +328,7 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
     K = seg.alpha.shape[0]
     w = gb.prior_w[g]
     gs = gate_state(gb.cx[g], gb.cy[g], gb.theta[g], gb.shape[g, 0], gb.shape[g, 1],
-                    gb.shape[g, 2], gb.gate_w[g], gb.bearing_bound if gb.directed else -1.0,
-                    gb.clip)
+                    gb.shape[g, 2], gb.gate_w[g], gb.bearing_bound if gb.directed else -1.0)
     rho = ranges[g]
     d = d2[g]
     if gb.use_gate:

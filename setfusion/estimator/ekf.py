@@ -33,16 +33,15 @@ from ..validation import check_finite_scalar, check_instance, check_shape, check
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
 from ..world.odometry import ERROR_FIELDS, MotionCommand, OdometryErrorBounds, odometer_pose
-from .core import workspace_record
+from .core import fit_segment_lines, workspace_record
 from .lines import (
     LineBoundConfig,
     LineStatus,
     line_covariance,
     point_error_bound,
-    trimmed_phi_stage,
 )
 from .matching import MatchingConfig, MatchResult, PointCode, match_scan, serial_predictor
-from .records import WorkspacePrior, segment_table
+from .records import WorkspacePrior, line_params, segment_table
 from .state import Consensus
 
 __all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "motion_jacobians",
@@ -210,6 +209,8 @@ class EkfLocalizer:
         self.covariance: Matrix = check_spd(covariance, "covariance", n=3)
         seg = world.segments
         self._seg = segment_table(world)
+        cfg = self.config
+        self._lp = line_params(cfg.lines, cfg.trim_threshold, cfg.max_trim_fraction)
         self._alpha = np.asarray(seg.normal_angle)
         self._r = np.asarray(seg.distance)
         self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
@@ -256,7 +257,6 @@ class EkfLocalizer:
             raise ValidationError(
                 f"scan: expected {self._beam_angles.shape[0]} beams, found {scan.ranges.shape}")
         cfg = self.config
-        lc = cfg.lines
         t_start = time.perf_counter()
         ranges = np.where(scan.valid, scan.ranges, math.inf)
         fin = np.isfinite(ranges)
@@ -270,25 +270,20 @@ class EkfLocalizer:
                            d_all, cfg.matching, self._gate_workspace, eb)
         t_fit0 = time.perf_counter()
         acc = match.codes == PointCode.ACCEPTED
+        assigned = np.ascontiguousarray(match.assigned, dtype=np.int64)
+        sl = fit_segment_lines(ranges, self._beam_angles, d_all,
+                               np.where(acc, assigned, 0), acc, self._seg.alpha,
+                               self._lp)  # the C-estimator's lines: trimmed, bounded
         measurements: list[tuple[int, FloatArray, Matrix]] = []
         rejected: list[tuple[int, str]] = []
-        for k in np.unique(match.assigned[acc]).tolist():
-            idx = np.flatnonzero(acc & (match.assigned == k))
-            n = idx.shape[0]
-            if n < lc.min_points:
-                rejected.append((k, LineStatus.TOO_FEW.name))
+        for k in np.flatnonzero(sl.n > 0).tolist():
+            st = LineStatus(int(sl.status[k]))
+            if st is not LineStatus.OK:
+                rejected.append((k, st.name))
                 continue
-            rho, beta, d = ranges[idx], self._beam_angles[idx], d_all[idx]
-            x, y = rho * np.cos(beta), rho * np.sin(beta)
-            *_, st, keep = trimmed_phi_stage(x, y, d, lc.min_points, lc.pairs_per_end,
-                                              lc.max_pair_sine, lc.robust_points,
-                                              cfg.trim_threshold,
-                                              int(math.floor(cfg.max_trim_fraction * n)))
-            if LineStatus(int(st)) is not LineStatus.OK:
-                rejected.append((k, LineStatus(int(st)).name))
-                continue
-            phi, p, R = line_covariance(rho[keep], beta[keep], self._var_range,
-                                        self._var_bearing, weights=1.0 / d[keep] ** 2)
+            idx = np.flatnonzero(sl.keep & (assigned == k))  # its kept points
+            phi, p, R = line_covariance(ranges[idx], self._beam_angles[idx], self._var_range,
+                                        self._var_bearing, weights=1.0 / d_all[idx] ** 2)
             measurements.append((k, np.array([phi, p]), R))
         t_fuse0 = time.perf_counter()
         used: list[int] = []

@@ -207,12 +207,6 @@ class LineFit:
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _point_bound(rho: float, range_bound: float, chord: float) -> float:
-    """dᵢ = √(ε_r² + ρᵢ(ρᵢ + ε_r)h²); ``chord`` is h = 2 sin(ε_β/2)."""
-    return math.sqrt(range_bound * range_bound + rho * (rho + range_bound) * chord * chord)
-
-
-@njit(cache=True)
 def wrap_scalar(a: float) -> float:
     """Wrap to [−π, π)."""
     return (a + math.pi) % TWO_PI - math.pi
@@ -430,30 +424,6 @@ def p_stage(rho: FloatArray, beta: FloatArray, d: FloatArray, n: int, phi_lo: fl
 
 
 @njit(cache=True)
-def _fit_line_kernel(rho: FloatArray, beta: FloatArray, range_bound: float, chord: float,
-                     pairs_per_end: int, max_pair_sine: float, robust: int, lim_lo: float,
-                     lim_hi: float) -> tuple[float, float, float, float, float, float, int]:
-    """Both stages for one line; ``[lim_lo, lim_hi]`` narrows Φ (use ∓inf for none)."""
-    n = rho.shape[0]
-    x = np.empty(n)
-    y = np.empty(n)
-    d = np.empty(n)
-    for i in range(n):
-        x[i] = rho[i] * math.cos(beta[i])  # qᵢ = ρᵢ u(βᵢ)
-        y[i] = rho[i] * math.sin(beta[i])
-        d[i] = _point_bound(rho[i], range_bound, chord)
-    phi_hat, p_hat, f_lo, f_hi, st = phi_stage(x, y, d, n, pairs_per_end, max_pair_sine,
-                                                robust)
-    if st != 0:
-        return phi_hat, p_hat, f_lo, f_hi, math.nan, math.nan, st
-    f_lo, f_hi, st = narrow_arc(f_lo, f_hi, lim_lo, lim_hi)
-    if st != 0:
-        return phi_hat, p_hat, math.nan, math.nan, math.nan, math.nan, st
-    p_lo, p_hi, st = p_stage(rho, beta, d, n, f_lo, f_hi, robust)
-    return phi_hat, p_hat, f_lo, f_hi, p_lo, p_hi, st
-
-
-@njit(cache=True)
 def narrow_arc(f_lo: float, f_hi: float, lim_lo: float, lim_hi: float) -> tuple[float, float, int]:
     """Intersect [f_lo, f_hi] with the arc [lim_lo, lim_hi] (brought to the branch of f)."""
     if not (math.isfinite(lim_lo) and math.isfinite(lim_hi)):
@@ -551,11 +521,17 @@ def fit_line(
         lim_hi = check_finite_scalar(phi_limit[1], "phi_limit[1]")
         if lim_hi < lim_lo:
             raise ValidationError(f"phi_limit: expected lo <= hi, found {phi_limit}")
-    chord = 2.0 * math.sin(0.5 * min(eb, math.pi))
-    out = _fit_line_kernel(np.ascontiguousarray(rho), np.ascontiguousarray(beta), er, chord,
-                           cfg.pairs_per_end, cfg.max_pair_sine, cfg.robust_points, lim_lo,
-                           lim_hi)
-    phi_hat, p_hat, f_lo, f_hi, p_lo, p_hi, st = out
+    rho, beta = np.ascontiguousarray(rho), np.ascontiguousarray(beta)
+    d = point_error_bound(rho, er, eb)
+    # the estimator's stages: Φ from the point pairs, narrowed by phi_limit, then [p₋, p₊]
+    phi_hat, p_hat, f_lo, f_hi, st = phi_stage(rho * np.cos(beta), rho * np.sin(beta), d, n,
+                                               cfg.pairs_per_end, cfg.max_pair_sine,
+                                               cfg.robust_points)  # qᵢ = ρᵢ u(βᵢ)
+    p_lo = p_hi = math.nan
+    if st == 0:
+        f_lo, f_hi, st = narrow_arc(f_lo, f_hi, lim_lo, lim_hi)
+    if st == 0:
+        p_lo, p_hi, st = p_stage(rho, beta, d, n, f_lo, f_hi, cfg.robust_points)
     return LineFit(LineStatus(int(st)), float(phi_hat), float(p_hat), float(f_lo), float(f_hi),
                    float(p_lo), float(p_hi), n)
 

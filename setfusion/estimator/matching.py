@@ -29,7 +29,7 @@ Only segments that some pose of the consensus faces (is on the free side of) cou
 (:func:`facing_segments`): the laser cannot see the back of an edge. With the workspace prior
 (half-planes ``C`` that the robot's centre cannot leave without a collision,
 :func:`setfusion.estimator.constraints.workspace_strips`) the poses are those of ``E ∩ C``
-(:func:`facing_segments_clipped`, exact support of ``E ∩ C``): a location set that extends far
+(:func:`facing_segments`, exact support of ``E ∩ C``): a location set that extends far
 beyond the surface along an unobserved direction does not make the back of an edge visible.
 Per point (``bearing_bound`` given), a candidate segment must also be one whose front the beam
 can hit: the true beam direction ``θ* + βᵢ*`` lies in ``θ̂ + βᵢ ± (w + ε_β)``, and a ray from the
@@ -74,7 +74,6 @@ __all__ = [
     "PointCode",
     "Predictor",
     "clipped_support",
-    "facing_segments_clipped",
     "front_hittable",
     "gate_beams",
     "gate_points",
@@ -301,20 +300,6 @@ def score_predictions(predicted: FloatArray, measured: FloatArray, clip: float) 
 
 
 @njit(cache=True)
-def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
-                      by: float) -> float:
-    """Euclidean distance from a point to the segment [a, b]."""
-    ex = bx - ax
-    ey = by - ay
-    ee = ex * ex + ey * ey
-    t = ((px - ax) * ex + (py - ay) * ey) / ee if ee > 0.0 else 0.0
-    t = min(1.0, max(0.0, t))
-    dx = px - ax - t * ex
-    dy = py - ay - t * ey
-    return math.sqrt(dx * dx + dy * dy)
-
-
-@njit(cache=True)
 def _reachable(wx: float, wy: float, r: float, q00: float, q01: float, q11: float,
                ax: float, ay: float, bx: float, by: float) -> bool:
     """Whether the segment [a, b] meets ``E(W, Q⁻¹) ⊕ B(r)`` (False only when certain).
@@ -357,25 +342,6 @@ def _segment_line(k: int, p0: FloatArray, p1: FloatArray) -> tuple[float, float,
     nx = ey / L  # outward normal
     ny = -ex / L
     return nx, ny, nx * p0[k, 0] + ny * p0[k, 1]  # r_k = n_kᵀp0
-
-
-@njit(cache=True)
-def facing_segments(cx: float, cy: float, p00: float, p01: float, p11: float, p0: FloatArray,
-                    p1: FloatArray) -> np.ndarray:
-    """Segments whose front (free) side some point of the ellipse ``E(c, P)`` is on.
-
-    A return on segment k needs the sensor on its outward side, ``n_kᵀt > r_k``; if the whole
-    location ellipse is behind it (``n_kᵀc + √(n_kᵀPn_k) ≤ r_k``) no pose of the consensus can
-    see it. Outward normals follow :class:`setfusion.world.SegmentSet` (free space on the right
-    of ``p0 → p1``: ``n = (e_y, −e_x)/|e|``).
-    """
-    K = p0.shape[0]
-    out = np.zeros(K, dtype=np.bool_)
-    for k in range(K):
-        nx, ny, r = _segment_line(k, p0, p1)
-        h = math.sqrt(max(nx * (p00 * nx + p01 * ny) + ny * (p01 * nx + p11 * ny), 0.0))
-        out[k] = nx * cx + ny * cy + h > r  # max over E of n_kᵀt > r_k
-    return out
 
 
 @njit(cache=True)
@@ -454,14 +420,16 @@ def clipped_support(cx: float, cy: float, p00: float, p01: float, p11: float, nx
 
 
 @njit(cache=True)
-def facing_segments_clipped(cx: float, cy: float, p00: float, p01: float, p11: float,
-                            p0: FloatArray, p1: FloatArray, A: FloatArray,
-                            b: FloatArray) -> np.ndarray:
-    """:func:`facing_segments` over ``E(c, P) ∩ {Ax ≤ b}`` (exact support, :func:`clipped_support`).
+def facing_segments(cx: float, cy: float, p00: float, p01: float, p11: float, p0: FloatArray,
+                    p1: FloatArray, A: FloatArray, b: FloatArray) -> np.ndarray:
+    """Segments whose front (free) side some point of ``E(c, P) ∩ {Ax ≤ b}`` is on.
 
-    Segment k can be seen only from its outward side ``n_kᵀt > r_k``; no pose of the consensus
-    whose location is in the workspace prior ``C = {Ax ≤ b}`` faces it if
-    ``max_{E ∩ C} n_kᵀt ≤ r_k``.
+    A return on segment k needs the sensor on its outward side, ``n_kᵀt > r_k``; no pose of
+    the consensus whose location is in ``E`` and in the workspace prior ``C = {Ax ≤ b}`` faces
+    it if ``max_{E ∩ C} n_kᵀt ≤ r_k`` (exact support, :func:`clipped_support`; ``A`` with no
+    rows: ``E`` alone, ``n_kᵀc + √(n_kᵀPn_k) ≤ r_k``). Outward normals follow
+    :class:`setfusion.world.SegmentSet` (free space on the right of ``p0 → p1``:
+    ``n = (e_y, −e_x)/|e|``).
     """
     K = p0.shape[0]
     out = np.zeros(K, dtype=np.bool_)
@@ -517,25 +485,20 @@ admitted more, never less, than the exact rule admits."""
 
 
 @njit(cache=True, inline="always")
-def _front_threshold(h: float) -> float:
-    """``cos(π/2 − ANGLE_TOL − h)`` plus slack; ``inf`` when every direction passes."""
+def front_threshold(h: float) -> float:
+    """``cos(π/2 − ANGLE_TOL − h)`` plus slack for :func:`front_hittable`; ``inf``: every one."""
     beta = 0.5 * math.pi - ANGLE_TOL - h
     return math.sin(h + ANGLE_TOL) + _COS_SLACK if beta > 0.0 else math.inf
 
 
 @njit(cache=True, inline="always")
-def _front_hittable_into(cphi: float, sphi: float, thr: float, ca: FloatArray, sa: FloatArray,
-                         facing: np.ndarray, out: np.ndarray) -> None:
-    """:func:`front_hittable` from ``cos φ, sin φ``, the threshold and ``cos α_k, sin α_k``."""
-    for k in range(ca.shape[0]):
-        out[k] = facing[k] and cphi * ca[k] + sphi * sa[k] < thr  # cos(φ − α_k) < cos β
+def front_hittable(cphi: float, sphi: float, thr: float, ca: FloatArray, sa: FloatArray,
+                   facing: np.ndarray, out: np.ndarray) -> None:
+    """Segments whose front a beam with direction in ``[φ − h, φ + h]`` can hit, into ``out``.
 
-
-@njit(cache=True)
-def front_hittable(phi: float, h: float, alpha: FloatArray, facing: np.ndarray) -> np.ndarray:
-    """Segments whose front a beam with direction in ``[φ − h, φ + h]`` can hit (and ``facing``).
-
-    A ray from the sensor ``t*`` (on the front side, ``n_kᵀt* > r_k``) with direction
+    ``cphi, sphi`` are ``cos φ, sin φ``, ``thr = front_threshold(h)``, ``ca, sa`` the
+    segments' ``cos α_k, sin α_k``; only ``facing`` segments are admitted. A ray from the
+    sensor ``t*`` (on the front side, ``n_kᵀt* > r_k``) with direction
     ``u = (cos φ*, sin φ*)`` reaches the segment's line at ``n_kᵀ(t* + ρu) = r_k``, so
     ``n_kᵀu < 0``: ``cos(φ* − α_k) < 0``. Over the interval that needs
     ``|φ − α_k|_{mod 2π} + h > π/2`` (min of the cosine), tested with ``ANGLE_TOL`` slack:
@@ -544,10 +507,8 @@ def front_hittable(phi: float, h: float, alpha: FloatArray, facing: np.ndarray) 
     ``cos φ·cos α_k + sin φ·sin α_k`` with :data:`_COS_SLACK` (no arc tangent per segment);
     ``β ≤ 0`` admits every direction.
     """
-    out = np.empty(alpha.shape[0], dtype=np.bool_)
-    _front_hittable_into(math.cos(phi), math.sin(phi), _front_threshold(h), np.cos(alpha),
-                         np.sin(alpha), facing, out)
-    return out
+    for k in range(ca.shape[0]):
+        out[k] = facing[k] and cphi * ca[k] + sphi * sa[k] < thr  # cos(φ − α_k) < cos β
 
 
 @njit(cache=True)
@@ -557,8 +518,8 @@ def gate_beams(ranges: FloatArray, bearings: FloatArray, point_bounds: FloatArra
     """Gate codes (``PointCode`` values, int8) of the beams of one scan for one consensus.
 
     The one gate of the estimation cycle (the C-estimator's and the SUF prediction's). The
-    consensus ``gs`` faces segment k if some location of ``E`` (of ``E ∩ C`` when ``gs.clip``)
-    is on its front side (:func:`facing_segments`, :func:`facing_segments_clipped`); with a
+    consensus ``gs`` faces segment k if some location of ``E ∩ C`` (``C`` the workspace prior
+    ``ws``, none when empty) is on its front side (:func:`facing_segments`); with a
     beam-direction half-width ``gs.direction_halfwidth ≥ 0`` a point's candidates are further
     restricted to the segments whose front its beam can hit (:func:`front_hittable`). Each
     point is then gated by :func:`gate_one` at its placement ``Wᵢ = ĉ + R(θ̂)qᵢ`` with radius
@@ -570,13 +531,9 @@ def gate_beams(ranges: FloatArray, bearings: FloatArray, point_bounds: FloatArra
     """
     B = ranges.shape[0]
     out = np.empty(B, dtype=np.int8)
-    if gs.clip and ws.A.shape[0] > 0:
-        facing = facing_segments_clipped(gs.cx, gs.cy, gs.p00, gs.p01, gs.p11, seg.p0, seg.p1,
-                                         ws.A, ws.b)
-    else:
-        facing = facing_segments(gs.cx, gs.cy, gs.p00, gs.p01, gs.p11, seg.p0, seg.p1)
+    facing = facing_segments(gs.cx, gs.cy, gs.p00, gs.p01, gs.p11, seg.p0, seg.p1, ws.A, ws.b)
     directed = gs.direction_halfwidth >= 0.0
-    thr = _front_threshold(gs.direction_halfwidth)
+    thr = front_threshold(gs.direction_halfwidth)
     ca = np.cos(seg.alpha)  # once per scan, not per beam and segment
     sa = np.sin(seg.alpha)
     f_buf = np.empty(seg.alpha.shape[0], dtype=np.bool_)
@@ -593,7 +550,7 @@ def gate_beams(ranges: FloatArray, bearings: FloatArray, point_bounds: FloatArra
         ri = point_bounds[i] + rho * gs.chord  # rᵢ = dᵢ + ρᵢ·2 sin(w/2)
         f_i = facing
         if directed:  # the front_hittable rule, into one buffer
-            _front_hittable_into(cang, sang, thr, ca, sa, facing, f_buf)
+            front_hittable(cang, sang, thr, ca, sa, facing, f_buf)
             f_i = f_buf
         out[i] = gate_one(wx, wy, ri, assigned[i], gs.q00, gs.q01, gs.q11, gs.a_max + ri, f_i,
                           seg.p0, seg.p1, seg.bb_lo, seg.bb_hi)
@@ -627,7 +584,7 @@ def gate_points(
     workspace : WorkspacePrior or None
         Half-planes ``Ax ≤ b`` the robot's centre is known to satisfy
         (:func:`setfusion.estimator.constraints.workspace_strips`); the facing test then uses
-        ``E ∩ C`` (:func:`facing_segments_clipped`). None: the ellipse alone.
+        ``E ∩ C`` (:func:`facing_segments`). None: the ellipse alone.
     bearing_bound : float or None
         ε_β of the sensor. If given, a point's candidate segments are also restricted to
         those whose front its beam can hit: the true beam direction ``θ* + βᵢ*`` lies in
@@ -645,8 +602,7 @@ def gate_points(
     arc = consensus.orientation
     gs = gate_state(float(E.center[0]), float(E.center[1]), arc.center, float(P[0, 0]),
                     float(0.5 * (P[0, 1] + P[1, 0])), float(P[1, 1]), arc.halfwidth,
-                    -1.0 if bearing_bound is None else float(bearing_bound),
-                    workspace is not None)
+                    -1.0 if bearing_bound is None else float(bearing_bound))
     ws = workspace if workspace is not None else workspace_prior(None, None)
     rho = kernel_array(ranges)  # writeable C arrays: gate_beams is compiled once
     codes = gate_beams(rho, kernel_array(bearings), kernel_array(point_bounds),

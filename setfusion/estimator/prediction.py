@@ -79,7 +79,7 @@ from .core import (
     workspace_record,
 )
 from .lines import point_error_bound
-from .records import segment_table
+from .records import line_params, segment_table
 
 __all__ = [
     "LINE_ACTIVE",
@@ -206,7 +206,7 @@ class _Setup:
     def __init__(self, world: WorldMap, sensor: LaserSensor, config: CEstimatorConfig) -> None:
         self.seg = segment_table(world)
         self.ws = workspace_record(world, config.clip_to_workspace, config.robot_radius)
-        self.lp = config.line_params()
+        self.lp = line_params(config.lines, config.trim_threshold, config.max_trim_fraction)
         self.config = config
         self.sensor = sensor
         self.world = world
@@ -320,7 +320,7 @@ class _BatchPass:
             z = np.zeros(n)
             unit = np.tile([1.0, 0.0, 1.0], (n, 1))  # any valid shape: the gate is off
             return GateBatch(z, z, self.thetas, unit, z, self.thetas, self.prior_w, self.eb,
-                             False, False, False)
+                             False, False)
         if k == 0:  # pass 1 gates with X̃
             c, S, th, w = self.centers, self.shapes, self.thetas, self.prior_w
         else:  # pass k > 1 with the consensus adopted by pass k − 1
@@ -331,7 +331,7 @@ class _BatchPass:
                                                 S[:, 1, 1]], 1))
         return GateBatch(np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
                          np.ascontiguousarray(th), shape3, np.ascontiguousarray(w), self.thetas,
-                         self.prior_w, self.eb, cfg.directed_gate, cfg.clip_to_workspace, True)
+                         self.prior_w, self.eb, cfg.directed_gate, True)
 
     def lines(self, rows: np.ndarray, k: int) -> np.ndarray:
         cfg = self.setup.config

@@ -19,6 +19,7 @@ from numba import njit
 
 from .._typing import FloatArray
 from ..world.maps import WorldMap
+from .lines import LineBoundConfig
 
 __all__ = [
     "GateState",
@@ -26,6 +27,7 @@ __all__ = [
     "SegmentTable",
     "WorkspacePrior",
     "gate_state",
+    "line_params",
     "segment_table",
     "workspace_prior",
 ]
@@ -106,8 +108,6 @@ class GateState(NamedTuple):
         ``2 sin(w/2)`` (``w`` capped at π).
     direction_halfwidth : float
         ``min(w + ε_β, π)`` for the directed gate; negative: no beam-direction test.
-    clip : bool
-        Whether the facing test uses ``E ∩ C`` (the workspace prior).
     """
 
     cx: float
@@ -122,7 +122,14 @@ class GateState(NamedTuple):
     a_max: float
     chord: float
     direction_halfwidth: float
-    clip: bool
+
+
+def line_params(lines: LineBoundConfig, trim_threshold: float,
+                max_trim_fraction: float) -> LineParams:
+    """The :class:`LineParams` of a line-bound configuration and the trimming parameters."""
+    return LineParams(int(lines.min_points), int(lines.pairs_per_end),
+                      float(lines.max_pair_sine), int(lines.robust_points),
+                      float(trim_threshold), float(max_trim_fraction))
 
 
 def segment_table(world: WorldMap) -> SegmentTable:
@@ -152,13 +159,13 @@ def workspace_prior(A: FloatArray | None, b: FloatArray | None,
 
 @njit(cache=True)
 def gate_state(cx: float, cy: float, theta: float, p00: float, p01: float, p11: float,
-               halfwidth: float, bearing_bound: float, clip: bool) -> GateState:
+               halfwidth: float, bearing_bound: float) -> GateState:
     """The :class:`GateState` of a consensus ``E(c, P) × [θ ± w]`` (the one builder).
 
     ``P = [[p00, p01], [p01, p11]]`` (symmetrized by the caller); ``bearing_bound`` is ε_β for
-    the directed gate (negative: no beam-direction test); ``clip`` selects the facing test over
-    ``E ∩ C``. The estimator's gate (:func:`~.matching.gate_points`) and the batched pass of
-    :mod:`setfusion.estimator.core` both build it here.
+    the directed gate (negative: no beam-direction test). The estimator's gate
+    (:func:`~.matching.gate_points`) and the batched pass of :mod:`setfusion.estimator.core`
+    both build it here.
     """
     det = p00 * p11 - p01 * p01
     w = min(halfwidth, math.pi)
@@ -166,4 +173,4 @@ def gate_state(cx: float, cy: float, theta: float, p00: float, p01: float, p11: 
     a_max = math.sqrt(tr2 + math.sqrt(0.25 * (p00 - p11) ** 2 + p01 * p01))  # √λ_max(P)
     h = min(w + bearing_bound, math.pi) if bearing_bound >= 0.0 else -1.0  # min(w + ε_β, π)
     return GateState(cx, cy, theta, p00, p01, p11, p11 / det, -p01 / det, p00 / det,  # Q = P⁻¹
-                     a_max, 2.0 * math.sin(0.5 * w), h, clip)
+                     a_max, 2.0 * math.sin(0.5 * w), h)
