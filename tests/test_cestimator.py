@@ -354,7 +354,7 @@ def test_plots_draw_the_result(world: WorldMap, sensor: LaserSensor) -> None:
 
     import matplotlib.pyplot as plt
 
-    from setfusion.estimator.plotting import plot_estimation, plot_orientation
+    from setfusion.estimator.cycle_plots import plot_orientation, plot_strips
 
     rng = np.random.default_rng(13)
     X = np.array([90.0, 71.0, 0.4])
@@ -362,10 +362,11 @@ def test_plots_draw_the_result(world: WorldMap, sensor: LaserSensor) -> None:
     scan = sensor.measure(world, X, rng)
     res = CEstimator(world, sensor).estimate(prior, scan)
     fig, (a1, a2) = plt.subplots(1, 2)
-    plot_estimation(world, res, scan, a1, true_pose=X, window=25.0)
+    plot_strips(res, a1, true_pose=X, half=25.0)
     plot_orientation(res, a2)
+    assert res.constraints and len(a1.patches) == len(res.constraints)  # one band per strip
     dashed = [ln for ln in a1.get_lines() if ln.get_linestyle() == "--"]
-    assert len(dashed) >= 2 * len(res.constraints)  # two edges per strip (+ the prior)
+    assert len(dashed) == 1  # the maintained ellipse
     assert len(a2.get_lines()) == len(res.constraints) + 2
     buf = io.BytesIO()
     fig.savefig(buf, format="png")

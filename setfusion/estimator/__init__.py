@@ -9,7 +9,8 @@
 * :mod:`~setfusion.estimator.cestimator` — the estimation cycle and its result;
 * :mod:`~setfusion.estimator.prediction` — the shared prediction path (used by the SUF planner);
 * :mod:`~setfusion.estimator.ekf` — the EKF baseline on the same lines;
-* :mod:`~setfusion.estimator.plotting` — plots of results (matplotlib; imported on demand).
+* :mod:`~setfusion.estimator.cycle_plots` — plots of a cycle's stages (matplotlib; imported
+  on demand).
 """
 
 from .cestimator import (

@@ -27,21 +27,24 @@ from .._typing import ArrayLike, FloatArray
 from ..plot_layout import outside_legend
 from ..world.plotting import plot_map
 from .matching import PointCode
-from .plotting import plot_consensus, plot_orientation
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
+    from ..sets import Ellipsoid
     from ..world.laser import Scan
     from ..world.maps import WorldMap
     from .cestimator import EstimationResult
+    from .state import Consensus
 
 __all__ = [
     "plot_assignment",
+    "plot_consensus",
     "plot_cycle_stages",
     "plot_fused_set",
     "plot_hypotheses",
     "plot_line_bounds",
+    "plot_orientation",
     "plot_scans",
     "plot_strips",
     "segment_color",
@@ -68,6 +71,26 @@ def segment_color(segment: int) -> Any:
 def _axes(ax: Axes | None, figsize: tuple[float, float] = (6.0, 5.0)) -> Axes:
     if ax is None:
         _, ax = plt.subplots(figsize=figsize)
+    return ax
+
+
+def _ellipse(ax: Axes, E: Ellipsoid, **kwargs: Any) -> None:
+    pts = E.boundary_points(128)
+    pts = np.vstack([pts, pts[:1]])
+    ax.plot(pts[:, 0], pts[:, 1], **kwargs)
+
+
+def plot_consensus(consensus: Consensus, ax: Axes | None = None, *, label: str | None = None,
+                   heading_length: float = 6.0, **kwargs: Any) -> Axes:
+    """Draw a consensus: its ellipse and the ends of its orientation arc as a wedge."""
+    ax = _axes(ax)
+    color = kwargs.pop("color", "tab:blue")
+    _ellipse(ax, consensus.location, color=color, label=label, **kwargs)
+    c = consensus.location.center
+    o = consensus.orientation
+    for a, ls in ((o.center, "-"), (o.lo, ":"), (o.hi, ":")):
+        ax.plot([c[0], c[0] + heading_length * math.cos(a)],
+                [c[1], c[1] + heading_length * math.sin(a)], ls, color=color, lw=1.0)
     return ax
 
 
@@ -246,6 +269,30 @@ def plot_fused_set(result: EstimationResult, ax: Axes | None = None, *,
     ax.set_xlabel("x (in)")
     ax.set_ylabel("y (in)")
     ax.set_title(f"6. fused X̂: {result.status.value}")
+    return ax
+
+
+def plot_orientation(result: EstimationResult, ax: Axes | None = None) -> Axes:
+    """Draw the orientation intervals: the prior arc, each line's γ and the fused arc (rad)."""
+    ax = _axes(ax)
+    c = result.prior.orientation.center
+
+    def bar(y: float, center: float, hw: float, **kw: Any) -> None:
+        rel = math.remainder(center - c, 2 * math.pi)
+        ax.plot([rel - hw, rel + hw], [y, y], lw=4, solid_capstyle="butt", **kw)
+
+    bar(0, c, result.prior.orientation.halfwidth, color="tab:blue")
+    labels = ["maintained"]
+    for i, con in enumerate(result.constraints, start=1):
+        bar(i, con.orientation.center, con.orientation.halfwidth, color="tab:orange")
+        labels.append(f"segment {con.segment}")
+    k = len(result.constraints) + 1
+    bar(k, result.consensus.orientation.center, result.consensus.orientation.halfwidth,
+        color="tab:green")
+    labels.append("fused")
+    ax.set_yticks(range(k + 1), labels)
+    ax.set_xlabel("θ − θ̃ (rad)")
+    ax.set_title("orientation fusion (relation (7))")
     return ax
 
 
