@@ -472,14 +472,6 @@ class CEstimator:
         """Predicted ideal scans ``(ranges, segment)`` at ``poses`` for ``beam_angles``."""
         return self._predict(poses, beam_angles)
 
-    def point_bounds(self, ranges: FloatArray) -> FloatArray:
-        """``dᵢ`` of each beam (NaN where no return)."""
-        fin = np.isfinite(ranges)
-        d = np.full(ranges.shape, np.nan)
-        d[fin] = point_error_bound(ranges[fin], self.sensor.range_bound,
-                                   self.sensor.bearing_bound)
-        return d
-
     def _check_scan(self, scan: Scan) -> FloatArray:
         if not isinstance(scan, Scan):
             raise ValidationError(f"scan: expected a Scan, found {type(scan).__name__}")
@@ -539,7 +531,7 @@ class CEstimator:
                               "maintain the estimate through the delay")
         t_start = time.perf_counter()
         ranges = self._check_scan(scan)
-        d = self.point_bounds(ranges)
+        d = point_error_bound(ranges, self.sensor.range_bound, self.sensor.bearing_bound)
         # 1-2. hypotheses, the nearest prediction's mapping 𝓕 and the gate of X̃
         match = match_scan(consensus, ranges, self._beam_angles, self.predict, self._seg, d,
                            cfg.matching, *self._gate_priors)

@@ -259,10 +259,7 @@ class EkfLocalizer:
         cfg = self.config
         t_start = time.perf_counter()
         ranges = np.where(scan.valid, scan.ranges, math.inf)
-        fin = np.isfinite(ranges)
-        d_all = np.full(ranges.shape, np.nan)
-        d_all[fin] = point_error_bound(ranges[fin], self.sensor.range_bound,
-                                       self.sensor.bearing_bound)
+        d_all = point_error_bound(ranges, self.sensor.range_bound, self.sensor.bearing_bound)
         search = self.consensus(cfg.sigma_gate)
 
         eb = self.sensor.bearing_bound if cfg.directed_gate else None

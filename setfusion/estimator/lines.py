@@ -444,7 +444,7 @@ def point_error_bound(ranges: ArrayLike, range_bound: float, bearing_bound: floa
     Parameters
     ----------
     ranges : array_like
-        Measured ranges ρᵢ (in).
+        Measured ranges ρᵢ (in; not finite: no return).
     range_bound : float
         ε_r, the declared bound on the total range error (bias included), ≥ 0.
     bearing_bound : float
@@ -454,7 +454,7 @@ def point_error_bound(ranges: ArrayLike, range_bound: float, bearing_bound: floa
     -------
     ndarray
         ``dᵢ = √(ε_r² + ρᵢ(ρᵢ + ε_r)·h²)``, ``h = 2 sin(min(ε_β, π)/2)``: the largest distance
-        between the reported and the true point (attained).
+        between the reported and the true point (attained); NaN where there is no return.
 
     Notes
     -----
@@ -464,7 +464,8 @@ def point_error_bound(ranges: ArrayLike, range_bound: float, bearing_bound: floa
     eb = check_positive(bearing_bound, "bearing_bound", strict=False)
     rho = np.asarray(ranges, dtype=np.float64)
     h = 2.0 * math.sin(0.5 * min(eb, math.pi))  # h = 2 sin(ε_β/2)
-    return np.sqrt(er * er + rho * (rho + er) * (h * h))  # dᵢ = √(ε_r² + ρᵢ(ρᵢ + ε_r)h²)
+    d = np.sqrt(er * er + rho * (rho + er) * (h * h))  # dᵢ = √(ε_r² + ρᵢ(ρᵢ + ε_r)h²)
+    return np.where(np.isfinite(rho), d, np.nan)
 
 
 def fit_line(

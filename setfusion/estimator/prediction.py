@@ -286,13 +286,10 @@ class _BatchPass:
         sensor = setup.sensor
         n = q.shape[0]
         K = setup.seg.alpha.shape[0]
-        fin = np.isfinite(ranges) & (segs >= 0)
-        d2 = np.zeros(ranges.shape)
-        d2[fin] = point_error_bound(ranges[fin], sensor.range_bound, sensor.bearing_bound)  # dᵢ
         self.setup = setup
         self.ranges = np.where(segs >= 0, ranges, math.inf)
         self.segs = segs
-        self.d2 = d2
+        self.d2 = point_error_bound(self.ranges, sensor.range_bound, sensor.bearing_bound)  # dᵢ
         self.parallel = not (numba.get_num_threads() == 1 or n <= 4)
         self.thetas = np.ascontiguousarray(q[:, 2])
         self.eb = float(sensor.bearing_bound)
