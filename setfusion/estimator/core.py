@@ -81,7 +81,7 @@ _ACCEPTED = 0  # PointCode.ACCEPTED
 
 
 class GateBatch(NamedTuple):
-    """Per-row consensus of a batched pass (the fields of :class:`GateState`, as arrays).
+    """Per-row consensus of a batched pass (the fields of :class:`~.records.GateState`, as arrays).
 
     ``cx, cy, theta, shape, gate_w`` describe the consensus the gate uses (``shape`` holds
     ``(p00, p01, p11)`` per row, ``gate_w`` its arc's half-width); ``prior_c, prior_w`` the

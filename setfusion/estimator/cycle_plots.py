@@ -145,7 +145,7 @@ def plot_scans(world: WorldMap, result: EstimationResult, scan: Scan, predicted:
     """Stage 2: the measured scan and the chosen hypothesis' predicted scan, in the world.
 
     Both are placed with the chosen hypothesis, so where they differ the hypothesis is off.
-    ``predicted`` is the sensor's ideal scan at :attr:`EstimationResult.hypothesis`.
+    ``predicted`` is the sensor's ideal scan at :attr:`~.cestimator.EstimationResult.hypothesis`.
     """
     ax = _axes(ax)
     plot_map(world, ax, show_configurations=False, show_areas=False, show_names=False)
