@@ -7,7 +7,7 @@ fuses them with a prior (:func:`predict_uncertainty`), for many poses at once.
 
 What "exactly" means: for a pose ``X``, a prior ``PriorModel(R, w)`` (a disk of radius ``R``
 around ``X[:2]`` and the arc ``θ ± w``) and a
-:class:`~setfusion.estimator.cestimator.CEstimatorConfig` (the default unless given), the result
+:class:`~setfusion.estimator.config.CEstimatorConfig` (the default unless given), the result
 equals what
 :meth:`setfusion.estimator.cestimator.CEstimator.estimate` with that configuration and
 closed-form fusion returns for ``Consensus.around(X, R, w)`` and the ideal scan from ``X``
@@ -65,7 +65,7 @@ from ..validation import check_positive, check_shape
 from ..world.laser import LaserSensor
 from ..world.maps import WorldMap
 from ..world.raycast import cast_scan
-from .cestimator import CEstimatorConfig
+from .config import CEstimatorConfig
 from .core import (
     LINE_ACTIVE,
     LINE_NOT_SEEN,
@@ -75,12 +75,11 @@ from .core import (
     clip_to_slabs,
     fuse_strips,
     gating_passes,
-    line_params,
     pass_rows,
     workspace_record,
 )
 from .lines import point_error_bound
-from .records import segment_table
+from .records import line_params, segment_table
 
 __all__ = [
     "LINE_ACTIVE",
@@ -207,7 +206,7 @@ class _Setup:
     def __init__(self, world: WorldMap, sensor: LaserSensor, config: CEstimatorConfig) -> None:
         self.seg = segment_table(world)
         self.ws = workspace_record(world, config.clip_to_workspace, config.robot_radius)
-        self.lp = line_params(config)
+        self.lp = line_params(config.lines, config.trim_threshold, config.max_trim_fraction)
         self.config = config
         self.sensor = sensor
         self.world = world
@@ -287,13 +286,10 @@ class _BatchPass:
         sensor = setup.sensor
         n = q.shape[0]
         K = setup.seg.alpha.shape[0]
-        fin = np.isfinite(ranges) & (segs >= 0)
-        d2 = np.zeros(ranges.shape)
-        d2[fin] = point_error_bound(ranges[fin], sensor.range_bound, sensor.bearing_bound)  # dᵢ
         self.setup = setup
         self.ranges = np.where(segs >= 0, ranges, math.inf)
         self.segs = segs
-        self.d2 = d2
+        self.d2 = point_error_bound(self.ranges, sensor.range_bound, sensor.bearing_bound)  # dᵢ
         self.parallel = not (numba.get_num_threads() == 1 or n <= 4)
         self.thetas = np.ascontiguousarray(q[:, 2])
         self.eb = float(sensor.bearing_bound)
@@ -321,7 +317,7 @@ class _BatchPass:
             z = np.zeros(n)
             unit = np.tile([1.0, 0.0, 1.0], (n, 1))  # any valid shape: the gate is off
             return GateBatch(z, z, self.thetas, unit, z, self.thetas, self.prior_w, self.eb,
-                             False, False, False)
+                             False, False)
         if k == 0:  # pass 1 gates with X̃
             c, S, th, w = self.centers, self.shapes, self.thetas, self.prior_w
         else:  # pass k > 1 with the consensus adopted by pass k − 1
@@ -332,7 +328,7 @@ class _BatchPass:
                                                 S[:, 1, 1]], 1))
         return GateBatch(np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
                          np.ascontiguousarray(th), shape3, np.ascontiguousarray(w), self.thetas,
-                         self.prior_w, self.eb, cfg.directed_gate, cfg.clip_to_workspace, True)
+                         self.prior_w, self.eb, cfg.directed_gate, True)
 
     def lines(self, rows: np.ndarray, k: int) -> np.ndarray:
         cfg = self.setup.config
