@@ -32,7 +32,8 @@ import numpy as np
 from setfusion._typing import FloatArray, Pose
 from setfusion.errors import ConfigError, SetFusionError
 from setfusion.world.laser import LaserSensor, paper_sensor
-from setfusion.world.maps import WorldMap, load_map, load_paper_map
+from setfusion.world.loader import load_map
+from setfusion.world.maps import WorldMap, load_paper_map
 from setfusion.world.odometry import OdometryErrorBounds
 
 from .checkpoint import ResumeError, leg_line, provenance, resume_checkpoints

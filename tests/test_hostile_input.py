@@ -14,7 +14,7 @@ from experiments.config import load_config
 from planning.cache import CacheWarning, FieldCache
 from setfusion.errors import ConfigError, ShapeError, ValidationError
 from setfusion.world.laser import Scan
-from setfusion.world.maps import load_map
+from setfusion.world.loader import load_map
 from setfusion.yamlio import MAX_YAML_DEPTH, load_yaml, parse_yaml
 
 PAPER_MAP = Path(__file__).resolve().parents[1] / "setfusion" / "world" / "maps" / "paper.yaml"

@@ -11,8 +11,8 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from setfusion.errors import ConfigError
-from setfusion.world.maps import load_map
-from setfusion.world.rosmap import INCHES_PER_METRE, load_ros_map
+from setfusion.world.loader import load_map
+from setfusion.world.rosmap import INCHES_PER_METRE, is_ros_map, load_ros_map
 
 RES = 0.02  # m per cell
 ORIGIN = (-0.3, -0.2)  # m: the image reaches beyond the walls (unknown there)
@@ -106,6 +106,8 @@ def test_import_recovers_areas_and_edges_within_resolution(tmp_path):
 def test_load_map_dispatches_on_ros_yaml(tmp_path):
     m = load_map(_rasterize(tmp_path))
     assert m.name == "lab" and len(m.obstacles) == 3 and m.boundary_visible
+    assert is_ros_map({"image": "a.pgm", "resolution": 0.05})
+    assert not is_ros_map({"image": "a.pgm"}) and not is_ros_map(["image", "resolution"])
 
 
 def test_negate_and_origin_yaw(tmp_path):

@@ -13,7 +13,8 @@ from .collision import (
     swept_free_mask,
 )
 from .laser import LaserSensor, Scan, paper_sensor
-from .maps import SegmentSet, WorldMap, load_map, load_paper_map
+from .loader import load_map
+from .maps import SegmentSet, WorldMap, load_paper_map
 from .odometry import (
     MotionCommand,
     MotionErrors,

@@ -57,7 +57,6 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from importlib import resources
-from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
@@ -70,9 +69,9 @@ from .._typing import FloatArray, IntArray
 from ..errors import ConfigError, ShapeError, ValidationError
 from ..tolerances import COLLINEAR_TOL
 from ..validation import check_finite_scalar, check_shape
-from ..yamlio import load_yaml, parse_yaml
+from ..yamlio import parse_yaml
 
-__all__ = ["SegmentSet", "WorldMap", "load_map", "load_paper_map", "polygon_edges", "random_map"]
+__all__ = ["SegmentSet", "WorldMap", "load_paper_map", "polygon_edges", "random_map"]
 
 _TOP_KEYS = (
     "name",
@@ -676,34 +675,6 @@ def _parse_region(value: Any, path: str) -> Polygon:
 
 
 # --------------------------------------------------------------------------- loaders
-def load_map(path: str | Path) -> WorldMap:
-    """Load a map from a YAML file (schema in the module docstring).
-
-    The file is read as untrusted input by :func:`setfusion.yamlio.load_yaml` (size and depth
-    bounded, duplicate keys and aliases refused).
-
-    A ROS ``map_server`` YAML (one with ``image`` and ``resolution``) is imported by
-    :func:`setfusion.world.rosmap.load_ros_map`.
-
-    Raises
-    ------
-    ConfigError
-        Unreadable, oversized or non-UTF-8 file, YAML syntax error, duplicate key, alias, or a
-        schema/validation error (with the key path).
-    """
-    p = Path(path)
-    data = load_yaml(p)
-    from .rosmap import load_ros_map  # here: rosmap imports this module
-
-    if isinstance(data, dict) and "image" in data and "resolution" in data:
-        return load_ros_map(p)  # a ROS map_server YAML (image + resolution), see rosmap
-    return WorldMap.from_dict(data, source=str(p))
-
-
-def _load_text(text: str, source: str) -> WorldMap:
-    return WorldMap.from_dict(parse_yaml(text, source), source=source)
-
-
 def load_paper_map() -> WorldMap:
     """Load the paper's 180 × 120 in workspace (``setfusion/world/maps/paper.yaml``).
 
@@ -714,7 +685,8 @@ def load_paper_map() -> WorldMap:
     parallel to the x axis; area B: obstacles of several orientations.
     """
     ref = resources.files("setfusion.world").joinpath("maps/paper.yaml")
-    return _load_text(ref.read_text(encoding="utf-8"), "paper.yaml")
+    return WorldMap.from_dict(parse_yaml(ref.read_text(encoding="utf-8"), "paper.yaml"),
+                              source="paper.yaml")
 
 
 def random_map(

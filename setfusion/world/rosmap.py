@@ -41,13 +41,12 @@ from typing import Any
 import numpy as np
 import shapely
 import shapely.affinity
-import yaml
 from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 
 from .._typing import BoolArray
 from ..errors import ConfigError, ValidationError
-from ..yamlio import load_yaml, parse_yaml
+from ..yamlio import load_yaml
 from .maps import WorldMap
 
 __all__ = [
@@ -68,15 +67,8 @@ _KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thr
 _MODES = ("trinary", "scale", "raw")
 
 
-def is_ros_map(text: str) -> bool:
-    """Whether a YAML text is a ROS ``map_server`` map (has ``image`` and ``resolution``).
-
-    Never raises: unparsable text is simply not a ROS map (the caller reports it).
-    """
-    try:
-        data = parse_yaml(text)
-    except (ConfigError, yaml.YAMLError):
-        return False
+def is_ros_map(data: Any) -> bool:
+    """Whether parsed YAML ``data`` is a ROS ``map_server`` map (``image`` and ``resolution``)."""
     return isinstance(data, Mapping) and "image" in data and "resolution" in data
 
 
