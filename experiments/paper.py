@@ -25,96 +25,20 @@ from typing import Any
 
 import numpy as np
 
+from .claims import Character, cell_summary, paper_character
 from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .persist import atomic_write_text
 from .report import clean_json, paper_table1, table_markdown, write_json
+from .robustness import calibration_markdown
 from .runner import PathCache, RunOutcome, prepare, run_experiment, simulate
 from .sweep import RunDigest, digest
 from .tracker import TrackerResult
-
-TREND_SLOPE_LIMIT = 0.1
-"""Largest per-leg slope (in/leg) of the per-leg maximum drift still called "no upward trend"."""
-
-
-@dataclass(frozen=True)
-class Character:
-    """The qualitative claims of the paper, checked on a set of results.
-
-    Attributes
-    ----------
-    checks : dict of str to bool
-        Named claims and whether they hold.
-    facts : dict of str to object
-        The numbers they were decided on.
-    """
-
-    checks: dict[str, bool]
-    facts: dict[str, Any]
-
-    @property
-    def all_hold(self) -> bool:
-        """Whether every claim holds."""
-        return all(self.checks.values())
 
 
 def _xy_ratio(result: TrackerResult) -> float:
     dx = sum(abs(r.drift_x) for r in result.records)
     dy = sum(abs(r.drift_y) for r in result.records)
     return dx / dy if dy > 0 else math.inf
-
-
-def paper_character(results: Mapping[str, TrackerResult]) -> Character:
-    """Check the paper's claims on the results of tests 1-4 (keys ``test1`` ... ``test4``).
-
-    The claims are decided on the runs' digests (:func:`digest_character`), so that a sweep
-    or the robustness study checks exactly the same claims.
-    """
-    return digest_character({name: digest(r, name, 0) for name, r in results.items()})
-
-
-def _digest_collision_leg(d: RunDigest) -> float:
-    return float(d.collision_leg) if d.collision_leg is not None else math.inf
-
-
-def _digest_xy_ratio(d: RunDigest) -> float:
-    # mean |Δx| / mean |Δy| over the same waypoints = Σ|Δx| / Σ|Δy|
-    return d.mean_abs_dx / d.mean_abs_dy if d.mean_abs_dy > 0 else math.inf
-
-
-def digest_character(d: Mapping[str, RunDigest]) -> Character:
-    """Check the paper's claims on one seed's digests of tests 1-4 (keys ``test1`` ...).
-
-    Claims: test 1 never collides and its per-leg maximum drift has no upward trend (slope
-    ≤ :data:`TREND_SLOPE_LIMIT` in/leg); tests 2-4 collide; test 4 collides first (on a leg no
-    later than tests 2 and 3); in test 3 the x component of the drift dominates
-    (mean |Δx| > mean |Δy|).
-    """
-    checks: dict[str, bool] = {}
-    facts: dict[str, Any] = {}
-    if "test1" in d:
-        slope1 = d["test1"].drift_slope
-        checks["test1 never collides"] = not d["test1"].collided
-        checks["test1 drift has no upward trend"] = bool(
-            math.isfinite(slope1) and slope1 <= TREND_SLOPE_LIMIT
-        )
-        facts["test1 drift slope (in/leg)"] = slope1
-        facts["test1 max drift (in)"] = d["test1"].max_drift
-    for name in ("test2", "test3", "test4"):
-        if name in d:
-            checks[f"{name} collides"] = d[name].collided
-            facts[f"{name} collision leg"] = d[name].collision_leg
-    if all(n in d for n in ("test2", "test3", "test4")):
-        l4 = _digest_collision_leg(d["test4"])
-        checks["test4 collides first"] = bool(
-            l4 < math.inf
-            and l4 <= _digest_collision_leg(d["test3"])
-            and l4 <= _digest_collision_leg(d["test2"])
-        )
-    if "test3" in d:
-        ratio = _digest_xy_ratio(d["test3"])
-        checks["test3 drift mostly along x"] = ratio > 1.0
-        facts["test3 x/y drift ratio"] = ratio
-    return Character(checks, facts)
 
 
 @dataclass(frozen=True)
@@ -211,12 +135,10 @@ def run_paper(
 
 def calibration_summary(seeds: Sequence[int], *, legs: int | None = None,
                         path_cache: PathCache | None = None) -> dict[str, Any]:
-    """The shipped tests 1-4 over ``seeds``: :func:`experiments.robustness.cell_summary`.
+    """The shipped tests 1-4 over ``seeds``: :func:`experiments.claims.cell_summary`.
 
     Also records the seeds and the number of waypoints of each path (``waypoints``).
     """
-    from .robustness import cell_summary
-
     cache = path_cache if path_cache is not None else {}
     digests: list[RunDigest] = []
     waypoints: dict[str, int] = {}
@@ -259,8 +181,6 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
             f"| {_xy_ratio(r):.2f} | {contain} |"
         )
     if calibration is not None:
-        from .robustness import calibration_markdown
-
         lines += ["", calibration_markdown(calibration, calibration["seeds"]).rstrip()]
     lines += [
         "",

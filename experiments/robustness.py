@@ -13,7 +13,7 @@ claims keep holding.
   full product would be ``∏ len(values)``; this grid has ``1 + Σ (len(values) − 1)``);
 * :func:`run_robustness` — every cell × the four tests × the seeds on Dask (through
   :func:`experiments.sweep.run_sweep`), the per-cell fraction of seeds where each claim holds
-  (:func:`experiments.paper.digest_character`, the same check as ``python -m experiments
+  (:func:`experiments.claims.digest_character`, the same check as ``python -m experiments
   paper``), written to ``robustness.json``, ``robustness.md`` and heat maps.
 
 ``robustness.json`` holds no wall times and no paths: the same seeds give the same bytes. The
@@ -38,14 +38,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from setfusion.errors import ConfigError
 from setfusion.world.maps import WorldMap
 
+from .claims import CONCLUSION, CONCLUSION_PARTS, cell_summary
 from .config import PAPER_TESTS, ExperimentConfig, load_config
-from .paper import digest_character
 from .persist import append_jsonl, atomic_write_text, read_jsonl
 from .report import dumps, package_versions, write_json
 from .sweep import RunDigest, read_journal, run_sweep
@@ -55,18 +54,6 @@ CORRIDOR_CENTRE_Y = 23.0
 
 PAPER_CLEARANCE = 4.0
 """Lateral clearance (in) of the 9 in robot on the corridor's centre line in the shipped map."""
-
-CONCLUSION = "conclusion: only C-estimator on SUF path keeps drift bounded"
-"""Name of the combined claim (see the module's Notes)."""
-
-CONCLUSION_PARTS = (
-    "test1 never collides",
-    "test1 drift has no upward trend",
-    "test2 collides",
-    "test3 collides",
-    "test4 collides",
-)
-"""The claims whose conjunction is :data:`CONCLUSION`."""
 
 HOLDS_FRACTION = 0.9
 """A claim "holds" in a cell when it holds in at least this fraction of the seeds."""
@@ -220,48 +207,6 @@ def cell_configs(
     if legs is not None:
         over["legs"] = legs
     return [load_config(t, {**over, "name": f"c{index:02d}-{t}"}) for t in tests]
-
-
-# ----------------------------------------------------------------------------- claims
-def cell_summary(digests: Sequence[RunDigest]) -> dict[str, Any]:
-    """Per-cell fractions of seeds where each claim holds, and the figures behind them.
-
-    Parameters
-    ----------
-    digests : sequence of RunDigest
-        One cell's runs; names end in ``-test1`` ... ``-test4``.
-    """
-    by_seed: dict[int, dict[str, RunDigest]] = {}
-    for d in digests:
-        by_seed.setdefault(d.seed, {})[d.name.rsplit("-", 1)[1]] = d
-    seeds = sorted(by_seed)
-    counts: dict[str, int] = {}
-    for s in seeds:
-        checks = digest_character(by_seed[s]).checks
-        checks[CONCLUSION] = all(checks.get(c, False) for c in CONCLUSION_PARTS)
-        for k, ok in checks.items():
-            counts[k] = counts.get(k, 0) + int(ok)
-    n = len(seeds)
-    tests: dict[str, Any] = {}
-    for t in PAPER_TESTS:
-        runs = [by_seed[s][t] for s in seeds if t in by_seed[s]]
-        if not runs:
-            continue
-        legs = [r.collision_leg for r in runs if r.collision_leg is not None]
-        dx = sum(r.mean_abs_dx for r in runs)
-        dy = sum(r.mean_abs_dy for r in runs)
-        tests[t] = {
-            "fraction_collided": sum(r.collided for r in runs) / len(runs),
-            "mean_collision_leg": float(np.mean(legs)) if legs else None,
-            "median_max_drift": float(np.median([r.max_drift for r in runs])),
-            "max_max_drift": float(max(r.max_drift for r in runs)),
-            "median_drift_slope": float(np.nanmedian([r.drift_slope for r in runs]))
-            if any(math.isfinite(r.drift_slope) for r in runs) else None,
-            "xy_ratio": dx / dy if dy > 0 else None,
-            "containment": (sum(r.inside for r in runs) / sum(r.with_set for r in runs))
-            if sum(r.with_set for r in runs) else None,
-        }
-    return {"n_seeds": n, "claims": {k: counts[k] / n for k in counts}, "tests": tests}
 
 
 # ----------------------------------------------------------------------------- the study

@@ -12,8 +12,9 @@ import json
 import numpy as np
 import pytest
 
+from experiments.claims import paper_character
 from experiments.config import load_config
-from experiments.paper import paper_character, run_paper
+from experiments.paper import run_paper
 from experiments.runner import prepare, run_experiment, simulate
 from experiments.sweep import digest, drift_slope
 

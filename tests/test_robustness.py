@@ -15,12 +15,10 @@ import numpy as np
 import pytest
 import shapely
 
+from experiments.claims import CONCLUSION, CONCLUSION_PARTS, paper_character
 from experiments.config import PAPER_TESTS, load_config
-from experiments.paper import paper_character
 from experiments.persist import TornLineWarning
 from experiments.robustness import (
-    CONCLUSION,
-    CONCLUSION_PARTS,
     KNOBS,
     RUNS_JOURNAL,
     SEEDS_JOURNAL,
