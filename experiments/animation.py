@@ -28,7 +28,7 @@ from matplotlib.patches import Polygon as MplPolygon
 from setfusion.errors import ValidationError
 
 from .plotting import draw_world, legend_outside
-from .tracker import TrackerResult
+from .records import TrackerResult
 
 __all__ = ["animate_run", "frame_trajectory_ends"]
 

@@ -27,32 +27,31 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from setfusion.errors import ConfigError, SetFusionError
+from setfusion._typing import FloatArray
+from setfusion.errors import ConfigError, SetFusionError, ValidationError
 from setfusion.estimator.state import Consensus
 from setfusion.sets import AngleInterval, Ellipsoid
 
-from .tracker import (
-    Belief,
-    CollisionRecord,
-    LegCheckpoint,
-    MotionAction,
-    MotionCertificate,
-    WaypointRecord,
-)
+from .localizers import Belief
+from .monitor import MotionAction, MotionCertificate
+from .records import CollisionRecord, TrackerResult, TrackerStatus, WaypointRecord
 
 __all__ = [
     "CHECKPOINT_FORMAT",
+    "LegCheckpoint",
     "ResumeError",
     "checkpoint_from_json",
     "checkpoint_to_json",
     "leg_line",
     "provenance",
     "resume_checkpoints",
+    "RunState",
 ]
 
 CHECKPOINT_FORMAT: int = 1
@@ -65,6 +64,171 @@ class ResumeError(ConfigError):
 
 class CheckpointError(SetFusionError, ValueError):
     """A belief the journal cannot hold exactly (a localizer without a checkpoint format)."""
+
+
+# ----------------------------------------------------------------------------- run state
+@dataclass(frozen=True)
+class LegCheckpoint:
+    """The state of a tracking run at the end of one leg: everything needed to continue it.
+
+    A run restored from its checkpoints (:meth:`experiments.tracker.PathTracker.run` with
+    ``resume``) continues exactly as the uninterrupted run would have: the same robot (true
+    pose, odometer, the states of its two random streams), the same beliefs, and the records,
+    certificates and trajectory of the legs already done.
+
+    Attributes
+    ----------
+    leg : int
+        The leg just finished (1-based).
+    legs_completed : int
+        Legs finished without a stop (``leg``, or ``leg − 1`` when this leg ended the run).
+    status, reason : str
+        The run's status after this leg (``completed`` while it goes on) and why it stopped.
+    where : dict
+        ``{"leg", "waypoint"}`` of a stop (empty while the run goes on).
+    collision : CollisionRecord or None
+        The collision that ended the run on this leg, if any.
+    records : tuple of WaypointRecord
+        This leg's visits (the first leg's also holds the start's).
+    certificates : tuple of MotionCertificate
+        This leg's motion certificates.
+    trajectory : ndarray, shape (T, 3)
+        True configurations after this leg's motions (the first leg's starts at the start).
+    predicted, estimated : Belief
+        The maintained belief X̃ and the estimate X̂ the next leg starts from.
+    robot : dict
+        :meth:`experiments.robot.SimulatedRobot.state` after the leg.
+    seconds : float
+        Tracker wall time up to the end of this leg (over every process that ran it).
+    """
+
+    leg: int
+    legs_completed: int
+    status: str
+    reason: str
+    where: dict[str, int]
+    collision: CollisionRecord | None
+    records: tuple[WaypointRecord, ...]
+    certificates: tuple[MotionCertificate, ...]
+    trajectory: FloatArray
+    predicted: Belief
+    estimated: Belief
+    robot: dict[str, Any]
+    seconds: float
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the run ended on this leg (a collision or a safe halt)."""
+        return self.status != TrackerStatus.COMPLETED.value
+
+
+@dataclass
+class RunState:
+    """What a tracking run has accumulated so far, and the beliefs it goes on from.
+
+    A fresh run starts from its start pose; a resumed one from its checkpoints
+    (:meth:`resumed`). At the end of each leg :meth:`end_leg` cuts that leg's records,
+    certificates and trajectory into a :class:`LegCheckpoint`, and :meth:`result` makes the
+    :class:`~experiments.records.TrackerResult` of the whole run.
+
+    Attributes
+    ----------
+    records, certificates, trajectory : list
+        Every visit, motion certificate and true configuration so far, in order.
+    predicted, estimated : Belief or None
+        The maintained belief X̃ and the estimate X̂ the next motion starts from.
+    status, reason, where, collision, legs_completed
+        The outcome so far (``completed`` while the run goes on).
+    leg : int
+        The last leg finished (0 before the first).
+    seconds : float
+        Tracker wall time spent by the processes that ran the restored legs.
+    """
+
+    trajectory: list[FloatArray]
+    records: list[WaypointRecord] = field(default_factory=list)
+    certificates: list[MotionCertificate] = field(default_factory=list)
+    predicted: Belief | None = None
+    estimated: Belief | None = None
+    status: TrackerStatus = TrackerStatus.COMPLETED
+    reason: str = ""
+    where: dict[str, int] = field(default_factory=dict)
+    collision: CollisionRecord | None = None
+    legs_completed: int = 0
+    leg: int = 0
+    seconds: float = 0.0
+    marks: tuple[int, int, int] = (0, 0, 0)
+    """Where this leg's records, certificates and trajectory start."""
+
+    @classmethod
+    def resumed(cls, checkpoints: Sequence[LegCheckpoint]) -> RunState:
+        """The state after the checkpoints of legs 1..k (in order).
+
+        Raises
+        ------
+        ValidationError
+            The checkpoints are not those of legs 1, 2, ... in order.
+        """
+        for n, cp in enumerate(checkpoints, start=1):
+            if cp.leg != n:
+                raise ValidationError(
+                    f"resume: expected the checkpoints of legs 1, 2, ... in order, found "
+                    f"leg {cp.leg} at position {n}")
+        last = checkpoints[-1]
+        state = cls(
+            trajectory=[p.copy() for cp in checkpoints for p in cp.trajectory],
+            records=[r for cp in checkpoints for r in cp.records],
+            certificates=[c for cp in checkpoints for c in cp.certificates],
+            predicted=last.predicted, estimated=last.estimated,
+            status=TrackerStatus(last.status), reason=last.reason, where=dict(last.where),
+            collision=last.collision, legs_completed=last.legs_completed, leg=last.leg,
+            seconds=last.seconds)
+        state.marks = (len(state.records), len(state.certificates), len(state.trajectory))
+        return state
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the run has ended early (a collision, a safe halt or a failure)."""
+        return self.status is not TrackerStatus.COMPLETED
+
+    def stop(self, status: TrackerStatus, reason: str, leg: int, index: int) -> None:
+        """End the run with ``status`` on its way to waypoint ``index`` (0-based) of ``leg``."""
+        self.status, self.reason = status, reason
+        self.where = {"leg": leg, "waypoint": index + 1}
+
+    def leg_records(self) -> list[WaypointRecord]:
+        """The records of the leg under way (the first leg's also holds the start's)."""
+        return self.records[self.marks[0]:]
+
+    def end_leg(self, leg: int, robot: dict[str, Any], seconds: float) -> LegCheckpoint:
+        """Close ``leg`` and return its checkpoint; the next leg's records start after it.
+
+        ``robot`` is the robot's state, ``seconds`` this process's tracker wall time so far.
+        """
+        r0, c0, t0 = self.marks
+        if not self.stopped:
+            self.legs_completed = leg
+        assert self.predicted is not None and self.estimated is not None
+        cp = LegCheckpoint(
+            leg=leg, legs_completed=self.legs_completed, status=self.status.value,
+            reason=self.reason, where=dict(self.where), collision=self.collision,
+            records=tuple(self.records[r0:]), certificates=tuple(self.certificates[c0:]),
+            trajectory=np.array(self.trajectory[t0:]).reshape(-1, 3),
+            predicted=self.predicted, estimated=self.estimated, robot=robot,
+            seconds=self.seconds + seconds)
+        self.leg = leg
+        self.marks = (len(self.records), len(self.certificates), len(self.trajectory))
+        return cp
+
+    def result(self, waypoints: FloatArray, legs: int, localizer: str,
+               seconds: float) -> TrackerResult:
+        """The run's result (``seconds``: this process's tracker wall time)."""
+        return TrackerResult(
+            status=self.status, reason=self.reason, where=self.where,
+            waypoints=waypoints.copy(), legs=legs, legs_completed=self.legs_completed,
+            records=tuple(self.records), collision=self.collision,
+            trajectory=np.array(self.trajectory), localizer=localizer,
+            seconds=self.seconds + seconds, certificates=tuple(self.certificates))
 
 
 # ----------------------------------------------------------------------------- sets, beliefs

@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from .config import PAPER_TESTS
+from .records import TrackerResult
 from .sweep import RunDigest, digest
-from .tracker import TrackerResult
 
 TREND_SLOPE_LIMIT = 0.1
 """Largest per-leg slope (in/leg) of the per-leg maximum drift still called "no upward trend"."""

@@ -652,7 +652,7 @@ class DelayConfig(_Model):
 
 
 class MonitorConfig(_Model):
-    """The tracker's safety monitor (``experiments.tracker.SafetyMonitor``).
+    """The tracker's safety monitor (``experiments.monitor.SafetyMonitor``).
 
     Attributes
     ----------

@@ -27,12 +27,13 @@ import numpy as np
 
 from .claims import Character, cell_summary, paper_character
 from .config import PAPER_TESTS, ExperimentConfig, load_config
+from .localizers import BASELINES, make_localizer
 from .persist import atomic_write_text
+from .records import TrackerResult
 from .report import clean_json, paper_table1, table_markdown, write_json
 from .robustness import calibration_markdown
 from .runner import PathCache, RunOutcome, prepare, run_experiment, simulate
 from .sweep import RunDigest, digest
-from .tracker import TrackerResult
 
 
 def _xy_ratio(result: TrackerResult) -> float:
@@ -264,7 +265,7 @@ error box that brings the robot closest to an obstacle, see
 
 COMPARED = ("c_estimator", "c_estimator/plain", "ekf/plain", "ekf/prior", "mcl",
             "dead_reckoning")
-"""Localizers of the baseline comparison (see :data:`experiments.baselines.BASELINES`)."""
+"""Localizers of the baseline comparison (see :data:`experiments.localizers.BASELINES`)."""
 
 
 def run_comparison(
@@ -307,7 +308,6 @@ def run_comparison(
     """
     from setfusion.errors import ConfigError
 
-    from .baselines import BASELINES
     from .persist import append_jsonl, read_jsonl
 
     out = Path(out_dir)
@@ -375,9 +375,7 @@ def run_comparison(
 
 def _baseline_run(setup: Any, kind: str, seed: int) -> TrackerResult:
     """One run of ``setup`` with the baseline localizer ``kind``, seeded by ``seed``."""
-    from .baselines import build_localizer
-
-    return simulate(setup, seed=seed, localizer=build_localizer(setup, kind, seed=int(seed)))
+    return simulate(setup, seed=seed, localizer=make_localizer(setup, kind, seed=int(seed)))
 
 
 def _mean(rows: Mapping[int, Mapping[str, Any]], key: str) -> float:

@@ -24,7 +24,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .tracker import TrackerResult
+from .records import TrackerResult
 
 
 def _polygon_xy(poly: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -36,8 +36,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .localizers import Belief
 from .persist import atomic_write_text
-from .tracker import Belief, TrackerResult, WaypointRecord, leg_order
+from .records import TrackerResult, WaypointRecord
+from .tracker import leg_order
 
 JSON_DIGITS = 10
 """Significant digits kept for floats in ``summary.json`` (determinism across platforms)."""

@@ -36,7 +36,7 @@ from setfusion.world.loader import load_map
 from setfusion.world.maps import WorldMap, load_paper_map
 from setfusion.world.odometry import OdometryErrorBounds
 
-from .checkpoint import ResumeError, leg_line, provenance, resume_checkpoints
+from .checkpoint import LegCheckpoint, ResumeError, leg_line, provenance, resume_checkpoints
 from .config import (
     ExperimentConfig,
     SensorConfig,
@@ -45,20 +45,13 @@ from .config import (
     pose_of,
     shipped_map_names,
 )
+from .localizers import Localizer, cestimator_config, make_localizer
+from .monitor import SafetyMonitor
 from .persist import append_jsonl, atomic_write_text, read_jsonl
+from .records import TrackerResult, WaypointRecord
 from .report import clean_json, package_versions, record_dict, write_json, write_run_outputs
 from .robot import OdometryErrorModel, SimulatedRobot
-from .tracker import (
-    DeadReckoningLocalizer,
-    EkfTrackerLocalizer,
-    LegCheckpoint,
-    Localizer,
-    PathTracker,
-    SafetyMonitor,
-    SetMembershipLocalizer,
-    TrackerResult,
-    WaypointRecord,
-)
+from .tracker import PathTracker
 
 
 @dataclass(frozen=True)
@@ -510,58 +503,6 @@ def prepare(
     return Setup(resolved, world, sensor, bounds, errors, wp, start_pose, info, heads)
 
 
-def cestimator_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> Any:
-    """The ``CEstimatorConfig`` of the config's localization (the localizer's and the planner's)."""
-    from setfusion.estimator.cestimator import CEstimatorConfig
-    from setfusion.estimator.matching import MatchingConfig
-
-    loc = config.localization
-    return CEstimatorConfig(
-        matching=MatchingConfig(rings=tuple(loc.rings), n_orientations=loc.n_orientations),
-        method=loc.fusion,
-        max_rejected=loc.q,
-        odometry=bounds,
-        trim_threshold=loc.gate.trim_threshold,
-        max_trim_fraction=loc.gate.max_trim_fraction,
-        max_unexplained=loc.gate.max_unexplained,
-        directed_gate=loc.gate.directed,
-        clip_to_workspace=loc.workspace_prior,
-        robot_radius=config.robot.radius,  # one radius: the config's
-    )
-
-
-def make_localizer(setup: Setup) -> Localizer:
-    """The config's localizer on the setup's world and sensor."""
-    loc = setup.config.localization
-    r0, w0 = loc.initial.position_radius, loc.initial.heading_halfwidth
-    if loc.kind == "dead_reckoning":
-        return DeadReckoningLocalizer(setup.bounds, r0, w0)
-    from setfusion.estimator.matching import MatchingConfig
-
-    matching = MatchingConfig(rings=tuple(loc.rings), n_orientations=loc.n_orientations)
-    if loc.kind == "ekf":
-        from setfusion.estimator.ekf import EkfConfig, EkfLocalizer
-
-        # the initial disk / interval as 3σ sets of the EKF's Gaussian prior
-        ekf = EkfLocalizer(
-            setup.world,
-            setup.sensor,
-            setup.bounds,
-            setup.start_pose,
-            np.diag([(r0 / 3.0) ** 2, (r0 / 3.0) ** 2, (w0 / 3.0) ** 2]),
-            EkfConfig(matching=matching),
-        )
-        return EkfTrackerLocalizer(ekf, r0 / 3.0, w0 / 3.0)
-    from setfusion.estimator.cestimator import CEstimator
-
-    est = CEstimator(
-        setup.world,
-        setup.sensor,
-        cestimator_config(setup.config, setup.bounds),
-    )
-    return SetMembershipLocalizer(est, setup.bounds, r0, w0, loc.maintenance)
-
-
 def simulate(
     setup: Setup,
     *,
@@ -579,8 +520,8 @@ def simulate(
     ``on_checkpoint(checkpoint)`` with the state a resumed run continues from. ``resume_from``
     holds the checkpoints of legs 1..k of an earlier run of the same setup and seed: the run
     continues with leg k + 1 from the last one (:meth:`PathTracker.run`). ``localizer``
-    replaces the config's (:func:`make_localizer`), e.g. a baseline built with options the
-    config does not expose.
+    replaces the config's (:func:`experiments.localizers.make_localizer`), e.g. a baseline
+    built with options the config does not expose.
     """
     cfg = setup.config
     robot = SimulatedRobot(

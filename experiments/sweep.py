@@ -31,9 +31,9 @@ import numpy as np
 
 from .config import ExperimentConfig
 from .persist import append_jsonl, read_jsonl
+from .records import TrackerResult
 from .report import clean_json
 from .runner import PathCache, Setup, prepare, simulate
-from .tracker import TrackerResult
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,8 @@ from __future__ import annotations
 import html
 from collections.abc import Mapping
 
+from .records import TrackerResult
 from .report import COLLISION_MARK, NOT_REACHED_MARK, PaperTable, drift_table
-from .tracker import TrackerResult
 
 __all__ = ["drift_grid_html", "side_by_side_html", "side_by_side_markdown"]
 

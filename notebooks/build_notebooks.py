@@ -1141,7 +1141,7 @@ NB07 = [
     """),
     md("""
     **A particle filter.** Monte Carlo localization (`setfusion.estimator.mcl.MclLocalizer`,
-    the baseline of `experiments.baselines`): 500 particles uniform in the same prior, one
+    the baseline of `experiments.localizers`): 500 particles uniform in the same prior, one
     weighting by a floored box likelihood of every 10th beam (the box: the declared range and
     bearing bounds, widened ×2), resampling. Its *set* is the particles' convex hull × their
     heading arc — an empirical set, with no guarantee; its centre is the weighted mean.

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import shapely
 
-from experiments.baselines import BASELINES, build_localizer
 from experiments.config import load_config
+from experiments.localizers import BASELINES, make_localizer
 from experiments.paper import comparison_markdown, run_summary
 from experiments.runner import prepare, simulate
 from setfusion.errors import ConfigError
@@ -37,7 +37,7 @@ def test1_setup():
 @pytest.mark.parametrize("seed", [0, 1])
 def test_mcl_stays_near_the_truth_on_test1(test1_setup, seed):
     result = simulate(test1_setup, seed=seed,
-                      localizer=build_localizer(test1_setup, "mcl", seed=seed))
+                      localizer=make_localizer(test1_setup, "mcl", seed=seed))
     assert result.status == "completed"
     s = run_summary(result)
     assert s["max_position_error"] <= MCL_ERROR_BOUND
@@ -48,8 +48,8 @@ def test_mcl_stays_near_the_truth_on_test1(test1_setup, seed):
 
 
 def test_mcl_is_reproducible_with_its_seed(test1_setup):
-    a = simulate(test1_setup, seed=0, localizer=build_localizer(test1_setup, "mcl", seed=3))
-    b = simulate(test1_setup, seed=0, localizer=build_localizer(test1_setup, "mcl", seed=3))
+    a = simulate(test1_setup, seed=0, localizer=make_localizer(test1_setup, "mcl", seed=3))
+    b = simulate(test1_setup, seed=0, localizer=make_localizer(test1_setup, "mcl", seed=3))
     np.testing.assert_array_equal([r.estimated.pose for r in a.records],
                                   [r.estimated.pose for r in b.records])
 
@@ -120,9 +120,9 @@ def test_projection_onto_the_workspace_is_the_clamp_for_a_rectangle():
 
 def test_every_baseline_builds_and_states_its_prior_knowledge(test1_setup):
     for name in BASELINES:
-        assert build_localizer(test1_setup, name).name == name
+        assert make_localizer(test1_setup, name).name == name
     with pytest.raises(ConfigError, match="baseline"):
-        build_localizer(test1_setup, "kalman")
+        make_localizer(test1_setup, "kalman")
 
 
 def test_comparison_reports_misses_and_dead_reckoning_in_its_own_column():

@@ -14,8 +14,8 @@ import pytest
 import shapely
 
 from experiments.config import load_config, shipped_map_names
+from experiments.records import TrackerStatus
 from experiments.runner import load_world, prepare, simulate
-from experiments.tracker import TrackerStatus
 from planning.certify import certify_leg
 from planning.field import world_geometry_key
 from setfusion.errors import ConfigError, ValidationError

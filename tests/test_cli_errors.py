@@ -94,13 +94,13 @@ def test_radius_disagreeing_with_the_map(tmp_path: Path,
 
 def test_failed_run_prints_its_reason(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                       monkeypatch: pytest.MonkeyPatch) -> None:
-    from experiments import tracker
+    from experiments import localizers
     from setfusion.errors import InfeasibleError
 
     def broken(self, belief, scan):  # noqa: ANN001, ANN202 - a fault injected for the test
         raise InfeasibleError("the consensus became empty")
 
-    monkeypatch.setattr(tracker.SetMembershipLocalizer, "correct", broken)
+    monkeypatch.setattr(localizers.SetMembershipLocalizer, "correct", broken)
     cfg = _cfg(tmp_path, f"extends: test1\nlegs: 1\npath:\n  kind: waypoints\n"
                          f"  waypoints: {AREA_B}\n")
     assert main(["run", str(cfg), "--out", str(tmp_path / "o"), "--no-figures",

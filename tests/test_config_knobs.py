@@ -95,7 +95,8 @@ def test_every_knob_round_trips_through_the_resolved_yaml(tmp_path: Path) -> Non
 
 
 def test_knobs_reach_the_planner_and_the_estimator() -> None:
-    from experiments.runner import make_localizer, planner_config, prepare
+    from experiments.localizers import make_localizer
+    from experiments.runner import planner_config, prepare
 
     cfg = load_config("default", {**KNOBS, "path": {**KNOBS["path"], "kind": "waypoints",
                                                    "waypoints": [[30, 62], [60, 72]]}})

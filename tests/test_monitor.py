@@ -6,17 +6,13 @@ import numpy as np
 import pytest
 
 from experiments.config import ConfigError, load_config
+from experiments.localizers import DeadReckoningLocalizer, make_localizer
+from experiments.monitor import MotionAction, SafetyMonitor
+from experiments.records import HALT_REASON, TrackerStatus
 from experiments.report import summary_dict
 from experiments.robot import OdometryErrorModel, SimulatedRobot, adversarial_errors
-from experiments.runner import make_localizer, prepare, simulate
-from experiments.tracker import (
-    HALT_REASON,
-    DeadReckoningLocalizer,
-    MotionAction,
-    PathTracker,
-    SafetyMonitor,
-    TrackerStatus,
-)
+from experiments.runner import prepare, simulate
+from experiments.tracker import PathTracker
 from setfusion.errors import ValidationError
 from setfusion.world.collision import clearance
 from setfusion.world.laser import paper_sensor

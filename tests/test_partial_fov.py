@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import shapely
 
+from experiments.localizers import DeadReckoningLocalizer
 from experiments.robot import OdometryErrorModel, SimulatedRobot
-from experiments.tracker import DeadReckoningLocalizer, PathTracker
+from experiments.tracker import PathTracker
 from planning.graph import sensing_headings
 from planning.suf import GridSpec, compute_suf_field
 from setfusion.sets import wrap_angle

@@ -8,6 +8,8 @@ import math
 import numpy as np
 import pytest
 
+from experiments.localizers import Belief
+from experiments.records import CollisionRecord, TrackerResult, WaypointRecord
 from experiments.report import (
     clean_json,
     drift_table,
@@ -18,7 +20,7 @@ from experiments.report import (
     table_csv,
     table_markdown,
 )
-from experiments.tracker import Belief, CollisionRecord, TrackerResult, WaypointRecord, leg_order
+from experiments.tracker import leg_order
 
 
 def _synthetic(m: int, legs: int, collision: tuple[int, int] | None = None) -> TrackerResult:

@@ -9,17 +9,11 @@ import numpy as np
 import pytest
 
 from experiments.config import load_config
+from experiments.localizers import Belief, Correction, DeadReckoningLocalizer, make_localizer
 from experiments.report import drift_table
 from experiments.robot import OdometryErrorModel, SimulatedRobot
-from experiments.runner import make_localizer, prepare, simulate
-from experiments.tracker import (
-    Belief,
-    Correction,
-    DeadReckoningLocalizer,
-    PathTracker,
-    command_toward,
-    leg_order,
-)
+from experiments.runner import prepare, simulate
+from experiments.tracker import PathTracker, command_toward, leg_order
 from setfusion.errors import SolverError, ValidationError
 from setfusion.world.laser import paper_sensor
 from setfusion.world.maps import load_paper_map

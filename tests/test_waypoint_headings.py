@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 
 from experiments.config import config_schema, load_config
+from experiments.localizers import DeadReckoningLocalizer
 from experiments.robot import OdometryErrorModel, SimulatedRobot
 from experiments.runner import build_sensor, load_world, planner_config, prepare, run_experiment
-from experiments.tracker import DeadReckoningLocalizer, PathTracker
+from experiments.tracker import PathTracker
 from setfusion.errors import ConfigError
 from setfusion.estimator.prediction import predict_uncertainty
 from setfusion.sets import wrap_angle

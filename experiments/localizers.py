@@ -1,0 +1,449 @@
+"""Localizer adapters: the C-estimator, dead reckoning, the EKF and MCL behind one interface.
+
+A localizer holds no state of its own between calls: its :class:`Belief` is an immutable value
+(the pose navigated from, the set, and the filter's own state), and
+
+* ``initial(pose)`` gives the belief around a start configuration;
+* ``predict(belief, command)`` maintains it over one odometry increment (a
+  :class:`~setfusion.world.odometry.MotionCommand`);
+* ``correct(belief, scan)`` localizes from one scan and returns a :class:`Correction` (the new
+  belief, the estimator's status, the constraints used and rejected, the wall time).
+
+So the path tracker (:mod:`experiments.tracker`) and any other driver of scans and odometry
+(a replay of a logged run) use the same four adapters. :func:`make_localizer` builds the
+config's localizer, or one of the baselines of :data:`BASELINES`, on a prepared setup.
+
+Notes
+-----
+Paper, section 3: X̃^{t+Δt} = maintain(X̂ᵗ, command) and X̂ = C-estimator(X̃, scan); section 2
+for the probabilistic approaches the baselines stand for.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal, Protocol
+
+import numpy as np
+
+from setfusion._typing import Pose
+from setfusion.errors import ConfigError, SolverError
+from setfusion.estimator.maintenance import maintain
+from setfusion.estimator.state import Consensus
+from setfusion.sets import AngleInterval, Ellipsoid
+from setfusion.world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
+
+if TYPE_CHECKING:
+    from setfusion.estimator.cestimator import CEstimatorConfig
+
+    from .config import ExperimentConfig
+    from .runner import Setup
+
+__all__ = [
+    "BASELINES",
+    "Belief",
+    "Correction",
+    "DeadReckoningLocalizer",
+    "EkfTrackerLocalizer",
+    "Localizer",
+    "MclTrackerLocalizer",
+    "ParticleBelief",
+    "SetMembershipLocalizer",
+    "cestimator_config",
+    "make_localizer",
+]
+
+
+@dataclass(frozen=True)
+class Belief:
+    """What the localizer believes at one instant.
+
+    Attributes
+    ----------
+    pose : ndarray, shape (3,)
+        The configuration the robot navigates from (X̂ or X̃, X̌, or the EKF mean).
+    location : Ellipsoid or None
+        The location set (the consensus' ellipse) or, for the EKF, its 3σ ellipse.
+    orientation : AngleInterval or None
+        The orientation set (for the EKF, the 3σ interval).
+    state : object
+        The localizer's own state (a ``Consensus``, an EKF state, ...).
+    """
+
+    pose: Pose
+    location: Ellipsoid | None
+    orientation: AngleInterval | None
+    state: Any = None
+
+    def contains(self, pose: Pose) -> bool | None:
+        """Whether ``pose`` lies inside the set (location and orientation); ``None`` if no set."""
+        if self.location is None or self.orientation is None:
+            return None
+        return bool(self.location.contains(pose[:2])) and bool(self.orientation.contains(pose[2]))
+
+
+@dataclass(frozen=True)
+class ParticleBelief(Belief):
+    """A particle filter's belief: its set is the particle hull × the heading arc.
+
+    ``location`` is the particles' 3σ ellipse (for plots); :meth:`contains` tests the hull.
+    """
+
+    def contains(self, pose: Any) -> bool | None:
+        """Whether ``pose`` lies in the particle hull × heading arc."""
+        return bool(self.state.contains(np.asarray(pose, dtype=float)))
+
+    @property
+    def set_area(self) -> float:
+        """Area of the particle hull (in²)."""
+        return self.state.hull_area()
+
+
+@dataclass(frozen=True)
+class Correction:
+    """The outcome of one localization.
+
+    Attributes
+    ----------
+    belief : Belief
+        The belief after the correction.
+    status : str
+        Estimator status (e.g. ``"reduced"``, ``"unchanged"``, ``"rejected"``, ``"none"``).
+    n_constraints : int
+        Constraints used.
+    n_rejected : int
+        Constraints rejected as inconsistent.
+    seconds : float
+        Wall time of the correction.
+    solver_fallback : bool
+        A solver failed and a certified fallback gave the belief (closed form inside the
+        estimator, or the maintained set X̃ kept unchanged).
+    """
+
+    belief: Belief
+    status: str
+    n_constraints: int = 0
+    n_rejected: int = 0
+    seconds: float = 0.0
+    solver_fallback: bool = False
+
+
+class Localizer(Protocol):
+    """A localization strategy (pure: beliefs are immutable values)."""
+
+    name: str
+
+    def initial(self, pose: Pose) -> Belief:
+        """The initial belief around the start configuration ``pose``."""
+        ...
+
+    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
+        """Maintenance over one executed command (odometry)."""
+        ...
+
+    def correct(self, belief: Belief, scan: Any) -> Correction:
+        """Localization from one scan."""
+        ...
+
+
+def _consensus_belief(consensus: Consensus, pose: Pose | None = None) -> Belief:
+    centre = consensus.pose if pose is None else pose
+    return Belief(np.asarray(centre, dtype=float), consensus.location, consensus.orientation,
+                  consensus)
+
+
+@dataclass
+class SetMembershipLocalizer:
+    """The paper's C-estimator: consensus X̂ from each scan, maintained X̃ in between.
+
+    Parameters
+    ----------
+    estimator : setfusion.estimator.cestimator.CEstimator
+        The C-estimator (world, sensor, its config).
+    bounds : OdometryErrorBounds
+        Declared odometry bounds used by ``maintain``.
+    position_radius, heading_halfwidth : float
+        The initial consensus around the start.
+    criterion : {"volume", "trace"}
+        The maintenance's Minkowski-sum criterion.
+    """
+
+    estimator: Any
+    bounds: OdometryErrorBounds
+    position_radius: float = 1.0
+    heading_halfwidth: float = 0.02
+    criterion: Literal["volume", "trace"] = "volume"
+    name: str = "c_estimator"
+
+    def initial(self, pose: Pose) -> Belief:
+        """The initial consensus (a disk and an interval around ``pose``)."""
+        return _consensus_belief(
+            Consensus.around(pose, self.position_radius, self.heading_halfwidth))
+
+    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
+        """X̃ = maintain(X̂, command)."""
+        return _consensus_belief(
+            maintain(belief.state, command, self.bounds, criterion=self.criterion))
+
+    def correct(self, belief: Belief, scan: Any) -> Correction:
+        """X̂ = C-estimator(X̃, scan)."""
+        t0 = time.perf_counter()
+        try:
+            result = self.estimator.estimate(belief.state, scan)
+        except SolverError:
+            # certified fallback: keep the maintained set X̃ (sound by maintenance) unchanged
+            return Correction(belief=belief, status="solver_fallback",
+                              seconds=time.perf_counter() - t0, solver_fallback=True)
+        seconds = time.perf_counter() - t0
+        status = getattr(result, "status", "")
+        return Correction(
+            belief=_consensus_belief(result.consensus),
+            status=str(getattr(status, "value", status)),
+            n_constraints=len(result.constraints),
+            n_rejected=int(result.n_inconsistent),
+            seconds=seconds,
+            # the estimator's own record of a closed-form fallback
+            solver_fallback=bool(getattr(result, "solver_fallback", None)),
+        )
+
+
+@dataclass
+class DeadReckoningLocalizer:
+    """Odometry alone: the robot navigates from its odometer reading X̌ and never corrects.
+
+    The maintained consensus (a sound set that grows with every motion) is carried along for
+    the records: it shows how large the uncertainty becomes without any sensing.
+
+    Parameters
+    ----------
+    bounds : OdometryErrorBounds
+        Declared odometry bounds (for the maintained set).
+    position_radius, heading_halfwidth : float
+        The initial set around the start.
+    track_set : bool
+        Maintain the set (default) or carry the pose only.
+    """
+
+    bounds: OdometryErrorBounds
+    position_radius: float = 1.0
+    heading_halfwidth: float = 0.02
+    track_set: bool = True
+    name: str = "dead_reckoning"
+
+    def initial(self, pose: Pose) -> Belief:
+        """X̌ = the start; the set is the initial consensus."""
+        if not self.track_set:
+            return Belief(np.asarray(pose, dtype=float), None, None, None)
+        return _consensus_belief(
+            Consensus.around(pose, self.position_radius, self.heading_halfwidth), pose)
+
+    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
+        """X̌ ← odometer_pose(X̌, command); the set is maintained alongside."""
+        pose = np.asarray(odometer_pose(belief.pose, command), dtype=float)
+        if belief.state is None:
+            return Belief(pose, None, None, None)
+        return _consensus_belief(maintain(belief.state, command, self.bounds), pose)
+
+    def correct(self, belief: Belief, scan: Any) -> Correction:
+        """No correction."""
+        return Correction(belief=belief, status="none")
+
+
+@dataclass
+class EkfTrackerLocalizer:
+    """The EKF baseline (``setfusion.estimator.ekf.EkfLocalizer``) as a localizer.
+
+    The belief's state is the pair (mean, covariance); its sets are the 3σ ellipse and
+    interval (``EkfLocalizer.consensus(3)``), used to count how often the true pose is inside.
+
+    Parameters
+    ----------
+    ekf : setfusion.estimator.ekf.EkfLocalizer
+        The filter (its mean and covariance are overwritten from the belief before each
+        step, so beliefs stay immutable values).
+    position_sigma, heading_sigma : float
+        Initial standard deviations (in, rad).
+    sigma : float
+        The σ multiple of the reported sets (3).
+    """
+
+    ekf: Any
+    position_sigma: float = 1.0 / 3.0
+    heading_sigma: float = 0.02 / 3.0
+    sigma: float = 3.0
+    name: str = "ekf"
+
+    def _belief(self) -> Belief:
+        c = self.ekf.consensus(self.sigma)
+        state = (self.ekf.mean.copy(), self.ekf.covariance.copy())
+        return Belief(self.ekf.mean.copy(), c.location, c.orientation, state)
+
+    def _load(self, belief: Belief) -> None:
+        mean, cov = belief.state
+        self.ekf.mean = mean.copy()
+        self.ekf.covariance = cov.copy()
+
+    def initial(self, pose: Pose) -> Belief:
+        """Mean at ``pose``, diagonal covariance from the initial standard deviations."""
+        self.ekf.mean = np.asarray(pose, dtype=float).copy()
+        self.ekf.covariance = np.diag(
+            [self.position_sigma**2, self.position_sigma**2, self.heading_sigma**2])
+        return self._belief()
+
+    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
+        """EKF time update with the odometry command."""
+        self._load(belief)
+        self.ekf.predict(command)
+        return self._belief()
+
+    def correct(self, belief: Belief, scan: Any) -> Correction:
+        """EKF measurement update with the scan's lines."""
+        self._load(belief)
+        t0 = time.perf_counter()
+        result = self.ekf.update(scan)
+        seconds = time.perf_counter() - t0
+        return Correction(belief=self._belief(),
+                          status="updated" if result.used else "no constraints",
+                          n_constraints=len(result.used), n_rejected=len(result.rejected),
+                          seconds=seconds)
+
+
+@dataclass
+class MclTrackerLocalizer:
+    """:class:`setfusion.estimator.mcl.MclLocalizer` as a localizer.
+
+    Parameters
+    ----------
+    mcl : MclLocalizer
+        The filter (its particles are loaded from the belief before each step).
+    position_radius, heading_halfwidth : float
+        The initial disk and interval (the C-estimator's initial set).
+    """
+
+    mcl: Any
+    position_radius: float = 1.0
+    heading_halfwidth: float = 0.02
+    name: str = "mcl"
+
+    def _belief(self) -> ParticleBelief:
+        ps = self.mcl.particles
+        return ParticleBelief(ps.mean, ps.ellipse(3.0), ps.heading_arc(), ps)
+
+    def initial(self, pose: Pose) -> Belief:
+        """Particles uniform in the initial disk × interval."""
+        self.mcl.initialize(pose, self.position_radius, self.heading_halfwidth)
+        return self._belief()
+
+    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
+        """Move the particles."""
+        self.mcl.particles = belief.state
+        self.mcl.predict(command)
+        return self._belief()
+
+    def correct(self, belief: Belief, scan: Any) -> Correction:
+        """Weight and resample."""
+        self.mcl.particles = belief.state
+        t0 = time.perf_counter()
+        result = self.mcl.update(scan)
+        return Correction(belief=self._belief(),
+                          status="resampled" if result.resampled else "weighted",
+                          seconds=time.perf_counter() - t0)
+
+
+# ----------------------------------------------------------------------------- building
+BASELINES: dict[str, str] = {
+    "c_estimator": "workspace prior C, directed gate (shipped)",
+    "c_estimator/plain": "no workspace prior, plain gate",
+    "ekf/plain": "no workspace prior, plain gate (3σ set)",
+    "ekf/prior": "workspace prior C (gate on 3σ ∩ C, mean projected into C), directed gate",
+    "mcl": "workspace prior C (weight 0 outside), declared odometry bounds, floored box "
+           "likelihood",
+    "dead_reckoning": "odometry only; its set is the maintained odometric set",
+}
+"""The localizers of the baseline comparison, name → the prior knowledge it is given.
+
+``c_estimator`` is the shipped C-estimator (workspace prior and directed gate);
+``c_estimator/plain`` drops both (the gate the SUF prediction mirrors); ``ekf/plain`` is the
+EKF searched by the plain gate on its 3σ set; ``ekf/prior`` gives it the C-estimator's prior
+knowledge (3σ ellipse ∩ ``C`` in the gate, mean projected into ``C``, directed gate); ``mcl`` is
+Monte Carlo localization (:mod:`setfusion.estimator.mcl`) with the workspace prior, the
+declared odometry bounds and a floored bounded-box likelihood of the laser; ``dead_reckoning``
+corrects nothing (its maintained odometric set is sound by construction)."""
+
+
+def cestimator_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> CEstimatorConfig:
+    """The ``CEstimatorConfig`` of the config's localization (the localizer's and the planner's)."""
+    from setfusion.estimator.cestimator import CEstimatorConfig
+    from setfusion.estimator.matching import MatchingConfig
+
+    loc = config.localization
+    return CEstimatorConfig(
+        matching=MatchingConfig(rings=tuple(loc.rings), n_orientations=loc.n_orientations),
+        method=loc.fusion,
+        max_rejected=loc.q,
+        odometry=bounds,
+        trim_threshold=loc.gate.trim_threshold,
+        max_trim_fraction=loc.gate.max_trim_fraction,
+        max_unexplained=loc.gate.max_unexplained,
+        directed_gate=loc.gate.directed,
+        clip_to_workspace=loc.workspace_prior,
+        robot_radius=config.robot.radius,  # one radius: the config's
+    )
+
+
+def make_localizer(setup: Setup, name: str | None = None, seed: int = 0) -> Localizer:
+    """A localizer on a prepared setup: the config's, or the baseline ``name``.
+
+    Parameters
+    ----------
+    setup : experiments.runner.Setup
+        The world, sensor, declared bounds, start pose and config.
+    name : str, optional
+        A name of :data:`BASELINES` (its prior knowledge as stated there); ``None``: the
+        config's ``localization.kind`` with the config's own settings.
+    seed : int
+        The particle filter's own seed.
+
+    Raises
+    ------
+    ConfigError
+        ``name`` is not a localizer.
+    """
+    loc = setup.config.localization
+    r0, w0 = loc.initial.position_radius, loc.initial.heading_halfwidth
+    label = loc.kind if name is None else name
+    if label not in BASELINES and label not in ("ekf",):
+        raise ConfigError(f"baseline: expected one of {', '.join(BASELINES)}, found {label!r}")
+    kind, _, variant = label.partition("/")
+    if kind == "dead_reckoning":
+        return DeadReckoningLocalizer(setup.bounds, r0, w0)
+    if kind == "mcl":
+        from setfusion.estimator.mcl import MclConfig, MclLocalizer
+
+        return MclTrackerLocalizer(
+            MclLocalizer(setup.world, setup.sensor, setup.bounds,
+                         MclConfig(seed=int(seed), robot_radius=setup.config.robot.radius)),
+            r0, w0)
+    if kind == "ekf":
+        from setfusion.estimator.ekf import EkfConfig, EkfLocalizer
+        from setfusion.estimator.matching import MatchingConfig
+
+        prior = variant == "prior"
+        ekf = EkfLocalizer(  # the initial disk / interval as 3σ sets of the Gaussian prior
+            setup.world, setup.sensor, setup.bounds, setup.start_pose,
+            np.diag([(r0 / 3.0) ** 2, (r0 / 3.0) ** 2, (w0 / 3.0) ** 2]),
+            EkfConfig(matching=MatchingConfig(rings=tuple(loc.rings),
+                                              n_orientations=loc.n_orientations),
+                      workspace_prior=prior, directed_gate=prior,
+                      robot_radius=setup.config.robot.radius))
+        return EkfTrackerLocalizer(ekf, r0 / 3.0, w0 / 3.0, name=label)
+    from setfusion.estimator.cestimator import CEstimator
+
+    cfg = cestimator_config(setup.config, setup.bounds)
+    if name is not None:  # a baseline: the prior knowledge its name states
+        prior = variant != "plain"
+        cfg = dataclasses.replace(cfg, clip_to_workspace=prior, directed_gate=prior)
+    return SetMembershipLocalizer(CEstimator(setup.world, setup.sensor, cfg), setup.bounds,
+                                  r0, w0, loc.maintenance, name=label)
