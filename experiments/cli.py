@@ -13,6 +13,10 @@
   ``--resume`` runs only the missing ones; ``paper`` as a CONFIG stands for the four tests;
 * ``compare [CONFIG] [--out DIR] [--legs N] [--seeds N] [--resume]`` — fusion methods over whole
   runs, and set-membership vs the EKF, on CONFIG (default ``test1``), journalled run by run;
+* ``fusion-compare [--out DIR] [--seed N] [--cases N] [--strips M ...] [--methods ...]
+  [--no-reference] [--no-plots]`` — the fusion methods' areas, ratios to the exact ellipse and
+  times on seeded random cases and the reference problems (:mod:`experiments.fusion_compare`;
+  console script ``setfusion-compare``);
 * ``plan CONFIG --out DIR [--no-figures]`` — plan without running: ``plan.json`` (path,
   waypoints and their reasons, refinement record) and ``plan.png`` (the field's heat map
   with the path and the waypoints);
@@ -347,6 +351,42 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------- fusion-compare
+def _args_fusion_compare(p: argparse.ArgumentParser) -> None:
+    from setfusion.fusion.api import METHODS
+
+    p.add_argument("--out", type=Path, default=Path("runs/fusion"),
+                   help="output directory (default runs/fusion)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random cases (default 0)")
+    p.add_argument("--cases", type=int, default=20,
+                   help="random cases per number of strips (default 20)")
+    p.add_argument("--strips", type=int, nargs="+", default=[1, 2, 3, 4],
+                   help="numbers of strips M (default 1 2 3 4)")
+    p.add_argument("--methods", nargs="+", default=["closed_form", "sdp", "exact"],
+                   choices=list(METHODS), help="methods (default closed_form sdp exact)")
+    p.add_argument("--no-reference", action="store_true",
+                   help="do not include the reference problems")
+    p.add_argument("--no-plots", action="store_true", help="do not write figures")
+
+
+def _cmd_fusion_compare(args: argparse.Namespace, argv: list[str]) -> int:
+    from .fusion_compare import run_fusion_compare
+
+    out = output_dir(args.out)
+    data = run_fusion_compare(out, seed=args.seed, cases=args.cases, strips=args.strips,
+                              methods=args.methods, reference=not args.no_reference,
+                              plots=not args.no_plots)
+    print(data["markdown"])
+    print(f"\nwrote {out / 'table.md'}, {out / 'table.csv'}, {out / 'results.json'}"
+          + "".join(f", {f}" for f in data["figures"]))
+    return EXIT_OK
+
+
+def fusion_compare_main() -> int:
+    """The console script ``setfusion-compare``: ``python -m experiments fusion-compare``."""
+    return main(["fusion-compare", *sys.argv[1:]])
+
+
 # ----------------------------------------------------------------------------- plan
 def _args_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("config", help="shipped config name or YAML path (path.kind shortest/suf)")
@@ -518,6 +558,8 @@ COMMANDS: tuple[Command, ...] = (
     Command("paper", "the paper's four tests and Table 1", _args_paper, _cmd_paper),
     Command("sweep", "many seeds on Dask, aggregated", _args_sweep, _cmd_sweep),
     Command("compare", "fusion methods; set-membership vs EKF", _args_compare, _cmd_compare),
+    Command("fusion-compare", "fusion methods' accuracy on seeded cases", _args_fusion_compare,
+            _cmd_fusion_compare),
     Command("plan", "plan a config's path without running it", _args_plan, _cmd_plan),
     Command("schema", "print the JSON schema of a config", _args_schema, _cmd_schema),
     Command("robustness", "the four tests over a grid of calibrated knobs", _args_robustness,

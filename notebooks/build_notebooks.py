@@ -54,8 +54,8 @@ NB01 = [
 
     Every method is *sound*: its ellipse contains E ∩ strips. They differ in how much larger
     than necessary it is, and in time. The code is in `setfusion/fusion/` (one module per
-    method) and `setfusion/comparison.py` (the table below; `python -m setfusion.comparison`
-    writes it with more cases).
+    method) and `setfusion/comparison.py` (the table below; `python -m experiments
+    fusion-compare` writes it with more cases).
     """),
     code("""
     import math
@@ -66,8 +66,9 @@ NB01 = [
     import setfusion as sf
     from setfusion.comparison import compare_methods, random_cases
     from setfusion.fusion.reference import reference_problems
-    from setfusion.plotting import plot_case_geometry, plot_ratio_distributions
-    from setfusion.comparison_plots import plot_solve_times, plot_worst_case, worst_row
+    from setfusion.plotting import plot_case_geometry
+    from experiments.fusion_plots import (plot_ratio_distributions, plot_solve_times,
+                                          plot_worst_case, worst_row)
     from setfusion.plot_layout import outside_legend
 
     METHODS = ('closed_form', 'deller', 'sdp', 'exact')
@@ -125,7 +126,7 @@ NB01 = [
 
     Seeded random problems (`random_cases(seed, n, M)`: a random ellipse and M strips with a
     nonempty common region). To keep this notebook under a minute we use **10 cases per M**,
-    M = 1…4; `python -m setfusion.comparison --cases 50` runs more. Ratios are area / exact
+    M = 1…4; `python -m experiments fusion-compare --cases 50` runs more. Ratios are area / exact
     area (1 is optimal); times are wall milliseconds per call after a warm-up that compiles
     the conic problems once.
     """),

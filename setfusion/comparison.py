@@ -1,34 +1,24 @@
 """Accuracy comparison of the fusion methods: area, ratio to the exact ellipse, time, status.
 
-Function :func:`compare_methods` and the command ``python -m setfusion.comparison`` (console
-script ``setfusion-compare``)::
-
-    python -m setfusion.comparison --seed 0 --cases 20 --strips 1 2 3 4 --out comparison-results
-
-writes ``table.md``, ``table.csv``, ``results.json`` (resolved arguments, seed, package
-versions, every row and the summary) and the figures ``ratios.png`` and ``geometry.png`` to
-the output directory, and prints the Markdown tables.
+:func:`compare_methods` runs every method on every case and returns a
+:class:`ComparisonTable` (rows, per-method summary, CSV and Markdown views). The command
+``python -m experiments fusion-compare`` (:mod:`experiments.fusion_compare`) writes it with
+its figures.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
-import json
 import math
-import platform
 import statistics
-import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
-from importlib import metadata
-from pathlib import Path
 
 from .errors import ValidationError
 from .fusion.api import METHODS, fuse
-from .fusion.reference import ReferenceProblem, random_cases, reference_problems
+from .fusion.reference import ReferenceProblem, random_cases
 from .fusion.result import FusionResult
 
 __all__ = [
@@ -36,7 +26,6 @@ __all__ = [
     "ComparisonTable",
     "SummaryRow",
     "compare_methods",
-    "main",
     "random_cases",
 ]
 
@@ -119,10 +108,6 @@ class ComparisonTable:
     methods: tuple[str, ...]
     baseline: str
     results: Mapping[tuple[str, str], FusionResult] = field(default_factory=dict)
-
-    def rows_for(self, method: str) -> tuple[ComparisonRow, ...]:
-        """Rows of one method."""
-        return tuple(r for r in self.rows if r.method == method)
 
     def to_csv(self) -> str:
         """All rows as CSV text."""
@@ -278,94 +263,3 @@ def compare_methods(
                 mean_time_ms=statistics.fmean(ts), median_time_ms=statistics.median(ts),
                 max_cert_gap=max(gaps) if gaps else math.nan))
     return ComparisonTable(tuple(rows), tuple(summary), methods, baseline, results)
-
-
-def _versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for pkg in ("setfusion-toolkit", "numpy", "scipy", "cvxpy", "clarabel", "matplotlib"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="setfusion-compare",
-        description="Compare the fusion methods (area, ratio to the exact ellipse, time) on "
-                    "seeded random 2-D cases and the reference problems.")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random cases (default 0)")
-    p.add_argument("--cases", type=int, default=20,
-                   help="random cases per number of strips (default 20)")
-    p.add_argument("--strips", type=int, nargs="+", default=[1, 2, 3, 4],
-                   help="numbers of strips M (default 1 2 3 4)")
-    p.add_argument("--methods", nargs="+", default=["closed_form", "sdp", "exact"],
-                   choices=list(METHODS), help="methods (default closed_form sdp exact)")
-    p.add_argument("--out", type=Path, default=Path("comparison-results"),
-                   help="output directory (default ./comparison-results)")
-    p.add_argument("--no-reference", action="store_true",
-                   help="do not include the reference problems")
-    p.add_argument("--no-plots", action="store_true", help="do not write figures")
-    return p
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command-line entry point (see the module docstring). Returns the exit code."""
-    parser = _parser()
-    args = parser.parse_args(argv)
-    if args.cases < 0:
-        parser.error(f"--cases: expected an integer >= 0, found {args.cases}")
-    if any(m < 1 for m in args.strips):
-        parser.error(f"--strips: expected integers >= 1, found {args.strips}")
-    if "exact" not in args.methods:
-        parser.error(f"--methods: expected 'exact' among them (the baseline), "
-                     f"found {args.methods}")
-    t0 = time.perf_counter()
-    rand = random_cases(args.seed, args.cases, args.strips)
-    table = compare_methods(rand, args.methods)
-    refs = reference_problems() if not args.no_reference else ()
-    ref_table = compare_methods(refs, args.methods, warmup=False) if refs else None
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    md = [f"# Fusion accuracy comparison (seed {args.seed}, {args.cases} cases per M)", "",
-          "Ratio = area / area of the exact minimum-area ellipse. 'max cert gap' = the widest "
-          "relative bracket (upper − lower)/upper of a method's certificate on the optimal "
-          "area: for exact, its certified distance to the optimum; for sdp with M = 1 the "
-          "closed form is the lower end, for M ≥ 2 only an inscribed disk (uninformative). "
-          "Times are wall milliseconds per call (after a warm-up that compiles the conic "
-          "problems).", "",
-          "## Random cases", "", table.summary_markdown(), ""]
-    if ref_table is not None:
-        md += ["## Reference problems", "", ref_table.rows_markdown(), ""]
-    md_text = "\n".join(md)
-    (out / "table.md").write_text(md_text + "\n", encoding="utf-8")
-    csv_text = table.to_csv()
-    if ref_table is not None:
-        csv_text += "".join(ref_table.to_csv().splitlines(keepends=True)[1:])
-    (out / "table.csv").write_text(csv_text, encoding="utf-8")
-    figures: list[str] = []
-    if not args.no_plots:
-        from .plotting import save_comparison_figures
-
-        figures = [str(p) for p in save_comparison_figures(table, rand, out)]
-    payload = {
-        "arguments": {"seed": args.seed, "cases": args.cases, "strips": list(args.strips),
-                      "methods": list(args.methods), "out": str(out),
-                      "reference": not args.no_reference, "plots": not args.no_plots},
-        "seed": args.seed,
-        "versions": _versions(),
-        "wall_time_s": time.perf_counter() - t0,
-        "random": table.to_records(),
-        "reference": None if ref_table is None else ref_table.to_records(),
-        "figures": figures,
-    }
-    (out / "results.json").write_text(json.dumps(payload, indent=2), encoding="utf-8")
-    print(md_text)
-    print(f"\nwrote {out / 'table.md'}, {out / 'table.csv'}, {out / 'results.json'}"
-          + (", " + ", ".join(figures) if figures else ""))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -7,8 +7,7 @@ object-oriented API (no pyplot state), so they work headless.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -21,18 +20,16 @@ from .sets import Ellipsoid
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
 
-    from .comparison import ComparisonTable
-
 __all__ = [
+    "METHOD_COLORS",
     "plot_case_geometry",
     "plot_ellipse",
-    "plot_ratio_distributions",
     "sample_region",
-    "save_comparison_figures",
 ]
 
-_COLORS = {"closed_form": "tab:blue", "sequential": "tab:cyan", "deller": "tab:purple",
+METHOD_COLORS = {"closed_form": "tab:blue", "sequential": "tab:cyan", "deller": "tab:purple",
            "sdp": "tab:orange", "exact": "tab:green"}
+"""The colour of each fusion method in every fusion figure."""
 
 
 def _new_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
@@ -119,7 +116,7 @@ def plot_case_geometry(
     for name, res in results.items():
         if res.ellipsoid is not None:
             area = res.ellipsoid.area
-            plot_ellipse(ax, res.ellipsoid, color=_COLORS.get(name, None), lw=1.6,
+            plot_ellipse(ax, res.ellipsoid, color=METHOD_COLORS.get(name, None), lw=1.6,
                          label=f"{name} (area {area:.4g})")
     ax.set_xlim(c[0] - R, c[0] + R)
     ax.set_ylim(c[1] - R, c[1] + R)
@@ -127,64 +124,3 @@ def plot_case_geometry(
     ax.set_title(f"{case.name} (M = {case.n_strips})")
     ax.legend(loc="upper right", fontsize=7)
     return fig
-
-
-def plot_ratio_distributions(table: ComparisonTable, *, ax: Axes | None = None) -> Figure:
-    """Distribution of area / exact area per method and M (box plots with the points)."""
-    fig, ax = _new_axes(ax, (7.0, 4.0))
-    methods = [m for m in table.methods if m != table.baseline]
-    Ms = sorted({r.n_strips for r in table.rows})
-    width = 0.8 / max(1, len(methods))
-    rng = np.random.default_rng(0)
-    for j, m in enumerate(methods):
-        data, pos = [], []
-        for i, M in enumerate(Ms):
-            vals = [r.ratio for r in table.rows
-                    if r.method == m and r.n_strips == M and math.isfinite(r.ratio)]
-            if vals:
-                data.append(vals)
-                pos.append(i + (j - (len(methods) - 1) / 2) * width)
-        if not data:
-            continue
-        color = _COLORS.get(m, None)
-        bp = ax.boxplot(data, positions=pos, widths=0.8 * width, showfliers=False,
-                        patch_artist=True)
-        for patch in bp["boxes"]:
-            patch.set_facecolor("none")
-            patch.set_edgecolor(color)
-        for p, vals in zip(pos, data, strict=True):
-            jitter = rng.uniform(-0.25, 0.25, len(vals)) * width
-            ax.scatter(p + jitter, vals, s=6, color=color, alpha=0.7)
-        ax.plot([], [], color=color, label=m)
-    ax.axhline(1.0, color="0.4", lw=0.8, ls=":")
-    ax.set_xticks(range(len(Ms)), [f"M = {M}" for M in Ms])
-    ax.set_ylabel(f"area / {table.baseline} area")
-    ax.set_title("Fused-ellipse area relative to the exact minimum-area ellipse")
-    ax.legend(fontsize=8)
-    return fig
-
-
-def save_comparison_figures(
-    table: ComparisonTable, cases: Sequence[ReferenceProblem], out_dir: Path
-) -> list[Path]:
-    """Write ``ratios.png`` and ``geometry.png`` (the case where a method is worst vs exact).
-
-    Returns the written paths.
-    """
-    out_dir = Path(out_dir)
-    paths = []
-    fig = plot_ratio_distributions(table)
-    p = out_dir / "ratios.png"
-    fig.savefig(p, dpi=130)
-    paths.append(p)
-    finite = [r for r in table.rows if r.method != table.baseline and math.isfinite(r.ratio)]
-    if finite and cases:
-        worst = max(finite, key=lambda r: r.ratio)
-        case = next(c for c in cases if c.name == worst.case)
-        res = {m: table.results[(case.name, m)] for m in table.methods
-               if (case.name, m) in table.results}
-        fig = plot_case_geometry(case, res)
-        p = out_dir / "geometry.png"
-        fig.savefig(p, dpi=130)
-        paths.append(p)
-    return paths

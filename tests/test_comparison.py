@@ -1,4 +1,4 @@
-"""Accuracy comparison: function, tables, command line and plots."""
+"""Accuracy comparison: function, tables, ``python -m experiments fusion-compare`` and plots."""
 
 from __future__ import annotations
 
@@ -12,13 +12,14 @@ import sys
 
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
 
+from experiments.cli import EXIT_CONFIG, main
+from experiments.fusion_plots import plot_ratio_distributions
 from setfusion import FusionStatus
-from setfusion.comparison import compare_methods, main, random_cases
+from setfusion.comparison import compare_methods, random_cases
 from setfusion.fusion.api import fuse
 from setfusion.fusion.reference import reference_problems
-from setfusion.plotting import plot_case_geometry, plot_ratio_distributions, sample_region
+from setfusion.plotting import plot_case_geometry, sample_region
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +101,8 @@ def test_random_cases_are_seeded_and_nonempty() -> None:
 
 def test_command_line_writes_everything(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "cmp"
-    assert main(["--seed", "3", "--cases", "2", "--strips", "1", "2", "--out", str(out)]) == 0
+    assert main(["fusion-compare", "--seed", "3", "--cases", "2", "--strips", "1", "2",
+                 "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "| method | M |" in printed and "Reference problems" in printed
     for name in ("table.md", "table.csv", "results.json", "ratios.png", "geometry.png"):
@@ -110,14 +112,16 @@ def test_command_line_writes_everything(tmp_path, capsys) -> None:  # type: igno
     assert res["arguments"]["cases"] == 2
     assert "cvxpy" in res["versions"] and "numpy" in res["versions"]
     assert len(res["random"]["rows"]) == 2 * 2 * 3
-    with pytest.raises(SystemExit):
-        main(["--strips", "0", "--out", str(out)])
+    assert main(["fusion-compare", "--strips", "0", "--out", str(out)]) == EXIT_CONFIG
+    assert "--strips: expected integers >= 1, found [0]" in capsys.readouterr().err
+    assert main(["fusion-compare", "--methods", "sdp", "--out", str(out)]) == EXIT_CONFIG
+    assert "--methods: expected 'exact' among them" in capsys.readouterr().err
 
 
 def test_module_entry_point(tmp_path) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "m"
     proc = subprocess.run(
-        [sys.executable, "-m", "setfusion.comparison", "--cases", "1", "--strips", "2",
+        [sys.executable, "-m", "experiments", "fusion-compare", "--cases", "1", "--strips", "2",
          "--no-reference", "--no-plots", "--out", str(out)],
         capture_output=True, text=True, check=False, timeout=120)
     assert proc.returncode == 0, proc.stderr
@@ -125,10 +129,20 @@ def test_module_entry_point(tmp_path) -> None:  # type: ignore[no-untyped-def]
     assert (out / "table.csv").exists() and not (out / "ratios.png").exists()
 
 
+def test_console_script_runs_the_subcommand(tmp_path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    from experiments.cli import fusion_compare_main
+
+    out = tmp_path / "s"
+    monkeypatch.setattr(sys, "argv", ["setfusion-compare", "--cases", "1", "--strips", "1",
+                                      "--no-reference", "--no-plots", "--out", str(out)])
+    assert fusion_compare_main() == 0
+    assert "| closed_form | 1 |" in capsys.readouterr().out
+    assert json.loads((out / "results.json").read_text())["arguments"]["strips"] == [1]
+
+
 def test_plots(table) -> None:  # type: ignore[no-untyped-def]
-    fig = plot_ratio_distributions(table)
-    assert isinstance(fig, Figure)
-    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    ax = plot_ratio_distributions(table)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert labels == ["closed_form", "sdp"]
     case = random_cases(41, 3, [1, 3])[4]
     res = {m: table.results[(case.name, m)] for m in table.methods}

@@ -7,8 +7,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
+from experiments.fusion_plots import plot_solve_times, worst_row  # noqa: E402
 from setfusion.comparison import compare_methods  # noqa: E402
-from setfusion.comparison_plots import plot_solve_times, worst_row  # noqa: E402
 from setfusion.errors import ValidationError  # noqa: E402
 from setfusion.fusion.reference import random_cases  # noqa: E402
 from setfusion.plot_layout import outside_legend  # noqa: E402
