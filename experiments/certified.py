@@ -11,18 +11,21 @@ Written to ``--out``, as the runs finish:
 * ``runs.jsonl`` — the journal: one line per finished run (config, map, mode, seed, legs,
   status, collided, halted safely, legs completed, uncertified executed motions, the least
   guaranteed clearance of an executed motion, the least clearance of the robot's disk at the
-  end of its motions, where and why it stopped, the config's digest, the run's wall time),
+  end of its motions, where and why it stopped, the config's and the code's digests, the run's
+  wall time),
   appended and flushed to disk; everything else is made from it;
-* ``certified_sweep.json`` — the same rows without wall times, rewritten after each run;
+* ``certified_sweep.json`` — the same rows without wall times and code digests, rewritten after
+  each run;
 * ``certified.json`` — one cell per (config, mode): runs, collisions, safe halts, failures, runs
   that completed all their legs (and the fraction), legs completed, uncertified motions
   executed, the least clearances, and the planned path's certification; no wall times and no
   paths, so the same seeds give the same bytes;
 * ``summary.md`` — the table of ``certified.json``; ``run.json`` — the command, the resolved
-  configs, seeds, legs, versions and the wall time of every session.
+  configs, seeds, legs, versions, provenance and the wall time of every session.
 
 ``--resume`` keeps the runs already journalled (same config digest, mode, seed and legs) and
-runs only the others; a journal written with a different config is refused, naming it.
+runs only the others; a journal written with a different config or by other code is refused,
+naming it.
 
 Notes
 -----
@@ -50,6 +53,7 @@ from setfusion.world.collision import clearance
 
 from .config import load_config
 from .persist import append_jsonl, atomic_write_text, read_jsonl
+from .provenance import check_code, provenance
 from .report import dumps, package_versions, write_json
 from .runner import Setup, prepare, simulate
 
@@ -62,7 +66,7 @@ COMPLETE_FRACTION: float = 0.8
 JOURNAL = "runs.jsonl"
 """The sweep's journal (one JSON line per finished run)."""
 
-_WALL_KEYS = ("wall_seconds",)
+_JOURNAL_ONLY = ("wall_seconds", "code_digest")
 
 
 def run_one(setup: Setup, seed: int, legs: int) -> dict[str, Any]:
@@ -148,6 +152,8 @@ def sweep(configs: Sequence[str], modes: Sequence[str], seeds: Sequence[int], le
         journal.unlink(missing_ok=True)
     done = {(r["config"], r["mode"], int(r["seed"]), int(r["legs"])): r
             for r in read_jsonl(journal)}
+    for r in done.values():
+        check_code(r.get("code_digest"), journal)
     rows: list[dict[str, Any]] = []
     cells: dict[str, dict[str, Any]] = {}
     path_cache: dict[str, Any] = {}
@@ -179,14 +185,15 @@ def sweep(configs: Sequence[str], modes: Sequence[str], seeds: Sequence[int], le
             row = done.get((name, mode, int(seed), int(legs)))
             if row is None:
                 row = {"config": name, "map": setup.world.name, "mode": mode,
-                       **run_one(setup, int(seed), legs), "config_digest": digest}
+                       **run_one(setup, int(seed), legs), "config_digest": digest,
+                       "code_digest": provenance()["code_digest"]}
                 append_jsonl(journal, json.loads(dumps(row)))
                 if progress is not None:
                     progress(f"{name} {mode} seed {seed}: {row['status']}, "
                              f"{row['legs_completed']}/{row['legs']} legs, "
                              f"{row['wall_seconds']:.1f} s")
             by_key[(name, mode, int(seed))] = {k: v for k, v in row.items()
-                                               if k not in _WALL_KEYS}
+                                               if k not in _JOURNAL_ONLY}
             rows = [by_key[k] for k in sorted(by_key, key=lambda k: (
                 configs.index(k[0]), modes.index(k[1]), k[2]))]
             write_json(out / "certified_sweep.json", rows)
@@ -351,6 +358,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "sessions": sessions,
         "journal_run_seconds": journal_wall,
         "versions": package_versions(),
+        "provenance": provenance(),
     })
     print(table, end="")
     return 0

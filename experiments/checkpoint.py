@@ -11,15 +11,16 @@ A run journals one line per finished leg in ``legs.jsonl`` (:func:`leg_line`, ap
   motion certificates and trajectory; no wall times, so a seed always gives the same state;
 * ``timings``: the wall times (the tracker's so far, each estimation's), for ``timings.json``;
 * ``provenance``: what the line belongs to: the digest of the resolved config and of each of
-  its sections, the seed, the package versions;
+  its sections, the seed, the package versions, the code digest and git commit
+  (:mod:`experiments.provenance`);
 * ``sha256``: the digest of the rest of the line, so an altered line is found.
 
 ``--resume`` (:func:`resume_checkpoints`) reads the journal back, refuses it with a
-:class:`ResumeError` naming the problem when it belongs to another config, seed or set of
-versions, or was altered, and otherwise returns the checkpoints; the tracker then continues
-from the last one and produces exactly the legs and summary of the uninterrupted run
-(``docs/resume.md``). A torn last line (a kill mid-write) is skipped: the run resumes
-from the last complete leg.
+:class:`~experiments.provenance.ResumeError` naming the problem when it was written by other
+code or belongs to another config, seed or set of versions, or was altered, and otherwise
+returns the checkpoints; the tracker then continues from the last one and produces exactly
+the legs and summary of the uninterrupted run (``docs/resume.md``). A torn last line (a kill
+mid-write) is skipped: the run resumes from the last complete leg.
 """
 
 from __future__ import annotations
@@ -34,32 +35,28 @@ from typing import Any
 import numpy as np
 
 from setfusion._typing import FloatArray
-from setfusion.errors import ConfigError, SetFusionError, ValidationError
+from setfusion.errors import SetFusionError, ValidationError
 from setfusion.estimator.state import Consensus
 from setfusion.sets import AngleInterval, Ellipsoid
 
 from .localizers import Belief
 from .monitor import MotionAction, MotionCertificate
+from .provenance import ResumeError, provenance
 from .records import CollisionRecord, TrackerResult, TrackerStatus, WaypointRecord
 
 __all__ = [
     "CHECKPOINT_FORMAT",
     "LegCheckpoint",
-    "ResumeError",
     "checkpoint_from_json",
     "checkpoint_to_json",
     "leg_line",
-    "provenance",
+    "journal_provenance",
     "resume_checkpoints",
     "RunState",
 ]
 
 CHECKPOINT_FORMAT: int = 1
 """Version of the ``state`` layout of a journal line; a journal of another format is refused."""
-
-
-class ResumeError(ConfigError):
-    """``--resume`` on a journal that does not belong to this run (or was altered)."""
 
 
 class CheckpointError(SetFusionError, ValueError):
@@ -424,9 +421,9 @@ def _sha256(value: Any) -> str:
     return hashlib.sha256(_canonical(value).encode("utf-8")).hexdigest()
 
 
-def provenance(config_text: str, sections: Mapping[str, Any], seed: int,
-               versions: Mapping[str, str | None]) -> dict[str, Any]:
-    """What a journal line belongs to: the config (whole and per section), seed, versions.
+def journal_provenance(config_text: str, sections: Mapping[str, Any], seed: int,
+                       versions: Mapping[str, str | None]) -> dict[str, Any]:
+    """What a journal line belongs to: code, config (whole and per section), seed, versions.
 
     Parameters
     ----------
@@ -446,6 +443,7 @@ def provenance(config_text: str, sections: Mapping[str, Any], seed: int,
         "sections": {str(k): _sha256(v)[:16] for k, v in sections.items()},
         "seed": int(seed),
         "versions": dict(versions),
+        **provenance(),
     }
 
 
@@ -465,6 +463,9 @@ def _mismatch(found: Mapping[str, Any], expected: Mapping[str, Any]) -> str | No
     if found.get("format") != expected["format"]:
         return (f"written in checkpoint format {found.get('format')!r}, this toolkit writes "
                 f"{expected['format']}")
+    if found.get("code_digest") != expected["code_digest"]:
+        return (f"written by other code (code digest {found.get('code_digest')}, this code is "
+                f"{expected['code_digest']})")
     if found.get("seed") != expected["seed"]:
         return f"written for seed {found.get('seed')!r}, this run has seed {expected['seed']}"
     old, new = found.get("sections", {}), expected["sections"]
@@ -493,7 +494,7 @@ def resume_checkpoints(lines: Sequence[Any], prov: Mapping[str, Any], journal: P
         The journal's complete lines (:func:`experiments.persist.read_jsonl`, which skips a
         torn last line).
     prov : mapping
-        This run's :func:`provenance`.
+        This run's :func:`journal_provenance`.
     journal : Path
         The journal (named in messages).
     name : str
@@ -502,9 +503,9 @@ def resume_checkpoints(lines: Sequence[Any], prov: Mapping[str, Any], journal: P
     Raises
     ------
     ResumeError
-        A line of another config, seed, version set or checkpoint format, a line without a
-        checkpoint, an altered line (its digest), or legs out of order; one line naming the
-        journal, the leg and the problem.
+        A line of other code, another config, seed, version set or checkpoint format, a line
+        without a checkpoint, an altered line (its digest), or legs out of order; one line
+        naming the journal, the leg and the problem.
     """
     out: list[LegCheckpoint] = []
 

@@ -268,6 +268,7 @@ def _args_sweep(p: argparse.ArgumentParser) -> None:
 def _cmd_sweep(args: argparse.Namespace, argv: list[str]) -> int:
     from .config import PAPER_TESTS, load_config
     from .plotting import save_sweep_figure
+    from .provenance import provenance
     from .report import write_json
     from .sweep import aggregates_dict, aggregates_markdown, digests_dict, run_sweep
 
@@ -300,7 +301,8 @@ def _cmd_sweep(args: argparse.Namespace, argv: list[str]) -> int:
         if bar is not None:
             bar.close()
     write_json(out / "sweep.json", {"seeds": seeds, "aggregates": aggregates_dict(aggs),
-                                    "runs": digests_dict(digests), "command": argv})
+                                    "runs": digests_dict(digests), "command": argv,
+                                    "provenance": provenance()})
     table = aggregates_markdown(aggs)
     from .persist import atomic_write_text
 

@@ -28,6 +28,7 @@ from setfusion.errors import ConfigError
 from setfusion.fusion.reference import random_cases, reference_problems
 
 from .persist import atomic_write_text
+from .provenance import provenance
 from .report import package_versions, write_json
 
 __all__ = ["TABLE_NOTE", "run_fusion_compare"]
@@ -91,6 +92,7 @@ def run_fusion_compare(out: Path, *, seed: int = 0, cases: int = 20,
                       "plots": plots},
         "seed": seed,
         "versions": package_versions(),
+        "provenance": provenance(),
         "wall_time_s": time.perf_counter() - t0,
         "random": table.to_records(),
         "reference": None if ref_table is None else ref_table.to_records(),

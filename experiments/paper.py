@@ -25,10 +25,13 @@ from typing import Any
 
 import numpy as np
 
+from setfusion.errors import ConfigError
+
 from .claims import Character, cell_summary, paper_character
 from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .localizers import BASELINES, make_localizer
-from .persist import atomic_write_text
+from .persist import append_jsonl, atomic_write_text, read_jsonl
+from .provenance import check_code, provenance
 from .records import TrackerResult
 from .report import clean_json, paper_table1, table_markdown, write_json
 from .robustness import calibration_markdown
@@ -304,12 +307,9 @@ def run_comparison(
     Raises
     ------
     ConfigError
-        ``resume`` with a journal of other parameters.
+        ``resume`` with a journal of other parameters, or written by other code
+        (:class:`~experiments.provenance.ResumeError`).
     """
-    from setfusion.errors import ConfigError
-
-    from .persist import append_jsonl, read_jsonl
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     journal = out / "comparison.jsonl"
@@ -322,15 +322,18 @@ def run_comparison(
     done: dict[tuple[str, str, str, int], Any] = {}
     if resume and journal.is_file():
         records = read_jsonl(journal)
-        if records and records[0] != header:
-            raise ConfigError(
-                f"--resume: expected a journal of {header}, found {records[0]} in {journal}")
+        if records:
+            found = dict(records[0])
+            check_code(found.pop("provenance", {}).get("code_digest"), journal)
+            if found != header:
+                raise ConfigError(
+                    f"--resume: expected a journal of {header}, found {found} in {journal}")
         for r in records[1:]:
             done[(r["part"], r["group"], r["kind"], int(r["seed"]))] = r["summary"]
     else:
         journal.unlink(missing_ok=True)
     if not journal.is_file() or journal.stat().st_size == 0:
-        append_jsonl(journal, header)
+        append_jsonl(journal, {**header, "provenance": provenance()})
 
     def run_once(part: str, group: str, kind: str, seed: int,
                  run: Callable[[], Any]) -> Any:
@@ -365,7 +368,8 @@ def run_comparison(
                     progress(f"{noise} noise, {kind}, seed {seed}")
                 base[noise][kind][int(seed)] = run_once(
                     "baselines", noise, kind, seed, partial(_baseline_run, setup, kind, seed))
-    data = {"config": str(config), "legs": legs, "seeds": list(seeds), "fusion": fusion,
+    data = {"provenance": provenance(), "config": str(config), "legs": legs,
+            "seeds": list(seeds), "fusion": fusion,
             "baselines": base,
             "prior_knowledge": {k: BASELINES[k] for k in localizers}}
     write_json(out / "comparison.json", data)

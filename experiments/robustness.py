@@ -46,6 +46,7 @@ from setfusion.world.maps import WorldMap
 from .claims import CONCLUSION, CONCLUSION_PARTS, cell_summary
 from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .persist import append_jsonl, atomic_write_text, read_jsonl
+from .provenance import provenance
 from .report import dumps, package_versions, write_json
 from .sweep import RunDigest, read_journal, run_sweep
 
@@ -302,7 +303,8 @@ def run_robustness(
     ----------
     out_dir : str or Path
         Output directory: ``robustness.json``, ``robustness.md``, ``robustness.png``,
-        ``run.json`` (command, seeds, versions, wall time) and ``maps/`` (the map variants).
+        ``run.json`` (command, seeds, versions, provenance, wall time) and ``maps/`` (the map
+        variants).
     seeds : sequence of int
         Seeds of every cell.
     legs : int, optional
@@ -374,7 +376,8 @@ def run_robustness(
                                   "n_runs": len(digests),
                                   "wall_seconds": time.perf_counter() - t0,
                                   "journal_wall_seconds": journal_wall_seconds(out, seeds),
-                                  "versions": package_versions()})
+                                  "versions": package_versions(),
+                                  "provenance": provenance()})
     return data
 
 

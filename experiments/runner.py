@@ -36,7 +36,7 @@ from setfusion.world.loader import load_map
 from setfusion.world.maps import WorldMap, load_paper_map
 from setfusion.world.odometry import OdometryErrorBounds
 
-from .checkpoint import LegCheckpoint, ResumeError, leg_line, provenance, resume_checkpoints
+from .checkpoint import LegCheckpoint, journal_provenance, leg_line, resume_checkpoints
 from .config import (
     ExperimentConfig,
     SensorConfig,
@@ -48,6 +48,7 @@ from .config import (
 from .localizers import Localizer, cestimator_config, make_localizer
 from .monitor import SafetyMonitor
 from .persist import append_jsonl, atomic_write_text, read_jsonl
+from .provenance import ResumeError, provenance
 from .records import TrackerResult, WaypointRecord
 from .report import clean_json, package_versions, record_dict, write_json, write_run_outputs
 from .robot import OdometryErrorModel, SimulatedRobot
@@ -604,8 +605,8 @@ leg's records as in ``summary.json`` and the checkpoint ``--resume`` continues f
 
 
 def run_provenance(config: ExperimentConfig, config_text: str) -> dict[str, Any]:
-    """What a run's journal lines belong to (:func:`experiments.checkpoint.provenance`)."""
-    return provenance(config_text, config.model_dump(mode="json"), config.seed,
+    """What a run's journal lines belong to (:func:`experiments.checkpoint.journal_provenance`)."""
+    return journal_provenance(config_text, config.model_dump(mode="json"), config.seed,
                       package_versions())
 
 
@@ -652,7 +653,7 @@ def run_experiment(
         skipped), without running the journalled legs again, and ends with exactly the legs
         and ``summary.json`` of an uninterrupted run. A journal of another config, seed or
         package versions, or an altered one, is refused before anything is written
-        (:class:`~experiments.checkpoint.ResumeError`).
+        (:class:`~experiments.provenance.ResumeError`).
     on_stage : callable, optional
         Told as the run enters each of :data:`STAGES` (progress displays).
     field_progress : bool
@@ -677,6 +678,7 @@ def run_experiment(
         "command": argv if argv is not None else list(sys.argv),
         "start_time": started,
         "versions": package_versions(),
+        "provenance": provenance(),
         "status": "running",
         "legs_done": 0,
     }

@@ -31,6 +31,7 @@ import numpy as np
 
 from .config import ExperimentConfig
 from .persist import append_jsonl, read_jsonl
+from .provenance import check_code, provenance
 from .records import TrackerResult
 from .report import clean_json
 from .runner import PathCache, Setup, prepare, simulate
@@ -324,11 +325,13 @@ def run_sweep(
     path_cache : dict, optional
         Planned paths shared with the caller.
     journal : path-like, optional
-        A JSON-lines file that receives each digest as soon as its run finishes (a killed
+        A JSON-lines file that receives each digest, with the code digest
+        (:func:`experiments.provenance.code_digest`), as soon as its run finishes (a killed
         sweep keeps every finished run).
     resume : bool
         Keep the runs already in ``journal`` (same config name and seed) and run only the
-        others; without it the journal is started afresh.
+        others; without it the journal is started afresh. A journal written by other code is
+        refused (:class:`~experiments.provenance.ResumeError`).
 
     Returns
     -------
@@ -348,6 +351,8 @@ def run_sweep(
     digests: list[RunDigest] = []
     if journal is not None:
         if resume:
+            for rec in read_jsonl(journal):
+                check_code(rec.get("code_digest"), journal)
             digests = [d for d in read_journal(journal) if (d.name, d.seed) in wanted]
         else:
             Path(journal).unlink(missing_ok=True)
@@ -368,7 +373,8 @@ def run_sweep(
             for fut in as_completed(futures):
                 d = fut.result()
                 if journal is not None:
-                    append_jsonl(journal, clean_json({**asdict(d)}))
+                    append_jsonl(journal, clean_json(
+                        {**asdict(d), "code_digest": provenance()["code_digest"]}))
                 digests.append(d)
                 if progress is not None:
                     progress(len(digests), total)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -11,14 +12,14 @@ from pathlib import Path
 import pytest
 
 AREA_B = "[[30, 62], [60, 72], [92, 72], [124, 72], [150, 62]]"
+ROOT = Path(__file__).resolve().parents[1]  # the subprocess runs this checkout's code
 
 
 def _cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "experiments", *args],
-        cwd=cwd, capture_output=True, text=True, timeout=300,
-        env={**__import__("os").environ, "MPLBACKEND": "Agg"},
-    )
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
+    return subprocess.run([sys.executable, "-m", "experiments", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=300, env=env)
 
 
 def _config(tmp_path: Path, body: str) -> Path:

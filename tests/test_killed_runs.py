@@ -17,10 +17,11 @@ from pathlib import Path
 
 import pytest
 
-from experiments.cli import EXIT_OK, main
+from experiments.cli import EXIT_CONFIG, EXIT_OK, main
 from experiments.persist import read_jsonl
 
 AREA_B = "[[30, 62], [60, 72], [92, 72], [124, 72], [150, 62]]"
+ROOT = Path(__file__).resolve().parents[1]  # the subprocess runs this checkout's code
 
 
 def _config(tmp_path: Path, legs: int) -> Path:
@@ -41,7 +42,8 @@ def _start_and_kill(args: list[str], cwd: Path, journal: Path, lines: int) -> No
     """Start ``python -m experiments ARGS``; SIGKILL it once ``journal`` has ``lines`` lines."""
     proc = subprocess.Popen([sys.executable, "-m", "experiments", *args], cwd=cwd,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env={**os.environ, "MPLBACKEND": "Agg"})
+                            env={**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": os.pathsep.join(
+                                [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])})
     deadline = time.monotonic() + 240
     try:
         while time.monotonic() < deadline and proc.poll() is None:
@@ -99,6 +101,13 @@ def test_killed_sweep_keeps_its_seeds_and_resumes(tmp_path: Path) -> None:
     assert sorted(r["seed"] for r in journal) == list(range(seeds))  # each seed exactly once
     data = json.loads((out / "sweep.json").read_text())
     assert [r["seed"] for r in data["runs"]] == list(range(seeds))
+    assert data["provenance"]["code_digest"] == journal[0]["code_digest"]
+
+    # a journal written by other code is not resumed
+    lines = (out / "runs.jsonl").read_text().splitlines(keepends=True)
+    other = json.dumps({**json.loads(lines[0]), "code_digest": "0" * 64}) + "\n"
+    (out / "runs.jsonl").write_text(other + "".join(lines[1:]))
+    assert main([*args, "--resume"]) == EXIT_CONFIG
 
     from experiments.config import load_config
     from experiments.runner import prepare

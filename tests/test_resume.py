@@ -192,6 +192,29 @@ def test_resume_refuses_other_package_versions(one_leg, capsys, monkeypatch) -> 
     assert "other package versions (numpy" in err and "99.0 now" in err
 
 
+def test_run_and_journal_record_the_code(finished) -> None:
+    from experiments.provenance import code_digest, git_commit
+
+    _, full, _ = finished
+    prov = json.loads((full / "run.json").read_text())["provenance"]
+    assert prov == {"commit": git_commit(), "code_digest": code_digest()}
+    assert len(prov["code_digest"]) == 64
+    for line in read_jsonl(full / LEGS_FILE):
+        assert line["provenance"]["code_digest"] == code_digest()
+        assert line["provenance"]["commit"] == git_commit()
+
+
+def test_resume_refuses_a_journal_written_by_other_code(one_leg, capsys, monkeypatch) -> None:
+    import experiments.provenance as provenance
+
+    written = provenance.code_digest()
+    monkeypatch.setattr(provenance, "code_digest", lambda: "f" * 64)
+    cfg, out = one_leg
+    err = _refused(["run", str(cfg), "--out", str(out), "--resume", "--no-progress"], out,
+                   capsys)
+    assert f"leg 1: written by other code (code digest {written}, this code is {'f' * 64})" in err
+
+
 @pytest.mark.parametrize("change", ["record", "state", "old_format"])
 def test_resume_refuses_an_altered_or_old_journal(one_leg, capsys, change) -> None:
     cfg, out = one_leg
