@@ -150,7 +150,8 @@ class TrackerResult:
     seconds : float
         Wall time of the whole run.
     certificates : tuple of MotionCertificate
-        Every motion's certificate, in order (empty without a :class:`SafetyMonitor`).
+        Every motion's certificate, in order (empty without a
+        :class:`~experiments.monitor.SafetyMonitor`).
     """
 
     status: TrackerStatus

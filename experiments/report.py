@@ -1,6 +1,6 @@
 """Outputs of a run: resolved config, run metadata, deterministic summary, Table-1-style tables.
 
-Files written in a run's directory (see :func:`write_run`):
+Files written in a run's directory (see :func:`write_run_outputs`):
 
 * ``config.resolved.yaml`` — the config with every default filled in;
 * ``run.json`` — seed, package versions, start/end times, status (always written, also when

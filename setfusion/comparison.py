@@ -193,7 +193,8 @@ def compare_methods(
     Parameters
     ----------
     cases : sequence of ReferenceProblem
-        The problems (e.g. :func:`random_cases` and :func:`reference_problems`).
+        The problems (e.g. :func:`random_cases` and
+        :func:`~setfusion.fusion.reference.reference_problems`).
     methods : sequence of str
         Methods of :func:`~setfusion.fusion.api.fuse`.
     baseline : str
