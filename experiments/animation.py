@@ -26,8 +26,9 @@ from matplotlib.patches import Circle
 from matplotlib.patches import Polygon as MplPolygon
 
 from setfusion.errors import ValidationError
+from setfusion.plot_layout import outside_legend
+from setfusion.world.plotting import plot_map
 
-from .plotting import draw_world, legend_outside
 from .records import TrackerResult
 
 __all__ = ["animate_run", "frame_trajectory_ends"]
@@ -110,7 +111,7 @@ def animate_run(
 
     def draw(i: int) -> None:
         ax.clear()
-        draw_world(ax, world)
+        plot_map(world, ax, show_names=False, robot_radius=0.0)
         ax.plot(w[:, 0], w[:, 1], "o--", color="tab:green", lw=0.8, ms=3, label="waypoints")
         k = ends[i]
         for p in _patches_of(_swept(traj[: k + 1], robot_radius), facecolor="tab:orange",
@@ -150,7 +151,7 @@ def animate_run(
                 + (f", set's largest semi-axis {loc.semi_axes()[0][-1]:.2g} in" if loc is not None
                    else ""))
         ax.set_title(f"{title + ': ' if title else ''}{what}")
-        legend_outside(ax)
+        outside_legend(ax, fontsize=7)
 
     anim = FuncAnimation(fig, draw, frames=len(ends), interval=1000.0 / fps, repeat=False)
     anim.save(str(out), writer=PillowWriter(fps=fps), dpi=dpi)

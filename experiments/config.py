@@ -744,12 +744,6 @@ class ExperimentConfig(_Model):
                 "localization.kind 'ekf'; switch the monitor off or change the localizer")
         return self
 
-    def with_updates(self, **updates: Any) -> ExperimentConfig:
-        """A validated copy with top-level fields replaced (e.g. ``seed=3, legs=30``)."""
-        data = self.model_dump(mode="python")
-        data.update(updates)
-        return _validate(data, source=self.name)
-
 
 # ----------------------------------------------------------------------------- loading
 def _format_validation_error(exc: pydantic.ValidationError, source: str) -> str:

@@ -24,49 +24,14 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from setfusion.plot_layout import outside_legend
+from setfusion.world.plotting import plot_map
+
 from .records import TrackerResult
-
-
-def _polygon_xy(poly: Any) -> tuple[np.ndarray, np.ndarray]:
-    x, y = poly.exterior.xy
-    return np.asarray(x), np.asarray(y)
-
-
-def draw_world(ax: Axes, world: Any) -> None:
-    """Boundary, obstacles and named areas of a map (shapely polygons)."""
-    bx, by = _polygon_xy(world.boundary)
-    ax.plot(bx, by, color="black", lw=1.2)
-    for name, area in sorted(getattr(world, "areas", {}).items()):
-        ax_, ay_ = _polygon_xy(area)
-        ax.fill(ax_, ay_, alpha=0.06, color="tab:blue" if name == "B" else "tab:orange")
-        c = area.representative_point()
-        ax.text(c.x, c.y, f"area {name}", fontsize=8, alpha=0.6, ha="center")
-    visible = getattr(world, "obstacle_visible", (True,) * len(world.obstacles))
-    for obstacle, seen in zip(world.obstacles, visible, strict=True):
-        ox, oy = _polygon_xy(obstacle)
-        if seen:
-            ax.fill(ox, oy, color="0.35")
-        else:  # a collision the laser cannot see: hatched, light
-            ax.fill(ox, oy, facecolor="0.85", edgecolor="0.35", hatch="///", lw=0.8)
-    for key, pose in sorted(getattr(world, "configurations", {}).items()):
-        ax.plot(pose[0], pose[1], "k^", ms=6)
-        ax.annotate(key, (pose[0], pose[1]), textcoords="offset points", xytext=(4, 4))
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (in)")
-    ax.set_ylabel("y (in)")
-
 
 SMALL_SET_FRACTION = 0.006
 """A set whose largest semi-axis is under this fraction of the map's size (about 1 in on the
 paper's 180 in map) is drawn as a marker: as an ellipse it would be an invisible dot."""
-
-
-def legend_outside(ax: Axes, **kwargs: Any) -> None:
-    """Put the legend to the right of the axes, so it never covers the map."""
-    handles, _ = ax.get_legend_handles_labels()
-    if handles:
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
-                  fontsize=kwargs.pop("fontsize", 7), **kwargs)
 
 
 def draw_sets(
@@ -132,7 +97,7 @@ def plot_run_map(
         fig, ax = plt.subplots(figsize=(11, 6.5))
     else:
         fig = ax.get_figure()  # type: ignore[assignment]
-    draw_world(ax, world)
+    plot_map(world, ax, show_names=False, robot_radius=0.0)
     w = result.waypoints
     ax.plot(w[:, 0], w[:, 1], "o--", color="tab:green", lw=1, ms=4, label="path / waypoints",
             zorder=6)
@@ -155,7 +120,7 @@ def plot_run_map(
     ax.set_xlim(x0 - pad, x1 + pad)  # the map, not the (possibly huge) sets, sets the view
     ax.set_ylim(y0 - pad, y1 + pad)
     ax.set_title(title or f"{result.localizer}: {result.status}")
-    legend_outside(ax)
+    outside_legend(ax, fontsize=7)
     return fig
 
 

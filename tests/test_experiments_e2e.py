@@ -122,7 +122,8 @@ def test_same_seed_gives_identical_summary_json(tmp_path, path_cache):
     sa = (tmp_path / "a" / "summary.json").read_bytes()
     assert sa == (tmp_path / "b" / "summary.json").read_bytes()
     assert a.status == b.status
-    c = run_experiment(cfg.with_updates(seed=1), tmp_path / "c", path_cache=path_cache)
+    other = load_config("test3", {"legs": 3, "output": {"figures": False}, "seed": 1})
+    c = run_experiment(other, tmp_path / "c", path_cache=path_cache)
     assert c.status in ("completed", "collided")
     assert (tmp_path / "c" / "summary.json").read_bytes() != sa
 

@@ -9,9 +9,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.patches import Circle
 
-from experiments.plotting import draw_collision, draw_sets, draw_world, legend_outside
+from experiments.plotting import draw_collision, draw_sets
 from setfusion import Ellipsoid
+from setfusion.plot_layout import outside_legend
 from setfusion.world.maps import load_paper_map
+from setfusion.world.plotting import plot_map
 
 
 def test_small_sets_get_markers_and_legend_entries():
@@ -32,9 +34,9 @@ def test_small_sets_get_markers_and_legend_entries():
 def test_collision_draws_the_robot_disk_and_legend_is_outside():
     world = load_paper_map()
     fig, ax = plt.subplots()
-    draw_world(ax, world)
+    plot_map(world, ax, show_names=False, robot_radius=0.0)
     draw_collision(ax, [40.0, 46.0, 0.3], 9.0, leg=6)
-    legend_outside(ax)
+    outside_legend(ax, fontsize=7)
     disks = [p for p in ax.patches if isinstance(p, Circle)]
     assert len(disks) == 1 and disks[0].get_radius() == 9.0
     assert tuple(disks[0].center) == (40.0, 46.0)
