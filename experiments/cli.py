@@ -116,6 +116,38 @@ def _bar(enabled: bool, desc: str, unit: str, total: int | None = None):  # noqa
     return tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
 
 
+class Progress:
+    """A progress bar on stderr that a command feeds; nothing at all when disabled.
+
+    A context manager: the bar is closed on exit, also when the command fails.
+    """
+
+    def __init__(self, enabled: bool, desc: str, unit: str, total: int | None = None) -> None:
+        self.bar = _bar(enabled, desc, unit, total)
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+    def step(self, note: str = "", *, done: int | None = None,
+             total: int | None = None) -> None:
+        """One more item (or ``done`` items in all, of ``total``), with a note beside the bar."""
+        if self.bar is None:
+            return
+        if total is not None:
+            self.bar.total = total
+        if done is None:
+            self.bar.update(1)
+        else:
+            self.bar.n = done
+            self.bar.refresh()
+        if note:
+            self.bar.set_postfix_str(note)
+
+
 class StageDisplay:
     """Names each stage of a run on a stream, with how long the previous one took.
 
@@ -226,20 +258,10 @@ def _cmd_paper(args: argparse.Namespace, argv: list[str]) -> int:
 
     _positive(args.legs, "--legs")
     out = output_dir(args.out)
-    bar = _bar(not args.no_progress, "paper", "wp")
-    progress = None
-    if bar is not None:
-
-        def progress(test: str, leg: int, wp: int) -> None:
-            bar.update(1)
-            bar.set_postfix(test=test, leg=leg, waypoint=wp)
-
-    try:
+    with Progress(not args.no_progress, "paper", "wp") as bar:
         run = run_paper(out, legs=args.legs, seed=args.seed, figures=not args.no_figures,
-                        progress=progress, argv=argv)
-    finally:
-        if bar is not None:
-            bar.close()
+                        progress=lambda test, leg, wp: bar.step(
+                            f"test={test}, leg={leg}, waypoint={wp}"), argv=argv)
     for name, o in run.outcomes.items():
         r = o.result
         coll = f" (collision on leg {r.collision.leg})" if r is not None and r.collision else ""
@@ -283,23 +305,11 @@ def _cmd_sweep(args: argparse.Namespace, argv: list[str]) -> int:
         names.extend(PAPER_TESTS if c == "paper" else [c])
     configs = [load_config(n) for n in names]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    bar = _bar(not args.no_progress, "sweep", "run", len(configs) * len(seeds))
-    progress = None
-    if bar is not None:
-
-        def progress(done: int, total: int) -> None:
-            bar.n = done
-            bar.refresh()
-
-    try:
+    with Progress(not args.no_progress, "sweep", "run", len(configs) * len(seeds)) as bar:
         digests, aggs = run_sweep(
             configs, seeds, legs=args.legs, scheduler=args.scheduler, n_workers=args.workers,
-            processes=not args.threads, progress=progress, journal=out / "runs.jsonl",
-            resume=args.resume,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
+            processes=not args.threads, progress=lambda done, total: bar.step(done=done),
+            journal=out / "runs.jsonl", resume=args.resume)
     write_json(out / "sweep.json", {"seeds": seeds, "aggregates": aggregates_dict(aggs),
                                     "runs": digests_dict(digests), "command": argv,
                                     "provenance": provenance()})
@@ -333,21 +343,10 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     _positive(args.seeds, "--seeds")
     load_config(args.config)  # a bad config is reported before anything runs
     out = output_dir(args.out)
-    bar = _bar(not args.no_progress, "compare", "run",
-               (3 + len(NOISE_MODELS) * len(COMPARED)) * args.seeds)
-    progress = None
-    if bar is not None:
-
-        def progress(label: str) -> None:
-            bar.update(1)
-            bar.set_postfix_str(label)
-
-    try:
+    with Progress(not args.no_progress, "compare", "run",
+                  (3 + len(NOISE_MODELS) * len(COMPARED)) * args.seeds) as bar:
         data = run_comparison(out, legs=args.legs, seeds=range(args.seeds),
-                              progress=progress, config=args.config, resume=args.resume)
-    finally:
-        if bar is not None:
-            bar.close()
+                              progress=bar.step, config=args.config, resume=args.resume)
     print(comparison_markdown(data), end="")
     print(f"outputs in {out}")
     return EXIT_OK
@@ -521,27 +520,16 @@ def _cmd_robustness(args: argparse.Namespace, argv: list[str]) -> int:
     for name in ("seeds", "legs", "workers"):
         _positive(getattr(args, name), f"--{name}")
     out = output_dir(args.out)
-    bar = _bar(not args.no_progress, "robustness", "run")
-    progress = None
-    if bar is not None:
-
-        def progress(done: int, total: int) -> None:
-            bar.total = total
-            bar.update(1)
-
-    try:
+    with Progress(not args.no_progress, "robustness", "run") as bar:
         data = run_robustness(out, seeds=range(args.seeds), legs=args.legs,
                               scheduler=args.scheduler, n_workers=args.workers,
-                              progress=progress, argv=argv, resume=args.resume)
-    finally:
-        if bar is not None:
-            bar.close()
+                              progress=lambda done, total: bar.step(total=total), argv=argv,
+                              resume=args.resume)
     for c in data["cells"]:
         label = f"{c['varied']} = {c['knobs'][c['varied']]:g}" if c["varied"] else "calibrated"
         print(f"{label}: conclusion holds in {c['claims'][CONCLUSION]:.0%} of seeds")
     print(f"outputs in {out}")
     return EXIT_OK
-
 
 
 # ----------------------------------------------------------------------------- registry

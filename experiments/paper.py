@@ -382,21 +382,15 @@ def _baseline_run(setup: Any, kind: str, seed: int) -> TrackerResult:
     return simulate(setup, seed=seed, localizer=make_localizer(setup, kind, seed=int(seed)))
 
 
-def _mean(rows: Mapping[int, Mapping[str, Any]], key: str) -> float:
-    vals = [float(r[key]) for r in rows.values() if r.get(key) is not None]
-    vals = [v for v in vals if math.isfinite(v)]
-    return float(np.mean(vals)) if vals else math.nan
+def _mean(rows: Mapping[int, Mapping[str, Any]], key: str, stat: Any = np.mean) -> float:
+    """``stat`` (mean) over the runs of their finite ``key``.
 
-
-def _median(rows: Mapping[int, Mapping[str, Any]], key: str) -> float:
-    """Median over the runs of ``key``.
-
-    A run's mean cycle time includes the numba compilation of the first run in a process, an
-    outlier that a mean over the runs would carry.
+    Cycle times take the median: a run's mean cycle time includes the numba compilation of
+    the first run in a process, an outlier that a mean over the runs would carry.
     """
     vals = [float(r[key]) for r in rows.values() if r.get(key) is not None]
     vals = [v for v in vals if math.isfinite(v)]
-    return float(np.median(vals)) if vals else math.nan
+    return float(stat(vals)) if vals else math.nan
 
 
 def _containment(rows: Mapping[int, Mapping[str, Any]]) -> str:
@@ -426,7 +420,7 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
         lines.append(
             f"| {method} | {_mean(rows, 'mean_set_area'):.2f} | {_containment(rows)} "
             f"| {_mean(rows, 'mean_position_error'):.2f} | {_mean(rows, 'max_drift'):.2f} "
-            f"| {_median(rows, 'mean_estimate_ms'):.1f} |"
+            f"| {_mean(rows, 'mean_estimate_ms', np.median):.1f} |"
         )
     lines += [
         "",
@@ -454,7 +448,7 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
             dead = kind == "dead_reckoning"
             est_col = "–" if dead else _containment(rows)
             odo_col = _containment(rows) if dead else "–"
-            cycle = "–" if dead else f"{_median(rows, 'mean_estimate_ms'):.1f}"
+            cycle = "–" if dead else f"{_mean(rows, 'mean_estimate_ms', np.median):.1f}"
             lines.append(
                 f"| {noise} | {kind} | {_mean(rows, 'mean_position_error'):.2f} "
                 f"| {_mean(rows, 'max_position_error'):.2f} | {_mean(rows, 'mean_set_area'):.2f} "

@@ -48,7 +48,7 @@ from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .persist import append_jsonl, atomic_write_text, read_jsonl
 from .provenance import provenance
 from .report import dumps, package_versions, write_json
-from .sweep import RunDigest, read_journal, run_sweep
+from .sweep import RunDigest, local_cluster, read_journal, run_sweep
 
 CORRIDOR_CENTRE_Y = 23.0
 """y of the paper map's corridor centre line (s, g and path a)."""
@@ -244,13 +244,7 @@ def _run_seed_major(
     total, done = len(configs) * len(seeds), 0
     cluster = None
     if scheduler is None and any(s not in finished for s in seeds):
-        from distributed import LocalCluster
-
-        # one cluster for all the seeds; one compute thread per worker (as run_sweep's own)
-        env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
-               "MKL_NUM_THREADS": "1"} if processes else {}
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes,
-                               dashboard_address=":0", **({"env": env} if env else {}))
+        cluster = local_cluster(n_workers, processes)  # one cluster for all the seeds
         scheduler = cluster.scheduler_address
 
     def tick(k: int, _n: int) -> None:

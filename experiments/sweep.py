@@ -270,24 +270,26 @@ def aggregate(digests: Iterable[RunDigest]) -> dict[str, SweepAggregate]:
     return out
 
 
-def _client(scheduler: str | None, n_workers: int, processes: bool) -> tuple[Any, Any]:
-    from distributed import Client, LocalCluster
+def local_cluster(n_workers: int, processes: bool) -> Any:
+    """A ``distributed.LocalCluster`` of single-threaded workers (processes or threads)."""
+    from distributed import LocalCluster
 
-    if scheduler:
-        return Client(scheduler), None
     kwargs: dict[str, Any] = {}
     if processes:
         # one compute thread per worker process: numba's parallel kernels would otherwise
         # start a thread per core in every worker and oversubscribe the machine
         kwargs["env"] = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
                          "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    cluster = LocalCluster(
-        n_workers=n_workers,
-        threads_per_worker=1,
-        processes=processes,
-        dashboard_address=":0",
-        **kwargs,
-    )
+    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes,
+                        dashboard_address=":0", **kwargs)
+
+
+def _client(scheduler: str | None, n_workers: int, processes: bool) -> tuple[Any, Any]:
+    from distributed import Client
+
+    if scheduler:
+        return Client(scheduler), None
+    cluster = local_cluster(n_workers, processes)
     return Client(cluster), cluster
 
 
