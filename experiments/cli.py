@@ -129,8 +129,13 @@ class Progress:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the bar (again: nothing)."""
         if self.bar is not None:
             self.bar.close()
+            self.bar = None
 
     def step(self, note: str = "", *, done: int | None = None,
              total: int | None = None) -> None:
@@ -201,28 +206,21 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     out = output_dir(args.out if args.out is not None else Path("runs") / cfg.name)
     show = not args.no_progress
     stages = StageDisplay(sys.stderr, show)
-    bars: list = []
+    bar = Progress(False, "", "")
 
     def on_stage(stage: str, detail: str) -> None:
-        for b in bars:  # the tracking bar ends with its stage
-            b.close()
-        bars.clear()
+        nonlocal bar
+        bar.close()  # the tracking bar ends with its stage
         stages(stage, detail)
-        if stage == "tracking" and show:
-            bars.append(_bar(True, "tracking", "wp"))
-
-    def progress(leg: int, wp: int) -> None:
-        if bars:
-            bars[0].update(1)
-            bars[0].set_postfix(leg=leg, waypoint=wp)
+        bar = Progress(show and stage == "tracking", "tracking", "wp")
 
     try:
-        outcome = run_experiment(cfg, out, progress=progress,
+        outcome = run_experiment(cfg, out, progress=lambda leg, wp: bar.step(
+                                     f"leg={leg}, waypoint={wp}"),
                                  figures=False if args.no_figures else None, argv=argv,
                                  resume=args.resume, on_stage=on_stage, field_progress=show)
     finally:
-        for b in bars:
-            b.close()
+        bar.close()
         if stages.current is not None:
             stages("finished")
     r = outcome.result

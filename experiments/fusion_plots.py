@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -147,7 +147,7 @@ def save_comparison_figures(table: ComparisonTable, cases: Sequence[ReferencePro
 
     Returns the written paths.
     """
-    figures = {"ratios.png": plot_ratio_distributions(table).figure}
+    figures: dict[str, Any] = {"ratios.png": plot_ratio_distributions(table).figure}
     if cases and any(math.isfinite(r.ratio) for r in table.rows if r.method != table.baseline):
         figures["geometry.png"] = plot_worst_case(table, cases).figure
     paths = []

@@ -212,14 +212,6 @@ def _planning_error(config: ExperimentConfig, exc: Exception, margin: float) -> 
     return ConfigError(f"{config.name}: path.{which}: {exc}")
 
 
-def _refinement_info(planned: Any) -> dict[str, Any]:
-    """``path.refinement``: status, accepted, graph and refined objectives, reason, time."""
-    ref = planned.refinement
-    if ref is None:
-        return {}
-    return {"refinement": ref.to_dict()}
-
-
 def _certify_planned(config: ExperimentConfig, world: WorldMap, sensor: LaserSensor,
                      entry: dict[str, Any], planned: Any, s: Any, g: Any, checker: Any,
                      cfg: Any) -> tuple[Any, Any]:
@@ -323,7 +315,8 @@ def plan_config_path(
             extra["certification"] = cp.to_dict()
         else:
             _stage(on_stage, "certifying the legs", "off: path.planner.certified is false")
-        extra.update(_refinement_info(planned))
+        if planned.refinement is not None:  # status, accepted, both objectives, reason, time
+            extra["refinement"] = planned.refinement.to_dict()
         info = {
             "kind": kind,
             "n_waypoints": int(wp.shape[0]),
