@@ -398,6 +398,7 @@ PREDICTION_MODULES: tuple[str, ...] = (
     "setfusion.world",
     "setfusion.world.collision",
     "setfusion.world.laser",
+    "setfusion.world.loader",
     "setfusion.world.maps",
     "setfusion.world.odometry",
     "setfusion.world.raycast",
