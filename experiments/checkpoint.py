@@ -4,7 +4,7 @@ A run journals one line per finished leg in ``legs.jsonl`` (:func:`leg_line`, ap
 :func:`experiments.persist.append_jsonl`). Each line holds
 
 * ``leg`` and ``records``: the leg's visits as in ``summary.json`` (rounded, for readers);
-* ``state``: the tracker's :class:`~experiments.tracker.LegCheckpoint` with every float kept
+* ``state``: the tracker's :class:`LegCheckpoint` with every float kept
   exactly (JSON's shortest round-trip text of a double): the robot's true pose, odometer and
   random streams, the beliefs the next leg starts from (the consensus' ellipse with its
   Cholesky factor, the orientation arc, or the EKF's mean and covariance), the leg's records,
@@ -341,7 +341,7 @@ def _certificate(d: Mapping[str, Any]) -> MotionCertificate:
 
 
 def checkpoint_to_json(cp: LegCheckpoint) -> dict[str, Any]:
-    """A :class:`~experiments.tracker.LegCheckpoint` as JSON-ready data, every float exact.
+    """A :class:`LegCheckpoint` as JSON-ready data, every float exact.
 
     Wall times are left out (:func:`checkpoint_timings`): the same seed gives the same state.
 
