@@ -13,6 +13,10 @@
   ``--resume`` runs only the missing ones; ``paper`` as a CONFIG stands for the four tests;
 * ``compare [CONFIG] [--out DIR] [--legs N] [--seeds N] [--resume]`` — fusion methods over whole
   runs, and set-membership vs the EKF, on CONFIG (default ``test1``), journalled run by run;
+* ``fusion-compare [--out DIR] [--seed N] [--cases N] [--strips M ...] [--methods ...]
+  [--no-reference] [--no-plots]`` — the fusion methods' areas, ratios to the exact ellipse and
+  times on seeded random cases and the reference problems (:mod:`experiments.fusion_compare`;
+  console script ``setfusion-compare``);
 * ``plan CONFIG --out DIR [--no-figures]`` — plan without running: ``plan.json`` (path,
   waypoints and their reasons, refinement record) and ``plan.png`` (the field's heat map
   with the path and the waypoints);
@@ -112,6 +116,43 @@ def _bar(enabled: bool, desc: str, unit: str, total: int | None = None):  # noqa
     return tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
 
 
+class Progress:
+    """A progress bar on stderr that a command feeds; nothing at all when disabled.
+
+    A context manager: the bar is closed on exit, also when the command fails.
+    """
+
+    def __init__(self, enabled: bool, desc: str, unit: str, total: int | None = None) -> None:
+        self.bar = _bar(enabled, desc, unit, total)
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the bar (again: nothing)."""
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+    def step(self, note: str = "", *, done: int | None = None,
+             total: int | None = None) -> None:
+        """One more item (or ``done`` items in all, of ``total``), with a note beside the bar."""
+        if self.bar is None:
+            return
+        if total is not None:
+            self.bar.total = total
+        if done is None:
+            self.bar.update(1)
+        else:
+            self.bar.n = done
+            self.bar.refresh()
+        if note:
+            self.bar.set_postfix_str(note)
+
+
 class StageDisplay:
     """Names each stage of a run on a stream, with how long the previous one took.
 
@@ -165,28 +206,21 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     out = output_dir(args.out if args.out is not None else Path("runs") / cfg.name)
     show = not args.no_progress
     stages = StageDisplay(sys.stderr, show)
-    bars: list = []
+    bar = Progress(False, "", "")
 
     def on_stage(stage: str, detail: str) -> None:
-        for b in bars:  # the tracking bar ends with its stage
-            b.close()
-        bars.clear()
+        nonlocal bar
+        bar.close()  # the tracking bar ends with its stage
         stages(stage, detail)
-        if stage == "tracking" and show:
-            bars.append(_bar(True, "tracking", "wp"))
-
-    def progress(leg: int, wp: int) -> None:
-        if bars:
-            bars[0].update(1)
-            bars[0].set_postfix(leg=leg, waypoint=wp)
+        bar = Progress(show and stage == "tracking", "tracking", "wp")
 
     try:
-        outcome = run_experiment(cfg, out, progress=progress,
+        outcome = run_experiment(cfg, out, progress=lambda leg, wp: bar.step(
+                                     f"leg={leg}, waypoint={wp}"),
                                  figures=False if args.no_figures else None, argv=argv,
                                  resume=args.resume, on_stage=on_stage, field_progress=show)
     finally:
-        for b in bars:
-            b.close()
+        bar.close()
         if stages.current is not None:
             stages("finished")
     r = outcome.result
@@ -222,20 +256,10 @@ def _cmd_paper(args: argparse.Namespace, argv: list[str]) -> int:
 
     _positive(args.legs, "--legs")
     out = output_dir(args.out)
-    bar = _bar(not args.no_progress, "paper", "wp")
-    progress = None
-    if bar is not None:
-
-        def progress(test: str, leg: int, wp: int) -> None:
-            bar.update(1)
-            bar.set_postfix(test=test, leg=leg, waypoint=wp)
-
-    try:
+    with Progress(not args.no_progress, "paper", "wp") as bar:
         run = run_paper(out, legs=args.legs, seed=args.seed, figures=not args.no_figures,
-                        progress=progress, argv=argv)
-    finally:
-        if bar is not None:
-            bar.close()
+                        progress=lambda test, leg, wp: bar.step(
+                            f"test={test}, leg={leg}, waypoint={wp}"), argv=argv)
     for name, o in run.outcomes.items():
         r = o.result
         coll = f" (collision on leg {r.collision.leg})" if r is not None and r.collision else ""
@@ -264,6 +288,7 @@ def _args_sweep(p: argparse.ArgumentParser) -> None:
 def _cmd_sweep(args: argparse.Namespace, argv: list[str]) -> int:
     from .config import PAPER_TESTS, load_config
     from .plotting import save_sweep_figure
+    from .provenance import provenance
     from .report import write_json
     from .sweep import aggregates_dict, aggregates_markdown, digests_dict, run_sweep
 
@@ -278,25 +303,14 @@ def _cmd_sweep(args: argparse.Namespace, argv: list[str]) -> int:
         names.extend(PAPER_TESTS if c == "paper" else [c])
     configs = [load_config(n) for n in names]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    bar = _bar(not args.no_progress, "sweep", "run", len(configs) * len(seeds))
-    progress = None
-    if bar is not None:
-
-        def progress(done: int, total: int) -> None:
-            bar.n = done
-            bar.refresh()
-
-    try:
+    with Progress(not args.no_progress, "sweep", "run", len(configs) * len(seeds)) as bar:
         digests, aggs = run_sweep(
             configs, seeds, legs=args.legs, scheduler=args.scheduler, n_workers=args.workers,
-            processes=not args.threads, progress=progress, journal=out / "runs.jsonl",
-            resume=args.resume,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
+            processes=not args.threads, progress=lambda done, total: bar.step(done=done),
+            journal=out / "runs.jsonl", resume=args.resume)
     write_json(out / "sweep.json", {"seeds": seeds, "aggregates": aggregates_dict(aggs),
-                                    "runs": digests_dict(digests), "command": argv})
+                                    "runs": digests_dict(digests), "command": argv,
+                                    "provenance": provenance()})
     table = aggregates_markdown(aggs)
     from .persist import atomic_write_text
 
@@ -327,24 +341,49 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     _positive(args.seeds, "--seeds")
     load_config(args.config)  # a bad config is reported before anything runs
     out = output_dir(args.out)
-    bar = _bar(not args.no_progress, "compare", "run",
-               (3 + len(NOISE_MODELS) * len(COMPARED)) * args.seeds)
-    progress = None
-    if bar is not None:
-
-        def progress(label: str) -> None:
-            bar.update(1)
-            bar.set_postfix_str(label)
-
-    try:
+    with Progress(not args.no_progress, "compare", "run",
+                  (3 + len(NOISE_MODELS) * len(COMPARED)) * args.seeds) as bar:
         data = run_comparison(out, legs=args.legs, seeds=range(args.seeds),
-                              progress=progress, config=args.config, resume=args.resume)
-    finally:
-        if bar is not None:
-            bar.close()
+                              progress=bar.step, config=args.config, resume=args.resume)
     print(comparison_markdown(data), end="")
     print(f"outputs in {out}")
     return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- fusion-compare
+def _args_fusion_compare(p: argparse.ArgumentParser) -> None:
+    from setfusion.fusion.api import METHODS
+
+    p.add_argument("--out", type=Path, default=Path("runs/fusion"),
+                   help="output directory (default runs/fusion)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random cases (default 0)")
+    p.add_argument("--cases", type=int, default=20,
+                   help="random cases per number of strips (default 20)")
+    p.add_argument("--strips", type=int, nargs="+", default=[1, 2, 3, 4],
+                   help="numbers of strips M (default 1 2 3 4)")
+    p.add_argument("--methods", nargs="+", default=["closed_form", "sdp", "exact"],
+                   choices=list(METHODS), help="methods (default closed_form sdp exact)")
+    p.add_argument("--no-reference", action="store_true",
+                   help="do not include the reference problems")
+    p.add_argument("--no-plots", action="store_true", help="do not write figures")
+
+
+def _cmd_fusion_compare(args: argparse.Namespace, argv: list[str]) -> int:
+    from .fusion_compare import run_fusion_compare
+
+    out = output_dir(args.out)
+    data = run_fusion_compare(out, seed=args.seed, cases=args.cases, strips=args.strips,
+                              methods=args.methods, reference=not args.no_reference,
+                              plots=not args.no_plots)
+    print(data["markdown"])
+    print(f"\nwrote {out / 'table.md'}, {out / 'table.csv'}, {out / 'results.json'}"
+          + "".join(f", {f}" for f in data["figures"]))
+    return EXIT_OK
+
+
+def fusion_compare_main() -> int:
+    """The console script ``setfusion-compare``: ``python -m experiments fusion-compare``."""
+    return main(["fusion-compare", *sys.argv[1:]])
 
 
 # ----------------------------------------------------------------------------- plan
@@ -479,27 +518,16 @@ def _cmd_robustness(args: argparse.Namespace, argv: list[str]) -> int:
     for name in ("seeds", "legs", "workers"):
         _positive(getattr(args, name), f"--{name}")
     out = output_dir(args.out)
-    bar = _bar(not args.no_progress, "robustness", "run")
-    progress = None
-    if bar is not None:
-
-        def progress(done: int, total: int) -> None:
-            bar.total = total
-            bar.update(1)
-
-    try:
+    with Progress(not args.no_progress, "robustness", "run") as bar:
         data = run_robustness(out, seeds=range(args.seeds), legs=args.legs,
                               scheduler=args.scheduler, n_workers=args.workers,
-                              progress=progress, argv=argv, resume=args.resume)
-    finally:
-        if bar is not None:
-            bar.close()
+                              progress=lambda done, total: bar.step(total=total), argv=argv,
+                              resume=args.resume)
     for c in data["cells"]:
         label = f"{c['varied']} = {c['knobs'][c['varied']]:g}" if c["varied"] else "calibrated"
         print(f"{label}: conclusion holds in {c['claims'][CONCLUSION]:.0%} of seeds")
     print(f"outputs in {out}")
     return EXIT_OK
-
 
 
 # ----------------------------------------------------------------------------- registry
@@ -518,6 +546,8 @@ COMMANDS: tuple[Command, ...] = (
     Command("paper", "the paper's four tests and Table 1", _args_paper, _cmd_paper),
     Command("sweep", "many seeds on Dask, aggregated", _args_sweep, _cmd_sweep),
     Command("compare", "fusion methods; set-membership vs EKF", _args_compare, _cmd_compare),
+    Command("fusion-compare", "fusion methods' accuracy on seeded cases", _args_fusion_compare,
+            _cmd_fusion_compare),
     Command("plan", "plan a config's path without running it", _args_plan, _cmd_plan),
     Command("schema", "print the JSON schema of a config", _args_schema, _cmd_schema),
     Command("robustness", "the four tests over a grid of calibrated knobs", _args_robustness,

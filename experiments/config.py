@@ -652,7 +652,7 @@ class DelayConfig(_Model):
 
 
 class MonitorConfig(_Model):
-    """The tracker's safety monitor (``experiments.tracker.SafetyMonitor``).
+    """The tracker's safety monitor (``experiments.monitor.SafetyMonitor``).
 
     Attributes
     ----------
@@ -743,12 +743,6 @@ class ExperimentConfig(_Model):
                 "monitor is on (localization.kind c_estimator or dead_reckoning), found "
                 "localization.kind 'ekf'; switch the monitor off or change the localizer")
         return self
-
-    def with_updates(self, **updates: Any) -> ExperimentConfig:
-        """A validated copy with top-level fields replaced (e.g. ``seed=3, legs=30``)."""
-        data = self.model_dump(mode="python")
-        data.update(updates)
-        return _validate(data, source=self.name)
 
 
 # ----------------------------------------------------------------------------- loading

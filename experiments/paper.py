@@ -25,96 +25,24 @@ from typing import Any
 
 import numpy as np
 
+from setfusion.errors import ConfigError
+
+from .claims import Character, cell_summary, paper_character
 from .config import PAPER_TESTS, ExperimentConfig, load_config
-from .persist import atomic_write_text
+from .localizers import BASELINES, make_localizer
+from .persist import append_jsonl, atomic_write_text, read_jsonl
+from .provenance import check_code, provenance
+from .records import TrackerResult
 from .report import clean_json, paper_table1, table_markdown, write_json
+from .robustness import calibration_markdown
 from .runner import PathCache, RunOutcome, prepare, run_experiment, simulate
 from .sweep import RunDigest, digest
-from .tracker import TrackerResult
-
-TREND_SLOPE_LIMIT = 0.1
-"""Largest per-leg slope (in/leg) of the per-leg maximum drift still called "no upward trend"."""
-
-
-@dataclass(frozen=True)
-class Character:
-    """The qualitative claims of the paper, checked on a set of results.
-
-    Attributes
-    ----------
-    checks : dict of str to bool
-        Named claims and whether they hold.
-    facts : dict of str to object
-        The numbers they were decided on.
-    """
-
-    checks: dict[str, bool]
-    facts: dict[str, Any]
-
-    @property
-    def all_hold(self) -> bool:
-        """Whether every claim holds."""
-        return all(self.checks.values())
 
 
 def _xy_ratio(result: TrackerResult) -> float:
     dx = sum(abs(r.drift_x) for r in result.records)
     dy = sum(abs(r.drift_y) for r in result.records)
     return dx / dy if dy > 0 else math.inf
-
-
-def paper_character(results: Mapping[str, TrackerResult]) -> Character:
-    """Check the paper's claims on the results of tests 1-4 (keys ``test1`` ... ``test4``).
-
-    The claims are decided on the runs' digests (:func:`digest_character`), so that a sweep
-    or the robustness study checks exactly the same claims.
-    """
-    return digest_character({name: digest(r, name, 0) for name, r in results.items()})
-
-
-def _digest_collision_leg(d: RunDigest) -> float:
-    return float(d.collision_leg) if d.collision_leg is not None else math.inf
-
-
-def _digest_xy_ratio(d: RunDigest) -> float:
-    # mean |Δx| / mean |Δy| over the same waypoints = Σ|Δx| / Σ|Δy|
-    return d.mean_abs_dx / d.mean_abs_dy if d.mean_abs_dy > 0 else math.inf
-
-
-def digest_character(d: Mapping[str, RunDigest]) -> Character:
-    """Check the paper's claims on one seed's digests of tests 1-4 (keys ``test1`` ...).
-
-    Claims: test 1 never collides and its per-leg maximum drift has no upward trend (slope
-    ≤ :data:`TREND_SLOPE_LIMIT` in/leg); tests 2-4 collide; test 4 collides first (on a leg no
-    later than tests 2 and 3); in test 3 the x component of the drift dominates
-    (mean |Δx| > mean |Δy|).
-    """
-    checks: dict[str, bool] = {}
-    facts: dict[str, Any] = {}
-    if "test1" in d:
-        slope1 = d["test1"].drift_slope
-        checks["test1 never collides"] = not d["test1"].collided
-        checks["test1 drift has no upward trend"] = bool(
-            math.isfinite(slope1) and slope1 <= TREND_SLOPE_LIMIT
-        )
-        facts["test1 drift slope (in/leg)"] = slope1
-        facts["test1 max drift (in)"] = d["test1"].max_drift
-    for name in ("test2", "test3", "test4"):
-        if name in d:
-            checks[f"{name} collides"] = d[name].collided
-            facts[f"{name} collision leg"] = d[name].collision_leg
-    if all(n in d for n in ("test2", "test3", "test4")):
-        l4 = _digest_collision_leg(d["test4"])
-        checks["test4 collides first"] = bool(
-            l4 < math.inf
-            and l4 <= _digest_collision_leg(d["test3"])
-            and l4 <= _digest_collision_leg(d["test2"])
-        )
-    if "test3" in d:
-        ratio = _digest_xy_ratio(d["test3"])
-        checks["test3 drift mostly along x"] = ratio > 1.0
-        facts["test3 x/y drift ratio"] = ratio
-    return Character(checks, facts)
 
 
 @dataclass(frozen=True)
@@ -211,12 +139,10 @@ def run_paper(
 
 def calibration_summary(seeds: Sequence[int], *, legs: int | None = None,
                         path_cache: PathCache | None = None) -> dict[str, Any]:
-    """The shipped tests 1-4 over ``seeds``: :func:`experiments.robustness.cell_summary`.
+    """The shipped tests 1-4 over ``seeds``: :func:`experiments.claims.cell_summary`.
 
     Also records the seeds and the number of waypoints of each path (``waypoints``).
     """
-    from .robustness import cell_summary
-
     cache = path_cache if path_cache is not None else {}
     digests: list[RunDigest] = []
     waypoints: dict[str, int] = {}
@@ -259,8 +185,6 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
             f"| {_xy_ratio(r):.2f} | {contain} |"
         )
     if calibration is not None:
-        from .robustness import calibration_markdown
-
         lines += ["", calibration_markdown(calibration, calibration["seeds"]).rstrip()]
     lines += [
         "",
@@ -344,7 +268,7 @@ error box that brings the robot closest to an obstacle, see
 
 COMPARED = ("c_estimator", "c_estimator/plain", "ekf/plain", "ekf/prior", "mcl",
             "dead_reckoning")
-"""Localizers of the baseline comparison (see :data:`experiments.baselines.BASELINES`)."""
+"""Localizers of the baseline comparison (see :data:`experiments.localizers.BASELINES`)."""
 
 
 def run_comparison(
@@ -383,13 +307,9 @@ def run_comparison(
     Raises
     ------
     ConfigError
-        ``resume`` with a journal of other parameters.
+        ``resume`` with a journal of other parameters, or written by other code
+        (:class:`~experiments.provenance.ResumeError`).
     """
-    from setfusion.errors import ConfigError
-
-    from .baselines import BASELINES
-    from .persist import append_jsonl, read_jsonl
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     journal = out / "comparison.jsonl"
@@ -402,15 +322,18 @@ def run_comparison(
     done: dict[tuple[str, str, str, int], Any] = {}
     if resume and journal.is_file():
         records = read_jsonl(journal)
-        if records and records[0] != header:
-            raise ConfigError(
-                f"--resume: expected a journal of {header}, found {records[0]} in {journal}")
+        if records:
+            found = dict(records[0])
+            check_code(found.pop("provenance", {}).get("code_digest"), journal)
+            if found != header:
+                raise ConfigError(
+                    f"--resume: expected a journal of {header}, found {found} in {journal}")
         for r in records[1:]:
             done[(r["part"], r["group"], r["kind"], int(r["seed"]))] = r["summary"]
     else:
         journal.unlink(missing_ok=True)
     if not journal.is_file() or journal.stat().st_size == 0:
-        append_jsonl(journal, header)
+        append_jsonl(journal, {**header, "provenance": provenance()})
 
     def run_once(part: str, group: str, kind: str, seed: int,
                  run: Callable[[], Any]) -> Any:
@@ -445,7 +368,8 @@ def run_comparison(
                     progress(f"{noise} noise, {kind}, seed {seed}")
                 base[noise][kind][int(seed)] = run_once(
                     "baselines", noise, kind, seed, partial(_baseline_run, setup, kind, seed))
-    data = {"config": str(config), "legs": legs, "seeds": list(seeds), "fusion": fusion,
+    data = {"provenance": provenance(), "config": str(config), "legs": legs,
+            "seeds": list(seeds), "fusion": fusion,
             "baselines": base,
             "prior_knowledge": {k: BASELINES[k] for k in localizers}}
     write_json(out / "comparison.json", data)
@@ -455,26 +379,18 @@ def run_comparison(
 
 def _baseline_run(setup: Any, kind: str, seed: int) -> TrackerResult:
     """One run of ``setup`` with the baseline localizer ``kind``, seeded by ``seed``."""
-    from .baselines import build_localizer
-
-    return simulate(setup, seed=seed, localizer=build_localizer(setup, kind, seed=int(seed)))
+    return simulate(setup, seed=seed, localizer=make_localizer(setup, kind, seed=int(seed)))
 
 
-def _mean(rows: Mapping[int, Mapping[str, Any]], key: str) -> float:
-    vals = [float(r[key]) for r in rows.values() if r.get(key) is not None]
-    vals = [v for v in vals if math.isfinite(v)]
-    return float(np.mean(vals)) if vals else math.nan
+def _mean(rows: Mapping[int, Mapping[str, Any]], key: str, stat: Any = np.mean) -> float:
+    """``stat`` (mean) over the runs of their finite ``key``.
 
-
-def _median(rows: Mapping[int, Mapping[str, Any]], key: str) -> float:
-    """Median over the runs of ``key``.
-
-    A run's mean cycle time includes the numba compilation of the first run in a process, an
-    outlier that a mean over the runs would carry.
+    Cycle times take the median: a run's mean cycle time includes the numba compilation of
+    the first run in a process, an outlier that a mean over the runs would carry.
     """
     vals = [float(r[key]) for r in rows.values() if r.get(key) is not None]
     vals = [v for v in vals if math.isfinite(v)]
-    return float(np.median(vals)) if vals else math.nan
+    return float(stat(vals)) if vals else math.nan
 
 
 def _containment(rows: Mapping[int, Mapping[str, Any]]) -> str:
@@ -504,7 +420,7 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
         lines.append(
             f"| {method} | {_mean(rows, 'mean_set_area'):.2f} | {_containment(rows)} "
             f"| {_mean(rows, 'mean_position_error'):.2f} | {_mean(rows, 'max_drift'):.2f} "
-            f"| {_median(rows, 'mean_estimate_ms'):.1f} |"
+            f"| {_mean(rows, 'mean_estimate_ms', np.median):.1f} |"
         )
     lines += [
         "",
@@ -532,7 +448,7 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
             dead = kind == "dead_reckoning"
             est_col = "–" if dead else _containment(rows)
             odo_col = _containment(rows) if dead else "–"
-            cycle = "–" if dead else f"{_median(rows, 'mean_estimate_ms'):.1f}"
+            cycle = "–" if dead else f"{_mean(rows, 'mean_estimate_ms', np.median):.1f}"
             lines.append(
                 f"| {noise} | {kind} | {_mean(rows, 'mean_position_error'):.2f} "
                 f"| {_mean(rows, 'max_position_error'):.2f} | {_mean(rows, 'mean_set_area'):.2f} "

@@ -1,6 +1,6 @@
 """Outputs of a run: resolved config, run metadata, deterministic summary, Table-1-style tables.
 
-Files written in a run's directory (see :func:`write_run`):
+Files written in a run's directory (see :func:`write_run_outputs`):
 
 * ``config.resolved.yaml`` — the config with every default filled in;
 * ``run.json`` — seed, package versions, start/end times, status (always written, also when
@@ -36,8 +36,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .localizers import Belief
 from .persist import atomic_write_text
-from .tracker import Belief, TrackerResult, WaypointRecord, leg_order
+from .records import TrackerResult, WaypointRecord
+from .tracker import leg_order
 
 JSON_DIGITS = 10
 """Significant digits kept for floats in ``summary.json`` (determinism across platforms)."""

@@ -32,10 +32,11 @@ import numpy as np
 from setfusion._typing import FloatArray, Pose
 from setfusion.errors import ConfigError, SetFusionError
 from setfusion.world.laser import LaserSensor, paper_sensor
-from setfusion.world.maps import WorldMap, load_map, load_paper_map
+from setfusion.world.loader import load_map
+from setfusion.world.maps import WorldMap, load_paper_map
 from setfusion.world.odometry import OdometryErrorBounds
 
-from .checkpoint import ResumeError, leg_line, provenance, resume_checkpoints
+from .checkpoint import LegCheckpoint, journal_provenance, leg_line, resume_checkpoints
 from .config import (
     ExperimentConfig,
     SensorConfig,
@@ -44,20 +45,14 @@ from .config import (
     pose_of,
     shipped_map_names,
 )
+from .localizers import Localizer, cestimator_config, make_localizer
+from .monitor import SafetyMonitor
 from .persist import append_jsonl, atomic_write_text, read_jsonl
+from .provenance import ResumeError, provenance
+from .records import TrackerResult, WaypointRecord
 from .report import clean_json, package_versions, record_dict, write_json, write_run_outputs
 from .robot import OdometryErrorModel, SimulatedRobot
-from .tracker import (
-    DeadReckoningLocalizer,
-    EkfTrackerLocalizer,
-    LegCheckpoint,
-    Localizer,
-    PathTracker,
-    SafetyMonitor,
-    SetMembershipLocalizer,
-    TrackerResult,
-    WaypointRecord,
-)
+from .tracker import PathTracker
 
 
 @dataclass(frozen=True)
@@ -217,14 +212,6 @@ def _planning_error(config: ExperimentConfig, exc: Exception, margin: float) -> 
     return ConfigError(f"{config.name}: path.{which}: {exc}")
 
 
-def _refinement_info(planned: Any) -> dict[str, Any]:
-    """``path.refinement``: status, accepted, graph and refined objectives, reason, time."""
-    ref = planned.refinement
-    if ref is None:
-        return {}
-    return {"refinement": ref.to_dict()}
-
-
 def _certify_planned(config: ExperimentConfig, world: WorldMap, sensor: LaserSensor,
                      entry: dict[str, Any], planned: Any, s: Any, g: Any, checker: Any,
                      cfg: Any) -> tuple[Any, Any]:
@@ -328,7 +315,8 @@ def plan_config_path(
             extra["certification"] = cp.to_dict()
         else:
             _stage(on_stage, "certifying the legs", "off: path.planner.certified is false")
-        extra.update(_refinement_info(planned))
+        if planned.refinement is not None:  # status, accepted, both objectives, reason, time
+            extra["refinement"] = planned.refinement.to_dict()
         info = {
             "kind": kind,
             "n_waypoints": int(wp.shape[0]),
@@ -509,58 +497,6 @@ def prepare(
     return Setup(resolved, world, sensor, bounds, errors, wp, start_pose, info, heads)
 
 
-def cestimator_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> Any:
-    """The ``CEstimatorConfig`` of the config's localization (the localizer's and the planner's)."""
-    from setfusion.estimator.cestimator import CEstimatorConfig
-    from setfusion.estimator.matching import MatchingConfig
-
-    loc = config.localization
-    return CEstimatorConfig(
-        matching=MatchingConfig(rings=tuple(loc.rings), n_orientations=loc.n_orientations),
-        method=loc.fusion,
-        max_rejected=loc.q,
-        odometry=bounds,
-        trim_threshold=loc.gate.trim_threshold,
-        max_trim_fraction=loc.gate.max_trim_fraction,
-        max_unexplained=loc.gate.max_unexplained,
-        directed_gate=loc.gate.directed,
-        clip_to_workspace=loc.workspace_prior,
-        robot_radius=config.robot.radius,  # one radius: the config's
-    )
-
-
-def make_localizer(setup: Setup) -> Localizer:
-    """The config's localizer on the setup's world and sensor."""
-    loc = setup.config.localization
-    r0, w0 = loc.initial.position_radius, loc.initial.heading_halfwidth
-    if loc.kind == "dead_reckoning":
-        return DeadReckoningLocalizer(setup.bounds, r0, w0)
-    from setfusion.estimator.matching import MatchingConfig
-
-    matching = MatchingConfig(rings=tuple(loc.rings), n_orientations=loc.n_orientations)
-    if loc.kind == "ekf":
-        from setfusion.estimator.ekf import EkfConfig, EkfLocalizer
-
-        # the initial disk / interval as 3σ sets of the EKF's Gaussian prior
-        ekf = EkfLocalizer(
-            setup.world,
-            setup.sensor,
-            setup.bounds,
-            setup.start_pose,
-            np.diag([(r0 / 3.0) ** 2, (r0 / 3.0) ** 2, (w0 / 3.0) ** 2]),
-            EkfConfig(matching=matching),
-        )
-        return EkfTrackerLocalizer(ekf, r0 / 3.0, w0 / 3.0)
-    from setfusion.estimator.cestimator import CEstimator
-
-    est = CEstimator(
-        setup.world,
-        setup.sensor,
-        cestimator_config(setup.config, setup.bounds),
-    )
-    return SetMembershipLocalizer(est, setup.bounds, r0, w0, loc.maintenance)
-
-
 def simulate(
     setup: Setup,
     *,
@@ -578,8 +514,8 @@ def simulate(
     ``on_checkpoint(checkpoint)`` with the state a resumed run continues from. ``resume_from``
     holds the checkpoints of legs 1..k of an earlier run of the same setup and seed: the run
     continues with leg k + 1 from the last one (:meth:`PathTracker.run`). ``localizer``
-    replaces the config's (:func:`make_localizer`), e.g. a baseline built with options the
-    config does not expose.
+    replaces the config's (:func:`experiments.localizers.make_localizer`), e.g. a baseline
+    built with options the config does not expose.
     """
     cfg = setup.config
     robot = SimulatedRobot(
@@ -662,8 +598,8 @@ leg's records as in ``summary.json`` and the checkpoint ``--resume`` continues f
 
 
 def run_provenance(config: ExperimentConfig, config_text: str) -> dict[str, Any]:
-    """What a run's journal lines belong to (:func:`experiments.checkpoint.provenance`)."""
-    return provenance(config_text, config.model_dump(mode="json"), config.seed,
+    """What a run's journal lines belong to (:func:`experiments.checkpoint.journal_provenance`)."""
+    return journal_provenance(config_text, config.model_dump(mode="json"), config.seed,
                       package_versions())
 
 
@@ -710,7 +646,7 @@ def run_experiment(
         skipped), without running the journalled legs again, and ends with exactly the legs
         and ``summary.json`` of an uninterrupted run. A journal of another config, seed or
         package versions, or an altered one, is refused before anything is written
-        (:class:`~experiments.checkpoint.ResumeError`).
+        (:class:`~experiments.provenance.ResumeError`).
     on_stage : callable, optional
         Told as the run enters each of :data:`STAGES` (progress displays).
     field_progress : bool
@@ -735,6 +671,7 @@ def run_experiment(
         "command": argv if argv is not None else list(sys.argv),
         "start_time": started,
         "versions": package_versions(),
+        "provenance": provenance(),
         "status": "running",
         "legs_done": 0,
     }
