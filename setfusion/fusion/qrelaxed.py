@@ -213,7 +213,7 @@ class PavingStatus(enum.Enum):
     BUDGET_EXHAUSTED = "budget_exhausted"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: compared by identity
 class BeamSet:
     """One scan's beams.
 
@@ -400,7 +400,7 @@ class PavingBound:
     orientation: AngleInterval
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: compared by identity
 class BoxCluster:
     """One connected component of kept boxes.
 
@@ -420,7 +420,7 @@ class BoxCluster:
         return paving_bound(self.boxes)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: compared by identity
 class PavingResult:
     """The outer paving of a scan's q-relaxed set; it certifies itself.
 
@@ -710,6 +710,10 @@ class _CertifiedHull:
         xy = np.stack([0.5 * (boxes[:, 0] + boxes[:, 1]), 0.5 * (boxes[:, 2] + boxes[:, 3])], 1)
         th = 0.5 * (boxes[:, 4] + boxes[:, 5])
         self.theta = (min(self.theta[0], float(th.min())), max(self.theta[1], float(th.max())))
+        if self.equations is not None:  # only the points outside the hull can change it
+            xy = xy[(xy @ self.equations[:, :2].T + self.equations[:, 2] > 0.0).any(axis=1)]
+            if xy.shape[0] == 0:
+                return
         pts = np.concatenate([self.points, xy])
         try:
             h = ConvexHull(pts)
