@@ -4,14 +4,27 @@ Between two estimations the consensus ``X̂`` is moved by the odometer's displac
 by the motion's bounded error, giving the maintained consensus ``X̃``:
 ``X̃^{t+τ} = X̂^t + ΔX̃^{t,t+τ}``, ``ΔX̃ = X̌^{t+τ} − X̃^t`` (section 3).
 
-The motion model is ``setfusion.world.odometry``: turn in place by ``u(1 + e_u) + n_u``, then an
-arc of length ``s = d(1 + e_d) + n_d`` with constant curvature ``κ`` (the heading drift per
-inch), then an additive heading error ``n_h``, each error within its declared bound
-(``turn_scale``, ``turn_noise``, ``distance_scale``, ``distance_noise``, ``drift_per_inch``,
-``heading_noise``).
+Two motion vocabularies (``setfusion.world.odometry``), one construction: each gives the final
+heading interval and a set of points whose convex hull contains every displacement; the hull
+is enclosed in an ellipse ``E_S`` (:func:`displacement_ellipse`, :func:`increment_ellipse`,
+both through one enclosure rule) and the new location set is ``ω ⊕ E_S``.
 
-Sound construction (every reachable end pose is inside the result)
--------------------------------------------------------------------
+* A **command** (:class:`~setfusion.world.odometry.MotionCommand`, the paper's robot) with
+  :class:`~setfusion.world.odometry.OdometryErrorBounds`: turn in place by ``u(1 + e_u) + n_u``,
+  then an arc of length ``s = d(1 + e_d) + n_d`` with constant curvature ``κ`` (the heading
+  drift per inch), then an additive heading error ``n_h``, each error within its declared bound
+  (``turn_scale``, ``turn_noise``, ``distance_scale``, ``distance_noise``, ``drift_per_inch``,
+  ``heading_noise``). Its displacement set is an annular sector (below). This is the exact
+  case of a command, kept as such: the general increment's box (next item) is axis-aligned in
+  the robot frame and cannot express errors along and across the command's direction, so a
+  command's errors written as increment bounds would give a much larger set.
+* A general **increment** (:class:`~setfusion.world.odometry.OdometryIncrement`) with
+  :class:`~setfusion.world.odometry.IncrementBounds` (a logged robot: backwards, sideways,
+  turning while driving), or a command read as its increment
+  (:meth:`~setfusion.world.odometry.MotionCommand.increment`) under such bounds.
+
+Sound construction for a command (every reachable end pose is inside the result)
+-------------------------------------------------------------------------------
 For a start pose ``(t, θ)`` with ``t ∈ ω`` (ellipse) and ``θ ∈ [θ̂ − w, θ̂ + w]``:
 
 * heading after the turn: ``ψ₀ ∈ θ̂ + u ± w₀``, ``w₀ = w + |u|·turn_scale + turn_noise``;
@@ -27,12 +40,33 @@ For a start pose ``(t, θ)`` with ``t ∈ ω`` (ellipse) and ``θ ∈ [θ̂ − 
   ``s₋ < 0``). Otherwise (``κ_max·s̄ ≥ π``) ``|D| ≤ |s| ≤ s̄`` (a chord is never longer than
   its arc) gives a disk.
 * ``S`` is enclosed in a polygon (its arcs replaced by circumscribed polylines, so the polygon
-  contains ``S``), the polygon in the minimum-area ellipse of its vertices
-  (:func:`setfusion.fusion.mvee.khachiyan_mvee`, which contains every vertex exactly whatever
-  its convergence), and for a wide heading interval (``w_D ≥ π/2``) in the disk of radius
-  ``max(|ℓ₋|, |ℓ₊|)``; the smaller of the candidates is used.
-* new location set: ``ω ⊕ E_S`` bounded by the minimum-volume outer ellipse of the Minkowski
-  sum (``setfusion.fusion.minkowski.minkowski_sum``, ``docs/theory.md``, "Maintenance").
+  contains ``S``).
+
+Sound construction for an increment
+-----------------------------------
+For the reported increment ``u° = (dx°, dy°, dθ°)`` the true one is ``u = u° + e`` with
+``|e_x| ≤ b_x``, ``|e_y| ≤ b_y``, ``|e_θ| ≤ b_θ``
+(:meth:`~setfusion.world.odometry.IncrementBounds.limits`). From ``(t, θ)``,
+``θ ∈ [θ̂ − w, θ̂ + w]``, the end pose is ``(t + R(θ)v, θ + dθ)`` with ``v = (dx, dy)`` in the box
+``V = [dx° ± b_x] × [dy° ± b_y]``:
+
+* final heading: ``θ̂ + dθ° ± (w + b_θ)``;
+* displacement: ``D = R(θ)v ∈ ⋃_{|φ − θ̂| ≤ w} R(φ)V``. Since ``R(φ)V`` is the convex hull of
+  the rotated corners ``R(φ)cⱼ``, the convex hull of that union is the hull of the four arcs
+  ``{R(φ)cⱼ : |φ − θ̂| ≤ w}`` (radius ``|cⱼ|``); each arc is replaced by a circumscribed
+  polyline (as the sector's arcs), and the hull of the vertices is enclosed as below (the disk
+  of radius ``maxⱼ |cⱼ|`` for a wide heading interval). With ``w = 0`` the vertices are the
+  box's corners rotated by θ̂.
+
+Enclosure (both constructions)
+------------------------------
+The vertices are enclosed in their minimum-area ellipse
+(:func:`setfusion.fusion.mvee.khachiyan_mvee`, which contains every vertex exactly whatever its
+convergence) and, for a wide direction interval (half-width ``≥ π/4``), in the disk of the
+largest radius (``max(|ℓ₋|, |ℓ₊|)``, ``maxⱼ |cⱼ|``); the smaller candidate is used (the polygon
+alone below ``π/4``, the disk alone from ``π/2``). The new location set is ``ω ⊕ E_S``, bounded
+by the minimum-volume outer ellipse of the Minkowski sum
+(``setfusion.fusion.minkowski.minkowski_sum``, ``docs/theory.md``, "Maintenance").
 
 The estimation delay τ: the motion performed while an estimate is being computed is applied
 with :func:`maintain` to the estimate once it is available (see
@@ -53,18 +87,33 @@ from ..fusion.minkowski import Criterion, minkowski_sum
 from ..fusion.mvee import khachiyan_mvee
 from ..sets import AngleInterval, Ellipsoid
 from ..tolerances import CONTAINS_TOL, MOTION_MVEE_TOL, MOTION_SET_PAD
-from ..world.odometry import MotionCommand, OdometryErrorBounds
+from ..world.odometry import (
+    IncrementBounds,
+    MotionCommand,
+    OdometryErrorBounds,
+    OdometryIncrement,
+)
 from .state import Consensus
 
 __all__ = [
     "DisplacementSet",
+    "Motion",
+    "MotionBounds",
     "displacement_ellipse",
     "displacement_set",
     "enclosing_ellipse",
+    "increment_ellipse",
+    "increment_points",
     "maintain",
     "maintain_many",
     "sector_polygon_points",
 ]
+
+Motion = MotionCommand | OdometryIncrement
+"""What the odometer reports: a turn-then-drive command or a robot-frame increment."""
+MotionBounds = OdometryErrorBounds | IncrementBounds
+"""The declared bounds of a motion: a command's (:class:`OdometryErrorBounds`) or an
+increment's (:class:`IncrementBounds`, which also read a command as its increment)."""
 
 
 @dataclass(frozen=True)
@@ -197,44 +246,125 @@ def enclosing_ellipse(points: FloatArray, *, pad: float = MOTION_SET_PAD,
     return khachiyan_mvee(P_all, tol=tol).ellipsoid
 
 
+def _enclosure(points: FloatArray | None, radius: float, halfwidth: float) -> Ellipsoid:
+    """The smaller of the ellipse of ``points`` and the disk of ``radius`` (module docstring).
+
+    ``halfwidth`` is the direction interval's: the polygon's ellipse is a candidate below π/2
+    (``points`` then given), the disk from π/4.
+    """
+    candidates: list[Ellipsoid] = []
+    if halfwidth < 0.5 * math.pi and points is not None:
+        candidates.append(enclosing_ellipse(points))
+    if halfwidth >= 0.25 * math.pi:
+        candidates.append(Ellipsoid.ball(np.zeros(2), max(radius, MOTION_SET_PAD)))
+    return min(candidates, key=lambda e: e.area)
+
+
 def displacement_ellipse(ds: DisplacementSet) -> Ellipsoid:
     """An ellipse that provably contains the displacement set ``S`` (module docstring)."""
-    r_disk = max(abs(ds.length_lo), abs(ds.length_hi))
     if ds.disk_radius is not None:
         return Ellipsoid.ball(np.zeros(2), max(ds.disk_radius, MOTION_SET_PAD))
-    candidates: list[Ellipsoid] = []
-    if ds.direction_halfwidth < 0.5 * math.pi:
-        candidates.append(enclosing_ellipse(sector_polygon_points(ds)))
-    if ds.direction_halfwidth >= 0.25 * math.pi:
-        candidates.append(Ellipsoid.ball(np.zeros(2), max(r_disk, MOTION_SET_PAD)))
-    return min(candidates, key=lambda e: e.area)
+    w = ds.direction_halfwidth
+    return _enclosure(sector_polygon_points(ds) if w < 0.5 * math.pi else None,
+                      max(abs(ds.length_lo), abs(ds.length_hi)), w)
+
+
+def increment_points(heading: AngleInterval, increment: OdometryIncrement,
+                     bounds: IncrementBounds, max_step: float = 0.2
+                     ) -> tuple[AngleInterval, FloatArray]:
+    """The final heading and points whose hull contains every displacement of an increment.
+
+    Parameters
+    ----------
+    heading : AngleInterval
+        Heading before the motion, ``[θ̂ − w, θ̂ + w]``.
+    increment : OdometryIncrement
+        The reported increment ``u° = (dx°, dy°, dθ°)``.
+    bounds : IncrementBounds
+        Declared bounds of its errors.
+    max_step : float
+        Angular step of the polylines circumscribing the corners' arcs (rad).
+
+    Returns
+    -------
+    heading : AngleInterval
+        ``θ̂ + dθ° ± (w + b_θ)``.
+    points : ndarray, shape (m, 2)
+        Vertices of the circumscribed arcs of the box's corners (module docstring).
+    """
+    bx, by, bt = bounds.limits(increment)
+    w = heading.halfwidth
+    corners = np.array([[increment.dx + sx * bx, increment.dy + sy * by]
+                        for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)])  # cⱼ = (dx° ± b_x, dy° ± b_y)
+    radii = np.hypot(corners[:, 0], corners[:, 1])  # |cⱼ|
+    angles = heading.center + np.arctan2(corners[:, 1], corners[:, 0])  # ∠R(θ̂)cⱼ
+    arc_w = min(w, math.pi)
+    pts = np.concatenate([_arc_points(float(r), float(a), arc_w, max_step)
+                          for r, a in zip(radii, angles, strict=True)])
+    return AngleInterval(heading.center + increment.dtheta, w + bt), pts  # θ̂ + dθ° ± (w + b_θ)
+
+
+def increment_ellipse(heading: AngleInterval, increment: OdometryIncrement,
+                      bounds: IncrementBounds) -> tuple[AngleInterval, Ellipsoid]:
+    """The final heading and an ellipse containing every displacement of an increment."""
+    final, pts = increment_points(heading, increment, bounds)
+    bx, by, _ = bounds.limits(increment)
+    radius = math.hypot(abs(increment.dx) + bx, abs(increment.dy) + by)  # maxⱼ |cⱼ|
+    w = heading.halfwidth
+    return final, _enclosure(pts if w < 0.5 * math.pi else None, radius, w)
+
+
+def _motion_set(heading: AngleInterval, motion: Motion, bounds: MotionBounds
+                ) -> tuple[AngleInterval, Ellipsoid]:
+    """Final heading interval and displacement ellipse ``E_S`` of one motion (checked)."""
+    if isinstance(bounds, OdometryErrorBounds):
+        if not isinstance(motion, MotionCommand):
+            raise ValidationError(
+                f"command: expected a MotionCommand with OdometryErrorBounds (IncrementBounds "
+                f"bound an increment), found {type(motion).__name__}")
+        ds = displacement_set(heading, motion, bounds)
+        return (AngleInterval(ds.heading_center, ds.heading_halfwidth),
+                displacement_ellipse(ds))
+    if not isinstance(bounds, IncrementBounds):
+        raise ValidationError(f"bounds: expected OdometryErrorBounds or IncrementBounds, found "
+                              f"{type(bounds).__name__}")
+    if isinstance(motion, MotionCommand):
+        motion = motion.increment()
+    if not isinstance(motion, OdometryIncrement):
+        raise ValidationError(f"command: expected an OdometryIncrement or a MotionCommand, "
+                              f"found {type(motion).__name__}")
+    return increment_ellipse(heading, motion, bounds)
 
 
 def maintain(
     consensus: Consensus,
-    command: MotionCommand,
-    bounds: OdometryErrorBounds,
+    command: Motion,
+    bounds: MotionBounds,
     *,
     criterion: Criterion = "volume",
 ) -> Consensus:
-    """Maintained consensus ``X̃`` after one odometry command (sound outer bound).
+    """Maintained consensus ``X̃`` after one odometry motion (sound outer bound).
 
     Parameters
     ----------
     consensus : Consensus
         Consensus before the motion (``X̂`` or an earlier ``X̃``).
-    command : MotionCommand
-        Turn in place then drive straight (what the odometer reports).
-    bounds : OdometryErrorBounds
-        Declared bounds of the odometry errors.
+    command : MotionCommand or OdometryIncrement
+        What the odometer reports: a turn in place then a straight drive, or a robot-frame
+        increment ``(dx, dy, dθ)``.
+    bounds : OdometryErrorBounds or IncrementBounds
+        Declared bounds of the odometry errors: a command's (then ``command`` must be a
+        :class:`MotionCommand`), or an increment's (a command is then read as its increment,
+        :meth:`MotionCommand.increment`).
     criterion : {"volume", "trace"}
         Minkowski-sum criterion (``docs/theory.md``, "Maintenance"), default minimum volume.
 
     Returns
     -------
     Consensus
-        Contains every end pose ``apply_motion(X, command, e)`` with ``X`` in ``consensus`` and
-        the errors ``e`` within ``bounds`` (construction in the module docstring).
+        Contains every end pose reachable from a pose of ``consensus`` with errors within
+        ``bounds``: ``apply_motion(X, command, e)`` for a command, ``X ⊕ (u° + e)`` for an
+        increment (constructions in the module docstring).
 
     Notes
     -----
@@ -247,20 +377,19 @@ def maintain(
         )
     if criterion not in ("volume", "trace"):
         raise ValidationError(f"criterion: expected 'volume' or 'trace', found {criterion!r}")
-    ds = displacement_set(consensus.orientation, command, bounds)
-    E_S = displacement_ellipse(ds)
+    heading, E_S = _motion_set(consensus.orientation, command, bounds)
     location = minkowski_sum(consensus.location, E_S, criterion=criterion)  # ω ⊕ E_S
-    return Consensus(location, AngleInterval(ds.heading_center, ds.heading_halfwidth))
+    return Consensus(location, heading)
 
 
 def maintain_many(
     consensus: Consensus,
-    commands: Sequence[MotionCommand],
-    bounds: OdometryErrorBounds,
+    commands: Sequence[Motion],
+    bounds: MotionBounds,
     *,
     criterion: Criterion = "volume",
 ) -> Consensus:
-    """Apply :func:`maintain` for each command in turn."""
+    """Apply :func:`maintain` for each motion in turn."""
     out = consensus
     for cmd in commands:
         out = maintain(out, cmd, bounds, criterion=criterion)
