@@ -102,7 +102,7 @@ def test_mcl_config_rejects_bad_values():
         MclConfig(widening=0.5)
     with pytest.raises(ConfigError, match="beam_stride"):
         MclLocalizer(load_paper_map(), paper_sensor(), OdometryErrorBounds(),
-                     MclConfig(beam_stride=7))
+                     MclConfig(beam_stride=361))  # more than the 360 beams
 
 
 def test_projection_onto_the_workspace_is_the_clamp_for_a_rectangle():

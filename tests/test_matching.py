@@ -85,8 +85,7 @@ def test_best_hypothesis_is_the_one_whose_prediction_is_the_scan(room: WorldMap)
     measured = rng.uniform(5, 40, beams.shape[0])
     j_star = 17
 
-    def fake(poses: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        idx = np.searchsorted(beams, b)
+    def fake(poses: np.ndarray, idx: np.ndarray | slice) -> tuple[np.ndarray, np.ndarray]:
         r = np.tile(measured[idx] + 3.0, (poses.shape[0], 1))
         if poses.shape[0] > 1:
             r[j_star] = measured[idx]

@@ -67,7 +67,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._numba import kernel_array
 from .._typing import FloatArray, IntArray
 from ..errors import ConfigError, SolverError, ValidationError
 from ..fusion.api import fuse
@@ -84,7 +83,7 @@ from ..sets import AngleInterval, Ellipsoid, Strip
 from ..tolerances import ANGLE_TOL, SHALLOW_CUT_MARGIN
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
-from ..world.odometry import MotionCommand
+from ..world.odometry import MotionCommand, OdometryIncrement
 from .config import CEstimatorConfig
 from .constraints import LineConstraint, RejectedConstraint, RejectionReason, strip_misses
 from .core import (
@@ -96,7 +95,7 @@ from .core import (
     workspace_record,
 )
 from .lines import LineFit, LineStatus, point_error_bound
-from .maintenance import maintain_many
+from .maintenance import Motion, maintain_many
 from .matching import (
     MatchResult,
     PointCode,
@@ -104,7 +103,7 @@ from .matching import (
     match_scan,
     serial_predictor,
 )
-from .records import line_params, segment_table
+from .records import laser_record, line_params, segment_table
 from .state import Consensus
 from .subsets import q_relaxed_choice
 
@@ -407,8 +406,10 @@ class CEstimator:
         normals.setflags(write=False)
         self._normals = normals
         self._lp = line_params(cfg.lines, cfg.trim_threshold, cfg.max_trim_fraction)
-        self._beam_angles = kernel_array(sensor.beam_angles)  # writeable: one kernel signature
-        self._predict = serial_predictor(world, sensor.max_range)
+        self._laser = laser_record(sensor)  # β̃ = β + m_θ and the mount m
+        self._beam_angles = self._laser.bearings  # writeable: one kernel signature
+        self._mount = (self._laser.mount_x, self._laser.mount_y)
+        self._predict = serial_predictor(world, sensor)
         # the workspace prior, as the shared core builds it for the prediction too
         self._ws = workspace_record(world, cfg.clip_to_workspace, cfg.robot_radius)
         ws = self._ws
@@ -468,22 +469,10 @@ class CEstimator:
         return True
 
     # ----------------------------------------------------------------- helpers
-    def predict(self, poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, IntArray]:
-        """Predicted ideal scans ``(ranges, segment)`` at ``poses`` for ``beam_angles``."""
-        return self._predict(poses, beam_angles)
-
-    def _check_scan(self, scan: Scan) -> FloatArray:
-        if not isinstance(scan, Scan):
-            raise ValidationError(f"scan: expected a Scan, found {type(scan).__name__}")
-        if scan.ranges.shape != self._beam_angles.shape:
-            raise ValidationError(
-                f"scan: expected {self._beam_angles.shape[0]} beams, found {scan.ranges.shape}"
-            )
-        # |Δβ| ≤ 1e-12 per beam (np.allclose with rtol = 0, atol = 1e-12, without its overhead;
-        # a NaN fails the test)
-        if not float(np.max(np.abs(scan.angles - self._beam_angles))) <= 1e-12:
-            raise ValidationError("scan: its beam angles differ from the sensor's beam_angles")
-        return np.where(scan.valid, scan.ranges, math.inf)
+    def predict(self, poses: FloatArray, beams: IntArray | slice
+                ) -> tuple[FloatArray, IntArray]:
+        """Predicted ideal scans ``(ranges, segment)`` at robot ``poses`` for the given beams."""
+        return self._predict(poses, beams)
 
     # ----------------------------------------------------------------- the cycle
     def estimate(
@@ -491,7 +480,7 @@ class CEstimator:
         consensus: Consensus,
         scan: Scan,
         *,
-        delay: MotionCommand | Sequence[MotionCommand] | None = None,
+        delay: Motion | Sequence[Motion] | None = None,
     ) -> EstimationResult:
         """One estimation cycle: the new consensus X̂ from the maintained X̃ and a scan.
 
@@ -500,10 +489,13 @@ class CEstimator:
         consensus : Consensus
             The maintained consensus X̃ at the time of the scan (assumed to contain the pose).
         scan : Scan
-            The measured scan (``scan.true_segment`` is never read).
-        delay : MotionCommand or sequence of them, optional
+            The measured scan, of the estimator's sensor (its beams and mount,
+            :meth:`~setfusion.world.laser.LaserSensor.scan_ranges`); invalid beams are no
+            returns, and ``scan.true_segment`` is never read (a real scan has none).
+        delay : MotionCommand, OdometryIncrement or a sequence of them, optional
             Motion executed during the estimation delay τ; maintained after the estimate into
-            :attr:`EstimationResult.propagated` (needs ``config.odometry``).
+            :attr:`EstimationResult.propagated` with ``config.odometry``
+            (:func:`~setfusion.estimator.maintenance.maintain`).
 
         Returns
         -------
@@ -530,11 +522,11 @@ class CEstimator:
             raise ConfigError("odometry: the configuration has no odometry bounds, needed to "
                               "maintain the estimate through the delay")
         t_start = time.perf_counter()
-        ranges = self._check_scan(scan)
+        ranges = self.sensor.scan_ranges(scan)
         d = point_error_bound(ranges, self.sensor.range_bound, self.sensor.bearing_bound)
         # 1-2. hypotheses, the nearest prediction's mapping 𝓕 and the gate of X̃
         match = match_scan(consensus, ranges, self._beam_angles, self.predict, self._seg, d,
-                           cfg.matching, *self._gate_priors)
+                           cfg.matching, *self._gate_priors, self._mount)
         clock = _Clock(*match.timings)
         fallbacks: list[SolverFallback] = []
         # 3-5. lines with bounds, constraints, the fused consensus (over the gating passes)
@@ -544,7 +536,8 @@ class CEstimator:
         total = time.perf_counter() - t_start
         propagated = None
         if delay is not None and cfg.odometry is not None:  # 6. maintenance through τ
-            cmds = [delay] if isinstance(delay, MotionCommand) else list(delay)
+            cmds = ([delay] if isinstance(delay, MotionCommand | OdometryIncrement)
+                    else list(delay))
             propagated = maintain_many(new, cmds, cfg.odometry)
         return EstimationResult(
             status=out.status, consensus=new, prior=consensus, constraints=out.constraints,
@@ -595,7 +588,7 @@ class CEstimator:
                          PointCode.NO_RETURN).astype(np.int8)
         codes[has], _ = gate_points(consensus, scan.ranges[has], self._beam_angles[has],
                                     scan.assigned[has], self._seg, scan.d[has],
-                                    *self._gate_priors)
+                                    *self._gate_priors, self._mount)
         return codes
 
     def _lines(self, scan: _Scan, gate: np.ndarray) -> _Gated:
@@ -651,7 +644,8 @@ class CEstimator:
         """The line's distance bound over the fused orientation ``c₀ + [lo, hi]``, its strip."""
         k = ln.segment
         return line_strip(ln.rho, ln.beta, ln.d, ln.fit.phi_lo, ln.fit.phi_hi,
-                          float(self._alpha[k]), float(self._r[k]), c0, lo, hi, self._lp.robust)
+                          float(self._alpha[k]), float(self._r[k]), c0, lo, hi, self._lp.robust,
+                          self._laser)
 
     def _strip(self, ln: _Line, b: LineStrip) -> Strip:
         """The :class:`~setfusion.sets.Strip` ``lo ≤ n(αₘ)ᵀt ≤ hi`` of a bound with status 0."""

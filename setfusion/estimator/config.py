@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from ..errors import ConfigError
 from ..validation import check_finite_scalar
-from ..world.odometry import OdometryErrorBounds
+from ..world.odometry import IncrementBounds, OdometryErrorBounds
 from .lines import LineBoundConfig
 from .matching import MatchingConfig
 
@@ -46,8 +46,10 @@ class CEstimatorConfig:
         If more than this fraction of the returns fit no map segment for any pose of X̃
         (:attr:`PointCode.UNEXPLAINED`; a correct scan has none apart from outliers), the scan
         is declared inconsistent with X̃ and nothing is fused (None: no such test).
-    odometry : OdometryErrorBounds or None
-        Needed only for the estimation delay (``estimate(..., delay=...)``).
+    odometry : OdometryErrorBounds, IncrementBounds or None
+        Needed only for the estimation delay (``estimate(..., delay=...)``): the bounds of
+        its commands, or of its increments
+        (:func:`~setfusion.estimator.maintenance.maintain`).
     clip_to_workspace : bool
         Use the prior knowledge that the robot's centre lies in the navigable surface eroded
         by ``robot_radius`` (a robot whose disk left the surface has collided), as the convex
@@ -79,7 +81,7 @@ class CEstimatorConfig:
     trim_threshold: float = 1.5
     max_trim_fraction: float = 0.25
     max_unexplained: float | None = 0.3
-    odometry: OdometryErrorBounds | None = None
+    odometry: OdometryErrorBounds | IncrementBounds | None = None
     clip_to_workspace: bool = True
     robot_radius: float | None = None
     directed_gate: bool = True
@@ -108,8 +110,10 @@ class CEstimatorConfig:
             if not 0.0 <= u < 1.0:
                 raise ConfigError(f"max_unexplained: expected a number in [0, 1) or None, "
                                   f"found {u}")
-        if self.odometry is not None and not isinstance(self.odometry, OdometryErrorBounds):
-            raise ConfigError(f"odometry: expected OdometryErrorBounds, found {self.odometry!r}")
+        if self.odometry is not None and not isinstance(self.odometry, OdometryErrorBounds
+                                                        | IncrementBounds):
+            raise ConfigError(f"odometry: expected OdometryErrorBounds or IncrementBounds, "
+                              f"found {self.odometry!r}")
         if not isinstance(self.clip_to_workspace, bool):
             raise ConfigError(f"clip_to_workspace: expected true or false, found "
                               f"{self.clip_to_workspace!r}")

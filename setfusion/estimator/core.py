@@ -44,7 +44,14 @@ from ..world.maps import WorldMap
 from .constraints import workspace_strips
 from .lines import narrow_arc, p_stage, trimmed_phi_stage
 from .matching import gate_beams
-from .records import LineParams, SegmentTable, WorkspacePrior, gate_state, workspace_prior
+from .records import (
+    LaserRecord,
+    LineParams,
+    SegmentTable,
+    WorkspacePrior,
+    gate_state,
+    workspace_prior,
+)
 
 __all__ = [
     "LINE_ACTIVE",
@@ -138,9 +145,9 @@ class SegmentLines(NamedTuple):
 class LineStrip(NamedTuple):
     """A line over the fused orientation (:func:`line_strip`); NaN where not computed.
 
-    ``phi_lo, phi_hi`` Φ′ = Φ ∩ (αₘ − Θ̂), ``p_lo, p_hi`` the distance bound over Φ′, ``lo, hi``
-    the strip ``lo ≤ n(αₘ)ᵀt ≤ hi``; ``status`` 0 ok, else a
-    :class:`~setfusion.estimator.lines.LineStatus` failure.
+    ``phi_lo, phi_hi`` Φ′ = Φ ∩ (αₘ − Θ̂), ``p_lo, p_hi`` the bound over Φ′ on the line's
+    distance from the laser, ``lo, hi`` the strip ``lo ≤ n(αₘ)ᵀt ≤ hi`` on the robot's position;
+    ``status`` 0 ok, else a :class:`~setfusion.estimator.lines.LineStatus` failure.
     """
 
     phi_lo: float
@@ -264,7 +271,7 @@ def fit_segment_lines(ranges: FloatArray, bearings: FloatArray, d: FloatArray,
         dd = np.empty(n)
         for i in range(n):
             b = order[start[k] + i]
-            x[i] = ranges[b] * math.cos(bearings[b])  # qᵢ = ρᵢ u(βᵢ), robot frame
+            x[i] = ranges[b] * math.cos(bearings[b])  # ρᵢ u(β̃ᵢ): from the laser, robot axes
             y[i] = ranges[b] * math.sin(bearings[b])
             dd[i] = d[b]
         max_trim = int(math.floor(lp.max_trim_fraction * n))
@@ -298,11 +305,16 @@ def line_interval(alpha_k: float, phi_lo: float, phi_hi: float) -> tuple[float, 
 @njit(cache=True)
 def line_strip(rho: FloatArray, beta: FloatArray, d: FloatArray, phi_lo: float, phi_hi: float,
                alpha_k: float, r_k: float, c0: float, lo: float, hi: float,
-               robust: int) -> LineStrip:
+               robust: int, laser: LaserRecord) -> LineStrip:
     """The strip of one line over the fused orientation ``Θ̂ = c₀ + [lo, hi]`` (the one builder).
 
-    ``Φ′ = Φ ∩ (αₘ − Θ̂)``, the distance bound ``[p₋, p₊]`` over Φ′ from the line's points
-    ``(rho, beta, d)`` and the strip ``rₘ − p₊ ≤ n(αₘ)ᵀt ≤ rₘ − p₋`` (``p = rₘ − n(αₘ)ᵀt``).
+    ``Φ′ = Φ ∩ (αₘ − Θ̂)``; the bound ``[p₋, p₊]`` over Φ′ on the line's distance from the laser,
+    from the line's points ``ρᵢu(βᵢ)`` (``(rho, beta, d)``; ``beta`` the robot-frame directions
+    β̃ᵢ of :class:`~setfusion.estimator.records.LaserRecord`), which must stay ``< 0`` (the laser
+    on the normal's side: the normal's sign, :func:`~setfusion.estimator.lines.p_stage`); and
+    the strip ``rₘ − p̄₊ ≤ n(αₘ)ᵀt ≤ rₘ − p̄₋`` on the robot's position, ``[p̄₋, p̄₊]`` the same
+    bound for the robot-frame points ``m + ρᵢu(βᵢ)`` (``p̄ = rₘ − n(αₘ)ᵀt``; ``p̄ = p`` for a
+    laser at the robot's origin).
 
     Notes
     -----
@@ -312,18 +324,33 @@ def line_strip(rho: FloatArray, beta: FloatArray, d: FloatArray, phi_lo: float, 
     f_lo, f_hi, st = narrow_arc(phi_lo, phi_hi, alpha_k - c0 - hi, alpha_k - c0 - lo)
     if st != 0:
         return LineStrip(nan, nan, nan, nan, nan, nan, st)
-    p_lo, p_hi, st = p_stage(rho, beta, d, rho.shape[0], f_lo, f_hi, robust)
+    n = rho.shape[0]
+    p_lo, p_hi, st = p_stage(rho, beta, d, n, f_lo, f_hi, robust)
     if st != 0:
         return LineStrip(f_lo, f_hi, nan, nan, nan, nan, st)
-    return LineStrip(f_lo, f_hi, p_lo, p_hi, r_k - p_hi, r_k - p_lo, 0)  # rₘ − p₊, rₘ − p₋
+    s_lo, s_hi = p_lo, p_hi
+    mx, my = laser.mount_x, laser.mount_y
+    if mx != 0.0 or my != 0.0:  # the robot-frame points m + ρᵢu(βᵢ), in polar form
+        rr = np.empty(n)
+        bb = np.empty(n)
+        for i in range(n):
+            qx = mx + rho[i] * math.cos(beta[i])
+            qy = my + rho[i] * math.sin(beta[i])
+            rr[i] = math.sqrt(qx * qx + qy * qy)
+            bb[i] = math.atan2(qy, qx)
+        s_lo, s_hi, st = p_stage(rr, bb, d, n, f_lo, f_hi, robust)
+        if st == 3:  # (status 4, the robot's origin near the line, is no failure here)
+            return LineStrip(f_lo, f_hi, p_lo, p_hi, nan, nan, st)
+    return LineStrip(f_lo, f_hi, p_lo, p_hi, r_k - s_hi, r_k - s_lo, 0)  # rₘ − p̄₊, rₘ − p̄₋
 
 
 # ----------------------------------------------------------------------------- one pass
 @njit(cache=True)
-def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2: FloatArray,
+def _pass_row(g: int, laser: LaserRecord, ranges: FloatArray, segs: np.ndarray, d2: FloatArray,
               seg: SegmentTable, ws: WorkspacePrior, lp: LineParams, gb: GateBatch,
               max_unexplained: float, out: PassOutputs) -> None:  # pragma: no cover - compiled
     """Gate, lines, orientation fusion and strips of row g (one gating pass)."""
+    beta = laser.bearings
     B = beta.shape[0]
     K = seg.alpha.shape[0]
     w = gb.prior_w[g]
@@ -332,7 +359,7 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
     rho = ranges[g]
     d = d2[g]
     if gb.use_gate:
-        codes = gate_beams(rho, beta, d, segs[g], gs, seg, ws)
+        codes = gate_beams(rho, laser, d, segs[g], gs, seg, ws)
     else:  # no gate: every return keeps the segment it was assigned to
         codes = np.empty(B, dtype=np.int8)
         for b in range(B):
@@ -387,7 +414,7 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
                 dd[j] = d[b]
                 j += 1
         ls = line_strip(rr, bt, dd, sl.phi_lo[k], sl.phi_hi[k], seg.alpha[k], seg.r[k], c0, lo,
-                        hi, lp.robust)
+                        hi, lp.robust, laser)
         out.code[g, k] = ls.status
         if ls.status != 0:
             continue
@@ -398,13 +425,13 @@ def _pass_row(g: int, beta: FloatArray, ranges: FloatArray, segs: np.ndarray, d2
 
 
 @njit(cache=True, nogil=True)
-def _pass_chunk(i0, i1, rows, beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained,
+def _pass_chunk(i0, i1, rows, laser, ranges, segs, d2, seg, ws, lp, gb, max_unexplained,
                 out):  # pragma: no cover - compiled
     for i in range(i0, i1):
-        _pass_row(rows[i], beta, ranges, segs, d2, seg, ws, lp, gb, max_unexplained, out)
+        _pass_row(rows[i], laser, ranges, segs, d2, seg, ws, lp, gb, max_unexplained, out)
 
 
-def pass_rows(rows: np.ndarray, beta: FloatArray, ranges: FloatArray, segs: np.ndarray,
+def pass_rows(rows: np.ndarray, laser: LaserRecord, ranges: FloatArray, segs: np.ndarray,
               d2: FloatArray, seg: SegmentTable, ws: WorkspacePrior, lp: LineParams,
               gb: GateBatch, max_unexplained: float, out: PassOutputs,
               parallel: bool) -> None:
@@ -414,7 +441,7 @@ def pass_rows(rows: np.ndarray, beta: FloatArray, ranges: FloatArray, segs: np.n
     first: the estimator tests only the gate of the maintained consensus).
     """
     r = kernel_array(rows, np.int64)
-    run_chunks(_pass_chunk, r.shape[0], r, kernel_array(beta), ranges, segs, d2, seg, ws, lp, gb,
+    run_chunks(_pass_chunk, r.shape[0], r, laser, ranges, segs, d2, seg, ws, lp, gb,
                float(max_unexplained), out, parallel=parallel)
 
 

@@ -94,10 +94,11 @@ def plot_consensus(consensus: Consensus, ax: Axes | None = None, *, label: str |
     return ax
 
 
-def _world_points(pose: FloatArray, ranges: FloatArray, angles: FloatArray) -> FloatArray:
-    """Robot-frame polar points placed in the world at ``pose`` (x, y, θ)."""
-    a = pose[2] + angles
-    return pose[:2] + np.stack([ranges * np.cos(a), ranges * np.sin(a)], axis=1)
+def _world_points(pose: FloatArray, scan: Scan) -> FloatArray:
+    """The scan's returns (robot frame, its mount applied) placed in the world at ``pose``."""
+    q = scan.points()  # m + R(m_θ)ρu(β)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return pose[:2] + q @ np.array([[c, s], [-s, c]])  # t + R(θ)q
 
 
 def _zoom(ax: Axes, center: ArrayLike, half: float) -> None:
@@ -152,8 +153,7 @@ def plot_scans(world: WorldMap, result: EstimationResult, scan: Scan, predicted:
     q = np.asarray(result.hypothesis, dtype=np.float64)
     for s, color, ms, label in ((predicted, "tab:blue", 2.5, "predicted scan"),
                                 (scan, "tab:red", 2.0, "measured scan")):
-        ok = np.isfinite(s.ranges)
-        W = _world_points(q, s.ranges[ok], s.angles[ok])
+        W = _world_points(q, s)
         ax.plot(W[:, 0], W[:, 1], ".", color=color, ms=ms, zorder=6, label=label)
     ax.plot(q[0], q[1], "s", color="tab:red", ms=5, zorder=7, label="chosen hypothesis")
     if window is not None:
@@ -174,7 +174,7 @@ def plot_assignment(world: WorldMap, result: EstimationResult, scan: Scan,
     plot_map(world, ax, show_configurations=False, show_areas=False, show_names=False)
     q = result.consensus.pose
     ok = np.isfinite(scan.ranges)
-    W = _world_points(np.asarray(q), scan.ranges[ok], scan.angles[ok])
+    W = _world_points(np.asarray(q), scan)
     codes = np.asarray(result.match.codes)[ok]
     assigned = np.asarray(result.match.assigned)[ok]
     acc = codes == PointCode.ACCEPTED
@@ -335,8 +335,8 @@ def plot_line_bounds(result: EstimationResult, scan: Scan, *, ncols: int = 3) ->
     fig, axs = plt.subplots(nrows, ncols, figsize=(4.3 * ncols, 2.8 * nrows),
                             layout="constrained", squeeze=False)
     ok = np.isfinite(scan.ranges)
-    r, b = np.where(ok, scan.ranges, 0.0), scan.angles
-    P = np.stack([r * np.cos(b), r * np.sin(b)], axis=1)  # robot frame ρ (cos β, sin β)
+    r, b = np.where(ok, scan.ranges, 0.0), scan.angles + scan.mount[2]
+    P = np.stack([r * np.cos(b), r * np.sin(b)], axis=1)  # ρu(β + m_θ): the lines' frame
     codes = np.asarray(result.match.codes)
     assigned = np.asarray(result.match.assigned)
     for ax, con in zip(axs.ravel(), cons, strict=False):

@@ -8,11 +8,18 @@ the variance of the uniform distribution on its bound interval (``±b → b²/3`
 * the line ``(φ̂, p̂)`` of a segment is the same weighted TLS fit as the C-estimator's
   (:mod:`setfusion.estimator.lines`, same matching and trimming), with its first-order covariance
   (:func:`setfusion.estimator.lines.line_covariance`, Pfister et al. 2003);
-* the odometry errors ``(ε_d, η_d, κ, ε_φ, η_φ, η_θ)`` are independent with variances
-  ``bound²/3``, propagated through the motion model's Jacobian.
+* the odometry errors are independent with variances ``bound²/3``: a command's
+  ``(ε_d, η_d, κ, ε_φ, η_φ, η_θ)``, propagated through the motion model's Jacobian
+  (:func:`motion_jacobians`), or an increment's ``(e_x, e_y, e_θ)`` within its declared
+  :meth:`~setfusion.world.odometry.IncrementBounds.limits`, through the Jacobians of the pose
+  composition (:func:`increment_jacobians`).
 
 Measurement model of a line matched to map segment ``m`` (``docs/theory.md``, "Line bounds"):
-``h(x, y, θ) = (αₘ − θ, rₘ − cos αₘ·x − sin αₘ·y)``, ``H = [[0, 0, −1], [−cos αₘ, −sin αₘ, 0]]``.
+the line ``(φ̂, p̂)`` is fitted to the points seen from the laser (the robot's axes, the laser's
+origin ``m = (m_x, m_y)`` in the robot frame), so
+``h(x, y, θ) = (αₘ − θ, rₘ − cos αₘ·x − sin αₘ·y − n(αₘ − θ)ᵀm)`` and
+``H = [[0, 0, −1], [−cos αₘ, −sin αₘ, n′(αₘ − θ)ᵀm]]`` (``n′(a) = (−sin a, cos a)``; the last
+terms vanish for a laser at the robot's origin).
 Lines whose normalized innovation ``νᵀS⁻¹ν`` exceeds ``chi2_gate`` are rejected. The filter's
 uncertainty is reported as the 3σ ellipse ``{(t − t̂)ᵀΣ_xy⁻¹(t − t̂) ≤ 9}`` and ``θ̂ ± 3σ_θ``
 (:meth:`EkfLocalizer.consensus`), which is what the matching uses as its search set.
@@ -32,7 +39,15 @@ from ..sets import AngleInterval, Ellipsoid, wrap_angle
 from ..validation import check_finite_scalar, check_instance, check_shape, check_spd
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
-from ..world.odometry import ERROR_FIELDS, MotionCommand, OdometryErrorBounds, odometer_pose
+from ..world.odometry import (
+    ERROR_FIELDS,
+    IncrementBounds,
+    MotionCommand,
+    OdometryErrorBounds,
+    OdometryIncrement,
+    compose_pose,
+    odometer_pose,
+)
 from .core import fit_segment_lines, workspace_record
 from .lines import (
     LineBoundConfig,
@@ -40,12 +55,13 @@ from .lines import (
     line_covariance,
     point_error_bound,
 )
+from .maintenance import Motion, MotionBounds
 from .matching import MatchingConfig, MatchResult, PointCode, match_scan, serial_predictor
-from .records import WorkspacePrior, line_params, segment_table
+from .records import WorkspacePrior, laser_record, line_params, segment_table
 from .state import Consensus
 
-__all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "motion_jacobians",
-           "project_to_halfplanes"]
+__all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "increment_jacobians",
+           "motion_jacobians", "project_to_halfplanes"]
 
 
 @dataclass(frozen=True)
@@ -148,6 +164,22 @@ def motion_jacobians(pose: ArrayLike, command: MotionCommand) -> tuple[Matrix, F
     return F, G
 
 
+def increment_jacobians(pose: ArrayLike, increment: OdometryIncrement
+                        ) -> tuple[Matrix, Matrix]:
+    """Jacobians of ``x′ = x ⊕ u``: ``F = ∂x′/∂x`` (3×3) and ``G = ∂x′/∂u`` (3×3).
+
+    ``x′ = (x + dx cos θ − dy sin θ, y + dx sin θ + dy cos θ, θ + dθ)``
+    (:func:`~setfusion.world.odometry.compose_pose`), so ``∂(x′, y′)/∂θ = (−dx sin θ − dy cos θ,
+    dx cos θ − dy sin θ)`` and ``G = [[R(θ), 0], [0, 1]]``.
+    """
+    q = check_shape(pose, (3,), "pose")
+    c, sn = math.cos(q[2]), math.sin(q[2])
+    dx, dy = increment.dx, increment.dy
+    F = np.array([[1.0, 0.0, -dx * sn - dy * c], [0.0, 1.0, dx * c - dy * sn], [0.0, 0.0, 1.0]])
+    G = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+    return F, G
+
+
 PROJECTION_SWEEPS = 8
 """Sweeps of successive projections onto the violated half-planes (exact after one sweep for a
 rectangle's half-planes; a bound on the work otherwise)."""
@@ -183,9 +215,10 @@ class EkfLocalizer:
     world : WorldMap
         The map.
     sensor : LaserSensor
-        The laser (its declared bounds give the variances).
-    odometry : OdometryErrorBounds
-        Declared odometry bounds (give the process noise).
+        The laser (its declared bounds give the variances; any bearing layout and mount).
+    odometry : OdometryErrorBounds or IncrementBounds
+        Declared odometry bounds (give the process noise): a command's, or an increment's
+        (:meth:`predict`).
     mean : array_like, shape (3,)
         Initial mean.
     covariance : array_like, shape (3, 3)
@@ -198,10 +231,12 @@ class EkfLocalizer:
                  mean: ArrayLike, covariance: ArrayLike, config: EkfConfig | None = None) -> None:
         check_instance(world, WorldMap, "world")
         check_instance(sensor, LaserSensor, "sensor")
-        check_instance(odometry, OdometryErrorBounds, "odometry", article=False)
+        if not isinstance(odometry, OdometryErrorBounds | IncrementBounds):
+            raise ValidationError(f"odometry: expected OdometryErrorBounds or IncrementBounds, "
+                                  f"found {type(odometry).__name__}")
         self.world = world
         self.sensor = sensor
-        self.odometry = odometry
+        self.odometry: MotionBounds = odometry
         self.config = config if config is not None else EkfConfig()
         m = check_shape(mean, (3,), "mean").copy()
         m[2] = float(wrap_angle(m[2]))
@@ -213,10 +248,13 @@ class EkfLocalizer:
         self._lp = line_params(cfg.lines, cfg.trim_threshold, cfg.max_trim_fraction)
         self._alpha = np.asarray(seg.normal_angle)
         self._r = np.asarray(seg.distance)
-        self._beam_angles = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
-        self._predict = serial_predictor(world, sensor.max_range)
+        laser = laser_record(sensor)  # β̃ = β + m_θ and the mount m
+        self._beam_angles = laser.bearings
+        self._mount = (laser.mount_x, laser.mount_y)
+        self._predict = serial_predictor(world, sensor)
         # uniform ±b → b²/3, in the error order of motion_jacobians (the schema's)
-        self._var_e = np.array([getattr(odometry, n) ** 2 / 3.0 for n in ERROR_FIELDS])
+        self._var_e = (np.array([getattr(odometry, n) ** 2 / 3.0 for n in ERROR_FIELDS])
+                       if isinstance(odometry, OdometryErrorBounds) else None)
         self._var_range = sensor.range_bound ** 2 / 3.0
         self._var_bearing = sensor.bearing_bound ** 2 / 3.0
         # the same workspace prior as the C-estimator's (one construction: core.workspace_record)
@@ -237,34 +275,48 @@ class EkfLocalizer:
                          AngleInterval(float(self.mean[2]), s * math.sqrt(P[2, 2])))
 
     # ----------------------------------------------------------------- steps
-    def predict(self, command: MotionCommand) -> tuple[Pose, Matrix]:
-        """Time update: ``x̂ ← odometer(x̂, u)``, ``Σ ← FΣFᵀ + G diag(b²/3) Gᵀ``."""
-        if not isinstance(command, MotionCommand):
-            raise ValidationError(
-                f"command: expected a MotionCommand, found {type(command).__name__}")
-        F, G = motion_jacobians(self.mean, command)
-        Q = (G * self._var_e) @ G.T  # G diag(b²/3) Gᵀ
+    def predict(self, command: Motion) -> tuple[Pose, Matrix]:
+        """Time update: ``x̂ ← odometer(x̂, u)``, ``Σ ← FΣFᵀ + G diag(σ²) Gᵀ``.
+
+        A :class:`MotionCommand` with the command bounds (:func:`motion_jacobians`,
+        ``σ² = b²/3``); an :class:`OdometryIncrement` (or a command, read as its increment)
+        with :class:`IncrementBounds` (:func:`increment_jacobians`, ``σ² = b²/3`` of its
+        :meth:`~setfusion.world.odometry.IncrementBounds.limits`).
+        """
+        b = self.odometry
+        if isinstance(b, OdometryErrorBounds):
+            if not isinstance(command, MotionCommand):
+                raise ValidationError(
+                    f"command: expected a MotionCommand with OdometryErrorBounds, found "
+                    f"{type(command).__name__}")
+            F, G = motion_jacobians(self.mean, command)
+            var = self._var_e
+            mean = odometer_pose(self.mean, command)
+        else:
+            u = command.increment() if isinstance(command, MotionCommand) else command
+            if not isinstance(u, OdometryIncrement):
+                raise ValidationError(f"command: expected an OdometryIncrement or a "
+                                      f"MotionCommand, found {type(command).__name__}")
+            F, G = increment_jacobians(self.mean, u)
+            var = np.array(b.limits(u)) ** 2 / 3.0  # uniform ±b → b²/3
+            mean = compose_pose(self.mean, u.as_array())  # x̂ ⊕ u°
+        Q = (G * var) @ G.T  # G diag(σ²) Gᵀ
         P = F @ self.covariance @ F.T + Q  # Σ′ = FΣFᵀ + Q
-        self.mean = odometer_pose(self.mean, command)
+        self.mean = mean
         self.covariance = 0.5 * (P + P.T)
         return self.mean.copy(), self.covariance.copy()
 
     def update(self, scan: Scan) -> EkfUpdateResult:
         """Measurement update with the lines of ``scan`` (matching as the C-estimator's)."""
-        if not isinstance(scan, Scan):
-            raise ValidationError(f"scan: expected a Scan, found {type(scan).__name__}")
-        if scan.ranges.shape != self._beam_angles.shape:
-            raise ValidationError(
-                f"scan: expected {self._beam_angles.shape[0]} beams, found {scan.ranges.shape}")
         cfg = self.config
         t_start = time.perf_counter()
-        ranges = np.where(scan.valid, scan.ranges, math.inf)
+        ranges = self.sensor.scan_ranges(scan)
         d_all = point_error_bound(ranges, self.sensor.range_bound, self.sensor.bearing_bound)
         search = self.consensus(cfg.sigma_gate)
 
         eb = self.sensor.bearing_bound if cfg.directed_gate else None
         match = match_scan(search, ranges, self._beam_angles, self._predict, self._seg,
-                           d_all, cfg.matching, self._gate_workspace, eb)
+                           d_all, cfg.matching, self._gate_workspace, eb, self._mount)
         t_fit0 = time.perf_counter()
         acc = match.codes == PointCode.ACCEPTED
         assigned = np.ascontiguousarray(match.assigned, dtype=np.int64)
@@ -286,11 +338,16 @@ class EkfLocalizer:
         used: list[int] = []
         x_hat = self.mean.copy()
         P = self.covariance.copy()
+        mx, my = self._mount
         for k, z, R in measurements:
             a, r = float(self._alpha[k]), float(self._r[k])
             ca, sa = math.cos(a), math.sin(a)
-            h = np.array([a - x_hat[2], r - ca * x_hat[0] - sa * x_hat[1]])  # h(x)
+            h = np.array([a - x_hat[2], r - ca * x_hat[0] - sa * x_hat[1]])  # h(x), laser at 0
             H = np.array([[0.0, 0.0, -1.0], [-ca, -sa, 0.0]])
+            if mx != 0.0 or my != 0.0:  # the laser at m: − n(αₘ − θ)ᵀm, its θ-derivative
+                cr, sr = math.cos(a - x_hat[2]), math.sin(a - x_hat[2])
+                h[1] -= cr * mx + sr * my
+                H[1, 2] = cr * my - sr * mx  # ∂/∂θ of −n(αₘ − θ)ᵀm: n′(αₘ − θ)ᵀm
             nu = z - h
             nu[0] = float(wrap_angle(nu[0]))  # innovation on the circle
             S = H @ P @ H.T + R

@@ -16,23 +16,27 @@ one of them contributes ``score_clip``, a beam with a return in neither contribu
 score is the mean over the beams that contribute.
 
 Gating (sound, given that the true pose lies in the consensus and the errors in their bounds):
-a reported point ``qᵢ`` placed with the consensus centre ``(ĉ, θ̂)`` is ``Wᵢ = ĉ + R(θ̂)qᵢ``; its
-true world point ``Wᵢ*`` (on the edge it hit) satisfies
+a reported point, ``qᵢ = m + ρᵢu(β̃ᵢ)`` in the robot frame (the laser at ``m``, the beam's
+direction ``β̃ᵢ = βᵢ + m_θ``; ``qᵢ = ρᵢu(βᵢ)`` for a laser at the robot's origin), placed with the
+consensus centre ``(ĉ, θ̂)`` is ``Wᵢ = ĉ + R(θ̂)qᵢ``; its true world point ``Wᵢ*`` (on the edge it
+hit) satisfies
 
-    Wᵢ* − Wᵢ = (t* − ĉ) + (R(θ*)qᵢ* − R(θ̂)qᵢ),  |R(θ*)qᵢ* − R(θ̂)qᵢ| ≤ ρᵢ·2 sin(w/2) + dᵢ =: rᵢ,
+    Wᵢ* − Wᵢ = (t* − ĉ) + (R(θ*)qᵢ* − R(θ̂)qᵢ),
+    |R(θ*)qᵢ* − R(θ̂)qᵢ| ≤ |qᵢ* − qᵢ| + |qᵢ|·2 sin(w/2) ≤ dᵢ + (ρᵢ + |m|)·2 sin(w/2) =: rᵢ,
 
 so ``Wᵢ* ∈ E(Wᵢ, P) ⊕ B(rᵢ)`` (the location ellipse moved to ``Wᵢ``, inflated by ``rᵢ``), ``w`` the
 orientation half-width and ``dᵢ`` the point's error bound
-(:func:`setfusion.estimator.lines.point_error_bound`). A segment is *out of reach* when a
+(:func:`setfusion.estimator.lines.point_error_bound`, about the laser: the mount is rigid, so
+``|qᵢ* − qᵢ|`` is the error of the point seen from the laser). A segment is *out of reach* when a
 separating direction certifies that it misses that set (:func:`_reachable`; exact for a disk).
-Only segments that some pose of the consensus faces (is on the free side of) count
+Only segments that some laser position of the consensus faces (is on the free side of) count
 (:func:`facing_segments`): the laser cannot see the back of an edge. With the workspace prior
 (half-planes ``C`` that the robot's centre cannot leave without a collision,
 :func:`setfusion.estimator.constraints.workspace_strips`) the poses are those of ``E ∩ C``
 (:func:`facing_segments`, exact support of ``E ∩ C``): a location set that extends far
 beyond the surface along an unobserved direction does not make the back of an edge visible.
 Per point (``bearing_bound`` given), a candidate segment must also be one whose front the beam
-can hit: the true beam direction ``θ* + βᵢ*`` lies in ``θ̂ + βᵢ ± (w + ε_β)``, and a ray from the
+can hit: the true beam direction ``θ* + β̃ᵢ*`` lies in ``θ̂ + β̃ᵢ ± (w + ε_β)``, and a ray from the
 front side reaches segment k only travelling against its normal (``n_kᵀu < 0``,
 :func:`front_hittable`); a beam going up cannot hit an end face whose front looks up.
 A point is kept for its assigned segment only if that segment is within reach (else: it does not
@@ -57,10 +61,11 @@ from .._typing import BoolArray, FloatArray, IntArray
 from ..errors import ValidationError
 from ..tolerances import ANGLE_TOL, SUPPORT_ATOL, WORKSPACE_INSIDE_TOL
 from ..validation import check_finite_scalar
+from ..world.laser import LaserSensor
 from ..world.maps import WorldMap
-from ..world.raycast import cast_scan
 from .records import (
     GateState,
+    LaserRecord,
     SegmentTable,
     WorkspacePrior,
     gate_state,
@@ -83,9 +88,10 @@ __all__ = [
     "serial_predictor",
 ]
 
-Predictor = Callable[[FloatArray, FloatArray], tuple[FloatArray, IntArray]]
-"""``predict(poses (N, 3), beam_angles (B,)) -> (ranges (N, B), segment (N, B))``: the scan
-each pose would see (inf/−1 where a beam has no return)."""
+Predictor = Callable[[FloatArray, "IntArray | slice"], tuple[FloatArray, IntArray]]
+"""``predict(poses (N, 3), beams) -> (ranges (N, B), segment (N, B))``: the scan each robot
+pose would see with the beams ``beams`` (indices into the sensor's beams, or a slice; inf/−1
+where a beam has no return)."""
 
 
 class PointCode(enum.IntEnum):
@@ -215,17 +221,18 @@ class MatchResult:
         return self.codes == PointCode.ACCEPTED
 
 
-def serial_predictor(world: WorldMap, max_range: float) -> Predictor:
-    """A :data:`Predictor` on ``world`` that casts on the calling thread only.
+def serial_predictor(world: WorldMap, sensor: LaserSensor) -> Predictor:
+    """A :data:`Predictor` on ``world`` for ``sensor`` that casts on the calling thread only.
 
-    One cycle casts a few dozen poses: a parallel region costs more than it saves (and on a
-    busy machine a parallel launch can wait milliseconds for a core), so the ray caster's
-    serial kernel is requested (``cast_scan(..., parallel=False)``); no global numba setting
-    is changed.
+    The scans are the sensor's ideal ones (:meth:`~setfusion.world.laser.LaserSensor.ideal_scans`:
+    cast from the laser's pose ``p ⊕ mount``, no return below ``min_range``). One cycle casts a
+    few dozen poses: a parallel region costs more than it saves (and on a busy machine a
+    parallel launch can wait milliseconds for a core), so the ray caster's serial kernel is
+    requested (``parallel=False``); no global numba setting is changed.
     """
 
-    def predict(poses: FloatArray, beam_angles: FloatArray) -> tuple[FloatArray, IntArray]:
-        return cast_scan(world, poses, beam_angles, max_range, parallel=False)
+    def predict(poses: FloatArray, beams: IntArray | slice) -> tuple[FloatArray, IntArray]:
+        return sensor.ideal_scans(world, poses, beams=beams, parallel=False)
 
     return predict
 
@@ -421,21 +428,26 @@ def clipped_support(cx: float, cy: float, p00: float, p01: float, p11: float, nx
 
 @njit(cache=True)
 def facing_segments(cx: float, cy: float, p00: float, p01: float, p11: float, p0: FloatArray,
-                    p1: FloatArray, A: FloatArray, b: FloatArray) -> np.ndarray:
-    """Segments whose front (free) side some point of ``E(c, P) ∩ {Ax ≤ b}`` is on.
+                    p1: FloatArray, A: FloatArray, b: FloatArray, ox: float = 0.0,
+                    oy: float = 0.0, inflate: float = 0.0) -> np.ndarray:
+    """Segments whose front (free) side some laser position of the consensus is on.
 
-    A return on segment k needs the sensor on its outward side, ``n_kᵀt > r_k``; no pose of
-    the consensus whose location is in ``E`` and in the workspace prior ``C = {Ax ≤ b}`` faces
-    it if ``max_{E ∩ C} n_kᵀt ≤ r_k`` (exact support, :func:`clipped_support`; ``A`` with no
-    rows: ``E`` alone, ``n_kᵀc + √(n_kᵀPn_k) ≤ r_k``). Outward normals follow
-    :class:`setfusion.world.SegmentSet` (free space on the right of ``p0 → p1``:
-    ``n = (e_y, −e_x)/|e|``).
+    A return on segment k needs the laser on its outward side, ``n_kᵀs > r_k``. The robot's
+    location lies in ``E(c, P)`` and in the workspace prior ``C = {Ax ≤ b}``; the laser is at
+    ``s = t + R(θ)m``, within ``inflate = |m|·2 sin(w/2)`` of ``t + o``, ``o = R(θ̂)m = (ox, oy)``
+    (a rotation by at most ``w`` moves ``m`` by at most the chord). So no pose faces segment k if
+    ``max_{E ∩ C} n_kᵀt + n_kᵀo + inflate ≤ r_k`` (exact support, :func:`clipped_support`; ``A``
+    with no rows: ``E`` alone, ``n_kᵀc + √(n_kᵀPn_k)``; a laser at the robot's origin: ``o = 0``,
+    ``inflate = 0``). Outward normals follow :class:`setfusion.world.SegmentSet` (free space on
+    the right of ``p0 → p1``: ``n = (e_y, −e_x)/|e|``).
     """
     K = p0.shape[0]
     out = np.zeros(K, dtype=np.bool_)
     for k in range(K):
         nx, ny, r = _segment_line(k, p0, p1)
-        out[k] = clipped_support(cx, cy, p00, p01, p11, nx, ny, A, b) > r
+        # max nᵀs ≤ max_{E ∩ C} nᵀt + nᵀo + |m|·2 sin(w/2)
+        out[k] = clipped_support(cx, cy, p00, p01, p11, nx, ny, A, b) + nx * ox + ny * oy \
+            + inflate > r
     return out
 
 
@@ -512,26 +524,38 @@ def front_hittable(cphi: float, sphi: float, thr: float, ca: FloatArray, sa: Flo
 
 
 @njit(cache=True)
-def gate_beams(ranges: FloatArray, bearings: FloatArray, point_bounds: FloatArray,
+def gate_beams(ranges: FloatArray, laser: LaserRecord, point_bounds: FloatArray,
                assigned: IntArray, gs: GateState, seg: SegmentTable,
                ws: WorkspacePrior) -> np.ndarray:
     """Gate codes (``PointCode`` values, int8) of the beams of one scan for one consensus.
 
     The one gate of the estimation cycle (the C-estimator's and the SUF prediction's). The
-    consensus ``gs`` faces segment k if some location of ``E ∩ C`` (``C`` the workspace prior
-    ``ws``, none when empty) is on its front side (:func:`facing_segments`); with a
-    beam-direction half-width ``gs.direction_halfwidth ≥ 0`` a point's candidates are further
-    restricted to the segments whose front its beam can hit (:func:`front_hittable`). Each
-    point is then gated by :func:`gate_one` at its placement ``Wᵢ = ĉ + R(θ̂)qᵢ`` with radius
-    ``rᵢ = dᵢ + ρᵢ·2 sin(w/2)``. Beams without a finite range get ``NO_RETURN``.
+    consensus ``gs`` faces segment k if some laser position (the robot's location in ``E ∩ C``,
+    ``C`` the workspace prior ``ws``, none when empty, plus the rotated mount) is on its front
+    side (:func:`facing_segments`); with a beam-direction half-width
+    ``gs.direction_halfwidth ≥ 0`` a point's candidates are further restricted to the segments
+    whose front its beam can hit (:func:`front_hittable`). Each point is then gated by
+    :func:`gate_one` at its placement ``Wᵢ = ĉ + R(θ̂)qᵢ``, ``qᵢ = m + ρᵢu(β̃ᵢ)`` its robot-frame
+    position (``laser.bearings`` are the β̃ᵢ of ``ranges``), with radius
+    ``rᵢ = dᵢ + (ρᵢ + |m|)·2 sin(w/2)`` (``|qᵢ| ≤ ρᵢ + |m|``). Beams without a finite range get
+    ``NO_RETURN``.
 
     Notes
     -----
     Paper section 4.1, step 3; the soundness argument is in ``docs/theory.md``, "The gate".
     """
     B = ranges.shape[0]
+    bearings = laser.bearings
     out = np.empty(B, dtype=np.int8)
-    facing = facing_segments(gs.cx, gs.cy, gs.p00, gs.p01, gs.p11, seg.p0, seg.p1, ws.A, ws.b)
+    ct = math.cos(gs.theta)
+    st = math.sin(gs.theta)
+    ox = ct * laser.mount_x - st * laser.mount_y  # o = R(θ̂)m
+    oy = st * laser.mount_x + ct * laser.mount_y
+    m_norm = math.sqrt(laser.mount_x * laser.mount_x + laser.mount_y * laser.mount_y)  # |m|
+    facing = facing_segments(gs.cx, gs.cy, gs.p00, gs.p01, gs.p11, seg.p0, seg.p1, ws.A, ws.b,
+                             ox, oy, m_norm * gs.chord)
+    sx = gs.cx + ox  # the laser's placement ĉ + R(θ̂)m
+    sy = gs.cy + oy
     directed = gs.direction_halfwidth >= 0.0
     thr = front_threshold(gs.direction_halfwidth)
     ca = np.cos(seg.alpha)  # once per scan, not per beam and segment
@@ -545,9 +569,9 @@ def gate_beams(ranges: FloatArray, bearings: FloatArray, point_bounds: FloatArra
         ang = gs.theta + bearings[i]
         cang = math.cos(ang)
         sang = math.sin(ang)
-        wx = gs.cx + rho * cang  # Wᵢ = ĉ + R(θ̂)qᵢ
-        wy = gs.cy + rho * sang
-        ri = point_bounds[i] + rho * gs.chord  # rᵢ = dᵢ + ρᵢ·2 sin(w/2)
+        wx = sx + rho * cang  # Wᵢ = ĉ + R(θ̂)(m + ρᵢu(β̃ᵢ))
+        wy = sy + rho * sang
+        ri = point_bounds[i] + (rho + m_norm) * gs.chord  # rᵢ = dᵢ + (ρᵢ + |m|)·2 sin(w/2)
         f_i = facing
         if directed:  # the front_hittable rule, into one buffer
             front_hittable(cang, sang, thr, ca, sa, facing, f_buf)
@@ -566,6 +590,7 @@ def gate_points(
     point_bounds: FloatArray,
     workspace: WorkspacePrior | None = None,
     bearing_bound: float | None = None,
+    mount: tuple[float, float] = (0.0, 0.0),
 ) -> tuple[np.ndarray, FloatArray]:
     """Gate codes (``PointCode`` values) and gate radii of the beams of a scan.
 
@@ -574,7 +599,8 @@ def gate_points(
     consensus : Consensus
         The maintained consensus X̃ (the true pose is assumed inside).
     ranges, bearings : ndarray, shape (n,)
-        Reported ranges (non-finite: no return) and nominal robot-frame bearings.
+        Reported ranges (non-finite: no return) and the beams' nominal directions in the robot
+        frame (``β + m_θ``, :class:`~setfusion.estimator.records.LaserRecord`).
     assigned : ndarray of int, shape (n,)
         Segment of each point under 𝓕 (−1: none).
     segments : SegmentTable
@@ -589,13 +615,15 @@ def gate_points(
         ε_β of the sensor. If given, a point's candidate segments are also restricted to
         those whose front its beam can hit: the true beam direction ``θ* + βᵢ*`` lies in
         ``θ̂ + βᵢ ± (w + ε_β)`` (:func:`front_hittable`). None: no such restriction.
+    mount : (float, float)
+        The laser's position ``m`` in the robot frame (in); default the robot's origin.
 
     Returns
     -------
     codes : ndarray of int8, shape (n,)
     gates : ndarray, shape (n,)
-        ``gᵢ = a_max + rᵢ``, ``rᵢ = dᵢ + ρᵢ·2 sin(w/2)``: no point of the uncertainty set of
-        the point is farther than this from its placement.
+        ``gᵢ = a_max + rᵢ``, ``rᵢ = dᵢ + (ρᵢ + |m|)·2 sin(w/2)``: no point of the uncertainty
+        set of the point is farther than this from its placement.
     """
     E = consensus.location
     P = E.shape
@@ -605,22 +633,25 @@ def gate_points(
                     -1.0 if bearing_bound is None else float(bearing_bound))
     ws = workspace if workspace is not None else workspace_prior(None, None)
     rho = kernel_array(ranges)  # writeable C arrays: gate_beams is compiled once
-    codes = gate_beams(rho, kernel_array(bearings), kernel_array(point_bounds),
-                       kernel_array(assigned, np.int64), gs, segments, ws)
-    g = gs.a_max + point_bounds + rho * gs.chord
+    mx, my = float(mount[0]), float(mount[1])
+    codes = gate_beams(rho, LaserRecord(kernel_array(bearings), mx, my),
+                       kernel_array(point_bounds), kernel_array(assigned, np.int64), gs,
+                       segments, ws)
+    g = gs.a_max + point_bounds + (rho + math.hypot(mx, my)) * gs.chord
     return codes, g
 
 
 def match_scan(
     consensus: Consensus,
     ranges: FloatArray,
-    beam_angles: FloatArray,
+    bearings: FloatArray,
     predict: Predictor,
     segments: SegmentTable,
     point_bounds: FloatArray,
     config: MatchingConfig,
     workspace: WorkspacePrior | None = None,
     bearing_bound: float | None = None,
+    mount: tuple[float, float] = (0.0, 0.0),
 ) -> MatchResult:
     """Steps 1-3 of section 4.1, the mapping 𝓕 and the gate.
 
@@ -630,10 +661,11 @@ def match_scan(
         The maintained consensus X̃.
     ranges : ndarray, shape (B,)
         Measured ranges (inf where no return).
-    beam_angles : ndarray, shape (B,)
-        Nominal robot-frame bearings of the beams.
+    bearings : ndarray, shape (B,)
+        The beams' nominal directions in the robot frame (``β + m_θ``).
     predict : Predictor
-        The scan predictor (the map and the sensor model).
+        The scan predictor (the map and the sensor model; beam ``i`` of its scans is beam ``i``
+        of ``ranges``).
     segments : SegmentTable
         The map's segments (for the gate).
     point_bounds : ndarray, shape (B,)
@@ -644,6 +676,8 @@ def match_scan(
         The workspace prior for the gate (see :func:`gate_points`).
     bearing_bound : float or None
         ε_β for the gate's beam-direction test (see :func:`gate_points`).
+    mount : (float, float)
+        The laser's position in the robot frame, for the gate (see :func:`gate_points`).
 
     Returns
     -------
@@ -651,21 +685,21 @@ def match_scan(
     """
     t0 = time.perf_counter()
     hyp = hypothesis_poses(consensus, config)
-    idx = np.arange(0, beam_angles.shape[0], config.score_stride)
-    pred_r, _ = predict(hyp, beam_angles[idx])  # s_j for the scoring beams
+    idx = np.arange(0, ranges.shape[0], config.score_stride)
+    pred_r, _ = predict(hyp, idx)  # s_j for the scoring beams
     scores = score_predictions(pred_r, ranges[idx], config.score_clip)
     best = int(np.argmin(scores))  # argmin_j |s_j − s|
     matched = config.max_score is None or bool(scores[best] <= config.max_score)
     t1 = time.perf_counter()
-    _, seg_best = predict(hyp[best:best + 1], beam_angles)  # 𝓕 from the chosen prediction
+    _, seg_best = predict(hyp[best:best + 1], slice(None))  # 𝓕 from the chosen prediction
     assigned = np.asarray(seg_best[0], dtype=np.int64)
     B = ranges.shape[0]
     codes = np.full(B, PointCode.NO_RETURN, dtype=np.int8)
     gates = np.full(B, np.nan)
     has = np.isfinite(ranges)
     if has.any():
-        c_has, g_has = gate_points(consensus, ranges[has], beam_angles[has], assigned[has],
-                                   segments, point_bounds[has], workspace, bearing_bound)
+        c_has, g_has = gate_points(consensus, ranges[has], bearings[has], assigned[has],
+                                   segments, point_bounds[has], workspace, bearing_bound, mount)
         codes[has] = c_has
         gates[has] = g_has
     t2 = time.perf_counter()

@@ -6,11 +6,15 @@ C-estimator knows, and nothing more:
 * **motion**: every particle moves by the odometry motion model
   (:func:`setfusion.world.odometry.apply_motion`) with its own errors drawn uniformly within
   the *declared* bounds (:func:`setfusion.world.odometry.sample_errors`), the bounds the
-  C-estimator's maintenance uses;
-* **sensor**: the same laser bounds. A uniform bounded error has a likelihood that is zero
-  outside its bounds, which would kill every particle whose ray-cast range misses the reading
-  by more than the bound — with finitely many particles, all of them, sooner or later (the
-  true pose is almost never a particle). The likelihood used is therefore a *bounded-support
+  C-estimator's maintenance uses; for a general increment ``u°`` with
+  :class:`~setfusion.world.odometry.IncrementBounds`, by ``u° + e`` with ``e`` uniform in the box
+  of its :meth:`~setfusion.world.odometry.IncrementBounds.limits`;
+* **sensor**: the same laser bounds and beams (any bearing layout and mount: the particles'
+  rays are cast from the laser's pose, :meth:`setfusion.world.laser.LaserSensor.ideal_scans`).
+  A uniform bounded error has a likelihood that is zero outside its bounds, which would kill
+  every particle whose ray-cast range misses the reading by more than the bound — with
+  finitely many particles, all of them, sooner or later (the true pose is almost never a
+  particle). The likelihood used is therefore a *bounded-support
   likelihood with a floor*: a beam whose reading ``ρ`` and the particle's ray-cast range
   ``r̂`` satisfy ``|ρ − r̂| ≤ w`` has likelihood 1, any other beam ``floor`` (default 0.05),
   with the box widened to ``w = widening · (ε_ρ + ρ·ε_β)`` (default ``widening = 2``; the
@@ -35,7 +39,6 @@ choice and the hull are documented in ``docs/robustness.md``.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -48,8 +51,17 @@ from ..sets import AngleInterval, Ellipsoid, wrap_angle
 from ..validation import check_finite_scalar, check_instance, check_shape
 from ..world.laser import LaserSensor, Scan
 from ..world.maps import WorldMap
-from ..world.odometry import MotionCommand, OdometryErrorBounds, apply_motion, sample_errors
+from ..world.odometry import (
+    IncrementBounds,
+    MotionCommand,
+    OdometryErrorBounds,
+    OdometryIncrement,
+    apply_motion,
+    compose_pose,
+    sample_errors,
+)
 from .constraints import workspace_strips
+from .maintenance import Motion, MotionBounds
 
 __all__ = ["MclConfig", "MclLocalizer", "MclUpdateResult", "ParticleSet"]
 
@@ -66,7 +78,8 @@ class MclConfig:
     n_particles : int
         Number of particles (default 500).
     beam_stride : int
-        Every ``beam_stride``-th beam of the scan is used (default 10: 36 of 360 beams).
+        Every ``beam_stride``-th beam of the scan is used, from the first (default 10: 36 of
+        360 beams).
     floor : float
         Likelihood of a beam outside its box, relative to 1 inside (0 < floor < 1).
     widening : float
@@ -204,9 +217,11 @@ class MclLocalizer:
     world : WorldMap
         The map.
     sensor : LaserSensor
-        The laser (its bounds give the boxes; every ``beam_stride``-th beam is cast).
-    odometry : OdometryErrorBounds
-        Declared odometry bounds (the particles' errors are drawn within them).
+        The laser (its bounds give the boxes; every ``beam_stride``-th beam is cast; any field
+        of view, bearing layout and mount).
+    odometry : OdometryErrorBounds or IncrementBounds
+        Declared odometry bounds (the particles' errors are drawn within them): a command's,
+        or an increment's (:meth:`predict`).
     config : MclConfig, optional
         Parameters.
     """
@@ -215,17 +230,18 @@ class MclLocalizer:
                  config: MclConfig | None = None) -> None:
         check_instance(world, WorldMap, "world")
         check_instance(sensor, LaserSensor, "sensor")
-        check_instance(odometry, OdometryErrorBounds, "odometry", article=False)
+        if not isinstance(odometry, OdometryErrorBounds | IncrementBounds):
+            raise ValidationError(f"odometry: expected OdometryErrorBounds or IncrementBounds, "
+                                  f"found {type(odometry).__name__}")
         self.world = world
         self.sensor = sensor
-        self.odometry = odometry
+        self.odometry: MotionBounds = odometry
         self.config = config if config is not None else MclConfig()
         cfg = self.config
-        if sensor.n_beams % cfg.beam_stride != 0 or sensor.fov < 2.0 * math.pi:
-            raise ConfigError(
-                f"beam_stride: expected a divisor of the full-circle sensor's {sensor.n_beams} "
-                f"beams, found {cfg.beam_stride} (fov {sensor.fov})")
-        self._cast = dataclasses.replace(sensor, n_beams=sensor.n_beams // cfg.beam_stride)
+        if cfg.beam_stride > sensor.n_beams:
+            raise ConfigError(f"beam_stride: expected at most the sensor's {sensor.n_beams} "
+                              f"beams, found {cfg.beam_stride}")
+        self._beams = slice(None, None, cfg.beam_stride)  # the beams used
         self._rng = np.random.default_rng(cfg.seed)
         self._ws: tuple[FloatArray, FloatArray] | None = None
         if cfg.workspace_prior:
@@ -249,26 +265,38 @@ class MclLocalizer:
         self.particles = ParticleSet(p, np.full(n, 1.0 / n))
         return self.particles
 
-    def predict(self, command: MotionCommand) -> ParticleSet:
-        """Move every particle with its own errors drawn within the declared bounds."""
-        if not isinstance(command, MotionCommand):
-            raise ValidationError(
-                f"command: expected a MotionCommand, found {type(command).__name__}")
-        moved = np.array([apply_motion(p, command, sample_errors(self.odometry, self._rng))
-                          for p in self.particles.particles])
+    def predict(self, command: Motion) -> ParticleSet:
+        """Move every particle with its own errors drawn within the declared bounds.
+
+        A :class:`MotionCommand` with the command bounds (:func:`apply_motion`,
+        :func:`sample_errors`); an :class:`OdometryIncrement` (or a command, read as its
+        increment) with :class:`IncrementBounds`: ``p ⊕ (u° + e)``, ``e`` uniform in
+        ``±limits(u°)``.
+        """
+        b = self.odometry
+        p = self.particles.particles
+        if isinstance(b, OdometryErrorBounds):
+            if not isinstance(command, MotionCommand):
+                raise ValidationError(
+                    f"command: expected a MotionCommand with OdometryErrorBounds, found "
+                    f"{type(command).__name__}")
+            moved = np.array([apply_motion(q, command, sample_errors(b, self._rng)) for q in p])
+        else:
+            u = command.increment() if isinstance(command, MotionCommand) else command
+            if not isinstance(u, OdometryIncrement):
+                raise ValidationError(f"command: expected an OdometryIncrement or a "
+                                      f"MotionCommand, found {type(command).__name__}")
+            lim = np.array(b.limits(u))
+            e = self._rng.uniform(-lim, lim, (p.shape[0], 3))  # e uniform in ±limits(u°)
+            moved = compose_pose(p, u.as_array() + e)  # p ⊕ (u° + e)
         self.particles = ParticleSet(moved, self.particles.weights)
         return self.particles
 
     def outside_counts(self, scan: Scan) -> FloatArray:
         """Per particle, the number of used beams whose reading is outside its box."""
-        if not isinstance(scan, Scan):
-            raise ValidationError(f"scan: expected a Scan, found {type(scan).__name__}")
-        stride = self.config.beam_stride
-        if scan.ranges.shape != (self.sensor.n_beams,):
-            raise ValidationError(
-                f"scan: expected {self.sensor.n_beams} beams, found {scan.ranges.shape}")
-        rho = np.where(scan.valid, scan.ranges, math.inf)[::stride]
-        expected, _ = self._cast.ideal_scans(self.world, self.particles.particles)
+        rho = self.sensor.scan_ranges(scan)[self._beams]
+        expected, _ = self.sensor.ideal_scans(self.world, self.particles.particles,
+                                              beams=self._beams)
         s = self.sensor
         w = self.config.widening * (s.range_bound + np.where(np.isfinite(rho), rho, s.max_range)
                                     * s.bearing_bound)  # w = widening·(ε_ρ + ρ·ε_β)

@@ -33,17 +33,21 @@ On ideal data the estimator's hypothesis choice (the consensus centre predicts t
 exactly) and its q-relaxed consistency tests do nothing, so they are not repeated here. With
 ``method="sdp"`` or ``"exact"`` the estimator's sets are smaller than predicted here.
 
-θ-invariance (full-circle field of view). With ``fov = 2π`` and beams ``βᵢ = −π + iδ``
-(``δ = 2π/B``), poses ``(x, y, θ)`` and ``(x, y, θ + kδ)`` cast the same world-frame rays, so
-they see the same world points with the beam indices shifted by ``k``. Every quantity above is
-invariant under that rotation: the strips are in world coordinates and their bounds use
-``ρᵢ cos(φ − βᵢ)`` (invariant when φ and βᵢ shift together), the gate uses distances only, and
-the orientation intervals move with θ (their half-widths, relative to θ, do not change).
-Therefore the fused location set and the orientation half-width depend on θ only through its
-*beam phase* ``(θ − θ₀) mod δ``. :func:`predict_uncertainty` accepts poses in any order, groups
-them by ``(x, y, beam phase)`` (phases equal within :data:`BEAM_PHASE_TOL` of δ), casts once per
-group and broadcasts; with a partial field of view every pose is its own group.
-:func:`predict_uncertainty_grid` is the grid form (``xs × ys × thetas``).
+θ-invariance (full-circle field of view, laser on the rotation axis). With ``fov = 2π`` and
+uniformly spaced beams ``βᵢ = β₀ + iδ`` (``δ = 2π/B``; the symmetric spread ``β₀ = −π`` or
+explicit uniform bearings) on a laser mounted at the robot's origin (any mount heading),
+poses ``(x, y, θ)`` and ``(x, y, θ + kδ)`` cast the same world-frame rays, so they see the same
+world points with the beam indices shifted by ``k``. Every quantity above is invariant under
+that rotation: the strips are in world coordinates and their bounds use ``ρᵢ cos(φ − βᵢ)``
+(invariant when φ and βᵢ shift together), the gate uses distances only, and the orientation
+intervals move with θ (their half-widths, relative to θ, do not change). Therefore the fused
+location set and the orientation half-width depend on θ only through its *beam phase*
+``(θ − θ₀) mod δ`` (:func:`rotation_step` gives δ). :func:`predict_uncertainty` accepts poses in
+any order, groups them by ``(x, y, beam phase)`` (phases equal within :data:`BEAM_PHASE_TOL` of
+δ), casts once per group and broadcasts. With any other layout (a partial field of view,
+irregular bearings) or a laser off the rotation axis (a turn moves it) every pose is its own
+group, cast with the sensor's bearings and mount. :func:`predict_uncertainty_grid` is the grid
+form (``xs × ys × thetas``).
 """
 
 from __future__ import annotations
@@ -64,7 +68,6 @@ from ..tolerances import BEAM_PHASE_TOL
 from ..validation import check_positive, check_shape
 from ..world.laser import LaserSensor
 from ..world.maps import WorldMap
-from ..world.raycast import cast_scan
 from .config import CEstimatorConfig
 from .core import (
     LINE_ACTIVE,
@@ -79,7 +82,7 @@ from .core import (
     workspace_record,
 )
 from .lines import point_error_bound
-from .records import line_params, segment_table
+from .records import laser_record, line_params, segment_table
 
 __all__ = [
     "LINE_ACTIVE",
@@ -91,6 +94,7 @@ __all__ = [
     "predict_constraints",
     "predict_uncertainty",
     "predict_uncertainty_grid",
+    "rotation_step",
 ]
 
 _CHUNK = 2048  # poses cast at once (bounds the memory of the (chunk, B) scans)
@@ -210,7 +214,7 @@ class _Setup:
         self.config = config
         self.sensor = sensor
         self.world = world
-        self.beta = np.ascontiguousarray(sensor.beam_angles, dtype=np.float64)
+        self.laser = laser_record(sensor)  # β̃ = β + m_θ and the mount
 
 
 class _Location(NamedTuple):
@@ -246,7 +250,7 @@ def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
     for s in range(0, P if K else 0, _CHUNK):
         e = min(P, s + _CHUNK)
         q = np.ascontiguousarray(poses[s:e])
-        ranges, segs = cast_scan(setup.world, q, setup.beta, setup.sensor.max_range)
+        ranges, segs = setup.sensor.ideal_scans(setup.world, q)  # from p ⊕ mount
         step = _BatchPass(setup, q, np.ascontiguousarray(ranges), np.ascontiguousarray(segs),
                           prior)
         gating_passes(e - s, n_passes, step)  # the loop the estimator runs, batched
@@ -336,7 +340,7 @@ class _BatchPass:
         mu = -1.0 if (k > 0 or cfg.max_unexplained is None or self.prior is None) \
             else float(cfg.max_unexplained)
         st = self.setup
-        pass_rows(rows, st.beta, self.ranges, self.segs, self.d2, st.seg, st.ws, st.lp,
+        pass_rows(rows, st.laser, self.ranges, self.segs, self.d2, st.seg, st.ws, st.lp,
                   self._gate(k), mu, self.tmp, self.parallel)
         if k == 0:  # a row without a line reports pass 1's codes and the prior arc
             for o, t in zip(self.out, self.tmp, strict=True):
@@ -367,15 +371,30 @@ def _as_poses(poses: ArrayLike) -> FloatArray:
     return check_shape(q, (None, 3), "poses")
 
 
+def rotation_step(sensor: LaserSensor) -> float | None:
+    """The heading step δ under which the prediction is invariant, or None (module docstring).
+
+    δ is the beam spacing of a full circle of uniformly spaced beams (:attr:`LaserSensor.fov`
+    ``= 2π``: the symmetric spread or explicit uniform bearings) on a laser at the robot's
+    rotation axis (mount ``x = y = 0``; any mount heading): a turn of the robot by δ then maps
+    each beam's world ray onto its neighbour's. Any other layout (a partial field of view,
+    irregular bearings) or a laser off the axis (a turn moves it) has no such step: every
+    heading is its own prediction. The SUF field counts its distinct casts with it.
+    """
+    if sensor.fov < 2.0 * math.pi or sensor.mount[0] != 0.0 or sensor.mount[1] != 0.0:
+        return None
+    return sensor.beam_step
+
+
 def _groups(sensor: LaserSensor, poses: FloatArray) -> tuple[IntArray, IntArray]:
     """Representative row of each group and the group of every pose.
 
-    Full circle: group by exact ``(x, y)`` and the beam phase of θ (within BEAM_PHASE_TOL·δ);
-    partial field of view: one group per distinct pose.
+    With a :func:`rotation_step` δ: group by exact ``(x, y)`` and the beam phase of θ (within
+    BEAM_PHASE_TOL·δ); without one: one group per distinct pose.
     """
     P = poses.shape[0]
-    if sensor.fov >= 2.0 * math.pi:
-        step = sensor.beam_step
+    step = rotation_step(sensor)
+    if step is not None:
         ph = np.mod(poses[:, 2], step) / step  # beam phase in [0, 1)
         ph_key = np.round(ph / BEAM_PHASE_TOL).astype(np.int64)
         ph_key[ph_key >= round(1.0 / BEAM_PHASE_TOL)] = 0  # a phase of 1 is a phase of 0
@@ -490,8 +509,9 @@ def predict_uncertainty(
 
     Notes
     -----
-    The fast path: poses are grouped by ``(x, y, beam phase)`` for a full-circle sensor (see
-    the module docstring), each group is cast and fused once, and the results broadcast.
+    The fast path: poses are grouped by ``(x, y, beam phase)`` when the sensor has a
+    :func:`rotation_step` (see the module docstring), each group is cast and fused once, and
+    the results broadcast.
     """
     _check_inputs(world, sensor)
     if not isinstance(prior, PriorModel):

@@ -17,16 +17,20 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .._numba import kernel_array
 from .._typing import FloatArray
+from ..world.laser import LaserSensor
 from ..world.maps import WorldMap
 from .lines import LineBoundConfig
 
 __all__ = [
     "GateState",
+    "LaserRecord",
     "LineParams",
     "SegmentTable",
     "WorkspacePrior",
     "gate_state",
+    "laser_record",
     "line_params",
     "segment_table",
     "workspace_prior",
@@ -76,6 +80,29 @@ class WorkspacePrior(NamedTuple):
     slab_a: FloatArray
     slab_lo: FloatArray
     slab_hi: FloatArray
+
+
+class LaserRecord(NamedTuple):
+    """The laser as the cycle's kernels read it: beam directions and position on the robot.
+
+    Attributes
+    ----------
+    bearings : ndarray, shape (B,)
+        ``β̃ᵢ = βᵢ + m_θ``: each beam's direction in the robot frame (``βᵢ`` the nominal bearing
+        in the laser's frame, ``m_θ`` the mount's heading).
+    mount_x, mount_y : float
+        The laser's position ``m = (m_x, m_y)`` in the robot frame (in).
+
+    Notes
+    -----
+    A return ``(ρᵢ, βᵢ)`` is the point ``ρᵢu(β̃ᵢ)`` relative to the laser and ``m + ρᵢu(β̃ᵢ)`` in
+    the robot frame; the lines are fitted to the first (their normal points at the laser), the
+    strips are on the robot's position (``docs/theory.md``, "Line bounds" and "The gate").
+    """
+
+    bearings: FloatArray
+    mount_x: float
+    mount_y: float
 
 
 class LineParams(NamedTuple):
@@ -130,6 +157,12 @@ def line_params(lines: LineBoundConfig, trim_threshold: float,
     return LineParams(int(lines.min_points), int(lines.pairs_per_end),
                       float(lines.max_pair_sine), int(lines.robust_points),
                       float(trim_threshold), float(max_trim_fraction))
+
+
+def laser_record(sensor: LaserSensor) -> LaserRecord:
+    """The :class:`LaserRecord` of ``sensor`` (``β̃ = β + m_θ``; writeable C arrays)."""
+    mx, my, mt = sensor.mount
+    return LaserRecord(kernel_array(sensor.beam_angles + mt), float(mx), float(my))
 
 
 def segment_table(world: WorldMap) -> SegmentTable:

@@ -47,6 +47,7 @@ __all__ = ["LaserSensor", "Scan", "paper_sensor"]
 _TWO_PI = 2.0 * math.pi
 _NO_MOUNT = (0.0, 0.0, 0.0)
 _UNIFORM_RTOL = 1e-9  # explicit bearings within this (relative to the step) are uniform
+_SAME_LAYOUT_TOL = 1e-12  # a scan's bearings and mount match its sensor's to this (rad, in)
 
 
 def _mount3(mount: object, name: str = "mount") -> tuple[float, float, float]:
@@ -386,6 +387,34 @@ class LaserSensor:
         """The laser's poses ``p ⊕ mount`` for robot poses ``p`` (..., 3) (``p`` itself if none)."""
         return poses if self.mount == _NO_MOUNT else compose_pose(poses, self.mount)
 
+    def scan_ranges(self, scan: Scan) -> FloatArray:
+        """The ranges of ``scan`` (``inf``: no return), once it is checked to be this sensor's.
+
+        The estimators read a scan with this sensor's layout and bounds, so the scan must have
+        its beams: the same number, the same bearings (to 1e-12 rad each, NaN failing) and the
+        same mount (to 1e-12 in or rad). A real scan (:meth:`Scan.from_readings`) needs no
+        truth; its invalid beams are no returns.
+        """
+        if not isinstance(scan, Scan):
+            raise ValidationError(f"scan: expected a Scan, found {type(scan).__name__}")
+        beta = self.beam_angles
+        if scan.ranges.shape != beta.shape:
+            raise ValidationError(
+                f"scan: expected {beta.shape[0]} beams (the sensor's), found "
+                f"{scan.ranges.shape[0]}")
+        # |Δβ| ≤ 1e-12 per beam (np.allclose with rtol = 0, atol = 1e-12, without its overhead)
+        diff = np.abs(scan.angles - beta)
+        if not float(np.max(diff)) <= _SAME_LAYOUT_TOL:
+            i = int(np.argmax(~(diff <= _SAME_LAYOUT_TOL)))
+            raise ValidationError(
+                f"scan: expected the sensor's bearings, found angles[{i}] = {scan.angles[i]!r} "
+                f"where the sensor has {beta[i]!r}")
+        if scan.mount != self.mount and not all(abs(a - b) <= _SAME_LAYOUT_TOL for a, b in
+                                                zip(scan.mount, self.mount, strict=True)):
+            raise ValidationError(
+                f"scan: expected the sensor's mount {self.mount}, found {scan.mount}")
+        return np.where(scan.valid, scan.ranges, math.inf)
+
     def _drop_short(self, r: FloatArray, s: IntArray) -> None:
         """Mark the true ranges below ``min_range`` as no return, in place."""
         if self.min_range > 0.0:
@@ -396,7 +425,9 @@ class LaserSensor:
         return Scan._from_fresh(self.beam_angles, ranges, valid, segment, self.mount,
                                 self.min_range, self.max_range)
 
-    def ideal_scans(self, world: WorldMap, poses: ArrayLike) -> tuple[FloatArray, IntArray]:
+    def ideal_scans(self, world: WorldMap, poses: ArrayLike, *,
+                    beams: IntArray | slice | None = None,
+                    parallel: bool | None = None) -> tuple[FloatArray, IntArray]:
         """Error-free scans from many poses.
 
         Parameters
@@ -405,16 +436,21 @@ class LaserSensor:
             The map.
         poses : array_like, shape (P, 3)
             Robot poses ``(x, y, θ)`` in free space (the laser scans from ``p ⊕ mount``).
+        beams : array of int or slice, optional
+            The beams to cast (indices into :attr:`beam_angles`); default all.
+        parallel : bool or None
+            Kernel choice of :func:`~setfusion.world.raycast.cast_scan` (None: automatic).
 
         Returns
         -------
         ranges : ndarray, shape (P, B)
-            ``inf`` where no return.
+            ``inf`` where no return (B the number of beams cast).
         segment : ndarray of int64, shape (P, B)
             Index into ``world.segments``, ``-1`` where no return.
         """
         q = self.laser_poses(check_shape(poses, (None, 3), "poses"))
-        r, s = cast_scan(world, q, self.beam_angles, self.max_range)
+        angles = self.beam_angles if beams is None else self.beam_angles[beams]
+        r, s = cast_scan(world, q, angles, self.max_range, parallel=parallel)
         self._drop_short(r, s)
         return r, s
 
