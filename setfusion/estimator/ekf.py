@@ -61,7 +61,7 @@ from .records import WorkspacePrior, laser_record, line_params, segment_table
 from .state import Consensus
 
 __all__ = ["EkfConfig", "EkfLocalizer", "EkfUpdateResult", "increment_jacobians",
-           "motion_jacobians", "project_to_halfplanes"]
+           "line_measurement", "motion_jacobians", "project_to_halfplanes"]
 
 
 @dataclass(frozen=True)
@@ -178,6 +178,24 @@ def increment_jacobians(pose: ArrayLike, increment: OdometryIncrement
     F = np.array([[1.0, 0.0, -dx * sn - dy * c], [0.0, 1.0, dx * c - dy * sn], [0.0, 0.0, 1.0]])
     G = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
     return F, G
+
+
+def line_measurement(pose: FloatArray, alpha: float, r: float,
+                     mount: tuple[float, float] = (0.0, 0.0)) -> tuple[FloatArray, Matrix]:
+    """The line ``h(x)`` of map segment ``(αₘ, rₘ)`` seen from ``pose`` and its Jacobian ``H``.
+
+    ``h = (αₘ − θ, rₘ − n(αₘ)ᵀt − n(αₘ − θ)ᵀm)``: the normal angle relative to the robot's
+    heading and the distance from the laser at ``m`` (robot frame; the module docstring).
+    """
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    h = np.array([alpha - pose[2], r - ca * pose[0] - sa * pose[1]])  # the laser at 0
+    H = np.array([[0.0, 0.0, -1.0], [-ca, -sa, 0.0]])
+    mx, my = mount
+    if mx != 0.0 or my != 0.0:  # the laser at m: − n(αₘ − θ)ᵀm, and its θ-derivative
+        cr, sr = math.cos(alpha - pose[2]), math.sin(alpha - pose[2])
+        h[1] -= cr * mx + sr * my
+        H[1, 2] = cr * my - sr * mx  # ∂/∂θ of −n(αₘ − θ)ᵀm = n′(αₘ − θ)ᵀm
+    return h, H
 
 
 PROJECTION_SWEEPS = 8
@@ -338,16 +356,9 @@ class EkfLocalizer:
         used: list[int] = []
         x_hat = self.mean.copy()
         P = self.covariance.copy()
-        mx, my = self._mount
         for k, z, R in measurements:
-            a, r = float(self._alpha[k]), float(self._r[k])
-            ca, sa = math.cos(a), math.sin(a)
-            h = np.array([a - x_hat[2], r - ca * x_hat[0] - sa * x_hat[1]])  # h(x), laser at 0
-            H = np.array([[0.0, 0.0, -1.0], [-ca, -sa, 0.0]])
-            if mx != 0.0 or my != 0.0:  # the laser at m: − n(αₘ − θ)ᵀm, its θ-derivative
-                cr, sr = math.cos(a - x_hat[2]), math.sin(a - x_hat[2])
-                h[1] -= cr * mx + sr * my
-                H[1, 2] = cr * my - sr * mx  # ∂/∂θ of −n(αₘ − θ)ᵀm: n′(αₘ − θ)ᵀm
+            h, H = line_measurement(x_hat, float(self._alpha[k]), float(self._r[k]),
+                                    self._mount)
             nu = z - h
             nu[0] = float(wrap_angle(nu[0]))  # innovation on the circle
             S = H @ P @ H.T + R
