@@ -34,11 +34,12 @@ def world() -> WorldMap:
     return load_paper_map()
 
 
-def _free_poses(world: WorldMap, n: int, rng: np.random.Generator) -> np.ndarray:
+def _free_poses(world: WorldMap, n: int, rng: np.random.Generator,
+                clearance: float = 9.0) -> np.ndarray:
     out = []
     while len(out) < n:
         xy = rng.uniform([0, 0], [180, 120], (4 * n, 2))
-        out.extend(xy[free_mask(world, xy, 9.0)].tolist())
+        out.extend(xy[free_mask(world, xy, clearance)].tolist())
     xy = np.array(out[:n])
     return np.column_stack([xy, rng.uniform(-math.pi, math.pi, n)])
 
@@ -85,6 +86,24 @@ def test_default_prediction_equals_default_estimator_partial_fov(world: WorldMap
                          range_error=0.5, bearing_error=math.radians(0.25))
     rng = np.random.default_rng(int(fov_deg))
     poses = _free_poses(world, 20, rng)
+    assert _assert_prediction_equals_estimate(world, sensor, poses, rng) >= 10
+
+
+@pytest.mark.parametrize("layout", ["carmen", "irregular"])
+def test_default_prediction_equals_default_estimator_for_real_layouts(world: WorldMap,
+                                                                      layout: str) -> None:
+    # explicit bearings and a mount off the robot's axis (the laser 10 in ahead of the centre;
+    # an irregular list, turned, with a minimum range): every pose its own prediction
+    eb = math.radians(0.25)
+    if layout == "carmen":
+        sensor = LaserSensor.uniform(-0.5 * math.pi, math.radians(1.0), 180, max_range=80.0,
+                                     range_error=0.5, bearing_error=eb, mount=(10.0, 0.0, 0.0))
+    else:
+        beta = np.sort(np.random.default_rng(9).uniform(-2.5, 2.5, 140))
+        sensor = LaserSensor(bearings=tuple(beta.tolist()), max_range=80.0, min_range=4.0,
+                             range_error=0.5, bearing_error=eb, mount=(-5.0, 3.0, 0.4))
+    rng = np.random.default_rng(len(layout))
+    poses = _free_poses(world, 20, rng, clearance=15.0)  # the laser in free space too
     assert _assert_prediction_equals_estimate(world, sensor, poses, rng) >= 10
 
 
