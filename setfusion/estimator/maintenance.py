@@ -16,8 +16,9 @@ both through one enclosure rule) and the new location set is ``ω ⊕ E_S``.
   (``turn_scale``, ``turn_noise``, ``distance_scale``, ``distance_noise``, ``drift_per_inch``,
   ``heading_noise``). Its displacement set is an annular sector (below). This is the exact
   case of a command, kept as such: the general increment's box (next item) is axis-aligned in
-  the robot frame and cannot express errors along and across the command's direction, so a
-  command's errors written as increment bounds would give a much larger set.
+  the robot frame and cannot express errors along and across the command's direction (the
+  smallest box holding a command's sector gives up to about twice its ellipse's area,
+  ``docs/theory.md``, "Maintenance").
 * A general **increment** (:class:`~setfusion.world.odometry.OdometryIncrement`) with
   :class:`~setfusion.world.odometry.IncrementBounds` (a logged robot: backwards, sideways,
   turning while driving), or a command read as its increment
