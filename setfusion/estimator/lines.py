@@ -1,10 +1,13 @@
 """Lines fitted to range points, with guaranteed bounds on their parameters.
 
-A line in the robot (sensor) frame is ``{q : n(φ)ᵀq = p}`` with ``n(φ) = (cos φ, sin φ)``.
-Convention: the normal points from the line towards the sensor, so ``p ≤ 0`` (``−p`` is the
-distance from the sensor to the line). A map edge seen from free space has its outward normal
-pointing at the robot, so with this convention the robot-frame line of map edge ``m`` is
-``φ = αₘ − θ``, ``p = rₘ − n(αₘ)ᵀt`` (the paper's section 4.1; ``docs/theory.md``, "Line bounds").
+A line in the sensor's frame is ``{q : n(φ)ᵀq = p}`` with ``n(φ) = (cos φ, sin φ)``, the points
+``q = ρ u(β)`` measured from the laser (the estimators give the bearings in the robot's axes,
+``β + m_θ`` for a laser mounted with heading ``m_θ``). Convention: the normal points from the
+line towards the laser, so ``p ≤ 0`` (``−p`` is the distance from the laser to the line). A map
+edge seen from free space has its outward normal pointing at the laser, so with this convention
+the line of map edge ``m`` is ``φ = αₘ − θ``, ``p = rₘ − n(αₘ)ᵀs`` with ``s`` the laser's
+position (``t`` for a laser at the robot's origin; the paper's section 4.1; ``docs/theory.md``,
+"Line bounds", which also gives the strip on the robot's position for a mounted laser).
 
 The bounds (a guarantee, not a standard deviation)
 --------------------------------------------------
@@ -164,7 +167,7 @@ class LineBoundConfig:
 
 @dataclass(frozen=True)
 class LineFit:
-    """A fitted line with guaranteed parameter bounds (robot frame).
+    """A fitted line with guaranteed parameter bounds (about the laser, module docstring).
 
     Attributes
     ----------
