@@ -645,7 +645,7 @@ class CEstimator:
         k = ln.segment
         return line_strip(ln.rho, ln.beta, ln.d, ln.fit.phi_lo, ln.fit.phi_hi,
                           float(self._alpha[k]), float(self._r[k]), c0, lo, hi, self._lp.robust,
-                          self._laser)
+                          *self._mount)
 
     def _strip(self, ln: _Line, b: LineStrip) -> Strip:
         """The :class:`~setfusion.sets.Strip` ``lo ≤ n(αₘ)ᵀt ≤ hi`` of a bound with status 0."""

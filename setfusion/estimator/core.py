@@ -305,7 +305,7 @@ def line_interval(alpha_k: float, phi_lo: float, phi_hi: float) -> tuple[float, 
 @njit(cache=True)
 def line_strip(rho: FloatArray, beta: FloatArray, d: FloatArray, phi_lo: float, phi_hi: float,
                alpha_k: float, r_k: float, c0: float, lo: float, hi: float,
-               robust: int, laser: LaserRecord) -> LineStrip:
+               robust: int, mount_x: float, mount_y: float) -> LineStrip:
     """The strip of one line over the fused orientation ``Θ̂ = c₀ + [lo, hi]`` (the one builder).
 
     ``Φ′ = Φ ∩ (αₘ − Θ̂)``; the bound ``[p₋, p₊]`` over Φ′ on the line's distance from the laser,
@@ -313,8 +313,8 @@ def line_strip(rho: FloatArray, beta: FloatArray, d: FloatArray, phi_lo: float, 
     β̃ᵢ of :class:`~setfusion.estimator.records.LaserRecord`), which must stay ``< 0`` (the laser
     on the normal's side: the normal's sign, :func:`~setfusion.estimator.lines.p_stage`); and
     the strip ``rₘ − p̄₊ ≤ n(αₘ)ᵀt ≤ rₘ − p̄₋`` on the robot's position, ``[p̄₋, p̄₊]`` the same
-    bound for the robot-frame points ``m + ρᵢu(βᵢ)`` (``p̄ = rₘ − n(αₘ)ᵀt``; ``p̄ = p`` for a
-    laser at the robot's origin).
+    bound for the robot-frame points ``m + ρᵢu(βᵢ)``, ``m = (mount_x, mount_y)`` the laser's
+    position (``p̄ = rₘ − n(αₘ)ᵀt``; ``p̄ = p`` for a laser at the robot's origin).
 
     Notes
     -----
@@ -329,7 +329,7 @@ def line_strip(rho: FloatArray, beta: FloatArray, d: FloatArray, phi_lo: float, 
     if st != 0:
         return LineStrip(f_lo, f_hi, nan, nan, nan, nan, st)
     s_lo, s_hi = p_lo, p_hi
-    mx, my = laser.mount_x, laser.mount_y
+    mx, my = mount_x, mount_y
     if mx != 0.0 or my != 0.0:  # the robot-frame points m + ρᵢu(βᵢ), in polar form
         rr = np.empty(n)
         bb = np.empty(n)
@@ -414,7 +414,7 @@ def _pass_row(g: int, laser: LaserRecord, ranges: FloatArray, segs: np.ndarray, 
                 dd[j] = d[b]
                 j += 1
         ls = line_strip(rr, bt, dd, sl.phi_lo[k], sl.phi_hi[k], seg.alpha[k], seg.r[k], c0, lo,
-                        hi, lp.robust, laser)
+                        hi, lp.robust, laser.mount_x, laser.mount_y)
         out.code[g, k] = ls.status
         if ls.status != 0:
             continue
