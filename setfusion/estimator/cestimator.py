@@ -377,7 +377,9 @@ class CEstimator:
     world : WorldMap
         The map 𝓜 (its visible segments).
     sensor : LaserSensor
-        The laser and its declared error bounds.
+        The laser and its declared error bounds: any field of view and bearing layout, and its
+        mount on the robot (the scans are read with it, the lines fitted about it, the
+        consensus is the robot's pose; ``docs/theory.md``, "Line bounds" and "The gate").
     config : CEstimatorConfig, optional
         Parameters (defaults: N = 57 hypotheses, ``min_points = 6``, closed-form fusion).
 
