@@ -38,7 +38,7 @@ from setfusion.world import (
     paper_sensor,
     relative_pose,
 )
-from setfusion.world.maps import load_map
+from setfusion.world.loader import load_map
 
 ERRORS = {"range_error": 0.4, "bearing_error": math.radians(0.2), "range_bias": 0.1,
           "bearing_bias": math.radians(0.05)}
