@@ -35,7 +35,8 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, field_validator, 
 
 from setfusion.errors import ConfigError
 from setfusion.tolerances import DECLARED_BOUND_ATOL, DECLARED_BOUND_RTOL
-from setfusion.world.odometry import ERROR_FIELDS, OdometryErrorBounds
+from setfusion.world.odometry import ERROR_FIELDS, IncrementBounds, OdometryErrorBounds
+from setfusion.world.rosmap import INCHES_PER_METRE
 from setfusion.yamlio import load_yaml
 
 # strict: a bool or a string is not a number (``legs: true`` is refused, not taken as 1)
@@ -60,7 +61,7 @@ MAX_GRID_CELLS: int = 50_000_000
 """Most cells (x · y · θ) of the planner's field grid on the config's map (resource bound)."""
 
 SHIPPED_CONFIGS = ("default", "paper_base", "test1", "test2", "test3", "test4", "test5",
-                   "certified_doors", "certified_pillars")
+                   "certified_doors", "certified_pillars", "replay_default")
 """Names of the configs shipped as package data in ``experiments/configs``."""
 
 PAPER_TESTS = ("test1", "test2", "test3", "test4")
@@ -697,6 +698,141 @@ class OutputConfig(_Model):
     figure_format: Literal["png", "svg", "pdf"] = "png"
 
 
+# ----------------------------------------------------------------------------- replay
+class ReplaySensorBounds(_Model):
+    """The laser's declared error bounds for a replayed log (from its specification).
+
+    Attributes
+    ----------
+    range_error_m : float
+        Bound on the range error of one reading (metres): the sensor's systematic plus its
+        statistical error. The map's own error (:class:`ReplayMapSettings`) is added to it.
+    bearing_error_deg : float
+        Bound on the bearing error of one beam (degrees, < 180): where in the beam's spot the
+        return may come from.
+    max_range_m : float, optional
+        The laser's maximum range (metres), used only when the log declares none (a reading at
+        or above it is no return; the estimators predict up to it).
+    """
+
+    range_error_m: NonNegFloat = 0.06
+    bearing_error_deg: Annotated[float, Field(strict=True, ge=0.0, lt=180.0)] = 0.43
+    max_range_m: PosFloat | None = None
+
+
+class ReplayMapSettings(_Model):
+    """How a ROS map is read for a replay, and its declared error.
+
+    Attributes
+    ----------
+    simplify : float
+        Douglas–Peucker tolerance of the import, in cells, in [0, 1]
+        (:func:`setfusion.world.rosmap.load_ros_map`).
+    error_cells : float
+        Declared distance (in cells of the map read) within which every imported wall lies of
+        the surface it stands for; ``error_cells × resolution`` is added to the laser's range
+        bound.
+    """
+
+    simplify: Annotated[float, Field(strict=True, ge=0.0, le=1.0)] = 0.5
+    error_cells: NonNegFloat = 1.5
+
+
+class ReplayOdometryBounds(_Model):
+    """Declared bounds of a robot-frame odometry increment (:class:`IncrementBounds`).
+
+    For a reported increment of translation length d (metres) and turn dθ°:
+    ``|e_x| ≤ dx_noise_m + dx_scale·d``, ``|e_y| ≤ dy_noise_m + dy_scale·d`` and
+    ``|e_θ| ≤ dtheta_noise_deg + dtheta_scale·|dθ°| + dtheta_per_m_deg·d`` (degrees).
+
+    Attributes
+    ----------
+    dx_noise_m, dx_scale : float
+        Forward error: additive (m) and per metre driven.
+    dy_noise_m, dy_scale : float
+        Sideways error: additive (m) and per metre driven.
+    dtheta_noise_deg, dtheta_scale, dtheta_per_m_deg : float
+        Heading error: additive (deg), per degree turned, and per metre driven (deg/m).
+    """
+
+    dx_noise_m: NonNegFloat = 0.02
+    dx_scale: NonNegFloat = 0.05
+    dy_noise_m: NonNegFloat = 0.02
+    dy_scale: NonNegFloat = 0.05
+    dtheta_noise_deg: NonNegFloat = 1.0
+    dtheta_scale: NonNegFloat = 0.05
+    dtheta_per_m_deg: NonNegFloat = 2.0
+
+    def to_bounds(self) -> IncrementBounds:
+        """The :class:`~setfusion.world.odometry.IncrementBounds` in inches and radians."""
+        k = INCHES_PER_METRE
+        return IncrementBounds(
+            dx_noise=self.dx_noise_m * k, dx_scale=self.dx_scale,
+            dy_noise=self.dy_noise_m * k, dy_scale=self.dy_scale,
+            dtheta_noise=math.radians(self.dtheta_noise_deg), dtheta_scale=self.dtheta_scale,
+            dtheta_per_inch=math.radians(self.dtheta_per_m_deg) / k)  # (deg/m) → (rad/in)
+
+
+class ReplayPrior(_Model):
+    """The prior of the ``single`` and ``track`` replays, around a reference pose.
+
+    Attributes
+    ----------
+    radius : float
+        Radius of the prior disk (inches).
+    heading_halfwidth_deg : float
+        Half-width of the prior heading interval (degrees, < 180).
+    """
+
+    radius: PosFloat = 20.0
+    heading_halfwidth_deg: Annotated[float, Field(strict=True, gt=0.0, lt=180.0)] = 5.0
+
+
+class ReplayGlobalSettings(_Model):
+    """The ``global`` replay: restarts from the whole free space.
+
+    Attributes
+    ----------
+    starts : int
+        Starts spread evenly along the replayed scans (at most one per scan).
+    window : int
+        Scans after a start within which it must reach an informative set to count as
+        converged.
+    """
+
+    starts: Annotated[int, Field(strict=True, ge=1, le=100_000)] = 10
+    window: Annotated[int, Field(strict=True, ge=1, le=100_000)] = 20
+
+
+class ReplayConfig(_Model):
+    """Replaying a real log (``python -m experiments replay``): bounds, prior, map import.
+
+    The estimators' own settings are the config's ``localization`` section (rings, gate,
+    fusion, q, maintenance) and ``robot.radius`` (the workspace prior), as for a run;
+    ``localization.kind`` and ``localization.initial`` are not read by a replay (the
+    C-estimator always runs, from :attr:`prior`).
+
+    Attributes
+    ----------
+    sensor : ReplaySensorBounds
+        The laser's declared bounds.
+    map : ReplayMapSettings
+        The map's import and its declared error.
+    odometry : ReplayOdometryBounds
+        The declared bounds of an odometry increment (what synthetic odometry obeys).
+    prior : ReplayPrior
+        The prior around a reference pose (``single``, and ``track`` at its first scan).
+    global_mode : ReplayGlobalSettings
+        The starts of the ``global`` replay.
+    """
+
+    sensor: ReplaySensorBounds = ReplaySensorBounds()
+    map: ReplayMapSettings = ReplayMapSettings()
+    odometry: ReplayOdometryBounds = ReplayOdometryBounds()
+    prior: ReplayPrior = ReplayPrior()
+    global_mode: ReplayGlobalSettings = ReplayGlobalSettings()
+
+
 class ExperimentConfig(_Model):
     """One experiment: everything a run of the path tracker needs.
 
@@ -712,6 +848,8 @@ class ExperimentConfig(_Model):
         A shipped map name (``"paper"``) or a path to a map YAML file.
     robot, sensor, odometry, path, localization, delay, monitor, output
         See the respective models.
+    replay : ReplayConfig
+        Replaying a real log (only ``python -m experiments replay`` reads it).
     legs : int
         Traversals of the path (leg 1 s → g, leg 2 g → s, ...).
     seed : int
@@ -732,6 +870,7 @@ class ExperimentConfig(_Model):
     delay: DelayConfig = DelayConfig()
     monitor: MonitorConfig = MonitorConfig()
     output: OutputConfig = OutputConfig()
+    replay: ReplayConfig = ReplayConfig()
 
     @model_validator(mode="after")
     def _monitor_needs_a_set(self) -> ExperimentConfig:

@@ -4,14 +4,23 @@ A localizer holds no state of its own between calls: its :class:`Belief` is an i
 (the pose navigated from, the set, and the filter's own state), and
 
 * ``initial(pose)`` gives the belief around a start configuration;
-* ``predict(belief, command)`` maintains it over one odometry increment (a
-  :class:`~setfusion.world.odometry.MotionCommand`);
+* ``predict(belief, motion)`` maintains it over one odometry motion: a
+  :class:`~setfusion.world.odometry.MotionCommand` (the simulated robot's), or a general
+  :class:`~setfusion.world.odometry.OdometryIncrement` (a logged robot's), whose declared
+  bounds the localizer was built with (:class:`~setfusion.world.odometry.OdometryErrorBounds`
+  or :class:`~setfusion.world.odometry.IncrementBounds`);
 * ``correct(belief, scan)`` localizes from one scan and returns a :class:`Correction` (the new
   belief, the estimator's status, the constraints used and rejected, the wall time).
 
-So the path tracker (:mod:`experiments.tracker`) and any other driver of scans and odometry
-(a replay of a logged run) use the same four adapters. :func:`make_localizer` builds the
-config's localizer, or one of the baselines of :data:`BASELINES`, on a prepared setup.
+So the path tracker (:mod:`experiments.tracker`) and the replay of a logged run
+(:mod:`experiments.replay`) use the same four adapters. :func:`make_localizer` builds the
+config's localizer, or one of the baselines of :data:`BASELINES`, on a prepared setup
+(:class:`LocalizerSetup`).
+
+A localizer that can start from the whole free space, with no pose to start around, also has
+``initial_global(prior)`` (:class:`GlobalLocalizer`, the prior a :class:`GlobalPrior`); the
+replay's ``global`` mode uses it where a localizer has it, and reports the prior itself where
+it has not.
 
 Notes
 -----
@@ -33,13 +42,25 @@ from setfusion.errors import ConfigError, SolverError
 from setfusion.estimator.maintenance import maintain
 from setfusion.estimator.state import Consensus
 from setfusion.sets import AngleInterval, Ellipsoid
-from setfusion.world.odometry import MotionCommand, OdometryErrorBounds, odometer_pose
+from setfusion.world.odometry import (
+    IncrementBounds,
+    MotionCommand,
+    OdometryErrorBounds,
+    OdometryIncrement,
+    odometer_pose,
+)
 
 if TYPE_CHECKING:
     from setfusion.estimator.cestimator import CEstimatorConfig
+    from setfusion.world.laser import LaserSensor
+    from setfusion.world.maps import WorldMap
 
     from .config import ExperimentConfig
-    from .runner import Setup
+
+Motion = MotionCommand | OdometryIncrement
+"""One odometry motion: a turn-then-drive command or a robot-frame increment."""
+MotionBounds = OdometryErrorBounds | IncrementBounds
+"""The declared bounds of such motions."""
 
 __all__ = [
     "BASELINES",
@@ -47,8 +68,13 @@ __all__ = [
     "Correction",
     "DeadReckoningLocalizer",
     "EkfTrackerLocalizer",
+    "GlobalLocalizer",
+    "GlobalPrior",
     "Localizer",
+    "LocalizerSetup",
     "MclTrackerLocalizer",
+    "Motion",
+    "MotionBounds",
     "ParticleBelief",
     "SetMembershipLocalizer",
     "cestimator_config",
@@ -139,12 +165,39 @@ class Localizer(Protocol):
         """The initial belief around the start configuration ``pose``."""
         ...
 
-    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
-        """Maintenance over one executed command (odometry)."""
+    def predict(self, belief: Belief, command: Motion) -> Belief:
+        """Maintenance over one odometry motion."""
         ...
 
     def correct(self, belief: Belief, scan: Any) -> Correction:
         """Localization from one scan."""
+        ...
+
+
+@dataclass(frozen=True)
+class GlobalPrior:
+    """What is known without a pose to start around: the robot is in the map's free space.
+
+    Attributes
+    ----------
+    world : WorldMap
+        The map (its free space, ``world.free_space``, holds the robot's position).
+    location : Ellipsoid
+        An ellipse containing the free space.
+    orientation : AngleInterval
+        The heading interval (the whole circle when the heading is unknown).
+    """
+
+    world: WorldMap
+    location: Ellipsoid
+    orientation: AngleInterval
+
+
+class GlobalLocalizer(Localizer, Protocol):
+    """A localizer that can also start from a :class:`GlobalPrior`."""
+
+    def initial_global(self, prior: GlobalPrior) -> Belief:
+        """The initial belief when only ``prior`` is known."""
         ...
 
 
@@ -162,7 +215,7 @@ class SetMembershipLocalizer:
     ----------
     estimator : setfusion.estimator.cestimator.CEstimator
         The C-estimator (world, sensor, its config).
-    bounds : OdometryErrorBounds
+    bounds : OdometryErrorBounds or IncrementBounds
         Declared odometry bounds used by ``maintain``.
     position_radius, heading_halfwidth : float
         The initial consensus around the start.
@@ -171,7 +224,7 @@ class SetMembershipLocalizer:
     """
 
     estimator: Any
-    bounds: OdometryErrorBounds
+    bounds: MotionBounds
     position_radius: float = 1.0
     heading_halfwidth: float = 0.02
     criterion: Literal["volume", "trace"] = "volume"
@@ -182,7 +235,11 @@ class SetMembershipLocalizer:
         return _consensus_belief(
             Consensus.around(pose, self.position_radius, self.heading_halfwidth))
 
-    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
+    def initial_global(self, prior: GlobalPrior) -> Belief:
+        """The prior itself as the consensus: no global search (the set stays sound)."""
+        return _consensus_belief(Consensus(prior.location, prior.orientation))
+
+    def predict(self, belief: Belief, command: Motion) -> Belief:
         """X̃ = maintain(X̂, command)."""
         return _consensus_belief(
             maintain(belief.state, command, self.bounds, criterion=self.criterion))
@@ -218,7 +275,7 @@ class DeadReckoningLocalizer:
 
     Parameters
     ----------
-    bounds : OdometryErrorBounds
+    bounds : OdometryErrorBounds or IncrementBounds
         Declared odometry bounds (for the maintained set).
     position_radius, heading_halfwidth : float
         The initial set around the start.
@@ -226,7 +283,7 @@ class DeadReckoningLocalizer:
         Maintain the set (default) or carry the pose only.
     """
 
-    bounds: OdometryErrorBounds
+    bounds: MotionBounds
     position_radius: float = 1.0
     heading_halfwidth: float = 0.02
     track_set: bool = True
@@ -239,9 +296,10 @@ class DeadReckoningLocalizer:
         return _consensus_belief(
             Consensus.around(pose, self.position_radius, self.heading_halfwidth), pose)
 
-    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
-        """X̌ ← odometer_pose(X̌, command); the set is maintained alongside."""
-        pose = np.asarray(odometer_pose(belief.pose, command), dtype=float)
+    def predict(self, belief: Belief, command: Motion) -> Belief:
+        """X̌ ← odometer_pose(X̌, command) (X̌ ⊕ u° for an increment); the set is maintained."""
+        pose = np.asarray(odometer_pose(belief.pose, command) if isinstance(command, MotionCommand)
+                          else command.apply(belief.pose), dtype=float)
         if belief.state is None:
             return Belief(pose, None, None, None)
         return _consensus_belief(maintain(belief.state, command, self.bounds), pose)
@@ -292,8 +350,8 @@ class EkfTrackerLocalizer:
             [self.position_sigma**2, self.position_sigma**2, self.heading_sigma**2])
         return self._belief()
 
-    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
-        """EKF time update with the odometry command."""
+    def predict(self, belief: Belief, command: Motion) -> Belief:
+        """EKF time update with the odometry motion."""
         self._load(belief)
         self.ekf.predict(command)
         return self._belief()
@@ -336,7 +394,7 @@ class MclTrackerLocalizer:
         self.mcl.initialize(pose, self.position_radius, self.heading_halfwidth)
         return self._belief()
 
-    def predict(self, belief: Belief, command: MotionCommand) -> Belief:
+    def predict(self, belief: Belief, command: Motion) -> Belief:
         """Move the particles."""
         self.mcl.particles = belief.state
         self.mcl.predict(command)
@@ -373,7 +431,7 @@ declared odometry bounds and a floored bounded-box likelihood of the laser; ``de
 corrects nothing (its maintained odometric set is sound by construction)."""
 
 
-def cestimator_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> CEstimatorConfig:
+def cestimator_config(config: ExperimentConfig, bounds: MotionBounds) -> CEstimatorConfig:
     """The ``CEstimatorConfig`` of the config's localization (the localizer's and the planner's)."""
     from setfusion.estimator.cestimator import CEstimatorConfig
     from setfusion.estimator.matching import MatchingConfig
@@ -393,13 +451,43 @@ def cestimator_config(config: ExperimentConfig, bounds: OdometryErrorBounds) -> 
     )
 
 
-def make_localizer(setup: Setup, name: str | None = None, seed: int = 0) -> Localizer:
+class LocalizerSetup(Protocol):
+    """What :func:`make_localizer` reads of a setup (:class:`experiments.runner.Setup` has it).
+
+    Attributes
+    ----------
+    config : ExperimentConfig
+        Its ``localization`` section and ``robot.radius``.
+    world : WorldMap
+        The map.
+    sensor : LaserSensor
+        The laser and its declared bounds.
+    bounds : OdometryErrorBounds or IncrementBounds
+        The declared odometry bounds.
+    start_pose : ndarray, shape (3,)
+        Where the EKF starts before its first ``initial``.
+    """
+
+    @property
+    def config(self) -> ExperimentConfig: ...  # noqa: D102
+    @property
+    def world(self) -> WorldMap: ...  # noqa: D102
+    @property
+    def sensor(self) -> LaserSensor: ...  # noqa: D102
+    @property
+    def bounds(self) -> MotionBounds: ...  # noqa: D102
+    @property
+    def start_pose(self) -> Pose: ...  # noqa: D102
+
+
+def make_localizer(setup: LocalizerSetup, name: str | None = None, seed: int = 0) -> Localizer:
     """A localizer on a prepared setup: the config's, or the baseline ``name``.
 
     Parameters
     ----------
-    setup : experiments.runner.Setup
-        The world, sensor, declared bounds, start pose and config.
+    setup : LocalizerSetup
+        The world, sensor, declared bounds, start pose and config (an
+        :class:`experiments.runner.Setup`, or a replay's).
     name : str, optional
         A name of :data:`BASELINES` (its prior knowledge as stated there); ``None``: the
         config's ``localization.kind`` with the config's own settings.
