@@ -27,7 +27,16 @@
 * ``cache [--clear]`` — where the field and numba caches live and their sizes; ``--clear``
   deletes them;
 * ``compile [--no-progress]`` — compile every kernel a run needs now (a first run otherwise
-  compiles them as it reaches them).
+  compiles them as it reaches them);
+* ``map-from-log LOG --out DIR [--resolution-m M] [--split even|odd|all] [--scan-topic T
+  --odom-topic T --reference-topic T]`` — the occupancy map of a CARMEN log or a ROS bag
+  (``map.yaml`` + ``map.pgm`` in ROS ``map_server`` format, ``map.png``, ``map.json``;
+  :mod:`experiments.logmap`);
+* ``replay LOG --map MAP --out DIR [--config CFG] [--mode track|single|global]
+  [--split even|odd|all] [--every K] [--baselines ekf,mcl] [--seed S] [--scan-topic T
+  --odom-topic T --reference-topic T]`` — the C-estimator and the baselines over a log's scans,
+  judged against its reference poses (``scans.jsonl`` as it goes, ``replay.json``,
+  ``replay.md``, ``replay.png``; :mod:`experiments.replay`).
 
 On a first run (empty numba cache) ``run``, ``paper`` and ``compare`` compile the kernels the run
 needs later in a background process while the run compiles the first ones
@@ -151,6 +160,54 @@ class Progress:
             self.bar.refresh()
         if note:
             self.bar.set_postfix_str(note)
+
+
+class LineProgress:
+    """Progress as lines on stderr (for a log, not a terminal): one at each tenth of the total.
+
+    The same interface as :class:`Progress` (a context manager with ``step`` and ``close``).
+    """
+
+    def __init__(self, desc: str, unit: str, total: int | None = None,
+                 stream: TextIO | None = None) -> None:
+        self.desc, self.unit, self.total = desc, unit, total
+        self.stream = stream if stream is not None else sys.stderr
+        self.done = 0
+        self._said = -1
+        self._t0 = time.perf_counter()
+
+    def __enter__(self) -> LineProgress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Nothing to close (each line is complete)."""
+
+    def step(self, note: str = "", *, done: int | None = None,
+             total: int | None = None) -> None:
+        """One more item (or ``done`` in all, of ``total``); a line at each tenth."""
+        if total is not None:
+            self.total = total
+        self.done = self.done + 1 if done is None else done
+        if not self.total:
+            return
+        tenth = 10 * self.done // self.total
+        if tenth > self._said:
+            self._said = tenth
+            extra = f" ({note})" if note else ""
+            print(f"[{self.desc}] {self.done}/{self.total} {self.unit}, "
+                  f"{time.perf_counter() - self._t0:.1f} s{extra}", file=self.stream,
+                  flush=True)
+
+
+def progress_display(enabled: bool, desc: str, unit: str,
+                     total: int | None = None) -> Progress | LineProgress:
+    """A bar on a terminal, lines otherwise (:class:`LineProgress`), nothing when disabled."""
+    if enabled and not sys.stderr.isatty():
+        return LineProgress(desc, unit, total)
+    return Progress(enabled, desc, unit, total)
 
 
 class StageDisplay:
@@ -530,6 +587,100 @@ def _cmd_robustness(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------- real logs
+def _log_topic_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scan-topic", default="/scan", help="a bag's LaserScan topic (/scan)")
+    p.add_argument("--odom-topic", default="/odom",
+                   help="a bag's Odometry topic (/odom; 'none' for none)")
+    p.add_argument("--reference-topic", default=None,
+                   help="a bag's reference pose topic (PoseStamped or Odometry; default none)")
+
+
+def _topics(args: argparse.Namespace):  # noqa: ANN202 - experiments.logmap.LogTopics
+    from .logmap import LogTopics
+
+    return LogTopics(args.scan_topic, args.odom_topic, args.reference_topic)
+
+
+def _args_map_from_log(p: argparse.ArgumentParser) -> None:
+    p.add_argument("log", type=Path, help="a CARMEN log (.log, .log.gz) or a ROS 1/2 bag")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--resolution-m", type=float, default=0.05, help="cell size (m, 0.05)")
+    p.add_argument("--split", choices=("even", "odd", "all"), default="all",
+                   help="which scans (by position) make the map (all)")
+    _log_topic_args(p)
+
+
+def _cmd_map_from_log(args: argparse.Namespace, argv: list[str]) -> int:
+    from .logmap import build_log_map
+
+    out = output_dir(args.out)
+    data = build_log_map(args.log, out, resolution_m=args.resolution_m, split=args.split,
+                         topics=_topics(args), argv=argv)
+    sc, size = data["scans"], data["size_cells"]
+    print(f"{data['log']}: map of {size['width']} x {size['height']} cells at "
+          f"{data['resolution_m']:g} m from {sc['used']} of {sc['read']} scans "
+          f"(split {data['split']}) in {data['seconds']['total']:.1f} s; outputs in {out}")
+    return EXIT_OK
+
+
+def _percent(x: float | None) -> str:
+    return "n/a" if x is None else f"{100 * x:.1f} %"
+
+
+def _args_replay(p: argparse.ArgumentParser) -> None:
+    p.add_argument("log", type=Path, help="a CARMEN log (.log, .log.gz) or a ROS 1/2 bag")
+    p.add_argument("--map", type=Path, required=True,
+                   help="the map: a ROS map_server YAML (as map-from-log writes) or a polygon map")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--config", default="replay_default",
+                   help="config name or YAML path (its replay section; replay_default)")
+    p.add_argument("--mode", choices=("track", "single", "global"), default="track",
+                   help="track (default), single or global")
+    p.add_argument("--split", choices=("even", "odd", "all"), default="all",
+                   help="which scans (by position) are replayed (all)")
+    p.add_argument("--every", type=int, default=1, help="every K-th scan of the split (1)")
+    p.add_argument("--baselines", default="ekf,mcl",
+                   help="baselines beside the C-estimator: ekf,mcl (default), ekf, mcl or none")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of the synthetic odometry and of MCL (default: the config's)")
+    p.add_argument("--no-figures", action="store_true", help="do not write replay.png")
+    p.add_argument("--no-progress", action="store_true", help="no progress display")
+    _log_topic_args(p)
+
+
+def _cmd_replay(args: argparse.Namespace, argv: list[str]) -> int:
+    from .config import load_config
+    from .replay import ReplayOptions, parse_baselines, replay_log
+
+    options = ReplayOptions(mode=args.mode, split=args.split, every=args.every,
+                            baselines=parse_baselines(args.baselines), seed=args.seed)
+    cfg = load_config(args.config)
+    out = output_dir(args.out)
+
+    def notify(line: str) -> None:
+        print(line, file=sys.stderr, flush=True)
+
+    with progress_display(not args.no_progress, "replay", "scans") as bar:
+        data = replay_log(args.log, args.map, out, config=cfg, options=options,
+                          topics=_topics(args), argv=argv, notify=notify,
+                          figure=not args.no_figures,
+                          progress=lambda done, total: bar.step(done=done, total=total))
+    for name, s in data["estimators"].items():
+        cycle = s["cycle_ms_median"]
+        line = (f"{name}: containment {_percent(s['containment'])}, informative "
+                f"{_percent(s['informative'])}, median cycle "
+                + ("n/a" if cycle is None else f"{cycle:.1f} ms"))
+        if s["refused"]:
+            line += f" (refused: {s['refused']})"
+        print(line)
+    sc = data["scans"]
+    print(f"{data['mode']} replay of {sc['used']} scans ({sc['read']} read, split "
+          f"{data['split']}), odometry {data['odometry']['source']}, in "
+          f"{data['seconds']['replay']:.1f} s; outputs in {out}")
+    return EXIT_OK
+
+
 # ----------------------------------------------------------------------------- registry
 @dataclass(frozen=True)
 class Command:
@@ -555,6 +706,10 @@ COMMANDS: tuple[Command, ...] = (
     Command("cache", "where the field and numba caches are, their sizes", _args_cache,
             _cmd_cache),
     Command("compile", "compile every kernel a run needs, now", _args_compile, _cmd_compile),
+    Command("map-from-log", "an occupancy map (ROS map_server) from a laser log",
+            _args_map_from_log, _cmd_map_from_log),
+    Command("replay", "the estimators over a real log, against its reference poses",
+            _args_replay, _cmd_replay),
 )
 """Every subcommand of ``python -m experiments``, in help order."""
 
