@@ -16,8 +16,10 @@ The paper's section 5 (four tests on two C-paths, Table 1), as runnable experime
 * :mod:`~experiments.paper`, :mod:`~experiments.claims` — the four tests, the paper's claims
   checked on them, and the comparisons; :mod:`~experiments.robustness` — where they hold;
 * :mod:`~experiments.fusion_compare` — the fusion methods' accuracy on seeded cases;
-* :mod:`~experiments.plotting`, :mod:`~experiments.fusion_plots` — figures (imported on
-  demand);
+* :mod:`~experiments.logmap`, :mod:`~experiments.replay` — real laser logs: a map from a log, and
+  the replay of its scans through the estimators against its reference poses;
+* :mod:`~experiments.plotting`, :mod:`~experiments.fusion_plots`,
+  :mod:`~experiments.replay_plots` — figures (imported on demand);
 * :mod:`~experiments.cli` — ``python -m experiments COMMAND`` (``--help`` lists them).
 """
 
