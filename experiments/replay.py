@@ -63,7 +63,8 @@ scan on, with the reason; the others go on.
 **Bad input** (:class:`~setfusion.errors.ConfigError`, one line, exit status 2 in the CLI): a
 file that is none of the formats, a bag without the topics, a map that does not cover the
 log's reference poses (one farther than the map's declared error from its free space), a log
-whose scans do not share one beam layout, ``single`` or ``track`` without any reference pose.
+whose scans do not share one beam layout, ``single`` or ``track`` without any reference pose,
+``track`` or ``global`` without any odometry.
 
 Units: inches and radians in ``scans.jsonl``, unless a key says ``_deg``, ``_ms`` or ``_in2``.
 """
@@ -119,6 +120,7 @@ __all__ = [
 ]
 
 Mode = Literal["track", "single", "global"]
+Action = Literal["single", "start", "global", "continue", "skip"]
 MODES: tuple[str, ...] = ("track", "single", "global")
 """The replay modes (module docstring)."""
 BASELINE_NAMES: tuple[str, ...] = ("ekf", "mcl")
@@ -338,7 +340,7 @@ class _Step:
     position: int
     scan: LogScan
     odometry: Pose | None
-    action: Literal["single", "start", "global", "continue", "skip"]
+    action: Action
     reason: str = ""
     increment: OdometryIncrement | None = None
     start: int | None = None  # global: which start's stretch
@@ -353,6 +355,7 @@ def _plan(scans: Sequence[LogScan], odometry: np.ndarray, mode: Mode,
                                                   endpoint=False))}
     last_odo: Pose | None = None
     start_no, since = -1, 0
+    action: Action
     for k, s in enumerate(scans):
         odo = odometry[k] if np.isfinite(odometry[k]).all() else None
         if mode == "single":
@@ -679,6 +682,9 @@ def replay_log(
     sensor = log_sensor(log, scans, config, rmap.error_in)
     bounds = config.replay.odometry.to_bounds()
     odometry, source = _odometry(log, scans, bounds, seed)
+    if opts.mode != "single" and not np.isfinite(odometry).all(axis=1).any():
+        raise ConfigError(f"{log.source}: --mode {opts.mode}: expected odometry, found none in "
+                          f"the {len(scans)} scans used (a bag's comes from --odom-topic)")
     if source == "synthetic":
         say(f"{log.odometry_note}: using synthetic odometry (the reference motion with seeded "
             f"errors inside the declared bounds, seed {seed})")

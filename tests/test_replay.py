@@ -175,9 +175,9 @@ class _Fake:
     """A test localizer: its sets are disks of scheduled radii, its calls are recorded.
 
     ``initial`` gives a disk of 20 in about the pose; ``predict`` moves the set by the
-    increment (its centre to ``pose ⊕ u``); ``correct`` gives the disk of the next scheduled radius about the
-    belief's centre (or, with ``truth``, about the reference pose of the scan); every heading
-    interval is the whole circle.
+    increment (its centre to ``pose ⊕ u``); ``correct`` gives the disk of the next scheduled
+    radius about the belief's centre (or, with ``truth``, about the reference pose of the
+    scan); every heading interval is the whole circle.
     """
 
     def __init__(self, name: str, radii: list[float], *, truth: dict[bytes, np.ndarray] | None
@@ -336,6 +336,8 @@ def test_bad_inputs_get_one_line_and_status_2(room: dict[str, Any], tmp_path: Pa
         (["replay", str(room["elsewhere"]), *base], "expected a map that covers"),
         (["replay", str(room["bag"]), *base, "--mode", "single"],
          "expected reference poses for the prior"),
+        (["replay", str(room["bag"]), *base, "--odom-topic", "none", "--reference-topic",
+          "/reference"], "--mode track: expected odometry, found none"),
         (["replay", str(room["carmen"]), *base, "--every", "0"], "--every"),
         (["replay", str(room["carmen"]), *base, "--baselines", "ekf,pf"], "--baselines"),
         (["replay", str(room["carmen"]), "--map", str(tmp_path / "none.yaml"), "--out", out],
