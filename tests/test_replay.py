@@ -362,3 +362,21 @@ def test_the_replay_config_converts_to_increment_bounds() -> None:
     assert (b.dx_noise, b.dx_scale, b.dy_noise, b.dy_scale) == pytest.approx((1, 0.1, 2, 0.2))
     assert (b.dtheta_noise, b.dtheta_scale) == pytest.approx((math.pi, 0.3))
     assert b.dtheta_per_inch == pytest.approx(0.0254 / INCHES_PER_METRE)  # 0.0254 rad/m
+
+
+def test_the_global_prior_holds_the_free_space_and_the_c_estimator_starts_from_it() -> None:
+    from replay_logs import room_world
+
+    from experiments.localizers import SetMembershipLocalizer
+    from experiments.replay import global_prior
+
+    world = room_world()
+    prior = global_prior(world)
+    free = world.free_space
+    rings = [free.exterior, *free.interiors]
+    pts = np.concatenate([np.asarray(r.coords) for r in rings])
+    assert np.all(prior.location.contains(pts))  # every vertex, hence the hull and free space
+    assert prior.orientation.is_full
+    belief = SetMembershipLocalizer(None, ReplayOdometryBounds().to_bounds()).initial_global(prior)
+    assert belief.location is prior.location and belief.orientation is prior.orientation
+    assert belief.contains(np.array([150.0, 20.0, -3.0]))
