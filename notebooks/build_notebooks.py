@@ -1297,6 +1297,120 @@ NB07 = [
     """),
 ]
 
+# ============================================================================ 08 real data
+NB08 = [
+    md("""
+    # 8. Real data: a CARMEN log, its map, and the estimators replayed on it
+
+    The earlier notebooks simulate their scans. This one reads a **real** laser log: the corrected
+    CARMEN log of the Intel Research Lab, 910 SICK scans over 180° with SLAM-corrected poses
+    (`docs/real_data.md` lists the formats, units and quirks). The steps are the ones a user
+    takes on their own logs:
+
+    1. read the log into the toolkit's types (`setfusion.io.read_log`);
+    2. build an occupancy map from the **even** scans and their reference poses
+       (`python -m experiments map-from-log`);
+    3. replay the **odd** scans against that map, which does not contain them
+       (`python -m experiments replay`), with the C-estimator and both baselines on the same scans;
+    4. read the summaries and look at the sets on the map.
+
+    The log is looked for in `shared/real/logs/` beside the checkout. Without it the notebook
+    uses a simulated room written in the same CARMEN format, and says so.
+    """),
+    code("""
+    import json
+    import sys
+    from pathlib import Path
+    import tempfile
+
+    from IPython.display import Image, Markdown, display
+
+    from setfusion.io import read_log
+
+    ROOT = Path.cwd().resolve().parent
+    log_path = next((p / "shared/real/logs/intel.log.gz" for p in [ROOT, *ROOT.parents]
+                     if (p / "shared/real/logs/intel.log.gz").is_file()), None)
+    work = Path(tempfile.mkdtemp(prefix="nb08-"))
+    if log_path is None:  # no real data beside this checkout: a simulated room, same format
+        sys.path.insert(0, str(ROOT / "tests"))
+        from replay_logs import write_room_log
+        log_path = work / "room.log"
+        write_room_log(log_path, n=40)
+        print("shared/real not found: using a simulated room log", log_path)
+    log = read_log(log_path)
+    print(log_path.name, ":", len(log.scans), "scans,", len(log.scans[0].scan.angles), "beams")
+    print("counts:", dict(log.counts))
+    for note in log.notes:
+        print("note:", note)
+    """),
+    md("""
+    The last note matters: in these corrected logs the odometry fields *are* the corrected poses,
+    so there is no raw odometry to maintain the set with. The replay says so in one line and uses
+    **synthetic odometry**: the reference motion plus seeded errors drawn inside the declared
+    increment bounds (`odometry.source: synthetic` in `replay.json`). Those bounds then hold by
+    construction, which is what a real robot's odometry would have to be shown to satisfy.
+
+    ## The map, from the even scans
+    """),
+    code("""
+    from experiments.logmap import build_log_map
+
+    map_dir = work / "map_even"
+    map_dir.mkdir()
+    info = build_log_map(log_path, map_dir, resolution_m=0.05, split="even")
+    print({k: info[k] for k in ("scans", "seconds") if k in info})
+    display(Image(filename=str(map_dir / "map.png"), width=520))
+    """),
+    md("""
+    ## Replaying the odd scans
+
+    `single` mode estimates each scan on its own, from a prior of 20 in radius and ±5° around its
+    reference pose; every fourth odd scan keeps this notebook quick (the command line replays all
+    of them: `python -m experiments replay LOG --map MAP --out DIR --mode single --split odd`).
+    The bounds come from `experiments/configs/replay_default.yaml`: a SICK LMS-class
+    specification plus the map's own error, nothing fitted on this log.
+    """),
+    code("""
+    from experiments.config import load_config
+    from experiments.replay import ReplayOptions, replay_log, replay_markdown
+
+    config = load_config("replay_default")
+    out = work / "replay_single"
+    out.mkdir()
+    data = replay_log(log_path, map_dir / "map.yaml", out, config=config,
+                      options=ReplayOptions(mode="single", split="odd", every=4,
+                                            baselines=("ekf", "mcl"), seed=0))
+    keys = ("containment", "informative", "median_max_semi_axis_in", "median_error_in",
+            "cycle_ms_median")
+    for name, s in data["estimators"].items():
+        print(f"{name:12s}", {k: (round(s[k], 3) if isinstance(s[k], float) else s[k])
+                               for k in keys})
+    """),
+    code("""
+    display(Image(filename=str(out / "replay.png"), width=620))
+    """),
+    md("""
+    ## Reading the result
+
+    * **Containment** is the fraction of scans whose reference pose lies in the estimator's set
+      (the EKF's 3σ ellipse, MCL's particle hull and heading arc). The C-estimator's set holds the
+      reference: its guarantee holds on real data, given errors inside the declared bounds.
+    * **Informative** asks whether that set says anything (here: an area at most 10 % of the
+      prior's). On this SLAM map it does not yet: the map's thousands of short edges make nearly
+      every laser point ambiguous between neighbouring edges, so the sound gate keeps almost none
+      and the estimator fuses almost nothing. MCL is precise but its hull misses the reference on
+      some scans.
+    * Making the set informative on real maps (a line map with a stated error, an outlier-tolerant
+      q-relaxed fusion, relocalization, the free space as prior) is the toolkit's next step; the
+      q-relaxed beam set of `setfusion.fusion.qrelaxed` (`docs/qrelaxed.md`) is its first piece.
+      `docs/real_data.md` keeps the figures of the full replays and the commands that give them.
+    """),
+    code("""
+    print(replay_markdown(data)[:1500])
+    """),
+]
+
+
 NOTEBOOKS = {
     "01_fusion_geometry.ipynb": NB01,
     "02_c_estimator_cycle.ipynb": NB02,
@@ -1305,6 +1419,7 @@ NOTEBOOKS = {
     "05_certified_motion.ipynb": NB05,
     "06_your_own_lab.ipynb": NB06,
     "07_set_membership_vs_ekf.ipynb": NB07,
+    "08_real_data.ipynb": NB08,
 }
 
 
