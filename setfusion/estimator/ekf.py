@@ -245,7 +245,7 @@ class EkfLocalizer:
         Parameters.
     """
 
-    def __init__(self, world: WorldMap, sensor: LaserSensor, odometry: OdometryErrorBounds,
+    def __init__(self, world: WorldMap, sensor: LaserSensor, odometry: OdometryErrorBounds | IncrementBounds,
                  mean: ArrayLike, covariance: ArrayLike, config: EkfConfig | None = None) -> None:
         check_instance(world, WorldMap, "world")
         check_instance(sensor, LaserSensor, "sensor")
@@ -308,6 +308,7 @@ class EkfLocalizer:
                     f"command: expected a MotionCommand with OdometryErrorBounds, found "
                     f"{type(command).__name__}")
             F, G = motion_jacobians(self.mean, command)
+            assert self._var_e is not None  # built with the OdometryErrorBounds of self.odometry
             var = self._var_e
             mean = odometer_pose(self.mean, command)
         else:

@@ -226,7 +226,7 @@ class MclLocalizer:
         Parameters.
     """
 
-    def __init__(self, world: WorldMap, sensor: LaserSensor, odometry: OdometryErrorBounds,
+    def __init__(self, world: WorldMap, sensor: LaserSensor, odometry: OdometryErrorBounds | IncrementBounds,
                  config: MclConfig | None = None) -> None:
         check_instance(world, WorldMap, "world")
         check_instance(sensor, LaserSensor, "sensor")
