@@ -245,7 +245,8 @@ class EkfLocalizer:
         Parameters.
     """
 
-    def __init__(self, world: WorldMap, sensor: LaserSensor, odometry: OdometryErrorBounds | IncrementBounds,
+    def __init__(self, world: WorldMap, sensor: LaserSensor,
+                 odometry: OdometryErrorBounds | IncrementBounds,
                  mean: ArrayLike, covariance: ArrayLike, config: EkfConfig | None = None) -> None:
         check_instance(world, WorldMap, "world")
         check_instance(sensor, LaserSensor, "sensor")

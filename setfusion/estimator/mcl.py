@@ -226,7 +226,8 @@ class MclLocalizer:
         Parameters.
     """
 
-    def __init__(self, world: WorldMap, sensor: LaserSensor, odometry: OdometryErrorBounds | IncrementBounds,
+    def __init__(self, world: WorldMap, sensor: LaserSensor,
+                 odometry: OdometryErrorBounds | IncrementBounds,
                  config: MclConfig | None = None) -> None:
         check_instance(world, WorldMap, "world")
         check_instance(sensor, LaserSensor, "sensor")
