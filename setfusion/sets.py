@@ -18,9 +18,7 @@ Conventions (used everywhere in the toolkit)
 from __future__ import annotations
 
 import math
-import struct
 from dataclasses import dataclass
-from functools import cached_property
 from operator import attrgetter
 
 import numpy as np
@@ -37,17 +35,6 @@ from .validation import (
 
 TWO_PI = 2.0 * math.pi
 
-# A trusted planar ellipsoid's centre and shape are read-only float64 arrays over immutable
-# bytes packed from the kernel's floats (the shape's buffer read as two rows of two); its
-# Cholesky factor is built likewise on first use. The names the hot path
-# (Ellipsoid.from_trusted_planar, once per 2-D cut) calls are bound here, once.
-_ROW2 = np.dtype((np.float64, (2,)))
-_pack2 = struct.Struct("2d").pack
-_pack4 = struct.Struct("4d").pack
-_frombuffer = np.frombuffer
-_new_object = object.__new__
-
-
 def wrap_angle(theta: ArrayLike) -> FloatArray:
     """Wrap angles to ``[-π, π)``."""
     t = np.asarray(theta, dtype=np.float64)
@@ -58,12 +45,6 @@ def _norm(a: FloatArray) -> float:
     """Euclidean norm without overflow or underflow of the squares (scaled by ``max|aᵢ|``)."""
     m = float(np.max(np.abs(a)))
     return 0.0 if m == 0.0 else m * float(np.linalg.norm(a / m))
-
-
-def _coefficients_of(center: FloatArray, shape: FloatArray) -> tuple[float, ...]:
-    """``(c₁, …, cₙ, P₁₁, P₁₂, …, Pₙₙ)``: the centre and the upper triangle, as Python floats."""
-    upper = shape[np.triu_indices(center.shape[0])]
-    return tuple(center.tolist()) + tuple(upper.tolist())
 
 
 def _unit_ball_volume(n: int) -> float:
@@ -97,23 +78,16 @@ class Ellipsoid:
     Validation (finite, matching sizes, symmetric within
     :data:`~setfusion.tolerances.SYMMETRY_RTOL`, positive definite within
     :data:`~setfusion.tolerances.PD_RTOL`) happens here, once; the shape is stored symmetrized.
-    Immutable: :attr:`center`, :attr:`shape` and :attr:`coefficients` are read-only attributes
-    over read-only arrays and a tuple, and no other attribute can be set. They are slots read
-    through properties (as :class:`fractions.Fraction` keeps its numerator), not a frozen
-    dataclass, whose per-field ``object.__setattr__`` and instance dictionary cost a single
-    2-D cut (which builds one ellipsoid) as much as its arithmetic.
+    Immutable: :attr:`center` and :attr:`shape` are read-only attributes over read-only
+    arrays, and no other attribute can be set (slots).
     Paper: relation (4), ω̃ : (x − x̃)ᵀ Ẽ (x − x̃) ≤ κ.
     """
 
-    # _factor: the Cholesky factor, or for a from_trusted_planar ellipsoid its three floats
-    # until first use; _information: P⁻¹, computed on first use
-    __slots__ = ("_center", "_shape", "_coefficients", "_factor", "_information",
-                 "__weakref__")
+    __slots__ = ("_center", "_shape", "_factor", "_information", "__weakref__")
     _center: Vector
     _shape: Matrix
-    _coefficients: tuple[float, ...]
-    _factor: Matrix | tuple[float, float, float]
-    _information: Matrix
+    _factor: Matrix  # the Cholesky factor
+    _information: Matrix  # P⁻¹, computed on first use
 
     def __init__(self, center: ArrayLike, shape: ArrayLike) -> None:
         c = check_shape(center, (None,), "center")
@@ -121,25 +95,15 @@ class Ellipsoid:
             raise ShapeError("center: expected shape (n,) with n >= 1, found (0,)")
         P = check_spd(shape, "shape", n=c.shape[0])
         c = c.copy()
-        c.setflags(write=False)
-        P.setflags(write=False)
         L: Matrix = np.linalg.cholesky(P).astype(np.float64, copy=False)
-        L.setflags(write=False)
+        for arr in (c, P, L):
+            arr.setflags(write=False)
         self._center = c
         self._shape = P
         self._factor = L
-        self._coefficients = _coefficients_of(c, P)
 
     center = property(attrgetter("_center"), doc="Centre ``c``, shape (n,), read-only.")
     shape = property(attrgetter("_shape"), doc="Shape matrix ``P``, shape (n, n), read-only.")
-    coefficients = property(attrgetter("_coefficients"), doc="""\
-The centre and the upper triangle of the shape as Python floats.
-
-``(c₁, …, cₙ, P₁₁, P₁₂, …, P₁ₙ, P₂₂, …, Pₙₙ)``, bit for bit the stored values (every
-constructor stores the shape exactly symmetric, so the upper triangle is all of it); in 2-D
-``(c₁, c₂, P₁₁, P₁₂, P₂₂)``. Compiled kernels that take scalars read their arguments here: a
-Python float passes into them much faster than an array.
-""")
 
     # ----------------------------------------------------------------- constructors
     @classmethod
@@ -154,30 +118,10 @@ Python float passes into them much faster than an array.
         saves): arguments that break these conditions give a wrong ellipsoid, not an error.
         User code builds ellipsoids with the constructor or :meth:`from_factor`.
         """
-        E = _new_object(cls)
+        E = object.__new__(cls)
         E._center = center
         E._shape = shape
         E._factor = chol
-        E._coefficients = _coefficients_of(center, shape)
-        return E
-
-    @classmethod
-    def from_trusted_planar(cls, c0: float, c1: float, p00: float, p01: float, p11: float,
-                            l00: float, l10: float, l11: float) -> Ellipsoid:
-        """:meth:`from_trusted` of a 2-D ellipsoid given as Python floats (a kernel's scalars).
-
-        The centre ``(c0, c1)`` and the shape ``[[p00, p01], [p01, p11]]`` are read-only arrays
-        over the packed floats (no copy); the Cholesky factor
-        ``[[l00, 0], [l10, l11]]`` is kept as its floats and becomes a read-only array on first
-        use (:meth:`cholesky`), and :attr:`coefficients` is known without reading the arrays
-        back. Same contract as :meth:`from_trusted`: for the toolkit's kernels, nothing is
-        checked.
-        """
-        E = _new_object(cls)
-        E._center = _frombuffer(_pack2(c0, c1))  # over immutable bytes: read-only
-        E._shape = _frombuffer(_pack4(p00, p01, p01, p11), _ROW2)  # (2, 2)
-        E._coefficients = (c0, c1, p00, p01, p11)
-        E._factor = (l00, l10, l11)  # an array on first use (cholesky)
         return E
 
     @classmethod
@@ -211,17 +155,8 @@ Python float passes into them much faster than an array.
         return E
 
     def cholesky(self) -> Matrix:
-        """The lower-triangular factor ``L`` of the shape, ``P = L Lᵀ`` (read-only).
-
-        One array per ellipsoid. A :meth:`from_trusted_planar` ellipsoid builds it from its
-        three floats on first use; two threads that do so at once build equal arrays.
-        """
-        L = self._factor
-        if isinstance(L, tuple):
-            l00, l10, l11 = L
-            L = _frombuffer(_pack4(l00, 0.0, l10, l11), _ROW2)
-            self._factor = L
-        return L
+        """The lower-triangular factor ``L`` of the shape, ``P = L Lᵀ`` (read-only)."""
+        return self._factor
 
     def __reduce__(self) -> tuple[object, tuple[object, ...]]:
         # a copy holds the same floats, bit for bit (from_factor checks and stores them)
@@ -433,15 +368,6 @@ class Strip:
     def n(self) -> int:
         """Dimension of the space."""
         return int(self.normal.shape[0])
-
-    @cached_property
-    def coefficients(self) -> tuple[float, ...]:
-        """``(a₁, …, aₙ, lo, hi)`` as Python floats, read once.
-
-        The strip's half of the scalar arguments of a compiled kernel, as
-        :attr:`Ellipsoid.coefficients` is the ellipsoid's.
-        """
-        return (*self.normal.tolist(), float(self.lo), float(self.hi))
 
     @property
     def is_half_space(self) -> bool:

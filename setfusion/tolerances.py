@@ -38,12 +38,6 @@ EXACT_CERT_TOL: float = 1e-7
 """Certificate target of the exact 2-D fusion: stop when max over the region of the
 candidate's quadratic form is ≤ 1 + EXACT_CERT_TOL."""
 
-THIN_STRIP_SWITCH: float = 1e-2
-"""When ``1 − σ`` of a parallel cut falls below this, the update is computed in rank-split form
-(``P − uuᵀ`` built exactly singular along ``a``, plus ``(1 − σ)uuᵀ``), which stays accurate to
-~1e-14 for very thin strips (the information form loses ~eps/w², checked against 60-digit
-arithmetic in the tests)."""
-
 PARALLEL_STRIP_TOL: float = 1e-9
 """Two strips are merged (intersected) before fusion when the unit normals' angle has
 ``|sin| ≤ PARALLEL_STRIP_TOL`` (parallel or antiparallel), see
@@ -82,16 +76,17 @@ CONTACT_TOL: float = 1e-12
 than this (fraction of the motion, dimensionless)."""
 
 SHAPE_PAD_RTOL: float = 1e-13
-"""Isotropic padding of every fused shape matrix: ``P⁺ ← P⁺ + SHAPE_PAD_RTOL·tr(P⁺)·I``.
+"""Representability floor of the padding of every fused shape: ``+ SHAPE_PAD_RTOL·tr(P⁺)·I``.
 
-Two reasons, both about storing ``P⁺`` in float64. (1) Soundness: the computed ``P⁺`` differs
-from the exact one by ``≲ 100·eps·‖P⁺‖`` (measured against 60-digit arithmetic), which along a
-thin axis is a large *relative* error; adding ``β·I`` with ``β ≥`` that error makes the stored
-ellipsoid contain the exact one. (2) Representability: ``λ_min/λ_max ≥ ~SHAPE_PAD_RTOL/n``
-stays above :data:`PD_RTOL`, so a cut by a very thin strip (normalized width 1e-8, whose exact
-axis ratio is ~1e-8) still gives a valid :class:`~setfusion.sets.Ellipsoid`; its thin semi-axis
-is then ``≈ √(SHAPE_PAD_RTOL·tr P⁺)`` instead of the exact one (a sound outer bound). The
-volume cost on ordinary cuts is a relative ``≈ SHAPE_PAD_RTOL·κ(P⁺)/2``.
+Soundness comes from the derived padding each kernel adds first: the 2-D kernel's computed
+``P⁺`` errs by at most ``25u·tr(P⁺)`` in spectral norm and is padded by ``56u·tr(P⁺)``
+(``u = 2⁻⁵³``, ``56u ≈ 6.2e-15``; ``docs/rounding.md``, "The 2-D parallel cut", step 3; the
+n-D kernel pads by its own derived bound, step 5 of "The n-D parallel cut"). The floor keeps
+``λ_min/λ_max ≥ ~SHAPE_PAD_RTOL/n`` above :data:`PD_RTOL`, so a cut by a very thin strip
+(normalized width 1e-8, whose exact axis ratio is ~1e-8) still gives a valid
+:class:`~setfusion.sets.Ellipsoid`; its thin semi-axis is then ``≈ √(SHAPE_PAD_RTOL·tr P⁺)``
+instead of the exact one (a sound outer bound). The volume cost on ordinary cuts is a relative
+``≈ SHAPE_PAD_RTOL·κ(P⁺)/2``.
 """
 
 MINKOWSKI_ROOT_RTOL: float = 1e-14

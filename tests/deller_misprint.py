@@ -1,16 +1,51 @@
-"""Test oracle: the paper's Appendix evaluated exactly as printed (its misprint).
+"""Test oracles: the paper's Appendix in its own variables, and evaluated as printed (misprint).
 
 Kept outside the library: the toolkit uses only the corrected form,
-:func:`setfusion.fusion.deller.deller_update`.
+:func:`setfusion.fusion.deller.deller_update`, evaluated by the n-D kernel in normalized units.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from setfusion._typing import FloatArray
-from setfusion.fusion.deller import deller_alpha, normalize_strip
+from setfusion.fusion.batch import deller_lambda
 from setfusion.sets import Ellipsoid, Strip
+
+
+def normalize_strip(ellipsoid: Ellipsoid, strip: Strip, clip: bool
+                    ) -> tuple[FloatArray, float, float]:
+    """``(A, b, G)``: the (clipped) strip as ``|b − Aᵀ(x − c)| ≤ 1`` around the prior centre ``c``.
+
+    ``A`` the normal scaled by ``1/r`` (``r`` the strip's half-width in ``aᵀx`` units), ``b`` the
+    innovation ``(mid − aᵀc)/r``, ``G = AᵀPA``.
+    """
+    P, c, a = ellipsoid.shape, ellipsoid.center, strip.normal
+    tau = math.sqrt(float(a @ P @ a))  # τ = √(aᵀPa): half-width of E along a
+    ac = float(a @ c)
+    lo, hi = strip.lo, strip.hi
+    if clip:  # clip the edges that miss the ellipsoid (docs/theory.md, the parallel cut)
+        lo, hi = max(lo, ac - tau), min(hi, ac + tau)
+    r = 0.5 * (hi - lo)  # half-width of the strip in aᵀx units
+    mid = 0.5 * (hi + lo)
+    A = a / r  # A: |Aᵀx − mid/r| ≤ 1
+    b = (mid - ac) / r  # innovation b = y − Aᵀx̃ (the paper's b after translation)
+    return A, b, float(A @ P @ A)  # G = AᵀẼ⁻¹A
+
+
+def deller_alpha(G: float, b: float, n: int) -> float:
+    """The toolkit's α of relation (10): ``λ/G`` with ``λ`` of the kernel's ``deller_lambda``.
+
+    The positive root of ``(n − 1)G²α² + (2n − 1 − G + b²)Gα + n(1 − b²) − G = 0`` (0 when
+    ``n(1 − b²) − G ≥ 0``: no positive root, the strip does not reduce); the kernel solves the
+    same equation in normalized units (``m = b/√G``, ``w = 1/√G``).
+    """
+    if n * (1.0 - b * b) - G >= 0.0:
+        return 0.0
+    w = 1.0 / math.sqrt(G)  # G = 1/w², b = m/w
+    return float(deller_lambda(b * w, w, n)) / G
 
 
 def deller_misprinted(ellipsoid: Ellipsoid, strip: Strip) -> tuple[FloatArray, FloatArray]:

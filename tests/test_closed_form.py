@@ -9,8 +9,6 @@ deep-cut formula, the support function (emptiness), samples of the true intersec
 from __future__ import annotations
 
 import math
-import pickle
-import threading
 from decimal import Decimal, localcontext
 
 import numpy as np
@@ -33,7 +31,7 @@ from setfusion.fusion.closed_form import (
     status_from_code,
 )
 from setfusion.fusion.result import FusionStatus
-from setfusion.tolerances import CUT_TOL, SHAPE_PAD_RTOL, THIN_STRIP_SWITCH
+from setfusion.tolerances import CUT_TOL, SHAPE_PAD_RTOL
 from setfusion.validation import check_spd
 
 R, U, T, X = FusionStatus.REDUCED, FusionStatus.UNCHANGED, FusionStatus.TANGENT, FusionStatus.EMPTY
@@ -436,15 +434,14 @@ def test_parallel_cut_batch_agrees_row_by_row(n: int) -> None:
         else:  # the prior's centre and shape
             np.testing.assert_array_equal(res.centers[i], E.center)
             np.testing.assert_allclose(res.shapes[i], E.shape, rtol=0, atol=0)
-            assert (res.ellipsoid(i) is None) == (r.status in (T, X))
     assert seen == {R, U, T, X}
-    counts = res.counts()
-    assert sum(counts.values()) == 240 and counts[X] >= 30 and counts[T] >= 30
+    counts = np.bincount(res.status, minlength=4)
+    assert counts.sum() == 240 and counts[STATUS_EMPTY] >= 30 and counts[STATUS_TANGENT] >= 30
 
 
-def test_single_2d_cut_equals_the_dispatched_kernel_field_by_field() -> None:
-    # parallel_cut reads the sets' cached floats and calls the kernel's float64 entry point;
-    # the oracle reads the arrays afresh and goes through numba's ordinary type dispatch
+def test_single_2d_cut_equals_the_kernel_record_field_by_field() -> None:
+    # parallel_cut (through the sequential state machine) against the 2-D kernel called on the
+    # sets' floats read afresh: every field of its named record
     rng = np.random.default_rng(71)
     Es, Ss = batch_cases(rng, 160, 2)
     # tiny magnitudes (the kernel's rescaled path): τ = 2e-150, α∓ = ±0.5 (reduced)
@@ -453,33 +450,23 @@ def test_single_2d_cut_equals_the_dispatched_kernel_field_by_field() -> None:
     seen = set()
     for E, S in zip(Es, Ss, strict=True):
         c, P, a = E.center, E.shape, S.normal
-        floats = (float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]), float(P[1, 1]),
-                  float(a[0]), float(a[1]), S.lo, S.hi)
-        ref = kernels.cut2(*floats, CUT_TOL, SHAPE_PAD_RTOL)
-        # the single call's nine-value layout against the batch kernels' form (cut2_shape)
-        shp = kernels.cut2_shape(*floats, CUT_TOL, THIN_STRIP_SWITCH, SHAPE_PAD_RTOL)
-        assert ref[:6] == shp[:6]
-        if ref[0] == kernels.STATUS_REDUCED:  # the factor of the shape, s = l11²
-            assert ref[6] == math.sqrt(shp[3]) and ref[7] == shp[4] / ref[6]
-            assert ref[8] == math.sqrt(shp[6])
-        else:  # the radius (TANGENT) or 0, then alpha_lo, alpha_hi
-            assert ref[6:] == (shp[6], shp[9], shp[10])
+        ref = kernels.cut2(kernels.Ellipse2(c[0], c[1], P[0, 0], P[0, 1], P[1, 1]),
+                           kernels.Strip2(a[0], a[1], S.lo, S.hi),
+                           kernels.CutTols(CUT_TOL, SHAPE_PAD_RTOL))
         r = parallel_cut(E, S)
         seen.add(r.status)
-        assert r.status is status_from_code(ref[0])
+        assert r.status is status_from_code(ref.status)
         assert r.method == "closed_form" and r.solve_time > 0.0 and r.certificate is None
         assert r.constraint_status == (r.status,) and r.rounding_pad is None
         if r.status is R:
             F = r.require_ellipsoid()
-            np.testing.assert_array_equal(F.center, [ref[1], ref[2]])
-            np.testing.assert_array_equal(F.shape, [[ref[3], ref[4]], [ref[4], ref[5]]])
-            np.testing.assert_array_equal(F.cholesky(), [[ref[6], 0.0], [ref[7], ref[8]]])
-            for arr in (F.center, F.shape, F.cholesky()):
-                assert not arr.flags.writeable
-                with pytest.raises(ValueError):
-                    arr.setflags(write=True)
-            assert r.point is None and r.radius is None and r.message == ""
-            # the cut of the result, once from its seeded floats, once from a rebuilt copy
+            e = ref.ellipse
+            np.testing.assert_array_equal(F.center, [e.c0, e.c1])
+            np.testing.assert_array_equal(F.shape, [[e.p00, e.p01], [e.p01, e.p11]])
+            np.testing.assert_allclose(F.cholesky() @ F.cholesky().T, F.shape, rtol=1e-14)
+            assert not any(arr.flags.writeable for arr in (F.center, F.shape, F.cholesky()))
+            assert r.point is None and r.radius is None
+            # the cut of the result, once as it is, once from a rebuilt copy
             again = parallel_cut(F, S)
             rebuilt = parallel_cut(Ellipsoid.from_factor(F.center, F.shape, F.cholesky()), S)
             assert again.status is rebuilt.status
@@ -489,71 +476,15 @@ def test_single_2d_cut_equals_the_dispatched_kernel_field_by_field() -> None:
                 np.testing.assert_array_equal(G.center, H.center)
         elif r.status is U:
             assert r.ellipsoid is E and r.point is None
+            assert ref.ellipse == kernels.Ellipse2(c[0], c[1], P[0, 0], P[0, 1], P[1, 1])
         elif r.status is T:
-            assert r.ellipsoid is None and r.radius == ref[6]
-            np.testing.assert_array_equal(r.point, [ref[1], ref[2]])
-            assert r.message == f"tangent at alpha = {'+1' if ref[7] > 0 else '-1'}"
+            assert r.ellipsoid is None and r.radius == ref.radius > 0.0
+            np.testing.assert_array_equal(r.point, [ref.t0, ref.t1])
+            assert r.message == "strip 0 leaves a single (tangent) point"
         else:
-            assert r.ellipsoid is None and r.point is None
-            assert f"{ref[7]:.6g}" in r.message and f"{ref[8]:.6g}" in r.message
+            assert r.ellipsoid is None and r.point is None and r.radius is None
+            assert f"{ref.alpha_lo:.6g}" in r.message and f"{ref.alpha_hi:.6g}" in r.message
     assert seen == {R, U, T, X}
-
-
-def test_coefficients_are_the_stored_floats() -> None:
-    rng = np.random.default_rng(72)
-    for n in (1, 2, 3):
-        E = random_ellipsoid(rng, n)
-        S = Strip(rng.standard_normal(n), -0.5, math.inf)
-        upper = [float(E.shape[i, j]) for i in range(n) for j in range(i, n)]
-        assert E.coefficients == (*(float(x) for x in E.center), *upper)
-        assert S.coefficients == (*(float(x) for x in S.normal), -0.5, math.inf)
-        assert all(type(x) is float for x in E.coefficients + S.coefficients)
-    F = Ellipsoid.from_trusted_planar(1.0, -2.0, 4.0, 0.5, 1.0, 2.0, 0.25, math.sqrt(0.9375))
-    assert F.coefficients == (1.0, -2.0, 4.0, 0.5, 1.0)
-    # seeded by the kernel's floats = what reading the arrays back gives
-    assert F.coefficients == (*F.center.tolist(), F.shape[0, 0], F.shape[0, 1], F.shape[1, 1])
-    np.testing.assert_array_equal(F.shape, [[4.0, 0.5], [0.5, 1.0]])
-    np.testing.assert_allclose(F.cholesky() @ F.cholesky().T, F.shape, rtol=1e-15)
-    assert F.center.shape == (2,) and F.center.flags.aligned and F.shape.flags.c_contiguous
-    G = Ellipsoid.from_trusted(F.center, F.shape, F.cholesky())  # the arrays, as they are
-    assert G.center is F.center and G.shape is F.shape and G.cholesky() is F.cholesky()
-    assert G.coefficients == F.coefficients
-
-
-def test_trusted_planar_factor_is_the_given_floats_read_only_and_built_once() -> None:
-    l11 = math.sqrt(0.9375)
-    expected = [[2.0, 0.0], [0.25, l11]]
-
-    def fresh() -> Ellipsoid:
-        return Ellipsoid.from_trusted_planar(1.0, -2.0, 4.0, 0.5, 1.0, 2.0, 0.25, l11)
-
-    F = fresh()
-    L = F.cholesky()
-    assert L.tolist() == expected and L.dtype == np.float64 and L.flags.c_contiguous
-    assert F.cholesky() is L  # cached: one array per ellipsoid
-    assert not L.flags.writeable
-    with pytest.raises(ValueError):
-        L.setflags(write=True)
-    # the factor drives the other queries exactly as a constructed ellipsoid's does
-    G = Ellipsoid.from_factor([1.0, -2.0], [[4.0, 0.5], [0.5, 1.0]], expected)
-    assert F.volume == G.volume
-    pts = np.array([[1.0, -2.0], [2.9, -2.0], [1.0, -0.9], [3.1, -2.0]])
-    np.testing.assert_array_equal(F.quad_form(pts), G.quad_form(pts))
-    # pickled before and after the factor's first use, the copy has the same factor
-    for E in (fresh(), F):
-        copy = pickle.loads(pickle.dumps(E))
-        assert copy.cholesky().tolist() == expected and copy.coefficients == E.coefficients
-        np.testing.assert_array_equal(copy.shape, E.shape)
-    # first use from several threads at once: every thread sees the same values
-    H = fresh()
-    seen: list[list[list[float]]] = []
-    threads = [threading.Thread(target=lambda: seen.append(H.cholesky().tolist()))
-               for _ in range(8)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    assert seen == [expected] * 8
 
 
 def test_2d_kernel_matches_nd_kernel() -> None:
@@ -563,8 +494,12 @@ def test_2d_kernel_matches_nd_kernel() -> None:
     Es, Ss = batch_cases(rng, 800, 2)
     C, P, A, L, H = stack(Es, Ss)
     res = parallel_cut_batch(C, P, A, L, H)
-    st, cs, ps, _, _, _ = kernels.cut_nd(C, P, A, L, H, CUT_TOL, THIN_STRIP_SWITCH,
-                                         SHAPE_PAD_RTOL)
+    B = len(Es)
+    out = kernels.new_sequence(B, 1, 2)
+    kernels.sequence_rows(0, B, C, P, A.reshape(B, 1, 2), L.reshape(B, 1), H.reshape(B, 1),
+                          np.ones((B, 1), np.bool_), kernels.CutTols(CUT_TOL, SHAPE_PAD_RTOL),
+                          kernels.NDRule(kernels.OMEGA_MIN_VOLUME, True, False), out)
+    st, cs, ps = out.status, out.centers, out.shapes
     np.testing.assert_array_equal(res.status, st)
     red = st == STATUS_REDUCED
     assert red.sum() > 300
@@ -633,7 +568,9 @@ def test_batch_positive_definiteness_rule_is_the_eigenvalue_ratio(scale: float) 
             R = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
             M = scale * (R @ np.diag([1.0, q]) @ R.T)
             M = 0.5 * (M + M.T)
-            row, code = kernels.check_priors2(np.zeros((1, 2)), M[None], 1e-9, PD_RTOL)
+            row, _, code = kernels.find_invalid(np.zeros((1, 2)), M[None], np.ones((1, 1, 2)),
+                                                np.zeros((1, 1)), np.ones((1, 1)),
+                                                np.ones((1, 1), np.bool_), 1e-9, PD_RTOL)
             assert (row == -1) == (q > PD_RTOL), (q, scale, code)
 
 
@@ -683,10 +620,8 @@ def test_batch_validation_messages() -> None:
         parallel_cut_batch(C, P, A, L, H, cut_tol=-1.0)
     with pytest.raises(ValidationError, match=r"pad_rtol: expected a finite number, found nan"):
         parallel_cut(Es[0], Ss[0], pad_rtol=math.nan)
-    with pytest.raises(ValidationError, match=r"thin_switch: expected a real number"):
-        parallel_cut(Es[0], Ss[0], thin_switch="x")  # type: ignore[arg-type]
     empty = parallel_cut_batch(C[:0], P[:0], A[:0], L[:0], H[:0])
-    assert len(empty) == 0 and empty.counts()[R] == 0
+    assert len(empty) == 0 and empty.centers.shape == (0, 2)
     # many rows: the kernel counts bad rows in its gather pass, then the locating pass names one
     Cb, Pb, Ab, Lb, Hb = (np.repeat(x, 500, axis=0) for x in (C, P, A, L, H))
     Pb[2500, 0, 0] = -1.0
@@ -867,57 +802,3 @@ def test_parallel_cut_checks_the_dimensions_and_the_types(n_e: int, n_s: int) ->
         parallel_cut(S, E)  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match="strip: expected Strip, found Ellipsoid"):
         parallel_cut(E, E)  # type: ignore[arg-type]
-
-
-@pytest.mark.parametrize("n", [2, 3])
-def test_parallel_cut_batch_into_out_equals_the_allocating_call(n: int) -> None:
-    rng = np.random.default_rng(90 + n)
-    Es, Ss = batch_cases(rng, 300, n)
-    args = stack(Es, Ss)
-    ref = parallel_cut_batch(*args)
-    out = (np.full(300, 9, np.int8), np.full((300, n), np.nan), np.full((300, n, n), np.nan))
-    for _ in range(2):  # the same buffers twice: nothing of the first call is left over
-        res = parallel_cut_batch(*args, out=out)
-        assert res.status is out[0] and res.centers is out[1] and res.shapes is out[2]
-        assert all(a.flags.writeable for a in out)  # the caller's arrays stay the caller's
-        for got, want in ((res.status, ref.status), (res.centers, ref.centers),
-                          (res.shapes, ref.shapes)):
-            assert np.array_equal(got, want)  # bit for bit (no NaN in a result)
-        out[1][:] = -1.0
-
-
-def test_parallel_cut_batch_out_errors_name_the_array() -> None:
-    rng = np.random.default_rng(95)
-    C, P, A, lo, hi = stack(*batch_cases(rng, 8, 2))
-    good = (np.empty(8, np.int8), np.empty((8, 2)), np.empty((8, 2, 2)))
-    bad_cases = [
-        ([good[0], good[1]], ValidationError, r"out: expected a tuple \(status, centers, "
-                                              r"shapes\), found list of length 2"),
-        ((good[0].astype(np.int64), good[1], good[2]), ValidationError,
-         r"out\[0\] \(status\): expected dtype int8, found int64"),
-        ((good[0], np.empty((8, 3)), good[2]), ShapeError,
-         r"out\[1\] \(centers\): expected shape \(8, 2\), found \(8, 3\)"),
-        ((good[0], good[1], np.empty((2, 2, 8)).transpose(2, 0, 1)), ValidationError,
-         r"out\[2\] \(shapes\): expected a C-contiguous writeable array, found "
-         r"c_contiguous=False"),
-        ((good[0], good[1], P), ValidationError,
-         r"out\[2\] \(shapes\): expected memory apart from the inputs, found it shared with "
-         r"shapes"),
-    ]
-    ro = np.empty((8, 2))
-    ro.setflags(write=False)
-    bad_cases.append(((good[0], ro, good[2]), ValidationError,
-                      r"out\[1\] \(centers\): expected a C-contiguous writeable array, found "
-                      r"c_contiguous=True, writeable=False"))
-    both = np.empty(8 * 6)
-    bad_cases.append(((good[0], both[:16].reshape(8, 2), both[:32].reshape(8, 2, 2)),
-                      ValidationError, r"out\[2\] \(shapes\): expected memory of its own, found "
-                                       r"it shared with out\[1\] \(centers\)"))
-    for out, err, match in bad_cases:
-        with pytest.raises(err, match=match):
-            parallel_cut_batch(C, P, A, lo, hi, out=out)  # type: ignore[arg-type]
-    # a bad row is named as without out (the inputs are intact for the locating pass)
-    P_bad = P.copy()
-    P_bad[3] = [[1.0, 0.0], [0.0, -1.0]]
-    with pytest.raises(ValidationError, match=r"shapes\[3\]: expected a positive-definite"):
-        parallel_cut_batch(C, P_bad, A, lo, hi, out=good)

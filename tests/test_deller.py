@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 import scipy.optimize
-from deller_misprint import deller_misprinted
+from deller_misprint import deller_alpha, deller_misprinted, normalize_strip
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from setfusion import Ellipsoid, ShapeError, Strip, ValidationError
 from setfusion.fusion.closed_form import parallel_cut
-from setfusion.fusion.deller import deller_alpha, deller_update, normalize_strip
+from setfusion.fusion.deller import deller_update
 from setfusion.fusion.result import FusionStatus
 
 R, U, T, X = FusionStatus.REDUCED, FusionStatus.UNCHANGED, FusionStatus.TANGENT, FusionStatus.EMPTY

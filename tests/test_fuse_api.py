@@ -145,7 +145,7 @@ def test_results_and_ellipsoids_are_immutable_copyable_and_compare_by_value():
     F = r.ellipsoid
     # no field can be reassigned and no attribute added, on either object
     for obj, names in ((r, _RESULT_FIELDS + ("extra",)),
-                       (F, ("center", "shape", "coefficients", "extra"))):
+                       (F, ("center", "shape", "extra"))):
         for name in names:
             with pytest.raises(AttributeError):
                 setattr(obj, name, None)
@@ -154,7 +154,7 @@ def test_results_and_ellipsoids_are_immutable_copyable_and_compare_by_value():
     # the dataclass interface it replaces: replace(), value equality, repr, no hash
     s = r.replace(message="changed")
     assert s.message == "changed" and s.ellipsoid is F and s != r
-    assert s.replace(message="") == r
+    assert s.replace(message=r.message) == r
     with pytest.raises(TypeError, match="found \\['nope'\\]"):
         r.replace(nope=1)
     assert repr(r).startswith("FusionResult(status=<FusionStatus.REDUCED")
@@ -163,8 +163,9 @@ def test_results_and_ellipsoids_are_immutable_copyable_and_compare_by_value():
     t = FusionResult(FusionStatus.TANGENT, None, "closed_form", point=np.array([1.0, 2.0]))
     assert t == t.replace() and t != t.replace(point=np.array([1.0, 2.5]))
     assert t != t.replace(point=None)
-    # pickle and deepcopy keep every float bit for bit (the factor too, built or not)
-    planar = Ellipsoid.from_trusted_planar(1.0, -2.0, 4.0, 0.5, 1.0, 2.0, 0.25, 0.9375 ** 0.5)
+    # pickle and deepcopy keep every float bit for bit (the factor too)
+    planar = Ellipsoid.from_factor([1.0, -2.0], [[4.0, 0.5], [0.5, 1.0]],
+                                   [[2.0, 0.0], [0.25, 0.9375 ** 0.5]])
     for obj in (r, t):
         for back in (pickle.loads(pickle.dumps(obj)), copy.deepcopy(obj)):
             assert type(back) is FusionResult and back.status is obj.status
@@ -173,6 +174,8 @@ def test_results_and_ellipsoids_are_immutable_copyable_and_compare_by_value():
                 np.testing.assert_array_equal(back.point, obj.point)
     for G in (F, planar, E):
         back = pickle.loads(pickle.dumps(G))
-        assert type(back) is Ellipsoid and back.coefficients == G.coefficients
+        assert type(back) is Ellipsoid
+        assert back.center.tolist() == G.center.tolist()
+        assert back.shape.tolist() == G.shape.tolist()
         assert back.cholesky().tolist() == G.cholesky().tolist()
         assert not back.center.flags.writeable and not back.shape.flags.writeable

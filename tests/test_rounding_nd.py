@@ -25,9 +25,9 @@ from hypothesis import strategies as st
 
 from setfusion import Ellipsoid, FusionStatus, Strip
 from setfusion.fusion import fuse, parallel_cut, parallel_cut_batch, sequential_cuts
-from setfusion.fusion.batch import STATUS_EMPTY, STATUS_REDUCED, STATUS_TANGENT, cut_nd_full
+from setfusion.fusion.batch import STATUS_EMPTY, STATUS_REDUCED, STATUS_TANGENT
 from setfusion.fusion.deller import deller_update
-from setfusion.tolerances import CUT_TOL, SHAPE_PAD_RTOL
+from setfusion.tolerances import SHAPE_PAD_RTOL
 
 ORACLE_SLACK = Decimal("1e-25")
 """The oracle's own accuracy (60 digits, shapes of condition ≲ 1e20 lose ≲ 20 of them); nine
@@ -196,11 +196,27 @@ def test_statuses_were_exercised_and_report() -> None:
 
 
 # ---------------------------------------------------------------- the padding is necessary
+def _floor_only_cut(c: np.ndarray, P: np.ndarray, a: np.ndarray, lo: float, hi: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The parallel cut by its plain formulas in float64, padded only by the SHAPE_PAD_RTOL floor
+    (the kernel's padding before outward rounding): the check below must catch it."""
+    n = len(c)
+    tau = math.sqrt(float(a @ P @ a))
+    u = P @ a / tau
+    al, ah = max((lo - a @ c) / tau, -1.0), min((hi - a @ c) / tau, 1.0)
+    m, p = 0.5 * (al + ah), al * ah
+    eta, h = 1.0 + n * p, 0.5 * (1.0 + p) + n * m * m
+    sd = math.sqrt(h * h - (n + 1) * eta * m * m)
+    sig = eta / (h + sd)
+    delta = 1.0 - sig * m * m + (sd - h + eta) / (n - 1)
+    Q = delta * (P - sig * np.outer(u, u))
+    return c + sig * m * u, Q + SHAPE_PAD_RTOL * np.trace(Q) * np.eye(n)
+
+
 def test_floor_only_padding_misses_true_points() -> None:
-    # the same double-double computation padded only by the SHAPE_PAD_RTOL floor (the kernel's
-    # earlier padding) misses true boundary points of a cut whose centre is offset 1e6 semi-axes
-    # (its rounding, u·|c|, is 1e-10 of an axis, above the floor's 1e-13·κ); the derived
-    # padding holds them. The check can fail.
+    # the cut padded only by the SHAPE_PAD_RTOL floor misses true boundary points of a cut whose
+    # centre is offset 1e6 semi-axes (its rounding, u·|c|, is 1e-10 of an axis, above the
+    # floor's 1e-13·κ); the kernel's derived padding holds them. The check can fail.
     rng = np.random.default_rng(5)
     missed = 0
     for _ in range(12):
@@ -213,15 +229,13 @@ def test_floor_only_padding_misses_true_points() -> None:
         a = rng.standard_normal(n)
         tau, ac = math.sqrt(float(a @ P @ a)), float(a @ c)
         lo, hi = ac + tau * rng.uniform(0.0, 0.3), ac + tau * rng.uniform(0.5, 0.8)
-        args = (c[None], P[None], a[None], np.array([lo]), np.array([hi]), CUT_TOL,
-                SHAPE_PAD_RTOL)
-        bare = cut_nd_full(*args, outward=False)
-        full = cut_nd_full(*args)
-        assert int(bare.status[0]) == STATUS_REDUCED == int(full.status[0])
+        bare = _floor_only_cut(c, P, a, lo, hi)
+        full = parallel_cut(Ellipsoid(c, P), Strip(a, lo, hi))
+        F = full.require_ellipsoid()
         pts = boundary_points(c, P, a, lo, hi, rng, n_dirs=12)
-        missed += int(max_form(bare.centers[0], bare.shapes[0], pts) - 1 > ORACLE_SLACK)
-        assert max_form(full.centers[0], full.shapes[0], pts) - 1 <= ORACLE_SLACK
-        assert 0.0 < full.pad[0] < 1e-8  # the price: ≈ u·|c|/axis
+        missed += int(max_form(bare[0], bare[1], pts) - 1 > ORACLE_SLACK)
+        assert max_form(F.center, F.shape, pts) - 1 <= ORACLE_SLACK
+        assert full.rounding_pad is not None and 0.0 < full.rounding_pad < 1e-8  # ≈ u·|c|/axis
     assert missed >= 3
 
 

@@ -10,12 +10,10 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from .._typing import FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip
-from .batch import tangent_ball_misses_nd
 from .closed_form import parallel_cut, sequential_cuts
-from .deller import deller_update
+from .deller import deller_update, sequential_deller
 from .merge import merge_parallel_strips
 from .result import FusionResult, FusionStatus
 
@@ -64,49 +62,6 @@ def as_strip_list(ellipsoid: Ellipsoid, strips: Strip | Sequence[Strip]) -> list
                 f"strips[{i}]: expected dimension {ellipsoid.n} (the ellipsoid's), found {s.n}"
             )
     return items
-
-
-def _sequential_deller(
-    ellipsoid: Ellipsoid, strips: Sequence[Strip], **options: Any
-) -> FusionResult:
-    """:func:`deller_update` strip after strip (each re-clipped against the current ellipse)."""
-    t0 = time.perf_counter()
-    current = ellipsoid
-    statuses: list[FusionStatus] = []
-    reduced = False
-    for i, s in enumerate(strips):
-        r = deller_update(current, s, **options)
-        statuses.append(r.status)
-        if r.status is FusionStatus.EMPTY:
-            statuses += [FusionStatus.EMPTY] * (len(strips) - i - 1)
-            return FusionResult(FusionStatus.EMPTY, None, "deller", time.perf_counter() - t0,
-                                constraint_status=tuple(statuses),
-                                message=f"strip {i} makes the set empty: {r.message}")
-        if r.status is FusionStatus.TANGENT:
-            p: FloatArray = r.point if r.point is not None else current.center
-            rad = r.radius if r.radius is not None else 0.0
-            others = [j for j in range(len(strips)) if j != i]
-            # the ball (p, rad) holds the region: a strip empties it only if it certainly
-            # misses the ball (docs/rounding.md)
-            bad = [j for j in others if tangent_ball_misses_nd(p, rad, strips[j].normal,
-                                                               strips[j].lo, strips[j].hi)]
-            statuses += [FusionStatus.EMPTY if j in bad else FusionStatus.UNCHANGED
-                         for j in range(i + 1, len(strips))]
-            if bad:
-                return FusionResult(FusionStatus.EMPTY, None, "deller", time.perf_counter() - t0,
-                                    constraint_status=tuple(statuses),
-                                    message=f"strip {bad[0]} excludes the single point left by "
-                                            f"strip {i}")
-            return FusionResult(FusionStatus.TANGENT, None, "deller", time.perf_counter() - t0,
-                                point=p, constraint_status=tuple(statuses),
-                                message=f"strip {i} leaves a single (tangent) point",
-                                radius=r.radius)
-        if r.status is FusionStatus.REDUCED and r.ellipsoid is not None:
-            current = r.ellipsoid
-            reduced = True
-    status = FusionStatus.REDUCED if reduced else FusionStatus.UNCHANGED
-    return FusionResult(status, current, "deller", time.perf_counter() - t0,
-                        constraint_status=tuple(statuses))
 
 
 def fuse(
@@ -188,7 +143,7 @@ def _dispatch(ellipsoid: Ellipsoid, items: list[Strip], method: str,
     if method == "deller":
         if len(items) == 1:
             return deller_update(ellipsoid, items[0], **options)
-        return _sequential_deller(ellipsoid, items, **options)
+        return sequential_deller(ellipsoid, items, **options)
     if method == "sdp":
         from .sdp import sdp_fusion  # imported on use: cvxpy takes ~1 s to import
 

@@ -9,8 +9,9 @@ Appendix is corrected and clipped (see ``setfusion.fusion.deller`` for the paper
 This module holds the public, validated entry points: :func:`parallel_cut` (one strip),
 :func:`sequential_cuts` (several strips, one after the other, each re-clipped against the
 current ellipsoid), and the batched :func:`parallel_cut_batch` / :func:`sequential_cuts_batch`
-over many ellipsoids at once. The arithmetic lives in :mod:`setfusion.fusion.batch` (a compiled
-2-D kernel and a compiled n-D one), shared by all four so that they agree row by row.
+over many ellipsoids at once. All of them (and the Deller form) run one compiled state machine,
+:func:`setfusion.fusion.batch.sequence_rows`, through :func:`cut_sequence` or :func:`_run_rows`,
+so that they agree row by row.
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from time import perf_counter
 
 import numpy as np
 
@@ -26,7 +26,7 @@ from .._numba import kernel_array, run_chunks
 from .._typing import ArrayLike, FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip, check_compatible
-from ..tolerances import CUT_TOL, PD_RTOL, SHAPE_PAD_RTOL, SYMMETRY_RTOL, THIN_STRIP_SWITCH
+from ..tolerances import CUT_TOL, PD_RTOL, SHAPE_PAD_RTOL, SYMMETRY_RTOL
 from ..validation import as_float_array, check_instance, check_positive
 from . import batch as _k
 from .batch import STATUS_EMPTY, STATUS_REDUCED, STATUS_TANGENT, STATUS_UNCHANGED
@@ -38,6 +38,8 @@ __all__ = [
     "STATUS_TANGENT",
     "STATUS_UNCHANGED",
     "BatchCutResult",
+    "cut_sequence",
+    "cut_tols",
     "parallel_cut",
     "parallel_cut_batch",
     "sequential_cuts",
@@ -51,13 +53,6 @@ _STATUS_BY_CODE: tuple[FusionStatus, ...] = (
     FusionStatus.TANGENT,
     FusionStatus.EMPTY,
 )
-
-# The default tolerances of a single 2-D cut, as the kernel's last two arguments, and the
-# constructors of its REDUCED result, bound once (a single cut's hot path).
-_DEFAULT_TOLS = (CUT_TOL, SHAPE_PAD_RTOL)
-_planar_ellipsoid = Ellipsoid.from_trusted_planar
-_REDUCED = FusionStatus.REDUCED
-_ONE_REDUCED = (FusionStatus.REDUCED,)  # the constraint_status of a one-strip REDUCED result
 
 # Below this many rows the batched functions run single-threaded (thread start-up would
 # dominate); a performance heuristic, not a numerical parameter.
@@ -98,42 +93,108 @@ class BatchCutResult:
         """Return the :class:`FusionStatus` of row ``i``."""
         return status_from_code(int(self.status[i]))
 
-    def ellipsoid(self, i: int) -> Ellipsoid | None:
-        """Row ``i`` as an :class:`Ellipsoid` (``None`` for TANGENT and EMPTY rows)."""
-        if int(self.status[i]) >= STATUS_TANGENT:
-            return None
-        return Ellipsoid(self.centers[i], self.shapes[i])
 
-    def counts(self) -> dict[FusionStatus, int]:
-        """How many rows have each status."""
-        bins = np.bincount(self.status.astype(np.int64), minlength=len(_STATUS_BY_CODE))
-        return {s: int(bins[k]) for k, s in enumerate(_STATUS_BY_CODE)}
-
-
-# --------------------------------------------------------------------------------- helpers
-def _frozen_result(status: np.ndarray, centers: FloatArray, shapes: FloatArray) -> BatchCutResult:
-    for arr in (status, centers, shapes):
-        arr.setflags(write=False)
-    return BatchCutResult(status=status, centers=centers, shapes=shapes)
-
-
-def _float_tols(cut_tol: float, thin_switch: float, pad_rtol: float) -> tuple[float, float, float]:
-    return (check_positive(cut_tol, "cut_tol", strict=False),
-            check_positive(thin_switch, "thin_switch", strict=False),
-            check_positive(pad_rtol, "pad_rtol", strict=False))
+def cut_tols(cut_tol: float, pad_rtol: float) -> _k.CutTols:
+    """The validated tolerances of a cut (each finite and ``>= 0``), as the kernels' record."""
+    return _k.CutTols(check_positive(cut_tol, "cut_tol", strict=False),
+                      check_positive(pad_rtol, "pad_rtol", strict=False))
 
 
 def _empty_message(alpha_lo: float, alpha_hi: float) -> str:
     return f"strip misses the ellipsoid (alpha- = {alpha_lo:.6g}, alpha+ = {alpha_hi:.6g})"
 
 
-# ------------------------------------------------------------------------------- one strip
+def _run_rows(C: FloatArray, P: FloatArray, A: FloatArray, L: FloatArray, H: FloatArray,
+              active: np.ndarray, tols: _k.CutTols, nd: _k.NDRule | None,
+              parallel: bool) -> _k.SequenceOut:
+    """:func:`setfusion.fusion.batch.sequence_rows` of every row (``A`` of shape (B, M, n))."""
+    B, M, n = A.shape
+    out = _k.new_sequence(B, M, n)
+    run_chunks(_k.sequence_rows, B, C, P, A, L, H, active, tols, nd, out,
+               parallel=parallel and B >= _PARALLEL_MIN_ROWS)
+    return out
+
+
+# ------------------------------------------------------------------------ one ellipsoid
+def cut_sequence(
+    ellipsoid: Ellipsoid,
+    strips: Sequence[Strip],
+    method: str,
+    tols: _k.CutTols,
+    *,
+    rule: int = _k.OMEGA_MIN_VOLUME,
+    clip: bool = True,
+) -> FusionResult:
+    """Cut ``ellipsoid`` by validated ``strips`` one after the other (the shared state machine).
+
+    Parameters
+    ----------
+    ellipsoid, strips : Ellipsoid, sequence of Strip
+        Validated prior and strips of the same dimension.
+    method : str
+        The result's ``method``.
+    tols : CutTols
+        Validated tolerances.
+    rule, clip
+        The S-procedure weight of each cut (:data:`~setfusion.fusion.batch.OMEGA_MIN_VOLUME`,
+        or :data:`~setfusion.fusion.batch.OMEGA_DELLER` for the Deller form) and whether the
+        strips are clipped (only the Deller form may not).
+
+    Returns
+    -------
+    FusionResult
+        ``constraint_status[i]`` is what strip ``i`` did to the set current at its turn; the
+        status the worst of them (REDUCED if any strip reduced and none did worse); TANGENT
+        with ``point`` and a ``radius`` whose ball holds the intersection; EMPTY only when
+        certain. ``rounding_pad`` is reported by the n-D kernel (n ≠ 2, or the Deller form).
+
+    Notes
+    -----
+    :func:`setfusion.fusion.batch.sequence_rows` on one row: 2-D minimum-volume cuts run
+    :func:`~setfusion.fusion.batch.cut2`, everything else :func:`~setfusion.fusion.batch.cut_nd`
+    (``docs/rounding.md``). The result contains the exact intersection of the given doubles.
+    """
+    t0 = time.perf_counter()
+    n, M = ellipsoid.n, len(strips)
+    nd = None if n == 2 and rule == _k.OMEGA_MIN_VOLUME else _k.NDRule(rule, clip, True)
+    bounds = kernel_array([[[s.lo for s in strips], [s.hi for s in strips]]]).reshape(2, 1, M)
+    out = _run_rows(kernel_array(ellipsoid.center[None]), kernel_array(ellipsoid.shape[None]),
+                    kernel_array([[s.normal for s in strips]]).reshape(1, M, n), bounds[0],
+                    bounds[1], np.ones((1, M), np.bool_), tols, nd, parallel=False)
+    codes = out.strip_status[0].tolist()
+    state = int(out.status[0])
+    statuses = tuple(_STATUS_BY_CODE[k] for k in codes)
+    E: Ellipsoid | None = None
+    point = radius = pad = None
+    if state == STATUS_REDUCED:
+        c, P = out.centers[0], out.shapes[0]
+        E = Ellipsoid.from_trusted(c, P, np.linalg.cholesky(P))  # positive definite (kernel)
+        for arr in (c, P, E.cholesky()):
+            arr.setflags(write=False)
+        pad = None if nd is None else float(out.pad[0])
+        message = f"{codes.count(STATUS_REDUCED)} of {M} strips reduced the set"
+    elif state == STATUS_UNCHANGED:
+        E = ellipsoid
+        message = "no strip reduces the minimum-volume ellipsoid"
+    elif state == STATUS_TANGENT:
+        point, radius = out.points[0], float(out.radius[0])
+        message = f"strip {codes.index(STATUS_TANGENT)} leaves a single (tangent) point"
+    else:
+        k = codes.index(STATUS_EMPTY)
+        if STATUS_TANGENT in codes[:k]:
+            message = f"strip {k} excludes the region left by strip {codes.index(STATUS_TANGENT)}"
+        else:
+            message = f"strip {k} makes the set empty: " + _empty_message(*out.alpha[0].tolist())
+    return FusionResult(_STATUS_BY_CODE[state], E, method, time.perf_counter() - t0,
+                        point=point, constraint_status=statuses, message=message,
+                        radius=radius, rounding_pad=pad)
+
+
 def parallel_cut(
     ellipsoid: Ellipsoid,
     strip: Strip,
     *,
     cut_tol: float = CUT_TOL,
-    thin_switch: float = THIN_STRIP_SWITCH,
     pad_rtol: float = SHAPE_PAD_RTOL,
 ) -> FusionResult:
     """Minimum-volume ellipsoid containing ``ellipsoid ∩ strip`` (closed form, exact).
@@ -146,9 +207,6 @@ def parallel_cut(
         Constraint ``{lo ≤ aᵀx ≤ hi}`` of the same dimension.
     cut_tol : float
         Slack on the normalized offsets, see :data:`~setfusion.tolerances.CUT_TOL`.
-    thin_switch : float
-        Use the thin-strip (rank-split) arrangement of ``P⁺`` when ``1 − σ`` is below it,
-        see :data:`~setfusion.tolerances.THIN_STRIP_SWITCH` and :mod:`setfusion.fusion.batch`.
     pad_rtol : float
         Padding of the fused shape, see :data:`~setfusion.tolerances.SHAPE_PAD_RTOL`.
 
@@ -156,7 +214,7 @@ def parallel_cut(
     -------
     FusionResult
         ``REDUCED`` with the new ellipsoid, ``UNCHANGED`` with the prior, ``TANGENT`` with the
-        single common point, or ``EMPTY``.
+        single common point (and a ball around it that holds the intersection), or ``EMPTY``.
 
     Raises
     ------
@@ -178,130 +236,18 @@ def parallel_cut(
     parallel cut" and "The n-D parallel cut"; n-D results report ``rounding_pad``).
     This equals the paper's Appendix (8)-(12) with the corrected K and with clipping
     (section 4.2, relation (6) with M = 1). For n = 1 the result is the interval intersection.
-    The 2-D case runs a compiled scalar kernel (:func:`setfusion.fusion.batch.cut2`, the
-    same code as :func:`parallel_cut_batch`); other dimensions use the compiled n-D kernel.
     """
-    t0 = perf_counter()
-    if type(ellipsoid) is not Ellipsoid or type(strip) is not Strip:  # a subclass, or neither
-        check_instance(ellipsoid, Ellipsoid, "ellipsoid", article=False)
-        check_instance(strip, Strip, "strip", article=False)
-    sc = strip.coefficients  # (a₁, …, aₙ, lo, hi): n + 2 floats, read once per strip
-    if len(sc) == 4:  # a 2-D strip
-        ec = ellipsoid.coefficients  # (c₁, …, cₙ, upper P): n + n(n+1)/2 floats, 5 iff n = 2
-        if len(ec) != 5:
-            check_compatible(ellipsoid, strip)  # raises: the dimensions differ
-        tols = _DEFAULT_TOLS
-        if cut_tol is not CUT_TOL or thin_switch is not THIN_STRIP_SWITCH or \
-                pad_rtol is not SHAPE_PAD_RTOL:  # validate only what the caller overrides
-            ct, _, pr = _float_tols(cut_tol, thin_switch, pad_rtol)  # thin_switch: unused in 2-D
-            tols = (ct, pr)
-        # the inputs are validated set objects: their floats (c, P upper; a, lo, hi) and the
-        # tolerances go straight into one compiled call
-        code, x0, x1, q00, q01, q11, f0, f1, f2 = _k.cut2_direct(*(ec + sc + tols))  # one tuple
-        if code == STATUS_REDUCED:  # (f0, f1, f2) the Cholesky factor of the shape
-            # trusted: the kernel's shape is symmetric positive definite by construction (the
-            # exact P⁺ is, and its padding exceeds the rounding error; the eigenvalue ratio is
-            # >= ~SHAPE_PAD_RTOL/2 > PD_RTOL), the factor its Cholesky factor, so re-running
-            # check_spd (an eigen-decomposition) would only cost time
-            return FusionResult(_REDUCED, _planar_ellipsoid(x0, x1, q00, q01, q11, f0, f1, f2),
-                                "closed_form", perf_counter() - t0, None, None, _ONE_REDUCED)
-        # otherwise (f1, f2) = (alpha_lo, alpha_hi)
-        if code == STATUS_UNCHANGED:
-            return FusionResult(status=FusionStatus.UNCHANGED, ellipsoid=ellipsoid,
-                                method="closed_form", solve_time=perf_counter() - t0,
-                                constraint_status=(FusionStatus.UNCHANGED,),
-                                message="strip does not reduce the minimum-volume ellipsoid")
-        if code == STATUS_TANGENT:  # (x0, x1) the point, f0 the radius of a ball around it
-            return FusionResult(status=FusionStatus.TANGENT, ellipsoid=None,
-                                method="closed_form", solve_time=perf_counter() - t0,
-                                point=np.array((x0, x1)),
-                                constraint_status=(FusionStatus.TANGENT,),
-                                message=f"tangent at alpha = {'+1' if f1 > 0 else '-1'}",
-                                radius=f0)
-        return FusionResult(status=FusionStatus.EMPTY, ellipsoid=None, method="closed_form",
-                            solve_time=perf_counter() - t0,
-                            constraint_status=(FusionStatus.EMPTY,),
-                            message=_empty_message(f1, f2))
-    if len(ellipsoid.center) != len(strip.normal):
-        check_compatible(ellipsoid, strip)  # raises: the dimensions differ
-    ct, _, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
-    return single_cut_nd(ellipsoid, strip, "closed_form", ct, pr, t0=t0)
+    check_instance(ellipsoid, Ellipsoid, "ellipsoid", article=False)
+    check_instance(strip, Strip, "strip", article=False)
+    check_compatible(ellipsoid, strip)
+    return cut_sequence(ellipsoid, [strip], "closed_form", cut_tols(cut_tol, pad_rtol))
 
 
-def single_cut_nd(
-    ellipsoid: Ellipsoid,
-    strip: Strip,
-    method: str,
-    cut_tol: float,
-    pad_rtol: float,
-    *,
-    clip: bool = True,
-    rule: int = _k.OMEGA_MIN_VOLUME,
-    t0: float | None = None,
-) -> FusionResult:
-    """One outward-rounded cut by the n-D kernel (:func:`setfusion.fusion.batch.cut_nd_full`).
-
-    Parameters
-    ----------
-    ellipsoid, strip : Ellipsoid, Strip
-        Validated prior and strip of the same dimension.
-    method : str
-        The result's ``method``.
-    cut_tol, pad_rtol : float
-        Validated tolerances (see :func:`parallel_cut`).
-    clip, rule
-        As in :func:`~setfusion.fusion.batch.cut_nd_full` (the Deller form passes
-        :data:`~setfusion.fusion.batch.OMEGA_DELLER`).
-    t0 : float, optional
-        Start time of the caller (``time.perf_counter()``).
-
-    Returns
-    -------
-    FusionResult
-        REDUCED (with ``rounding_pad``), UNCHANGED (the prior), TANGENT (``point`` and a
-        ``radius`` whose ball contains the intersection) or EMPTY (certain).
-
-    Notes
-    -----
-    ``docs/rounding.md``, "The n-D parallel cut": the result contains the exact intersection
-    of the given doubles.
-    """
-    start = time.perf_counter() if t0 is None else t0
-    r = _k.cut_nd_full(ellipsoid.center[None], ellipsoid.shape[None], strip.normal[None],
-                       np.array([strip.lo]), np.array([strip.hi]), cut_tol, pad_rtol,
-                       clip=clip, rule=rule)
-    status = _STATUS_BY_CODE[int(r.status[0])]
-    al, ah = float(r.alpha_lo[0]), float(r.alpha_hi[0])
-    E: Ellipsoid | None = None
-    point = None
-    radius = None
-    pad = None
-    message = ""
-    if status is FusionStatus.REDUCED:
-        E = Ellipsoid(r.centers[0], r.shapes[0])
-        pad = float(r.pad[0])
-    elif status is FusionStatus.UNCHANGED:
-        E = ellipsoid
-        message = "strip does not reduce the minimum-volume ellipsoid"
-    elif status is FusionStatus.TANGENT:
-        point = r.points[0].copy()
-        radius = float(r.radius[0])
-        message = f"tangent at alpha = {'+1' if al > 0 else '-1'}"
-    else:
-        message = _empty_message(al, ah)
-    return FusionResult(status=status, ellipsoid=E, method=method,
-                        solve_time=time.perf_counter() - start, point=point,
-                        constraint_status=(status,), message=message, radius=radius,
-                        rounding_pad=pad)
-
-
-# --------------------------------------------------------------------------- several strips
 def sequential_cuts(
     ellipsoid: Ellipsoid,
     strips: Sequence[Strip],
     *,
     cut_tol: float = CUT_TOL,
-    thin_switch: float = THIN_STRIP_SWITCH,
     pad_rtol: float = SHAPE_PAD_RTOL,
 ) -> FusionResult:
     """Parallel cuts applied strip after strip, each re-clipped against the current ellipsoid.
@@ -312,7 +258,7 @@ def sequential_cuts(
         Prior set, dimension n ≥ 1.
     strips : sequence of Strip
         Constraints, applied in order.
-    cut_tol, thin_switch, pad_rtol : float
+    cut_tol, pad_rtol : float
         As in :func:`parallel_cut`.
 
     Returns
@@ -321,10 +267,17 @@ def sequential_cuts(
         Method ``"sequential"``. ``constraint_status[i]`` is what strip ``i`` did to the set
         current at its turn: REDUCED / UNCHANGED / TANGENT / EMPTY. Once a strip empties the
         set, every later strip is EMPTY too (the current set is empty). When a strip leaves a
-        single tangent point, every later strip is checked against that point (UNCHANGED if
-        it contains it, within ``cut_tol`` in units of the last ellipsoid's half-width along
-        its normal, else EMPTY); the result is then TANGENT with the point, or EMPTY.
-        ``message`` names the strip (0-based) that emptied the set or left the point.
+        single tangent point, every later strip is checked against a ball around that point
+        that holds the region (UNCHANGED unless it certainly misses the ball, then EMPTY); the
+        result is then TANGENT with the point, or EMPTY. ``message`` names the strip (0-based)
+        that emptied the set or left the point.
+
+    Raises
+    ------
+    ValidationError
+        An element of ``strips`` is not a :class:`Strip`, or a tolerance is bad.
+    ShapeError
+        A strip's dimension differs from the ellipsoid's.
 
     Notes
     -----
@@ -334,99 +287,16 @@ def sequential_cuts(
     Sequential cuts can miss an emptiness that no single strip shows against the current
     ellipsoid; an EMPTY status, however, always means the intersection is empty.
     """
-    t0 = time.perf_counter()
+    check_instance(ellipsoid, Ellipsoid, "ellipsoid", article=False)
     strips = tuple(strips)
-    n = ellipsoid.n
     for i, s in enumerate(strips):
-        if not isinstance(s, Strip):
-            raise ValidationError(f"strips[{i}]: expected a Strip, found {type(s).__name__}")
+        check_instance(s, Strip, f"strips[{i}]")
         check_compatible(ellipsoid, s, f"strips[{i}]")
-    ct, _, pr = _float_tols(cut_tol, thin_switch, pad_rtol)  # thin_switch: validated, unused
-    statuses: list[FusionStatus] = []
-    state = STATUS_UNCHANGED  # worst outcome so far
-    message = ""
-    point: FloatArray | None = None
-    tangent_strip = -1
-    radius = 0.0
-    c = ellipsoid.center.copy()
-    P = ellipsoid.shape.copy()
-    chol2: tuple[float, float, float] | None = None
-    n_reduced = 0
-    pad_nd = 0.0  # n-D: the largest rounding pad of a step
-    for i, s in enumerate(strips):
-        if state == STATUS_EMPTY:
-            statuses.append(FusionStatus.EMPTY)
-            continue
-        if state == STATUS_TANGENT and point is not None:
-            if n == 2:
-                misses = _k.tangent_ball_misses(float(point[0]), float(point[1]), radius,
-                                                float(s.normal[0]), float(s.normal[1]),
-                                                s.lo, s.hi)
-            else:  # the ball (point, radius) holds the region: empty only if certain
-                misses = _k.tangent_ball_misses_nd(point, radius, s.normal, s.lo, s.hi)
-            if misses:
-                statuses.append(FusionStatus.EMPTY)
-                state = STATUS_EMPTY
-                message = f"strip {i} excludes the region left by strip {tangent_strip}"
-            else:
-                statuses.append(FusionStatus.UNCHANGED)
-            continue
-        if n == 2:
-            r = _k.cut2(float(c[0]), float(c[1]), float(P[0, 0]), float(P[0, 1]),
-                        float(P[1, 1]), float(s.normal[0]), float(s.normal[1]), s.lo, s.hi,
-                        ct, pr)
-            code, al, ah = r[0], r[7], r[8]  # (alpha_lo, alpha_hi) unless REDUCED
-            if code == STATUS_REDUCED:
-                c = np.array((r[1], r[2]))
-                P = np.array(((r[3], r[4]), (r[4], r[5])))
-                chol2 = (r[6], r[7], r[8])
-            elif code == STATUS_TANGENT:
-                point = np.array((r[1], r[2]))
-                radius = float(r[6])
-        else:
-            rn = _k.cut_nd_full(c[None], P[None], s.normal[None], np.array([s.lo]),
-                                np.array([s.hi]), ct, pr)
-            code, al, ah = int(rn.status[0]), float(rn.alpha_lo[0]), float(rn.alpha_hi[0])
-            if code == STATUS_REDUCED:
-                c, P = rn.centers[0], rn.shapes[0]
-                pad_nd = max(pad_nd, float(rn.pad[0]))
-            elif code == STATUS_TANGENT:
-                point = rn.points[0]
-                radius = float(rn.radius[0])
-        statuses.append(_STATUS_BY_CODE[code])
-        if code == STATUS_REDUCED:
-            n_reduced += 1
-            state = STATUS_REDUCED
-        elif code == STATUS_TANGENT:
-            state = STATUS_TANGENT
-            tangent_strip = i
-            message = f"strip {i} leaves a single (tangent) point"
-        elif code == STATUS_EMPTY:
-            state = STATUS_EMPTY
-            message = f"strip {i} makes the set empty: {_empty_message(al, ah)}"
-    E: Ellipsoid | None = None
-    if state == STATUS_REDUCED:
-        message = f"{n_reduced} of {len(strips)} strips reduced the set"
-        if n == 2 and chol2 is not None:
-            E = Ellipsoid.from_trusted_planar(float(c[0]), float(c[1]), float(P[0, 0]),
-                                              float(P[0, 1]), float(P[1, 1]), *chol2)
-        else:
-            E = Ellipsoid(c, P)
-    elif state == STATUS_UNCHANGED:
-        E = ellipsoid
-        message = "no strip reduces the minimum-volume ellipsoid"
-    status = _STATUS_BY_CODE[state]
-    return FusionResult(
-        status=status,
-        ellipsoid=E,
-        method="sequential",
-        solve_time=time.perf_counter() - t0,
-        point=point if status is FusionStatus.TANGENT else None,
-        constraint_status=tuple(statuses),
-        message=message,
-        radius=radius if status is FusionStatus.TANGENT else None,
-        rounding_pad=pad_nd if status is FusionStatus.REDUCED and n != 2 else None,
-    )
+    tols = cut_tols(cut_tol, pad_rtol)
+    if not strips:
+        return FusionResult(FusionStatus.UNCHANGED, ellipsoid, "sequential",
+                            message="no strip reduces the minimum-volume ellipsoid")
+    return cut_sequence(ellipsoid, strips, "sequential", tols)
 
 
 # ----------------------------------------------------------------------------------- batches
@@ -440,98 +310,55 @@ def _batch_array(value: ArrayLike, shape: tuple[int | None, ...], name: str) -> 
     return kernel_array(arr)  # C-contiguous and writeable: one compiled signature per kernel
 
 
-def _out_arrays(out: object, B: int, n: int, inputs: tuple[np.ndarray, ...]
-                ) -> tuple[np.ndarray, FloatArray, FloatArray]:
-    """Check the ``out`` argument of a batched cut; return its three arrays."""
-    if not isinstance(out, tuple | list) or len(out) != 3:
-        raise ValidationError("out: expected a tuple (status, centers, shapes), found "
-                              f"{type(out).__name__}"
-                              + (f" of length {len(out)}" if isinstance(out, tuple | list) else ""))
-    specs = (("out[0] (status)", np.int8, (B,)), ("out[1] (centers)", np.float64, (B, n)),
-             ("out[2] (shapes)", np.float64, (B, n, n)))
-    for arr, (name, dtype, shape) in zip(out, specs, strict=True):
-        if not isinstance(arr, np.ndarray):
-            raise ValidationError(f"{name}: expected a numpy array, found {type(arr).__name__}")
-        if arr.dtype != dtype:
-            raise ValidationError(f"{name}: expected dtype {np.dtype(dtype)}, found {arr.dtype}")
-        if arr.shape != shape:
-            raise ShapeError(f"{name}: expected shape {shape}, found {arr.shape}")
-        if not (arr.flags.c_contiguous and arr.flags.writeable):
-            raise ValidationError(f"{name}: expected a C-contiguous writeable array, found "
-                                  f"c_contiguous={arr.flags.c_contiguous}, "
-                                  f"writeable={arr.flags.writeable}")
-    for k, arr in enumerate(out):
-        for j in range(k):
-            if np.may_share_memory(arr, out[j]):
-                raise ValidationError(f"{specs[k][0]}: expected memory of its own, found it "
-                                      f"shared with {specs[j][0]}")
-        for name, x in zip(("centers", "shapes", "normals", "lo", "hi"), inputs, strict=True):
-            if np.may_share_memory(arr, x):  # the rows are read again to name a bad one
-                raise ValidationError(f"{specs[k][0]}: expected memory apart from the inputs, "
-                                      f"found it shared with {name}")
-    return out[0], out[1], out[2]
-
-
-def _raise_prior_error(row: int, code: int, centers: FloatArray, shapes: FloatArray) -> None:
-    if code == _k.CODE_NONFINITE:
-        raise ValidationError(
-            f"centers[{row}]: expected finite values, found {centers[row].tolist()}")
-    if code == _k.CODE_NONFINITE_SHAPE:
-        raise ValidationError(
-            f"shapes[{row}]: expected finite values, found {shapes[row].tolist()}")
-    if code == _k.CODE_ASYMMETRIC:
-        raise ValidationError(
-            f"shapes[{row}]: expected a symmetric matrix (relative asymmetry <= "
-            f"{SYMMETRY_RTOL:g}), found {shapes[row].tolist()}")
-    eig = np.linalg.eigvalsh(0.5 * (shapes[row] + shapes[row].T))
-    raise ValidationError(
-        f"shapes[{row}]: expected a positive-definite matrix (eigenvalue ratio > {PD_RTOL:g}), "
-        f"found eigenvalues {np.array2string(eig, precision=4)}")
-
-
-def _raise_strip_error(idx: str, code: int, normal: FloatArray, lo: float, hi: float) -> None:
-    if code == _k.CODE_NONFINITE:
-        raise ValidationError(f"normals{idx}: expected finite values, found {normal.tolist()}")
-    if code == _k.CODE_ZERO_NORMAL:
-        raise ValidationError(f"normals{idx}: expected a nonzero vector, found {normal.tolist()}")
-    if code == _k.CODE_LO_NAN_OR_PINF:
-        raise ValidationError(f"lo{idx}: expected a number < +inf (not NaN), found {lo}")
-    if code == _k.CODE_HI_NAN_OR_MINF:
-        raise ValidationError(f"hi{idx}: expected a number > -inf (not NaN), found {hi}")
-    if code == _k.CODE_BOTH_INF:
-        raise ValidationError(
-            f"lo{idx}, hi{idx}: expected at least one finite bound, found lo={lo}, hi={hi}")
-    raise ValidationError(
-        f"lo{idx}, hi{idx}: expected lo < hi (a strip of positive width), found lo={lo}, hi={hi}")
-
-
 def _validate_rows(centers: FloatArray, shapes: FloatArray, normals: FloatArray,
-                   lo: FloatArray, hi: FloatArray, active: np.ndarray, parallel: bool,
+                   lo: FloatArray, hi: FloatArray, active: np.ndarray,
                    single_strip: bool) -> None:
     """Validate every prior and active strip; raise naming the first bad row.
 
-    ``normals`` (B, M, n), ``lo``/``hi``/``active`` (B, M). In 2-D a flagging pass runs first
-    (on numba's threads when ``parallel`` and there are many rows), and the serial locating
-    pass only when a row is flagged.
+    ``normals`` (B, M, n), ``lo``/``hi``/``active`` (B, M). 2-D priors and every strip are
+    checked by the compiled :func:`~setfusion.fusion.batch.find_invalid`, other priors by
+    :func:`~setfusion.fusion.batch.check_priors_nd`.
     """
-    B, n = centers.shape
-    if n == 2:
-        bad = np.zeros(B, dtype=np.bool_)
-        run_chunks(_k.flag_invalid_rows2, B, centers, shapes, normals, lo, hi, active,
-                   SYMMETRY_RTOL, PD_RTOL, bad, parallel=parallel and B >= _PARALLEL_MIN_ROWS)
-        if not bad.any():
-            return
-    if n == 2:
-        row, code = _k.check_priors2(centers, shapes, SYMMETRY_RTOL, PD_RTOL)
-    else:
+    code = _k.CODE_OK
+    if centers.shape[1] != 2:
         row, code = _k.check_priors_nd(centers, shapes, SYMMETRY_RTOL, PD_RTOL)
-    if row >= 0:
-        _raise_prior_error(int(row), int(code), centers, shapes)
-    row, col, code = _k.check_strips(normals, lo, hi, active)
-    if row >= 0:
-        idx = f"[{row}]" if single_strip else f"[{row}, {col}]"
-        _raise_strip_error(idx, int(code), normals[row, col], float(lo[row, col]),
-                           float(hi[row, col]))
+        col = -1
+    if code == _k.CODE_OK:
+        row, col, code = _k.find_invalid(centers, shapes, normals, lo, hi, active,
+                                         SYMMETRY_RTOL, PD_RTOL)
+    if code == _k.CODE_OK:
+        return
+    if col < 0:  # the prior of row `row`
+        if code in (_k.CODE_NONFINITE, _k.CODE_NONFINITE_SHAPE):
+            name, arr = ("centers", centers) if code == _k.CODE_NONFINITE else ("shapes", shapes)
+            raise ValidationError(f"{name}[{row}]: expected finite values, found "
+                                  f"{arr[row].tolist()}")
+        if code == _k.CODE_ASYMMETRIC:
+            raise ValidationError(
+                f"shapes[{row}]: expected a symmetric matrix (relative asymmetry <= "
+                f"{SYMMETRY_RTOL:g}), found {shapes[row].tolist()}")
+        eig = np.linalg.eigvalsh(0.5 * (shapes[row] + shapes[row].T))
+        raise ValidationError(
+            f"shapes[{row}]: expected a positive-definite matrix (eigenvalue ratio > "
+            f"{PD_RTOL:g}), found eigenvalues {np.array2string(eig, precision=4)}")
+    idx = f"[{row}]" if single_strip else f"[{row}, {col}]"
+    normal, lo_i, hi_i = normals[row, col], float(lo[row, col]), float(hi[row, col])
+    messages = {
+        _k.CODE_NONFINITE: f"normals{idx}: expected finite values, found {normal.tolist()}",
+        _k.CODE_ZERO_NORMAL: f"normals{idx}: expected a nonzero vector, found {normal.tolist()}",
+        _k.CODE_LO_NAN_OR_PINF: f"lo{idx}: expected a number < +inf (not NaN), found {lo_i}",
+        _k.CODE_HI_NAN_OR_MINF: f"hi{idx}: expected a number > -inf (not NaN), found {hi_i}",
+        _k.CODE_BOTH_INF: f"lo{idx}, hi{idx}: expected at least one finite bound, found "
+                          f"lo={lo_i}, hi={hi_i}",
+    }
+    raise ValidationError(messages.get(code, f"lo{idx}, hi{idx}: expected lo < hi (a strip of "
+                                             f"positive width), found lo={lo_i}, hi={hi_i}"))
+
+
+def _frozen_result(out: _k.SequenceOut) -> BatchCutResult:
+    for arr in (out.status, out.centers, out.shapes):
+        arr.setflags(write=False)
+    return BatchCutResult(status=out.status, centers=out.centers, shapes=out.shapes)
 
 
 def parallel_cut_batch(
@@ -542,10 +369,8 @@ def parallel_cut_batch(
     hi: ArrayLike,
     *,
     cut_tol: float = CUT_TOL,
-    thin_switch: float = THIN_STRIP_SWITCH,
     pad_rtol: float = SHAPE_PAD_RTOL,
     parallel: bool = True,
-    out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> BatchCutResult:
     """:func:`parallel_cut` of B ellipsoids, each with its own strip, in one call.
 
@@ -559,79 +384,44 @@ def parallel_cut_batch(
         Strip normals (nonzero).
     lo, hi : array_like, shape (B,)
         Strip bounds, ``lo < hi``; ``±inf`` for half-spaces.
-    cut_tol, thin_switch, pad_rtol : float
+    cut_tol, pad_rtol : float
         As in :func:`parallel_cut`.
     parallel : bool
-        Use numba threads (2-D, B ≥ 2048); the thread count is numba's
+        Use numba threads (B ≥ 2048); the thread count is numba's
         (``numba.set_num_threads``).
-    out : tuple of ndarray, optional
-        ``(status, centers, shapes)`` to write the result into instead of new arrays (a loop of
-        batches of one size then allocates nothing): int8 of shape (B,), float64 of shapes
-        (B, n) and (B, n, n), C-contiguous, writeable, sharing no memory with each other or with
-        the inputs. The result holds these arrays, still writeable; if an error is raised,
-        their contents are unspecified.
 
     Returns
     -------
     BatchCutResult
-        Status codes, centres and shapes; row ``i`` equals ``parallel_cut`` of row ``i``. Its
-        arrays are read-only, unless they are ``out``'s.
+        Status codes, centres and shapes (read-only); row ``i`` equals ``parallel_cut`` of
+        row ``i``.
 
     Raises
     ------
     ShapeError
-        Arrays of inconsistent shapes, or an ``out`` array of the wrong shape.
+        Arrays of inconsistent shapes.
     ValidationError
         A non-finite, non-symmetric or non-positive-definite prior, a zero or non-finite
-        normal, or bad bounds; the message names the array and the row. An ``out`` that is
-        not three arrays of the types above, or that overlaps an input or itself.
+        normal, or bad bounds; the message names the array and the row.
 
     Notes
     -----
-    Section 4.2, relation (6) with M = 1 (the Appendix corrected and clipped). n = 2 runs a
-    numba kernel (:func:`setfusion.fusion.batch.batch2_rows`); other n the compiled n-D
-    one (:func:`setfusion.fusion.batch.cut_nd`, serial). Validation (every row) is compiled: in
-    2-D it is part of the kernel's own pass over the inputs (one read of the data), and a
-    second pass only locates a bad row for the error.
+    Section 4.2, relation (6) with M = 1 (the Appendix corrected and clipped): the kernel of
+    :func:`sequential_cuts_batch` with one strip per row.
     """
     C = _batch_array(centers, (None, None), "centers")
     B, n = C.shape
     if n == 0:
         raise ShapeError("centers: expected shape (B, n) with n >= 1, found (B, 0)")
     P = _batch_array(shapes, (B, n, n), "shapes")
-    A = _batch_array(normals, (B, n), "normals")
-    L = _batch_array(lo, (B,), "lo")
-    H = _batch_array(hi, (B,), "hi")
-    ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
-    if out is not None:
-        status, out_c, out_p = _out_arrays(out, B, n, (C, P, A, L, H))
-    if n == 2:
-        if out is None:
-            status = np.empty(B, dtype=np.int8)
-            out_c = np.empty((B, 2))
-            out_p = np.empty((B, 2, 2))
-        # the kernel validates every row in its one pass over the inputs (a bad row is marked
-        # STATUS_INVALID); the locating pass below runs only then, to name it in the error
-        run_chunks(_k.batch2_rows, B, C.reshape(-1), P.reshape(-1), A.reshape(-1), L, H,
-                   _k.BatchTols(ct, pr, SYMMETRY_RTOL, PD_RTOL), status, out_c.reshape(-1),
-                   out_p.reshape(-1), parallel=parallel and B >= _PARALLEL_MIN_ROWS)
-        if B and status.max() == _k.STATUS_INVALID:
-            _validate_rows(C, P, A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)),
-                           False, single_strip=True)
-            raise AssertionError("unreachable: the locating pass raises")  # pragma: no cover
-    else:
-        _validate_rows(C, P, A[:, None, :], L[:, None], H[:, None], _k.all_active((B, 1)),
-                       parallel, single_strip=True)
-        st, cs, ps, _, _, _ = _k.cut_nd(C, P, A, L, H, ct, ts, pr)
-        if out is None:
-            status, out_c, out_p = st, cs, ps
-        else:
-            np.copyto(status, st)
-            np.copyto(out_c, cs)
-            np.copyto(out_p, ps)
-    if out is not None:
-        return BatchCutResult(status=status, centers=out_c, shapes=out_p)
-    return _frozen_result(status, out_c, out_p)
+    A = _batch_array(normals, (B, n), "normals").reshape(B, 1, n)
+    L = _batch_array(lo, (B,), "lo").reshape(B, 1)
+    H = _batch_array(hi, (B,), "hi").reshape(B, 1)
+    tols = cut_tols(cut_tol, pad_rtol)
+    act = np.ones((B, 1), np.bool_)
+    _validate_rows(C, P, A, L, H, act, single_strip=True)
+    nd = None if n == 2 else _k.NDRule(_k.OMEGA_MIN_VOLUME, True, False)
+    return _frozen_result(_run_rows(C, P, A, L, H, act, tols, nd, parallel))
 
 
 def sequential_cuts_batch(
@@ -643,7 +433,6 @@ def sequential_cuts_batch(
     active: ArrayLike | None = None,
     *,
     cut_tol: float = CUT_TOL,
-    thin_switch: float = THIN_STRIP_SWITCH,
     pad_rtol: float = SHAPE_PAD_RTOL,
     parallel: bool = True,
 ) -> BatchCutResult:
@@ -662,7 +451,7 @@ def sequential_cuts_batch(
     active : array_like of bool, shape (B, M), optional
         Which strips each row applies (in order of ``j``); default all. Inactive entries are
         neither validated nor read (they may hold NaN).
-    cut_tol, thin_switch, pad_rtol : float
+    cut_tol, pad_rtol : float
         As in :func:`parallel_cut`.
     parallel : bool
         Use numba threads (B ≥ 2048).
@@ -692,7 +481,7 @@ def sequential_cuts_batch(
     L = _batch_array(lo, (B, M), "lo")
     H = _batch_array(hi, (B, M), "hi")
     if active is None:
-        act = _k.all_active((B, M))
+        act = np.ones((B, M), np.bool_)
     else:
         act_in = np.asarray(active)
         if act_in.shape != (B, M):
@@ -700,11 +489,6 @@ def sequential_cuts_batch(
         if act_in.dtype != np.bool_:
             raise ValidationError(f"active: expected a boolean array, found dtype {act_in.dtype}")
         act = kernel_array(act_in, np.bool_)
-    ct, ts, pr = _float_tols(cut_tol, thin_switch, pad_rtol)
-    _validate_rows(C, P, A, L, H, act, parallel, single_strip=False)
-    status = np.empty(B, dtype=np.int8)
-    out_c = np.empty((B, 2))
-    out_p = np.empty((B, 2, 2))
-    run_chunks(_k.seq2_rows, B, C, P, A, L, H, act, ct, ts, pr, status, out_c, out_p,
-               parallel=parallel and B >= _PARALLEL_MIN_ROWS)
-    return _frozen_result(status, out_c, out_p)
+    tols = cut_tols(cut_tol, pad_rtol)
+    _validate_rows(C, P, A, L, H, act, single_strip=False)
+    return _frozen_result(_run_rows(C, P, A, L, H, act, tols, None, parallel))

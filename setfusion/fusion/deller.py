@@ -20,7 +20,7 @@ the ellipsoid still pulls the result, which comes out larger (still a valid oute
 
 The member of the family (8) picked by α is the S-procedure ellipse of weight ``λ = αG`` on the
 strip, i.e. ``σ = αG/(1 + αG)``; it is evaluated, outward-rounded, by the same kernel as the
-n-D closed form (:func:`setfusion.fusion.batch.cut_nd_full` with ``rule=OMEGA_DELLER``, which
+n-D closed form (:func:`setfusion.fusion.batch.cut_nd` with ``OMEGA_DELLER``, which
 takes ``ω = 1/(1 + αG)`` from :func:`~setfusion.fusion.batch.deller_lambda`), so that the
 result contains the exact intersection of the given doubles in floating point
 (``docs/rounding.md``, "The n-D parallel cut", "The Deller form").
@@ -28,57 +28,16 @@ result contains the exact intersection of the given doubles in floating point
 
 from __future__ import annotations
 
-import math
-import time
-from typing import NamedTuple
+from collections.abc import Sequence
 
-from .._typing import FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip, check_compatible
 from ..tolerances import CUT_TOL, SHAPE_PAD_RTOL
-from ..validation import check_positive
-from .batch import OMEGA_DELLER, deller_lambda
-from .closed_form import single_cut_nd
-from .result import FusionResult, FusionStatus
+from .batch import OMEGA_DELLER
+from .closed_form import cut_sequence, cut_tols
+from .result import FusionResult
 
-__all__ = ["deller_update"]
-
-
-class NormalizedStrip(NamedTuple):
-    """The strip normalized to ``|b − Aᵀ(x − c)| ≤ 1`` around the prior centre ``c``."""
-
-    A: FloatArray  # normal scaled by 1/r (r = half-width of the (clipped) strip in aᵀx units)
-    b: float  # innovation: (mid − aᵀc)/r
-    G: float  # AᵀPA
-
-
-def normalize_strip(ellipsoid: Ellipsoid, strip: Strip, clip: bool) -> NormalizedStrip:
-    """Translate to the prior centre and normalize the (clipped) strip to ``|b − Aᵀx| ≤ 1``."""
-    P, c, a = ellipsoid.shape, ellipsoid.center, strip.normal
-    tau = math.sqrt(float(a @ P @ a))  # τ = √(aᵀPa): half-width of E along a
-    ac = float(a @ c)
-    lo, hi = strip.lo, strip.hi
-    if clip:  # clip the edges that miss the ellipsoid (docs/theory.md, the parallel cut)
-        lo, hi = max(lo, ac - tau), min(hi, ac + tau)
-    r = 0.5 * (hi - lo)  # half-width of the strip in aᵀx units
-    mid = 0.5 * (hi + lo)
-    A = a / r  # A: |Aᵀx − mid/r| ≤ 1
-    b = (mid - ac) / r  # innovation b = y − Aᵀx̃ (the paper's b after translation)
-    G = float(A @ P @ A)  # G = AᵀẼ⁻¹A
-    return NormalizedStrip(A, b, G)
-
-
-def deller_alpha(G: float, b: float, n: int) -> float:
-    """Return the positive root α of ``(n − 1)G²α² + (2n − 1 − G + b²)Gα + n(1 − b²) − G = 0``.
-
-    Returns 0 when ``n(1 − b²) − G ≥ 0`` (no positive root: the strip does not reduce).
-    For n = 2 this is the paper's relation (10). Evaluated as ``λ/G`` with ``λ`` of
-    :func:`deller_lambda` (the same equation in normalized units).
-    """
-    if n * (1.0 - b * b) - G >= 0.0:
-        return 0.0
-    w = 1.0 / math.sqrt(G)  # G = 1/w², b = m/w
-    return float(deller_lambda(b * w, w, n)) / G
+__all__ = ["deller_update", "sequential_deller"]
 
 
 def deller_update(
@@ -130,19 +89,32 @@ def deller_update(
     result contains the exact intersection of the given doubles; ``rounding_pad`` reports the
     padding's size.
     """
-    t0 = time.perf_counter()
-    check_compatible(ellipsoid, strip)
+    return sequential_deller(ellipsoid, [strip], clip=clip, cut_tol=cut_tol, pad_rtol=pad_rtol)
+
+
+def sequential_deller(
+    ellipsoid: Ellipsoid,
+    strips: Sequence[Strip],
+    *,
+    clip: bool = True,
+    cut_tol: float = CUT_TOL,
+    pad_rtol: float = SHAPE_PAD_RTOL,
+) -> FusionResult:
+    """:func:`deller_update` strip after strip, each re-clipped against the current ellipse.
+
+    The state machine of the sequential closed form (REDUCED, a TANGENT ball that later strips
+    are tested against, EMPTY: :func:`~setfusion.fusion.closed_form.cut_sequence`), with the
+    Deller form's weight for every cut. Parameters, errors and statuses as
+    :func:`deller_update`; ``constraint_status[i]`` is what strip ``i`` did to the set current
+    at its turn.
+    """
     n = ellipsoid.n
     if n < 2:
         raise ShapeError(f"ellipsoid: expected dimension >= 2 for the Deller form, found {n}")
-    if not clip and strip.is_half_space:
-        raise ValidationError(
-            f"strip: expected a finite strip with clip=False, found lo={strip.lo}, hi={strip.hi}")
-    result = single_cut_nd(ellipsoid, strip, "deller", check_positive(cut_tol, "cut_tol",
-                                                                      strict=False),
-                           check_positive(pad_rtol, "pad_rtol", strict=False), clip=clip,
-                           rule=OMEGA_DELLER, t0=t0)
-    if result.status is FusionStatus.UNCHANGED:
-        return result.replace(message="no positive root of (10): the strip does not reduce "
-                              "the ellipsoid")
-    return result
+    for i, s in enumerate(strips):
+        check_compatible(ellipsoid, s, "strip" if len(strips) == 1 else f"strips[{i}]")
+        if not clip and s.is_half_space:
+            raise ValidationError(f"strip: expected a finite strip with clip=False, found "
+                                  f"lo={s.lo}, hi={s.hi}")
+    return cut_sequence(ellipsoid, list(strips), "deller", cut_tols(cut_tol, pad_rtol),
+                        rule=OMEGA_DELLER, clip=clip)
