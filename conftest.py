@@ -18,7 +18,6 @@ import pytest  # noqa: E402
 from hypothesis import HealthCheck, settings  # noqa: E402
 
 from planning.cache import CACHE_ENV_VAR  # noqa: E402
-from setfusion.precompile import ENV_VAR as PRECOMPILE_ENV_VAR  # noqa: E402
 
 settings.register_profile(
     "toolkit",
@@ -38,21 +37,16 @@ def pytest_configure(config: pytest.Config) -> None:
     ``planning.cache.default_cache_dir`` reads the variable at call time, and subprocesses (the
     CLI tests) and notebook kernels (nbmake) inherit ``os.environ``, so every default-cache use
     in the session lands here. (An autouse fixture would not reach nbmake's notebook items.)
-    The background compile of a first run is switched off the same way
-    (``$SETFUSION_PRECOMPILE=0``); the tests of :mod:`setfusion.precompile` switch it on where
-    they test it.
     """
     global _CACHE_DIR
     _CACHE_DIR = tempfile.TemporaryDirectory(prefix="setfusion-cache-")
     os.environ[CACHE_ENV_VAR] = _CACHE_DIR.name
-    os.environ[PRECOMPILE_ENV_VAR] = "0"  # no background compile in the CLI tests' runs
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
     """Remove the session's field cache."""
     if _CACHE_DIR is not None:
         os.environ.pop(CACHE_ENV_VAR, None)
-        os.environ.pop(PRECOMPILE_ENV_VAR, None)
         _CACHE_DIR.cleanup()
 
 

@@ -11,21 +11,12 @@ Run: ``python benchmarks/bench_cold_start.py`` (a few minutes). Prints
   the child: on a shared, loaded machine the wall times of the two runs see different loads,
   the CPU times much less so).
 
-The cold run starts the background compile of :mod:`setfusion.precompile` (as any first run
-does); ``--off`` also makes a cold run without it (``$SETFUSION_PRECOMPILE=0``, caches of its
-own), so that the gain is a same-run figure.
-
 ``--top N`` also lists the N functions with the most numba compile time in the cold run: the run
 is then made through :func:`experiments.cli.main` in a child process with a listener on numba's
 ``numba:compile`` event (self time: a function's compile time less that of the functions it
 compiled on the way; a kernel compiled for two signatures counts twice). ``--legs`` and
 ``--no-figures`` are passed through, for a shorter run. Each run writes to its own output
 directory; ``--keep`` keeps the temporary directory.
-
-``--record`` makes the cold run without the background compile and records its compilations
-into the shipped manifest ``setfusion/kernels.json`` (the kernels, their argument types and
-compile times, and the background schedule: :func:`setfusion.precompile.write_manifest`); run it
-after a change to the kernels or their callers (``tests/test_precompile.py`` says when).
 """
 
 from __future__ import annotations
@@ -45,15 +36,8 @@ _ROOT = Path(__file__).resolve().parent.parent
 
 
 def _profile_child(report: Path, argv: list[str]) -> int:
-    """Run ``experiments.cli.main(argv)`` and write the compile self times to ``report``.
-
-    With ``--record`` first in ``argv``, also write the manifest of the run's compilations.
-    """
-    record = bool(argv) and argv[0] == "--record"
-    argv = argv[1:] if record else argv
+    """Run ``experiments.cli.main(argv)`` and write the compile self times to ``report``."""
     import numba.core.event as ev  # after the environment is set: a fresh cache
-
-    from setfusion import precompile
 
     stack: list[list[float]] = []  # [start, time spent compiling callees]
     self_time: dict[str, float] = {}
@@ -76,41 +60,19 @@ def _profile_child(report: Path, argv: list[str]) -> int:
     ev.register("numba:compile", _Compile())
     from experiments.cli import main
 
-    t0 = time.perf_counter()
-    recorder = precompile.CompileRecorder()
     try:
-        with recorder:
-            code = main(argv)
+        code = main(argv)
     finally:
-        kernels = [[k.name, k.args, k.start, k.seconds, k.calls] for k in recorder.kernels()]
-        report.write_text(json.dumps({"wall": time.perf_counter() - t0, "self": self_time,
-                                      "count": count, "kernels": kernels if record else []}))
+        report.write_text(json.dumps({"self": self_time, "count": count}))
     return int(code or 0)
 
 
-def _write_manifest(report: Path) -> None:
-    """Write ``setfusion/kernels.json`` from the compilations the profiled run recorded."""
-    import numba
-
-    from setfusion import precompile
-
-    kernels = [precompile.Kernel(n, tuple(a), t, s, tuple(c))
-               for n, a, t, s, c in json.loads(report.read_text())["kernels"]]
-    precompile.write_manifest(precompile.MANIFEST, kernels, {
-        "command": "python -m experiments paper (benchmarks/bench_cold_start.py --record)",
-        "numba": numba.__version__,
-        "compile_seconds": round(sum(k.seconds for k in kernels), 1),
-    })
-
-
-def _run(env: dict[str, str], argv: list[str], profile: Path | None,
-         record: bool = False) -> tuple[float, float]:
+def _run(env: dict[str, str], argv: list[str], profile: Path | None) -> tuple[float, float]:
     """Wall and CPU time (s, user + system) of one run of the paper command in a child."""
     if profile is None:
         cmd = [sys.executable, "-m", "experiments", *argv]
     else:
-        cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(profile),
-               *(["--record"] if record else []), *argv]
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(profile), *argv]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, cwd=_ROOT, capture_output=True, text=True)
@@ -131,11 +93,6 @@ def main() -> None:
     ap.add_argument("--legs", type=int, default=None, help="legs per test (default: all)")
     ap.add_argument("--no-figures", action="store_true", help="pass --no-figures")
     ap.add_argument("--keep", action="store_true", help="keep the temporary directory")
-    ap.add_argument("--off", action="store_true",
-                    help="also a cold run without the background compile")
-    ap.add_argument("--record", action="store_true",
-                    help="cold run without the background compile; write setfusion/kernels.json "
-                         "(record the full command: no --legs, figures on)")
     args = ap.parse_args()
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-cold-"))
@@ -143,7 +100,6 @@ def main() -> None:
     env["SETFUSION_CACHE"] = str(tmp / "cache")  # field cache, and numba's in cache/numba
     env["XDG_CACHE_HOME"] = str(tmp / "xdg")  # anything else that caches per user
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(_ROOT), env.get("PYTHONPATH")]))
-    env["SETFUSION_PRECOMPILE"] = "0" if args.record else "1"
     extra = [] if args.legs is None else ["--legs", str(args.legs)]
     extra += ["--no-figures"] if args.no_figures else []
     print(f"command: {sys.executable} -m experiments paper --out DIR --no-progress "
@@ -151,30 +107,16 @@ def main() -> None:
     print(f"caches: {tmp} (fresh); numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}"
           f", {os.cpu_count()} cores")
     try:
-        profile = tmp / "compile.json" if args.top or args.record else None
-        cold = _run(env, ["paper", "--out", str(tmp / "cold"), "--no-progress", *extra], profile,
-                    args.record)
+        profile = tmp / "compile.json" if args.top else None
+        cold = _run(env, ["paper", "--out", str(tmp / "cold"), "--no-progress", *extra], profile)
         numba_files = sum(1 for p in (tmp / "cache" / "numba").rglob("*") if p.is_file())
         warm = _run(env, ["paper", "--out", str(tmp / "warm"), "--no-progress", *extra], None)
-        off = None
-        if args.off:
-            env_off = {**env, "SETFUSION_PRECOMPILE": "0", "SETFUSION_CACHE": str(tmp / "off"),
-                       "XDG_CACHE_HOME": str(tmp / "xdg-off")}
-            off = _run(env_off, ["paper", "--out", str(tmp / "cold-off"), "--no-progress",
-                                 *extra], None)
-        what = "no background compile" if args.record else "background compile"
         print("                       wall      CPU (user + system)")
         print(f"cold (empty caches)   {cold[0]:7.1f} s {cold[1]:7.1f} s   "
-              f"({numba_files} numba cache files written; {what})")
+              f"({numba_files} numba cache files written)")
         print(f"warm (caches filled)  {warm[0]:7.1f} s {warm[1]:7.1f} s")
         print(f"cold / warm           {cold[0] / warm[0]:7.2f}   {cold[1] / warm[1]:7.2f}     "
               f"(target <= 2, wall)")
-        if off is not None:
-            print(f"cold, no background   {off[0]:7.1f} s {off[1]:7.1f} s   "
-                  f"(ratio {off[0] / warm[0]:.2f} wall, {off[1] / warm[1]:.2f} CPU)")
-        if args.record and profile is not None:
-            _write_manifest(profile)
-            print(f"recorded {Path('setfusion') / 'kernels.json'}")
         if args.top and profile is not None:
             rep = json.loads(profile.read_text())
             total = sum(rep["self"].values())

@@ -23,11 +23,7 @@
 * ``cache [--clear]`` — where the field and numba caches live and their sizes; ``--clear``
   deletes them;
 * ``compile [--no-progress]`` — compile every kernel a run needs now (a first run otherwise
-  compiles them as it reaches them).
-
-On a first run (empty numba cache) ``run``, ``paper`` and ``compare`` compile the kernels the run
-needs later in a background process while the run compiles the first ones
-(:mod:`setfusion.precompile`; ``SETFUSION_PRECOMPILE=0`` switches it off).
+  compiles them as it reaches them; :mod:`setfusion.precompile`).
 
 ``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A user-caused
 failure (bad config or map, bad option, an ``--out`` that is a file or cannot be written, a
@@ -46,7 +42,6 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
-from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn, TextIO
@@ -57,17 +52,9 @@ EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_CONFIG = 2
 COLD_COMPILE_SECONDS = 30
-"""First-run compile estimate (s) for the notice: 25 s of numba compile events in a cold ``paper``
-run (the manifest's ``compile_seconds``, ``setfusion/kernels.json``; empty caches, 2-core
-machine, ``benchmarks/bench_cold_start.py --record``), rounded up. A slower or loaded machine
-takes up to about twice as long."""
-COLD_COMPILE_SECONDS_BACKGROUND = 15
-"""The same with the background compile (:mod:`setfusion.precompile`): a cold ``paper`` run then
-takes 0.37-0.49 of the extra time over the warm run it takes without it
-(``benchmarks/bench_cold_start.py --off``: 10.6 s against 28.4 s on a quiet 2-core machine,
-14.5 s against 32.9 s and 18.8 s against 38.4 s on a loaded one), so 0.5 × 30 s."""
-BACKGROUND_COMPILE = ("run", "paper", "compare")
-"""The commands that start the background compile on a first run (:mod:`setfusion.precompile`)."""
+"""First-run compile estimate (s) for the notice: the numba compile time of a cold ``paper`` run
+(empty caches, 2-core machine; ``benchmarks/bench_cold_start.py --top``), rounded up. A slower or
+loaded machine takes up to about twice as long."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -404,43 +391,39 @@ def _args_compile(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_compile(args: argparse.Namespace, argv: list[str]) -> int:
-    from setfusion import precompile
     from setfusion.caches import numba_cache_dir
+    from setfusion.precompile import compile_kernels, warmups
 
-    kernels = precompile.load_manifest().kernels
-    bar = _bar(not args.no_progress, "compiling kernels", "kernel", len(kernels))
+    bar = _bar(not args.no_progress, "compiling kernels", "step", len(warmups()))
     t0 = time.perf_counter()
 
-    def progress(k: precompile.Kernel, seconds: float) -> None:
+    def progress(name: str, seconds: float) -> None:
         if bar is not None:
             bar.update(1)
-            bar.set_postfix_str(k.name.rpartition(".")[2])
+            bar.set_postfix_str(name)
 
-    try:  # the background process compiles from the other end of the list
-        with precompile.background(force=True):
-            failures = precompile.compile_kernels(kernels, progress=progress)
+    try:
+        failures = compile_kernels(progress=progress)
     finally:
         if bar is not None:
             bar.close()
     for line in failures:
         print(f"not compiled: {line}", file=sys.stderr)
-    print(f"{len(kernels) - len(failures)}/{len(kernels)} kernels compiled or loaded in "
-          f"{time.perf_counter() - t0:.1f} s; cache: {numba_cache_dir()}")
+    print(f"kernels compiled or loaded in {time.perf_counter() - t0:.1f} s; cache: "
+          f"{numba_cache_dir()}")
     return EXIT_OK if not failures else EXIT_FAILED
 
 
 _NOTICE_REGISTERED = False  # one listener per process, however often main() runs
-_NOTICE_SECONDS = COLD_COMPILE_SECONDS  # the estimate of the latest main()
 
 
-def _compile_notice(command: str, background: bool) -> None:
+def _compile_notice(command: str) -> None:
     """Say so (once, on stderr) when numba starts compiling a kernel: the first run's cost.
 
-    ``background``: the background compile runs (a shorter estimate). Only on a terminal: a
-    script or a test reading stderr gets exactly the one-line errors the CLI promises.
+    Only on a terminal: a script or a test reading stderr gets exactly the one-line errors the
+    CLI promises.
     """
-    global _NOTICE_REGISTERED, _NOTICE_SECONDS
-    _NOTICE_SECONDS = COLD_COMPILE_SECONDS_BACKGROUND if background else COLD_COMPILE_SECONDS
+    global _NOTICE_REGISTERED
     if command in ("cache", "compile") or _NOTICE_REGISTERED or not sys.stderr.isatty():
         return
     _NOTICE_REGISTERED = True
@@ -452,8 +435,9 @@ def _compile_notice(command: str, background: bool) -> None:
         def on_start(self, event: numba_event.Event) -> None:
             if not self.said:
                 self.said = True
-                print(f"[compiling kernels] first run only, about {_NOTICE_SECONDS} s; "
-                      f"later runs load them from the cache", file=sys.stderr, flush=True)
+                print(f"[compiling kernels] first run only, about {COLD_COMPILE_SECONDS} s "
+                      "(or now: python -m experiments compile); later runs load them from the "
+                      "cache", file=sys.stderr, flush=True)
 
         def on_end(self, event: numba_event.Event) -> None:
             """Nothing to say at the end: the notice is printed once, at the first start."""
@@ -541,18 +525,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _background_compile(command: str) -> AbstractContextManager[object]:
-    """The background compile of a first run, for the commands of :data:`BACKGROUND_COMPILE`.
-
-    Entered, it gives the child process, or None when none started.
-    """
-    if command not in BACKGROUND_COMPILE:
-        return nullcontext(None)
-    from setfusion.precompile import background
-
-    return background()
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     os.environ.setdefault("MPLBACKEND", "Agg")
@@ -560,9 +532,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(args_list)
     handlers = {cmd.name: cmd.run for cmd in COMMANDS}
     try:
-        with _background_compile(args.command) as child:
-            _compile_notice(args.command, background=child is not None)
-            return handlers[args.command](args, ["python -m experiments", *args_list])
+        _compile_notice(args.command)
+        return handlers[args.command](args, ["python -m experiments", *args_list])
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_CONFIG

@@ -25,7 +25,6 @@ __all__ = [
     "cache_root",
     "cache_usage",
     "clear_caches",
-    "kernels_cached",
     "numba_cache_dir",
 ]
 
@@ -127,10 +126,3 @@ def clear_caches() -> CacheUsage:
         if p.suffix in (".nbi", ".nbc"):
             p.unlink(missing_ok=True)
     return before
-
-
-
-def kernels_cached() -> bool:
-    """Whether numba's cache holds compiled toolkit kernels (if not, the first run compiles)."""
-    nd = numba_cache_dir()
-    return nd.is_dir() and any(nd.rglob("*.nbi"))

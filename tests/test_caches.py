@@ -53,7 +53,6 @@ def test_usage_and_clear(tmp_path, monkeypatch, capsys):
     (nd / "k.nbc").write_bytes(b"z" * 200)
     u = caches.cache_usage()
     assert (u.field_bytes, u.field_files, u.numba_bytes, u.numba_files) == (1010, 2, 300, 2)
-    assert caches.kernels_cached()
     assert main(["cache"]) == 0
     out = capsys.readouterr().out
     assert "field cache:" in out and "1010 B" in out and "300 B" in out
@@ -61,4 +60,3 @@ def test_usage_and_clear(tmp_path, monkeypatch, capsys):
     after = caches.cache_usage()
     assert (after.field_bytes, after.numba_bytes) == (10, 0)  # only cache files removed
     assert (tmp_path / "keep.txt").exists()
-    assert not caches.kernels_cached()

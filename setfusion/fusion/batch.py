@@ -388,7 +388,9 @@ def _jacobi_lambda_min(A, W):
     Only an estimate: :func:`_certified_lambda_min` certifies what it uses by a Cholesky test.
     """
     n = A.shape[0]
-    W[:, :] = A
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = A[i, j]
     for _ in range(_JACOBI_SWEEPS):
         off = 0.0
         dia = 0.0
@@ -565,7 +567,8 @@ def cut_nd(center, shape, normal, lo_in, hi_in, tols, nd, point):  # noqa: PLR09
     hi = np.minimum(np.maximum(math.ldexp(hi_in, -(e + f)), -_ND_BOUND_CLAMP), _ND_BOUND_CLAMP)
     far = not cmax < _ND_CENTER_MAX
     if far:
-        c[:] = 0.0
+        for i in range(n):
+            c[i] = 0.0
     # step 1: Pa, τ² = aᵀPa and lo|hi − aᵀc as double-doubles
     for i in range(n):  # Pa = gh + gl (Dot2 per row), |P||a|
         p, s = two_prod(Ps[i, 0], a[0])
@@ -636,7 +639,8 @@ def cut_nd(center, shape, normal, lo_in, hi_in, tols, nd, point):  # noqa: PLR09
                          + acc * (1.0 + (n + 1) * u_), e)
         if not (ok and np.isfinite(rad)):
             return Cut(STATUS_UNCHANGED, 0.0, al_out, ah_out, 0.0)
-        point[:] = xs
+        for i in range(n):
+            point[i] = xs[i]
         return Cut(STATUS_TANGENT, rad, al_out, ah_out, 0.0)
     if far:
         return Cut(STATUS_UNCHANGED, 0.0, al_out, ah_out, 0.0)

@@ -36,7 +36,7 @@ def fma(typingctx, a, b, c):  # noqa: ARG001
     return sig, codegen
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def two_sum(a, b):
     """Knuth's TwoSum: ``(s, e)`` with ``s = fl(a + b)``, ``s + e = a + b`` exactly."""
     s = a + b
@@ -45,14 +45,14 @@ def two_sum(a, b):
     return s, e
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def two_prod(a, b):
     """``(p, e)`` with ``p = fl(a·b)``, ``p + e = a·b`` exactly (one FMA)."""
     p = a * b
     return p, fma(a, b, -p)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def dot2(x0, y0, x1, y1):
     """``x0·y0 + x1·y1`` as an unevaluated pair ``(s, e)`` (Ogita-Rump-Oishi ``Dot2``, n = 2).
 
