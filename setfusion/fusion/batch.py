@@ -84,27 +84,22 @@ _JACOBI_OFF = 1e-30  # converged: Σ off-diagonal² ≤ this·Σ diagonal² (the
 
 # ------------------------------------------------------------------------------- records
 class CutTols(NamedTuple):
-    """The tolerances of a cut (a numba record)."""
+    """The tolerances of a cut: :data:`~setfusion.tolerances.CUT_TOL`, ``SHAPE_PAD_RTOL``."""
 
-    cut_tol: float
-    """Slack on the normalized offsets (:data:`~setfusion.tolerances.CUT_TOL`)."""
-    pad_rtol: float
-    """Representability floor of the padding (:data:`~setfusion.tolerances.SHAPE_PAD_RTOL`)."""
+    cut_tol: float  # slack on the normalized offsets
+    pad_rtol: float  # representability floor of the padding
 
 
 class NDRule(NamedTuple):
-    """The settings of the n-D kernel :func:`cut_nd` (a numba record)."""
+    """The settings of the n-D kernel :func:`cut_nd`."""
 
-    rule: int
-    """:data:`OMEGA_MIN_VOLUME` or :data:`OMEGA_DELLER`: the S-procedure weight ``ω``."""
-    clip: bool
-    """Clip the strip to the ellipsoid (``False``: the paper's unclipped Appendix form)."""
-    report: bool
-    """Compute :attr:`Cut.pad` (an eigenvalue estimate per REDUCED cut)."""
+    rule: int  # OMEGA_MIN_VOLUME or OMEGA_DELLER: the S-procedure weight ω
+    clip: bool  # clip the strip to the ellipsoid (False: the paper's unclipped Appendix form)
+    report: bool  # compute Cut.pad (an eigenvalue estimate per REDUCED cut)
 
 
 class Ellipse2(NamedTuple):
-    """A 2-D ellipse ``E(c, P)`` as scalars: ``c = (c0, c1)``, ``P = [[p00, p01], [p01, p11]]``."""
+    """A 2-D ellipse ``E(c, P)``: ``c = (c0, c1)``, ``P = [[p00, p01], [p01, p11]]``."""
 
     c0: float
     c1: float
@@ -114,7 +109,7 @@ class Ellipse2(NamedTuple):
 
 
 class Strip2(NamedTuple):
-    """A 2-D strip ``{lo ≤ a0·x0 + a1·x1 ≤ hi}`` as scalars."""
+    """A 2-D strip ``{lo ≤ a0·x0 + a1·x1 ≤ hi}``."""
 
     a0: float
     a1: float
@@ -125,64 +120,43 @@ class Strip2(NamedTuple):
 class Cut2(NamedTuple):
     """The outcome of :func:`cut2`."""
 
-    status: int
-    """One of the status codes."""
-    ellipse: Ellipse2
-    """REDUCED: the fused ellipse (outward-rounded); otherwise the prior."""
-    t0: float
-    """TANGENT: the centre ``(t0, t1)`` of a ball that holds the intersection (else 0)."""
+    status: int  # one of the status codes
+    ellipse: Ellipse2  # REDUCED: the fused ellipse (outward-rounded); otherwise the prior
+    t0: float  # TANGENT: the centre (t0, t1) and the radius of a ball holding the intersection
     t1: float
-    """See :attr:`t0`."""
     radius: float
-    """TANGENT: the radius of that ball (else 0)."""
-    alpha_lo: float
-    """Unclipped normalized offset ``α₋`` (−inf for a half-space)."""
+    alpha_lo: float  # the unclipped normalized offsets α∓ (∓inf for a half-space)
     alpha_hi: float
-    """Unclipped normalized offset ``α₊`` (+inf for a half-space)."""
 
 
 class Cut(NamedTuple):
-    """The outcome of :func:`cut_nd` (the sets it writes in place aside)."""
+    """The outcome of :func:`cut_nd`, besides the sets it writes in place."""
 
-    status: int
-    """One of the status codes."""
-    radius: float
-    """TANGENT: the radius of a ball around the written point that holds the intersection."""
-    alpha_lo: float
-    """Unclipped normalized offset ``α₋`` (−inf for a half-space)."""
+    status: int  # one of the status codes
+    radius: float  # TANGENT: the radius of a ball around the written point holding the region
+    alpha_lo: float  # the unclipped normalized offsets α∓ (∓inf for a half-space)
     alpha_hi: float
-    """Unclipped normalized offset ``α₊`` (+inf for a half-space)."""
-    pad: float
-    """REDUCED (with ``NDRule.report``): relative growth of the thinnest semi-axis by the
-    outward rounding; 0 otherwise."""
+    pad: float  # REDUCED (NDRule.report): growth of the thinnest semi-axis by the rounding
 
 
 class SequenceOut(NamedTuple):
-    """The outputs of :func:`sequence_rows` for B rows of dimension n with M strips each."""
+    """The outputs of :func:`sequence_rows`, B rows of dimension n with M strips each."""
 
-    status: np.ndarray
-    """(B,) int8: the row's worst outcome."""
-    centers: FloatArray
-    """(B, n): the fused centre (REDUCED, UNCHANGED), else the prior's."""
-    shapes: FloatArray
-    """(B, n, n): the fused shape (REDUCED, UNCHANGED), else the prior's (symmetrized)."""
-    points: FloatArray
-    """(B, n): a TANGENT row's point (else the prior centre)."""
-    radius: FloatArray
-    """(B,): a TANGENT row's intersection lies in the ball of this radius around its point."""
-    pad: FloatArray
-    """(B,): the largest :attr:`Cut.pad` of the row's cuts (REDUCED rows; else 0)."""
-    strip_status: np.ndarray
-    """(B, M) int8: what strip j did to the set current at its turn (inactive: UNCHANGED)."""
-    alpha: FloatArray
-    """(B, 2): the unclipped offsets ``(α₋, α₊)`` of the cut that emptied the row (else 0)."""
+    status: np.ndarray  # (B,) int8: the row's worst outcome
+    centers: FloatArray  # (B, n) the fused set (REDUCED, UNCHANGED), else the prior
+    shapes: FloatArray  # (B, n, n) (the prior's symmetrized)
+    points: FloatArray  # (B, n) a TANGENT row's point (else the prior centre)
+    radius: FloatArray  # (B,) its ball's radius (else 0)
+    pad: FloatArray  # (B,) the largest Cut.pad of a REDUCED row's cuts (else 0)
+    strip_status: np.ndarray  # (B, M) int8: what strip j did to the set current at its turn
+    alpha: FloatArray  # (B, 2) the offsets (α₋, α₊) of the cut that emptied the row (else 0)
 
 
 def new_sequence(B: int, M: int, n: int) -> SequenceOut:
     """Output arrays of :func:`sequence_rows` for B rows of dimension n with M strips each."""
     return SequenceOut(np.empty(B, np.int8), np.empty((B, n)), np.empty((B, n, n)),
-                    np.empty((B, n)), np.empty(B), np.empty(B), np.empty((B, M), np.int8),
-                    np.empty((B, 2)))
+                       np.empty((B, n)), np.empty(B), np.empty(B), np.empty((B, M), np.int8),
+                       np.empty((B, 2)))
 
 
 # --------------------------------------------------------------------------------------- 2-D

@@ -16,6 +16,7 @@ so that they agree row by row.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -157,10 +158,11 @@ def cut_sequence(
     t0 = time.perf_counter()
     n, M = ellipsoid.n, len(strips)
     nd = None if n == 2 and rule == _k.OMEGA_MIN_VOLUME else _k.NDRule(rule, clip, True)
-    bounds = kernel_array([[[s.lo for s in strips], [s.hi for s in strips]]]).reshape(2, 1, M)
-    out = _run_rows(kernel_array(ellipsoid.center[None]), kernel_array(ellipsoid.shape[None]),
-                    kernel_array([[s.normal for s in strips]]).reshape(1, M, n), bounds[0],
-                    bounds[1], np.ones((1, M), np.bool_), tols, nd, parallel=False)
+    bounds = np.array([[s.lo for s in strips], [s.hi for s in strips]]).reshape(2, 1, M)
+    out = _run_rows(np.array(ellipsoid.center).reshape(1, n),
+                    np.array(ellipsoid.shape).reshape(1, n, n),
+                    np.array([s.normal for s in strips]).reshape(1, M, n), bounds[0], bounds[1],
+                    np.ones((1, M), np.bool_), tols, nd, parallel=False)
     codes = out.strip_status[0].tolist()
     state = int(out.status[0])
     statuses = tuple(_STATUS_BY_CODE[k] for k in codes)
@@ -168,9 +170,15 @@ def cut_sequence(
     point = radius = pad = None
     if state == STATUS_REDUCED:
         c, P = out.centers[0], out.shapes[0]
-        E = Ellipsoid.from_trusted(c, P, np.linalg.cholesky(P))  # positive definite (kernel)
-        for arr in (c, P, E.cholesky()):
+        if n == 2:  # P = LLᵀ, as LAPACK's dpotrf forms it (positive definite: the kernel's)
+            l00 = math.sqrt(P[0, 0])
+            l10 = P[0, 1] / l00
+            L = np.array(((l00, 0.0), (l10, math.sqrt(P[1, 1] - l10 * l10))))
+        else:
+            L = np.linalg.cholesky(P)
+        for arr in (c, P, L):
             arr.setflags(write=False)
+        E = Ellipsoid.from_trusted(c, P, L)
         pad = None if nd is None else float(out.pad[0])
         message = f"{codes.count(STATUS_REDUCED)} of {M} strips reduced the set"
     elif state == STATUS_UNCHANGED:
