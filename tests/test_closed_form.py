@@ -556,9 +556,9 @@ def test_batch_validation_names_a_bad_row_past_the_first_thread_chunk() -> None:
 
 @pytest.mark.parametrize("scale", [1e-200, 1e-3, 1.0, 1e150])
 def test_batch_positive_definiteness_rule_is_the_eigenvalue_ratio(scale: float) -> None:
-    # the kernels' square-root-free test (det·(1 + r)² > r·tr², tr > 0) against the rule it
-    # stands for, λ_min > PD_RTOL·λ_max, on matrices built from their eigenvalues (ratios a
-    # factor 4 either side of the tolerance, and indefinite or negative ones)
+    # the batches' validation against the rule it stands for, λ_min > PD_RTOL·λ_max, on
+    # matrices built from their eigenvalues (ratios a factor 4 either side of the tolerance,
+    # and indefinite or negative ones), at any magnitude
     from setfusion.tolerances import PD_RTOL
 
     rng = np.random.default_rng(80)
@@ -568,10 +568,12 @@ def test_batch_positive_definiteness_rule_is_the_eigenvalue_ratio(scale: float) 
             R = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
             M = scale * (R @ np.diag([1.0, q]) @ R.T)
             M = 0.5 * (M + M.T)
-            row, _, code = kernels.find_invalid(np.zeros((1, 2)), M[None], np.ones((1, 1, 2)),
-                                                np.zeros((1, 1)), np.ones((1, 1)),
-                                                np.ones((1, 1), np.bool_), 1e-9, PD_RTOL)
-            assert (row == -1) == (q > PD_RTOL), (q, scale, code)
+            args = (np.zeros((1, 2)), M[None], np.ones((1, 2)), [-1.0], [1.0])
+            if q > PD_RTOL:
+                assert len(parallel_cut_batch(*args)) == 1, (q, scale)
+            else:
+                with pytest.raises(ValidationError, match=r"shapes\[0\]: expected a positive"):
+                    parallel_cut_batch(*args)
 
 
 def test_status_codes() -> None:

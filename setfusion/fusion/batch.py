@@ -22,8 +22,7 @@ given doubles (``docs/rounding.md``, "The 2-D parallel cut" and "The n-D paralle
   arrays (the current set is overwritten where the cut reduces it);
 * :func:`sequence_rows` — the one state machine of sequential cuts (REDUCED → a TANGENT ball →
   EMPTY), row by row: every sequential path of the toolkit (one strip or many, one ellipsoid or
-  a batch, the closed form and the Deller form) runs it;
-* :func:`find_invalid` — the validation of batched inputs.
+  a batch, the closed form and the Deller form) runs it.
 
 Status codes (``int8``): :data:`STATUS_REDUCED` = 0, :data:`STATUS_UNCHANGED` = 1,
 :data:`STATUS_TANGENT` = 2, :data:`STATUS_EMPTY` = 3 (a larger code is a worse outcome).
@@ -53,18 +52,6 @@ OMEGA_MIN_VOLUME: int = 0
 """``NDRule.rule``: the minimum-volume parallel cut's ``ω``."""
 OMEGA_DELLER: int = 1
 """``NDRule.rule``: the Deller form's ``ω = 1/(1 + λ)``, ``λ`` of relation (10)."""
-
-# validation codes of find_invalid (0 = fine)
-CODE_OK = 0
-CODE_NONFINITE = 1
-CODE_ASYMMETRIC = 2
-CODE_NOT_PD = 3
-CODE_ZERO_NORMAL = 4
-CODE_LO_NAN_OR_PINF = 5
-CODE_HI_NAN_OR_MINF = 6
-CODE_BOTH_INF = 7
-CODE_LO_GE_HI = 8
-CODE_NONFINITE_SHAPE = 9
 
 _U = UNIT_ROUNDOFF
 _K_ALPHA = 8.0  # rounding-error constants of the 2-D kernel, derived in docs/rounding.md
@@ -813,101 +800,3 @@ def sequence_rows(i0, i1, centers, shapes, normals, lo, hi, active, tols, nd, ou
             for m in range(n):
                 out.shapes[i, k, m] = P[k, m] if state <= STATUS_UNCHANGED else \
                     0.5 * (shapes[i, k, m] + shapes[i, m, k])
-
-
-# ------------------------------------------------------------------------------ validation
-@njit(cache=True, error_model="numpy")
-def _not_pd2(p00, s, p11, pd_rtol):
-    """Whether ``[[p00, s], [s, p11]]`` fails ``λ_min > pd_rtol·λ_max``.
-
-    The entries are first divided by their largest magnitude (the test is homogeneous), so that
-    priors of any magnitude, e.g. ``1e-200·I``, are judged alike (no underflow of ``det``).
-    With ``q = λ_min/λ_max`` one has ``det/tr² = q/(1 + q)²``, increasing in ``q`` on
-    ``[0, 1]``, so for ``0 ≤ r < 1`` the rule ``q > r`` is ``tr > 0`` and
-    ``det·(1 + r)² > r·tr²`` (``q ≤ 0`` gives ``det ≤ 0``; ``q < −1`` gives ``tr < 0``): no
-    square root and no eigenvalue.
-    """
-    im = 1.0 / max(max(abs(p00), abs(p11)), abs(s))
-    h00 = p00 * im
-    h11 = p11 * im
-    hs = s * im
-    tr = h00 + h11
-    det = h00 * h11 - hs * hs
-    r1 = 1.0 + pd_rtol
-    return not (tr > 0.0 and det * r1 * r1 > pd_rtol * tr * tr)  # a zero matrix: NaN, not PD
-
-
-@njit(cache=True, error_model="numpy")
-def find_invalid(centers, shapes, normals, lo, hi, active, sym_rtol, pd_rtol):
-    """The first invalid row: ``(row, column, code)`` (column −1: the prior), or ``(-1, -1, 0)``.
-
-    ``centers`` (B, n), ``shapes`` (B, n, n), ``normals`` (B, M, n), ``lo``/``hi``/``active``
-    (B, M). A 2-D prior must be finite, symmetric within ``sym_rtol`` relative to
-    ``max(1, max|P|)`` and have ``λ_min > pd_rtol·λ_max`` (the rules of
-    :func:`setfusion.validation.check_spd`; other dimensions: :func:`check_priors_nd`). An
-    active strip must have a finite nonzero normal, ``lo`` not NaN nor +inf, ``hi`` not NaN nor
-    −inf, one bound finite and ``lo < hi`` (the rules of :class:`setfusion.sets.Strip`).
-    Inactive entries are not looked at.
-    """
-    for i in range(normals.shape[0]):
-        if centers.shape[1] == 2:
-            if not (math.isfinite(centers[i, 0]) and math.isfinite(centers[i, 1])):
-                return i, -1, CODE_NONFINITE
-            p00, p01, p10, p11 = shapes[i, 0, 0], shapes[i, 0, 1], shapes[i, 1, 0], shapes[i, 1, 1]
-            if not (math.isfinite(p00) and math.isfinite(p01) and math.isfinite(p10)
-                    and math.isfinite(p11)):
-                return i, -1, CODE_NONFINITE_SHAPE
-            if abs(p01 - p10) > sym_rtol * max(1.0, max(max(abs(p00), abs(p01)),
-                                                        max(abs(p10), abs(p11)))):
-                return i, -1, CODE_ASYMMETRIC
-            if _not_pd2(p00, 0.5 * (p01 + p10), p11, pd_rtol):
-                return i, -1, CODE_NOT_PD
-        for j in range(normals.shape[1]):
-            if not active[i, j]:
-                continue
-            nrm = 0.0
-            for k in range(normals.shape[2]):
-                if not math.isfinite(normals[i, j, k]):
-                    return i, j, CODE_NONFINITE
-                nrm = max(nrm, abs(normals[i, j, k]))
-            lo_ij, hi_ij = lo[i, j], hi[i, j]
-            if nrm == 0.0:
-                return i, j, CODE_ZERO_NORMAL
-            if math.isnan(lo_ij) or lo_ij == math.inf:
-                return i, j, CODE_LO_NAN_OR_PINF
-            if math.isnan(hi_ij) or hi_ij == -math.inf:
-                return i, j, CODE_HI_NAN_OR_MINF
-            if math.isinf(lo_ij) and math.isinf(hi_ij):
-                return i, j, CODE_BOTH_INF
-            if not lo_ij < hi_ij:
-                return i, j, CODE_LO_GE_HI
-    return -1, -1, CODE_OK
-
-
-def check_priors_nd(
-    centers: FloatArray, shapes: FloatArray, sym_rtol: float, pd_rtol: float
-) -> tuple[int, int]:
-    """First invalid row of n-D priors ``(row, code)`` (``(-1, 0)`` if none), numpy version.
-
-    The positive-definiteness test is run on each matrix divided by a power of two near its
-    largest entry (exact), so priors of any magnitude (``1e±300·I``) are judged alike.
-    """
-    fin_c = np.isfinite(centers).all(axis=1)
-    if not fin_c.all():
-        return int(np.argmin(fin_c)), CODE_NONFINITE
-    fin_p = np.isfinite(shapes).all(axis=(1, 2))
-    if not fin_p.all():
-        return int(np.argmin(fin_p)), CODE_NONFINITE_SHAPE
-    big = np.abs(shapes).max(axis=(1, 2))
-    scale = np.maximum(1.0, big)
-    asym = np.abs(shapes - np.swapaxes(shapes, 1, 2)).max(axis=(1, 2)) / scale
-    bad = asym > sym_rtol
-    if bad.any():
-        return int(np.argmax(bad)), CODE_ASYMMETRIC
-    ex = np.frexp(np.where(big > 0.0, big, 1.0))[1]
-    unit = np.ldexp(shapes, -ex[:, None, None])  # max entry in [1/2, 1)
-    eig = np.linalg.eigvalsh(0.5 * (unit + np.swapaxes(unit, 1, 2)))
-    bad = (eig[:, 0] <= pd_rtol * np.maximum(eig[:, -1], 0.0)) | (eig[:, -1] <= 0.0)
-    if bad.any():
-        return int(np.argmax(bad)), CODE_NOT_PD
-    return -1, CODE_OK

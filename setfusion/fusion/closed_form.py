@@ -323,44 +323,60 @@ def _validate_rows(centers: FloatArray, shapes: FloatArray, normals: FloatArray,
                    single_strip: bool) -> None:
     """Validate every prior and active strip; raise naming the first bad row.
 
-    ``normals`` (B, M, n), ``lo``/``hi``/``active`` (B, M). 2-D priors and every strip are
-    checked by the compiled :func:`~setfusion.fusion.batch.find_invalid`, other priors by
-    :func:`~setfusion.fusion.batch.check_priors_nd`.
+    ``normals`` (B, M, n), ``lo``/``hi``/``active`` (B, M); inactive strips are not looked at.
+    A prior must be finite, symmetric within ``SYMMETRY_RTOL`` relative to ``max(1, max|P|)``
+    and have ``λ_min > PD_RTOL·λ_max`` (the rules of :func:`setfusion.validation.check_spd`,
+    judged on each matrix divided by a power of two near its largest entry, so that priors of
+    any magnitude are judged alike); a strip follows the rules of :class:`setfusion.sets.Strip`.
     """
-    code = _k.CODE_OK
-    if centers.shape[1] != 2:
-        row, code = _k.check_priors_nd(centers, shapes, SYMMETRY_RTOL, PD_RTOL)
-        col = -1
-    if code == _k.CODE_OK:
-        row, col, code = _k.find_invalid(centers, shapes, normals, lo, hi, active,
-                                         SYMMETRY_RTOL, PD_RTOL)
-    if code == _k.CODE_OK:
-        return
-    if col < 0:  # the prior of row `row`
-        if code in (_k.CODE_NONFINITE, _k.CODE_NONFINITE_SHAPE):
-            name, arr = ("centers", centers) if code == _k.CODE_NONFINITE else ("shapes", shapes)
-            raise ValidationError(f"{name}[{row}]: expected finite values, found "
-                                  f"{arr[row].tolist()}")
-        if code == _k.CODE_ASYMMETRIC:
-            raise ValidationError(
-                f"shapes[{row}]: expected a symmetric matrix (relative asymmetry <= "
-                f"{SYMMETRY_RTOL:g}), found {shapes[row].tolist()}")
-        eig = np.linalg.eigvalsh(0.5 * (shapes[row] + shapes[row].T))
+    with np.errstate(invalid="ignore"):
+        fin_c = np.isfinite(centers).all(axis=1)
+        fin_p = np.isfinite(shapes).all(axis=(1, 2))
+        big = np.where(fin_p, np.abs(shapes).max(axis=(1, 2), initial=0.0), 1.0)
+        asym = np.abs(shapes - np.swapaxes(shapes, 1, 2)).max(axis=(1, 2), initial=0.0) > \
+            SYMMETRY_RTOL * np.maximum(1.0, big)
+        unit = np.ldexp(np.where(fin_p[:, None, None], shapes, 1.0),
+                        -np.frexp(np.where(big > 0.0, big, 1.0))[1][:, None, None])
+        eig = np.linalg.eigvalsh(0.5 * (unit + np.swapaxes(unit, 1, 2)))  # max entry in [½, 1)
+        not_pd = (eig[:, 0] <= PD_RTOL * np.maximum(eig[:, -1], 0.0)) | (eig[:, -1] <= 0.0)
+        bad_prior = np.flatnonzero(~fin_c | ~fin_p | asym | not_pd)
+        ok = (lo < hi) & (np.isfinite(lo) | np.isfinite(hi))
+        nonzero = np.zeros_like(ok)
+        for k in range(normals.shape[2]):  # component by component: fast for a small n
+            ok &= np.isfinite(normals[:, :, k])
+            nonzero |= normals[:, :, k] != 0.0
+        bad_strip = np.flatnonzero(active & ~(ok & nonzero))
+    M = normals.shape[1]
+    if bad_prior.size and (not bad_strip.size or bad_prior[0] <= bad_strip[0] // M):
+        i = int(bad_prior[0])  # the first rule it breaks, in this order
+        if not fin_c[i] or not fin_p[i]:
+            name, arr = ("centers", centers) if not fin_c[i] else ("shapes", shapes)
+            raise ValidationError(f"{name}[{i}]: expected finite values, found {arr[i].tolist()}")
+        if asym[i]:
+            raise ValidationError(f"shapes[{i}]: expected a symmetric matrix (relative asymmetry "
+                                  f"<= {SYMMETRY_RTOL:g}), found {shapes[i].tolist()}")
         raise ValidationError(
-            f"shapes[{row}]: expected a positive-definite matrix (eigenvalue ratio > "
-            f"{PD_RTOL:g}), found eigenvalues {np.array2string(eig, precision=4)}")
-    idx = f"[{row}]" if single_strip else f"[{row}, {col}]"
-    normal, lo_i, hi_i = normals[row, col], float(lo[row, col]), float(hi[row, col])
-    messages = {
-        _k.CODE_NONFINITE: f"normals{idx}: expected finite values, found {normal.tolist()}",
-        _k.CODE_ZERO_NORMAL: f"normals{idx}: expected a nonzero vector, found {normal.tolist()}",
-        _k.CODE_LO_NAN_OR_PINF: f"lo{idx}: expected a number < +inf (not NaN), found {lo_i}",
-        _k.CODE_HI_NAN_OR_MINF: f"hi{idx}: expected a number > -inf (not NaN), found {hi_i}",
-        _k.CODE_BOTH_INF: f"lo{idx}, hi{idx}: expected at least one finite bound, found "
-                          f"lo={lo_i}, hi={hi_i}",
-    }
-    raise ValidationError(messages.get(code, f"lo{idx}, hi{idx}: expected lo < hi (a strip of "
-                                             f"positive width), found lo={lo_i}, hi={hi_i}"))
+            f"shapes[{i}]: expected a positive-definite matrix (eigenvalue ratio > "
+            f"{PD_RTOL:g}), found eigenvalues "
+            f"{np.array2string(np.linalg.eigvalsh(0.5 * (shapes[i] + shapes[i].T)), precision=4)}")
+    if not bad_strip.size:
+        return
+    i, j = divmod(int(bad_strip[0]), M)
+    idx = f"[{i}]" if single_strip else f"[{i}, {j}]"
+    a, lo_i, hi_i = normals[i, j], float(lo[i, j]), float(hi[i, j])
+    if not np.isfinite(a).all():  # the first rule it breaks, in this order
+        raise ValidationError(f"normals{idx}: expected finite values, found {a.tolist()}")
+    if not a.any():
+        raise ValidationError(f"normals{idx}: expected a nonzero vector, found {a.tolist()}")
+    if math.isnan(lo_i) or lo_i == math.inf:
+        raise ValidationError(f"lo{idx}: expected a number < +inf (not NaN), found {lo_i}")
+    if math.isnan(hi_i) or hi_i == -math.inf:
+        raise ValidationError(f"hi{idx}: expected a number > -inf (not NaN), found {hi_i}")
+    if math.isinf(lo_i) and math.isinf(hi_i):
+        raise ValidationError(f"lo{idx}, hi{idx}: expected at least one finite bound, found "
+                              f"lo={lo_i}, hi={hi_i}")
+    raise ValidationError(f"lo{idx}, hi{idx}: expected lo < hi (a strip of positive width), "
+                          f"found lo={lo_i}, hi={hi_i}")
 
 
 def _frozen_result(out: _k.SequenceOut) -> BatchCutResult:
