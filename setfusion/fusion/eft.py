@@ -5,7 +5,7 @@
 multiply-add; no overflow below ``|a·b| < 2¹⁰²³``, no underflow of ``e`` when ``|a·b| > 2⁻⁹⁶⁹``).
 They let the closed-form kernels evaluate ``lo − aᵀc``, ``Pa``, ``aᵀPa`` and ``det P`` as if in
 twice the working precision, which removes the error terms that grow with the centre offset and
-the conditioning of ``P`` (see ``docs/rounding.md``). Both are numba functions, inlined.
+the conditioning of ``P`` (see ``docs/rounding.md``). All are numba functions.
 
 References
 ----------
