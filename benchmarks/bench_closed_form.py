@@ -58,7 +58,7 @@ def main() -> None:
     sequential_cuts(E, strips)  # compiled (or loaded) before anything is timed
     parallel_cut_batch(C[:2], P[:2], A[:2, 0], lo[:2, 0], hi[:2, 0])
     sequential_cuts_batch(C[:2], P[:2], A[:2], lo[:2], hi[:2])
-    print(f"numba {numba.__version__}, threading layer {numba.threading_layer()}")
+    print(f"numba {numba.__version__}, {numba.config.NUMBA_NUM_THREADS} threads at most")
     print("one 2-D ellipse                            best      median")
     for name, fn in (("parallel_cut, 1 strip", lambda: parallel_cut(E, strips[0])),
                      ("sequential_cuts, 3 strips", lambda: sequential_cuts(E, strips))):

@@ -5,9 +5,9 @@ Shape follows qpsolvers: a problem is solved into a result that certifies itself
 
 from __future__ import annotations
 
-import dataclasses
 import enum
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 
@@ -74,7 +74,6 @@ class Certificate:
         return (self.volume_upper - self.volume_lower) / self.volume_upper
 
 
-@dataclass(frozen=True, eq=False)
 class FusionResult:
     """The result of fusing an ellipsoid with strips.
 
@@ -106,20 +105,48 @@ class FusionResult:
 
     Notes
     -----
-    Immutable (a frozen dataclass); :meth:`replace` makes a changed copy. Results compare by
-    value, arrays element by element, and are not hashable.
+    Immutable: every parameter is a read-only attribute of the same name (assigning one, or
+    any other attribute, raises ``AttributeError``); :meth:`replace` makes a changed copy.
+    The fields are slots read through properties (as :class:`fractions.Fraction` keeps its
+    numerator), not a frozen dataclass, whose per-field ``object.__setattr__`` makes building
+    a result three times and :meth:`replace` twice as slow (the estimator builds several per
+    cycle).
     """
 
-    status: FusionStatus
-    ellipsoid: Ellipsoid | None
-    method: str
-    solve_time: float = 0.0
-    certificate: Certificate | None = None
-    point: FloatArray | None = None
-    constraint_status: tuple[FusionStatus, ...] = ()
-    message: str = ""
-    radius: float | None = None
-    rounding_pad: float | None = None
+    __slots__ = ("_status", "_ellipsoid", "_method", "_solve_time", "_certificate", "_point",
+                 "_constraint_status", "_message", "_radius", "_rounding_pad", "__weakref__")
+
+    def __init__(self, status: FusionStatus, ellipsoid: Ellipsoid | None, method: str,
+                 solve_time: float = 0.0, certificate: Certificate | None = None,
+                 point: FloatArray | None = None,
+                 constraint_status: tuple[FusionStatus, ...] = (), message: str = "",
+                 radius: float | None = None, rounding_pad: float | None = None) -> None:
+        self._status = status
+        self._ellipsoid = ellipsoid
+        self._method = method
+        self._solve_time = solve_time
+        self._certificate = certificate
+        self._point = point
+        self._constraint_status = constraint_status
+        self._message = message
+        self._radius = radius
+        self._rounding_pad = rounding_pad
+
+    status = property(attrgetter("_status"), doc="See :class:`FusionStatus`.")
+    ellipsoid = property(attrgetter("_ellipsoid"),
+                         doc="The fused outer bound, or ``None`` (``EMPTY``, ``TANGENT``).")
+    method = property(attrgetter("_method"), doc="The fusion method that produced the result.")
+    solve_time = property(attrgetter("_solve_time"), doc="Wall time in seconds.")
+    certificate = property(attrgetter("_certificate"),
+                           doc="The optimality certificate, or ``None``.")
+    point = property(attrgetter("_point"), doc="The point of a ``TANGENT`` result, or ``None``.")
+    constraint_status = property(attrgetter("_constraint_status"),
+                                 doc="Per strip, in input order, what that strip did.")
+    message = property(attrgetter("_message"), doc="Human-readable detail.")
+    radius = property(attrgetter("_radius"),
+                      doc="For ``TANGENT``: radius of a ball around ``point`` holding the set.")
+    rounding_pad = property(attrgetter("_rounding_pad"),
+                            doc="Relative size of the outward rounding, where reported.")
 
     def replace(self, **changes: object) -> FusionResult:
         """A copy with the named fields changed (as :func:`dataclasses.replace`).
@@ -129,18 +156,27 @@ class FusionResult:
         TypeError
             A name is not a field (the message names it).
         """
-        unknown = sorted(set(changes) - {f.name for f in fields(self)})
+        values = {name: getattr(self, name) for name in _FIELDS}
+        unknown = sorted(set(changes) - set(values))
         if unknown:
-            raise TypeError(f"replace: expected field names among "
-                            f"{[f.name for f in fields(self)]}, found {unknown}")
-        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+            raise TypeError(f"replace: expected field names among {list(_FIELDS)}, found "
+                            f"{unknown}")
+        values.update(changes)
+        return FusionResult(**values)
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{name}={getattr(self, name)!r}" for name in _FIELDS)
+        return f"FusionResult({inner})"
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not FusionResult:
             return NotImplemented
-        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in fields(self))
+        return all(_same(getattr(self, n), getattr(other, n)) for n in _FIELDS)
 
     __hash__ = None  # type: ignore[assignment]  # equal results compare arrays: unhashable
+
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        return (FusionResult, tuple(getattr(self, name) for name in _FIELDS))
 
     @property
     def is_empty(self) -> bool:
@@ -161,6 +197,10 @@ class FusionResult:
                 f"fusion result has no ellipsoid: status {self.status.value} ({self.message})"
             )
         return self.ellipsoid
+
+
+_FIELDS: tuple[str, ...] = ("status", "ellipsoid", "method", "solve_time", "certificate",
+                           "point", "constraint_status", "message", "radius", "rounding_pad")
 
 
 def _same(a: object, b: object) -> bool:
