@@ -10,12 +10,10 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from .._typing import FloatArray
 from ..errors import SolverError, ValidationError
 from ..sets import Ellipsoid, Strip, as_strip_list
-from .batch import tangent_ball_misses_nd
 from .closed_form import parallel_cut, sequential_cuts
-from .deller import deller_update
+from .deller import deller_update, sequential_deller
 from .merge import merge_parallel_strips
 from .result import FusionResult, FusionStatus
 
@@ -30,49 +28,6 @@ METHODS: tuple[str, ...] = ("closed_form", "sequential", "deller", "sdp", "exact
 * ``"sdp"`` — the joint S-procedure SDP of relation (6) (a relaxation for M ≥ 2);
 * ``"exact"`` — the true minimum-area ellipse with a certificate (2-D only).
 """
-
-
-def _sequential_deller(
-    ellipsoid: Ellipsoid, strips: Sequence[Strip], **options: Any
-) -> FusionResult:
-    """:func:`deller_update` strip after strip (each re-clipped against the current ellipse)."""
-    t0 = time.perf_counter()
-    current = ellipsoid
-    statuses: list[FusionStatus] = []
-    reduced = False
-    for i, s in enumerate(strips):
-        r = deller_update(current, s, **options)
-        statuses.append(r.status)
-        if r.status is FusionStatus.EMPTY:
-            statuses += [FusionStatus.EMPTY] * (len(strips) - i - 1)
-            return FusionResult(FusionStatus.EMPTY, None, "deller", time.perf_counter() - t0,
-                                constraint_status=tuple(statuses),
-                                message=f"strip {i} makes the set empty: {r.message}")
-        if r.status is FusionStatus.TANGENT:
-            p: FloatArray = r.point if r.point is not None else current.center
-            rad = r.radius if r.radius is not None else 0.0
-            others = [j for j in range(len(strips)) if j != i]
-            # the ball (p, rad) holds the region: a strip empties it only if it certainly
-            # misses the ball (docs/rounding.md)
-            bad = [j for j in others if tangent_ball_misses_nd(p, rad, strips[j].normal,
-                                                               strips[j].lo, strips[j].hi)]
-            statuses += [FusionStatus.EMPTY if j in bad else FusionStatus.UNCHANGED
-                         for j in range(i + 1, len(strips))]
-            if bad:
-                return FusionResult(FusionStatus.EMPTY, None, "deller", time.perf_counter() - t0,
-                                    constraint_status=tuple(statuses),
-                                    message=f"strip {bad[0]} excludes the single point left by "
-                                            f"strip {i}")
-            return FusionResult(FusionStatus.TANGENT, None, "deller", time.perf_counter() - t0,
-                                point=p, constraint_status=tuple(statuses),
-                                message=f"strip {i} leaves a single (tangent) point",
-                                radius=r.radius)
-        if r.status is FusionStatus.REDUCED and r.ellipsoid is not None:
-            current = r.ellipsoid
-            reduced = True
-    status = FusionStatus.REDUCED if reduced else FusionStatus.UNCHANGED
-    return FusionResult(status, current, "deller", time.perf_counter() - t0,
-                        constraint_status=tuple(statuses))
 
 
 def fuse(
@@ -169,7 +124,7 @@ def _dispatch(ellipsoid: Ellipsoid, items: list[Strip], method: str,
     if method == "deller":
         if len(items) == 1:
             return deller_update(ellipsoid, items[0], **options)
-        return _sequential_deller(ellipsoid, items, **options)
+        return sequential_deller(ellipsoid, items, **options)
     # imported on use: cvxpy takes ~1 s to import
     from .exact import exact_fusion
     from .joint import sequential_fallback

@@ -108,9 +108,9 @@ class FusionResult:
     Immutable: every parameter is a read-only attribute of the same name (assigning one, or
     any other attribute, raises ``AttributeError``); :meth:`replace` makes a changed copy.
     The fields are slots read through properties (as :class:`fractions.Fraction` keeps its
-    numerator), not a frozen dataclass: a frozen dataclass stores each field through
-    ``object.__setattr__`` and an instance dictionary, which made building the result of a
-    single 2-D cut cost as much as the cut itself.
+    numerator), not a frozen dataclass, whose per-field ``object.__setattr__`` makes building
+    a result three times and :meth:`replace` twice as slow (the estimator builds several per
+    cycle).
     """
 
     __slots__ = ("_status", "_ellipsoid", "_method", "_solve_time", "_certificate", "_point",
