@@ -568,6 +568,49 @@ class WorldMap:
                 f"name: expected one of {list(self.obstacle_names)}, found {name!r}"
             ) from exc
 
+    def with_visible_segments(self, index: IntArray) -> WorldMap:
+        """Return the map as a laser would see it that sees only the segments ``index``.
+
+        Everything else (boundary, obstacles, collision geometry, configurations, robot radius)
+        is this map's; :attr:`segments` is ``segments[index]``. ``index`` must be strictly
+        increasing, so the subset keeps the segment order that the estimator's sequential
+        fusion follows. The SUF field computes each tile of cells with the segments that can
+        matter there (:func:`planning.field.compute_suf_field`).
+
+        Raises
+        ------
+        ValidationError
+            ``index`` is not a strictly increasing 1-D integer array in ``[0, K)``.
+        """
+        idx = np.asarray(index)
+        k = len(self.segments)
+        if (idx.ndim != 1 or (idx.size and not np.issubdtype(idx.dtype, np.integer))
+                or (idx.size and (idx[0] < 0 or idx[-1] >= k or (np.diff(idx) <= 0).any()))):
+            raise ValidationError(f"index: expected strictly increasing segment indices in "
+                                  f"[0, {k}), found {idx!r}")
+        idx = idx.astype(np.int64)
+        seg = self.segments
+        out = object.__new__(WorldMap)
+        out.__dict__.update(self.__dict__)  # the same validated (immutable) geometry, shared
+        object.__setattr__(out, "segments", SegmentSet(seg.p0[idx], seg.p1[idx],
+                                                       seg.normal_angle[idx], seg.distance[idx],
+                                                       seg.owner[idx]))
+        return out
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle the fields (mapping proxies as dicts; cached geometry is recomputed)."""
+        state = {name: getattr(self, name) for name in self.__dataclass_fields__}
+        state["configurations"] = dict(self.configurations)
+        state["areas"] = dict(self.areas)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore a pickled map (for worker processes, e.g. the field's tiles on Dask)."""
+        for name, value in state.items():
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "configurations", MappingProxyType(dict(state["configurations"])))
+        object.__setattr__(self, "areas", MappingProxyType(dict(state["areas"])))
+
     def __repr__(self) -> str:
         hidden = sum(not v for v in self.obstacle_visible)
         invisible = f" ({hidden} invisible to the laser)" if hidden else ""
