@@ -33,14 +33,21 @@ The waypoint rule (:mod:`planning.waypoints`) reads another component, the small
 semi-axis a_min (the set reading of section 3's Δε > W), and σθ (the heading uncertainty at
 the start of a leg).
 
-Computation: the free configurations are sent in chunks of whole cells to the batched
-prediction, whose compiled kernels (ray casting, line bounds) run on the numba threads, one
-cast per (x, y, beam phase): with the paper's full-circle, 1°-spaced laser and a heading step
-that is a multiple of 1°, all headings of a cell share one cast, and the result is exactly the
-one of each pose on its own (the estimator's θ-invariance, tested). A tqdm bar shows progress;
-results are cached on disk (:mod:`planning.cache`), keyed by the map's geometry, the sensor,
-the prior, the grid, the radius and the measure; the memory the arrays need is checked against
-a budget before anything is allocated.
+Computation, in tiles: the grid is cut into squares of :data:`TILE_SIDE` inches of whole cells;
+each tile's free configurations go to the batched prediction, whose compiled kernels (ray
+casting, line bounds) run on the numba threads, one cast per (x, y, beam phase): with the
+paper's full-circle, 1°-spaced laser and a heading step that is a multiple of 1°, all headings
+of a cell share one cast, and the result is exactly the one of each pose on its own (the
+estimator's θ-invariance, tested). A tile is predicted with the map segments that can matter
+for its poses only (those its beams hit, and those near enough to a return to take part in the
+estimator's gate): in a building a tile sees few of the map's segments, so the work per
+configuration does not grow with the map, and the subset gives the whole map's numbers
+exactly (:class:`_SegmentCull`). The prediction runs in calls whose arrays are bounded, so the
+memory is the result arrays plus a bounded work set; a grid whose result arrays alone exceed
+:data:`FIELD_ARRAY_LIMIT` is refused before anything is allocated. Tiles can be computed on an
+executor (``concurrent.futures``, a Dask client). A tqdm bar shows progress; each tile is cached
+on disk on its own (:mod:`planning.cache`), keyed by the map's geometry, the sensor, the prior,
+the grid, the radius and the estimator's configuration, and the tile's cells.
 
 The planner that uses the field is :mod:`planning.suf`.
 """
@@ -51,6 +58,7 @@ import dataclasses
 import math
 import os
 import time
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -72,18 +80,25 @@ if TYPE_CHECKING:
     from setfusion.world.laser import LaserSensor
     from setfusion.world.maps import WorldMap
 
-FIELD_CACHE_VERSION: str = "suf-field-1"
+FIELD_CACHE_VERSION: str = "suf-field-2"
 """Part of every cache key: bump it when the field's computation changes."""
 
-DEFAULT_MEMORY_BUDGET: int = 2 * 1024**3
-"""Default memory budget (bytes) of a field computation: 2 GiB."""
+TILE_SIDE: float = 48.0
+"""Side (in) of a field tile: a square of whole cells (at least one cell a side). Small enough
+that a tile's poses see few of a building's segments, large enough that the per-tile work
+(the cull, one cache file) is small beside the prediction's."""
 
-# result arrays: values, area, a_max, a_min, σθ (f8), n_constraints (i4), status (i1); plus the
-# transient pose list (x, y, θ as f8; i, j, k as i8) of the free configurations
-_RESULT_BYTES_PER_CONFIG = 5 * 8 + 4 + 1 + 3 * 8 + 3 * 8
-_WORK_BYTES_PER_POSE = 16 * 8  # per pose of a chunk: grouping keys, inverse, broadcast outputs
-_WORK_BYTES_PER_GROUP_SEGMENT = 12 * 8  # per cast group and segment: strips, θ bounds, codes, …
-_CAST_WORK_BYTES = 64 * 2**20  # the prediction's own (2048, B) scan buffers, with slack
+FIELD_ARRAY_LIMIT: int = 8 * 1024**3
+"""Largest result arrays (bytes) a field may have: 45 bytes per configuration (values, area,
+a_max, a_min, σθ as float64, n_constraints as int32, status as int8), 190 M configurations."""
+
+_BYTES_PER_CONFIG = 5 * 8 + 4 + 1
+_WORK_BYTES = 192 * 2**20  # bound on one prediction call's arrays
+_BYTES_PER_ROW_SEGMENT = 256  # its (rows, K) arrays per row and segment, with slack
+_BYTES_PER_ROW_BEAM = 32  # its (rows, B) scans per row and beam
+_CULL_MIN_SEGMENTS = 128  # maps with fewer segments are predicted whole in every tile
+_CULL_RTOL = 1e-6  # relative slack of the cull's distances (only ever keeps more segments)
+_IN_FLIGHT = 32  # tiles submitted to an executor ahead of the one collected
 
 MEASURES: tuple[str, ...] = ("max_semi_axis", "area", "equivalent_radius")
 """Base measures: a_max (in), area (in²), √(area/π) (in)."""
@@ -235,6 +250,8 @@ class SufField:
         fingerprint of the prediction code, :func:`code_fingerprint`).
     from_cache : bool
         Whether the arrays were loaded from the cache.
+    tiles : FieldTiles, optional
+        How many tiles the field had, how many came from the cache, the segments they used.
     """
 
     values: FloatArray
@@ -254,6 +271,7 @@ class SufField:
     timings: Mapping[str, float]
     cache_key: str
     from_cache: bool
+    tiles: FieldTiles | None = None
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -301,17 +319,9 @@ class SufField:
         """
         return GridField2D.from_array(self.xs, self.ys, self.min_over_theta())
 
-    def theta_halfwidth2d(self) -> GridField2D:
-        """σθ at the minimizing heading, as a :class:`~planning.graph.GridField2D`."""
-        return GridField2D.from_array(self.xs, self.ys, self.component_at_min("theta_halfwidth"))
-
     def component2d(self, name: str) -> GridField2D:
         """:meth:`component_at_min` as a :class:`~planning.graph.GridField2D`."""
         return GridField2D.from_array(self.xs, self.ys, self.component_at_min(name))
-
-    def clearance2d(self) -> GridField2D:
-        """Return the clearance map as a :class:`~planning.graph.GridField2D`."""
-        return GridField2D.from_array(self.xs, self.ys, self.clearance)
 
     def index_of(self, pose: ArrayLike) -> tuple[int, int, int]:
         """Grid index (i, j, k) of the configuration nearest to ``pose`` (x, y, θ)."""
@@ -433,40 +443,313 @@ def world_geometry_key(world: WorldMap) -> dict[str, Any]:
             "segments_p0": np.asarray(seg.p0), "segments_p1": np.asarray(seg.p1)}
 
 
-def field_memory_bytes(n_configurations: int, chunk_size: int, n_segments: int,
-                       groups_per_chunk: int | None = None) -> int:
-    """Bytes a field computation needs: result arrays plus one chunk's prediction work arrays.
+# --------------------------------------------------------------------------- tiles
+@dataclass(frozen=True)
+class FieldTiles:
+    """How a field was computed: its tiles, and the segments each computed tile used.
 
-    ``groups_per_chunk`` is the number of distinct casts in a chunk (the prediction shares one
-    cast among the headings of a cell that have the same beam phase); default ``chunk_size``
-    (no sharing, the worst case).
+    Attributes
+    ----------
+    count : int
+        Tiles holding at least one free cell (:data:`TILE_SIDE`; the others are not computed).
+    from_cache : int
+        Of those, tiles read from the cache.
+    max_segments, mean_segments : float
+        Largest and mean number of map segments a computed tile's prediction used (NaN when
+        every tile came from the cache); the map has ``len(world.segments)``.
     """
-    groups = chunk_size if groups_per_chunk is None else groups_per_chunk
-    return (n_configurations * _RESULT_BYTES_PER_CONFIG + chunk_size * _WORK_BYTES_PER_POSE
-            + groups * max(1, n_segments) * _WORK_BYTES_PER_GROUP_SEGMENT + _CAST_WORK_BYTES)
+
+    count: int
+    from_cache: int
+    max_segments: float
+    mean_segments: float
 
 
-def _beam_phases(sensor: LaserSensor, thetas: FloatArray) -> int:
-    """Distinct beam phases ``θ mod δ`` among the headings (full circle), else ``len(thetas)``."""
-    if sensor.fov < 2.0 * math.pi:
-        return int(thetas.shape[0])
+@dataclass(frozen=True)
+class _TileTask:
+    """One tile's inputs: everything :func:`_compute_tile` reads (picklable, for executors)."""
+
+    world: WorldMap
+    sensor: LaserSensor
+    prior: PriorModel
+    estimator: CEstimatorConfig
+    xs: FloatArray  # the tile's cell centres (nxt,), (nyt,) and every heading (nθ,)
+    ys: FloatArray
+    thetas: FloatArray
+    free: BoolArray  # (nxt, nyt)
+
+
+@dataclass(frozen=True)
+class _TileResult:
+    """One tile's components, shape (nxt, nyt, nθ) (NaN / −1 where not free)."""
+
+    arrays: Mapping[str, np.ndarray]
+    n_segments: int
+
+
+_TILE_ARRAYS: tuple[tuple[str, Any, float], ...] = (
+    ("area", np.float64, np.nan), ("max_semi_axis", np.float64, np.nan),
+    ("min_semi_axis", np.float64, np.nan), ("theta_halfwidth", np.float64, np.nan),
+    ("n_constraints", np.int32, -1), ("status", np.int8, -1))
+
+
+def _full_circle(sensor: LaserSensor) -> bool:
+    return bool(sensor.fov >= 2.0 * math.pi)
+
+
+def _phase_classes(sensor: LaserSensor, thetas: FloatArray) -> IntArray:
+    """First heading index of each beam-phase class ``θ mod δ`` (full circle), else all.
+
+    With a full-circle laser the prediction depends on θ only through its beam phase (the
+    estimator's θ-invariance, :mod:`setfusion.estimator.prediction`), so these headings stand
+    for all of a cell's headings.
+    """
+    if not _full_circle(sensor):
+        return np.arange(thetas.shape[0], dtype=np.int64)
     step = sensor.beam_step
     ph = np.mod(thetas, step) / step
     ph = np.where(ph > 1.0 - 1e-9, 0.0, ph)
-    return int(np.unique(np.round(ph, 9)).shape[0])
+    _, first = np.unique(np.round(ph, 9), return_index=True)
+    return np.sort(first).astype(np.int64)
 
 
-def _predict_chunk(world: WorldMap, sensor: LaserSensor, poses: FloatArray,
-                   prior: PriorModel, estimator: CEstimatorConfig
-                   ) -> tuple[FloatArray, ...]:
-    """Run one chunk through the C-estimator's prediction (its kernels use numba threads)."""
-    from setfusion.estimator.prediction import predict_uncertainty
+def _cells_per_call(n_segments: int, rows_per_cell: int, n_beams: int) -> int:
+    """Whole cells per prediction call (at least one) whose arrays fit :data:`_WORK_BYTES`.
 
-    pu = predict_uncertainty(world, sensor, poses, prior, config=estimator)
-    return (np.asarray(pu.area, dtype=np.float64), np.asarray(pu.max_semi_axis, dtype=np.float64),
-            np.asarray(pu.min_semi_axis, dtype=np.float64),
-            np.asarray(pu.theta_halfwidth, dtype=np.float64),
-            np.asarray(pu.n_constraints).astype(np.int32), np.asarray(pu.status).astype(np.int8))
+    A call's (rows, K) and (rows, B) arrays, with ``rows_per_cell`` rows per cell.
+    """
+    per_row = max(1, n_segments) * _BYTES_PER_ROW_SEGMENT + n_beams * _BYTES_PER_ROW_BEAM
+    return max(1, _WORK_BYTES // (per_row * max(1, rows_per_cell)))
+
+
+class _SegmentCull:
+    """The map segments that can matter for the poses of one tile ``T`` (a box of cells).
+
+    What the prediction at a pose X (in T) reads of the segments, and so what may be left out
+    (``docs/theory.md``, "The gate"; :mod:`setfusion.world.raycast`):
+
+    * the ray cast: the first hit of each beam. A segment farther than the laser's range R
+      from T, or whose front (free) side misses T, is never hit (the caster's own culls);
+      among the others, a segment that no beam of the tile's poses hits (computed: :meth:`hits`)
+      can be removed without changing any beam's first hit. Call the hit segments V.
+    * the gate of pass k: a point assigned at ``Wᵢ = ĉ + R(θ̂)qᵢ`` is compared with the
+      segments that the consensus E of pass k − 1 (X̃ for pass 1) faces and that meet
+      ``E(Wᵢ) ⊕ B(rᵢ)``, ``rᵢ = dᵢ + ρᵢ·2 sin(w/2)``. If E lies in the disk of radius ϱ
+      around X (ϱ ≥ |ĉ − X| + a_max(E); ϱ = R₀ for X̃), the true point Hᵢ = X + R(θ)qᵢ is
+      within ``ϱ + ρᵢ·2 sin(w/2)`` of Wᵢ (the fused arc lies in the prior arc θ ± w), so only
+      segments facing T ⊕ B(ϱ) within ``ϱ + dᵢ + 2ρᵢ·2 sin(w/2)`` of a return count: of the
+      part of a hit segment between its extreme returns, with the longest range on it
+      (:meth:`hits`, :meth:`keep`).
+    * lines, strips and fusion read only segments with accepted points (in V), in segment
+      order, which an increasing subset keeps; the workspace prior is the boundary's.
+
+    ϱ of pass k > 1 is not known in advance (the fused set is an outer ellipse and may reach
+    past the prior disk), so :func:`_compute_tile` measures it: it predicts the constraints of
+    the passes before the last (:func:`~setfusion.estimator.prediction.predict_constraints`),
+    fuses them (:func:`~setfusion.estimator.core.fuse_strips`, the estimator's own fusion) and
+    takes the largest ``|ĉ − X| + a_max`` over the tile. The subset therefore gives the
+    untiled result exactly, with no assumption on the sets' sizes.
+    """
+
+    def __init__(self, task: _TileTask) -> None:
+        import shapely
+
+        seg = task.world.segments
+        self.world = task.world
+        self.lines = shapely.linestrings(np.stack([seg.p0, seg.p1], axis=1))
+        self.tree = shapely.STRtree(self.lines)
+        x0, x1 = float(task.xs[0]), float(task.xs[-1])
+        y0, y1 = float(task.ys[0]), float(task.ys[-1])
+        corners = np.array([[x0, y0], [x0, y1], [x1, y0], [x1, y1]])
+        # T itself: a box, or a segment or a point for a tile one cell wide
+        self.box = shapely.envelope(shapely.multipoints(corners))
+        # max over T of n_kᵀt − r_k (> 0: part of T is on segment k's front side)
+        self.front = (corners @ seg.normal.T).max(axis=0) - seg.distance
+        self.scale = 1.0 + float(np.abs(corners).max())
+
+    def facing(self, radius: float) -> BoolArray:
+        """Segments whose front side meets ``T ⊕ B(radius)`` (with rounding slack)."""
+        return np.asarray(self.front + radius > -_CULL_RTOL * self.scale)
+
+    def in_range(self, distance: float) -> IntArray:
+        """Sorted segments within ``distance`` of T (with rounding slack)."""
+        d = distance * (1.0 + _CULL_RTOL) + _CULL_RTOL * self.scale
+        return np.sort(self.tree.query(self.box, predicate="dwithin", distance=d))
+
+    def hits(self, sensor: LaserSensor, poses: FloatArray) -> tuple[IntArray, Any, FloatArray]:
+        """V, the segments some beam of ``poses`` hits first (sorted), their hit parts and ranges.
+
+        Per segment of V: the part of it between its extreme hit points (shapely line
+        strings; every return of the tile lies on one) and the longest range of a return on it.
+        """
+        import shapely
+
+        from setfusion.world.raycast import cast_scan
+
+        seg = self.world.segments
+        cand = self.in_range(sensor.max_range)
+        cand = cand[self.facing(0.0)[cand]]
+        if cand.shape[0] == 0 or poses.shape[0] == 0:
+            return cand[:0], self.lines[:0], np.zeros(0)
+        sub = self.world.with_visible_segments(cand)
+        e = seg.edge_vectors[cand]
+        ee = np.einsum("ij,ij->i", e, e)
+        t_lo = np.full(cand.shape[0], np.inf)
+        t_hi = np.full(cand.shape[0], -np.inf)
+        rho_max = np.zeros(cand.shape[0])
+        beta = sensor.beam_angles
+        step = max(1, _WORK_BYTES // (sensor.n_beams * 4 * _BYTES_PER_ROW_BEAM))
+        for a in range(0, poses.shape[0], step):
+            q = poses[a:a + step]
+            rng, segs = cast_scan(sub, q, beta, sensor.max_range)
+            # along a run of consecutive beams on one segment the hit point moves monotonically
+            # and its range is convex: the extremes are at the runs' ends
+            ok = segs >= 0
+            change = np.ones(segs.shape, dtype=bool)
+            change[:, 1:] = segs[:, 1:] != segs[:, :-1]
+            ends = np.ones(segs.shape, dtype=bool)
+            ends[:, :-1] = change[:, 1:]
+            ok &= change | ends
+            k = segs[ok]
+            ang = (q[:, 2:3] + beta[None, :])[ok]
+            rho = rng[ok]
+            hx = np.broadcast_to(q[:, :1], ok.shape)[ok] + rho * np.cos(ang)  # Hᵢ = X + ρᵢu
+            hy = np.broadcast_to(q[:, 1:2], ok.shape)[ok] + rho * np.sin(ang)
+            p0 = seg.p0[cand[k]]
+            t = ((hx - p0[:, 0]) * e[k, 0] + (hy - p0[:, 1]) * e[k, 1]) / ee[k]  # along p0 → p1
+            t = np.clip(t, 0.0, 1.0)
+            np.minimum.at(t_lo, k, t)
+            np.maximum.at(t_hi, k, t)
+            np.maximum.at(rho_max, k, rho)
+        seen = t_hi >= t_lo
+        p0, e = seg.p0[cand[seen]], e[seen]
+        parts = shapely.linestrings(np.stack([p0 + t_lo[seen, None] * e,
+                                              p0 + t_hi[seen, None] * e], axis=1))
+        return cand[seen], parts, rho_max[seen]
+
+    def keep(self, hit: IntArray, parts: Any, radius: float, reach: FloatArray) -> IntArray:
+        """V and the segments facing ``T ⊕ B(radius)`` within ``reach`` (per part) of V's parts."""
+        if hit.shape[0] == 0:
+            return hit
+        d = reach * (1.0 + _CULL_RTOL) + _CULL_RTOL * self.scale
+        near = np.unique(self.tree.query(parts, predicate="dwithin", distance=d)[1])
+        near = near[self.facing(radius)[near]]
+        return np.union1d(hit, near).astype(np.int64)
+
+
+def _consensus_radius(pc: Any, poses: FloatArray, prior: PriorModel) -> float:
+    """Largest ``|ĉ − X| + a_max`` of the consensus fused from ``pc`` with X̃ (R₀ at least)."""
+    from setfusion.estimator.core import fuse_strips
+
+    R = prior.location_radius
+    n = poses.shape[0]
+    if n == 0:
+        return R
+    shapes = np.broadcast_to((R * R) * np.eye(2), (n, 2, 2)).copy()  # X̃: P = R₀²I
+    res, empty = fuse_strips(np.ascontiguousarray(poses[:, :2]), shapes, pc.normals, pc.lo,
+                             pc.hi, pc.active)
+    ok = ~np.asarray(empty) & (np.asarray(res.status) <= 1)  # fused sets that gate a next pass
+    S = np.asarray(res.shapes)[ok]
+    if S.shape[0] == 0:
+        return R
+    a, b, c = S[:, 0, 0], 0.5 * (S[:, 0, 1] + S[:, 1, 0]), S[:, 1, 1]
+    a_max = np.sqrt(0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b))  # √λ_max(P)
+    shift = np.hypot(*(np.asarray(res.centers)[ok] - poses[ok, :2]).T)  # |ĉ − X|
+    return max(R, float(np.max(shift + a_max)))
+
+
+def _compute_tile(task: _TileTask) -> _TileResult:
+    """Predict the free configurations of one tile with the segments that matter there.
+
+    Maps with few segments (≤ :data:`_CULL_MIN_SEGMENTS`) are predicted whole: the cull would
+    cost more than it saves. Otherwise the subset of :class:`_SegmentCull`, with the consensus
+    radius of every pass but the last measured first. The prediction runs in calls of whole
+    cells sized by :func:`_cells_per_call`.
+    """
+    from setfusion.estimator.lines import point_error_bound
+    from setfusion.estimator.prediction import predict_constraints, predict_uncertainty
+
+    sensor, prior, cfg = task.sensor, task.prior, task.estimator
+    nt = task.thetas.shape[0]
+    fi, fj = np.nonzero(task.free)
+    cells = np.column_stack([task.xs[fi], task.ys[fj]])
+    rep_k = _phase_classes(sensor, task.thetas)
+
+    def poses_of(ks: IntArray, a: int, b: int) -> FloatArray:
+        c = cells[a:b]
+        return np.column_stack([np.repeat(c, ks.shape[0], axis=0),
+                                np.tile(task.thetas[ks], c.shape[0])])  # (x, y, θ)
+
+    all_k = np.arange(nt, dtype=np.int64)
+    world = task.world
+    n_seg = len(world.segments)
+    if n_seg > _CULL_MIN_SEGMENTS and cells.shape[0]:
+        cull = _SegmentCull(task)
+        chord = 2.0 * math.sin(0.5 * min(prior.theta_halfwidth, math.pi))  # 2 sin(w/2)
+        hit, parts, rho = cull.hits(sensor, poses_of(all_k, 0, cells.shape[0]))
+        # rᵢ = dᵢ + ρᵢ·2 sin(w/2) and the placement's rotation ρᵢ·2 sin(w/2), per hit segment
+        slack = point_error_bound(rho, sensor.range_bound, sensor.bearing_bound) + 2.0 * rho * chord
+        radius = prior.location_radius  # ϱ of X̃
+
+        def subset(r: float) -> IntArray:
+            return cull.keep(hit, parts, r, r + slack)
+
+        n_passes = cfg.lines.gate_passes
+        for k in range(1, n_passes):  # ϱ of the consensus that gates pass k + 1
+            keep = subset(radius)
+            sub = world.with_visible_segments(keep)
+            cfg_k = dataclasses.replace(cfg, lines=dataclasses.replace(cfg.lines, gate_passes=k))
+            step = _cells_per_call(keep.shape[0], rep_k.shape[0], sensor.n_beams)
+            for a in range(0, cells.shape[0], step):
+                q = poses_of(rep_k, a, min(a + step, cells.shape[0]))
+                pc = predict_constraints(sub, sensor, q, config=cfg_k, prior=prior)
+                radius = max(radius, _consensus_radius(pc, q, prior) * (1.0 + _CULL_RTOL))
+        keep = subset(radius)
+        world = world.with_visible_segments(keep)
+        n_seg = int(keep.shape[0])
+
+    shape = (task.xs.shape[0], task.ys.shape[0], nt)
+    out = {name: np.full(shape, fill, dtype=dt) for name, dt, fill in _TILE_ARRAYS}
+    step = _cells_per_call(n_seg, rep_k.shape[0], sensor.n_beams)
+    for a in range(0, cells.shape[0], step):
+        b = min(a + step, cells.shape[0])
+        pu = predict_uncertainty(world, sensor, poses_of(all_k, a, b), prior, config=cfg)
+        ii, jj = np.repeat(fi[a:b], nt), np.repeat(fj[a:b], nt)
+        kk = np.tile(all_k, b - a)
+        for name, dt, _ in _TILE_ARRAYS:
+            out[name][ii, jj, kk] = np.asarray(getattr(pu, name)).astype(dt)
+    return _TileResult(arrays=out, n_segments=n_seg)
+
+
+def _tile_slices(nx: int, ny: int, grid: GridSpec) -> list[tuple[int, int, int, int]]:
+    """``(i0, i1, j0, j1)`` of the tiles: squares of :data:`TILE_SIDE` (at least one cell)."""
+    sx = max(1, int(TILE_SIDE // grid.dx))
+    sy = max(1, int(TILE_SIDE // grid.dy))
+    return [(i, min(i + sx, nx), j, min(j + sy, ny))
+            for i in range(0, nx, sx) for j in range(0, ny, sy)]
+
+
+def _run_tiles(tasks: list[Any], executor: Any, done: Any) -> None:
+    """Compute ``tasks`` (pairs ``(tag, _TileTask)``) and call ``done(tag, result)`` in order.
+
+    ``executor`` is anything with ``submit(fn, arg)`` returning an object with ``result()``
+    (a ``concurrent.futures`` executor, a ``dask.distributed.Client``); at most
+    :data:`_IN_FLIGHT` tiles are submitted ahead of the one collected, which bounds the memory
+    the finished but uncollected tiles hold. ``None``: one after the other, in this process.
+    """
+    if executor is None:
+        for tag, task in tasks:
+            done(tag, _compute_tile(task))
+        return
+    window: deque[tuple[Any, Any]] = deque()
+    for tag, task in tasks:
+        window.append((tag, executor.submit(_compute_tile, task)))
+        if len(window) >= _IN_FLIGHT:
+            t, fut = window.popleft()
+            done(t, fut.result())
+    while window:
+        t, fut = window.popleft()
+        done(t, fut.result())
 
 
 def compute_suf_field(
@@ -479,13 +762,12 @@ def compute_suf_field(
     measure: FieldMeasure | None = None,
     cache: FieldCache | None = None,
     use_cache: bool = True,
-    chunk_size: int = 262144,
     progress: bool = True,
-    memory_budget: int = DEFAULT_MEMORY_BUDGET,
     checker: CollisionChecker | None = None,
     estimator: CEstimatorConfig | None = None,
+    executor: Any = None,
 ) -> SufField:
-    """Compute (or load) the SUF over a grid of configurations.
+    """Compute (or load) the SUF over a grid of configurations, tile by tile.
 
     Parameters
     ----------
@@ -505,19 +787,19 @@ def compute_suf_field(
         Where results are cached (default :class:`FieldCache` at the default directory).
     use_cache : bool
         Read and write the cache.
-    chunk_size : int
-        Configurations per prediction call (rounded down to whole cells); large chunks let
-        the prediction's numba threads share the work.
     progress : bool
         Show a tqdm progress bar.
-    memory_budget : int
-        Bytes the computation may use; a larger grid raises before anything is allocated.
     checker : CollisionChecker, optional
         Collision model (default :class:`~planning.graph.WorldCollisionChecker`).
     estimator : CEstimatorConfig, optional
         The configuration of the estimator the field predicts (default: the estimator's
         default); the field at X is what ``CEstimator(world, sensor, estimator).estimate``
         returns for the prior around X and the ideal scan from X.
+    executor : object, optional
+        Where the tiles are computed: anything with ``submit(fn, *args)`` whose futures have
+        ``result()``, e.g. a ``concurrent.futures.ProcessPoolExecutor`` or a
+        ``dask.distributed.Client`` (planning never imports dask; the caller chooses the
+        cluster). ``None``: in this process, the prediction's kernels on the numba threads.
 
     Returns
     -------
@@ -526,13 +808,24 @@ def compute_suf_field(
     Raises
     ------
     ValidationError
-        Bad arguments, or a grid whose arrays would exceed ``memory_budget`` (the message
-        names the grid and the bytes needed).
+        Bad arguments.
+    ConfigError
+        A grid whose result arrays alone would exceed :data:`FIELD_ARRAY_LIMIT` (the message
+        names the grid and the bytes needed); raised before anything is allocated.
 
     Notes
     -----
     Takeda & Latombe [7] (paper sections 1-2): the field over the discretized C-space; the
     prediction is the C-estimator's (section 4) applied to the ideal predicted scan.
+
+    Tiles: squares of :data:`TILE_SIDE` inches of whole cells; each is predicted with the map
+    segments that can matter for its poses (:class:`_SegmentCull`; the result equals the
+    prediction with the whole map), in calls whose work arrays are bounded, so memory is the
+    result arrays plus a bounded work set, and time grows with the free cells. Each tile has
+    its own cache entry, keyed by the whole field's inputs (but the measure) and the tile's
+    cell range; the field's own entry (:attr:`SufField.cache_key`) holds the free mask and the
+    clearance. An interrupted computation resumes from the tiles already stored, and a field
+    with another measure reuses them.
     """
     t_start = time.perf_counter()
     grid = GridSpec() if grid is None else grid
@@ -540,106 +833,99 @@ def compute_suf_field(
     radius = (robot_radius if robot_radius is not None
               else (world.robot_radius if world.robot_radius is not None else 9.0))
     radius = check_positive(radius, "robot_radius")
-    chunk_size = int(chunk_size)
-    if chunk_size < 1:
-        raise ValidationError(f"chunk_size: expected an integer >= 1, found {chunk_size}")
-    memory_budget = int(memory_budget)
     xs, ys, thetas = grid.axes(world)
     shape = (xs.shape[0], ys.shape[0], thetas.shape[0])
     n_conf = shape[0] * shape[1] * shape[2]
-    chunk = min(max(shape[2], (chunk_size // shape[2]) * shape[2]), n_conf)
-    groups = (chunk // shape[2]) * _beam_phases(sensor, thetas)
-    need = field_memory_bytes(n_conf, chunk, len(world.segments), groups)
-    if need > memory_budget:
-        raise ValidationError(
+    need = n_conf * _BYTES_PER_CONFIG
+    if need > FIELD_ARRAY_LIMIT:
+        raise ConfigError(
             f"grid: a field of {shape[0]} x {shape[1]} x {shape[2]} = {n_conf} configurations "
-            f"(dx={grid.dx}, dy={grid.dy}, dtheta_deg={grid.dtheta_deg}) needs about {need} "
-            f"bytes ({need / 2**30:.2f} GiB), more than the memory budget of {memory_budget} "
-            f"bytes ({memory_budget / 2**30:.2f} GiB); coarsen the grid or raise memory_budget")
+            f"(dx={grid.dx}, dy={grid.dy}, dtheta_deg={grid.dtheta_deg}) needs {need} bytes "
+            f"({need / 2**30:.2f} GiB) for its arrays, more than the field's limit of "
+            f"{FIELD_ARRAY_LIMIT / 2**30:.0f} GiB; coarsen the grid (dx, dy or dtheta_deg)")
     prior = default_prior() if prior is None else prior
     if estimator is None:
         estimator = CEstimatorConfig()
     elif not isinstance(estimator, CEstimatorConfig):
         raise ConfigError(f"estimator: expected a CEstimatorConfig, found "
                           f"{type(estimator).__name__}")
-    key = cache_key(version=FIELD_CACHE_VERSION, toolkit=setfusion.__version__,
-                    code=code_fingerprint(),
-                    world=world_geometry_key(world), sensor=sensor, prior=prior,
-                    xs=xs, ys=ys, thetas=thetas, robot_radius=radius,
-                    measure=dataclasses.asdict(measure),
-                    estimator=estimator)
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise ValidationError(f"executor: expected an object with submit() (a concurrent."
+                              f"futures executor or a dask.distributed Client), found "
+                              f"{type(executor).__name__}")
+    base = cache_key(version=FIELD_CACHE_VERSION, toolkit=setfusion.__version__,
+                     code=code_fingerprint(),
+                     world=world_geometry_key(world), sensor=sensor, prior=prior,
+                     xs=xs, ys=ys, thetas=thetas, robot_radius=radius, estimator=estimator)
+    key = cache_key(field=base, measure=dataclasses.asdict(measure))
     store = FieldCache() if cache is None else cache
-    if use_cache:
-        t0 = time.perf_counter()
-        data = store.load(key)
-        if data is not None and _valid_cached(data, shape):
-            return _field_from_arrays(data, xs, ys, thetas, measure, radius, key,
-                                      {"load": time.perf_counter() - t0,
-                                       "total": time.perf_counter() - t_start})
 
-    chk = WorldCollisionChecker(world, radius) if checker is None else checker
     t0 = time.perf_counter()
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    cells = np.column_stack([X.ravel(), Y.ravel()])
-    free = np.asarray(chk.points_free(cells), dtype=bool).reshape(shape[:2])
-    clear = np.asarray(chk.clearance(cells), dtype=np.float64).reshape(shape[:2])
+    index = (store.load(key, {"free": shape[:2], "clearance": shape[:2]}) if use_cache
+             else None)
+    if index is not None and index["free"].dtype == np.bool_:
+        free, clear = index["free"], index["clearance"].astype(np.float64)
+    else:
+        index = None
+        chk = WorldCollisionChecker(world, radius) if checker is None else checker
+        X, Y = np.meshgrid(xs, ys, indexing="ij")
+        cells = np.column_stack([X.ravel(), Y.ravel()])
+        free = np.asarray(chk.points_free(cells), dtype=bool).reshape(shape[:2])
+        clear = np.asarray(chk.clearance(cells), dtype=np.float64).reshape(shape[:2])
+        if use_cache:
+            store.save(key, {"free": free, "clearance": clear})
     t_free = time.perf_counter() - t0
 
-    area = np.full(shape, np.nan)
-    amax = np.full(shape, np.nan)
-    amin = np.full(shape, np.nan)
-    sth = np.full(shape, np.nan)
-    ncon = np.full(shape, -1, dtype=np.int32)
-    stat = np.full(shape, -1, dtype=np.int8)
-    fi, fj = np.nonzero(free)
-    nt = thetas.shape[0]
-    ii = np.repeat(fi, nt)
-    jj = np.repeat(fj, nt)
-    kk = np.tile(np.arange(nt), fi.shape[0])
-    poses = np.column_stack([xs[ii], ys[jj], thetas[kk]])  # (x, y, θ) of every free config
-    # whole cells per chunk: the prediction shares one cast among a cell's headings
-    bounds = [(a, min(a + chunk, poses.shape[0])) for a in range(0, poses.shape[0], chunk)]
-    comps: tuple[np.ndarray, ...] = (area, amax, amin, sth, ncon, stat)
-
-    def scatter(a: int, b: int, out: tuple[np.ndarray, ...]) -> None:
-        for dest, src in zip(comps, out, strict=True):
-            dest[ii[a:b], jj[a:b], kk[a:b]] = src
-
+    values = np.full(shape, np.nan)
+    comps = {name: np.full(shape, fill, dtype=dt) for name, dt, fill in _TILE_ARRAYS}
+    slices = [s for s in _tile_slices(shape[0], shape[1], grid)
+              if free[s[0]:s[1], s[2]:s[3]].any()]
+    n_cached = 0
+    used: list[int] = []
     t0 = time.perf_counter()
-    with tqdm(total=poses.shape[0], disable=not progress, unit="conf",
+    with tqdm(total=int(free.sum()) * shape[2], disable=not progress, unit="conf",
               desc="SUF field") as bar:
-        for a, b in bounds:
-            scatter(a, b, _predict_chunk(world, sensor, poses[a:b], prior, estimator))
-            bar.update(b - a)
+
+        def fill(s: tuple[int, int, int, int], arrays: Mapping[str, np.ndarray]) -> None:
+            i0, i1, j0, j1 = s
+            for name in comps:
+                comps[name][i0:i1, j0:j1] = arrays[name]
+            values[i0:i1, j0:j1] = measure.combine(arrays["area"], arrays["max_semi_axis"],
+                                                   arrays["theta_halfwidth"])
+            bar.update(int(free[i0:i1, j0:j1].sum()) * shape[2])
+
+        def done(s: tuple[int, int, int, int], res: _TileResult) -> None:
+            if use_cache:
+                store.save(cache_key(field=base, tile=s), dict(res.arrays))
+            used.append(res.n_segments)
+            fill(s, res.arrays)
+
+        pending = []
+        for s in slices:
+            i0, i1, j0, j1 = s
+            tshape = (i1 - i0, j1 - j0, shape[2])
+            data = (store.load(cache_key(field=base, tile=s),
+                               {name: tshape for name in comps}) if use_cache else None)
+            if data is not None and all(data[n].dtype == dt for n, dt, _ in _TILE_ARRAYS):
+                n_cached += 1
+                fill(s, data)
+                continue
+            pending.append((s, _TileTask(world=world, sensor=sensor, prior=prior,
+                                         estimator=estimator, xs=xs[i0:i1], ys=ys[j0:j1],
+                                         thetas=thetas, free=free[i0:i1, j0:j1])))
+        _run_tiles(pending, executor, done)
     t_pred = time.perf_counter() - t0
-    values = measure.combine(area, amax, sth)
-    values[~free] = np.nan
-    arrays = {"values": values, "free": free, "clearance": clear, "area": area,
-              "max_semi_axis": amax, "min_semi_axis": amin, "theta_halfwidth": sth,
-              "n_constraints": ncon, "status": stat}
-    if use_cache:
-        store.save(key, arrays)
+    tiles = FieldTiles(count=len(slices), from_cache=n_cached,
+                       max_segments=float(max(used)) if used else math.nan,
+                       mean_segments=float(np.mean(used)) if used else math.nan)
+    cached = index is not None and not pending
+    timings = ({"load": t_free + t_pred} if cached
+               else {"free_mask": t_free, "predict": t_pred})
+    timings["total"] = time.perf_counter() - t_start
     return SufField(values=values, xs=xs, ys=ys, thetas=thetas, free=free, clearance=clear,
-                    measure=measure.name, area=area, max_semi_axis=amax, min_semi_axis=amin,
-                    theta_halfwidth=sth, n_constraints=ncon, status=stat, robot_radius=radius,
-                    timings={"free_mask": t_free, "predict": t_pred,
-                             "total": time.perf_counter() - t_start},
-                    cache_key=key, from_cache=False)
-
-
-def _valid_cached(data: Mapping[str, np.ndarray], shape: tuple[int, int, int]) -> bool:
-    need3 = ("values", "area", "max_semi_axis", "min_semi_axis", "theta_halfwidth",
-             "n_constraints", "status")
-    return (all(k in data and data[k].shape == shape for k in need3)
-            and all(k in data and data[k].shape == shape[:2] for k in ("free", "clearance")))
-
-
-def _field_from_arrays(data: Mapping[str, np.ndarray], xs: FloatArray, ys: FloatArray,
-                       thetas: FloatArray, measure: FieldMeasure, radius: float, key: str,
-                       timings: dict[str, float]) -> SufField:
-    return SufField(values=data["values"], xs=xs, ys=ys, thetas=thetas,
-                    free=data["free"].astype(bool), clearance=data["clearance"],
-                    measure=measure.name, area=data["area"], max_semi_axis=data["max_semi_axis"],
-                    min_semi_axis=data["min_semi_axis"], theta_halfwidth=data["theta_halfwidth"],
-                    n_constraints=data["n_constraints"], status=data["status"],
-                    robot_radius=radius, timings=timings, cache_key=key, from_cache=True)
+                    measure=measure.name, area=comps["area"],
+                    max_semi_axis=comps["max_semi_axis"], min_semi_axis=comps["min_semi_axis"],
+                    theta_halfwidth=comps["theta_halfwidth"],
+                    n_constraints=comps["n_constraints"], status=comps["status"],
+                    robot_radius=radius, timings=timings, cache_key=key, from_cache=cached,
+                    tiles=tiles)

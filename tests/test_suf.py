@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tracemalloc
 
 import numpy as np
 import pytest
@@ -134,22 +133,6 @@ def test_field_is_high_with_parallel_edges_only_and_low_with_varied_ones(world, 
     assert np.median(f2[in_a]) > 2.0 * np.median(f2[in_b])
 
 
-def test_grid_larger_than_the_memory_budget_raises_before_allocating(world, sensor, tmp_path):
-    huge = GridSpec(dx=0.01, dy=0.01, dtheta_deg=1.0)  # 18000 x 12000 x 360 configurations
-    tracemalloc.start()
-    try:
-        with pytest.raises(ValidationError, match=r"18000 x 12000 x 360.*bytes") as e:
-            compute_suf_field(world, sensor, huge, cache=FieldCache(tmp_path), progress=False)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert "memory budget" in str(e.value)
-    assert peak < 50 * 2**20  # nothing of the grid's size was allocated
-    with pytest.raises(ValidationError, match="memory budget"):
-        compute_suf_field(world, sensor, COARSE, cache=FieldCache(tmp_path), progress=False,
-                          memory_budget=1000)
-
-
 def test_cache_round_trip_and_key_changes(world, sensor, tmp_path, monkeypatch):
     cache = FieldCache(tmp_path)
     first = compute_suf_field(world, sensor, COARSE, cache=cache, progress=False)
@@ -158,7 +141,7 @@ def test_cache_round_trip_and_key_changes(world, sensor, tmp_path, monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("recomputed instead of loading the cache")
 
-    monkeypatch.setattr(field_module, "_predict_chunk", boom)
+    monkeypatch.setattr(field_module, "_compute_tile", boom)
     again = compute_suf_field(world, sensor, COARSE, cache=cache, progress=False)
     assert again.from_cache and again.cache_key == first.cache_key
     for name in ("values", "area", "max_semi_axis", "min_semi_axis", "theta_halfwidth",

@@ -1,0 +1,216 @@
+"""The field in tiles (planning.field): the same numbers as the whole-map prediction.
+
+Oracles: :func:`setfusion.estimator.prediction.predict_uncertainty` called with the whole map
+on every free configuration (the untiled computation, in chunks of whole cells like the
+field's); the cache's own files (which tiles exist, which were recomputed); pickle round trips.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+import tracemalloc
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+
+import numpy as np
+import pytest
+
+import planning.field as field_module
+from planning.cache import FieldCache
+from planning.field import FieldMeasure, GridSpec, compute_suf_field, default_prior
+from setfusion.errors import ConfigError, ValidationError
+from setfusion.estimator.cestimator import CEstimatorConfig
+from setfusion.estimator.lines import LineBoundConfig
+from setfusion.estimator.prediction import PriorModel, predict_uncertainty
+from setfusion.world.laser import LaserSensor, paper_sensor
+from setfusion.world.maps import load_paper_map, random_map
+
+COMPONENTS = ("area", "max_semi_axis", "min_semi_axis", "theta_halfwidth", "n_constraints",
+              "status")
+
+
+def _laser(fov_deg: float, n_beams: int, max_range: float) -> LaserSensor:
+    return LaserSensor(n_beams=n_beams, fov=math.radians(fov_deg), max_range=max_range,
+                       range_error=0.5, bearing_error=math.radians(0.25))
+
+
+def _untiled(world, sensor, field, prior, config=None) -> dict[str, np.ndarray]:
+    """The prediction with the whole map at every free configuration, shaped like the field."""
+    fi, fj = np.nonzero(field.free)
+    nt = field.thetas.shape[0]
+    poses = np.column_stack([np.repeat(field.xs[fi], nt), np.repeat(field.ys[fj], nt),
+                             np.tile(field.thetas, fi.shape[0])])
+    step = 64 * nt  # whole cells: the prediction shares a cell's casts among its headings
+    parts = [predict_uncertainty(world, sensor, poses[a:a + step], prior, config=config)
+             for a in range(0, poses.shape[0], step)]
+    return {name: np.concatenate([getattr(p, name) for p in parts]).reshape(fi.shape[0], nt)
+            for name in COMPONENTS}
+
+
+def _assert_same(field, oracle) -> None:
+    fi, fj = np.nonzero(field.free)
+    for name in ("area", "max_semi_axis", "min_semi_axis", "theta_halfwidth"):
+        got = getattr(field, name)[fi, fj]
+        assert np.isfinite(got).all()
+        assert np.max(np.abs(got - oracle[name])) <= 1e-12, name
+    assert np.array_equal(field.n_constraints[fi, fj], oracle["n_constraints"])
+    assert np.array_equal(field.status[fi, fj], oracle["status"])
+    assert (field.n_constraints[~field.free] == -1).all()
+    assert np.isnan(field.values[~field.free]).all()
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_paper_map()
+
+
+@pytest.fixture(scope="module")
+def city():
+    """A map with many segments (the cull runs): 60 random obstacles in 400 x 300 in."""
+    world = random_map(np.random.default_rng(25), n_obstacles=60, size=(400.0, 300.0))
+    assert len(world.segments) > 200
+    return world
+
+
+@pytest.mark.parametrize("sensor", [paper_sensor(), _laser(270.0, 271, 60.0)],
+                         ids=["paper-laser", "270-degree"])
+def test_tiled_field_equals_the_untiled_prediction_on_the_paper_map(paper, sensor, tmp_path):
+    field = compute_suf_field(paper, sensor, GridSpec(4.0, 4.0, 30.0), cache=FieldCache(tmp_path),
+                              progress=False)
+    assert field.tiles is not None and field.tiles.count > 4  # 48 in tiles of 12 x 12 cells
+    _assert_same(field, _untiled(paper, sensor, field, default_prior()))
+
+
+@pytest.mark.parametrize(
+    ("sensor", "prior", "passes"),
+    [(_laser(270.0, 271, 90.0), default_prior(), 2),
+     (_laser(360.0, 360, 90.0), default_prior(), 2),
+     (_laser(180.0, 91, 120.0), PriorModel(6.0, math.radians(4.0)), 3)],
+    ids=["270-degree", "full-circle", "wide-prior-3-passes"])
+def test_culled_tiles_equal_the_whole_map_prediction(city, sensor, prior, passes, tmp_path):
+    config = CEstimatorConfig(lines=LineBoundConfig(gate_passes=passes))
+    grid = GridSpec(8.0, 8.0, 45.0, bounds=(40.0, 232.0, 40.0, 232.0))
+    field = compute_suf_field(city, sensor, grid, prior, cache=FieldCache(tmp_path),
+                              progress=False, estimator=config)
+    assert 12 <= field.tiles.count <= 16  # of 4 x 4 (those with a free cell)
+    # each tile predicted with a fraction of the map's segments
+    assert field.tiles.max_segments < 0.6 * len(city.segments)
+    assert (field.n_constraints[field.free] > 0).mean() > 0.5  # the scans constrain the sets
+    _assert_same(field, _untiled(city, sensor, field, prior, config))
+
+
+def test_tiles_are_cached_and_recomputed_one_by_one(paper, tmp_path):
+    cache = FieldCache(tmp_path)
+    sensor = paper_sensor()
+    grid = GridSpec(4.0, 4.0, 30.0)
+    first = compute_suf_field(paper, sensor, grid, cache=cache, progress=False)
+    n = first.tiles.count
+    assert not first.from_cache and first.tiles.from_cache == 0
+    files = sorted(tmp_path.glob("*.npz"))
+    tiles = [f for f in files if "area" in np.load(f).files]
+    assert len(tiles) == n and len(files) == n + 1  # and one entry: free mask, clearance
+    again = compute_suf_field(paper, sensor, grid, cache=cache, progress=False)
+    assert again.from_cache and again.tiles.from_cache == n
+    assert again.cache_key == first.cache_key
+    # another measure reads the same tiles
+    other = compute_suf_field(paper, sensor, grid, cache=cache, progress=False,
+                              measure=FieldMeasure("area"))
+    assert other.tiles.from_cache == n and other.cache_key != first.cache_key
+    assert np.array_equal(other.values, first.area, equal_nan=True)
+    assert len(list(tmp_path.glob("*.npz"))) == n + 2  # its own free mask entry
+    # a lost tile is recomputed alone, to the same numbers
+    max(tiles, key=lambda f: f.stat().st_size).unlink()
+    redo = compute_suf_field(paper, sensor, grid, cache=cache, progress=False)
+    assert redo.tiles.from_cache == n - 1 and not redo.from_cache
+    assert len(list(tmp_path.glob("*.npz"))) == n + 2
+    for name in (*COMPONENTS, "values", "free", "clearance"):
+        assert np.array_equal(getattr(redo, name), getattr(first, name), equal_nan=True)
+
+
+class _RecordingExecutor:
+    """The least an executor offers: ``submit(fn, arg)`` and futures with ``result()``."""
+
+    def __init__(self) -> None:
+        self.submitted = 0
+
+    def submit(self, fn, *args):
+        self.submitted += 1
+        value = fn(*args)
+
+        class Done:
+            def result(self):
+                return value
+
+        return Done()
+
+
+def test_executors_compute_the_same_tiles(city, tmp_path):
+    sensor = _laser(270.0, 271, 90.0)
+    grid = GridSpec(8.0, 8.0, 45.0, bounds=(40.0, 232.0, 40.0, 136.0))
+    here = compute_suf_field(city, sensor, grid, use_cache=False, progress=False)
+    rec = _RecordingExecutor()
+    recorded = compute_suf_field(city, sensor, grid, use_cache=False, progress=False,
+                                 executor=rec)
+    assert rec.submitted == here.tiles.count == 8
+    with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:  # pickled tasks
+        pooled = compute_suf_field(city, sensor, grid, use_cache=False, progress=False,
+                                   executor=pool)
+    for f in (recorded, pooled):
+        for name in (*COMPONENTS, "values"):
+            assert np.array_equal(getattr(f, name), getattr(here, name), equal_nan=True)
+    with pytest.raises(ValidationError, match="executor: expected an object with submit"):
+        compute_suf_field(city, sensor, grid, use_cache=False, progress=False, executor=4)
+
+
+def test_grid_too_large_is_refused_before_allocating(paper, tmp_path):
+    huge = GridSpec(dx=0.01, dy=0.01, dtheta_deg=1.0)  # 18000 x 12000 x 360 configurations
+    tracemalloc.start()
+    try:
+        with pytest.raises(ConfigError, match=r"grid: a field of 18000 x 12000 x 360 = "
+                                              r"77760000000 configurations.*GiB") as e:
+            compute_suf_field(paper, paper_sensor(), huge, cache=FieldCache(tmp_path),
+                              progress=False)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert "coarsen the grid (dx, dy or dtheta_deg)" in str(e.value)
+    assert "memory_budget" not in str(e.value)
+    assert peak < 50 * 2**20  # nothing of the grid's size was allocated
+
+
+def test_maps_pickle_and_restrict_their_segments(city):
+    back = pickle.loads(pickle.dumps(city))
+    assert back.obstacles == city.obstacles and back.boundary.equals(city.boundary)
+    for name in ("p0", "p1", "normal_angle", "distance", "owner"):
+        assert np.array_equal(getattr(back.segments, name), getattr(city.segments, name))
+    paper = load_paper_map()
+    again = pickle.loads(pickle.dumps(paper))
+    assert dict(again.configurations).keys() == {"s", "g"}
+    assert np.array_equal(again.configuration("s"), paper.configuration("s"))
+    assert again.areas.keys() == paper.areas.keys()
+    with pytest.raises(TypeError):
+        again.configurations["x"] = np.zeros(3)  # still read-only
+
+    keep = np.array([0, 5, 9, len(city.segments) - 1])
+    sub = city.with_visible_segments(keep)
+    assert len(sub.segments) == 4 and len(city.segments) > 4
+    assert np.array_equal(sub.segments.p1, city.segments.p1[keep])
+    assert np.array_equal(sub.segments.edge_vectors, city.segments.edge_vectors[keep])
+    assert sub.obstacles == city.obstacles and sub.free_space.equals(city.free_space)
+    for bad in ([3, 1], [0, len(city.segments)], [-1, 2], [[0, 1]], [0.0, 1.0]):
+        with pytest.raises(ValidationError, match="index: expected strictly increasing"):
+            city.with_visible_segments(np.array(bad))
+    assert len(city.with_visible_segments(np.zeros(0, dtype=np.int64)).segments) == 0
+
+
+def test_tile_results_do_not_depend_on_the_tiling(paper, tmp_path, monkeypatch):
+    """One tile covering the grid (the untiled case) gives the tiled field's numbers."""
+    sensor = _laser(270.0, 271, 60.0)
+    grid = GridSpec(6.0, 6.0, 30.0)
+    tiled = compute_suf_field(paper, sensor, grid, use_cache=False, progress=False)
+    monkeypatch.setattr(field_module, "TILE_SIDE", 1000.0)
+    whole = compute_suf_field(paper, sensor, grid, use_cache=False, progress=False)
+    assert whole.tiles.count == 1 < tiled.tiles.count
+    for name in (*COMPONENTS, "values"):
+        assert np.array_equal(getattr(whole, name), getattr(tiled, name), equal_nan=True)
