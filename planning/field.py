@@ -742,14 +742,18 @@ def _run_tiles(tasks: list[Any], executor: Any, done: Any) -> None:
             done(tag, _compute_tile(task))
         return
     window: deque[tuple[Any, Any]] = deque()
-    for tag, task in tasks:
-        window.append((tag, executor.submit(_compute_tile, task)))
-        if len(window) >= _IN_FLIGHT:
+    try:
+        for tag, task in tasks:
+            window.append((tag, executor.submit(_compute_tile, task)))
+            if len(window) >= _IN_FLIGHT:
+                t, fut = window.popleft()
+                done(t, fut.result())
+        while window:
             t, fut = window.popleft()
             done(t, fut.result())
-    while window:
-        t, fut = window.popleft()
-        done(t, fut.result())
+    finally:  # a failed (or interrupted) tile: the ones still queued are not wanted
+        for _, fut in window:
+            fut.cancel()
 
 
 def compute_suf_field(

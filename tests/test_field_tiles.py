@@ -129,20 +129,34 @@ def test_tiles_are_cached_and_recomputed_one_by_one(paper, tmp_path):
 
 
 class _RecordingExecutor:
-    """The least an executor offers: ``submit(fn, arg)`` and futures with ``result()``."""
+    """The least an executor offers: ``submit(fn, arg)``, futures with ``result()``/``cancel()``.
 
-    def __init__(self) -> None:
+    With ``fail_at`` the future of that submission raises; the ones queued after it must be
+    cancelled.
+    """
+
+    def __init__(self, fail_at: int | None = None) -> None:
         self.submitted = 0
+        self.cancelled = 0
+        self.fail_at = fail_at
 
     def submit(self, fn, *args):
         self.submitted += 1
-        value = fn(*args)
+        failing = self.submitted == self.fail_at
+        value = None if failing else fn(*args)
+        owner = self
 
-        class Done:
+        class Future:
             def result(self):
+                if failing:
+                    raise RuntimeError("worker lost")
                 return value
 
-        return Done()
+            def cancel(self):
+                owner.cancelled += 1
+                return True
+
+        return Future()
 
 
 def test_executors_compute_the_same_tiles(city, tmp_path):
@@ -159,6 +173,10 @@ def test_executors_compute_the_same_tiles(city, tmp_path):
     for f in (recorded, pooled):
         for name in (*COMPONENTS, "values"):
             assert np.array_equal(getattr(f, name), getattr(here, name), equal_nan=True)
+    failing = _RecordingExecutor(fail_at=1)
+    with pytest.raises(RuntimeError, match="worker lost"):
+        compute_suf_field(city, sensor, grid, use_cache=False, progress=False, executor=failing)
+    assert failing.submitted == 8 and failing.cancelled == 7  # all queued behind the failure
     with pytest.raises(ValidationError, match="executor: expected an object with submit"):
         compute_suf_field(city, sensor, grid, use_cache=False, progress=False, executor=4)
 
