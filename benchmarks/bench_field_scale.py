@@ -23,9 +23,9 @@ Targets (issue 25): depot ≤ 3 min and ≤ 2 GiB; the warehouse ≤ 10 min on 2
 its CPU seconds: the machine may be shared, and CPU time is less sensitive to that than wall
 time.
 
-``--dask``: the same tiles (a 240 × 240 in region of depot) on a ``LocalCluster`` of 1 and of
-``--workers`` single-threaded worker processes (``NUMBA_NUM_THREADS=1``), measured in the same
-run; target: 2 workers ≥ 1.7× one.
+``--dask``: the same tiles (a 192 × 192 in region of depot, 16 tiles) on a ``LocalCluster``
+of 1 and of ``--workers`` single-threaded worker processes (``NUMBA_NUM_THREADS=1``),
+measured in the same run; target: 2 workers ≥ 1.7× one.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ import numpy as np
 DEPOT = "/work/shared/real/rosmaps/depot/depot.yaml"
 ROOT = str(Path(__file__).resolve().parent.parent)  # this checkout's packages, in every child
 GRID = (4.0, 4.0, 5.0)
-DASK_REGION = (300.0, 540.0, 150.0, 390.0)
+DASK_REGION = (300.0, 492.0, 150.0, 342.0)
 
 
 def own_lab_sensor() -> Any:
@@ -136,12 +136,28 @@ def child(name: str, depot: str, fraction: float, region: str | None, scheduler:
     if client is not None:
         client.close()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # kB on Linux
+    # the baseline, in the same run: the prediction with the whole map (no tiles, no cull) on a
+    # sample of the free configurations, extrapolated to all of them
+    from planning.field import default_prior
+    from setfusion.estimator.prediction import predict_uncertainty
+
+    rng = np.random.default_rng(0)
+    fi, fj = np.nonzero(f.free)
+    pick = rng.choice(fi.shape[0], min(400, fi.shape[0]), replace=False)
+    nt = f.thetas.shape[0]
+    sample = np.column_stack([np.repeat(f.xs[fi[pick]], nt), np.repeat(f.ys[fj[pick]], nt),
+                              np.tile(f.thetas, pick.shape[0])])
+    t1 = time.perf_counter()
+    for a in range(0, sample.shape[0], 32 * nt):  # whole cells, a bounded batch
+        predict_uncertainty(world, sensor, sample[a:a + 32 * nt], default_prior())
+    whole = (time.perf_counter() - t1) / sample.shape[0]
     print(json.dumps({"map": name, "wall": wall, "cpu": cpu, "peak": peak,
                       "configs": f.n_configurations,
                       "free": int(f.free.sum()) * f.thetas.shape[0],
                       "segments": len(world.segments), "tiles": f.tiles.count,
                       "tile_segments_mean": f.tiles.mean_segments,
                       "tile_segments_max": f.tiles.max_segments,
+                      "untiled_per_config": whole,
                       "fingerprint": float(np.nansum(f.values))}))
 
 
@@ -205,6 +221,10 @@ def main() -> None:
               f"{r['tile_segments_mean']:>9.1f} {r['configs']:>10} {r['free']:>10} "
               f"{r['wall']:>7.1f}s {r['cpu']:>7.1f}s {r['peak'] / 2**30:>7.2f}GiB "
               f"{per_free[name] * 1e6:>8.1f}")
+        base = r["untiled_per_config"] * r["free"]
+        print(f"{'':>10} untiled baseline (whole map, same run): "
+              f"{r['untiled_per_config'] * 1e6:.0f} us/config -> {base:.0f} s; the tiles are "
+              f"{base / r['wall']:.1f}x faster")
     if len(per_free) > 1:
         spread = max(per_free.values()) / min(per_free.values())
         print(f"time per free configuration: largest / smallest = {spread:.2f} (target <= 1.5)")
