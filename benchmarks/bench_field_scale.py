@@ -18,7 +18,7 @@ memory is ``resource.getrusage``'s ``ru_maxrss`` there), with README's own-lab l
   computes the field over the lower ``F`` of its height only (a proportional fraction, for a
   shorter run).
 
-Targets (issue 25): depot ≤ 3 min and ≤ 2 GiB; the warehouse ≤ 10 min on 2 cores and
+Targets: depot ≤ 3 min and ≤ 2 GiB; the warehouse ≤ 10 min on 2 cores and
 ≤ 2 GiB; time per free configuration within 1.5× across the three maps. A child also reports
 its CPU seconds: the machine may be shared, and CPU time is less sensitive to that than wall
 time.
