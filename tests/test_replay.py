@@ -114,10 +114,11 @@ def test_replay_writes_a_record_per_scan_and_every_field(
             assert s["global"]["starts"] == min(10, len(ODD))
         else:
             assert "global" not in s
-    # the set-membership guarantee on a log inside its declared bounds: the C-estimator, where
-    # it takes the log, holds every reference pose
+    # the set-membership guarantee on a log inside its declared bounds: the C-estimator takes
+    # every scan of the log and holds every reference pose
     c = data["estimators"]["c_estimator"]
-    assert c["containment"] == 1.0 or (c["containment"] is None and c["refused"])
+    assert c["refused"] is None and "refused" not in c["statuses"]
+    assert c["containment"] == 1.0
     md = (out / "replay.md").read_text()
     assert all(name in md for name in data["estimators"])
 
