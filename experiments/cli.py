@@ -41,7 +41,9 @@
 ``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A user-caused
 failure (bad config or map, bad option, an ``--out`` that is a file or cannot be written, a
 goal the planner cannot reach) prints one line on stderr and exits with status 2 (no
-traceback); a run that fails exits 1 and prints why.
+traceback); a run that fails exits 1 and prints why. ``run`` exits 0 when the run completes,
+3 when the robot collides and 4 when the safety monitor halts it safely; ``paper``, ``sweep``
+and the other studies exit 0 on a study that completes, whatever its runs did.
 
 Adding a subcommand: write ``_args_NAME(parser)`` and ``_cmd_NAME(args, argv) -> int`` and
 add one :class:`Command` line to :data:`COMMANDS`.
@@ -64,6 +66,11 @@ from setfusion.errors import ConfigError, SetFusionError
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_CONFIG = 2
+EXIT_COLLIDED = 3
+"""``run``: the run finished with the robot in collision."""
+EXIT_HALTED = 4
+"""``run``: the safety monitor halted the robot safely before the goal."""
+RUN_EXIT = {"completed": EXIT_OK, "collided": EXIT_COLLIDED, "halted_safely": EXIT_HALTED}
 COLD_COMPILE_SECONDS = 30
 """First-run compile estimate (s) for the notice: the numba compile time of a cold ``paper`` run
 (empty caches, 2-core machine; ``benchmarks/bench_cold_start.py --top``), rounded up. A slower or
@@ -276,7 +283,7 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         print(f"animation: {gif}")
     if r is None:  # --resume of a finished run
         print(f"{cfg.name}: {outcome.status} (already finished, not repeated); outputs in {out}")
-        return EXIT_OK
+        return RUN_EXIT.get(outcome.status, EXIT_FAILED)
     line = (f"{cfg.name}: {outcome.status}; legs completed {r.legs_completed}/{r.legs}; "
             f"max drift {r.max_drift:.1f} in")
     if r.solver_fallbacks:
@@ -285,7 +292,7 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         where = ", ".join(f"{k} {v}" for k, v in r.where.items())
         line += f"; {r.reason}" + (f" (at {where})" if where else "")
     print(f"{line}; outputs in {out}")
-    return EXIT_OK if outcome.status != "failed" else EXIT_FAILED
+    return RUN_EXIT.get(outcome.status, EXIT_FAILED)
 
 
 # ----------------------------------------------------------------------------- paper

@@ -191,3 +191,29 @@ def test_compare_smallest_settings(tmp_path):
     dead = [line for line in md.splitlines() if "| dead_reckoning |" in line]
     assert len(dead) == n_noise and all(line.split("|")[6].strip() == "–" for line in dead)
     assert "workspace prior" in md
+
+
+def test_run_exit_status_says_collided_3_and_halted_safely_4(tmp_path):
+    """``run`` exits 3 when the robot collides and 4 when the safety monitor halts it (README)."""
+    collide = _config(tmp_path, """
+        extends: test4
+        name: cli-collides
+        legs: 12
+        output: {figures: false}
+    """)
+    proc = _cli(["run", str(collide), "--out", "c", "--no-progress"], tmp_path)
+    run = json.loads((tmp_path / "c" / "run.json").read_text())
+    assert run["status"] == "collided" and proc.returncode == 3, proc.stderr
+    halt = tmp_path / "halt.yaml"
+    halt.write_text(textwrap.dedent("""
+        extends: test5
+        name: cli-halts
+        legs: 2
+        path: {kind: waypoints, waypoints: [[25, 23], [155, 23]]}
+        localization: {kind: dead_reckoning, initial: {position_radius: 5.0}}
+        output: {figures: false}
+    """), encoding="utf-8")
+    proc = _cli(["run", str(halt), "--out", "h", "--no-progress"], tmp_path)
+    run = json.loads((tmp_path / "h" / "run.json").read_text())
+    assert run["status"] == "halted_safely" and proc.returncode == 4, proc.stderr
+    assert "halted_safely" in proc.stdout

@@ -49,6 +49,7 @@ path:
     resolution_theta_deg: 15.0   # must divide 360
     refine: true
     cache: true
+    certified: true        # every leg certified under the predicted sets (planning.certified)
     connectivity: 16
     field:
       prior_radius: 3.0    # R0 (in) of the field's prior disk
@@ -85,6 +86,8 @@ localization:
   initial:
     position_radius: 1.0
     heading_halfwidth: 0.02
+monitor:                   # the safety monitor: every motion certified before it is commanded
+  enabled: true            # (docs/certified_motion.md); it halts safely rather than collide
 legs: 8
 seed: 0
 delay:

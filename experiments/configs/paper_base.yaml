@@ -62,6 +62,9 @@ path:
     resolution_theta_deg: 15.0
     refine: true
     cache: true
+    certified: false   # the paper's planner: legs are not certified (default.yaml certifies them)
+monitor:
+  enabled: false       # the paper's tracker drives every planned motion (no safety monitor)
 localization:
   kind: c_estimator
   fusion: closed_form
