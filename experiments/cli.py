@@ -457,8 +457,12 @@ def _cmd_plan(args: argparse.Namespace, argv: list[str]) -> int:
     if stages.current is not None:
         stages("finished")
     plan = json.loads(files["plan"].read_text(encoding="utf-8"))
-    print(f"{cfg.name}: {plan['kind']} path of {plan['length']:.1f} in with "
-          f"{plan['n_waypoints']} waypoints; outputs in {out}")
+    line = (f"{cfg.name}: {plan['kind']} path of {plan['length']:.1f} in with "
+            f"{plan['n_waypoints']} waypoints")
+    if plan["kind"] == "waypoints":
+        cert = plan["certification"]
+        line += "; every leg certified" if cert["certified"] else f"; {cert['reason']}"
+    print(f"{line}; outputs in {out}")
     return EXIT_OK
 
 

@@ -233,6 +233,38 @@ def _certify_planned(config: ExperimentConfig, world: WorldMap, sensor: LaserSen
                           lam=planned.lam, config=cfg, certified=ccfg, planned=planned)
 
 
+def certify_user_waypoints(config: ExperimentConfig, world: WorldMap,
+                           sensor: LaserSensor) -> Any:
+    """Certify each leg of the config's ``path.waypoints`` as given, under the predicted sets.
+
+    The set at the first waypoint is the configured initial set; at every later one, the
+    estimator's predicted fused set there (:func:`planning.certified.predicted_sets`). Legs are
+    not repaired (``max_repairs = 0``): the user's waypoints are the user's.
+
+    Returns
+    -------
+    planning.certified.CertifiedPath
+        Waypoints, one certificate per leg, and the first uncertified leg in ``reason``.
+    """
+    from planning.certified import CertifiedPlannerConfig, certify_waypoints, predicted_sets
+    from planning.certify import CertifyConfig
+    from planning.graph import WorldCollisionChecker
+
+    bounds = declared_bounds(config)
+    init = config.localization.initial
+    pred = predicted_sets(world, sensor, planner_config(config).prior,
+                          estimator=cestimator_config(config, bounds))
+    ccfg = CertifiedPlannerConfig(initial_radius=init.position_radius,
+                                  initial_halfwidth=init.heading_halfwidth, max_repairs=0,
+                                  certify=CertifyConfig(step=config.monitor.step))
+    given = [list(w) for w in config.path.waypoints or []]
+    heading = math.radians(given[0][2]) if given and len(given[0]) > 2 else None
+    wp = np.array([w[:2] for w in given], dtype=float)
+    return certify_waypoints(world, wp, pred, bounds, config.robot.radius,
+                             WorldCollisionChecker(world, config.robot.radius),
+                             start_heading=heading, config=ccfg)
+
+
 def plan_config_path(
     config: ExperimentConfig,
     world: WorldMap,
@@ -797,20 +829,32 @@ def plan_only(config: ExperimentConfig, out_dir: str | Path, *, figure: bool = T
               progress: bool = False, on_stage: StageCallback | None = None) -> dict[str, Path]:
     """Plan the config's path without running it; write ``plan.json`` and ``plan.png``.
 
+    With ``path.kind: waypoints`` nothing is planned: each of the user's legs is certified as
+    given (:func:`certify_user_waypoints`, no repair) and ``plan.json`` holds the legs'
+    certificates; no figure is written.
+
     Raises
     ------
     ConfigError
-        ``path.kind: waypoints`` (nothing to plan) or any problem of :func:`prepare`.
+        Any problem of :func:`prepare`.
     """
-    if config.path.kind == "waypoints":
-        raise ConfigError(
-            f"{config.name}: path.kind: expected 'shortest' or 'suf' to plan, found 'waypoints'"
-        )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     world = load_world(config)
     check_against_world(config, world)
     sensor = build_sensor(config)
+    if config.path.kind == "waypoints":
+        cp = certify_user_waypoints(config, world, sensor)
+        xy = np.asarray(cp.waypoints)[:, :2]
+        files = {"config": atomic_write_text(out / "config.resolved.yaml", config_to_yaml(config))}
+        files["plan"] = out / "plan.json"
+        write_json(files["plan"], {
+            "kind": "waypoints", "n_waypoints": int(xy.shape[0]),
+            "length": float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))),
+            "waypoints": [{"index": i, "x": float(w[0]), "y": float(w[1])}
+                          for i, w in enumerate(xy)],
+            "certification": cp.to_dict()})
+        return files
     cache: PathCache = {}
     _, info, planned = plan_config_path(config, world, sensor, cache=cache, progress=progress,
                                         on_stage=on_stage)

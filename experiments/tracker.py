@@ -184,7 +184,12 @@ class PathTracker:
         arrived, state.estimated, halted = self._goto(leg, index, state.predicted,
                                                       state.estimated)
         if halted:
-            state.stop(TrackerStatus.HALTED_SAFELY, HALT_REASON, leg, index)
+            refused = [c for c in state.certificates if c.action is MotionAction.REFUSED]
+            why = HALT_REASON if not refused else (
+                f"{HALT_REASON}: the motion toward waypoint {refused[-1].waypoint} does not "
+                f"certify with the set held (guaranteed clearance "
+                f"{refused[-1].min_clearance:.2f} in)")
+            state.stop(TrackerStatus.HALTED_SAFELY, why, leg, index)
             return False
         if arrived is not None:
             arrived = self._face(arrived, index)

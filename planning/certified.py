@@ -127,7 +127,8 @@ class CertifiedPath:
     certified : bool
         Every leg certified.
     reason : str
-        Empty when certified, else which leg failed and its guaranteed clearance.
+        Empty when certified, else which leg failed (numbered from 1, leg k ending at waypoint
+        k + 1) and its guaranteed clearance.
     repairs : int
         Waypoints inserted or shifted.
     objective, length, field_integral : float
@@ -337,7 +338,8 @@ def certify_waypoints(
             i -= 1
     bad = [k for k, c in enumerate(certs) if not c.certified]
     reason = "" if not bad else (
-        f"leg {bad[0]} (of {len(certs)}) does not certify under the predicted sets: "
+        f"leg {bad[0] + 1} (of {len(certs)}, to waypoint {bad[0] + 2}) does not certify under "
+        f"the predicted sets: "
         f"guaranteed clearance {certs[bad[0]].min_clearance:.2f} in after {repairs} repairs")
     pts = np.asarray(xy)
     out = np.column_stack([pts, _headings(pts, start_heading)])

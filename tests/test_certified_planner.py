@@ -70,7 +70,7 @@ def test_cut_corner_is_repaired_and_every_leg_is_sound():
     # the corner-cutting leg does not certify as given
     raw = certify_waypoints(WORLD, CUT, _constant(1.5), BOUNDS, RADIUS, CHECKER, path=PATH,
                             config=CertifiedPlannerConfig(max_repairs=0))
-    assert not raw.certified and "leg 0" in raw.reason
+    assert not raw.certified and raw.reason.startswith("leg 1 (of 2, to waypoint 2)")
     cp = certify_waypoints(WORLD, CUT, _constant(1.5), BOUNDS, RADIUS, CHECKER, path=PATH)
     assert cp.certified and cp.reason == "" and cp.repairs >= 1
     assert cp.waypoints.shape[0] > CUT.shape[0]

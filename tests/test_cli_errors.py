@@ -135,3 +135,43 @@ def test_plan_command_writes_path_waypoints_refinement_and_figure(
     assert plan["refinement"]["solver_status"] and "accepted" in plan["refinement"]
     png = (out / "plan.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_plan_certifies_each_user_leg_and_names_the_one_that_clips_an_obstacle(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``plan`` with ``path.kind: waypoints`` certifies each leg as given (no repair).
+
+    Oracle: shapely's distance from each straight leg to the obstacles, the robot's radius
+    subtracted: a leg whose disk sweeps into an obstacle can never certify, and a certified
+    leg's guaranteed clearance is no more than the nominal leg's.
+    """
+    import shapely
+
+    from experiments.config import load_config
+    from experiments.runner import load_world
+
+    # area B's waypoints, then a straight leg past the middle obstacle's corner (140, 46)
+    wps = [[30, 62], [60, 72], [92, 72], [124, 72], [150, 62], [130, 23], [90, 23]]
+    body = f"extends: default\npath: {{kind: waypoints, waypoints: {wps}}}\n"
+    cfg = _cfg(tmp_path, body)
+    out = tmp_path / "plan"
+    assert main(["plan", str(cfg), "--out", str(out), "--no-progress"]) == EXIT_OK
+    text = capsys.readouterr().out
+    plan = json.loads((out / "plan.json").read_text())
+    cert = plan["certification"]
+    assert plan["kind"] == "waypoints" and plan["n_waypoints"] == len(wps)
+    assert cert["repairs"] == 0 and len(cert["certificates"]) == len(wps) - 1
+    world = load_world(load_config(str(cfg)))
+    radius = load_config(str(cfg)).robot.radius
+    obstacles = shapely.union_all([*world.obstacles, world.boundary.exterior])
+    nominal = [shapely.LineString([a, b]).distance(obstacles) - radius
+               for a, b in zip(wps[:-1], wps[1:])]
+    assert min(nominal) < 0.0  # the test's premise: one leg sweeps the disk into an obstacle
+    assert any(c["certified"] for c in cert["certificates"])  # and the others can certify
+    for leg, (c, d) in enumerate(zip(cert["certificates"], nominal)):
+        if d < 0.0:
+            assert not c["certified"], leg
+        if c["certified"]:
+            assert c["min_clearance"] <= d + 1e-9, leg
+    bad = next(k for k, c in enumerate(cert["certificates"]) if not c["certified"])
+    assert not cert["certified"] and f"leg {bad + 1} (" in cert["reason"] and cert["reason"] in text

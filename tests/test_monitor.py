@@ -54,7 +54,7 @@ def test_too_large_a_set_halts_safely_without_moving() -> None:
     setup = prepare(cfg)
     r = simulate(setup)
     assert r.status is TrackerStatus.HALTED_SAFELY and r.halted_safely
-    assert r.reason == HALT_REASON
+    assert r.reason.startswith(HALT_REASON) and "toward waypoint 2 does not certify" in r.reason
     assert r.where == {"leg": 1, "waypoint": 2}
     assert not r.collided and r.trajectory.shape[0] == 1  # it never moved
     assert [c.action for c in r.certificates][-1] is MotionAction.REFUSED
