@@ -165,10 +165,10 @@ def test_plan_certifies_each_user_leg_and_names_the_one_that_clips_an_obstacle(
     radius = load_config(str(cfg)).robot.radius
     obstacles = shapely.union_all([*world.obstacles, world.boundary.exterior])
     nominal = [shapely.LineString([a, b]).distance(obstacles) - radius
-               for a, b in zip(wps[:-1], wps[1:])]
+               for a, b in zip(wps[:-1], wps[1:], strict=True)]
     assert min(nominal) < 0.0  # the test's premise: one leg sweeps the disk into an obstacle
     assert any(c["certified"] for c in cert["certificates"])  # and the others can certify
-    for leg, (c, d) in enumerate(zip(cert["certificates"], nominal)):
+    for leg, (c, d) in enumerate(zip(cert["certificates"], nominal, strict=True)):
         if d < 0.0:
             assert not c["certified"], leg
         if c["certified"]:
