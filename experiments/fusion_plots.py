@@ -35,7 +35,11 @@ __all__ = ["plot_ratio_distributions", "plot_solve_times", "plot_worst_case",
 
 
 def plot_ratio_distributions(table: ComparisonTable, ax: Axes | None = None) -> Axes:
-    """Distribution of area / baseline area per method and M (box plots with the points)."""
+    """Distribution of area / baseline area per method and M (box plots with the points).
+
+    Each method's boxes, whiskers and median lines are drawn in its colour
+    (:data:`~setfusion.plotting.METHOD_COLORS`).
+    """
     if ax is None:
         _, ax = plt.subplots(figsize=(7.0, 4.0))
     methods = [m for m in table.methods if m != table.baseline]
@@ -54,10 +58,13 @@ def plot_ratio_distributions(table: ComparisonTable, ax: Axes | None = None) -> 
             continue
         color = METHOD_COLORS.get(m)
         bp = ax.boxplot(data, positions=pos, widths=0.8 * width, showfliers=False,
-                        patch_artist=True)
+                        patch_artist=True, medianprops={"color": color, "lw": 1.8})
         for patch in bp["boxes"]:
             patch.set_facecolor("none")
             patch.set_edgecolor(color)
+        for part in ("whiskers", "caps"):
+            for line in bp[part]:
+                line.set_color(color)
         for p, vals in zip(pos, data, strict=True):
             jitter = rng.uniform(-0.25, 0.25, len(vals)) * width
             ax.scatter(p + jitter, vals, s=6, color=color, alpha=0.7)

@@ -129,19 +129,39 @@ NB01 = [
     M = 1…4; `python -m experiments fusion-compare --cases 50` runs more. Ratios are area / exact
     area (1 is optimal); times are wall milliseconds per call after a warm-up that compiles
     the conic problems once.
+
+    **The "max cert gap" column.** `sdp` and `exact` return, with their ellipse, a
+    *certificate* (`setfusion.fusion.result.Certificate`): a bracket `volume_lower ≤ optimum ≤
+    volume_upper` on the minimum area, where `volume_upper` is the returned ellipse's area.
+    The column is the largest relative gap `(upper − lower) / upper` over the cases (`—`: the
+    sequential methods return no certificate). For `exact` the lower bound is the dual bound of
+    its cutting planes, so the gap is small: the ellipse is proven near-optimal. For `sdp` at
+    M = 1 the lower bound is the parallel cut (the optimum), gap 0. For `sdp` at M ≥ 2 the only
+    lower bound it has is the area of a disk inscribed in the region (the Chebyshev radius), far
+    below the optimum, or 0 when that radius is not solved to optimality — so a gap near 1.0
+    says *the SDP cannot prove how close it is*, not that it failed: its ellipse is still
+    checked to contain the region (the certificate's `max_violation`), and its true distance
+    from the optimum is the ratio column, measured against `exact`.
     """),
     code("""
     cases = random_cases(0, 10, [1, 2, 3, 4])
     table = compare_methods(cases, METHODS)
     display(Markdown(table.summary_markdown()))
+    med = {m: [s.median_time_ms for s in table.summary if s.method == m] for m in METHODS}
+    print('median wall time per call (ms), over M = 1..4:',
+          {m: f'{min(v):.3g}–{max(v):.3g}' for m, v in med.items()})
+    slowest_seq = max(max(med['closed_form']), max(med['deller']))
+    print(f"conic / sequential median time: at least "
+          f"{min(min(med['sdp']), min(med['exact'])) / slowest_seq:.0f}×")
     """),
     md("""
     **What to look at.** Left: each method's area ratio against exact, per M (boxes and every
     case as a dot). At M = 1 every method sits on 1 (all exact for one strip); `deller`
-    repeats `closed_form` at every M (the same ellipse by another formula, several times
-    slower). From M = 2 on the SDP's dots spread upward: the S-procedure is only a *relaxation* of
-    relation (6), and can be far from the minimum. Right: solve times on a log scale — the
-    closed form is microseconds, the conic methods milliseconds.
+    repeats `closed_form` at every M (the same ellipse by another formula, at a similar cost).
+    From M = 2 on the SDP's dots spread upward: the S-procedure is only a *relaxation* of
+    relation (6), and can be far from the minimum. Right: solve times on a log scale, in
+    milliseconds (the medians are printed above the figure): the sequential methods take a
+    fraction of a millisecond, the conic methods many times longer (the ratio is printed).
     """),
     code("""
     fig, axes = plt.subplots(1, 2, figsize=(15, 4.6), layout='constrained')
@@ -168,10 +188,34 @@ NB01 = [
         print(f'worst {m:12s}: {w.case} (M = {w.n_strips}) area ratio {w.ratio:.3f}')
     """),
     md("""
+    ## The joint SDP can lose to sequential cuts
+
+    Being joint does not make the SDP better than cutting strip after strip: it is a
+    relaxation, and on some cases its ellipse is *larger* than the sequential closed form's.
+    The cell lists, from the table above, every case where it is larger by more than 1 % (area
+    ratios against exact), and the one where the SDP loses most.
+    """),
+    code("""
+    by = {(r.case, r.method): r for r in table.rows}
+    pairs = [(by[(c, 'sdp')], by[(c, 'closed_form')])
+             for c in dict.fromkeys(r.case for r in table.rows)]
+    losses = [(sd, cf) for sd, cf in pairs if math.isfinite(sd.ratio) and math.isfinite(cf.ratio)
+              and sd.ratio > 1.01 * cf.ratio]
+    n_multi = sum(1 for r in table.rows if r.method == 'sdp' and r.n_strips >= 2)
+    print(f'sdp larger than closed_form (by > 1 %) in {len(losses)} of {n_multi} cases '
+          f'with M ≥ 2')
+    for sd, cf in losses:
+        print(f'  {sd.case} (M = {sd.n_strips}): sdp {sd.ratio:.2f} × exact, '
+              f'closed_form {cf.ratio:.2f} × exact')
+    if losses:
+        sd, cf = max(losses, key=lambda p: p[0].ratio / p[1].ratio)
+        print(f'largest loss: {sd.case}, sdp {sd.ratio:.2f} against closed_form {cf.ratio:.2f}')
+    """),
+    md("""
     ## What it means for the estimator
 
     The C-estimator fuses a handful of strips per scan, every cycle, so it uses `closed_form`
-    by default (microseconds) and can be switched to `sdp` or `exact`
+    by default (a fraction of a millisecond per call) and can be switched to `sdp` or `exact`
     (`CEstimatorConfig(method=...)`). Notebook 4 runs whole experiments; the command
     `python -m experiments compare` compares the three over whole runs. Two things no
     sequential method can do, and the joint ones can: see that strips which each meet the
@@ -242,16 +286,21 @@ NB02 = [
         print(f'  segment {r.segment} not used: {r.reason.value}')
     """),
     md("""
-    ## The six stages
+    ## The four stages, in six panels
+
+    The figure shows the four stages above in six panels: stage 1 in panels 1–2, stage 2 in
+    panel 3, stages 3–4 in panels 4–6 (the fitted lines themselves are the next figure).
 
     **What to look at.**
-    1. The hypotheses fill X̃ (dashed circle), coloured by how far their predicted scan is from
-       the measured one; the chosen one (red square) is near the true pose (star), not at it —
+    1. The hypotheses fill X̃ (dashed circle). Each dot is one hypothesis *position*, which
+       carries several headings (the title counts positions, headings and hypotheses), coloured
+       by the best score among them — how far the predicted scan is from the measured one; the
+       chosen one (red square) is near the true pose (star), not at it —
        the hypothesis only serves to assign points, precision comes from the lines.
     2. The predicted scan of the chosen hypothesis (blue) and the measured scan (red), both
        placed at that hypothesis: they overlap almost everywhere.
-    3. The assignment: each accepted point has its segment's colour (segment numbers on the
-       map); points the gate did not keep are marked by why (ambiguous near a corner, trimmed as
+    3. The assignment: each accepted point has its segment's colour (segment numbers, boxed in
+       that colour, on the map); points the gate did not keep are marked by why (ambiguous near a corner, trimmed as
        an outlier, beyond the gate).
     4. Each line's strip (a band in its segment's colour, width in the legend) and the fused
        ellipse X̂ (green) — the intersection of the bands inside X̃, bounded by an ellipse.
@@ -271,13 +320,15 @@ NB02 = [
     along the fitted line, the vertical axis is the distance from it (note the scales: inches
     across, a fraction of an inch up). The band is every line (φ, p) allowed by the line's
     guaranteed bounds (with φ narrowed by the fused orientation, as the strip of relation (2)
-    is computed), so the *true* wall lies inside the band. The points scatter by up to the
+    is computed), so the *true* wall lies inside the band: the black dashed line is that wall,
+    the map segment seen from the true pose (known here because the scan is simulated). The
+    points scatter by up to the
     sensor's ±0.5 in, more than the band is wide: the bounds come from the geometry of many
     points (section 4.2), not from any single one. Short lines (few points, a short span) get
     wide bands, hence wide strips in stage 4.
     """),
     code("""
-    fig = plot_line_bounds(res_b, scan_b)
+    fig = plot_line_bounds(res_b, scan_b, world=world, true_pose=true_b)
     """),
     md("""
     ## Area A against area B: why area A cannot constrain x
@@ -361,7 +412,7 @@ NB02 = [
     """),
     md("""
     **What to look at.** Left: the scan placed at X̃'s centre does not fit the map — most
-    points are black crosses (unexplained), and nothing is fused. Right: the person's points
+    points are bold black crosses (unexplained), and nothing is fused. Right: the person's points
     (ahead of the robot, 20 in away, where the map predicts no return) are left unassigned
     (dark diamonds) and the walls' lines are fused as before.
     """),

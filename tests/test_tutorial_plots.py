@@ -92,3 +92,51 @@ def test_stored_notebooks_are_the_builders_cells():
             [(c.cell_type, c.source) for c in cells], name
         executed = [c for c in nb.cells if c.cell_type == "code"]
         assert all(c.get("execution_count") for c in executed), f"{name}: outputs not stored"
+
+
+def test_ratio_box_medians_are_drawn_in_each_methods_colour():
+    from matplotlib.colors import to_rgba
+
+    from experiments.fusion_plots import plot_ratio_distributions
+    from setfusion.plotting import METHOD_COLORS
+
+    cases = random_cases(3, 2, [1, 2])
+    table = compare_methods(cases, ("closed_form", "deller", "exact"))
+    ax = plot_ratio_distributions(table)
+    medians = [ln for ln in ax.get_lines() if ln.get_gid() is None
+               and len(ln.get_xdata()) == 2 and ln.get_ydata()[0] == ln.get_ydata()[1]
+               and ln.get_linewidth() == 1.8]
+    colours = {to_rgba(ln.get_color()) for ln in medians}
+    assert colours == {to_rgba(METHOD_COLORS[m]) for m in ("closed_form", "deller")}
+    plt.close(ax.figure)
+
+
+def test_hypotheses_panel_title_counts_the_dots_it_draws():
+    import re
+
+    import numpy as np
+
+    from setfusion.estimator import CEstimator, Consensus
+    from setfusion.estimator.cycle_plots import plot_hypotheses
+    from setfusion.world import load_paper_map, paper_sensor
+
+    world, sensor = load_paper_map(), paper_sensor()
+    pose = np.array([90.0, 70.0, 0.2])
+    res = CEstimator(world, sensor).estimate(Consensus.around(pose + [1.2, -0.8, 0.01], 3.0, 0.03),
+                                             sensor.measure(world, pose,
+                                                            np.random.default_rng(7)))
+    ax = plot_hypotheses(res, true_pose=pose)
+    n_dots = len(ax.collections[0].get_offsets())
+    m = re.match(r"1\. (\d+) positions × (\d+) headings = (\d+) hypotheses", ax.get_title())
+    assert m, ax.get_title()
+    assert int(m.group(1)) == n_dots
+    assert int(m.group(1)) * int(m.group(2)) == int(m.group(3)) == len(res.match.hypotheses)
+    plt.close(ax.figure)
+
+
+def test_field_colourbar_unit_follows_the_measure():
+    from planning.field import measure_unit
+
+    assert measure_unit("area") == "in²"
+    assert measure_unit("max_semi_axis") == "in"
+    assert measure_unit("equivalent_radius + 2*theta_halfwidth") == "in"

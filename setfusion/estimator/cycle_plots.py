@@ -61,6 +61,10 @@ _CODE_STYLE = {
     PointCode.UNEXPLAINED: ("X", "k", "unexplained (no segment reachable)"),
     PointCode.UNASSIGNED: ("d", "0.25", "unassigned (no predicted return)"),
 }
+# marker size and edge width of each code (crosses must read as crosses, not dots)
+_CODE_SIZE = {PointCode.OFF_SEGMENT: (5.0, 1.0), PointCode.AMBIGUOUS: (5.0, 1.0),
+              PointCode.TRIMMED: (6.0, 1.0), PointCode.UNEXPLAINED: (7.0, 0.0),
+              PointCode.UNASSIGNED: (4.0, 1.0)}
 
 
 def segment_color(segment: int) -> Any:
@@ -119,15 +123,24 @@ def plot_hypotheses(result: EstimationResult, ax: Axes | None = None, *,
                     true_pose: ArrayLike | None = None) -> Axes:
     """Stage 1: the N hypotheses spread over X̃, coloured by their score (in).
 
+    Hypotheses that share a position (several headings at one point) are drawn as one dot,
+    coloured by the best score among them; the title counts the positions and headings drawn.
     The chosen hypothesis (lowest robust score between its predicted scan and the measured
     one) is the square; the true pose (simulation) the star.
     """
     ax = _axes(ax)
     H = result.match.hypotheses
+    scores = np.asarray(result.match.scores, dtype=np.float64)
+    xy, inverse = np.unique(np.round(H[:, :2], 9), axis=0, return_inverse=True)
+    inverse = np.asarray(inverse).ravel()
+    best = np.full(len(xy), np.inf)
+    np.minimum.at(best, inverse, scores)
+    per_position = np.bincount(inverse, minlength=len(xy))
     plot_consensus(result.prior, ax, color="tab:blue", ls="--", lw=1.2, label="maintained X̃",
                    heading_length=0.6 * _set_half(result))
-    sc = ax.scatter(H[:, 0], H[:, 1], c=result.match.scores, s=22, cmap="viridis_r",
-                    edgecolors="k", linewidths=0.3, zorder=5, label="hypotheses")
+    sc = ax.scatter(xy[:, 0], xy[:, 1], c=best, s=22, cmap="viridis_r",
+                    edgecolors="k", linewidths=0.3, zorder=5,
+                    label="hypothesis positions (best score)")
     ax.figure.colorbar(sc, ax=ax, shrink=0.8, label="score (in)")
     ax.plot(*result.hypothesis[:2], "s", ms=9, mfc="none", mec="tab:red", mew=1.8, zorder=6,
             label="chosen hypothesis")
@@ -137,7 +150,11 @@ def plot_hypotheses(result: EstimationResult, ax: Axes | None = None, *,
     _zoom(ax, result.prior.location.center, _set_half(result))
     ax.set_xlabel("x (in)")
     ax.set_ylabel("y (in)")
-    ax.set_title(f"1. {H.shape[0]} hypotheses over X̃")
+    if per_position.min() == per_position.max():
+        count = f"{len(xy)} positions × {per_position[0]} headings = {H.shape[0]} hypotheses"
+    else:
+        count = f"{H.shape[0]} hypotheses at {len(xy)} positions"
+    ax.set_title(f"1. {count} over X̃")
     return ax
 
 
@@ -188,15 +205,18 @@ def plot_assignment(world: WorldMap, result: EstimationResult, scan: Scan,
         ax.plot(W[sel, 0], W[sel, 1], ".", color=color, ms=3, zorder=6)
         if label_segments:
             mid = 0.5 * (m.p0[k] + m.p1[k])
-            ax.annotate(str(k), mid, fontsize=7, color=color, zorder=8,
-                        textcoords="offset points", xytext=(3, 3), fontweight="bold")
+            ax.annotate(str(k), mid, fontsize=9, color="k", zorder=8, fontweight="bold",
+                        textcoords="offset points", xytext=(4, 4),
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": color,
+                              "lw": 1.2, "alpha": 0.9})
     ax.plot([], [], ".", color="tab:gray", label=f"accepted points ({int(acc.sum())}, "
                                                   f"{len(segs)} segments)")
     for code, (marker, color, label) in _CODE_STYLE.items():
         sel = codes == code
         if sel.any():
-            ax.plot(W[sel, 0], W[sel, 1], marker, color=color, ms=4, zorder=7,
-                    label=f"{label}: {int(sel.sum())}")
+            ms, mew = _CODE_SIZE[code]
+            ax.plot(W[sel, 0], W[sel, 1], marker, color=color, ms=ms, mew=mew, zorder=7,
+                    ls="none", label=f"{label}: {int(sel.sum())}")
     if window is not None:
         _zoom(ax, np.asarray(q)[:2], window)
     ax.set_title("3. assignment of points to segments")
@@ -321,13 +341,16 @@ def plot_cycle_stages(world: WorldMap, result: EstimationResult, scan: Scan, pre
     return fig
 
 
-def plot_line_bounds(result: EstimationResult, scan: Scan, *, ncols: int = 3) -> Figure:
+def plot_line_bounds(result: EstimationResult, scan: Scan, *, ncols: int = 3,
+                     world: WorldMap | None = None,
+                     true_pose: ArrayLike | None = None) -> Figure:
     """Every fitted line with its guaranteed bounds, one panel per line (robot frame).
 
     Horizontal axis: position along the fitted line (in). Vertical axis: signed distance from
     the fitted line (in). Dots: the accepted points of the segment; the shaded band: every
     line (φ, p) inside the guaranteed box ``[φ₋, φ₊] × [p₋, p₊]`` (relations (2)-(3)), so the
-    true line lies somewhere inside it.
+    true line lies somewhere inside it. With ``world`` and ``true_pose`` (a simulation) the
+    true wall — the map segment seen from the true pose — is drawn too (black dashes).
     """
     cons = list(result.constraints)
     n = max(1, len(cons))
@@ -339,6 +362,12 @@ def plot_line_bounds(result: EstimationResult, scan: Scan, *, ncols: int = 3) ->
     P = np.stack([r * np.cos(b), r * np.sin(b)], axis=1)  # ρu(β + m_θ): the lines' frame
     codes = np.asarray(result.match.codes)
     assigned = np.asarray(result.match.assigned)
+    frame = None
+    if world is not None and true_pose is not None:
+        tp = np.asarray(true_pose, dtype=np.float64)
+        c, sn = math.cos(tp[2]), math.sin(tp[2])
+        R = np.array([[c, -sn], [sn, c]])
+        frame = (tp[:2] + R @ np.asarray(scan.mount[:2], dtype=np.float64), R)
     for ax, con in zip(axs.ravel(), cons, strict=False):
         f = con.line
         n_hat = np.array([math.cos(f.phi), math.sin(f.phi)])
@@ -359,6 +388,17 @@ def plot_line_bounds(result: EstimationResult, scan: Scan, *, ncols: int = 3) ->
                         label="lines within the bounds")
         ax.axhline(0.0, color="tab:purple", lw=1.2, label="TLS fit")
         ax.plot(t, s, ".", color=segment_color(con.segment), ms=3, label="points")
+        if frame is not None and world is not None:
+            origin, R = frame
+            ends = np.stack([world.segments.p0[con.segment], world.segments.p1[con.segment]])
+            q = (ends - origin) @ R                     # the wall's ends in the lines' frame
+            qt, qs = q @ t_hat, q @ n_hat - f.p
+            # the wall over the panel's span (a straight line: interpolate at tt's ends)
+            if abs(qt[1] - qt[0]) > 1e-12:
+                a = np.clip(tt[[0, -1]], min(qt), max(qt))
+                ws = qs[0] + (a - qt[0]) * (qs[1] - qs[0]) / (qt[1] - qt[0])
+                ax.plot(a, ws, color="k", ls="--", lw=1.1, zorder=6,
+                        label="true wall (from the true pose)")
         ax.set_title(f"segment {con.segment}: {f.n_points} points, "
                      f"φ ± {math.degrees(0.5 * (f.phi_hi - f.phi_lo)):.2f}° (fused), "
                      f"p ± {0.5 * (f.p_hi - f.p_lo):.2f} in", fontsize=9)
