@@ -216,6 +216,18 @@ class FieldMeasure:
         return b + self.theta_weight * theta_halfwidth
 
 
+def measure_unit(name: str) -> str:
+    """The unit of a field measure's values, from its name (:attr:`FieldMeasure.name`).
+
+    ``"in²"`` for an ``area`` base, ``"in"`` for the inch-valued bases; a heading term
+    (``theta_weight`` > 0) is in/rad × rad, so it keeps the base's unit only for those.
+    """
+    base = name.split(" + ", 1)[0].strip()
+    if base == "area":
+        return "in²" if base == name.strip() else "in² + in·rad"
+    return "in"
+
+
 # --------------------------------------------------------------------------- result
 @dataclass(frozen=True)
 class SufField:

@@ -17,6 +17,8 @@ from matplotlib.patches import Circle
 
 from setfusion.world.plotting import plot_map
 
+from .field import measure_unit
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
@@ -77,7 +79,8 @@ def plot_field(
     im = ax.imshow(img.T, origin="lower", extent=extent, cmap=cmap, vmax=vmax,
                    interpolation="nearest", zorder=1)
     if colorbar:
-        ax.figure.colorbar(im, ax=ax, shrink=0.8, label=f"{suf.measure} (in)")
+        ax.figure.colorbar(im, ax=ax, shrink=0.8,
+                           label=f"{suf.measure} ({measure_unit(suf.measure)})")
     if world is not None:
         plot_map(world, ax, show_areas=False)
     ax.set_title(title)
@@ -87,20 +90,29 @@ def plot_field(
 
 def plot_planned_path(
     ax: Axes, planned: PlannedPath, *, label: str, color: str, radius: float | None = None,
-    show_graph: bool = True, **kwargs: Any,
+    show_graph: bool = True, end_offset: tuple[float, float] = (0.0, -12.0), **kwargs: Any,
 ) -> Axes:
-    """Draw a planned path (final, and the graph path dashed), its waypoints numbered."""
+    """Draw a planned path (final, and the graph path dashed), its waypoints numbered.
+
+    The numbers of the first and last waypoint (the start and the goal, which the map labels)
+    are set ``end_offset`` points (default: below) from their points so that they do not cover
+    those labels.
+    """
     if show_graph and planned.refinement is not None and planned.refinement.accepted:
         g = planned.graph.points
-        ax.plot(g[:, 0], g[:, 1], "--", color=color, lw=0.8, alpha=0.6, zorder=5)
+        ax.plot(g[:, 0], g[:, 1], "--", color=color, lw=0.8, alpha=0.6, zorder=5,
+                label=f"{label}: graph path before refinement")
     p = planned.path
     ax.plot(p[:, 0], p[:, 1], "-", color=color, lw=1.6, zorder=6,
             label=f"{label}: {planned.length:.0f} in, {planned.waypoints.n} waypoints", **kwargs)
     w = planned.waypoints.waypoints
     ax.plot(w[:, 0], w[:, 1], "s", color=color, ms=5, mec="k", mew=0.6, zorder=7)
     for i, (x, y, _) in enumerate(w):
-        ax.annotate(str(i), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7,
-                    color=color, zorder=8)
+        end = i in (0, len(w) - 1)
+        ax.annotate(str(i), (x, y), textcoords="offset points",
+                    xytext=end_offset if end else (4, 4), ha="center" if end else "left",
+                    va="top" if end else "baseline", fontsize=8, color=color, zorder=8,
+                    fontweight="bold" if end else "normal")
     if radius is not None:
         for x, y, _ in w:
             ax.add_patch(Circle((x, y), radius, fill=False, ec=color, lw=0.5, alpha=0.5,
@@ -118,9 +130,10 @@ def plot_paper_paths(
         plot_field(paths.field, ax, colorbar=True)
     plot_map(world, ax, show_areas=not field)
     r = paths.field.robot_radius if radius else None
-    plot_planned_path(ax, paths.shortest, label="a (λ = 0)", color="tab:red", radius=r)
+    plot_planned_path(ax, paths.shortest, label="a (λ = 0)", color="tab:red", radius=r,
+                      end_offset=(-7.0, -12.0))
     plot_planned_path(ax, paths.suf, label=f"b (λ = {paths.suf.lam:g})", color="w"
-                      if field else "tab:blue", radius=r)
+                      if field else "tab:blue", radius=r, end_offset=(7.0, -12.0))
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)  # below the map
     ax.set_title("Paths a (shortest) and b (SUF) with their waypoints")
     return ax
