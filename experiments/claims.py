@@ -30,6 +30,16 @@ from .sweep import RunDigest, digest
 TREND_SLOPE_LIMIT = 0.1
 """Largest per-leg slope (in/leg) of the per-leg maximum drift still called "no upward trend"."""
 
+CLAIM_WORDING = {
+    "test4 collides first": "test4 collides first (no later than tests 2 and 3: a tie counts)",
+}
+"""How a claim is worded for a reader where its key is terse (the key stays the record's)."""
+
+
+def claim_text(claim: str) -> str:
+    """The reader's wording of a claim key (:data:`CLAIM_WORDING`, else the key itself)."""
+    return CLAIM_WORDING.get(claim, claim)
+
 
 @dataclass(frozen=True)
 class Character:

@@ -27,7 +27,7 @@ import numpy as np
 
 from setfusion.errors import ConfigError
 
-from .claims import Character, cell_summary, paper_character
+from .claims import Character, cell_summary, claim_text, paper_character
 from .config import PAPER_TESTS, ExperimentConfig, load_config
 from .localizers import BASELINES, make_localizer
 from .persist import append_jsonl, atomic_write_text, read_jsonl
@@ -195,7 +195,7 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
         "",
     ]
     for claim, ok in character.checks.items():
-        lines.append(f"- [{'x' if ok else ' '}] {claim}")
+        lines.append(f"- [{'x' if ok else ' '}] {claim_text(claim)}")
     for fact, value in character.facts.items():
         shown = f"{value:.3g}" if isinstance(value, float) else str(value)
         lines.append(f"  - {fact}: {shown}")

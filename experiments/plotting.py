@@ -63,8 +63,9 @@ def draw_sets(
         ax.plot(c[:, 0], c[:, 1], "D", mfc="none", mec=color, ms=7, mew=1.2, zorder=7,
                 label=f"{label} smaller than {smallest:.2g} in (marker)")
     if skipped:
+        total = sum(loc is not None for loc in sets)
         ax.plot([], [], color=color, lw=0.5, ls=":",
-                label=f"{skipped} sets larger than {largest:.0f} in (not drawn)")
+                label=f"{skipped} of {total} sets larger than {largest:.0f} in (not drawn)")
     return len(small), skipped
 
 

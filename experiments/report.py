@@ -228,17 +228,19 @@ def round_inches(x: float) -> int:
     return int(math.floor(x + 0.5))
 
 
-def drift_table(result: TrackerResult) -> list[list[str]]:
+def drift_table(result: TrackerResult, *, decimals: int = 0) -> list[list[str]]:
     """The Table-1-style grid: ``table[w][l]`` for waypoint w+1 and leg l+1.
 
-    A cell holds the rounded drift, ``C`` where the robot collided (on its way to that
+    A cell holds the drift (whole inches, halves up, as the paper's table; with ``decimals``
+    > 0 that many decimals), ``C`` where the robot collided (on its way to that
     waypoint), ``x`` for a waypoint not reached after a collision or a failure, and ``""``
     where the waypoint is not visited on that leg (a shared end waypoint is recorded once).
     """
     m = result.waypoints.shape[0]
     table = [["" for _ in range(result.legs)] for _ in range(m)]
     for r in result.records:
-        table[r.waypoint - 1][r.leg - 1] = str(round_inches(r.drift))
+        table[r.waypoint - 1][r.leg - 1] = (str(round_inches(r.drift)) if decimals <= 0
+                                            else f"{r.drift:.{decimals}f}")
     stop = result.collision
     if result.status == "completed":
         return table
@@ -306,14 +308,15 @@ def _grid_markdown(cells: list[list[str]], n_legs: int) -> list[str]:
 
 
 def table_markdown(
-    result: TrackerResult, *, title: str = "", paper: PaperTable | None = None
+    result: TrackerResult, *, title: str = "", paper: PaperTable | None = None,
+    decimals: int = 0,
 ) -> str:
     """Markdown drift table of a run and, with ``paper``, the paper's table beside it.
 
-    Drift in inches (rounded), ``C`` a collision, ``x`` not reached, empty where the
-    waypoint is not visited on that leg (section 5, Table 1's layout).
+    Drift in inches (whole inches, or ``decimals`` decimals), ``C`` a collision, ``x`` not
+    reached, empty where the waypoint is not visited on that leg (section 5, Table 1's layout).
     """
-    ours = drift_table(result)
+    ours = drift_table(result, decimals=decimals)
     n_legs = max(result.legs, len(paper.cells[0]) if paper is not None else 0)
     lines = [f"### {title}", ""] if title else []
     lines += [f"This run ({result.waypoints.shape[0]} waypoints):", ""]

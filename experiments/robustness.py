@@ -381,8 +381,9 @@ WHY = {
                             "obstacles (test 1 collided)",
     "test1 drift has no upward trend": "test 1's per-leg drift grows",
     "test2 collides": "dead reckoning on path b does not drift into an obstacle within the legs",
-    "test3 collides": "the C-estimator on path a keeps its drift bounded too (x is observed, or "
-                      "the x drift is too slow to leave the surface within the legs)",
+    "test3 collides": "the C-estimator on path a does not leave the surface within the legs: "
+                      "its x drift still grows leg after leg (linearly, x is not observed), "
+                      "but too slowly to reach the surface's edge, or x is observed",
     "test4 collides": "dead reckoning on path a does not drift into a bar within the legs",
 }
 """Why the conclusion breaks when one of its parts fails."""
@@ -429,6 +430,7 @@ def robustness_markdown(data: Mapping[str, Any]) -> str:
             + f" | {_fmt(t.get('test1', {}).get('max_max_drift'))} | {legs} |"
         )
     lines += ["", "## Where the conclusion holds, and where it breaks", ""]
+    explained: list[str] = []  # the parts that failed somewhere, each explained once below
     base = cells[0]
     lines.append(
         f"- Calibrated point: the conclusion holds in {base['claims'][CONCLUSION]:.0%} of seeds."
@@ -448,12 +450,16 @@ def robustness_markdown(data: Mapping[str, Any]) -> str:
             reasons = []
             for c in broke:
                 failing = [p for p in CONCLUSION_PARTS if c["claims"].get(p, 0.0) < frac]
-                why = "; ".join(f"{p} in {c['claims'].get(p, 0.0):.0%} of seeds: {WHY[p]}"
+                explained += [p for p in failing if p not in explained]
+                why = "; ".join(f"{p} in {c['claims'].get(p, 0.0):.0%} of seeds"
                                 for p in failing)
                 why = why or "its parts hold separately but not together on the same seeds"
                 reasons.append(f"at {c['knobs'][name]:g}{unit} it breaks ({why})")
             text += "; " + "; ".join(reasons)
         lines.append(text + ".")
+    if explained:
+        lines += ["", "What a failing part means:", ""]
+        lines += [f"- *{p}* fails: {WHY[p]}." for p in explained]
     return "\n".join(lines) + "\n"
 
 
@@ -547,7 +553,8 @@ CALIBRATION: tuple[Calibrated, ...] = (
     Calibrated(
         "waypoint window", "6 in (planning.waypoints.WaypointConfig)",
         "how many waypoints the Δε > W rule places",
-        "the value that gives the paper's 7 and 9 waypoints (with the planner's default bounds)",
+        "the planner's default; the paper's planner placed 7 (path a) and 9 (path b) waypoints, "
+        "this one places the counts measured (right)",
         lambda s: ", ".join(f"{k}: {v} waypoints" for k, v in s.get("waypoints", {}).items())
         or "–"),
     Calibrated(

@@ -447,12 +447,10 @@ NB03 = [
     import matplotlib.pyplot as plt
     from IPython.display import Markdown, display
 
-    import dataclasses
-
     from experiments import load_config
-    from experiments.runner import declared_bounds
-    from planning import (FieldMeasure, GridSpec, PlannerConfig, compute_suf_field,
-                          plan_paper_paths)
+    from experiments.runner import plan_config_path, plan_key, planner_config
+    from planning import FieldMeasure, GridSpec, compute_suf_field
+    from planning.suf import PaperPaths
     from planning.plotting import plot_field, plot_paper_paths
     from planning.field_plots import plot_field_grid, plot_waypoint_rule
     from setfusion.estimator import PriorModel
@@ -461,22 +459,19 @@ NB03 = [
 
     world, sensor = load_paper_map(), paper_sensor()
 
-    def planner_of(test):
-        # the planner settings of an experiment config (resolution, margin, declared odometry)
-        cfg = load_config(test)
-        p = cfg.path.planner
-        kw = {} if p.path_margin is None else {'path_margin': p.path_margin}
-        return PlannerConfig(grid=GridSpec(dx=p.resolution_xy, dy=p.resolution_xy,
-                                           dtheta_deg=p.resolution_theta_deg),
-                             odometry=declared_bounds(cfg), **kw)
-
-    # path a as test 3 plans it (2 in margin), path b as test 1 (8 in margin); one field
-    planned_a = plan_paper_paths(world, sensor, config=planner_of('test3'), progress=True)
-    planned_b = plan_paper_paths(world, sensor, config=planner_of('test1'))
-    paths = dataclasses.replace(planned_b, shortest=planned_a.shortest,
-                                areas_visited={'shortest': planned_a.areas_visited['shortest'],
-                                               'suf': planned_b.areas_visited['suf']})
-    odometry = planned_b.config.odometry
+    # path a exactly as test 3 plans it (2 in margin), path b as test 1 (8 in margin): the
+    # runner's own planning call (no progress bar: nothing but the result is stored)
+    quiet = {'output': {'figures': False}}
+    cfg_a, cfg_b = load_config('test3', quiet), load_config('test1', quiet)
+    store = {}
+    _, info_a, path_a = plan_config_path(cfg_a, world, sensor, cache=store, progress=False)
+    _, info_b, path_b = plan_config_path(cfg_b, world, sensor, cache=store, progress=False)
+    entry_b = store[plan_key(cfg_b)]
+    paths = PaperPaths(field=entry_b['field'], graph=entry_b['graph'], shortest=path_a,
+                       suf=path_b, areas_visited={'shortest': tuple(info_a['areas_visited']),
+                                                  'suf': tuple(info_b['areas_visited'])},
+                       config=planner_config(cfg_b), timings={})
+    odometry = planner_config(cfg_b).odometry
     suf = paths.field
     print(f'field: {suf.shape} grid, {suf.n_configurations} configurations, '
           f'{int(suf.free.sum())} free cells, measure {suf.measure}, '
@@ -553,11 +548,15 @@ NB03 = [
     md("""
     ## Paths a and b and their waypoints
 
-    `plan_paper_paths` plans twice on the same field: λ = 0 (**path a**, the shortest, along
-    the corridor of area A) and λ > 0 (**path b**, the SUF path, which climbs into area B
-    where sensing is informative). Neither is imposed: the areas each path enters are
-    computed. Waypoints are numbered (path b in white, over the field); the circles at s and
-    g are the robot's disk.
+    The experiments' planner (`experiments.runner.plan_config_path`, what `python -m
+    experiments run` calls) plans with λ = 0 (**path a**, the shortest, along the corridor of
+    area A: test 3's config) and λ > 0 (**path b**, the SUF path, which climbs into area B
+    where sensing is informative: test 1's config) — these are exactly the paths and
+    waypoints tests 3 and 1 drive in notebook 4. Neither route is imposed: the areas each path
+    enters are computed. Waypoints are numbered (path b in white, over the field; the numbers
+    of the first and last waypoint, at s and g, are set below them); the circles at s and g
+    are the robot's disk. Solid lines are the final (refined) paths, the thin dashed lines the
+    grid-graph paths they were refined from.
     """),
     code("""
     fig, ax = plt.subplots(figsize=(12, 7), layout='constrained')
@@ -607,6 +606,36 @@ NB03 = [
     The paper's planner found 7 waypoints on path a and 9 on path b; the counts here depend on
     the field's resolution and on the declared odometry bounds (README, "Findings"). Notebook 4
     drives the robot along both paths.
+
+    ## The predicted W against a real cycle's
+
+    W is a *prediction*: the set the C-estimator would return at q from the **noise-free**
+    scan there, its lines bounded with the sensor's declared ±0.5 in / ±0.25° bounds
+    (`setfusion.estimator.predict_uncertainty`, the same code as a cycle). With an error-free
+    scan every point's error interval is centred on the true wall, so the line bounds are as
+    wide as the declared bound allows. A real scan's errors are spread over the interval, and
+    the set of lines consistent with *all* its points (the bounds are set-membership) is much
+    narrower — so a real cycle's set is usually much smaller than the prediction. The
+    prediction is the conservative reading (what the bounds alone guarantee), the real cycle
+    what a particular scan gave. The cell runs both at path a's first waypoint, from the same
+    prior as the field (R₀ = 3 in): the estimator on the ideal scan reproduces the field's
+    value, on measured scans it gives a much smaller set.
+    """),
+    code("""
+    from setfusion.estimator import CEstimator, Consensus, predict_uncertainty
+
+    prior_model = planner_config(cfg_a).prior
+    q = np.array([*paths.shortest.waypoints.waypoints[1, :2], 0.0])
+    predicted = predict_uncertainty(world, sensor, q[None], prior_model).min_semi_axis[0]
+    estimator = CEstimator(world, sensor)
+    prior_q = Consensus.around(q, prior_model.location_radius, prior_model.theta_halfwidth)
+    ideal = estimator.estimate(prior_q, sensor.ideal_scan(world, q))
+    rng = np.random.default_rng(0)
+    real = [estimator.estimate(prior_q, sensor.measure(world, q, rng)).consensus.location
+            .semi_axes()[0].min() for _ in range(20)]
+    print(f'at ({q[0]:.0f}, {q[1]:.0f}): predicted W {predicted:.2f} in; the estimator on the '
+          f'ideal scan {ideal.consensus.location.semi_axes()[0].min():.2f} in; on 20 measured '
+          f'scans {np.median(real):.2f} in (median), {max(real):.2f} in (largest)')
     """),
 ]
 
@@ -642,6 +671,7 @@ NB04 = [
     from IPython.display import Image, Markdown, display
 
     from experiments import load_config
+    from experiments.claims import claim_text
     from experiments.paper import run_paper
     from experiments.report import paper_table1
     from experiments.table_views import side_by_side_markdown
@@ -684,37 +714,52 @@ NB04 = [
     """),
     code("""
     for claim, ok in run.character.checks.items():
-        print(('holds   ' if ok else 'FAILS   ') + claim)
+        print(('holds   ' if ok else 'FAILS   ') + claim_text(claim))
     """),
     md("""
     ## The runs on the map
 
     **What to look at.** Green: the path and its waypoints; red: the robot's true trajectory
-    over all legs; purple: the estimated location sets at the waypoints (the C-estimator's sets
-    in tests 1 and 3; the dead-reckoning sets of tests 2 and 4 grow leg after leg, and those
-    larger than a quarter of the map are not drawn); a red cross marks the collision. Test 3 keeps y locked (its sets are thin
-    horizontal ellipses) but loses x; test 4 drifts in y inside the narrow corridor.
+    over all legs; purple: the estimated location sets at the waypoints (every set of the
+    C-estimator in tests 1 and 3, the view clipped to the map; the dead-reckoning sets of tests
+    2 and 4 grow leg after leg, and those larger than a quarter of the map are not drawn — the
+    legend says how many of how many); a red cross marks the collision. Test 3 keeps y locked
+    (its sets are thin horizontal ellipses, longer in x leg after leg) but loses x; test 4
+    drifts in y inside the narrow corridor.
     """),
     code("""
     fig, axes = plt.subplots(2, 2, figsize=(14, 11), layout='constrained')
     for ax, (name, o) in zip(axes.ravel(), run.outcomes.items()):
-        plot_run_map(o.setup.world, o.result, ax=ax, title=f'{name}: {o.result.status}')
+        dead_reckoning = o.result.localizer == 'dead_reckoning'
+        plot_run_map(o.setup.world, o.result, ax=ax, title=f'{name}: {o.result.status}',
+                     max_sets=len(o.result.records),
+                     max_set_fraction=0.25 if dead_reckoning else 100.0)
         outside_legend(ax, loc='below', ncols=2)
     """),
     md("""
     ## Drift per leg
 
     The drift is the distance between the robot's true position and the waypoint it believes
-    it reached. **What to look at.** Test 1 stays flat (about an inch); tests 2 and 4 grow
-    until they collide; test 3 grows slowly, almost purely along x (its x/y ratio is in the
-    report's summary). First the toolkit's own figure of the run (largest drift in each leg,
-    X at a collision), then every waypoint visit of each test.
+    it reached. **What to look at.** Test 1 stays flat; tests 2 and 4 grow until they
+    collide; test 3's drift grows linearly, by about the same amount each leg (x is never
+    observed, so the floor slope's x error accumulates), almost purely along x (its x/y ratio
+    is in the report's summary), until it leaves the surface. First the toolkit's own figure of
+    the run (largest drift in each leg, X at a collision), then every waypoint visit of each
+    test, on one y scale for the four panels. The cell prints test 3's drift slope.
     """),
     code("""
     display(Image(filename=str(out / 'drift_per_leg.png')))
-    fig, axes = plt.subplots(2, 2, figsize=(14, 6.5), layout='constrained')
+    fig, axes = plt.subplots(2, 2, figsize=(14, 6.5), layout='constrained', sharey=True)
     for ax, (name, o) in zip(axes.ravel(), run.outcomes.items()):
         plot_drift(o.result, ax=ax, title=f'{name}: drift at every waypoint visit')
+        ax.yaxis.set_tick_params(labelleft=True)
+    per_leg = {}
+    for rec in run.outcomes['test3'].result.records:
+        per_leg[rec.leg] = max(per_leg.get(rec.leg, 0.0), float(rec.drift))
+    legs3 = np.array(sorted(per_leg))
+    slope, icpt = np.polyfit(legs3, [per_leg[k] for k in legs3], 1)
+    print(f'test3: largest drift per leg {[round(per_leg[k], 1) for k in legs3]} in; '
+          f'a line fits it with slope {slope:.2f} in/leg')
     """),
     md("""
     ## The calibration behind these results — read this before citing them
@@ -825,7 +870,7 @@ NB04 = [
                   for n, o in short.outcomes.items()}
     rows = ['| claim | full run (8 legs) | short run (4 legs) |', '|---|---|---|']
     for claim in run.character.checks:
-        rows.append(f'| {claim} | {run.character.checks[claim]} | '
+        rows.append(f'| {claim_text(claim)} | {run.character.checks[claim]} | '
                     f'{short.character.checks.get(claim)} |')
     rows += ['', '| test | collision leg, full run | collision leg, short run |',
              '|---|---|---|']
@@ -866,7 +911,8 @@ NB05 = [
     so it is tested against an **adversary** (`odometry.true.mode: adversarial`) that picks, at
     every motion, the vertex of the error box that brings the robot closest to an obstacle.
 
-    **Run length.** Runs here are short (2–8 legs, 3 seeds) to keep the notebook near a minute;
+    **Run length.** Runs here are short (a few legs and seeds: the sweep cell prints how many)
+    to keep the notebook near a minute;
     `python -m experiments.certified --seeds 50` is the full sweep of `docs/certified_motion.md`.
     """),
     code("""
@@ -923,11 +969,12 @@ NB05 = [
     ## A safe halt
 
     Path a with the monitor on (test 3 + `monitor: {enabled: true}`), one leg. Along the
-    corridor no scan constrains x (notebook 2), so X̂'s x extent grows; near g, 4 in from the
-    surface's edge, the leg no longer certifies — the monitor localizes again (x stays
+    corridor no scan constrains x (notebook 2), so X̂'s x extent grows; near g (its distance
+    from the surface's edge is printed below) the leg no longer certifies — the monitor localizes again (x stays
     unobserved), tries intermediate waypoints down to `min_leg`, then stops. **What to look
     at.** The run ends *before* the robot reaches g, with status `halted_safely` and its
-    reason; the right panel certifies the leg to g from the last set the robot held: its x
+    reason; the left panel marks where the robot halted (black octagon, its true position) and
+    the set it held there; the right panel certifies the leg to g from the last set the robot held: its x
     extent is so long that the swept set leaves the surface (negative clearance).
     """),
     code("""
@@ -940,13 +987,23 @@ NB05 = [
     print('motions considered:', actions, '| executed uncertified:',
           sum(c.executed and not c.certified for c in halt.certificates))
     assert halt.halted_safely and not halt.collided
+    g = world.configuration('g')
+    x0, y0, x1, y1 = world.boundary.bounds
+    r_g = world.robot_radius
+    print(f'g is {x1 - g[0]:.0f} in from the surface\'s right edge: the robot disk '
+          f'({r_g:g} in) leaves the surface after an x error of {x1 - g[0] - r_g:.0f} in')
 
     last = halt.records[-1]
     target = monitored_a.waypoints[halt.where['waypoint'] - 1]
     refused = certify_leg(world, last.estimated.state, target, bounds, radius,
                           pose=last.estimated.pose)
     fig, axes = plt.subplots(1, 2, figsize=(15, 5.5), layout='constrained')
-    plot_run_map(world, halt, ax=axes[0], title=f'path a, monitor on: {halt.status.value}')
+    plot_run_map(world, halt, ax=axes[0], title=f'path a, monitor on: {halt.status.value}',
+                 max_set_fraction=100.0)
+    stop = np.asarray(last.true_pose)
+    axes[0].plot(stop[0], stop[1], '8', color='k', ms=10, mfc='none', mew=2, zorder=9,
+                 label=f'halted here (leg {halt.where["leg"]}, before waypoint '
+                       f'{halt.where["waypoint"]})')
     outside_legend(axes[0], loc='below', ncols=2)
     plot_leg_certificate(world, refused, axes[1],
                          title=f'the leg to g from the last set held: clearance '
@@ -957,9 +1014,10 @@ NB05 = [
     md("""
     ## The adversary against the uncertified tracker
 
-    Path a, 3 seeds, 8 legs, random and adversarial odometry errors, the paper's tracker
-    (test 3) against the same with the monitor. Path b with the monitor (test 5) under the
-    adversary completes its legs with every motion certified. The table is
+    Path a, random and adversarial odometry errors, the paper's tracker (test 3) against the
+    same with the monitor; path b with the monitor (test 5) under the adversary, which
+    completes its legs with every motion certified. The seeds and legs of each are printed
+    with the table (the variables `SEEDS_A, LEGS_A, SEEDS_B, LEGS_B` of the cell). The table is
     `experiments.certified.summary_table` over the rows of `experiments.certified.sweep`
     (the command's own functions). **What to look at.** The uncertified tracker executes
     motions that do not certify, and the adversary turns them into collisions; with the monitor
@@ -969,9 +1027,12 @@ NB05 = [
     tmp = Path(tempfile.mkdtemp(prefix='certified-'))
     (tmp / 'test3_monitor.yaml').write_text(
         'extends: test3\\nname: test3+monitor\\nmonitor: {enabled: true}\\n')
+    SEEDS_A, LEGS_A, SEEDS_B, LEGS_B = 3, 8, 2, 2
     rows = sweep(['test3', str(tmp / 'test3_monitor.yaml')], ['random', 'adversarial'],
-                 range(3), 8, tmp / 'a')
-    rows += sweep(['test5'], ['adversarial'], range(2), 2, tmp / 'b')
+                 range(SEEDS_A), LEGS_A, tmp / 'a')
+    rows += sweep(['test5'], ['adversarial'], range(SEEDS_B), LEGS_B, tmp / 'b')
+    print(f'path a (test3, test3_monitor): {SEEDS_A} seeds × {LEGS_A} legs per mode; '
+          f'path b (test5): {SEEDS_B} seeds × {LEGS_B} legs, adversarial')
     for r in rows:
         r['config'] = Path(r['config']).stem            # 'test3_monitor', not the file's path
     display(Markdown(summary_table(rows)))

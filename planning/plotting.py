@@ -185,7 +185,7 @@ def plot_leg_certificate(
     from .certify import ForbiddenRegion, swept_polygon
 
     ax = _axes(ax)
-    plot_map(world, ax)
+    plot_map(world, ax, show_areas=False)  # area tints would read as the swept sets' colours
     swept = swept_polygon(certificate)
     dilated = swept.buffer(certificate.robot_radius)
     layers: tuple[tuple[Any, dict[str, Any]], ...] = (
