@@ -79,8 +79,11 @@ def plot_map(
                                 ls="-" if seen else "--", zorder=3))
         if show_names:
             c = poly.representative_point()
+            # on a dark box: a name wider than its obstacle stays readable over any background
             ax.text(c.x, c.y, name, fontsize=7, color="w" if seen else "k", ha="center",
-                    va="center", zorder=4)
+                    va="center", zorder=4, clip_on=True,
+                    bbox={"boxstyle": "round,pad=0.15", "lw": 0,
+                          "fc": "0.3" if seen else "0.92", "alpha": 0.85})
     if show_normals and len(world.segments):
         seg = world.segments
         mid = 0.5 * (seg.p0 + seg.p1)
