@@ -990,7 +990,7 @@ NB05 = [
     g = world.configuration('g')
     x0, y0, x1, y1 = world.boundary.bounds
     r_g = world.robot_radius
-    print(f'g is {x1 - g[0]:.0f} in from the surface\'s right edge: the robot disk '
+    print(f"g is {x1 - g[0]:.0f} in from the surface's right edge: the robot disk "
           f'({r_g:g} in) leaves the surface after an x error of {x1 - g[0] - r_g:.0f} in')
 
     last = halt.records[-1]
@@ -1120,7 +1120,7 @@ NB06 = [
     axes[0].imshow(img, cmap='gray', vmin=0, vmax=255)
     axes[0].set_title('lab.pgm (pixels)')
     plot_map(world, axes[1])
-    axes[1].set_title('imported map (inches)')
+    _ = axes[1].set_title('imported map (inches)')
     """),
     md("""
     ## The experiment config
@@ -1136,7 +1136,7 @@ NB06 = [
     extends: default
     name: lab
     map: lab.yaml
-    sensor: {n_beams: 270, fov: 4.71238898038469, max_range: 120.0}
+    sensor: {n_beams: 270, fov_deg: 270.0, max_range: 120.0}
     path:
       kind: suf
       start: [20, 20, 0]
@@ -1146,8 +1146,10 @@ NB06 = [
     seed: 0
     ''')
     cfg = load_config(lab / 'lab_run.yaml')
-    print(cfg.name, '| map:', Path(cfg.map).name, '| sensor fov',
-          round(np.degrees(cfg.sensor.fov)), 'deg |', cfg.path.start, '->', cfg.path.goal)
+    fov_deg = (cfg.sensor.fov_deg if cfg.sensor.fov_deg is not None
+               else np.degrees(cfg.sensor.fov))
+    print(f'{cfg.name} | map: {Path(cfg.map).name} | sensor field of view {fov_deg:.0f}° '
+          f'| start {cfg.path.start} -> goal {cfg.path.goal} (x, y in, heading °)')
     """),
     md("""
     ## Plan
@@ -1156,15 +1158,32 @@ NB06 = [
     the Sensory Uncertainty Field on the lab (notebook 3), plans the SUF path and its
     waypoints, and writes `plan.json` and `plan.png`. **What to look at.** The path and its
     numbered waypoints over the field (min over θ): the waypoints sit where the 270° scan sees
-    edges of several directions.
+    edges of several directions. With a partial field of view the heading matters: at each
+    waypoint the robot turns to its *sensing heading* (the θ of the lowest field value there,
+    recorded in `plan.json`), printed with the waypoints and drawn as arrows on the second
+    figure.
     """),
     code("""
     files = plan_only(cfg, lab / 'plan')
     plan = json.loads(files['plan'].read_text())
+    heads = plan.get('sensing_headings')
     print(f"{plan['kind']} path: {plan['length']:.0f} in, {plan['n_waypoints']} waypoints:")
-    for w in plan['waypoints']:
-        print(f"  {w['index']}: ({w['x']:.0f}, {w['y']:.0f}) {w['reason']}")
+    for k, w in enumerate(plan['waypoints']):
+        h = '' if heads is None else f", sensing heading {np.degrees(heads[k]):.0f}°"
+        print(f"  {w['index']}: ({w['x']:.0f}, {w['y']:.0f}) {w['reason']}{h}")
     display(Image(filename=str(files['figure'])))
+    if heads is not None:
+        fig, ax = plt.subplots(figsize=(8, 5.5), layout='constrained')
+        plot_map(world, ax)
+        xy = np.array([[w['x'], w['y']] for w in plan['waypoints']])
+        ax.plot(xy[:, 0], xy[:, 1], 'o-', color='tab:red', ms=4, lw=1, label='waypoints')
+        ax.quiver(xy[:, 0], xy[:, 1], np.cos(heads), np.sin(heads), color='k', width=0.004,
+                  scale=22, label='sensing heading')
+        for k, (x, y) in enumerate(xy):
+            ax.annotate(f'{np.degrees(heads[k]):.0f}°', (x, y), xytext=(6, -12),
+                        textcoords='offset points', fontsize=8)
+        ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        _ = ax.set_title('sensing headings at the waypoints (270° laser)')
     """),
     md("""
     ## Run, and read the outputs
@@ -1182,7 +1201,9 @@ NB06 = [
     display(Markdown('| key | value |\\n|---|---|\\n' + '\\n'.join(
         f'| {k} | {round(summary[k], 3) if isinstance(summary[k], float) else summary[k]} |'
         for k in keep if k in summary)))
-    display(Markdown((lab / 'run' / 'table.md').read_text()))
+    from experiments.report import table_markdown
+    # the drift table with one decimal (the file's table.md is in whole inches, as the paper's)
+    display(Markdown(table_markdown(outcome.result, title='lab: drift (in)', decimals=1)))
     """),
     code("""
     for png in sorted((lab / 'run').glob('*.png')):
@@ -1327,23 +1348,36 @@ NB07 = [
     md("""
     ## Containment and error
 
-    The table gives, per error model and localizer, how often the truth is inside the set,
-    the mean and the 95th percentile of the error, and the mean set area (the price of
+    The table gives, per error model and localizer, how often the truth is inside the set
+    with its Wilson 95 % confidence interval (the fraction is over a finite number of trials:
+    even 100 % of them bounds the true rate only from below by the interval's lower end), the
+    mean and the 95th percentile of the error, and the mean set area (the price of
     containment: a set that always contains the truth by being huge is useless).
     """),
     code("""
+    def wilson(k, n, z=1.959964):
+        # Wilson score interval of a fraction k/n (95 %): sound near 0 and 1, unlike p ± z·se
+        p = k / n
+        c = (p + z * z / (2 * n)) / (1 + z * z / n)
+        h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        return max(0.0, c - h), min(1.0, c + h)
+
     def stats(noise, name):
         rs = [r for r in records if r['noise'] == noise and r['localizer'] == name]
         e = np.array([r['error'] for r in rs])
-        return dict(inside=np.mean([r['inside'] for r in rs]), mean=e.mean(),
+        k = sum(r['inside'] for r in rs)
+        return dict(inside=k / len(rs), ci=wilson(k, len(rs)), mean=e.mean(),
                     p95=np.percentile(e, 95), area=np.mean([r['area'] for r in rs]), n=len(rs))
 
-    rows = ['| errors | localizer | truth inside the set | mean error (in) | 95 % error (in) '
-            '| mean set area (in²) |', '|---|---|---:|---:|---:|---:|']
+    rows = ['| errors | localizer | truth inside the set | Wilson 95 % interval '
+            '| mean error (in) | 95 % error (in) | mean set area (in²) |',
+            '|---|---|---:|---:|---:|---:|---:|']
     for noise in NOISE:
         for name in LOCALIZERS:
             s = stats(noise, name)
-            rows.append(f"| {noise} | {name} | {s['inside']:.0%} of {s['n']} | {s['mean']:.3f} "
+            lo, hi = s['ci']
+            rows.append(f"| {noise} | {name} | {s['inside']:.0%} of {s['n']} "
+                        f"| {lo:.1%} – {hi:.1%} | {s['mean']:.3f} "
                         f"| {s['p95']:.3f} | {s['area']:.3f} |")
     display(Markdown('\\n'.join(rows)))
     """),
@@ -1371,12 +1405,17 @@ NB07 = [
     colors = plt.get_cmap('tab10')
     for j, name in enumerate(names):
         x = np.arange(len(noises)) + (j - (len(names) - 1) / 2) * width
-        axes[0].bar(x, [100 * stats(nz, name)['inside'] for nz in noises], width,
-                    color=colors(j), label=name)
+        st = [stats(nz, name) for nz in noises]
+        frac = np.array([100 * s['inside'] for s in st])
+        lo = np.array([100 * s['ci'][0] for s in st])
+        hi = np.array([100 * s['ci'][1] for s in st])
+        axes[0].bar(x, frac, width, color=colors(j), label=name,
+                    yerr=[frac - lo, hi - frac], capsize=3, ecolor='0.2')
         data = [[r['error'] for r in records if r['noise'] == nz and r['localizer'] == name]
                 for nz in noises]
         bp = axes[1].boxplot(data, positions=x, widths=0.8 * width, showfliers=True,
-                             patch_artist=True, flierprops=dict(ms=3))
+                             patch_artist=True, flierprops=dict(ms=3),
+                             medianprops=dict(color=colors(j), lw=1.8))
         for patch in bp['boxes']:
             patch.set_facecolor(colors(j))
             patch.set_alpha(0.5)
@@ -1386,7 +1425,8 @@ NB07 = [
     axes[0].axhline(100, color='0.4', lw=0.8, ls=':')
     axes[0].set_ylabel('truth inside the set (%)')
     axes[0].set_ylim(0, 105)
-    axes[0].set_title('containment')
+    axes[0].set_title('containment (bars: Wilson 95 % intervals)')
+    outside_legend(axes[0], loc='below', ncols=len(names))
     axes[1].set_yscale('log')
     axes[1].set_ylabel('position error (in)')
     axes[1].set_title('error of the centre / mean')
