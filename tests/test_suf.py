@@ -321,7 +321,11 @@ def test_plots_draw_the_computed_field_and_paths(world, paper_paths, tmp_path):
                           equal_nan=True)
     fig2 = plot_field_and_paths(world, paper_paths)
     fig2.savefig(tmp_path / "paths.png")
-    lines = [ln for ln in fig2.axes[2].get_lines() if ln.get_label().startswith(("a (", "b ("))]
+    lines = [ln for ln in fig2.axes[2].get_lines() if ln.get_label().startswith(("a (", "b ("))
+             and "graph path" not in ln.get_label()]
     assert len(lines) == 2
+    graph = [ln for ln in fig2.axes[2].get_lines() if "graph path" in ln.get_label()]
+    assert len(graph) == sum(p.refinement is not None and p.refinement.accepted
+                             for p in (paper_paths.shortest, paper_paths.suf))  # in the legend
     assert np.allclose(lines[0].get_xydata(), paper_paths.shortest.path)
     plt.close("all")
