@@ -129,19 +129,39 @@ NB01 = [
     M = 1…4; `python -m experiments fusion-compare --cases 50` runs more. Ratios are area / exact
     area (1 is optimal); times are wall milliseconds per call after a warm-up that compiles
     the conic problems once.
+
+    **The "max cert gap" column.** `sdp` and `exact` return, with their ellipse, a
+    *certificate* (`setfusion.fusion.result.Certificate`): a bracket `volume_lower ≤ optimum ≤
+    volume_upper` on the minimum area, where `volume_upper` is the returned ellipse's area.
+    The column is the largest relative gap `(upper − lower) / upper` over the cases (`—`: the
+    sequential methods return no certificate). For `exact` the lower bound is the dual bound of
+    its cutting planes, so the gap is small: the ellipse is proven near-optimal. For `sdp` at
+    M = 1 the lower bound is the parallel cut (the optimum), gap 0. For `sdp` at M ≥ 2 the only
+    lower bound it has is the area of a disk inscribed in the region (the Chebyshev radius), far
+    below the optimum, or 0 when that radius is not solved to optimality — so a gap near 1.0
+    says *the SDP cannot prove how close it is*, not that it failed: its ellipse is still
+    checked to contain the region (the certificate's `max_violation`), and its true distance
+    from the optimum is the ratio column, measured against `exact`.
     """),
     code("""
     cases = random_cases(0, 10, [1, 2, 3, 4])
     table = compare_methods(cases, METHODS)
     display(Markdown(table.summary_markdown()))
+    med = {m: [s.median_time_ms for s in table.summary if s.method == m] for m in METHODS}
+    print('median wall time per call (ms), over M = 1..4:',
+          {m: f'{min(v):.3g}–{max(v):.3g}' for m, v in med.items()})
+    slowest_seq = max(max(med['closed_form']), max(med['deller']))
+    print(f"conic / sequential median time: at least "
+          f"{min(min(med['sdp']), min(med['exact'])) / slowest_seq:.0f}×")
     """),
     md("""
     **What to look at.** Left: each method's area ratio against exact, per M (boxes and every
     case as a dot). At M = 1 every method sits on 1 (all exact for one strip); `deller`
-    repeats `closed_form` at every M (the same ellipse by another formula, several times
-    slower). From M = 2 on the SDP's dots spread upward: the S-procedure is only a *relaxation* of
-    relation (6), and can be far from the minimum. Right: solve times on a log scale — the
-    closed form is microseconds, the conic methods milliseconds.
+    repeats `closed_form` at every M (the same ellipse by another formula, at a similar cost).
+    From M = 2 on the SDP's dots spread upward: the S-procedure is only a *relaxation* of
+    relation (6), and can be far from the minimum. Right: solve times on a log scale, in
+    milliseconds (the medians are printed above the figure): the sequential methods take a
+    fraction of a millisecond, the conic methods many times longer (the ratio is printed).
     """),
     code("""
     fig, axes = plt.subplots(1, 2, figsize=(15, 4.6), layout='constrained')
@@ -168,10 +188,34 @@ NB01 = [
         print(f'worst {m:12s}: {w.case} (M = {w.n_strips}) area ratio {w.ratio:.3f}')
     """),
     md("""
+    ## The joint SDP can lose to sequential cuts
+
+    Being joint does not make the SDP better than cutting strip after strip: it is a
+    relaxation, and on some cases its ellipse is *larger* than the sequential closed form's.
+    The cell lists, from the table above, every case where it is larger by more than 1 % (area
+    ratios against exact), and the one where the SDP loses most.
+    """),
+    code("""
+    by = {(r.case, r.method): r for r in table.rows}
+    pairs = [(by[(c, 'sdp')], by[(c, 'closed_form')])
+             for c in dict.fromkeys(r.case for r in table.rows)]
+    losses = [(sd, cf) for sd, cf in pairs if math.isfinite(sd.ratio) and math.isfinite(cf.ratio)
+              and sd.ratio > 1.01 * cf.ratio]
+    n_multi = sum(1 for r in table.rows if r.method == 'sdp' and r.n_strips >= 2)
+    print(f'sdp larger than closed_form (by > 1 %) in {len(losses)} of {n_multi} cases '
+          f'with M ≥ 2')
+    for sd, cf in losses:
+        print(f'  {sd.case} (M = {sd.n_strips}): sdp {sd.ratio:.2f} × exact, '
+              f'closed_form {cf.ratio:.2f} × exact')
+    if losses:
+        sd, cf = max(losses, key=lambda p: p[0].ratio / p[1].ratio)
+        print(f'largest loss: {sd.case}, sdp {sd.ratio:.2f} against closed_form {cf.ratio:.2f}')
+    """),
+    md("""
     ## What it means for the estimator
 
     The C-estimator fuses a handful of strips per scan, every cycle, so it uses `closed_form`
-    by default (microseconds) and can be switched to `sdp` or `exact`
+    by default (a fraction of a millisecond per call) and can be switched to `sdp` or `exact`
     (`CEstimatorConfig(method=...)`). Notebook 4 runs whole experiments; the command
     `python -m experiments compare` compares the three over whole runs. Two things no
     sequential method can do, and the joint ones can: see that strips which each meet the
@@ -242,16 +286,21 @@ NB02 = [
         print(f'  segment {r.segment} not used: {r.reason.value}')
     """),
     md("""
-    ## The six stages
+    ## The four stages, in six panels
+
+    The figure shows the four stages above in six panels: stage 1 in panels 1–2, stage 2 in
+    panel 3, stages 3–4 in panels 4–6 (the fitted lines themselves are the next figure).
 
     **What to look at.**
-    1. The hypotheses fill X̃ (dashed circle), coloured by how far their predicted scan is from
-       the measured one; the chosen one (red square) is near the true pose (star), not at it —
+    1. The hypotheses fill X̃ (dashed circle). Each dot is one hypothesis *position*, which
+       carries several headings (the title counts positions, headings and hypotheses), coloured
+       by the best score among them — how far the predicted scan is from the measured one; the
+       chosen one (red square) is near the true pose (star), not at it —
        the hypothesis only serves to assign points, precision comes from the lines.
     2. The predicted scan of the chosen hypothesis (blue) and the measured scan (red), both
        placed at that hypothesis: they overlap almost everywhere.
-    3. The assignment: each accepted point has its segment's colour (segment numbers on the
-       map); points the gate did not keep are marked by why (ambiguous near a corner, trimmed as
+    3. The assignment: each accepted point has its segment's colour (segment numbers, boxed in
+       that colour, on the map); points the gate did not keep are marked by why (ambiguous near a corner, trimmed as
        an outlier, beyond the gate).
     4. Each line's strip (a band in its segment's colour, width in the legend) and the fused
        ellipse X̂ (green) — the intersection of the bands inside X̃, bounded by an ellipse.
@@ -271,13 +320,15 @@ NB02 = [
     along the fitted line, the vertical axis is the distance from it (note the scales: inches
     across, a fraction of an inch up). The band is every line (φ, p) allowed by the line's
     guaranteed bounds (with φ narrowed by the fused orientation, as the strip of relation (2)
-    is computed), so the *true* wall lies inside the band. The points scatter by up to the
+    is computed), so the *true* wall lies inside the band: the black dashed line is that wall,
+    the map segment seen from the true pose (known here because the scan is simulated). The
+    points scatter by up to the
     sensor's ±0.5 in, more than the band is wide: the bounds come from the geometry of many
     points (section 4.2), not from any single one. Short lines (few points, a short span) get
     wide bands, hence wide strips in stage 4.
     """),
     code("""
-    fig = plot_line_bounds(res_b, scan_b)
+    fig = plot_line_bounds(res_b, scan_b, world=world, true_pose=true_b)
     """),
     md("""
     ## Area A against area B: why area A cannot constrain x
@@ -361,7 +412,7 @@ NB02 = [
     """),
     md("""
     **What to look at.** Left: the scan placed at X̃'s centre does not fit the map — most
-    points are black crosses (unexplained), and nothing is fused. Right: the person's points
+    points are bold black crosses (unexplained), and nothing is fused. Right: the person's points
     (ahead of the robot, 20 in away, where the map predicts no return) are left unassigned
     (dark diamonds) and the walls' lines are fused as before.
     """),
@@ -396,12 +447,10 @@ NB03 = [
     import matplotlib.pyplot as plt
     from IPython.display import Markdown, display
 
-    import dataclasses
-
     from experiments import load_config
-    from experiments.runner import declared_bounds
-    from planning import (FieldMeasure, GridSpec, PlannerConfig, compute_suf_field,
-                          plan_paper_paths)
+    from experiments.runner import plan_config_path, plan_key, planner_config
+    from planning import FieldMeasure, GridSpec, compute_suf_field
+    from planning.suf import PaperPaths
     from planning.plotting import plot_field, plot_paper_paths
     from planning.field_plots import plot_field_grid, plot_waypoint_rule
     from setfusion.estimator import PriorModel
@@ -410,22 +459,19 @@ NB03 = [
 
     world, sensor = load_paper_map(), paper_sensor()
 
-    def planner_of(test):
-        # the planner settings of an experiment config (resolution, margin, declared odometry)
-        cfg = load_config(test)
-        p = cfg.path.planner
-        kw = {} if p.path_margin is None else {'path_margin': p.path_margin}
-        return PlannerConfig(grid=GridSpec(dx=p.resolution_xy, dy=p.resolution_xy,
-                                           dtheta_deg=p.resolution_theta_deg),
-                             odometry=declared_bounds(cfg), **kw)
-
-    # path a as test 3 plans it (2 in margin), path b as test 1 (8 in margin); one field
-    planned_a = plan_paper_paths(world, sensor, config=planner_of('test3'), progress=True)
-    planned_b = plan_paper_paths(world, sensor, config=planner_of('test1'))
-    paths = dataclasses.replace(planned_b, shortest=planned_a.shortest,
-                                areas_visited={'shortest': planned_a.areas_visited['shortest'],
-                                               'suf': planned_b.areas_visited['suf']})
-    odometry = planned_b.config.odometry
+    # path a exactly as test 3 plans it (2 in margin), path b as test 1 (8 in margin): the
+    # runner's own planning call (no progress bar: nothing but the result is stored)
+    quiet = {'output': {'figures': False}}
+    cfg_a, cfg_b = load_config('test3', quiet), load_config('test1', quiet)
+    store = {}
+    _, info_a, path_a = plan_config_path(cfg_a, world, sensor, cache=store, progress=False)
+    _, info_b, path_b = plan_config_path(cfg_b, world, sensor, cache=store, progress=False)
+    entry_b = store[plan_key(cfg_b)]
+    paths = PaperPaths(field=entry_b['field'], graph=entry_b['graph'], shortest=path_a,
+                       suf=path_b, areas_visited={'shortest': tuple(info_a['areas_visited']),
+                                                  'suf': tuple(info_b['areas_visited'])},
+                       config=planner_config(cfg_b), timings={})
+    odometry = planner_config(cfg_b).odometry
     suf = paths.field
     print(f'field: {suf.shape} grid, {suf.n_configurations} configurations, '
           f'{int(suf.free.sum())} free cells, measure {suf.measure}, '
@@ -502,11 +548,15 @@ NB03 = [
     md("""
     ## Paths a and b and their waypoints
 
-    `plan_paper_paths` plans twice on the same field: λ = 0 (**path a**, the shortest, along
-    the corridor of area A) and λ > 0 (**path b**, the SUF path, which climbs into area B
-    where sensing is informative). Neither is imposed: the areas each path enters are
-    computed. Waypoints are numbered (path b in white, over the field); the circles at s and
-    g are the robot's disk.
+    The experiments' planner (`experiments.runner.plan_config_path`, what `python -m
+    experiments run` calls) plans with λ = 0 (**path a**, the shortest, along the corridor of
+    area A: test 3's config) and λ > 0 (**path b**, the SUF path, which climbs into area B
+    where sensing is informative: test 1's config) — these are exactly the paths and
+    waypoints tests 3 and 1 drive in notebook 4. Neither route is imposed: the areas each path
+    enters are computed. Waypoints are numbered (path b in white, over the field; the numbers
+    of the first and last waypoint, at s and g, are set below them); the circles at s and g
+    are the robot's disk. Solid lines are the final (refined) paths, the thin dashed lines the
+    grid-graph paths they were refined from.
     """),
     code("""
     fig, ax = plt.subplots(figsize=(12, 7), layout='constrained')
@@ -556,6 +606,36 @@ NB03 = [
     The paper's planner found 7 waypoints on path a and 9 on path b; the counts here depend on
     the field's resolution and on the declared odometry bounds (README, "Findings"). Notebook 4
     drives the robot along both paths.
+
+    ## The predicted W against a real cycle's
+
+    W is a *prediction*: the set the C-estimator would return at q from the **noise-free**
+    scan there, its lines bounded with the sensor's declared ±0.5 in / ±0.25° bounds
+    (`setfusion.estimator.predict_uncertainty`, the same code as a cycle). With an error-free
+    scan every point's error interval is centred on the true wall, so the line bounds are as
+    wide as the declared bound allows. A real scan's errors are spread over the interval, and
+    the set of lines consistent with *all* its points (the bounds are set-membership) is much
+    narrower — so a real cycle's set is usually much smaller than the prediction. The
+    prediction is the conservative reading (what the bounds alone guarantee), the real cycle
+    what a particular scan gave. The cell runs both at path a's first waypoint, from the same
+    prior as the field (R₀ = 3 in): the estimator on the ideal scan reproduces the field's
+    value, on measured scans it gives a much smaller set.
+    """),
+    code("""
+    from setfusion.estimator import CEstimator, Consensus, predict_uncertainty
+
+    prior_model = planner_config(cfg_a).prior
+    q = np.array([*paths.shortest.waypoints.waypoints[1, :2], 0.0])
+    predicted = predict_uncertainty(world, sensor, q[None], prior_model).min_semi_axis[0]
+    estimator = CEstimator(world, sensor)
+    prior_q = Consensus.around(q, prior_model.location_radius, prior_model.theta_halfwidth)
+    ideal = estimator.estimate(prior_q, sensor.ideal_scan(world, q))
+    rng = np.random.default_rng(0)
+    real = [estimator.estimate(prior_q, sensor.measure(world, q, rng)).consensus.location
+            .semi_axes()[0].min() for _ in range(20)]
+    print(f'at ({q[0]:.0f}, {q[1]:.0f}): predicted W {predicted:.2f} in; the estimator on the '
+          f'ideal scan {ideal.consensus.location.semi_axes()[0].min():.2f} in; on 20 measured '
+          f'scans {np.median(real):.2f} in (median), {max(real):.2f} in (largest)')
     """),
 ]
 
@@ -591,6 +671,7 @@ NB04 = [
     from IPython.display import Image, Markdown, display
 
     from experiments import load_config
+    from experiments.claims import claim_text
     from experiments.paper import run_paper
     from experiments.report import paper_table1
     from experiments.table_views import side_by_side_markdown
@@ -633,37 +714,52 @@ NB04 = [
     """),
     code("""
     for claim, ok in run.character.checks.items():
-        print(('holds   ' if ok else 'FAILS   ') + claim)
+        print(('holds   ' if ok else 'FAILS   ') + claim_text(claim))
     """),
     md("""
     ## The runs on the map
 
     **What to look at.** Green: the path and its waypoints; red: the robot's true trajectory
-    over all legs; purple: the estimated location sets at the waypoints (the C-estimator's sets
-    in tests 1 and 3; the dead-reckoning sets of tests 2 and 4 grow leg after leg, and those
-    larger than a quarter of the map are not drawn); a red cross marks the collision. Test 3 keeps y locked (its sets are thin
-    horizontal ellipses) but loses x; test 4 drifts in y inside the narrow corridor.
+    over all legs; purple: the estimated location sets at the waypoints (every set of the
+    C-estimator in tests 1 and 3, the view clipped to the map; the dead-reckoning sets of tests
+    2 and 4 grow leg after leg, and those larger than a quarter of the map are not drawn — the
+    legend says how many of how many); a red cross marks the collision. Test 3 keeps y locked
+    (its sets are thin horizontal ellipses, longer in x leg after leg) but loses x; test 4
+    drifts in y inside the narrow corridor.
     """),
     code("""
     fig, axes = plt.subplots(2, 2, figsize=(14, 11), layout='constrained')
     for ax, (name, o) in zip(axes.ravel(), run.outcomes.items()):
-        plot_run_map(o.setup.world, o.result, ax=ax, title=f'{name}: {o.result.status}')
+        dead_reckoning = o.result.localizer == 'dead_reckoning'
+        plot_run_map(o.setup.world, o.result, ax=ax, title=f'{name}: {o.result.status}',
+                     max_sets=len(o.result.records),
+                     max_set_fraction=0.25 if dead_reckoning else 100.0)
         outside_legend(ax, loc='below', ncols=2)
     """),
     md("""
     ## Drift per leg
 
     The drift is the distance between the robot's true position and the waypoint it believes
-    it reached. **What to look at.** Test 1 stays flat (about an inch); tests 2 and 4 grow
-    until they collide; test 3 grows slowly, almost purely along x (its x/y ratio is in the
-    report's summary). First the toolkit's own figure of the run (largest drift in each leg,
-    X at a collision), then every waypoint visit of each test.
+    it reached. **What to look at.** Test 1 stays flat; tests 2 and 4 grow until they
+    collide; test 3's drift grows linearly, by about the same amount each leg (x is never
+    observed, so the floor slope's x error accumulates), almost purely along x (its x/y ratio
+    is in the report's summary), until it leaves the surface. First the toolkit's own figure of
+    the run (largest drift in each leg, X at a collision), then every waypoint visit of each
+    test, on one y scale for the four panels. The cell prints test 3's drift slope.
     """),
     code("""
     display(Image(filename=str(out / 'drift_per_leg.png')))
-    fig, axes = plt.subplots(2, 2, figsize=(14, 6.5), layout='constrained')
+    fig, axes = plt.subplots(2, 2, figsize=(14, 6.5), layout='constrained', sharey=True)
     for ax, (name, o) in zip(axes.ravel(), run.outcomes.items()):
         plot_drift(o.result, ax=ax, title=f'{name}: drift at every waypoint visit')
+        ax.yaxis.set_tick_params(labelleft=True)
+    per_leg = {}
+    for rec in run.outcomes['test3'].result.records:
+        per_leg[rec.leg] = max(per_leg.get(rec.leg, 0.0), float(rec.drift))
+    legs3 = np.array(sorted(per_leg))
+    slope, icpt = np.polyfit(legs3, [per_leg[k] for k in legs3], 1)
+    print(f'test3: largest drift per leg {[round(per_leg[k], 1) for k in legs3]} in; '
+          f'a line fits it with slope {slope:.2f} in/leg')
     """),
     md("""
     ## The calibration behind these results — read this before citing them
@@ -774,7 +870,7 @@ NB04 = [
                   for n, o in short.outcomes.items()}
     rows = ['| claim | full run (8 legs) | short run (4 legs) |', '|---|---|---|']
     for claim in run.character.checks:
-        rows.append(f'| {claim} | {run.character.checks[claim]} | '
+        rows.append(f'| {claim_text(claim)} | {run.character.checks[claim]} | '
                     f'{short.character.checks.get(claim)} |')
     rows += ['', '| test | collision leg, full run | collision leg, short run |',
              '|---|---|---|']
@@ -815,7 +911,8 @@ NB05 = [
     so it is tested against an **adversary** (`odometry.true.mode: adversarial`) that picks, at
     every motion, the vertex of the error box that brings the robot closest to an obstacle.
 
-    **Run length.** Runs here are short (2–8 legs, 3 seeds) to keep the notebook near a minute;
+    **Run length.** Runs here are short (a few legs and seeds: the sweep cell prints how many)
+    to keep the notebook near a minute;
     `python -m experiments.certified --seeds 50` is the full sweep of `docs/certified_motion.md`.
     """),
     code("""
@@ -872,11 +969,12 @@ NB05 = [
     ## A safe halt
 
     Path a with the monitor on (test 3 + `monitor: {enabled: true}`), one leg. Along the
-    corridor no scan constrains x (notebook 2), so X̂'s x extent grows; near g, 4 in from the
-    surface's edge, the leg no longer certifies — the monitor localizes again (x stays
+    corridor no scan constrains x (notebook 2), so X̂'s x extent grows; near g (its distance
+    from the surface's edge is printed below) the leg no longer certifies — the monitor localizes again (x stays
     unobserved), tries intermediate waypoints down to `min_leg`, then stops. **What to look
     at.** The run ends *before* the robot reaches g, with status `halted_safely` and its
-    reason; the right panel certifies the leg to g from the last set the robot held: its x
+    reason; the left panel marks where the robot halted (black octagon, its true position) and
+    the set it held there; the right panel certifies the leg to g from the last set the robot held: its x
     extent is so long that the swept set leaves the surface (negative clearance).
     """),
     code("""
@@ -889,13 +987,23 @@ NB05 = [
     print('motions considered:', actions, '| executed uncertified:',
           sum(c.executed and not c.certified for c in halt.certificates))
     assert halt.halted_safely and not halt.collided
+    g = world.configuration('g')
+    x0, y0, x1, y1 = world.boundary.bounds
+    r_g = world.robot_radius
+    print(f"g is {x1 - g[0]:.0f} in from the surface's right edge: the robot disk "
+          f'({r_g:g} in) leaves the surface after an x error of {x1 - g[0] - r_g:.0f} in')
 
     last = halt.records[-1]
     target = monitored_a.waypoints[halt.where['waypoint'] - 1]
     refused = certify_leg(world, last.estimated.state, target, bounds, radius,
                           pose=last.estimated.pose)
     fig, axes = plt.subplots(1, 2, figsize=(15, 5.5), layout='constrained')
-    plot_run_map(world, halt, ax=axes[0], title=f'path a, monitor on: {halt.status.value}')
+    plot_run_map(world, halt, ax=axes[0], title=f'path a, monitor on: {halt.status.value}',
+                 max_set_fraction=100.0)
+    stop = np.asarray(last.true_pose)
+    axes[0].plot(stop[0], stop[1], '8', color='k', ms=10, mfc='none', mew=2, zorder=9,
+                 label=f'halted here (leg {halt.where["leg"]}, before waypoint '
+                       f'{halt.where["waypoint"]})')
     outside_legend(axes[0], loc='below', ncols=2)
     plot_leg_certificate(world, refused, axes[1],
                          title=f'the leg to g from the last set held: clearance '
@@ -906,9 +1014,10 @@ NB05 = [
     md("""
     ## The adversary against the uncertified tracker
 
-    Path a, 3 seeds, 8 legs, random and adversarial odometry errors, the paper's tracker
-    (test 3) against the same with the monitor. Path b with the monitor (test 5) under the
-    adversary completes its legs with every motion certified. The table is
+    Path a, random and adversarial odometry errors, the paper's tracker (test 3) against the
+    same with the monitor; path b with the monitor (test 5) under the adversary, which
+    completes its legs with every motion certified. The seeds and legs of each are printed
+    with the table (the variables `SEEDS_A, LEGS_A, SEEDS_B, LEGS_B` of the cell). The table is
     `experiments.certified.summary_table` over the rows of `experiments.certified.sweep`
     (the command's own functions). **What to look at.** The uncertified tracker executes
     motions that do not certify, and the adversary turns them into collisions; with the monitor
@@ -918,9 +1027,12 @@ NB05 = [
     tmp = Path(tempfile.mkdtemp(prefix='certified-'))
     (tmp / 'test3_monitor.yaml').write_text(
         'extends: test3\\nname: test3+monitor\\nmonitor: {enabled: true}\\n')
+    SEEDS_A, LEGS_A, SEEDS_B, LEGS_B = 3, 8, 2, 2
     rows = sweep(['test3', str(tmp / 'test3_monitor.yaml')], ['random', 'adversarial'],
-                 range(3), 8, tmp / 'a')
-    rows += sweep(['test5'], ['adversarial'], range(2), 2, tmp / 'b')
+                 range(SEEDS_A), LEGS_A, tmp / 'a')
+    rows += sweep(['test5'], ['adversarial'], range(SEEDS_B), LEGS_B, tmp / 'b')
+    print(f'path a (test3, test3_monitor): {SEEDS_A} seeds × {LEGS_A} legs per mode; '
+          f'path b (test5): {SEEDS_B} seeds × {LEGS_B} legs, adversarial')
     for r in rows:
         r['config'] = Path(r['config']).stem            # 'test3_monitor', not the file's path
     display(Markdown(summary_table(rows)))
@@ -1008,7 +1120,7 @@ NB06 = [
     axes[0].imshow(img, cmap='gray', vmin=0, vmax=255)
     axes[0].set_title('lab.pgm (pixels)')
     plot_map(world, axes[1])
-    axes[1].set_title('imported map (inches)')
+    _ = axes[1].set_title('imported map (inches)')
     """),
     md("""
     ## The experiment config
@@ -1024,7 +1136,7 @@ NB06 = [
     extends: default
     name: lab
     map: lab.yaml
-    sensor: {n_beams: 270, fov: 4.71238898038469, max_range: 120.0}
+    sensor: {n_beams: 270, fov_deg: 270.0, max_range: 120.0}
     path:
       kind: suf
       start: [20, 20, 0]
@@ -1034,8 +1146,10 @@ NB06 = [
     seed: 0
     ''')
     cfg = load_config(lab / 'lab_run.yaml')
-    print(cfg.name, '| map:', Path(cfg.map).name, '| sensor fov',
-          round(np.degrees(cfg.sensor.fov)), 'deg |', cfg.path.start, '->', cfg.path.goal)
+    fov_deg = (cfg.sensor.fov_deg if cfg.sensor.fov_deg is not None
+               else np.degrees(cfg.sensor.fov))
+    print(f'{cfg.name} | map: {Path(cfg.map).name} | sensor field of view {fov_deg:.0f}° '
+          f'| start {cfg.path.start} -> goal {cfg.path.goal} (x, y in, heading °)')
     """),
     md("""
     ## Plan
@@ -1044,15 +1158,32 @@ NB06 = [
     the Sensory Uncertainty Field on the lab (notebook 3), plans the SUF path and its
     waypoints, and writes `plan.json` and `plan.png`. **What to look at.** The path and its
     numbered waypoints over the field (min over θ): the waypoints sit where the 270° scan sees
-    edges of several directions.
+    edges of several directions. With a partial field of view the heading matters: at each
+    waypoint the robot turns to its *sensing heading* (the θ of the lowest field value there,
+    recorded in `plan.json`), printed with the waypoints and drawn as arrows on the second
+    figure.
     """),
     code("""
     files = plan_only(cfg, lab / 'plan')
     plan = json.loads(files['plan'].read_text())
+    heads = plan.get('sensing_headings')
     print(f"{plan['kind']} path: {plan['length']:.0f} in, {plan['n_waypoints']} waypoints:")
-    for w in plan['waypoints']:
-        print(f"  {w['index']}: ({w['x']:.0f}, {w['y']:.0f}) {w['reason']}")
+    for k, w in enumerate(plan['waypoints']):
+        h = '' if heads is None else f", sensing heading {np.degrees(heads[k]):.0f}°"
+        print(f"  {w['index']}: ({w['x']:.0f}, {w['y']:.0f}) {w['reason']}{h}")
     display(Image(filename=str(files['figure'])))
+    if heads is not None:
+        fig, ax = plt.subplots(figsize=(8, 5.5), layout='constrained')
+        plot_map(world, ax)
+        xy = np.array([[w['x'], w['y']] for w in plan['waypoints']])
+        ax.plot(xy[:, 0], xy[:, 1], 'o-', color='tab:red', ms=4, lw=1, label='waypoints')
+        ax.quiver(xy[:, 0], xy[:, 1], np.cos(heads), np.sin(heads), color='k', width=0.004,
+                  scale=22, label='sensing heading')
+        for k, (x, y) in enumerate(xy):
+            ax.annotate(f'{np.degrees(heads[k]):.0f}°', (x, y), xytext=(6, -12),
+                        textcoords='offset points', fontsize=8)
+        ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        _ = ax.set_title('sensing headings at the waypoints (270° laser)')
     """),
     md("""
     ## Run, and read the outputs
@@ -1070,7 +1201,9 @@ NB06 = [
     display(Markdown('| key | value |\\n|---|---|\\n' + '\\n'.join(
         f'| {k} | {round(summary[k], 3) if isinstance(summary[k], float) else summary[k]} |'
         for k in keep if k in summary)))
-    display(Markdown((lab / 'run' / 'table.md').read_text()))
+    from experiments.report import table_markdown
+    # the drift table with one decimal (the file's table.md is in whole inches, as the paper's)
+    display(Markdown(table_markdown(outcome.result, title='lab: drift (in)', decimals=1)))
     """),
     code("""
     for png in sorted((lab / 'run').glob('*.png')):
@@ -1215,23 +1348,36 @@ NB07 = [
     md("""
     ## Containment and error
 
-    The table gives, per error model and localizer, how often the truth is inside the set,
-    the mean and the 95th percentile of the error, and the mean set area (the price of
+    The table gives, per error model and localizer, how often the truth is inside the set
+    with its Wilson 95 % confidence interval (the fraction is over a finite number of trials:
+    even 100 % of them bounds the true rate only from below by the interval's lower end), the
+    mean and the 95th percentile of the error, and the mean set area (the price of
     containment: a set that always contains the truth by being huge is useless).
     """),
     code("""
+    def wilson(k, n, z=1.959964):
+        # Wilson score interval of a fraction k/n (95 %): sound near 0 and 1, unlike p ± z·se
+        p = k / n
+        c = (p + z * z / (2 * n)) / (1 + z * z / n)
+        h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        return max(0.0, c - h), min(1.0, c + h)
+
     def stats(noise, name):
         rs = [r for r in records if r['noise'] == noise and r['localizer'] == name]
         e = np.array([r['error'] for r in rs])
-        return dict(inside=np.mean([r['inside'] for r in rs]), mean=e.mean(),
+        k = sum(r['inside'] for r in rs)
+        return dict(inside=k / len(rs), ci=wilson(k, len(rs)), mean=e.mean(),
                     p95=np.percentile(e, 95), area=np.mean([r['area'] for r in rs]), n=len(rs))
 
-    rows = ['| errors | localizer | truth inside the set | mean error (in) | 95 % error (in) '
-            '| mean set area (in²) |', '|---|---|---:|---:|---:|---:|']
+    rows = ['| errors | localizer | truth inside the set | Wilson 95 % interval '
+            '| mean error (in) | 95 % error (in) | mean set area (in²) |',
+            '|---|---|---:|---:|---:|---:|---:|']
     for noise in NOISE:
         for name in LOCALIZERS:
             s = stats(noise, name)
-            rows.append(f"| {noise} | {name} | {s['inside']:.0%} of {s['n']} | {s['mean']:.3f} "
+            lo, hi = s['ci']
+            rows.append(f"| {noise} | {name} | {s['inside']:.0%} of {s['n']} "
+                        f"| {lo:.1%} – {hi:.1%} | {s['mean']:.3f} "
                         f"| {s['p95']:.3f} | {s['area']:.3f} |")
     display(Markdown('\\n'.join(rows)))
     """),
@@ -1259,12 +1405,17 @@ NB07 = [
     colors = plt.get_cmap('tab10')
     for j, name in enumerate(names):
         x = np.arange(len(noises)) + (j - (len(names) - 1) / 2) * width
-        axes[0].bar(x, [100 * stats(nz, name)['inside'] for nz in noises], width,
-                    color=colors(j), label=name)
+        st = [stats(nz, name) for nz in noises]
+        frac = np.array([100 * s['inside'] for s in st])
+        lo = np.array([100 * s['ci'][0] for s in st])
+        hi = np.array([100 * s['ci'][1] for s in st])
+        axes[0].bar(x, frac, width, color=colors(j), label=name,
+                    yerr=[frac - lo, hi - frac], capsize=3, ecolor='0.2')
         data = [[r['error'] for r in records if r['noise'] == nz and r['localizer'] == name]
                 for nz in noises]
         bp = axes[1].boxplot(data, positions=x, widths=0.8 * width, showfliers=True,
-                             patch_artist=True, flierprops=dict(ms=3))
+                             patch_artist=True, flierprops=dict(ms=3),
+                             medianprops=dict(color=colors(j), lw=1.8))
         for patch in bp['boxes']:
             patch.set_facecolor(colors(j))
             patch.set_alpha(0.5)
@@ -1274,7 +1425,8 @@ NB07 = [
     axes[0].axhline(100, color='0.4', lw=0.8, ls=':')
     axes[0].set_ylabel('truth inside the set (%)')
     axes[0].set_ylim(0, 105)
-    axes[0].set_title('containment')
+    axes[0].set_title('containment (bars: Wilson 95 % intervals)')
+    outside_legend(axes[0], loc='below', ncols=len(names))
     axes[1].set_yscale('log')
     axes[1].set_ylabel('position error (in)')
     axes[1].set_title('error of the centre / mean')
