@@ -721,21 +721,33 @@ class ReplaySensorBounds(_Model):
 
 
 class ReplayMapSettings(_Model):
-    """How a ROS map is read for a replay, and its declared error.
+    """How a ROS map is read for a replay: the line map (:mod:`setfusion.world.linemap`).
+
+    The map error added to the laser's range bound is the line map's *computed* ε
+    (:attr:`setfusion.world.linemap.LineMap.error`), not a setting.
 
     Attributes
     ----------
-    simplify : float
-        Douglas–Peucker tolerance of the import, in cells, in [0, 1]
-        (:func:`setfusion.world.rosmap.load_ros_map`).
-    error_cells : float
-        Declared distance (in cells of the map read) within which every imported wall lies of
-        the surface it stands for; ``error_cells × resolution`` is added to the laser's range
-        bound.
+    tolerance_cells : float, optional
+        Douglas–Peucker tolerance of the line map, in cells, in
+        ``[0, setfusion.world.linemap.MAX_TOLERANCE_CELLS]``. ``None`` (the default): derived
+        from the laser's bound, ``1 + range_error_m / resolution`` (the spread of a straight
+        wall's free-region boundary in a map built from the laser's hits: one cell of
+        quantization plus the range error).
+    min_hole_area_m2 : float
+        Holes of the free region (obstacles) with a smaller area (m²) are dropped as clutter;
+        their walls are not within ε of the map, and beams that hit them read short.
     """
 
-    simplify: Annotated[float, Field(strict=True, ge=0.0, le=1.0)] = 0.5
-    error_cells: NonNegFloat = 1.5
+    tolerance_cells: Annotated[float, Field(strict=True, ge=0.0, le=50.0,
+                                            allow_inf_nan=False)] | None = None
+    min_hole_area_m2: NonNegFloat = 0.1
+
+    def tolerance_for(self, resolution_m: float, range_error_m: float) -> float:
+        """The tolerance in cells for a map of ``resolution_m`` (the setting, or derived)."""
+        if self.tolerance_cells is not None:
+            return self.tolerance_cells
+        return min(1.0 + range_error_m / resolution_m, 50.0)  # 1 cell + ε_ρ in cells
 
 
 class ReplayOdometryBounds(_Model):

@@ -13,8 +13,10 @@ every K-th of them (``--every``), are the scans *used*; each gets one record in
 
 **The sensor.** One :class:`~setfusion.world.laser.LaserSensor` per log: the log's bearings,
 mount and range limits (every used scan must share them), with the declared bounds
-``ε_ρ = range_error_m + error_cells × resolution`` (the laser's specification plus the map's
-own error, in inches) and ``ε_β = bearing_error_deg``.
+``ε_ρ = range_error_m + ε_map`` (the laser's specification plus the map's error, in inches) and
+``ε_β = bearing_error_deg``. A ROS map is read as a line map
+(:func:`setfusion.world.linemap.grid_line_map`, settings ``replay.map``) and ``ε_map`` is its
+computed error ε; a polygon map is taken as exact (``ε_map = 0``).
 
 **Odometry.** When the log's odometry equals its reference poses
 (:attr:`setfusion.io.LaserLog.odometry_is_reference`: a corrected log holds no raw odometry),
@@ -90,10 +92,11 @@ from setfusion.fusion.mvee import khachiyan_mvee
 from setfusion.io import LaserLog, LogScan
 from setfusion.sets import AngleInterval, Ellipsoid
 from setfusion.world.laser import LaserSensor
+from setfusion.world.linemap import LineMap, grid_line_map
 from setfusion.world.maps import WorldMap
 from setfusion.world.occupancy import split_indices
 from setfusion.world.odometry import IncrementBounds, OdometryIncrement, synthetic_odometry
-from setfusion.world.rosmap import INCHES_PER_METRE, is_ros_map, occupancy_to_map, read_occupancy
+from setfusion.world.rosmap import INCHES_PER_METRE, is_ros_map, read_occupancy
 from setfusion.yamlio import load_yaml
 
 from .config import ExperimentConfig, InitialConfig
@@ -194,14 +197,17 @@ class ReplayMap:
     resolution_m : float or None
         A ROS map's cell size (metres); ``None`` for a polygon map.
     error_in : float
-        The declared map error (inches): ``error_cells × resolution`` for a ROS map, 0 for a
-        polygon map (taken as exact).
+        The map error (inches): the line map's computed ε for a ROS map, 0 for a polygon map
+        (taken as exact).
+    line_map : LineMap or None
+        A ROS map's line map (its tolerance, dropped holes, segments), ``None`` otherwise.
     """
 
     world: WorldMap
     path: str
     resolution_m: float | None
     error_in: float
+    line_map: LineMap | None = None
 
 
 def load_replay_map(path: str | Path, config: ExperimentConfig) -> ReplayMap:
@@ -218,14 +224,14 @@ def load_replay_map(path: str | Path, config: ExperimentConfig) -> ReplayMap:
     if not is_ros_map(data):
         return ReplayMap(WorldMap.from_dict(data, source=str(p)), str(p), None, 0.0)
     grid = read_occupancy(p)
+    tolerance = settings.tolerance_for(grid.resolution, config.replay.sensor.range_error_m)
+    min_hole = settings.min_hole_area_m2 / grid.resolution**2  # m² → square cells
     try:
-        world = occupancy_to_map(grid, name=p.parent.name if p.stem == "map" else p.stem,
-                                 simplify=settings.simplify)
+        lm = grid_line_map(grid, tolerance=tolerance, min_hole_area=min_hole,
+                           name=p.parent.name if p.stem == "map" else p.stem)
     except (ConfigError, ValidationError) as exc:
         raise ConfigError(f"{p}: {exc}") from exc
-    # ε_map = error_cells × resolution (m → in)
-    error = settings.error_cells * grid.resolution * INCHES_PER_METRE
-    return ReplayMap(world, str(p), grid.resolution, error)
+    return ReplayMap(lm.world, str(p), grid.resolution, lm.error, lm)  # ε_map = computed ε
 
 
 def log_sensor(log: LaserLog, scans: Sequence[LogScan], config: ExperimentConfig,
@@ -444,6 +450,18 @@ class _Lane:
             self.belief = corr.belief
         return _Outcome(corr.belief, corr.status, seconds, corr.n_constraints,
                         corr.solver_fallback)
+
+
+def _line_map_dict(lm: LineMap | None) -> dict[str, Any] | None:
+    """What ``replay.json`` records of a line map (None for a polygon map)."""
+    if lm is None:
+        return None
+    cells2_to_m2 = (lm.cell / INCHES_PER_METRE) ** 2
+    return {"tolerance_cells": lm.tolerance, "error_in": lm.error, "error_cells": lm.error_cells,
+            "raster_error_in": lm.raster_error, "a_priori_error_in": lm.a_priori_error,
+            "min_hole_area_m2": lm.min_hole_area * cells2_to_m2, "segments": lm.segments,
+            "raster_segments": lm.raster_segments, "obstacles": len(lm.world.obstacles),
+            "dropped_holes": len(lm.dropped_holes)}
 
 
 def _prior_belief(prior: GlobalPrior) -> Belief:
@@ -773,7 +791,9 @@ def replay_log(
             "range_map_in": rmap.error_in,
             "bearing_deg": math.degrees(sensor.bearing_bound),
             "map_resolution_m": rmap.resolution_m,
-            "map_error_cells": config.replay.map.error_cells,
+            "map_error_cells": (None if rmap.line_map is None
+                                else rmap.line_map.error_cells),
+            "line_map": _line_map_dict(rmap.line_map),
             "odometry": _bounds_dict(bounds),
             "prior": {"radius_in": r0, "heading_halfwidth_deg": prior.heading_halfwidth_deg},
         },

@@ -94,9 +94,16 @@ def test_replay_writes_a_record_per_scan_and_every_field(
                                                                         len(ODD))
     assert sc["with_reference"] == len(ODD) and sc["not_used_every"] == 0
     assert data["poses"]["reference_records"] == N
-    # the declared range bound: the laser's 0.06 m plus 1.5 cells of 0.05 m (inches)
+    # the declared range bound: the laser's 0.06 m plus the line map's computed error ε,
+    # at most tolerance (1 + 0.06 / 0.05 cells, derived) + 1 + 1/32 cells of 0.05 m (inches)
     k = INCHES_PER_METRE
-    assert data["declared_bounds"]["range_in"] == pytest.approx(0.06 * k + 1.5 * 0.05 * k)
+    db = data["declared_bounds"]
+    assert db["range_in"] == pytest.approx(0.06 * k + db["range_map_in"])
+    lm = db["line_map"]
+    assert lm["tolerance_cells"] == pytest.approx(2.2)
+    assert db["range_map_in"] == pytest.approx(lm["error_in"])
+    assert 1.0 * 0.05 * k <= lm["error_in"] <= (2.2 + 1 + 1 / 32) * 0.05 * k + 1e-9
+    assert lm["error_in"] == pytest.approx(lm["raster_error_in"] + 0.05 * k)
     assert set(data["estimators"]) == {"c_estimator", "ekf", "mcl"}
     records = _records(out)
     assert [r["index"] for r in records] == ODD

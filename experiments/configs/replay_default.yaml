@@ -34,11 +34,21 @@ replay:
     bearing_error_deg: 0.43
     max_range_m: null      # the log's own maximum range (a corrected CARMEN log's saturation)
   map:
-    simplify: 0.5          # the ROS import's Douglas-Peucker tolerance (cells; its default)
-    # setfusion.world.rosmap.occupancy_to_map (Notes): the imported rings lie within
-    # 1 + simplify cells of the walls that were rasterized. Added to the range bound:
-    # 1.5 x 0.05 m = 0.075 m on a 5 cm map.
-    error_cells: 1.5
+    # A ROS map is read as a line map (setfusion.world.linemap.grid_line_map): the free
+    # region's cell-edge boundary, clutter holes dropped, walls merged by Douglas-Peucker. The
+    # map error added to the range bound is the line map's COMPUTED error eps (every non-free
+    # cell sharing an edge with the kept free region lies within eps of the map's walls; at
+    # most tolerance + 1 cell + 1/32 cell), not a setting.
+    # null: derived from the laser's bound, 1 + range_error_m / resolution cells (2.2 at 5 cm):
+    # a straight wall's free-region boundary in a map built from the laser's own hits spreads
+    # by one cell of quantization plus the range error; the tolerance that merges it into one
+    # segment is that spread. Not fitted on the replayed scans.
+    tolerance_cells: null
+    # A stated choice: the fixed structures of an office (walls, pillars, cabinets) have a
+    # footprint above 0.1 m^2 (a 32 cm square); smaller holes are chair legs, bins, people and
+    # a few stray hits, clutter that moves between scans. Dropped holes are not within eps:
+    # beams that hit them read short, outliers the gate must leave unexplained.
+    min_hole_area_m2: 0.1
   odometry:
     # A choice, not a measurement: the corrected logs hold no raw odometry (their odometry is
     # the corrected pose), so the replay makes synthetic odometry whose errors are drawn inside
