@@ -22,7 +22,8 @@ connected free region that holds ``free_point`` (default: the largest) becomes t
 outer ring is the boundary (a wall), each of its holes an obstacle. Rings are simplified with
 shapely's topology-preserving Douglas–Peucker at tolerance ``simplify × resolution`` (default
 half a cell), so every simplified edge lies within one cell of the pixel boundary. Metres become
-inches (the toolkit's unit).
+inches (the toolkit's unit). For a coarser map whose walls merge collinear pieces, with a
+computed map error, see :func:`setfusion.world.linemap.grid_line_map`.
 
 Both files are untrusted: the YAML is read by :func:`setfusion.yamlio.load_yaml` (at most
 :data:`MAX_YAML_BYTES`, duplicate keys and aliases refused, unknown keys refused), the image
