@@ -38,7 +38,7 @@
   judged against its reference poses (``scans.jsonl`` as it goes, ``replay.json``,
   ``replay.md``, ``replay.png``; :mod:`experiments.replay`).
 
-``CONFIG`` is a shipped name (``test1`` ... ``test4``, ``default``) or a path. A user-caused
+``CONFIG`` is a shipped name (``run --help`` lists them all) or a path. A user-caused
 failure (bad config or map, bad option, an ``--out`` that is a file or cannot be written, a
 goal the planner cannot reach) prints one line on stderr and exits with status 2 (no
 traceback); a run that fails exits 1 and prints why. ``run`` exits 0 when the run completes,
@@ -70,6 +70,9 @@ EXIT_COLLIDED = 3
 """``run``: the run finished with the robot in collision."""
 EXIT_HALTED = 4
 """``run``: the safety monitor halted the robot safely before the goal."""
+EXIT_BROKEN_PIPE = 141
+"""stdout was closed before the output was written (``schema | head``): 128 + SIGPIPE, the
+status a shell gives a command a pipe's reader has left; nothing is printed."""
 RUN_EXIT = {"completed": EXIT_OK, "collided": EXIT_COLLIDED, "halted_safely": EXIT_HALTED}
 COLD_COMPILE_SECONDS = 30
 """First-run compile estimate (s) for the notice: the numba compile time of a cold ``paper`` run
@@ -230,6 +233,20 @@ class StageDisplay:
         print(f"[{stage}] {detail}".rstrip(), file=self.stream, flush=True)
 
 
+def config_help(what: str = "") -> str:
+    """``--help`` text of a CONFIG argument: every shipped config name, then "or a YAML path".
+
+    Parameters
+    ----------
+    what : str
+        A lead-in (``"config to compare on"``), or none.
+    """
+    from .config import SHIPPED_CONFIGS
+
+    text = f"a shipped config name ({', '.join(sorted(SHIPPED_CONFIGS))}) or a YAML path"
+    return f"{what}: {text}" if what else text
+
+
 def _common_run_args(p: argparse.ArgumentParser, out_default: Path | None) -> None:
     p.add_argument("--out", type=Path, default=out_default, help="output directory")
     p.add_argument("--legs", type=int, default=None, help="override the config's legs")
@@ -238,7 +255,7 @@ def _common_run_args(p: argparse.ArgumentParser, out_default: Path | None) -> No
 
 # ----------------------------------------------------------------------------- run
 def _args_run(p: argparse.ArgumentParser) -> None:
-    p.add_argument("config", help="shipped config name (test1..test4, default) or YAML path")
+    p.add_argument("config", help=config_help())
     _common_run_args(p, None)
     p.add_argument("--seed", type=int, default=None, help="override the config's seed")
     p.add_argument("--no-figures", action="store_true", help="do not write figures")
@@ -325,7 +342,8 @@ def _cmd_paper(args: argparse.Namespace, argv: list[str]) -> int:
 
 # ----------------------------------------------------------------------------- sweep
 def _args_sweep(p: argparse.ArgumentParser) -> None:
-    p.add_argument("configs", nargs="+", help="config names or paths ('paper': tests 1-4)")
+    p.add_argument("configs", nargs="+",
+                   help="each " + config_help() + " ('paper': tests 1-4)")
     _common_run_args(p, Path("runs/sweep"))
     p.add_argument("--seeds", type=int, required=True, help="number of seeds")
     p.add_argument("--first-seed", type=int, default=0, help="first seed")
@@ -375,7 +393,7 @@ def _cmd_sweep(args: argparse.Namespace, argv: list[str]) -> int:
 # ----------------------------------------------------------------------------- compare
 def _args_compare(p: argparse.ArgumentParser) -> None:
     p.add_argument("config", nargs="?", default="test1",
-                   help="config to compare on (default test1)")
+                   help=config_help("config to compare on (default test1)"))
     p.add_argument("--out", type=Path, default=Path("runs/compare"), help="output dir")
     p.add_argument("--legs", type=int, default=4, help="legs per run")
     p.add_argument("--seeds", type=int, default=4, help="number of seeds")
@@ -439,7 +457,7 @@ def fusion_compare_main() -> int:
 
 # ----------------------------------------------------------------------------- plan
 def _args_plan(p: argparse.ArgumentParser) -> None:
-    p.add_argument("config", help="shipped config name or YAML path (path.kind shortest/suf)")
+    p.add_argument("config", help=config_help() + " (path.kind shortest/suf)")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--no-figures", action="store_true", help="do not write plan.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -721,6 +739,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _silence_stdout() -> None:
+    """Point stdout at ``os.devnull``, so that the exit's flush of a closed pipe is quiet.
+
+    What the Python docs recommend for ``BrokenPipeError`` (``signal`` module, "Note on
+    SIGPIPE"); a stdout without a file descriptor (a test's capture) is left alone.
+    """
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     os.environ.setdefault("MPLBACKEND", "Agg")
@@ -729,7 +762,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers = {cmd.name: cmd.run for cmd in COMMANDS}
     try:
         _compile_notice(args.command)
-        return handlers[args.command](args, ["python -m experiments", *args_list])
+        status = handlers[args.command](args, ["python -m experiments", *args_list])
+        sys.stdout.flush()  # a closed pipe fails here, not in the interpreter's exit
+        return status
+    except BrokenPipeError:  # stdout closed early (``schema | head``): end quietly
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_CONFIG

@@ -22,8 +22,10 @@ the estimation delay τ and the maintenance of the consensus between estimations
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
+import typing
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -901,8 +903,78 @@ def _format_validation_error(exc: pydantic.ValidationError, source: str) -> str:
         msg = msg[0].lower() + msg[1:] if msg else msg
         if err["type"] not in ("missing", "extra_forbidden", "value_error") and "input" in err:
             msg += f" (found {err['input']!r})"
+        if err["type"] == "extra_forbidden" and err["loc"]:
+            msg += did_you_mean(str(err["loc"][-1]), allowed_keys(err["loc"][:-1]))
         parts.append(f"{loc}: {msg}" if loc else msg)
     return f"{source}: " + "; ".join(parts)
+
+
+def did_you_mean(word: str, choices: typing.Iterable[str]) -> str:
+    """The suffix ``"; did you mean 'x'?"`` naming the choice closest to ``word``, or ``""``.
+
+    Parameters
+    ----------
+    word : str
+        What the user wrote (a key, a config name).
+    choices : iterable of str
+        What is allowed there.
+
+    Returns
+    -------
+    str
+        Empty when no choice is close (:func:`difflib.get_close_matches`); the choices
+        equally close (``test9``: ``test1`` ... ``test5``) are all named, in order.
+    """
+    options = list(dict.fromkeys(choices))
+    close = difflib.get_close_matches(word, options, n=len(options) or 1)
+    if not close:
+        return ""
+
+    def score(c: str) -> float:
+        return difflib.SequenceMatcher(None, word, c).ratio()
+
+    best = [c for c in options if c in close and score(c) == score(close[0])]
+    named = [repr(c) for c in best]
+    text = named[0] if len(named) == 1 else ", ".join(named[:-1]) + " or " + named[-1]
+    return f"; did you mean {text}?"
+
+
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    """The config model an annotation holds (itself, or inside ``Optional``/``list``/...)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        model = _model_in(arg)
+        if model is not None:
+            return model
+    return None
+
+
+def allowed_keys(loc: typing.Sequence[Any]) -> tuple[str, ...]:
+    """The keys a config allows at the key path ``loc`` (pydantic's ``loc``, list indices too).
+
+    Parameters
+    ----------
+    loc : sequence of str or int
+        The path of the section, e.g. ``("odometry", "true")``; ``()`` is the top level.
+
+    Returns
+    -------
+    tuple of str
+        The section's field names (``extends`` too at the top level); empty when the path
+        does not lead to a section.
+    """
+    model: type[BaseModel] | None = ExperimentConfig
+    for item in loc:
+        if isinstance(item, int):
+            continue
+        field = model.model_fields.get(str(item)) if model is not None else None
+        model = _model_in(field.annotation) if field is not None else None
+        if model is None:
+            return ()
+    assert model is not None
+    keys = tuple(model.model_fields)
+    return (*keys, "extends") if model is ExperimentConfig else keys
 
 
 def _validate(data: Any, source: str) -> ExperimentConfig:
@@ -922,10 +994,23 @@ def shipped_config_path(name: str) -> Path:
     return Path(str(ref))
 
 
-def _read_yaml(path: Path) -> Any:
+def _not_found(name: str, path: Path) -> str:
+    """``NAME: config file not found: PATH; expected ...`` with the shipped names, the closest."""
+    stem = Path(name).name.removesuffix(".yaml").removesuffix(".yml")
+    return (f"{name}: config file not found: {path}; expected a YAML path or a shipped config "
+            f"name ({', '.join(sorted(SHIPPED_CONFIGS))})" + did_you_mean(stem, SHIPPED_CONFIGS))
+
+
+def _read_yaml(path: Path, name: str | None = None) -> Any:
+    """The parsed file; ``name`` is the config as the user wrote it (for messages)."""
     if not path.exists():
-        raise ConfigError(f"config file not found: {path}")
-    return _string_keys(load_yaml(path))
+        raise ConfigError(_not_found(str(path) if name is None else name, path))
+    data = _string_keys(load_yaml(path))
+    if data is None:  # an empty file, only comments, or ``null``
+        blank = not path.read_text(encoding="utf-8", errors="replace").strip()
+        raise ConfigError(f"{path}: expected a mapping of config keys, found an empty file"
+                          + ("" if blank else " (only comments or null)"))
+    return data
 
 
 def _string_keys(value: Any) -> Any:
@@ -977,11 +1062,12 @@ def _resolve_source(source: str | Path) -> Path:
     return Path(text).expanduser().resolve()
 
 
-def _load_raw(path: Path, depth: int = 0) -> dict[str, Any]:
-    """Read a config file, applying ``extends`` (a shipped name or a path relative to it)."""
-    data = _read_yaml(path)
-    if data is None:
-        data = {}
+def _load_raw(path: Path, depth: int = 0, name: str | None = None) -> dict[str, Any]:
+    """Read a config file, applying ``extends`` (a shipped name or a path relative to it).
+
+    ``name`` is the file as the user wrote it (a message's first word when it is missing).
+    """
+    data = _read_yaml(path, name)
     if not isinstance(data, Mapping):
         raise ConfigError(
             f"{path}: expected a mapping at the top level, found {type(data).__name__}"
@@ -1006,7 +1092,7 @@ def _load_raw(path: Path, depth: int = 0) -> dict[str, Any]:
         else (path.parent / parent).resolve()
     )
     if not parent_path.is_file():
-        raise ConfigError(f"{path}: extends: config file not found: {parent_path}")
+        raise ConfigError(f"{path}: extends: " + _not_found(parent, parent_path))
     return _merge_config(_load_raw(parent_path, depth + 1), data)
 
 
@@ -1071,7 +1157,7 @@ def load_config(
     else:
         path = _resolve_source(source)
         label = str(source) if str(source) in SHIPPED_CONFIGS else str(path)
-        data = _load_raw(path)
+        data = _load_raw(path, name=str(source))
         base_dir = path.parent
     if overrides:
         data = _merge_config(data, overrides)

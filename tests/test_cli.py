@@ -217,3 +217,15 @@ def test_run_exit_status_says_collided_3_and_halted_safely_4(tmp_path):
     run = json.loads((tmp_path / "h" / "run.json").read_text())
     assert run["status"] == "halted_safely" and proc.returncode == 4, proc.stderr
     assert "halted_safely" in proc.stdout
+
+
+def test_a_closed_stdout_ends_quietly(tmp_path):
+    # `schema | head`: the reader leaves before the output is written
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
+    proc = subprocess.Popen([sys.executable, "-m", "experiments", "schema"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    proc.stdout.close()
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode in (0, 141), err
+    assert err.decode() == "", err

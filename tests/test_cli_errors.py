@@ -175,3 +175,34 @@ def test_plan_certifies_each_user_leg_and_names_the_one_that_clips_an_obstacle(
             assert c["min_clearance"] <= d + 1e-9, leg
     bad = next(k for k, c in enumerate(cert["certificates"]) if not c["certified"])
     assert not cert["certified"] and f"leg {bad + 1} (" in cert["reason"] and cert["reason"] in text
+
+
+def test_an_empty_config_file_is_one_line_and_exit_2(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = _cfg(tmp_path, "# nothing yet\n")
+    line = _one_line_error(capsys, ["run", str(cfg), "--out", str(tmp_path / "o")], EXIT_CONFIG)
+    assert line == (f"error: {cfg.resolve()}: expected a mapping of config keys, found an "
+                    "empty file (only comments or null)")
+    assert not (tmp_path / "o").exists()  # refused before anything runs
+
+
+def test_an_unknown_config_name_lists_the_shipped_ones(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str],
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    from experiments.config import SHIPPED_CONFIGS
+
+    monkeypatch.chdir(tmp_path)
+    line = _one_line_error(capsys, ["run", "test9", "--out", str(tmp_path / "o")], EXIT_CONFIG)
+    assert line.startswith("error: test9: config file not found: ")
+    assert all(name in line for name in SHIPPED_CONFIGS)
+    assert "did you mean 'test1', 'test2', 'test3', 'test4' or 'test5'?" in line
+
+
+def test_run_help_lists_every_shipped_config(capsys: pytest.CaptureFixture[str]) -> None:
+    from experiments.config import SHIPPED_CONFIGS
+
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--help"])
+    assert exc.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps the help
+    assert all(name in text for name in SHIPPED_CONFIGS)

@@ -164,3 +164,51 @@ def test_configs_are_frozen():
     cfg = load_config("test1")
     with pytest.raises(Exception, match="frozen"):
         cfg.legs = 3  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("body", ["", "\n  \n", "# only a comment\n", "null\n", "~\n"],
+                         ids=["empty", "blank", "comment", "null", "tilde"])
+def test_an_empty_config_file_is_refused_not_read_as_the_defaults(tmp_path, body):
+    p = _write(tmp_path, body)
+    with pytest.raises(ConfigError) as exc:
+        load_config(p)
+    assert str(exc.value).startswith(
+        f"{p.resolve()}: expected a mapping of config keys, found an empty file")
+
+
+def test_an_unknown_key_gets_the_closest_key_of_its_section(tmp_path):
+    p = _write(tmp_path, """
+        extends: default
+        odometry:
+          true:
+            systematic:
+              distanse_scale: 0.01
+        sensr: {}
+    """)
+    with pytest.raises(ConfigError) as exc:
+        load_config(p)
+    msg = str(exc.value)
+    assert "\n" not in msg
+    assert ("odometry.true.systematic.distanse_scale: extra inputs are not permitted; "
+            "did you mean 'distance_scale'?") in msg
+    assert "sensr: extra inputs are not permitted; did you mean 'sensor'?" in msg
+
+
+def test_a_missing_config_names_the_shipped_ones_and_the_closest(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ConfigError) as exc:
+        load_config("tset2")
+    msg = str(exc.value)
+    assert msg.startswith("tset2: config file not found: ")
+    assert all(name in msg for name in SHIPPED_CONFIGS)
+    assert msg.endswith("did you mean 'test2'?")
+    p = _write(tmp_path, "extends: defualt\n")
+    with pytest.raises(ConfigError, match=r"extends: defualt: config file not found: .*"
+                                          r"did you mean 'default'\?$"):
+        load_config(p)
+
+
+def test_the_shipped_config_names_are_the_package_data_configs():
+    folder = shipped_config_path("default").parent
+    files = {f.stem for f in folder.glob("*.yaml")} - {"paper_table1"}  # a table, not a config
+    assert set(SHIPPED_CONFIGS) == files
