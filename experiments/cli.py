@@ -43,7 +43,12 @@ failure (bad config or map, bad option, an ``--out`` that is a file or cannot be
 goal the planner cannot reach) prints one line on stderr and exits with status 2 (no
 traceback); a run that fails exits 1 and prints why. ``run`` exits 0 when the run completes,
 3 when the robot collides and 4 when the safety monitor halts it safely; ``paper``, ``sweep``
-and the other studies exit 0 on a study that completes, whatever its runs did.
+and the other studies exit 0 on a study that completes, whatever its runs did. A closed stdout
+(``schema | head``) ends quietly with status 141.
+
+Progress goes to stderr (``--no-progress``: none): on a terminal, tqdm bars with their totals and
+ETAs; otherwise whole lines (:class:`LineProgress`, no carriage returns), one per stage and one
+per leg of a run, or one at each tenth of a study's runs.
 
 Adding a subcommand: write ``_args_NAME(parser)`` and ``_cmd_NAME(args, argv) -> int`` and
 add one :class:`Command` line to :data:`COMMANDS`.
@@ -119,13 +124,19 @@ def _bar(enabled: bool, desc: str, unit: str, total: int | None = None):  # noqa
         return None
     from tqdm import tqdm
 
+    # tqdm's bar: n/total, elapsed<ETA and the rate once a total is known
     return tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
+
+
+def _seconds(t: float) -> str:
+    return f"{t:.1f} s" if t < 120 else f"{t / 60:.1f} min"
 
 
 class Progress:
     """A progress bar on stderr that a command feeds; nothing at all when disabled.
 
-    A context manager: the bar is closed on exit, also when the command fails.
+    A context manager: the bar is closed on exit, also when the command fails. With a total
+    (given here, by :meth:`start` or by ``step(total=...)``) tqdm shows it and an ETA.
     """
 
     def __init__(self, enabled: bool, desc: str, unit: str, total: int | None = None) -> None:
@@ -143,9 +154,21 @@ class Progress:
             self.bar.close()
             self.bar = None
 
-    def step(self, note: str = "", *, done: int | None = None,
-             total: int | None = None) -> None:
-        """One more item (or ``done`` items in all, of ``total``), with a note beside the bar."""
+    def start(self, total: int, done: int = 0) -> None:
+        """Set the total, with ``done`` items already done (a resumed run), printing nothing."""
+        if self.bar is None:
+            return
+        self.bar.total = total
+        self.bar.n = self.bar.last_print_n = done
+        self.bar.refresh()
+
+    def step(self, note: str = "", *, done: int | None = None, total: int | None = None,
+             key: str | None = None) -> None:
+        """One more item (or ``done`` items in all, of ``total``), with a note beside the bar.
+
+        ``key`` (the group of the item, e.g. its leg) is for :class:`LineProgress`.
+        """
+        del key
         if self.bar is None:
             return
         if total is not None:
@@ -160,9 +183,11 @@ class Progress:
 
 
 class LineProgress:
-    """Progress as lines on stderr (for a log, not a terminal): one at each tenth of the total.
+    """Progress as whole lines on stderr (for a log, not a terminal): no carriage returns.
 
-    The same interface as :class:`Progress` (a context manager with ``step`` and ``close``).
+    Items grouped by a ``key`` (a leg) give one line as each group ends (and one at
+    :meth:`close` for the last); otherwise a line at each tenth of the total. A line reads
+    ``[desc] done/total unit, elapsed, ETA ...``. The same interface as :class:`Progress`.
     """
 
     def __init__(self, desc: str, unit: str, total: int | None = None,
@@ -171,6 +196,9 @@ class LineProgress:
         self.stream = stream if stream is not None else sys.stderr
         self.done = 0
         self._said = -1
+        self._first = 0  # items done before this display started (a resumed run)
+        self._key: str | None = None
+        self._key_said = True
         self._t0 = time.perf_counter()
 
     def __enter__(self) -> LineProgress:
@@ -180,23 +208,43 @@ class LineProgress:
         self.close()
 
     def close(self) -> None:
-        """Nothing to close (each line is complete)."""
+        """The line of the last group, if it has not been said (each line is complete)."""
+        if self._key is not None and not self._key_said:
+            self._line(self._key)
+            self._key_said = True
 
-    def step(self, note: str = "", *, done: int | None = None,
-             total: int | None = None) -> None:
-        """One more item (or ``done`` in all, of ``total``); a line at each tenth."""
+    def start(self, total: int, done: int = 0) -> None:
+        """Set the total, with ``done`` items already done (a resumed run), printing nothing."""
+        self.total, self.done, self._first = total, done, done
+        self._said = 10 * done // total if total else -1
+
+    def _line(self, key: str | None = None, note: str = "") -> None:
+        elapsed = time.perf_counter() - self._t0
+        count = f"{self.done}/{self.total}" if self.total else f"{self.done}"
+        text = f"[{self.desc}]" + (f" {key}:" if key else "") + f" {count} {self.unit}, "
+        text += _seconds(elapsed)
+        ran = self.done - self._first
+        if self.total and 0 < ran and self.done < self.total:
+            text += f", ETA {_seconds(elapsed / ran * (self.total - self.done))}"
+        print(text + (f" ({note})" if note else ""), file=self.stream, flush=True)
+
+    def step(self, note: str = "", *, done: int | None = None, total: int | None = None,
+             key: str | None = None) -> None:
+        """One more item (or ``done`` in all, of ``total``) of group ``key``; maybe a line."""
         if total is not None:
             self.total = total
+        if key is not None:
+            if self._key is not None and key != self._key and not self._key_said:
+                self._line(self._key)  # the previous group ended with the previous item
+            if key != self._key:
+                self._key, self._key_said = key, False
         self.done = self.done + 1 if done is None else done
-        if not self.total:
+        if key is not None or not self.total:
             return
         tenth = 10 * self.done // self.total
         if tenth > self._said:
             self._said = tenth
-            extra = f" ({note})" if note else ""
-            print(f"[{self.desc}] {self.done}/{self.total} {self.unit}, "
-                  f"{time.perf_counter() - self._t0:.1f} s{extra}", file=self.stream,
-                  flush=True)
+            self._line(note=note)
 
 
 def progress_display(enabled: bool, desc: str, unit: str,
@@ -274,19 +322,24 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     out = output_dir(args.out if args.out is not None else Path("runs") / cfg.name)
     show = not args.no_progress
     stages = StageDisplay(sys.stderr, show)
-    bar = Progress(False, "", "")
+    bar: Progress | LineProgress = Progress(False, "", "")
 
     def on_stage(stage: str, detail: str) -> None:
         nonlocal bar
         bar.close()  # the tracking bar ends with its stage
         stages(stage, detail)
-        bar = Progress(show and stage == "tracking", "tracking", "wp")
+        bar = progress_display(show and stage == "tracking", "tracking", "waypoints")
+
+    def on_waypoint(leg: int, wp: int) -> None:
+        bar.step(f"leg={leg}, waypoint={wp}", key=f"leg {leg}/{cfg.legs}")
 
     try:
-        outcome = run_experiment(cfg, out, progress=lambda leg, wp: bar.step(
-                                     f"leg={leg}, waypoint={wp}"),
+        # off a terminal: no field bar (its stage is a line) and a line per leg
+        outcome = run_experiment(cfg, out, progress=on_waypoint,
                                  figures=False if args.no_figures else None, argv=argv,
-                                 resume=args.resume, on_stage=on_stage, field_progress=show)
+                                 resume=args.resume, on_stage=on_stage,
+                                 field_progress=show and sys.stderr.isatty(),
+                                 on_tracking=lambda total, done: bar.start(total, done))
     finally:
         bar.close()
         if stages.current is not None:
@@ -324,10 +377,11 @@ def _cmd_paper(args: argparse.Namespace, argv: list[str]) -> int:
 
     _positive(args.legs, "--legs")
     out = output_dir(args.out)
-    with Progress(not args.no_progress, "paper", "wp") as bar:
+    with progress_display(not args.no_progress, "paper", "waypoints") as bar:
         run = run_paper(out, legs=args.legs, seed=args.seed, figures=not args.no_figures,
                         progress=lambda test, leg, wp: bar.step(
-                            f"test={test}, leg={leg}, waypoint={wp}"), argv=argv)
+                            f"test={test}, leg={leg}, waypoint={wp}", key=f"{test} leg {leg}"),
+                        argv=argv)
     for name, o in run.outcomes.items():
         r = o.result
         coll = f" (collision on leg {r.collision.leg})" if r is not None and r.collision else ""
@@ -372,7 +426,8 @@ def _cmd_sweep(args: argparse.Namespace, argv: list[str]) -> int:
         names.extend(PAPER_TESTS if c == "paper" else [c])
     configs = [load_config(n) for n in names]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    with Progress(not args.no_progress, "sweep", "run", len(configs) * len(seeds)) as bar:
+    with progress_display(not args.no_progress, "sweep", "runs",
+                          len(configs) * len(seeds)) as bar:
         digests, aggs = run_sweep(
             configs, seeds, legs=args.legs, scheduler=args.scheduler, n_workers=args.workers,
             processes=not args.threads, progress=lambda done, total: bar.step(done=done),
@@ -410,7 +465,7 @@ def _cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     _positive(args.seeds, "--seeds")
     load_config(args.config)  # a bad config is reported before anything runs
     out = output_dir(args.out)
-    with Progress(not args.no_progress, "compare", "run",
+    with progress_display(not args.no_progress, "compare", "runs",
                   (3 + len(NOISE_MODELS) * len(COMPARED)) * args.seeds) as bar:
         data = run_comparison(out, legs=args.legs, seeds=range(args.seeds),
                               progress=bar.step, config=args.config, resume=args.resume)
@@ -519,19 +574,10 @@ def _cmd_compile(args: argparse.Namespace, argv: list[str]) -> int:
     from setfusion.caches import numba_cache_dir
     from setfusion.precompile import compile_kernels, warmups
 
-    bar = _bar(not args.no_progress, "compiling kernels", "step", len(warmups()))
     t0 = time.perf_counter()
-
-    def progress(name: str, seconds: float) -> None:
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix_str(name)
-
-    try:
-        failures = compile_kernels(progress=progress)
-    finally:
-        if bar is not None:
-            bar.close()
+    with progress_display(not args.no_progress, "compiling kernels", "steps",
+                          len(warmups())) as bar:
+        failures = compile_kernels(progress=lambda name, seconds: bar.step(name))
     for line in failures:
         print(f"not compiled: {line}", file=sys.stderr)
     print(f"kernels compiled or loaded in {time.perf_counter() - t0:.1f} s; cache: "
@@ -588,7 +634,7 @@ def _cmd_robustness(args: argparse.Namespace, argv: list[str]) -> int:
     for name in ("seeds", "legs", "workers"):
         _positive(getattr(args, name), f"--{name}")
     out = output_dir(args.out)
-    with Progress(not args.no_progress, "robustness", "run") as bar:
+    with progress_display(not args.no_progress, "robustness", "runs") as bar:
         data = run_robustness(out, seeds=range(args.seeds), legs=args.legs,
                               scheduler=args.scheduler, n_workers=args.workers,
                               progress=lambda done, total: bar.step(total=total), argv=argv,

@@ -660,6 +660,7 @@ def run_experiment(
     resume: bool = False,
     on_stage: StageCallback | None = None,
     field_progress: bool = False,
+    on_tracking: Callable[[int, int], None] | None = None,
 ) -> RunOutcome:
     """Run one experiment and write its outputs in ``out_dir``, as it goes.
 
@@ -683,6 +684,10 @@ def run_experiment(
         Told as the run enters each of :data:`STAGES` (progress displays).
     field_progress : bool
         A progress bar (cells/s) while the planner computes its field.
+    on_tracking : callable, optional
+        ``on_tracking(total, done)``, told as tracking starts: the waypoint visits the run makes
+        in all (legs × visits per leg) and those already done (a resumed run), so that a
+        progress display can show a total; ``progress(leg, waypoint)`` then follows each visit.
 
     Raises
     ------
@@ -743,6 +748,9 @@ def run_experiment(
         _stage(on_stage, "tracking",
                f"{config.legs} legs over {setup.waypoints.shape[0]} waypoints"
                + (f", resumed after leg {len(restored)}" if restored else ""))
+        if on_tracking is not None:
+            per_leg = max(setup.waypoints.shape[0] - 1, 0)
+            on_tracking(config.legs * per_leg, len(restored) * per_leg)
         result = simulate(setup, progress=progress, on_checkpoint=on_checkpoint,
                           resume_from=restored)
         stage = "report"
