@@ -525,8 +525,8 @@ def _cmd_plan(args: argparse.Namespace, argv: list[str]) -> int:
     cfg = load_config(args.config)
     out = output_dir(args.out)
     stages = StageDisplay(sys.stderr, not args.no_progress)
-    files = plan_only(cfg, out, figure=not args.no_figures, progress=not args.no_progress,
-                      on_stage=stages)
+    files = plan_only(cfg, out, figure=not args.no_figures,  # the field bar: a terminal's
+                      progress=not args.no_progress and sys.stderr.isatty(), on_stage=stages)
     if stages.current is not None:
         stages("finished")
     plan = json.loads(files["plan"].read_text(encoding="utf-8"))

@@ -90,3 +90,16 @@ def test_a_bar_on_a_terminal_shows_its_total_and_an_eta(monkeypatch: pytest.Monk
     text = err.getvalue()
     assert re.search(r"\d+/12 ", text), text
     assert re.search(r"\[\d\d:\d\d<\d\d:\d\d", text), text  # elapsed<ETA
+
+
+def test_plan_off_a_terminal_names_its_stages_without_a_field_bar(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from experiments.cli import EXIT_OK, main
+
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("extends: test1\npath:\n  planner:\n    resolution_xy: 12.0\n"
+                   "    resolution_theta_deg: 90.0\n    refine: false\n", encoding="utf-8")
+    assert main(["plan", str(cfg), "--out", str(tmp_path / "o"), "--no-figures"]) == EXIT_OK
+    err = capsys.readouterr().err
+    assert "\r" not in err and "SUF field" not in err, repr(err)
+    assert err.splitlines()[0].startswith("[computing the field] ")
