@@ -847,6 +847,44 @@ class ReplayConfig(_Model):
     global_mode: ReplayGlobalSettings = ReplayGlobalSettings()
 
 
+class MapOptionsConfig(_Model):
+    """How a ROS map file becomes the world model (:class:`setfusion.world.loader.MapOptions`).
+
+    A polygon map is read as drawn: these options change only a ROS ``map_server`` map. The
+    defaults suit a SLAM map: single-cell speckle dropped, the ring import at half a cell.
+
+    Attributes
+    ----------
+    min_obstacle_area : float
+        Speckle filter (in²): obstacles of a smaller area are dropped, and become free space
+        for the laser, the estimator and the collision model alike. Default 4 in², about one
+        5 cm cell: a SLAM map's isolated occupied cells.
+    simplify : float
+        The ring import's Douglas–Peucker tolerance, in cells (``[0, 1]``).
+    line_tolerance_cells : float, optional
+        Build the line map instead (:mod:`setfusion.world.linemap`): collinear wall pieces
+        merged at this Douglas–Peucker tolerance (cells, ``[0, 50]``); fewer, longer walls for
+        the field and the estimator. ``None`` (default): the ring import.
+    free_point : [x, y], optional
+        Region selection: keep the free region holding this point (inches, map frame);
+        default the largest one.
+    """
+
+    min_obstacle_area: NonNegFloat = 4.0
+    simplify: Annotated[float, Field(strict=True, ge=0.0, le=1.0, allow_inf_nan=False)] = 0.5
+    line_tolerance_cells: Annotated[float, Field(strict=True, ge=0.0, le=50.0,
+                                                 allow_inf_nan=False)] | None = None
+    free_point: tuple[FiniteFloat, FiniteFloat] | None = None
+
+    def to_options(self) -> Any:
+        """The loader's :class:`~setfusion.world.loader.MapOptions`."""
+        from setfusion.world.loader import MapOptions
+
+        fp = None if self.free_point is None else (self.free_point[0], self.free_point[1])
+        return MapOptions(min_obstacle_area=self.min_obstacle_area, simplify=self.simplify,
+                          line_tolerance=self.line_tolerance_cells, free_point=fp)
+
+
 class ExperimentConfig(_Model):
     """One experiment: everything a run of the path tracker needs.
 
@@ -860,6 +898,8 @@ class ExperimentConfig(_Model):
         The paper's test (1-4) whose Table 1 numbers are shown beside this run's.
     map : str
         A shipped map name (``"paper"``) or a path to a map YAML file.
+    map_options : MapOptionsConfig
+        How a ROS map file is imported (speckle filter, simplification, line map, region).
     robot, sensor, odometry, path, localization, delay, monitor, output
         See the respective models.
     replay : ReplayConfig
@@ -874,6 +914,7 @@ class ExperimentConfig(_Model):
     description: str = ""
     paper_test: Annotated[int, Field(strict=True, ge=1, le=4)] | None = None
     map: str = "paper"
+    map_options: MapOptionsConfig = MapOptionsConfig()
     robot: RobotConfig = RobotConfig()
     sensor: SensorConfig = SensorConfig()
     odometry: OdometryConfig = OdometryConfig()

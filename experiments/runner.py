@@ -133,7 +133,7 @@ def load_world(config: ExperimentConfig) -> WorldMap:
         ref = resources.files("setfusion.world") / "maps" / f"{config.map}.yaml"
         return load_map(Path(str(ref)))
     try:
-        return load_map(config.map)
+        return load_map(config.map, config.map_options.to_options())
     except SetFusionError as exc:  # the map loader's message already names the file
         raise ConfigError(f"{config.name}: map: {exc}") from None
 
@@ -181,6 +181,7 @@ def plan_key(config: ExperimentConfig) -> str:
     """What the field and graph depend on (map, sensor, robot, declared bounds, planner, ends)."""
     parts = {
         "map": config.map,
+        "map_options": config.map_options.model_dump(),
         "sensor": config.sensor.model_dump(),
         "radius": config.robot.radius,
         "declared": config.odometry.declared.model_dump(),

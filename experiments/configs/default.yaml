@@ -5,6 +5,11 @@
 name: default
 description: A disk robot with a full-circle laser and moderate odometry errors, C-estimator on the SUF path.
 map: paper                 # a shipped map name or a path to your map YAML (relative to this file)
+map_options:               # how a ROS map file is imported (a polygon map is read as drawn)
+  min_obstacle_area: 4.0   # in^2: smaller obstacles (SLAM speckle, ~one 5 cm cell) are dropped
+  simplify: 0.5            # cells: the ring import's Douglas-Peucker tolerance
+  line_tolerance_cells: null   # a number: the line map (collinear walls merged at it, in cells)
+  free_point: null         # [x, y] in inches: keep the free region holding it (default: largest)
 robot:
   model: nomad-200         # a disk that turns in place
   radius: 9.0              # must equal the map's robot_radius when the map gives one

@@ -227,6 +227,7 @@ def occupancy_to_map(
     simplify: float = 0.5,
     configurations: Mapping[str, Any] | None = None,
     robot_radius: float | None = None,
+    min_obstacle_area: float = 0.0,
 ) -> WorldMap:
     """Turn an occupancy grid into a :class:`~setfusion.world.maps.WorldMap` in inches.
 
@@ -244,6 +245,10 @@ def occupancy_to_map(
         Named poses ``(x, y, θ)`` in inches and radians, as for :class:`WorldMap`.
     robot_radius : float, optional
         As for :class:`WorldMap`.
+    min_obstacle_area : float
+        Obstacles (holes of the free region) of a smaller area (in²) are dropped as speckle
+        (default 0: none). A dropped obstacle is free space for everything: the ray casting,
+        the estimator and the collision model.
 
     Returns
     -------
@@ -260,6 +265,9 @@ def occupancy_to_map(
     """
     if not (0.0 <= simplify <= 1.0):
         raise ValidationError(f"simplify: expected a number in [0, 1] (cells), found {simplify}")
+    if not (math.isfinite(min_obstacle_area) and min_obstacle_area >= 0.0):
+        raise ValidationError(
+            f"min_obstacle_area: expected a number >= 0 (in²), found {min_obstacle_area}")
     regions = _free_polygons(grid.free)
     if not regions:
         raise ConfigError("image: expected at least one free cell, found none")
@@ -286,7 +294,7 @@ def occupancy_to_map(
     region = orient(max(region, key=lambda r: r.area), sign=1.0)
     boundary = Polygon(region.exterior)
     obstacles = [orient(Polygon(ring), sign=1.0) for ring in region.interiors]
-    obstacles = [o for o in obstacles if o.is_valid and o.area > 0]
+    obstacles = [o for o in obstacles if o.is_valid and o.area > max(0.0, min_obstacle_area)]
     return WorldMap(
         boundary,
         obstacles,
@@ -305,6 +313,7 @@ def load_ros_map(
     simplify: float = 0.5,
     configurations: Mapping[str, Any] | None = None,
     robot_radius: float | None = None,
+    min_obstacle_area: float = 0.0,
 ) -> WorldMap:
     """Load a ROS ``map_server`` map (YAML + PGM/PNG) as a polygon map in inches.
 
@@ -314,7 +323,7 @@ def load_ros_map(
         The map's YAML file (format in the module docstring).
     name : str, optional
         Map name (default: the YAML file's stem).
-    free_point, simplify, configurations, robot_radius
+    free_point, simplify, configurations, robot_radius, min_obstacle_area
         As for :func:`occupancy_to_map`.
 
     Raises
@@ -332,6 +341,7 @@ def load_ros_map(
             simplify=simplify,
             configurations=configurations,
             robot_radius=robot_radius,
+            min_obstacle_area=min_obstacle_area,
         )
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from exc
