@@ -38,6 +38,10 @@
   judged against its reference poses (``scans.jsonl`` as it goes, ``replay.json``,
   ``replay.md``, ``replay.png``; :mod:`experiments.replay`).
 
+* ``results [--out DIR] [--only NAME ...] [--check] [--sample K]`` — the shipped results
+  regenerated from their recorded command lines, with their provenance, or checked against a
+  re-run of their first seeds (:mod:`experiments.results`).
+
 ``CONFIG`` is a shipped name (``run --help`` lists them all) or a path. A user-caused
 failure (bad config or map, bad option, an ``--out`` that is a file or cannot be written, a
 goal the planner cannot reach) prints one line on stderr and exits with status 2 (no
@@ -551,6 +555,35 @@ def _cmd_schema(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------- results
+def _args_results(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, default=Path("docs/results"),
+                   help="the results folder (default docs/results)")
+    p.add_argument("--only", nargs="+", default=None, metavar="NAME",
+                   help="only these results (e.g. certified compare/test1)")
+    p.add_argument("--check", action="store_true",
+                   help="re-run the first --sample seeds of each result and compare its rows")
+    p.add_argument("--sample", type=int, default=1, help="seeds re-run by --check")
+
+
+def _cmd_results(args: argparse.Namespace, argv: list[str]) -> int:
+    from .results import check_results, regenerate
+
+    def say(line: str) -> None:
+        print(line, file=sys.stderr, flush=True)
+
+    if args.check:
+        problems = check_results(args.out, args.sample, say=say)
+        for line in problems:
+            print(f"differs: {line}")
+        if not problems:
+            print(f"every result in {args.out} reproduces its first {args.sample} seed(s)")
+        return EXIT_FAILED if problems else EXIT_OK
+    for folder in regenerate(args.out, args.only, say=say):
+        print(f"regenerated: {folder}")
+    return EXIT_OK
+
+
 # ----------------------------------------------------------------------------- cache
 def _args_cache(p: argparse.ArgumentParser) -> None:
     p.add_argument("--clear", action="store_true", help="delete both caches' files")
@@ -762,6 +795,8 @@ COMMANDS: tuple[Command, ...] = (
     Command("schema", "print the JSON schema of a config", _args_schema, _cmd_schema),
     Command("robustness", "the four tests over a grid of calibrated knobs", _args_robustness,
             _cmd_robustness),
+    Command("results", "regenerate the shipped results, or --check them", _args_results,
+            _cmd_results),
     Command("cache", "where the field and numba caches are, their sizes", _args_cache,
             _cmd_cache),
     Command("compile", "compile every kernel a run needs, now", _args_compile, _cmd_compile),

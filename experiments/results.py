@@ -1,0 +1,254 @@
+"""The shipped results: regenerated from their recorded command lines, and checked.
+
+``python -m experiments results [--out DIR] [--only NAME ...] [--check] [--sample K]``
+(``DIR`` defaults to ``docs/results``):
+
+* without ``--check``: every result of :data:`RESULTS` (or those named by ``--only``) is run
+  again, with the current code, into ``DIR/NAME``, by its command line (:class:`ResultSpec`);
+  each folder then holds ``provenance.json``: the command (``{out}`` for its folder, ``{seeds}``
+  for its seed count), the seeds, the git commit with its dirty flag, the digest of the package
+  source, the package versions, the wall time and when it was made;
+* with ``--check --sample K``: every result folder of ``DIR`` that holds a ``provenance.json``
+  is run again from *that* command with the first ``K`` seeds, into a temporary folder, and its
+  rows (:func:`result_rows`) are compared with the stored rows of those seeds, timings aside
+  (:data:`TIMING_KEY`). The first difference is named and the command exits 1; a folder
+  without ``provenance.json`` is not checkable (it was not made by this command) and exits 1
+  too, naming it.
+
+What a row is, per result: a line of ``runs.jsonl`` (the robustness and certified studies), or a
+seed's entry of ``comparison.json`` (``{section: {localizer: {seed: row}}}``, the comparisons).
+Numbers compare within ``1e-9 + 1e-6·|stored|``: the same code on another machine of the same
+kind gives the same rows to rounding.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from setfusion.errors import ConfigError
+
+from .persist import read_jsonl
+from .provenance import provenance
+from .report import package_versions, write_json
+
+__all__ = ["RESULTS", "ResultSpec", "check_results", "first_difference", "regenerate",
+           "result_rows", "write_provenance"]
+
+PROVENANCE = "provenance.json"
+"""The file of a result folder that records how it was made."""
+
+TIMING_KEY = re.compile(r"(seconds|_ms|_s|time|times|timings)$")
+"""Keys whose values are timings: never compared by ``--check``."""
+
+RTOL, ATOL = 1e-6, 1e-9
+"""How close a re-run number must be to the stored one: ``|a − b| ≤ ATOL + RTOL·|b|``."""
+
+
+@dataclass(frozen=True)
+class ResultSpec:
+    """One shipped result: its folder under ``DIR`` and the command that makes it.
+
+    Attributes
+    ----------
+    name : str
+        Folder name under ``DIR`` (may contain ``/``).
+    argv : tuple of str
+        The command after ``python``: ``{out}`` is replaced by the result's folder and
+        ``{seeds}`` by the seed count.
+    seeds : int
+        Seeds of the shipped result (seeds ``0 .. seeds − 1``).
+    rows : {"runs", "comparison"}
+        Where its rows are (:func:`result_rows`).
+    """
+
+    name: str
+    argv: tuple[str, ...]
+    seeds: int
+    rows: str
+
+    def command(self, out: Path, seeds: int) -> list[str]:
+        """The command line for ``out`` and ``seeds``."""
+        return [a.replace("{out}", str(out)).replace("{seeds}", str(seeds)) for a in self.argv]
+
+
+RESULTS: tuple[ResultSpec, ...] = (
+    ResultSpec("robustness", ("-m", "experiments", "robustness", "--seeds", "{seeds}", "--out",
+                              "{out}", "--no-progress"), 20, "runs"),
+    ResultSpec("certified", ("-m", "experiments.certified", "--configs", "test5",
+                             "certified_doors", "certified_pillars", "--seeds", "{seeds}",
+                             "--legs", "4", "--out", "{out}", "--quiet"), 50, "runs"),
+    ResultSpec("compare/test1", ("-m", "experiments", "compare", "test1", "--legs", "4",
+                                 "--seeds", "{seeds}", "--out", "{out}", "--no-progress"), 5,
+               "comparison"),
+    ResultSpec("compare/test3", ("-m", "experiments", "compare", "test3", "--legs", "4",
+                                 "--seeds", "{seeds}", "--out", "{out}", "--no-progress"), 5,
+               "comparison"),
+)
+"""The results shipped in ``docs/results`` that this command makes (seeded studies)."""
+
+
+def _spec(name: str) -> ResultSpec:
+    for s in RESULTS:
+        if s.name == name:
+            return s
+    names = ", ".join(s.name for s in RESULTS)
+    raise ConfigError(f"--only: expected one of {names}, found {name!r}")
+
+
+def _run(argv: Sequence[str]) -> float:
+    """Run ``python argv`` (this interpreter); its wall time. A failure is a ConfigError."""
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, *argv], capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        tail = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
+        raise ConfigError(f"python {' '.join(argv)}: exit {proc.returncode}: {tail}")
+    return time.perf_counter() - t0
+
+
+def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
+               say: Callable[[str], None] | None = None) -> list[Path]:
+    """Make every result of :data:`RESULTS` (or ``only``) in ``out_dir``; their folders.
+
+    Each folder's ``provenance.json`` records the command (placeholders kept), the seeds,
+    :func:`experiments.provenance.provenance` (commit, dirty flag, code digest), the versions
+    and the wall time. A result is written into a fresh temporary folder first and replaces
+    the old one only when its command succeeded: a failure keeps the shipped result.
+    """
+    specs = RESULTS if not only else tuple(_spec(n) for n in only)
+    root = Path(out_dir)
+    done = []
+    for spec in specs:
+        target = root / spec.name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=target.parent, prefix=".new-") as tmp:
+            fresh = Path(tmp) / "result"
+            if say is not None:
+                say(f"[results] {spec.name}: {' '.join(spec.command(target, spec.seeds))}")
+            seconds = _run(spec.command(fresh, spec.seeds))
+            write_provenance(fresh, spec.name, spec.argv, spec.seeds, seconds)
+            if target.exists():
+                target.rename(Path(tmp) / "old")  # removed with the temporary folder
+            fresh.rename(target)
+        done.append(target)
+    return done
+
+
+def write_provenance(folder: Path, name: str, argv: Sequence[str], seeds: int,
+                     seconds: float) -> Path:
+    """Write ``folder/provenance.json``: how the result in ``folder`` was made."""
+    path = folder / PROVENANCE
+    write_json(path, {
+        "name": name, "command": ["python", *argv], "seeds": seeds,
+        "provenance": provenance(), "versions": package_versions(), "wall_seconds": seconds,
+        "generated": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")})
+    return path
+
+
+# ----------------------------------------------------------------------------- rows
+def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str, Any]]:
+    """The rows of a result folder, keyed by what identifies them (their seed included).
+
+    ``kind = "runs"``: each line of ``runs.jsonl``, keyed by its non-numeric identity fields
+    (``name``, ``config``, ``map``, ``mode``) and ``seed``. ``kind = "comparison"``: each
+    ``comparison.json[section][localizer][seed]`` entry, keyed ``(section, localizer, seed)``.
+    """
+    f = Path(folder)
+    if kind == "runs":
+        out: dict[tuple[Any, ...], dict[str, Any]] = {}
+        for row in read_jsonl(f / "runs.jsonl"):
+            key = tuple((k, row[k]) for k in ("name", "config", "map", "mode") if k in row)
+            out[(*key, ("seed", int(row["seed"])))] = row
+        return out
+    if kind == "comparison":
+        data = json.loads((f / "comparison.json").read_text(encoding="utf-8"))
+        return {(section, loc, ("seed", int(seed))): row
+                for section, locs in data.items() if isinstance(locs, Mapping)
+                for loc, seeds in locs.items() if isinstance(seeds, Mapping)
+                for seed, row in seeds.items()
+                if isinstance(row, Mapping) and str(seed).lstrip("-").isdigit()}
+    raise ConfigError(f"rows: expected 'runs' or 'comparison', found {kind!r}")
+
+
+def _leaves(value: Any, path: str = "") -> Iterator[tuple[str, Any]]:
+    """``(key path, leaf)`` of a JSON value, timing keys left out."""
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            if not TIMING_KEY.search(str(k)):
+                yield from _leaves(v, f"{path}.{k}" if path else str(k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            yield from _leaves(v, f"{path}[{i}]")
+    else:
+        yield path, value
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, bool) or isinstance(b, bool) or not isinstance(a, (int, float)) \
+            or not isinstance(b, (int, float)):
+        return a == b
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return abs(a - b) <= ATOL + RTOL * abs(b)
+
+
+def first_difference(stored: Mapping[tuple[Any, ...], Mapping[str, Any]],
+                     rerun: Mapping[tuple[Any, ...], Mapping[str, Any]], seeds: int
+                     ) -> str | None:
+    """The first difference between the stored rows of seeds ``< seeds`` and the re-run's."""
+    for key in sorted(stored, key=repr):
+        if dict(key[-1:]).get("seed", 0) >= seeds:
+            continue
+        if key not in rerun:
+            return f"row {key}: stored, not made by the re-run"
+        a, b = dict(_leaves(rerun[key])), dict(_leaves(stored[key]))
+        for path in sorted(set(a) | set(b)):
+            if path not in a or path not in b or not _same(a[path], b[path]):
+                return (f"row {key}, {path}: stored {b.get(path, '(missing)')!r}, "
+                        f"re-run {a.get(path, '(missing)')!r}")
+    return None
+
+
+def check_results(root: str | Path, sample: int,
+                  say: Callable[[str], None] | None = None) -> list[str]:
+    """Re-run the first ``sample`` seeds of every result in ``root``; the problems found.
+
+    Returns an empty list when every result folder with a ``provenance.json`` reproduces its
+    stored rows and every shipped result of :data:`RESULTS` present in ``root`` has one.
+    """
+    if sample < 1:
+        raise ConfigError(f"--sample: expected an integer >= 1, found {sample}")
+    base = Path(root)
+    problems = []
+    for spec in RESULTS:
+        folder = base / spec.name
+        if not folder.is_dir():
+            continue
+        prov = folder / PROVENANCE
+        if not prov.is_file():
+            problems.append(f"{spec.name}: no {PROVENANCE}: not made by `results`, not checkable")
+            continue
+        record = json.loads(prov.read_text(encoding="utf-8"))
+        argv = list(record["command"][1:])
+        k = min(sample, int(record["seeds"]))
+        with tempfile.TemporaryDirectory(prefix="results-check-") as tmp:
+            rerun_dir = Path(tmp) / "result"
+            cmd = [a.replace("{out}", str(rerun_dir)).replace("{seeds}", str(k)) for a in argv]
+            if say is not None:
+                say(f"[results] check {spec.name}: first {k} seed(s)")
+            _run(cmd)
+            diff = first_difference(result_rows(folder, spec.rows),
+                                    result_rows(rerun_dir, spec.rows), k)
+        if diff is not None:
+            problems.append(f"{spec.name}: {diff}")
+    return problems

@@ -1,0 +1,88 @@
+"""``python -m experiments results``: shipped results regenerated and checked against re-runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from experiments.cli import EXIT_FAILED, EXIT_OK, main
+from experiments.results import RESULTS, check_results, first_difference, write_provenance
+
+ROOT = Path(__file__).resolve().parents[1]
+# a small certified study: one config, one mode, two seeds, one leg
+ARGV = ("-m", "experiments.certified", "--configs", "test5", "--modes", "random", "--seeds",
+        "{seeds}", "--legs", "1", "--out", "{out}", "--quiet")
+
+
+@pytest.fixture(scope="module")
+def shipped(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A results folder holding one small certified study and its provenance."""
+    root = tmp_path_factory.mktemp("results")
+    folder = root / "certified"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH",
+                                                                                   "")]))
+    cmd = [a.replace("{out}", str(folder)).replace("{seeds}", "2") for a in ARGV]
+    subprocess.run([sys.executable, *cmd], check=True, env=env, capture_output=True)
+    write_provenance(folder, "certified", ARGV, 2, 1.0)
+    return root
+
+
+@pytest.fixture(autouse=True)
+def _checkout_on_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT),
+                                                      os.environ.get("PYTHONPATH", "")]))
+
+
+def test_check_reproduces_a_result_and_names_an_altered_number(shipped: Path,
+                                                               tmp_path: Path) -> None:
+    assert check_results(shipped, 1) == []
+    assert main(["results", "--check", "--sample", "1", "--out", str(shipped)]) == EXIT_OK
+    altered = tmp_path / "altered"
+    (altered / "certified").mkdir(parents=True)
+    for f in (shipped / "certified").iterdir():
+        if f.is_file():
+            (altered / "certified" / f.name).write_bytes(f.read_bytes())
+    lines = (altered / "certified" / "runs.jsonl").read_text().splitlines()
+    rows = [json.loads(ln) for ln in lines]
+    seed0 = next(i for i, r in enumerate(rows) if r["seed"] == 0)
+    rows[seed0]["min_true_clearance"] += 0.5
+    (altered / "certified" / "runs.jsonl").write_text(
+        "\n".join(json.dumps(r) for r in rows) + "\n")
+    problems = check_results(altered, 1)
+    assert len(problems) == 1 and "min_true_clearance" in problems[0], problems
+    assert main(["results", "--check", "--sample", "1", "--out", str(altered)]) == EXIT_FAILED
+
+
+def test_a_result_without_provenance_is_not_checkable(shipped: Path, tmp_path: Path) -> None:
+    (tmp_path / "certified").mkdir()
+    (tmp_path / "certified" / "runs.jsonl").write_text(
+        (shipped / "certified" / "runs.jsonl").read_text())
+    [problem] = check_results(tmp_path, 1)
+    assert problem.startswith("certified: no provenance.json")
+
+
+def test_provenance_records_commit_digest_command_seeds_and_versions(shipped: Path) -> None:
+    record = json.loads((shipped / "certified" / "provenance.json").read_text())
+    assert record["command"] == ["python", *ARGV] and record["seeds"] == 2
+    assert len(record["provenance"]["code_digest"]) == 64
+    assert "commit" in record["provenance"] and record["versions"]["numpy"]
+
+
+def test_timings_are_not_compared_and_seeds_beyond_the_sample_are_not_read() -> None:
+    key0, key1 = (("config", "a"), ("seed", 0)), (("config", "a"), ("seed", 1))
+    stored = {key0: {"x": 1.0, "wall_seconds": 3.0, "cycle_ms": [1.0]}, key1: {"x": 5.0}}
+    assert first_difference(stored, {key0: {"x": 1.0 + 1e-12, "wall_seconds": 9.0,
+                                             "cycle_ms": [2.0]}}, 1) is None
+    assert "x" in (first_difference(stored, {key0: {"x": 1.1}}, 1) or "")
+    assert "not made by the re-run" in (first_difference(stored, {key0: {"x": 1.0}}, 2) or "")
+
+
+def test_every_shipped_result_has_a_spec_with_placeholders() -> None:
+    for spec in RESULTS:
+        assert "{out}" in spec.argv and "{seeds}" in spec.argv, spec.name
+        assert (ROOT / "docs" / "results" / spec.name).is_dir(), spec.name
