@@ -15,8 +15,11 @@
   without ``provenance.json`` is not checkable (it was not made by this command) and exits 1
   too, naming it.
 
-What a row is, per result: a line of ``runs.jsonl`` (the robustness and certified studies), or a
-seed's entry of ``comparison.json`` (``{section: {localizer: {seed: row}}}``, the comparisons).
+What a row is, per result: a line of ``runs.jsonl`` (the robustness and certified studies), a
+seed's entry of ``comparison.json`` (``{section: {localizer: {seed: row}}}``, the comparisons),
+or a scan's line of ``scans.jsonl`` (the real-data replays: each builds its map from the even
+scans of a shared log into ``map/`` first, and replays the odd ones; skipped where the log is
+not found).
 Numbers compare within ``1e-9 + 1e-6·|stored|``: the same code on another machine of the same
 kind gives the same rows to rounding.
 """
@@ -42,8 +45,8 @@ from .persist import read_jsonl
 from .provenance import provenance
 from .report import package_versions, write_json
 
-__all__ = ["RESULTS", "ResultSpec", "check_results", "first_difference", "regenerate",
-           "result_rows", "write_provenance"]
+__all__ = ["RESULTS", "ResultSpec", "check_results", "fill_real_block", "first_difference",
+           "real_results_block", "regenerate", "result_rows", "write_provenance"]
 
 PROVENANCE = "provenance.json"
 """The file of a result folder that records how it was made."""
@@ -76,10 +79,32 @@ class ResultSpec:
     argv: tuple[str, ...]
     seeds: int
     rows: str
+    before: tuple[str, ...] = ()
+    needs: str | None = None
 
     def command(self, out: Path, seeds: int) -> list[str]:
         """The command line for ``out`` and ``seeds``."""
-        return [a.replace("{out}", str(out)).replace("{seeds}", str(seeds)) for a in self.argv]
+        return _fill(self.argv, out, seeds)
+
+
+def _fill(argv: Sequence[str], out: Path, seeds: int) -> list[str]:
+    return [a.replace("{out}", str(out)).replace("{seeds}", str(seeds)) for a in argv]
+
+
+REAL_LOGS = Path(__file__).resolve().parents[2] / "shared" / "real" / "logs"
+"""Where the real logs of the replays are read (the CARMEN logs beside the checkout)."""
+
+
+def _replay(log: str, mode: str) -> ResultSpec:
+    """The replay of ``log`` in ``mode`` on the map built from its even scans (in the folder)."""
+    path = str(REAL_LOGS / f"{log}.log.gz")
+    return ResultSpec(
+        f"real/{log}-{mode}",
+        ("-m", "experiments", "replay", path, "--map", "{out}/map/map.yaml", "--out", "{out}",
+         "--mode", mode, "--split", "odd", "--no-progress"), 1, "replay",
+        before=("-m", "experiments", "map-from-log", path, "--split", "even", "--out",
+                "{out}/map"),
+        needs=path)
 
 
 RESULTS: tuple[ResultSpec, ...] = (
@@ -94,6 +119,7 @@ RESULTS: tuple[ResultSpec, ...] = (
     ResultSpec("compare/test3", ("-m", "experiments", "compare", "test3", "--legs", "4",
                                  "--seeds", "{seeds}", "--out", "{out}", "--no-progress"), 5,
                "comparison"),
+    *(_replay(log, mode) for log in ("intel", "aces") for mode in ("single", "track")),
 )
 """The results shipped in ``docs/results`` that this command makes (seeded studies)."""
 
@@ -133,23 +159,94 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=target.parent, prefix=".new-") as tmp:
             fresh = Path(tmp) / "result"
+            if spec.needs is not None and not Path(spec.needs).is_file():
+                if say is not None:
+                    say(f"[results] {spec.name}: skipped, {spec.needs} not found")
+                continue
             if say is not None:
                 say(f"[results] {spec.name}: {' '.join(spec.command(target, spec.seeds))}")
-            seconds = _run(spec.command(fresh, spec.seeds))
-            write_provenance(fresh, spec.name, spec.argv, spec.seeds, seconds)
+            seconds = _run_spec(spec.before, spec.argv, fresh, spec.seeds)
+            write_provenance(fresh, spec.name, spec.argv, spec.seeds, seconds, spec.before)
             if target.exists():
                 target.rename(Path(tmp) / "old")  # removed with the temporary folder
             fresh.rename(target)
         done.append(target)
+    doc = root.parent / "real_data.md"
+    if doc.is_file() and any(s.rows == "replay" for s in specs):
+        fill_real_block(doc, root)
     return done
 
 
+REAL_BLOCK = ("<!-- real-results:start -->", "<!-- real-results:end -->")
+"""The markers of the block of ``docs/real_data.md`` that :func:`real_results_block` fills."""
+
+_COLUMNS = (("containment", "containment", "pct"), ("informative", "informative", "pct"),
+            ("median_max_semi_axis_in", "median largest semi-axis (in)", ".3g"),
+            ("median_heading_halfwidth_deg", "median heading ± (°)", ".3g"),
+            ("median_error_in", "median centre error (in)", ".3g"),
+            ("cycle_ms_median", "median cycle (ms)", ".3g"),
+            ("longest_uninformative_run", "longest uninformative run", "d"))
+
+
+def _cell(value: Any, spec: str) -> str:
+    if value is None:
+        return "–"
+    if spec == "pct":
+        return f"{100.0 * float(value):.1f} %"
+    return f"{int(value)}" if spec == "d" else f"{float(value):{spec}}"
+
+
+def real_results_block(root: str | Path) -> str:
+    """The Markdown table of the real-data replays in ``root/real`` (from their ``replay.json``).
+
+    One row per replay and estimator, with the command that made it (from its
+    ``provenance.json``): what ``docs/real_data.md`` shows between :data:`REAL_BLOCK`.
+    """
+    base = Path(root)
+    head = "| replay | estimator | " + " | ".join(c[1] for c in _COLUMNS) + " |"
+    lines = [REAL_BLOCK[0],
+             "Generated by `python -m experiments results` from `docs/results/real/*/replay.json`"
+             " (do not edit by hand); each folder's `provenance.json` holds its commands, commit"
+             " and code digest.", "", head, "|" + "---|" * (len(_COLUMNS) + 2)]
+    for spec in RESULTS:
+        if spec.rows != "replay" or not (base / spec.name / "replay.json").is_file():
+            continue
+        data = json.loads((base / spec.name / "replay.json").read_text(encoding="utf-8"))
+        for est, summ in data["estimators"].items():
+            cells = " | ".join(_cell(summ.get(key), fmt) for key, _, fmt in _COLUMNS)
+            lines.append(f"| `{spec.name}` | {est} | {cells} |")
+    lines += ["", "Commands (`LOG` = the shared log, `DIR` = the result's folder):", "",
+              "```bash", "python -m experiments map-from-log LOG --split even --out DIR/map",
+              "python -m experiments replay LOG --map DIR/map/map.yaml --out DIR --mode MODE "
+              "--split odd", "```", REAL_BLOCK[1]]
+    return "\n".join(lines)
+
+
+def fill_real_block(doc: str | Path, root: str | Path) -> bool:
+    """Rewrite the block of ``doc`` between :data:`REAL_BLOCK`; whether it changed."""
+    path = Path(doc)
+    text = path.read_text(encoding="utf-8")
+    start, end = text.index(REAL_BLOCK[0]), text.index(REAL_BLOCK[1]) + len(REAL_BLOCK[1])
+    new = text[:start] + real_results_block(root) + text[end:]
+    if new != text:
+        path.write_text(new, encoding="utf-8")
+    return new != text
+
+
+def _run_spec(before: Sequence[str], argv: Sequence[str], out: Path, seeds: int) -> float:
+    """Run the preparing command (if any) and the command into ``out``; the wall time."""
+    out.mkdir(parents=True, exist_ok=True)
+    seconds = _run(_fill(before, out, seeds)) if before else 0.0
+    return seconds + _run(_fill(argv, out, seeds))
+
+
 def write_provenance(folder: Path, name: str, argv: Sequence[str], seeds: int,
-                     seconds: float) -> Path:
+                     seconds: float, before: Sequence[str] = ()) -> Path:
     """Write ``folder/provenance.json``: how the result in ``folder`` was made."""
     path = folder / PROVENANCE
     write_json(path, {
         "name": name, "command": ["python", *argv], "seeds": seeds,
+        "before": ["python", *before] if before else None,
         "provenance": provenance(), "versions": package_versions(), "wall_seconds": seconds,
         "generated": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")})
     return path
@@ -162,6 +259,8 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
     ``kind = "runs"``: each line of ``runs.jsonl``, keyed by its non-numeric identity fields
     (``name``, ``config``, ``map``, ``mode``) and ``seed``. ``kind = "comparison"``: each
     ``comparison.json[section][localizer][seed]`` entry, keyed ``(section, localizer, seed)``.
+    ``kind = "replay"``: each line of a replay's ``scans.jsonl``, keyed by the scan's index
+    (one seed, 0: a replay is re-run whole).
     """
     f = Path(folder)
     if kind == "runs":
@@ -177,7 +276,10 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
                 for loc, seeds in locs.items() if isinstance(seeds, Mapping)
                 for seed, row in seeds.items()
                 if isinstance(row, Mapping) and str(seed).lstrip("-").isdigit()}
-    raise ConfigError(f"rows: expected 'runs' or 'comparison', found {kind!r}")
+    if kind == "replay":
+        return {(("index", int(row["index"])), ("seed", 0)): row
+                for row in read_jsonl(f / "scans.jsonl")}
+    raise ConfigError(f"rows: expected 'runs', 'comparison' or 'replay', found {kind!r}")
 
 
 def _leaves(value: Any, path: str = "") -> Iterator[tuple[str, Any]]:
@@ -240,13 +342,16 @@ def check_results(root: str | Path, sample: int,
             continue
         record = json.loads(prov.read_text(encoding="utf-8"))
         argv = list(record["command"][1:])
+        before = list(record.get("before") or [None])[1:]
         k = min(sample, int(record["seeds"]))
+        if spec.needs is not None and not Path(spec.needs).is_file():
+            problems.append(f"{spec.name}: {spec.needs} not found, not checkable here")
+            continue
         with tempfile.TemporaryDirectory(prefix="results-check-") as tmp:
             rerun_dir = Path(tmp) / "result"
-            cmd = [a.replace("{out}", str(rerun_dir)).replace("{seeds}", str(k)) for a in argv]
             if say is not None:
                 say(f"[results] check {spec.name}: first {k} seed(s)")
-            _run(cmd)
+            _run_spec(before, argv, rerun_dir, k)
             diff = first_difference(result_rows(folder, spec.rows),
                                     result_rows(rerun_dir, spec.rows), k)
         if diff is not None:

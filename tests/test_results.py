@@ -84,5 +84,18 @@ def test_timings_are_not_compared_and_seeds_beyond_the_sample_are_not_read() -> 
 
 def test_every_shipped_result_has_a_spec_with_placeholders() -> None:
     for spec in RESULTS:
-        assert "{out}" in spec.argv and "{seeds}" in spec.argv, spec.name
+        assert any("{out}" in a for a in spec.argv), spec.name
+        if spec.rows != "replay":  # a replay is re-run whole: one seed
+            assert "{seeds}" in spec.argv, spec.name
         assert (ROOT / "docs" / "results" / spec.name).is_dir(), spec.name
+
+
+def test_the_real_data_page_shows_the_shipped_replays() -> None:
+    """docs/real_data.md's figures are the block generated from docs/results/real (no typing)."""
+    from experiments.results import REAL_BLOCK, real_results_block
+
+    text = (ROOT / "docs" / "real_data.md").read_text(encoding="utf-8")
+    start, end = text.index(REAL_BLOCK[0]), text.index(REAL_BLOCK[1]) + len(REAL_BLOCK[1])
+    block = real_results_block(ROOT / "docs" / "results")
+    assert text[start:end] == block
+    assert block.count("| `real/") == 3 * sum(1 for s in RESULTS if s.rows == "replay")
