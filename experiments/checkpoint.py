@@ -357,7 +357,7 @@ def checkpoint_to_json(cp: LegCheckpoint) -> dict[str, Any]:
         "reason": cp.reason, "where": dict(cp.where),
         "collision": None if c is None else {
             "leg": c.leg, "waypoint": c.waypoint, "position": _floats(c.position),
-            "true_pose": _floats(c.true_pose)},
+            "true_pose": _floats(c.true_pose), "obstacle": c.obstacle},
         "records": [_record_json(r) for r in cp.records],
         "certificates": [_certificate_json(x) for x in cp.certificates],
         "trajectory": _floats(cp.trajectory),
@@ -395,7 +395,8 @@ def checkpoint_from_json(d: Mapping[str, Any],
         c = d["collision"]
         collision = None if c is None else CollisionRecord(
             int(c["leg"]), int(c["waypoint"]), np.array(c["position"], dtype=np.float64),
-            np.array(c["true_pose"], dtype=np.float64))
+            np.array(c["true_pose"], dtype=np.float64),
+            None if c.get("obstacle") is None else int(c["obstacle"]))
         return LegCheckpoint(
             leg=int(d["leg"]), legs_completed=int(d["legs_completed"]), status=str(d["status"]),
             reason=str(d["reason"]), where={str(k): int(v) for k, v in d["where"].items()},

@@ -33,7 +33,7 @@ from .localizers import BASELINES, make_localizer
 from .persist import append_jsonl, atomic_write_text, read_jsonl
 from .provenance import check_code, provenance
 from .records import TrackerResult
-from .report import clean_json, paper_table1, table_markdown, write_json
+from .report import REPORT_DECIMALS, clean_json, paper_table1, table_markdown, write_json
 from .robustness import calibration_markdown
 from .runner import PathCache, RunOutcome, prepare, run_experiment, simulate
 from .sweep import RunDigest, digest
@@ -199,14 +199,15 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
     for fact, value in character.facts.items():
         shown = f"{value:.3g}" if isinstance(value, float) else str(value)
         lines.append(f"  - {fact}: {shown}")
-    lines += ["", "## Drift tables: this run, and the paper's Table 1", ""]
+    lines += ["", "## Drift tables: this run beside the paper's Table 1", ""]
     for name, o in outcomes.items():
         if o.result is None or o.setup is None:
             continue
         test = o.setup.config.paper_test
         lines.append(
             table_markdown(o.result, title=f"{name} ({o.setup.config.description})",
-                           paper=paper.get(test) if test else None)
+                           paper=paper.get(test) if test else None,
+                           decimals=REPORT_DECIMALS)
         )
     return "\n".join(lines) + "\n"
 

@@ -70,7 +70,7 @@ def draw_sets(
 
 
 def draw_collision(ax: Axes, pose: Any, radius: float | None, leg: int) -> None:
-    """The robot's disk where it hit an obstacle (and its centre)."""
+    """The robot's disk where it touched an obstacle or left the workspace (and its centre)."""
     from matplotlib.patches import Circle
 
     p = np.asarray(pose, dtype=float)

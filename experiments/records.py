@@ -2,7 +2,7 @@
 
 * :class:`WaypointRecord` — one visit of a waypoint (true pose, drift, the beliefs before and
   after the scan, the estimator's status);
-* :class:`CollisionRecord` — where the robot hit an obstacle;
+* :class:`CollisionRecord` — where the robot's disk touched an obstacle or left the workspace;
 * :class:`TrackerResult` — the whole run: status, records, motion certificates, trajectory.
 
 Notes
@@ -99,7 +99,7 @@ class WaypointRecord:
 
 @dataclass(frozen=True)
 class CollisionRecord:
-    """Where the robot hit an obstacle.
+    """Where the robot's disk touched an obstacle or left the workspace.
 
     Attributes
     ----------
@@ -111,12 +111,16 @@ class CollisionRecord:
         Robot centre at the first contact.
     true_pose : ndarray, shape (3,)
         Configuration at contact.
+    obstacle : int or None
+        Index of the obstacle the disk touched (into the map's obstacles), ``-1`` when it
+        reached the boundary's edge (left the workspace), ``None`` when not recorded.
     """
 
     leg: int
     waypoint: int
     position: FloatArray
     true_pose: Pose
+    obstacle: int | None = None
 
 
 @dataclass(frozen=True)

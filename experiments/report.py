@@ -10,8 +10,10 @@ Files written in a run's directory (see :func:`write_run_outputs`):
   ``legs_completed``, ``max_drift``. Deterministic: no timings, floats rounded to
   :data:`JSON_DIGITS` significant digits, so the same seed gives a byte-identical file;
 * ``timings.json`` — wall times (kept out of the summary);
-* ``table.md`` / ``table.csv`` — the drift table (rows waypoint, columns leg: drift rounded
-  to inches, ``C`` for a collision, ``x`` for not reached) beside the paper's Table 1.
+* ``table.md`` / ``table.csv`` — the drift table (rows waypoint, columns leg: drift in
+  inches, one decimal in ``table.md`` and whole inches in ``table.csv``; ``C`` for a
+  collision, ``x`` for not reached); ``table.md`` pairs each leg's column with the paper's
+  Table 1 and explains the symbols under the table.
 
 Notes
 -----
@@ -64,6 +66,9 @@ PACKAGES = (
 
 COLLISION_MARK = "C"
 NOT_REACHED_MARK = "x"
+REPORT_DECIMALS = 1
+"""Decimals of the drift in the Markdown tables of a run and of the paper report (the CSV
+keeps whole inches, the layout of the paper's transcription)."""
 
 
 # ----------------------------------------------------------------------------- JSON helpers
@@ -182,6 +187,7 @@ def summary_dict(result: TrackerResult, *, name: str = "", paper_test: int | Non
             "waypoint": c.waypoint,
             "position": c.position,
             "true_pose": c.true_pose,
+            "obstacle": c.obstacle,
         }
     drifts = result.drifts()
     return {
@@ -298,6 +304,26 @@ def paper_table1() -> dict[int, PaperTable]:
     return tables
 
 
+TABLE_LEGEND = (
+    "Drift in inches at each waypoint (rows) and leg (columns). `C`: the robot collided on "
+    "its way to that waypoint; `x`: the waypoint was not reached, after a collision, a safe "
+    "halt or a failure; a blank cell: the waypoint is not visited on that leg (a leg starts "
+    "at the waypoint where the previous one ended, which is recorded once); `·`: the table "
+    "has no such waypoint."
+)
+"""The symbols of the drift tables, printed under each table of a report."""
+
+ROW_MATCH_NOTE = (
+    "Rows are matched by waypoint index: this run's planner and the paper's place their "
+    "waypoints differently (and may place a different number of them), so a row pairs the "
+    "i-th waypoint of each path, not the same place."
+)
+"""How a run's table and the paper's are paired, printed under a side-by-side table."""
+
+MISSING_MARK = "·"
+"""A cell beyond the end of one of the two tables of a side-by-side grid."""
+
+
 def _grid_markdown(cells: list[list[str]], n_legs: int) -> list[str]:
     lines = ["| waypoint | " + " | ".join(f"leg {i + 1}" for i in range(n_legs)) + " |"]
     lines.append("|---:|" + "---:|" * n_legs)
@@ -307,28 +333,65 @@ def _grid_markdown(cells: list[list[str]], n_legs: int) -> list[str]:
     return lines
 
 
+def _cell(table: list[list[str]], w: int, leg: int) -> str:
+    """``table[w][leg]``, or :data:`MISSING_MARK` past the end of the table."""
+    if w >= len(table) or leg >= len(table[w]):
+        return MISSING_MARK
+    return table[w][leg]
+
+
+def _paired_grid_markdown(ours: list[list[str]], paper: list[list[str]],
+                          n_legs: int) -> list[str]:
+    """One grid whose columns pair ``this run | paper`` for every leg (rows by index)."""
+    head = " | ".join(f"leg {i + 1}: this run | leg {i + 1}: paper" for i in range(n_legs))
+    lines = [f"| waypoint | {head} |", "|---:|" + "---:|" * (2 * n_legs)]
+    for w in range(max(len(ours), len(paper))):
+        pairs = [f"{_cell(ours, w, k)} | {_cell(paper, w, k)}" for k in range(n_legs)]
+        lines.append(f"| {w + 1} | " + " | ".join(pairs) + " |")
+    return lines
+
+
 def table_markdown(
     result: TrackerResult, *, title: str = "", paper: PaperTable | None = None,
     decimals: int = 0,
 ) -> str:
-    """Markdown drift table of a run and, with ``paper``, the paper's table beside it.
+    """Markdown drift table of a run, side by side with the paper's with ``paper``.
 
-    Drift in inches (whole inches, or ``decimals`` decimals), ``C`` a collision, ``x`` not
-    reached, empty where the waypoint is not visited on that leg (section 5, Table 1's layout).
+    Parameters
+    ----------
+    result : TrackerResult
+        The run.
+    title : str, optional
+        A ``###`` heading above the table.
+    paper : PaperTable, optional
+        The paper's test to show beside the run: then one grid whose columns alternate
+        ``leg k: this run`` and ``leg k: paper``, rows matched by waypoint index (section 5,
+        Table 1's layout); the paper's cells are shown as transcribed (whole inches).
+    decimals : int, optional
+        Decimals of this run's drift (0: whole inches, halves up, as the paper's table).
+
+    Returns
+    -------
+    str
+        The caption, the grid and, under it, :data:`TABLE_LEGEND` (and with ``paper``
+        :data:`ROW_MATCH_NOTE`).
     """
     ours = drift_table(result, decimals=decimals)
     n_legs = max(result.legs, len(paper.cells[0]) if paper is not None else 0)
     lines = [f"### {title}", ""] if title else []
-    lines += [f"This run ({result.waypoints.shape[0]} waypoints):", ""]
-    lines += _grid_markdown(ours, n_legs)
-    if paper is not None:
+    m = result.waypoints.shape[0]
+    if paper is None:
+        lines += [f"This run ({m} waypoints):", ""]
+        lines += _grid_markdown(ours, n_legs)
+        lines += ["", TABLE_LEGEND]
+    else:
         lines += [
-            "",
-            f"The paper's Table 1, test {paper.test} (path {paper.path}, "
-            f"{len(paper.cells)} waypoints):",
+            f"This run ({m} waypoints) beside the paper's Table 1, test {paper.test} "
+            f"(path {paper.path}, {len(paper.cells)} waypoints):",
             "",
         ]
-        lines += _grid_markdown(paper.cells, n_legs)
+        lines += _paired_grid_markdown(ours, paper.cells, n_legs)
+        lines += ["", TABLE_LEGEND, ROW_MATCH_NOTE]
     return "\n".join(lines) + "\n"
 
 
@@ -370,7 +433,9 @@ def write_run_outputs(
     if tables:
         paper = paper_table1().get(paper_test) if paper_test is not None else None
         written["table_md"] = out_dir / "table.md"
-        atomic_write_text(written["table_md"], table_markdown(result, title=name, paper=paper))
+        atomic_write_text(written["table_md"],
+                          table_markdown(result, title=name, paper=paper,
+                                         decimals=REPORT_DECIMALS))
         written["table_csv"] = out_dir / "table.csv"
         atomic_write_text(written["table_csv"],
                           table_csv(result, test=paper_test or "", path=path_label))

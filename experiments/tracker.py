@@ -39,6 +39,7 @@ from setfusion._typing import FloatArray
 from setfusion.errors import SetFusionError, ValidationError
 from setfusion.sets import wrap_angle
 from setfusion.validation import check_shape
+from setfusion.world.maps import WorldMap
 from setfusion.world.odometry import MotionCommand
 
 from .checkpoint import LegCheckpoint, RunState
@@ -47,7 +48,35 @@ from .monitor import MotionAction, MotionCertificate, SafetyMonitor, command_tow
 from .records import HALT_REASON, CollisionRecord, TrackerResult, TrackerStatus, WaypointRecord
 from .robot import SimulatedRobot
 
-__all__ = ["PathTracker", "command_toward", "leg_order"]
+__all__ = ["PathTracker", "collision_reason", "command_toward", "leg_order"]
+
+
+def collision_reason(world: WorldMap, obstacle: int | None) -> str:
+    """The reason a run stopped on a collision, saying what the robot's disk touched.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map the robot drove on.
+    obstacle : int or None
+        The simulator's contact (:attr:`experiments.robot.CollisionEvent.obstacle`): an index
+        into ``world.obstacles``, ``-1`` for the boundary's edge, ``None`` when unknown.
+
+    Returns
+    -------
+    str
+        ``"the robot's disk touched obstacle 'NAME'"``, ``"the robot's disk left the
+        workspace (it reached the boundary's edge)"`` (a wall or not, see
+        ``world.boundary_visible``), or, when unknown, both possibilities.
+    """
+    if obstacle is None:
+        return "the robot's disk touched an obstacle or left the workspace"
+    if obstacle < 0:
+        edge = "the boundary wall" if world.boundary_visible else "the edge of the workspace"
+        return f"the robot's disk left the workspace (it reached {edge})"
+    names = list(world.obstacle_names)
+    name = names[obstacle] if obstacle < len(names) else str(obstacle)
+    return f"the robot's disk touched obstacle '{name}'"
 
 
 def leg_order(n_waypoints: int, leg: int) -> list[int]:
@@ -195,8 +224,11 @@ class PathTracker:
             arrived = self._face(arrived, index)
         if arrived is None:
             pose = self.robot.pose.copy()
-            state.collision = CollisionRecord(leg, index + 1, pose[:2].copy(), pose)
-            state.stop(TrackerStatus.COLLIDED, "the robot hit an obstacle", leg, index)
+            event = self.robot.collision
+            obstacle = None if event is None else int(event.obstacle)
+            state.collision = CollisionRecord(leg, index + 1, pose[:2].copy(), pose, obstacle)
+            state.stop(TrackerStatus.COLLIDED, collision_reason(self.robot.world, obstacle),
+                       leg, index)
             return False
         self._localize(leg, index, arrived)
         if self.progress is not None:

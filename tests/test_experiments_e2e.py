@@ -135,7 +135,15 @@ def test_paper_command_writes_the_four_tests_and_the_report(tmp_path):
         for f in ("summary.json", "run.json", "table.md", "table.csv"):
             assert (tmp_path / name / f).is_file()
     text = run.report.read_text()
-    assert text.count("The paper's Table 1, test") == 4
+    assert text.count("beside the paper's Table 1, test") == 4
+    # each drift table is one grid pairing this run and the paper, with its legend under it
+    header = "| waypoint | leg 1: this run | leg 1: paper |"
+    assert sum(ln.startswith(header) for ln in text.splitlines()) == 4
+    assert text.count("Rows are matched by waypoint index") == 4
+    assert text.count("`C`: the robot collided on its way to that waypoint") == 4
+    test1 = text.split("### test1", 1)[1].split("### ", 1)[0]
+    row1 = next(ln for ln in test1.splitlines() if ln.startswith("| 1 |"))
+    assert row1.split("|")[2].strip().count(".") == 1  # this run's drift with one decimal
     # the calibration is disclosed, measured over seeds, and the claims are labelled as its check
     assert "## Calibration" in text and "not independent evidence" in text
     assert "a check of the calibrated configuration" in text

@@ -92,8 +92,41 @@ def test_rounding_and_csv_layout():
     assert csv[1] == "9,z,1,1,2,"
     assert csv[3] == "9,z,3,1,2,C"
     assert csv[4] == "9,z,4,1,,x"
-    md = table_markdown(res, title="t", paper=paper_table1()[3])
-    assert "| 3 | 1 | 2 | C |" in md and "The paper's Table 1, test 3" in md
+    md = table_markdown(res, title="t")
+    assert "| 3 | 1 | 2 | C |" in md
+
+
+def test_markdown_table_pairs_this_run_and_the_paper_in_one_grid():
+    # one grid, not two stacked: a single header row naming this run and the paper for every
+    # leg, the paper's cells unchanged, this run with one decimal, the legend under it
+    res = _synthetic(4, 3, collision=(3, 3))
+    paper = paper_table1()[3]
+    md = table_markdown(res, title="t", paper=paper, decimals=1)
+    headers = [ln for ln in md.splitlines() if ln.startswith("| waypoint")]
+    assert len(headers) == 1
+    cols = [c.strip() for c in headers[0].strip("|").split("|")]
+    assert cols[1:] == [f"leg {k}: {who}" for k in range(1, 9) for who in ("this run", "paper")]
+    rows = [ln for ln in md.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert len(rows) == max(4, len(paper.cells))  # matched by index, to the longer table
+    first = [c.strip() for c in rows[0].strip("|").split("|")]
+    assert first[1:3] == ["1.1", paper.cells[0][0]] and first[3:5] == ["2.1", paper.cells[0][1]]
+    assert [first[2 * k + 2] for k in range(8)] == paper.cells[0]  # the paper's numbers
+    third = [c.strip() for c in rows[2].strip("|").split("|")]
+    assert third[5] == "C"  # leg 3, waypoint 3: collided
+    fifth = [c.strip() for c in rows[4].strip("|").split("|")]
+    assert fifth[1] == "·" and fifth[2] == paper.cells[4][0]  # past the end of this run's table
+    legend = md.split(rows[-1], 1)[1]
+    assert "`C`: the robot collided on its way to that waypoint" in legend
+    assert "`x`: the waypoint was not reached" in legend
+    assert "a blank cell: the waypoint is not visited on that leg" in legend
+    assert "Rows are matched by waypoint index" in legend
+    assert "beside the paper's Table 1, test 3 (path a, 7 waypoints)" in md
+
+
+def test_markdown_table_without_the_paper_has_the_legend_too():
+    md = table_markdown(_synthetic(3, 2), decimals=1)
+    assert "| 1 | 1.1 | 2.1 |" in md
+    assert "`C`: the robot collided" in md and "Rows are matched" not in md
 
 
 def test_clean_json_is_deterministic_and_plain():

@@ -13,7 +13,7 @@ from experiments.localizers import Belief, Correction, DeadReckoningLocalizer, m
 from experiments.report import drift_table
 from experiments.robot import OdometryErrorModel, SimulatedRobot
 from experiments.runner import prepare, simulate
-from experiments.tracker import PathTracker, command_toward, leg_order
+from experiments.tracker import PathTracker, collision_reason, command_toward, leg_order
 from setfusion.errors import SolverError, ValidationError
 from setfusion.world.laser import paper_sensor
 from setfusion.world.maps import load_paper_map
@@ -115,6 +115,32 @@ def test_collision_ends_the_run_and_is_recorded():
     assert (last.leg, last.waypoint) != (c.leg, c.waypoint)
     table = drift_table(result)
     assert table[c.waypoint - 1][c.leg - 1] == "C"
+
+
+def test_collision_reason_says_whether_an_obstacle_or_the_workspace_edge_was_touched():
+    # the simulator records what the disk touched (an obstacle's index, -1 the boundary):
+    # the run's reason names the obstacle, or says the robot left the workspace
+    world = load_paper_map()
+    target = world.obstacles[0].representative_point()
+    cases = {"obstacle": [[30.0, 62.0], [target.x, target.y]],
+             "boundary": [[30.0, 62.0], [-40.0, 62.0]]}
+    reasons = {}
+    for kind, wp in cases.items():
+        wp = np.array(wp)
+        robot = SimulatedRobot(world, paper_sensor(), np.array([*wp[0], 0.0]),
+                               OdometryErrorModel.zero(), seed=0)
+        result = PathTracker(robot, DeadReckoningLocalizer(OdometryErrorBounds.zero()),
+                             wp).run(1)
+        assert result.status == "collided", kind
+        reasons[kind] = (result.reason, result.collision.obstacle)
+    assert reasons["obstacle"][1] >= 0  # the first obstacle on the way
+    name = world.obstacle_names[reasons["obstacle"][1]]
+    assert reasons["obstacle"][0] == f"the robot's disk touched obstacle '{name}'"
+    assert reasons["boundary"][1] == -1
+    assert reasons["boundary"][0].startswith("the robot's disk left the workspace")
+    assert "hit an obstacle" not in reasons["boundary"][0]
+    assert collision_reason(world, None) == (
+        "the robot's disk touched an obstacle or left the workspace")
 
 
 @dataclass
