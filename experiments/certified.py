@@ -266,20 +266,38 @@ def summary_table(rows: Sequence[dict[str, Any]]) -> str:
     return cells_table(cell_summary(rows))
 
 
+def _completion_phrase(cells: Sequence[dict[str, Any]]) -> str:
+    """How many runs completed all their legs; a per-cell minimum only when it says more.
+
+    ``"all N runs completed all their legs"`` when every run did; otherwise the count and
+    fraction, followed by the cell with the fewest completions when the cells differ (a
+    "least in a cell" equal to the overall fraction, or of a single cell, says nothing).
+    """
+    runs = sum(c["runs"] for c in cells)
+    done = sum(c["all_legs_completed"] for c in cells)
+    if done == runs:
+        return f"all {runs} runs completed all their legs"
+    text = f"{done} of {runs} runs ({done / runs:.0%}) completed all their legs"
+    fractions = [c["all_legs_completed_fraction"] for c in cells]
+    if len(cells) > 1 and min(fractions) < max(fractions):
+        worst = min(cells, key=lambda c: c["all_legs_completed_fraction"])
+        text += (f", the fewest in {worst['config']} {worst['mode']}: "
+                 f"{worst['all_legs_completed']} of {worst['runs']} "
+                 f"({worst['all_legs_completed_fraction']:.0%})")
+    return text
+
+
 def headline(data: dict[str, Any]) -> str:
     """One sentence of a ``certified.json``: runs, collisions, safe halts, runs completed."""
     cells = data["cells"]
     runs = sum(c["runs"] for c in cells)
-    done = sum(c["all_legs_completed"] for c in cells)
     maps = sorted({c["map"] for c in cells})
-    worst = min(c["all_legs_completed_fraction"] for c in cells)
     return (f"{runs} runs ({data['seeds']} seeds × {len(data['modes'])} error modes × "
             f"{len(cells) // len(data['modes'])} configs, {data['legs']} legs each, maps "
             f"{', '.join(maps)}): {sum(c['collided'] for c in cells)} collisions, "
             f"{sum(c['halted_safely'] for c in cells)} safe halts, "
-            f"{sum(c['failed'] for c in cells)} failures; {done} runs "
-            f"({done / runs:.0%}) completed all their legs, at least {worst:.0%} in every "
-            f"cell; least guaranteed clearance of an executed motion "
+            f"{sum(c['failed'] for c in cells)} failures; {_completion_phrase(cells)}; "
+            f"least guaranteed clearance of an executed motion "
             f"{_fmt(_least([c['min_executed_clearance'] for c in cells]))} in.")
 
 

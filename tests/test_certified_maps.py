@@ -237,3 +237,27 @@ def test_shipped_sweep_results_are_the_numbers_in_the_docs() -> None:
     for r in rows:
         if r["min_executed_clearance"] is not None:  # None: no motion was executed
             assert r["min_true_clearance"] >= r["min_executed_clearance"], r
+
+
+def test_headline_states_a_per_cell_threshold_only_when_it_says_something() -> None:
+    """No "at least 100% in every cell": the least completed cell is named only when the
+    cells differ."""
+    from experiments.certified import headline
+
+    def cell(cfg: str, mode: str, done: int, runs: int = 10) -> dict:
+        return {"config": cfg, "map": "paper", "mode": mode, "runs": runs, "collided": 0,
+                "halted_safely": runs - done, "failed": 0, "all_legs_completed": done,
+                "all_legs_completed_fraction": done / runs, "min_executed_clearance": 1.0}
+
+    def data(*cells: dict) -> dict:
+        return {"cells": list(cells), "seeds": 10, "modes": ["random", "adversarial"],
+                "legs": 4}
+
+    full = headline(data(cell("a", "random", 10), cell("a", "adversarial", 10)))
+    assert "all 20 runs completed all their legs;" in full
+    assert "at least" not in full and "every cell" not in full and "fewest" not in full
+    same = headline(data(cell("a", "random", 8), cell("a", "adversarial", 8)))
+    assert "16 of 20 runs (80%) completed all their legs;" in same and "fewest" not in same
+    mixed = headline(data(cell("a", "random", 10), cell("a", "adversarial", 7)))
+    assert ("17 of 20 runs (85%) completed all their legs, the fewest in a adversarial: "
+            "7 of 10 (70%);") in mixed
