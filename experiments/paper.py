@@ -267,6 +267,20 @@ zero-mean noise), ``adversarial`` (each motion's odometry error is the corner of
 error box that brings the robot closest to an obstacle, see
 :func:`experiments.robot.adversarial_errors`; laser noise as shipped)."""
 
+NOISE_DEFINITIONS: dict[str, str] = {
+    "uniform": "zero-mean uniform odometry errors within the declared bounds (the shipped "
+               "random part only, no systematic bias); laser noise as shipped",
+    "biased": "the shipped odometry: floor-slope and heading-drift biases plus the uniform "
+              "part, all within the declared bounds; laser noise as shipped",
+    "biased+sensor": "the biased odometry, and every laser range reads long: a bias of "
+                     "0.4 in plus ±0.1 in of uniform noise (the same declared 0.5 in bound, "
+                     "but not zero-mean)",
+    "adversarial": "each motion's odometry error is the corner of the declared error box "
+                   "that brings the robot closest to an obstacle; laser noise as shipped",
+}
+"""What each scenario of :data:`NOISE_MODELS` does, printed where a comparison shows it."""
+
+
 COMPARED = ("c_estimator", "c_estimator/plain", "ekf/plain", "ekf/prior", "mcl",
             "dead_reckoning")
 """Localizers of the baseline comparison (see :data:`experiments.localizers.BASELINES`)."""
@@ -433,6 +447,11 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
     for kind, text in data["prior_knowledge"].items():
         lines.append(f"- `{kind}`: {text}")
     lines += [
+        "",
+        "Noise scenarios (the `noise` column), all within the declared error bounds:",
+        "",
+        *[f"- `{noise}`: {NOISE_DEFINITIONS.get(noise, 'not defined by this version')}"
+          for noise in data["baselines"]],
         "",
         "Estimator set: the C-estimator's consensus X̂; the EKF's 3σ ellipse × 3σ heading "
         "interval; the particle filter's hull of the particles × the arc of their headings "

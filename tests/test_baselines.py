@@ -143,6 +143,24 @@ def test_comparison_reports_misses_and_dead_reckoning_in_its_own_column():
     assert BASELINES["mcl"] in md and math.isfinite(float(mcl.split("|")[9]))
 
 
+def test_comparison_defines_every_noise_scenario_it_shows():
+    from experiments.paper import NOISE_DEFINITIONS, NOISE_MODELS
+
+    assert set(NOISE_DEFINITIONS) == set(NOISE_MODELS)  # every scenario has a definition
+    row = {"mean_position_error": 0.1, "max_position_error": 0.2, "mean_set_area": 1.0,
+           "max_drift": 0.5, "mean_estimate_ms": 3.0, "inside": 1, "with_set": 1}
+    shown = ("uniform", "biased+sensor")
+    data = {"legs": 1, "seeds": [0], "fusion": {}, "prior_knowledge": {},
+            "baselines": {noise: {"mcl": {0: row}} for noise in shown}}
+    lines = comparison_markdown(data).splitlines()
+    table = next(i for i, ln in enumerate(lines) if ln.startswith("| noise |"))
+    defined = [ln for ln in lines[:table] if ln.startswith("- `") and "`: " in ln]
+    assert [ln.split("`")[1] for ln in defined] == list(shown)
+    for noise in shown:
+        assert f"- `{noise}`: {NOISE_DEFINITIONS[noise]}" in lines
+    assert "- `adversarial`" not in lines  # only the scenarios shown
+
+
 def test_comparison_journals_each_run_and_resumes_without_rerunning(tmp_path):
     import json
 
