@@ -1,8 +1,8 @@
 """Figures of experiment runs (takes results as input; no algorithm imports this module).
 
 * :func:`plot_run_map` — the map, the path and its waypoints, the true trajectory, the
-  estimated location sets at the waypoints (markers for sets too small to see) and the
-  robot's disk at a collision; the legend outside the map;
+  estimated location sets at the waypoints (diamonds, in map units, for sets too small to
+  see) and the robot's disk at a collision or a safe halt; the legend outside the map;
 * :func:`plot_drift` — drift at every visited waypoint, leg by leg;
 * :func:`plot_drift_components` — the x and y components of the drift;
 * :func:`plot_sweep` — per-leg drift statistics of a sweep;
@@ -23,6 +23,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.patches import Polygon as MplPolygon
 
 from setfusion.plot_layout import outside_legend
 from setfusion.world.plotting import plot_map
@@ -32,6 +33,10 @@ from .records import TrackerResult
 SMALL_SET_FRACTION = 0.006
 """A set whose largest semi-axis is under this fraction of the map's size (about 1 in on the
 paper's 180 in map) is drawn as a marker: as an ellipse it would be an invisible dot."""
+
+MAX_WAYPOINT_LABELS = 40
+"""Waypoint numbers are written on the run map only for paths of at most this many
+waypoints (past that they pile up over the path)."""
 
 
 def draw_sets(
@@ -58,15 +63,48 @@ def draw_sets(
         ax.plot(np.r_[b[:, 0], b[0, 0]], np.r_[b[:, 1], b[0, 1]], color=color, lw=0.6,
                 zorder=5, label=label if drawn == 0 else None)
         drawn += 1
-    if small:
-        c = np.array(small)
-        ax.plot(c[:, 0], c[:, 1], "D", mfc="none", mec=color, ms=7, mew=1.2, zorder=7,
-                label=f"{label} smaller than {smallest:.2g} in (marker)")
+    for i, c in enumerate(small):
+        # a diamond in map units whose half-diagonal is the threshold: it covers no more than
+        # a set at the threshold would, so it scales with the map and never hides the path
+        ax.add_patch(MplPolygon(c + smallest * _DIAMOND, closed=True, facecolor="none",
+                                edgecolor=color, lw=0.9, zorder=7,
+                                label=None if i else f"{label} smaller than {smallest:.2g} in "
+                                "(diamond of that size)"))
     if skipped:
         total = sum(loc is not None for loc in sets)
         ax.plot([], [], color=color, lw=0.5, ls=":",
                 label=f"{skipped} of {total} sets larger than {largest:.0f} in (not drawn)")
     return len(small), skipped
+
+
+_DIAMOND = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+
+
+def draw_halt(ax: Axes, pose: Any, radius: float | None, where: Mapping[str, int]) -> None:
+    """The robot's disk where the safety monitor halted it, with a stop marker at its centre.
+
+    Parameters
+    ----------
+    ax : Axes
+        Where to draw.
+    pose : array_like, shape (3,)
+        The robot's true pose at the halt (the trajectory's last entry).
+    radius : float or None
+        The robot's radius; without one only the marker is drawn.
+    where : mapping
+        The run's ``where`` (``leg`` and ``waypoint`` it was heading for).
+    """
+    from matplotlib.patches import Circle
+
+    p = np.asarray(pose, dtype=float)
+    text = (f"halted safely (leg {where.get('leg', '?')}, toward waypoint "
+            f"{where.get('waypoint', '?')})")
+    if radius:
+        ax.add_patch(Circle((p[0], p[1]), radius, facecolor=(1.0, 0.55, 0.0, 0.25),
+                            edgecolor="darkorange", lw=1.5, zorder=8, label=text))
+        ax.plot(p[0], p[1], "8", color="darkorange", ms=6, zorder=9)
+    else:
+        ax.plot(p[0], p[1], "8", color="darkorange", ms=9, zorder=9, label=text)
 
 
 def draw_collision(ax: Axes, pose: Any, radius: float | None, leg: int) -> None:
@@ -91,8 +129,11 @@ def plot_run_map(
 
     The last ``max_sets`` estimated location sets are drawn, except those whose largest
     semi-axis exceeds ``max_set_fraction`` of the map's size (they would cover it); sets under
-    :data:`SMALL_SET_FRACTION` of the map's size are drawn as markers. A collision shows the
-    robot's disk (``robot_radius``, default the map's). The legend sits outside the map.
+    :data:`SMALL_SET_FRACTION` of the map's size are drawn as diamonds of that size (in map
+    units, so they scale with the map). A collision shows the robot's disk (``robot_radius``,
+    default the map's), a safe halt the disk where the monitor stopped the robot (status
+    ``halted_safely``, at ``where``). Waypoint numbers are written for paths of at most
+    :data:`MAX_WAYPOINT_LABELS` waypoints. The legend sits outside the map.
     """
     if ax is None:
         fig, ax = plt.subplots(figsize=(11, 6.5))
@@ -102,7 +143,7 @@ def plot_run_map(
     w = result.waypoints
     ax.plot(w[:, 0], w[:, 1], "o--", color="tab:green", lw=1, ms=4, label="path / waypoints",
             zorder=6)
-    for i, p in enumerate(w):
+    for i, p in enumerate(w if len(w) <= MAX_WAYPOINT_LABELS else []):
         ax.annotate(str(i + 1), (p[0], p[1]), fontsize=7, color="tab:green",
                     textcoords="offset points", xytext=(-8, -10))
     traj = result.trajectory
@@ -117,6 +158,10 @@ def plot_run_map(
         radius = robot_radius if robot_radius is not None else getattr(world, "robot_radius",
                                                                        None)
         draw_collision(ax, result.collision.true_pose, radius, result.collision.leg)
+    elif result.status == "halted_safely" and traj.size:
+        radius = robot_radius if robot_radius is not None else getattr(world, "robot_radius",
+                                                                       None)
+        draw_halt(ax, traj[-1], radius, result.where)
     pad = 0.08 * size
     ax.set_xlim(x0 - pad, x1 + pad)  # the map, not the (possibly huge) sets, sets the view
     ax.set_ylim(y0 - pad, y1 + pad)
@@ -142,10 +187,23 @@ def plot_drift(result: TrackerResult, *, ax: Axes | None = None, title: str = ""
     ax.plot(visits, result.drifts(), "o-", ms=3, lw=1, color="tab:red")
     for s in starts:
         ax.axvline(s - 0.5, color="0.8", lw=0.8)
+    _mark_stop(ax, result)
     ax.set_xlabel("waypoint visit (legs separated by lines)")
     ax.set_ylabel("drift (in)")
     ax.set_title(title or "drift per leg")
     return fig
+
+
+def _mark_stop(ax: Axes, result: TrackerResult) -> None:
+    """A vertical line after the last visit of a run that collided or halted safely."""
+    if result.status not in ("collided", "halted_safely"):
+        return
+    where = result.where
+    what = "collided" if result.status == "collided" else "halted safely"
+    ax.axvline(len(result.records) - 0.5, color="red" if result.collided else "darkorange",
+               lw=1.5, ls="--", label=f"{what} (leg {where.get('leg', '?')}, toward waypoint "
+               f"{where.get('waypoint', '?')})")
+    ax.legend(fontsize=8, loc="upper left")
 
 
 def plot_drift_components(
@@ -163,6 +221,7 @@ def plot_drift_components(
     ax.plot(visits, dy, "s-", ms=3, lw=1, label="|y| component")
     for s in starts:
         ax.axvline(s - 0.5, color="0.8", lw=0.8)
+    _mark_stop(ax, result)
     ax.set_xlabel("waypoint visit (legs separated by lines)")
     ax.set_ylabel("drift component (in)")
     ax.set_title(title or "x and y components of the drift")

@@ -23,9 +23,14 @@ if TYPE_CHECKING:
     from .laser import Scan
     from .maps import WorldMap
 
-__all__ = ["plot_map", "plot_paths", "plot_robot", "plot_scan"]
+__all__ = ["MAX_OBSTACLE_LABELS", "plot_map", "plot_paths", "plot_robot", "plot_scan"]
 
 _AREA_COLORS = ("#cfe8ff", "#ffe3c4", "#d9f2d0", "#f2d0ec")
+
+MAX_OBSTACLE_LABELS = 36
+"""Obstacle names are drawn only on maps with at most this many obstacles: past a few dozen
+(a building's SLAM map has about a hundred, many of them specks) the labels pile up into
+unreadable clusters that hide the map."""
 
 
 def _axes(ax: Axes | None) -> Axes:
@@ -43,6 +48,7 @@ def plot_map(
     show_normals: bool = False,
     show_names: bool = True,
     robot_radius: float | None = None,
+    max_names: int | None = MAX_OBSTACLE_LABELS,
 ) -> Axes:
     """Draw the boundary, the obstacles, the named areas and configurations.
 
@@ -56,8 +62,12 @@ def plot_map(
         What to draw; normals are the outward normals of the visible segments.
     robot_radius : float, optional
         Draw the robot's disk at each configuration (default: the map's ``robot_radius``).
+    max_names : int or None, optional
+        With ``show_names``, obstacle names are drawn only when the map has at most this many
+        obstacles (default :data:`MAX_OBSTACLE_LABELS`; ``None``: always).
     """
     ax = _axes(ax)
+    label_obstacles = show_names and (max_names is None or len(world.obstacles) <= max_names)
     if show_areas:
         for i, (name, area) in enumerate(world.areas.items()):
             xy = np.asarray(area.exterior.coords)
@@ -77,7 +87,7 @@ def plot_map(
         ax.add_patch(MplPolygon(xy, closed=True, facecolor="0.45" if seen else "0.85",
                                 edgecolor="k", lw=1.0, hatch=None if seen else "///",
                                 ls="-" if seen else "--", zorder=3))
-        if show_names:
+        if label_obstacles:
             c = poly.representative_point()
             # on a dark box: a name wider than its obstacle stays readable over any background
             ax.text(c.x, c.y, name, fontsize=7, color="w" if seen else "k", ha="center",
