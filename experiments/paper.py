@@ -33,7 +33,7 @@ from .localizers import BASELINES, make_localizer
 from .persist import append_jsonl, atomic_write_text, read_jsonl
 from .provenance import check_code, provenance
 from .records import TrackerResult
-from .report import clean_json, paper_table1, table_markdown, write_json
+from .report import REPORT_DECIMALS, clean_json, paper_table1, table_markdown, write_json
 from .robustness import calibration_markdown
 from .runner import PathCache, RunOutcome, prepare, run_experiment, simulate
 from .sweep import RunDigest, digest
@@ -199,14 +199,15 @@ def paper_report_markdown(outcomes: Mapping[str, RunOutcome], character: Charact
     for fact, value in character.facts.items():
         shown = f"{value:.3g}" if isinstance(value, float) else str(value)
         lines.append(f"  - {fact}: {shown}")
-    lines += ["", "## Drift tables: this run, and the paper's Table 1", ""]
+    lines += ["", "## Drift tables: this run beside the paper's Table 1", ""]
     for name, o in outcomes.items():
         if o.result is None or o.setup is None:
             continue
         test = o.setup.config.paper_test
         lines.append(
             table_markdown(o.result, title=f"{name} ({o.setup.config.description})",
-                           paper=paper.get(test) if test else None)
+                           paper=paper.get(test) if test else None,
+                           decimals=REPORT_DECIMALS)
         )
     return "\n".join(lines) + "\n"
 
@@ -265,6 +266,20 @@ but every beam reads long — the adversarial case for a filter that reads the b
 zero-mean noise), ``adversarial`` (each motion's odometry error is the corner of the declared
 error box that brings the robot closest to an obstacle, see
 :func:`experiments.robot.adversarial_errors`; laser noise as shipped)."""
+
+NOISE_DEFINITIONS: dict[str, str] = {
+    "uniform": "zero-mean uniform odometry errors within the declared bounds (the shipped "
+               "random part only, no systematic bias); laser noise as shipped",
+    "biased": "the shipped odometry: floor-slope and heading-drift biases plus the uniform "
+              "part, all within the declared bounds; laser noise as shipped",
+    "biased+sensor": "the biased odometry, and every laser range reads long: a bias of "
+                     "0.4 in plus ±0.1 in of uniform noise (the same declared 0.5 in bound, "
+                     "but not zero-mean)",
+    "adversarial": "each motion's odometry error is the corner of the declared error box "
+                   "that brings the robot closest to an obstacle; laser noise as shipped",
+}
+"""What each scenario of :data:`NOISE_MODELS` does, printed where a comparison shows it."""
+
 
 COMPARED = ("c_estimator", "c_estimator/plain", "ekf/plain", "ekf/prior", "mcl",
             "dead_reckoning")
@@ -432,6 +447,11 @@ def comparison_markdown(data: Mapping[str, Any]) -> str:
     for kind, text in data["prior_knowledge"].items():
         lines.append(f"- `{kind}`: {text}")
     lines += [
+        "",
+        "Noise scenarios (the `noise` column), all within the declared error bounds:",
+        "",
+        *[f"- `{noise}`: {NOISE_DEFINITIONS.get(noise, 'not defined by this version')}"
+          for noise in data["baselines"]],
         "",
         "Estimator set: the C-estimator's consensus X̂; the EKF's 3σ ellipse × 3σ heading "
         "interval; the particle filter's hull of the particles × the arc of their headings "
