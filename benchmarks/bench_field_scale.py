@@ -13,6 +13,8 @@ memory is ``resource.getrusage``'s ``ru_maxrss`` there), with README's own-lab l
 * ``paper``: the paper's 180 × 120 in map (24 segments);
 * ``depot``: the ROS map of the ``depot`` package (604 × 307 cells at 5 cm, 1,950 segments),
   path ``--depot`` (default ``/work/shared/real/rosmaps/depot/depot.yaml``);
+* ``depot-lines``: the same map imported with ``map_options`` ``min_obstacle_area: 4`` and
+  ``line_tolerance_cells: 1`` (the line map: collinear wall pieces merged);
 * ``warehouse``: depot's occupancy image tiled 2 (columns) × 4 (rows), 60 × 61 m, with a
   2 m doorway through every wall between two copies (:func:`warehouse_map`); ``--fraction F``
   computes the field over the lower ``F`` of its height only (a proportional fraction, for a
@@ -103,6 +105,10 @@ def load(name: str, depot: str, tmp: Path) -> Any:
         return load_paper_map()
     if name == "depot":
         return load_ros_map(depot)
+    if name == "depot-lines":  # the own-lab import with the line map (map_options)
+        from setfusion.world.loader import MapOptions, load_map
+
+        return load_map(depot, MapOptions(min_obstacle_area=4.0, line_tolerance=1.0))
     return warehouse_map(depot, tmp)
 
 
