@@ -8,7 +8,8 @@ A run journals one line per finished leg in ``legs.jsonl`` (:func:`leg_line`, ap
   exactly (JSON's shortest round-trip text of a double): the robot's true pose, odometer and
   random streams, the beliefs the next leg starts from (the consensus' ellipse with its
   Cholesky factor, the orientation arc, or the EKF's mean and covariance), the leg's records,
-  motion certificates and trajectory; no wall times, so a seed always gives the same state;
+  motion certificates, executed motions and trajectory; no wall times, so a seed always gives
+  the same state;
 * ``timings``: the wall times (the tracker's so far, each estimation's), for ``timings.json``;
 * ``provenance``: what the line belongs to: the digest of the resolved config and of each of
   its sections, the seed, the package versions, the code digest and git commit
@@ -42,7 +43,14 @@ from setfusion.sets import AngleInterval, Ellipsoid
 from .localizers import Belief
 from .monitor import MotionAction, MotionCertificate
 from .provenance import ResumeError, provenance
-from .records import CollisionRecord, TrackerResult, TrackerStatus, WaypointRecord
+from .records import (
+    CollisionRecord,
+    MotionKind,
+    MotionRecord,
+    TrackerResult,
+    TrackerStatus,
+    WaypointRecord,
+)
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -89,6 +97,8 @@ class LegCheckpoint:
         This leg's visits (the first leg's also holds the start's).
     certificates : tuple of MotionCertificate
         This leg's motion certificates.
+    motions : tuple of MotionRecord
+        This leg's executed motions.
     trajectory : ndarray, shape (T, 3)
         True configurations after this leg's motions (the first leg's starts at the start).
     predicted, estimated : Belief
@@ -112,6 +122,7 @@ class LegCheckpoint:
     estimated: Belief
     robot: dict[str, Any]
     seconds: float
+    motions: tuple[MotionRecord, ...] = ()
 
     @property
     def stopped(self) -> bool:
@@ -130,8 +141,9 @@ class RunState:
 
     Attributes
     ----------
-    records, certificates, trajectory : list
-        Every visit, motion certificate and true configuration so far, in order.
+    records, certificates, trajectory, motions : list
+        Every visit, motion certificate, true configuration and executed motion so far, in
+        order.
     predicted, estimated : Belief or None
         The maintained belief X̃ and the estimate X̂ the next motion starts from.
     status, reason, where, collision, legs_completed
@@ -154,8 +166,9 @@ class RunState:
     legs_completed: int = 0
     leg: int = 0
     seconds: float = 0.0
-    marks: tuple[int, int, int] = (0, 0, 0)
-    """Where this leg's records, certificates and trajectory start."""
+    motions: list[MotionRecord] = field(default_factory=list)
+    marks: tuple[int, int, int, int] = (0, 0, 0, 0)
+    """Where this leg's records, certificates, trajectory and motions start."""
 
     @classmethod
     def resumed(cls, checkpoints: Sequence[LegCheckpoint]) -> RunState:
@@ -179,8 +192,9 @@ class RunState:
             predicted=last.predicted, estimated=last.estimated,
             status=TrackerStatus(last.status), reason=last.reason, where=dict(last.where),
             collision=last.collision, legs_completed=last.legs_completed, leg=last.leg,
-            seconds=last.seconds)
-        state.marks = (len(state.records), len(state.certificates), len(state.trajectory))
+            seconds=last.seconds, motions=[m for cp in checkpoints for m in cp.motions])
+        state.marks = (len(state.records), len(state.certificates), len(state.trajectory),
+                       len(state.motions))
         return state
 
     @property
@@ -202,7 +216,7 @@ class RunState:
 
         ``robot`` is the robot's state, ``seconds`` this process's tracker wall time so far.
         """
-        r0, c0, t0 = self.marks
+        r0, c0, t0, m0 = self.marks
         if not self.stopped:
             self.legs_completed = leg
         assert self.predicted is not None and self.estimated is not None
@@ -212,9 +226,10 @@ class RunState:
             records=tuple(self.records[r0:]), certificates=tuple(self.certificates[c0:]),
             trajectory=np.array(self.trajectory[t0:]).reshape(-1, 3),
             predicted=self.predicted, estimated=self.estimated, robot=robot,
-            seconds=self.seconds + seconds)
+            seconds=self.seconds + seconds, motions=tuple(self.motions[m0:]))
         self.leg = leg
-        self.marks = (len(self.records), len(self.certificates), len(self.trajectory))
+        self.marks = (len(self.records), len(self.certificates), len(self.trajectory),
+                      len(self.motions))
         return cp
 
     def result(self, waypoints: FloatArray, legs: int, localizer: str,
@@ -225,7 +240,8 @@ class RunState:
             waypoints=waypoints.copy(), legs=legs, legs_completed=self.legs_completed,
             records=tuple(self.records), collision=self.collision,
             trajectory=np.array(self.trajectory), localizer=localizer,
-            seconds=self.seconds + seconds, certificates=tuple(self.certificates))
+            seconds=self.seconds + seconds, certificates=tuple(self.certificates),
+            motions=tuple(self.motions))
 
 
 # ----------------------------------------------------------------------------- sets, beliefs
@@ -340,6 +356,17 @@ def _certificate(d: Mapping[str, Any]) -> MotionCertificate:
                              bool(d["executed"]))
 
 
+def _motion_json(m: MotionRecord) -> dict[str, Any]:
+    return {"kind": m.kind.value, "leg": m.leg, "waypoint": m.waypoint,
+            "certificate": None if m.certificate is None else _certificate_json(m.certificate)}
+
+
+def _motion(d: Mapping[str, Any]) -> MotionRecord:
+    c = d["certificate"]
+    return MotionRecord(MotionKind(d["kind"]), int(d["leg"]), int(d["waypoint"]),
+                        None if c is None else _certificate(c))
+
+
 def checkpoint_to_json(cp: LegCheckpoint) -> dict[str, Any]:
     """A :class:`LegCheckpoint` as JSON-ready data, every float exact.
 
@@ -360,6 +387,7 @@ def checkpoint_to_json(cp: LegCheckpoint) -> dict[str, Any]:
             "true_pose": _floats(c.true_pose)},
         "records": [_record_json(r) for r in cp.records],
         "certificates": [_certificate_json(x) for x in cp.certificates],
+        "motions": [_motion_json(m) for m in cp.motions],
         "trajectory": _floats(cp.trajectory),
         "predicted": _belief_json(cp.predicted), "estimated": _belief_json(cp.estimated),
         "robot": cp.robot,
@@ -404,7 +432,8 @@ def checkpoint_from_json(d: Mapping[str, Any],
             certificates=tuple(_certificate(x) for x in d["certificates"]),
             trajectory=np.array(d["trajectory"], dtype=np.float64).reshape(-1, 3),
             predicted=_belief(d["predicted"]), estimated=_belief(d["estimated"]),
-            robot=dict(d["robot"]), seconds=float(t.get("tracker_seconds", 0.0)))
+            robot=dict(d["robot"]), seconds=float(t.get("tracker_seconds", 0.0)),
+            motions=tuple(_motion(m) for m in d["motions"]))
     except KeyError as exc:
         raise CheckpointError(f"state: expected key {exc.args[0]!r}, found none") from None
     except (TypeError, ValueError) as exc:  # toolkit validation errors subclass ValueError

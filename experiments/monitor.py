@@ -11,7 +11,10 @@
 
 What the tracker does with a refusal (localize again, then move to an intermediate waypoint,
 then halt safely) is its :meth:`~experiments.tracker.PathTracker._goto`; every motion it
-considered is recorded as a :class:`MotionCertificate`.
+considered is recorded as a :class:`MotionCertificate`. A sensing turn (the turn in place at a
+waypoint to its sensing heading, a command of distance 0) is certified like any other motion:
+the simulator may translate the robot on it by up to the declared distance noise, and
+:func:`~planning.certify.certify_motion` sweeps that arc (lengths in ``[−η_d, η_d]``).
 
 Notes
 -----
@@ -52,6 +55,8 @@ class MotionAction(StrEnum):
     """The motion toward the next waypoint, certified after localizing again."""
     INTERMEDIATE = "intermediate"
     """A motion to an inserted intermediate waypoint on the way to the next one."""
+    SENSING_TURN = "sensing_turn"
+    """A turn in place at a waypoint to its sensing heading (a command of distance 0)."""
     REFUSED = "refused"
     """No motion certified: the robot halted (the motion was not executed)."""
 

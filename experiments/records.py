@@ -3,6 +3,8 @@
 * :class:`WaypointRecord` — one visit of a waypoint (true pose, drift, the beliefs before and
   after the scan, the estimator's status);
 * :class:`CollisionRecord` — where the robot hit an obstacle;
+* :class:`MotionRecord` — one executed motion (a turn, a drive or a sensing turn) and its
+  certificate;
 * :class:`TrackerResult` — the whole run: status, records, motion certificates, trajectory.
 
 Notes
@@ -22,9 +24,10 @@ import numpy as np
 from setfusion._typing import FloatArray, Pose
 
 from .localizers import Belief
-from .monitor import MotionCertificate
+from .monitor import MotionAction, MotionCertificate
 
-__all__ = ["HALT_REASON", "CollisionRecord", "TrackerResult", "TrackerStatus", "WaypointRecord"]
+__all__ = ["HALT_REASON", "CollisionRecord", "MotionKind", "MotionRecord", "TrackerResult",
+           "TrackerStatus", "WaypointRecord"]
 
 
 class TrackerStatus(StrEnum):
@@ -42,6 +45,60 @@ class TrackerStatus(StrEnum):
 
 HALT_REASON = "halted safely: uncertainty too large to proceed"
 """The reason of a run the safety monitor stopped (a distinct, reported outcome)."""
+
+
+class MotionKind(StrEnum):
+    """What one executed motion of the robot was."""
+
+    TURN = "turn"
+    """The turn in place that starts a drive command (toward a waypoint)."""
+    DRIVE = "drive"
+    """The straight drive of a command (an arc under the heading drift)."""
+    SENSING_TURN = "sensing_turn"
+    """A turn in place at a waypoint to its sensing heading (a command of distance 0)."""
+
+
+@dataclass(frozen=True)
+class MotionRecord:
+    """One motion the robot executed, with the certificate that covered it.
+
+    Attributes
+    ----------
+    kind : MotionKind
+        A drive command is recorded as a ``turn`` (when its turn is not zero) then a
+        ``drive``; a sensing turn as one ``sensing_turn``.
+    leg, waypoint : int
+        Leg (1-based) and the waypoint (1-based) the robot was heading for (for a sensing
+        turn, the waypoint it turns at).
+    certificate : MotionCertificate or None
+        The certificate of the command the motion belongs to; ``None`` without a monitor (or
+        with a recording monitor and a localizer that holds no guaranteed set).
+
+    Notes
+    -----
+    A turn and the drive that follows it are one command and share one certificate
+    (:func:`planning.certify.certify_motion`): its swept set covers every arc length in
+    ``[min(0, s₋), max(0, s₊)]``, so the positions during the turn (arc length 0) too.
+    """
+
+    kind: MotionKind
+    leg: int
+    waypoint: int
+    certificate: MotionCertificate | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready data (``summary.json``'s ``motions[]``)."""
+        c = self.certificate
+        return {"kind": self.kind.value, "leg": self.leg, "waypoint": self.waypoint,
+                "certificate": None if c is None else {
+                    "certified": bool(c.certified), "min_clearance": float(c.min_clearance)}}
+
+
+def motion_kinds(action: MotionAction, turn: float) -> tuple[MotionKind, ...]:
+    """The motions a command executed for ``action`` makes (its turn angle ``turn``)."""
+    if action is MotionAction.SENSING_TURN:
+        return (MotionKind.SENSING_TURN,)
+    return (MotionKind.TURN, MotionKind.DRIVE) if turn != 0.0 else (MotionKind.DRIVE,)
 
 
 
@@ -152,6 +209,9 @@ class TrackerResult:
     certificates : tuple of MotionCertificate
         Every motion's certificate, in order (empty without a
         :class:`~experiments.monitor.SafetyMonitor`).
+    motions : tuple of MotionRecord
+        Every motion the robot executed, in order, with its certificate (``None`` without a
+        monitor).
     """
 
     status: TrackerStatus
@@ -166,6 +226,7 @@ class TrackerResult:
     localizer: str
     seconds: float = 0.0
     certificates: tuple[MotionCertificate, ...] = ()
+    motions: tuple[MotionRecord, ...] = ()
 
     @property
     def collided(self) -> bool:

@@ -44,7 +44,15 @@ from setfusion.world.odometry import MotionCommand
 from .checkpoint import LegCheckpoint, RunState
 from .localizers import Belief, Localizer
 from .monitor import MotionAction, MotionCertificate, SafetyMonitor, command_toward
-from .records import HALT_REASON, CollisionRecord, TrackerResult, TrackerStatus, WaypointRecord
+from .records import (
+    HALT_REASON,
+    CollisionRecord,
+    MotionRecord,
+    TrackerResult,
+    TrackerStatus,
+    WaypointRecord,
+    motion_kinds,
+)
 from .robot import SimulatedRobot
 
 __all__ = ["PathTracker", "command_toward", "leg_order"]
@@ -97,7 +105,13 @@ class PathTracker:
     safety monitor is ``docs/certified_motion.md``'s: before each motion the set held is
     swept along it (:func:`planning.certify.certify_motion`); if it does not certify, the
     robot localizes again, else moves to an intermediate waypoint whose motion certifies
-    (bisection toward the waypoint), else halts safely.
+    (bisection toward the waypoint), else halts safely. Sensing turns (the turns in place to
+    ``sensing_headings``, at the start too) are certified in the same way from the set held
+    on arrival: a turn in place may translate the robot by up to the declared distance noise
+    η_d, and the certificate sweeps arc lengths in ``[−η_d, η_d]``; one that does not
+    certify is not executed: the robot scans at its arrival heading and halts safely. Every
+    executed motion is recorded (:class:`~experiments.records.MotionRecord`, in
+    ``TrackerResult.motions``) with its certificate, ``None`` without a monitor.
     """
 
     robot: SimulatedRobot
@@ -153,8 +167,13 @@ class PathTracker:
         try:
             if not resume:  # the start: localize there, facing its sensing heading
                 start = self.localizer.initial(self.robot.pose.copy())
-                faced = self._face(start, 0)  # a disk turning in place cannot collide
-                self._localize(1, 0, start if faced is None else faced)
+                faced, halted = self._face(start, 1, 0)
+                if faced is None and not halted:  # the turn's translation hit something
+                    self._collided(1, 0)
+                else:
+                    self._localize(1, 0, start if faced is None else faced)
+                    if halted:
+                        self._halt_turn(1, 0)
             first = legs + 1 if state.stopped else state.leg + 1  # a stopped run stays stopped
             for leg in range(first, legs + 1):
                 for index in leg_order(self.waypoints.shape[0], leg)[1:]:
@@ -191,14 +210,17 @@ class PathTracker:
                 f"{refused[-1].min_clearance:.2f} in)")
             state.stop(TrackerStatus.HALTED_SAFELY, why, leg, index)
             return False
+        turn_halted = False
         if arrived is not None:
-            arrived = self._face(arrived, index)
+            faced, turn_halted = self._face(arrived, leg, index)
+            arrived = arrived if turn_halted else faced
         if arrived is None:
-            pose = self.robot.pose.copy()
-            state.collision = CollisionRecord(leg, index + 1, pose[:2].copy(), pose)
-            state.stop(TrackerStatus.COLLIDED, "the robot hit an obstacle", leg, index)
+            self._collided(leg, index)
             return False
         self._localize(leg, index, arrived)
+        if turn_halted:  # scanned at the arrival heading; the sensing turn did not certify
+            self._halt_turn(leg, index)
+            return False
         if self.progress is not None:
             self.progress(leg, index + 1)
         return True
@@ -230,18 +252,48 @@ class PathTracker:
         ))
         self._state.predicted, self._state.estimated = predicted, correction.belief
 
-    def _face(self, belief: Belief, index: int) -> Belief | None:
-        """Turn in place to the waypoint's sensing heading (if any); ``None`` on collision."""
+    def _collided(self, leg: int, index: int) -> None:
+        """Stop the run on a collision on the way to (or at) waypoint ``index``."""
+        pose = self.robot.pose.copy()
+        self._state.collision = CollisionRecord(leg, index + 1, pose[:2].copy(), pose)
+        self._state.stop(TrackerStatus.COLLIDED, "the robot hit an obstacle", leg, index)
+
+    def _halt_turn(self, leg: int, index: int) -> None:
+        """Stop the run safely: the sensing turn at waypoint ``index`` did not certify."""
+        refused = self._state.certificates[-1]
+        self._state.stop(
+            TrackerStatus.HALTED_SAFELY,
+            f"{HALT_REASON}: the sensing turn at waypoint {index + 1} does not certify with "
+            f"the set held (guaranteed clearance {refused.min_clearance:.2f} in)", leg, index)
+
+    def _face(self, belief: Belief, leg: int, index: int) -> tuple[Belief | None, bool]:
+        """Turn in place to the waypoint's sensing heading (if any), certified first.
+
+        Returns
+        -------
+        tuple
+            (the belief after the turn, or ``None`` if it collided or was refused; whether
+            the monitor refused it). Without a sensing heading: ``(belief, False)``.
+
+        Notes
+        -----
+        The turn is the command ``(θ* − θ̂, 0)``: the simulator executes a distance of
+        ``η_d`` (``|η_d| ≤`` the declared distance noise), which the certificate sweeps.
+        """
         if self.sensing_headings is None or math.isnan(self.sensing_headings[index]):
-            return belief
+            return belief, False
         turn = float(wrap_angle(self.sensing_headings[index] - belief.pose[2]))  # θ* − θ̂
         command = MotionCommand(turn=turn, distance=0.0)
-        if not self._execute(command):
-            return None
-        return self.localizer.predict(belief, command)
+        done = self._command(belief, command, leg, index, MotionAction.SENSING_TURN)
+        if not done:
+            return None, done is None
+        return self.localizer.predict(belief, command), False
 
-    def _execute(self, command: MotionCommand) -> bool:
-        """Execute one command on the robot; ``False`` if it collided."""
+    def _execute(self, command: MotionCommand, leg: int, index: int, action: MotionAction,
+                 cert: MotionCertificate | None) -> bool:
+        """Execute one command on the robot and record its motions; ``False`` if it collided."""
+        for kind in motion_kinds(action, command.turn):
+            self._state.motions.append(MotionRecord(kind, leg, index + 1, cert))
         outcome = self.robot.move(command)
         self._state.trajectory.append(outcome.end.copy())
         return not outcome.collided
@@ -260,11 +312,13 @@ class PathTracker:
                                       self.localizer.name)
 
     def _note(self, leg: int, index: int, action: MotionAction,
-              cert: LegCertificate | None, executed: bool) -> None:
-        if cert is not None:
-            self._state.certificates.append(MotionCertificate(
-                leg, index + 1, action, bool(cert.certified), float(cert.min_clearance),
-                executed))
+              cert: LegCertificate | None, executed: bool) -> MotionCertificate | None:
+        if cert is None:
+            return None
+        note = MotionCertificate(leg, index + 1, action, bool(cert.certified),
+                                 float(cert.min_clearance), executed)
+        self._state.certificates.append(note)
+        return note
 
     def _command(self, belief: Belief, command: MotionCommand, leg: int, index: int,
                  action: MotionAction) -> bool | None:
@@ -273,8 +327,8 @@ class PathTracker:
         if self.monitor is not None and self.monitor.blocks(cert):
             self._note(leg, index, MotionAction.REFUSED, cert, False)
             return None
-        self._note(leg, index, action, cert, True)
-        return self._execute(command)
+        note = self._note(leg, index, action, cert, True)
+        return self._execute(command, leg, index, action, note)
 
     def _drive(self, predicted: Belief, estimated: Belief, target: FloatArray, *,
                leg: int, index: int, action: MotionAction) -> tuple[Belief | None, bool]:
