@@ -160,7 +160,19 @@ def record_dict(record: WaypointRecord) -> dict[str, Any]:
 
 def summary_dict(result: TrackerResult, *, name: str = "", paper_test: int | None = None,
                  seed: int | None = None) -> dict[str, Any]:
-    """The deterministic summary of a run (what ``summary.json`` holds)."""
+    """The deterministic summary of a run (what ``summary.json`` holds).
+
+    Notes
+    -----
+    ``motions`` lists every motion the robot executed, in order
+    (:class:`~experiments.records.MotionRecord`): its ``kind`` (``turn``, the turn in place
+    that starts a drive command; ``drive``; ``sensing_turn``, the turn in place to a
+    waypoint's sensing heading), ``leg``, ``waypoint`` and ``certificate``
+    (``{"certified", "min_clearance"}`` of the command it belongs to, ``null`` without a
+    monitor). A certified motion keeps the robot's disk off every obstacle and inside the
+    boundary whenever the set held contained the true configuration and the odometry errors
+    stayed within the declared bounds (``docs/certified_motion.md``).
+    """
     legs: list[dict[str, Any]] = []
     for leg in range(1, result.legs + 1):
         recs = [record_dict(r) for r in result.records if r.leg == leg]
@@ -203,6 +215,7 @@ def summary_dict(result: TrackerResult, *, name: str = "", paper_test: int | Non
         "collision": collision,
         "waypoints": result.waypoints,
         "legs_detail": legs,
+        "motions": [m.to_dict() for m in result.motions],
     }
 
 

@@ -9,15 +9,18 @@ of at least ``gap − r − η``, and exactly that in the worst case.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 from shapely.geometry import box
 
+from experiments.checkpoint import checkpoint_from_json, checkpoint_to_json
 from experiments.localizers import DeadReckoningLocalizer
 from experiments.monitor import MotionAction, SafetyMonitor
 from experiments.records import HALT_REASON, MotionKind, TrackerStatus
+from experiments.report import summary_dict
 from experiments.robot import OdometryErrorModel, SimulatedRobot
 from experiments.tracker import PathTracker
 from setfusion.world.laser import paper_sensor
@@ -56,6 +59,9 @@ def test_a_sensing_turn_next_to_a_wall_collides_without_the_monitor() -> None:
     assert (r.collision.leg, r.collision.waypoint) == (1, 1)
     assert [m.kind for m in r.motions] == [MotionKind.SENSING_TURN]
     assert r.motions[0].certificate is None
+    s = summary_dict(r)
+    assert s["motions"] == [{"kind": "sensing_turn", "leg": 1, "waypoint": 1,
+                             "certificate": None}]
 
 
 def test_an_uncertified_sensing_turn_is_refused_and_the_robot_halts_without_moving() -> None:
@@ -88,3 +94,21 @@ def test_a_sensing_turn_that_certifies_is_executed_and_recorded(gap: float, legs
     assert all(m.certificate is not None and m.certificate.certified for m in r.motions)
     n_commands = len(kinds) - kinds.count("turn")  # a turn and its drive are one command
     assert r.trajectory.shape[0] == 1 + n_commands  # one true pose per executed command
+    s = summary_dict(r)
+    assert [m["kind"] for m in s["motions"]] == kinds
+    assert all(m["certificate"]["certified"] and m["certificate"]["min_clearance"] >= 0.0
+               for m in s["motions"])
+
+
+def test_executed_motions_survive_the_checkpoint_round_trip() -> None:
+    world = _world(2.0)
+    robot = SimulatedRobot(world, paper_sensor(), np.array([*START, 0.0]), MODEL, radius=RHO,
+                           seed=7)
+    loc = DeadReckoningLocalizer(BOUNDS, position_radius=R0, heading_halfwidth=0.001)
+    cps = []
+    r = PathTracker(robot, loc, np.array([START, [30.0, 14.0]]),
+                    sensing_headings=np.array([math.pi / 2, np.nan]),
+                    monitor=SafetyMonitor(BOUNDS), on_checkpoint=cps.append).run(2)
+    back = [checkpoint_from_json(json.loads(json.dumps(checkpoint_to_json(cp)))) for cp in cps]
+    assert tuple(m for cp in back for m in cp.motions) == r.motions
+    assert len(r.motions) == 6
