@@ -28,7 +28,7 @@ from setfusion.errors import SetFusionError, ValidationError
 from setfusion.sets import wrap_angle
 from setfusion.tolerances import DECLARED_BOUND_ATOL, DECLARED_BOUND_RTOL
 from setfusion.validation import check_finite_scalar, check_positive, check_shape
-from setfusion.world.collision import clearance, swept_disk_collision
+from setfusion.world.collision import clearance, swept_arc_collision
 from setfusion.world.laser import LaserSensor, Scan
 from setfusion.world.maps import WorldMap
 from setfusion.world.odometry import (
@@ -46,13 +46,6 @@ from .config import TrueErrorModel, error_values
 class SimulationError(SetFusionError, RuntimeError):
     """The simulation was asked for something it cannot do (e.g. to move a collided robot)."""
 
-
-ARC_SAGITTA_TOL: float = 0.02
-"""Largest gap (in) between the true driven arc and the chords used to check it for collision.
-
-A drive of arc length s with curvature κ (the heading drift rate) is checked as n chords
-with sagitta (s/n)²·|κ|/8 ≤ this tolerance.
-"""
 
 @dataclass(frozen=True)
 class OdometryErrorModel:
@@ -285,8 +278,10 @@ class SimulatedRobot:
     Notes
     -----
     Synchro drive: the disk turns in place, so a turn sweeps no new area and only the drive
-    is checked for collision. The drive is an arc (constant heading drift rate); it is checked
-    as chords whose distance to the arc is at most :data:`ARC_SAGITTA_TOL`.
+    is checked for collision (a turn of a command of distance 0 still drives the distance
+    noise η_d). The drive is an arc (constant heading drift rate); it is checked exactly
+    (:func:`setfusion.world.collision.swept_arc_collision`: the first arc length at which the
+    disk's distance to an edge reaches its radius, in closed form).
     """
 
     world: WorldMap
@@ -400,22 +395,17 @@ class SimulatedRobot:
             ),
             dtype=float,
         )
-        samples = self._arc_samples(turned, command.distance, errors)
+        s = command.distance * (1.0 + errors.distance_scale) + errors.distance_noise  # signed
+        kappa = errors.drift_per_inch  # the arc's curvature (heading drift rate)
+        hit = swept_arc_collision(self.world, turned, s, kappa, self.radius)
         collision = None
         final = end
-        n_pieces = samples.shape[0] - 1
-        for k in range(n_pieces):
-            p0, p1 = samples[k], samples[k + 1]
-            if np.allclose(p0[:2], p1[:2], rtol=0.0, atol=1e-12):
-                continue
-            hit = swept_disk_collision(self.world, p0[:2], p1[:2], self.radius)
-            if hit.collided:
-                f = float(hit.fraction)
-                position = np.asarray(hit.point, dtype=float)
-                heading = p0[2] + f * float(wrap_angle(p1[2] - p0[2]))
-                collision = CollisionEvent(position, int(hit.obstacle), (k + f) / n_pieces)
-                final = np.array([position[0], position[1], float(wrap_angle(heading))])
-                break
+        if hit.collided:
+            f = float(hit.fraction)
+            position = np.asarray(hit.point, dtype=float)
+            heading = float(turned[2]) + kappa * f * s  # θ₁ + κσ at the contact
+            collision = CollisionEvent(position, int(hit.obstacle), f)
+            final = np.array([position[0], position[1], float(wrap_angle(heading))])
         driven = command.distance if collision is None else command.distance * collision.fraction
         self.odometer = np.asarray(
             odometer_pose(self.odometer, MotionCommand(turn=command.turn, distance=driven)),
@@ -424,26 +414,6 @@ class SimulatedRobot:
         self.pose = final
         self.collision = collision
         return MotionOutcome(command, errors, start, final.copy(), self.odometer.copy(), collision)
-
-    def _arc_samples(self, turned: Pose, distance: float, errors: MotionErrors) -> FloatArray:
-        """Poses along the true drive (after the turn), endpoints included, shape (n+1, 3)."""
-        s = abs(distance * (1.0 + errors.distance_scale) + errors.distance_noise)  # arc length
-        kappa = abs(errors.drift_per_inch)  # curvature = heading drift rate
-        # sagitta of a chord of length s/n on a circle of curvature κ: (s/n)²κ/8 ≤ tol
-        n = max(1, math.ceil(s * math.sqrt(kappa / (8.0 * ARC_SAGITTA_TOL)))) if s > 0 else 1
-        out = np.empty((n + 1, 3))
-        out[0] = turned
-        for i in range(1, n + 1):
-            f = i / n
-            partial = _errors_with(
-                errors,
-                distance_noise=errors.distance_noise * f,
-                turn_scale=0.0,
-                turn_noise=0.0,
-                heading_noise=0.0,
-            )
-            out[i] = apply_motion(turned, MotionCommand(turn=0.0, distance=distance * f), partial)
-        return out
 
     def scan(self) -> Scan:
         """A laser scan from the true configuration (bounded noise from the sensor stream)."""

@@ -13,6 +13,19 @@ For each edge E the distance ``f(t) = dist(c(t), E)`` is convex in ``t``; its mi
 first root of ``f(t) = ρ`` on the decreasing branch is found by bisection
 (:data:`~setfusion.tolerances.CONTACT_TOL`). Everything is compiled with numba and checked
 against shapely in the tests.
+
+A drive under a heading drift is an arc (:func:`swept_arc_collision`): from ``p₀`` with
+heading ``t̂`` (left normal ``n̂``) and curvature κ, the rational parametrization
+
+    c(v) = p₀ + (v t̂ + (κ v²/2) n̂) / (1 + κ² v²/4),   σ(v) = 2 atan(κ v/2) / κ
+
+(``v = 2 tan(κσ/2)/κ``, the straight line ``c = p₀ + σ t̂`` at κ = 0) traces the arc by its arc
+length σ. The disk touches edge ``[a, b]`` where ``c(v)`` enters the edge's capsule (its
+points within ρ); the capsule's boundary is two lines parallel to the edge at ±ρ and two
+circles of radius ρ around ``a`` and ``b``, and ``c(v)`` on a line or on a circle is a
+quadratic equation in ``v`` whose coefficients are polynomials in κ (no ``1/κ``): the first
+contact is the least root in ``[0, v(s)]`` over every edge, in closed form. Arcs are cut into
+pieces of turning angle at most π/2, so ``v`` stays bounded.
 """
 
 from __future__ import annotations
@@ -39,6 +52,7 @@ __all__ = [
     "clearance",
     "free_mask",
     "in_collision",
+    "swept_arc_collision",
     "swept_disk_collision",
     "swept_free_mask",
 ]
@@ -325,3 +339,148 @@ def swept_free_mask(
     run_chunks(_swept_batch, s.shape[0], s, g, r, a, b, off, out, parallel=True)
     return out
 
+
+
+# --------------------------------------------------------------------------- arcs
+def _quadratic_roots(qa: FloatArray, qb: FloatArray, qc: FloatArray) -> FloatArray:
+    """Real roots of ``qa v² + qb v + qc = 0`` per row, shape (m, 2) (NaN where none).
+
+    The numerically stable pair ``q/qa`` and ``qc/q``, ``q = −(qb + sign(qb)·√disc)/2``, so a
+    root near 0 keeps its relative accuracy when ``qa`` is tiny (a nearly straight arc).
+    """
+    disc = qb * qb - 4.0 * qa * qc
+    out = np.full((qa.shape[0], 2), np.nan)
+    ok = disc >= 0.0
+    sq = np.sqrt(np.where(ok, disc, 0.0))
+    q = -0.5 * (qb + np.where(qb >= 0.0, sq, -sq))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r1 = np.where(qa != 0.0, q / qa, np.nan)
+        r2 = np.where(q != 0.0, qc / q, np.where(qa != 0.0, 0.0, np.nan))  # q = 0: qc = 0
+    out[:, 0] = np.where(ok, r1, np.nan)
+    out[:, 1] = np.where(ok, r2, np.nan)
+    return out
+
+
+def _arc_points(p0: FloatArray, t: FloatArray, n: FloatArray, kappa: float,
+                v: FloatArray) -> FloatArray:
+    """``c(v)`` (module docstring) for an array of ``v``, shape ``v.shape + (2,)``."""
+    den = 1.0 + 0.25 * kappa * kappa * v * v
+    along = v / den
+    side = 0.5 * kappa * v * v / den
+    return p0 + along[..., None] * t + side[..., None] * n
+
+
+def _arc_length_of(kappa: float, v: FloatArray) -> FloatArray:
+    """``σ(v) = 2 atan(κ v/2)/κ`` (``v`` at κ v = 0)."""
+    x = 0.5 * kappa * v
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(np.abs(x) > 1e-8, np.arctan(x) / x, 1.0 - x * x / 3.0)
+    return v * ratio
+
+
+def _arc_piece_contact(p0: FloatArray, theta: float, kappa: float, length: float,
+                       radius: float, ea: FloatArray, eb: FloatArray) -> tuple[float, int]:
+    """First contact (arc length, edge) of the forward arc piece, ``(inf, -1)`` if none."""
+    t = np.array([math.cos(theta), math.sin(theta)])
+    n = np.array([-t[1], t[0]])
+    x = 0.5 * kappa * length  # |x| ≤ π/4
+    v_end = length * (math.tan(x) / x if x != 0.0 else 1.0)  # v(s) = 2 tan(κs/2)/κ
+    e = eb - ea
+    elen2 = np.einsum("ij,ij->i", e, e)
+    ehat = e / np.sqrt(elen2)[:, None]
+    ne = np.stack([-ehat[:, 1], ehat[:, 0]], axis=1)
+    cand = []
+    a_n, b_n = ne @ t, ne @ n  # A = n_E·t̂, B = n_E·n̂
+    base = np.einsum("ij,ij->i", ne, ea - p0)
+    for sign in (1.0, -1.0):  # lines n_E·p = n_E·a ± ρ: (Bκ/2 − Dκ²/4) v² + A v − D = 0
+        d = base + sign * radius
+        roots = _quadratic_roots(0.5 * b_n * kappa - 0.25 * d * kappa * kappa, a_n, -d)
+        pts = _arc_points(p0, t, n, kappa, np.nan_to_num(roots, nan=0.0))
+        lam = np.einsum("ijk,ik->ij", pts - ea[:, None, :], e) / elen2[:, None]
+        cand.append(np.where((lam >= 0.0) & (lam <= 1.0), roots, np.nan))
+    for q in (ea, eb):  # circles |c − q| = ρ: (1 + w_n κ + W κ²/4) v² + 2 w_t v + W = 0
+        w = p0 - q
+        wt, wn = w @ t, w @ n
+        big_w = np.einsum("ij,ij->i", w, w) - radius * radius
+        cand.append(_quadratic_roots(1.0 + wn * kappa + 0.25 * big_w * kappa * kappa,
+                                     2.0 * wt, big_w))
+    roots = np.concatenate(cand, axis=1)  # (m, 8)
+    roots = np.where((roots >= 0.0) & (roots <= v_end), roots, np.inf)
+    per_edge = roots.min(axis=1)
+    k = int(np.argmin(per_edge))
+    if not math.isfinite(per_edge[k]):
+        return math.inf, -1
+    return float(_arc_length_of(kappa, np.array(per_edge[k]))), k
+
+
+def swept_arc_collision(world: WorldMap, pose: ArrayLike, length: float, curvature: float,
+                        radius: float) -> CollisionResult:
+    """Test the swept disk of an arc drive against the map, exactly (module docstring).
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map (obstacles and boundary; leaving the boundary is a collision).
+    pose : array_like, shape (3,)
+        ``(x, y, θ)`` of the disk's centre at the start of the arc, θ its heading.
+    length : float
+        Signed arc length ``s`` (in); a negative one drives backward along the same circle.
+    curvature : float
+        κ (rad/in): the heading after an arc length σ is ``θ + κσ``.
+    radius : float
+        Disk radius (≥ 0).
+
+    Returns
+    -------
+    CollisionResult
+        ``collided`` when the disk's distance to some edge reaches ``radius`` on the arc
+        (or the start is inside an obstacle or outside the boundary); ``fraction`` is the
+        arc length at the first contact over ``|s|`` and ``point`` the centre there.
+        ``min_clearance`` is not computed for an arc (NaN).
+
+    Notes
+    -----
+    Exact up to floating point: the first contact is the least root of closed-form
+    quadratics (no chords, no bisection), so the contact point's distance to the touched
+    edge equals ``radius`` to round-off (about 1e-9 in on maps of a few thousand inches), and
+    no contact of the true arc is missed.
+    """
+    q = check_shape(pose, (3,), "pose")
+    s = check_finite_scalar(length, "length")
+    kappa = check_finite_scalar(curvature, "curvature")
+    r = _check_radius(radius)
+    a, b, owner, off = _edges(world)
+    p0 = q[:2].astype(np.float64)
+    if _point_clearance(p0[0], p0[1], a, b, off) == 0.0:  # inside an obstacle or outside
+        pt = shapely.Point(float(p0[0]), float(p0[1]))
+        inside = [i for i, poly in enumerate(world.obstacles) if poly.covers(pt)]
+        return CollisionResult(True, 0.0, p0.copy(), inside[0] if inside else -1, math.nan)
+    e = b - a
+    lam = np.clip(np.einsum("ij,ij->i", p0 - a, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+    d0 = np.hypot(*(a + lam[:, None] * e - p0).T)  # distance of the start to each edge
+    if (d0 <= r).any():  # already touching
+        k = int(np.argmin(d0))
+        return CollisionResult(True, 0.0, p0.copy(), int(owner[k]), math.nan)
+    total = abs(s)
+    theta, k_fwd = float(q[2]), kappa
+    if s < 0.0:  # backward along the same circle: heading θ + π, curvature −κ
+        theta, k_fwd = theta + math.pi, -kappa
+    n_pieces = max(1, math.ceil(abs(k_fwd) * total / (0.5 * math.pi)))
+    piece = total / n_pieces
+    start, heading = p0.copy(), theta
+    for i in range(n_pieces):
+        sigma, k = _arc_piece_contact(start, heading, k_fwd, piece, r, a, b)
+        if k >= 0:
+            frac = (i * piece + sigma) / total if total > 0.0 else 0.0
+            t = np.array([math.cos(heading), math.sin(heading)])
+            n = np.array([-t[1], t[0]])
+            v = 2.0 * math.tan(0.5 * k_fwd * sigma) / k_fwd if k_fwd != 0.0 else sigma
+            point = _arc_points(start, t, n, k_fwd, np.array(v))
+            return CollisionResult(True, float(min(1.0, frac)), np.asarray(point, dtype=float),
+                                   int(owner[k]), math.nan)
+        t = np.array([math.cos(heading), math.sin(heading)])
+        n = np.array([-t[1], t[0]])
+        v = 2.0 * math.tan(0.5 * k_fwd * piece) / k_fwd if k_fwd != 0.0 else piece
+        start = np.asarray(_arc_points(start, t, n, k_fwd, np.array(v)), dtype=float)
+        heading += k_fwd * piece
+    return CollisionResult(False, 1.0, start, -1, math.nan)
