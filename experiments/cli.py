@@ -61,6 +61,7 @@ add one :class:`Command` line to :data:`COMMANDS`.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -68,7 +69,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NoReturn, TextIO
+from typing import Any, NoReturn, TextIO
 
 from setfusion.errors import ConfigError, SetFusionError
 
@@ -315,6 +316,22 @@ def _args_run(p: argparse.ArgumentParser) -> None:
                    help="continue the killed run in --out from its last journalled leg "
                         "(a finished run is not repeated)")
     p.add_argument("--animate", action="store_true", help="also write animation.gif")
+    _scheduler_arg(p)
+
+
+def _scheduler_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="compute the field's tiles on Dask: a scheduler address, or 'local' "
+                        "for a LocalCluster of 2 worker processes")
+
+
+def _executor(scheduler: str | None) -> contextlib.AbstractContextManager[Any]:
+    """The field's executor for ``--scheduler`` (none: in this process)."""
+    if scheduler is None:
+        return contextlib.nullcontext(None)
+    from .sweep import dask_executor
+
+    return dask_executor(scheduler)
 
 
 def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
@@ -339,11 +356,13 @@ def _cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
 
     try:
         # off a terminal: no field bar (its stage is a line) and a line per leg
-        outcome = run_experiment(cfg, out, progress=on_waypoint,
-                                 figures=False if args.no_figures else None, argv=argv,
-                                 resume=args.resume, on_stage=on_stage,
-                                 field_progress=show and sys.stderr.isatty(),
-                                 on_tracking=lambda total, done: bar.start(total, done))
+        with _executor(args.scheduler) as executor:
+            outcome = run_experiment(cfg, out, progress=on_waypoint,
+                                     figures=False if args.no_figures else None, argv=argv,
+                                     resume=args.resume, on_stage=on_stage,
+                                     field_progress=show and sys.stderr.isatty(),
+                                     on_tracking=lambda total, done: bar.start(total, done),
+                                     executor=executor)
     finally:
         bar.close()
         if stages.current is not None:
@@ -520,6 +539,7 @@ def _args_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--no-figures", action="store_true", help="do not write plan.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _scheduler_arg(p)
 
 
 def _cmd_plan(args: argparse.Namespace, argv: list[str]) -> int:
@@ -529,8 +549,10 @@ def _cmd_plan(args: argparse.Namespace, argv: list[str]) -> int:
     cfg = load_config(args.config)
     out = output_dir(args.out)
     stages = StageDisplay(sys.stderr, not args.no_progress)
-    files = plan_only(cfg, out, figure=not args.no_figures,  # the field bar: a terminal's
-                      progress=not args.no_progress and sys.stderr.isatty(), on_stage=stages)
+    with _executor(args.scheduler) as executor:
+        files = plan_only(cfg, out, figure=not args.no_figures,  # the field bar: a terminal's
+                          progress=not args.no_progress and sys.stderr.isatty(),
+                          on_stage=stages, executor=executor)
     if stages.current is not None:
         stages("finished")
     plan = json.loads(files["plan"].read_text(encoding="utf-8"))

@@ -274,13 +274,16 @@ def plan_config_path(
     cache: dict[str, Any] | None = None,
     progress: bool = False,
     on_stage: StageCallback | None = None,
+    executor: Any = None,
 ) -> tuple[FloatArray, dict[str, Any], Any]:
     """Plan the config's path (``shortest``: λ = 0; ``suf``: λ = the SUF weight).
 
     The field and its graph are computed once per :func:`plan_key` (``cache``) and shared by
     both kinds; each path is planned with the general ``planning.suf.plan_path`` between the
     config's start and goal (named or ``[x, y, heading_deg]``). ``on_stage`` is told when
-    the field is computed (with its size) and when the path is planned.
+    the field is computed (with its size) and when the path is planned. ``executor`` (a Dask
+    client, a ``concurrent.futures`` executor) computes the field's tiles
+    (:func:`planning.field.compute_suf_field`); the field is the same either way.
 
     Returns
     -------
@@ -317,7 +320,7 @@ def plan_config_path(
                f"about {cells} cells (x * y * theta); read from the field cache if computed before")
         suf = compute_suf_field(world, sensor, cfg.grid, cfg.prior, robot_radius=radius,
                                 measure=cfg.measure, use_cache=config.path.planner.cache,
-                                progress=progress, checker=checker)
+                                progress=progress, checker=checker, executor=executor)
         graph = build_grid_graph(suf.xs, suf.ys, pc, connectivity=cfg.connectivity,
                                  free=suf.free & (suf.clearance >= pc.radius),
                                  clearance=suf.clearance)
@@ -458,6 +461,7 @@ def prepare(
     sensing_headings: FloatArray | None = None,
     progress: bool = False,
     on_stage: StageCallback | None = None,
+    executor: Any = None,
 ) -> Setup:
     """Build everything seed-independent: map, sensor, bounds, error model and waypoints.
 
@@ -475,6 +479,8 @@ def prepare(
         Progress bar while the planner computes its field.
     on_stage : callable, optional
         Told when the field is computed and the path planned (:data:`STAGES`).
+    executor : object, optional
+        Computes the field's tiles (a Dask client; :func:`plan_config_path`).
 
     Raises
     ------
@@ -502,7 +508,7 @@ def prepare(
     else:
         store = path_cache if path_cache is not None else {}
         wp, info, _ = plan_config_path(config, world, sensor, cache=store, progress=progress,
-                                       on_stage=on_stage)
+                                       on_stage=on_stage, executor=executor)
         if "sensing_headings" in info:
             heads = np.asarray(info["sensing_headings"], dtype=float)
     start = config.path.start
@@ -662,6 +668,7 @@ def run_experiment(
     on_stage: StageCallback | None = None,
     field_progress: bool = False,
     on_tracking: Callable[[int, int], None] | None = None,
+    executor: Any = None,
 ) -> RunOutcome:
     """Run one experiment and write its outputs in ``out_dir``, as it goes.
 
@@ -689,6 +696,8 @@ def run_experiment(
         ``on_tracking(total, done)``, told as tracking starts: the waypoint visits the run makes
         in all (legs × visits per leg) and those already done (a resumed run), so that a
         progress display can show a total; ``progress(leg, waypoint)`` then follows each visit.
+    executor : object, optional
+        Computes the field's tiles (a Dask client; :func:`plan_config_path`).
 
     Raises
     ------
@@ -718,7 +727,7 @@ def run_experiment(
     try:
         if setup is None:
             setup = prepare(config, path_cache=path_cache, progress=field_progress,
-                            on_stage=on_stage)
+                            on_stage=on_stage, executor=executor)
         config_text = config_to_yaml(setup.config)
         prov = run_provenance(setup.config, config_text)
         legs_file = out / LEGS_FILE
@@ -835,8 +844,11 @@ def plan_record(planned: Any, info: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def plan_only(config: ExperimentConfig, out_dir: str | Path, *, figure: bool = True,
-              progress: bool = False, on_stage: StageCallback | None = None) -> dict[str, Path]:
+              progress: bool = False, on_stage: StageCallback | None = None,
+              executor: Any = None) -> dict[str, Path]:
     """Plan the config's path without running it; write ``plan.json`` and ``plan.png``.
+
+    ``executor`` computes the field's tiles (a Dask client; :func:`plan_config_path`).
 
     With ``path.kind: waypoints`` nothing is planned: each of the user's legs is certified as
     given (:func:`certify_user_waypoints`, no repair) and ``plan.json`` holds the legs'
@@ -866,7 +878,7 @@ def plan_only(config: ExperimentConfig, out_dir: str | Path, *, figure: bool = T
         return files
     cache: PathCache = {}
     _, info, planned = plan_config_path(config, world, sensor, cache=cache, progress=progress,
-                                        on_stage=on_stage)
+                                        on_stage=on_stage, executor=executor)
     files = {"config": atomic_write_text(out / "config.resolved.yaml", config_to_yaml(config))}
     files["plan"] = out / "plan.json"
     write_json(files["plan"], plan_record(planned, info))

@@ -19,10 +19,11 @@ checked over many seeds.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from collections import Counter
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -282,6 +283,22 @@ def local_cluster(n_workers: int, processes: bool) -> Any:
                          "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes,
                         dashboard_address=":0", **kwargs)
+
+
+@contextlib.contextmanager
+def dask_executor(scheduler: str, n_workers: int = 2) -> Iterator[Any]:
+    """A Dask client for the field's tiles: ``"local"`` starts a LocalCluster, else an address.
+
+    ``"local"``: :func:`local_cluster` of ``n_workers`` single-threaded worker processes, closed
+    on exit; any other value is a scheduler address (``tcp://host:8786``).
+    """
+    client, cluster = _client(None if scheduler == "local" else scheduler, n_workers, True)
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _client(scheduler: str | None, n_workers: int, processes: bool) -> tuple[Any, Any]:

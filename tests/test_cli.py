@@ -229,3 +229,22 @@ def test_a_closed_stdout_ends_quietly(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode in (0, 141), err
     assert err.decode() == "", err
+
+
+def test_plan_computes_the_field_tiles_on_a_dask_cluster(tmp_path):
+    """``plan --scheduler local``: the field's tiles on a LocalCluster give the same plan."""
+    body = """
+        extends: test1
+        name: dask-plan
+        path:
+          planner: {resolution_xy: 12.0, resolution_theta_deg: 90.0, refine: false, cache: false}
+    """
+    cfg = _config(tmp_path, body)
+    here = _cli(["plan", str(cfg), "--out", "a", "--no-figures", "--no-progress"], tmp_path)
+    assert here.returncode == 0, here.stderr
+    dask = _cli(["plan", str(cfg), "--out", "b", "--no-figures", "--no-progress",
+                 "--scheduler", "local"], tmp_path)
+    assert dask.returncode == 0, dask.stderr
+    a = json.loads((tmp_path / "a" / "plan.json").read_text())
+    b = json.loads((tmp_path / "b" / "plan.json").read_text())
+    assert a["waypoints"] == b["waypoints"] and a["path"] == b["path"]
