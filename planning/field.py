@@ -421,6 +421,7 @@ PREDICTION_MODULES: tuple[str, ...] = (
     "setfusion.world",
     "setfusion.world.collision",
     "setfusion.world.laser",
+    "setfusion.world.linemap",
     "setfusion.world.loader",
     "setfusion.world.maps",
     "setfusion.world.odometry",
