@@ -595,7 +595,7 @@ def _cmd_results(args: argparse.Namespace, argv: list[str]) -> int:
         print(line, file=sys.stderr, flush=True)
 
     if args.check:
-        problems = check_results(args.out, args.sample, say=say)
+        problems = check_results(args.out, args.sample, say=say, only=args.only)
         for line in problems:
             print(f"differs: {line}")
         if not problems:

@@ -10,10 +10,10 @@
   source, the package versions, the wall time and when it was made;
 * with ``--check --sample K``: every result folder of ``DIR`` that holds a ``provenance.json``
   is run again from *that* command with the first ``K`` seeds, into a temporary folder, and its
-  rows (:func:`result_rows`) are compared with the stored rows of those seeds, timings aside
-  (:data:`TIMING_KEY`). The first difference is named and the command exits 1; a folder
-  without ``provenance.json`` is not checkable (it was not made by this command) and exits 1
-  too, naming it.
+  rows (:func:`result_rows`) are compared with the stored rows of those seeds, timings and
+  provenance aside (:data:`TIMING_KEY`, :data:`PROVENANCE_KEYS`). The first difference is
+  named and the command exits 1; a folder without ``provenance.json`` is not checkable (it
+  was not made by this command) and exits 1 too, naming it.
 
 What a row is, per result: a line of ``runs.jsonl`` (the robustness and certified studies), a
 seed's entry of ``comparison.json`` (``{section: {localizer: {seed: row}}}``, the comparisons),
@@ -53,6 +53,9 @@ PROVENANCE = "provenance.json"
 
 TIMING_KEY = re.compile(r"(seconds|_ms|_s|time|times|timings)$")
 """Keys whose values are timings: never compared by ``--check``."""
+
+PROVENANCE_KEYS = frozenset({"code_digest", "commit", "provenance", "versions"})
+"""Keys that record which code made a row: a re-run of other code may differ there only."""
 
 RTOL, ATOL = 1e-6, 1e-9
 """How close a re-run number must be to the stored one: ``|a − b| ≤ ATOL + RTOL·|b|``."""
@@ -283,10 +286,10 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
 
 
 def _leaves(value: Any, path: str = "") -> Iterator[tuple[str, Any]]:
-    """``(key path, leaf)`` of a JSON value, timing keys left out."""
+    """``(key path, leaf)`` of a JSON value, timing and provenance keys left out."""
     if isinstance(value, Mapping):
         for k, v in value.items():
-            if not TIMING_KEY.search(str(k)):
+            if not TIMING_KEY.search(str(k)) and str(k) not in PROVENANCE_KEYS:
                 yield from _leaves(v, f"{path}.{k}" if path else str(k))
     elif isinstance(value, list):
         for i, v in enumerate(value):
@@ -321,18 +324,19 @@ def first_difference(stored: Mapping[tuple[Any, ...], Mapping[str, Any]],
     return None
 
 
-def check_results(root: str | Path, sample: int,
-                  say: Callable[[str], None] | None = None) -> list[str]:
+def check_results(root: str | Path, sample: int, say: Callable[[str], None] | None = None,
+                  only: Sequence[str] | None = None) -> list[str]:
     """Re-run the first ``sample`` seeds of every result in ``root``; the problems found.
 
     Returns an empty list when every result folder with a ``provenance.json`` reproduces its
-    stored rows and every shipped result of :data:`RESULTS` present in ``root`` has one.
+    stored rows and every shipped result of :data:`RESULTS` (or of ``only``) present in
+    ``root`` has one.
     """
     if sample < 1:
         raise ConfigError(f"--sample: expected an integer >= 1, found {sample}")
     base = Path(root)
     problems = []
-    for spec in RESULTS:
+    for spec in RESULTS if not only else tuple(_spec(n) for n in only):
         folder = base / spec.name
         if not folder.is_dir():
             continue
