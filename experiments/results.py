@@ -274,7 +274,7 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
         return out
     if kind == "comparison":
         data = json.loads((f / "comparison.json").read_text(encoding="utf-8"))
-        return {(section, loc, ("seed", int(seed))): row
+        return {(section, loc, ("seed", int(seed))): dict(row)
                 for section, locs in data.items() if isinstance(locs, Mapping)
                 for loc, seeds in locs.items() if isinstance(seeds, Mapping)
                 for seed, row in seeds.items()

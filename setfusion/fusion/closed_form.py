@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._numba import kernel_array, run_chunks
-from .._typing import ArrayLike, FloatArray
+from .._typing import ArrayLike, BoolArray, FloatArray
 from ..errors import ShapeError, ValidationError
 from ..sets import Ellipsoid, Strip, check_compatible
 from ..tolerances import CUT_TOL, PD_RTOL, SHAPE_PAD_RTOL, SYMMETRY_RTOL
@@ -330,11 +330,11 @@ def _validate_rows(centers: FloatArray, shapes: FloatArray, normals: FloatArray,
     any magnitude are judged alike); a strip follows the rules of :class:`setfusion.sets.Strip`.
     """
     with np.errstate(invalid="ignore"):
-        fin_c = np.isfinite(centers).all(axis=1)
-        fin_p = np.isfinite(shapes).all(axis=(1, 2))
+        fin_c: BoolArray = np.asarray(np.isfinite(centers).all(axis=1))
+        fin_p: BoolArray = np.asarray(np.isfinite(shapes).all(axis=(1, 2)))
         big = np.where(fin_p, np.abs(shapes).max(axis=(1, 2), initial=0.0), 1.0)
-        asym = np.abs(shapes - np.swapaxes(shapes, 1, 2)).max(axis=(1, 2), initial=0.0) > \
-            SYMMETRY_RTOL * np.maximum(1.0, big)
+        asym: BoolArray = np.abs(shapes - np.swapaxes(shapes, 1, 2)).max(
+            axis=(1, 2), initial=0.0) > SYMMETRY_RTOL * np.maximum(1.0, big)
         unit = np.ldexp(np.where(fin_p[:, None, None], shapes, 1.0),
                         -np.frexp(np.where(big > 0.0, big, 1.0))[1][:, None, None])
         eig = np.linalg.eigvalsh(0.5 * (unit + np.swapaxes(unit, 1, 2)))  # max entry in [½, 1)

@@ -134,7 +134,7 @@ def free_region(free: np.ndarray, free_point: tuple[float, float] | None = None)
         No free cell, or ``free_point`` in none of the regions.
     """
     up = np.asarray(free, dtype=bool)[::-1, :]  # row 0 at the bottom: y grows upwards
-    boxes = []
+    boxes: list[Polygon] = []
     for y, row in enumerate(up):
         d = np.diff(np.concatenate(([0], row.astype(np.int8), [0])))
         starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)  # runs [s, e) of free
