@@ -118,7 +118,7 @@ def sweep(configs: Sequence[str], modes: Sequence[str], seeds: Sequence[int], le
     ----------
     configs : sequence of str
         Shipped config names or config files.
-    modes : sequence of {"random", "adversarial"}
+    modes : sequence of {"random", "adversarial", "adversarial_declared"}
         The true odometry errors' mode.
     seeds : sequence of int
         The seeds of every (config, mode).
@@ -330,7 +330,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--configs", nargs="+", default=["test1", "test5"])
     p.add_argument("--modes", nargs="+", default=["random", "adversarial"],
-                   choices=["random", "adversarial"])
+                   choices=["random", "adversarial", "adversarial_declared"])
     p.add_argument("--seeds", type=int, default=50, help="seeds 0 .. N-1")
     p.add_argument("--legs", type=int, default=8)
     p.add_argument("--map", default=None, help="run every config on this map")

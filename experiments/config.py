@@ -282,16 +282,18 @@ class TrueErrorModel(_Model):
         Allow ``|systematic| + random`` to exceed the declared bounds (robustness tests:
         the C-estimator's containment guarantee then no longer holds). Off by default, so a
         config whose true errors break the declared bounds is refused.
-    mode : {"random", "adversarial"}
+    mode : {"random", "adversarial", "adversarial_declared"}
         ``random``: the noise is drawn uniformly; ``adversarial``: at each motion the vertex
         of the error box (systematic part ± random half-widths) that brings the robot closest
-        to an obstacle at the end of the motion (``experiments.robot.adversarial_errors``).
+        to an obstacle anywhere along the motion (``experiments.robot.adversarial_errors``);
+        ``adversarial_declared``: the same over the full declared box (``±odometry.declared``:
+        every error at its declared bound, the worst the guarantees allow).
     """
 
     systematic: SystematicErrors = SystematicErrors()
     random: RandomErrors = RandomErrors()
     exceed_declared: StrictBool = False
-    mode: Literal["random", "adversarial"] = "random"
+    mode: Literal["random", "adversarial", "adversarial_declared"] = "random"
 
     def worst_case(self, name: str) -> float:
         """``|systematic| + random`` of one error field."""

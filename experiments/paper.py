@@ -275,8 +275,10 @@ NOISE_DEFINITIONS: dict[str, str] = {
     "biased+sensor": "the biased odometry, and every laser range reads long: a bias of "
                      "0.4 in plus ±0.1 in of uniform noise (the same declared 0.5 in bound, "
                      "but not zero-mean)",
-    "adversarial": "each motion's odometry error is the corner of the declared error box "
-                   "that brings the robot closest to an obstacle; laser noise as shipped",
+    "adversarial": "each motion's odometry error is the corner of the true error box (the "
+                   "systematic part ± the random half-widths, within the declared bounds) "
+                   "that brings the robot closest to an obstacle anywhere along the motion; "
+                   "laser noise as shipped",
 }
 """What each scenario of :data:`NOISE_MODELS` does, printed where a comparison shows it."""
 

@@ -37,6 +37,7 @@ from setfusion.world.odometry import (
     MotionErrors,
     OdometryErrorBounds,
     apply_motion,
+    motion_path,
     odometer_pose,
 )
 
@@ -63,9 +64,12 @@ class OdometryErrorModel:
         k: veer rate (rad/in) toward downhill of a drive across the slope.
     slope_direction : float
         φ: the downhill world direction (rad).
-    mode : {"random", "adversarial"}
+    mode : {"random", "adversarial", "adversarial_declared"}
         How the noise is chosen at each motion: drawn uniformly, or by
-        :func:`adversarial_errors` (the worst vertex of the error box).
+        :func:`adversarial_errors`: the worst vertex of the model's error box (``adversarial``)
+        or of the full declared box ``±declared`` (``adversarial_declared``).
+    declared : ndarray, shape (6,), optional
+        The declared bounds, in the order of :data:`ERROR_FIELDS` (``adversarial_declared``).
 
     Notes
     -----
@@ -82,6 +86,7 @@ class OdometryErrorModel:
     slope_veer: float = 0.0
     slope_direction: float = 0.0
     mode: str = "random"
+    declared: FloatArray | None = None
 
     def __post_init__(self) -> None:
         b = check_shape(self.bias, (len(ERROR_FIELDS),), "bias").copy()
@@ -94,9 +99,19 @@ class OdometryErrorModel:
         object.__setattr__(self, "noise", n)
         for name in ("slope_scale", "slope_veer", "slope_direction"):
             object.__setattr__(self, name, check_finite_scalar(getattr(self, name), name))
-        if self.mode not in ("random", "adversarial"):
+        if self.mode not in ADVERSARY_MODES + ("random",):
             raise ValidationError(
-                f"mode: expected 'random' or 'adversarial', found {self.mode!r}")
+                "mode: expected 'random', 'adversarial' or 'adversarial_declared', found "
+                f"{self.mode!r}")
+        if self.declared is not None:
+            d = check_shape(self.declared, (len(ERROR_FIELDS),), "declared").copy()
+            if (d < 0).any():
+                raise ValidationError(f"declared: expected bounds >= 0, found {d.tolist()}")
+            d.setflags(write=False)
+            object.__setattr__(self, "declared", d)
+        elif self.mode == "adversarial_declared":
+            raise ValidationError("declared: expected the declared bounds for mode "
+                                  "'adversarial_declared', found none")
 
     @classmethod
     def zero(cls) -> OdometryErrorModel:
@@ -104,10 +119,13 @@ class OdometryErrorModel:
         return cls(np.zeros(len(ERROR_FIELDS)), np.zeros(len(ERROR_FIELDS)))
 
     @classmethod
-    def from_config(cls, model: TrueErrorModel) -> OdometryErrorModel:
-        """Build from the config's ``odometry.true`` section."""
+    def from_config(cls, model: TrueErrorModel,
+                    declared: OdometryErrorBounds | None = None) -> OdometryErrorModel:
+        """Build from the config's ``odometry.true`` section (and its declared bounds)."""
         bias = error_values(model.systematic)  # in the order of ERROR_FIELDS
         noise = error_values(model.random)
+        box = None if declared is None else np.array([getattr(declared, f)
+                                                      for f in ERROR_FIELDS], dtype=float)
         return cls(
             np.asarray(bias, dtype=float),
             np.asarray(noise, dtype=float),
@@ -115,10 +133,16 @@ class OdometryErrorModel:
             model.systematic.slope_veer,
             model.systematic.slope_direction,
             model.mode,
+            box if model.mode == "adversarial_declared" else None,
         )
 
     def worst_case(self) -> FloatArray:
-        """Return ``|bias| + noise`` per error field, slope terms included."""
+        """Return ``|bias| + noise`` per error field, slope terms included.
+
+        In mode ``adversarial_declared``: the declared box, which the adversary reaches.
+        """
+        if self.mode == "adversarial_declared" and self.declared is not None:
+            return self.declared.copy()
         w = np.abs(self.bias) + self.noise
         w[ERROR_FIELDS.index("distance_scale")] += abs(self.slope_scale)
         w[ERROR_FIELDS.index("drift_per_inch")] += abs(self.slope_veer)
@@ -204,6 +228,13 @@ class MotionOutcome:
         return self.collision is not None
 
 
+ADVERSARY_MODES: tuple[str, ...] = ("adversarial", "adversarial_declared")
+"""The modes in which :func:`adversarial_errors` chooses each motion's errors."""
+
+ADVERSARY_SAMPLES = 8
+"""Points along a motion's arc (its end included) where the adversary measures clearance."""
+
+
 def adversarial_errors(model: OdometryErrorModel, world: WorldMap, pose: Pose,
                        command: MotionCommand) -> MotionErrors:
     """The error realization, among the vertices of the error box, that harms the robot most.
@@ -211,9 +242,10 @@ def adversarial_errors(model: OdometryErrorModel, world: WorldMap, pose: Pose,
     Parameters
     ----------
     model : OdometryErrorModel
-        The true error model: the box is its systematic part at the drive's heading ± its
-        random half-widths (every vertex is a draw the model can make, so within the declared
-        bounds whenever the model is).
+        The true error model. Mode ``adversarial``: the box is its systematic part at the
+        drive's heading ± its random half-widths (every vertex is a draw the model can make,
+        so within the declared bounds whenever the model is). Mode ``adversarial_declared``:
+        the full declared box ``±declared`` (every vertex at the declared bounds).
     world : WorldMap
         The map.
     pose : ndarray, shape (3,)
@@ -224,23 +256,28 @@ def adversarial_errors(model: OdometryErrorModel, world: WorldMap, pose: Pose,
     Returns
     -------
     MotionErrors
-        The vertex whose end position has the least clearance (nearest obstacle or boundary
-        edge); among equal clearances, the one farthest from the odometer's end (most drift).
+        The vertex whose path has the least clearance (nearest obstacle or boundary edge) at
+        any of :data:`ADVERSARY_SAMPLES` points along the whole arc, its end included; among
+        equal clearances, the one farthest from the odometer's end (most drift).
 
     Notes
     -----
     An adversary that knows the map and the true pose but respects the declared bounds: the
     guarantee of ``docs/certified_motion.md`` must hold against it, not only on average.
     """
-    heading = float(pose[2] + command.turn)
-    centre = model.systematic_at(heading)
     corners = np.array(list(itertools.product((-1.0, 1.0), repeat=len(ERROR_FIELDS))))
-    boxes = centre[None, :] + corners * model.noise[None, :]  # systematic ± random
-    ends = np.array([apply_motion(pose, command, MotionErrors(*row))[:2] for row in boxes])
+    if model.mode == "adversarial_declared" and model.declared is not None:
+        boxes = corners * model.declared[None, :]  # ±declared
+    else:
+        centre = model.systematic_at(float(pose[2] + command.turn))
+        boxes = centre[None, :] + corners * model.noise[None, :]  # systematic ± random
+    fractions = np.linspace(0.0, 1.0, ADVERSARY_SAMPLES + 1)[1:]  # t ∈ (0, 1], the end last
+    paths = [motion_path(pose, command, MotionErrors(*row), fractions) for row in boxes]
+    ends = np.array([p[-1] for p in paths])
     believed = odometer_pose(pose, command)[:2]
     drift = np.hypot(*(ends - believed[None, :]).T)
-    clear = clearance(world, ends)
-    best = int(np.lexsort((-drift, clear))[0])  # least clearance, then most drift
+    clear = clearance(world, np.concatenate(paths)).reshape(len(boxes), -1).min(axis=1)
+    best = int(np.lexsort((-drift, clear))[0])  # least clearance on the path, then most drift
     return MotionErrors(*(float(v) for v in boxes[best]))
 
 
@@ -378,7 +415,7 @@ class SimulatedRobot:
             )
         heading = float(self.pose[2] + command.turn)  # world direction of the drive
         errors = self.errors.draw(self._motion_rng, heading)  # drawn in both modes: same stream
-        if self.errors.mode == "adversarial":
+        if self.errors.mode in ADVERSARY_MODES:
             errors = adversarial_errors(self.errors, self.world, self.pose, command)
         return self.execute(command, errors)
 

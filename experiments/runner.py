@@ -492,7 +492,7 @@ def prepare(
     check_against_world(config, world)
     sensor = build_sensor(config)
     bounds = declared_bounds(config)
-    errors = OdometryErrorModel.from_config(config.odometry.true)
+    errors = OdometryErrorModel.from_config(config.odometry.true, bounds)
     info: dict[str, Any] = {"kind": config.path.kind}
     heads = None if sensing_headings is None else np.asarray(sensing_headings, dtype=float)
     if waypoints is not None:

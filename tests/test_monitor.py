@@ -10,14 +10,24 @@ from experiments.localizers import DeadReckoningLocalizer, make_localizer
 from experiments.monitor import MotionAction, SafetyMonitor
 from experiments.records import HALT_REASON, TrackerStatus
 from experiments.report import summary_dict
-from experiments.robot import OdometryErrorModel, SimulatedRobot, adversarial_errors
+from experiments.robot import (
+    ADVERSARY_SAMPLES,
+    OdometryErrorModel,
+    SimulatedRobot,
+    adversarial_errors,
+)
 from experiments.runner import prepare, simulate
 from experiments.tracker import PathTracker
 from setfusion.errors import ValidationError
 from setfusion.world.collision import clearance
 from setfusion.world.laser import paper_sensor
 from setfusion.world.maps import load_paper_map
-from setfusion.world.odometry import ERROR_FIELDS, MotionCommand, OdometryErrorBounds
+from setfusion.world.odometry import (
+    ERROR_FIELDS,
+    MotionCommand,
+    OdometryErrorBounds,
+    motion_path,
+)
 
 # a path through area B of the paper map (collision-free for the 9 in robot)
 AREA_B = [[30.0, 62.0], [60.0, 72.0], [92.0, 72.0], [124.0, 72.0], [150.0, 62.0]]
@@ -135,11 +145,29 @@ def test_adversary_is_within_the_model_and_beats_random_draws() -> None:
         centre = model.systematic_at(heading)
         vals = np.array([getattr(e, f) for f in ERROR_FIELDS])
         assert np.all(np.abs(vals - centre) <= noise + 1e-15)  # a draw the model can make
-        from setfusion.world.odometry import apply_motion
+        # its objective: the least clearance at ADVERSARY_SAMPLES points of the whole path
+        t = np.linspace(0.0, 1.0, ADVERSARY_SAMPLES + 1)[1:]
+        worst = clearance(world, motion_path(pose, cmd, e, t)).min()
+        draws = [clearance(world, motion_path(pose, cmd, model.draw(rng, heading), t)).min()
+                 for _ in range(100)]
+        assert worst <= min(draws) + 1e-12
 
-        worst = clearance(world, apply_motion(pose, cmd, e)[:2])[0]
-        draws = [apply_motion(pose, cmd, model.draw(rng, heading))[:2] for _ in range(100)]
-        assert worst <= clearance(world, np.array(draws)).min() + 1e-12
+
+def test_declared_adversary_puts_every_error_at_its_declared_bound() -> None:
+    world = load_paper_map()
+    declared = np.array([0.02, 0.1, 0.0005, 0.01, 0.005, 0.003])
+    model = OdometryErrorModel(np.zeros(6), declared / 2, mode="adversarial_declared",
+                               declared=declared)
+    assert np.array_equal(model.worst_case(), declared)
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        pose = np.array([rng.uniform(20, 160), rng.uniform(15, 30), rng.uniform(-0.3, 0.3)])
+        cmd = MotionCommand(float(rng.uniform(-0.2, 0.2)), float(rng.uniform(5, 60)))
+        e = adversarial_errors(model, world, pose, cmd)
+        vals = np.array([getattr(e, f) for f in ERROR_FIELDS])
+        assert np.array_equal(np.abs(vals), declared)  # a vertex of the declared box
+    with pytest.raises(ValidationError, match="declared"):
+        OdometryErrorModel(np.zeros(6), declared, mode="adversarial_declared")
 
 
 def test_mode_is_validated_and_read_from_the_config() -> None:

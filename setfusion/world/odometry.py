@@ -69,6 +69,7 @@ __all__ = [
     "OdometryErrors",
     "OdometryIncrement",
     "apply_motion",
+    "motion_path",
     "compose_pose",
     "odometer_pose",
     "relative_pose",
@@ -408,13 +409,47 @@ def apply_motion(pose: ArrayLike, command: MotionCommand, errors: MotionErrors) 
     # θ₁ = θ₀ + φ(1 + ε_φ) + η_φ
     theta1 = q[2] + c.turn * (1.0 + errors.turn_scale) + errors.turn_noise
     s = c.distance * (1.0 + errors.distance_scale) + errors.distance_noise  # s = d(1+ε_d) + η_d
-    kappa = errors.drift_per_inch  # κ
-    half = 0.5 * kappa * s  # κs/2
-    chord = s * _sinc(half)  # |p₂ − p₀| = s·sinc(κs/2) (signed)
-    x = q[0] + chord * math.cos(theta1 + half)  # p₂ = p₀ + chord·(cos(θ₁+κs/2), sin(θ₁+κs/2))
-    y = q[1] + chord * math.sin(theta1 + half)
-    theta3 = theta1 + kappa * s + errors.heading_noise  # θ₃ = θ₁ + κs + η_θ
+    # p₂ = p₀ + s·sinc(κs/2)·(cos(θ₁+κs/2), sin(θ₁+κs/2)): the arc's end
+    x, y = motion_path(q, c, errors, (1.0,))[0]
+    theta3 = theta1 + errors.drift_per_inch * s + errors.heading_noise  # θ₃ = θ₁ + κs + η_θ
     return np.array([x, y, float(wrap_angle(theta3))])
+
+
+def motion_path(pose: ArrayLike, command: MotionCommand, errors: MotionErrors,
+                fractions: ArrayLike) -> FloatArray:
+    """Positions along the true motion of :func:`apply_motion`, at fractions of its arc.
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,)
+        Pose before the motion.
+    command : MotionCommand
+        The commanded turn and distance.
+    errors : MotionErrors
+        The realized errors.
+    fractions : array_like, shape (k,)
+        Fractions ``t ∈ [0, 1]`` of the true arc length ``s`` (after the turn, which keeps the
+        position).
+
+    Returns
+    -------
+    ndarray, shape (k, 2)
+        ``p(t·s)``: the arc of curvature κ from the turned pose (``t = 1``: the end position of
+        :func:`apply_motion`, bit for bit).
+    """
+    q = _pose(pose)
+    c = _check_command(command)
+    theta1 = q[2] + c.turn * (1.0 + errors.turn_scale) + errors.turn_noise  # θ₁
+    s = c.distance * (1.0 + errors.distance_scale) + errors.distance_noise  # s = d(1+ε_d) + η_d
+    kappa = errors.drift_per_inch  # κ
+    out = []
+    for t in np.asarray(fractions, dtype=np.float64).ravel():
+        st = s if t == 1.0 else float(t) * s  # arc length travelled
+        half = 0.5 * kappa * st  # κs/2
+        chord = st * _sinc(half)  # |p(s) − p₀| = s·sinc(κs/2)
+        out.append((q[0] + chord * math.cos(theta1 + half),
+                    q[1] + chord * math.sin(theta1 + half)))
+    return np.array(out, dtype=np.float64).reshape(-1, 2)
 
 
 def odometer_pose(pose: ArrayLike, command: MotionCommand) -> Pose:
