@@ -213,7 +213,7 @@ def cell_summary(rows: Sequence[dict[str, Any]],
     """
     out = []
     for cfg, mode in sorted({(r["config"], r["mode"]) for r in rows},
-                            key=lambda k: (k[0], k[1] != "random")):
+                            key=lambda k: (k[0], k[1] != "random", k[1])):
         sel = [r for r in rows if r["config"] == cfg and r["mode"] == mode]
         n = len(sel)
         done = sum(r["legs_completed"] == r["legs"] for r in sel)
