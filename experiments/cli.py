@@ -524,7 +524,7 @@ def _cmd_fusion_compare(args: argparse.Namespace, argv: list[str]) -> int:
                               plots=not args.no_plots)
     print(data["markdown"])
     print(f"\nwrote {out / 'table.md'}, {out / 'table.csv'}, {out / 'results.json'}"
-          + "".join(f", {f}" for f in data["figures"]))
+          + "".join(f", {out / f}" for f in data["figures"]))
     return EXIT_OK
 
 

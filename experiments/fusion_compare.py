@@ -8,7 +8,7 @@ strips M and on the reference problems, and writes to ``DIR``:
 * ``table.md`` — the summary per method and M, and the reference problems' rows;
 * ``table.csv`` — every row;
 * ``results.json`` — the resolved arguments, seed, package versions, provenance, wall time,
-  every row and the summary;
+  every row and the summary, and the figures' file names (in ``DIR``);
 * ``ratios.png`` and ``geometry.png`` (:mod:`experiments.fusion_plots`).
 
 Notes
@@ -85,7 +85,7 @@ def run_fusion_compare(out: Path, *, seed: int = 0, cases: int = 20,
     if plots:
         from .fusion_plots import save_comparison_figures
 
-        figures = [str(p) for p in save_comparison_figures(table, rand, out)]
+        figures = [Path(p).name for p in save_comparison_figures(table, rand, out)]
     payload = {
         "arguments": {"seed": seed, "cases": cases, "strips": list(strips),
                       "methods": list(methods), "out": str(out), "reference": reference,

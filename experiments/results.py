@@ -17,9 +17,15 @@
 
 What a row is, per result: a line of ``runs.jsonl`` (the robustness and certified studies), a
 seed's entry of ``comparison.json`` (``{section: {localizer: {seed: row}}}``, the comparisons),
-or a scan's line of ``scans.jsonl`` (the real-data replays: each builds its map from the even
+a scan's line of ``scans.jsonl`` (the real-data replays: each builds its map from the even
 scans of a shared log into ``map/`` first, and replays the odd ones; skipped where the log is
-not found).
+not found), or a ``(case, method)`` row of ``results.json`` (the fusion comparison, random
+cases and reference problems).
+
+The replays and the fusion comparison have no seeds that ``--sample`` could take a prefix of
+(a replay is one log; the fusion comparison's random cases of every M come from one generator
+seeded by ``--seed``, so fewer cases are not the first cases of more): their check re-runs the
+whole result (seconds for the fusion comparison), whatever ``K``.
 Numbers compare within ``1e-9 + 1e-6·|stored|``: the same code on another machine of the same
 kind gives the same rows to rounding.
 """
@@ -46,7 +52,8 @@ from .provenance import provenance
 from .report import package_versions, write_json
 
 __all__ = ["RESULTS", "ResultSpec", "check_results", "fill_real_block", "first_difference",
-           "real_results_block", "regenerate", "result_rows", "write_provenance"]
+           "provenance_line", "real_results_block", "regenerate", "result_rows",
+           "write_provenance"]
 
 PROVENANCE = "provenance.json"
 """The file of a result folder that records how it was made."""
@@ -74,8 +81,12 @@ class ResultSpec:
         ``{seeds}`` by the seed count.
     seeds : int
         Seeds of the shipped result (seeds ``0 .. seeds − 1``).
-    rows : {"runs", "comparison"}
+    rows : {"runs", "comparison", "replay", "fusion"}
         Where its rows are (:func:`result_rows`).
+    before : tuple of str
+        A command run first into the same folder (the replays' map), or empty.
+    needs : str or None
+        A file the result needs (the replays' log): skipped where it is not found.
     """
 
     name: str
@@ -123,6 +134,8 @@ RESULTS: tuple[ResultSpec, ...] = (
                                  "--seeds", "{seeds}", "--out", "{out}", "--no-progress"), 5,
                "comparison"),
     *(_replay(log, mode) for log in ("intel", "aces") for mode in ("single", "track")),
+    ResultSpec("fusion", ("-m", "experiments", "fusion-compare", "--out", "{out}", "--seed", "0",
+                          "--cases", "20"), 1, "fusion"),
 )
 """The results shipped in ``docs/results`` that this command makes (seeded studies)."""
 
@@ -255,6 +268,24 @@ def write_provenance(folder: Path, name: str, argv: Sequence[str], seeds: int,
     return path
 
 
+def provenance_line(folder: str | Path) -> str:
+    """One line saying how the result in ``folder`` was made, from its ``provenance.json``.
+
+    The commit (with ``+dirty`` when the tree had uncommitted changes), the date it was
+    generated and the seeds: what a notebook prints above a shipped result it shows. A folder
+    without ``provenance.json`` gives a line saying so.
+    """
+    path = Path(folder) / PROVENANCE
+    if not path.is_file():
+        return f"{Path(folder).name}: no {PROVENANCE} (not made by `python -m experiments results`)"
+    record = json.loads(path.read_text(encoding="utf-8"))
+    commit = (record.get("provenance") or {}).get("commit") or {}
+    sha = str(commit.get("sha") or "unknown")[:10] + ("+dirty" if commit.get("dirty") else "")
+    return (f"{record.get('name', Path(folder).name)}: made by `python -m experiments results` "
+            f"at commit {sha}, generated {record.get('generated', 'unknown')}, "
+            f"{record.get('seeds')} seed(s)")
+
+
 # ----------------------------------------------------------------------------- rows
 def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str, Any]]:
     """The rows of a result folder, keyed by what identifies them (their seed included).
@@ -263,7 +294,9 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
     (``name``, ``config``, ``map``, ``mode``) and ``seed``. ``kind = "comparison"``: each
     ``comparison.json[section][localizer][seed]`` entry, keyed ``(section, localizer, seed)``.
     ``kind = "replay"``: each line of a replay's ``scans.jsonl``, keyed by the scan's index
-    (one seed, 0: a replay is re-run whole).
+    (one seed, 0: a replay is re-run whole). ``kind = "fusion"``: each row of
+    ``results.json``'s ``random`` and ``reference`` tables, keyed ``(case, method)`` (one seed,
+    0: the comparison is re-run whole).
     """
     f = Path(folder)
     if kind == "runs":
@@ -282,7 +315,13 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
     if kind == "replay":
         return {(("index", int(row["index"])), ("seed", 0)): row
                 for row in read_jsonl(f / "scans.jsonl")}
-    raise ConfigError(f"rows: expected 'runs', 'comparison' or 'replay', found {kind!r}")
+    if kind == "fusion":
+        data = json.loads((f / "results.json").read_text(encoding="utf-8"))
+        return {(("case", row["case"]), ("method", row["method"]), ("seed", 0)): row
+                for part in ("random", "reference") if data.get(part)
+                for row in data[part]["rows"]}
+    raise ConfigError(f"rows: expected 'runs', 'comparison', 'replay' or 'fusion', "
+                      f"found {kind!r}")
 
 
 def _leaves(value: Any, path: str = "") -> Iterator[tuple[str, Any]]:

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from experiments.cli import EXIT_FAILED, EXIT_OK, main
-from experiments.results import RESULTS, check_results, first_difference, write_provenance
+from experiments.results import (RESULTS, check_results, first_difference, provenance_line,
+                                 result_rows, write_provenance)
 
 ROOT = Path(__file__).resolve().parents[1]
 # a small certified study: one config, one mode, two seeds, one leg
@@ -85,7 +86,7 @@ def test_timings_are_not_compared_and_seeds_beyond_the_sample_are_not_read() -> 
 def test_every_shipped_result_has_a_spec_with_placeholders() -> None:
     for spec in RESULTS:
         assert any("{out}" in a for a in spec.argv), spec.name
-        if spec.rows != "replay":  # a replay is re-run whole: one seed
+        if spec.rows not in ("replay", "fusion"):  # re-run whole: one seed
             assert "{seeds}" in spec.argv, spec.name
         assert (ROOT / "docs" / "results" / spec.name).is_dir(), spec.name
 
@@ -99,3 +100,28 @@ def test_the_real_data_page_shows_the_shipped_replays() -> None:
     block = real_results_block(ROOT / "docs" / "results")
     assert text[start:end] == block
     assert block.count("| `real/") == 3 * sum(1 for s in RESULTS if s.rows == "replay")
+
+
+def test_the_shipped_fusion_comparison_reproduces_row_by_row(tmp_path: Path) -> None:
+    """``fusion`` is re-run whole (its cases share one generator) and matches every row."""
+    rows = result_rows(ROOT / "docs" / "results" / "fusion", "fusion")
+    assert (("case", "random_s0_M1_0"), ("method", "exact"), ("seed", 0)) in rows
+    assert {dict(k)["method"] for k in rows} == {"closed_form", "sdp", "exact"}
+    assert check_results(ROOT / "docs" / "results", 1, only=["fusion"]) == []
+    altered = tmp_path / "fusion"
+    altered.mkdir()
+    for f in (ROOT / "docs" / "results" / "fusion").iterdir():
+        (altered / f.name).write_bytes(f.read_bytes())
+    data = json.loads((altered / "results.json").read_text())
+    data["random"]["rows"][0]["area"] *= 1.01
+    (altered / "results.json").write_text(json.dumps(data))
+    [problem] = check_results(tmp_path, 1, only=["fusion"])
+    assert "random_s0_M1_0" in problem and "area" in problem, problem
+
+
+def test_the_provenance_line_names_commit_date_and_seeds(shipped: Path, tmp_path: Path) -> None:
+    record = json.loads((shipped / "certified" / "provenance.json").read_text())
+    line = provenance_line(shipped / "certified")
+    assert record["provenance"]["commit"]["sha"][:10] in line
+    assert record["generated"] in line and "2 seed(s)" in line
+    assert "no provenance.json" in provenance_line(tmp_path)
