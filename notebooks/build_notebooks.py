@@ -817,7 +817,8 @@ NB04 = [
     laser's range and error bound, the floor slope — and runs the four tests over several seeds
     in every cell. It takes far too long for a notebook, so this cell **reads the shipped
     result** (`docs/results/robustness/robustness.json`) and shows it with the study's own
-    summary and figure (the seed count is printed: with 20 seeds per cell a fraction moves in
+    summary and figure (first the commit and date that made it, from the folder's
+    `provenance.json`; then the seed count: with 20 seeds per cell a fraction moves in
     steps of 0.05). At Table 1's 8 legs the whole conclusion holds in fewer than half of the
     seeds even at the calibrated point, because test 3 often does not leave the surface
     within 8 legs: read the study's table for where, and by which knob, that changes. **What to look at.** Each entry is the fraction of seeds where a claim holds
@@ -832,11 +833,13 @@ NB04 = [
 
     import experiments
     from experiments.plotting import plot_robustness
+    from experiments.results import provenance_line
     from experiments.robustness import CONCLUSION, robustness_markdown
 
     shipped = (Path(experiments.__file__).resolve().parents[1]
                / 'docs' / 'results' / 'robustness' / 'robustness.json')
     study = json.loads(shipped.read_text())
+    print(provenance_line(shipped.parent))
     print(f"shipped study: {len(study['cells'])} cells, {len(study['seeds'])} seeds per cell, "
           f"{study['legs']} legs; conclusion at the calibrated point: "
           f"{study['cells'][0]['claims'][CONCLUSION]:.0%} of seeds")

@@ -11,8 +11,14 @@ from pathlib import Path
 import pytest
 
 from experiments.cli import EXIT_FAILED, EXIT_OK, main
-from experiments.results import (RESULTS, check_results, first_difference, provenance_line,
-                                 result_rows, write_provenance)
+from experiments.results import (
+    RESULTS,
+    check_results,
+    first_difference,
+    provenance_line,
+    result_rows,
+    write_provenance,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 # a small certified study: one config, one mode, two seeds, one leg
