@@ -26,6 +26,10 @@ The replays and the fusion comparison have no seeds that ``--sample`` could take
 (a replay is one log; the fusion comparison's random cases of every M come from one generator
 seeded by ``--seed``, so fewer cases are not the first cases of more): their check re-runs the
 whole result (seconds for the fusion comparison), whatever ``K``.
+After regenerating the certified study or a baseline comparison, their figures are drawn
+from the new files (:func:`experiments.results_plots.write_figures`: ``certified.png``,
+``compare/*/containment.png``).
+
 Numbers compare within ``1e-9 + 1e-6·|stored|``: the same code on another machine of the same
 kind gives the same rows to rounding.
 """
@@ -165,7 +169,8 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
     Each folder's ``provenance.json`` records the command (placeholders kept), the seeds,
     :func:`experiments.provenance.provenance` (commit, dirty flag, code digest), the versions
     and the wall time. A result is written into a fresh temporary folder first and replaces
-    the old one only when its command succeeded: a failure keeps the shipped result.
+    the old one only when its command succeeded: a failure keeps the shipped result. The
+    certified study's and the comparisons' figures are then redrawn from their files.
     """
     specs = RESULTS if not only else tuple(_spec(n) for n in only)
     root = Path(out_dir)
@@ -187,6 +192,12 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
                 target.rename(Path(tmp) / "old")  # removed with the temporary folder
             fresh.rename(target)
         done.append(target)
+    if any(s.name == "certified" or s.rows == "comparison" for s in specs):
+        from .results_plots import write_figures
+
+        for path in write_figures(root):
+            if say is not None:
+                say(f"[results] figure {path}")
     doc = root.parent / "real_data.md"
     if doc.is_file() and any(s.rows == "replay" for s in specs):
         fill_real_block(doc, root)
