@@ -1,175 +1,34 @@
-"""Benchmark of the CasADi refinement: convergence, acceptance and time against the graph search.
+"""Benchmark of the CasADi refinement: the refinement study, printed.
 
-Run: ``python benchmarks/bench_refine.py [--maps 10] [--pairs 5] [--out docs/results/refine]``.
+Run: ``python benchmarks/bench_refine.py [--maps 10] [--pairs 5] [--no-paper] [--out DIR]``.
 
-Cases
------
-* 50 seeded random start/goal pairs (default 10 maps × 5 pairs): ``random_map`` maps
-  (``setfusion.world.maps.random_map``, 6 obstacles in a 200 in × 150 in room, map seed
-  ``1000 + k``), the SUF field of the paper's laser on a 4 in × 4 in × 60° grid (the laser sees
-  the full circle, so the field barely depends on θ), a robot of radius 9 in with the planner's
-  default 2 in margin; start and goal drawn among the connected graph nodes at least 100 in apart
-  (:func:`planning.suf.sample_queries`, seed ``k``), λ alternating 0 (shortest) and 1 (SUF);
-* both paper paths as the experiments plan them: ``test3`` (path a), ``test1`` (path b) and
-  ``test5`` (path b, certified planner: the refined waypoints must certify too), through
-  :func:`experiments.runner.plan_config_path` (field from the field cache).
-
-For each case it prints IPOPT's status, whether the refinement was accepted (and why not), the
-graph and refined objectives ``J = length + λ ∫ f ds``, the refinement's time and the graph
-search's time measured in the same run; then the acceptance rate and the time ratio. With
-``--out`` it writes ``refine.md`` and ``refine.json`` there.
+The study (its cases, rows and summary) is :mod:`experiments.refine_study`, also the command
+``python -m experiments refine-study``; the shipped result, ``docs/results/refine``, is made by
+``python -m experiments results --only refine``. This script prints its table and, with
+``--out``, writes ``refine.md`` and ``refine.json`` there.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
-import statistics
-import sys
-import time
+import tempfile
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
-from planning.field import GridSpec, compute_suf_field
-from planning.graph import WorldCollisionChecker, build_grid_graph
-from planning.suf import PlannerConfig, plan_path, sample_queries
-from setfusion.world.laser import paper_sensor
-from setfusion.world.maps import random_map
-
-RADIUS = 9.0
-SIZE = (200.0, 150.0)
-MIN_DISTANCE = 100.0
-
-
-def random_cases(n_maps: int, pairs: int) -> list[dict[str, Any]]:
-    """Plan and refine ``pairs`` queries on each of ``n_maps`` random maps."""
-    sensor = paper_sensor()
-    cfg = PlannerConfig(grid=GridSpec(dx=4.0, dy=4.0, dtheta_deg=60.0))
-    out = []
-    for k in range(n_maps):
-        world = random_map(np.random.default_rng(1000 + k), n_obstacles=6, size=SIZE)
-        checker = WorldCollisionChecker(world, RADIUS)
-        pc = WorldCollisionChecker(world, RADIUS + cfg.path_margin)
-        suf = compute_suf_field(world, sensor, cfg.grid, cfg.prior, robot_radius=RADIUS,
-                                measure=cfg.measure, use_cache=False, checker=checker)
-        graph = build_grid_graph(suf.xs, suf.ys, pc, connectivity=cfg.connectivity,
-                                 free=suf.free & (suf.clearance >= pc.radius),
-                                 clearance=suf.clearance)
-        queries = sample_queries(graph, np.random.default_rng(k), pairs,
-                                 min_distance=MIN_DISTANCE)
-        for j, (s, g) in enumerate(queries):
-            lam = 0.0 if j % 2 == 0 else 1.0
-            pp = plan_path(suf, graph, s, g, checker, lam=lam, config=cfg, plan_checker=pc)
-            out.append(_row(f"map {k} pair {j}", lam, pp))
-    return out
-
-
-def paper_cases() -> list[dict[str, Any]]:
-    """The paper paths as the experiments plan them (test3: path a, test1/test5: path b)."""
-    from experiments.config import load_config
-    from experiments.runner import build_sensor, load_world, plan_config_path
-
-    out = []
-    for name in ("test3", "test1", "test5"):
-        cfg = load_config(name)
-        _, info, pp = plan_config_path(cfg, load_world(cfg), build_sensor(cfg))
-        row = _row(f"paper {name} ({'path a' if cfg.path.kind == 'shortest' else 'path b'})",
-                   pp.lam, pp)
-        if "certification" in info:
-            row["legs_certified"] = bool(info["certification"]["certified"])
-        out.append(row)
-    return out
-
-
-def _row(label: str, lam: float, pp: Any) -> dict[str, Any]:
-    ref = pp.refinement
-    return {"case": label, "lambda": lam, "status": ref.solver_status,
-            "accepted": bool(ref.accepted), "certified": ref.certified,
-            "graph_objective": ref.objective_before, "refined_objective": ref.objective_after,
-            "gain": 1.0 - ref.objective_after / ref.objective_before,
-            "refine_seconds": pp.timings["refine"], "search_seconds": pp.timings["search"],
-            "iterations": ref.iterations, "rounds": ref.rounds,
-            "reason": "" if ref.accepted else ref.reason}
-
-
-def markdown(rows: list[dict[str, Any]], summary: dict[str, Any]) -> str:
-    """The table and the summary lines."""
-    lines = ["| case | λ | IPOPT status | accepted | J graph | J refined | gain | refine s | "
-             "search s |", "|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        acc = "yes" if r["accepted"] else f"no: {r['reason']}"
-        lines.append(f"| {r['case']} | {r['lambda']:g} | {r['status']} | {acc} | "
-                     f"{r['graph_objective']:.2f} | {r['refined_objective']:.2f} | "
-                     f"{100 * r['gain']:.2f} % | {r['refine_seconds']:.2f} | "
-                     f"{r['search_seconds']:.3f} |")
-    lines += ["", *summary["lines"]]
-    return "\n".join(lines) + "\n"
-
-
-def summarize(rows: list[dict[str, Any]], wall: float) -> dict[str, Any]:
-    rnd = [r for r in rows if r["case"].startswith("map")]
-    pap = [r for r in rows if r["case"].startswith("paper")]
-    ok = sum(r["accepted"] for r in rnd)
-    solved = sum(r["status"] == "Solve_Succeeded" for r in rnd)
-    both = sum(r["status"] == "Solve_Succeeded" and r["accepted"] for r in rnd)
-    t_ref = sum(r["refine_seconds"] for r in rows)
-    t_search = sum(r["search_seconds"] for r in rows)
-    med = statistics.median(r["refine_seconds"] for r in rows)
-    gains = [r["gain"] for r in rows if r["accepted"]]
-    lines = [
-        f"random_map pairs: {both}/{len(rnd)} Solve_Succeeded and accepted "
-        f"({100 * both / max(1, len(rnd)):.0f} %); {ok}/{len(rnd)} accepted, {solved}/{len(rnd)} "
-        "Solve_Succeeded (the other solves: Solved_To_Acceptable_Level)",
-        f"paper paths: {sum(r['accepted'] for r in pap)}/{len(pap)} accepted "
-        f"({', '.join(r['case'] + ': ' + r['status'] for r in pap)})",
-        f"refinement time: total {t_ref:.1f} s, median {med:.2f} s per path; graph search "
-        f"total {t_search:.2f} s; ratio refinement / search {t_ref / max(t_search, 1e-12):.1f}",
-        f"objective gain (1 − J refined / J graph), accepted cases: median "
-        f"{100 * statistics.median(gains or [math.nan]):.2f} %",
-        f"wall time of the whole benchmark: {wall:.0f} s",
-    ]
-    return {"random_accepted": ok, "random_solved_and_accepted": both,
-            "random_cases": len(rnd), "random_solved": solved,
-            "paper_accepted": sum(r["accepted"] for r in pap), "paper_cases": len(pap),
-            "refine_seconds": t_ref, "search_seconds": t_search, "wall_seconds": wall,
-            "lines": lines}
+from experiments.refine_study import run_refine_study
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the study and print its table; write it to ``--out`` when given."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--maps", type=int, default=10)
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--no-paper", action="store_true", help="random maps only")
     ap.add_argument("--out", type=Path, default=None, help="write refine.md/.json here")
     args = ap.parse_args(argv)
-    t0 = time.perf_counter()
-    rows = random_cases(args.maps, args.pairs)
-    if not args.no_paper:
-        rows += paper_cases()
-    summary = summarize(rows, time.perf_counter() - t0)
-    text = markdown(rows, summary)
-    print(text, end="")
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        cmd = "python benchmarks/bench_refine.py " + " ".join(sys.argv[1:] if argv is None
-                                                               else argv)
-        import os
-
-        import casadi
-
-        where = (f"Times are wall-clock seconds of this one run ({os.cpu_count()} cores, "
-                 f"shared with other jobs; CasADi {casadi.__version__}); the graph-search and "
-                 "refinement times of each case come from the same call of "
-                 "`planning.suf.plan_path`.")
-        (args.out / "refine.md").write_text(
-            f"# Refinement benchmark\n\nCommand: `{cmd.strip()}`\n\n{where}\n\n{text}",
-            encoding="utf-8")
-        (args.out / "refine.json").write_text(json.dumps(
-            {"command": cmd.strip(), "rows": rows, "summary": summary}, indent=1),
-            encoding="utf-8")
+    with tempfile.TemporaryDirectory(prefix="bench-refine-") as tmp:
+        data = run_refine_study(args.out if args.out is not None else Path(tmp),
+                                maps=args.maps, pairs=args.pairs, paper=not args.no_paper)
+    print(data["markdown"], end="")
     return 0
 
 

@@ -38,6 +38,9 @@
   judged against its reference poses (``scans.jsonl`` as it goes, ``replay.json``,
   ``replay.md``, ``replay.png``; :mod:`experiments.replay`).
 
+* ``refine-study [--out DIR] [--maps N] [--pairs N] [--no-paper]`` — the CasADi path
+  refinement on seeded random maps and the paper paths: IPOPT status, acceptance, objective
+  gain and time against the graph search (:mod:`experiments.refine_study`);
 * ``results [--out DIR] [--only NAME ...] [--check] [--sample K]`` — the shipped results
   regenerated from their recorded command lines, with their provenance, or checked against a
   re-run of their first seeds (:mod:`experiments.results`).
@@ -577,6 +580,26 @@ def _cmd_schema(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------- refine-study
+def _args_refine_study(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, default=Path("runs/refine"),
+                   help="output directory (default runs/refine)")
+    p.add_argument("--maps", type=int, default=10, help="random maps (default 10)")
+    p.add_argument("--pairs", type=int, default=5,
+                   help="start/goal pairs per map (default 5)")
+    p.add_argument("--no-paper", action="store_true", help="random maps only")
+
+
+def _cmd_refine_study(args: argparse.Namespace, argv: list[str]) -> int:
+    from .refine_study import run_refine_study
+
+    out = output_dir(args.out)
+    data = run_refine_study(out, maps=args.maps, pairs=args.pairs, paper=not args.no_paper)
+    print(data["markdown"], end="")
+    print(f"\nwrote {out / 'refine.md'}, {out / 'refine.json'}")
+    return EXIT_OK
+
+
 # ----------------------------------------------------------------------------- results
 def _args_results(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("docs/results"),
@@ -817,6 +840,8 @@ COMMANDS: tuple[Command, ...] = (
     Command("schema", "print the JSON schema of a config", _args_schema, _cmd_schema),
     Command("robustness", "the four tests over a grid of calibrated knobs", _args_robustness,
             _cmd_robustness),
+    Command("refine-study", "the path refinement's convergence, acceptance and time",
+            _args_refine_study, _cmd_refine_study),
     Command("results", "regenerate the shipped results, or --check them", _args_results,
             _cmd_results),
     Command("cache", "where the field and numba caches are, their sizes", _args_cache,

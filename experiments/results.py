@@ -19,13 +19,15 @@ What a row is, per result: a line of ``runs.jsonl`` (the robustness and certifie
 seed's entry of ``comparison.json`` (``{section: {localizer: {seed: row}}}``, the comparisons),
 a scan's line of ``scans.jsonl`` (the real-data replays: each builds its map from the even
 scans of a shared log into ``map/`` first, and replays the odd ones; skipped where the log is
-not found), or a ``(case, method)`` row of ``results.json`` (the fusion comparison, random
-cases and reference problems).
+not found), a ``(case, method)`` row of ``results.json`` (the fusion comparison, random
+cases and reference problems), or a case of ``refine.json`` (the refinement study, whose
+seeds are its random maps: ``--sample K`` re-runs the first ``K`` maps and the paper paths).
 
 The replays and the fusion comparison have no seeds that ``--sample`` could take a prefix of
 (a replay is one log; the fusion comparison's random cases of every M come from one generator
 seeded by ``--seed``, so fewer cases are not the first cases of more): their check re-runs the
 whole result (seconds for the fusion comparison), whatever ``K``.
+
 After regenerating the certified study or a baseline comparison, their figures are drawn
 from the new files (:func:`experiments.results_plots.write_figures`: ``certified.png``,
 ``compare/*/containment.png``).
@@ -85,7 +87,7 @@ class ResultSpec:
         ``{seeds}`` by the seed count.
     seeds : int
         Seeds of the shipped result (seeds ``0 .. seeds − 1``).
-    rows : {"runs", "comparison", "replay", "fusion"}
+    rows : {"runs", "comparison", "replay", "refine", "fusion"}
         Where its rows are (:func:`result_rows`).
     before : tuple of str
         A command run first into the same folder (the replays' map), or empty.
@@ -138,6 +140,8 @@ RESULTS: tuple[ResultSpec, ...] = (
                                  "--seeds", "{seeds}", "--out", "{out}", "--no-progress"), 5,
                "comparison"),
     *(_replay(log, mode) for log in ("intel", "aces") for mode in ("single", "track")),
+    ResultSpec("refine", ("-m", "experiments", "refine-study", "--maps", "{seeds}", "--pairs",
+                          "5", "--out", "{out}"), 10, "refine"),
     ResultSpec("fusion", ("-m", "experiments", "fusion-compare", "--out", "{out}", "--seed", "0",
                           "--cases", "20"), 1, "fusion"),
 )
@@ -307,7 +311,8 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
     ``kind = "replay"``: each line of a replay's ``scans.jsonl``, keyed by the scan's index
     (one seed, 0: a replay is re-run whole). ``kind = "fusion"``: each row of
     ``results.json``'s ``random`` and ``reference`` tables, keyed ``(case, method)`` (one seed,
-    0: the comparison is re-run whole).
+    0: the comparison is re-run whole). ``kind = "refine"``: each case of ``refine.json``,
+    keyed by its name and its random map as the seed (the paper paths: seed 0, re-run always).
     """
     f = Path(folder)
     if kind == "runs":
@@ -326,12 +331,16 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
     if kind == "replay":
         return {(("index", int(row["index"])), ("seed", 0)): row
                 for row in read_jsonl(f / "scans.jsonl")}
+    if kind == "refine":
+        data = json.loads((f / "refine.json").read_text(encoding="utf-8"))
+        return {(("case", row["case"]), ("seed", int(row.get("map", 0)))): row
+                for row in data["rows"]}
     if kind == "fusion":
         data = json.loads((f / "results.json").read_text(encoding="utf-8"))
         return {(("case", row["case"]), ("method", row["method"]), ("seed", 0)): row
                 for part in ("random", "reference") if data.get(part)
                 for row in data[part]["rows"]}
-    raise ConfigError(f"rows: expected 'runs', 'comparison', 'replay' or 'fusion', "
+    raise ConfigError(f"rows: expected 'runs', 'comparison', 'replay', 'refine' or 'fusion', "
                       f"found {kind!r}")
 
 

@@ -95,7 +95,7 @@ def save_certified_figure(folder: str | Path) -> Path:
     ax.bar(x + 0.2, true, 0.4, color="tab:green", alpha=0.7, label="least true clearance")
     top = max([*guaranteed, *true, 1.0])
     for xi, c in zip(x, cells, strict=True):
-        ax.text(xi, max(c["min_executed_clearance"], c["min_true_clearance"]) + 0.03 * top,
+        ax.text(float(xi), max(c["min_executed_clearance"], c["min_true_clearance"]) + 0.03 * top,
                 f"{c['all_legs_completed']}/{c['runs']} completed\n{c['collided']} collided",
                 ha="center", va="bottom", fontsize=8)
     ax.axhline(0.0, color="k", lw=0.8)

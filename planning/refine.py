@@ -112,7 +112,7 @@ class RefineConfig:
         Successful solves in all: after one whose solution touches the trust region's boundary
         the region is re-centred there and the problem solved again. Default 1: on the
         benchmark's cases a second round changed the objective by < 0.1 % at twice the time
-        (benchmarks/bench_refine.py).
+        (the refinement study, experiments/refine_study.py).
     clearance_samples : int
         Interior points per segment at which f is sampled for the objective's ∫ f ds (the
         trapezoid rule over ``clearance_samples + 1`` pieces; the clearance itself is

@@ -3,7 +3,8 @@
 Oracles: shapely buffers for collision (independent of the NLP's constraints and of the
 collision kernels); the common evaluator path_objective for both paths; the certified
 planner's leg certificates; forced failures (iteration and time limits, a checker that rejects
-everything) for the fallback. The 50-pair measurement is benchmarks/bench_refine.py.
+everything) for the fallback. The 50-pair measurement is
+experiments/refine_study.py (``python -m experiments refine-study``).
 """
 
 from __future__ import annotations

@@ -131,3 +131,24 @@ def test_the_provenance_line_names_commit_date_and_seeds(shipped: Path, tmp_path
     assert record["provenance"]["commit"]["sha"][:10] in line
     assert record["generated"] in line and "2 seed(s)" in line
     assert "no provenance.json" in provenance_line(tmp_path)
+
+
+def test_the_refinement_study_is_a_result_whose_seeds_are_its_maps(tmp_path: Path) -> None:
+    """``refine-study --maps 1`` is the first map of ``--maps 2``: ``--sample K`` maps onto it."""
+    from experiments.refine_study import run_refine_study
+    from setfusion.errors import ConfigError
+
+    spec = next(s for s in RESULTS if s.name == "refine")
+    assert "refine-study" in spec.argv and "{seeds}" in spec.argv
+    run_refine_study(tmp_path / "two", maps=2, pairs=1, paper=False)
+    run_refine_study(tmp_path / "one", maps=1, pairs=1, paper=False)
+    two, one = result_rows(tmp_path / "two", "refine"), result_rows(tmp_path / "one", "refine")
+    assert sorted(two) == [(("case", "map 0 pair 0"), ("seed", 0)),
+                           (("case", "map 1 pair 0"), ("seed", 1))]
+    assert first_difference(two, one, 1) is None
+    assert "not made by the re-run" in (first_difference(two, one, 2) or "")
+    record = json.loads((tmp_path / "one" / "refine.json").read_text())
+    assert record["command"] == "python -m experiments refine-study --maps 1 --pairs 1 --no-paper"
+    assert len(record["provenance"]["code_digest"]) == 64
+    with pytest.raises(ConfigError, match="--pairs"):
+        run_refine_study(tmp_path / "bad", maps=1, pairs=0)
