@@ -413,7 +413,9 @@ def check_results(root: str | Path, sample: int, say: Callable[[str], None] | No
         with tempfile.TemporaryDirectory(prefix="results-check-") as tmp:
             rerun_dir = Path(tmp) / "result"
             if say is not None:
-                say(f"[results] check {spec.name}: first {k} seed(s)")
+                whole = spec.rows in ("replay", "fusion")
+                say(f"[results] check {spec.name}: "
+                    + ("the whole result" if whole else f"first {k} seed(s)"))
             _run_spec(before, argv, rerun_dir, k)
             diff = first_difference(result_rows(folder, spec.rows),
                                     result_rows(rerun_dir, spec.rows), k)
