@@ -152,3 +152,11 @@ def test_the_refinement_study_is_a_result_whose_seeds_are_its_maps(tmp_path: Pat
     assert len(record["provenance"]["code_digest"]) == 64
     with pytest.raises(ConfigError, match="--pairs"):
         run_refine_study(tmp_path / "bad", maps=1, pairs=0)
+
+
+def test_refine_study_command_names_a_bad_option(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    from experiments.cli import EXIT_CONFIG
+
+    assert main(["refine-study", "--pairs", "0", "--out", str(tmp_path)]) == EXIT_CONFIG
+    assert "--pairs" in capsys.readouterr().err
