@@ -17,9 +17,21 @@
 
 What a row is, per result: a line of ``runs.jsonl`` (the robustness and certified studies), a
 seed's entry of ``comparison.json`` (``{section: {localizer: {seed: row}}}``, the comparisons),
-or a scan's line of ``scans.jsonl`` (the real-data replays: each builds its map from the even
+a scan's line of ``scans.jsonl`` (the real-data replays: each builds its map from the even
 scans of a shared log into ``map/`` first, and replays the odd ones; skipped where the log is
-not found).
+not found), a ``(case, method)`` row of ``results.json`` (the fusion comparison, random
+cases and reference problems), or a case of ``refine.json`` (the refinement study, whose
+seeds are its random maps: ``--sample K`` re-runs the first ``K`` maps and the paper paths).
+
+The replays and the fusion comparison have no seeds that ``--sample`` could take a prefix of
+(a replay is one log; the fusion comparison's random cases of every M come from one generator
+seeded by ``--seed``, so fewer cases are not the first cases of more): their check re-runs the
+whole result (seconds for the fusion comparison), whatever ``K``.
+
+After regenerating the certified study or a baseline comparison, their figures are drawn
+from the new files (:func:`experiments.results_plots.write_figures`: ``certified.png``,
+``compare/*/containment.png``).
+
 Numbers compare within ``1e-9 + 1e-6·|stored|``: the same code on another machine of the same
 kind gives the same rows to rounding.
 """
@@ -46,7 +58,8 @@ from .provenance import provenance
 from .report import package_versions, write_json
 
 __all__ = ["RESULTS", "ResultSpec", "check_results", "fill_real_block", "first_difference",
-           "real_results_block", "regenerate", "result_rows", "write_provenance"]
+           "provenance_line", "real_results_block", "regenerate", "result_rows",
+           "write_provenance"]
 
 PROVENANCE = "provenance.json"
 """The file of a result folder that records how it was made."""
@@ -74,8 +87,12 @@ class ResultSpec:
         ``{seeds}`` by the seed count.
     seeds : int
         Seeds of the shipped result (seeds ``0 .. seeds − 1``).
-    rows : {"runs", "comparison"}
+    rows : {"runs", "comparison", "replay", "refine", "fusion"}
         Where its rows are (:func:`result_rows`).
+    before : tuple of str
+        A command run first into the same folder (the replays' map), or empty.
+    needs : str or None
+        A file the result needs (the replays' log): skipped where it is not found.
     """
 
     name: str
@@ -124,6 +141,10 @@ RESULTS: tuple[ResultSpec, ...] = (
                                  "--seeds", "{seeds}", "--out", "{out}", "--no-progress"), 5,
                "comparison"),
     *(_replay(log, mode) for log in ("intel", "aces") for mode in ("single", "track")),
+    ResultSpec("refine", ("-m", "experiments", "refine-study", "--maps", "{seeds}", "--pairs",
+                          "5", "--out", "{out}"), 10, "refine"),
+    ResultSpec("fusion", ("-m", "experiments", "fusion-compare", "--out", "{out}", "--seed", "0",
+                          "--cases", "20"), 1, "fusion"),
 )
 """The results shipped in ``docs/results`` that this command makes (seeded studies)."""
 
@@ -153,7 +174,8 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
     Each folder's ``provenance.json`` records the command (placeholders kept), the seeds,
     :func:`experiments.provenance.provenance` (commit, dirty flag, code digest), the versions
     and the wall time. A result is written into a fresh temporary folder first and replaces
-    the old one only when its command succeeded: a failure keeps the shipped result.
+    the old one only when its command succeeded: a failure keeps the shipped result. The
+    certified study's and the comparisons' figures are then redrawn from their files.
     """
     specs = RESULTS if not only else tuple(_spec(n) for n in only)
     root = Path(out_dir)
@@ -175,6 +197,12 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
                 target.rename(Path(tmp) / "old")  # removed with the temporary folder
             fresh.rename(target)
         done.append(target)
+    if any(s.name == "certified" or s.rows == "comparison" for s in specs):
+        from .results_plots import write_figures
+
+        for path in write_figures(root):
+            if say is not None:
+                say(f"[results] figure {path}")
     doc = root.parent / "real_data.md"
     if doc.is_file() and any(s.rows == "replay" for s in specs):
         fill_real_block(doc, root)
@@ -256,6 +284,24 @@ def write_provenance(folder: Path, name: str, argv: Sequence[str], seeds: int,
     return path
 
 
+def provenance_line(folder: str | Path) -> str:
+    """One line saying how the result in ``folder`` was made, from its ``provenance.json``.
+
+    The commit (with ``+dirty`` when the tree had uncommitted changes), the date it was
+    generated and the seeds: what a notebook prints above a shipped result it shows. A folder
+    without ``provenance.json`` gives a line saying so.
+    """
+    path = Path(folder) / PROVENANCE
+    if not path.is_file():
+        return f"{Path(folder).name}: no {PROVENANCE} (not made by `python -m experiments results`)"
+    record = json.loads(path.read_text(encoding="utf-8"))
+    commit = (record.get("provenance") or {}).get("commit") or {}
+    sha = str(commit.get("sha") or "unknown")[:10] + ("+dirty" if commit.get("dirty") else "")
+    return (f"{record.get('name', Path(folder).name)}: made by `python -m experiments results` "
+            f"at commit {sha}, generated {record.get('generated', 'unknown')}, "
+            f"{record.get('seeds')} seed(s)")
+
+
 # ----------------------------------------------------------------------------- rows
 def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str, Any]]:
     """The rows of a result folder, keyed by what identifies them (their seed included).
@@ -264,7 +310,10 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
     (``name``, ``config``, ``map``, ``mode``) and ``seed``. ``kind = "comparison"``: each
     ``comparison.json[section][localizer][seed]`` entry, keyed ``(section, localizer, seed)``.
     ``kind = "replay"``: each line of a replay's ``scans.jsonl``, keyed by the scan's index
-    (one seed, 0: a replay is re-run whole).
+    (one seed, 0: a replay is re-run whole). ``kind = "fusion"``: each row of
+    ``results.json``'s ``random`` and ``reference`` tables, keyed ``(case, method)`` (one seed,
+    0: the comparison is re-run whole). ``kind = "refine"``: each case of ``refine.json``,
+    keyed by its name and its random map as the seed (the paper paths: seed 0, re-run always).
     """
     f = Path(folder)
     if kind == "runs":
@@ -283,7 +332,17 @@ def result_rows(folder: str | Path, kind: str) -> dict[tuple[Any, ...], dict[str
     if kind == "replay":
         return {(("index", int(row["index"])), ("seed", 0)): row
                 for row in read_jsonl(f / "scans.jsonl")}
-    raise ConfigError(f"rows: expected 'runs', 'comparison' or 'replay', found {kind!r}")
+    if kind == "refine":
+        data = json.loads((f / "refine.json").read_text(encoding="utf-8"))
+        return {(("case", row["case"]), ("seed", int(row.get("map", 0)))): row
+                for row in data["rows"]}
+    if kind == "fusion":
+        data = json.loads((f / "results.json").read_text(encoding="utf-8"))
+        return {(("case", row["case"]), ("method", row["method"]), ("seed", 0)): row
+                for part in ("random", "reference") if data.get(part)
+                for row in data[part]["rows"]}
+    raise ConfigError(f"rows: expected 'runs', 'comparison', 'replay', 'refine' or 'fusion', "
+                      f"found {kind!r}")
 
 
 def _leaves(value: Any, path: str = "") -> Iterator[tuple[str, Any]]:
@@ -355,7 +414,9 @@ def check_results(root: str | Path, sample: int, say: Callable[[str], None] | No
         with tempfile.TemporaryDirectory(prefix="results-check-") as tmp:
             rerun_dir = Path(tmp) / "result"
             if say is not None:
-                say(f"[results] check {spec.name}: first {k} seed(s)")
+                whole = spec.rows in ("replay", "fusion")
+                say(f"[results] check {spec.name}: "
+                    + ("the whole result" if whole else f"first {k} seed(s)"))
             _run_spec(before, argv, rerun_dir, k)
             diff = first_difference(result_rows(folder, spec.rows),
                                     result_rows(rerun_dir, spec.rows), k)

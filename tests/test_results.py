@@ -11,7 +11,14 @@ from pathlib import Path
 import pytest
 
 from experiments.cli import EXIT_FAILED, EXIT_OK, main
-from experiments.results import RESULTS, check_results, first_difference, write_provenance
+from experiments.results import (
+    RESULTS,
+    check_results,
+    first_difference,
+    provenance_line,
+    result_rows,
+    write_provenance,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 # a small certified study: one config, one mode, two seeds, one leg
@@ -85,7 +92,7 @@ def test_timings_are_not_compared_and_seeds_beyond_the_sample_are_not_read() -> 
 def test_every_shipped_result_has_a_spec_with_placeholders() -> None:
     for spec in RESULTS:
         assert any("{out}" in a for a in spec.argv), spec.name
-        if spec.rows != "replay":  # a replay is re-run whole: one seed
+        if spec.rows not in ("replay", "fusion"):  # re-run whole: one seed
             assert "{seeds}" in spec.argv, spec.name
         assert (ROOT / "docs" / "results" / spec.name).is_dir(), spec.name
 
@@ -99,3 +106,57 @@ def test_the_real_data_page_shows_the_shipped_replays() -> None:
     block = real_results_block(ROOT / "docs" / "results")
     assert text[start:end] == block
     assert block.count("| `real/") == 3 * sum(1 for s in RESULTS if s.rows == "replay")
+
+
+def test_the_shipped_fusion_comparison_reproduces_row_by_row(tmp_path: Path) -> None:
+    """``fusion`` is re-run whole (its cases share one generator) and matches every row."""
+    rows = result_rows(ROOT / "docs" / "results" / "fusion", "fusion")
+    assert (("case", "random_s0_M1_0"), ("method", "exact"), ("seed", 0)) in rows
+    assert {dict(k)["method"] for k in rows} == {"closed_form", "sdp", "exact"}
+    assert check_results(ROOT / "docs" / "results", 1, only=["fusion"]) == []
+    altered = tmp_path / "fusion"
+    altered.mkdir()
+    for f in (ROOT / "docs" / "results" / "fusion").iterdir():
+        (altered / f.name).write_bytes(f.read_bytes())
+    data = json.loads((altered / "results.json").read_text())
+    data["random"]["rows"][0]["area"] *= 1.01
+    (altered / "results.json").write_text(json.dumps(data))
+    [problem] = check_results(tmp_path, 1, only=["fusion"])
+    assert "random_s0_M1_0" in problem and "area" in problem, problem
+
+
+def test_the_provenance_line_names_commit_date_and_seeds(shipped: Path, tmp_path: Path) -> None:
+    record = json.loads((shipped / "certified" / "provenance.json").read_text())
+    line = provenance_line(shipped / "certified")
+    assert record["provenance"]["commit"]["sha"][:10] in line
+    assert record["generated"] in line and "2 seed(s)" in line
+    assert "no provenance.json" in provenance_line(tmp_path)
+
+
+def test_the_refinement_study_is_a_result_whose_seeds_are_its_maps(tmp_path: Path) -> None:
+    """``refine-study --maps 1`` is the first map of ``--maps 2``: ``--sample K`` maps onto it."""
+    from experiments.refine_study import run_refine_study
+    from setfusion.errors import ConfigError
+
+    spec = next(s for s in RESULTS if s.name == "refine")
+    assert "refine-study" in spec.argv and "{seeds}" in spec.argv
+    run_refine_study(tmp_path / "two", maps=2, pairs=1, paper=False)
+    run_refine_study(tmp_path / "one", maps=1, pairs=1, paper=False)
+    two, one = result_rows(tmp_path / "two", "refine"), result_rows(tmp_path / "one", "refine")
+    assert sorted(two) == [(("case", "map 0 pair 0"), ("seed", 0)),
+                           (("case", "map 1 pair 0"), ("seed", 1))]
+    assert first_difference(two, one, 1) is None
+    assert "not made by the re-run" in (first_difference(two, one, 2) or "")
+    record = json.loads((tmp_path / "one" / "refine.json").read_text())
+    assert record["command"] == "python -m experiments refine-study --maps 1 --pairs 1 --no-paper"
+    assert len(record["provenance"]["code_digest"]) == 64
+    with pytest.raises(ConfigError, match="--pairs"):
+        run_refine_study(tmp_path / "bad", maps=1, pairs=0)
+
+
+def test_refine_study_command_names_a_bad_option(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    from experiments.cli import EXIT_CONFIG
+
+    assert main(["refine-study", "--pairs", "0", "--out", str(tmp_path)]) == EXIT_CONFIG
+    assert "--pairs" in capsys.readouterr().err
