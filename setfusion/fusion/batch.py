@@ -760,7 +760,7 @@ def sequence_rows(i0, i1, centers, shapes, normals, lo, hi, active, tols, nd, ou
         for j in range(normals.shape[1]):
             code = STATUS_UNCHANGED
             if not active[i, j]:
-                pass
+                pass  # an inactive strip (padding of a row with fewer): its code stays UNCHANGED
             elif state == STATUS_EMPTY:
                 code = STATUS_EMPTY
             elif state == STATUS_TANGENT:  # the region lies in the ball (t, rad)
