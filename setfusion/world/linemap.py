@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,9 +35,9 @@ import shapely.affinity
 from shapely.geometry import LineString, MultiLineString, Point, Polygon
 from shapely.geometry.polygon import orient
 
-from ..errors import ConfigError, ValidationError
+from ..errors import ValidationError
 from .maps import WorldMap
-from .rosmap import INCHES_PER_METRE, OccupancyGrid, read_occupancy
+from .rosmap import INCHES_PER_METRE, OccupancyGrid
 
 __all__ = [
     "MAX_TOLERANCE_CELLS",
@@ -47,7 +46,6 @@ __all__ = [
     "free_region",
     "grid_line_map",
     "hausdorff_bound",
-    "load_line_map",
 ]
 
 SAMPLE_SPACING_CELLS = 1.0 / 16.0
@@ -400,27 +398,3 @@ def grid_line_map(
         raster_segments=int(raster_segments),
     )
 
-
-def load_line_map(
-    path: str | Path,
-    *,
-    tolerance: float = 2.0,
-    min_hole_area: float = 0.0,
-    name: str | None = None,
-    free_point: tuple[float, float] | None = None,
-) -> LineMap:
-    """Read a ROS ``map_server`` map (:func:`~setfusion.world.rosmap.read_occupancy`) as a line map.
-
-    Parameters are those of :func:`grid_line_map`; ``name`` defaults to the YAML's stem.
-
-    Raises
-    ------
-    ConfigError
-        A bad file or key, or a bad setting, prefixed by the file name.
-    """
-    grid = read_occupancy(path)
-    try:
-        return grid_line_map(grid, tolerance=tolerance, min_hole_area=min_hole_area,
-                             name=name or Path(path).stem or "line_map", free_point=free_point)
-    except (ConfigError, ValidationError) as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
