@@ -206,14 +206,6 @@ class GridGraph:
             )
         return f
 
-    def csr(self, weights: FloatArray) -> sp.csr_matrix:
-        """Symmetric CSR adjacency matrix with the given edge weights."""
-        n = self.n_nodes
-        rows = np.concatenate([self.edge_u, self.edge_v])
-        cols = np.concatenate([self.edge_v, self.edge_u])
-        data = np.concatenate([weights, weights])
-        return sp.csr_matrix((data, (rows, cols)), shape=(n, n))
-
 
 def build_grid_graph(
     xs: ArrayLike,
@@ -462,13 +454,6 @@ def shortest_path(
     integral = float(np.sum(seg * 0.5 * (fv[:-1] + fv[1:]))) if cost_field is not None else 0.0
     return GraphPath(points=pts, nodes=nodes, cost=float(dist[G]), length=float(seg.sum()),
                      field_integral=integral, lam=lam, time=time.perf_counter() - t0)
-
-
-def path_length(points: ArrayLike) -> float:
-    """Length of a polyline (m, 2)."""
-    p = check_shape(points, (None, 2), "points")
-    return float(np.hypot(*(np.diff(p, axis=0).T)).sum())
-
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,6 @@ Vector2: TypeAlias = FloatArray
 """A planar vector of shape (2,)."""
 Matrix: TypeAlias = FloatArray
 """A matrix of shape (n, n)."""
-Matrix2: TypeAlias = FloatArray
-"""A 2 x 2 matrix."""
 Pose: TypeAlias = FloatArray
 """A planar configuration (x, y, theta) of shape (3,); inches and radians."""
 ArrayLike: TypeAlias = npt.ArrayLike
