@@ -8,7 +8,6 @@ is drawn by :func:`setfusion.world.plotting.plot_map`. No algorithm imports this
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
@@ -21,14 +20,12 @@ from .field import measure_unit
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
-    from matplotlib.figure import Figure
 
     from setfusion.world.maps import WorldMap
 
     from .suf import PaperPaths, PlannedPath, SufField
 
-__all__ = ["plot_field", "plot_paper_paths", "plot_planned_path", "plot_field_and_paths",
-           "plot_leg_certificate"]
+__all__ = ["plot_field", "plot_leg_certificate", "plot_paper_paths", "plot_planned_path"]
 
 
 def _axes(ax: Axes | None) -> Axes:
@@ -137,19 +134,6 @@ def plot_paper_paths(
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)  # below the map
     ax.set_title("Paths a (shortest) and b (SUF) with their waypoints")
     return ax
-
-
-def plot_field_and_paths(
-    world: WorldMap, paths: PaperPaths, *, theta: float = 0.0,
-    extra: Mapping[str, Any] | None = None,
-) -> Figure:
-    """Draw a three-panel figure: the θ slice, the min over θ, and both paths."""
-    fig, axs = plt.subplots(1, 3, figsize=(20, 5.2))
-    plot_field(paths.field, axs[0], theta=theta, world=world)
-    plot_field(paths.field, axs[1], world=world)
-    plot_paper_paths(world, paths, axs[2])
-    fig.tight_layout()
-    return fig
 
 
 def plot_leg_certificate(

@@ -312,19 +312,20 @@ def test_paper_paths_go_through_areas_a_and_b(world, paper_paths):
 def test_plots_draw_the_computed_field_and_paths(world, paper_paths, tmp_path):
     import matplotlib.pyplot as plt
 
-    from planning.plotting import plot_field, plot_field_and_paths
+    from planning.plotting import plot_field, plot_paper_paths
 
     fig, ax = plt.subplots()
     plot_field(paper_paths.field, ax, world=world)
     shown = ax.get_images()[0].get_array()
     assert np.array_equal(np.ma.filled(shown, np.nan), paper_paths.field.min_over_theta().T,
                           equal_nan=True)
-    fig2 = plot_field_and_paths(world, paper_paths)
+    fig2, ax2 = plt.subplots()
+    plot_paper_paths(world, paper_paths, ax2)
     fig2.savefig(tmp_path / "paths.png")
-    lines = [ln for ln in fig2.axes[2].get_lines() if ln.get_label().startswith(("a (", "b ("))
+    lines = [ln for ln in ax2.get_lines() if ln.get_label().startswith(("a (", "b ("))
              and "graph path" not in ln.get_label()]
     assert len(lines) == 2
-    graph = [ln for ln in fig2.axes[2].get_lines() if "graph path" in ln.get_label()]
+    graph = [ln for ln in ax2.get_lines() if "graph path" in ln.get_label()]
     assert len(graph) == sum(p.refinement is not None and p.refinement.accepted
                              for p in (paper_paths.shortest, paper_paths.suf))  # in the legend
     assert np.allclose(lines[0].get_xydata(), paper_paths.shortest.path)
