@@ -228,7 +228,7 @@ def test_plotting_draws_every_obstacle_area_robot_and_scan_point() -> None:
     import matplotlib.pyplot as plt
 
     from setfusion.world import paper_sensor
-    from setfusion.world.plotting import plot_map, plot_paths, plot_scan
+    from setfusion.world.plotting import plot_map, plot_scan
 
     w = load_paper_map()
     fig, ax = plt.subplots()
@@ -243,5 +243,4 @@ def test_plotting_draws_every_obstacle_area_robot_and_scan_point() -> None:
     assert len(pts) == scan.n_valid
     # the drawn points are the scan's world-frame hit points: on the bars' horizontal edges
     assert set(np.round(pts[:, 1], 9)) <= {10.0, 36.0}
-    plot_paths(ax, {"a": np.array([q[:2], w.configurations["g"][:2]])})
     plt.close(fig)

@@ -7,7 +7,6 @@ module.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
@@ -23,7 +22,7 @@ if TYPE_CHECKING:
     from .laser import Scan
     from .maps import WorldMap
 
-__all__ = ["MAX_OBSTACLE_LABELS", "plot_map", "plot_paths", "plot_robot", "plot_scan"]
+__all__ = ["MAX_OBSTACLE_LABELS", "plot_map", "plot_robot", "plot_scan"]
 
 _AREA_COLORS = ("#cfe8ff", "#ffe3c4", "#d9f2d0", "#f2d0ec")
 
@@ -149,15 +148,3 @@ def plot_scan(
     ax.plot(world_pts[:, 0], world_pts[:, 1], ".", color=color, ms=2.5, zorder=6, **kwargs)
     return ax
 
-
-def plot_paths(
-    ax: Axes, paths: Mapping[str, ArrayLike], *, waypoints: bool = True, **kwargs: Any
-) -> Axes:
-    """Draw named paths, each an (n, 2) or (n, 3) array of waypoints."""
-    for i, (name, pts) in enumerate(paths.items()):
-        p = np.asarray(pts, dtype=np.float64)
-        style = "-o" if waypoints else "-"
-        ax.plot(p[:, 0], p[:, 1], style, ms=4, lw=1.5, label=f"path {name}",
-                color=f"C{i + 1}", zorder=6, **kwargs)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    return ax
