@@ -148,8 +148,6 @@ class ExactRegion:
         Finite edges. Where the given edge is infinite or beyond the prior, it is replaced by a
         rounded support value of the prior checked to lie outside it (``lo′ ≤ minₑ aᵀx``,
         ``hi′ ≥ maxₑ aᵀx``), so that ``E ∩ {lo′ ≤ aᵀx ≤ hi′} = E ∩ {lo ≤ aᵀx ≤ hi}``.
-    lo_float, hi_float : ndarray
-        The same edges as doubles (exactly these values).
     """
 
     center: list[Fraction]
@@ -159,8 +157,6 @@ class ExactRegion:
     normals: list[list[Fraction]]
     lo: list[Fraction]
     hi: list[Fraction]
-    lo_float: FloatArray
-    hi_float: FloatArray
 
     @property
     def n(self) -> int:
@@ -206,8 +202,6 @@ def exact_region(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> ExactRegion |
     U: list[list[Fraction]] = []
     lo: list[Fraction] = []
     hi: list[Fraction] = []
-    lo_f: list[float] = []
-    hi_f: list[float] = []
     for s in strips:
         a_f = np.asarray(s.normal, dtype=np.float64)
         a = [_q(v) for v in a_f]
@@ -224,9 +218,7 @@ def exact_region(ellipsoid: Ellipsoid, strips: Sequence[Strip]) -> ExactRegion |
         U.append(a)
         hi.append(_q(h))
         lo.append(_q(l_))
-        hi_f.append(h)
-        lo_f.append(l_)
-    return ExactRegion(c, P, Pi, det, U, lo, hi, np.asarray(lo_f), np.asarray(hi_f))
+    return ExactRegion(c, P, Pi, det, U, lo, hi)
 
 
 def farkas_certifies_empty(region: ExactRegion, mu: Sequence[float]) -> bool:
