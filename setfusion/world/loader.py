@@ -2,7 +2,7 @@
 
 :func:`load_map` reads the YAML once, as untrusted input, and dispatches on its keys
 (:func:`setfusion.world.rosmap.is_ros_map`): a ROS map goes through :class:`MapOptions`
-(the ring import of :func:`setfusion.world.rosmap.occupancy_to_map`, or the line map of
+(the ring import of :func:`setfusion.world.rosmap.load_ros_map`, or the line map of
 :func:`setfusion.world.linemap.grid_line_map`), anything else to
 :meth:`setfusion.world.maps.WorldMap.from_dict` (the schema of :mod:`setfusion.world.maps`),
 read as drawn.
@@ -18,7 +18,7 @@ from ..errors import ConfigError, ValidationError
 from ..yamlio import load_yaml
 from .linemap import grid_line_map
 from .maps import WorldMap
-from .rosmap import INCHES_PER_METRE, is_ros_map, occupancy_to_map, read_occupancy
+from .rosmap import INCHES_PER_METRE, is_ros_map, load_ros_map, read_occupancy
 
 __all__ = ["MapOptions", "load_map"]
 
@@ -75,16 +75,15 @@ def load_map(path: str | Path, options: MapOptions | None = None) -> WorldMap:
     if not is_ros_map(data):
         return WorldMap.from_dict(data, source=str(p))
     opts = MapOptions() if options is None else options
+    if opts.line_tolerance is None:
+        return load_ros_map(p, free_point=opts.free_point, simplify=opts.simplify,
+                            min_obstacle_area=opts.min_obstacle_area)
     grid = read_occupancy(p)
-    name = p.stem or "ros_map"
     try:
-        if opts.line_tolerance is None:
-            return occupancy_to_map(grid, name=name, free_point=opts.free_point,
-                                    simplify=opts.simplify,
-                                    min_obstacle_area=opts.min_obstacle_area)
         cell_in2 = (grid.resolution * INCHES_PER_METRE) ** 2  # one cell's area (in²)
         return grid_line_map(grid, tolerance=opts.line_tolerance,
-                             min_hole_area=opts.min_obstacle_area / cell_in2, name=name,
+                             min_hole_area=opts.min_obstacle_area / cell_in2,
+                             name=p.stem or "ros_map",
                              free_point=opts.free_point).world
     except (ConfigError, ValidationError) as exc:
         raise ConfigError(f"{p}: {exc}") from exc

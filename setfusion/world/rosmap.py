@@ -343,8 +343,6 @@ def load_ros_map(
             robot_radius=robot_radius,
             min_obstacle_area=min_obstacle_area,
         )
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
-    except ValidationError as exc:
+    except (ConfigError, ValidationError) as exc:
         raise ConfigError(f"{path}: {exc}") from exc
 
