@@ -42,6 +42,7 @@ import datetime as _dt
 import json
 import math
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -57,9 +58,9 @@ from .persist import read_jsonl
 from .provenance import provenance
 from .report import package_versions, write_json
 
-__all__ = ["RESULTS", "ResultSpec", "check_results", "fill_real_block", "first_difference",
-           "provenance_line", "real_results_block", "regenerate", "result_rows",
-           "write_provenance"]
+__all__ = ["RESULTS", "TEMPORARY_PREFIX", "ResultSpec", "check_results", "fill_real_block",
+           "first_difference", "provenance_line", "real_results_block", "regenerate", "result_rows",
+           "stale_temporaries", "write_provenance"]
 
 PROVENANCE = "provenance.json"
 """The file of a result folder that records how it was made."""
@@ -167,6 +168,42 @@ def _run(argv: Sequence[str]) -> float:
     return time.perf_counter() - t0
 
 
+TEMPORARY_PREFIX = ".new-"
+"""How the temporary folder of a regeneration begins: ``.new-NAME.XXXXXXXX`` beside the
+result ``NAME`` (``XXXXXXXX``: :mod:`tempfile`'s eight random characters). A dot folder, so no
+result is named like it; a killed regeneration leaves it behind, and the next regeneration
+of the same result removes it (:func:`stale_temporaries`)."""
+
+_RANDOM = "[a-z0-9_]{8}"  # tempfile's random part of a name
+
+
+def _temporary_prefix(target: Path) -> str:
+    return f"{TEMPORARY_PREFIX}{target.name}."
+
+
+def stale_temporaries(target: str | Path) -> list[Path]:
+    """The temporary folders a killed regeneration of the result ``target`` left beside it.
+
+    Parameters
+    ----------
+    target : str or Path
+        A result's folder (``DIR/NAME``); it need not exist.
+
+    Returns
+    -------
+    list of Path
+        The folders ``.new-NAME.XXXXXXXX`` of ``target``'s parent, and the unnamed
+        ``.new-XXXXXXXX`` of earlier versions of this command (which named no result), sorted.
+        Temporary folders of other results are not listed: their regeneration may be running.
+    """
+    t = Path(target)
+    if not t.parent.is_dir():
+        return []
+    pattern = re.compile(rf"{re.escape(_temporary_prefix(t))}{_RANDOM}|"
+                         rf"{re.escape(TEMPORARY_PREFIX)}{_RANDOM}")
+    return sorted(p for p in t.parent.iterdir() if p.is_dir() and pattern.fullmatch(p.name))
+
+
 def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
                say: Callable[[str], None] | None = None) -> list[Path]:
     """Make every result of :data:`RESULTS` (or ``only``) in ``out_dir``; their folders.
@@ -176,6 +213,10 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
     and the wall time. A result is written into a fresh temporary folder first and replaces
     the old one only when its command succeeded: a failure keeps the shipped result. The
     certified study's and the comparisons' figures are then redrawn from their files.
+
+    A regeneration killed before its swap leaves its temporary folder beside the result
+    (:data:`TEMPORARY_PREFIX`); the next regeneration of that result removes it first
+    (:func:`stale_temporaries`).
     """
     specs = RESULTS if not only else tuple(_spec(n) for n in only)
     root = Path(out_dir)
@@ -183,7 +224,12 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
     for spec in specs:
         target = root / spec.name
         target.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=target.parent, prefix=".new-") as tmp:
+        for stale in stale_temporaries(target):
+            if say is not None:
+                say(f"[results] {spec.name}: removing {stale.name}, left by a killed run")
+            shutil.rmtree(stale)
+        with tempfile.TemporaryDirectory(dir=target.parent, prefix=_temporary_prefix(target)
+                                         ) as tmp:
             fresh = Path(tmp) / "result"
             if spec.needs is not None and not Path(spec.needs).is_file():
                 if say is not None:

@@ -160,3 +160,67 @@ def test_refine_study_command_names_a_bad_option(tmp_path: Path,
 
     assert main(["refine-study", "--pairs", "0", "--out", str(tmp_path)]) == EXIT_CONFIG
     assert "--pairs" in capsys.readouterr().err
+
+
+# a result whose command writes its folder's runs.jsonl, then sleeps (to be killed) or not
+_WRITE = ("import pathlib, sys, time; out = pathlib.Path(sys.argv[1]); "
+          "(out / 'runs.jsonl').write_text(sys.argv[2] + '\\n'); time.sleep(float(sys.argv[3]))")
+
+
+def _tiny(text: str, sleep: float) -> tuple[str, ...]:
+    return ("-c", _WRITE, "{out}", text, str(sleep))
+
+
+def test_a_killed_regeneration_is_cleaned_by_the_next(tmp_path: Path) -> None:
+    """A regeneration killed mid-command leaves ``.new-NAME.*``; the next one removes it (and
+    not another result's temporary folder) and swaps its result in."""
+    import signal
+    import time
+
+    from experiments import results
+
+    root = tmp_path / "results"
+    (root / "tiny").mkdir(parents=True)
+    (root / "tiny" / "runs.jsonl").write_text("old\n")
+    other = root / f"{results.TEMPORARY_PREFIX}other.abcd_123"  # another result's, running
+    other.mkdir()
+    script = ("import sys; from experiments import results as r; "
+              "r.RESULTS = (r.ResultSpec('tiny', tuple(sys.argv[2:]), 1, 'runs'),); "
+              "r.regenerate(sys.argv[1], only=['tiny'])")
+    proc = subprocess.Popen([sys.executable, "-c", script, str(root), *_tiny("killed", 600)],
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(root.glob(".new-tiny.*/result/runs.jsonl")):
+            assert proc.poll() is None and time.monotonic() < deadline, "never started"
+            time.sleep(0.1)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the regeneration and its command
+        proc.wait()
+    [left] = results.stale_temporaries(root / "tiny")
+    assert left.name.startswith(".new-tiny.") and (left / "result" / "runs.jsonl").is_file()
+    assert (root / "tiny" / "runs.jsonl").read_text() == "old\n"  # the killed run swapped nothing
+    said: list[str] = []
+    spec = results.ResultSpec("tiny", _tiny("fresh", 0), 1, "runs")
+    original = results.RESULTS
+    results.RESULTS = (spec,)
+    try:
+        [done] = results.regenerate(root, only=["tiny"], say=said.append)
+    finally:
+        results.RESULTS = original
+    assert done == root / "tiny" and (done / "runs.jsonl").read_text() == "fresh\n"
+    assert (done / "provenance.json").is_file()
+    assert not left.exists() and results.stale_temporaries(root / "tiny") == []
+    assert any(left.name in line and "killed" in line for line in said), said
+    assert sorted(p.name for p in root.iterdir()) == [other.name, "tiny"]
+
+
+def test_stale_temporaries_name_only_the_results_own_and_unnamed_ones(tmp_path: Path) -> None:
+    from experiments.results import stale_temporaries
+
+    for name in (".new-a.x1y2z3_4", ".new-ab.x1y2z3_4", ".new-q1w2e3r4", ".new-a.short", "a",
+                 ".new-a.x1y2z3_4.txt"):
+        (tmp_path / name).mkdir()
+    assert [p.name for p in stale_temporaries(tmp_path / "a")] == [".new-a.x1y2z3_4",
+                                                                   ".new-q1w2e3r4"]
+    assert stale_temporaries(tmp_path / "missing" / "a") == []
