@@ -6,7 +6,8 @@ location set at the waypoint, and the estimated poses of the earlier visits. A c
 the animation with the disk at the contact, a safe halt with the disk where the monitor
 stopped the robot. The figure follows the map's aspect ratio, and a long run is sampled
 evenly (at most :data:`GIF_MAX_FRAMES` frames). Written as a GIF with matplotlib's
-``PillowWriter``.
+``PillowWriter`` (:func:`animate_run`), or as the HTML of a notebook's JavaScript player
+(:func:`run_animation_html`).
 
 Notes
 -----
@@ -34,7 +35,7 @@ from setfusion.world.plotting import plot_map
 from .records import TrackerResult
 
 __all__ = ["GIF_MAX_FRAMES", "animate_run", "frame_plan", "frame_trajectory_ends",
-           "gif_figsize"]
+           "gif_figsize", "run_animation", "run_animation_html"]
 
 GIF_MAX_FRAMES = 200
 """Most frames a GIF holds: a longer run is sampled evenly over its whole length (the first
@@ -123,20 +124,20 @@ def _patches_of(geom: shapely.Geometry, **kwargs: Any) -> list[MplPolygon]:
             if isinstance(p, shapely.Polygon) and not p.is_empty]
 
 
-def animate_run(
-    path: str | Path, world: Any, result: TrackerResult, robot_radius: float, *,
-    fps: int = 3, max_frames: int = GIF_MAX_FRAMES, title: str = "", dpi: int = 80,
-) -> Path:
-    """Write a GIF of a run, one frame per waypoint visit; returns its path.
+def run_animation(
+    world: Any, result: TrackerResult, robot_radius: float, *, fps: int = 3,
+    max_frames: int = GIF_MAX_FRAMES, title: str = "",
+) -> FuncAnimation:
+    """The animation of a run, one frame per waypoint visit (not yet rendered).
 
     The figure follows the map's aspect ratio (:func:`gif_figsize`); a run of more than
     ``max_frames`` frames is sampled evenly over its whole length (:func:`frame_plan`). A
-    collision or a safe halt ends the GIF with the robot's disk where it stopped.
+    collision or a safe halt ends it with the robot's disk where it stopped.
+    :func:`animate_run` writes it as a GIF, :func:`run_animation_html` as the HTML of a
+    notebook's player.
 
     Parameters
     ----------
-    path : str or Path
-        The GIF to write.
     world : WorldMap
         The map.
     result : TrackerResult
@@ -150,8 +151,11 @@ def animate_run(
         :data:`GIF_MAX_FRAMES`).
     title : str
         Title prefix.
-    dpi : int
-        Resolution.
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+        The animation; its figure is open until the caller closes it (``plt.close``).
     """
     if not robot_radius > 0:
         raise ValidationError(f"robot_radius: expected a number > 0, found {robot_radius}")
@@ -160,8 +164,6 @@ def animate_run(
         raise ValidationError("result: expected at least one waypoint visit, found none")
     shown = frame_plan(len(every), max_frames)
     traj = result.trajectory
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
     x0, y0, x1, y1 = world.boundary.bounds
     pad = 0.05 * max(x1 - x0, y1 - y0)
     fw, fh = gif_figsize((x0 - pad, y0 - pad, x1 + pad, y1 + pad))
@@ -219,7 +221,87 @@ def animate_run(
         ax.set_title(f"{title + ': ' if title else ''}{what}")
         outside_legend(ax, fontsize=7)
 
-    anim = FuncAnimation(fig, draw, frames=len(shown), interval=1000.0 / fps, repeat=False)
-    anim.save(str(out), writer=PillowWriter(fps=fps), dpi=dpi)
-    plt.close(fig)
+    return FuncAnimation(fig, draw, frames=len(shown), interval=1000.0 / fps, repeat=False)
+
+
+def animate_run(
+    path: str | Path, world: Any, result: TrackerResult, robot_radius: float, *,
+    fps: int = 3, max_frames: int = GIF_MAX_FRAMES, title: str = "", dpi: int = 80,
+) -> Path:
+    """Write a GIF of a run, one frame per waypoint visit; returns its path.
+
+    The frames are :func:`run_animation`'s (sized to the map, sampled to at most
+    ``max_frames``, ending where a collision or a safe halt stopped the robot).
+
+    Parameters
+    ----------
+    path : str or Path
+        The GIF to write.
+    world : WorldMap
+        The map.
+    result : TrackerResult
+        The run.
+    robot_radius : float
+        Radius of the robot's disk (in).
+    fps : int
+        Frames per second.
+    max_frames : int
+        At most this many frames, sampled evenly from the first to the last (default
+        :data:`GIF_MAX_FRAMES`).
+    title : str
+        Title prefix.
+    dpi : int
+        Resolution.
+    """
+    anim = run_animation(world, result, robot_radius, fps=fps, max_frames=max_frames,
+                         title=title)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        anim.save(str(out), writer=PillowWriter(fps=fps), dpi=dpi)
+    finally:
+        plt.close(anim._fig)  # type: ignore[attr-defined]
     return out
+
+
+def run_animation_html(
+    world: Any, result: TrackerResult, robot_radius: float, *, fps: int = 3,
+    max_frames: int = 40, title: str = "", dpi: int = 60,
+) -> str:
+    """The HTML of a JavaScript player of the run (``FuncAnimation.to_jshtml``).
+
+    What a notebook shows inline (``IPython.display.HTML``): the frames of
+    :func:`run_animation`, each an embedded PNG, with play, step and speed controls. The
+    figure is closed afterwards, so a notebook does not also show its last frame as a still.
+
+    Parameters
+    ----------
+    world : WorldMap
+        The map.
+    result : TrackerResult
+        The run.
+    robot_radius : float
+        Radius of the robot's disk (in).
+    fps : int
+        Frames per second.
+    max_frames : int
+        At most this many frames (default 40: the HTML holds every frame, so its size grows
+        with their number).
+    title : str
+        Title prefix.
+    dpi : int
+        Resolution of the frames.
+
+    Returns
+    -------
+    str
+        The player's HTML.
+    """
+    anim = run_animation(world, result, robot_radius, fps=fps, max_frames=max_frames,
+                         title=title)
+    fig = anim._fig  # type: ignore[attr-defined]
+    try:
+        fig.set_dpi(dpi)
+        return str(anim.to_jshtml(fps=fps, default_mode="once"))
+    finally:
+        plt.close(fig)

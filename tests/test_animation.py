@@ -127,3 +127,28 @@ def test_a_safe_halt_ends_the_gif_with_the_robot_where_it_stopped(tmp_path):
         f = np.asarray(im.convert("RGB"), dtype=int)
     orange = (f[..., 0] > 230) & (abs(f[..., 1] - 140) < 30) & (f[..., 2] < 40)
     assert int(orange.sum()) > 10  # the halted disk's darkorange edge
+
+
+def test_the_notebook_player_holds_the_sampled_frames_and_closes_its_figure():
+    import base64
+    import io
+    import re
+
+    import matplotlib.pyplot as plt
+
+    from experiments.animation import run_animation_html
+
+    world = load_paper_map()
+    before = plt.get_fignums()
+    html = run_animation_html(world, _long_run(14), 9.0, max_frames=5, dpi=20)
+    assert plt.get_fignums() == before
+    frames = re.findall(r'frames\[(\d+)\] = "data:image/png;base64,([^"]+)"', html)
+    assert [int(k) for k, _ in frames] == list(range(5))
+    with Image.open(io.BytesIO(base64.b64decode(frames[-1][1]))) as im:
+        size = im.size
+    x0, y0, x1, y1 = world.boundary.bounds
+    pad = 0.05 * max(x1 - x0, y1 - y0)
+    fw, fh = gif_figsize((x0 - pad, y0 - pad, x1 + pad, y1 + pad))
+    assert size == pytest.approx((fw * 20, fh * 20), abs=2)  # sized to the map
+    assert len(re.findall(r'frames\[\d+\]', run_animation_html(world, _long_run(3), 9.0,
+                                                                dpi=20))) == 3
