@@ -212,7 +212,9 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
     :func:`experiments.provenance.provenance` (commit, dirty flag, code digest), the versions
     and the wall time. A result is written into a fresh temporary folder first and replaces
     the old one only when its command succeeded: a failure keeps the shipped result. The
-    certified study's and the comparisons' figures are then redrawn from their files.
+    certified study's and the comparisons' figures are then redrawn from their files, and
+    when ``out_dir`` is a checkout's ``docs/results``, the prose blocks of README and docs that
+    quote a regenerated result are rewritten from it (:func:`experiments.findings.fill_blocks`).
 
     A regeneration killed before its swap leaves its temporary folder beside the result
     (:data:`TEMPORARY_PREFIX`); the next regeneration of that result removes it first
@@ -252,6 +254,14 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
     doc = root.parent / "real_data.md"
     if doc.is_file() and any(s.rows == "replay" for s in specs):
         fill_real_block(doc, root)
+    checkout = root.parent.parent
+    if root.parent.name == "docs" and (checkout / "README.md").is_file():
+        from .findings import fill_blocks
+
+        made = [s.name for s in specs if root / s.name in done]
+        for page in fill_blocks(checkout, root, only=made):
+            if say is not None:
+                say(f"[results] prose rewritten from the new files: {page}")
     return done
 
 
