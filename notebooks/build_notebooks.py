@@ -2,7 +2,8 @@
 
 ``python notebooks/build_notebooks.py`` writes the notebooks without outputs;
 ``python notebooks/build_notebooks.py --execute`` also executes each one in place with nbclient
-and stores its outputs (what a reader sees on any notebook viewer). Run the latter after
+and stores its outputs (what a reader sees on any notebook viewer; widgets, which need a live
+kernel, are dropped: :func:`drop_widget_state`). Run the latter after
 changing a cell or the toolkit, and commit the notebooks. ``--only 03`` restricts either to
 the notebooks whose name starts with the given prefix(es). The test suite re-executes every
 notebook with nbmake (``pytest --nbmake notebooks/``).
@@ -120,6 +121,61 @@ NB01 = [
         plot_case_geometry(case, res, ax=ax, n_samples=6000)
         ax.set_title(f'{name} (M = {case.n_strips})', fontsize=10)
         outside_legend(ax, loc='below', ncols=2)
+    """),
+    md("""
+    ## Try it: slide the strips
+
+    A unit-disk prior cut by M strips of the same half-width, each centred at the same offset
+    along its normal, the normals `spread` degrees apart. `closed_form` (sequential cuts),
+    `sdp` and `exact` fuse them; the title gives each area against exact's. The figure below is
+    the default (two strips 60° apart); run the notebook and move the sliders under it to
+    recompute it (each change solves one SDP and one exact problem, a fraction of a second).
+    **What to look at.** With M = 1 the three coincide whatever the offset and width. With
+    M ≥ 2 and narrow strips, the region is a small polygon: `exact` hugs its corners, the
+    sequential cuts overshoot; widen the strips until they stop cutting the disk and every
+    method returns the prior. An offset beyond 1 + width leaves nothing: every method reports
+    `empty`.
+    """),
+    code("""
+    import ipywidgets as widgets
+    from setfusion.fusion.reference import ReferenceProblem
+
+    FUSED = ('closed_form', 'sdp', 'exact')
+
+    def slide_strips(offset=0.3, halfwidth=0.25, n_strips=2, spread=60.0):
+        \"\"\"The unit disk cut by `n_strips` strips; each method's ellipse and its area ratio.\"\"\"
+        prior = sf.Ellipsoid.ball([0.0, 0.0], 1.0)
+        angles = np.radians(spread) * np.arange(n_strips)
+        strips = tuple(sf.Strip.centered([math.cos(a), math.sin(a)], offset, halfwidth)
+                       for a in angles)
+        res = {m: sf.fuse(prior, list(strips), method=m) for m in FUSED}
+        case = ReferenceProblem('slider', prior, strips, None, 'the sliders')
+        fig, ax = plt.subplots(figsize=(7.5, 6.4), layout='constrained')
+        plot_case_geometry(case, res, ax=ax, n_samples=3000)
+        exact = res['exact'].volume
+        ratio = {m: ('empty' if r.volume is None else f'{r.volume / exact:.2f}' if exact
+                     else f'{r.volume:.2f}') for m, r in res.items()}
+        ax.set_title(f'M = {n_strips}, offset {offset:.2f}, half-width {halfwidth:.2f}: area / '
+                     'exact ' + ', '.join(f'{m} {v}' for m, v in ratio.items()), fontsize=9)
+        outside_legend(ax, loc='below', ncols=3)
+        plt.show()
+        return res
+
+    default = slide_strips()       # the stored figure: the sliders' default values
+    assert all(default[m].status == default['exact'].status for m in FUSED)
+    """),
+    code("""
+    controls = dict(
+        offset=widgets.FloatSlider(value=0.3, min=0.0, max=1.2, step=0.05,
+                                   description='offset'),
+        halfwidth=widgets.FloatSlider(value=0.25, min=0.05, max=1.0, step=0.05,
+                                      description='half-width'),
+        n_strips=widgets.IntSlider(value=2, min=1, max=4, description='M'),
+        spread=widgets.FloatSlider(value=60.0, min=10.0, max=90.0, step=5.0,
+                                   description='spread (°)'))
+    # the figure redrawn under the sliders at every change (its return value is not shown)
+    display(widgets.VBox([widgets.HBox(list(controls.values())),
+                          widgets.interactive_output(slide_strips, controls)]))
     """),
     md("""
     ## Random problems: how far from the minimum, and at what cost
@@ -314,6 +370,72 @@ NB02 = [
                             scan_window=None)
     """),
     md("""
+    ## Try it: another scan, another prior, other hypotheses
+
+    The same cycle with its inputs as controls: where the robot is (area B as above, or the
+    corridor of area A), which seeded scan it takes, the radius of X̃, how many rings of
+    hypotheses stage 1 spreads over X̃ (0: only its centre; the default 2 rings are 6 and 12
+    positions, ×3 headings) and the fusion method of stage 4 (notebook 1). The figure is the
+    default; run the notebook and the controls under it recompute the cycle (a fraction of a
+    second each). **What to look at.** Panel 1: more rings, more dots, and the chosen one
+    (red square) moves; the fused set barely changes as long as the chosen hypothesis assigns
+    the points right — precision comes from the lines. A larger X̃ makes the gate drop more
+    points near corners (panel 3). In area A the fused set stays long in x whatever the
+    controls.
+    """),
+    code("""
+    from functools import lru_cache
+
+    import ipywidgets as widgets
+    from setfusion.estimator import CEstimatorConfig
+    from setfusion.estimator.cycle_plots import plot_hypotheses, plot_orientation
+    from setfusion.estimator.matching import MatchingConfig
+
+    PLACES = {'area B': true_b, 'area A': np.array([90.0, 23.0, 0.0])}
+    RINGS = (6, 12, 18)
+
+    @lru_cache(maxsize=None)
+    def estimator_for(n_rings, method):
+        return CEstimator(world, sensor, CEstimatorConfig(
+            method=method, matching=MatchingConfig(rings=RINGS[:n_rings])))
+
+    def explore_cycle(place='area B', scan_seed=7, radius=3.0, n_rings=2,
+                      method='closed_form'):
+        \"\"\"One cycle from a `radius` consensus offset (1.2, -0.8) in from the truth; 4 panels.\"\"\"
+        truth = PLACES[place]
+        prior = Consensus.around(truth + np.array([1.2, -0.8, 0.01]), radius, 0.03)
+        scan = sensor.measure(world, truth, np.random.default_rng(scan_seed))
+        res = estimator_for(n_rings, method).estimate(prior, scan)
+        describe(f'{place}, scan {scan_seed}, R = {radius:g} in, {n_rings} ring(s), {method}',
+                 res, truth)
+        fig, axs = plt.subplots(2, 2, figsize=(13, 11), layout='constrained')
+        plot_hypotheses(res, axs[0, 0], true_pose=truth)
+        plot_assignment(world, res, scan, axs[0, 1], window=50.0)
+        plot_strips(res, axs[1, 0], true_pose=truth)
+        plot_orientation(res, axs[1, 1])
+        axs[1, 1].set_title('5. ' + axs[1, 1].get_title())
+        for ax in (axs[0, 0], axs[0, 1], axs[1, 0]):
+            outside_legend(ax, loc='below', ncols=2)
+        plt.show()
+        return res
+
+    res_default = explore_cycle()   # the stored figure: the controls' default values
+    assert res_default.consensus.contains(true_b)
+    """),
+    code("""
+    controls = dict(
+        place=widgets.Dropdown(options=list(PLACES), value='area B', description='place'),
+        scan_seed=widgets.IntSlider(value=7, min=0, max=20, description='scan seed'),
+        radius=widgets.FloatSlider(value=3.0, min=1.5, max=6.0, step=0.5, description='R (in)'),
+        n_rings=widgets.IntSlider(value=2, min=0, max=3, description='rings'),
+        method=widgets.Dropdown(options=['closed_form', 'sdp', 'exact'], value='closed_form',
+                                description='fusion'))
+    # the cycle recomputed and redrawn under the controls at every change
+    display(widgets.VBox([widgets.HBox(list(controls.values())[:3]),
+                          widgets.HBox(list(controls.values())[3:]),
+                          widgets.interactive_output(explore_cycle, controls)]))
+    """),
+    md("""
     ## The lines and their guaranteed bounds
 
     One panel per fitted line, in the robot's frame, straightened: the horizontal axis runs
@@ -484,10 +606,9 @@ NB03 = [
     would touch an obstacle or leave the surface), in inches of worst-case position error.
     In the corridor of area A (y ≈ 10–36) the field is high whatever the heading: only
     x-parallel edges are in range, x stays at the prior's size (≈ 1.4 R₀, see notebook 2).
-    In area B it is low: edges of many directions cross. The heading matters near obstacles,
-    where it decides which beams see which faces (the laser covers the full circle, so the
-    dependence is weak). The synchro-drive robot turns in place, so the planner uses the
-    minimum over θ (bottom right).
+    In area B it is low: edges of many directions cross. The three headings give the same
+    panel: the laser covers the full circle (see "Try it" below for one that does not). The
+    synchro-drive robot turns in place, so the planner uses the minimum over θ (bottom right).
     """),
     code("""
     fig, axes = plt.subplots(2, 2, figsize=(13, 8.4), layout='constrained')
@@ -502,6 +623,75 @@ NB03 = [
     in_b = suf.free & (suf.ys[None, :] > 50)
     print(f'min over θ: mean {np.nanmean(fmin[in_a]):.2f} in in area A (y < 36), '
           f'{np.nanmean(fmin[in_b]):.2f} in in area B (y > 50)')
+    """),
+    md("""
+    ## Try it: the heading slice, and the laser's field of view
+
+    With the paper's full-circle laser every slice above is the *same* field: its 360 beams
+    are 1° apart and the grid's headings multiples of 15°, so turning the robot only permutes
+    the beams. A laser with a partial field of view (notebook 6's lab has a 270° one) is blind
+    behind the robot, and then the heading matters. The controls choose the field of view and
+    the heading slice; the field is recomputed on the coarse 6 in × 30° grid (about a second
+    per field of view the first time, then cached). Left: the slice; right: how much worse it
+    is than the best heading at each cell (slice − min over θ, in inches: what turning to the
+    best heading before scanning saves there). The figure is the default (180°, θ = 90°, facing
+    +y); run the notebook and use the controls under it. **What to look at.** At 360° the right
+    panel is zero everywhere. At 180° facing +y, the corridor of area A loses nothing (its field
+    is x's extent, unobservable there whatever the heading), while near the left and right
+    ends of the map the best heading is inches better: the edges that bound x there are behind
+    the robot. The printed line gives the share of cells where the heading matters.
+    """),
+    code("""
+    import dataclasses
+    from functools import lru_cache
+
+    import ipywidgets as widgets
+    from setfusion.world.plotting import plot_map
+
+    coarse = GridSpec(dx=6.0, dy=6.0, dtheta_deg=30.0)
+
+    @lru_cache(maxsize=None)
+    def field_for(fov_deg):
+        \"\"\"The coarse field of a laser with `fov_deg` of view (1° between beams).\"\"\"
+        laser = (sensor if fov_deg == 360 else
+                 dataclasses.replace(sensor, n_beams=fov_deg, fov=math.radians(fov_deg)))
+        return compute_suf_field(world, laser, coarse, progress=False)
+
+    def field_slice(fov_deg=180, heading_deg=90):
+        \"\"\"The slice at `heading_deg` of the `fov_deg` field and its excess over min over θ.\"\"\"
+        f = field_for(fov_deg)
+        k = int(np.argmin(np.abs(np.degrees(f.thetas) - heading_deg)))
+        excess = np.where(f.free, f.values[:, :, k], np.nan) - f.min_over_theta()
+        fig, axs = plt.subplots(1, 2, figsize=(14, 4.6), layout='constrained')
+        plot_field(f, axs[0], theta=f.thetas[k], world=world, vmax=vmax)
+        axs[0].set_title(f'{fov_deg}° laser, θ = {heading_deg}°: field (max semi-axis, in)')
+        dx, dy = f.xs[1] - f.xs[0], f.ys[1] - f.ys[0]
+        im = axs[1].imshow(excess.T, origin='lower', cmap='magma', interpolation='nearest',
+                           vmin=0.0, extent=(f.xs[0] - dx / 2, f.xs[-1] + dx / 2,
+                                             f.ys[0] - dy / 2, f.ys[-1] + dy / 2))
+        fig.colorbar(im, ax=axs[1], shrink=0.8, label='slice − min over θ (in)')
+        plot_map(world, axs[1], show_areas=False)
+        axs[1].set_aspect('equal')
+        axs[1].set_title(f'{fov_deg}° laser, θ = {heading_deg}°: excess over the best heading')
+        plt.show()
+        print(f'{fov_deg}° laser, θ = {heading_deg}°: the best heading is better by more than '
+              f'0.1 in at {np.mean(excess[f.free] > 0.1):.0%} of the free cells '
+              f'(largest {np.nanmax(excess):.2f} in)')
+        return excess
+
+    excess_default = field_slice()            # the stored figure: the controls' default
+    full = field_for(360)                     # with the full-circle laser, every slice is the same
+    assert np.array_equal(full.values[full.free], np.repeat(
+        full.min_over_theta()[full.free][:, None], full.values.shape[-1], axis=1))
+    """),
+    code("""
+    fov = widgets.SelectionSlider(options=[360, 270, 180, 120], value=180,
+                                  description='field of view (°)')
+    heading = widgets.SelectionSlider(options=list(range(0, 360, 30)), value=90,
+                                      description='θ (°)')
+    # the field (recomputed for a new field of view) redrawn under the controls at every change
+    display(widgets.VBox([widgets.HBox([fov, heading]), widgets.interactive_output(
+        field_slice, {'fov_deg': fov, 'heading_deg': heading})]))
     """),
     md("""
     ## How the prior radius and the measure change it
@@ -1213,6 +1403,29 @@ NB06 = [
         print(png.name)
         display(Image(filename=str(png), width=760))
     """),
+    md("""
+    ## The run, animated
+
+    `experiments.animation` draws the run one frame per waypoint visit: the legs swept so far
+    (the robot's disk along its true trajectory), the robot at its true pose, and the estimated
+    pose, heading and location set at that waypoint. `python -m experiments run ... --animate`
+    writes the same frames as `animation.gif`; here they play inline (`run_animation_html`,
+    matplotlib's `to_jshtml`), sampled evenly to at most 30 frames and sized to the lab's
+    aspect ratio. **What to look at.** Press play or step through: the swept legs keep clear
+    of the desk, the shelf and the pillar, and the estimated poses (purple crosses) sit on the
+    true trajectory; the title gives the drift at each waypoint and the largest semi-axis of
+    the estimated set, a fraction of an inch — too small to see at the lab's scale.
+    """),
+    code("""
+    from IPython.display import HTML
+    from experiments.animation import frame_trajectory_ends, run_animation_html
+
+    n_frames = len(frame_trajectory_ends(outcome.result))
+    print(f'{len(outcome.result.records)} waypoint visits, {n_frames} frames in the run, '
+          f'{min(n_frames, 30)} shown')
+    HTML(run_animation_html(outcome.setup.world, outcome.result, cfg.robot.radius,
+                            max_frames=30, dpi=60, title='lab'))
+    """),
 ]
 
 # ============================================================================ 07 vs EKF
@@ -1587,6 +1800,28 @@ def build(name: str, cells: list) -> nbformat.NotebookNode:
     return nb
 
 
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+"""The MIME type of a displayed ipywidget (a slider, a progress bar)."""
+
+
+def drop_widget_state(nb: nbformat.NotebookNode) -> int:
+    """Remove the widgets' outputs and saved state from an executed notebook; how many.
+
+    A widget needs a live kernel: stored, it is a placeholder (``interactive(children=...``)
+    or a frozen progress bar ("0% 0/14808"). Each interactive figure is also drawn once by a
+    plain call with the controls' defaults, which is the output kept.
+    """
+    dropped = 0
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        keep = [o for o in cell.outputs if WIDGET_VIEW not in o.get("data", {})]
+        dropped += len(cell.outputs) - len(keep)
+        cell.outputs = keep
+    nb.metadata.pop("widgets", None)
+    return dropped
+
+
 def execute(nb: nbformat.NotebookNode, timeout: int = 600) -> float:
     """Execute ``nb`` in place with nbclient (cwd: notebooks/); returns the wall time (s)."""
     from nbclient import NotebookClient
@@ -1616,6 +1851,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.execute:
             print(f"executing {name} ...", flush=True)
             print(f"  {execute(nb):.1f} s", flush=True)
+            print(f"  {drop_widget_state(nb)} widget output(s) dropped", flush=True)
         path = HERE / name
         nbformat.write(nb, path)
         print(path)

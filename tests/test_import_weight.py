@@ -49,5 +49,6 @@ def test_the_core_dependencies_leave_the_extras_out_and_all_installs_everything(
     extras = project["optional-dependencies"]
     for name in ("matplotlib", "casadi", "pydantic", "tqdm", "dask"):
         assert name not in core
-    assert extras["all"] == ["setfusion-toolkit[experiments]"]
+    assert extras["all"] == ["setfusion-toolkit[experiments,notebooks]"]
+    assert any(d.startswith("ipywidgets") for d in extras["notebooks"])  # notebooks 01-03
     assert "setfusion-toolkit[all]" in extras["test"]  # README's test command: everything

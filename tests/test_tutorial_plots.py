@@ -94,6 +94,60 @@ def test_stored_notebooks_are_the_builders_cells():
         assert all(c.get("execution_count") for c in executed), f"{name}: outputs not stored"
 
 
+def _builder():
+    import importlib.util
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parents[1] / "notebooks"
+    spec = importlib.util.spec_from_file_location("build_notebooks", here / "build_notebooks.py")
+    builder = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(builder)
+    return here, builder
+
+
+def test_stored_notebooks_hold_figures_not_widget_placeholders():
+    """A widget's stored output is a placeholder (or a frozen progress bar): none is stored,
+    and each of notebooks 01-03 stores the figure its controls start from."""
+    import re
+
+    import nbformat
+
+    here, builder = _builder()
+    for path in sorted(here.glob("*.ipynb")):
+        nb = nbformat.read(path, as_version=4)
+        assert "widgets" not in nb.metadata, path.name
+        for cell in nb.cells:
+            for out in cell.get("outputs", []):
+                data = out.get("data", {})
+                assert builder.WIDGET_VIEW not in data, path.name
+                text = out.get("text", "") + str(data.get("text/plain", ""))
+                assert not re.search(r"\d+%\|| 0/\d+|interactive\(children", text), \
+                    (path.name, text[:200])
+    for prefix in ("01", "02", "03"):
+        [path] = here.glob(f"{prefix}_*.ipynb")
+        cells = [c for c in nbformat.read(path, as_version=4).cells if c.cell_type == "code"]
+        k = next(i for i, c in enumerate(cells) if "interactive_output(" in c.source)
+        assert "# the stored figure" in cells[k - 1].source, path.name
+        assert any("image/png" in o.get("data", {}) for o in cells[k - 1].outputs), path.name
+
+
+def test_drop_widget_state_keeps_every_other_output():
+    import nbformat
+    from nbformat.v4 import new_code_cell, new_notebook, new_output
+
+    _, builder = _builder()
+    cell = new_code_cell("display(w); print('x')")
+    cell.outputs = [new_output("display_data", data={builder.WIDGET_VIEW: {"model_id": "m"},
+                                                     "text/plain": "IntSlider(value=0)"}),
+                    new_output("stream", name="stdout", text="x\n"),
+                    new_output("display_data", data={"image/png": "iVBOR"})]
+    nb = new_notebook(cells=[cell, nbformat.v4.new_markdown_cell("text")])
+    nb.metadata["widgets"] = {"state": {}}
+    assert builder.drop_widget_state(nb) == 1
+    assert [o.output_type for o in nb.cells[0].outputs] == ["stream", "display_data"]
+    assert "widgets" not in nb.metadata and builder.drop_widget_state(nb) == 0
+
+
 def test_ratio_box_medians_are_drawn_in_each_methods_colour():
     from matplotlib.colors import to_rgba
 
