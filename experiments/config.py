@@ -754,6 +754,30 @@ class ReplayMapSettings(_Model):
         return min(1.0 + range_error_m / resolution_m, 50.0)  # 1 cell + ε_ρ in cells
 
 
+class ReplayBeamSettings(_Model):
+    """The beam-set estimator of a replay on a ROS map (:mod:`setfusion.estimator.beams`).
+
+    Its beam bound is ``δᵢ = e_r + 2 sin(e_β/2)(rᵢ + e_r) + ε_map`` with ``e_r`` and ``e_β`` of
+    :class:`ReplaySensorBounds` and ``ε_map`` = the field's seed gap (the raster) +
+    :attr:`map_error_m` (``docs/real_data.md``, "The beam set").
+
+    Attributes
+    ----------
+    q_fraction : float
+        Bad beams tolerated per scan, a fraction of its valid beams (``[0, 0.5]``).
+    map_error_m : float
+        The map's registration error beyond its raster (metres): where a wall's occupied
+        cells may lie off the wall. For a map built from a log, the mapping scans' own range
+        error plus the error of the poses they were placed with.
+    subdivision : int
+        Lattice of the distance field: ``s × s`` seeds per cell (1 to 5).
+    """
+
+    q_fraction: Annotated[float, Field(strict=True, ge=0.0, le=0.5, allow_inf_nan=False)] = 0.10
+    map_error_m: NonNegFloat = 0.05
+    subdivision: Annotated[int, Field(strict=True, ge=1, le=5)] = 3
+
+
 class ReplayOdometryBounds(_Model):
     """Declared bounds of a robot-frame odometry increment (:class:`IncrementBounds`).
 
@@ -840,6 +864,8 @@ class ReplayConfig(_Model):
         The prior around a reference pose (``single``, and ``track`` at its first scan).
     global_mode : ReplayGlobalSettings
         The starts of the ``global`` replay.
+    beams : ReplayBeamSettings
+        The beam-set estimator (run on a ROS map).
     """
 
     sensor: ReplaySensorBounds = ReplaySensorBounds()
@@ -847,6 +873,7 @@ class ReplayConfig(_Model):
     odometry: ReplayOdometryBounds = ReplayOdometryBounds()
     prior: ReplayPrior = ReplayPrior()
     global_mode: ReplayGlobalSettings = ReplayGlobalSettings()
+    beams: ReplayBeamSettings = ReplayBeamSettings()
 
 
 class MapOptionsConfig(_Model):

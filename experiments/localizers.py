@@ -64,6 +64,7 @@ MotionBounds = OdometryErrorBounds | IncrementBounds
 
 __all__ = [
     "BASELINES",
+    "BeamSetLocalizer",
     "Belief",
     "Correction",
     "DeadReckoningLocalizer",
@@ -264,6 +265,55 @@ class SetMembershipLocalizer:
             # the estimator's own record of a closed-form fallback
             solver_fallback=bool(getattr(result, "solver_fallback", None)),
         )
+
+
+@dataclass
+class BeamSetLocalizer:
+    """The beam-set estimator (:mod:`setfusion.estimator.beams`) on an occupancy grid.
+
+    Parameters
+    ----------
+    estimator : setfusion.estimator.beams.BeamSetEstimator
+        The estimator (its field, declared bounds and settings).
+    position_radius, heading_halfwidth : float
+        The initial set around the start.
+    """
+
+    estimator: Any
+    position_radius: float = 1.0
+    heading_halfwidth: float = 0.02
+    name: str = "beam_set"
+
+    @staticmethod
+    def _belief(state: Any) -> Belief:
+        c = state.consensus
+        return Belief(c.pose, c.location, c.orientation, state)
+
+    def initial(self, pose: Pose) -> Belief:
+        """A disk and an interval around ``pose``."""
+        return self._belief(self.estimator.initial(pose, self.position_radius,
+                                                   self.heading_halfwidth))
+
+    def initial_global(self, prior: GlobalPrior) -> Belief:
+        """The whole grid with unknown heading: a global search at the first scan."""
+        return self._belief(self.estimator.initial_global())
+
+    def predict(self, belief: Belief, command: Motion) -> Belief:
+        """X̃ = maintain(X̂, u°) (boxes moved by the box lemma in box mode)."""
+        if not isinstance(command, OdometryIncrement):
+            raise ConfigError(f"{self.name}: expected odometry increments, found "
+                              f"{type(command).__name__} (the beam set tracks logged runs)")
+        return self._belief(self.estimator.predict(belief.state, command))
+
+    def correct(self, belief: Belief, scan: Any) -> Correction:
+        """X̂ = the beam set of ``scan`` inside X̃ (relocalizing when it is empty)."""
+        from setfusion.fusion.qrelaxed import BeamSet
+
+        beams = BeamSet.from_ranges(scan.ranges, scan.angles, min_range=scan.min_range,
+                                    max_range=scan.max_range, mount=scan.mount)
+        up = self.estimator.correct(belief.state, beams)
+        return Correction(belief=self._belief(up.state), status=up.status.value,
+                          n_constraints=up.n_valid, seconds=up.seconds)
 
 
 @dataclass

@@ -96,11 +96,18 @@ from setfusion.world.linemap import LineMap, grid_line_map
 from setfusion.world.maps import WorldMap
 from setfusion.world.occupancy import split_indices
 from setfusion.world.odometry import IncrementBounds, OdometryIncrement, synthetic_odometry
-from setfusion.world.rosmap import INCHES_PER_METRE, is_ros_map, read_occupancy
+from setfusion.world.rosmap import INCHES_PER_METRE, OccupancyGrid, is_ros_map, read_occupancy
 from setfusion.yamlio import load_yaml
 
 from .config import ExperimentConfig, InitialConfig
-from .localizers import Belief, GlobalPrior, Localizer, ParticleBelief, make_localizer
+from .localizers import (
+    BeamSetLocalizer,
+    Belief,
+    GlobalPrior,
+    Localizer,
+    ParticleBelief,
+    make_localizer,
+)
 from .logmap import LogTopics, Split, read_replay_log
 from .provenance import provenance
 from .report import clean_json, write_json
@@ -201,6 +208,8 @@ class ReplayMap:
         (taken as exact).
     line_map : LineMap or None
         A ROS map's line map (its tolerance, dropped holes, segments), ``None`` otherwise.
+    grid : OccupancyGrid or None
+        A ROS map's grid (the beam set's distance field), ``None`` otherwise.
     """
 
     world: WorldMap
@@ -208,6 +217,7 @@ class ReplayMap:
     resolution_m: float | None
     error_in: float
     line_map: LineMap | None = None
+    grid: OccupancyGrid | None = None
 
 
 def load_replay_map(path: str | Path, config: ExperimentConfig) -> ReplayMap:
@@ -231,7 +241,7 @@ def load_replay_map(path: str | Path, config: ExperimentConfig) -> ReplayMap:
                            name=p.parent.name if p.stem == "map" else p.stem)
     except (ConfigError, ValidationError) as exc:
         raise ConfigError(f"{p}: {exc}") from exc
-    return ReplayMap(lm.world, str(p), grid.resolution, lm.error, lm)  # ε_map = computed ε
+    return ReplayMap(lm.world, str(p), grid.resolution, lm.error, lm, grid)  # ε_map = computed ε
 
 
 def log_sensor(log: LaserLog, scans: Sequence[LogScan], config: ExperimentConfig,
@@ -716,6 +726,10 @@ def replay_log(
     setup = ReplaySetup(config.model_copy(update={"localization": loc_cfg}), rmap.world, sensor,
                         bounds, start)
     lanes = [_build_lane(setup, name, seed) for name in ("c_estimator", *opts.baselines)]
+    beam_record = None
+    if rmap.grid is not None:  # a grid: the beam-set estimator beside the C-estimator
+        beam_lane, beam_record = _beam_lane(rmap.grid, config, bounds, r0, w0)
+        lanes.insert(1, beam_lane)
     for lane in lanes:
         if lane.refused is not None:
             say(f"{lane.name}: refused the log: {lane.refused}")
@@ -796,6 +810,7 @@ def replay_log(
             "line_map": _line_map_dict(rmap.line_map),
             "odometry": _bounds_dict(bounds),
             "prior": {"radius_in": r0, "heading_halfwidth_deg": prior.heading_halfwidth_deg},
+            "beam_set": beam_record,
         },
         "sensor": {"beams": sensor.n_beams, "fov_deg": math.degrees(sensor.fov),
                    "bearing_min_deg": math.degrees(float(sensor.beam_angles.min())),
@@ -821,6 +836,32 @@ def replay_log(
                            {name: [r.location for r in rs] for name, rs in rows.items()},
                            title=f"{Path(log.source).name}: {opts.mode}, {opts.split} scans")
     return data
+
+
+def _beam_lane(grid: OccupancyGrid, config: ExperimentConfig, bounds: IncrementBounds,
+               r0: float, w0: float) -> tuple[_Lane, dict[str, Any]]:
+    """The beam-set estimator's lane on the map's grid, and what ``replay.json`` records of it.
+
+    ``ε_map`` = the field's seed gap + ``replay.beams.map_error_m``; ``e_r`` and ``e_β`` are the
+    laser's declared bounds (``replay.sensor``), without the line map's error.
+    """
+    from setfusion.estimator.beams import BeamSetConfig, BeamSetEstimator
+    from setfusion.fusion.qrelaxed import BeamBounds
+    from setfusion.world.distance import DistanceField
+
+    settings, sensor = config.replay.beams, config.replay.sensor
+    field = DistanceField.from_occupancy_grid(grid, subdivision=settings.subdivision,
+                                              seeds="cells")
+    map_error = field.seed_gap + settings.map_error_m * INCHES_PER_METRE  # ε_map = gap + reg.
+    beam_bounds = BeamBounds(sensor.range_error_m * INCHES_PER_METRE,
+                             math.radians(sensor.bearing_error_deg), map_error)
+    est = BeamSetEstimator(field, beam_bounds, bounds,
+                           BeamSetConfig(q_fraction=settings.q_fraction))
+    record = {"range_in": beam_bounds.range_error, "bearing_deg": sensor.bearing_error_deg,
+              "map_error_in": map_error, "seed_gap_in": field.seed_gap,
+              "registration_in": settings.map_error_m * INCHES_PER_METRE,
+              "q_fraction": settings.q_fraction, "subdivision": settings.subdivision}
+    return _Lane("beam_set", BeamSetLocalizer(est, r0, w0)), record
 
 
 def _build_lane(setup: ReplaySetup, name: str, seed: int) -> _Lane:
