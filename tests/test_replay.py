@@ -104,11 +104,11 @@ def test_replay_writes_a_record_per_scan_and_every_field(
     assert db["range_map_in"] == pytest.approx(lm["error_in"])
     assert 1.0 * 0.05 * k <= lm["error_in"] <= (2.2 + 1 + 1 / 32) * 0.05 * k + 1e-9
     assert lm["error_in"] == pytest.approx(lm["raster_error_in"] + 0.05 * k)
-    assert set(data["estimators"]) == {"c_estimator", "ekf", "mcl"}
+    assert set(data["estimators"]) == {"c_estimator", "beam_set", "ekf", "mcl"}
     records = _records(out)
     assert [r["index"] for r in records] == ODD
     for r in records:  # every estimator on every scan: the baselines run on the same scans
-        assert set(r["estimators"]) == {"c_estimator", "ekf", "mcl"}
+        assert set(r["estimators"]) == {"c_estimator", "beam_set", "ekf", "mcl"}
     for name, s in data["estimators"].items():
         assert SUMMARY_KEYS <= set(s), name
         assert sum(s["statuses"].values()) == len(ODD)
@@ -126,6 +126,13 @@ def test_replay_writes_a_record_per_scan_and_every_field(
     c = data["estimators"]["c_estimator"]
     assert c["refused"] is None and "refused" not in c["statuses"]
     assert c["containment"] == 1.0
+    # so does the beam set, whose ε_map is the field's seed gap + replay.beams.map_error_m
+    b = data["estimators"]["beam_set"]
+    assert b["refused"] is None and b["containment"] == 1.0
+    bs = db["beam_set"]
+    assert bs["map_error_in"] == pytest.approx(bs["seed_gap_in"] + 0.05 * k)
+    if mode != "global":  # from the prior, the scans narrow the set
+        assert b["median_max_semi_axis_in"] < db["prior"]["radius_in"], b
     md = (out / "replay.md").read_text()
     assert all(name in md for name in data["estimators"])
 
@@ -139,7 +146,7 @@ def test_every_kth_scan_is_used_and_the_rest_counted(room: dict[str, Any],
     assert [r["index"] for r in _records(tmp_path)] == used
     assert data["scans"]["used"] == data["scans"]["records"] == len(used)
     assert data["scans"]["not_used_every"] == len(ODD) - len(used)
-    assert set(data["estimators"]) == {"c_estimator"}
+    assert set(data["estimators"]) == {"c_estimator", "beam_set"}  # the map is a grid: the beam set runs too
 
 
 def test_synthetic_odometry_stays_inside_the_declared_bounds(room: dict[str, Any],
