@@ -69,3 +69,16 @@ replay:
   global_mode:
     starts: 10             # restarts from the whole free space, spread along the log
     window: 20             # scans within which a start must become informative
+  beams:
+    # The beam-set estimator (setfusion.estimator.beams), run on a ROS map beside the
+    # C-estimator. A beam is good when it ends within e_r + 2 sin(e_b/2)(r + e_r) + eps_map of
+    # an occupied cell (e_r, e_b: replay.sensor above). eps_map = the distance field's seed gap
+    # (the raster: 0.46 in for 5 cm cells at subdivision 3) + map_error_m.
+    # map_error_m: the map's registration, the corrected poses' stated accuracy ("good to a few
+    # cm"); the mapping beams' own errors are assumed averaged by the occupancy threshold (an
+    # assumption: docs/real_data.md, "The beam set").
+    map_error_m: 0.05
+    # CALIBRATED on the shared logs, not derived: twice the 2-5 % rate of short readings
+    # (people, doors, chair legs) measured on Intel and ACES (docs/real_data.md).
+    q_fraction: 0.10
+    subdivision: 3         # 3 x 3 seeds per cell: the field's looseness 0.46 in (1.39 at 1)
