@@ -183,3 +183,74 @@ def test_toward_points_the_command_at_the_target() -> None:
 def test_bad_input(call, expected) -> None:
     with pytest.raises(ValidationError, match=expected):
         call()
+
+
+# Heading error anywhere along the drive (setfusion.world.odometry, module docstring)
+
+def _history_quadrature(pose, command, errors, t, n=20000):
+    """p(t·s) by midpoint quadrature of u(θ₁ + κτ + η(τ)), η read from the history directly."""
+    th1 = pose[2] + command.turn * (1.0 + errors.turn_scale) + errors.turn_noise
+    s = command.distance * (1.0 + errors.distance_scale) + errors.distance_noise
+    tau = (np.arange(n) + 0.5) / n * t * s
+    eta = np.zeros(n)
+    for f, v in errors.drive_heading:  # from f·s on, η = v
+        eta[tau >= f * s] = v
+    th = th1 + errors.drift_per_inch * tau + eta
+    step = t * s / n
+    return np.array([pose[0] + step * np.cos(th).sum(), pose[1] + step * np.sin(th).sum()])
+
+
+def test_heading_history_before_the_drive_is_a_larger_turn_error() -> None:
+    """η ≡ v from the start: the path of the same errors with turn_noise + v (exact)."""
+    from setfusion.world.odometry import motion_path
+
+    rng = np.random.default_rng(4)
+    t = np.linspace(0.0, 1.0, 11)
+    for _ in range(20):
+        e = sample_errors(BOUNDS, rng)
+        v = float(rng.uniform(-1, 1)) * BOUNDS.heading_noise
+        cmd = MotionCommand(float(rng.uniform(-2, 2)), float(rng.uniform(0, 80)))
+        pose = rng.uniform(-50, 50, 3)
+        early = MotionErrors(**{f: getattr(e, f) for f in FIELDS}, drive_heading=((0.0, v),))
+        turned = MotionErrors(**{f: getattr(e, f) for f in FIELDS} | {
+            "turn_noise": e.turn_noise + v})
+        np.testing.assert_allclose(motion_path(pose, cmd, early, t),
+                                   motion_path(pose, cmd, turned, t), atol=1e-10)
+        # the heading after the drive is still θ₁ + κs + η_θ: the history does not change it
+        assert apply_motion(pose, cmd, early)[2] == apply_motion(pose, cmd, e)[2]
+
+
+def test_switching_histories_match_quadrature_and_chain_their_arcs() -> None:
+    from setfusion.world.odometry import drive_arcs, motion_path
+
+    rng = np.random.default_rng(5)
+    h = BOUNDS.heading_noise
+    for k in range(12):
+        e = sample_errors(BOUNDS, rng)
+        fr = np.sort(rng.uniform(0, 1, k % 4))
+        hist = tuple((float(f), float(rng.choice([-h, h]))) for f in fr)
+        err = MotionErrors(**{f: getattr(e, f) for f in FIELDS}, drive_heading=hist)
+        cmd = MotionCommand(float(rng.uniform(-1, 1)), float(rng.uniform(10, 80)))
+        pose = rng.uniform(-50, 50, 3)
+        for t in (0.3, 0.77, 1.0):
+            ref = _history_quadrature(pose, cmd, err, t)
+            np.testing.assert_allclose(motion_path(pose, cmd, err, [t])[0], ref, atol=1e-5)
+        # the arcs chain: each starts where motion_path is at its start fraction
+        arcs = drive_arcs(pose, cmd, err)
+        assert arcs[0][2] == 0.0 and arcs[-1][3] == 1.0
+        for start, _, fa, _ in arcs:
+            np.testing.assert_allclose(start[:2], motion_path(pose, cmd, err, [fa])[0],
+                                       atol=1e-12)
+        np.testing.assert_allclose(motion_path(pose, cmd, err, [1.0])[0],
+                                   apply_motion(pose, cmd, err)[:2], atol=0)
+
+
+def test_heading_history_is_bounded_and_validated() -> None:
+    h = BOUNDS.heading_noise
+    assert within_bounds(MotionErrors(heading_noise=h, drive_heading=((0.0, -h), (0.5, h))),
+                         BOUNDS)
+    assert not within_bounds(MotionErrors(drive_heading=((0.2, 1.01 * h),)), BOUNDS)
+    for bad in (((0.5, 0.0), (0.5, 0.0)), ((0.7, 0.0), (0.2, 0.0)), ((1.5, 0.0),),
+                ((0.1, math.nan),)):
+        with pytest.raises(ValidationError, match="drive_heading"):
+            MotionErrors(drive_heading=bad)

@@ -15,6 +15,21 @@ with ``sinc(x) = sin(x)/x``. The odometer believes the error-free motion
 (:func:`odometer_pose`). The sets these errors can reach are built by the estimator's
 maintenance (:func:`setfusion.estimator.maintenance.displacement_set`).
 
+*Heading error anywhere along the drive.* The heading error need not wait for the end of the
+drive: during it the heading is
+
+    θ(σ) = θ₁ + κσ + η(σ),   0 ≤ σ ≤ s,   η any measurable function with |η(σ)| ≤ η̄_θ
+
+(η̄_θ the declared ``heading_noise``), and the drive is the integral
+``p(σ) = p₀ + ∫₀^σ (cos θ(τ), sin θ(τ)) dτ``; the heading after the drive is still
+``θ₃ = θ₁ + κs + η_θ``, ``|η_θ| ≤ η̄_θ``. A realization carries η as a piecewise-constant
+history (:attr:`MotionErrors.drive_heading`: from the fraction ``f_j`` of the arc on,
+``η = v_j``; 0 before the first switch), so each piece is an exact arc
+(:func:`drive_arcs`). The empty history (no heading error until the drive ends) is the
+formula above; ``((0, η_θ),)`` is the heading error applied before the drive, and
+``((0, −η_θ), (½, η_θ))`` switches midway. ``docs/certified_motion.md`` proves the leg
+certificate for every history (:mod:`planning.certify`).
+
 **General increments** (a logged robot: it may move backwards, sideways, and turn while
 driving). An increment ``u = (dx, dy, dθ)`` is a motion in the frame of the robot's pose
 before it (:class:`OdometryIncrement`); from the pose ``p = (x, y, θ)`` it leads to
@@ -69,6 +84,7 @@ __all__ = [
     "OdometryErrors",
     "OdometryIncrement",
     "apply_motion",
+    "drive_arcs",
     "motion_path",
     "compose_pose",
     "odometer_pose",
@@ -326,7 +342,7 @@ class OdometryErrors:
     heading_noise: float = 0.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
+        for f in fields(OdometryErrors):  # the schema's fields (a realization adds a history)
             object.__setattr__(self, f.name, check_finite_scalar(getattr(self, f.name), f.name))
 
 
@@ -353,7 +369,32 @@ class OdometryErrorBounds(OdometryErrors):
 
 @dataclass(frozen=True)
 class MotionErrors(OdometryErrors):
-    """One realization of the odometry errors (signed; the fields of :class:`OdometryErrors`)."""
+    """One realization of the odometry errors (signed; the fields of :class:`OdometryErrors`).
+
+    Attributes
+    ----------
+    drive_heading : tuple of (float, float)
+        The heading error during the drive, η(σ) (module docstring): pairs ``(f_j, v_j)``,
+        fractions ``0 ≤ f₀ < f₁ < … ≤ 1`` of the arc length ``s``; ``η = v_j`` from ``f_j·s``
+        to the next switch, 0 before ``f₀``. Empty (the default): no heading error until the
+        drive ends, where ``heading_noise`` applies. Not a field of the schema
+        (:data:`ERROR_FIELDS`): its values are bounded by the same ``heading_noise`` bound
+        (:func:`within_bounds`).
+    """
+
+    drive_heading: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        pairs = tuple((check_finite_scalar(f, "drive_heading fraction"),
+                       check_finite_scalar(v, "drive_heading value"))
+                      for f, v in self.drive_heading)
+        fr = [f for f, _ in pairs]
+        steps = zip(fr[:-1], fr[1:], strict=True)
+        if any(not 0.0 <= f <= 1.0 for f in fr) or any(a >= b for a, b in steps):
+            raise ValidationError(f"drive_heading: expected fractions increasing in [0, 1], "
+                                  f"found {fr}")
+        object.__setattr__(self, "drive_heading", pairs)
 
     @classmethod
     def zero(cls) -> MotionErrors:
@@ -394,13 +435,13 @@ def apply_motion(pose: ArrayLike, command: MotionCommand, errors: MotionErrors) 
     command : MotionCommand
         The commanded turn and distance.
     errors : MotionErrors
-        The realized errors.
+        The realized errors (and the heading history during the drive).
 
     Returns
     -------
     ndarray, shape (3,)
         ``(x, y, θ)`` after the motion, θ wrapped to ``[-π, π)`` (module docstring formulas:
-        turn, then an exact arc of length ``s`` and curvature κ, then the heading error).
+        turn, then the drive of :func:`motion_path`, then the heading error).
     """
     q = _pose(pose)
     c = _check_command(command)
@@ -409,10 +450,62 @@ def apply_motion(pose: ArrayLike, command: MotionCommand, errors: MotionErrors) 
     # θ₁ = θ₀ + φ(1 + ε_φ) + η_φ
     theta1 = q[2] + c.turn * (1.0 + errors.turn_scale) + errors.turn_noise
     s = c.distance * (1.0 + errors.distance_scale) + errors.distance_noise  # s = d(1+ε_d) + η_d
-    # p₂ = p₀ + s·sinc(κs/2)·(cos(θ₁+κs/2), sin(θ₁+κs/2)): the arc's end
+    # p₂ = p₀ + ∫₀^s u(θ(τ)) dτ: the drive's end
     x, y = motion_path(q, c, errors, (1.0,))[0]
     theta3 = theta1 + errors.drift_per_inch * s + errors.heading_noise  # θ₃ = θ₁ + κs + η_θ
     return np.array([x, y, float(wrap_angle(theta3))])
+
+
+def drive_arcs(pose: ArrayLike, command: MotionCommand, errors: MotionErrors,
+               ) -> list[tuple[FloatArray, float, float, float]]:
+    """The true drive as a chain of arcs of curvature κ, one per piece of its heading history.
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,)
+        Pose before the motion.
+    command : MotionCommand
+        The commanded turn and distance.
+    errors : MotionErrors
+        The realized errors; ``drive_heading`` cuts the arc (module docstring).
+
+    Returns
+    -------
+    list of (ndarray, float, float, float)
+        For each piece, in order: the pose ``(x, y, θ)`` at its start (θ the heading there,
+        ``θ₁ + κσ_a + v``), its signed arc length, and the fractions ``[f_a, f_b]`` of ``s`` it
+        covers. Along a piece the heading is ``θ₁ + v + κσ``, so its positions are the arc
+        ``p(σ_a) + (σ − σ_a)·sinc(κ(σ − σ_a)/2)·u(θ₁ + v + κ(σ_a + σ)/2)``.
+    """
+    q = _pose(pose)
+    c = _check_command(command)
+    theta1 = q[2] + c.turn * (1.0 + errors.turn_scale) + errors.turn_noise  # θ₁
+    s = c.distance * (1.0 + errors.distance_scale) + errors.distance_noise  # s = d(1+ε_d) + η_d
+    kappa = errors.drift_per_inch  # κ
+    out = []
+    x, y = float(q[0]), float(q[1])
+    for fa, fb, v in _history_pieces(errors.drive_heading):
+        sa = fa * s  # σ_a
+        length = (s if fb == 1.0 else fb * s) - sa  # σ_b − σ_a
+        out.append((np.array([x, y, theta1 + v + kappa * sa]), length, fa, fb))
+        x, y = _arc_end(x, y, theta1 + v, kappa, sa, length)
+    return out
+
+
+def _history_pieces(history: tuple[tuple[float, float], ...]) -> list[tuple[float, float, float]]:
+    """``(f_a, f_b, v)`` of each piece of a heading history, covering ``[0, 1]`` in order."""
+    marks = [(0.0, 0.0)] if not history or history[0][0] > 0.0 else []  # η = 0 before f₀
+    marks += list(history)
+    ends = [f for f, _ in marks[1:]] + [1.0]
+    return [(f, e, v) for (f, v), e in zip(marks, ends, strict=True)]
+
+
+def _arc_end(x: float, y: float, theta: float, kappa: float, sa: float,
+             length: float) -> tuple[float, float]:
+    """End of the arc of heading ``theta + κσ`` from ``(x, y)`` at ``σ_a`` over ``length``."""
+    half = 0.5 * kappa * (sa + sa + length)  # κ(σ_a + σ_b)/2
+    chord = length * _sinc(0.5 * kappa * length)  # |p(σ_b) − p(σ_a)| = ℓ·sinc(κℓ/2)
+    return x + chord * math.cos(theta + half), y + chord * math.sin(theta + half)
 
 
 def motion_path(pose: ArrayLike, command: MotionCommand, errors: MotionErrors,
@@ -426,7 +519,7 @@ def motion_path(pose: ArrayLike, command: MotionCommand, errors: MotionErrors,
     command : MotionCommand
         The commanded turn and distance.
     errors : MotionErrors
-        The realized errors.
+        The realized errors (the heading history during the drive included).
     fractions : array_like, shape (k,)
         Fractions ``t ∈ [0, 1]`` of the true arc length ``s`` (after the turn, which keeps the
         position).
@@ -434,21 +527,26 @@ def motion_path(pose: ArrayLike, command: MotionCommand, errors: MotionErrors,
     Returns
     -------
     ndarray, shape (k, 2)
-        ``p(t·s)``: the arc of curvature κ from the turned pose (``t = 1``: the end position of
-        :func:`apply_motion`, bit for bit).
+        ``p(t·s)``: the chain of arcs of :func:`drive_arcs` from the turned pose (``t = 1``:
+        the end position of :func:`apply_motion`, bit for bit).
     """
     q = _pose(pose)
     c = _check_command(command)
     theta1 = q[2] + c.turn * (1.0 + errors.turn_scale) + errors.turn_noise  # θ₁
     s = c.distance * (1.0 + errors.distance_scale) + errors.distance_noise  # s = d(1+ε_d) + η_d
     kappa = errors.drift_per_inch  # κ
+    pieces = _history_pieces(errors.drive_heading)
     out = []
     for t in np.asarray(fractions, dtype=np.float64).ravel():
         st = s if t == 1.0 else float(t) * s  # arc length travelled
-        half = 0.5 * kappa * st  # κs/2
-        chord = st * _sinc(half)  # |p(s) − p₀| = s·sinc(κs/2)
-        out.append((q[0] + chord * math.cos(theta1 + half),
-                    q[1] + chord * math.sin(theta1 + half)))
+        x, y = float(q[0]), float(q[1])
+        for fa, fb, v in pieces:  # the arcs of drive_arcs, the last one cut at σ = t·s
+            sa = fa * s
+            sb = st if fb >= t else (s if fb == 1.0 else fb * s)
+            x, y = _arc_end(x, y, theta1 + v, kappa, sa, sb - sa)
+            if fb >= t:
+                break
+        out.append((x, y))
     return np.array(out, dtype=np.float64).reshape(-1, 2)
 
 
@@ -458,8 +556,9 @@ def odometer_pose(pose: ArrayLike, command: MotionCommand) -> Pose:
 
 
 def within_bounds(errors: MotionErrors, bounds: OdometryErrorBounds) -> bool:
-    """Whether every ``|error| ≤ bound``."""
-    return all(abs(getattr(errors, n)) <= getattr(bounds, n) for n in ERROR_FIELDS)
+    """Whether every ``|error| ≤ bound``, the heading error during the drive included."""
+    return (all(abs(getattr(errors, n)) <= getattr(bounds, n) for n in ERROR_FIELDS)
+            and all(abs(v) <= bounds.heading_noise for _, v in errors.drive_heading))
 
 
 def sample_errors(bounds: OdometryErrorBounds, rng: np.random.Generator) -> MotionErrors:
