@@ -66,6 +66,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -77,6 +78,7 @@ from ..validation import check_finite_scalar, check_shape
 
 __all__ = [
     "ERROR_FIELDS",
+    "HeadingHistory",
     "IncrementBounds",
     "MotionCommand",
     "MotionErrors",
@@ -367,6 +369,10 @@ class OdometryErrorBounds(OdometryErrors):
         return cls()
 
 
+HeadingHistory = tuple[tuple[float, float], ...]
+"""A heading history during a drive: ``(fraction, value)`` pairs (:class:`MotionErrors`)."""
+
+
 @dataclass(frozen=True)
 class MotionErrors(OdometryErrors):
     """One realization of the odometry errors (signed; the fields of :class:`OdometryErrors`).
@@ -382,7 +388,7 @@ class MotionErrors(OdometryErrors):
         (:func:`within_bounds`).
     """
 
-    drive_heading: tuple[tuple[float, float], ...] = ()
+    drive_heading: HeadingHistory = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -492,7 +498,7 @@ def drive_arcs(pose: ArrayLike, command: MotionCommand, errors: MotionErrors,
     return out
 
 
-def _history_pieces(history: tuple[tuple[float, float], ...]) -> list[tuple[float, float, float]]:
+def _history_pieces(history: HeadingHistory) -> list[tuple[float, float, float]]:
     """``(f_a, f_b, v)`` of each piece of a heading history, covering ``[0, 1]`` in order."""
     marks = [(0.0, 0.0)] if not history or history[0][0] > 0.0 else []  # η = 0 before f₀
     marks += list(history)
@@ -565,5 +571,6 @@ def sample_errors(bounds: OdometryErrorBounds, rng: np.random.Generator) -> Moti
     """Errors drawn uniformly and independently within ``±bounds`` (field order of the class)."""
     if not isinstance(rng, np.random.Generator):
         raise ValidationError(f"rng: expected a numpy Generator, found {type(rng).__name__}")
-    vals = {n: float(rng.uniform(-getattr(bounds, n), getattr(bounds, n))) for n in ERROR_FIELDS}
+    vals: dict[str, Any] = {n: float(rng.uniform(-getattr(bounds, n), getattr(bounds, n)))
+                            for n in ERROR_FIELDS}
     return MotionErrors(**vals)
