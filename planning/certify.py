@@ -16,29 +16,68 @@ an obstacle or leaves the navigable surface (the toolkit's collision model,
 
 How the swept set is bounded (:func:`certify_motion`)
 ------------------------------------------------------
-With errors ``e`` inside the bounds, the true drive is an arc of length ``s = d(1 + ε_d) + η_d
-∈ [s₋, s₊]`` and curvature ``|κ| ≤ κ_max``, after the turn ``u(1 + ε_u) + η_u``. The position
-after an arc length ``σ`` between 0 and ``s`` is the end point of the same motion model with
-arc length ``σ`` (:func:`setfusion.world.odometry.apply_motion`). Every such ``σ`` lies in
-``[σ₋, σ₊] = [min(0, s₋), max(0, s₊)]``, cut into ``N`` pieces ``[a_k, b_k]`` of length at
-most ``CertifyConfig.step``. For piece ``k`` the estimator's own maintenance bound
-(:func:`setfusion.estimator.maintenance.displacement_set`) is applied to the *virtual*
-command ``(u, (a_k + b_k)/2)`` with the declared bounds but ``distance_scale = 0``,
-``distance_noise = (b_k − a_k)/2`` (arc lengths exactly ``[a_k, b_k]``; when the midpoint is
-negative, ``(u, 0)`` and ``distance_noise = max(|a_k|, |b_k|)``, a superset), the other bounds
-unchanged: the displacement after any arc length in ``[a_k, b_k]``, from any heading in ``ε``,
-lies in its annular sector ``S_k``, and ``S_k`` lies in the convex hull of
+With errors ``e`` inside the bounds, the true drive has arc length ``s = d(1 + ε_d) + η_d
+∈ [s₋, s₊]`` after the turn ``u(1 + ε_u) + η_u``, and the heading error may occur anywhere
+along it (:mod:`setfusion.world.odometry`): at arc length ``σ`` the heading is
+``θ(σ) = ψ₀ + κσ + η(σ)``, ``ψ₀ ∈ θ̂ + u ± w₀`` (``w₀ = w + |u|·turn_scale + turn_noise``),
+``|κ| ≤ κ_max`` and ``η`` any measurable history with ``|η| ≤ ē`` (``heading_noise``). The
+position after ``σ`` is ``t + D(σ)``, ``t ∈ ω``, ``D(σ) = ∫₀^σ u(θ(τ)) dτ`` (``u(φ) = (cos φ,
+sin φ)``; for ``σ < 0`` the robot backs along the same headings). Every ``σ`` the drive passes
+lies in ``[σ₋, σ₊] = [min(0, s₋), max(0, s₊)]``, cut into ``N`` pieces ``[a_k, b_k]`` of length
+at most ``CertifyConfig.step`` (:func:`_arc_pieces`).
+
+*Lemma (direction).* If ``κ_max|σ|/2 + 2ē ≤ π/2``, the direction of ``D(σ)`` (of ``−D(σ)``
+when ``σ < 0``) lies in ``ψ₀ + κσ/2 ± ē``. Proof for ``σ > 0`` (``σ < 0`` is the same on
+``[σ, 0]``): let ``A = ψ₀ + κσ/2 + ē``, the direction of ``D⁺ = ∫₀^σ u(ψ₀ + κτ + ē) dτ`` (an
+arc). Every ``θ(τ) − A = κ(τ − σ/2) + η(τ) − ē`` lies in ``[−κ_max σ/2 − 2ē, κ_max σ/2]`` ⊂
+``[−π/2, π/2]``, where ``sin`` is increasing, as does ``κ(τ − σ/2)``, so
+``u(A) × D(σ) = ∫ sin(θ(τ) − A) dτ ≤ ∫ sin(ψ₀ + κτ + ē − A) dτ = u(A) × D⁺ = 0``;
+likewise ``u(A − 2ē) × D(σ) ≥ 0``; and ``⟨D(σ), u(A − ē)⟩ = ∫ cos(θ(τ) − A + ē) dτ > 0``. A
+vector in that open half-plane, not left of ``A`` and not right of ``A − 2ē``, has its direction
+in ``[A − 2ē, A]``. ∎ Over ``ψ₀`` and ``κ`` the direction lies in ``θ̂ + u ± (w₀ + ē +
+κ_max|σ|/2)``: the old model's (heading error after the drive) widened by ``ē``, which is
+tight (``η ≡ ±ē`` is the heading error before the drive).
+
+*Lemma (length).* Under the same condition ``|σ| ≥ |D(σ)| ≥ L(|σ|)``, ``L(σ) =
+σ ∫₀¹ cos(κ_max σ t/2 + ē) dt = (2/κ_max)(sin(κ_max σ/2 + ē) − sin ē)`` (``σ cos ē`` for
+``κ_max = 0``). Proof: ``|D| ≤ ∫|u| = |σ|``, and ``|D| ≥ ⟨D, u(ψ₀ + κσ/2)⟩ = ∫₀^σ cos(κ(τ −
+σ/2) + η(τ)) dτ ≥ ∫₀^σ cos(κ_max|τ − σ/2| + ē) dτ = L(σ)`` (every argument in ``[0, π]``,
+where ``cos`` decreases). ∎ ``L`` increases with ``σ`` (its derivative is
+``cos(κ_max σ/2 + ē) > 0``), so on a piece with ``a_k > 0``, ``|D| ≥ L(a_k)``. With ``ē = 0``
+``L(σ) = σ·sinc(κ_max σ/2)``, the old model's shortest chord.
+
+*The piece's sector* (:func:`_piece_motion`). For piece ``k`` the estimator's maintenance
+bound (:func:`setfusion.estimator.maintenance.displacement_set`, the old model's exact sector)
+is applied to a *virtual* command with the declared bounds but ``turn_noise + ē`` (the
+direction lemma) and ``distance_scale = 0``: its arc lengths are exactly ``[a'_k, b_k]``,
+``a'_k = L(a_k)`` when ``a_k > 0`` (the length lemma; ``a'_k ≤ a_k``), else ``a'_k = a_k``
+(``(u, (a'_k + b_k)/2)``, ``distance_noise = (b_k − a'_k)/2``; when the midpoint is negative,
+``(u, 0)`` and ``distance_noise = max(|a_k|, |b_k|)``, a superset). Its annular sector ``S_k =
+{ℓ·u(φ): ℓ ∈ [ℓ₋, ℓ₊], |φ − θ̂ − u| ≤ w₀ + ē + κ_max·max(|a'_k|, |b_k|)/2}`` has
+``ℓ₋ ≤ a'_k ≤ L(a_k)``, ``ℓ₊ = b_k``, and two opposite sectors holding 0 when ``a'_k < 0``;
+by the lemmas it holds ``D(σ)`` for every ``σ ∈ [a_k, b_k]``, every start heading in ``ε`` and
+every heading history. When the lemmas' condition fails (``κ_max·σ̄/2 + 2ē > π/2``,
+``σ̄ = max(|a_k|, |b_k|)``) or the sector's own (``κ_max σ̄ ≥ π``), only ``|D| ≤ σ̄`` is used
+(a disk). ``S_k`` lies in the convex hull of
 :func:`~setfusion.estimator.maintenance.sector_polygon_points` (arcs replaced by circumscribed
-polylines). The positions of piece ``k`` therefore lie in ``ω ⊕ conv(S_k)``, and
-``∪_k ω ⊕ conv(S_k)`` contains the whole swept set — including the positions *between* two
-sub-steps, since the pieces cover ``[σ₋, σ₊]`` without gaps. A turn in place sweeps no new
-area (synchro drive). ``ω`` is replaced by the affine image of a polygon circumscribing the
-unit disk (it contains ``ω``), and the Minkowski sum of two convex polygons is the convex hull
-of the sums of their vertices, so each piece's set ``K_k`` is a convex polygon containing
-``ω ⊕ S_k``. Shapely's distance from ``K_k`` to the forbidden region (obstacles ∪ the
-complement of the boundary) is a lower bound of the distance from the true positions;
-:data:`~setfusion.tolerances.CERTIFY_CLEARANCE_TOL` is subtracted for round-off. The set on
-arrival is the maintenance itself (:func:`~setfusion.estimator.maintenance.maintain`).
+polylines). The positions of piece ``k`` therefore lie in ``ω ⊕ conv(S_k)``, and ``∪_k ω ⊕
+conv(S_k)`` contains the whole swept set — including the positions *between* two sub-steps,
+since the pieces cover ``[σ₋, σ₊]`` without gaps. A turn in place sweeps no new area (synchro
+drive).
+
+*Distance.* ``ω`` is replaced by the affine image of a polygon circumscribing the unit disk (it
+contains ``ω``), and the Minkowski sum of two convex polygons is the convex hull of the sums of
+their vertices, so each piece's set ``K_k`` is a convex polygon containing ``ω ⊕ S_k``.
+Shapely's distance from ``K_k`` to the forbidden region (obstacles ∪ the complement of the
+boundary) is a lower bound of the distance from the true positions;
+:data:`~setfusion.tolerances.CERTIFY_CLEARANCE_TOL` is subtracted for round-off.
+
+*The set on arrival* is the maintenance (:func:`~setfusion.estimator.maintenance.maintain`)
+of the command under the same widened bounds (:func:`drive_bounds`: ``turn_noise + ē``, and
+``distance_noise`` grown by ``s₋ − L(s₋)`` so that the shortest arc is ``L(s₋)``): by the two
+lemmas its sector holds ``D(s)`` for every history, and its heading interval, ``θ̂ + u ± (w₀ +
+ē + κ_max s̄' + ē)``, holds ``θ₃``. (The localizers' own maintenance uses the declared bounds:
+``docs/certified_motion.md``, "Heading error anywhere along the drive".)
 """
 
 from __future__ import annotations
@@ -71,7 +110,9 @@ __all__ = [
     "LegCertificate",
     "certify_leg",
     "certify_motion",
+    "drive_bounds",
     "ellipse_polygon",
+    "shortest_chord",
     "swept_polygon",
 ]
 
@@ -230,16 +271,58 @@ def _arc_pieces(command: MotionCommand, bounds: OdometryErrorBounds,
     return [(float(a), float(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
+def _lemmas_hold(bounds: OdometryErrorBounds, reach: float) -> bool:
+    """The lemmas' condition ``κ_max·σ̄/2 + 2ē ≤ π/2`` (module docstring)."""
+    return 0.5 * bounds.drift_per_inch * reach + 2.0 * bounds.heading_noise <= 0.5 * math.pi
+
+
+def shortest_chord(sigma: float, bounds: OdometryErrorBounds) -> float:
+    """``L(σ)``: the least ``|D(σ)|`` over heading histories and curvatures (module docstring).
+
+    ``L(σ) = σ ∫₀¹ cos(κ_max σ t/2 + ē) dt = (2/κ_max)(sin(κ_max σ/2 + ē) − sin ē)``, for
+    ``σ ≥ 0`` under the lemmas' condition (``σ cos ē`` for ``κ_max = 0``).
+    """
+    e, half = bounds.heading_noise, 0.5 * bounds.drift_per_inch * sigma  # ē, h = κ_max σ/2
+    if half == 0.0:
+        return sigma * math.cos(e)
+    # (2/κ)(sin(h + ē) − sin ē) = σ cos(h/2 + ē)·sin(h/2)/(h/2): no cancellation for small h
+    return sigma * math.cos(0.5 * half + e) * math.sin(0.5 * half) / (0.5 * half)
+
+
 def _piece_motion(command: MotionCommand, bounds: OdometryErrorBounds, a: float,
                   b: float) -> tuple[MotionCommand, OdometryErrorBounds]:
-    """Virtual command and bounds whose arc lengths are (a superset of) ``[a, b]``."""
-    mid = 0.5 * (a + b)
-    if mid >= 0.0:  # d = (a + b)/2, η = (b − a)/2: s ∈ [a, b] exactly
+    """Virtual command and bounds whose sector holds ``D(σ)``, ``σ ∈ [a, b]`` (module docstring).
+
+    ``turn_noise + ē`` (direction lemma) and arc lengths ``[a', b]``, ``a' = L(a)`` if
+    ``a > 0`` (length lemma), else ``a' = a``.
+    """
+    wide = dataclasses.replace(bounds, distance_scale=0.0,
+                               turn_noise=bounds.turn_noise + bounds.heading_noise)
+    lo = shortest_chord(a, bounds) if a > 0.0 else a  # a'
+    mid = 0.5 * (lo + b)
+    if mid >= 0.0:  # d = (a' + b)/2, η = (b − a')/2: s ∈ [a', b] exactly
         return (MotionCommand(command.turn, mid),
-                dataclasses.replace(bounds, distance_scale=0.0, distance_noise=0.5 * (b - a)))
+                dataclasses.replace(wide, distance_noise=0.5 * (b - lo)))
     reach = max(abs(a), abs(b))  # d = 0, η = max(|a|, |b|): s ∈ [−reach, reach] ⊇ [a, b]
-    return (MotionCommand(command.turn, 0.0),
-            dataclasses.replace(bounds, distance_scale=0.0, distance_noise=reach))
+    return MotionCommand(command.turn, 0.0), dataclasses.replace(wide, distance_noise=reach)
+
+
+def drive_bounds(command: MotionCommand, bounds: OdometryErrorBounds) -> OdometryErrorBounds:
+    """Bounds whose maintenance of ``command`` holds every heading history (module docstring).
+
+    ``turn_noise + ē``, and ``distance_noise`` grown by ``s₋ − L(s₋)`` when ``s₋ > 0``; when
+    the lemmas' condition fails, ``turn_noise = π`` and ``s₋ ≤ 0`` (every direction, every
+    length up to ``s₊``).
+    """
+    d = command.distance
+    s_lo = d * (1.0 - bounds.distance_scale) - bounds.distance_noise  # s₋
+    s_hi = d * (1.0 + bounds.distance_scale) + bounds.distance_noise  # s₊
+    if not _lemmas_hold(bounds, max(abs(s_lo), abs(s_hi))):
+        return dataclasses.replace(bounds, turn_noise=math.pi,
+                                   distance_noise=bounds.distance_noise + max(s_lo, 0.0))
+    grow = s_lo - shortest_chord(s_lo, bounds) if s_lo > 0.0 else 0.0  # s₋ − L(s₋)
+    return dataclasses.replace(bounds, turn_noise=bounds.turn_noise + bounds.heading_noise,
+                               distance_noise=bounds.distance_noise + grow)
 
 
 def _check_inputs(world: Any, start: Any, bounds: Any, radius: float) -> float:
@@ -305,8 +388,9 @@ def certify_motion(
     for a, b in _arc_pieces(command, bounds, cfg.step):
         cmd_k, bounds_k = _piece_motion(command, bounds, a, b)
         ds = displacement_set(start.orientation, cmd_k, bounds_k)
-        if ds.disk_radius is not None:  # the arc may close: |D| ≤ s̄
-            disp = ellipse_polygon(Ellipsoid.ball(np.zeros(2), ds.disk_radius), cfg.polygon_sides)
+        reach = max(abs(a), abs(b))  # σ̄
+        if ds.disk_radius is not None or not _lemmas_hold(bounds, reach):  # only |D| ≤ σ̄
+            disp = ellipse_polygon(Ellipsoid.ball(np.zeros(2), reach), cfg.polygon_sides)
         else:
             disp = sector_polygon_points(ds)  # conv ⊇ S_k
         sums = (omega[:, None, :] + disp[None, :, :]).reshape(-1, 2)  # ω ⊕ conv(S_k) vertices
@@ -315,7 +399,8 @@ def certify_motion(
                                                if len({p.shape for p in pieces}) == 1
                                                else [shapely.Polygon(p) for p in pieces])
     clear = dist - rho - CERTIFY_CLEARANCE_TOL  # dist(K_k, forbidden) − ρ, rounded down
-    end = maintain(start, command, bounds, criterion=crit) if end_set else None
+    end = (maintain(start, command, drive_bounds(command, bounds), criterion=crit)
+           if end_set else None)
     m = float(clear.min())
     return LegCertificate(certified=m >= 0.0, min_clearance=m, command=command, start=start,
                           end=end, pieces=tuple(pieces), clearances=clear, robot_radius=rho,

@@ -8,6 +8,7 @@ end), and their clearance is the numba point clearance of ``setfusion.world.coll
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -119,6 +120,155 @@ def _check_sound(cert, starts, errors, cmd, fractions):
     return float(sampled.min())
 
 
+def _history_positions(starts: np.ndarray, cmd: MotionCommand, errors: np.ndarray,
+                       history: tuple, fractions: np.ndarray) -> np.ndarray:
+    """Centres at f·s under a heading history η (piecewise constant), for every start × error.
+
+    Each piece ``[σ_a, σ_b]`` of constant ``η = v`` integrates ``u(θ₁ + v + κτ)`` by its
+    antiderivative ``((sin(θ₁+v+κσ_b) − sin(θ₁+v+κσ_a))/κ, (cos(θ₁+v+κσ_a) − cos(…σ_b))/κ)``.
+    """
+    i = {f: k for k, f in enumerate(ERROR_FIELDS)}
+    th1 = (starts[:, None, 2] + cmd.turn * (1.0 + errors[None, :, i["turn_scale"]])
+           + errors[None, :, i["turn_noise"]])[:, :, None]
+    s = (cmd.distance * (1.0 + errors[:, i["distance_scale"]])
+         + errors[:, i["distance_noise"]])[None, :, None]
+    kk = errors[None, :, i["drift_per_inch"], None]
+    marks = ([(0.0, 0.0)] if not history or history[0][0] > 0 else []) + list(history)
+    ends = [f for f, _ in marks[1:]] + [1.0]
+    x = np.broadcast_to(starts[:, None, None, 0], th1.shape[:2] + (len(fractions),)).copy()
+    y = np.broadcast_to(starts[:, None, None, 1], x.shape).copy()
+    for (fa, v), fb in zip(marks, ends, strict=True):
+        lo = np.minimum(fa, fractions)[None, None, :] * s  # σ_a, cut at the fraction
+        hi = np.minimum(fb, fractions)[None, None, :] * s  # σ_b
+        a, b = th1 + v + kk * lo, th1 + v + kk * hi
+        small = np.abs(kk * (hi - lo)) < 1e-9
+        kd = np.where(small, 1.0, kk)
+        mid = 0.5 * (a + b)
+        x += np.where(small, (hi - lo) * np.cos(mid), (np.sin(b) - np.sin(a)) / kd)
+        y += np.where(small, (hi - lo) * np.sin(mid), (np.cos(a) - np.cos(b)) / kd)
+    return np.stack([x, y], axis=-1).reshape(-1, 2)
+
+
+def _histories(h: float, rng: np.random.Generator, n_random: int) -> list[tuple]:
+    """The extreme histories (before, after, switching ±h) and random piecewise-constant ones."""
+    out: list[tuple] = [(), ((0.0, h),), ((0.0, -h),)]
+    out += [((0.0, a * h), (f, -a * h)) for a in (1.0, -1.0) for f in (0.25, 0.5, 0.75)]
+    out += [((0.0, h), (1 / 3, -h), (2 / 3, h)), ((0.0, -h), (1 / 3, h), (2 / 3, -h))]
+    for _ in range(n_random):
+        fr = np.sort(rng.uniform(0.0, 1.0, rng.integers(1, 5)))
+        out.append(tuple((float(f), float(rng.uniform(-h, h))) for f in fr))
+    return out
+
+
+def _check_sound_histories(cert, starts, errors, cmd, fractions, histories):
+    """Every history's sampled centres in ∪ K_k, no sampled disk closer than the certificate."""
+    worst = math.inf
+    for hist in histories:
+        pts = _history_positions(starts, cmd, errors, hist, fractions)
+        assert bool(np.all(_in_union(cert.pieces, pts))), hist
+        sampled = float((clearance(WORLD, pts) - RADIUS).min())
+        assert sampled >= cert.min_clearance - 1e-9, hist
+        worst = min(worst, sampled)
+    return worst
+
+
+def test_history_oracle_matches_motion_path() -> None:
+    """The test's antiderivative integration agrees with the toolkit's sinc chords."""
+    from setfusion.world.odometry import motion_path
+
+    rng = np.random.default_rng(2)
+    cmd = MotionCommand(0.4, 50.0)
+    errs = _error_samples(WIDE, rng, 4)
+    start = np.array([[50.0, 60.0, 0.3]])
+    t = np.linspace(0.0, 1.0, 9)
+    for hist in _histories(WIDE.heading_noise, rng, 4):
+        pts = _history_positions(start, cmd, errs, hist, t).reshape(len(errs), len(t), 2)
+        for k, e in enumerate(errs):
+            ref = motion_path(start[0], cmd, MotionErrors(*e, drive_heading=hist), t)
+            np.testing.assert_allclose(pts[k], ref, atol=1e-9)
+
+
+def test_heading_before_the_drive_breaks_the_former_certificate_not_this_one() -> None:
+    """The issue's near-tangent leg: certified under the former model, touching if η comes first.
+
+    Under the former model (heading error only after the drive) the positions do not depend on
+    ``heading_noise``, so its certificate is the one with ``heading_noise = 0``. At the offset
+    where that one crosses 0 the former model's extreme path is free, the heading error applied
+    before the drive (``η ≡ −ē``, toward the bar) makes the disk overlap the bar, and the
+    certificate of the new model refuses the leg, by a margin the extreme path attains.
+    """
+    former = dataclasses.replace(BOUNDS, heading_noise=0.0)
+    x0, length, r, w = 40.0, 70.0, 0.3, 0.005
+
+    def cert_at(y: float, bounds: OdometryErrorBounds):
+        c = Consensus(Ellipsoid.ball([x0, y], r), AngleInterval(0.0, w))
+        return c, certify_leg(WORLD, c, np.array([x0 + length, y]), bounds, RADIUS)
+
+    lo, hi = 10.0 + RADIUS, 23.0  # the bottom bar's top edge is y = 10
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if cert_at(mid, former)[1].certified else (mid, hi)
+    c, old = cert_at(hi, former)
+    _, new = cert_at(hi, BOUNDS)
+    assert old.certified and old.min_clearance < 1e-6
+    # the extreme start and errors toward the bar: the ball's lowest point, heading −w, s₊
+    start = np.array([[x0, hi - r, -w]])
+    e = np.array([[BOUNDS.distance_scale, BOUNDS.distance_noise, -BOUNDS.drift_per_inch, 0.0,
+                   -BOUNDS.turn_noise, -BOUNDS.heading_noise]])
+    t = np.linspace(0.0, 1.0, 401)
+
+    def sampled(hist: tuple) -> float:
+        return float((clearance(WORLD, _history_positions(start, old.command, e, hist, t))
+                      - RADIUS).min())
+
+    after, before = sampled(()), sampled(((0.0, -BOUNDS.heading_noise),))
+    assert 0.0 <= after < 1e-4  # the former model's extreme: free, and its bound is tight
+    assert before < -0.1  # η before the drive: the disk overlaps the bar by > 0.1 in
+    assert not new.certified
+    assert new.min_clearance <= before <= new.min_clearance + 1e-4  # sound and tight
+
+
+@pytest.mark.parametrize("bounds", [BOUNDS, WIDE], ids=["paper", "wide"])
+def test_certificate_holds_sampled_heading_histories(bounds: OdometryErrorBounds) -> None:
+    """Random legs × piecewise-constant histories with switches: all inside the certificate."""
+    rng = np.random.default_rng(17)
+    fractions = np.linspace(0.0, 1.0, 9)
+    n_cert = 0
+    for _ in range(12):
+        c = _random_start(rng, 3.0)
+        target = c.location.center + rng.uniform(-60, 60, 2)
+        cert = certify_leg(WORLD, c, target, bounds, RADIUS)
+        _check_sound_histories(cert, _start_samples(c, rng, 6), _error_samples(bounds, rng, 2),
+                               cert.command, fractions, _histories(bounds.heading_noise, rng, 3))
+        n_cert += cert.certified
+    assert 1 <= n_cert <= 11  # both outcomes are exercised
+
+
+def test_certificate_is_sound_and_tight_on_extreme_histories_near_a_wall() -> None:
+    """Boundary points: extreme starts, error vertices and bang-bang histories along a wall.
+
+    The bar is below the leg, so the extreme toward it is a vertex of everything; the least
+    sampled clearance over the extreme histories comes within a few hundredths of an inch of
+    the certificate under bounds 20× the paper's (the bound is attained on the boundary up to
+    the polygons' loss, not only respected).
+    """
+    rng = np.random.default_rng(23)
+    h = WIDE.heading_noise
+    gaps = []
+    for _ in range(4):
+        x0, length = rng.uniform(30.0, 50.0), rng.uniform(30.0, 70.0)
+        y, r, w = rng.uniform(21.0, 23.0), rng.uniform(0.1, 1.0), rng.uniform(0.0, 0.01)
+        c = Consensus(Ellipsoid.ball([x0, y], r), AngleInterval(0.0, w))
+        cert = certify_leg(WORLD, c, np.array([x0 + length, y]), WIDE, RADIUS,
+                           config=CertifyConfig(step=3.0))
+        starts = np.vstack([_start_samples(c, rng, 4), [[x0, y - r, -w]]])
+        worst = _check_sound_histories(
+            cert, starts, _error_samples(WIDE, rng, 0), cert.command, np.linspace(0, 1, 21),
+            _histories(h, rng, 0))
+        gaps.append(worst - cert.min_clearance)
+    assert min(gaps) >= -1e-9 and max(gaps) < 0.03
+
+
 def test_arc_oracle_matches_apply_motion_at_the_end() -> None:
     rng = np.random.default_rng(1)
     cmd = MotionCommand(0.7, 40.0)
@@ -198,14 +348,27 @@ def test_start_set_size_matters() -> None:
     assert small.min_clearance > large.min_clearance + 3.9
 
 
-def test_end_set_is_the_maintenance() -> None:
-    from setfusion.estimator.maintenance import maintain
-
-    c = Consensus.around([40.0, 23.0, 0.0], 0.5, 0.005)
-    cert = certify_leg(WORLD, c, np.array([100.0, 23.0]), BOUNDS, RADIUS, end_set=True)
-    ref = maintain(c, cert.command, BOUNDS)
-    assert cert.end is not None
-    np.testing.assert_allclose(cert.end.location.shape, ref.location.shape)
+def test_end_set_holds_every_heading_history() -> None:
+    """The set on arrival holds the end poses of the extreme and of random histories."""
+    rng = np.random.default_rng(11)
+    for bounds in (BOUNDS, WIDE):
+        c = Consensus.around([40.0, 23.0, 0.0], 0.5, 0.005)
+        cert = certify_leg(WORLD, c, np.array([100.0, 23.0]), bounds, RADIUS, end_set=True)
+        assert cert.end is not None
+        starts = _start_samples(c, rng, 8)
+        errors = _error_samples(bounds, rng, 4)
+        for hist in _histories(bounds.heading_noise, rng, 6):
+            pts = _history_positions(starts, cert.command, errors, hist, np.array([1.0]))
+            assert bool(np.all(cert.end.location.contains(pts, tol=1e-9)))
+            # the end heading θ₃ = θ₁ + κs + η_θ, η_θ = ± heading_noise at the vertices
+            i = {f: k for k, f in enumerate(ERROR_FIELDS)}
+            s = (cert.command.distance * (1 + errors[:, i["distance_scale"]])
+                 + errors[:, i["distance_noise"]])
+            th = (starts[:, None, 2] + cert.command.turn * (1 + errors[None, :, i["turn_scale"]])
+                  + errors[None, :, i["turn_noise"]] + errors[None, :, i["drift_per_inch"]] * s
+                  + errors[None, :, i["heading_noise"]])
+            assert bool(np.all(np.abs(th - cert.end.orientation.center)
+                               <= cert.end.orientation.halfwidth + 1e-12))
     assert certify_leg(WORLD, c, np.array([100.0, 23.0]), BOUNDS, RADIUS).end is None
 
 
