@@ -4,8 +4,11 @@ The robot keeps its *true* configuration X and its *odometer reading* X̌ (what 
 encoders integrate, errors all zero). A :class:`~setfusion.world.odometry.MotionCommand`
 (turn in place, then drive straight) is executed with one realization of the true odometry
 errors: a systematic part (wheel-scale, heading-drift and turn-scale biases) plus bounded
-uniform noise, drawn from a seeded generator. Every drive is checked against the map with the
-swept disk of the robot; the robot stops at the first contact and the collision is recorded.
+uniform noise, drawn from a seeded generator. The heading error may occur anywhere along the
+drive (:mod:`setfusion.world.odometry`): each drive draws a heading history, the error the
+robot carries from the start of the drive and the fraction of the drive at which it switches
+to its final value. Every drive is checked against the map with the swept disk of the robot;
+the robot stops at the first contact and the collision is recorded.
 
 Notes
 -----
@@ -33,10 +36,12 @@ from setfusion.world.laser import LaserSensor, Scan
 from setfusion.world.maps import WorldMap
 from setfusion.world.odometry import (
     ERROR_FIELDS,
+    HeadingHistory,
     MotionCommand,
     MotionErrors,
     OdometryErrorBounds,
     apply_motion,
+    drive_arcs,
     motion_path,
     odometer_pose,
 )
@@ -74,7 +79,10 @@ class OdometryErrorModel:
     Notes
     -----
     One draw per motion: eᵢ = biasᵢ + uᵢ, uᵢ ~ U(−noiseᵢ, noiseᵢ), plus, for a drive heading ψ
-    (after the turn), ε_d += c·cos(ψ − φ) and κ += k·sin(φ − ψ). The worst case
+    (after the turn), ε_d += c·cos(ψ − φ) and κ += k·sin(φ − ψ). With a second generator
+    (:meth:`draw`'s ``drive_rng``), the heading history of the drive: the error ``v`` from its
+    start and the switch to the final ``heading_noise`` at a fraction ``f`` of it, ``v`` from the
+    same box as the heading error, ``f ~ U(0, 1)``. The worst case
     |biasᵢ| + noiseᵢ (+ |c| for the distance scale, + |k| for the drift) is what must stay
     within the declared bound for the C-estimator's guarantee (:meth:`worst_case`,
     :meth:`within`).
@@ -169,13 +177,34 @@ class OdometryErrorModel:
         )
         return e
 
-    def draw(self, rng: np.random.Generator, heading: float = 0.0) -> MotionErrors:
-        """Draw one realization of the errors of a motion whose drive heads along ``heading``."""
+    def draw(self, rng: np.random.Generator, heading: float = 0.0,
+             drive_rng: np.random.Generator | None = None) -> MotionErrors:
+        """Draw one realization of the errors of a motion whose drive heads along ``heading``.
+
+        With ``drive_rng``, also the heading history of the drive (class Notes), from that
+        generator (two draws, so the errors of ``rng`` are those of a draw without it);
+        without it, no heading error until the drive ends.
+        """
         u = rng.uniform(-1.0, 1.0, size=len(ERROR_FIELDS))
         e = self.bias + self.noise * u  # eᵢ = biasᵢ + U(−bᵢ, bᵢ)
-        return MotionErrors(**{f: float(v) for f, v in zip(ERROR_FIELDS,
-                                                            self._add_slope(e, heading),
-                                                            strict=True)})
+        values: dict[str, Any] = {f: float(v) for f, v in zip(ERROR_FIELDS,
+                                                              self._add_slope(e, heading),
+                                                              strict=True)}
+        if drive_rng is None:
+            return MotionErrors(**values)
+        v, f = drive_rng.uniform(-1.0, 1.0), drive_rng.uniform(0.0, 1.0)
+        i = ERROR_FIELDS.index("heading_noise")
+        early = float(self.bias[i] + self.noise[i] * v)  # η = v from the start of the drive
+        return MotionErrors(**values, drive_heading=((0.0, early), (float(f),
+                                                                   values["heading_noise"])))
+
+    def heading_box(self, heading: float) -> tuple[float, float]:
+        """The interval of the heading error (at every instant of a drive), as :meth:`draw`'s."""
+        i = ERROR_FIELDS.index("heading_noise")
+        if self.mode == "adversarial_declared" and self.declared is not None:
+            return -float(self.declared[i]), float(self.declared[i])
+        c = float(self.systematic_at(heading)[i])
+        return c - float(self.noise[i]), c + float(self.noise[i])
 
 
 @dataclass(frozen=True)
@@ -234,6 +263,36 @@ ADVERSARY_MODES: tuple[str, ...] = ("adversarial", "adversarial_declared")
 ADVERSARY_SAMPLES = 8
 """Points along a motion's arc (its end included) where the adversary measures clearance."""
 
+ADVERSARY_SWITCHES: tuple[float, ...] = (0.25, 0.5, 0.75)
+"""Fractions of a drive at which the adversary's heading histories may switch."""
+
+
+def adversary_histories(final: float, box: tuple[float, float]) -> tuple[HeadingHistory, ...]:
+    """The heading histories the adversary tries for a final heading error ``final``.
+
+    Parameters
+    ----------
+    final : float
+        The heading error after the drive (an end of ``box``).
+    box : (float, float)
+        The interval of the heading error at every instant.
+
+    Returns
+    -------
+    tuple of histories
+        :attr:`~setfusion.world.odometry.MotionErrors.drive_heading` values: ``final`` from
+        the start (the heading error before the drive); the other end of ``box`` switching to
+        ``final`` at each of :data:`ADVERSARY_SWITCHES`; and, when the box holds 0, no error
+        until the drive ends (the former model) and 0 switching to ``final`` there. Every value
+        lies in ``box``; duplicates are dropped.
+    """
+    other = box[0] if final == box[1] else box[1]
+    out: list[HeadingHistory] = [((0.0, final),)]
+    out += [((0.0, other), (f, final)) for f in ADVERSARY_SWITCHES]
+    if box[0] <= 0.0 <= box[1]:
+        out += [()] + [((0.0, 0.0), (f, final)) for f in ADVERSARY_SWITCHES]
+    return tuple(dict.fromkeys(out))
+
 
 def adversarial_errors(model: OdometryErrorModel, world: WorldMap, pose: Pose,
                        command: MotionCommand) -> MotionErrors:
@@ -256,9 +315,11 @@ def adversarial_errors(model: OdometryErrorModel, world: WorldMap, pose: Pose,
     Returns
     -------
     MotionErrors
-        The vertex whose path has the least clearance (nearest obstacle or boundary edge) at
-        any of :data:`ADVERSARY_SAMPLES` points along the whole arc, its end included; among
-        equal clearances, the one farthest from the odometer's end (most drift).
+        The vertex, with one of its heading histories (:func:`adversary_histories`: before,
+        after, or switching during the drive), whose path has the least clearance (nearest
+        obstacle or boundary edge) at any of :data:`ADVERSARY_SAMPLES` points along the whole
+        path, its end included; among equal clearances, the one farthest from the odometer's
+        end (most drift).
 
     Notes
     -----
@@ -272,23 +333,26 @@ def adversarial_errors(model: OdometryErrorModel, world: WorldMap, pose: Pose,
         centre = model.systematic_at(float(pose[2] + command.turn))
         boxes = centre[None, :] + corners * model.noise[None, :]  # systematic ± random
     fractions = np.linspace(0.0, 1.0, ADVERSARY_SAMPLES + 1)[1:]  # t ∈ (0, 1], the end last
-    paths = [motion_path(pose, command, MotionErrors(*row), fractions) for row in boxes]
+    box = model.heading_box(float(pose[2] + command.turn))
+    i = ERROR_FIELDS.index("heading_noise")
+    candidates = [MotionErrors(**_values(row), drive_heading=h)
+                  for row in boxes for h in adversary_histories(float(row[i]), box)]
+    paths = [motion_path(pose, command, e, fractions) for e in candidates]
     ends = np.array([p[-1] for p in paths])
     believed = odometer_pose(pose, command)[:2]
     drift = np.hypot(*(ends - believed[None, :]).T)
-    clear = clearance(world, np.concatenate(paths)).reshape(len(boxes), -1).min(axis=1)
+    clear = clearance(world, np.concatenate(paths)).reshape(len(candidates), -1).min(axis=1)
     best = int(np.lexsort((-drift, clear))[0])  # least clearance on the path, then most drift
-    return MotionErrors(*(float(v) for v in boxes[best]))
+    return candidates[best]
 
 
-def _errors_with(errors: MotionErrors, **changes: float) -> MotionErrors:
-    values = {f: float(getattr(errors, f)) for f in ERROR_FIELDS}
-    values.update(changes)
-    return MotionErrors(**values)
+def _values(row: FloatArray) -> dict[str, Any]:
+    """The errors of a row in the order of :data:`ERROR_FIELDS`, by name."""
+    return {f: float(v) for f, v in zip(ERROR_FIELDS, row, strict=True)}
 
 
 ROBOT_STATE_KEYS: tuple[str, ...] = ("pose", "odometer", "collision", "motion_rng",
-                                     "sensor_rng")
+                                     "sensor_rng", "drive_rng")
 """The keys of :meth:`SimulatedRobot.state`."""
 
 
@@ -309,14 +373,17 @@ class SimulatedRobot:
     radius : float
         Disk radius (in), 9 in for the Nomad-200.
     seed : int
-        Seed of the robot's generators (motion errors and sensor noise are drawn from two
-        independent streams spawned from it, so enabling scans never changes the motion noise).
+        Seed of the robot's generators (motion errors, sensor noise and the drives' heading
+        histories are drawn from three independent streams spawned from it, so enabling scans
+        never changes the motion noise, and the motion errors are those of a robot without
+        heading histories).
 
     Notes
     -----
     Synchro drive: the disk turns in place, so a turn sweeps no new area and only the drive
     is checked for collision (a turn of a command of distance 0 still drives the distance
-    noise η_d). The drive is an arc (constant heading drift rate); it is checked exactly
+    noise η_d). The drive is a chain of arcs (constant heading drift rate, one arc per piece of
+    its heading history, :func:`setfusion.world.odometry.drive_arcs`); each is checked exactly
     (:func:`setfusion.world.collision.swept_arc_collision`: the first arc length at which the
     disk's distance to an edge reaches its radius, in closed form).
     """
@@ -331,14 +398,17 @@ class SimulatedRobot:
     collision: CollisionEvent | None = field(init=False, default=None)
     _motion_rng: np.random.Generator = field(init=False, repr=False)
     _sensor_rng: np.random.Generator = field(init=False, repr=False)
+    _drive_rng: np.random.Generator = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.pose = check_shape(self.pose, (3,), "pose").copy()
         self.radius = check_positive(self.radius, "radius")
         self.odometer = self.pose.copy()
-        motion_ss, sensor_ss = np.random.SeedSequence(int(self.seed)).spawn(2)
+        # spawn(3)'s first two children are spawn(2)'s: the motion and sensor streams are kept
+        motion_ss, sensor_ss, drive_ss = np.random.SeedSequence(int(self.seed)).spawn(3)
         self._motion_rng = np.random.default_rng(motion_ss)
         self._sensor_rng = np.random.default_rng(sensor_ss)
+        self._drive_rng = np.random.default_rng(drive_ss)
 
     def state(self) -> dict[str, Any]:
         """Everything that changes as the robot moves, as JSON-ready data (exact floats).
@@ -347,8 +417,9 @@ class SimulatedRobot:
         -------
         dict
             ``pose`` and ``odometer`` (lists of 3 floats), ``collision`` (``None`` or its
-            position, obstacle and fraction) and the states of the motion and sensor random
-            streams (``numpy.random.BitGenerator.state``, plain dicts of ints and strings).
+            position, obstacle and fraction) and the states of the motion, sensor and drive
+            (heading history) random streams (``numpy.random.BitGenerator.state``, plain dicts
+            of ints and strings).
             :meth:`restore` on a robot built with the same world, sensor, errors and radius
             continues exactly as this one would.
         """
@@ -361,6 +432,7 @@ class SimulatedRobot:
                 "fraction": float(c.fraction)},
             "motion_rng": self._motion_rng.bit_generator.state,
             "sensor_rng": self._sensor_rng.bit_generator.state,
+            "drive_rng": self._drive_rng.bit_generator.state,
         }
 
     def restore(self, state: Mapping[str, Any]) -> None:
@@ -378,7 +450,8 @@ class SimulatedRobot:
                                   f"missing {missing}")
         pose = check_shape(state["pose"], (3,), "robot state: pose").copy()
         odometer = check_shape(state["odometer"], (3,), "robot state: odometer").copy()
-        for key, rng in (("motion_rng", self._motion_rng), ("sensor_rng", self._sensor_rng)):
+        for key, rng in (("motion_rng", self._motion_rng), ("sensor_rng", self._sensor_rng),
+                         ("drive_rng", self._drive_rng)):
             kind = rng.bit_generator.state["bit_generator"]
             found = state[key].get("bit_generator") if isinstance(state[key], Mapping) else None
             if found != kind:
@@ -414,7 +487,8 @@ class SimulatedRobot:
                 f"collision at {np.round(self.pose, 6).tolist()}"
             )
         heading = float(self.pose[2] + command.turn)  # world direction of the drive
-        errors = self.errors.draw(self._motion_rng, heading)  # drawn in both modes: same stream
+        # drawn in both modes: same streams
+        errors = self.errors.draw(self._motion_rng, heading, self._drive_rng)
         if self.errors.mode in ADVERSARY_MODES:
             errors = adversarial_errors(self.errors, self.world, self.pose, command)
         return self.execute(command, errors)
@@ -423,26 +497,20 @@ class SimulatedRobot:
         """Execute ``command`` with the given error realization (see :meth:`move`)."""
         start = self.pose.copy()
         end = np.asarray(apply_motion(start, command, errors), dtype=float)
-        # turn in place: X after the turn, without any drive (distance errors zeroed)
-        turned = np.asarray(
-            apply_motion(
-                start,
-                MotionCommand(turn=command.turn, distance=0.0),
-                _errors_with(errors, distance_noise=0.0, distance_scale=0.0, heading_noise=0.0),
-            ),
-            dtype=float,
-        )
-        s = command.distance * (1.0 + errors.distance_scale) + errors.distance_noise  # signed
-        kappa = errors.drift_per_inch  # the arc's curvature (heading drift rate)
-        hit = swept_arc_collision(self.world, turned, s, kappa, self.radius)
+        kappa = errors.drift_per_inch  # the arcs' curvature (heading drift rate)
         collision = None
         final = end
-        if hit.collided:
-            f = float(hit.fraction)
-            position = np.asarray(hit.point, dtype=float)
-            heading = float(turned[2]) + kappa * f * s  # θ₁ + κσ at the contact
-            collision = CollisionEvent(position, int(hit.obstacle), f)
-            final = np.array([position[0], position[1], float(wrap_angle(heading))])
+        for arc, length, fa, fb in drive_arcs(start, command, errors):  # in order: first hit
+            if length == 0.0 and fa > 0.0:  # a switch at the end: no arc (its start was checked)
+                continue
+            hit = swept_arc_collision(self.world, arc, length, kappa, self.radius)
+            if hit.collided:
+                f = float(hit.fraction)
+                position = np.asarray(hit.point, dtype=float)
+                heading = float(arc[2]) + kappa * f * length  # θ₁ + v + κσ at the contact
+                collision = CollisionEvent(position, int(hit.obstacle), fa + f * (fb - fa))
+                final = np.array([position[0], position[1], float(wrap_angle(heading))])
+                break
         driven = command.distance if collision is None else command.distance * collision.fraction
         self.odometer = np.asarray(
             odometer_pose(self.odometer, MotionCommand(turn=command.turn, distance=driven)),

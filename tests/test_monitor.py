@@ -145,12 +145,38 @@ def test_adversary_is_within_the_model_and_beats_random_draws() -> None:
         centre = model.systematic_at(heading)
         vals = np.array([getattr(e, f) for f in ERROR_FIELDS])
         assert np.all(np.abs(vals - centre) <= noise + 1e-15)  # a draw the model can make
+        h = ERROR_FIELDS.index("heading_noise")  # and so is its heading history
+        assert all(abs(v - centre[h]) <= noise[h] + 1e-15 for _, v in e.drive_heading)
         # its objective: the least clearance at ADVERSARY_SAMPLES points of the whole path
         t = np.linspace(0.0, 1.0, ADVERSARY_SAMPLES + 1)[1:]
         worst = clearance(world, motion_path(pose, cmd, e, t)).min()
-        draws = [clearance(world, motion_path(pose, cmd, model.draw(rng, heading), t)).min()
+        draws = [clearance(world, motion_path(pose, cmd, model.draw(rng, heading, rng), t)).min()
                  for _ in range(100)]
         assert worst <= min(draws) + 1e-12
+
+
+def test_adversary_chooses_the_heading_history_not_only_the_vertex() -> None:
+    """Along a wall the heading error applied before the drive beats every former choice.
+
+    Oracle: the former adversary's best (every vertex of the declared box, no heading error
+    until the drive ends) computed here by brute force.
+    """
+    import itertools
+
+    from setfusion.world.odometry import MotionErrors
+
+    world = load_paper_map()
+    declared = np.array([0.02, 0.1, 0.0005, 0.01, 0.005, 0.003])
+    model = OdometryErrorModel(np.zeros(6), declared / 2, mode="adversarial_declared",
+                               declared=declared)
+    pose, cmd = np.array([40.0, 21.0, 0.0]), MotionCommand(0.0, 70.0)  # above the bottom bar
+    t = np.linspace(0.0, 1.0, ADVERSARY_SAMPLES + 1)[1:]
+    former = min(clearance(world, motion_path(pose, cmd, MotionErrors(*(s * declared)), t)).min()
+                 for s in itertools.product((-1.0, 1.0), repeat=6))
+    e = adversarial_errors(model, world, pose, cmd)
+    chosen = clearance(world, motion_path(pose, cmd, e, t)).min()
+    assert e.drive_heading and e.drive_heading[0] == (0.0, -declared[5])  # toward the bar
+    assert chosen < former - 0.2  # lateral ē·s = 0.21 in more
 
 
 def test_declared_adversary_puts_every_error_at_its_declared_bound() -> None:

@@ -179,6 +179,59 @@ def test_seeded_streams_are_reproducible_and_independent():
                                                 seed=5).move(cmd).errors
 
 
+def test_drives_draw_heading_histories_within_the_model():
+    """Each drive's heading history lies in the model's box; the six errors are unchanged."""
+    world = _open_world()
+    model = _model()
+    i = ERROR_FIELDS.index("heading_noise")
+    lo, hi = model.bias[i] - model.noise[i], model.bias[i] + model.noise[i]
+    robot = SimulatedRobot(world, paper_sensor(), np.array([100.0, 100.0, 0.0]), model, seed=3)
+    # the motion stream is the first child of the seed, as before the histories existed
+    former = np.random.default_rng(np.random.SeedSequence(3).spawn(2)[0])
+    switches = []
+    for _ in range(50):
+        cmd = MotionCommand(turn=0.1, distance=2.0)
+        out = robot.move(cmd)
+        e = out.errors
+        ref = model.draw(former, float(out.start[2] + cmd.turn))
+        assert all(getattr(e, f) == getattr(ref, f) for f in ERROR_FIELDS)
+        (f0, early), (f1, late) = e.drive_heading
+        assert f0 == 0.0 and 0.0 <= f1 <= 1.0 and late == e.heading_noise
+        assert lo <= early <= hi and within_bounds(e, BOUNDS)
+        switches.append(f1)
+    assert min(switches) < 0.2 and max(switches) > 0.8  # anywhere along the drive
+    assert "drive_rng" in robot.state()
+
+
+def test_a_heading_history_that_turns_into_an_obstacle_midway_is_detected():
+    """No error for half the drive, then the heading error toward the box: contact on arc 2.
+
+    Oracle: the path integrated here (two straight pieces) sampled every 1e-3 in and shapely's
+    distance to the box; the contact is the first sample within the radius.
+    """
+    from setfusion.world.odometry import MotionErrors
+
+    world = _open_world()
+    box = world.obstacles[0]  # [200, 260] × [150, 250]
+    start = np.array([150.0, 262.0, 0.0])  # 12 in above the box's top edge: free going straight
+    h = -0.1  # toward the box, from half of the 100 in drive on
+    errors = MotionErrors(heading_noise=h, drive_heading=((0.5, h),))
+    free = SimulatedRobot(world, paper_sensor(), start, radius=9.0, seed=0)
+    assert not free.execute(MotionCommand(0.0, 100.0), MotionErrors(heading_noise=h)).collided
+    robot = SimulatedRobot(world, paper_sensor(), start, radius=9.0, seed=0)
+    out = robot.execute(MotionCommand(0.0, 100.0), errors)
+    sig = np.arange(0.0, 100.0, 1e-3)
+    mid = start[:2] + [50.0, 0.0]
+    pts = np.where((sig < 50.0)[:, None], start[:2] + np.outer(sig, [1.0, 0.0]),
+                   mid + np.outer(sig - 50.0, [math.cos(h), math.sin(h)]))
+    dist = shapely.distance(box, shapely.points(pts))
+    first = int(np.argmax(dist <= 9.0))
+    assert out.collided and first > 50_000  # on the second arc
+    assert out.collision.fraction == pytest.approx(sig[first] / 100.0, abs=2e-5)
+    assert shapely.Point(*out.end[:2]).distance(box) == pytest.approx(9.0, abs=1e-6)
+    assert out.end[2] == pytest.approx(h)
+
+
 def test_bad_inputs_are_named():
     with pytest.raises(ValidationError, match="noise"):
         OdometryErrorModel(np.zeros(6), -np.ones(6))
