@@ -285,6 +285,12 @@ def adversary_histories(final: float, box: tuple[float, float]) -> tuple[Heading
         ``final`` at each of :data:`ADVERSARY_SWITCHES`; and, when the box holds 0, no error
         until the drive ends (the former model) and 0 switching to ``final`` there. Every value
         lies in ``box``; duplicates are dropped.
+
+    Notes
+    -----
+    Bang-bang histories (the box's ends) reach the extremes of the swept set
+    (``docs/certified_motion.md``, "Heading error anywhere along the drive"); the former
+    model's history is kept so that the adversary is never weaker than before.
     """
     other = box[0] if final == box[1] else box[1]
     out: list[HeadingHistory] = [((0.0, final),)]

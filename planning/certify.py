@@ -281,6 +281,10 @@ def shortest_chord(sigma: float, bounds: OdometryErrorBounds) -> float:
 
     ``L(σ) = σ ∫₀¹ cos(κ_max σ t/2 + ē) dt = (2/κ_max)(sin(κ_max σ/2 + ē) − sin ē)``, for
     ``σ ≥ 0`` under the lemmas' condition (``σ cos ē`` for ``κ_max = 0``).
+
+    Notes
+    -----
+    The length lemma (``docs/certified_motion.md``, "Why it is a sound outer bound", step 4).
     """
     e, half = bounds.heading_noise, 0.5 * bounds.drift_per_inch * sigma  # ē, h = κ_max σ/2
     if half == 0.0:
@@ -313,6 +317,11 @@ def drive_bounds(command: MotionCommand, bounds: OdometryErrorBounds) -> Odometr
     ``turn_noise + ē``, and ``distance_noise`` grown by ``s₋ − L(s₋)`` when ``s₋ > 0``; when
     the lemmas' condition fails, ``turn_noise = π`` and ``s₋ ≤ 0`` (every direction, every
     length up to ``s₊``).
+
+    Notes
+    -----
+    The localizers' maintenance still uses the declared bounds (``docs/certified_motion.md``,
+    "Heading error anywhere along the drive").
     """
     d = command.distance
     s_lo = d * (1.0 - bounds.distance_scale) - bounds.distance_noise  # s₋

@@ -482,6 +482,11 @@ def drive_arcs(pose: ArrayLike, command: MotionCommand, errors: MotionErrors,
         ``θ₁ + κσ_a + v``), its signed arc length, and the fractions ``[f_a, f_b]`` of ``s`` it
         covers. Along a piece the heading is ``θ₁ + v + κσ``, so its positions are the arc
         ``p(σ_a) + (σ − σ_a)·sinc(κ(σ − σ_a)/2)·u(θ₁ + v + κ(σ_a + σ)/2)``.
+
+    Notes
+    -----
+    The model and what covers it: ``docs/certified_motion.md``, "Heading error anywhere along
+    the drive". The simulator checks each arc for collision in turn.
     """
     q = _pose(pose)
     c = _check_command(command)
