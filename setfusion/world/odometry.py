@@ -329,7 +329,8 @@ class OdometryErrors:
     turn_noise : float
         η_φ, the additive turn error (rad).
     heading_noise : float
-        η_θ, the additive heading error after a drive (rad).
+        η_θ, the additive heading error after a drive (rad); its bound also bounds the heading
+        error at every instant of the drive (:attr:`MotionErrors.drive_heading`).
     """
 
     # The YAML models of experiments/config.py (DeclaredBounds, SystematicErrors, RandomErrors)
