@@ -105,7 +105,12 @@ def test_the_real_data_page_shows_the_shipped_replays() -> None:
     start, end = text.index(REAL_BLOCK[0]), text.index(REAL_BLOCK[1]) + len(REAL_BLOCK[1])
     block = real_results_block(ROOT / "docs" / "results")
     assert text[start:end] == block
-    assert block.count("| `real/") == 3 * sum(1 for s in RESULTS if s.rows == "replay")
+    # one row per estimator of each shipped replay (C-estimator, beam set, EKF, MCL)
+    expected = sum(len(json.loads((ROOT / "docs" / "results" / s.name / "replay.json")
+                                  .read_text())["estimators"])
+                   for s in RESULTS if s.rows == "replay")
+    assert expected == 4 * sum(1 for s in RESULTS if s.rows == "replay")
+    assert block.count("| `real/") == expected
 
 
 def test_the_shipped_fusion_comparison_reproduces_row_by_row(tmp_path: Path) -> None:
