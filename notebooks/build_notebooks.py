@@ -1768,9 +1768,13 @@ NB08 = [
       every laser point ambiguous between neighbouring edges, so the sound gate keeps almost none
       and the estimator fuses almost nothing. MCL is precise but its hull misses the reference on
       some scans.
-    * Making the set informative on real maps (a line map with a stated error, an outlier-tolerant
-      q-relaxed fusion, relocalization, the free space as prior) is the toolkit's next step; the
-      q-relaxed beam set of `setfusion.fusion.qrelaxed` (`docs/qrelaxed.md`) is its first piece.
+    * **The beam set** (`beam_set`, `setfusion.estimator.beams`) matches no line. Its measurement is the
+      q-relaxed beam set of the scan on the grid (`docs/qrelaxed.md`): every pose at which all
+      but `q` = 10 % of the beams end within their bound of an occupied cell. Its single-scan sets
+      are smaller than the prior, but not by the 10 % area measure: one scan cannot make a set
+      narrower than its beam bound (about 5–6 in here) across each wall. In tracking mode, on the
+      whole Intel log, it stays informative at about two thirds of the scans
+      (`docs/real_data.md`).
       `docs/real_data.md` keeps the figures of the full replays and the commands that give them.
     """),
     code("""
