@@ -146,7 +146,8 @@ def test_every_kth_scan_is_used_and_the_rest_counted(room: dict[str, Any],
     assert [r["index"] for r in _records(tmp_path)] == used
     assert data["scans"]["used"] == data["scans"]["records"] == len(used)
     assert data["scans"]["not_used_every"] == len(ODD) - len(used)
-    assert set(data["estimators"]) == {"c_estimator", "beam_set"}  # the map is a grid: the beam set runs too
+    # the map is a grid: the beam set runs too
+    assert set(data["estimators"]) == {"c_estimator", "beam_set"}
 
 
 def test_synthetic_odometry_stays_inside_the_declared_bounds(room: dict[str, Any],

@@ -8,8 +8,8 @@ all but at most ``q`` beams end within their bound ``δᵢ`` of the map's occupi
 scans the set is maintained by odometry as the C-estimator's is
 (:func:`setfusion.estimator.maintenance.maintain`).
 
-The state is a consensus ``X̂`` (ellipse × arc), or, after a global start, a set of boxes in ``(x, y, θ)`` (several places may fit one scan) with the consensus that bounds
-them.
+The state is a consensus ``X̂`` (ellipse × arc), or, after a global start, a set of boxes in
+``(x, y, θ)`` (several places may fit one scan) with the consensus that bounds them.
 
 The cycle
 ---------
