@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
 
+from planning.certify import drive_bounds
 from setfusion._typing import Pose
 from setfusion.errors import ConfigError, SolverError
 from setfusion.estimator.maintenance import maintain
@@ -80,6 +81,7 @@ __all__ = [
     "SetMembershipLocalizer",
     "cestimator_config",
     "make_localizer",
+    "maintenance_bounds",
 ]
 
 
@@ -208,6 +210,20 @@ def _consensus_belief(consensus: Consensus, pose: Pose | None = None) -> Belief:
                   consensus)
 
 
+def maintenance_bounds(command: Motion, bounds: MotionBounds) -> MotionBounds:
+    """The bounds whose maintenance of ``command`` holds the robot's true motion.
+
+    A turn-then-drive command's heading error may occur anywhere along the drive (the
+    simulator's model, ``docs/certified_motion.md``, "Heading error anywhere along the
+    drive"); the maintenance's lemma assumes it after the drive, so a drive is maintained with
+    :func:`planning.certify.drive_bounds` (the turn's bound grown by the heading bound, the
+    shortest length by the arc's chord). An increment of a logged robot keeps its bounds.
+    """
+    if isinstance(command, MotionCommand) and isinstance(bounds, OdometryErrorBounds):
+        return drive_bounds(command, bounds)
+    return bounds
+
+
 @dataclass
 class SetMembershipLocalizer:
     """The paper's C-estimator: consensus X̂ from each scan, maintained X̃ in between.
@@ -241,9 +257,10 @@ class SetMembershipLocalizer:
         return _consensus_belief(Consensus(prior.location, prior.orientation))
 
     def predict(self, belief: Belief, command: Motion) -> Belief:
-        """X̃ = maintain(X̂, command)."""
+        """X̃ = maintain(X̂, command), with bounds covering every heading history of a drive."""
         return _consensus_belief(
-            maintain(belief.state, command, self.bounds, criterion=self.criterion))
+            maintain(belief.state, command, maintenance_bounds(command, self.bounds),
+                     criterion=self.criterion))
 
     def correct(self, belief: Belief, scan: Any) -> Correction:
         """X̂ = C-estimator(X̃, scan)."""
@@ -352,7 +369,8 @@ class DeadReckoningLocalizer:
                           else command.apply(belief.pose), dtype=float)
         if belief.state is None:
             return Belief(pose, None, None, None)
-        return _consensus_belief(maintain(belief.state, command, self.bounds), pose)
+        return _consensus_belief(
+            maintain(belief.state, command, maintenance_bounds(command, self.bounds)), pose)
 
     def correct(self, belief: Belief, scan: Any) -> Correction:
         """No correction."""
