@@ -17,7 +17,15 @@ The blocks (:data:`BLOCKS`):
 * ``robustness-status`` (``docs/robustness.md``, "Status of the shipped results"): the size,
   wall time and seeds of the shipped study;
 * ``range-error-test1`` (``docs/robustness.md``): test 1 at the largest range-error bounds,
-  and the leg clearances of the planner before and after the margin fix.
+  and the leg clearances of the planner before and after the margin fix;
+* ``baseline-findings`` and ``baseline-details`` (README, "Fair baselines"): the baseline
+  comparisons on path b and path a, from ``compare/test1/comparison.json`` and
+  ``compare/test3/comparison.json`` and their ``provenance.json``;
+* ``baseline-comparison`` (``docs/robustness.md``, "Status of the shipped results"): the same
+  comparisons in one paragraph.
+
+A block may quote more than one result (the baseline blocks quote both comparisons): it names
+one as its ``result`` and the others in ``also``, and regenerating any of them rewrites it.
 
 Only the numbers (and the words that follow from them, such as "never" or "more often") come
 from the files; the explanations around them are the authors'.
@@ -28,6 +36,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import statistics
 import textwrap
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -36,8 +45,9 @@ from typing import Any
 
 from setfusion.errors import ConfigError
 
-__all__ = ["BLOCKS", "Block", "block_text", "fill_blocks", "range_error_test1",
-           "robustness_findings", "robustness_status", "shipped_block", "table1_differences"]
+__all__ = ["BLOCKS", "Block", "baseline_comparison", "baseline_details", "baseline_findings",
+           "block_text", "fill_blocks", "range_error_test1", "robustness_findings",
+           "robustness_status", "shipped_block", "table1_differences"]
 
 WIDTH = 108
 """Column at which a generated block's lines are wrapped (README's and the docs' width)."""
@@ -383,6 +393,371 @@ def range_error_test1(data: Mapping[str, Any], leg_clearance: Mapping[str, Any])
         "collision: those collisions came from the planner, not from estimation.")
 
 
+# ----------------------------------------------------------------------------- comparisons
+LASER_BIAS = "biased+sensor"
+"""The comparisons' noise scenario whose laser ranges read long (``experiments.paper``)."""
+
+CEST, CEST_PLAIN, EKF, EKF_PRIOR, PF = ("c_estimator", "c_estimator/plain", "ekf/plain",
+                                        "ekf/prior", "mcl")
+"""The localizers of a comparison that the prose names."""
+
+_UNDER = {"uniform": "zero-mean", "biased": "biased", "biased+sensor": "biased-plus-laser-bias",
+          "adversarial": "adversarial"}
+_AT = {"uniform": "under zero-mean odometry", "biased": "under the biased odometry",
+       "biased+sensor": "with the laser bias", "adversarial": "under the adversary"}
+
+
+def _under(noise: str) -> str:
+    """A noise scenario as an adjective of "errors": ``zero-mean``, ``biased``."""
+    return _UNDER.get(noise, f"`{noise}`")
+
+
+def _at(noise: str) -> str:
+    """A noise scenario after a figure: ``71 % under the biased odometry``."""
+    return _AT.get(noise, f"under `{noise}`")
+
+
+def _runs(data: Mapping[str, Any], noise: str, kind: str) -> list[Mapping[str, Any]]:
+    return list(data["baselines"][noise][kind].values())
+
+
+def _held(data: Mapping[str, Any], noise: str, kind: str) -> tuple[int, int]:
+    """``(inside, with_set)``: waypoints whose set holds the true pose, summed over the seeds."""
+    rows = _runs(data, noise, kind)
+    return sum(int(r["inside"]) for r in rows), sum(int(r["with_set"]) for r in rows)
+
+
+def _share(data: Mapping[str, Any], noise: str, kind: str) -> float:
+    inside, total = _held(data, noise, kind)
+    return inside / total if total else math.nan
+
+
+def _over_runs(data: Mapping[str, Any], noise: str, kind: str, key: str,
+               stat: Callable[[list[float]], float] = statistics.fmean) -> float:
+    """``stat`` (the mean) over the runs of their finite ``key``, as ``comparison.md``."""
+    vals = [float(r[key]) for r in _runs(data, noise, kind) if r.get(key) is not None]
+    vals = [v for v in vals if math.isfinite(v)]
+    return float(stat(vals)) if vals else math.nan
+
+
+def _error(data: Mapping[str, Any], noise: str, kind: str) -> float:
+    return _over_runs(data, noise, kind, "mean_position_error")
+
+
+def _inches(values: Sequence[float], fmt: str = ".2f") -> str:
+    """``0.05–0.11 in`` (or ``0.05 in`` when they round alike)."""
+    lo, hi = format(min(values), fmt), format(max(values), fmt)
+    return f"{lo} in" if lo == hi else f"{lo}–{hi} in"
+
+
+def _noises(*data: Mapping[str, Any]) -> list[str]:
+    """The noise scenarios of the comparisons, in their order."""
+    return list(dict.fromkeys(n for d in data for n in d["baselines"]))
+
+
+def _odometry(data: Mapping[str, Any]) -> list[str]:
+    """The scenarios that leave the laser as shipped (all but :data:`LASER_BIAS`)."""
+    return [n for n in data["baselines"] if n != LASER_BIAS]
+
+
+def _has(data: Mapping[str, Any], noise: str, kind: str) -> bool:
+    return noise in data["baselines"] and kind in data["baselines"][noise]
+
+
+def _lowest_error(data: Mapping[str, Any], noise: str, kind: str) -> bool:
+    """Whether ``kind``'s mean error is the lowest of the estimators of other families."""
+    family = kind.split("/")[0]
+    mine = _error(data, noise, kind)
+    others = [_error(data, noise, k) for k in data["baselines"][noise]
+              if k != "dead_reckoning" and k.split("/")[0] != family]
+    return math.isfinite(mine) and all(mine <= e for e in others if math.isfinite(e))
+
+
+def _missed(data: Mapping[str, Any], kind: str) -> list[str]:
+    """The scenarios where ``kind``'s set missed the true pose, the laser bias last."""
+    order = [*_odometry(data), *([LASER_BIAS] if LASER_BIAS in data["baselines"] else [])]
+    return [n for n in order if _has(data, n, kind) and _share(data, n, kind) < 1]
+
+
+def _shares(data: Mapping[str, Any], kind: str, noises: Sequence[str]) -> str:
+    """``71 % of waypoints under the biased odometry, 64 % under the adversary and ...``."""
+    return _list([f"{_pct(_share(data, n, kind))}{' of waypoints' if i == 0 else ''} {_at(n)}"
+                  for i, n in enumerate(noises)])
+
+
+def _folders(provenance1: Mapping[str, Any], provenance3: Mapping[str, Any]
+             ) -> tuple[str, str, str]:
+    """The two result names and the command that regenerates both."""
+    a, b = str(provenance1["name"]), str(provenance3["name"])
+    return a, b, f"python -m experiments results --only {a} {b}"
+
+
+def _sizes(test1: Mapping[str, Any], test3: Mapping[str, Any]) -> tuple[str, str]:
+    s1, s3 = (f"{int(d['legs'])} legs × {len(d['seeds'])} seeds" for d in (test1, test3))
+    return s1, s3
+
+
+def _cest_misses(test1: Mapping[str, Any], test3: Mapping[str, Any]
+                 ) -> tuple[int, int, list[str]]:
+    """The C-estimator's waypoints over both comparisons: held, checked, and where it missed."""
+    held = total = 0
+    where = []
+    for data, path in ((test1, "path b"), (test3, "path a")):
+        for noise in data["baselines"]:
+            k, n = _held(data, noise, CEST)
+            held, total = held + k, total + n
+            if k < n:
+                where.append(f"{n - k} of {n} on {path} {_at(noise)}")
+    return held, total, where
+
+
+def _prior_changes(test1: Mapping[str, Any], test3: Mapping[str, Any]) -> list[str]:
+    """Where ``ekf/prior`` differs from ``ekf/plain`` in containment or mean error (2 decimals)."""
+    out = []
+    for data, path in ((test1, "path b"), (test3, "path a")):
+        for noise in data["baselines"]:
+            if not (_has(data, noise, EKF) and _has(data, noise, EKF_PRIOR)):
+                continue
+            h0, h1 = _held(data, noise, EKF), _held(data, noise, EKF_PRIOR)
+            e0, e1 = f"{_error(data, noise, EKF):.2f}", f"{_error(data, noise, EKF_PRIOR):.2f}"
+            if h0 != h1 or e0 != e1:
+                out.append(f"{path} {_at(noise)}, {h0[0]}/{h0[1]} → {h1[0]}/{h1[1]} waypoints "
+                           f"and {e0} → {e1} in")
+    return out
+
+
+def _laser_bias() -> tuple[float, float]:
+    """The laser-bias scenario's range bias and its declared bound (``range_error + |bias|``)."""
+    from .paper import NOISE_MODELS
+
+    sensor = NOISE_MODELS[LASER_BIAS]["sensor"]
+    bias = abs(float(sensor["range_bias"]))
+    return bias, float(sensor["range_error"]) + bias
+
+
+def baseline_findings(test1: Mapping[str, Any], test3: Mapping[str, Any],
+                      provenance1: Mapping[str, Any], provenance3: Mapping[str, Any]) -> str:
+    """README's "Fair baselines" finding: what was compared, and the C-estimator's containment.
+
+    Parameters
+    ----------
+    test1, test3 : mapping
+        ``compare/test1/comparison.json`` (path b) and ``compare/test3/comparison.json``
+        (path a).
+    provenance1, provenance3 : mapping
+        Their ``provenance.json`` (the result names the command regenerates).
+
+    Returns
+    -------
+    str
+        The paragraph, unwrapped; :func:`baseline_details` follows it.
+    """
+    a, b, command = _folders(provenance1, provenance3)
+    s1, s3 = _sizes(test1, test3)
+    size = f"{s1} each, on path b and path a" if s1 == s3 else f"{s1} on path b and {s3} on path a"
+    held, total, where = _cest_misses(test1, test3)
+
+    def per_scenario(data: Mapping[str, Any]) -> str:
+        counts = [_held(data, n, CEST)[1] for n in data["baselines"]]
+        lo, hi = min(counts), max(counts)
+        return str(lo) if lo == hi else f"{lo}–{hi}"
+
+    contained = (
+        "The C-estimator's set held the true pose at every waypoint of every run ("
+        f"{per_scenario(test1)} per scenario on path b, {per_scenario(test3)} on path a)."
+        if held == total else
+        f"The C-estimator's set missed the true pose at {total - held} of the {total:,} waypoints "
+        f"({'; '.join(where)}).")
+    return (
+        f"**Fair baselines** (`docs/results/{a}/` and `{b.rsplit('/', 1)[-1]}/`, regenerated on "
+        f"the current planner by `{command}`; {size}, under "
+        f"{_list([_under(n) for n in _noises(test1, test3)])} odometry errors, all within the "
+        "declared bounds; each folder's `provenance.json` holds its command, commit and code "
+        f"digest). {contained} The others:")
+
+
+def baseline_details(test1: Mapping[str, Any], test3: Mapping[str, Any],
+                     laser: tuple[float, float] | None = None) -> str:
+    """README's "Fair baselines" list: the EKF, the C-estimator's prior, the particle filter.
+
+    Parameters
+    ----------
+    test1, test3 : mapping
+        ``compare/test1/comparison.json`` (path b) and ``compare/test3/comparison.json``
+        (path a).
+    laser : (float, float), optional
+        The laser-bias scenario's range bias and declared range bound (in); by default those
+        of ``experiments.paper.NOISE_MODELS``, which the comparisons ran.
+
+    Returns
+    -------
+    str
+        Markdown list items (``- ``), unwrapped, one per line.
+    """
+    bias, declared = _laser_bias() if laser is None else laser
+    items = []
+
+    # EKF, path b
+    odo = [n for n in _odometry(test1) if _has(test1, n, EKF)]
+    best = [n for n in odo if _lowest_error(test1, n, EKF)]
+    accurate = (f"the most accurate under {_list([_under(n) for n in best])} odometry"
+                + ("" if best == odo else " only") if best else
+                "never the most accurate under odometry errors alone")
+    shares = [_share(test1, n, EKF) for n in odo]
+    worst = odo[shares.index(min(shares))]
+    text = (f"- **EKF, path b**: {accurate} ({_inches([_error(test1, n, EKF) for n in odo])} mean "
+            f"error against {_inches([_error(test1, n, CEST) for n in odo])} for the "
+            f"C-estimator), and its 3σ set holds the truth at {_span(shares)} of waypoints"
+            + (f" ({_pct(min(shares))} {_at(worst)})." if _pct(min(shares)) != _pct(max(shares))
+               else "."))
+    if _has(test1, LASER_BIAS, EKF):
+        k, n = _held(test1, LASER_BIAS, EKF)
+        text += (f" With a laser range bias of {_num(bias)} in, inside the declared "
+                 f"{_num(declared)} in, the set "
+                 + (f"misses at {n - k} of {n}." if k < n else
+                    "still holds the truth at every waypoint."))
+    items.append(text)
+
+    # EKF, path a
+    missed = _missed(test3, EKF)
+    kept = [n for n in _odometry(test3) if _has(test3, n, EKF) and n not in missed]
+
+    def miss_rate(data: Mapping[str, Any]) -> float:
+        counts = [_held(data, n, EKF) for n in _odometry(data) if _has(data, n, EKF)]
+        total = sum(t for _, t in counts)
+        return sum(t - k for k, t in counts) / total if total else 0.0
+
+    ra, rb = miss_rate(test3), miss_rate(test1)
+    how = ("far more often" if ra > 0 and ra >= 2 * rb else "more often" if ra > rb else
+           "as often" if ra == rb else "less often")
+    if missed:
+        e = [_error(test3, n, EKF) for n in missed]
+        c = [_error(test3, n, CEST) for n in missed]
+        ratios = [x / y for x, y in zip(e, c, strict=True) if y > 0]
+        cmp = ("as large as" if all(0.9 <= r <= 1.1 for r in ratios) else
+               "larger than" if all(r > 1 for r in ratios) else
+               "smaller than" if all(r < 1 for r in ratios) else
+               "sometimes larger and sometimes smaller than")
+        those = "that scenario" if len(missed) == 1 else f"those {_count(len(missed))} scenarios"
+        text = (f"- **EKF, path a**: the 3σ set misses {how} than on path b: it holds the truth "
+                f"at {_shares(test3, EKF, missed)}. In {those} its mean error "
+                f"({_inches(e)}) is {cmp} the C-estimator's ({_inches(c)})"
+                + (", since x is unobservable for both" if cmp == "as large as" else ""))
+    else:
+        text = "- **EKF, path a**: the 3σ set holds the truth at every waypoint"
+    if kept:
+        e = [_error(test3, n, EKF) for n in kept]
+        c = [_error(test3, n, CEST) for n in kept]
+        near = {f"{v:.1f}" for v in e + c}
+        text += (f"; under {_list([_under(n) for n in kept])} odometry "
+                 + (f"both stay near {near.pop()} in" if len(near) == 1 else
+                    f"its mean error is {_inches(e)} against {_inches(c)} for the C-estimator"))
+    changes = _prior_changes(test1, test3)
+    text += (". Giving the EKF the C-estimator's workspace prior and directed gate (`ekf/prior`) "
+             + ("changes none of these figures." if not changes else
+                f"changes them: {'; '.join(changes)}."))
+    items.append(text)
+
+    # the C-estimator's own prior, path a
+    zero = "uniform" if "uniform" in test3["baselines"] else next(iter(test3["baselines"]))
+    with_prior = _over_runs(test3, zero, CEST, "mean_set_area")
+    without = _over_runs(test3, zero, CEST_PLAIN, "mean_set_area")
+    items.append(
+        f"- **C-estimator's own prior on path a**: it "
+        f"{'matters' if without >= 2 * with_prior else 'matters little'} for the C-estimator "
+        f"itself, whose mean set area is {with_prior:,.0f} in² with the prior against "
+        f"{without:,.0f} in² without it ({_under(zero)} odometry).")
+
+    # the particle filter
+    pf_missed = [n for n in _noises(test1, test3)
+                 if any(_has(d, n, PF) and _share(d, n, PF) < 1 for d in (test1, test3))]
+    if pf_missed:
+        def figures(data: Mapping[str, Any]) -> str:
+            return _list([_pct(_share(data, n, PF)) if _has(data, n, PF) else "–"
+                          for n in pf_missed])
+
+        lowest = [n for n in pf_missed if _has(test3, n, PF) and _lowest_error(test3, n, PF)]
+        text = (f"- **Particle filter**: its hull has no guarantee and misses under "
+                f"{_list([_under(n) for n in pf_missed])} errors (it holds the truth at "
+                f"{figures(test1)} of waypoints on path b, {figures(test3)} on path a).")
+        errors = [_error(test3, n, PF) for n in (lowest or pf_missed) if _has(test3, n, PF)]
+        if lowest:
+            under = ("those errors" if lowest == pf_missed else
+                     f"{_list([_under(n) for n in lowest])} errors")
+            text += (f" Under {under} its mean error on path a is the lowest ({_inches(errors)}). "
+                     "It weighs raw beams rather than fitted lines; which beams bound x there "
+                     "was not isolated.")
+        elif errors:
+            text += (f" Under those errors its mean error on path a is not the lowest "
+                     f"({_inches(errors)}).")
+    else:
+        text = ("- **Particle filter**: its hull has no guarantee, yet it held the truth at every "
+                "waypoint on both paths.")
+    items.append(text)
+
+    items.append("- **Dead reckoning**: its maintained odometric set is reported in its own "
+                 "column.")
+    cycles = [_over_runs(d, n, k, "mean_estimate_ms", statistics.median)
+              for d in (test1, test3) for n in d["baselines"] for k in d["baselines"][n]
+              if k != "dead_reckoning"]
+    cycles = [v for v in cycles if math.isfinite(v)]
+    items.append(f"- **Cycle times**: the median run's mean, {min(cycles):.1f}–{max(cycles):.1f} "
+                 "ms. They were measured on a machine shared with other jobs and do not rank "
+                 "the methods.")
+    return "\n".join(items)
+
+
+def baseline_comparison(test1: Mapping[str, Any], test3: Mapping[str, Any],
+                        provenance1: Mapping[str, Any], provenance3: Mapping[str, Any]) -> str:
+    """``docs/robustness.md``'s paragraph on the shipped baseline comparisons.
+
+    Parameters
+    ----------
+    test1, test3 : mapping
+        ``compare/test1/comparison.json`` (path b) and ``compare/test3/comparison.json``
+        (path a).
+    provenance1, provenance3 : mapping
+        Their ``provenance.json`` (the result names the command regenerates).
+
+    Returns
+    -------
+    str
+        The paragraph, unwrapped.
+    """
+    a, b, command = _folders(provenance1, provenance3)
+    s1, s3 = _sizes(test1, test3)
+    held, total, where = _cest_misses(test1, test3)
+    missed = _missed(test3, EKF)
+    pf_missed = [n for n in _noises(test1, test3)
+                 if any(_has(d, n, PF) and _share(d, n, PF) < 1 for d in (test1, test3))]
+
+    def figures(data: Mapping[str, Any]) -> str:
+        return _list([_pct(_share(data, n, PF)) if _has(data, n, PF) else "–" for n in pf_missed])
+
+    changes = _prior_changes(test1, test3)
+    return (
+        f"The baseline comparison is in `docs/results/{a}/` (path b) and `docs/results/{b}/` "
+        f"(path a): {f'{s1} each' if s1 == s3 else f'{s1} and {s3}'}, under "
+        f"{_list([f'`{n}`' for n in _noises(test1, test3)])} errors, regenerated the same way "
+        f"(`{command}`). "
+        + (f"In all {total:,} waypoint checks of the two comparisons, the C-estimator's set held "
+           "the true pose (the simulator and the adversary model the heading error anywhere "
+           "along the drive, `docs/certified_motion.md`, \"Heading error anywhere along the "
+           "drive\"). " if held == total else
+           f"In {total - held} of the {total:,} waypoint checks of the two comparisons, the "
+           f"C-estimator's set missed the true pose ({'; '.join(where)}). ")
+        + ("On path a, the EKF's 3σ set held it "
+           + (f"at {_shares(test3, EKF, missed)}. " if missed else
+              "at every waypoint. "))
+        + "Giving the EKF the workspace prior and the directed gate "
+        + ("changed none of its figures on either path. " if not changes else
+           f"changed its figures: {'; '.join(changes)}. ")
+        + (f"The particle filter's hull held it at {figures(test3)} ({', '.join(pf_missed)}) "
+           f"on path a, and {figures(test1)} on path b. " if pf_missed else
+           "The particle filter's hull held it at every waypoint on both paths. ")
+        + "Cycle times were measured on a shared machine and do not rank the methods.")
+
+
 # ----------------------------------------------------------------------------- files
 def _json(path: Path) -> Any:
     return json.loads(path.read_text(encoding="utf-8"))
@@ -391,6 +766,13 @@ def _json(path: Path) -> Any:
 def _jsonl(path: Path) -> list[Any]:
     return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()
             if line.strip()]
+
+
+def _comparisons(folder: Path) -> tuple[Any, Any, Any, Any]:
+    """``compare/test1``'s and its sibling ``compare/test3``'s comparison and provenance."""
+    other = folder.parent / "test3"
+    return (_json(folder / "comparison.json"), _json(other / "comparison.json"),
+            _json(folder / "provenance.json"), _json(other / "provenance.json"))
 
 
 @dataclass(frozen=True)
@@ -412,6 +794,9 @@ class Block:
     inline : bool
         Markers on the text's first and last line (inside a paragraph) rather than on lines of
         their own (around list items).
+    also : tuple of str
+        Other result folders whose files it quotes (``make`` reads them beside ``result``'s):
+        regenerating any of them rewrites the block too.
     """
 
     name: str
@@ -420,6 +805,12 @@ class Block:
     make: Callable[[Path], str]
     indent: str = ""
     inline: bool = True
+    also: tuple[str, ...] = ()
+
+    @property
+    def results(self) -> tuple[str, ...]:
+        """Every result folder the block quotes: :attr:`result`, then :attr:`also`."""
+        return (self.result, *self.also)
 
     @property
     def markers(self) -> tuple[str, str]:
@@ -441,6 +832,13 @@ BLOCKS: tuple[Block, ...] = (
     Block("range-error-test1", "docs/robustness.md", "robustness",
           lambda f: range_error_test1(_json(f / "robustness.json"),
                                       _json(f / "leg_clearance.json"))),
+    Block("baseline-findings", "README.md", "compare/test1",
+          lambda f: baseline_findings(*_comparisons(f)), indent="  ", also=("compare/test3",)),
+    Block("baseline-details", "README.md", "compare/test1",
+          lambda f: baseline_details(*_comparisons(f)[:2]), indent="  ", inline=False,
+          also=("compare/test3",)),
+    Block("baseline-comparison", "docs/robustness.md", "compare/test1",
+          lambda f: baseline_comparison(*_comparisons(f)), also=("compare/test3",)),
 )
 """Every generated block of prose (module docstring)."""
 
@@ -514,7 +912,7 @@ def fill_blocks(checkout: str | Path, results: str | Path,
     results : str or Path
         The results folder the blocks are made from.
     only : sequence of str, optional
-        Result names: only the blocks quoting these.
+        Result names: only the blocks quoting any of these (:attr:`Block.results`).
 
     Returns
     -------
@@ -523,10 +921,10 @@ def fill_blocks(checkout: str | Path, results: str | Path,
     """
     changed: list[Path] = []
     for block in BLOCKS:
-        if only is not None and block.result not in only:
+        if only is not None and not set(block.results) & set(only):
             continue
         page = Path(checkout) / block.page
-        if not page.is_file() or not (Path(results) / block.result).is_dir():
+        if not page.is_file() or not all((Path(results) / r).is_dir() for r in block.results):
             continue
         text = page.read_text(encoding="utf-8")
         start, stop = _span_of(text, block)

@@ -120,3 +120,183 @@ def test_regenerating_the_study_rewrites_the_prose_from_the_new_files(
     block = next(b for b in BLOCKS if b.name == "robustness-findings")
     assert current_block(readme, block) == shipped_block(block, checkout / "docs" / "results")
     assert any("README.md" in line for line in said), said
+
+
+# ----------------------------------------------------------------------------- comparisons
+def _comparison(name: str, file: str = "comparison.json") -> dict:
+    return json.loads((SHIPPED / "compare" / name / file).read_text(encoding="utf-8"))
+
+
+def _runs(data: dict, noise: str, kind: str) -> list[dict]:
+    return list(data["baselines"][noise][kind].values())
+
+
+def _held(data: dict, noise: str, kind: str) -> tuple[int, int]:
+    rows = _runs(data, noise, kind)
+    return sum(r["inside"] for r in rows), sum(r["with_set"] for r in rows)
+
+
+def _hold_everywhere(data: dict, kind: str) -> None:
+    for noise in data["baselines"]:
+        for r in _runs(data, noise, kind):
+            r["inside"], r["containment"] = r["with_set"], 1.0
+
+
+def _pair() -> tuple[dict, dict, dict, dict]:
+    """The shipped comparisons with the C-estimator holding everywhere and ``ekf/prior`` equal
+    to ``ekf/plain`` (so the texts start from known words whatever the shipped files say)."""
+    t1, t3 = _comparison("test1"), _comparison("test3")
+    for d in (t1, t3):
+        _hold_everywhere(d, "c_estimator")
+        for noise in d["baselines"]:
+            d["baselines"][noise]["ekf/prior"] = copy.deepcopy(d["baselines"][noise]["ekf/plain"])
+    return t1, t3, _comparison("test1", "provenance.json"), _comparison("test3", "provenance.json")
+
+
+def test_the_baseline_prose_states_the_comparisons_numbers() -> None:
+    """The generated blocks carry the counts and percentages of both comparison.json files."""
+    t1, t3 = _comparison("test1"), _comparison("test3")
+    p1, p3 = _comparison("test1", "provenance.json"), _comparison("test3", "provenance.json")
+    head = findings.baseline_findings(t1, t3, p1, p3)
+    assert f"{t1['legs']} legs × {len(t1['seeds'])} seeds" in head
+    assert f"`python -m experiments results --only {p1['name']} {p3['name']}`" in head
+    details = findings.baseline_details(t1, t3, laser=(0.4, 0.5))
+    k, n = _held(t1, "biased+sensor", "ekf/plain")
+    if k < n:
+        assert f"the set misses at {n - k} of {n}." in details
+    docs = findings.baseline_comparison(t1, t3, p1, p3)
+    k, n = _held(t3, "biased", "ekf/plain")
+    if k < n:
+        assert f"held it at {100 * k / n:.0f} % of waypoints under the biased odometry" in docs
+    area = sum(r["mean_set_area"] for r in _runs(t3, "uniform", "c_estimator")) / len(t3["seeds"])
+    assert f"mean set area is {area:,.0f} in² with the prior" in details
+
+
+def test_the_baseline_prose_follows_the_numbers_it_is_made_of() -> None:
+    t1, t3, p1, p3 = _pair()
+    total = sum(_held(d, n, "c_estimator")[1] for d in (t1, t3) for n in d["baselines"])
+    head = findings.baseline_findings(t1, t3, p1, p3)
+    docs = findings.baseline_comparison(t1, t3, p1, p3)
+    details = findings.baseline_details(t1, t3, laser=(0.4, 0.5))
+    assert "held the true pose at every waypoint of every run" in head
+    assert f"In all {total:,} waypoint checks" in docs
+    assert "changes none of these figures" in details
+    assert "changed none of its figures on either path" in docs
+
+    a1, a3 = copy.deepcopy(t1), copy.deepcopy(t3)
+    row = _runs(a3, "adversarial", "c_estimator")[0]
+    row["inside"] = row["with_set"] - 5  # containment 1.0 → below
+    row["containment"] = row["inside"] / row["with_set"]
+    _runs(a3, "adversarial", "ekf/prior")[0]["inside"] -= 1  # the prior changes the EKF's figure
+    for r in _runs(a1, "uniform", "mcl"):
+        r["mean_estimate_ms"] = 99.0  # every run slow: the median is 99
+    n = _held(a3, "adversarial", "c_estimator")[1]
+    head = findings.baseline_findings(a1, a3, p1, p3)
+    assert "held the true pose at every waypoint" not in head
+    assert (f"missed the true pose at 5 of the {total:,} waypoints (5 of {n} on path a under the "
+            "adversary)") in head
+    docs = findings.baseline_comparison(a1, a3, p1, p3)
+    assert "In all" not in docs and f"In 5 of the {total:,} waypoint checks" in docs
+    assert "changed none of its figures" not in docs
+    details = findings.baseline_details(a1, a3, laser=(0.3, 0.45))
+    assert "changes none of these figures" not in details
+    assert "path a under the adversary" in details
+    assert "–99.0 ms" in details
+    assert "laser range bias of 0.3 in, inside the declared 0.45 in" in details
+
+    # the EKF holds the truth on path b with the laser bias; the particle filter never misses
+    b1, b3 = copy.deepcopy(t1), copy.deepcopy(t3)
+    for d in (b1, b3):
+        _hold_everywhere(d, "mcl")
+    for r in _runs(b1, "biased+sensor", "ekf/plain"):
+        r["inside"] = r["with_set"]
+    details = findings.baseline_details(b1, b3, laser=(0.4, 0.5))
+    assert "still holds the truth at every waypoint" in details and "misses at" not in details
+    assert "held the truth at every waypoint on both paths" in details
+    assert "It weighs raw beams" not in details
+    docs = findings.baseline_comparison(b1, b3, p1, p3)
+    assert "The particle filter's hull held it at every waypoint on both paths" in docs
+
+    # the particle filter misses only under the adversary, on path a only
+    for r in _runs(b3, "adversarial", "mcl"):
+        r["inside"] = r["with_set"] - 1
+    details = findings.baseline_details(b1, b3, laser=(0.4, 0.5))
+    assert "misses under adversarial errors (it holds the truth at 100 % of waypoints on path b" \
+        in details
+
+    # without its prior the C-estimator's set is hardly larger
+    c3 = copy.deepcopy(t3)
+    prior = _runs(c3, "uniform", "c_estimator")
+    for r, q in zip(_runs(c3, "uniform", "c_estimator/plain"), prior, strict=True):
+        r["mean_set_area"] = q["mean_set_area"] * 1.2
+    details = findings.baseline_details(t1, c3, laser=(0.4, 0.5))
+    assert "it matters little for the C-estimator itself" in details
+    for r, q in zip(_runs(c3, "uniform", "c_estimator/plain"), prior, strict=True):
+        r["mean_set_area"] = q["mean_set_area"] * 80
+    details = findings.baseline_details(t1, c3, laser=(0.4, 0.5))
+    assert "it matters for the C-estimator itself" in details
+
+
+def test_regenerating_either_comparison_refreshes_the_blocks_quoting_both(
+        tmp_path: Path) -> None:
+    """A block quoting ``compare/test1`` and ``compare/test3`` follows a new ``compare/test3``."""
+    (tmp_path / "docs").mkdir()
+    for page in {b.page for b in BLOCKS}:
+        shutil.copy(ROOT / page, tmp_path / page)
+    made = tmp_path / "results"
+    for name in ("test1", "test3"):
+        shutil.copytree(SHIPPED / "compare" / name, made / "compare" / name)
+    data = _comparison("test3")
+    for r in _runs(data, "adversarial", "c_estimator"):
+        r["inside"] = r["with_set"] - 1
+    (made / "compare" / "test3" / "comparison.json").write_text(json.dumps(data),
+                                                                encoding="utf-8")
+    assert fill_blocks(tmp_path, made, only=["robustness"]) == []
+    changed = fill_blocks(tmp_path, made, only=["compare/test3"])
+    assert sorted(changed) == sorted([tmp_path / "README.md", tmp_path / "docs" / "robustness.md"])
+    readme = (tmp_path / "README.md").read_text(encoding="utf-8")
+    assert "held the true pose at every waypoint of every run" not in readme
+    assert "The C-estimator's set missed the true pose at" in readme
+    quoting = [b for b in BLOCKS if "compare/test3" in b.results]
+    assert {b.name for b in quoting} == {"baseline-findings", "baseline-details",
+                                         "baseline-comparison"}
+    for block in quoting:
+        page = (tmp_path / block.page).read_text(encoding="utf-8")
+        assert current_block(page, block) == shipped_block(block, made)
+    shutil.rmtree(made / "compare" / "test1")  # no block is made without every file it quotes
+    shutil.copy(ROOT / "README.md", tmp_path / "README.md")
+    assert fill_blocks(tmp_path, made, only=["compare/test3"]) == []
+
+
+def test_regenerating_compare_test3_rewrites_the_baseline_prose(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``results --only compare/test3`` rewrites the blocks that quote it beside compare/test1."""
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH",
+                                                                                   "")]))
+    checkout = tmp_path / "checkout"
+    (checkout / "docs" / "results" / "compare").mkdir(parents=True)
+    for page in {b.page for b in BLOCKS}:
+        shutil.copy(ROOT / page, checkout / page)
+    shutil.copytree(SHIPPED / "compare" / "test1", checkout / "docs" / "results" / "compare" /
+                    "test1")
+    source = tmp_path / "made"
+    source.mkdir()
+    data = _comparison("test3")
+    for r in _runs(data, "biased", "ekf/plain"):
+        r["inside"] = r["with_set"] // 2
+    k, n = _held(data, "biased", "ekf/plain")
+    (source / "comparison.json").write_text(json.dumps(data), encoding="utf-8")
+    copy_cmd = ("-c", "import shutil, sys; shutil.copytree(sys.argv[1], sys.argv[2], "
+                "dirs_exist_ok=True)", str(source), "{out}")
+    monkeypatch.setattr(results, "RESULTS", (results.ResultSpec("compare/test3", copy_cmd, 5,
+                                                                "comparison"),))
+    said: list[str] = []
+    results.regenerate(checkout / "docs" / "results", only=["compare/test3"], say=said.append)
+    doc = " ".join((checkout / "docs" / "robustness.md").read_text(encoding="utf-8").split())
+    assert f"held it at {100 * k / n:.0f} % of waypoints under the biased odometry" in doc
+    for block in BLOCKS:
+        if "compare/test3" in block.results:
+            page = (checkout / block.page).read_text(encoding="utf-8")
+            assert current_block(page, block) == shipped_block(block, checkout / "docs" /
+                                                               "results")
+    assert any("robustness.md" in line for line in said), said
