@@ -94,6 +94,10 @@ class ResultSpec:
         A command run first into the same folder (the replays' map), or empty.
     needs : str or None
         A file the result needs (the replays' log): skipped where it is not found.
+    keep : tuple of str
+        Files of the shipped folder that the command does not make and that the regenerated
+        folder keeps (copied over before the swap): records of earlier code, and the scripts
+        that made them.
     """
 
     name: str
@@ -102,6 +106,7 @@ class ResultSpec:
     rows: str
     before: tuple[str, ...] = ()
     needs: str | None = None
+    keep: tuple[str, ...] = ()
 
     def command(self, out: Path, seeds: int) -> list[str]:
         """The command line for ``out`` and ``seeds``."""
@@ -130,7 +135,10 @@ def _replay(log: str, mode: str) -> ResultSpec:
 
 RESULTS: tuple[ResultSpec, ...] = (
     ResultSpec("robustness", ("-m", "experiments", "robustness", "--seeds", "{seeds}", "--out",
-                              "{out}", "--no-progress"), 20, "runs"),
+                              "{out}", "--no-progress"), 20, "runs",
+               # test 1's leg clearances before the margin fix (995cc27) and now: a record of
+               # earlier code that the study cannot remake, read by docs/robustness.md
+               keep=("leg_clearance.py", "leg_clearance.json")),
     ResultSpec("certified", ("-m", "experiments.certified", "--configs", "test5",
                              "certified_doors", "certified_pillars", "--modes", "random",
                              "adversarial", "adversarial_declared", "--seeds", "{seeds}",
@@ -241,6 +249,9 @@ def regenerate(out_dir: str | Path, only: Sequence[str] | None = None,
                 say(f"[results] {spec.name}: {' '.join(spec.command(target, spec.seeds))}")
             seconds = _run_spec(spec.before, spec.argv, fresh, spec.seeds)
             write_provenance(fresh, spec.name, spec.argv, spec.seeds, seconds, spec.before)
+            for name in spec.keep:  # records the command does not make stay with the result
+                if (target / name).is_file() and not (fresh / name).exists():
+                    shutil.copy2(target / name, fresh / name)
             if target.exists():
                 target.rename(Path(tmp) / "old")  # removed with the temporary folder
             fresh.rename(target)

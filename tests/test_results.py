@@ -229,3 +229,27 @@ def test_stale_temporaries_name_only_the_results_own_and_unnamed_ones(tmp_path: 
     assert [p.name for p in stale_temporaries(tmp_path / "a")] == [".new-a.x1y2z3_4",
                                                                    ".new-q1w2e3r4"]
     assert stale_temporaries(tmp_path / "missing" / "a") == []
+
+
+def test_a_regeneration_keeps_the_records_its_command_does_not_make(tmp_path: Path) -> None:
+    """``keep`` files of the shipped folder survive the swap; other stale files do not."""
+    from experiments import results
+
+    root = tmp_path / "results"
+    (root / "tiny").mkdir(parents=True)
+    (root / "tiny" / "runs.jsonl").write_text("old\n")
+    (root / "tiny" / "record.json").write_text('{"before": 1}\n')
+    (root / "tiny" / "stale.txt").write_text("gone\n")
+    spec = results.ResultSpec("tiny", _tiny("fresh", 0), 1, "runs", keep=("record.json",))
+    original = results.RESULTS
+    results.RESULTS = (spec,)
+    try:
+        [done] = results.regenerate(root, only=["tiny"])
+    finally:
+        results.RESULTS = original
+    assert (done / "runs.jsonl").read_text() == "fresh\n"
+    assert (done / "record.json").read_text() == '{"before": 1}\n'
+    assert not (done / "stale.txt").exists()
+    shipped = {s.name: s for s in results.RESULTS}["robustness"]
+    assert set(shipped.keep) == {"leg_clearance.py", "leg_clearance.json"}
+    assert all((ROOT / "docs" / "results" / "robustness" / k).is_file() for k in shipped.keep)
