@@ -193,7 +193,8 @@ class DeclaredBounds(_Model):
     turn_noise : float
         Bound on the additive turn error (rad).
     heading_noise : float
-        Bound on the additive heading error after a drive (rad).
+        Bound on the heading error during a drive (rad): at every instant of the drive, and so
+        after it (``docs/certified_motion.md``, "Heading error anywhere along the drive").
 
     Notes
     -----

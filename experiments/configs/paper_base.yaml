@@ -22,7 +22,7 @@ odometry:
     drift_per_inch: 0.00015   # |heading drift while driving| <= 0.0086 deg/in
     turn_scale: 0.006         # |relative turn error| <= 0.6 %
     turn_noise: 0.003         # |additive turn error| <= 0.17 deg
-    heading_noise: 0.002      # |heading error after a drive| <= 0.11 deg
+    heading_noise: 0.002      # |heading error during a drive| <= 0.11 deg, at every instant
   # What the simulated robot actually does: biases + bounded uniform noise, within the
   # declared bounds (|systematic| + random <= declared, checked at load time).
   # Why these values: on the paper map (setfusion/world/maps/paper.yaml: 4 in of lateral
