@@ -258,3 +258,21 @@ def test_bad_settings_name_the_setting():
         BeamSetConfig(max_boxes=0)
     with pytest.raises(ValidationError, match="min_xy"):
         BeamSetConfig(min_xy=-1.0)
+
+
+def test_a_box_whose_heading_grows_past_the_circle_becomes_the_circle():
+    wide = np.array([[0.0, 1.0, 0.0, 1.0, 0.3 - 3.1, 0.3 + 3.1]])  # ±3.1 rad, then + b_θ
+    inc = OdometryIncrement(10.0, 0.0, 0.0)
+    big = IncrementBounds(dtheta_noise=0.2)
+    moved = propagate_boxes(wide, inc, big)
+    width = moved[0, 5] - moved[0, 4]
+    assert width <= 2 * math.pi and width == pytest.approx(2 * math.pi)
+    # every heading is held, and the bound of the boxes accepts them (widths ≤ 2π)
+    for th in np.linspace(-math.pi, math.pi, 13):
+        assert _in_box(moved[0], np.array([moved[0, 0], moved[0, 2], th]))
+    merged = merge_boxes(np.concatenate([moved, moved + np.array([5, 5, 5, 5, 0.7, 0.7])]), 1)
+    assert merged[0, 5] - merged[0, 4] <= 2 * math.pi
+    est = _estimator()
+    state = est.predict(est.initial_global(), inc)
+    assert state.boxes is not None
+    assert (state.boxes[:, 5] - state.boxes[:, 4] <= 2 * math.pi).all()

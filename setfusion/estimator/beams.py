@@ -85,7 +85,7 @@ from ..fusion.qrelaxed import (
     qrelaxed_paving,
     search_box,
 )
-from ..sets import AngleInterval, Ellipsoid
+from ..sets import TWO_PI, AngleInterval, Ellipsoid
 from ..validation import check_positive
 from ..world.distance import DistanceField
 from ..world.odometry import IncrementBounds, OdometryIncrement
@@ -247,8 +247,30 @@ def propagate_boxes(boxes: FloatArray, increment: OdometryIncrement,
     ht2 = ht + bt  # h_θ + b_θ
     slack = PAVING_SLACK_RTOL * (np.abs(nx) + np.abs(ny) + np.abs(nt) + w + 1.0 + hx2 + hy2)
     hx2, hy2 = hx2 + slack, hy2 + slack
-    ht2 = np.minimum(ht2 + PAVING_SLACK_RTOL * (np.abs(nt) + 1.0), math.pi)  # ≤ the circle
-    return np.stack([nx - hx2, nx + hx2, ny - hy2, ny + hy2, nt - ht2, nt + ht2], axis=1)
+    ht2 = ht2 + PAVING_SLACK_RTOL * (np.abs(nt) + 1.0)
+    out = np.stack([nx - hx2, nx + hx2, ny - hy2, ny + hy2, nt - ht2, nt + ht2], axis=1)
+    _cap_headings(out)
+    return out
+
+
+def _cap_headings(b: FloatArray) -> None:
+    """Rows whose heading interval reaches the circle become the circle: width ``TWO_PI``.
+
+    The toolkit's circle is an interval of float width ``TWO_PI`` (as
+    :func:`setfusion.fusion.qrelaxed.global_box`'s ``[−π, π]``); its upper end is stepped down
+    until the float width is at most that.
+    """
+    full = b[:, 5] - b[:, 4] >= TWO_PI
+    if not full.any():
+        return
+    lo = (b[full, 4] + b[full, 5]) / 2 - math.pi
+    hi = lo + TWO_PI
+    for _ in range(8):
+        over = hi - lo > TWO_PI
+        if not over.any():
+            break
+        hi[over] = np.nextafter(hi[over], -np.inf)
+    b[full, 4], b[full, 5] = lo, hi
 
 
 def merge_boxes(boxes: FloatArray, max_boxes: int, theta_scale: float = 100.0) -> FloatArray:
@@ -277,9 +299,7 @@ def merge_boxes(boxes: FloatArray, max_boxes: int, theta_scale: float = 100.0) -
         groups += [g[order[:half]], g[order[half:]]]
     out = np.array([[b[g, 0].min(), b[g, 1].max(), b[g, 2].min(), b[g, 3].max(),
                      b[g, 4].min(), b[g, 5].max()] for g in groups])
-    full = out[:, 5] - out[:, 4] >= 2 * math.pi  # a hull of headings past the circle: all of it
-    mid = (out[full, 4] + out[full, 5]) / 2
-    out[full, 4], out[full, 5] = mid - math.pi, mid + math.pi
+    _cap_headings(out)  # a hull of headings past the circle: all of it
     return out
 
 
