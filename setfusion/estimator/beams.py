@@ -402,7 +402,7 @@ class BeamSetEstimator:
                                                    refine="all"))
 
     def _from_boxes(self, boxes: FloatArray) -> BeamState:
-        """Box mode, or a consensus once the boxes are one small component (step 4)."""
+        """Box mode, or a consensus once the boxes are one small component (step 5)."""
         bound = self._bound_of(boxes)
         if (bound.max_semi_axis <= self.config.converged_semi_axis
                 and len(cluster_boxes(boxes, gap_xy=self.config.global_min_xy)) == 1):
