@@ -5,7 +5,10 @@ a map (a ROS ``map_server`` map, as ``map-from-log`` writes it, or a polygon map
 (its ``replay`` section, :class:`experiments.config.ReplayConfig`, and its ``localization``
 section for the estimators' settings), and runs the C-estimator and the baselines (the EKF and
 MCL) over the same scans, each through its adapter of :mod:`experiments.localizers` (the ones
-the path tracker uses).
+the path tracker uses). On a ROS map it also runs the beam-set estimator
+(:mod:`setfusion.estimator.beams`, settings ``replay.beams``; lane ``beam_set``), which works on
+the map's grid rather than its line map: ``ε_map`` = the distance field's seed gap +
+``replay.beams.map_error_m``, recorded under ``declared_bounds.beam_set``.
 
 **Scans.** The scans of the split (``even``, ``odd`` or ``all``, by position in the log), then
 every K-th of them (``--every``), are the scans *used*; each gets one record in
