@@ -98,6 +98,7 @@ _BYTES_PER_ROW_SEGMENT = 256  # its (rows, K) arrays per row and segment, with s
 _BYTES_PER_ROW_BEAM = 32  # its (rows, B) scans per row and beam
 _CULL_MIN_SEGMENTS = 128  # maps with fewer segments are predicted whole in every tile
 _CULL_RTOL = 1e-6  # relative slack of the cull's distances (only ever keeps more segments)
+_CULL_REACH_GUESS = 1.5  # first ϱ / R₀ of a tile's cull (any value gives the same field)
 _IN_FLIGHT = 32  # tiles submitted to an executor ahead of the one collected
 
 MEASURES: tuple[str, ...] = ("max_semi_axis", "area", "equivalent_radius")
@@ -528,6 +529,11 @@ def _phase_classes(sensor: LaserSensor, thetas: FloatArray) -> IntArray:
     return np.sort(first).astype(np.int64)
 
 
+def _mount_offset(sensor: LaserSensor) -> float:
+    """``|m|``: the distance of the laser from the robot's rotation axis (in)."""
+    return math.hypot(sensor.mount[0], sensor.mount[1])
+
+
 def _cells_per_call(n_segments: int, rows_per_cell: int, n_beams: int) -> int:
     """Whole cells per prediction call (at least one) whose arrays fit :data:`_WORK_BYTES`.
 
@@ -543,27 +549,34 @@ class _SegmentCull:
     What the prediction at a pose X (in T) reads of the segments, and so what may be left out
     (``docs/theory.md``, "The gate"; :mod:`setfusion.world.raycast`):
 
-    * the ray cast: the first hit of each beam. A segment farther than the laser's range R
-      from T, or whose front (free) side misses T, is never hit (the caster's own culls);
-      among the others, a segment that no beam of the tile's poses hits (computed: :meth:`hits`)
-      can be removed without changing any beam's first hit. Call the hit segments V.
-    * the gate of pass k: a point assigned at ``Wᵢ = ĉ + R(θ̂)qᵢ`` is compared with the
-      segments that the consensus E of pass k − 1 (X̃ for pass 1) faces and that meet
-      ``E(Wᵢ) ⊕ B(rᵢ)``, ``rᵢ = dᵢ + ρᵢ·2 sin(w/2)``. If E lies in the disk of radius ϱ
-      around X (ϱ ≥ |ĉ − X| + a_max(E); ϱ = R₀ for X̃), the true point Hᵢ = X + R(θ)qᵢ is
-      within ``ϱ + ρᵢ·2 sin(w/2)`` of Wᵢ (the fused arc lies in the prior arc θ ± w), so only
-      segments facing T ⊕ B(ϱ) within ``ϱ + dᵢ + 2ρᵢ·2 sin(w/2)`` of a return count: of the
-      part of a hit segment between its extreme returns, with the longest range on it
-      (:meth:`hits`, :meth:`keep`).
+    * the ray cast: the first hit of each beam, cast from the laser's placement ``p ⊕ m``,
+      which lies within ``|m|`` of T (``m`` the mount). A segment farther than ``R + |m|``
+      (R the laser's range) from T, or whose front (free) side misses ``T ⊕ B(|m|)``, is
+      never hit (the caster's own culls); among the others, a segment that no beam of the
+      tile's poses hits (computed: :meth:`hits`) can be removed without changing any beam's
+      first hit. Call the hit segments V.
+    * the gate of pass k: a point assigned at ``Wᵢ = ĉ + R(θ̂)qᵢ`` (``qᵢ = m + ρᵢu``,
+      ``|qᵢ| ≤ ρᵢ + |m|``) is compared with the segments that the consensus E of pass k − 1
+      (X̃ for pass 1) faces and that meet ``E(Wᵢ) ⊕ B(rᵢ)``,
+      ``rᵢ = dᵢ + (ρᵢ + |m|)·2 sin(w/2)``. If E lies in the disk of radius ϱ around X
+      (ϱ ≥ |ĉ − X| + a_max(E); ϱ = R₀ for X̃), the true point Hᵢ = X + R(θ)qᵢ is within
+      ``ϱ + (ρᵢ + |m|)·2 sin(w/2)`` of Wᵢ (the fused arc lies in the prior arc θ ± w), so
+      only segments facing ``T ⊕ B(ϱ + |m|)`` (the laser's placements) within
+      ``ϱ + dᵢ + 2(ρᵢ + |m|)·2 sin(w/2)`` of a return count: of the part of a hit segment
+      between its extreme returns, with the longest range on it (:meth:`hits`, :meth:`keep`).
     * lines, strips and fusion read only segments with accepted points (in V), in segment
       order, which an increasing subset keeps; the workspace prior is the boundary's.
 
     ϱ of pass k > 1 is not known in advance (the fused set is an outer ellipse and may reach
-    past the prior disk), so :func:`_compute_tile` measures it: it predicts the constraints of
-    the passes before the last (:func:`~setfusion.estimator.prediction.predict_constraints`),
-    fuses them (:func:`~setfusion.estimator.core.fuse_strips`, the estimator's own fusion) and
-    takes the largest ``|ĉ − X| + a_max`` over the tile. The subset therefore gives the
-    untiled result exactly, with no assumption on the sets' sizes.
+    past the prior disk), so :func:`_compute_tile` checks it after the fact. It predicts with
+    the subset for a guessed ϱ ≥ R₀; the prediction reports, per pose, the largest
+    ``|ĉ − X| + a_max`` of a consensus that gated a pass
+    (:attr:`~setfusion.estimator.prediction.PredictedUncertainty.gate_reach`). If that is at
+    most ϱ over the tile, every gate read only segments of the subset. Otherwise the tile is
+    predicted again with the reported radius. By induction on the passes, pass 1 (gated by X̃,
+    R₀ ≤ ϱ) is exact with any such subset, so is its consensus, hence so is pass 2 once ϱ
+    covers that consensus, and so on: the radius only grows, the subsets are finite, and the
+    last prediction is the untiled one, exactly, with no assumption on the sets' sizes.
     """
 
     def __init__(self, task: _TileTask) -> None:
@@ -594,18 +607,21 @@ class _SegmentCull:
     def hits(self, sensor: LaserSensor, poses: FloatArray) -> tuple[IntArray, Any, FloatArray]:
         """V, the segments some beam of ``poses`` hits first (sorted), their hit parts and ranges.
 
-        Per segment of V: the part of it between its extreme hit points (shapely line
-        strings; every return of the tile lies on one) and the longest range of a return on it.
+        The beams are cast from the laser's placements ``p ⊕ mount``, as the prediction's. Per
+        segment of V: the part of it between its extreme hit points (shapely line strings;
+        every return of the tile lies on one) and the longest range of a return on it.
         """
         import shapely
 
         from setfusion.world.raycast import cast_scan
 
         seg = self.world.segments
-        cand = self.in_range(sensor.max_range)
-        cand = cand[self.facing(0.0)[cand]]
+        m = _mount_offset(sensor)  # the laser lies within |m| of the robot's centre
+        cand = self.in_range(sensor.max_range + m)
+        cand = cand[self.facing(m)[cand]]
         if cand.shape[0] == 0 or poses.shape[0] == 0:
             return cand[:0], self.lines[:0], np.zeros(0)
+        poses = sensor.laser_poses(poses)  # the scans are cast from p ⊕ mount
         sub = self.world.with_visible_segments(cand)
         e = seg.edge_vectors[cand]
         ee = np.einsum("ij,ij->i", e, e)
@@ -652,88 +668,76 @@ class _SegmentCull:
         return np.union1d(hit, near).astype(np.int64)
 
 
-def _consensus_radius(pc: Any, poses: FloatArray, prior: PriorModel) -> float:
-    """Largest ``|ĉ − X| + a_max`` of the consensus fused from ``pc`` with X̃ (R₀ at least)."""
-    from setfusion.estimator.core import fuse_strips
-
-    R = prior.location_radius
-    n = poses.shape[0]
-    if n == 0:
-        return R
-    shapes = np.broadcast_to((R * R) * np.eye(2), (n, 2, 2)).copy()  # X̃: P = R₀²I
-    res, empty = fuse_strips(np.ascontiguousarray(poses[:, :2]), shapes, pc.normals, pc.lo,
-                             pc.hi, pc.active)
-    ok = ~np.asarray(empty) & (np.asarray(res.status) <= 1)  # fused sets that gate a next pass
-    S = np.asarray(res.shapes)[ok]
-    if S.shape[0] == 0:
-        return R
-    a, b, c = S[:, 0, 0], 0.5 * (S[:, 0, 1] + S[:, 1, 0]), S[:, 1, 1]
-    a_max = np.sqrt(0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b))  # √λ_max(P)
-    shift = np.hypot(*(np.asarray(res.centers)[ok] - poses[ok, :2]).T)  # |ĉ − X|
-    return max(R, float(np.max(shift + a_max)))
-
-
 def _compute_tile(task: _TileTask) -> _TileResult:
     """Predict the free configurations of one tile with the segments that matter there.
 
     Maps with few segments (≤ :data:`_CULL_MIN_SEGMENTS`) are predicted whole: the cull would
-    cost more than it saves. Otherwise the subset of :class:`_SegmentCull`, with the consensus
-    radius of every pass but the last measured first. The prediction runs in calls of whole
-    cells sized by :func:`_cells_per_call`.
+    cost more than it saves. Otherwise with the subset of :class:`_SegmentCull` for a radius ϱ,
+    first :data:`_CULL_REACH_GUESS` × R₀. The prediction reports the radius each pose's gates
+    needed (:attr:`~setfusion.estimator.prediction.PredictedUncertainty.gate_reach`); a pose
+    within ϱ is exact (its gates read only segments of the subset), and the poses beyond it
+    are predicted again with the subset for the largest radius they reported, until none is
+    left (the class docstring's induction). Poses are independent rows of the prediction, so
+    predicting some of them again changes no other.
     """
     from setfusion.estimator.lines import point_error_bound
-    from setfusion.estimator.prediction import predict_constraints, predict_uncertainty
 
-    sensor, prior, cfg = task.sensor, task.prior, task.estimator
+    sensor, prior = task.sensor, task.prior
     nt = task.thetas.shape[0]
     fi, fj = np.nonzero(task.free)
     cells = np.column_stack([task.xs[fi], task.ys[fj]])
-    rep_k = _phase_classes(sensor, task.thetas)
-
-    def poses_of(ks: IntArray, a: int, b: int) -> FloatArray:
-        c = cells[a:b]
-        return np.column_stack([np.repeat(c, ks.shape[0], axis=0),
-                                np.tile(task.thetas[ks], c.shape[0])])  # (x, y, θ)
-
-    all_k = np.arange(nt, dtype=np.int64)
-    world = task.world
-    n_seg = len(world.segments)
-    if n_seg > _CULL_MIN_SEGMENTS and cells.shape[0]:
-        cull = _SegmentCull(task)
-        chord = 2.0 * math.sin(0.5 * min(prior.theta_halfwidth, math.pi))  # 2 sin(w/2)
-        hit, parts, rho = cull.hits(sensor, poses_of(all_k, 0, cells.shape[0]))
-        # rᵢ = dᵢ + ρᵢ·2 sin(w/2) and the placement's rotation ρᵢ·2 sin(w/2), per hit segment
-        slack = point_error_bound(rho, sensor.range_bound, sensor.bearing_bound) + 2.0 * rho * chord
-        radius = prior.location_radius  # ϱ of X̃
-
-        def subset(r: float) -> IntArray:
-            return cull.keep(hit, parts, r, r + slack)
-
-        n_passes = cfg.lines.gate_passes
-        for k in range(1, n_passes):  # ϱ of the consensus that gates pass k + 1
-            keep = subset(radius)
-            sub = world.with_visible_segments(keep)
-            cfg_k = dataclasses.replace(cfg, lines=dataclasses.replace(cfg.lines, gate_passes=k))
-            step = _cells_per_call(keep.shape[0], rep_k.shape[0], sensor.n_beams)
-            for a in range(0, cells.shape[0], step):
-                q = poses_of(rep_k, a, min(a + step, cells.shape[0]))
-                pc = predict_constraints(sub, sensor, q, config=cfg_k, prior=prior)
-                radius = max(radius, _consensus_radius(pc, q, prior) * (1.0 + _CULL_RTOL))
-        keep = subset(radius)
-        world = world.with_visible_segments(keep)
-        n_seg = int(keep.shape[0])
-
+    poses = np.column_stack([np.repeat(cells, nt, axis=0),
+                             np.tile(task.thetas, cells.shape[0])])  # (x, y, θ), cell-major
     shape = (task.xs.shape[0], task.ys.shape[0], nt)
     out = {name: np.full(shape, fill, dtype=dt) for name, dt, fill in _TILE_ARRAYS}
-    step = _cells_per_call(n_seg, rep_k.shape[0], sensor.n_beams)
-    for a in range(0, cells.shape[0], step):
-        b = min(a + step, cells.shape[0])
-        pu = predict_uncertainty(world, sensor, poses_of(all_k, a, b), prior, config=cfg)
-        ii, jj = np.repeat(fi[a:b], nt), np.repeat(fj[a:b], nt)
-        kk = np.tile(all_k, b - a)
-        for name, dt, _ in _TILE_ARRAYS:
-            out[name][ii, jj, kk] = np.asarray(getattr(pu, name)).astype(dt)
+    todo = np.arange(poses.shape[0], dtype=np.int64)
+    world = task.world
+    if len(world.segments) <= _CULL_MIN_SEGMENTS or not cells.shape[0]:
+        _predict_poses(task, world, poses, todo, out)
+        return _TileResult(arrays=out, n_segments=len(world.segments))
+    cull = _SegmentCull(task)
+    chord = 2.0 * math.sin(0.5 * min(prior.theta_halfwidth, math.pi))  # 2 sin(w/2)
+    m = _mount_offset(sensor)
+    hit, parts, rho = cull.hits(sensor, poses)
+    # rᵢ = dᵢ + (ρᵢ + |m|)·2 sin(w/2) and the placement's rotation (ρᵢ + |m|)·2 sin(w/2)
+    slack = (point_error_bound(rho, sensor.range_bound, sensor.bearing_bound)
+             + 2.0 * (rho + m) * chord)
+    radius = _CULL_REACH_GUESS * prior.location_radius  # ϱ, checked per pose below
+    n_seg = 0
+    while todo.shape[0]:
+        keep = cull.keep(hit, parts, radius + m, radius + slack)  # the laser within ϱ + |m|
+        n_seg = max(n_seg, int(keep.shape[0]))
+        reach = _predict_poses(task, world.with_visible_segments(keep), poses, todo, out)
+        beyond = reach > radius  # these poses' gates may have read segments outside the subset
+        todo = todo[beyond]
+        if todo.shape[0]:
+            radius = float(np.max(reach[beyond])) * (1.0 + _CULL_RTOL)
     return _TileResult(arrays=out, n_segments=n_seg)
+
+
+def _predict_poses(task: _TileTask, world: WorldMap, poses: FloatArray, index: IntArray,
+                   out: dict[str, np.ndarray]) -> FloatArray:
+    """Predict ``poses[index]`` (cell-major indices) on ``world`` into ``out``; their ϱ.
+
+    In calls of whole cells' worth of rows (:func:`_cells_per_call`).
+    """
+    from setfusion.estimator.prediction import predict_uncertainty
+
+    nt = task.thetas.shape[0]
+    fi, fj = np.nonzero(task.free)
+    rows = nt * _cells_per_call(len(world.segments),
+                                _phase_classes(task.sensor, task.thetas).shape[0],
+                                task.sensor.n_beams)
+    reach = np.empty(index.shape[0])
+    for a in range(0, index.shape[0], rows):
+        idx = index[a:a + rows]
+        pu = predict_uncertainty(world, task.sensor, poses[idx], task.prior,
+                                 config=task.estimator)
+        reach[a:a + rows] = pu.gate_reach
+        cell, kk = np.divmod(idx, nt)
+        for name, dt, _ in _TILE_ARRAYS:
+            out[name][fi[cell], fj[cell], kk] = np.asarray(getattr(pu, name)).astype(dt)
+    return reach
 
 
 def _tile_slices(nx: int, ny: int, grid: GridSpec) -> list[tuple[int, int, int, int]]:

@@ -232,3 +232,71 @@ def test_tile_results_do_not_depend_on_the_tiling(paper, tmp_path, monkeypatch):
     assert whole.tiles.count == 1 < tiled.tiles.count
     for name in (*COMPONENTS, "values"):
         assert np.array_equal(getattr(whole, name), getattr(tiled, name), equal_nan=True)
+
+
+def test_gate_reach_is_the_radius_of_the_consensus_that_gates_pass_two(city):
+    """gate_reach against the first pass's constraints fused with X̃ by the estimator's fusion."""
+    import shapely
+
+    from setfusion.estimator.core import fuse_strips
+    from setfusion.estimator.prediction import predict_constraints
+
+    sensor, prior = _laser(270.0, 271, 90.0), PriorModel(20.0, math.radians(5.0))
+    rng = np.random.default_rng(7)
+    free = city.free_space
+    x0, y0, x1, y1 = free.bounds
+    pts = []
+    while len(pts) < 40:
+        p = rng.uniform([x0, y0], [x1, y1])
+        if free.contains(shapely.Point(*p)):
+            pts.append(p)
+    poses = np.column_stack([np.array(pts), rng.uniform(-math.pi, math.pi, 40)])
+    pu = predict_uncertainty(city, sensor, poses, prior)
+    one = CEstimatorConfig(lines=LineBoundConfig(gate_passes=1))
+    pc = predict_constraints(city, sensor, poses, config=one, prior=prior)
+    R = prior.location_radius
+    shapes = np.broadcast_to((R * R) * np.eye(2), (40, 2, 2)).copy()
+    res, empty = fuse_strips(np.ascontiguousarray(poses[:, :2]), shapes, pc.normals, pc.lo,
+                             pc.hi, pc.active)
+    gates = ~np.asarray(empty) & (np.asarray(res.status) <= 1) & pc.active.any(axis=1)
+    lam = np.linalg.eigvalsh(np.asarray(res.shapes))[:, -1]
+    oracle = np.where(gates, np.hypot(*(np.asarray(res.centers) - poses[:, :2]).T)
+                      + np.sqrt(lam), R)
+    oracle = np.maximum(oracle, R)
+    assert gates.sum() >= 20  # most poses fuse a first pass
+    assert (oracle[gates] > R).any()  # some first-pass consensus reaches past X̃
+    assert np.allclose(pu.gate_reach, oracle, rtol=1e-12, atol=1e-12)
+    no_second = predict_uncertainty(city, sensor, poses, prior, config=one)
+    assert np.array_equal(no_second.gate_reach, np.full(40, R))  # one pass: X̃ gates alone
+
+
+def test_a_short_cull_radius_is_widened_to_the_reported_reach(city, tmp_path, monkeypatch):
+    """With ϱ guessed as R₀ some poses are predicted again, and the field is still exact."""
+    sensor, prior = _laser(270.0, 271, 90.0), PriorModel(20.0, math.radians(5.0))
+    grid = GridSpec(8.0, 8.0, 45.0, bounds=(40.0, 232.0, 40.0, 136.0))
+    calls = []
+    inner = field_module._predict_poses
+
+    def counting(task, world, poses, index, out):
+        calls.append((len(world.segments), index.shape[0]))
+        return inner(task, world, poses, index, out)
+
+    monkeypatch.setattr(field_module, "_CULL_REACH_GUESS", 1.0)
+    monkeypatch.setattr(field_module, "_predict_poses", counting)
+    field = compute_suf_field(city, sensor, grid, prior, use_cache=False, progress=False)
+    assert len(calls) > field.tiles.count  # some tile needed a larger subset
+    # ... for some of its poses only, with more segments
+    assert any(b[0] > a[0] and 0 < b[1] < a[1] for a, b in zip(calls, calls[1:], strict=False))
+    _assert_same(field, _untiled(city, sensor, field, prior))
+
+
+def test_culled_tiles_with_a_laser_off_the_rotation_axis(city, tmp_path):
+    """A mounted laser scans from p ⊕ mount: the cull casts from there too (exact again)."""
+    sensor = LaserSensor(n_beams=271, fov=math.radians(270.0), max_range=90.0, range_error=0.5,
+                         bearing_error=math.radians(0.25), mount=(10.0, 4.0, 0.3))
+    prior = PriorModel(8.0, math.radians(3.0))
+    grid = GridSpec(8.0, 8.0, 45.0, bounds=(40.0, 232.0, 40.0, 136.0))
+    field = compute_suf_field(city, sensor, grid, prior, use_cache=False, progress=False)
+    assert field.tiles.max_segments < 0.6 * len(city.segments)
+    assert (field.n_constraints[field.free] > 0).mean() > 0.5
+    _assert_same(field, _untiled(city, sensor, field, prior))

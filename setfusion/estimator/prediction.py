@@ -178,6 +178,12 @@ class PredictedUncertainty:
     status : ndarray of int8, shape (P,)
         Location fusion status (``setfusion.fusion.closed_form`` batch codes: 0 reduced,
         1 unchanged, 2 tangent, 3 empty).
+    gate_reach : ndarray, shape (P,)
+        ``ϱ``: the largest ``|ĉ − X| + a_max`` over the consensuses that gated a pass after the
+        first (centre ĉ, largest semi-axis a_max, X the pose), and at least the prior radius
+        R₀ (pass 1 gates with X̃). Every gate of the prediction at X therefore reads only
+        segments near the disk of radius ϱ about X; the SUF field's segment cull checks its
+        radius against it (:mod:`planning.field`).
     """
 
     area: FloatArray
@@ -186,6 +192,7 @@ class PredictedUncertainty:
     theta_halfwidth: FloatArray
     n_constraints: IntArray
     status: np.ndarray
+    gate_reach: FloatArray
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -224,6 +231,7 @@ class _Location(NamedTuple):
     shapes: FloatArray
     status: IntArray
     empty: BoolArray
+    reach: FloatArray  # ϱ per row (PredictedUncertainty.gate_reach)
 
 
 def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
@@ -240,7 +248,8 @@ def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
     R = 1.0 if prior is None else prior.location_radius  # no prior: unused
     loc = _Location(poses[:, :2].copy(),  # a copy: written below, never the caller's poses
                     np.broadcast_to((R * R) * np.eye(2), (P, 2, 2)).copy(),
-                    np.full(P, STATUS_UNCHANGED, dtype=np.int64), np.zeros(P, dtype=np.bool_))
+                    np.full(P, STATUS_UNCHANGED, dtype=np.int64), np.zeros(P, dtype=np.bool_),
+                    np.full(P, R))
     prior_w = math.pi if prior is None else prior.theta_halfwidth
     if K == 0:
         out.fused_lo[:] = poses[:, 2] - prior_w
@@ -256,7 +265,8 @@ def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
         gating_passes(e - s, n_passes, step)  # the loop the estimator runs, batched
         for o, r in zip(out, step.out, strict=True):
             o[s:e] = r
-        for o, r in zip(loc, (step.centers, step.shapes, step.status, step.empty), strict=True):
+        for o, r in zip(loc, (step.centers, step.shapes, step.status, step.empty, step.reach),
+                        strict=True):
             o[s:e] = r
     normals = np.broadcast_to(seg.normal[None, :, :], (P, K, 2))
     pc = PredictedConstraints(
@@ -310,6 +320,9 @@ class _BatchPass:
         self.shapes = self.prior_shapes.copy()
         self.status = np.full(n, STATUS_UNCHANGED, dtype=np.int64)
         self.empty = np.zeros(n, dtype=np.bool_)
+        self.reach = np.full(n, R)  # ϱ: X̃ gates pass 1
+        self.n_passes = 1 if prior is None else setup.config.lines.gate_passes
+        self.k = 0  # the pass being run
         alpha = setup.seg.alpha
         self.normals = np.broadcast_to(np.stack([np.cos(alpha), np.sin(alpha)], 1)[None],
                                        (n, K, 2))
@@ -340,6 +353,7 @@ class _BatchPass:
         mu = -1.0 if (k > 0 or cfg.max_unexplained is None or self.prior is None) \
             else float(cfg.max_unexplained)
         st = self.setup
+        self.k = k
         pass_rows(rows, st.laser, self.ranges, self.segs, self.d2, st.seg, st.ws, st.lp,
                   self._gate(k), mu, self.tmp, self.parallel)
         if k == 0:  # a row without a line reports pass 1's codes and the prior arc
@@ -361,7 +375,15 @@ class _BatchPass:
         self.shapes[rows] = res.shapes
         self.status[rows] = res.status
         self.empty[rows] = empty
-        return ~empty & (res.status <= STATUS_UNCHANGED)  # reduced or unchanged
+        ok = ~empty & (res.status <= STATUS_UNCHANGED)  # reduced or unchanged: gates pass k + 1
+        if self.k + 1 < self.n_passes and ok.any():
+            g = rows[ok]
+            S = res.shapes[ok]
+            a, b, c = S[:, 0, 0], 0.5 * (S[:, 0, 1] + S[:, 1, 0]), S[:, 1, 1]
+            a_max = np.sqrt(0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b))  # √λ_max(P)
+            shift = np.hypot(*(res.centers[ok] - self.prior_centers[g]).T)  # |ĉ − X|
+            self.reach[g] = np.maximum(self.reach[g], shift + a_max)  # ϱ
+        return ok
 
 
 def _as_poses(poses: ArrayLike) -> FloatArray:
@@ -474,6 +496,7 @@ def _fuse(pc: PredictedConstraints, loc: _Location, setup: _Setup) -> PredictedU
         theta_halfwidth=0.5 * (pc.fused_theta_hi - pc.fused_theta_lo),
         n_constraints=n_c,
         status=res_status,
+        gate_reach=loc.reach,
     )
 
 
@@ -529,6 +552,7 @@ def predict_uncertainty(
         theta_halfwidth=pu.theta_halfwidth[inv],
         n_constraints=pu.n_constraints[inv],
         status=pu.status[inv],
+        gate_reach=pu.gate_reach[inv],
     )
 
 
@@ -561,4 +585,5 @@ def predict_uncertainty_grid(
         theta_halfwidth=pu.theta_halfwidth.reshape(shape),
         n_constraints=pu.n_constraints.reshape(shape),
         status=pu.status.reshape(shape),
+        gate_reach=pu.gate_reach.reshape(shape),
     )
