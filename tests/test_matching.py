@@ -139,6 +139,17 @@ def test_gate_flags_corners_outliers_and_unexplained(room: WorldMap) -> None:
     assert (gates > 2.0).all()
 
 
+def test_a_beam_without_return_has_no_gate_even_with_a_known_heading(room: WorldMap) -> None:
+    """A zero-width arc (chord 0) and an infinite range: the gate is inf, not 0·inf = NaN."""
+    cons = Consensus(Ellipsoid.ball([20.0, 20.0], 2.0), AngleInterval(0.0, 0.0))
+    ranges = np.array([5.0, np.inf])
+    bearings = np.array([0.0, 1.0])
+    codes, gates = gate_points(cons, ranges, bearings, np.array([-1, -1]), segment_table(room),
+                               point_error_bound(ranges, 0.5, 0.005))
+    assert codes[1] == PointCode.NO_RETURN
+    assert gates[1] == np.inf and math.isfinite(gates[0]) and gates[0] >= 2.0
+
+
 def test_config_validation() -> None:
     with pytest.raises(ValidationError, match="rings"):
         MatchingConfig(rings=(0,))

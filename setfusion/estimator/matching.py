@@ -623,7 +623,8 @@ def gate_points(
     codes : ndarray of int8, shape (n,)
     gates : ndarray, shape (n,)
         ``gᵢ = a_max + rᵢ``, ``rᵢ = dᵢ + (ρᵢ + |m|)·2 sin(w/2)``: no point of the uncertainty
-        set of the point is farther than this from its placement.
+        set of the point is farther than this from its placement (``inf`` for a beam without a
+        return).
     """
     E = consensus.location
     P = E.shape
@@ -637,7 +638,9 @@ def gate_points(
     codes = gate_beams(rho, LaserRecord(kernel_array(bearings), mx, my),
                        kernel_array(point_bounds), kernel_array(assigned, np.int64), gs,
                        segments, ws)
-    g = gs.a_max + point_bounds + (rho + math.hypot(mx, my)) * gs.chord
+    fin = np.isfinite(rho)  # no return: no gate (infinite), also for a zero-width arc
+    g = np.full(rho.shape, math.inf)
+    g[fin] = gs.a_max + point_bounds[fin] + (rho[fin] + math.hypot(mx, my)) * gs.chord
     return codes, g
 
 
