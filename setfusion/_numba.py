@@ -1,10 +1,11 @@
 """Point numba's kernel cache at the user's cache directory, before numba is imported.
 
 ``setfusion/__init__`` imports this module first. numba reads ``NUMBA_CACHE_DIR`` when it is
-imported, so the variable is set here (only if the user has not set it) to
-:func:`setfusion.caches.numba_cache_dir`; if numba was already imported by the caller, its live
-configuration is updated as well (kernels are decorated, and their cache located, only when the
-toolkit's modules are imported, which is after this).
+imported, so the variable is set here to the folder of this version of the kernels' source
+(:func:`setfusion.caches.kernel_code_tag`) in :func:`setfusion.caches.numba_cache_dir` (the
+user's ``$NUMBA_CACHE_DIR``, else beside the field cache); if numba was already imported by the
+caller, its live configuration is updated as well (kernels are decorated, and their cache
+located, only when the toolkit's modules are imported, which is after this).
 """
 
 from __future__ import annotations
@@ -18,12 +19,17 @@ from typing import Any
 
 import numpy as np
 
-from .caches import NUMBA_ENV_VAR, numba_cache_dir
+from .caches import NUMBA_ENV_VAR, kernel_code_tag, numba_cache_dir
 
 
 def configure_numba_cache() -> str:
-    """Set numba's cache directory (``$NUMBA_CACHE_DIR`` is honoured); return it."""
-    directory = os.environ.get(NUMBA_ENV_VAR) or str(numba_cache_dir())
+    """Set numba's cache directory to this code's folder in its root; return it.
+
+    The root is :func:`~setfusion.caches.numba_cache_dir` (``$NUMBA_CACHE_DIR`` is honoured);
+    the folder is :func:`~setfusion.caches.kernel_code_tag`, so a process and the children it
+    starts (which inherit the variable) agree on it.
+    """
+    directory = str(numba_cache_dir() / kernel_code_tag())
     os.environ[NUMBA_ENV_VAR] = directory
     config = sys.modules.get("numba.core.config")
     if config is not None:  # numba imported before us: its config was read already

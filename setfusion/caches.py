@@ -5,9 +5,13 @@ Two caches, side by side under one root (``$SETFUSION_CACHE``, else
 
 * the planner's field cache (``.npz`` files named by a SHA-256 key, see :mod:`planning.cache`);
 * numba's compiled kernels, in ``<root>/numba`` unless ``$NUMBA_CACHE_DIR`` names another
-  directory. The toolkit sets numba's cache directory when ``setfusion`` is imported
-  (:mod:`setfusion._numba`), so compiled kernels never land in the source tree or in
-  ``site-packages``.
+  directory, and there in a folder per version of the kernels' source,
+  ``code-<digest>`` (:func:`kernel_code_tag`). The toolkit sets numba's cache directory when
+  ``setfusion`` is imported (:mod:`setfusion._numba`), so compiled kernels never land in the
+  source tree or in ``site-packages``. numba unpickles a cache index before it checks that the
+  index is fresh, so an index that names a record type which the code no longer has crashes
+  the import instead of missing; a folder per source version never shows one code another's
+  index.
 
 ``python -m experiments cache`` prints both sizes; ``--clear`` deletes both.
 """
@@ -25,6 +29,7 @@ __all__ = [
     "cache_root",
     "cache_usage",
     "clear_caches",
+    "kernel_code_tag",
     "numba_cache_dir",
 ]
 
@@ -45,9 +50,44 @@ def cache_root() -> Path:
 
 
 def numba_cache_dir() -> Path:
-    """``$NUMBA_CACHE_DIR`` when set (non-empty), else ``cache_root() / "numba"``."""
+    """The root of numba's cache: ``$NUMBA_CACHE_DIR`` if non-empty, else ``<root>/numba``.
+
+    A ``$NUMBA_CACHE_DIR`` that is already a per-version folder (``code-…``, set by
+    :func:`setfusion._numba.configure_numba_cache` for this process and its children) stands
+    for its parent.
+    """
     env = os.environ.get(NUMBA_ENV_VAR)
-    return Path(env).expanduser() if env else cache_root() / "numba"
+    if not env:
+        return cache_root() / "numba"
+    path = Path(env).expanduser()
+    return path.parent if path.name.startswith(_CODE_PREFIX) else path
+
+
+_CODE_PREFIX = "code-"
+KERNEL_PACKAGES = ("setfusion", "planning")  # where the compiled kernels are defined
+
+
+def kernel_code_tag() -> str:
+    """``code-`` and 16 hex digits of SHA-256 over the source of :data:`KERNEL_PACKAGES`.
+
+    The files (``*.py``, sorted by their path relative to the packages' parent, ``/``
+    separated) are hashed as path ‖ 0 ‖ bytes ‖ 0; a package that is not installed beside
+    ``setfusion`` is left out.
+    """
+    import hashlib
+
+    parent = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for name in KERNEL_PACKAGES:
+        root = parent / name
+        if not root.is_dir():
+            continue
+        for path in sorted(root.rglob("*.py")):
+            if "__pycache__" in path.parts:
+                continue
+            h.update(path.relative_to(parent).as_posix().encode("utf-8") + b"\0")
+            h.update(path.read_bytes() + b"\0")
+    return _CODE_PREFIX + h.hexdigest()[:16]
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,32 @@ def _numba_dir_in_fresh_interpreter(env_extra: dict[str, str]) -> str:
 
 def test_numba_cache_goes_beside_the_field_cache(tmp_path):
     assert _numba_dir_in_fresh_interpreter({"SETFUSION_CACHE": str(tmp_path)}) == str(
-        tmp_path / "numba")
+        tmp_path / "numba" / caches.kernel_code_tag())
+
+
+def test_a_child_process_keeps_its_parents_folder(tmp_path):
+    """The variable a process sets is its children's: they do not nest another folder in it."""
+    tagged = str(tmp_path / "numba" / caches.kernel_code_tag())
+    assert _numba_dir_in_fresh_interpreter({"NUMBA_CACHE_DIR": tagged}) == tagged
+
+
+def test_each_version_of_the_kernels_source_has_its_own_folder(tmp_path, monkeypatch):
+    """Copies of the packages differing by one byte get different tags; equal copies the same."""
+    import shutil
+
+    for name in ("a", "b"):
+        for pkg in caches.KERNEL_PACKAGES:
+            shutil.copytree(ROOT / pkg, tmp_path / name / pkg,
+                            ignore=shutil.ignore_patterns("__pycache__"))
+    edited = tmp_path / "b" / "planning" / "field.py"
+    edited.write_bytes(edited.read_bytes() + b"\n")
+    tags = []
+    for name in ("a", "b"):
+        monkeypatch.setattr(caches, "__file__", str(tmp_path / name / "setfusion" / "caches.py"))
+        tags.append(caches.kernel_code_tag())
+    monkeypatch.undo()
+    assert tags[0] == caches.kernel_code_tag() != tags[1]
+    assert all(t.startswith("code-") and len(t) == 21 for t in tags)
 
 
 def test_numba_cache_dir_env_is_honoured(tmp_path, monkeypatch):
@@ -34,12 +59,14 @@ def test_numba_cache_dir_env_is_honoured(tmp_path, monkeypatch):
 
     monkeypatch.setattr(numba_config, "CACHE_DIR", numba_config.CACHE_DIR)
     monkeypatch.setenv("SETFUSION_CACHE", str(tmp_path / "root"))
+    tag = caches.kernel_code_tag()
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
-    assert configure_numba_cache() == str(tmp_path / "mine")
-    assert numba_config.CACHE_DIR == str(tmp_path / "mine")
+    assert configure_numba_cache() == str(tmp_path / "mine" / tag)
+    assert numba_config.CACHE_DIR == str(tmp_path / "mine" / tag)
+    assert caches.numba_cache_dir() == tmp_path / "mine"  # the root, for cache and --clear
     monkeypatch.setenv("NUMBA_CACHE_DIR", "")  # empty: unset, the default beside the field cache
-    assert configure_numba_cache() == str(tmp_path / "root" / "numba")
-    assert numba_config.CACHE_DIR == str(tmp_path / "root" / "numba")
+    assert configure_numba_cache() == str(tmp_path / "root" / "numba" / tag)
+    assert numba_config.CACHE_DIR == str(tmp_path / "root" / "numba" / tag)
 
 
 def test_usage_and_clear(tmp_path, monkeypatch, capsys):
