@@ -881,7 +881,7 @@ class MapOptionsConfig(_Model):
     """How a ROS map file becomes the world model (:class:`setfusion.world.loader.MapOptions`).
 
     A polygon map is read as drawn: these options change only a ROS ``map_server`` map. The
-    defaults suit a SLAM map: single-cell speckle dropped, the ring import at half a cell.
+    defaults suit a SLAM map: single-cell speckle dropped, the walls merged into a line map.
 
     Attributes
     ----------
@@ -892,9 +892,11 @@ class MapOptionsConfig(_Model):
     simplify : float
         The ring import's Douglas–Peucker tolerance, in cells (``[0, 1]``).
     line_tolerance_cells : float, optional
-        Build the line map instead (:mod:`setfusion.world.linemap`): collinear wall pieces
-        merged at this Douglas–Peucker tolerance (cells, ``[0, 50]``); fewer, longer walls for
-        the field and the estimator. ``None`` (default): the ring import.
+        The line map (:mod:`setfusion.world.linemap`): collinear wall pieces merged at this
+        Douglas–Peucker tolerance (cells, ``[0, 50]``); fewer, longer walls for the field and
+        the estimator. Default 1 cell: with the ring import the C-estimator's sets grew so that
+        every own-lab run on tb3 halted, with the line map all completed
+        (``docs/certified_motion.md``, "Building-scale ROS maps"). ``None``: the ring import.
     free_point : [x, y], optional
         Region selection: keep the free region holding this point (inches, map frame);
         default the largest one.
@@ -903,7 +905,7 @@ class MapOptionsConfig(_Model):
     min_obstacle_area: NonNegFloat = 4.0
     simplify: Annotated[float, Field(strict=True, ge=0.0, le=1.0, allow_inf_nan=False)] = 0.5
     line_tolerance_cells: Annotated[float, Field(strict=True, ge=0.0, le=50.0,
-                                                 allow_inf_nan=False)] | None = None
+                                                 allow_inf_nan=False)] | None = 1.0
     free_point: tuple[FiniteFloat, FiniteFloat] | None = None
 
     def to_options(self) -> Any:

@@ -8,7 +8,7 @@ map: paper                 # a shipped map name or a path to your map YAML (rela
 map_options:               # how a ROS map file is imported (a polygon map is read as drawn)
   min_obstacle_area: 4.0   # in^2: smaller obstacles (SLAM speckle, ~one 5 cm cell) are dropped
   simplify: 0.5            # cells: the ring import's Douglas-Peucker tolerance
-  line_tolerance_cells: null   # a number: the line map (collinear walls merged at it, in cells)
+  line_tolerance_cells: 1.0    # the line map: collinear walls merged at 1 cell (null: the ring import)
   free_point: null         # [x, y] in inches: keep the free region holding it (default: largest)
 robot:
   model: nomad-200         # a disk that turns in place
