@@ -571,12 +571,13 @@ class _SegmentCull:
     past the prior disk), so :func:`_compute_tile` checks it after the fact. It predicts with
     the subset for a guessed ϱ ≥ R₀; the prediction reports, per pose, the largest
     ``|ĉ − X| + a_max`` of a consensus that gated a pass
-    (:attr:`~setfusion.estimator.prediction.PredictedUncertainty.gate_reach`). If that is at
-    most ϱ over the tile, every gate read only segments of the subset. Otherwise the tile is
-    predicted again with the reported radius. By induction on the passes, pass 1 (gated by X̃,
-    R₀ ≤ ϱ) is exact with any such subset, so is its consensus, hence so is pass 2 once ϱ
-    covers that consensus, and so on: the radius only grows, the subsets are finite, and the
-    last prediction is the untiled one, exactly, with no assumption on the sets' sizes.
+    (:attr:`~setfusion.estimator.prediction.PredictedUncertainty.gate_reach`). A pose whose
+    reported radius is at most ϱ read only segments of the subset; the poses that report more
+    are predicted again with the subset for the largest radius they report. By induction on
+    the passes, at a pose: pass 1 (gated by X̃, R₀ ≤ ϱ) is exact with any such subset, so is
+    its consensus and the radius reported for it, hence so is pass 2 once ϱ covers that
+    consensus, and so on. The radius only grows and the subsets are finite, so every pose ends
+    with the untiled prediction, exactly, with no assumption on the sets' sizes.
     """
 
     def __init__(self, task: _TileTask) -> None:
