@@ -25,6 +25,10 @@ Targets: depot ≤ 3 min and ≤ 2 GiB; the warehouse ≤ 10 min on 2 cores and
 its CPU seconds: the machine may be shared, and CPU time is less sensitive to that than wall
 time.
 
+``--local``: every map's field on the cluster that ``plan --scheduler local`` starts
+(:func:`experiments.sweep.local_cluster`: 2 single-threaded worker processes), warmed first on a
+coarse grid; the in-process run is the default.
+
 ``--dask``: the same tiles (a 192 × 192 in region of depot, 16 tiles) on a ``LocalCluster``
 of 1 and of ``--workers`` single-threaded worker processes (``NUMBA_NUM_THREADS=1``),
 measured in the same run; target: 2 workers ≥ 1.7× one.
@@ -204,6 +208,8 @@ def main() -> None:
     p.add_argument("--fraction", type=float, default=1.0,
                    help="warehouse: compute the lower FRACTION of its height only")
     p.add_argument("--dask", action="store_true")
+    p.add_argument("--local", action="store_true",
+                   help="each field on plan --scheduler local's cluster (2 worker processes)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--depot", default=DEPOT)
     p.add_argument("--child", nargs=5, metavar=("MAP", "DEPOT", "FRACTION", "REGION", "SCHED"),
@@ -218,9 +224,16 @@ def main() -> None:
     print(f"{'map':>10} {'segments':>9} {'tiles':>6} {'seg/tile':>9} {'configs':>10} "
           f"{'free':>10} {'wall':>8} {'cpu':>8} {'peak':>9} {'us/free':>8}")
     per_free = {}
+    cluster = None
+    if a.local:
+        sys.path.insert(0, ROOT)
+        from experiments.sweep import local_cluster
+
+        cluster = local_cluster(a.workers, True)
+    sched = "-" if cluster is None else cluster.scheduler_address
     for name in a.maps.split(","):
         frac = a.fraction if name == "warehouse" else 1.0
-        r = run_child([name, a.depot, str(frac), "-", "-"])
+        r = run_child([name, a.depot, str(frac), "-", sched])
         per_free[name] = r["wall"] / r["free"]
         label = name if frac == 1.0 else f"{name}*{frac:g}"
         print(f"{label:>10} {r['segments']:>9} {r['tiles']:>6} "
@@ -231,6 +244,10 @@ def main() -> None:
         print(f"{'':>10} untiled baseline (whole map, same run): "
               f"{r['untiled_per_config'] * 1e6:.0f} us/config -> {base:.0f} s; the tiles are "
               f"{base / r['wall']:.1f}x faster")
+    if cluster is not None:
+        cluster.close()
+        print(f"(fields on a LocalCluster of {a.workers} single-threaded worker processes; CPU "
+              "is this process's, not the workers')")
     if len(per_free) > 1:
         spread = max(per_free.values()) / min(per_free.values())
         print(f"time per free configuration: largest / smallest = {spread:.2f} (target <= 1.5)")
