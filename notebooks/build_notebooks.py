@@ -1249,8 +1249,9 @@ NB06 = [
 
     Everything in notebooks 2–5 runs on any map. This notebook builds a small lab from scratch
     the way a ROS user has it: an occupancy grid saved by `map_server` (a PGM image and a YAML
-    file), imported by `setfusion.world.rosmap.load_ros_map` (free cells traced into polygons,
-    metres to inches, unknown cells treated as obstacles). It then writes an experiment config
+    file), imported as a config's `map_options` say (`setfusion.world.loader.load_map`: free
+    cells traced into polygons, metres to inches, unknown cells treated as obstacles). It then
+    writes an experiment config
     (a laser with a **270°** field of view, start and goal as coordinates `[x, y, heading_deg]`),
     plans with the function behind `python -m experiments plan`, runs a short experiment with
     the function behind `python -m experiments run`, and reads the files the run wrote.
@@ -1270,8 +1271,9 @@ NB06 = [
 
     from experiments import load_config
     from experiments.runner import plan_only, run_experiment
+    from experiments.config import MapOptionsConfig
+    from setfusion.world.loader import load_map
     from setfusion.world.plotting import plot_map
-    from setfusion.world.rosmap import load_ros_map
 
     lab = Path(tempfile.mkdtemp(prefix='lab-'))
     """),
@@ -1283,10 +1285,13 @@ NB06 = [
     white (254) is free, black (0) occupied, grey (205) unknown, as `map_server` saves it.
 
     **What to look at.** The unknown corner touches the walls, so it becomes part of the
-    boundary (3 obstacles, not 4). The imported edges are within about one cell (2 in) of the
-    pixels' edges: the traced rings are simplified with a half-cell tolerance (`simplify`, in
-    cells), which is why the rectangles are very slightly tilted; `simplify=0` keeps the
-    pixel staircase instead.
+    boundary (3 obstacles, not 4). The import is the one every config that extends `default`
+    makes: the line map. The free cells are traced exactly, then collinear wall pieces are
+    merged at one cell (`map_options.line_tolerance_cells: 1`), and the map error ε that this
+    costs is measured (`setfusion/world/linemap.py`). `line_tolerance_cells: null` gives the ring
+    import instead, simplified at `simplify` cells (half a cell by default). On a SLAM map that
+    keeps thousands of short jagged edges, and the estimator then fuses few lines
+    (`docs/certified_motion.md`, "Building-scale ROS maps").
     """),
     code("""
     res = 0.05                                   # metres per cell
@@ -1304,7 +1309,7 @@ NB06 = [
     (lab / 'lab.yaml').write_text(
         'image: lab.pgm\\nresolution: 0.05\\norigin: [0.0, 0.0, 0.0]\\nnegate: 0\\n'
         'occupied_thresh: 0.65\\nfree_thresh: 0.196\\n')
-    world = load_ros_map(lab / 'lab.yaml', robot_radius=9.0)
+    world = load_map(lab / 'lab.yaml', MapOptionsConfig().to_options())  # default's import
     x0, y0, x1, y1 = world.boundary.bounds
     print(f'{world.name}: {x1 - x0:.0f} x {y1 - y0:.0f} in, {len(world.obstacles)} obstacles, '
           f'{len(world.segments)} visible edges')
