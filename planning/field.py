@@ -608,9 +608,11 @@ class _SegmentCull:
     def hits(self, sensor: LaserSensor, poses: FloatArray) -> tuple[IntArray, Any, FloatArray]:
         """V, the segments some beam of ``poses`` hits first (sorted), their hit parts and ranges.
 
-        The beams are cast from the laser's placements ``p ⊕ mount``, as the prediction's. Per
-        segment of V: the part of it between its extreme hit points (shapely line strings;
-        every return of the tile lies on one) and the longest range of a return on it.
+        The beams are cast from the laser's placements ``p ⊕ mount``, as the prediction's
+        (once per shared world ray, :meth:`~setfusion.world.laser.LaserSensor.shared_rays`: a
+        lattice ray that no pose casts only adds hits, so V, the parts and the ranges can only
+        grow). Per segment of V: the part of it between its extreme hit points (shapely line
+        strings; every return of the tile lies on one) and the longest range of a return on it.
         """
         import shapely
 
@@ -622,6 +624,10 @@ class _SegmentCull:
         cand = cand[self.facing(m)[cand]]
         if cand.shape[0] == 0 or poses.shape[0] == 0:
             return cand[:0], self.lines[:0], np.zeros(0)
+        beta = sensor.beam_angles
+        share = sensor.shared_rays(poses)
+        if share is not None:  # a cell's headings cast the same world rays: its lattice's
+            poses, beta = share.poses, sensor.lattice_angles(share.n)
         poses = sensor.laser_poses(poses)  # the scans are cast from p ⊕ mount
         sub = self.world.with_visible_segments(cand)
         e = seg.edge_vectors[cand]
@@ -629,8 +635,7 @@ class _SegmentCull:
         t_lo = np.full(cand.shape[0], np.inf)
         t_hi = np.full(cand.shape[0], -np.inf)
         rho_max = np.zeros(cand.shape[0])
-        beta = sensor.beam_angles
-        step = max(1, _WORK_BYTES // (sensor.n_beams * 4 * _BYTES_PER_ROW_BEAM))
+        step = max(1, _WORK_BYTES // (beta.shape[0] * 4 * _BYTES_PER_ROW_BEAM))
         for a in range(0, poses.shape[0], step):
             q = poses[a:a + step]
             rng, segs = cast_scan(sub, q, beta, sensor.max_range)
@@ -755,12 +760,17 @@ def _run_tiles(tasks: list[Any], executor: Any, done: Any) -> None:
     ``executor`` is anything with ``submit(fn, arg)`` returning an object with ``result()``
     (a ``concurrent.futures`` executor, a ``dask.distributed.Client``); at most
     :data:`_IN_FLIGHT` tiles are submitted ahead of the one collected, which bounds the memory
-    the finished but uncollected tiles hold. ``None``: one after the other, in this process.
+    the finished but uncollected tiles hold. ``None``: in this process, one tile per numba
+    thread at a time (:func:`_tile_threads`; the tiles' kernels then run serially).
     """
+    pool = None
     if executor is None:
-        for tag, task in tasks:
-            done(tag, _compute_tile(task))
-        return
+        pool = _tile_threads(len(tasks))
+        if pool is None:
+            for tag, task in tasks:
+                done(tag, _compute_tile(task))
+            return
+        executor = pool
     window: deque[tuple[Any, Any]] = deque()
     try:
         for tag, task in tasks:
@@ -774,6 +784,33 @@ def _run_tiles(tasks: list[Any], executor: Any, done: Any) -> None:
     finally:  # a failed (or interrupted) tile: the ones still queued are not wanted
         for _, fut in window:
             fut.cancel()
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _serial_kernels() -> None:
+    import numba
+
+    numba.set_num_threads(1)  # this thread's kernels run serially (numba's count is per thread)
+
+
+def _tile_threads(n_tiles: int) -> Any:
+    """A pool of one Python thread per numba thread for ``n_tiles`` tiles, or None (one thread).
+
+    Tiles are independent, so running several at once parallelizes all of a tile's work (the
+    segment cull, the casts, the passes and the array work around them), where the prediction's
+    own threads parallelize its kernels only; the compiled kernels release the GIL. Each pool
+    thread runs its kernels serially, so the threads are not oversubscribed.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numba
+
+    threads = min(numba.get_num_threads(), n_tiles)
+    if threads <= 1:
+        return None
+    return ThreadPoolExecutor(max_workers=threads, initializer=_serial_kernels,
+                              thread_name_prefix="setfusion-tile")
 
 
 def compute_suf_field(
@@ -823,7 +860,7 @@ def compute_suf_field(
         Where the tiles are computed: anything with ``submit(fn, *args)`` whose futures have
         ``result()``, e.g. a ``concurrent.futures.ProcessPoolExecutor`` or a
         ``dask.distributed.Client`` (planning never imports dask; the caller chooses the
-        cluster). ``None``: in this process, the prediction's kernels on the numba threads.
+        cluster). ``None``: in this process, one tile per numba thread at a time.
 
     Returns
     -------

@@ -300,3 +300,36 @@ def test_culled_tiles_with_a_laser_off_the_rotation_axis(city, tmp_path):
     assert field.tiles.max_segments < 0.6 * len(city.segments)
     assert (field.n_constraints[field.free] > 0).mean() > 0.5
     _assert_same(field, _untiled(city, sensor, field, prior))
+
+
+def test_tiles_on_threads_give_the_serial_field(paper, monkeypatch):
+    """In process, one tile per numba thread: the field of the tiles run one after the other."""
+    import numba
+
+    sensor = _laser(270.0, 271, 60.0)
+    grid = GridSpec(6.0, 6.0, 30.0)
+    pools = []
+    real = field_module._tile_threads
+    monkeypatch.setattr(field_module, "_tile_threads", lambda n: pools.append(real(n))
+                        or pools[-1])
+    threaded = compute_suf_field(paper, sensor, grid, use_cache=False, progress=False)
+    threads = numba.get_num_threads()
+    assert (pools[0] is not None) == (threads > 1)  # a pool exactly when there are threads
+    numba.set_num_threads(1)
+    try:
+        serial = compute_suf_field(paper, sensor, grid, use_cache=False, progress=False)
+    finally:
+        numba.set_num_threads(threads)
+    assert pools[1] is None and threaded.tiles.count > 1
+    for name in (*COMPONENTS, "values"):
+        assert np.array_equal(getattr(threaded, name), getattr(serial, name), equal_nan=True)
+
+
+def test_a_failing_tile_on_threads_raises_its_error(paper, monkeypatch):
+    def boom(task):
+        raise RuntimeError("tile failed")
+
+    monkeypatch.setattr(field_module, "_compute_tile", boom)
+    with pytest.raises(RuntimeError, match="tile failed"):
+        compute_suf_field(paper, _laser(270.0, 271, 60.0), GridSpec(6.0, 6.0, 30.0),
+                          use_cache=False, progress=False)

@@ -45,6 +45,7 @@ from .constraints import workspace_strips
 from .lines import narrow_arc, p_stage, trimmed_phi_stage
 from .matching import gate_beams
 from .records import (
+    GateState,
     LaserRecord,
     LineParams,
     SegmentTable,
@@ -67,6 +68,7 @@ __all__ = [
     "clip_to_slabs",
     "fit_segment_lines",
     "fuse_strips",
+    "gate_rows",
     "gating_passes",
     "line_interval",
     "line_strip",
@@ -93,7 +95,9 @@ class GateBatch(NamedTuple):
     ``cx, cy, theta, shape, gate_w`` describe the consensus the gate uses (``shape`` holds
     ``(p00, p01, p11)`` per row, ``gate_w`` its arc's half-width); ``prior_c, prior_w`` the
     maintained arc the lines' intervals are intersected with (relation (7); ``prior_w ≥ π``:
-    the whole circle).
+    the whole circle). ``codes`` (P, B) int8 holds gate codes computed beforehand
+    (:func:`gate_rows`, for rows that share their rays); with no rows, the pass gates each row
+    itself.
     """
 
     cx: FloatArray
@@ -106,6 +110,7 @@ class GateBatch(NamedTuple):
     bearing_bound: float
     directed: bool
     use_gate: bool
+    codes: np.ndarray
 
 
 class PassOutputs(NamedTuple):
@@ -345,6 +350,36 @@ def line_strip(rho: FloatArray, beta: FloatArray, d: FloatArray, phi_lo: float, 
 
 
 # ----------------------------------------------------------------------------- one pass
+@njit(cache=True, inline="always")
+def _row_gate_state(gb: GateBatch, g: int) -> GateState:  # pragma: no cover - compiled
+    """The :class:`~.records.GateState` of row g of a batch."""
+    return gate_state(gb.cx[g], gb.cy[g], gb.theta[g], gb.shape[g, 0], gb.shape[g, 1],
+                      gb.shape[g, 2], gb.gate_w[g], gb.bearing_bound if gb.directed else -1.0)
+
+
+@njit(cache=True, nogil=True)
+def _gate_chunk(i0: int, i1: int, laser: LaserRecord, ranges: FloatArray, segs: np.ndarray,
+                d2: FloatArray, seg: SegmentTable, ws: WorkspacePrior, gb: GateBatch,
+                out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for g in range(i0, i1):
+        out[g] = gate_beams(ranges[g], laser, d2[g], segs[g], _row_gate_state(gb, g), seg, ws)
+
+
+def gate_rows(laser: LaserRecord, ranges: FloatArray, segs: np.ndarray, d2: FloatArray,
+              seg: SegmentTable, ws: WorkspacePrior, gb: GateBatch, parallel: bool
+              ) -> np.ndarray:
+    """Gate codes (P, B) int8 of every row of ``(P, B)`` scans, each with its row's consensus.
+
+    The gate of :func:`pass_rows` (:func:`~.matching.gate_beams`), on its own: the prediction
+    gates once the rays that several of its rows share and hands the codes to the pass
+    (:attr:`GateBatch.codes`).
+    """
+    out = np.empty(ranges.shape, dtype=np.int8)
+    run_chunks(_gate_chunk, ranges.shape[0], laser, ranges, segs, d2, seg, ws, gb, out,
+               parallel=parallel)
+    return out
+
+
 @njit(cache=True)
 def _pass_row(g: int, laser: LaserRecord, ranges: FloatArray, segs: np.ndarray, d2: FloatArray,
               seg: SegmentTable, ws: WorkspacePrior, lp: LineParams, gb: GateBatch,
@@ -354,12 +389,12 @@ def _pass_row(g: int, laser: LaserRecord, ranges: FloatArray, segs: np.ndarray, 
     B = beta.shape[0]
     K = seg.alpha.shape[0]
     w = gb.prior_w[g]
-    gs = gate_state(gb.cx[g], gb.cy[g], gb.theta[g], gb.shape[g, 0], gb.shape[g, 1],
-                    gb.shape[g, 2], gb.gate_w[g], gb.bearing_bound if gb.directed else -1.0)
     rho = ranges[g]
     d = d2[g]
-    if gb.use_gate:
-        codes = gate_beams(rho, laser, d, segs[g], gs, seg, ws)
+    if gb.codes.shape[0] > 0:  # gated beforehand (gate_rows)
+        codes = gb.codes[g]
+    elif gb.use_gate:
+        codes = gate_beams(rho, laser, d, segs[g], _row_gate_state(gb, g), seg, ws)
     else:  # no gate: every return keeps the segment it was assigned to
         codes = np.empty(B, dtype=np.int8)
         for b in range(B):
@@ -445,8 +480,16 @@ def pass_rows(rows: np.ndarray, laser: LaserRecord, ranges: FloatArray, segs: np
                float(max_unexplained), out, parallel=parallel)
 
 
-def alloc_outputs(P: int, K: int) -> PassOutputs:
-    """Empty :class:`PassOutputs` for P rows and K segments (codes: not seen)."""
+def alloc_outputs(P: int, K: int, fill: bool = True) -> PassOutputs:
+    """:class:`PassOutputs` for P rows and K segments: empty (codes: not seen), or unset.
+
+    ``fill=False`` leaves the values unset, for outputs that a pass writes in full at every row
+    read later (:func:`pass_rows` writes all of a row's fields).
+    """
+    if not fill:
+        return PassOutputs(np.empty((P, K)), np.empty((P, K)), np.empty((P, K)),
+                           np.empty((P, K)), np.empty((P, K), dtype=np.int64),
+                           np.empty((P, K), dtype=np.int64), np.empty(P), np.empty(P))
     return PassOutputs(np.full((P, K), np.nan), np.full((P, K), np.nan),
                        np.full((P, K), np.nan), np.full((P, K), np.nan),
                        np.full((P, K), LINE_NOT_SEEN, dtype=np.int64),

@@ -48,16 +48,35 @@ any order, groups them by ``(x, y, beam phase)`` (phases equal within :data:`BEA
 irregular bearings) or a laser off the rotation axis (a turn moves it) every pose is its own
 group, cast with the sensor's bearings and mount. :func:`predict_uncertainty_grid` is the grid
 form (``xs × ys × thetas``).
+
+Shared rays (beams on a lattice, laser on the rotation axis). With any field of view whose
+beams lie on a lattice ``βᵢ = β₀ + iδ``
+(:attr:`~setfusion.world.laser.LaserSensor.lattice_step`), poses ``(x, y, θ)`` and
+``(x, y, θ + kδ)`` still cast the same world rays, beam i of the second being beam ``i + k`` of
+the first, though they see different windows of them. So the rows of a call are grouped by
+``(x, y, beam phase)`` (:meth:`~setfusion.world.laser.LaserSensor.shared_rays`), each group's
+lattice rays are cast once and every row reads its window. Pass 1's gate is shared too: it
+gates each row with its X̃, the disk of radius R around ``(x, y)`` and the arc ``θ ± w``, and
+a point's gate code depends on θ only through the point's world ray (its placement
+``W = X + ρu(θ + β)``, its radius ``d + ρ·2 sin(w/2)`` and the directed rule's direction),
+while the facing test reads the disk alone; each lattice ray is gated once per group
+(:func:`~setfusion.estimator.core.gate_rows`). Everything after (the scan-consistency count
+over the row's own beams, lines, fusion, later passes gated by each row's consensus) runs per
+row. The numbers are each pose's own up to the rounding of the ray directions
+(``tests/test_shared_rays.py``: codes equal, strips to 1e-9), and a pose's group, offset and
+reference heading do not depend on how the call is chunked, so neither do its numbers.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+from .._numba import kernel_array
 from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from ..errors import ConfigError, ValidationError
 from ..fusion.closed_form import (
@@ -66,7 +85,7 @@ from ..fusion.closed_form import (
 )
 from ..tolerances import BEAM_PHASE_TOL
 from ..validation import check_positive, check_shape
-from ..world.laser import LaserSensor
+from ..world.laser import LaserSensor, RayShare
 from ..world.maps import WorldMap
 from .config import CEstimatorConfig
 from .core import (
@@ -77,12 +96,13 @@ from .core import (
     alloc_outputs,
     clip_to_slabs,
     fuse_strips,
+    gate_rows,
     gating_passes,
     pass_rows,
     workspace_record,
 )
 from .lines import point_error_bound
-from .records import laser_record, line_params, segment_table
+from .records import LaserRecord, laser_record, line_params, segment_table
 
 __all__ = [
     "LINE_ACTIVE",
@@ -236,7 +256,7 @@ class _Location(NamedTuple):
 
 def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
              ) -> tuple[PredictedConstraints, _Location]:
-    """Cast and run the gating passes on each row of ``poses`` (no grouping).
+    """Cast and run the gating passes on each row of ``poses`` (shared rays cast once).
 
     Returns the adopted constraints and their location fusion with X̃ (meaningful only with
     a ``prior``).
@@ -256,18 +276,14 @@ def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
         out.fused_hi[:] = poses[:, 2] + prior_w
     # no prior: no gate, so a second pass would gate the same way
     n_passes = 1 if prior is None else setup.config.lines.gate_passes
-    for s in range(0, P if K else 0, _CHUNK):
-        e = min(P, s + _CHUNK)
-        q = np.ascontiguousarray(poses[s:e])
-        ranges, segs = setup.sensor.ideal_scans(setup.world, q)  # from p ⊕ mount
-        step = _BatchPass(setup, q, np.ascontiguousarray(ranges), np.ascontiguousarray(segs),
-                          prior)
-        gating_passes(e - s, n_passes, step)  # the loop the estimator runs, batched
+    share = None if prior is None or K == 0 else setup.sensor.shared_rays(poses)
+    for rows, step in _pass_steps(setup, poses, prior, share, K):
+        gating_passes(rows.shape[0], n_passes, step)  # the loop the estimator runs, batched
         for o, r in zip(out, step.out, strict=True):
-            o[s:e] = r
+            o[rows] = r
         for o, r in zip(loc, (step.centers, step.shapes, step.status, step.empty, step.reach),
                         strict=True):
-            o[s:e] = r
+            o[rows] = r
     normals = np.broadcast_to(seg.normal[None, :, :], (P, K, 2))
     pc = PredictedConstraints(
         normals=normals, lo=out.lo, hi=out.hi, theta_lo=out.theta_lo, theta_hi=out.theta_hi,
@@ -294,22 +310,29 @@ class _BatchPass:
     """
 
     def __init__(self, setup: _Setup, q: FloatArray, ranges: FloatArray, segs: IntArray,
-                 prior: PriorModel | None) -> None:
+                 prior: PriorModel | None, *, laser: LaserRecord | None = None,
+                 d2: FloatArray | None = None, codes: np.ndarray | None = None) -> None:
         import numba  # local: only to choose the serial kernel for one thread
 
         sensor = setup.sensor
         n = q.shape[0]
         K = setup.seg.alpha.shape[0]
         self.setup = setup
-        self.ranges = np.where(segs >= 0, ranges, math.inf)
+        self.laser = setup.laser if laser is None else laser  # the bearings of ranges' columns
         self.segs = segs
-        self.d2 = point_error_bound(self.ranges, sensor.range_bound, sensor.bearing_bound)  # dᵢ
+        if d2 is None:
+            self.ranges = np.where(segs >= 0, ranges, math.inf)
+            self.d2 = point_error_bound(self.ranges, sensor.range_bound, sensor.bearing_bound)
+        else:  # rows gathered from another pass step's rays: its ranges and dᵢ
+            self.ranges, self.d2 = ranges, d2
+        self.codes0 = np.zeros((0, 0), dtype=np.int8) if codes is None else codes  # pass 1's
         self.parallel = not (numba.get_num_threads() == 1 or n <= 4)
         self.thetas = np.ascontiguousarray(q[:, 2])
         self.eb = float(sensor.bearing_bound)
         self.prior = prior
-        self.out = alloc_outputs(n, K)  # adopted
-        self.tmp = alloc_outputs(n, K)  # pending
+        # adopted (pass 1 writes every row) and pending (a pass writes each row it runs)
+        self.out = alloc_outputs(n, K, fill=False)
+        self.tmp = alloc_outputs(n, K, fill=False)
         R = 1.0 if prior is None else prior.location_radius  # no prior: unused
         w = math.pi if prior is None else prior.theta_halfwidth
         self.prior_w = np.full(n, w)
@@ -334,7 +357,7 @@ class _BatchPass:
             z = np.zeros(n)
             unit = np.tile([1.0, 0.0, 1.0], (n, 1))  # any valid shape: the gate is off
             return GateBatch(z, z, self.thetas, unit, z, self.thetas, self.prior_w, self.eb,
-                             False, False)
+                             False, False, self.codes0[:0])
         if k == 0:  # pass 1 gates with X̃
             c, S, th, w = self.centers, self.shapes, self.thetas, self.prior_w
         else:  # pass k > 1 with the consensus adopted by pass k − 1
@@ -345,7 +368,14 @@ class _BatchPass:
                                                 S[:, 1, 1]], 1))
         return GateBatch(np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
                          np.ascontiguousarray(th), shape3, np.ascontiguousarray(w), self.thetas,
-                         self.prior_w, self.eb, cfg.directed_gate, True)
+                         self.prior_w, self.eb, cfg.directed_gate, True,
+                         self.codes0 if k == 0 else self.codes0[:0])
+
+    def gate_codes(self) -> np.ndarray:
+        """Pass 1's gate codes (P, B) of every row (each gated with its X̃)."""
+        st = self.setup
+        return gate_rows(self.laser, self.ranges, self.segs, self.d2, st.seg, st.ws,
+                         self._gate(0), self.parallel)
 
     def lines(self, rows: np.ndarray, k: int) -> np.ndarray:
         cfg = self.setup.config
@@ -354,7 +384,7 @@ class _BatchPass:
             else float(cfg.max_unexplained)
         st = self.setup
         self.k = k
-        pass_rows(rows, st.laser, self.ranges, self.segs, self.d2, st.seg, st.ws, st.lp,
+        pass_rows(rows, self.laser, self.ranges, self.segs, self.d2, st.seg, st.ws, st.lp,
                   self._gate(k), mu, self.tmp, self.parallel)
         if k == 0:  # a row without a line reports pass 1's codes and the prior arc
             for o, t in zip(self.out, self.tmp, strict=True):
@@ -384,6 +414,46 @@ class _BatchPass:
             shift = np.hypot(*(res.centers[ok] - self.prior_centers[g]).T)  # |ĉ − X|
             self.reach[g] = np.maximum(self.reach[g], shift + a_max)  # ϱ
         return ok
+
+
+def _pass_steps(setup: _Setup, poses: FloatArray, prior: PriorModel | None,
+                share: RayShare | None, K: int) -> Iterator[tuple[IntArray, _BatchPass]]:
+    """The rows of ``poses`` in chunks of about :data:`_CHUNK`, each with its pass step.
+
+    With shared rays (``share``, :meth:`LaserSensor.shared_rays`), chunks of whole groups,
+    each group's rays cast and gated once (:func:`_shared_pass_step`); otherwise consecutive
+    rows, each cast on its own. No map segment (``K = 0``): nothing to cast.
+    """
+    P = poses.shape[0] if K else 0
+    if share is not None and prior is not None:
+        for rows, part in share.chunks(_CHUNK):
+            yield rows, _shared_pass_step(setup, np.ascontiguousarray(poses[rows]), prior, part)
+        return
+    for s in range(0, P, _CHUNK):
+        rows = np.arange(s, min(P, s + _CHUNK))
+        q = np.ascontiguousarray(poses[rows])
+        ranges, segs = setup.sensor.ideal_scans(setup.world, q)  # from p ⊕ mount
+        yield rows, _BatchPass(setup, q, np.ascontiguousarray(ranges),
+                               np.ascontiguousarray(segs), prior)
+
+
+def _shared_pass_step(setup: _Setup, q: FloatArray, prior: PriorModel, share: RayShare
+                      ) -> _BatchPass:
+    """The rows' pass step, their scans and pass-1 gate codes read from the groups' rays.
+
+    Pass 1 gates every row with its X̃, the disk of radius R₀ around ``q[r, :2]`` and the arc
+    ``θ_r ± w``: a consensus shared by the rows of a group (:meth:`LaserSensor.shared_rays`)
+    but for the arc's centre, which only turns the rays, so each ray's code is its group's
+    (module docstring). The groups' rays are cast and gated once, then gathered per row.
+    """
+    sensor = setup.sensor
+    angles = sensor.lattice_angles(share.n)
+    ranges, segs = sensor.ideal_scans(setup.world, share.poses, angles=angles)
+    lattice = LaserRecord(kernel_array(angles + sensor.mount[2]), 0.0, 0.0)  # β̃ = β + m_θ
+    groups = _BatchPass(setup, share.poses, ranges, segs, prior, laser=lattice)
+    codes = groups.gate_codes()
+    ranges, segs, d2, codes = share.gather(groups.ranges, groups.segs, groups.d2, codes)
+    return _BatchPass(setup, q, ranges, segs, prior, d2=d2, codes=codes)
 
 
 def _as_poses(poses: ArrayLike) -> FloatArray:

@@ -27,14 +27,16 @@ never given a fake value.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from .._typing import ArrayLike, BoolArray, FloatArray, IntArray
 from ..errors import ShapeError, ValidationError
+from ..tolerances import BEAM_PHASE_TOL
 from ..validation import as_float_array, check_finite_scalar, check_shape
 from .odometry import compose_pose
 from .raycast import beam_table, cast_scan, scan_one
@@ -42,7 +44,7 @@ from .raycast import beam_table, cast_scan, scan_one
 if TYPE_CHECKING:
     from .maps import WorldMap
 
-__all__ = ["LaserSensor", "Scan", "paper_sensor"]
+__all__ = ["LaserSensor", "RayShare", "Scan", "paper_sensor"]
 
 _TWO_PI = 2.0 * math.pi
 _NO_MOUNT = (0.0, 0.0, 0.0)
@@ -220,6 +222,47 @@ class Scan:
         return np.stack([mx + r * np.cos(b + mt), my + r * np.sin(b + mt)], axis=1)
 
 
+class RayShare(NamedTuple):
+    """Poses grouped by the world rays they cast (:meth:`LaserSensor.shared_rays`).
+
+    Pose r is group ``group[r]``'s reference pose (``poses``, (G, 3)) turned by ``offset[r]``
+    lattice steps, so its beam i is the group's lattice ray ``offset[r] + i``
+    (:meth:`LaserSensor.lattice_angles`). ``n`` lattice rays are cast per group, ``n_beams``
+    per pose.
+    """
+
+    group: IntArray
+    offset: IntArray
+    poses: FloatArray
+    n: int
+    n_beams: int
+
+    def chunks(self, max_rows: int) -> Iterator[tuple[IntArray, RayShare]]:
+        """The poses in chunks of whole groups (about ``max_rows`` each, at least one group).
+
+        Yields the chunk's pose indices (grouped, ascending within a group) and its own
+        :class:`RayShare` (groups renumbered). A pose's group, offset and reference never
+        depend on the chunking, so neither do the rays it reads.
+        """
+        order = np.argsort(self.group, kind="stable")
+        counts = np.bincount(self.group, minlength=self.poses.shape[0])
+        ends = np.cumsum(counts)
+        g0 = 0
+        while g0 < counts.shape[0]:
+            start = ends[g0] - counts[g0]
+            g1 = max(g0 + 1, int(np.searchsorted(ends, start + max_rows, side="right")))
+            rows = order[start:ends[g1 - 1]]
+            offset = self.offset[rows]
+            yield rows, RayShare(self.group[rows] - g0, offset, self.poses[g0:g1],
+                                 int(offset.max()) + self.n_beams, self.n_beams)
+            g0 = g1
+
+    def gather(self, *per_group: np.ndarray) -> list[np.ndarray]:
+        """The (P, n_beams) per-pose arrays of (G, n) per-group ones (each pose's window)."""
+        cols = (self.group * self.n + self.offset)[:, None] + np.arange(self.n_beams)[None, :]
+        return [np.take(a.reshape(-1), cols) for a in per_group]
+
+
 @dataclass(frozen=True)
 class LaserSensor:
     """A planar laser range finder with bounded range and bearing errors.
@@ -373,6 +416,75 @@ class LaserSensor:
         return self.fov / (self.n_beams - 1) if self.n_beams > 1 else 0.0
 
     @property
+    def lattice_step(self) -> float | None:
+        """δ if the beams lie on a lattice ``βᵢ = β₀ + iδ``, else None.
+
+        The generated layouts (a full circle, or ``fov`` spread over ``n_beams ≥ 2``) are
+        uniform by construction; explicit bearings count when their spacings agree with their
+        mean within 1e-9 of it. A lattice is what lets poses at one position whose headings
+        differ by multiples of δ share their world rays (:meth:`shared_rays`).
+        """
+        if self.n_beams < 2:
+            return None
+        step = self.beam_step
+        if self.bearings is not None:
+            gaps = np.diff(self.beam_angles)
+            if not (step > 0.0 and float(np.max(np.abs(gaps - step))) <= _UNIFORM_RTOL * step):
+                return None
+        return step
+
+    def shared_rays(self, poses: FloatArray) -> RayShare | None:
+        """Group robot poses by the world rays they cast, or None if that saves little.
+
+        With the beams on a lattice ``βᵢ = β₀ + iδ`` (:attr:`lattice_step`) and the laser on
+        the rotation axis (mount ``x = y = 0``), poses ``(x, y, θ)`` and ``(x, y, θ + kδ)``
+        cast the same world rays, the second's beam i being the first's beam ``i + k``. Poses
+        are grouped by exact position and beam phase ``(θ mod δ)/δ`` (within
+        :data:`~setfusion.tolerances.BEAM_PHASE_TOL`); a group's reference is its smallest
+        heading. None when there is no lattice, the laser is off the axis, a group's headings
+        span more than a turn, or the groups would cast at least half as many rays as the
+        poses' beams.
+        """
+        q = check_shape(poses, (None, 3), "poses")
+        step = self.lattice_step
+        P, B = q.shape[0], self.n_beams
+        if step is None or self.mount[0] != 0.0 or self.mount[1] != 0.0 or P < 2:
+            return None
+        ph = np.mod(q[:, 2], step) / step  # beam phase in [0, 1)
+        ph_key = np.round(ph / BEAM_PHASE_TOL)
+        ph_key[ph_key >= round(1.0 / BEAM_PHASE_TOL)] = 0.0  # a phase of 1 is a phase of 0
+        keys = np.column_stack([q[:, :2], ph_key])
+        _, first, inv = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        inv = inv.reshape(-1).astype(np.int64)
+        ref = np.full(first.shape[0], np.inf)
+        np.minimum.at(ref, inv, q[:, 2])  # a group's smallest heading
+        offset = np.rint((q[:, 2] - ref[inv]) / step).astype(np.int64)
+        n = int(offset.max()) + B
+        if n - B > _TWO_PI / step + 1.0 or 2 * first.shape[0] * n >= P * B:
+            return None
+        return RayShare(inv, offset, np.column_stack([q[first, :2], ref]), n, B)
+
+    def lattice_angles(self, n: int) -> FloatArray:
+        """The first ``n`` bearings of the beams' lattice ``β₀ + jδ`` (:attr:`lattice_step`).
+
+        For ``j < n_beams`` these are :attr:`beam_angles` (the same expression, bit for bit,
+        for the generated layouts); further ones continue the lattice past the last beam (they
+        may wrap past 2π: a direction is a direction).
+        """
+        step = self.lattice_step
+        if step is None:
+            raise ValidationError("lattice_angles: the sensor's beams are not uniformly "
+                                  "spaced (lattice_step is None)")
+        if n < self.n_beams:
+            raise ValidationError(f"n: expected at least n_beams = {self.n_beams}, found {n}")
+        j = np.arange(n)
+        if self.bearings is not None:
+            return self.beam_angles[0] + step * j
+        if self.fov >= _TWO_PI:
+            return -math.pi + _TWO_PI * j / self.n_beams  # β_j = −π + 2πj/B
+        return -0.5 * self.fov + self.fov * j / (self.n_beams - 1)  # −fov/2 + j·fov/(B − 1)
+
+    @property
     def range_bound(self) -> float:
         """Declared bound on the total range error: ``range_error + |range_bias|``."""
         return self.range_error + abs(self.range_bias)
@@ -426,7 +538,7 @@ class LaserSensor:
                                 self.min_range, self.max_range)
 
     def ideal_scans(self, world: WorldMap, poses: ArrayLike, *,
-                    beams: IntArray | slice | None = None,
+                    beams: IntArray | slice | None = None, angles: FloatArray | None = None,
                     parallel: bool | None = None) -> tuple[FloatArray, IntArray]:
         """Error-free scans from many poses.
 
@@ -438,6 +550,9 @@ class LaserSensor:
             Robot poses ``(x, y, θ)`` in free space (the laser scans from ``p ⊕ mount``).
         beams : array of int or slice, optional
             The beams to cast (indices into :attr:`beam_angles`); default all.
+        angles : ndarray, shape (B,), optional
+            Bearings to cast instead of the beams (relative to the laser's heading, for
+            example :meth:`lattice_angles`); not with ``beams``.
         parallel : bool or None
             Kernel choice of :func:`~setfusion.world.raycast.cast_scan` (None: automatic).
 
@@ -449,7 +564,12 @@ class LaserSensor:
             Index into ``world.segments``, ``-1`` where no return.
         """
         q = self.laser_poses(check_shape(poses, (None, 3), "poses"))
-        angles = self.beam_angles if beams is None else self.beam_angles[beams]
+        if angles is not None:
+            if beams is not None:
+                raise ValidationError("ideal_scans: give beams or angles, not both")
+            angles = check_shape(np.asarray(angles, dtype=np.float64), (None,), "angles")
+        else:
+            angles = self.beam_angles if beams is None else self.beam_angles[beams]
         r, s = cast_scan(world, q, angles, self.max_range, parallel=parallel)
         self._drop_short(r, s)
         return r, s
