@@ -25,7 +25,6 @@ import numpy as np
 
 from planning.cache import FieldCache
 from planning.certify import CertifyConfig, certify_leg
-from planning.field import default_prior
 from planning.suf import GridSpec, PlannerConfig, default_odometry_bounds, plan_paper_paths
 from setfusion.estimator.state import Consensus
 from setfusion.world.laser import paper_sensor
@@ -83,7 +82,7 @@ def bench_certified_planning(world: Any, sensor: Any, cfg: PlannerConfig,
                              clearance=suf.clearance)
     s, g = world.configuration("s"), world.configuration("g")
     bounds = default_odometry_bounds()
-    pred = predicted_sets(world, sensor, cfg.prior if cfg.prior is not None else default_prior())
+    pred = predicted_sets(world, sensor)
     ccfg = CertifiedPlannerConfig(initial_radius=1.0, initial_halfwidth=0.02)
     plan_certified(world, suf, graph, s, g, checker, pred, bounds, lam=cfg.lam_suf,
                    config=cfg, plan_checker=pc, certified=ccfg)  # warm-up (numba)

@@ -226,7 +226,7 @@ def _certify_planned(config: ExperimentConfig, world: WorldMap, sensor: LaserSen
 
     bounds = declared_bounds(config)
     init = config.localization.initial
-    pred = predicted_sets(world, sensor, cfg.prior, estimator=cestimator_config(config, bounds))
+    pred = predicted_sets(world, sensor, estimator=cestimator_config(config, bounds))
     ccfg = CertifiedPlannerConfig(initial_radius=init.position_radius,
                                   initial_halfwidth=init.heading_halfwidth,
                                   certify=CertifyConfig(step=config.monitor.step))
@@ -239,31 +239,33 @@ def certify_user_waypoints(config: ExperimentConfig, world: WorldMap,
     """Certify each leg of the config's ``path.waypoints`` as given, under the predicted sets.
 
     The set at the first waypoint is the configured initial set; at every later one, the
-    estimator's predicted fused set there (:func:`planning.certified.predicted_sets`). Legs are
-    not repaired (``max_repairs = 0``): the user's waypoints are the user's.
+    set the estimator is predicted to hold there, from the set maintained over the leg that
+    arrives (:func:`planning.certified.predicted_sets`). Legs are
+    not repaired (``max_repairs = 0``): the user's waypoints are the user's. Both ways are
+    certified, as the tracker follows them there and back
+    (:func:`planning.certified.certify_round_trip`).
 
     Returns
     -------
     planning.certified.CertifiedPath
         Waypoints, one certificate per leg, and the first uncertified leg in ``reason``.
     """
-    from planning.certified import CertifiedPlannerConfig, certify_waypoints, predicted_sets
+    from planning.certified import CertifiedPlannerConfig, certify_round_trip, predicted_sets
     from planning.certify import CertifyConfig
     from planning.graph import WorldCollisionChecker
 
     bounds = declared_bounds(config)
     init = config.localization.initial
-    pred = predicted_sets(world, sensor, planner_config(config).prior,
-                          estimator=cestimator_config(config, bounds))
+    pred = predicted_sets(world, sensor, estimator=cestimator_config(config, bounds))
     ccfg = CertifiedPlannerConfig(initial_radius=init.position_radius,
                                   initial_halfwidth=init.heading_halfwidth, max_repairs=0,
                                   certify=CertifyConfig(step=config.monitor.step))
     given = [list(w) for w in config.path.waypoints or []]
     heading = math.radians(given[0][2]) if given and len(given[0]) > 2 else None
     wp = np.array([w[:2] for w in given], dtype=float)
-    return certify_waypoints(world, wp, pred, bounds, config.robot.radius,
-                             WorldCollisionChecker(world, config.robot.radius),
-                             start_heading=heading, config=ccfg)
+    return certify_round_trip(world, wp, pred, bounds, config.robot.radius,
+                              WorldCollisionChecker(world, config.robot.radius),
+                              start_heading=heading, config=ccfg)
 
 
 def plan_config_path(

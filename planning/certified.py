@@ -1,30 +1,50 @@
 """The certified planner: SUF paths whose every leg certifies under the predicted sets.
 
 A planned path is followed as straight legs between waypoints (:mod:`planning.waypoints`);
-at each waypoint the robot localizes. At planning time the set it will hold there is the
-*predicted* fused set (:func:`setfusion.estimator.prediction.predict_uncertainty` with the
-estimator's own :class:`~setfusion.estimator.cestimator.CEstimatorConfig`, on the ideal scan):
-its largest semi-axis ``a`` and heading half-width ``w``. The planner takes as the set at a
-waypoint ``q`` the disk of radius ``a`` around ``q`` × ``[θ − w, θ + w]`` (it contains the
-predicted ellipse centred at ``q``; the configured initial set at the start), and certifies
-the leg to the next waypoint from it with :func:`planning.certify.certify_leg` (swept set,
-robot disk, guaranteed clearance). A leg that does not certify is repaired, a bounded number
-of times:
+at each waypoint the robot localizes. At planning time the sets it will hold are *predicted*
+along the path, leg after leg, as the tracker will compute them (:func:`predicted_sets`):
+
+* at the start, the configured initial set;
+* leg i is certified from the set held at waypoint i with :func:`planning.certify.certify_leg`
+  (swept set, robot disk, guaranteed clearance), which also gives the set maintained on
+  arrival at waypoint i + 1 (the odometry's growth over the leg);
+* the set held at waypoint i + 1 is one cycle of the C-estimator, with its own configuration,
+  on the ideal scan from the waypoint, from that arriving set: the fused set, or the arriving
+  set itself where the scan fuses nothing.
+
+So a waypoint whose scan fuses nothing hands its growth on to the next leg, and a waypoint
+reached with a large set is gated with it. (A fixed prior at every waypoint, such as the SUF
+field's disk, would miss both: on depot it predicted 3 in at three waypoints in a row where the
+robot's sets grew to 7 × 19 in.) A leg that does not certify is repaired, a bounded number of
+times:
 
 1. *split*: a waypoint is inserted at the point of the path halfway (in arc length) between
-   the leg's ends — the two shorter legs follow the path's corridor more closely and sweep
-   less drift;
+   the ends of a leg — the two shorter legs follow the path's corridor more closely, sweep
+   less drift, and give one more scan. The leg split is, in this order: the longest of the
+   legs since the last waypoint where localizing reduced the set (its growth comes from
+   those legs: a waypoint between gives a scan before the set grew), else the leg arriving
+   at the failing leg's start when the failing leg's first sub-step already fails (the set
+   held there is too large for any part of it), else the failing leg itself. The sets from
+   the split on are predicted again;
 2. *shift*: when the leg is already shorter than ``2 · min_leg``, its end waypoint is moved
    away from the nearest point of the forbidden region (by ``shift_step``, up to
    ``max_shift``), kept only if the robot's disk there is free.
 
-Among the candidate paths — the SUF path of :func:`planning.suf.plan_path` (refined when the
-refinement was accepted) and the graph path — the planner returns the certified one of least
-objective ``J = length + λ ∫ f ds`` of its waypoint polyline
-(:func:`planning.graph.path_objective`).
-When none certifies it returns the best uncertified candidate, ``certified = False`` and the
-reason (which leg, its clearance). The margin of such a path is a certified clearance, not a
-radius offset.
+Every candidate is certified as the tracker follows it, to the goal and back
+(:func:`certify_round_trip`): each way from the sets the other way left there. Among the
+candidate paths — the SUF path of :func:`planning.suf.plan_path` (refined when the refinement
+was accepted) and the graph path — the planner returns the certified one of least objective
+``J = length + λ ∫ f ds`` of its waypoint polyline (:func:`planning.graph.path_objective`).
+When none certifies and the field has *blind* cells (no heading there fuses a constraint), the
+path is planned once more with the *weak* cells (those whose predicted set is nowhere smaller
+than the prior along its longest axis, blind ones included) made expensive
+(:data:`BLIND_COST_FACTOR`, :func:`avoiding_weak_cells`), and its candidates certified the same way:
+the field's fixed prior values a weak cell like a poor fix, but a path through several of them
+grows its set leg after leg. When none certifies then either, it returns the best uncertified
+candidate (one whose way there certifies first, then the largest clearance),
+``certified = False`` and the reason (which leg, its clearance). The margin of such
+a path is a certified clearance, not a radius offset. The repairs are a bounded search, not a
+completeness result: a certified path may exist that they do not find.
 
 Notes
 -----
@@ -37,7 +57,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
@@ -55,7 +75,6 @@ from .graph import CollisionChecker, path_objective
 
 if TYPE_CHECKING:
     from setfusion.estimator.cestimator import CEstimatorConfig
-    from setfusion.estimator.prediction import PriorModel
     from setfusion.world.laser import LaserSensor
     from setfusion.world.maps import WorldMap
     from setfusion.world.odometry import OdometryErrorBounds
@@ -65,8 +84,11 @@ if TYPE_CHECKING:
     from .suf import PlannedPath, PlannerConfig
 
 __all__ = [
+    "BLIND_COST_FACTOR",
     "CertifiedPath",
     "CertifiedPlannerConfig",
+    "avoiding_weak_cells",
+    "certify_round_trip",
     "certify_waypoints",
     "plan_certified",
     "predicted_sets",
@@ -137,6 +159,8 @@ class CertifiedPath:
         The candidate it came from (``"refined"`` or ``"graph"``).
     seconds : float
         Wall time.
+    held : Consensus or None
+        The set predicted at the last waypoint (after the way back too, for a round trip).
     """
 
     waypoints: FloatArray
@@ -149,6 +173,7 @@ class CertifiedPath:
     field_integral: float = math.nan
     source: str = ""
     seconds: float = 0.0
+    held: Consensus | None = None
 
     @property
     def min_clearance(self) -> float:
@@ -177,35 +202,36 @@ def _headings(xy: FloatArray, start_heading: float | None) -> FloatArray:
     return th
 
 
-Predictor = Callable[[FloatArray], list[Consensus]]
-"""Poses (m, 3) → the predicted set at each (a :class:`Consensus` each)."""
+Predictor = Callable[[FloatArray, Sequence[Consensus]], list[Consensus]]
+"""Poses (m, 3) and the sets held on arriving there → the sets held after localizing there."""
 
 
 def predicted_sets(
     world: WorldMap,
     sensor: LaserSensor,
-    prior: PriorModel,
     *,
     estimator: CEstimatorConfig | None = None,
 ) -> Predictor:
-    """The predictor of the sets held after localizing at given poses.
+    """The predictor of the sets held after localizing at given poses, from the arriving sets.
 
-    The disk of the predicted fused ellipse's largest semi-axis around each pose, × the
-    predicted heading arc (:func:`~setfusion.estimator.prediction.predict_uncertainty`); the
-    prior's disk and arc where the prediction is tangent or empty (status ≥ 2).
+    At each pose ``q`` the C-estimator (:class:`~setfusion.estimator.cestimator.CEstimator`
+    with ``estimator``) runs one cycle on the ideal scan from ``q``, from the set held on
+    arrival (the maintained set of the leg that ends there, :func:`certify_waypoints`): the
+    result is the fused set, or the arriving set itself where nothing fuses. So a waypoint
+    whose scan fuses nothing passes its growth on to the next leg, and a waypoint reached with
+    a large set is gated with it, as at run time.
     """
-    from setfusion.estimator.prediction import predict_uncertainty
+    from setfusion.estimator.cestimator import CEstimator
 
-    def predict(poses: FloatArray) -> list[Consensus]:
+    est = CEstimator(world, sensor, estimator)
+
+    def predict(poses: FloatArray, arriving: Sequence[Consensus]) -> list[Consensus]:
         q = check_shape(poses, (None, 3), "poses")
-        pu = predict_uncertainty(world, sensor, q, prior, config=estimator)
-        out = []
-        for i in range(q.shape[0]):
-            bad = int(pu.status[i]) >= 2 or not pu.max_semi_axis[i] > 0.0
-            r = prior.location_radius if bad else float(pu.max_semi_axis[i])
-            w = prior.theta_halfwidth if bad else float(pu.theta_halfwidth[i])
-            out.append(Consensus.around(q[i], r, max(w, 0.0)))
-        return out
+        if len(arriving) != q.shape[0]:
+            raise ValidationError(f"arriving: expected {q.shape[0]} sets (one per pose), found "
+                                  f"{len(arriving)}")
+        return [est.estimate(x, sensor.ideal_scan(world, p)).consensus
+                for p, x in zip(q, arriving, strict=True)]
 
     return predict
 
@@ -241,6 +267,7 @@ def certify_waypoints(
     path: ArrayLike | None = None,
     start_heading: float | None = None,
     config: CertifiedPlannerConfig | None = None,
+    start_set: Consensus | None = None,
 ) -> CertifiedPath:
     """Certify every leg of a waypoint sequence, repairing the legs that do not certify.
 
@@ -251,7 +278,8 @@ def certify_waypoints(
     waypoints : array_like, shape (k, 2) or (k, 3)
         Start, intermediate waypoints, goal (only x, y are used).
     predictor : callable
-        Poses (m, 3) → the set held there after localizing (:func:`predicted_sets`).
+        Poses (m, 3) and the sets held on arriving there → the sets held after localizing
+        there (:func:`predicted_sets`).
     bounds : OdometryErrorBounds
         Declared odometry bounds.
     radius : float
@@ -264,11 +292,14 @@ def certify_waypoints(
         The start's heading (rad).
     config : CertifiedPlannerConfig, optional
         Parameters.
+    start_set : Consensus, optional
+        The set held at the first waypoint (default: the configured initial set around it).
 
     Returns
     -------
     CertifiedPath
-        Its ``objective`` fields are left NaN (:func:`plan_certified` fills them).
+        Its ``objective`` fields are left NaN (:func:`plan_certified` fills them); ``held``
+        is the set predicted at the last waypoint.
     """
     t0 = time.perf_counter()
     cfg = CertifiedPlannerConfig() if config is None else config
@@ -279,41 +310,63 @@ def certify_waypoints(
     line = np.asarray(xy if path is None else path, dtype=np.float64)
     cum = _arclength(line)
     region = ForbiddenRegion.of(world)
-    cache: dict[tuple[float, ...], Consensus] = {}
-
-    def set_at(i: int, th: FloatArray) -> Consensus:
-        q = np.array([xy[i][0], xy[i][1], th[i]])
-        if i == 0:
-            return Consensus.around(q, cfg.initial_radius, cfg.initial_halfwidth)
-        key = tuple(np.round(q, 9))
-        if key not in cache:
-            cache[key] = predictor(q[None, :])[0]
-        return cache[key]
-
+    start = wp[0, :2]
+    first = np.array([start[0], start[1], _headings(wp[:, :2], start_heading)[0]])
+    held = [Consensus.around(first, cfg.initial_radius, cfg.initial_halfwidth)
+            if start_set is None else start_set]  # the set held at waypoint i
+    reduced = [True]  # whether localizing at waypoint i made its arriving set smaller
     repairs = 0
     i = 0
     certs: list[LegCertificate] = []
+
+    def back_to(j: int) -> None:  # waypoints from j + 1 on changed: their sets and legs too
+        del held[j + 1:]
+        del reduced[j + 1:]
+        del certs[j:]
+
+    def accept(cert: LegCertificate) -> None:  # leg i as it is, and the set held at i + 1
+        assert cert.end is not None
+        certs.append(cert)
+        q = np.array([xy[i + 1][0], xy[i + 1][1], cert.end.pose[2]])
+        held.append(predictor(q[None, :], [cert.end])[0])
+        reduced.append(held[-1].location.area < cert.end.location.area)
+
+    def long_leg(k: int) -> bool:
+        return float(np.linalg.norm(xy[k + 1] - xy[k])) >= 2.0 * cfg.min_leg
+
+    def leg_to_split(cert: LegCertificate) -> int | None:
+        """The leg whose split may let leg i certify (module docstring), or None."""
+        last = max(j for j in range(i + 1) if reduced[j])  # last waypoint that localized
+        blind = [k for k in range(last, i) if long_leg(k)]  # legs arriving where nothing fused
+        if blind:
+            return max(blind, key=lambda k: float(np.linalg.norm(xy[k + 1] - xy[k])))
+        if i > 0 and cert.clearances[0] < 0.0 and long_leg(i - 1):
+            return i - 1  # the set held at i fails at once: localize before it grew
+        return i if long_leg(i) else None
+
     while i < len(xy) - 1:
-        th = _headings(np.asarray(xy), start_heading)
-        cert = certify_leg(world, set_at(i, th), xy[i + 1], bounds, radius,
-                           config=cfg.certify)
+        cert = certify_leg(world, held[i], xy[i + 1], bounds, radius, config=cfg.certify,
+                           end_set=True)
         if cert.certified or repairs >= cfg.max_repairs:
-            certs.append(cert)
+            accept(cert)
             i += 1
             continue
-        a, b = xy[i], xy[i + 1]
-        if float(np.linalg.norm(b - a)) >= 2.0 * cfg.min_leg:  # split at the path's midpoint
+        k = leg_to_split(cert)
+        if k is not None:  # split leg k at the path's midpoint
+            a, b = xy[k], xy[k + 1]
             sa, sb = _project(line, cum, a), _project(line, cum, b)
             mid = _point_at(line, cum, 0.5 * (sa + sb)) if sb > sa else 0.5 * (a + b)
             if min(np.linalg.norm(mid - a), np.linalg.norm(mid - b)) < 0.25 * cfg.min_leg:
                 mid = 0.5 * (a + b)
-            xy.insert(i + 1, mid)
+            xy.insert(k + 1, mid)
             repairs += 1
+            back_to(k)
+            i = k
             continue
         # shift the far end (not the goal: then the near end) away from the forbidden region
         j = i + 1 if i + 1 < len(xy) - 1 else i
         if j == 0:
-            certs.append(cert)
+            accept(cert)
             i += 1
             continue
         p = shapely.Point(xy[j])
@@ -331,11 +384,11 @@ def certify_waypoints(
                     break
         repairs += 1
         if not moved:
-            certs.append(cert)
+            accept(cert)
             i += 1
-        elif j < i + 1:  # the near end moved: certify its incoming leg again
-            certs.pop()
-            i -= 1
+        else:  # waypoint j moved: its set and the legs from j − 1 on again
+            back_to(j - 1)
+            i = j - 1
     bad = [k for k, c in enumerate(certs) if not c.certified]
     reason = "" if not bad else (
         f"leg {bad[0] + 1} (of {len(certs)}, to waypoint {bad[0] + 2}) does not certify under "
@@ -344,7 +397,106 @@ def certify_waypoints(
     pts = np.asarray(xy)
     out = np.column_stack([pts, _headings(pts, start_heading)])
     return CertifiedPath(waypoints=out, certificates=tuple(certs), certified=not bad,
-                         reason=reason, repairs=repairs, seconds=time.perf_counter() - t0)
+                         reason=reason, repairs=repairs, seconds=time.perf_counter() - t0,
+                         held=held[-1])
+
+
+def _uncertified_rank(cp: CertifiedPath) -> tuple[bool, float]:
+    """Order of uncertified candidates: the way there certified first, then the clearance."""
+    there = all(c.certified for c in cp.certificates)
+    return (not there, -cp.min_clearance)
+
+
+ROUND_TRIPS = 3
+"""At most this many passes there and back in :func:`certify_round_trip`."""
+
+
+def certify_round_trip(
+    world: WorldMap,
+    waypoints: ArrayLike,
+    predictor: Predictor,
+    bounds: OdometryErrorBounds,
+    radius: float,
+    checker: CollisionChecker,
+    *,
+    path: ArrayLike | None = None,
+    start_heading: float | None = None,
+    config: CertifiedPlannerConfig | None = None,
+) -> CertifiedPath:
+    """Certify the legs of a waypoint sequence there and back, as the tracker follows it.
+
+    The tracker drives the waypoints to the goal and back, so each leg is certified in both
+    directions: there (:func:`certify_waypoints`, from the initial set), then back from the
+    set predicted at the goal, and there again while the way back inserted or moved waypoints
+    (at most :data:`ROUND_TRIPS` round trips). The final waypoints
+    are then certified both ways without repairs. Each pass has its own budget of
+    ``max_repairs``. Returns the way there's certificates,
+    ``certified`` only when both ways certify, and the first failing leg of either way in
+    ``reason``.
+    """
+    cfg = CertifiedPlannerConfig() if config is None else config
+    line = None if path is None else np.asarray(path, dtype=np.float64)
+    rev = None if line is None else line[::-1]
+    spent = 0
+
+    def there(wp: FloatArray, repairs: int) -> CertifiedPath:
+        return certify_waypoints(world, wp, predictor, bounds, radius, checker, path=line,
+                                 start_heading=start_heading,
+                                 config=replace(cfg, max_repairs=repairs))
+
+    def back(cp: CertifiedPath, repairs: int) -> CertifiedPath:
+        return certify_waypoints(world, cp.waypoints[::-1, :2], predictor, bounds, radius,
+                                 checker, path=rev, config=replace(cfg, max_repairs=repairs),
+                                 start_set=cp.held)
+
+    wp = np.asarray(waypoints, dtype=np.float64)[:, :2]
+    for _ in range(ROUND_TRIPS):  # repair each way, from the sets the other way left
+        go = there(wp, cfg.max_repairs)
+        spent += go.repairs
+        ret = back(go, cfg.max_repairs)
+        spent += ret.repairs
+        wp = ret.waypoints[::-1, :2]
+        if ret.repairs == 0:
+            break
+    go = there(wp, 0)  # the final waypoints, both ways, as they are
+    ret = back(go, 0)
+    ok = go.certified and ret.certified
+    reason = go.reason if not go.certified else (
+        "" if ret.certified else "on the way back: " + ret.reason)
+    return CertifiedPath(waypoints=go.waypoints, certificates=go.certificates,
+                         certified=ok, reason=reason, repairs=spent,
+                         seconds=go.seconds + ret.seconds, held=ret.held)
+
+
+BLIND_COST_FACTOR = 10.0
+"""A weak cell's field value when planning around them (:func:`avoiding_weak_cells`): this many
+times the field's largest value elsewhere. A choice, not a calibration: large enough that the
+search pays for a detour rather than cross a few such cells, finite so that a goal reached only
+through them is still planned."""
+
+
+def avoiding_weak_cells(suf: SufField) -> SufField | None:
+    """The field with its weak cells made expensive, or None if it has no blind cell.
+
+    A cell is *blind* when no heading there fuses a constraint (``n_constraints == 0`` at every
+    θ): its predicted set is the field's prior disk, of radius ``R₀``. A cell is *weak* when
+    at no heading its predicted set's largest semi-axis is below ``R₀`` (blind cells, and cells
+    whose constraints are all parallel: the set is not reduced along the wall). A path through
+    several of them grows its set leg after leg along that direction, which the field's fixed
+    prior does not show.
+    """
+    free = suf.free
+    blind = free & np.all(suf.n_constraints <= 0, axis=-1)
+    if not blind.any():
+        return None
+    r0 = float(np.median(np.nanmin(suf.max_semi_axis[blind], axis=-1)))  # the prior's radius
+    weak = free & (np.nanmin(np.where(free[:, :, None], suf.max_semi_axis, np.inf), axis=-1)
+                   >= r0 * (1.0 - 1e-9))
+    if weak.sum() == free.sum():
+        return None
+    top = float(np.nanmax(suf.values[free & ~weak]))
+    values = np.where(weak[:, :, None], BLIND_COST_FACTOR * max(top, 1e-12), suf.values)
+    return replace(suf, values=values)
 
 
 def plan_certified(
@@ -362,6 +514,7 @@ def plan_certified(
     plan_checker: CollisionChecker | None = None,
     certified: CertifiedPlannerConfig | None = None,
     planned: PlannedPath | None = None,
+    _avoiding: bool = False,
 ) -> tuple[CertifiedPath, PlannedPath]:
     """Plan a SUF path whose legs certify under the predicted sets (module docstring).
 
@@ -417,26 +570,35 @@ def plan_certified(
         cands.append(("graph", pp.graph.points, gw.waypoints))
     results = []
     for source, line, wps in cands:
-        cp = certify_waypoints(world, wps, predictor, bounds, radius,
-                               checker, path=line, start_heading=heading, config=certified)
+        cp = certify_round_trip(world, wps, predictor, bounds, radius, checker, path=line,
+                                start_heading=heading, config=certified)
         J, L, integ = path_objective(cp.waypoints[:, :2], f2, lam)
         results.append(CertifiedPath(cp.waypoints, cp.certificates, cp.certified, cp.reason,
-                                     cp.repairs, J, L, integ, source, cp.seconds))
+                                     cp.repairs, J, L, integ, source, cp.seconds, cp.held))
     ref = pp.refinement
     refined = results[0] if gw is not None else None
-    if refined is not None and not refined.certified:  # an uncertified refinement is not kept
-        results = results[1:]
+    if refined is not None and not refined.certified and any(r.certified for r in results[1:]):
+        results = results[1:]  # an uncertified refinement is not kept over a certified path
     ok = [r for r in results if r.certified]
     pool = ok if ok else results
-    best = min(pool, key=lambda r: (r.objective if ok else -r.min_clearance))
+    best = min(pool, key=lambda r: r.objective) if ok else min(pool, key=_uncertified_rank)
+    if not ok and not _avoiding:
+        avoid = avoiding_weak_cells(suf)
+        if avoid is not None:  # plan again around the configurations that localize nothing
+            again, pp_again = plan_certified(
+                world, avoid, graph, start, goal, checker, predictor, bounds, lam=lam,
+                config=config, plan_checker=plan_checker, certified=certified,
+                _avoiding=True)
+            if again.certified or _uncertified_rank(again) < _uncertified_rank(best):
+                return replace(again, source=again.source + ", avoiding weak cells"), pp_again
     if not ok:
-        best = CertifiedPath(best.waypoints, best.certificates, False,
-                             "no certified path: " + best.reason, best.repairs, best.objective,
-                             best.length, best.field_integral, best.source, best.seconds)
+        best = replace(best, reason="no certified path: " + best.reason)
     if ref is not None and refined is not None and gw is not None:
         if best.source == "refined":  # the refinement counts only if its legs certify
-            pp = replace(pp, refinement=replace(ref, certified=True,
-                                                reason=ref.reason + "; waypoint legs certified"))
+            pp = replace(pp, refinement=replace(
+                ref, certified=bool(best.certified),
+                reason=ref.reason + ("; waypoint legs certified" if best.certified
+                                     else "; no candidate's legs certify")))
         else:
             other = results[-1]
             why = (f"refined waypoints do not certify ({refined.reason})"

@@ -38,7 +38,7 @@ CUT = np.array([[20.0, 50.0], [100.0, 85.0], [180.0, 50.0]])
 
 
 def _constant(radius: float, halfwidth: float = 0.02):
-    def predict(poses: np.ndarray) -> list[Consensus]:
+    def predict(poses: np.ndarray, arriving) -> list[Consensus]:  # a fixed set, whatever arrives
         return [Consensus.around(q, radius, halfwidth) for q in poses]
     return predict
 
@@ -121,3 +121,106 @@ def test_test5_plans_a_certified_path_and_records_its_certificates_and_refinemen
     ref = info["refinement"]
     assert {"status", "accepted", "graph_objective", "refined_objective", "reason"} <= set(ref)
     assert isinstance(ref["accepted"], bool) and ref["reason"]
+
+
+# ----------------------------------------------------------------------------- the held sets
+def _near(p, pts) -> bool:
+    return any(np.allclose(p[:2], q[:2], atol=1e-9) for q in pts)
+
+
+def test_held_sets_chain_leg_to_leg_and_nothing_fused_hands_the_growth_on():
+    """With a laser that sees nothing, each set held is the maintained set that arrived."""
+    from planning.certified import predicted_sets
+    from setfusion.world.laser import LaserSensor
+
+    blind = LaserSensor(n_beams=36, max_range=2.0, range_error=0.5, bearing_error=0.004)
+    wp = np.array([[20.0, 20.0], [60.0, 20.0], [60.0, 12.0], [20.0, 12.0]])  # far from the box
+    cp = certify_waypoints(WORLD, wp, predicted_sets(WORLD, blind), BOUNDS, RADIUS, CHECKER,
+                           config=CertifiedPlannerConfig(max_repairs=0))
+    assert len(cp.certificates) == 3
+    for before, after in zip(cp.certificates, cp.certificates[1:], strict=False):
+        assert before.end is not None
+        np.testing.assert_array_equal(after.start.location.shape, before.end.location.shape)
+        assert after.start.orientation.halfwidth == before.end.orientation.halfwidth
+    areas = [c.start.location.area for c in cp.certificates]
+    assert areas[0] < areas[1] < areas[2]  # the growth accumulates, leg after leg
+
+
+def test_held_sets_are_the_estimators_cycle_from_the_arriving_set():
+    """Oracle: the C-estimator itself, on the ideal scan, from each leg's maintained set."""
+    from planning.certified import predicted_sets
+    from setfusion.estimator.cestimator import CEstimator
+    from setfusion.world.laser import LaserSensor
+
+    sensor = LaserSensor(n_beams=180, max_range=150.0, range_error=0.5, bearing_error=0.004)
+    wp = np.array([[20.0, 20.0], [60.0, 15.0], [60.0, 85.0]])
+    cp = certify_waypoints(WORLD, wp, predicted_sets(WORLD, sensor), BOUNDS, RADIUS, CHECKER,
+                           config=CertifiedPlannerConfig(max_repairs=0))
+    est = CEstimator(WORLD, sensor)
+    for k, (before, after) in enumerate(zip(cp.certificates, cp.certificates[1:],
+                                             strict=False)):
+        q = np.array([*cp.waypoints[k + 1, :2], before.end.pose[2]])  # at the waypoint
+        want = est.estimate(before.end, sensor.ideal_scan(WORLD, q)).consensus
+        np.testing.assert_allclose(after.start.location.shape, want.location.shape, rtol=1e-12)
+        assert after.start.location.area < before.end.location.area  # the scan fused
+
+
+def test_growth_from_blind_waypoints_is_repaired_where_it_arose():
+    """A leg that fails from a grown set: the blind leg before it is split, not the leg.
+
+    The predictor localizes (a 0.5 in disk) at every inserted waypoint and nowhere else (the
+    given ones are blind: the arriving set is kept), so only a waypoint before the failing
+    leg's start can shrink the set that leg starts from.
+    """
+    given = np.array([[20.0, 50.0], [100.0, 87.0], [175.0, 87.0], [180.0, 50.0]])
+
+    def predict(poses, arriving):
+        return [x if _near(q, given) else Consensus.around(q, 0.5, 0.005)
+                for q, x in zip(poses, arriving, strict=True)]
+
+    wide = dataclasses.replace(BOUNDS, distance_scale=0.06, drift_per_inch=0.0006)
+    raw = certify_waypoints(WORLD, given, predict, wide, RADIUS, CHECKER,
+                            config=CertifiedPlannerConfig(max_repairs=0))
+    assert not raw.certified and not raw.certificates[1].certified  # leg 2, along the wall
+    assert raw.certificates[1].clearances[0] < 0.0  # it fails from its very start
+    cp = certify_waypoints(WORLD, given, predict, wide, RADIUS, CHECKER)
+    assert cp.certified
+    inserted = [w for w in cp.waypoints if not _near(w, given)]
+    assert any(w[0] < 100.0 for w in inserted)  # on the first leg, the blind one
+    rng = np.random.default_rng(1)
+    for cert in cp.certificates:  # and each leg is sound (the module's oracle)
+        assert _oracle_min_clearance(cert, rng) >= cert.min_clearance - 1e-9
+
+
+def test_weak_cells_are_made_expensive_and_nothing_else_changes():
+    """Oracle: the field's own components (blind: no constraint at any heading)."""
+    from planning.certified import BLIND_COST_FACTOR, avoiding_weak_cells
+    from planning.field import GridSpec, compute_suf_field
+    from setfusion.world.laser import LaserSensor
+
+    hall = WorldMap(shapely.box(0.0, 0.0, 240.0, 200.0), [shapely.box(20.0, 90.0, 30.0, 110.0)],
+                    name="hall", boundary_visible=True)
+    short = LaserSensor(n_beams=90, max_range=45.0, range_error=0.5, bearing_error=0.004)
+    suf = compute_suf_field(hall, short, GridSpec(12.0, 12.0, 90.0), robot_radius=RADIUS,
+                            use_cache=False, progress=False)
+    free = suf.free
+    blind = free & np.all(suf.n_constraints <= 0, axis=-1)
+    assert blind.any() and (free & ~blind).any()  # the hall's middle sees no wall
+    out = avoiding_weak_cells(suf)
+    assert out is not None
+    big = out.values[free].max()
+    top = np.nanmax(suf.values[free & (out.values[:, :, 0] != big)])
+    assert big == pytest.approx(BLIND_COST_FACTOR * top)
+    expensive = free & (out.values[:, :, 0] == big)
+    assert (expensive >= blind).all()  # every blind cell is weak
+    r0 = np.nanmin(suf.max_semi_axis[blind], axis=-1).max()
+    weak = np.nanmin(np.where(free[:, :, None], suf.max_semi_axis, np.inf), axis=-1) >= r0 - 1e-9
+    np.testing.assert_array_equal(expensive, free & weak)
+    np.testing.assert_array_equal(out.values[free & ~weak], suf.values[free & ~weak])
+    for name in ("area", "max_semi_axis", "n_constraints", "status"):  # only the values change
+        assert getattr(out, name) is getattr(suf, name)
+    plain = compute_suf_field(hall, LaserSensor(n_beams=90, max_range=300.0, range_error=0.5,
+                                                bearing_error=0.004),
+                              GridSpec(12.0, 12.0, 90.0), robot_radius=RADIUS, use_cache=False,
+                              progress=False)
+    assert avoiding_weak_cells(plain) is None  # no blind cell: nothing to avoid

@@ -153,3 +153,33 @@ def test_validation() -> None:
         maintain("not a consensus", MotionCommand(0, 1), OdometryErrorBounds())  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match="criterion"):
         maintain(prior, MotionCommand(0, 1), OdometryErrorBounds(), criterion="area")
+
+
+def test_a_tiny_motion_from_a_wide_heading_interval_is_maintained_not_raised():
+    """Regression: from the warehouse planner (a 0.09 in leg from an 84 in set, ±38°).
+
+    The sector's polygon is numerically singular for the MVEE; the disk of the largest length
+    holds the displacement set. Oracle: end poses of the command from the start set's boundary
+    and centre, with errors at the box's vertices (``apply_motion``), all inside the result.
+    """
+    import itertools
+
+    from setfusion.sets import AngleInterval, Ellipsoid
+    from setfusion.world.odometry import ERROR_FIELDS, MotionCommand, MotionErrors, apply_motion
+
+    start = Consensus(Ellipsoid(np.array([378.45452931, 385.83682172]),
+                                np.array([[5719.39536716, -2399.80767359],
+                                          [-2399.80767359, 2209.86223576]])),
+                      AngleInterval(-2.182715745425998, 0.6654743156845977))
+    cmd = MotionCommand(turn=0.06262388818072928, distance=0.08696089541201858)
+    b = OdometryErrorBounds(distance_scale=0.02, distance_noise=0.1, drift_per_inch=0.0005,
+                            turn_scale=0.01, turn_noise=0.005, heading_noise=0.003)
+    out = maintain(start, cmd, b)
+    pts = np.vstack([start.location.boundary_points(16), start.location.center[None, :]])
+    lim = np.array([getattr(b, f) for f in ERROR_FIELDS])
+    for signs in itertools.product((-1.0, 1.0), repeat=len(ERROR_FIELDS)):
+        e = MotionErrors(**dict(zip(ERROR_FIELDS, np.array(signs) * lim, strict=True)))
+        for p in pts:
+            for th in (start.orientation.lo, start.orientation.hi):
+                end = apply_motion([p[0], p[1], th], cmd, e)
+                assert out.location.contains(end[:2], tol=1e-9)

@@ -251,12 +251,17 @@ def _enclosure(points: FloatArray | None, radius: float, halfwidth: float) -> El
     """The smaller of the ellipse of ``points`` and the disk of ``radius`` (module docstring).
 
     ``halfwidth`` is the direction interval's: the polygon's ellipse is a candidate below π/2
-    (``points`` then given), the disk from π/4.
+    (``points`` then given), the disk from π/4, and the disk alone when the polygon's ellipse
+    cannot be computed (a numerically singular point set: a very short motion from a wide
+    heading interval). The disk of the largest length holds the displacement set in every case.
     """
     candidates: list[Ellipsoid] = []
     if halfwidth < 0.5 * math.pi and points is not None:
-        candidates.append(enclosing_ellipse(points))
-    if halfwidth >= 0.25 * math.pi:
+        try:
+            candidates.append(enclosing_ellipse(points))
+        except np.linalg.LinAlgError:  # a numerically degenerate polygon: the disk holds it
+            pass
+    if halfwidth >= 0.25 * math.pi or not candidates:
         candidates.append(Ellipsoid.ball(np.zeros(2), max(radius, MOTION_SET_PAD)))
     return min(candidates, key=lambda e: e.area)
 
