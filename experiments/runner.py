@@ -382,6 +382,10 @@ the config's ``[x, y, heading_deg]``, the least predicted uncertainty over the h
 none (a full-circle laser scans at its arrival heading)."""
 
 
+HEADING_TIE_RTOL = 1e-9
+"""Two headings' field values within this (relative, at least absolute) are equal."""
+
+
 def least_uncertain_headings(config: ExperimentConfig, world: WorldMap, sensor: LaserSensor,
                              points: FloatArray) -> FloatArray:
     """θ*(x, y) = argmin_k f(x, y, θ_k) at each point, over the planner's heading grid.
@@ -399,7 +403,9 @@ def least_uncertain_headings(config: ExperimentConfig, world: WorldMap, sensor: 
     Returns
     -------
     ndarray, shape (m,)
-        Headings (rad); the first of equal minima.
+        Headings (rad); the first of equal minima (equal within :data:`HEADING_TIE_RTOL`:
+        symmetric scenes give exact ties, which the prediction's rounding, about 1e-14, would
+        otherwise break at random).
 
     Notes
     -----
@@ -418,7 +424,9 @@ def least_uncertain_headings(config: ExperimentConfig, world: WorldMap, sensor: 
     poses = np.column_stack([np.repeat(points, n, axis=0), np.tile(thetas, m)])
     pu = predict_uncertainty(world, sensor, poses, cfg.prior)
     f = cfg.measure.combine(pu.area, pu.max_semi_axis, pu.theta_halfwidth).reshape(m, n)
-    return thetas[np.argmin(f, axis=1)]  # θ* = argmin_k f(x, y, θ_k)
+    low = f.min(axis=1, keepdims=True)
+    tie = f <= low + HEADING_TIE_RTOL * np.maximum(1.0, np.abs(low))  # equal up to rounding
+    return thetas[np.argmax(tie, axis=1)]  # θ* = the first k with f(x, y, θ_k) = min
 
 
 def waypoint_headings(config: ExperimentConfig, world: WorldMap,

@@ -20,7 +20,14 @@ import pytest
 from experiments.config import config_schema, load_config
 from experiments.localizers import DeadReckoningLocalizer
 from experiments.robot import OdometryErrorModel, SimulatedRobot
-from experiments.runner import build_sensor, load_world, planner_config, prepare, run_experiment
+from experiments.runner import (
+    HEADING_TIE_RTOL,
+    build_sensor,
+    load_world,
+    planner_config,
+    prepare,
+    run_experiment,
+)
 from experiments.tracker import PathTracker
 from setfusion.errors import ConfigError
 from setfusion.estimator.prediction import predict_uncertainty
@@ -73,7 +80,8 @@ def test_a_180_degree_laser_scans_user_waypoints_at_the_least_uncertain_heading(
         thetas, f = _field_oracle(cfg, x, y)
         assert f.max() - f.min() > 0.5  # the heading matters here: a wrong pick shows
         assert sources[i] == "field"
-        assert heads[i] == pytest.approx(float(thetas[np.argmin(f)]), abs=1e-9)
+        first = np.flatnonzero(f <= f.min() + HEADING_TIE_RTOL * max(1.0, abs(f.min())))[0]
+        assert heads[i] == pytest.approx(float(thetas[first]), abs=1e-9)  # first of the minima
     # the robot scanned facing them (up to its turn errors)
     for r in outcome.result.records:
         assert abs(float(wrap_angle(r.true_pose[2] - heads[r.waypoint - 1]))) < 0.1
