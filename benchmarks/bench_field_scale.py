@@ -187,6 +187,8 @@ def run_child(args: list[str]) -> dict[str, Any]:
 def dask_ratio(depot: str, workers: int) -> None:
     from distributed import LocalCluster
 
+    sys.path.insert(0, ROOT)  # the scheduler, in this process, unpickles the tiles' tasks
+
     env = _env({"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
     region = ",".join(str(v) for v in DASK_REGION)
     rows = {}
