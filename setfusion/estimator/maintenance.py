@@ -256,12 +256,13 @@ def _enclosure(points: FloatArray | None, radius: float, halfwidth: float) -> El
     heading interval). The disk of the largest length holds the displacement set in every case.
     """
     candidates: list[Ellipsoid] = []
+    singular = False  # the polygon's MVEE could not be computed: the disk must stand in
     if halfwidth < 0.5 * math.pi and points is not None:
         try:
             candidates.append(enclosing_ellipse(points))
         except np.linalg.LinAlgError:  # a numerically degenerate polygon: the disk holds it
-            pass
-    if halfwidth >= 0.25 * math.pi or not candidates:
+            singular = True
+    if halfwidth >= 0.25 * math.pi or singular or not candidates:
         candidates.append(Ellipsoid.ball(np.zeros(2), max(radius, MOTION_SET_PAD)))
     return min(candidates, key=lambda e: e.area)
 
