@@ -606,6 +606,11 @@ class LocalizationConfig(_Model):
         minimum trace (which keeps a long thin set from growing along its long axis).
     initial : InitialConfig
         The initial consensus around the start.
+    keep_prior : bool
+        The set held after a scan is the least-trace ellipse holding the fused set ∩ the set
+        held before it (both hold the pose; ``setfusion.fusion.pencil``): a fused set that is
+        longer than the prior along a strip keeps the prior's extent there. Off: the paper's
+        fused set (``docs/theory.md``, "Keeping the prior").
     """
 
     kind: Literal["c_estimator", "dead_reckoning", "ekf"] = "c_estimator"
@@ -617,6 +622,7 @@ class LocalizationConfig(_Model):
     gate: GateSettings = GateSettings()
     workspace_prior: StrictBool = True
     initial: InitialConfig = InitialConfig()
+    keep_prior: StrictBool = False
 
     @property
     def n_hypotheses(self) -> int:

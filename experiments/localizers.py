@@ -516,6 +516,7 @@ def cestimator_config(config: ExperimentConfig, bounds: MotionBounds) -> CEstima
         directed_gate=loc.gate.directed,
         clip_to_workspace=loc.workspace_prior,
         robot_radius=config.robot.radius,  # one radius: the config's
+        keep_prior=loc.keep_prior,
     )
 
 

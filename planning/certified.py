@@ -26,9 +26,13 @@ times:
    at the failing leg's start when the failing leg's first sub-step already fails (the set
    held there is too large for any part of it), else the failing leg itself. The sets from
    the split on are predicted again;
-2. *shift*: when the leg is already shorter than ``2 · min_leg``, its end waypoint is moved
-   away from the nearest point of the forbidden region (by ``shift_step``, up to
-   ``max_shift``), kept only if the robot's disk there is free.
+2. *shift*: when the leg is already shorter than ``2 · min_leg`` (or its end was shifted
+   before), its end waypoint is moved away from the nearest point of the forbidden region (by
+   ``shift_step``, up to ``max_shift``), kept only if the robot's disk there is free, the
+   waypoint stays within ``max_shift`` of where it was placed (shifts add up), and it stays
+   ``min_leg / 4`` or more from the waypoints before and after it. A leg whose end was
+   shifted is not split again: split, shift away, split again would march a chain of ever
+   closer waypoints towards the next one, each costing repairs.
 
 Every candidate is certified as the tracker follows it, to the goal and back
 (:func:`certify_round_trip`): each way from the sets the other way left there. Among the
@@ -109,7 +113,8 @@ class CertifiedPlannerConfig:
     min_leg : float
         A leg shorter than ``2 · min_leg`` (in) is not split but its end is shifted.
     shift_step, max_shift : float
-        Shift increments and largest shift (in) of a waypoint away from the obstacles.
+        Shift increments and largest shift (in) of a waypoint away from the obstacles, in all
+        (shifts add up from where the waypoint was placed).
     certify : CertifyConfig
         Resolution of the leg certificates.
     estimator : CEstimatorConfig, optional
@@ -314,7 +319,9 @@ def certify_waypoints(
     first = np.array([start[0], start[1], _headings(wp[:, :2], start_heading)[0]])
     held = [Consensus.around(first, cfg.initial_radius, cfg.initial_halfwidth)
             if start_set is None else start_set]  # the set held at waypoint i
-    reduced = [True]  # whether localizing at waypoint i made its arriving set smaller
+    origin = [p.copy() for p in xy]  # where each waypoint was placed (shifts add up from it)
+    shifted = [False] * len(xy)  # whether a shift moved waypoint i
+    reduced = [True]  # whether localizing at waypoint i shrank its arriving set's extent
     repairs = 0
     i = 0
     certs: list[LegCertificate] = []
@@ -329,7 +336,9 @@ def certify_waypoints(
         certs.append(cert)
         q = np.array([xy[i + 1][0], xy[i + 1][1], cert.end.pose[2]])
         held.append(predictor(q[None, :], [cert.end])[0])
-        reduced.append(held[-1].location.area < cert.end.location.area)
+        # smaller along its longest axis: a fused set may have less area but a longer axis
+        # (a strip across a disk), and the clearance is lost along that axis
+        reduced.append(held[-1].max_semi_axis < cert.end.max_semi_axis)
 
     def long_leg(k: int) -> bool:
         return float(np.linalg.norm(xy[k + 1] - xy[k])) >= 2.0 * cfg.min_leg
@@ -342,7 +351,7 @@ def certify_waypoints(
             return max(blind, key=lambda k: float(np.linalg.norm(xy[k + 1] - xy[k])))
         if i > 0 and cert.clearances[0] < 0.0 and long_leg(i - 1):
             return i - 1  # the set held at i fails at once: localize before it grew
-        return i if long_leg(i) else None
+        return i if long_leg(i) and not shifted[i + 1] else None
 
     while i < len(xy) - 1:
         cert = certify_leg(world, held[i], xy[i + 1], bounds, radius, config=cfg.certify,
@@ -359,6 +368,8 @@ def certify_waypoints(
             if min(np.linalg.norm(mid - a), np.linalg.norm(mid - b)) < 0.25 * cfg.min_leg:
                 mid = 0.5 * (a + b)
             xy.insert(k + 1, mid)
+            origin.insert(k + 1, mid.copy())
+            shifted.insert(k + 1, False)
             repairs += 1
             back_to(k)
             i = k
@@ -369,19 +380,11 @@ def certify_waypoints(
             accept(cert)
             i += 1
             continue
-        p = shapely.Point(xy[j])
-        near = np.asarray(shapely.ops.nearest_points(region.geometry, p)[0].coords[0])
-        away = xy[j] - near
-        n = float(np.linalg.norm(away))
-        moved = False
-        if n > 0.0:
-            u = away / n
-            for s in np.arange(cfg.shift_step, cfg.max_shift + 1e-9, cfg.shift_step):
-                cand = xy[j] + s * u
-                if bool(np.asarray(checker.points_free(cand[None, :]))[0]):
-                    xy[j] = cand
-                    moved = True
-                    break
+        cand = _shifted_waypoint(xy, j, origin[j], region, checker, cfg)
+        moved = cand is not None
+        if cand is not None:
+            xy[j] = cand
+            shifted[j] = True
         repairs += 1
         if not moved:
             accept(cert)
@@ -399,6 +402,36 @@ def certify_waypoints(
     return CertifiedPath(waypoints=out, certificates=tuple(certs), certified=not bad,
                          reason=reason, repairs=repairs, seconds=time.perf_counter() - t0,
                          held=held[-1])
+
+
+def _shifted_waypoint(xy: list[FloatArray], j: int, origin: FloatArray,
+                      region: ForbiddenRegion, checker: CollisionChecker,
+                      cfg: CertifiedPlannerConfig) -> FloatArray | None:
+    """Waypoint j moved away from the forbidden region (repair 2), or None if it cannot be.
+
+    The first of ``xy[j] + s·u``, ``s = shift_step, 2·shift_step, … ≤ max_shift`` (``u`` the unit
+    vector from the region's nearest point to the waypoint), whose robot disk is free, that
+    lies within ``max_shift`` of ``origin`` (where the waypoint was placed) and at least
+    ``min_leg / 4`` from the waypoints before and after j (module docstring).
+    """
+    p = shapely.Point(xy[j])
+    near = np.asarray(shapely.ops.nearest_points(region.geometry, p)[0].coords[0])
+    away = xy[j] - near
+    n = float(np.linalg.norm(away))
+    if n == 0.0:
+        return None
+    u = away / n
+    gap = 0.25 * cfg.min_leg
+    neighbours = [xy[k] for k in (j - 1, j + 1) if 0 <= k < len(xy)]
+    for s in np.arange(cfg.shift_step, cfg.max_shift + 1e-9, cfg.shift_step):
+        cand = xy[j] + s * u
+        if float(np.linalg.norm(cand - origin)) > cfg.max_shift + 1e-9:
+            return None  # |xy[j] + s·u − origin| is convex in s and ≤ max_shift at s = 0
+        if any(float(np.linalg.norm(cand - q)) < gap for q in neighbours):
+            continue
+        if bool(np.asarray(checker.points_free(cand[None, :]))[0]):
+            return cand
+    return None
 
 
 def _uncertified_rank(cp: CertifiedPath) -> tuple[bool, float]:

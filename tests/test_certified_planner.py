@@ -95,6 +95,20 @@ def test_sets_too_large_give_no_certified_path_and_the_reason():
     assert min(c.min_clearance for c in cp.certificates) < 0.0
 
 
+@pytest.mark.parametrize("radius", [8.0, 20.0])
+def test_repairs_that_cannot_certify_never_march_waypoints_together(radius):
+    # every leg fails with these sets; before the fix, split -> shift away -> split again marched
+    # a chain of ever closer waypoints (legs of 0.23 in at 8 in, 0.0004 in at 20 in) until the
+    # repairs ran out (depot's way back: 23 waypoints within 2.6 in of one another)
+    cfg = CertifiedPlannerConfig(max_repairs=80)
+    cp = certify_waypoints(WORLD, CUT, _constant(radius), BOUNDS, RADIUS, CHECKER, path=PATH,
+                           config=cfg)
+    assert not cp.certified and cp.repairs == cfg.max_repairs
+    legs = np.linalg.norm(np.diff(cp.waypoints[:, :2], axis=0), axis=1)
+    assert legs.min() >= 0.25 * cfg.min_leg - 1e-9
+    assert np.all(CHECKER.points_free(cp.waypoints[:, :2]))
+
+
 @pytest.mark.parametrize("bad", [{"max_repairs": -1}, {"min_leg": 0.0}, {"max_repairs": 1.5}])
 def test_config_rejects_bad_values_by_name(bad):
     with pytest.raises(ValidationError, match=next(iter(bad))):

@@ -45,16 +45,17 @@ def _free_poses(world: WorldMap, n: int, rng: np.random.Generator,
 
 
 def _assert_prediction_equals_estimate(world: WorldMap, sensor: LaserSensor,
-                                       poses: np.ndarray, rng: np.random.Generator) -> int:
+                                       poses: np.ndarray, rng: np.random.Generator,
+                                       config: CEstimatorConfig | None = None) -> int:
     """Default estimator vs default prediction on ideal scans; returns the number fused."""
-    est = CEstimator(world, sensor)  # the defaults: workspace prior and directed gate on
+    est = CEstimator(world, sensor, config)  # default: workspace prior and directed gate on
     n_fused = 0
     for X in poses:
         prior = PriorModel(rng.uniform(1.0, 6.0), rng.uniform(0.005, 0.08))
         res = est.estimate(Consensus.around(X, prior.location_radius, prior.theta_halfwidth),
                            sensor.ideal_scan(world, X))
-        pc = predict_constraints(world, sensor, X[None], prior=prior)
-        pu = predict_uncertainty(world, sensor, X[None], prior)
+        pc = predict_constraints(world, sensor, X[None], prior=prior, config=config)
+        pu = predict_uncertainty(world, sensor, X[None], prior, config=config)
         assert [c.segment for c in res.constraints] == np.flatnonzero(pc.active[0]).tolist()
         for c in res.constraints:
             assert c.strip.lo == pytest.approx(pc.lo[0, c.segment], abs=1e-9)
@@ -117,6 +118,33 @@ def test_default_prediction_equals_default_estimator_on_random_maps(seed: int) -
         out.extend(xy[free_mask(w, xy, 4.0)].tolist())
     poses = np.column_stack([np.array(out[:15]), rng.uniform(-math.pi, math.pi, 15)])
     assert _assert_prediction_equals_estimate(w, paper_sensor(), poses, rng) >= 5
+
+
+@pytest.mark.parametrize("where", ["paper", "random"])
+def test_keep_prior_is_the_same_in_the_prediction_and_bounds_the_pose(world: WorldMap,
+                                                                      where: str) -> None:
+    # keep_prior: the estimator and the prediction compute the same held set, it holds the
+    # pose of the ideal scan, its trace is never above the fused set's, and it is smaller
+    # than the fused set along its longest axis somewhere on the paper map (not vacuous)
+    rng = np.random.default_rng(7)
+    w = world if where == "paper" else random_map(np.random.default_rng(11), n_obstacles=5)
+    hi = [180.0, 120.0] if where == "paper" else [95.0, 75.0]
+    out: list[list[float]] = []
+    while len(out) < 25:
+        xy = rng.uniform([5.0, 5.0], hi, (80, 2))
+        out.extend(xy[free_mask(w, xy, 9.0)].tolist())
+    poses = np.column_stack([np.array(out[:25]), rng.uniform(-math.pi, math.pi, 25)])
+    keep = CEstimatorConfig(keep_prior=True)
+    assert _assert_prediction_equals_estimate(w, paper_sensor(), poses, rng, keep) >= 5
+    sensor, shorter = paper_sensor(), 0
+    for X in poses:
+        start = Consensus.around(X, 8.0, 0.05)
+        a = CEstimator(w, sensor).estimate(start, sensor.ideal_scan(w, X)).consensus
+        b = CEstimator(w, sensor, keep).estimate(start, sensor.ideal_scan(w, X)).consensus
+        assert b.location.contains(X[:2])
+        assert np.trace(b.location.shape) <= np.trace(a.location.shape) * (1 + 1e-9)
+        shorter += b.max_semi_axis < a.max_semi_axis - 1e-6
+    assert shorter >= (1 if where == "paper" else 0)  # the paper map's corridors: some
 
 
 def test_prediction_takes_the_estimators_config(world: WorldMap) -> None:

@@ -88,6 +88,7 @@ localization:
     max_trim_fraction: 0.25
     max_unexplained: 0.3
   workspace_prior: true
+  keep_prior: true         # the held set: least-trace ellipse of (fused set ∩ set before the scan)
   initial:
     position_radius: 1.0
     heading_halfwidth: 0.02

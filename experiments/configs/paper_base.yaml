@@ -71,6 +71,7 @@ localization:
   rings: [6, 12]
   n_orientations: 3
   q: null
+  keep_prior: false  # the paper's fused set (default.yaml keeps the prior's extent)
   initial:
     position_radius: 1.0
     heading_halfwidth: 0.02

@@ -20,8 +20,11 @@ The cycle
    refinement: the work grows with the boundary of ``S_q``) or, in box mode, inside the boxes
    (``refine="all"``, components kept apart, leaves scaled to the boxes' extent).
 3. *Bound.* ``X̂`` is the paving's bound (the minimum-area ellipse of the kept boxes' corners ×
-   the arc of their headings), its arc intersected with ``X̃``'s. Where the bound's ellipse is
-   larger than ``X̃``'s, ``X̃``'s is kept: both hold the pose.
+   the arc of their headings), its arc intersected with ``X̃``'s, and its ellipse the
+   least-trace ellipse holding the bound's ∩ ``X̃``'s (both hold the pose;
+   :func:`setfusion.fusion.pencil.intersection_bound`). A scan that cuts a set across a
+   corridor has a bound up to √2 times longer along it than ``X̃``; without this, a set cut
+   scan after scan grows along the corridor by that factor each time.
 4. *Empty.* An empty ``S_q`` inside ``X̃`` means that more than ``q`` beams are bad or that
    the pose is not in ``X̃``; the status says so (``EMPTY``) and ``X̃`` is kept.
 5. *Global start.* :meth:`BeamSetEstimator.initial_global` starts from the whole grid with
@@ -71,6 +74,7 @@ import numpy as np
 
 from .._typing import FloatArray, Pose
 from ..errors import ValidationError
+from ..fusion.pencil import intersection_bound
 from ..fusion.qrelaxed import (
     PAVING_SLACK_RTOL,
     BeamBounds,
@@ -411,9 +415,20 @@ class BeamSetEstimator:
 
     @staticmethod
     def _tighten(prior: Consensus, bound: Consensus) -> Consensus:
-        """Step 3: the bound's arc ∩ the prior's; the smaller of the two ellipses."""
-        location: Ellipsoid = (bound.location if bound.location.volume <= prior.location.volume
-                               else prior.location)
+        """Step 3: the bound's arc ∩ the prior's; one ellipse holding both ellipses' intersection.
+
+        The least-trace member of their pencil (:func:`~setfusion.fusion.pencil.intersection_bound`;
+        it is one of the two when neither is bettered). Both hold the pose, so their
+        intersection does; a provably empty intersection would contradict that, and the
+        smaller of the two is then kept (rounding cannot make either unsound).
+        """
+        pb = intersection_bound(bound.location, prior.location)
+        location: Ellipsoid
+        if pb.ellipsoid is not None:
+            location = pb.ellipsoid
+        else:
+            location = (bound.location if bound.location.volume <= prior.location.volume
+                        else prior.location)
         arc = bound.orientation.intersect(prior.orientation)
         orientation: AngleInterval = arc if arc is not None else bound.orientation
         return Consensus(location, orientation)

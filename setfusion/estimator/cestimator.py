@@ -78,6 +78,7 @@ from ..fusion.orientation import (
     fuse_arcs,
     orientation_result,
 )
+from ..fusion.pencil import PencilStatus, intersection_bound
 from ..fusion.result import FusionResult, FusionStatus
 from ..sets import AngleInterval, Ellipsoid, Strip
 from ..tolerances import ANGLE_TOL, SHALLOW_CUT_MARGIN
@@ -452,6 +453,18 @@ class CEstimator:
             return consensus
         return Consensus(Ellipsoid(E.center, shapes[0]), consensus.orientation)
 
+    @staticmethod
+    def _keep_prior(fused: Consensus, prior: Consensus) -> Consensus:
+        """The least-trace ellipse holding ``fused ∩ prior`` (``CEstimatorConfig.keep_prior``).
+
+        The fused arc already lies in the prior's (relation (7)). The pencil of two ellipses
+        that share the pose is never empty; if rounding ever said so, the fused set is kept.
+        """
+        pb = intersection_bound(fused.location, prior.location)
+        if pb.status is PencilStatus.FIRST or pb.ellipsoid is None:
+            return fused
+        return Consensus(pb.ellipsoid, fused.orientation)
+
     def _clip_is_shallow(self, E: Ellipsoid) -> bool:
         """Whether every centred slab contains E with :data:`SHALLOW_CUT_MARGIN` to spare.
 
@@ -535,6 +548,8 @@ class CEstimator:
         out, codes = self._update(consensus, _Scan(ranges, d, match.assigned), match, clock,
                                   fallbacks)
         new = self.clip(out.consensus) if out.status.fused else out.consensus  # X̂ ∩ C, centred
+        if cfg.keep_prior and out.status.fused:  # X̂ ∩ X̃ in one ellipse (both hold the pose)
+            new = self._keep_prior(new, consensus)
         total = time.perf_counter() - t_start
         propagated = None
         if delay is not None and cfg.odometry is not None:  # 6. maintenance through τ

@@ -72,6 +72,12 @@ class CEstimatorConfig:
         X̃ faces but no beam of this direction can hit. Default True. (With
         ``clip_to_workspace=False`` and ``directed_gate=False`` the gate is the one mirrored
         by :mod:`setfusion.estimator.prediction`.)
+    keep_prior : bool
+        The new consensus's ellipse is the least-trace ellipse holding the fused ellipse ∩
+        X̃'s (:func:`setfusion.fusion.pencil.intersection_bound`; both hold the pose): where the
+        fused set is longer than X̃ along a strip (the minimum-volume bound of a thin cut is up
+        to √2 times longer), X̃'s extent is kept (``docs/theory.md``, "Keeping the prior").
+        Default False: the paper's fused ellipse.
     """
 
     lines: LineBoundConfig = field(default_factory=LineBoundConfig)
@@ -85,6 +91,7 @@ class CEstimatorConfig:
     clip_to_workspace: bool = True
     robot_radius: float | None = None
     directed_gate: bool = True
+    keep_prior: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.lines, LineBoundConfig):

@@ -83,6 +83,7 @@ from ..fusion.closed_form import (
     STATUS_EMPTY,
     STATUS_UNCHANGED,
 )
+from ..fusion.pencil import intersection_bound_rows
 from ..tolerances import BEAM_PHASE_TOL
 from ..validation import check_positive, check_shape
 from ..world.laser import LaserSensor, RayShare
@@ -252,6 +253,8 @@ class _Location(NamedTuple):
     status: IntArray
     empty: BoolArray
     reach: FloatArray  # ϱ per row (PredictedUncertainty.gate_reach)
+    prior_centers: FloatArray  # X̃ per row: the disk of the prior around the pose
+    prior_shapes: FloatArray
 
 
 def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
@@ -269,7 +272,7 @@ def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
     loc = _Location(poses[:, :2].copy(),  # a copy: written below, never the caller's poses
                     np.broadcast_to((R * R) * np.eye(2), (P, 2, 2)).copy(),
                     np.full(P, STATUS_UNCHANGED, dtype=np.int64), np.zeros(P, dtype=np.bool_),
-                    np.full(P, R))
+                    np.full(P, R), poses[:, :2], np.broadcast_to((R * R) * np.eye(2), (P, 2, 2)))
     prior_w = math.pi if prior is None else prior.theta_halfwidth
     if K == 0:
         out.fused_lo[:] = poses[:, 2] - prior_w
@@ -281,8 +284,8 @@ def _compute(setup: _Setup, poses: FloatArray, prior: PriorModel | None
         gating_passes(rows.shape[0], n_passes, step)  # the loop the estimator runs, batched
         for o, r in zip(out, step.out, strict=True):
             o[rows] = r
-        for o, r in zip(loc, (step.centers, step.shapes, step.status, step.empty, step.reach),
-                        strict=True):
+        for o, r in zip(loc[:5], (step.centers, step.shapes, step.status, step.empty,
+                                  step.reach), strict=True):  # the prior is the poses' own
             o[rows] = r
     normals = np.broadcast_to(seg.normal[None, :, :], (P, K, 2))
     pc = PredictedConstraints(
@@ -549,6 +552,14 @@ def _fuse(pc: PredictedConstraints, loc: _Location, setup: _Setup) -> PredictedU
         fused = (n_c > 0) & (res_status <= STATUS_UNCHANGED)
         take, cut_shapes = clip_to_slabs(loc.centers, res_shapes, setup.ws)
         res_shapes = np.where((fused & take)[:, None, None], cut_shapes, res_shapes)
+    if setup.config.keep_prior:  # X̂ ∩ X̃ in one ellipse (CEstimator._keep_prior: the same bound)
+        rows = np.flatnonzero((n_c > 0) & (res_status <= STATUS_UNCHANGED))
+        if rows.size:
+            _, kept, _, empty = intersection_bound_rows(
+                loc.centers[rows], res_shapes[rows], loc.prior_centers[rows],
+                loc.prior_shapes[rows])
+            res_shapes = res_shapes.copy()
+            res_shapes[rows[~empty]] = kept[~empty]
     a = res_shapes[:, 0, 0]
     b = res_shapes[:, 0, 1]
     c = res_shapes[:, 1, 1]
