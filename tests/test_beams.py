@@ -276,3 +276,37 @@ def test_a_box_whose_heading_grows_past_the_circle_becomes_the_circle():
     state = est.predict(est.initial_global(), inc)
     assert state.boxes is not None
     assert (state.boxes[:, 5] - state.boxes[:, 4] <= 2 * math.pi).all()
+
+
+def _corridor_field(width: float = 30.0, length: float = 400.0) -> DistanceField:
+    """Two parallel walls y = 0 and y = width, |x| ≤ length/2, rasterized here."""
+    ox, oy = -length / 2 - 6.0, -6.0
+    u = ox + np.arange(int((length + 12) / RES)) * RES
+    v = oy + np.arange(int((width + 12) / RES)) * RES
+    U, V = np.meshgrid(u, v)
+    occ = ((V <= 0.0) & (V + RES >= 0.0)) | ((V <= width) & (V + RES >= width))
+    free = (V + RES / 2 > 0.0) & (V + RES / 2 < width) & ~occ
+    return DistanceField(occ, free, RES, (ox, oy), subdivision=2, seeds="cells")
+
+
+def test_a_scan_across_a_corridor_does_not_lengthen_the_set_along_it():
+    # beams reach the two side walls only (max range 60 in): the scan fixes y and the heading,
+    # not x. The paving's bound of the prior's disk cut across the corridor is ~√2 longer
+    # along it than the disk; the set after the scan keeps the disk's extent (the pencil of
+    # the bound and X̃), and holds the pose.
+    field = _corridor_field()
+    bounds = BeamBounds(E_R, 0.0, field.seed_gap)
+    est = BeamSetEstimator(field, bounds, ODO, BeamSetConfig(q_fraction=0.0))
+    pose = np.array([0.0, 15.0, 0.05])
+    a = pose[2] + BEARINGS
+    with np.errstate(divide="ignore"):
+        r = np.where(np.sin(a) > 0, (30.0 - 15.0) / np.sin(a), 15.0 / -np.sin(a))
+    r = np.where(np.isfinite(r) & (r > 0), r, np.inf) + E_R * np.where(BEARINGS > 0, 1.0, -1.0)
+    beams = BeamSet.from_ranges(r, BEARINGS, min_range=0.0, max_range=60.0)
+    state = est.initial(pose, 20.0, math.radians(3.0))
+    up = est.correct(state, beams)
+    assert up.status is BeamStatus.REDUCED
+    c = up.state.consensus
+    assert c.contains(pose)
+    assert c.max_semi_axis <= 1.1 * 20.0  # the smaller-area choice kept ~√2·20 = 28 in
+    assert c.location.area < state.consensus.location.area  # and the scan still reduced it

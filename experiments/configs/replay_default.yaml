@@ -22,6 +22,7 @@ localization:              # the C-estimator's (and the EKF's matching) settings
     max_trim_fraction: 0.25
     max_unexplained: 0.3
   workspace_prior: true
+  keep_prior: true         # the held set: least-trace ellipse of (fused set ∩ set before the scan)
 replay:
   sensor:
     # SICK's statement of the LMS measurement error ("Measurement Errors LMSxxx", SICK support
