@@ -416,6 +416,7 @@ PREDICTION_MODULES: tuple[str, ...] = (
     "setfusion.fusion.minkowski",
     "setfusion.fusion.mvee",
     "setfusion.fusion.orientation",
+    "setfusion.fusion.pencil",
     "setfusion.fusion.result",
     "setfusion.fusion.rigorous",
     "setfusion.fusion.sdp",
