@@ -147,6 +147,21 @@ def test_keep_prior_is_the_same_in_the_prediction_and_bounds_the_pose(world: Wor
     assert shorter >= (1 if where == "paper" else 0)  # the paper map's corridors: some
 
 
+def test_keep_prior_is_the_same_in_the_prediction_with_a_270_degree_laser() -> None:
+    # a partial field of view: every pose is its own prediction (no shared headings)
+    rng = np.random.default_rng(2027)
+    w = random_map(np.random.default_rng(4242), n_obstacles=6)
+    sensor = LaserSensor(n_beams=271, fov=math.radians(270.0), max_range=80.0,
+                         range_error=0.5, bearing_error=math.radians(0.25))
+    out: list[list[float]] = []
+    while len(out) < 30:
+        xy = rng.uniform([5.0, 5.0], [95.0, 75.0], (80, 2))
+        out.extend(xy[free_mask(w, xy, 9.0)].tolist())
+    poses = np.column_stack([np.array(out[:30]), rng.uniform(-math.pi, math.pi, 30)])
+    keep = CEstimatorConfig(keep_prior=True)
+    assert _assert_prediction_equals_estimate(w, sensor, poses, rng, keep) >= 20
+
+
 def test_prediction_takes_the_estimators_config(world: WorldMap) -> None:
     sensor = paper_sensor()
     X = np.array([[60.0, 23.0, 0.1]])
