@@ -66,6 +66,10 @@ path:
       criterion: min_semi_axis
       sample_step: 1.0
     refinement:
+      # IPOPT stops at max_iter iterations, which is reproducible; max_cpu_time only guards
+      # against a runaway solve. A plan cut by CPU time depends on the machine's load: on a
+      # building-size map a 10 s limit stopped the solve at 154 of its 159 iterations on a
+      # loaded machine (refinement rejected) and not on an idle one (accepted).
       max_iter: 500
       tol: 1.0e-7
       acceptable_tol: 1.0e-5
@@ -74,7 +78,7 @@ path:
       clearance_samples: 3
       trust_radius: null     # null: min(2 grid steps, (radius + margin) / 2)
       max_rounds: 1
-      max_cpu_time: 10.0     # seconds per IPOPT solve
+      max_cpu_time: 60.0     # seconds per IPOPT solve: a guard, not the stop (above)
 localization:
   kind: c_estimator        # c_estimator | dead_reckoning | ekf
   fusion: closed_form      # closed_form | sdp | exact
