@@ -45,7 +45,8 @@ than the prior along its longest axis, blind ones included) made expensive
 (:data:`BLIND_COST_FACTOR`, :func:`avoiding_weak_cells`), and its candidates certified the same way:
 the field's fixed prior values a weak cell like a poor fix, but a path through several of them
 grows its set leg after leg. When none certifies then either, it returns the best uncertified
-candidate (one whose way there certifies first, then the largest clearance),
+candidate (:func:`uncertified_rank`: one whose way there certifies first, then the one that
+certifies farthest along its way there, then the largest clearance),
 ``certified = False`` and the reason (which leg, its clearance). The margin of such
 a path is a certified clearance, not a radius offset. The repairs are a bounded search, not a
 completeness result: a certified path may exist that they do not find.
@@ -96,6 +97,7 @@ __all__ = [
     "certify_waypoints",
     "plan_certified",
     "predicted_sets",
+    "uncertified_rank",
 ]
 
 
@@ -434,10 +436,21 @@ def _shifted_waypoint(xy: list[FloatArray], j: int, origin: FloatArray,
     return None
 
 
-def _uncertified_rank(cp: CertifiedPath) -> tuple[bool, float]:
-    """Order of uncertified candidates: the way there certified first, then the clearance."""
+def uncertified_rank(cp: CertifiedPath) -> tuple[bool, float, float]:
+    """The order of uncertified candidates in :func:`plan_certified` (smaller is better).
+
+    First those whose way there certifies; among the others, the one whose legs certify
+    farthest along it (the fraction of its length before the first uncertified leg: the
+    monitor lets the robot drive that far before it halts); then the largest least clearance.
+    The clearance alone does not order paths that fail badly: it stops at minus the robot's
+    radius once a set overlaps an obstacle.
+    """
     there = all(c.certified for c in cp.certificates)
-    return (not there, -cp.min_clearance)
+    legs = np.linalg.norm(np.diff(np.asarray(cp.waypoints)[:, :2], axis=0), axis=1)
+    first = next((k for k, c in enumerate(cp.certificates) if not c.certified), len(legs))
+    total = float(legs.sum())
+    reach = float(legs[:first].sum()) / total if total > 0.0 else 0.0
+    return (not there, 0.0 if there else -reach, -cp.min_clearance)
 
 
 ROUND_TRIPS = 3
@@ -614,7 +627,7 @@ def plan_certified(
         results = results[1:]  # an uncertified refinement is not kept over a certified path
     ok = [r for r in results if r.certified]
     pool = ok if ok else results
-    best = min(pool, key=lambda r: r.objective) if ok else min(pool, key=_uncertified_rank)
+    best = min(pool, key=lambda r: r.objective) if ok else min(pool, key=uncertified_rank)
     if not ok and not _avoiding:
         avoid = avoiding_weak_cells(suf)
         if avoid is not None:  # plan again around the configurations that localize nothing
@@ -622,7 +635,7 @@ def plan_certified(
                 world, avoid, graph, start, goal, checker, predictor, bounds, lam=lam,
                 config=config, plan_checker=plan_checker, certified=certified,
                 _avoiding=True)
-            if again.certified or _uncertified_rank(again) < _uncertified_rank(best):
+            if again.certified or uncertified_rank(again) < uncertified_rank(best):
                 return replace(again, source=again.source + ", avoiding weak cells"), pp_again
     if not ok:
         best = replace(best, reason="no certified path: " + best.reason)

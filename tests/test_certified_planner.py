@@ -238,3 +238,32 @@ def test_weak_cells_are_made_expensive_and_nothing_else_changes():
                               GridSpec(12.0, 12.0, 90.0), robot_radius=RADIUS, use_cache=False,
                               progress=False)
     assert avoiding_weak_cells(plain) is None  # no blind cell: nothing to avoid
+
+
+def test_uncertified_candidates_are_ranked_by_how_far_their_way_there_certifies():
+    """The best uncertified path is the one the robot can follow farthest before it halts.
+
+    Oracle: the certified fraction of the way there, by hand (legs of 59.4, 60 and 59.4 in).
+    """
+    from planning.certified import uncertified_rank
+
+    cp = certify_waypoints(WORLD, PATH, _constant(1.5), BOUNDS, RADIUS, CHECKER,
+                           config=CertifiedPlannerConfig(max_repairs=0))
+    assert len(cp.certificates) == 3  # real certificates, their verdicts set below
+
+    def legs(*clearances: float):
+        certs = tuple(dataclasses.replace(c, certified=m >= 0.0, min_clearance=m)
+                      for c, m in zip(cp.certificates, clearances, strict=True))
+        return dataclasses.replace(cp, certificates=certs, certified=min(clearances) >= 0.0)
+
+    def failing(leg: int, clearance: float):
+        return legs(*[clearance if k == leg else 1.0 for k in range(3)])
+
+    early, late = failing(0, -0.01), failing(2, -9.0)  # fails on the first leg / on the last
+    assert early.min_clearance > late.min_clearance  # by clearance alone, early would win
+    lengths = np.linalg.norm(np.diff(PATH, axis=0), axis=1)
+    assert uncertified_rank(late)[1] == pytest.approx(-lengths[:2].sum() / lengths.sum())
+    assert uncertified_rank(early)[1] == 0.0
+    assert uncertified_rank(late) < uncertified_rank(early)  # it certifies farther
+    assert uncertified_rank(failing(2, -1.0)) < uncertified_rank(late)  # same reach: clearance
+    assert uncertified_rank(legs(1.0, 1.0, 1.0)) < uncertified_rank(late)  # certified first
