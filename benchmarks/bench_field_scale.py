@@ -3,7 +3,8 @@
 Usage::
 
     python benchmarks/bench_field_scale.py [--maps paper,depot,warehouse] [--fraction F]
-                                           [--dask] [--workers 2] [--depot PATH]
+                                           [--dask] [--dask-region X0,X1,Y0,Y1]
+                                           [--workers 2] [--depot PATH]
 
 Every field is computed with ``use_cache=False`` in a fresh child process (its peak resident
 memory is ``resource.getrusage``'s ``ru_maxrss`` there), with README's own-lab laser (270°,
@@ -29,9 +30,12 @@ time.
 (:func:`experiments.sweep.local_cluster`: 2 single-threaded worker processes), warmed first on a
 coarse grid; the in-process run is the default.
 
-``--dask``: the same tiles (a 192 × 192 in region of depot, 16 tiles) on a ``LocalCluster``
-of 1 and of ``--workers`` single-threaded worker processes (``NUMBA_NUM_THREADS=1``),
-measured in the same run; target: 2 workers ≥ 1.7× one.
+``--dask``: the same tiles (``--dask-region``, by default a 384 × 384 in region of depot: 63
+tiles, a fifth of depot's) on the cluster of ``plan --scheduler local``
+(:func:`experiments.sweep.local_cluster`) with 1 and with ``--workers`` single-threaded worker
+processes, measured in the same run; target: 2 workers ≥ 1.7× one. The region of the earlier
+measurements, 192 × 192 in (16 tiles), is ``--dask-region 300,492,150,342``: there the
+cluster's fixed costs (its scheduler runs on the same 2 cores) weigh more.
 """
 
 from __future__ import annotations
@@ -52,7 +56,7 @@ import numpy as np
 DEPOT = "/work/shared/real/rosmaps/depot/depot.yaml"
 ROOT = str(Path(__file__).resolve().parent.parent)  # this checkout's packages, in every child
 GRID = (4.0, 4.0, 5.0)
-DASK_REGION = (300.0, 492.0, 150.0, 342.0)
+DASK_REGION = (300.0, 684.0, 100.0, 484.0)
 
 
 def own_lab_sensor() -> Any:
@@ -184,21 +188,19 @@ def run_child(args: list[str]) -> dict[str, Any]:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def dask_ratio(depot: str, workers: int) -> None:
-    from distributed import LocalCluster
-
+def dask_ratio(depot: str, workers: int, bounds: tuple[float, ...] = DASK_REGION) -> None:
     sys.path.insert(0, ROOT)  # the scheduler, in this process, unpickles the tiles' tasks
+    from experiments.sweep import local_cluster
 
-    env = _env({"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
-    region = ",".join(str(v) for v in DASK_REGION)
+    os.environ.update(_env())  # the workers (spawned from here) import this checkout's packages
+    region = ",".join(str(v) for v in bounds)
     rows = {}
     for n in (1, workers):
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                          dashboard_address=":0", env=env) as cluster:
+        with local_cluster(n, processes=True) as cluster:  # the cluster of plan --scheduler local
             run_child(["depot", depot, "1.0", region, cluster.scheduler_address])  # warm
             rows[n] = run_child(["depot", depot, "1.0", region, cluster.scheduler_address])
     one, many = rows[1], rows[workers]
-    print(f"\nDask, depot region {DASK_REGION} at 4x4x5 ({one['free']} free configurations, "
+    print(f"\nDask, depot region {bounds} at 4x4x5 ({one['free']} free configurations, "
           f"{one['tiles']} tiles): 1 worker {one['wall']:.1f} s, {workers} workers "
           f"{many['wall']:.1f} s: {one['wall'] / many['wall']:.2f}x (target >= 1.7x); same "
           f"field: {one['fingerprint'] == many['fingerprint']}")
@@ -210,6 +212,8 @@ def main() -> None:
     p.add_argument("--fraction", type=float, default=1.0,
                    help="warehouse: compute the lower FRACTION of its height only")
     p.add_argument("--dask", action="store_true")
+    p.add_argument("--dask-region", default=",".join(str(v) for v in DASK_REGION),
+                   help="x0,x1,y0,y1 (in) of the depot region the --dask ratio is measured on")
     p.add_argument("--local", action="store_true",
                    help="each field on plan --scheduler local's cluster (2 worker processes)")
     p.add_argument("--workers", type=int, default=2)
@@ -254,7 +258,10 @@ def main() -> None:
         spread = max(per_free.values()) / min(per_free.values())
         print(f"time per free configuration: largest / smallest = {spread:.2f} (target <= 1.5)")
     if a.dask:
-        dask_ratio(a.depot, a.workers)
+        bounds = tuple(float(v) for v in a.dask_region.split(","))
+        if len(bounds) != 4:
+            p.error(f"--dask-region: expected x0,x1,y0,y1, found {a.dask_region!r}")
+        dask_ratio(a.depot, a.workers, bounds)
 
 
 if __name__ == "__main__":

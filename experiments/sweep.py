@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import os
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -271,18 +272,55 @@ def aggregate(digests: Iterable[RunDigest]) -> dict[str, SweepAggregate]:
     return out
 
 
+MMAP_THRESHOLD_BYTES = 32 * 1024 * 1024
+"""glibc's mmap threshold in the local cluster's worker processes (:func:`local_cluster`)."""
+
+WORKER_ENVIRONMENT: dict[str, str] = {
+    "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1", "MALLOC_MMAP_THRESHOLD_": str(MMAP_THRESHOLD_BYTES)}
+"""The environment each worker process of :func:`local_cluster` starts with."""
+
+
 def local_cluster(n_workers: int, processes: bool) -> Any:
-    """A ``distributed.LocalCluster`` of single-threaded workers (processes or threads)."""
+    """A ``distributed.LocalCluster`` of single-threaded workers (processes or threads).
+
+    Worker processes start with :data:`WORKER_ENVIRONMENT`, set before Dask spawns them:
+
+    * one compute thread each. numba's parallel kernels would otherwise start a thread per core
+      in every worker and oversubscribe the machine. Dask's ``env`` argument is applied only
+      once the worker runs, after the spawn has imported the parent's main module, and
+      ``python -m experiments`` imports numba there: its workers then had 2 numba threads each;
+    * glibc's mmap threshold fixed at :data:`MMAP_THRESHOLD_BYTES`. Dask sets
+      ``MALLOC_TRIM_THRESHOLD_`` before the spawn, and glibc then stops raising its mmap
+      threshold above the 128 KiB default. Every numpy array over 128 KiB then becomes a fresh
+      mapping whose pages fault in on first use. The field's tiles allocate such arrays in every
+      pass, and ran 1.7 times slower on a worker than in process (``docs/field.md``,
+      "Measured"). 32 MiB is the ceiling of glibc's own dynamic threshold on 64-bit systems.
+
+    A variable already set in this process's environment keeps its value (Dask's rule).
+    Dask writes its spawn environment (these variables and its own) into this process's
+    environment to spawn the workers. It is restored once the cluster has started.
+    """
+    import dask
     from distributed import LocalCluster
 
-    kwargs: dict[str, Any] = {}
-    if processes:
-        # one compute thread per worker process: numba's parallel kernels would otherwise
-        # start a thread per core in every worker and oversubscribe the machine
-        kwargs["env"] = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
-                         "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes,
-                        dashboard_address=":0", **kwargs)
+    if not processes:
+        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=False,
+                            dashboard_address=":0")
+    spawn = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in WORKER_ENVIRONMENT.items()}
+    keys = {*WORKER_ENVIRONMENT, *dask.config.get("distributed.nanny.pre-spawn-environ", {}),
+            "PYTHONHASHSEED"}
+    saved = {k: os.environ.get(k) for k in keys}
+    try:
+        with dask.config.set(spawn):  # each Nanny reads it when it is built, and keeps it
+            return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                dashboard_address=":0")
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 @contextlib.contextmanager

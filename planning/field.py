@@ -57,8 +57,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import queue
 import time
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -99,7 +99,7 @@ _BYTES_PER_ROW_BEAM = 32  # its (rows, B) scans per row and beam
 _CULL_MIN_SEGMENTS = 128  # maps with fewer segments are predicted whole in every tile
 _CULL_RTOL = 1e-6  # relative slack of the cull's distances (only ever keeps more segments)
 _CULL_REACH_GUESS = 1.5  # first ϱ / R₀ of a tile's cull (any value gives the same field)
-_IN_FLIGHT = 32  # tiles submitted to an executor ahead of the one collected
+_IN_FLIGHT = 32  # tiles in flight on an executor that reports no thread count (_slots)
 
 MEASURES: tuple[str, ...] = ("max_semi_axis", "area", "equivalent_radius")
 """Base measures: a_max (in), area (in²), √(area/π) (in)."""
@@ -756,13 +756,18 @@ def _tile_slices(nx: int, ny: int, grid: GridSpec) -> list[tuple[int, int, int, 
 
 
 def _run_tiles(tasks: list[Any], executor: Any, done: Any) -> None:
-    """Compute ``tasks`` (pairs ``(tag, _TileTask)``) and call ``done(tag, result)`` in order.
+    """Compute ``tasks`` (pairs ``(tag, _TileTask)``) and call ``done(tag, result)`` for each.
 
     ``executor`` is anything with ``submit(fn, arg)`` returning an object with ``result()``
-    (a ``concurrent.futures`` executor, a ``dask.distributed.Client``); at most
-    :data:`_IN_FLIGHT` tiles are submitted ahead of the one collected, which bounds the memory
-    the finished but uncollected tiles hold. ``None``: in this process, one tile per numba
-    thread at a time (:func:`_tile_threads`; the tiles' kernels then run serially).
+    (a ``concurrent.futures`` executor, a ``dask.distributed.Client``). ``None``: in this
+    process, one tile per numba thread at a time (:func:`_tile_threads`; the tiles' kernels then
+    run serially).
+
+    At most :func:`_slots` tiles are in flight, which bounds the memory that finished but
+    uncollected tiles hold. When the futures report their completion (``add_done_callback``:
+    ``concurrent.futures`` and Dask both do), the next tile is submitted as soon as any one
+    finishes, so a worker that is done never waits behind a slow tile of another. A tile's cost
+    varies tenfold with the walls it sees. Other futures are collected in submission order.
     """
     pool = None
     if executor is None:
@@ -772,21 +777,58 @@ def _run_tiles(tasks: list[Any], executor: Any, done: Any) -> None:
                 done(tag, _compute_tile(task))
             return
         executor = pool
-    window: deque[tuple[Any, Any]] = deque()
+    slots = _slots(executor)
+    finished: queue.SimpleQueue[int] = queue.SimpleQueue()  # filled by the futures' callbacks
+    running: dict[int, tuple[Any, Any]] = {}  # submission number -> (tag, future)
+    pending = iter(enumerate(tasks))
+    by_completion = True
+
+    def submit() -> bool:
+        nonlocal by_completion
+        for k, (tag, task) in pending:
+            fut = executor.submit(_compute_tile, task)
+            running[k] = (tag, fut)
+            hook = getattr(fut, "add_done_callback", None)
+            if callable(hook):
+                hook(lambda _f, k=k: finished.put(k))
+            else:
+                by_completion = False
+            return True
+        return False
+
     try:
-        for tag, task in tasks:
-            window.append((tag, executor.submit(_compute_tile, task)))
-            if len(window) >= _IN_FLIGHT:
-                t, fut = window.popleft()
-                done(t, fut.result())
-        while window:
-            t, fut = window.popleft()
-            done(t, fut.result())
-    finally:  # a failed (or interrupted) tile: the ones still queued are not wanted
-        for _, fut in window:
+        while len(running) < slots and submit():
+            pass
+        while running:
+            k = finished.get() if by_completion else min(running)
+            tag, fut = running.pop(k)
+            done(tag, fut.result())
+            submit()
+    finally:  # a failed (or interrupted) tile: the ones still in flight are not wanted
+        for _, fut in running.values():
             fut.cancel()
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _slots(executor: Any) -> int:
+    """Tiles in flight on ``executor``: its compute threads plus one, else :data:`_IN_FLIGHT`.
+
+    A Dask client reports its workers' threads (``nthreads()``), a thread or process pool its
+    ``_max_workers``; the one extra tile keeps every thread busy while a result travels back.
+    """
+    nthreads = getattr(executor, "nthreads", None)
+    if callable(nthreads):
+        try:
+            total = sum(int(n) for n in dict(nthreads()).values())
+        except (TypeError, ValueError):  # not a Dask client's report
+            total = 0
+        if total > 0:
+            return total + 1
+    workers = getattr(executor, "_max_workers", None)
+    if isinstance(workers, int) and workers > 0:
+        return workers + 1
+    return _IN_FLIGHT
 
 
 def _serial_kernels() -> None:

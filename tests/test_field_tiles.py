@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import math
 import pickle
+import threading
+import time
 import tracemalloc
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from multiprocessing import get_context
 
 import numpy as np
@@ -179,6 +181,56 @@ def test_executors_compute_the_same_tiles(city, tmp_path):
     assert failing.submitted == 8 and failing.cancelled == 7  # all queued behind the failure
     with pytest.raises(ValidationError, match="executor: expected an object with submit"):
         compute_suf_field(city, sensor, grid, use_cache=False, progress=False, executor=4)
+
+
+class _OneWorkerPool(ThreadPoolExecutor):
+    """Two threads that report themselves as one Dask worker's (``nthreads``): 2 tiles in flight.
+
+    The first tile is held back for a while; the log records every submission and finish.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(2)
+        self.log: list[tuple[str, int]] = []
+        self.lock = threading.Lock()
+        self.in_flight = self.peak = 0
+
+    def nthreads(self) -> dict[str, int]:
+        return {"tcp://worker": 1}
+
+    def submit(self, fn, *args):
+        with self.lock:
+            k = sum(e == "submit" for e, _ in self.log)
+            self.log.append(("submit", k))
+            self.in_flight += 1
+            self.peak = max(self.peak, self.in_flight)
+
+        def run():
+            if k == 0:
+                time.sleep(1.0)  # the slow tile
+            try:
+                return fn(*args)
+            finally:
+                with self.lock:
+                    self.log.append(("finish", k))
+                    self.in_flight -= 1
+
+        return super().submit(run)
+
+
+def test_tiles_are_handed_out_as_workers_finish(city):
+    """A Dask client's workers get a tile as soon as one is done, with threads + 1 in flight."""
+    sensor = _laser(270.0, 271, 90.0)
+    grid = GridSpec(8.0, 8.0, 45.0, bounds=(40.0, 232.0, 40.0, 136.0))
+    here = compute_suf_field(city, sensor, grid, use_cache=False, progress=False)
+    with _OneWorkerPool() as pool:
+        got = compute_suf_field(city, sensor, grid, use_cache=False, progress=False,
+                                executor=pool)
+    for name in (*COMPONENTS, "values"):
+        assert np.array_equal(getattr(got, name), getattr(here, name), equal_nan=True)
+    assert pool.peak == 2  # 1 thread + 1, not all 8 tiles at once
+    # the other slot went on through the tiles while the slow first one ran
+    assert pool.log.index(("submit", here.tiles.count - 1)) < pool.log.index(("finish", 0))
 
 
 def test_grid_too_large_is_refused_before_allocating(paper, tmp_path):

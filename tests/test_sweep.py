@@ -76,3 +76,66 @@ def test_tiny_sweep_on_a_local_cluster_matches_serial_runs():
     assert aggs == aggregate(serial)
     assert aggs["area-b-c"].containment == 1.0
     assert aggs["area-b-dr"].n_runs == 3
+
+
+_CLUSTER_SCRIPT = """
+import json, os, sys
+
+import numba  # imported by the main module, as `python -m experiments` does
+
+from distributed import Client
+
+from experiments.sweep import WORKER_ENVIRONMENT, local_cluster
+
+
+def worker():
+    import os
+
+    import numba
+
+    try:  # the environment the process started with (glibc reads it then), on Linux
+        with open("/proc/self/environ", "rb") as f:
+            start = dict(e.split(b"=", 1) for e in f.read().split(b"\\0") if b"=" in e)
+        mmap = start.get(b"MALLOC_MMAP_THRESHOLD_", b"").decode() or None
+    except OSError:
+        mmap = os.environ.get("MALLOC_MMAP_THRESHOLD_")
+    return numba.get_num_threads(), mmap
+
+
+if __name__ == "__main__":
+    keys = (*WORKER_ENVIRONMENT, "MALLOC_TRIM_THRESHOLD_", "PYTHONHASHSEED")
+    before = {k: os.environ.get(k) for k in keys}
+    with local_cluster(2, processes=True) as cluster, Client(cluster) as client:
+        after = {k: os.environ.get(k) for k in keys}
+        print(json.dumps({"workers": sorted(client.run(worker).values()),
+                          "restored": after == before}))
+"""
+
+
+def test_local_cluster_workers_start_with_one_thread_and_the_mmap_threshold(tmp_path):
+    """Set before the spawn, with numba imported by the main module (``python -m experiments``).
+
+    Dask's ``env`` argument comes too late there: the spawn imports the parent's main module,
+    and its numba reads the thread count before ``env`` is applied (one per core: 2 threads per
+    worker on a 2-core machine, measured).
+    """
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from experiments.sweep import MMAP_THRESHOLD_BYTES
+
+    root = Path(__file__).resolve().parent.parent
+    script = tmp_path / "cluster.py"
+    script.write_text(_CLUSTER_SCRIPT, encoding="utf-8")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_NUM_THREADS", "MALLOC_MMAP_THRESHOLD_")}  # (a value set is kept)
+    env["PYTHONPATH"] = os.pathsep.join([str(root), *filter(None, [env.get("PYTHONPATH")])])
+    out = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["workers"] == [[1, str(MMAP_THRESHOLD_BYTES)]] * 2
+    assert got["restored"]  # the spawn environment (ours and Dask's) was not left behind
