@@ -778,11 +778,17 @@ class ReplayBeamSettings(_Model):
         error plus the error of the poses they were placed with.
     subdivision : int
         Lattice of the distance field: ``s × s`` seeds per cell (1 to 5).
+    fit_fraction : float or None
+        A scan is fused only when some pose of the prediction fits it with at most this
+        fraction of its valid beams bad (``[0, 0.5]``; at ``q_fraction`` or above, or ``null``:
+        every scan that fits within ``q``). :attr:`setfusion.estimator.beams.BeamSetConfig.fit_fraction`.
     """
 
     q_fraction: Annotated[float, Field(strict=True, ge=0.0, le=0.5, allow_inf_nan=False)] = 0.10
     map_error_m: NonNegFloat = 0.05
     subdivision: Annotated[int, Field(strict=True, ge=1, le=5)] = 3
+    fit_fraction: Annotated[float, Field(strict=True, ge=0.0, le=0.5,
+                                         allow_inf_nan=False)] | None = 0.05
 
 
 class ReplayOdometryBounds(_Model):

@@ -323,7 +323,7 @@ class BeamSetLocalizer:
         return self._belief(self.estimator.predict(belief.state, command))
 
     def correct(self, belief: Belief, scan: Any) -> Correction:
-        """X̂ = the beam set of ``scan`` inside X̃ (relocalizing when it is empty)."""
+        """X̂ = the beam set of ``scan`` inside X̃ (X̃ kept when it is empty or fits badly)."""
         from setfusion.fusion.qrelaxed import BeamSet
 
         beams = BeamSet.from_ranges(scan.ranges, scan.angles, min_range=scan.min_range,

@@ -859,11 +859,13 @@ def _beam_lane(grid: OccupancyGrid, config: ExperimentConfig, bounds: IncrementB
     beam_bounds = BeamBounds(sensor.range_error_m * INCHES_PER_METRE,
                              math.radians(sensor.bearing_error_deg), map_error)
     est = BeamSetEstimator(field, beam_bounds, bounds,
-                           BeamSetConfig(q_fraction=settings.q_fraction))
+                           BeamSetConfig(q_fraction=settings.q_fraction,
+                                         fit_fraction=settings.fit_fraction))
     record = {"range_in": beam_bounds.range_error, "bearing_deg": sensor.bearing_error_deg,
               "map_error_in": map_error, "seed_gap_in": field.seed_gap,
               "registration_in": settings.map_error_m * INCHES_PER_METRE,
-              "q_fraction": settings.q_fraction, "subdivision": settings.subdivision}
+              "q_fraction": settings.q_fraction, "fit_fraction": settings.fit_fraction,
+              "subdivision": settings.subdivision}
     return _Lane("beam_set", BeamSetLocalizer(est, r0, w0)), record
 
 

@@ -92,10 +92,11 @@ def _scan(pose, rng, n_short=0):
     return BeamSet.from_ranges(r, BEARINGS, min_range=0.0, max_range=1e4)
 
 
-def _estimator(q_fraction=0.1):
+def _estimator(q_fraction=0.1, fit_fraction=None):
+    """The estimator on the room; by default without the fit test (the q-relaxed set alone)."""
     bounds = BeamBounds(E_R, 0.0, FIELD.seed_gap)  # the walls lie in occupied cells
-    return BeamSetEstimator(FIELD, bounds, ODO, BeamSetConfig(q_fraction=q_fraction,
-                                                              global_min_xy=2.0))
+    return BeamSetEstimator(FIELD, bounds, ODO, BeamSetConfig(
+        q_fraction=q_fraction, global_min_xy=2.0, fit_fraction=fit_fraction))
 
 
 def _compose(pose, u):
@@ -242,6 +243,45 @@ def test_more_bad_beams_than_q_everywhere_is_reported_empty_and_keeps_the_predic
     assert up.state is prior
 
 
+def _true_bad(beams, bounds, pose):
+    """Bad beams at ``pose``: #{i : D(eᵢ(X)) > δᵢ}, D by brute force over the field's seeds."""
+    from scipy.spatial import cKDTree
+
+    occ = np.argwhere(FIELD.occupied)  # (row, col) of the occupied cells
+    s = FIELD.subdivision
+    h = FIELD.resolution / s
+    sub = (np.arange(s) + 0.5) * h  # the s × s sub-cell centres of each cell
+    ox, oy = FIELD.origin
+    seeds = np.array([(ox + c * FIELD.resolution + a, oy + r * FIELD.resolution + b)
+                      for r, c in occ for a in sub for b in sub])
+    v = beams.vectors()
+    c, sn = math.cos(pose[2]), math.sin(pose[2])
+    e = np.stack([pose[0] + c * v[:, 0] - sn * v[:, 1], pose[1] + sn * v[:, 0] + c * v[:, 1]], 1)
+    d, _ = cKDTree(seeds).query(e)
+    return int((d > bounds.tolerances(beams.ranges[beams.valid])).sum())
+
+
+@pytest.mark.parametrize("k", [2, 7])
+def test_a_scan_that_fits_no_pose_well_is_not_fused(k):
+    """7 bad beams of 91: within q = 9, beyond m = 4 (fit_fraction 0.05): not fused."""
+    pose = POSES[0]
+    rng = np.random.default_rng(20 + k)
+    beams = _scan(pose, rng, n_short=k)
+    bounds = BeamBounds(E_R, 0.0, FIELD.seed_gap)
+    assert _true_bad(beams, bounds, pose) == k  # every short reading ends in the free space
+    prior = _estimator().initial(pose + np.array([4.0, -3.0, 0.03]), 15.0, 0.1)
+    loose = _estimator().correct(prior, beams)  # no fit test: the q-relaxed set
+    assert loose.status is BeamStatus.REDUCED and loose.state.consensus.contains(pose)
+    up = _estimator(fit_fraction=0.05).correct(prior, beams)
+    assert up.q == 9
+    if k > 4:
+        assert up.status is BeamStatus.UNRELIABLE and up.state is prior
+    else:
+        assert up.status is BeamStatus.REDUCED
+        assert up.state.consensus.location.shape.tolist() == \
+            loose.state.consensus.location.shape.tolist()  # the same set as without the test
+
+
 def test_no_valid_beam_leaves_the_set_unchanged():
     est = _estimator()
     prior = est.initial(POSES[0], 10.0, 0.1)
@@ -258,6 +298,9 @@ def test_bad_settings_name_the_setting():
         BeamSetConfig(max_boxes=0)
     with pytest.raises(ValidationError, match="min_xy"):
         BeamSetConfig(min_xy=-1.0)
+    with pytest.raises(ValidationError, match=r"fit_fraction: expected None or a number in "
+                                              r"\[0, 1\), found -0.1"):
+        BeamSetConfig(fit_fraction=-0.1)
 
 
 def test_a_box_whose_heading_grows_past_the_circle_becomes_the_circle():

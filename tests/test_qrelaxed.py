@@ -235,6 +235,42 @@ def test_every_sampled_pose_of_the_set_is_in_the_paving(case, grid, refine, on_f
         assert bound.orientation.contains(p[2], tol=0.0)
 
 
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(_cases(), st.sampled_from([(1, "centres"), (3, "cells")]),
+       st.sampled_from(["all", "hull"]), st.integers(0, 6))
+def test_the_best_pose_has_at_most_the_fewest_bad_beams_reported(case, grid, refine, k):
+    """The pose the paving reports as fitting best: its true count (brute force) is within."""
+    room, pose, rng = case
+    walls = RECT if room == "rect" else ELL
+    field = _field(room, *grid)
+    r_true, sensor = _scan(walls, pose, BEARINGS[::2])
+    e_r = 1.0
+    ranges = r_true + rng.choice([-1.0, 1.0], r_true.shape[0]) * e_r
+    eps = _surface_error(field, sensor, r_true, BEARINGS[::2])
+    if k:
+        ranges[rng.choice(r_true.shape[0], k, replace=False)] = rng.uniform(2.0, 20.0, k)
+    beams = BeamSet(ranges, BEARINGS[::2], np.isfinite(ranges), MOUNT)
+    bounds = BeamBounds(e_r, 0.0, eps + 1.5)  # a margin: poses near the truth certify
+    prior = Ellipsoid.ball(pose[:2] + rng.uniform(-5.0, 5.0, 2), 14.0)
+    box = search_box(prior, AngleInterval(pose[2] + rng.uniform(-0.05, 0.05), 0.12))[0]
+    q = k + 3
+    res = qrelaxed_paving(field, beams, bounds, q, box, prior=prior,
+                          config=PavingConfig(min_xy=2.0, refine=refine))
+    truth = int(_counts(field, beams, bounds, pose[None, :])[0])
+    assert truth <= k  # the short readings at most
+    assert res.fewest_bad is not None and res.best_pose is not None
+    best = res.best_pose
+    assert int(_counts(field, beams, bounds, best[None, :])[0]) <= res.fewest_bad <= q
+    assert box[0] <= best[0] <= box[1] and box[2] <= best[1] <= box[3]
+    assert box[4] <= best[2] <= box[5]
+    assert _inside_form(prior, best[:2]) <= 1  # in the prior
+    assert res.contains(best, tol=0.0)  # in a kept box
+    # a pose with that many bad beams exists: the paving at that q is not empty
+    again = qrelaxed_paving(field, beams, bounds, res.fewest_bad, box, prior=prior,
+                            config=PavingConfig(min_xy=2.0, refine=refine))
+    assert again.status is not PavingStatus.EMPTY
+
+
 def test_a_pose_on_the_prior_ellipse_is_kept():
     field = _field("rect")
     pose = np.array([70.0, 45.0, 1.0])

@@ -82,4 +82,8 @@ replay:
     # CALIBRATED on the shared logs, not derived: twice the 2-5 % rate of short readings
     # (people, doors, chair legs) measured on Intel and ACES (docs/real_data.md).
     q_fraction: 0.10
+    # CALIBRATED on the shared logs, not derived: a scan is fused only when some pose fits it
+    # with at most this fraction of its beams bad (a good scan fits with 0-2 of 130-180; the
+    # scans whose sets missed the reference fitted nowhere with fewer than about q).
+    fit_fraction: 0.05
     subdivision: 3         # 3 x 3 seeds per cell: the field's looseness 0.46 in (1.39 at 1)

@@ -25,8 +25,15 @@ The cycle
    :func:`setfusion.fusion.pencil.intersection_bound`). A scan that cuts a set across a
    corridor has a bound up to √2 times longer along it than ``X̃``; without this, a set cut
    scan after scan grows along the corridor by that factor each time.
-4. *Empty.* An empty ``S_q`` inside ``X̃`` means that more than ``q`` beams are bad or that
-   the pose is not in ``X̃``; the status says so (``EMPTY``) and ``X̃`` is kept.
+4. *Empty, or fitting nowhere well.* An empty ``S_q`` inside ``X̃`` means that more than ``q``
+   beams are bad or that the pose is not in ``X̃``; the status says so (``EMPTY``) and ``X̃``
+   is kept. A scan that no pose of ``X̃`` fits with at most ``m = ⌊fit_fraction · n_valid⌋``
+   bad beams (``S_m`` provably empty there; :attr:`BeamSetConfig.fit_fraction`, below ``q``) is
+   not fused either (``UNRELIABLE``, ``X̃`` kept). On the shared logs a good scan fits its
+   reference pose with 0–2 bad beams of 130–180, and the scans whose sets missed the
+   reference fitted best with nearly ``q``: the scan's own bad beams at the pose were more
+   than ``q``, and a wrong pose just within ``q`` gave a small, wrong set
+   (``docs/real_data.md``, "Scans that fit nowhere well").
 5. *Global start.* :meth:`BeamSetEstimator.initial_global` starts from the whole grid with
    unknown heading, in box mode. Boxes become a consensus again when they form one component
    whose bound has a largest semi-axis of at most :attr:`BeamSetConfig.converged_semi_axis`.
@@ -34,13 +41,16 @@ The cycle
 The guarantee and its conditions
 --------------------------------
 If the pose lies in the prior, every increment's error lies within the declared bounds, and
-each scan has at most ``q`` bad beams (a beam is good when its range error is within ``e_r``,
-its bearing error within ``e_β``, and it hits a surface within ``ε_map`` of an occupied cell of
-the grid), then every ``X̂`` holds the pose: by ``docs/qrelaxed.md`` ("The guarantee") for a
-scan, by the maintenance's containment for a prediction, and by the box lemma for boxes. A
+each scan that is fused has at most ``q`` bad beams (a beam is good when its range error is
+within ``e_r``, its bearing error within ``e_β``, and it hits a surface within ``ε_map`` of an
+occupied cell of the grid), then every ``X̂`` holds the pose: by ``docs/qrelaxed.md`` ("The
+guarantee") for a scan, by the maintenance's containment for a prediction, and by the box
+lemma for boxes. A
 global start assumes only the last two conditions: it needs no prior. An ``EMPTY`` status
 says that the conditions failed for that scan (or before it); ``X̃`` is kept, and is then
-guaranteed only if the pose was in it.
+guaranteed only if the pose was in it. A scan that is not fused (``EMPTY``, ``UNRELIABLE``)
+needs no condition: keeping ``X̃`` only loses its information. The fit test itself guarantees
+nothing; it makes it less likely that a scan with more than ``q`` bad beams is fused.
 
 The box lemma
 -------------
@@ -135,6 +145,12 @@ class BeamSetConfig:
     converged_semi_axis : float
         Boxes forming one component whose bound has a largest semi-axis ≤ this (in) become a
         consensus.
+    fit_fraction : float or None
+        A scan is fused only when some pose of the search region fits it with at most
+        ``⌊fit_fraction · n_valid⌋`` bad beams (``[0, 1)``; from ``q_fraction`` on, the test
+        passes every scan that fits within ``q``); otherwise its status is ``UNRELIABLE`` and
+        the set is the prediction (module docstring, step 4). ``None``: no test. **Calibrated** on the shared logs, not derived
+        (``docs/real_data.md``, "Scans that fit nowhere well").
     """
 
     q_fraction: float = 0.10
@@ -145,11 +161,17 @@ class BeamSetConfig:
     global_max_evaluations: int = 1_500_000
     max_boxes: int = 4096
     converged_semi_axis: float = 24.0
+    fit_fraction: float | None = 0.05
 
     def __post_init__(self) -> None:
         if not 0.0 <= float(self.q_fraction) < 1.0:
             raise ValidationError(f"q_fraction: expected a number in [0, 1), found "
                                   f"{self.q_fraction!r}")
+        f = self.fit_fraction
+        if f is not None and (isinstance(f, bool) or not isinstance(f, int | float)
+                              or not 0.0 <= float(f) < 1.0):
+            raise ValidationError(f"fit_fraction: expected None or a number in [0, 1), found "
+                                  f"{f!r}")
         for name in ("min_xy", "leaf_ratio", "global_min_xy", "converged_semi_axis"):
             check_positive(getattr(self, name), name)
         for name in ("max_evaluations", "global_max_evaluations", "max_boxes"):
@@ -170,11 +192,15 @@ class BeamStatus(enum.Enum):
     EMPTY
         Nothing fitted the scan inside the prediction: more than ``q`` beams are bad, or the
         pose is not in the prediction. The set is the prediction.
+    UNRELIABLE
+        The scan fitted, but no pose of the prediction with at most
+        ``⌊fit_fraction · n_valid⌋`` bad beams: it is not fused, and the set is the prediction.
     """
 
     REDUCED = "reduced"
     UNCHANGED = "unchanged"
     EMPTY = "empty"
+    UNRELIABLE = "unreliable"
 
 
 @dataclass(frozen=True)
@@ -379,6 +405,9 @@ class BeamSetEstimator:
         if res.boxes.shape[0] == 0:  # more than q bad beams, or the pose is not in X̃
             return BeamUpdate(state, BeamStatus.EMPTY, q, n_valid, res.evaluations,
                               res.status, time.perf_counter() - t0)
+        if not self._fits_well(state, beams, res):  # step 4: every pose fits it badly
+            return BeamUpdate(state, BeamStatus.UNRELIABLE, q, n_valid, res.evaluations,
+                              res.status, time.perf_counter() - t0)
         if state.boxes is None:
             new = BeamState(self._tighten(state.consensus, self._bound_of(res.boxes)))
         else:
@@ -404,6 +433,21 @@ class BeamSetEstimator:
                                prior=cons.location,
                                config=PavingConfig(min_xy=leaf, max_evaluations=budget,
                                                    refine="all"))
+
+    def _fits_well(self, state: BeamState, beams: BeamSet, res: PavingResult) -> bool:
+        """Step 4: whether ``S_m`` (``m = ⌊fit_fraction · n_valid⌋``) is not provably empty.
+
+        A pose the paving of ``S_q`` certified with at most ``m`` bad beams decides it at no
+        cost (:attr:`~setfusion.fusion.qrelaxed.PavingResult.fewest_bad`); otherwise ``S_m``
+        is paved in the same region.
+        """
+        f = self.config.fit_fraction
+        if f is None:
+            return True
+        m = q_from_fraction(float(f), beams.n_valid)
+        if m >= res.q or (res.fewest_bad is not None and res.fewest_bad <= m):
+            return True
+        return self._pave(state, beams, m).boxes.shape[0] > 0
 
     def _from_boxes(self, boxes: FloatArray) -> BeamState:
         """Box mode, or a consensus once the boxes are one small component (step 5)."""

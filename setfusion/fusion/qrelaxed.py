@@ -443,6 +443,12 @@ class PavingResult:
         Valid beams.
     seconds : float
         Wall time.
+    fewest_bad : int or None
+        The fewest bad beams found at a pose of ``S_q`` and the priors: the least bound over
+        the box centres the search certified (module docstring, ``refine="hull"``), so the
+        fewest over ``S_q`` is at most this. ``None``: no centre was certified.
+    best_pose : ndarray, shape (3,), or None
+        That centre ``(x, y, θ)``: a pose in the priors with at most ``fewest_bad`` bad beams.
     """
 
     status: PavingStatus
@@ -453,6 +459,8 @@ class PavingResult:
     q: int
     n_valid: int
     seconds: float
+    fewest_bad: int | None = None
+    best_pose: FloatArray | None = field(default=None, repr=False)
 
     @property
     def kept(self) -> int:
@@ -520,15 +528,16 @@ def _edge_min_form(fx: float, lo: float, hi: float, a: float, b: float, c: float
 
 @njit(cache=True, nogil=True)
 def _verdict(box: FloatArray, open_bits: np.ndarray, n_out0: int, beams: _BeamTable,
-             fld: FieldTable, prm: _SearchParams) -> tuple[int, int]:
+             fld: FieldTable, prm: _SearchParams) -> tuple[int, int, int]:
     """Discard, inner, leaf or split: one box against its open beams (the module's lemma).
 
     ``open_bits`` marks the beams its parent left undecided (bit ``i % 64`` of word
     ``i // 64``), ``n_out0`` counts those its parent found certainly inconsistent: a certificate
     of the parent holds on the child, a subset. The beams this box decides are cleared from
     ``open_bits``. Returns the verdict, plus :data:`_CENTRE_IN` when the box's centre is itself
-    certainly in ``S_q`` and the priors (the same tests with ``r_box = 0``), and the updated
-    count.
+    certainly in ``S_q`` and the priors (the same tests with ``r_box = 0``), the updated
+    count, and for such a centre the beams not certainly consistent there (a bound on its bad
+    beams; −1 otherwise).
     """
     xc = 0.5 * (box[0] + box[1])  # X_c
     yc = 0.5 * (box[2] + box[3])
@@ -550,7 +559,7 @@ def _verdict(box: FloatArray, open_bits: np.ndarray, n_out0: int, beams: _BeamTa
                        _edge_min_form(dyl, dxl, dxh, prm.a22, prm.a12, prm.a11),
                        _edge_min_form(dyh, dxl, dxh, prm.a22, prm.a12, prm.a11))
             if qmin > prm.level_out:  # min over the rectangle of (p − c)ᵀP⁻¹(p − c) > 1
-                return _DISCARD, n_out0
+                return _DISCARD, n_out0, -1
         for dx in (dxl, dxh):  # max of a convex form: at a corner
             for dy in (dyl, dyh):
                 if prm.a11 * dx * dx + 2.0 * prm.a12 * dx * dy + prm.a22 * dy * dy > prm.level_in:
@@ -563,7 +572,7 @@ def _verdict(box: FloatArray, open_bits: np.ndarray, n_out0: int, beams: _BeamTa
         d, off2 = lattice_lookup(fld.to_free, fld, xc, yc)
         t = d - rho - prm.free_out
         if t > 0.0 and t * t > off2:  # D̲_free(x_c, y_c) − ρ > ε_map + g: no free seed near
-            return _DISCARD, n_out0
+            return _DISCARD, n_out0, -1
         t = prm.free_in - d - rho
         if not (t >= 0.0 and t * t >= off2):  # not certainly within the margin everywhere
             in_priors = False
@@ -594,7 +603,7 @@ def _verdict(box: FloatArray, open_bits: np.ndarray, n_out0: int, beams: _BeamTa
                 word &= ~bit
                 n_out += 1
                 if n_out > prm.q:
-                    return _DISCARD, n_out
+                    return _DISCARD, n_out, -1
                 continue
             t = beams.delta_in[i] - d - rb
             if t >= 0.0 and t * t >= off2:  # D(ℓ) + |eᵢ − ℓ| + r_box,i ≤ δᵢ: certainly in
@@ -605,23 +614,31 @@ def _verdict(box: FloatArray, open_bits: np.ndarray, n_out0: int, beams: _BeamTa
             if not (t >= 0.0 and t * t >= off2):  # D(ℓ) + |eᵢ − ℓ| > δᵢ at the centre
                 n_centre += 1
         open_bits[w] = word
-    flag = _CENTRE_IN if centre_in and n_out + n_centre <= prm.q else 0
+    certified = centre_in and n_out + n_centre <= prm.q
+    flag = _CENTRE_IN if certified else 0
+    centre_bad = n_out + n_centre if certified else -1
     if in_priors and n_out + n_open <= prm.q:
-        return _INNER | flag, n_out
+        return _INNER | flag, n_out, centre_bad
     if (box[1] - box[0] <= prm.min_xy and box[3] - box[2] <= prm.min_xy
             and box[5] - box[4] <= prm.min_theta):
-        return _LEAF | flag, n_out
-    return _SPLIT | flag, n_out
+        return _LEAF | flag, n_out, centre_bad
+    return _SPLIT | flag, n_out, centre_bad
 
 
 @njit(cache=True, nogil=True)
 def _verdicts(lo: int, hi: int, boxes: FloatArray, open_bits: np.ndarray, n_out: IntArray,
-              beams: _BeamTable, fld: FieldTable, prm: _SearchParams, out: np.ndarray) -> None:
-    """``out[k]`` = the verdict of ``boxes[k]`` for ``lo ≤ k < hi``; updates its beam state."""
+              beams: _BeamTable, fld: FieldTable, prm: _SearchParams, out: np.ndarray,
+              centre_bad: IntArray) -> None:
+    """``out[k]`` = the verdict of ``boxes[k]`` for ``lo ≤ k < hi``; updates its beam state.
+
+    ``centre_bad[k]``: the bound on the bad beams at its centre when that centre is certified
+    (−1 otherwise).
+    """
     for k in range(lo, hi):
-        code, n = _verdict(boxes[k], open_bits[k], n_out[k], beams, fld, prm)
+        code, n, c = _verdict(boxes[k], open_bits[k], n_out[k], beams, fld, prm)
         out[k] = code
         n_out[k] = n
+        centre_bad[k] = c
 
 
 # --------------------------------------------------------------------------- inputs
@@ -840,6 +857,8 @@ def qrelaxed_paving(distance_field: DistanceField, beams: BeamSet, bounds: BeamB
         bits[:, i // 64] |= np.uint64(1) << np.uint64(i % 64)
     n_out = np.zeros(box0.shape[0], dtype=np.int64)
     unresolved = np.empty((0, 6))
+    fewest = n_valid + 1  # the fewest bad beams at a certified centre (n_valid + 1: none yet)
+    best: FloatArray | None = None  # that centre
     hull = _CertifiedHull() if cfg.refine == "hull" else None
     while current.shape[0]:
         left = cfg.max_evaluations - evaluations
@@ -849,9 +868,16 @@ def qrelaxed_paving(distance_field: DistanceField, beams: BeamSet, bounds: BeamB
         rest = current[left:]
         current, bits, n_out = current[:left], bits[:left], n_out[:left]
         out = np.empty(current.shape[0], dtype=np.int8)
+        centre_bad = np.empty(current.shape[0], dtype=np.int64)
         run_chunks(_verdicts, current.shape[0], current, bits, n_out, table, fld, prm, out,
-                   parallel=current.shape[0] >= _PARALLEL_MIN_BOXES)
+                   centre_bad, parallel=current.shape[0] >= _PARALLEL_MIN_BOXES)
         evaluations += current.shape[0]
+        if (centre_bad >= 0).any():
+            j = int(np.argmin(np.where(centre_bad >= 0, centre_bad, n_valid + 1)))
+            if centre_bad[j] < fewest:  # the best certified centre so far
+                fewest = int(centre_bad[j])
+                b = current[j]
+                best = np.array([0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]), 0.5 * (b[4] + b[5])])
         code = out & 3
         discarded += int(np.count_nonzero(code == _DISCARD))
         for c, kind in ((_INNER, BoxKind.INNER), (_LEAF, BoxKind.LEAF)):
@@ -888,7 +914,7 @@ def qrelaxed_paving(distance_field: DistanceField, beams: BeamSet, bounds: BeamB
     for arr in (all_boxes, all_kinds):
         arr.setflags(write=False)
     return PavingResult(status, all_boxes, all_kinds, evaluations, discarded, int(q), n_valid,
-                        time.perf_counter() - t0)
+                        time.perf_counter() - t0, fewest if best is not None else None, best)
 
 
 # --------------------------------------------------------------------------- bounding sets
