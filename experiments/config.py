@@ -781,7 +781,8 @@ class ReplayBeamSettings(_Model):
     fit_fraction : float or None
         A scan is fused only when some pose of the prediction fits it with at most this
         fraction of its valid beams bad (``[0, 0.5]``; at ``q_fraction`` or above, or ``null``:
-        every scan that fits within ``q``). :attr:`setfusion.estimator.beams.BeamSetConfig.fit_fraction`.
+        every scan that fits within ``q``):
+        :attr:`setfusion.estimator.beams.BeamSetConfig.fit_fraction`.
     """
 
     q_fraction: Annotated[float, Field(strict=True, ge=0.0, le=0.5, allow_inf_nan=False)] = 0.10

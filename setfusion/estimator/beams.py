@@ -149,8 +149,9 @@ class BeamSetConfig:
         A scan is fused only when some pose of the search region fits it with at most
         ``⌊fit_fraction · n_valid⌋`` bad beams (``[0, 1)``; from ``q_fraction`` on, the test
         passes every scan that fits within ``q``); otherwise its status is ``UNRELIABLE`` and
-        the set is the prediction (module docstring, step 4). ``None``: no test. **Calibrated** on the shared logs, not derived
-        (``docs/real_data.md``, "Scans that fit nowhere well").
+        the set is the prediction (module docstring, step 4). ``None``: no test.
+        **Calibrated** on the shared logs, not derived (``docs/real_data.md``, "Scans that fit
+        nowhere well").
     """
 
     q_fraction: float = 0.10
@@ -438,16 +439,21 @@ class BeamSetEstimator:
         """Step 4: whether ``S_m`` (``m = ⌊fit_fraction · n_valid⌋``) is not provably empty.
 
         A pose the paving of ``S_q`` certified with at most ``m`` bad beams decides it at no
-        cost (:attr:`~setfusion.fusion.qrelaxed.PavingResult.fewest_bad`); otherwise ``S_m``
-        is paved in the same region.
+        cost (:attr:`~setfusion.fusion.qrelaxed.PavingResult.fewest_bad`); otherwise ``S_m`` is
+        paved inside the boxes kept for ``S_q``, which hold it (``S_m ⊆ S_q``, the same priors).
         """
-        f = self.config.fit_fraction
-        if f is None:
+        cfg = self.config
+        if cfg.fit_fraction is None:
             return True
-        m = q_from_fraction(float(f), beams.n_valid)
+        m = q_from_fraction(float(cfg.fit_fraction), beams.n_valid)
         if m >= res.q or (res.fewest_bad is not None and res.fewest_bad <= m):
             return True
-        return self._pave(state, beams, m).boxes.shape[0] > 0
+        again = qrelaxed_paving(self.field, beams, self.beam_bounds, m, res.boxes,
+                                prior=state.consensus.location,
+                                config=PavingConfig(min_xy=cfg.min_xy,
+                                                    max_evaluations=cfg.max_evaluations,
+                                                    refine="hull"))
+        return again.boxes.shape[0] > 0
 
     def _from_boxes(self, boxes: FloatArray) -> BeamState:
         """Box mode, or a consensus once the boxes are one small component (step 5)."""
