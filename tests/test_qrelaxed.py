@@ -25,6 +25,7 @@ from setfusion.fusion.qrelaxed import (
     BoxKind,
     PavingConfig,
     PavingStatus,
+    bad_beam_bounds,
     cluster_boxes,
     global_box,
     paving_bound,
@@ -269,6 +270,32 @@ def test_the_best_pose_has_at_most_the_fewest_bad_beams_reported(case, grid, ref
     again = qrelaxed_paving(field, beams, bounds, res.fewest_bad, box, prior=prior,
                             config=PavingConfig(min_xy=2.0, refine=refine))
     assert again.status is not PavingStatus.EMPTY
+
+
+@pytest.mark.parametrize("grid", [(1, "centres"), (3, "cells")])
+def test_bad_beam_bounds_are_at_least_the_true_counts(grid):
+    """Against the brute-force count at poses near the truth and far from it."""
+    rng = np.random.default_rng(41)
+    field = _field("ell", *grid)
+    pose = np.array([45.0, 40.0, 0.4])
+    r_true, sensor = _scan(ELL, pose, BEARINGS)
+    ranges = r_true + rng.choice([-1.0, 1.0], r_true.shape[0])
+    ranges[rng.choice(r_true.shape[0], 9, replace=False)] = rng.uniform(2.0, 20.0, 9)
+    beams = BeamSet(ranges, BEARINGS, np.isfinite(ranges), MOUNT)
+    # a margin above the looseness of the lattice (1.41 in for 2 in cells, centres)
+    bounds = BeamBounds(1.0, 0.0, _surface_error(field, sensor, r_true, BEARINGS) + 2.0)
+    poses = np.concatenate([pose[None, :], pose + rng.uniform(-1, 1, (400, 3))
+                            * np.array([20.0, 20.0, 0.3])])
+    got = bad_beam_bounds(field, beams, bounds, poses)
+    exact = _counts(field, beams, bounds, poses)
+    assert got.dtype == np.int64 and got.shape == (401,)
+    assert np.all(got >= exact)  # an upper bound, everywhere
+    assert got[0] == exact[0] == 9  # at the truth: the short readings, no more
+    # elsewhere loose only by the beams near their bound (the lattice's looseness)
+    assert np.median(got - exact) <= 0.05 * beams.n_valid
+    assert bad_beam_bounds(field, beams, bounds, np.zeros((0, 3))).shape == (0,)
+    with pytest.raises(ShapeError, match="poses"):
+        bad_beam_bounds(field, beams, bounds, np.zeros((2, 2)))
 
 
 def test_a_pose_on_the_prior_ellipse_is_kept():

@@ -92,6 +92,7 @@ from ..fusion.qrelaxed import (
     PavingConfig,
     PavingResult,
     PavingStatus,
+    bad_beam_bounds,
     cluster_boxes,
     global_box,
     paving_bound,
@@ -438,15 +439,24 @@ class BeamSetEstimator:
     def _fits_well(self, state: BeamState, beams: BeamSet, res: PavingResult) -> bool:
         """Step 4: whether ``S_m`` (``m = ⌊fit_fraction · n_valid⌋``) is not provably empty.
 
-        A pose the paving of ``S_q`` certified with at most ``m`` bad beams decides it at no
-        cost (:attr:`~setfusion.fusion.qrelaxed.PavingResult.fewest_bad`); otherwise ``S_m`` is
-        paved inside the boxes kept for ``S_q``, which hold it (``S_m ⊆ S_q``, the same priors).
+        Cheapest first: a pose the paving of ``S_q`` certified with at most ``m`` bad beams
+        (:attr:`~setfusion.fusion.qrelaxed.PavingResult.fewest_bad`); then the centres of
+        ``X̃`` and of the paving's bound, where they lie in a kept box, by their bound on the
+        bad beams (:func:`~setfusion.fusion.qrelaxed.bad_beam_bounds`; the paving refines the
+        boundary of ``S_q``, where the counts are near ``q``, and may certify no centre near the
+        best fit); last, ``S_m`` paved inside the boxes kept for ``S_q``, which hold it
+        (``S_m ⊆ S_q``, the same priors).
         """
         cfg = self.config
         if cfg.fit_fraction is None:
             return True
         m = q_from_fraction(float(cfg.fit_fraction), beams.n_valid)
         if m >= res.q or (res.fewest_bad is not None and res.fewest_bad <= m):
+            return True
+        bound = self._bound_of(res.boxes)
+        poses = [p for p in (state.consensus.pose, bound.pose) if res.contains(p)]
+        if poses and int(bad_beam_bounds(self.field, beams, self.beam_bounds,
+                                         np.array(poses)).min()) <= m:
             return True
         again = qrelaxed_paving(self.field, beams, self.beam_bounds, m, res.boxes,
                                 prior=state.consensus.location,

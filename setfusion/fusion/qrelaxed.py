@@ -139,6 +139,7 @@ __all__ = [
     "PavingConfig",
     "PavingResult",
     "PavingStatus",
+    "bad_beam_bounds",
     "cluster_boxes",
     "global_box",
     "paving_bound",
@@ -708,6 +709,55 @@ def _beam_table(beams: BeamSet, bounds: BeamBounds, scale: float) -> _BeamTable:
     return _BeamTable(kernel_array(v[order, 0]), kernel_array(v[order, 1]),
                       kernel_array(norm[order]), kernel_array((delta + slack)[order]),
                       kernel_array((delta - slack)[order]))
+
+
+def bad_beam_bounds(distance_field: DistanceField, beams: BeamSet, bounds: BeamBounds,
+                    poses: ArrayLike) -> IntArray:
+    """Upper bounds on the bad beams of a scan at each of some poses.
+
+    A valid beam counts unless it is certainly consistent at the pose ``X``:
+    ``D̄(eᵢ(X)) ≤ δᵢ`` with the field's upper bound ``D̄``
+    (:meth:`~setfusion.world.distance.DistanceField.occupied_bounds`) and ``δᵢ`` narrowed by the
+    paving's rounding slack (the centre test of :func:`qrelaxed_paving`). So the true number of
+    bad beams at ``X`` is at most the bound.
+
+    Parameters
+    ----------
+    distance_field : DistanceField
+        The map's distance field.
+    beams : BeamSet
+        The scan.
+    bounds : BeamBounds
+        ``e_r``, ``e_β``, ``ε_map``.
+    poses : array_like, shape (P, 3)
+        Poses ``(x, y, θ)`` (inches, radians).
+
+    Returns
+    -------
+    ndarray of int64, shape (P,)
+
+    Notes
+    -----
+    The definitions and the rounding: the module docstring.
+    """
+    check_instance(distance_field, DistanceField, "distance_field", article=False)
+    check_instance(beams, BeamSet, "beams", article=False)
+    check_instance(bounds, BeamBounds, "bounds", article=False)
+    X = check_shape(as_float_array(poses, "poses"), (None, 3), "poses")
+    if not np.isfinite(X).all():
+        raise ValidationError("poses: expected finite values, found a non-finite one")
+    v = beams.vectors()
+    if v.shape[0] == 0 or X.shape[0] == 0:
+        return np.zeros(X.shape[0], dtype=np.int64)
+    vmax = float(np.hypot(v[:, 0], v[:, 1]).max())
+    scale = (float(np.abs(X[:, :2]).max()) * 2.0 + (1.0 + float(np.abs(X[:, 2]).max())) * vmax
+             + distance_field.table.scale)  # as the paving's (its boxes: these points)
+    table = _beam_table(beams, bounds, scale)
+    c, s = np.cos(X[:, 2:3]), np.sin(X[:, 2:3])
+    ex = X[:, :1] + c * table.vx - s * table.vy  # eᵢ(X) = (x, y) + R(θ)vᵢ
+    ey = X[:, 1:2] + s * table.vx + c * table.vy
+    _, hi = distance_field.occupied_bounds(np.stack([ex.ravel(), ey.ravel()], axis=1))
+    return np.asarray((hi.reshape(ex.shape) > table.delta_in).sum(axis=1), dtype=np.int64)
 
 
 class _CertifiedHull:
