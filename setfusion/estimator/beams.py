@@ -28,8 +28,8 @@ The cycle
 4. *Empty, or fitting nowhere well.* An empty ``S_q`` inside ``X̃`` means that more than ``q``
    beams are bad or that the pose is not in ``X̃``; the status says so (``EMPTY``) and ``X̃``
    is kept. A scan that no pose of ``X̃`` fits with at most ``m = ⌊fit_fraction · n_valid⌋``
-   bad beams (``S_m`` provably empty there; :attr:`BeamSetConfig.fit_fraction`, below ``q``) is
-   not fused either (``UNRELIABLE``, ``X̃`` kept). On the shared logs a good scan fits its
+   bad beams (``S_m`` provably empty there; :attr:`BeamSetConfig.fit_fraction`, below ``q``)
+   is not fused either (``UNRELIABLE``, ``X̃`` kept). On the shared logs a good scan fits its
    reference pose with 0–2 bad beams of 130–180, and the scans whose sets missed the
    reference fitted best with nearly ``q``: the scan's own bad beams at the pose were more
    than ``q``, and a wrong pose just within ``q`` gave a small, wrong set
@@ -45,12 +45,12 @@ each scan that is fused has at most ``q`` bad beams (a beam is good when its ran
 within ``e_r``, its bearing error within ``e_β``, and it hits a surface within ``ε_map`` of an
 occupied cell of the grid), then every ``X̂`` holds the pose: by ``docs/qrelaxed.md`` ("The
 guarantee") for a scan, by the maintenance's containment for a prediction, and by the box
-lemma for boxes. A
-global start assumes only the last two conditions: it needs no prior. An ``EMPTY`` status
-says that the conditions failed for that scan (or before it); ``X̃`` is kept, and is then
-guaranteed only if the pose was in it. A scan that is not fused (``EMPTY``, ``UNRELIABLE``)
-needs no condition: keeping ``X̃`` only loses its information. The fit test itself guarantees
-nothing; it makes it less likely that a scan with more than ``q`` bad beams is fused.
+lemma for boxes. A global start assumes only the last two conditions: it needs no prior. An
+``EMPTY`` status says that the conditions failed for that scan (or before it); ``X̃`` is kept,
+and is then guaranteed only if the pose was in it. A scan that is not fused (``EMPTY``,
+``UNRELIABLE``) needs no condition: keeping ``X̃`` only loses its information. The fit test
+itself guarantees nothing; it makes it less likely that a scan with more than ``q`` bad beams
+is fused.
 
 The box lemma
 -------------
