@@ -797,8 +797,9 @@ def _run_tiles(tasks: list[Any], executor: Any, done: Any) -> None:
         return False
 
     try:
-        while len(running) < slots and submit():
-            pass
+        for _ in range(slots):  # fill the slots
+            if not submit():
+                break
         while running:
             k = finished.get() if by_completion else min(running)
             tag, fut = running.pop(k)
