@@ -56,6 +56,7 @@ from setfusion.errors import ConfigError
 
 from .persist import read_jsonl
 from .provenance import provenance
+from .real_targets import TARGET_BLOCK, target_block
 from .report import package_versions, write_json
 
 __all__ = ["RESULTS", "TEMPORARY_PREFIX", "ResultSpec", "check_results", "fill_real_block",
@@ -322,11 +323,20 @@ def real_results_block(root: str | Path) -> str:
 
 
 def fill_real_block(doc: str | Path, root: str | Path) -> bool:
-    """Rewrite the block of ``doc`` between :data:`REAL_BLOCK`; whether it changed."""
+    """Rewrite the generated blocks of ``doc``; whether it changed.
+
+    The replays' table between :data:`REAL_BLOCK`, and, where ``doc`` has it, the targets judged
+    between :data:`~experiments.real_targets.TARGET_BLOCK`.
+    """
     path = Path(doc)
     text = path.read_text(encoding="utf-8")
-    start, end = text.index(REAL_BLOCK[0]), text.index(REAL_BLOCK[1]) + len(REAL_BLOCK[1])
-    new = text[:start] + real_results_block(root) + text[end:]
+    new = text
+    for marks, block in ((REAL_BLOCK, real_results_block),
+                         (TARGET_BLOCK, target_block)):  # the second is optional in ``doc``
+        if marks[0] not in new and marks is TARGET_BLOCK:
+            continue
+        start, end = new.index(marks[0]), new.index(marks[1]) + len(marks[1])
+        new = new[:start] + block(root) + new[end:]
     if new != text:
         path.write_text(new, encoding="utf-8")
     return new != text

@@ -1785,6 +1785,21 @@ NB08 = [
     code("""
     print(replay_markdown(data)[:1500])
     """),
+    md("""
+    ## The targets, judged on the shipped replays
+
+    The replays above use every fourth odd scan, so that this notebook runs in a minute. The
+    real-data targets are judged on the full replays that the toolkit ships in
+    `docs/results/real` (`python -m experiments results` makes them, with the commands of
+    `docs/real_data.md`). `experiments.real_targets` reads each target's figure from their
+    `replay.json` and compares it with its threshold; this is the table of `docs/real_data.md`,
+    "The targets, judged".
+    """),
+    code("""
+    from experiments.real_targets import target_block
+
+    display(Markdown(target_block(ROOT / "docs" / "results")))
+    """),
 ]
 
 
