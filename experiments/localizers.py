@@ -462,6 +462,14 @@ class MclTrackerLocalizer:
         self.mcl.initialize(pose, self.position_radius, self.heading_halfwidth)
         return self._belief()
 
+    def initial_global(self, prior: GlobalPrior) -> Belief:
+        """Particles uniform over the free space × the whole circle (AMCL's global start).
+
+        The filter's own map is ``prior.world`` (both are the setup's map).
+        """
+        self.mcl.initialize_global()
+        return self._belief()
+
     def predict(self, belief: Belief, command: Motion) -> Belief:
         """Move the particles."""
         self.mcl.particles = belief.state

@@ -150,7 +150,7 @@ RESULTS: tuple[ResultSpec, ...] = (
     ResultSpec("compare/test3", ("-m", "experiments", "compare", "test3", "--legs", "4",
                                  "--seeds", "{seeds}", "--out", "{out}", "--no-progress"), 5,
                "comparison"),
-    *(_replay(log, mode) for log in ("intel", "aces") for mode in ("single", "track")),
+    *(_replay(log, mode) for log in ("intel", "aces") for mode in ("single", "track", "global")),
     ResultSpec("refine", ("-m", "experiments", "refine-study", "--maps", "{seeds}", "--pairs",
                           "5", "--out", "{out}"), 10, "refine"),
     ResultSpec("fusion", ("-m", "experiments", "fusion-compare", "--out", "{out}", "--seed", "0",

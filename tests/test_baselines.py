@@ -200,3 +200,23 @@ def test_comparison_journals_each_run_and_resumes_without_rerunning(tmp_path):
         run_comparison(killed, resume=True, **{**kw, "legs": 2})
     with pytest.raises(ConfigError, match="noises"):
         run_comparison(killed, **{**kw, "noises": ("gaussian",)})
+
+
+def test_mcl_global_start_is_uniform_over_the_free_space():
+    """Every particle in the free space; the free area's halves get their share (binomial)."""
+    world, sensor = load_paper_map(), paper_sensor()
+    free = world.free_space
+    mcl = MclLocalizer(world, sensor, OdometryErrorBounds(), MclConfig(n_particles=4000, seed=3))
+    ps = mcl.initialize_global()
+    p = ps.particles
+    assert p.shape == (4000, 3) and np.allclose(ps.weights, 1.0 / 4000)
+    assert shapely.contains_xy(free, p[:, 0], p[:, 1]).all()
+    assert p[:, 2].min() >= -math.pi and p[:, 2].max() < math.pi
+    assert abs(float(np.mean(p[:, 2] >= 0.0)) - 0.5) < 4 * math.sqrt(0.25 / 4000)  # 4σ
+    x0, y0, x1, y1 = free.bounds
+    left = free.intersection(shapely.box(x0, y0, 0.5 * (x0 + x1), y1)).area / free.area
+    share = float(np.mean(p[:, 0] < 0.5 * (x0 + x1)))
+    assert abs(share - left) < 4 * math.sqrt(left * (1 - left) / 4000)  # 4σ of a binomial
+    again = MclLocalizer(world, sensor, OdometryErrorBounds(),
+                         MclConfig(n_particles=4000, seed=3)).initialize_global()
+    assert np.array_equal(again.particles, p)  # reproducible with its seed

@@ -119,6 +119,9 @@ def test_replay_writes_a_record_per_scan_and_every_field(
         if mode == "global":
             assert GLOBAL_KEYS <= set(s["global"])
             assert s["global"]["starts"] == min(10, len(ODD))
+            # MCL starts from particles over the whole free space; the EKF reports the prior
+            assert s["global"]["initialization"] == ("initial_global" if name != "ekf" else
+                                                     "none: the free-space prior is reported")
         else:
             assert "global" not in s
     # the set-membership guarantee on a log inside its declared bounds: the C-estimator takes

@@ -44,6 +44,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from .._typing import ArrayLike, FloatArray, Pose
 from ..errors import ConfigError, ValidationError
@@ -167,8 +168,6 @@ class ParticleSet:
 
     def hull(self):  # noqa: ANN201 - shapely geometry
         """Convex hull of the positions (a shapely geometry; a point or segment if degenerate)."""
-        import shapely
-
         return shapely.MultiPoint(self.particles[:, :2]).convex_hull
 
     def hull_area(self) -> float:
@@ -264,6 +263,34 @@ class MclLocalizer:
         th = q[2] + self._rng.uniform(-heading_halfwidth, heading_halfwidth, n)
         p = np.column_stack([q[0] + r * np.cos(a), q[1] + r * np.sin(a), wrap_angle(th)])
         self.particles = ParticleSet(p, np.full(n, 1.0 / n))
+        return self.particles
+
+    def initialize_global(self) -> ParticleSet:
+        """Particles uniform over the map's free space × the whole circle (a global start).
+
+        Positions are drawn uniformly in the bounding box of ``world.free_space`` and kept
+        where they fall inside it, in rounds of ``n_particles`` draws, until ``n_particles``
+        are kept (at most 1,000 rounds; a free space that small raises
+        :class:`~setfusion.errors.ValidationError`). Headings are uniform on ``[−π, π)``.
+        """
+        n = self.config.n_particles
+        free = self.world.free_space
+        x0, y0, x1, y1 = free.bounds
+        kept: list[FloatArray] = []
+        count = 0
+        for _ in range(1000):
+            xy = np.column_stack([self._rng.uniform(x0, x1, n), self._rng.uniform(y0, y1, n)])
+            xy = xy[shapely.contains_xy(free, xy[:, 0], xy[:, 1])]
+            kept.append(xy)
+            count += xy.shape[0]
+            if count >= n:
+                break
+        else:
+            raise ValidationError(f"world: expected a free space that uniform draws in its "
+                                  f"bounding box hit, found {count} hits in {1000 * n} draws")
+        xy = np.concatenate(kept)[:n]
+        th = self._rng.uniform(-math.pi, math.pi, n)
+        self.particles = ParticleSet(np.column_stack([xy, th]), np.full(n, 1.0 / n))
         return self.particles
 
     def predict(self, command: Motion) -> ParticleSet:
