@@ -122,5 +122,7 @@ def test_the_real_data_page_shows_the_targets_of_the_shipped_replays() -> None:
     start = text.index(TARGET_BLOCK[0])
     end = text.index(TARGET_BLOCK[1]) + len(TARGET_BLOCK[1])
     assert text[start:end] == target_block(ROOT / "docs" / "results")
-    for r in judge_all(ROOT / "docs" / "results"):  # the shipped replays: single and track
-        assert (r.met is None) == (r.target.mode == "global")
+    for r in judge_all(ROOT / "docs" / "results"):  # every shipped replay is judged
+        shipped = (ROOT / "docs" / "results" / "real" / f"{r.log}-{r.target.mode}"
+                   / "replay.json").is_file()
+        assert shipped and r.met is not None, (r.log, r.target.label)
