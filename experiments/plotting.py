@@ -73,7 +73,8 @@ def draw_sets(
     if skipped:
         total = sum(loc is not None for loc in sets)
         ax.plot([], [], color=color, lw=0.5, ls=":",
-                label=f"{skipped} of {total} sets larger than {largest:.0f} in (not drawn)")
+                label=f"{label}: {skipped} of {total} sets larger than {largest:.0f} in "
+                      "(not drawn)")
     return len(small), skipped
 
 

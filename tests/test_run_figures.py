@@ -36,7 +36,8 @@ def test_small_sets_get_markers_and_legend_entries():
     assert (n_small, n_skipped) == (1, 1)
     labels = ax.get_legend_handles_labels()[1]
     assert any("smaller than 1 in (diamond of that size)" in s for s in labels)
-    assert any("1 of 3 sets larger than 45 in" in s for s in labels)
+    # the skipped sets are named with their estimator's label (several share one figure)
+    assert "estimated location set: 1 of 3 sets larger than 45 in (not drawn)" in labels
     assert labels.count("estimated location set") == 1
     (diamond,) = [p for p in ax.patches if isinstance(p, Polygon) and len(p.get_xy()) == 5]
     np.testing.assert_allclose(diamond.get_xy()[:4],
