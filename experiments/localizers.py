@@ -316,7 +316,7 @@ class BeamSetLocalizer:
         return self._belief(self.estimator.initial_global())
 
     def predict(self, belief: Belief, command: Motion) -> Belief:
-        """X̃ = maintain(X̂, u°) (boxes moved by the box lemma in box mode)."""
+        """X̃ = maintain(X̂, u°) (cells moved by the box lemma in cell mode)."""
         if not isinstance(command, OdometryIncrement):
             raise ConfigError(f"{self.name}: expected odometry increments, found "
                               f"{type(command).__name__} (the beam set tracks logged runs)")

@@ -61,7 +61,7 @@ def _field():
 FIELD = _field()
 
 
-def _cast(pose):
+def cast_room(pose):
     """Exact first hit of each beam on the walls (o + r·d = p0 + t·(p1 − p0))."""
     out = np.full(BEARINGS.shape[0], math.inf)
     for k, b in enumerate(BEARINGS):
@@ -83,9 +83,9 @@ def _cast(pose):
 E_R = 0.5  # declared range error (in)
 
 
-def _scan(pose, rng, n_short=0):
+def room_scan(pose, rng, n_short=0):
     """Ranges with errors at ±E_R (the adversary's extremes) and ``n_short`` short readings."""
-    r = _cast(pose) + rng.choice([-E_R, E_R], BEARINGS.shape[0])
+    r = cast_room(pose) + rng.choice([-E_R, E_R], BEARINGS.shape[0])
     if n_short:
         k = rng.choice(BEARINGS.shape[0], n_short, replace=False)
         r[k] = rng.uniform(3.0, 0.5 * r[k])  # people in front of the walls
@@ -96,10 +96,10 @@ def _estimator(q_fraction=0.1, fit_fraction=None):
     """The estimator on the room; by default without the fit test (the q-relaxed set alone)."""
     bounds = BeamBounds(E_R, 0.0, FIELD.seed_gap)  # the walls lie in occupied cells
     return BeamSetEstimator(FIELD, bounds, ODO, BeamSetConfig(
-        q_fraction=q_fraction, global_min_xy=2.0, fit_fraction=fit_fraction))
+        q_fraction=q_fraction, cell_xy=2.0, fit_fraction=fit_fraction))
 
 
-def _compose(pose, u):
+def compose(pose, u):
     """X ⊕ u = (p + R(θ)u_xy, θ + u_θ)."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
     return np.array([pose[0] + c * u[0] - s * u[1], pose[1] + s * u[0] + c * u[1],
@@ -125,7 +125,7 @@ def test_moved_boxes_hold_every_corner_pose_under_every_extreme_error(
     thetas = np.linspace(th - ht, th + ht, 9)  # the arc's ends and points between
     for px, py, pt in itertools.product((x - hx, x, x + hx), (y - hy, y + hy), thetas):
         for ex, ey, et in itertools.product((-bx, bx), (-by, 0.0, by), (-bt, bt)):
-            new = _compose(np.array([px, py, pt]), (ux + ex, uy + ey, ut + et))
+            new = compose(np.array([px, py, pt]), (ux + ex, uy + ey, ut + et))
             assert _in_box(moved, new), (new, moved)
 
 
@@ -163,7 +163,7 @@ def test_one_scan_keeps_the_pose_under_extreme_errors_and_short_readings(k):
     pose = POSES[k]
     rng = np.random.default_rng(k)
     est = _estimator()
-    beams = _scan(pose, rng, n_short=8)  # q = 9 of 91 beams
+    beams = room_scan(pose, rng, n_short=8)  # q = 9 of 91 beams
     prior = est.initial(pose + np.array([6.0, -5.0, 0.04]), 20.0, 0.1)
     up = est.correct(prior, beams)
     assert up.status is BeamStatus.REDUCED
@@ -190,7 +190,7 @@ def test_tracking_along_a_path_keeps_the_pose_and_the_set_small():
                                     true[2] - 0.99 * bt)
             state = est.predict(state, inc)
             assert state.consensus.contains(pose)
-        up = est.correct(state, _scan(pose, rng, n_short=5))
+        up = est.correct(state, room_scan(pose, rng, n_short=5))
         state = up.state
         assert up.status is BeamStatus.REDUCED
         assert state.consensus.contains(pose), i
@@ -203,25 +203,24 @@ def test_a_prior_that_misses_the_pose_is_reported_empty():
     est = _estimator()
     wrong = est.initial(np.array([40.0, 90.0, -2.0]), 10.0, 0.1)  # far from the pose
     assert not wrong.consensus.contains(pose)
-    up = est.correct(wrong, _scan(pose, rng, n_short=4))
+    up = est.correct(wrong, room_scan(pose, rng, n_short=4))
     assert up.status is BeamStatus.EMPTY
     assert up.state is wrong
 
 
-def test_a_global_start_keeps_the_pose_in_its_boxes():
+def test_a_global_start_keeps_the_pose_in_its_cells():
     rng = np.random.default_rng(5)
     est = _estimator()
     state = est.initial_global()
-    assert state.boxes is not None
+    assert state.cells is not None
     pose = np.array([30.0, 22.0, 0.3])
     for _ in range(2):
-        up = est.correct(state, _scan(pose, rng, n_short=3))
+        up = est.correct(state, room_scan(pose, rng, n_short=3))
         state = up.state
         assert up.status is BeamStatus.REDUCED
         assert state.consensus.contains(pose)
-        if state.boxes is not None:
-            assert any(_in_box(b, pose) for b in state.boxes)
-            assert state.boxes.shape[0] <= est.config.max_boxes
+        if state.cells is not None:
+            assert state.cells.contains(pose)
         nxt = pose + np.array([6.0, 2.0, 0.05])
         c, s = math.cos(pose[2]), math.sin(pose[2])
         d = nxt[:2] - pose[:2]
@@ -234,7 +233,7 @@ def test_a_global_start_keeps_the_pose_in_its_boxes():
 def test_more_bad_beams_than_q_everywhere_is_reported_empty_and_keeps_the_prediction():
     est = _estimator(q_fraction=0.0)
     pose = POSES[0]
-    r = _cast(pose)
+    r = cast_room(pose)
     r[::2] *= 0.5  # half the beams read half their range: nothing fits with q = 0
     beams = BeamSet.from_ranges(r, BEARINGS, min_range=0.0, max_range=1e4)
     prior = est.initial(pose, 10.0, 0.1)
@@ -266,7 +265,7 @@ def test_a_scan_that_fits_no_pose_well_is_not_fused(k):
     """7 bad beams of 91: within q = 9, beyond m = 4 (fit_fraction 0.05): not fused."""
     pose = POSES[0]
     rng = np.random.default_rng(20 + k)
-    beams = _scan(pose, rng, n_short=k)
+    beams = room_scan(pose, rng, n_short=k)
     bounds = BeamBounds(E_R, 0.0, FIELD.seed_gap)
     assert _true_bad(beams, bounds, pose) == k  # every short reading ends in the free space
     prior = _estimator().initial(pose + np.array([4.0, -3.0, 0.03]), 15.0, 0.1)
@@ -294,8 +293,8 @@ def test_no_valid_beam_leaves_the_set_unchanged():
 def test_bad_settings_name_the_setting():
     with pytest.raises(ValidationError, match="q_fraction"):
         BeamSetConfig(q_fraction=1.0)
-    with pytest.raises(ValidationError, match="max_boxes"):
-        BeamSetConfig(max_boxes=0)
+    with pytest.raises(ValidationError, match="max_evaluations"):
+        BeamSetConfig(max_evaluations=0)
     with pytest.raises(ValidationError, match="min_xy"):
         BeamSetConfig(min_xy=-1.0)
     with pytest.raises(ValidationError, match=r"fit_fraction: expected None or a number in "
@@ -317,8 +316,8 @@ def test_a_box_whose_heading_grows_past_the_circle_becomes_the_circle():
     assert merged[0, 5] - merged[0, 4] <= 2 * math.pi
     est = _estimator()
     state = est.predict(est.initial_global(), inc)
-    assert state.boxes is not None
-    assert (state.boxes[:, 5] - state.boxes[:, 4] <= 2 * math.pi).all()
+    assert state.cells is not None
+    assert state.cells.live.any(axis=(0, 1)).all()  # every heading cell is still live
 
 
 def _corridor_field(width: float = 30.0, length: float = 400.0) -> DistanceField:

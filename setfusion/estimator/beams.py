@@ -8,17 +8,18 @@ all but at most ``q`` beams end within their bound ``δᵢ`` of the map's occupi
 scans the set is maintained by odometry as the C-estimator's is
 (:func:`setfusion.estimator.maintenance.maintain`).
 
-The state is a consensus ``X̂`` (ellipse × arc), or, after a global start, a set of boxes in
-``(x, y, θ)`` (several places may fit one scan) with the consensus that bounds them.
+The state is a consensus ``X̂`` (ellipse × arc), or, after a global start, a cell set in
+``(x, y, θ)`` (:mod:`setfusion.estimator.cells`: several places may fit one scan) with the
+consensus that bounds it.
 
 The cycle
 ---------
-1. *Predict.* ``X̃ = maintain(X̂, u°)`` with the declared increment bounds. Boxes, when the
-   state has them, are moved by the box lemma below and merged into at most
-   :attr:`BeamSetConfig.max_boxes` boxes (the hull of a group of boxes holds the group).
+1. *Predict.* ``X̃ = maintain(X̂, u°)`` with the declared increment bounds. Cells, when the
+   state has them, are moved by the box lemma below and covered by cells again
+   (:mod:`setfusion.estimator.cells`).
 2. *Pave.* ``S_q`` is paved inside ``X̃`` (its bounding box, the ellipse as a prior, hull
-   refinement: the work grows with the boundary of ``S_q``) or, in box mode, inside the boxes
-   (``refine="all"``, components kept apart, leaves scaled to the boxes' extent).
+   refinement: the work grows with the boundary of ``S_q``) or, in cell mode, each live cell is
+   tested as one box (:func:`setfusion.estimator.cells.cut`: the work grows with the cells).
 3. *Bound.* ``X̂`` is the paving's bound (the minimum-area ellipse of the kept boxes' corners ×
    the arc of their headings), its arc intersected with ``X̃``'s, and its ellipse the
    least-trace ellipse holding the bound's ∩ ``X̃``'s (both hold the pose;
@@ -34,9 +35,16 @@ The cycle
    reference fitted best with nearly ``q``: the scan's own bad beams at the pose were more
    than ``q``, and a wrong pose just within ``q`` gave a small, wrong set
    (``docs/real_data.md``, "Scans that fit nowhere well").
-5. *Global start.* :meth:`BeamSetEstimator.initial_global` starts from the whole grid with
-   unknown heading, in box mode. Boxes become a consensus again when they form one component
-   whose bound has a largest semi-axis of at most :attr:`BeamSetConfig.converged_semi_axis`.
+5. *Global start.* :meth:`BeamSetEstimator.initial_global` starts from every cell of a grid
+   (:attr:`BeamSetConfig.cell_xy` × :attr:`BeamSetConfig.cell_theta`) over the field's extent
+   grown by ``ε_map + g`` — the free-space prior puts the robot's centre within it — with
+   unknown heading. Cells become a consensus again when their bound has a largest semi-axis
+   of at most :attr:`BeamSetConfig.converged_semi_axis`.
+6. *Relocalization.* A consensus whose largest semi-axis exceeds
+   :attr:`BeamSetConfig.relocalize_semi_axis` when a scan comes (a set the scans stopped
+   cutting, after a run of uninformative scans) is replaced by the cells covering its box, its
+   ellipse as a prior, and searched in cell mode until they converge again: a wider search in
+   which the work grows with the cells, not with a paving budget that a wide set exhausts.
 
 The guarantee and its conditions
 --------------------------------
@@ -45,7 +53,8 @@ each scan that is fused has at most ``q`` bad beams (a beam is good when its ran
 within ``e_r``, its bearing error within ``e_β``, and it hits a surface within ``ε_map`` of an
 occupied cell of the grid), then every ``X̂`` holds the pose: by ``docs/qrelaxed.md`` ("The
 guarantee") for a scan, by the maintenance's containment for a prediction, and by the box
-lemma for boxes. A global start assumes only the last two conditions: it needs no prior. An
+lemma and the cell set's operations (:mod:`setfusion.estimator.cells`) for cells. A global start
+assumes only the last two conditions and the free-space prior: it needs no other prior. An
 ``EMPTY`` status says that the conditions failed for that scan (or before it); ``X̃`` is kept,
 and is then guaranteed only if the pose was in it. A scan that is not fused (``EMPTY``,
 ``UNRELIABLE``) needs no condition: keeping ``X̃`` only loses its information. The fit test
@@ -93,8 +102,6 @@ from ..fusion.qrelaxed import (
     PavingResult,
     PavingStatus,
     bad_beam_bounds,
-    cluster_boxes,
-    global_box,
     paving_bound,
     q_from_fraction,
     qrelaxed_paving,
@@ -104,6 +111,7 @@ from ..sets import TWO_PI, AngleInterval, Ellipsoid
 from ..validation import check_positive
 from ..world.distance import DistanceField
 from ..world.odometry import IncrementBounds, OdometryIncrement
+from .cells import CellGrid, CellSet, Test, cut
 from .maintenance import maintain
 from .state import Consensus
 
@@ -131,21 +139,19 @@ class BeamSetConfig:
         ``q = ⌊q_fraction · n_valid⌋``. A declared bound, like the error bounds.
     min_xy : float
         Smallest paving leaf (in).
-    leaf_ratio : float
-        In box mode, leaves are ``span / (2 · leaf_ratio)`` (``span`` the boxes' extent),
-        clipped to ``[min_xy, global_min_xy]``.
     max_evaluations : int
-        Box evaluations per scan; beyond it the paving keeps what is left (sound, coarser).
-    global_min_xy : float
-        Leaf size of a search of the whole grid (in); its heading leaf is
-        ``global_min_xy / median beam length``.
-    global_max_evaluations : int
-        Box evaluations of a search of the whole grid.
-    max_boxes : int
-        Boxes carried from one scan to the next in box mode (merged beyond it).
+        Box evaluations per scan of a consensus; beyond it the paving keeps what is left
+        (sound, coarser). A cell set's test evaluates each live cell (or block) once.
+    cell_xy : float
+        The side of a cell of the global start's grid (in).
+    cell_theta : float
+        About the heading side of a cell (rad; the grid uses ``2π/round(2π/cell_theta)``).
     converged_semi_axis : float
-        Boxes forming one component whose bound has a largest semi-axis ≤ this (in) become a
-        consensus.
+        A cell set whose bound has a largest semi-axis ≤ this (in) becomes a consensus.
+    relocalize_semi_axis : float or None
+        A consensus whose largest semi-axis exceeds this (in) when a scan comes is searched as
+        cells instead (the relocalization, module docstring step 6), until they converge.
+        ``None``: never.
     fit_fraction : float or None
         A scan is fused only when some pose of the search region fits it with at most
         ``⌊fit_fraction · n_valid⌋`` bad beams (``[0, 1)``; from ``q_fraction`` on, the test
@@ -157,12 +163,11 @@ class BeamSetConfig:
 
     q_fraction: float = 0.10
     min_xy: float = 1.0
-    leaf_ratio: float = 16.0
     max_evaluations: int = 100_000
-    global_min_xy: float = 6.0
-    global_max_evaluations: int = 1_500_000
-    max_boxes: int = 4096
+    cell_xy: float = 4.0
+    cell_theta: float = math.radians(2.0)
     converged_semi_axis: float = 24.0
+    relocalize_semi_axis: float | None = 48.0
     fit_fraction: float | None = 0.05
 
     def __post_init__(self) -> None:
@@ -174,12 +179,13 @@ class BeamSetConfig:
                               or not 0.0 <= float(f) < 1.0):
             raise ValidationError(f"fit_fraction: expected None or a number in [0, 1), found "
                                   f"{f!r}")
-        for name in ("min_xy", "leaf_ratio", "global_min_xy", "converged_semi_axis"):
+        for name in ("min_xy", "cell_xy", "cell_theta", "converged_semi_axis"):
             check_positive(getattr(self, name), name)
-        for name in ("max_evaluations", "global_max_evaluations", "max_boxes"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValidationError(f"{name}: expected an integer >= 1, found {v!r}")
+        if self.relocalize_semi_axis is not None:
+            check_positive(self.relocalize_semi_axis, "relocalize_semi_axis")
+        v = self.max_evaluations
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValidationError(f"max_evaluations: expected an integer >= 1, found {v!r}")
 
 
 class BeamStatus(enum.Enum):
@@ -207,23 +213,18 @@ class BeamStatus(enum.Enum):
 
 @dataclass(frozen=True)
 class BeamState:
-    """The estimator's set: a consensus, and in box mode the boxes it bounds.
+    """The estimator's set: a consensus, and in cell mode the cells it bounds.
 
     Attributes
     ----------
     consensus : Consensus
-        Ellipse × arc holding the pose (in box mode: holding every box).
-    boxes : ndarray, shape (K, 6), or None
-        Box mode: ``(x_lo, x_hi, y_lo, y_hi, θ_lo, θ_hi)`` boxes holding the pose.
+        Ellipse × arc holding the pose (in cell mode: holding every live cell).
+    cells : CellSet or None
+        Cell mode: the cells holding the pose (:mod:`setfusion.estimator.cells`).
     """
 
     consensus: Consensus
-    boxes: FloatArray | None = None
-
-    @property
-    def n_components(self) -> int:
-        """Connected components of the boxes (1 for a consensus)."""
-        return 1 if self.boxes is None else max(len(cluster_boxes(self.boxes)), 1)
+    cells: CellSet | None = None
 
 
 @dataclass(frozen=True)
@@ -335,15 +336,6 @@ def merge_boxes(boxes: FloatArray, max_boxes: int, theta_scale: float = 100.0) -
     return out
 
 
-def _wrap_boxes(boxes: FloatArray) -> FloatArray:
-    """Headings of each box moved by a multiple of 2π so that its centre lies in ``[−π, π)``."""
-    b = boxes.copy()
-    k = np.floor(((b[:, 4] + b[:, 5]) / 2 + math.pi) / (2 * math.pi))
-    b[:, 4] -= 2 * math.pi * k
-    b[:, 5] -= 2 * math.pi * k
-    return b
-
-
 class BeamSetEstimator:
     """The beam-set estimator on a distance field (module docstring).
 
@@ -375,24 +367,30 @@ class BeamSetEstimator:
         return BeamState(Consensus.around(pose, radius, heading_halfwidth))
 
     def initial_global(self) -> BeamState:
-        """The whole grid with unknown heading (box mode)."""
-        box = global_box(self.field)
-        return BeamState(self._bound_of(box), box)
+        """Every cell of the global grid (:meth:`global_grid`), with unknown heading."""
+        cells = CellSet.full(self.global_grid())
+        return BeamState(cells.bound(), cells)
 
-    def _bound_of(self, boxes: FloatArray) -> Consensus:
-        # the bound of merged boxes holds the boxes; merging keeps the hull's cost bounded
-        b = paving_bound(merge_boxes(boxes, _BOUND_BOXES))
-        return Consensus(b.location, b.orientation)
+    def global_grid(self) -> CellGrid:
+        """The cells of a global search: the field's extent grown by ``ε_map + g``.
+
+        The free-space prior puts the robot's centre within ``ε_map + g`` of a free seed, and
+        every seed lies in the extent, so the grown extent holds the centre.
+        """
+        x0, x1, y0, y1 = self.field.extent()
+        grow = self.beam_bounds.map_error + self.field.seed_gap  # ε_map + g
+        cfg = self.config
+        return CellGrid.over([x0 - grow, x1 + grow, y0 - grow, y1 + grow], cfg.cell_xy,
+                             cfg.cell_theta)
 
     # ------------------------------------------------------------------ the cycle
     def predict(self, state: BeamState, increment: OdometryIncrement) -> BeamState:
-        """Step 1: ``X̃ = maintain(X̂, u°)``; boxes moved by the box lemma and merged."""
-        if state.boxes is None:
+        """Step 1: ``X̃ = maintain(X̂, u°)``; cells moved by the box lemma and covered."""
+        if state.cells is None:
             return BeamState(maintain(state.consensus, increment, self.odometry))
-        moved = merge_boxes(_wrap_boxes(propagate_boxes(state.boxes, increment,
-                                                        self.odometry)),
-                            self.config.max_boxes)
-        return BeamState(self._bound_of(moved), moved)
+        moved = CellSet.covering(state.cells.grid, (
+            propagate_boxes(b, increment, self.odometry) for b in state.cells.chunks()))
+        return BeamState(moved.bound(), moved)
 
     def correct(self, state: BeamState, beams: BeamSet) -> BeamUpdate:
         """Steps 2–4: pave the scan's beam set inside ``state`` and bound it."""
@@ -403,6 +401,14 @@ class BeamSetEstimator:
         if n_valid == 0:
             return BeamUpdate(state, BeamStatus.UNCHANGED, 0, 0, 0, None,
                               time.perf_counter() - t0)
+        if state.cells is not None:
+            return self._correct_cells(state, state.cells, beams, q, t0)
+        limit = cfg.relocalize_semi_axis
+        cons = state.consensus
+        if limit is not None and cons.max_semi_axis > limit:  # step 6: search it as cells
+            cells = CellSet.covering(self.global_grid(),
+                                     [search_box(cons.location, cons.orientation)])
+            return self._correct_cells(state, cells, beams, q, t0, prior=cons.location)
         res = self._pave(state, beams, q)
         if res.boxes.shape[0] == 0:  # more than q bad beams, or the pose is not in X̃
             return BeamUpdate(state, BeamStatus.EMPTY, q, n_valid, res.evaluations,
@@ -410,31 +416,56 @@ class BeamSetEstimator:
         if not self._fits_well(state, beams, res):  # step 4: every pose fits it badly
             return BeamUpdate(state, BeamStatus.UNRELIABLE, q, n_valid, res.evaluations,
                               res.status, time.perf_counter() - t0)
-        if state.boxes is None:
-            new = BeamState(self._tighten(state.consensus, self._bound_of(res.boxes)))
-        else:
-            new = self._from_boxes(res.boxes)
+        new = BeamState(self._tighten(state.consensus, _bound_of(res.boxes)))
         return BeamUpdate(new, BeamStatus.REDUCED, q, n_valid, res.evaluations, res.status,
                           time.perf_counter() - t0)
 
     def _pave(self, state: BeamState, beams: BeamSet, q: int) -> PavingResult:
+        """``S_q`` inside a consensus: its box, the ellipse as a prior, hull refinement."""
         cfg = self.config
         cons = state.consensus
-        if state.boxes is None:  # a consensus: its box, the ellipse as a prior, hull refinement
-            return qrelaxed_paving(
-                self.field, beams, self.beam_bounds, q,
-                search_box(cons.location, cons.orientation), prior=cons.location,
-                config=PavingConfig(min_xy=cfg.min_xy, max_evaluations=cfg.max_evaluations,
-                                    refine="hull"))
-        boxes = state.boxes
-        span = max(float(np.max(boxes[:, 1]) - np.min(boxes[:, 0])),
-                   float(np.max(boxes[:, 3]) - np.min(boxes[:, 2])))
-        leaf = min(cfg.global_min_xy, max(cfg.min_xy, span / (2.0 * cfg.leaf_ratio)))
-        budget = cfg.global_max_evaluations if boxes.shape[0] == 1 else cfg.max_evaluations
-        return qrelaxed_paving(self.field, beams, self.beam_bounds, q, boxes,
-                               prior=cons.location,
-                               config=PavingConfig(min_xy=leaf, max_evaluations=budget,
-                                                   refine="all"))
+        return qrelaxed_paving(
+            self.field, beams, self.beam_bounds, q,
+            search_box(cons.location, cons.orientation), prior=cons.location,
+            config=PavingConfig(min_xy=cfg.min_xy, max_evaluations=cfg.max_evaluations,
+                                refine="hull"))
+
+    def _cell_test(self, beams: BeamSet, q: int, prior: Ellipsoid | None = None) -> Test:
+        """The q-relaxed test of boxes as leaves (:data:`setfusion.estimator.cells.Test`)."""
+        def test(boxes: FloatArray, min_xy: float, min_theta: float) -> PavingResult:
+            return qrelaxed_paving(self.field, beams, self.beam_bounds, q, boxes, prior=prior,
+                                   config=PavingConfig(min_xy=min_xy, min_theta=min_theta,
+                                                       max_evaluations=boxes.shape[0],
+                                                       refine="all"))
+        return test
+
+    def _correct_cells(self, state: BeamState, cells: CellSet, beams: BeamSet, q: int,
+                       t0: float, prior: Ellipsoid | None = None) -> BeamUpdate:
+        """Steps 2–5 in cell mode: cut the cells by ``S_q``, test the fit, bound the rest.
+
+        ``prior``: the ellipse of the consensus the cells were made from (step 6), a box
+        outside it is discarded. An ``EMPTY`` or ``UNRELIABLE`` scan keeps ``state``.
+        """
+        n_valid = beams.n_valid
+        res = cut(cells, self._cell_test(beams, q, prior))
+        evaluations = res.evaluations
+        kept = res.cells
+        if kept.count == 0:  # more than q bad beams, or the pose is not in the cells
+            return BeamUpdate(state, BeamStatus.EMPTY, q, n_valid, evaluations,
+                              PavingStatus.EMPTY, time.perf_counter() - t0)
+        f = self.config.fit_fraction
+        m = q_from_fraction(float(f), n_valid) if f is not None else q
+        if m < q and (res.fewest_bad is None or res.fewest_bad > m):  # step 4: S_m inside
+            again = cut(kept, self._cell_test(beams, m, prior))
+            evaluations += again.evaluations
+            if again.cells.count == 0:  # no pose of the cells fits with at most m bad beams
+                return BeamUpdate(state, BeamStatus.UNRELIABLE, q, n_valid, evaluations,
+                                  PavingStatus.REDUCED, time.perf_counter() - t0)
+        bound = kept.bound()
+        new = (BeamState(bound) if bound.max_semi_axis <= self.config.converged_semi_axis
+               else BeamState(bound, kept))  # step 5: converged to a consensus
+        return BeamUpdate(new, BeamStatus.REDUCED, q, n_valid, evaluations,
+                          PavingStatus.REDUCED, time.perf_counter() - t0)
 
     def _fits_well(self, state: BeamState, beams: BeamSet, res: PavingResult) -> bool:
         """Step 4: whether ``S_m`` (``m = ⌊fit_fraction · n_valid⌋``) is not provably empty.
@@ -453,7 +484,7 @@ class BeamSetEstimator:
         m = q_from_fraction(float(cfg.fit_fraction), beams.n_valid)
         if m >= res.q or (res.fewest_bad is not None and res.fewest_bad <= m):
             return True
-        bound = self._bound_of(res.boxes)
+        bound = _bound_of(res.boxes)
         poses = [p for p in (state.consensus.pose, bound.pose) if res.contains(p)]
         if poses and int(bad_beam_bounds(self.field, beams, self.beam_bounds,
                                          np.array(poses)).min()) <= m:
@@ -464,14 +495,6 @@ class BeamSetEstimator:
                                                     max_evaluations=cfg.max_evaluations,
                                                     refine="hull"))
         return again.boxes.shape[0] > 0
-
-    def _from_boxes(self, boxes: FloatArray) -> BeamState:
-        """Box mode, or a consensus once the boxes are one small component (step 5)."""
-        bound = self._bound_of(boxes)
-        if (bound.max_semi_axis <= self.config.converged_semi_axis
-                and len(cluster_boxes(boxes, gap_xy=self.config.global_min_xy)) == 1):
-            return BeamState(bound)
-        return BeamState(bound, merge_boxes(boxes, self.config.max_boxes))
 
     @staticmethod
     def _tighten(prior: Consensus, bound: Consensus) -> Consensus:
@@ -492,3 +515,9 @@ class BeamSetEstimator:
         arc = bound.orientation.intersect(prior.orientation)
         orientation: AngleInterval = arc if arc is not None else bound.orientation
         return Consensus(location, orientation)
+
+
+def _bound_of(boxes: FloatArray) -> Consensus:
+    """The paving's bound of ``boxes`` (merged first: the hull's cost stays bounded)."""
+    b = paving_bound(merge_boxes(boxes, _BOUND_BOXES))
+    return Consensus(b.location, b.orientation)

@@ -139,6 +139,7 @@ __all__ = [
     "PavingConfig",
     "PavingResult",
     "PavingStatus",
+    "arc_hull",
     "bad_beam_bounds",
     "cluster_boxes",
     "global_box",
@@ -992,8 +993,12 @@ def _enclosing_ellipse(points: FloatArray) -> Ellipsoid:
     return khachiyan_mvee(np.unique(points, axis=0)).ellipsoid
 
 
-def _arc_hull(lo: FloatArray, hi: FloatArray) -> AngleInterval:
-    """The smallest arc containing the intervals ``[lo_k, hi_k]`` (radians) on the circle."""
+def arc_hull(lo: FloatArray, hi: FloatArray) -> AngleInterval:
+    """The smallest arc containing the intervals ``[lo_k, hi_k]`` (radians) on the circle.
+
+    Padded by a relative ``PAVING_SLACK_RTOL``; the whole circle when no gap is wider than the
+    padding.
+    """
     pad = PAVING_SLACK_RTOL * (1.0 + float(np.abs(lo).max()) + float(np.abs(hi).max()))
     if float((hi - lo).max()) >= TWO_PI:
         return AngleInterval(0.0, math.pi)
@@ -1036,7 +1041,7 @@ def paving_bound(boxes: ArrayLike) -> PavingBound:
     """
     b = _check_boxes(boxes)
     corners = np.concatenate([b[:, [0, 2]], b[:, [1, 2]], b[:, [0, 3]], b[:, [1, 3]]])
-    return PavingBound(_enclosing_ellipse(corners), _arc_hull(b[:, 4], b[:, 5]))
+    return PavingBound(_enclosing_ellipse(corners), arc_hull(b[:, 4], b[:, 5]))
 
 
 @njit(cache=True, nogil=True)
