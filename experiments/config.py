@@ -783,6 +783,12 @@ class ReplayBeamSettings(_Model):
         fraction of its valid beams bad (``[0, 0.5]``; at ``q_fraction`` or above, or ``null``:
         every scan that fits within ``q``):
         :attr:`setfusion.estimator.beams.BeamSetConfig.fit_fraction`.
+    cell_m, cell_deg : float
+        The cells of a global start and of a relocalization (metres, degrees):
+        :attr:`setfusion.estimator.beams.BeamSetConfig.cell_xy`, ``cell_theta``.
+    relocalize_semi_axis_m : float or None
+        A consensus wider than this (metres) is searched as cells (``null``: never):
+        :attr:`setfusion.estimator.beams.BeamSetConfig.relocalize_semi_axis`.
     """
 
     q_fraction: Annotated[float, Field(strict=True, ge=0.0, le=0.5, allow_inf_nan=False)] = 0.10
@@ -790,6 +796,10 @@ class ReplayBeamSettings(_Model):
     subdivision: Annotated[int, Field(strict=True, ge=1, le=5)] = 3
     fit_fraction: Annotated[float, Field(strict=True, ge=0.0, le=0.5,
                                          allow_inf_nan=False)] | None = 0.05
+    cell_m: Annotated[float, Field(strict=True, ge=0.01, le=10.0,
+                                   allow_inf_nan=False)] = 0.1016
+    cell_deg: Annotated[float, Field(strict=True, ge=0.1, le=90.0, allow_inf_nan=False)] = 2.0
+    relocalize_semi_axis_m: PosFloat | None = 1.2192
 
 
 class ReplayOdometryBounds(_Model):

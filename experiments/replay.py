@@ -858,14 +858,21 @@ def _beam_lane(grid: OccupancyGrid, config: ExperimentConfig, bounds: IncrementB
     map_error = field.seed_gap + settings.map_error_m * INCHES_PER_METRE  # ε_map = gap + reg.
     beam_bounds = BeamBounds(sensor.range_error_m * INCHES_PER_METRE,
                              math.radians(sensor.bearing_error_deg), map_error)
+    reloc = (None if settings.relocalize_semi_axis_m is None
+             else settings.relocalize_semi_axis_m * INCHES_PER_METRE)
     est = BeamSetEstimator(field, beam_bounds, bounds,
                            BeamSetConfig(q_fraction=settings.q_fraction,
-                                         fit_fraction=settings.fit_fraction))
+                                         fit_fraction=settings.fit_fraction,
+                                         cell_xy=settings.cell_m * INCHES_PER_METRE,
+                                         cell_theta=math.radians(settings.cell_deg),
+                                         relocalize_semi_axis=reloc))
     record = {"range_in": beam_bounds.range_error, "bearing_deg": sensor.bearing_error_deg,
               "map_error_in": map_error, "seed_gap_in": field.seed_gap,
               "registration_in": settings.map_error_m * INCHES_PER_METRE,
               "q_fraction": settings.q_fraction, "fit_fraction": settings.fit_fraction,
-              "subdivision": settings.subdivision}
+              "subdivision": settings.subdivision,
+              "cell_in": settings.cell_m * INCHES_PER_METRE, "cell_deg": settings.cell_deg,
+              "relocalize_semi_axis_in": reloc}
     return _Lane("beam_set", BeamSetLocalizer(est, r0, w0)), record
 
 

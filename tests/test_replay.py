@@ -399,3 +399,24 @@ def test_the_global_prior_holds_the_free_space_and_the_c_estimator_starts_from_i
     belief = SetMembershipLocalizer(None, ReplayOdometryBounds().to_bounds()).initial_global(prior)
     assert belief.location is prior.location and belief.orientation is prior.orientation
     assert belief.contains(np.array([150.0, 20.0, -3.0]))
+
+
+def test_the_beam_sets_cells_and_relocalization_come_from_the_config(
+        room: dict[str, Any], tmp_path: Path) -> None:
+    """``replay.beams.cell_m``, ``cell_deg`` and ``relocalize_semi_axis_m`` reach the estimator
+    (recorded in ``replay.json``), and a bad value names its key."""
+    from setfusion.errors import ConfigError
+
+    cfg = load_config("replay_default", {"replay": {"beams": {
+        "cell_m": 0.2, "cell_deg": 3.0, "relocalize_semi_axis_m": None}}})
+    data = replay_log(room["carmen"], room["map"], tmp_path, config=cfg, figure=False,
+                      options=ReplayOptions(mode="single", split="all", every=12,
+                                            baselines=()))
+    rec = data["declared_bounds"]["beam_set"]
+    assert rec["cell_in"] == pytest.approx(0.2 * INCHES_PER_METRE)
+    assert rec["cell_deg"] == 3.0 and rec["relocalize_semi_axis_in"] is None
+    default = load_config("replay_default").replay.beams
+    assert default.cell_m * INCHES_PER_METRE == pytest.approx(4.0)
+    assert default.relocalize_semi_axis_m * INCHES_PER_METRE == pytest.approx(48.0)
+    with pytest.raises(ConfigError, match=r"replay\.beams\.cell_m"):
+        load_config("replay_default", {"replay": {"beams": {"cell_m": 0.0}}})

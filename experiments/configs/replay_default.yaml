@@ -87,3 +87,11 @@ replay:
     # scans whose sets missed the reference fitted nowhere with fewer than about q).
     fit_fraction: 0.05
     subdivision: 3         # 3 x 3 seeds per cell: the field's looseness 0.46 in (1.39 at 1)
+    # A global start, and a consensus wider than relocalize_semi_axis_m, are held as cells of
+    # cell_m x cell_m x cell_deg (docs/real_data.md, "The global start: a set of cells").
+    # Resolution, not a bound: finer cells cut sooner and cost more.
+    cell_m: 0.1016         # 4 in
+    cell_deg: 2.0
+    # CALIBRATED on ACES's first 80 odd scans (24 in gave 23.8 % informative scans, 48 in
+    # 45.0 %); null: never relocalize.
+    relocalize_semi_axis_m: 1.2192  # 48 in
