@@ -4,7 +4,9 @@
   ``.yaml`` and ``.json`` file of the installed ``setfusion``, ``planning`` and
   ``experiments`` packages (read from where they are imported, so it works from a wheel too);
 * :func:`git_commit` — ``{"sha", "dirty"}`` of the git checkout the packages are imported from
-  (``dirty``: tracked files differ from the commit), or ``None`` outside a checkout;
+  (``dirty``: a tracked file of the packages or ``pyproject.toml`` differs from the commit;
+  results, docs and notebooks do not count, so a regeneration that rewrites ``docs/results``
+  does not mark the results after it), or ``None`` outside a checkout;
 * :func:`provenance` — both, as ``run.json``, every journal and every result record them
   under ``provenance``;
 * :func:`check_code` — the refusal of ``--resume`` on a journal written by other code.
@@ -87,7 +89,8 @@ def git_commit() -> dict[str, Any] | None:
     if top is None or Path(top).resolve() != root:
         return None
     sha = _git(root, "rev-parse", "HEAD")
-    status = _git(root, "status", "--porcelain", "--untracked-files=no")
+    status = _git(root, "status", "--porcelain", "--untracked-files=no", "--",
+                  *CODE_PACKAGES, "pyproject.toml")  # the code, not the results it wrote
     if sha is None or status is None:
         return None
     return {"sha": sha, "dirty": bool(status)}

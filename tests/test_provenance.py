@@ -78,9 +78,32 @@ def test_the_commit_is_the_checkouts_with_its_dirty_flag():
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
                           text=True, check=True).stdout.strip()
     status = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain",
-                             "--untracked-files=no"], capture_output=True, text=True,
+                             "--untracked-files=no", "--", "setfusion", "planning",
+                             "experiments", "pyproject.toml"], capture_output=True, text=True,
                             check=True).stdout
     assert git_commit() == {"sha": head, "dirty": bool(status.strip())}
+
+
+def test_dirty_means_the_code_differs_not_the_results(fake_packages):
+    """A changed result or doc leaves the flag clean; a changed package or pyproject sets it."""
+    root = fake_packages
+    (root / "docs").mkdir()
+    (root / "docs" / "result.json").write_text("{}")
+    (root / "pyproject.toml").write_text("[project]\n")
+    git = ["git", "-C", str(root), "-c", "user.email=t@t", "-c", "user.name=t"]
+    for args in (["init", "-q"], ["add", "-A"], ["commit", "-qm", "c"]):
+        subprocess.run([*git, *args], check=True, capture_output=True)
+    assert git_commit()["dirty"] is False
+    (root / "docs" / "result.json").write_text('{"new": 1}')
+    git_commit.cache_clear()
+    assert git_commit()["dirty"] is False  # a regenerated result is not a code change
+    (root / "pyproject.toml").write_text("[project]\nname = 'x'\n")
+    git_commit.cache_clear()
+    assert git_commit()["dirty"] is True
+    subprocess.run([*git, "checkout", "-q", "--", "pyproject.toml"], check=True)
+    (root / "planning" / "k.json").write_text('{"k": 2}')
+    git_commit.cache_clear()
+    assert git_commit()["dirty"] is True
 
 
 def test_the_real_digest_reads_the_imported_packages():
