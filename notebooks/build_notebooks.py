@@ -1777,9 +1777,10 @@ NB08 = [
       q-relaxed beam set of the scan on the grid (`docs/qrelaxed.md`): every pose at which all
       but `q` = 10 % of the beams end within their bound of an occupied cell. Its single-scan sets
       are smaller than the prior, but not by the 10 % area measure: one scan cannot make a set
-      narrower than its beam bound (about 5–6 in here) across each wall. In tracking mode, on the
-      whole Intel log, it stays informative at about two thirds of the scans
-      (`docs/real_data.md`).
+      narrower than its beam bound (about 5–6 in here) across each wall. In tracking mode a set
+      the scans stop cutting is searched again as cells of 4 in × 2° (relocalization), and a
+      global start holds every cell of the map until the scans leave one place
+      (`setfusion.estimator.cells`; `docs/real_data.md`, "The global start: a set of cells").
       `docs/real_data.md` keeps the figures of the full replays and the commands that give them.
     """),
     code("""

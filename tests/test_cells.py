@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from test_beams import BEARINGS, E_R, FIELD, ODO, cast_room, compose, room_scan
 
 from setfusion.errors import ValidationError
-from setfusion.estimator.beams import BeamSetConfig, BeamSetEstimator, BeamStatus
+from setfusion.estimator.beams import BeamSetConfig, BeamSetEstimator, BeamState, BeamStatus
 from setfusion.estimator.cells import CellGrid, CellSet, cut
 from setfusion.fusion.qrelaxed import (
     BeamBounds,
@@ -230,8 +230,6 @@ def test_moved_cells_hold_the_corners_of_each_cell_moved_by_every_extreme_error(
     bounds = BeamBounds(E_R, 0.0, FIELD.seed_gap)
     est = BeamSetEstimator(FIELD, bounds, ODO, BeamSetConfig(
         cell_xy=5.0, cell_theta=math.radians(10.0), converged_semi_axis=0.1))
-    from setfusion.estimator.beams import BeamState
-
     u = OdometryIncrement(12.0, -3.0, 0.4)
     moved = est.predict(BeamState(cells.bound(), cells), u)
     assert moved.cells is not None
@@ -294,3 +292,18 @@ def test_a_wide_consensus_is_searched_as_cells_and_comes_back_small():
         **{**cfg, "relocalize_semi_axis": None}))
     up = plain.correct(wide, room_scan(np.array([20.0, 20.0, 0.0]), rng, n_short=3))
     assert up.state.cells is None and up.state.consensus.contains(np.array([20.0, 20.0, 0.0]))
+
+
+def test_cells_moved_off_the_grid_restart_a_global_search():
+    """A cut set pushed wholly off the grid (the conditions failed) becomes every cell, not an
+    error: the set stays a set that the next scans can cut."""
+    bounds = BeamBounds(E_R, 0.0, FIELD.seed_gap)
+    est = BeamSetEstimator(FIELD, bounds, ODO, BeamSetConfig(cell_xy=5.0,
+                                                             cell_theta=math.radians(10.0)))
+    grid = est.global_grid()
+    live = np.zeros(grid.shape, dtype=bool)
+    live[-1, 3, 0] = True  # the last column, heading ≈ −π: backing up moves it along +x
+    cells = CellSet(grid, live)
+    moved = est.predict(BeamState(cells.bound(), cells), OdometryIncrement(-60.0, 0.0, 0.0))
+    assert moved.cells is not None and moved.cells.count == int(np.prod(grid.shape))
+    assert moved.consensus.orientation.is_full

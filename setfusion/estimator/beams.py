@@ -385,11 +385,17 @@ class BeamSetEstimator:
 
     # ------------------------------------------------------------------ the cycle
     def predict(self, state: BeamState, increment: OdometryIncrement) -> BeamState:
-        """Step 1: ``X̃ = maintain(X̂, u°)``; cells moved by the box lemma and covered."""
+        """Step 1: ``X̃ = maintain(X̂, u°)``; cells moved by the box lemma and covered.
+
+        Cells moved wholly off the grid hold no pose the conditions allow (the grid holds the
+        free space): the set then restarts from every cell, a global search.
+        """
         if state.cells is None:
             return BeamState(maintain(state.consensus, increment, self.odometry))
         moved = CellSet.covering(state.cells.grid, (
             propagate_boxes(b, increment, self.odometry) for b in state.cells.chunks()))
+        if moved.count == 0:
+            moved = CellSet.full(moved.grid)
         return BeamState(moved.bound(), moved)
 
     def correct(self, state: BeamState, beams: BeamSet) -> BeamUpdate:
