@@ -141,7 +141,7 @@ TARGETS: tuple[Target, ...] = (
     Target("global", "`global`: ≥ 80 % of the starts informative with the reference in 20 scans",
            _global("converged"), _threshold(ge, 0.80), "pct"),
     Target("global", "`global`: no informative set without the reference",
-           _global("converged_without_reference"), _threshold(le, 0.0), ""),
+           _global("informative_without_reference"), _threshold(le, 0.0), ""),
     _containment_where_mcl_lower("single"),
     _containment_where_mcl_lower("track"),
     Target("single", "`single`: median centre error ≤ 2× MCL's",

@@ -58,7 +58,9 @@ where the estimator gave a set):
   run of consecutive used scans without an informative set, and the count of each status;
 * in ``global`` mode, per start: the first informative set within ``window`` scans of the start
   *converges* if it holds the reference and *converges without the reference* otherwise
-  (``median_scans_to_converge`` counts the start's scan as 1).
+  (``median_scans_to_converge`` counts the start's scan as 1); and
+  ``informative_without_reference`` counts the starts with an informative set that misses the
+  reference at any scan of their stretch, within the window or after it.
 
 ``containment`` and the convergence counts are null where the log has no reference pose.
 An estimator that refuses the log (a layout or a motion it does not take: the toolkit's
@@ -566,6 +568,8 @@ def _global_summary(rows: Sequence[_Row], window: int, has_reference: bool,
         if r.start is not None:
             by_start.setdefault(r.start, []).append(r)
     converged, wrong, scans_to = 0, 0, []
+    astray = sum(any(r.evaluated and r.informative and r.contains is False for r in rows_)
+                 for rows_ in by_start.values())  # an informative set without the reference
     for start_rows in by_start.values():
         first = next((r for r in start_rows if r.evaluated and r.informative
                       and r.since_start is not None and r.since_start <= window), None)
@@ -582,6 +586,7 @@ def _global_summary(rows: Sequence[_Row], window: int, has_reference: bool,
         "window": window,
         "converged": converged if has_reference else None,
         "converged_without_reference": wrong if has_reference else None,
+        "informative_without_reference": astray if has_reference else None,
         "median_scans_to_converge": _median([float(s) for s in scans_to if s is not None]),
     }
 
@@ -925,12 +930,14 @@ def replay_markdown(data: dict[str, Any]) -> str:
         lines += ["", "Refused:", ""] + [f"- {n}: {r}" for n, r in refused]
     if data["mode"] == "global":
         lines += ["", "| estimator | initialization | starts | converged | converged without "
-                  "the reference | median scans to converge |", "|---|---|---|---|---|---|"]
+                  "the reference | starts with an informative set without the reference | "
+                  "median scans to converge |", "|---|---|---|---|---|---|---|"]
         for name, s in data["estimators"].items():
             g = s["global"]
             lines.append(f"| {name} | {g['initialization']} | {g['starts']} | "
                          f"{_fmt(g['converged'], 'd')} | "
                          f"{_fmt(g['converged_without_reference'], 'd')} | "
+                         f"{_fmt(g.get('informative_without_reference'), 'd')} | "
                          f"{_fmt(g['median_scans_to_converge'])} |")
     if data["log_notes"]:
         lines += ["", "Log notes:", ""] + [f"- {n}" for n in data["log_notes"]]

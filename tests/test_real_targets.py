@@ -87,12 +87,16 @@ def test_containment_where_mcl_is_lower() -> None:
 def test_global_targets_read_the_global_summary() -> None:
     conv = _target("`global`: ≥ 80 % ")
     wrong = _target("`global`: no informative set ")
-    g = {"starts": 10, "converged": 8, "converged_without_reference": 0}
+    g = {"starts": 10, "converged": 8, "converged_without_reference": 0,
+         "informative_without_reference": 0}
     s = {"global": {JUDGED: _summary(**{"global": g})}}
     assert (judge(conv, "x", s).value, judge(conv, "x", s).met) == (0.8, True)
     assert judge(wrong, "x", s).met is True
-    g.update(converged=7, converged_without_reference=1)
+    g.update(converged=7, converged_without_reference=1, informative_without_reference=1)
     assert (judge(conv, "x", s).met, judge(wrong, "x", s).met) == (False, False)
+    # a wrong informative set after the window counts too: the target has no window
+    g.update(converged=8, converged_without_reference=0, informative_without_reference=1)
+    assert (judge(conv, "x", s).met, judge(wrong, "x", s).met) == (True, False)
 
 
 def _write(root: Path, log: str, mode: str, estimators: Any) -> None:

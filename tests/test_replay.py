@@ -35,7 +35,8 @@ ODD = list(range(1, N, 2))
 SUMMARY_KEYS = {"containment", "informative", "median_max_semi_axis_in",
                 "p95_max_semi_axis_in", "median_heading_halfwidth_deg", "median_error_in",
                 "cycle_ms_median", "longest_uninformative_run", "statuses"}
-GLOBAL_KEYS = {"starts", "converged", "converged_without_reference", "median_scans_to_converge"}
+GLOBAL_KEYS = {"starts", "converged", "converged_without_reference",
+               "informative_without_reference", "median_scans_to_converge"}
 TOP_KEYS = {"log", "map", "mode", "split", "scans", "odometry", "declared_bounds", "estimators",
             "provenance"}
 ESTIMATOR_KEYS = {"status", "centre", "shape", "heading", "cycle_ms"}
@@ -312,7 +313,8 @@ def test_global_counts_the_starts_that_converge(
     g = data["estimators"]["c_estimator"]["global"]
     # 4 starts over 24 scans, 6 each: informative from each start's 3rd scan, start 2 elsewhere
     assert g == {"initialization": "initial_global", "starts": 4, "window": 5, "converged": 3,
-                 "converged_without_reference": 1, "median_scans_to_converge": 3.0}
+                 "converged_without_reference": 1, "informative_without_reference": 1,
+                 "median_scans_to_converge": 3.0}
     records = _records(tmp_path)
     assert [r["start"] for r in records] == [k // 6 for k in range(N)]
     assert [r["since_start"] for r in records] == [k % 6 + 1 for k in range(N)]
@@ -322,6 +324,7 @@ def test_global_counts_the_starts_that_converge(
     assert e["containment"] == 1.0 and e["informative"] == 0.0
     assert e["global"]["initialization"].startswith("none")
     assert e["global"]["converged"] == 0 and e["global"]["converged_without_reference"] == 0
+    assert e["global"]["informative_without_reference"] == 0
 
 
 def test_a_refusal_is_recorded_and_the_others_go_on(
