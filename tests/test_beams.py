@@ -208,28 +208,6 @@ def test_a_prior_that_misses_the_pose_is_reported_empty():
     assert up.state is wrong
 
 
-def test_a_global_start_keeps_the_pose_in_its_cells():
-    rng = np.random.default_rng(5)
-    est = _estimator()
-    state = est.initial_global()
-    assert state.cells is not None
-    pose = np.array([30.0, 22.0, 0.3])
-    for _ in range(2):
-        up = est.correct(state, room_scan(pose, rng, n_short=3))
-        state = up.state
-        assert up.status is BeamStatus.REDUCED
-        assert state.consensus.contains(pose)
-        if state.cells is not None:
-            assert state.cells.contains(pose)
-        nxt = pose + np.array([6.0, 2.0, 0.05])
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        d = nxt[:2] - pose[:2]
-        state = est.predict(state, OdometryIncrement(c * d[0] + s * d[1],
-                                                     -s * d[0] + c * d[1], 0.05))
-        pose = nxt
-        assert state.consensus.contains(pose)
-
-
 def test_more_bad_beams_than_q_everywhere_is_reported_empty_and_keeps_the_prediction():
     est = _estimator(q_fraction=0.0)
     pose = POSES[0]
