@@ -1801,6 +1801,34 @@ NB08 = [
 
     display(Markdown(target_block(ROOT / "docs" / "results")))
     """),
+    md("""
+    ## A global start, start by start
+
+    In `global` mode each of 10 starts begins with no prior but the free space. The beam set
+    then holds every cell of the map (4 in × 2°, `setfusion.estimator.cells`) until the scans
+    leave one place; MCL spreads 500 particles over the free space. Below, per start of the
+    shipped Intel replay: the first scan (counted from the start) whose set is informative, and
+    whether that set holds the reference pose.
+    """),
+    code("""
+    from collections import defaultdict
+
+    rows = [json.loads(line) for line in
+            (ROOT / "docs/results/real/intel-global/scans.jsonl").read_text().splitlines()]
+    by_start = defaultdict(list)
+    for r in rows:
+        by_start[r["start"]].append(r)
+    lines = ["| start | scans | beam set: first informative (holds the reference) "
+             "| MCL: first informative (holds the reference) |", "|---|---|---|---|"]
+    for start, stretch in sorted(by_start.items()):
+        cells = []
+        for name in ("beam_set", "mcl"):
+            first = next((r for r in stretch if r["estimators"][name]["informative"]), None)
+            cells.append("never" if first is None else
+                         f"{first['since_start']} ({'yes' if first['estimators'][name]['contains'] else 'no'})")
+        lines.append(f"| {start} | {len(stretch)} | {cells[0]} | {cells[1]} |")
+    display(Markdown("\\n".join(lines)))
+    """),
 ]
 
 
